@@ -1,0 +1,1 @@
+"""Scenario files of wbimp-drake, installed as package data: one per study of the paper."""
