@@ -1,0 +1,108 @@
+"""The ``wbimp`` command line: pole maps, and the paper's results in one go."""
+
+import argparse
+import sys
+from pathlib import Path
+
+from wbimp_drake.errors import ConfigError
+
+
+class _OneLineParser(argparse.ArgumentParser):
+    """Reports bad arguments in one line, like every other input error."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
+
+
+def _add_polemap_arguments(parser):
+    parser.add_argument("scenario", nargs="?", help="scenario YAML (defaults: the --model preset)")
+    parser.add_argument("--model", default="linear3dof", help="built-in robot preset (default: linear3dof)")
+    parser.add_argument("--stiffness", help="translational TCP stiffness K (N/m)")
+    parser.add_argument("--m-adm", help="admittance mass grid LO:HI:N (kg)")
+    parser.add_argument("--d-adm", help="admittance damping grid LO:HI:N (kg/s)")
+    parser.add_argument("--log", action="store_true", help="geometric instead of even grid spacing")
+    parser.add_argument("--exact", action="store_true", help="call Linearize at every grid point (slow; for verification)")
+    parser.add_argument("--out", required=True, help="output directory")
+
+
+def make_parser():
+    parser = _OneLineParser(
+        prog="wbimp",
+        description="Whole-body impedance control of wheeled mobile manipulators "
+        "(Dietrich et al. 2016) in Drake.",
+    )
+    commands = parser.add_subparsers(dest="command", required=True, parser_class=_OneLineParser)
+    polemap = commands.add_parser(
+        "polemap", help="stability map over (m_adm, d_adm), with and without compensation (Fig. 4)"
+    )
+    _add_polemap_arguments(polemap)
+    reproduce = commands.add_parser("reproduce", help="regenerate the paper's results into --out")
+    reproduce.add_argument("--out", default="out", help="output directory (default: out)")
+    return parser
+
+
+def _polemap_scenario(args):
+    from wbimp_drake.scenarios import load_scenario, parse_grid, preset
+
+    scenario = load_scenario(args.scenario, defaults=preset(args.model))
+    if args.m_adm is not None:
+        scenario.polemap.m_adm = parse_grid(args.m_adm, "--m-adm", log=args.log)
+    if args.d_adm is not None:
+        scenario.polemap.d_adm = parse_grid(args.d_adm, "--d-adm", log=args.log)
+    if args.log:
+        scenario.polemap.m_adm.log = scenario.polemap.d_adm.log = True
+    if args.stiffness is not None:
+        scenario.impedance.stiffness = _stiffness_with_translation(scenario.impedance, args.stiffness)
+    return scenario.validate()
+
+
+def _stiffness_with_translation(impedance, text):
+    from wbimp_drake.validation import require_positive
+
+    try:
+        value = float(text)
+    except ValueError:
+        raise ConfigError(f"--stiffness must be a number, got {text!r}") from None
+    value = require_positive(value, "--stiffness")
+    n_t = len(impedance.translation_axes)
+    return [value] * n_t + list(impedance.stiffness[n_t:])
+
+
+def run_polemap(args):
+    from wbimp_drake.polemap import compute_polemap, save_polemap
+
+    scenario = _polemap_scenario(args)
+    polemap = compute_polemap(scenario, exact=args.exact)
+    npz, png = save_polemap(polemap, args.out)
+    unstable = (polemap.max_real_uncompensated > polemap.tolerance).mean() * 100
+    unstable_comp = (polemap.max_real_compensated > polemap.tolerance).mean() * 100
+    print(f"wrote {npz} and {png}")
+    print(f"unstable: {unstable:.1f} % of the grid without compensation, "
+          f"{unstable_comp:.1f} % with compensation")
+    return 0
+
+
+def run_reproduce(args):
+    from wbimp_drake.reproduce import reproduce
+
+    reproduce(Path(args.out))
+    return 0
+
+
+def main(argv=None):
+    parser = make_parser()
+    args = parser.parse_args(argv)
+    handlers = {"polemap": run_polemap, "reproduce": run_reproduce}
+    try:
+        return handlers[args.command](args)
+    except ConfigError as error:
+        print(f"wbimp {args.command}: error: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"wbimp {args.command}: interrupted; nothing was written for the unfinished step",
+              file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

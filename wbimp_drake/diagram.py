@@ -1,0 +1,138 @@
+"""Wires plant, admittance, impedance controller and platform into one closed loop (DESIGN 1)."""
+
+import dataclasses
+
+import numpy as np
+
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import Multiplexer
+
+from wbimp_drake.admittance import AdmittanceSystem
+from wbimp_drake.impedance import WholeBodyImpedanceController
+from wbimp_drake.platform_ideal import IdealPlatform
+from wbimp_drake.robot import RobotPlants, add_robot, describe_robot
+
+
+@dataclasses.dataclass
+class ClosedLoop:
+    """The systems of a closed-loop Diagram, for setting parameters and reading states."""
+
+    diagram: object
+    plant: object
+    scene_graph: object
+    admittance: object
+    controller: object
+    platform: object
+    robot: object  # RobotModel
+
+    def create_context(self):
+        """A context at the nominal posture, at rest, with r_des = r: an equilibrium."""
+        context = self.diagram.CreateDefaultContext()
+        plant_context = self.plant.GetMyMutableContextFromRoot(context)
+        self.plant.SetPositions(plant_context, self.robot.posture)
+        return context
+
+    def state_layout(self, context):
+        """Offsets of each part of the Diagram's continuous state (see StateLayout)."""
+        return StateLayout.of(self, context)
+
+
+@dataclasses.dataclass(frozen=True)
+class StateLayout:
+    """Where the plant's (q, v) and the admittance's (r_des, rd_des) sit in the
+    Diagram's continuous state vector."""
+
+    size: int
+    q: np.ndarray
+    v: np.ndarray
+    r_des: np.ndarray
+    rd_des: np.ndarray
+    num_base: int
+
+    @staticmethod
+    def of(loop, context):
+        probe = context.Clone()
+        total = probe.get_continuous_state_vector().size()
+        probe.SetContinuousState(np.zeros(total))
+        plant_context = loop.plant.GetMyMutableContextFromRoot(probe)
+        n_plant = loop.robot.num_states
+        loop.plant.SetPositionsAndVelocities(plant_context, np.arange(1.0, n_plant + 1))
+        admittance_context = loop.admittance.GetMyMutableContextFromRoot(probe)
+        n_adm = 2 * loop.robot.num_base
+        admittance_context.SetContinuousState(np.arange(1.0, n_adm + 1) + n_plant)
+        marked = probe.get_continuous_state_vector().CopyToVector()
+        where = {int(value): i for i, value in enumerate(marked) if value}
+        plant_slots = np.array([where[k] for k in range(1, n_plant + 1)])
+        adm_slots = np.array([where[n_plant + k] for k in range(1, n_adm + 1)])
+        npos, nr = loop.robot.num_positions, loop.robot.num_base
+        return StateLayout(
+            size=total,
+            q=plant_slots[:npos],
+            v=plant_slots[npos:],
+            r_des=adm_slots[:nr],
+            rd_des=adm_slots[nr:],
+            num_base=nr,
+        )
+
+
+def build_closed_loop(scenario):
+    """A fresh continuous-time closed-loop Diagram of the scenario (Fig. 5 structure).
+
+    The controller and the platform model hold their own copy of the robot plant,
+    so the Diagram converts to AutoDiffXd and ``Linearize`` works on it.
+    """
+    robot_plants = RobotPlants(scenario.robot)
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
+    add_robot(plant, scenario.robot)
+    plant.Finalize()
+    robot = describe_robot(plant, scenario.robot)
+    scenario.admittance.validate(num_axes=robot.num_base)
+    scenario.impedance.validate(num_upper=robot.num_upper)
+
+    admittance = builder.AddNamedSystem(
+        "admittance",
+        AdmittanceSystem(
+            mass=scenario.admittance.mass,
+            damping=scenario.admittance.damping,
+            max_force=scenario.admittance.max_force,
+            initial_position=robot.posture[: robot.num_base],
+        ),
+    )
+    controller = builder.AddNamedSystem(
+        "impedance", WholeBodyImpedanceController(robot_plants, scenario.impedance)
+    )
+    platform = builder.AddNamedSystem(
+        "ideal_platform", IdealPlatform(robot_plants, scenario.platform.ideal)
+    )
+    generalized_force = builder.AddNamedSystem(
+        "generalized_force", Multiplexer([robot.num_base, robot.num_upper])
+    )
+
+    state = plant.get_state_output_port()
+    builder.Connect(state, controller.get_state_input_port())
+    builder.Connect(state, platform.get_state_input_port())
+    builder.Connect(controller.get_tau_virt_output_port(), admittance.get_tau_virt_input_port())
+    builder.Connect(admittance.get_rdd_des_output_port(), controller.get_rdd_des_input_port())
+    builder.Connect(admittance.get_r_des_output_port(), platform.get_r_des_input_port())
+    builder.Connect(admittance.get_rd_des_output_port(), platform.get_rd_des_input_port())
+    builder.Connect(admittance.get_rdd_des_output_port(), platform.get_rdd_des_input_port())
+    builder.Connect(controller.get_tau_q_output_port(), platform.get_tau_q_input_port())
+    builder.Connect(platform.get_f_r_output_port(), generalized_force.get_input_port(0))
+    builder.Connect(controller.get_tau_q_output_port(), generalized_force.get_input_port(1))
+    builder.Connect(
+        generalized_force.get_output_port(0),
+        plant.get_applied_generalized_force_input_port(),
+    )
+    diagram = builder.Build()
+    diagram.set_name("whole_body_impedance_closed_loop")
+    return ClosedLoop(
+        diagram=diagram,
+        plant=plant,
+        scene_graph=scene_graph,
+        admittance=admittance,
+        controller=controller,
+        platform=platform,
+        robot=robot,
+    )

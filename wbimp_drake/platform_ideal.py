@@ -1,0 +1,140 @@
+"""The ideal platform of Sect. 3.1 (rd = rd_des), made exact inside MultibodyPlant."""
+
+import dataclasses
+
+import numpy as np
+
+from pydrake.math import inv
+from pydrake.systems.framework import BasicVector_, LeafSystem_
+from pydrake.systems.scalar_conversion import TemplateSystem
+
+from wbimp_drake.validation import require_positive
+
+
+@dataclasses.dataclass
+class IdealPlatformConfig:
+    """Gains of the base tracking error e = r - r_des, which obeys e'' + kd e' + kp e = 0.
+
+    The defaults put its poles at -10 and -40 (1/s), apart from the paper's poles.
+
+    Attributes:
+        kp: stiffness of the tracking error (1/s^2).
+        kd: damping of the tracking error (1/s).
+    """
+
+    kp: float = 400.0
+    kd: float = 50.0
+
+    def validate(self):
+        require_positive(self.kp, "platform.kp")
+        require_positive(self.kd, "platform.kd")
+
+    def tracking_poles(self):
+        """The two roots of s^2 + kd s + kp."""
+        return np.roots([1.0, self.kd, self.kp])
+
+
+@TemplateSystem.define("IdealPlatform_")
+def IdealPlatform_(T):
+    class Impl(LeafSystem_[T]):
+        """Chooses the base force that makes the plant's base follow the admittance.
+
+        With h = C v - tau_g the plant's bias and gravity terms, the base force
+
+            f_r = h_r + M_rr a + M_rq qdd,
+            qdd = M_qq^-1 (tau_q - h_q - M_qr a),
+            a   = rdd_des + kd (rd_des - rd) + kp (r_des - r),
+
+        gives the plant's own forward dynamics rdd = a exactly, whatever tau_q the
+        upper body applies. This realizes the paper's assumption rd = rd_des
+        (Sect. 3.1) with a tracking error whose poles stay apart from the rest.
+
+        .. pydrake_system::
+
+            name: IdealPlatform
+            input_ports:
+            - state
+            - tau_q
+            - r_des
+            - rd_des
+            - rdd_des
+            output_ports:
+            - f_r
+
+        Numeric parameters: kp, kd.
+
+        Args:
+            robot_plants: the system's own copy of the robot (RobotPlants).
+            config: IdealPlatformConfig.
+        """
+
+        def _construct(self, robot_plants, config, converter=None):
+            LeafSystem_[T].__init__(self, converter=converter)
+            config.validate()
+            self._robot_plants = robot_plants
+            self._config = config
+            model = robot_plants.model
+            self._plant = robot_plants.plant_for(T)
+            self._plant_context = self._plant.CreateDefaultContext()
+            self._nr = model.num_base
+            self._npos = model.num_positions
+            self._gains_index = self.DeclareNumericParameter(
+                BasicVector_[T]([config.kp, config.kd])
+            )
+            self._state = self.DeclareVectorInputPort("state", model.num_states)
+            self._tau_q = self.DeclareVectorInputPort("tau_q", model.num_upper)
+            self._r_des = self.DeclareVectorInputPort("r_des", self._nr)
+            self._rd_des = self.DeclareVectorInputPort("rd_des", self._nr)
+            self._rdd_des = self.DeclareVectorInputPort("rdd_des", self._nr)
+            self._f_r = self.DeclareVectorOutputPort(
+                "f_r",
+                self._nr,
+                self._calc_f_r,
+                prerequisites_of_calc={
+                    self.all_input_ports_ticket(),
+                    self.all_parameters_ticket(),
+                },
+            )
+
+        def _construct_copy(self, other, converter=None):
+            Impl._construct(self, other._robot_plants, other._config, converter=converter)
+
+        def get_state_input_port(self):
+            return self._state
+
+        def get_tau_q_input_port(self):
+            return self._tau_q
+
+        def get_r_des_input_port(self):
+            return self._r_des
+
+        def get_rd_des_input_port(self):
+            return self._rd_des
+
+        def get_rdd_des_input_port(self):
+            return self._rdd_des
+
+        def get_f_r_output_port(self):
+            return self._f_r
+
+        def _calc_f_r(self, context, output):
+            nr, npos = self._nr, self._npos
+            x = self._state.Eval(context)
+            kp, kd = context.get_numeric_parameter(self._gains_index).CopyToVector()
+            r, rd = x[:nr], x[npos : npos + nr]
+            a = (
+                self._rdd_des.Eval(context)
+                + kd * (self._rd_des.Eval(context) - rd)
+                + kp * (self._r_des.Eval(context) - r)
+            )
+            plant, pc = self._plant, self._plant_context
+            plant.SetPositionsAndVelocities(pc, x)
+            M = plant.CalcMassMatrix(pc)
+            h = plant.CalcBiasTerm(pc) - plant.CalcGravityGeneralizedForces(pc)
+            qdd = inv(M[nr:, nr:]) @ (self._tau_q.Eval(context) - h[nr:] - M[nr:, :nr] @ a)
+            output.SetFromVector(h[:nr] + M[:nr, :nr] @ a + M[:nr, nr:] @ qdd)
+
+    return Impl
+
+
+IdealPlatform = IdealPlatform_[None]

@@ -1,0 +1,195 @@
+"""Stability maps over the admittance parameters (Fig. 4), with and without compensation.
+
+At a fixed configuration the closed-loop A is affine in (1/m_adm, d_adm/m_adm): the
+admittance rows are (tau_virt - d rd)/m, and rdd enters the rest only linearly
+(DESIGN 4). The fast path therefore linearizes three times per compensation mode,
+checks the affine model at a fourth point, and solves the grid's eigenvalue problems
+in batches. The exact path calls Drake's Linearize at every grid point.
+"""
+
+import dataclasses
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from wbimp_drake.diagram import build_closed_loop
+from wbimp_drake.errors import ConfigError
+from wbimp_drake.stability import analyze, linearize, make_pole_filter
+
+# Matrices per batched eigenvalue call: bounds memory at a few MB for any grid.
+EIGENVALUE_CHUNK = 2048
+# The affine model must reproduce a fresh Linearize to this relative accuracy.
+AFFINE_TOLERANCE = 1e-9
+
+
+@dataclasses.dataclass
+class PoleMap:
+    """max_real of the remaining closed-loop poles on an (m_adm, d_adm) grid."""
+
+    m_adm: np.ndarray  # (N_m,)
+    d_adm: np.ndarray  # (N_d,)
+    max_real_uncompensated: np.ndarray  # (N_m, N_d)
+    max_real_compensated: np.ndarray  # (N_m, N_d)
+    stiffness: np.ndarray
+    tolerance: float
+
+    def arrays(self):
+        return {
+            "m_adm": self.m_adm,
+            "d_adm": self.d_adm,
+            "max_real_uncompensated": self.max_real_uncompensated,
+            "max_real_compensated": self.max_real_compensated,
+            "stiffness": self.stiffness,
+            "marginal_tolerance": np.float64(self.tolerance),
+        }
+
+
+class AdmittanceSweep:
+    """One closed loop and one context, re-parameterized per grid point.
+
+    For a base with several axes, the grid value sets the first axis; the others
+    keep the scenario's ratios (Table 3's translation-to-rotation ratio for Justin).
+    """
+
+    def __init__(self, scenario):
+        self.scenario = scenario
+        self.loop = build_closed_loop(scenario)
+        self.context = self.loop.create_context()
+        mass = np.asarray(scenario.admittance.mass, dtype=float)
+        damping = np.asarray(scenario.admittance.damping, dtype=float)
+        self.mass_ratio = mass / mass[0]
+        self.damping_ratio = damping / damping[0] if damping[0] > 0 else np.ones_like(mass)
+        self._admittance_context = self.loop.admittance.GetMyMutableContextFromRoot(
+            self.context
+        )
+        self._controller_context = self.loop.controller.GetMyMutableContextFromRoot(
+            self.context
+        )
+        self.pole_filter = make_pole_filter(
+            self.loop, self.context, linearize(self.loop, self.context)
+        )
+
+    def set_point(self, m_adm, d_adm, compensation):
+        self.loop.admittance.set_mass(self._admittance_context, m_adm * self.mass_ratio)
+        self.loop.admittance.set_damping(
+            self._admittance_context, d_adm * self.damping_ratio
+        )
+        self.loop.controller.set_compensation(self._controller_context, compensation)
+
+    def linearize_at(self, m_adm, d_adm, compensation):
+        self.set_point(m_adm, d_adm, compensation)
+        return linearize(self.loop, self.context)
+
+    def affine_model(self, compensation):
+        """(A0, P, Q) with A(m, d) = A0 + P / m + Q d / m, checked at a fourth point."""
+        A11 = self.linearize_at(1.0, 1.0, compensation)  # 1/m = 1, d/m = 1
+        A21 = self.linearize_at(0.5, 0.5, compensation)  # 1/m = 2, d/m = 1
+        A12 = self.linearize_at(1.0, 2.0, compensation)  # 1/m = 1, d/m = 2
+        P, Q = A21 - A11, A12 - A11
+        A0 = A11 - P - Q
+        m_check, d_check = 0.37, 2.9
+        A_check = self.linearize_at(m_check, d_check, compensation)
+        model = A0 + P / m_check + Q * d_check / m_check
+        error = np.abs(model - A_check).max() / max(1.0, np.abs(A_check).max())
+        if error > AFFINE_TOLERANCE:
+            raise RuntimeError(
+                f"the closed loop is not affine in (1/m_adm, d_adm/m_adm) here "
+                f"(relative error {error:.2e}); use the exact path"
+            )
+        return A0, P, Q
+
+
+def _grid_points(m_values, d_values):
+    m_grid, d_grid = np.meshgrid(m_values, d_values, indexing="ij")
+    return m_grid.ravel(), d_grid.ravel()
+
+
+def max_real_fast(sweep, m_values, d_values, compensation, progress=None):
+    """max_real on the grid from the affine model and batched eigenvalues."""
+    A0, P, Q = sweep.affine_model(compensation)
+    reduce = sweep.pole_filter.reduce
+    R0, RP, RQ = reduce(A0), reduce(P), reduce(Q)
+    m_flat, d_flat = _grid_points(m_values, d_values)
+    result = np.empty(m_flat.size)
+    for start in range(0, m_flat.size, EIGENVALUE_CHUNK):
+        stop = min(start + EIGENVALUE_CHUNK, m_flat.size)
+        inv_m = 1.0 / m_flat[start:stop, None, None]
+        d_over_m = d_flat[start:stop, None, None] * inv_m
+        stack = R0 + inv_m * RP + d_over_m * RQ
+        result[start:stop] = np.linalg.eigvals(stack).real.max(axis=1)
+        if progress is not None:
+            progress.update(stop - start)
+    return result.reshape(len(m_values), len(d_values))
+
+
+def max_real_exact(sweep, m_values, d_values, compensation, progress=None):
+    """max_real on the grid from a Drake Linearize at every point."""
+    m_flat, d_flat = _grid_points(m_values, d_values)
+    result = np.empty(m_flat.size)
+    for k, (m_adm, d_adm) in enumerate(zip(m_flat, d_flat)):
+        A = sweep.linearize_at(m_adm, d_adm, compensation)
+        result[k] = analyze(A, sweep.pole_filter).max_real
+        if progress is not None:
+            progress.update(1)
+    return result.reshape(len(m_values), len(d_values))
+
+
+def compute_polemap(scenario, *, exact=False, show_progress=True):
+    """Both maps of Fig. 4 for the scenario's grid (``scenario.polemap``)."""
+    m_values = scenario.polemap.m_adm.values()
+    d_values = scenario.polemap.d_adm.values()
+    sweep = AdmittanceSweep(scenario)
+    compute = max_real_exact if exact else max_real_fast
+    total = 2 * m_values.size * d_values.size
+    with tqdm(
+        total=total,
+        desc="pole map" + (" (exact)" if exact else ""),
+        unit="pt",
+        disable=not show_progress,
+        leave=False,
+    ) as progress:
+        uncompensated = compute(sweep, m_values, d_values, False, progress)
+        compensated = compute(sweep, m_values, d_values, True, progress)
+    return PoleMap(
+        m_adm=m_values,
+        d_adm=d_values,
+        max_real_uncompensated=uncompensated,
+        max_real_compensated=compensated,
+        stiffness=np.asarray(scenario.impedance.stiffness, dtype=float).squeeze(),
+        tolerance=scenario.polemap.marginal_tolerance,
+    )
+
+
+def write_atomically(path, write):
+    """Calls write(tmp_path) and renames the result to ``path`` only once complete."""
+    path = Path(path)
+    handle, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
+    os.close(handle)
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def save_polemap(polemap, out_dir, *, title=""):
+    """Writes ``polemap.npz`` and ``polemap.png`` into out_dir, each all or nothing."""
+    from wbimp_drake.plots import plot_polemap
+
+    out_dir = Path(out_dir)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise ConfigError(f"--out: cannot create {str(out_dir)!r}: {error.strerror}") from None
+
+    def write_npz(tmp):
+        with open(tmp, "wb") as stream:
+            np.savez(stream, **polemap.arrays())
+
+    write_atomically(out_dir / "polemap.npz", write_npz)
+    write_atomically(out_dir / "polemap.png", lambda tmp: plot_polemap(polemap, tmp, title=title))
+    return out_dir / "polemap.npz", out_dir / "polemap.png"

@@ -1,0 +1,169 @@
+"""Scenario files: one dataclass schema, loaded with Drake's yaml tools and validated.
+
+A scenario describes one study: the robot, the admittance (3), the impedance
+(11)-(17), the platform model and the pole-map grid. Every field has a default; the
+defaults are the 3-DOF linear robot of Sect. 3.5 (Fig. 4).
+"""
+
+import dataclasses
+import typing
+from pathlib import Path
+
+import numpy as np
+
+from pydrake.common.yaml import yaml_dump_typed, yaml_load, yaml_load_typed
+
+from wbimp_drake.admittance import AdmittanceConfig
+from wbimp_drake.errors import ConfigError
+from wbimp_drake.impedance import ImpedanceConfig
+from wbimp_drake.platform_ideal import IdealPlatformConfig
+from wbimp_drake.robot import RobotConfig
+from wbimp_drake.validation import require_positive
+
+PLATFORM_KINDS = ("ideal",)
+
+
+@dataclasses.dataclass
+class GridConfig:
+    """Values lo..hi in n steps, evenly spaced or (log) geometrically."""
+
+    lo: float = 0.05
+    hi: float = 5.0
+    n: int = 41
+    log: bool = False
+
+    def validate(self, field):
+        lo = require_positive(self.lo, f"{field}.lo")
+        hi = require_positive(self.hi, f"{field}.hi")
+        if hi < lo:
+            raise ConfigError(f"{field}: hi must be >= lo, got lo={self.lo} hi={self.hi}")
+        if isinstance(self.n, bool) or not isinstance(self.n, int) or self.n < 1:
+            raise ConfigError(f"{field}.n must be a whole number >= 1, got {self.n!r}")
+
+    def values(self):
+        if self.log:
+            return np.geomspace(self.lo, self.hi, self.n)
+        return np.linspace(self.lo, self.hi, self.n)
+
+
+def parse_grid(text, field, log=False):
+    """Parses ``LO:HI:N`` (as on the command line) into a GridConfig."""
+    parts = str(text).split(":")
+    if len(parts) != 3:
+        raise ConfigError(f"{field} must be LO:HI:N, got {text!r}")
+    try:
+        lo, hi = float(parts[0]), float(parts[1])
+        n = int(parts[2])
+    except ValueError:
+        raise ConfigError(f"{field} must be LO:HI:N with numbers, got {text!r}") from None
+    grid = GridConfig(lo=lo, hi=hi, n=n, log=log)
+    grid.validate(field)
+    return grid
+
+
+@dataclasses.dataclass
+class PoleMapConfig:
+    """The (m_adm, d_adm) grid of a stability map (Fig. 4).
+
+    For a base with several axes, the grid values are those of the first axis and
+    the other axes keep the scenario's ratios to it.
+    """
+
+    m_adm: GridConfig = dataclasses.field(default_factory=GridConfig)
+    d_adm: GridConfig = dataclasses.field(default_factory=GridConfig)
+    marginal_tolerance: float = 1e-8
+
+    def validate(self):
+        self.m_adm.validate("polemap.m_adm")
+        self.d_adm.validate("polemap.d_adm")
+        require_positive(self.marginal_tolerance, "polemap.marginal_tolerance")
+
+
+@dataclasses.dataclass
+class PlatformConfig:
+    """Which platform model sits between the admittance and the plant (DESIGN 3)."""
+
+    kind: str = "ideal"
+    ideal: IdealPlatformConfig = dataclasses.field(default_factory=IdealPlatformConfig)
+
+    def validate(self):
+        if self.kind not in PLATFORM_KINDS:
+            raise ConfigError(
+                f"platform.kind must be one of {', '.join(PLATFORM_KINDS)}, got {self.kind!r}"
+            )
+        self.ideal.validate()
+
+
+@dataclasses.dataclass
+class Scenario:
+    """One study: robot, controller gains, platform model and analysis settings."""
+
+    description: str = "3-DOF linear robot of Sect. 3.5 (Fig. 3, Table 1)"
+    robot: RobotConfig = dataclasses.field(default_factory=RobotConfig)
+    admittance: AdmittanceConfig = dataclasses.field(default_factory=AdmittanceConfig)
+    impedance: ImpedanceConfig = dataclasses.field(default_factory=ImpedanceConfig)
+    platform: PlatformConfig = dataclasses.field(default_factory=PlatformConfig)
+    polemap: PoleMapConfig = dataclasses.field(default_factory=PoleMapConfig)
+
+    def validate(self):
+        """Checks what can be checked without the robot model (the builder does the rest)."""
+        self.admittance.validate(num_axes=None)
+        self.impedance.validate(num_upper=None)
+        self.platform.validate()
+        self.polemap.validate()
+        return self
+
+
+PRESETS = {
+    "linear3dof": Scenario,
+}
+
+
+def preset(name):
+    """The built-in scenario of a model name (``--model``)."""
+    try:
+        return PRESETS[name]()
+    except KeyError:
+        raise ConfigError(
+            f"--model must be one of {', '.join(sorted(PRESETS))}, got {name!r}"
+        ) from None
+
+
+def _check_keys(data, schema, path):
+    """Names the first key of ``data`` that ``schema`` does not have, with its path."""
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path or 'scenario'} must be a mapping, got {data!r}")
+    hints = typing.get_type_hints(schema)
+    for key, value in data.items():
+        where = f"{path}.{key}" if path else str(key)
+        if key not in hints:
+            known = ", ".join(f.name for f in dataclasses.fields(schema))
+            raise ConfigError(f"unknown scenario key {where!r} (known: {known})")
+        if dataclasses.is_dataclass(hints[key]):
+            _check_keys(value, hints[key], where)
+
+
+def load_scenario(path=None, *, defaults=None):
+    """Loads a scenario file over ``defaults`` (the dataclass defaults if None)."""
+    base = defaults if defaults is not None else Scenario()
+    if path is None:
+        return base.validate()
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"scenario file not found: {str(path)!r}")
+    try:
+        data = yaml_load(filename=str(path))
+    except RuntimeError as error:
+        raise ConfigError(f"{path}: not valid YAML: {str(error).splitlines()[0]}") from None
+    _check_keys(data or {}, Scenario, "")
+    try:
+        scenario = yaml_load_typed(schema=Scenario, filename=str(path), defaults=base)
+    except (RuntimeError, ValueError, TypeError, AssertionError) as error:
+        message = str(error).splitlines()[0] if str(error) else type(error).__name__
+        raise ConfigError(f"{path}: a value has the wrong type: {message}") from None
+    return scenario.validate()
+
+
+def dump_scenario(scenario, path):
+    """Writes the resolved scenario next to a run's outputs."""
+    Path(path).write_text(yaml_dump_typed(scenario))

@@ -1,0 +1,160 @@
+"""The LinearizeSystem step: closed-loop A at the equilibrium, and what its poles mean (DESIGN 4).
+
+The poles of A split exactly, without matching eigenvalues, into
+
+- the platform tracking-error poles: with the ideal platform the error
+  e = (r - r_des, rd - rd_des) obeys its own linear ODE e' = A_ee e, so the
+  subspace e = 0 is invariant under A and eig(A) = eig(A_ee) + eig(A on e = 0);
+- the structural null-space zero modes: position displacements along the null
+  space of the task with zero velocity that A maps to zero (Sect. 4.2.2, case
+  (ii)); an orthonormal basis N of them deflates A to U^T A U on the complement;
+- the remaining poles, which decide stability: ``max_real`` is their largest real
+  part and the verdict is stable (< -tol), unstable (> tol) or marginal.
+"""
+
+import dataclasses
+
+import numpy as np
+import scipy.linalg
+
+from pydrake.systems.framework import InputPortSelection, OutputPortSelection
+from pydrake.systems.primitives import Linearize
+
+from wbimp_drake.errors import ConfigError
+
+STABLE, UNSTABLE, MARGINAL = "stable", "unstable", "marginal"
+
+
+@dataclasses.dataclass
+class PoleReport:
+    """The poles of one closed-loop linearization, sorted into their meaning."""
+
+    A: np.ndarray
+    poles: np.ndarray  # all eigenvalues of A
+    tracking: np.ndarray  # platform tracking-error poles
+    structural: np.ndarray  # structural null-space zero modes (zeros)
+    remaining: np.ndarray  # the poles that decide stability
+    max_real: float
+    verdict: str
+
+
+@dataclasses.dataclass(frozen=True)
+class PoleFilter:
+    """The fixed coordinate changes that split A at one configuration.
+
+    ``reduce(A)`` maps any A of the same loop (any admittance parameters) to the
+    block whose eigenvalues are the remaining poles, and ``tracking_block(A)`` to
+    A_ee. Both are linear in A, which the fast pole maps rely on.
+    """
+
+    tracking_rows: np.ndarray  # E: e = E z
+    keep: np.ndarray  # V U: orthonormal basis of {e = 0} minus the null-space modes
+    structural_basis: np.ndarray  # N
+
+    def reduce(self, A):
+        return self.keep.T @ A @ self.keep
+
+    def tracking_block(self, A):
+        if self.tracking_rows.shape[0] == 0:
+            return np.zeros((0, 0))
+        return self.tracking_rows @ A @ np.linalg.pinv(self.tracking_rows)
+
+
+def linearize(loop, context, tolerance=1e-6):
+    """Drake's Linearize of the whole closed loop at ``context``; returns A."""
+    try:
+        linear = Linearize(
+            loop.diagram,
+            context,
+            input_port_index=InputPortSelection.kNoInput,
+            output_port_index=OutputPortSelection.kNoOutput,
+            equilibrium_check_tolerance=tolerance,
+        )
+    except RuntimeError as error:
+        if "equilibrium" in str(error):
+            raise ConfigError(
+                "the closed loop is not at an equilibrium at robot.posture "
+                "(is the TCP target reachable and gravity compensated?)"
+            ) from None
+        raise
+    return linear.A()
+
+
+def _orthonormal_null_space(matrix, rtol=1e-9):
+    """Orthonormal basis of the null space, relative to the largest singular value."""
+    if matrix.shape[0] == 0:
+        return np.eye(matrix.shape[1])
+    return scipy.linalg.null_space(matrix, rcond=rtol)
+
+
+def _kernel(matrix, atol):
+    """Orthonormal basis of the vectors that ``matrix`` maps below ``atol`` (absolute)."""
+    _, singular_values, vh = np.linalg.svd(matrix)
+    rank = int(np.sum(singular_values > atol))
+    return vh[rank:].conj().T
+
+
+def make_pole_filter(loop, context, A, *, with_tracking=True, rtol=1e-9):
+    """Builds the PoleFilter of ``loop`` at ``context`` from one linearization A.
+
+    Args:
+        with_tracking: the platform is the ideal one, whose tracking error splits off.
+    """
+    layout = loop.state_layout(context)
+    n = layout.size
+    nr = layout.num_base
+    E = np.zeros((2 * nr if with_tracking else 0, n))
+    if with_tracking:
+        for i in range(nr):
+            E[i, layout.q[i]], E[i, layout.r_des[i]] = 1.0, -1.0
+            E[nr + i, layout.v[i]], E[nr + i, layout.rd_des[i]] = 1.0, -1.0
+        A_ee = E @ A @ np.linalg.pinv(E)
+        residual = np.abs(E @ A - A_ee @ E).max()
+        if residual > 1e-8 * max(1.0, np.abs(A).max()):
+            raise ValueError(
+                f"the platform tracking error does not split off (residual {residual:g})"
+            )
+    V = _orthonormal_null_space(E)
+
+    # Candidates: a null-space displacement of y with r_des moved along, at rest.
+    J = loop.controller.task_jacobian(loop.controller.GetMyContextFromRoot(context))
+    null_y = _orthonormal_null_space(J, rtol)
+    S = np.zeros((n, null_y.shape[1]))
+    S[layout.q] = null_y
+    S[layout.r_des] = null_y[:nr]
+    scale = max(1.0, np.abs(A).max())
+    N = S @ _kernel(A @ S / scale, 1e3 * rtol) if S.size else S
+    N = scipy.linalg.orth(N) if N.size else N
+
+    N_reduced = V.T @ N
+    U = _orthonormal_null_space(N_reduced.T) if N_reduced.size else np.eye(V.shape[1])
+    return PoleFilter(tracking_rows=E, keep=V @ U, structural_basis=N)
+
+
+def classify(max_real, tolerance):
+    if max_real < -tolerance:
+        return STABLE
+    if max_real > tolerance:
+        return UNSTABLE
+    return MARGINAL
+
+
+def analyze(A, pole_filter, tolerance=1e-8):
+    """Splits the poles of A with ``pole_filter`` and gives the verdict."""
+    remaining = np.linalg.eigvals(pole_filter.reduce(A))
+    max_real = float(remaining.real.max()) if remaining.size else -np.inf
+    return PoleReport(
+        A=A,
+        poles=np.linalg.eigvals(A),
+        tracking=np.linalg.eigvals(pole_filter.tracking_block(A)),
+        structural=np.zeros(pole_filter.structural_basis.shape[1]),
+        remaining=remaining,
+        max_real=max_real,
+        verdict=classify(max_real, tolerance),
+    )
+
+
+def closed_loop_poles(loop, context, tolerance=1e-8):
+    """Linearizes ``loop`` at ``context`` and returns its PoleReport."""
+    A = linearize(loop, context)
+    return analyze(A, make_pole_filter(loop, context, A), tolerance)

@@ -1,0 +1,75 @@
+"""Checks of user-given numbers that fail with one line naming the field and the value."""
+
+import numpy as np
+
+from wbimp_drake.errors import ConfigError
+
+
+def _as_vector(value, field, size=None):
+    try:
+        vector = np.asarray(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{field} must be a list of numbers, got {value!r}") from None
+    if size is not None and vector.size != size:
+        raise ConfigError(f"{field} must have {size} entries, got {vector.size}: {value!r}")
+    return vector
+
+
+def require_finite_vector(value, field, size=None):
+    """Returns value as a float vector, or raises if any entry is NaN or inf."""
+    vector = _as_vector(value, field, size)
+    bad = ~np.isfinite(vector)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise ConfigError(f"{field}[{i}] must be finite, got {vector[i]}")
+    return vector
+
+
+def require_positive_vector(value, field, size=None):
+    """Returns value as a float vector, or raises unless every entry is finite and > 0."""
+    vector = require_finite_vector(value, field, size)
+    if vector.size == 0:
+        raise ConfigError(f"{field} must not be empty")
+    bad = vector <= 0
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise ConfigError(f"{field}[{i}] must be > 0, got {vector[i]}")
+    return vector
+
+
+def require_nonnegative_vector(value, field, size=None):
+    """Returns value as a float vector, or raises unless every entry is finite and >= 0."""
+    vector = require_finite_vector(value, field, size)
+    bad = vector < 0
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise ConfigError(f"{field}[{i}] must be >= 0, got {vector[i]}")
+    return vector
+
+
+def require_positive(value, field):
+    """Returns value as a float, or raises unless it is finite and > 0."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{field} must be a number, got {value!r}") from None
+    if not np.isfinite(number) or number <= 0:
+        raise ConfigError(f"{field} must be a finite number > 0, got {value!r}")
+    return number
+
+
+def require_positive_definite(matrix, field):
+    """Returns a symmetric positive definite matrix, or raises naming its eigenvalue."""
+    matrix = np.atleast_2d(np.asarray(matrix, dtype=float))
+    if matrix.shape[0] != matrix.shape[1]:
+        raise ConfigError(f"{field} must be square, got shape {matrix.shape}")
+    if not np.all(np.isfinite(matrix)):
+        raise ConfigError(f"{field} must be finite, got {matrix.tolist()}")
+    if not np.allclose(matrix, matrix.T, rtol=0, atol=1e-12 * max(1.0, np.abs(matrix).max())):
+        raise ConfigError(f"{field} must be symmetric, got {matrix.tolist()}")
+    smallest = np.linalg.eigvalsh(matrix).min()
+    if smallest <= 0:
+        raise ConfigError(
+            f"{field} must be positive definite, got smallest eigenvalue {smallest:g}"
+        )
+    return matrix
