@@ -316,6 +316,10 @@ def WholeBodyImpedanceController_(T):
             """V_imp of eq. (12) at the state on the input port."""
             return self._spring(context)[1]
 
+        def impedance_torque(self, context):
+            """tau_imp of eq. (13) over all coordinates y = (r, q)."""
+            return self._spring(context)[0]
+
         def task_jacobian(self, context):
             """d x~ / d v at the current state (for small errors; rotation rows are
             the TCP angular velocity in the TCP frame, halved like eps)."""

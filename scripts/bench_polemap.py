@@ -1,0 +1,79 @@
+"""Benchmark: pole maps by the fast affine path against Linearize at every point.
+
+Prints one JSON line. Both contenders run in this process on the same grid; the
+per-point path runs on a random subsample (its rate is what matters), and the
+poles of both are compared there.
+
+    python scripts/bench_polemap.py --model linear3dof --grid 200
+"""
+
+import argparse
+import json
+import resource
+import time
+
+import numpy as np
+
+from wbimp_drake.polemap import AdmittanceSweep, compute_polemap
+from wbimp_drake.scenarios import GridConfig, preset
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--model", default="linear3dof")
+    parser.add_argument("--grid", type=int, default=200, help="N for an N x N grid")
+    parser.add_argument("--naive-samples", type=int, default=200)
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+
+    scenario = preset(args.model)
+    grid = GridConfig(lo=0.01, hi=10.0, n=args.grid, log=True)
+    scenario.polemap.m_adm = grid
+    scenario.polemap.d_adm = grid
+    n_points = 2 * args.grid * args.grid  # both compensation modes
+
+    start = time.perf_counter()
+    compute_polemap(scenario, show_progress=False)
+    fast_seconds = time.perf_counter() - start
+
+    sweep = AdmittanceSweep(scenario)
+    models = {c: sweep.affine_model(c) for c in (False, True)}
+    rng = np.random.default_rng(args.seed)
+    values = grid.values()
+    samples = [
+        (values[rng.integers(args.grid)], values[rng.integers(args.grid)], bool(rng.integers(2)))
+        for _ in range(args.naive_samples)
+    ]
+    max_diff = 0.0
+    naive_seconds = 0.0
+    for m_adm, d_adm, compensation in samples:
+        tick = time.perf_counter()
+        exact = sweep.pole_filter.reduce(sweep.linearize_at(m_adm, d_adm, compensation))
+        exact_poles = np.sort_complex(np.linalg.eigvals(exact))
+        naive_seconds += time.perf_counter() - tick
+        A0, P, Q = models[compensation]
+        fast = sweep.pole_filter.reduce(A0 + P / m_adm + Q * d_adm / m_adm)
+        fast_poles = np.sort_complex(np.linalg.eigvals(fast))
+        max_diff = max(max_diff, float(np.abs(fast_poles - exact_poles).max()))
+
+    naive_rate = args.naive_samples / naive_seconds
+    fast_rate = n_points / fast_seconds
+    print(
+        json.dumps(
+            {
+                "model": args.model,
+                "grid": args.grid,
+                "n_points": n_points,
+                "fast_seconds": round(fast_seconds, 4),
+                "fast_points_per_s": round(fast_rate, 1),
+                "naive_points_per_s": round(naive_rate, 1),
+                "speedup": round(fast_rate / naive_rate, 1),
+                "max_abs_pole_diff": max_diff,
+                "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
+            }
+        )
+    )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,78 @@
+"""Hand-derived closed loop of the 3-DOF linear robot (Sect. 3.5, DESIGN 5).
+
+Point masses m1 = m2 = m3 = 1 kg on one axis, x = r + q1 + q2, so
+M_qq = [[m2+m3, m3], [m3, m3]], M_qr = [m2+m3; m3], C_qr = 0, no gravity.
+"""
+
+import numpy as np
+
+M_QQ = np.array([[2.0, 1.0], [1.0, 1.0]])
+M_QR = np.array([2.0, 1.0])
+D_QQ = np.diag([1.0, 1.0])
+J_Q = np.array([1.0, 1.0])  # dx/dq
+
+
+def paper_state_matrix(m_adm, d_adm, stiffness, compensation):
+    """A of z' = A z for z = (r, q1, q2, rd, qd1, qd2) under rd = rd_des (Table 2).
+
+    m rdd + d rd = -K x~;  M_qr rdd + M_qq qdd = -K J_q^T x~ - D qd + c M_qr rdd.
+    """
+    c = 1.0 if compensation else 0.0
+    A = np.zeros((6, 6))
+    A[0:3, 3:6] = np.eye(3)
+    # rdd = (-K (r + q1 + q2) - d rd) / m
+    rdd = np.zeros(6)
+    rdd[0:3] = -stiffness / m_adm
+    rdd[3] = -d_adm / m_adm
+    A[3] = rdd
+    M_inv = np.linalg.inv(M_QQ)
+    force = np.zeros((2, 6))
+    force[:, 0:3] = -stiffness * J_Q[:, None]
+    force[:, 4:6] = -D_QQ
+    force -= (1.0 - c) * np.outer(M_QR, rdd)
+    A[4:6] = M_inv @ force
+    return A
+
+
+def task_space_matrix(m_adm, d_adm, stiffness, compensation):
+    """The same loop in (x~, rd, qd1, qd2): the null-space positions are gone, so its
+    eigenvalues are exactly the poles that decide stability."""
+    A6 = paper_state_matrix(m_adm, d_adm, stiffness, compensation)
+    # Positions enter only through x~ = r + q1 + q2 (the first three columns agree).
+    A = np.zeros((4, 4))
+    A[0, 1:4] = 1.0
+    A[1:4, 0] = A6[3:6, 0]
+    A[1:4, 1:4] = A6[3:6, 3:6]
+    return A
+
+
+def max_real(m_adm, d_adm, stiffness, compensation):
+    return np.linalg.eigvals(task_space_matrix(m_adm, d_adm, stiffness, compensation)).real.max()
+
+
+def full_diagram_matrix(m_adm, d_adm, stiffness, compensation, kp, kd):
+    """A of the whole Diagram: plant (r, q1, q2, rd, qd1, qd2), then (r_des, rd_des).
+
+    The ideal platform makes rdd = a = rdd_des + kd (rd_des - rd) + kp (r_des - r);
+    the controller measures the plant's r.
+    """
+    c = 1.0 if compensation else 0.0
+    A = np.zeros((8, 8))
+    A[0:3, 3:6] = np.eye(3)
+    A[6, 7] = 1.0
+    rdd_des = np.zeros(8)
+    rdd_des[0:3] = -stiffness / m_adm
+    rdd_des[7] = -d_adm / m_adm
+    a = rdd_des.copy()
+    a[3] -= kd
+    a[7] += kd
+    a[0] -= kp
+    a[6] += kp
+    A[3] = a
+    A[7] = rdd_des
+    force = np.zeros((2, 8))
+    force[:, 0:3] = -stiffness * J_Q[:, None]
+    force[:, 4:6] = -D_QQ
+    force += c * np.outer(M_QR, rdd_des) - np.outer(M_QR, a)
+    A[4:6] = np.linalg.inv(M_QQ) @ force
+    return A

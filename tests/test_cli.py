@@ -1,0 +1,107 @@
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import linear3dof_analytic as analytic
+from wbimp_drake import cli, polemap
+
+
+def run_cli(*args):
+    return subprocess.run(
+        [sys.executable, "-m", "wbimp_drake.cli", *args], capture_output=True, text=True, timeout=300
+    )
+
+
+def test_polemap_command_matches_the_analytic_model(tmp_path):
+    """The 'done when' command of the foundation issue."""
+    out = tmp_path / "check"
+    result = run_cli(
+        "polemap", "--model", "linear3dof", "--stiffness", "1",
+        "--m-adm", "0.05:5:41", "--d-adm", "0.05:5:41", "--out", str(out),
+    )
+    assert result.returncode == 0, result.stderr
+    with np.load(out / "polemap.npz") as data:
+        m_adm, d_adm = data["m_adm"], data["d_adm"]
+        assert m_adm.shape == d_adm.shape == (41,)
+        assert float(data["stiffness"]) == 1.0
+        for key, compensation in [("max_real_uncompensated", False), ("max_real_compensated", True)]:
+            expected = np.array([[analytic.max_real(m, d, 1.0, compensation) for d in d_adm] for m in m_adm])
+            np.testing.assert_allclose(data[key], expected, atol=1e-6)
+    assert (out / "polemap.png").stat().st_size > 10_000
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--m-adm", "0.05:5"], "wbimp polemap: error: --m-adm must be LO:HI:N, got '0.05:5'"),
+        (["--d-adm=-1:5:3"], "wbimp polemap: error: --d-adm.lo must be a finite number > 0, got -1.0"),
+        (["--stiffness=-2"], "wbimp polemap: error: --stiffness must be a finite number > 0, got -2.0"),
+        (["--model", "robby"], "wbimp polemap: error: --model must be one of linear3dof, got 'robby'"),
+        (["--bogus"], "wbimp: error: unrecognized arguments: --bogus (see --help)"),
+    ],
+)
+def test_bad_input_is_one_line_without_traceback(tmp_path, args, message):
+    out = tmp_path / "out"
+    result = run_cli("polemap", *args, "--out", str(out))
+    assert result.returncode == 2
+    assert result.stderr.strip() == message
+    assert "Traceback" not in result.stderr
+    assert not out.exists()
+
+
+def test_bad_scenario_file_is_one_line(tmp_path):
+    scenario = tmp_path / "bad.yaml"
+    scenario.write_text("impedance:\n  stifness: [1.0]\n")
+    result = run_cli("polemap", str(scenario), "--out", str(tmp_path / "out"))
+    assert result.returncode == 2
+    assert result.stderr.strip().splitlines() == [
+        "wbimp polemap: error: unknown scenario key 'impedance.stifness' "
+        "(known: translation_axes, rotation, stiffness, joint_damping, compensation)"
+    ]
+
+
+def test_an_aborted_sweep_leaves_no_map_behind(tmp_path, monkeypatch, capsys):
+    calls = []
+
+    def interrupted(*args, **kwargs):
+        calls.append(args)
+        if len(calls) == 2:  # the first map is done, the second is interrupted
+            raise KeyboardInterrupt
+        return original(*args, **kwargs)
+
+    original = polemap.max_real_fast
+    monkeypatch.setattr(polemap, "max_real_fast", interrupted)
+    out = tmp_path / "out"
+    code = cli.main(["polemap", "--m-adm", "0.1:1:3", "--d-adm", "0.1:1:3", "--out", str(out)])
+    assert code == 130
+    assert "interrupted" in capsys.readouterr().err
+    assert not (out / "polemap.npz").exists()
+
+
+def test_an_interrupted_write_leaves_no_partial_file(tmp_path):
+    target = tmp_path / "polemap.npz"
+
+    def write(tmp):
+        with open(tmp, "wb") as stream:
+            stream.write(b"half")
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        polemap.write_atomically(target, write)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_reproduce_writes_the_fig4_maps_and_the_index(tmp_path, monkeypatch):
+    from wbimp_drake import reproduce
+    from wbimp_drake.scenarios import GridConfig
+
+    monkeypatch.setattr(reproduce, "FIG4_GRID", GridConfig(lo=0.01, hi=10.0, n=9, log=True))
+    monkeypatch.setattr(reproduce, "FIG4_STIFFNESSES", (1.0,))
+    code = cli.main(["reproduce", "--out", str(tmp_path)])
+    assert code == 0
+    assert (tmp_path / "fig4" / "stiffness_1" / "polemap.npz").exists()
+    page = (tmp_path / "index.html").read_text()
+    assert "fig4/stiffness_1/polemap.png" in page
+    assert "did not hold" not in page

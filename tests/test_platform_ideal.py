@@ -1,0 +1,60 @@
+import numpy as np
+import pytest
+
+from pydrake.autodiffutils import AutoDiffXd
+
+import planar_arm
+from wbimp_drake.errors import ConfigError
+from wbimp_drake.platform_ideal import IdealPlatform, IdealPlatform_, IdealPlatformConfig
+from wbimp_drake.robot import RobotConfig, RobotPlants
+
+
+@pytest.fixture(scope="module")
+def arm_robot(tmp_path_factory):
+    path = planar_arm.write_urdf(tmp_path_factory.mktemp("planar_arm"))
+    return RobotPlants(
+        RobotConfig(model=path, base_joints=["base_planar"], tcp_frame="tcp", posture=[0.0] * 5)
+    )
+
+
+def test_ports_and_sizes(arm_robot):
+    platform = IdealPlatform(arm_robot, IdealPlatformConfig())
+    sizes = {platform.get_input_port(i).get_name(): platform.get_input_port(i).size()
+             for i in range(platform.num_input_ports())}
+    assert sizes == {"state": 10, "tau_q": 2, "r_des": 3, "rd_des": 3, "rdd_des": 3}
+    assert platform.get_f_r_output_port().size() == 3
+    assert isinstance(platform.ToAutoDiffXd(), IdealPlatform_[AutoDiffXd])
+
+
+def test_base_force_makes_the_plant_follow_the_admittance(arm_robot):
+    """With f_r applied, Lagrange's equations of the symbolic model give rdd = a."""
+    config = IdealPlatformConfig(kp=25.0, kd=7.0)
+    platform = IdealPlatform(arm_robot, config)
+    context = platform.CreateDefaultContext()
+    q = np.array([0.3, -0.2, 0.7, 0.4, -0.5])
+    v = np.array([0.5, 1.0, -1.5, 1.0, 1.4])
+    tau_q = np.array([2.0, -3.0])
+    r_des, rd_des, rdd_des = np.array([0.2, 0.1, 0.5]), np.array([0.4, 0.8, -1.0]), np.array([1.0, 2.0, -0.5])
+    platform.get_state_input_port().FixValue(context, np.concatenate([q, v]))
+    platform.get_tau_q_input_port().FixValue(context, tau_q)
+    platform.get_r_des_input_port().FixValue(context, r_des)
+    platform.get_rd_des_input_port().FixValue(context, rd_des)
+    platform.get_rdd_des_input_port().FixValue(context, rdd_des)
+    f_r = platform.get_f_r_output_port().Eval(context)
+
+    M = planar_arm.mass_matrix(q, v)
+    h = planar_arm.coriolis(q, v) + planar_arm.gravity(q)
+    vdot = np.linalg.solve(M, np.concatenate([f_r, tau_q]) - h)
+    a = rdd_des + config.kd * (rd_des - v[:3]) + config.kp * (r_des - q[:3])
+    np.testing.assert_allclose(vdot[:3], a, rtol=1e-12, atol=1e-12)
+
+
+def test_tracking_poles_are_the_roots_of_the_error_dynamics():
+    poles = np.sort(IdealPlatformConfig(kp=400.0, kd=50.0).tracking_poles())
+    np.testing.assert_allclose(poles, [-40.0, -10.0])
+
+
+@pytest.mark.parametrize("kp, kd, match", [(0.0, 1.0, "platform.kp"), (1.0, -2.0, "platform.kd")])
+def test_bad_gains_are_named(kp, kd, match):
+    with pytest.raises(ConfigError, match=match):
+        IdealPlatformConfig(kp=kp, kd=kd).validate()

@@ -1,0 +1,66 @@
+import numpy as np
+import pytest
+
+import linear3dof_analytic as analytic
+from wbimp_drake.polemap import (
+    AdmittanceSweep,
+    compute_polemap,
+    max_real_exact,
+    max_real_fast,
+    save_polemap,
+)
+from wbimp_drake.scenarios import GridConfig, Scenario
+
+
+def scenario_with_grid(m_grid, d_grid, stiffness=1.0):
+    scenario = Scenario()
+    scenario.impedance.stiffness = [stiffness]
+    scenario.polemap.m_adm, scenario.polemap.d_adm = m_grid, d_grid
+    return scenario
+
+
+@pytest.mark.parametrize("stiffness", [0.5, 1.0, 4.0])
+def test_fast_map_matches_the_analytic_model(stiffness):
+    grid = GridConfig(lo=0.05, hi=5.0, n=17)
+    polemap = compute_polemap(scenario_with_grid(grid, grid, stiffness), show_progress=False)
+    for compensation, values in [(False, polemap.max_real_uncompensated), (True, polemap.max_real_compensated)]:
+        expected = np.array(
+            [[analytic.max_real(m, d, stiffness, compensation) for d in polemap.d_adm] for m in polemap.m_adm]
+        )
+        np.testing.assert_allclose(values, expected, atol=1e-6)
+    assert np.all(polemap.max_real_compensated < 0)
+    assert np.any(polemap.max_real_uncompensated > 0)
+
+
+def test_exact_and_fast_paths_agree_on_a_random_subgrid():
+    rng = np.random.default_rng(7)
+    m_values = np.sort(rng.uniform(0.02, 8.0, 6))
+    d_values = np.sort(rng.uniform(0.02, 8.0, 5))
+    sweep = AdmittanceSweep(Scenario())
+    for compensation in (False, True):
+        fast = max_real_fast(sweep, m_values, d_values, compensation)
+        exact = max_real_exact(sweep, m_values, d_values, compensation)
+        np.testing.assert_allclose(fast, exact, atol=1e-9)
+        assert np.array_equal(fast > 1e-8, exact > 1e-8)
+
+
+def test_saved_files(tmp_path):
+    grid = GridConfig(lo=0.1, hi=2.0, n=4)
+    polemap = compute_polemap(scenario_with_grid(grid, GridConfig(lo=0.1, hi=2.0, n=3)), show_progress=False)
+    npz, png = save_polemap(polemap, tmp_path / "map")
+    with np.load(npz) as data:
+        assert data["m_adm"].shape == (4,)
+        assert data["d_adm"].shape == (3,)
+        assert data["max_real_uncompensated"].shape == (4, 3)
+        assert data["max_real_compensated"].shape == (4, 3)
+        assert data["stiffness"].shape == ()
+        assert float(data["stiffness"]) == 1.0
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert sorted(p.name for p in (tmp_path / "map").iterdir()) == ["polemap.npz", "polemap.png"]
+
+
+def test_single_point_grid():
+    grid = GridConfig(lo=0.1, hi=0.1, n=1)
+    polemap = compute_polemap(scenario_with_grid(grid, grid), show_progress=False)
+    assert polemap.max_real_uncompensated.shape == (1, 1)
+    assert polemap.max_real_uncompensated[0, 0] == pytest.approx(0.357, abs=1e-3)

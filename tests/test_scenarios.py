@@ -1,0 +1,127 @@
+import dataclasses
+
+import pytest
+
+from wbimp_drake.diagram import build_closed_loop
+from wbimp_drake.errors import ConfigError
+from wbimp_drake.robot import RobotConfig
+from wbimp_drake.scenarios import GridConfig, Scenario, dump_scenario, load_scenario, parse_grid, preset
+
+
+def write(tmp_path, text):
+    path = tmp_path / "scenario.yaml"
+    path.write_text(text)
+    return path
+
+
+def test_defaults_are_the_linear_robot():
+    scenario = load_scenario()
+    assert scenario.robot.base_joints == ["r"]
+    assert scenario.impedance.stiffness == [1.0]
+    assert scenario == preset("linear3dof")
+
+
+def test_a_file_overrides_only_what_it_names(tmp_path):
+    scenario = load_scenario(write(tmp_path, "admittance:\n  mass: [2.5]\n"))
+    assert scenario.admittance.mass == [2.5]
+    assert scenario.admittance.damping == Scenario().admittance.damping
+
+
+def test_resolved_scenario_round_trips(tmp_path):
+    scenario = Scenario()
+    scenario.polemap.m_adm = GridConfig(lo=0.2, hi=3.0, n=7, log=True)
+    path = tmp_path / "resolved.yaml"
+    dump_scenario(scenario, path)
+    assert load_scenario(path) == scenario
+
+
+def test_the_shipped_fig4_scenario_loads():
+    from importlib import resources
+
+    path = resources.files("wbimp_drake.diagrams") / "fig4_linear3dof.yaml"
+    scenario = load_scenario(str(path))
+    assert scenario.polemap.m_adm.log
+
+
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        ("admitance:\n  mass: [1.0]\n", r"unknown scenario key 'admitance'"),
+        ("admittance:\n  masss: [1.0]\n", r"unknown scenario key 'admittance.masss'"),
+        ("polemap:\n  m_adm: {lo: 1, hi: 2, n: 3, step: 1}\n", r"unknown scenario key 'polemap.m_adm.step'"),
+        ("admittance:\n  mass: [0.0]\n", r"admittance.mass\[0\] must be > 0, got 0.0"),
+        ("admittance:\n  mass: [-2.0]\n", r"admittance.mass\[0\] must be > 0, got -2.0"),
+        ("admittance:\n  damping: [-0.5]\n", r"admittance.damping\[0\] must be >= 0, got -0.5"),
+        ("admittance:\n  mass: [.nan]\n", r"admittance.mass\[0\] must be finite, got nan"),
+        ("admittance:\n  damping: [.inf]\n", r"admittance.damping\[0\] must be finite, got inf"),
+        ("impedance:\n  stiffness: [-1.0]\n", r"impedance.stiffness\[0\] must be > 0, got -1.0"),
+        ("platform:\n  kind: wobbly\n", r"platform.kind must be one of ideal, got 'wobbly'"),
+        ("polemap:\n  m_adm: {lo: 2, hi: 1, n: 3}\n", r"polemap.m_adm: hi must be >= lo"),
+        ("admittance:\n  mass: heavy\n", r"a value has the wrong type"),
+        ("- just\n- a list\n", r"scenario must be a mapping"),
+    ],
+)
+def test_bad_scenarios_name_the_field(tmp_path, text, match):
+    with pytest.raises(ConfigError, match=match):
+        load_scenario(write(tmp_path, text))
+
+
+def test_missing_file_is_named(tmp_path):
+    with pytest.raises(ConfigError, match="scenario file not found"):
+        load_scenario(tmp_path / "nope.yaml")
+
+
+@pytest.mark.parametrize(
+    "robot, match",
+    [
+        (RobotConfig(tcp_frame="hand"), r"robot.tcp_frame: no frame 'hand' in the model"),
+        (RobotConfig(base_joints=["wheel"]), r"robot.base_joints: no joint 'wheel' in the model"),
+        (RobotConfig(base_joints=["q1"]), r"joint 'q1' has coordinates starting at 1, expected 0"),
+        (RobotConfig(posture=[0.0, 1.0]), r"robot.posture must have 3 entries"),
+        (RobotConfig(model="/no/such/robot.urdf"), r"robot.model: no such file"),
+        (
+            RobotConfig(model="package://wbimp_models/linear3dof/missing.urdf"),
+            r"robot.model 'package://wbimp_models/linear3dof/missing.urdf' does not parse",
+        ),
+    ],
+)
+def test_bad_robots_name_the_field(robot, match):
+    with pytest.raises(ConfigError, match=match):
+        build_closed_loop(dataclasses.replace(Scenario(), robot=robot))
+
+
+def test_a_robot_file_that_does_not_parse(tmp_path):
+    path = tmp_path / "broken.urdf"
+    path.write_text("<robot name='x'><link name='a'></robot>")
+    with pytest.raises(ConfigError, match=r"robot.model .* does not parse"):
+        build_closed_loop(dataclasses.replace(Scenario(), robot=RobotConfig(model=str(path))))
+
+
+def test_admittance_size_must_match_the_base():
+    scenario = Scenario()
+    scenario.admittance.mass = [1.0, 1.0]
+    scenario.admittance.damping = [1.0, 1.0]
+    with pytest.raises(ConfigError, match=r"one entry per base coordinate \(1\), got 2"):
+        build_closed_loop(scenario)
+
+
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        ("1:2", r"--m-adm must be LO:HI:N, got '1:2'"),
+        ("1:2:3:4", r"must be LO:HI:N"),
+        ("a:2:3", r"must be LO:HI:N with numbers, got 'a:2:3'"),
+        ("1:2:2.5", r"must be LO:HI:N with numbers"),
+        ("0:2:3", r"--m-adm.lo must be a finite number > 0, got 0.0"),
+        ("1:nan:3", r"--m-adm.hi must be a finite number > 0, got nan"),
+        ("1:2:0", r"--m-adm.n must be a whole number >= 1, got 0"),
+    ],
+)
+def test_malformed_grids(text, match):
+    with pytest.raises(ConfigError, match=match):
+        parse_grid(text, "--m-adm")
+
+
+def test_grid_values():
+    assert list(parse_grid("1:3:3", "g").values()) == [1.0, 2.0, 3.0]
+    assert parse_grid("1:100:3", "g", log=True).values()[1] == pytest.approx(10.0)
