@@ -58,3 +58,31 @@ def test_tracking_poles_are_the_roots_of_the_error_dynamics():
 def test_bad_gains_are_named(kp, kd, match):
     with pytest.raises(ConfigError, match=match):
         IdealPlatformConfig(kp=kp, kd=kd).validate()
+
+
+def test_linearize_matches_the_analytic_jacobian():
+    """3-DOF robot: f_r = S a + M_rq M_qq^-1 tau_q, with S = M_rr - M_rq M_qq^-1 M_qr = m1."""
+    from pydrake.systems.primitives import Linearize
+
+    from linear3dof_analytic import M_QQ, M_QR
+
+    robot = RobotPlants(RobotConfig())
+    kp, kd = 9.0, 4.0
+    platform = IdealPlatform(robot, IdealPlatformConfig(kp=kp, kd=kd))
+    context = platform.CreateDefaultContext()
+    for port in range(platform.num_input_ports()):
+        platform.get_input_port(port).FixValue(context, np.zeros(platform.get_input_port(port).size()))
+    schur = 3.0 - M_QR @ np.linalg.solve(M_QQ, M_QR)
+    assert schur == pytest.approx(1.0)  # the platform's own mass m1
+    expected = {
+        "state": schur * np.array([[-kp, 0, 0, -kd, 0, 0]]),
+        "tau_q": np.linalg.solve(M_QQ, M_QR)[None, :],
+        "r_des": [[schur * kp]],
+        "rd_des": [[schur * kd]],
+        "rdd_des": [[schur]],
+    }
+    for name, jacobian in expected.items():
+        port = platform.GetInputPort(name)
+        linear = Linearize(platform, context, input_port_index=port.get_index(),
+                           output_port_index=platform.get_f_r_output_port().get_index())
+        np.testing.assert_allclose(linear.D(), jacobian, atol=1e-12, err_msg=name)

@@ -56,20 +56,3 @@ def require_positive(value, field):
     if not np.isfinite(number) or number <= 0:
         raise ConfigError(f"{field} must be a finite number > 0, got {value!r}")
     return number
-
-
-def require_positive_definite(matrix, field):
-    """Returns a symmetric positive definite matrix, or raises naming its eigenvalue."""
-    matrix = np.atleast_2d(np.asarray(matrix, dtype=float))
-    if matrix.shape[0] != matrix.shape[1]:
-        raise ConfigError(f"{field} must be square, got shape {matrix.shape}")
-    if not np.all(np.isfinite(matrix)):
-        raise ConfigError(f"{field} must be finite, got {matrix.tolist()}")
-    if not np.allclose(matrix, matrix.T, rtol=0, atol=1e-12 * max(1.0, np.abs(matrix).max())):
-        raise ConfigError(f"{field} must be symmetric, got {matrix.tolist()}")
-    smallest = np.linalg.eigvalsh(matrix).min()
-    if smallest <= 0:
-        raise ConfigError(
-            f"{field} must be positive definite, got smallest eigenvalue {smallest:g}"
-        )
-    return matrix
