@@ -2,6 +2,8 @@ import numpy as np
 import pytest
 
 from pydrake.autodiffutils import AutoDiffXd
+from pydrake.multibody.math import SpatialForce
+from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 
 import planar_arm
 from wbimp_drake.errors import ConfigError
@@ -21,13 +23,16 @@ def test_ports_and_sizes(arm_robot):
     platform = IdealPlatform(arm_robot, IdealPlatformConfig())
     sizes = {platform.get_input_port(i).get_name(): platform.get_input_port(i).size()
              for i in range(platform.num_input_ports())}
-    assert sizes == {"state": 10, "tau_q": 2, "r_des": 3, "rd_des": 3, "rdd_des": 3}
+    assert sizes == {"state": 10, "tau_q": 2, "r_des": 3, "rd_des": 3, "rdd_des": 3,
+                     "external_forces": 0}  # an abstract port
     assert platform.get_f_r_output_port().size() == 3
     assert isinstance(platform.ToAutoDiffXd(), IdealPlatform_[AutoDiffXd])
 
 
-def test_base_force_makes_the_plant_follow_the_admittance(arm_robot):
-    """With f_r applied, Lagrange's equations of the symbolic model give rdd = a."""
+@pytest.mark.parametrize("push", [np.zeros(3), np.array([20.0, -10.0, 5.0])])
+def test_base_force_makes_the_plant_follow_the_admittance(arm_robot, push):
+    """With f_r applied, Lagrange's equations of the symbolic model give rdd = a,
+    also when a force pushes at the TCP."""
     config = IdealPlatformConfig(kp=25.0, kd=7.0)
     platform = IdealPlatform(arm_robot, config)
     context = platform.CreateDefaultContext()
@@ -40,13 +45,23 @@ def test_base_force_makes_the_plant_follow_the_admittance(arm_robot):
     platform.get_r_des_input_port().FixValue(context, r_des)
     platform.get_rd_des_input_port().FixValue(context, rd_des)
     platform.get_rdd_des_input_port().FixValue(context, rdd_des)
+    force = ExternallyAppliedSpatialForce()
+    force.body_index = arm_robot.float_plant.GetBodyByName("link2").index()
+    force.p_BoBq_B = [planar_arm.L2, 0.0, 0.0]  # the TCP
+    force.F_Bq_W = SpatialForce(np.zeros(3), push)
+    platform.get_external_forces_input_port().FixValue(context, [force])
     f_r = platform.get_f_r_output_port().Eval(context)
 
     M = planar_arm.mass_matrix(q, v)
-    h = planar_arm.coriolis(q, v) + planar_arm.gravity(q)
+    step = 1e-7
+    J_tcp = np.column_stack([
+        (planar_arm.tcp_position(q + step * e) - planar_arm.tcp_position(q - step * e)) / (2 * step)
+        for e in np.eye(5)
+    ])
+    h = planar_arm.coriolis(q, v) + planar_arm.gravity(q) - J_tcp.T @ push
     vdot = np.linalg.solve(M, np.concatenate([f_r, tau_q]) - h)
     a = rdd_des + config.kd * (rd_des - v[:3]) + config.kp * (r_des - q[:3])
-    np.testing.assert_allclose(vdot[:3], a, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(vdot[:3], a, rtol=1e-7, atol=1e-7)
 
 
 def test_tracking_poles_are_the_roots_of_the_error_dynamics():
@@ -70,8 +85,9 @@ def test_linearize_matches_the_analytic_jacobian():
     kp, kd = 9.0, 4.0
     platform = IdealPlatform(robot, IdealPlatformConfig(kp=kp, kd=kd))
     context = platform.CreateDefaultContext()
-    for port in range(platform.num_input_ports()):
-        platform.get_input_port(port).FixValue(context, np.zeros(platform.get_input_port(port).size()))
+    for name in ("state", "tau_q", "r_des", "rd_des", "rdd_des"):
+        port = platform.GetInputPort(name)
+        port.FixValue(context, np.zeros(port.size()))
     schur = 3.0 - M_QR @ np.linalg.solve(M_QQ, M_QR)
     assert schur == pytest.approx(1.0)  # the platform's own mass m1
     expected = {

@@ -36,6 +36,12 @@ def make_parser():
         "polemap", help="stability map over (m_adm, d_adm), with and without compensation (Fig. 4)"
     )
     _add_polemap_arguments(polemap)
+    run = commands.add_parser("run", help="simulate a scenario; write summary, log, figures, recording")
+    run.add_argument("scenario", help="scenario YAML (see diagrams/)")
+    run.add_argument("--out", required=True, help="output directory")
+    run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                     help="override a scenario field, e.g. --set admittance.mass=[3.0]")
+    run.add_argument("--no-html", action="store_true", help="skip the Meshcat recording")
     reproduce = commands.add_parser("reproduce", help="regenerate the paper's results into --out")
     reproduce.add_argument("--out", default="out", help="output directory (default: out)")
     return parser
@@ -82,6 +88,20 @@ def run_polemap(args):
     return 0
 
 
+def run_run(args):
+    from wbimp_drake.runs import apply_overrides, run_scenario
+    from wbimp_drake.scenarios import load_scenario
+
+    scenario = apply_overrides(load_scenario(args.scenario), args.set)
+    summary = run_scenario(scenario, args.out, html=not args.no_html)
+    verdict = "stable" if summary["stable"] else "NOT stable"
+    if summary["diverged"]:
+        verdict += f" (diverged at t = {summary['diverged_at']:.3f} s: {summary['diverged_because']})"
+    print(f"wrote {args.out}: {verdict}, final TCP error {1000 * summary['tcp_error_final']:.1f} mm, "
+          f"real-time factor {summary['sim_time'] / max(summary['wall_time'], 1e-9):.2f}")
+    return 0
+
+
 def run_reproduce(args):
     from wbimp_drake.reproduce import reproduce
 
@@ -92,7 +112,7 @@ def run_reproduce(args):
 def main(argv=None):
     parser = make_parser()
     args = parser.parse_args(argv)
-    handlers = {"polemap": run_polemap, "reproduce": run_reproduce}
+    handlers = {"polemap": run_polemap, "run": run_run, "reproduce": run_reproduce}
     try:
         return handlers[args.command](args)
     except ConfigError as error:

@@ -6,7 +6,7 @@ import numpy as np
 
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import Multiplexer
+from pydrake.systems.primitives import Multiplexer, ZeroOrderHold
 
 from wbimp_drake.admittance import AdmittanceSystem
 from wbimp_drake.impedance import WholeBodyImpedanceController
@@ -76,14 +76,28 @@ class StateLayout:
         )
 
 
-def build_closed_loop(scenario):
-    """A fresh continuous-time closed-loop Diagram of the scenario (Fig. 5 structure).
+@dataclasses.dataclass
+class ClosedLoopSystems:
+    """What ``add_closed_loop`` added to a builder."""
 
-    The controller and the platform model hold their own copy of the robot plant,
-    so the Diagram converts to AutoDiffXd and ``Linearize`` works on it.
+    plant: object
+    scene_graph: object
+    admittance: object
+    controller: object
+    platform: object
+    robot: object  # RobotModel
+    tau_q: object  # the output port that drives the upper body (after any sampling)
+
+
+def add_closed_loop(builder, *, scenario, control_period=0.0):
+    """Adds plant, admittance, impedance controller and ideal platform to ``builder``.
+
+    Args:
+        control_period: 0 for the continuous controller that ``Linearize`` needs; a
+            period (s) samples the controller's outputs through a zero-order hold,
+            as on the robot (1 kHz).
     """
     robot_plants = RobotPlants(scenario.robot)
-    builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
     add_robot(plant, scenario.robot)
     plant.Finalize()
@@ -109,30 +123,60 @@ def build_closed_loop(scenario):
     generalized_force = builder.AddNamedSystem(
         "generalized_force", Multiplexer([robot.num_base, robot.num_upper])
     )
+    tau_virt = controller.get_tau_virt_output_port()
+    tau_q = controller.get_tau_q_output_port()
+    if control_period > 0:
+        tau_virt = _sampled(builder, "tau_virt_hold", tau_virt, control_period)
+        tau_q = _sampled(builder, "tau_q_hold", tau_q, control_period)
 
     state = plant.get_state_output_port()
     builder.Connect(state, controller.get_state_input_port())
     builder.Connect(state, platform.get_state_input_port())
-    builder.Connect(controller.get_tau_virt_output_port(), admittance.get_tau_virt_input_port())
+    builder.Connect(tau_virt, admittance.get_tau_virt_input_port())
     builder.Connect(admittance.get_rdd_des_output_port(), controller.get_rdd_des_input_port())
     builder.Connect(admittance.get_r_des_output_port(), platform.get_r_des_input_port())
     builder.Connect(admittance.get_rd_des_output_port(), platform.get_rd_des_input_port())
     builder.Connect(admittance.get_rdd_des_output_port(), platform.get_rdd_des_input_port())
-    builder.Connect(controller.get_tau_q_output_port(), platform.get_tau_q_input_port())
+    builder.Connect(tau_q, platform.get_tau_q_input_port())
     builder.Connect(platform.get_f_r_output_port(), generalized_force.get_input_port(0))
-    builder.Connect(controller.get_tau_q_output_port(), generalized_force.get_input_port(1))
+    builder.Connect(tau_q, generalized_force.get_input_port(1))
     builder.Connect(
         generalized_force.get_output_port(0),
         plant.get_applied_generalized_force_input_port(),
     )
-    diagram = builder.Build()
-    diagram.set_name("whole_body_impedance_closed_loop")
-    return ClosedLoop(
-        diagram=diagram,
+    return ClosedLoopSystems(
         plant=plant,
         scene_graph=scene_graph,
         admittance=admittance,
         controller=controller,
         platform=platform,
         robot=robot,
+        tau_q=tau_q,
+    )
+
+
+def _sampled(builder, name, port, period):
+    hold = builder.AddNamedSystem(name, ZeroOrderHold(period, port.size()))
+    builder.Connect(port, hold.get_input_port())
+    return hold.get_output_port()
+
+
+def build_closed_loop(scenario):
+    """A fresh continuous-time closed-loop Diagram of the scenario (Fig. 5 structure).
+
+    The controller and the platform model hold their own copy of the robot plant,
+    so the Diagram converts to AutoDiffXd and ``Linearize`` works on it.
+    """
+    builder = DiagramBuilder()
+    systems = add_closed_loop(builder, scenario=scenario)
+    diagram = builder.Build()
+    diagram.set_name("whole_body_impedance_closed_loop")
+    return ClosedLoop(
+        diagram=diagram,
+        plant=systems.plant,
+        scene_graph=systems.scene_graph,
+        admittance=systems.admittance,
+        controller=systems.controller,
+        platform=systems.platform,
+        robot=systems.robot,
     )

@@ -186,6 +186,10 @@ def WholeBodyImpedanceController_(T):
             X_WT = plant.GetFrameByName(robot_plants.model.tcp_frame).CalcPoseInWorld(context)
             return pose_vector(X_WT)
 
+        def default_tcp_des(self):
+            """The desired TCP pose the controller was built with (7-vector)."""
+            return self._tcp_target.copy()
+
         def get_state_input_port(self):
             return self._state
 

@@ -4,7 +4,10 @@ import dataclasses
 
 import numpy as np
 
+from pydrake.common.value import AbstractValue
 from pydrake.math import inv
+from pydrake.multibody.plant import ExternallyAppliedSpatialForce_
+from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
@@ -48,6 +51,9 @@ def IdealPlatform_(T):
         gives the plant's own forward dynamics rdd = a exactly, whatever tau_q the
         upper body applies. This realizes the paper's assumption rd = rd_des
         (Sect. 3.1) with a tracking error whose poles stay apart from the rest.
+        External forces on the plant (a push at the TCP) enter h when they are
+        wired to ``external_forces`` too, as the real platform's high-gain loops
+        reject them.
 
         .. pydrake_system::
 
@@ -58,8 +64,12 @@ def IdealPlatform_(T):
             - r_des
             - rd_des
             - rdd_des
+            - external_forces (optional)
             output_ports:
             - f_r
+
+        ``external_forces`` is the list of ExternallyAppliedSpatialForce that the
+        plant also receives; unconnected, there are none.
 
         Numeric parameters: kp, kd.
 
@@ -86,6 +96,9 @@ def IdealPlatform_(T):
             self._r_des = self.DeclareVectorInputPort("r_des", self._nr)
             self._rd_des = self.DeclareVectorInputPort("rd_des", self._nr)
             self._rdd_des = self.DeclareVectorInputPort("rdd_des", self._nr)
+            self._external_forces = self.DeclareAbstractInputPort(
+                "external_forces", AbstractValue.Make([ExternallyAppliedSpatialForce_[T]()])
+            )
             self._f_r = self.DeclareVectorOutputPort(
                 "f_r",
                 self._nr,
@@ -114,8 +127,26 @@ def IdealPlatform_(T):
         def get_rdd_des_input_port(self):
             return self._rdd_des
 
+        def get_external_forces_input_port(self):
+            return self._external_forces
+
         def get_f_r_output_port(self):
             return self._f_r
+
+        def _external_generalized_force(self, context):
+            plant, pc = self._plant, self._plant_context
+            total = np.zeros(plant.num_velocities())
+            if not self._external_forces.HasValue(context):
+                return total
+            world = plant.world_frame()
+            for force in self._external_forces.Eval(context):
+                frame = plant.get_body(force.body_index).body_frame()
+                J = plant.CalcJacobianSpatialVelocity(
+                    pc, JacobianWrtVariable.kV, frame, force.p_BoBq_B, world, world
+                )
+                F = force.F_Bq_W
+                total = total + J.T @ np.concatenate([F.rotational(), F.translational()])
+            return total
 
         def _calc_f_r(self, context, output):
             nr, npos = self._nr, self._npos
@@ -130,7 +161,11 @@ def IdealPlatform_(T):
             plant, pc = self._plant, self._plant_context
             plant.SetPositionsAndVelocities(pc, x)
             M = plant.CalcMassMatrix(pc)
-            h = plant.CalcBiasTerm(pc) - plant.CalcGravityGeneralizedForces(pc)
+            h = (
+                plant.CalcBiasTerm(pc)
+                - plant.CalcGravityGeneralizedForces(pc)
+                - self._external_generalized_force(context)
+            )
             qdd = inv(M[nr:, nr:]) @ (self._tau_q.Eval(context) - h[nr:] - M[nr:, :nr] @ a)
             output.SetFromVector(h[:nr] + M[:nr, :nr] @ a + M[:nr, nr:] @ qdd)
 

@@ -60,3 +60,84 @@ def _is_geometric(values):
         return False
     ratios = values[1:] / values[:-1]
     return bool(np.allclose(ratios, ratios[0])) and not np.allclose(ratios, 1.0)
+
+
+def _time_axes(rows, title, figsize=(9, 2.4)):
+    figure, axes = plt.subplots(
+        rows, 1, figsize=(figsize[0], figsize[1] * rows), sharex=True, constrained_layout=True
+    )
+    axes = np.atleast_1d(axes)
+    figure.suptitle(title)
+    axes[-1].set_xlabel("time [s]")
+    return figure, axes
+
+
+def _mark_divergence(axes, log):
+    if log.diverged:
+        for axis in axes:
+            axis.axvline(log.diverged_at, color="r", linestyle=":", label="stopped: diverged")
+
+
+def plot_tcp_response(log, run, path, *, title="TCP response"):
+    """Fig. 6 / Fig. 9 top: TCP position against its target, and the error norm."""
+    figure, axes = _time_axes(2, title)
+    for i, name in enumerate("xyz"):
+        if np.ptp(log.tcp_des[:, i]) > 0 or np.ptp(run.tcp_position[:, i]) > 1e-4:
+            line = axes[0].plot(run.time, run.tcp_position[:, i], label=f"{name}")[0]
+            axes[0].plot(run.time, log.tcp_des[:, i], "--", color=line.get_color(), label=f"{name} desired")
+    axes[0].set_ylabel("TCP position [m]")
+    axes[0].legend(loc="best", fontsize="small")
+    axes[1].plot(run.time, 100 * run.tcp_error)
+    axes[1].axhline(1.0, color="0.6", linestyle="--", linewidth=0.8, label="1 cm band")
+    axes[1].set_ylabel("TCP error [cm]")
+    axes[1].legend(loc="best", fontsize="small")
+    _mark_divergence(axes, log)
+    figure.savefig(path, dpi=100)
+    plt.close(figure)
+
+
+def plot_energy(log, run, path, *, title="Energy of eq. (24)"):
+    """Fig. 7: kinetic energy with the admittance inertia, potential V_imp, their sum."""
+    figure, axes = _time_axes(3, title)
+    for axis, values, label in [
+        (axes[0], run.kinetic, "kinetic [J]"),
+        (axes[1], run.potential, "potential [J]"),
+        (axes[2], run.storage, "total V [J]"),
+    ]:
+        axis.plot(run.time, values)
+        axis.set_ylabel(label)
+    _mark_divergence(axes, log)
+    figure.savefig(path, dpi=100)
+    plt.close(figure)
+
+
+def plot_base(log, path, *, title="Base position"):
+    """Fig. 9 centre: the base coordinates and the admittance's desired ones."""
+    figure, axes = _time_axes(1, title)
+    for i in range(log.r_des.shape[1]):
+        line = axes[0].plot(log.time, log.q[:, i], label=f"r{i + 1}")[0]
+        axes[0].plot(log.time, log.r_des[:, i], "--", color=line.get_color(), label=f"r{i + 1} desired")
+    axes[0].set_ylabel("base [m, rad]")
+    axes[0].legend(loc="best", fontsize="small")
+    _mark_divergence(axes, log)
+    figure.savefig(path, dpi=100)
+    plt.close(figure)
+
+
+def plot_joint(log, joint, path, *, title, compensation_torque=None):
+    """Fig. 8: one upper-body joint's position, velocity, torque (and compensation)."""
+    rows = 4 if compensation_torque is not None else 3
+    figure, axes = _time_axes(rows, title)
+    nr = log.r_des.shape[1]
+    axes[0].plot(log.time, log.q[:, nr + joint])
+    axes[0].set_ylabel("position")
+    axes[1].plot(log.time, log.v[:, nr + joint])
+    axes[1].set_ylabel("velocity")
+    axes[2].plot(log.time, log.tau_q[:, joint])
+    axes[2].set_ylabel("torque")
+    if compensation_torque is not None:
+        axes[3].plot(log.time, compensation_torque)
+        axes[3].set_ylabel("compensation\ntorque")
+    _mark_divergence(axes, log)
+    figure.savefig(path, dpi=100)
+    plt.close(figure)

@@ -17,7 +17,9 @@ from wbimp_drake.admittance import AdmittanceConfig
 from wbimp_drake.errors import ConfigError
 from wbimp_drake.impedance import ImpedanceConfig
 from wbimp_drake.platform_ideal import IdealPlatformConfig
+from wbimp_drake.references import PushConfig, TcpMotionConfig
 from wbimp_drake.robot import RobotConfig
+from wbimp_drake.simulation import SimulationConfig
 from wbimp_drake.validation import require_positive
 
 PLATFORM_KINDS = ("ideal",)
@@ -104,6 +106,9 @@ class Scenario:
     impedance: ImpedanceConfig = dataclasses.field(default_factory=ImpedanceConfig)
     platform: PlatformConfig = dataclasses.field(default_factory=PlatformConfig)
     polemap: PoleMapConfig = dataclasses.field(default_factory=PoleMapConfig)
+    simulation: SimulationConfig = dataclasses.field(default_factory=SimulationConfig)
+    tcp_motion: TcpMotionConfig = dataclasses.field(default_factory=TcpMotionConfig)
+    push: PushConfig = dataclasses.field(default_factory=PushConfig)
 
     def validate(self):
         """Checks what can be checked without the robot model (the builder does the rest)."""
@@ -111,6 +116,9 @@ class Scenario:
         self.impedance.validate(num_upper=None)
         self.platform.validate()
         self.polemap.validate()
+        self.simulation.validate()
+        self.tcp_motion.validate()
+        self.push.validate()
         return self
 
 
@@ -129,7 +137,7 @@ def preset(name):
         ) from None
 
 
-def _check_keys(data, schema, path):
+def check_keys(data, schema, path):
     """Names the first key of ``data`` that ``schema`` does not have, with its path."""
     if not isinstance(data, dict):
         raise ConfigError(f"{path or 'scenario'} must be a mapping, got {data!r}")
@@ -140,7 +148,7 @@ def _check_keys(data, schema, path):
             known = ", ".join(f.name for f in dataclasses.fields(schema))
             raise ConfigError(f"unknown scenario key {where!r} (known: {known})")
         if dataclasses.is_dataclass(hints[key]):
-            _check_keys(value, hints[key], where)
+            check_keys(value, hints[key], where)
 
 
 def load_scenario(path=None, *, defaults=None):
@@ -155,7 +163,7 @@ def load_scenario(path=None, *, defaults=None):
         data = yaml_load(filename=str(path))
     except RuntimeError as error:
         raise ConfigError(f"{path}: not valid YAML: {str(error).splitlines()[0]}") from None
-    _check_keys(data or {}, Scenario, "")
+    check_keys(data or {}, Scenario, "")
     try:
         scenario = yaml_load_typed(schema=Scenario, filename=str(path), defaults=base)
     except (RuntimeError, ValueError, TypeError, AssertionError) as error:

@@ -1,0 +1,95 @@
+"""Short closed-loop simulations of the 3-DOF robot, and the run job's outputs."""
+
+import json
+
+import numpy as np
+import pytest
+
+from wbimp_drake import cli
+from wbimp_drake.analysis import analyze_run, cumulative_integral, settle_time
+from wbimp_drake.errors import ConfigError
+from wbimp_drake.runs import apply_overrides
+from wbimp_drake.scenarios import Scenario
+from wbimp_drake.simulation import simulate
+
+
+def push_scenario(m_adm, d_adm, compensation, duration=6.0):
+    scenario = Scenario()
+    scenario.admittance.mass, scenario.admittance.damping = [m_adm], [d_adm]
+    scenario.impedance.compensation = compensation
+    scenario.push.force, scenario.push.start, scenario.push.duration = [0.05, 0, 0], 0.2, 0.6
+    scenario.simulation.duration = duration
+    return scenario
+
+
+def test_compensated_push_settles_and_is_passive():
+    scenario = push_scenario(0.1, 0.1, True)
+    scenario.simulation.control_period = 0.0  # the continuous loop that the proof covers
+    scenario.simulation.accuracy = 1e-8
+    log = simulate(scenario)
+    run = analyze_run(scenario, log)
+    assert not log.diverged
+    assert run.tcp_error[-1] < 1e-3
+    # Eq. (25): V(t) - V(0) = int yd^T tau_ext - int yd^T Dbar yd.
+    balance = run.storage - run.storage[0] - cumulative_integral(run.power_balance, run.time)
+    assert np.abs(balance).max() < 2e-4 * max(run.storage.max(), 1e-6) + 1e-7
+    # With no external force V never increases.
+    quiet = run.time > scenario.push.start + scenario.push.duration
+    assert np.all(np.diff(run.storage[quiet]) <= 1e-9)
+
+
+def test_uncompensated_known_unstable_point_grows():
+    log = simulate(push_scenario(0.1, 0.1, False, duration=8.0))
+    run = analyze_run(push_scenario(0.1, 0.1, False, duration=8.0), log)
+    early = run.tcp_error[(run.time > 1.0) & (run.time < 4.0)].max()
+    late = run.tcp_error[run.time > 5.0].max()
+    assert late > 2.0 * early  # growth rate 0.357 1/s: e^(0.357 * 4) = 4.2
+
+
+def test_a_divergent_run_stops_cleanly_at_the_torque_limit():
+    scenario = push_scenario(0.1, 0.1, False, duration=30.0)
+    scenario.simulation.max_torque = 0.5
+    log = simulate(scenario)
+    assert log.diverged
+    assert "max_torque" in log.diverged_because
+    assert log.time[-1] < 30.0
+    assert 0 < log.diverged_at < 30.0
+    assert np.all(np.isfinite(log.q))
+
+
+def test_settle_time():
+    time = np.linspace(0, 1, 11)
+    error = np.array([0.0, 0.5, 0.5, 0.02, 0.005, 0.004, 0.003, 0.002, 0.001, 0.0, 0.0])
+    assert settle_time(time, error, band=0.01) == pytest.approx(0.4)
+    assert np.isnan(settle_time(time, np.full(11, 1.0), band=0.01))
+
+
+def test_overrides():
+    scenario = apply_overrides(Scenario(), ["admittance.mass=[3.5]", "impedance.compensation=false"])
+    assert scenario.admittance.mass == [3.5]
+    assert scenario.impedance.compensation is False
+    with pytest.raises(ConfigError, match=r"unknown scenario key 'admittance.weight'"):
+        apply_overrides(Scenario(), ["admittance.weight=3"])
+    with pytest.raises(ConfigError, match=r"--set must be key=value, got 'mass'"):
+        apply_overrides(Scenario(), ["mass"])
+    with pytest.raises(ConfigError, match=r"admittance.mass\[0\] must be > 0, got -1.0"):
+        apply_overrides(Scenario(), ["admittance.mass=[-1]"])
+
+
+def test_run_command_writes_every_output(tmp_path):
+    from importlib import resources
+
+    scenario = resources.files("wbimp_drake.diagrams") / "linear3dof_push.yaml"
+    out = tmp_path / "push"
+    code = cli.main(["run", str(scenario), "--out", str(out), "--set", "simulation.duration=2.0"])
+    assert code == 0
+    names = {p.name for p in out.iterdir()}
+    assert {"summary.json", "log.npz", "tcp.png", "energy.png", "base.png", "joint.png",
+            "recording.html", "scenario.yaml"} <= names
+    summary = json.loads((out / "summary.json").read_text())
+    for key in ("stable", "tcp_error_final", "settle_time", "max_abs_torque", "energy_increase_max",
+                "all_finite", "sim_time", "wall_time"):
+        assert key in summary
+    assert summary["sim_time"] == pytest.approx(2.0)
+    assert summary["all_finite"] is True
+    assert "<html" in (out / "recording.html").read_text()[:2000].lower()

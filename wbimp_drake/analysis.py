@@ -1,0 +1,136 @@
+"""What a run's log means: TCP error, the energy of eq. (24) and its balance (25)."""
+
+import dataclasses
+
+import numpy as np
+
+from pydrake.multibody.tree import JacobianWrtVariable
+
+from wbimp_drake.impedance import WholeBodyImpedanceController
+from wbimp_drake.robot import RobotPlants
+
+SETTLE_BAND = 0.01  # m: "settled" is a TCP position error within 1 cm
+
+
+@dataclasses.dataclass
+class RunAnalysis:
+    """Signals derived from a SimulationLog, one value per logged sample."""
+
+    time: np.ndarray
+    tcp_position: np.ndarray  # (N, 3) p_WT
+    tcp_error: np.ndarray  # (N,) |p_WT - p_des| (m)
+    kinetic: np.ndarray  # 1/2 yd^T Mbar yd with the admittance inertia (J)
+    potential: np.ndarray  # V_imp (J)
+    storage: np.ndarray  # V of eq. (24) (J)
+    external_power: np.ndarray  # qd^T tau_ext_q (W): the platform rejects tau_ext_r
+    dissipation: np.ndarray  # yd^T Dbar yd (W)
+
+    @property
+    def power_balance(self):
+        """dV/dt of eq. (25): yd^T tau_ext - yd^T Dbar yd (W)."""
+        return self.external_power - self.dissipation
+
+    def arrays(self):
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+
+
+def analyze_run(scenario, log, controller_plants=None):
+    """Evaluates TCP error and the energy terms along the log.
+
+    yd = (rd_des, qd): the base enters with the admittance velocity and inertia,
+    as in eq. (24) and the paper's Fig. 7.
+    """
+    robot_plants = controller_plants or RobotPlants(scenario.robot)
+    controller = WholeBodyImpedanceController(robot_plants, scenario.impedance)
+    controller_context = controller.CreateDefaultContext()
+    plant = robot_plants.float_plant
+    plant_context = plant.CreateDefaultContext()
+    tcp = plant.GetFrameByName(robot_plants.model.tcp_frame)
+    world = plant.world_frame()
+    nr = robot_plants.model.num_base
+    m_adm = np.asarray(scenario.admittance.mass, dtype=float)
+    d_adm = np.asarray(scenario.admittance.damping, dtype=float)
+    d_qq = np.asarray(scenario.impedance.joint_damping, dtype=float)
+
+    n = log.time.size
+    tcp_position = np.zeros((n, 3))
+    tcp_error = np.zeros(n)
+    kinetic = np.zeros(n)
+    potential = np.zeros(n)
+    external_power = np.zeros(n)
+    dissipation = np.zeros(n)
+    for k in range(n):
+        yd = np.concatenate([log.rd_des[k], log.v[k, nr:]])
+        plant.SetPositionsAndVelocities(plant_context, np.concatenate([log.q[k], yd]))
+        X_WT = tcp.CalcPoseInWorld(plant_context)
+        tcp_position[k] = X_WT.translation()
+        tcp_error[k] = np.linalg.norm(X_WT.translation() - log.tcp_des[k, :3])
+        M = plant.CalcMassMatrix(plant_context)
+        kinetic[k] = 0.5 * (m_adm @ log.rd_des[k] ** 2) + 0.5 * yd[nr:] @ M[nr:, nr:] @ yd[nr:]
+        controller.get_state_input_port().FixValue(
+            controller_context, np.concatenate([log.q[k], yd])
+        )
+        controller.get_tcp_des_input_port().FixValue(controller_context, log.tcp_des[k])
+        potential[k] = controller.potential_energy(controller_context)
+        J = plant.CalcJacobianTranslationalVelocity(
+            plant_context, JacobianWrtVariable.kV, tcp, np.zeros(3), world, world
+        )
+        # The platform rejects the push's base part (tau_ext_r is not measured,
+        # Sect. 3.2), so only the upper body's share tau_ext_q = J_q^T F enters.
+        external_power[k] = (J[:, nr:] @ yd[nr:]) @ log.push_force[k]
+        dissipation[k] = d_adm @ log.rd_des[k] ** 2 + d_qq @ yd[nr:] ** 2
+    return RunAnalysis(
+        time=log.time,
+        tcp_position=tcp_position,
+        tcp_error=tcp_error,
+        kinetic=kinetic,
+        potential=potential,
+        storage=kinetic + potential,
+        external_power=external_power,
+        dissipation=dissipation,
+    )
+
+
+def cumulative_integral(values, time):
+    """Trapezoidal running integral, starting at 0."""
+    steps = 0.5 * (values[1:] + values[:-1]) * np.diff(time)
+    return np.concatenate([[0.0], np.cumsum(steps)])
+
+
+def settle_time(time, error, band=SETTLE_BAND, after=0.0):
+    """The first time after ``after`` from which the error stays within ``band``; nan if never."""
+    outside = np.flatnonzero((error > band) & (time >= after))
+    if outside.size == 0:
+        return float(max(after, time[0]))
+    last = outside[-1]
+    return float(time[last + 1]) if last + 1 < time.size else float("nan")
+
+
+def summarize(scenario, log, run):
+    """The summary.json of a whole-body run."""
+    injected = cumulative_integral(run.external_power, run.time)
+    disturbance_end = 0.0
+    if scenario.push.is_active():
+        disturbance_end = scenario.push.start + scenario.push.duration
+    if scenario.tcp_motion.is_active():
+        disturbance_end = max(disturbance_end, scenario.tcp_motion.start + scenario.tcp_motion.duration)
+    settled = settle_time(run.time, run.tcp_error, after=disturbance_end)
+    finite = all(np.all(np.isfinite(a)) for a in (log.q, log.v, log.tau_q, run.storage))
+    nr = log.r_des.shape[1]
+    return {
+        "stable": bool(not log.diverged and finite and np.isfinite(settled)),
+        "diverged": bool(log.diverged),
+        "diverged_at": None if not log.diverged else float(log.diverged_at),
+        "diverged_because": log.diverged_because or None,
+        "tcp_error_final": float(run.tcp_error[-1]),
+        "tcp_error_max": float(run.tcp_error.max()),
+        "settle_time": None if not np.isfinite(settled) else settled,
+        "settle_band": SETTLE_BAND,
+        "max_abs_torque": {"upper_body": float(np.abs(log.tau_q).max())},
+        "max_abs_torque_per_joint": np.abs(log.tau_q).max(axis=0).tolist(),
+        "base_travel_max": float(np.abs(log.q[:, :nr] - log.q[0, :nr]).max()),
+        "energy_increase_max": float(np.max(run.storage - run.storage[0] - injected)),
+        "all_finite": bool(finite),
+        "sim_time": float(log.time[-1]),
+        "wall_time": float(log.wall_time),
+    }

@@ -1,0 +1,171 @@
+"""Commanded motions and disturbances of the experiments: TCP trajectories and pushes."""
+
+import dataclasses
+
+import numpy as np
+
+from pydrake.common.value import AbstractValue
+from pydrake.multibody.math import SpatialForce
+from pydrake.multibody.plant import ExternallyAppliedSpatialForce
+from pydrake.systems.framework import LeafSystem, LeafSystem_
+from pydrake.systems.scalar_conversion import TemplateSystem
+
+from wbimp_drake.errors import ConfigError
+from wbimp_drake.validation import require_finite_vector
+
+
+@dataclasses.dataclass
+class TcpMotionConfig:
+    """A smooth (minimum-jerk) displacement of the desired TCP position, as in E1.
+
+    Attributes:
+        displacement: the TCP's total displacement in the world frame (m).
+        start: when the motion starts (s).
+        duration: how long it takes (s); 0 for no motion.
+    """
+
+    displacement: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    start: float = 0.5
+    duration: float = 0.0
+
+    def validate(self):
+        require_finite_vector(self.displacement, "tcp_motion.displacement", size=3)
+        require_finite_vector([self.start], "tcp_motion.start")
+        if self.duration < 0 or not np.isfinite(self.duration):
+            raise ConfigError(f"tcp_motion.duration must be >= 0, got {self.duration}")
+
+    def is_active(self):
+        return self.duration > 0 and np.any(np.asarray(self.displacement) != 0)
+
+
+def minimum_jerk(phase):
+    """s(0) = 0, s(1) = 1 with zero velocity and acceleration at both ends."""
+    phase = min(max(phase, 0.0), 1.0)
+    return phase**3 * (10.0 - 15.0 * phase + 6.0 * phase**2)
+
+
+@TemplateSystem.define("TcpTrajectory_")
+def TcpTrajectory_(T):
+    class Impl(LeafSystem_[T]):
+        """The desired TCP pose over time: a start pose moved by a minimum-jerk path.
+
+        .. pydrake_system::
+
+            name: TcpTrajectory
+            output_ports:
+            - tcp_des
+
+        Args:
+            start_pose: (p_WT in m, quaternion w x y z) at t = 0.
+            config: TcpMotionConfig.
+        """
+
+        def _construct(self, start_pose, config, converter=None):
+            LeafSystem_[T].__init__(self, converter=converter)
+            self._start_pose = np.asarray(start_pose, dtype=float)
+            self._config = config
+            self._displacement = np.asarray(config.displacement, dtype=float)
+            self.DeclareVectorOutputPort(
+                "tcp_des", 7, self._calc, prerequisites_of_calc={self.time_ticket()}
+            )
+
+        def _construct_copy(self, other, converter=None):
+            Impl._construct(self, other._start_pose, other._config, converter=converter)
+
+        def _calc(self, context, output):
+            config = self._config
+            phase = 0.0
+            if config.duration > 0:
+                phase = (float(_value(context.get_time())) - config.start) / config.duration
+            pose = self._start_pose.copy()
+            pose[:3] += minimum_jerk(phase) * self._displacement
+            output.SetFromVector(pose)
+
+    return Impl
+
+
+def _value(scalar):
+    return scalar.value() if hasattr(scalar, "value") else scalar
+
+
+TcpTrajectory = TcpTrajectory_[None]
+
+
+@dataclasses.dataclass
+class PushConfig:
+    """A force on the TCP, ramped in and out smoothly, like a hand pushing (E2, E3).
+
+    Attributes:
+        force: the force in the world frame at full strength (N).
+        start: when the push begins (s).
+        duration: how long it lasts, ramps included (s); 0 for no push.
+        ramp: the time to ramp in and out (s).
+    """
+
+    force: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    start: float = 0.5
+    duration: float = 0.0
+    ramp: float = 0.1
+
+    def validate(self):
+        require_finite_vector(self.force, "push.force", size=3)
+        if not (self.duration >= 0 and np.isfinite(self.duration)):
+            raise ConfigError(f"push.duration must be >= 0, got {self.duration}")
+        if not (self.ramp > 0 and 2 * self.ramp <= max(self.duration, 2 * self.ramp)):
+            raise ConfigError(
+                f"push.ramp must be > 0 and at most half of push.duration, got {self.ramp}"
+            )
+
+    def is_active(self):
+        return self.duration > 0 and np.any(np.asarray(self.force) != 0)
+
+    def force_at(self, time):
+        """The push force at ``time`` (N, world frame)."""
+        local = time - self.start
+        if not self.is_active() or local <= 0 or local >= self.duration:
+            return np.zeros(3)
+        edge = min(local, self.duration - local, self.ramp) / self.ramp
+        return np.asarray(self.force, dtype=float) * np.sin(0.5 * np.pi * edge) ** 2
+
+
+class TcpPush(LeafSystem):
+    """Applies the PushConfig force at the TCP as an ExternallyAppliedSpatialForce.
+
+    .. pydrake_system::
+
+        name: TcpPush
+        output_ports:
+        - spatial_forces
+        - force_W
+
+    Args:
+        plant: the simulated plant (for the TCP's body and offset).
+        tcp_frame: name of the TCP frame.
+        config: PushConfig.
+    """
+
+    def __init__(self, plant, tcp_frame, config):
+        super().__init__()
+        frame = plant.GetFrameByName(tcp_frame)
+        self._body_index = frame.body().index()
+        self._p_BoTo_B = frame.GetFixedPoseInBodyFrame().translation()
+        self._config = config
+        self.DeclareAbstractOutputPort(
+            "spatial_forces",
+            lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
+            self._calc_spatial_forces,
+            prerequisites_of_calc={self.time_ticket()},
+        )
+        self.DeclareVectorOutputPort(
+            "force_W", 3, self._calc_force, prerequisites_of_calc={self.time_ticket()}
+        )
+
+    def _calc_spatial_forces(self, context, output):
+        push = ExternallyAppliedSpatialForce()
+        push.body_index = self._body_index
+        push.p_BoBq_B = self._p_BoTo_B
+        push.F_Bq_W = SpatialForce(np.zeros(3), self._config.force_at(context.get_time()))
+        output.set_value([push])
+
+    def _calc_force(self, context, output):
+        output.SetFromVector(self._config.force_at(context.get_time()))

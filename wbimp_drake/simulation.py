@@ -1,0 +1,200 @@
+"""Simulating the closed loop as on the robot: controller sampled at 1 kHz, logged."""
+
+import dataclasses
+import time
+
+import numpy as np
+
+from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder, EventStatus
+from pydrake.systems.primitives import LogVectorOutput
+
+from wbimp_drake.diagram import add_closed_loop
+from wbimp_drake.errors import ConfigError
+from wbimp_drake.references import TcpPush, TcpTrajectory
+from wbimp_drake.validation import require_positive
+
+
+@dataclasses.dataclass
+class SimulationConfig:
+    """How long and how finely to simulate, and when a run counts as diverged.
+
+    Attributes:
+        duration: simulated time (s).
+        control_period: the controller's sampling period (s); 0 runs it continuously.
+        log_period: spacing of the logged samples (s).
+        accuracy: the integrator's relative accuracy.
+        max_torque: a run stops as diverged once any |tau_q| exceeds it (N or Nm).
+        max_kinetic_energy: ... or once the plant's kinetic energy exceeds it (J).
+    """
+
+    duration: float = 5.0
+    control_period: float = 0.001
+    log_period: float = 0.005
+    accuracy: float = 1e-5
+    max_torque: float = 1.0e4
+    max_kinetic_energy: float = 1.0e4
+
+    def validate(self):
+        require_positive(self.duration, "simulation.duration")
+        if not (self.control_period >= 0 and np.isfinite(self.control_period)):
+            raise ConfigError(
+                f"simulation.control_period must be >= 0, got {self.control_period}"
+            )
+        require_positive(self.log_period, "simulation.log_period")
+        require_positive(self.accuracy, "simulation.accuracy")
+        require_positive(self.max_torque, "simulation.max_torque")
+        require_positive(self.max_kinetic_energy, "simulation.max_kinetic_energy")
+
+
+@dataclasses.dataclass
+class SimulationLog:
+    """The logged signals of one run, sampled every ``log_period``."""
+
+    time: np.ndarray  # (N,)
+    q: np.ndarray  # (N, nq) plant positions y = (r, q)
+    v: np.ndarray  # (N, nv)
+    r_des: np.ndarray  # (N, n_r) admittance
+    rd_des: np.ndarray  # (N, n_r)
+    tau_q: np.ndarray  # (N, n_q) commanded upper-body torques
+    tcp_des: np.ndarray  # (N, 7)
+    push_force: np.ndarray  # (N, 3) external force at the TCP (world)
+    diverged: bool
+    diverged_at: float  # s; nan when the run did not diverge
+    diverged_because: str
+    wall_time: float  # s
+
+    def arrays(self):
+        return {
+            field.name: np.asarray(getattr(self, field.name))
+            for field in dataclasses.fields(self)
+        }
+
+
+def build_simulation(scenario, *, meshcat=None):
+    """The closed loop with its references, push and loggers, ready to simulate.
+
+    Returns (diagram, systems, loggers, visualizer).
+    """
+    config = scenario.simulation
+    builder = DiagramBuilder()
+    systems = add_closed_loop(
+        builder, scenario=scenario, control_period=config.control_period
+    )
+    plant, controller = systems.plant, systems.controller
+
+    start_pose = controller.default_tcp_des()
+    trajectory = builder.AddNamedSystem("tcp_trajectory", TcpTrajectory(start_pose, scenario.tcp_motion))
+    builder.Connect(trajectory.get_output_port(), controller.get_tcp_des_input_port())
+
+    push = builder.AddNamedSystem("tcp_push", TcpPush(plant, systems.robot.tcp_frame, scenario.push))
+    builder.Connect(push.GetOutputPort("spatial_forces"), plant.get_applied_spatial_force_input_port())
+    builder.Connect(
+        push.GetOutputPort("spatial_forces"),
+        systems.platform.get_external_forces_input_port(),
+    )
+
+    period = config.log_period
+    loggers = {
+        "state": LogVectorOutput(plant.get_state_output_port(), builder, period),
+        "r_des": LogVectorOutput(systems.admittance.get_r_des_output_port(), builder, period),
+        "rd_des": LogVectorOutput(systems.admittance.get_rd_des_output_port(), builder, period),
+        "tau_q": LogVectorOutput(systems.tau_q, builder, period),
+        "tcp_des": LogVectorOutput(trajectory.get_output_port(), builder, period),
+        "push_force": LogVectorOutput(push.GetOutputPort("force_W"), builder, period),
+    }
+    visualizer = None
+    if meshcat is not None:
+        visualizer = MeshcatVisualizer.AddToBuilder(
+            builder,
+            systems.scene_graph,
+            meshcat,
+            MeshcatVisualizerParams(role=Role.kIllustration, publish_period=1 / 30),
+        )
+    diagram = builder.Build()
+    diagram.set_name("whole_body_impedance_simulation")
+    return diagram, systems, loggers, visualizer
+
+
+def simulate(scenario, *, meshcat=None, show_progress=False):
+    """Runs the scenario's simulation; a diverging run stops cleanly at a limit.
+
+    Returns a SimulationLog. With a Meshcat, the run is recorded for StaticHtml().
+    """
+    config = scenario.simulation
+    diagram, systems, loggers, visualizer = build_simulation(scenario, meshcat=meshcat)
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    plant_context = systems.plant.GetMyMutableContextFromRoot(context)
+    systems.plant.SetPositions(plant_context, systems.robot.posture)
+    integrator = simulator.get_mutable_integrator()
+    integrator.set_target_accuracy(config.accuracy)
+    if config.control_period > 0:
+        integrator.set_maximum_step_size(config.control_period)
+
+    tau_q_port = systems.tau_q
+    divergence = {"at": np.nan, "because": ""}
+
+    def monitor(root_context):
+        tau_q = tau_q_port.Eval(tau_q_port.get_system().GetMyContextFromRoot(root_context))
+        state = systems.plant.GetPositionsAndVelocities(
+            systems.plant.GetMyContextFromRoot(root_context)
+        )
+        reason = ""
+        if not np.all(np.isfinite(state)):
+            reason = "the state is not finite"
+        elif np.abs(tau_q).max() > config.max_torque:
+            reason = f"|tau_q| = {np.abs(tau_q).max():.1f} exceeded simulation.max_torque"
+        else:
+            energy = systems.plant.EvalKineticEnergy(systems.plant.GetMyContextFromRoot(root_context))
+            if energy > config.max_kinetic_energy:
+                reason = f"kinetic energy {energy:.1f} J exceeded simulation.max_kinetic_energy"
+        if reason:
+            divergence["at"], divergence["because"] = root_context.get_time(), reason
+            return EventStatus.ReachedTermination(diagram, reason)
+        return EventStatus.DidNothing()
+
+    simulator.set_monitor(monitor)
+    if visualizer is not None:
+        visualizer.StartRecording(set_transforms_while_recording=False)
+    simulator.Initialize()
+    wall_start = time.perf_counter()
+    _advance(simulator, config.duration, show_progress)
+    wall_time = time.perf_counter() - wall_start
+    if visualizer is not None:
+        visualizer.StopRecording()
+        visualizer.PublishRecording()
+
+    logs = {name: logger.FindLog(context) for name, logger in loggers.items()}
+    state = logs["state"].data().T
+    npos = systems.robot.num_positions
+    return SimulationLog(
+        time=logs["state"].sample_times(),
+        q=state[:, :npos],
+        v=state[:, npos:],
+        r_des=logs["r_des"].data().T,
+        rd_des=logs["rd_des"].data().T,
+        tau_q=logs["tau_q"].data().T,
+        tcp_des=logs["tcp_des"].data().T,
+        push_force=logs["push_force"].data().T,
+        diverged=bool(divergence["because"]),
+        diverged_at=float(divergence["at"]),
+        diverged_because=divergence["because"],
+        wall_time=wall_time,
+    )
+
+
+def _advance(simulator, duration, show_progress):
+    """AdvanceTo in slices so a progress bar can follow; stops at a termination."""
+    from tqdm import tqdm
+
+    slices = max(1, int(np.ceil(duration / 0.05)))
+    with tqdm(total=duration, unit="s sim", disable=not show_progress, leave=False,
+              bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} s") as progress:
+        for k in range(1, slices + 1):
+            target = min(duration, k * duration / slices)
+            status = simulator.AdvanceTo(target)
+            progress.update(target - progress.n)
+            if status.reason() == status.ReturnReason.kReachedTerminationCondition:
+                break
