@@ -135,9 +135,13 @@ ALONG_Y = rot_x(PI / 2)
 
 # --- base ---------------------------------------------------------------------------
 BASE_MASS = 145.0
-# base_link relative to base_footprint, as in the reference (its comments: wheel-axis
-# to wheel-axis 789.5 mm, enclosure 450 mm wide, 8 in wheels).
-BASE_LINK_XYZ = (0.25525, 0.225, 0.1616)
+# base_link relative to base_footprint. The reference puts it at (0.25525, 0.225,
+# 0.1616) from a footprint it calls the centre of the wheels; with a 0.45 m wide
+# enclosure that would mount the torso on the enclosure's left edge, 0.34 m off the
+# centre, which the robot does not have (its torso stands over the middle of the
+# base). We keep the height and centre base_link over the wheels: the horizontal
+# offset is taken to be the reference's corner convention, not a fact of the robot.
+BASE_LINK_XYZ = (0.0, 0.0, 0.1616)
 # Base centre of mass in base_link (reference value).
 BASE_COM_IN_BASE_LINK = (-0.0002822, -0.0000164, 0.295663)
 BASE_COM = tuple(a + b for a, b in zip(BASE_LINK_XYZ, BASE_COM_IN_BASE_LINK))

@@ -20,7 +20,8 @@ def make(max_force=()):
 def test_ports_and_sizes():
     system, _ = make()
     assert system.num_input_ports() == 2
-    assert system.num_output_ports() == 3
+    assert system.num_output_ports() == 4
+    assert system.get_m_adm_output_port().size() == 3
     assert system.get_tau_virt_input_port().get_name() == "tau_virt"
     assert system.get_tau_ext_input_port().get_name() == "tau_ext"
     for port, name in [

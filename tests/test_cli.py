@@ -56,10 +56,10 @@ def test_bad_scenario_file_is_one_line(tmp_path):
     scenario.write_text("impedance:\n  stifness: [1.0]\n")
     result = run_cli("polemap", str(scenario), "--out", str(tmp_path / "out"))
     assert result.returncode == 2
-    assert result.stderr.strip().splitlines() == [
-        "wbimp polemap: error: unknown scenario key 'impedance.stifness' "
-        "(known: translation_axes, rotation, stiffness, joint_damping, compensation)"
-    ]
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1
+    assert lines[0].startswith("wbimp polemap: error: unknown scenario key 'impedance.stifness' "
+                               "(known: translation_axes, rotation, stiffness,")
 
 
 def test_an_aborted_sweep_leaves_no_map_behind(tmp_path, monkeypatch, capsys):

@@ -54,7 +54,7 @@ NOMINAL_POSTURE = np.array([
     -0.2, -1.45, 2.35, -1.75, -1.0, -0.3, 1.0,
 ])
 # Where the nominal posture puts the TCP (world frame, m).
-NOMINAL_TCP = np.array([0.782, 0.021, 1.245])
+NOMINAL_TCP = np.array([0.527, -0.204, 1.245])
 
 
 def load_justin(*, strict=True):
@@ -173,12 +173,17 @@ def test_base_coordinates_are_world_pose_and_world_velocity(justin):
     np.testing.assert_allclose(V_WB.rotational(), [0.0, 0.0, 0.5], atol=1e-14)
 
 
-def test_base_link_frame_is_at_the_reference_offset(justin):
+# The reference's base_link offset from base_footprint. We keep its height and centre
+# the torso over the wheels (see BASE_LINK_XYZ in scripts/make_justin_urdf.py).
+REFERENCE_BASE_LINK = np.array([0.25525, 0.225, 0.1616])
+
+
+def test_base_link_frame_is_centred_over_the_wheels(justin):
     plant, _, _ = justin
     frame = plant.GetFrameByName("base_link")
     assert frame.body().name() == "base_footprint"
     np.testing.assert_allclose(
-        frame.GetFixedPoseInBodyFrame().translation(), [0.25525, 0.225, 0.1616])
+        frame.GetFixedPoseInBodyFrame().translation(), [0.0, 0.0, REFERENCE_BASE_LINK[2]])
 
 
 # --- joints -------------------------------------------------------------------------
@@ -297,12 +302,14 @@ def test_tcp_frame(justin):
     ("head2", [0.34326, 0.225, 1.6905]),
 ])
 def test_zero_configuration_matches_the_reference_kinematics(justin, frame, p_W):
-    # Positions of the reference URDF's frames at q = 0 (its rounded angles such as
-    # 1.57079 are exact pi/2 here, hence the 1e-4 m tolerance).
+    # Positions of the reference URDF's frames at q = 0, relative to base_link (its
+    # rounded angles such as 1.57079 are exact pi/2 here, hence the 1e-4 m tolerance).
     plant, _, context = justin
     plant.SetPositions(context, np.zeros(plant.num_positions()))
+    p_WB = plant.GetFrameByName("base_link").CalcPoseInWorld(context).translation()
     np.testing.assert_allclose(
-        plant.GetFrameByName(frame).CalcPoseInWorld(context).translation(), p_W, atol=1e-4)
+        plant.GetFrameByName(frame).CalcPoseInWorld(context).translation() - p_WB,
+        np.asarray(p_W) - REFERENCE_BASE_LINK, atol=1e-4)
 
 
 def test_nominal_posture(nominal):

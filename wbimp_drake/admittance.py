@@ -88,8 +88,10 @@ def AdmittanceSystem_(T):
             - r_des
             - rd_des
             - rdd_des
+            - m_adm
 
-        tau_ext is optional: left unconnected it counts as zero.
+        m_adm is the diagonal of M_adm, for controllers that model the base with the
+        admittance inertia (eq. (20)). tau_ext is optional: left unconnected it counts as zero.
 
         The continuous state is (r_des, rd_des). M_adm and D_adm are numeric
         parameters of the context (diagonals, see ``set_mass`` and
@@ -141,6 +143,12 @@ def AdmittanceSystem_(T):
             self._rdd_des = self.DeclareVectorOutputPort(
                 "rdd_des", n, self._calc_rdd_des, prerequisites_of_calc=everything
             )
+            self._m_adm = self.DeclareVectorOutputPort(
+                "m_adm",
+                n,
+                self._calc_m_adm,
+                prerequisites_of_calc={self.all_parameters_ticket()},
+            )
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(
@@ -169,6 +177,9 @@ def AdmittanceSystem_(T):
 
         def get_rdd_des_output_port(self):
             return self._rdd_des
+
+        def get_m_adm_output_port(self):
+            return self._m_adm
 
         def max_velocity(self):
             """Speed bound max_force / d_i per axis (inf without a limit or damping)."""
@@ -211,6 +222,9 @@ def AdmittanceSystem_(T):
 
         def _calc_rdd_des(self, context, output):
             output.SetFromVector(self._acceleration(context))
+
+        def _calc_m_adm(self, context, output):
+            output.SetFromVector(context.get_numeric_parameter(self._mass_index).CopyToVector())
 
         def DoCalcTimeDerivatives(self, context, derivatives):
             x = context.get_continuous_state_vector().CopyToVector()

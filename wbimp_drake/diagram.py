@@ -3,12 +3,15 @@
 import dataclasses
 
 import numpy as np
+import scipy.optimize
 
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import Multiplexer, ZeroOrderHold
+from pydrake.systems.primitives import Adder, MatrixGain, Multiplexer, ZeroOrderHold
 
 from wbimp_drake.admittance import AdmittanceSystem
+from wbimp_drake.errors import ConfigError
+from wbimp_drake.couplings import JointCouplings, active_torque_map
 from wbimp_drake.impedance import WholeBodyImpedanceController
 from wbimp_drake.platform_ideal import IdealPlatform
 from wbimp_drake.robot import RobotPlants, add_robot, describe_robot
@@ -27,10 +30,11 @@ class ClosedLoop:
     robot: object  # RobotModel
 
     def create_context(self):
-        """A context at the nominal posture, at rest, with r_des = r: an equilibrium."""
+        """A context at rest at the closed loop's equilibrium nearest the nominal posture."""
         context = self.diagram.CreateDefaultContext()
         plant_context = self.plant.GetMyMutableContextFromRoot(context)
         self.plant.SetPositions(plant_context, self.robot.posture)
+        settle_to_equilibrium(self, context)
         return context
 
     def state_layout(self, context):
@@ -121,7 +125,7 @@ def add_closed_loop(builder, *, scenario, control_period=0.0):
         "ideal_platform", IdealPlatform(robot_plants, scenario.platform.ideal)
     )
     generalized_force = builder.AddNamedSystem(
-        "generalized_force", Multiplexer([robot.num_base, robot.num_upper])
+        "generalized_force", Multiplexer([robot.num_base, robot.num_plant_upper])
     )
     tau_virt = controller.get_tau_virt_output_port()
     tau_q = controller.get_tau_q_output_port()
@@ -130,16 +134,18 @@ def add_closed_loop(builder, *, scenario, control_period=0.0):
         tau_q = _sampled(builder, "tau_q_hold", tau_q, control_period)
 
     state = plant.get_state_output_port()
+    upper_force = _upper_body_force(builder, robot, tau_q, state)
     builder.Connect(state, controller.get_state_input_port())
     builder.Connect(state, platform.get_state_input_port())
     builder.Connect(tau_virt, admittance.get_tau_virt_input_port())
     builder.Connect(admittance.get_rdd_des_output_port(), controller.get_rdd_des_input_port())
+    builder.Connect(admittance.get_m_adm_output_port(), controller.get_m_adm_input_port())
     builder.Connect(admittance.get_r_des_output_port(), platform.get_r_des_input_port())
     builder.Connect(admittance.get_rd_des_output_port(), platform.get_rd_des_input_port())
     builder.Connect(admittance.get_rdd_des_output_port(), platform.get_rdd_des_input_port())
-    builder.Connect(tau_q, platform.get_tau_q_input_port())
+    builder.Connect(upper_force, platform.get_tau_q_input_port())
     builder.Connect(platform.get_f_r_output_port(), generalized_force.get_input_port(0))
-    builder.Connect(tau_q, generalized_force.get_input_port(1))
+    builder.Connect(upper_force, generalized_force.get_input_port(1))
     builder.Connect(
         generalized_force.get_output_port(0),
         plant.get_applied_generalized_force_input_port(),
@@ -155,10 +161,64 @@ def add_closed_loop(builder, *, scenario, control_period=0.0):
     )
 
 
+def _upper_body_force(builder, robot, tau_q, state):
+    """The force on the plant's upper-body coordinates: the controlled joints'
+    torques, plus the coupling mechanism of passive joints if there are any."""
+    if not robot.has_couplings():
+        return tau_q
+    on_joints = builder.AddNamedSystem("active_joints", MatrixGain(active_torque_map(robot)))
+    couplings = builder.AddNamedSystem("joint_couplings", JointCouplings(robot))
+    total = builder.AddNamedSystem("upper_body_force", Adder(2, robot.num_plant_upper))
+    builder.Connect(tau_q, on_joints.get_input_port())
+    builder.Connect(state, couplings.get_state_input_port())
+    builder.Connect(on_joints.get_output_port(), total.get_input_port(0))
+    builder.Connect(couplings.get_output_port(), total.get_input_port(1))
+    return total.get_output_port()
+
+
 def _sampled(builder, name, port, period):
     hold = builder.AddNamedSystem(name, ZeroOrderHold(period, port.size()))
     builder.Connect(port, hold.get_input_port())
     return hold.get_output_port()
+
+
+# Largest |xdot| accepted as "at rest" (units of the state derivatives).
+EQUILIBRIUM_TOLERANCE = 1e-9
+
+
+def settle_to_equilibrium(loop, context):
+    """Moves the positions (r_des with r) to where the closed loop is at rest.
+
+    The nominal posture is one when the controller balances gravity exactly and
+    every null-space task is satisfied there; a coupled passive joint that sags
+    under gravity, or a manipulability gradient, moves it a little. A least-squares
+    solve on the time derivatives finds the nearest rest state.
+    """
+    derivatives = loop.diagram.EvalTimeDerivatives(context).CopyToVector()
+    if np.abs(derivatives).max() <= EQUILIBRIUM_TOLERANCE:
+        return context
+    plant, nr = loop.plant, loop.robot.num_base
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    admittance_context = loop.admittance.GetMyMutableContextFromRoot(context)
+    start = plant.GetPositions(plant_context).copy()
+
+    def set_positions(q):
+        plant.SetPositionsAndVelocities(plant_context, np.concatenate([q, np.zeros(q.size)]))
+        admittance_context.SetContinuousState(np.concatenate([q[:nr], np.zeros(nr)]))
+
+    def residual(q):
+        set_positions(q)
+        return loop.diagram.EvalTimeDerivatives(context).CopyToVector()
+
+    solution = scipy.optimize.least_squares(residual, start, xtol=1e-14, ftol=1e-14, gtol=1e-14)
+    set_positions(solution.x)
+    remaining = np.abs(residual(solution.x)).max()
+    if not np.isfinite(remaining) or remaining > 1e3 * EQUILIBRIUM_TOLERANCE:
+        raise ConfigError(
+            f"robot.posture: no rest state of the closed loop near the nominal posture "
+            f"(largest |xdot| {remaining:.2e})"
+        )
+    return context
 
 
 def build_closed_loop(scenario):

@@ -4,15 +4,78 @@ import dataclasses
 
 import numpy as np
 
-from pydrake.math import RotationMatrix_
+from pydrake.common.value import AbstractValue
+from pydrake.math import RotationMatrix_, inv
 from pydrake.multibody.tree import JacobianWrtVariable
-from pydrake.systems.framework import BasicVector_, LeafSystem_
+from pydrake.systems.framework import BasicVector_, LeafSystem_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
+from wbimp_drake.admittance import saturate
+from wbimp_drake.damping import double_diagonalization_damping
 from wbimp_drake.errors import ConfigError
-from wbimp_drake.validation import require_finite_vector, require_positive_vector
+from wbimp_drake.validation import (
+    require_finite_vector,
+    require_nonnegative_vector,
+    require_positive,
+    require_positive_vector,
+)
 
 AXES = "xyz"
+DAMPING_MODES = ("constant", "double_diagonalization")
+# Regularizes (J Mbar^-1 J^T) near singular configurations (m^2/kg scale).
+TASK_INERTIA_REGULARIZATION = 1e-6
+# Step of the central differences of the manipulability (rad).
+MANIPULABILITY_STEP = 1e-6
+
+
+@dataclasses.dataclass
+class NullspaceConfig:
+    """Secondary tasks in the null space of the TCP task (Sect. 4.2.2 (iii), Sect. 5).
+
+    Their torques are projected with the dynamically consistent projector
+    N^T = I - J^T Lambda J Mbar^-1, so they do not disturb the TCP. Empty lists and
+    a zero gain leave case (ii): damping only in the null space.
+
+    Attributes:
+        torso_joints: joints held near the nominal posture by a joint impedance.
+        torso_stiffness: one per torso joint (Nm/rad).
+        torso_damping: one per torso joint (Nms/rad).
+        manipulability_joints: the arm joints whose manipulability
+            m = sqrt(det(J_a J_a^T)) keeps the arm away from singularities.
+        manipulability_threshold: below this m the avoidance acts, with the
+            potential 1/2 k (m_0 - m)^2; above it the arm is free (so the nominal
+            posture stays a rest state).
+        manipulability_gain: k of that potential; 0 turns it off.
+    """
+
+    torso_joints: list[str] = dataclasses.field(default_factory=list)
+    torso_stiffness: list[float] = dataclasses.field(default_factory=list)
+    torso_damping: list[float] = dataclasses.field(default_factory=list)
+    manipulability_joints: list[str] = dataclasses.field(default_factory=list)
+    manipulability_threshold: float = 0.0
+    manipulability_gain: float = 0.0
+
+    def validate(self):
+        n = len(self.torso_joints)
+        if n:
+            require_positive_vector(self.torso_stiffness, "nullspace.torso_stiffness", size=n)
+        else:
+            require_finite_vector(self.torso_stiffness, "nullspace.torso_stiffness", size=0)
+        require_nonnegative_vector(self.torso_damping, "nullspace.torso_damping", size=n)
+        if self.manipulability_gain < 0 or not np.isfinite(self.manipulability_gain):
+            raise ConfigError(
+                f"nullspace.manipulability_gain must be >= 0, got {self.manipulability_gain}"
+            )
+        if self.manipulability_gain > 0 and not self.manipulability_joints:
+            raise ConfigError("nullspace.manipulability_joints must name the arm joints")
+        if self.manipulability_threshold < 0 or not np.isfinite(self.manipulability_threshold):
+            raise ConfigError(
+                "nullspace.manipulability_threshold must be >= 0, "
+                f"got {self.manipulability_threshold}"
+            )
+
+    def is_active(self):
+        return bool(self.torso_joints) or self.manipulability_gain > 0
 
 
 @dataclasses.dataclass
@@ -25,19 +88,28 @@ class ImpedanceConfig:
         rotation: adds the rotation-error potential (a 6-D task with "xyz").
         stiffness: diagonal of K: one entry per translation axis (N/m), then three
             for rotation about the TCP frame's axes (Nm/rad) when ``rotation`` is on.
-        joint_damping: diagonal of the constant upper-body damping D_qq of eq. (14),
-            one entry per upper-body coordinate (kg/s or Nms/rad).
+        damping: "constant": D_qq = diag(joint_damping), eq. (14). "double_diagonalization":
+            D_qq = J_q^T D_x J_q + diag(joint_damping), with D_x giving the TCP the
+            damping ratio ``damping_ratio`` for the task inertia of Mbar (eq. (20)),
+            recomputed every step (Albu-Schaeffer et al. 2003; Table 3).
+        damping_ratio: xi of the double diagonalization.
+        joint_damping: one per upper-body coordinate (kg/s or Nms/rad): all of D_qq
+            when constant, the null-space share otherwise.
         compensation: applies tau_comp = M_qr rdd + C_qr rd of eq. (17). Gravity g_q
             is compensated either way: a torque-controlled arm never runs without it,
             so "without compensation" in the paper's experiments means without the
             inertia and Coriolis/centrifugal coupling terms only.
+        nullspace: secondary tasks.
     """
 
     translation_axes: str = "x"
     rotation: bool = False
     stiffness: list[float] = dataclasses.field(default_factory=lambda: [1.0])
+    damping: str = "constant"
+    damping_ratio: float = 0.7
     joint_damping: list[float] = dataclasses.field(default_factory=lambda: [1.0, 1.0])
     compensation: bool = True
+    nullspace: NullspaceConfig = dataclasses.field(default_factory=NullspaceConfig)
 
     def task_dimension(self):
         return len(self.translation_axes) + (3 if self.rotation else 0)
@@ -56,7 +128,13 @@ class ImpedanceConfig:
         require_positive_vector(
             self.stiffness, "impedance.stiffness", size=self.task_dimension()
         )
+        if self.damping not in DAMPING_MODES:
+            raise ConfigError(
+                f"impedance.damping must be one of {', '.join(DAMPING_MODES)}, got {self.damping!r}"
+            )
+        require_positive(self.damping_ratio, "impedance.damping_ratio")
         require_positive_vector(self.joint_damping, "impedance.joint_damping", size=num_upper)
+        self.nullspace.validate()
 
 
 def skew(v):
@@ -70,18 +148,51 @@ def pose_vector(X_WT):
     return np.concatenate([X_WT.translation(), [q.w(), q.x(), q.y(), q.z()]])
 
 
+def determinant(matrix):
+    """Determinant of a symmetric positive definite matrix, for any scalar type."""
+    a = np.array(matrix, dtype=object if matrix.dtype == object else float)
+    result = 1.0
+    for k in range(a.shape[0]):
+        result = result * a[k, k]
+        a[k + 1 :, k + 1 :] = a[k + 1 :, k + 1 :] - np.outer(a[k + 1 :, k], a[k, k + 1 :]) / a[k, k]
+    return result
+
+
+def _values(array):
+    """Float values of an array of AutoDiffXd (or floats)."""
+    array = np.asarray(array)
+    if array.dtype != object:
+        return array.astype(float)
+    return np.vectorize(lambda x: x.value(), otypes=[float])(array)
+
+
+@dataclasses.dataclass
+class _Terms:
+    """Everything of one control step that does not depend on rdd_des."""
+
+    tau: np.ndarray  # tau_imp + tau_damp + projected null-space torque, over y
+    energy: object  # V_imp
+    mass: np.ndarray  # M in y coordinates
+    coriolis_coupling: np.ndarray  # C_qr rd
+    gravity: np.ndarray  # g_q
+
+
 @TemplateSystem.define("WholeBodyImpedanceController_")
 def WholeBodyImpedanceController_(T):
     class Impl(LeafSystem_[T]):
         """Whole-body impedance at the TCP plus compensation of the base couplings.
 
-        Computes, with y = (r, q) and the TCP error x~ of eq. (11):
+        Works in the independent coordinates y = (r, q) of the robot (coupled
+        passive joints are not controlled: ``RobotModel.coupling_matrix`` S maps y
+        to the plant's coordinates). With the TCP error x~ of eq. (11) it computes
 
         - tau_imp = -(dV_imp/dy)^T, eq. (13), for the potential
           V_imp = 1/2 x~_t^T K_t x~_t + 2 eps^T K_r eps (translation, plus the
           rotation error as the vector part eps of the quaternion of R_des^T R,
           whose stiffness is K_r for small angles);
-        - tau_damp = -(0; D_qq qd), eq. (14);
+        - tau_damp = -(0; D_qq qd), eq. (14), constant or by double diagonalization;
+        - null-space torques (torso impedance, manipulability gradient), projected
+          with N^T = I - J^T Lambda J Mbar^-1, Mbar = diag(M_adm, M_qq) of eq. (20);
         - tau_comp = (0; M_qr rdd + C_qr rd + g_q), eq. (17), with rdd from the
           admittance, eq. (18). C_qr rd is the part of the upper body's Coriolis
           and centrifugal force that vanishes with rd = 0, so the remaining C_qq
@@ -89,8 +200,8 @@ def WholeBodyImpedanceController_(T):
           The M_qr rdd + C_qr rd part is scaled by the ``compensation`` parameter
           (1 on, 0 off); g_q is always compensated.
 
-        Outputs tau_virt = tau_imp[:n_r] to the admittance and
-        tau_q = tau_imp[n_r:] + tau_damp + tau_comp to the upper body, eq. (16).
+        Outputs tau_virt to the admittance and tau_q (clipped to the robot's torque
+        limits) to the controlled upper-body joints, eq. (16).
 
         .. pydrake_system::
 
@@ -98,17 +209,19 @@ def WholeBodyImpedanceController_(T):
             input_ports:
             - state
             - rdd_des
+            - m_adm
             - tcp_des (optional)
             output_ports:
             - tau_virt
             - tau_q
 
-        ``state`` is the plant state (positions then velocities); ``tcp_des`` is the
-        desired TCP pose as (p_WT in m, quaternion w x y z); left unconnected, the
-        ``tcp_des`` numeric parameter holds it.
+        ``state`` is the plant state (positions then velocities). ``m_adm`` is the
+        admittance inertia (diagonal), needed for Mbar by the damping design and the
+        null-space projection. ``tcp_des`` is the desired TCP pose as (p_WT in m,
+        quaternion w x y z); left unconnected, the ``tcp_des`` parameter holds it.
 
-        Numeric parameters: stiffness (diag K), joint damping (diag D_qq),
-        compensation (1 or 0), tcp_des.
+        Numeric parameters: stiffness (diag K), joint damping, compensation (1 or 0),
+        tcp_des.
 
         Args:
             robot_plants: the controller's own copy of the robot (RobotPlants).
@@ -130,7 +243,15 @@ def WholeBodyImpedanceController_(T):
             self._nr = model.num_base
             self._nq = model.num_upper
             self._npos = model.num_positions
+            self._S = model.coupling_matrix
+            self._independent = model.independent
+            self._torque_limits = model.torque_limits
             self._axes = [AXES.index(a) for a in config.translation_axes]
+            self._torso = self._upper_indices(config.nullspace.torso_joints, "nullspace.torso_joints")
+            self._arm = self._upper_indices(
+                config.nullspace.manipulability_joints, "nullspace.manipulability_joints"
+            )
+            self._posture = model.posture[self._independent]
             if tcp_target is None:
                 tcp_target = self._nominal_tcp_pose(robot_plants)
             self._tcp_target = require_finite_vector(tcp_target, "tcp_des", size=7)
@@ -150,14 +271,23 @@ def WholeBodyImpedanceController_(T):
 
             self._state = self.DeclareVectorInputPort("state", model.num_states)
             self._rdd_des = self.DeclareVectorInputPort("rdd_des", self._nr)
+            self._m_adm = self.DeclareVectorInputPort("m_adm", self._nr)
             self._tcp_des = self.DeclareVectorInputPort("tcp_des", 7)
-            spring_inputs = {
+            without_rdd = {
                 self.input_port_ticket(self._state.get_index()),
+                self.input_port_ticket(self._m_adm.get_index()),
                 self.input_port_ticket(self._tcp_des.get_index()),
                 self.all_parameters_ticket(),
             }
+            # One evaluation of the robot model per step, shared by both outputs;
+            # it must not read rdd_des, or tau_virt -> rdd_des would be a loop.
+            self._terms = self.DeclareCacheEntry(
+                description="impedance terms",
+                value_producer=_value_producer(self._calc_terms),
+                prerequisites_of_calc=without_rdd,
+            )
             self._tau_virt = self.DeclareVectorOutputPort(
-                "tau_virt", self._nr, self._calc_tau_virt, prerequisites_of_calc=spring_inputs
+                "tau_virt", self._nr, self._calc_tau_virt, prerequisites_of_calc=without_rdd
             )
             self._tau_q = self.DeclareVectorOutputPort(
                 "tau_q",
@@ -178,6 +308,16 @@ def WholeBodyImpedanceController_(T):
                 converter=converter,
             )
 
+        def _upper_indices(self, names, field):
+            """Positions in y of the named upper-body joints."""
+            model = self._robot_plants.model
+            indices = []
+            for name in names:
+                if name not in model.joint_names[self._nr :]:
+                    raise ConfigError(f"{field}: {name!r} is not a controlled upper-body joint")
+                indices.append(model.joint_names.index(name))
+            return np.array(indices, dtype=int)
+
         @staticmethod
         def _nominal_tcp_pose(robot_plants):
             plant = robot_plants.float_plant
@@ -185,6 +325,10 @@ def WholeBodyImpedanceController_(T):
             plant.SetPositions(context, robot_plants.model.posture)
             X_WT = plant.GetFrameByName(robot_plants.model.tcp_frame).CalcPoseInWorld(context)
             return pose_vector(X_WT)
+
+        def uses_admittance_inertia(self):
+            """Whether the control law depends on M_adm (through Mbar of eq. (20))."""
+            return self._config.damping != "constant" or self._config.nullspace.is_active()
 
         def default_tcp_des(self):
             """The desired TCP pose the controller was built with (7-vector)."""
@@ -195,6 +339,9 @@ def WholeBodyImpedanceController_(T):
 
         def get_rdd_des_input_port(self):
             return self._rdd_des
+
+        def get_m_adm_input_port(self):
+            return self._m_adm
 
         def get_tcp_des_input_port(self):
             return self._tcp_des
@@ -222,21 +369,23 @@ def WholeBodyImpedanceController_(T):
             pose = require_finite_vector(pose, "tcp_des", size=7)
             context.get_mutable_numeric_parameter(self._tcp_des_index).SetFromVector(pose)
 
+        # --- the robot model at the current state --------------------------------
+
         def _desired_pose(self, context):
             if self._tcp_des.HasValue(context):
-                pose = self._tcp_des.Eval(context)
-            else:
-                pose = context.get_numeric_parameter(self._tcp_des_index).CopyToVector()
-            return pose
+                return self._tcp_des.Eval(context)
+            return context.get_numeric_parameter(self._tcp_des_index).CopyToVector()
 
         def _load_state(self, context):
+            """Sets the plant context; returns (y, yd) in independent coordinates."""
             x = self._state.Eval(context)
             self._plant.SetPositionsAndVelocities(self._plant_context, x)
-            return x
+            q, v = x[: self._npos], x[self._npos :]
+            return q[self._independent], v[self._independent]
 
         def _tcp_pose_and_jacobian(self):
+            """X_WT and the TCP Jacobian over y: rows 0-2 angular, 3-5 translational."""
             X_WT = self._tcp.CalcPoseInWorld(self._plant_context)
-            # Rows 0-2 angular, 3-5 translational velocity of the TCP in the world.
             J = self._plant.CalcJacobianSpatialVelocity(
                 self._plant_context,
                 JacobianWrtVariable.kV,
@@ -245,7 +394,7 @@ def WholeBodyImpedanceController_(T):
                 self._world,
                 self._world,
             )
-            return X_WT, J
+            return X_WT, J @ self._S
 
         def _rotation_error(self, X_WT, pose_des):
             w, x, y, z = pose_des[3:]
@@ -256,13 +405,19 @@ def WholeBodyImpedanceController_(T):
             q = R_WD.inverse().multiply(X_WT.rotation()).ToQuaternion()
             return q.w(), np.array([q.x(), q.y(), q.z()])
 
-        def _spring(self, context):
-            """Returns (tau_imp over all nv coordinates, V_imp)."""
-            self._load_state(context)
+        def _task_jacobian(self, X_WT, J):
+            """d x~ / d yd for small errors: translation rows, then rotation rows as the
+            TCP's angular velocity in its own frame (where K_r acts)."""
+            rows = [J[3:][self._axes]]
+            if self._config.rotation:
+                rows.append(X_WT.rotation().matrix().T @ J[:3])
+            return np.vstack(rows)
+
+        def _spring(self, context, X_WT, J):
+            """(tau_imp over y, V_imp) for the pose and Jacobian at the current state."""
             pose_des = self._desired_pose(context)
             stiffness = context.get_numeric_parameter(self._stiffness_index).CopyToVector()
-            X_WT, J = self._tcp_pose_and_jacobian()
-            tau = np.zeros(self._plant.num_velocities()) * stiffness[0]
+            tau = np.zeros(J.shape[1]) * stiffness[0]
             energy = 0.0 * stiffness[0]
             n_t = len(self._axes)
             if n_t:
@@ -276,35 +431,129 @@ def WholeBodyImpedanceController_(T):
                 # dV/dt = m_T . w_T for V = 2 eps^T K_r eps (w_T: TCP angular
                 # velocity in the TCP frame), so tau = -J_w^T R_WT m_T.
                 m_T = 2.0 * (eta * (k_r * eps) - skew(eps) @ (k_r * eps))
-                m_W = X_WT.rotation().matrix() @ m_T
-                tau = tau - J[:3].T @ m_W
+                tau = tau - J[:3].T @ (X_WT.rotation().matrix() @ m_T)
                 energy = energy + 2.0 * eps @ (k_r * eps)
             return tau, energy
 
-        def _compensation(self, context, rdd):
-            """Returns (M_qr rdd + C_qr rd, g_q); the plant context holds the state."""
-            plant, pc, nr = self._plant, self._plant_context, self._nr
-            M = plant.CalcMassMatrix(pc)
-            coriolis = plant.CalcBiasTerm(pc)[nr:]
+        def _mbar(self, context, M):
+            """Mbar of eq. (20): the admittance inertia for the base, M_qq for q."""
+            nr = self._nr
+            Mbar = 0.0 * M
+            Mbar[nr:, nr:] = M[nr:, nr:]
+            m_adm = self._m_adm.Eval(context)
+            for i in range(nr):
+                Mbar[i, i] = m_adm[i]
+            return Mbar
+
+        def _damping_matrix(self, context, X_WT, J, M):
+            """D_qq over the upper-body coordinates."""
+            joint = context.get_numeric_parameter(self._damping_index).CopyToVector()
+            D = np.diag(joint)
+            if self._config.damping == "constant":
+                return D
+            J_task = self._task_jacobian(X_WT, J)
+            Mbar = _values(self._mbar(context, M))
+            stiffness = _values(context.get_numeric_parameter(self._stiffness_index).CopyToVector())
+            # Lambda and D_x from values: their derivatives multiply qd, zero at rest.
+            D_x = double_diagonalization_damping(
+                _values(J_task), Mbar, np.diag(stiffness), self._config.damping_ratio,
+                TASK_INERTIA_REGULARIZATION,
+            )
+            J_q = J_task[:, self._nr :]
+            return J_q.T @ D_x @ J_q + D
+
+        def _nullspace_torque(self, context, y, yd, X_WT, J, M):
+            """Secondary-task torques over y, projected into the TCP task's null space."""
+            config = self._config.nullspace
+            tau0 = np.zeros(y.size) * y[0]
+            if self._torso.size:
+                stiffness = np.asarray(config.torso_stiffness, dtype=float)
+                damping = np.asarray(config.torso_damping, dtype=float)
+                i = self._torso
+                tau0[i] = tau0[i] - stiffness * (y[i] - self._posture[i]) - damping * yd[i]
+            if config.manipulability_gain > 0:
+                shortfall = config.manipulability_threshold - self.manipulability()
+                if shortfall > 0:
+                    # tau = -dV/dq for V = 1/2 k (m_0 - m)^2.
+                    tau0[self._arm] = tau0[self._arm] + config.manipulability_gain * shortfall * (
+                        self._manipulability_gradient()
+                    )
+            J_task = self._task_jacobian(X_WT, J)
+            Mbar = self._mbar(context, M)
+            Mbar_inv = inv(Mbar)
+            Lambda = inv(J_task @ Mbar_inv @ J_task.T + TASK_INERTIA_REGULARIZATION * np.eye(J_task.shape[0]))
+            projector_T = np.eye(y.size) - J_task.T @ Lambda @ J_task @ Mbar_inv
+            return projector_T @ tau0
+
+        def manipulability(self, context=None):
+            """sqrt(det(J_a J_a^T)) of the TCP Jacobian's arm columns at the loaded state
+            (or at the state on the input port of ``context``)."""
+            if context is not None:
+                self._load_state(context)
+            _, J = self._tcp_pose_and_jacobian()
+            J_arm = J[:, self._arm]
+            return determinant(J_arm @ J_arm.T) ** 0.5
+
+        def _manipulability_gradient(self):
+            plant, pc = self._plant, self._plant_context
+            q = plant.GetPositions(pc)
+            gradient = []
+            for i in self._arm:
+                column = self._independent[i]
+                values = []
+                for sign in (1.0, -1.0):
+                    shifted = q.copy()
+                    shifted[column] = shifted[column] + sign * MANIPULABILITY_STEP
+                    plant.SetPositions(pc, shifted)
+                    values.append(self.manipulability())
+                gradient.append((values[0] - values[1]) / (2 * MANIPULABILITY_STEP))
+            plant.SetPositions(pc, q)
+            return np.array(gradient)
+
+        def _calc_terms(self, context, value):
+            nr, plant, pc = self._nr, self._plant, self._plant_context
+            y, yd = self._load_state(context)
+            X_WT, J = self._tcp_pose_and_jacobian()
+            S = self._S
+            M = S.T @ plant.CalcMassMatrix(pc) @ S
+            tau, energy = self._spring(context, X_WT, J)
+            D = self._damping_matrix(context, X_WT, J, M)
+            tau[nr:] = tau[nr:] - D @ yd[nr:]
+            if self._config.nullspace.is_active():
+                tau = tau + self._nullspace_torque(context, y, yd, X_WT, J, M)
+            coriolis = (S.T @ plant.CalcBiasTerm(pc))[nr:]
             v = plant.GetVelocities(pc)
-            v_without_base = np.concatenate([0.0 * v[:nr], v[nr:]])
-            plant.SetVelocities(pc, v_without_base)
-            coriolis_qq = plant.CalcBiasTerm(pc)[nr:]
+            plant.SetVelocities(pc, S @ np.concatenate([0.0 * yd[:nr], yd[nr:]]))
+            coriolis_qq = (S.T @ plant.CalcBiasTerm(pc))[nr:]
             plant.SetVelocities(pc, v)
-            gravity = -plant.CalcGravityGeneralizedForces(pc)[nr:]
-            return M[nr:, :nr] @ rdd + (coriolis - coriolis_qq), gravity
+            gravity = -(S.T @ plant.CalcGravityGeneralizedForces(pc))[nr:]
+            value.set_value(
+                _Terms(
+                    tau=tau,
+                    energy=energy,
+                    mass=M,
+                    coriolis_coupling=coriolis - coriolis_qq,
+                    gravity=gravity,
+                )
+            )
+
+        def _eval_terms(self, context):
+            return self._terms.Eval(context)
 
         def _calc_tau_virt(self, context, output):
-            tau, _ = self._spring(context)
-            output.SetFromVector(tau[: self._nr])
+            output.SetFromVector(self._eval_terms(context).tau[: self._nr])
 
         def _calc_tau_q(self, context, output):
-            tau, _ = self._spring(context)
-            qd = self._state.Eval(context)[self._npos + self._nr :]
-            damping = context.get_numeric_parameter(self._damping_index).CopyToVector()
+            nr = self._nr
+            terms = self._eval_terms(context)
             weight = context.get_numeric_parameter(self._compensation_index).CopyToVector()[0]
-            coupling, gravity = self._compensation(context, self._rdd_des.Eval(context))
-            output.SetFromVector(tau[self._nr :] - damping * qd + weight * coupling + gravity)
+            coupling = terms.mass[nr:, :nr] @ self._rdd_des.Eval(context) + terms.coriolis_coupling
+            tau_q = terms.tau[nr:] + weight * coupling + terms.gravity
+            if np.isfinite(self._torque_limits).any():
+                tau_q = saturate(tau_q, self._torque_limits)
+            output.SetFromVector(tau_q)
+
+        # --- evaluations for analysis and tests ------------------------------------
 
         def task_error(self, context):
             """x~ of eq. (11): translation error on the task axes, then eps (rotation)."""
@@ -318,23 +567,55 @@ def WholeBodyImpedanceController_(T):
 
         def potential_energy(self, context):
             """V_imp of eq. (12) at the state on the input port."""
-            return self._spring(context)[1]
+            return self._eval_terms(context).energy
 
         def impedance_torque(self, context):
-            """tau_imp of eq. (13) over all coordinates y = (r, q)."""
-            return self._spring(context)[0]
-
-        def task_jacobian(self, context):
-            """d x~ / d v at the current state (for small errors; rotation rows are
-            the TCP angular velocity in the TCP frame, halved like eps)."""
+            """tau_imp of eq. (13) over y, computed alone (no damping, no null space)."""
             self._load_state(context)
             X_WT, J = self._tcp_pose_and_jacobian()
-            rows = [J[3:][self._axes]]
-            if self._config.rotation:
-                rows.append(0.5 * X_WT.rotation().matrix().T @ J[:3])
-            return np.vstack(rows)
+            return self._spring(context, X_WT, J)[0]
+
+        def damping_matrix(self, context):
+            """D_qq at the state on the input port."""
+            self._load_state(context)
+            X_WT, J = self._tcp_pose_and_jacobian()
+            M = self._S.T @ self._plant.CalcMassMatrix(self._plant_context) @ self._S
+            return self._damping_matrix(context, X_WT, J, M)
+
+        def task_jacobian(self, context):
+            """d x~ / d yd over the independent coordinates y at the current state."""
+            self._load_state(context)
+            X_WT, J = self._tcp_pose_and_jacobian()
+            return self._task_jacobian(X_WT, J)
+
+        def plant_task_jacobian(self, context):
+            """d x~ / d v over all of the plant's coordinates (coupled joints too)."""
+            self._load_state(context)
+            X_WT = self._tcp.CalcPoseInWorld(self._plant_context)
+            J = self._plant.CalcJacobianSpatialVelocity(
+                self._plant_context, JacobianWrtVariable.kV, self._tcp, np.zeros(3),
+                self._world, self._world,
+            )
+            return self._task_jacobian(X_WT, J)
+
+        def nullspace_torque(self, context):
+            """The projected null-space torque over y (zero without secondary tasks)."""
+            y, yd = self._load_state(context)
+            X_WT, J = self._tcp_pose_and_jacobian()
+            M = self._S.T @ self._plant.CalcMassMatrix(self._plant_context) @ self._S
+            return self._nullspace_torque(context, y, yd, X_WT, J, M)
+
+        def inertia_bar(self, context):
+            """Mbar of eq. (20) at the state on the input port."""
+            self._load_state(context)
+            M = self._S.T @ self._plant.CalcMassMatrix(self._plant_context) @ self._S
+            return self._mbar(context, M)
 
     return Impl
+
+
+def _value_producer(calc):
+    return ValueProducer(allocate=lambda: AbstractValue.Make(object()), calc=calc)
 
 
 def _quaternion_matrix(w, x, y, z):

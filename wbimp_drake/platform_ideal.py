@@ -48,8 +48,9 @@ def IdealPlatform_(T):
             qdd = M_qq^-1 (tau_q - h_q - M_qr a),
             a   = rdd_des + kd (rd_des - rd) + kp (r_des - r),
 
-        gives the plant's own forward dynamics rdd = a exactly, whatever tau_q the
-        upper body applies. This realizes the paper's assumption rd = rd_des
+        gives the plant's own forward dynamics rdd = a exactly, whatever force tau_q
+        acts on the plant's upper-body coordinates (joint torques plus any coupling
+        mechanism). This realizes the paper's assumption rd = rd_des
         (Sect. 3.1) with a tracking error whose poles stay apart from the rest.
         External forces on the plant (a push at the TCP) enter h when they are
         wired to ``external_forces`` too, as the real platform's high-gain loops
@@ -92,7 +93,7 @@ def IdealPlatform_(T):
                 BasicVector_[T]([config.kp, config.kd])
             )
             self._state = self.DeclareVectorInputPort("state", model.num_states)
-            self._tau_q = self.DeclareVectorInputPort("tau_q", model.num_upper)
+            self._tau_q = self.DeclareVectorInputPort("tau_q", model.num_plant_upper)
             self._r_des = self.DeclareVectorInputPort("r_des", self._nr)
             self._rd_des = self.DeclareVectorInputPort("rd_des", self._nr)
             self._rdd_des = self.DeclareVectorInputPort("rdd_des", self._nr)

@@ -1,10 +1,12 @@
 """Stability maps over the admittance parameters (Fig. 4), with and without compensation.
 
-At a fixed configuration the closed-loop A is affine in (1/m_adm, d_adm/m_adm): the
-admittance rows are (tau_virt - d rd)/m, and rdd enters the rest only linearly
-(DESIGN 4). The fast path therefore linearizes three times per compensation mode,
-checks the affine model at a fourth point, and solves the grid's eigenvalue problems
-in batches. The exact path calls Drake's Linearize at every grid point.
+At a fixed configuration the closed-loop A is affine in d_adm, and in (1/m_adm,
+d_adm/m_adm) when the controller does not itself use M_adm: the admittance rows are
+(tau_virt - d rd)/m, and rdd enters the rest only linearly (DESIGN 4). The fast path
+linearizes a handful of times (three per compensation mode, or two per m_adm value
+when the controller's damping design or null-space projection uses Mbar of eq.
+(20)), checks the affine model at one more point, and solves the grid's eigenvalue
+problems in batches. The exact path calls Drake's Linearize at every grid point.
 """
 
 import dataclasses
@@ -84,22 +86,54 @@ class AdmittanceSweep:
         return linearize(self.loop, self.context)
 
     def affine_model(self, compensation):
-        """(A0, P, Q) with A(m, d) = A0 + P / m + Q d / m, checked at a fourth point."""
+        """(A0, P, Q) with A(m, d) = A0 + P / m + Q d / m, checked at a fourth point.
+
+        Holds when the controller does not use the admittance inertia (constant
+        damping, no null-space tasks); see ``row_models`` otherwise.
+        """
         A11 = self.linearize_at(1.0, 1.0, compensation)  # 1/m = 1, d/m = 1
         A21 = self.linearize_at(0.5, 0.5, compensation)  # 1/m = 2, d/m = 1
         A12 = self.linearize_at(1.0, 2.0, compensation)  # 1/m = 1, d/m = 2
         P, Q = A21 - A11, A12 - A11
         A0 = A11 - P - Q
         m_check, d_check = 0.37, 2.9
-        A_check = self.linearize_at(m_check, d_check, compensation)
-        model = A0 + P / m_check + Q * d_check / m_check
-        error = np.abs(model - A_check).max() / max(1.0, np.abs(A_check).max())
-        if error > AFFINE_TOLERANCE:
-            raise RuntimeError(
-                f"the closed loop is not affine in (1/m_adm, d_adm/m_adm) here "
-                f"(relative error {error:.2e}); use the exact path"
-            )
+        _check_model(A0 + P / m_check + Q * d_check / m_check,
+                     self.linearize_at(m_check, d_check, compensation), "(1/m_adm, d_adm/m_adm)")
         return A0, P, Q
+
+    def row_models(self, m_values, compensation, progress=None):
+        """For each m: (B0, B1) with A(m, d) = B0 + d B1, as reduced matrices.
+
+        A is always affine in d_adm (D_adm enters only the admittance rows). When
+        the controller also models the base with M_adm (Mbar of eq. (20) in the
+        damping design or the null-space projection), each m costs two Linearize
+        calls; otherwise three calls cover every m.
+        """
+        reduce = self.pole_filter.reduce
+        if not self.loop.controller.uses_admittance_inertia():
+            A0, P, Q = self.affine_model(compensation)
+            R0, RP, RQ = reduce(A0), reduce(P), reduce(Q)
+            return [(R0 + RP / m, RQ / m) for m in m_values]
+        rows = []
+        for k, m in enumerate(m_values):
+            A1 = self.linearize_at(m, 1.0, compensation)
+            A2 = self.linearize_at(m, 2.0, compensation)
+            if k == 0:
+                _check_model(2.0 * A1 - A2 + 3.5 * (A2 - A1),
+                             self.linearize_at(m, 3.5, compensation), "d_adm")
+            rows.append((reduce(2.0 * A1 - A2), reduce(A2 - A1)))
+            if progress is not None:
+                progress.set_postfix_str(f"linearized {k + 1}/{len(m_values)} rows")
+        return rows
+
+
+def _check_model(model, A, what):
+    error = np.abs(model - A).max() / max(1.0, np.abs(A).max())
+    if error > AFFINE_TOLERANCE:
+        raise RuntimeError(
+            f"the closed loop is not affine in {what} here (relative error {error:.2e}); "
+            "use --exact"
+        )
 
 
 def _grid_points(m_values, d_values):
@@ -108,21 +142,20 @@ def _grid_points(m_values, d_values):
 
 
 def max_real_fast(sweep, m_values, d_values, compensation, progress=None):
-    """max_real on the grid from the affine model and batched eigenvalues."""
-    A0, P, Q = sweep.affine_model(compensation)
-    reduce = sweep.pole_filter.reduce
-    R0, RP, RQ = reduce(A0), reduce(P), reduce(Q)
-    m_flat, d_flat = _grid_points(m_values, d_values)
-    result = np.empty(m_flat.size)
-    for start in range(0, m_flat.size, EIGENVALUE_CHUNK):
-        stop = min(start + EIGENVALUE_CHUNK, m_flat.size)
-        inv_m = 1.0 / m_flat[start:stop, None, None]
-        d_over_m = d_flat[start:stop, None, None] * inv_m
-        stack = R0 + inv_m * RP + d_over_m * RQ
-        result[start:stop] = np.linalg.eigvals(stack).real.max(axis=1)
+    """max_real on the grid from the affine models and batched eigenvalues."""
+    rows = sweep.row_models(m_values, compensation, progress)
+    d_values = np.asarray(d_values, dtype=float)
+    result = np.empty((len(m_values), d_values.size))
+    rows_per_chunk = max(1, EIGENVALUE_CHUNK // d_values.size)
+    for start in range(0, len(rows), rows_per_chunk):
+        chunk = rows[start : start + rows_per_chunk]
+        B0 = np.stack([b0 for b0, _ in chunk])[:, None]
+        B1 = np.stack([b1 for _, b1 in chunk])[:, None]
+        stack = B0 + d_values[None, :, None, None] * B1
+        result[start : start + len(chunk)] = np.linalg.eigvals(stack).real.max(axis=-1)
         if progress is not None:
-            progress.update(stop - start)
-    return result.reshape(len(m_values), len(d_values))
+            progress.update(len(chunk) * d_values.size)
+    return result
 
 
 def max_real_exact(sweep, m_values, d_values, compensation, progress=None):

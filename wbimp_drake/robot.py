@@ -25,6 +25,29 @@ MODELS_PACKAGE = "wbimp_models"
 
 
 @dataclasses.dataclass
+class JointCouplingConfig:
+    """A passive joint driven by others through a mechanism: q_joint = sum(ratios * q_leaders).
+
+    The plant realizes it with a stiff spring-damper on the coupling error (so the
+    closed loop stays continuous and linearizable); the controllers treat it as exact
+    and work in the independent coordinates only.
+
+    Attributes:
+        joint: the passive joint.
+        leaders: the joints it follows.
+        ratios: one per leader.
+        stiffness: of the mechanism, on the coupling error (Nm/rad).
+        damping: of the mechanism (Nms/rad).
+    """
+
+    joint: str = ""
+    leaders: list[str] = dataclasses.field(default_factory=list)
+    ratios: list[float] = dataclasses.field(default_factory=list)
+    stiffness: float = 2.0e4
+    damping: float = 300.0
+
+
+@dataclasses.dataclass
 class RobotConfig:
     """Which robot, and how the controller sees it.
 
@@ -36,8 +59,11 @@ class RobotConfig:
         base_joints: the joints that form the base r, in order; their coordinates must
             be the plant's first generalized coordinates.
         tcp_frame: the frame whose pose the Cartesian impedance controls.
-        posture: nominal generalized positions y = (r, q), one per plant position.
+        posture: nominal generalized positions, one per plant position. A coupled
+            passive joint's entry is replaced by where its mechanism holds it.
         gravity: gravity vector in the world frame (m/s^2).
+        couplings: passive joints coupled to others (Justin's torso4_joint).
+        torque_limits: per upper-body joint name, the largest |torque| (Nm or N).
     """
 
     model: str = "package://wbimp_models/linear3dof/linear3dof.urdf"
@@ -45,11 +71,18 @@ class RobotConfig:
     tcp_frame: str = "tcp"
     posture: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.5, 0.5])
     gravity: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, -9.81])
+    couplings: list[JointCouplingConfig] = dataclasses.field(default_factory=list)
+    torque_limits: dict[str, float] = dataclasses.field(default_factory=dict)
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True, eq=False)
 class RobotModel:
-    """What the systems need to know about a loaded robot: sizes and indices."""
+    """What the systems need to know about a loaded robot: sizes and indices.
+
+    The controllers work in the independent coordinates y = (r, q): all of the
+    plant's coordinates except coupled passive joints. ``coupling_matrix`` S maps
+    them to the plant's (v = S y_dot); S^T maps plant forces back.
+    """
 
     config: RobotConfig
     num_base: int  # n_r
@@ -57,15 +90,28 @@ class RobotModel:
     num_velocities: int
     tcp_frame: str
     posture: np.ndarray
+    independent: np.ndarray  # plant coordinates that are y, in order
+    coupling_matrix: np.ndarray  # S, (num_velocities, len(independent))
+    torque_limits: np.ndarray  # per upper-body independent coordinate; inf if none
+    joint_names: tuple  # name of the joint of each independent coordinate
 
     @property
     def num_upper(self):
-        """n_q, the number of upper-body coordinates."""
-        return self.num_velocities - self.num_base
+        """n_q, the number of independent upper-body coordinates (controlled joints)."""
+        return self.independent.size - self.num_base
 
     @property
     def num_states(self):
+        """Size of the plant state (positions and velocities)."""
         return self.num_positions + self.num_velocities
+
+    @property
+    def num_plant_upper(self):
+        """The plant's upper-body coordinates, coupled passive joints included."""
+        return self.num_velocities - self.num_base
+
+    def has_couplings(self):
+        return self.independent.size != self.num_velocities
 
 
 def models_directory():
@@ -147,14 +193,88 @@ def describe_robot(plant, config):
         raise ConfigError(
             "robot.base_joints: the model has no upper-body joints besides the base"
         )
+    nv = plant.num_velocities()
+    coordinate_joint = [""] * nv
+    for joint in joints_by_name.values():
+        for k in range(joint.num_velocities()):
+            coordinate_joint[joint.velocity_start() + k] = joint.name()
+    S_full = np.eye(nv)
+    dependent = []
+    for i, coupling in enumerate(config.couplings):
+        field = f"robot.couplings[{i}]"
+        index = _single_coordinate(joints_by_name, coupling.joint, f"{field}.joint")
+        if index < next_velocity:
+            raise ConfigError(f"{field}.joint: {coupling.joint!r} is a base joint")
+        if len(coupling.ratios) != len(coupling.leaders) or not coupling.leaders:
+            raise ConfigError(
+                f"{field}: needs one ratio per leader, got {len(coupling.leaders)} leaders "
+                f"and {len(coupling.ratios)} ratios"
+            )
+        require_finite_vector(coupling.ratios, f"{field}.ratios")
+        if not all(np.isfinite(g) and g > 0 for g in (coupling.stiffness, coupling.damping)):
+            raise ConfigError(
+                f"{field}: stiffness and damping must be > 0, got "
+                f"{coupling.stiffness} and {coupling.damping}"
+            )
+        row = np.zeros(nv)
+        for leader, ratio in zip(coupling.leaders, coupling.ratios):
+            row[_single_coordinate(joints_by_name, leader, f"{field}.leaders")] = ratio
+        S_full[index] = row
+        dependent.append(index)
+    independent = np.array([i for i in range(nv) if i not in dependent], dtype=int)
+    if dependent and np.any(S_full[np.ix_(dependent, dependent)]):
+        raise ConfigError("robot.couplings: a passive joint may only follow independent joints")
+    coupling_matrix = S_full[:, independent]
+    posture = _coupled_rest_posture(plant, config, posture, independent, coupling_matrix, dependent)
+    limits = np.full(independent.size - next_velocity, np.inf)
+    upper_names = [coordinate_joint[i] for i in independent[next_velocity:]]
+    for name, limit in config.torque_limits.items():
+        if name not in upper_names:
+            raise ConfigError(
+                f"robot.torque_limits: {name!r} is not a controlled upper-body joint"
+            )
+        if not (np.isfinite(limit) and limit > 0):
+            raise ConfigError(f"robot.torque_limits[{name!r}] must be > 0, got {limit}")
+        limits[upper_names.index(name)] = limit
     return RobotModel(
         config=config,
         num_base=next_velocity,
         num_positions=plant.num_positions(),
-        num_velocities=plant.num_velocities(),
+        num_velocities=nv,
         tcp_frame=config.tcp_frame,
         posture=posture,
+        independent=independent,
+        coupling_matrix=coupling_matrix,
+        torque_limits=limits,
+        joint_names=tuple(coordinate_joint[i] for i in independent),
     )
+
+
+def _coupled_rest_posture(plant, config, posture, independent, coupling_matrix, dependent):
+    """The posture with each coupled joint where its mechanism holds it under gravity.
+
+    The mechanism's spring balances the passive joint's gravity load with the
+    deflection phi = tau_g / k; a few fixed-point steps settle it.
+    """
+    if not dependent:
+        return posture
+    context = plant.CreateDefaultContext()
+    rest = posture.copy()
+    stiffness = np.array([c.stiffness for c in config.couplings])
+    for _ in range(5):
+        rest[dependent] = coupling_matrix[dependent] @ rest[independent]
+        plant.SetPositions(context, rest)
+        rest[dependent] += plant.CalcGravityGeneralizedForces(context)[dependent] / stiffness
+    return rest
+
+
+def _single_coordinate(joints_by_name, name, field):
+    joint = joints_by_name.get(name)
+    if joint is None:
+        raise ConfigError(f"{field}: no joint {name!r} in the model")
+    if joint.num_velocities() != 1:
+        raise ConfigError(f"{field}: joint {name!r} must have one coordinate")
+    return joint.velocity_start()
 
 
 class RobotPlants:

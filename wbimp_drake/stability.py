@@ -116,12 +116,14 @@ def make_pole_filter(loop, context, A, *, with_tracking=True, rtol=1e-9):
             )
     V = _orthonormal_null_space(E)
 
-    # Candidates: a null-space displacement of y with r_des moved along, at rest.
-    J = loop.controller.task_jacobian(loop.controller.GetMyContextFromRoot(context))
-    null_y = _orthonormal_null_space(J, rtol)
-    S = np.zeros((n, null_y.shape[1]))
-    S[layout.q] = null_y
-    S[layout.r_des] = null_y[:nr]
+    # Candidates: a displacement of the plant's positions that leaves the task
+    # unchanged, with r_des moved along, at rest. Coupled passive joints are free
+    # here: A's kernel picks how their mechanism settles.
+    J = loop.controller.plant_task_jacobian(loop.controller.GetMyContextFromRoot(context))
+    null_q = _orthonormal_null_space(J, rtol)
+    S = np.zeros((n, null_q.shape[1]))
+    S[layout.q] = null_q
+    S[layout.r_des] = null_q[:nr]
     scale = max(1.0, np.abs(A).max())
     N = S @ _kernel(A @ S / scale, 1e3 * rtol) if S.size else S
     N = scipy.linalg.orth(N) if N.size else N

@@ -43,12 +43,12 @@
   -->
   <link name="base_footprint">
     <inertial>
-      <origin xyz="0.2549678 0.2249836 0.457263" rpy="0 0 0"/>
+      <origin xyz="-0.0002822 -1.64e-05 0.457263" rpy="0 0 0"/>
       <mass value="145"/>
       <inertia ixx="10.77108333" ixy="0" ixz="0" iyy="15.85587385" iyz="0" izz="9.978540521"/>
     </inertial>
     <visual>
-      <origin xyz="0.2549678 0.2249836 0.457263" rpy="0 0 0"/>
+      <origin xyz="-0.0002822 -1.64e-05 0.457263" rpy="0 0 0"/>
       <geometry><box size="0.7895 0.45 0.83"/></geometry>
       <material name="justin_blue"/>
     </visual>
@@ -395,7 +395,7 @@
   <joint name="torso1_joint" type="revolute">
     <parent link="base_footprint"/>
     <child link="torso1"/>
-    <origin xyz="0.25525 0.225 0.8555" rpy="0 0 0"/>
+    <origin xyz="0 0 0.8555" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
     <limit lower="-1.74533" upper="3.31613" effort="150" velocity="0.85"/>
   </joint>
@@ -543,7 +543,7 @@
   <!-- Frames (Drake FixedOffsetFrame). r_gripper_tool_frame is the right TCP, 0.13 m
        beyond the palm frame along the hand.
   -->
-  <frame name="base_link" link="base_footprint" xyz="0.25525 0.225 0.1616" rpy="0 0 0"/>
+  <frame name="base_link" link="base_footprint" xyz="0 0 0.1616" rpy="0 0 0"/>
   <frame name="r_gripper_tool_frame" link="right_palm" xyz="0 0 0.13" rpy="0 0 0"/>
   <frame name="l_gripper_tool_frame" link="left_palm" xyz="0 0 0.13" rpy="0 0 0"/>
 </robot>

@@ -1,0 +1,26 @@
+"""Damping design by double diagonalization (Albu-Schaeffer et al. 2003; DESIGN 7)."""
+
+import numpy as np
+
+
+def task_inertia(J, Mbar, regularization=0.0):
+    """Lambda = (J Mbar^-1 J^T)^-1, regularized so that singular J stays finite."""
+    inner = J @ np.linalg.solve(Mbar, J.T)
+    return np.linalg.inv(inner + regularization * np.eye(inner.shape[0]))
+
+
+def double_diagonalization(Lambda, K):
+    """Q and k0 with Lambda = Q Q^T and K = Q diag(k0) Q^T.
+
+    With Lambda = L L^T (Cholesky), L^-1 K L^-T = U diag(k0) U^T, and Q = L U.
+    """
+    L = np.linalg.cholesky(Lambda)
+    L_inv = np.linalg.inv(L)
+    k0, U = np.linalg.eigh(L_inv @ K @ L_inv.T)
+    return L @ U, k0
+
+
+def double_diagonalization_damping(J, Mbar, K, damping_ratio, regularization=0.0):
+    """D_x = 2 Q diag(xi sqrt(k0)) Q^T: every mode of (Lambda, K) gets damping ratio xi."""
+    Q, k0 = double_diagonalization(task_inertia(J, Mbar, regularization), K)
+    return 2.0 * Q @ np.diag(damping_ratio * np.sqrt(np.maximum(k0, 0.0))) @ Q.T
