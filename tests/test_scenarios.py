@@ -5,7 +5,15 @@ import pytest
 from wbimp_drake.diagram import build_closed_loop
 from wbimp_drake.errors import ConfigError
 from wbimp_drake.robot import RobotConfig
-from wbimp_drake.scenarios import GridConfig, Scenario, dump_scenario, load_scenario, parse_grid, preset
+from wbimp_drake.scenarios import (
+    GridConfig,
+    Scenario,
+    dump_scenario,
+    load_scenario,
+    parse_grid,
+    preset,
+    shipped_scenario,
+)
 
 
 def write(tmp_path, text):
@@ -18,7 +26,19 @@ def test_defaults_are_the_linear_robot():
     scenario = load_scenario()
     assert scenario.robot.base_joints == ["r"]
     assert scenario.impedance.stiffness == [1.0]
-    assert scenario == preset("linear3dof")
+    shipped = preset("linear3dof")
+    assert (shipped.robot, shipped.admittance, shipped.impedance) == (
+        scenario.robot, scenario.admittance, scenario.impedance)
+
+
+def test_experiment_files_take_their_preset():
+    e3 = load_scenario(shipped_scenario("justin_e3.yaml"))
+    justin = preset("justin")
+    assert e3.admittance.mass == [3.0, 3.0, 1.0]
+    assert e3.robot == justin.robot
+    assert e3.impedance == justin.impedance
+    assert e3.simulation.plot_joint == "torso2_joint"  # kept from the preset
+    assert e3.simulation.duration == 5.0  # the file's own
 
 
 def test_a_file_overrides_only_what_it_names(tmp_path):
@@ -55,7 +75,7 @@ def test_the_shipped_fig4_scenario_loads():
         ("admittance:\n  mass: [.nan]\n", r"admittance.mass\[0\] must be finite, got nan"),
         ("admittance:\n  damping: [.inf]\n", r"admittance.damping\[0\] must be finite, got inf"),
         ("impedance:\n  stiffness: [-1.0]\n", r"impedance.stiffness\[0\] must be > 0, got -1.0"),
-        ("platform:\n  kind: wobbly\n", r"platform.kind must be one of ideal, got 'wobbly'"),
+        ("platform:\n  kind: wobbly\n", r"platform.kind must be one of ideal, type12, got 'wobbly'"),
         ("polemap:\n  m_adm: {lo: 2, hi: 1, n: 3}\n", r"polemap.m_adm: hi must be >= lo"),
         ("admittance:\n  mass: heavy\n", r"a value has the wrong type"),
         ("- just\n- a list\n", r"scenario must be a mapping"),

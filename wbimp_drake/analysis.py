@@ -34,23 +34,26 @@ class RunAnalysis:
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
 
 
-def analyze_run(scenario, log, controller_plants=None):
+def analyze_run(scenario, log, robot_plants=None):
     """Evaluates TCP error and the energy terms along the log.
 
-    yd = (rd_des, qd): the base enters with the admittance velocity and inertia,
-    as in eq. (24) and the paper's Fig. 7.
+    Works in the controller's coordinates y = (r, q) (coupled passive joints are not
+    in y). yd = (rd_des, qd): the base enters with the admittance velocity and
+    inertia, as in eq. (24) and the paper's Fig. 7.
     """
-    robot_plants = controller_plants or RobotPlants(scenario.robot)
+    robot_plants = robot_plants or RobotPlants(scenario.robot)
+    model = robot_plants.model
     controller = WholeBodyImpedanceController(robot_plants, scenario.impedance)
-    controller_context = controller.CreateDefaultContext()
-    plant = robot_plants.float_plant
-    plant_context = plant.CreateDefaultContext()
-    tcp = plant.GetFrameByName(robot_plants.model.tcp_frame)
-    world = plant.world_frame()
-    nr = robot_plants.model.num_base
+    context = controller.CreateDefaultContext()
     m_adm = np.asarray(scenario.admittance.mass, dtype=float)
     d_adm = np.asarray(scenario.admittance.damping, dtype=float)
-    d_qq = np.asarray(scenario.impedance.joint_damping, dtype=float)
+    controller.get_m_adm_input_port().FixValue(context, m_adm)
+    controller.get_rdd_des_input_port().FixValue(context, np.zeros(model.num_base))
+    plant = robot_plants.float_plant
+    plant_context = plant.CreateDefaultContext()
+    tcp = plant.GetFrameByName(model.tcp_frame)
+    world = plant.world_frame()
+    nr, S, upper = model.num_base, model.coupling_matrix, model.independent[model.num_base :]
 
     n = log.time.size
     tcp_position = np.zeros((n, 3))
@@ -60,25 +63,26 @@ def analyze_run(scenario, log, controller_plants=None):
     external_power = np.zeros(n)
     dissipation = np.zeros(n)
     for k in range(n):
-        yd = np.concatenate([log.rd_des[k], log.v[k, nr:]])
-        plant.SetPositionsAndVelocities(plant_context, np.concatenate([log.q[k], yd]))
+        qd = log.v[k, upper]
+        v = log.v[k].copy()
+        v[:nr] = log.rd_des[k]
+        controller.get_state_input_port().FixValue(context, np.concatenate([log.q[k], v]))
+        controller.get_tcp_des_input_port().FixValue(context, log.tcp_des[k])
+        plant.SetPositionsAndVelocities(plant_context, np.concatenate([log.q[k], v]))
         X_WT = tcp.CalcPoseInWorld(plant_context)
         tcp_position[k] = X_WT.translation()
         tcp_error[k] = np.linalg.norm(X_WT.translation() - log.tcp_des[k, :3])
-        M = plant.CalcMassMatrix(plant_context)
-        kinetic[k] = 0.5 * (m_adm @ log.rd_des[k] ** 2) + 0.5 * yd[nr:] @ M[nr:, nr:] @ yd[nr:]
-        controller.get_state_input_port().FixValue(
-            controller_context, np.concatenate([log.q[k], yd])
-        )
-        controller.get_tcp_des_input_port().FixValue(controller_context, log.tcp_des[k])
-        potential[k] = controller.potential_energy(controller_context)
+        M_qq = (S.T @ plant.CalcMassMatrix(plant_context) @ S)[nr:, nr:]
+        kinetic[k] = 0.5 * (m_adm @ log.rd_des[k] ** 2) + 0.5 * qd @ M_qq @ qd
+        potential[k] = controller.potential_energy(context)
         J = plant.CalcJacobianTranslationalVelocity(
             plant_context, JacobianWrtVariable.kV, tcp, np.zeros(3), world, world
         )
         # The platform rejects the push's base part (tau_ext_r is not measured,
         # Sect. 3.2), so only the upper body's share tau_ext_q = J_q^T F enters.
-        external_power[k] = (J[:, nr:] @ yd[nr:]) @ log.push_force[k]
-        dissipation[k] = d_adm @ log.rd_des[k] ** 2 + d_qq @ yd[nr:] ** 2
+        external_power[k] = (J[:, nr:] @ v[nr:]) @ log.push_force[k]
+        D_qq = controller.damping_matrix(context)
+        dissipation[k] = d_adm @ log.rd_des[k] ** 2 + qd @ D_qq @ qd
     return RunAnalysis(
         time=log.time,
         tcp_position=tcp_position,

@@ -16,7 +16,7 @@ class _OneLineParser(argparse.ArgumentParser):
 
 def _add_polemap_arguments(parser):
     parser.add_argument("scenario", nargs="?", help="scenario YAML (defaults: the --model preset)")
-    parser.add_argument("--model", default="linear3dof", help="built-in robot preset (default: linear3dof)")
+    parser.add_argument("--model", help="built-in preset: linear3dof (default) or justin")
     parser.add_argument("--stiffness", help="translational TCP stiffness K (N/m)")
     parser.add_argument("--m-adm", help="admittance mass grid LO:HI:N (kg)")
     parser.add_argument("--d-adm", help="admittance damping grid LO:HI:N (kg/s)")
@@ -50,7 +50,10 @@ def make_parser():
 def _polemap_scenario(args):
     from wbimp_drake.scenarios import load_scenario, parse_grid, preset
 
-    scenario = load_scenario(args.scenario, defaults=preset(args.model))
+    if args.scenario is None:
+        scenario = preset(args.model or "linear3dof")
+    else:
+        scenario = load_scenario(args.scenario, defaults=preset(args.model) if args.model else None)
     if args.m_adm is not None:
         scenario.polemap.m_adm = parse_grid(args.m_adm, "--m-adm", log=args.log)
     if args.d_adm is not None:

@@ -6,6 +6,7 @@ import numpy as np
 import scipy.optimize
 
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+from pydrake.multibody.tree import PlanarJoint
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Adder, MatrixGain, Multiplexer, ZeroOrderHold
 
@@ -14,6 +15,7 @@ from wbimp_drake.errors import ConfigError
 from wbimp_drake.couplings import JointCouplings, active_torque_map
 from wbimp_drake.impedance import WholeBodyImpedanceController
 from wbimp_drake.platform_ideal import IdealPlatform
+from wbimp_drake.platform_type12 import add_type12_platform
 from wbimp_drake.robot import RobotPlants, add_robot, describe_robot
 
 
@@ -88,9 +90,10 @@ class ClosedLoopSystems:
     scene_graph: object
     admittance: object
     controller: object
-    platform: object
+    platform: object  # PlatformPorts
     robot: object  # RobotModel
     tau_q: object  # the output port that drives the upper body (after any sampling)
+    holds: tuple = ()  # zero-order holds of the sampled controller
 
 
 def add_closed_loop(builder, *, scenario, control_period=0.0):
@@ -121,30 +124,31 @@ def add_closed_loop(builder, *, scenario, control_period=0.0):
     controller = builder.AddNamedSystem(
         "impedance", WholeBodyImpedanceController(robot_plants, scenario.impedance)
     )
-    platform = builder.AddNamedSystem(
-        "ideal_platform", IdealPlatform(robot_plants, scenario.platform.ideal)
-    )
+    platform = _add_platform(builder, scenario, robot_plants, plant)
     generalized_force = builder.AddNamedSystem(
         "generalized_force", Multiplexer([robot.num_base, robot.num_plant_upper])
     )
     tau_virt = controller.get_tau_virt_output_port()
     tau_q = controller.get_tau_q_output_port()
+    holds = ()
     if control_period > 0:
         tau_virt = _sampled(builder, "tau_virt_hold", tau_virt, control_period)
         tau_q = _sampled(builder, "tau_q_hold", tau_q, control_period)
+        holds = (tau_virt.get_system(), tau_q.get_system())
 
     state = plant.get_state_output_port()
     upper_force = _upper_body_force(builder, robot, tau_q, state)
     builder.Connect(state, controller.get_state_input_port())
-    builder.Connect(state, platform.get_state_input_port())
     builder.Connect(tau_virt, admittance.get_tau_virt_input_port())
     builder.Connect(admittance.get_rdd_des_output_port(), controller.get_rdd_des_input_port())
     builder.Connect(admittance.get_m_adm_output_port(), controller.get_m_adm_input_port())
-    builder.Connect(admittance.get_r_des_output_port(), platform.get_r_des_input_port())
-    builder.Connect(admittance.get_rd_des_output_port(), platform.get_rd_des_input_port())
-    builder.Connect(admittance.get_rdd_des_output_port(), platform.get_rdd_des_input_port())
-    builder.Connect(upper_force, platform.get_tau_q_input_port())
-    builder.Connect(platform.get_f_r_output_port(), generalized_force.get_input_port(0))
+    builder.Connect(state, platform.plant_state)
+    builder.Connect(admittance.get_r_des_output_port(), platform.r_des)
+    builder.Connect(admittance.get_rd_des_output_port(), platform.rd_des)
+    builder.Connect(admittance.get_rdd_des_output_port(), platform.rdd_des)
+    if platform.tau_q is not None:
+        builder.Connect(upper_force, platform.tau_q)
+    builder.Connect(platform.f_r, generalized_force.get_input_port(0))
     builder.Connect(upper_force, generalized_force.get_input_port(1))
     builder.Connect(
         generalized_force.get_output_port(0),
@@ -158,6 +162,57 @@ def add_closed_loop(builder, *, scenario, control_period=0.0):
         platform=platform,
         robot=robot,
         tau_q=tau_q,
+        holds=holds,
+    )
+
+
+@dataclasses.dataclass
+class PlatformPorts:
+    """The ports every platform model offers the closed loop (DESIGN 3)."""
+
+    kind: str
+    system: object  # IdealPlatform, or the type (1,2) Type12PlatformPorts
+    plant_state: object
+    r_des: object
+    rd_des: object
+    rdd_des: object
+    f_r: object
+    tau_q: object = None  # the ideal platform needs the upper body's force
+    external_forces: object = None  # ... and any push on the plant
+
+
+def _add_platform(builder, scenario, robot_plants, plant):
+    kind = scenario.platform.kind
+    if kind == "ideal":
+        ideal = builder.AddNamedSystem(
+            "ideal_platform", IdealPlatform(robot_plants, scenario.platform.ideal)
+        )
+        return PlatformPorts(
+            kind=kind,
+            system=ideal,
+            plant_state=ideal.get_state_input_port(),
+            r_des=ideal.get_r_des_input_port(),
+            rd_des=ideal.get_rd_des_input_port(),
+            rdd_des=ideal.get_rdd_des_input_port(),
+            f_r=ideal.get_f_r_output_port(),
+            tau_q=ideal.get_tau_q_input_port(),
+            external_forces=ideal.get_external_forces_input_port(),
+        )
+    base = scenario.robot.base_joints
+    if len(base) != 1 or not isinstance(plant.GetJointByName(base[0]), PlanarJoint):
+        raise ConfigError(
+            f"platform.kind 'type12' needs a planar base: robot.base_joints must be one "
+            f"PlanarJoint, got {base!r}"
+        )
+    wheels = add_type12_platform(builder, config=scenario.platform.type12, plant=plant)
+    return PlatformPorts(
+        kind=kind,
+        system=wheels,
+        plant_state=wheels.plant_state,
+        r_des=wheels.r_des,
+        rd_des=wheels.rd_des,
+        rdd_des=wheels.rdd_des,
+        f_r=wheels.f_r,
     )
 
 
@@ -227,6 +282,11 @@ def build_closed_loop(scenario):
     The controller and the platform model hold their own copy of the robot plant,
     so the Diagram converts to AutoDiffXd and ``Linearize`` works on it.
     """
+    if scenario.platform.kind != "ideal":
+        raise ConfigError(
+            f"platform.kind {scenario.platform.kind!r} is simulated only; the stability "
+            "study linearizes the loop with the ideal platform"
+        )
     builder = DiagramBuilder()
     systems = add_closed_loop(builder, scenario=scenario)
     diagram = builder.Build()
@@ -237,6 +297,6 @@ def build_closed_loop(scenario):
         scene_graph=systems.scene_graph,
         admittance=systems.admittance,
         controller=systems.controller,
-        platform=systems.platform,
+        platform=systems.platform.system,
         robot=systems.robot,
     )

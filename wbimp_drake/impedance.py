@@ -214,8 +214,10 @@ def WholeBodyImpedanceController_(T):
             output_ports:
             - tau_virt
             - tau_q
+            - tau_comp
 
-        ``state`` is the plant state (positions then velocities). ``m_adm`` is the
+        ``tau_comp`` is the coupling compensation M_qr rdd + C_qr rd as applied (zero
+        with compensation off), for logging (Fig. 8). ``state`` is the plant state (positions then velocities). ``m_adm`` is the
         admittance inertia (diagonal), needed for Mbar by the damping design and the
         null-space projection. ``tcp_des`` is the desired TCP pose as (p_WT in m,
         quaternion w x y z); left unconnected, the ``tcp_des`` parameter holds it.
@@ -289,14 +291,12 @@ def WholeBodyImpedanceController_(T):
             self._tau_virt = self.DeclareVectorOutputPort(
                 "tau_virt", self._nr, self._calc_tau_virt, prerequisites_of_calc=without_rdd
             )
+            everything = {self.all_input_ports_ticket(), self.all_parameters_ticket()}
             self._tau_q = self.DeclareVectorOutputPort(
-                "tau_q",
-                self._nq,
-                self._calc_tau_q,
-                prerequisites_of_calc={
-                    self.all_input_ports_ticket(),
-                    self.all_parameters_ticket(),
-                },
+                "tau_q", self._nq, self._calc_tau_q, prerequisites_of_calc=everything
+            )
+            self._tau_comp = self.DeclareVectorOutputPort(
+                "tau_comp", self._nq, self._calc_tau_comp, prerequisites_of_calc=everything
             )
 
         def _construct_copy(self, other, converter=None):
@@ -351,6 +351,9 @@ def WholeBodyImpedanceController_(T):
 
         def get_tau_q_output_port(self):
             return self._tau_q
+
+        def get_tau_comp_output_port(self):
+            return self._tau_comp
 
         def set_compensation(self, context, enabled):
             context.get_mutable_numeric_parameter(self._compensation_index).SetFromVector(
@@ -543,12 +546,18 @@ def WholeBodyImpedanceController_(T):
         def _calc_tau_virt(self, context, output):
             output.SetFromVector(self._eval_terms(context).tau[: self._nr])
 
-        def _calc_tau_q(self, context, output):
+        def _compensation_torque(self, context, terms):
             nr = self._nr
-            terms = self._eval_terms(context)
             weight = context.get_numeric_parameter(self._compensation_index).CopyToVector()[0]
             coupling = terms.mass[nr:, :nr] @ self._rdd_des.Eval(context) + terms.coriolis_coupling
-            tau_q = terms.tau[nr:] + weight * coupling + terms.gravity
+            return weight * coupling
+
+        def _calc_tau_comp(self, context, output):
+            output.SetFromVector(self._compensation_torque(context, self._eval_terms(context)))
+
+        def _calc_tau_q(self, context, output):
+            terms = self._eval_terms(context)
+            tau_q = terms.tau[self._nr :] + self._compensation_torque(context, terms) + terms.gravity
             if np.isfinite(self._torque_limits).any():
                 tau_q = saturate(tau_q, self._torque_limits)
             output.SetFromVector(tau_q)

@@ -1,5 +1,7 @@
 """Figures of the studies, drawn with matplotlib (no display needed)."""
 
+import textwrap
+
 import matplotlib
 
 matplotlib.use("Agg")
@@ -67,7 +69,7 @@ def _time_axes(rows, title, figsize=(9, 2.4)):
         rows, 1, figsize=(figsize[0], figsize[1] * rows), sharex=True, constrained_layout=True
     )
     axes = np.atleast_1d(axes)
-    figure.suptitle(title)
+    figure.suptitle(textwrap.fill(title, 90))
     axes[-1].set_xlabel("time [s]")
     return figure, axes
 
@@ -130,14 +132,59 @@ def plot_joint(log, joint, path, *, title, compensation_torque=None):
     figure, axes = _time_axes(rows, title)
     nr = log.r_des.shape[1]
     axes[0].plot(log.time, log.q[:, nr + joint])
-    axes[0].set_ylabel("position")
+    axes[0].set_ylabel("position [rad]")
     axes[1].plot(log.time, log.v[:, nr + joint])
-    axes[1].set_ylabel("velocity")
+    axes[1].set_ylabel("velocity [rad/s]")
     axes[2].plot(log.time, log.tau_q[:, joint])
-    axes[2].set_ylabel("torque")
+    axes[2].set_ylabel("torque [Nm]")
     if compensation_torque is not None:
         axes[3].plot(log.time, compensation_torque)
-        axes[3].set_ylabel("compensation\ntorque")
+        axes[3].set_ylabel("compensation\ntorque [Nm]")
     _mark_divergence(axes, log)
     figure.savefig(path, dpi=100)
+    plt.close(figure)
+
+
+def plot_snapshots(plant, log, run, path, *, tcp_frame, title, count=4):
+    """Figs. 10-11: the robot from the side and from above at a few instants.
+
+    Green + is the initial platform position, green x the initial and desired TCP;
+    red + and red x are the actual platform and TCP.
+    """
+    from pydrake.multibody.tree import JointIndex
+
+    context = plant.CreateDefaultContext()
+    links = []
+    for index in range(plant.num_joints()):
+        joint = plant.get_joint(JointIndex(index))
+        if joint.parent_body().index() != plant.world_body().index():
+            links.append((joint.parent_body(), joint.child_body()))
+    end = log.time[-1] if not log.diverged else log.diverged_at
+    times = np.linspace(log.time[0], end, count)
+    figure, axes = plt.subplots(2, count, figsize=(3.2 * count, 6.4), constrained_layout=True)
+    figure.suptitle(textwrap.fill(title, 30 * count))
+    for column, time in enumerate(times):
+        k = int(np.searchsorted(log.time, time, side="left").clip(0, log.time.size - 1))
+        plant.SetPositions(context, log.q[k])
+        points = {
+            body.index(): body.EvalPoseInWorld(context).translation()
+            for pair in links
+            for body in pair
+        }
+        for row, (i, j, label) in enumerate([(0, 2, "z [m]"), (0, 1, "y [m]")]):
+            axis = axes[row, column]
+            for parent, child in links:
+                a, b = points[parent.index()], points[child.index()]
+                axis.plot([a[i], b[i]], [a[j], b[j]], "-", color="0.35", linewidth=2)
+            tcp = run.tcp_position[k]
+            axis.plot(log.q[0, 0], 0 if j == 2 else log.q[0, 1], "g+", markersize=14, mew=2)
+            axis.plot(log.tcp_des[0, i], log.tcp_des[0, j], "gx", markersize=10, mew=2)
+            axis.plot(log.q[k, 0], 0 if j == 2 else log.q[k, 1], "r+", markersize=14, mew=2)
+            axis.plot(tcp[i], tcp[j], "rx", markersize=10, mew=2)
+            axis.set_aspect("equal", adjustable="datalim")
+            axis.set_xlabel("x [m]")
+            axis.set_ylabel(label)
+            if row == 0:
+                axis.set_title(f"t = {log.time[k]:.2f} s")
+    figure.savefig(path, dpi=90)
     plt.close(figure)

@@ -181,7 +181,7 @@ def compute_polemap(scenario, *, exact=False, show_progress=True):
         total=total,
         desc="pole map" + (" (exact)" if exact else ""),
         unit="pt",
-        disable=not show_progress,
+        disable=None if show_progress else True,
         leave=False,
     ) as progress:
         uncompensated = compute(sweep, m_values, d_values, False, progress)

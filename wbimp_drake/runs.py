@@ -11,6 +11,7 @@ from wbimp_drake import plots
 from wbimp_drake.analysis import analyze_run, summarize
 from wbimp_drake.errors import ConfigError
 from wbimp_drake.polemap import write_atomically
+from wbimp_drake.robot import RobotPlants
 from wbimp_drake.scenarios import Scenario, check_keys, dump_scenario
 from wbimp_drake.simulation import simulate
 
@@ -47,7 +48,8 @@ def run_scenario(scenario, out_dir, *, html=True, show_progress=True):
     out_dir = Path(out_dir)
     meshcat = _meshcat() if html else None
     log = simulate(scenario, meshcat=meshcat, show_progress=show_progress)
-    run = analyze_run(scenario, log)
+    robot_plants = RobotPlants(scenario.robot)
+    run = analyze_run(scenario, log, robot_plants)
     summary = summarize(scenario, log, run)
 
     try:
@@ -65,9 +67,20 @@ def run_scenario(scenario, out_dir, *, html=True, show_progress=True):
     write_atomically(out_dir / "tcp.png", lambda tmp: plots.plot_tcp_response(log, run, tmp, title=title))
     write_atomically(out_dir / "energy.png", lambda tmp: plots.plot_energy(log, run, tmp, title=title))
     write_atomically(out_dir / "base.png", lambda tmp: plots.plot_base(log, tmp, title=title))
+    joint, joint_name = _plot_joint(scenario, robot_plants.model)
     write_atomically(
         out_dir / "joint.png",
-        lambda tmp: plots.plot_joint(log, 0, tmp, title=f"{title}: first upper-body joint"),
+        lambda tmp: plots.plot_joint(
+            log, joint, tmp, title=f"{title}: {joint_name}",
+            compensation_torque=log.tau_comp[:, joint],
+        ),
+    )
+    write_atomically(
+        out_dir / "snapshots.png",
+        lambda tmp: plots.plot_snapshots(
+            robot_plants.float_plant, log, run, tmp, tcp_frame=scenario.robot.tcp_frame,
+            title=title,
+        ),
     )
     if meshcat is not None:
         page = meshcat.StaticHtml()
@@ -77,6 +90,18 @@ def run_scenario(scenario, out_dir, *, html=True, show_progress=True):
         out_dir / "summary.json", lambda tmp: Path(tmp).write_text(json.dumps(summary, indent=2) + "\n")
     )
     return summary
+
+
+def _plot_joint(scenario, model):
+    """Index among the upper-body joints, and name, of the joint figure's joint."""
+    names = model.joint_names[model.num_base :]
+    name = scenario.simulation.plot_joint or names[0]
+    if name not in names:
+        raise ConfigError(
+            f"simulation.plot_joint: {name!r} is not a controlled upper-body joint "
+            f"(one of {', '.join(names)})"
+        )
+    return names.index(name), name
 
 
 def _meshcat():

@@ -7,6 +7,7 @@ defaults are the 3-DOF linear robot of Sect. 3.5 (Fig. 4).
 
 import dataclasses
 import typing
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -17,12 +18,13 @@ from wbimp_drake.admittance import AdmittanceConfig
 from wbimp_drake.errors import ConfigError
 from wbimp_drake.impedance import ImpedanceConfig
 from wbimp_drake.platform_ideal import IdealPlatformConfig
+from wbimp_drake.platform_type12 import Type12Config
 from wbimp_drake.references import PushConfig, TcpMotionConfig
 from wbimp_drake.robot import RobotConfig
 from wbimp_drake.simulation import SimulationConfig
 from wbimp_drake.validation import require_positive
 
-PLATFORM_KINDS = ("ideal",)
+PLATFORM_KINDS = ("ideal", "type12")
 
 
 @dataclasses.dataclass
@@ -83,10 +85,18 @@ class PoleMapConfig:
 
 @dataclasses.dataclass
 class PlatformConfig:
-    """Which platform model sits between the admittance and the plant (DESIGN 3)."""
+    """Which platform model sits between the admittance and the plant (DESIGN 3).
+
+    Attributes:
+        kind: "ideal" (rd = rd_des made exact, linearizable) or "type12" (wheels,
+            feedback linearization and wheel loops; simulated only).
+        ideal: gains of the ideal platform's tracking error.
+        type12: the type (1,2) platform.
+    """
 
     kind: str = "ideal"
     ideal: IdealPlatformConfig = dataclasses.field(default_factory=IdealPlatformConfig)
+    type12: Type12Config = dataclasses.field(default_factory=Type12Config)
 
     def validate(self):
         if self.kind not in PLATFORM_KINDS:
@@ -94,6 +104,7 @@ class PlatformConfig:
                 f"platform.kind must be one of {', '.join(PLATFORM_KINDS)}, got {self.kind!r}"
             )
         self.ideal.validate()
+        self.type12.validate("platform.type12")
 
 
 @dataclasses.dataclass
@@ -101,6 +112,7 @@ class Scenario:
     """One study: robot, controller gains, platform model and analysis settings."""
 
     description: str = "3-DOF linear robot of Sect. 3.5 (Fig. 3, Table 1)"
+    preset: str = ""  # a built-in scenario this file's fields override (see PRESETS)
     robot: RobotConfig = dataclasses.field(default_factory=RobotConfig)
     admittance: AdmittanceConfig = dataclasses.field(default_factory=AdmittanceConfig)
     impedance: ImpedanceConfig = dataclasses.field(default_factory=ImpedanceConfig)
@@ -122,19 +134,26 @@ class Scenario:
         return self
 
 
+# Built-in scenarios (files in diagrams/), by the names --model and ``preset:`` take.
 PRESETS = {
-    "linear3dof": Scenario,
+    "linear3dof": "fig4_linear3dof.yaml",
+    "justin": "justin.yaml",
 }
 
 
 def preset(name):
-    """The built-in scenario of a model name (``--model``)."""
-    try:
-        return PRESETS[name]()
-    except KeyError:
+    """The built-in scenario of a model name (``--model``, or ``preset:`` in a file)."""
+    if name not in PRESETS:
         raise ConfigError(
-            f"--model must be one of {', '.join(sorted(PRESETS))}, got {name!r}"
-        ) from None
+            f"--model / preset must be one of {', '.join(sorted(PRESETS))}, got {name!r}"
+        )
+    # Explicit defaults: a preset file's own ``preset:`` is not followed.
+    return load_scenario(shipped_scenario(PRESETS[name]), defaults=Scenario())
+
+
+def shipped_scenario(filename):
+    """Path of a scenario file in the installed diagrams/ directory."""
+    return Path(str(resources.files("wbimp_drake.diagrams") / filename))
 
 
 def check_keys(data, schema, path):
@@ -152,7 +171,11 @@ def check_keys(data, schema, path):
 
 
 def load_scenario(path=None, *, defaults=None):
-    """Loads a scenario file over ``defaults`` (the dataclass defaults if None)."""
+    """Loads a scenario file over ``defaults``.
+
+    With no defaults given, the file's ``preset:`` (if any) names them, else the
+    dataclass defaults apply.
+    """
     base = defaults if defaults is not None else Scenario()
     if path is None:
         return base.validate()
@@ -163,7 +186,10 @@ def load_scenario(path=None, *, defaults=None):
         data = yaml_load(filename=str(path))
     except RuntimeError as error:
         raise ConfigError(f"{path}: not valid YAML: {str(error).splitlines()[0]}") from None
-    check_keys(data or {}, Scenario, "")
+    data = data or {}
+    check_keys(data, Scenario, "")
+    if data.get("preset") and defaults is None:
+        base = preset(data["preset"])
     try:
         scenario = yaml_load_typed(schema=Scenario, filename=str(path), defaults=base)
     except (RuntimeError, ValueError, TypeError, AssertionError) as error:

@@ -27,6 +27,10 @@ class SimulationConfig:
         accuracy: the integrator's relative accuracy.
         max_torque: a run stops as diverged once any |tau_q| exceeds it (N or Nm).
         max_kinetic_energy: ... or once the plant's kinetic energy exceeds it (J).
+        stop_at_torque_limit: ... or once a joint reaches its limit in
+            robot.torque_limits (the robot's emergency stop in E3).
+        plot_joint: the upper-body joint of the joint figure (Fig. 8); empty for the
+            first one.
     """
 
     duration: float = 5.0
@@ -35,6 +39,8 @@ class SimulationConfig:
     accuracy: float = 1e-5
     max_torque: float = 1.0e4
     max_kinetic_energy: float = 1.0e4
+    stop_at_torque_limit: bool = True
+    plot_joint: str = ""
 
     def validate(self):
         require_positive(self.duration, "simulation.duration")
@@ -58,6 +64,7 @@ class SimulationLog:
     r_des: np.ndarray  # (N, n_r) admittance
     rd_des: np.ndarray  # (N, n_r)
     tau_q: np.ndarray  # (N, n_q) commanded upper-body torques
+    tau_comp: np.ndarray  # (N, n_q) their compensation part M_qr rdd + C_qr rd
     tcp_des: np.ndarray  # (N, 7)
     push_force: np.ndarray  # (N, 3) external force at the TCP (world)
     diverged: bool
@@ -90,10 +97,8 @@ def build_simulation(scenario, *, meshcat=None):
 
     push = builder.AddNamedSystem("tcp_push", TcpPush(plant, systems.robot.tcp_frame, scenario.push))
     builder.Connect(push.GetOutputPort("spatial_forces"), plant.get_applied_spatial_force_input_port())
-    builder.Connect(
-        push.GetOutputPort("spatial_forces"),
-        systems.platform.get_external_forces_input_port(),
-    )
+    if systems.platform.external_forces is not None:
+        builder.Connect(push.GetOutputPort("spatial_forces"), systems.platform.external_forces)
 
     period = config.log_period
     loggers = {
@@ -101,6 +106,7 @@ def build_simulation(scenario, *, meshcat=None):
         "r_des": LogVectorOutput(systems.admittance.get_r_des_output_port(), builder, period),
         "rd_des": LogVectorOutput(systems.admittance.get_rd_des_output_port(), builder, period),
         "tau_q": LogVectorOutput(systems.tau_q, builder, period),
+        "tau_comp": LogVectorOutput(controller.get_tau_comp_output_port(), builder, period),
         "tcp_des": LogVectorOutput(trajectory.get_output_port(), builder, period),
         "push_force": LogVectorOutput(push.GetOutputPort("force_W"), builder, period),
     }
@@ -134,6 +140,8 @@ def simulate(scenario, *, meshcat=None, show_progress=False):
         integrator.set_maximum_step_size(config.control_period)
 
     tau_q_port = systems.tau_q
+    limits = systems.robot.torque_limits * (1.0 - 1e-9)
+    names = systems.robot.joint_names[systems.robot.num_base :]
     divergence = {"at": np.nan, "because": ""}
 
     def monitor(root_context):
@@ -146,6 +154,9 @@ def simulate(scenario, *, meshcat=None, show_progress=False):
             reason = "the state is not finite"
         elif np.abs(tau_q).max() > config.max_torque:
             reason = f"|tau_q| = {np.abs(tau_q).max():.1f} exceeded simulation.max_torque"
+        elif config.stop_at_torque_limit and np.any(np.abs(tau_q) >= limits):
+            joint = names[int(np.argmax(np.abs(tau_q) >= limits))]
+            reason = f"{joint} reached its torque limit"
         else:
             energy = systems.plant.EvalKineticEnergy(systems.plant.GetMyContextFromRoot(root_context))
             if energy > config.max_kinetic_energy:
@@ -155,6 +166,10 @@ def simulate(scenario, *, meshcat=None, show_progress=False):
             return EventStatus.ReachedTermination(diagram, reason)
         return EventStatus.DidNothing()
 
+    # Start the holds at the controller's first command, not at zero torque.
+    for hold in systems.holds:
+        hold_context = hold.GetMyMutableContextFromRoot(context)
+        hold.SetVectorState(hold_context, hold.get_input_port().Eval(hold_context))
     simulator.set_monitor(monitor)
     if visualizer is not None:
         visualizer.StartRecording(set_transforms_while_recording=False)
@@ -176,6 +191,7 @@ def simulate(scenario, *, meshcat=None, show_progress=False):
         r_des=logs["r_des"].data().T,
         rd_des=logs["rd_des"].data().T,
         tau_q=logs["tau_q"].data().T,
+        tau_comp=logs["tau_comp"].data().T,
         tcp_des=logs["tcp_des"].data().T,
         push_force=logs["push_force"].data().T,
         diverged=bool(divergence["because"]),
@@ -190,7 +206,7 @@ def _advance(simulator, duration, show_progress):
     from tqdm import tqdm
 
     slices = max(1, int(np.ceil(duration / 0.05)))
-    with tqdm(total=duration, unit="s sim", disable=not show_progress, leave=False,
+    with tqdm(total=duration, unit="s sim", disable=None if show_progress else True, leave=False,
               bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} s") as progress:
         for k in range(1, slices + 1):
             target = min(duration, k * duration / slices)

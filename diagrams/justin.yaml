@@ -1,0 +1,47 @@
+# Rollin' Justin with the gains of Table 3 (Dietrich et al. 2016, Sect. 5): the
+# preset of `--model justin` and of the experiment files (preset: justin).
+#   wbimp polemap --model justin --out out/justin_map
+description: "Rollin' Justin, Table 3 gains"
+robot:
+  model: package://wbimp_models/rollin_justin/rollin_justin.urdf
+  base_joints: [base_planar]
+  tcp_frame: r_gripper_tool_frame
+  # base x, y, theta | torso q1..q4 | right arm q1..q7 (models/rollin_justin/README.md)
+  posture: [0, 0, 0, 0, -0.3, 0.8, -0.5, -0.2, -1.45, 2.35, -1.75, -1.0, -0.3, 1.0]
+  # The passive torso joint keeps the chest upright: q4 = -(q2 + q3). The reference
+  # model does not give the law; this one matches the robot's upright chest.
+  couplings:
+    - {joint: torso4_joint, leaders: [torso2_joint, torso3_joint], ratios: [-1.0, -1.0],
+       stiffness: 20000.0, damping: 300.0}
+  # Torso pitch 230 Nm (Sect. 5); the others as in the reference model.
+  torque_limits: {torso1_joint: 150, torso2_joint: 230, torso3_joint: 150,
+                  right_arm1_joint: 150, right_arm2_joint: 150, right_arm3_joint: 150,
+                  right_arm4_joint: 150, right_arm5_joint: 150, right_arm6_joint: 150,
+                  right_arm7_joint: 150}
+admittance:
+  mass: [7.5, 7.5, 2.5]      # kg, kg, kg m^2 (Table 3)
+  damping: [24.0, 24.0, 8.0] # kg/s, kg/s, kg m^2/s (Table 3)
+impedance:
+  translation_axes: xyz
+  rotation: true
+  stiffness: [1000, 1000, 1000, 100, 100, 100]  # K_transl N/m, K_rot Nm/rad (Table 3)
+  damping: double_diagonalization
+  damping_ratio: 0.7                              # xi (Table 3)
+  # Null-space share of D_qq: torso q1..q3, then the arm (Nms/rad).
+  joint_damping: [2, 2, 2, 1, 1, 1, 1, 1, 1, 1]
+  compensation: true
+  nullspace:
+    torso_joints: [torso1_joint, torso2_joint, torso3_joint]
+    torso_stiffness: [50, 50, 50]
+    torso_damping: [20, 20, 20]
+    manipulability_joints: [right_arm1_joint, right_arm2_joint, right_arm3_joint,
+                            right_arm4_joint, right_arm5_joint, right_arm6_joint,
+                            right_arm7_joint]
+    manipulability_threshold: 0.05   # the nominal posture has 0.11
+    manipulability_gain: 1000.0
+polemap:
+  m_adm: {lo: 0.5, hi: 30.0, n: 41, log: true}
+  d_adm: {lo: 1.0, hi: 100.0, n: 41, log: true}
+simulation:
+  duration: 6.0
+  plot_joint: torso2_joint   # Fig. 8: the first horizontal (pitch) torso axis
