@@ -38,7 +38,7 @@ def test_polemap_command_matches_the_analytic_model(tmp_path):
         (["--m-adm", "0.05:5"], "wbimp polemap: error: --m-adm must be LO:HI:N, got '0.05:5'"),
         (["--d-adm=-1:5:3"], "wbimp polemap: error: --d-adm.lo must be a finite number > 0, got -1.0"),
         (["--stiffness=-2"], "wbimp polemap: error: --stiffness must be a finite number > 0, got -2.0"),
-        (["--model", "robby"], "wbimp polemap: error: --model must be one of linear3dof, got 'robby'"),
+        (["--model", "robby"], "wbimp polemap: error: --model / preset must be one of justin, linear3dof, got 'robby'"),
         (["--bogus"], "wbimp: error: unrecognized arguments: --bogus (see --help)"),
     ],
 )
