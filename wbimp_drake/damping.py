@@ -3,10 +3,22 @@
 import numpy as np
 
 
+def singularity_damping(inner_values, regularization):
+    """What to add to the diagonal of J Mbar^-1 J^T before inverting it.
+
+    Zero away from singularities, so Lambda and the null-space projector are exact
+    there; near one (smallest eigenvalue below ``regularization``) the difference, so
+    the inverse stays bounded.
+    """
+    smallest = float(np.linalg.eigvalsh(0.5 * (inner_values + inner_values.T)).min())
+    return max(0.0, regularization - smallest)
+
+
 def task_inertia(J, Mbar, regularization=0.0):
-    """Lambda = (J Mbar^-1 J^T)^-1, regularized so that singular J stays finite."""
+    """Lambda = (J Mbar^-1 J^T)^-1, damped near singular J so that it stays finite."""
     inner = J @ np.linalg.solve(Mbar, J.T)
-    return np.linalg.inv(inner + regularization * np.eye(inner.shape[0]))
+    damping = singularity_damping(inner, regularization)
+    return np.linalg.inv(inner + damping * np.eye(inner.shape[0]))
 
 
 def double_diagonalization(Lambda, K):

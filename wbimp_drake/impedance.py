@@ -11,7 +11,7 @@ from pydrake.systems.framework import BasicVector_, LeafSystem_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from wbimp_drake.admittance import saturate
-from wbimp_drake.damping import double_diagonalization_damping
+from wbimp_drake.damping import double_diagonalization_damping, singularity_damping
 from wbimp_drake.errors import ConfigError
 from wbimp_drake.validation import (
     require_finite_vector,
@@ -22,7 +22,7 @@ from wbimp_drake.validation import (
 
 AXES = "xyz"
 DAMPING_MODES = ("constant", "double_diagonalization")
-# Regularizes (J Mbar^-1 J^T) near singular configurations (m^2/kg scale).
+# Smallest eigenvalue of J Mbar^-1 J^T (1/kg scale) kept near singular configurations.
 TASK_INERTIA_REGULARIZATION = 1e-6
 # Step of the central differences of the manipulability (rad).
 MANIPULABILITY_STEP = 1e-6
@@ -484,7 +484,9 @@ def WholeBodyImpedanceController_(T):
             J_task = self._task_jacobian(X_WT, J)
             Mbar = self._mbar(context, M)
             Mbar_inv = inv(Mbar)
-            Lambda = inv(J_task @ Mbar_inv @ J_task.T + TASK_INERTIA_REGULARIZATION * np.eye(J_task.shape[0]))
+            inner = J_task @ Mbar_inv @ J_task.T
+            damping = singularity_damping(_values(inner), TASK_INERTIA_REGULARIZATION)
+            Lambda = inv(inner + damping * np.eye(J_task.shape[0]))
             projector_T = np.eye(y.size) - J_task.T @ Lambda @ J_task @ Mbar_inv
             return projector_T @ tau0
 

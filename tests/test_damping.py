@@ -1,0 +1,119 @@
+"""Double diagonalization (Albu-Schaeffer et al. 2003; DESIGN 7) against closed forms.
+
+Lambda = Q Q^T, K = Q diag(k0) Q^T and D_x = 2 Q diag(xi sqrt(k0)) Q^T: in the modal
+coordinates z = Q^T x the mass-spring-damper Lambda x'' + D_x x' + K x = 0 splits into
+z_i'' + 2 xi w_i z_i' + w_i^2 z_i = 0 with w_i = sqrt(k0_i), so every pole has damping
+ratio xi.
+"""
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from wbimp_drake.damping import (
+    double_diagonalization,
+    double_diagonalization_damping,
+    task_inertia,
+)
+
+
+def random_spd(rng, n, scale=1.0):
+    """A well-conditioned random symmetric positive definite matrix."""
+    B = rng.standard_normal((n, n))
+    return scale * (B @ B.T / n + 0.2 * np.eye(n))
+
+
+def poles(Lambda, D, K):
+    """Eigenvalues of Lambda x'' + D x' + K x = 0 (companion form)."""
+    n = Lambda.shape[0]
+    A = np.block(
+        [[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(Lambda, K), -np.linalg.solve(Lambda, D)]]
+    )
+    return np.linalg.eigvals(A)
+
+
+sizes = st.integers(min_value=1, max_value=6)
+seeds = st.integers(min_value=0, max_value=2**32 - 1)
+scales = st.sampled_from([1e-2, 1.0, 30.0])
+
+
+@given(n=sizes, seed=seeds, mass_scale=scales, stiffness_scale=st.sampled_from([1.0, 100.0, 1000.0]))
+def test_q_diagonalizes_both_matrices(n, seed, mass_scale, stiffness_scale):
+    rng = np.random.default_rng(seed)
+    Lambda, K = random_spd(rng, n, mass_scale), random_spd(rng, n, stiffness_scale)
+    Q, k0 = double_diagonalization(Lambda, K)
+    assert Q.shape == (n, n) and k0.shape == (n,)
+    np.testing.assert_allclose(Q @ Q.T, Lambda, rtol=0, atol=1e-10 * np.abs(Lambda).max())
+    np.testing.assert_allclose(Q @ np.diag(k0) @ Q.T, K, rtol=0, atol=1e-10 * np.abs(K).max())
+    assert np.all(k0 > 0)
+
+
+@given(n=sizes, seed=seeds, xi=st.floats(min_value=0.05, max_value=0.95))
+def test_every_mode_has_the_damping_ratio(n, seed, xi):
+    rng = np.random.default_rng(seed)
+    Lambda, K = random_spd(rng, n), random_spd(rng, n, 100.0)
+    Q, k0 = double_diagonalization(Lambda, K)
+    # With J = I the task inertia (J Mbar^-1 J^T)^-1 is Mbar itself.
+    D = double_diagonalization_damping(np.eye(n), Lambda, K, xi)
+    np.testing.assert_allclose(D, D.T, atol=1e-10 * np.abs(D).max())
+    # Q^T (Lambda^-1 D) Q^-T = diag(2 xi sqrt(k0)): D_x is diagonal in the same modes.
+    modal = Q.T @ np.linalg.solve(Lambda, D) @ np.linalg.inv(Q.T)
+    np.testing.assert_allclose(modal, np.diag(2 * xi * np.sqrt(k0)), atol=1e-9 * np.sqrt(k0.max()))
+    s = poles(Lambda, D, K)
+    assert s.size == 2 * n
+    np.testing.assert_allclose(-s.real / np.abs(s), xi, rtol=0, atol=1e-9)
+    # ... and the natural frequencies are sqrt(k0), each twice (a conjugate pair).
+    np.testing.assert_allclose(np.sort(np.abs(s)), np.repeat(np.sort(np.sqrt(k0)), 2), rtol=1e-9)
+
+
+@pytest.mark.parametrize("m, k, xi", [(1.0, 1.0, 0.7), (7.5, 1000.0, 0.7), (0.02, 100.0, 0.3), (150.0, 5.0, 1.0)])
+def test_one_dimensional_closed_form(m, k, xi):
+    D = double_diagonalization_damping(np.array([[1.0]]), np.array([[m]]), np.array([[k]]), xi)
+    np.testing.assert_allclose(D, [[2 * xi * np.sqrt(k * m)]], rtol=1e-12)
+    Q, k0 = double_diagonalization(np.array([[m]]), np.array([[k]]))
+    np.testing.assert_allclose(Q @ Q.T, [[m]], rtol=1e-12)
+    np.testing.assert_allclose(k0, [k / m], rtol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "masses, stiffness",
+    [
+        ([7.5, 7.5, 2.5], [1000.0, 1000.0, 100.0]),
+        ([0.3, 2.0, 5.0, 1.0, 0.1, 0.7], [1000.0, 1000.0, 1000.0, 100.0, 100.0, 100.0]),
+        ([1.0, 1.0, 1.0], [50.0, 50.0, 50.0]),  # repeated k0: any basis of the eigenspace
+    ],
+)
+def test_diagonal_closed_form(masses, stiffness):
+    xi = 0.7
+    Lambda, K = np.diag(masses), np.diag(stiffness)
+    D = double_diagonalization_damping(np.eye(len(masses)), Lambda, K, xi)
+    expected = np.diag(2 * xi * np.sqrt(np.multiply(stiffness, masses)))
+    np.testing.assert_allclose(D, expected, rtol=1e-12, atol=1e-12 * expected.max())
+
+
+def test_task_inertia_of_a_redundant_jacobian():
+    """Lambda = (J Mbar^-1 J^T)^-1 for a 1-D task of the 3-DOF robot (J = [1, 1, 1])."""
+    J = np.ones((1, 3))
+    Mbar = np.array([[2.0, 0, 0], [0, 2.0, 1.0], [0, 1.0, 1.0]])
+    # 1/m + J_q M_qq^-1 J_q^T = 1/2 + 1.
+    np.testing.assert_allclose(task_inertia(J, Mbar), [[1.0 / 1.5]], rtol=1e-14)
+    # A regularization below the smallest eigenvalue (1.5) leaves Lambda exact ...
+    np.testing.assert_allclose(task_inertia(J, Mbar, 0.5), [[1.0 / 1.5]], rtol=1e-14)
+    # ... one above it lifts that eigenvalue to the regularization.
+    np.testing.assert_allclose(task_inertia(J, Mbar, 2.0), [[1.0 / 2.0]], rtol=1e-14)
+
+
+def test_regularization_keeps_a_singular_task_finite():
+    J = np.array([[1.0, 0.0], [1.0, 0.0]])  # rank 1
+    with pytest.raises(np.linalg.LinAlgError, match="Singular matrix"):
+        task_inertia(J, np.eye(2))
+    Lambda = task_inertia(J, np.eye(2), 1e-6)
+    assert np.all(np.isfinite(Lambda))
+    D = double_diagonalization_damping(J, np.eye(2), np.diag([10.0, 10.0]), 0.7, 1e-6)
+    assert np.all(np.isfinite(D))
+
+
+def test_indefinite_inertia_is_rejected():
+    with pytest.raises(np.linalg.LinAlgError, match="not positive definite"):
+        double_diagonalization(np.diag([1.0, -1.0]), np.eye(2))
