@@ -4,9 +4,9 @@
 preset: justin
 description: "E2: pull at the TCP, then release"
 push:
-  force: [45.0, 0.0, 0.0]
+  force: [80.0, 0.0, 0.0]
   start: 0.5
-  duration: 2.0
-  ramp: 0.3
+  duration: 0.8
+  ramp: 0.2
 simulation:
-  duration: 10.0
+  duration: 8.0

@@ -93,6 +93,7 @@ class ClosedLoopSystems:
     platform: object  # PlatformPorts
     robot: object  # RobotModel
     tau_q: object  # the output port that drives the upper body (after any sampling)
+    robot_plants: object  # the controllers' own RobotPlants
     holds: tuple = ()  # zero-order holds of the sampled controller
 
 
@@ -162,6 +163,7 @@ def add_closed_loop(builder, *, scenario, control_period=0.0):
         platform=platform,
         robot=robot,
         tau_q=tau_q,
+        robot_plants=robot_plants,
         holds=holds,
     )
 

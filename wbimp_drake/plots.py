@@ -11,11 +11,12 @@ import numpy as np  # noqa: E402
 from matplotlib.colors import TwoSlopeNorm  # noqa: E402
 
 
-def plot_polemap(polemap, path, *, title=""):
+def plot_polemap(polemap, path, *, title="", markers=None):
     """Fig. 4: max_real over (m_adm, d_adm) without and with compensation, side by side.
 
     Blue is stable, red unstable; the black line is the zero contour, where a pole
-    pair crosses the imaginary axis.
+    pair crosses the imaginary axis. ``markers`` maps labels to (m_adm, d_adm) points
+    to mark on both maps.
     """
     maps = [
         ("without compensation", polemap.max_real_uncompensated),
@@ -41,6 +42,10 @@ def plot_polemap(polemap, path, *, title=""):
                 colors="none",
                 hatches=["//"],
             )
+        for label, (m_adm, d_adm) in (markers or {}).items():
+            axis.plot(d_adm, m_adm, "k*", markersize=11, markeredgecolor="w")
+            axis.annotate(label, (d_adm, m_adm), textcoords="offset points", xytext=(6, 4),
+                          fontsize=9, fontweight="bold")
         unstable = float(np.mean(values > polemap.tolerance)) * 100.0
         axis.set_title(f"{label}\nunstable: {unstable:.1f} % of the grid")
         axis.set_xlabel(r"$d_\mathrm{adm}$ [kg/s]")

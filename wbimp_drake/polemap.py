@@ -212,7 +212,7 @@ def write_atomically(path, write):
         raise
 
 
-def save_polemap(polemap, out_dir, *, title=""):
+def save_polemap(polemap, out_dir, *, title="", markers=None):
     """Writes ``polemap.npz`` and ``polemap.png`` into out_dir, each all or nothing."""
     from wbimp_drake.plots import plot_polemap
 
@@ -227,5 +227,8 @@ def save_polemap(polemap, out_dir, *, title=""):
             np.savez(stream, **polemap.arrays())
 
     write_atomically(out_dir / "polemap.npz", write_npz)
-    write_atomically(out_dir / "polemap.png", lambda tmp: plot_polemap(polemap, tmp, title=title))
+    write_atomically(
+        out_dir / "polemap.png",
+        lambda tmp: plot_polemap(polemap, tmp, title=title, markers=markers),
+    )
     return out_dir / "polemap.npz", out_dir / "polemap.png"

@@ -126,6 +126,9 @@ def add_robot(plant, config):
     missing or does not parse.
     """
     parser = Parser(plant)
+    # Strict: a warning (such as a physically invalid inertia, which Drake would
+    # otherwise replace silently) is an error here.
+    parser.SetStrictParsing()
     parser.package_map().Add(MODELS_PACKAGE, str(models_directory()))
     try:
         if config.model.startswith("package://"):
@@ -134,16 +137,27 @@ def add_robot(plant, config):
             path = Path(config.model).expanduser()
             if not path.is_file():
                 raise ConfigError(f"robot.model: no such file {config.model!r}")
-            parser.package_map().PopulateFromFolder(str(path.parent))
+            package_xml = _enclosing_package_xml(path)
+            if package_xml is not None:
+                parser.package_map().AddPackageXml(str(package_xml))
             instances = parser.AddModels(file_name=str(path))
     except RuntimeError as error:
-        first_line = str(error).strip().splitlines()[0] if str(error).strip() else ""
+        message = " ".join(str(error).split())
         raise ConfigError(
-            f"robot.model {config.model!r} does not parse: {first_line}"
+            f"robot.model {config.model!r} does not parse: {message}"
         ) from None
     gravity = require_finite_vector(config.gravity, "robot.gravity", size=3)
     plant.mutable_gravity_field().set_gravity_vector(gravity)
     return instances
+
+
+def _enclosing_package_xml(path, levels=5):
+    """The package.xml of the ROS-style package holding ``path``, if any."""
+    for folder in list(path.resolve().parents)[:levels]:
+        candidate = folder / "package.xml"
+        if candidate.is_file():
+            return candidate
+    return None
 
 
 def make_robot_plant(config):
@@ -296,3 +310,33 @@ class RobotPlants:
 
     def plant_for(self, scalar_type):
         return self.float_plant if scalar_type is float else self.autodiff_plant
+
+
+def vertical_reach(robot_plants):
+    """(z of the first upper-body joint, how far the TCP can be from it) at any posture.
+
+    The sum of the fixed distances between consecutive joint frames of the chain
+    from the base to the TCP bounds the TCP's distance from the first upper-body
+    joint; a planar base takes the TCP anywhere horizontally, so only the height is
+    bounded. Infinite with prismatic joints in the chain.
+    """
+    plant, model = robot_plants.float_plant, robot_plants.model
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, model.posture)
+    tcp = plant.GetFrameByName(model.tcp_frame)
+    base_bodies = {plant.GetJointByName(name).child_body().index() for name in model.config.base_joints}
+    point = tcp.CalcPoseInWorld(context).translation()
+    reach, body = 0.0, tcp.body()
+    joint_by_child = {}
+    for index in range(plant.num_joints()):
+        joint = plant.get_joint(JointIndex(index))
+        joint_by_child[joint.child_body().index()] = joint
+    while body.index() not in base_bodies:
+        joint = joint_by_child[body.index()]
+        if joint.type_name() == "prismatic":
+            return 0.0, np.inf
+        origin = joint.frame_on_child().CalcPoseInWorld(context).translation()
+        reach += np.linalg.norm(point - origin)
+        point = joint.frame_on_parent().CalcPoseInWorld(context).translation()
+        body = joint.parent_body()
+    return float(point[2]), float(reach)

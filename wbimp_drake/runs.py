@@ -42,11 +42,17 @@ def apply_overrides(scenario, assignments):
     return updated.validate()
 
 
-def run_scenario(scenario, out_dir, *, html=True, show_progress=True):
+def run_scenario(scenario, out_dir, *, html=True, meshcat=None, show_progress=True):
     """Simulates the scenario and writes summary.json, log.npz, figures, the
-    recording and the resolved scenario into out_dir. Returns the summary."""
+    recording and the resolved scenario into out_dir. Returns the summary.
+
+    Args:
+        html: record the run in Meshcat and write recording.html.
+        meshcat: the Meshcat to record in (implies html); a new one if None.
+    """
     out_dir = Path(out_dir)
-    meshcat = _meshcat() if html else None
+    if meshcat is None and html:
+        meshcat = _meshcat()
     log = simulate(scenario, meshcat=meshcat, show_progress=show_progress)
     robot_plants = RobotPlants(scenario.robot)
     run = analyze_run(scenario, log, robot_plants)

@@ -12,6 +12,7 @@ from pydrake.systems.primitives import LogVectorOutput
 
 from wbimp_drake.diagram import add_closed_loop
 from wbimp_drake.errors import ConfigError
+from wbimp_drake.robot import vertical_reach
 from wbimp_drake.references import TcpPush, TcpTrajectory
 from wbimp_drake.validation import require_positive
 
@@ -79,6 +80,19 @@ class SimulationLog:
         }
 
 
+def check_workspace(robot_plants, start_pose, tcp_motion):
+    """Refuses a TCP target path that leaves the robot's vertical reach or the floor."""
+    if not tcp_motion.is_active():
+        return
+    shoulder_z, reach = vertical_reach(robot_plants)
+    end = np.asarray(start_pose[:3]) + np.asarray(tcp_motion.displacement, dtype=float)
+    if end[2] < 0.0 or abs(end[2] - shoulder_z) > reach:
+        raise ConfigError(
+            f"tcp_motion.displacement {list(tcp_motion.displacement)} leaves the workspace: "
+            f"the target height {end[2]:.2f} m is outside [0, {shoulder_z + reach:.2f}] m"
+        )
+
+
 def build_simulation(scenario, *, meshcat=None):
     """The closed loop with its references, push and loggers, ready to simulate.
 
@@ -92,6 +106,7 @@ def build_simulation(scenario, *, meshcat=None):
     plant, controller = systems.plant, systems.controller
 
     start_pose = controller.default_tcp_des()
+    check_workspace(systems.robot_plants, start_pose, scenario.tcp_motion)
     trajectory = builder.AddNamedSystem("tcp_trajectory", TcpTrajectory(start_pose, scenario.tcp_motion))
     builder.Connect(trajectory.get_output_port(), controller.get_tcp_des_input_port())
 

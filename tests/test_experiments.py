@@ -1,0 +1,117 @@
+"""Short versions of the paper's experiments on Rollin' Justin (Sect. 5), and bad input."""
+
+import json
+
+import numpy as np
+import pytest
+
+from wbimp_drake import cli
+from wbimp_drake.diagram import build_closed_loop
+from wbimp_drake.errors import ConfigError
+from wbimp_drake.robot import RobotConfig
+from wbimp_drake.runs import apply_overrides
+from wbimp_drake.scenarios import load_scenario, preset, shipped_scenario
+from wbimp_drake.simulation import simulate
+
+
+def run(tmp_path, name, *overrides):
+    out = tmp_path / name.replace(".yaml", "")
+    args = ["run", str(shipped_scenario(name)), "--out", str(out), "--no-html"]
+    for override in overrides:
+        args += ["--set", override]
+    assert cli.main(args) == 0
+    return json.loads((out / "summary.json").read_text())
+
+
+def test_e1_smoke(tmp_path):
+    summary = run(tmp_path, "justin_e1.yaml", "simulation.duration=3.5")
+    assert summary["all_finite"]
+    assert summary["stable"]
+    assert summary["tcp_error_final"] < 0.01
+    assert summary["base_travel_max"] > 0.05  # the base takes part in the motion
+    assert summary["max_abs_torque"]["upper_body"] < 230.0
+
+
+def test_e2_smoke(tmp_path):
+    summary = run(tmp_path, "justin_e2.yaml", "simulation.duration=4.0")
+    assert summary["stable"]
+    assert 0.03 < summary["tcp_error_max"] < 0.05  # "about 4 cm" off the equilibrium
+    assert summary["base_travel_max"] > 0.2  # the base follows the pull
+
+
+def test_e3_with_compensation_settles_fast(tmp_path):
+    summary = run(tmp_path, "justin_e3.yaml", "simulation.duration=3.0")
+    scenario = load_scenario(shipped_scenario("justin_e3.yaml"))
+    release = scenario.push.start + scenario.push.duration
+    assert summary["stable"]
+    assert summary["settle_time"] - release < 3.0
+
+
+def test_e3_without_compensation_diverges_and_stops_cleanly(tmp_path):
+    summary = run(
+        tmp_path, "justin_e3.yaml", "impedance.compensation=false", "simulation.duration=9.0"
+    )
+    assert not summary["stable"]
+    assert summary["diverged"]
+    assert "torque limit" in summary["diverged_because"]
+    assert summary["all_finite"]
+
+
+def test_e3_type12_platform_smoke(tmp_path):
+    summary = run(tmp_path, "justin_e3.yaml", "platform.kind=type12", "simulation.duration=2.0")
+    assert summary["all_finite"]
+    assert summary["tcp_error_final"] < 0.01
+
+
+def test_type12_platform_needs_a_planar_base():
+    scenario = apply_overrides(preset("linear3dof"), ["platform.kind=type12"])
+    scenario.simulation.duration = 0.01
+    with pytest.raises(ConfigError, match="needs a planar base"):
+        simulate(scenario)
+
+
+def test_physically_invalid_inertia_is_refused(tmp_path):
+    urdf = tmp_path / "bad.urdf"
+    urdf.write_text("""<?xml version="1.0"?>
+<robot name="bad">
+  <link name="base"><inertial><mass value="10"/>
+    <inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="r" type="prismatic"><parent link="world"/><child link="base"/>
+    <axis xyz="1 0 0"/><limit lower="-10" upper="10" effort="1" velocity="1"/></joint>
+  <link name="arm"><inertial><mass value="1"/>
+    <inertia ixx="0.01" iyy="0.01" izz="1.0" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="q1" type="prismatic"><parent link="base"/><child link="arm"/>
+    <axis xyz="1 0 0"/><limit lower="-10" upper="10" effort="1" velocity="1"/></joint>
+  <frame name="tcp" link="arm" xyz="0 0 0"/>
+</robot>""")
+    scenario = preset("linear3dof")
+    scenario.robot = RobotConfig(model=str(urdf), base_joints=["r"], tcp_frame="tcp", posture=[0, 0])
+    scenario.impedance.joint_damping = [1.0]
+    with pytest.raises(ConfigError, match=r"does not parse: .*triangle inequality"):
+        build_closed_loop(scenario)
+
+
+def test_a_trajectory_that_leaves_the_workspace_is_refused():
+    scenario = load_scenario(shipped_scenario("justin_e1.yaml"))
+    scenario.tcp_motion.displacement = [0.3, 0.0, 2.5]
+    with pytest.raises(ConfigError, match=r"tcp_motion.displacement .* leaves the workspace"):
+        simulate(scenario)
+
+
+def test_a_missing_coupled_joint_is_named():
+    scenario = preset("justin")
+    scenario.robot.couplings[0].leaders = ["torso2_joint", "torso9_joint"]
+    with pytest.raises(ConfigError, match=r"robot.couplings\[0\].leaders: no joint 'torso9_joint'"):
+        build_closed_loop(scenario)
+
+
+def test_justin_polemap_command(tmp_path):
+    out = tmp_path / "justin"
+    code = cli.main(["polemap", "--model", "justin", "--m-adm", "2:8:3", "--d-adm", "15:30:2",
+                     "--log", "--out", str(out)])
+    assert code == 0
+    with np.load(out / "polemap.npz") as data:
+        assert data["max_real_uncompensated"].shape == (3, 2)
+        # m_adm = 2 kg, d_adm = 15 kg/s (Table 3's ratios): unstable without compensation.
+        assert data["max_real_uncompensated"][0, 0] > 0
+        assert np.all(data["max_real_compensated"] < 0)
