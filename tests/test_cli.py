@@ -1,3 +1,4 @@
+import json
 import subprocess
 import sys
 
@@ -93,15 +94,25 @@ def test_an_interrupted_write_leaves_no_partial_file(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_reproduce_writes_the_fig4_maps_and_the_index(tmp_path, monkeypatch):
+def test_reproduce_writes_every_study_and_the_index(tmp_path, monkeypatch):
     from wbimp_drake import reproduce
-    from wbimp_drake.scenarios import GridConfig
 
-    monkeypatch.setattr(reproduce, "FIG4_GRID", GridConfig(lo=0.01, hi=10.0, n=9, log=True))
+    # One short experiment on one platform keeps this test quick; the whole job
+    # runs in the README's main command.
+    monkeypatch.setattr(reproduce, "EXPERIMENTS", ("justin_e3.yaml",))
+    monkeypatch.setattr(reproduce, "PLATFORMS", ("ideal",))
     monkeypatch.setattr(reproduce, "FIG4_STIFFNESSES", (1.0,))
-    code = cli.main(["reproduce", "--out", str(tmp_path)])
+    code = cli.main(["reproduce", "--quick", "--out", str(tmp_path)])
     assert code == 0
     assert (tmp_path / "fig4" / "stiffness_1" / "polemap.npz").exists()
+    assert (tmp_path / "justin_polemap" / "nominal_posture" / "polemap.png").exists()
+    for name in ("tcp.png", "energy.png", "joint.png", "snapshots.png", "recording.html"):
+        assert (tmp_path / "experiments" / "e3_ideal_with" / name).exists()
     page = (tmp_path / "index.html").read_text()
     assert "fig4/stiffness_1/polemap.png" in page
-    assert "did not hold" not in page
+    assert "experiments/e3_ideal_without/recording.html" in page
+    claims = json.loads((tmp_path / "claims.json").read_text())
+    fig4 = [c for c in claims if c["section"].startswith("Fig. 4")]
+    assert fig4 and all(all(c["claims"].values()) for c in fig4)
+    justin = [c for c in claims if "Justin" in c["section"]]
+    assert justin and all(all(c["claims"].values()) for c in justin)

@@ -7,7 +7,6 @@ only the 145 kg base on a PlanarJoint, the platform, and an analytic r_des(t) so
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-import functools
 import math
 
 import numpy as np
@@ -32,6 +31,13 @@ from pydrake.systems.primitives import (
     Multiplexer,
 )
 
+from wbimp_drake.base_trajectories import (
+    BaseTrajectorySource,
+    Circle,
+    FigureEightThereAndBack,
+    PointToPoint,
+    RotationAboutPoint,
+)
 from wbimp_drake.errors import ConfigError
 from wbimp_drake.platform_type12 import (
     PLATFORM_MASS,
@@ -53,145 +59,6 @@ from wbimp_drake.wheel_kinematics import (
 DEFAULT = Type12Config()
 RADIUS = DEFAULT.geometry.wheel_radius
 LENGTH = characteristic_length(DEFAULT.geometry.positions())
-
-
-# ---------------------------------------------------------------------------------
-# Desired trajectories: smooth functions t -> (r, rd, rdd), world frame.
-
-
-def quintic_step(t: float, duration: float) -> tuple[float, float, float]:
-    """0 -> 1 over [0, duration] with zero velocity and acceleration at both ends."""
-    if t <= 0:
-        return 0.0, 0.0, 0.0
-    if t >= duration:
-        return 1.0, 0.0, 0.0
-    x = t / duration
-    return (10 * x**3 - 15 * x**4 + 6 * x**5,
-            (30 * x**2 - 60 * x**3 + 30 * x**4) / duration,
-            (60 * x - 180 * x**2 + 120 * x**3) / duration**2)
-
-
-@dataclass(frozen=True)
-class PointToPoint:
-    """From rest at 0 to rest at goal (x, y, theta), after a pause of `start` s."""
-
-    goal: tuple[float, float, float]
-    duration: float = 3.0
-    start: float = 0.5
-
-    def __call__(self, t):
-        s, sd, sdd = quintic_step(t - self.start, self.duration)
-        goal = np.asarray(self.goal)
-        return goal * s, goal * sd, goal * sdd
-
-    def final(self):
-        return np.asarray(self.goal)
-
-
-@dataclass(frozen=True)
-class Circle:
-    """Circle of `radius` through the origin, started from rest along +x.
-
-    The angular speed along the circle ramps up smoothly (a quintic step) over `ramp`
-    s to speed / radius; theta turns at `yaw_ratio` times that angular speed.
-    """
-
-    radius: float = 1.0
-    speed: float = 0.4
-    ramp: float = 2.0
-    yaw_ratio: float = 0.5
-
-    def __call__(self, t):
-        rate = self.speed / self.radius
-        if t < self.ramp:
-            x = t / self.ramp
-            step, step_rate, _ = quintic_step(t, self.ramp)
-            phase = rate * self.ramp * (2.5 * x**4 - 3 * x**5 + x**6)
-            phase_rate, phase_accel = rate * step, rate * step_rate
-        else:
-            phase = rate * (self.ramp / 2 + t - self.ramp)
-            phase_rate, phase_accel = rate, 0.0
-        R = self.radius
-        r = [R * math.sin(phase), R * (1 - math.cos(phase)), self.yaw_ratio * phase]
-        rd = [R * math.cos(phase) * phase_rate, R * math.sin(phase) * phase_rate,
-              self.yaw_ratio * phase_rate]
-        rdd = [-R * math.sin(phase) * phase_rate**2 + R * math.cos(phase) * phase_accel,
-               R * math.cos(phase) * phase_rate**2 + R * math.sin(phase) * phase_accel,
-               self.yaw_ratio * phase_accel]
-        return np.array(r), np.array(rd), np.array(rdd)
-
-
-@dataclass(frozen=True)
-class FigureEightThereAndBack:
-    """A figure eight (x = a sin p, y = b sin 2p, theta = c sin p) run forwards, then
-    backwards along the same path: the direction of motion reverses at p = 2 pi."""
-
-    a: float = 0.6
-    b: float = 0.3
-    c: float = 0.3
-    period: float = 8.0
-
-    def initial_direction(self):
-        return [self.a, 2 * self.b, self.c]
-
-    def __call__(self, t):
-        if 0 < t < 2 * self.period:
-            w = math.pi / self.period
-            p = math.pi * (1 - math.cos(w * t))
-            pd = math.pi * w * math.sin(w * t)
-            pdd = math.pi * w**2 * math.cos(w * t)
-        else:
-            p, pd, pdd = 0.0, 0.0, 0.0
-        path = np.array([self.a * math.sin(p), self.b * math.sin(2 * p), self.c * math.sin(p)])
-        tangent = np.array([self.a * math.cos(p), 2 * self.b * math.cos(2 * p),
-                            self.c * math.cos(p)])
-        curvature = np.array([-self.a * math.sin(p), -4 * self.b * math.sin(2 * p),
-                              -self.c * math.sin(p)])
-        return path, tangent * pd, curvature * pd**2 + tangent * pdd
-
-    def final(self):
-        return np.zeros(3)
-
-
-@dataclass(frozen=True)
-class RotationAboutPoint:
-    """Turns the platform by `angle` about a point fixed in the world and in the body."""
-
-    point: tuple[float, float]
-    angle: float = math.pi / 2
-    duration: float = 4.0
-    start: float = 0.5
-
-    def __call__(self, t):
-        s, sd, sdd = quintic_step(t - self.start, self.duration)
-        theta, theta_d, theta_dd = self.angle * s, self.angle * sd, self.angle * sdd
-        c, sn = math.cos(theta), math.sin(theta)
-        p_B = np.asarray(self.point)
-        p_W = np.array([c * p_B[0] - sn * p_B[1], sn * p_B[0] + c * p_B[1]])
-        perp = np.array([-p_W[1], p_W[0]])
-        position = p_B - p_W  # keeps the body point at p_B in the world
-        velocity = -theta_d * perp
-        accel = -theta_dd * perp + theta_d**2 * p_W
-        return (np.r_[position, theta], np.r_[velocity, theta_d],
-                np.r_[accel, theta_dd])
-
-    def final(self):
-        return self(self.start + self.duration + 1.0)[0]
-
-
-class DesiredTrajectory(LeafSystem):
-    """Outputs r_des, rd_des, rdd_des (3 each) of a function of time."""
-
-    def __init__(self, trajectory):
-        LeafSystem.__init__(self)
-        self._trajectory = trajectory
-        for index, name in enumerate(("r_des", "rd_des", "rdd_des")):
-            self.DeclareVectorOutputPort(
-                name, 3, functools.partial(self._calc, index),
-                prerequisites_of_calc={self.time_ticket()})
-
-    def _calc(self, index, context, output):
-        output.SetFromVector(self._trajectory(context.get_time())[index])
 
 
 # ---------------------------------------------------------------------------------
@@ -222,7 +89,7 @@ def build_closed_loop(config: Type12Config, trajectory, upper_body_torque=None):
                                      link.body_frame(), [0.0, 0.0, 1.0]))
     plant.Finalize()
     ports = add_type12_platform(builder, config=config, plant=plant)
-    source = builder.AddNamedSystem("trajectory", DesiredTrajectory(trajectory))
+    source = builder.AddNamedSystem("trajectory", BaseTrajectorySource(trajectory))
     builder.Connect(source.GetOutputPort("r_des"), ports.r_des)
     builder.Connect(source.GetOutputPort("rd_des"), ports.rd_des)
     builder.Connect(source.GetOutputPort("rdd_des"), ports.rdd_des)

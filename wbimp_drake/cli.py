@@ -44,6 +44,8 @@ def make_parser():
     run.add_argument("--no-html", action="store_true", help="skip the Meshcat recording")
     reproduce = commands.add_parser("reproduce", help="regenerate the paper's results into --out")
     reproduce.add_argument("--out", default="out", help="output directory (default: out)")
+    reproduce.add_argument("--quick", action="store_true",
+                           help="coarse grids and shortened experiments, for a first look")
     return parser
 
 
@@ -96,6 +98,12 @@ def run_run(args):
     from wbimp_drake.scenarios import load_scenario
 
     scenario = apply_overrides(load_scenario(args.scenario), args.set)
+    if scenario.study == "platform":
+        from wbimp_drake.platform_runs import platform_result_line, run_platform_scenario
+
+        summary = run_platform_scenario(scenario, args.out, html=not args.no_html)
+        print(f"wrote {args.out}: {platform_result_line(summary)}")
+        return 0
     summary = run_scenario(scenario, args.out, html=not args.no_html)
     verdict = "stable" if summary["stable"] else "NOT stable"
     if summary["diverged"]:
@@ -108,7 +116,7 @@ def run_run(args):
 def run_reproduce(args):
     from wbimp_drake.reproduce import reproduce
 
-    reproduce(Path(args.out))
+    reproduce(Path(args.out), quick=args.quick)
     return 0
 
 

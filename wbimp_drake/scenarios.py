@@ -15,6 +15,8 @@ import numpy as np
 from pydrake.common.yaml import yaml_dump_typed, yaml_load, yaml_load_typed
 
 from wbimp_drake.admittance import AdmittanceConfig
+from wbimp_drake.base_trajectories import KINDS as BASE_TRAJECTORY_KINDS
+from wbimp_drake.base_trajectories import BaseTrajectoryConfig
 from wbimp_drake.errors import ConfigError
 from wbimp_drake.impedance import ImpedanceConfig
 from wbimp_drake.platform_ideal import IdealPlatformConfig
@@ -25,6 +27,9 @@ from wbimp_drake.simulation import SimulationConfig
 from wbimp_drake.validation import require_positive
 
 PLATFORM_KINDS = ("ideal", "type12")
+# "whole_body": robot, admittance and platform together; "platform": the type (1,2)
+# base alone, following base_trajectory (wbimp_drake.platform_runs).
+STUDIES = ("whole_body", "platform")
 
 
 @dataclasses.dataclass
@@ -113,6 +118,7 @@ class Scenario:
 
     description: str = "3-DOF linear robot of Sect. 3.5 (Fig. 3, Table 1)"
     preset: str = ""  # a built-in scenario this file's fields override (see PRESETS)
+    study: str = "whole_body"  # one of STUDIES
     robot: RobotConfig = dataclasses.field(default_factory=RobotConfig)
     admittance: AdmittanceConfig = dataclasses.field(default_factory=AdmittanceConfig)
     impedance: ImpedanceConfig = dataclasses.field(default_factory=ImpedanceConfig)
@@ -121,6 +127,8 @@ class Scenario:
     simulation: SimulationConfig = dataclasses.field(default_factory=SimulationConfig)
     tcp_motion: TcpMotionConfig = dataclasses.field(default_factory=TcpMotionConfig)
     push: PushConfig = dataclasses.field(default_factory=PushConfig)
+    # The desired base motion of a platform study (unused by whole_body).
+    base_trajectory: BaseTrajectoryConfig = dataclasses.field(default_factory=BaseTrajectoryConfig)
 
     def validate(self):
         """Checks what can be checked without the robot model (the builder does the rest)."""
@@ -131,6 +139,25 @@ class Scenario:
         self.simulation.validate()
         self.tcp_motion.validate()
         self.push.validate()
+        if self.study not in STUDIES:
+            raise ConfigError(f"study must be one of {', '.join(STUDIES)}, got {self.study!r}")
+        self.base_trajectory.validate()
+        if self.study == "platform":
+            if self.base_trajectory.kind == "none":
+                kinds = ", ".join(kind for kind in BASE_TRAJECTORY_KINDS if kind != "none")
+                raise ConfigError(
+                    f"base_trajectory.kind must be one of {kinds} for study: platform, got 'none'"
+                )
+            if self.platform.kind != "type12":
+                raise ConfigError(
+                    "platform.kind must be 'type12' for study: platform (it simulates the "
+                    f"wheels), got {self.platform.kind!r}"
+                )
+            if self.base_trajectory.settle >= self.simulation.duration:
+                raise ConfigError(
+                    f"base_trajectory.settle must be less than simulation.duration "
+                    f"({self.simulation.duration} s), got {self.base_trajectory.settle}"
+                )
         return self
 
 
