@@ -32,7 +32,12 @@ def double_diagonalization(Lambda, K):
     return L @ U, k0
 
 
-def double_diagonalization_damping(J, Mbar, K, damping_ratio, regularization=0.0):
+def modal_damping(Lambda, K, damping_ratio):
     """D_x = 2 Q diag(xi sqrt(k0)) Q^T: every mode of (Lambda, K) gets damping ratio xi."""
-    Q, k0 = double_diagonalization(task_inertia(J, Mbar, regularization), K)
+    Q, k0 = double_diagonalization(Lambda, K)
     return 2.0 * Q @ np.diag(damping_ratio * np.sqrt(np.maximum(k0, 0.0))) @ Q.T
+
+
+def double_diagonalization_damping(J, Mbar, K, damping_ratio, regularization=0.0):
+    """D_x of ``modal_damping`` for the task inertia of J and Mbar."""
+    return modal_damping(task_inertia(J, Mbar, regularization), K, damping_ratio)

@@ -3,6 +3,7 @@
 import dataclasses
 
 import numpy as np
+import scipy.linalg
 
 from pydrake.common.value import AbstractValue
 from pydrake.math import RotationMatrix_, inv
@@ -11,7 +12,7 @@ from pydrake.systems.framework import BasicVector_, LeafSystem_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from wbimp_drake.admittance import saturate
-from wbimp_drake.damping import double_diagonalization_damping, singularity_damping
+from wbimp_drake.damping import modal_damping, singularity_damping
 from wbimp_drake.errors import ConfigError
 from wbimp_drake.validation import (
     require_finite_vector,
@@ -448,25 +449,54 @@ def WholeBodyImpedanceController_(T):
                 Mbar[i, i] = m_adm[i]
             return Mbar
 
-        def _damping_matrix(self, context, X_WT, J, M):
-            """D_qq over the upper-body coordinates."""
+        def _mbar_solver(self, context, M):
+            """x -> Mbar^-1 x for the block-diagonal Mbar of eq. (20)."""
+            nr = self._nr
+            m_adm = self._m_adm.Eval(context)
+            if T is float:
+                factor = scipy.linalg.cho_factor(M[nr:, nr:])
+
+                def solve_q(b):
+                    return scipy.linalg.cho_solve(factor, b)
+            else:
+                M_qq_inv = inv(M[nr:, nr:])
+
+                def solve_q(b):
+                    return M_qq_inv @ b
+
+            def solve(b):
+                b_r = b[:nr] / (m_adm[:, None] if b.ndim == 2 else m_adm)
+                return np.concatenate([b_r, solve_q(b[nr:])])
+
+            return solve
+
+        def _task_space(self, context, X_WT, J, M):
+            """(J_task, Mbar^-1 solver, J Mbar^-1 J^T) for the damping design and the
+            null-space projection, computed once per step."""
+            J_task = self._task_jacobian(X_WT, J)
+            solve = self._mbar_solver(context, M)
+            inner = J_task @ solve(J_task.T)
+            return J_task, solve, inner
+
+        def _damping_matrix(self, context, task):
+            """D_qq over the upper-body coordinates (task: ``_task_space`` or None)."""
             joint = context.get_numeric_parameter(self._damping_index).CopyToVector()
             D = np.diag(joint)
             if self._config.damping == "constant":
                 return D
-            J_task = self._task_jacobian(X_WT, J)
-            Mbar = _values(self._mbar(context, M))
+            J_task, _, inner = task
+            inner = _values(inner)
             stiffness = _values(context.get_numeric_parameter(self._stiffness_index).CopyToVector())
             # Lambda and D_x from values: their derivatives multiply qd, zero at rest.
-            D_x = double_diagonalization_damping(
-                _values(J_task), Mbar, np.diag(stiffness), self._config.damping_ratio,
-                TASK_INERTIA_REGULARIZATION,
-            )
+            damping = singularity_damping(inner, TASK_INERTIA_REGULARIZATION)
+            Lambda = np.linalg.inv(inner + damping * np.eye(inner.shape[0]))
+            D_x = modal_damping(Lambda, np.diag(stiffness), self._config.damping_ratio)
             J_q = J_task[:, self._nr :]
             return J_q.T @ D_x @ J_q + D
 
-        def _nullspace_torque(self, context, y, yd, X_WT, J, M):
-            """Secondary-task torques over y, projected into the TCP task's null space."""
+        def _nullspace_torque(self, y, yd, task):
+            """Secondary-task torques over y, projected into the TCP task's null space:
+            N^T tau0 = tau0 - J^T Lambda J Mbar^-1 tau0."""
             config = self._config.nullspace
             tau0 = np.zeros(y.size) * y[0]
             if self._torso.size:
@@ -481,14 +511,10 @@ def WholeBodyImpedanceController_(T):
                     tau0[self._arm] = tau0[self._arm] + config.manipulability_gain * shortfall * (
                         self._manipulability_gradient()
                     )
-            J_task = self._task_jacobian(X_WT, J)
-            Mbar = self._mbar(context, M)
-            Mbar_inv = inv(Mbar)
-            inner = J_task @ Mbar_inv @ J_task.T
+            J_task, solve, inner = task
             damping = singularity_damping(_values(inner), TASK_INERTIA_REGULARIZATION)
             Lambda = inv(inner + damping * np.eye(J_task.shape[0]))
-            projector_T = np.eye(y.size) - J_task.T @ Lambda @ J_task @ Mbar_inv
-            return projector_T @ tau0
+            return tau0 - J_task.T @ (Lambda @ (J_task @ solve(tau0)))
 
         def manipulability(self, context=None):
             """sqrt(det(J_a J_a^T)) of the TCP Jacobian's arm columns at the loaded state
@@ -497,7 +523,8 @@ def WholeBodyImpedanceController_(T):
                 self._load_state(context)
             _, J = self._tcp_pose_and_jacobian()
             J_arm = J[:, self._arm]
-            return determinant(J_arm @ J_arm.T) ** 0.5
+            gram = J_arm @ J_arm.T
+            return (np.linalg.det(gram) if T is float else determinant(gram)) ** 0.5
 
         def _manipulability_gradient(self):
             plant, pc = self._plant, self._plant_context
@@ -519,19 +546,24 @@ def WholeBodyImpedanceController_(T):
             nr, plant, pc = self._nr, self._plant, self._plant_context
             y, yd = self._load_state(context)
             X_WT, J = self._tcp_pose_and_jacobian()
-            S = self._S
-            M = S.T @ plant.CalcMassMatrix(pc) @ S
+            M = self._reduced_mass_matrix()
             tau, energy = self._spring(context, X_WT, J)
-            D = self._damping_matrix(context, X_WT, J, M)
+            task = None
+            if self.uses_admittance_inertia():
+                task = self._task_space(context, X_WT, J, M)
+            D = self._damping_matrix(context, task)
             tau[nr:] = tau[nr:] - D @ yd[nr:]
             if self._config.nullspace.is_active():
-                tau = tau + self._nullspace_torque(context, y, yd, X_WT, J, M)
-            coriolis = (S.T @ plant.CalcBiasTerm(pc))[nr:]
+                tau = tau + self._nullspace_torque(y, yd, task)
+            S_T = self._S.T
+            coriolis = (S_T @ plant.CalcBiasTerm(pc))[nr:]
             v = plant.GetVelocities(pc)
-            plant.SetVelocities(pc, S @ np.concatenate([0.0 * yd[:nr], yd[nr:]]))
-            coriolis_qq = (S.T @ plant.CalcBiasTerm(pc))[nr:]
+            v_without_base = v.copy()
+            v_without_base[:nr] = 0.0 * v[:nr]
+            plant.SetVelocities(pc, v_without_base)
+            coriolis_qq = (S_T @ plant.CalcBiasTerm(pc))[nr:]
             plant.SetVelocities(pc, v)
-            gravity = -(S.T @ plant.CalcGravityGeneralizedForces(pc))[nr:]
+            gravity = -(S_T @ plant.CalcGravityGeneralizedForces(pc))[nr:]
             value.set_value(
                 _Terms(
                     tau=tau,
@@ -541,6 +573,13 @@ def WholeBodyImpedanceController_(T):
                     gravity=gravity,
                 )
             )
+
+        def _reduced_mass_matrix(self):
+            """S^T M S: the mass matrix in y (M itself without couplings)."""
+            M = self._plant.CalcMassMatrix(self._plant_context)
+            if self._robot_plants.model.has_couplings():
+                M = self._S.T @ M @ self._S
+            return M
 
         def _eval_terms(self, context):
             return self._terms.Eval(context)
@@ -590,8 +629,8 @@ def WholeBodyImpedanceController_(T):
             """D_qq at the state on the input port."""
             self._load_state(context)
             X_WT, J = self._tcp_pose_and_jacobian()
-            M = self._S.T @ self._plant.CalcMassMatrix(self._plant_context) @ self._S
-            return self._damping_matrix(context, X_WT, J, M)
+            task = self._task_space(context, X_WT, J, self._reduced_mass_matrix())
+            return self._damping_matrix(context, task)
 
         def task_jacobian(self, context):
             """d x~ / d yd over the independent coordinates y at the current state."""
@@ -613,14 +652,13 @@ def WholeBodyImpedanceController_(T):
             """The projected null-space torque over y (zero without secondary tasks)."""
             y, yd = self._load_state(context)
             X_WT, J = self._tcp_pose_and_jacobian()
-            M = self._S.T @ self._plant.CalcMassMatrix(self._plant_context) @ self._S
-            return self._nullspace_torque(context, y, yd, X_WT, J, M)
+            task = self._task_space(context, X_WT, J, self._reduced_mass_matrix())
+            return self._nullspace_torque(y, yd, task)
 
         def inertia_bar(self, context):
             """Mbar of eq. (20) at the state on the input port."""
             self._load_state(context)
-            M = self._S.T @ self._plant.CalcMassMatrix(self._plant_context) @ self._S
-            return self._mbar(context, M)
+            return self._mbar(context, self._reduced_mass_matrix())
 
     return Impl
 
