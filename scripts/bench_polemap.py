@@ -5,9 +5,11 @@ per-point path runs on a random subsample (its rate is what matters), and the
 poles of both are compared there.
 
     python scripts/bench_polemap.py --model linear3dof --grid 200
+    python scripts/bench_polemap.py --model justin --grid 100
 """
 
 import argparse
+import dataclasses
 import json
 import resource
 import time
@@ -15,7 +17,7 @@ import time
 import numpy as np
 
 from wbimp_drake.polemap import AdmittanceSweep, compute_polemap
-from wbimp_drake.scenarios import GridConfig, preset
+from wbimp_drake.scenarios import preset
 
 
 def main():
@@ -26,10 +28,9 @@ def main():
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
 
-    scenario = preset(args.model)
-    grid = GridConfig(lo=0.01, hi=10.0, n=args.grid, log=True)
-    scenario.polemap.m_adm = grid
-    scenario.polemap.d_adm = grid
+    scenario = preset(args.model)  # its own (m_adm, d_adm) ranges, at --grid points
+    scenario.polemap.m_adm = dataclasses.replace(scenario.polemap.m_adm, n=args.grid)
+    scenario.polemap.d_adm = dataclasses.replace(scenario.polemap.d_adm, n=args.grid)
     n_points = 2 * args.grid * args.grid  # both compensation modes
 
     start = time.perf_counter()
@@ -37,11 +38,10 @@ def main():
     fast_seconds = time.perf_counter() - start
 
     sweep = AdmittanceSweep(scenario)
-    models = {c: sweep.affine_model(c) for c in (False, True)}
     rng = np.random.default_rng(args.seed)
-    values = grid.values()
+    m_values, d_values = scenario.polemap.m_adm.values(), scenario.polemap.d_adm.values()
     samples = [
-        (values[rng.integers(args.grid)], values[rng.integers(args.grid)], bool(rng.integers(2)))
+        (m_values[rng.integers(args.grid)], d_values[rng.integers(args.grid)], bool(rng.integers(2)))
         for _ in range(args.naive_samples)
     ]
     max_diff = 0.0
@@ -51,9 +51,9 @@ def main():
         exact = sweep.pole_filter.reduce(sweep.linearize_at(m_adm, d_adm, compensation))
         exact_poles = np.sort_complex(np.linalg.eigvals(exact))
         naive_seconds += time.perf_counter() - tick
-        A0, P, Q = models[compensation]
-        fast = sweep.pole_filter.reduce(A0 + P / m_adm + Q * d_adm / m_adm)
-        fast_poles = np.sort_complex(np.linalg.eigvals(fast))
+        # The fast path's matrix at this point: its row model, evaluated at d_adm.
+        (B0, B1), = sweep.row_models([m_adm], compensation, d_range=(d_values[0], d_values[-1]))
+        fast_poles = np.sort_complex(np.linalg.eigvals(B0 + d_adm * B1))
         max_diff = max(max_diff, float(np.abs(fast_poles - exact_poles).max()))
 
     naive_rate = args.naive_samples / naive_seconds

@@ -93,3 +93,19 @@ def test_run_command_writes_every_output(tmp_path):
     assert summary["sim_time"] == pytest.approx(2.0)
     assert summary["all_finite"] is True
     assert "<html" in (out / "recording.html").read_text()[:2000].lower()
+
+
+def test_fixed_step_runge_kutta2_agrees_with_the_error_controlled_integrator():
+    results = {}
+    for integrator in ("runge_kutta3", "runge_kutta2"):
+        scenario = push_scenario(0.5, 1.0, True, duration=2.0)
+        scenario.simulation.integrator = integrator
+        results[integrator] = simulate(scenario).q
+    np.testing.assert_allclose(results["runge_kutta2"], results["runge_kutta3"], atol=1e-6)
+
+
+def test_unknown_integrator_is_named():
+    scenario = Scenario()
+    scenario.simulation.integrator = "euler"
+    with pytest.raises(ConfigError, match=r"simulation.integrator must be one of runge_kutta3, runge_kutta2, got 'euler'"):
+        scenario.validate()

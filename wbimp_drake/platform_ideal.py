@@ -141,11 +141,13 @@ def IdealPlatform_(T):
                 return total
             world = plant.world_frame()
             for force in self._external_forces.Eval(context):
+                F = force.F_Bq_W
+                if not (np.any(F.translational()) or np.any(F.rotational())):
+                    continue  # most of the time nobody pushes
                 frame = plant.get_body(force.body_index).body_frame()
                 J = plant.CalcJacobianSpatialVelocity(
                     pc, JacobianWrtVariable.kV, frame, force.p_BoBq_B, world, world
                 )
-                F = force.F_Bq_W
                 total = total + J.T @ np.concatenate([F.rotational(), F.translational()])
             return total
 

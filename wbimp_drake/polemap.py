@@ -101,27 +101,33 @@ class AdmittanceSweep:
                      self.linearize_at(m_check, d_check, compensation), "(1/m_adm, d_adm/m_adm)")
         return A0, P, Q
 
-    def row_models(self, m_values, compensation, progress=None):
+    def row_models(self, m_values, compensation, progress=None, d_range=(1.0, 2.0)):
         """For each m: (B0, B1) with A(m, d) = B0 + d B1, as reduced matrices.
 
         A is always affine in d_adm (D_adm enters only the admittance rows). When
         the controller also models the base with M_adm (Mbar of eq. (20) in the
         damping design or the null-space projection), each m costs two Linearize
-        calls; otherwise three calls cover every m.
+        calls (at the ends of ``d_range``, so the grid interpolates rather than
+        extrapolates); otherwise three calls cover every m.
         """
         reduce = self.pole_filter.reduce
         if not self.loop.controller.uses_admittance_inertia():
             A0, P, Q = self.affine_model(compensation)
             R0, RP, RQ = reduce(A0), reduce(P), reduce(Q)
             return [(R0 + RP / m, RQ / m) for m in m_values]
+        d1, d2 = float(min(d_range)), float(max(d_range))
+        if d2 <= d1:
+            d2 = d1 + 1.0
         rows = []
         for k, m in enumerate(m_values):
-            A1 = self.linearize_at(m, 1.0, compensation)
-            A2 = self.linearize_at(m, 2.0, compensation)
+            A1 = self.linearize_at(m, d1, compensation)
+            A2 = self.linearize_at(m, d2, compensation)
+            slope = (A2 - A1) / (d2 - d1)
             if k == 0:
-                _check_model(2.0 * A1 - A2 + 3.5 * (A2 - A1),
-                             self.linearize_at(m, 3.5, compensation), "d_adm")
-            rows.append((reduce(2.0 * A1 - A2), reduce(A2 - A1)))
+                d_check = 0.5 * (d1 + d2) + 0.1 * (d2 - d1)
+                _check_model(A1 + (d_check - d1) * slope,
+                             self.linearize_at(m, d_check, compensation), "d_adm")
+            rows.append((reduce(A1 - d1 * slope), reduce(slope)))
             if progress is not None:
                 progress.set_postfix_str(f"linearized {k + 1}/{len(m_values)} rows")
         return rows
@@ -143,8 +149,8 @@ def _grid_points(m_values, d_values):
 
 def max_real_fast(sweep, m_values, d_values, compensation, progress=None):
     """max_real on the grid from the affine models and batched eigenvalues."""
-    rows = sweep.row_models(m_values, compensation, progress)
     d_values = np.asarray(d_values, dtype=float)
+    rows = sweep.row_models(m_values, compensation, progress, (d_values.min(), d_values.max()))
     result = np.empty((len(m_values), d_values.size))
     rows_per_chunk = max(1, EIGENVALUE_CHUNK // d_values.size)
     for start in range(0, len(rows), rows_per_chunk):

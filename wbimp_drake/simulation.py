@@ -6,7 +6,7 @@ import time
 import numpy as np
 
 from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
 from pydrake.systems.framework import DiagramBuilder, EventStatus
 from pydrake.systems.primitives import LogVectorOutput
 
@@ -17,6 +17,9 @@ from wbimp_drake.references import TcpPush, TcpTrajectory
 from wbimp_drake.validation import require_positive
 
 
+INTEGRATORS = ("runge_kutta3", "runge_kutta2")
+
+
 @dataclasses.dataclass
 class SimulationConfig:
     """How long and how finely to simulate, and when a run counts as diverged.
@@ -25,7 +28,9 @@ class SimulationConfig:
         duration: simulated time (s).
         control_period: the controller's sampling period (s); 0 runs it continuously.
         log_period: spacing of the logged samples (s).
-        accuracy: the integrator's relative accuracy.
+        integrator: "runge_kutta3" (error-controlled, steps at most control_period)
+            or "runge_kutta2" (fixed steps of control_period; faster).
+        accuracy: the error-controlled integrator's relative accuracy.
         max_torque: a run stops as diverged once any |tau_q| exceeds it (N or Nm).
         max_kinetic_energy: ... or once the plant's kinetic energy exceeds it (J).
         stop_at_torque_limit: ... or once a joint reaches its limit in
@@ -37,6 +42,7 @@ class SimulationConfig:
     duration: float = 5.0
     control_period: float = 0.001
     log_period: float = 0.005
+    integrator: str = "runge_kutta3"
     accuracy: float = 1e-5
     max_torque: float = 1.0e4
     max_kinetic_energy: float = 1.0e4
@@ -51,6 +57,16 @@ class SimulationConfig:
             )
         require_positive(self.log_period, "simulation.log_period")
         require_positive(self.accuracy, "simulation.accuracy")
+        if self.integrator not in INTEGRATORS:
+            raise ConfigError(
+                f"simulation.integrator must be one of {', '.join(INTEGRATORS)}, "
+                f"got {self.integrator!r}"
+            )
+        if self.integrator == "runge_kutta2" and self.control_period <= 0:
+            raise ConfigError(
+                "simulation.integrator runge_kutta2 steps at simulation.control_period, "
+                "which must then be > 0"
+            )
         require_positive(self.max_torque, "simulation.max_torque")
         require_positive(self.max_kinetic_energy, "simulation.max_kinetic_energy")
 
@@ -149,10 +165,12 @@ def simulate(scenario, *, meshcat=None, show_progress=False):
     context = simulator.get_mutable_context()
     plant_context = systems.plant.GetMyMutableContextFromRoot(context)
     systems.plant.SetPositions(plant_context, systems.robot.posture)
-    integrator = simulator.get_mutable_integrator()
-    integrator.set_target_accuracy(config.accuracy)
-    if config.control_period > 0:
-        integrator.set_maximum_step_size(config.control_period)
+    max_step = config.control_period if config.control_period > 0 else 0.01
+    integrator = ResetIntegratorFromFlags(simulator, config.integrator, max_step)
+    if config.integrator == "runge_kutta3":
+        integrator.set_target_accuracy(config.accuracy)
+    else:
+        integrator.set_fixed_step_mode(True)  # RK2 has no error estimate
 
     tau_q_port = systems.tau_q
     limits = systems.robot.torque_limits * (1.0 - 1e-9)

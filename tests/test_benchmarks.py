@@ -1,0 +1,32 @@
+"""The benchmark scripts run and print their JSON line (tiny sizes: not a timing test)."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
+
+
+def run_script(name, *args):
+    result = subprocess.run(
+        [sys.executable, str(SCRIPTS / name), *args], capture_output=True, text=True, timeout=600
+    )
+    assert result.returncode == 0, result.stderr
+    return json.loads(result.stdout.strip().splitlines()[-1])
+
+
+@pytest.mark.parametrize("model", ["linear3dof", "justin"])
+def test_bench_polemap(model):
+    report = run_script("bench_polemap.py", "--model", model, "--grid", "4", "--naive-samples", "3")
+    assert report["n_points"] == 2 * 4 * 4
+    assert report["max_abs_pole_diff"] < 1e-9
+    assert report["fast_points_per_s"] > 0 and report["naive_points_per_s"] > 0
+
+
+def test_bench_sim():
+    report = run_script("bench_sim.py", "--duration", "0.05")
+    for case in ("e1_ideal", "e1_type12", "linear3dof"):
+        assert report[f"{case}_real_time_factor"] > 0
