@@ -3,7 +3,6 @@
 import dataclasses
 
 import numpy as np
-import scipy.linalg
 
 from pydrake.common.value import AbstractValue
 from pydrake.math import RotationMatrix_, inv
@@ -454,10 +453,10 @@ def WholeBodyImpedanceController_(T):
             nr = self._nr
             m_adm = self._m_adm.Eval(context)
             if T is float:
-                factor = scipy.linalg.cho_factor(M[nr:, nr:])
+                M_qq = M[nr:, nr:]
 
                 def solve_q(b):
-                    return scipy.linalg.cho_solve(factor, b)
+                    return np.linalg.solve(M_qq, b)
             else:
                 M_qq_inv = inv(M[nr:, nr:])
 
@@ -471,12 +470,13 @@ def WholeBodyImpedanceController_(T):
             return solve
 
         def _task_space(self, context, X_WT, J, M):
-            """(J_task, Mbar^-1 solver, J Mbar^-1 J^T) for the damping design and the
-            null-space projection, computed once per step."""
+            """(J_task, Mbar^-1 solver, J Mbar^-1 J^T damped near singularities) for the
+            damping design and the null-space projection, computed once per step."""
             J_task = self._task_jacobian(X_WT, J)
             solve = self._mbar_solver(context, M)
             inner = J_task @ solve(J_task.T)
-            return J_task, solve, inner
+            damping = singularity_damping(_values(inner), TASK_INERTIA_REGULARIZATION)
+            return J_task, solve, inner + damping * np.eye(inner.shape[0])
 
         def _damping_matrix(self, context, task):
             """D_qq over the upper-body coordinates (task: ``_task_space`` or None)."""
@@ -485,11 +485,9 @@ def WholeBodyImpedanceController_(T):
             if self._config.damping == "constant":
                 return D
             J_task, _, inner = task
-            inner = _values(inner)
             stiffness = _values(context.get_numeric_parameter(self._stiffness_index).CopyToVector())
             # Lambda and D_x from values: their derivatives multiply qd, zero at rest.
-            damping = singularity_damping(inner, TASK_INERTIA_REGULARIZATION)
-            Lambda = np.linalg.inv(inner + damping * np.eye(inner.shape[0]))
+            Lambda = np.linalg.inv(_values(inner))
             D_x = modal_damping(Lambda, np.diag(stiffness), self._config.damping_ratio)
             J_q = J_task[:, self._nr :]
             return J_q.T @ D_x @ J_q + D
@@ -512,9 +510,7 @@ def WholeBodyImpedanceController_(T):
                         self._manipulability_gradient()
                     )
             J_task, solve, inner = task
-            damping = singularity_damping(_values(inner), TASK_INERTIA_REGULARIZATION)
-            Lambda = inv(inner + damping * np.eye(J_task.shape[0]))
-            return tau0 - J_task.T @ (Lambda @ (J_task @ solve(tau0)))
+            return tau0 - J_task.T @ (inv(inner) @ (J_task @ solve(tau0)))
 
         def manipulability(self, context=None):
             """sqrt(det(J_a J_a^T)) of the TCP Jacobian's arm columns at the loaded state
