@@ -1,6 +1,10 @@
 import os
 
+import pytest
 from hypothesis import HealthCheck, settings
+
+import planar_arm
+from wbimp_drake.robot import RobotConfig, RobotPlants
 
 settings.register_profile(
     "default",
@@ -10,3 +14,17 @@ settings.register_profile(
 )
 settings.register_profile("thorough", deadline=None, max_examples=400)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "default"))
+
+
+@pytest.fixture(scope="session")
+def arm_robot(tmp_path_factory):
+    """The symbolic-model robot of tests/planar_arm.py, as the controllers' RobotPlants."""
+    path = planar_arm.write_urdf(tmp_path_factory.mktemp("planar_arm"))
+    return RobotPlants(
+        RobotConfig(
+            model=path,
+            base_joints=["base_planar"],
+            tcp_frame="tcp",
+            posture=[0.0, 0.0, 0.0, 0.3, -0.4],
+        )
+    )

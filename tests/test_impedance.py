@@ -21,19 +21,6 @@ def linear_robot():
     return RobotPlants(RobotConfig())
 
 
-@pytest.fixture(scope="module")
-def arm_robot(tmp_path_factory):
-    path = planar_arm.write_urdf(tmp_path_factory.mktemp("planar_arm"))
-    return RobotPlants(
-        RobotConfig(
-            model=path,
-            base_joints=["base_planar"],
-            tcp_frame="tcp",
-            posture=[0.0, 0.0, 0.0, 0.3, -0.4],
-        )
-    )
-
-
 def make_linear_controller(robot, stiffness=2.0, compensation=True, x_des=1.2):
     config = ImpedanceConfig(stiffness=[stiffness], compensation=compensation)
     controller = WholeBodyImpedanceController(

@@ -11,14 +11,6 @@ from wbimp_drake.platform_ideal import IdealPlatform, IdealPlatform_, IdealPlatf
 from wbimp_drake.robot import RobotConfig, RobotPlants
 
 
-@pytest.fixture(scope="module")
-def arm_robot(tmp_path_factory):
-    path = planar_arm.write_urdf(tmp_path_factory.mktemp("planar_arm"))
-    return RobotPlants(
-        RobotConfig(model=path, base_joints=["base_planar"], tcp_frame="tcp", posture=[0.0] * 5)
-    )
-
-
 def test_ports_and_sizes(arm_robot):
     platform = IdealPlatform(arm_robot, IdealPlatformConfig())
     sizes = {platform.get_input_port(i).get_name(): platform.get_input_port(i).size()

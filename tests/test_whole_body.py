@@ -52,19 +52,6 @@ def e3_loop():
     return scenario, loop, loop.create_context()
 
 
-@pytest.fixture(scope="module")
-def arm_plants(tmp_path_factory):
-    path = planar_arm.write_urdf(tmp_path_factory.mktemp("planar_arm"))
-    return RobotPlants(
-        RobotConfig(
-            model=path,
-            base_joints=["base_planar"],
-            tcp_frame="tcp",
-            posture=[0.0, 0.0, 0.0, 0.3, -0.4],
-        )
-    )
-
-
 def _coupling(scenario):
     (coupling,) = scenario.robot.couplings
     return coupling
@@ -132,7 +119,7 @@ def _arm_acceleration(controller, context, q, v, rdd):
 
 @pytest.mark.parametrize("damping", ["constant", "double_diagonalization"])
 @pytest.mark.parametrize("compensation", [True, False])
-def test_compensation_makes_the_upper_body_independent_of_rdd(arm_plants, damping, compensation):
+def test_compensation_makes_the_upper_body_independent_of_rdd(arm_robot, damping, compensation):
     config = ImpedanceConfig(
         translation_axes="xyz",
         rotation=False,
@@ -141,7 +128,7 @@ def test_compensation_makes_the_upper_body_independent_of_rdd(arm_plants, dampin
         joint_damping=[2.0, 3.0],
         compensation=compensation,
     )
-    controller = WholeBodyImpedanceController(arm_plants, config)
+    controller = WholeBodyImpedanceController(arm_robot, config)
     context = controller.CreateDefaultContext()
     q = np.array([0.3, -0.2, 0.7, 0.4, -0.5])
     v = np.array([0.5, 1.0, -1.5, 1.0, 1.4])
