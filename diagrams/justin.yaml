@@ -18,6 +18,10 @@ robot:
                   right_arm1_joint: 150, right_arm2_joint: 150, right_arm3_joint: 150,
                   right_arm4_joint: 150, right_arm5_joint: 150, right_arm6_joint: 150,
                   right_arm7_joint: 150}
+  joint_groups:
+    torso: [torso1_joint, torso2_joint, torso3_joint]
+    arm: [right_arm1_joint, right_arm2_joint, right_arm3_joint, right_arm4_joint,
+          right_arm5_joint, right_arm6_joint, right_arm7_joint]
 admittance:
   mass: [7.5, 7.5, 2.5]      # kg, kg, kg m^2 (Table 3)
   damping: [24.0, 24.0, 8.0] # kg/s, kg/s, kg m^2/s (Table 3)

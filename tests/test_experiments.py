@@ -29,7 +29,9 @@ def test_e1_smoke(tmp_path):
     assert summary["stable"]
     assert summary["tcp_error_final"] < 0.01
     assert summary["base_travel_max"] > 0.05  # the base takes part in the motion
-    assert summary["max_abs_torque"]["upper_body"] < 230.0
+    assert set(summary["max_abs_torque"]) == {"torso", "arm"}
+    assert summary["max_abs_torque"]["torso"] < 230.0
+    assert 0 < summary["max_abs_torque"]["arm"] < 150.0
 
 
 def test_e2_smoke(tmp_path):
@@ -115,3 +117,22 @@ def test_justin_polemap_command(tmp_path):
         # m_adm = 2 kg, d_adm = 15 kg/s (Table 3's ratios): unstable without compensation.
         assert data["max_real_uncompensated"][0, 0] > 0
         assert np.all(data["max_real_compensated"] < 0)
+
+
+def test_any_urdf_mobile_manipulator_runs(tmp_path, arm_robot):
+    """The robot is data: the symbolic test arm on a planar base, through the same code."""
+    scenario = preset("linear3dof")
+    scenario.robot = arm_robot.config
+    scenario.admittance.mass, scenario.admittance.damping = [5.0, 5.0, 1.0], [10.0, 10.0, 2.0]
+    scenario.impedance.translation_axes = "xyz"
+    scenario.impedance.stiffness = [200.0, 200.0, 200.0]
+    scenario.impedance.joint_damping = [3.0, 3.0]
+    loop = build_closed_loop(scenario)
+    from wbimp_drake.stability import closed_loop_poles
+
+    report = closed_loop_poles(loop, loop.create_context())
+    assert report.verdict == "stable"
+    scenario.push.force, scenario.push.start, scenario.push.duration = [5.0, 0, 0], 0.1, 0.4
+    scenario.simulation.duration = 1.5
+    log = simulate(scenario)
+    assert not log.diverged and np.all(np.isfinite(log.q))

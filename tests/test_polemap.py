@@ -1,7 +1,7 @@
+import linear3dof_analytic as analytic
 import numpy as np
 import pytest
 
-import linear3dof_analytic as analytic
 from wbimp_drake.polemap import (
     AdmittanceSweep,
     compute_polemap,
@@ -10,6 +10,7 @@ from wbimp_drake.polemap import (
     save_polemap,
 )
 from wbimp_drake.scenarios import GridConfig, Scenario
+from wbimp_drake.stability import analyze
 
 
 def scenario_with_grid(m_grid, d_grid, stiffness=1.0):
@@ -64,3 +65,25 @@ def test_single_point_grid():
     polemap = compute_polemap(scenario_with_grid(grid, grid), show_progress=False)
     assert polemap.max_real_uncompensated.shape == (1, 1)
     assert polemap.max_real_uncompensated[0, 0] == pytest.approx(0.357, abs=1e-3)
+
+
+@pytest.mark.parametrize("model", ["linear3dof", "justin"])
+def test_fast_path_poles_equal_linearize_per_point(model):
+    """Issue 5's equivalence: sorted poles to 1e-9 and identical verdicts."""
+    from wbimp_drake.scenarios import preset
+    from wbimp_drake.stability import classify
+
+    scenario = preset(model)
+    sweep = AdmittanceSweep(scenario)
+    rng = np.random.default_rng(11)
+    grid_m, grid_d = scenario.polemap.m_adm, scenario.polemap.d_adm
+    for _ in range(4):
+        m_adm = float(np.exp(rng.uniform(np.log(grid_m.lo), np.log(grid_m.hi))))
+        d_adm = float(np.exp(rng.uniform(np.log(grid_d.lo), np.log(grid_d.hi))))
+        compensation = bool(rng.integers(2))
+        exact = analyze(sweep.linearize_at(m_adm, d_adm, compensation), sweep.pole_filter)
+        (B0, B1), = sweep.row_models([m_adm], compensation, d_range=(grid_d.lo, grid_d.hi))
+        fast = np.linalg.eigvals(B0 + d_adm * B1)
+        np.testing.assert_allclose(np.sort_complex(fast), np.sort_complex(exact.remaining), atol=1e-9)
+        tolerance = scenario.polemap.marginal_tolerance
+        assert classify(fast.real.max(), tolerance) == exact.verdict

@@ -110,6 +110,18 @@ def settle_time(time, error, band=SETTLE_BAND, after=0.0):
     return float(time[last + 1]) if last + 1 < time.size else float("nan")
 
 
+def max_abs_torque_by_group(robot_config, log):
+    """Largest |tau| in each of robot.joint_groups (all upper-body joints if none)."""
+    peaks = np.abs(log.tau_q).max(axis=0)
+    if not robot_config.joint_groups:
+        return {"upper_body": float(peaks.max())}
+    names = log.joint_names
+    return {
+        group: float(max(peaks[names.index(name)] for name in members))
+        for group, members in robot_config.joint_groups.items()
+    }
+
+
 def summarize(scenario, log, run):
     """The summary.json of a whole-body run."""
     injected = cumulative_integral(run.external_power, run.time)
@@ -130,7 +142,7 @@ def summarize(scenario, log, run):
         "tcp_error_max": float(run.tcp_error.max()),
         "settle_time": None if not np.isfinite(settled) else settled,
         "settle_band": SETTLE_BAND,
-        "max_abs_torque": {"upper_body": float(np.abs(log.tau_q).max())},
+        "max_abs_torque": max_abs_torque_by_group(scenario.robot, log),
         "max_abs_torque_per_joint": np.abs(log.tau_q).max(axis=0).tolist(),
         "base_travel_max": float(np.abs(log.q[:, :nr] - log.q[0, :nr]).max()),
         "energy_increase_max": float(np.max(run.storage - run.storage[0] - injected)),

@@ -64,6 +64,8 @@ class RobotConfig:
         gravity: gravity vector in the world frame (m/s^2).
         couplings: passive joints coupled to others (Justin's torso4_joint).
         torque_limits: per upper-body joint name, the largest |torque| (Nm or N).
+        joint_groups: named groups of controlled joints ("torso", "arm") that run
+            summaries report on; empty for one group of all upper-body joints.
     """
 
     model: str = "package://wbimp_models/linear3dof/linear3dof.urdf"
@@ -73,6 +75,7 @@ class RobotConfig:
     gravity: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, -9.81])
     couplings: list[JointCouplingConfig] = dataclasses.field(default_factory=list)
     torque_limits: dict[str, float] = dataclasses.field(default_factory=dict)
+    joint_groups: dict[str, list[str]] = dataclasses.field(default_factory=dict)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -250,6 +253,12 @@ def describe_robot(plant, config):
         if not (np.isfinite(limit) and limit > 0):
             raise ConfigError(f"robot.torque_limits[{name!r}] must be > 0, got {limit}")
         limits[upper_names.index(name)] = limit
+    for group, names in config.joint_groups.items():
+        for name in names:
+            if name not in upper_names:
+                raise ConfigError(
+                    f"robot.joint_groups[{group!r}]: {name!r} is not a controlled upper-body joint"
+                )
     return RobotModel(
         config=config,
         num_base=next_velocity,

@@ -84,6 +84,7 @@ class SimulationLog:
     tau_comp: np.ndarray  # (N, n_q) their compensation part M_qr rdd + C_qr rd
     tcp_des: np.ndarray  # (N, 7)
     push_force: np.ndarray  # (N, 3) external force at the TCP (world)
+    joint_names: list  # of the upper-body joints, the columns of tau_q
     diverged: bool
     diverged_at: float  # s; nan when the run did not diverge
     diverged_because: str
@@ -227,6 +228,7 @@ def simulate(scenario, *, meshcat=None, show_progress=False):
         tau_comp=logs["tau_comp"].data().T,
         tcp_des=logs["tcp_des"].data().T,
         push_force=logs["push_force"].data().T,
+        joint_names=list(names),
         diverged=bool(divergence["because"]),
         diverged_at=float(divergence["at"]),
         diverged_because=divergence["because"],
