@@ -5,6 +5,7 @@ import sys
 from pathlib import Path
 
 from wbimp_drake.errors import ConfigError
+from wbimp_drake.sweep import add_sweep_parser, run_sweep_command
 
 
 class _OneLineParser(argparse.ArgumentParser):
@@ -42,6 +43,7 @@ def make_parser():
     run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                      help="override a scenario field, e.g. --set admittance.mass=[3.0]")
     run.add_argument("--no-html", action="store_true", help="skip the Meshcat recording")
+    add_sweep_parser(commands)
     reproduce = commands.add_parser("reproduce", help="regenerate the paper's results into --out")
     reproduce.add_argument("--out", default="out", help="output directory (default: out)")
     reproduce.add_argument("--quick", action="store_true",
@@ -123,7 +125,12 @@ def run_reproduce(args):
 def main(argv=None):
     parser = make_parser()
     args = parser.parse_args(argv)
-    handlers = {"polemap": run_polemap, "run": run_run, "reproduce": run_reproduce}
+    handlers = {
+        "polemap": run_polemap,
+        "run": run_run,
+        "sweep": run_sweep_command,
+        "reproduce": run_reproduce,
+    }
     try:
         return handlers[args.command](args)
     except ConfigError as error:
