@@ -70,6 +70,8 @@ def test_overrides():
     assert scenario.impedance.compensation is False
     with pytest.raises(ConfigError, match=r"unknown scenario key 'admittance.weight'"):
         apply_overrides(Scenario(), ["admittance.weight=3"])
+    with pytest.raises(ConfigError, match=r"--set admittance.mass: not a YAML value"):
+        apply_overrides(Scenario(), ["admittance.mass=[1"])
     with pytest.raises(ConfigError, match=r"--set must be key=value, got 'mass'"):
         apply_overrides(Scenario(), ["mass"])
     with pytest.raises(ConfigError, match=r"admittance.mass\[0\] must be > 0, got -1.0"):

@@ -4,6 +4,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 from pydrake.common.yaml import yaml_dump, yaml_load, yaml_load_typed
 
@@ -25,7 +26,7 @@ def apply_overrides(scenario, assignments):
             raise ConfigError(f"--set must be key=value, got {assignment!r}")
         try:
             value = yaml_load(data=f"value: {text}")["value"]
-        except RuntimeError:
+        except (RuntimeError, yaml.YAMLError):
             raise ConfigError(f"--set {key}: not a YAML value: {text!r}") from None
         node = data
         parts = key.split(".")

@@ -11,6 +11,7 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 from pydrake.common.yaml import yaml_dump_typed, yaml_load, yaml_load_typed
 
@@ -211,7 +212,7 @@ def load_scenario(path=None, *, defaults=None):
         raise ConfigError(f"scenario file not found: {str(path)!r}")
     try:
         data = yaml_load(filename=str(path))
-    except RuntimeError as error:
+    except (RuntimeError, yaml.YAMLError) as error:
         raise ConfigError(f"{path}: not valid YAML: {str(error).splitlines()[0]}") from None
     data = data or {}
     check_keys(data, Scenario, "")
