@@ -2,6 +2,8 @@
 dynamically consistent null-space tasks, coupled passive joints, passivity (24)-(25)
 and the critical admittance of E3 (Sect. 5)."""
 
+import copy
+
 import numpy as np
 import pytest
 
@@ -341,3 +343,33 @@ def test_table_3_gains_are_stable_either_way(justin_loop, compensation):
     report = _verdict(loop, context, compensation)
     assert report.verdict == STABLE
     assert report.max_real < -0.5
+
+
+def test_singularity_avoidance_raises_the_manipulability_without_moving_the_tcp(justin_scenario):
+    """Below its threshold, the manipulability task pushes the arm toward larger m in
+    the TCP task's null space (Sect. 5: singularity avoidance for the arm)."""
+    scenario = copy.deepcopy(justin_scenario)
+    scenario.impedance.nullspace.torso_joints = []
+    scenario.impedance.nullspace.torso_stiffness = []
+    scenario.impedance.nullspace.torso_damping = []
+    scenario.impedance.nullspace.manipulability_threshold = 1.0  # above the nominal 0.11
+    plants = RobotPlants(scenario.robot)
+    controller = WholeBodyImpedanceController(plants, scenario.impedance)
+    context = controller.CreateDefaultContext()
+    controller.get_m_adm_input_port().FixValue(context, scenario.admittance.mass)
+    controller.get_rdd_des_input_port().FixValue(context, np.zeros(3))
+    posture = plants.model.posture
+    state = np.concatenate([posture, np.zeros(posture.size)])
+    controller.get_state_input_port().FixValue(context, state)
+    m0 = controller.manipulability(context)
+    tau_n = controller.nullspace_torque(context)
+    assert np.linalg.norm(tau_n) > 1e-3
+    # The motion it starts: ydd = Mbar^-1 tau_n; a small step along it.
+    step = np.linalg.solve(controller.inertia_bar(context), tau_n)
+    step *= 1e-4 / np.abs(step).max()
+    J = controller.task_jacobian(context)
+    np.testing.assert_allclose(J @ step, 0.0, atol=1e-9)
+    moved = state.copy()
+    moved[: posture.size] += plants.model.coupling_matrix @ step  # coupled joints follow
+    controller.get_state_input_port().FixValue(context, moved)
+    assert controller.manipulability(context) > m0
