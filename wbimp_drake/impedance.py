@@ -239,7 +239,7 @@ def WholeBodyImpedanceController_(T):
             self._robot_plants = robot_plants
             self._config = config
             self._plant = robot_plants.plant_for(T)
-            self._plant_context = self._plant.CreateDefaultContext()
+            self._plant_context = robot_plants.context_for(T, "impedance")
             self._tcp = self._plant.GetFrameByName(model.tcp_frame)
             self._world = self._plant.world_frame()
             self._nr = model.num_base

@@ -86,7 +86,7 @@ def IdealPlatform_(T):
             self._config = config
             model = robot_plants.model
             self._plant = robot_plants.plant_for(T)
-            self._plant_context = self._plant.CreateDefaultContext()
+            self._plant_context = robot_plants.context_for(T, "ideal_platform")
             self._nr = model.num_base
             self._npos = model.num_positions
             self._gains_index = self.DeclareNumericParameter(

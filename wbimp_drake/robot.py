@@ -312,6 +312,7 @@ class RobotPlants:
         self.config = config
         self.float_plant = make_robot_plant(config)
         self.model = describe_robot(self.float_plant, config)
+        self._contexts = {}
 
     @functools.cached_property
     def autodiff_plant(self):
@@ -319,6 +320,18 @@ class RobotPlants:
 
     def plant_for(self, scalar_type):
         return self.float_plant if scalar_type is float else self.autodiff_plant
+
+    def context_for(self, scalar_type, owner):
+        """One plant context per scalar type and owning system kind, made once.
+
+        Every scalar-converted copy of a system (Linearize makes one per call) works
+        in the same context instead of allocating its own: pydrake keeps converted
+        Python systems alive, so per-copy contexts would pile up.
+        """
+        key = (scalar_type, owner)
+        if key not in self._contexts:
+            self._contexts[key] = self.plant_for(scalar_type).CreateDefaultContext()
+        return self._contexts[key]
 
 
 def vertical_reach(robot_plants):
