@@ -384,3 +384,37 @@ def test_e1_forward_trajectory_is_reachable_with_the_arm_alone(nominal):
     np.testing.assert_allclose(
         tcp.CalcPoseInWorld(context).translation(), X_WT0.translation() + [0.3, 0, 0],
         atol=1e-5)
+
+
+def test_the_reference_base_offset_would_hide_the_e3_instability(tmp_path):
+    """Why the torso is centred (models/rollin_justin/README.md): with the reference's
+    literal base_link offset, E3's critical admittance is stable even without
+    compensation; centred, it is unstable as on the robot (ideal platform)."""
+    import importlib.util
+
+    from wbimp_drake.diagram import build_closed_loop
+    from wbimp_drake.scenarios import load_scenario, shipped_scenario
+    from wbimp_drake.stability import closed_loop_poles
+
+    spec = importlib.util.spec_from_file_location(
+        "make_justin_urdf", REPO / "scripts" / "make_justin_urdf.py"
+    )
+    generator = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(generator)
+    generator.BASE_LINK_XYZ = tuple(REFERENCE_BASE_LINK)
+    generator.BASE_COM = tuple(REFERENCE_BASE_LINK + np.array(generator.BASE_COM_IN_BASE_LINK))
+    literal = tmp_path / "justin_reference_offset.urdf"
+    literal.write_text(generator.write_urdf())
+
+    verdicts = {}
+    for name, model in [("centred", None), ("literal", str(literal))]:
+        scenario = load_scenario(shipped_scenario("justin_e3.yaml"))
+        if model:
+            scenario.robot.model = model
+        loop = build_closed_loop(scenario)
+        context = loop.create_context()
+        loop.controller.set_compensation(loop.controller.GetMyMutableContextFromRoot(context), False)
+        verdicts[name] = closed_loop_poles(loop, context)
+    assert verdicts["centred"].verdict == "unstable"
+    assert verdicts["literal"].verdict == "stable"
+    assert verdicts["literal"].max_real < -0.2
