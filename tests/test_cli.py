@@ -108,8 +108,10 @@ def test_reproduce_writes_every_study_and_the_index(tmp_path, monkeypatch):
     assert (tmp_path / "justin_polemap" / "nominal_posture" / "polemap.png").exists()
     for name in ("tcp.png", "energy.png", "joint.png", "snapshots.png", "recording.html"):
         assert (tmp_path / "experiments" / "e3_ideal_with" / name).exists()
+    assert (tmp_path / "experiments" / "e3_ideal_comparison.png").stat().st_size > 10_000
     page = (tmp_path / "index.html").read_text()
     assert "fig4/stiffness_1/polemap.png" in page
+    assert "experiments/e3_ideal_comparison.png" in page
     assert "experiments/e3_ideal_without/recording.html" in page
     claims = json.loads((tmp_path / "claims.json").read_text())
     fig4 = [c for c in claims if c["section"].startswith("Fig. 4")]

@@ -193,3 +193,32 @@ def plot_snapshots(plant, log, run, path, *, tcp_frame, title, count=4):
                 axis.set_title(f"t = {log.time[k]:.2f} s")
     figure.savefig(path, dpi=90)
     plt.close(figure)
+
+
+def plot_comparison(logs, path, *, title, joint_name):
+    """Figs. 6-9 as in the paper: with and without compensation on the same axes.
+
+    Args:
+        logs: label -> the arrays of a run's log.npz.
+        joint_name: the joint of the joint-level panels (Fig. 8).
+    """
+    figure, axes = _time_axes(6, title, figsize=(9, 1.9))
+    for label, log in logs.items():
+        time = log["time"]
+        names = [str(n) for n in log["joint_names"]]
+        j = names.index(joint_name)
+        forward = log["analysis_tcp_position"][:, 0] - log["analysis_tcp_position"][0, 0]
+        axes[0].plot(time, forward, label=label)
+        axes[1].plot(time, 100 * log["analysis_tcp_error"], label=label)
+        axes[2].plot(time, log["analysis_storage"], label=label)
+        axes[3].plot(time, log["q"][:, 0], label=label)
+        axes[4].plot(time, log["q"][:, int(log["joint_positions"][j])], label=label)
+        axes[5].plot(time, log["tau_q"][:, j], label=label)
+    for axis, ylabel in zip(axes, [
+        "TCP forward [m]", "TCP error [cm]", "energy V [J]", "base x [m]",
+        f"{joint_name}\nposition [rad]", f"{joint_name}\ntorque [Nm]",
+    ]):
+        axis.set_ylabel(ylabel)
+        axis.legend(loc="best", fontsize="small")
+    figure.savefig(path, dpi=100)
+    plt.close(figure)

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from wbimp_drake import plots
 from wbimp_drake.diagram import build_closed_loop
 from wbimp_drake.polemap import compute_polemap, save_polemap, write_atomically
 from wbimp_drake.runs import run_scenario
@@ -184,6 +185,30 @@ def _experiment_claims(name, summaries, scenario):
     }
 
 
+def _comparison_entry(out_dir, stem, platform, scenario, claims):
+    """The paper's view of an experiment: with and without compensation overlaid."""
+    runs = out_dir / "experiments"
+    logs = {}
+    for label in ("with", "without"):
+        with np.load(runs / f"{stem}_{platform}_{label}" / "log.npz") as data:
+            logs[f"{label} compensation"] = {key: data[key] for key in data.files}
+    target = runs / f"{stem}_{platform}_comparison.png"
+    joint = scenario.simulation.plot_joint or str(next(iter(logs.values()))["joint_names"][0])
+    write_atomically(
+        target,
+        lambda tmp: plots.plot_comparison(
+            logs, tmp, title=f"{scenario.description} ({platform} platform)", joint_name=joint
+        ),
+    )
+    return Entry(
+        section=f"Experiments on the {platform} platform",
+        caption=f"{scenario.description}: with and without compensation overlaid "
+        "(TCP, energy of eq. (24), base, torso pitch joint).",
+        figures=[str(target.relative_to(out_dir))],
+        claims=claims,
+    )
+
+
 def reproduce_experiments(out_dir, quick=False):
     """E1-E3 with and without compensation on each platform model."""
     from pydrake.geometry import Meshcat
@@ -229,7 +254,8 @@ def reproduce_experiments(out_dir, quick=False):
                         recording=str((target / "recording.html").relative_to(out_dir)),
                     )
                 )
-            entries[-1].claims = _experiment_claims(name, summaries, scenario)
+            claims = _experiment_claims(name, summaries, scenario)
+            entries.append(_comparison_entry(out_dir, stem, platform, scenario, claims))
     return entries, finals
 
 

@@ -85,6 +85,7 @@ class SimulationLog:
     tcp_des: np.ndarray  # (N, 7)
     push_force: np.ndarray  # (N, 3) external force at the TCP (world)
     joint_names: list  # of the upper-body joints, the columns of tau_q
+    joint_positions: np.ndarray  # their columns in q
     diverged: bool
     diverged_at: float  # s; nan when the run did not diverge
     diverged_because: str
@@ -229,6 +230,7 @@ def simulate(scenario, *, meshcat=None, show_progress=False):
         tcp_des=logs["tcp_des"].data().T,
         push_force=logs["push_force"].data().T,
         joint_names=list(names),
+        joint_positions=systems.robot.independent[systems.robot.num_base :].copy(),
         diverged=bool(divergence["because"]),
         diverged_at=float(divergence["at"]),
         diverged_because=divergence["because"],
