@@ -78,7 +78,7 @@ def test_the_shipped_fig4_scenario_loads():
         ("platform:\n  kind: wobbly\n", r"platform.kind must be one of ideal, type12, got 'wobbly'"),
         ("polemap:\n  m_adm: {lo: 2, hi: 1, n: 3}\n", r"polemap.m_adm: hi must be >= lo"),
         ("admittance:\n  mass: heavy\n", r"a value has the wrong type"),
-        ("- just\n- a list\n", r"scenario must be a mapping"),
+        ("- just\n- a list\n", r"a scenario file must be a mapping"),
         ("admittance: {mass: [1.0\n", r"not valid YAML"),
     ],
 )

@@ -184,18 +184,43 @@ def shipped_scenario(filename):
     return Path(str(resources.files("wbimp_drake.diagrams") / filename))
 
 
-def check_keys(data, schema, path):
+def check_keys(data, schema, path, what="scenario"):
     """Names the first key of ``data`` that ``schema`` does not have, with its path."""
     if not isinstance(data, dict):
-        raise ConfigError(f"{path or 'scenario'} must be a mapping, got {data!r}")
+        raise ConfigError(f"{path or what} must be a mapping, got {data!r}")
     hints = typing.get_type_hints(schema)
     for key, value in data.items():
         where = f"{path}.{key}" if path else str(key)
         if key not in hints:
             known = ", ".join(f.name for f in dataclasses.fields(schema))
-            raise ConfigError(f"unknown scenario key {where!r} (known: {known})")
+            raise ConfigError(f"unknown {what} key {where!r} (known: {known})")
         if dataclasses.is_dataclass(hints[key]):
-            check_keys(value, hints[key], where)
+            check_keys(value, hints[key], where, what)
+
+
+def load_typed_yaml(path, schema, *, defaults=None, what="scenario"):
+    """Reads a YAML file into the dataclass ``schema``; any problem is a ConfigError.
+
+    Returns (the raw mapping, the typed object over ``defaults``); unknown keys are
+    named with their dotted path.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"{what} file not found: {str(path)!r}")
+    try:
+        data = yaml_load(filename=str(path))
+    except (RuntimeError, yaml.YAMLError) as error:
+        raise ConfigError(f"{path}: not valid YAML: {' '.join(str(error).split())}") from None
+    data = data or {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: a {what} file must be a mapping, got {data!r}")
+    check_keys(data, schema, "", what)
+    try:
+        typed = yaml_load_typed(schema=schema, filename=str(path), defaults=defaults)
+    except (RuntimeError, ValueError, TypeError, AssertionError) as error:
+        message = str(error).splitlines()[0] if str(error) else type(error).__name__
+        raise ConfigError(f"{path}: a value has the wrong type: {message}") from None
+    return data, typed
 
 
 def load_scenario(path=None, *, defaults=None):
@@ -207,22 +232,10 @@ def load_scenario(path=None, *, defaults=None):
     base = defaults if defaults is not None else Scenario()
     if path is None:
         return base.validate()
-    path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"scenario file not found: {str(path)!r}")
-    try:
-        data = yaml_load(filename=str(path))
-    except (RuntimeError, yaml.YAMLError) as error:
-        raise ConfigError(f"{path}: not valid YAML: {str(error).splitlines()[0]}") from None
-    data = data or {}
-    check_keys(data, Scenario, "")
+    data, scenario = load_typed_yaml(path, Scenario, defaults=base)
     if data.get("preset") and defaults is None:
-        base = preset(data["preset"])
-    try:
-        scenario = yaml_load_typed(schema=Scenario, filename=str(path), defaults=base)
-    except (RuntimeError, ValueError, TypeError, AssertionError) as error:
-        message = str(error).splitlines()[0] if str(error) else type(error).__name__
-        raise ConfigError(f"{path}: a value has the wrong type: {message}") from None
+        # Read again over the preset's values, now that we know which it is.
+        _, scenario = load_typed_yaml(path, Scenario, defaults=preset(data["preset"]))
     return scenario.validate()
 
 

@@ -113,30 +113,10 @@ class SweepConfig:
 
 def load_sweep_config(path):
     """Loads and validates a sweep file; ``scenario`` becomes an absolute path."""
-    import yaml
-
-    from pydrake.common.yaml import yaml_load, yaml_load_typed
+    from wbimp_drake.scenarios import load_typed_yaml
 
     path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"sweep file not found: {str(path)!r}")
-    try:
-        data = yaml_load(filename=str(path))
-    except (RuntimeError, yaml.YAMLError) as error:
-        message = " ".join(str(error).split())
-        raise ConfigError(f"{path}: not valid YAML: {message}") from None
-    data = data or {}
-    if not isinstance(data, dict):
-        raise ConfigError(f"{path}: a sweep file must be a mapping, got {data!r}")
-    known = [field.name for field in dataclasses.fields(SweepConfig)]
-    for key in data:
-        if key not in known:
-            raise ConfigError(f"{path}: unknown sweep key {key!r} (known: {', '.join(known)})")
-    try:
-        config = yaml_load_typed(schema=SweepConfig, filename=str(path))
-    except (RuntimeError, ValueError, TypeError, AssertionError) as error:
-        message = str(error).splitlines()[0] if str(error) else type(error).__name__
-        raise ConfigError(f"{path}: a value has the wrong type: {message}") from None
+    _, config = load_typed_yaml(path, SweepConfig, defaults=SweepConfig(), what="sweep")
     if config.scenario:
         config.scenario = str((path.parent / Path(config.scenario).expanduser()).resolve())
     return config.validate()
