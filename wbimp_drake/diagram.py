@@ -21,15 +21,26 @@ from wbimp_drake.robot import RobotPlants, add_robot, describe_robot
 
 @dataclasses.dataclass
 class ClosedLoop:
-    """The systems of a closed-loop Diagram, for setting parameters and reading states."""
+    """A built closed-loop Diagram and its systems, for parameters and states."""
 
     diagram: object
-    plant: object
-    scene_graph: object
-    admittance: object
-    controller: object
-    platform: object
-    robot: object  # RobotModel
+    systems: "ClosedLoopSystems"
+
+    @property
+    def plant(self):
+        return self.systems.plant
+
+    @property
+    def admittance(self):
+        return self.systems.admittance
+
+    @property
+    def controller(self):
+        return self.systems.controller
+
+    @property
+    def robot(self):
+        return self.systems.robot
 
     def create_context(self):
         """A context at rest at the closed loop's equilibrium nearest the nominal posture."""
@@ -293,12 +304,4 @@ def build_closed_loop(scenario):
     systems = add_closed_loop(builder, scenario=scenario)
     diagram = builder.Build()
     diagram.set_name("whole_body_impedance_closed_loop")
-    return ClosedLoop(
-        diagram=diagram,
-        plant=systems.plant,
-        scene_graph=systems.scene_graph,
-        admittance=systems.admittance,
-        controller=systems.controller,
-        platform=systems.platform.system,
-        robot=systems.robot,
-    )
+    return ClosedLoop(diagram=diagram, systems=systems)

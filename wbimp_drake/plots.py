@@ -150,7 +150,7 @@ def plot_joint(log, joint, path, *, title, compensation_torque=None):
     plt.close(figure)
 
 
-def plot_snapshots(plant, log, run, path, *, tcp_frame, title, count=4):
+def plot_snapshots(plant, log, run, path, *, title, count=4):
     """Figs. 10-11: the robot from the side and from above at a few instants.
 
     Green + is the initial platform position, green x the initial and desired TCP;

@@ -83,14 +83,6 @@ def reproduce_fig4(out_dir, quick=False):
     return entries
 
 
-def _point_max_real(polemap, m_adm, d_adm, compensated):
-    """max_real at the grid point nearest (m_adm, d_adm)."""
-    i = int(np.argmin(np.abs(np.log(polemap.m_adm / m_adm))))
-    j = int(np.argmin(np.abs(np.log(polemap.d_adm / d_adm))))
-    values = polemap.max_real_compensated if compensated else polemap.max_real_uncompensated
-    return float(values[i, j])
-
-
 def reproduce_justin_maps(out_dir, postures, quick=False):
     """Justin's pole maps (ideal platform) at each named posture."""
     entries = []

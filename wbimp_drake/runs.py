@@ -85,8 +85,7 @@ def run_scenario(scenario, out_dir, *, html=True, meshcat=None, show_progress=Tr
     write_atomically(
         out_dir / "snapshots.png",
         lambda tmp: plots.plot_snapshots(
-            robot_plants.float_plant, log, run, tmp, tcp_frame=scenario.robot.tcp_frame,
-            title=title,
+            robot_plants.float_plant, log, run, tmp, title=title,
         ),
     )
     if meshcat is not None:
