@@ -14,6 +14,8 @@ from hypothesis import strategies as st
 from wbimp_drake.damping import (
     double_diagonalization,
     double_diagonalization_damping,
+    modal_damping,
+    modal_damping_from_inverse,
     task_inertia,
 )
 
@@ -90,6 +92,22 @@ def test_diagonal_closed_form(masses, stiffness):
     D = double_diagonalization_damping(np.eye(len(masses)), Lambda, K, xi)
     expected = np.diag(2 * xi * np.sqrt(np.multiply(stiffness, masses)))
     np.testing.assert_allclose(D, expected, rtol=1e-12, atol=1e-12 * expected.max())
+
+
+@given(n=sizes, seed=seeds, mass_scale=scales, xi=st.floats(min_value=0.05, max_value=1.0))
+def test_one_eigh_form_equals_the_cholesky_form(n, seed, mass_scale, xi):
+    """The controller's D_x from Lambda^-1 and diagonal K is the Q-based one."""
+    rng = np.random.default_rng(seed)
+    Lambda = random_spd(rng, n, mass_scale)
+    stiffness = rng.uniform(1.0, 1000.0, n)
+    expected = modal_damping(Lambda, np.diag(stiffness), xi)
+    D = modal_damping_from_inverse(np.linalg.inv(Lambda), stiffness, xi)
+    np.testing.assert_allclose(D, expected, rtol=0, atol=1e-9 * np.abs(expected).max())
+
+
+def test_one_eigh_form_in_one_dimension():
+    D = modal_damping_from_inverse(np.array([[1.0 / 7.5]]), [1000.0], 0.7)
+    np.testing.assert_allclose(D, [[2 * 0.7 * np.sqrt(1000.0 * 7.5)]], rtol=1e-13)
 
 
 def test_task_inertia_of_a_redundant_jacobian():

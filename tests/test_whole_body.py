@@ -10,7 +10,7 @@ import pytest
 import planar_arm
 from linear3dof_analytic import J_Q, M_QQ
 from wbimp_drake.analysis import analyze_run, cumulative_integral
-from wbimp_drake.couplings import JointCouplings, active_torque_map
+from wbimp_drake.couplings import JointCouplings, active_torque_map, coupling_error
 from wbimp_drake.diagram import build_closed_loop
 from wbimp_drake.impedance import (
     TASK_INERTIA_REGULARIZATION,
@@ -217,7 +217,7 @@ def test_nullspace_torque_does_not_accelerate_the_tcp(justin_torso_perturbed):
 def test_coupling_ports_and_torque_map(justin_plants):
     model = justin_plants.model
     couplings = JointCouplings(model)
-    assert couplings.get_state_input_port().size() == 28
+    assert couplings.get_input_port().size() == 28
     assert couplings.get_output_port().size() == 11
     E = active_torque_map(model)
     assert E.shape == (11, 10)
@@ -233,9 +233,10 @@ def test_coupling_force_vanishes_on_the_mechanism(justin_plants, seed):
     rng = np.random.default_rng(seed)
     q, v = rng.uniform(-1, 1, NUM_POSITIONS), rng.uniform(-1, 1, NUM_POSITIONS)
     q[TORSO4], v[TORSO4] = -(q[TORSO2] + q[TORSO3]), -(v[TORSO2] + v[TORSO3])
-    couplings.get_state_input_port().FixValue(context, np.concatenate([q, v]))
-    np.testing.assert_allclose(couplings.get_output_port().Eval(context), 0.0, atol=1e-12)
-    np.testing.assert_allclose(couplings.coupling_error(np.concatenate([q, v])), [0.0], atol=1e-15)
+    couplings.get_input_port().FixValue(context, np.concatenate([q, v]))
+    # Rounding of k (dphi/dq)^T (dphi/dq) q with k = 2e4: a few 1e-12.
+    np.testing.assert_allclose(couplings.get_output_port().Eval(context), 0.0, atol=1e-10)
+    np.testing.assert_allclose(coupling_error(model, np.concatenate([q, v])), [0.0], atol=1e-15)
 
 
 @pytest.mark.parametrize("phi, phi_dot", [(0.01, 0.0), (0.0, -0.2), (-0.003, 0.5)])
@@ -249,7 +250,7 @@ def test_coupling_force_on_the_passive_joint_and_its_leaders(justin_scenario, ju
     v[[TORSO1, TORSO2, TORSO3]] = [0.4, -0.3, 0.7]
     q[TORSO4] = -(q[TORSO2] + q[TORSO3]) + phi
     v[TORSO4] = -(v[TORSO2] + v[TORSO3]) + phi_dot
-    couplings.get_state_input_port().FixValue(context, np.concatenate([q, v]))
+    couplings.get_input_port().FixValue(context, np.concatenate([q, v]))
     force = couplings.get_output_port().Eval(context)  # over the plant's upper coordinates
     expected = -(coupling.stiffness * phi + coupling.damping * phi_dot)
     assert abs(expected) > 1.0

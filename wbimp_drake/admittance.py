@@ -66,6 +66,10 @@ def validate_admittance(mass, damping, max_force=(), *, field="admittance"):
 
 def saturate(value, limit):
     """Clips each entry of value to [-limit, limit]; works for AutoDiffXd entries."""
+    value = np.asarray(value)
+    if value.dtype != object:
+        limit = np.asarray(limit, dtype=float)
+        return np.clip(value, -limit, limit)
     return np.array([min(max(v, -bound), bound) for v, bound in zip(value, limit)])
 
 
@@ -228,8 +232,9 @@ def AdmittanceSystem_(T):
 
         def DoCalcTimeDerivatives(self, context, derivatives):
             x = context.get_continuous_state_vector().CopyToVector()
+            # Through the (cached) rdd_des port: the platform has usually asked already.
             derivatives.get_mutable_vector().SetFromVector(
-                np.concatenate([x[self._n :], self._acceleration(context)])
+                np.concatenate([x[self._n :], self._rdd_des.Eval(context)])
             )
 
     return Impl

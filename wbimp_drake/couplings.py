@@ -2,80 +2,55 @@
 
 import numpy as np
 
-from pydrake.systems.framework import LeafSystem_
-from pydrake.systems.scalar_conversion import TemplateSystem
+from pydrake.systems.primitives import MatrixGain
 
 
-@TemplateSystem.define("JointCouplings_")
-def JointCouplings_(T):
-    class Impl(LeafSystem_[T]):
-        """The mechanism's force for couplings q_j = sum(ratio_i q_i) (RobotConfig.couplings).
-
-        For the coupling error phi = q_j - sum(ratio_i q_i), the generalized force
-        -(k phi + d phi') dphi/dq acts on the passive joint and its leaders, like a
-        stiff linkage. It is smooth and state-only, so the closed loop stays
-        continuous and linearizable (Drake's coupler constraint needs a discrete
-        SAP plant, which does not linearize).
-
-        .. pydrake_system::
-
-            name: JointCouplings
-            input_ports:
-            - state
-            output_ports:
-            - generalized_force
-
-        ``generalized_force`` covers the plant's upper-body coordinates (all but
-        the base).
-
-        Args:
-            robot: the RobotModel (sizes and the coupling matrix).
-        """
-
-        def _construct(self, robot, converter=None):
-            LeafSystem_[T].__init__(self, converter=converter)
-            self._robot = robot
-            nv, nr = robot.num_velocities, robot.num_base
-            # Rows: dphi/dq of each coupling over the plant coordinates.
-            dependent = [i for i in range(nv) if i not in set(robot.independent)]
-            gradients = np.zeros((len(dependent), nv))
-            for row, index in enumerate(dependent):
-                gradients[row, index] = 1.0
-                gradients[row, robot.independent] = -robot.coupling_matrix[index]
-            self._gradients = gradients
-            couplings = robot.config.couplings
-            self._stiffness = np.array([c.stiffness for c in couplings], dtype=float)
-            self._damping = np.array([c.damping for c in couplings], dtype=float)
-            self._nr, self._npos = nr, robot.num_positions
-            self._state = self.DeclareVectorInputPort("state", robot.num_states)
-            self.DeclareVectorOutputPort(
-                "generalized_force",
-                nv - nr,
-                self._calc,
-                prerequisites_of_calc={self.input_port_ticket(self._state.get_index())},
-            )
-
-        def _construct_copy(self, other, converter=None):
-            Impl._construct(self, other._robot, converter=converter)
-
-        def get_state_input_port(self):
-            return self._state
-
-        def coupling_error(self, x):
-            """phi for a plant state x."""
-            return self._gradients @ x[: self._npos]
-
-        def _calc(self, context, output):
-            x = self._state.Eval(context)
-            phi = self._gradients @ x[: self._npos]
-            phi_dot = self._gradients @ x[self._npos :]
-            force = -self._gradients.T @ (self._stiffness * phi + self._damping * phi_dot)
-            output.SetFromVector(force[self._nr :])
-
-    return Impl
+def coupling_gradients(robot):
+    """dphi/dq of each coupling error phi = q_j - sum(ratio_i q_i), one row each,
+    over the plant's coordinates (RobotConfig.couplings)."""
+    nv = robot.num_velocities
+    dependent = [i for i in range(nv) if i not in set(robot.independent)]
+    gradients = np.zeros((len(dependent), nv))
+    for row, index in enumerate(dependent):
+        gradients[row, index] = 1.0
+        gradients[row, robot.independent] = -robot.coupling_matrix[index]
+    return gradients
 
 
-JointCouplings = JointCouplings_[None]
+def coupling_error(robot, x):
+    """phi for a plant state x (positions then velocities)."""
+    return coupling_gradients(robot) @ np.asarray(x)[: robot.num_positions]
+
+
+def coupling_force_matrix(robot):
+    """G with G x = the mechanism's generalized force on the upper-body coordinates.
+
+    For the coupling error phi, the force -(k phi + d phi') dphi/dq acts on the
+    passive joint and its leaders, like a stiff linkage: linear in the state x.
+    """
+    gradients = coupling_gradients(robot)
+    couplings = robot.config.couplings
+    stiffness = np.array([c.stiffness for c in couplings], dtype=float)
+    damping = np.array([c.damping for c in couplings], dtype=float)
+    force = -np.hstack(
+        [gradients.T @ (stiffness[:, None] * gradients), gradients.T @ (damping[:, None] * gradients)]
+    )
+    return force[robot.num_base :]
+
+
+def JointCouplings(robot):
+    """The coupling mechanism as a System: a MatrixGain from the plant state to
+    ``coupling_force_matrix``'s force.
+
+    Smooth and state-only, so the closed loop stays continuous and linearizable
+    (Drake's coupler constraint needs a discrete SAP plant, which does not
+    linearize); a Drake primitive, so the integrator evaluates it at every stage
+    without a Python call.
+
+    Args:
+        robot: the RobotModel (sizes, the coupling matrix and the couplings).
+    """
+    return MatrixGain(coupling_force_matrix(robot))
 
 
 def active_torque_map(robot):

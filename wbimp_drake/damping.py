@@ -38,6 +38,23 @@ def modal_damping(Lambda, K, damping_ratio):
     return 2.0 * Q @ np.diag(damping_ratio * np.sqrt(np.maximum(k0, 0.0))) @ Q.T
 
 
+def modal_damping_from_inverse(inner, stiffness, damping_ratio):
+    """``modal_damping`` for a diagonal K, from J Mbar^-1 J^T = Lambda^-1 with one eigh.
+
+    The modes of (Lambda, K) are those of S = K^1/2 Lambda^-1 K^1/2 = Z diag(w^2) Z^T,
+    and then D_x = 2 xi K^1/2 Z diag(1/w) Z^T K^1/2, which equals 2 Q diag(xi sqrt(k0)) Q^T.
+    The control loop uses it: it needs neither Lambda nor a Cholesky factor.
+
+    Args:
+        inner: Lambda^-1 (symmetric positive definite).
+        stiffness: the diagonal of K (> 0).
+    """
+    root = np.sqrt(np.asarray(stiffness, dtype=float))
+    w2, Z = np.linalg.eigh(root[:, None] * inner * root[None, :])
+    modes = Z / np.sqrt(w2)
+    return 2.0 * damping_ratio * (root[:, None] * (modes @ Z.T) * root[None, :])
+
+
 def double_diagonalization_damping(J, Mbar, K, damping_ratio, regularization=0.0):
     """D_x of ``modal_damping`` for the task inertia of J and Mbar."""
     return modal_damping(task_inertia(J, Mbar, regularization), K, damping_ratio)

@@ -238,7 +238,7 @@ def _upper_body_force(builder, robot, tau_q, state):
     couplings = builder.AddNamedSystem("joint_couplings", JointCouplings(robot))
     total = builder.AddNamedSystem("upper_body_force", Adder(2, robot.num_plant_upper))
     builder.Connect(tau_q, on_joints.get_input_port())
-    builder.Connect(state, couplings.get_state_input_port())
+    builder.Connect(state, couplings.get_input_port())
     builder.Connect(on_joints.get_output_port(), total.get_input_port(0))
     builder.Connect(couplings.get_output_port(), total.get_input_port(1))
     return total.get_output_port()

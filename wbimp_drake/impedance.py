@@ -11,7 +11,7 @@ from pydrake.systems.framework import BasicVector_, LeafSystem_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from wbimp_drake.admittance import saturate
-from wbimp_drake.damping import modal_damping, singularity_damping
+from wbimp_drake.damping import modal_damping_from_inverse, singularity_damping
 from wbimp_drake.errors import ConfigError
 from wbimp_drake.validation import (
     require_finite_vector,
@@ -175,6 +175,16 @@ class _Terms:
     mass: np.ndarray  # M in y coordinates
     coriolis_coupling: np.ndarray  # C_qr rd
     gravity: np.ndarray  # g_q
+
+
+@dataclasses.dataclass
+class _TaskSpace:
+    """The TCP task seen through Mbar at one state (shared within a step)."""
+
+    jacobian: np.ndarray  # J_task, d x~ / d yd
+    solve: object  # b -> Mbar^-1 b
+    inner_values: np.ndarray  # J Mbar^-1 J^T + damping I, float values
+    task_inertia: np.ndarray  # Lambda = its inverse, in the system's scalar type
 
 
 @TemplateSystem.define("WholeBodyImpedanceController_")
@@ -452,47 +462,47 @@ def WholeBodyImpedanceController_(T):
             """x -> Mbar^-1 x for the block-diagonal Mbar of eq. (20)."""
             nr = self._nr
             m_adm = self._m_adm.Eval(context)
-            if T is float:
-                M_qq = M[nr:, nr:]
-
-                def solve_q(b):
-                    return np.linalg.solve(M_qq, b)
-            else:
-                M_qq_inv = inv(M[nr:, nr:])
-
-                def solve_q(b):
-                    return M_qq_inv @ b
+            # One inverse per step: every solve of the step reuses it.
+            M_qq_inv = inv(M[nr:, nr:])
 
             def solve(b):
                 b_r = b[:nr] / (m_adm[:, None] if b.ndim == 2 else m_adm)
-                return np.concatenate([b_r, solve_q(b[nr:])])
+                return np.concatenate([b_r, M_qq_inv @ b[nr:]])
 
             return solve
 
         def _task_space(self, context, X_WT, J, M):
-            """(J_task, Mbar^-1 solver, J Mbar^-1 J^T damped near singularities) for the
-            damping design and the null-space projection, computed once per step."""
+            """The TCP task seen through Mbar, computed once per step for the damping
+            design and the null-space projection (a _TaskSpace)."""
             J_task = self._task_jacobian(X_WT, J)
             solve = self._mbar_solver(context, M)
             inner = J_task @ solve(J_task.T)
-            damping = singularity_damping(_values(inner), TASK_INERTIA_REGULARIZATION)
-            return J_task, solve, inner + damping * np.eye(inner.shape[0])
+            inner_values = _values(inner)
+            # Damped near singularities so that Lambda stays finite.
+            damping = singularity_damping(inner_values, TASK_INERTIA_REGULARIZATION)
+            identity = np.eye(inner.shape[0])
+            return _TaskSpace(
+                jacobian=J_task,
+                solve=solve,
+                inner_values=inner_values + damping * identity,
+                task_inertia=inv(inner + damping * identity),
+            )
 
         def _damping_matrix(self, context, task):
-            """D_qq over the upper-body coordinates (task: ``_task_space`` or None)."""
+            """D_qq over the upper-body coordinates (task: a _TaskSpace or None)."""
             joint = context.get_numeric_parameter(self._damping_index).CopyToVector()
             D = np.diag(joint)
             if self._config.damping == "constant":
                 return D
-            J_task, _, inner = task
             stiffness = _values(context.get_numeric_parameter(self._stiffness_index).CopyToVector())
-            # Lambda and D_x from values: their derivatives multiply qd, zero at rest.
-            Lambda = np.linalg.inv(_values(inner))
-            D_x = modal_damping(Lambda, np.diag(stiffness), self._config.damping_ratio)
-            J_q = J_task[:, self._nr :]
+            # D_x from values: its derivatives multiply qd, zero at rest.
+            D_x = modal_damping_from_inverse(
+                task.inner_values, stiffness, self._config.damping_ratio
+            )
+            J_q = task.jacobian[:, self._nr :]
             return J_q.T @ D_x @ J_q + D
 
-        def _nullspace_torque(self, y, yd, task):
+        def _nullspace_torque(self, y, yd, task, J):
             """Secondary-task torques over y, projected into the TCP task's null space:
             N^T tau0 = tau0 - J^T Lambda J Mbar^-1 tau0."""
             config = self._config.nullspace
@@ -503,21 +513,22 @@ def WholeBodyImpedanceController_(T):
                 i = self._torso
                 tau0[i] = tau0[i] - stiffness * (y[i] - self._posture[i]) - damping * yd[i]
             if config.manipulability_gain > 0:
-                shortfall = config.manipulability_threshold - self.manipulability()
+                shortfall = config.manipulability_threshold - self.manipulability(jacobian=J)
                 if shortfall > 0:
                     # tau = -dV/dq for V = 1/2 k (m_0 - m)^2.
                     tau0[self._arm] = tau0[self._arm] + config.manipulability_gain * shortfall * (
                         self._manipulability_gradient()
                     )
-            J_task, solve, inner = task
-            return tau0 - J_task.T @ (inv(inner) @ (J_task @ solve(tau0)))
+            J_task = task.jacobian
+            return tau0 - J_task.T @ (task.task_inertia @ (J_task @ task.solve(tau0)))
 
-        def manipulability(self, context=None):
+        def manipulability(self, context=None, jacobian=None):
             """sqrt(det(J_a J_a^T)) of the TCP Jacobian's arm columns at the loaded state
-            (or at the state on the input port of ``context``)."""
+            (or at the state on the input port of ``context``; ``jacobian``: the TCP
+            Jacobian over y there, if already computed)."""
             if context is not None:
                 self._load_state(context)
-            _, J = self._tcp_pose_and_jacobian()
+            J = self._tcp_pose_and_jacobian()[1] if jacobian is None else jacobian
             J_arm = J[:, self._arm]
             gram = J_arm @ J_arm.T
             return (np.linalg.det(gram) if T is float else determinant(gram)) ** 0.5
@@ -550,7 +561,7 @@ def WholeBodyImpedanceController_(T):
             D = self._damping_matrix(context, task)
             tau[nr:] = tau[nr:] - D @ yd[nr:]
             if self._config.nullspace.is_active():
-                tau = tau + self._nullspace_torque(y, yd, task)
+                tau = tau + self._nullspace_torque(y, yd, task, J)
             S_T = self._S.T
             coriolis = (S_T @ plant.CalcBiasTerm(pc))[nr:]
             v = plant.GetVelocities(pc)
@@ -649,7 +660,7 @@ def WholeBodyImpedanceController_(T):
             y, yd = self._load_state(context)
             X_WT, J = self._tcp_pose_and_jacobian()
             task = self._task_space(context, X_WT, J, self._reduced_mass_matrix())
-            return self._nullspace_torque(y, yd, task)
+            return self._nullspace_torque(y, yd, task, J)
 
         def inertia_bar(self, context):
             """Mbar of eq. (20) at the state on the input port."""

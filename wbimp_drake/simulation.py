@@ -128,10 +128,12 @@ def build_simulation(scenario, *, meshcat=None):
     trajectory = builder.AddNamedSystem("tcp_trajectory", TcpTrajectory(start_pose, scenario.tcp_motion))
     builder.Connect(trajectory.get_output_port(), controller.get_tcp_des_input_port())
 
-    push = builder.AddNamedSystem("tcp_push", TcpPush(plant, systems.robot.tcp_frame, scenario.push))
-    builder.Connect(push.GetOutputPort("spatial_forces"), plant.get_applied_spatial_force_input_port())
-    if systems.platform.external_forces is not None:
-        builder.Connect(push.GetOutputPort("spatial_forces"), systems.platform.external_forces)
+    push = None
+    if scenario.push.is_active():  # else nothing to evaluate at every integrator stage
+        push = builder.AddNamedSystem("tcp_push", TcpPush(plant, systems.robot.tcp_frame, scenario.push))
+        builder.Connect(push.GetOutputPort("spatial_forces"), plant.get_applied_spatial_force_input_port())
+        if systems.platform.external_forces is not None:
+            builder.Connect(push.GetOutputPort("spatial_forces"), systems.platform.external_forces)
 
     period = config.log_period
     loggers = {
@@ -141,8 +143,9 @@ def build_simulation(scenario, *, meshcat=None):
         "tau_q": LogVectorOutput(systems.tau_q, builder, period),
         "tau_comp": LogVectorOutput(controller.get_tau_comp_output_port(), builder, period),
         "tcp_des": LogVectorOutput(trajectory.get_output_port(), builder, period),
-        "push_force": LogVectorOutput(push.GetOutputPort("force_W"), builder, period),
     }
+    if push is not None:
+        loggers["push_force"] = LogVectorOutput(push.GetOutputPort("force_W"), builder, period)
     visualizer = None
     if meshcat is not None:
         visualizer = MeshcatVisualizer.AddToBuilder(
@@ -176,30 +179,37 @@ def simulate(scenario, *, meshcat=None, show_progress=False):
 
     tau_q_port = systems.tau_q
     limits = systems.robot.torque_limits * (1.0 - 1e-9)
+    # Below this |tau_q| no stop condition on the torques can hold.
+    torque_bound = np.minimum(limits, config.max_torque) if config.stop_at_torque_limit else (
+        np.full(limits.shape, config.max_torque)
+    )
     names = systems.robot.joint_names[systems.robot.num_base :]
     divergence = {"at": np.nan, "because": ""}
+    plant = systems.plant
 
     def monitor(root_context):
         tau_q = tau_q_port.Eval(tau_q_port.get_system().GetMyContextFromRoot(root_context))
-        state = systems.plant.GetPositionsAndVelocities(
-            systems.plant.GetMyContextFromRoot(root_context)
-        )
-        reason = ""
+        plant_context = plant.GetMyContextFromRoot(root_context)
+        energy = plant.EvalKineticEnergy(plant_context)
+        # The common case first, in two numpy calls (a NaN state fails energy <= max).
+        if energy <= config.max_kinetic_energy and np.all(np.abs(tau_q) < torque_bound):
+            return EventStatus.DidNothing()
+        state = plant.GetPositionsAndVelocities(plant_context)
         if not np.all(np.isfinite(state)):
             reason = "the state is not finite"
+        elif not np.all(np.isfinite(tau_q)):
+            reason = "tau_q is not finite"
         elif np.abs(tau_q).max() > config.max_torque:
             reason = f"|tau_q| = {np.abs(tau_q).max():.1f} exceeded simulation.max_torque"
         elif config.stop_at_torque_limit and np.any(np.abs(tau_q) >= limits):
             joint = names[int(np.argmax(np.abs(tau_q) >= limits))]
             reason = f"{joint} reached its torque limit"
+        elif energy > config.max_kinetic_energy:
+            reason = f"kinetic energy {energy:.1f} J exceeded simulation.max_kinetic_energy"
         else:
-            energy = systems.plant.EvalKineticEnergy(systems.plant.GetMyContextFromRoot(root_context))
-            if energy > config.max_kinetic_energy:
-                reason = f"kinetic energy {energy:.1f} J exceeded simulation.max_kinetic_energy"
-        if reason:
-            divergence["at"], divergence["because"] = root_context.get_time(), reason
-            return EventStatus.ReachedTermination(diagram, reason)
-        return EventStatus.DidNothing()
+            return EventStatus.DidNothing()
+        divergence["at"], divergence["because"] = root_context.get_time(), reason
+        return EventStatus.ReachedTermination(diagram, reason)
 
     # Start the holds at the controller's first command, not at zero torque.
     for hold in systems.holds:
@@ -218,9 +228,10 @@ def simulate(scenario, *, meshcat=None, show_progress=False):
 
     logs = {name: logger.FindLog(context) for name, logger in loggers.items()}
     state = logs["state"].data().T
+    times = logs["state"].sample_times()
     npos = systems.robot.num_positions
     return SimulationLog(
-        time=logs["state"].sample_times(),
+        time=times,
         q=state[:, :npos],
         v=state[:, npos:],
         r_des=logs["r_des"].data().T,
@@ -228,7 +239,7 @@ def simulate(scenario, *, meshcat=None, show_progress=False):
         tau_q=logs["tau_q"].data().T,
         tau_comp=logs["tau_comp"].data().T,
         tcp_des=logs["tcp_des"].data().T,
-        push_force=logs["push_force"].data().T,
+        push_force=logs["push_force"].data().T if "push_force" in logs else np.zeros((times.size, 3)),
         joint_names=list(names),
         joint_positions=systems.robot.independent[systems.robot.num_base :].copy(),
         diverged=bool(divergence["because"]),
