@@ -51,8 +51,10 @@ def main():
         exact = sweep.pole_filter.reduce(sweep.linearize_at(m_adm, d_adm, compensation))
         exact_poles = np.sort_complex(np.linalg.eigvals(exact))
         naive_seconds += time.perf_counter() - tick
-        # The fast path's matrix at this point: its row model, evaluated at d_adm.
-        (B0, B1), = sweep.row_models([m_adm], compensation, d_range=(d_values[0], d_values[-1]))
+        # The fast path's matrix at this point: its row model (with the d_adm slope
+        # from the grid's first m, as in the map), evaluated at d_adm.
+        rows = sweep.row_models([m_values[0], m_adm], compensation, d_range=(d_values[0], d_values[-1]))
+        B0, B1 = rows[-1]
         fast_poles = np.sort_complex(np.linalg.eigvals(B0 + d_adm * B1))
         max_diff = max(max_diff, float(np.abs(fast_poles - exact_poles).max()))
 

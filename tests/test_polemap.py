@@ -82,7 +82,9 @@ def test_fast_path_poles_equal_linearize_per_point(model):
         d_adm = float(np.exp(rng.uniform(np.log(grid_d.lo), np.log(grid_d.hi))))
         compensation = bool(rng.integers(2))
         exact = analyze(sweep.linearize_at(m_adm, d_adm, compensation), sweep.pole_filter)
-        (B0, B1), = sweep.row_models([m_adm], compensation, d_range=(grid_d.lo, grid_d.hi))
+        # The d_adm slope comes from the grid's first m, as in the map.
+        rows = sweep.row_models([grid_m.lo, m_adm], compensation, d_range=(grid_d.lo, grid_d.hi))
+        B0, B1 = rows[-1]
         fast = np.linalg.eigvals(B0 + d_adm * B1)
         np.testing.assert_allclose(np.sort_complex(fast), np.sort_complex(exact.remaining), atol=1e-9)
         tolerance = scenario.polemap.marginal_tolerance

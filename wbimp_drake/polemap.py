@@ -3,10 +3,10 @@
 At a fixed configuration the closed-loop A is affine in d_adm, and in (1/m_adm,
 d_adm/m_adm) when the controller does not itself use M_adm: the admittance rows are
 (tau_virt - d rd)/m, and rdd enters the rest only linearly (DESIGN 4). The fast path
-linearizes a handful of times (three per compensation mode, or two per m_adm value
-when the controller's damping design or null-space projection uses Mbar of eq.
-(20)), checks the affine model at one more point, and solves the grid's eigenvalue
-problems in batches. The exact path calls Drake's Linearize at every grid point.
+linearizes a handful of times (three per compensation mode, or one per m_adm value
+and two for the d_adm slope when the controller's damping design or null-space
+projection uses Mbar of eq. (20)), checks the affine model against fresh
+linearizations, and solves the grid's eigenvalue problems in batches. The exact path calls Drake's Linearize at every grid point.
 """
 
 import dataclasses
@@ -104,11 +104,15 @@ class AdmittanceSweep:
     def row_models(self, m_values, compensation, progress=None, d_range=(1.0, 2.0)):
         """For each m: (B0, B1) with A(m, d) = B0 + d B1, as reduced matrices.
 
-        A is always affine in d_adm (D_adm enters only the admittance rows). When
-        the controller also models the base with M_adm (Mbar of eq. (20) in the
-        damping design or the null-space projection), each m costs two Linearize
-        calls (at the ends of ``d_range``, so the grid interpolates rather than
-        extrapolates); otherwise three calls cover every m.
+        A is always affine in d_adm: D_adm enters only rdd_des = (tau - D_adm rd)/M_adm
+        of the admittance, and everything downstream takes rdd_des linearly with
+        coefficients free of M_adm. So B1 = -(dxdot/drdd_des) M_adm^-1 (d D_adm/d d)
+        scales as 1/m: two Linearize calls at the first m (at the ends of
+        ``d_range``, so the grid interpolates) give it for every m. When the
+        controller also models the base with M_adm (Mbar of eq. (20) in the damping
+        design or the null-space projection), B0 needs one more call per m;
+        otherwise three calls cover every m. Both models are checked against a
+        fresh Linearize.
         """
         reduce = self.pole_filter.reduce
         if not self.loop.controller.uses_admittance_inertia():
@@ -118,18 +122,21 @@ class AdmittanceSweep:
         d1, d2 = float(min(d_range)), float(max(d_range))
         if d2 <= d1:
             d2 = d1 + 1.0
+        m_values = np.asarray(m_values, dtype=float)
+        m_ref = m_values[0]
+        A_ref = self.linearize_at(m_ref, d1, compensation)
+        slope_ref = (self.linearize_at(m_ref, d2, compensation) - A_ref) / (d2 - d1)
+        d_check = 0.5 * (d1 + d2) + 0.1 * (d2 - d1)
         rows = []
         for k, m in enumerate(m_values):
-            A1 = self.linearize_at(m, d1, compensation)
-            A2 = self.linearize_at(m, d2, compensation)
-            slope = (A2 - A1) / (d2 - d1)
-            if k == 0:
-                d_check = 0.5 * (d1 + d2) + 0.1 * (d2 - d1)
+            A1 = A_ref if k == 0 else self.linearize_at(m, d1, compensation)
+            slope = slope_ref * (m_ref / m)
+            if k in (0, m_values.size - 1):
                 _check_model(A1 + (d_check - d1) * slope,
                              self.linearize_at(m, d_check, compensation), "d_adm")
             rows.append((reduce(A1 - d1 * slope), reduce(slope)))
             if progress is not None:
-                progress.set_postfix_str(f"linearized {k + 1}/{len(m_values)} rows")
+                progress.set_postfix_str(f"linearized {k + 1}/{m_values.size} rows")
         return rows
 
 
