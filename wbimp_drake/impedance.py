@@ -5,7 +5,7 @@ import dataclasses
 import numpy as np
 
 from pydrake.common.value import AbstractValue
-from pydrake.math import RotationMatrix_, inv
+from pydrake.math import inv
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import BasicVector_, LeafSystem_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
@@ -410,13 +410,18 @@ def WholeBodyImpedanceController_(T):
             return X_WT, J @ self._S
 
         def _rotation_error(self, X_WT, pose_des):
-            w, x, y, z = pose_des[3:]
-            norm = (w * w + x * x + y * y + z * z) ** 0.5
-            R_WD = RotationMatrix_[T](
-                _quaternion_matrix(w / norm, x / norm, y / norm, z / norm)
-            )
-            q = R_WD.inverse().multiply(X_WT.rotation()).ToQuaternion()
-            return q.w(), np.array([q.x(), q.y(), q.z()])
+            """(eta, eps) of the quaternion of R_des^T R_WT, as conj(q_des) q_WT."""
+            w_d, x_d, y_d, z_d = pose_des[3:]
+            norm = (w_d * w_d + x_d * x_d + y_d * y_d + z_d * z_d) ** 0.5
+            v_d = np.array([x_d, y_d, z_d]) / norm
+            w_d = w_d / norm
+            q = X_WT.rotation().ToQuaternion()
+            w_t, v_t = q.w(), np.array([q.x(), q.y(), q.z()])
+            eta = w_d * w_t + v_d @ v_t
+            eps = w_d * v_t - w_t * v_d - skew(v_d) @ v_t
+            if _values(eta) < 0:  # the same rotation; V and tau do not depend on the sign
+                return -eta, -eps
+            return eta, eps
 
         def _task_jacobian(self, X_WT, J):
             """d x~ / d yd for small errors: translation rows, then rotation rows as the
@@ -672,17 +677,6 @@ def WholeBodyImpedanceController_(T):
 
 def _value_producer(calc):
     return ValueProducer(allocate=lambda: AbstractValue.Make(object()), calc=calc)
-
-
-def _quaternion_matrix(w, x, y, z):
-    """Rotation matrix of a unit quaternion (w, x, y, z), for any scalar type."""
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
 
 
 WholeBodyImpedanceController = WholeBodyImpedanceController_[None]

@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pydrake.autodiffutils import AutoDiffXd
+from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import PlanarJoint, SpatialInertia
 from pydrake.systems.framework import (
@@ -39,6 +40,7 @@ from pydrake.systems.framework import (
     InputPort,
     LeafSystem_,
     OutputPort,
+    ValueProducer,
 )
 from pydrake.systems.primitives import MatrixGain
 from pydrake.systems.scalar_conversion import TemplateSystem
@@ -399,6 +401,14 @@ def Type12VelocityController_(T):
             self.DeclareContinuousState(BasicVector_[T](initial_state))
             everything = {self.all_input_ports_ticket(), self.all_state_ticket(),
                           self.all_parameters_ticket()}
+            # One evaluation of the law per context, shared by the three command
+            # outputs and the derivatives.
+            self._law = self.DeclareCacheEntry(
+                description="velocity law",
+                value_producer=ValueProducer(
+                    allocate=lambda: AbstractValue.Make(object()),
+                    calc=lambda context, value: value.set_value(self._calculate(context))),
+                prerequisites_of_calc=everything)
             self._steering_rate_cmd_port = self.DeclareVectorOutputPort(
                 "steering_rate_cmd", n, self._calc_steering_rate_cmd,
                 prerequisites_of_calc=everything)
@@ -443,6 +453,9 @@ def Type12VelocityController_(T):
             return self._mobility_port
 
         def _evaluate(self, context) -> _VelocityLawResult:
+            return self._law.Eval(context)
+
+        def _calculate(self, context) -> _VelocityLawResult:
             return _velocity_law(
                 self._settings,
                 context.get_numeric_parameter(self._K_P_index).CopyToVector(),
