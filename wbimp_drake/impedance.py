@@ -431,27 +431,23 @@ def WholeBodyImpedanceController_(T):
                 rows.append(X_WT.rotation().matrix().T @ J[:3])
             return np.vstack(rows)
 
-        def _spring(self, context, X_WT, J):
-            """(tau_imp over y, V_imp) for the pose and Jacobian at the current state."""
+        def _spring(self, context, X_WT, J_task):
+            """(tau_imp over y, V_imp) for the pose and task Jacobian at the current state."""
             pose_des = self._desired_pose(context)
             stiffness = context.get_numeric_parameter(self._stiffness_index).CopyToVector()
-            tau = np.zeros(J.shape[1]) * stiffness[0]
-            energy = 0.0 * stiffness[0]
             n_t = len(self._axes)
-            if n_t:
-                k_t = stiffness[:n_t]
-                error = (X_WT.translation() - pose_des[:3])[self._axes]
-                tau = tau - J[3:][self._axes].T @ (k_t * error)
-                energy = energy + 0.5 * error @ (k_t * error)
+            error = (X_WT.translation() - pose_des[:3])[self._axes]
+            force = stiffness[:n_t] * error
+            energy = 0.5 * error @ force
             if self._config.rotation:
-                k_r = stiffness[n_t:]
                 eta, eps = self._rotation_error(X_WT, pose_des)
-                # dV/dt = m_T . w_T for V = 2 eps^T K_r eps (w_T: TCP angular
-                # velocity in the TCP frame), so tau = -J_w^T R_WT m_T.
-                m_T = 2.0 * (eta * (k_r * eps) - skew(eps) @ (k_r * eps))
-                tau = tau - J[:3].T @ (X_WT.rotation().matrix() @ m_T)
-                energy = energy + 2.0 * eps @ (k_r * eps)
-            return tau, energy
+                k_eps = stiffness[n_t:] * eps
+                # dV/dt = m_T . w_T for V = 2 eps^T K_r eps, with w_T the TCP's angular
+                # velocity in its own frame: the task Jacobian's rotation rows.
+                m_T = 2.0 * (eta * k_eps - skew(eps) @ k_eps)
+                force = np.concatenate([force, m_T])
+                energy = energy + 2.0 * eps @ k_eps
+            return -J_task.T @ force, energy
 
         def _mbar(self, context, M):
             """Mbar of eq. (20): the admittance inertia for the base, M_qq for q."""
@@ -476,10 +472,9 @@ def WholeBodyImpedanceController_(T):
 
             return solve
 
-        def _task_space(self, context, X_WT, J, M):
+        def _task_space(self, context, J_task, M):
             """The TCP task seen through Mbar, computed once per step for the damping
             design and the null-space projection (a _TaskSpace)."""
-            J_task = self._task_jacobian(X_WT, J)
             solve = self._mbar_solver(context, M)
             inner = J_task @ solve(J_task.T)
             inner_values = _values(inner)
@@ -558,11 +553,12 @@ def WholeBodyImpedanceController_(T):
             nr, plant, pc = self._nr, self._plant, self._plant_context
             y, yd = self._load_state(context)
             X_WT, J = self._tcp_pose_and_jacobian()
+            J_task = self._task_jacobian(X_WT, J)
             M = self._reduced_mass_matrix()
-            tau, energy = self._spring(context, X_WT, J)
+            tau, energy = self._spring(context, X_WT, J_task)
             task = None
             if self.uses_admittance_inertia():
-                task = self._task_space(context, X_WT, J, M)
+                task = self._task_space(context, J_task, M)
             D = self._damping_matrix(context, task)
             tau[nr:] = tau[nr:] - D @ yd[nr:]
             if self._config.nullspace.is_active():
@@ -635,13 +631,15 @@ def WholeBodyImpedanceController_(T):
             """tau_imp of eq. (13) over y, computed alone (no damping, no null space)."""
             self._load_state(context)
             X_WT, J = self._tcp_pose_and_jacobian()
-            return self._spring(context, X_WT, J)[0]
+            return self._spring(context, X_WT, self._task_jacobian(X_WT, J))[0]
 
         def damping_matrix(self, context):
             """D_qq at the state on the input port."""
             self._load_state(context)
             X_WT, J = self._tcp_pose_and_jacobian()
-            task = self._task_space(context, X_WT, J, self._reduced_mass_matrix())
+            task = self._task_space(
+                context, self._task_jacobian(X_WT, J), self._reduced_mass_matrix()
+            )
             return self._damping_matrix(context, task)
 
         def task_jacobian(self, context):
@@ -664,7 +662,9 @@ def WholeBodyImpedanceController_(T):
             """The projected null-space torque over y (zero without secondary tasks)."""
             y, yd = self._load_state(context)
             X_WT, J = self._tcp_pose_and_jacobian()
-            task = self._task_space(context, X_WT, J, self._reduced_mass_matrix())
+            task = self._task_space(
+                context, self._task_jacobian(X_WT, J), self._reduced_mass_matrix()
+            )
             return self._nullspace_torque(y, yd, task, J)
 
         def inertia_bar(self, context):
