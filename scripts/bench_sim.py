@@ -1,10 +1,12 @@
 """Benchmark: real-time factor (simulated s per wall s) of the closed-loop simulations.
 
-Prints one JSON line. All cases run in this process, one after the other:
-E1 on Rollin' Justin with the ideal and with the type (1,2) platform, and the 3-DOF
-loop pushed at its TCP; each with the controller sampled at 1 kHz.
+Prints one JSON line. All cases run in this process, one after the other, with the
+controller sampled at 1 kHz: E1 on Rollin' Justin with the ideal and with the type
+(1,2) platform, and the 3-DOF loop pushed at its TCP; each with every integrator
+(the contenders), unless --integrator picks one. Each figure is the best of
+--repeats runs, since a shared machine's speed drifts between runs.
 
-    python scripts/bench_sim.py [--duration 3] [--integrator runge_kutta3]
+    python scripts/bench_sim.py [--duration 3] [--integrator runge_kutta2] [--repeats 3]
 """
 
 import argparse
@@ -22,20 +24,31 @@ CASES = {
 }
 
 
+def real_time_factor(scenario_file, platform_kind, integrator, duration):
+    scenario = load_scenario(shipped_scenario(scenario_file))
+    scenario.platform.kind = platform_kind
+    scenario.simulation.duration = duration
+    scenario.simulation.integrator = integrator
+    log = simulate(scenario)
+    return log.time[-1] / log.wall_time
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=3.0, help="simulated seconds per case")
-    parser.add_argument("--integrator", choices=INTEGRATORS, default="runge_kutta3")
+    parser.add_argument("--integrator", choices=INTEGRATORS, help="only this one")
+    parser.add_argument("--repeats", type=int, default=1, help="runs per figure (best counts)")
     args = parser.parse_args()
-    result = {"duration": args.duration, "integrator": args.integrator,
+    integrators = [args.integrator] if args.integrator else list(INTEGRATORS)
+    result = {"duration": args.duration, "repeats": args.repeats,
               "machine": platform.processor() or platform.machine()}
-    for name, (scenario_file, platform_kind) in CASES.items():
-        scenario = load_scenario(shipped_scenario(scenario_file))
-        scenario.platform.kind = platform_kind
-        scenario.simulation.duration = args.duration
-        scenario.simulation.integrator = args.integrator
-        log = simulate(scenario)
-        result[f"{name}_real_time_factor"] = round(log.time[-1] / log.wall_time, 3)
+    for integrator in integrators:
+        for name, (scenario_file, platform_kind) in CASES.items():
+            best = max(
+                real_time_factor(scenario_file, platform_kind, integrator, args.duration)
+                for _ in range(max(1, args.repeats))
+            )
+            result[f"{name}_{integrator}_real_time_factor"] = round(best, 3)
     result["peak_rss_mb"] = round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1)
     print(json.dumps(result))
 

@@ -28,5 +28,14 @@ def test_bench_polemap(model):
 
 def test_bench_sim():
     report = run_script("bench_sim.py", "--duration", "0.05")
-    for case in ("e1_ideal", "e1_type12", "linear3dof"):
-        assert report[f"{case}_real_time_factor"] > 0
+    for integrator in ("runge_kutta3", "runge_kutta2"):  # the contenders, in one run
+        for case in ("e1_ideal", "e1_type12", "linear3dof"):
+            assert report[f"{case}_{integrator}_real_time_factor"] > 0
+    assert 0 < report["peak_rss_mb"] < 1500
+
+
+def test_bench_step():
+    report = run_script("bench_step.py", "--calls", "3", "--repeats", "1")
+    for name in ("impedance_controller", "ideal_platform", "admittance", "type12_velocity_law",
+                 "plant_dynamics"):
+        assert report[f"{name}_us"] > 0

@@ -319,6 +319,28 @@ def test_controller_at_standstill_reorients_at_a_bounded_rate():
         derivatives, [0.0, 0.0, allowed * (1 + DEFAULT.icr_epsilon**2), 0.0], rtol=1e-12)
 
 
+def test_controller_evaluates_its_law_once_per_context(monkeypatch):
+    import wbimp_drake.platform_type12 as platform_type12
+
+    calls = []
+    law = platform_type12._velocity_law
+
+    def counted(*args):
+        calls.append(1)
+        return law(*args)
+
+    monkeypatch.setattr(platform_type12, "_velocity_law", counted)
+    controller = Type12VelocityController(DEFAULT)
+    context = controller_context(controller, eta=0.5, base_state=[0, 0, 0, 0.5, 0, 0],
+                                 rdd_des=[0.0, 0.3, 0.0])
+    first = evaluate(controller, context)
+    assert len(calls) == 1  # three outputs and the derivatives share one evaluation
+    controller.get_rdd_des_input_port().FixValue(context, np.array([0.0, -0.3, 0.0]))
+    second = evaluate(controller, context)
+    assert len(calls) == 2  # a new input invalidates it
+    np.testing.assert_allclose(second[3][2], -first[3][2], rtol=1e-12)
+
+
 def test_controller_at_standstill_and_at_rest_does_nothing():
     controller = Type12VelocityController(DEFAULT)
     context = controller_context(controller, base_state=[0.3, -0.2, 1.0, 0, 0, 0])

@@ -10,7 +10,12 @@ def singularity_damping(inner_values, regularization):
     there; near one (smallest eigenvalue below ``regularization``) the difference, so
     the inverse stays bounded.
     """
-    smallest = float(np.linalg.eigvalsh(0.5 * (inner_values + inner_values.T)).min())
+    symmetric = 0.5 * (inner_values + inner_values.T)
+    try:  # the common case, cheaply: a Cholesky factor exists iff all eigenvalues > regularization
+        np.linalg.cholesky(symmetric - regularization * np.eye(symmetric.shape[0]))
+        return 0.0
+    except np.linalg.LinAlgError:
+        smallest = float(np.linalg.eigvalsh(symmetric).min())
     return max(0.0, regularization - smallest)
 
 

@@ -104,6 +104,7 @@ class ClosedLoopSystems:
     platform: object  # PlatformPorts
     robot: object  # RobotModel
     tau_q: object  # the output port that drives the upper body (after any sampling)
+    tau_comp: object  # its compensation part M_qr rdd + C_qr rd (after any sampling)
     robot_plants: object  # the controllers' own RobotPlants
     holds: tuple = ()  # zero-order holds of the sampled controller
 
@@ -142,11 +143,15 @@ def add_closed_loop(builder, *, scenario, control_period=0.0):
     )
     tau_virt = controller.get_tau_virt_output_port()
     tau_q = controller.get_tau_q_output_port()
+    tau_comp = controller.get_tau_comp_output_port()
     holds = ()
     if control_period > 0:
         tau_virt = _sampled(builder, "tau_virt_hold", tau_virt, control_period)
         tau_q = _sampled(builder, "tau_q_hold", tau_q, control_period)
-        holds = (tau_virt.get_system(), tau_q.get_system())
+        # The part of the held tau_q that compensates, held alike: a logger then
+        # reads it without re-evaluating the controller between its samples.
+        tau_comp = _sampled(builder, "tau_comp_hold", tau_comp, control_period)
+        holds = (tau_virt.get_system(), tau_q.get_system(), tau_comp.get_system())
 
     state = plant.get_state_output_port()
     upper_force = _upper_body_force(builder, robot, tau_q, state)
@@ -174,6 +179,7 @@ def add_closed_loop(builder, *, scenario, control_period=0.0):
         platform=platform,
         robot=robot,
         tau_q=tau_q,
+        tau_comp=tau_comp,
         robot_plants=robot_plants,
         holds=holds,
     )

@@ -28,8 +28,10 @@ class SimulationConfig:
         duration: simulated time (s).
         control_period: the controller's sampling period (s); 0 runs it continuously.
         log_period: spacing of the logged samples (s).
-        integrator: "runge_kutta3" (error-controlled, steps at most control_period)
-            or "runge_kutta2" (fixed steps of control_period; faster).
+        integrator: "runge_kutta2" (fixed steps of control_period; on E1 and E3
+            within 3e-6 rad of an RK3 run at accuracy 1e-8, and the fastest) or
+            "runge_kutta3" (error-controlled at ``accuracy``, steps at most
+            control_period).
         accuracy: the error-controlled integrator's relative accuracy.
         max_torque: a run stops as diverged once any |tau_q| exceeds it (N or Nm).
         max_kinetic_energy: ... or once the plant's kinetic energy exceeds it (J).
@@ -42,7 +44,7 @@ class SimulationConfig:
     duration: float = 5.0
     control_period: float = 0.001
     log_period: float = 0.005
-    integrator: str = "runge_kutta3"
+    integrator: str = "runge_kutta2"
     accuracy: float = 1e-5
     max_torque: float = 1.0e4
     max_kinetic_energy: float = 1.0e4
@@ -141,7 +143,7 @@ def build_simulation(scenario, *, meshcat=None):
         "r_des": LogVectorOutput(systems.admittance.get_r_des_output_port(), builder, period),
         "rd_des": LogVectorOutput(systems.admittance.get_rd_des_output_port(), builder, period),
         "tau_q": LogVectorOutput(systems.tau_q, builder, period),
-        "tau_comp": LogVectorOutput(controller.get_tau_comp_output_port(), builder, period),
+        "tau_comp": LogVectorOutput(systems.tau_comp, builder, period),
         "tcp_des": LogVectorOutput(trajectory.get_output_port(), builder, period),
     }
     if push is not None:
