@@ -10,12 +10,12 @@ def singularity_damping(inner_values, regularization):
     there; near one (smallest eigenvalue below ``regularization``) the difference, so
     the inverse stays bounded.
     """
-    symmetric = 0.5 * (inner_values + inner_values.T)
+    shifted = inner_values - regularization * np.eye(inner_values.shape[0])
     try:  # the common case, cheaply: a Cholesky factor exists iff all eigenvalues > regularization
-        np.linalg.cholesky(symmetric - regularization * np.eye(symmetric.shape[0]))
+        np.linalg.cholesky(shifted)
         return 0.0
     except np.linalg.LinAlgError:
-        smallest = float(np.linalg.eigvalsh(symmetric).min())
+        smallest = float(np.linalg.eigvalsh(0.5 * (inner_values + inner_values.T)).min())
     return max(0.0, regularization - smallest)
 
 

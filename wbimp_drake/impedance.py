@@ -166,6 +166,11 @@ def _values(array):
     return np.vectorize(lambda x: x.value(), otypes=[float])(array)
 
 
+def _value(scalar):
+    """The float value of an AutoDiffXd (or float) scalar."""
+    return scalar.value() if hasattr(scalar, "value") else float(scalar)
+
+
 @dataclasses.dataclass
 class _Terms:
     """Everything of one control step that does not depend on rdd_des."""
@@ -258,12 +263,16 @@ def WholeBodyImpedanceController_(T):
             self._S = model.coupling_matrix
             self._independent = model.independent
             self._torque_limits = model.torque_limits
+            self._limited = bool(np.isfinite(model.torque_limits).any())
             self._axes = [AXES.index(a) for a in config.translation_axes]
             self._torso = self._upper_indices(config.nullspace.torso_joints, "nullspace.torso_joints")
             self._arm = self._upper_indices(
                 config.nullspace.manipulability_joints, "nullspace.manipulability_joints"
             )
             self._posture = model.posture[self._independent]
+            self._torso_stiffness = np.asarray(config.nullspace.torso_stiffness, dtype=float)
+            self._torso_damping = np.asarray(config.nullspace.torso_damping, dtype=float)
+            self._task_identity = np.eye(config.task_dimension())
             if tcp_target is None:
                 tcp_target = self._nominal_tcp_pose(robot_plants)
             self._tcp_target = require_finite_vector(tcp_target, "tcp_des", size=7)
@@ -410,16 +419,24 @@ def WholeBodyImpedanceController_(T):
             return X_WT, J @ self._S
 
         def _rotation_error(self, X_WT, pose_des):
-            """(eta, eps) of the quaternion of R_des^T R_WT, as conj(q_des) q_WT."""
+            """(eta, eps) of the quaternion of R_des^T R_WT, as conj(q_des) q_WT.
+
+            Scalar arithmetic: four-element products are far cheaper so than as
+            numpy calls, and it works for AutoDiffXd alike.
+            """
             w_d, x_d, y_d, z_d = pose_des[3:]
             norm = (w_d * w_d + x_d * x_d + y_d * y_d + z_d * z_d) ** 0.5
-            v_d = np.array([x_d, y_d, z_d]) / norm
-            w_d = w_d / norm
+            w_d, x_d, y_d, z_d = w_d / norm, x_d / norm, y_d / norm, z_d / norm
             q = X_WT.rotation().ToQuaternion()
-            w_t, v_t = q.w(), np.array([q.x(), q.y(), q.z()])
-            eta = w_d * w_t + v_d @ v_t
-            eps = w_d * v_t - w_t * v_d - skew(v_d) @ v_t
-            if _values(eta) < 0:  # the same rotation; V and tau do not depend on the sign
+            w, x, y, z = q.w(), q.x(), q.y(), q.z()
+            eta = w_d * w + x_d * x + y_d * y + z_d * z
+            # eps = w_d v - w v_d - v_d x v
+            eps = np.array([
+                w_d * x - w * x_d - (y_d * z - z_d * y),
+                w_d * y - w * y_d - (z_d * x - x_d * z),
+                w_d * z - w * z_d - (x_d * y - y_d * x),
+            ])
+            if _value(eta) < 0:  # the same rotation; V and tau do not depend on the sign
                 return -eta, -eps
             return eta, eps
 
@@ -441,12 +458,18 @@ def WholeBodyImpedanceController_(T):
             energy = 0.5 * error @ force
             if self._config.rotation:
                 eta, eps = self._rotation_error(X_WT, pose_des)
-                k_eps = stiffness[n_t:] * eps
+                a, b, c = stiffness[n_t:] * eps
+                e_x, e_y, e_z = eps
                 # dV/dt = m_T . w_T for V = 2 eps^T K_r eps, with w_T the TCP's angular
-                # velocity in its own frame: the task Jacobian's rotation rows.
-                m_T = 2.0 * (eta * k_eps - skew(eps) @ k_eps)
+                # velocity in its own frame (the task Jacobian's rotation rows):
+                # m_T = 2 (eta K_r eps - eps x K_r eps).
+                m_T = [
+                    2.0 * (eta * a - (e_y * c - e_z * b)),
+                    2.0 * (eta * b - (e_z * a - e_x * c)),
+                    2.0 * (eta * c - (e_x * b - e_y * a)),
+                ]
                 force = np.concatenate([force, m_T])
-                energy = energy + 2.0 * eps @ k_eps
+                energy = energy + 2.0 * (e_x * a + e_y * b + e_z * c)
             return -J_task.T @ force, energy
 
         def _mbar(self, context, M):
@@ -480,7 +503,7 @@ def WholeBodyImpedanceController_(T):
             inner_values = _values(inner)
             # Damped near singularities so that Lambda stays finite.
             damping = singularity_damping(inner_values, TASK_INERTIA_REGULARIZATION)
-            identity = np.eye(inner.shape[0])
+            identity = self._task_identity
             return _TaskSpace(
                 jacobian=J_task,
                 solve=solve,
@@ -508,10 +531,8 @@ def WholeBodyImpedanceController_(T):
             config = self._config.nullspace
             tau0 = np.zeros(y.size) * y[0]
             if self._torso.size:
-                stiffness = np.asarray(config.torso_stiffness, dtype=float)
-                damping = np.asarray(config.torso_damping, dtype=float)
                 i = self._torso
-                tau0[i] = tau0[i] - stiffness * (y[i] - self._posture[i]) - damping * yd[i]
+                tau0[i] = -self._torso_stiffness * (y[i] - self._posture[i]) - self._torso_damping * yd[i]
             if config.manipulability_gain > 0:
                 shortfall = config.manipulability_threshold - self.manipulability(jacobian=J)
                 if shortfall > 0:
@@ -607,7 +628,7 @@ def WholeBodyImpedanceController_(T):
         def _calc_tau_q(self, context, output):
             terms = self._eval_terms(context)
             tau_q = terms.tau[self._nr :] + self._compensation_torque(context, terms) + terms.gravity
-            if np.isfinite(self._torque_limits).any():
+            if self._limited:
                 tau_q = saturate(tau_q, self._torque_limits)
             output.SetFromVector(tau_q)
 
