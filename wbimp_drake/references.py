@@ -122,7 +122,7 @@ class PushConfig:
     def force_at(self, time):
         """The push force at ``time`` (N, world frame)."""
         local = time - self.start
-        if not self.is_active() or local <= 0 or local >= self.duration:
+        if local <= 0 or local >= self.duration or not self.is_active():  # cheap tests first
             return np.zeros(3)
         edge = min(local, self.duration - local, self.ramp) / self.ramp
         return np.asarray(self.force, dtype=float) * np.sin(0.5 * np.pi * edge) ** 2
