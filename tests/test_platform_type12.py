@@ -320,7 +320,7 @@ def test_controller_at_standstill_reorients_at_a_bounded_rate():
 
 
 def test_controller_evaluates_its_law_once_per_context(monkeypatch):
-    import wbimp_drake.platform_type12 as platform_type12
+    from wbimp_drake import platform_type12
 
     calls = []
     law = platform_type12._velocity_law

@@ -10,7 +10,7 @@ import pytest
 import planar_arm
 from linear3dof_analytic import J_Q, M_QQ
 from wbimp_drake.analysis import analyze_run, cumulative_integral
-from wbimp_drake.couplings import JointCouplings, active_torque_map, coupling_error
+from wbimp_drake.couplings import active_torque_map, coupling_error, joint_couplings
 from wbimp_drake.diagram import build_closed_loop
 from wbimp_drake.impedance import (
     TASK_INERTIA_REGULARIZATION,
@@ -216,7 +216,7 @@ def test_nullspace_torque_does_not_accelerate_the_tcp(justin_torso_perturbed):
 
 def test_coupling_ports_and_torque_map(justin_plants):
     model = justin_plants.model
-    couplings = JointCouplings(model)
+    couplings = joint_couplings(model)
     assert couplings.get_input_port().size() == 28
     assert couplings.get_output_port().size() == 11
     E = active_torque_map(model)
@@ -228,7 +228,7 @@ def test_coupling_ports_and_torque_map(justin_plants):
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_coupling_force_vanishes_on_the_mechanism(justin_plants, seed):
     model = justin_plants.model
-    couplings = JointCouplings(model)
+    couplings = joint_couplings(model)
     context = couplings.CreateDefaultContext()
     rng = np.random.default_rng(seed)
     q, v = rng.uniform(-1, 1, NUM_POSITIONS), rng.uniform(-1, 1, NUM_POSITIONS)
@@ -244,7 +244,7 @@ def test_coupling_force_on_the_passive_joint_and_its_leaders(justin_scenario, ju
     model = justin_plants.model
     coupling = _coupling(justin_scenario)
     assert (coupling.joint, coupling.ratios) == ("torso4_joint", [-1.0, -1.0])
-    couplings = JointCouplings(model)
+    couplings = joint_couplings(model)
     context = couplings.CreateDefaultContext()
     q, v = model.posture.copy(), np.zeros(NUM_POSITIONS)
     v[[TORSO1, TORSO2, TORSO3]] = [0.4, -0.3, 0.7]

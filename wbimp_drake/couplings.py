@@ -38,7 +38,7 @@ def coupling_force_matrix(robot):
     return force[robot.num_base :]
 
 
-def JointCouplings(robot):
+def joint_couplings(robot):
     """The coupling mechanism as a System: a MatrixGain from the plant state to
     ``coupling_force_matrix``'s force.
 

@@ -12,7 +12,7 @@ from pydrake.systems.primitives import Adder, MatrixGain, Multiplexer, ZeroOrder
 
 from wbimp_drake.admittance import AdmittanceSystem
 from wbimp_drake.errors import ConfigError
-from wbimp_drake.couplings import JointCouplings, active_torque_map
+from wbimp_drake.couplings import active_torque_map, joint_couplings
 from wbimp_drake.impedance import WholeBodyImpedanceController
 from wbimp_drake.platform_ideal import IdealPlatform
 from wbimp_drake.platform_type12 import add_type12_platform
@@ -241,7 +241,7 @@ def _upper_body_force(builder, robot, tau_q, state):
     if not robot.has_couplings():
         return tau_q
     on_joints = builder.AddNamedSystem("active_joints", MatrixGain(active_torque_map(robot)))
-    couplings = builder.AddNamedSystem("joint_couplings", JointCouplings(robot))
+    couplings = builder.AddNamedSystem("joint_couplings", joint_couplings(robot))
     total = builder.AddNamedSystem("upper_body_force", Adder(2, robot.num_plant_upper))
     builder.Connect(tau_q, on_joints.get_input_port())
     builder.Connect(state, couplings.get_input_port())

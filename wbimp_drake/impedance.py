@@ -421,8 +421,8 @@ def WholeBodyImpedanceController_(T):
         def _rotation_error(self, X_WT, pose_des):
             """(eta, eps) of the quaternion of R_des^T R_WT, as conj(q_des) q_WT.
 
-            Scalar arithmetic: four-element products are far cheaper so than as
-            numpy calls, and it works for AutoDiffXd alike.
+            In scalar arithmetic: for four-element products far cheaper than numpy
+            calls, and the same for AutoDiffXd.
             """
             w_d, x_d, y_d, z_d = pose_des[3:]
             norm = (w_d * w_d + x_d * x_d + y_d * y_d + z_d * z_d) ** 0.5
