@@ -1,6 +1,7 @@
 """The benchmark scripts run and print their JSON line (tiny sizes: not a timing test)."""
 
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -36,6 +37,8 @@ def test_bench_sim():
 
 def test_bench_step():
     report = run_script("bench_step.py", "--calls", "3", "--repeats", "1")
-    for name in ("impedance_controller", "ideal_platform", "admittance", "type12_velocity_law",
-                 "plant_dynamics"):
+    for name in ("impedance_controller", "controller_plant_evaluations", "ideal_platform",
+                 "admittance", "type12_velocity_law", "plant_dynamics"):
         assert report[f"{name}_us"] > 0
+    # A difference of two timings: on a busy machine it may come out at or below 0.
+    assert math.isfinite(report["python_calc_overhead_us"])
