@@ -6,7 +6,8 @@ d_adm/m_adm) when the controller does not itself use M_adm: the admittance rows 
 linearizes a handful of times (three per compensation mode, or one per m_adm value
 and two for the d_adm slope when the controller's damping design or null-space
 projection uses Mbar of eq. (20)), checks the affine model against fresh
-linearizations, and solves the grid's eigenvalue problems in batches. The exact path calls Drake's Linearize at every grid point.
+linearizations, and solves the grid's eigenvalue problems in batches. The exact
+path calls Drake's Linearize at every grid point.
 """
 
 import dataclasses
