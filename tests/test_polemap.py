@@ -33,11 +33,18 @@ def test_fast_map_matches_the_analytic_model(stiffness):
     assert np.any(polemap.max_real_uncompensated > 0)
 
 
-def test_exact_and_fast_paths_agree_on_a_random_subgrid():
+@pytest.mark.parametrize("model, m_range, d_range, shape", [
+    ("linear3dof", (0.02, 8.0), (0.02, 8.0), (6, 5)),
+    # Justin: row models from one Linearize per m, the d_adm slope scaled from the first.
+    ("justin", (0.5, 30.0), (1.0, 100.0), (4, 3)),
+])
+def test_exact_and_fast_paths_agree_on_a_random_subgrid(model, m_range, d_range, shape):
+    from wbimp_drake.scenarios import preset
+
     rng = np.random.default_rng(7)
-    m_values = np.sort(rng.uniform(0.02, 8.0, 6))
-    d_values = np.sort(rng.uniform(0.02, 8.0, 5))
-    sweep = AdmittanceSweep(Scenario())
+    m_values = np.sort(rng.uniform(*m_range, shape[0]))
+    d_values = np.sort(rng.uniform(*d_range, shape[1]))
+    sweep = AdmittanceSweep(preset(model))
     for compensation in (False, True):
         fast = max_real_fast(sweep, m_values, d_values, compensation)
         exact = max_real_exact(sweep, m_values, d_values, compensation)
