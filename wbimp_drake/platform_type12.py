@@ -176,6 +176,12 @@ def _clip(value, low, high):
     return min(max(value, low), high)
 
 
+def _clip_array(values, limit):
+    """Each entry clipped to [-limit, limit]: np.clip's result at a fraction of its
+    cost on a few entries, for float and AutoDiffXd arrays alike."""
+    return np.minimum(np.maximum(values, -limit), limit)
+
+
 @dataclass(frozen=True)
 class _VelocityLawSettings:
     positions: np.ndarray
@@ -286,16 +292,15 @@ def _velocity_law(settings: _VelocityLawSettings, K_P, K_D, steering_angle_gain,
     direction_dot_total = direction_dot + _SPHERE_RETURN_RATE * (
         1 - direction_raw @ direction_raw) * direction_raw
 
-    steering_rate_cmd = np.clip(
+    steering_rate_cmd = _clip_array(
         planned_steering_rates + steering_angle_gain * icr_weight * misalignment,
-        -settings.steering_rate_limit, settings.steering_rate_limit)
+        settings.steering_rate_limit)
 
     # Drive: roll with the planned contact velocity's component along the wheel as it
     # is, so a wheel that is still turning pushes only as much as it can without slip.
     # The command's time derivative goes to the drive loops as acceleration feedforward.
     drive_speed = eta * u_along / settings.wheel_radius
-    drive_speed_cmd = np.clip(drive_speed, -settings.wheel_speed_limit,
-                              settings.wheel_speed_limit)
+    drive_speed_cmd = _clip_array(drive_speed, settings.wheel_speed_limit)
     u_dot_along = cos_beta * u_dot[:, 0] + sin_beta * u_dot[:, 1]
     drive_accel = (eta_dot * u_along + eta * (steering_rate_cmd * u_across + u_dot_along)
                    ) / settings.wheel_radius

@@ -163,7 +163,8 @@ def contact_point_velocities(wheel_positions: np.ndarray, twist: np.ndarray) -> 
     """
     points = np.asarray(wheel_positions).reshape(-1, 2)
     v_x, v_y, omega = twist
-    return np.stack([v_x - omega * points[:, 1], v_y + omega * points[:, 0]], axis=1)
+    # np.array(...).T: the same (N, 2) as np.stack(..., axis=1) at a fraction of its cost.
+    return np.array([v_x - omega * points[:, 1], v_y + omega * points[:, 0]]).T
 
 
 def fold_steering_angle(angle):
@@ -213,8 +214,8 @@ def wheel_contact_velocities(wheel_radius: float, steering_angles: np.ndarray,
                              drive_speeds: np.ndarray) -> np.ndarray:
     """Velocity (N, 2) each wheel would give its contact point if it rolled (m/s)."""
     rolling_speeds = wheel_radius * np.asarray(drive_speeds)
-    return np.stack([rolling_speeds * np.cos(steering_angles),
-                     rolling_speeds * np.sin(steering_angles)], axis=1)
+    return np.array([rolling_speeds * np.cos(steering_angles),
+                     rolling_speeds * np.sin(steering_angles)]).T
 
 
 def twist_from_wheel_states(
