@@ -5,12 +5,11 @@ import dataclasses
 import numpy as np
 
 from pydrake.common.value import AbstractValue
-from pydrake.math import inv
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce_
-from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
+from wbimp_drake.base_force import base_force_for_acceleration, external_generalized_force
 from wbimp_drake.validation import require_positive
 
 
@@ -134,23 +133,6 @@ def IdealPlatform_(T):
         def get_f_r_output_port(self):
             return self._f_r
 
-        def _external_generalized_force(self, context):
-            plant, pc = self._plant, self._plant_context
-            total = np.zeros(plant.num_velocities())
-            if not self._external_forces.HasValue(context):
-                return total
-            world = plant.world_frame()
-            for force in self._external_forces.Eval(context):
-                F = force.F_Bq_W
-                if not (np.any(F.translational()) or np.any(F.rotational())):
-                    continue  # most of the time nobody pushes
-                frame = plant.get_body(force.body_index).body_frame()
-                J = plant.CalcJacobianSpatialVelocity(
-                    pc, JacobianWrtVariable.kV, frame, force.p_BoBq_B, world, world
-                )
-                total = total + J.T @ np.concatenate([F.rotational(), F.translational()])
-            return total
-
         def _calc_f_r(self, context, output):
             nr, npos = self._nr, self._npos
             x = self._state.Eval(context)
@@ -163,14 +145,16 @@ def IdealPlatform_(T):
             )
             plant, pc = self._plant, self._plant_context
             plant.SetPositionsAndVelocities(pc, x)
-            M = plant.CalcMassMatrix(pc)
-            h = (
-                plant.CalcBiasTerm(pc)
-                - plant.CalcGravityGeneralizedForces(pc)
-                - self._external_generalized_force(context)
+            external = np.zeros(plant.num_velocities())
+            if self._external_forces.HasValue(context):
+                external = external_generalized_force(
+                    plant, pc, self._external_forces.Eval(context)
+                )
+            output.SetFromVector(
+                base_force_for_acceleration(
+                    plant, pc, nr, a, self._tau_q.Eval(context), external
+                )
             )
-            qdd = inv(M[nr:, nr:]) @ (self._tau_q.Eval(context) - h[nr:] - M[nr:, :nr] @ a)
-            output.SetFromVector(h[:nr] + M[:nr, :nr] @ a + M[:nr, nr:] @ qdd)
 
     return Impl
 
