@@ -76,3 +76,47 @@ def full_diagram_matrix(m_adm, d_adm, stiffness, compensation, kp, kd):
     force += c * np.outer(M_QR, rdd_des) - np.outer(M_QR, a)
     A[4:6] = np.linalg.inv(M_QQ) @ force
     return A
+
+
+def lag_diagram_matrix(m_adm, d_adm, stiffness, compensation, bandwidth):
+    """A of the whole Diagram with the lag platform, ordered as ``full_diagram_matrix``.
+
+    The base follows rdd = a = w (rd_des - rd) with w the bandwidth, and its position
+    is not fed back; the compensation still uses the admittance's rdd_des.
+    """
+    c = 1.0 if compensation else 0.0
+    A = np.zeros((8, 8))
+    A[0:3, 3:6] = np.eye(3)
+    A[6, 7] = 1.0
+    rdd_des = np.zeros(8)
+    rdd_des[0:3] = -stiffness / m_adm
+    rdd_des[7] = -d_adm / m_adm
+    a = np.zeros(8)
+    a[3] = -bandwidth
+    a[7] = bandwidth
+    A[3] = a
+    A[7] = rdd_des
+    force = np.zeros((2, 8))
+    force[:, 0:3] = -stiffness * J_Q[:, None]
+    force[:, 4:6] = -D_QQ
+    force += c * np.outer(M_QR, rdd_des) - np.outer(M_QR, a)
+    A[4:6] = np.linalg.inv(M_QQ) @ force
+    return A
+
+
+def lag_task_space_matrix(m_adm, d_adm, stiffness, compensation, bandwidth):
+    """The lag loop in (x~, rd, qd1, qd2, rd_des): without the null-space positions
+    and r_des, which nothing reads, its eigenvalues are the deciding poles."""
+    A8 = lag_diagram_matrix(m_adm, d_adm, stiffness, compensation, bandwidth)
+    keep = [3, 4, 5, 7]  # rd, qd1, qd2, rd_des
+    A = np.zeros((5, 5))
+    A[0, 1:4] = 1.0
+    A[1:5, 0] = A8[keep, 0]  # positions enter only through x~ = r + q1 + q2
+    A[1:5, 1:5] = A8[np.ix_(keep, keep)]
+    return A
+
+
+def lag_max_real(m_adm, d_adm, stiffness, compensation, bandwidth):
+    return np.linalg.eigvals(
+        lag_task_space_matrix(m_adm, d_adm, stiffness, compensation, bandwidth)
+    ).real.max()

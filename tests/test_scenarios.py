@@ -75,7 +75,7 @@ def test_the_shipped_fig4_scenario_loads():
         ("admittance:\n  mass: [.nan]\n", r"admittance.mass\[0\] must be finite, got nan"),
         ("admittance:\n  damping: [.inf]\n", r"admittance.damping\[0\] must be finite, got inf"),
         ("impedance:\n  stiffness: [-1.0]\n", r"impedance.stiffness\[0\] must be > 0, got -1.0"),
-        ("platform:\n  kind: wobbly\n", r"platform.kind must be one of ideal, type12, got 'wobbly'"),
+        ("platform:\n  kind: wobbly\n", r"platform.kind must be one of ideal, lag, type12, got 'wobbly'"),
         ("polemap:\n  m_adm: {lo: 2, hi: 1, n: 3}\n", r"polemap.m_adm: hi must be >= lo"),
         ("admittance:\n  mass: heavy\n", r"a value has the wrong type"),
         ("- just\n- a list\n", r"a scenario file must be a mapping"),

@@ -15,6 +15,7 @@ from wbimp_drake.errors import ConfigError
 from wbimp_drake.couplings import active_torque_map, joint_couplings
 from wbimp_drake.impedance import WholeBodyImpedanceController
 from wbimp_drake.platform_ideal import IdealPlatform
+from wbimp_drake.platform_lag import LagPlatform
 from wbimp_drake.platform_type12 import add_type12_platform
 from wbimp_drake.robot import RobotPlants, add_robot, describe_robot
 
@@ -160,9 +161,13 @@ def add_closed_loop(builder, *, scenario, control_period=0.0):
     builder.Connect(admittance.get_rdd_des_output_port(), controller.get_rdd_des_input_port())
     builder.Connect(admittance.get_m_adm_output_port(), controller.get_m_adm_input_port())
     builder.Connect(state, platform.plant_state)
-    builder.Connect(admittance.get_r_des_output_port(), platform.r_des)
-    builder.Connect(admittance.get_rd_des_output_port(), platform.rd_des)
-    builder.Connect(admittance.get_rdd_des_output_port(), platform.rdd_des)
+    for admittance_output, platform_input in (
+        (admittance.get_r_des_output_port(), platform.r_des),
+        (admittance.get_rd_des_output_port(), platform.rd_des),
+        (admittance.get_rdd_des_output_port(), platform.rdd_des),
+    ):
+        if platform_input is not None:  # the lag platform reads rd_des only
+            builder.Connect(admittance_output, platform_input)
     if platform.tau_q is not None:
         builder.Connect(upper_force, platform.tau_q)
     builder.Connect(platform.f_r, generalized_force.get_input_port(0))
@@ -190,9 +195,9 @@ class PlatformPorts:
     """The ports every platform model offers the closed loop (DESIGN 3)."""
 
     kind: str
-    system: object  # IdealPlatform, or the type (1,2) Type12PlatformPorts
+    system: object  # IdealPlatform, LagPlatform, or the type (1,2) Type12PlatformPorts
     plant_state: object
-    r_des: object
+    r_des: object  # None where the platform does not read it
     rd_des: object
     rdd_des: object
     f_r: object
@@ -216,6 +221,19 @@ def _add_platform(builder, scenario, robot_plants, plant):
             f_r=ideal.get_f_r_output_port(),
             tau_q=ideal.get_tau_q_input_port(),
             external_forces=ideal.get_external_forces_input_port(),
+        )
+    if kind == "lag":
+        lag = builder.AddNamedSystem("lag_platform", LagPlatform(robot_plants, scenario.platform.lag))
+        return PlatformPorts(
+            kind=kind,
+            system=lag,
+            plant_state=lag.get_state_input_port(),
+            r_des=None,
+            rd_des=lag.get_rd_des_input_port(),
+            rdd_des=None,
+            f_r=lag.get_f_r_output_port(),
+            tau_q=lag.get_tau_q_input_port(),
+            external_forces=lag.get_external_forces_input_port(),
         )
     base = scenario.robot.base_joints
     if len(base) != 1 or not isinstance(plant.GetJointByName(base[0]), PlanarJoint):
@@ -256,6 +274,8 @@ def _sampled(builder, name, port, period):
     return hold.get_output_port()
 
 
+# The platform models whose closed loop Linearize handles (DESIGN 3).
+LINEARIZABLE_PLATFORMS = ("ideal", "lag")
 # Largest |xdot| accepted as "at rest" (units of the state derivatives).
 EQUILIBRIUM_TOLERANCE = 1e-9
 
@@ -301,10 +321,10 @@ def build_closed_loop(scenario):
     The controller and the platform model hold their own copy of the robot plant,
     so the Diagram converts to AutoDiffXd and ``Linearize`` works on it.
     """
-    if scenario.platform.kind != "ideal":
+    if scenario.platform.kind not in LINEARIZABLE_PLATFORMS:
         raise ConfigError(
             f"platform.kind {scenario.platform.kind!r} is simulated only; the stability "
-            "study linearizes the loop with the ideal platform"
+            "study linearizes the loop with the ideal or the lag platform"
         )
     builder = DiagramBuilder()
     systems = add_closed_loop(builder, scenario=scenario)

@@ -21,13 +21,14 @@ from wbimp_drake.base_trajectories import BaseTrajectoryConfig
 from wbimp_drake.errors import ConfigError
 from wbimp_drake.impedance import ImpedanceConfig
 from wbimp_drake.platform_ideal import IdealPlatformConfig
+from wbimp_drake.platform_lag import LagPlatformConfig
 from wbimp_drake.platform_type12 import Type12Config
 from wbimp_drake.references import PushConfig, TcpMotionConfig
 from wbimp_drake.robot import RobotConfig
 from wbimp_drake.simulation import SimulationConfig
 from wbimp_drake.validation import require_positive
 
-PLATFORM_KINDS = ("ideal", "type12")
+PLATFORM_KINDS = ("ideal", "lag", "type12")
 # "whole_body": robot, admittance and platform together; "platform": the type (1,2)
 # base alone, following base_trajectory (wbimp_drake.platform_runs).
 STUDIES = ("whole_body", "platform")
@@ -94,14 +95,17 @@ class PlatformConfig:
     """Which platform model sits between the admittance and the plant (DESIGN 3).
 
     Attributes:
-        kind: "ideal" (rd = rd_des made exact, linearizable) or "type12" (wheels,
-            feedback linearization and wheel loops; simulated only).
+        kind: "ideal" (rd = rd_des made exact, linearizable), "lag" (rd follows
+            rd_des through a low-pass of finite bandwidth, linearizable) or "type12"
+            (wheels, feedback linearization and wheel loops; simulated only).
         ideal: gains of the ideal platform's tracking error.
+        lag: the lag platform's bandwidth.
         type12: the type (1,2) platform.
     """
 
     kind: str = "ideal"
     ideal: IdealPlatformConfig = dataclasses.field(default_factory=IdealPlatformConfig)
+    lag: LagPlatformConfig = dataclasses.field(default_factory=LagPlatformConfig)
     type12: Type12Config = dataclasses.field(default_factory=Type12Config)
 
     def validate(self):
@@ -110,6 +114,7 @@ class PlatformConfig:
                 f"platform.kind must be one of {', '.join(PLATFORM_KINDS)}, got {self.kind!r}"
             )
         self.ideal.validate()
+        self.lag.validate()
         self.type12.validate("platform.type12")
 
 

@@ -7,7 +7,8 @@ The poles of A split exactly, without matching eigenvalues, into
   subspace e = 0 is invariant under A and eig(A) = eig(A_ee) + eig(A on e = 0);
 - the structural null-space zero modes: position displacements along the null
   space of the task with zero velocity that A maps to zero (Sect. 4.2.2, case
-  (ii)); an orthonormal basis N of them deflates A to U^T A U on the complement;
+  (ii)), and with the lag platform r_des, which nothing reads; an orthonormal
+  basis N of them deflates A to U^T A U on the complement;
 - the remaining poles, which decide stability: ``max_real`` is their largest real
   part and the verdict is stable (< -tol), unstable (> tol) or marginal.
 """
@@ -94,15 +95,17 @@ def _kernel(matrix, atol):
     return vh[rank:].conj().T
 
 
-def make_pole_filter(loop, context, A, *, with_tracking=True, rtol=1e-9):
+def make_pole_filter(loop, context, A, *, rtol=1e-9):
     """Builds the PoleFilter of ``loop`` at ``context`` from one linearization A.
 
-    Args:
-        with_tracking: the platform is the ideal one, whose tracking error splits off.
+    With the ideal platform the tracking error splits off. With the lag platform
+    nothing reads r_des (the base position is not fed back), so its displacements
+    are structural zero modes too.
     """
     layout = loop.state_layout(context)
     n = layout.size
     nr = layout.num_base
+    with_tracking = loop.systems.platform.kind == "ideal"
     E = np.zeros((2 * nr if with_tracking else 0, n))
     if with_tracking:
         for i in range(nr):
@@ -124,6 +127,10 @@ def make_pole_filter(loop, context, A, *, with_tracking=True, rtol=1e-9):
     S = np.zeros((n, null_q.shape[1]))
     S[layout.q] = null_q
     S[layout.r_des] = null_q[:nr]
+    if not with_tracking:
+        r_des_alone = np.zeros((n, nr))
+        r_des_alone[layout.r_des, np.arange(nr)] = 1.0
+        S = np.hstack([S, r_des_alone])
     scale = max(1.0, np.abs(A).max())
     N = S @ _kernel(A @ S / scale, 1e3 * rtol) if S.size else S
     N = scipy.linalg.orth(N) if N.size else N
