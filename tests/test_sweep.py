@@ -327,3 +327,22 @@ def test_a_sweep_file_that_is_not_yaml_fails_in_one_line(tmp_path):
     with pytest.raises(ConfigError, match="not valid YAML") as error:
         load_sweep_config(path)
     assert "\n" not in str(error.value)
+
+
+def test_the_shipped_platform_lag_sweep_runs(tmp_path):
+    spec = load_sweep_config(shipped_scenario("sweep_justin_platform_lag.yaml"))
+    plan = sweep.plan_sweep(spec)
+    assert plan.labels == ["ideal", "lag_20", "lag_5", "lag_2"]
+    platforms = [yaml_load_typed(schema=Scenario, data=t).platform for t in plan.scenarios]
+    assert [p.kind for p in platforms] == ["ideal", "lag", "lag", "lag"]
+    assert [p.lag.bandwidth for p in platforms[1:]] == [20.0, 5.0, 2.0]
+    # Coarse, to run: compensation keeps every map stable, and the lag widens the
+    # unstable region of the uncompensated loop.
+    spec.overrides = ["polemap.m_adm.n=5", "polemap.d_adm.n=5"]
+    run_sweep(spec, tmp_path / "lag.h5", workers=1, show_progress=False)
+    data = read_sweep(tmp_path / "lag.h5")
+    assert data["max_real_compensated"].shape == (4, 5, 5)
+    tolerance = data["marginal_tolerance"][:, None, None]
+    assert np.all(data["max_real_compensated"] < -tolerance)
+    unstable = (data["max_real_uncompensated"] > tolerance).mean(axis=(1, 2))
+    assert unstable[2] > unstable[0]  # 5 rad/s against the ideal platform
