@@ -96,3 +96,21 @@ def test_fast_path_poles_equal_linearize_per_point(model):
         np.testing.assert_allclose(np.sort_complex(fast), np.sort_complex(exact.remaining), atol=1e-9)
         tolerance = scenario.polemap.marginal_tolerance
         assert classify(fast.real.max(), tolerance) == exact.verdict
+
+
+def test_map_figure_titles_name_the_modes_also_with_markers(tmp_path, monkeypatch):
+    """Each panel says which mode it shows, whatever the marked points are called."""
+    import matplotlib.figure
+
+    grid = GridConfig(lo=0.05, hi=5.0, n=4)
+    polemap = compute_polemap(scenario_with_grid(grid, grid), show_progress=False)
+    saved = []
+    savefig = matplotlib.figure.Figure.savefig
+    monkeypatch.setattr(
+        matplotlib.figure.Figure, "savefig",
+        lambda figure, *args, **kwargs: (saved.append(figure), savefig(figure, *args, **kwargs)),
+    )
+    save_polemap(polemap, tmp_path, markers={"E3": (0.3, 0.3), "Table 3": (1.0, 2.0)})
+    titles = [axis.get_title() for axis in saved[0].axes[:2]]
+    assert titles[0].startswith("without compensation\nunstable: ")
+    assert titles[1].startswith("with compensation (17)\nunstable: ")

@@ -42,9 +42,9 @@ def plot_polemap(polemap, path, *, title="", markers=None):
                 colors="none",
                 hatches=["//"],
             )
-        for label, (m_adm, d_adm) in (markers or {}).items():
+        for marker, (m_adm, d_adm) in (markers or {}).items():
             axis.plot(d_adm, m_adm, "k*", markersize=11, markeredgecolor="w")
-            axis.annotate(label, (d_adm, m_adm), textcoords="offset points", xytext=(6, 4),
+            axis.annotate(marker, (d_adm, m_adm), textcoords="offset points", xytext=(6, 4),
                           fontsize=9, fontweight="bold")
         unstable = float(np.mean(values > polemap.tolerance)) * 100.0
         axis.set_title(f"{label}\nunstable: {unstable:.1f} % of the grid")
