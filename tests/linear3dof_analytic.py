@@ -78,25 +78,33 @@ def full_diagram_matrix(m_adm, d_adm, stiffness, compensation, kp, kd):
     return A
 
 
-def lag_diagram_matrix(m_adm, d_adm, stiffness, compensation, bandwidth):
-    """A of the whole Diagram with the lag platform, ordered as ``full_diagram_matrix``.
+def lag_diagram_matrix(m_adm, d_adm, stiffness, compensation, bandwidth, delay=0.0):
+    """A of the whole Diagram with the lag platform, ordered as ``full_diagram_matrix``
+    and then, with a delay T > 0, the Pade state w.
 
-    The base follows rdd = a = w (rd_des - rd) with w the bandwidth, and its position
-    is not fed back; the compensation still uses the admittance's rdd_des.
+    The base follows rdd = a = w_v (rd_cmd - rd) with w_v the bandwidth and rd_cmd =
+    rd_des (no delay) or 2 w - rd_des with w' = (2/T) (rd_des - w); its position is
+    not fed back, and the compensation still uses the admittance's rdd_des.
     """
     c = 1.0 if compensation else 0.0
-    A = np.zeros((8, 8))
+    n = 9 if delay > 0 else 8
+    A = np.zeros((n, n))
     A[0:3, 3:6] = np.eye(3)
     A[6, 7] = 1.0
-    rdd_des = np.zeros(8)
+    rdd_des = np.zeros(n)
     rdd_des[0:3] = -stiffness / m_adm
     rdd_des[7] = -d_adm / m_adm
-    a = np.zeros(8)
+    a = np.zeros(n)
     a[3] = -bandwidth
-    a[7] = bandwidth
+    if delay > 0:
+        a[7] = -bandwidth
+        a[8] = 2.0 * bandwidth
+        A[8, 7], A[8, 8] = 2.0 / delay, -2.0 / delay
+    else:
+        a[7] = bandwidth
     A[3] = a
     A[7] = rdd_des
-    force = np.zeros((2, 8))
+    force = np.zeros((2, n))
     force[:, 0:3] = -stiffness * J_Q[:, None]
     force[:, 4:6] = -D_QQ
     force += c * np.outer(M_QR, rdd_des) - np.outer(M_QR, a)
@@ -104,19 +112,20 @@ def lag_diagram_matrix(m_adm, d_adm, stiffness, compensation, bandwidth):
     return A
 
 
-def lag_task_space_matrix(m_adm, d_adm, stiffness, compensation, bandwidth):
-    """The lag loop in (x~, rd, qd1, qd2, rd_des): without the null-space positions
-    and r_des, which nothing reads, its eigenvalues are the deciding poles."""
-    A8 = lag_diagram_matrix(m_adm, d_adm, stiffness, compensation, bandwidth)
-    keep = [3, 4, 5, 7]  # rd, qd1, qd2, rd_des
-    A = np.zeros((5, 5))
+def lag_task_space_matrix(m_adm, d_adm, stiffness, compensation, bandwidth, delay=0.0):
+    """The lag loop in (x~, rd, qd1, qd2, rd_des[, w]): without the null-space
+    positions and r_des, which nothing reads, its eigenvalues are the deciding poles."""
+    A_full = lag_diagram_matrix(m_adm, d_adm, stiffness, compensation, bandwidth, delay)
+    keep = [3, 4, 5, 7] + ([8] if delay > 0 else [])  # rd, qd1, qd2, rd_des[, w]
+    n = len(keep) + 1
+    A = np.zeros((n, n))
     A[0, 1:4] = 1.0
-    A[1:5, 0] = A8[keep, 0]  # positions enter only through x~ = r + q1 + q2
-    A[1:5, 1:5] = A8[np.ix_(keep, keep)]
+    A[1:, 0] = A_full[keep, 0]  # positions enter only through x~ = r + q1 + q2
+    A[1:, 1:] = A_full[np.ix_(keep, keep)]
     return A
 
 
-def lag_max_real(m_adm, d_adm, stiffness, compensation, bandwidth):
+def lag_max_real(m_adm, d_adm, stiffness, compensation, bandwidth, delay=0.0):
     return np.linalg.eigvals(
-        lag_task_space_matrix(m_adm, d_adm, stiffness, compensation, bandwidth)
+        lag_task_space_matrix(m_adm, d_adm, stiffness, compensation, bandwidth, delay)
     ).real.max()

@@ -95,6 +95,38 @@ def test_bad_bandwidth_is_named(arm_robot, bandwidth):
         platform.set_bandwidth(platform.CreateDefaultContext(), bandwidth)
 
 
+@pytest.mark.parametrize("delay", [-0.1, float("nan"), float("inf")])
+def test_bad_delay_is_named(delay):
+    with pytest.raises(ConfigError, match=r"platform.lag.delay must be >= 0, got"):
+        LagPlatformConfig(delay=delay).validate()
+
+
+def test_the_delay_is_a_first_order_pade_approximant():
+    """3-DOF robot, rd_des -> f_r: w' = (2/T)(rd_des - w), f_r = m1 w_v (2 w - rd_des)
+    at rest, i.e. m1 w_v (1 - s T/2) / (1 + s T/2) rd_des: unit gain, a delay's phase."""
+    from pydrake.systems.primitives import Linearize
+
+    bandwidth, delay = 3.0, 0.1
+    platform = LagPlatform(
+        RobotPlants(RobotConfig()), LagPlatformConfig(bandwidth=bandwidth, delay=delay)
+    )
+    context = platform.CreateDefaultContext()
+    for name in ("state", "tau_q", "rd_des"):
+        port = platform.GetInputPort(name)
+        port.FixValue(context, np.zeros(port.size()))
+    linear = Linearize(platform, context, input_port_index=platform.get_rd_des_input_port().get_index(),
+                       output_port_index=platform.get_f_r_output_port().get_index())
+    np.testing.assert_allclose(
+        [linear.A()[0, 0], linear.B()[0, 0], linear.C()[0, 0], linear.D()[0, 0]],
+        [-2 / delay, 2 / delay, 2 * bandwidth, -bandwidth], rtol=1e-12)
+    for frequency in (0.1, 1.0, 10.0):  # |P(j w)| = 1 and the phase of e^(-j w T), nearly
+        s = 1j * frequency
+        response = linear.C()[0, 0] / (s - linear.A()[0, 0]) * linear.B()[0, 0] + linear.D()[0, 0]
+        pade = response / bandwidth
+        assert abs(abs(pade) - 1.0) < 1e-12
+        assert np.angle(pade) == pytest.approx(-2 * np.arctan(frequency * delay / 2), abs=1e-12)
+
+
 def test_scenario_names_a_bad_bandwidth():
     scenario = Scenario()
     scenario.platform.kind = "lag"
@@ -134,6 +166,23 @@ def test_diagram_matrix_and_poles_equal_the_analytic_model(lag_sweep, m_adm, d_a
     np.testing.assert_allclose(np.sort_complex(report.remaining), np.sort_complex(deciding), atol=1e-9)
 
 
+@pytest.mark.parametrize("compensation", [True, False])
+def test_with_a_delay_the_diagram_is_the_hand_model(compensation):
+    scenario = lag_scenario(5.0)
+    scenario.platform.lag.delay = 0.2
+    sweep = AdmittanceSweep(scenario)
+    A = sweep.linearize_at(0.3, 0.4, compensation)
+    layout = sweep.loop.state_layout(sweep.context)
+    known = np.concatenate([layout.q, layout.v, layout.r_des, layout.rd_des])
+    pade = [i for i in range(layout.size) if i not in set(known)]  # the delay's state
+    order = np.concatenate([known, pade])
+    expected = analytic.lag_diagram_matrix(0.3, 0.4, 1.0, compensation, 5.0, 0.2)
+    np.testing.assert_allclose(A[np.ix_(order, order)], expected, rtol=1e-12, atol=1e-9)
+    report = analyze(A, sweep.pole_filter)
+    deciding = np.linalg.eigvals(analytic.lag_task_space_matrix(0.3, 0.4, 1.0, compensation, 5.0, 0.2))
+    np.testing.assert_allclose(np.sort_complex(report.remaining), np.sort_complex(deciding), atol=1e-9)
+
+
 def test_a_fast_platform_converges_to_the_ideal_one():
     """rd -> rd_des as the bandwidth grows: the deciding poles approach the paper's."""
     gaps = []
@@ -170,6 +219,20 @@ def test_platform_lag_destabilizes_justin_without_compensation():
     assert verdicts == {True: STABLE, False: UNSTABLE}
 
 
+def test_a_long_platform_delay_defeats_the_compensation_on_justin():
+    """Beyond the paper: at 20 rad/s, a 0.1 s delay leaves Table 3's admittance stable
+    with compensation; a 0.4 s delay does not."""
+    verdicts = {}
+    for delay in (0.1, 0.4):
+        scenario = load_scenario(shipped_scenario("justin.yaml"))
+        scenario.platform.kind = "lag"
+        scenario.platform.lag.bandwidth = 20.0
+        scenario.platform.lag.delay = delay
+        loop = build_closed_loop(scenario)
+        verdicts[delay] = closed_loop_poles(loop, loop.create_context()).verdict
+    assert verdicts == {0.1: STABLE, 0.4: UNSTABLE}
+
+
 def test_the_lag_loop_linearizes_at_rest_with_r_des_free():
     loop = build_closed_loop(lag_scenario(5.0))
     context = loop.create_context()
@@ -184,6 +247,7 @@ def test_a_pushed_justin_on_the_lag_platform_simulates():
     scenario = load_scenario(shipped_scenario("justin_e2.yaml"))
     scenario.platform.kind = "lag"
     scenario.platform.lag.bandwidth = 5.0
+    scenario.platform.lag.delay = 0.05
     scenario.simulation.duration = 1.5
     log = simulate(scenario)
     assert not log.diverged and np.all(np.isfinite(log.q))

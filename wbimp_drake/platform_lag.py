@@ -10,35 +10,44 @@ from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from wbimp_drake.base_force import base_force_for_acceleration, external_generalized_force
+from wbimp_drake.errors import ConfigError
 from wbimp_drake.validation import require_positive
 
 
 @dataclasses.dataclass
 class LagPlatformConfig:
-    """A velocity-controlled base of finite bandwidth: rdd = omega_v (rd_des - rd).
+    """A velocity-controlled base of finite bandwidth: rdd = omega_v (rd_cmd - rd).
 
-    The ideal platform's rd = rd_des is the limit omega_v -> infinity. The base
-    position is not fed back, as on a velocity-controlled platform: r drifts from
-    r_des by whatever the lag integrates up.
+    rd_cmd is rd_des, or with a ``delay`` T > 0 rd_des through the first-order Pade
+    approximant (1 - s T/2) / (1 + s T/2) of e^(-s T): unit gain, the phase of a
+    pure delay at low frequencies. The ideal platform's rd = rd_des is the limit
+    omega_v -> infinity, T = 0. The base position is not fed back, as on a
+    velocity-controlled platform: r drifts from r_des by whatever the lag integrates.
 
     Attributes:
         bandwidth: omega_v, per base axis alike (rad/s, i.e. 1/s).
+        delay: T (s); 0 for none.
     """
 
     bandwidth: float = 20.0
+    delay: float = 0.0
 
     def validate(self):
         require_positive(self.bandwidth, "platform.lag.bandwidth")
+        if not (self.delay >= 0 and np.isfinite(self.delay)):
+            raise ConfigError(f"platform.lag.delay must be >= 0, got {self.delay}")
 
 
 @TemplateSystem.define("LagPlatform_")
 def LagPlatform_(T):
     class Impl(LeafSystem_[T]):
-        """Chooses the base force that gives the plant's base rdd = omega_v (rd_des - rd).
+        """Chooses the base force that gives the plant's base rdd = omega_v (rd_cmd - rd).
 
         The force comes from the plant's own dynamics, as for the ideal platform
         (``base_force.base_force_for_acceleration``), so the base velocity is exactly
-        a first-order lag of the admittance's rd_des, whatever the upper body does.
+        a first-order lag of rd_cmd, whatever the upper body does. rd_cmd is the
+        admittance's rd_des, or with a delay T its Pade approximant: with the
+        state w (one per base axis), w' = (2/T) (rd_des - w), rd_cmd = 2 w - rd_des.
         Pushes enter when they are wired to ``external_forces`` too.
 
         .. pydrake_system::
@@ -52,7 +61,7 @@ def LagPlatform_(T):
             output_ports:
             - f_r
 
-        Numeric parameter: the bandwidth omega_v (1/s).
+        Numeric parameter: the bandwidth omega_v (1/s). State: w, with a delay only.
 
         Args:
             robot_plants: the system's own copy of the robot (RobotPlants).
@@ -72,6 +81,9 @@ def LagPlatform_(T):
             self._bandwidth_index = self.DeclareNumericParameter(
                 BasicVector_[T]([config.bandwidth])
             )
+            self._delay = float(config.delay)
+            if self._delay > 0:  # at rest w = rd_des = 0
+                self.DeclareContinuousState(self._nr)
             self._state = self.DeclareVectorInputPort("state", model.num_states)
             self._tau_q = self.DeclareVectorInputPort("tau_q", model.num_plant_upper)
             self._rd_des = self.DeclareVectorInputPort("rd_des", self._nr)
@@ -85,6 +97,7 @@ def LagPlatform_(T):
                 prerequisites_of_calc={
                     self.all_input_ports_ticket(),
                     self.all_parameters_ticket(),
+                    self.all_state_ticket(),
                 },
             )
 
@@ -112,11 +125,26 @@ def LagPlatform_(T):
                 [bandwidth]
             )
 
+        def _velocity_command(self, context):
+            """rd_cmd: rd_des, or its Pade-delayed version."""
+            rd_des = self._rd_des.Eval(context)
+            if self._delay == 0:
+                return rd_des
+            return 2.0 * context.get_continuous_state_vector().CopyToVector() - rd_des
+
+        def DoCalcTimeDerivatives(self, context, derivatives):
+            if self._delay == 0:
+                return
+            w = context.get_continuous_state_vector().CopyToVector()
+            derivatives.get_mutable_vector().SetFromVector(
+                (2.0 / self._delay) * (self._rd_des.Eval(context) - w)
+            )
+
         def _calc_f_r(self, context, output):
             nr, npos = self._nr, self._npos
             x = self._state.Eval(context)
             bandwidth = context.get_numeric_parameter(self._bandwidth_index).GetAtIndex(0)
-            a = bandwidth * (self._rd_des.Eval(context) - x[npos : npos + nr])
+            a = bandwidth * (self._velocity_command(context) - x[npos : npos + nr])
             plant, pc = self._plant, self._plant_context
             plant.SetPositionsAndVelocities(pc, x)
             external = np.zeros(plant.num_velocities())
