@@ -332,12 +332,15 @@ def test_a_sweep_file_that_is_not_yaml_fails_in_one_line(tmp_path):
 def test_the_shipped_platform_lag_sweep_runs(tmp_path):
     spec = load_sweep_config(shipped_scenario("sweep_justin_platform_lag.yaml"))
     plan = sweep.plan_sweep(spec)
-    assert plan.labels == ["ideal", "lag_20", "lag_5", "lag_2"]
+    assert plan.labels == ["ideal", "lag_20", "lag_5", "lag_2", "lag_20_delay_0.1",
+                           "lag_20_delay_0.2"]
     platforms = [yaml_load_typed(schema=Scenario, data=t).platform for t in plan.scenarios]
-    assert [p.kind for p in platforms] == ["ideal", "lag", "lag", "lag"]
-    assert [p.lag.bandwidth for p in platforms[1:]] == [20.0, 5.0, 2.0]
-    # Coarse, to run: compensation keeps every map stable, and the lag widens the
-    # unstable region of the uncompensated loop.
+    assert [p.kind for p in platforms] == ["ideal"] + ["lag"] * 5
+    assert [(p.lag.bandwidth, p.lag.delay) for p in platforms[1:]] == [
+        (20.0, 0.0), (5.0, 0.0), (2.0, 0.0), (20.0, 0.1), (20.0, 0.2)]
+    # Coarse, to run: without a delay compensation keeps every map stable, and the
+    # lag widens the unstable region of the uncompensated loop.
+    spec.variants, spec.labels = spec.variants[:4], spec.labels[:4]
     spec.overrides = ["polemap.m_adm.n=5", "polemap.d_adm.n=5"]
     run_sweep(spec, tmp_path / "lag.h5", workers=1, show_progress=False)
     data = read_sweep(tmp_path / "lag.h5")

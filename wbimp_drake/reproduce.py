@@ -2,7 +2,8 @@
 
 Fig. 4 on the 3-DOF robot; pole maps of Rollin' Justin at two configurations; the
 experiments E1-E3 with and without compensation, on the ideal and the type (1,2)
-platform. Everything lands in one directory with an index.html.
+platform; beyond the paper, Justin's maps on platforms of finite bandwidth.
+Everything lands in one directory with an index.html.
 """
 
 import copy
@@ -30,8 +31,12 @@ QUICK_GRID_POINTS = 9
 QUICK_DURATION = 1.5  # s
 EXPERIMENTS = ("justin_e1.yaml", "justin_e2.yaml", "justin_e3.yaml")
 PLATFORMS = ("ideal", "type12")
-# E2: after the release, the base should not reverse more often than this with
-# compensation (without, the paper's base "changes its moving direction repeatedly").
+# The lag platforms of the study beyond the paper: bandwidth (rad/s), delay (s), and
+# whether compensation keeps the whole map stable there (what we found).
+LAG_PLATFORMS = ((20.0, 0.0, True), (5.0, 0.0, True), (2.0, 0.0, True),
+                 (20.0, 0.1, True), (20.0, 0.2, False))
+# E2: without compensation the paper's base "changes its moving direction
+# repeatedly" after the release; slower base motion than this does not count.
 BASE_SPEED_FLOOR = 0.005  # m/s: slower base motion does not count as moving
 
 
@@ -84,14 +89,19 @@ def reproduce_fig4(out_dir, quick=False):
 
 
 def reproduce_justin_maps(out_dir, postures, quick=False):
-    """Justin's pole maps (ideal platform) at each named posture."""
+    """Justin's pole maps (ideal platform) at each named posture.
+
+    Returns (entries, the PoleMap of each posture).
+    """
     entries = []
+    polemaps = {}
     for name, posture in postures.items():
         scenario = preset("justin")
         scenario.robot.posture = list(map(float, posture))
         scenario.polemap.m_adm = _coarse(scenario.polemap.m_adm, quick)
         scenario.polemap.d_adm = _coarse(scenario.polemap.d_adm, quick)
         polemap = compute_polemap(scenario)
+        polemaps[name] = polemap
         target = out_dir / "justin_polemap" / name
         _, png = save_polemap(
             polemap, target,
@@ -141,6 +151,67 @@ def reproduce_justin_maps(out_dir, postures, quick=False):
                         verdicts["E3", False].verdict == "unstable"
                     ),
                 },
+            )
+        )
+    return entries, polemaps
+
+
+def _unstable_share(values, tolerance):
+    return float(np.mean(values > tolerance))
+
+
+def reproduce_lag_maps(out_dir, ideal, quick=False):
+    """Beyond the paper (DESIGN 3.2, 9): Justin's maps on platforms of finite bandwidth
+    and delay, against the ideal platform's map ``ideal`` (nominal posture)."""
+    entries = []
+    tolerance = ideal.tolerance
+    ideal_share = _unstable_share(ideal.max_real_uncompensated, tolerance)
+    for bandwidth, delay, compensation_suffices in LAG_PLATFORMS:
+        scenario = preset("justin")
+        scenario.platform.kind = "lag"
+        scenario.platform.lag.bandwidth = bandwidth
+        scenario.platform.lag.delay = delay
+        scenario.polemap.m_adm = _coarse(scenario.polemap.m_adm, quick)
+        scenario.polemap.d_adm = _coarse(scenario.polemap.d_adm, quick)
+        polemap = compute_polemap(scenario)
+        platform = f"{bandwidth:g} rad/s" + (f", {delay:g} s delay" if delay else "")
+        name = f"bandwidth_{bandwidth:g}" + (f"_delay_{delay:g}" if delay else "")
+        _, png = save_polemap(
+            polemap, out_dir / "justin_lag_polemap" / name,
+            title=f"Rollin' Justin on a lag platform ({platform}): M_adm, D_adm scaled at "
+            "Table 3's ratios",
+            markers={"Table 3": (7.5, 24.0), "E3": (3.0, 21.0)},
+        )
+        loop = build_closed_loop(scenario)
+        context = loop.create_context()
+        controller = loop.controller.GetMyMutableContextFromRoot(context)
+        table3 = {}
+        for compensation in (True, False):
+            loop.controller.set_compensation(controller, compensation)
+            table3[compensation] = closed_loop_poles(loop, context)
+        share = _unstable_share(polemap.max_real_uncompensated, tolerance)
+        compensated_share = _unstable_share(polemap.max_real_compensated, tolerance)
+        whole_grid_stable = bool(np.all(polemap.max_real_compensated < -tolerance))
+        claims = {
+            "without compensation the unstable region is larger than on the ideal platform": (
+                share > ideal_share
+            ),
+        }
+        if compensation_suffices:
+            claims["with compensation the whole grid is stable"] = whole_grid_stable
+        else:
+            claims["compensation no longer keeps the whole grid stable"] = not whole_grid_stable
+        entries.append(
+            Entry(
+                section="Beyond the paper: Rollin' Justin on a platform of finite bandwidth",
+                caption=f"rd follows rd_des through a lag ({platform}): max real part of the "
+                f"closed-loop poles. Unstable without compensation: {100 * share:.0f} % of "
+                f"the grid (ideal platform: {100 * ideal_share:.0f} %), with compensation: "
+                f"{100 * compensated_share:.0f} %. Table 3 without/with compensation: "
+                f"{table3[False].verdict} ({table3[False].max_real:+.3f} 1/s) / "
+                f"{table3[True].verdict} ({table3[True].max_real:+.3f} 1/s).",
+                figures=[str(png.relative_to(out_dir))],
+                claims=claims,
             )
         )
     return entries
@@ -301,8 +372,10 @@ def reproduce(out_dir, quick=False):
     entries = reproduce_fig4(out_dir, quick)
     experiments, finals = reproduce_experiments(out_dir, quick)
     postures = {"nominal_posture": preset("justin").robot.posture, **finals}
-    entries += reproduce_justin_maps(out_dir, postures, quick)
+    maps, polemaps = reproduce_justin_maps(out_dir, postures, quick)
+    entries += maps
     entries += experiments
+    entries += reproduce_lag_maps(out_dir, polemaps["nominal_posture"], quick)
     claims = [
         {"section": e.section, "result": e.caption, "claims": e.claims} for e in entries if e.claims
     ]
