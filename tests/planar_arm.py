@@ -117,3 +117,13 @@ def gravity(q):
 
 def tcp_position(q):
     return np.array(_symbolic()[3](q, np.zeros(5)), dtype=float).ravel()
+
+
+def accelerations(q, v, generalized_force, tcp_force=np.zeros(3)):
+    """vdot from Lagrange's equations, with ``tcp_force`` (world frame) on the TCP."""
+    step = 1e-7
+    J_tcp = np.column_stack([
+        (tcp_position(q + step * e) - tcp_position(q - step * e)) / (2 * step) for e in np.eye(5)
+    ])
+    h = coriolis(q, v) + gravity(q) - J_tcp.T @ tcp_force
+    return np.linalg.solve(mass_matrix(q, v), generalized_force - h)

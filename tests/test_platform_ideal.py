@@ -44,14 +44,7 @@ def test_base_force_makes_the_plant_follow_the_admittance(arm_robot, push):
     platform.get_external_forces_input_port().FixValue(context, [force])
     f_r = platform.get_f_r_output_port().Eval(context)
 
-    M = planar_arm.mass_matrix(q, v)
-    step = 1e-7
-    J_tcp = np.column_stack([
-        (planar_arm.tcp_position(q + step * e) - planar_arm.tcp_position(q - step * e)) / (2 * step)
-        for e in np.eye(5)
-    ])
-    h = planar_arm.coriolis(q, v) + planar_arm.gravity(q) - J_tcp.T @ push
-    vdot = np.linalg.solve(M, np.concatenate([f_r, tau_q]) - h)
+    vdot = planar_arm.accelerations(q, v, np.concatenate([f_r, tau_q]), push)
     a = rdd_des + config.kd * (rd_des - v[:3]) + config.kp * (r_des - q[:3])
     np.testing.assert_allclose(vdot[:3], a, rtol=1e-7, atol=1e-7)
 

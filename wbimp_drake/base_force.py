@@ -27,22 +27,22 @@ def external_generalized_force(plant, plant_context, forces):
     return total
 
 
-def base_force_for_acceleration(plant, plant_context, num_base, a, tau_q, external):
+def base_force_for_acceleration(plant, plant_context, num_base, state, a, tau_q, forces=()):
     """f_r such that the plant's forward dynamics give the base acceleration ``a``.
 
-    With h = C v - tau_g - tau_ext (``external``: the generalized force of pushes),
+    At the plant state ``state`` (loaded into ``plant_context``), with
+    h = C v - tau_g - tau_ext (tau_ext: the generalized force of the pushes
+    ``forces``, a list of ExternallyAppliedSpatialForce),
 
         f_r = h_r + M_rr a + M_rq qdd,   qdd = M_qq^-1 (tau_q - h_q - M_qr a),
 
-    whatever force ``tau_q`` acts on the upper-body coordinates. The plant context
-    must hold the current state.
+    whatever force ``tau_q`` acts on the upper-body coordinates.
     """
     nr = num_base
+    plant.SetPositionsAndVelocities(plant_context, state)
     M = plant.CalcMassMatrix(plant_context)
-    h = (
-        plant.CalcBiasTerm(plant_context)
-        - plant.CalcGravityGeneralizedForces(plant_context)
-        - external
-    )
+    h = plant.CalcBiasTerm(plant_context) - plant.CalcGravityGeneralizedForces(plant_context)
+    if forces:
+        h = h - external_generalized_force(plant, plant_context, forces)
     qdd = inv(M[nr:, nr:]) @ (tau_q - h[nr:] - M[nr:, :nr] @ a)
     return h[:nr] + M[:nr, :nr] @ a + M[:nr, nr:] @ qdd

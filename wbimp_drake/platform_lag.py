@@ -9,7 +9,7 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForce_
 from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from wbimp_drake.base_force import base_force_for_acceleration, external_generalized_force
+from wbimp_drake.base_force import base_force_for_acceleration
 from wbimp_drake.errors import ConfigError
 from wbimp_drake.validation import require_positive
 
@@ -145,16 +145,12 @@ def LagPlatform_(T):
             x = self._state.Eval(context)
             bandwidth = context.get_numeric_parameter(self._bandwidth_index).GetAtIndex(0)
             a = bandwidth * (self._velocity_command(context) - x[npos : npos + nr])
-            plant, pc = self._plant, self._plant_context
-            plant.SetPositionsAndVelocities(pc, x)
-            external = np.zeros(plant.num_velocities())
+            forces = []
             if self._external_forces.HasValue(context):
-                external = external_generalized_force(
-                    plant, pc, self._external_forces.Eval(context)
-                )
+                forces = self._external_forces.Eval(context)
             output.SetFromVector(
                 base_force_for_acceleration(
-                    plant, pc, nr, a, self._tau_q.Eval(context), external
+                    self._plant, self._plant_context, nr, x, a, self._tau_q.Eval(context), forces
                 )
             )
 
