@@ -33,9 +33,28 @@ def test_polemap_command_matches_the_analytic_model(tmp_path):
     assert (out / "polemap.png").stat().st_size > 10_000
 
 
+def test_polemap_on_the_lag_platform_from_the_command_line(tmp_path):
+    """--set picks the platform; one grid point at the 3-DOF hand model's values."""
+    out = tmp_path / "lag"
+    result = run_cli(
+        "polemap", "--set", "platform.kind=lag", "--set", "platform.lag.bandwidth=5",
+        "--m-adm", "0.3:0.3:1", "--d-adm", "0.4:0.4:1", "--out", str(out),
+    )
+    assert result.returncode == 0, result.stderr
+    with np.load(out / "polemap.npz") as data:
+        for key, compensation in [("max_real_uncompensated", False), ("max_real_compensated", True)]:
+            expected = analytic.lag_max_real(0.3, 0.4, 1.0, compensation, 5.0)
+            np.testing.assert_allclose(data[key], [[expected]], atol=1e-9)
+
+
 @pytest.mark.parametrize(
     "args, message",
     [
+        (["--set", "platform.kind=type12", "--model", "justin"],
+         "wbimp polemap: error: platform.kind 'type12' is simulated only; the stability study "
+         "linearizes the loop with the ideal or the lag platform"),
+        (["--set", "platform.lag.bandwidth=0"],
+         "wbimp polemap: error: platform.lag.bandwidth must be a finite number > 0, got 0.0"),
         (["--m-adm", "0.05:5"], "wbimp polemap: error: --m-adm must be LO:HI:N, got '0.05:5'"),
         (["--d-adm=-1:5:3"], "wbimp polemap: error: --d-adm.lo must be a finite number > 0, got -1.0"),
         (["--stiffness=-2"], "wbimp polemap: error: --stiffness must be a finite number > 0, got -2.0"),

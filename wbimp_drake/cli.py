@@ -23,6 +23,8 @@ def _add_polemap_arguments(parser):
     parser.add_argument("--d-adm", help="admittance damping grid LO:HI:N (kg/s)")
     parser.add_argument("--log", action="store_true", help="geometric instead of even grid spacing")
     parser.add_argument("--exact", action="store_true", help="call Linearize at every grid point (slow; for verification)")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a scenario field, e.g. --set platform.kind=lag")
     parser.add_argument("--out", required=True, help="output directory")
 
 
@@ -52,12 +54,14 @@ def make_parser():
 
 
 def _polemap_scenario(args):
+    from wbimp_drake.runs import apply_overrides
     from wbimp_drake.scenarios import load_scenario, parse_grid, preset
 
     if args.scenario is None:
         scenario = preset(args.model or "linear3dof")
     else:
         scenario = load_scenario(args.scenario, defaults=preset(args.model) if args.model else None)
+    scenario = apply_overrides(scenario, args.set)
     if args.m_adm is not None:
         scenario.polemap.m_adm = parse_grid(args.m_adm, "--m-adm", log=args.log)
     if args.d_adm is not None:
