@@ -253,13 +253,19 @@ def test_a_pushed_justin_on_the_lag_platform_simulates():
 _positive = st.floats(min_value=1e-2, max_value=1e2, allow_nan=False, allow_infinity=False)
 
 
-def _lag_report(lag_sweep, m_adm, d_adm, stiffness, bandwidth, compensation=True):
-    lag_sweep.set_point(m_adm, d_adm, compensation)
-    loop, context = lag_sweep.loop, lag_sweep.context
+@pytest.fixture(scope="module")
+def tunable_lag_sweep():
+    """A loop of its own: its stiffness and bandwidth change from test to test."""
+    return AdmittanceSweep(lag_scenario(5.0))
+
+
+def _lag_report(sweep, m_adm, d_adm, stiffness, bandwidth, compensation=True):
+    sweep.set_point(m_adm, d_adm, compensation)
+    loop, context = sweep.loop, sweep.context
     loop.controller.set_stiffness(loop.controller.GetMyMutableContextFromRoot(context), [stiffness])
     platform = loop.systems.platform.system
     platform.set_bandwidth(platform.GetMyMutableContextFromRoot(context), bandwidth)
-    report = analyze(linearize(loop, context), lag_sweep.pole_filter)
+    report = analyze(linearize(loop, context), sweep.pole_filter)
     expected = analytic.lag_max_real(m_adm, d_adm, stiffness, compensation, bandwidth)
     assert abs(report.max_real - expected) <= 1e-7 * max(1.0, abs(expected))
     return report
@@ -268,18 +274,18 @@ def _lag_report(lag_sweep, m_adm, d_adm, stiffness, bandwidth, compensation=True
 @given(m_adm=_positive, d_adm=_positive, stiffness=_positive,
        bandwidth=st.floats(min_value=1.0, max_value=1e3, allow_nan=False))
 def test_with_compensation_the_3dof_loop_is_stable_on_any_real_platform(
-        lag_sweep, m_adm, d_adm, stiffness, bandwidth):
+        tunable_lag_sweep, m_adm, d_adm, stiffness, bandwidth):
     """Beyond the paper, on the 3-DOF robot: for bandwidths of 1 rad/s and more,
     compensation keeps every admittance stable (the verdicts are the hand model's)."""
-    report = _lag_report(lag_sweep, m_adm, d_adm, stiffness, bandwidth)
+    report = _lag_report(tunable_lag_sweep, m_adm, d_adm, stiffness, bandwidth)
     assert report.verdict == STABLE, (m_adm, d_adm, stiffness, bandwidth, report.remaining)
 
 
-def test_compensation_is_not_enough_on_a_platform_slower_than_the_loop(lag_sweep):
+def test_compensation_is_not_enough_on_a_platform_slower_than_the_loop(tunable_lag_sweep):
     """Where compensation stops being enough (DESIGN 9): a 0.125 rad/s platform under
     a soft (K = 1/32 N/m), lightly damped admittance, found by the property above
     when its bandwidth range reached below 1 rad/s."""
-    report = _lag_report(lag_sweep, 1.0, 1 / 64, 1 / 32, 0.125)
+    report = _lag_report(tunable_lag_sweep, 1.0, 1 / 64, 1 / 32, 0.125)
     assert report.verdict == UNSTABLE
     assert 0 < report.max_real < 1e-4  # a slowly growing oscillation
-    assert _lag_report(lag_sweep, 1.0, 1 / 64, 1 / 32, 1.0).verdict == STABLE
+    assert _lag_report(tunable_lag_sweep, 1.0, 1 / 64, 1 / 32, 1.0).verdict == STABLE
