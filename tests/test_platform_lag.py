@@ -289,3 +289,23 @@ def test_compensation_is_not_enough_on_a_platform_slower_than_the_loop(tunable_l
     assert report.verdict == UNSTABLE
     assert 0 < report.max_real < 1e-4  # a slowly growing oscillation
     assert _lag_report(tunable_lag_sweep, 1.0, 1 / 64, 1 / 32, 1.0).verdict == STABLE
+
+
+@pytest.mark.parametrize("delay, diverges", [(0.1, False), (0.4, True)])
+def test_simulation_confirms_the_delay_verdicts(delay, diverges):
+    """The nonlinear, 1 kHz-sampled E2 pull agrees with the linear verdicts at Table 3:
+    behind 0.4 s the compensated loop runs into a torque limit, behind 0.1 s it settles."""
+    from wbimp_drake.analysis import analyze_run
+    from wbimp_drake.simulation import simulate
+
+    scenario = load_scenario(shipped_scenario("justin_e2.yaml"))
+    scenario.platform.kind = "lag"
+    scenario.platform.lag.bandwidth = 20.0
+    scenario.platform.lag.delay = delay
+    scenario.simulation.duration = 3.0
+    log = simulate(scenario)
+    assert log.diverged == diverges
+    if diverges:
+        assert "torque limit" in log.diverged_because
+    else:
+        assert analyze_run(scenario, log).tcp_error[-1] < 0.005
