@@ -47,6 +47,16 @@ def test_polemap_on_the_lag_platform_from_the_command_line(tmp_path):
             np.testing.assert_allclose(data[key], [[expected]], atol=1e-9)
 
 
+def test_the_map_title_names_the_platform():
+    from wbimp_drake.scenarios import Scenario
+
+    scenario = Scenario()
+    assert cli._map_title(scenario).endswith(": K = [1], ideal platform")
+    scenario.platform.kind = "lag"
+    scenario.platform.lag.delay = 0.1
+    assert cli._map_title(scenario).endswith(": K = [1], lag platform, 20 rad/s, 0.1 s delay")
+
+
 @pytest.mark.parametrize(
     "args, message",
     [

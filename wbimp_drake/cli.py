@@ -85,12 +85,25 @@ def _stiffness_with_translation(impedance, text):
     return [value] * n_t + list(impedance.stiffness[n_t:])
 
 
+def _map_title(scenario):
+    """What the map shows: the scenario, its TCP stiffness and its platform model."""
+    platform = scenario.platform
+    if platform.kind == "lag":
+        model = f"lag platform, {platform.lag.bandwidth:g} rad/s"
+        if platform.lag.delay:
+            model += f", {platform.lag.delay:g} s delay"
+    else:
+        model = f"{platform.kind} platform"
+    stiffness = ", ".join(f"{k:g}" for k in scenario.impedance.stiffness)
+    return f"{scenario.description}: K = [{stiffness}], {model}"
+
+
 def run_polemap(args):
     from wbimp_drake.polemap import compute_polemap, save_polemap
 
     scenario = _polemap_scenario(args)
     polemap = compute_polemap(scenario, exact=args.exact)
-    npz, png = save_polemap(polemap, args.out)
+    npz, png = save_polemap(polemap, args.out, title=_map_title(scenario))
     unstable = (polemap.max_real_uncompensated > polemap.tolerance).mean() * 100
     unstable_comp = (polemap.max_real_compensated > polemap.tolerance).mean() * 100
     print(f"wrote {npz} and {png}")
