@@ -127,3 +127,15 @@ def accelerations(q, v, generalized_force, tcp_force=np.zeros(3)):
     ])
     h = coriolis(q, v) + gravity(q) - J_tcp.T @ tcp_force
     return np.linalg.solve(mass_matrix(q, v), generalized_force - h)
+
+
+def tcp_push(robot_plants, force):
+    """``force`` (world frame) on the TCP, as the list an external_forces port takes."""
+    from pydrake.multibody.math import SpatialForce
+    from pydrake.multibody.plant import ExternallyAppliedSpatialForce
+
+    push = ExternallyAppliedSpatialForce()
+    push.body_index = robot_plants.float_plant.GetBodyByName("link2").index()
+    push.p_BoBq_B = [L2, 0.0, 0.0]  # the TCP
+    push.F_Bq_W = SpatialForce(np.zeros(3), force)
+    return [push]

@@ -32,6 +32,7 @@ def test_bench_sim():
     for integrator in ("runge_kutta3", "runge_kutta2"):  # the contenders, in one run
         for case in ("e1_ideal", "e1_type12", "linear3dof"):
             assert report[f"{case}_{integrator}_real_time_factor"] > 0
+        assert 0 <= report[f"e1_ideal_{integrator}_max_position_error_rad"] < 1e-3
     assert 0 < report["peak_rss_mb"] < 1500
 
 

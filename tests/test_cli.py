@@ -54,7 +54,7 @@ def test_the_map_title_names_the_platform():
     assert cli._map_title(scenario).endswith(": K = [1], ideal platform")
     scenario.platform.kind = "lag"
     scenario.platform.lag.delay = 0.1
-    assert cli._map_title(scenario).endswith(": K = [1], lag platform, 20 rad/s, 0.1 s delay")
+    assert cli._map_title(scenario).endswith(": K = [1], lag platform (20 rad/s, 0.1 s delay)")
 
 
 @pytest.mark.parametrize(
@@ -142,6 +142,7 @@ def test_reproduce_writes_every_study_and_the_index(tmp_path, monkeypatch):
     assert "fig4/stiffness_1/polemap.png" in page
     assert "experiments/e3_ideal_comparison.png" in page
     assert "experiments/e3_ideal_without/recording.html" in page
+    assert "justin_lag_polemap/bandwidth_20_delay_0.2/polemap.png" in page
     claims = json.loads((tmp_path / "claims.json").read_text())
     fig4 = [c for c in claims if c["section"].startswith("Fig. 4")]
     assert fig4 and all(all(c["claims"].values()) for c in fig4)

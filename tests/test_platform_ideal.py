@@ -2,8 +2,6 @@ import numpy as np
 import pytest
 
 from pydrake.autodiffutils import AutoDiffXd
-from pydrake.multibody.math import SpatialForce
-from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 
 import planar_arm
 from wbimp_drake.errors import ConfigError
@@ -37,11 +35,7 @@ def test_base_force_makes_the_plant_follow_the_admittance(arm_robot, push):
     platform.get_r_des_input_port().FixValue(context, r_des)
     platform.get_rd_des_input_port().FixValue(context, rd_des)
     platform.get_rdd_des_input_port().FixValue(context, rdd_des)
-    force = ExternallyAppliedSpatialForce()
-    force.body_index = arm_robot.float_plant.GetBodyByName("link2").index()
-    force.p_BoBq_B = [planar_arm.L2, 0.0, 0.0]  # the TCP
-    force.F_Bq_W = SpatialForce(np.zeros(3), push)
-    platform.get_external_forces_input_port().FixValue(context, [force])
+    platform.get_external_forces_input_port().FixValue(context, planar_arm.tcp_push(arm_robot, push))
     f_r = platform.get_f_r_output_port().Eval(context)
 
     vdot = planar_arm.accelerations(q, v, np.concatenate([f_r, tau_q]), push)

@@ -6,8 +6,6 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from pydrake.autodiffutils import AutoDiffXd
-from pydrake.multibody.math import SpatialForce
-from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 
 import linear3dof_analytic as analytic
 import planar_arm
@@ -43,11 +41,7 @@ def test_base_force_gives_the_base_a_first_order_lag(arm_robot, push):
     platform.get_state_input_port().FixValue(context, np.concatenate([q, v]))
     platform.get_tau_q_input_port().FixValue(context, tau_q)
     platform.get_rd_des_input_port().FixValue(context, rd_des)
-    force = ExternallyAppliedSpatialForce()
-    force.body_index = arm_robot.float_plant.GetBodyByName("link2").index()
-    force.p_BoBq_B = [planar_arm.L2, 0.0, 0.0]  # the TCP
-    force.F_Bq_W = SpatialForce(np.zeros(3), push)
-    platform.get_external_forces_input_port().FixValue(context, [force])
+    platform.get_external_forces_input_port().FixValue(context, planar_arm.tcp_push(arm_robot, push))
     f_r = platform.get_f_r_output_port().Eval(context)
 
     vdot = planar_arm.accelerations(q, v, np.concatenate([f_r, tau_q]), push)
@@ -307,5 +301,6 @@ def test_simulation_confirms_the_delay_verdicts(delay, diverges):
     assert log.diverged == diverges
     if diverges:
         assert "torque limit" in log.diverged_because
+        assert log.diverged_at < 2.0
     else:
         assert analyze_run(scenario, log).tcp_error[-1] < 0.005

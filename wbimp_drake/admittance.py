@@ -65,12 +65,14 @@ def validate_admittance(mass, damping, max_force=(), *, field="admittance"):
 
 
 def saturate(value, limit):
-    """Clips each entry of value to [-limit, limit]; works for AutoDiffXd entries."""
-    value = np.asarray(value)
-    if value.dtype != object:
-        limit = np.asarray(limit, dtype=float)
-        return np.clip(value, -limit, limit)
-    return np.array([min(max(v, -bound), bound) for v, bound in zip(value, limit)])
+    """Clips each entry of value to [-limit, limit] (limit: one bound or one per entry).
+
+    np.clip's result without its fixed cost, which dominates on a few entries; for
+    float and AutoDiffXd entries alike (an entry within its bounds keeps its
+    derivatives).
+    """
+    limit = np.asarray(limit, dtype=float)
+    return np.minimum(np.maximum(value, -limit), limit)
 
 
 @TemplateSystem.define("AdmittanceSystem_")

@@ -87,15 +87,8 @@ def _stiffness_with_translation(impedance, text):
 
 def _map_title(scenario):
     """What the map shows: the scenario, its TCP stiffness and its platform model."""
-    platform = scenario.platform
-    if platform.kind == "lag":
-        model = f"lag platform, {platform.lag.bandwidth:g} rad/s"
-        if platform.lag.delay:
-            model += f", {platform.lag.delay:g} s delay"
-    else:
-        model = f"{platform.kind} platform"
     stiffness = ", ".join(f"{k:g}" for k in scenario.impedance.stiffness)
-    return f"{scenario.description}: K = [{stiffness}], {model}"
+    return f"{scenario.description}: K = [{stiffness}], {scenario.platform.describe()}"
 
 
 def run_polemap(args):
@@ -104,11 +97,9 @@ def run_polemap(args):
     scenario = _polemap_scenario(args)
     polemap = compute_polemap(scenario, exact=args.exact)
     npz, png = save_polemap(polemap, args.out, title=_map_title(scenario))
-    unstable = (polemap.max_real_uncompensated > polemap.tolerance).mean() * 100
-    unstable_comp = (polemap.max_real_compensated > polemap.tolerance).mean() * 100
     print(f"wrote {npz} and {png}")
-    print(f"unstable: {unstable:.1f} % of the grid without compensation, "
-          f"{unstable_comp:.1f} % with compensation")
+    print(f"unstable: {100 * polemap.unstable_share(False):.1f} % of the grid without "
+          f"compensation, {100 * polemap.unstable_share(True):.1f} % with compensation")
     return 0
 
 

@@ -13,6 +13,7 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 from wbimp_drake.admittance import saturate
 from wbimp_drake.damping import modal_damping_from_inverse, singularity_damping
 from wbimp_drake.errors import ConfigError
+from wbimp_drake.scalars import float_value, float_values
 from wbimp_drake.validation import (
     require_finite_vector,
     require_nonnegative_vector,
@@ -137,11 +138,6 @@ class ImpedanceConfig:
         self.nullspace.validate()
 
 
-def skew(v):
-    """The cross-product matrix [v x]."""
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-
-
 def pose_vector(X_WT):
     """(p_WT, quaternion w x y z) of a RigidTransform, the layout of ``tcp_des``."""
     q = X_WT.rotation().ToQuaternion()
@@ -156,19 +152,6 @@ def determinant(matrix):
         result = result * a[k, k]
         a[k + 1 :, k + 1 :] = a[k + 1 :, k + 1 :] - np.outer(a[k + 1 :, k], a[k, k + 1 :]) / a[k, k]
     return result
-
-
-def _values(array):
-    """Float values of an array of AutoDiffXd (or floats)."""
-    array = np.asarray(array)
-    if array.dtype != object:
-        return array.astype(float)
-    return np.vectorize(lambda x: x.value(), otypes=[float])(array)
-
-
-def _value(scalar):
-    """The float value of an AutoDiffXd (or float) scalar."""
-    return scalar.value() if hasattr(scalar, "value") else float(scalar)
 
 
 @dataclasses.dataclass
@@ -273,6 +256,9 @@ def WholeBodyImpedanceController_(T):
             self._torso_stiffness = np.asarray(config.nullspace.torso_stiffness, dtype=float)
             self._torso_damping = np.asarray(config.nullspace.torso_damping, dtype=float)
             self._task_identity = np.eye(config.task_dimension())
+            # Fixed by the configuration; asked at every step.
+            self._has_nullspace_tasks = config.nullspace.is_active()
+            self._uses_mbar = config.damping != "constant" or self._has_nullspace_tasks
             if tcp_target is None:
                 tcp_target = self._nominal_tcp_pose(robot_plants)
             self._tcp_target = require_finite_vector(tcp_target, "tcp_des", size=7)
@@ -347,7 +333,7 @@ def WholeBodyImpedanceController_(T):
 
         def uses_admittance_inertia(self):
             """Whether the control law depends on M_adm (through Mbar of eq. (20))."""
-            return self._config.damping != "constant" or self._config.nullspace.is_active()
+            return self._uses_mbar
 
         def default_tcp_des(self):
             """The desired TCP pose the controller was built with (7-vector)."""
@@ -436,7 +422,7 @@ def WholeBodyImpedanceController_(T):
                 w_d * y - w * y_d - (z_d * x - x_d * z),
                 w_d * z - w * z_d - (x_d * y - y_d * x),
             ])
-            if _value(eta) < 0:  # the same rotation; V and tau do not depend on the sign
+            if float_value(eta) < 0:  # the same rotation; V and tau do not depend on the sign
                 return -eta, -eps
             return eta, eps
 
@@ -500,7 +486,7 @@ def WholeBodyImpedanceController_(T):
             design and the null-space projection (a _TaskSpace)."""
             solve = self._mbar_solver(context, M)
             inner = J_task @ solve(J_task.T)
-            inner_values = _values(inner)
+            inner_values = float_values(inner)
             # Damped near singularities so that Lambda stays finite.
             damping = singularity_damping(inner_values, TASK_INERTIA_REGULARIZATION)
             identity = self._task_identity
@@ -517,7 +503,7 @@ def WholeBodyImpedanceController_(T):
             D = np.diag(joint)
             if self._config.damping == "constant":
                 return D
-            stiffness = _values(context.get_numeric_parameter(self._stiffness_index).CopyToVector())
+            stiffness = float_values(context.get_numeric_parameter(self._stiffness_index).CopyToVector())
             # D_x from values: its derivatives multiply qd, zero at rest.
             D_x = modal_damping_from_inverse(
                 task.inner_values, stiffness, self._config.damping_ratio
@@ -578,11 +564,11 @@ def WholeBodyImpedanceController_(T):
             M = self._reduced_mass_matrix()
             tau, energy = self._spring(context, X_WT, J_task)
             task = None
-            if self.uses_admittance_inertia():
+            if self._uses_mbar:
                 task = self._task_space(context, J_task, M)
             D = self._damping_matrix(context, task)
             tau[nr:] = tau[nr:] - D @ yd[nr:]
-            if self._config.nullspace.is_active():
+            if self._has_nullspace_tasks:
                 tau = tau + self._nullspace_torque(y, yd, task, J)
             S_T = self._S.T
             coriolis = (S_T @ plant.CalcBiasTerm(pc))[nr:]

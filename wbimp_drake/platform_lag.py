@@ -32,6 +32,10 @@ class LagPlatformConfig:
     bandwidth: float = 20.0
     delay: float = 0.0
 
+    def describe(self):
+        """E.g. "20 rad/s, 0.1 s delay"."""
+        return f"{self.bandwidth:g} rad/s" + (f", {self.delay:g} s delay" if self.delay else "")
+
     def validate(self):
         require_positive(self.bandwidth, "platform.lag.bandwidth")
         if not (self.delay >= 0 and np.isfinite(self.delay)):

@@ -66,20 +66,24 @@ def plot_path(log, path, *, title="", settle=None):
     _save(figure, path, title)
 
 
+def _actual_and_commanded(axis, log, actual, commanded, limit):
+    """Each wheel's actual value (solid) and command (dotted), and the +-limit."""
+    for i, label in enumerate(_wheel_labels(log.wheel_positions)):
+        axis.plot(log.time, actual[:, i], color=f"C{i}", label=label)
+        axis.plot(log.time, commanded[:, i], ":", color=f"C{i}")
+    if limit is not None:
+        for sign in (1, -1):
+            axis.axhline(sign * limit, color="k", linestyle="--", linewidth=0.8,
+                         label="limit" if sign > 0 else None)
+
+
 def plot_steering(log, path, *, title="", rate_limit=None):
     """Each wheel's steering angle and steering rate (actual; commanded dotted)."""
     figure, (angles, rates) = plt.subplots(2, 1, figsize=(10, 6.5), sharex=True,
                                            constrained_layout=True)
-    labels = _wheel_labels(log.wheel_positions)
-    for i, label in enumerate(labels):
-        color = f"C{i}"
-        angles.plot(log.time, np.degrees(log.steering_angles[:, i]), color=color, label=label)
-        rates.plot(log.time, log.steering_rates[:, i], color=color, label=label)
-        rates.plot(log.time, log.steering_rate_cmd[:, i], ":", color=color)
-    if rate_limit is not None:
-        for sign in (1, -1):
-            rates.axhline(sign * rate_limit, color="k", linestyle="--", linewidth=0.8,
-                          label="limit" if sign > 0 else None)
+    for i, label in enumerate(_wheel_labels(log.wheel_positions)):
+        angles.plot(log.time, np.degrees(log.steering_angles[:, i]), color=f"C{i}", label=label)
+    _actual_and_commanded(rates, log, log.steering_rates, log.steering_rate_cmd, rate_limit)
     angles.set_ylabel("steering angle [deg]")
     angles.set_title("steering angles")
     rates.set_ylabel("steering rate [rad/s]")
@@ -95,15 +99,7 @@ def plot_wheel_speeds(log, path, *, title="", speed_limit=None):
     """Each wheel's drive speed (actual; commanded dotted), the mobility and the slip."""
     figure, (speeds, slip) = plt.subplots(2, 1, figsize=(10, 6.5), sharex=True,
                                           constrained_layout=True)
-    labels = _wheel_labels(log.wheel_positions)
-    for i, label in enumerate(labels):
-        color = f"C{i}"
-        speeds.plot(log.time, log.drive_speeds[:, i], color=color, label=label)
-        speeds.plot(log.time, log.drive_speed_cmd[:, i], ":", color=color)
-    if speed_limit is not None:
-        for sign in (1, -1):
-            speeds.axhline(sign * speed_limit, color="k", linestyle="--", linewidth=0.8,
-                           label="limit" if sign > 0 else None)
+    _actual_and_commanded(speeds, log, log.drive_speeds, log.drive_speed_cmd, speed_limit)
     speeds.set_ylabel("drive speed [rad/s]")
     speeds.set_title("wheel drive speeds (solid actual, dotted commanded)")
     slip.plot(log.time, 1000 * log.slip_speed, color="tab:red", label="largest wheel slip")

@@ -45,6 +45,7 @@ from pydrake.systems.framework import (
 from pydrake.systems.primitives import MatrixGain
 from pydrake.systems.scalar_conversion import TemplateSystem
 
+from wbimp_drake.admittance import saturate
 from wbimp_drake.errors import ConfigError
 from wbimp_drake.validation import (
     require_finite_vector,
@@ -176,12 +177,6 @@ def _clip(value, low, high):
     return min(max(value, low), high)
 
 
-def _clip_array(values, limit):
-    """Each entry clipped to [-limit, limit]: np.clip's result at a fraction of its
-    cost on a few entries, for float and AutoDiffXd arrays alike."""
-    return np.minimum(np.maximum(values, -limit), limit)
-
-
 @dataclass(frozen=True)
 class _VelocityLawSettings:
     positions: np.ndarray
@@ -292,7 +287,7 @@ def _velocity_law(settings: _VelocityLawSettings, K_P, K_D, steering_angle_gain,
     direction_dot_total = direction_dot + _SPHERE_RETURN_RATE * (
         1 - direction_raw @ direction_raw) * direction_raw
 
-    steering_rate_cmd = _clip_array(
+    steering_rate_cmd = saturate(
         planned_steering_rates + steering_angle_gain * icr_weight * misalignment,
         settings.steering_rate_limit)
 
@@ -300,7 +295,7 @@ def _velocity_law(settings: _VelocityLawSettings, K_P, K_D, steering_angle_gain,
     # is, so a wheel that is still turning pushes only as much as it can without slip.
     # The command's time derivative goes to the drive loops as acceleration feedforward.
     drive_speed = eta * u_along / settings.wheel_radius
-    drive_speed_cmd = _clip_array(drive_speed, settings.wheel_speed_limit)
+    drive_speed_cmd = saturate(drive_speed, settings.wheel_speed_limit)
     u_dot_along = cos_beta * u_dot[:, 0] + sin_beta * u_dot[:, 1]
     drive_accel = (eta_dot * u_along + eta * (steering_rate_cmd * u_across + u_dot_along)
                    ) / settings.wheel_radius

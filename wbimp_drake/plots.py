@@ -19,16 +19,16 @@ def plot_polemap(polemap, path, *, title="", markers=None):
     to mark on both maps.
     """
     maps = [
-        ("without compensation", polemap.max_real_uncompensated),
-        ("with compensation (17)", polemap.max_real_compensated),
+        ("without compensation", polemap.max_real(False), polemap.unstable_share(False)),
+        ("with compensation (17)", polemap.max_real(True), polemap.unstable_share(True)),
     ]
-    finite = np.concatenate([m[np.isfinite(m)] for _, m in maps])
+    finite = np.concatenate([m[np.isfinite(m)] for _, m, _ in maps])
     low = min(float(finite.min()), -1e-6)
     high = max(float(finite.max()), 1e-6)
     norm = TwoSlopeNorm(vmin=low, vcenter=0.0, vmax=high)
     figure, axes = plt.subplots(1, 2, figsize=(11, 4.6), sharey=True, constrained_layout=True)
     log_scale = _is_geometric(polemap.m_adm) and _is_geometric(polemap.d_adm)
-    for axis, (label, values) in zip(axes, maps):
+    for axis, (label, values, unstable) in zip(axes, maps):
         mesh = axis.pcolormesh(
             polemap.d_adm, polemap.m_adm, values, norm=norm, cmap="RdBu_r", shading="nearest"
         )
@@ -46,8 +46,7 @@ def plot_polemap(polemap, path, *, title="", markers=None):
             axis.plot(d_adm, m_adm, "k*", markersize=11, markeredgecolor="w")
             axis.annotate(marker, (d_adm, m_adm), textcoords="offset points", xytext=(6, 4),
                           fontsize=9, fontweight="bold")
-        unstable = float(np.mean(values > polemap.tolerance)) * 100.0
-        axis.set_title(f"{label}\nunstable: {unstable:.1f} % of the grid")
+        axis.set_title(f"{label}\nunstable: {100 * unstable:.1f} % of the grid")
         axis.set_xlabel(r"$d_\mathrm{adm}$ [kg/s]")
         if log_scale:
             axis.set_xscale("log")

@@ -39,6 +39,13 @@ class PoleMap:
     stiffness: np.ndarray
     tolerance: float
 
+    def max_real(self, compensated):
+        return self.max_real_compensated if compensated else self.max_real_uncompensated
+
+    def unstable_share(self, compensated):
+        """The fraction of the grid whose max_real exceeds the marginal tolerance."""
+        return float(np.mean(self.max_real(compensated) > self.tolerance))
+
     def arrays(self):
         return {
             "m_adm": self.m_adm,

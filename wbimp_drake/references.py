@@ -11,6 +11,7 @@ from pydrake.systems.framework import LeafSystem, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from wbimp_drake.errors import ConfigError
+from wbimp_drake.scalars import float_value
 from wbimp_drake.validation import require_finite_vector
 
 
@@ -76,16 +77,12 @@ def TcpTrajectory_(T):
             config = self._config
             phase = 0.0
             if config.duration > 0:
-                phase = (float(_value(context.get_time())) - config.start) / config.duration
+                phase = (float_value(context.get_time()) - config.start) / config.duration
             pose = self._start_pose.copy()
             pose[:3] += minimum_jerk(phase) * self._displacement
             output.SetFromVector(pose)
 
     return Impl
-
-
-def _value(scalar):
-    return scalar.value() if hasattr(scalar, "value") else scalar
 
 
 TcpTrajectory = TcpTrajectory_[None]

@@ -156,16 +156,11 @@ def reproduce_justin_maps(out_dir, postures, quick=False):
     return entries, polemaps
 
 
-def _unstable_share(values, tolerance):
-    return float(np.mean(values > tolerance))
-
-
 def reproduce_lag_maps(out_dir, ideal, quick=False):
     """Beyond the paper (DESIGN 3.2, 9): Justin's maps on platforms of finite bandwidth
     and delay, against the ideal platform's map ``ideal`` (nominal posture)."""
     entries = []
-    tolerance = ideal.tolerance
-    ideal_share = _unstable_share(ideal.max_real_uncompensated, tolerance)
+    ideal_share = ideal.unstable_share(compensated=False)
     for bandwidth, delay, compensation_suffices in LAG_PLATFORMS:
         scenario = preset("justin")
         scenario.platform.kind = "lag"
@@ -174,12 +169,11 @@ def reproduce_lag_maps(out_dir, ideal, quick=False):
         scenario.polemap.m_adm = _coarse(scenario.polemap.m_adm, quick)
         scenario.polemap.d_adm = _coarse(scenario.polemap.d_adm, quick)
         polemap = compute_polemap(scenario)
-        platform = f"{bandwidth:g} rad/s" + (f", {delay:g} s delay" if delay else "")
         name = f"bandwidth_{bandwidth:g}" + (f"_delay_{delay:g}" if delay else "")
         _, png = save_polemap(
             polemap, out_dir / "justin_lag_polemap" / name,
-            title=f"Rollin' Justin on a lag platform ({platform}): M_adm, D_adm scaled at "
-            "Table 3's ratios",
+            title=f"Rollin' Justin on a {scenario.platform.describe()}: M_adm, D_adm scaled "
+            "at Table 3's ratios",
             markers={"Table 3": (7.5, 24.0), "E3": (3.0, 21.0)},
         )
         loop = build_closed_loop(scenario)
@@ -189,9 +183,9 @@ def reproduce_lag_maps(out_dir, ideal, quick=False):
         for compensation in (True, False):
             loop.controller.set_compensation(controller, compensation)
             table3[compensation] = closed_loop_poles(loop, context)
-        share = _unstable_share(polemap.max_real_uncompensated, tolerance)
-        compensated_share = _unstable_share(polemap.max_real_compensated, tolerance)
-        whole_grid_stable = bool(np.all(polemap.max_real_compensated < -tolerance))
+        share = polemap.unstable_share(compensated=False)
+        compensated_share = polemap.unstable_share(compensated=True)
+        whole_grid_stable = bool(np.all(polemap.max_real_compensated < -polemap.tolerance))
         claims = {
             "without compensation the unstable region is larger than on the ideal platform": (
                 share > ideal_share
@@ -204,7 +198,8 @@ def reproduce_lag_maps(out_dir, ideal, quick=False):
         entries.append(
             Entry(
                 section="Beyond the paper: Rollin' Justin on a platform of finite bandwidth",
-                caption=f"rd follows rd_des through a lag ({platform}): max real part of the "
+                caption=f"rd follows rd_des through a lag ({scenario.platform.lag.describe()}): "
+                "max real part of the "
                 f"closed-loop poles. Unstable without compensation: {100 * share:.0f} % of "
                 f"the grid (ideal platform: {100 * ideal_share:.0f} %), with compensation: "
                 f"{100 * compensated_share:.0f} %. Table 3 without/with compensation: "

@@ -108,6 +108,12 @@ class PlatformConfig:
     lag: LagPlatformConfig = dataclasses.field(default_factory=LagPlatformConfig)
     type12: Type12Config = dataclasses.field(default_factory=Type12Config)
 
+    def describe(self):
+        """E.g. "ideal platform" or "lag platform (20 rad/s, 0.1 s delay)"."""
+        if self.kind == "lag":
+            return f"lag platform ({self.lag.describe()})"
+        return f"{self.kind} platform"
+
     def validate(self):
         if self.kind not in PLATFORM_KINDS:
             raise ConfigError(

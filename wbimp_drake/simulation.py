@@ -28,8 +28,8 @@ class SimulationConfig:
         duration: simulated time (s).
         control_period: the controller's sampling period (s); 0 runs it continuously.
         log_period: spacing of the logged samples (s).
-        integrator: "runge_kutta2" (fixed steps of control_period; on E1 and E3
-            within 3e-6 rad of an RK3 run at accuracy 1e-8, and the fastest) or
+        integrator: "runge_kutta2" (fixed steps of control_period; the fastest, and
+            on E1 within 1e-6 rad of RK3 at accuracy 1e-8, scripts/bench_sim.py) or
             "runge_kutta3" (error-controlled at ``accuracy``, steps at most
             control_period).
         accuracy: the error-controlled integrator's relative accuracy.
@@ -180,6 +180,7 @@ def simulate(scenario, *, meshcat=None, show_progress=False):
         integrator.set_fixed_step_mode(True)  # RK2 has no error estimate
 
     tau_q_port = systems.tau_q
+    tau_q_system = tau_q_port.get_system()
     limits = systems.robot.torque_limits * (1.0 - 1e-9)
     # Below this |tau_q| no stop condition on the torques can hold.
     torque_bound = np.minimum(limits, config.max_torque) if config.stop_at_torque_limit else (
@@ -190,7 +191,7 @@ def simulate(scenario, *, meshcat=None, show_progress=False):
     plant = systems.plant
 
     def monitor(root_context):
-        tau_q = tau_q_port.Eval(tau_q_port.get_system().GetMyContextFromRoot(root_context))
+        tau_q = tau_q_port.Eval(tau_q_system.GetMyContextFromRoot(root_context))
         plant_context = plant.GetMyContextFromRoot(root_context)
         energy = plant.EvalKineticEnergy(plant_context)
         # The common case first, in two numpy calls (a NaN state fails energy <= max).

@@ -98,14 +98,14 @@ def _kernel(matrix, atol):
 def make_pole_filter(loop, context, A, *, rtol=1e-9):
     """Builds the PoleFilter of ``loop`` at ``context`` from one linearization A.
 
-    With the ideal platform the tracking error splits off. With the lag platform
-    nothing reads r_des (the base position is not fed back), so its displacements
-    are structural zero modes too.
+    A platform that feeds r_des back (the ideal one) has a tracking error that
+    splits off (checked). Where no platform reads r_des (the lag platform), its
+    displacements are structural zero modes instead.
     """
     layout = loop.state_layout(context)
     n = layout.size
     nr = layout.num_base
-    with_tracking = loop.systems.platform.kind == "ideal"
+    with_tracking = loop.systems.platform.r_des is not None
     E = np.zeros((2 * nr if with_tracking else 0, n))
     if with_tracking:
         for i in range(nr):

@@ -588,13 +588,7 @@ def _pool_results(plan, pending, workers):
                 executor.submit(compute_variant, plan.scenarios[i], plan.config.exact): i
                 for i in pending
             }
-        for future in as_completed(futures):
-            index = futures[future]
-            try:
-                arrays = future.result()
-            except Exception as error:
-                raise _labelled(plan, index, error) from error
-            yield index, arrays
+        yield from _labelled_results(plan, futures, as_completed(futures))
     except BaseException:
         _stop_workers(executor)
         raise
@@ -659,16 +653,24 @@ def _dask_results(client, plan, pending):
         for i in pending
     }
     try:
-        for future in dask_as_completed(list(futures), loop=client.loop):
-            index = futures[future]
-            try:
-                arrays = future.result()
-            except Exception as error:
-                raise _labelled(plan, index, error) from error
-            yield index, arrays
+        yield from _labelled_results(
+            plan, futures, dask_as_completed(list(futures), loop=client.loop)
+        )
     except BaseException:
         client.cancel(list(futures))
         raise
+
+
+def _labelled_results(plan, futures, completed):
+    """(variant index, arrays) of each future as it completes (either backend); a
+    failed variant raises with its label."""
+    for future in completed:
+        index = futures[future]
+        try:
+            arrays = future.result()
+        except Exception as error:
+            raise _labelled(plan, index, error) from error
+        yield index, arrays
 
 
 def read_sweep(path):
