@@ -16,8 +16,8 @@ import time
 
 import numpy as np
 
-from wbimp_drake.polemap import AdmittanceSweep, compute_polemap
-from wbimp_drake.scenarios import preset
+from wbimp_drake.analysis.polemap import AdmittanceSweep, compute_polemap
+from wbimp_drake.scenario.schema import preset
 
 
 def main():

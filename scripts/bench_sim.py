@@ -18,8 +18,8 @@ import resource
 
 import numpy as np
 
-from wbimp_drake.scenarios import load_scenario, shipped_scenario
-from wbimp_drake.simulation import INTEGRATORS, simulate
+from wbimp_drake.scenario.schema import load_scenario, shipped_scenario
+from wbimp_drake.loop.simulation import INTEGRATORS, simulate
 
 CASES = {
     "e1_ideal": ("justin_e1.yaml", "ideal"),

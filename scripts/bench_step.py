@@ -27,10 +27,10 @@ from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import Adder
 
-from wbimp_drake.diagram import build_closed_loop
-from wbimp_drake.robot import add_robot
-from wbimp_drake.platform_type12 import Type12VelocityController
-from wbimp_drake.scenarios import load_scenario, shipped_scenario
+from wbimp_drake.loop.closed_loop import build_closed_loop
+from wbimp_drake.robot.model import add_robot
+from wbimp_drake.platforms.type12.systems import Type12VelocityController
+from wbimp_drake.scenario.schema import load_scenario, shipped_scenario
 
 
 def best_microseconds(evaluate, states, repeats):

@@ -4,7 +4,7 @@ import pytest
 from hypothesis import HealthCheck, settings
 
 import planar_arm
-from wbimp_drake.robot import RobotConfig, RobotPlants
+from wbimp_drake.robot.model import RobotConfig, RobotPlants
 
 settings.register_profile(
     "default",

@@ -4,8 +4,8 @@ import pytest
 from pydrake.autodiffutils import AutoDiffXd
 from pydrake.systems.primitives import Linearize
 
-from wbimp_drake.admittance import AdmittanceSystem, AdmittanceSystem_
-from wbimp_drake.errors import ConfigError
+from wbimp_drake.control.admittance import AdmittanceSystem, AdmittanceSystem_
+from wbimp_drake.common.errors import ConfigError
 
 MASS = np.array([2.0, 3.0, 0.5])
 DAMPING = np.array([1.0, 0.5, 4.0])

@@ -6,9 +6,9 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import linear3dof_analytic as analytic
-from wbimp_drake.polemap import AdmittanceSweep
-from wbimp_drake.scenarios import Scenario
-from wbimp_drake.stability import STABLE, UNSTABLE, analyze, linearize
+from wbimp_drake.analysis.polemap import AdmittanceSweep
+from wbimp_drake.scenario.schema import Scenario
+from wbimp_drake.analysis.stability import STABLE, UNSTABLE, analyze, linearize
 
 positive = st.floats(min_value=1e-2, max_value=1e2, allow_nan=False, allow_infinity=False)
 

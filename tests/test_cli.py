@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 import linear3dof_analytic as analytic
-from wbimp_drake import cli, polemap
+from wbimp_drake import cli
+from wbimp_drake.analysis import polemap
 
 
 def run_cli(*args):
@@ -48,7 +49,7 @@ def test_polemap_on_the_lag_platform_from_the_command_line(tmp_path):
 
 
 def test_the_map_title_names_the_platform():
-    from wbimp_drake.scenarios import Scenario
+    from wbimp_drake.scenario.schema import Scenario
 
     scenario = Scenario()
     assert cli._map_title(scenario).endswith(": K = [1], ideal platform")
@@ -124,8 +125,7 @@ def test_an_interrupted_write_leaves_no_partial_file(tmp_path):
 
 
 def test_reproduce_writes_every_study_and_the_index(tmp_path, monkeypatch):
-    from wbimp_drake import reproduce
-
+    from wbimp_drake.studies import reproduce
     # One short experiment on one platform keeps this test quick; the whole job
     # runs in the README's main command.
     monkeypatch.setattr(reproduce, "EXPERIMENTS", ("justin_e3.yaml",))

@@ -5,9 +5,9 @@ import pytest
 import scipy.linalg
 
 import linear3dof_analytic as analytic
-from wbimp_drake.polemap import AdmittanceSweep
-from wbimp_drake.scenarios import Scenario
-from wbimp_drake.stability import STABLE, UNSTABLE, analyze, linearize
+from wbimp_drake.analysis.polemap import AdmittanceSweep
+from wbimp_drake.scenario.schema import Scenario
+from wbimp_drake.analysis.stability import STABLE, UNSTABLE, analyze, linearize
 
 KP, KD = 400.0, 50.0
 

@@ -11,7 +11,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from wbimp_drake.damping import (
+from wbimp_drake.control.damping import (
     double_diagonalization,
     double_diagonalization_damping,
     modal_damping,

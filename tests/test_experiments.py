@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 
 from wbimp_drake import cli
-from wbimp_drake.diagram import build_closed_loop
-from wbimp_drake.errors import ConfigError
-from wbimp_drake.robot import RobotConfig
-from wbimp_drake.runs import apply_overrides
-from wbimp_drake.scenarios import load_scenario, preset, shipped_scenario
-from wbimp_drake.simulation import simulate
+from wbimp_drake.loop.closed_loop import build_closed_loop
+from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.robot.model import RobotConfig
+from wbimp_drake.studies.whole_body_run import apply_overrides
+from wbimp_drake.scenario.schema import load_scenario, preset, shipped_scenario
+from wbimp_drake.loop.simulation import simulate
 
 
 def run(tmp_path, name, *overrides):
@@ -128,7 +128,7 @@ def test_any_urdf_mobile_manipulator_runs(tmp_path, arm_robot):
     scenario.impedance.stiffness = [200.0, 200.0, 200.0]
     scenario.impedance.joint_damping = [3.0, 3.0]
     loop = build_closed_loop(scenario)
-    from wbimp_drake.stability import closed_loop_poles
+    from wbimp_drake.analysis.stability import closed_loop_poles
 
     report = closed_loop_poles(loop, loop.create_context())
     assert report.verdict == "stable"

@@ -6,14 +6,14 @@ from pydrake.systems.primitives import Linearize
 
 import planar_arm
 from linear3dof_analytic import D_QQ, M_QR
-from wbimp_drake.errors import ConfigError
-from wbimp_drake.impedance import (
+from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.control.impedance import (
     ImpedanceConfig,
     WholeBodyImpedanceController,
     WholeBodyImpedanceController_,
     pose_vector,
 )
-from wbimp_drake.robot import RobotConfig, RobotPlants
+from wbimp_drake.robot.model import RobotConfig, RobotPlants
 
 
 @pytest.fixture(scope="module")

@@ -24,7 +24,7 @@ from pydrake.multibody.tree import (
 )
 from pydrake.solvers import Solve
 
-from wbimp_drake.robot import RobotConfig, RobotPlants
+from wbimp_drake.robot.model import RobotConfig, RobotPlants
 
 REPO = Path(__file__).resolve().parents[1]
 MODELS_DIR = REPO / "models"
@@ -392,9 +392,9 @@ def test_the_reference_base_offset_would_hide_the_e3_instability(tmp_path):
     compensation; centred, it is unstable as on the robot (ideal platform)."""
     import importlib.util
 
-    from wbimp_drake.diagram import build_closed_loop
-    from wbimp_drake.scenarios import load_scenario, shipped_scenario
-    from wbimp_drake.stability import closed_loop_poles
+    from wbimp_drake.loop.closed_loop import build_closed_loop
+    from wbimp_drake.scenario.schema import load_scenario, shipped_scenario
+    from wbimp_drake.analysis.stability import closed_loop_poles
 
     spec = importlib.util.spec_from_file_location(
         "make_justin_urdf", REPO / "scripts" / "make_justin_urdf.py"

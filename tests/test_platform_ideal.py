@@ -4,9 +4,9 @@ import pytest
 from pydrake.autodiffutils import AutoDiffXd
 
 import planar_arm
-from wbimp_drake.errors import ConfigError
-from wbimp_drake.platform_ideal import IdealPlatform, IdealPlatform_, IdealPlatformConfig
-from wbimp_drake.robot import RobotConfig, RobotPlants
+from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.platforms.ideal import IdealPlatform, IdealPlatform_, IdealPlatformConfig
+from wbimp_drake.robot.model import RobotConfig, RobotPlants
 
 
 def test_ports_and_sizes(arm_robot):

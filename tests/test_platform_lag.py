@@ -9,13 +9,13 @@ from pydrake.autodiffutils import AutoDiffXd
 
 import linear3dof_analytic as analytic
 import planar_arm
-from wbimp_drake.diagram import build_closed_loop
-from wbimp_drake.errors import ConfigError
-from wbimp_drake.platform_lag import LagPlatform, LagPlatform_, LagPlatformConfig
-from wbimp_drake.polemap import AdmittanceSweep, max_real_exact, max_real_fast
-from wbimp_drake.robot import RobotConfig, RobotPlants
-from wbimp_drake.scenarios import Scenario, load_scenario, shipped_scenario
-from wbimp_drake.stability import STABLE, UNSTABLE, analyze, closed_loop_poles, linearize
+from wbimp_drake.loop.closed_loop import build_closed_loop
+from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.platforms.lag import LagPlatform, LagPlatform_, LagPlatformConfig
+from wbimp_drake.analysis.polemap import AdmittanceSweep, max_real_exact, max_real_fast
+from wbimp_drake.robot.model import RobotConfig, RobotPlants
+from wbimp_drake.scenario.schema import Scenario, load_scenario, shipped_scenario
+from wbimp_drake.analysis.stability import STABLE, UNSTABLE, analyze, closed_loop_poles, linearize
 
 
 def test_ports_and_sizes(arm_robot):
@@ -229,7 +229,7 @@ def test_the_lag_loop_linearizes_at_rest_with_r_des_free():
 
 
 def test_a_pushed_justin_on_the_lag_platform_simulates():
-    from wbimp_drake.simulation import simulate
+    from wbimp_drake.loop.simulation import simulate
 
     scenario = load_scenario(shipped_scenario("justin_e2.yaml"))
     scenario.platform.kind = "lag"
@@ -289,8 +289,8 @@ def test_compensation_is_not_enough_on_a_platform_slower_than_the_loop(tunable_l
 def test_simulation_confirms_the_delay_verdicts(delay, diverges):
     """The nonlinear, 1 kHz-sampled E2 pull agrees with the linear verdicts at Table 3:
     behind 0.4 s the compensated loop runs into a torque limit, behind 0.1 s it settles."""
-    from wbimp_drake.analysis import analyze_run
-    from wbimp_drake.simulation import simulate
+    from wbimp_drake.analysis.energy import analyze_run
+    from wbimp_drake.loop.simulation import simulate
 
     scenario = load_scenario(shipped_scenario("justin_e2.yaml"))
     scenario.platform.kind = "lag"

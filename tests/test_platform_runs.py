@@ -17,14 +17,14 @@ import numpy as np
 import pytest
 
 from wbimp_drake import cli
-from wbimp_drake.base_trajectories import (
+from wbimp_drake.platforms.base_trajectories import (
     KINDS,
     BaseTrajectoryConfig,
     BaseTrajectorySource,
 )
-from wbimp_drake.errors import ConfigError
-from wbimp_drake.runs import apply_overrides
-from wbimp_drake.scenarios import load_scenario, shipped_scenario
+from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.studies.whole_body_run import apply_overrides
+from wbimp_drake.scenario.schema import load_scenario, shipped_scenario
 
 # Scenario file, and the --set overrides that keep its test short.
 RUNS = {

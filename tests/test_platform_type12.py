@@ -31,15 +31,15 @@ from pydrake.systems.primitives import (
     Multiplexer,
 )
 
-from wbimp_drake.base_trajectories import (
+from wbimp_drake.platforms.base_trajectories import (
     BaseTrajectorySource,
     Circle,
     FigureEightThereAndBack,
     PointToPoint,
     RotationAboutPoint,
 )
-from wbimp_drake.errors import ConfigError
-from wbimp_drake.platform_type12 import (
+from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.platforms.type12.systems import (
     PLATFORM_MASS,
     BaseVelocityServo,
     Type12Config,
@@ -48,7 +48,7 @@ from wbimp_drake.platform_type12 import (
     add_type12_base_body,
     add_type12_platform,
 )
-from wbimp_drake.wheel_kinematics import (
+from wbimp_drake.platforms.type12.kinematics import (
     Type12Geometry,
     characteristic_length,
     fold_steering_angle,
@@ -320,8 +320,7 @@ def test_controller_at_standstill_reorients_at_a_bounded_rate():
 
 
 def test_controller_evaluates_its_law_once_per_context(monkeypatch):
-    from wbimp_drake import platform_type12
-
+    from wbimp_drake.platforms.type12 import systems as platform_type12
     calls = []
     law = platform_type12._velocity_law
 

@@ -2,10 +2,10 @@ import dataclasses
 
 import pytest
 
-from wbimp_drake.diagram import build_closed_loop
-from wbimp_drake.errors import ConfigError
-from wbimp_drake.robot import RobotConfig
-from wbimp_drake.scenarios import (
+from wbimp_drake.loop.closed_loop import build_closed_loop
+from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.robot.model import RobotConfig
+from wbimp_drake.scenario.schema import (
     GridConfig,
     Scenario,
     dump_scenario,

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from wbimp_drake import cli
-from wbimp_drake.analysis import analyze_run, cumulative_integral, settle_time
-from wbimp_drake.errors import ConfigError
-from wbimp_drake.runs import apply_overrides
-from wbimp_drake.scenarios import Scenario
-from wbimp_drake.simulation import simulate
+from wbimp_drake.analysis.energy import analyze_run, cumulative_integral, settle_time
+from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.studies.whole_body_run import apply_overrides
+from wbimp_drake.scenario.schema import Scenario
+from wbimp_drake.loop.simulation import simulate
 
 
 def push_scenario(m_adm, d_adm, compensation, duration=6.0):

@@ -6,12 +6,12 @@ import pytest
 
 from pydrake.common.yaml import yaml_load_typed
 
-from wbimp_drake import sweep
-from wbimp_drake.errors import ConfigError
-from wbimp_drake.polemap import compute_polemap
-from wbimp_drake.runs import apply_overrides
-from wbimp_drake.scenarios import Scenario, load_scenario, shipped_scenario
-from wbimp_drake.sweep import (
+from wbimp_drake.studies import sweep
+from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.analysis.polemap import compute_polemap
+from wbimp_drake.studies.whole_body_run import apply_overrides
+from wbimp_drake.scenario.schema import Scenario, load_scenario, shipped_scenario
+from wbimp_drake.studies.sweep import (
     SweepConfig,
     add_sweep_parser,
     load_sweep_config,

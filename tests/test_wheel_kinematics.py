@@ -9,8 +9,8 @@ from hypothesis import strategies as st
 
 from pydrake.autodiffutils import AutoDiffXd
 
-from wbimp_drake.errors import ConfigError
-from wbimp_drake.wheel_kinematics import (
+from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.platforms.type12.kinematics import (
     JUSTIN_TRACK_WIDTH,
     JUSTIN_WHEEL_RADIUS,
     JUSTIN_WHEELBASE,

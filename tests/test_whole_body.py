@@ -9,19 +9,19 @@ import pytest
 
 import planar_arm
 from linear3dof_analytic import J_Q, M_QQ
-from wbimp_drake.analysis import analyze_run, cumulative_integral
-from wbimp_drake.couplings import active_torque_map, coupling_error, joint_couplings
-from wbimp_drake.diagram import build_closed_loop
-from wbimp_drake.impedance import (
+from wbimp_drake.analysis.energy import analyze_run, cumulative_integral
+from wbimp_drake.robot.couplings import active_torque_map, coupling_error, joint_couplings
+from wbimp_drake.loop.closed_loop import build_closed_loop
+from wbimp_drake.control.impedance import (
     TASK_INERTIA_REGULARIZATION,
     ImpedanceConfig,
     NullspaceConfig,
     WholeBodyImpedanceController,
 )
-from wbimp_drake.robot import RobotConfig, RobotPlants
-from wbimp_drake.scenarios import load_scenario, preset, shipped_scenario
-from wbimp_drake.simulation import simulate
-from wbimp_drake.stability import STABLE, UNSTABLE, closed_loop_poles
+from wbimp_drake.robot.model import RobotConfig, RobotPlants
+from wbimp_drake.scenario.schema import load_scenario, preset, shipped_scenario
+from wbimp_drake.loop.simulation import simulate
+from wbimp_drake.analysis.stability import STABLE, UNSTABLE, closed_loop_poles
 
 # Justin's plant coordinates (diagrams/justin.yaml): base x, y, theta | torso1..4 | arm1..7.
 TORSO1, TORSO2, TORSO3, TORSO4 = 3, 4, 5, 6

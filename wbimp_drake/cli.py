@@ -4,8 +4,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from wbimp_drake.errors import ConfigError
-from wbimp_drake.sweep import add_sweep_parser, run_sweep_command
+from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.studies.sweep import add_sweep_parser, run_sweep_command
 
 
 class _OneLineParser(argparse.ArgumentParser):
@@ -54,8 +54,8 @@ def make_parser():
 
 
 def _polemap_scenario(args):
-    from wbimp_drake.runs import apply_overrides
-    from wbimp_drake.scenarios import load_scenario, parse_grid, preset
+    from wbimp_drake.studies.whole_body_run import apply_overrides
+    from wbimp_drake.scenario.schema import load_scenario, parse_grid, preset
 
     if args.scenario is None:
         scenario = preset(args.model or "linear3dof")
@@ -74,7 +74,7 @@ def _polemap_scenario(args):
 
 
 def _stiffness_with_translation(impedance, text):
-    from wbimp_drake.validation import require_positive
+    from wbimp_drake.common.validation import require_positive
 
     try:
         value = float(text)
@@ -92,7 +92,7 @@ def _map_title(scenario):
 
 
 def run_polemap(args):
-    from wbimp_drake.polemap import compute_polemap, save_polemap
+    from wbimp_drake.analysis.polemap import compute_polemap, save_polemap
 
     scenario = _polemap_scenario(args)
     polemap = compute_polemap(scenario, exact=args.exact)
@@ -104,12 +104,12 @@ def run_polemap(args):
 
 
 def run_run(args):
-    from wbimp_drake.runs import apply_overrides, run_scenario
-    from wbimp_drake.scenarios import load_scenario
+    from wbimp_drake.studies.whole_body_run import apply_overrides, run_scenario
+    from wbimp_drake.scenario.schema import load_scenario
 
     scenario = apply_overrides(load_scenario(args.scenario), args.set)
     if scenario.study == "platform":
-        from wbimp_drake.platform_runs import platform_result_line, run_platform_scenario
+        from wbimp_drake.studies.platform_run import platform_result_line, run_platform_scenario
 
         summary = run_platform_scenario(scenario, args.out, html=not args.no_html)
         print(f"wrote {args.out}: {platform_result_line(summary)}")
@@ -124,7 +124,7 @@ def run_run(args):
 
 
 def run_reproduce(args):
-    from wbimp_drake.reproduce import reproduce
+    from wbimp_drake.studies.reproduce import reproduce
 
     reproduce(Path(args.out), quick=args.quick)
     return 0

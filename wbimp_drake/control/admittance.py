@@ -7,8 +7,8 @@ import numpy as np
 from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from wbimp_drake.errors import ConfigError
-from wbimp_drake.validation import (
+from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.common.validation import (
     require_finite_vector,
     require_nonnegative_vector,
     require_positive_vector,

@@ -10,11 +10,11 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import BasicVector_, LeafSystem_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from wbimp_drake.admittance import saturate
-from wbimp_drake.damping import modal_damping_from_inverse, singularity_damping
-from wbimp_drake.errors import ConfigError
-from wbimp_drake.scalars import float_value, float_values
-from wbimp_drake.validation import (
+from wbimp_drake.control.admittance import saturate
+from wbimp_drake.control.damping import modal_damping_from_inverse, singularity_damping
+from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.common.scalars import float_value, float_values
+from wbimp_drake.common.validation import (
     require_finite_vector,
     require_nonnegative_vector,
     require_positive,

@@ -27,18 +27,18 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, EventStatus
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
-from wbimp_drake import platform_plots
-from wbimp_drake.admittance import AdmittanceSystem
-from wbimp_drake.base_trajectories import BaseTrajectorySource
-from wbimp_drake.errors import ConfigError
-from wbimp_drake.platform_type12 import (
+from wbimp_drake.output import platform_plots
+from wbimp_drake.control.admittance import AdmittanceSystem
+from wbimp_drake.platforms.base_trajectories import BaseTrajectorySource
+from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.platforms.type12.systems import (
     PLATFORM_LENGTH,
     PLATFORM_WIDTH,
     add_type12_base_body,
     add_type12_platform,
 )
-from wbimp_drake.polemap import write_atomically
-from wbimp_drake.scenarios import dump_scenario
+from wbimp_drake.analysis.polemap import write_atomically
+from wbimp_drake.scenario.schema import dump_scenario
 
 # Frames per second of the Meshcat recording.
 _RECORDING_FPS = 30

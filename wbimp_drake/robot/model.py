@@ -18,8 +18,8 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JointIndex
 
-from wbimp_drake.errors import ConfigError
-from wbimp_drake.validation import require_finite_vector
+from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.common.validation import require_finite_vector
 
 MODELS_PACKAGE = "wbimp_models"
 

@@ -6,8 +6,8 @@ import numpy as np
 
 from pydrake.multibody.tree import JacobianWrtVariable
 
-from wbimp_drake.impedance import WholeBodyImpedanceController
-from wbimp_drake.robot import RobotPlants
+from wbimp_drake.control.impedance import WholeBodyImpedanceController
+from wbimp_drake.robot.model import RobotPlants
 
 SETTLE_BAND = 0.01  # m: "settled" is a TCP position error within 1 cm
 

@@ -10,11 +10,11 @@ from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
 from pydrake.systems.framework import DiagramBuilder, EventStatus
 from pydrake.systems.primitives import LogVectorOutput
 
-from wbimp_drake.diagram import add_closed_loop
-from wbimp_drake.errors import ConfigError
-from wbimp_drake.robot import vertical_reach
-from wbimp_drake.references import TcpPush, TcpTrajectory
-from wbimp_drake.validation import require_positive
+from wbimp_drake.loop.closed_loop import add_closed_loop
+from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.robot.model import vertical_reach
+from wbimp_drake.control.tcp_commands import TcpPush, TcpTrajectory
+from wbimp_drake.common.validation import require_positive
 
 
 INTEGRATORS = ("runge_kutta3", "runge_kutta2")

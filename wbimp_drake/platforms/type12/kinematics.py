@@ -1,6 +1,6 @@
 """Posture kinematics of a platform on N centred steerable wheels (Campion et al. 1996).
 
-Conventions used throughout (and by :mod:`wbimp_drake.platform_type12`):
+Conventions used throughout (and by :mod:`wbimp_drake.platforms.type12.systems`):
 
 - The platform frame B is the frame of the base's planar joint; x forward, y left,
   z up. A *body twist* is ``nu = (v_x, v_y, omega)``: the velocity of B's origin
@@ -47,8 +47,8 @@ from pydrake.autodiffutils import AutoDiffXd
 from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from wbimp_drake.errors import ConfigError
-from wbimp_drake.validation import require_finite_vector, require_positive
+from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.common.validation import require_finite_vector, require_positive
 
 # Rollin' Justin's footprint. Front-to-rear wheel-axis distance 0.7895 m, wheel radius
 # 0.1016 m (4 inch). The lateral spacing is not published: we put the contact points

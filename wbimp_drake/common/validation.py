@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from wbimp_drake.errors import ConfigError
+from wbimp_drake.common.errors import ConfigError
 
 
 def _as_vector(value, field, size=None):

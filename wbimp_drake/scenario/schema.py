@@ -15,22 +15,22 @@ import yaml
 
 from pydrake.common.yaml import yaml_dump_typed, yaml_load, yaml_load_typed
 
-from wbimp_drake.admittance import AdmittanceConfig
-from wbimp_drake.base_trajectories import KINDS as BASE_TRAJECTORY_KINDS
-from wbimp_drake.base_trajectories import BaseTrajectoryConfig
-from wbimp_drake.errors import ConfigError
-from wbimp_drake.impedance import ImpedanceConfig
-from wbimp_drake.platform_ideal import IdealPlatformConfig
-from wbimp_drake.platform_lag import LagPlatformConfig
-from wbimp_drake.platform_type12 import Type12Config
-from wbimp_drake.references import PushConfig, TcpMotionConfig
-from wbimp_drake.robot import RobotConfig
-from wbimp_drake.simulation import SimulationConfig
-from wbimp_drake.validation import require_positive
+from wbimp_drake.control.admittance import AdmittanceConfig
+from wbimp_drake.platforms.base_trajectories import KINDS as BASE_TRAJECTORY_KINDS
+from wbimp_drake.platforms.base_trajectories import BaseTrajectoryConfig
+from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.control.impedance import ImpedanceConfig
+from wbimp_drake.platforms.ideal import IdealPlatformConfig
+from wbimp_drake.platforms.lag import LagPlatformConfig
+from wbimp_drake.platforms.type12.systems import Type12Config
+from wbimp_drake.control.tcp_commands import PushConfig, TcpMotionConfig
+from wbimp_drake.robot.model import RobotConfig
+from wbimp_drake.loop.simulation import SimulationConfig
+from wbimp_drake.common.validation import require_positive
 
 PLATFORM_KINDS = ("ideal", "lag", "type12")
 # "whole_body": robot, admittance and platform together; "platform": the type (1,2)
-# base alone, following base_trajectory (wbimp_drake.platform_runs).
+# base alone, following base_trajectory (wbimp_drake.studies.platform_run).
 STUDIES = ("whole_body", "platform")
 
 

@@ -10,14 +10,14 @@ from pydrake.multibody.tree import PlanarJoint
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Adder, MatrixGain, Multiplexer, ZeroOrderHold
 
-from wbimp_drake.admittance import AdmittanceSystem
-from wbimp_drake.errors import ConfigError
-from wbimp_drake.couplings import active_torque_map, joint_couplings
-from wbimp_drake.impedance import WholeBodyImpedanceController
-from wbimp_drake.platform_ideal import IdealPlatform
-from wbimp_drake.platform_lag import LagPlatform
-from wbimp_drake.platform_type12 import add_type12_platform
-from wbimp_drake.robot import RobotPlants, add_robot, describe_robot
+from wbimp_drake.control.admittance import AdmittanceSystem
+from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.robot.couplings import active_torque_map, joint_couplings
+from wbimp_drake.control.impedance import WholeBodyImpedanceController
+from wbimp_drake.platforms.ideal import IdealPlatform
+from wbimp_drake.platforms.lag import LagPlatform
+from wbimp_drake.platforms.type12.systems import add_type12_platform
+from wbimp_drake.robot.model import RobotPlants, add_robot, describe_robot
 
 
 @dataclasses.dataclass

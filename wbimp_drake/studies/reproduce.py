@@ -15,12 +15,12 @@ from pathlib import Path
 
 import numpy as np
 
-from wbimp_drake import plots
-from wbimp_drake.diagram import build_closed_loop
-from wbimp_drake.polemap import compute_polemap, save_polemap, write_atomically
-from wbimp_drake.runs import run_scenario
-from wbimp_drake.scenarios import GridConfig, load_scenario, preset, shipped_scenario
-from wbimp_drake.stability import closed_loop_poles
+from wbimp_drake.output import plots
+from wbimp_drake.loop.closed_loop import build_closed_loop
+from wbimp_drake.analysis.polemap import compute_polemap, save_polemap, write_atomically
+from wbimp_drake.studies.whole_body_run import run_scenario
+from wbimp_drake.scenario.schema import GridConfig, load_scenario, preset, shipped_scenario
+from wbimp_drake.analysis.stability import closed_loop_poles
 
 # Table 1's K is not legible in our copy of the paper: show the map for several.
 FIG4_STIFFNESSES = (0.5, 1.0, 2.0, 5.0)

@@ -8,13 +8,13 @@ import yaml
 
 from pydrake.common.yaml import yaml_dump, yaml_load, yaml_load_typed
 
-from wbimp_drake import plots
-from wbimp_drake.analysis import analyze_run, summarize
-from wbimp_drake.errors import ConfigError
-from wbimp_drake.polemap import write_atomically
-from wbimp_drake.robot import RobotPlants
-from wbimp_drake.scenarios import Scenario, check_keys, dump_scenario
-from wbimp_drake.simulation import simulate
+from wbimp_drake.output import plots
+from wbimp_drake.analysis.energy import analyze_run, summarize
+from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.analysis.polemap import write_atomically
+from wbimp_drake.robot.model import RobotPlants
+from wbimp_drake.scenario.schema import Scenario, check_keys, dump_scenario
+from wbimp_drake.loop.simulation import simulate
 
 
 def apply_overrides(scenario, assignments):

@@ -10,9 +10,9 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.framework import LeafSystem, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from wbimp_drake.errors import ConfigError
-from wbimp_drake.scalars import float_value
-from wbimp_drake.validation import require_finite_vector
+from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.common.scalars import float_value
+from wbimp_drake.common.validation import require_finite_vector
 
 
 @dataclasses.dataclass

@@ -15,7 +15,7 @@ The platform body itself lives in the caller's MultibodyPlant on a PlanarJoint
 (q = (x, y, theta), v = (v_x, v_y, omega) in the world frame). Rolling without slipping
 is modelled by :class:`BaseVelocityServo`, a stiff velocity servo that pushes the body
 towards the twist the *actual* wheel states produce (least squares over the wheels,
-:class:`~wbimp_drake.wheel_kinematics.WheelTwistEstimator`; the residual is the slip).
+:class:`~wbimp_drake.platforms.type12.kinematics.WheelTwistEstimator`; the residual is the slip).
 Disturbances on the base (the upper body's reaction, external forces) are rejected by
 the servo's high gain, as the paper says of the real platform.
 
@@ -45,14 +45,14 @@ from pydrake.systems.framework import (
 from pydrake.systems.primitives import MatrixGain
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from wbimp_drake.admittance import saturate
-from wbimp_drake.errors import ConfigError
-from wbimp_drake.validation import (
+from wbimp_drake.control.admittance import saturate
+from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.common.validation import (
     require_finite_vector,
     require_positive,
     require_positive_vector,
 )
-from wbimp_drake.wheel_kinematics import (
+from wbimp_drake.platforms.type12.kinematics import (
     Type12Geometry,
     WheelTwistEstimator,
     WheelTwistEstimator_,
@@ -337,7 +337,7 @@ def Type12VelocityController_(T):
         ``eta_dot = w``, and the direction of motion ``s`` (unit 3-vector; the
         platform's two steering coordinates) with ``s_dot = zeta`` tangent to the
         sphere. The planned body twist is ``nu = eta * (s_x, s_y, s_z / L)``
-        (:mod:`wbimp_drake.wheel_kinematics`). The outer loop asks for
+        (:mod:`wbimp_drake.platforms.type12.kinematics`). The outer loop asks for
         ``rdd = rdd_des + K_D (rd_des - rd) + K_P (r_des - r)`` per world axis (theta
         is not wrapped: r_des and r are continuous angles); in the platform frame,
         with the ``Rdot^T nu`` term, that is a desired ``d/dt (eta s) = w s + eta

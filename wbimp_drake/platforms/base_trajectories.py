@@ -20,9 +20,9 @@ import numpy as np
 
 from pydrake.systems.framework import LeafSystem
 
-from wbimp_drake.admittance import validate_admittance
-from wbimp_drake.errors import ConfigError
-from wbimp_drake.validation import require_finite_vector, require_positive
+from wbimp_drake.control.admittance import validate_admittance
+from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.common.validation import require_finite_vector, require_positive
 
 # The kinds of base_trajectory.kind, and the fields each one reads.
 KIND_FIELDS = {

@@ -38,7 +38,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from wbimp_drake.errors import ConfigError
+from wbimp_drake.common.errors import ConfigError
 
 # pydrake, the models and h5py are imported where they are used: the CLI imports this
 # module to build its parser, and `wbimp --help` should not load them.
@@ -78,7 +78,7 @@ class SweepConfig:
     exact: bool = False
 
     def validate(self):
-        from wbimp_drake.scenarios import PRESETS
+        from wbimp_drake.scenario.schema import PRESETS
 
         if not self.scenario and self.model not in PRESETS:
             raise ConfigError(
@@ -113,7 +113,7 @@ class SweepConfig:
 
 def load_sweep_config(path):
     """Loads and validates a sweep file; ``scenario`` becomes an absolute path."""
-    from wbimp_drake.scenarios import load_typed_yaml
+    from wbimp_drake.scenario.schema import load_typed_yaml
 
     path = Path(path)
     _, config = load_typed_yaml(path, SweepConfig, defaults=SweepConfig(), what="sweep")
@@ -138,8 +138,8 @@ def plan_sweep(config, *, max_points=MAX_GRID_POINTS):
     """Resolves and checks every variant (keys, values, grid size, model) up front."""
     from pydrake.common.yaml import yaml_dump_typed
 
-    from wbimp_drake.diagram import build_closed_loop
-    from wbimp_drake.runs import apply_overrides
+    from wbimp_drake.loop.closed_loop import build_closed_loop
+    from wbimp_drake.studies.whole_body_run import apply_overrides
 
     config = copy.deepcopy(config).validate()
     if config.scenario:
@@ -198,7 +198,7 @@ def plan_sweep(config, *, max_points=MAX_GRID_POINTS):
 
 def _base_scenario(config, n_variants):
     """The base scenario; a grid N < 1 in its file is reported like a variant's."""
-    from wbimp_drake.scenarios import load_scenario, preset
+    from wbimp_drake.scenario.schema import load_scenario, preset
 
     if not config.scenario:
         return preset(config.model)
@@ -218,7 +218,7 @@ def _file_shape(path):
     """(N_m, N_d) a scenario file asks for, read without validating it (None if unreadable)."""
     from pydrake.common.yaml import yaml_load
 
-    from wbimp_drake.scenarios import PoleMapConfig, preset
+    from wbimp_drake.scenario.schema import PoleMapConfig, preset
 
     try:
         data = yaml_load(filename=str(path)) or {}
@@ -274,7 +274,7 @@ def _yaml_value(text):
 def _shape_over(defaults, data):
     from pydrake.common.yaml import yaml_dump, yaml_load_typed
 
-    from wbimp_drake.scenarios import PoleMapConfig
+    from wbimp_drake.scenario.schema import PoleMapConfig
 
     if not data:
         return defaults.m_adm.n, defaults.d_adm.n
@@ -292,7 +292,7 @@ def eigenvalue_chunk_bytes(n_m, n_d, n_states):
     state matrices (the stack and one temporary of it, float64), plus the complex
     eigenvalues.
     """
-    from wbimp_drake.polemap import EIGENVALUE_CHUNK
+    from wbimp_drake.analysis.polemap import EIGENVALUE_CHUNK
 
     if n_m < 1 or n_d < 1:
         return 0
@@ -340,8 +340,8 @@ def compute_variant(scenario_yaml, exact=False):
     """
     from pydrake.common.yaml import yaml_load_typed
 
-    from wbimp_drake.polemap import compute_polemap
-    from wbimp_drake.scenarios import Scenario
+    from wbimp_drake.analysis.polemap import compute_polemap
+    from wbimp_drake.scenario.schema import Scenario
 
     scenario = yaml_load_typed(schema=Scenario, data=scenario_yaml).validate()
     return compute_polemap(scenario, exact=exact, show_progress=False).arrays()
@@ -481,7 +481,7 @@ def _create(path, plan):
     """Creates the sweep file with every chunk allocated (NaN), all or nothing."""
     import h5py
 
-    from wbimp_drake.polemap import write_atomically
+    from wbimp_drake.analysis.polemap import write_atomically
 
     try:
         path.parent.mkdir(parents=True, exist_ok=True)

@@ -21,7 +21,7 @@ import scipy.linalg
 from pydrake.systems.framework import InputPortSelection, OutputPortSelection
 from pydrake.systems.primitives import Linearize
 
-from wbimp_drake.errors import ConfigError
+from wbimp_drake.common.errors import ConfigError
 
 STABLE, UNSTABLE, MARGINAL = "stable", "unstable", "marginal"
 

@@ -1,4 +1,4 @@
-"""Figures of a platform-only run (wbimp_drake.platform_runs), drawn with matplotlib.
+"""Figures of a platform-only run (wbimp_drake.studies.platform_run), drawn with matplotlib.
 
 Each function takes a PlatformLog and writes one PNG: the path, the steering, the
 wheel speeds and slip.

@@ -9,9 +9,9 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForce_
 from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from wbimp_drake.base_force import base_force_for_acceleration
-from wbimp_drake.errors import ConfigError
-from wbimp_drake.validation import require_positive
+from wbimp_drake.platforms.base_force import base_force_for_acceleration
+from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.common.validation import require_positive
 
 
 @dataclasses.dataclass

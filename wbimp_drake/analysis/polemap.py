@@ -18,9 +18,9 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from wbimp_drake.diagram import build_closed_loop
-from wbimp_drake.errors import ConfigError
-from wbimp_drake.stability import analyze, linearize, make_pole_filter
+from wbimp_drake.loop.closed_loop import build_closed_loop
+from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.analysis.stability import analyze, linearize, make_pole_filter
 
 # Matrices per batched eigenvalue call: bounds memory at a few MB for any grid.
 EIGENVALUE_CHUNK = 2048
@@ -235,7 +235,7 @@ def write_atomically(path, write):
 
 def save_polemap(polemap, out_dir, *, title="", markers=None):
     """Writes ``polemap.npz`` and ``polemap.png`` into out_dir, each all or nothing."""
-    from wbimp_drake.plots import plot_polemap
+    from wbimp_drake.output.plots import plot_polemap
 
     out_dir = Path(out_dir)
     try:

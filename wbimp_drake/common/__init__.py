@@ -1,0 +1,1 @@
+"""Helpers every room uses: the error type, input validation, scalar-type helpers."""

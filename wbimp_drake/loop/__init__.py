@@ -1,0 +1,1 @@
+"""The closed loop as one Diagram: building it, its rest state, simulating it."""

@@ -1,0 +1,1 @@
+"""What the studies write: figures and files."""

@@ -1,0 +1,1 @@
+"""The robot as data: the model file into a MultibodyPlant, its structure, couplings."""

@@ -1,0 +1,1 @@
+"""Scenario files: the dataclass schema, loading with Drake's yaml tools, overrides."""

@@ -1,0 +1,1 @@
+"""The studies a user runs: one simulation, a platform run, sweeps, the reproduction."""
