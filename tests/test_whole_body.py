@@ -9,7 +9,8 @@ import pytest
 
 import planar_arm
 from linear3dof_analytic import J_Q, M_QQ
-from wbimp_drake.analysis.energy import analyze_run, cumulative_integral
+from wbimp_drake.analysis.energy import analyze_run
+from wbimp_drake.analysis.run_summary import cumulative_integral
 from wbimp_drake.robot.couplings import active_torque_map, coupling_error, joint_couplings
 from wbimp_drake.loop.closed_loop import build_closed_loop
 from wbimp_drake.control.impedance import (

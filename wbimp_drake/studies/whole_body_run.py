@@ -9,7 +9,8 @@ import yaml
 from pydrake.common.yaml import yaml_dump, yaml_load, yaml_load_typed
 
 from wbimp_drake.output import plots
-from wbimp_drake.analysis.energy import analyze_run, summarize
+from wbimp_drake.analysis.energy import analyze_run
+from wbimp_drake.analysis.run_summary import summarize
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.analysis.polemap import write_atomically
 from wbimp_drake.robot.model import RobotPlants
