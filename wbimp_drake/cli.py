@@ -114,8 +114,10 @@ def run_run(args):
         summary = run_platform_scenario(scenario, args.out, html=not args.no_html)
         print(f"wrote {args.out}: {platform_result_line(summary)}")
         return 0
-    summary = run_scenario(scenario, args.out, html=not args.no_html)
-    verdict = "stable" if summary["stable"] else "NOT stable"
+    summary = run_scenario(scenario, args.out, html=not args.no_html).summary
+    verdict = {"stable": "stable", "unstable": "NOT stable"}.get(summary["verdict"], "undetermined")
+    if summary["verdict"] == "undetermined":
+        verdict += f" ({summary['undetermined_because']})"
     if summary["diverged"]:
         verdict += f" (diverged at t = {summary['diverged_at']:.3f} s: {summary['diverged_because']})"
     print(f"wrote {args.out}: {verdict}, final TCP error {1000 * summary['tcp_error_final']:.1f} mm, "

@@ -11,16 +11,14 @@ path calls Drake's Linearize at every grid point.
 """
 
 import dataclasses
-import os
-import tempfile
-from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
 
 from wbimp_drake.loop.closed_loop import build_closed_loop
-from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.analysis.stability import analyze, linearize, make_pole_filter
+# write_atomically is re-exported here for studies/reproduce.py and studies/sweep.py.
+from wbimp_drake.output.files import make_directory, write_atomically  # noqa: F401
 
 # Matrices per batched eigenvalue call: bounds memory at a few MB for any grid.
 EIGENVALUE_CHUNK = 2048
@@ -217,31 +215,11 @@ def compute_polemap(scenario, *, exact=False, show_progress=True):
     )
 
 
-def write_atomically(path, write):
-    """Calls write(tmp_path) and renames the result to ``path`` only once complete."""
-    path = Path(path)
-    handle, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
-    os.close(handle)
-    try:
-        write(tmp)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp's 0600 is for the unfinished file only
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def save_polemap(polemap, out_dir, *, title="", markers=None):
     """Writes ``polemap.npz`` and ``polemap.png`` into out_dir, each all or nothing."""
     from wbimp_drake.output.plots import plot_polemap
 
-    out_dir = Path(out_dir)
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as error:
-        raise ConfigError(f"--out: cannot create {str(out_dir)!r}: {error.strerror}") from None
+    out_dir = make_directory(out_dir)
 
     def write_npz(tmp):
         with open(tmp, "wb") as stream:

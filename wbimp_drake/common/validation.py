@@ -49,10 +49,24 @@ def require_nonnegative_vector(value, field, size=None):
 
 def require_positive(value, field):
     """Returns value as a float, or raises unless it is finite and > 0."""
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise ConfigError(f"{field} must be a number, got {value!r}") from None
+    number = _as_number(value, field)
     if not np.isfinite(number) or number <= 0:
         raise ConfigError(f"{field} must be a finite number > 0, got {value!r}")
     return number
+
+
+def require_nonnegative(value, field):
+    """Returns value as a float, or raises unless it is finite and >= 0."""
+    number = _as_number(value, field)
+    if not np.isfinite(number) or number < 0:
+        raise ConfigError(f"{field} must be a finite number >= 0, got {value!r}")
+    return number
+
+
+def _as_number(value, field):
+    if isinstance(value, bool):
+        raise ConfigError(f"{field} must be a number, got {value!r}")
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{field} must be a number, got {value!r}") from None

@@ -12,7 +12,7 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.scalars import float_value
-from wbimp_drake.common.validation import require_finite_vector
+from wbimp_drake.common.validation import require_finite_vector, require_nonnegative, require_positive
 
 
 @dataclasses.dataclass
@@ -31,9 +31,8 @@ class TcpMotionConfig:
 
     def validate(self):
         require_finite_vector(self.displacement, "tcp_motion.displacement", size=3)
-        require_finite_vector([self.start], "tcp_motion.start")
-        if self.duration < 0 or not np.isfinite(self.duration):
-            raise ConfigError(f"tcp_motion.duration must be >= 0, got {self.duration}")
+        require_nonnegative(self.start, "tcp_motion.start")
+        require_nonnegative(self.duration, "tcp_motion.duration")
 
     def is_active(self):
         return self.duration > 0 and np.any(np.asarray(self.displacement) != 0)
@@ -106,11 +105,14 @@ class PushConfig:
 
     def validate(self):
         require_finite_vector(self.force, "push.force", size=3)
-        if not (self.duration >= 0 and np.isfinite(self.duration)):
-            raise ConfigError(f"push.duration must be >= 0, got {self.duration}")
-        if not (self.ramp > 0 and 2 * self.ramp <= max(self.duration, 2 * self.ramp)):
+        require_nonnegative(self.start, "push.start")
+        require_nonnegative(self.duration, "push.duration")
+        require_positive(self.ramp, "push.ramp")
+        # The force ramps in and out within the push: a longer ramp never reaches it.
+        if self.duration > 0 and 2 * self.ramp > self.duration:
             raise ConfigError(
-                f"push.ramp must be > 0 and at most half of push.duration, got {self.ramp}"
+                f"push.ramp must be at most half of push.duration ({self.duration} s), "
+                f"got {self.ramp}"
             )
 
     def is_active(self):

@@ -69,6 +69,12 @@ class SimulationConfig:
                 "simulation.integrator runge_kutta2 steps at simulation.control_period, "
                 "which must then be > 0"
             )
+        for name in ("control_period", "log_period"):
+            if getattr(self, name) > self.duration:
+                raise ConfigError(
+                    f"simulation.{name} must be at most simulation.duration "
+                    f"({self.duration} s), got {getattr(self, name)}"
+                )
         require_positive(self.max_torque, "simulation.max_torque")
         require_positive(self.max_kinetic_energy, "simulation.max_kinetic_energy")
 

@@ -288,7 +288,7 @@ def reproduce_experiments(out_dir, quick=False):
                 label = "with" if compensation else "without"
                 target = out_dir / "experiments" / f"{stem}_{platform}_{label}"
                 meshcat.Delete()
-                summary = run_scenario(run, target, meshcat=meshcat)
+                summary = run_scenario(run, target, meshcat=meshcat).summary
                 release = run.push.start + run.push.duration if run.push.is_active() else 0.0
                 summary["base_reversals"] = _base_reversals(target, release)
                 summaries[compensation] = summary

@@ -1,5 +1,6 @@
 """``wbimp run``: simulate one scenario and write what a reader needs to judge it."""
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -9,13 +10,17 @@ import yaml
 from pydrake.common.yaml import yaml_dump, yaml_load, yaml_load_typed
 
 from wbimp_drake.output import plots
-from wbimp_drake.analysis.energy import analyze_run
+from wbimp_drake.analysis.energy import RunAnalysis, analyze_run
 from wbimp_drake.analysis.run_summary import summarize
 from wbimp_drake.common.errors import ConfigError
-from wbimp_drake.analysis.polemap import write_atomically
+from wbimp_drake.output.files import atomic_directory, check_replaceable, output_directory, write_atomically
 from wbimp_drake.robot.model import RobotPlants
 from wbimp_drake.scenario.schema import Scenario, check_keys, dump_scenario
-from wbimp_drake.loop.simulation import simulate
+from wbimp_drake.loop.simulation import SimulationLog, simulate
+
+# Every file a whole-body run writes (recording.html only with html=True).
+RUN_FILES = ("log.npz", "tcp.png", "energy.png", "base.png", "joint.png", "snapshots.png",
+             "recording.html", "scenario.yaml", "summary.json")
 
 
 def apply_overrides(scenario, assignments):
@@ -44,28 +49,49 @@ def apply_overrides(scenario, assignments):
     return updated.validate()
 
 
+@dataclasses.dataclass
+class RunResult:
+    """What one whole-body run produced: its summary.json, its log and their analysis."""
+
+    summary: dict
+    log: SimulationLog
+    analysis: RunAnalysis
+
+
 def run_scenario(scenario, out_dir, *, html=True, meshcat=None, show_progress=True):
     """Simulates the scenario and writes summary.json, log.npz, figures, the
-    recording and the resolved scenario into out_dir. Returns the summary.
+    recording and the resolved scenario into out_dir, as a whole: the files appear
+    together once all are written (see wbimp_drake.output.files.atomic_directory).
+
+    Everything that can be checked (the scenario, out_dir, simulation.plot_joint) is
+    checked before the simulation starts.
 
     Args:
         html: record the run in Meshcat and write recording.html.
         meshcat: the Meshcat to record in (implies html); a new one if None.
+
+    Returns:
+        a RunResult.
     """
-    out_dir = Path(out_dir)
+    scenario.validate()
+    out_dir = output_directory(out_dir)
+    check_replaceable(out_dir, RUN_FILES, "wbimp run")
+    robot_plants = RobotPlants(scenario.robot)
+    joint, joint_name = _plot_joint(scenario, robot_plants.model)
     if meshcat is None and html:
         meshcat = _meshcat()
     log = simulate(scenario, meshcat=meshcat, show_progress=show_progress)
-    robot_plants = RobotPlants(scenario.robot)
     run = analyze_run(scenario, log, robot_plants)
     summary = summarize(scenario, log, run)
+    with atomic_directory(out_dir, RUN_FILES, "wbimp run") as tmp:
+        _write_run(tmp, scenario, log, run, summary, robot_plants, (joint, joint_name), meshcat)
+    return RunResult(summary=summary, log=log, analysis=run)
 
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as error:
-        raise ConfigError(f"--out: cannot create {str(out_dir)!r}: {error.strerror}") from None
+
+def _write_run(out_dir, scenario, log, run, summary, robot_plants, plot_joint, meshcat):
     label = "with" if scenario.impedance.compensation else "without"
     title = f"{scenario.description} ({label} compensation)"
+    joint, joint_name = plot_joint
 
     def save_npz(tmp):
         with open(tmp, "wb") as stream:
@@ -75,7 +101,6 @@ def run_scenario(scenario, out_dir, *, html=True, meshcat=None, show_progress=Tr
     write_atomically(out_dir / "tcp.png", lambda tmp: plots.plot_tcp_response(log, run, tmp, title=title))
     write_atomically(out_dir / "energy.png", lambda tmp: plots.plot_energy(log, run, tmp, title=title))
     write_atomically(out_dir / "base.png", lambda tmp: plots.plot_base(log, tmp, title=title))
-    joint, joint_name = _plot_joint(scenario, robot_plants.model)
     write_atomically(
         out_dir / "joint.png",
         lambda tmp: plots.plot_joint(
@@ -96,7 +121,6 @@ def run_scenario(scenario, out_dir, *, html=True, meshcat=None, show_progress=Tr
     write_atomically(
         out_dir / "summary.json", lambda tmp: Path(tmp).write_text(json.dumps(summary, indent=2) + "\n")
     )
-    return summary
 
 
 def _plot_joint(scenario, model):
