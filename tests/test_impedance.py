@@ -5,6 +5,7 @@ from pydrake.autodiffutils import AutoDiffXd
 from pydrake.systems.primitives import Linearize
 
 import planar_arm
+from impedance_at_state import LawAtState
 from linear3dof_analytic import D_QQ, M_QR
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.control.impedance import (
@@ -58,8 +59,10 @@ def test_linear_robot_torques_by_hand(linear_robot, compensation):
     np.testing.assert_allclose(
         controller.get_tau_q_output_port().Eval(context), expected_q, rtol=1e-14
     )
-    np.testing.assert_allclose(controller.task_error(context), [error], rtol=1e-14)
-    assert controller.potential_energy(context) == pytest.approx(0.5 * K * error**2)
+    at_state = LawAtState(linear_robot, ImpedanceConfig(stiffness=[K]), np.concatenate([q, qd]),
+                          pose_des=[x_des, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
+    np.testing.assert_allclose(at_state.task_error(), [error], rtol=1e-14)
+    assert at_state.potential_energy() == pytest.approx(0.5 * K * error**2)
 
 
 def test_tcp_des_input_overrides_the_parameter(linear_robot):
@@ -101,14 +104,18 @@ def test_scalar_conversion(arm_robot):
     assert isinstance(converted, WholeBodyImpedanceController_[AutoDiffXd])
 
 
-def _arm_controller(arm_robot, q, v, rdd, compensation, stiffness=None, target=None):
-    config = ImpedanceConfig(
+def _arm_config(compensation=True, stiffness=None):
+    return ImpedanceConfig(
         translation_axes="xyz",
         rotation=True,
         stiffness=stiffness or [300.0, 200.0, 100.0, 30.0, 20.0, 10.0],
         joint_damping=[2.0, 3.0],
         compensation=compensation,
     )
+
+
+def _arm_controller(arm_robot, q, v, rdd, compensation, stiffness=None, target=None):
+    config = _arm_config(compensation, stiffness)
     controller = WholeBodyImpedanceController(arm_robot, config, tcp_target=target)
     context = controller.CreateDefaultContext()
     controller.get_state_input_port().FixValue(context, np.concatenate([q, v]))
@@ -164,24 +171,31 @@ def test_impedance_torque_is_minus_the_potential_gradient(arm_robot):
     """tau_imp = -(dV_imp/dy)^T, eq. (13), by central differences of V_imp (6-D task)."""
     q, _, _ = _arm_state()
     target = _tcp_pose(arm_robot, q + np.array([0.05, -0.04, 0.3, -0.2, 0.25]))
-    controller, context = _arm_controller(arm_robot, q, np.zeros(5), np.zeros(3), True, target=target)
-    tau = controller.impedance_torque(context)
+    config = _arm_config()
+
+    def law_at(q):
+        return LawAtState(arm_robot, config, np.concatenate([q, np.zeros(5)]), pose_des=target)
+
+    tau = law_at(q).impedance_torque()
     step = 1e-6
     gradient = np.zeros(5)
     for i in range(5):
         for sign in (1.0, -1.0):
             shifted = q.copy()
             shifted[i] += sign * step
-            controller.get_state_input_port().FixValue(context, np.concatenate([shifted, np.zeros(5)]))
-            gradient[i] += sign * controller.potential_energy(context) / (2 * step)
+            gradient[i] += sign * law_at(shifted).potential_energy() / (2 * step)
     assert np.abs(tau).max() > 1.0
     np.testing.assert_allclose(tau, -gradient, rtol=1e-6, atol=1e-6)
+    # The controller outputs the same spring (no velocity: no damping).
+    controller, context = _arm_controller(arm_robot, q, np.zeros(5), np.zeros(3), True, target=target)
+    np.testing.assert_allclose(controller.get_tau_virt_output_port().Eval(context), tau[:3], rtol=1e-14)
 
 
 def test_rotation_potential_has_the_configured_small_angle_stiffness(arm_robot):
     q, _, _ = _arm_state()
+    stiffness = [1, 1, 1, 40.0, 40.0, 40.0]
     controller, context = _arm_controller(
-        arm_robot, q, np.zeros(5), np.zeros(3), True, stiffness=[1, 1, 1, 40.0, 40.0, 40.0],
+        arm_robot, q, np.zeros(5), np.zeros(3), True, stiffness=stiffness,
         target=_tcp_pose(arm_robot, q),
     )
     # Turn the target by a small angle about the TCP's own z axis.
@@ -192,8 +206,15 @@ def test_rotation_potential_has_the_configured_small_angle_stiffness(arm_robot):
     R_WT = RotationMatrix(Quaternion(pose[3:]))
     angle = 1e-3
     R_WD = R_WT.multiply(RotationMatrix(RollPitchYaw(0, 0, angle)))
-    controller.set_tcp_des(context, pose_vector(RigidTransform(R_WD, pose[:3])))
-    assert controller.potential_energy(context) == pytest.approx(0.5 * 40.0 * angle**2, rel=1e-5)
+    target = pose_vector(RigidTransform(R_WD, pose[:3]))
+    at_state = LawAtState(arm_robot, _arm_config(stiffness=stiffness),
+                          np.concatenate([q, np.zeros(5)]), pose_des=target)
+    assert at_state.potential_energy() == pytest.approx(0.5 * 40.0 * angle**2, rel=1e-5)
+    # set_tcp_des moves the controller's target to the same pose.
+    controller.set_tcp_des(context, target)
+    np.testing.assert_allclose(controller.get_tau_virt_output_port().Eval(context),
+                               at_state.impedance_torque()[:3], rtol=1e-12, atol=1e-15)
+    assert np.abs(at_state.impedance_torque()[3:]).max() > 1e-3
 
 
 @pytest.mark.parametrize(

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import planar_arm
+from impedance_at_state import LawAtState
 from linear3dof_analytic import J_Q, M_QQ
 from wbimp_drake.analysis.energy import analyze_run
 from wbimp_drake.analysis.run_summary import cumulative_integral
@@ -73,17 +74,16 @@ def test_double_diagonalization_on_the_linear_robot_by_hand(m_adm, stiffness):
         damping_ratio=xi,
         joint_damping=list(joint_damping),
     )
-    controller = WholeBodyImpedanceController(RobotPlants(RobotConfig()), config)
+    plants = RobotPlants(RobotConfig())
+    controller = WholeBodyImpedanceController(plants, config)
     assert controller.uses_admittance_inertia()
-    context = controller.CreateDefaultContext()
-    controller.get_m_adm_input_port().FixValue(context, [m_adm])
-    controller.get_state_input_port().FixValue(context, [0.1, 0.5, 0.4, 0.2, -0.1, 0.3])
-    controller.get_rdd_des_input_port().FixValue(context, [0.0])
+    state = [0.1, 0.5, 0.4, 0.2, -0.1, 0.3]
+    at_state = LawAtState(plants, config, state, m_adm=[m_adm])
 
     Mbar = np.zeros((3, 3))
     Mbar[0, 0], Mbar[1:, 1:] = m_adm, M_QQ
-    np.testing.assert_allclose(controller.inertia_bar(context), Mbar, rtol=1e-14)
-    np.testing.assert_allclose(controller.task_jacobian(context), [[1.0, 1.0, 1.0]], rtol=1e-14)
+    np.testing.assert_allclose(at_state.inertia_bar(), Mbar, rtol=1e-14)
+    np.testing.assert_allclose(at_state.task_jacobian(), [[1.0, 1.0, 1.0]], rtol=1e-14)
     # J Mbar^-1 J^T = 1/m_adm + J_q M_qq^-1 J_q^T = 1/m_adm + 1 (M_qq^-1 = [[1, -1], [-1, 2]]),
     # far above TASK_INERTIA_REGULARIZATION: no damping of the inverse here.
     inner = 1.0 / m_adm + J_Q @ np.linalg.solve(M_QQ, J_Q)
@@ -92,20 +92,28 @@ def test_double_diagonalization_on_the_linear_robot_by_hand(m_adm, stiffness):
     Lambda = 1.0 / inner
     D_x = 2 * xi * np.sqrt(stiffness * Lambda)
     expected = D_x * np.outer(J_Q, J_Q) + np.diag(joint_damping)
-    np.testing.assert_allclose(controller.damping_matrix(context), expected, rtol=1e-12)
+    np.testing.assert_allclose(at_state.damping_matrix(), expected, rtol=1e-12)
     # The textbook value, to the relative size of the tiny joint damping.
     textbook = 2 * xi * np.sqrt(stiffness * m_adm / (1.0 + m_adm))
-    np.testing.assert_allclose(controller.damping_matrix(context)[0, 0], textbook, rtol=1e-8)
+    np.testing.assert_allclose(at_state.damping_matrix()[0, 0], textbook, rtol=1e-8)
+    # The controller damps with it: tau_q at rdd = 0 less the same state at rest.
+    context = controller.CreateDefaultContext()
+    controller.get_m_adm_input_port().FixValue(context, [m_adm])
+    controller.get_rdd_des_input_port().FixValue(context, [0.0])
+    controller.get_state_input_port().FixValue(context, state)
+    moving = controller.get_tau_q_output_port().Eval(context).copy()
+    controller.get_state_input_port().FixValue(context, state[:3] + [0.0, 0.0, 0.0])
+    resting = controller.get_tau_q_output_port().Eval(context)
+    np.testing.assert_allclose(moving - resting, -expected @ state[4:], rtol=1e-12)
 
 
 def test_constant_damping_ignores_the_admittance_inertia():
     config = ImpedanceConfig(joint_damping=[1.5, 2.5])
-    controller = WholeBodyImpedanceController(RobotPlants(RobotConfig()), config)
+    plants = RobotPlants(RobotConfig())
+    controller = WholeBodyImpedanceController(plants, config)
     assert not controller.uses_admittance_inertia()
-    context = controller.CreateDefaultContext()
-    controller.get_m_adm_input_port().FixValue(context, [3.0])
-    controller.get_state_input_port().FixValue(context, [0.1, 0.5, 0.4, 0.2, -0.1, 0.3])
-    np.testing.assert_allclose(controller.damping_matrix(context), np.diag([1.5, 2.5]), rtol=1e-15)
+    at_state = LawAtState(plants, config, [0.1, 0.5, 0.4, 0.2, -0.1, 0.3], m_adm=[3.0])
+    np.testing.assert_allclose(at_state.damping_matrix(), np.diag([1.5, 2.5]), rtol=1e-15)
 
 
 # --- 3. eq. (20): the compensation decouples the upper body from rdd ---------------
@@ -144,11 +152,8 @@ def test_compensation_makes_the_upper_body_independent_of_rdd(arm_robot, damping
         # Block-diagonal closed-loop inertia: M_qq qdd + C_qq qd = tau_imp,q + tau_damp,q,
         # with C_qq qd the arm's Coriolis force when the base is still.
         coriolis_qq = planar_arm.coriolis(q, np.concatenate([np.zeros(3), v[3:]]))[3:]
-        force = (
-            controller.impedance_torque(context)[3:]
-            - controller.damping_matrix(context) @ v[3:]
-            - coriolis_qq
-        )
+        at_state = LawAtState(arm_robot, config, np.concatenate([q, v]), m_adm=[7.5, 7.5, 2.5])
+        force = at_state.impedance_torque()[3:] - at_state.damping_matrix() @ v[3:] - coriolis_qq
         M_qq = planar_arm.mass_matrix(q, v)[3:, 3:]
         np.testing.assert_allclose(qdd_a, np.linalg.solve(M_qq, force), rtol=0, atol=1e-10)
     else:
@@ -162,34 +167,31 @@ def test_compensation_makes_the_upper_body_independent_of_rdd(arm_robot, damping
 def justin_torso_perturbed(justin_scenario, justin_plants):
     """Justin's controller at the nominal posture with the torso moved and moving."""
     model = justin_plants.model
-    controller = WholeBodyImpedanceController(justin_plants, justin_scenario.impedance)
-    context = controller.CreateDefaultContext()
     q, v = model.posture.copy(), np.zeros(model.num_velocities)
     q[[TORSO1, TORSO2, TORSO3]] += [0.1, -0.08, 0.05]
     q[TORSO4] += 0.08 - 0.05  # q4 = -(q2 + q3) + the sag, as the mechanism holds it
     v[[TORSO1, TORSO2, TORSO3]] = [0.2, -0.1, 0.3]
     v[TORSO4] = -(v[TORSO2] + v[TORSO3])
-    controller.get_state_input_port().FixValue(context, np.concatenate([q, v]))
-    controller.get_m_adm_input_port().FixValue(context, justin_scenario.admittance.mass)
-    controller.get_rdd_des_input_port().FixValue(context, np.zeros(3))
+    at_state = LawAtState(justin_plants, justin_scenario.impedance, np.concatenate([q, v]),
+                          m_adm=justin_scenario.admittance.mass)
     # The torso impedance of NullspaceConfig, over y, by hand (the arm is far from
     # singular, so the manipulability task is idle).
     nullspace = justin_scenario.impedance.nullspace
-    assert controller.manipulability(context) > nullspace.manipulability_threshold
+    assert at_state.manipulability() > nullspace.manipulability_threshold
     y_index = [model.joint_names.index(name) for name in nullspace.torso_joints]
     plant_index = model.independent[y_index]
     tau0 = np.zeros(model.independent.size)
     tau0[y_index] = -np.asarray(nullspace.torso_stiffness) * (
         q[plant_index] - model.posture[plant_index]
     ) - np.asarray(nullspace.torso_damping) * v[plant_index]
-    return controller, context, tau0
+    return at_state, tau0
 
 
 def test_nullspace_torque_only_removes_a_task_force(justin_torso_perturbed):
     """tau_n = N^T tau0 = tau0 - J^T (Lambda J Mbar^-1 tau0): tau0 - tau_n lies in range(J^T)."""
-    controller, context, tau0 = justin_torso_perturbed
-    tau_n = controller.nullspace_torque(context)
-    J = controller.task_jacobian(context)
+    at_state, tau0 = justin_torso_perturbed
+    tau_n = at_state.nullspace_torque()
+    J = at_state.task_jacobian()
     assert J.shape == (6, 13)
     assert np.linalg.norm(tau_n) > 1.0
     task_force, *_ = np.linalg.lstsq(J.T, tau0 - tau_n, rcond=None)
@@ -198,10 +200,10 @@ def test_nullspace_torque_only_removes_a_task_force(justin_torso_perturbed):
 
 def test_nullspace_torque_does_not_accelerate_the_tcp(justin_torso_perturbed):
     """J Mbar^-1 tau_n = 0 (Sect. 4.2.2 (iii)), relative to what tau0 alone would do."""
-    controller, context, tau0 = justin_torso_perturbed
-    tau_n = controller.nullspace_torque(context)
-    J = controller.task_jacobian(context)
-    Mbar = controller.inertia_bar(context)
+    at_state, tau0 = justin_torso_perturbed
+    tau_n = at_state.nullspace_torque()
+    J = at_state.task_jacobian()
+    Mbar = at_state.inertia_bar()
     assert np.linalg.norm(tau_n) > 1.0
     unprojected = J @ np.linalg.solve(Mbar, tau0)
     assert np.linalg.norm(unprojected) > 0.1  # the projection has work to do
@@ -356,22 +358,24 @@ def test_singularity_avoidance_raises_the_manipulability_without_moving_the_tcp(
     scenario.impedance.nullspace.torso_damping = []
     scenario.impedance.nullspace.manipulability_threshold = 1.0  # above the nominal 0.11
     plants = RobotPlants(scenario.robot)
-    controller = WholeBodyImpedanceController(plants, scenario.impedance)
-    context = controller.CreateDefaultContext()
-    controller.get_m_adm_input_port().FixValue(context, scenario.admittance.mass)
-    controller.get_rdd_des_input_port().FixValue(context, np.zeros(3))
     posture = plants.model.posture
     state = np.concatenate([posture, np.zeros(posture.size)])
-    controller.get_state_input_port().FixValue(context, state)
-    m0 = controller.manipulability(context)
-    tau_n = controller.nullspace_torque(context)
+    at_state = LawAtState(plants, scenario.impedance, state, m_adm=scenario.admittance.mass)
+    m0 = at_state.manipulability()
+    tau_n = at_state.nullspace_torque()
     assert np.linalg.norm(tau_n) > 1e-3
     # The motion it starts: ydd = Mbar^-1 tau_n; a small step along it.
-    step = np.linalg.solve(controller.inertia_bar(context), tau_n)
+    step = np.linalg.solve(at_state.inertia_bar(), tau_n)
     step *= 1e-4 / np.abs(step).max()
-    J = controller.task_jacobian(context)
+    J = at_state.task_jacobian()
     np.testing.assert_allclose(J @ step, 0.0, atol=1e-9)
     moved = state.copy()
     moved[: posture.size] += plants.model.coupling_matrix @ step  # coupled joints follow
-    controller.get_state_input_port().FixValue(context, moved)
-    assert controller.manipulability(context) > m0
+    assert LawAtState(plants, scenario.impedance, moved).manipulability() > m0
+    # The controller applies it: its tau_virt at rest is the projected torque's base part.
+    controller = WholeBodyImpedanceController(plants, scenario.impedance)
+    context = controller.CreateDefaultContext()
+    controller.get_m_adm_input_port().FixValue(context, scenario.admittance.mass)
+    controller.get_state_input_port().FixValue(context, state)
+    np.testing.assert_allclose(controller.get_tau_virt_output_port().Eval(context), tau_n[:3],
+                               rtol=1e-12, atol=1e-12)

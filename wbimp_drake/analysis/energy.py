@@ -6,7 +6,8 @@ import numpy as np
 
 from pydrake.multibody.tree import JacobianWrtVariable
 
-from wbimp_drake.control.impedance import WholeBodyImpedanceController
+from wbimp_drake.control import impedance_law as law
+from wbimp_drake.control.impedance_config import ImpedanceLawSetup
 from wbimp_drake.robot.model import RobotPlants
 
 
@@ -32,26 +33,52 @@ class RunAnalysis:
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
 
 
+@dataclasses.dataclass
+class _Gains:
+    """The scenario's admittance and impedance gains, as the controller starts with them."""
+
+    m_adm: np.ndarray
+    d_adm: np.ndarray
+    stiffness: np.ndarray
+    joint_damping: np.ndarray
+
+
+def _potential_and_damping(robot, pose_des, gains, setup):
+    """(V_imp, D_qq) at one state (a RobotAtState) for the desired pose."""
+    J_task = law.task_jacobian(robot.R_WT, robot.J, setup.axes, setup.rotation)
+    _, energy = law.spring(robot.p_WT, robot.quaternion, J_task, pose_des, gains.stiffness,
+                           setup.axes, setup.rotation)
+    inner_values = None
+    if setup.double_diagonalization:
+        M_qq_inv = law.upper_inverse(robot.M, setup.nr)
+        inner_values, _ = law.task_space(J_task, gains.m_adm, M_qq_inv)
+    D_qq = law.damping_matrix(gains.joint_damping, J_task, inner_values, gains.stiffness,
+                              setup.damping_ratio, setup.nr, setup.double_diagonalization)
+    return energy, D_qq
+
+
 def analyze_run(scenario, log, robot_plants=None):
     """Evaluates TCP error and the energy terms along the log.
 
     Works in the controller's coordinates y = (r, q) (coupled passive joints are not
     in y). yd = (rd_des, qd): the base enters with the admittance velocity and
-    inertia, as in eq. (24) and the paper's Fig. 7.
+    inertia, as in eq. (24) and the paper's Fig. 7. V_imp and D_qq come from the
+    control law's own functions (control/impedance_law.py) with the scenario's gains.
     """
     robot_plants = robot_plants or RobotPlants(scenario.robot)
     model = robot_plants.model
-    controller = WholeBodyImpedanceController(robot_plants, scenario.impedance)
-    context = controller.CreateDefaultContext()
-    m_adm = np.asarray(scenario.admittance.mass, dtype=float)
-    d_adm = np.asarray(scenario.admittance.damping, dtype=float)
-    controller.get_m_adm_input_port().FixValue(context, m_adm)
-    controller.get_rdd_des_input_port().FixValue(context, np.zeros(model.num_base))
+    setup = ImpedanceLawSetup.from_config(model, scenario.impedance)
+    gains = _Gains(
+        m_adm=np.asarray(scenario.admittance.mass, dtype=float),
+        d_adm=np.asarray(scenario.admittance.damping, dtype=float),
+        stiffness=np.asarray(scenario.impedance.stiffness, dtype=float),
+        joint_damping=np.asarray(scenario.impedance.joint_damping, dtype=float),
+    )
     plant = robot_plants.float_plant
     plant_context = plant.CreateDefaultContext()
     tcp = plant.GetFrameByName(model.tcp_frame)
     world = plant.world_frame()
-    nr, S, upper = model.num_base, model.coupling_matrix, model.independent[model.num_base :]
+    nr, upper = model.num_base, model.independent[model.num_base :]
 
     n = log.time.size
     tcp_position = np.zeros((n, 3))
@@ -64,23 +91,20 @@ def analyze_run(scenario, log, robot_plants=None):
         qd = log.v[k, upper]
         v = log.v[k].copy()
         v[:nr] = log.rd_des[k]
-        controller.get_state_input_port().FixValue(context, np.concatenate([log.q[k], v]))
-        controller.get_tcp_des_input_port().FixValue(context, log.tcp_des[k])
         plant.SetPositionsAndVelocities(plant_context, np.concatenate([log.q[k], v]))
-        X_WT = tcp.CalcPoseInWorld(plant_context)
-        tcp_position[k] = X_WT.translation()
-        tcp_error[k] = np.linalg.norm(X_WT.translation() - log.tcp_des[k, :3])
-        M_qq = (S.T @ plant.CalcMassMatrix(plant_context) @ S)[nr:, nr:]
-        kinetic[k] = 0.5 * (m_adm @ log.rd_des[k] ** 2) + 0.5 * qd @ M_qq @ qd
-        potential[k] = controller.potential_energy(context)
+        robot = law.evaluate_robot(plant, plant_context, tcp, setup)
+        tcp_position[k] = robot.p_WT
+        tcp_error[k] = np.linalg.norm(robot.p_WT - log.tcp_des[k, :3])
+        M_qq = robot.M[nr:, nr:]
+        kinetic[k] = 0.5 * (gains.m_adm @ log.rd_des[k] ** 2) + 0.5 * qd @ M_qq @ qd
+        potential[k], D_qq = _potential_and_damping(robot, log.tcp_des[k], gains, setup)
         J = plant.CalcJacobianTranslationalVelocity(
             plant_context, JacobianWrtVariable.kV, tcp, np.zeros(3), world, world
         )
         # The platform rejects the push's base part (tau_ext_r is not measured,
         # Sect. 3.2), so only the upper body's share tau_ext_q = J_q^T F enters.
         external_power[k] = (J[:, nr:] @ v[nr:]) @ log.push_force[k]
-        D_qq = controller.damping_matrix(context)
-        dissipation[k] = d_adm @ log.rd_des[k] ** 2 + qd @ D_qq @ qd
+        dissipation[k] = gains.d_adm @ log.rd_des[k] ** 2 + qd @ D_qq @ qd
     return RunAnalysis(
         time=log.time,
         tcp_position=tcp_position,

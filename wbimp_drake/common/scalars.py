@@ -1,8 +1,9 @@
-"""Float values of Drake scalars, for code that runs as double and as AutoDiffXd."""
+"""Scalar helpers for code that runs as double and as AutoDiffXd."""
 
 import numpy as np
 
 from pydrake.autodiffutils import AutoDiffXd, ExtractValue
+from pydrake.math import inv
 
 
 def float_value(scalar):
@@ -16,3 +17,19 @@ def float_values(array):
     if array.dtype != object:
         return array.astype(float)
     return ExtractValue(array.reshape(-1, 1)).reshape(array.shape)
+
+
+def inverse(matrix):
+    """The inverse of a square matrix of floats or of AutoDiffXd (Eigen's, both)."""
+    return inv(matrix)
+
+
+def saturate(value, limit):
+    """Clips each entry of value to [-limit, limit] (limit: one bound or one per entry).
+
+    np.clip's result without its fixed cost, which dominates on a few entries; for
+    float and AutoDiffXd entries alike (an entry within its bounds keeps its
+    derivatives).
+    """
+    limit = np.asarray(limit, dtype=float)
+    return np.minimum(np.maximum(value, -limit), limit)

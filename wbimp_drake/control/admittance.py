@@ -8,6 +8,7 @@ from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.common.scalars import saturate
 from wbimp_drake.common.validation import (
     require_finite_vector,
     require_nonnegative_vector,
@@ -62,17 +63,6 @@ def validate_admittance(mass, damping, max_force=(), *, field="admittance"):
                 f"got {max_force.size}"
             )
     return mass, damping, max_force
-
-
-def saturate(value, limit):
-    """Clips each entry of value to [-limit, limit] (limit: one bound or one per entry).
-
-    np.clip's result without its fixed cost, which dominates on a few entries; for
-    float and AutoDiffXd entries alike (an entry within its bounds keeps its
-    derivatives).
-    """
-    limit = np.asarray(limit, dtype=float)
-    return np.minimum(np.maximum(value, -limit), limit)
 
 
 @TemplateSystem.define("AdmittanceSystem_")
