@@ -14,12 +14,12 @@ from pathlib import Path
 
 import numpy as np
 
-from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JointIndex
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.validation import require_finite_vector
+from wbimp_drake.robot import coordinates, parsing
 
 MODELS_PACKAGE = "wbimp_models"
 
@@ -66,6 +66,16 @@ class RobotConfig:
         torque_limits: per upper-body joint name, the largest |torque| (Nm or N).
         joint_groups: named groups of controlled joints ("torso", "arm") that run
             summaries report on; empty for one group of all upper-body joints.
+        base: a planar joint the toolkit adds from the world to the model's root
+            link, for models without base joints (then base_joints is its joint).
+        packages: ``package://`` names and their folders, besides the built-in
+            and the installed description packages (example-robot-data).
+        locked_joints: joints welded at their posture value (names or globs such
+            as ``hand_*``): wheels, head, fingers.
+        repair_inertias: accept Drake's nearest valid inertia for links whose
+            inertia is physically invalid, reporting each; else such a link is an error.
+        posture_by_joint: the posture by joint name instead of ``posture`` (0 for
+            joints not named; also the locked joints' values).
     """
 
     model: str = "package://wbimp_models/linear3dof/linear3dof.urdf"
@@ -76,6 +86,11 @@ class RobotConfig:
     couplings: list[JointCouplingConfig] = dataclasses.field(default_factory=list)
     torque_limits: dict[str, float] = dataclasses.field(default_factory=dict)
     joint_groups: dict[str, list[str]] = dataclasses.field(default_factory=dict)
+    base: parsing.RobotBaseConfig = dataclasses.field(default_factory=parsing.RobotBaseConfig)
+    packages: dict[str, str] = dataclasses.field(default_factory=dict)
+    locked_joints: list[str] = dataclasses.field(default_factory=list)
+    repair_inertias: bool = False
+    posture_by_joint: dict[str, float] = dataclasses.field(default_factory=dict)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -126,41 +141,14 @@ def add_robot(plant, config):
     """Parses the robot into ``plant`` (not yet finalized) and sets gravity.
 
     Returns the model instances added. Raises ConfigError for a model that is
-    missing or does not parse.
+    missing or does not parse; robot/parsing.py has the parser's policy.
     """
-    parser = Parser(plant)
-    # Strict: a warning (such as a physically invalid inertia, which Drake would
-    # otherwise replace silently) is an error here.
-    parser.SetStrictParsing()
-    parser.package_map().Add(MODELS_PACKAGE, str(models_directory()))
-    try:
-        if config.model.startswith("package://"):
-            instances = parser.AddModels(url=config.model)
-        else:
-            path = Path(config.model).expanduser()
-            if not path.is_file():
-                raise ConfigError(f"robot.model: no such file {config.model!r}")
-            package_xml = _enclosing_package_xml(path)
-            if package_xml is not None:
-                parser.package_map().AddPackageXml(str(package_xml))
-            instances = parser.AddModels(file_name=str(path))
-    except RuntimeError as error:
-        message = " ".join(str(error).split())
-        raise ConfigError(
-            f"robot.model {config.model!r} does not parse: {message}"
-        ) from None
+    instances, _ = parsing.parse_model(plant, config, {MODELS_PACKAGE: models_directory()})
+    parsing.mount_base(plant, config)
+    parsing.lock_joints(plant, config)
     gravity = require_finite_vector(config.gravity, "robot.gravity", size=3)
     plant.mutable_gravity_field().set_gravity_vector(gravity)
     return instances
-
-
-def _enclosing_package_xml(path, levels=5):
-    """The package.xml of the ROS-style package holding ``path``, if any."""
-    for folder in list(path.resolve().parents)[:levels]:
-        candidate = folder / "package.xml"
-        if candidate.is_file():
-            return candidate
-    return None
 
 
 def make_robot_plant(config):
@@ -178,8 +166,9 @@ def describe_robot(plant, config):
             f"robot.model {config.model!r}: joints with quaternions are not supported "
             f"(nq = {plant.num_positions()}, nv = {plant.num_velocities()})"
         )
+    config = coordinates.resolve_robot_config(plant, config)
     joints_by_name = {}
-    for index in range(plant.num_joints()):
+    for index in plant.GetJointIndices():
         joint = plant.get_joint(JointIndex(index))
         joints_by_name.setdefault(joint.name(), joint)
     if not config.base_joints:
@@ -202,7 +191,11 @@ def describe_robot(plant, config):
             )
         next_velocity += joint.num_velocities()
     if not plant.HasFrameNamed(config.tcp_frame):
-        raise ConfigError(f"robot.tcp_frame: no frame {config.tcp_frame!r} in the model")
+        frames = [plant.get_frame(i).name() for i in range(plant.num_frames())]
+        raise ConfigError(
+            f"robot.tcp_frame: no frame {config.tcp_frame!r} in the model"
+            + parsing.close_matches(config.tcp_frame, frames, "frame")
+        )
     posture = require_finite_vector(
         config.posture, "robot.posture", size=plant.num_positions()
     )
@@ -312,6 +305,7 @@ class RobotPlants:
         self.config = config
         self.float_plant = make_robot_plant(config)
         self.model = describe_robot(self.float_plant, config)
+        coordinates.check_posture_holds(self.float_plant, self.model)
         self._contexts = {}
 
     @functools.cached_property
@@ -350,7 +344,7 @@ def vertical_reach(robot_plants):
     point = tcp.CalcPoseInWorld(context).translation()
     reach, body = 0.0, tcp.body()
     joint_by_child = {}
-    for index in range(plant.num_joints()):
+    for index in plant.GetJointIndices():
         joint = plant.get_joint(JointIndex(index))
         joint_by_child[joint.child_body().index()] = joint
     while body.index() not in base_bodies:

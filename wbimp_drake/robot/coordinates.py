@@ -1,0 +1,101 @@
+"""The scenario's robot fields in the plant's own terms, and the posture's load check.
+
+``resolve_robot_config`` turns what a user writes (a posture by joint name, a base
+the toolkit mounts, limits the URDF already has) into what ``describe_robot``
+checks: base joints in order, a posture in the plant's coordinate order (Drake's
+tree order, which ``wbimp robot`` prints), torque limits per joint.
+"""
+
+import dataclasses
+
+import numpy as np
+
+from pydrake.multibody.tree import JointIndex
+
+from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.robot import parsing
+
+
+def coordinate_names(plant):
+    """One name per generalized position: the joint's, with Drake's suffix when it has several."""
+    names = [""] * plant.num_positions()
+    for index in plant.GetJointIndices():
+        joint = plant.get_joint(JointIndex(index))
+        for k in range(joint.num_positions()):
+            suffix = f"_{joint.position_suffix(k)}" if joint.num_positions() > 1 else ""
+            names[joint.position_start() + k] = joint.name() + suffix
+    return names
+
+
+def resolve_robot_config(plant, config):
+    """A copy of ``config`` with base_joints, posture and torque_limits resolved on ``plant``.
+
+    - ``robot.base`` set: base_joints is its joint;
+    - ``robot.posture_by_joint`` set: posture is built from it (0 where unnamed);
+    - torque limits default to the URDF's ``<limit effort>`` of each moving joint,
+      the scenario's values override.
+    """
+    base_joints = list(config.base_joints)
+    if config.base.kind:
+        base_joints = [config.base.joint]
+    posture = list(config.posture)
+    if config.posture_by_joint:
+        posture = _posture_from_mapping(plant, config)
+    report = parsing.load_report(config)
+    limits = {}
+    if report is not None:
+        moving = {
+            plant.get_joint(JointIndex(i)).name()
+            for i in plant.GetJointIndices()
+            if plant.get_joint(JointIndex(i)).num_velocities() == 1
+        }
+        coupled = {coupling.joint for coupling in config.couplings}
+        limits = {
+            name: effort for name, effort in report.effort_limits.items()
+            if name in moving and name not in base_joints and name not in coupled
+        }
+    limits.update(config.torque_limits)
+    return dataclasses.replace(
+        config, base_joints=base_joints, posture=posture, torque_limits=limits
+    )
+
+
+def _posture_from_mapping(plant, config):
+    names = coordinate_names(plant)
+    locked = {
+        plant.get_joint(JointIndex(i)).name()
+        for i in plant.GetJointIndices()
+        if plant.get_joint(JointIndex(i)).num_velocities() == 0
+    }
+    posture = np.zeros(plant.num_positions())
+    for name, value in config.posture_by_joint.items():
+        if name in names:
+            posture[names.index(name)] = value
+        elif name not in locked:
+            raise ConfigError(
+                f"robot.posture_by_joint: no coordinate {name!r} in the model"
+                + parsing.close_matches(name, names, "coordinate")
+            )
+    return posture.tolist()
+
+
+def gravity_torques(plant, model):
+    """The torque each upper-body independent coordinate needs to hold the posture."""
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, model.posture)
+    tau_g = plant.CalcGravityGeneralizedForces(context)
+    holding = -(model.coupling_matrix.T @ tau_g)
+    return holding[model.num_base:]
+
+
+def check_posture_holds(plant, model):
+    """Refuses a posture whose gravity torque exceeds a joint's torque limit."""
+    holding = gravity_torques(plant, model)
+    names = model.joint_names[model.num_base:]
+    for name, torque, limit in zip(names, holding, model.torque_limits):
+        if abs(torque) > limit:
+            unit = "N" if plant.GetJointByName(name).type_name() == "prismatic" else "Nm"
+            raise ConfigError(
+                f"robot.posture: holding it against gravity takes {abs(torque):.3g} {unit} at "
+                f"joint {name!r}, over its torque limit of {limit:.3g} {unit} (robot.torque_limits)"
+            )

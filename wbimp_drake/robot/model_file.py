@@ -1,0 +1,131 @@
+"""A robot's model file as text: what the toolkit reads from it besides Drake's parser.
+
+A stock ROS URDF carries collision meshes no study here uses (and Drake cannot
+hull STL files), effort limits Drake drops without transmissions, and mesh
+paths relative to the file. These helpers read the file once and prepare the
+text the parser gets, keeping every line where it was so that Drake's
+diagnostics still point at the right line of the original file.
+"""
+
+import dataclasses
+import re
+import xml.etree.ElementTree as ElementTree
+from pathlib import Path
+
+from wbimp_drake.common.errors import ConfigError
+
+# A <collision> element, self-closing or not; newlines inside are kept on removal.
+_COLLISION = re.compile(r"<collision\b[^>]*?/>|<collision\b.*?</collision\s*>", re.DOTALL)
+_MESH_FILENAME = re.compile(r'(<mesh\b[^>]*?\bfilename\s*=\s*)(["\'])(.*?)\2', re.DOTALL)
+_LINK_START = re.compile(r"<link\b[^>]*?\bname\s*=\s*[\"']([^\"']+)[\"']")
+
+
+@dataclasses.dataclass(frozen=True)
+class ModelText:
+    """The URDF text to parse, and what the toolkit learned from the file."""
+
+    text: str
+    changed: bool  # whether text differs from the file (then parse the string)
+    effort_limits: dict  # joint name -> the URDF's <limit effort> (> 0 only)
+    inertials: dict  # link name -> (mass, (ixx, iyy, izz, ixy, ixz, iyz))
+    link_lines: tuple  # (line number, link name) of each <link>, in order
+
+
+def read_urdf(path, resolve_url, convert_mesh=None):
+    """Reads the URDF at ``path`` into a ModelText without collision geometry.
+
+    Args:
+        path: the file.
+        resolve_url: maps a ``package://`` URL to a file path (the parser's PackageMap).
+        convert_mesh: None, or a function from a mesh file path to the path of a
+            copy the visualizer can show (None where no copy is needed).
+    """
+    original = Path(path).read_text()
+    try:
+        root = ElementTree.fromstring(original)
+    except ElementTree.ParseError as error:
+        raise ConfigError(f"robot.model {str(path)!r} is not valid XML: {error}") from None
+    text = _COLLISION.sub(lambda match: "\n" * match.group(0).count("\n"), original)
+
+    def mesh_path(match):
+        filename = match.group(3)
+        resolved = _mesh_file(filename, Path(path).parent, resolve_url)
+        if convert_mesh is not None and resolved is not None:
+            resolved = convert_mesh(resolved) or resolved
+        if resolved is None:
+            return match.group(0)
+        return f"{match.group(1)}{match.group(2)}{resolved}{match.group(2)}"
+
+    text = _MESH_FILENAME.sub(mesh_path, text)
+    return ModelText(
+        text=text,
+        changed=text != original,
+        effort_limits=_effort_limits(root),
+        inertials=_inertials(root),
+        link_lines=_link_lines(original),
+    )
+
+
+def _mesh_file(filename, folder, resolve_url):
+    """The absolute path of a mesh reference, or None to leave it to the parser."""
+    if filename.startswith("package://"):
+        try:
+            return str(Path(resolve_url(filename)))
+        except RuntimeError:
+            return None  # the parser reports the unknown package itself
+    if filename.startswith("file://"):
+        return filename[len("file://"):]
+    if "://" in filename:
+        return None
+    return str((folder / filename).resolve())
+
+
+def _effort_limits(root):
+    limits = {}
+    for joint in root.iter("joint"):
+        limit = joint.find("limit")
+        if limit is None or joint.get("name") is None:
+            continue
+        try:
+            effort = float(limit.get("effort", "0"))
+        except ValueError:
+            continue
+        if effort > 0:
+            limits[joint.get("name")] = effort
+    return limits
+
+
+def _inertials(root):
+    inertials = {}
+    for link in root.iter("link"):
+        inertial = link.find("inertial")
+        if inertial is None:
+            continue
+        mass = inertial.find("mass")
+        inertia = inertial.find("inertia")
+        keys = ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")
+        try:
+            moments = tuple(float(inertia.get(k, "0")) for k in keys) if inertia is not None else ()
+            inertials[link.get("name")] = (float(mass.get("value")) if mass is not None else 0.0, moments)
+        except (TypeError, ValueError):
+            continue
+    return inertials
+
+
+def _link_lines(text):
+    lines = []
+    for number, line in enumerate(text.splitlines(), start=1):
+        match = _LINK_START.search(line)
+        if match:
+            lines.append((number, match.group(1)))
+    return tuple(lines)
+
+
+def link_at_line(model_text, line):
+    """The link whose element holds ``line`` of the file (None before the first link)."""
+    name = None
+    for number, link in model_text.link_lines:
+        if number > line:
+            break
+        name = link
+    return name

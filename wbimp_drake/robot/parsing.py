@@ -1,0 +1,351 @@
+"""How a model file becomes the plant the toolkit works on: the parser's policy.
+
+A stock ROS URDF is taken as it is (docs/bring_your_own_robot.md):
+
+- tags Drake does not support (``calibration``, ``safety_controller``,
+  ``gazebo``, ``transmission``, joint friction, ...) are Drake's warnings, not
+  errors: they are collected once per model, listed on stderr and in the run's
+  summary;
+- a physically invalid inertia is an error naming the link, unless
+  ``robot.repair_inertias`` accepts Drake's nearest valid replacement, which is
+  then reported with the values before and after;
+- ``package://`` URIs resolve through ``robot.packages`` and the description
+  packages installed in the Python environment (example-robot-data);
+- collision geometry is not loaded: no study here has contact;
+- ``robot.base`` mounts the model's root link on a planar joint to the world,
+  and ``robot.locked_joints`` welds joints (wheels, head, fingers) at the posture.
+"""
+
+import contextlib
+import dataclasses
+import difflib
+import fnmatch
+import logging
+import re
+import sys
+import sysconfig
+from pathlib import Path
+
+import numpy as np
+
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.common.eigen_geometry import AngleAxis
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.tree import JointActuatorIndex, JointIndex, PlanarJoint, WeldJoint
+
+from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.robot import model_file
+
+BASE_KINDS = ("", "planar")
+_DIAGNOSTIC = re.compile(r"^(?P<file>.*?):(?P<line>\d+): (?:warning|error): (?P<text>.*)$", re.DOTALL)
+
+
+@dataclasses.dataclass
+class RobotBaseConfig:
+    """A base joint the toolkit adds, for models without one (most ROS URDFs).
+
+    Attributes:
+        kind: "" (the model has its base joints) or "planar" (x, y and yaw of
+            ``link`` in the world's x-y plane, the root link's only joint).
+        link: the model's root link, e.g. ``base_footprint``.
+        joint: the added joint's name; ``robot.base_joints`` is then [joint].
+    """
+
+    kind: str = ""
+    link: str = ""
+    joint: str = "base_planar"
+
+
+@dataclasses.dataclass(frozen=True)
+class LoadReport:
+    """What the parser said about a model, and what the toolkit changed on loading."""
+
+    model: str
+    warnings: tuple = ()  # Drake's warnings, one line each, with a count when repeated
+    repaired_inertias: tuple = ()  # dicts: link, before, after
+    effort_limits: dict = dataclasses.field(default_factory=dict)  # the URDF's, by joint
+
+    def lines(self):
+        """The report as lines of text, for stderr."""
+        lines = [f"{self.model}: {warning}" for warning in self.warnings]
+        for repair in self.repaired_inertias:
+            lines.append(
+                f"{self.model}: repaired the inertia of link {repair['link']!r}: "
+                f"{_format_inertia(repair['before'])} -> {_format_inertia(repair['after'])}"
+            )
+        return lines
+
+
+_REPORTS = {}  # model -> the LoadReport of its last load, printed on stderr once
+
+
+def load_report(config):
+    """The LoadReport of the last load of ``config.model`` in this process (None before)."""
+    return _REPORTS.get(config.model)
+
+
+def close_matches(name, candidates, what):
+    """`` (closest <what>s: a, b)``, or the whole list when none is close."""
+    candidates = sorted(set(candidates))
+    matches = difflib.get_close_matches(name, candidates, n=5, cutoff=0.5)
+    if matches:
+        return f" (closest {what}s: {', '.join(matches)})"
+    shown = ", ".join(candidates[:30]) + (", ..." if len(candidates) > 30 else "")
+    return f" ({what}s: {shown})"
+
+
+def installed_packages():
+    """Description packages installed in the Python environment, {name: folder}.
+
+    Packages installed with cmeel (example-robot-data) live under
+    site-packages/cmeel.prefix/share/<name>/ with a package.xml.
+    """
+    found = {}
+    for key in ("purelib", "platlib"):
+        share = Path(sysconfig.get_paths()[key]) / "cmeel.prefix" / "share"
+        if share.is_dir():
+            for package_xml in sorted(share.glob("*/package.xml")):
+                found.setdefault(package_xml.parent.name, str(package_xml.parent))
+    return found
+
+
+def make_parser(plant, config, builtin_packages):
+    """A Parser for ``plant`` that resolves built-in, scenario and installed packages."""
+    parser = Parser(plant)
+    package_map = parser.package_map()
+    for name, folder in builtin_packages.items():
+        package_map.Add(name, str(folder))
+    for name, folder in config.packages.items():
+        path = Path(folder).expanduser()
+        if not path.is_dir():
+            raise ConfigError(f"robot.packages[{name!r}]: no such folder {folder!r}")
+        if package_map.Contains(name):
+            package_map.Remove(name)
+        package_map.Add(name, str(path.resolve()))
+    for name, folder in installed_packages().items():
+        if not package_map.Contains(name):
+            package_map.Add(name, folder)
+    return parser
+
+
+@contextlib.contextmanager
+def _drake_messages():
+    """Collects what Drake logs while parsing instead of printing it."""
+    messages = []
+
+    class Collect(logging.Handler):
+        def emit(self, record):
+            messages.append(record.getMessage())
+
+    logger = logging.getLogger("drake")
+    handler, propagate = Collect(level=logging.WARNING), logger.propagate
+    logger.addHandler(handler)
+    logger.propagate = False
+    try:
+        yield messages
+    finally:
+        logger.removeHandler(handler)
+        logger.propagate = propagate
+
+
+def parse_model(plant, config, builtin_packages):
+    """Parses ``config.model`` into ``plant`` (not finalized) with the policy above.
+
+    Returns (model instances, LoadReport).
+    """
+    parser = make_parser(plant, config, builtin_packages)
+    path = _model_path(parser, config)
+    text = None
+    if path.suffix.lower() == ".urdf":
+        convert = None
+        if plant.geometry_source_is_registered():
+            from wbimp_drake.output.mesh_cache import viewable_mesh
+
+            convert = viewable_mesh
+        text = model_file.read_urdf(path, parser.package_map().ResolveUrl, convert)
+    package_xml = _enclosing_package_xml(path)
+    if package_xml is not None:
+        parser.package_map().AddPackageXml(str(package_xml))
+    with _drake_messages() as messages:
+        try:
+            if text is not None and text.changed:
+                instances = parser.AddModelsFromString(text.text, "urdf")
+            else:
+                instances = parser.AddModels(file_name=str(path))
+        except RuntimeError as error:
+            raise _parse_error(config, error) from None
+    warnings, invalid_links = _sort_messages(messages, text)
+    repaired = _repair_inertias(plant, config, invalid_links, text)
+    report = LoadReport(
+        model=config.model,
+        warnings=warnings,
+        repaired_inertias=repaired,
+        effort_limits=dict(text.effort_limits) if text is not None else {},
+    )
+    if _REPORTS.get(config.model) != report:
+        for line in report.lines():
+            print(f"wbimp: {line}", file=sys.stderr)
+    _REPORTS[config.model] = report
+    return instances, report
+
+
+def _model_path(parser, config):
+    if config.model.startswith("package://"):
+        try:
+            return Path(parser.package_map().ResolveUrl(config.model))
+        except RuntimeError as error:
+            raise ConfigError(
+                f"robot.model {config.model!r}: {' '.join(str(error).split())} "
+                "(name its folder in robot.packages: {name: path})"
+            ) from None
+    path = Path(config.model).expanduser()
+    if not path.is_file():
+        raise ConfigError(f"robot.model: no such file {config.model!r}")
+    return path
+
+
+def _parse_error(config, error):
+    message = " ".join(str(error).split())
+    hint = ""
+    if "package" in message.lower() and "unknown" in message.lower():
+        hint = " (name its folder in robot.packages: {name: path})"
+    return ConfigError(f"robot.model {config.model!r} does not parse: {message}{hint}")
+
+
+def _enclosing_package_xml(path, levels=5):
+    """The package.xml of the ROS-style package holding ``path``, if any."""
+    for folder in list(path.resolve().parents)[:levels]:
+        candidate = folder / "package.xml"
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+def _sort_messages(messages, text):
+    """(distinct warnings with counts, links whose inertia Drake refused)."""
+    counts, invalid_links = {}, []
+    for message in messages:
+        match = _DIAGNOSTIC.match(message)
+        body = " ".join((match.group("text") if match else message).split())
+        if "inertia" in body.lower():
+            link = None
+            if match and text is not None:
+                link = model_file.link_at_line(text, int(match.group("line")))
+            invalid_links.append(link or body)
+            continue
+        counts[body] = counts.get(body, 0) + 1
+    warnings = tuple(
+        body if count == 1 else f"{body} ({count} times)" for body, count in counts.items()
+    )
+    return warnings, invalid_links
+
+
+def _repair_inertias(plant, config, invalid_links, text):
+    if not invalid_links:
+        return ()
+    if not config.repair_inertias:
+        raise ConfigError(
+            f"robot.model {config.model!r}: link {invalid_links[0]!r} has a physically "
+            "invalid inertia (not positive or failing the triangle inequality); set "
+            "robot.repair_inertias: true to replace it with the nearest valid one Drake offers"
+        )
+    repaired = []
+    for link in dict.fromkeys(invalid_links):
+        if not plant.HasBodyNamed(link):
+            raise ConfigError(f"robot.model {config.model!r}: {link}")
+        body = plant.GetBodyByName(link)
+        mass, moments = text.inertials.get(link, (float("nan"), ()))
+        after = body.default_rotational_inertia()
+        I = after.CopyToFullMatrix3()
+        repaired.append({
+            "link": link,
+            "before": {"mass": mass, "inertia": list(moments)},
+            "after": {
+                "mass": body.default_mass(),
+                "inertia": [I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]],
+            },
+        })
+    return tuple(repaired)
+
+
+def _format_inertia(values):
+    inertia = ", ".join(f"{v:.3g}" for v in values["inertia"])
+    return f"m = {values['mass']:.3g} kg, (ixx, iyy, izz, ixy, ixz, iyz) = ({inertia})"
+
+
+def mount_base(plant, config):
+    """Adds ``robot.base``'s joint from the world to the root link (before Finalize)."""
+    base = config.base
+    if base.kind not in BASE_KINDS:
+        raise ConfigError(
+            f"robot.base.kind must be one of '', 'planar', got {base.kind!r}"
+        )
+    if not base.kind:
+        return
+    if not plant.HasBodyNamed(base.link):
+        names = [plant.get_body(i).name() for i in plant.GetBodyIndices(_all_instances(plant))]
+        raise ConfigError(
+            f"robot.base.link: no link {base.link!r} in the model" + close_matches(base.link, names, "link")
+        )
+    body = plant.GetBodyByName(base.link)
+    for index in plant.GetJointIndices():
+        joint = plant.get_joint(JointIndex(index))
+        if joint.child_body().index() == body.index():
+            raise ConfigError(
+                f"robot.base.link: {base.link!r} is not the root link: joint "
+                f"{joint.name()!r} connects it to {joint.parent_body().name()!r}"
+            )
+    plant.AddJoint(PlanarJoint(base.joint, plant.world_frame(), body.body_frame()))
+
+
+def _all_instances(plant):
+    from pydrake.multibody.tree import ModelInstanceIndex
+
+    return [ModelInstanceIndex(i) for i in range(plant.num_model_instances())]
+
+
+def lock_joints(plant, config):
+    """Welds every joint ``robot.locked_joints`` names (globs allowed) at its posture value.
+
+    The value is ``robot.posture_by_joint[name]`` where given, else 0.
+    Returns ((joint name, value), ...).
+    """
+    joints = [plant.get_joint(JointIndex(i)) for i in plant.GetJointIndices()]
+    names = [joint.name() for joint in joints]
+    chosen = []
+    for pattern in config.locked_joints:
+        matched = [j for j in joints if fnmatch.fnmatchcase(j.name(), pattern)]
+        if not matched:
+            raise ConfigError(
+                f"robot.locked_joints: {pattern!r} matches no joint" + close_matches(pattern, names, "joint")
+            )
+        chosen.extend(j for j in matched if j.num_velocities() > 0 and j not in chosen)
+    # Before Finalize the plant lists no actuators per model instance: take all.
+    actuators = [JointActuatorIndex(k) for k in range(plant.num_actuators())]
+    locked = []
+    for joint in chosen:
+        value = float(config.posture_by_joint.get(joint.name(), 0.0))
+        X_FM = _joint_pose(joint, value)
+        parent, child, name = joint.frame_on_parent(), joint.frame_on_child(), joint.name()
+        for index in actuators:
+            if plant.has_joint_actuator(index):
+                actuator = plant.get_joint_actuator(index)
+                if actuator.joint().index() == joint.index():
+                    plant.RemoveJointActuator(actuator)
+        plant.RemoveJoint(joint)
+        plant.AddJoint(WeldJoint(name, parent, child, X_FM))
+        locked.append((name, value))
+    return tuple(locked)
+
+
+def _joint_pose(joint, value):
+    """X_FM of a one-coordinate joint at ``value``."""
+    kind = joint.type_name()
+    if kind == "revolute":
+        return RigidTransform(RotationMatrix(AngleAxis(value, np.asarray(joint.revolute_axis()))))
+    if kind == "prismatic":
+        return RigidTransform(value * np.asarray(joint.translation_axis()))
+    raise ConfigError(
+        f"robot.locked_joints: {joint.name()!r} is a {kind} joint; only revolute, continuous "
+        "and prismatic joints can be locked"
+    )
