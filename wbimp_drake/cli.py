@@ -46,6 +46,13 @@ def make_parser():
                      help="override a scenario field, e.g. --set admittance.mass=[3.0]")
     run.add_argument("--no-html", action="store_true", help="skip the Meshcat recording")
     add_sweep_parser(commands)
+    robot = commands.add_parser(
+        "robot", help="the robot as the toolkit sees it: coordinates in order, limits, frames, "
+        "masses, gravity torques, manipulability, fastest closed-loop pole")
+    robot.add_argument("scenario", help="scenario YAML (see diagrams/)")
+    robot.add_argument("--json", action="store_true", help="print the report as JSON")
+    robot.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                       help="override a scenario field, e.g. --set robot.tcp_frame=arm_7_link")
     reproduce = commands.add_parser("reproduce", help="regenerate the paper's results into --out")
     reproduce.add_argument("--out", default="out", help="output directory (default: out)")
     reproduce.add_argument("--quick", action="store_true",
@@ -120,8 +127,20 @@ def run_run(args):
         verdict += f" ({summary['undetermined_because']})"
     if summary["diverged"]:
         verdict += f" (diverged at t = {summary['diverged_at']:.3f} s: {summary['diverged_because']})"
-    print(f"wrote {args.out}: {verdict}, final TCP error {1000 * summary['tcp_error_final']:.1f} mm, "
+    # A run that stopped has no final TCP error to speak of.
+    error = "" if summary["diverged"] else f", final TCP error {1000 * summary['tcp_error_final']:.1f} mm"
+    print(f"wrote {args.out}: {verdict}{error}, "
           f"real-time factor {summary['sim_time'] / max(summary['wall_time'], 1e-9):.2f}")
+    return 0
+
+
+def run_robot(args):
+    from wbimp_drake.robot.report import describe_model, format_report, report_json
+    from wbimp_drake.scenario.schema import load_scenario
+    from wbimp_drake.studies.whole_body_run import apply_overrides
+
+    report = describe_model(apply_overrides(load_scenario(args.scenario), args.set))
+    print(report_json(report) if args.json else format_report(report), end="" if args.json else "\n")
     return 0
 
 
@@ -140,6 +159,7 @@ def main(argv=None):
         "run": run_run,
         "sweep": run_sweep_command,
         "reproduce": run_reproduce,
+        "robot": run_robot,
     }
     try:
         return handlers[args.command](args)

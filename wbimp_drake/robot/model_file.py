@@ -54,7 +54,9 @@ def read_urdf(path, resolve_url, convert_mesh=None):
             resolved = convert_mesh(resolved) or resolved
         if resolved is None:
             return match.group(0)
-        return f"{match.group(1)}{match.group(2)}{resolved}{match.group(2)}"
+        # A model parsed from a string takes file:// URIs, not bare paths.
+        uri = Path(resolved).resolve().as_uri()
+        return f"{match.group(1)}{match.group(2)}{uri}{match.group(2)}"
 
     text = _MESH_FILENAME.sub(mesh_path, text)
     return ModelText(
@@ -75,6 +77,8 @@ def _mesh_file(filename, folder, resolve_url):
             return None  # the parser reports the unknown package itself
     if filename.startswith("file://"):
         return filename[len("file://"):]
+    if Path(filename).is_absolute():
+        return filename
     if "://" in filename:
         return None
     return str((folder / filename).resolve())

@@ -64,6 +64,7 @@ class LoadReport:
     warnings: tuple = ()  # Drake's warnings, one line each, with a count when repeated
     repaired_inertias: tuple = ()  # dicts: link, before, after
     effort_limits: dict = dataclasses.field(default_factory=dict)  # the URDF's, by joint
+    locked_joints: tuple = ()  # (joint name, value) of robot.locked_joints
 
     def lines(self):
         """The report as lines of text, for stderr."""
@@ -182,7 +183,8 @@ def parse_model(plant, config, builtin_packages):
         repaired_inertias=repaired,
         effort_limits=dict(text.effort_limits) if text is not None else {},
     )
-    if _REPORTS.get(config.model) != report:
+    previous = _REPORTS.get(config.model)
+    if previous is None or previous.lines() != report.lines():
         for line in report.lines():
             print(f"wbimp: {line}", file=sys.stderr)
     _REPORTS[config.model] = report
@@ -335,6 +337,8 @@ def lock_joints(plant, config):
         plant.RemoveJoint(joint)
         plant.AddJoint(WeldJoint(name, parent, child, X_FM))
         locked.append((name, value))
+    if config.model in _REPORTS:
+        _REPORTS[config.model] = dataclasses.replace(_REPORTS[config.model], locked_joints=tuple(locked))
     return tuple(locked)
 
 
