@@ -48,7 +48,7 @@ def test_tracking_poles_are_the_roots_of_the_error_dynamics():
     np.testing.assert_allclose(poles, [-40.0, -10.0])
 
 
-@pytest.mark.parametrize("kp, kd, match", [(0.0, 1.0, "platform.kp"), (1.0, -2.0, "platform.kd")])
+@pytest.mark.parametrize("kp, kd, match", [(0.0, 1.0, r"platform\.ideal\.kp"), (1.0, -2.0, r"platform\.ideal\.kd")])
 def test_bad_gains_are_named(kp, kd, match):
     with pytest.raises(ConfigError, match=match):
         IdealPlatformConfig(kp=kp, kd=kd).validate()

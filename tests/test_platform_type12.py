@@ -39,14 +39,16 @@ from wbimp_drake.platforms.base_trajectories import (
     RotationAboutPoint,
 )
 from wbimp_drake.common.errors import ConfigError
-from wbimp_drake.platforms.type12.systems import (
+from wbimp_drake.platforms.type12.builder import (
     PLATFORM_MASS,
-    BaseVelocityServo,
-    Type12Config,
-    Type12VelocityController,
-    WheelVelocityLoops,
     add_type12_base_body,
     add_type12_platform,
+)
+from wbimp_drake.platforms.type12.config import Type12Config
+from wbimp_drake.platforms.type12.systems import (
+    BaseVelocityServo,
+    Type12VelocityController,
+    WheelVelocityLoops,
 )
 from wbimp_drake.platforms.type12.kinematics import (
     Type12Geometry,
@@ -66,14 +68,16 @@ LENGTH = characteristic_length(DEFAULT.geometry.positions())
 
 
 @dataclass
-class ClosedLoop:
+class BaseOnlyLoop:
+    """The platform alone on its base body (not the library's whole-body ClosedLoop)."""
+
     diagram: object
     plant: MultibodyPlant
     ports: object
     loggers: dict = field(default_factory=dict)
 
 
-def build_closed_loop(config: Type12Config, trajectory, upper_body_torque=None):
+def build_base_only_loop(config: Type12Config, trajectory, upper_body_torque=None):
     """Plant (base, optionally an upper-body link on a revolute joint), platform,
     trajectory source; `upper_body_torque` (a LeafSystem output of size 1) drives the
     upper-body joint through a Multiplexer with f_r."""
@@ -105,15 +109,11 @@ def build_closed_loop(config: Type12Config, trajectory, upper_body_torque=None):
     loggers = {
         "state": LogVectorOutput(plant.get_state_output_port(), builder),
         "r_des": LogVectorOutput(source.GetOutputPort("r_des"), builder),
-        "steering_angles": LogVectorOutput(ports.steering_angles, builder),
-        "drive_speeds": LogVectorOutput(ports.drive_speeds, builder),
-        "steering_rate_cmd": LogVectorOutput(ports.steering_rate_cmd, builder),
-        "drive_speed_cmd": LogVectorOutput(ports.drive_speed_cmd, builder),
-        "slip_speed": LogVectorOutput(ports.slip_speed, builder),
-        "wheel_twist": LogVectorOutput(ports.wheel_twist, builder),
-        "mobility": LogVectorOutput(ports.controller.get_mobility_output_port(), builder),
     }
-    return ClosedLoop(builder.Build(), plant, ports, loggers)
+    for name in ("steering_angles", "drive_speeds", "steering_rate_cmd", "drive_speed_cmd",
+                 "slip_speed", "wheel_twist", "mobility"):
+        loggers[name] = LogVectorOutput(ports.outputs[name], builder)
+    return BaseOnlyLoop(builder.Build(), plant, ports, loggers)
 
 
 @dataclass
@@ -139,7 +139,7 @@ class Run:
         return float(np.max(self.data("slip_speed")[0][times >= after]))
 
 
-def simulate(loop: ClosedLoop, duration: float, context=None) -> Run:
+def simulate(loop: BaseOnlyLoop, duration: float, context=None) -> Run:
     context = context if context is not None else loop.diagram.CreateDefaultContext()
     simulator = Simulator(loop.diagram, context)
     simulator.AdvanceTo(duration)
@@ -322,13 +322,13 @@ def test_controller_at_standstill_reorients_at_a_bounded_rate():
 def test_controller_evaluates_its_law_once_per_context(monkeypatch):
     from wbimp_drake.platforms.type12 import systems as platform_type12
     calls = []
-    law = platform_type12._velocity_law
+    law = platform_type12.velocity_law
 
     def counted(*args):
         calls.append(1)
         return law(*args)
 
-    monkeypatch.setattr(platform_type12, "_velocity_law", counted)
+    monkeypatch.setattr(platform_type12, "velocity_law", counted)
     controller = Type12VelocityController(DEFAULT)
     context = controller_context(controller, eta=0.5, base_state=[0, 0, 0, 0.5, 0, 0],
                                  rdd_des=[0.0, 0.3, 0.0])
@@ -517,17 +517,20 @@ def test_add_type12_platform_ports_and_servo_damping():
     add_type12_base_body(plant)
     plant.Finalize()
     ports = add_type12_platform(builder, config=DEFAULT, plant=plant, name="base")
-    sizes = {"r_des": 3, "rd_des": 3, "rdd_des": 3, "plant_state": 6, "f_r": 3,
-             "steering_angles": 4, "drive_speeds": 4, "steering_rate_cmd": 4,
-             "drive_speed_cmd": 4, "slip_speed": 1, "wheel_twist": 3}
-    for name, size in sizes.items():
-        assert getattr(ports, name).size() == size, name
+    assert (ports.kind, ports.plant_state.size(), ports.f_r.size()) == ("type12", 6, 3)
+    assert {name: port.size() for name, port in ports.inputs.items()} == {
+        "r_des": 3, "rd_des": 3, "rdd_des": 3}
+    assert {name: port.size() for name, port in ports.outputs.items()} == {
+        "steering_angles": 4, "steering_rates": 4, "wheel_angles": 4, "drive_speeds": 4,
+        "steering_rate_cmd": 4, "drive_speed_cmd": 4, "slip_speed": 1, "wheel_twist": 3,
+        "mobility": 4}
+    assert not ports.traits.linearizable and ports.traits.feeds_back_r_des
     names = sorted(system.get_name() for system in builder.GetSystems())
     assert names == sorted(["plant", "base_base_state", "base_velocity_controller",
                             "base_wheel_loops", "base_twist_estimator", "base_base_servo"])
     # Damping = bandwidth * (mass, mass, I_zz) of a 0.79 x 0.45 m uniform box.
     inertia_zz = PLATFORM_MASS * (0.79**2 + 0.45**2) / 12
-    context = ports.base_servo.CreateDefaultContext()
+    context = ports.subsystems["base_servo"].CreateDefaultContext()
     np.testing.assert_allclose(
         context.get_numeric_parameter(0).CopyToVector(),
         DEFAULT.servo_bandwidth * np.array([PLATFORM_MASS, PLATFORM_MASS, inertia_zz]),
@@ -552,17 +555,17 @@ FIGURE_EIGHT = FigureEightThereAndBack()
 @pytest.fixture(scope="module")
 def figure_eight_run():
     config = Type12Config(initial_twist_direction=FIGURE_EIGHT.initial_direction())
-    return config, simulate(build_closed_loop(config, FIGURE_EIGHT),
+    return config, simulate(build_base_only_loop(config, FIGURE_EIGHT),
                             2 * FIGURE_EIGHT.period + 1.0)
 
 
 @pytest.fixture(scope="module")
 def circle_run():
-    return simulate(build_closed_loop(DEFAULT, Circle()), 10.0)
+    return simulate(build_base_only_loop(DEFAULT, Circle()), 10.0)
 
 
 def test_standstill_stays_exactly_at_rest():
-    run = simulate(build_closed_loop(DEFAULT, PointToPoint((0.0, 0.0, 0.0))), 2.0)
+    run = simulate(build_base_only_loop(DEFAULT, PointToPoint((0.0, 0.0, 0.0))), 2.0)
     for name in ("state", "steering_rate_cmd", "drive_speed_cmd", "slip_speed", "mobility"):
         data = run.data(name)
         if name == "mobility":
@@ -584,7 +587,7 @@ SINGULAR_STARTS = {
 @pytest.mark.parametrize("trajectory", SINGULAR_STARTS.values(), ids=SINGULAR_STARTS.keys())
 def test_singular_starts_reach_the_target(trajectory):
     duration = trajectory.start + trajectory.duration + 2.0
-    run = simulate(build_closed_loop(DEFAULT, trajectory), duration)
+    run = simulate(build_base_only_loop(DEFAULT, trajectory), duration)
     assert_finite_and_within_limits(run, DEFAULT)
     final_error = run.data("state")[0:3, -1] - trajectory.final()
     np.testing.assert_allclose(final_error, 0.0, atol=1e-4)
@@ -594,7 +597,7 @@ def test_singular_starts_reach_the_target(trajectory):
 
 def test_sideways_start_reorients_the_wheels_before_driving():
     trajectory = SINGULAR_STARTS["sideways from rest"]
-    run = simulate(build_closed_loop(DEFAULT, trajectory), 2.0)
+    run = simulate(build_base_only_loop(DEFAULT, trajectory), 2.0)
     angles = run.data("steering_angles")
     # Wheels start straight and end across, all four alike.
     np.testing.assert_allclose(angles[:, 0], 0.0)
@@ -635,18 +638,18 @@ def test_smooth_trajectories_barely_slip(figure_eight_run, circle_run):
     _, figure_eight = figure_eight_run
     assert figure_eight.max_slip() <= 1e-3
     assert circle_run.max_slip() <= 1e-3
-    line = simulate(build_closed_loop(DEFAULT, PointToPoint((1.0, 0.0, 0.0))), 4.0)
+    line = simulate(build_base_only_loop(DEFAULT, PointToPoint((1.0, 0.0, 0.0))), 4.0)
     assert line.max_slip() <= 1e-3
 
 
 def test_tracking_error_shrinks_as_wheel_loop_bandwidth_grows():
-    loop = build_closed_loop(DEFAULT, Circle())
+    loop = build_base_only_loop(DEFAULT, Circle())
     errors, slips = [], []
     for bandwidth in (5.0, 15.0, 50.0):
         context = loop.diagram.CreateDefaultContext()
-        loops_context = loop.ports.wheel_loops.GetMyMutableContextFromRoot(context)
+        loops_context = loop.ports.subsystems["wheel_loops"].GetMyMutableContextFromRoot(context)
         loops_context.get_mutable_numeric_parameter(0).SetFromVector([bandwidth, bandwidth])
-        controller_context = loop.ports.controller.GetMyMutableContextFromRoot(context)
+        controller_context = loop.ports.subsystems["controller"].GetMyMutableContextFromRoot(context)
         controller_context.get_mutable_numeric_parameter(2).SetFromVector([bandwidth / 2])
         run = simulate(loop, 8.0, context)
         assert_finite_and_within_limits(run, DEFAULT)
@@ -673,7 +676,7 @@ class SwingingTorque(LeafSystem):
 def test_upper_body_disturbance_is_rejected():
     # A 20 kg upper body swung about the vertical axis pushes the base around; the
     # stiff servo and the feedback keep the base on the circle.
-    loop = build_closed_loop(DEFAULT, Circle(), upper_body_torque=SwingingTorque(20.0, 1.0))
+    loop = build_base_only_loop(DEFAULT, Circle(), upper_body_torque=SwingingTorque(20.0, 1.0))
     assert loop.ports.plant_state.size() == 8
     run = simulate(loop, 8.0)
     assert_finite_and_within_limits(run, DEFAULT)

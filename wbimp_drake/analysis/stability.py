@@ -98,14 +98,17 @@ def _kernel(matrix, atol):
 def make_pole_filter(loop, context, A, *, rtol=1e-9):
     """Builds the PoleFilter of ``loop`` at ``context`` from one linearization A.
 
-    A platform that feeds r_des back (the ideal one) has a tracking error that
-    splits off (checked). Where no platform reads r_des (the lag platform), its
-    displacements are structural zero modes instead.
+    The platform's declared traits decide the split: one that feeds r_des back
+    (the ideal one) has a tracking error that splits off (checked). Where the
+    platform does not read r_des (the lag platform), its displacements are
+    structural zero modes instead.
     """
     layout = loop.state_layout(context)
     n = layout.size
     nr = layout.num_base
-    with_tracking = loop.systems.platform.r_des is not None
+    platform = loop.systems.platform
+    with_tracking = platform.traits.feeds_back_r_des
+    r_des_unread = not platform.reads("r_des")
     E = np.zeros((2 * nr if with_tracking else 0, n))
     if with_tracking:
         for i in range(nr):
@@ -127,7 +130,7 @@ def make_pole_filter(loop, context, A, *, rtol=1e-9):
     S = np.zeros((n, null_q.shape[1]))
     S[layout.q] = null_q
     S[layout.r_des] = null_q[:nr]
-    if not with_tracking:
+    if r_des_unread:
         r_des_alone = np.zeros((n, nr))
         r_des_alone[layout.r_des, np.arange(nr)] = 1.0
         S = np.hstack([S, r_des_alone])

@@ -140,8 +140,8 @@ def build_simulation(scenario, *, meshcat=None):
     if scenario.push.is_active():  # else nothing to evaluate at every integrator stage
         push = builder.AddNamedSystem("tcp_push", TcpPush(plant, systems.robot.tcp_frame, scenario.push))
         builder.Connect(push.GetOutputPort("spatial_forces"), plant.get_applied_spatial_force_input_port())
-        if systems.platform.external_forces is not None:
-            builder.Connect(push.GetOutputPort("spatial_forces"), systems.platform.external_forces)
+        if systems.platform.reads("external_forces"):
+            builder.Connect(push.GetOutputPort("spatial_forces"), systems.platform.inputs["external_forces"])
 
     period = config.log_period
     loggers = {

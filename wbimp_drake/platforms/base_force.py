@@ -1,14 +1,21 @@
 """The base force that gives the plant's base a commanded acceleration, exactly.
 
 Shared by the platform models that move the base through the plant's own dynamics
-(DESIGN 3): the ideal platform and the lag platform differ only in the acceleration
-they command.
+(docs/architecture.md, section 3): the ideal platform and the lag platform differ
+only in the acceleration they command. ``base_force_for_acceleration`` is the law;
+``AccelerationPlatform_`` the LeafSystem shell both platforms extend with their
+commanded-acceleration hook.
 """
 
 import numpy as np
 
+from pydrake.autodiffutils import AutoDiffXd
+from pydrake.common.value import AbstractValue
 from pydrake.math import inv
-from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.multibody.plant import ExternallyAppliedSpatialForce_, MultibodyPlant_
+from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces_
+from pydrake.systems.framework import LeafSystem_, ValueProducer
+from pydrake.systems.scalar_conversion import TemplateSystem
 
 
 def external_generalized_force(plant, plant_context, forces):
@@ -27,22 +34,142 @@ def external_generalized_force(plant, plant_context, forces):
     return total
 
 
-def base_force_for_acceleration(plant, plant_context, num_base, state, a, tau_q, forces=()):
+def generalized_bias(plant, plant_context, forces=()):
+    """h = C v - tau_plant - tau_ext at the state loaded in ``plant_context``.
+
+    tau_plant is every generalized force the plant applies by itself: its force
+    elements (gravity, springs) and its joints' damping (URDF ``<dynamics
+    damping>``); tau_ext is the generalized force of the pushes ``forces`` (a list
+    of ExternallyAppliedSpatialForce). The plant's forward dynamics are then
+    M vdot + h = tau_applied.
+    """
+    scalar = AutoDiffXd if isinstance(plant, MultibodyPlant_[AutoDiffXd]) else float
+    elements = MultibodyForces_[scalar](plant)
+    plant.CalcForceElementsContribution(plant_context, elements)
+    h = plant.CalcInverseDynamics(plant_context, np.zeros(plant.num_velocities()), elements)
+    if forces:
+        h = h - external_generalized_force(plant, plant_context, forces)
+    return h
+
+
+def base_force_for_acceleration(plant, plant_context, num_base, a, tau_q, forces=()):
     """f_r such that the plant's forward dynamics give the base acceleration ``a``.
 
-    At the plant state ``state`` (loaded into ``plant_context``), with
-    h = C v - tau_g - tau_ext (tau_ext: the generalized force of the pushes
-    ``forces``, a list of ExternallyAppliedSpatialForce),
+    At the state loaded in ``plant_context``, with h from ``generalized_bias``,
 
         f_r = h_r + M_rr a + M_rq qdd,   qdd = M_qq^-1 (tau_q - h_q - M_qr a),
 
     whatever force ``tau_q`` acts on the upper-body coordinates.
     """
     nr = num_base
-    plant.SetPositionsAndVelocities(plant_context, state)
     M = plant.CalcMassMatrix(plant_context)
-    h = plant.CalcBiasTerm(plant_context) - plant.CalcGravityGeneralizedForces(plant_context)
-    if forces:
-        h = h - external_generalized_force(plant, plant_context, forces)
+    h = generalized_bias(plant, plant_context, forces)
     qdd = inv(M[nr:, nr:]) @ (tau_q - h[nr:] - M[nr:, :nr] @ a)
     return h[:nr] + M[:nr, :nr] @ a + M[:nr, nr:] @ qdd
+
+
+@TemplateSystem.define("AccelerationPlatform_")
+def AccelerationPlatform_(T):
+    class Impl(LeafSystem_[T]):
+        """The shell of a platform that commands the base an acceleration, made exact.
+
+        Declares the ports every such platform has, keeps the plant context as a
+        cache entry of its own (the state loaded, the ``state`` input its only
+        prerequisite, as Drake's InverseDynamics does) and computes
+
+            f_r = base_force_for_acceleration(a),  a = self._commanded_acceleration(...)
+
+        A platform kind extends it (``IdealPlatform_``, ``LagPlatform_``): its
+        ``_construct`` calls ``AccelerationPlatform_[T].__init__(self, robot_plants,
+        converter=converter)`` first, then declares its own inputs, parameters and
+        state, and defines ``_commanded_acceleration(context, r, rd)``.
+
+        .. pydrake_system::
+
+            name: AccelerationPlatform
+            input_ports:
+            - state
+            - tau_q
+            - external_forces (optional)
+            output_ports:
+            - f_r
+
+        ``external_forces`` is the list of ExternallyAppliedSpatialForce that the
+        plant also receives; unconnected, there are none.
+
+        Args:
+            robot_plants: the system's own copy of the robot (RobotPlants).
+        """
+
+        def _construct(self, robot_plants, converter=None):
+            LeafSystem_[T].__init__(self, converter=converter)
+            model = robot_plants.model
+            self._robot_plants = robot_plants
+            self._plant = robot_plants.plant_for(T)
+            self._nr = model.num_base
+            self._npos = model.num_positions
+            self._state = self.DeclareVectorInputPort("state", model.num_states)
+            self._tau_q = self.DeclareVectorInputPort("tau_q", model.num_plant_upper)
+            self._external_forces = self.DeclareAbstractInputPort(
+                "external_forces", AbstractValue.Make([ExternallyAppliedSpatialForce_[T]()])
+            )
+            plant = self._plant
+            self._plant_context = self.DeclareCacheEntry(
+                description="plant context at the state input",
+                value_producer=ValueProducer(
+                    allocate=lambda: AbstractValue.Make(plant.CreateDefaultContext()),
+                    calc=self._load_state,
+                ),
+                prerequisites_of_calc={self._state.ticket()},
+            )
+            self._f_r = self.DeclareVectorOutputPort(
+                "f_r",
+                self._nr,
+                self._calc_f_r,
+                prerequisites_of_calc={
+                    self.all_input_ports_ticket(),
+                    self.all_parameters_ticket(),
+                    self.all_state_ticket(),
+                },
+            )
+
+        def _construct_copy(self, other, converter=None):
+            Impl._construct(self, other._robot_plants, converter=converter)
+
+        def get_state_input_port(self):
+            return self._state
+
+        def get_tau_q_input_port(self):
+            return self._tau_q
+
+        def get_external_forces_input_port(self):
+            return self._external_forces
+
+        def get_f_r_output_port(self):
+            return self._f_r
+
+        def _load_state(self, context, value):
+            self._plant.SetPositionsAndVelocities(value.get_mutable_value(), self._state.Eval(context))
+
+        def _commanded_acceleration(self, context, r, rd):
+            raise NotImplementedError("a platform kind defines its commanded acceleration")
+
+        def _calc_f_r(self, context, output):
+            nr, npos = self._nr, self._npos
+            x = self._state.Eval(context)
+            a = self._commanded_acceleration(context, x[:nr], x[npos : npos + nr])
+            forces = []
+            if self._external_forces.HasValue(context):
+                forces = self._external_forces.Eval(context)
+            output.SetFromVector(
+                base_force_for_acceleration(
+                    self._plant,
+                    self._plant_context.Eval(context),
+                    nr,
+                    a,
+                    self._tau_q.Eval(context),
+                    forces,
+                )
+            )
+
+    return Impl

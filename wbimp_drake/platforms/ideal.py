@@ -4,13 +4,12 @@ import dataclasses
 
 import numpy as np
 
-from pydrake.common.value import AbstractValue
-from pydrake.multibody.plant import ExternallyAppliedSpatialForce_
-from pydrake.systems.framework import BasicVector_, LeafSystem_
+from pydrake.systems.framework import BasicVector_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from wbimp_drake.platforms.base_force import base_force_for_acceleration
 from wbimp_drake.common.validation import require_positive
+from wbimp_drake.platforms.base_force import AccelerationPlatform_
+from wbimp_drake.platforms.ports import PlatformKind, PlatformPorts, PlatformTraits
 
 
 @dataclasses.dataclass
@@ -27,21 +26,30 @@ class IdealPlatformConfig:
     kp: float = 400.0
     kd: float = 50.0
 
-    def validate(self):
-        require_positive(self.kp, "platform.kp")
-        require_positive(self.kd, "platform.kd")
+    def describe(self):
+        return ""
+
+    def validate(self, field="platform.ideal"):
+        require_positive(self.kp, f"{field}.kp")
+        require_positive(self.kd, f"{field}.kd")
 
     def tracking_poles(self):
         """The two roots of s^2 + kd s + kp."""
         return np.roots([1.0, self.kd, self.kp])
 
 
+def ideal_acceleration(r, rd, r_des, rd_des, rdd_des, kp, kd):
+    """a = rdd_des + kd (rd_des - rd) + kp (r_des - r): the base follows the admittance."""
+    return rdd_des + kd * (rd_des - rd) + kp * (r_des - r)
+
+
 @TemplateSystem.define("IdealPlatform_")
 def IdealPlatform_(T):
-    class Impl(LeafSystem_[T]):
+    class Impl(AccelerationPlatform_[T]):
         """Chooses the base force that makes the plant's base follow the admittance.
 
-        With h = C v - tau_g the plant's bias and gravity terms, the base force
+        With h = C v - tau_plant the plant's bias term and the forces it applies by
+        itself (gravity, joint damping), the base force
 
             f_r = h_r + M_rr a + M_rq qdd,
             qdd = M_qq^-1 (tau_q - h_q - M_qr a),
@@ -61,17 +69,15 @@ def IdealPlatform_(T):
             input_ports:
             - state
             - tau_q
+            - external_forces (optional)
             - r_des
             - rd_des
             - rdd_des
-            - external_forces (optional)
             output_ports:
             - f_r
 
-        ``external_forces`` is the list of ExternallyAppliedSpatialForce that the
-        plant also receives; unconnected, there are none.
-
-        Numeric parameters: kp, kd.
+        Numeric parameters: kp, kd. The plant context is a cache entry
+        (AccelerationPlatform_).
 
         Args:
             robot_plants: the system's own copy of the robot (RobotPlants).
@@ -79,44 +85,18 @@ def IdealPlatform_(T):
         """
 
         def _construct(self, robot_plants, config, converter=None):
-            LeafSystem_[T].__init__(self, converter=converter)
+            AccelerationPlatform_[T].__init__(self, robot_plants, converter=converter)
             config.validate()
-            self._robot_plants = robot_plants
             self._config = config
-            model = robot_plants.model
-            self._plant = robot_plants.plant_for(T)
-            self._plant_context = robot_plants.context_for(T, "ideal_platform")
-            self._nr = model.num_base
-            self._npos = model.num_positions
             self._gains_index = self.DeclareNumericParameter(
                 BasicVector_[T]([config.kp, config.kd])
             )
-            self._state = self.DeclareVectorInputPort("state", model.num_states)
-            self._tau_q = self.DeclareVectorInputPort("tau_q", model.num_plant_upper)
             self._r_des = self.DeclareVectorInputPort("r_des", self._nr)
             self._rd_des = self.DeclareVectorInputPort("rd_des", self._nr)
             self._rdd_des = self.DeclareVectorInputPort("rdd_des", self._nr)
-            self._external_forces = self.DeclareAbstractInputPort(
-                "external_forces", AbstractValue.Make([ExternallyAppliedSpatialForce_[T]()])
-            )
-            self._f_r = self.DeclareVectorOutputPort(
-                "f_r",
-                self._nr,
-                self._calc_f_r,
-                prerequisites_of_calc={
-                    self.all_input_ports_ticket(),
-                    self.all_parameters_ticket(),
-                },
-            )
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other._robot_plants, other._config, converter=converter)
-
-        def get_state_input_port(self):
-            return self._state
-
-        def get_tau_q_input_port(self):
-            return self._tau_q
 
         def get_r_des_input_port(self):
             return self._r_des
@@ -127,32 +107,47 @@ def IdealPlatform_(T):
         def get_rdd_des_input_port(self):
             return self._rdd_des
 
-        def get_external_forces_input_port(self):
-            return self._external_forces
-
-        def get_f_r_output_port(self):
-            return self._f_r
-
-        def _calc_f_r(self, context, output):
-            nr, npos = self._nr, self._npos
-            x = self._state.Eval(context)
+        def _commanded_acceleration(self, context, r, rd):
             kp, kd = context.get_numeric_parameter(self._gains_index).CopyToVector()
-            r, rd = x[:nr], x[npos : npos + nr]
-            a = (
-                self._rdd_des.Eval(context)
-                + kd * (self._rd_des.Eval(context) - rd)
-                + kp * (self._r_des.Eval(context) - r)
-            )
-            forces = []
-            if self._external_forces.HasValue(context):
-                forces = self._external_forces.Eval(context)
-            output.SetFromVector(
-                base_force_for_acceleration(
-                    self._plant, self._plant_context, nr, x, a, self._tau_q.Eval(context), forces
-                )
+            return ideal_acceleration(
+                r,
+                rd,
+                self._r_des.Eval(context),
+                self._rd_des.Eval(context),
+                self._rdd_des.Eval(context),
+                kp,
+                kd,
             )
 
     return Impl
 
 
 IdealPlatform = IdealPlatform_[None]
+
+
+def add_ideal_platform(builder, *, config, robot_plants, plant):
+    """Adds an IdealPlatform named "ideal_platform"; returns its PlatformPorts."""
+    ideal = builder.AddNamedSystem("ideal_platform", IdealPlatform(robot_plants, config))
+    return PlatformPorts(
+        kind="ideal",
+        traits=KIND.traits,
+        system=ideal,
+        plant_state=ideal.get_state_input_port(),
+        f_r=ideal.get_f_r_output_port(),
+        inputs={
+            "r_des": ideal.get_r_des_input_port(),
+            "rd_des": ideal.get_rd_des_input_port(),
+            "rdd_des": ideal.get_rdd_des_input_port(),
+            "tau_q": ideal.get_tau_q_input_port(),
+            "external_forces": ideal.get_external_forces_input_port(),
+        },
+    )
+
+
+KIND = PlatformKind(
+    name="ideal",
+    config_type=IdealPlatformConfig,
+    add=add_ideal_platform,
+    traits=PlatformTraits(linearizable=True, feeds_back_r_des=True),
+    summary="rd = rd_des made exact, linearizable",
+)

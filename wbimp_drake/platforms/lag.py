@@ -1,17 +1,16 @@
-"""The lag platform of DESIGN 3.2: the base velocity follows rd_des through a low-pass."""
+"""The lag platform (docs/architecture.md, section 3.2): rd follows rd_des through a low-pass."""
 
 import dataclasses
 
 import numpy as np
 
-from pydrake.common.value import AbstractValue
-from pydrake.multibody.plant import ExternallyAppliedSpatialForce_
-from pydrake.systems.framework import BasicVector_, LeafSystem_
+from pydrake.systems.framework import BasicVector_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from wbimp_drake.platforms.base_force import base_force_for_acceleration
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.validation import require_positive
+from wbimp_drake.platforms.base_force import AccelerationPlatform_
+from wbimp_drake.platforms.ports import PlatformKind, PlatformPorts, PlatformTraits
 
 
 @dataclasses.dataclass
@@ -36,15 +35,30 @@ class LagPlatformConfig:
         """E.g. "20 rad/s, 0.1 s delay"."""
         return f"{self.bandwidth:g} rad/s" + (f", {self.delay:g} s delay" if self.delay else "")
 
-    def validate(self):
-        require_positive(self.bandwidth, "platform.lag.bandwidth")
+    def validate(self, field="platform.lag"):
+        require_positive(self.bandwidth, f"{field}.bandwidth")
         if not (self.delay >= 0 and np.isfinite(self.delay)):
-            raise ConfigError(f"platform.lag.delay must be >= 0, got {self.delay}")
+            raise ConfigError(f"{field}.delay must be >= 0, got {self.delay}")
+
+
+def lag_acceleration(rd, rd_cmd, bandwidth):
+    """a = omega_v (rd_cmd - rd): the base velocity follows rd_cmd through a lag."""
+    return bandwidth * (rd_cmd - rd)
+
+
+def pade_delay(rd_des, w, delay):
+    """(w', rd_cmd) of the first-order Pade delay of rd_des, state w (one per axis).
+
+    w' = (2/T) (rd_des - w), rd_cmd = 2 w - rd_des; rd_cmd = rd_des for T = 0.
+    """
+    if delay == 0:
+        return 0 * w, rd_des
+    return (2.0 / delay) * (rd_des - w), 2.0 * w - rd_des
 
 
 @TemplateSystem.define("LagPlatform_")
 def LagPlatform_(T):
-    class Impl(LeafSystem_[T]):
+    class Impl(AccelerationPlatform_[T]):
         """Chooses the base force that gives the plant's base rdd = omega_v (rd_cmd - rd).
 
         The force comes from the plant's own dynamics, as for the ideal platform
@@ -60,12 +74,13 @@ def LagPlatform_(T):
             input_ports:
             - state
             - tau_q
-            - rd_des
             - external_forces (optional)
+            - rd_des
             output_ports:
             - f_r
 
         Numeric parameter: the bandwidth omega_v (1/s). State: w, with a delay only.
+        The plant context is a cache entry (AccelerationPlatform_).
 
         Args:
             robot_plants: the system's own copy of the robot (RobotPlants).
@@ -73,55 +88,22 @@ def LagPlatform_(T):
         """
 
         def _construct(self, robot_plants, config, converter=None):
-            LeafSystem_[T].__init__(self, converter=converter)
+            AccelerationPlatform_[T].__init__(self, robot_plants, converter=converter)
             config.validate()
-            self._robot_plants = robot_plants
             self._config = config
-            model = robot_plants.model
-            self._plant = robot_plants.plant_for(T)
-            self._plant_context = robot_plants.context_for(T, "lag_platform")
-            self._nr = model.num_base
-            self._npos = model.num_positions
             self._bandwidth_index = self.DeclareNumericParameter(
                 BasicVector_[T]([config.bandwidth])
             )
             self._delay = float(config.delay)
             if self._delay > 0:  # at rest w = rd_des = 0
                 self.DeclareContinuousState(self._nr)
-            self._state = self.DeclareVectorInputPort("state", model.num_states)
-            self._tau_q = self.DeclareVectorInputPort("tau_q", model.num_plant_upper)
             self._rd_des = self.DeclareVectorInputPort("rd_des", self._nr)
-            self._external_forces = self.DeclareAbstractInputPort(
-                "external_forces", AbstractValue.Make([ExternallyAppliedSpatialForce_[T]()])
-            )
-            self._f_r = self.DeclareVectorOutputPort(
-                "f_r",
-                self._nr,
-                self._calc_f_r,
-                prerequisites_of_calc={
-                    self.all_input_ports_ticket(),
-                    self.all_parameters_ticket(),
-                    self.all_state_ticket(),
-                },
-            )
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other._robot_plants, other._config, converter=converter)
 
-        def get_state_input_port(self):
-            return self._state
-
-        def get_tau_q_input_port(self):
-            return self._tau_q
-
         def get_rd_des_input_port(self):
             return self._rd_des
-
-        def get_external_forces_input_port(self):
-            return self._external_forces
-
-        def get_f_r_output_port(self):
-            return self._f_r
 
         def set_bandwidth(self, context, bandwidth):
             bandwidth = require_positive(bandwidth, "platform.lag.bandwidth")
@@ -129,36 +111,47 @@ def LagPlatform_(T):
                 [bandwidth]
             )
 
-        def _velocity_command(self, context):
-            """rd_cmd: rd_des, or its Pade-delayed version."""
-            rd_des = self._rd_des.Eval(context)
-            if self._delay == 0:
-                return rd_des
-            return 2.0 * context.get_continuous_state_vector().CopyToVector() - rd_des
+        def _pade(self, context):
+            w = context.get_continuous_state_vector().CopyToVector() if self._delay > 0 else 0.0
+            return pade_delay(self._rd_des.Eval(context), w, self._delay)
 
         def DoCalcTimeDerivatives(self, context, derivatives):
             if self._delay == 0:
                 return
-            w = context.get_continuous_state_vector().CopyToVector()
-            derivatives.get_mutable_vector().SetFromVector(
-                (2.0 / self._delay) * (self._rd_des.Eval(context) - w)
-            )
+            derivatives.get_mutable_vector().SetFromVector(self._pade(context)[0])
 
-        def _calc_f_r(self, context, output):
-            nr, npos = self._nr, self._npos
-            x = self._state.Eval(context)
+        def _commanded_acceleration(self, context, r, rd):
             bandwidth = context.get_numeric_parameter(self._bandwidth_index).GetAtIndex(0)
-            a = bandwidth * (self._velocity_command(context) - x[npos : npos + nr])
-            forces = []
-            if self._external_forces.HasValue(context):
-                forces = self._external_forces.Eval(context)
-            output.SetFromVector(
-                base_force_for_acceleration(
-                    self._plant, self._plant_context, nr, x, a, self._tau_q.Eval(context), forces
-                )
-            )
+            return lag_acceleration(rd, self._pade(context)[1], bandwidth)
 
     return Impl
 
 
 LagPlatform = LagPlatform_[None]
+
+
+def add_lag_platform(builder, *, config, robot_plants, plant):
+    """Adds a LagPlatform named "lag_platform"; returns its PlatformPorts."""
+    lag = builder.AddNamedSystem("lag_platform", LagPlatform(robot_plants, config))
+    return PlatformPorts(
+        kind="lag",
+        traits=KIND.traits,
+        system=lag,
+        plant_state=lag.get_state_input_port(),
+        f_r=lag.get_f_r_output_port(),
+        inputs={
+            "rd_des": lag.get_rd_des_input_port(),
+            "tau_q": lag.get_tau_q_input_port(),
+            "external_forces": lag.get_external_forces_input_port(),
+        },
+    )
+
+
+KIND = PlatformKind(
+    name="lag",
+    config_type=LagPlatformConfig,
+    add=add_lag_platform,
+    # r_des is read by nothing: it is a structural zero mode, not a tracking error.
+    traits=PlatformTraits(linearizable=True, feeds_back_r_des=False),
+    summary="rd follows rd_des through a low-pass of finite bandwidth, linearizable",
+)

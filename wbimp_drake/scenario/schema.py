@@ -20,15 +20,12 @@ from wbimp_drake.platforms.base_trajectories import KINDS as BASE_TRAJECTORY_KIN
 from wbimp_drake.platforms.base_trajectories import BaseTrajectoryConfig
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.control.impedance import ImpedanceConfig
-from wbimp_drake.platforms.ideal import IdealPlatformConfig
-from wbimp_drake.platforms.lag import LagPlatformConfig
-from wbimp_drake.platforms.type12.systems import Type12Config
+from wbimp_drake.platforms.registry import PLATFORM_KINDS, PlatformConfig  # noqa: F401
 from wbimp_drake.control.tcp_commands import PushConfig, TcpMotionConfig
 from wbimp_drake.robot.model import RobotConfig
 from wbimp_drake.loop.simulation import SimulationConfig
 from wbimp_drake.common.validation import require_positive
 
-PLATFORM_KINDS = ("ideal", "lag", "type12")
 # "whole_body": robot, admittance and platform together; "platform": the type (1,2)
 # base alone, following base_trajectory (wbimp_drake.studies.platform_run).
 STUDIES = ("whole_body", "platform")
@@ -88,40 +85,6 @@ class PoleMapConfig:
         self.m_adm.validate("polemap.m_adm")
         self.d_adm.validate("polemap.d_adm")
         require_positive(self.marginal_tolerance, "polemap.marginal_tolerance")
-
-
-@dataclasses.dataclass
-class PlatformConfig:
-    """Which platform model sits between the admittance and the plant (DESIGN 3).
-
-    Attributes:
-        kind: "ideal" (rd = rd_des made exact, linearizable), "lag" (rd follows
-            rd_des through a low-pass of finite bandwidth, linearizable) or "type12"
-            (wheels, feedback linearization and wheel loops; simulated only).
-        ideal: gains of the ideal platform's tracking error.
-        lag: the lag platform's bandwidth.
-        type12: the type (1,2) platform.
-    """
-
-    kind: str = "ideal"
-    ideal: IdealPlatformConfig = dataclasses.field(default_factory=IdealPlatformConfig)
-    lag: LagPlatformConfig = dataclasses.field(default_factory=LagPlatformConfig)
-    type12: Type12Config = dataclasses.field(default_factory=Type12Config)
-
-    def describe(self):
-        """E.g. "ideal platform" or "lag platform (20 rad/s, 0.1 s delay)"."""
-        if self.kind == "lag":
-            return f"lag platform ({self.lag.describe()})"
-        return f"{self.kind} platform"
-
-    def validate(self):
-        if self.kind not in PLATFORM_KINDS:
-            raise ConfigError(
-                f"platform.kind must be one of {', '.join(PLATFORM_KINDS)}, got {self.kind!r}"
-            )
-        self.ideal.validate()
-        self.lag.validate()
-        self.type12.validate("platform.type12")
 
 
 @dataclasses.dataclass

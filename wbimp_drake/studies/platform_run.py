@@ -31,7 +31,7 @@ from wbimp_drake.output import platform_plots
 from wbimp_drake.control.admittance import AdmittanceSystem
 from wbimp_drake.platforms.base_trajectories import BaseTrajectorySource
 from wbimp_drake.common.errors import ConfigError
-from wbimp_drake.platforms.type12.systems import (
+from wbimp_drake.platforms.type12.builder import (
     PLATFORM_LENGTH,
     PLATFORM_WIDTH,
     add_type12_base_body,
@@ -49,7 +49,7 @@ class PlatformSystems:
     """What :func:`build_platform_simulation` put in its Diagram."""
 
     plant: MultibodyPlant
-    platform: object  # Type12PlatformPorts
+    platform: object  # PlatformPorts
     reference: object  # BaseTrajectorySource or AdmittanceSystem
     loggers: dict
 
@@ -125,19 +125,18 @@ def build_platform_simulation(scenario):
     builder.Connect(ports.f_r, plant.get_applied_generalized_force_input_port())
 
     period = scenario.simulation.log_period
-    loops = ports.wheel_loops
     outputs = {
         "state": plant.get_state_output_port(),
         "r_des": reference.get_r_des_output_port(),
         "rd_des": reference.get_rd_des_output_port(),
-        "steering_angles": ports.steering_angles,
-        "steering_rates": loops.get_steering_rates_output_port(),
-        "wheel_angles": loops.get_wheel_angles_output_port(),
-        "drive_speeds": ports.drive_speeds,
-        "steering_rate_cmd": ports.steering_rate_cmd,
-        "drive_speed_cmd": ports.drive_speed_cmd,
-        "slip_speed": ports.slip_speed,
-        "mobility": ports.controller.get_mobility_output_port(),
+        "steering_angles": ports.outputs["steering_angles"],
+        "steering_rates": ports.outputs["steering_rates"],
+        "wheel_angles": ports.outputs["wheel_angles"],
+        "drive_speeds": ports.outputs["drive_speeds"],
+        "steering_rate_cmd": ports.outputs["steering_rate_cmd"],
+        "drive_speed_cmd": ports.outputs["drive_speed_cmd"],
+        "slip_speed": ports.outputs["slip_speed"],
+        "mobility": ports.outputs["mobility"],
     }
     loggers = {name: LogVectorOutput(port, builder, period) for name, port in outputs.items()}
     diagram = builder.Build()
@@ -173,9 +172,9 @@ def simulate_platform(scenario):
         r_des = value(systems.reference.get_r_des_output_port(), root_context)
         error = float(np.linalg.norm(q[0:2] - r_des[0:2]))
         yaw = abs(float(q[2] - r_des[2]))
-        rates = value(ports.wheel_loops.get_steering_rates_output_port(), root_context)
-        speeds = value(ports.drive_speeds, root_context)
-        updates = {"slip": float(value(ports.slip_speed, root_context)[0]),
+        rates = value(ports.outputs["steering_rates"], root_context)
+        speeds = value(ports.outputs["drive_speeds"], root_context)
+        updates = {"slip": float(value(ports.outputs["slip_speed"], root_context)[0]),
                    "steering_rate": float(np.abs(rates).max()),
                    "wheel_speed": float(np.abs(speeds).max()), "error": error, "yaw": yaw}
         if root_context.get_time() >= settle:
