@@ -1,0 +1,383 @@
+"""Sampled-data verdicts: the closed loop as the robot runs it (docs/architecture.md, section 9).
+
+The robot evaluates the controller every T seconds (1 kHz) and holds its outputs
+(tau_virt, tau_q) in between. Around the rest state the controller is memoryless,
+so the loop splits into
+
+- the continuous part (plant, platform, admittance) with the held outputs u as
+  inputs: x' = A x + B u, and the controller's outputs y = C x + D u (D: the
+  compensation reads rdd_des, which the admittance computes from the held
+  tau_virt). Drake's ``Linearize`` gives all four on the loop broken at the
+  controller's output ports (``BrokenLoop``);
+- the exact zero-order hold of the continuous part over one period:
+  expm([[A, B], [0, 0]] T) = [[Phi, Gamma], [0, I]];
+- the controller's update at each sample, u_k = C x_k + D u_{k-1}, since at the
+  sample the admittance still sees the previous held value.
+
+The loop on z_k = (x_k, u_{k-1}) is then z_{k+1} = [[Phi + Gamma C, Gamma D], [C, D]] z_k;
+with a computation delay of one period (the output computed at t_k is applied at
+t_{k+1}, two holds in series) it is, on (x_k, u_{k-1}, u_{k-2}),
+[[Phi, Gamma, 0], [C, 0, D], [0, I, 0]]. Stable when every |z| < 1; the rate
+ln|z| / T is comparable with the continuous real parts. The structural null-space
+modes map to z = 1 and the ideal platform's tracking poles p to exp(p T): both
+split off as in ``analysis.stability``, through the same invariant subspaces.
+
+pydrake's ``DiscreteTimeApproximation`` discretizes a whole linear system; the
+held loop here needs the continuous part and the controller apart, so the ZOH is
+scipy's ``expm`` on a batch of augmented matrices.
+"""
+
+import dataclasses
+
+import numpy as np
+import scipy.linalg
+
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import Demultiplexer, Linearize, Multiplexer
+
+from wbimp_drake.analysis.stability import STABLE, UNSTABLE, _orthonormal_null_space, classify
+from wbimp_drake.loop.closed_loop import add_closed_loop
+
+# Matrices per batched expm / eigenvalue call (memory stays at a few MB).
+CHUNK = 1024
+# A fixed subspace must stay invariant to this accuracy (relative) at every point.
+INVARIANCE_TOLERANCE = 1e-7
+
+
+def _break_connections(builder, cuts):
+    """Breaks the loop: each destination of ``cuts`` reads the exported input "u"
+    instead of its source, and the sources are exported as the output "y".
+
+    ``cuts`` is a list of (source output port, its destination input ports to cut);
+    u and y stack the sources in that order.
+    """
+    sizes = [source.size() for source, _ in cuts]
+    demux = builder.AddNamedSystem("u_break", Demultiplexer(sizes))
+    mux = builder.AddNamedSystem("y_break", Multiplexer(sizes))
+    for k, (source, destinations) in enumerate(cuts):
+        for destination in destinations:
+            builder.Disconnect(source, destination)
+            builder.Connect(demux.get_output_port(k), destination)
+        builder.Connect(source, mux.get_input_port(k))
+    return builder.ExportInput(demux.get_input_port(), "u"), builder.ExportOutput(
+        mux.get_output_port(), "y"
+    )
+
+
+def destinations(builder, source, within=None):
+    """The input ports that output port ``source`` feeds (only of ``within``, if given)."""
+    found = []
+    for (system, index), (origin, origin_index) in builder.connection_map().items():
+        if origin is source.get_system() and origin_index == source.get_index():
+            if within is None or system is within:
+                found.append(system.get_input_port(index))
+    return found
+
+
+def controller_cuts(builder, systems):
+    """The sampled controller's outputs, as on the robot: tau_virt and tau_q."""
+    ports = (systems.controller.get_tau_virt_output_port(), systems.controller.get_tau_q_output_port())
+    return [(port, destinations(builder, port)) for port in ports]
+
+
+class BrokenLoop:
+    """The scenario's closed loop broken at some output ports, linearized at rest.
+
+    ``u`` is what the cut destinations read and ``y`` what the sources give, so the
+    unbroken loop is u = y: A_closed = A + B (I - D)^-1 C (checked at construction
+    against ``sweep``'s own linearization). Same state vector and parameters as
+    ``sweep`` (a polemap.AdmittanceSweep), so its pole filter applies.
+    """
+
+    def __init__(self, sweep, make_cuts=controller_cuts):
+        self.sweep = sweep
+        builder = DiagramBuilder()
+        self.systems = add_closed_loop(builder, scenario=sweep.scenario)
+        cuts = make_cuts(builder, self.systems)
+        self.sizes = [source.size() for source, _ in cuts]
+        self._source_names = [(s.get_system().get_name(), s.get_name()) for s, _ in cuts]
+        self._u, self._y = _break_connections(builder, cuts)
+        self.diagram = builder.Build()
+        self.context = self.diagram.CreateDefaultContext()
+        full = sweep.context.get_continuous_state_vector().CopyToVector()
+        if full.size != self.context.get_continuous_state_vector().size():
+            raise RuntimeError("the broken loop's state differs from the closed loop's")
+        self.context.SetContinuousState(full)  # same systems, added in the same order
+        self.diagram.get_input_port(self._u).FixValue(self.context, self._equilibrium_u())
+        self._admittance = self.systems.admittance.GetMyMutableContextFromRoot(self.context)
+        self._controller = self.systems.controller.GetMyMutableContextFromRoot(self.context)
+        self._check_closure()
+
+    def _equilibrium_u(self):
+        """The sources' values in the closed loop at rest: what the cut inputs read there."""
+        loop, values = self.sweep.loop, []
+        for system_name, port_name in self._source_names:
+            system = loop.diagram.GetSubsystemByName(system_name)
+            port = system.GetOutputPort(port_name)
+            values.append(port.Eval(system.GetMyContextFromRoot(self.sweep.context)))
+        return np.concatenate(values)
+
+    def set_point(self, m_adm, d_adm, compensation):
+        sweep = self.sweep
+        self.systems.admittance.set_mass(self._admittance, m_adm * sweep.mass_ratio)
+        self.systems.admittance.set_damping(self._admittance, d_adm * sweep.damping_ratio)
+        self.systems.controller.set_compensation(self._controller, compensation)
+
+    def linearize_at(self, m_adm, d_adm, compensation):
+        """(A, B, C, D) of the broken loop at one point."""
+        self.set_point(m_adm, d_adm, compensation)
+        linear = Linearize(
+            self.diagram,
+            self.context,
+            input_port_index=self._u,
+            output_port_index=self._y,
+            equilibrium_check_tolerance=1e-6,
+        )
+        return linear.A(), linear.B(), linear.C(), linear.D()
+
+    def _check_closure(self):
+        admittance = self.sweep.scenario.admittance
+        m, d = float(admittance.mass[0]), float(admittance.damping[0])
+        A, B, C, D = self.linearize_at(m, d, True)
+        expected = self.sweep.linearize_at(m, d, True)
+        error = np.abs(close_loop(A, B, C, D) - expected).max()
+        if error > 1e-8 * max(1.0, np.abs(expected).max()):
+            raise RuntimeError(f"the broken loop does not close to the loop (error {error:.2e})")
+
+
+def close_loop(A, B, C, D):
+    """The continuous loop u = y of a broken loop: A + B (I - D)^-1 C (batched)."""
+    eye = np.eye(D.shape[-1])
+    return A + B @ np.linalg.solve(eye - D, C)
+
+
+def affine_rows(linearize_at, m_values, d_range, uses_inertia):
+    """For each m: (X0, X1) with X(m, d) = X0 + d X1, for a tuple of matrices X.
+
+    As ``polemap.AdmittanceSweep.row_models``: every matrix of the broken loop is
+    affine in (1/m, d/m) unless the controller models the base with M_adm; then one
+    linearization per m and a d-slope that scales as 1/m. Checked against fresh
+    linearizations.
+    """
+    m_values = np.asarray(m_values, dtype=float)
+    d1, d2 = float(min(d_range)), float(max(d_range))
+    d2 = d2 if d2 > d1 else d1 + 1.0
+    d_check = 0.5 * (d1 + d2) + 0.1 * (d2 - d1)
+    if not uses_inertia:
+        X11, X21, X12 = linearize_at(1.0, 1.0), linearize_at(0.5, 0.5), linearize_at(1.0, 2.0)
+        P = [b - a for a, b in zip(X11, X21)]
+        Q = [b - a for a, b in zip(X11, X12)]
+        X0 = [a - p - q for a, p, q in zip(X11, P, Q)]
+        m_c = float(np.sqrt(m_values[0] * m_values[-1]))
+        _check([x + p / m_c + q * d_check / m_c for x, p, q in zip(X0, P, Q)],
+               linearize_at(m_c, d_check))
+        return [([x + p / m for x, p in zip(X0, P)], [q / m for q in Q]) for m in m_values]
+    m_ref = m_values[0]
+    X_ref = linearize_at(m_ref, d1)
+    slope_ref = [(b - a) / (d2 - d1) for a, b in zip(X_ref, linearize_at(m_ref, d2))]
+    rows = []
+    for k, m in enumerate(m_values):
+        X1 = X_ref if k == 0 else linearize_at(m, d1)
+        slope = [s * (m_ref / m) for s in slope_ref]
+        if k in (0, m_values.size - 1):
+            _check([x + (d_check - d1) * s for x, s in zip(X1, slope)], linearize_at(m, d_check))
+        rows.append(([x - d1 * s for x, s in zip(X1, slope)], slope))
+    return rows
+
+
+def _check(model, fresh):
+    for X, Y in zip(model, fresh):
+        error = np.abs(X - Y).max() / max(1.0, np.abs(Y).max())
+        if error > 1e-9:
+            raise RuntimeError(
+                f"the broken loop is not affine in the admittance here (relative error "
+                f"{error:.2e}); use --exact"
+            )
+
+
+# Higham's (2005) degree-13 Pade approximant of exp and its scaling threshold theta_13.
+_PADE13 = (64764752532480000.0, 32382376266240000.0, 7771770303897600.0,
+           1187353796428800.0, 129060195264000.0, 10559470521600.0, 670442572800.0,
+           33522128640.0, 1323241920.0, 40840800.0, 960960.0, 16380.0, 182.0, 1.0)
+_THETA13 = 5.371920351148152
+
+
+def batched_expm(M):
+    """exp of each matrix of a stack: scaling and squaring with the degree-13 Pade
+    approximant, each matrix at its own scaling.
+
+    scipy.linalg.expm accepts stacks but loops over them one matrix at a time in
+    Python; this evaluates the whole batch in a few stacked products (checked
+    against scipy.linalg.expm in tests/test_sampled.py).
+    """
+    norms = np.abs(M).sum(axis=-2).max(axis=-1)  # 1-norms
+    with np.errstate(divide="ignore"):
+        squarings = np.maximum(0, np.ceil(np.log2(norms / _THETA13))).astype(int)
+    A = M / (2.0 ** squarings)[..., None, None]
+    b = _PADE13
+    eye = np.eye(M.shape[-1])
+    A2 = A @ A
+    A4 = A2 @ A2
+    A6 = A4 @ A2
+    U = A @ (A6 @ (b[13] * A6 + b[11] * A4 + b[9] * A2) + b[7] * A6 + b[5] * A4
+             + b[3] * A2 + b[1] * eye)
+    V = A6 @ (b[12] * A6 + b[10] * A4 + b[8] * A2) + b[6] * A6 + b[4] * A4 + b[2] * A2 + b[0] * eye
+    E = np.linalg.solve(V - U, V + U)
+    for k in range(int(squarings.max(initial=0))):
+        more = squarings > k
+        E[more] = E[more] @ E[more]
+    return E
+
+
+def zero_order_hold(A, B, period):
+    """(Phi, Gamma) of x' = A x + B u held over ``period``, exactly (batched expm)."""
+    n, m = A.shape[-1], B.shape[-1]
+    M = np.zeros(A.shape[:-2] + (n + m, n + m))
+    M[..., :n, :n] = A * period
+    M[..., :n, n:] = B * period
+    E = batched_expm(M)
+    return E[..., :n, :n], E[..., :n, n:]
+
+
+def sampled_matrix(Phi, Gamma, C, D, delay=False, held=None):
+    """The held loop's one-period map (batched); see the module docstring.
+
+    ``held``: the inputs that D reads (its nonzero columns; all by default). Only
+    they need a state of their own, u_{k-1}[held] (and u_{k-2}[held] with a delay).
+    """
+    n, m = Phi.shape[-1], Gamma.shape[-1]
+    held = np.arange(m) if held is None else np.asarray(held, dtype=int)
+    h = held.size
+    Dh = D[..., held]
+    size = n + (m + h if delay else h)
+    F = np.zeros(Phi.shape[:-2] + (size, size))
+    if delay:  # z = (x_k, u_{k-1}, u_{k-2}[held])
+        F[..., :n, :n], F[..., :n, n : n + m] = Phi, Gamma
+        F[..., n : n + m, :n], F[..., n : n + m, n + m :] = C, Dh
+        F[..., n + m + np.arange(h), n + held] = 1.0
+    else:  # z = (x_k, u_{k-1}[held])
+        F[..., :n, :n] = Phi + Gamma @ C
+        F[..., :n, n:] = Gamma @ Dh
+        F[..., n:, :n], F[..., n:, n:] = C[..., held, :], Dh[..., held, :]
+    return F
+
+
+@dataclasses.dataclass(frozen=True)
+class SampledFilter:
+    """The continuous pole filter carried to the held loop's augmented state.
+
+    The tracking error e = E x obeys e_{k+1} = exp(A_ee T) e_k (the platform
+    enforces it whatever u is held): {e = 0} is invariant under A and B lies in
+    it, so the continuous part is restricted to it (x = V y) before the ZOH. A
+    structural mode N at rest holds the controller's output W = (I - D)^-1 C N, so
+    (N, W, W) has z = 1 and is deflated as in the continuous filter.
+    """
+
+    restrict: np.ndarray  # V: x = V y
+    keep: np.ndarray  # orthonormal basis of the augmented (y, u) minus the structural modes
+    structural: np.ndarray  # the structural modes in augmented (y, u) coordinates
+    held: np.ndarray  # the inputs that D reads
+
+    @staticmethod
+    def of(pole_filter, C, D, delay=False):
+        E, N = pole_filter.tracking_rows, pole_filter.structural_basis
+        V = _orthonormal_null_space(E)
+        m = D.shape[0]
+        held = np.flatnonzero(np.abs(D).max(axis=0) > 0)
+        W = np.linalg.solve(np.eye(m) - D, C @ N)
+        parts = [V.T @ N] + ([W, W[held]] if delay else [W[held]])
+        N_aug = scipy.linalg.orth(np.vstack(parts)) if N.size else np.zeros((0, 0))
+        size = V.shape[1] + (m + held.size if delay else held.size)
+        keep = _orthonormal_null_space(N_aug.T) if N.size else np.eye(size)
+        return SampledFilter(restrict=V, keep=keep, structural=N_aug, held=held)
+
+    def loop_matrices(self, A, B, C, D, period, delay=False):
+        """The one-period maps of a batch of broken-loop (A, B, C, D)."""
+        V = self.restrict
+        others = np.setdiff1d(np.arange(D.shape[-1]), self.held)
+        if others.size and np.abs(D[..., others]).max() > 0:
+            raise RuntimeError("the controller reads more held inputs than at the reference point")
+        Phi, Gamma = zero_order_hold(V.T @ A @ V, V.T @ B, period)
+        return sampled_matrix(Phi, Gamma, C @ V, D, delay, self.held)
+
+    def check(self, F):
+        """Raises unless the structural modes stay at z = 1."""
+        N = self.structural
+        if N.size:
+            error = np.abs(F @ N - N).max()
+            if error > INVARIANCE_TOLERANCE * max(1.0, float(np.abs(F).max())):
+                raise RuntimeError(
+                    f"the sampled loop's structural modes leave z = 1 (residual {error:.2e})"
+                )
+
+    def rates(self, F, period):
+        """max ln|z| / T of the deciding poles of each one-period map in the batch F."""
+        F_reduced = self.keep.T @ F @ self.keep
+        moduli = np.abs(np.linalg.eigvals(F_reduced)).max(axis=-1)
+        with np.errstate(divide="ignore"):
+            return np.log(moduli) / period
+
+
+def sampled_rates(filt, matrices, period, delay=False):
+    """Batched: the held loop's rate for each broken-loop (A, B, C, D) in ``matrices``."""
+    F = filt.loop_matrices(*matrices, period, delay)
+    filt.check(F)
+    return filt.rates(F, period)
+
+
+class SampledSweep:
+    """Sampled-data rates over the admittance grid, for one AdmittanceSweep.
+
+    Args:
+        sweep: the continuous polemap.AdmittanceSweep (equilibrium, pole filter).
+        period: the control period T (s).
+        delay: whether the output computed at a sample is applied one period later.
+    """
+
+    def __init__(self, sweep, period, delay=False):
+        self.sweep, self.period, self.delay = sweep, float(period), bool(delay)
+        self.broken = BrokenLoop(sweep)
+        admittance = sweep.scenario.admittance
+        _, _, C, D = self.broken.linearize_at(
+            float(admittance.mass[0]), float(admittance.damping[0]), True
+        )
+        self.filter = SampledFilter.of(sweep.pole_filter, C, D, self.delay)
+
+    def rate_at(self, m_adm, d_adm, compensation):
+        """The rate at one point, from a fresh Linearize (the reference for the grid)."""
+        matrices = self.broken.linearize_at(m_adm, d_adm, compensation)
+        return float(sampled_rates(self.filter, matrices, self.period, self.delay))
+
+    def rates_exact(self, m_values, d_values, compensation, progress=None):
+        result = np.empty((len(m_values), len(d_values)))
+        for i, m_adm in enumerate(m_values):
+            for j, d_adm in enumerate(d_values):
+                result[i, j] = self.rate_at(m_adm, d_adm, compensation)
+            if progress is not None:
+                progress.update(len(d_values))
+        return result
+
+    def rates(self, m_values, d_values, compensation, progress=None):
+        """The grid's rates from the affine models and batched expm / eigenvalues."""
+        d_values = np.asarray(d_values, dtype=float)
+        rows = affine_rows(
+            lambda m, d: self.broken.linearize_at(m, d, compensation),
+            m_values,
+            (d_values.min(), d_values.max()),
+            self.sweep.loop.controller.uses_admittance_inertia(),
+        )
+        result = np.empty((len(rows), d_values.size))
+        per_chunk = max(1, CHUNK // d_values.size)
+        for start in range(0, len(rows), per_chunk):
+            chunk = rows[start : start + per_chunk]
+            matrices = []
+            for k in range(4):
+                X0 = np.stack([x0[k] for x0, _ in chunk])[:, None]
+                X1 = np.stack([x1[k] for _, x1 in chunk])[:, None]
+                X = X0 + d_values[None, :, None, None] * X1
+                matrices.append(X.reshape((-1,) + X.shape[2:]))
+            rates = sampled_rates(self.filter, matrices, self.period, self.delay)
+            result[start : start + len(chunk)] = rates.reshape(len(chunk), d_values.size)
+            if progress is not None:
+                progress.update(len(chunk) * d_values.size)
+        return result
