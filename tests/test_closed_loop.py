@@ -107,3 +107,20 @@ def test_structural_filter_finds_exactly_the_two_null_space_modes(sweep):
 def test_diagram_is_at_equilibrium_at_the_nominal_posture(sweep):
     derivatives = sweep.loop.diagram.EvalTimeDerivatives(sweep.context).CopyToVector()
     np.testing.assert_allclose(derivatives, 0.0, atol=1e-12)
+
+
+def test_two_contexts_of_one_diagram_evaluate_interleaved_as_each_alone(sweep):
+    """Every plant context lives in the Diagram's Context (cache entries), so two
+    contexts of one Diagram do not disturb each other."""
+    loop = sweep.loop
+    contexts = [loop.create_context(), loop.create_context()]
+    layout = loop.state_layout(contexts[0])
+    rng = np.random.default_rng(7)
+    for context in contexts:
+        context.SetContinuousState(rng.normal(size=layout.size))
+    alone = [loop.diagram.EvalTimeDerivatives(c.Clone()).CopyToVector() for c in contexts]
+    assert not np.allclose(alone[0], alone[1])
+    for _ in range(2):
+        for context, expected in zip(contexts, alone):
+            np.testing.assert_array_equal(loop.diagram.EvalTimeDerivatives(context).CopyToVector(), expected)
+            contexts[0].SetTime(contexts[0].get_time() + 0.1)  # touch one between the two
