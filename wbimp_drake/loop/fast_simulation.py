@@ -1,0 +1,226 @@
+"""The simulation's float-only Diagram: the same closed loop as build_simulation's, faster.
+
+Equal to today's loop (loop/closed_loop.py sampled at the control period) to
+rounding, tests/test_fast_simulation.py checks that on E1-E3; what changes is the
+cost per step:
+
+- the impedance controller has one fused output through one zero-order hold and a
+  Demultiplexer (control/fast_controller.py), the law being control/impedance_law.py's;
+- the admittance, linear without a force limit, is a Drake LinearSystem (C++);
+- on the ideal and lag platforms the base acceleration is prescribed
+  (platforms/prescribed_base.py) instead of realized by a base force through
+  MultibodyPlant's forward dynamics;
+- on the type (1,2) platform the plant stays, with the platform of
+  platforms/type12/systems.py.
+
+Linearize and the pole maps keep the scalar-convertible systems of closed_loop.py.
+"""
+
+import dataclasses
+
+import numpy as np
+
+from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role, SceneGraph
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import (
+    Adder,
+    Demultiplexer,
+    LinearSystem,
+    LogVectorOutput,
+    MatrixGain,
+    Multiplexer,
+    ZeroOrderHold,
+)
+from pydrake.systems.rendering import MultibodyPositionToGeometryPose
+
+from wbimp_drake.control.admittance import validate_admittance
+from wbimp_drake.control.fast_controller import FastImpedanceController
+from wbimp_drake.control.impedance import pose_vector
+from wbimp_drake.control.tcp_commands import TcpPush, TcpTrajectory
+from wbimp_drake.platforms.prescribed_base import PRESCRIBED_PLATFORMS, PrescribedBase, supports_prescribed_base
+from wbimp_drake.platforms.type12.fast_platform import FastType12Platform
+from wbimp_drake.robot.couplings import active_torque_map, joint_couplings
+from wbimp_drake.robot.model import RobotPlants, add_robot
+
+FAST_PLATFORMS = PRESCRIBED_PLATFORMS + ("type12",)
+
+
+def fast_path_unsupported(scenario):
+    """None if build_fast_simulation can simulate the scenario, else why not."""
+    config = scenario.simulation
+    if config.integrator != "runge_kutta2" or config.control_period <= 0:
+        return "the fast path runs the sampled controller at fixed RK2 steps"
+    if scenario.platform.kind not in FAST_PLATFORMS:
+        return f"platform.kind {scenario.platform.kind!r}"
+    if scenario.admittance.max_force:
+        return "admittance.max_force (a saturated admittance is not a LinearSystem)"
+    return None
+
+
+@dataclasses.dataclass
+class FastLoopSystems:
+    """What build_fast_simulation added, with the names simulate() reads."""
+
+    plant: object  # PrescribedBase (ideal, lag) or the MultibodyPlant (type12)
+    scene_graph: object  # None for a prescribed base without Meshcat
+    admittance: object  # LinearSystem, output (r_des, rd_des, rdd_des)
+    controller: FastImpedanceController
+    robot: object  # RobotModel
+    robot_plants: object
+    tau_q: object  # output port of the held tau_q
+    tau_comp: object
+    r_des: object
+    rd_des: object
+    # The one hold, twice: simulate() starts each hold at its input, and the second
+    # pass gives tau_q the rdd_des of the first pass's tau_virt, as the three holds
+    # of the scalar-convertible loop are started one after the other.
+    holds: tuple = ()
+
+
+def admittance_system(mass, damping, initial_position):
+    """M rdd + D rd = tau_virt as a LinearSystem with state (r_des, rd_des) and output
+    (r_des, rd_des, rdd_des), starting at rest at ``initial_position``."""
+    mass, damping, _ = validate_admittance(mass, damping)
+    n = mass.size
+    zero, eye = np.zeros((n, n)), np.eye(n)
+    rate, gain = np.diag(-damping / mass), np.diag(1.0 / mass)
+    system = LinearSystem(
+        A=np.block([[zero, eye], [zero, rate]]),
+        B=np.vstack([zero, gain]),
+        C=np.block([[eye, zero], [zero, eye], [zero, rate]]),
+        D=np.vstack([zero, zero, gain]),
+    )
+    system.configure_default_state(np.concatenate([initial_position, np.zeros(n)]))
+    return system
+
+
+def nominal_tcp_pose(robot_plants):
+    """The TCP pose at the robot's nominal posture, as the controller's tcp_des."""
+    plant = robot_plants.float_plant
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, robot_plants.model.posture)
+    return pose_vector(plant.GetFrameByName(robot_plants.model.tcp_frame).CalcPoseInWorld(context))
+
+
+def build_fast_simulation(scenario, *, meshcat=None):
+    """build_simulation's (diagram, systems, loggers, visualizer), on the fast path.
+
+    The scenario must pass ``fast_path_unsupported``.
+    """
+    config = scenario.simulation
+    builder = DiagramBuilder()
+    robot_plants = RobotPlants(scenario.robot)
+    robot = robot_plants.model
+    scenario.admittance.validate(num_axes=robot.num_base)
+    nr = robot.num_base
+    admittance = builder.AddNamedSystem("admittance", admittance_system(
+        scenario.admittance.mass, scenario.admittance.damping, robot.posture[:nr]))
+    references = builder.AddNamedSystem("admittance_split", Demultiplexer([nr, nr, nr]))
+    builder.Connect(admittance.get_output_port(), references.get_input_port())
+    controller = builder.AddNamedSystem("impedance", FastImpedanceController(
+        robot_plants, scenario.impedance, scenario.admittance.mass))
+    hold = builder.AddNamedSystem(
+        "commands_hold", ZeroOrderHold(config.control_period, controller.get_commands_output_port().size()))
+    commands = builder.AddNamedSystem("commands_split", Demultiplexer(controller.split()))
+    builder.Connect(controller.get_commands_output_port(), hold.get_input_port())
+    builder.Connect(hold.get_output_port(), commands.get_input_port())
+    builder.Connect(commands.get_output_port(0), admittance.get_input_port())
+    builder.Connect(admittance.get_output_port(), controller.get_admittance_input_port())
+    tau_q = commands.get_output_port(1)
+
+    if scenario.platform.kind in PRESCRIBED_PLATFORMS:
+        plant, scene_graph = _add_prescribed_base(
+            builder, scenario, robot_plants, tau_q, admittance, controller, meshcat)
+        state = plant.get_state_output_port()
+    else:
+        plant, scene_graph = _add_type12(builder, scenario, robot, tau_q, admittance)
+        state = plant.get_state_output_port()
+    builder.Connect(state, controller.get_state_input_port())
+
+    trajectory = builder.AddNamedSystem("tcp_trajectory", TcpTrajectory(nominal_tcp_pose(robot_plants), scenario.tcp_motion))
+    builder.Connect(trajectory.get_output_port(), controller.get_tcp_des_input_port())
+    period = config.log_period
+    loggers = {
+        "state": LogVectorOutput(state, builder, period),
+        "r_des": LogVectorOutput(references.get_output_port(0), builder, period),
+        "rd_des": LogVectorOutput(references.get_output_port(1), builder, period),
+        "tau_q": LogVectorOutput(tau_q, builder, period),
+        "tau_comp": LogVectorOutput(commands.get_output_port(2), builder, period),
+        "tcp_des": LogVectorOutput(trajectory.get_output_port(), builder, period),
+    }
+    if scenario.push.is_active():
+        push = builder.AddNamedSystem("tcp_push", TcpPush(robot_plants.float_plant, robot.tcp_frame, scenario.push))
+        if isinstance(plant, PrescribedBase):
+            builder.Connect(push.GetOutputPort("force_W"), plant.get_push_force_input_port())
+        else:
+            builder.Connect(push.GetOutputPort("spatial_forces"), plant.get_applied_spatial_force_input_port())
+        loggers["push_force"] = LogVectorOutput(push.GetOutputPort("force_W"), builder, period)
+    visualizer = None
+    if meshcat is not None:
+        visualizer = MeshcatVisualizer.AddToBuilder(
+            builder, scene_graph, meshcat,
+            MeshcatVisualizerParams(role=Role.kIllustration, publish_period=1 / 30),
+        )
+    diagram = builder.Build()
+    diagram.set_name("whole_body_impedance_fast_simulation")
+    systems = FastLoopSystems(
+        plant=plant, scene_graph=scene_graph, admittance=admittance, controller=controller,
+        robot=robot, robot_plants=robot_plants, tau_q=tau_q, tau_comp=commands.get_output_port(2),
+        r_des=references.get_output_port(0), rd_des=references.get_output_port(1), holds=(hold, hold),
+    )
+    return diagram, systems, loggers, visualizer
+
+
+def _add_prescribed_base(builder, scenario, robot_plants, tau_q, admittance, controller, meshcat):
+    """The ideal or lag platform's PrescribedBase; with a Meshcat, a SceneGraph that
+    shows its state through a plant of its own."""
+    reason = supports_prescribed_base(robot_plants.float_plant, robot_plants.model)
+    if reason is not None:
+        raise ValueError(f"no prescribed base for robot.model {scenario.robot.model!r}: {reason}")
+    base = builder.AddNamedSystem("prescribed_base", PrescribedBase(robot_plants, scenario.platform))
+    builder.Connect(tau_q, base.get_tau_q_input_port())
+    builder.Connect(admittance.get_output_port(), base.get_admittance_input_port())
+    builder.Connect(base.get_rigid_body_terms_output_port(), controller.get_rigid_body_terms_input_port())
+    if meshcat is None:
+        return base, None
+    scene_graph = builder.AddNamedSystem("scene_graph", SceneGraph())
+    shown = MultibodyPlant(time_step=0.0)
+    shown.RegisterAsSourceForSceneGraph(scene_graph)
+    add_robot(shown, scenario.robot)
+    shown.Finalize()
+    to_pose = builder.AddNamedSystem(
+        "robot_pose", MultibodyPositionToGeometryPose(shown, input_multibody_state=True))
+    builder.Connect(base.get_state_output_port(), to_pose.get_input_port())
+    builder.Connect(to_pose.get_output_port(), scene_graph.get_source_pose_port(shown.get_source_id()))
+    return base, scene_graph
+
+
+def _add_type12(builder, scenario, robot, tau_q, admittance):
+    """The plant with the type (1,2) platform's wheels, servo and velocity law."""
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
+    add_robot(plant, scenario.robot)
+    plant.Finalize()
+    config = scenario.platform.type12
+    # As add_type12_platform: M_rr's diagonal does not depend on theta.
+    servo_damping = config.servo_bandwidth * np.diag(plant.CalcMassMatrix(plant.CreateDefaultContext()))[0:3]
+    wheels = builder.AddNamedSystem(
+        "type12_platform", FastType12Platform(config, plant.num_positions(), servo_damping))
+    state = plant.get_state_output_port()
+    builder.Connect(state, wheels.get_plant_state_input_port())
+    builder.Connect(admittance.get_output_port(), wheels.get_admittance_input_port())
+    upper = tau_q
+    if robot.has_couplings():
+        on_joints = builder.AddNamedSystem("active_joints", MatrixGain(active_torque_map(robot)))
+        couplings = builder.AddNamedSystem("joint_couplings", joint_couplings(robot))
+        total = builder.AddNamedSystem("upper_body_force", Adder(2, robot.num_plant_upper))
+        builder.Connect(tau_q, on_joints.get_input_port())
+        builder.Connect(state, couplings.get_input_port())
+        builder.Connect(on_joints.get_output_port(), total.get_input_port(0))
+        builder.Connect(couplings.get_output_port(), total.get_input_port(1))
+        upper = total.get_output_port()
+    force = builder.AddNamedSystem("generalized_force", Multiplexer([robot.num_base, robot.num_plant_upper]))
+    builder.Connect(wheels.get_f_r_output_port(), force.get_input_port(0))
+    builder.Connect(upper, force.get_input_port(1))
+    builder.Connect(force.get_output_port(0), plant.get_applied_generalized_force_input_port())
+    return plant, scene_graph

@@ -1,0 +1,267 @@
+"""The ideal and lag platforms as one float-only system: the base acceleration prescribed.
+
+Both platform models of docs/architecture.md, section 3 choose the base force that
+gives the plant's base a commanded acceleration ``a`` exactly, and let the plant's
+forward dynamics find the rest. The simulation can skip that detour: with the base
+acceleration known, the upper body's accelerations follow from the joint-space
+equations alone,
+
+    qdd = M_qq^-1 (tau_upper - h_q - M_qr a),   h = C v - tau_g - J^T F_push,
+
+which is what the plant computes from the platform's force, without the platform's
+and the plant's two extra solves. :class:`PrescribedBase` integrates the robot's
+state x = (positions, velocities) with xdot = (v, a, qdd); it is the fast
+simulation's stand-in for MultibodyPlant on these platforms (float only: the
+scalar-convertible IdealPlatform and LagPlatform stay for Linearize).
+"""
+
+import numba
+import numpy as np
+
+from pydrake.common.value import AbstractValue
+from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+
+from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.platforms.ideal import ideal_acceleration
+from wbimp_drake.platforms.lag import lag_acceleration, pade_delay
+from wbimp_drake.robot.couplings import active_torque_map, coupling_force_matrix
+
+PRESCRIBED_PLATFORMS = ("ideal", "lag")
+
+
+def supports_prescribed_base(plant, model):
+    """None if PrescribedBase can stand in for ``plant``, else the reason why not.
+
+    It needs qdot = v (no quaternion joints: describe_robot already refuses them)
+    and no joint damping, which the plant's forward dynamics would add to h.
+    """
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, model.posture)
+    probe = np.arange(1.0, model.num_velocities + 1)
+    if not np.array_equal(plant.MapVelocityToQDot(context, probe), probe):
+        return "a joint's position derivative is not its velocity"
+    for index in plant.GetJointIndices():
+        joint = plant.get_joint(index)
+        if joint.num_velocities() and np.any(joint.default_damping_vector()):
+            return f"joint {joint.name()!r} has damping"
+    return None
+
+
+# The kernels are scalar loops: numba compiles them in a fraction of the time that
+# np.linalg's would take (the cold start, with an empty cache, counts).
+
+
+@numba.njit(cache=True)
+def cholesky_solve(A, b):
+    """x with A x = b for a symmetric positive definite A, by Cholesky."""
+    n = b.size
+    L = np.zeros((n, n))
+    for j in range(n):
+        total = A[j, j]
+        for k in range(j):
+            total -= L[j, k] * L[j, k]
+        L[j, j] = np.sqrt(total)
+        for i in range(j + 1, n):
+            total = A[i, j]
+            for k in range(j):
+                total -= L[i, k] * L[j, k]
+            L[i, j] = total / L[j, j]
+    y = np.empty(n)
+    for i in range(n):
+        total = b[i]
+        for k in range(i):
+            total -= L[i, k] * y[k]
+        y[i] = total / L[i, i]
+    x = np.empty(n)
+    for i in range(n - 1, -1, -1):
+        total = y[i]
+        for k in range(i + 1, n):
+            total -= L[k, i] * x[k]
+        x[i] = total / L[i, i]
+    return x
+
+
+@numba.njit(cache=True)
+def upper_body_acceleration(M, h, tau_upper, a, nr):
+    """qdd = M_qq^-1 (tau_upper - h_q - M_qr a): the upper body's accelerations when
+    the base accelerates with ``a`` (what the plant's forward dynamics give with the
+    platform's force f_r of platforms/base_force.py)."""
+    n = tau_upper.size
+    rhs = np.empty(n)
+    for i in range(n):
+        total = tau_upper[i] - h[nr + i]
+        for j in range(nr):
+            total -= M[nr + i, j] * a[j]
+        rhs[i] = total
+    return cholesky_solve(M[nr:, nr:], rhs)
+
+
+@numba.njit(cache=True)
+def upper_body_force(E, tau_q, G, x, coupled):
+    """E tau_q + G x: the controlled joints' torques on the plant's upper-body
+    coordinates, plus (``coupled``) the coupling mechanism's force (robot/couplings.py)."""
+    force = np.zeros(E.shape[0])
+    for i in range(E.shape[0]):
+        for j in range(tau_q.size):
+            force[i] += E[i, j] * tau_q[j]
+        if coupled:
+            for j in range(x.size):
+                force[i] += G[i, j] * x[j]
+    return force
+
+
+class RigidBodyTerms:
+    """M, C v and tau_g at one state (C v - tau_g = h without pushes)."""
+
+    __slots__ = ("M", "Cv", "g", "h")
+
+    def __init__(self, M, Cv, g):
+        self.M, self.Cv, self.g, self.h = M, Cv, g, Cv - g
+
+
+class PrescribedBase(LeafSystem):
+    """The robot's dynamics with the base acceleration of the ideal or lag platform.
+
+    .. pydrake_system::
+
+        name: PrescribedBase
+        input_ports:
+        - tau_q
+        - admittance
+        - push_force (optional)
+        output_ports:
+        - state
+        - rigid_body_terms
+
+    ``tau_q`` are the controlled joints' torques; the coupling mechanism's force
+    G x (robot.couplings) is added here. ``admittance`` is (r_des, rd_des, rdd_des).
+    ``push_force`` (N, world frame) acts at the TCP. ``state`` is the plant's
+    (positions, velocities), laid out as MultibodyPlant's; a lag platform with a delay
+    also integrates its Pade state w after them. ``rigid_body_terms`` is M, C v and
+    tau_g at the state (a RigidBodyTerms), computed once per state for the
+    derivatives, the kinetic energy and a controller sampled at that state.
+
+    For the simulation loop the system answers the few MultibodyPlant calls it makes
+    on a plant (``SetPositions``, ``GetPositionsAndVelocities``, ``EvalKineticEnergy``,
+    ``get_state_output_port``), on this system's own context.
+
+    Args:
+        robot_plants: the robot (RobotPlants); its float plant does the dynamics.
+        platform: the scenario's PlatformConfig, kind "ideal" or "lag".
+    """
+
+    def __init__(self, robot_plants, platform):
+        super().__init__()
+        if platform.kind not in PRESCRIBED_PLATFORMS:
+            raise ConfigError(f"platform.kind {platform.kind!r} has no prescribed base")
+        model = robot_plants.model
+        self._plant = robot_plants.float_plant
+        self._plant_context = self._plant.CreateDefaultContext()
+        self._kind = platform.kind
+        self._nr, self._npos, self._nv = model.num_base, model.num_positions, model.num_velocities
+        self._n = model.num_states
+        self._E = active_torque_map(model)
+        self._coupled = model.has_couplings()
+        self._G = coupling_force_matrix(model) if self._coupled else np.zeros((0, self._n))
+        settings = getattr(platform, platform.kind)
+        settings.validate()
+        self._settings = settings
+        self._delay = float(settings.delay) if self._kind == "lag" else 0.0
+        num_extra = self._nr if self._delay > 0 else 0
+        tcp = self._plant.GetFrameByName(model.tcp_frame)
+        self._tcp_body_frame = tcp.body().body_frame()
+        self._p_BoTo_B = tcp.GetFixedPoseInBodyFrame().translation()
+        initial = np.concatenate([model.posture, np.zeros(self._nv + num_extra)])
+        self.DeclareContinuousState(BasicVector(initial), self._npos, self._nv + num_extra, 0)
+        self._tau_q = self.DeclareVectorInputPort("tau_q", model.num_upper)
+        self._admittance = self.DeclareVectorInputPort("admittance", 3 * self._nr)
+        self._push_force = self.DeclareVectorInputPort("push_force", 3)
+        self._state = self.DeclareVectorOutputPort(
+            "state", self._n, self._calc_state, prerequisites_of_calc={self.xc_ticket()}
+        )
+        self._terms = self.DeclareAbstractOutputPort(
+            "rigid_body_terms", lambda: AbstractValue.Make(object()), self._calc_terms,
+            prerequisites_of_calc={self.xc_ticket()},
+        )
+
+    def get_tau_q_input_port(self):
+        return self._tau_q
+
+    def get_admittance_input_port(self):
+        return self._admittance
+
+    def get_push_force_input_port(self):
+        return self._push_force
+
+    def get_state_output_port(self):
+        return self._state
+
+    def get_rigid_body_terms_output_port(self):
+        return self._terms
+
+    # --- the plant calls of the simulation loop, on this system's context --------
+
+    def SetPositions(self, context, q):
+        x = context.get_mutable_continuous_state_vector()
+        x.SetFromVector(np.concatenate([np.asarray(q, dtype=float), x.CopyToVector()[self._npos :]]))
+
+    def GetPositionsAndVelocities(self, context):
+        return context.get_continuous_state_vector().CopyToVector()[: self._n]
+
+    def EvalKineticEnergy(self, context):
+        M = self._terms.Eval(context).M
+        v = context.get_continuous_state_vector().CopyToVector()[self._npos : self._n]
+        return 0.5 * v @ (M @ v)
+
+    # --- dynamics ------------------------------------------------------------------
+
+    def _calc_state(self, context, output):
+        output.SetFromVector(context.get_continuous_state_vector().CopyToVector()[: self._n])
+
+    def _calc_terms(self, context, value):
+        plant, pc = self._plant, self._plant_context
+        plant.SetPositionsAndVelocities(pc, context.get_continuous_state_vector().CopyToVector()[: self._n])
+        value.set_value(RigidBodyTerms(
+            plant.CalcMassMatrix(pc), plant.CalcBiasTerm(pc), plant.CalcGravityGeneralizedForces(pc)))
+
+    def _push_generalized_force(self, context):
+        """J^T F of the push at the TCP (None while nobody pushes), at the state
+        loaded by _calc_terms."""
+        force = self._push_force.Eval(context)
+        if not np.any(force):
+            return None
+        world = self._plant.world_frame()
+        J = self._plant.CalcJacobianSpatialVelocity(
+            self._plant_context, JacobianWrtVariable.kV, self._tcp_body_frame, self._p_BoTo_B, world, world
+        )
+        return J[3:].T @ force
+
+    def _commanded_acceleration(self, context, x):
+        """(a, the Pade state's derivative or None) of the platform model."""
+        nr, npos = self._nr, self._npos
+        adm = self._admittance.Eval(context)
+        r_des, rd_des, rdd_des = adm[:nr], adm[nr : 2 * nr], adm[2 * nr :]
+        r, rd = x[:nr], x[npos : npos + nr]
+        settings = self._settings
+        if self._kind == "ideal":
+            return ideal_acceleration(r, rd, r_des, rd_des, rdd_des, settings.kp, settings.kd), None
+        if self._delay == 0:
+            return lag_acceleration(rd, rd_des, settings.bandwidth), None
+        w_dot, rd_cmd = pade_delay(rd_des, x[self._n :], self._delay)
+        return lag_acceleration(rd, rd_cmd, settings.bandwidth), w_dot
+
+    def DoCalcTimeDerivatives(self, context, derivatives):
+        npos, n = self._npos, self._n
+        x = context.get_continuous_state_vector().CopyToVector()
+        terms = self._terms.Eval(context)
+        h = terms.h
+        if self._push_force.HasValue(context):
+            push = self._push_generalized_force(context)
+            if push is not None:
+                h = h - push
+        a, w_dot = self._commanded_acceleration(context, x)
+        tau_upper = upper_body_force(self._E, self._tau_q.Eval(context), self._G, x[:n], self._coupled)
+        qdd = upper_body_acceleration(terms.M, h, tau_upper, a, self._nr)
+        parts = (x[npos:n], a, qdd) if w_dot is None else (x[npos:n], a, qdd, w_dot)
+        derivatives.get_mutable_vector().SetFromVector(np.concatenate(parts))
