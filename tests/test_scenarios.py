@@ -102,7 +102,7 @@ def test_missing_file_is_named(tmp_path):
         (RobotConfig(model="/no/such/robot.urdf"), r"robot.model: no such file"),
         (
             RobotConfig(model="package://wbimp_models/linear3dof/missing.urdf"),
-            r"robot.model 'package://wbimp_models/linear3dof/missing.urdf' does not parse",
+            r"robot.model 'package://wbimp_models/linear3dof/missing.urdf': .* does not exist",
         ),
     ],
 )
@@ -114,7 +114,7 @@ def test_bad_robots_name_the_field(robot, match):
 def test_a_robot_file_that_does_not_parse(tmp_path):
     path = tmp_path / "broken.urdf"
     path.write_text("<robot name='x'><link name='a'></robot>")
-    with pytest.raises(ConfigError, match=r"robot.model .* does not parse"):
+    with pytest.raises(ConfigError, match=r"robot.model .* is not valid XML"):
         build_closed_loop(dataclasses.replace(Scenario(), robot=RobotConfig(model=str(path))))
 
 

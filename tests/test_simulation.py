@@ -109,6 +109,7 @@ def test_fixed_step_runge_kutta2_agrees_with_the_error_controlled_integrator():
 
 def test_unknown_integrator_is_named():
     scenario = Scenario()
-    scenario.simulation.integrator = "euler"
-    with pytest.raises(ConfigError, match=r"simulation.integrator must be one of runge_kutta3, runge_kutta2, got 'euler'"):
+    scenario.simulation.simulator.integration_scheme = "euler"
+    with pytest.raises(ConfigError, match=r"simulation.simulator.integration_scheme must be one of "
+                       r"bogacki_shampine3, .*runge_kutta2, runge_kutta3, .*got 'euler'"):
         scenario.validate()

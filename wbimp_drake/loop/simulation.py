@@ -1,23 +1,47 @@
 """Simulating the closed loop as on the robot: controller sampled at 1 kHz, logged."""
 
+import copy
 import dataclasses
 import time
 
 import numpy as np
 
 from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role
-from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
-from pydrake.systems.framework import DiagramBuilder, EventStatus
+from pydrake.systems.analysis import (
+    ApplySimulatorConfig,
+    GetIntegrationSchemes,
+    Simulator,
+    SimulatorConfig,
+)
+from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
 from wbimp_drake.loop.closed_loop import add_closed_loop
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.robot.model import vertical_reach
 from wbimp_drake.control.tcp_commands import TcpPush, TcpTrajectory
-from wbimp_drake.common.validation import require_positive
+from wbimp_drake.common.validation import require_nonnegative, require_positive
+from wbimp_drake.loop.monitor import RunMonitor, port_value
 
 
-INTEGRATORS = ("runge_kutta3", "runge_kutta2")
+def same_fields(a, b):
+    """Dataclass equality that compares a SimulatorConfig field by its values."""
+    if type(a) is not type(b):
+        return NotImplemented
+    return all(
+        repr(getattr(a, f.name)) == repr(getattr(b, f.name))
+        if isinstance(getattr(a, f.name), SimulatorConfig)
+        else getattr(a, f.name) == getattr(b, f.name)
+        for f in dataclasses.fields(a)
+    )
+
+
+def default_simulator_config():
+    """RK2 in fixed steps (of simulation.control_period, see SimulationConfig)."""
+    return SimulatorConfig(
+        integration_scheme="runge_kutta2", max_step_size=0.01, accuracy=1e-5,
+        use_error_control=True,
+    )
 
 
 @dataclasses.dataclass
@@ -28,11 +52,13 @@ class SimulationConfig:
         duration: simulated time (s).
         control_period: the controller's sampling period (s); 0 runs it continuously.
         log_period: spacing of the logged samples (s).
-        integrator: "runge_kutta2" (fixed steps of control_period; the fastest, and
-            on E1 within 1e-6 rad of RK3 at accuracy 1e-8, scripts/bench_sim.py) or
-            "runge_kutta3" (error-controlled at ``accuracy``, steps at most
-            control_period).
-        accuracy: the error-controlled integrator's relative accuracy.
+        simulator: Drake's SimulatorConfig, applied with ApplySimulatorConfig, except
+            that the integrator's step is also at most control_period when the
+            controller is sampled (so a fixed-step integrator steps at it). The
+            default, "runge_kutta2", has no error estimate and steps at
+            control_period: the fastest, and on E1 within 1e-6 rad of
+            "runge_kutta3" at accuracy 1e-8 (scripts/bench_sim.py); "runge_kutta3"
+            with use_error_control controls the error to ``accuracy``.
         max_torque: a run stops as diverged once any |tau_q| exceeds it (N or Nm).
         max_kinetic_energy: ... or once the plant's kinetic energy exceeds it (J).
         stop_at_torque_limit: ... or once a joint reaches its limit in
@@ -44,39 +70,75 @@ class SimulationConfig:
     duration: float = 5.0
     control_period: float = 0.001
     log_period: float = 0.005
-    integrator: str = "runge_kutta2"
-    accuracy: float = 1e-5
+    simulator: SimulatorConfig = dataclasses.field(default_factory=default_simulator_config)
     max_torque: float = 1.0e4
     max_kinetic_energy: float = 1.0e4
     stop_at_torque_limit: bool = True
     plot_joint: str = ""
 
+    # The integration scheme and accuracy by their former names, for scripts.
+    @property
+    def integrator(self):
+        return self.simulator.integration_scheme
+
+    @integrator.setter
+    def integrator(self, scheme):
+        self.simulator.integration_scheme = scheme
+
+    @property
+    def accuracy(self):
+        return self.simulator.accuracy
+
+    @accuracy.setter
+    def accuracy(self, value):
+        self.simulator.accuracy = value
+
+    __eq__ = same_fields  # SimulatorConfig compares by identity
+
+    def max_step_size(self):
+        """The integrator's largest step: simulator.max_step_size, and at most the
+        control period when the controller is sampled."""
+        step = self.simulator.max_step_size
+        return min(step, self.control_period) if self.control_period > 0 else step
+
     def validate(self):
         require_positive(self.duration, "simulation.duration")
-        if not (self.control_period >= 0 and np.isfinite(self.control_period)):
-            raise ConfigError(
-                f"simulation.control_period must be >= 0, got {self.control_period}"
-            )
+        require_nonnegative(self.control_period, "simulation.control_period")
         require_positive(self.log_period, "simulation.log_period")
-        require_positive(self.accuracy, "simulation.accuracy")
-        if self.integrator not in INTEGRATORS:
-            raise ConfigError(
-                f"simulation.integrator must be one of {', '.join(INTEGRATORS)}, "
-                f"got {self.integrator!r}"
-            )
-        if self.integrator == "runge_kutta2" and self.control_period <= 0:
-            raise ConfigError(
-                "simulation.integrator runge_kutta2 steps at simulation.control_period, "
-                "which must then be > 0"
-            )
         for name in ("control_period", "log_period"):
             if getattr(self, name) > self.duration:
                 raise ConfigError(
                     f"simulation.{name} must be at most simulation.duration "
                     f"({self.duration} s), got {getattr(self, name)}"
                 )
+        validate_simulator(self.simulator, "simulation.simulator")
+        if self.simulator.integration_scheme in FIXED_STEP_SCHEMES and self.control_period <= 0:
+            raise ConfigError(
+                f"simulation.simulator.integration_scheme {self.simulator.integration_scheme} "
+                "has no error estimate and steps at simulation.control_period, which must "
+                "then be > 0"
+            )
         require_positive(self.max_torque, "simulation.max_torque")
         require_positive(self.max_kinetic_energy, "simulation.max_kinetic_energy")
+
+
+# Drake's integrators without an error estimate: they take fixed steps.
+FIXED_STEP_SCHEMES = ("explicit_euler", "runge_kutta2", "semi_explicit_euler")
+
+
+def validate_simulator(config, field):
+    """Checks a SimulatorConfig: a scheme Drake knows, a step and accuracy > 0."""
+    schemes = GetIntegrationSchemes()
+    if config.integration_scheme not in schemes:
+        raise ConfigError(
+            f"{field}.integration_scheme must be one of {', '.join(schemes)}, "
+            f"got {config.integration_scheme!r}"
+        )
+    require_positive(config.max_step_size, f"{field}.max_step_size")
+    require_positive(config.accuracy, f"{field}.accuracy")
+    require_nonnegative(config.target_realtime_rate, f"{field}.target_realtime_rate")
+    if config.start_time != 0:
+        raise ConfigError(f"{field}.start_time must be 0, got {config.start_time!r}")
 
 
 @dataclasses.dataclass
@@ -178,47 +240,8 @@ def simulate(scenario, *, meshcat=None, show_progress=False):
     context = simulator.get_mutable_context()
     plant_context = systems.plant.GetMyMutableContextFromRoot(context)
     systems.plant.SetPositions(plant_context, systems.robot.posture)
-    max_step = config.control_period if config.control_period > 0 else 0.01
-    integrator = ResetIntegratorFromFlags(simulator, config.integrator, max_step)
-    if config.integrator == "runge_kutta3":
-        integrator.set_target_accuracy(config.accuracy)
-    else:
-        integrator.set_fixed_step_mode(True)  # RK2 has no error estimate
-
-    tau_q_port = systems.tau_q
-    tau_q_system = tau_q_port.get_system()
-    limits = systems.robot.torque_limits * (1.0 - 1e-9)
-    # Below this |tau_q| no stop condition on the torques can hold.
-    torque_bound = np.minimum(limits, config.max_torque) if config.stop_at_torque_limit else (
-        np.full(limits.shape, config.max_torque)
-    )
-    names = systems.robot.joint_names[systems.robot.num_base :]
-    divergence = {"at": np.nan, "because": ""}
-    plant = systems.plant
-
-    def monitor(root_context):
-        tau_q = tau_q_port.Eval(tau_q_system.GetMyContextFromRoot(root_context))
-        plant_context = plant.GetMyContextFromRoot(root_context)
-        energy = plant.EvalKineticEnergy(plant_context)
-        # The common case first, in two numpy calls (a NaN state fails energy <= max).
-        if energy <= config.max_kinetic_energy and np.all(np.abs(tau_q) < torque_bound):
-            return EventStatus.DidNothing()
-        state = plant.GetPositionsAndVelocities(plant_context)
-        if not np.all(np.isfinite(state)):
-            reason = "the state is not finite"
-        elif not np.all(np.isfinite(tau_q)):
-            reason = "tau_q is not finite"
-        elif np.abs(tau_q).max() > config.max_torque:
-            reason = f"|tau_q| = {np.abs(tau_q).max():.1f} exceeded simulation.max_torque"
-        elif config.stop_at_torque_limit and np.any(np.abs(tau_q) >= limits):
-            joint = names[int(np.argmax(np.abs(tau_q) >= limits))]
-            reason = f"{joint} reached its torque limit"
-        elif energy > config.max_kinetic_energy:
-            reason = f"kinetic energy {energy:.1f} J exceeded simulation.max_kinetic_energy"
-        else:
-            return EventStatus.DidNothing()
-        divergence["at"], divergence["because"] = root_context.get_time(), reason
-        return EventStatus.ReachedTermination(diagram, reason)
+    apply_simulator_config(simulator, config.simulator, config.max_step_size())
+    monitor = RunMonitor(diagram, checks=[divergence_check(systems, config)])
 
     # Start the holds at the controller's first command, not at zero torque.
     for hold in systems.holds:
@@ -249,13 +272,55 @@ def simulate(scenario, *, meshcat=None, show_progress=False):
         tau_comp=logs["tau_comp"].data().T,
         tcp_des=logs["tcp_des"].data().T,
         push_force=logs["push_force"].data().T if "push_force" in logs else np.zeros((times.size, 3)),
-        joint_names=list(names),
+        joint_names=list(systems.robot.joint_names[systems.robot.num_base :]),
         joint_positions=systems.robot.independent[systems.robot.num_base :].copy(),
-        diverged=bool(divergence["because"]),
-        diverged_at=float(divergence["at"]),
-        diverged_because=divergence["because"],
+        diverged=monitor.stopped,
+        diverged_at=float(monitor.stopped_at),
+        diverged_because=monitor.because,
         wall_time=wall_time,
     )
+
+
+def apply_simulator_config(simulator, config, max_step_size):
+    """ApplySimulatorConfig with the integrator's step capped at ``max_step_size``."""
+    config = copy.copy(config)
+    config.max_step_size = max_step_size
+    ApplySimulatorConfig(config, simulator)
+
+
+def divergence_check(systems, config):
+    """A RunMonitor check: the reason the whole-body run must stop here, or ""."""
+    tau_q_port = systems.tau_q
+    limits = systems.robot.torque_limits * (1.0 - 1e-9)
+    # Below this |tau_q| no stop condition on the torques can hold.
+    torque_bound = np.minimum(limits, config.max_torque) if config.stop_at_torque_limit else (
+        np.full(limits.shape, config.max_torque)
+    )
+    names = systems.robot.joint_names[systems.robot.num_base :]
+    plant = systems.plant
+
+    def check(root_context):
+        tau_q = port_value(tau_q_port, root_context)
+        plant_context = plant.GetMyContextFromRoot(root_context)
+        energy = plant.EvalKineticEnergy(plant_context)
+        # The common case first, in two numpy calls (a NaN state fails energy <= max).
+        if energy <= config.max_kinetic_energy and np.all(np.abs(tau_q) < torque_bound):
+            return ""
+        state = plant.GetPositionsAndVelocities(plant_context)
+        if not np.all(np.isfinite(state)):
+            return "the state is not finite"
+        if not np.all(np.isfinite(tau_q)):
+            return "tau_q is not finite"
+        if np.abs(tau_q).max() > config.max_torque:
+            return f"|tau_q| = {np.abs(tau_q).max():.1f} exceeded simulation.max_torque"
+        if config.stop_at_torque_limit and np.any(np.abs(tau_q) >= limits):
+            joint = names[int(np.argmax(np.abs(tau_q) >= limits))]
+            return f"{joint} reached its torque limit"
+        if energy > config.max_kinetic_energy:
+            return f"kinetic energy {energy:.1f} J exceeded simulation.max_kinetic_energy"
+        return ""
+
+    return check
 
 
 def _advance(simulator, duration, show_progress):

@@ -4,6 +4,9 @@ import numpy as np
 
 from pydrake.systems.primitives import MatrixGain
 
+from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.common.validation import require_finite_vector
+
 
 def coupling_gradients(robot):
     """dphi/dq of each coupling error phi = q_j - sum(ratio_i q_i), one row each,
@@ -59,3 +62,61 @@ def active_torque_map(robot):
     E = np.zeros((robot.num_plant_upper, robot.num_upper))
     E[robot.independent[nr:] - nr, np.arange(robot.num_upper)] = 1.0
     return E
+
+
+def coupling_matrix(config, joints_by_name, num_base, nv):
+    """(independent coordinates, S, the coupled passive coordinates) of robot.couplings."""
+    S_full = np.eye(nv)
+    dependent = []
+    for i, coupling in enumerate(config.couplings):
+        field = f"robot.couplings[{i}]"
+        index = _single_coordinate(joints_by_name, coupling.joint, f"{field}.joint")
+        if index < num_base:
+            raise ConfigError(f"{field}.joint: {coupling.joint!r} is a base joint")
+        if len(coupling.ratios) != len(coupling.leaders) or not coupling.leaders:
+            raise ConfigError(
+                f"{field}: needs one ratio per leader, got {len(coupling.leaders)} leaders "
+                f"and {len(coupling.ratios)} ratios"
+            )
+        require_finite_vector(coupling.ratios, f"{field}.ratios")
+        if not all(np.isfinite(g) and g > 0 for g in (coupling.stiffness, coupling.damping)):
+            raise ConfigError(
+                f"{field}: stiffness and damping must be > 0, got "
+                f"{coupling.stiffness} and {coupling.damping}"
+            )
+        row = np.zeros(nv)
+        for leader, ratio in zip(coupling.leaders, coupling.ratios):
+            row[_single_coordinate(joints_by_name, leader, f"{field}.leaders")] = ratio
+        S_full[index] = row
+        dependent.append(index)
+    independent = np.array([i for i in range(nv) if i not in dependent], dtype=int)
+    if dependent and np.any(S_full[np.ix_(dependent, dependent)]):
+        raise ConfigError("robot.couplings: a passive joint may only follow independent joints")
+    return independent, S_full[:, independent], dependent
+
+
+def coupled_rest_posture(plant, config, posture, independent, S, dependent):
+    """The posture with each coupled joint where its mechanism holds it under gravity.
+
+    The mechanism's spring balances the passive joint's gravity load with the
+    deflection phi = tau_g / k; a few fixed-point steps settle it.
+    """
+    if not dependent:
+        return posture
+    context = plant.CreateDefaultContext()
+    rest = posture.copy()
+    stiffness = np.array([c.stiffness for c in config.couplings])
+    for _ in range(5):
+        rest[dependent] = S[dependent] @ rest[independent]
+        plant.SetPositions(context, rest)
+        rest[dependent] += plant.CalcGravityGeneralizedForces(context)[dependent] / stiffness
+    return rest
+
+
+def _single_coordinate(joints_by_name, name, field):
+    joint = joints_by_name.get(name)
+    if joint is None:
+        raise ConfigError(f"{field}: no joint {name!r} in the model")
+    if joint.num_velocities() != 1:
+        raise ConfigError(f"{field}: joint {name!r} must have one coordinate")
+    return joint.velocity_start()

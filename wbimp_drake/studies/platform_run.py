@@ -9,7 +9,7 @@ sampling: this is the platform's own tracking, slip and steering behaviour.
 
 :func:`run_platform_scenario` writes summary.json, log.npz, path.png, steering.png,
 wheel_speeds.png, recording.html (a Meshcat animation of the wheels) and the resolved
-scenario.yaml, each file all or nothing.
+scenario.yaml, all together once complete.
 """
 
 import dataclasses
@@ -23,8 +23,8 @@ import numpy as np
 from pydrake.geometry import Box, Cylinder, Meshcat, MeshcatAnimation, Rgba
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder, EventStatus
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 from wbimp_drake.output import platform_plots
@@ -32,16 +32,17 @@ from wbimp_drake.control.admittance import AdmittanceSystem
 from wbimp_drake.platforms.base_trajectories import BaseTrajectorySource
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.platforms.type12.builder import (
-    PLATFORM_LENGTH,
-    PLATFORM_WIDTH,
-    add_type12_base_body,
-    add_type12_platform,
-)
-from wbimp_drake.analysis.polemap import write_atomically
-from wbimp_drake.scenario.schema import dump_scenario
+    PLATFORM_LENGTH, PLATFORM_WIDTH, add_type12_base_body, add_type12_platform)
+from wbimp_drake.output.files import atomic_directory, check_replaceable, output_directory, write_atomically
+from wbimp_drake.loop.monitor import RunMonitor, port_value
+from wbimp_drake.scenario.loading import dump_scenario
+from wbimp_drake.scenario.schema import PlatformScenario
 
 # Frames per second of the Meshcat recording.
 _RECORDING_FPS = 30
+# Every file a platform run writes (recording.html only with html=True).
+PLATFORM_RUN_FILES = ("log.npz", "path.png", "steering.png", "wheel_speeds.png",
+                      "recording.html", "scenario.yaml", "summary.json")
 
 
 @dataclasses.dataclass
@@ -151,47 +152,22 @@ def simulate_platform(scenario):
     """
     diagram, systems = build_platform_simulation(scenario)
     simulator = Simulator(diagram)
-    simulator.get_mutable_integrator().set_target_accuracy(scenario.simulation.accuracy)
+    ApplySimulatorConfig(scenario.simulation.simulator, simulator)
     context = simulator.get_mutable_context()
-    settle = scenario.base_trajectory.settle
-    ports = systems.platform
-
-    def value(port, root_context):
-        return port.Eval(port.get_system().GetMyContextFromRoot(root_context))
-
-    extremes = dict.fromkeys(
-        ("slip", "steering_rate", "wheel_speed", "error", "error_converged", "yaw",
-         "yaw_converged"), 0.0)
-    outcome = {"finite": True, "because": ""}
-
-    def monitor(root_context):
-        if not np.all(np.isfinite(root_context.get_continuous_state_vector().CopyToVector())):
-            outcome["finite"], outcome["because"] = False, "the state is not finite"
-            return EventStatus.ReachedTermination(diagram, outcome["because"])
-        q = value(systems.plant.get_state_output_port(), root_context)[0:3]
-        r_des = value(systems.reference.get_r_des_output_port(), root_context)
-        error = float(np.linalg.norm(q[0:2] - r_des[0:2]))
-        yaw = abs(float(q[2] - r_des[2]))
-        rates = value(ports.outputs["steering_rates"], root_context)
-        speeds = value(ports.outputs["drive_speeds"], root_context)
-        updates = {"slip": float(value(ports.outputs["slip_speed"], root_context)[0]),
-                   "steering_rate": float(np.abs(rates).max()),
-                   "wheel_speed": float(np.abs(speeds).max()), "error": error, "yaw": yaw}
-        if root_context.get_time() >= settle:
-            updates.update(error_converged=error, yaw_converged=yaw)
-        for key, number in updates.items():
-            extremes[key] = max(extremes[key], number)
-        return EventStatus.DidNothing()
-
+    extremes = dict.fromkeys(("slip", "steering_rate", "wheel_speed", "error",
+                              "error_converged", "yaw", "yaw_converged"), 0.0)
+    monitor = RunMonitor(diagram, checks=[_finite_state], observers=[
+        _extremes_observer(systems, scenario.base_trajectory.settle, extremes)])
     simulator.set_monitor(monitor)
+    stopped = ""
     wall_start = time.perf_counter()
     try:
         simulator.Initialize()
         simulator.AdvanceTo(scenario.simulation.duration)
     except RuntimeError as error:  # e.g. the integrator fails on a diverging state
-        outcome["finite"] = False
-        outcome["because"] = f"the simulation stopped: {str(error).splitlines()[0]}"
+        stopped = f"the simulation stopped: {str(error).splitlines()[0]}"
     wall_time = time.perf_counter() - wall_start
+    because = monitor.because or stopped
 
     logs = {name: logger.FindLog(context) for name, logger in systems.loggers.items()}
     data = {name: log.data().T.copy() for name, log in logs.items()}
@@ -203,7 +179,7 @@ def simulate_platform(scenario):
         wheel_angles=data["wheel_angles"], drive_speeds=data["drive_speeds"],
         steering_rate_cmd=data["steering_rate_cmd"], drive_speed_cmd=data["drive_speed_cmd"],
         slip_speed=data["slip_speed"][:, 0], mobility=data["mobility"][:, 0])
-    finite = outcome["finite"] and all(np.all(np.isfinite(a)) for a in arrays.values())
+    finite = not because and all(np.all(np.isfinite(a)) for a in arrays.values())
     return PlatformLog(
         **arrays,
         wheel_positions=scenario.platform.type12.geometry.positions(),
@@ -215,10 +191,39 @@ def simulate_platform(scenario):
         step_yaw_error_max=extremes["yaw"],
         step_yaw_error_max_converged=extremes["yaw_converged"],
         finite=bool(finite),
-        stopped_because=outcome["because"] or ("" if finite else "a logged signal is not finite"),
+        stopped_because=because or ("" if finite else "a logged signal is not finite"),
         sim_time=float(context.get_time()),
         wall_time=float(wall_time),
     )
+
+
+def _finite_state(root_context):
+    """A RunMonitor check: stop once the state is not finite."""
+    if not np.all(np.isfinite(root_context.get_continuous_state_vector().CopyToVector())):
+        return "the state is not finite"
+    return ""
+
+
+def _extremes_observer(systems, settle, extremes):
+    """A RunMonitor observer: the largest errors, slip and rates at every step."""
+    ports = systems.platform
+
+    def observe(root_context):
+        q = port_value(systems.plant.get_state_output_port(), root_context)[0:3]
+        r_des = port_value(systems.reference.get_r_des_output_port(), root_context)
+        error = float(np.linalg.norm(q[0:2] - r_des[0:2]))
+        yaw = abs(float(q[2] - r_des[2]))
+        rates = port_value(ports.outputs["steering_rates"], root_context)
+        speeds = port_value(ports.outputs["drive_speeds"], root_context)
+        updates = {"slip": float(port_value(ports.outputs["slip_speed"], root_context)[0]),
+                   "steering_rate": float(np.abs(rates).max()),
+                   "wheel_speed": float(np.abs(speeds).max()), "error": error, "yaw": yaw}
+        if root_context.get_time() >= settle:
+            updates.update(error_converged=error, yaw_converged=yaw)
+        for key, number in updates.items():
+            extremes[key] = max(extremes[key], number)
+
+    return observe
 
 
 def summarize_platform(scenario, log):
@@ -274,18 +279,21 @@ def platform_result_line(summary):
 
 
 def run_platform_scenario(scenario, out_dir, *, html=True):
-    """Simulates a platform study and writes its files into out_dir (each all or
-    nothing, summary.json last). Returns the summary."""
+    """Simulates a platform study and writes its files into out_dir as a whole (see
+    wbimp_drake.output.files.atomic_directory); out_dir is checked first. Returns the
+    summary."""
     _require_platform_study(scenario)
-    out_dir = Path(out_dir)
+    out_dir = output_directory(out_dir)
+    check_replaceable(out_dir, PLATFORM_RUN_FILES, "wbimp run")
     log = simulate_platform(scenario)
     summary = summarize_platform(scenario, log)
     page = _recording(scenario, log) if html else None
+    with atomic_directory(out_dir, PLATFORM_RUN_FILES, "wbimp run") as tmp:
+        _write_platform_run(tmp, scenario, log, summary, page)
+    return summary
 
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as error:
-        raise ConfigError(f"--out: cannot create {str(out_dir)!r}: {error.strerror}") from None
+
+def _write_platform_run(out_dir, scenario, log, summary, page):
     title = scenario.description
     config = scenario.platform.type12
 
@@ -305,13 +313,12 @@ def run_platform_scenario(scenario, out_dir, *, html=True):
     write_atomically(out_dir / "scenario.yaml", lambda tmp: dump_scenario(scenario, tmp))
     write_atomically(out_dir / "summary.json",
                      lambda tmp: Path(tmp).write_text(json.dumps(summary, indent=2) + "\n"))
-    return summary
 
 
 def _require_platform_study(scenario):
-    scenario.validate()
-    if scenario.study != "platform":
+    if not isinstance(scenario, PlatformScenario):
         raise ConfigError(f"study must be 'platform' for a platform run, got {scenario.study!r}")
+    scenario.validate()
 
 
 def _json_ready(value):

@@ -5,9 +5,6 @@ import json
 from pathlib import Path
 
 import numpy as np
-import yaml
-
-from pydrake.common.yaml import yaml_dump, yaml_load, yaml_load_typed
 
 from wbimp_drake.output import plots
 from wbimp_drake.analysis.energy import RunAnalysis, analyze_run
@@ -15,38 +12,13 @@ from wbimp_drake.analysis.run_summary import summarize
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.output.files import atomic_directory, check_replaceable, output_directory, write_atomically
 from wbimp_drake.robot.model import RobotPlants
-from wbimp_drake.scenario.schema import Scenario, check_keys, dump_scenario
+from wbimp_drake.scenario.loading import dump_scenario
+from wbimp_drake.scenario.overrides import apply_overrides  # noqa: F401 (sweep imports it here)
 from wbimp_drake.loop.simulation import SimulationLog, simulate
 
 # Every file a whole-body run writes (recording.html only with html=True).
 RUN_FILES = ("log.npz", "tcp.png", "energy.png", "base.png", "joint.png", "snapshots.png",
              "recording.html", "scenario.yaml", "summary.json")
-
-
-def apply_overrides(scenario, assignments):
-    """Applies ``key.path=value`` assignments (values in YAML) on top of a scenario."""
-    data = {}
-    for assignment in assignments:
-        key, sep, text = assignment.partition("=")
-        if not sep or not key:
-            raise ConfigError(f"--set must be key=value, got {assignment!r}")
-        try:
-            value = yaml_load(data=f"value: {text}")["value"]
-        except (RuntimeError, yaml.YAMLError):
-            raise ConfigError(f"--set {key}: not a YAML value: {text!r}") from None
-        node = data
-        parts = key.split(".")
-        for part in parts[:-1]:
-            node = node.setdefault(part, {})
-        node[parts[-1]] = value
-    if not data:
-        return scenario
-    check_keys(data, Scenario, "")
-    try:
-        updated = yaml_load_typed(schema=Scenario, data=yaml_dump(data), defaults=scenario)
-    except (RuntimeError, ValueError, TypeError, AssertionError) as error:
-        raise ConfigError(f"--set: a value has the wrong type: {str(error).splitlines()[0]}") from None
-    return updated.validate()
 
 
 @dataclasses.dataclass

@@ -1,0 +1,131 @@
+"""Reading scenario files: presets, typed YAML loading with named errors, the
+resolved scenario written next to a run's outputs.
+
+A file with ``study: platform`` loads into PlatformScenario, any other into
+Scenario. An empty file is an empty mapping (all defaults). A relative
+``robot.model`` path is resolved against the directory of the file that names it.
+"""
+
+import copy
+import dataclasses
+import typing
+from importlib import resources
+from pathlib import Path
+
+import yaml
+
+from pydrake.common.yaml import yaml_dump_typed, yaml_load, yaml_load_typed
+
+from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.scenario.extends import extended_defaults
+from wbimp_drake.scenario.schema import PlatformScenario, Scenario
+
+# Built-in scenarios (files in diagrams/), by the names --model and ``preset:`` take.
+PRESETS = {
+    "linear3dof": "fig4_linear3dof.yaml",
+    "justin": "justin.yaml",
+}
+
+
+def preset(name):
+    """The built-in scenario of a model name (``--model``, or ``preset:`` in a file)."""
+    if name not in PRESETS:
+        raise ConfigError(
+            f"--model / preset must be one of {', '.join(sorted(PRESETS))}, got {name!r}"
+        )
+    # Explicit defaults: a preset file's own ``preset:`` is not followed.
+    return load_scenario(shipped_scenario(PRESETS[name]), defaults=Scenario())
+
+
+def shipped_scenario(filename):
+    """Path of a scenario file in the installed diagrams/ directory."""
+    return Path(str(resources.files("wbimp_drake.diagrams") / filename))
+
+
+def check_keys(data, schema, path, what="scenario"):
+    """Names the first key of ``data`` that ``schema`` does not have, with its path."""
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path or what} must be a mapping, got {data!r}")
+    hints = typing.get_type_hints(schema)
+    for key, value in data.items():
+        where = f"{path}.{key}" if path else str(key)
+        if key not in hints:
+            known = ", ".join(f.name for f in dataclasses.fields(schema))
+            raise ConfigError(f"unknown {what} key {where!r} (known: {known})")
+        if dataclasses.is_dataclass(hints[key]):
+            check_keys(value, hints[key], where, what)
+
+
+def read_yaml_mapping(path, what="scenario"):
+    """The mapping in a YAML file ({} for an empty file); any problem is a ConfigError."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"{what} file not found: {str(path)!r}")
+    try:
+        data = yaml_load(filename=str(path))
+    except (RuntimeError, yaml.YAMLError) as error:
+        raise ConfigError(f"{path}: not valid YAML: {' '.join(str(error).split())}") from None
+    data = {} if data is None else data
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: a {what} file must be a mapping, got {data!r}")
+    return data
+
+
+def load_typed_yaml(path, schema, *, defaults=None, what="scenario"):
+    """Reads a YAML file into the dataclass ``schema``; any problem is a ConfigError.
+
+    Returns (the raw mapping, the typed object over ``defaults``); unknown keys are
+    named with their dotted path. An empty file gives the defaults.
+    """
+    data = read_yaml_mapping(path, what)
+    check_keys(data, schema, "", what)
+    if not data:
+        return data, copy.deepcopy(defaults) if defaults is not None else schema()
+    try:
+        typed = yaml_load_typed(schema=schema, filename=str(path), defaults=defaults)
+    except (RuntimeError, ValueError, TypeError, AssertionError) as error:
+        message = str(error).splitlines()[0] if str(error) else type(error).__name__
+        raise ConfigError(f"{path}: a value has the wrong type: {message}") from None
+    return data, typed
+
+
+def load_scenario(path=None, *, defaults=None, _chain=()):
+    """Loads a scenario file over ``defaults``.
+
+    With no defaults given, the file's ``preset:`` (if any) names them, else the
+    dataclass defaults apply. A ``study: platform`` file loads into a
+    PlatformScenario (``defaults`` do not apply to it).
+    """
+    base = defaults if defaults is not None else Scenario()
+    if path is None:
+        return base.validate()
+    if read_yaml_mapping(path).get("study") == "platform":
+        _, scenario = load_typed_yaml(path, PlatformScenario, defaults=PlatformScenario())
+        return scenario.validate()
+    data, scenario = load_typed_yaml(path, Scenario, defaults=base)
+    extended = None if defaults is not None else extended_defaults(
+        path, data, lambda other, chain: load_scenario(other, _chain=chain), _chain
+    )
+    if extended is not None:
+        _, scenario = load_typed_yaml(path, Scenario, defaults=extended)
+        scenario.extends = ""  # resolved: the file's path means nothing next to a run's outputs
+    elif data.get("preset") and defaults is None:
+        # Read again over the preset's values, now that we know which it is.
+        _, scenario = load_typed_yaml(path, Scenario, defaults=preset(data["preset"]))
+    _resolve_model_path(scenario, data, path)
+    return scenario.validate()
+
+
+def _resolve_model_path(scenario, data, path):
+    """A relative robot.model that the file names is relative to the file."""
+    if "model" not in (data.get("robot") or {}):
+        return
+    model = scenario.robot.model
+    if "://" in model or Path(model).expanduser().is_absolute():
+        return
+    scenario.robot.model = str((Path(path).absolute().parent / model).resolve())
+
+
+def dump_scenario(scenario, path):
+    """Writes the resolved scenario next to a run's outputs."""
+    Path(path).write_text(yaml_dump_typed(scenario))

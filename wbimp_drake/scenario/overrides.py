@@ -1,0 +1,44 @@
+"""``--set key.path=value`` overrides (values in YAML) on top of a loaded scenario."""
+
+import yaml
+
+from pydrake.common.yaml import yaml_dump, yaml_load, yaml_load_typed
+
+from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.scenario.loading import check_keys
+
+
+def parse_assignments(assignments, flag="--set"):
+    """The nested mapping of ``key.path=value`` assignments."""
+    data = {}
+    for assignment in assignments:
+        key, sep, text = assignment.partition("=")
+        if not sep or not key:
+            raise ConfigError(f"{flag} must be key=value, got {assignment!r}")
+        try:
+            value = yaml_load(data=f"value: {text}")["value"]
+        except (RuntimeError, yaml.YAMLError):
+            raise ConfigError(f"{flag} {key}: not a YAML value: {text!r}") from None
+        node = data
+        parts = key.split(".")
+        for part in parts[:-1]:
+            node = node.setdefault(part, {})
+            if not isinstance(node, dict):
+                raise ConfigError(f"{flag} {key}: {part!r} is already set to a value")
+        node[parts[-1]] = value
+    return data
+
+
+def apply_overrides(scenario, assignments):
+    """Applies ``key.path=value`` assignments on top of a scenario (of its own schema:
+    Scenario or PlatformScenario) and validates the result."""
+    data = parse_assignments(assignments)
+    if not data:
+        return scenario
+    schema = type(scenario)
+    check_keys(data, schema, "")
+    try:
+        updated = yaml_load_typed(schema=schema, data=yaml_dump(data), defaults=scenario)
+    except (RuntimeError, ValueError, TypeError, AssertionError) as error:
+        raise ConfigError(f"--set: a value has the wrong type: {str(error).splitlines()[0]}") from None
+    return updated.validate()
