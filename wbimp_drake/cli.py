@@ -5,7 +5,6 @@ import sys
 from pathlib import Path
 
 from wbimp_drake.common.errors import ConfigError
-from wbimp_drake.studies.sweep import add_sweep_parser, run_sweep_command
 
 
 class _OneLineParser(argparse.ArgumentParser):
@@ -26,6 +25,36 @@ def _add_polemap_arguments(parser):
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="override a scenario field, e.g. --set platform.kind=lag")
     parser.add_argument("--out", required=True, help="output directory")
+    _add_max_points_argument(parser, "largest grid N_m x N_d of the map")
+
+
+# The default of --max-points is wbimp_drake.analysis.polemap.MAX_GRID_POINTS, which
+# the parser does not import (that loads pydrake); tests/test_sweep_plan.py checks
+# that the help says the same number.
+_MAX_POINTS_HELP = "4,000,000"
+
+
+def _add_max_points_argument(parser, what):
+    parser.add_argument("--max-points", type=int, default=None, metavar="N",
+                        help=f"{what} (default: {_MAX_POINTS_HELP}); a larger one is refused "
+                        "with its memory estimate")
+
+
+def _add_sweep_arguments(parser):
+    parser.add_argument("sweep", metavar="SWEEP.yaml",
+                        help="sweep file (see diagrams/sweep_*.yaml)")
+    parser.add_argument("--out", required=True, metavar="FILE.h5",
+                        help="result file; an unfinished one of the same sweep is continued")
+    backend = parser.add_mutually_exclusive_group()
+    backend.add_argument("--workers", type=int, metavar="N",
+                         help="local worker processes (default: the core count); 1 computes "
+                         "in this process")
+    backend.add_argument("--dask", metavar="ADDRESS",
+                         help="send the variants to this dask.distributed scheduler, e.g. "
+                         "tcp://host:8786")
+    parser.add_argument("--dask-timeout", type=float, default=10.0, metavar="S",
+                        help="seconds to wait for the scheduler (default: 10)")
+    _add_max_points_argument(parser, "largest grid N_m x N_d of one variant")
 
 
 def make_parser():
@@ -45,7 +74,9 @@ def make_parser():
     run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                      help="override a scenario field, e.g. --set admittance.mass=[3.0]")
     run.add_argument("--no-html", action="store_true", help="skip the Meshcat recording")
-    add_sweep_parser(commands)
+    _add_sweep_arguments(commands.add_parser(
+        "sweep", help="pole maps over a list of scenario variants, into one resumable HDF5 file"
+    ))
     robot = commands.add_parser(
         "robot", help="the robot as the toolkit sees it: coordinates in order, limits, frames, "
         "masses, gravity torques, manipulability, fastest closed-loop pole")
@@ -99,9 +130,10 @@ def _map_title(scenario):
 
 
 def run_polemap(args):
-    from wbimp_drake.analysis.polemap import compute_polemap, save_polemap
+    from wbimp_drake.analysis.polemap import check_grid_size, compute_polemap, save_polemap
 
     scenario = _polemap_scenario(args)
+    check_grid_size(scenario, args.max_points)
     polemap = compute_polemap(scenario, exact=args.exact)
     npz, png = save_polemap(polemap, args.out, title=_map_title(scenario))
     print(f"wrote {npz} and {png}")
@@ -148,6 +180,26 @@ def run_reproduce(args):
     from wbimp_drake.studies.reproduce import reproduce
 
     reproduce(Path(args.out), quick=args.quick)
+    return 0
+
+
+def run_sweep_command(args):
+    """``wbimp sweep``: runs the sweep and prints one line of what it did."""
+    from wbimp_drake.studies.sweep import load_sweep_config, run_sweep, saved_count
+
+    config = load_sweep_config(args.sweep)
+    try:
+        result = run_sweep(
+            config, args.out, workers=args.workers, dask_address=args.dask,
+            dask_timeout=args.dask_timeout, max_points=args.max_points,
+        )
+    except KeyboardInterrupt:
+        saved = saved_count(args.out)
+        if saved is not None:
+            print(f"wbimp sweep: {saved[0]} of {saved[1]} variants are saved in {args.out}; "
+                  "run the same command again to continue", file=sys.stderr)
+        raise
+    print(result.summary())
     return 0
 
 

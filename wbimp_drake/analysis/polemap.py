@@ -215,6 +215,47 @@ def compute_polemap(scenario, *, exact=False, show_progress=True):
     )
 
 
+# Largest N_m x N_d of one map (--max-points of wbimp polemap and wbimp sweep).
+MAX_GRID_POINTS = 4_000_000
+
+
+def check_grid_size(scenario, max_points=None, *, variants=1):
+    """Refuses a grid above ``max_points`` (--max-points; None: MAX_GRID_POINTS) with a
+    memory estimate.
+
+    The estimate: the result arrays (both maps, float64, of ``variants`` scenarios)
+    and one batched eigenvalue call of max_real_fast, whose chunk holds
+    max(1, EIGENVALUE_CHUNK // N_d) rows of N_d state matrices (the stack and one
+    temporary of it) plus their complex eigenvalues. The loop is built only to
+    count its states when the grid is refused.
+    """
+    from wbimp_drake.common.errors import ConfigError
+
+    max_points = MAX_GRID_POINTS if max_points is None else max_points
+    if isinstance(max_points, bool) or not isinstance(max_points, int) or max_points < 1:
+        raise ConfigError(f"--max-points must be a whole number >= 1, got {max_points!r}")
+    n_m, n_d = scenario.polemap.m_adm.n, scenario.polemap.d_adm.n
+    if n_m * n_d <= max_points:
+        return
+
+    def size(n):
+        for unit in ("B", "KiB", "MiB", "GiB"):
+            if n < 1024 or unit == "GiB":
+                return f"{n:.0f} {unit}" if unit == "B" else f"{n:.1f} {unit}"
+            n /= 1024
+
+    n_states = build_closed_loop(scenario).diagram.CreateDefaultContext().num_continuous_states()
+    matrices = min(n_m, max(1, EIGENVALUE_CHUNK // n_d)) * n_d
+    chunk = matrices * (2 * n_states * n_states * 8 + n_states * 16)
+    results = 2 * variants * n_m * n_d * 8
+    raise ConfigError(
+        f"polemap grid m_adm.n x d_adm.n = {n_m} x {n_d}: {n_m * n_d:,} points are above the "
+        f"maximum of {max_points:,} per map (--max-points); estimated memory: result arrays "
+        f"{size(results)}{f' for {variants} variants' if variants > 1 else ''}, one batched "
+        f"eigenvalue chunk {size(chunk)} ({n_states} states)"
+    )
+
+
 def save_polemap(polemap, out_dir, *, title="", markers=None):
     """Writes ``polemap.npz`` and ``polemap.png`` into out_dir, each all or nothing."""
     from wbimp_drake.output.plots import plot_polemap

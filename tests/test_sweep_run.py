@@ -1,0 +1,191 @@
+"""Running a sweep (wbimp_drake/studies/sweep/run.py and ``wbimp sweep``): the maps of
+each variant, resuming bit for bit, one writer per file."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from pydrake.common.yaml import yaml_load_typed
+
+from sweep_files import STIFFNESSES, assert_same_results, write_sweep
+from wbimp_drake import cli
+from wbimp_drake.analysis.polemap import compute_polemap
+from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.scenario.schema import Scenario, load_scenario, shipped_scenario
+from wbimp_drake.studies.sweep import backends, load_sweep_config, read_sweep, run_sweep
+from wbimp_drake.studies.whole_body_run import apply_overrides
+
+
+@pytest.fixture(scope="module")
+def sweep_file(tmp_path_factory):
+    return write_sweep(tmp_path_factory.mktemp("spec"))
+
+
+@pytest.fixture(scope="module")
+def in_process(sweep_file, tmp_path_factory):
+    out = tmp_path_factory.mktemp("in_process") / "sweep.h5"
+    run_sweep(load_sweep_config(sweep_file), out, workers=1, show_progress=False)
+    return read_sweep(out)
+
+
+def test_in_process_results_are_the_pole_maps_of_each_variant(sweep_file, in_process):
+    base = load_scenario(sweep_file.parent / "base.yaml")
+    assert in_process["done"].all()
+    assert in_process["labels"] == [f"variant_{i}" for i in range(4)]
+    assert in_process["max_real_compensated"].shape == (4, 7, 6)
+    np.testing.assert_array_equal(in_process["stiffness"][:, 0], STIFFNESSES)
+    for i, k in enumerate(STIFFNESSES):
+        variant = apply_overrides(base, [f"impedance.stiffness=[{k}]"])
+        for name, values in compute_polemap(variant, show_progress=False).arrays().items():
+            assert np.array_equal(np.atleast_1d(in_process[name][i]), np.atleast_1d(values)), name
+    resolved = yaml_load_typed(schema=Scenario, data=in_process["scenarios"][3])
+    assert resolved.impedance.stiffness == [5.0]
+
+
+def test_an_interrupted_sweep_resumes_where_it_stopped(sweep_file, in_process, tmp_path,
+                                                       monkeypatch):
+    computed = []  # the stiffness of each variant computed
+    interrupt_at = [2]  # calls before a Ctrl+C
+
+    def counted(scenario_yaml, exact=False):
+        if len(computed) in interrupt_at:
+            raise KeyboardInterrupt
+        computed.append(yaml_load_typed(schema=Scenario, data=scenario_yaml).impedance.stiffness[0])
+        return compute_variant(scenario_yaml, exact)
+
+    compute_variant = backends.compute_variant
+    monkeypatch.setattr(backends, "compute_variant", counted)
+    out = tmp_path / "resumed.h5"
+    config = load_sweep_config(sweep_file)
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(config, out, workers=1, show_progress=False)
+    partial = read_sweep(out)
+    assert partial["done"].tolist() == [True, True, False, False]
+    assert np.isnan(partial["max_real_compensated"][2:]).all()
+    for name in ("max_real_uncompensated", "max_real_compensated", "m_adm", "d_adm"):
+        assert np.array_equal(partial[name][:2], in_process[name][:2]), name
+    assert not (tmp_path / ".resumed.h5.lock").exists()
+
+    computed.clear()
+    interrupt_at.clear()
+    result = run_sweep(config, out, workers=1, show_progress=False)
+    assert computed == [2.0, 5.0]
+    assert (result.computed, result.already_done, result.total) == (2, 2, 4)
+    assert_same_results(read_sweep(out), in_process)
+
+
+def test_ctrl_c_says_what_is_saved(sweep_file, tmp_path, monkeypatch, capsys):
+    def interrupted(scenario_yaml, exact=False):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(backends, "compute_variant", interrupted)
+    out = tmp_path / "sweep.h5"
+    assert cli.main(["sweep", str(sweep_file), "--out", str(out), "--workers", "1"]) == 130
+    assert capsys.readouterr().err.splitlines()[0] == (
+        f"wbimp sweep: 0 of 4 variants are saved in {out}; run the same command again to continue"
+    )
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({"workers": 0}, "--workers must be a whole number >= 1, got 0"),
+        ({"max_points": 0}, "--max-points must be a whole number >= 1, got 0"),
+        ({"dask_address": "tcp://127.0.0.1:1", "dask_timeout": 0.0},
+         "--dask-timeout must be a number of seconds > 0, got 0.0"),
+        ({"dask_address": "tcp://127.0.0.1:1", "dask_timeout": float("nan")},
+         "--dask-timeout must be a number of seconds > 0, got nan"),
+        ({"dask_address": "tcp://127.0.0.1:1", "workers": 2},
+         "--workers and --dask exclude each other"),
+    ],
+)
+def test_bad_run_arguments(sweep_file, tmp_path, kwargs, message):
+    with pytest.raises(ConfigError, match=message):
+        run_sweep(load_sweep_config(sweep_file), tmp_path / "out.h5", show_progress=False, **kwargs)
+    assert sorted(tmp_path.iterdir()) == []
+
+
+def test_the_command_writes_the_file_and_says_what_it_did(sweep_file, in_process, tmp_path, capsys):
+    out = tmp_path / "cli" / "sweep.h5"
+    argv = ["sweep", str(sweep_file), "--out", str(out), "--workers", "1"]
+    assert cli.main(argv) == 0
+    assert_same_results(read_sweep(out), in_process)
+    printed = capsys.readouterr().out
+    assert f"wrote {out}: 4 variants computed now, 0 already done, 4 in all (in-process)" in printed
+    assert cli.main(argv) == 0
+    assert "0 variants computed now, 4 already done" in capsys.readouterr().out
+    assert sorted(p.name for p in out.parent.iterdir()) == ["sweep.h5"]
+
+
+def test_the_command_line_defaults():
+    args = cli.make_parser().parse_args(["sweep", "s.yaml", "--out", "o.h5"])
+    assert (args.workers, args.dask, args.dask_timeout, args.max_points) == (None, None, 10.0, None)
+
+
+def sweep_process(sweep_file, out):
+    return subprocess.Popen(
+        [sys.executable, "-m", "wbimp_drake.cli", "sweep", str(sweep_file), "--out", str(out),
+         "--workers", "1"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )
+
+
+def test_two_sweeps_into_one_new_file_one_wins_the_other_says_why(tmp_path):
+    # Different specifications: at most one may write the file, the other exits 2 in one
+    # line (the lock's holder, or the other specification once the first is done).
+    first = write_sweep(tmp_path / "a", stiffnesses=[0.5, 1.0, 2.0, 5.0])
+    second = write_sweep(tmp_path / "b", stiffnesses=[0.7, 1.5, 3.0, 4.0])
+    out = tmp_path / "out.h5"
+    processes = [sweep_process(first, out), sweep_process(second, out)]
+    outcomes = [(p.wait(timeout=120), *p.communicate()) for p in processes]
+    assert sorted(status for status, _, _ in outcomes) == [0, 2], outcomes
+    winner = [status for status, _, _ in outcomes].index(0)
+    _, _, err = outcomes[1 - winner]
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    assert ("is being written by another sweep (pid " in err
+            or "holds a different sweep specification" in err), err
+    data = read_sweep(out)
+    assert data["done"].all()
+    stiffnesses = [[0.5, 1.0, 2.0, 5.0], [0.7, 1.5, 3.0, 4.0]][winner]
+    np.testing.assert_array_equal(data["stiffness"][:, 0], stiffnesses)
+    config = load_sweep_config([first, second][winner])
+    run_sweep(config, tmp_path / "alone.h5", workers=1, show_progress=False)
+    assert_same_results(data, read_sweep(tmp_path / "alone.h5"))
+
+
+def test_the_shipped_3dof_stiffness_sweep(tmp_path):
+    path = shipped_scenario("sweep_linear3dof_stiffness.yaml")
+    run_sweep(load_sweep_config(path), tmp_path / "k.h5", workers=1, show_progress=False)
+    data = read_sweep(tmp_path / "k.h5")
+    assert data["labels"] == ["K_0.5", "K_1", "K_2", "K_5"]
+    np.testing.assert_array_equal(data["stiffness"][:, 0], STIFFNESSES)
+    assert data["max_real_compensated"].shape == (4, 81, 81)
+    # Fig. 4: with compensation the whole grid is stable, without it part of it is not.
+    tolerance = data["marginal_tolerance"][:, None, None]
+    assert np.all(data["max_real_compensated"] < -tolerance)
+    assert np.all((data["max_real_uncompensated"] > tolerance).any(axis=(1, 2)))
+
+
+def test_the_shipped_platform_lag_sweep_runs(tmp_path):
+    from wbimp_drake.studies.sweep import plan_sweep
+
+    spec = load_sweep_config(shipped_scenario("sweep_justin_platform_lag.yaml"))
+    plan = plan_sweep(spec)
+    assert plan.labels == ["ideal", "lag_20", "lag_5", "lag_2", "lag_20_delay_0.1",
+                           "lag_20_delay_0.2"]
+    platforms = [yaml_load_typed(schema=Scenario, data=t).platform for t in plan.scenarios]
+    assert [p.kind for p in platforms] == ["ideal"] + ["lag"] * 5
+    assert [(p.lag.bandwidth, p.lag.delay) for p in platforms[1:]] == [
+        (20.0, 0.0), (5.0, 0.0), (2.0, 0.0), (20.0, 0.1), (20.0, 0.2)]
+    # Coarse, to run: without a delay compensation keeps every map stable, and the
+    # lag widens the unstable region of the uncompensated loop.
+    spec.variants, spec.labels = spec.variants[:4], spec.labels[:4]
+    spec.overrides = ["polemap.m_adm.n=5", "polemap.d_adm.n=5"]
+    run_sweep(spec, tmp_path / "lag.h5", workers=1, show_progress=False)
+    data = read_sweep(tmp_path / "lag.h5")
+    assert data["max_real_compensated"].shape == (4, 5, 5)
+    tolerance = data["marginal_tolerance"][:, None, None]
+    assert np.all(data["max_real_compensated"] < -tolerance)
+    unstable = (data["max_real_uncompensated"] > tolerance).mean(axis=(1, 2))
+    assert unstable[2] > unstable[0]  # 5 rad/s against the ideal platform

@@ -1,0 +1,201 @@
+"""Where a sweep's variants are computed: in this process, a spawned pool, or Dask.
+
+Every backend gets each variant's resolved scenario as YAML text
+(:func:`compute_variant`), so the workers read no files and all three compute
+exactly the same thing. Each yields (variant index, arrays) as variants finish; a
+failed variant raises with its label.
+"""
+
+import asyncio
+import contextlib
+import multiprocessing
+import signal
+import threading
+from concurrent.futures import ProcessPoolExecutor, as_completed
+
+from tqdm import tqdm
+
+from wbimp_drake.common.errors import ConfigError
+
+
+def compute_variant(scenario_yaml, exact=False):
+    """One variant's pole maps, from its resolved scenario (the workers' task).
+
+    Returns:
+        PoleMap.arrays() of the variant: grid axes, both maps, stiffness, tolerance.
+    """
+    from pydrake.common.yaml import yaml_load_typed
+
+    from wbimp_drake.analysis.polemap import compute_polemap
+    from wbimp_drake.scenario.schema import Scenario
+
+    scenario = yaml_load_typed(schema=Scenario, data=scenario_yaml).validate()
+    return compute_polemap(scenario, exact=exact, show_progress=False).arrays()
+
+
+def _labelled(plan, index, error):
+    """A worker's failure, naming the variant."""
+    label = plan.labels[index]
+    if isinstance(error, ConfigError):
+        return ConfigError(f"variant {label!r}: {error}")
+    return RuntimeError(f"variant {label!r}: {type(error).__name__}: {error}")
+
+
+def local_results(plan, pending):
+    """Computes the variants one after the other in this process."""
+    for index in pending:
+        try:
+            arrays = compute_variant(plan.scenarios[index], plan.config.exact)
+        except Exception as error:
+            raise _labelled(plan, index, error) from error
+        yield index, arrays
+
+
+def _init_worker():
+    # Ctrl+C reaches the whole process group: the parent alone handles it.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # tqdm's default lock is a multiprocessing semaphore; one made in a spawned worker
+    # that is then terminated is reported as leaked. The worker's bars are disabled.
+    tqdm.set_lock(threading.RLock())
+
+
+def pool_results(plan, pending, workers):
+    """Runs the variants on spawned processes (pydrake and fork do not mix)."""
+    executor = ProcessPoolExecutor(
+        max_workers=workers,
+        mp_context=multiprocessing.get_context("spawn"),
+        initializer=_init_worker,
+    )
+    try:
+        with _interrupts_ignored():  # the workers start with Ctrl+C ignored
+            futures = {
+                executor.submit(compute_variant, plan.scenarios[i], plan.config.exact): i
+                for i in pending
+            }
+        yield from _labelled_results(plan, futures, as_completed(futures))
+    except BaseException:
+        _stop_workers(executor)
+        raise
+    finally:
+        executor.shutdown(wait=True, cancel_futures=True)
+
+
+@contextlib.contextmanager
+def _interrupts_ignored():
+    """Ignores SIGINT while the pool spawns its processes, which inherit that.
+
+    A worker that is still importing pydrake when Ctrl+C comes would otherwise die
+    with a traceback of its own before its initializer can ignore SIGINT.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _stop_workers(executor):
+    """Ends the pool's processes now rather than after their current variant."""
+    if hasattr(executor, "terminate_workers"):  # Python >= 3.14
+        executor.terminate_workers()
+        return
+    # What terminate_workers does: shut down without waiting, then terminate.
+    processes = dict(getattr(executor, "_processes", None) or {})
+    executor.shutdown(wait=False, cancel_futures=True)
+    for process in processes.values():
+        try:
+            if process.is_alive():
+                process.terminate()
+        except (ValueError, ProcessLookupError):
+            continue
+
+
+def connect(address, timeout):
+    """A dask.distributed Client of the scheduler at ``address``, or a one-line ConfigError.
+
+    The scheduler is first asked who it is, on a thread bounded by ``timeout``: a
+    server that never answers, answers in another protocol, or is not there fails
+    within the timeout, and no Client is made (whose half-built state would be
+    reported again when it is collected).
+    """
+    try:
+        from distributed import Client
+    except ImportError:
+        raise ConfigError("--dask needs dask.distributed: install wbimp-drake[dask]") from None
+    reached = f"--dask: cannot reach a scheduler at {address!r} within {timeout:g} s"
+    outcome = {}
+
+    def probe():
+        try:
+            outcome["reply"] = asyncio.run(asyncio.wait_for(_identity(address, timeout), timeout))
+        except BaseException as error:  # noqa: BLE001 (reported in this thread's caller)
+            outcome["error"] = error
+
+    thread = threading.Thread(target=probe, name="wbimp-dask-probe", daemon=True)
+    thread.start()
+    thread.join(timeout + 1.0)
+    if thread.is_alive() or isinstance(outcome.get("error"), (TimeoutError, asyncio.TimeoutError)):
+        raise ConfigError(f"{reached} (no answer)")
+    if "error" in outcome:
+        error = outcome["error"]
+        if isinstance(error, (OSError, ValueError, TypeError)):
+            raise ConfigError(f"{reached} ({_first_line(error)})")
+        raise ConfigError(f"--dask: the server at {address!r} does not answer as a dask "
+                          f"scheduler ({type(error).__name__})")
+    reply = outcome.get("reply")
+    if not isinstance(reply, dict) or reply.get("type") != "Scheduler":
+        raise ConfigError(f"--dask: the server at {address!r} does not answer as a dask "
+                          "scheduler")
+    try:
+        return Client(address, timeout=timeout, set_as_default=False)
+    except (OSError, ValueError, TimeoutError) as error:
+        raise ConfigError(f"{reached} ({_first_line(error)})") from None
+
+
+async def _identity(address, timeout):
+    """The scheduler's answer to the ``identity`` request of the dask protocol."""
+    from distributed.comm import connect as dask_connect
+
+    comm = await dask_connect(address, timeout=timeout)
+    try:
+        await comm.write({"op": "identity"})
+        return await comm.read()
+    finally:
+        comm.abort()
+
+
+def _first_line(error):
+    text = str(error).strip()
+    return text.splitlines()[0] if text else type(error).__name__
+
+
+def dask_results(client, plan, pending):
+    """Sends the variants to the scheduler of ``client``."""
+    from distributed import as_completed as dask_as_completed
+
+    futures = {
+        client.submit(compute_variant, plan.scenarios[i], plan.config.exact, pure=False): i
+        for i in pending
+    }
+    try:
+        yield from _labelled_results(
+            plan, futures, dask_as_completed(list(futures), loop=client.loop)
+        )
+    except BaseException:
+        client.cancel(list(futures))
+        raise
+
+
+def _labelled_results(plan, futures, completed):
+    """(variant index, arrays) of each future as it completes (either backend); a
+    failed variant raises with its label."""
+    for future in completed:
+        index = futures[future]
+        try:
+            arrays = future.result()
+        except Exception as error:
+            raise _labelled(plan, index, error) from error
+        yield index, arrays

@@ -1,0 +1,109 @@
+"""Planning a sweep: every variant resolved and checked before anything is computed.
+
+Each variant's scenario is the base with the sweep's ``overrides`` and then the
+variant's own applied by ``apply_overrides`` (the same code as ``wbimp run --set``),
+so its grid, its model and its values are exactly what a worker will compute.
+"""
+
+import copy
+import dataclasses
+import hashlib
+import re
+from pathlib import Path
+
+from wbimp_drake.common.errors import ConfigError
+
+
+@dataclasses.dataclass
+class SweepPlan:
+    """A validated sweep: each variant's resolved scenario, as workers receive it."""
+
+    config: object  # the SweepConfig, with an absolute scenario path
+    spec: str  # the sweep specification (YAML), stored in and checked against the file
+    labels: list
+    scenarios: list  # resolved scenario YAML per variant
+    grids: list  # (m_adm values, d_adm values) per variant
+    shape: tuple  # (N_m, N_d), the same for every variant
+    stiffness_size: int
+
+
+def sha256(data):
+    """Hex digest of bytes or text (UTF-8), as the sweep file stores it."""
+    if isinstance(data, str):
+        data = data.encode()
+    return hashlib.sha256(data).hexdigest()
+
+
+def plan_sweep(config, *, max_points=None):
+    """Resolves and checks every variant (keys, values, grid size, model) up front.
+
+    Args:
+        max_points: the largest N_m x N_d accepted for a variant (None: the default
+            of ``wbimp_drake.analysis.polemap.MAX_GRID_POINTS``).
+    """
+    from pydrake.common.yaml import yaml_dump_typed
+
+    from wbimp_drake.analysis.polemap import MAX_GRID_POINTS
+
+    max_points = MAX_GRID_POINTS if max_points is None else max_points
+    config = copy.deepcopy(config).validate()
+    if config.scenario:
+        config.scenario = str(Path(config.scenario).expanduser().resolve())
+    labels = config.variant_labels()
+    base = _base_scenario(config)
+    scenarios, grids = [], []
+    for label, variant in zip(labels, config.variants):
+        try:
+            scenario = _variant_scenario(base, list(config.overrides) + list(variant),
+                                         max_points, len(labels))
+        except ConfigError as error:
+            raise ConfigError(f"variant {label!r}: {error}") from None
+        grid = (scenario.polemap.m_adm.values(), scenario.polemap.d_adm.values())
+        shape, first = _shape(grid), _shape(grids[0]) if grids else None
+        if first is not None and shape != first:
+            raise ConfigError(
+                f"variant {label!r}: its grid is {shape[0]} x {shape[1]}, the first variant's "
+                f"{first[0]} x {first[1]}; one sweep file holds maps of one shape"
+            )
+        scenarios.append(scenario)
+        grids.append(grid)
+    return SweepPlan(
+        config=config,
+        spec=yaml_dump_typed(config),
+        labels=labels,
+        scenarios=[yaml_dump_typed(scenario) for scenario in scenarios],
+        grids=grids,
+        shape=_shape(grids[0]),
+        stiffness_size=max(len(scenario.impedance.stiffness) for scenario in scenarios),
+    )
+
+
+def _variant_scenario(base, assignments, max_points, n_variants):
+    """The variant's resolved scenario, its model built once to check it."""
+    from wbimp_drake.analysis.polemap import check_grid_size
+    from wbimp_drake.loop.closed_loop import build_closed_loop
+    from wbimp_drake.studies.whole_body_run import apply_overrides
+
+    try:
+        scenario = apply_overrides(copy.deepcopy(base), assignments)
+    except ConfigError as error:
+        # apply_overrides speaks of --set; in a sweep file the entries are overrides.
+        raise ConfigError(re.sub(r"^--set:? ?", "", str(error))) from None
+    if not scenario.robot.model.startswith("package://"):
+        # Workers may run elsewhere: name the model file as this process finds it.
+        scenario.robot.model = str(Path(scenario.robot.model).expanduser().resolve())
+    build_closed_loop(scenario)
+    check_grid_size(scenario, max_points, variants=n_variants)
+    return scenario
+
+
+def _shape(grid):
+    return len(grid[0]), len(grid[1])
+
+
+def _base_scenario(config):
+    from wbimp_drake.scenario.schema import load_scenario, preset
+
+    if not config.scenario:
+        return preset(config.model)
+    return load_scenario(config.scenario)

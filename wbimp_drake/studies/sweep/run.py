@@ -1,0 +1,126 @@
+"""Running a sweep: plan, lock, check or create the file, compute what is pending."""
+
+import contextlib
+import dataclasses
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.studies.sweep import backends, store
+from wbimp_drake.studies.sweep.plan import plan_sweep
+
+
+@dataclasses.dataclass
+class SweepResult:
+    """What one call of :func:`run_sweep` did."""
+
+    path: Path
+    computed: int  # variants computed by this call
+    already_done: int  # variants the file held when it started
+    total: int
+    wall_time: float  # s
+    backend: str
+
+    def summary(self):
+        return (
+            f"wrote {self.path}: {self.computed} variants computed now, {self.already_done} "
+            f"already done, {self.total} in all ({self.backend}); wall time {self.wall_time:.1f} s"
+        )
+
+
+def run_sweep(config, out_path, *, workers=None, dask_address=None, dask_timeout=10.0,
+              max_points=None, show_progress=True):
+    """Computes the sweep's pole maps into ``out_path``, resuming an unfinished file.
+
+    Everything is checked before anything is written: the sweep (:func:`plan_sweep`),
+    the arguments, the output path and, for an existing file, that it holds this
+    same sweep undamaged. The sweep holds the file's lock throughout; a second
+    writer fails at once.
+
+    Args:
+        config: a SweepConfig.
+        out_path: the HDF5 file; created, or resumed if it holds this same sweep.
+        workers: local processes (default os.cpu_count()); 1 computes in this process.
+        dask_address: a dask.distributed scheduler to send the variants to instead.
+        dask_timeout: seconds to wait for the scheduler.
+        max_points: the largest N_m x N_d accepted for a variant (None: the default).
+    """
+    from wbimp_drake.output.files import output_file
+
+    start = time.perf_counter()
+    _check_arguments(workers, dask_address, dask_timeout)
+    plan = plan_sweep(config, max_points=max_points)
+    out_path = output_file(out_path)
+    with _parent_directory(out_path), store.SweepLock(out_path):
+        if out_path.exists():
+            done = store.check_existing(out_path, plan)
+        else:
+            done = np.zeros(len(plan.labels), bool)
+        pending = [i for i in range(len(plan.labels)) if not done[i]]
+        client = None
+        if dask_address is not None and pending:
+            client = backends.connect(dask_address, dask_timeout)
+        try:
+            if not out_path.exists():
+                store.create(out_path, plan)
+            backend, results = _backend(plan, pending, workers, client, dask_address)
+            store.write_results(out_path, plan, results, len(pending), show_progress)
+        finally:
+            if client is not None:
+                client.close()
+    return SweepResult(
+        path=out_path,
+        computed=len(pending),
+        already_done=len(plan.labels) - len(pending),
+        total=len(plan.labels),
+        wall_time=time.perf_counter() - start,
+        backend=backend,
+    )
+
+
+def _check_arguments(workers, dask_address, dask_timeout):
+    if workers is not None and (
+        isinstance(workers, bool) or not isinstance(workers, int) or workers < 1
+    ):
+        raise ConfigError(f"--workers must be a whole number >= 1, got {workers!r}")
+    if dask_address is not None and workers is not None:
+        raise ConfigError("--workers and --dask exclude each other")
+    if isinstance(dask_timeout, bool) or not isinstance(dask_timeout, (int, float)) or not (
+        0 < dask_timeout < float("inf")
+    ):
+        raise ConfigError(f"--dask-timeout must be a number of seconds > 0, got {dask_timeout!r}")
+
+
+def _backend(plan, pending, workers, client, dask_address):
+    """(its description, the results generator) of the backend that computes ``pending``."""
+    if client is not None:
+        return f"dask at {dask_address}", backends.dask_results(client, plan, pending)
+    n = min(workers or os.cpu_count() or 1, max(len(pending), 1))
+    if n > 1:
+        return f"{n} worker processes", backends.pool_results(plan, pending, n)
+    backend = "in-process" if pending else "nothing left to do"
+    return backend, backends.local_results(plan, pending)
+
+
+@contextlib.contextmanager
+def _parent_directory(path):
+    """Creates the output file's missing directories; removes them again if the sweep
+    fails before its file exists (they are then empty)."""
+    from wbimp_drake.output.files import make_directory
+
+    path = Path(path).absolute()
+    created = [p for p in [path.parent, *path.parent.parents] if not p.exists()]
+    make_directory(path.parent)
+    try:
+        yield
+    except BaseException:
+        if not path.exists():
+            for directory in created:  # deepest first
+                try:
+                    directory.rmdir()
+                except OSError:
+                    break
+        raise
