@@ -155,14 +155,18 @@ def plot_snapshots(plant, log, run, path, *, title, count=4):
     Green + is the initial platform position, green x the initial and desired TCP;
     red + and red x are the actual platform and TCP.
     """
-    from pydrake.multibody.tree import JointIndex
-
     context = plant.CreateDefaultContext()
-    links = []
-    for index in range(plant.num_joints()):
-        joint = plant.get_joint(JointIndex(index))
-        if joint.parent_body().index() != plant.world_body().index():
-            links.append((joint.parent_body(), joint.child_body()))
+    joints = [plant.get_joint(index) for index in plant.GetJointIndices()]
+    world = plant.world_body().index()
+    # Only what the upper body moves: a link welded to the base (a caster, an
+    # antenna) would draw a stray segment from the base's origin.
+    moving = [j.index() for j in joints if j.num_velocities() and j.parent_body().index() != world]
+    moved = set(plant.GetBodiesKinematicallyAffectedBy(moving)) if moving else set()
+    links = [
+        (joint.parent_body(), joint.child_body())
+        for joint in joints
+        if joint.parent_body().index() != world and joint.child_body().index() in moved
+    ]
     end = log.time[-1] if not log.diverged else log.diverged_at
     times = np.linspace(log.time[0], end, count)
     figure, axes = plt.subplots(2, count, figsize=(3.2 * count, 6.4), constrained_layout=True)

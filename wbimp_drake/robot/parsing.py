@@ -31,7 +31,7 @@ import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.multibody.parsing import Parser
-from pydrake.multibody.tree import JointActuatorIndex, JointIndex, PlanarJoint, WeldJoint
+from pydrake.multibody.tree import BodyIndex, JointActuatorIndex, JointIndex, PlanarJoint, WeldJoint
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.robot import model_file
@@ -285,7 +285,7 @@ def mount_base(plant, config):
     if not base.kind:
         return
     if not plant.HasBodyNamed(base.link):
-        names = [plant.get_body(i).name() for i in plant.GetBodyIndices(_all_instances(plant))]
+        names = [plant.get_body(BodyIndex(i)).name() for i in range(plant.num_bodies())]
         raise ConfigError(
             f"robot.base.link: no link {base.link!r} in the model" + close_matches(base.link, names, "link")
         )
@@ -298,12 +298,6 @@ def mount_base(plant, config):
                 f"{joint.name()!r} connects it to {joint.parent_body().name()!r}"
             )
     plant.AddJoint(PlanarJoint(base.joint, plant.world_frame(), body.body_frame()))
-
-
-def _all_instances(plant):
-    from pydrake.multibody.tree import ModelInstanceIndex
-
-    return [ModelInstanceIndex(i) for i in range(plant.num_model_instances())]
 
 
 def lock_joints(plant, config):
