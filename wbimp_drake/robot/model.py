@@ -15,11 +15,12 @@ from pathlib import Path
 import numpy as np
 
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import JointIndex
+from pydrake.multibody.tree import FrameIndex, JointIndex
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.validation import require_finite_vector
 from wbimp_drake.robot import coordinates, parsing
+from wbimp_drake.robot.couplings import coupled_rest_posture, coupling_matrix
 
 MODELS_PACKAGE = "wbimp_models"
 
@@ -172,6 +173,42 @@ def describe_robot(plant, config):
     for index in plant.GetJointIndices():
         joint = plant.get_joint(JointIndex(index))
         joints_by_name.setdefault(joint.name(), joint)
+    num_base = _check_base_joints(plant, config, joints_by_name)
+    if not plant.HasFrameNamed(config.tcp_frame):
+        frames = [plant.get_frame(FrameIndex(i)).name() for i in range(plant.num_frames())]
+        raise ConfigError(
+            f"robot.tcp_frame: no frame {config.tcp_frame!r} in the model"
+            + parsing.close_matches(config.tcp_frame, frames, "frame")
+        )
+    posture = require_finite_vector(
+        config.posture, "robot.posture", size=plant.num_positions()
+    )
+    nv = plant.num_velocities()
+    coordinate_joint = [""] * nv
+    for joint in joints_by_name.values():
+        for k in range(joint.num_velocities()):
+            coordinate_joint[joint.velocity_start() + k] = joint.name()
+    independent, S, dependent = coupling_matrix(config, joints_by_name, num_base, nv)
+    posture = coupled_rest_posture(plant, config, posture, independent, S, dependent)
+    _check_mass_matrix(plant, config, posture, S, independent, joints_by_name,
+                       coordinate_joint)
+    upper_names = [coordinate_joint[i] for i in independent[num_base:]]
+    return RobotModel(
+        config=config,
+        num_base=num_base,
+        num_positions=plant.num_positions(),
+        num_velocities=nv,
+        tcp_frame=config.tcp_frame,
+        posture=posture,
+        independent=independent,
+        coupling_matrix=S,
+        torque_limits=_torque_limits(config, upper_names),
+        joint_names=tuple(coordinate_joint[i] for i in independent),
+    )
+
+
+def _check_base_joints(plant, config, joints_by_name):
+    """Checks robot.base_joints are the plant's first coordinates; returns n_r."""
     if not config.base_joints:
         raise ConfigError("robot.base_joints must name at least one joint, got []")
     next_velocity = 0
@@ -191,54 +228,16 @@ def describe_robot(plant, config):
                 "(the base must be the first generalized coordinates)"
             )
         next_velocity += joint.num_velocities()
-    if not plant.HasFrameNamed(config.tcp_frame):
-        frames = [plant.get_frame(i).name() for i in range(plant.num_frames())]
-        raise ConfigError(
-            f"robot.tcp_frame: no frame {config.tcp_frame!r} in the model"
-            + parsing.close_matches(config.tcp_frame, frames, "frame")
-        )
-    posture = require_finite_vector(
-        config.posture, "robot.posture", size=plant.num_positions()
-    )
     if next_velocity >= plant.num_velocities():
         raise ConfigError(
             "robot.base_joints: the model has no upper-body joints besides the base"
         )
-    nv = plant.num_velocities()
-    coordinate_joint = [""] * nv
-    for joint in joints_by_name.values():
-        for k in range(joint.num_velocities()):
-            coordinate_joint[joint.velocity_start() + k] = joint.name()
-    S_full = np.eye(nv)
-    dependent = []
-    for i, coupling in enumerate(config.couplings):
-        field = f"robot.couplings[{i}]"
-        index = _single_coordinate(joints_by_name, coupling.joint, f"{field}.joint")
-        if index < next_velocity:
-            raise ConfigError(f"{field}.joint: {coupling.joint!r} is a base joint")
-        if len(coupling.ratios) != len(coupling.leaders) or not coupling.leaders:
-            raise ConfigError(
-                f"{field}: needs one ratio per leader, got {len(coupling.leaders)} leaders "
-                f"and {len(coupling.ratios)} ratios"
-            )
-        require_finite_vector(coupling.ratios, f"{field}.ratios")
-        if not all(np.isfinite(g) and g > 0 for g in (coupling.stiffness, coupling.damping)):
-            raise ConfigError(
-                f"{field}: stiffness and damping must be > 0, got "
-                f"{coupling.stiffness} and {coupling.damping}"
-            )
-        row = np.zeros(nv)
-        for leader, ratio in zip(coupling.leaders, coupling.ratios):
-            row[_single_coordinate(joints_by_name, leader, f"{field}.leaders")] = ratio
-        S_full[index] = row
-        dependent.append(index)
-    independent = np.array([i for i in range(nv) if i not in dependent], dtype=int)
-    if dependent and np.any(S_full[np.ix_(dependent, dependent)]):
-        raise ConfigError("robot.couplings: a passive joint may only follow independent joints")
-    coupling_matrix = S_full[:, independent]
-    posture = _coupled_rest_posture(plant, config, posture, independent, coupling_matrix, dependent)
-    limits = np.full(independent.size - next_velocity, np.inf)
-    upper_names = [coordinate_joint[i] for i in independent[next_velocity:]]
+    return next_velocity
+
+
+def _torque_limits(config, upper_names):
+    """robot.torque_limits per controlled upper-body joint; inf where none is given."""
+    limits = np.full(len(upper_names), np.inf)
     for name, limit in config.torque_limits.items():
         if name not in upper_names:
             raise ConfigError(
@@ -253,45 +252,32 @@ def describe_robot(plant, config):
                 raise ConfigError(
                     f"robot.joint_groups[{group!r}]: {name!r} is not a controlled upper-body joint"
                 )
-    return RobotModel(
-        config=config,
-        num_base=next_velocity,
-        num_positions=plant.num_positions(),
-        num_velocities=nv,
-        tcp_frame=config.tcp_frame,
-        posture=posture,
-        independent=independent,
-        coupling_matrix=coupling_matrix,
-        torque_limits=limits,
-        joint_names=tuple(coordinate_joint[i] for i in independent),
-    )
+    return limits
 
 
-def _coupled_rest_posture(plant, config, posture, independent, coupling_matrix, dependent):
-    """The posture with each coupled joint where its mechanism holds it under gravity.
+# The mass matrix in y counts as singular below this share of its largest eigenvalue.
+_SINGULAR_MASS_RATIO = 1e-12
 
-    The mechanism's spring balances the passive joint's gravity load with the
-    deflection phi = tau_g / k; a few fixed-point steps settle it.
-    """
-    if not dependent:
-        return posture
+
+def _check_mass_matrix(plant, config, posture, S, independent, joints_by_name, coordinate_joint):
+    """Refuses a model whose mass matrix in y is singular at the posture, naming the
+    link that nothing moves (e.g. a zero-mass link on a moving joint): the
+    controller and the simulation would invert it and produce NaN."""
     context = plant.CreateDefaultContext()
-    rest = posture.copy()
-    stiffness = np.array([c.stiffness for c in config.couplings])
-    for _ in range(5):
-        rest[dependent] = coupling_matrix[dependent] @ rest[independent]
-        plant.SetPositions(context, rest)
-        rest[dependent] += plant.CalcGravityGeneralizedForces(context)[dependent] / stiffness
-    return rest
-
-
-def _single_coordinate(joints_by_name, name, field):
-    joint = joints_by_name.get(name)
-    if joint is None:
-        raise ConfigError(f"{field}: no joint {name!r} in the model")
-    if joint.num_velocities() != 1:
-        raise ConfigError(f"{field}: joint {name!r} must have one coordinate")
-    return joint.velocity_start()
+    plant.SetPositions(context, posture)
+    M = S.T @ plant.CalcMassMatrix(context) @ S
+    eigenvalues, vectors = np.linalg.eigh(0.5 * (M + M.T))
+    if np.all(np.isfinite(eigenvalues)) and eigenvalues[0] > _SINGULAR_MASS_RATIO * max(
+        eigenvalues[-1], 1e-300
+    ):
+        return
+    coordinate = independent[int(np.argmax(np.abs(vectors[:, 0])))]
+    joint = joints_by_name[coordinate_joint[coordinate]]
+    link = joint.child_body().name()
+    raise ConfigError(
+        f"robot.model {config.model!r}: link {link!r} on joint {joint.name()!r} has no mass "
+        "or inertia that the joint moves (the mass matrix is singular at robot.posture)"
+    )
 
 
 class RobotPlants:
