@@ -1,4 +1,3 @@
-import json
 import subprocess
 import sys
 
@@ -124,27 +123,11 @@ def test_an_interrupted_write_leaves_no_partial_file(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_reproduce_writes_every_study_and_the_index(tmp_path, monkeypatch):
-    from wbimp_drake.studies import reproduce
-    # One short experiment on one platform keeps this test quick; the whole job
-    # runs in the README's main command.
-    monkeypatch.setattr(reproduce, "EXPERIMENTS", ("justin_e3.yaml",))
-    monkeypatch.setattr(reproduce, "PLATFORMS", ("ideal",))
-    monkeypatch.setattr(reproduce, "FIG4_STIFFNESSES", (1.0,))
-    code = cli.main(["reproduce", "--quick", "--out", str(tmp_path)])
-    assert code == 0
-    assert (tmp_path / "fig4" / "stiffness_1" / "polemap.npz").exists()
-    assert (tmp_path / "justin_polemap" / "nominal_posture" / "polemap.png").exists()
-    for name in ("tcp.png", "energy.png", "joint.png", "snapshots.png", "recording.html"):
-        assert (tmp_path / "experiments" / "e3_ideal_with" / name).exists()
-    assert (tmp_path / "experiments" / "e3_ideal_comparison.png").stat().st_size > 10_000
-    page = (tmp_path / "index.html").read_text()
-    assert "fig4/stiffness_1/polemap.png" in page
-    assert "experiments/e3_ideal_comparison.png" in page
-    assert "experiments/e3_ideal_without/recording.html" in page
-    assert "justin_lag_polemap/bandwidth_20_delay_0.2/polemap.png" in page
-    claims = json.loads((tmp_path / "claims.json").read_text())
-    fig4 = [c for c in claims if c["section"].startswith("Fig. 4")]
-    assert fig4 and all(all(c["claims"].values()) for c in fig4)
-    justin = [c for c in claims if "Justin" in c["section"]]
-    assert justin and all(all(c["claims"].values()) for c in justin)
+def test_reproduce_refuses_an_out_that_is_a_file(tmp_path, capsys):
+    # The reproduction itself, on a small manifest: tests/test_reproduce.py.
+    target = tmp_path / "out"
+    target.write_text("not a directory")
+    assert cli.main(["reproduce", "--quick", "--out", str(target)]) == 2
+    error = capsys.readouterr().err
+    assert "wbimp reproduce: error: --out:" in error and "is not a directory" in error
+    assert target.read_text() == "not a directory"

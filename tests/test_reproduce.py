@@ -1,0 +1,48 @@
+"""``wbimp reproduce`` end to end, on a small manifest: one map per map study, one
+experiment on one platform, cut short."""
+
+import dataclasses
+import json
+
+from wbimp_drake.studies.reproduce import MANIFEST, reproduce
+
+SMALL = dataclasses.replace(
+    MANIFEST,
+    fig4=dataclasses.replace(MANIFEST.fig4, labels=("K_1",)),
+    justin_maps=dataclasses.replace(MANIFEST.justin_maps, run_postures=()),
+    experiments=dataclasses.replace(
+        MANIFEST.experiments,
+        experiments=tuple(e for e in MANIFEST.experiments.experiments if e.scenario == "justin_e3.yaml"),
+        platforms=("ideal",),
+    ),
+    lag_maps=dataclasses.replace(MANIFEST.lag_maps, labels=("lag_20_delay_0.2",)),
+)
+
+
+def test_reproduce_writes_every_study_and_the_index(tmp_path):
+    groups = reproduce(tmp_path, quick=True, manifest=SMALL)
+    assert (tmp_path / "fig4" / "stiffness_1" / "polemap.npz").exists()
+    assert not (tmp_path / "fig4" / "stiffness_2").exists()
+    assert (tmp_path / "justin_polemap" / "nominal_posture" / "polemap.png").exists()
+    for name in ("tcp.png", "energy.png", "joint.png", "snapshots.png", "recording.html"):
+        assert (tmp_path / "experiments" / "e3_ideal_with" / name).exists()
+    assert (tmp_path / "experiments" / "e3_ideal_comparison.png").stat().st_size > 10_000
+    assert sorted(p.name for p in (tmp_path / "justin_lag_polemap").iterdir()) == ["bandwidth_20_delay_0.2"]
+    page = (tmp_path / "index.html").read_text()
+    for path in ("fig4/stiffness_1/polemap.png", "experiments/e3_ideal_comparison.png",
+                 "experiments/e3_ideal_without/recording.html",
+                 "justin_lag_polemap/bandwidth_20_delay_0.2/polemap.png"):
+        assert path in page
+    claims = json.loads((tmp_path / "claims.json").read_text())
+    assert claims == groups
+    assert [c["section"].split(":")[0] for c in claims] == [
+        "Fig. 4", "Stability maps of Rollin' Justin (ideal platform)",
+        "Experiments on the ideal platform", "Beyond the paper",
+    ]
+    # The maps' claims hold on the coarse grid; the run was cut before its settle
+    # window, so no claim on it holds.
+    for group in (claims[0], claims[1]):
+        assert all(group["claims"].values()), group
+    assert list(claims[2]["claims"].values()) == [False, False]
+    assert "undetermined" in page
+    assert f"Claims held in {sum(all(c['claims'].values()) for c in claims)} of 4 result groups" in page

@@ -1,0 +1,140 @@
+"""The reproduction's claims as functions: what makes each hold, and that none holds on
+an undetermined run."""
+
+import numpy as np
+import pytest
+
+from wbimp_drake.analysis.polemap import PoleMap
+from wbimp_drake.analysis.stability import MARGINAL, STABLE, UNSTABLE, PoleReport
+from wbimp_drake.control.tcp_commands import PushConfig
+from wbimp_drake.scenario.schema import Scenario
+from wbimp_drake.studies.reproduce import claims
+from wbimp_drake.studies.reproduce.page import Entry
+
+TOLERANCE = 1e-8
+
+
+def _polemap(uncompensated, compensated):
+    uncompensated, compensated = np.asarray(uncompensated, float), np.asarray(compensated, float)
+    return PoleMap(
+        m_adm=np.arange(1.0, uncompensated.shape[0] + 1),
+        d_adm=np.arange(1.0, uncompensated.shape[1] + 1),
+        max_real_uncompensated=uncompensated,
+        max_real_compensated=compensated,
+        stiffness=np.array([1.0]),
+        tolerance=TOLERANCE,
+    )
+
+
+def _report(max_real, verdict):
+    empty = np.zeros(0)
+    return PoleReport(A=np.zeros((1, 1)), poles=empty, tracking=empty, structural=empty,
+                      remaining=empty, max_real=max_real, verdict=verdict)
+
+
+def test_fig4_claims_hold_on_the_papers_picture():
+    polemap = _polemap([[0.3, -0.1], [-0.2, -0.4]], [[-0.5, -0.1], [-0.2, -0.4]])
+    stable, unstable = (claims.fig4_compensated_grid_stable(polemap),
+                        claims.fig4_small_admittance_unstable(polemap))
+    assert stable.holds and unstable.holds
+    np.testing.assert_allclose(stable.ours, -0.1, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(unstable.ours, 0.3, rtol=0, atol=1e-15)
+    assert stable.tolerance == TOLERANCE
+
+
+def test_a_marginal_point_is_not_stable_and_an_unstable_corner_must_be_the_small_one():
+    # Within the marginal tolerance of zero: neither stable nor unstable.
+    polemap = _polemap([[0.5 * TOLERANCE, 0.3], [-0.2, -0.4]], [[-0.5, -0.5 * TOLERANCE], [-0.2, -0.4]])
+    assert not claims.fig4_compensated_grid_stable(polemap).holds
+    assert not claims.fig4_small_admittance_unstable(polemap).holds
+    assert claims.justin_unstable_region_exists(claims.JustinMap(polemap, {})).holds
+
+
+def test_justin_verdict_claims_read_the_named_admittances():
+    verdicts = {
+        ("Table 3", False): _report(-0.7, STABLE), ("Table 3", True): _report(-1.0, STABLE),
+        ("E3", False): _report(0.1, UNSTABLE), ("E3", True): _report(-1.0, STABLE),
+    }
+    result = claims.JustinMap(_polemap([[0.1]], [[-0.1]]), verdicts)
+    checks = [claims.table3_stable_without_compensation, claims.e3_admittance_stable_with_compensation,
+              claims.e3_admittance_unstable_without_compensation]
+    assert [check(result).holds for check in checks] == [True, True, True]
+    np.testing.assert_allclose(checks[2](result).ours, 0.1, rtol=0, atol=1e-15)
+    verdicts["E3", False] = _report(0.0, MARGINAL)
+    verdicts["Table 3", False] = _report(0.2, UNSTABLE)
+    assert [check(result).holds for check in checks] == [False, True, False]
+
+
+def _run(stable, verdict=None, settle=None, reversals=0):
+    verdict = verdict or ("stable" if stable else "unstable")
+    return claims.Run({"stable": stable, "verdict": verdict, "settle_time": settle}, reversals)
+
+
+def _experiment(on, off):
+    scenario = Scenario(push=PushConfig(force=[20.0, 0.0, 0.0], start=0.3, duration=0.5, ramp=0.15))
+    return claims.ExperimentRuns(scenario, {True: on, False: off})
+
+
+# Each experiment claim, runs it holds on (with, without compensation), and which it reads.
+HOLDING = [
+    (claims.e1_reaches_target, _run(True, settle=3.0), _run(True, settle=4.0), (True,)),
+    (claims.e1_stable_without_compensation, _run(True, settle=3.0), _run(True, settle=4.0), (False,)),
+    (claims.e2_converges_after_release, _run(True, settle=2.0), _run(True, settle=3.0), (True,)),
+    (claims.e2_more_base_reversals_without_compensation,
+     _run(True, settle=2.0, reversals=1), _run(True, settle=3.0, reversals=4), (True, False)),
+    (claims.e3_settles_quickly, _run(True, settle=2.0), _run(False), (True,)),
+    (claims.e3_unstable_without_compensation, _run(True, settle=2.0), _run(False), (False,)),
+]
+
+
+@pytest.mark.parametrize("claim, on, off, reads", HOLDING, ids=[c[0].__name__ for c in HOLDING])
+def test_an_experiment_claim_never_holds_on_an_undetermined_run(claim, on, off, reads):
+    assert claim(_experiment(on, off)).holds
+    # An undetermined run's summary says "not stable" and has no settle time; its
+    # base reversals would favour the claim.
+    for compensation in reads:
+        runs = {True: on, False: off}
+        runs[compensation] = _run(False, verdict="undetermined", reversals=9 if not compensation else 0)
+        assert not claim(_experiment(runs[True], runs[False])).holds, compensation
+
+
+@pytest.mark.parametrize("settle, holds", [(0.8 + 2.9, True), (0.8 + 3.1, False)])
+def test_e3_is_back_within_3_s_of_the_release(settle, holds):
+    claim = claims.e3_settles_quickly(_experiment(_run(True, settle=settle), _run(False)))
+    assert claim.holds is holds
+    np.testing.assert_allclose(claim.ours, settle - 0.8, rtol=0, atol=1e-12)
+    assert claim.paper + claim.tolerance == pytest.approx(3.0, abs=1e-12)
+
+
+def test_fewer_base_reversals_without_compensation_do_not_count():
+    result = _experiment(_run(True, settle=2.0, reversals=3), _run(True, settle=3.0, reversals=3))
+    assert not claims.e2_more_base_reversals_without_compensation(result).holds
+
+
+@pytest.mark.parametrize("suffices", [True, False])
+def test_the_lag_verdict_is_a_regression_check_of_what_we_found(suffices):
+    reference = _polemap([[0.1, -0.1], [-0.1, -0.1]], [[-0.1, -0.1], [-0.1, -0.1]])
+    stable = _polemap([[0.1, 0.1], [-0.1, -0.1]], [[-0.1, -0.1], [-0.1, -0.1]])
+    unstable = _polemap([[0.1, 0.1], [0.1, -0.1]], [[0.1, -0.1], [-0.1, -0.1]])
+    on_stable = claims.lag_compensation_verdict(claims.LagMap(stable, reference, suffices))
+    on_unstable = claims.lag_compensation_verdict(claims.LagMap(unstable, reference, suffices))
+    assert on_stable.regression and on_unstable.regression
+    assert (on_stable.holds, on_unstable.holds) == ((True, False) if suffices else (False, True))
+    assert on_stable.text == ("with compensation the whole grid is stable" if suffices
+                              else "compensation no longer keeps the whole grid stable")
+    np.testing.assert_allclose(on_unstable.ours, 0.25, rtol=0, atol=1e-15)
+    grows = claims.lag_unstable_region_grows(claims.LagMap(stable, reference, suffices))
+    assert grows.holds and not grows.regression
+    assert not claims.lag_unstable_region_grows(claims.LagMap(reference, reference, suffices)).holds
+
+
+def test_claim_groups_are_claims_json():
+    held = claims.Claim(name="a", text="it holds", holds=True, regression=True)
+    failed = claims.Claim(name="b", text="it fails", holds=False, paper=1.5, ours=2.0)
+    entries = [
+        Entry(section="S", caption="one run", figures=["a.png"], claims=[]),
+        Entry(section="S", caption="both runs", figures=["b.png"], claims=[held, failed]),
+    ]
+    assert claims.claim_groups(entries) == [
+        {"section": "S", "result": "both runs", "claims": {"it holds": True, "it fails": False}}
+    ]

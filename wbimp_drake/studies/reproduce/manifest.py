@@ -1,0 +1,170 @@
+"""What ``wbimp reproduce`` runs: scenario and sweep files of diagrams/, and their claims.
+
+:data:`MANIFEST` is the whole reproduction. Every number comes from a file: the
+admittances of Table 3 and E3 from justin.yaml and justin_e3.yaml, the TCP
+stiffnesses of Fig. 4 from sweep_linear3dof_stiffness.yaml, the lag platforms from
+sweep_justin_platform_lag.yaml. A sweep's variants are applied over its base scenario
+without the sweep file's ``overrides`` (which coarsen the shipped sweeps' grids), so
+every map has its scenario's own grid. ``quick`` coarsens grids and cuts runs short,
+for a first look; the claims that need a whole run then do not hold.
+
+A smaller reproduction is a smaller manifest, e.g. one experiment on one platform::
+
+    dataclasses.replace(MANIFEST, experiments=dataclasses.replace(
+        MANIFEST.experiments, experiments=MANIFEST.experiments.experiments[2:],
+        platforms=("ideal",)))
+"""
+
+import copy
+import dataclasses
+
+from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.scenario.loading import load_scenario, preset, shipped_scenario
+from wbimp_drake.scenario.overrides import apply_overrides
+from wbimp_drake.studies.reproduce import claims
+from wbimp_drake.studies.sweep import load_sweep_config
+
+
+@dataclasses.dataclass(frozen=True)
+class Fig4Maps:
+    """Fig. 4: the 3-DOF robot's map for each variant (TCP stiffness) of a sweep file."""
+
+    sweep: str = "sweep_linear3dof_stiffness.yaml"
+    labels: tuple = ()  # the variants to map; every variant if empty
+    claims: tuple = (claims.fig4_compensated_grid_stable, claims.fig4_small_admittance_unstable)
+
+
+@dataclasses.dataclass(frozen=True)
+class RunPosture:
+    """The last posture of a run with compensation, named for the map made there."""
+
+    name: str
+    scenario: str
+    platform: str
+
+
+@dataclasses.dataclass(frozen=True)
+class JustinMaps:
+    """Justin's maps at the scenario's own posture and at the last posture of runs."""
+
+    scenario: str = "justin.yaml"
+    posture_name: str = "nominal_posture"  # of the scenario's own posture
+    run_postures: tuple = (RunPosture("after_E1", "justin_e1.yaml", "ideal"),)
+    claims: tuple = (
+        claims.justin_compensated_grid_stable,
+        claims.justin_unstable_region_exists,
+        claims.table3_stable_without_compensation,
+        claims.e3_admittance_stable_with_compensation,
+        claims.e3_admittance_unstable_without_compensation,
+    )
+
+
+@dataclasses.dataclass(frozen=True)
+class Experiment:
+    """A scenario file simulated with and without compensation, and its claims."""
+
+    scenario: str
+    claims: tuple
+
+
+@dataclasses.dataclass(frozen=True)
+class Experiments:
+    """Every experiment on every platform model."""
+
+    experiments: tuple = (
+        Experiment("justin_e1.yaml", (claims.e1_reaches_target, claims.e1_stable_without_compensation)),
+        Experiment("justin_e2.yaml", (
+            claims.e2_converges_after_release, claims.e2_more_base_reversals_without_compensation,
+        )),
+        Experiment("justin_e3.yaml", (claims.e3_settles_quickly, claims.e3_unstable_without_compensation)),
+    )
+    platforms: tuple = ("ideal", "type12")
+
+
+@dataclasses.dataclass(frozen=True)
+class LagMaps:
+    """Beyond the paper: Justin's maps on the lag platforms of a sweep file."""
+
+    sweep: str = "sweep_justin_platform_lag.yaml"
+    reference: str = "ideal"  # the variant the others are compared with (not drawn again)
+    labels: tuple = ()  # the variants to map; every variant but the reference if empty
+    # What we found, per variant: does compensation keep the whole map stable? The
+    # claim lag_compensation_verdict is a regression check against it.
+    compensation_suffices: tuple = (
+        ("lag_20", True), ("lag_5", True), ("lag_2", True),
+        ("lag_20_delay_0.1", True), ("lag_20_delay_0.2", False),
+    )
+    claims: tuple = (claims.lag_unstable_region_grows, claims.lag_compensation_verdict)
+
+
+@dataclasses.dataclass(frozen=True)
+class Manifest:
+    """The studies of the reproduction, and whether to run them quickly."""
+
+    fig4: Fig4Maps = Fig4Maps()
+    justin_maps: JustinMaps = JustinMaps()
+    experiments: Experiments = Experiments()
+    lag_maps: LagMaps = LagMaps()
+    # The named admittances marked on Justin's maps and linearized exactly there:
+    # (label, scenario file whose admittance it is).
+    admittances: tuple = (("Table 3", "justin.yaml"), ("E3", "justin_e3.yaml"))
+    quick: bool = False
+    quick_grid_points: int = 9
+    quick_duration: float = 1.5  # s
+
+    def sized(self, scenario):
+        """The scenario as this manifest runs it: quick coarsens grids and cuts runs."""
+        scenario = copy.deepcopy(scenario)
+        if self.quick:
+            polemap, simulation = scenario.polemap, scenario.simulation
+            for axis in ("m_adm", "d_adm"):
+                grid = getattr(polemap, axis)
+                setattr(polemap, axis, dataclasses.replace(grid, n=min(grid.n, self.quick_grid_points)))
+            simulation.duration = min(simulation.duration, self.quick_duration)
+        return scenario
+
+    def admittance_configs(self):
+        """(label, AdmittanceConfig) of each named admittance."""
+        return [(label, scenario_file(name).admittance) for label, name in self.admittances]
+
+    def validate(self):
+        """Checks that every run a posture comes from is one the manifest simulates."""
+        scenarios = {e.scenario for e in self.experiments.experiments}
+        for posture in self.justin_maps.run_postures:
+            if posture.scenario not in scenarios or posture.platform not in self.experiments.platforms:
+                raise ConfigError(
+                    f"justin_maps.run_postures: {posture.name!r} is the last posture of "
+                    f"{posture.scenario} on the {posture.platform} platform, which "
+                    "experiments does not run"
+                )
+        return self
+
+
+MANIFEST = Manifest()
+
+
+def scenario_file(name):
+    """The scenario of a file in diagrams/."""
+    return load_scenario(shipped_scenario(name))
+
+
+def sweep_variants(name, labels=()):
+    """[(label, scenario)] of the variants of a sweep file in diagrams/, by label.
+
+    Each variant's overrides apply over the sweep's base scenario; the sweep file's
+    ``overrides`` do not (see the module docstring). ``labels`` selects variants (all
+    if empty); a label the file does not have is a ConfigError.
+    """
+    config = load_sweep_config(shipped_scenario(name))
+    base = load_scenario(config.scenario) if config.scenario else preset(config.model)
+    variants = dict(zip(config.variant_labels(), config.variants))
+    for label in labels:
+        if label not in variants:
+            raise ConfigError(
+                f"{name}: no variant labelled {label!r} (labels: {', '.join(variants)})"
+            )
+    return [
+        (label, apply_overrides(copy.deepcopy(base), assignments))
+        for label, assignments in variants.items()
+        if not labels or label in labels
+    ]

@@ -1,0 +1,165 @@
+"""The pole-map studies of the reproduction: Fig. 4, Justin's maps, Justin on lag platforms."""
+
+import copy
+
+from pydrake.common.yaml import yaml_dump_typed
+
+from wbimp_drake.analysis.polemap import compute_polemap, save_polemap
+from wbimp_drake.analysis.stability import closed_loop_poles
+from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.loop.closed_loop import build_closed_loop
+from wbimp_drake.studies.reproduce.claims import JustinMap, LagMap
+from wbimp_drake.studies.reproduce.manifest import scenario_file, sweep_variants
+from wbimp_drake.studies.reproduce.page import Entry
+
+FIG4_SECTION = "Fig. 4: the 3-DOF linear robot (Sect. 3.5)"
+JUSTIN_SECTION = "Stability maps of Rollin' Justin (ideal platform)"
+LAG_SECTION = "Beyond the paper: Rollin' Justin on a platform of finite bandwidth"
+JUSTIN_TITLE = "M_adm, D_adm scaled at Table 3's ratios"
+
+
+class MapCache:
+    """Pole maps by resolved scenario: a map that two studies need is computed once
+    (the lag study's ideal reference is Justin's map at the nominal posture)."""
+
+    def __init__(self):
+        self._maps = {}
+
+    def __call__(self, scenario):
+        key = yaml_dump_typed(scenario)
+        if key not in self._maps:
+            self._maps[key] = compute_polemap(scenario)
+        return self._maps[key]
+
+
+def admittance_verdicts(scenario, admittances):
+    """{(label, compensation): PoleReport} of each named admittance, linearized exactly."""
+    loop = build_closed_loop(scenario)
+    context = loop.create_context()
+    admittance = loop.admittance.GetMyMutableContextFromRoot(context)
+    controller = loop.controller.GetMyMutableContextFromRoot(context)
+    verdicts = {}
+    for label, config in admittances:
+        loop.admittance.set_mass(admittance, config.mass)
+        loop.admittance.set_damping(admittance, config.damping)
+        for compensation in (True, False):
+            loop.controller.set_compensation(controller, compensation)
+            verdicts[label, compensation] = closed_loop_poles(loop, context)
+    return verdicts
+
+
+def _markers(admittances):
+    return {label: (config.mass[0], config.damping[0]) for label, config in admittances}
+
+
+def _relative(path, out_dir):
+    return str(path.relative_to(out_dir))
+
+
+def fig4_entries(manifest, maps, out_dir):
+    """Fig. 4 for each variant of the manifest's stiffness sweep."""
+    study = manifest.fig4
+    entries = []
+    for _, scenario in sweep_variants(study.sweep, study.labels):
+        scenario = manifest.sized(scenario)
+        stiffness = scenario.impedance.stiffness[0]
+        polemap = maps(scenario)
+        _, png = save_polemap(
+            polemap, out_dir / "fig4" / f"stiffness_{stiffness:g}",
+            title=f"Fig. 4: 3-DOF linear robot, K = {stiffness:g} N/m",
+        )
+        entries.append(Entry(
+            section=FIG4_SECTION,
+            caption=f"K = {stiffness:g} N/m: max real part of the closed-loop poles over "
+            "(m_adm, d_adm), without (left) and with (right) compensation.",
+            figures=[_relative(png, out_dir)],
+            claims=[claim(polemap) for claim in study.claims],
+        ))
+    return entries
+
+
+def _describe(report):
+    return f"{report.verdict} ({report.max_real:+.3f} 1/s)"
+
+
+def justin_entries(manifest, maps, out_dir, run_postures):
+    """Justin's maps at the scenario's posture and at each of ``run_postures``
+    ({name: plant positions}), with the named admittances' exact verdicts."""
+    study = manifest.justin_maps
+    base = manifest.sized(scenario_file(study.scenario))
+    admittances = manifest.admittance_configs()
+    entries = []
+    for name, posture in {study.posture_name: base.robot.posture, **run_postures}.items():
+        scenario = copy.deepcopy(base)
+        scenario.robot.posture = [float(value) for value in posture]
+        result = JustinMap(maps(scenario), admittance_verdicts(scenario, admittances))
+        title = name.replace("_", " ")
+        _, png = save_polemap(
+            result.polemap, out_dir / "justin_polemap" / name,
+            title=f"Rollin' Justin ({title}): {JUSTIN_TITLE}", markers=_markers(admittances),
+        )
+        verdicts = [
+            f"{label} without/with{' compensation' if i == 0 else ''}: "
+            f"{_describe(result.verdicts[label, False])} / {_describe(result.verdicts[label, True])}"
+            for i, (label, _) in enumerate(admittances)
+        ]
+        entries.append(Entry(
+            section=JUSTIN_SECTION,
+            caption=f"{title}: max real part of the closed-loop poles; {'; '.join(verdicts)}.",
+            figures=[_relative(png, out_dir)],
+            claims=[claim(result) for claim in study.claims],
+        ))
+    return entries
+
+
+def _lag_variants(study):
+    """The reference scenario, then [(label, scenario, compensation suffices)]."""
+    variants = dict(sweep_variants(study.sweep))
+    if study.reference not in variants:
+        raise ConfigError(f"lag_maps.reference: {study.sweep} has no variant {study.reference!r}")
+    expected = dict(study.compensation_suffices)
+    labels = study.labels or [label for label in variants if label != study.reference]
+    for label in labels:
+        if label not in variants or label not in expected:
+            raise ConfigError(
+                f"lag_maps: {label!r} needs a variant of {study.sweep} and an entry in "
+                "compensation_suffices"
+            )
+    return variants[study.reference], [(label, variants[label], expected[label]) for label in labels]
+
+
+def lag_entries(manifest, maps, out_dir):
+    """Beyond the paper (docs/architecture.md, sections 3.2 and 9): Justin's maps on
+    platforms of finite bandwidth and delay, against the ideal platform's."""
+    study = manifest.lag_maps
+    reference, variants = _lag_variants(study)
+    reference = maps(manifest.sized(reference))
+    label, admittance = manifest.admittance_configs()[0]  # the scenarios' own
+    entries = []
+    for _, scenario, suffices in variants:
+        scenario = manifest.sized(scenario)
+        result = LagMap(maps(scenario), reference, suffices)
+        lag = scenario.platform.lag
+        name = f"bandwidth_{lag.bandwidth:g}" + (f"_delay_{lag.delay:g}" if lag.delay else "")
+        _, png = save_polemap(
+            result.polemap, out_dir / "justin_lag_polemap" / name,
+            title=f"Rollin' Justin on a {scenario.platform.describe()}: {JUSTIN_TITLE}",
+            markers=_markers(manifest.admittance_configs()),
+        )
+        verdicts = admittance_verdicts(scenario, [(label, admittance)])
+        shares = [100 * share for share in (
+            result.polemap.unstable_share(compensated=False),
+            reference.unstable_share(compensated=False),
+            result.polemap.unstable_share(compensated=True),
+        )]
+        entries.append(Entry(
+            section=LAG_SECTION,
+            caption=f"rd follows rd_des through a lag ({lag.describe()}): max real part of the "
+            f"closed-loop poles. Unstable without compensation: {shares[0]:.0f} % of the grid "
+            f"(ideal platform: {shares[1]:.0f} %), with compensation: {shares[2]:.0f} %. "
+            f"{label} without/with compensation: {_describe(verdicts[label, False])} / "
+            f"{_describe(verdicts[label, True])}.",
+            figures=[_relative(png, out_dir)],
+            claims=[claim(result) for claim in study.claims],
+        ))
+    return entries
