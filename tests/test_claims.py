@@ -47,7 +47,8 @@ def test_without_compensation_the_known_point_is_unstable():
 
 @given(stiffness=positive)
 def test_without_compensation_small_admittances_are_unstable_for_every_stiffness(stiffness):
-    # DESIGN 5: an unstable region at small m_adm and d_adm exists for every K > 0.
+    # docs/architecture.md, section 5: an unstable region at small m_adm and d_adm
+    # exists for every K > 0.
     scale = min(1.0, stiffness) * 1e-2
     report = _report(scale, scale, stiffness, compensation=False)
     assert report.verdict == UNSTABLE, (stiffness, report.remaining)

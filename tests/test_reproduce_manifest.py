@@ -106,3 +106,13 @@ def test_a_map_two_studies_need_is_computed_once():
     other.impedance.stiffness = [2.0]
     assert maps(other) is not first
     np.testing.assert_allclose(maps(other).stiffness, [2.0], rtol=0, atol=0)
+
+
+def test_the_lag_studys_reference_is_justins_nominal_map():
+    # So the map is computed once (MapCache): the same resolved scenario.
+    from pydrake.common.yaml import yaml_dump_typed
+
+    reference, _ = _lag_variants(MANIFEST.lag_maps)
+    nominal = MANIFEST.sized(scenario_file(MANIFEST.justin_maps.scenario))
+    nominal.robot.posture = [float(value) for value in nominal.robot.posture]
+    assert yaml_dump_typed(MANIFEST.sized(reference)) == yaml_dump_typed(nominal)
