@@ -116,3 +116,15 @@ def test_the_lag_studys_reference_is_justins_nominal_map():
     nominal = MANIFEST.sized(scenario_file(MANIFEST.justin_maps.scenario))
     nominal.robot.posture = [float(value) for value in nominal.robot.posture]
     assert yaml_dump_typed(MANIFEST.sized(reference)) == yaml_dump_typed(nominal)
+
+
+def test_an_unknown_platform_kind_and_a_lag_study_off_lag_platforms_are_refused():
+    manifest = dataclasses.replace(
+        MANIFEST, experiments=dataclasses.replace(MANIFEST.experiments, platforms=("ideal", "hover"))
+    )
+    with pytest.raises(ConfigError, match=r"experiments.platforms must be one of .*, got 'hover'"):
+        manifest.validate()
+    study = dataclasses.replace(MANIFEST.lag_maps, reference="lag_20", labels=("ideal",),
+                                compensation_suffices=(("ideal", True),))
+    with pytest.raises(ConfigError, match=r"variant 'ideal' .* on the ideal platform, not a lag"):
+        _lag_variants(study)

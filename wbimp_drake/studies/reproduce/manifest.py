@@ -19,6 +19,7 @@ import copy
 import dataclasses
 
 from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.platforms.registry import platform_kind
 from wbimp_drake.scenario.loading import load_scenario, preset, shipped_scenario
 from wbimp_drake.scenario.overrides import apply_overrides
 from wbimp_drake.studies.reproduce import claims
@@ -128,7 +129,10 @@ class Manifest:
         return [(label, scenario_file(name).admittance) for label, name in self.admittances]
 
     def validate(self):
-        """Checks that every run a posture comes from is one the manifest simulates."""
+        """Checks the experiments' platform kinds, and that every run a posture comes
+        from is one the manifest simulates."""
+        for platform in self.experiments.platforms:
+            platform_kind(platform, field="experiments.platforms")
         scenarios = {e.scenario for e in self.experiments.experiments}
         for posture in self.justin_maps.run_postures:
             if posture.scenario not in scenarios or posture.platform not in self.experiments.platforms:

@@ -125,6 +125,11 @@ def _lag_variants(study):
                 f"lag_maps: {label!r} needs a variant of {study.sweep} and an entry in "
                 "compensation_suffices"
             )
+        if variants[label].platform.kind != "lag":
+            raise ConfigError(
+                f"lag_maps: variant {label!r} of {study.sweep} is on the "
+                f"{variants[label].platform.kind} platform, not a lag platform"
+            )
     return variants[study.reference], [(label, variants[label], expected[label]) for label in labels]
 
 
@@ -134,7 +139,8 @@ def lag_entries(manifest, maps, out_dir):
     study = manifest.lag_maps
     reference, variants = _lag_variants(study)
     reference = maps(manifest.sized(reference))
-    label, admittance = manifest.admittance_configs()[0]  # the scenarios' own
+    admittances = manifest.admittance_configs()
+    label, admittance = admittances[0]  # the scenarios' own
     entries = []
     for _, scenario, suffices in variants:
         scenario = manifest.sized(scenario)
@@ -144,7 +150,7 @@ def lag_entries(manifest, maps, out_dir):
         _, png = save_polemap(
             result.polemap, out_dir / "justin_lag_polemap" / name,
             title=f"Rollin' Justin on a {scenario.platform.describe()}: {JUSTIN_TITLE}",
-            markers=_markers(manifest.admittance_configs()),
+            markers=_markers(admittances),
         )
         verdicts = admittance_verdicts(scenario, [(label, admittance)])
         shares = [100 * share for share in (
