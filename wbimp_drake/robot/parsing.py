@@ -85,6 +85,19 @@ def load_report(config):
     return _REPORTS.get(config.model)
 
 
+def model_load_summary(config):
+    """{"model_load": ...} for a run's summary when the parser warned or inertias
+    were repaired, else {} (a clean model adds nothing)."""
+    report = load_report(config)
+    if report is None or not (report.warnings or report.repaired_inertias):
+        return {}
+    return {"model_load": {
+        "warnings": list(report.warnings),
+        "repaired_inertias": list(report.repaired_inertias),
+        "locked_joints": [name for name, _ in report.locked_joints],
+    }}
+
+
 def close_matches(name, candidates, what):
     """`` (closest <what>s: a, b)``, or the whole list when none is close."""
     candidates = sorted(set(candidates))

@@ -104,15 +104,16 @@ def _link_masses(plant):
 
 
 def _manipulability(plant, model):
-    """sqrt(det(J J^T)) of the TCP's spatial velocity over the controlled joints."""
+    """The product of the singular values of the TCP's spatial-velocity Jacobian over
+    the controlled joints: sqrt(det(J J^T)) with six or more joints, sqrt(det(J^T J))
+    with fewer."""
     context = plant.CreateDefaultContext()
     plant.SetPositions(context, model.posture)
     frame = plant.GetFrameByName(model.tcp_frame)
     J = plant.CalcJacobianSpatialVelocity(
         context, JacobianWrtVariable.kV, frame, np.zeros(3), plant.world_frame(), plant.world_frame()
     ) @ model.coupling_matrix
-    J_upper = J[:, model.num_base:]
-    return float(np.sqrt(max(np.linalg.det(J_upper @ J_upper.T), 0.0)))
+    return float(np.prod(np.linalg.svd(J[:, model.num_base:], compute_uv=False)))
 
 
 def fastest_pole(scenario):
