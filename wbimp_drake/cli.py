@@ -2,7 +2,6 @@
 
 import argparse
 import sys
-from pathlib import Path
 
 from wbimp_drake.common.errors import ConfigError
 
@@ -99,6 +98,9 @@ def _polemap_scenario(args):
         scenario = preset(args.model or "linear3dof")
     else:
         scenario = load_scenario(args.scenario, defaults=preset(args.model) if args.model else None)
+    if scenario.study != "whole_body":
+        raise ConfigError(f"study: {scenario.study!r} in {args.scenario!r} has no pole map "
+                          "(wbimp polemap maps a whole_body scenario)")
     scenario = apply_overrides(scenario, args.set)
     if args.m_adm is not None:
         scenario.polemap.m_adm = parse_grid(args.m_adm, "--m-adm", log=args.log)
@@ -129,23 +131,32 @@ def _map_title(scenario):
     return f"{scenario.description}: K = [{stiffness}], {scenario.platform.describe()}"
 
 
+POLEMAP_FILES = ("polemap.npz", "polemap.png")
+
+
 def run_polemap(args):
     from wbimp_drake.analysis.polemap import check_grid_size, compute_polemap, save_polemap
+    from wbimp_drake.output.files import atomic_directory, check_replaceable, output_directory
 
+    out = output_directory(args.out)
+    check_replaceable(out, POLEMAP_FILES, "wbimp polemap")
     scenario = _polemap_scenario(args)
     check_grid_size(scenario, args.max_points)
     polemap = compute_polemap(scenario, exact=args.exact)
-    npz, png = save_polemap(polemap, args.out, title=_map_title(scenario))
-    print(f"wrote {npz} and {png}")
+    with atomic_directory(out, POLEMAP_FILES, "wbimp polemap") as tmp:
+        save_polemap(polemap, tmp, title=_map_title(scenario))
+    print(f"wrote {out / 'polemap.npz'} and {out / 'polemap.png'}")
     print(f"unstable: {100 * polemap.unstable_share(False):.1f} % of the grid without "
           f"compensation, {100 * polemap.unstable_share(True):.1f} % with compensation")
     return 0
 
 
 def run_run(args):
+    from wbimp_drake.output.files import output_directory
     from wbimp_drake.studies.whole_body_run import apply_overrides, run_scenario
     from wbimp_drake.scenario.schema import load_scenario
 
+    output_directory(args.out)
     scenario = apply_overrides(load_scenario(args.scenario), args.set)
     if scenario.study == "platform":
         from wbimp_drake.studies.platform_run import platform_result_line, run_platform_scenario
@@ -177,9 +188,10 @@ def run_robot(args):
 
 
 def run_reproduce(args):
+    from wbimp_drake.output.files import output_directory
     from wbimp_drake.studies.reproduce import reproduce
 
-    reproduce(Path(args.out), quick=args.quick)
+    reproduce(output_directory(args.out), quick=args.quick)
     return 0
 
 

@@ -137,12 +137,9 @@ def _existing_ancestor(path):
 
 def _require_writable(path, flag, what=None):
     what = path if what is None else what
-    if path.exists():
-        target = path
-    else:
-        target = _existing_ancestor(path.absolute().parent)
-        if not target.is_dir():
-            raise ConfigError(f"{flag}: {str(what)!r}: {str(target)!r} is not a directory")
+    target = path if path.exists() else _existing_ancestor(path.absolute().parent)
+    if not target.is_dir():
+        raise ConfigError(f"{flag}: {str(what)!r}: {str(target)!r} is not a directory")
     if not os.access(target, os.W_OK | os.X_OK):
         raise ConfigError(f"{flag}: {str(what)!r}: {str(target)!r} is not writable")
 
