@@ -38,6 +38,7 @@ from wbimp_drake.control.admittance import validate_admittance
 from wbimp_drake.control.fast_controller import FastImpedanceController
 from wbimp_drake.control.impedance import pose_vector
 from wbimp_drake.control.tcp_commands import TcpPush, TcpTrajectory
+from wbimp_drake.loop.simulation import check_workspace
 from wbimp_drake.platforms.prescribed_base import PRESCRIBED_PLATFORMS, PrescribedBase, supports_prescribed_base
 from wbimp_drake.platforms.type12.fast_platform import FastType12Platform
 from wbimp_drake.robot.couplings import active_torque_map, joint_couplings
@@ -46,15 +47,20 @@ from wbimp_drake.robot.model import RobotPlants, add_robot
 FAST_PLATFORMS = PRESCRIBED_PLATFORMS + ("type12",)
 
 
-def fast_path_unsupported(scenario):
-    """None if build_fast_simulation can simulate the scenario, else why not."""
-    config = scenario.simulation
-    if config.integrator != "runge_kutta2" or config.control_period <= 0:
-        return "the fast path runs the sampled controller at fixed RK2 steps"
+def fast_path_unsupported(scenario, robot_plants=None):
+    """None if build_fast_simulation can simulate the scenario, else why not.
+
+    ``robot_plants``: the scenario's RobotPlants, if already loaded.
+    """
+    if scenario.simulation.control_period <= 0:
+        return "the fast path samples the controller (simulation.control_period > 0)"
     if scenario.platform.kind not in FAST_PLATFORMS:
         return f"platform.kind {scenario.platform.kind!r}"
     if scenario.admittance.max_force:
         return "admittance.max_force (a saturated admittance is not a LinearSystem)"
+    if scenario.platform.kind in PRESCRIBED_PLATFORMS:
+        robot_plants = robot_plants or RobotPlants(scenario.robot)
+        return supports_prescribed_base(robot_plants.float_plant, robot_plants.model)
     return None
 
 
@@ -104,13 +110,13 @@ def nominal_tcp_pose(robot_plants):
 
 
 def build_fast_simulation(scenario, *, meshcat=None):
-    """build_simulation's (diagram, systems, loggers, visualizer), on the fast path.
-
-    The scenario must pass ``fast_path_unsupported``.
-    """
+    """build_simulation's (diagram, systems, loggers, visualizer), on the fast path;
+    None where ``fast_path_unsupported`` says why not."""
     config = scenario.simulation
-    builder = DiagramBuilder()
     robot_plants = RobotPlants(scenario.robot)
+    if fast_path_unsupported(scenario, robot_plants) is not None:
+        return None
+    builder = DiagramBuilder()
     robot = robot_plants.model
     scenario.admittance.validate(num_axes=robot.num_base)
     nr = robot.num_base
@@ -138,7 +144,9 @@ def build_fast_simulation(scenario, *, meshcat=None):
         state = plant.get_state_output_port()
     builder.Connect(state, controller.get_state_input_port())
 
-    trajectory = builder.AddNamedSystem("tcp_trajectory", TcpTrajectory(nominal_tcp_pose(robot_plants), scenario.tcp_motion))
+    start_pose = nominal_tcp_pose(robot_plants)
+    check_workspace(robot_plants, start_pose, scenario.tcp_motion)
+    trajectory = builder.AddNamedSystem("tcp_trajectory", TcpTrajectory(start_pose, scenario.tcp_motion))
     builder.Connect(trajectory.get_output_port(), controller.get_tcp_des_input_port())
     period = config.log_period
     loggers = {
@@ -175,9 +183,6 @@ def build_fast_simulation(scenario, *, meshcat=None):
 def _add_prescribed_base(builder, scenario, robot_plants, tau_q, admittance, controller, meshcat):
     """The ideal or lag platform's PrescribedBase; with a Meshcat, a SceneGraph that
     shows its state through a plant of its own."""
-    reason = supports_prescribed_base(robot_plants.float_plant, robot_plants.model)
-    if reason is not None:
-        raise ValueError(f"no prescribed base for robot.model {scenario.robot.model!r}: {reason}")
     base = builder.AddNamedSystem("prescribed_base", PrescribedBase(robot_plants, scenario.platform))
     builder.Connect(tau_q, base.get_tau_q_input_port())
     builder.Connect(admittance.get_output_port(), base.get_admittance_input_port())

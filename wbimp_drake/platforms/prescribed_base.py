@@ -31,21 +31,25 @@ PRESCRIBED_PLATFORMS = ("ideal", "lag")
 
 
 def supports_prescribed_base(plant, model):
-    """None if PrescribedBase can stand in for ``plant``, else the reason why not.
-
-    It needs qdot = v (no quaternion joints: describe_robot already refuses them)
-    and no joint damping, which the plant's forward dynamics would add to h.
-    """
+    """None if PrescribedBase can stand in for ``plant``, else the reason why not:
+    it integrates qdot = v (describe_robot already refuses quaternion joints)."""
     context = plant.CreateDefaultContext()
     plant.SetPositions(context, model.posture)
     probe = np.arange(1.0, model.num_velocities + 1)
     if not np.array_equal(plant.MapVelocityToQDot(context, probe), probe):
         return "a joint's position derivative is not its velocity"
+    return None
+
+
+def joint_damping(plant):
+    """d with -d * v the plant's joint damping force (URDF ``<dynamics damping>``)."""
+    d = np.zeros(plant.num_velocities())
     for index in plant.GetJointIndices():
         joint = plant.get_joint(index)
-        if joint.num_velocities() and np.any(joint.default_damping_vector()):
-            return f"joint {joint.name()!r} has damping"
-    return None
+        if joint.num_velocities():
+            start = joint.velocity_start()
+            d[start : start + joint.num_velocities()] = joint.default_damping_vector()
+    return d
 
 
 # The kernels are scalar loops: numba compiles them in a fraction of the time that
@@ -112,12 +116,14 @@ def upper_body_force(E, tau_q, G, x, coupled):
 
 
 class RigidBodyTerms:
-    """M, C v and tau_g at one state (C v - tau_g = h without pushes)."""
+    """M, C v and tau_g at one state, and h = C v - tau_g + d * v (the joint damping
+    d): the plant's M vdot + h = tau_applied without pushes."""
 
     __slots__ = ("M", "Cv", "g", "h")
 
-    def __init__(self, M, Cv, g):
-        self.M, self.Cv, self.g, self.h = M, Cv, g, Cv - g
+    def __init__(self, M, Cv, g, damping_force=None):
+        self.M, self.Cv, self.g = M, Cv, g
+        self.h = Cv - g if damping_force is None else Cv - g - damping_force
 
 
 class PrescribedBase(LeafSystem):
@@ -163,6 +169,8 @@ class PrescribedBase(LeafSystem):
         self._n = model.num_states
         self._E = active_torque_map(model)
         self._coupled = model.has_couplings()
+        damping = joint_damping(self._plant)
+        self._damping = damping if np.any(damping) else None
         self._G = coupling_force_matrix(model) if self._coupled else np.zeros((0, self._n))
         settings = getattr(platform, platform.kind)
         settings.validate()
@@ -173,7 +181,7 @@ class PrescribedBase(LeafSystem):
         self._tcp_body_frame = tcp.body().body_frame()
         self._p_BoTo_B = tcp.GetFixedPoseInBodyFrame().translation()
         initial = np.concatenate([model.posture, np.zeros(self._nv + num_extra)])
-        self.DeclareContinuousState(BasicVector(initial), self._npos, self._nv + num_extra, 0)
+        self.DeclareContinuousState(BasicVector(initial), self._npos, self._nv, num_extra)
         self._tau_q = self.DeclareVectorInputPort("tau_q", model.num_upper)
         self._admittance = self.DeclareVectorInputPort("admittance", 3 * self._nr)
         self._push_force = self.DeclareVectorInputPort("push_force", 3)
@@ -221,9 +229,12 @@ class PrescribedBase(LeafSystem):
 
     def _calc_terms(self, context, value):
         plant, pc = self._plant, self._plant_context
-        plant.SetPositionsAndVelocities(pc, context.get_continuous_state_vector().CopyToVector()[: self._n])
+        x = context.get_continuous_state_vector().CopyToVector()[: self._n]
+        plant.SetPositionsAndVelocities(pc, x)
+        damping_force = None if self._damping is None else -self._damping * x[self._npos :]
         value.set_value(RigidBodyTerms(
-            plant.CalcMassMatrix(pc), plant.CalcBiasTerm(pc), plant.CalcGravityGeneralizedForces(pc)))
+            plant.CalcMassMatrix(pc), plant.CalcBiasTerm(pc), plant.CalcGravityGeneralizedForces(pc),
+            damping_force))
 
     def _push_generalized_force(self, context):
         """J^T F of the push at the TCP (None while nobody pushes), at the state
