@@ -3,7 +3,7 @@
 Shared by the platform models that move the base through the plant's own dynamics
 (docs/architecture.md, section 3): the ideal platform and the lag platform differ
 only in the acceleration they command. ``base_force_for_acceleration`` is the law;
-``AccelerationPlatform_`` the LeafSystem shell both platforms extend with their
+``AccelerationPlatformShell`` the LeafSystem shell both platforms extend with their
 commanded-acceleration hook.
 """
 
@@ -14,8 +14,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import inv
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce_, MultibodyPlant_
 from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces_
-from pydrake.systems.framework import LeafSystem_, ValueProducer
-from pydrake.systems.scalar_conversion import TemplateSystem
+from pydrake.systems.framework import ValueProducer
 
 
 def external_generalized_force(plant, plant_context, forces):
@@ -68,108 +67,98 @@ def base_force_for_acceleration(plant, plant_context, num_base, a, tau_q, forces
     return h[:nr] + M[:nr, :nr] @ a + M[:nr, nr:] @ qdd
 
 
-@TemplateSystem.define("AccelerationPlatform_")
-def AccelerationPlatform_(T):
-    class Impl(LeafSystem_[T]):
-        """The shell of a platform that commands the base an acceleration, made exact.
+class AccelerationPlatformShell:
+    """The shell of a platform that commands the base an acceleration, made exact.
 
-        Declares the ports every such platform has, keeps the plant context as a
-        cache entry of its own (the state loaded, the ``state`` input its only
-        prerequisite, as Drake's InverseDynamics does) and computes
+    Declares the ports every such platform has, keeps the plant context as a cache
+    entry of its own (the state loaded, the ``state`` input its only prerequisite,
+    as Drake's InverseDynamics does) and computes
 
-            f_r = base_force_for_acceleration(a),  a = self._commanded_acceleration(...)
+        f_r = base_force_for_acceleration(a),  a = self._commanded_acceleration(...)
 
-        A platform kind extends it (``IdealPlatform_``, ``LagPlatform_``): its
-        ``_construct`` calls ``AccelerationPlatform_[T].__init__(self, robot_plants,
-        converter=converter)`` first, then declares its own inputs, parameters and
-        state, and defines ``_commanded_acceleration(context, r, rd)``.
+    A platform kind (``IdealPlatform_``, ``LagPlatform_``) mixes it into its
+    ``LeafSystem_[T]``: its ``_construct`` calls ``self._build_shell(T,
+    robot_plants)`` first, then declares its own inputs, parameters and state, and
+    it defines ``_commanded_acceleration(context, r, rd)``. The methods are shared
+    by every scalar type.
 
-        .. pydrake_system::
+    .. pydrake_system::
 
-            name: AccelerationPlatform
-            input_ports:
-            - state
-            - tau_q
-            - external_forces (optional)
-            output_ports:
-            - f_r
+        name: AccelerationPlatform
+        input_ports:
+        - state
+        - tau_q
+        - external_forces (optional)
+        output_ports:
+        - f_r
 
-        ``external_forces`` is the list of ExternallyAppliedSpatialForce that the
-        plant also receives; unconnected, there are none.
+    ``external_forces`` is the list of ExternallyAppliedSpatialForce that the plant
+    also receives; unconnected, there are none.
+    """
 
-        Args:
-            robot_plants: the system's own copy of the robot (RobotPlants).
-        """
+    def _build_shell(self, T, robot_plants):
+        model = robot_plants.model
+        self._robot_plants = robot_plants
+        self._plant = robot_plants.plant_for(T)
+        self._nr = model.num_base
+        self._npos = model.num_positions
+        self._state = self.DeclareVectorInputPort("state", model.num_states)
+        self._tau_q = self.DeclareVectorInputPort("tau_q", model.num_plant_upper)
+        self._external_forces = self.DeclareAbstractInputPort(
+            "external_forces", AbstractValue.Make([ExternallyAppliedSpatialForce_[T]()])
+        )
+        plant = self._plant
+        self._plant_context = self.DeclareCacheEntry(
+            description="plant context at the state input",
+            value_producer=ValueProducer(
+                allocate=lambda: AbstractValue.Make(plant.CreateDefaultContext()),
+                calc=self._load_state,
+            ),
+            prerequisites_of_calc={self._state.ticket()},
+        )
+        self._f_r = self.DeclareVectorOutputPort(
+            "f_r",
+            self._nr,
+            self._calc_f_r,
+            prerequisites_of_calc={
+                self.all_input_ports_ticket(),
+                self.all_parameters_ticket(),
+                self.all_state_ticket(),
+            },
+        )
 
-        def _construct(self, robot_plants, converter=None):
-            LeafSystem_[T].__init__(self, converter=converter)
-            model = robot_plants.model
-            self._robot_plants = robot_plants
-            self._plant = robot_plants.plant_for(T)
-            self._nr = model.num_base
-            self._npos = model.num_positions
-            self._state = self.DeclareVectorInputPort("state", model.num_states)
-            self._tau_q = self.DeclareVectorInputPort("tau_q", model.num_plant_upper)
-            self._external_forces = self.DeclareAbstractInputPort(
-                "external_forces", AbstractValue.Make([ExternallyAppliedSpatialForce_[T]()])
+    def get_state_input_port(self):
+        return self._state
+
+    def get_tau_q_input_port(self):
+        return self._tau_q
+
+    def get_external_forces_input_port(self):
+        return self._external_forces
+
+    def get_f_r_output_port(self):
+        return self._f_r
+
+    def _load_state(self, context, value):
+        self._plant.SetPositionsAndVelocities(value.get_mutable_value(), self._state.Eval(context))
+
+    def _commanded_acceleration(self, context, r, rd):
+        raise NotImplementedError("a platform kind defines its commanded acceleration")
+
+    def _calc_f_r(self, context, output):
+        nr, npos = self._nr, self._npos
+        x = self._state.Eval(context)
+        a = self._commanded_acceleration(context, x[:nr], x[npos : npos + nr])
+        forces = []
+        if self._external_forces.HasValue(context):
+            forces = self._external_forces.Eval(context)
+        output.SetFromVector(
+            base_force_for_acceleration(
+                self._plant,
+                self._plant_context.Eval(context),
+                nr,
+                a,
+                self._tau_q.Eval(context),
+                forces,
             )
-            plant = self._plant
-            self._plant_context = self.DeclareCacheEntry(
-                description="plant context at the state input",
-                value_producer=ValueProducer(
-                    allocate=lambda: AbstractValue.Make(plant.CreateDefaultContext()),
-                    calc=self._load_state,
-                ),
-                prerequisites_of_calc={self._state.ticket()},
-            )
-            self._f_r = self.DeclareVectorOutputPort(
-                "f_r",
-                self._nr,
-                self._calc_f_r,
-                prerequisites_of_calc={
-                    self.all_input_ports_ticket(),
-                    self.all_parameters_ticket(),
-                    self.all_state_ticket(),
-                },
-            )
-
-        def _construct_copy(self, other, converter=None):
-            Impl._construct(self, other._robot_plants, converter=converter)
-
-        def get_state_input_port(self):
-            return self._state
-
-        def get_tau_q_input_port(self):
-            return self._tau_q
-
-        def get_external_forces_input_port(self):
-            return self._external_forces
-
-        def get_f_r_output_port(self):
-            return self._f_r
-
-        def _load_state(self, context, value):
-            self._plant.SetPositionsAndVelocities(value.get_mutable_value(), self._state.Eval(context))
-
-        def _commanded_acceleration(self, context, r, rd):
-            raise NotImplementedError("a platform kind defines its commanded acceleration")
-
-        def _calc_f_r(self, context, output):
-            nr, npos = self._nr, self._npos
-            x = self._state.Eval(context)
-            a = self._commanded_acceleration(context, x[:nr], x[npos : npos + nr])
-            forces = []
-            if self._external_forces.HasValue(context):
-                forces = self._external_forces.Eval(context)
-            output.SetFromVector(
-                base_force_for_acceleration(
-                    self._plant,
-                    self._plant_context.Eval(context),
-                    nr,
-                    a,
-                    self._tau_q.Eval(context),
-                    forces,
-                )
-            )
-
-    return Impl
+        )

@@ -3,7 +3,7 @@
 Each trajectory is a smooth function of time ``t -> (r, rd, rdd)`` (world frame; m,
 rad and their rates) that starts at rest at the origin, where the platform starts:
 position and velocity are continuous everywhere, so the feedback-linearizing
-controller of the type (1,2) platform (DESIGN section 6) gets a bounded
+controller of the type (1,2) platform (docs/architecture.md, section 6) gets a bounded
 acceleration feedforward ``rdd`` and no step in the tracking error.
 
 :class:`BaseTrajectoryConfig` is the ``base_trajectory:`` section of a scenario: it

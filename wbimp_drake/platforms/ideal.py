@@ -4,11 +4,11 @@ import dataclasses
 
 import numpy as np
 
-from pydrake.systems.framework import BasicVector_
+from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from wbimp_drake.common.validation import require_positive
-from wbimp_drake.platforms.base_force import AccelerationPlatform_
+from wbimp_drake.platforms.base_force import AccelerationPlatformShell
 from wbimp_drake.platforms.ports import PlatformKind, PlatformPorts, PlatformTraits
 
 
@@ -43,81 +43,87 @@ def ideal_acceleration(r, rd, r_des, rd_des, rdd_des, kp, kd):
     return rdd_des + kd * (rd_des - rd) + kp * (r_des - r)
 
 
+class _IdealShell(AccelerationPlatformShell):
+    """Chooses the base force that makes the plant's base follow the admittance.
+
+    With h = C v - tau_plant the plant's bias term and the forces it applies by
+    itself (gravity, joint damping), the base force
+
+        f_r = h_r + M_rr a + M_rq qdd,
+        qdd = M_qq^-1 (tau_q - h_q - M_qr a),
+        a   = rdd_des + kd (rd_des - rd) + kp (r_des - r),
+
+    gives the plant's own forward dynamics rdd = a exactly, whatever force tau_q
+    acts on the plant's upper-body coordinates (joint torques plus any coupling
+    mechanism). This realizes the paper's assumption rd = rd_des
+    (Sect. 3.1) with a tracking error whose poles stay apart from the rest.
+    External forces on the plant (a push at the TCP) enter h when they are
+    wired to ``external_forces`` too, as the real platform's high-gain loops
+    reject them.
+
+    .. pydrake_system::
+
+        name: IdealPlatform
+        input_ports:
+        - state
+        - tau_q
+        - external_forces (optional)
+        - r_des
+        - rd_des
+        - rdd_des
+        output_ports:
+        - f_r
+
+    Numeric parameters: kp, kd. The plant context is a cache entry
+    (AccelerationPlatformShell).
+
+    Args:
+        robot_plants: the system's own copy of the robot (RobotPlants).
+        config: IdealPlatformConfig.
+    """
+
+    def _build(self, T, robot_plants, config):
+        self._build_shell(T, robot_plants)
+        config.validate()
+        self._config = config
+        self._gains_index = self.DeclareNumericParameter(BasicVector_[T]([config.kp, config.kd]))
+        self._r_des = self.DeclareVectorInputPort("r_des", self._nr)
+        self._rd_des = self.DeclareVectorInputPort("rd_des", self._nr)
+        self._rdd_des = self.DeclareVectorInputPort("rdd_des", self._nr)
+
+    def get_r_des_input_port(self):
+        return self._r_des
+
+    def get_rd_des_input_port(self):
+        return self._rd_des
+
+    def get_rdd_des_input_port(self):
+        return self._rdd_des
+
+    def _commanded_acceleration(self, context, r, rd):
+        kp, kd = context.get_numeric_parameter(self._gains_index).CopyToVector()
+        return ideal_acceleration(
+            r,
+            rd,
+            self._r_des.Eval(context),
+            self._rd_des.Eval(context),
+            self._rdd_des.Eval(context),
+            kp,
+            kd,
+        )
+
+
 @TemplateSystem.define("IdealPlatform_")
 def IdealPlatform_(T):
-    class Impl(AccelerationPlatform_[T]):
-        """Chooses the base force that makes the plant's base follow the admittance.
-
-        With h = C v - tau_plant the plant's bias term and the forces it applies by
-        itself (gravity, joint damping), the base force
-
-            f_r = h_r + M_rr a + M_rq qdd,
-            qdd = M_qq^-1 (tau_q - h_q - M_qr a),
-            a   = rdd_des + kd (rd_des - rd) + kp (r_des - r),
-
-        gives the plant's own forward dynamics rdd = a exactly, whatever force tau_q
-        acts on the plant's upper-body coordinates (joint torques plus any coupling
-        mechanism). This realizes the paper's assumption rd = rd_des
-        (Sect. 3.1) with a tracking error whose poles stay apart from the rest.
-        External forces on the plant (a push at the TCP) enter h when they are
-        wired to ``external_forces`` too, as the real platform's high-gain loops
-        reject them.
-
-        .. pydrake_system::
-
-            name: IdealPlatform
-            input_ports:
-            - state
-            - tau_q
-            - external_forces (optional)
-            - r_des
-            - rd_des
-            - rdd_des
-            output_ports:
-            - f_r
-
-        Numeric parameters: kp, kd. The plant context is a cache entry
-        (AccelerationPlatform_).
-
-        Args:
-            robot_plants: the system's own copy of the robot (RobotPlants).
-            config: IdealPlatformConfig.
-        """
+    class Impl(_IdealShell, LeafSystem_[T]):
+        __doc__ = _IdealShell.__doc__
 
         def _construct(self, robot_plants, config, converter=None):
-            AccelerationPlatform_[T].__init__(self, robot_plants, converter=converter)
-            config.validate()
-            self._config = config
-            self._gains_index = self.DeclareNumericParameter(
-                BasicVector_[T]([config.kp, config.kd])
-            )
-            self._r_des = self.DeclareVectorInputPort("r_des", self._nr)
-            self._rd_des = self.DeclareVectorInputPort("rd_des", self._nr)
-            self._rdd_des = self.DeclareVectorInputPort("rdd_des", self._nr)
+            LeafSystem_[T].__init__(self, converter=converter)
+            self._build(T, robot_plants, config)
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other._robot_plants, other._config, converter=converter)
-
-        def get_r_des_input_port(self):
-            return self._r_des
-
-        def get_rd_des_input_port(self):
-            return self._rd_des
-
-        def get_rdd_des_input_port(self):
-            return self._rdd_des
-
-        def _commanded_acceleration(self, context, r, rd):
-            kp, kd = context.get_numeric_parameter(self._gains_index).CopyToVector()
-            return ideal_acceleration(
-                r,
-                rd,
-                self._r_des.Eval(context),
-                self._rd_des.Eval(context),
-                self._rdd_des.Eval(context),
-                kp,
-                kd,
-            )
 
     return Impl
 

@@ -4,12 +4,12 @@ import dataclasses
 
 import numpy as np
 
-from pydrake.systems.framework import BasicVector_
+from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.validation import require_positive
-from wbimp_drake.platforms.base_force import AccelerationPlatform_
+from wbimp_drake.platforms.base_force import AccelerationPlatformShell
 from wbimp_drake.platforms.ports import PlatformKind, PlatformPorts, PlatformTraits
 
 
@@ -56,73 +56,77 @@ def pade_delay(rd_des, w, delay):
     return (2.0 / delay) * (rd_des - w), 2.0 * w - rd_des
 
 
+class _LagShell(AccelerationPlatformShell):
+    """Chooses the base force that gives the plant's base rdd = omega_v (rd_cmd - rd).
+
+    The force comes from the plant's own dynamics, as for the ideal platform
+    (``base_force.base_force_for_acceleration``), so the base velocity is exactly
+    a first-order lag of rd_cmd, whatever the upper body does. rd_cmd is the
+    admittance's rd_des, or with a delay T its Pade approximant: with the
+    state w (one per base axis), w' = (2/T) (rd_des - w), rd_cmd = 2 w - rd_des.
+    Pushes enter when they are wired to ``external_forces`` too.
+
+    .. pydrake_system::
+
+        name: LagPlatform
+        input_ports:
+        - state
+        - tau_q
+        - external_forces (optional)
+        - rd_des
+        output_ports:
+        - f_r
+
+    Numeric parameter: the bandwidth omega_v (1/s). State: w, with a delay only.
+    The plant context is a cache entry (AccelerationPlatformShell).
+
+    Args:
+        robot_plants: the system's own copy of the robot (RobotPlants).
+        config: LagPlatformConfig.
+    """
+
+    def _build(self, T, robot_plants, config):
+        self._build_shell(T, robot_plants)
+        config.validate()
+        self._config = config
+        self._bandwidth_index = self.DeclareNumericParameter(BasicVector_[T]([config.bandwidth]))
+        self._delay = float(config.delay)
+        if self._delay > 0:  # at rest w = rd_des = 0
+            self.DeclareContinuousState(self._nr)
+        self._rd_des = self.DeclareVectorInputPort("rd_des", self._nr)
+
+    def get_rd_des_input_port(self):
+        return self._rd_des
+
+    def set_bandwidth(self, context, bandwidth):
+        bandwidth = require_positive(bandwidth, "platform.lag.bandwidth")
+        context.get_mutable_numeric_parameter(self._bandwidth_index).SetFromVector([bandwidth])
+
+    def _pade(self, context):
+        w = context.get_continuous_state_vector().CopyToVector() if self._delay > 0 else 0.0
+        return pade_delay(self._rd_des.Eval(context), w, self._delay)
+
+    def DoCalcTimeDerivatives(self, context, derivatives):
+        if self._delay == 0:
+            return
+        derivatives.get_mutable_vector().SetFromVector(self._pade(context)[0])
+
+    def _commanded_acceleration(self, context, r, rd):
+        bandwidth = context.get_numeric_parameter(self._bandwidth_index).GetAtIndex(0)
+        return lag_acceleration(rd, self._pade(context)[1], bandwidth)
+
+
 @TemplateSystem.define("LagPlatform_")
 def LagPlatform_(T):
-    class Impl(AccelerationPlatform_[T]):
-        """Chooses the base force that gives the plant's base rdd = omega_v (rd_cmd - rd).
-
-        The force comes from the plant's own dynamics, as for the ideal platform
-        (``base_force.base_force_for_acceleration``), so the base velocity is exactly
-        a first-order lag of rd_cmd, whatever the upper body does. rd_cmd is the
-        admittance's rd_des, or with a delay T its Pade approximant: with the
-        state w (one per base axis), w' = (2/T) (rd_des - w), rd_cmd = 2 w - rd_des.
-        Pushes enter when they are wired to ``external_forces`` too.
-
-        .. pydrake_system::
-
-            name: LagPlatform
-            input_ports:
-            - state
-            - tau_q
-            - external_forces (optional)
-            - rd_des
-            output_ports:
-            - f_r
-
-        Numeric parameter: the bandwidth omega_v (1/s). State: w, with a delay only.
-        The plant context is a cache entry (AccelerationPlatform_).
-
-        Args:
-            robot_plants: the system's own copy of the robot (RobotPlants).
-            config: LagPlatformConfig.
-        """
+    class Impl(_LagShell, LeafSystem_[T]):
+        __doc__ = _LagShell.__doc__
 
         def _construct(self, robot_plants, config, converter=None):
-            AccelerationPlatform_[T].__init__(self, robot_plants, converter=converter)
-            config.validate()
-            self._config = config
-            self._bandwidth_index = self.DeclareNumericParameter(
-                BasicVector_[T]([config.bandwidth])
-            )
-            self._delay = float(config.delay)
-            if self._delay > 0:  # at rest w = rd_des = 0
-                self.DeclareContinuousState(self._nr)
-            self._rd_des = self.DeclareVectorInputPort("rd_des", self._nr)
+            LeafSystem_[T].__init__(self, converter=converter)
+            self._build(T, robot_plants, config)
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other._robot_plants, other._config, converter=converter)
-
-        def get_rd_des_input_port(self):
-            return self._rd_des
-
-        def set_bandwidth(self, context, bandwidth):
-            bandwidth = require_positive(bandwidth, "platform.lag.bandwidth")
-            context.get_mutable_numeric_parameter(self._bandwidth_index).SetFromVector(
-                [bandwidth]
-            )
-
-        def _pade(self, context):
-            w = context.get_continuous_state_vector().CopyToVector() if self._delay > 0 else 0.0
-            return pade_delay(self._rd_des.Eval(context), w, self._delay)
-
-        def DoCalcTimeDerivatives(self, context, derivatives):
-            if self._delay == 0:
-                return
-            derivatives.get_mutable_vector().SetFromVector(self._pade(context)[0])
-
-        def _commanded_acceleration(self, context, r, rd):
-            bandwidth = context.get_numeric_parameter(self._bandwidth_index).GetAtIndex(0)
-            return lag_acceleration(rd, self._pade(context)[1], bandwidth)
 
     return Impl
 

@@ -1,1 +1,2 @@
-"""The type (1,2) wheeled platform: kinematics, feedback-linearizing velocity law, wheel loops."""
+"""The type (1,2) wheeled platform: config, kinematics, the feedback-linearizing velocity
+law, its systems and the builder that wires them (the platform kind ``type12``)."""

@@ -272,6 +272,7 @@ def mobility_from_twist(twist: np.ndarray, length: float) -> tuple[float, np.nda
     return eta, scaled / eta
 
 
+# A TemplateSystem: f(T) below is the class body of the system, so it runs over 60 lines.
 @TemplateSystem.define("WheelTwistEstimator_", T_list=(float, AutoDiffXd))
 def WheelTwistEstimator_(T):
 
@@ -340,7 +341,7 @@ def WheelTwistEstimator_(T):
             wheel_velocities = self._wheel_velocities(context)
             twist = self._pinv @ wheel_velocities.reshape(-1)
             slip = wheel_velocities - contact_point_velocities(self._positions, twist)
-            largest_squared = max(slip[:, 0] ** 2 + slip[:, 1] ** 2)
+            largest_squared = max(slip[:, 0] * slip[:, 0] + slip[:, 1] * slip[:, 1])
             # sqrt has no derivative at 0; the square's is 0 there.
             output.SetFromVector([np.sqrt(largest_squared) if largest_squared > 0
                                   else largest_squared])

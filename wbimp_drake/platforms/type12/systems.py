@@ -16,9 +16,8 @@ towards the twist the *actual* wheel states produce (least squares over the whee
 ``kinematics.WheelTwistEstimator``; the residual is the slip). The servo's high gain
 rejects disturbances on the base, as the paper says of the real platform.
 
-``builder.py`` wires them (:func:`add_type12_platform`). All are scalar-convertible
-(float, AutoDiffXd), but the loop is not meant to be linearized at rest, where the
-feedback linearization is singular.
+``builder.py`` wires them. All are scalar-convertible (float, AutoDiffXd); the loop
+is not linearized at rest, where the feedback linearization is singular.
 """
 
 import numpy as np
@@ -36,6 +35,7 @@ from wbimp_drake.platforms.type12.velocity_law import (
 )
 
 
+# Each TemplateSystem f(T) here is a system's class body, so it runs over 60 lines.
 @TemplateSystem.define("Type12VelocityController_", T_list=(float, AutoDiffXd))
 def Type12VelocityController_(T):
 

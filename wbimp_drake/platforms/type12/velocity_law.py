@@ -132,7 +132,7 @@ def plan_wheels(settings, direction, direction_dot):
     length = settings.length
     unit_twist = np.array([direction[0], direction[1], direction[2] / length])
     u = contact_point_velocities(settings.positions, unit_twist)
-    u_squared = u[:, 0] ** 2 + u[:, 1] ** 2
+    u_squared = u[:, 0] * u[:, 0] + u[:, 1] * u[:, 1]  # not ** 2: AutoDiffXd warns at 0
     regularized_u_squared = u_squared + settings.icr_epsilon ** 2
 
     def planned_wheel_turning(direction_dot):
@@ -166,7 +166,7 @@ def wheel_commands(settings, plan, steering_angle_gain, steering_angles, eta, et
     cos_beta, sin_beta = np.cos(steering_angles), np.sin(steering_angles)
     u_along = cos_beta * u[:, 0] + sin_beta * u[:, 1]
     u_across = cos_beta * u[:, 1] - sin_beta * u[:, 0]
-    misalignment = 0.5 * np.arctan2(2 * u_across * u_along, u_along ** 2 - u_across ** 2)
+    misalignment = 0.5 * np.arctan2(2 * u_across * u_along, u_along * u_along - u_across * u_across)
     steering_rate_cmd = saturate(
         plan.steering_rates + steering_angle_gain * icr_weight * misalignment,
         settings.steering_rate_limit)
