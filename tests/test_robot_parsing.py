@@ -215,3 +215,12 @@ def test_extends_is_relative_chainable_and_refuses_cycles(tmp_path):
         load_scenario(tmp_path / "a.yaml")
     with pytest.raises(ConfigError, match="extends: no such file"):
         load_scenario(_write(tmp_path / "c.yaml", "extends: nothing.yaml\n"))
+
+
+def test_snapshots_draw_no_segment_to_links_welded_to_the_base():
+    from wbimp_drake.output.plots import drawn_links
+
+    plant = RobotPlants(fixture_robot("no_base")).float_plant
+    children = [child.name() for _, child in drawn_links(plant)]
+    assert children == ["shoulder_link", "upper_arm", "forearm", "tcp", "finger"]
+    assert "caster_link" not in children  # welded 0.3 m behind the base

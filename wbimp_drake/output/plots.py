@@ -149,6 +149,23 @@ def plot_joint(log, joint, path, *, title, compensation_torque=None):
     plt.close(figure)
 
 
+def drawn_links(plant):
+    """(parent, child) body pairs a snapshot draws: the joints the upper body moves.
+
+    A link welded to the base (a caster, an antenna) would draw a stray segment
+    from the base's origin, so only bodies that a non-base joint moves are drawn.
+    """
+    joints = [plant.get_joint(index) for index in plant.GetJointIndices()]
+    world = plant.world_body().index()
+    moving = [j.index() for j in joints if j.num_velocities() and j.parent_body().index() != world]
+    moved = set(plant.GetBodiesKinematicallyAffectedBy(moving)) if moving else set()
+    return [
+        (joint.parent_body(), joint.child_body())
+        for joint in joints
+        if joint.parent_body().index() != world and joint.child_body().index() in moved
+    ]
+
+
 def plot_snapshots(plant, log, run, path, *, title, count=4):
     """Figs. 10-11: the robot from the side and from above at a few instants.
 
@@ -156,17 +173,7 @@ def plot_snapshots(plant, log, run, path, *, title, count=4):
     red + and red x are the actual platform and TCP.
     """
     context = plant.CreateDefaultContext()
-    joints = [plant.get_joint(index) for index in plant.GetJointIndices()]
-    world = plant.world_body().index()
-    # Only what the upper body moves: a link welded to the base (a caster, an
-    # antenna) would draw a stray segment from the base's origin.
-    moving = [j.index() for j in joints if j.num_velocities() and j.parent_body().index() != world]
-    moved = set(plant.GetBodiesKinematicallyAffectedBy(moving)) if moving else set()
-    links = [
-        (joint.parent_body(), joint.child_body())
-        for joint in joints
-        if joint.parent_body().index() != world and joint.child_body().index() in moved
-    ]
+    links = drawn_links(plant)
     end = log.time[-1] if not log.diverged else log.diverged_at
     times = np.linspace(log.time[0], end, count)
     figure, axes = plt.subplots(2, count, figsize=(3.2 * count, 6.4), constrained_layout=True)

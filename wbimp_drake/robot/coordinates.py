@@ -41,6 +41,12 @@ def resolve_robot_config(plant, config):
     posture = list(config.posture)
     if config.posture_by_joint:
         posture = _posture_from_mapping(plant, config)
+    elif len(posture) != plant.num_positions():
+        raise ConfigError(
+            f"robot.posture must have {plant.num_positions()} entries, got {len(posture)}: "
+            f"{posture!r}; or give robot.posture_by_joint: {{joint: value}}, or lock joints "
+            f"with robot.locked_joints (coordinates in order: {', '.join(coordinate_names(plant))})"
+        )
     report = parsing.load_report(config)
     limits = {}
     if report is not None:

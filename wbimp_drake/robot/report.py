@@ -13,6 +13,7 @@ import numpy as np
 
 from pydrake.multibody.tree import BodyIndex, FrameIndex, JacobianWrtVariable
 
+from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.robot import coordinates, parsing
 from wbimp_drake.robot.model import RobotPlants
 
@@ -58,7 +59,10 @@ def describe_model(scenario, *, poles=True):
     }
     report["total_mass"] = float(sum(report["link_masses"].values()))
     if poles:
-        report["fastest_pole"] = fastest_pole(scenario)
+        try:
+            report["fastest_pole"] = fastest_pole(scenario)
+        except ConfigError as error:  # gains not chosen yet: the model is still worth a look
+            report["fastest_pole"] = {"skipped": str(error)}
     return report
 
 
@@ -156,7 +160,9 @@ def format_report(report):
     lines.append(f"link masses (kg), total {report['total_mass']:.2f}; the heaviest: {masses}")
     lines.append(f"manipulability at the posture: {report['manipulability']:.4g}")
     pole = report.get("fastest_pole")
-    if pole is not None:
+    if pole is not None and "skipped" in pole:
+        lines.append(f"fastest closed-loop pole: not computed ({pole['skipped']})")
+    elif pole is not None:
         advice = "fine" if pole["product"] < SAMPLING_MARGIN else (
             f"above {SAMPLING_MARGIN}: the sampled loop may differ from the continuous one; "
             "lower the gains or simulation.control_period")
