@@ -10,7 +10,8 @@ from sweep_files import STIFFNESSES, write_sweep
 from wbimp_drake import cli
 from wbimp_drake.analysis import polemap
 from wbimp_drake.common.errors import ConfigError
-from wbimp_drake.scenario.schema import Scenario, load_scenario, preset, shipped_scenario
+from wbimp_drake.scenario.loading import load_scenario, preset, shipped_scenario
+from wbimp_drake.scenario.schema import Scenario
 from wbimp_drake.studies.sweep import SweepConfig, load_sweep_config, plan_sweep, run_sweep
 
 
@@ -102,7 +103,8 @@ def test_the_help_names_the_default_cap(capsys):
     for command in ("polemap", "sweep"):
         with pytest.raises(SystemExit):
             cli.main([command, "--help"])
-        assert f"(default: {polemap.MAX_GRID_POINTS:,})" in " ".join(capsys.readouterr().out.split())
+        help_text = " ".join(capsys.readouterr().out.split())
+        assert f"(default: {polemap.MAX_GRID_POINTS:,})" in help_text
     args = cli.make_parser().parse_args(["polemap", "--out", "x"])
     assert args.max_points is None  # check_grid_size's default then applies
 

@@ -13,9 +13,10 @@ from sweep_files import STIFFNESSES, assert_same_results, write_sweep
 from wbimp_drake import cli
 from wbimp_drake.analysis.polemap import compute_polemap
 from wbimp_drake.common.errors import ConfigError
-from wbimp_drake.scenario.schema import Scenario, load_scenario, shipped_scenario
+from wbimp_drake.scenario.loading import load_scenario, shipped_scenario
+from wbimp_drake.scenario.schema import Scenario
 from wbimp_drake.studies.sweep import backends, load_sweep_config, read_sweep, run_sweep
-from wbimp_drake.studies.whole_body_run import apply_overrides
+from wbimp_drake.scenario.overrides import apply_overrides
 
 
 @pytest.fixture(scope="module")
@@ -189,3 +190,24 @@ def test_the_shipped_platform_lag_sweep_runs(tmp_path):
     assert np.all(data["max_real_compensated"] < -tolerance)
     unstable = (data["max_real_uncompensated"] > tolerance).mean(axis=(1, 2))
     assert unstable[2] > unstable[0]  # 5 rad/s against the ideal platform
+
+
+def test_ctrl_c_while_pydrake_loads_is_an_interruption(sweep_file, tmp_path, monkeypatch, capsys):
+    # A KeyboardInterrupt inside an extension module's initialization surfaces as
+    # ImportError("initialization failed"); an ImportError of its own is not hidden.
+    def interrupted_import(args):
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt:
+            raise ImportError("initialization failed")
+
+    def missing(args):
+        raise ImportError("no module named nothing")
+
+    argv = ["sweep", str(sweep_file), "--out", str(tmp_path / "o.h5")]
+    monkeypatch.setattr(cli, "run_sweep_command", interrupted_import)
+    assert cli.main(argv) == 130
+    assert "wbimp sweep: interrupted" in capsys.readouterr().err
+    monkeypatch.setattr(cli, "run_sweep_command", missing)
+    with pytest.raises(ImportError, match="no module named nothing"):
+        cli.main(argv)

@@ -22,13 +22,15 @@ from wbimp_drake.studies.sweep import SweepConfig, load_sweep_config, plan_sweep
         ('variants: [["impedance.stiffness=[1"]]\n', "impedance.stiffness: not a YAML value"),
         # A variant written as a string instead of a list of strings.
         ('variants: ["impedance.stiffness=[1.0]"]\n',
-         r"variant 'variant_0' \(variants\[0\]\): a variant is a list of key.path=value overrides, got the string "
-         r"'impedance.stiffness=\[1.0\]'; write it as \['impedance.stiffness=\[1.0\]'\]"),
+         r"variant 'variant_0' \(variants\[0\]\): a variant is a list of key.path=value "
+         r"overrides, got the string 'impedance.stiffness=\[1.0\]'; write it as "
+         r"\['impedance.stiffness=\[1.0\]'\]"),
         ('variants: [[], "k=v"]\nlabels: [base, other]\n',
          r"variant 'other' \(variants\[1\]\): a variant is a list of key.path=value overrides, "
          r"got the string 'k=v'"),
         ("variants: [[1, 2]]\n", r"\(variants\[0\]\): each entry must be a string, got 1"),
-        ('variants: [["a=1"], 3]\n', r"'variant_1' \(variants\[1\]\) must be a list of strings, got 3"),
+        ('variants: [["a=1"], 3]\n',
+         r"'variant_1' \(variants\[1\]\) must be a list of strings, got 3"),
         ('variants: "abc"\n', "variants must be a list of variants"),
         ('overrides: "a=1"\n', "overrides must be a list of strings, got 'a=1'"),
         ("labels: abc\n", "labels must be a list of strings, got 'abc'"),
@@ -67,3 +69,17 @@ def test_labels_default_to_the_variant_index():
     assert SweepConfig(variants=[[], [], []]).variant_labels() == [
         "variant_0", "variant_1", "variant_2"]
     assert SweepConfig(variants=[[]], labels=["k"]).variant_labels() == ["k"]
+
+
+def test_polemap_refuses_a_model_other_than_the_files_preset(tmp_path, capsys):
+    from wbimp_drake import cli
+
+    scenario = tmp_path / "justin_map.yaml"
+    scenario.write_text("preset: justin\n")
+    out = tmp_path / "out"
+    assert cli.main(["polemap", str(scenario), "--model", "linear3dof", "--out", str(out)]) == 2
+    assert capsys.readouterr().err == (
+        f"wbimp polemap: error: --model 'linear3dof' and preset: 'justin' of {str(scenario)!r} "
+        "exclude each other; drop --model or change the file's preset\n"
+    )
+    assert not out.exists()

@@ -97,6 +97,7 @@ def _polemap_scenario(args):
     if args.scenario is None:
         scenario = preset(args.model or "linear3dof")
     else:
+        _refuse_model_beside_preset(args)
         scenario = load_scenario(args.scenario, defaults=preset(args.model) if args.model else None)
     if scenario.study != "whole_body":
         raise ConfigError(f"study: {scenario.study!r} in {args.scenario!r} has no pole map "
@@ -111,6 +112,16 @@ def _polemap_scenario(args):
     if args.stiffness is not None:
         scenario.impedance.stiffness = _stiffness_with_translation(scenario.impedance, args.stiffness)
     return scenario.validate()
+
+
+def _refuse_model_beside_preset(args):
+    """--model would silently replace the preset a scenario file names: refuse that."""
+    from wbimp_drake.scenario.loading import read_yaml_mapping
+
+    named = read_yaml_mapping(args.scenario).get("preset") if args.model else None
+    if named and named != args.model:
+        raise ConfigError(f"--model {args.model!r} and preset: {named!r} of {args.scenario!r} "
+                          "exclude each other; drop --model or change the file's preset")
 
 
 def _stiffness_with_translation(impedance, text):
@@ -230,10 +241,24 @@ def main(argv=None):
     except ConfigError as error:
         print(f"wbimp {args.command}: error: {error}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, ImportError) as error:
+        # Ctrl+C while pydrake's extension modules load surfaces as an ImportError.
+        if isinstance(error, ImportError) and not _interrupted(error):
+            raise
         print(f"wbimp {args.command}: interrupted; nothing was written for the unfinished step",
               file=sys.stderr)
         return 130
+
+
+def _interrupted(error):
+    """Whether a KeyboardInterrupt is in the chain of causes of ``error``."""
+    seen = set()
+    while error is not None and id(error) not in seen:
+        if isinstance(error, KeyboardInterrupt):
+            return True
+        seen.add(id(error))
+        error = error.__cause__ or error.__context__
+    return False
 
 
 if __name__ == "__main__":

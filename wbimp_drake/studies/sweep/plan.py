@@ -82,7 +82,7 @@ def _variant_scenario(base, assignments, max_points, n_variants):
     """The variant's resolved scenario, its model built once to check it."""
     from wbimp_drake.analysis.polemap import check_grid_size
     from wbimp_drake.loop.closed_loop import build_closed_loop
-    from wbimp_drake.studies.whole_body_run import apply_overrides
+    from wbimp_drake.scenario.overrides import apply_overrides
 
     try:
         scenario = apply_overrides(copy.deepcopy(base), assignments)
@@ -102,7 +102,7 @@ def _shape(grid):
 
 
 def _base_scenario(config):
-    from wbimp_drake.scenario.schema import load_scenario, preset
+    from wbimp_drake.scenario.loading import load_scenario, preset
 
     if not config.scenario:
         return preset(config.model)

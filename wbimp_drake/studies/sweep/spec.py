@@ -38,7 +38,7 @@ class SweepConfig:
     exact: bool = False
 
     def validate(self):
-        from wbimp_drake.scenario.schema import PRESETS
+        from wbimp_drake.scenario.loading import PRESETS
 
         if not self.scenario and self.model not in PRESETS:
             raise ConfigError(
@@ -79,7 +79,7 @@ class SweepConfig:
 
 def load_sweep_config(path):
     """Loads and validates a sweep file; ``scenario`` becomes an absolute path."""
-    from wbimp_drake.scenario.schema import load_typed_yaml
+    from wbimp_drake.scenario.loading import load_typed_yaml
 
     path = Path(path)
     try:

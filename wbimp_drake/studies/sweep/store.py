@@ -80,6 +80,11 @@ class SweepLock:
                 os.write(fd, f"pid {os.getpid()} on {socket.gethostname()}, started "
                              f"{started}\n".encode())
                 self._fd = fd
+                # Left by a creation that was killed: nobody else can be writing them.
+                prefix = f".{self.path.name}{_CREATING}"
+                for stale in self.path.parent.iterdir():
+                    if stale.name.startswith(prefix):
+                        stale.unlink(missing_ok=True)
                 return self
             os.close(fd)  # its holder removed it meanwhile: lock the new one
         raise ConfigError(f"--out {str(self.path)!r}: cannot take the lock "
@@ -130,14 +135,12 @@ def _stored_results(arrays, stiffness_size):
 def create(path, plan):
     """Creates the sweep file with every chunk allocated (NaN), all or nothing.
 
-    The caller holds the SweepLock; stale temporary files of a killed creation are
-    removed. The file is linked into place only if ``path`` does not exist.
+    The caller holds the SweepLock (which removes the temporary files of a killed
+    creation). The file is linked into place only if ``path`` does not exist.
     """
     import h5py
 
     path = Path(path)
-    for stale in path.parent.glob(f".{path.name}{_CREATING}*"):
-        stale.unlink(missing_ok=True)
     handle, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}{_CREATING}")
     os.close(handle)
     try:
@@ -189,6 +192,8 @@ def write_results(path, plan, results, n_pending, show_progress):
     """Stores each (index, arrays) as it arrives: results, flush, checksum, flush."""
     import h5py
 
+    if n_pending == 0:
+        return  # the file stays as it is
     try:
         h5 = h5py.File(path, "r+")
     except OSError as error:
