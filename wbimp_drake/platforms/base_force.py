@@ -7,6 +7,8 @@ only in the acceleration they command. ``base_force_for_acceleration`` is the la
 commanded-acceleration hook.
 """
 
+import sys
+
 import numpy as np
 
 from pydrake.autodiffutils import AutoDiffXd
@@ -14,7 +16,10 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import inv
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce_, MultibodyPlant_
 from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces_
-from pydrake.systems.framework import ValueProducer
+from pydrake.systems.framework import LeafSystem_, ValueProducer
+from pydrake.systems.scalar_conversion import TemplateSystem
+
+from wbimp_drake.platforms.ports import LOOP_SIGNALS, PlatformPorts
 
 
 def external_generalized_force(plant, plant_context, forces):
@@ -162,3 +167,43 @@ class AccelerationPlatformShell:
                 forces,
             )
         )
+
+
+def define_acceleration_platform(name, shell):
+    """The TemplateSystem ``name`` (float, AutoDiffXd) whose systems are ``shell``'s.
+
+    ``shell`` subclasses AccelerationPlatformShell and has ``_build(T,
+    robot_plants, config)``; the systems are constructed as ``System(robot_plants,
+    config)`` and convert by rebuilding from both.
+    """
+
+    def instantiate(T):
+        class Impl(shell, LeafSystem_[T]):
+            __doc__ = shell.__doc__
+
+            def _construct(self, robot_plants, config, converter=None):
+                LeafSystem_[T].__init__(self, converter=converter)
+                self._build(T, robot_plants, config)
+
+            def _construct_copy(self, other, converter=None):
+                Impl._construct(self, other._robot_plants, other._config, converter=converter)
+
+        return Impl
+
+    return TemplateSystem.define(name, scope=sys.modules[shell.__module__])(instantiate)
+
+
+def add_acceleration_platform(builder, *, kind, system):
+    """Adds ``system`` named "<kind>_platform"; returns its PlatformPorts.
+
+    The loop signals it reads are those of LOOP_SIGNALS it has an input port for.
+    """
+    system = builder.AddNamedSystem(f"{kind.name}_platform", system)
+    return PlatformPorts(
+        kind=kind.name,
+        traits=kind.traits,
+        system=system,
+        plant_state=system.get_state_input_port(),
+        f_r=system.get_f_r_output_port(),
+        inputs={s: system.GetInputPort(s) for s in LOOP_SIGNALS if system.HasInputPort(s)},
+    )

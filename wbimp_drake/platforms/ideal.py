@@ -4,12 +4,15 @@ import dataclasses
 
 import numpy as np
 
-from pydrake.systems.framework import BasicVector_, LeafSystem_
-from pydrake.systems.scalar_conversion import TemplateSystem
+from pydrake.systems.framework import BasicVector_
 
 from wbimp_drake.common.validation import require_positive
-from wbimp_drake.platforms.base_force import AccelerationPlatformShell
-from wbimp_drake.platforms.ports import PlatformKind, PlatformPorts, PlatformTraits
+from wbimp_drake.platforms.base_force import (
+    AccelerationPlatformShell,
+    add_acceleration_platform,
+    define_acceleration_platform,
+)
+from wbimp_drake.platforms.ports import PlatformKind, PlatformTraits
 
 
 @dataclasses.dataclass
@@ -113,41 +116,13 @@ class _IdealShell(AccelerationPlatformShell):
         )
 
 
-@TemplateSystem.define("IdealPlatform_")
-def IdealPlatform_(T):
-    class Impl(_IdealShell, LeafSystem_[T]):
-        __doc__ = _IdealShell.__doc__
-
-        def _construct(self, robot_plants, config, converter=None):
-            LeafSystem_[T].__init__(self, converter=converter)
-            self._build(T, robot_plants, config)
-
-        def _construct_copy(self, other, converter=None):
-            Impl._construct(self, other._robot_plants, other._config, converter=converter)
-
-    return Impl
-
-
+IdealPlatform_ = define_acceleration_platform("IdealPlatform_", _IdealShell)
 IdealPlatform = IdealPlatform_[None]
 
 
 def add_ideal_platform(builder, *, config, robot_plants, plant):
-    """Adds an IdealPlatform named "ideal_platform"; returns its PlatformPorts."""
-    ideal = builder.AddNamedSystem("ideal_platform", IdealPlatform(robot_plants, config))
-    return PlatformPorts(
-        kind="ideal",
-        traits=KIND.traits,
-        system=ideal,
-        plant_state=ideal.get_state_input_port(),
-        f_r=ideal.get_f_r_output_port(),
-        inputs={
-            "r_des": ideal.get_r_des_input_port(),
-            "rd_des": ideal.get_rd_des_input_port(),
-            "rdd_des": ideal.get_rdd_des_input_port(),
-            "tau_q": ideal.get_tau_q_input_port(),
-            "external_forces": ideal.get_external_forces_input_port(),
-        },
-    )
+    """Adds a IdealPlatform named "ideal_platform"; returns its PlatformPorts."""
+    return add_acceleration_platform(builder, kind=KIND, system=IdealPlatform(robot_plants, config))
 
 
 KIND = PlatformKind(

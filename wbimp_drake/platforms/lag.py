@@ -4,13 +4,16 @@ import dataclasses
 
 import numpy as np
 
-from pydrake.systems.framework import BasicVector_, LeafSystem_
-from pydrake.systems.scalar_conversion import TemplateSystem
+from pydrake.systems.framework import BasicVector_
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.validation import require_positive
-from wbimp_drake.platforms.base_force import AccelerationPlatformShell
-from wbimp_drake.platforms.ports import PlatformKind, PlatformPorts, PlatformTraits
+from wbimp_drake.platforms.base_force import (
+    AccelerationPlatformShell,
+    add_acceleration_platform,
+    define_acceleration_platform,
+)
+from wbimp_drake.platforms.ports import PlatformKind, PlatformTraits
 
 
 @dataclasses.dataclass
@@ -116,39 +119,13 @@ class _LagShell(AccelerationPlatformShell):
         return lag_acceleration(rd, self._pade(context)[1], bandwidth)
 
 
-@TemplateSystem.define("LagPlatform_")
-def LagPlatform_(T):
-    class Impl(_LagShell, LeafSystem_[T]):
-        __doc__ = _LagShell.__doc__
-
-        def _construct(self, robot_plants, config, converter=None):
-            LeafSystem_[T].__init__(self, converter=converter)
-            self._build(T, robot_plants, config)
-
-        def _construct_copy(self, other, converter=None):
-            Impl._construct(self, other._robot_plants, other._config, converter=converter)
-
-    return Impl
-
-
+LagPlatform_ = define_acceleration_platform("LagPlatform_", _LagShell)
 LagPlatform = LagPlatform_[None]
 
 
 def add_lag_platform(builder, *, config, robot_plants, plant):
     """Adds a LagPlatform named "lag_platform"; returns its PlatformPorts."""
-    lag = builder.AddNamedSystem("lag_platform", LagPlatform(robot_plants, config))
-    return PlatformPorts(
-        kind="lag",
-        traits=KIND.traits,
-        system=lag,
-        plant_state=lag.get_state_input_port(),
-        f_r=lag.get_f_r_output_port(),
-        inputs={
-            "rd_des": lag.get_rd_des_input_port(),
-            "tau_q": lag.get_tau_q_input_port(),
-            "external_forces": lag.get_external_forces_input_port(),
-        },
-    )
+    return add_acceleration_platform(builder, kind=KIND, system=LagPlatform(robot_plants, config))
 
 
 KIND = PlatformKind(
