@@ -9,7 +9,9 @@ import sympy
 from wbimp_drake.analysis.margins import (
     BandwidthSweep,
     MarginSweep,
+    classic_margins,
     crossing_delays,
+    loop_gain_margin,
     pade_delay_margin,
 )
 from wbimp_drake.analysis.stability import analyze
@@ -144,3 +146,30 @@ def test_bandwidth_margin_separates_stable_from_unstable_platforms():
         sweep.set_bandwidth(margin * factor)
         report = analyze(sweep.sweep.linearize_at(1.0, 1 / 64, True), sweep.sweep.pole_filter)
         assert (report.max_real < 0) == stable, (factor, report.max_real)
+
+
+def test_classic_margins_of_the_siso_loop_agree_with_the_crossing_and_the_gain_scan():
+    margins = MarginSweep(_linear_lag(10.0, 5.0))
+    classic = classic_margins(margins, 1.0, 0.05, False)
+    assert classic.method.startswith("SISO")
+    assert classic.loci.shape == (classic.frequencies.size, 1)
+    # python-control's phase margin at its crossover is the exact delay margin
+    np.testing.assert_allclose(np.radians(classic.phase_margin) / classic.crossover,
+                               classic.delay_margin, rtol=1e-6)
+    A, B, C, D = margins.broken.linearize_at(1.0, 0.05, False)
+    expected_gain = loop_gain_margin(margins, A, B, C, D)
+    if np.isfinite(classic.gain_margin) and classic.gain_margin > 1:
+        np.testing.assert_allclose(classic.gain_margin, expected_gain, rtol=1e-6)
+    else:
+        assert not np.isfinite(expected_gain)
+
+
+def test_classic_margins_of_justin_use_eigenvalue_loci(justin_lag):
+    classic = classic_margins(justin_lag, 7.5, 24.0, True)
+    assert classic.method == "MIMO: eigenvalue loci"
+    assert classic.loci.shape == (classic.frequencies.size, 3)
+    np.testing.assert_allclose(classic.delay_margin, justin_lag.delay_margin_at(7.5, 24.0, True),
+                               rtol=1e-9)
+    np.testing.assert_allclose(np.radians(classic.phase_margin) / classic.crossover,
+                               classic.delay_margin, rtol=1e-9)
+    assert classic.gain_margin > 1.0

@@ -150,6 +150,18 @@ def crossing_delays(A, B, C, D, frequencies=None):
 
     inf where no eigenvalue of G(j w) reaches |lambda| = 1 on the grid's frequencies.
     """
+    point, w, phase = crossings(A, B, C, D, frequencies)
+    result = np.full(A.shape[0], np.inf)
+    np.minimum.at(result, point, phase / w)
+    return result
+
+
+def crossings(A, B, C, D, frequencies=None):
+    """Every (point, w, phase) where an eigenvalue of G(j w) has |lambda| = 1.
+
+    phase = arg(lambda) in [0, 2 pi): the delay that closes the loop there eats
+    w tau = phase, i.e. the phase margin of that locus for L = -G.
+    """
     frequencies = frequency_grid(A) if frequencies is None else frequencies
     modal = _modal(A, B, C)
     found = []  # (point, frequency index, sorted locus, above 1 at the lower end)
@@ -160,22 +172,20 @@ def crossing_delays(A, B, C, D, frequencies=None):
         point, index, locus = np.nonzero(above[:, 1:] != above[:, :-1])
         found.append((part[point], index, locus, above[point, index, locus]))
     point, index, locus, lo_above = (np.concatenate(x) for x in zip(*found))
-    result = np.full(A.shape[0], np.inf)
-    if point.size == 0:
-        return result
     sub, D_sub = _take(modal, point), D[point]
     lo, hi = np.log(frequencies[index]), np.log(frequencies[index + 1])
     rows = np.arange(point.size)
-    for _ in range(BISECTION_STEPS):  # every crossing at once, each on its sorted locus
+    for _ in range(BISECTION_STEPS if point.size else 0):  # all at once, each on its locus
         mid = 0.5 * (lo + hi)
         G = _response(sub, D_sub, np.exp(mid)[:, None])[:, 0]
         same = (np.sort(np.abs(np.linalg.eigvals(G)), axis=-1)[rows, locus] > 1.0) == lo_above
         lo, hi = np.where(same, mid, lo), np.where(same, hi, mid)
     w = np.exp(0.5 * (lo + hi))
+    if not point.size:
+        return point, w, w
     eigenvalues = np.linalg.eigvals(_response(sub, D_sub, w[:, None])[:, 0])
     nearest = eigenvalues[rows, np.abs(np.abs(eigenvalues) - 1.0).argmin(axis=-1)]
-    np.minimum.at(result, point, np.mod(np.angle(nearest), 2.0 * np.pi) / w)
-    return result
+    return point, w, np.mod(np.angle(nearest), 2.0 * np.pi)
 
 
 def pade_loop(A, B, C, D, delay, order):
@@ -293,3 +303,69 @@ class BandwidthSweep:
             lo, hi = np.where(stable, lo, mid), np.where(stable, mid, hi)
         result[inside] = np.exp(hi)
         return result
+
+
+@dataclasses.dataclass
+class ClassicMargins:
+    """Gain, phase and delay margins of L = -G (negative feedback) at one admittance.
+
+    ``method``: python-control's ``stability_margins`` for one channel; for several,
+    the eigenvalue (characteristic) loci of L(j w): the phase margin of the locus
+    that crosses |lambda| = 1 first in delay, and the gain margin as the factor on
+    every channel at once that destabilizes the loop (where a locus crosses the
+    negative real axis). Loci are not a robustness bound for independent
+    perturbations per channel; for the same delay on every channel they are exact.
+    """
+
+    method: str
+    gain_margin: float  # factor on the loop gain (inf: no gain destabilizes it)
+    phase_margin: float  # deg
+    crossover: float  # rad/s, where the phase margin is read
+    delay_margin: float  # s
+    frequencies: np.ndarray
+    loci: np.ndarray  # (W, k): eigenvalues of L(j w); k = 1 for one channel
+
+
+def classic_margins(margins, m_adm, d_adm, compensation):
+    """ClassicMargins of a MarginSweep's loop at (m_adm, d_adm)."""
+    import control
+
+    A, B, C, D = margins.broken.linearize_at(m_adm, d_adm, compensation)
+    L = control.ss(A, B, -C, -D)
+    frequencies = frequency_grid(A[None])
+    response = np.moveaxis(control.frequency_response(L, frequencies).frdata, -1, 0)
+    loci = np.linalg.eigvals(response)
+    point, w, phase = crossings(A[None], B[None], C[None], D[None])
+    first = int(np.argmin(phase / w)) if point.size else None
+    stable = bool(margins.delay_free_stable([x[None] for x in (A, B, C, D)])[0])
+    delay = (phase[first] / w[first] if first is not None else np.inf) if stable else 0.0
+    crossover = float(w[first]) if first is not None else np.nan
+    if B.shape[1] == 1:
+        # the structural modes neither reach nor leave the channel: the transfer
+        # function's minreal cancels them (python-control's state-space one needs slycot)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            siso = control.tf(L).minreal(tol=1e-7)
+            gm, pm, _, _, wgc, _ = control.stability_margins(siso)
+        return ClassicMargins("SISO: python-control stability_margins", float(gm), float(pm),
+                              float(wgc), float(delay), frequencies, loci)
+    pm = float(np.degrees(phase[first])) if first is not None else np.inf
+    return ClassicMargins("MIMO: eigenvalue loci", loop_gain_margin(margins, A, B, C, D), pm,
+                          crossover, float(delay), frequencies, loci)
+
+
+def loop_gain_margin(margins, A, B, C, D, top=1e3):
+    """The smallest factor k > 1 on every channel (u = k y) that destabilizes the loop."""
+    def stable(k):
+        reduced = margins.sweep.pole_filter.reduce(close_loop(A, k * B, C, k * D))
+        return np.linalg.eigvals(reduced).real.max() < -margins.tolerance
+
+    gains = np.geomspace(1.0, top, 61)
+    unstable = [k for k in gains[1:] if not stable(k)]
+    if not unstable:
+        return np.inf
+    hi = unstable[0]
+    lo = gains[np.searchsorted(gains, hi) - 1]
+    for _ in range(40):
+        mid = np.sqrt(lo * hi)
+        lo, hi = (mid, hi) if stable(mid) else (lo, mid)
+    return float(np.sqrt(lo * hi))
