@@ -117,11 +117,11 @@ class FastImpedanceController(LeafSystem):
                 )
         tau, _ = law.whole_body_torque(
             robot, y, yd, pose_des, self._stiffness, self._joint_damping, self._m_adm, setup,
-            shortfall, gradient,
+            shortfall, gradient, compiled=True,
         )
-        compensation = law.compensation_torque(robot.M, rdd_des, coupling, self._weight, nr)
-        tau_q = law.upper_body_torque(
-            tau, compensation, gravity, nr, setup.torque_limits, setup.limited
+        tau_q, compensation = law.UPPER_BODY_TORQUE(True)(
+            tau, robot.M, rdd_des, coupling, self._weight, gravity, nr, setup.torque_limits,
+            setup.limited,
         )
         return np.concatenate([tau[:nr], tau_q, compensation])
 

@@ -181,11 +181,18 @@ def check_workspace(robot_plants, start_pose, tcp_motion):
         )
 
 
-def build_simulation(scenario, *, meshcat=None):
+def build_simulation(scenario, *, meshcat=None, fast=True):
     """The closed loop with its references, push and loggers, ready to simulate.
 
-    Returns (diagram, systems, loggers, visualizer).
+    Returns (diagram, systems, loggers, visualizer). ``fast``: the float-only loop of
+    loop/fast_simulation.py, equal to this one to rounding, wherever it applies.
     """
+    if fast:
+        from wbimp_drake.loop.fast_simulation import build_fast_simulation  # imports numba
+
+        built = build_fast_simulation(scenario, meshcat=meshcat)
+        if built is not None:
+            return built
     config = scenario.simulation
     builder = DiagramBuilder()
     systems = add_closed_loop(
@@ -229,13 +236,14 @@ def build_simulation(scenario, *, meshcat=None):
     return diagram, systems, loggers, visualizer
 
 
-def simulate(scenario, *, meshcat=None, show_progress=False):
+def simulate(scenario, *, meshcat=None, show_progress=False, fast=True):
     """Runs the scenario's simulation; a diverging run stops cleanly at a limit.
 
     Returns a SimulationLog. With a Meshcat, the run is recorded for StaticHtml().
+    ``fast``: see build_simulation.
     """
     config = scenario.simulation
-    diagram, systems, loggers, visualizer = build_simulation(scenario, meshcat=meshcat)
+    diagram, systems, loggers, visualizer = build_simulation(scenario, meshcat=meshcat, fast=fast)
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
     plant_context = systems.plant.GetMyMutableContextFromRoot(context)

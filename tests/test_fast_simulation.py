@@ -1,0 +1,350 @@
+"""The fast simulation path (loop/fast_simulation.py) against today's scalar-convertible loop.
+
+Whole runs (E1-E3, short) must agree to 1e-12 rad with identical summaries; the
+compiled kernels must agree with the numpy functions they mirror on random states.
+"""
+
+import numpy as np
+import pytest
+
+from pydrake.systems.analysis import Simulator
+
+from wbimp_drake.analysis.energy import analyze_run
+from wbimp_drake.analysis.run_summary import summarize
+from wbimp_drake.control import impedance_law as law
+from wbimp_drake.control.admittance import AdmittanceSystem
+from wbimp_drake.control.fast_controller import FastImpedanceController, robot_at_state
+from wbimp_drake.control.impedance import WholeBodyImpedanceController
+from wbimp_drake.control.impedance_config import ImpedanceLawSetup
+from wbimp_drake.loop import fast_simulation
+from wbimp_drake.loop.simulation import simulate
+from wbimp_drake.platforms.prescribed_base import PrescribedBase, RigidBodyTerms, cholesky_solve
+from wbimp_drake.platforms.type12 import velocity_law as numpy_law
+from wbimp_drake.platforms.type12 import velocity_law_kernels as kernels
+from wbimp_drake.platforms.type12.config import Type12Config
+from wbimp_drake.robot.model import RobotPlants
+from wbimp_drake.scenario.schema import load_scenario, shipped_scenario
+
+# Short runs that reach each experiment's disturbance (E1's trajectory starts at
+# 0.5 s, E2's pull at 0.5 s, E3's touch at 0.3 s).
+EXPERIMENTS = {"e1": ("justin_e1.yaml", 0.8), "e2": ("justin_e2.yaml", 0.8), "e3": ("justin_e3.yaml", 0.6)}
+
+
+def experiment(name, platform, duration=None):
+    file_name, short = EXPERIMENTS[name]
+    scenario = load_scenario(shipped_scenario(file_name))
+    scenario.platform.kind = platform
+    scenario.simulation.duration = duration or short
+    return scenario
+
+
+def assert_same_summary(a, b):
+    assert a.keys() == b.keys()
+    for key in a:
+        if "wall" in key or "real_time" in key:  # how long the run took
+            continue
+        if isinstance(a[key], dict):
+            assert_same_summary(a[key], b[key])
+        elif isinstance(a[key], float) or (isinstance(a[key], list) and a[key]
+                                            and isinstance(a[key][0], float)):
+            np.testing.assert_allclose(a[key], b[key], rtol=1e-9, atol=1e-12, err_msg=key)
+        else:
+            assert a[key] == b[key], key
+
+
+@pytest.mark.parametrize("platform", ["ideal", "type12"])
+@pytest.mark.parametrize("name", sorted(EXPERIMENTS))
+def test_fast_path_runs_as_todays_loop(name, platform):
+    scenario = experiment(name, platform)
+    today = simulate(scenario, fast=False)
+    fast = simulate(scenario)
+    np.testing.assert_array_equal(fast.time, today.time)
+    assert np.abs(today.q - today.q[0]).max() > 1e-4  # the run does move
+    np.testing.assert_allclose(fast.q, today.q, rtol=0, atol=1e-12)
+    for field in ("v", "r_des", "rd_des", "tcp_des", "push_force"):
+        np.testing.assert_allclose(getattr(fast, field), getattr(today, field), rtol=0, atol=1e-9)
+    np.testing.assert_allclose(fast.tau_q, today.tau_q, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(fast.tau_comp, today.tau_comp, rtol=0, atol=1e-9)
+    assert (fast.diverged, fast.diverged_because) == (today.diverged, today.diverged_because)
+    robot_plants = RobotPlants(scenario.robot)
+    assert_same_summary(
+        summarize(scenario, fast, analyze_run(scenario, fast, robot_plants)),
+        summarize(scenario, today, analyze_run(scenario, today, robot_plants)),
+    )
+
+
+def test_lag_platform_with_delay_runs_as_todays_loop():
+    scenario = experiment("e2", "lag", duration=0.7)
+    scenario.platform.lag.delay = 0.1
+    today, fast = simulate(scenario, fast=False), simulate(scenario)
+    assert np.abs(today.q[:, :3] - today.q[0, :3]).max() > 1e-5
+    np.testing.assert_allclose(fast.q, today.q, rtol=0, atol=1e-12)
+
+
+def test_a_run_stops_where_todays_loop_stops():
+    scenario = experiment("e3", "ideal")
+    torques = np.abs(simulate(scenario, fast=False).tau_q).max(axis=1)
+    assert torques.max() > 1.01 * torques[0]  # the touch raises the torques
+    scenario.simulation.max_torque = 0.5 * (torques[0] + torques.max())
+    today, fast = simulate(scenario, fast=False), simulate(scenario)
+    assert today.diverged and "max_torque" in today.diverged_because
+    assert (fast.diverged_because, fast.diverged_at) == (today.diverged_because, today.diverged_at)
+
+
+def test_what_the_fast_path_does_not_cover_falls_back():
+    scenario = experiment("e1", "ideal")
+    scenario.admittance.max_force = [50.0, 50.0, 20.0]
+    assert "max_force" in fast_simulation.fast_path_unsupported(scenario)
+    assert fast_simulation.build_fast_simulation(scenario) is None
+    scenario = experiment("e1", "ideal")
+    scenario.simulation.control_period = 0.0
+    assert "control_period" in fast_simulation.fast_path_unsupported(scenario)
+    assert fast_simulation.fast_path_unsupported(experiment("e1", "type12")) is None
+
+
+# --- the systems against today's ------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def justin():
+    scenario = load_scenario(shipped_scenario("justin_e1.yaml"))
+    return scenario, RobotPlants(scenario.robot)
+
+
+def random_states(robot, count, seed):
+    rng = np.random.default_rng(seed)
+    for _ in range(count):
+        q = robot.posture + rng.uniform(-0.3, 0.3, robot.num_positions)
+        yield np.concatenate([q, rng.uniform(-1.0, 1.0, robot.num_velocities)]), rng
+
+
+def test_admittance_system_is_todays_admittance():
+    mass, damping, start = [7.5, 7.5, 2.5], [24.0, 24.0, 8.0], [0.1, -0.2, 0.3]
+    linear = fast_simulation.admittance_system(mass, damping, start)
+    today = AdmittanceSystem(mass=mass, damping=damping, initial_position=start)
+    rng = np.random.default_rng(1)
+    for _ in range(10):
+        x, tau = rng.normal(size=6), rng.normal(size=3) * 10
+        contexts = []
+        for system in (linear, today):
+            context = system.CreateDefaultContext()
+            context.SetContinuousState(x)
+            system.get_input_port(0).FixValue(context, tau)
+            contexts.append(context)
+        expected = np.concatenate([today.GetOutputPort(name).Eval(contexts[1]) for name in ("r_des", "rd_des", "rdd_des")])
+        np.testing.assert_allclose(linear.get_output_port().Eval(contexts[0]), expected, rtol=1e-14, atol=1e-14)
+    np.testing.assert_array_equal(
+        linear.CreateDefaultContext().get_continuous_state_vector().CopyToVector(),
+        today.CreateDefaultContext().get_continuous_state_vector().CopyToVector(),
+    )
+
+
+def test_fused_controller_equals_the_impedance_controller(justin):
+    scenario, robot_plants = justin
+    robot = robot_plants.model
+    fast = FastImpedanceController(robot_plants, scenario.impedance, scenario.admittance.mass)
+    today = WholeBodyImpedanceController(robot_plants, scenario.impedance)
+    context = today.CreateDefaultContext()
+    today.GetInputPort("m_adm").FixValue(context, scenario.admittance.mass)
+    for x, rng in random_states(robot, 8, seed=2):
+        rdd, pose = rng.normal(size=3), today.default_tcp_des() + np.r_[rng.normal(size=3) * 0.05, np.zeros(4)]
+        for port, value in (("state", x), ("rdd_des", rdd), ("tcp_des", pose)):
+            today.GetInputPort(port).FixValue(context, value)
+        expected = np.concatenate([today.GetOutputPort(name).Eval(context) for name in ("tau_virt", "tau_q", "tau_comp")])
+        np.testing.assert_allclose(fast.commands(x, rdd, pose), expected, rtol=1e-13, atol=1e-11)
+
+
+def test_shared_rigid_body_terms_are_the_laws_plant_evaluations(justin):
+    scenario, robot_plants = justin
+    robot, plant = robot_plants.model, robot_plants.float_plant
+    setup = ImpedanceLawSetup.from_config(robot, scenario.impedance)
+    tcp = plant.GetFrameByName(robot.tcp_frame)
+    context, without_base = plant.CreateDefaultContext(), plant.CreateDefaultContext()
+    for x, _ in random_states(robot, 5, seed=3):
+        plant.SetPositionsAndVelocities(context, x)
+        plant.SetPositionsAndVelocities(without_base, law.state_without_base_velocity(x, robot.num_positions, robot.num_base))
+        terms = RigidBodyTerms(plant.CalcMassMatrix(context), plant.CalcBiasTerm(context), plant.CalcGravityGeneralizedForces(context))
+        mine, coupling, gravity = robot_at_state(plant, context, without_base, tcp, setup, terms)
+        theirs = law.evaluate_robot(plant, context, tcp, setup)
+        for field in ("p_WT", "R_WT", "quaternion", "J", "M"):
+            np.testing.assert_array_equal(getattr(mine, field), getattr(theirs, field))
+        expected = law.coupling_and_gravity(plant, context, without_base, setup)
+        np.testing.assert_array_equal(coupling, expected[0])
+        np.testing.assert_array_equal(gravity, expected[1])
+
+
+@pytest.mark.parametrize("kind", ["ideal", "lag"])
+def test_prescribed_base_accelerates_as_the_plant_with_the_platform_force(justin, kind):
+    """xdot of PrescribedBase equals the plant's forward dynamics under the
+    platform's force f_r (base_force_for_acceleration), with a push at the TCP."""
+    from wbimp_drake.platforms.base_force import base_force_for_acceleration
+    from wbimp_drake.platforms.ideal import ideal_acceleration
+    from wbimp_drake.platforms.lag import lag_acceleration
+    from wbimp_drake.robot.couplings import active_torque_map, coupling_force_matrix
+    from pydrake.multibody.math import SpatialForce
+    from pydrake.multibody.plant import ExternallyAppliedSpatialForce
+
+    scenario, robot_plants = justin
+    scenario.platform.kind = kind
+    robot, plant = robot_plants.model, robot_plants.float_plant
+    base = PrescribedBase(robot_plants, scenario.platform)
+    context = base.CreateDefaultContext()
+    tcp = plant.GetFrameByName(robot.tcp_frame)
+    plant_context = plant.CreateDefaultContext()
+    nr, npos = robot.num_base, robot.num_positions
+    for x, rng in random_states(robot, 5, seed=4):
+        tau_q, adm, push = rng.normal(size=robot.num_upper) * 5, rng.normal(size=3 * nr), rng.normal(size=3) * 20
+        context.SetContinuousState(x)
+        for port, value in (("tau_q", tau_q), ("admittance", adm), ("push_force", push)):
+            base.GetInputPort(port).FixValue(context, value)
+        xdot = base.EvalTimeDerivatives(context).CopyToVector()
+        if kind == "ideal":
+            a = ideal_acceleration(x[:nr], x[npos : npos + nr], adm[:nr], adm[nr : 2 * nr], adm[2 * nr :],
+                                   scenario.platform.ideal.kp, scenario.platform.ideal.kd)
+        else:
+            a = lag_acceleration(x[npos : npos + nr], adm[nr : 2 * nr], scenario.platform.lag.bandwidth)
+        force = ExternallyAppliedSpatialForce()
+        force.body_index = tcp.body().index()
+        force.p_BoBq_B = tcp.GetFixedPoseInBodyFrame().translation()
+        force.F_Bq_W = SpatialForce(np.zeros(3), push)
+        upper = active_torque_map(robot) @ tau_q + coupling_force_matrix(robot) @ x
+        plant.SetPositionsAndVelocities(plant_context, x)
+        f_r = base_force_for_acceleration(plant, plant_context, nr, a, upper, [force])
+        plant.get_applied_generalized_force_input_port().FixValue(plant_context, np.concatenate([f_r, upper]))
+        plant.get_applied_spatial_force_input_port().FixValue(plant_context, [force])
+        expected = plant.EvalTimeDerivatives(plant_context).CopyToVector()
+        np.testing.assert_allclose(xdot, expected, rtol=1e-9, atol=1e-9)
+        np.testing.assert_array_equal(xdot[npos : npos + nr], a)
+
+
+def test_cholesky_solve():
+    rng = np.random.default_rng(5)
+    for n in (1, 3, 11):
+        A = rng.normal(size=(n, n))
+        A = A @ A.T + n * np.eye(n)
+        b = rng.normal(size=n)
+        np.testing.assert_allclose(cholesky_solve(A, b), np.linalg.solve(A, b), rtol=1e-12, atol=1e-14)
+
+
+# --- the type (1,2) kernels against velocity_law.py's numpy functions ---------------
+
+
+@pytest.fixture(scope="module")
+def type12_law():
+    config = Type12Config()
+    settings = numpy_law.VelocityLawSettings.from_config(config)
+    return config, settings, kernels.settings_tuple(settings)
+
+
+def random_law_inputs(seed, count=40):
+    """Random law inputs, a quarter of them with eta below eta_epsilon (standstill)."""
+    rng = np.random.default_rng(seed)
+    for k in range(count):
+        mobility = np.r_[rng.normal() * (0.01 if k % 4 == 0 else 1.0), rng.normal(size=3)]
+        yield dict(
+            K_P=rng.uniform(1, 50, 3), K_D=rng.uniform(1, 20, 3), gain=rng.uniform(1, 60),
+            r_des=rng.normal(size=3), rd_des=rng.normal(size=3), rdd_des=rng.normal(size=3) * 3,
+            base_state=rng.normal(size=6), steering_angles=rng.uniform(-2, 2, 4),
+            mobility_state=mobility,
+        )
+
+
+def test_velocity_law_kernel_equals_the_numpy_law(type12_law):
+    _, settings, law_tuple = type12_law
+    clipped = 0
+    for inputs in random_law_inputs(seed=6):
+        args = (inputs["K_P"], inputs["K_D"], inputs["gain"], inputs["r_des"], inputs["rd_des"],
+                inputs["rdd_des"], inputs["base_state"], inputs["steering_angles"], inputs["mobility_state"])
+        expected = numpy_law.velocity_law(settings, *args)
+        eta_dot, direction_dot, steering, drive, feedforward = kernels.velocity_law(law_tuple, *args)
+        np.testing.assert_allclose(eta_dot, expected.eta_dot, rtol=1e-14, atol=1e-14)
+        for mine, theirs in ((direction_dot, expected.direction_dot), (steering, expected.steering_rate_cmd),
+                             (drive, expected.drive_speed_cmd), (feedforward, expected.drive_accel_ff)):
+            np.testing.assert_allclose(mine, theirs, rtol=1e-13, atol=1e-13)
+        clipped += np.any(np.abs(expected.steering_rate_cmd) >= settings.steering_rate_limit)
+    assert clipped  # the limits were exercised
+
+
+def test_each_velocity_law_kernel_equals_its_numpy_function(type12_law):
+    _, settings, _ = type12_law
+    for inputs in random_law_inputs(seed=7, count=20):
+        mobility = inputs["mobility_state"]
+        eta, direction = mobility[0], mobility[1:] / np.linalg.norm(mobility[1:])
+        scaled = numpy_law.desired_scaled_acceleration(
+            settings.length, inputs["K_P"], inputs["K_D"], inputs["r_des"], inputs["rd_des"],
+            inputs["rdd_des"], inputs["base_state"], eta, direction)
+        np.testing.assert_allclose(kernels.desired_scaled_acceleration(
+            settings.length, inputs["K_P"], inputs["K_D"], inputs["r_des"], inputs["rd_des"],
+            inputs["rdd_des"], inputs["base_state"], eta, direction), scaled, rtol=1e-14, atol=1e-14)
+        eta_dot, direction_dot = numpy_law.mobility_rates(settings, eta, direction, scaled)
+        mine = kernels.mobility_rates(settings.steering_rate_limit, settings.eta_epsilon, eta, direction, scaled)
+        np.testing.assert_allclose(mine[0], eta_dot, rtol=1e-14, atol=1e-14)
+        np.testing.assert_allclose(mine[1], direction_dot, rtol=1e-14, atol=1e-14)
+        plan = numpy_law.plan_wheels(settings, direction, direction_dot)
+        planned = kernels.plan_wheels(settings.positions, settings.length, settings.steering_rate_limit,
+                                      settings.icr_epsilon, direction, direction_dot)
+        for mine, field in zip(planned, ("u", "u_squared", "regularized_u_squared", "u_dot",
+                                         "steering_rates", "direction_dot")):
+            np.testing.assert_allclose(mine, getattr(plan, field), rtol=1e-14, atol=1e-14, err_msg=field)
+        expected = numpy_law.wheel_commands(settings, plan, inputs["gain"], inputs["steering_angles"], eta, eta_dot)
+        commands = kernels.wheel_commands(
+            settings.wheel_radius, settings.steering_rate_limit, settings.wheel_speed_limit, *planned[:5],
+            inputs["gain"], inputs["steering_angles"], eta, eta_dot)
+        for mine, theirs in zip(commands, expected):
+            np.testing.assert_allclose(mine, theirs, rtol=1e-13, atol=1e-13)
+
+
+def test_platform_kernels_equal_the_type12_systems(type12_law):
+    """The wheel loops' derivatives and the servo force of FastType12Platform's
+    kernels against WheelVelocityLoops, WheelTwistEstimator and BaseVelocityServo."""
+    from wbimp_drake.platforms.type12.kinematics import WheelTwistEstimator, rolling_matrix
+    from wbimp_drake.platforms.type12.systems import BaseVelocityServo, WheelVelocityLoops
+
+    config, settings, law_tuple = type12_law
+    loops, estimator = WheelVelocityLoops(config), WheelTwistEstimator(config.geometry)
+    damping = np.array([40000.0, 40000.0, 3000.0])
+    servo = BaseVelocityServo(damping)
+    pinv = np.linalg.pinv(rolling_matrix(config.geometry.positions()))
+    bandwidths = np.array([config.steering_bandwidth, config.drive_bandwidth])
+    for k, inputs in enumerate(random_law_inputs(seed=8, count=10)):
+        wheels = np.random.default_rng(k).normal(size=16)
+        state = np.r_[inputs["mobility_state"], wheels]
+        adm = np.r_[inputs["r_des"], inputs["rd_des"], inputs["rdd_des"]]
+        xdot = kernels.platform_derivatives(law_tuple, inputs["K_P"], inputs["K_D"], inputs["gain"],
+                                            bandwidths, adm, inputs["base_state"], state)
+        result = numpy_law.velocity_law(settings, inputs["K_P"], inputs["K_D"], inputs["gain"], inputs["r_des"],
+                                        inputs["rd_des"], inputs["rdd_des"], inputs["base_state"], wheels[:4],
+                                        inputs["mobility_state"])
+        loop_context = loops.CreateDefaultContext()
+        loop_context.SetContinuousState(wheels)
+        for port, value in (("steering_rate_cmd", result.steering_rate_cmd),
+                            ("drive_speed_cmd", result.drive_speed_cmd), ("drive_accel_ff", result.drive_accel_ff)):
+            loops.GetInputPort(port).FixValue(loop_context, value)
+        expected = np.r_[result.eta_dot, result.direction_dot, loops.EvalTimeDerivatives(loop_context).CopyToVector()]
+        np.testing.assert_allclose(xdot, expected, rtol=1e-13, atol=1e-12)
+        estimator_context = estimator.CreateDefaultContext()
+        estimator.GetInputPort("steering_angles").FixValue(estimator_context, wheels[:4])
+        estimator.GetInputPort("drive_speeds").FixValue(estimator_context, wheels[12:])
+        servo_context = servo.CreateDefaultContext()
+        servo.GetInputPort("base_state").FixValue(servo_context, inputs["base_state"])
+        servo.GetInputPort("wheel_twist").FixValue(
+            servo_context, estimator.GetOutputPort("wheel_twist").Eval(estimator_context))
+        np.testing.assert_allclose(
+            kernels.servo_force(pinv, settings.wheel_radius, wheels[:4], wheels[12:], inputs["base_state"], damping),
+            servo.GetOutputPort("f_r").Eval(servo_context), rtol=1e-12, atol=1e-9)
+
+
+def test_fast_diagram_starts_as_todays(justin):
+    """The simulation's initial state: the plant at the posture, the admittance at
+    its r, the platform's own states as today's systems start them."""
+    scenario, _ = justin
+    for kind in ("ideal", "type12"):
+        scenario.platform.kind = kind
+        diagram, systems, _, _ = fast_simulation.build_fast_simulation(scenario)
+        context = Simulator(diagram).get_context()
+        if kind == "ideal":  # simulate() sets the plant's positions
+            state = systems.plant.GetPositionsAndVelocities(systems.plant.GetMyContextFromRoot(context))
+            np.testing.assert_array_equal(state, np.r_[systems.robot.posture, np.zeros(systems.robot.num_velocities)])
+        np.testing.assert_array_equal(
+            systems.r_des.Eval(systems.r_des.get_system().GetMyContextFromRoot(context)),
+            systems.robot.posture[:3])
