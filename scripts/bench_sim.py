@@ -1,66 +1,125 @@
-"""Benchmark: real-time factor (simulated s per wall s) of the closed-loop simulations.
+"""Benchmark: real-time factor (simulated s per wall s) of today's loop and the fast path.
 
-Prints one JSON line. All cases run in this process, one after the other, with the
-controller sampled at 1 kHz: E1 on Rollin' Justin with the ideal and with the type
-(1,2) platform, and the 3-DOF loop pushed at its TCP; each with every integrator
-(the contenders), unless --integrator picks one. Each figure is the best of
---repeats runs, since a shared machine's speed drifts between runs. The accuracy of
-each integrator is E1's (ideal platform) largest joint-position deviation from an
-RK3 run at accuracy 1e-8.
+Prints one JSON line. E1 on Rollin' Justin with the ideal and with the type (1,2)
+platform, controller sampled at 1 kHz, RK2 at fixed 1 ms steps, each on today's
+scalar-convertible loop (``simulate(..., fast=False)``) and on the fast path
+(loop/fast_simulation.py), interleaved in this process; each figure is the best of
+--repeats runs, since a shared machine's speed drifts between runs. Also:
 
-    python scripts/bench_sim.py [--duration 3] [--integrator runge_kutta2] [--repeats 3]
+- ``*_speedup``: the fast path's factor over today's loop, in the same run;
+- ``*_max_deviation_rad``: the largest |q_fast - q_today| over the whole run;
+- ``e1_ideal_max_position_error_rad``: the fast RK2 run against an RK3 run at
+  accuracy 1e-8 (the integrator's own error);
+- ``cold_start_s``: a fresh process with an empty numba cache (NUMBA_CACHE_DIR in a
+  temporary directory): importing wbimp_drake.loop.simulation, then its first
+  simulation (0.05 s of E1 on each platform); ``warm_start_s`` the same once the
+  cache is filled.
+
+    python scripts/bench_sim.py [--duration 3] [--repeats 3] [--no-cold-start]
 """
 
 import argparse
 import json
+import os
 import platform
 import resource
+import subprocess
+import sys
+import tempfile
 
 import numpy as np
 
+from wbimp_drake.loop.simulation import simulate
 from wbimp_drake.scenario.schema import load_scenario, shipped_scenario
-from wbimp_drake.loop.simulation import INTEGRATORS, simulate
 
-CASES = {
-    "e1_ideal": ("justin_e1.yaml", "ideal"),
-    "e1_type12": ("justin_e1.yaml", "type12"),
-    "linear3dof": ("linear3dof_push.yaml", "ideal"),
-}
+CASES = {"e1_ideal": ("justin_e1.yaml", "ideal"), "e1_type12": ("justin_e1.yaml", "type12")}
 
-
-# The reference of the accuracy figures: error-controlled RK3, tightly.
+# The reference of the accuracy figure: error-controlled RK3, tightly.
 REFERENCE_ACCURACY = 1e-8
 
+# What a fresh process does for the cold start: import, then simulate briefly.
+START_SCRIPT = """
+import json, sys, time
+start = time.perf_counter()
+from wbimp_drake.loop.simulation import simulate
+from wbimp_drake.scenario.schema import load_scenario, shipped_scenario
+imported = time.perf_counter()
+first = {}
+for kind in ("ideal", "type12"):
+    scenario = load_scenario(shipped_scenario("justin_e1.yaml"))
+    scenario.platform.kind = kind
+    scenario.simulation.duration = 0.05
+    begin = time.perf_counter()
+    simulate(scenario)
+    first[kind] = time.perf_counter() - begin
+print(json.dumps({"import_s": imported - start, "first_simulation_s": first}))
+"""
 
-def run(scenario_file, platform_kind, integrator, duration, accuracy=None):
+
+def scenario_for(scenario_file, platform_kind, duration, integrator="runge_kutta2", accuracy=None):
     scenario = load_scenario(shipped_scenario(scenario_file))
     scenario.platform.kind = platform_kind
     scenario.simulation.duration = duration
     scenario.simulation.integrator = integrator
     if accuracy is not None:
         scenario.simulation.accuracy = accuracy
-    return simulate(scenario)
+    return scenario
+
+
+def real_time_factor(log):
+    return log.time[-1] / log.wall_time
+
+
+def bench_case(name, duration, repeats, result):
+    """Best real-time factors of both paths, their ratio and deviation, into result."""
+    scenario = scenario_for(*CASES[name], duration)
+    best = {"today": 0.0, "fast": 0.0}
+    logs = {}
+    for _ in range(max(1, repeats)):
+        for path, fast in (("today", False), ("fast", True)):
+            logs[path] = simulate(scenario, fast=fast)
+            best[path] = max(best[path], real_time_factor(logs[path]))
+    for path, factor in best.items():
+        result[f"{name}_{path}_real_time_factor"] = round(factor, 3)
+    result[f"{name}_speedup"] = round(best["fast"] / best["today"], 2)
+    deviation = np.abs(logs["fast"].q - logs["today"].q).max()
+    result[f"{name}_max_deviation_rad"] = float(f"{deviation:.2g}")
+    return logs["fast"]
+
+
+def start_times():
+    """(cold, warm) start figures of a fresh process, empty and then filled numba cache."""
+    figures = []
+    with tempfile.TemporaryDirectory() as cache:
+        environment = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        for _ in range(2):
+            done = subprocess.run([sys.executable, "-c", START_SCRIPT], env=environment,
+                                  capture_output=True, text=True, check=True)
+            times = json.loads(done.stdout.strip().splitlines()[-1])
+            total = times["import_s"] + sum(times["first_simulation_s"].values())
+            figures.append({"total_s": round(total, 2), "import_s": round(times["import_s"], 2),
+                            **{f"first_{k}_s": round(v, 2) for k, v in times["first_simulation_s"].items()}})
+    return figures
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=3.0, help="simulated seconds per case")
-    parser.add_argument("--integrator", choices=INTEGRATORS, help="only this one")
-    parser.add_argument("--repeats", type=int, default=1, help="runs per figure (best counts)")
+    parser.add_argument("--repeats", type=int, default=3, help="runs per figure (best counts)")
+    parser.add_argument("--no-cold-start", action="store_true", help="skip the fresh-process figures")
     args = parser.parse_args()
-    integrators = [args.integrator] if args.integrator else list(INTEGRATORS)
     result = {"duration": args.duration, "repeats": args.repeats,
-              "machine": platform.processor() or platform.machine()}
-    reference = run(*CASES["e1_ideal"], "runge_kutta3", args.duration, REFERENCE_ACCURACY)
-    for integrator in integrators:
-        for name, (scenario_file, platform_kind) in CASES.items():
-            logs = [run(scenario_file, platform_kind, integrator, args.duration)
-                    for _ in range(max(1, args.repeats))]
-            best = max(log.time[-1] / log.wall_time for log in logs)
-            result[f"{name}_{integrator}_real_time_factor"] = round(best, 3)
-            if name == "e1_ideal":
-                deviation = np.abs(logs[0].q - reference.q).max()
-                result[f"e1_ideal_{integrator}_max_position_error_rad"] = float(f"{deviation:.2g}")
+              "machine": platform.processor() or platform.machine(), "cpus": os.cpu_count(),
+              "load_average": round(os.getloadavg()[0], 2)}
+    if not args.no_cold_start:
+        cold, warm = start_times()
+        result["cold_start_s"], result["warm_start_s"] = cold, warm
+    fast = {name: bench_case(name, args.duration, args.repeats, result) for name in CASES}
+    reference = simulate(scenario_for(*CASES["e1_ideal"], args.duration, "runge_kutta3", REFERENCE_ACCURACY),
+                         fast=False)
+    deviation = np.abs(fast["e1_ideal"].q - reference.q).max()
+    result["e1_ideal_max_position_error_rad"] = float(f"{deviation:.2g}")
+    result["load_average_end"] = round(os.getloadavg()[0], 2)
     result["peak_rss_mb"] = round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1)
     print(json.dumps(result))
 

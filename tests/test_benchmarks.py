@@ -28,11 +28,13 @@ def test_bench_polemap(model):
 
 
 def test_bench_sim():
-    report = run_script("bench_sim.py", "--duration", "0.05")
-    for integrator in ("runge_kutta3", "runge_kutta2"):  # the contenders, in one run
-        for case in ("e1_ideal", "e1_type12", "linear3dof"):
-            assert report[f"{case}_{integrator}_real_time_factor"] > 0
-        assert 0 <= report[f"e1_ideal_{integrator}_max_position_error_rad"] < 1e-3
+    report = run_script("bench_sim.py", "--duration", "0.05", "--repeats", "1", "--no-cold-start")
+    for case in ("e1_ideal", "e1_type12"):  # both paths, in one run
+        for path in ("today", "fast"):
+            assert report[f"{case}_{path}_real_time_factor"] > 0
+        assert report[f"{case}_speedup"] > 0
+        assert 0 <= report[f"{case}_max_deviation_rad"] <= 1e-12
+    assert 0 <= report["e1_ideal_max_position_error_rad"] < 1e-3
     assert 0 < report["peak_rss_mb"] < 1500
 
 
