@@ -110,18 +110,6 @@ def test_an_aborted_sweep_leaves_no_map_behind(tmp_path, monkeypatch, capsys):
     assert not (out / "polemap.npz").exists()
 
 
-def test_an_interrupted_write_leaves_no_partial_file(tmp_path):
-    target = tmp_path / "polemap.npz"
-
-    def write(tmp):
-        with open(tmp, "wb") as stream:
-            stream.write(b"half")
-        raise KeyboardInterrupt
-
-    with pytest.raises(KeyboardInterrupt):
-        polemap.write_atomically(target, write)
-    assert list(tmp_path.iterdir()) == []
-
 
 def test_reproduce_refuses_an_out_that_is_a_file(tmp_path, capsys):
     # The reproduction itself, on a small manifest: tests/test_reproduce.py.

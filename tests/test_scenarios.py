@@ -146,3 +146,58 @@ def test_malformed_grids(text, match):
 def test_grid_values():
     assert list(parse_grid("1:3:3", "g").values()) == [1.0, 2.0, 3.0]
     assert parse_grid("1:100:3", "g", log=True).values()[1] == pytest.approx(10.0)
+
+
+def test_an_empty_file_is_the_defaults(tmp_path):
+    assert load_scenario(write(tmp_path, "")) == Scenario()
+    assert load_scenario(write(tmp_path, "# nothing but a comment\n")) == Scenario()
+
+
+def test_every_shipped_scenario_loads():
+    from wbimp_drake.scenario.schema import PlatformScenario
+
+    names = sorted(p.name for p in shipped_scenario("justin.yaml").parent.glob("*.yaml")
+                   if not p.name.startswith("sweep_"))
+    assert len(names) >= 10
+    for name in names:
+        scenario = load_scenario(shipped_scenario(name))
+        assert isinstance(scenario, PlatformScenario) == (scenario.study == "platform"), name
+
+
+def test_a_relative_model_is_relative_to_the_scenario_file(tmp_path, monkeypatch):
+    import shutil
+
+    from wbimp_drake.robot.model import models_directory
+
+    (tmp_path / "robots").mkdir()
+    shutil.copy(models_directory() / "linear3dof" / "linear3dof.urdf", tmp_path / "robots" / "r.urdf")
+    path = write(tmp_path, "robot:\n  model: robots/r.urdf\n")
+    monkeypatch.chdir(tmp_path.parent)  # not the file's directory
+    scenario = load_scenario(path)
+    assert scenario.robot.model == str(tmp_path / "robots" / "r.urdf")
+    build_closed_loop(scenario)  # and it loads
+
+
+def test_a_zero_mass_link_on_a_moving_joint_is_named(tmp_path):
+    from wbimp_drake.robot.model import RobotPlants, models_directory
+
+    text = (models_directory() / "linear3dof" / "linear3dof.urdf").read_text()
+    head, tail = text.split('<link name="body2">')
+    tail = tail.replace('<mass value="1.0"/>', '<mass value="0.0"/>', 1)
+    urdf = tmp_path / "massless.urdf"
+    urdf.write_text(head + '<link name="body2">' + tail)
+    with pytest.raises(ConfigError, match=r"link 'body2' on joint 'q2' has no mass or inertia "
+                       r"that the joint moves \(the mass matrix is singular at robot.posture\)"):
+        RobotPlants(RobotConfig(model=str(urdf)))
+
+
+def test_simulator_config_defaults_keep_the_integrators():
+    from wbimp_drake.scenario.schema import PlatformScenario
+
+    whole_body = Scenario().simulation
+    assert (whole_body.simulator.integration_scheme, whole_body.max_step_size()) == ("runge_kutta2", 0.001)
+    whole_body.control_period = 0.0
+    assert whole_body.max_step_size() == 0.01
+    platform = PlatformScenario().simulation.simulator
+    assert (platform.integration_scheme, platform.max_step_size, platform.accuracy) == (
+        "runge_kutta3", 0.1, 1e-5)

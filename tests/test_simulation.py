@@ -1,6 +1,7 @@
 """Short closed-loop simulations of the 3-DOF robot, and the run job's outputs."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -113,3 +114,54 @@ def test_unknown_integrator_is_named():
     with pytest.raises(ConfigError, match=r"simulation.simulator.integration_scheme must be one of "
                        r"bogacki_shampine3, .*runge_kutta2, runge_kutta3, .*got 'euler'"):
         scenario.validate()
+
+
+def test_an_interrupted_run_leaves_the_previous_output_whole(tmp_path, monkeypatch, capsys):
+    """A SIGINT after log.npz is written: neither a new log beside the old summary nor a
+    half-written directory; the previous run's files stay as they were."""
+    from wbimp_drake.output import plots
+
+    out = tmp_path / "push"
+    args = ["run", "diagrams/linear3dof_push.yaml", "--out", str(out), "--no-html",
+            "--set", "simulation.duration=2.0"]
+    monkeypatch.chdir(Path(__file__).resolve().parents[1])
+    assert cli.main(args) == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    assert {"log.npz", "summary.json", "scenario.yaml"} <= set(before)
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(plots, "plot_energy", interrupted)  # after log.npz and tcp.png
+    assert cli.main(args + ["--set", "admittance.mass=[0.2]"]) == 130
+    assert "interrupted" in capsys.readouterr().err
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["push"]  # no temporary sibling
+
+
+def test_a_bad_plot_joint_is_refused_before_the_simulation(tmp_path, monkeypatch):
+    from wbimp_drake.studies import whole_body_run
+
+    def no_simulation(*args, **kwargs):
+        raise AssertionError("simulated before checking simulation.plot_joint")
+
+    monkeypatch.setattr(whole_body_run, "simulate", no_simulation)
+    scenario = push_scenario(0.1, 0.1, True, duration=2.0)
+    scenario.simulation.plot_joint = "nosuch"
+    with pytest.raises(ConfigError, match=r"simulation.plot_joint: 'nosuch' is not a controlled "
+                       r"upper-body joint \(one of q1, q2\)"):
+        whole_body_run.run_scenario(scenario, tmp_path / "out", html=False)
+    assert not (tmp_path / "out").exists()
+
+
+def test_run_scenario_returns_the_log_and_analysis_with_the_summary(tmp_path):
+    from wbimp_drake.studies.whole_body_run import run_scenario
+
+    result = run_scenario(push_scenario(0.1, 0.1, True, duration=2.0), tmp_path / "out", html=False,
+                          show_progress=False)
+    assert result.summary == json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert result.summary["verdict"] == "stable" and result.summary["stable"] is True
+    assert result.summary["undetermined_because"] is None
+    assert result.summary["push_force_peak"] == pytest.approx(0.05, rel=1e-6)
+    np.testing.assert_allclose(result.analysis.time, result.log.time, rtol=0, atol=0)
+    assert result.summary["sim_time"] == pytest.approx(result.log.time[-1], abs=1e-12)
