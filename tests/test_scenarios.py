@@ -201,3 +201,11 @@ def test_simulator_config_defaults_keep_the_integrators():
     platform = PlatformScenario().simulation.simulator
     assert (platform.integration_scheme, platform.max_step_size, platform.accuracy) == (
         "runge_kutta3", 0.1, 1e-5)
+
+
+def test_a_resolved_platform_scenario_round_trips(tmp_path):
+    circle = load_scenario(shipped_scenario("platform_circle.yaml"))
+    path = tmp_path / "resolved.yaml"
+    dump_scenario(circle, path)
+    assert "robot:" not in path.read_text()  # a platform study has no robot to write
+    assert load_scenario(path) == circle
