@@ -17,8 +17,7 @@ from tqdm import tqdm
 
 from wbimp_drake.loop.closed_loop import build_closed_loop
 from wbimp_drake.analysis.stability import analyze, linearize, make_pole_filter
-# write_atomically is re-exported here for studies/reproduce.py and studies/sweep.py.
-from wbimp_drake.output.files import make_directory, write_atomically  # noqa: F401
+from wbimp_drake.output.files import make_directory, write_atomically
 
 # Matrices per batched eigenvalue call: bounds memory at a few MB for any grid.
 EIGENVALUE_CHUNK = 2048
