@@ -242,7 +242,7 @@ def _sort_messages(messages, text):
     for message in messages:
         match = _DIAGNOSTIC.match(message)
         body = " ".join((match.group("text") if match else message).split())
-        if "inertia" in body.lower():
+        if "inertia matrix" in body or "CouldBePhysicallyValid" in body:
             link = None
             if match and text is not None:
                 link = model_file.link_at_line(text, int(match.group("line")))
@@ -259,10 +259,13 @@ def _repair_inertias(plant, config, invalid_links, text):
     if not invalid_links:
         return ()
     if not config.repair_inertias:
+        links = list(dict.fromkeys(invalid_links))
+        named = f"link {links[0]!r} has" if len(links) == 1 else (
+            f"links {', '.join(repr(link) for link in links)} have")
         raise ConfigError(
-            f"robot.model {config.model!r}: link {invalid_links[0]!r} has a physically "
-            "invalid inertia (not positive or failing the triangle inequality); set "
-            "robot.repair_inertias: true to replace it with the nearest valid one Drake offers"
+            f"robot.model {config.model!r}: {named} a physically invalid inertia (not "
+            "positive or failing the triangle inequality); set robot.repair_inertias: true "
+            "to replace each with the nearest valid one Drake offers"
         )
     repaired = []
     for link in dict.fromkeys(invalid_links):
