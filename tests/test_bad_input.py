@@ -221,3 +221,17 @@ def test_a_read_only_out_is_refused_before_any_work(tmp_path, command, args):
     assert result.stderr == (f"wbimp {command}: error: --out: {str(parent / 'out')!r}: "
                              f"{str(parent)!r} is not writable\n")
     assert os.listdir(parent) == []
+
+
+def test_an_out_in_a_read_only_parent_is_refused_even_if_it_exists(tmp_path):
+    parent = tmp_path / "read_only"
+    (parent / "out").mkdir(parents=True)
+    parent.chmod(0o555)
+    try:
+        result = _unprivileged(["polemap", "--out", str(parent / "out")])
+    finally:
+        parent.chmod(0o755)
+    assert result.returncode == 2, result.stderr
+    assert result.stderr == (f"wbimp polemap: error: --out: {str(parent / 'out')!r}: "
+                             f"{str(parent)!r} is not writable\n")
+    assert os.listdir(parent / "out") == []

@@ -57,9 +57,12 @@ def check_replaceable(path, names, command, flag="--out"):
     """Refuses an existing directory that holds anything but files named in ``names``.
 
     Such a directory is the output of an earlier run of ``command`` and may be
-    replaced as a whole; anything else is the user's and is never removed.
+    replaced as a whole; anything else is the user's and is never removed. The
+    directory that holds ``path`` must be writable too.
     """
     path = Path(path)
+    # The new directory is built beside this one and renamed into place.
+    _require_writable(path.absolute().parent, flag, what=path)
     if not path.is_dir():
         return
     for entry in sorted(path.iterdir()):
