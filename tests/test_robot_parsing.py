@@ -224,3 +224,10 @@ def test_snapshots_draw_no_segment_to_links_welded_to_the_base():
     children = [child.name() for _, child in drawn_links(plant)]
     assert children == ["shoulder_link", "upper_arm", "forearm", "tcp", "finger"]
     assert "caster_link" not in children  # welded 0.3 m behind the base
+
+
+def test_a_missing_description_package_says_how_to_install_it(monkeypatch):
+    monkeypatch.setattr(parsing, "installed_packages", lambda: {})
+    config = RobotConfig(model="package://example-robot-data/robots/tiago_description/robots/tiago.urdf")
+    with pytest.raises(ConfigError, match=r"unknown package 'example-robot-data' \(install it: pip install"):
+        RobotPlants(config)

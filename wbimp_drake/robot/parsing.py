@@ -37,6 +37,10 @@ from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.robot import model_file
 
 BASE_KINDS = ("", "planar")
+# Description packages the shipped scenarios use, and how to get them.
+INSTALL_HINTS = {
+    "example-robot-data": "install it: pip install 'wbimp-drake[robots]', or pip install example-robot-data",
+}
 _DIAGNOSTIC = re.compile(r"^(?P<file>.*?):(?P<line>\d+): (?:warning|error): (?P<text>.*)$", re.DOTALL)
 
 
@@ -209,9 +213,10 @@ def _model_path(parser, config):
         try:
             return Path(parser.package_map().ResolveUrl(config.model))
         except RuntimeError as error:
+            package = config.model[len("package://"):].split("/", 1)[0]
+            hint = INSTALL_HINTS.get(package, "name its folder in robot.packages: {name: path}")
             raise ConfigError(
-                f"robot.model {config.model!r}: {' '.join(str(error).split())} "
-                "(name its folder in robot.packages: {name: path})"
+                f"robot.model {config.model!r}: {' '.join(str(error).split())} ({hint})"
             ) from None
     path = Path(config.model).expanduser()
     if not path.is_file():
