@@ -11,10 +11,10 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from wbimp_drake.analysis.polemap import AdmittanceSweep
+from wbimp_drake.analysis.broken_loop import close_loop
 from wbimp_drake.analysis.sampled import (
     SampledSweep,
     batched_expm,
-    close_loop,
     sampled_matrix,
     zero_order_hold,
 )

@@ -25,6 +25,11 @@ def _add_polemap_arguments(parser):
                         help="override a scenario field, e.g. --set platform.kind=lag")
     parser.add_argument("--out", required=True, help="output directory")
     _add_max_points_argument(parser, "largest grid N_m x N_d of the map")
+    parser.add_argument("--sampled", action="store_true",
+                        help="also the verdict of the controller sampled at "
+                        "simulation.control_period (zero-order hold)")
+    parser.add_argument("--computation-delay", action="store_true",
+                        help="with --sampled: the controller's output applied one period late")
 
 
 # The default of --max-points is wbimp_drake.analysis.polemap.MAX_GRID_POINTS, which
@@ -83,6 +88,14 @@ def make_parser():
     robot.add_argument("--json", action="store_true", help="print the report as JSON")
     robot.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                        help="override a scenario field, e.g. --set robot.tcp_frame=arm_7_link")
+    from wbimp_drake.studies.tune import add_margin_arguments
+
+    add_margin_arguments(commands.add_parser(
+        "margins", help="delay and bandwidth margin maps, and gain, phase and delay margins "
+        "at the scenario's admittance (Bode, Nyquist)"), tune=False)
+    add_margin_arguments(commands.add_parser(
+        "tune", help="the lightest admittance that keeps a delay margin with compensation"),
+        tune=True)
     reproduce = commands.add_parser("reproduce", help="regenerate the paper's results into --out")
     reproduce.add_argument("--out", default="out", help="output directory (default: out)")
     reproduce.add_argument("--quick", action="store_true",
@@ -107,6 +120,9 @@ def _polemap_scenario(args):
         scenario.polemap.m_adm = parse_grid(args.m_adm, "--m-adm", log=args.log)
     if args.d_adm is not None:
         scenario.polemap.d_adm = parse_grid(args.d_adm, "--d-adm", log=args.log)
+    if getattr(args, "sampled", False) or getattr(args, "computation_delay", False):
+        scenario.polemap.sampled = True
+        scenario.polemap.computation_delay = bool(args.computation_delay)
     if args.log:
         scenario.polemap.m_adm.log = scenario.polemap.d_adm.log = True
     if args.stiffness is not None:
@@ -159,6 +175,10 @@ def run_polemap(args):
     print(f"wrote {out / 'polemap.npz'} and {out / 'polemap.png'}")
     print(f"unstable: {100 * polemap.unstable_share(False):.1f} % of the grid without "
           f"compensation, {100 * polemap.unstable_share(True):.1f} % with compensation")
+    if polemap.sampled_rate is not None:
+        print(f"sampled at {polemap.control_period:g} s: the verdict differs from the continuous "
+              f"one on {int(polemap.disagreement(False).sum())} points without compensation, "
+              f"{int(polemap.disagreement(True).sum())} with compensation")
     return 0
 
 
@@ -235,6 +255,8 @@ def main(argv=None):
         "sweep": run_sweep_command,
         "reproduce": run_reproduce,
         "robot": run_robot,
+        "margins": _run_margins,
+        "tune": _run_tune,
     }
     try:
         return handlers[args.command](args)
@@ -248,6 +270,18 @@ def main(argv=None):
         print(f"wbimp {args.command}: interrupted; nothing was written for the unfinished step",
               file=sys.stderr)
         return 130
+
+
+def _run_margins(args):
+    from wbimp_drake.studies.tune import run_margins_command
+
+    return run_margins_command(args)
+
+
+def _run_tune(args):
+    from wbimp_drake.studies.tune import run_tune_command
+
+    return run_tune_command(args)
 
 
 def _interrupted(error):

@@ -29,7 +29,7 @@ import dataclasses
 import numpy as np
 
 from wbimp_drake.analysis.polemap import AdmittanceSweep
-from wbimp_drake.analysis.sampled import BrokenLoop, affine_rows, close_loop, destinations
+from wbimp_drake.analysis.broken_loop import BrokenLoop, affine_rows, close_loop, destinations
 from wbimp_drake.common.errors import ConfigError
 
 # Frequencies per decade of the crossing search, and bisection steps in log w.

@@ -35,16 +35,26 @@ class PoleMap:
     max_real_compensated: np.ndarray  # (N_m, N_d)
     stiffness: np.ndarray
     tolerance: float
+    # polemap.sampled: {compensated: ln|z| / T} of the loop sampled at control_period
+    sampled_rate: dict = None
+    control_period: float = 0.0
 
     def max_real(self, compensated):
         return self.max_real_compensated if compensated else self.max_real_uncompensated
+
+    def disagreement(self, compensated):
+        """Where the sampled verdict (unstable or not) differs from the continuous one."""
+        if self.sampled_rate is None:
+            return np.zeros(self.max_real(compensated).shape, dtype=bool)
+        unstable = self.max_real(compensated) > self.tolerance
+        return unstable != (self.sampled_rate[compensated] > self.tolerance)
 
     def unstable_share(self, compensated):
         """The fraction of the grid whose max_real exceeds the marginal tolerance."""
         return float(np.mean(self.max_real(compensated) > self.tolerance))
 
     def arrays(self):
-        return {
+        arrays = {
             "m_adm": self.m_adm,
             "d_adm": self.d_adm,
             "max_real_uncompensated": self.max_real_uncompensated,
@@ -52,6 +62,11 @@ class PoleMap:
             "stiffness": self.stiffness,
             "marginal_tolerance": np.float64(self.tolerance),
         }
+        if self.sampled_rate is not None:
+            arrays.update(sampled_rate_uncompensated=self.sampled_rate[False],
+                          sampled_rate_compensated=self.sampled_rate[True],
+                          control_period=np.float64(self.control_period))
+        return arrays
 
 
 class AdmittanceSweep:
@@ -204,6 +219,11 @@ def compute_polemap(scenario, *, exact=False, show_progress=True):
     ) as progress:
         uncompensated = compute(sweep, m_values, d_values, False, progress)
         compensated = compute(sweep, m_values, d_values, True, progress)
+    sampled = None
+    if scenario.polemap.sampled:  # the same fast affine path, through an exact ZOH
+        from wbimp_drake.analysis.sampled import sampled_maps
+
+        sampled = sampled_maps(sweep, scenario, m_values, d_values, exact=exact)
     return PoleMap(
         m_adm=m_values,
         d_adm=d_values,
@@ -211,6 +231,8 @@ def compute_polemap(scenario, *, exact=False, show_progress=True):
         max_real_compensated=compensated,
         stiffness=np.asarray(scenario.impedance.stiffness, dtype=float).squeeze(),
         tolerance=scenario.polemap.marginal_tolerance,
+        sampled_rate=sampled,
+        control_period=scenario.simulation.control_period if sampled else 0.0,
     )
 
 

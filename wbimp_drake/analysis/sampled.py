@@ -32,167 +32,14 @@ import dataclasses
 import numpy as np
 import scipy.linalg
 
-from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import Demultiplexer, Linearize, Multiplexer
-
-from wbimp_drake.analysis.stability import STABLE, UNSTABLE, _orthonormal_null_space, classify
-from wbimp_drake.loop.closed_loop import add_closed_loop
+from wbimp_drake.analysis.broken_loop import BrokenLoop, affine_rows
+from wbimp_drake.analysis.stability import _orthonormal_null_space
+from wbimp_drake.common.errors import ConfigError
 
 # Matrices per batched expm / eigenvalue call (memory stays at a few MB).
 CHUNK = 1024
 # A fixed subspace must stay invariant to this accuracy (relative) at every point.
 INVARIANCE_TOLERANCE = 1e-7
-
-
-def _break_connections(builder, cuts):
-    """Breaks the loop: each destination of ``cuts`` reads the exported input "u"
-    instead of its source, and the sources are exported as the output "y".
-
-    ``cuts`` is a list of (source output port, its destination input ports to cut);
-    u and y stack the sources in that order.
-    """
-    sizes = [source.size() for source, _ in cuts]
-    demux = builder.AddNamedSystem("u_break", Demultiplexer(sizes))
-    mux = builder.AddNamedSystem("y_break", Multiplexer(sizes))
-    for k, (source, destinations) in enumerate(cuts):
-        for destination in destinations:
-            builder.Disconnect(source, destination)
-            builder.Connect(demux.get_output_port(k), destination)
-        builder.Connect(source, mux.get_input_port(k))
-    return builder.ExportInput(demux.get_input_port(), "u"), builder.ExportOutput(
-        mux.get_output_port(), "y"
-    )
-
-
-def destinations(builder, source, within=None):
-    """The input ports that output port ``source`` feeds (only of ``within``, if given)."""
-    found = []
-    for (system, index), (origin, origin_index) in builder.connection_map().items():
-        if origin is source.get_system() and origin_index == source.get_index():
-            if within is None or system is within:
-                found.append(system.get_input_port(index))
-    return found
-
-
-def controller_cuts(builder, systems):
-    """The sampled controller's outputs, as on the robot: tau_virt and tau_q."""
-    ports = (systems.controller.get_tau_virt_output_port(), systems.controller.get_tau_q_output_port())
-    return [(port, destinations(builder, port)) for port in ports]
-
-
-class BrokenLoop:
-    """The scenario's closed loop broken at some output ports, linearized at rest.
-
-    ``u`` is what the cut destinations read and ``y`` what the sources give, so the
-    unbroken loop is u = y: A_closed = A + B (I - D)^-1 C (checked at construction
-    against ``sweep``'s own linearization). Same state vector and parameters as
-    ``sweep`` (a polemap.AdmittanceSweep), so its pole filter applies.
-    """
-
-    def __init__(self, sweep, make_cuts=controller_cuts):
-        self.sweep = sweep
-        builder = DiagramBuilder()
-        self.systems = add_closed_loop(builder, scenario=sweep.scenario)
-        cuts = make_cuts(builder, self.systems)
-        self.sizes = [source.size() for source, _ in cuts]
-        self._source_names = [(s.get_system().get_name(), s.get_name()) for s, _ in cuts]
-        self._u, self._y = _break_connections(builder, cuts)
-        self.diagram = builder.Build()
-        self.context = self.diagram.CreateDefaultContext()
-        full = sweep.context.get_continuous_state_vector().CopyToVector()
-        if full.size != self.context.get_continuous_state_vector().size():
-            raise RuntimeError("the broken loop's state differs from the closed loop's")
-        self.context.SetContinuousState(full)  # same systems, added in the same order
-        self.diagram.get_input_port(self._u).FixValue(self.context, self._equilibrium_u())
-        self._admittance = self.systems.admittance.GetMyMutableContextFromRoot(self.context)
-        self._controller = self.systems.controller.GetMyMutableContextFromRoot(self.context)
-        self._check_closure()
-
-    def _equilibrium_u(self):
-        """The sources' values in the closed loop at rest: what the cut inputs read there."""
-        loop, values = self.sweep.loop, []
-        for system_name, port_name in self._source_names:
-            system = loop.diagram.GetSubsystemByName(system_name)
-            port = system.GetOutputPort(port_name)
-            values.append(port.Eval(system.GetMyContextFromRoot(self.sweep.context)))
-        return np.concatenate(values)
-
-    def set_point(self, m_adm, d_adm, compensation):
-        sweep = self.sweep
-        self.systems.admittance.set_mass(self._admittance, m_adm * sweep.mass_ratio)
-        self.systems.admittance.set_damping(self._admittance, d_adm * sweep.damping_ratio)
-        self.systems.controller.set_compensation(self._controller, compensation)
-
-    def linearize_at(self, m_adm, d_adm, compensation):
-        """(A, B, C, D) of the broken loop at one point."""
-        self.set_point(m_adm, d_adm, compensation)
-        linear = Linearize(
-            self.diagram,
-            self.context,
-            input_port_index=self._u,
-            output_port_index=self._y,
-            equilibrium_check_tolerance=1e-6,
-        )
-        return linear.A(), linear.B(), linear.C(), linear.D()
-
-    def _check_closure(self):
-        admittance = self.sweep.scenario.admittance
-        m, d = float(admittance.mass[0]), float(admittance.damping[0])
-        A, B, C, D = self.linearize_at(m, d, True)
-        expected = self.sweep.linearize_at(m, d, True)
-        error = np.abs(close_loop(A, B, C, D) - expected).max()
-        if error > 1e-8 * max(1.0, np.abs(expected).max()):
-            raise RuntimeError(f"the broken loop does not close to the loop (error {error:.2e})")
-
-
-def close_loop(A, B, C, D):
-    """The continuous loop u = y of a broken loop: A + B (I - D)^-1 C (batched)."""
-    eye = np.eye(D.shape[-1])
-    return A + B @ np.linalg.solve(eye - D, C)
-
-
-def affine_rows(linearize_at, m_values, d_range, uses_inertia):
-    """For each m: (X0, X1) with X(m, d) = X0 + d X1, for a tuple of matrices X.
-
-    As ``polemap.AdmittanceSweep.row_models``: every matrix of the broken loop is
-    affine in (1/m, d/m) unless the controller models the base with M_adm; then one
-    linearization per m and a d-slope that scales as 1/m. Checked against fresh
-    linearizations.
-    """
-    m_values = np.asarray(m_values, dtype=float)
-    d1, d2 = float(min(d_range)), float(max(d_range))
-    d2 = d2 if d2 > d1 else d1 + 1.0
-    d_check = 0.5 * (d1 + d2) + 0.1 * (d2 - d1)
-    if not uses_inertia:
-        X11, X21, X12 = linearize_at(1.0, 1.0), linearize_at(0.5, 0.5), linearize_at(1.0, 2.0)
-        P = [b - a for a, b in zip(X11, X21)]
-        Q = [b - a for a, b in zip(X11, X12)]
-        X0 = [a - p - q for a, p, q in zip(X11, P, Q)]
-        m_c = float(np.sqrt(m_values[0] * m_values[-1]))
-        _check([x + p / m_c + q * d_check / m_c for x, p, q in zip(X0, P, Q)],
-               linearize_at(m_c, d_check))
-        return [([x + p / m for x, p in zip(X0, P)], [q / m for q in Q]) for m in m_values]
-    m_ref = m_values[0]
-    X_ref = linearize_at(m_ref, d1)
-    slope_ref = [(b - a) / (d2 - d1) for a, b in zip(X_ref, linearize_at(m_ref, d2))]
-    rows = []
-    for k, m in enumerate(m_values):
-        X1 = X_ref if k == 0 else linearize_at(m, d1)
-        slope = [s * (m_ref / m) for s in slope_ref]
-        if k in (0, m_values.size - 1):
-            _check([x + (d_check - d1) * s for x, s in zip(X1, slope)], linearize_at(m, d_check))
-        rows.append(([x - d1 * s for x, s in zip(X1, slope)], slope))
-    return rows
-
-
-def _check(model, fresh):
-    for X, Y in zip(model, fresh):
-        error = np.abs(X - Y).max() / max(1.0, np.abs(Y).max())
-        if error > 1e-9:
-            raise RuntimeError(
-                f"the broken loop is not affine in the admittance here (relative error "
-                f"{error:.2e}); use --exact"
-            )
 
 
 # Higham's (2005) degree-13 Pade approximant of exp and its scaling threshold theta_13.
@@ -381,3 +228,14 @@ class SampledSweep:
             if progress is not None:
                 progress.update(len(chunk) * d_values.size)
         return result
+
+
+def sampled_maps(sweep, scenario, m_values, d_values, *, exact=False):
+    """{compensation: rate map} of ``polemap.sampled`` at simulation.control_period."""
+    period = scenario.simulation.control_period
+    if not period > 0:
+        raise ConfigError(f"polemap.sampled needs simulation.control_period > 0, got {period}")
+    sampled = SampledSweep(sweep, period, delay=scenario.polemap.computation_delay)
+    compute = sampled.rates_exact if exact else sampled.rates
+    return {compensation: compute(m_values, d_values, compensation)
+            for compensation in (False, True)}

@@ -28,7 +28,7 @@ def plot_polemap(polemap, path, *, title="", markers=None):
     norm = TwoSlopeNorm(vmin=low, vcenter=0.0, vmax=high)
     figure, axes = plt.subplots(1, 2, figsize=(11, 4.6), sharey=True, constrained_layout=True)
     log_scale = _is_geometric(polemap.m_adm) and _is_geometric(polemap.d_adm)
-    for axis, (label, values, unstable) in zip(axes, maps):
+    for axis, (label, values, unstable), compensated in zip(axes, maps, (False, True)):
         mesh = axis.pcolormesh(
             polemap.d_adm, polemap.m_adm, values, norm=norm, cmap="RdBu_r", shading="nearest"
         )
@@ -46,7 +46,8 @@ def plot_polemap(polemap, path, *, title="", markers=None):
             axis.plot(d_adm, m_adm, "k*", markersize=11, markeredgecolor="w")
             axis.annotate(marker, (d_adm, m_adm), textcoords="offset points", xytext=(6, 4),
                           fontsize=9, fontweight="bold")
-        axis.set_title(f"{label}\nunstable: {100 * unstable:.1f} % of the grid")
+        axis.set_title(f"{label}\nunstable: {100 * unstable:.1f} % of the grid"
+                       + _mark_disagreement(axis, polemap, compensated))
         axis.set_xlabel(r"$d_\mathrm{adm}$ [kg/s]")
         if log_scale:
             axis.set_xscale("log")
@@ -58,6 +59,21 @@ def plot_polemap(polemap, path, *, title="", markers=None):
     figure.suptitle(title or f"Closed-loop stability, K = {np.array2string(stiffness, precision=3)}")
     figure.savefig(path, dpi=110, format="png")
     plt.close(figure)
+
+
+def _mark_disagreement(axis, polemap, compensated):
+    """Crosses where the sampled verdict differs from the continuous one; the title's line."""
+    if polemap.sampled_rate is None:
+        return ""
+    where = polemap.disagreement(compensated)
+    m_grid, d_grid = np.meshgrid(polemap.m_adm, polemap.d_adm, indexing="ij")
+    axis.plot(d_grid[where], m_grid[where], "x", color="orange", markersize=4,
+              label="sampled verdict differs")
+    if where.any():
+        axis.legend(loc="lower right", fontsize=8)
+    return (f"\nsampled at {polemap.control_period:g} s: unstable "
+            f"{100 * np.mean(polemap.sampled_rate[compensated] > polemap.tolerance):.1f} %, "
+            f"{int(where.sum())} points differ")
 
 
 def _is_geometric(values):

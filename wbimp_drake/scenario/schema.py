@@ -73,11 +73,17 @@ class PoleMapConfig:
 
     For a base with several axes, the grid values are those of the first axis and
     the other axes keep the scenario's ratios to it.
+
+    ``sampled``: the map also gives the verdict of the controller sampled at
+    simulation.control_period through a zero-order hold (analysis/sampled.py),
+    with ``computation_delay`` its output applied one period late.
     """
 
     m_adm: GridConfig = dataclasses.field(default_factory=GridConfig)
     d_adm: GridConfig = dataclasses.field(default_factory=GridConfig)
     marginal_tolerance: float = 1e-8
+    sampled: bool = False
+    computation_delay: bool = False
 
     def validate(self):
         self.m_adm.validate("polemap.m_adm")

@@ -1,0 +1,221 @@
+"""The margin study and the admittance recommendation (``wbimp margins``, ``wbimp tune``).
+
+``wbimp margins`` maps, over the scenario's (m_adm, d_adm) grid and without and with
+compensation, the delay margin of the platform's command and the lowest stable
+lag-platform bandwidth, and gives the classic margins at the scenario's own
+admittance (analysis/margins.py; docs/margins.md).
+
+``wbimp tune --delay-margin T`` answers "how light can the base feel and stay
+safe": the smallest m_adm on the grid, refined by bisection, for which some d_adm
+keeps the compensated loop stable with a delay margin of at least T, with the
+d_adm that gives it the largest margin; on the ideal platform and on the
+scenario's own.
+"""
+
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+
+from wbimp_drake.common.errors import ConfigError
+
+MARGINS_FILES = ("margins.npz", "margins.png", "bode.png", "nyquist.png")
+TUNE_FILES = ("tune.json", "tune.png")
+
+
+@dataclasses.dataclass
+class MarginMaps:
+    """Delay margins (s) and lowest stable lag bandwidths (rad/s) on the grid, per mode."""
+
+    m_adm: np.ndarray
+    d_adm: np.ndarray
+    delay: dict  # {compensation: (N_m, N_d)}; 0: unstable without delay, inf: no crossing
+    bandwidth: dict  # {compensation: (N_m, N_d)}; 0: stable down to 0.01 rad/s; may be empty
+    platform: str
+
+    def arrays(self):
+        arrays = {"m_adm": self.m_adm, "d_adm": self.d_adm}
+        for compensation, name in ((False, "uncompensated"), (True, "compensated")):
+            arrays[f"delay_margin_{name}"] = self.delay[compensation]
+            if self.bandwidth:
+                arrays[f"bandwidth_margin_{name}"] = self.bandwidth[compensation]
+        return arrays
+
+
+def compute_margin_maps(scenario, *, bandwidth=True):
+    """(MarginSweep, MarginMaps) of the scenario's grid (``scenario.polemap``)."""
+    from wbimp_drake.analysis.margins import BandwidthSweep, MarginSweep
+
+    m_values = scenario.polemap.m_adm.values()
+    d_values = scenario.polemap.d_adm.values()
+    margins = MarginSweep(scenario)
+    delay = {c: margins.delay_margins(m_values, d_values, c) for c in (False, True)}
+    bandwidths = {}
+    if bandwidth:
+        lag = BandwidthSweep(scenario)
+        bandwidths = {c: lag.margins(m_values, d_values, c) for c in (False, True)}
+    return margins, MarginMaps(m_values, d_values, delay, bandwidths,
+                               scenario.platform.describe())
+
+
+@dataclasses.dataclass
+class Recommendation:
+    platform: str
+    target: float  # the delay margin asked for (s)
+    m_adm: float = float("nan")  # nan: no admittance on the grid reaches the target
+    d_adm: float = float("nan")
+    delay_margin: float = float("nan")
+
+    def found(self):
+        return bool(np.isfinite(self.m_adm))
+
+    def line(self):
+        if not self.found():
+            return (f"{self.platform}: no admittance on the grid keeps a delay margin of "
+                    f"{self.target:g} s with compensation")
+        return (f"{self.platform}: m_adm = {self.m_adm:.4g}, d_adm = {self.d_adm:.4g} (delay "
+                f"margin {self.delay_margin:.4g} s >= {self.target:g} s, with compensation)")
+
+
+def recommend(margins, m_values, d_values, delay_map, target, steps=16):
+    """The smallest m_adm (and its best d_adm) whose compensated delay margin >= target.
+
+    On the grid first; then bisection on m_adm between the first feasible row and
+    the one below it, at that d_adm, with fresh per-point margins.
+    """
+    result = Recommendation(margins.scenario.platform.describe(), float(target))
+    feasible = delay_map >= target
+    rows = np.flatnonzero(feasible.any(axis=1))
+    if not rows.size:
+        return result
+    i = int(rows[0])
+    j = int(np.argmax(np.where(feasible[i], delay_map[i], -np.inf)))
+    d_adm, hi, margin = float(d_values[j]), float(m_values[i]), float(delay_map[i, j])
+    if i > 0:
+        lo = float(m_values[i - 1])
+        for _ in range(steps):
+            mid = float(np.sqrt(lo * hi))
+            value = margins.delay_margin_at(mid, d_adm, True)
+            if value >= target:
+                hi, margin = mid, value
+            else:
+                lo = mid
+    result.m_adm, result.d_adm, result.delay_margin = hi, d_adm, margin
+    return result
+
+
+def on_platform(scenario, kind):
+    platform = dataclasses.replace(scenario.platform, kind=kind)
+    return dataclasses.replace(scenario, platform=platform)
+
+
+def save_margins(out_dir, maps, classic, *, title=""):
+    """margins.npz, margins.png, bode.png and nyquist.png into out_dir."""
+    from wbimp_drake.output.files import write_atomically
+    from wbimp_drake.output.margin_plots import plot_bode, plot_margin_maps, plot_nyquist
+
+    arrays = maps.arrays()
+    arrays.update(
+        classic_method=np.array(classic.method), gain_margin=np.float64(classic.gain_margin),
+        phase_margin_deg=np.float64(classic.phase_margin),
+        crossover=np.float64(classic.crossover), delay_margin=np.float64(classic.delay_margin),
+        frequencies=classic.frequencies, loci=classic.loci)
+
+    def write_npz(tmp):
+        with open(tmp, "wb") as stream:
+            np.savez(stream, **arrays)
+
+    write_atomically(out_dir / "margins.npz", write_npz)
+    write_atomically(out_dir / "margins.png", lambda tmp: plot_margin_maps(maps, tmp, title=title))
+    write_atomically(out_dir / "bode.png", lambda tmp: plot_bode(classic, tmp, title=title))
+    write_atomically(out_dir / "nyquist.png", lambda tmp: plot_nyquist(classic, tmp, title=title))
+
+
+def add_margin_arguments(parser, *, tune):
+    parser.add_argument("scenario", nargs="?", help="scenario YAML (defaults: the --model preset)")
+    parser.add_argument("--model", help="built-in preset: linear3dof (default) or justin")
+    parser.add_argument("--stiffness", help="translational TCP stiffness K (N/m)")
+    parser.add_argument("--m-adm", help="admittance mass grid LO:HI:N (kg)")
+    parser.add_argument("--d-adm", help="admittance damping grid LO:HI:N (kg/s)")
+    parser.add_argument("--log", action="store_true", help="geometric instead of even grid spacing")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a scenario field, e.g. --set platform.kind=lag")
+    if tune:
+        parser.add_argument("--delay-margin", type=float, required=True, metavar="S",
+                            help="the delay margin to keep (s), e.g. 0.05")
+        parser.add_argument("--out", help="output directory for tune.json and tune.png")
+    else:
+        parser.add_argument("--out", required=True, help="output directory")
+
+
+def _scenario(args):
+    from wbimp_drake.cli import _polemap_scenario
+
+    return _polemap_scenario(args)
+
+
+def run_margins_command(args):
+    from wbimp_drake.analysis.margins import classic_margins
+    from wbimp_drake.cli import _map_title
+    from wbimp_drake.output.files import atomic_directory, check_replaceable, output_directory
+
+    out = output_directory(args.out)
+    check_replaceable(out, MARGINS_FILES, "wbimp margins")
+    scenario = _scenario(args)
+    margins, maps = compute_margin_maps(scenario, bandwidth=True)
+    admittance = scenario.admittance
+    classic = classic_margins(margins, float(admittance.mass[0]), float(admittance.damping[0]),
+                              bool(scenario.impedance.compensation))
+    with atomic_directory(out, MARGINS_FILES, "wbimp margins") as tmp:
+        save_margins(tmp, maps, classic, title=_map_title(scenario))
+    print(f"wrote {out / 'margins.npz'}, margins.png, bode.png and nyquist.png")
+    print(f"at the scenario's admittance ({classic.method}): gain margin "
+          f"{classic.gain_margin:.3g}, phase margin {classic.phase_margin:.1f} deg at "
+          f"{classic.crossover:.3g} rad/s, delay margin {classic.delay_margin:.4g} s")
+    for compensation in (False, True):
+        delay = maps.delay[compensation]
+        print(f"{'with' if compensation else 'without'} compensation: delay margin "
+              f"median {np.median(delay):.4g} s, unstable without delay on "
+              f"{100 * np.mean(delay == 0):.1f} % of the grid")
+    return 0
+
+
+def run_tune_command(args):
+    from wbimp_drake.output.files import atomic_directory, check_replaceable, output_directory
+
+    if not (args.delay_margin > 0 and np.isfinite(args.delay_margin)):
+        raise ConfigError(f"--delay-margin must be a number > 0, got {args.delay_margin}")
+    out = output_directory(args.out) if args.out else None
+    if out is not None:
+        check_replaceable(out, TUNE_FILES, "wbimp tune")
+    scenario = _scenario(args)
+    kinds = ["ideal"] + ([scenario.platform.kind] if scenario.platform.kind != "ideal" else [])
+    results = []
+    for kind in kinds:
+        margins, maps = compute_margin_maps(on_platform(scenario, kind), bandwidth=False)
+        found = recommend(margins, maps.m_adm, maps.d_adm, maps.delay[True], args.delay_margin)
+        print(found.line())
+        results.append((maps, found))
+    if out is not None:
+        with atomic_directory(out, TUNE_FILES, "wbimp tune") as tmp:
+            _save_tune(tmp, results, args.delay_margin)
+        print(f"wrote {out / 'tune.json'} and {out / 'tune.png'}")
+    return 0
+
+
+def _save_tune(out_dir, results, target):
+    from wbimp_drake.output.files import write_atomically
+    from wbimp_drake.output.margin_plots import plot_margin_maps
+
+    summary = [dataclasses.asdict(found) for _, found in results]
+    for entry in summary:
+        entry.update({k: (None if not np.isfinite(v) else v) for k, v in entry.items()
+                      if isinstance(v, float)})
+    write_atomically(out_dir / "tune.json",
+                     lambda tmp: Path(tmp).write_text(json.dumps(summary, indent=2) + "\n"))
+    maps, found = results[-1]
+    markers = {"recommended": (found.m_adm, found.d_adm)} if found.found() else None
+    write_atomically(out_dir / "tune.png", lambda tmp: plot_margin_maps(
+        maps, tmp, title=f"{found.platform}: delay margin >= {target:g} s", markers=markers,
+        target=target))
