@@ -231,3 +231,13 @@ def test_a_missing_description_package_says_how_to_install_it(monkeypatch):
     config = RobotConfig(model="package://example-robot-data/robots/tiago_description/robots/tiago.urdf")
     with pytest.raises(ConfigError, match=r"unknown package 'example-robot-data' \(install it: pip install"):
         RobotPlants(config)
+
+
+def test_package_folders_are_relative_to_the_scenario_file(tmp_path):
+    (tmp_path / "sub" / "meshes").mkdir(parents=True)
+    scenario_file = _write(
+        tmp_path / "sub" / "arm.yaml", "robot: {packages: {meshes: meshes, up: .., at: /tmp}}\n"
+    )
+    packages = load_scenario(scenario_file).robot.packages
+    assert packages == {
+        "meshes": str(tmp_path / "sub" / "meshes"), "up": str(tmp_path), "at": "/tmp"}

@@ -1,7 +1,9 @@
-"""``extends: other.yaml``: a scenario file over another file's values.
+"""Paths inside scenario files: ``extends: other.yaml`` and ``robot.packages``.
 
-The path is relative to the extending file; the other file may extend a third
-(``preset:`` still names the built-in ones); a cycle is refused.
+``extends`` puts a file over another file's values. The path is relative to the
+extending file; the other file may extend a third (``preset:`` still names the
+built-in ones); a cycle is refused. ``robot.packages`` folders are relative to the
+file that names them, as ``robot.model`` is.
 """
 
 from pathlib import Path
@@ -30,3 +32,13 @@ def extended_defaults(path, data, load, chain=()):
     if not other.is_file():
         raise ConfigError(f"{path}: extends: no such file {str(other)!r}")
     return load(other, chain)
+
+
+def resolve_package_paths(scenario, data, path):
+    """Makes the relative ``robot.packages`` folders that the file names absolute."""
+    named = (data.get("robot") or {}).get("packages") or {}
+    folder = Path(path).absolute().parent
+    for name in named:
+        value = Path(scenario.robot.packages[name]).expanduser()
+        if not value.is_absolute():
+            scenario.robot.packages[name] = str((folder / value).resolve())

@@ -17,7 +17,7 @@ import yaml
 from pydrake.common.yaml import yaml_dump_typed, yaml_load, yaml_load_typed
 
 from wbimp_drake.common.errors import ConfigError
-from wbimp_drake.scenario.extends import extended_defaults
+from wbimp_drake.scenario.extends import extended_defaults, resolve_package_paths
 from wbimp_drake.scenario.schema import PlatformScenario, Scenario
 
 # Built-in scenarios (files in diagrams/), by the names --model and ``preset:`` take.
@@ -113,6 +113,7 @@ def load_scenario(path=None, *, defaults=None, _chain=()):
         # Read again over the preset's values, now that we know which it is.
         _, scenario = load_typed_yaml(path, Scenario, defaults=preset(data["preset"]))
     _resolve_model_path(scenario, data, path)
+    resolve_package_paths(scenario, data, path)
     return scenario.validate()
 
 
