@@ -73,8 +73,9 @@ def test_planar_base_needs_the_root_link(link, match):
         RobotPlants(fixture_robot("no_base", base=RobotBaseConfig(kind="planar", link=link)))
 
 
-def test_ros_tags_are_collected_warnings(capsys):
-    config = fixture_robot("ros_tags", model=str(FIXTURES / "ros_tags.urdf"))
+def test_ros_tags_are_collected_warnings(capsys, monkeypatch):
+    monkeypatch.setattr(parsing, "_REPORTS", {})  # as in a fresh process
+    config = fixture_robot("ros_tags")
     RobotPlants(config)
     RobotPlants(config)  # a second load says nothing new
     warnings = parsing.load_report(config).warnings
