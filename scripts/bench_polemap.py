@@ -6,6 +6,14 @@ poles of both are compared there.
 
     python scripts/bench_polemap.py --model linear3dof --grid 200
     python scripts/bench_polemap.py --model justin --grid 100
+
+It also times, on the same grid, the sampled-data map at simulation.control_period
+(analysis/sampled.py, its own linearizations included) and the delay and bandwidth
+margin maps (analysis/margins.py) on a lag platform of --margin-bandwidth rad/s,
+both compensation modes each (issue 13's targets: sampled <= 2x continuous; Justin's
+50 x 50 delay-margin map under 60 s):
+
+    python scripts/bench_polemap.py --model justin --grid 50
 """
 
 import argparse
@@ -26,6 +34,8 @@ def main():
     parser.add_argument("--grid", type=int, default=200, help="N for an N x N grid")
     parser.add_argument("--naive-samples", type=int, default=200)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--margin-bandwidth", type=float, default=20.0,
+                        help="lag platform of the margin maps (rad/s)")
     args = parser.parse_args()
 
     scenario = preset(args.model)  # its own (m_adm, d_adm) ranges, at --grid points
@@ -58,6 +68,8 @@ def main():
         fast_poles = np.sort_complex(np.linalg.eigvals(B0 + d_adm * B1))
         max_diff = max(max_diff, float(np.abs(fast_poles - exact_poles).max()))
 
+    costs = _sampled_and_margin_costs(scenario, args.margin_bandwidth)
+    costs["sampled_over_continuous"] = round(costs["sampled_seconds"] / fast_seconds, 2)
     naive_rate = args.naive_samples / naive_seconds
     fast_rate = n_points / fast_seconds
     print(
@@ -71,10 +83,40 @@ def main():
                 "naive_points_per_s": round(naive_rate, 1),
                 "speedup": round(fast_rate / naive_rate, 1),
                 "max_abs_pole_diff": max_diff,
+                **costs,
                 "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
             }
         )
     )
+
+
+def _sampled_and_margin_costs(scenario, bandwidth):
+    """Seconds of the sampled map and of the delay / bandwidth margin maps (both modes)."""
+    from wbimp_drake.analysis.margins import BandwidthSweep, MarginSweep
+    from wbimp_drake.analysis.sampled import sampled_maps
+
+    m_values, d_values = scenario.polemap.m_adm.values(), scenario.polemap.d_adm.values()
+    start = time.perf_counter()
+    sampled_maps(AdmittanceSweep(scenario), scenario, m_values, d_values)
+    sampled_seconds = time.perf_counter() - start
+    lag = dataclasses.replace(scenario, platform=dataclasses.replace(
+        scenario.platform, kind="lag", lag=dataclasses.replace(scenario.platform.lag,
+                                                              bandwidth=bandwidth)))
+    start = time.perf_counter()
+    margins = MarginSweep(lag)
+    for compensation in (False, True):
+        margins.delay_margins(m_values, d_values, compensation)
+    delay_seconds = time.perf_counter() - start
+    start = time.perf_counter()
+    bandwidths = BandwidthSweep(lag)
+    for compensation in (False, True):
+        bandwidths.margins(m_values, d_values, compensation)
+    return {
+        "sampled_seconds": round(sampled_seconds, 4),
+        "margin_platform": lag.platform.describe(),
+        "delay_margin_seconds": round(delay_seconds, 3),
+        "bandwidth_margin_seconds": round(time.perf_counter() - start, 3),
+    }
 
 
 if __name__ == "__main__":
