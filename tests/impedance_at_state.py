@@ -59,7 +59,8 @@ class LawAtState:
 
     def task_space(self):
         M_qq_inv = law.upper_inverse(self.robot.M, self.setup.nr)
-        return M_qq_inv, law.task_space(self.task_jacobian(), self.m_adm, M_qq_inv)
+        return M_qq_inv, law.task_space(self.task_jacobian(), self.m_adm, M_qq_inv,
+                                        law.TASK_INERTIA_REGULARIZATION)
 
     def damping_matrix(self):
         inner_values = None

@@ -121,8 +121,8 @@ def test_inertia_bar_and_its_solve():
     b, B = rng.standard_normal(7), rng.standard_normal((7, 4))
     np.testing.assert_allclose(law.solve_inertia_bar(m_adm, M_qq_inv, b), np.linalg.solve(Mbar, b),
                                rtol=1e-12)
-    np.testing.assert_allclose(law.solve_inertia_bar(m_adm, M_qq_inv, B), np.linalg.solve(Mbar, B),
-                               rtol=1e-12)
+    np.testing.assert_allclose(law.solve_inertia_bar_columns(m_adm, M_qq_inv, B),
+                               np.linalg.solve(Mbar, B), rtol=1e-12)
 
 
 def test_task_space_is_exact_away_from_singularities_and_bounded_near_them():
@@ -131,12 +131,12 @@ def test_task_space_is_exact_away_from_singularities_and_bounded_near_them():
     M_qq_inv = law.upper_inverse(M, 3)
     Mbar = law.inertia_bar(M, m_adm, 3)
     J = rng.standard_normal((3, 7))
-    inner, Lambda = law.task_space(J, m_adm, M_qq_inv)
+    inner, Lambda = law.task_space(J, m_adm, M_qq_inv, law.TASK_INERTIA_REGULARIZATION)
     np.testing.assert_allclose(inner, J @ np.linalg.solve(Mbar, J.T), rtol=1e-12)
     np.testing.assert_allclose(Lambda, np.linalg.inv(inner), rtol=1e-10)
     singular = J.copy()
     singular[2] = singular[1]  # rank 2
-    inner, Lambda = law.task_space(singular, m_adm, M_qq_inv)
+    inner, Lambda = law.task_space(singular, m_adm, M_qq_inv, law.TASK_INERTIA_REGULARIZATION)
     assert np.linalg.eigvalsh(inner).min() == pytest.approx(law.TASK_INERTIA_REGULARIZATION, rel=1e-6)
     assert np.isfinite(Lambda).all()
 
@@ -145,7 +145,8 @@ def test_double_diagonalization_damping_against_the_cholesky_route():
     rng = np.random.default_rng(4)
     M, m_adm = random_spd(rng, 7), np.array([2.0, 3.0, 1.0])
     J, stiffness, joint = rng.standard_normal((3, 7)), np.array([1000.0, 500.0, 100.0]), np.ones(4)
-    inner, Lambda = law.task_space(J, m_adm, law.upper_inverse(M, 3))
+    inner, Lambda = law.task_space(J, m_adm, law.upper_inverse(M, 3),
+                                  law.TASK_INERTIA_REGULARIZATION)
     D = law.damping_matrix(joint, J, inner, stiffness, 0.7, 3, True)
     D_x = modal_damping(Lambda, np.diag(stiffness), 0.7)
     np.testing.assert_allclose(D, J[:, 3:].T @ D_x @ J[:, 3:] + np.eye(4), rtol=1e-10)
@@ -158,7 +159,7 @@ def test_projected_torque_does_not_accelerate_the_task():
     M, m_adm = random_spd(rng, 9), np.array([2.0, 3.0, 1.0])
     M_qq_inv = law.upper_inverse(M, 3)
     J, tau0 = rng.standard_normal((4, 9)), rng.standard_normal(9)
-    _, Lambda = law.task_space(J, m_adm, M_qq_inv)
+    _, Lambda = law.task_space(J, m_adm, M_qq_inv, law.TASK_INERTIA_REGULARIZATION)
     tau_n = law.project_nullspace(tau0, J, Lambda, m_adm, M_qq_inv)
     Mbar = law.inertia_bar(M, m_adm, 3)
     assert np.linalg.norm(J @ np.linalg.solve(Mbar, tau0)) > 0.1
@@ -246,9 +247,15 @@ def test_torque_saturation_and_compensation_by_hand():
     np.testing.assert_allclose(comp, [8 - 9 + 0.5, 12 - 13 + 0.25], rtol=1e-15)
     assert not np.any(law.compensation_torque(M, np.ones(2), np.ones(2), 0.0, 2))
     tau = np.array([0.0, 0.0, 200.0, -10.0])
-    tau_q = law.upper_body_torque(tau, np.array([1.0, 1.0]), np.array([0.0, -200.0]), 2,
-                                  np.array([150.0, 150.0]), True)
+    # tau_q = tau[2:] + comp + g = (200 - 1 + 0.5 + 0, -10 - 1 + 0.25 - 200), clipped to 150.
+    tau_q, applied = law.upper_body_torque(tau, M, np.array([1.0, -1.0]), np.array([0.5, 0.25]),
+                                           1.0, np.array([0.0, -200.0]), 2,
+                                           np.array([150.0, 150.0]), True)
     np.testing.assert_array_equal(tau_q, [150.0, -150.0])
+    np.testing.assert_allclose(applied, comp, rtol=1e-15)
+    unclipped, _ = law.upper_body_torque(tau, M, np.array([1.0, -1.0]), np.array([0.5, 0.25]),
+                                         1.0, np.array([0.0, -200.0]), 2, np.full(2, np.inf), False)
+    np.testing.assert_allclose(unclipped, [199.5, -210.75], rtol=1e-15)
     np.testing.assert_array_equal(saturate(np.array([3.0, -0.5]), 1.0), [1.0, -0.5])
 
 
@@ -275,8 +282,8 @@ def _law_by_hand(robot_plants, config, x, rdd, m_adm, plant, pose_des):
                                    np.asarray(config.joint_damping, float), m_adm, setup,
                                    shortfall, gradient)
     coupling, gravity = law.coupling_and_gravity(plant, context, without_base, setup)
-    comp = law.compensation_torque(robot.M, rdd, coupling, 1.0, setup.nr)
-    tau_q = law.upper_body_torque(tau, comp, gravity, setup.nr, setup.torque_limits, setup.limited)
+    tau_q, _ = law.upper_body_torque(tau, robot.M, rdd, coupling, 1.0, gravity, setup.nr,
+                                     setup.torque_limits, setup.limited)
     return tau[: setup.nr], tau_q
 
 

@@ -51,7 +51,8 @@ def _potential_and_damping(robot, pose_des, gains, setup):
     inner_values = None
     if setup.double_diagonalization:
         M_qq_inv = law.upper_inverse(robot.M, setup.nr)
-        inner_values, _ = law.task_space(J_task, gains.m_adm, M_qq_inv)
+        inner_values, _ = law.task_space(J_task, gains.m_adm, M_qq_inv,
+                                         law.TASK_INERTIA_REGULARIZATION)
     D_qq = law.damping_matrix(gains.joint_damping, J_task, inner_values, gains.stiffness,
                               setup.damping_ratio, setup.nr, setup.double_diagonalization)
     return energy, D_qq

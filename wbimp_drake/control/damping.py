@@ -1,21 +1,44 @@
 """Damping design by double diagonalization (Albu-Schaeffer et al. 2003; DESIGN 7)."""
 
 import numpy as np
+from numba.extending import overload, register_jitable
 
 
+def has_cholesky_factor(matrix):
+    """Whether the symmetric ``matrix`` is positive definite (LAPACK's Cholesky succeeds)."""
+    try:
+        np.linalg.cholesky(matrix)
+        return True
+    except np.linalg.LinAlgError:
+        return False
+
+
+@overload(has_cholesky_factor)
+def _has_cholesky_factor_compiled(matrix):
+    # numba catches only Exception itself; its cholesky raises only for this reason.
+    def implementation(matrix):
+        try:
+            np.linalg.cholesky(matrix)
+            return True
+        except Exception:
+            return False
+
+    return implementation
+
+
+@register_jitable
 def singularity_damping(inner_values, regularization):
     """What to add to the diagonal of J Mbar^-1 J^T before inverting it.
 
     Zero away from singularities, so Lambda and the null-space projector are exact
     there; near one (smallest eigenvalue below ``regularization``) the difference, so
-    the inverse stays bounded.
+    the inverse stays bounded. Compiled by numba on the controller's float path
+    (common/jit.py).
     """
-    shifted = inner_values - regularization * np.eye(inner_values.shape[0])
-    try:  # the common case, cheaply: a Cholesky factor exists iff all eigenvalues > regularization
-        np.linalg.cholesky(shifted)
+    # The common case, cheaply: a Cholesky factor exists iff all eigenvalues > regularization.
+    if has_cholesky_factor(inner_values - regularization * np.eye(inner_values.shape[0])):
         return 0.0
-    except np.linalg.LinAlgError:
-        smallest = float(np.linalg.eigvalsh(0.5 * (inner_values + inner_values.T)).min())
+    smallest = np.linalg.eigvalsh(0.5 * (inner_values + inner_values.T)).min()
     return max(0.0, regularization - smallest)
 
 
@@ -43,6 +66,7 @@ def modal_damping(Lambda, K, damping_ratio):
     return 2.0 * Q @ np.diag(damping_ratio * np.sqrt(np.maximum(k0, 0.0))) @ Q.T
 
 
+@register_jitable
 def modal_damping_from_inverse(inner, stiffness, damping_ratio):
     """``modal_damping`` for a diagonal K, from J Mbar^-1 J^T = Lambda^-1 with one eigh.
 
@@ -54,7 +78,7 @@ def modal_damping_from_inverse(inner, stiffness, damping_ratio):
         inner: Lambda^-1 (symmetric positive definite).
         stiffness: the diagonal of K (> 0).
     """
-    root = np.sqrt(np.asarray(stiffness, dtype=float))
+    root = np.sqrt(np.asarray(stiffness, dtype=np.float64))
     w2, Z = np.linalg.eigh(root[:, None] * inner * root[None, :])
     modes = Z / np.sqrt(w2)
     return 2.0 * damping_ratio * (root[:, None] * (modes @ Z.T) * root[None, :])

@@ -119,6 +119,7 @@ class _ImpedanceShell:
         self._config = config
         self._setup = ImpedanceLawSetup.from_config(model, config)
         self._scalar = T
+        self._compiled = T is float  # numba's float path (common/jit.py)
         self._plant = robot_plants.plant_for(T)
         self._tcp = self._plant.GetFrameByName(model.tcp_frame)
         self._nr = model.num_base
@@ -321,7 +322,7 @@ class _ImpedanceShell:
             self._parameter(context, self._stiffness_index),
             self._parameter(context, self._damping_index),
             self._m_adm.Eval(context) if setup.uses_mbar else None,
-            setup, shortfall, gradient,
+            setup, shortfall, gradient, compiled=self._compiled,
         )
         coupling, gravity = law.coupling_and_gravity(
             plant, plant_context, self._context_without_base.Eval(context), setup
@@ -334,22 +335,20 @@ class _ImpedanceShell:
     def _calc_tau_virt(self, context, output):
         output.SetFromVector(self._terms.Eval(context).tau[: self._nr])
 
-    def _compensation_torque(self, context, terms):
-        weight = self._parameter(context, self._compensation_index)[0]
-        return law.compensation_torque(
-            terms.mass, self._rdd_des.Eval(context), terms.coriolis_coupling, weight, self._nr
+    def _torques(self, context):
+        """(tau_q, tau_comp) of eqs. (16)-(17) at the step's terms and rdd_des."""
+        terms, setup = self._terms.Eval(context), self._setup
+        return law.UPPER_BODY_TORQUE(self._compiled)(
+            terms.tau, terms.mass, self._rdd_des.Eval(context), terms.coriolis_coupling,
+            self._parameter(context, self._compensation_index)[0], terms.gravity, self._nr,
+            setup.torque_limits, setup.limited,
         )
 
     def _calc_tau_comp(self, context, output):
-        output.SetFromVector(self._compensation_torque(context, self._terms.Eval(context)))
+        output.SetFromVector(self._torques(context)[1])
 
     def _calc_tau_q(self, context, output):
-        terms = self._terms.Eval(context)
-        setup = self._setup
-        output.SetFromVector(law.upper_body_torque(
-            terms.tau, self._compensation_torque(context, terms), terms.gravity,
-            self._nr, setup.torque_limits, setup.limited,
-        ))
+        output.SetFromVector(self._torques(context)[0])
 
 
 @TemplateSystem.define("WholeBodyImpedanceController_")

@@ -6,11 +6,9 @@ Two kinds of function, kept apart:
   ``manipulability_gradient``) read a MultibodyPlant at a state held in a plant
   context the caller owns: the TCP pose and Jacobian, M, the bias terms and gravity,
   once per control step.
-- **Numerics** (everything else) are functions of numpy arrays and numbers only: no
-  pydrake objects, no loops over Python objects, no closures, so that a float path
-  can compile them. The scalar type is the arrays' own: float arrays, or object
-  arrays of AutoDiffXd for Linearize; the only calls that depend on it are
-  ``common.scalars.inverse`` and ``float_values`` and this module's ``determinant``.
+- **Numerics** (control/impedance_numerics.py, re-exported here) are functions of
+  numpy arrays and numbers only, for float arrays and object arrays of AutoDiffXd
+  (Linearize) alike; numba compiles them for the float path from the same source.
 
 Coordinates are the robot's independent ones, y = (r, q); ``ImpedanceLawSetup``
 (control/impedance_config.py) holds the indices and gains fixed by the
@@ -24,11 +22,31 @@ import numpy as np
 
 from pydrake.multibody.tree import JacobianWrtVariable
 
-from wbimp_drake.common.scalars import float_values, inverse, saturate
-from wbimp_drake.control.damping import modal_damping_from_inverse, singularity_damping
-
-# Smallest eigenvalue of J Mbar^-1 J^T (1/kg scale) kept near singular configurations.
-TASK_INERTIA_REGULARIZATION = 1e-6
+from wbimp_drake.common.scalars import float_values
+from wbimp_drake.control.impedance_numerics import (  # noqa: F401 (the law's numerics, re-exported)
+    TASK_INERTIA_REGULARIZATION,
+    TORQUE_KERNEL,
+    UPPER_BODY_TORQUE,
+    add_manipulability_torque,
+    compensation_torque,
+    damping_matrix,
+    determinant,
+    inertia_bar,
+    manipulability,
+    manipulability_shortfall,
+    project_nullspace,
+    rotation_error,
+    solve_inertia_bar,
+    solve_inertia_bar_columns,
+    spring,
+    task_error,
+    task_jacobian,
+    task_space,
+    torque_kernel,
+    torso_torque,
+    upper_body_torque,
+    upper_inverse,
+)
 # Step of the central differences of the manipulability (rad).
 MANIPULABILITY_STEP = 1e-6
 
@@ -70,7 +88,9 @@ def evaluate_robot(plant, plant_context, tcp, setup):
     M = plant.CalcMassMatrix(plant_context)
     if setup.has_couplings:
         M = setup.S.T @ M @ setup.S
-    return RobotAtState(p_WT=p_WT, R_WT=R_WT, quaternion=quaternion, J=J, M=M)
+    # Writable C-ordered arrays, whatever the plant returns: one signature for numba.
+    return RobotAtState(p_WT=np.array(p_WT), R_WT=np.ascontiguousarray(R_WT),
+                        quaternion=quaternion, J=np.ascontiguousarray(J), M=np.ascontiguousarray(M))
 
 
 def coupling_and_gravity(plant, plant_context, context_without_base, setup):
@@ -116,216 +136,27 @@ def manipulability_gradient(plant, scratch_context, q, tcp, setup, step=MANIPULA
     return np.array(gradient)
 
 
-# --- numerics: the TCP task -----------------------------------------------------------
-
-
-def task_jacobian(R_WT, J, axes, rotation):
-    """d x~ / d yd for small errors: the translation rows of the task axes, then (with
-    rotation) the TCP's angular velocity in its own frame, where K_r acts."""
-    rows = J[3:][axes]
-    if rotation:
-        return np.vstack((rows, R_WT.T @ J[:3]))
-    return np.vstack((rows,))
-
-
-def rotation_error(quaternion, quaternion_des):
-    """(eta, eps) of the quaternion of R_des^T R_WT, as conj(q_des) q_WT.
-
-    In scalar arithmetic: for four-element products far cheaper than numpy calls.
-    The sign is chosen with eta >= 0 (the same rotation; V and tau do not depend on it).
-    """
-    w_d, x_d, y_d, z_d = quaternion_des
-    norm = (w_d * w_d + x_d * x_d + y_d * y_d + z_d * z_d) ** 0.5
-    w_d, x_d, y_d, z_d = w_d / norm, x_d / norm, y_d / norm, z_d / norm
-    w, x, y, z = quaternion
-    eta = w_d * w + x_d * x + y_d * y + z_d * z
-    # eps = w_d v - w v_d - v_d x v
-    eps = np.array([
-        w_d * x - w * x_d - (y_d * z - z_d * y),
-        w_d * y - w * y_d - (z_d * x - x_d * z),
-        w_d * z - w * z_d - (x_d * y - y_d * x),
-    ])
-    if eta < 0:
-        return -eta, -eps
-    return eta, eps
-
-
-def task_error(p_WT, quaternion, pose_des, axes, rotation):
-    """x~ of eq. (11): the translation error on the task axes, then eps (rotation)."""
-    translation = (p_WT - pose_des[:3])[axes]
-    if not rotation:
-        return translation
-    return np.concatenate([translation, rotation_error(quaternion, pose_des[3:])[1]])
-
-
-def spring(p_WT, quaternion, J_task, pose_des, stiffness, axes, rotation):
-    """(tau_imp over y, V_imp): eqs. (12)-(13), tau_imp = -(dV_imp/dy)^T.
-
-    V_imp = 1/2 x~_t^T K_t x~_t + 2 eps^T K_r eps: the translation spring, plus the
-    rotation error as the vector part eps of the quaternion of R_des^T R, whose
-    stiffness is K_r for small angles.
-    """
-    n_t = len(axes)
-    error = (p_WT - pose_des[:3])[axes]
-    force = stiffness[:n_t] * error
-    energy = 0.5 * error @ force
-    if rotation:
-        eta, eps = rotation_error(quaternion, pose_des[3:])
-        a, b, c = stiffness[n_t:] * eps
-        e_x, e_y, e_z = eps
-        # dV/dt = m_T . w_T for V = 2 eps^T K_r eps, with w_T the TCP's angular
-        # velocity in its own frame (the task Jacobian's rotation rows):
-        # m_T = 2 (eta K_r eps - eps x K_r eps).
-        m_T = [
-            2.0 * (eta * a - (e_y * c - e_z * b)),
-            2.0 * (eta * b - (e_z * a - e_x * c)),
-            2.0 * (eta * c - (e_x * b - e_y * a)),
-        ]
-        force = np.concatenate([force, m_T])
-        energy = energy + 2.0 * (e_x * a + e_y * b + e_z * c)
-    return -J_task.T @ force, energy
-
-
-# --- numerics: Mbar of eq. (20) and the task space ------------------------------------
-
-
-def inertia_bar(M, m_adm, nr):
-    """Mbar of eq. (20): the admittance inertia for the base, M_qq for q."""
-    Mbar = 0.0 * M
-    Mbar[nr:, nr:] = M[nr:, nr:]
-    for i in range(nr):
-        Mbar[i, i] = m_adm[i]
-    return Mbar
-
-
-def upper_inverse(M, nr):
-    """M_qq^-1: one inverse per step, which every solve with Mbar reuses."""
-    return inverse(M[nr:, nr:])
-
-
-def solve_inertia_bar(m_adm, M_qq_inv, b):
-    """Mbar^-1 b for the block-diagonal Mbar of eq. (20) (b: a vector or a matrix)."""
-    nr = m_adm.shape[0]
-    b_r = b[:nr] / (m_adm[:, None] if b.ndim == 2 else m_adm)
-    return np.concatenate([b_r, M_qq_inv @ b[nr:]])
-
-
-def task_space(J_task, m_adm, M_qq_inv, regularization=TASK_INERTIA_REGULARIZATION):
-    """(values of J Mbar^-1 J^T + damping I, Lambda = its inverse in the scalar type).
-
-    The damping is zero away from singularities, so that Lambda is exact there, and
-    keeps it finite near them.
-    """
-    inner = J_task @ solve_inertia_bar(m_adm, M_qq_inv, J_task.T)
-    inner_values = float_values(inner)
-    damping = singularity_damping(inner_values, regularization)
-    identity = np.eye(J_task.shape[0])
-    return inner_values + damping * identity, inverse(inner + damping * identity)
-
-
-def damping_matrix(joint_damping, J_task, inner_values, stiffness, damping_ratio, nr,
-                   double_diagonalization):
-    """D_qq over q, eq. (14): diag(joint_damping), plus with double diagonalization
-    J_q^T D_x J_q, D_x giving every TCP mode of (Lambda, K) the damping ratio.
-
-    ``inner_values`` and ``stiffness`` are float values: the derivatives of D_x
-    multiply qd, which is zero at rest.
-    """
-    D = np.diag(joint_damping)
-    if not double_diagonalization:
-        return D
-    D_x = modal_damping_from_inverse(inner_values, stiffness, damping_ratio)
-    J_q = J_task[:, nr:]
-    return J_q.T @ D_x @ J_q + D
-
-
-# --- numerics: the null space ---------------------------------------------------------
-
-
-def determinant(matrix):
-    """Determinant of a symmetric positive definite matrix, for any scalar type."""
-    if matrix.dtype != object:
-        return np.linalg.det(matrix)
-    a = np.array(matrix, dtype=object)
-    result = 1.0
-    for k in range(a.shape[0]):
-        result = result * a[k, k]
-        a[k + 1 :, k + 1 :] = a[k + 1 :, k + 1 :] - np.outer(a[k + 1 :, k], a[k, k + 1 :]) / a[k, k]
-    return result
-
-
-def manipulability(J, arm):
-    """m = sqrt(det(J_a J_a^T)) of the TCP Jacobian's arm columns."""
-    J_arm = J[:, arm]
-    return determinant(J_arm @ J_arm.T) ** 0.5
-
-
-def manipulability_shortfall(J, arm, threshold):
-    """m_0 - m: positive where the singularity avoidance acts."""
-    return threshold - manipulability(J, arm)
-
-
-def torso_torque(y, yd, torso, stiffness, damping, posture):
-    """The torso joint impedance over y: -K (y - y_0) - D yd on the torso joints."""
-    tau0 = np.zeros(y.size) * y[0]
-    if torso.size:
-        tau0[torso] = -stiffness * (y[torso] - posture[torso]) - damping * yd[torso]
-    return tau0
-
-
-def add_manipulability_torque(tau0, arm, gain, shortfall, gradient):
-    """tau0 plus -dV/dq on the arm for V = 1/2 k (m_0 - m)^2 (shortfall = m_0 - m > 0)."""
-    tau0[arm] = tau0[arm] + gain * shortfall * gradient
-    return tau0
-
-
-def project_nullspace(tau0, J_task, task_inertia, m_adm, M_qq_inv):
-    """N^T tau0 = tau0 - J^T Lambda J Mbar^-1 tau0: torques that do not move the TCP."""
-    return tau0 - J_task.T @ (task_inertia @ (J_task @ solve_inertia_bar(m_adm, M_qq_inv, tau0)))
-
-
-# --- numerics: the torques ------------------------------------------------------------
-
-
-def compensation_torque(M, rdd, coriolis_coupling, weight, nr):
-    """M_qr rdd + C_qr rd of eq. (17), scaled by ``weight`` (1 on, 0 off)."""
-    return weight * (M[nr:, :nr] @ rdd + coriolis_coupling)
-
-
-def upper_body_torque(tau, compensation, gravity, nr, torque_limits, limited):
-    """tau_q of eq. (16): the spring, damping and null-space torques on q, plus the
-    compensation and g_q, clipped to the torque limits when there are any."""
-    tau_q = tau[nr:] + compensation + gravity
-    if limited:
-        return saturate(tau_q, torque_limits)
-    return tau_q
+# --- the step's torque -----------------------------------------------------------------
 
 
 def whole_body_torque(robot, y, yd, pose_des, stiffness, joint_damping, m_adm, setup,
-                      shortfall=0.0, gradient=None):
+                      shortfall=0.0, gradient=None, compiled=False):
     """(tau over y, V_imp): tau_imp + tau_damp + the projected null-space torque.
 
-    Everything of one control step that does not depend on rdd_des. ``shortfall``
-    and ``gradient``: m_0 - m and dm/dq_arm when the manipulability task acts
-    (shortfall > 0), from ``manipulability_shortfall`` and ``manipulability_gradient``.
+    Everything of one control step that does not depend on rdd_des (``torque_kernel``).
+    ``shortfall`` and ``gradient``: m_0 - m and dm/dq_arm when the manipulability
+    task acts (shortfall > 0), from ``manipulability_shortfall`` and
+    ``manipulability_gradient``. ``compiled``: numba's float path (float inputs only).
     """
-    nr = setup.nr
-    J_task = task_jacobian(robot.R_WT, robot.J, setup.axes, setup.rotation)
-    tau, energy = spring(
-        robot.p_WT, robot.quaternion, J_task, pose_des, stiffness, setup.axes, setup.rotation
+    if not shortfall > 0:
+        shortfall, gradient = 0.0, np.zeros(setup.arm.size)
+    if m_adm is None:  # not read: constant damping and no null-space tasks
+        m_adm = np.ones(setup.nr)
+    return TORQUE_KERNEL(compiled)(
+        robot.p_WT, robot.R_WT, robot.quaternion, robot.J, robot.M, y, yd, pose_des,
+        stiffness, float_values(stiffness), joint_damping, m_adm, setup.axes,
+        (setup.rotation, setup.uses_mbar, setup.double_diagonalization, setup.has_nullspace_tasks),
+        setup.damping_ratio, (setup.torso_stiffness, setup.torso_damping, setup.posture),
+        shortfall, gradient, (float(setup.manipulability_gain), TASK_INERTIA_REGULARIZATION),
+        (setup.nr, setup.torso, setup.arm),
     )
-    inner_values = task_inertia = M_qq_inv = None
-    if setup.uses_mbar:
-        M_qq_inv = upper_inverse(robot.M, nr)
-        inner_values, task_inertia = task_space(J_task, m_adm, M_qq_inv)
-    D = damping_matrix(joint_damping, J_task, inner_values, float_values(stiffness),
-                       setup.damping_ratio, nr, setup.double_diagonalization)
-    tau[nr:] = tau[nr:] - D @ yd[nr:]
-    if setup.has_nullspace_tasks:
-        tau0 = torso_torque(y, yd, setup.torso, setup.torso_stiffness, setup.torso_damping,
-                            setup.posture)
-        if shortfall > 0:
-            tau0 = add_manipulability_torque(tau0, setup.arm, setup.manipulability_gain,
-                                             shortfall, gradient)
-        tau = tau + project_nullspace(tau0, J_task, task_inertia, m_adm, M_qq_inv)
-    return tau, energy

@@ -1,0 +1,58 @@
+"""One source, two paths: numerics written once in numpy, compiled by numba for floats.
+
+A function marked ``jitable`` is a plain Python function: called from Python it runs
+as written, for float arrays and for object arrays of AutoDiffXd alike (Linearize).
+``FloatKernel`` wraps one such function as the entry point of a compiled float path:
+``kernel(compiled)`` is the numba-compiled function (``cache=True``: compiled once
+per machine, then loaded from numba's cache) or the Python one. Inside compiled
+code, jitable functions call each other compiled; the few calls whose
+implementation depends on the scalar type (``float_values``, ``inverse``,
+``saturate``) get a float implementation for numba through ``overload``.
+
+``WBIMP_NUMBA=0`` in the environment turns the compiled path off (numpy everywhere).
+"""
+
+import os
+
+import numba
+import numpy as np
+from numba.extending import overload, register_jitable
+
+from wbimp_drake.common.scalars import float_values, inverse, saturate
+
+COMPILED = os.environ.get("WBIMP_NUMBA", "1") != "0"
+
+jitable = register_jitable
+
+
+class FloatKernel:
+    """A jitable function with its float path compiled on first use."""
+
+    def __init__(self, function):
+        self.python = function
+        self._compiled = None
+
+    def compiled(self):
+        if self._compiled is None:
+            self._compiled = numba.njit(cache=True)(self.python)
+        return self._compiled
+
+    def __call__(self, compiled):
+        """The function to call: compiled (if ``compiled`` and not turned off) or Python."""
+        return self.compiled() if compiled and COMPILED else self.python
+
+
+@overload(float_values)
+def _float_values_of_floats(array):
+    return lambda array: array
+
+
+@overload(inverse)
+def _inverse_of_floats(matrix):
+    # numba's inverse is Fortran-ordered: C order, as every other array of the kernels.
+    return lambda matrix: np.ascontiguousarray(np.linalg.inv(matrix))
+
+
+@overload(saturate)
+def _saturate_floats(value, limit):
+    return lambda value, limit: np.minimum(np.maximum(value, -limit), limit)
