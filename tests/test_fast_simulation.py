@@ -187,7 +187,7 @@ def test_prescribed_base_accelerates_as_the_plant_with_the_platform_force(justin
     scenario, robot_plants = justin
     scenario.platform.kind = kind
     robot, plant = robot_plants.model, robot_plants.float_plant
-    base = PrescribedBase(robot_plants, scenario.platform)
+    base = PrescribedBase(robot_plants, scenario.platform, pushed=True)
     context = base.CreateDefaultContext()
     tcp = plant.GetFrameByName(robot.tcp_frame)
     plant_context = plant.CreateDefaultContext()

@@ -183,7 +183,8 @@ def build_fast_simulation(scenario, *, meshcat=None):
 def _add_prescribed_base(builder, scenario, robot_plants, tau_q, admittance, controller, meshcat):
     """The ideal or lag platform's PrescribedBase; with a Meshcat, a SceneGraph that
     shows its state through a plant of its own."""
-    base = builder.AddNamedSystem("prescribed_base", PrescribedBase(robot_plants, scenario.platform))
+    base = builder.AddNamedSystem(
+        "prescribed_base", PrescribedBase(robot_plants, scenario.platform, pushed=scenario.push.is_active()))
     builder.Connect(tau_q, base.get_tau_q_input_port())
     builder.Connect(admittance.get_output_port(), base.get_admittance_input_port())
     builder.Connect(base.get_rigid_body_terms_output_port(), controller.get_rigid_body_terms_input_port())

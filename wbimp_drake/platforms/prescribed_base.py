@@ -17,6 +17,7 @@ scalar-convertible IdealPlatform and LagPlatform stay for Linearize).
 
 import numba
 import numpy as np
+from numba.extending import register_jitable
 
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.tree import JacobianWrtVariable
@@ -115,15 +116,46 @@ def upper_body_force(E, tau_q, G, x, coupled):
     return force
 
 
+# The platforms' own laws (platforms/ideal.py, platforms/lag.py), compiled from their source.
+_ideal_acceleration = register_jitable(ideal_acceleration)
+_lag_acceleration = register_jitable(lag_acceleration)
+_pade_delay = register_jitable(pade_delay)
+
+
+@numba.njit(cache=True)
+def prescribed_derivatives(x, M, h, tau_q, admittance, E, G, coupled, ideal, gains, delay, sizes):
+    """xdot = (v, a, qdd, w') of PrescribedBase: a from the ideal platform's law
+    (``gains`` = (kp, kd)) or the lag platform's (``gains`` = (bandwidth,), with the
+    Pade state w after the plant state when ``delay`` > 0); ``sizes`` = (n_r,
+    positions, plant state)."""
+    nr, npos, n = sizes
+    r, rd = x[:nr], x[npos:npos + nr]
+    r_des, rd_des, rdd_des = admittance[:nr], admittance[nr:2 * nr], admittance[2 * nr:]
+    if ideal:
+        a = _ideal_acceleration(r, rd, r_des, rd_des, rdd_des, gains[0], gains[1])
+        w_dot = x[n:] * 0.0
+    else:
+        w_dot, rd_cmd = _pade_delay(rd_des, x[n:], delay)
+        a = _lag_acceleration(rd, rd_cmd, gains[0])
+    qdd = upper_body_acceleration(M, h, upper_body_force(E, tau_q, G, x[:n], coupled), a, nr)
+    result = np.empty(x.size)
+    result[:npos] = x[npos:n]
+    result[npos:npos + nr] = a
+    result[npos + nr:n] = qdd
+    result[n:] = w_dot
+    return result
+
+
 class RigidBodyTerms:
     """M, C v and tau_g at one state, and h = C v - tau_g + d * v (the joint damping
     d): the plant's M vdot + h = tau_applied without pushes."""
 
-    __slots__ = ("M", "Cv", "g", "h")
+    __slots__ = ("M", "Cv", "g", "h", "kinetic_energy")
 
-    def __init__(self, M, Cv, g, damping_force=None):
+    def __init__(self, M, Cv, g, damping_force=None, v=None):
         self.M, self.Cv, self.g = M, Cv, g
         self.h = Cv - g if damping_force is None else Cv - g - damping_force
+        self.kinetic_energy = None if v is None else 0.5 * v @ (M @ v)
 
 
 class PrescribedBase(LeafSystem):
@@ -155,9 +187,10 @@ class PrescribedBase(LeafSystem):
     Args:
         robot_plants: the robot (RobotPlants); its float plant does the dynamics.
         platform: the scenario's PlatformConfig, kind "ideal" or "lag".
+        pushed: whether ``push_force`` will be connected (else it is never read).
     """
 
-    def __init__(self, robot_plants, platform):
+    def __init__(self, robot_plants, platform, pushed=False):
         super().__init__()
         if platform.kind not in PRESCRIBED_PLATFORMS:
             raise ConfigError(f"platform.kind {platform.kind!r} has no prescribed base")
@@ -174,8 +207,14 @@ class PrescribedBase(LeafSystem):
         self._G = coupling_force_matrix(model) if self._coupled else np.zeros((0, self._n))
         settings = getattr(platform, platform.kind)
         settings.validate()
-        self._settings = settings
-        self._delay = float(settings.delay) if self._kind == "lag" else 0.0
+        if self._kind == "ideal":
+            self._gains = np.array([settings.kp, settings.kd], dtype=float)
+            self._delay = 0.0
+        else:
+            self._gains = np.array([settings.bandwidth], dtype=float)
+            self._delay = float(settings.delay)
+        self._sizes = (self._nr, self._npos, self._n)
+        self._pushed = bool(pushed)
         num_extra = self._nr if self._delay > 0 else 0
         tcp = self._plant.GetFrameByName(model.tcp_frame)
         self._tcp_body_frame = tcp.body().body_frame()
@@ -218,9 +257,7 @@ class PrescribedBase(LeafSystem):
         return context.get_continuous_state_vector().CopyToVector()[: self._n]
 
     def EvalKineticEnergy(self, context):
-        M = self._terms.Eval(context).M
-        v = context.get_continuous_state_vector().CopyToVector()[self._npos : self._n]
-        return 0.5 * v @ (M @ v)
+        return self._terms.Eval(context).kinetic_energy
 
     # --- dynamics ------------------------------------------------------------------
 
@@ -234,45 +271,28 @@ class PrescribedBase(LeafSystem):
         damping_force = None if self._damping is None else -self._damping * x[self._npos :]
         value.set_value(RigidBodyTerms(
             plant.CalcMassMatrix(pc), plant.CalcBiasTerm(pc), plant.CalcGravityGeneralizedForces(pc),
-            damping_force))
+            damping_force, x[self._npos :]))
 
-    def _push_generalized_force(self, context):
-        """J^T F of the push at the TCP (None while nobody pushes), at the state
-        loaded by _calc_terms."""
+    def _push_generalized_force(self, context, x):
+        """J^T F of the push at the TCP at the state x (None while nobody pushes)."""
         force = self._push_force.Eval(context)
         if not np.any(force):
             return None
+        self._plant.SetPositionsAndVelocities(self._plant_context, x[: self._n])
         world = self._plant.world_frame()
         J = self._plant.CalcJacobianSpatialVelocity(
             self._plant_context, JacobianWrtVariable.kV, self._tcp_body_frame, self._p_BoTo_B, world, world
         )
         return J[3:].T @ force
 
-    def _commanded_acceleration(self, context, x):
-        """(a, the Pade state's derivative or None) of the platform model."""
-        nr, npos = self._nr, self._npos
-        adm = self._admittance.Eval(context)
-        r_des, rd_des, rdd_des = adm[:nr], adm[nr : 2 * nr], adm[2 * nr :]
-        r, rd = x[:nr], x[npos : npos + nr]
-        settings = self._settings
-        if self._kind == "ideal":
-            return ideal_acceleration(r, rd, r_des, rd_des, rdd_des, settings.kp, settings.kd), None
-        if self._delay == 0:
-            return lag_acceleration(rd, rd_des, settings.bandwidth), None
-        w_dot, rd_cmd = pade_delay(rd_des, x[self._n :], self._delay)
-        return lag_acceleration(rd, rd_cmd, settings.bandwidth), w_dot
-
     def DoCalcTimeDerivatives(self, context, derivatives):
-        npos, n = self._npos, self._n
         x = context.get_continuous_state_vector().CopyToVector()
         terms = self._terms.Eval(context)
         h = terms.h
-        if self._push_force.HasValue(context):
-            push = self._push_generalized_force(context)
+        if self._pushed:
+            push = self._push_generalized_force(context, x)
             if push is not None:
                 h = h - push
-        a, w_dot = self._commanded_acceleration(context, x)
-        tau_upper = upper_body_force(self._E, self._tau_q.Eval(context), self._G, x[:n], self._coupled)
-        qdd = upper_body_acceleration(terms.M, h, tau_upper, a, self._nr)
-        parts = (x[npos:n], a, qdd) if w_dot is None else (x[npos:n], a, qdd, w_dot)
-        derivatives.get_mutable_vector().SetFromVector(np.concatenate(parts))
+        derivatives.get_mutable_vector().SetFromVector(prescribed_derivatives(
+            x, terms.M, h, self._tau_q.Eval(context), self._admittance.Eval(context), self._E,
+            self._G, self._coupled, self._kind == "ideal", self._gains, self._delay, self._sizes))
