@@ -100,7 +100,8 @@ def test_physically_invalid_inertia_is_refused(tmp_path):
     scenario = preset("linear3dof")
     scenario.robot = RobotConfig(model=str(urdf), base_joints=["r"], tcp_frame="tcp", posture=[0, 0])
     scenario.impedance.joint_damping = [1.0]
-    with pytest.raises(ConfigError, match=r"does not parse: .*triangle inequality"):
+    with pytest.raises(ConfigError, match=r"link 'arm' has a physically invalid inertia "
+                       r"\(not positive or failing the triangle inequality\)"):
         build_closed_loop(scenario)
 
 
