@@ -173,6 +173,12 @@ def parse_model(plant, config, builtin_packages):
     """
     parser = make_parser(plant, config, builtin_packages)
     path = _model_path(parser, config)
+    package_xml = _enclosing_package_xml(path)
+    if package_xml is not None:
+        try:
+            parser.package_map().AddPackageXml(str(package_xml))
+        except RuntimeError:
+            pass  # its name is already mapped (robot.packages wins)
     text = None
     if path.suffix.lower() == ".urdf":
         convert = None
@@ -181,9 +187,6 @@ def parse_model(plant, config, builtin_packages):
 
             convert = viewable_mesh
         text = model_file.read_urdf(path, parser.package_map().ResolveUrl, convert)
-    package_xml = _enclosing_package_xml(path)
-    if package_xml is not None:
-        parser.package_map().AddPackageXml(str(package_xml))
     with _drake_messages() as messages:
         try:
             if text is not None and text.changed:
