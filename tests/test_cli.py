@@ -119,3 +119,17 @@ def test_reproduce_refuses_an_out_that_is_a_file(tmp_path, capsys):
     error = capsys.readouterr().err
     assert "wbimp reproduce: error: --out:" in error and "is not a directory" in error
     assert target.read_text() == "not a directory"
+
+
+def test_a_map_interrupted_after_its_npz_leaves_nothing(tmp_path, monkeypatch, capsys):
+    from wbimp_drake.output import plots
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(plots, "plot_polemap", interrupted)  # polemap.npz is written first
+    out = tmp_path / "out"
+    code = cli.main(["polemap", "--m-adm", "0.1:1:2", "--d-adm", "0.1:1:2", "--out", str(out)])
+    assert code == 130
+    assert "interrupted" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
