@@ -65,7 +65,7 @@ def test_robot_text_names_the_order_and_the_sampling_margin(tmp_path, capsys):
     assert "coordinates (the order of robot.posture):" in text
     assert text.index("shoulder_yaw_joint") < text.index("shoulder_pitch_joint") < text.index("elbow_joint")
     assert "base joints: base_planar" in text
-    assert "locked joints: finger_joint = 0" in text
+    assert "locked joints (1): finger_joint = 0" in text
     assert "fastest closed-loop pole:" in text and "x control period 0.001 s" in text
 
 

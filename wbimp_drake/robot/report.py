@@ -153,7 +153,7 @@ def format_report(report):
         )
     lines.append(f"base joints: {', '.join(report['base_joints'])}")
     locked = ", ".join(f"{item['joint']} = {item['value']:g}" for item in report["locked_joints"])
-    lines.append(f"locked joints: {locked or 'none'}")
+    lines.append(f"locked joints ({len(report['locked_joints'])}): {locked or 'none'}")
     lines.append(f"tcp frame: {report['tcp_frame']}; candidates: {', '.join(report['tcp_candidates'])}")
     heaviest = sorted(report["link_masses"].items(), key=lambda item: -item[1])[:12]
     masses = ", ".join(f"{name} {mass:.3g}" for name, mass in heaviest)
