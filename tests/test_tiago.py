@@ -66,3 +66,22 @@ def test_a_stopped_run_prints_no_final_tcp_error(tmp_path, capsys):
     assert code == 0
     assert "diverged at t = " in out
     assert "final TCP error" not in out
+
+
+def test_tiagos_visuals_are_meshes_meshcat_shows(tiago, tmp_path, monkeypatch):
+    from pydrake.geometry import GeometrySet, Mesh, Role
+    from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+    from pydrake.systems.framework import DiagramBuilder
+
+    from wbimp_drake.robot.model import add_robot
+
+    monkeypatch.setenv("WBIMP_MESH_CACHE", str(tmp_path))
+    plant, scene_graph = AddMultibodyPlantSceneGraph(DiagramBuilder(), time_step=0.0)
+    add_robot(plant, tiago.robot)
+    inspector = scene_graph.model_inspector()
+    frames = GeometrySet(inspector.GetAllFrameIds())
+    assert not inspector.GetGeometryIds(frames, Role.kProximity)
+    shapes = [inspector.GetShape(g) for g in inspector.GetGeometryIds(frames, Role.kIllustration)]
+    meshes = [shape for shape in shapes if isinstance(shape, Mesh)]
+    assert len(meshes) >= 40
+    assert {mesh.extension() for mesh in meshes} == {".obj"}
