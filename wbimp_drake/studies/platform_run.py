@@ -37,12 +37,10 @@ from wbimp_drake.output.files import atomic_directory, check_replaceable, output
 from wbimp_drake.loop.monitor import RunMonitor, port_value
 from wbimp_drake.scenario.loading import dump_scenario
 from wbimp_drake.scenario.schema import PlatformScenario
+from wbimp_drake.studies.whole_body_run import RUN_FILES
 
 # Frames per second of the Meshcat recording.
 _RECORDING_FPS = 30
-# Every file a platform run writes (recording.html only with html=True).
-PLATFORM_RUN_FILES = ("log.npz", "path.png", "steering.png", "wheel_speeds.png",
-                      "recording.html", "scenario.yaml", "summary.json")
 
 
 @dataclasses.dataclass
@@ -284,11 +282,11 @@ def run_platform_scenario(scenario, out_dir, *, html=True):
     summary."""
     _require_platform_study(scenario)
     out_dir = output_directory(out_dir)
-    check_replaceable(out_dir, PLATFORM_RUN_FILES, "wbimp run")
+    check_replaceable(out_dir, RUN_FILES, "wbimp run")
     log = simulate_platform(scenario)
     summary = summarize_platform(scenario, log)
     page = _recording(scenario, log) if html else None
-    with atomic_directory(out_dir, PLATFORM_RUN_FILES, "wbimp run") as tmp:
+    with atomic_directory(out_dir, RUN_FILES, "wbimp run") as tmp:
         _write_platform_run(tmp, scenario, log, summary, page)
     return summary
 

@@ -17,8 +17,11 @@ from wbimp_drake.scenario.loading import dump_scenario
 from wbimp_drake.scenario.overrides import apply_overrides  # noqa: F401 (sweep imports it here)
 from wbimp_drake.loop.simulation import SimulationLog, simulate
 
-# Every file a whole-body run writes (recording.html only with html=True).
+# Every file wbimp run writes, for a whole-body study (the first line) or a platform
+# study (the second), recording.html only with html=True: an --out that holds nothing
+# else is a previous run's output and is replaced as a whole.
 RUN_FILES = ("log.npz", "tcp.png", "energy.png", "base.png", "joint.png", "snapshots.png",
+             "path.png", "steering.png", "wheel_speeds.png",
              "recording.html", "scenario.yaml", "summary.json")
 
 
