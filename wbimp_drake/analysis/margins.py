@@ -229,8 +229,8 @@ def pade_delay_margin(A, B, C, D, order, structural, *, tau_max=10.0, steps=60):
 
 
 # The bandwidths the lowest stable one is searched among (rad/s), and bisection steps.
-BANDWIDTHS = np.geomspace(1e-2, 1e3, 16)
-BANDWIDTH_STEPS = 18
+BANDWIDTHS = np.geomspace(1e-2, 1e3, 12)
+BANDWIDTH_STEPS = 12
 
 
 def lag_scenario(scenario):

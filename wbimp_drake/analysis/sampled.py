@@ -42,38 +42,65 @@ CHUNK = 1024
 INVARIANCE_TOLERANCE = 1e-7
 
 
-# Higham's (2005) degree-13 Pade approximant of exp and its scaling threshold theta_13.
-_PADE13 = (64764752532480000.0, 32382376266240000.0, 7771770303897600.0,
-           1187353796428800.0, 129060195264000.0, 10559470521600.0, 670442572800.0,
-           33522128640.0, 1323241920.0, 40840800.0, 960960.0, 16380.0, 182.0, 1.0)
-_THETA13 = 5.371920351148152
+# Higham's (2005) Pade approximants of exp: degree -> (coefficients b_0..b_m, theta_m,
+# the largest 1-norm at which degree m is accurate to unit roundoff).
+_PADE = {
+    3: ((120.0, 60.0, 12.0, 1.0), 1.495585217958292e-2),
+    5: ((30240.0, 15120.0, 3360.0, 420.0, 30.0, 1.0), 2.539398330063230e-1),
+    7: ((17297280.0, 8648640.0, 1995840.0, 277200.0, 25200.0, 1512.0, 56.0, 1.0),
+        9.504178996162932e-1),
+    9: ((17643225600.0, 8821612800.0, 2075673600.0, 302702400.0, 30270240.0, 2162160.0,
+         110880.0, 3960.0, 90.0, 1.0), 2.097847961257068),
+    13: ((64764752532480000.0, 32382376266240000.0, 7771770303897600.0,
+          1187353796428800.0, 129060195264000.0, 10559470521600.0, 670442572800.0,
+          33522128640.0, 1323241920.0, 40840800.0, 960960.0, 16380.0, 182.0, 1.0),
+         5.371920351148152),
+}
 
 
 def batched_expm(M):
-    """exp of each matrix of a stack: scaling and squaring with the degree-13 Pade
-    approximant, each matrix at its own scaling.
+    """exp of each matrix of a stack: Higham's scaling and squaring, each matrix with
+    its own Pade degree and scaling.
 
     scipy.linalg.expm accepts stacks but loops over them one matrix at a time in
-    Python; this evaluates the whole batch in a few stacked products (checked
-    against scipy.linalg.expm in tests/test_sampled.py).
+    Python; this evaluates the batch in a few stacked products (checked against
+    scipy.linalg.expm in tests/test_sampled.py).
     """
     norms = np.abs(M).sum(axis=-2).max(axis=-1)  # 1-norms
+    degree = np.full(norms.shape, 13)
+    for m in (9, 7, 5, 3):
+        degree[norms <= _PADE[m][1]] = m
     with np.errstate(divide="ignore"):
-        squarings = np.maximum(0, np.ceil(np.log2(norms / _THETA13))).astype(int)
-    A = M / (2.0 ** squarings)[..., None, None]
-    b = _PADE13
-    eye = np.eye(M.shape[-1])
-    A2 = A @ A
-    A4 = A2 @ A2
-    A6 = A4 @ A2
-    U = A @ (A6 @ (b[13] * A6 + b[11] * A4 + b[9] * A2) + b[7] * A6 + b[5] * A4
-             + b[3] * A2 + b[1] * eye)
-    V = A6 @ (b[12] * A6 + b[10] * A4 + b[8] * A2) + b[6] * A6 + b[4] * A4 + b[2] * A2 + b[0] * eye
-    E = np.linalg.solve(V - U, V + U)
+        squarings = np.maximum(0, np.ceil(np.log2(norms / _PADE[13][1]))).astype(int)
+    E = np.empty_like(M)
+    for m in np.unique(degree):
+        group = degree == m
+        E[group] = _pade(M[group] / (2.0 ** squarings[group])[:, None, None], m)
     for k in range(int(squarings.max(initial=0))):
         more = squarings > k
         E[more] = E[more] @ E[more]
     return E
+
+
+def _pade(A, m):
+    """The degree-m Pade approximant (V - U)^-1 (V + U) of exp, for a stack A."""
+    b = _PADE[m][0]
+    eye = np.eye(A.shape[-1])
+    A2 = A @ A
+    if m == 13:
+        A4 = A2 @ A2
+        A6 = A4 @ A2
+        U = A @ (A6 @ (b[13] * A6 + b[11] * A4 + b[9] * A2) + b[7] * A6 + b[5] * A4
+                 + b[3] * A2 + b[1] * eye)
+        V = (A6 @ (b[12] * A6 + b[10] * A4 + b[8] * A2) + b[6] * A6 + b[4] * A4 + b[2] * A2
+             + b[0] * eye)
+    else:
+        powers = [eye, A2]
+        for _ in range(2, m // 2 + 1):
+            powers.append(powers[-1] @ A2)
+        U = A @ sum(b[2 * k + 1] * P for k, P in enumerate(powers))
+        V = sum(b[2 * k] * P for k, P in enumerate(powers))
+    return np.linalg.solve(V - U, V + U)
 
 
 def zero_order_hold(A, B, period):
