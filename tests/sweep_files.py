@@ -1,6 +1,7 @@
 """Small sweep files for the tests of wbimp_drake/studies/sweep/ (3-DOF, 7 x 6 grids)."""
 
 import numpy as np
+import pytest
 
 STIFFNESSES = [0.5, 1.0, 2.0, 5.0]
 # A 7 x 6 grid keeps each 3-DOF variant at a few milliseconds.
@@ -37,3 +38,20 @@ def assert_same_results(a, b):
         assert np.array_equal(a[name], b[name], equal_nan=True), name
     assert a["labels"] == b["labels"]
     assert np.array_equal(a["done"], b["done"])
+
+
+@pytest.fixture(scope="module")
+def sweep_file(tmp_path_factory):
+    """The 4-variant stiffness sweep file (import this fixture into a test module)."""
+    return write_sweep(tmp_path_factory.mktemp("spec"))
+
+
+@pytest.fixture(scope="module")
+def in_process(sweep_file, tmp_path_factory):
+    """read_sweep of the sweep computed in this process, the reference of the others."""
+    from wbimp_drake.studies.sweep import load_sweep_config, read_sweep, run_sweep
+
+    out = tmp_path_factory.mktemp("in_process") / "sweep.h5"
+    result = run_sweep(load_sweep_config(sweep_file), out, workers=1, show_progress=False)
+    assert result.backend == "in-process"
+    return read_sweep(out)

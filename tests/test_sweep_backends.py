@@ -11,23 +11,11 @@ import time
 
 import pytest
 
-from sweep_files import assert_same_results, write_sweep
+from sweep_files import assert_same_results
+from sweep_files import in_process, sweep_file  # noqa: F401 (fixtures)
 from wbimp_drake import cli
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.studies.sweep import backends, load_sweep_config, read_sweep, run_sweep
-
-
-@pytest.fixture(scope="module")
-def sweep_file(tmp_path_factory):
-    return write_sweep(tmp_path_factory.mktemp("spec"))
-
-
-@pytest.fixture(scope="module")
-def in_process(sweep_file, tmp_path_factory):
-    out = tmp_path_factory.mktemp("in_process") / "sweep.h5"
-    result = run_sweep(load_sweep_config(sweep_file), out, workers=1, show_progress=False)
-    assert result.backend == "in-process"
-    return read_sweep(out)
 
 
 def test_process_pool_gives_bit_identical_arrays(sweep_file, in_process, tmp_path):

@@ -10,6 +10,7 @@ import pytest
 from pydrake.common.yaml import yaml_load_typed
 
 from sweep_files import STIFFNESSES, assert_same_results, write_sweep
+from sweep_files import in_process, sweep_file  # noqa: F401 (fixtures)
 from wbimp_drake import cli
 from wbimp_drake.analysis.polemap import compute_polemap
 from wbimp_drake.common.errors import ConfigError
@@ -17,18 +18,6 @@ from wbimp_drake.scenario.loading import load_scenario, shipped_scenario
 from wbimp_drake.scenario.schema import Scenario
 from wbimp_drake.studies.sweep import backends, load_sweep_config, read_sweep, run_sweep
 from wbimp_drake.scenario.overrides import apply_overrides
-
-
-@pytest.fixture(scope="module")
-def sweep_file(tmp_path_factory):
-    return write_sweep(tmp_path_factory.mktemp("spec"))
-
-
-@pytest.fixture(scope="module")
-def in_process(sweep_file, tmp_path_factory):
-    out = tmp_path_factory.mktemp("in_process") / "sweep.h5"
-    run_sweep(load_sweep_config(sweep_file), out, workers=1, show_progress=False)
-    return read_sweep(out)
 
 
 def test_in_process_results_are_the_pole_maps_of_each_variant(sweep_file, in_process):
@@ -211,3 +200,12 @@ def test_ctrl_c_while_pydrake_loads_is_an_interruption(sweep_file, tmp_path, mon
     monkeypatch.setattr(cli, "run_sweep_command", missing)
     with pytest.raises(ImportError, match="no module named nothing"):
         cli.main(argv)
+
+
+def test_ctrl_c_while_the_arguments_are_parsed_is_an_interruption(monkeypatch, capsys):
+    def interrupted():
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "make_parser", interrupted)
+    assert cli.main(["sweep", "s.yaml", "--out", "o.h5"]) == 130
+    assert capsys.readouterr().err == "wbimp: interrupted\n"

@@ -12,14 +12,10 @@ import numpy as np
 import pytest
 
 from sweep_files import assert_same_results, write_sweep
+from sweep_files import sweep_file  # noqa: F401 (a fixture)
 from wbimp_drake import cli
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.studies.sweep import load_sweep_config, plan_sweep, read_sweep, run_sweep, store
-
-
-@pytest.fixture(scope="module")
-def sweep_file(tmp_path_factory):
-    return write_sweep(tmp_path_factory.mktemp("spec"))
 
 
 @pytest.fixture(scope="module")

@@ -247,8 +247,11 @@ def run_sweep_command(args):
 
 
 def main(argv=None):
-    parser = make_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = make_parser().parse_args(argv)
+    except KeyboardInterrupt:  # Ctrl+C before the command started
+        print("wbimp: interrupted", file=sys.stderr)
+        return 130
     handlers = {
         "polemap": run_polemap,
         "run": run_run,
