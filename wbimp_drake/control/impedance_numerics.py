@@ -124,7 +124,7 @@ def solve_inertia_bar(m_adm, M_qq_inv, b):
 def solve_inertia_bar_columns(m_adm, M_qq_inv, B):
     """Mbar^-1 B for a matrix B."""
     nr = m_adm.shape[0]
-    return np.concatenate((B[:nr] / np.expand_dims(m_adm, 1), M_qq_inv @ B[nr:]))
+    return np.concatenate((B[:nr] / m_adm.reshape((nr, 1)), M_qq_inv @ B[nr:]))
 
 
 @jitable
