@@ -1,4 +1,5 @@
-"""Double diagonalization (Albu-Schaeffer et al. 2003; docs/architecture.md, section 7) against closed forms.
+"""Double diagonalization (Albu-Schaeffer et al. 2003; docs/architecture.md, section 7)
+against closed forms.
 
 Lambda = Q Q^T, K = Q diag(k0) Q^T and D_x = 2 Q diag(xi sqrt(k0)) Q^T: in the modal
 coordinates z = Q^T x the mass-spring-damper Lambda x'' + D_x x' + K x = 0 splits into

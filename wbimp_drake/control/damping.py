@@ -1,4 +1,7 @@
-"""Damping design by double diagonalization (Albu-Schaeffer et al. 2003; docs/architecture.md, section 7)."""
+"""Damping design by double diagonalization (Albu-Schaeffer et al. 2003).
+
+The math: docs/architecture.md, section 7.
+"""
 
 import numpy as np
 from numba.extending import overload, register_jitable

@@ -158,7 +158,9 @@ class ImpedanceLawSetup:
         """From a RobotModel and a validated ImpedanceConfig."""
         nullspace = config.nullspace
         torso = _upper_indices(model, nullspace.torso_joints, "nullspace.torso_joints")
-        arm = _upper_indices(model, nullspace.manipulability_joints, "nullspace.manipulability_joints")
+        arm = _upper_indices(
+            model, nullspace.manipulability_joints, "nullspace.manipulability_joints"
+        )
         has_nullspace_tasks = nullspace.is_active()
         return cls(
             nr=model.num_base,
