@@ -62,6 +62,8 @@ def disturbance_ends(scenario):
         trajectory = scenario.tcp_motion.start + scenario.tcp_motion.duration
     if scenario.push.is_active():
         push = scenario.push.start + scenario.push.duration
+    elif scenario.operator_hand.is_active():  # the hand's release ends its disturbance
+        push = scenario.operator_hand.release_time()
     return {"trajectory": trajectory, "push": push}
 
 

@@ -19,6 +19,7 @@ from pydrake.systems.primitives import LogVectorOutput
 from wbimp_drake.loop.closed_loop import add_closed_loop
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.robot.model import vertical_reach
+from wbimp_drake.control.operator_hand import OperatorHand
 from wbimp_drake.control.tcp_commands import TcpPush, TcpTrajectory
 from wbimp_drake.common.validation import require_nonnegative, require_positive
 from wbimp_drake.loop.monitor import RunMonitor, port_value
@@ -208,6 +209,11 @@ def build_simulation(scenario, *, meshcat=None, fast=True):
     push = None
     if scenario.push.is_active():  # else nothing to evaluate at every integrator stage
         push = builder.AddNamedSystem("tcp_push", TcpPush(plant, systems.robot.tcp_frame, scenario.push))
+    elif scenario.operator_hand.is_active():  # E2's hand: a force like the push's
+        push = builder.AddNamedSystem("operator_hand", OperatorHand(
+            systems.robot_plants.float_plant, systems.robot.tcp_frame, scenario.operator_hand, start_pose[:3]))
+        builder.Connect(plant.get_state_output_port(), push.get_state_input_port())
+    if push is not None:
         builder.Connect(push.GetOutputPort("spatial_forces"), plant.get_applied_spatial_force_input_port())
         if systems.platform.reads("external_forces"):
             builder.Connect(push.GetOutputPort("spatial_forces"), systems.platform.inputs["external_forces"])

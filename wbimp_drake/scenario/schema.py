@@ -18,6 +18,7 @@ from wbimp_drake.platforms.base_trajectories import BaseTrajectoryConfig
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.control.impedance import ImpedanceConfig
 from wbimp_drake.platforms.registry import PLATFORM_KINDS, PlatformConfig  # noqa: F401
+from wbimp_drake.control.operator_hand import OperatorHandConfig
 from wbimp_drake.control.tcp_commands import PushConfig, TcpMotionConfig
 from wbimp_drake.robot.model import RobotConfig
 from wbimp_drake.loop.simulation import SimulationConfig, same_fields, validate_simulator
@@ -107,6 +108,7 @@ class Scenario:
     simulation: SimulationConfig = dataclasses.field(default_factory=SimulationConfig)
     tcp_motion: TcpMotionConfig = dataclasses.field(default_factory=TcpMotionConfig)
     push: PushConfig = dataclasses.field(default_factory=PushConfig)
+    operator_hand: OperatorHandConfig = dataclasses.field(default_factory=OperatorHandConfig)
 
     def validate(self):
         """Checks what can be checked without the robot model (the builder does the rest)."""
@@ -117,6 +119,12 @@ class Scenario:
         self.simulation.validate()
         self.tcp_motion.validate()
         self.push.validate()
+        self.operator_hand.validate()
+        if self.push.is_active() and self.operator_hand.is_active():
+            raise ConfigError(
+                f"operator_hand.stiffness is {self.operator_hand.stiffness} while push.force acts: "
+                "a scenario has a push or an operator's hand at the TCP, not both"
+            )
         if self.study not in STUDIES:
             raise ConfigError(f"study must be one of {', '.join(STUDIES)}, got {self.study!r}")
         if self.study != "whole_body":
