@@ -221,10 +221,6 @@ class _ImpedanceShell:
         """The desired TCP pose the controller was built with (7-vector)."""
         return self._tcp_target.copy()
 
-    def law_setup(self):
-        """The ImpedanceLawSetup the controller evaluates the law with."""
-        return self._setup
-
     def get_state_input_port(self):
         return self._state
 
