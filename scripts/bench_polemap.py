@@ -43,9 +43,10 @@ def main():
     scenario.polemap.d_adm = dataclasses.replace(scenario.polemap.d_adm, n=args.grid)
     n_points = 2 * args.grid * args.grid  # both compensation modes
 
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     compute_polemap(scenario, show_progress=False)
     fast_seconds = time.perf_counter() - start
+    fast_cpu = time.process_time() - cpu
 
     sweep = AdmittanceSweep(scenario)
     rng = np.random.default_rng(args.seed)
@@ -70,6 +71,8 @@ def main():
 
     costs = _sampled_and_margin_costs(scenario, args.margin_bandwidth)
     costs["sampled_over_continuous"] = round(costs["sampled_seconds"] / fast_seconds, 2)
+    # CPU seconds of this process: less sensitive than wall time to a busy machine
+    costs["sampled_over_continuous_cpu"] = round(costs.pop("_sampled_cpu") / fast_cpu, 2)
     naive_rate = args.naive_samples / naive_seconds
     fast_rate = n_points / fast_seconds
     print(
@@ -96,25 +99,27 @@ def _sampled_and_margin_costs(scenario, bandwidth):
     from wbimp_drake.analysis.sampled import sampled_maps
 
     m_values, d_values = scenario.polemap.m_adm.values(), scenario.polemap.d_adm.values()
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     sampled_maps(AdmittanceSweep(scenario), scenario, m_values, d_values)
-    sampled_seconds = time.perf_counter() - start
+    sampled_seconds, sampled_cpu = time.perf_counter() - start, time.process_time() - cpu
     lag = dataclasses.replace(scenario, platform=dataclasses.replace(
         scenario.platform, kind="lag", lag=dataclasses.replace(scenario.platform.lag,
                                                               bandwidth=bandwidth)))
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     margins = MarginSweep(lag)
     for compensation in (False, True):
         margins.delay_margins(m_values, d_values, compensation)
-    delay_seconds = time.perf_counter() - start
+    delay_seconds, delay_cpu = time.perf_counter() - start, time.process_time() - cpu
     start = time.perf_counter()
     bandwidths = BandwidthSweep(lag)
     for compensation in (False, True):
         bandwidths.margins(m_values, d_values, compensation)
     return {
         "sampled_seconds": round(sampled_seconds, 4),
+        "_sampled_cpu": sampled_cpu,
         "margin_platform": lag.platform.describe(),
         "delay_margin_seconds": round(delay_seconds, 3),
+        "delay_margin_cpu_seconds": round(delay_cpu, 3),
         "bandwidth_margin_seconds": round(time.perf_counter() - start, 3),
     }
 

@@ -141,6 +141,10 @@ def _linear(stiffness=100.0, joint_damping=(1.0, 1.0)):
     return AdmittanceSweep(scenario)
 
 
+def _justin():
+    return AdmittanceSweep(preset("justin"))
+
+
 # (loop, control period, m_adm, d_adm, compensation, simulated seconds)
 SIMULATED_CASES = {
     # a light joint with high damping (a pole near -1e4 1/s): the continuous verdict is
@@ -150,8 +154,8 @@ SIMULATED_CASES = {
     "3dof_uncompensated_1khz": (_linear, 0.001, 0.01, 0.01, False, 0.75),
     # a long control period: continuous stable, sampled unstable
     "3dof_compensated_33hz": (_linear, 0.03, 0.1, 2.0, True, 1.0),
-    "justin_compensated_1khz": (lambda: AdmittanceSweep(preset("justin")), 0.001, 7.5, 24.0, True, 1.5),
-    "justin_uncompensated_1khz": (lambda: AdmittanceSweep(preset("justin")), 0.001, 0.5, 1.0, False, 0.3),
+    "justin_compensated_1khz": (_justin, 0.001, 7.5, 24.0, True, 1.5),
+    "justin_uncompensated_1khz": (_justin, 0.001, 0.5, 1.0, False, 0.3),
 }
 DISAGREEING = ("3dof_stiff_joints_1khz", "3dof_compensated_33hz")
 

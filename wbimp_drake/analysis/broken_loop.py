@@ -48,7 +48,8 @@ def destinations(builder, source, within=None):
 
 def controller_cuts(builder, systems):
     """The sampled controller's outputs, as on the robot: tau_virt and tau_q."""
-    ports = (systems.controller.get_tau_virt_output_port(), systems.controller.get_tau_q_output_port())
+    controller = systems.controller
+    ports = (controller.get_tau_virt_output_port(), controller.get_tau_q_output_port())
     return [(port, destinations(builder, port)) for port in ports]
 
 

@@ -35,8 +35,8 @@ def _panel(axis, maps, values, *, label, unit, low_is_bad, markers, contour=None
         axis.clabel(lines, fmt=lambda v: f"{v:g} {unit}", fontsize=8)
     for name, (m_adm, d_adm) in (markers or {}).items():
         axis.plot(d_adm, m_adm, "r*", markersize=12, markeredgecolor="w")
-        axis.annotate(name, (d_adm, m_adm), textcoords="offset points", xytext=(6, 4),
-                      fontsize=8, fontweight="bold", color="w")
+        axis.annotate(name, (d_adm, m_adm), textcoords="offset points", xytext=(-8, 6),
+                      ha="right", fontsize=8, fontweight="bold", color="w")
     axis.set_title(label, fontsize=10)
     axis.set_xscale("log")
     axis.set_yscale("log")
@@ -46,7 +46,9 @@ def _panel(axis, maps, values, *, label, unit, low_is_bad, markers, contour=None
 def plot_margin_maps(maps, path, *, title="", markers=None, target=None):
     """Delay margins (top) and lowest stable lag bandwidths (bottom), without and with
     compensation. Dark red: unstable without delay / at every bandwidth; grey: no
-    delay destabilizes / every bandwidth is stable."""
+    delay destabilizes / every bandwidth is stable. ``markers`` ({name: (m_adm,
+    d_adm)}) are drawn on the compensated delay margin map, with the ``target``
+    delay margin's contour."""
     rows = [("delay margin", maps.delay, "s", True)]
     if maps.bandwidth:
         rows.append(("lowest stable lag bandwidth", maps.bandwidth, "rad/s", False))
@@ -56,7 +58,8 @@ def plot_margin_maps(maps, path, *, title="", markers=None, target=None):
         for axis, compensation in zip(row, (False, True)):
             mode = "with compensation" if compensation else "without compensation"
             mesh = _panel(axis, maps, values[compensation], label=f"{what}, {mode}", unit=unit,
-                          low_is_bad=low_is_bad, markers=markers,
+                          low_is_bad=low_is_bad,
+                          markers=markers if compensation and unit == "s" else None,
                           contour=target if unit == "s" else None)
         figure.colorbar(mesh, ax=row, shrink=0.9).set_label(f"{what} [{unit}]")
     for axis in axes[-1]:

@@ -65,7 +65,9 @@ class Recommendation:
     target: float  # the delay margin asked for (s)
     m_adm: float = float("nan")  # nan: no admittance on the grid reaches the target
     d_adm: float = float("nan")
-    delay_margin: float = float("nan")
+    delay_margin: float = float("nan")  # inf: no delay destabilizes it
+    at_grid_edge: bool = False  # the grid's lightest m_adm already keeps the margin
+    d_adm_range: tuple = ()  # the grid's d_adm that keep the margin at the grid row of m_adm
 
     def found(self):
         return bool(np.isfinite(self.m_adm))
@@ -74,8 +76,14 @@ class Recommendation:
         if not self.found():
             return (f"{self.platform}: no admittance on the grid keeps a delay margin of "
                     f"{self.target:g} s with compensation")
+        margin = (f"{self.delay_margin:.4g} s" if np.isfinite(self.delay_margin)
+                  else "unbounded: no delay destabilizes it")
+        edge = "; the grid's lightest m_adm: lower --m-adm to look further" if (
+            self.at_grid_edge) else ""
+        low, high = self.d_adm_range
         return (f"{self.platform}: m_adm = {self.m_adm:.4g}, d_adm = {self.d_adm:.4g} (delay "
-                f"margin {self.delay_margin:.4g} s >= {self.target:g} s, with compensation)")
+                f"margin {margin} >= {self.target:g} s with compensation, for d_adm from "
+                f"{low:.4g} to {high:.4g} on the grid{edge})")
 
 
 def recommend(margins, m_values, d_values, delay_map, target, steps=16):
@@ -102,6 +110,8 @@ def recommend(margins, m_values, d_values, delay_map, target, steps=16):
             else:
                 lo = mid
     result.m_adm, result.d_adm, result.delay_margin = hi, d_adm, margin
+    result.at_grid_edge = i == 0
+    result.d_adm_range = (float(d_values[feasible[i]].min()), float(d_values[feasible[i]].max()))
     return result
 
 
@@ -210,8 +220,8 @@ def _save_tune(out_dir, results, target):
 
     summary = [dataclasses.asdict(found) for _, found in results]
     for entry in summary:
-        entry.update({k: (None if not np.isfinite(v) else v) for k, v in entry.items()
-                      if isinstance(v, float)})
+        entry.update({k: (v if np.isfinite(v) else "inf" if v > 0 else None)
+                      for k, v in entry.items() if isinstance(v, float)})
     write_atomically(out_dir / "tune.json",
                      lambda tmp: Path(tmp).write_text(json.dumps(summary, indent=2) + "\n"))
     maps, found = results[-1]
