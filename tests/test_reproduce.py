@@ -16,6 +16,9 @@ SMALL = dataclasses.replace(
         platforms=("ideal",),
     ),
     lag_maps=dataclasses.replace(MANIFEST.lag_maps, labels=("lag_20_delay_0.2",)),
+    hardware_region=dataclasses.replace(
+        MANIFEST.hardware_region, quick_bandwidths=(20.0,), quick_delays=(0.0,)
+    ),
 )
 
 
@@ -37,7 +40,7 @@ def test_reproduce_writes_every_study_and_the_index(tmp_path):
     assert claims == groups
     assert [c["section"].split(":")[0] for c in claims] == [
         "Fig. 4", "Stability maps of Rollin' Justin (ideal platform)",
-        "Experiments on the ideal platform", "Beyond the paper",
+        "Experiments on the ideal platform", "Beyond the paper", "Beyond the paper",
     ]
     # The maps' claims hold on the coarse grid; the run was cut before its settle
     # window, so no claim on it holds.
@@ -45,4 +48,4 @@ def test_reproduce_writes_every_study_and_the_index(tmp_path):
         assert all(group["claims"].values()), group
     assert list(claims[2]["claims"].values()) == [False, False]
     assert "undetermined" in page
-    assert f"Claims held in {sum(all(c['claims'].values()) for c in claims)} of 4 result groups" in page
+    assert f"Claims held in {sum(all(c['claims'].values()) for c in claims)} of 5 result groups" in page

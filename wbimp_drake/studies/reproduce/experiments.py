@@ -7,6 +7,7 @@ import dataclasses
 import numpy as np
 
 from wbimp_drake.output import plots
+from wbimp_drake.platforms.presets import platform_overrides
 from wbimp_drake.output.files import write_atomically
 from wbimp_drake.studies.reproduce.claims import ExperimentRuns, Run
 from wbimp_drake.studies.reproduce.manifest import scenario_file
@@ -79,7 +80,7 @@ def _comparison_entry(out_dir, stem, platform, scenario, results, claims):
 def _experiment(manifest, experiment, platform, out_dir, meshcat):
     """One experiment on one platform: (its entries, the RunResult with compensation)."""
     scenario = manifest.sized(
-        apply_overrides(scenario_file(experiment.scenario), [f"platform.kind={platform}"])
+        apply_overrides(scenario_file(experiment.scenario), platform_overrides(platform))
     )
     stem = experiment.scenario.removesuffix(".yaml").removeprefix("justin_")
     entries, results, runs = [], {}, {}

@@ -19,10 +19,11 @@ import copy
 import dataclasses
 
 from wbimp_drake.common.errors import ConfigError
-from wbimp_drake.platforms.registry import platform_kind
+from wbimp_drake.platforms.presets import platform_overrides
 from wbimp_drake.scenario.loading import load_scenario, preset, shipped_scenario
 from wbimp_drake.scenario.overrides import apply_overrides
 from wbimp_drake.studies.reproduce import claims
+from wbimp_drake.studies.reproduce.hardware_region import HardwareRegion
 from wbimp_drake.studies.sweep import load_sweep_config
 
 
@@ -79,7 +80,8 @@ class Experiments:
         )),
         Experiment("justin_e3.yaml", (claims.e3_settles_quickly, claims.e3_unstable_without_compensation)),
     )
-    platforms: tuple = ("ideal", "type12")
+    # platform kinds or presets (wbimp_drake/platforms/presets.py)
+    platforms: tuple = ("ideal", "type12", "hardware_like")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -106,6 +108,7 @@ class Manifest:
     justin_maps: JustinMaps = JustinMaps()
     experiments: Experiments = Experiments()
     lag_maps: LagMaps = LagMaps()
+    hardware_region: HardwareRegion = HardwareRegion()  # studies/reproduce/hardware_region.py
     # The named admittances marked on Justin's maps and linearized exactly there:
     # (label, scenario file whose admittance it is).
     admittances: tuple = (("Table 3", "justin.yaml"), ("E3", "justin_e3.yaml"))
@@ -132,7 +135,7 @@ class Manifest:
         """Checks the experiments' platform kinds, and that every run a posture comes
         from is one the manifest simulates."""
         for platform in self.experiments.platforms:
-            platform_kind(platform, field="experiments.platforms")
+            platform_overrides(platform, field="experiments.platforms")
         scenarios = {e.scenario for e in self.experiments.experiments}
         for posture in self.justin_maps.run_postures:
             if posture.scenario not in scenarios or posture.platform not in self.experiments.platforms:

@@ -9,6 +9,7 @@ from pathlib import Path
 from wbimp_drake.output.files import make_directory, output_directory, write_atomically
 from wbimp_drake.studies.reproduce.claims import claim_groups
 from wbimp_drake.studies.reproduce.experiments import experiment_entries
+from wbimp_drake.studies.reproduce.hardware_region import hardware_region_entries
 from wbimp_drake.studies.reproduce.manifest import MANIFEST
 from wbimp_drake.studies.reproduce.maps import MapCache, fig4_entries, justin_entries, lag_entries
 from wbimp_drake.studies.reproduce.page import write_index
@@ -38,6 +39,7 @@ def reproduce(out_dir, quick=False, *, manifest=MANIFEST):
     for platform_entries in experiments.entries.values():
         entries += platform_entries
     entries += lag_entries(manifest, maps, out_dir)
+    entries += hardware_region_entries(manifest, out_dir)
     claims = claim_groups(entries)
     write_atomically(
         out_dir / "claims.json", lambda tmp: Path(tmp).write_text(json.dumps(claims, indent=2) + "\n")

@@ -1,0 +1,31 @@
+"""Named platform models: a platform kind with its settings, as ``--set`` overrides.
+
+``hardware_like`` is the lag platform on which the paper's three observations of
+Rollin' Justin hold together (wbimp_drake/studies/reproduce/hardware_region.py): E1
+without compensation stable but lightly damped, E3 without compensation at the
+torso-pitch torque limit within about 1.5 s, everything stable with compensation.
+From the command line it is::
+
+    wbimp run diagrams/justin_e3.yaml --set platform.kind=lag \\
+        --set platform.lag.bandwidth=100 --set platform.lag.delay=0
+"""
+
+from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.platforms.registry import PLATFORM_KINDS
+
+PLATFORM_PRESETS = {
+    "hardware_like": ("platform.kind=lag", "platform.lag.bandwidth=100", "platform.lag.delay=0"),
+}
+
+
+def platform_overrides(name, field="platform"):
+    """The overrides that put a scenario on platform ``name``: a kind of the registry
+    (its default settings) or a preset of PLATFORM_PRESETS; a ConfigError otherwise."""
+    if name in PLATFORM_PRESETS:
+        return list(PLATFORM_PRESETS[name])
+    if name in PLATFORM_KINDS:
+        return [f"platform.kind={name}"]
+    raise ConfigError(
+        f"{field} must be a platform kind ({', '.join(PLATFORM_KINDS)}) or a preset "
+        f"({', '.join(PLATFORM_PRESETS)}), got {name!r}"
+    )
