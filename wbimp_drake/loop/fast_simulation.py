@@ -37,6 +37,7 @@ from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 from wbimp_drake.control.admittance import validate_admittance
 from wbimp_drake.control.fast_controller import FastImpedanceController
 from wbimp_drake.control.impedance import pose_vector
+from wbimp_drake.control.operator_hand import OperatorHand
 from wbimp_drake.control.tcp_commands import TcpPush, TcpTrajectory
 from wbimp_drake.loop.simulation import check_workspace
 from wbimp_drake.platforms.prescribed_base import PRESCRIBED_PLATFORMS, PrescribedBase, supports_prescribed_base
@@ -112,11 +113,41 @@ def nominal_tcp_pose(robot_plants):
 def build_fast_simulation(scenario, *, meshcat=None):
     """build_simulation's (diagram, systems, loggers, visualizer), on the fast path;
     None where ``fast_path_unsupported`` says why not."""
-    config = scenario.simulation
     robot_plants = RobotPlants(scenario.robot)
     if fast_path_unsupported(scenario, robot_plants) is not None:
         return None
     builder = DiagramBuilder()
+    robot = robot_plants.model
+    loop = _add_controller_and_admittance(builder, scenario, robot_plants)
+    if scenario.platform.kind in PRESCRIBED_PLATFORMS:
+        plant, scene_graph = _add_prescribed_base(
+            builder, scenario, robot_plants, loop.tau_q, loop.admittance, loop.controller, meshcat)
+    else:
+        plant, scene_graph = _add_type12(builder, scenario, robot, loop.tau_q, loop.admittance)
+    state = plant.get_state_output_port()
+    builder.Connect(state, loop.controller.get_state_input_port())
+    loop.plant, loop.scene_graph = plant, scene_graph
+
+    start_pose = nominal_tcp_pose(robot_plants)
+    check_workspace(robot_plants, start_pose, scenario.tcp_motion)
+    trajectory = builder.AddNamedSystem("tcp_trajectory", TcpTrajectory(start_pose, scenario.tcp_motion))
+    builder.Connect(trajectory.get_output_port(), loop.controller.get_tcp_des_input_port())
+    loggers = _add_loggers(builder, scenario.simulation.log_period, loop, state, trajectory)
+    _add_push(builder, scenario, loop, state, start_pose, loggers)
+    visualizer = None
+    if meshcat is not None:
+        visualizer = MeshcatVisualizer.AddToBuilder(
+            builder, scene_graph, meshcat,
+            MeshcatVisualizerParams(role=Role.kIllustration, publish_period=1 / 30),
+        )
+    diagram = builder.Build()
+    diagram.set_name("whole_body_impedance_fast_simulation")
+    return diagram, loop, loggers, visualizer
+
+
+def _add_controller_and_admittance(builder, scenario, robot_plants):
+    """The admittance, the fused controller, its hold and the splits of both outputs
+    (a FastLoopSystems without plant yet)."""
     robot = robot_plants.model
     scenario.admittance.validate(num_axes=robot.num_base)
     nr = robot.num_base
@@ -126,65 +157,60 @@ def build_fast_simulation(scenario, *, meshcat=None):
     builder.Connect(admittance.get_output_port(), references.get_input_port())
     controller = builder.AddNamedSystem("impedance", FastImpedanceController(
         robot_plants, scenario.impedance, scenario.admittance.mass))
-    hold = builder.AddNamedSystem(
-        "commands_hold", ZeroOrderHold(config.control_period, controller.get_commands_output_port().size()))
+    hold = builder.AddNamedSystem("commands_hold", ZeroOrderHold(
+        scenario.simulation.control_period, controller.get_commands_output_port().size()))
     commands = builder.AddNamedSystem("commands_split", Demultiplexer(controller.split()))
     builder.Connect(controller.get_commands_output_port(), hold.get_input_port())
     builder.Connect(hold.get_output_port(), commands.get_input_port())
     builder.Connect(commands.get_output_port(0), admittance.get_input_port())
     builder.Connect(admittance.get_output_port(), controller.get_admittance_input_port())
-    tau_q = commands.get_output_port(1)
+    return FastLoopSystems(
+        plant=None, scene_graph=None, admittance=admittance, controller=controller,
+        robot=robot, robot_plants=robot_plants, tau_q=commands.get_output_port(1),
+        tau_comp=commands.get_output_port(2), r_des=references.get_output_port(0),
+        rd_des=references.get_output_port(1), holds=(hold, hold),
+    )
 
-    if scenario.platform.kind in PRESCRIBED_PLATFORMS:
-        plant, scene_graph = _add_prescribed_base(
-            builder, scenario, robot_plants, tau_q, admittance, controller, meshcat)
-        state = plant.get_state_output_port()
-    else:
-        plant, scene_graph = _add_type12(builder, scenario, robot, tau_q, admittance)
-        state = plant.get_state_output_port()
-    builder.Connect(state, controller.get_state_input_port())
 
-    start_pose = nominal_tcp_pose(robot_plants)
-    check_workspace(robot_plants, start_pose, scenario.tcp_motion)
-    trajectory = builder.AddNamedSystem("tcp_trajectory", TcpTrajectory(start_pose, scenario.tcp_motion))
-    builder.Connect(trajectory.get_output_port(), controller.get_tcp_des_input_port())
-    period = config.log_period
-    loggers = {
+def _add_loggers(builder, period, loop, state, trajectory):
+    """The loggers simulate() reads, every ``period`` (s)."""
+    return {
         "state": LogVectorOutput(state, builder, period),
-        "r_des": LogVectorOutput(references.get_output_port(0), builder, period),
-        "rd_des": LogVectorOutput(references.get_output_port(1), builder, period),
-        "tau_q": LogVectorOutput(tau_q, builder, period),
-        "tau_comp": LogVectorOutput(commands.get_output_port(2), builder, period),
+        "r_des": LogVectorOutput(loop.r_des, builder, period),
+        "rd_des": LogVectorOutput(loop.rd_des, builder, period),
+        "tau_q": LogVectorOutput(loop.tau_q, builder, period),
+        "tau_comp": LogVectorOutput(loop.tau_comp, builder, period),
         "tcp_des": LogVectorOutput(trajectory.get_output_port(), builder, period),
     }
+
+
+def _add_push(builder, scenario, loop, state, start_pose, loggers):
+    """The push at the TCP (or E2's operator hand), on the plant or the prescribed
+    base, logged."""
+    robot_plants, robot = loop.robot_plants, loop.robot
+    push = None
     if scenario.push.is_active():
         push = builder.AddNamedSystem("tcp_push", TcpPush(robot_plants.float_plant, robot.tcp_frame, scenario.push))
-        if isinstance(plant, PrescribedBase):
-            builder.Connect(push.GetOutputPort("force_W"), plant.get_push_force_input_port())
-        else:
-            builder.Connect(push.GetOutputPort("spatial_forces"), plant.get_applied_spatial_force_input_port())
-        loggers["push_force"] = LogVectorOutput(push.GetOutputPort("force_W"), builder, period)
-    visualizer = None
-    if meshcat is not None:
-        visualizer = MeshcatVisualizer.AddToBuilder(
-            builder, scene_graph, meshcat,
-            MeshcatVisualizerParams(role=Role.kIllustration, publish_period=1 / 30),
-        )
-    diagram = builder.Build()
-    diagram.set_name("whole_body_impedance_fast_simulation")
-    systems = FastLoopSystems(
-        plant=plant, scene_graph=scene_graph, admittance=admittance, controller=controller,
-        robot=robot, robot_plants=robot_plants, tau_q=tau_q, tau_comp=commands.get_output_port(2),
-        r_des=references.get_output_port(0), rd_des=references.get_output_port(1), holds=(hold, hold),
-    )
-    return diagram, systems, loggers, visualizer
+    elif scenario.operator_hand.is_active():  # E2's hand, as in build_simulation
+        push = builder.AddNamedSystem("operator_hand", OperatorHand(
+            robot_plants.float_plant, robot.tcp_frame, scenario.operator_hand, start_pose[:3]))
+        builder.Connect(state, push.get_state_input_port())
+    if push is None:
+        return
+    if isinstance(loop.plant, PrescribedBase):
+        builder.Connect(push.GetOutputPort("force_W"), loop.plant.get_push_force_input_port())
+    else:
+        builder.Connect(push.GetOutputPort("spatial_forces"), loop.plant.get_applied_spatial_force_input_port())
+    loggers["push_force"] = LogVectorOutput(push.GetOutputPort("force_W"), builder, scenario.simulation.log_period)
 
 
 def _add_prescribed_base(builder, scenario, robot_plants, tau_q, admittance, controller, meshcat):
     """The ideal or lag platform's PrescribedBase; with a Meshcat, a SceneGraph that
     shows its state through a plant of its own."""
     base = builder.AddNamedSystem(
-        "prescribed_base", PrescribedBase(robot_plants, scenario.platform, pushed=scenario.push.is_active()))
+        "prescribed_base", PrescribedBase(
+            robot_plants, scenario.platform,
+            pushed=scenario.push.is_active() or scenario.operator_hand.is_active()))
     builder.Connect(tau_q, base.get_tau_q_input_port())
     builder.Connect(admittance.get_output_port(), base.get_admittance_input_port())
     builder.Connect(base.get_rigid_body_terms_output_port(), controller.get_rigid_body_terms_input_port())
