@@ -1,6 +1,8 @@
-# E3 (Sect. 5, Figs. 10-11): the critical admittance, 2 % of the platform's mass,
-# touched lightly at the TCP. With compensation the TCP returns in about 1.5 s;
-# without it the loop is unstable.
+# E3 (Sect. 5, Figs. 10-11): the critical admittance, 2 % of the platform's mass.
+# The operator grips the TCP, pulls it 5 cm and lets go (as E2's hand,
+# control/operator_hand.py, for 1 s). With compensation "the whole transient only
+# takes about 1.5 s"; without it, touching the TCP destabilizes the loop, and the
+# robot reached the 230 Nm torso-pitch limit within 1.5 s.
 #   wbimp run diagrams/justin_e3.yaml --out out/e3
 #   wbimp run diagrams/justin_e3.yaml --set impedance.compensation=false --out out/e3_off
 preset: justin
@@ -8,10 +10,12 @@ description: "E3: critical admittance diag(3, 3, 1), diag(21, 21, 7)"
 admittance:
   mass: [3.0, 3.0, 1.0]
   damping: [21.0, 21.0, 7.0]
-push:
-  force: [20.0, 0.0, 0.0]
+operator_hand:
+  stiffness: 4000.0   # N/m, as E2's
+  damping: 100.0      # N s/m
+  displacement: [0.05, 0.0, 0.0]
   start: 0.3
-  duration: 0.5
-  ramp: 0.15
+  move: 0.5
+  hold: 0.5
 simulation:
-  duration: 5.0
+  duration: 10.0

@@ -52,3 +52,51 @@ def test_without_compensation_small_admittances_are_unstable_for_every_stiffness
     scale = min(1.0, stiffness) * 1e-2
     report = _report(scale, scale, stiffness, compensation=False)
     assert report.verdict == UNSTABLE, (stiffness, report.remaining)
+
+
+def _apparent_inertia(scenario, m_adm, compensation):
+    """The closed loop's inertia with the admittance (Sect. 3.5 and 4.1): the base obeys
+    M_adm rdd = ..., the upper body M_qr rdd + M_qq qdd = tau_q + ...; the compensation
+    tau_comp = M_qr rdd + ... removes M_qr from the upper body's row."""
+    import numpy as np
+
+    from wbimp_drake.robot.model import RobotPlants
+
+    plants = RobotPlants(scenario.robot)
+    plant, nr = plants.float_plant, plants.model.num_base
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, plants.model.posture)
+    M = plant.CalcMassMatrix(context)
+    apparent = M.copy()
+    apparent[:nr, :nr] = np.diag(m_adm)
+    apparent[:nr, nr:] = 0.0  # the admittance does not feel the upper body
+    if compensation:
+        apparent[nr:, :nr] = 0.0
+    return apparent
+
+
+def _min_symmetric_eigenvalue(matrix):
+    import numpy as np
+
+    return float(np.linalg.eigvalsh(0.5 * (matrix + matrix.T)).min())
+
+
+def test_the_overall_inertia_is_positive_definite_only_with_compensation():
+    """Sect. 3.5: "the resulting inertia matrix is positive definite, while this is not
+    the case if the coupling M_qr is uncompensated" (also Sect. 4.1: compensation makes
+    it symmetric again). Checked where the uncompensated loop is unstable: Fig. 4's
+    small-admittance corner of the 3-DOF robot and E3's admittance on Justin."""
+    import numpy as np
+
+    from wbimp_drake.scenario.loading import load_scenario, preset, shipped_scenario
+
+    linear = preset("linear3dof")
+    justin = load_scenario(shipped_scenario("justin_e3.yaml"))
+    for scenario, m_adm in ((linear, [0.1]), (justin, justin.admittance.mass)):
+        without = _apparent_inertia(scenario, m_adm, compensation=False)
+        with_compensation = _apparent_inertia(scenario, m_adm, compensation=True)
+        assert np.abs(without - without.T).max() > 1.0  # M_qr of kg
+        assert _min_symmetric_eigenvalue(without) < -0.1, scenario.description
+        np.testing.assert_allclose(with_compensation, with_compensation.T, rtol=0, atol=1e-12)
+        assert _min_symmetric_eigenvalue(with_compensation) > 0, scenario.description
+    assert _report(0.1, 0.1, 1.0, compensation=False).verdict == UNSTABLE

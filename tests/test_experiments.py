@@ -37,7 +37,9 @@ def test_e1_smoke(tmp_path):
 def test_e2_smoke(tmp_path):
     summary = run(tmp_path, "justin_e2.yaml", "simulation.duration=4.0")
     assert summary["stable"]
-    assert 0.03 < summary["tcp_error_max"] < 0.05  # "about 4 cm" off the equilibrium
+    # The hand moves its point 4 cm; the base gives way, so the TCP is less far off.
+    assert 0.015 < summary["tcp_error_max"] < 0.04
+    assert 50.0 < summary["push_force_peak"] < 160.0  # what the robot resists the hand with
     assert summary["base_travel_max"] > 0.2  # the base follows the pull
 
 
@@ -49,15 +51,16 @@ def test_e2_cut_before_the_release_is_undetermined(tmp_path):
     assert summary["settle_time"] is None
     assert summary["cut"] == {"trajectory": False, "push": True, "settle_window": True}
     assert summary["undetermined_because"].startswith("the run ends at 1.000 s, which cuts the push")
-    assert 0 < summary["push_force_peak"] <= 80.0 + 1e-9
+    assert 0 < summary["push_force_peak"] < 160.0
 
 
 def test_e3_with_compensation_settles_fast(tmp_path):
     summary = run(tmp_path, "justin_e3.yaml", "simulation.duration=3.0")
     scenario = load_scenario(shipped_scenario("justin_e3.yaml"))
-    release = scenario.push.start + scenario.push.duration
+    release = scenario.operator_hand.release_time()
     assert summary["stable"]
-    assert summary["settle_time"] - release < 3.0
+    assert summary["tcp_error_max"] > 0.02  # well out of the 1 cm band
+    assert summary["settle_time"] - release < 0.5
 
 
 def test_e3_without_compensation_diverges_and_stops_cleanly(tmp_path):
@@ -66,7 +69,9 @@ def test_e3_without_compensation_diverges_and_stops_cleanly(tmp_path):
     )
     assert not summary["stable"]
     assert summary["diverged"]
-    assert "torque limit" in summary["diverged_because"]
+    # The paper: torso pitch at 230 Nm within 1.5 s of the touch.
+    assert summary["diverged_because"] == "torso2_joint reached its torque limit"
+    assert summary["diverged_at"] < 4.0
     assert summary["all_finite"]
 
 

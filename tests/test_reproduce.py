@@ -45,7 +45,22 @@ def test_reproduce_writes_every_study_and_the_index(tmp_path):
     # The maps' claims hold on the coarse grid; the run was cut before its settle
     # window, so no claim on it holds.
     for group in (claims[0], claims[1]):
-        assert all(group["claims"].values()), group
-    assert list(claims[2]["claims"].values()) == [False, False]
+        assert all(claim["holds"] for claim in group["claims"]), group
+    for group in (claims[0], claims[1]):
+        assert all(claim["kind"] == "paper" for claim in group["claims"])
+    assert [c["name"] for c in claims[2]["claims"]] == [
+        "e3_transient_duration", "e3_back_fast_after_release", "e3_unstable_without_compensation",
+        "e3_limit_time_as_on_robot",
+    ]
+    assert [c["holds"] for c in claims[2]["claims"]] == [False] * 4
+    # The paper's numbers beside ours; the growth rate comes from the linearization.
+    transient, _, growth, limit = claims[2]["claims"]
+    assert (transient["paper"], transient["tolerance"], transient["unit"]) == (1.5, 0.75, "s")
+    assert growth["ours"] > 0 and limit["paper"] == 1.5
+    assert {c["kind"] for c in claims[3]["claims"]} == {"regression check"}
     assert "undetermined" in page
-    assert f"Claims held in {sum(all(c['claims'].values()) for c in claims)} of 5 result groups" in page
+    held = sum(all(c["holds"] for c in group["claims"]) for group in claims)
+    assert f"Claims held in {held} of 5 result groups" in page
+    assert page.count("<tr class=") == sum(len(group["claims"]) for group in claims)
+    assert "Where this reproduction deviates from the paper" in page
+    assert "damping ratio" in page

@@ -8,7 +8,7 @@ from wbimp_drake.analysis.polemap import PoleMap
 from wbimp_drake.analysis.stability import MARGINAL, STABLE, UNSTABLE, PoleReport
 from wbimp_drake.control.tcp_commands import PushConfig
 from wbimp_drake.scenario.schema import Scenario
-from wbimp_drake.studies.reproduce import claims
+from wbimp_drake.studies.reproduce import claims, experiment_claims
 from wbimp_drake.studies.reproduce.page import Entry
 
 TOLERANCE = 1e-8
@@ -65,25 +65,51 @@ def test_justin_verdict_claims_read_the_named_admittances():
     assert [check(result).holds for check in checks] == [False, True, False]
 
 
-def _run(stable, verdict=None, settle=None, reversals=0):
+METRICS = {
+    "grip": 0.3, "release": 1.3, "tcp_error_max": 0.025, "left_band_at": 0.5, "settle_fine": 1.0,
+    "pitch_swing": 0.01, "pitch_torque_swing": 10.0, "comp_torque_peak": 5.0, "error_peaks": 1,
+    "rd_des_peak": [0.5, 0.1, 0.1], "speed_limit": [0.5, 0.5, 0.5], "growth_rate": 0.1,
+    "window_error_max": 0.002, "window_reversals": 0, "window_base_back": 0.05,
+    "window_base_offset": 0.4,
+}
+
+
+def _run(stable, verdict=None, settle=None, reversals=0, diverged=None, **metrics):
     verdict = verdict or ("stable" if stable else "unstable")
-    return claims.Run({"stable": stable, "verdict": verdict, "settle_time": settle}, reversals)
+    summary = {"stable": stable, "verdict": verdict, "settle_time": settle,
+               "diverged_at": None if diverged is None else diverged[0],
+               "diverged_because": None if diverged is None else diverged[1]}
+    return claims.Run(summary, reversals, {**METRICS, **metrics})
 
 
-def _experiment(on, off):
+def _experiment(on, off, limited=None):
     scenario = Scenario(push=PushConfig(force=[20.0, 0.0, 0.0], start=0.3, duration=0.5, ramp=0.15))
-    return claims.ExperimentRuns(scenario, {True: on, False: off})
+    runs = {True: on, False: off}
+    if limited is not None:
+        runs["limited"] = limited
+    return claims.ExperimentRuns(scenario, runs)
 
 
+LIMIT = (2.5, "torso2_joint reached its torque limit")
 # Each experiment claim, runs it holds on (with, without compensation), and which it reads.
 HOLDING = [
-    (claims.e1_reaches_target, _run(True, settle=3.0), _run(True, settle=4.0), (True,)),
-    (claims.e1_stable_without_compensation, _run(True, settle=3.0), _run(True, settle=4.0), (False,)),
-    (claims.e2_converges_after_release, _run(True, settle=2.0), _run(True, settle=3.0), (True,)),
-    (claims.e2_more_base_reversals_without_compensation,
+    (experiment_claims.e1_reaches_target, _run(True, settle=3.0), _run(True, settle=4.0), (True,)),
+    (experiment_claims.e1_stable_without_compensation, _run(True, settle=3.0), _run(True, settle=4.0), (False,)),
+    (experiment_claims.e1_torso_pitch_swing, _run(True, settle=3.0), _run(True, settle=3.0, pitch_swing=0.1),
+     (True, False)),
+    (experiment_claims.e1_torso_pitch_torque_swing, _run(True, settle=3.0),
+     _run(True, settle=3.0, pitch_torque_swing=20.0), (True, False)),
+    (experiment_claims.e1_tcp_error, _run(True, settle=3.0), _run(True, settle=3.0, tcp_error_max=0.06), (True, False)),
+    (experiment_claims.e1_tcp_settling, _run(True, settle=3.0), _run(True, settle=3.0, settle_fine=2.0), (True, False)),
+    (experiment_claims.e2_converges_after_release, _run(True, settle=2.0), _run(True, settle=3.0), (True,)),
+    (experiment_claims.e2_base_moves_back_while_error_small, _run(True, settle=2.0), _run(True, settle=3.0), (True,)),
+    (experiment_claims.e2_more_base_reversals_without_compensation,
      _run(True, settle=2.0, reversals=1), _run(True, settle=3.0, reversals=4), (True, False)),
-    (claims.e3_settles_quickly, _run(True, settle=2.0), _run(False), (True,)),
-    (claims.e3_unstable_without_compensation, _run(True, settle=2.0), _run(False), (False,)),
+    (experiment_claims.e2_error_oscillates_without_compensation, _run(True, settle=2.0),
+     _run(True, settle=3.0, error_peaks=3), (True, False)),
+    (experiment_claims.e3_transient_duration, _run(True, settle=2.0), _run(False), (True,)),
+    (experiment_claims.e3_back_fast_after_release, _run(True, settle=1.6), _run(False), (True,)),
+    (experiment_claims.e3_unstable_without_compensation, _run(True, settle=2.0), _run(False, diverged=LIMIT), (False,)),
 ]
 
 
@@ -98,17 +124,51 @@ def test_an_experiment_claim_never_holds_on_an_undetermined_run(claim, on, off, 
         assert not claim(_experiment(runs[True], runs[False])).holds, compensation
 
 
-@pytest.mark.parametrize("settle, holds", [(0.8 + 2.9, True), (0.8 + 3.1, False)])
-def test_e3_is_back_within_3_s_of_the_release(settle, holds):
-    claim = claims.e3_settles_quickly(_experiment(_run(True, settle=settle), _run(False)))
+@pytest.mark.parametrize("settle, holds", [(0.5 + 2.2, True), (0.5 + 2.3, False), (0.5 + 0.7, False)])
+def test_e3_transient_is_the_papers_1_5_s_within_0_75_s(settle, holds):
+    claim = experiment_claims.e3_transient_duration(_experiment(_run(True, settle=settle), _run(False)))
     assert claim.holds is holds
-    np.testing.assert_allclose(claim.ours, settle - 0.8, rtol=0, atol=1e-12)
-    assert claim.paper + claim.tolerance == pytest.approx(3.0, abs=1e-12)
+    np.testing.assert_allclose(claim.ours, settle - 0.5, rtol=0, atol=1e-12)
+    assert (claim.paper, claim.tolerance, claim.unit) == (1.5, 0.75, "s")
+
+
+def test_e3_transient_needs_the_tcp_well_out_of_the_band():
+    weak = _run(True, settle=2.0, tcp_error_max=0.015)
+    assert not experiment_claims.e3_transient_duration(_experiment(weak, _run(False))).holds
+    never_left = _run(True, settle=2.0, left_band_at=None)
+    assert not experiment_claims.e3_transient_duration(_experiment(never_left, _run(False))).holds
+
+
+def test_e3_without_compensation_needs_growth_and_a_torque_limit_and_is_timed():
+    stable_rate = _run(False, diverged=LIMIT, growth_rate=-0.1)
+    assert not experiment_claims.e3_unstable_without_compensation(_experiment(_run(True), stable_rate)).holds
+    no_limit = _run(False, growth_rate=0.1)
+    assert not experiment_claims.e3_unstable_without_compensation(_experiment(_run(True), no_limit)).holds
+    fast = experiment_claims.e3_limit_time_as_on_robot(_experiment(_run(True), _run(False, diverged=LIMIT)))
+    assert fast.holds and fast.paper == 1.5
+    np.testing.assert_allclose(fast.ours, 2.5 - 0.3, rtol=0, atol=1e-12)
+    slow = _run(False, diverged=(4.0, "torso3_joint reached its torque limit"))
+    claim = experiment_claims.e3_limit_time_as_on_robot(_experiment(_run(True), slow))
+    assert not claim.holds and "torso3_joint" in claim.text
+
+
+def test_e2_window_and_velocity_limit():
+    reversing = _run(True, settle=2.0, window_reversals=1)
+    assert not experiment_claims.e2_base_moves_back_while_error_small(_experiment(reversing, _run(True))).holds
+    large = _run(True, settle=2.0, window_error_max=0.012)
+    assert not experiment_claims.e2_base_moves_back_while_error_small(_experiment(large, _run(True))).holds
+    assert experiment_claims.e2_velocity_limit(_experiment(_run(True), _run(True), _run(True, settle=2.0))).holds
+    over = _run(True, settle=2.0, rd_des_peak=[0.51, 0.1, 0.1])
+    assert not experiment_claims.e2_velocity_limit(_experiment(_run(True), _run(True), over)).holds
+    unused = _run(True, settle=2.0, rd_des_peak=[0.44, 0.1, 0.1])
+    assert not experiment_claims.e2_velocity_limit(_experiment(_run(True), _run(True), unused)).holds
 
 
 def test_fewer_base_reversals_without_compensation_do_not_count():
     result = _experiment(_run(True, settle=2.0, reversals=3), _run(True, settle=3.0, reversals=3))
-    assert not claims.e2_more_base_reversals_without_compensation(result).holds
+    assert not experiment_claims.e2_more_base_reversals_without_compensation(result).holds
+    once = _experiment(_run(True, settle=2.0, reversals=0), _run(True, settle=3.0, reversals=1))
+    assert not experiment_claims.e2_more_base_reversals_without_compensation(once).holds
 
 
 @pytest.mark.parametrize("suffices", [True, False])
@@ -120,11 +180,11 @@ def test_the_lag_verdict_is_a_regression_check_of_what_we_found(suffices):
     on_unstable = claims.lag_compensation_verdict(claims.LagMap(unstable, reference, suffices))
     assert on_stable.regression and on_unstable.regression
     assert (on_stable.holds, on_unstable.holds) == ((True, False) if suffices else (False, True))
-    assert on_stable.text == ("with compensation the whole grid is stable" if suffices
-                              else "compensation no longer keeps the whole grid stable")
+    assert on_stable.text == ("regression check: with compensation the whole grid is stable" if suffices
+                              else "regression check: compensation no longer keeps the whole grid stable")
     np.testing.assert_allclose(on_unstable.ours, 0.25, rtol=0, atol=1e-15)
     grows = claims.lag_unstable_region_grows(claims.LagMap(stable, reference, suffices))
-    assert grows.holds and not grows.regression
+    assert grows.holds and grows.regression
     assert not claims.lag_unstable_region_grows(claims.LagMap(reference, reference, suffices)).holds
 
 
@@ -135,6 +195,9 @@ def test_claim_groups_are_claims_json():
         Entry(section="S", caption="one run", figures=["a.png"], claims=[]),
         Entry(section="S", caption="both runs", figures=["b.png"], claims=[held, failed]),
     ]
-    assert claims.claim_groups(entries) == [
-        {"section": "S", "result": "both runs", "claims": {"it holds": True, "it fails": False}}
-    ]
+    assert claims.claim_groups(entries) == [{"section": "S", "result": "both runs", "claims": [
+        {"name": "a", "text": "it holds", "holds": True, "kind": "regression check",
+         "paper": None, "ours": None, "tolerance": None, "unit": ""},
+        {"name": "b", "text": "it fails", "holds": False, "kind": "paper",
+         "paper": 1.5, "ours": 2.0, "tolerance": None, "unit": ""},
+    ]}]

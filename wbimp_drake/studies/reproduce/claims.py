@@ -11,7 +11,7 @@ claim there says "did not hold" rather than guess.
 
 Claims marked ``regression=True`` are not the paper's: they record what this
 reproduction found beyond it (the lag platforms), so that a change which alters the
-finding is noticed. The mark does not enter claims.json.
+finding is noticed. claims.json and the page label them "regression check".
 """
 
 import dataclasses
@@ -19,11 +19,6 @@ import dataclasses
 import numpy as np
 
 from wbimp_drake.analysis.stability import STABLE, UNSTABLE
-
-# E3 (Sect. 5): "the TCP returns in about 1.5 s" after the touch; we claim under 3 s.
-E3_PAPER_SETTLE = 1.5  # s
-E3_SETTLE_TOLERANCE = 1.5  # s
-
 
 @dataclasses.dataclass(frozen=True)
 class Claim:
@@ -36,6 +31,16 @@ class Claim:
     ours: float | None = None  # the number the verdict rests on
     tolerance: float | None = None  # how far ours may be from the bound the text states
     regression: bool = False  # a check of our own finding, not a claim of the paper
+    unit: str = ""  # of paper, ours and tolerance
+
+    def record(self):
+        """The claim as claims.json holds it."""
+        return {
+            "name": self.name, "text": self.text, "holds": bool(self.holds),
+            "kind": "regression check" if self.regression else "paper",
+            "paper": self.paper, "ours": _finite(self.ours),
+            "tolerance": self.tolerance, "unit": self.unit,
+        }
 
 
 @dataclasses.dataclass
@@ -61,6 +66,7 @@ class Run:
 
     summary: dict  # the run's summary.json
     base_reversals: int  # sign changes of the base's forward velocity after the release
+    metrics: dict = dataclasses.field(default_factory=dict)  # see experiments.run_metrics
 
 
 @dataclasses.dataclass
@@ -68,13 +74,18 @@ class ExperimentRuns:
     """One experiment with (True) and without (False) compensation."""
 
     scenario: object  # the experiment's Scenario on this platform
-    runs: dict  # compensation -> Run
+    runs: dict  # compensation -> Run; "limited": with compensation and a velocity limit
+
+
+def _finite(value):
+    """A number for claims.json: None for none, or for one that is not finite (JSON has no inf)."""
+    return None if value is None or not np.isfinite(value) else float(value)
 
 
 def claim_groups(entries):
-    """claims.json: the section, result and claims of every entry that checks any."""
+    """claims.json: the section, result and claims (Claim.record) of every entry that checks any."""
     return [
-        {"section": e.section, "result": e.caption, "claims": {c.text: c.holds for c in e.claims}}
+        {"section": e.section, "result": e.caption, "claims": [c.record() for c in e.claims]}
         for e in entries
         if e.claims
     ]
@@ -158,81 +169,17 @@ def e3_admittance_unstable_without_compensation(result):
     )
 
 
-# Experiments E1-E3 (Sect. 5), on ExperimentRuns.
-
-def e1_reaches_target(result):
-    on = result.runs[True]
-    return Claim(
-        name="e1_reaches_target",
-        text="with compensation the TCP reaches its target (1 cm band)",
-        holds=_determined(on) and on.summary["stable"],
-    )
-
-
-def e1_stable_without_compensation(result):
-    off = result.runs[False]
-    return Claim(
-        name="e1_stable_without_compensation",
-        text="without compensation the loop still stays stable at Table 3's gains",
-        holds=_determined(off) and off.summary["stable"],
-    )
-
-
-def e2_converges_after_release(result):
-    on = result.runs[True]
-    return Claim(
-        name="e2_converges_after_release",
-        text="with compensation the TCP error converges after the release",
-        holds=_determined(on) and on.summary["stable"],
-    )
-
-
-def e2_more_base_reversals_without_compensation(result):
-    on, off = result.runs[True], result.runs[False]
-    return Claim(
-        name="e2_more_base_reversals_without_compensation",
-        text="without compensation the base reverses its direction more often",
-        holds=_determined(on, off) and off.base_reversals > on.base_reversals,
-        ours=float(off.base_reversals - on.base_reversals),
-    )
-
-
-def e3_settles_quickly(result):
-    on = result.runs[True]
-    settle = on.summary["settle_time"]
-    push = result.scenario.push
-    after_release = None if settle is None else settle - (push.start + push.duration)
-    return Claim(
-        name="e3_settles_quickly",
-        text="with compensation the TCP is back within 1 cm in under 3 s",
-        holds=bool(
-            _determined(on) and on.summary["stable"] and after_release is not None
-            and after_release < E3_PAPER_SETTLE + E3_SETTLE_TOLERANCE
-        ),
-        paper=E3_PAPER_SETTLE,
-        ours=after_release,
-        tolerance=E3_SETTLE_TOLERANCE,
-    )
-
-
-def e3_unstable_without_compensation(result):
-    off = result.runs[False]
-    return Claim(
-        name="e3_unstable_without_compensation",
-        text="without compensation the loop is unstable",
-        holds=_determined(off) and not off.summary["stable"],
-    )
-
-
 # Beyond the paper: Justin on lag platforms, on a LagMap.
 
 def lag_unstable_region_grows(result):
+    """Regression check: the unstable share of the grid grows on a lag platform."""
     share = result.polemap.unstable_share(compensated=False)
     return Claim(
         name="lag_unstable_region_grows",
-        text="without compensation the unstable region is larger than on the ideal platform",
+        text="regression check: without compensation the unstable region is larger than on "
+        "the ideal platform",
         holds=share > result.reference.unstable_share(compensated=False),
-        ours=share,
+        ours=share, unit="share of the grid", regression=True,
     )
 
 
@@ -240,13 +187,13 @@ def lag_compensation_verdict(result):
     """Regression check: compensation keeps the map stable where we found it did."""
     stable = _grid_stable(result.polemap)
     if result.compensation_suffices:
-        text, holds = "with compensation the whole grid is stable", stable
+        text, holds = "regression check: with compensation the whole grid is stable", stable
     else:
-        text, holds = "compensation no longer keeps the whole grid stable", not stable
+        text, holds = "regression check: compensation no longer keeps the whole grid stable", not stable
     return Claim(
         name="lag_compensation_verdict",
         text=text,
         holds=holds,
         ours=result.polemap.unstable_share(compensated=True),
-        regression=True,
+        regression=True, unit="share of the grid",
     )

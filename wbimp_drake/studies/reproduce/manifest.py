@@ -23,6 +23,7 @@ from wbimp_drake.platforms.presets import platform_overrides
 from wbimp_drake.scenario.loading import load_scenario, preset, shipped_scenario
 from wbimp_drake.scenario.overrides import apply_overrides
 from wbimp_drake.studies.reproduce import claims
+from wbimp_drake.studies.reproduce import experiment_claims as run_claims
 from wbimp_drake.studies.reproduce.hardware_region import HardwareRegion
 from wbimp_drake.studies.sweep import load_sweep_config
 
@@ -63,10 +64,21 @@ class JustinMaps:
 
 @dataclasses.dataclass(frozen=True)
 class Experiment:
-    """A scenario file simulated with and without compensation, and its claims."""
+    """A scenario file simulated with and without compensation, and its claims.
+
+    ``limited``: overrides of one more run with compensation, with a velocity limit
+    (admittance.max_force), for claims that read ExperimentRuns.runs["limited"];
+    ``linearize``: the claims read the run without compensation's growth rate.
+    """
 
     scenario: str
     claims: tuple
+    limited: tuple = ()
+    linearize: bool = False
+
+
+# E2's velocity-limited run: 0.5 m/s and 0.5 rad/s with Table 3's D_adm.
+E2_SPEED_LIMIT = ("admittance.max_force=[12.0, 12.0, 4.0]",)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -74,11 +86,20 @@ class Experiments:
     """Every experiment on every platform model."""
 
     experiments: tuple = (
-        Experiment("justin_e1.yaml", (claims.e1_reaches_target, claims.e1_stable_without_compensation)),
-        Experiment("justin_e2.yaml", (
-            claims.e2_converges_after_release, claims.e2_more_base_reversals_without_compensation,
+        Experiment("justin_e1.yaml", (
+            run_claims.e1_reaches_target, run_claims.e1_stable_without_compensation,
+            run_claims.e1_torso_pitch_swing, run_claims.e1_torso_pitch_torque_swing,
+            run_claims.e1_tcp_error, run_claims.e1_tcp_settling,
         )),
-        Experiment("justin_e3.yaml", (claims.e3_settles_quickly, claims.e3_unstable_without_compensation)),
+        Experiment("justin_e2.yaml", (
+            run_claims.e2_converges_after_release, run_claims.e2_base_moves_back_while_error_small,
+            run_claims.e2_more_base_reversals_without_compensation,
+            run_claims.e2_error_oscillates_without_compensation, run_claims.e2_velocity_limit,
+        ), limited=E2_SPEED_LIMIT),
+        Experiment("justin_e3.yaml", (
+            run_claims.e3_transient_duration, run_claims.e3_back_fast_after_release,
+            run_claims.e3_unstable_without_compensation, run_claims.e3_limit_time_as_on_robot,
+        ), linearize=True),
     )
     # platform kinds or presets (wbimp_drake/platforms/presets.py)
     platforms: tuple = ("ideal", "type12", "hardware_like")

@@ -21,8 +21,24 @@ class Entry:
     recording: str = ""  # a Meshcat recording, relative to the output directory
 
 
-def render(entries, elapsed):
-    """The page's HTML; ``elapsed`` is the reproduction's wall time (s)."""
+def _number(value):
+    if value is None:
+        return ""
+    return f"{value:.3g}" if isinstance(value, float) else str(value)
+
+
+def claim_rows(entries):
+    """One row per claim for the table at the top: section, claim, paper, ours, tolerance."""
+    return [
+        {"section": entry.section, "claim": claim, "paper": _number(claim.paper),
+         "ours": _number(claim.ours), "tolerance": _number(claim.tolerance)}
+        for entry in entries for claim in entry.claims
+    ]
+
+
+def render(entries, elapsed, deviations=()):
+    """The page's HTML; ``elapsed`` is the reproduction's wall time (s); ``deviations``
+    [(title, text)] of the modelling deviations (deviations.py)."""
     environment = jinja2.Environment(
         loader=jinja2.PackageLoader("wbimp_drake.studies.reproduce", "templates"),
         autoescape=True,
@@ -36,6 +52,8 @@ def render(entries, elapsed):
         elapsed=elapsed,
         held=sum(all(claim.holds for claim in entry.claims) for entry in checked),
         checked=len(checked),
+        rows=claim_rows(entries),
+        deviations=list(deviations),
         # Consecutive entries of one section share its heading.
         sections=[
             (section, list(group))
@@ -44,7 +62,7 @@ def render(entries, elapsed):
     )
 
 
-def write_index(out_dir, entries, elapsed):
+def write_index(out_dir, entries, elapsed, deviations=()):
     """Writes out_dir/index.html, all or nothing."""
-    page = render(entries, elapsed)
+    page = render(entries, elapsed, deviations)
     write_atomically(Path(out_dir) / "index.html", lambda tmp: Path(tmp).write_text(page))

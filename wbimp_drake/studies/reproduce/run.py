@@ -8,6 +8,7 @@ from pathlib import Path
 
 from wbimp_drake.output.files import make_directory, output_directory, write_atomically
 from wbimp_drake.studies.reproduce.claims import claim_groups
+from wbimp_drake.studies.reproduce.deviations import deviations
 from wbimp_drake.studies.reproduce.experiments import experiment_entries
 from wbimp_drake.studies.reproduce.hardware_region import hardware_region_entries
 from wbimp_drake.studies.reproduce.manifest import MANIFEST
@@ -20,7 +21,7 @@ def reproduce(out_dir, quick=False, *, manifest=MANIFEST):
     so); writes figures, recordings, claims.json and index.html into out_dir.
 
     Returns:
-        the claims.json groups: [{"section", "result", "claims": {text: held}}].
+        the claims.json groups: [{"section", "result", "claims": [Claim.record()]}].
     """
     start = time.perf_counter()
     if quick:
@@ -44,9 +45,10 @@ def reproduce(out_dir, quick=False, *, manifest=MANIFEST):
     write_atomically(
         out_dir / "claims.json", lambda tmp: Path(tmp).write_text(json.dumps(claims, indent=2) + "\n")
     )
+    found = deviations(entries)
     elapsed = time.perf_counter() - start
-    write_index(out_dir, entries, elapsed)
-    held = sum(all(group["claims"].values()) for group in claims)
+    write_index(out_dir, entries, elapsed, found)
+    held = sum(all(claim["holds"] for claim in group["claims"]) for group in claims)
     print(f"wrote {out_dir}: claims held in {held} of {len(claims)} result groups "
           f"({elapsed:.0f} s); open {out_dir / 'index.html'}")
     return claims

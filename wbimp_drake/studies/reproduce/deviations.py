@@ -1,0 +1,97 @@
+"""Where the reproduction deviates from the paper: the page's list, with the numbers
+that can be computed here computed (not copied)."""
+
+import numpy as np
+
+from wbimp_drake.studies.reproduce.manifest import scenario_file
+from wbimp_drake.studies.reproduce.maps import admittance_verdicts
+
+# Table 3: the Cartesian impedance's damping ratio.
+TABLE3_DAMPING_RATIO = 0.7
+
+
+def slowest_oscillation(report):
+    """(pole, damping ratio) of the decisive complex pole with the largest real part
+    (None, nan if every decisive pole is real)."""
+    poles = report.remaining
+    complex_poles = poles[np.abs(poles.imag) > 1e-6 * np.maximum(1.0, np.abs(poles))]
+    if complex_poles.size == 0:
+        return None, float("nan")
+    pole = complex_poles[np.argmax(complex_poles.real + 1e-12 * complex_poles.imag)]
+    return complex(pole), float(-pole.real / abs(pole))
+
+
+def _claim(entries, name):
+    for entry in entries:
+        for claim in entry.claims:
+            if claim.name == name:
+                return entry, claim
+    return None, None
+
+
+def _e1_tcp_text(entries):
+    entry, claim = _claim(entries, "e1_tcp_error")
+    measured = "" if claim is None else (
+        f" Here ({entry.section.lower()}) the TCP's peak error with compensation is "
+        f"{claim.ours:.2f} of the peak without."
+    )
+    return (
+        "Fig. 6 shows the TCP oscillating significantly without compensation; the simulation "
+        "does not show it." + measured + " On the ideal platform rd = rd_des exactly, so the "
+        "uncompensated coupling M_qr rdd is the admittance's own smooth acceleration along a "
+        "smooth trajectory: the torso absorbs it (its pitch and torque swing far more without "
+        "compensation, Fig. 8, which the claims check), and the TCP's error is mostly the "
+        "trajectory's tracking lag, the same in both runs. The paper names the base's "
+        "velocity controller, whose phase delay this platform does not have, as one cause "
+        "of the robot's TCP overshoot."
+    )
+
+
+def deviations(entries):
+    """[(title, text)] of the modelling deviations, for the page and the README."""
+    justin = scenario_file("justin.yaml")
+    e3 = scenario_file("justin_e3.yaml")
+    verdicts = admittance_verdicts(justin, [("Table 3", justin.admittance), ("E3", e3.admittance)])
+    pole, ratio = slowest_oscillation(verdicts["Table 3", True])
+    nullspace = justin.impedance.nullspace
+    return [
+        ("Justin's torso is centred over the base",
+         "The reference model mounts the torso 0.34 m off the base's centre; we centre it "
+         "(models/rollin_justin/README.md). That flips E3's uncompensated verdict: stable at "
+         "-0.30 1/s with the offset (the model README's figure), unstable here at "
+         f"{verdicts['E3', False].max_real:+.2f} 1/s (computed now)."),
+        ("The slowest compensated poles are less damped than Table 3's 0.7",
+         f"With Table 3's gains and compensation the decisive complex pole pair with the "
+         f"largest real part is {pole.real:.2f} +/- {abs(pole.imag):.2f}j, damping ratio "
+         f"{ratio:.2f}, against the {TABLE3_DAMPING_RATIO} Table 3 designs the Cartesian "
+         "impedance for: the double diagonalization damps the TCP's modes, the whole-body "
+         "loop with the admittance has slower, less damped ones."),
+        ("No self-collision avoidance; one null-space projector",
+         "The paper's controller has self-collision avoidance and a hierarchy of null-space "
+         "tasks. Here there is no collision avoidance, and the summed null-space torques "
+         "(torso posture, manipulability) go through one projector."),
+        ("The maps test only the M_qr part of the compensation",
+         "The pole maps linearize the loop at rest, where C_qr rd vanishes: they test the "
+         "compensation's M_qr rdd term only. The simulations apply both terms."),
+        ("The admittance's velocity limit",
+         "admittance.max_force bounds the base speed to max_force/d_adm. The paper's robot "
+         "has such limits; only E2's velocity-limited run uses one (claim e2_velocity_limit), "
+         "every other run and map has none."),
+        ("The null-space gains are ours",
+         f"Torso posture stiffness {nullspace.torso_stiffness} and damping "
+         f"{nullspace.torso_damping}, manipulability gain {nullspace.manipulability_gain:g} "
+         f"below {nullspace.manipulability_threshold:g}: the paper gives none."),
+        ("The operator is a model",
+         "E2's and E3's operator is a spring and damper gripping the TCP "
+         "(control/operator_hand.py); its stiffness, damping and timing are ours."),
+        ("The overall inertia matrix without compensation",
+         "The paper remarks that the inertia matrix is not positive definite without "
+         "compensation: the closed loop's inertia [[M_adm, 0], [M_qr, M_qq]] is not symmetric, "
+         "and its symmetric part has a negative eigenvalue at the admittances where the loop "
+         "is unstable; with compensation it is diag(M_adm, M_qq). tests/test_claims.py checks it."),
+        ("E1's TCP", _e1_tcp_text(entries)),
+        ("E3's time scale",
+         "On the robot E3 without compensation reached the 230 Nm torso-pitch limit within "
+         "1.5 s; on these platforms the loop grows far more slowly (claims "
+         "e3_unstable_without_compensation and e3_limit_time_as_on_robot)."),
+    ]

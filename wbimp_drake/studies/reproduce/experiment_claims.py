@@ -1,0 +1,220 @@
+"""The claims on the experiments E1-E3 (Sect. 5), as functions of ExperimentRuns.
+
+The paper's numbers and the tolerances of their checks are the constants below; the
+numbers the claims read of each run are experiments.run_metrics'. Like every claim
+(claims.py), none holds on an undetermined run.
+"""
+
+import numpy as np
+
+from wbimp_drake.studies.reproduce.claims import Claim, _determined
+
+# What the paper reports (Dietrich et al. 2016, Sect. 5) and the tolerances of its checks.
+# E3: "the whole transient only takes about 1.5 s". Our grip (diagrams/justin_e3.yaml)
+# pulls for 1 s, a duration the paper does not give: the tolerance is half its figure.
+E3_PAPER_TRANSIENT = 1.5  # s
+E3_TRANSIENT_TOLERANCE = 0.75  # s
+# E3: "the virtual equilibrium of the TCP is reached fast" after the release.
+E3_RETURN_BOUND = 0.5  # s
+# E3: the disturbance must take the TCP well out of the 1 cm band (twice it).
+E3_LEAVES_BAND = 0.02  # m
+# E3 without compensation: "within only 1.5 s ... 230 Nm in the first horizontal torso
+# axis"; we allow up to 3 s after the grip (the robot's operator stopped it at 1.5 s).
+E3_PAPER_LIMIT_TIME = 1.5  # s
+E3_LIMIT_TIME_TOLERANCE = 1.5  # s
+E3_PAPER_LIMIT_JOINT = "torso2_joint"
+# E1 (Figs. 6-8): without compensation "the system oscillates significantly". The
+# paper gives no number; we require compensation to at least halve each swing.
+E1_SWING_RATIO = 0.5
+# E2 (Fig. 9): "while the platform is still moving backwards (3 s < t < 8 s) from
+# about r_1 = 0.3 m, the TCP error is already very small with less than 1 cm".
+E2_WINDOW = (3.0, 8.0)  # s
+E2_PAPER_ERROR = 0.01  # m
+E2_PAPER_BASE = 0.3  # m
+
+
+# Experiments E1-E3 (Sect. 5), on ExperimentRuns; the numbers they read are
+# experiments.run_metrics'.
+
+def _ratio(on, off, key):
+    """on's metric over off's (inf when off's is 0)."""
+    a, b = on.metrics[key], off.metrics[key]
+    return float(a / b) if b > 0 else float("inf")
+
+
+def e1_reaches_target(result):
+    on = result.runs[True]
+    return Claim(
+        name="e1_reaches_target",
+        text="with compensation the TCP reaches its target (1 cm band)",
+        holds=_determined(on) and on.summary["stable"],
+    )
+
+
+def e1_stable_without_compensation(result):
+    off = result.runs[False]
+    return Claim(
+        name="e1_stable_without_compensation",
+        text="without compensation the loop still stays stable at Table 3's gains",
+        holds=_determined(off) and off.summary["stable"],
+    )
+
+
+def _e1_ratio(result, name, key, what):
+    on, off = result.runs[True], result.runs[False]
+    ratio = _ratio(on, off, key)
+    return Claim(
+        name=name,
+        text=f"{what}: with compensation at most {E1_SWING_RATIO:g} of its value without",
+        holds=bool(_determined(on, off) and ratio <= E1_SWING_RATIO),
+        ours=ratio, tolerance=E1_SWING_RATIO, unit="ratio with/without",
+    )
+
+
+def e1_torso_pitch_swing(result):
+    return _e1_ratio(result, "e1_torso_pitch_swing", "pitch_swing",
+                     "Fig. 8, torso-pitch position (peak to peak)")
+
+
+def e1_torso_pitch_torque_swing(result):
+    return _e1_ratio(result, "e1_torso_pitch_torque_swing", "pitch_torque_swing",
+                     "Fig. 8, torso-pitch torque (peak to peak)")
+
+
+def e1_tcp_error(result):
+    return _e1_ratio(result, "e1_tcp_error", "tcp_error_max", "Fig. 6, the TCP's peak error")
+
+
+def e1_tcp_settling(result):
+    return _e1_ratio(result, "e1_tcp_settling", "settle_fine",
+                     "Fig. 6, the TCP's settling time into 2 mm from the trajectory's start")
+
+
+def e2_converges_after_release(result):
+    on = result.runs[True]
+    return Claim(
+        name="e2_converges_after_release",
+        text="with compensation the TCP error converges after the release",
+        holds=_determined(on) and on.summary["stable"],
+    )
+
+
+def e2_base_moves_back_while_error_small(result):
+    on = result.runs[True]
+    m = on.metrics
+    lo, hi = E2_WINDOW
+    return Claim(
+        name="e2_base_moves_back_while_error_small",
+        text=f"with compensation, for {lo:g} s < t < {hi:g} s, the base keeps moving back "
+        f"(without reversing; {100 * m['window_base_back']:.1f} cm, from "
+        f"{m['window_base_offset']:.2f} m; paper: from {E2_PAPER_BASE:g} m) while the TCP "
+        "error stays below 1 cm",
+        holds=bool(_determined(on) and m["window_error_max"] < E2_PAPER_ERROR
+                   and m["window_reversals"] == 0 and m["window_base_back"] > 0.01),
+        paper=E2_PAPER_ERROR, ours=m["window_error_max"], tolerance=0.0, unit="m",
+    )
+
+
+def e2_more_base_reversals_without_compensation(result):
+    on, off = result.runs[True], result.runs[False]
+    return Claim(
+        name="e2_more_base_reversals_without_compensation",
+        text="without compensation the base changes direction repeatedly after the release "
+        f"(at least twice, and more often than with compensation: {on.base_reversals})",
+        holds=_determined(on, off) and off.base_reversals >= 2 and off.base_reversals > on.base_reversals,
+        ours=float(off.base_reversals), unit="reversals",
+    )
+
+
+def e2_error_oscillates_without_compensation(result):
+    on, off = result.runs[True], result.runs[False]
+    return Claim(
+        name="e2_error_oscillates_without_compensation",
+        text="after the release the TCP error oscillates without compensation: it peaks above "
+        "1 cm at least twice, more often than with compensation "
+        f"({on.metrics['error_peaks']}; peaks count when the error rises and falls by 2 mm)",
+        holds=bool(_determined(on, off) and off.metrics["error_peaks"] >= 2
+                   and off.metrics["error_peaks"] > on.metrics["error_peaks"]),
+        ours=float(off.metrics["error_peaks"]), unit="peaks",
+    )
+
+
+# The admittance's speed approaches max_force/d_adm exponentially (time constant
+# m_adm/d_adm, 0.31 s with Table 3's): "reaches" is within 10 % of it.
+SPEED_LIMIT_REACHED = 0.9
+
+
+def e2_velocity_limit(result):
+    """The admittance's velocity limit (admittance.max_force) binds and holds."""
+    limited = result.runs["limited"]
+    m = limited.metrics
+    peak, limit = np.asarray(m["rd_des_peak"]), np.asarray(m["speed_limit"])
+    return Claim(
+        name="e2_velocity_limit",
+        text="with admittance.max_force the base's commanded speed reaches its limit "
+        "max_force/d_adm and never exceeds it, and the TCP still converges",
+        holds=bool(_determined(limited) and limited.summary["stable"]
+                   and np.all(peak <= limit * (1 + 1e-6)) and np.any(peak >= SPEED_LIMIT_REACHED * limit)),
+        ours=float(np.max(peak / limit)), tolerance=1e-6, unit="peak speed / limit",
+    )
+
+
+def e3_transient_duration(result):
+    on = result.runs[True]
+    m = on.metrics
+    duration = None
+    if m["left_band_at"] is not None and on.summary["settle_time"] is not None:
+        duration = on.summary["settle_time"] - m["left_band_at"]
+    return Claim(
+        name="e3_transient_duration",
+        text=f"with compensation the TCP leaves the 1 cm band (peak {100 * m['tcp_error_max']:.1f} cm, "
+        f"at least {100 * E3_LEAVES_BAND:g}) and the whole transient takes about "
+        f"{E3_PAPER_TRANSIENT:g} s (+/- {E3_TRANSIENT_TOLERANCE:g} s: the grip's 1 s is ours, "
+        "the paper does not say how long the operator pulled)",
+        holds=bool(_determined(on) and duration is not None and m["tcp_error_max"] >= E3_LEAVES_BAND
+                   and abs(duration - E3_PAPER_TRANSIENT) <= E3_TRANSIENT_TOLERANCE),
+        paper=E3_PAPER_TRANSIENT, ours=duration, tolerance=E3_TRANSIENT_TOLERANCE, unit="s",
+    )
+
+
+def e3_back_fast_after_release(result):
+    on = result.runs[True]
+    settle = on.summary["settle_time"]
+    after = None if settle is None else settle - on.metrics["release"]
+    return Claim(
+        name="e3_back_fast_after_release",
+        text=f"with compensation the TCP is back within 1 cm at most {E3_RETURN_BOUND:g} s after "
+        "the release (\"reached fast\")",
+        holds=bool(_determined(on) and after is not None and after <= E3_RETURN_BOUND),
+        ours=after, tolerance=E3_RETURN_BOUND, unit="s",
+    )
+
+
+def e3_unstable_without_compensation(result):
+    off = result.runs[False]
+    rate = off.metrics["growth_rate"]
+    because = off.summary["diverged_because"] or "no limit reached"
+    return Claim(
+        name="e3_unstable_without_compensation",
+        text=f"without compensation the loop is unstable: the linearization "
+        f"({off.metrics.get('growth_platform', 'ideal')} platform) grows at {rate:+.2f} 1/s (e-folding {1 / rate if rate > 0 else float('inf'):.1f} s) and the run "
+        f"stops at a torque limit ({because})",
+        holds=bool(_determined(off) and not off.summary["stable"] and rate > 0
+                   and "torque limit" in because),
+        ours=rate, unit="1/s",
+    )
+
+
+def e3_limit_time_as_on_robot(result):
+    off = result.runs[False]
+    at = off.summary["diverged_at"]
+    after = None if at is None else at - off.metrics["grip"]
+    because = off.summary["diverged_because"] or "no limit reached"
+    return Claim(
+        name="e3_limit_time_as_on_robot",
+        text=f"without compensation a torque limit is reached as soon as on the robot (paper: "
+        f"{E3_PAPER_LIMIT_JOINT} at 230 Nm within {E3_PAPER_LIMIT_TIME:g} s; ours: {because})",
+        holds=bool(after is not None and "torque limit" in because
+                   and after <= E3_PAPER_LIMIT_TIME + E3_LIMIT_TIME_TOLERANCE),
+        paper=E3_PAPER_LIMIT_TIME, ours=after, tolerance=E3_LIMIT_TIME_TOLERANCE, unit="s",
+    )
