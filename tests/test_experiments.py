@@ -43,15 +43,16 @@ def test_e2_smoke(tmp_path):
     assert summary["base_travel_max"] > 0.2  # the base follows the pull
 
 
-def test_e2_cut_before_the_release_is_undetermined(tmp_path):
-    """Issue 10 item 1: a 1 s E2 run ends while the pull is on; it used to say "stable"
+def test_a_run_cut_before_the_release_is_undetermined(tmp_path):
+    """Issue 10 item 1: a run that ends while the push is on used to say "stable",
     with a settle time after the run's end."""
-    summary = run(tmp_path, "justin_e2.yaml", "simulation.duration=1.0")
+    summary = run(tmp_path, "linear3dof_push.yaml", "simulation.duration=1.0")
     assert summary["verdict"] == "undetermined" and summary["stable"] is False
     assert summary["settle_time"] is None
     assert summary["cut"] == {"trajectory": False, "push": True, "settle_window": True}
     assert summary["undetermined_because"].startswith("the run ends at 1.000 s, which cuts the push")
-    assert 0 < summary["push_force_peak"] < 160.0
+    # The push (0.05 N, ramped in over 0.2 s from 0.5 s) was at full strength by 1.0 s.
+    assert summary["push_force_peak"] == pytest.approx(0.05, rel=1e-9)
 
 
 def test_e3_with_compensation_settles_fast(tmp_path):
