@@ -38,7 +38,7 @@ def test_experiment_files_take_their_preset():
     assert e3.robot == justin.robot
     assert e3.impedance == justin.impedance
     assert e3.simulation.plot_joint == "torso2_joint"  # kept from the preset
-    assert e3.simulation.duration == 5.0  # the file's own
+    assert e3.simulation.duration == 10.0  # the file's own (the preset says 6.0)
 
 
 def test_a_file_overrides_only_what_it_names(tmp_path):
