@@ -47,6 +47,28 @@ def _e1_tcp_text(entries):
     )
 
 
+def _e3_text(entries):
+    entry, growth = _claim(entries, "e3_unstable_without_compensation")
+    _, limit = _claim(entries, "e3_limit_time_as_on_robot")
+    measured = ""
+    if growth is not None and limit is not None and limit.ours is not None:
+        measured = (
+            f" Here ({entry.section.lower()}) the loop's unstable mode grows at "
+            f"{growth.ours:+.2f} 1/s, an e-folding time of {1 / growth.ours:.1f} s, yet the "
+            f"torque limit comes {limit.ours:.1f} s after the grip: the operator's 5 cm pull "
+            "itself loads the torso pitch to a large share of its limit even with compensation "
+            "(the runs' joint figures), and the uncompensated loop's lightly damped response to "
+            "it, not the slow exponential growth, reaches the limit."
+        )
+    return (
+        "On the robot, E3 without compensation reached the 230 Nm torso-pitch limit within "
+        "1.5 s of a slight touch." + measured + " A slight touch (our former 20 N push) "
+        "reaches no limit for several seconds on the ideal platform; the platform's phase "
+        "delay that the paper names is the likely difference (the hardware-like platform "
+        "study)."
+    )
+
+
 def deviations(entries):
     """[(title, text)] of the modelling deviations, for the page and the README."""
     justin = scenario_file("justin.yaml")
@@ -90,8 +112,5 @@ def deviations(entries):
          "and its symmetric part has a negative eigenvalue at the admittances where the loop "
          "is unstable; with compensation it is diag(M_adm, M_qq). tests/test_claims.py checks it."),
         ("E1's TCP", _e1_tcp_text(entries)),
-        ("E3's time scale",
-         "On the robot E3 without compensation reached the 230 Nm torso-pitch limit within "
-         "1.5 s; on these platforms the loop grows far more slowly (claims "
-         "e3_unstable_without_compensation and e3_limit_time_as_on_robot)."),
+        ("E3's time scale", _e3_text(entries)),
     ]
