@@ -39,6 +39,23 @@ def test_recommendation_is_the_lightest_admittance_that_keeps_the_margin(lag_mar
     assert np.all(delay_map[lighter_rows] < target)
 
 
+def test_recommendation_also_needs_the_sampled_loop_stable(lag_margins):
+    from wbimp_drake.analysis.sampled import SampledSweep
+
+    m_values, d_values = np.geomspace(0.01, 10.0, 7), np.geomspace(0.01, 0.05, 3)
+    delay_map = lag_margins.delay_margins(m_values, d_values, True)
+    sampled = SampledSweep(lag_margins.sweep, 0.1)  # 10 Hz: too slow for the light ones
+    rates = sampled.rates(m_values, d_values, True)
+    found = recommend(lag_margins, m_values, d_values, delay_map, 1.0, sampled=sampled)
+    unsampled = recommend(lag_margins, m_values, d_values, delay_map, 1.0)
+    assert found.m_adm > 10 * unsampled.m_adm
+    assert sampled.rate_at(found.m_adm, found.d_adm, True) < 0
+    assert lag_margins.delay_margin_at(found.m_adm, found.d_adm, True) >= 1.0
+    lighter = m_values < found.m_adm / 1.01
+    assert not np.any((rates[lighter] < 0) & (delay_map[lighter] >= 1.0))
+    assert "stable sampled at 0.1 s" in found.line()
+
+
 def test_no_recommendation_when_no_admittance_reaches_the_margin(lag_margins):
     m_values, d_values = np.geomspace(0.01, 0.1, 3), np.geomspace(0.01, 0.05, 2)
     delay_map = lag_margins.delay_margins(m_values, d_values, True)

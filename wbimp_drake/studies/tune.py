@@ -7,9 +7,9 @@ admittance (analysis/margins.py; docs/margins.md).
 
 ``wbimp tune --delay-margin T`` answers "how light can the base feel and stay
 safe": the smallest m_adm on the grid, refined by bisection, for which some d_adm
-keeps the compensated loop stable with a delay margin of at least T, with the
-d_adm that gives it the largest margin; on the ideal platform and on the
-scenario's own.
+keeps the compensated loop stable with a delay margin of at least T, and stable
+sampled at simulation.control_period, with the d_adm that gives it the largest
+margin; on the ideal platform and on the scenario's own.
 """
 
 import dataclasses
@@ -68,32 +68,41 @@ class Recommendation:
     delay_margin: float = float("nan")  # inf: no delay destabilizes it
     at_grid_edge: bool = False  # the grid's lightest m_adm already keeps the margin
     d_adm_range: tuple = ()  # the grid's d_adm that keep the margin at the grid row of m_adm
+    control_period: float = 0.0  # the loop is also stable sampled at this period (0: not asked)
 
     def found(self):
         return bool(np.isfinite(self.m_adm))
 
     def line(self):
         if not self.found():
+            sampled = (f" and stability sampled at {self.control_period:g} s"
+                       if self.control_period else "")
             return (f"{self.platform}: no admittance on the grid keeps a delay margin of "
-                    f"{self.target:g} s with compensation")
+                    f"{self.target:g} s{sampled} with compensation")
         margin = (f"{self.delay_margin:.4g} s" if np.isfinite(self.delay_margin)
-                  else "unbounded: no delay destabilizes it")
+                  else "unbounded")
         edge = "; the grid's lightest m_adm: lower --m-adm to look further" if (
             self.at_grid_edge) else ""
         low, high = self.d_adm_range
-        return (f"{self.platform}: m_adm = {self.m_adm:.4g}, d_adm = {self.d_adm:.4g} (delay "
-                f"margin {margin} >= {self.target:g} s with compensation, for d_adm from "
-                f"{low:.4g} to {high:.4g} on the grid{edge})")
+        sampled = f", stable sampled at {self.control_period:g} s" if self.control_period else ""
+        return (f"{self.platform}: m_adm = {self.m_adm:.4g}, d_adm = {self.d_adm:.4g} with "
+                f"compensation (delay margin {margin}, target {self.target:g} s{sampled}; "
+                f"d_adm from {low:.4g} to {high:.4g} on the grid{edge})")
 
 
-def recommend(margins, m_values, d_values, delay_map, target, steps=16):
+def recommend(margins, m_values, d_values, delay_map, target, *, sampled=None, steps=16):
     """The smallest m_adm (and its best d_adm) whose compensated delay margin >= target.
 
     On the grid first; then bisection on m_adm between the first feasible row and
-    the one below it, at that d_adm, with fresh per-point margins.
+    the one below it, at that d_adm, with fresh per-point margins. With ``sampled``
+    (an analysis.sampled.SampledSweep) the loop must also be stable at its control
+    period: a light admittance can keep its delay margin and still fail at 1 kHz.
     """
     result = Recommendation(margins.scenario.platform.describe(), float(target))
     feasible = delay_map >= target
+    if sampled is not None:
+        feasible &= sampled.rates(m_values, d_values, True) < -margins.tolerance
+        result.control_period = sampled.period
     rows = np.flatnonzero(feasible.any(axis=1))
     if not rows.size:
         return result
@@ -105,7 +114,8 @@ def recommend(margins, m_values, d_values, delay_map, target, steps=16):
         for _ in range(steps):
             mid = float(np.sqrt(lo * hi))
             value = margins.delay_margin_at(mid, d_adm, True)
-            if value >= target:
+            if value >= target and (sampled is None or sampled.rate_at(mid, d_adm, True)
+                                    < -margins.tolerance):
                 hi, margin = mid, value
             else:
                 lo = mid
@@ -192,6 +202,7 @@ def run_margins_command(args):
 
 
 def run_tune_command(args):
+    from wbimp_drake.analysis.sampled import SampledSweep
     from wbimp_drake.output.files import atomic_directory, check_replaceable, output_directory
 
     if not (args.delay_margin > 0 and np.isfinite(args.delay_margin)):
@@ -204,7 +215,10 @@ def run_tune_command(args):
     results = []
     for kind in kinds:
         margins, maps = compute_margin_maps(on_platform(scenario, kind), bandwidth=False)
-        found = recommend(margins, maps.m_adm, maps.d_adm, maps.delay[True], args.delay_margin)
+        period = scenario.simulation.control_period
+        sampled = SampledSweep(margins.sweep, period) if period > 0 else None
+        found = recommend(margins, maps.m_adm, maps.d_adm, maps.delay[True], args.delay_margin,
+                          sampled=sampled)
         print(found.line())
         results.append((maps, found))
     if out is not None:
