@@ -100,3 +100,7 @@ def test_the_overall_inertia_is_positive_definite_only_with_compensation():
         np.testing.assert_allclose(with_compensation, with_compensation.T, rtol=0, atol=1e-12)
         assert _min_symmetric_eigenvalue(with_compensation) > 0, scenario.description
     assert _report(0.1, 0.1, 1.0, compensation=False).verdict == UNSTABLE
+    # Indefinite also at Table 3's admittance, which is stable without compensation: the
+    # remark names the risk, it does not decide stability.
+    table3 = load_scenario(shipped_scenario("justin.yaml"))
+    assert _min_symmetric_eigenvalue(_apparent_inertia(table3, table3.admittance.mass, False)) < -0.1

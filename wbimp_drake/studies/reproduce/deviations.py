@@ -109,8 +109,10 @@ def deviations(entries):
         ("The overall inertia matrix without compensation",
          "The paper remarks that the inertia matrix is not positive definite without "
          "compensation: the closed loop's inertia [[M_adm, 0], [M_qr, M_qq]] is not symmetric, "
-         "and its symmetric part has a negative eigenvalue at the admittances where the loop "
-         "is unstable; with compensation it is diag(M_adm, M_qq). tests/test_claims.py checks it."),
+         "and its symmetric part has a negative eigenvalue on Justin at E3's admittance (unstable "
+         "without compensation) and at Table 3's (stable) alike, so the remark explains the "
+         "risk but does not decide stability; with compensation it is diag(M_adm, M_qq), "
+         "positive definite. tests/test_claims.py checks it."),
         ("E1's TCP", _e1_tcp_text(entries)),
         ("E3's time scale", _e3_text(entries)),
     ]
