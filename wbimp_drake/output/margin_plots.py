@@ -60,7 +60,7 @@ def plot_margin_maps(maps, path, *, title="", markers=None, target=None):
             mesh = _panel(axis, maps, values[compensation], label=f"{what}, {mode}", unit=unit,
                           low_is_bad=low_is_bad,
                           markers=markers if compensation and unit == "s" else None,
-                          contour=target if unit == "s" else None)
+                          contour=target if unit == "s" and compensation else None)
         figure.colorbar(mesh, ax=row, shrink=0.9).set_label(f"{what} [{unit}]")
     for axis in axes[-1]:
         axis.set_xlabel(r"$d_\mathrm{adm}$ [kg/s]")
