@@ -9,9 +9,10 @@ import scipy.linalg
 
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ZeroOrderHold
 
 from wbimp_drake.analysis.polemap import AdmittanceSweep
-from wbimp_drake.analysis.broken_loop import close_loop
+from wbimp_drake.analysis.broken_loop import close_loop, destinations
 from wbimp_drake.analysis.sampled import (
     SampledSweep,
     batched_expm,
@@ -103,12 +104,32 @@ def test_fast_sampling_approaches_the_continuous_poles(linear_sweep):
                                    rtol=1e-3, atol=1e-4)
 
 
-def _simulated_growth(sweep, period, m_adm, d_adm, compensation, duration, delay=False):
-    """|deviation(end)| / |deviation(0)| of the 1 kHz (or ``period``) simulation from a
-    small push off the rest state, measured on the deciding coordinates."""
+def _held_loop(sweep, period, delay):
+    """The closed loop with the controller's outputs held: by the loop's own holds
+    (``control_period``), or with ``delay`` by two holds in series on each output."""
     builder = DiagramBuilder()
-    systems = add_closed_loop(builder, scenario=sweep.scenario, control_period=period)
-    diagram = builder.Build()
+    if not delay:
+        systems = add_closed_loop(builder, scenario=sweep.scenario, control_period=period)
+        return builder.Build(), systems, list(zip(systems.holds, ("tau_virt", "tau_q", "tau_comp")))
+    systems = add_closed_loop(builder, scenario=sweep.scenario)
+    holds = []
+    for port in (systems.controller.get_tau_virt_output_port(),
+                 systems.controller.get_tau_q_output_port()):
+        first = builder.AddSystem(ZeroOrderHold(period, port.size()))
+        second = builder.AddSystem(ZeroOrderHold(period, port.size()))
+        for destination in destinations(builder, port):
+            builder.Disconnect(port, destination)
+            builder.Connect(second.get_output_port(), destination)
+        builder.Connect(port, first.get_input_port())
+        builder.Connect(first.get_output_port(), second.get_input_port())
+        holds += [(first, port.get_name()), (second, port.get_name())]
+    return builder.Build(), systems, holds
+
+
+def _simulated_growth(sweep, period, m_adm, d_adm, compensation, duration, delay=False):
+    """|deviation(end)| / |deviation(0)| of the held simulation from a small push off
+    the rest state, measured on the deciding coordinates."""
+    diagram, systems, holds = _held_loop(sweep, period, delay)
     context = diagram.CreateDefaultContext()
     rest = sweep.context.get_continuous_state_vector().CopyToVector()
     keep = sweep.pole_filter.keep
@@ -121,7 +142,7 @@ def _simulated_growth(sweep, period, m_adm, d_adm, compensation, duration, delay
     systems.admittance.set_damping(admittance, d_adm * sweep.damping_ratio)
     systems.controller.set_compensation(
         systems.controller.GetMyMutableContextFromRoot(context), compensation)
-    for hold, port in zip(systems.holds, ("tau_virt", "tau_q", "tau_comp")):
+    for hold, port in holds:
         value = sweep.loop.controller.GetOutputPort(port).Eval(
             sweep.loop.controller.GetMyContextFromRoot(sweep.context))
         hold.GetMyMutableContextFromRoot(context).SetDiscreteState(value)
@@ -177,3 +198,15 @@ def test_the_cases_include_continuous_and_sampled_verdicts_that_differ(case):
     continuous = analyze(sweep.linearize_at(m_adm, d_adm, compensation), sweep.pole_filter)
     assert continuous.max_real < -0.1
     assert SampledSweep(sweep, period).rate_at(m_adm, d_adm, compensation) > 1.0
+
+
+def test_computation_delay_predicts_two_holds_in_series():
+    """At 100 Hz, (m_adm, d_adm) = (0.0316, 1.73), K = 100 N/m: stable when the output
+    is applied at once, unstable one period late; the simulation agrees on both."""
+    sweep = _linear()
+    m_adm, d_adm = 0.0316, 1.73
+    for delay in (False, True):
+        rate = SampledSweep(sweep, 0.01, delay=delay).rate_at(m_adm, d_adm, True)
+        assert (rate > 1.0) if delay else (rate < -1.0), (delay, rate)
+        growth = _simulated_growth(sweep, 0.01, m_adm, d_adm, True, 1.5, delay=delay)
+        assert (growth > 1.0) == delay, (delay, rate, growth)
