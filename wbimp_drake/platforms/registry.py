@@ -10,6 +10,10 @@ import dataclasses
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.platforms import ideal, lag
+from wbimp_drake.platforms.disturbance_observer import (
+    DisturbanceObserverConfig,
+    add_disturbance_observer,
+)
 from wbimp_drake.platforms.ideal import IdealPlatformConfig
 from wbimp_drake.platforms.lag import LagPlatformConfig
 from wbimp_drake.platforms.type12 import builder as type12
@@ -47,12 +51,17 @@ class PlatformConfig:
         ideal: gains of the ideal platform's tracking error.
         lag: the lag platform's bandwidth and delay.
         type12: the type (1,2) platform.
+        observer: the disturbance observer on the velocity command of the lag and
+            type (1,2) platforms (platforms/disturbance_observer.py); bandwidth 0
+            for none.
     """
 
     kind: str = "ideal"
     ideal: IdealPlatformConfig = dataclasses.field(default_factory=IdealPlatformConfig)
     lag: LagPlatformConfig = dataclasses.field(default_factory=LagPlatformConfig)
     type12: Type12Config = dataclasses.field(default_factory=Type12Config)
+    observer: DisturbanceObserverConfig = dataclasses.field(
+        default_factory=DisturbanceObserverConfig)
 
     def registered(self):
         """The PlatformKind of ``kind``."""
@@ -64,7 +73,8 @@ class PlatformConfig:
 
     def describe(self):
         """E.g. "ideal platform" or "lag platform (20 rad/s, 0.1 s delay)"."""
-        detail = self.settings().describe()
+        detail = ", ".join(
+            part for part in (self.settings().describe(), self.observer.describe()) if part)
         return f"{self.kind} platform" + (f" ({detail})" if detail else "")
 
     def validate(self):
@@ -72,9 +82,14 @@ class PlatformConfig:
         self.registered()
         for name in PLATFORM_KINDS:
             getattr(self, name).validate(f"platform.{name}")
+        self.observer.validate("platform.observer", kind=self.kind)
 
 
 def add_platform(builder, *, config, robot_plants, plant):
     """Adds the platform ``config.kind`` with its settings; returns its PlatformPorts."""
     kind = config.registered()
-    return kind.add(builder, config=config.settings(), robot_plants=robot_plants, plant=plant)
+    ports = kind.add(builder, config=config.settings(), robot_plants=robot_plants, plant=plant)
+    if config.observer.is_active():
+        config.observer.validate("platform.observer", kind=config.kind)
+        ports = add_disturbance_observer(builder, config=config.observer, platform=ports, plant=plant)
+    return ports

@@ -1,0 +1,153 @@
+"""The disturbance observer on the platform's velocity command (docs/observers.md)."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from pydrake.autodiffutils import AutoDiffXd
+from pydrake.systems.framework import InputPortIndex as In
+from pydrake.systems.framework import OutputPortIndex as Out
+from pydrake.systems.primitives import Linearize
+
+from wbimp_drake.analysis.stability import closed_loop_poles
+from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.loop.closed_loop import build_closed_loop
+from wbimp_drake.loop.fast_simulation import build_fast_simulation, fast_path_unsupported
+from wbimp_drake.loop.simulation import build_simulation, simulate
+from wbimp_drake.platforms.disturbance_observer import (
+    DisturbanceObserver,
+    DisturbanceObserver_,
+    DisturbanceObserverConfig,
+    observer_law,
+)
+from wbimp_drake.scenario.schema import Scenario, load_scenario, shipped_scenario
+
+
+def _scenario(kind="lag", bandwidth=5.0, observer=0.0, delay=0.0, base=None):
+    base = base or Scenario()
+    platform = dataclasses.replace(
+        base.platform, kind=kind,
+        lag=dataclasses.replace(base.platform.lag, bandwidth=bandwidth, delay=delay),
+        observer=DisturbanceObserverConfig(bandwidth=observer))
+    return dataclasses.replace(base, platform=platform)
+
+
+def _poles(scenario):
+    loop = build_closed_loop(scenario)
+    return closed_loop_poles(loop, loop.create_context())
+
+
+def test_ports_sizes_and_autodiff():
+    observer = DisturbanceObserver(3, 5, 10, 40.0)
+    sizes = {observer.get_input_port(i).get_name(): observer.get_input_port(i).size()
+             for i in range(observer.num_input_ports())}
+    assert sizes == {"state": 10, "rd_cmd": 3}
+    assert observer.get_rd_des_output_port().size() == 3
+    assert observer.get_disturbance_output_port().size() == 3
+    assert isinstance(observer.ToAutoDiffXd(), DisturbanceObserver_[AutoDiffXd])
+
+
+def test_law_against_hand_values():
+    z_dot, u, d_hat = observer_law(np.array([1.0, -2.0]), np.array([0.5, 0.0]),
+                                   np.array([0.25, 1.0]), 10.0)
+    np.testing.assert_allclose(u, [0.75, -3.0], rtol=0, atol=1e-15)
+    # z' = g (rd - u - z) = g (rd - rd_cmd)
+    np.testing.assert_allclose(z_dot, [-5.0, 20.0], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(d_hat, [0.25, 1.0], rtol=0, atol=0)
+
+
+def test_linearize_matches_the_analytic_jacobian():
+    """x = z, inputs (state = (q, v), rd_cmd): z' = g (v_r - rd_cmd), u = rd_cmd - z."""
+    g, nr, npos, nx = 7.0, 2, 3, 6
+    observer = DisturbanceObserver(nr, npos, nx, g)
+    context = observer.CreateDefaultContext()
+    observer.get_state_input_port().FixValue(context, np.zeros(nx))
+    observer.get_rd_cmd_input_port().FixValue(context, np.zeros(nr))
+    by_state = Linearize(observer, context, input_port_index=In(0), output_port_index=Out(0))
+    by_command = Linearize(observer, context, input_port_index=In(1), output_port_index=Out(0))
+    estimate = Linearize(observer, context, input_port_index=In(1), output_port_index=Out(1))
+    B_state = np.zeros((nr, nx))
+    B_state[:, npos : npos + nr] = g * np.eye(nr)
+    np.testing.assert_allclose(by_state.A(), np.zeros((nr, nr)), atol=1e-12)
+    np.testing.assert_allclose(by_state.B(), B_state, atol=1e-12)
+    np.testing.assert_allclose(by_state.D(), np.zeros((nr, nx)), atol=1e-12)
+    np.testing.assert_allclose(by_command.B(), -g * np.eye(nr), atol=1e-12)
+    np.testing.assert_allclose(by_command.C(), -np.eye(nr), atol=1e-12)
+    np.testing.assert_allclose(by_command.D(), np.eye(nr), atol=1e-12)
+    np.testing.assert_allclose(estimate.C(), np.eye(nr), atol=1e-12)
+    np.testing.assert_allclose(estimate.D(), np.zeros((nr, nr)), atol=1e-12)
+
+
+@pytest.mark.parametrize("field, value, match", [
+    ("bandwidth", -1.0, r"platform.observer.bandwidth must be a finite number >= 0, got -1.0"),
+    ("bandwidth", float("inf"), r"platform.observer.bandwidth must be a finite number >= 0"),
+])
+def test_bad_bandwidth(field, value, match):
+    with pytest.raises(ConfigError, match=match):
+        _scenario(observer=value).validate()
+
+
+def test_refused_on_the_ideal_platform():
+    with pytest.raises(ConfigError, match=r"platform.observer.bandwidth must be 0 on the ideal"):
+        _scenario(kind="ideal", observer=10.0).validate()
+
+
+def test_absent_observer_changes_nothing():
+    """bandwidth 0: the lag loop and its poles are the lag platform's alone."""
+    loop = build_closed_loop(_scenario(observer=0.0))
+    assert not loop.diagram.HasSubsystemNamed("disturbance_observer")
+    with_zero = _poles(_scenario(observer=0.0)).remaining
+    assert with_zero.size == _poles(_scenario(kind="ideal")).remaining.size + 1
+
+
+def test_poles_converge_to_the_ideal_platform():
+    """3-DOF loop on a 5 rad/s lag: as g grows the slow poles approach the ideal
+    platform's (its tracking poles apart), and the observer loop's own pair is
+    s^2 + w s + g w = 0 (docs/observers.md)."""
+    ideal = np.sort_complex(_poles(_scenario(kind="ideal")).remaining)
+    errors = []
+    for g in (1e2, 1e3, 1e4):
+        remaining = _poles(_scenario(observer=g)).remaining
+        fast = remaining[np.abs(remaining) > 10.0]
+        np.testing.assert_allclose(np.sort_complex(fast), np.sort_complex(np.roots([1, 5.0, 5.0 * g])),
+                                   rtol=1e-4)
+        slow = np.sort_complex(remaining[np.abs(remaining) <= 10.0])
+        assert slow.size == ideal.size
+        errors.append(np.abs(slow - ideal).max())
+    assert errors[0] > errors[1] > errors[2]
+    assert errors[2] < 2e-4
+    assert errors[0] / errors[2] > 50  # about 1/g
+
+
+def test_fast_builder_falls_back_and_the_drake_loop_has_the_observer():
+    scenario = _scenario(observer=20.0)
+    assert "platform.observer" in fast_path_unsupported(scenario)
+    assert build_fast_simulation(scenario) is None
+    diagram, systems, _, _ = build_simulation(scenario)
+    assert diagram.HasSubsystemNamed("disturbance_observer")
+    assert "disturbance_observer" in systems.platform.subsystems
+
+
+def test_on_the_type12_platform():
+    justin = load_scenario(shipped_scenario("justin.yaml"))
+    scenario = _scenario(kind="type12", observer=10.0, base=justin)
+    diagram, systems, _, _ = build_simulation(scenario)
+    observer = systems.platform.subsystems["disturbance_observer"]
+    assert systems.platform.rd_des is observer.get_rd_cmd_input_port()
+    assert diagram.HasSubsystemNamed("disturbance_observer")
+    assert "observer 10 rad/s" in scenario.platform.describe()
+
+
+def test_delayed_push_runs_with_and_without_the_observer():
+    """3-DOF push on a 5 rad/s lag behind a 0.2 s delay (1.5 s): with the observer the
+    base tracks the admittance's velocity more closely."""
+    base = load_scenario(shipped_scenario("linear3dof_push.yaml"))
+    base = dataclasses.replace(base, simulation=dataclasses.replace(base.simulation, duration=1.5))
+    errors = {}
+    for g in (0.0, 2.0):
+        log = simulate(_scenario(observer=g, delay=0.2, base=base))
+        assert not log.diverged
+        errors[g] = np.abs(log.v[:, 0] - log.rd_des[:, 0]).max()
+    assert errors[0.0] > 1e-4
+    assert errors[2.0] < errors[0.0]
