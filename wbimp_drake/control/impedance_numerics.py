@@ -248,12 +248,12 @@ def torque_kernel(p_WT, R_WT, quaternion, J, M, y, yd, pose_des, stiffness, stif
     nr, torso, arm = indices
     J_task = task_jacobian(R_WT, J, axes, rotation)
     tau, energy = spring(p_WT, quaternion, J_task, pose_des, stiffness, axes, rotation)
-    # Placeholders where Mbar is not needed (constant damping, no null-space tasks).
-    inner_values = task_inertia = np.zeros((J_task.shape[0], J_task.shape[0]))
-    M_qq_inv = np.zeros((M.shape[0] - nr, M.shape[0] - nr))
     if uses_mbar:
         M_qq_inv = upper_inverse(M, nr)
         inner_values, task_inertia = task_space(J_task, m_adm, M_qq_inv, gains[1])
+    else:  # placeholders, not read: constant damping and no null-space tasks
+        M_qq_inv = np.zeros((M.shape[0] - nr, M.shape[0] - nr))
+        inner_values = task_inertia = np.zeros((J_task.shape[0], J_task.shape[0]))
     D = damping_matrix(joint_damping, J_task, inner_values, stiffness_values, damping_ratio, nr,
                        double_diagonalization)
     tau[nr:] = tau[nr:] - D @ yd[nr:]
