@@ -17,7 +17,7 @@ from wbimp_drake.analysis.margins import (
 from wbimp_drake.analysis.stability import analyze
 from wbimp_drake.scenario.schema import preset
 
-from tests.linear3dof_analytic import D_QQ, J_Q, M_QQ, M_QR
+from linear3dof_analytic import D_QQ, J_Q, M_QQ, M_QR
 
 
 def _linear_lag(stiffness, bandwidth):
