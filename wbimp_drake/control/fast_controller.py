@@ -14,9 +14,14 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
+from wbimp_drake.common.jit import FloatKernel
 from wbimp_drake.control import impedance_law as law
 from wbimp_drake.control.impedance_config import ImpedanceLawSetup
 from wbimp_drake.common.validation import require_positive_vector
+
+
+# The law's manipulability test, compiled from its source like the law's torques.
+MANIPULABILITY_SHORTFALL = FloatKernel(law.manipulability_shortfall)
 
 
 class FastImpedanceController(LeafSystem):
@@ -108,7 +113,7 @@ class FastImpedanceController(LeafSystem):
         y, yd = x[: self._npos][setup.independent], x[self._npos :][setup.independent]
         shortfall, gradient = 0.0, None
         if setup.manipulability_gain > 0:
-            shortfall = law.manipulability_shortfall(
+            shortfall = MANIPULABILITY_SHORTFALL(True)(
                 robot.J, setup.arm, setup.manipulability_threshold
             )
             if shortfall > 0:
