@@ -1,0 +1,205 @@
+"""A momentum observer for the external generalized force, and a push on the base.
+
+The generalized momentum p = M(q) v of the plant obeys (docs/observers.md)
+
+    p' = tau + tau_ext + C^T v + tau_plant,
+
+with tau the applied generalized force, tau_plant the plant's own (gravity, joint
+damping; -g in docs/architecture.md, section 9) and C the Christoffel-symbol Coriolis
+matrix, for which Mdot = C + C^T, so C^T v + tau_plant = Mdot v - h with h = C v -
+tau_plant (``base_force.generalized_bias``). The residual
+
+    r = K_o (p - p(0) - integral of (tau + C^T v + tau_plant + r) dt)
+
+obeys r' = K_o (tau_ext - r): a first-order filter of tau_ext with time constant
+1/K_o, from the state and the applied forces only. Its base rows estimate tau_r^ext,
+which the paper's admittance (3) leaves at zero for want of sensors.
+"""
+
+import dataclasses
+
+import numpy as np
+
+from pydrake.common.value import AbstractValue
+from pydrake.multibody.math import SpatialForce
+from pydrake.multibody.plant import ExternallyAppliedSpatialForce
+from pydrake.systems.framework import BasicVector_, LeafSystem, LeafSystem_, ValueProducer
+from pydrake.systems.scalar_conversion import TemplateSystem
+
+from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.control.tcp_commands import PushConfig
+from wbimp_drake.platforms.base_force import generalized_bias
+
+# Step of the central difference of M along qdot (Mdot v); its error is O(step^2).
+MDOT_STEP = 1e-5
+
+
+def momentum_derivative_terms(M, M_ahead, M_behind, v, h, step=MDOT_STEP):
+    """(p, Mdot v - h): the momentum, and C^T v + tau_plant from M at q +/- step qdot."""
+    M_dot = (M_ahead - M_behind) / (2.0 * step)
+    return M @ v, M_dot @ v - h
+
+
+def residual(gain, p, s):
+    """r = K_o (p - s), s = p(0) + the integral of (tau + C^T v + tau_plant + r)."""
+    return gain * (p - s)
+
+
+@TemplateSystem.define("MomentumObserver_")
+def MomentumObserver_(T):
+    class Impl(LeafSystem_[T]):
+        """Estimates the external generalized force from the state and the applied force.
+
+        .. pydrake_system::
+
+            name: MomentumObserver
+            input_ports:
+            - state
+            - tau
+            output_ports:
+            - tau_ext
+            - tau_ext_r
+
+        ``tau`` is the generalized force applied to the plant (f_r, tau_q); ``tau_ext``
+        the residual r (all coordinates), ``tau_ext_r`` its base rows. Continuous
+        state s (n_v), zero: the plant starts at rest (p(0) = 0). Numeric parameter:
+        the gain K_o (1/s). The plant contexts at q and q +/- step qdot are cache
+        entries with the state input as prerequisite.
+
+        Args:
+            robot_plants: the system's own copy of the robot (RobotPlants).
+            gain: K_o (1/s), > 0.
+        """
+
+        def _construct(self, robot_plants, gain, converter=None):
+            LeafSystem_[T].__init__(self, converter=converter)
+            if not gain > 0:
+                raise ConfigError(f"momentum_observer.gain must be > 0, got {gain}")
+            self._robot_plants, self._gain_init = robot_plants, float(gain)
+            model = robot_plants.model
+            self._plant = robot_plants.plant_for(T)
+            self._nr, self._npos, nv = model.num_base, model.num_positions, self._plant.num_velocities()
+            self._gain = self.DeclareNumericParameter(BasicVector_[T]([gain]))
+            self.DeclareContinuousState(nv)
+            self._state = self.DeclareVectorInputPort("state", model.num_states)
+            self._tau = self.DeclareVectorInputPort("tau", nv)
+            self._contexts = [self._declare_context(offset) for offset in (0.0, 1.0, -1.0)]
+            needs = {self._state.ticket(), self.xc_ticket(), self.all_parameters_ticket()}
+            self._tau_ext = self.DeclareVectorOutputPort(
+                "tau_ext", nv, self._calc_tau_ext, prerequisites_of_calc=needs)
+            self._tau_ext_r = self.DeclareVectorOutputPort(
+                "tau_ext_r", self._nr, self._calc_tau_ext_r, prerequisites_of_calc=needs)
+
+        def _construct_copy(self, other, converter=None):
+            Impl._construct(self, other._robot_plants, other._gain_init, converter=converter)
+
+        def _declare_context(self, offset):
+            plant = self._plant
+
+            def load(context, value):
+                x = self._state.Eval(context)
+                plant_context = value.get_mutable_value()
+                plant.SetPositionsAndVelocities(plant_context, x)
+                if offset:
+                    qdot = plant.MapVelocityToQDot(plant_context, x[self._npos :])
+                    plant.SetPositions(plant_context, x[: self._npos] + offset * MDOT_STEP * qdot)
+
+            return self.DeclareCacheEntry(
+                description=f"plant context at q + {offset:g} step qdot",
+                value_producer=ValueProducer(
+                    allocate=lambda: AbstractValue.Make(plant.CreateDefaultContext()), calc=load),
+                prerequisites_of_calc={self._state.ticket()})
+
+        def get_state_input_port(self):
+            return self._state
+
+        def get_tau_input_port(self):
+            return self._tau
+
+        def get_tau_ext_output_port(self):
+            return self._tau_ext
+
+        def get_tau_ext_r_output_port(self):
+            return self._tau_ext_r
+
+        def _terms(self, context):
+            plant = self._plant
+            at, ahead, behind = (entry.Eval(context) for entry in self._contexts)
+            v = self._state.Eval(context)[self._npos :]
+            return momentum_derivative_terms(
+                plant.CalcMassMatrix(at), plant.CalcMassMatrix(ahead),
+                plant.CalcMassMatrix(behind), v, generalized_bias(plant, at))
+
+        def _residual(self, context):
+            p, _ = self._terms(context)
+            gain = context.get_numeric_parameter(self._gain).GetAtIndex(0)
+            return residual(gain, p, context.get_continuous_state_vector().CopyToVector())
+
+        def _calc_tau_ext(self, context, output):
+            output.SetFromVector(self._residual(context))
+
+        def _calc_tau_ext_r(self, context, output):
+            output.SetFromVector(self._residual(context)[: self._nr])
+
+        def DoCalcTimeDerivatives(self, context, derivatives):
+            _, rate = self._terms(context)
+            r = self._residual(context)
+            derivatives.get_mutable_vector().SetFromVector(self._tau.Eval(context) + rate + r)
+
+    return Impl
+
+
+MomentumObserver = MomentumObserver_[None]
+
+
+@dataclasses.dataclass
+class BasePushConfig(PushConfig):
+    """A force on the base body at its origin, ramped in and out like the TCP push."""
+
+    def validate(self, field="base_push"):
+        try:
+            super().validate()
+        except ConfigError as error:
+            raise ConfigError(str(error).replace("push.", f"{field}.", 1)) from None
+
+
+def base_body(plant, robot_config):
+    """The body the last base joint moves (the platform)."""
+    return plant.GetJointByName(robot_config.base_joints[-1]).child_body()
+
+
+class BasePush(LeafSystem):
+    """Applies a BasePushConfig force at the base body's origin.
+
+    .. pydrake_system::
+
+        name: BasePush
+        output_ports:
+        - spatial_forces
+        - force_W
+
+    Args:
+        plant: the simulated plant.
+        robot_config: RobotConfig (for the base joints).
+        config: BasePushConfig.
+    """
+
+    def __init__(self, plant, robot_config, config):
+        super().__init__()
+        self._body_index = base_body(plant, robot_config).index()
+        self._config = config
+        self.DeclareAbstractOutputPort(
+            "spatial_forces", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
+            self._calc_spatial_forces, prerequisites_of_calc={self.time_ticket()})
+        self.DeclareVectorOutputPort(
+            "force_W", 3, self._calc_force, prerequisites_of_calc={self.time_ticket()})
+
+    def _calc_spatial_forces(self, context, output):
+        push = ExternallyAppliedSpatialForce()
+        push.body_index = self._body_index
+        push.p_BoBq_B = np.zeros(3)
+        push.F_Bq_W = SpatialForce(np.zeros(3), self._config.force_at(context.get_time()))
+        output.set_value([push])
+
+    def _calc_force(self, context, output):
+        output.SetFromVector(self._config.force_at(context.get_time()))
