@@ -151,7 +151,9 @@ def test_fused_controller_equals_the_impedance_controller(justin):
         for port, value in (("state", x), ("rdd_des", rdd), ("tcp_des", pose)):
             today.GetInputPort(port).FixValue(context, value)
         expected = np.concatenate([today.GetOutputPort(name).Eval(context) for name in ("tau_virt", "tau_q", "tau_comp")])
-        np.testing.assert_allclose(fast.commands(x, rdd, pose), expected, rtol=1e-13, atol=1e-11)
+        contexts = [robot_plants.float_plant.CreateDefaultContext() for _ in range(3)]
+        fast.load_state(contexts, x)
+        np.testing.assert_allclose(fast.commands(contexts, x, rdd, pose), expected, rtol=1e-13, atol=1e-11)
 
 
 def test_shared_rigid_body_terms_are_the_laws_plant_evaluations(justin):

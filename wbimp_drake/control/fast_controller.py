@@ -12,7 +12,7 @@ WholeBodyImpedanceController.
 import numpy as np
 
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from wbimp_drake.common.jit import FloatKernel
 from wbimp_drake.control import impedance_law as law
@@ -58,7 +58,6 @@ class FastImpedanceController(LeafSystem):
         config.validate(num_upper=model.num_upper)
         self._setup = ImpedanceLawSetup.from_config(model, config)
         self._plant = robot_plants.float_plant
-        self._contexts = [self._plant.CreateDefaultContext() for _ in range(3)]
         self._tcp = self._plant.GetFrameByName(model.tcp_frame)
         self._nr, self._nq, self._npos = model.num_base, model.num_upper, model.num_positions
         self._stiffness = np.asarray(config.stiffness, dtype=float)
@@ -70,6 +69,16 @@ class FastImpedanceController(LeafSystem):
         self._tcp_des = self.DeclareVectorInputPort("tcp_des", 7)
         self._rigid_body_terms = self.DeclareAbstractInputPort(
             "rigid_body_terms", AbstractValue.Make(object()))
+        # Plant contexts at (q, v), at (q, v without base velocities) and for the
+        # manipulability gradient's shifted positions: cache entries (STYLE.md).
+        self._plant_contexts = self.DeclareCacheEntry(
+            description="plant contexts",
+            value_producer=ValueProducer(
+                allocate=lambda: AbstractValue.Make([self._plant.CreateDefaultContext() for _ in range(3)]),
+                calc=self._calc_plant_contexts,
+            ),
+            prerequisites_of_calc={self._state.ticket()},
+        )
         self._commands = self.DeclareVectorOutputPort(
             "commands", self._nr + 2 * self._nq, self._calc_commands,
             prerequisites_of_calc={self.all_input_ports_ticket()},
@@ -94,17 +103,24 @@ class FastImpedanceController(LeafSystem):
     def get_commands_output_port(self):
         return self._commands
 
-    def commands(self, x, rdd_des, pose_des, terms=None):
+    def load_state(self, contexts, x):
+        """Sets the plant contexts (at x, at x without base velocities) of ``commands``."""
+        self._plant.SetPositionsAndVelocities(contexts[0], x)
+        self._plant.SetPositionsAndVelocities(
+            contexts[1], law.state_without_base_velocity(x, self._npos, self._nr)
+        )
+
+    def _calc_plant_contexts(self, context, value):
+        self.load_state(value.get_mutable_value(), self._state.Eval(context))
+
+    def commands(self, contexts, x, rdd_des, pose_des, terms=None):
         """(tau_virt, tau_q, tau_comp) at the plant state x, as one vector.
 
-        ``terms``: the plant's RigidBodyTerms at x, if known.
+        ``contexts``: three plant contexts, the first two loaded with x by
+        ``load_state``. ``terms``: the plant's RigidBodyTerms at x, if known.
         """
         setup, plant, nr = self._setup, self._plant, self._nr
-        context, without_base, scratch = self._contexts
-        plant.SetPositionsAndVelocities(context, x)
-        plant.SetPositionsAndVelocities(
-            without_base, law.state_without_base_velocity(x, self._npos, nr)
-        )
+        context, without_base, scratch = contexts
         if terms is None:
             robot = law.evaluate_robot(plant, context, self._tcp, setup)
             coupling, gravity = law.coupling_and_gravity(plant, context, without_base, setup)
@@ -135,9 +151,10 @@ class FastImpedanceController(LeafSystem):
         terms = None
         if self._rigid_body_terms.HasValue(context):
             terms = self._rigid_body_terms.Eval(context)
-        output.SetFromVector(
-            self.commands(self._state.Eval(context), rdd_des, self._tcp_des.Eval(context), terms)
-        )
+        output.SetFromVector(self.commands(
+            self._plant_contexts.Eval(context), self._state.Eval(context), rdd_des,
+            self._tcp_des.Eval(context), terms,
+        ))
 
 
 def robot_at_state(plant, plant_context, context_without_base, tcp, setup, terms):

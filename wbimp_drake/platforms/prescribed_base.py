@@ -196,7 +196,6 @@ class PrescribedBase(LeafSystem):
             raise ConfigError(f"platform.kind {platform.kind!r} has no prescribed base")
         model = robot_plants.model
         self._plant = robot_plants.float_plant
-        self._plant_context = self._plant.CreateDefaultContext()
         self._kind = platform.kind
         self._nr, self._npos, self._nv = model.num_base, model.num_positions, model.num_velocities
         self._n = model.num_states
@@ -226,6 +225,15 @@ class PrescribedBase(LeafSystem):
         self._push_force = self.DeclareVectorInputPort("push_force", 3)
         self._state = self.DeclareVectorOutputPort(
             "state", self._n, self._calc_state, prerequisites_of_calc={self.xc_ticket()}
+        )
+        # The plant context at the state, a cache entry of its own (STYLE.md).
+        self._plant_context = self.DeclareCacheEntry(
+            description="plant context",
+            value_producer=ValueProducer(
+                allocate=lambda: AbstractValue.Make(self._plant.CreateDefaultContext()),
+                calc=self._calc_plant_context,
+            ),
+            prerequisites_of_calc={self.xc_ticket()},
         )
         self._terms = self.DeclareAbstractOutputPort(
             "rigid_body_terms", lambda: AbstractValue.Make(object()), self._calc_terms,
@@ -264,24 +272,27 @@ class PrescribedBase(LeafSystem):
     def _calc_state(self, context, output):
         output.SetFromVector(context.get_continuous_state_vector().CopyToVector()[: self._n])
 
-    def _calc_terms(self, context, value):
-        plant, pc = self._plant, self._plant_context
+    def _calc_plant_context(self, context, value):
         x = context.get_continuous_state_vector().CopyToVector()[: self._n]
-        plant.SetPositionsAndVelocities(pc, x)
+        self._plant.SetPositionsAndVelocities(value.get_mutable_value(), x)
+
+    def _calc_terms(self, context, value):
+        plant, pc = self._plant, self._plant_context.Eval(context)
+        x = context.get_continuous_state_vector().CopyToVector()[: self._n]
         damping_force = None if self._damping is None else -self._damping * x[self._npos :]
         value.set_value(RigidBodyTerms(
             plant.CalcMassMatrix(pc), plant.CalcBiasTerm(pc), plant.CalcGravityGeneralizedForces(pc),
             damping_force, x[self._npos :]))
 
-    def _push_generalized_force(self, context, x):
-        """J^T F of the push at the TCP at the state x (None while nobody pushes)."""
+    def _push_generalized_force(self, context):
+        """J^T F of the push at the TCP at the state (None while nobody pushes)."""
         force = self._push_force.Eval(context)
         if not np.any(force):
             return None
-        self._plant.SetPositionsAndVelocities(self._plant_context, x[: self._n])
         world = self._plant.world_frame()
         J = self._plant.CalcJacobianSpatialVelocity(
-            self._plant_context, JacobianWrtVariable.kV, self._tcp_body_frame, self._p_BoTo_B, world, world
+            self._plant_context.Eval(context), JacobianWrtVariable.kV, self._tcp_body_frame,
+            self._p_BoTo_B, world, world,
         )
         return J[3:].T @ force
 
@@ -290,7 +301,7 @@ class PrescribedBase(LeafSystem):
         terms = self._terms.Eval(context)
         h = terms.h
         if self._pushed:
-            push = self._push_generalized_force(context, x)
+            push = self._push_generalized_force(context)
             if push is not None:
                 h = h - push
         derivatives.get_mutable_vector().SetFromVector(prescribed_derivatives(
