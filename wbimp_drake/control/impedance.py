@@ -269,7 +269,7 @@ class _ImpedanceShell:
     # --- cache entries -----------------------------------------------------------
 
     def _allocate_plant_context(self):
-        return AbstractValue.Make(self._plant.CreateDefaultContext())
+        return AbstractValue.Make(self._robot_plants.create_context(self._scalar))
 
     def _calc_plant_context(self, context, value):
         self._plant.SetPositionsAndVelocities(value.get_mutable_value(), self._state.Eval(context))

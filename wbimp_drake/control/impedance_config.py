@@ -11,6 +11,7 @@ from wbimp_drake.common.validation import (
     require_positive,
     require_positive_vector,
 )
+from wbimp_drake.robot.model_error import ModelErrorConfig
 
 AXES = "xyz"
 DAMPING_MODES = ("constant", "double_diagonalization")
@@ -88,6 +89,8 @@ class ImpedanceConfig:
             so "without compensation" in the paper's experiments means without the
             inertia and Coriolis/centrifugal coupling terms only.
         nullspace: secondary tasks.
+        model_error: how the controller's model differs from the plant
+            (robot/model_error.py); zero by default.
     """
 
     translation_axes: str = "x"
@@ -98,6 +101,7 @@ class ImpedanceConfig:
     joint_damping: list[float] = dataclasses.field(default_factory=lambda: [1.0, 1.0])
     compensation: bool = True
     nullspace: NullspaceConfig = dataclasses.field(default_factory=NullspaceConfig)
+    model_error: ModelErrorConfig = dataclasses.field(default_factory=ModelErrorConfig)
 
     def task_dimension(self):
         return len(self.translation_axes) + (3 if self.rotation else 0)
@@ -123,6 +127,7 @@ class ImpedanceConfig:
         require_positive(self.damping_ratio, "impedance.damping_ratio")
         require_positive_vector(self.joint_damping, "impedance.joint_damping", size=num_upper)
         self.nullspace.validate()
+        self.model_error.validate()
 
 
 @dataclasses.dataclass(frozen=True)

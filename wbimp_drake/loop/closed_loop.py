@@ -95,7 +95,12 @@ def add_closed_loop(builder, *, scenario, control_period=0.0):
     add_robot(plant, scenario.robot)
     plant.Finalize()
     robot = describe_robot(plant, scenario.robot)
-    admittance, controller = _add_controllers(builder, scenario, robot, robot_plants)
+    # The platform realizes the base motion on the true robot; the controller's
+    # model may differ from it (impedance.model_error).
+    controller_plants = robot_plants
+    if scenario.impedance.model_error.validate().is_active():
+        controller_plants = RobotPlants(scenario.robot, scenario.impedance.model_error)
+    admittance, controller = _add_controllers(builder, scenario, robot, controller_plants)
     platform = add_platform(
         builder, config=scenario.platform, robot_plants=robot_plants, plant=plant
     )

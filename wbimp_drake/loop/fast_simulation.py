@@ -59,6 +59,8 @@ def fast_path_unsupported(scenario, robot_plants=None):
         return f"platform.kind {scenario.platform.kind!r}"
     if scenario.admittance.max_force:
         return "admittance.max_force (a saturated admittance is not a LinearSystem)"
+    if scenario.impedance.model_error.is_active():
+        return "impedance.model_error (the fast controller shares the true plant's terms)"
     if scenario.platform.observer.is_active():
         return "platform.observer (the disturbance observer is in the Drake loop only)"
     if scenario.platform.kind in PRESCRIBED_PLATFORMS:

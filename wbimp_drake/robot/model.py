@@ -21,6 +21,7 @@ from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.validation import require_finite_vector
 from wbimp_drake.robot import coordinates, parsing
 from wbimp_drake.robot.couplings import coupled_rest_posture, coupling_matrix
+from wbimp_drake.robot.model_error import apply_model_error
 
 MODELS_PACKAGE = "wbimp_models"
 
@@ -288,12 +289,26 @@ class RobotPlants:
     shared by every converted copy of the systems that use it.
     """
 
-    def __init__(self, config):
+    def __init__(self, config, model_error=None):
+        """``model_error``: an active robot.model_error.ModelErrorConfig gives every
+        context of these plants the perturbed inertias (the controller's model)."""
         self.config = config
         self.float_plant = make_robot_plant(config)
         self.model = describe_robot(self.float_plant, config)
         coordinates.check_posture_holds(self.float_plant, self.model)
         self._contexts = {}
+        self._parameters = None  # a float context holding the parameters, if not the defaults
+        self.link_errors = []
+        if model_error is not None and model_error.is_active():
+            self._parameters = self.float_plant.CreateDefaultContext()
+            self.link_errors = apply_model_error(self.float_plant, self._parameters, model_error)
+
+    def create_context(self, scalar_type):
+        """A new context of ``plant_for(scalar_type)`` with these plants' parameters."""
+        context = self.plant_for(scalar_type).CreateDefaultContext()
+        if self._parameters is not None:
+            context.SetTimeStateAndParametersFrom(self._parameters)
+        return context
 
     @functools.cached_property
     def autodiff_plant(self):
@@ -311,7 +326,7 @@ class RobotPlants:
         """
         key = (scalar_type, owner)
         if key not in self._contexts:
-            self._contexts[key] = self.plant_for(scalar_type).CreateDefaultContext()
+            self._contexts[key] = self.create_context(scalar_type)
         return self._contexts[key]
 
 
