@@ -354,10 +354,16 @@ def classic_margins(margins, m_adm, d_adm, compensation):
 
 
 def loop_gain_margin(margins, A, B, C, D, top=1e3):
-    """The smallest factor k > 1 on every channel (u = k y) that destabilizes the loop."""
+    """The smallest factor k > 1 on every channel (u = k y) that destabilizes the loop.
+
+    The structural modes are the poles nearest 0, as in ``pade_stable``: the pole
+    filter's subspaces are those of k = 1 and need not stay invariant at other k.
+    """
+    structural = margins.sweep.pole_filter.structural_basis.shape[1]
+
     def stable(k):
-        reduced = margins.sweep.pole_filter.reduce(close_loop(A, k * B, C, k * D))
-        return np.linalg.eigvals(reduced).real.max() < -margins.tolerance
+        poles = np.linalg.eigvals(close_loop(A, k * B, C, k * D))
+        return poles[np.argsort(np.abs(poles))[structural:]].real.max() < -margins.tolerance
 
     gains = np.geomspace(1.0, top, 61)
     unstable = [k for k in gains[1:] if not stable(k)]
