@@ -16,7 +16,7 @@ from matplotlib.patches import Patch  # noqa: E402
 CLASSES = (
     ("(a) or (c) fails", "#bdbdbd"),
     ("(a), (c) hold; E3 without compensation stable", "#9ecae1"),
-    ("(a), (c) hold; limit outside the window", "#fdae6b"),
+    ("(a), (c) hold; torso-pitch limit later, or not reached", "#fdae6b"),
     ("(a), (b), (c) hold", "#31a354"),
 )
 
