@@ -100,6 +100,9 @@ def test_what_the_fast_path_does_not_cover_falls_back():
     scenario.simulation.control_period = 0.0
     assert "control_period" in fast_simulation.fast_path_unsupported(scenario)
     assert fast_simulation.fast_path_unsupported(experiment("e1", "type12")) is None
+    scenario = load_scenario(shipped_scenario("linear3dof_push.yaml"))
+    scenario.platform.kind = "type12"
+    assert "planar base" in fast_simulation.fast_path_unsupported(scenario)
 
 
 # --- the systems against today's ------------------------------------------------------

@@ -22,6 +22,7 @@ import numpy as np
 
 from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role, SceneGraph
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
+from pydrake.multibody.tree import PlanarJoint
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import (
     Adder,
@@ -61,11 +62,16 @@ def fast_path_unsupported(scenario, robot_plants=None):
         return "admittance.max_force (a saturated admittance is not a LinearSystem)"
     if scenario.impedance.model_error.is_active():
         return "impedance.model_error (the fast controller shares the true plant's terms)"
+    if scenario.base_push.is_active() or scenario.momentum_observer.is_active():
+        return "base_push or momentum_observer (in the Drake loop only)"
     if scenario.platform.observer.is_active():
         return "platform.observer (the disturbance observer is in the Drake loop only)"
+    robot_plants = robot_plants or RobotPlants(scenario.robot)
     if scenario.platform.kind in PRESCRIBED_PLATFORMS:
-        robot_plants = robot_plants or RobotPlants(scenario.robot)
         return supports_prescribed_base(robot_plants.float_plant, robot_plants.model)
+    base = scenario.robot.base_joints
+    if len(base) != 1 or not isinstance(robot_plants.float_plant.GetJointByName(base[0]), PlanarJoint):
+        return "the type (1,2) platform needs a planar base (today's loop says so)"
     return None
 
 
