@@ -21,7 +21,7 @@ from numba.extending import register_jitable
 
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.tree import JacobianWrtVariable
-from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+from pydrake.systems.framework import BasicVector, ContinuousStateIndex, LeafSystem, ValueProducer
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.platforms.ideal import ideal_acceleration
@@ -223,9 +223,12 @@ class PrescribedBase(LeafSystem):
         self._tau_q = self.DeclareVectorInputPort("tau_q", model.num_upper)
         self._admittance = self.DeclareVectorInputPort("admittance", 3 * self._nr)
         self._push_force = self.DeclareVectorInputPort("push_force", 3)
-        self._state = self.DeclareVectorOutputPort(
-            "state", self._n, self._calc_state, prerequisites_of_calc={self.xc_ticket()}
-        )
+        if num_extra:
+            self._state = self.DeclareVectorOutputPort(
+                "state", self._n, self._calc_state, prerequisites_of_calc={self.xc_ticket()}
+            )
+        else:  # the continuous state is the plant state: copied in C++
+            self._state = self.DeclareStateOutputPort("state", ContinuousStateIndex(0))
         # The plant context at the state, a cache entry of its own (STYLE.md).
         self._plant_context = self.DeclareCacheEntry(
             description="plant context",
