@@ -93,7 +93,7 @@ def test_the_claims_on_the_region(inside):
 def test_platform_presets_and_bad_names():
     assert platform_overrides("type12") == ["platform.kind=type12"]
     assert platform_overrides("hardware_like") == list(PLATFORM_PRESETS["hardware_like"])
-    with pytest.raises(ConfigError, match="experiments.platforms must be a platform kind.*'wobbly'"):
+    with pytest.raises(ConfigError, match=r"experiments.platforms must be one of ideal, lag, type12 \(platform kinds\) or hardware_like \(presets\), got 'wobbly'"):
         platform_overrides("wobbly", field="experiments.platforms")
     with pytest.raises(ConfigError, match="experiments.platforms"):
         dataclasses.replace(MANIFEST, experiments=dataclasses.replace(

@@ -26,6 +26,6 @@ def platform_overrides(name, field="platform"):
     if name in PLATFORM_KINDS:
         return [f"platform.kind={name}"]
     raise ConfigError(
-        f"{field} must be a platform kind ({', '.join(PLATFORM_KINDS)}) or a preset "
-        f"({', '.join(PLATFORM_PRESETS)}), got {name!r}"
+        f"{field} must be one of {', '.join(PLATFORM_KINDS)} (platform kinds) or "
+        f"{', '.join(PLATFORM_PRESETS)} (presets), got {name!r}"
     )
