@@ -92,3 +92,80 @@ def test_bad_base_push_names_the_field():
         BasePushConfig(force=[1.0, 0.0, 0.0], duration=0.1, ramp=0.1).validate()
     with pytest.raises(ConfigError, match=r"momentum_observer.gain must be > 0, got 0"):
         MomentumObserver(RobotPlants(RobotConfig()), 0.0)
+
+
+def _justin_base_push(gain, duration):
+    from wbimp_drake.scenario.schema import load_scenario, shipped_scenario
+
+    scenario = load_scenario(shipped_scenario("justin_base_push.yaml"))
+    scenario.momentum_observer.gain = gain
+    scenario.simulation.duration = duration
+    return scenario
+
+
+def test_the_base_resists_without_the_observer_and_yields_with_it():
+    """The 30 N push of justin_base_push.yaml, from 0.1 s (0.6 s): the platform's
+    velocity loop rejects it; with the observer the admittance receives the estimate,
+    the first-order filter of the push with time constant 1/K_o, and the base moves
+    along the push."""
+    from scipy.signal import lsim
+
+    from wbimp_drake.studies.reproduce.observers import base_push_run
+
+    runs = {}
+    for gain in (0.0, 20.0):
+        scenario = _justin_base_push(gain, 0.6)
+        scenario.base_push.start, scenario.base_push.ramp = 0.1, 0.1
+        runs[gain] = base_push_run(scenario)
+    without, with_observer = runs[0.0], runs[20.0]
+    assert without.base_travel() < 1e-6
+    np.testing.assert_allclose(without.tau_ext_r, 0.0, atol=0)
+    assert with_observer.base_travel() > 0.05
+    assert with_observer.log.q[-1, 0] - with_observer.log.q[0, 0] > 0.05  # forward, along F
+    time, force = with_observer.log.time, with_observer.force[:, 0]
+    assert force.max() == pytest.approx(30.0)
+    _, filtered, _ = lsim(([20.0], [1.0, 20.0]), force, time)
+    np.testing.assert_allclose(with_observer.tau_ext_r[:, 0], filtered, rtol=0, atol=0.3)
+    np.testing.assert_allclose(with_observer.tau_ext_r[:, 1:], 0.0, rtol=0, atol=0.3)
+
+
+def test_the_storage_balance_holds_with_the_estimate():
+    """Eq. (25) with tau_r^ext's estimate in the admittance: V(t) - V(0) = int
+    (rd_des^T tau_ext_r - yd^T Dbar yd) dt, on the continuous loop of the proof (null
+    space case (ii)); leaving the estimate's power out breaks it."""
+    from scipy.integrate import cumulative_trapezoid
+
+    from wbimp_drake.control.impedance import NullspaceConfig
+    from wbimp_drake.studies.reproduce.observers import base_push_run, storage_balance
+
+    scenario = _justin_base_push(20.0, 0.45)
+    scenario.impedance.nullspace = NullspaceConfig()
+    scenario.simulation.control_period = 0.0
+    scenario.simulation.integrator = "runge_kutta3"
+    scenario.simulation.accuracy = 1e-7
+    push = scenario.base_push
+    push.force, push.start, push.duration, push.ramp = [15.0, 0.0, 0.0], 0.05, 0.25, 0.1
+    scenario.validate()
+    run = base_push_run(scenario)
+    residual, V_max = storage_balance(scenario, run)
+    assert V_max > 0.05
+    np.testing.assert_allclose(residual, 0.0, rtol=0, atol=5e-3 * V_max)
+    estimate_work = cumulative_trapezoid(
+        np.sum(run.log.rd_des * run.tau_ext_r, axis=1), run.log.time, initial=0.0)
+    assert np.abs(estimate_work).max() > 0.5 * V_max
+
+
+def test_base_push_beside_a_tcp_push_is_refused():
+    scenario = _justin_base_push(0.0, 1.0)
+    scenario.push.force, scenario.push.duration = [5.0, 0.0, 0.0], 0.5
+    with pytest.raises(ConfigError, match=r"base_push.force is \[30.0, 0.0, 0.0\] while the TCP"):
+        scenario.validate()
+
+
+def test_the_fast_builder_falls_back():
+    from wbimp_drake.loop.fast_simulation import build_fast_simulation, fast_path_unsupported
+
+    for gain in (0.0, 20.0):
+        scenario = _justin_base_push(gain, 1.0)
+        assert "base_push or momentum_observer" in fast_path_unsupported(scenario)
+        assert build_fast_simulation(scenario) is None

@@ -27,6 +27,7 @@ from pydrake.systems.framework import BasicVector_, LeafSystem, LeafSystem_, Val
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.common.validation import require_nonnegative
 from wbimp_drake.control.tcp_commands import PushConfig
 from wbimp_drake.platforms.base_force import generalized_bias
 
@@ -203,3 +204,45 @@ class BasePush(LeafSystem):
 
     def _calc_force(self, context, output):
         output.SetFromVector(self._config.force_at(context.get_time()))
+
+
+@dataclasses.dataclass
+class MomentumObserverConfig:
+    """``momentum_observer``: the estimate of tau_r^ext fed to the admittance.
+
+    Attributes:
+        gain: K_o (1/s): the estimate follows tau_ext with time constant 1/K_o; 0 for
+            no observer (the paper's tau_ext = 0).
+    """
+
+    gain: float = 0.0
+
+    def is_active(self):
+        return self.gain > 0
+
+    def validate(self, field="momentum_observer"):
+        require_nonnegative(self.gain, f"{field}.gain")
+
+
+def add_momentum_observer(builder, *, config, robot_plants, state, tau, admittance):
+    """Adds a MomentumObserver named "momentum_observer" reading the plant's ``state``
+    and the applied generalized force ``tau`` (output ports), its tau_ext_r wired to
+    the admittance's tau_ext input; returns it, or None when ``config`` is inactive."""
+    if not config.is_active():
+        return None
+    observer = builder.AddNamedSystem("momentum_observer", MomentumObserver(robot_plants, config.gain))
+    builder.Connect(state, observer.get_state_input_port())
+    builder.Connect(tau, observer.get_tau_input_port())
+    builder.Connect(observer.get_tau_ext_r_output_port(), admittance.get_tau_ext_input_port())
+    return observer
+
+
+def add_base_push(builder, *, config, systems):
+    """Adds a BasePush named "base_push" acting on the plant, and on the platform when it
+    reads the pushes (its velocity loop then rejects the push); returns it."""
+    push = builder.AddNamedSystem(
+        "base_push", BasePush(systems.plant, systems.robot_plants.config, config))
+    builder.Connect(push.get_output_port(0), systems.plant.get_applied_spatial_force_input_port())
+    if systems.platform.reads("external_forces"):
+        builder.Connect(push.get_output_port(0), systems.platform.inputs["external_forces"])
+    return push

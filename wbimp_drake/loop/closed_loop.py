@@ -13,6 +13,7 @@ from pydrake.systems.primitives import Adder, MatrixGain, Multiplexer, ZeroOrder
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.control.admittance import AdmittanceSystem
 from wbimp_drake.control.impedance import WholeBodyImpedanceController
+from wbimp_drake.control.momentum_observer import add_momentum_observer
 from wbimp_drake.loop.equilibrium import settle_to_equilibrium
 from wbimp_drake.loop.state_layout import StateLayout
 from wbimp_drake.platforms.registry import LINEARIZABLE_KINDS, add_platform
@@ -70,6 +71,7 @@ class ClosedLoopSystems:
     tau_comp: object  # its compensation part M_qr rdd + C_qr rd (after any sampling)
     robot_plants: object  # the controllers' own RobotPlants
     holds: tuple = ()  # zero-order holds of the sampled controller
+    momentum_observer: object = None  # its estimate of tau_r^ext drives the admittance
 
 
 @dataclasses.dataclass(frozen=True)
@@ -120,6 +122,9 @@ def add_closed_loop(builder, *, scenario, control_period=0.0):
     builder.Connect(
         generalized_force.get_output_port(0), plant.get_applied_generalized_force_input_port()
     )
+    momentum_observer = add_momentum_observer(
+        builder, config=scenario.momentum_observer, robot_plants=robot_plants, state=state,
+        tau=generalized_force.get_output_port(0), admittance=admittance)
     return ClosedLoopSystems(
         plant=plant,
         scene_graph=scene_graph,
@@ -131,6 +136,7 @@ def add_closed_loop(builder, *, scenario, control_period=0.0):
         tau_comp=outputs.tau_comp,
         robot_plants=robot_plants,
         holds=outputs.holds,
+        momentum_observer=momentum_observer,
     )
 
 

@@ -219,6 +219,7 @@ def build_simulation(scenario, *, meshcat=None, fast=True):
             builder.Connect(push.GetOutputPort("spatial_forces"), systems.platform.inputs["external_forces"])
 
     period = config.log_period
+    base_push_loggers = _base_push_loggers(builder, scenario, systems, period)
     loggers = {
         "state": LogVectorOutput(plant.get_state_output_port(), builder, period),
         "r_des": LogVectorOutput(systems.admittance.get_r_des_output_port(), builder, period),
@@ -229,6 +230,7 @@ def build_simulation(scenario, *, meshcat=None, fast=True):
     }
     if push is not None:
         loggers["push_force"] = LogVectorOutput(push.GetOutputPort("force_W"), builder, period)
+    loggers.update(base_push_loggers)
     visualizer = None
     if meshcat is not None:
         visualizer = MeshcatVisualizer.AddToBuilder(
@@ -240,6 +242,20 @@ def build_simulation(scenario, *, meshcat=None, fast=True):
     diagram = builder.Build()
     diagram.set_name("whole_body_impedance_simulation")
     return diagram, systems, loggers, visualizer
+
+
+def _base_push_loggers(builder, scenario, systems, period):
+    """Issue 15.3's push on the base and the momentum observer's estimate, logged."""
+    from wbimp_drake.control.momentum_observer import add_base_push
+
+    loggers = {}
+    if scenario.base_push.is_active():
+        push = add_base_push(builder, config=scenario.base_push, systems=systems)
+        loggers["base_push_force"] = LogVectorOutput(push.GetOutputPort("force_W"), builder, period)
+    if systems.momentum_observer is not None:
+        loggers["tau_ext_r"] = LogVectorOutput(
+            systems.momentum_observer.get_tau_ext_r_output_port(), builder, period)
+    return loggers
 
 
 def simulate(scenario, *, meshcat=None, show_progress=False, fast=True):

@@ -19,6 +19,7 @@ from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.control.impedance import ImpedanceConfig
 from wbimp_drake.platforms.registry import PLATFORM_KINDS, PlatformConfig  # noqa: F401
 from wbimp_drake.control.operator_hand import OperatorHandConfig
+from wbimp_drake.control.momentum_observer import BasePushConfig, MomentumObserverConfig
 from wbimp_drake.control.tcp_commands import PushConfig, TcpMotionConfig
 from wbimp_drake.robot.model import RobotConfig
 from wbimp_drake.loop.simulation import SimulationConfig, same_fields, validate_simulator
@@ -109,6 +110,11 @@ class Scenario:
     tcp_motion: TcpMotionConfig = dataclasses.field(default_factory=TcpMotionConfig)
     push: PushConfig = dataclasses.field(default_factory=PushConfig)
     operator_hand: OperatorHandConfig = dataclasses.field(default_factory=OperatorHandConfig)
+    # Issue 15.3: a push on the base body, and the momentum observer whose estimate of
+    # tau_r^ext the admittance receives (control/momentum_observer.py).
+    base_push: BasePushConfig = dataclasses.field(default_factory=BasePushConfig)
+    momentum_observer: MomentumObserverConfig = dataclasses.field(
+        default_factory=MomentumObserverConfig)
 
     def validate(self):
         """Checks what can be checked without the robot model (the builder does the rest)."""
@@ -125,6 +131,12 @@ class Scenario:
                 f"operator_hand.stiffness is {self.operator_hand.stiffness} while push.force acts: "
                 "a scenario has a push or an operator's hand at the TCP, not both"
             )
+        self.base_push.validate()
+        self.momentum_observer.validate()
+        if self.base_push.is_active() and (self.push.is_active() or self.operator_hand.is_active()):
+            raise ConfigError(
+                f"base_push.force is {list(self.base_push.force)} while the TCP is pushed: "
+                "a scenario pushes the base or the TCP, not both")
         if self.study not in STUDIES:
             raise ConfigError(f"study must be one of {', '.join(STUDIES)}, got {self.study!r}")
         if self.study != "whole_body":
