@@ -151,3 +151,52 @@ def test_delayed_push_runs_with_and_without_the_observer():
         errors[g] = np.abs(log.v[:, 0] - log.rd_des[:, 0]).max()
     assert errors[0.0] > 1e-4
     assert errors[2.0] < errors[0.0]
+
+
+def test_pade_delay_margin_brackets_the_verdict_change():
+    """3-DOF push scenario on a 5 rad/s lag: without the observer no delay up to 2 s
+    destabilizes it; with it the margin is finite and falls as g rises, and the loop
+    is stable just below the margin and unstable at it."""
+    from wbimp_drake.studies.reproduce.observers import ObserverStudy, _unstable, pade_delay_margin
+
+    study = ObserverStudy(delay_max=2.0, delay_step=0.1, bisection_steps=6)
+    base = load_scenario(shipped_scenario("linear3dof_push.yaml"))
+    assert pade_delay_margin(base, 5.0, 0.0, study) == float("inf")
+    margins = [pade_delay_margin(base, 5.0, g, study) for g in (1.0, 5.0)]
+    assert 0 < margins[1] < margins[0] < 2.0
+    resolution = study.delay_step / 2**study.bisection_steps
+    assert _unstable(base, 5.0, margins[1], 5.0)
+    assert not _unstable(base, 5.0, margins[1] - resolution, 5.0)
+
+
+def _result(delayed_share_with_observer, margin_with_observer):
+    from types import SimpleNamespace
+
+    from wbimp_drake.studies.reproduce.observers import BasePushRun, ObserverResult
+
+    def run(travel):
+        time = np.linspace(0.0, 1.0, 11)
+        q = np.zeros((11, 3))
+        q[:, 0] = travel * time
+        log = SimpleNamespace(time=time, q=q)
+        return BasePushRun(log=log, force=np.zeros((11, 3)), tau_ext_r=np.zeros((11, 3)))
+
+    labels = ("lag_5", "lag_5_obs_2", "lag_20_delay_0.1", "lag_20_delay_0.2", "lag_20_delay_0.2_obs_1")
+    shares = {label: (0.0, 0.5) for label in labels}
+    shares["lag_20_delay_0.1_obs_2"] = (delayed_share_with_observer, 0.9)
+    return ObserverResult(shares=shares, descriptions={}, margins={0.0: 0.2, 1.0: margin_with_observer},
+                          runs={"without": run(0.0), "with": run(0.2)}, push_force=30.0, gain=20.0)
+
+
+@pytest.mark.parametrize("share, margin, holds", [(0.2, 0.1, True), (0.0, 0.3, False)])
+def test_the_sections_claims_follow_the_numbers(share, margin, holds):
+    from wbimp_drake.studies.reproduce.observers import (
+        ObserverStudy, _caption, observer_hurts_behind_a_delay, observer_recovers_no_delay_margin)
+
+    result = _result(share, margin)
+    assert observer_hurts_behind_a_delay(result).holds is holds
+    assert observer_recovers_no_delay_margin(result).holds is holds
+    caption = _caption(result, ObserverStudy())
+    assert ("recovers none of the margin" in caption) is holds
+    assert ("observer hurts" in caption) is holds
+    assert "the base yields by 20 cm" in caption

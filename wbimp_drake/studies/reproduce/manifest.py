@@ -25,6 +25,7 @@ from wbimp_drake.scenario.overrides import apply_overrides
 from wbimp_drake.studies.reproduce import claims
 from wbimp_drake.studies.reproduce import experiment_claims as run_claims
 from wbimp_drake.studies.reproduce.hardware_region import HardwareRegion
+from wbimp_drake.studies.reproduce.observers import ObserverStudy
 from wbimp_drake.studies.sweep import load_sweep_config
 
 
@@ -130,6 +131,7 @@ class Manifest:
     experiments: Experiments = Experiments()
     lag_maps: LagMaps = LagMaps()
     hardware_region: HardwareRegion = HardwareRegion()  # studies/reproduce/hardware_region.py
+    observers: ObserverStudy = ObserverStudy()  # studies/reproduce/observers.py
     # The named admittances marked on Justin's maps and linearized exactly there:
     # (label, scenario file whose admittance it is).
     admittances: tuple = (("Table 3", "justin.yaml"), ("E3", "justin_e3.yaml"))

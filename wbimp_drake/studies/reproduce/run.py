@@ -13,6 +13,7 @@ from wbimp_drake.studies.reproduce.experiments import experiment_entries
 from wbimp_drake.studies.reproduce.hardware_region import hardware_region_entries
 from wbimp_drake.studies.reproduce.manifest import MANIFEST
 from wbimp_drake.studies.reproduce.maps import MapCache, fig4_entries, justin_entries, lag_entries
+from wbimp_drake.studies.reproduce.observers import observer_entries
 from wbimp_drake.studies.reproduce.page import write_index
 
 
@@ -41,6 +42,7 @@ def reproduce(out_dir, quick=False, *, manifest=MANIFEST):
         entries += platform_entries
     entries += lag_entries(manifest, maps, out_dir)
     entries += hardware_region_entries(manifest, out_dir)
+    entries += observer_entries(manifest, out_dir)
     claims = claim_groups(entries)
     write_atomically(
         out_dir / "claims.json", lambda tmp: Path(tmp).write_text(json.dumps(claims, indent=2) + "\n")
