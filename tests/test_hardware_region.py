@@ -81,7 +81,7 @@ def test_the_claims_on_the_region(inside):
     found = dataclasses.replace(inside, label="lag 100 rad/s")
     result = _result([outside, found], inside)
     preset = region.hardware_like_preset_inside(result)
-    assert preset.holds and preset.paper == 1.5 and preset.tolerance == 1.5
+    assert preset.holds and (preset.paper, preset.tolerance, preset.unit) == (1.5, 1.5, "s")
     np.testing.assert_allclose(preset.ours, inside.limit_time, atol=1e-12)
     assert region.hardware_region_regression(result).holds
     # A point found inside that now falls outside, and a preset past the bound, fail.

@@ -275,7 +275,7 @@ def hardware_like_preset_inside(result):
         f"compensation reaches the torso-pitch limit within {criteria.limit_within:g} s of "
         "the touch",
         holds=point.inside, paper=criteria.paper_limit_time, ours=ours,
-        tolerance=criteria.limit_within - criteria.paper_limit_time,
+        tolerance=criteria.limit_within - criteria.paper_limit_time, unit="s",
     )
 
 
