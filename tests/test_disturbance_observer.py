@@ -200,3 +200,18 @@ def test_the_sections_claims_follow_the_numbers(share, margin, holds):
     assert ("recovers none of the margin" in caption) is holds
     assert ("observer hurts" in caption) is holds
     assert "the base yields by 20 cm" in caption
+
+
+def test_e2_on_the_delayed_platform_with_and_without_the_observer():
+    """diagrams/justin_e2_observer{_none,}.yaml, 0.9 s (the hand moves the TCP from
+    0.5 s): both runs stay bounded; the observer changes how the base follows."""
+    runs = {}
+    for name in ("justin_e2_observer_none.yaml", "justin_e2_observer.yaml"):
+        scenario = load_scenario(shipped_scenario(name))
+        scenario.simulation.duration = 0.9
+        runs[name] = simulate(scenario)
+        assert not runs[name].diverged
+    without, with_observer = runs["justin_e2_observer_none.yaml"], runs["justin_e2_observer.yaml"]
+    assert with_observer.time.size == without.time.size
+    assert np.abs(with_observer.v[:, :3] - without.v[:, :3]).max() > 1e-3
+    assert np.abs(with_observer.q[:, :2]).max() > 0.01  # the hand moved the base
