@@ -38,10 +38,12 @@ def test_reproduce_writes_every_study_and_the_index(tmp_path):
         assert path in page
     claims = json.loads((tmp_path / "claims.json").read_text())
     assert claims == groups
-    assert [c["section"].split(":")[0] for c in claims] == [
+    sections = [c["section"].split(":")[0] for c in claims]
+    assert sections[:4] == [
         "Fig. 4", "Stability maps of Rollin' Justin (ideal platform)",
-        "Experiments on the ideal platform", "Beyond the paper", "Beyond the paper",
+        "Experiments on the ideal platform", "Beyond the paper",
     ]
+    assert set(sections[4:]) == {"Beyond the paper"}  # the hardware region, the observers
     # The maps' claims hold on the coarse grid; the run was cut before its settle
     # window, so no claim on it holds.
     for group in (claims[0], claims[1]):
@@ -60,7 +62,7 @@ def test_reproduce_writes_every_study_and_the_index(tmp_path):
     assert {c["kind"] for c in claims[3]["claims"]} == {"regression check"}
     assert "undetermined" in page
     held = sum(all(c["holds"] for c in group["claims"]) for group in claims)
-    assert f"Claims held in {held} of 5 result groups" in page
+    assert f"Claims held in {held} of {len(claims)} result groups" in page
     assert page.count("<tr class=") == sum(len(group["claims"]) for group in claims)
     assert "Where this reproduction deviates from the paper" in page
     assert "damping ratio" in page

@@ -139,11 +139,12 @@ def test_e3_transient_needs_the_tcp_well_out_of_the_band():
     assert not experiment_claims.e3_transient_duration(_experiment(never_left, _run(False))).holds
 
 
-def test_e3_without_compensation_needs_growth_and_a_torque_limit_and_is_timed():
+def test_e3_without_compensation_needs_growth_and_its_torque_limit_is_timed():
     stable_rate = _run(False, diverged=LIMIT, growth_rate=-0.1)
     assert not experiment_claims.e3_unstable_without_compensation(_experiment(_run(True), stable_rate)).holds
-    no_limit = _run(False, growth_rate=0.1)
-    assert not experiment_claims.e3_unstable_without_compensation(_experiment(_run(True), no_limit)).holds
+    no_limit = _run(False, growth_rate=0.1)  # unstable, but no torque limit reached
+    assert experiment_claims.e3_unstable_without_compensation(_experiment(_run(True), no_limit)).holds
+    assert not experiment_claims.e3_limit_time_as_on_robot(_experiment(_run(True), no_limit)).holds
     fast = experiment_claims.e3_limit_time_as_on_robot(_experiment(_run(True), _run(False, diverged=LIMIT)))
     assert fast.holds and fast.paper == 1.5
     np.testing.assert_allclose(fast.ours, 2.5 - 0.3, rtol=0, atol=1e-12)

@@ -21,20 +21,21 @@ def slowest_oscillation(report):
     return complex(pole), float(-pole.real / abs(pole))
 
 
-def _claim(entries, name):
-    for entry in entries:
-        for claim in entry.claims:
-            if claim.name == name:
-                return entry, claim
-    return None, None
+def _claims(entries, name):
+    """[(platform section, Claim)] of every entry checking the claim ``name``."""
+    return [(entry.section.removeprefix("Experiments on the ").lower(), claim)
+            for entry in entries for claim in entry.claims if claim.name == name]
+
+
+def _listed(entries, name, number):
+    found = [f"{section}: {number(claim)}" for section, claim in _claims(entries, name)
+             if claim.ours is not None]
+    return "; ".join(found)
 
 
 def _e1_tcp_text(entries):
-    entry, claim = _claim(entries, "e1_tcp_error")
-    measured = "" if claim is None else (
-        f" Here ({entry.section.lower()}) the TCP's peak error with compensation is "
-        f"{claim.ours:.2f} of the peak without."
-    )
+    ratios = _listed(entries, "e1_tcp_error", lambda claim: f"{claim.ours:.2f}")
+    measured = f" The TCP's peak error with compensation over the peak without ({ratios})." if ratios else ""
     return (
         "Fig. 6 shows the TCP oscillating significantly without compensation; the simulation "
         "does not show it." + measured + " On the ideal platform rd = rd_des exactly, so the "
@@ -42,30 +43,28 @@ def _e1_tcp_text(entries):
         "smooth trajectory: the torso absorbs it (its pitch and torque swing far more without "
         "compensation, Fig. 8, which the claims check), and the TCP's error is mostly the "
         "trajectory's tracking lag, the same in both runs. The paper names the base's "
-        "velocity controller, whose phase delay this platform does not have, as one cause "
-        "of the robot's TCP overshoot."
+        "velocity controller's phase delay as one cause of the robot's TCP overshoot; the "
+        "platforms with a lag here do not bring the TCP's oscillation back either."
     )
 
 
 def _e3_text(entries):
-    entry, growth = _claim(entries, "e3_unstable_without_compensation")
-    _, limit = _claim(entries, "e3_limit_time_as_on_robot")
+    rates = _listed(entries, "e3_unstable_without_compensation", lambda claim: f"{claim.ours:+.2f} 1/s")
+    limits = _listed(entries, "e3_limit_time_as_on_robot", lambda claim: f"{claim.ours:.1f} s")
     measured = ""
-    if growth is not None and limit is not None and limit.ours is not None:
+    if rates:
         measured = (
-            f" Here ({entry.section.lower()}) the loop's unstable mode grows at "
-            f"{growth.ours:+.2f} 1/s, an e-folding time of {1 / growth.ours:.1f} s, yet the "
-            f"torque limit comes {limit.ours:.1f} s after the grip: the operator's 5 cm pull "
-            "itself loads the torso pitch to a large share of its limit even with compensation "
-            "(the runs' joint figures), and the uncompensated loop's lightly damped response to "
-            "it, not the slow exponential growth, reaches the limit."
+            f" Here the unstable mode grows at ({rates}); the torso-pitch limit comes after the "
+            f"grip at ({limits or 'never within the runs'}). On the ideal platform the growth "
+            "(an e-folding time near 9 s) is far too slow to explain the limit at 2-3 s: the "
+            "operator's 5 cm pull itself loads the torso pitch to a large share of its limit "
+            "even with compensation (the runs' joint figures), and the uncompensated loop's "
+            "lightly damped response to it reaches the limit. A lag platform (hardware-like) "
+            "grows faster and comes closest to the robot's 1.5 s."
         )
     return (
         "On the robot, E3 without compensation reached the 230 Nm torso-pitch limit within "
-        "1.5 s of a slight touch." + measured + " A slight touch (our former 20 N push) "
-        "reaches no limit for several seconds on the ideal platform; the platform's phase "
-        "delay that the paper names is the likely difference (the hardware-like platform "
-        "study)."
+        "1.5 s of a slight touch." + measured
     )
 
 

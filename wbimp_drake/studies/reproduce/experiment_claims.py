@@ -191,16 +191,18 @@ def e3_back_fast_after_release(result):
 
 
 def e3_unstable_without_compensation(result):
+    """Unstable: the run ends outside the band or stopped, and the linearization grows
+    (whether a torque limit stops it, and when, is e3_limit_time_as_on_robot's)."""
     off = result.runs[False]
     rate = off.metrics["growth_rate"]
-    because = off.summary["diverged_because"] or "no limit reached"
+    because = off.summary["diverged_because"] or "no limit reached in the run"
     return Claim(
         name="e3_unstable_without_compensation",
         text=f"without compensation the loop is unstable: the linearization "
-        f"({off.metrics.get('growth_platform', 'ideal')} platform) grows at {rate:+.2f} 1/s (e-folding {1 / rate if rate > 0 else float('inf'):.1f} s) and the run "
-        f"stops at a torque limit ({because})",
-        holds=bool(_determined(off) and not off.summary["stable"] and rate > 0
-                   and "torque limit" in because),
+        f"({off.metrics.get('growth_platform', 'ideal')} platform) grows at {rate:+.2f} 1/s "
+        f"(e-folding {1 / rate if rate > 0 else float('inf'):.1f} s), the run is not stable "
+        f"({because})",
+        holds=bool(_determined(off) and not off.summary["stable"] and rate > 0),
         ours=rate, unit="1/s",
     )
 
