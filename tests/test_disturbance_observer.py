@@ -215,3 +215,11 @@ def test_e2_on_the_delayed_platform_with_and_without_the_observer():
     assert with_observer.time.size == without.time.size
     assert np.abs(with_observer.v[:, :3] - without.v[:, :3]).max() > 1e-3
     assert np.abs(with_observer.q[:, :2]).max() > 0.01  # the hand moved the base
+
+
+def test_margins_refuse_the_observer():
+    """The margins cut the loop at the platform's command, which the observer's loop encloses."""
+    from wbimp_drake.analysis.margins import margin_scenario
+
+    with pytest.raises(ConfigError, match=r"platform.observer.bandwidth is 2: margins break the loop"):
+        margin_scenario(_scenario(observer=2.0))

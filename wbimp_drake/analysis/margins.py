@@ -55,6 +55,12 @@ def margin_scenario(scenario):
             f"platform.kind {scenario.platform.kind!r}: margins need a linearizable "
             "platform (ideal or lag)"
         )
+    if scenario.platform.observer.is_active():  # the cut would sit outside the observer's loop
+        raise ConfigError(
+            f"platform.observer.bandwidth is {scenario.platform.observer.bandwidth:g}: margins "
+            "break the loop at the platform's command, inside the disturbance observer's loop "
+            "(docs/observers.md gives its Pade-delay margins)"
+        )
     scenario = dataclasses.replace(
         scenario, platform=dataclasses.replace(
             scenario.platform, lag=dataclasses.replace(scenario.platform.lag, delay=0.0)))
