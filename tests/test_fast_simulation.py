@@ -353,3 +353,35 @@ def test_fast_diagram_starts_as_todays(justin):
         np.testing.assert_array_equal(
             systems.r_des.Eval(systems.r_des.get_system().GetMyContextFromRoot(context)),
             systems.robot.posture[:3])
+
+
+# --- a new scenario field needs a decision on the fast path --------------------------
+
+# The fields build_fast_simulation simulates as the Drake loop does, or refuses in
+# fast_path_unsupported (falling back to the Drake loop).
+FAST_PATH_DECIDED = {
+    "Scenario": {"description", "preset", "extends", "study", "robot", "admittance", "impedance",
+                 "platform", "polemap", "simulation", "tcp_motion", "push", "operator_hand",
+                 "base_push", "momentum_observer"},
+    "ImpedanceConfig": {"translation_axes", "rotation", "stiffness", "damping", "damping_ratio",
+                        "joint_damping", "compensation", "nullspace", "model_error"},
+    "PlatformConfig": {"kind", "ideal", "lag", "type12", "observer"},
+    "AdmittanceConfig": {"mass", "damping", "max_force"},
+}
+
+
+def test_every_scenario_field_is_decided_on_the_fast_path():
+    """A field added to the scenario changes the Drake loop; the fast path must then
+    simulate it too or fall back (fast_path_unsupported), and this list says which."""
+    import dataclasses
+
+    from wbimp_drake.control.admittance import AdmittanceConfig
+    from wbimp_drake.control.impedance_config import ImpedanceConfig
+    from wbimp_drake.platforms.registry import PlatformConfig
+    from wbimp_drake.scenario.schema import Scenario
+
+    for schema in (Scenario, ImpedanceConfig, PlatformConfig, AdmittanceConfig):
+        fields = {field.name for field in dataclasses.fields(schema)}
+        assert fields == FAST_PATH_DECIDED[schema.__name__], (
+            f"{schema.__name__}: new or removed fields {fields ^ FAST_PATH_DECIDED[schema.__name__]}; "
+            "decide in loop/fast_simulation.py's fast_path_unsupported, then list them here")
