@@ -10,10 +10,12 @@ from wbimp_drake.output.files import make_directory, output_directory, write_ato
 from wbimp_drake.studies.reproduce.claims import claim_groups
 from wbimp_drake.studies.reproduce.deviations import deviations
 from wbimp_drake.studies.reproduce.experiments import experiment_entries
+from wbimp_drake.studies.reproduce.another_robot import another_robot_entries
 from wbimp_drake.studies.reproduce.hardware_region import hardware_region_entries
 from wbimp_drake.studies.reproduce.manifest import MANIFEST
 from wbimp_drake.studies.reproduce.maps import MapCache, fig4_entries, justin_entries, lag_entries
 from wbimp_drake.studies.reproduce.observers import observer_entries
+from wbimp_drake.studies.reproduce.sampled_margins import sampled_margins_entries
 from wbimp_drake.studies.reproduce.page import write_index
 
 
@@ -43,6 +45,8 @@ def reproduce(out_dir, quick=False, *, manifest=MANIFEST):
     entries += lag_entries(manifest, maps, out_dir)
     entries += hardware_region_entries(manifest, out_dir)
     entries += observer_entries(manifest, out_dir)
+    entries += sampled_margins_entries(manifest, out_dir)
+    entries += another_robot_entries(manifest, out_dir)
     claims = claim_groups(entries)
     write_atomically(
         out_dir / "claims.json", lambda tmp: Path(tmp).write_text(json.dumps(claims, indent=2) + "\n")
