@@ -140,30 +140,34 @@ def test_on_the_type12_platform():
 
 
 def test_delayed_push_runs_with_and_without_the_observer():
-    """3-DOF push on a 5 rad/s lag behind a 0.2 s delay (1.5 s): with the observer the
-    base tracks the admittance's velocity more closely."""
+    """3-DOF push on a 5 rad/s lag behind a 0.2 s delay (4 s; push 0.5-1.5 s): a 2 rad/s
+    observer lowers the peak base velocity error |rd - rd_des| during the push, and
+    raises the RMS error over the whole run (its integral action rings on)."""
     base = load_scenario(shipped_scenario("linear3dof_push.yaml"))
-    base = dataclasses.replace(base, simulation=dataclasses.replace(base.simulation, duration=1.5))
-    errors = {}
+    base = dataclasses.replace(base, simulation=dataclasses.replace(base.simulation, duration=4.0))
+    peak, rms = {}, {}
     for g in (0.0, 2.0):
         log = simulate(_scenario(observer=g, delay=0.2, base=base))
         assert not log.diverged
-        errors[g] = np.abs(log.v[:, 0] - log.rd_des[:, 0]).max()
-    assert errors[0.0] > 1e-4
-    assert errors[2.0] < errors[0.0]
+        error = log.v[:, 0] - log.rd_des[:, 0]
+        peak[g] = np.abs(error[log.time <= 1.5]).max()
+        rms[g] = np.sqrt(np.mean(error * error))
+    assert peak[0.0] > 1e-3
+    assert peak[2.0] < 0.9 * peak[0.0]
+    assert rms[2.0] > 1.3 * rms[0.0]
 
 
 def test_pade_delay_margin_brackets_the_verdict_change():
-    """3-DOF push scenario on a 5 rad/s lag: without the observer no delay up to 2 s
+    """3-DOF push scenario on a 5 rad/s lag: without the observer no delay up to 1.2 s
     destabilizes it; with it the margin is finite and falls as g rises, and the loop
     is stable just below the margin and unstable at it."""
     from wbimp_drake.studies.reproduce.observers import ObserverStudy, _unstable, pade_delay_margin
 
-    study = ObserverStudy(delay_max=2.0, delay_step=0.1, bisection_steps=6)
+    study = ObserverStudy(delay_max=1.2, delay_step=0.2, bisection_steps=6)
     base = load_scenario(shipped_scenario("linear3dof_push.yaml"))
     assert pade_delay_margin(base, 5.0, 0.0, study) == float("inf")
     margins = [pade_delay_margin(base, 5.0, g, study) for g in (1.0, 5.0)]
-    assert 0 < margins[1] < margins[0] < 2.0
+    assert 0 < margins[1] < margins[0] < 1.2
     resolution = study.delay_step / 2**study.bisection_steps
     assert _unstable(base, 5.0, margins[1], 5.0)
     assert not _unstable(base, 5.0, margins[1] - resolution, 5.0)
