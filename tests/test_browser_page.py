@@ -101,18 +101,34 @@ def _console_errors(browser):
     return [entry["message"] for entry in browser.get_log("browser") if entry["level"] == "SEVERE"]
 
 
+# The images load lazily: bring each into view in turn and wait for it to load (or
+# fail, or 10 s); then the sources of those without pixels.
+LOAD_EVERY_IMAGE = """
+const done = arguments[arguments.length - 1];
+(async () => {
+    for (const img of document.images) {
+        img.scrollIntoView();
+        if (!(img.complete && img.naturalWidth > 0)) {
+            await new Promise(resolve => {
+                img.addEventListener("load", resolve, {once: true});
+                img.addEventListener("error", resolve, {once: true});
+                setTimeout(resolve, 10000);
+            });
+        }
+    }
+    done(Array.from(document.images)
+        .filter(img => !(img.complete && img.naturalWidth > 0))
+        .map(img => img.getAttribute("src")));
+})();
+"""
+
+
 def test_every_image_of_the_page_loads_without_console_errors(browser, page):
     browser.get((page / "index.html").as_uri())
     count = browser.execute_script("return document.images.length")
     assert count >= 6  # Fig. 4, Justin's map, the lag map, E3's runs and the region
-    # The images load lazily: bring each into view, then wait for all to finish.
-    browser.execute_script("for (const img of document.images) img.scrollIntoView();")
-    _wait_for(browser, "return Array.from(document.images).every(img => img.complete)")
-    broken = browser.execute_script(
-        "return Array.from(document.images).filter(img => !(img.complete && img.naturalWidth > 0))"
-        ".map(img => img.getAttribute('src'))"
-    )
-    assert broken == []
+    browser.set_script_timeout(300)
+    assert browser.execute_async_script(LOAD_EVERY_IMAGE) == []
     sources = browser.execute_script("return Array.from(document.images).map(i => i.getAttribute('src'))")
     assert "hardware_region/region.png" in sources
     assert _console_errors(browser) == []
