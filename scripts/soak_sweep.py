@@ -95,8 +95,9 @@ def run_all(sweep, out, signals, window, rng):
     moments = sorted((rng.uniform(0, window), i) for i, sig in enumerate(signals) if sig)
     began = time.perf_counter()
     for moment, i in moments:
-        time.sleep(max(0.0, moment - (time.perf_counter() - began)))
-        if processes[i].poll() is None:
+        try:  # no need to wait for the moment if the process has ended already
+            processes[i].wait(timeout=max(0.0, moment - (time.perf_counter() - began)))
+        except subprocess.TimeoutExpired:
             processes[i].send_signal(signals[i])
     return [outcome(p, bool(sig)) for p, sig in zip(processes, signals)]
 
