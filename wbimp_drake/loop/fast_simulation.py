@@ -10,10 +10,13 @@ cost per step:
 - on the ideal and lag platforms the base acceleration is prescribed
   (platforms/prescribed_base.py) instead of realized by a base force through
   MultibodyPlant's forward dynamics;
-- on the type (1,2) platform the plant stays, with the platform of
-  platforms/type12/systems.py.
+- on the type (1,2) platform the plant stays, and the platform's velocity law,
+  wheel loops and base servo are one system (platforms/type12/fast_platform.py) on
+  numba kernels of velocity_law.py (velocity_law_kernels.py).
 
-Linearize and the pole maps keep the scalar-convertible systems of closed_loop.py.
+What it does not simulate, ``fast_path_unsupported`` names, and build_simulation
+then builds the Drake loop. Linearize and the pole maps keep the scalar-convertible
+systems of closed_loop.py.
 """
 
 import dataclasses
