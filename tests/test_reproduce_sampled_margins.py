@@ -35,12 +35,13 @@ def test_the_section_draws_both_maps_and_its_claims_hold_on_a_tiny_grid(tmp_path
                                atol=1e-4)
     assert "3 x 3" in entry.caption and "0.209 s with compensation" in entry.caption
     assert "0 (unstable without delay) without" in entry.caption
+    assert "stable behind 0.1 s and unstable behind 0.4 s" in entry.caption
     (group,) = claim_groups(entries)
     assert json.loads(json.dumps(group))["section"] == section.SECTION
     assert "delay_margins.png" in render(entries, 1.0)
 
 
-def _result(differ=0, table3=0.2, margin=0.15, rate=-1.0, found=True):
+def _result(differ=0, table3=0.2, margin=0.3, rate=-1.0, found=True, verdicts=("stable", "unstable")):
     disagreement = np.zeros((3, 3), dtype=bool)
     disagreement.flat[:differ] = True
     polemap = types.SimpleNamespace(control_period=0.001, disagreement=lambda c: disagreement)
@@ -50,7 +51,8 @@ def _result(differ=0, table3=0.2, margin=0.15, rate=-1.0, found=True):
     return section.SampledMarginsResult(
         polemap=polemap, maps=None, table3=(7.5, 24.0), table3_margins={True: table3, False: 0.0},
         recommendation=recommendation, recommended_margin=margin if found else float("nan"),
-        recommended_rate=rate if found else float("nan"), target=0.1, bounds=(0.1, 0.4),
+        recommended_rate=rate if found else float("nan"), target=0.25, bounds=(0.1, 0.4),
+        bound_verdicts=dict(zip((0.1, 0.4), verdicts)),
         platform="lag platform (20 rad/s)")
 
 
@@ -65,11 +67,17 @@ def test_the_sampled_claim_counts_the_points_that_change_verdict(differ, holds):
 def test_the_table3_margin_must_lie_strictly_between_the_lag_verdicts(margin, holds):
     claim = section.table3_delay_margin_between_lag_verdicts(_result(table3=margin))
     assert claim.holds is holds
-    assert claim.unit == "s" and "between 0.1 s (stable there) and 0.4 s" in claim.text
+    assert claim.unit == "s" and "stable behind a 0.1 s delay, unstable behind 0.4 s" in claim.text
+
+
+@pytest.mark.parametrize("verdicts", [("stable", "stable"), ("unstable", "unstable"),
+                                      ("unstable", "stable")])
+def test_the_table3_margin_claim_needs_both_lag_verdicts(verdicts):
+    assert not section.table3_delay_margin_between_lag_verdicts(_result(verdicts=verdicts)).holds
 
 
 @pytest.mark.parametrize("kwargs, holds", [
-    ({}, True), ({"margin": np.inf}, True), ({"margin": 0.099}, False),
+    ({}, True), ({"margin": np.inf}, True), ({"margin": 0.249}, False),
     ({"rate": 0.5}, False), ({"found": False}, False)])
 def test_the_recommendation_must_keep_the_margin_and_be_stable_sampled(kwargs, holds):
     assert section.recommendation_keeps_the_margin(_result(**kwargs)).holds is holds

@@ -31,12 +31,14 @@ class SampledMargins:
     grid_points: int = 21  # per axis, of the scenario's own grid range
     quick_grid_points: int = 5
     bandwidth: float = 20.0  # rad/s, the lag platform of the margins
-    # The lag platform's verdicts at Table 3 (studies/reproduce/hardware_region.py,
-    # diagrams/sweep_justin_platform_lag.yaml): stable behind the first, unstable
-    # behind the second (s). The margin must lie between them.
+    # Issue 13: on this lag platform, behind a delay (the platform's Pade delay),
+    # Table 3 with compensation is stable at the first and unstable at the second (s).
+    # The section linearizes both; the margin must lie between them.
     stable_delay: float = 0.1
     unstable_delay: float = 0.4
-    target: float = 0.1  # s, the delay margin the recommendation keeps
+    # s, the delay margin the recommendation keeps: above Table 3's (0.209 s), so
+    # that the recommendation answers a question Table 3 does not.
+    target: float = 0.25
 
 
 @dataclasses.dataclass
@@ -52,6 +54,7 @@ class SampledMarginsResult:
     recommended_rate: float  # 1/s, its sampled rate from a fresh discretization
     target: float
     bounds: tuple  # (stable_delay, unstable_delay)
+    bound_verdicts: dict  # {delay: verdict of the Pade-delay lag loop at Table 3, compensated}
     platform: str  # the lag platform's describe()
 
 
@@ -69,6 +72,18 @@ def lag_platform(scenario, bandwidth):
     scenario = on_platform(scenario, "lag")
     scenario.platform.lag = dataclasses.replace(scenario.platform.lag, bandwidth=bandwidth, delay=0.0)
     return scenario
+
+
+def delay_verdict(scenario, bandwidth, delay):
+    """The verdict of ``scenario`` (compensated) on the lag platform behind ``delay`` s."""
+    from wbimp_drake.analysis.stability import closed_loop_poles
+    from wbimp_drake.loop.closed_loop import build_closed_loop
+
+    scenario = lag_platform(scenario, bandwidth)
+    scenario.platform.lag = dataclasses.replace(scenario.platform.lag, delay=delay)
+    scenario.impedance = dataclasses.replace(scenario.impedance, compensation=True)
+    loop = build_closed_loop(scenario)
+    return closed_loop_poles(loop, loop.create_context()).verdict
 
 
 def sampled_margins_study(manifest):
@@ -98,6 +113,8 @@ def sampled_margins_study(manifest):
         table3_margins={c: margins.delay_margin_at(*table3, c) for c in (False, True)},
         recommendation=found, recommended_margin=margin, recommended_rate=rate,
         target=study.target, bounds=(study.stable_delay, study.unstable_delay),
+        bound_verdicts={delay: delay_verdict(scenario, study.bandwidth, delay)
+                        for delay in (study.stable_delay, study.unstable_delay)},
         platform=lag.platform.describe(),
     )
 
@@ -119,14 +136,17 @@ def sampled_agrees_on_compensated_map(result):
 
 
 def table3_delay_margin_between_lag_verdicts(result):
-    """Regression check: the compensated margin at Table 3 lies between the delays
-    the lag platform's verdicts found stable and unstable."""
+    """Regression check: the lag loop behind the lower delay is stable, behind the
+    higher one unstable, and the compensated margin at Table 3 lies between them."""
+    from wbimp_drake.analysis.stability import STABLE, UNSTABLE
+
     margin = result.table3_margins[True]
     low, high = result.bounds
+    verdicts = result.bound_verdicts[low] == STABLE and result.bound_verdicts[high] == UNSTABLE
     return _claim("table3_delay_margin_between_lag_verdicts",
-                  f"Table 3 with compensation on the {result.platform}: the delay margin lies "
-                  f"between {low:g} s (stable there) and {high:g} s (unstable there) "
-                  "(regression check)", low < margin < high, margin, "s")
+                  f"Table 3 with compensation on the {result.platform}: stable behind a {low:g} s "
+                  f"delay, unstable behind {high:g} s, and the delay margin lies between them "
+                  "(regression check)", verdicts and low < margin < high, margin, "s")
 
 
 def recommendation_keeps_the_margin(result):
@@ -160,6 +180,8 @@ def _caption(result):
         recommended = (f"m_adm = {found.m_adm:.3g} kg{edge}, d_adm = {found.d_adm:.3g} kg/s, "
                        f"delay margin {_seconds(result.recommended_margin)}")
     delay = result.maps.delay
+    bounds = " and ".join(f"{verdict} behind {delay_s:g} s"
+                          for delay_s, verdict in result.bound_verdicts.items())
     return (
         f"Top: Justin's pole map ({len(polemap.m_adm)} x {len(polemap.d_adm)}, ideal platform), "
         f"continuous, crossed where the loop sampled at {polemap.control_period:g} s (zero-order "
@@ -172,7 +194,8 @@ def _caption(result):
         f"destabilizes). Unstable without delay on {100 * np.mean(delay[False] == 0):.0f} % of "
         f"the map without compensation, {100 * np.mean(delay[True] == 0):.0f} % with. At "
         f"Table 3 the margin is {_seconds(result.table3_margins[True])} with compensation and "
-        f"{_seconds(result.table3_margins[False])} without. The star: the lightest admittance "
+        f"{_seconds(result.table3_margins[False])} without; the platform's own Pade delay "
+        f"gives, with compensation, {bounds}. The star: the lightest admittance "
         f"that keeps {result.target:g} s and is stable at 1 kHz: {recommended}."
     )
 
