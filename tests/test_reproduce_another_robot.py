@@ -33,6 +33,7 @@ def test_the_section_maps_tiago_and_runs_with_and_without_compensation(tmp_path)
         "tiago_compensated_map_stable", "tiago_uncompensated_map_unstable_region"]
     assert all(claim.holds for claim in maps.claims), maps.claims
     assert "3 x 3" in maps.caption and "0 % with" in maps.caption
+    assert "Table 3 (7.5 kg, 24 kg/s), e2_light (2 kg, 5 kg/s)" in maps.caption
     # Cut to 0.3 s, the runs are undetermined: the claim on them does not hold.
     (claim,) = light.claims
     assert claim.name == "tiago_e2_light_verdicts" and not claim.holds

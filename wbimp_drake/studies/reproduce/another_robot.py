@@ -59,6 +59,8 @@ class TiagoResult:
     polemap: object  # PoleMap of tiago.yaml
     runs: dict  # {run name: {compensation: RunResult}}
     plot_joint: str  # the joint of the comparison figures' joint panels
+    # {label: (m_adm, d_adm)} of the first base axis, marked on the map
+    admittances: dict = dataclasses.field(default_factory=dict)
 
 
 def package_missing(study):
@@ -87,6 +89,10 @@ def _runs(manifest):
     return [run for run in study.runs if not manifest.quick or run.name in study.quick_runs]
 
 
+def _admittance(scenario):
+    return float(scenario.admittance.mass[0]), float(scenario.admittance.damping[0])
+
+
 def another_robot_study(manifest, out_dir):
     """TIAGo's map and runs; each run's files go to out_dir/tiago/<name>_<with|without>."""
     from wbimp_drake.analysis.polemap import compute_polemap
@@ -96,9 +102,11 @@ def another_robot_study(manifest, out_dir):
     study = manifest.another_robot
     polemap_scenario = _scenario(manifest, study.scenario)
     polemap = compute_polemap(polemap_scenario, show_progress=False)
-    runs = {}
+    runs, admittances = {}, {"Table 3": _admittance(polemap_scenario)}
     for run in _runs(manifest):
         base = _scenario(manifest, run.scenario, run.overrides)
+        if run.overrides:
+            admittances[run.name] = _admittance(base)
         runs[run.name] = {
             compensation: run_scenario(
                 apply_overrides(copy.deepcopy(base),
@@ -108,7 +116,7 @@ def another_robot_study(manifest, out_dir):
             for compensation in (True, False)
         }
     return TiagoResult(polemap=polemap, runs=runs,
-                       plot_joint=polemap_scenario.simulation.plot_joint)
+                       plot_joint=polemap_scenario.simulation.plot_joint, admittances=admittances)
 
 
 def _claim(name, text, holds, ours=None, unit="", tolerance=None):
@@ -195,13 +203,16 @@ def _map_entry(result, out_dir):
 
     polemap = result.polemap
     target = out_dir / "tiago" / "polemap.png"
-    write_atomically(target, lambda tmp: plot_polemap(polemap, tmp, title="TIAGo (stock URDF)"))
+    write_atomically(target, lambda tmp: plot_polemap(
+        polemap, tmp, title="TIAGo (stock URDF)", markers=result.admittances))
     return Entry(section=SECTION, figures=[str(target.relative_to(out_dir))],
                  claims=[claim(result) for claim in MAP_CLAIMS], caption=(
         f"TIAGo's pole map ({len(polemap.m_adm)} x {len(polemap.d_adm)}, diagrams/tiago.yaml, "
         "stock tiago.urdf of example-robot-data, no edits): unstable on "
         f"{100 * polemap.unstable_share(False):.0f} % of the grid without compensation, "
-        f"{100 * polemap.unstable_share(True):.0f} % with."))
+        f"{100 * polemap.unstable_share(True):.0f} % with. Marked (m_adm, d_adm of the first "
+        "base axis): " + ", ".join(f"{label} ({m:g} kg, {d:g} kg/s)"
+                                   for label, (m, d) in result.admittances.items()) + "."))
 
 
 def _run_entry(result, run, out_dir):
