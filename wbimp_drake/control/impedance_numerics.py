@@ -6,17 +6,70 @@ arrays and for object arrays of AutoDiffXd, and compiled by numba on the float p
 from the same source. The calls that depend on the scalar type are ``inverse``,
 ``float_values``, ``saturate`` and ``determinant``, each with a float implementation
 for numba. ``torque_kernel`` and ``upper_body_torque`` are the compiled entry points.
+
+The float implementations avoid ``np.linalg``: numba's LAPACK wrappers took most of
+a fresh process's start (the cold start); common/small_linalg.py holds the loops that
+replace them (Cholesky inverse, LU determinant, cyclic Jacobi eigen-decomposition).
 """
 
 import numpy as np
 from numba.extending import overload
 
 from wbimp_drake.common.jit import FloatKernel, jitable
+from wbimp_drake.common import small_linalg
 from wbimp_drake.common.scalars import float_values, inverse, saturate
 from wbimp_drake.control.damping import modal_damping_from_inverse, singularity_damping
 
 # Smallest eigenvalue of J Mbar^-1 J^T (1/kg scale) kept near singular configurations.
 TASK_INERTIA_REGULARIZATION = 1e-6
+
+
+# --- the calls whose float implementation is a small_linalg loop --------------------
+
+
+def spd_inverse(matrix):
+    """The inverse of a symmetric positive definite matrix, for any scalar type."""
+    return inverse(matrix)
+
+
+@overload(spd_inverse)
+def _spd_inverse_of_floats(matrix):
+    return lambda matrix: small_linalg.spd_inverse(matrix)
+
+
+def task_damping(inner_values, regularization):
+    """``singularity_damping`` (control/damping.py) of J Mbar^-1 J^T's values."""
+    return singularity_damping(inner_values, regularization)
+
+
+@overload(task_damping)
+def _task_damping_of_floats(inner_values, regularization):
+    def implementation(inner_values, regularization):
+        n = inner_values.shape[0]
+        ok = small_linalg.cholesky_factor(inner_values - regularization * np.eye(n))[1]
+        if ok:
+            return 0.0
+        smallest = small_linalg.jacobi_eigh(inner_values)[0].min()
+        return max(0.0, regularization - smallest)
+
+    return implementation
+
+
+def modal_damping(inner, stiffness, damping_ratio):
+    """``modal_damping_from_inverse`` (control/damping.py): D_x of double diagonalization."""
+    return modal_damping_from_inverse(inner, stiffness, damping_ratio)
+
+
+@overload(modal_damping)
+def _modal_damping_of_floats(inner, stiffness, damping_ratio):
+    # D_x = 2 xi K^1/2 S^-1/2 K^1/2 with S = K^1/2 Lambda^-1 K^1/2, as damping.py says.
+    def implementation(inner, stiffness, damping_ratio):
+        root = np.sqrt(stiffness)
+        S = root.reshape((-1, 1)) * inner * root.reshape((1, -1))
+        middle = small_linalg.inverse_square_root(S)
+        return 2.0 * damping_ratio * (root.reshape((-1, 1)) * middle * root.reshape((1, -1)))
+
+    return implementation
 
 
 # --- the TCP task ----------------------------------------------------------------------
@@ -110,7 +163,7 @@ def inertia_bar(M, m_adm, nr):
 @jitable
 def upper_inverse(M, nr):
     """M_qq^-1: one inverse per step, which every solve with Mbar reuses."""
-    return inverse(M[nr:, nr:])
+    return spd_inverse(M[nr:, nr:])
 
 
 @jitable
@@ -136,9 +189,9 @@ def task_space(J_task, m_adm, M_qq_inv, regularization):
     """
     inner = J_task @ solve_inertia_bar_columns(m_adm, M_qq_inv, np.ascontiguousarray(J_task.T))
     inner_values = float_values(inner)
-    damping = singularity_damping(inner_values, regularization)
+    damping = task_damping(inner_values, regularization)
     identity = np.eye(J_task.shape[0])
-    return inner_values + damping * identity, inverse(inner + damping * identity)
+    return inner_values + damping * identity, spd_inverse(inner + damping * identity)
 
 
 @jitable
@@ -153,7 +206,7 @@ def damping_matrix(joint_damping, J_task, inner_values, stiffness, damping_ratio
     D = np.diag(joint_damping)
     if not double_diagonalization:
         return D
-    D_x = modal_damping_from_inverse(inner_values, stiffness, damping_ratio)
+    D_x = modal_damping(inner_values, stiffness, damping_ratio)
     J_q = np.ascontiguousarray(J_task[:, nr:])
     return J_q.T @ D_x @ J_q + D
 
@@ -175,7 +228,7 @@ def determinant(matrix):
 
 @overload(determinant)
 def _determinant_of_floats(matrix):
-    return lambda matrix: np.linalg.det(matrix)
+    return lambda matrix: small_linalg.determinant_lu(matrix)
 
 
 @jitable
