@@ -12,8 +12,8 @@ scalar-convertible loop (``simulate(..., fast=False)``) and on the fast path
   accuracy 1e-8 (the integrator's own error);
 - ``cold_start_s``: a fresh process with an empty numba cache (NUMBA_CACHE_DIR in a
   temporary directory): importing wbimp_drake.loop.simulation, then its first
-  simulation (0.05 s of E1 on each platform); ``warm_start_s`` the same once the
-  cache is filled.
+  simulation (0.05 s of E1 on each platform), in wall and CPU seconds (``cpu_s``,
+  less noisy on a loaded machine); ``warm_start_s`` the same once the cache is filled.
 
     python scripts/bench_sim.py [--duration 3] [--repeats 3] [--no-cold-start]
 """
@@ -40,7 +40,7 @@ REFERENCE_ACCURACY = 1e-8
 # What a fresh process does for the cold start: import, then simulate briefly.
 START_SCRIPT = """
 import json, sys, time
-start = time.perf_counter()
+start, cpu_start = time.perf_counter(), time.process_time()
 from wbimp_drake.loop.simulation import simulate
 from wbimp_drake.scenario.schema import load_scenario, shipped_scenario
 imported = time.perf_counter()
@@ -52,7 +52,8 @@ for kind in ("ideal", "type12"):
     begin = time.perf_counter()
     simulate(scenario)
     first[kind] = time.perf_counter() - begin
-print(json.dumps({"import_s": imported - start, "first_simulation_s": first}))
+print(json.dumps({"import_s": imported - start, "first_simulation_s": first,
+                  "cpu_s": time.process_time() - cpu_start}))
 """
 
 
@@ -97,7 +98,8 @@ def start_times():
                                   capture_output=True, text=True, check=True)
             times = json.loads(done.stdout.strip().splitlines()[-1])
             total = times["import_s"] + sum(times["first_simulation_s"].values())
-            figures.append({"total_s": round(total, 2), "import_s": round(times["import_s"], 2),
+            figures.append({"total_s": round(total, 2), "cpu_s": round(times["cpu_s"], 2),
+                            "import_s": round(times["import_s"], 2),
                             **{f"first_{k}_s": round(v, 2) for k, v in times["first_simulation_s"].items()}})
     return figures
 

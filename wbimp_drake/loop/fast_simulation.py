@@ -23,7 +23,7 @@ import dataclasses
 
 import numpy as np
 
-from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role, SceneGraph
+from pydrake.geometry import SceneGraph
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
 from pydrake.multibody.tree import PlanarJoint
 from pydrake.systems.framework import DiagramBuilder
@@ -43,7 +43,7 @@ from wbimp_drake.control.fast_controller import FastImpedanceController
 from wbimp_drake.control.impedance import pose_vector
 from wbimp_drake.control.operator_hand import OperatorHand
 from wbimp_drake.control.tcp_commands import TcpPush, TcpTrajectory
-from wbimp_drake.loop.simulation import check_workspace
+from wbimp_drake.loop.simulation import add_visualizer, check_workspace
 from wbimp_drake.platforms.prescribed_base import PRESCRIBED_PLATFORMS, PrescribedBase, supports_prescribed_base
 from wbimp_drake.platforms.type12.fast_platform import FastType12Platform
 from wbimp_drake.robot.couplings import active_torque_map, joint_couplings
@@ -147,12 +147,7 @@ def build_fast_simulation(scenario, *, meshcat=None):
     builder.Connect(trajectory.get_output_port(), loop.controller.get_tcp_des_input_port())
     loggers = _add_loggers(builder, scenario.simulation.log_period, loop, state, trajectory)
     _add_push(builder, scenario, loop, state, start_pose, loggers)
-    visualizer = None
-    if meshcat is not None:
-        visualizer = MeshcatVisualizer.AddToBuilder(
-            builder, scene_graph, meshcat,
-            MeshcatVisualizerParams(role=Role.kIllustration, publish_period=1 / 30),
-        )
+    visualizer = add_visualizer(builder, scene_graph, meshcat)
     diagram = builder.Build()
     diagram.set_name("whole_body_impedance_fast_simulation")
     return diagram, loop, loggers, visualizer

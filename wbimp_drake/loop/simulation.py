@@ -25,6 +25,12 @@ from wbimp_drake.common.validation import require_nonnegative, require_positive
 from wbimp_drake.loop.monitor import RunMonitor, port_value
 
 
+# Meshcat's frame period (s), before recording_period rounds it to the step.
+VISUALIZER_PERIOD = 1 / 30
+# A period (s) beyond any run: events that never fire.
+NEVER = 1e12
+
+
 def same_fields(a, b):
     """Dataclass equality that compares a SimulatorConfig field by its values."""
     if type(a) is not type(b):
@@ -231,17 +237,45 @@ def build_simulation(scenario, *, meshcat=None, fast=True):
     if push is not None:
         loggers["push_force"] = LogVectorOutput(push.GetOutputPort("force_W"), builder, period)
     loggers.update(base_push_loggers)
-    visualizer = None
-    if meshcat is not None:
-        visualizer = MeshcatVisualizer.AddToBuilder(
-            builder,
-            systems.scene_graph,
-            meshcat,
-            MeshcatVisualizerParams(role=Role.kIllustration, publish_period=1 / 30),
-        )
+    visualizer = add_visualizer(builder, systems.scene_graph, meshcat)
     diagram = builder.Build()
     diagram.set_name("whole_body_impedance_simulation")
     return diagram, systems, loggers, visualizer
+
+
+def add_visualizer(builder, scene_graph, meshcat):
+    """A MeshcatVisualizer for a recording (None without a meshcat), published by
+    ``RecordingFrames`` only.
+
+    Its own periodic publish events would fall between the integrator's fixed steps
+    and split them (E2's q moved by 7e-7 rad with a recording): their period lies
+    beyond any run. The recording's frame rate is set where it starts (simulate).
+    """
+    if meshcat is None:
+        return None
+    params = MeshcatVisualizerParams(role=Role.kIllustration, publish_period=NEVER)
+    return MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, params)
+
+
+def recording_period(config):
+    """About VISUALIZER_PERIOD, a whole multiple of the control period (of the log
+    period when the controller runs continuously), so frames land on step ends."""
+    base = config.control_period if config.control_period > 0 else config.log_period
+    return max(1, round(VISUALIZER_PERIOD / base)) * base
+
+
+class RecordingFrames:
+    """A RunMonitor observer: the visualizer's frame at the first step end of each period."""
+
+    def __init__(self, visualizer, period):
+        self._visualizer, self._period, self._next = visualizer, period, 0.0
+
+    def __call__(self, root_context):
+        time_now = root_context.get_time()
+        if time_now < self._next - 1e-3 * self._period:
+            return
+        self._visualizer.ForcedPublish(self._visualizer.GetMyContextFromRoot(root_context))
+        self._next = (round(time_now / self._period) + 1) * self._period
 
 
 def _base_push_loggers(builder, scenario, systems, period):
@@ -271,7 +305,8 @@ def simulate(scenario, *, meshcat=None, show_progress=False, fast=True):
     plant_context = systems.plant.GetMyMutableContextFromRoot(context)
     systems.plant.SetPositions(plant_context, systems.robot.posture)
     apply_simulator_config(simulator, config.simulator, config.max_step_size())
-    monitor = RunMonitor(diagram, checks=[divergence_check(systems, config)])
+    observers = [] if visualizer is None else [RecordingFrames(visualizer, recording_period(config))]
+    monitor = RunMonitor(diagram, checks=[divergence_check(systems, config)], observers=observers)
 
     # Start the holds at the controller's first command, not at zero torque.
     for hold in systems.holds:
@@ -279,7 +314,7 @@ def simulate(scenario, *, meshcat=None, show_progress=False, fast=True):
         hold.SetVectorState(hold_context, hold.get_input_port().Eval(hold_context))
     simulator.set_monitor(monitor)
     if visualizer is not None:
-        visualizer.StartRecording(set_transforms_while_recording=False)
+        meshcat.StartRecording(1.0 / recording_period(config), set_visualizations_while_recording=False)
     simulator.Initialize()
     wall_start = time.perf_counter()
     _advance(simulator, config.duration, show_progress)
