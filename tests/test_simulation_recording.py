@@ -1,4 +1,4 @@
-"""A Meshcat recording does not change the simulated run (loop/simulation.py, add_visualizer).
+"""A Meshcat recording does not change the simulated run (loop/recording.py).
 
 The visualizer's publish events once fell between the fixed RK2 steps and split
 them: E2 with a recording differed from E2 without by 7e-7 rad in q.
@@ -13,8 +13,8 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-from wbimp_drake.loop.simulation import (
-    RecordingFrames, SimulationConfig, add_visualizer, recording_period, simulate)
+from wbimp_drake.loop.recording import RecordingFrames, add_visualizer, recording_period
+from wbimp_drake.loop.simulation import SimulationConfig, simulate
 from wbimp_drake.scenario.schema import load_scenario, shipped_scenario
 
 

@@ -43,7 +43,8 @@ from wbimp_drake.control.fast_controller import FastImpedanceController
 from wbimp_drake.control.impedance import pose_vector
 from wbimp_drake.control.operator_hand import OperatorHand
 from wbimp_drake.control.tcp_commands import TcpPush, TcpTrajectory
-from wbimp_drake.loop.simulation import add_visualizer, check_workspace
+from wbimp_drake.loop.recording import add_visualizer
+from wbimp_drake.loop.simulation import check_workspace
 from wbimp_drake.platforms.prescribed_base import PRESCRIBED_PLATFORMS, PrescribedBase, supports_prescribed_base
 from wbimp_drake.platforms.type12.fast_platform import FastType12Platform
 from wbimp_drake.robot.couplings import active_torque_map, joint_couplings
