@@ -27,6 +27,7 @@ from wbimp_drake.studies.reproduce import experiment_claims as run_claims
 from wbimp_drake.studies.reproduce.hardware_region import HardwareRegion
 from wbimp_drake.studies.reproduce.another_robot import AnotherRobot
 from wbimp_drake.studies.reproduce.observers import ObserverStudy
+from wbimp_drake.studies.reproduce.robustness import RobustnessStudy
 from wbimp_drake.studies.reproduce.sampled_margins import SampledMargins
 from wbimp_drake.studies.sweep import load_sweep_config
 
@@ -134,6 +135,7 @@ class Manifest:
     lag_maps: LagMaps = LagMaps()
     hardware_region: HardwareRegion = HardwareRegion()  # studies/reproduce/hardware_region.py
     observers: ObserverStudy = ObserverStudy()  # studies/reproduce/observers.py
+    robustness: RobustnessStudy = RobustnessStudy()  # studies/reproduce/robustness.py
     sampled_margins: SampledMargins = SampledMargins()  # studies/reproduce/sampled_margins.py
     another_robot: AnotherRobot = AnotherRobot()  # studies/reproduce/another_robot.py
     # The named admittances marked on Justin's maps and linearized exactly there:

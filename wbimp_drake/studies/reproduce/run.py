@@ -15,6 +15,7 @@ from wbimp_drake.studies.reproduce.hardware_region import hardware_region_entrie
 from wbimp_drake.studies.reproduce.manifest import MANIFEST
 from wbimp_drake.studies.reproduce.maps import MapCache, fig4_entries, justin_entries, lag_entries
 from wbimp_drake.studies.reproduce.observers import observer_entries
+from wbimp_drake.studies.reproduce.robustness import robustness_entries
 from wbimp_drake.studies.reproduce.sampled_margins import sampled_margins_entries
 from wbimp_drake.studies.reproduce.page import write_index
 
@@ -45,6 +46,7 @@ def reproduce(out_dir, quick=False, *, manifest=MANIFEST):
     entries += lag_entries(manifest, maps, out_dir)
     entries += hardware_region_entries(manifest, out_dir)
     entries += observer_entries(manifest, out_dir)
+    entries += robustness_entries(manifest, out_dir)
     entries += sampled_margins_entries(manifest, out_dir)
     entries += another_robot_entries(manifest, out_dir)
     claims = claim_groups(entries)

@@ -1,0 +1,167 @@
+"""Beyond the paper (issue 15, part 2): robustness of Justin's loop to errors in the
+controller's model (docs/robustness.md).
+
+- **Monte Carlo** at Table 3's and E3's admittances (diagrams/sweep_justin_model_error_mc.yaml):
+  per error level, the share of stable draws with and without compensation and the
+  worst draw; from it, the largest tolerable eps at both admittances.
+- **The map of the largest tolerable eps** over the admittance grid
+  (diagrams/sweep_justin_model_error.yaml), with and without compensation.
+
+Both run on the sweep machinery (``run_sweep``: a process pool, resumable files).
+"""
+
+import dataclasses
+
+import numpy as np
+
+SECTION = "Beyond the paper: errors in the controller's model"
+
+
+@dataclasses.dataclass(frozen=True)
+class RobustnessStudy:
+    """What the section runs; ``quick_draws`` draws per level with manifest.quick."""
+
+    monte_carlo: str = "sweep_justin_model_error_mc.yaml"
+    grid_map: str = "sweep_justin_model_error.yaml"
+    quick_draws: int = 2
+    workers: int = 2
+
+
+@dataclasses.dataclass
+class RobustnessResult:
+    monte_carlo: object  # ModelErrorResults on the 2 x 2 grid (E3, Table 3 at the diagonal)
+    grid_map: object  # ModelErrorResults on the admittance grid
+
+
+def _levels_and_config(name, manifest, study):
+    """The sweep file's config (fewer draws and a coarser grid when quick) and its levels."""
+    from wbimp_drake.scenario.loading import shipped_scenario
+    from wbimp_drake.studies.sweep import load_sweep_config
+
+    config = load_sweep_config(shipped_scenario(name))
+    labels = config.variant_labels()
+    levels = sorted({float(label.split("_")[1]) for label in labels})
+    if manifest.quick:
+        keep = [i for i, label in enumerate(labels) if int(label.rsplit("_", 1)[1]) < study.quick_draws]
+        overrides = list(config.overrides)
+        if name == study.grid_map:  # the Monte Carlo's 2 x 2 grid is already small
+            overrides += [f"polemap.m_adm.n={manifest.quick_grid_points}",
+                          f"polemap.d_adm.n={manifest.quick_grid_points}"]
+        config = dataclasses.replace(
+            config, variants=[config.variants[i] for i in keep], labels=[labels[i] for i in keep],
+            overrides=overrides)
+    return config, levels
+
+
+def robustness_study(manifest, out_dir):
+    from wbimp_drake.analysis.robustness import ModelErrorResults
+    from wbimp_drake.studies.sweep import run_sweep
+
+    study = manifest.robustness
+    results = {}
+    for key, name in (("monte_carlo", study.monte_carlo), ("grid_map", study.grid_map)):
+        config, levels = _levels_and_config(name, manifest, study)
+        path = out_dir / f"{key}.h5"
+        run_sweep(config, path, workers=study.workers, show_progress=False)
+        results[key] = ModelErrorResults.from_sweep(path, levels)
+    return RobustnessResult(**results)
+
+
+# The Monte Carlo's grid is (m_adm 3 or 7.5) x (d_adm 21 or 24): E3 and Table 3 on its diagonal.
+E3_POINT, TABLE3_POINT = (0, 0), (1, 1)
+
+
+def _claim(name, text, holds, ours, unit=""):
+    from wbimp_drake.studies.reproduce.claims import Claim
+
+    return Claim(name=name, text=text, holds=bool(holds), ours=ours, regression=True, unit=unit)
+
+
+def compensation_tolerates_more_error_at_e3(result):
+    """At E3's admittance the compensated loop tolerates every drawn error the
+    uncompensated one (unstable even with the exact model) does not."""
+    mc = result.monte_carlo
+    with_comp = mc.tolerable_eps(True)[E3_POINT]
+    return _claim("compensation_tolerates_more_error_at_e3",
+                  "E3's admittance: with compensation every drawn model error up to the "
+                  "tolerable eps keeps the loop stable; without it even the exact model is "
+                  "unstable (regression check)",
+                  np.isfinite(with_comp) and np.isnan(mc.tolerable_eps(False)[E3_POINT]),
+                  100 * float(with_comp) if np.isfinite(with_comp) else None, "%")
+
+
+CLAIMS = (compensation_tolerates_more_error_at_e3,)
+
+
+def _plot(result, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    grid = result.grid_map
+    figure, axes = plt.subplots(1, 3, figsize=(15, 4.6))
+    for ax, compensated in zip(axes[:2], (True, False)):
+        values = 100 * grid.tolerable_eps(compensated)
+        mesh = ax.pcolormesh(grid.d_adm, grid.m_adm, np.where(np.isnan(values), -10, values),
+                             vmin=-10, vmax=50, shading="nearest", cmap="viridis")
+        ax.set_xscale("log"), ax.set_yscale("log")
+        ax.set_xlabel("d_adm (kg/s)"), ax.set_ylabel("m_adm (kg)")
+        ax.set_title(f"largest tolerable eps (%), {'with' if compensated else 'without'} "
+                     "compensation\n(-10: unstable with the exact model)", fontsize=9)
+        figure.colorbar(mesh, ax=ax)
+    mc, ax = result.monte_carlo, axes[2]
+    for point, name in ((E3_POINT, "E3"), (TABLE3_POINT, "Table 3")):
+        for compensated, style in ((True, "-o"), (False, "--s")):
+            share = np.mean(mc.max_real(compensated)[:, :, point[0], point[1]] <= mc.tolerance, axis=1)
+            ax.plot(100 * mc.levels, 100 * share, style,
+                    label=f"{name}, {'with' if compensated else 'without'} compensation")
+    ax.set_xlabel("model error eps (%)"), ax.set_ylabel("stable draws (%)")
+    ax.set_ylim(-5, 105), ax.legend(fontsize=8)
+    figure.tight_layout()
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
+
+
+def _caption(result):
+    mc, grid = result.monte_carlo, result.grid_map
+    draws = mc.max_real_compensated.shape[1]
+    parts = [f"Errors in the controller's model: masses and inertias within +/- eps, centres "
+             f"of mass within +/- 0.1 eps m, drawn per link ({draws} draws per level, "
+             f"eps = {', '.join(f'{100 * e:.0f}' for e in mc.levels)} %; gravity compensation "
+             "exact)."]
+    for point, name in ((TABLE3_POINT, "Table 3"), (E3_POINT, "E3")):
+        top = mc.monte_carlo(len(mc.levels) - 1, point)
+        tolerable = [mc.tolerable_eps(c)[point] for c in (True, False)]
+        parts.append(
+            f"{name}'s admittance: tolerable eps {_percent(tolerable[0])} with compensation, "
+            f"{_percent(tolerable[1])} without; at {100 * top['eps']:.0f} % "
+            f"{100 * top['compensated']['stable_share']:.0f} % of the draws are stable with "
+            f"compensation (worst max Re {top['compensated']['worst_max_real']:.3g} 1/s), "
+            f"{100 * top['uncompensated']['stable_share']:.0f} % without.")
+    for compensated in (True, False):
+        values = grid.tolerable_eps(compensated)
+        parts.append(
+            f"Over the {values.shape[0]} x {values.shape[1]} grid "
+            f"{'with' if compensated else 'without'} compensation: "
+            f"{100 * np.mean(values >= grid.levels[-1]):.0f} % of the points tolerate every "
+            f"level up to {100 * grid.levels[-1]:.0f} %, {100 * np.mean(np.isnan(values)):.0f} % "
+            "are unstable with the exact model.")
+    return " ".join(parts)
+
+
+def _percent(value):
+    return "none (unstable with the exact model)" if np.isnan(value) else f"{100 * value:.0f} %"
+
+
+def robustness_entries(manifest, out_dir):
+    """The section's entry: the figure, its caption and the regression claim."""
+    from wbimp_drake.output.files import make_directory
+    from wbimp_drake.studies.reproduce.page import Entry
+
+    directory = make_directory(out_dir / "robustness")
+    result = robustness_study(manifest, directory)
+    _plot(result, directory / "model_error.png")
+    return [Entry(section=SECTION, caption=_caption(result),
+                  figures=["robustness/model_error.png"],
+                  claims=[claim(result) for claim in CLAIMS])]
