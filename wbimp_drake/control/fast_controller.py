@@ -171,5 +171,7 @@ def robot_at_state(plant, plant_context, context_without_base, tcp, setup, terms
     coriolis = (S_T @ terms.Cv)[nr:]
     coriolis_qq = (S_T @ plant.CalcBiasTerm(context_without_base))[nr:]
     gravity = -(S_T @ terms.g)[nr:]
-    robot = law.RobotAtState(p_WT=p_WT, R_WT=R_WT, quaternion=quaternion, J=J, M=M)
+    # The layouts of law.evaluate_robot's (writable, C order): one compiled specialization.
+    robot = law.RobotAtState(p_WT=np.array(p_WT), R_WT=np.ascontiguousarray(R_WT), quaternion=quaternion,
+                             J=np.ascontiguousarray(J), M=np.ascontiguousarray(M))
     return robot, coriolis - coriolis_qq, gravity
