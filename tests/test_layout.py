@@ -1,0 +1,105 @@
+"""The layout of tests/ mirrors wbimp_drake/, and library modules stay small.
+
+A library module ``wbimp_drake/<room>/<name>.py`` is tested by
+``tests/test_<name>.py``, ``tests/test_<room>_<name>.py`` or
+``tests/test_<room singular>_<name>.py``, where <room> is the innermost folder
+(``type12`` for ``platforms/type12/...``). ``TEST_MODULE_OF`` names the test
+module where those names do not fit; each mapped test module really tests the
+library module it is mapped from.
+"""
+
+import re
+from pathlib import Path
+
+PACKAGE = Path(__file__).resolve().parents[1] / "wbimp_drake"
+TESTS = Path(__file__).resolve().parent
+
+MAX_LINES = 400
+# A module over MAX_LINES carries a line starting with this, saying why.
+OVER_LIMIT_COMMENT = re.compile(r"^# Over 400 lines because \S", re.MULTILINE)
+
+TEST_MODULE_OF = {
+    "platforms/type12/kinematics.py": "test_wheel_kinematics.py",
+    "platforms/type12/systems.py": "test_platform_type12.py",
+    # Tested end to end through `wbimp platform` (the module's only caller).
+    "studies/platform_run.py": "test_platform_runs.py",
+    "studies/whole_body_run.py": "test_simulation.py",
+    "loop/recording.py": "test_simulation_recording.py",
+    "output/files.py": "test_output_files.py",
+}
+
+# Mapped modules whose test drives them through the command line.
+VIA_CLI = {"studies/platform_run.py"}
+
+
+def _library_modules():
+    return sorted(
+        path.relative_to(PACKAGE).as_posix()
+        for path in PACKAGE.rglob("*.py")
+        if path.name != "__init__.py"
+    )
+
+
+def _singular(room):
+    if room.endswith("ies"):
+        return room[:-3] + "y"
+    if room.endswith("s"):
+        return room[:-1]
+    return room
+
+
+def candidate_test_modules(module):
+    """The test module names the convention allows for ``module``."""
+    parts = module.split("/")
+    name = parts[-1][: -len(".py")]
+    names = [f"test_{name}.py"]
+    if len(parts) > 1:
+        room = parts[-2]
+        names += [f"test_{room}_{name}.py", f"test_{_singular(room)}_{name}.py"]
+    if module in TEST_MODULE_OF:
+        names.append(TEST_MODULE_OF[module])
+    return names
+
+
+def test_convention_names():
+    assert candidate_test_modules("platforms/ideal.py") == [
+        "test_ideal.py", "test_platforms_ideal.py", "test_platform_ideal.py"]
+    assert "test_sweep_spec.py" in candidate_test_modules("studies/sweep/spec.py")
+    assert "test_reproduce_manifest.py" in candidate_test_modules(
+        "studies/reproduce/manifest.py")
+    assert "test_robot_parsing.py" in candidate_test_modules("robot/parsing.py")
+    assert "test_type12_builder.py" in candidate_test_modules(
+        "platforms/type12/builder.py")
+    assert candidate_test_modules("cli.py") == ["test_cli.py"]
+
+
+def test_every_library_module_has_a_test_module():
+    modules = _library_modules()
+    assert len(modules) > 50
+    untested = [m for m in modules
+                if not any((TESTS / t).is_file() for t in candidate_test_modules(m))]
+    assert untested == [], (
+        f"{len(untested)} library modules without a test module: "
+        + ", ".join(untested))
+
+
+def test_mapping_names_real_modules_and_tests():
+    modules = set(_library_modules())
+    for module, test_module in TEST_MODULE_OF.items():
+        assert module in modules, module
+        assert (TESTS / test_module).is_file(), test_module
+        source = (TESTS / test_module).read_text()
+        dotted = "wbimp_drake." + module[: -len(".py")].replace("/", ".")
+        through_cli = module in VIA_CLI and "from wbimp_drake import cli" in source
+        assert dotted in source or through_cli, (
+            f"{test_module} does not import {dotted}")
+
+
+def test_no_library_module_is_over_400_lines_without_a_reason():
+    too_long = []
+    for module in _library_modules():
+        text = (PACKAGE / module).read_text()
+        lines = len(text.splitlines())
+        if lines > MAX_LINES and not OVER_LIMIT_COMMENT.search(text):
+            too_long.append(f"{module} ({lines} lines)")
+    assert too_long == [], "modules over 400 lines: " + ", ".join(too_long)
