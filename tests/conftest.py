@@ -28,3 +28,14 @@ def arm_robot(tmp_path_factory):
             posture=[0.0, 0.0, 0.0, 0.3, -0.4],
         )
     )
+
+
+@pytest.fixture(scope="session")
+def linear3dof_sweep():
+    """The default scenario's 3-DOF linear robot loop (tests/linear3dof_analytic.py) at
+    its nominal posture, as an AdmittanceSweep (loop, context, pole filter). Shared:
+    a test that moves the state works on a clone of the context."""
+    from wbimp_drake.analysis.polemap import AdmittanceSweep
+    from wbimp_drake.scenario.schema import Scenario
+
+    return AdmittanceSweep(Scenario())
