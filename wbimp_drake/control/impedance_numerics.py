@@ -248,8 +248,10 @@ def manipulability_shortfall(J, arm, threshold):
 def torso_torque(y, yd, torso, stiffness, damping, posture):
     """The torso joint impedance over y: -K (y - y_0) - D yd on the torso joints."""
     tau0 = np.zeros(y.size) * y[0]
-    if torso.size:
-        tau0[torso] = -stiffness * (y[torso] - posture[torso]) - damping * yd[torso]
+    # A loop, not fancy indexing: the same arithmetic, and numba compiles it far faster.
+    for k in range(torso.size):
+        j = torso[k]
+        tau0[j] = -stiffness[k] * (y[j] - posture[j]) - damping[k] * yd[j]
     return tau0
 
 
