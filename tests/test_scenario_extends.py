@@ -1,0 +1,48 @@
+"""wbimp_drake.scenario.extends: ``extends:`` chains and ``robot.packages`` paths."""
+
+import pytest
+
+from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.scenario.extends import extended_defaults, resolve_package_paths
+from wbimp_drake.scenario.loading import load_scenario
+from wbimp_drake.scenario.schema import Scenario
+
+
+def test_no_extends_is_none():
+    assert extended_defaults("x.yaml", {}, load=None) is None
+
+
+def test_extends_loads_the_other_file_relative_to_this_one(tmp_path):
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "base.yaml").write_text("")
+    calls = []
+    result = extended_defaults(tmp_path / "sub" / "child.yaml", {"extends": "../base.yaml"},
+                               load=lambda path, chain: calls.append((path, chain)) or "loaded")
+    assert result == "loaded"
+    assert calls == [((tmp_path / "base.yaml").resolve(), ((tmp_path / "sub" / "child.yaml").resolve(),))]
+
+
+def test_extends_refusals(tmp_path):
+    child = tmp_path / "child.yaml"
+    with pytest.raises(ConfigError, match=r"extends and preset cannot both be set \(got 'a.yaml' and 'justin'\)"):
+        extended_defaults(child, {"extends": "a.yaml", "preset": "justin"}, load=None)
+    with pytest.raises(ConfigError, match=r"extends: no such file .*missing.yaml"):
+        extended_defaults(child, {"extends": "missing.yaml"}, load=None)
+    with pytest.raises(ConfigError, match=r"extends: 'child.yaml' makes a cycle \(child.yaml -> child.yaml\)"):
+        extended_defaults(child, {"extends": "child.yaml"}, load=None)
+
+
+def test_a_two_file_cycle_is_refused_through_load_scenario(tmp_path):
+    (tmp_path / "a.yaml").write_text("extends: b.yaml\n")
+    (tmp_path / "b.yaml").write_text("extends: a.yaml\n")
+    with pytest.raises(ConfigError, match=r"makes a cycle \(a.yaml -> b.yaml -> a.yaml\)"):
+        load_scenario(tmp_path / "a.yaml")
+
+
+def test_relative_package_folders_become_absolute(tmp_path):
+    scenario = Scenario()
+    scenario.robot.packages = {"mine": "models/mine", "abs": "/opt/pkg"}
+    resolve_package_paths(scenario, {"robot": {"packages": {"mine": "x", "abs": "y"}}},
+                          tmp_path / "s.yaml")
+    assert scenario.robot.packages == {"mine": str((tmp_path / "models" / "mine").resolve()),
+                                       "abs": "/opt/pkg"}
