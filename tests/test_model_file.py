@@ -1,0 +1,70 @@
+"""wbimp_drake.robot.model_file: the URDF text the parser gets, and what it tells."""
+
+from pathlib import Path
+
+import pytest
+
+from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.robot.model_file import link_at_line, read_urdf
+
+URDF = """<robot name="r">
+  <link name="base">
+    <inertial><mass value="2.5"/><inertia ixx="1" iyy="2" izz="3" ixy="0" ixz="0" iyz="0"/></inertial>
+    <visual><geometry><mesh filename="meshes/base.obj"/></geometry></visual>
+    <collision>
+      <geometry><mesh filename="meshes/base.stl"/></geometry>
+    </collision>
+  </link>
+  <link name="arm">
+    <visual><geometry><mesh filename="package://pkg/arm.obj"/></geometry></visual>
+    <collision/>
+  </link>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="arm"/>
+    <limit effort="40" lower="-1" upper="1" velocity="1"/></joint>
+  <joint name="j0" type="revolute"><limit effort="0"/></joint>
+</robot>
+"""
+
+
+def _read(tmp_path, **kwargs):
+    path = tmp_path / "r.urdf"
+    path.write_text(URDF)
+    return read_urdf(path, resolve_url=lambda url: "/pkgs/" + url[len("package://"):], **kwargs)
+
+
+def test_collisions_go_and_every_line_stays_where_it_was(tmp_path):
+    model = _read(tmp_path)
+    assert model.changed
+    assert "<collision" not in model.text
+    assert model.text.count("\n") == URDF.count("\n")
+    lines = model.text.splitlines()
+    assert '<link name="arm">' in lines[8]
+
+
+def test_mesh_paths_become_file_uris(tmp_path):
+    model = _read(tmp_path)
+    assert (tmp_path / "meshes" / "base.obj").resolve().as_uri() in model.text
+    assert Path("/pkgs/pkg/arm.obj").as_uri() in model.text
+    converted = _read(tmp_path, convert_mesh=lambda path: path.replace(".obj", ".gltf"))
+    assert Path("/pkgs/pkg/arm.gltf").as_uri() in converted.text
+
+
+def test_limits_inertials_and_links_by_line(tmp_path):
+    model = _read(tmp_path)
+    assert model.effort_limits == {"j1": 40.0}
+    assert model.inertials == {"base": (2.5, (1.0, 2.0, 3.0, 0.0, 0.0, 0.0))}
+    assert model.link_lines == ((2, "base"), (9, "arm"))
+    assert link_at_line(model, 1) is None
+    assert link_at_line(model, 5) == "base"
+    assert link_at_line(model, 12) == "arm"
+
+
+def test_an_unchanged_file_and_bad_xml(tmp_path):
+    plain = tmp_path / "plain.urdf"
+    plain.write_text('<robot name="p"><link name="l"/></robot>')
+    model = read_urdf(plain, resolve_url=None)
+    assert not model.changed and model.text == plain.read_text()
+    bad = tmp_path / "bad.urdf"
+    bad.write_text("<robot><link></robot>")
+    with pytest.raises(ConfigError, match=r"^robot.model '.*bad.urdf' is not valid XML: mismatched tag"):
+        read_urdf(bad, resolve_url=None)
