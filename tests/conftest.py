@@ -39,3 +39,26 @@ def linear3dof_sweep():
     from wbimp_drake.scenario.schema import Scenario
 
     return AdmittanceSweep(Scenario())
+
+
+def is_png(path):
+    """Whether ``path`` holds a non-trivial PNG image."""
+    data = path.read_bytes()
+    return len(data) > 1000 and data.startswith(b"\x89PNG\r\n\x1a\n")
+
+
+@pytest.fixture
+def closed_figures(monkeypatch):
+    """The matplotlib figures closed during a test (the output modules close each
+    figure they save), kept for inspecting their axes."""
+    import matplotlib.pyplot as plt
+
+    closed = []
+    close = plt.close
+
+    def keep(figure=None):
+        closed.append(figure)
+        close(figure)
+
+    monkeypatch.setattr(plt, "close", keep)
+    return closed

@@ -3,31 +3,11 @@
 import types
 
 import numpy as np
-import pytest
 
 from wbimp_drake.analysis.polemap import PoleMap
 from wbimp_drake.output import plots
 
-PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
-
-
-@pytest.fixture
-def figures(monkeypatch):
-    """The figures the module closes, kept for inspection."""
-    closed = []
-    close = plots.plt.close
-
-    def keep(figure):
-        closed.append(figure)
-        close(figure)
-
-    monkeypatch.setattr(plots.plt, "close", keep)
-    return closed
-
-
-def _is_png(path):
-    data = path.read_bytes()
-    return len(data) > 1000 and data.startswith(PNG_SIGNATURE)
+from conftest import is_png as _is_png
 
 
 def _log(n=50, nr=1, nq=2, diverged=False):
@@ -43,7 +23,7 @@ def _log(n=50, nr=1, nq=2, diverged=False):
     )
 
 
-def test_polemap_figure(tmp_path, figures):
+def test_polemap_figure(tmp_path, closed_figures):
     grid = np.array([0.1, 1.0, 10.0])
     values = np.array([[-1.0, -0.5, 0.2], [-1.0, 0.3, 0.5], [-2.0, -1.0, 1.0]])
     polemap = PoleMap(m_adm=grid, d_adm=grid, max_real_uncompensated=values,
@@ -52,7 +32,7 @@ def test_polemap_figure(tmp_path, figures):
     path = tmp_path / "polemap.png"
     plots.plot_polemap(polemap, path, markers={"E1": (1.0, 1.0)})
     assert _is_png(path)
-    (figure,) = figures
+    (figure,) = closed_figures
     left, right = figure.axes[:2]
     assert left.get_xlabel() == r"$d_\mathrm{adm}$ [kg/s]"
     assert left.get_ylabel() == r"$m_\mathrm{adm}$ [kg]"
@@ -63,13 +43,13 @@ def test_polemap_figure(tmp_path, figures):
     assert figure._suptitle.get_text() == "Closed-loop stability, K = [1.]"
 
 
-def test_base_and_joint_figures(tmp_path, figures):
+def test_base_and_joint_figures(tmp_path, closed_figures):
     log = _log(diverged=True)
     plots.plot_base(log, tmp_path / "base.png", title="base")
     plots.plot_joint(log, 1, tmp_path / "joint.png", title="joint 2",
                      compensation_torque=np.zeros(log.time.size))
     assert _is_png(tmp_path / "base.png") and _is_png(tmp_path / "joint.png")
-    base, joint = figures
+    base, joint = closed_figures
     assert base.axes[0].get_ylabel() == "base [m, rad]"
     assert base.axes[0].get_xlabel() == "time [s]"
     labels = [line.get_label() for line in base.axes[0].get_lines()]
@@ -80,11 +60,11 @@ def test_base_and_joint_figures(tmp_path, figures):
     np.testing.assert_allclose(joint.axes[0].get_lines()[0].get_ydata(), log.q[:, 2], rtol=0, atol=0)
 
 
-def test_energy_figure(tmp_path, figures):
+def test_energy_figure(tmp_path, closed_figures):
     log = _log()
     run = types.SimpleNamespace(time=log.time, kinetic=log.time, potential=1 - log.time,
                                 storage=np.ones(log.time.size))
     plots.plot_energy(log, run, tmp_path / "energy.png")
     assert _is_png(tmp_path / "energy.png")
-    assert [axis.get_ylabel() for axis in figures[0].axes] == [
+    assert [axis.get_ylabel() for axis in closed_figures[0].axes] == [
         "kinetic [J]", "potential [J]", "total V [J]"]
