@@ -26,6 +26,14 @@ TEST_MODULE_OF = {
     "studies/whole_body_run.py": "test_simulation.py",
     "loop/recording.py": "test_simulation_recording.py",
     "output/files.py": "test_output_files.py",
+    "platforms/type12/builder.py": "test_platform_type12.py",
+    "analysis/energy.py": "test_simulation.py",
+    "analysis/broken_loop.py": "test_sampled.py",
+    # Being written by others (issue 15): their tests live with the fast path.
+    "control/fast_controller.py": "test_fast_simulation.py",
+    "platforms/prescribed_base.py": "test_fast_simulation.py",
+    "studies/reproduce/observers.py": "test_momentum_observer.py",
+    "studies/reproduce/maps.py": "test_reproduce_manifest.py",
 }
 
 # Mapped modules whose test drives them through the command line.
