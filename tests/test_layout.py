@@ -32,6 +32,7 @@ TEST_MODULE_OF = {
     # Being written by others (issue 15): their tests live with the fast path.
     "control/fast_controller.py": "test_fast_simulation.py",
     "platforms/prescribed_base.py": "test_fast_simulation.py",
+    "platforms/type12/velocity_law_kernels.py": "test_fast_simulation.py",
     "studies/reproduce/observers.py": "test_momentum_observer.py",
     "studies/reproduce/maps.py": "test_reproduce_manifest.py",
 }
@@ -98,8 +99,10 @@ def test_mapping_names_real_modules_and_tests():
         assert (TESTS / test_module).is_file(), test_module
         source = (TESTS / test_module).read_text()
         dotted = "wbimp_drake." + module[: -len(".py")].replace("/", ".")
+        package, _, name = dotted.rpartition(".")
+        imported = dotted in source or f"from {package} import {name}" in source
         through_cli = module in VIA_CLI and "from wbimp_drake import cli" in source
-        assert dotted in source or through_cli, (
+        assert imported or through_cli, (
             f"{test_module} does not import {dotted}")
 
 
