@@ -1,0 +1,52 @@
+"""wbimp_drake.studies.reproduce.deviations: the deviations' computed numbers."""
+
+import math
+import types
+
+import numpy as np
+import pytest
+
+from wbimp_drake.studies.reproduce import deviations
+from wbimp_drake.studies.reproduce.claims import Claim
+
+
+def _report(*poles):
+    return types.SimpleNamespace(remaining=np.array(poles, dtype=complex),
+                                 max_real=float(np.max(np.real(poles))))
+
+
+def test_slowest_oscillation_by_hand():
+    pole, ratio = deviations.slowest_oscillation(_report(-0.1, -3 + 4j, -3 - 4j, -1 + 1j, -1 - 1j))
+    assert pole == pytest.approx(-1 + 1j, abs=0)
+    assert ratio == pytest.approx(1 / math.sqrt(2), abs=1e-15)
+    pole, ratio = deviations.slowest_oscillation(_report(-1.0, -2.0))
+    assert pole is None and math.isnan(ratio)
+
+
+def _entries():
+    section = types.SimpleNamespace(
+        section="Experiments on the Ideal platform",
+        claims=[Claim(name="e1_tcp_error", text="", holds=True, ours=0.9),
+                Claim(name="e3_unstable_without_compensation", text="", holds=True, ours=0.11),
+                Claim(name="e3_limit_time_as_on_robot", text="", holds=False, ours=None)])
+    return [section]
+
+
+def test_the_texts_carry_the_claims_numbers():
+    assert "(ideal platform: 0.90)" in deviations._e1_tcp_text(_entries())
+    e3 = deviations._e3_text(_entries())
+    assert "grows at (ideal platform: +0.11 1/s)" in e3
+    assert "(never within the runs)" in e3
+    assert "grows at" not in deviations._e3_text([])
+
+
+def test_deviations_computes_the_poles_it_cites(monkeypatch):
+    verdicts = {("Table 3", True): _report(-0.5 + 2j, -0.5 - 2j, -4.0),
+                ("Table 3", False): _report(-0.2), ("E3", True): _report(-1.0),
+                ("E3", False): _report(0.123)}
+    monkeypatch.setattr(deviations, "admittance_verdicts", lambda scenario, admittances: verdicts)
+    listed = dict(deviations.deviations(_entries()))
+    assert "unstable here at +0.12 1/s" in listed["Justin's torso is centred over the base"]
+    damping = listed["The slowest compensated poles are less damped than Table 3's 0.7"]
+    assert "-0.50 +/- 2.00j, damping ratio 0.24" in damping
+    assert listed["E1's TCP"] == deviations._e1_tcp_text(_entries())
