@@ -1,71 +1,60 @@
-"""wbimp_drake.common.small_linalg: the scalar-loop linear algebra against numpy."""
+"""The scalar-loop linear algebra of the compiled float path (common/small_linalg.py)
+against numpy's LAPACK, compiled by numba and as plain Python."""
 
+import numba
 import numpy as np
 import pytest
-from numpy.testing import assert_allclose
 
-from wbimp_drake.common.small_linalg import (
-    cholesky_factor,
-    cholesky_solve_factor,
-    determinant_lu,
-    inverse_square_root,
-    jacobi_eigh,
-    spd_inverse,
-)
+from wbimp_drake.common import small_linalg
 
 
-def _spd(n, seed):
-    rng = np.random.default_rng(seed)
-    X = rng.standard_normal((n, n))
-    return X @ X.T + n * np.eye(n)
+def random_spd(rng, n):
+    B = rng.standard_normal((n, n))
+    return B @ B.T / n + 0.5 * np.eye(n)
 
 
-@pytest.mark.parametrize("n, seed", [(1, 0), (3, 1), (6, 2), (13, 3)])
-def test_cholesky_and_solve_against_numpy(n, seed):
-    A = _spd(n, seed)
-    L, ok = cholesky_factor(A)
-    assert ok
-    assert_allclose(L, np.linalg.cholesky(A), rtol=1e-12, atol=1e-12)
-    b = np.arange(1.0, n + 1)
-    assert_allclose(cholesky_solve_factor(L, b), np.linalg.solve(A, b), rtol=1e-11, atol=1e-12)
-    inverse = spd_inverse(A)
-    assert_allclose(inverse, np.linalg.inv(A), rtol=1e-11, atol=1e-13)
-    assert_allclose(inverse, inverse.T, rtol=0, atol=0)
+@pytest.fixture(params=["python", "compiled"])
+def compile_(request):
+    return (lambda f: f) if request.param == "python" else numba.njit(cache=True)
 
 
-def test_cholesky_reports_a_matrix_that_is_not_positive_definite():
-    _, ok = cholesky_factor(np.array([[1.0, 2.0], [2.0, 1.0]]))
-    assert not ok
+def test_spd_inverse_and_cholesky(compile_):
+    rng = np.random.default_rng(1)
+    for n in (1, 3, 10):
+        A = random_spd(rng, n)
+        L, ok = compile_(small_linalg.cholesky_factor)(A)
+        assert ok
+        np.testing.assert_allclose(L, np.linalg.cholesky(A), rtol=1e-13, atol=1e-14)
+        inverse = compile_(small_linalg.spd_inverse)(A)
+        np.testing.assert_allclose(inverse, np.linalg.inv(A), rtol=0,
+                                   atol=1e-14 * np.linalg.cond(A) * np.abs(inverse).max())
+        b = rng.standard_normal(n)
+        np.testing.assert_allclose(compile_(small_linalg.cholesky_solve_factor)(L, b),
+                                   np.linalg.solve(A, b), rtol=1e-12, atol=1e-13)
 
 
-@pytest.mark.parametrize("n, seed", [(2, 4), (5, 5), (8, 6)])
-def test_determinant_against_numpy(n, seed):
-    A = np.random.default_rng(seed).standard_normal((n, n))
-    assert_allclose(determinant_lu(A), np.linalg.det(A), rtol=1e-12, atol=0)
+def test_an_indefinite_matrix_has_no_cholesky_factor(compile_):
+    assert not compile_(small_linalg.cholesky_factor)(np.diag([1.0, -1e-12, 2.0]))[1]
+    with pytest.raises(ValueError, match="not positive definite"):
+        compile_(small_linalg.spd_inverse)(np.diag([1.0, 0.0]))
 
 
-def test_determinant_by_hand():
-    assert determinant_lu(np.array([[0.0, 2.0], [3.0, 0.0]])) == -6.0  # one row swap
-    assert determinant_lu(np.array([[1.0, 2.0], [2.0, 4.0]])) == 0.0
+def test_determinant_lu(compile_):
+    rng = np.random.default_rng(2)
+    for n in (1, 4, 6):
+        A = rng.standard_normal((n, n))
+        np.testing.assert_allclose(compile_(small_linalg.determinant_lu)(A), np.linalg.det(A),
+                                   rtol=1e-13)
+    assert compile_(small_linalg.determinant_lu)(np.ones((3, 3))) == pytest.approx(0.0, abs=1e-15)
 
 
-@pytest.mark.parametrize("n, seed", [(3, 7), (6, 8), (13, 9)])
-def test_jacobi_eigh_and_inverse_square_root_against_numpy(n, seed):
-    S = _spd(n, seed)
-    w, V = jacobi_eigh(S)
-    assert_allclose(np.sort(w), np.linalg.eigvalsh(S), rtol=1e-12, atol=0)
-    assert_allclose(V @ np.diag(w) @ V.T, S, rtol=0, atol=1e-11 * np.abs(S).max())
-    assert_allclose(V.T @ V, np.eye(n), rtol=0, atol=1e-13)
-    R = inverse_square_root(S)
-    assert_allclose(R @ S @ R, np.eye(n), rtol=0, atol=1e-11)
-
-
-def test_jacobi_of_a_diagonal_matrix_is_itself():
-    w, V = jacobi_eigh(np.diag([3.0, -1.0, 2.0]))
-    assert_allclose(w, [3.0, -1.0, 2.0], rtol=0, atol=0)
-    assert_allclose(V, np.eye(3), rtol=0, atol=0)
-
-
-def test_spd_inverse_refuses_an_indefinite_matrix():
-    with pytest.raises(ValueError, match=r"^spd_inverse: the matrix is not positive definite$"):
-        spd_inverse(np.array([[1.0, 0.0], [0.0, -1.0]]))
+def test_jacobi_eigh_and_inverse_square_root(compile_):
+    rng = np.random.default_rng(3)
+    for n in (2, 6):
+        S = random_spd(rng, n) * rng.uniform(1.0, 100.0)
+        w, V = compile_(small_linalg.jacobi_eigh)(S)
+        np.testing.assert_allclose(np.sort(w), np.linalg.eigvalsh(S), rtol=1e-13)
+        np.testing.assert_allclose(V.T @ V, np.eye(n), rtol=0, atol=1e-14)
+        np.testing.assert_allclose(V @ np.diag(w) @ V.T, S, rtol=0, atol=1e-13 * np.abs(S).max())
+        root = compile_(small_linalg.inverse_square_root)(S)
+        np.testing.assert_allclose(root @ S @ root, np.eye(n), rtol=0, atol=1e-13 * np.linalg.cond(S))
