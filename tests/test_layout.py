@@ -27,7 +27,6 @@ TEST_MODULE_OF = {
     "loop/recording.py": "test_simulation_recording.py",
     "output/files.py": "test_output_files.py",
     "platforms/type12/builder.py": "test_platform_type12.py",
-    "analysis/broken_loop.py": "test_sampled.py",
     # Being written by others (issue 15): their tests live with the fast path.
     "control/fast_controller.py": "test_fast_simulation.py",
     "platforms/prescribed_base.py": "test_fast_simulation.py",
