@@ -26,7 +26,6 @@ TEST_MODULE_OF = {
     "studies/whole_body_run.py": "test_simulation.py",
     "loop/recording.py": "test_simulation_recording.py",
     "output/files.py": "test_output_files.py",
-    "platforms/type12/builder.py": "test_platform_type12.py",
     # Being written by others (issue 15): their tests live with the fast path.
     "control/fast_controller.py": "test_fast_simulation.py",
     "platforms/prescribed_base.py": "test_fast_simulation.py",
