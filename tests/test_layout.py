@@ -26,10 +26,11 @@ TEST_MODULE_OF = {
     "studies/whole_body_run.py": "test_simulation.py",
     "loop/recording.py": "test_simulation_recording.py",
     "output/files.py": "test_output_files.py",
-    # Being written by others (issue 15): their tests live with the fast path.
+    # Tested with the compiled simulation path they serve (kernels against numpy).
     "control/fast_controller.py": "test_fast_simulation.py",
     "platforms/prescribed_base.py": "test_fast_simulation.py",
     "platforms/type12/velocity_law_kernels.py": "test_fast_simulation.py",
+    # The reproduction sections' runs, tested with the systems they study.
     "studies/reproduce/observers.py": "test_momentum_observer.py",
     "studies/reproduce/maps.py": "test_reproduce_manifest.py",
 }
@@ -103,11 +104,21 @@ def test_mapping_names_real_modules_and_tests():
             f"{test_module} does not import {dotted}")
 
 
+def _too_long(text):
+    return len(text.splitlines()) > MAX_LINES and not OVER_LIMIT_COMMENT.search(text)
+
+
+def test_the_line_limit_and_its_exception():
+    body = "x = 1\n" * (MAX_LINES + 1)
+    assert _too_long(body)
+    assert not _too_long("# Over 400 lines because one table of constants\n" + body)
+    assert not _too_long("x = 1\n" * MAX_LINES)
+
+
 def test_no_library_module_is_over_400_lines_without_a_reason():
     too_long = []
     for module in _library_modules():
         text = (PACKAGE / module).read_text()
-        lines = len(text.splitlines())
-        if lines > MAX_LINES and not OVER_LIMIT_COMMENT.search(text):
-            too_long.append(f"{module} ({lines} lines)")
+        if _too_long(text):
+            too_long.append(f"{module} ({len(text.splitlines())} lines)")
     assert too_long == [], "modules over 400 lines: " + ", ".join(too_long)
