@@ -12,7 +12,8 @@ shrink a counterexample), scripts/random_robots.py draws it with numpy. The rang
 - link masses 0.1-20 kg, centres of mass 20-80 % along the link and up to 0.05 m
   off its axis, inertias of a solid box length x w x w with w 0.02-0.2 m
   (so always physically valid);
-- postures: each joint in +/- 1.5 rad;
+- postures: each joint in +/- 1.5 rad; no torque limits (URDF effort 1e12: the
+  toolkit clips tau_q at a URDF's effort, and a clipped law is not the paper's);
 - the gains: TCP translation stiffness 10-2000 N/m per axis (Table 3: 1000),
   joint damping 0.1-50 Nms/rad, constant damping or the double diagonalization
   (xi = 0.7); admittance inertia 0.5-100 (kg, kg m^2) and damping 1-200 per axis
@@ -80,7 +81,7 @@ class RandomRobot:
                 f'  <joint name="joint{i}" type="revolute"><parent link="{parent}"/>'
                 f'<child link="link{i}"/><origin xyz="{_xyz(link.origin)}"/>'
                 f'<axis xyz="{AXES[link.axis]}"/>'
-                '<limit lower="-6.3" upper="6.3" effort="1000" velocity="100"/></joint>'
+                '<limit lower="-6.3" upper="6.3" effort="1e12" velocity="1e6"/></joint>'
             )
             parent = f"link{i}"
         parts.append(f'  <frame name="tcp" link="{parent}" xyz="{self.links[-1].length!r} 0 0"/>')
