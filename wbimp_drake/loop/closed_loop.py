@@ -111,7 +111,7 @@ def add_closed_loop(builder, *, scenario, control_period=0.0):
     )
     outputs = _controller_outputs(builder, controller, control_period)
     state = plant.get_state_output_port()
-    upper_force = _upper_body_force(builder, robot, outputs.tau_q, state)
+    upper_force = add_upper_body_force(builder, robot, outputs.tau_q, state)
     builder.Connect(state, controller.get_state_input_port())
     builder.Connect(outputs.tau_virt, admittance.get_tau_virt_input_port())
     builder.Connect(admittance.get_rdd_des_output_port(), controller.get_rdd_des_input_port())
@@ -188,7 +188,7 @@ def _connect_platform(builder, platform, state, admittance, upper_force):
             builder.Connect(signals[signal], port)
 
 
-def _upper_body_force(builder, robot, tau_q, state):
+def add_upper_body_force(builder, robot, tau_q, state):
     """The force on the plant's upper-body coordinates: the controlled joints'
     torques, plus the coupling mechanism of passive joints if there are any."""
     if not robot.has_couplings():

@@ -28,11 +28,9 @@ from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
 from pydrake.multibody.tree import PlanarJoint
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import (
-    Adder,
     Demultiplexer,
     LinearSystem,
     LogVectorOutput,
-    MatrixGain,
     Multiplexer,
     ZeroOrderHold,
 )
@@ -43,11 +41,11 @@ from wbimp_drake.control.fast_controller import FastImpedanceController
 from wbimp_drake.control.impedance import pose_vector
 from wbimp_drake.control.operator_hand import OperatorHand
 from wbimp_drake.control.tcp_commands import TcpPush, TcpTrajectory
+from wbimp_drake.loop.closed_loop import add_upper_body_force
 from wbimp_drake.loop.recording import add_visualizer
 from wbimp_drake.loop.simulation import check_workspace
 from wbimp_drake.platforms.prescribed_base import PRESCRIBED_PLATFORMS, PrescribedBase, supports_prescribed_base
 from wbimp_drake.platforms.type12.fast_platform import FastType12Platform
-from wbimp_drake.robot.couplings import active_torque_map, joint_couplings
 from wbimp_drake.robot.model import RobotPlants, add_robot
 
 FAST_PLATFORMS = PRESCRIBED_PLATFORMS + ("type12",)
@@ -250,16 +248,7 @@ def _add_type12(builder, scenario, robot, tau_q, admittance):
     state = plant.get_state_output_port()
     builder.Connect(state, wheels.get_plant_state_input_port())
     builder.Connect(admittance.get_output_port(), wheels.get_admittance_input_port())
-    upper = tau_q
-    if robot.has_couplings():
-        on_joints = builder.AddNamedSystem("active_joints", MatrixGain(active_torque_map(robot)))
-        couplings = builder.AddNamedSystem("joint_couplings", joint_couplings(robot))
-        total = builder.AddNamedSystem("upper_body_force", Adder(2, robot.num_plant_upper))
-        builder.Connect(tau_q, on_joints.get_input_port())
-        builder.Connect(state, couplings.get_input_port())
-        builder.Connect(on_joints.get_output_port(), total.get_input_port(0))
-        builder.Connect(couplings.get_output_port(), total.get_input_port(1))
-        upper = total.get_output_port()
+    upper = add_upper_body_force(builder, robot, tau_q, state)
     force = builder.AddNamedSystem("generalized_force", Multiplexer([robot.num_base, robot.num_plant_upper]))
     builder.Connect(wheels.get_f_r_output_port(), force.get_input_port(0))
     builder.Connect(upper, force.get_input_port(1))

@@ -27,6 +27,7 @@ from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.platforms.ideal import ideal_acceleration
 from wbimp_drake.platforms.lag import lag_acceleration, pade_delay
 from wbimp_drake.robot.couplings import active_torque_map, coupling_force_matrix
+from wbimp_drake.common.small_linalg import cholesky_factor, cholesky_solve_factor
 
 PRESCRIBED_PLATFORMS = ("ideal", "lag")
 
@@ -59,32 +60,12 @@ def joint_damping(plant):
 
 @numba.njit(cache=True)
 def cholesky_solve(A, b):
-    """x with A x = b for a symmetric positive definite A, by Cholesky."""
-    n = b.size
-    L = np.zeros((n, n))
-    for j in range(n):
-        total = A[j, j]
-        for k in range(j):
-            total -= L[j, k] * L[j, k]
-        L[j, j] = np.sqrt(total)
-        for i in range(j + 1, n):
-            total = A[i, j]
-            for k in range(j):
-                total -= L[i, k] * L[j, k]
-            L[i, j] = total / L[j, j]
-    y = np.empty(n)
-    for i in range(n):
-        total = b[i]
-        for k in range(i):
-            total -= L[i, k] * y[k]
-        y[i] = total / L[i, i]
-    x = np.empty(n)
-    for i in range(n - 1, -1, -1):
-        total = y[i]
-        for k in range(i + 1, n):
-            total -= L[k, i] * x[k]
-        x[i] = total / L[i, i]
-    return x
+    """x with A x = b for a symmetric positive definite A, by Cholesky (NaN if A is not:
+    the run's monitor then stops it as not finite)."""
+    L, positive_definite = cholesky_factor(A)
+    if not positive_definite:
+        return np.full(b.size, np.nan)
+    return cholesky_solve_factor(L, b)
 
 
 @numba.njit(cache=True)
