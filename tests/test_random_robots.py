@@ -81,7 +81,9 @@ def simulate_from(loop, context, initial, duration=2.0, samples=201):
     return times, np.array(states), layout
 
 
-@examples(3)
+# One 2 s simulation at accuracy 1e-9 costs about a minute on 2 cores: one example here,
+# ten under HYPOTHESIS_PROFILE=thorough (scripts/random_robots.py runs the many).
+@examples(1)
 @given(robot=robots, seed=st.integers(0, 2**32 - 1))
 def test_the_storage_function_never_increases_without_external_force(robot, seed, tmp_path_factory):
     scenario = scenario_of(robot, tmp_path_factory.mktemp("robot"))
