@@ -1,5 +1,5 @@
 # Platform-only study: the type (1,2) base (Rollin' Justin's four centred steerable
-# wheels, DESIGN section 6) on a 1 m circle at 0.4 m/s, turning at half the rate it
+# wheels, docs/architecture.md, section 6) on a 1 m circle at 0.4 m/s, turning at half the rate it
 # goes round, from rest (the speed ramps up over 2 s). At the default gains the
 # tracking error stays within 5 mm once the wheels have converged (t >= settle).
 #   wbimp run diagrams/platform_circle.yaml --out out/platform_circle

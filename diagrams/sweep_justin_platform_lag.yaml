@@ -1,4 +1,4 @@
-# Beyond the paper (DESIGN 3.2, 9): Rollin' Justin's pole maps (Table 3 gains and
+# Beyond the paper (docs/architecture.md, section 3.2, 9): Rollin' Justin's pole maps (Table 3 gains and
 # ratios, nominal posture) on the ideal platform and on velocity-controlled platforms
 # whose base follows rd_des through a first-order lag of 20, 5 and 2 rad/s, and at
 # 20 rad/s behind a 0.1 s and a 0.2 s delay (Pade), on a 21 x 21 grid, into one

@@ -1,4 +1,4 @@
-"""Hand-derived closed loop of the 3-DOF linear robot (Sect. 3.5, DESIGN 5).
+"""Hand-derived closed loop of the 3-DOF linear robot (Sect. 3.5, docs/architecture.md, section 5).
 
 Point masses m1 = m2 = m3 = 1 kg on one axis, x = r + q1 + q2, so
 M_qq = [[m2+m3, m3], [m3, m3]], M_qr = [m2+m3; m3], C_qr = 0, no gravity.

@@ -58,7 +58,7 @@ def test_diagram_matrix_equals_the_analytic_model(sweep, m_adm, d_adm, stiffness
 
 
 def test_compensation_zeroes_row_5_of_table_2(sweep):
-    """DESIGN 5: entries (5,1)..(5,4) vanish with compensation, not without."""
+    """docs/architecture.md, section 5: entries (5,1)..(5,4) vanish with compensation, not without."""
     layout = sweep.loop.state_layout(sweep.context)
     with_comp, _ = _paper_coordinates(_set(sweep, 0.3, 0.4, 1.0, True), layout)
     without, _ = _paper_coordinates(_set(sweep, 0.3, 0.4, 1.0, False), layout)
@@ -67,7 +67,7 @@ def test_compensation_zeroes_row_5_of_table_2(sweep):
 
 
 def test_known_unstable_point_has_the_published_poles(sweep):
-    """DESIGN 5: K = 1, m_adm = d_adm = 0.1 without compensation: 0.357 +/- 1.308j."""
+    """docs/architecture.md, section 5: K = 1, m_adm = d_adm = 0.1 without compensation: 0.357 +/- 1.308j."""
     A = _set(sweep, 0.1, 0.1, 1.0, False)
     report = analyze(A, sweep.pole_filter)
     assert report.verdict == UNSTABLE
@@ -77,7 +77,7 @@ def test_known_unstable_point_has_the_published_poles(sweep):
 
 
 def test_poles_split_into_paper_null_space_and_tracking_parts(sweep):
-    """DESIGN 3.1: eig(A) = analytic poles + {0, 0} + roots of s^2 + kd s + kp."""
+    """docs/architecture.md, section 3.1: eig(A) = analytic poles + {0, 0} + roots of s^2 + kd s + kp."""
     A = _set(sweep, 1.0, 2.0, 1.0, True)
     report = analyze(A, sweep.pole_filter)
     assert report.verdict == STABLE

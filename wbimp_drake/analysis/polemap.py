@@ -2,7 +2,7 @@
 
 At a fixed configuration the closed-loop A is affine in d_adm, and in (1/m_adm,
 d_adm/m_adm) when the controller does not itself use M_adm: the admittance rows are
-(tau_virt - d rd)/m, and rdd enters the rest only linearly (DESIGN 4). The fast path
+(tau_virt - d rd)/m, and rdd enters the rest only linearly (docs/architecture.md, section 4). The fast path
 linearizes a handful of times (three per compensation mode, or one per m_adm value
 and two for the d_adm slope when the controller's damping design or null-space
 projection uses Mbar of eq. (20)), checks the affine model against fresh

@@ -1,4 +1,4 @@
-"""Robustness studies on the sweep machinery: model errors and random robots (issue 15).
+"""Robustness studies on the sweep machinery: model errors and random robots.
 
 - **Model errors** (docs/robustness.md): a sweep whose variants are error levels eps
   times draws (``impedance.model_error``: masses and inertias within +/- eps, centres

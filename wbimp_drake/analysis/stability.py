@@ -1,4 +1,4 @@
-"""The LinearizeSystem step: closed-loop A at the equilibrium, and what its poles mean (DESIGN 4).
+"""The LinearizeSystem step: closed-loop A at the equilibrium, and what its poles mean (docs/architecture.md, section 4).
 
 The poles of A split exactly, without matching eigenvalues, into
 

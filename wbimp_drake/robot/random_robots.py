@@ -1,4 +1,4 @@
-"""Random mobile manipulators for property tests and the random-robot study (issue 15.4).
+"""Random mobile manipulators for property tests and the random-robot study.
 
 A robot is drawn from a vector of numbers in [0, 1) (``robot_from_unit``): the
 hypothesis strategy of tests/test_random_robots.py draws that vector (so it can

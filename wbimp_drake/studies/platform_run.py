@@ -1,7 +1,7 @@
 """``wbimp run`` for platform-only studies: the type (1,2) base alone on a trajectory.
 
 A platform study (``study: platform``) simulates the 145 kg base on a PlanarJoint in a
-continuous MultibodyPlant, driven by the type (1,2) platform (DESIGN section 6) that
+continuous MultibodyPlant, driven by the type (1,2) platform (docs/architecture.md, section 6) that
 tracks ``base_trajectory``: an analytic r_des(t) (:class:`BaseTrajectorySource`), or
 for ``kind: admittance`` the admittance of eq. (3) pushed by a constant tau_ext with
 tau_virt = 0 (the platform as a pure admittance). No upper body, no controller

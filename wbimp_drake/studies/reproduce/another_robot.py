@@ -1,4 +1,4 @@
-"""Beyond the paper (issue 12): another robot, PAL Robotics' TIAGo from the stock URDF
+"""Beyond the paper: another robot, PAL Robotics' TIAGo from the stock URDF
 of the example-robot-data package (diagrams/tiago*.yaml).
 
 - **Maps**: TIAGo's pole map with and without compensation (diagrams/tiago.yaml).

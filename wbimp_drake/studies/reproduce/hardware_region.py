@@ -1,5 +1,5 @@
 """Beyond the paper: the platform models on which the paper's three observations of
-Justin hold together (issue 14, "A platform model consistent with the hardware").
+Justin hold together: a platform model consistent with the hardware.
 
 The paper's robot had a platform with phase delay (Sect. 5). On it,
 

@@ -1,4 +1,4 @@
-"""Beyond the paper (issue 15, parts 1 and 3): a disturbance observer on the platform,
+"""Beyond the paper: a disturbance observer on the platform,
 and compliance to forces on the base through a momentum observer (docs/observers.md).
 
 - **Maps** of Justin's loop on lag platforms with and without the disturbance

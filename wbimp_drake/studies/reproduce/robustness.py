@@ -1,4 +1,4 @@
-"""Beyond the paper (issue 15, part 2): robustness of Justin's loop to errors in the
+"""Beyond the paper: robustness of Justin's loop to errors in the
 controller's model (docs/robustness.md).
 
 - **Monte Carlo** at Table 3's and E3's admittances (diagrams/sweep_justin_model_error_mc.yaml):

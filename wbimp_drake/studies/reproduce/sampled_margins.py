@@ -1,4 +1,4 @@
-"""Beyond the paper (issue 13): Justin's map sampled at the control rate, its delay
+"""Beyond the paper: Justin's map sampled at the control rate, its delay
 margins on the lag platform with and without compensation, and the recommended
 admittance (docs/margins.md).
 
