@@ -108,7 +108,11 @@ def plot_tcp_response(log, run, path, *, title="TCP response"):
             line = axes[0].plot(run.time, run.tcp_position[:, i], label=f"{name}")[0]
             axes[0].plot(run.time, log.tcp_des[:, i], "--", color=line.get_color(), label=f"{name} desired")
     axes[0].set_ylabel("TCP position [m]")
-    axes[0].legend(loc="best", fontsize="small")
+    if axes[0].get_lines():
+        axes[0].legend(loc="best", fontsize="small")
+    else:  # a run stopped at once, or a target that never moved
+        axes[0].text(0.5, 0.5, "no TCP coordinate moved by more than 0.1 mm", ha="center",
+                     transform=axes[0].transAxes)
     axes[1].plot(run.time, 100 * run.tcp_error)
     axes[1].axhline(1.0, color="0.6", linestyle="--", linewidth=0.8, label="1 cm band")
     axes[1].set_ylabel("TCP error [cm]")
