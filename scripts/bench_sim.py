@@ -74,6 +74,9 @@ def real_time_factor(log):
 def bench_case(name, duration, repeats, result):
     """Best real-time factors of both paths, their ratio and deviation, into result."""
     scenario = scenario_for(*CASES[name], duration)
+    # Compile the fast path's kernels first (an empty numba cache costs tens of seconds,
+    # which the start figures report apart), so the timed runs measure the simulation.
+    simulate(scenario_for(*CASES[name], 0.01), fast=True)
     best = {"today": 0.0, "fast": 0.0}
     logs = {}
     for _ in range(max(1, repeats)):
@@ -82,7 +85,7 @@ def bench_case(name, duration, repeats, result):
             best[path] = max(best[path], real_time_factor(logs[path]))
     for path, factor in best.items():
         result[f"{name}_{path}_real_time_factor"] = round(factor, 3)
-    result[f"{name}_speedup"] = round(best["fast"] / best["today"], 2)
+    result[f"{name}_speedup"] = float(f"{best['fast'] / best['today']:.3g}")
     deviation = np.abs(logs["fast"].q - logs["today"].q).max()
     result[f"{name}_max_deviation_rad"] = float(f"{deviation:.2g}")
     return logs["fast"]
