@@ -45,3 +45,14 @@ def test_bench_step():
         assert report[f"{name}_us"] > 0
     # A difference of two timings: on a busy machine it may come out at or below 0.
     assert math.isfinite(report["python_calc_overhead_us"])
+
+
+def test_bench_figures(tmp_path):
+    report = run_script("bench_figures.py", "--duration", "0.3", "--repeats", "1",
+                        "--out", str(tmp_path))
+    names = ("tcp", "energy", "base", "joint", "snapshots", "comparison")
+    for name in names:
+        assert report[f"{name}_cpu_s"] > 0
+        assert (tmp_path / f"{name}.png").read_bytes().startswith(b"\x89PNG")
+    total = sum(report[f"{name}_cpu_s"] for name in names)
+    assert abs(report["total_cpu_s"] - total) < 0.01

@@ -1,0 +1,102 @@
+"""Benchmark: the CPU cost of the figures of one whole-body run and of a comparison figure.
+
+Prints one JSON line: the CPU seconds (best of --repeats, ``time.process_time``) of
+each figure ``wbimp run`` writes (tcp, energy, base, joint, snapshots, as
+studies/whole_body_run.py calls them) and of the reproduction's comparison figure
+(with and without compensation overlaid), and their total. The logs are E1 on
+Rollin' Justin, --duration simulated seconds on the fast path, one run with and one
+without compensation; the five run figures draw the one with. ``wbimp reproduce``
+draws the five figures 21 times and the comparison 9 times, so ``total_s`` is about
+what one run costs in figures. --out keeps the PNGs of the last repeat, to look at.
+
+    python scripts/bench_figures.py [--duration 3] [--repeats 3] [--out DIR]
+"""
+
+import argparse
+import json
+import os
+import platform
+import tempfile
+import time
+from pathlib import Path
+
+from wbimp_drake.analysis.energy import analyze_run
+from wbimp_drake.loop.simulation import simulate
+from wbimp_drake.output import plots
+from wbimp_drake.robot.model import RobotPlants
+from wbimp_drake.scenario.loading import load_scenario, shipped_scenario
+from wbimp_drake.scenario.overrides import apply_overrides
+
+
+def e1_runs(duration):
+    """{compensation: (log, analysis)} of E1 with and without compensation, and the plant."""
+    runs = {}
+    for compensation in (True, False):
+        scenario = apply_overrides(load_scenario(shipped_scenario("justin_e1.yaml")), [
+            f"simulation.duration={duration}",
+            f"impedance.compensation={str(compensation).lower()}"])
+        robot_plants = RobotPlants(scenario.robot)
+        log = simulate(scenario, fast=True)
+        runs[compensation] = (log, analyze_run(scenario, log, robot_plants))
+    return scenario, runs, robot_plants
+
+
+def figure_calls(scenario, runs, robot_plants):
+    """{figure name: function(path)}, each drawing one figure as the studies do."""
+    log, run = runs[True]
+    names = list(log.joint_names)
+    joint_name = scenario.simulation.plot_joint or names[0]
+    joint = names.index(joint_name)
+    title = f"{scenario.description} (with compensation)"
+    logs = {
+        f"{'with' if compensation else 'without'} compensation":
+            {**each.arrays(), **{f"analysis_{k}": v for k, v in analysis.arrays().items()}}
+        for compensation, (each, analysis) in runs.items()
+    }
+    return {
+        "tcp": lambda path: plots.plot_tcp_response(log, run, path, title=title),
+        "energy": lambda path: plots.plot_energy(log, run, path, title=title),
+        "base": lambda path: plots.plot_base(log, path, title=title),
+        "joint": lambda path: plots.plot_joint(
+            log, joint, path, title=f"{title}: {joint_name}",
+            compensation_torque=log.tau_comp[:, joint]),
+        "snapshots": lambda path: plots.plot_snapshots(
+            robot_plants.float_plant, log, run, path, title=title),
+        "comparison": lambda path: plots.plot_comparison(
+            logs, path, title=f"{scenario.description} (ideal platform)", joint_name=joint_name),
+    }
+
+
+def best_cpu_seconds(draw, path, repeats):
+    best = float("inf")
+    for _ in range(max(1, repeats)):
+        start = time.process_time()
+        draw(path)
+        best = min(best, time.process_time() - start)
+    return best
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--duration", type=float, default=3.0, help="simulated seconds of E1")
+    parser.add_argument("--repeats", type=int, default=3, help="draws per figure (best counts)")
+    parser.add_argument("--out", type=Path, help="keep the PNGs here")
+    args = parser.parse_args()
+    result = {"duration": args.duration, "repeats": args.repeats,
+              "machine": platform.processor() or platform.machine(), "cpus": os.cpu_count(),
+              "load_average": round(os.getloadavg()[0], 2)}
+    calls = figure_calls(*e1_runs(args.duration))
+    with tempfile.TemporaryDirectory() as scratch:
+        out = args.out or Path(scratch)
+        out.mkdir(parents=True, exist_ok=True)
+        seconds = {name: best_cpu_seconds(draw, out / f"{name}.png", args.repeats)
+                   for name, draw in calls.items()}
+    for name, value in seconds.items():
+        result[f"{name}_cpu_s"] = round(value, 3)
+    result["total_cpu_s"] = round(sum(seconds.values()), 3)
+    result["load_average_end"] = round(os.getloadavg()[0], 2)
+    print(json.dumps(result))
+
+
+if __name__ == "__main__":
+    main()
