@@ -4,6 +4,8 @@ Whole runs (E1-E3, short) must agree to 1e-12 rad with identical summaries; the
 compiled kernels must agree with the numpy functions they mirror on random states.
 """
 
+import copy
+
 import numpy as np
 import pytest
 
@@ -11,11 +13,10 @@ from pydrake.systems.analysis import Simulator
 
 from wbimp_drake.analysis.energy import analyze_run
 from wbimp_drake.analysis.run_summary import summarize
-from wbimp_drake.control import impedance_law as law
+from wbimp_drake.common import jit
 from wbimp_drake.control.admittance import AdmittanceSystem
-from wbimp_drake.control.fast_controller import FastImpedanceController, robot_at_state
+from wbimp_drake.control.fast_controller import FastImpedanceController
 from wbimp_drake.control.impedance import WholeBodyImpedanceController
-from wbimp_drake.control.impedance_config import ImpedanceLawSetup
 from wbimp_drake.loop import fast_simulation
 from wbimp_drake.loop.simulation import simulate
 from wbimp_drake.platforms.prescribed_base import PrescribedBase, RigidBodyTerms, cholesky_solve
@@ -142,11 +143,26 @@ def test_admittance_system_is_todays_admittance():
     )
 
 
-def test_fused_controller_equals_the_impedance_controller(justin):
+def singularity_avoidance(config, acting):
+    """The impedance config, with the manipulability task acting at the nominal
+    posture (m = 0.11 there) or, as in E1, not."""
+    config = copy.deepcopy(config)
+    config.nullspace.manipulability_threshold = 0.2 if acting else 0.05
+    return config
+
+
+def plant_contexts(robot_plants, fast, x, with_velocities=True):
+    contexts = [robot_plants.float_plant.CreateDefaultContext() for _ in range(3)]
+    fast.load_state(contexts, x, with_velocities=with_velocities)
+    return contexts
+
+
+@pytest.mark.parametrize("acting", [False, True])
+def test_fused_controller_equals_the_impedance_controller(justin, acting):
     scenario, robot_plants = justin
-    robot = robot_plants.model
-    fast = FastImpedanceController(robot_plants, scenario.impedance, scenario.admittance.mass)
-    today = WholeBodyImpedanceController(robot_plants, scenario.impedance)
+    robot, config = robot_plants.model, singularity_avoidance(scenario.impedance, acting)
+    fast = FastImpedanceController(robot_plants, config, scenario.admittance.mass)
+    today = WholeBodyImpedanceController(robot_plants, config)
     context = today.CreateDefaultContext()
     today.GetInputPort("m_adm").FixValue(context, scenario.admittance.mass)
     for x, rng in random_states(robot, 8, seed=2):
@@ -154,28 +170,45 @@ def test_fused_controller_equals_the_impedance_controller(justin):
         for port, value in (("state", x), ("rdd_des", rdd), ("tcp_des", pose)):
             today.GetInputPort(port).FixValue(context, value)
         expected = np.concatenate([today.GetOutputPort(name).Eval(context) for name in ("tau_virt", "tau_q", "tau_comp")])
-        contexts = [robot_plants.float_plant.CreateDefaultContext() for _ in range(3)]
-        fast.load_state(contexts, x)
-        np.testing.assert_allclose(fast.commands(contexts, x, rdd, pose), expected, rtol=1e-13, atol=1e-11)
+        commands = fast.commands(plant_contexts(robot_plants, fast, x), x, rdd, pose)
+        np.testing.assert_allclose(commands, expected, rtol=1e-13, atol=1e-11)
 
 
-def test_shared_rigid_body_terms_are_the_laws_plant_evaluations(justin):
+def test_shared_rigid_body_terms_give_the_controllers_own_commands(justin):
+    """With M, C v and tau_g given, the controller loads no plant context at x (the
+    one without base velocities has the TCP), and commands exactly what it computes
+    from its own plant."""
     scenario, robot_plants = justin
     robot, plant = robot_plants.model, robot_plants.float_plant
-    setup = ImpedanceLawSetup.from_config(robot, scenario.impedance)
-    tcp = plant.GetFrameByName(robot.tcp_frame)
-    context, without_base = plant.CreateDefaultContext(), plant.CreateDefaultContext()
-    for x, _ in random_states(robot, 5, seed=3):
+    fast = FastImpedanceController(robot_plants, scenario.impedance, scenario.admittance.mass)
+    context = plant.CreateDefaultContext()
+    for x, rng in random_states(robot, 5, seed=3):
+        rdd, pose = rng.normal(size=3), fast_simulation.nominal_tcp_pose(robot_plants) + np.r_[rng.normal(size=3) * 0.05, np.zeros(4)]
         plant.SetPositionsAndVelocities(context, x)
-        plant.SetPositionsAndVelocities(without_base, law.state_without_base_velocity(x, robot.num_positions, robot.num_base))
-        terms = RigidBodyTerms(plant.CalcMassMatrix(context), plant.CalcBiasTerm(context), plant.CalcGravityGeneralizedForces(context))
-        mine, coupling, gravity = robot_at_state(plant, context, without_base, tcp, setup, terms)
-        theirs = law.evaluate_robot(plant, context, tcp, setup)
-        for field in ("p_WT", "R_WT", "quaternion", "J", "M"):
-            np.testing.assert_array_equal(getattr(mine, field), getattr(theirs, field))
-        expected = law.coupling_and_gravity(plant, context, without_base, setup)
-        np.testing.assert_array_equal(coupling, expected[0])
-        np.testing.assert_array_equal(gravity, expected[1])
+        terms = RigidBodyTerms(plant.CalcMassMatrix(context), plant.CalcBiasTerm(context),
+                               plant.CalcGravityGeneralizedForces(context))
+        shared = plant_contexts(robot_plants, fast, x, with_velocities=False)
+        np.testing.assert_array_equal(plant.GetPositionsAndVelocities(shared[0]),  # not loaded
+                                      plant.GetPositionsAndVelocities(plant.CreateDefaultContext()))
+        np.testing.assert_array_equal(fast.commands(shared, x, rdd, pose, terms),
+                                      fast.commands(plant_contexts(robot_plants, fast, x), x, rdd, pose))
+
+
+@pytest.mark.parametrize("acting", [False, True])
+def test_compiled_commands_equal_the_numpy_path(justin, monkeypatch, acting):
+    """commands_kernel compiled and as Python, with the singularity avoidance acting
+    (a second call, with the gradient) or not, to 1e-14 of the largest torque."""
+    scenario, robot_plants = justin
+    fast = FastImpedanceController(robot_plants, singularity_avoidance(scenario.impedance, acting),
+                                   scenario.admittance.mass)
+    for x, rng in random_states(robot_plants.model, 5, seed=9):
+        rdd, pose = rng.normal(size=3), fast_simulation.nominal_tcp_pose(robot_plants) + np.r_[rng.normal(size=3) * 0.05, np.zeros(4)]
+        contexts = plant_contexts(robot_plants, fast, x)
+        compiled = fast.commands(contexts, x, rdd, pose)
+        with monkeypatch.context() as patch:
+            patch.setattr(jit, "COMPILED", False)
+            python = fast.commands(contexts, x, rdd, pose)
+        np.testing.assert_allclose(compiled, python, rtol=1e-14, atol=1e-14 * np.abs(python).max())
 
 
 @pytest.mark.parametrize("kind", ["ideal", "lag"])

@@ -52,7 +52,21 @@ def task_space_arguments(rng):
     return J, rng.uniform(1.0, 8.0, NR), np.linalg.inv(random_spd(rng, NY - NR)), 1e-6
 
 
+def coupling_matrix(rng):
+    """Plant coordinates = S y: 14 plant coordinates, the last following two others."""
+    S = np.vstack([np.eye(NY), np.zeros((1, NY))])
+    S[NY, 4:6] = rng.uniform(-1.0, 1.0, 2)
+    return S
+
+
 CASES = {
+    "over_independent": lambda rng: (rng.standard_normal((6, NY + 1)), random_spd(rng, NY + 1),
+                                     coupling_matrix(rng), True),
+    "over_independent_uncoupled": lambda rng: (rng.standard_normal((6, NY)), random_spd(rng, NY),
+                                               np.eye(NY), False),
+    "coupling_and_gravity_over_q": lambda rng: (coupling_matrix(rng), rng.standard_normal(NY + 1),
+                                                rng.standard_normal(NY + 1),
+                                                rng.standard_normal(NY + 1), NR),
     "task_jacobian": lambda rng: (rotation(rng), rng.standard_normal((6, NY)), AXES, True),
     "task_jacobian_translation": lambda rng: (rotation(rng), rng.standard_normal((6, NY)),
                                               np.array([0, 2]), False),
@@ -95,6 +109,7 @@ CASES = {
 # The function each case compiles: the case's name, or the one named here.
 FUNCTIONS = {name: getattr(numerics, name, None) for name in CASES}
 FUNCTIONS.update({
+    "over_independent_uncoupled": numerics.over_independent,
     "task_jacobian_translation": numerics.task_jacobian,
     "torque_kernel_constant_damping": numerics.torque_kernel,
     "torque_kernel_torso_only": numerics.torque_kernel,

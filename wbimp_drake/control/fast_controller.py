@@ -1,12 +1,15 @@
 """The whole-body impedance for the fast simulation: float only, one fused output.
 
-The law is control/impedance_law.py's, called here as WholeBodyImpedanceController
-calls it; what differs is the shell around it. The simulation samples the controller
-once per control period, so every input port, output port and hold between it and
-the rest costs per step: this system has one output, (tau_virt, tau_q, tau_comp),
-for one zero-order hold and a Demultiplexer, and reads the admittance's whole output
-(r_des, rd_des, rdd_des). Linearize and the pole maps keep the scalar-convertible
-WholeBodyImpedanceController.
+The law is control/impedance_law.py's: its plant evaluations, then its numerics
+in one compiled call (``commands_kernel`` of control/impedance_numerics.py: the
+plant's terms over y, the torque kernel and the upper-body torques that
+WholeBodyImpedanceController calls one by one). What differs is the shell around
+it. The simulation samples the controller once per control period, so every input
+port, output port, hold and crossing into Python or numba costs per step: this
+system has one output, (tau_virt, tau_q, tau_comp), for one zero-order hold and a
+Demultiplexer, reads the admittance's whole output (r_des, rd_des, rdd_des), and
+loads one plant context per step where another system gives it M, C v and tau_g.
+Linearize and the pole maps keep the scalar-convertible WholeBodyImpedanceController.
 """
 
 import numpy as np
@@ -14,14 +17,11 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
-from wbimp_drake.common.jit import FloatKernel
+from wbimp_drake.common.scalars import float_values
+from wbimp_drake.common.validation import require_positive_vector
 from wbimp_drake.control import impedance_law as law
 from wbimp_drake.control.impedance_config import ImpedanceLawSetup
-from wbimp_drake.common.validation import require_positive_vector
-
-
-# The law's manipulability test, compiled from its source like the law's torques.
-MANIPULABILITY_SHORTFALL = FloatKernel(law.manipulability_shortfall)
+from wbimp_drake.control.impedance_numerics import COMMANDS_KERNEL
 
 
 class FastImpedanceController(LeafSystem):
@@ -60,10 +60,17 @@ class FastImpedanceController(LeafSystem):
         self._plant = robot_plants.float_plant
         self._tcp = self._plant.GetFrameByName(model.tcp_frame)
         self._nr, self._nq, self._npos = model.num_base, model.num_upper, model.num_positions
-        self._stiffness = np.asarray(config.stiffness, dtype=float)
-        self._joint_damping = np.asarray(config.joint_damping, dtype=float)
-        self._weight = 1.0 if config.compensation else 0.0
-        self._m_adm = require_positive_vector(m_adm, "admittance.mass", size=self._nr)
+        setup, stiffness = self._setup, np.asarray(config.stiffness, dtype=float)
+        # commands_kernel's fixed arguments.
+        self._settings = (
+            (stiffness, float_values(stiffness), np.asarray(config.joint_damping, dtype=float),
+             require_positive_vector(m_adm, "admittance.mass", size=self._nr),
+             1.0 if config.compensation else 0.0),
+            (setup.S, setup.has_couplings, setup.independent, setup.num_positions,
+             float(setup.manipulability_threshold), setup.torque_limits, setup.limited),
+            law.torque_settings(setup),
+        )
+        self._no_gradient = np.zeros(setup.arm.size)
         self._state = self.DeclareVectorInputPort("state", model.num_states)
         self._admittance = self.DeclareVectorInputPort("admittance", 3 * self._nr)
         self._tcp_des = self.DeclareVectorInputPort("tcp_des", 7)
@@ -103,48 +110,45 @@ class FastImpedanceController(LeafSystem):
     def get_commands_output_port(self):
         return self._commands
 
-    def load_state(self, contexts, x):
-        """Sets the plant contexts (at x, at x without base velocities) of ``commands``."""
-        self._plant.SetPositionsAndVelocities(contexts[0], x)
+    def load_state(self, contexts, x, with_velocities=True):
+        """Sets the plant contexts of ``commands``: the second at x without base
+        velocities and, ``with_velocities``, the first at x (``commands`` reads it only
+        without rigid_body_terms)."""
+        if with_velocities:
+            self._plant.SetPositionsAndVelocities(contexts[0], x)
         self._plant.SetPositionsAndVelocities(
             contexts[1], law.state_without_base_velocity(x, self._npos, self._nr)
         )
 
     def _calc_plant_contexts(self, context, value):
-        self.load_state(value.get_mutable_value(), self._state.Eval(context))
+        self.load_state(value.get_mutable_value(), self._state.Eval(context),
+                        with_velocities=not self._rigid_body_terms.HasValue(context))
 
     def commands(self, contexts, x, rdd_des, pose_des, terms=None):
         """(tau_virt, tau_q, tau_comp) at the plant state x, as one vector.
 
-        ``contexts``: three plant contexts, the first two loaded with x by
-        ``load_state``. ``terms``: the plant's RigidBodyTerms at x, if known.
+        ``contexts``: three plant contexts, loaded with x by ``load_state``.
+        ``terms``: the plant's RigidBodyTerms at x, if known.
         """
-        setup, plant, nr = self._setup, self._plant, self._nr
+        plant, tcp = self._plant, self._tcp
         context, without_base, scratch = contexts
+        # The TCP depends on the positions only, which the context without base
+        # velocities holds too: one position kinematics pass less.
+        p_WT, R_WT, quaternion = law.tcp_pose(plant, without_base, tcp)
+        J = law.plant_tcp_jacobian(plant, without_base, tcp)
         if terms is None:
-            robot = law.evaluate_robot(plant, context, self._tcp, setup)
-            coupling, gravity = law.coupling_and_gravity(plant, context, without_base, setup)
+            M, bias, gravity = (plant.CalcMassMatrix(context), plant.CalcBiasTerm(context),
+                                plant.CalcGravityGeneralizedForces(context))
         else:
-            robot, coupling, gravity = robot_at_state(plant, context, without_base, self._tcp, setup, terms)
-        y, yd = x[: self._npos][setup.independent], x[self._npos :][setup.independent]
-        shortfall, gradient = 0.0, None
-        if setup.manipulability_gain > 0:
-            shortfall = MANIPULABILITY_SHORTFALL(True)(
-                robot.J, setup.arm, setup.manipulability_threshold
-            )
-            if shortfall > 0:
-                gradient = law.manipulability_gradient(
-                    plant, scratch, x[: self._npos], self._tcp, setup
-                )
-        tau, _ = law.whole_body_torque(
-            robot, y, yd, pose_des, self._stiffness, self._joint_damping, self._m_adm, setup,
-            shortfall, gradient, compiled=True,
-        )
-        tau_q, compensation = law.UPPER_BODY_TORQUE(True)(
-            tau, robot.M, rdd_des, coupling, self._weight, gravity, nr, setup.torque_limits,
-            setup.limited,
-        )
-        return np.concatenate([tau[:nr], tau_q, compensation])
+            M, bias, gravity = terms.M, terms.Cv, terms.g
+        plant_terms = (p_WT, R_WT, quaternion, J, M, bias, plant.CalcBiasTerm(without_base), gravity)
+        kernel = COMMANDS_KERNEL(True)
+        commands, shortfall = kernel(plant_terms, x, rdd_des, pose_des, self._no_gradient, False,
+                                     *self._settings)
+        if shortfall > 0:  # the singularity avoidance acts: its gradient, from the plant
+            gradient = law.manipulability_gradient(plant, scratch, x[: self._npos], tcp, self._setup)
+            commands, _ = kernel(plant_terms, x, rdd_des, pose_des, gradient, True, *self._settings)
+        return commands
 
     def _calc_commands(self, context, output):
         rdd_des = self._admittance.Eval(context)[2 * self._nr :]
@@ -156,22 +160,3 @@ class FastImpedanceController(LeafSystem):
             self._tcp_des.Eval(context), terms,
         ))
 
-
-def robot_at_state(plant, plant_context, context_without_base, tcp, setup, terms):
-    """law.evaluate_robot and law.coupling_and_gravity with M, C v and tau_g given.
-
-    The same arithmetic on the same plant quantities (tests/test_fast_simulation.py
-    holds them equal); only the bias term without base velocities is the plant's.
-    Returns (RobotAtState, C_qr rd, g_q).
-    """
-    p_WT, R_WT, quaternion = law.tcp_pose(plant, plant_context, tcp)
-    J = law.plant_tcp_jacobian(plant, plant_context, tcp) @ setup.S
-    M = setup.S.T @ terms.M @ setup.S if setup.has_couplings else terms.M
-    S_T, nr = setup.S.T, setup.nr
-    coriolis = (S_T @ terms.Cv)[nr:]
-    coriolis_qq = (S_T @ plant.CalcBiasTerm(context_without_base))[nr:]
-    gravity = -(S_T @ terms.g)[nr:]
-    # The layouts of law.evaluate_robot's (writable, C order): one compiled specialization.
-    robot = law.RobotAtState(p_WT=np.array(p_WT), R_WT=np.ascontiguousarray(R_WT), quaternion=quaternion,
-                             J=np.ascontiguousarray(J), M=np.ascontiguousarray(M))
-    return robot, coriolis - coriolis_qq, gravity

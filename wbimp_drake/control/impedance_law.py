@@ -29,11 +29,13 @@ from wbimp_drake.control.impedance_numerics import (  # noqa: F401 (the law's nu
     UPPER_BODY_TORQUE,
     add_manipulability_torque,
     compensation_torque,
+    coupling_and_gravity_over_q,
     damping_matrix,
     determinant,
     inertia_bar,
     manipulability,
     manipulability_shortfall,
+    over_independent,
     project_nullspace,
     rotation_error,
     solve_inertia_bar,
@@ -69,8 +71,7 @@ def tcp_pose(plant, plant_context, tcp):
     """(p_WT, R_WT, quaternion w x y z) of the TCP frame."""
     X_WT = tcp.CalcPoseInWorld(plant_context)
     rotation = X_WT.rotation()
-    q = rotation.ToQuaternion()
-    return X_WT.translation(), rotation.matrix(), np.array([q.w(), q.x(), q.y(), q.z()])
+    return X_WT.translation(), rotation.matrix(), rotation.ToQuaternion().wxyz()
 
 
 def plant_tcp_jacobian(plant, plant_context, tcp):
@@ -84,10 +85,8 @@ def plant_tcp_jacobian(plant, plant_context, tcp):
 def evaluate_robot(plant, plant_context, tcp, setup):
     """The TCP pose, its Jacobian over y and the mass matrix over y (a RobotAtState)."""
     p_WT, R_WT, quaternion = tcp_pose(plant, plant_context, tcp)
-    J = plant_tcp_jacobian(plant, plant_context, tcp) @ setup.S
-    M = plant.CalcMassMatrix(plant_context)
-    if setup.has_couplings:
-        M = setup.S.T @ M @ setup.S
+    J, M = over_independent(plant_tcp_jacobian(plant, plant_context, tcp),
+                            plant.CalcMassMatrix(plant_context), setup.S, setup.has_couplings)
     # Writable C-ordered arrays, whatever the plant returns: one signature for numba.
     return RobotAtState(p_WT=np.array(p_WT), R_WT=np.ascontiguousarray(R_WT),
                         quaternion=quaternion, J=np.ascontiguousarray(J), M=np.ascontiguousarray(M))
@@ -103,11 +102,9 @@ def coupling_and_gravity(plant, plant_context, context_without_base, setup):
     so no context is changed and restored here; it costs one more position
     kinematics pass, and keeps the split exactly the plant's own Newton-Euler.
     """
-    S_T, nr = setup.S.T, setup.nr
-    coriolis = (S_T @ plant.CalcBiasTerm(plant_context))[nr:]
-    coriolis_qq = (S_T @ plant.CalcBiasTerm(context_without_base))[nr:]
-    gravity = -(S_T @ plant.CalcGravityGeneralizedForces(plant_context))[nr:]
-    return coriolis - coriolis_qq, gravity
+    return coupling_and_gravity_over_q(
+        setup.S, plant.CalcBiasTerm(plant_context), plant.CalcBiasTerm(context_without_base),
+        plant.CalcGravityGeneralizedForces(plant_context), setup.nr)
 
 
 def state_without_base_velocity(x, num_positions, num_base):
@@ -152,11 +149,21 @@ def whole_body_torque(robot, y, yd, pose_des, stiffness, joint_damping, m_adm, s
         shortfall, gradient = 0.0, np.zeros(setup.arm.size)
     if m_adm is None:  # not read: constant damping and no null-space tasks
         m_adm = np.ones(setup.nr)
+    axes, flags, damping_ratio, nullspace, gains, indices = torque_settings(setup)
     return TORQUE_KERNEL(compiled)(
         robot.p_WT, robot.R_WT, robot.quaternion, robot.J, robot.M, y, yd, pose_des,
-        stiffness, float_values(stiffness), joint_damping, m_adm, setup.axes,
+        stiffness, float_values(stiffness), joint_damping, m_adm, axes, flags, damping_ratio,
+        nullspace, shortfall, gradient, gains, indices,
+    )
+
+
+def torque_settings(setup):
+    """torque_kernel's arguments that ``setup`` fixes: (axes, flags, damping ratio,
+    null-space gains, manipulability gains, indices)."""
+    return (
+        setup.axes,
         (setup.rotation, setup.uses_mbar, setup.double_diagonalization, setup.has_nullspace_tasks),
         setup.damping_ratio, (setup.torso_stiffness, setup.torso_damping, setup.posture),
-        shortfall, gradient, (float(setup.manipulability_gain), TASK_INERTIA_REGULARIZATION),
+        (float(setup.manipulability_gain), TASK_INERTIA_REGULARIZATION),
         (setup.nr, setup.torso, setup.arm),
     )

@@ -5,7 +5,9 @@ objects, no closures. Each is ``jitable`` (common/jit.py): run as written for fl
 arrays and for object arrays of AutoDiffXd, and compiled by numba on the float path
 from the same source. The calls that depend on the scalar type are ``inverse``,
 ``float_values``, ``saturate`` and ``determinant``, each with a float implementation
-for numba. ``torque_kernel`` and ``upper_body_torque`` are the compiled entry points.
+for numba. ``torque_kernel`` and ``upper_body_torque`` are the compiled entry points
+of WholeBodyImpedanceController, ``commands_kernel`` (both, and the plant's terms
+over y) the fast simulation's.
 
 The float implementations avoid ``np.linalg``: numba's LAPACK wrappers took most of
 a fresh process's start (the cold start); common/small_linalg.py holds the loops that
@@ -70,6 +72,28 @@ def _modal_damping_of_floats(inner, stiffness, damping_ratio):
         return 2.0 * damping_ratio * (root.reshape((-1, 1)) * middle * root.reshape((1, -1)))
 
     return implementation
+
+
+# --- the plant's terms over the independent coordinates y (plant coordinates = S y) ---
+
+
+@jitable
+def over_independent(J, M, S, coupled):
+    """(J S, S^T M S): the TCP Jacobian and the mass matrix over y (M as it is without
+    couplings, where S = I)."""
+    if coupled:
+        return J @ S, S.T @ M @ S
+    return J @ S, np.ascontiguousarray(M)
+
+
+@jitable
+def coupling_and_gravity_over_q(S, bias, bias_without_base, gravity_forces, nr):
+    """(C_qr rd, g_q) from the plant's bias term C v at (q, v) and at (q, v with rd = 0)
+    and its gravity forces tau_g: the upper-body rows of S^T (C v) - S^T (C v)_rd=0
+    and of -S^T tau_g."""
+    coriolis = (S.T @ bias)[nr:]
+    coriolis_qq = (S.T @ bias_without_base)[nr:]
+    return coriolis - coriolis_qq, -(S.T @ gravity_forces)[nr:]
 
 
 # --- the TCP task ----------------------------------------------------------------------
@@ -320,5 +344,44 @@ def torque_kernel(p_WT, R_WT, quaternion, J, M, y, yd, pose_des, stiffness, stif
     return tau, energy
 
 
+@jitable
+def commands_kernel(plant_terms, x, rdd_des, pose_des, gradient, gradient_known, gains,
+                    coordinates, torque_settings):
+    """((tau_virt, tau_q, tau_comp), m_0 - m): one control step of the law, from the
+    plant's terms at the state x, in one compiled call.
+
+    ``plant_terms``: (p_WT, R_WT, quaternion, J, M, C v, C v at rd = 0, tau_g) over the
+    plant's coordinates. ``gradient``: dm/dq_arm, read where the singularity
+    avoidance acts (m_0 - m > 0) and ``gradient_known``; where it acts and the
+    gradient is not known, the commands are empty: call again with it.
+    ``gains``: (K, its float values, joint damping, m_adm, compensation weight);
+    ``coordinates``: (S, coupled, plant columns of y, plant positions, m_0, torque
+    limits, limited); ``torque_settings``: torque_kernel's (axes, flags, damping
+    ratio, null-space gains, manipulability gains, indices).
+    """
+    p_WT, R_WT, quaternion, J_plant, M_plant, bias, bias_without_base, gravity_forces = plant_terms
+    stiffness, stiffness_values, joint_damping, m_adm, weight = gains
+    S, coupled, independent, npos, threshold, torque_limits, limited = coordinates
+    axes, flags, damping_ratio, nullspace, manipulability_gains, indices = torque_settings
+    nr, arm = indices[0], indices[2]
+    J, M = over_independent(J_plant, M_plant, S, coupled)
+    shortfall = 0.0
+    if manipulability_gains[0] > 0:
+        shortfall = manipulability_shortfall(J, arm, threshold)
+    if not shortfall > 0:
+        shortfall, gradient = 0.0, np.zeros(arm.size)
+    elif not gradient_known:
+        return np.empty(0), shortfall
+    y, yd = x[:npos][independent], x[npos:][independent]
+    tau, _ = torque_kernel(p_WT, R_WT, quaternion, J, M, y, yd, pose_des, stiffness,
+                           stiffness_values, joint_damping, m_adm, axes, flags, damping_ratio,
+                           nullspace, shortfall, gradient, manipulability_gains, indices)
+    coupling, gravity = coupling_and_gravity_over_q(S, bias, bias_without_base, gravity_forces, nr)
+    tau_q, compensation = upper_body_torque(tau, M, rdd_des, coupling, weight, gravity, nr,
+                                            torque_limits, limited)
+    return np.concatenate((tau[:nr], tau_q, compensation)), shortfall
+
+
 TORQUE_KERNEL = FloatKernel(torque_kernel)
 UPPER_BODY_TORQUE = FloatKernel(upper_body_torque)
+COMMANDS_KERNEL = FloatKernel(commands_kernel)
