@@ -211,6 +211,18 @@ def test_compiled_commands_equal_the_numpy_path(justin, monkeypatch, acting):
         np.testing.assert_allclose(compiled, python, rtol=1e-14, atol=1e-14 * np.abs(python).max())
 
 
+def test_rigid_body_terms_kinetic_energy(justin):
+    _, robot_plants = justin
+    plant = robot_plants.float_plant
+    context = plant.CreateDefaultContext()
+    for x, _ in random_states(robot_plants.model, 3, seed=10):
+        plant.SetPositionsAndVelocities(context, x)
+        v = x[robot_plants.model.num_positions :]
+        terms = RigidBodyTerms(plant.CalcMassMatrix(context), None, None, x, v)
+        assert terms.kinetic_energy == pytest.approx(plant.EvalKineticEnergy(context), rel=1e-13)
+    assert RigidBodyTerms(np.eye(2), None, None).kinetic_energy is None
+
+
 @pytest.mark.parametrize("kind", ["ideal", "lag"])
 def test_prescribed_base_accelerates_as_the_plant_with_the_platform_force(justin, kind):
     """xdot of PrescribedBase equals the plant's forward dynamics under the

@@ -104,11 +104,14 @@ _pade_delay = register_jitable(pade_delay)
 
 
 @numba.njit(cache=True)
-def prescribed_derivatives(x, M, h, tau_q, admittance, E, G, coupled, ideal, gains, delay, sizes):
-    """xdot = (v, a, qdd, w') of PrescribedBase: a from the ideal platform's law
-    (``gains`` = (kp, kd)) or the lag platform's (``gains`` = (bandwidth,), with the
-    Pade state w after the plant state when ``delay`` > 0); ``sizes`` = (n_r,
-    positions, plant state)."""
+def prescribed_derivatives(x, M, bias, gravity, push, tau_q, admittance, settings):
+    """xdot = (v, a, qdd, w') of PrescribedBase at x = (plant state, w), with h = C v -
+    tau_g + d * v - J^T F_push from the plant's bias term, gravity forces and the
+    push's generalized force: a from the ideal platform's law (``gains`` = (kp, kd))
+    or the lag platform's (``gains`` = (bandwidth,), with the Pade state w after the
+    plant state when ``delay`` > 0). ``settings``: (E, G, coupled, ideal, gains,
+    delay, d, (n_r, positions, plant state))."""
+    E, G, coupled, ideal, gains, delay, damping, sizes = settings
     nr, npos, n = sizes
     r, rd = x[:nr], x[npos:npos + nr]
     r_des, rd_des, rdd_des = admittance[:nr], admittance[nr:2 * nr], admittance[2 * nr:]
@@ -118,6 +121,7 @@ def prescribed_derivatives(x, M, h, tau_q, admittance, E, G, coupled, ideal, gai
     else:
         w_dot, rd_cmd = _pade_delay(rd_des, x[n:], delay)
         a = _lag_acceleration(rd, rd_cmd, gains[0])
+    h = bias - gravity - -damping * x[npos:n] - push  # zeros change no bit of C v - tau_g
     qdd = upper_body_acceleration(M, h, upper_body_force(E, tau_q, G, x[:n], coupled), a, nr)
     result = np.empty(x.size)
     result[:npos] = x[npos:n]
@@ -128,15 +132,21 @@ def prescribed_derivatives(x, M, h, tau_q, admittance, E, G, coupled, ideal, gai
 
 
 class RigidBodyTerms:
-    """M, C v and tau_g at one state, and h = C v - tau_g + d * v (the joint damping
-    d): the plant's M vdot + h = tau_applied without pushes."""
+    """M, C v and tau_g of the plant at one state x (and x itself, if given): M vdot +
+    C v = tau_g + tau_applied."""
 
-    __slots__ = ("M", "Cv", "g", "h", "kinetic_energy")
+    __slots__ = ("M", "Cv", "g", "x", "_v", "_kinetic_energy")
 
-    def __init__(self, M, Cv, g, damping_force=None, v=None):
-        self.M, self.Cv, self.g = M, Cv, g
-        self.h = Cv - g if damping_force is None else Cv - g - damping_force
-        self.kinetic_energy = None if v is None else 0.5 * v @ (M @ v)
+    def __init__(self, M, Cv, g, x=None, v=None):
+        self.M, self.Cv, self.g, self.x, self._v = M, Cv, g, x, v
+        self._kinetic_energy = None
+
+    @property
+    def kinetic_energy(self):
+        """1/2 v^T M v (None without the velocities v), computed on first use."""
+        if self._kinetic_energy is None and self._v is not None:
+            self._kinetic_energy = 0.5 * self._v @ (self.M @ self._v)
+        return self._kinetic_energy
 
 
 class PrescribedBase(LeafSystem):
@@ -180,22 +190,23 @@ class PrescribedBase(LeafSystem):
         self._kind = platform.kind
         self._nr, self._npos, self._nv = model.num_base, model.num_positions, model.num_velocities
         self._n = model.num_states
-        self._E = active_torque_map(model)
-        self._coupled = model.has_couplings()
-        damping = joint_damping(self._plant)
-        self._damping = damping if np.any(damping) else None
-        self._G = coupling_force_matrix(model) if self._coupled else np.zeros((0, self._n))
+        coupled = model.has_couplings()
         settings = getattr(platform, platform.kind)
         settings.validate()
         if self._kind == "ideal":
-            self._gains = np.array([settings.kp, settings.kd], dtype=float)
-            self._delay = 0.0
+            gains, delay = np.array([settings.kp, settings.kd], dtype=float), 0.0
         else:
-            self._gains = np.array([settings.bandwidth], dtype=float)
-            self._delay = float(settings.delay)
-        self._sizes = (self._nr, self._npos, self._n)
+            gains, delay = np.array([settings.bandwidth], dtype=float), float(settings.delay)
+        # prescribed_derivatives' fixed arguments.
+        self._settings = (
+            active_torque_map(model),
+            coupling_force_matrix(model) if coupled else np.zeros((0, self._n)), coupled,
+            self._kind == "ideal", gains, delay, joint_damping(self._plant),
+            (self._nr, self._npos, self._n),
+        )
         self._pushed = bool(pushed)
-        num_extra = self._nr if self._delay > 0 else 0
+        self._no_push = np.zeros(self._nv)
+        num_extra = self._nr if delay > 0 else 0
         tcp = self._plant.GetFrameByName(model.tcp_frame)
         self._tcp_body_frame = tcp.body().body_frame()
         self._p_BoTo_B = tcp.GetFixedPoseInBodyFrame().translation()
@@ -262,17 +273,16 @@ class PrescribedBase(LeafSystem):
 
     def _calc_terms(self, context, value):
         plant, pc = self._plant, self._plant_context.Eval(context)
-        x = context.get_continuous_state_vector().CopyToVector()[: self._n]
-        damping_force = None if self._damping is None else -self._damping * x[self._npos :]
+        x = context.get_continuous_state_vector().CopyToVector()
         value.set_value(RigidBodyTerms(
             plant.CalcMassMatrix(pc), plant.CalcBiasTerm(pc), plant.CalcGravityGeneralizedForces(pc),
-            damping_force, x[self._npos :]))
+            x, x[self._npos : self._n]))
 
     def _push_generalized_force(self, context):
-        """J^T F of the push at the TCP at the state (None while nobody pushes)."""
+        """J^T F of the push at the TCP at the state (zero while nobody pushes)."""
         force = self._push_force.Eval(context)
         if not np.any(force):
-            return None
+            return self._no_push
         world = self._plant.world_frame()
         J = self._plant.CalcJacobianSpatialVelocity(
             self._plant_context.Eval(context), JacobianWrtVariable.kV, self._tcp_body_frame,
@@ -281,13 +291,8 @@ class PrescribedBase(LeafSystem):
         return J[3:].T @ force
 
     def DoCalcTimeDerivatives(self, context, derivatives):
-        x = context.get_continuous_state_vector().CopyToVector()
-        terms = self._terms.Eval(context)
-        h = terms.h
-        if self._pushed:
-            push = self._push_generalized_force(context)
-            if push is not None:
-                h = h - push
-        derivatives.get_mutable_vector().SetFromVector(prescribed_derivatives(
-            x, terms.M, h, self._tau_q.Eval(context), self._admittance.Eval(context), self._E,
-            self._G, self._coupled, self._kind == "ideal", self._gains, self._delay, self._sizes))
+        terms = self._terms.Eval(context)  # with the state x it was computed at
+        push = self._push_generalized_force(context) if self._pushed else self._no_push
+        derivatives.SetFromVector(prescribed_derivatives(
+            terms.x, terms.M, terms.Cv, terms.g, push, self._tau_q.Eval(context),
+            self._admittance.Eval(context), self._settings))
