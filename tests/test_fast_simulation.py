@@ -92,6 +92,15 @@ def test_a_run_stops_where_todays_loop_stops():
     assert (fast.diverged_because, fast.diverged_at) == (today.diverged_because, today.diverged_at)
 
 
+def test_a_run_stops_at_the_kinetic_energy_limit_where_todays_loop_stops():
+    """The energy check reads the prescribed base's M (RigidBodyTerms), today's the plant's."""
+    scenario = experiment("e1", "ideal")
+    scenario.simulation.max_kinetic_energy = 1e-3  # E1's motion, from 0.5 s, exceeds it
+    today, fast = simulate(scenario, fast=False), simulate(scenario)
+    assert today.diverged and "kinetic energy" in today.diverged_because and today.diverged_at > 0.5
+    assert (fast.diverged_because, fast.diverged_at) == (today.diverged_because, today.diverged_at)
+
+
 def test_what_the_fast_path_does_not_cover_falls_back():
     scenario = experiment("e1", "ideal")
     scenario.admittance.max_force = [50.0, 50.0, 20.0]

@@ -4,6 +4,9 @@ import numpy as np
 
 from pydrake.systems.framework import EventStatus
 
+# What a monitor returns at every step the run goes on (the simulator copies it).
+_DID_NOTHING = EventStatus.DidNothing()
+
 
 class RunMonitor:
     """A Simulator monitor that stops a run at the first check that fails.
@@ -33,7 +36,7 @@ class RunMonitor:
                 return EventStatus.ReachedTermination(self._diagram, reason)
         for observe in self._observers:
             observe(root_context)
-        return EventStatus.DidNothing()
+        return _DID_NOTHING
 
     @property
     def stopped(self):

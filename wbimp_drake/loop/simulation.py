@@ -21,7 +21,7 @@ from wbimp_drake.robot.model import vertical_reach
 from wbimp_drake.control.operator_hand import OperatorHand
 from wbimp_drake.control.tcp_commands import TcpPush, TcpTrajectory
 from wbimp_drake.common.validation import require_nonnegative, require_positive
-from wbimp_drake.loop.monitor import RunMonitor, port_value
+from wbimp_drake.loop.monitor import RunMonitor
 from wbimp_drake.loop.recording import RecordingFrames, add_visualizer, recording_period
 
 
@@ -321,14 +321,20 @@ def divergence_check(systems, config):
         np.full(limits.shape, config.max_torque)
     )
     names = systems.robot.joint_names[systems.robot.num_base :]
-    plant = systems.plant
+    plant, max_energy = systems.plant, config.max_kinetic_energy
+    # (root context, tau_q's context, the plant's) of the last call: the subsystems'
+    # contexts are looked up once per simulator, not at every step.
+    found = [None, None, None]
 
     def check(root_context):
-        tau_q = port_value(tau_q_port, root_context)
-        plant_context = plant.GetMyContextFromRoot(root_context)
+        if root_context is not found[0]:
+            found[:] = (root_context, tau_q_port.get_system().GetMyContextFromRoot(root_context),
+                        plant.GetMyContextFromRoot(root_context))
+        tau_q = tau_q_port.Eval(found[1])
+        plant_context = found[2]
         energy = plant.EvalKineticEnergy(plant_context)
-        # The common case first, in two numpy calls (a NaN state fails energy <= max).
-        if energy <= config.max_kinetic_energy and np.all(np.abs(tau_q) < torque_bound):
+        # The common case first, in few numpy calls (a NaN state fails energy <= max).
+        if energy <= max_energy and (np.abs(tau_q) < torque_bound).all():
             return ""
         state = plant.GetPositionsAndVelocities(plant_context)
         if not np.all(np.isfinite(state)):
