@@ -6,6 +6,11 @@ from hypothesis import HealthCheck, settings
 import planar_arm
 from wbimp_drake.robot.model import RobotConfig, RobotPlants
 
+# Deterministic runs: numba compiles on first use, in the foreground, as the fast path
+# asks (common/jit_cache.py). test_jit_cache.py and test_warm_up.py test the tiers of
+# the default mode, in processes and caches of their own.
+os.environ["WBIMP_NUMBA_BACKGROUND"] = "0"
+
 settings.register_profile(
     "default",
     deadline=None,

@@ -7,7 +7,9 @@ from pydrake.systems.primitives import Linearize
 import planar_arm
 from impedance_at_state import LawAtState
 from linear3dof_analytic import D_QQ, M_QR
+from wbimp_drake.common import jit_cache
 from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.control import impedance_law
 from wbimp_drake.control.impedance import (
     ImpedanceConfig,
     WholeBodyImpedanceController,
@@ -102,6 +104,37 @@ def test_scalar_conversion(arm_robot):
     controller = WholeBodyImpedanceController(arm_robot, config)
     converted = controller.ToAutoDiffXd()
     assert isinstance(converted, WholeBodyImpedanceController_[AutoDiffXd])
+
+
+class _AskedFor:
+    """A FloatKernel that records which path each call asked for."""
+
+    def __init__(self, kernel):
+        self.kernel, self.asked = kernel, []
+
+    def __call__(self, compiled):
+        self.asked.append(compiled)
+        return self.kernel(compiled)
+
+
+@pytest.mark.parametrize("ready", [True, False])
+def test_the_float_path_is_compiled_where_it_needs_no_compiling(arm_robot, monkeypatch, ready):
+    monkeypatch.setattr(jit_cache, "compiled_path_ready", lambda: ready)
+    kernel = _AskedFor(impedance_law.UPPER_BODY_TORQUE)
+    monkeypatch.setattr(impedance_law, "UPPER_BODY_TORQUE", kernel)
+    q, v, rdd = _arm_state()
+    tau_q = {}
+    for compiled in (None, not ready):
+        controller = WholeBodyImpedanceController(arm_robot, _arm_config(), compiled=compiled)
+        # Converted to AutoDiffXd and back, it keeps the choice.
+        for system in (controller, controller.ToAutoDiffXd().ToScalarType[float]()):
+            context = system.CreateDefaultContext()
+            system.get_state_input_port().FixValue(context, np.concatenate([q, v]))
+            system.get_rdd_des_input_port().FixValue(context, rdd)
+            tau_q[compiled, system is controller] = system.get_tau_q_output_port().Eval(context)
+    assert kernel.asked == [ready, ready, not ready, not ready]
+    for values in tau_q.values():
+        np.testing.assert_allclose(values, tau_q[None, True], rtol=1e-12, atol=1e-12)
 
 
 def _arm_config(compensation=True, stiffness=None):

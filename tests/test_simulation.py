@@ -59,6 +59,13 @@ def test_a_divergent_run_stops_cleanly_at_the_torque_limit():
     assert np.all(np.isfinite(log.q))
 
 
+@pytest.mark.parametrize("fast, path", [(True, "fast"), (False, "drake")])
+def test_the_log_says_which_loop_ran(fast, path):
+    scenario = push_scenario(2.0, 20.0, True, duration=0.01)
+    log = simulate(scenario, fast=fast)
+    assert log.path == path and "path" not in log.arrays()
+
+
 def test_settle_time():
     time = np.linspace(0, 1, 11)
     error = np.array([0.0, 0.5, 0.5, 0.02, 0.005, 0.004, 0.003, 0.002, 0.001, 0.0, 0.0])

@@ -12,6 +12,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector_, LeafSystem_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
+from wbimp_drake.common import jit_cache
 from wbimp_drake.common.validation import require_finite_vector, require_positive_vector
 from wbimp_drake.control import impedance_law as law
 from wbimp_drake.control.impedance_config import (  # noqa: F401 (re-exported)
@@ -110,16 +111,22 @@ class _ImpedanceShell:
         config: ImpedanceConfig.
         tcp_target: the default desired TCP pose as a 7-vector; None for the
             TCP pose at the robot's nominal posture.
+        compiled: whether the float path calls the law's numba kernels rather
+            than numpy (equal to rounding); None for "if they can be called
+            without compiling them first" (common/jit_cache.py).
     """
 
-    def _build(self, T, robot_plants, config, tcp_target):
+    def _build(self, T, robot_plants, config, tcp_target, compiled):
         model = robot_plants.model
         config.validate(num_upper=model.num_upper)
         self._robot_plants = robot_plants
         self._config = config
         self._setup = ImpedanceLawSetup.from_config(model, config)
         self._scalar = T
-        self._compiled = T is float  # numba's float path (common/jit.py)
+        if compiled is None:  # without waiting for the compiler (common/jit_cache.py)
+            compiled = jit_cache.compiled_path_ready()
+        self._compiled_float = bool(compiled)
+        self._compiled = T is float and self._compiled_float  # numba's float path (common/jit.py)
         self._plant = robot_plants.plant_for(T)
         self._tcp = self._plant.GetFrameByName(model.tcp_frame)
         self._nr = model.num_base
@@ -352,13 +359,14 @@ def WholeBodyImpedanceController_(T):
     class Impl(_ImpedanceShell, LeafSystem_[T]):
         __doc__ = _ImpedanceShell.__doc__
 
-        def _construct(self, robot_plants, config, tcp_target=None, converter=None):
+        def _construct(self, robot_plants, config, tcp_target=None, compiled=None, converter=None):
             LeafSystem_[T].__init__(self, converter=converter)
-            self._build(T, robot_plants, config, tcp_target)
+            self._build(T, robot_plants, config, tcp_target, compiled)
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(
-                self, other._robot_plants, other._config, other._tcp_target, converter=converter
+                self, other._robot_plants, other._config, other._tcp_target,
+                other._compiled_float, converter=converter,
             )
 
     return Impl

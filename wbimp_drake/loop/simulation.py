@@ -15,7 +15,8 @@ from pydrake.systems.analysis import (
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
-from wbimp_drake.loop.closed_loop import add_closed_loop
+from wbimp_drake.loop.closed_loop import ClosedLoopSystems, add_closed_loop
+from wbimp_drake.common import jit_cache
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.robot.model import vertical_reach
 from wbimp_drake.control.operator_hand import OperatorHand
@@ -161,11 +162,14 @@ class SimulationLog:
     diverged_at: float  # s; nan when the run did not diverge
     diverged_because: str
     wall_time: float  # s
+    # How it ran, not what it logged (not in arrays()): "fast" (loop/fast_simulation.py)
+    # or "drake" (loop/closed_loop.py; common/jit_cache.py says when and why).
+    path: str = ""
 
     def arrays(self):
         return {
             field.name: np.asarray(getattr(self, field.name))
-            for field in dataclasses.fields(self)
+            for field in dataclasses.fields(self) if field.name != "path"
         }
 
 
@@ -186,9 +190,11 @@ def build_simulation(scenario, *, meshcat=None, fast=True):
     """The closed loop with its references, push and loggers, ready to simulate.
 
     Returns (diagram, systems, loggers, visualizer). ``fast``: the float-only loop of
-    loop/fast_simulation.py, equal to this one to rounding, wherever it applies.
+    loop/fast_simulation.py, equal to this one to rounding, wherever it applies and
+    numba's cache holds its kernels; until it does, this one, with the law in numpy,
+    while a background process compiles them (common/jit_cache.py).
     """
-    if fast:
+    if fast and jit_cache.compiled_path_ready(start=True):
         from wbimp_drake.loop.fast_simulation import build_fast_simulation  # imports numba
 
         built = build_fast_simulation(scenario, meshcat=meshcat)
@@ -302,6 +308,7 @@ def simulate(scenario, *, meshcat=None, show_progress=False, fast=True):
         diverged_at=float(monitor.stopped_at),
         diverged_because=monitor.because,
         wall_time=wall_time,
+        path="drake" if isinstance(systems, ClosedLoopSystems) else "fast",
     )
 
 
