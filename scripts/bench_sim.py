@@ -11,9 +11,18 @@ scalar-convertible loop (``simulate(..., fast=False)``) and on the fast path
 - ``e1_ideal_max_position_error_rad``: the fast RK2 run against an RK3 run at
   accuracy 1e-8 (the integrator's own error);
 - ``cold_start_s``: a fresh process with an empty numba cache (NUMBA_CACHE_DIR in a
-  temporary directory): importing wbimp_drake.loop.simulation, then its first
-  simulation (0.05 s of E1 on each platform), in wall and CPU seconds (``cpu_s``,
-  less noisy on a loaded machine); ``warm_start_s`` the same once the cache is filled.
+  temporary directory), in the default mode: importing wbimp_drake.loop.simulation,
+  then its first simulation (0.05 s of E1 on each platform), in wall and CPU seconds
+  (``cpu_s``, less noisy on a loaded machine), and the loop each run took
+  (``paths``: the Drake loop while numba compiles in the background,
+  common/jit_cache.py);
+- ``warm_up_s``: that background warm-up, from the start of the cold process until
+  its stamp appeared (``until_stamp_s``), and its own wall and CPU seconds;
+- ``warm_start_s``: the same fresh process once the cache is filled (the fast path);
+- ``cold_start_foreground_s``: a fresh process with an empty cache that compiles in
+  the foreground (``WBIMP_NUMBA_BACKGROUND=0``): the compiler's cost.
+
+The in-process figures are in the foreground mode (the fast path, compiled first).
 
     python scripts/bench_sim.py [--duration 3] [--repeats 3] [--no-cold-start]
 """
@@ -26,9 +35,12 @@ import resource
 import subprocess
 import sys
 import tempfile
+import time
+from pathlib import Path
 
 import numpy as np
 
+from wbimp_drake.common.jit_cache import BACKGROUND_VARIABLE
 from wbimp_drake.loop.simulation import simulate
 from wbimp_drake.scenario.schema import load_scenario, shipped_scenario
 
@@ -44,17 +56,21 @@ start, cpu_start = time.perf_counter(), time.process_time()
 from wbimp_drake.loop.simulation import simulate
 from wbimp_drake.scenario.schema import load_scenario, shipped_scenario
 imported = time.perf_counter()
-first = {}
+first, paths = {}, {}
 for kind in ("ideal", "type12"):
     scenario = load_scenario(shipped_scenario("justin_e1.yaml"))
     scenario.platform.kind = kind
     scenario.simulation.duration = 0.05
     begin = time.perf_counter()
-    simulate(scenario)
+    paths[kind] = simulate(scenario).path
     first[kind] = time.perf_counter() - begin
-print(json.dumps({"import_s": imported - start, "first_simulation_s": first,
-                  "cpu_s": time.process_time() - cpu_start}))
+from wbimp_drake.common.jit_cache import stamp_path
+print(json.dumps({"import_s": imported - start, "first_simulation_s": first, "paths": paths,
+                  "cpu_s": time.process_time() - cpu_start, "stamp": str(stamp_path())}))
 """
+
+# How long the background warm-up may take on a loaded machine.
+WARM_UP_TIMEOUT = 900.0  # s
 
 
 def scenario_for(scenario_file, platform_kind, duration, integrator="runge_kutta2", accuracy=None):
@@ -91,19 +107,42 @@ def bench_case(name, duration, repeats, result):
     return logs["fast"]
 
 
+def fresh_start(cache, background):
+    """START_SCRIPT's figures in a fresh process on the numba cache ``cache``, and the
+    path of its warm-up's stamp."""
+    environment = dict(os.environ, NUMBA_CACHE_DIR=cache, **{BACKGROUND_VARIABLE: background})
+    done = subprocess.run([sys.executable, "-c", START_SCRIPT], env=environment,
+                          capture_output=True, text=True, check=True)
+    times = json.loads(done.stdout.strip().splitlines()[-1])
+    total = times["import_s"] + sum(times["first_simulation_s"].values())
+    return {"total_s": round(total, 2), "cpu_s": round(times["cpu_s"], 2),
+            "import_s": round(times["import_s"], 2),
+            **{f"first_{k}_s": round(v, 2) for k, v in times["first_simulation_s"].items()},
+            "paths": times["paths"]}, Path(times["stamp"])
+
+
+def wait_for_stamp(path, since):
+    """The warm-up's stamp once it appears, and the seconds from ``since`` until then."""
+    while not path.is_file():
+        if time.perf_counter() - since > WARM_UP_TIMEOUT:
+            raise RuntimeError(f"no warm-up stamp after {WARM_UP_TIMEOUT} s: see {path.with_suffix('.log')}")
+        time.sleep(0.2)
+    return json.loads(path.read_text()), time.perf_counter() - since
+
+
 def start_times():
-    """(cold, warm) start figures of a fresh process, empty and then filled numba cache."""
-    figures = []
+    """The fresh-process figures: an empty cache (tiered), the warm-up until its stamp,
+    the filled cache, and an empty cache compiled in the foreground."""
+    figures = {}
     with tempfile.TemporaryDirectory() as cache:
-        environment = dict(os.environ, NUMBA_CACHE_DIR=cache)
-        for _ in range(2):
-            done = subprocess.run([sys.executable, "-c", START_SCRIPT], env=environment,
-                                  capture_output=True, text=True, check=True)
-            times = json.loads(done.stdout.strip().splitlines()[-1])
-            total = times["import_s"] + sum(times["first_simulation_s"].values())
-            figures.append({"total_s": round(total, 2), "cpu_s": round(times["cpu_s"], 2),
-                            "import_s": round(times["import_s"], 2),
-                            **{f"first_{k}_s": round(v, 2) for k, v in times["first_simulation_s"].items()}})
+        since = time.perf_counter()
+        figures["cold_start_s"], stamp_path = fresh_start(cache, "1")
+        stamp, until_stamp = wait_for_stamp(stamp_path, since)
+        figures["warm_up_s"] = {"until_stamp_s": round(until_stamp, 2), "ok": stamp["ok"],
+                                "wall_s": stamp.get("seconds"), "cpu_s": stamp.get("cpu_s")}
+        figures["warm_start_s"], _ = fresh_start(cache, "1")
+    with tempfile.TemporaryDirectory() as cache:
+        figures["cold_start_foreground_s"], _ = fresh_start(cache, "0")
     return figures
 
 
@@ -116,9 +155,9 @@ def main():
     result = {"duration": args.duration, "repeats": args.repeats,
               "machine": platform.processor() or platform.machine(), "cpus": os.cpu_count(),
               "load_average": round(os.getloadavg()[0], 2)}
+    os.environ[BACKGROUND_VARIABLE] = "0"  # this process times the fast path, compiled first
     if not args.no_cold_start:
-        cold, warm = start_times()
-        result["cold_start_s"], result["warm_start_s"] = cold, warm
+        result.update(start_times())
     fast = {name: bench_case(name, args.duration, args.repeats, result) for name in CASES}
     reference = simulate(scenario_for(*CASES["e1_ideal"], args.duration, "runge_kutta3", REFERENCE_ACCURACY),
                          fast=False)
