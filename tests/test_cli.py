@@ -121,6 +121,14 @@ def test_reproduce_refuses_an_out_that_is_a_file(tmp_path, capsys):
     assert target.read_text() == "not a directory"
 
 
+@pytest.mark.parametrize("workers", ["0", "-2"])
+def test_reproduce_refuses_workers_below_one(tmp_path, capsys, workers):
+    assert cli.main(["reproduce", "--quick", "--workers", workers, "--out", str(tmp_path / "out")]) == 2
+    error = capsys.readouterr().err
+    assert error.strip().splitlines() == [f"wbimp reproduce: error: --workers must be a whole number >= 1, got {workers}"]
+    assert not (tmp_path / "out").exists()
+
+
 def test_a_map_interrupted_after_its_npz_leaves_nothing(tmp_path, monkeypatch, capsys):
     from wbimp_drake.output import plots
 

@@ -60,3 +60,10 @@ def test_the_table_at_the_top_shows_every_claim_with_its_numbers_and_the_deviati
     assert page.index("<table class='claims'>") < page.index("<h2>Rollin")
     assert "<dt><b>A &lt;deviation&gt;</b></dt><dd>explained &amp; measured</dd>" in page
     assert "deviates" not in render(_entries(), elapsed=1.0)
+
+
+def test_the_page_lists_the_studies_costliest_first():
+    page = render(_entries(), elapsed=1.0, study_seconds={"maps": 3.25, "observers": 40.0})
+    assert "Where the time went" in page
+    assert page.index("<td>observers</td><td>40.0</td>") < page.index("<td>maps</td><td>3.2</td>")
+    assert "Where the time went" not in render(_entries(), elapsed=1.0)

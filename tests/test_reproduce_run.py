@@ -33,31 +33,49 @@ def stand_ins(monkeypatch):
 
     for name in SECTIONS:
         monkeypatch.setattr(run, name, section(name))
-    posture = MANIFEST.justin_maps.run_postures[0]
-    experiments = types.SimpleNamespace(
-        last_postures={(posture.scenario, posture.platform): [0.1, 0.2]},
-        entries={"ideal": [_entry("experiments ideal")]})
-    monkeypatch.setattr(run, "experiment_entries", lambda manifest, out_dir: experiments)
+    def experiment(manifest, out_dir, index, platform):
+        scenario = manifest.experiments.experiments[index].scenario
+        seen.setdefault("experiments", []).append((scenario, platform))
+        return [_entry(f"experiment {scenario} {platform}")], [index, len(platform)]
+
+    monkeypatch.setattr(run, "experiment_study", experiment)
+    monkeypatch.setattr(run, "observer_map_shares", lambda manifest, maps: "observer shares")
+    monkeypatch.setattr(run, "observer_runs", lambda manifest: "observer runs")
+    monkeypatch.setattr(run, "robustness_sweep", lambda manifest, directory, key, workers: seen.update(
+        {f"robustness {key}": (directory.name, workers)}))
     monkeypatch.setattr(run, "deviations", lambda entries: [("title", f"{len(entries)} entries")])
-    monkeypatch.setattr(run, "write_index", lambda out_dir, entries, elapsed, found: seen.update(
-        index=(out_dir, len(entries), found)))
+    monkeypatch.setattr(run, "write_index", lambda out_dir, entries, elapsed, found, seconds: seen.update(
+        index=(out_dir, len(entries), found), seconds=seconds))
     return seen
 
 
 def test_reproduce_writes_the_claims_of_every_section_in_order(tmp_path, stand_ins, capsys):
-    claims = run.reproduce(tmp_path / "out", quick=True)
+    claims = run.reproduce(tmp_path / "out", quick=True, workers=1)
     written = json.loads((tmp_path / "out" / "claims.json").read_text())
     assert written == claims
+    experiments = [f"experiment {e.scenario} {p}" for p in MANIFEST.experiments.platforms
+                   for e in MANIFEST.experiments.experiments]
     assert [group["section"] for group in claims] == [
-        "fig4_entries", "justin_entries", "experiments ideal", "lag_entries",
+        "fig4_entries", "justin_entries", "justin_entries", *experiments, "lag_entries",
         "hardware_region_entries", "robustness_entries", "sampled_margins_entries",
         "another_robot_entries"]
     assert claims[0]["result"] == "fig4_entries caption"
     assert stand_ins["fig4_entries"][0].quick
-    # Justin's maps get the experiments' last postures by name.
-    assert stand_ins["justin_entries"][1][2] == {MANIFEST.justin_maps.run_postures[0].name: [0.1, 0.2]}
-    assert stand_ins["index"][1:] == (9, [("title", "9 entries")])
-    assert "claims held in 7 of 8 result groups" in capsys.readouterr().out
+    # Every experiment on every platform ran once; the robustness sweeps in their tasks.
+    assert sorted(stand_ins["experiments"]) == sorted(
+        (e.scenario, p) for p in MANIFEST.experiments.platforms for e in MANIFEST.experiments.experiments)
+    assert stand_ins["robustness monte_carlo"] == ("robustness", 1)
+    # The observer section joins the maps task's shares and its own runs.
+    assert stand_ins["observer_entries"][1][1:] == ("observer shares", "observer runs")
+    # The page lists every study's CPU time.
+    assert set(stand_ins["seconds"]) == {task.name for task in run.reproduction_tasks(MANIFEST)}
+    # Justin's maps get the last posture of the run each run posture names, by name.
+    posture = MANIFEST.justin_maps.run_postures[0]
+    index = [e.scenario for e in MANIFEST.experiments.experiments].index(posture.scenario)
+    assert stand_ins["justin_entries"][1][2] == {posture.name: [index, len(posture.platform)]}
+    groups = 3 + len(experiments) + 5
+    assert stand_ins["index"][1:] == (groups + 1, [("title", f"{groups + 1} entries")])
+    assert f"claims held in {groups - 1} of {groups} result groups" in capsys.readouterr().out
 
 
 def test_an_invalid_manifest_writes_nothing(tmp_path, stand_ins):

@@ -100,6 +100,9 @@ def make_parser():
     reproduce.add_argument("--out", default="out", help="output directory (default: out)")
     reproduce.add_argument("--quick", action="store_true",
                            help="coarse grids and shortened experiments, for a first look")
+    reproduce.add_argument("--workers", type=int, metavar="N",
+                           help="studies run side by side on N processes (default: the core "
+                           "count); 1 runs them one after the other in this process")
     return parser
 
 
@@ -222,7 +225,7 @@ def run_reproduce(args):
     from wbimp_drake.output.files import output_directory
     from wbimp_drake.studies.reproduce import reproduce
 
-    reproduce(output_directory(args.out), quick=args.quick)
+    reproduce(output_directory(args.out), quick=args.quick, workers=args.workers, show_progress=True)
     return 0
 
 

@@ -2,7 +2,6 @@
 platform model, and the paper's view of the two runs overlaid."""
 
 import copy
-import dataclasses
 
 import numpy as np
 
@@ -25,14 +24,6 @@ BASE_SPEED_FLOOR = 0.005  # m/s
 ERROR_SWING = 0.002  # m: E2's TCP error oscillates when it rises and falls by more
 FINE_BAND = 0.002  # m: E1's TCP settling, into 2 mm (both runs stay within 1 cm)
 RUN_FIGURES = ("tcp.png", "energy.png", "joint.png", "base.png", "snapshots.png")
-
-
-@dataclasses.dataclass
-class PlatformExperiments:
-    """What the experiments on all platforms produced."""
-
-    entries: dict  # platform -> [Entry], in the order of the page
-    last_postures: dict  # (scenario file, platform) -> the last q of the run with compensation
 
 
 def base_reversals(log, after, before=np.inf):
@@ -183,7 +174,7 @@ def _experiment(manifest, experiment, platform, out_dir, meshcat):
     for key, label, run in _variants(experiment, scenario):
         target = out_dir / "experiments" / f"{stem}_{platform}_{label}"
         meshcat.Delete()
-        result = run_scenario(run, target, meshcat=meshcat)
+        result = run_scenario(run, target, meshcat=meshcat, show_progress=False)
         if key != "limited":
             results[label] = result
         metrics = run_metrics(run, result.log, result.analysis)
@@ -204,16 +195,12 @@ def _experiment(manifest, experiment, platform, out_dir, meshcat):
     return entries, results["with"]
 
 
-def experiment_entries(manifest, out_dir):
-    """E1-E3 with and without compensation on each platform model of the manifest."""
+def experiment_study(manifest, out_dir, experiment_index, platform):
+    """One experiment of the manifest on one platform model, as a reproduction task
+    (studies/reproduce/schedule.py): (its entries, the last plant positions of the
+    run with compensation). Its recordings come from a Meshcat of its own."""
     from pydrake.geometry import Meshcat
 
-    meshcat = Meshcat()  # one server for every recording
-    done = PlatformExperiments(entries={}, last_postures={})
-    for platform in manifest.experiments.platforms:
-        done.entries[platform] = []
-        for experiment in manifest.experiments.experiments:
-            entries, with_compensation = _experiment(manifest, experiment, platform, out_dir, meshcat)
-            done.entries[platform] += entries
-            done.last_postures[experiment.scenario, platform] = with_compensation.log.q[-1].copy()
-    return done
+    experiment = manifest.experiments.experiments[experiment_index]
+    entries, with_compensation = _experiment(manifest, experiment, platform, out_dir, Meshcat())
+    return entries, with_compensation.log.q[-1].copy()

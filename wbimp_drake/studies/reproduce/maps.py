@@ -28,7 +28,7 @@ class MapCache:
     def __call__(self, scenario):
         key = yaml_dump_typed(scenario)
         if key not in self._maps:
-            self._maps[key] = compute_polemap(scenario)
+            self._maps[key] = compute_polemap(scenario, show_progress=False)
         return self._maps[key]
 
 
@@ -82,14 +82,14 @@ def _describe(report):
     return f"{report.verdict} ({report.max_real:+.3f} 1/s)"
 
 
-def justin_entries(manifest, maps, out_dir, run_postures):
-    """Justin's maps at the scenario's posture and at each of ``run_postures``
-    ({name: plant positions}), with the named admittances' exact verdicts."""
+def justin_entries(manifest, maps, out_dir, postures=None):
+    """Justin's maps at each of ``postures`` ({name: plant positions}; None: the
+    scenario's own, named ``posture_name``), with the named admittances' exact verdicts."""
     study = manifest.justin_maps
     base = manifest.sized(scenario_file(study.scenario))
     admittances = manifest.admittance_configs()
     entries = []
-    for name, posture in {study.posture_name: base.robot.posture, **run_postures}.items():
+    for name, posture in (postures or {study.posture_name: base.robot.posture}).items():
         scenario = copy.deepcopy(base)
         scenario.robot.posture = [float(value) for value in posture]
         result = JustinMap(maps(scenario), admittance_verdicts(scenario, admittances))

@@ -147,30 +147,45 @@ class ObserverResult:
     gain: float  # K_o (1/s) of the run with the momentum observer
 
 
-def observer_study(manifest):
-    """Runs the maps, the delay margins and the base pushes of ``manifest.observers``."""
-    from wbimp_drake.studies.reproduce.manifest import scenario_file, sweep_variants
-
-    from wbimp_drake.analysis.polemap import compute_polemap
+def observer_map_shares(manifest, maps):
+    """({variant label: (unstable share with, without compensation)}, {variant label:
+    the platform's describe()}) of the section's maps; ``maps`` computes a map
+    (studies/reproduce/maps.py's MapCache: the lag study's maps are among them)."""
+    from wbimp_drake.studies.reproduce.manifest import sweep_variants
 
     study = manifest.observers
     shares, descriptions = {}, {}
     labels = study.quick_labels if manifest.quick else ()
     for label, scenario in sweep_variants(study.sweep, labels):
         scenario = manifest.sized(scenario)
-        polemap = compute_polemap(scenario, show_progress=False)
+        polemap = maps(scenario)
         shares[label] = (polemap.unstable_share(True), polemap.unstable_share(False))
         descriptions[label] = scenario.platform.describe()
+    return shares, descriptions
+
+
+def observer_runs(manifest):
+    """The delay margins and the base pushes of the section, as ObserverResult's
+    fields (a dict, without the maps' shares and descriptions)."""
+    from wbimp_drake.studies.reproduce.manifest import scenario_file
+
+    study = manifest.observers
     base = scenario_file(study.margin_scenario)
     margins = {g: pade_delay_margin(base, study.margin_bandwidth, g, study)
                for g in (study.quick_margin_observers if manifest.quick else study.margin_observers)}
     pushed = {name: manifest.sized(scenario_file(file))
               for name, file in (("without", study.base_push), ("with", study.base_push_observer))}
-    return ObserverResult(
-        shares=shares, descriptions=descriptions, margins=margins,
-        runs={name: base_push_run(scenario) for name, scenario in pushed.items()},
+    return dict(
+        margins=margins, runs={name: base_push_run(scenario) for name, scenario in pushed.items()},
         push_force=float(np.linalg.norm(pushed["with"].base_push.force)),
         gain=pushed["with"].momentum_observer.gain)
+
+
+def observer_study(manifest, maps, map_shares=None, runs=None):
+    """The section's ObserverResult; ``map_shares`` and ``runs``: what observer_map_shares
+    and observer_runs return, computed here (``maps``: a MapCache) if None."""
+    shares, descriptions = map_shares or observer_map_shares(manifest, maps)
+    return ObserverResult(shares=shares, descriptions=descriptions, **(runs or observer_runs(manifest)))
 
 
 def _claim(name, text, holds, ours, unit=""):
@@ -269,12 +284,14 @@ def _caption(result, study):
     )
 
 
-def observer_entries(manifest, out_dir):
-    """The section's figure and claims, one page entry."""
+def observer_entries(manifest, out_dir, map_shares=None, runs=None):
+    """The section's figure and claims, one page entry (``map_shares``, ``runs``: as
+    observer_study takes them)."""
     from wbimp_drake.output.files import make_directory, write_atomically
+    from wbimp_drake.studies.reproduce.maps import MapCache
     from wbimp_drake.studies.reproduce.page import Entry
 
-    result = observer_study(manifest)
+    result = observer_study(manifest, MapCache(), map_shares, runs)
     target = out_dir / "observers" / "observers.png"
     make_directory(target.parent)
     write_atomically(target, lambda tmp: _plot(result, tmp))

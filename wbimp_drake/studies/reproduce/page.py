@@ -36,9 +36,10 @@ def claim_rows(entries):
     ]
 
 
-def render(entries, elapsed, deviations=()):
+def render(entries, elapsed, deviations=(), study_seconds=None):
     """The page's HTML; ``elapsed`` is the reproduction's wall time (s); ``deviations``
-    [(title, text)] of the modelling deviations (deviations.py)."""
+    [(title, text)] of the modelling deviations (deviations.py); ``study_seconds``
+    {study: CPU seconds} of the studies run (schedule.py), listed costliest first."""
     environment = jinja2.Environment(
         loader=jinja2.PackageLoader("wbimp_drake.studies.reproduce", "templates"),
         autoescape=True,
@@ -54,6 +55,7 @@ def render(entries, elapsed, deviations=()):
         checked=len(checked),
         rows=claim_rows(entries),
         deviations=list(deviations),
+        study_seconds=sorted((study_seconds or {}).items(), key=lambda item: -item[1]),
         # Consecutive entries of one section share its heading.
         sections=[
             (section, list(group))
@@ -62,7 +64,7 @@ def render(entries, elapsed, deviations=()):
     )
 
 
-def write_index(out_dir, entries, elapsed, deviations=()):
+def write_index(out_dir, entries, elapsed, deviations=(), study_seconds=None):
     """Writes out_dir/index.html, all or nothing."""
-    page = render(entries, elapsed, deviations)
+    page = render(entries, elapsed, deviations, study_seconds)
     write_atomically(Path(out_dir) / "index.html", lambda tmp: Path(tmp).write_text(page))

@@ -53,18 +53,26 @@ def _levels_and_config(name, manifest, study):
     return config, levels
 
 
-def robustness_study(manifest, out_dir):
+SWEEPS = ("monte_carlo", "grid_map")  # the section's two sweeps, by key
+
+
+def robustness_sweep(manifest, directory, key, workers=None):
+    """The sweep ``key`` of SWEEPS into directory/<key>.h5 (resumed if it is there,
+    nothing computed if it is whole), on ``workers`` processes (the study's if None);
+    its ModelErrorResults."""
     from wbimp_drake.analysis.robustness import ModelErrorResults
     from wbimp_drake.studies.sweep import run_sweep
 
     study = manifest.robustness
-    results = {}
-    for key, name in (("monte_carlo", study.monte_carlo), ("grid_map", study.grid_map)):
-        config, levels = _levels_and_config(name, manifest, study)
-        path = out_dir / f"{key}.h5"
-        run_sweep(config, path, workers=study.workers, show_progress=False)
-        results[key] = ModelErrorResults.from_sweep(path, levels)
-    return RobustnessResult(**results)
+    name = {"monte_carlo": study.monte_carlo, "grid_map": study.grid_map}[key]
+    config, levels = _levels_and_config(name, manifest, study)
+    path = directory / f"{key}.h5"
+    run_sweep(config, path, workers=workers or study.workers, show_progress=False)
+    return ModelErrorResults.from_sweep(path, levels)
+
+
+def robustness_study(manifest, directory):
+    return RobustnessResult(**{key: robustness_sweep(manifest, directory, key) for key in SWEEPS})
 
 
 # The Monte Carlo's grid is (m_adm 3 or 7.5) x (d_adm 21 or 24): E3 and Table 3 on its diagonal.

@@ -1,62 +1,138 @@
-"""The driver of ``wbimp reproduce``: runs a manifest's studies, checks their claims,
-writes claims.json and index.html."""
+"""The driver of ``wbimp reproduce``: runs a manifest's studies side by side, checks
+their claims, writes claims.json and index.html."""
 
 import dataclasses
 import json
+import os
 import time
 from pathlib import Path
 
+from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.output.files import make_directory, output_directory, write_atomically
 from wbimp_drake.studies.reproduce.claims import claim_groups
 from wbimp_drake.studies.reproduce.deviations import deviations
-from wbimp_drake.studies.reproduce.experiments import experiment_entries
+from wbimp_drake.studies.reproduce.experiments import experiment_study
 from wbimp_drake.studies.reproduce.another_robot import another_robot_entries
 from wbimp_drake.studies.reproduce.hardware_region import hardware_region_entries
 from wbimp_drake.studies.reproduce.manifest import MANIFEST
 from wbimp_drake.studies.reproduce.maps import MapCache, fig4_entries, justin_entries, lag_entries
-from wbimp_drake.studies.reproduce.observers import observer_entries
-from wbimp_drake.studies.reproduce.robustness import robustness_entries
+from wbimp_drake.studies.reproduce.observers import observer_entries, observer_map_shares, observer_runs
+from wbimp_drake.studies.reproduce.robustness import SWEEPS, robustness_entries, robustness_sweep
 from wbimp_drake.studies.reproduce.sampled_margins import sampled_margins_entries
 from wbimp_drake.studies.reproduce.page import write_index
+from wbimp_drake.studies.reproduce.schedule import Task, run_tasks
 
 
-def reproduce(out_dir, quick=False, *, manifest=MANIFEST):
+def reproduce(out_dir, quick=False, *, manifest=MANIFEST, workers=None, show_progress=False):
     """Runs every study of ``manifest`` (quickly if ``quick``, or if the manifest says
-    so); writes figures, recordings, claims.json and index.html into out_dir.
+    so) on ``workers`` processes (default: one per CPU; 1 runs them in this process);
+    writes figures, recordings, claims.json and index.html into out_dir.
 
     Returns:
         the claims.json groups: [{"section", "result", "claims": [Claim.record()]}].
     """
     start = time.perf_counter()
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise ConfigError(f"--workers must be a whole number >= 1, got {workers!r}")
     if quick:
         manifest = dataclasses.replace(manifest, quick=True)
     manifest.validate()
     out_dir = make_directory(output_directory(out_dir))
-    maps = MapCache()
-    entries = fig4_entries(manifest, maps, out_dir)
-    # The experiments run first: Justin's maps are also drawn at their last postures.
-    experiments = experiment_entries(manifest, out_dir)
-    postures = {
-        posture.name: experiments.last_postures[posture.scenario, posture.platform]
-        for posture in manifest.justin_maps.run_postures
-    }
-    entries += justin_entries(manifest, maps, out_dir, postures)
-    for platform_entries in experiments.entries.values():
-        entries += platform_entries
-    entries += lag_entries(manifest, maps, out_dir)
-    entries += hardware_region_entries(manifest, out_dir)
-    entries += observer_entries(manifest, out_dir)
-    entries += robustness_entries(manifest, out_dir)
-    entries += sampled_margins_entries(manifest, out_dir)
-    entries += another_robot_entries(manifest, out_dir)
+    results, seconds = run_tasks(manifest, out_dir, reproduction_tasks(manifest),
+                                 workers=workers or os.cpu_count() or 1, show_progress=show_progress)
+    entries = page_entries(manifest, results)
     claims = claim_groups(entries)
     write_atomically(
         out_dir / "claims.json", lambda tmp: Path(tmp).write_text(json.dumps(claims, indent=2) + "\n")
     )
     found = deviations(entries)
     elapsed = time.perf_counter() - start
-    write_index(out_dir, entries, elapsed, found)
+    write_index(out_dir, entries, elapsed, found, seconds)
     held = sum(all(claim["holds"] for claim in group["claims"]) for group in claims)
     print(f"wrote {out_dir}: claims held in {held} of {len(claims)} result groups "
           f"({elapsed:.0f} s); open {out_dir / 'index.html'}")
     return claims
+
+
+def _experiment_name(experiment, platform):
+    return f"experiment {experiment.scenario} on {platform}"
+
+
+def reproduction_tasks(manifest):
+    """The manifest's studies as schedule Tasks; ``cost`` is about the CPU seconds
+    each took on the development machine (it sets the order they start in, no more)."""
+    experiments = manifest.experiments
+    runs = [
+        Task(_experiment_name(experiment, platform), experiment_study, (index, platform),
+             cost=12.0 + 8.0 * bool(experiment.limited))
+        for platform in experiments.platforms
+        for index, experiment in enumerate(experiments.experiments)
+    ]
+    index = {e.scenario: i for i, e in enumerate(experiments.experiments)}
+    postures = manifest.justin_maps.run_postures
+    return runs + [
+        Task("maps", _map_studies, cost=58.0),
+        Task("justin maps at run postures", _justin_maps_at_run_postures, cost=5.0 * len(postures),
+             needs=tuple(_experiment_name(experiments.experiments[index[p.scenario]], p.platform)
+                         for p in postures)),
+        Task("hardware region", hardware_region_entries, cost=22.0),
+        Task("observer margins and base pushes", _observer_runs, cost=25.0),
+        Task("observers", _observers, needs=("maps", "observer margins and base pushes"), cost=1.0),
+        *[Task(f"robustness {key}", _robustness_sweep, (key,), cost=36.0) for key in SWEEPS],
+        Task("robustness", _robustness, needs=tuple(f"robustness {key}" for key in SWEEPS), cost=2.0),
+        Task("sampled margins", sampled_margins_entries, cost=11.0),
+        Task("another robot", another_robot_entries, cost=33.0),
+    ]
+
+
+def page_entries(manifest, results):
+    """The tasks' entries in the page's order: the paper's studies, then beyond it."""
+    maps = results["maps"]
+    entries = maps["fig4"] + maps["justin"] + results["justin maps at run postures"]
+    for platform in manifest.experiments.platforms:
+        for experiment in manifest.experiments.experiments:
+            entries += results[_experiment_name(experiment, platform)][0]
+    entries += maps["lag"]
+    for name in ("hardware region", "observers", "robustness", "sampled margins", "another robot"):
+        entries += results[name]
+    return entries
+
+
+# --- the tasks that join or split the studies' functions ------------------------------
+
+
+def _map_studies(manifest, out_dir):
+    """Fig. 4, Justin's map at its own posture, on the lag platforms and with the
+    disturbance observer: one map cache (the lag study's reference is Justin's map,
+    and the observer study's maps without observer are the lag study's)."""
+    maps = MapCache()
+    return {"fig4": fig4_entries(manifest, maps, out_dir),
+            "justin": justin_entries(manifest, maps, out_dir),
+            "lag": lag_entries(manifest, maps, out_dir),
+            "observer_shares": observer_map_shares(manifest, maps)}
+
+
+def _justin_maps_at_run_postures(manifest, out_dir, *experiments):
+    """Justin's maps at the last postures of runs; ``experiments``: the results
+    (entries, last posture) of the runs named in justin_maps.run_postures."""
+    postures = {p.name: result[1] for p, result in zip(manifest.justin_maps.run_postures, experiments)}
+    return justin_entries(manifest, MapCache(), out_dir, postures) if postures else []
+
+
+def _observer_runs(manifest, out_dir):
+    return observer_runs(manifest)
+
+
+def _observers(manifest, out_dir, maps, runs):
+    """The observer section from the maps task's shares and its runs' task."""
+    return observer_entries(manifest, out_dir, maps["observer_shares"], runs)
+
+
+def _robustness_sweep(manifest, out_dir, key):
+    """One of the robustness section's sweeps, in this task's process."""
+    robustness_sweep(manifest, make_directory(out_dir / "robustness"), key, workers=1)
+
+
+def _robustness(manifest, out_dir, *_sweeps):
+    """The robustness section from its sweeps' files, which are whole by now."""
+    return robustness_entries(manifest, out_dir)

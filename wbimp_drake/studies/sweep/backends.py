@@ -51,7 +51,7 @@ def local_results(plan, pending):
         yield index, arrays
 
 
-def _init_worker():
+def init_worker():
     # Ctrl+C reaches the whole process group: the parent alone handles it.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     # tqdm's default lock is a multiprocessing semaphore; one made in a spawned worker
@@ -64,24 +64,24 @@ def pool_results(plan, pending, workers):
     executor = ProcessPoolExecutor(
         max_workers=workers,
         mp_context=multiprocessing.get_context("spawn"),
-        initializer=_init_worker,
+        initializer=init_worker,
     )
     try:
-        with _interrupts_ignored():  # the workers start with Ctrl+C ignored
+        with interrupts_ignored():  # the workers start with Ctrl+C ignored
             futures = {
                 executor.submit(compute_variant, plan.scenarios[i], plan.config.exact): i
                 for i in pending
             }
         yield from _labelled_results(plan, futures, as_completed(futures))
     except BaseException:
-        _stop_workers(executor)
+        stop_workers(executor)
         raise
     finally:
         executor.shutdown(wait=True, cancel_futures=True)
 
 
 @contextlib.contextmanager
-def _interrupts_ignored():
+def interrupts_ignored():
     """Ignores SIGINT while the pool spawns its processes, which inherit that.
 
     A worker that is still importing pydrake when Ctrl+C comes would otherwise die
@@ -97,7 +97,7 @@ def _interrupts_ignored():
         signal.signal(signal.SIGINT, previous)
 
 
-def _stop_workers(executor):
+def stop_workers(executor):
     """Ends the pool's processes now rather than after their current variant."""
     if hasattr(executor, "terminate_workers"):  # Python >= 3.14
         executor.terminate_workers()

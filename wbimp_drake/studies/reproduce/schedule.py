@@ -1,0 +1,119 @@
+"""The reproduction's studies as tasks, run side by side on spawned processes.
+
+A :class:`Task` is a module-level function called as ``function(manifest, out_dir,
+*args, *needed)``: it writes its own part of out_dir and returns what the page needs
+(picklable: entries, postures). ``needed`` are the results of the tasks it
+``needs``, in that order; it starts once they are done. :func:`run_tasks` runs the
+tasks on ``workers`` spawned processes (pydrake and fork do not mix), longest first
+as the manifest's ``cost`` estimates say, or one after the other in this process
+(``workers`` = 1).
+"""
+
+import dataclasses
+import multiprocessing
+import time
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+from tqdm import tqdm
+
+from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.studies.sweep.backends import init_worker, interrupts_ignored, stop_workers
+
+
+@dataclasses.dataclass(frozen=True)
+class Task:
+    """One study of the reproduction (see the module docstring)."""
+
+    name: str
+    function: object  # a module-level function (spawned processes import it by name)
+    args: tuple = ()
+    needs: tuple = ()  # names of the tasks whose results follow args
+    cost: float = 1.0  # relative CPU time: the costliest start first
+
+
+def run_tasks(manifest, out_dir, tasks, workers=1, show_progress=False):
+    """({task name: its result}, {task name: its CPU seconds}), running ``tasks`` on
+    ``workers`` processes.
+
+    A task that fails stops the others and raises its error, naming the task.
+    """
+    _check(tasks)
+    with tqdm(total=len(tasks), desc="reproduce", unit="study", disable=None if show_progress else True,
+              leave=False) as progress:
+        if workers <= 1:
+            return _run_here(manifest, out_dir, tasks, progress)
+        return _run_on_pool(manifest, out_dir, tasks, workers, progress)
+
+
+def _check(tasks):
+    names = [task.name for task in tasks]
+    if len(set(names)) != len(names):
+        raise ValueError(f"task names repeat: {names}")
+    for task in tasks:
+        missing = [need for need in task.needs if need not in names]
+        if missing:
+            raise ValueError(f"task {task.name!r} needs {missing}, which no task is")
+
+
+def _ready(tasks, results, started):
+    """The tasks whose needs are done and that have not started, costliest first."""
+    ready = [t for t in tasks if t.name not in started and all(n in results for n in t.needs)]
+    return sorted(ready, key=lambda task: -task.cost)
+
+
+def _arguments(task, manifest, out_dir, results):
+    return (task.function, manifest, out_dir, *task.args, *(results[need] for need in task.needs))
+
+
+def timed(function, *args):
+    """(function(*args), the CPU seconds it took in this process)."""
+    start = time.process_time()
+    result = function(*args)
+    return result, time.process_time() - start
+
+
+def _failed(task, error):
+    """A worker's failure, naming the task (a ConfigError stays one: the CLI's one line)."""
+    if isinstance(error, ConfigError):
+        return ConfigError(f"{task.name}: {error}")
+    return RuntimeError(f"reproduce: {task.name}: {type(error).__name__}: {error}")
+
+
+def _run_here(manifest, out_dir, tasks, progress):
+    results, seconds, started = {}, {}, set()
+    while len(results) < len(tasks):
+        task = _ready(tasks, results, started)[0]
+        started.add(task.name)
+        try:
+            results[task.name], seconds[task.name] = timed(*_arguments(task, manifest, out_dir, results))
+        except Exception as error:
+            raise _failed(task, error) from error
+        progress.update()
+    return results, seconds
+
+
+def _run_on_pool(manifest, out_dir, tasks, workers, progress):
+    executor = ProcessPoolExecutor(max_workers=min(workers, len(tasks)),
+                                   mp_context=multiprocessing.get_context("spawn"),
+                                   initializer=init_worker)
+    results, seconds, started, running = {}, {}, set(), {}
+    try:
+        while len(results) < len(tasks):
+            with interrupts_ignored():  # a worker spawned now starts with Ctrl+C ignored
+                for task in _ready(tasks, results, started):
+                    started.add(task.name)
+                    running[executor.submit(timed, *_arguments(task, manifest, out_dir, results))] = task
+            done, _ = wait(running, return_when=FIRST_COMPLETED)
+            for future in done:
+                task = running.pop(future)
+                error = future.exception()
+                if error is not None:
+                    raise _failed(task, error) from error
+                results[task.name], seconds[task.name] = future.result()
+                progress.update()
+    except BaseException:
+        stop_workers(executor)
+        raise
+    finally:
+        executor.shutdown(wait=True, cancel_futures=True)
+    return results, seconds
