@@ -101,14 +101,24 @@ def test_a_run_stops_at_the_kinetic_energy_limit_where_todays_loop_stops():
     assert (fast.diverged_because, fast.diverged_at) == (today.diverged_because, today.diverged_at)
 
 
+@pytest.mark.parametrize("platform", ["ideal", "type12"])
+def test_a_saturated_admittance_runs_as_todays_loop(platform):
+    """E2's velocity-limited run: the limit acts (the run differs from the unlimited one)."""
+    scenario = experiment("e2", platform, duration=0.9)
+    unlimited = simulate(scenario)
+    scenario.admittance.max_force = [2.0, 2.0, 1.0]
+    assert fast_simulation.fast_path_unsupported(scenario) is None
+    today, fast = simulate(scenario, fast=False), simulate(scenario)
+    assert np.abs(fast.rd_des - unlimited.rd_des).max() > 1e-4
+    np.testing.assert_allclose(fast.q, today.q, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(fast.rd_des, today.rd_des, rtol=0, atol=1e-12)
+
+
 def test_what_the_fast_path_does_not_cover_falls_back():
-    scenario = experiment("e1", "ideal")
-    scenario.admittance.max_force = [50.0, 50.0, 20.0]
-    assert "max_force" in fast_simulation.fast_path_unsupported(scenario)
-    assert fast_simulation.build_fast_simulation(scenario) is None
     scenario = experiment("e1", "ideal")
     scenario.simulation.control_period = 0.0
     assert "control_period" in fast_simulation.fast_path_unsupported(scenario)
+    assert fast_simulation.build_fast_simulation(scenario) is None
     assert fast_simulation.fast_path_unsupported(experiment("e1", "type12")) is None
     scenario = load_scenario(shipped_scenario("linear3dof_push.yaml"))
     scenario.platform.kind = "type12"

@@ -7,6 +7,7 @@ cost per step:
 - the impedance controller has one fused output through one zero-order hold and a
   Demultiplexer (control/fast_controller.py), the law being control/impedance_law.py's;
 - the admittance, linear without a force limit, is a Drake LinearSystem (C++);
+  with one, today's AdmittanceSystem with its outputs joined;
 - on the ideal and lag platforms the base acceleration is prescribed
   (platforms/prescribed_base.py) instead of realized by a base force through
   MultibodyPlant's forward dynamics;
@@ -36,7 +37,7 @@ from pydrake.systems.primitives import (
 )
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
-from wbimp_drake.control.admittance import validate_admittance
+from wbimp_drake.control.admittance import AdmittanceSystem, validate_admittance
 from wbimp_drake.control.fast_controller import FastImpedanceController
 from wbimp_drake.control.impedance import pose_vector
 from wbimp_drake.control.operator_hand import OperatorHand
@@ -60,8 +61,6 @@ def fast_path_unsupported(scenario, robot_plants=None):
         return "the fast path samples the controller (simulation.control_period > 0)"
     if scenario.platform.kind not in FAST_PLATFORMS:
         return f"platform.kind {scenario.platform.kind!r}"
-    if scenario.admittance.max_force:
-        return "admittance.max_force (a saturated admittance is not a LinearSystem)"
     if scenario.impedance.model_error.is_active():
         return "impedance.model_error (the fast controller shares the true plant's terms)"
     if scenario.base_push.is_active() or scenario.momentum_observer.is_active():
@@ -83,7 +82,7 @@ class FastLoopSystems:
 
     plant: object  # PrescribedBase (ideal, lag) or the MultibodyPlant (type12)
     scene_graph: object  # None for a prescribed base without Meshcat
-    admittance: object  # LinearSystem, output (r_des, rd_des, rdd_des)
+    admittance: object  # LinearSystem or saturated_admittance, output (r_des, rd_des, rdd_des)
     controller: FastImpedanceController
     robot: object  # RobotModel
     robot_plants: object
@@ -112,6 +111,35 @@ def admittance_system(mass, damping, initial_position):
     )
     system.configure_default_state(np.concatenate([initial_position, np.zeros(n)]))
     return system
+
+
+def _add_admittance(builder, config, initial_position):
+    """The admittance, its one output (r_des, rd_des, rdd_des): a LinearSystem, or
+    with a force limit (admittance.max_force) saturated_admittance's Diagram."""
+    if config.max_force:
+        system = saturated_admittance(config, initial_position)
+    else:
+        system = admittance_system(config.mass, config.damping, initial_position)
+    return builder.AddNamedSystem("admittance", system)
+
+
+def saturated_admittance(config, initial_position):
+    """Today's AdmittanceSystem with its force limit, as a Diagram with the
+    LinearSystem's ports: input tau_virt, output (r_des, rd_des, rdd_des)."""
+    builder = DiagramBuilder()
+    admittance = builder.AddNamedSystem("admittance", AdmittanceSystem(
+        config.mass, config.damping, config.max_force, initial_position=initial_position))
+    n = admittance.num_axes()
+    joined = builder.AddNamedSystem("references", Multiplexer([n, n, n]))
+    outputs = (admittance.get_r_des_output_port(), admittance.get_rd_des_output_port(),
+               admittance.get_rdd_des_output_port())
+    for index, port in enumerate(outputs):
+        builder.Connect(port, joined.get_input_port(index))
+    builder.ExportInput(admittance.get_tau_virt_input_port(), "tau_virt")
+    builder.ExportOutput(joined.get_output_port(0), "references")
+    diagram = builder.Build()
+    diagram.set_name("saturated_admittance")
+    return diagram
 
 
 def nominal_tcp_pose(robot_plants):
@@ -158,8 +186,7 @@ def _add_controller_and_admittance(builder, scenario, robot_plants):
     robot = robot_plants.model
     scenario.admittance.validate(num_axes=robot.num_base)
     nr = robot.num_base
-    admittance = builder.AddNamedSystem("admittance", admittance_system(
-        scenario.admittance.mass, scenario.admittance.damping, robot.posture[:nr]))
+    admittance = _add_admittance(builder, scenario.admittance, robot.posture[:nr])
     references = builder.AddNamedSystem("admittance_split", Demultiplexer([nr, nr, nr]))
     builder.Connect(admittance.get_output_port(), references.get_input_port())
     controller = builder.AddNamedSystem("impedance", FastImpedanceController(
