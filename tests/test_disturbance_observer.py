@@ -173,6 +173,26 @@ def test_pade_delay_margin_brackets_the_verdict_change():
     assert not _unstable(base, 5.0, margins[1] - resolution, 5.0)
 
 
+@pytest.mark.parametrize("file_name, bandwidth, observer, delays", [
+    ("linear3dof_push.yaml", 5.0, 5.0, (0.03, 0.1, 0.37, 1.1)),
+    ("justin.yaml", 20.0, 2.0, (0.15,)),
+])
+def test_pade_verdicts_from_two_linearizations_equal_one_at_each_delay(file_name, bandwidth, observer, delays):
+    """A at any delay from A at two: its poles as a linearization at that delay gives."""
+    from wbimp_drake.studies.reproduce.observers import _lag_scenario, pade_delay_verdict
+
+    base = load_scenario(shipped_scenario(file_name))
+    report = pade_delay_verdict(base, bandwidth, observer)
+    for delay in delays:
+        loop = build_closed_loop(_lag_scenario(base, bandwidth, delay, observer))
+        exact = closed_loop_poles(loop, loop.create_context())
+        ours = report(delay)
+        assert ours.verdict == exact.verdict
+        np.testing.assert_allclose(ours.max_real, exact.max_real, rtol=1e-7, atol=1e-9)
+        np.testing.assert_allclose(np.sort_complex(ours.remaining), np.sort_complex(exact.remaining),
+                                   rtol=1e-6, atol=1e-8)
+
+
 def _result(delayed_share_with_observer, margin_with_observer):
     from types import SimpleNamespace
 

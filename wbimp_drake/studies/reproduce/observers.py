@@ -116,14 +116,49 @@ def _unstable(base, bandwidth, delay, observer):
     return closed_loop_poles(loop, loop.create_context()).verdict == UNSTABLE
 
 
+# Two delays (s) at which the Pade-delay loop is linearized; every other delay's A follows.
+REFERENCE_DELAYS = (0.1, 0.2)
+
+
+def pade_delay_verdict(base, bandwidth, observer):
+    """A function of the delay T > 0 (s): whether the Pade-delay lag loop is unstable.
+
+    The loop's A is affine in 1/T: only the Pade states' rows, w' = (2/T)(rd_des - w),
+    depend on T, and the rest state (w = rd_des = 0) does not. So two
+    linearizations give A at every delay, and one pole filter serves them all (its
+    structural modes move no velocity, which the Pade rows read). Equal to a
+    linearization at each delay (tests/test_disturbance_observer.py).
+    """
+    from wbimp_drake.analysis.stability import analyze, linearize, make_pole_filter
+    from wbimp_drake.loop.closed_loop import build_closed_loop
+
+    linearized = []
+    for delay in REFERENCE_DELAYS:
+        loop = build_closed_loop(_lag_scenario(base, bandwidth, delay, observer))
+        context = loop.create_context()
+        linearized.append((1.0 / delay, linearize(loop, context), loop, context))
+    (s1, A1, loop, context), (s2, A2, _, _) = linearized
+    pole_filter = make_pole_filter(loop, context, A1)
+
+    def report(delay):
+        return analyze(A1 + ((1.0 / delay - s1) / (s2 - s1)) * (A2 - A1), pole_filter)
+
+    return report
+
+
 def pade_delay_margin(base, bandwidth, observer, study):
     """The first delay (s) at which the Pade-delay lag loop is unstable; inf if none up
     to ``study.delay_max``; 0 if unstable without delay."""
     if _unstable(base, bandwidth, 0.0, observer):
         return 0.0
+    report = pade_delay_verdict(base, bandwidth, observer)
+
+    def unstable(delay):
+        return report(delay).verdict == UNSTABLE
+
     lo = 0.0
     for delay in np.arange(study.delay_step, study.delay_max + 1e-12, study.delay_step):
-        if _unstable(base, bandwidth, float(delay), observer):
+        if unstable(float(delay)):
             hi = float(delay)
             break
         lo = float(delay)
@@ -131,7 +166,7 @@ def pade_delay_margin(base, bandwidth, observer, study):
         return float("inf")
     for _ in range(study.bisection_steps):
         mid = 0.5 * (lo + hi)
-        lo, hi = (lo, mid) if _unstable(base, bandwidth, mid, observer) else (mid, hi)
+        lo, hi = (lo, mid) if unstable(mid) else (mid, hi)
     return hi
 
 
