@@ -21,7 +21,7 @@ from numba.extending import register_jitable
 
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.tree import JacobianWrtVariable
-from pydrake.systems.framework import BasicVector, ContinuousStateIndex, LeafSystem, ValueProducer
+from pydrake.systems.framework import BasicVector, ContinuousStateIndex, LeafSystem
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.platforms.ideal import ideal_acceleration
@@ -135,9 +135,15 @@ class RigidBodyTerms:
     """M, C v and tau_g of the plant at one state x (and x itself, if given): M vdot +
     C v = tau_g + tau_applied."""
 
-    __slots__ = ("M", "Cv", "g", "x", "_v", "_kinetic_energy")
+    __slots__ = ("M", "Cv", "g", "x", "_v", "_kinetic_energy", "plant_context")
 
-    def __init__(self, M, Cv, g, x=None, v=None):
+    def __init__(self, M, Cv, g, x=None, v=None, plant_context=None):
+        # PrescribedBase's: the plant context it computes the terms in.
+        self.plant_context = plant_context
+        self.update(M, Cv, g, x, v)
+
+    def update(self, M, Cv, g, x=None, v=None):
+        """Holds the terms of another state (v: its velocities)."""
         self.M, self.Cv, self.g, self.x, self._v = M, Cv, g, x, v
         self._kinetic_energy = None
 
@@ -221,18 +227,13 @@ class PrescribedBase(LeafSystem):
             )
         else:  # the continuous state is the plant state: copied in C++
             self._state = self.DeclareStateOutputPort("state", ContinuousStateIndex(0))
-        # The plant context at the state, a cache entry of its own (STYLE.md).
-        self._plant_context = self.DeclareCacheEntry(
-            description="plant context",
-            value_producer=ValueProducer(
-                allocate=lambda: AbstractValue.Make(self._plant.CreateDefaultContext()),
-                calc=self._calc_plant_context,
-            ),
-            prerequisites_of_calc={self.xc_ticket()},
-        )
+        # The plant context at the state lives in the terms' value, the output port's
+        # cache entry (STYLE.md), so that one Python call per state loads and reads it.
         self._terms = self.DeclareAbstractOutputPort(
-            "rigid_body_terms", lambda: AbstractValue.Make(object()), self._calc_terms,
-            prerequisites_of_calc={self.xc_ticket()},
+            "rigid_body_terms",
+            lambda: AbstractValue.Make(RigidBodyTerms(
+                None, None, None, plant_context=self._plant.CreateDefaultContext())),
+            self._calc_terms, prerequisites_of_calc={self.xc_ticket()},
         )
 
     def get_tau_q_input_port(self):
@@ -267,16 +268,13 @@ class PrescribedBase(LeafSystem):
     def _calc_state(self, context, output):
         output.SetFromVector(context.get_continuous_state_vector().CopyToVector()[: self._n])
 
-    def _calc_plant_context(self, context, value):
-        x = context.get_continuous_state_vector().CopyToVector()[: self._n]
-        self._plant.SetPositionsAndVelocities(value.get_mutable_value(), x)
-
     def _calc_terms(self, context, value):
-        plant, pc = self._plant, self._plant_context.Eval(context)
+        plant, terms = self._plant, value.get_mutable_value()
         x = context.get_continuous_state_vector().CopyToVector()
-        value.set_value(RigidBodyTerms(
-            plant.CalcMassMatrix(pc), plant.CalcBiasTerm(pc), plant.CalcGravityGeneralizedForces(pc),
-            x, x[self._npos : self._n]))
+        pc = terms.plant_context
+        plant.SetPositionsAndVelocities(pc, x[: self._n])
+        terms.update(plant.CalcMassMatrix(pc), plant.CalcBiasTerm(pc),
+                     plant.CalcGravityGeneralizedForces(pc), x, x[self._npos : self._n])
 
     def _push_generalized_force(self, context):
         """J^T F of the push at the TCP at the state (zero while nobody pushes)."""
@@ -285,7 +283,7 @@ class PrescribedBase(LeafSystem):
             return self._no_push
         world = self._plant.world_frame()
         J = self._plant.CalcJacobianSpatialVelocity(
-            self._plant_context.Eval(context), JacobianWrtVariable.kV, self._tcp_body_frame,
+            self._terms.Eval(context).plant_context, JacobianWrtVariable.kV, self._tcp_body_frame,
             self._p_BoTo_B, world, world,
         )
         return J[3:].T @ force
