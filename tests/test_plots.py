@@ -3,11 +3,29 @@
 import types
 
 import numpy as np
+import pytest
+from matplotlib.collections import LineCollection
+from matplotlib.figure import Figure
 
 from wbimp_drake.analysis.polemap import PoleMap
 from wbimp_drake.output import plots
 
 from conftest import is_png as _is_png
+
+
+@pytest.fixture
+def saved_figures(monkeypatch):
+    """The figures saved during a test: the run figures are kept for the next call
+    (output/fixed_layout.py), not closed."""
+    saved = []
+    savefig = Figure.savefig
+
+    def keep(figure, *args, **kwargs):
+        saved.append(figure)
+        return savefig(figure, *args, **kwargs)
+
+    monkeypatch.setattr(Figure, "savefig", keep)
+    return saved
 
 
 def _log(n=50, nr=1, nq=2, diverged=False):
@@ -43,13 +61,13 @@ def test_polemap_figure(tmp_path, closed_figures):
     assert figure._suptitle.get_text() == "Closed-loop stability, K = [1.]"
 
 
-def test_base_and_joint_figures(tmp_path, closed_figures):
+def test_base_and_joint_figures(tmp_path, saved_figures):
     log = _log(diverged=True)
     plots.plot_base(log, tmp_path / "base.png", title="base")
     plots.plot_joint(log, 1, tmp_path / "joint.png", title="joint 2",
                      compensation_torque=np.zeros(log.time.size))
     assert _is_png(tmp_path / "base.png") and _is_png(tmp_path / "joint.png")
-    base, joint = closed_figures
+    base, joint = saved_figures
     assert base.axes[0].get_ylabel() == "base [m, rad]"
     assert base.axes[0].get_xlabel() == "time [s]"
     labels = [line.get_label() for line in base.axes[0].get_lines()]
@@ -60,11 +78,96 @@ def test_base_and_joint_figures(tmp_path, closed_figures):
     np.testing.assert_allclose(joint.axes[0].get_lines()[0].get_ydata(), log.q[:, 2], rtol=0, atol=0)
 
 
-def test_energy_figure(tmp_path, closed_figures):
+def test_energy_figure(tmp_path, saved_figures):
     log = _log()
     run = types.SimpleNamespace(time=log.time, kinetic=log.time, potential=1 - log.time,
                                 storage=np.ones(log.time.size))
     plots.plot_energy(log, run, tmp_path / "energy.png")
     assert _is_png(tmp_path / "energy.png")
-    assert [axis.get_ylabel() for axis in closed_figures[0].axes] == [
+    assert [axis.get_ylabel() for axis in saved_figures[0].axes] == [
         "kinetic [J]", "potential [J]", "total V [J]"]
+
+
+def _tcp_run(log, moved):
+    tcp = np.outer(np.ones(log.time.size), [0.5, -0.2, 1.2])
+    if moved:
+        tcp[:, 0] += log.time
+    return types.SimpleNamespace(time=log.time, tcp_position=tcp, tcp_error=0.01 * log.time)
+
+
+def test_tcp_figure_legends_the_moving_coordinates_or_says_none_moved(tmp_path, saved_figures):
+    log = _log()
+    for moved in (True, False):
+        log.tcp_des = _tcp_run(log, moved).tcp_position.copy()
+        plots.plot_tcp_response(log, _tcp_run(log, moved), tmp_path / f"tcp_{moved}.png")
+        assert _is_png(tmp_path / f"tcp_{moved}.png")
+        position, error = saved_figures[-1].axes
+        if moved:  # only x moved
+            assert [t.get_text() for t in position.get_legend().get_texts()] == ["x", "x desired"]
+            assert not position.texts
+        else:
+            assert position.get_legend() is None and not position.get_lines()
+            assert position.texts[0].get_text() == "no TCP coordinate moved by more than 0.1 mm"
+        assert [t.get_text() for t in error.get_legend().get_texts()] == ["1 cm band"]
+        assert error.get_xlabel() == "time [s]"
+
+
+def _snapshot_log(robot, diverged=False):
+    log = _log(n=40, nr=3, nq=2, diverged=diverged)
+    log.q = np.tile(robot.posture, (log.time.size, 1))
+    log.q[:, 0] += log.time  # the base drives forward
+    log.tcp_des = np.tile([0.4, 0.0, 0.5], (log.time.size, 1))
+    return log, types.SimpleNamespace(tcp_position=log.tcp_des + 0.01)
+
+
+def test_snapshots_draw_each_link_once_per_panel(tmp_path, saved_figures, arm_robot):
+    log, run = _snapshot_log(arm_robot.model, diverged=True)
+    plant = arm_robot.float_plant
+    plots.plot_snapshots(plant, log, run, tmp_path / "snapshots.png", title="snapshots")
+    assert _is_png(tmp_path / "snapshots.png")
+    (figure,) = saved_figures
+    axes = np.array(figure.axes).reshape(2, 4)
+    links = len(plots.drawn_links(plant))
+    for axis in axes.flat:
+        (collection,) = [c for c in axis.collections if isinstance(c, LineCollection)]
+        assert len(collection.get_segments()) == links
+        assert len(axis.get_lines()) == 4  # start and actual platform, desired and actual TCP
+    # Up to the divergence (0.1 s), on the side view (x, z) and from above (x, y).
+    titles = [axis.get_title() for axis in axes[0]]
+    assert titles[0] == "t = 0.00 s" and titles[-1] == "t = 0.10 s" and len(set(titles)) == 4
+    assert {axis.get_ylabel() for axis in axes[0]} == {"z [m]"}
+    assert {axis.get_ylabel() for axis in axes[1]} == {"y [m]"}
+    assert figure._suptitle.get_text() == "snapshots"
+
+
+def test_a_run_figure_drawn_again_has_the_same_pixels(tmp_path, arm_robot):
+    log, run = _snapshot_log(arm_robot.model)
+    other, other_run = _snapshot_log(arm_robot.model, diverged=True)
+    plant = arm_robot.float_plant
+    for name, (each_log, each_run, title) in [("first", (log, run, "run")),
+                                              ("other", (other, other_run, "another run")),
+                                              ("again", (log, run, "run"))]:
+        plots.plot_snapshots(plant, each_log, each_run, tmp_path / f"{name}.png", title=title)
+        plots.plot_base(each_log, tmp_path / f"base_{name}.png", title=title)
+    for stem in ("", "base_"):
+        first = (tmp_path / f"{stem}first.png").read_bytes()
+        assert (tmp_path / f"{stem}again.png").read_bytes() == first
+        assert (tmp_path / f"{stem}other.png").read_bytes() != first
+
+
+def test_comparison_figure(tmp_path, saved_figures):
+    time = np.linspace(0.0, 1.0, 30)
+    log = {"time": time, "joint_names": np.array(["torso", "elbow"]), "q": np.zeros((30, 5)),
+           "joint_positions": np.array([3, 4]), "tau_q": np.ones((30, 2)),
+           "analysis_tcp_position": np.zeros((30, 3)), "analysis_tcp_error": time,
+           "analysis_storage": time}
+    plots.plot_comparison({"with compensation": log, "without compensation": log},
+                          tmp_path / "comparison.png", title="E1", joint_name="elbow")
+    assert _is_png(tmp_path / "comparison.png")
+    (figure,) = saved_figures
+    assert [axis.get_ylabel() for axis in figure.axes] == [
+        "TCP forward [m]", "TCP error [cm]", "energy V [J]", "base x [m]",
+        "elbow\nposition [rad]", "elbow\ntorque [Nm]"]
+    for axis in figure.axes:
+        assert [t.get_text() for t in axis.get_legend().get_texts()] == [
+            "with compensation", "without compensation"]

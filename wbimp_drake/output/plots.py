@@ -8,7 +8,10 @@ matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.colors import TwoSlopeNorm  # noqa: E402
+
+from wbimp_drake.output import fixed_layout  # noqa: E402
 
 
 def plot_polemap(polemap, path, *, title="", markers=None):
@@ -84,14 +87,20 @@ def _is_geometric(values):
     return bool(np.allclose(ratios, ratios[0])) and not np.allclose(ratios, 1.0)
 
 
-def _time_axes(rows, title, figsize=(9, 2.4)):
-    figure, axes = plt.subplots(
-        rows, 1, figsize=(figsize[0], figsize[1] * rows), sharex=True, constrained_layout=True
-    )
-    axes = np.atleast_1d(axes)
-    figure.suptitle(textwrap.fill(title, 90))
-    axes[-1].set_xlabel("time [s]")
-    return figure, axes
+def _time_axes(rows, figsize=(9, 2.4)):
+    """A column of ``rows`` empty axes over time, kept for the next figure of its shape."""
+
+    def make():
+        figure = fixed_layout.new_figure((figsize[0], figsize[1] * rows), dpi=100)
+        figure.subplots(rows, 1, sharex=True, squeeze=False)[-1, 0].set_xlabel("time [s]")
+        return figure
+
+    figure = fixed_layout.kept_figure(("time", rows, figsize), make)
+    return figure, np.array(figure.axes)
+
+
+def _save_time_figure(figure, path, title):
+    fixed_layout.save_column(figure, path, title=textwrap.fill(title, 90))
 
 
 def _mark_divergence(axes, log):
@@ -102,7 +111,7 @@ def _mark_divergence(axes, log):
 
 def plot_tcp_response(log, run, path, *, title="TCP response"):
     """Fig. 6 / Fig. 9 top: TCP position against its target, and the error norm."""
-    figure, axes = _time_axes(2, title)
+    figure, axes = _time_axes(2)
     for i, name in enumerate("xyz"):
         if np.ptp(log.tcp_des[:, i]) > 0 or np.ptp(run.tcp_position[:, i]) > 1e-4:
             line = axes[0].plot(run.time, run.tcp_position[:, i], label=f"{name}")[0]
@@ -118,13 +127,12 @@ def plot_tcp_response(log, run, path, *, title="TCP response"):
     axes[1].set_ylabel("TCP error [cm]")
     axes[1].legend(loc="best", fontsize="small")
     _mark_divergence(axes, log)
-    figure.savefig(path, dpi=100)
-    plt.close(figure)
+    _save_time_figure(figure, path, title)
 
 
 def plot_energy(log, run, path, *, title="Energy of eq. (24)"):
     """Fig. 7: kinetic energy with the admittance inertia, potential V_imp, their sum."""
-    figure, axes = _time_axes(3, title)
+    figure, axes = _time_axes(3)
     for axis, values, label in [
         (axes[0], run.kinetic, "kinetic [J]"),
         (axes[1], run.potential, "potential [J]"),
@@ -133,27 +141,25 @@ def plot_energy(log, run, path, *, title="Energy of eq. (24)"):
         axis.plot(run.time, values)
         axis.set_ylabel(label)
     _mark_divergence(axes, log)
-    figure.savefig(path, dpi=100)
-    plt.close(figure)
+    _save_time_figure(figure, path, title)
 
 
 def plot_base(log, path, *, title="Base position"):
     """Fig. 9 centre: the base coordinates and the admittance's desired ones."""
-    figure, axes = _time_axes(1, title)
+    figure, axes = _time_axes(1)
     for i in range(log.r_des.shape[1]):
         line = axes[0].plot(log.time, log.q[:, i], label=f"r{i + 1}")[0]
         axes[0].plot(log.time, log.r_des[:, i], "--", color=line.get_color(), label=f"r{i + 1} desired")
     axes[0].set_ylabel("base [m, rad]")
     axes[0].legend(loc="best", fontsize="small")
     _mark_divergence(axes, log)
-    figure.savefig(path, dpi=100)
-    plt.close(figure)
+    _save_time_figure(figure, path, title)
 
 
 def plot_joint(log, joint, path, *, title, compensation_torque=None):
     """Fig. 8: one upper-body joint's position, velocity, torque (and compensation)."""
     rows = 4 if compensation_torque is not None else 3
-    figure, axes = _time_axes(rows, title)
+    figure, axes = _time_axes(rows)
     nr = log.r_des.shape[1]
     axes[0].plot(log.time, log.q[:, nr + joint])
     axes[0].set_ylabel("position [rad]")
@@ -165,8 +171,7 @@ def plot_joint(log, joint, path, *, title, compensation_torque=None):
         axes[3].plot(log.time, compensation_torque)
         axes[3].set_ylabel("compensation\ntorque [Nm]")
     _mark_divergence(axes, log)
-    figure.savefig(path, dpi=100)
-    plt.close(figure)
+    _save_time_figure(figure, path, title)
 
 
 def drawn_links(plant):
@@ -196,21 +201,18 @@ def plot_snapshots(plant, log, run, path, *, title, count=4):
     links = drawn_links(plant)
     end = log.time[-1] if not log.diverged else log.diverged_at
     times = np.linspace(log.time[0], end, count)
-    figure, axes = plt.subplots(2, count, figsize=(3.2 * count, 6.4), constrained_layout=True)
-    figure.suptitle(textwrap.fill(title, 30 * count))
+    figure = fixed_layout.kept_figure(("snapshots", count), lambda: _snapshot_grid(count))
+    axes = np.array(figure.axes).reshape(2, count)
     for column, time in enumerate(times):
         k = int(np.searchsorted(log.time, time, side="left").clip(0, log.time.size - 1))
         plant.SetPositions(context, log.q[k])
-        points = {
-            body.index(): body.EvalPoseInWorld(context).translation()
-            for pair in links
-            for body in pair
-        }
+        # (link, end, xyz): each drawn link from its parent's origin to its child's.
+        segments = np.array([[body.EvalPoseInWorld(context).translation() for body in pair]
+                             for pair in links]).reshape(-1, 2, 3)
         for row, (i, j, label) in enumerate([(0, 2, "z [m]"), (0, 1, "y [m]")]):
             axis = axes[row, column]
-            for parent, child in links:
-                a, b = points[parent.index()], points[child.index()]
-                axis.plot([a[i], b[i]], [a[j], b[j]], "-", color="0.35", linewidth=2)
+            axis.add_collection(LineCollection(segments[:, :, [i, j]], colors="0.35",
+                                               linewidths=2, capstyle="projecting"))
             tcp = run.tcp_position[k]
             axis.plot(log.q[0, 0], 0 if j == 2 else log.q[0, 1], "g+", markersize=14, mew=2)
             axis.plot(log.tcp_des[0, i], log.tcp_des[0, j], "gx", markersize=10, mew=2)
@@ -220,9 +222,15 @@ def plot_snapshots(plant, log, run, path, *, title, count=4):
             axis.set_xlabel("x [m]")
             axis.set_ylabel(label)
             if row == 0:
-                axis.set_title(f"t = {log.time[k]:.2f} s")
-    figure.savefig(path, dpi=90)
-    plt.close(figure)
+                # At y = 1, as fixed_layout.save_grid expects.
+                axis.set_title(f"t = {log.time[k]:.2f} s", y=1.0)
+    fixed_layout.save_grid(figure, path, title=textwrap.fill(title, 30 * count))
+
+
+def _snapshot_grid(count):
+    figure = fixed_layout.new_figure((3.2 * count, 6.4), dpi=90)
+    figure.subplots(2, count)
+    return figure
 
 
 def plot_comparison(logs, path, *, title, joint_name):
@@ -232,7 +240,7 @@ def plot_comparison(logs, path, *, title, joint_name):
         logs: label -> the arrays of a run's log.npz.
         joint_name: the joint of the joint-level panels (Fig. 8).
     """
-    figure, axes = _time_axes(6, title, figsize=(9, 1.9))
+    figure, axes = _time_axes(6, figsize=(9, 1.9))
     for label, log in logs.items():
         time = log["time"]
         names = [str(n) for n in log["joint_names"]]
@@ -250,5 +258,4 @@ def plot_comparison(logs, path, *, title, joint_name):
     ]):
         axis.set_ylabel(ylabel)
         axis.legend(loc="best", fontsize="small")
-    figure.savefig(path, dpi=100)
-    plt.close(figure)
+    _save_time_figure(figure, path, title)
