@@ -2,7 +2,7 @@
 runs the Drake loop at once while one warm-up compiles; then the fast path; a stale
 stamp is not trusted.
 
-The end-to-end test is the suite's one real warm-up (about 25 s of CPU).
+The end-to-end test is the suite's one real warm-up (tens of seconds of CPU).
 """
 
 import fcntl
@@ -33,7 +33,7 @@ print(json.dumps({"paths": paths, "wall_s": time.perf_counter() - start,
                   "cpu_s": time.process_time() - cpu}))
 """
 
-# Far below the foreground compile (about 25 s of CPU), far above the Drake loop's 2 s.
+# Far below the foreground compile (over 25 s of CPU), far above the Drake loop's 2 s.
 FIRST_RUNS_CPU_S = 8.0
 FIRST_RUNS_WALL_S = 20.0
 

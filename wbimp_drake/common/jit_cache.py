@@ -1,9 +1,9 @@
 """Whether numba's cache holds the compiled float path, and its warm-up in the background.
 
 Compiling the kernels of the fast simulation (common/jit.py, ``cache=True``) costs
-about 25 s of CPU once per machine and per change of their source; loading them
-from numba's cache costs about 1 s. So that no fresh process waits for the
-compiler, the simulation is tiered (docs/architecture.md, section 9):
+tens of seconds of CPU once per machine and per change of their source; loading
+them from numba's cache, a fraction of a second. So that no fresh process waits for
+the compiler, the simulation is tiered (docs/architecture.md, section 9):
 
 - :func:`compiled_path_ready` says whether the compiled kernels can be called
   without compiling: the warm-up has stamped numba's cache for today's
