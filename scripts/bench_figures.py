@@ -6,8 +6,10 @@ studies/whole_body_run.py calls them) and of the reproduction's comparison figur
 (with and without compensation overlaid), and their total. The logs are E1 on
 Rollin' Justin, --duration simulated seconds on the fast path, one run with and one
 without compensation; the five run figures draw the one with. ``wbimp reproduce``
-draws the five figures 21 times and the comparison 9 times, so ``total_s`` is about
-what one run costs in figures. --out keeps the PNGs of the last repeat, to look at.
+draws the five figures 21 times and the comparison 9 times, so ``total_cpu_s`` is
+about what one run costs in figures there. ``first_total_cpu_s`` is the same for the
+first draw of each figure in the process, as in a ``wbimp run`` of one scenario.
+--out keeps the PNGs of the last repeat, to look at.
 
     python scripts/bench_figures.py [--duration 3] [--repeats 3] [--out DIR]
 """
@@ -67,13 +69,14 @@ def figure_calls(scenario, runs, robot_plants):
     }
 
 
-def best_cpu_seconds(draw, path, repeats):
-    best = float("inf")
+def cpu_seconds(draw, path, repeats):
+    """(the first draw's CPU seconds, the best draw's)."""
+    times = []
     for _ in range(max(1, repeats)):
         start = time.process_time()
         draw(path)
-        best = min(best, time.process_time() - start)
-    return best
+        times.append(time.process_time() - start)
+    return times[0], min(times)
 
 
 def main():
@@ -89,11 +92,12 @@ def main():
     with tempfile.TemporaryDirectory() as scratch:
         out = args.out or Path(scratch)
         out.mkdir(parents=True, exist_ok=True)
-        seconds = {name: best_cpu_seconds(draw, out / f"{name}.png", args.repeats)
+        seconds = {name: cpu_seconds(draw, out / f"{name}.png", args.repeats)
                    for name, draw in calls.items()}
-    for name, value in seconds.items():
-        result[f"{name}_cpu_s"] = round(value, 3)
-    result["total_cpu_s"] = round(sum(seconds.values()), 3)
+    for name, (_, best) in seconds.items():
+        result[f"{name}_cpu_s"] = round(best, 3)
+    result["total_cpu_s"] = round(sum(best for _, best in seconds.values()), 3)
+    result["first_total_cpu_s"] = round(sum(first for first, _ in seconds.values()), 3)
     result["load_average_end"] = round(os.getloadavg()[0], 2)
     print(json.dumps(result))
 

@@ -56,3 +56,4 @@ def test_bench_figures(tmp_path):
         assert (tmp_path / f"{name}.png").read_bytes().startswith(b"\x89PNG")
     total = sum(report[f"{name}_cpu_s"] for name in names)
     assert abs(report["total_cpu_s"] - total) < 0.01
+    assert report["first_total_cpu_s"] == pytest.approx(report["total_cpu_s"], abs=0.01)  # one draw
