@@ -53,7 +53,9 @@ def test_a_column_keeps_every_label_inside_the_figure_and_clear_of_the_others(tm
                                    atol=1.0)
         assert max(t.x1 for t in ticks) <= axis.bbox.x0
     offset = _extent(axes[1].yaxis.offsetText, renderer)
-    assert axes[1].yaxis.offsetText.get_text() and offset.y1 <= axes[0].bbox.y0
+    # Below the x tick marks (3.5 pt) of the axes above.
+    assert axes[1].yaxis.offsetText.get_text()
+    assert offset.y1 <= axes[0].bbox.y0 - 3.5 / 72 * figure.dpi
     xlabel = _extent(axes[-1].xaxis.label, renderer)
     assert xlabel.y0 >= 0 and xlabel.y1 <= min(t.y0 for t in _drawn_tick_labels(axes[-1], renderer, "x"))
     assert axes[0].bbox.x1 <= width

@@ -66,13 +66,17 @@ def save_column(figure, path, *, title):
     # Heights first: the number of y ticks, hence their labels, depends on them.
     _place_grid(figure, left=PAD, right=RIGHT, top=top, bottom=bottom, row_gap=ROW_GAP)
     rooms = [_place_y_label(axis, renderer) for axis in axes]
-    # An offset (1e-3, +0.3) is written above the axes' top left corner.
-    offset = (axes[0].yaxis.OFFSETTEXTPAD / 72
-              + _line_height(renderer, mpl.rcParams["ytick.labelsize"]))
-    top += offset if rooms[0][1] else 0.0
-    gap = ROW_GAP + (offset if any(has_offset for _, has_offset in rooms[1:]) else 0.0)
-    _place_grid(figure, left=PAD + max(room for room, _ in rooms), right=RIGHT, top=top,
-                bottom=bottom, row_gap=gap)
+    if any(has_offset for _, has_offset in rooms):
+        # An offset (1e-3, +0.3) is written above the axes' top left corner: below the
+        # title, or below the x tick marks of the axes above.
+        offset = (axes[0].yaxis.OFFSETTEXTPAD / 72
+                  + _line_height(renderer, mpl.rcParams["ytick.labelsize"]))
+        top += offset if rooms[0][1] else 0.0
+        below_ticks = mpl.rcParams["xtick.major.size"] / 72 + PAD
+        gap = max(ROW_GAP, below_ticks + offset) if any(o for _, o in rooms[1:]) else ROW_GAP
+        _place_grid(figure, left=PAD, right=RIGHT, top=top, bottom=bottom, row_gap=gap)
+        rooms = [_place_y_label(axis, renderer) for axis in axes]  # at the final heights
+    figure.subplots_adjust(left=(PAD + max(room for room, _ in rooms)) / figure.get_figwidth())
     figure.savefig(path, dpi=figure.dpi)
 
 
