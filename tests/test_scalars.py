@@ -4,7 +4,7 @@ import numpy as np
 from numpy.testing import assert_allclose
 from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, InitializeAutoDiff
 
-from wbimp_drake.common.scalars import float_value, float_values, inverse, saturate
+from wbimp_drake.common.scalars import congruence, float_value, float_values, inverse, saturate, times_sparse
 
 
 def test_float_value_of_both_scalar_types():
@@ -44,3 +44,33 @@ def test_saturate_keeps_derivatives_within_bounds_only():
     gradient = ExtractGradient(out)
     assert_allclose(gradient[0], [1.0, 0.0], rtol=0, atol=0)
     assert_allclose(gradient[1], [0.0, 0.0], rtol=0, atol=0)
+
+
+def _autodiff_matrix(values, seed):
+    """An AutoDiffXd matrix of ``values`` with random derivatives (3 per entry)."""
+    rng = np.random.default_rng(seed)
+    gradients = rng.normal(size=values.shape + (3,))
+    return np.vectorize(lambda v, i: AutoDiffXd(v, gradients.reshape(-1, 3)[i]), otypes=[object])(
+        values, np.arange(values.size).reshape(values.shape))
+
+
+def _split(matrix):
+    values = np.vectorize(lambda entry: entry.value(), otypes=[float])(matrix)
+    derivatives = np.array([entry.derivatives() for entry in matrix.ravel()])
+    return values, derivatives
+
+
+def test_products_with_a_sparse_coupling_map_equal_the_dense_ones():
+    rng = np.random.default_rng(3)
+    # A coupling map as robot/couplings.py builds one: identity rows, one row coupled.
+    S = np.zeros((6, 5))
+    S[[0, 1, 2, 4, 5], [0, 1, 2, 3, 4]] = 1.0
+    S[3, [1, 2]] = -1.0
+    A, M = rng.normal(size=(4, 6)), rng.normal(size=(6, 6))
+    M = M @ M.T
+    np.testing.assert_array_equal(times_sparse(A, S), A @ S)
+    np.testing.assert_array_equal(congruence(M, S), S.T @ M @ S)
+    for sparse, dense in ((times_sparse(_autodiff_matrix(A, 1), S), _autodiff_matrix(A, 1) @ S),
+                          (congruence(_autodiff_matrix(M, 2), S), S.T @ _autodiff_matrix(M, 2) @ S)):
+        for ours, theirs in zip(_split(sparse), _split(dense)):
+            np.testing.assert_allclose(ours, theirs, rtol=1e-14, atol=1e-14)

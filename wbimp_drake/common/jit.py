@@ -18,7 +18,7 @@ import numba
 import numpy as np
 from numba.extending import overload, register_jitable
 
-from wbimp_drake.common.scalars import float_values, inverse, saturate
+from wbimp_drake.common.scalars import congruence, float_values, inverse, saturate, times_sparse
 
 COMPILED = os.environ.get("WBIMP_NUMBA", "1") != "0"
 
@@ -56,3 +56,13 @@ def _inverse_of_floats(matrix):
 @overload(saturate)
 def _saturate_floats(value, limit):
     return lambda value, limit: np.minimum(np.maximum(value, -limit), limit)
+
+
+@overload(times_sparse)
+def _times_sparse_of_floats(A, S):
+    return lambda A, S: A @ S
+
+
+@overload(congruence)
+def _congruence_of_floats(M, S):
+    return lambda M, S: S.T @ M @ S

@@ -33,3 +33,30 @@ def saturate(value, limit):
     """
     limit = np.asarray(limit, dtype=float)
     return np.minimum(np.maximum(value, -limit), limit)
+
+
+def times_sparse(A, S):
+    """A @ S for a float matrix S of few nonzeros per column (robot/couplings.py's S).
+
+    For AutoDiffXd entries only the products with S's nonzeros are formed (the dense
+    product's other terms add exact zeros): for Justin's 21 x 20 S a twentieth of the
+    work, which Linearize repeats at every evaluation of the controller.
+    """
+    A = np.asarray(A)
+    if A.dtype != object:
+        return A @ S
+    product = np.empty((A.shape[0], S.shape[1]), dtype=object)
+    for j in range(S.shape[1]):
+        column = 0.0 * A[:, 0]
+        for k in np.flatnonzero(S[:, j]):
+            column = column + A[:, k] * S[k, j]
+        product[:, j] = column
+    return product
+
+
+def congruence(M, S):
+    """S^T M S for a float S of few nonzeros per column, as S^T (M S) by times_sparse."""
+    M = np.asarray(M)
+    if M.dtype != object:
+        return S.T @ M @ S
+    return times_sparse(times_sparse(M, S).T, S).T

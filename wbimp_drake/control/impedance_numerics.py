@@ -19,7 +19,7 @@ from numba.extending import overload
 
 from wbimp_drake.common.jit import FloatKernel, jitable
 from wbimp_drake.common import small_linalg
-from wbimp_drake.common.scalars import float_values, inverse, saturate
+from wbimp_drake.common.scalars import congruence, float_values, inverse, saturate, times_sparse
 from wbimp_drake.control.damping import modal_damping_from_inverse, singularity_damping
 
 # Smallest eigenvalue of J Mbar^-1 J^T (1/kg scale) kept near singular configurations.
@@ -82,8 +82,8 @@ def over_independent(J, M, S, coupled):
     """(J S, S^T M S): the TCP Jacobian and the mass matrix over y (M as it is without
     couplings, where S = I)."""
     if coupled:
-        return J @ S, S.T @ M @ S
-    return J @ S, np.ascontiguousarray(M)
+        return times_sparse(J, S), congruence(M, S)
+    return times_sparse(J, S), np.ascontiguousarray(M)
 
 
 @jitable
