@@ -170,17 +170,19 @@ def singularity_avoidance(config, acting):
     return config
 
 
-def plant_contexts(robot_plants, fast, x, with_velocities=True):
-    contexts = [robot_plants.float_plant.CreateDefaultContext() for _ in range(3)]
+def plant_contexts(fast, x, with_velocities=True):
+    contexts = fast.create_plant_contexts()
     fast.load_state(contexts, x, with_velocities=with_velocities)
     return contexts
 
 
+@pytest.mark.parametrize("merged", [False, True])
 @pytest.mark.parametrize("acting", [False, True])
-def test_fused_controller_equals_the_impedance_controller(justin, acting):
+def test_fused_controller_equals_the_impedance_controller(justin, acting, merged):
+    """Also on the plant with Justin's welded groups merged (robot/merged_welds.py)."""
     scenario, robot_plants = justin
     robot, config = robot_plants.model, singularity_avoidance(scenario.impedance, acting)
-    fast = FastImpedanceController(robot_plants, config, scenario.admittance.mass)
+    fast = FastImpedanceController(robot_plants, config, scenario.admittance.mass, merged=merged)
     today = WholeBodyImpedanceController(robot_plants, config)
     context = today.CreateDefaultContext()
     today.GetInputPort("m_adm").FixValue(context, scenario.admittance.mass)
@@ -189,7 +191,7 @@ def test_fused_controller_equals_the_impedance_controller(justin, acting):
         for port, value in (("state", x), ("rdd_des", rdd), ("tcp_des", pose)):
             today.GetInputPort(port).FixValue(context, value)
         expected = np.concatenate([today.GetOutputPort(name).Eval(context) for name in ("tau_virt", "tau_q", "tau_comp")])
-        commands = fast.commands(plant_contexts(robot_plants, fast, x), x, rdd, pose)
+        commands = fast.commands(plant_contexts(fast, x), x, rdd, pose)
         np.testing.assert_allclose(commands, expected, rtol=1e-13, atol=1e-11)
 
 
@@ -206,11 +208,11 @@ def test_shared_rigid_body_terms_give_the_controllers_own_commands(justin):
         plant.SetPositionsAndVelocities(context, x)
         terms = RigidBodyTerms(plant.CalcMassMatrix(context), plant.CalcBiasTerm(context),
                                plant.CalcGravityGeneralizedForces(context))
-        shared = plant_contexts(robot_plants, fast, x, with_velocities=False)
+        shared = plant_contexts(fast, x, with_velocities=False)
         np.testing.assert_array_equal(plant.GetPositionsAndVelocities(shared[0]),  # not loaded
                                       plant.GetPositionsAndVelocities(plant.CreateDefaultContext()))
         np.testing.assert_array_equal(fast.commands(shared, x, rdd, pose, terms),
-                                      fast.commands(plant_contexts(robot_plants, fast, x), x, rdd, pose))
+                                      fast.commands(plant_contexts(fast, x), x, rdd, pose))
 
 
 @pytest.mark.parametrize("acting", [False, True])
@@ -222,7 +224,7 @@ def test_compiled_commands_equal_the_numpy_path(justin, monkeypatch, acting):
                                    scenario.admittance.mass)
     for x, rng in random_states(robot_plants.model, 5, seed=9):
         rdd, pose = rng.normal(size=3), fast_simulation.nominal_tcp_pose(robot_plants) + np.r_[rng.normal(size=3) * 0.05, np.zeros(4)]
-        contexts = plant_contexts(robot_plants, fast, x)
+        contexts = plant_contexts(fast, x)
         compiled = fast.commands(contexts, x, rdd, pose)
         with monkeypatch.context() as patch:
             patch.setattr(jit, "COMPILED", False)

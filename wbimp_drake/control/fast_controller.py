@@ -50,15 +50,21 @@ class FastImpedanceController(LeafSystem):
         robot_plants: the controller's own copy of the robot (RobotPlants).
         config: ImpedanceConfig; its gains are fixed here.
         m_adm: the admittance inertia's diagonal (n_r), for Mbar of eq. (20).
+        merged: whether the plant evaluations run on robot_plants.merged_plant (the
+            same quantities to rounding, sooner) rather than its float_plant; the
+            manipulability gradient's central differences, which magnify rounding a
+            millionfold, stay on float_plant.
     """
 
-    def __init__(self, robot_plants, config, m_adm):
+    def __init__(self, robot_plants, config, m_adm, merged=False):
         super().__init__()
         model = robot_plants.model
         config.validate(num_upper=model.num_upper)
         self._setup = ImpedanceLawSetup.from_config(model, config)
-        self._plant = robot_plants.float_plant
+        self._plant = robot_plants.merged_plant if merged else robot_plants.float_plant
         self._tcp = self._plant.GetFrameByName(model.tcp_frame)
+        self._gradient_plant = robot_plants.float_plant
+        self._gradient_tcp = self._gradient_plant.GetFrameByName(model.tcp_frame)
         self._nr, self._nq, self._npos = model.num_base, model.num_upper, model.num_positions
         setup, stiffness = self._setup, np.asarray(config.stiffness, dtype=float)
         # commands_kernel's fixed arguments.
@@ -81,7 +87,7 @@ class FastImpedanceController(LeafSystem):
         self._plant_contexts = self.DeclareCacheEntry(
             description="plant contexts",
             value_producer=ValueProducer(
-                allocate=lambda: AbstractValue.Make([self._plant.CreateDefaultContext() for _ in range(3)]),
+                allocate=lambda: AbstractValue.Make(self.create_plant_contexts()),
                 calc=self._calc_plant_contexts,
             ),
             prerequisites_of_calc={self._state.ticket()},
@@ -110,6 +116,11 @@ class FastImpedanceController(LeafSystem):
     def get_commands_output_port(self):
         return self._commands
 
+    def create_plant_contexts(self):
+        """The three plant contexts ``commands`` reads (``load_state`` sets them)."""
+        return [self._plant.CreateDefaultContext(), self._plant.CreateDefaultContext(),
+                self._gradient_plant.CreateDefaultContext()]
+
     def load_state(self, contexts, x, with_velocities=True):
         """Sets the plant contexts of ``commands``: the second at x without base
         velocities and, ``with_velocities``, the first at x (``commands`` reads it only
@@ -127,7 +138,7 @@ class FastImpedanceController(LeafSystem):
     def commands(self, contexts, x, rdd_des, pose_des, terms=None):
         """(tau_virt, tau_q, tau_comp) at the plant state x, as one vector.
 
-        ``contexts``: three plant contexts, loaded with x by ``load_state``.
+        ``contexts``: ``create_plant_contexts``', loaded with x by ``load_state``.
         ``terms``: the plant's RigidBodyTerms at x, if known.
         """
         plant, tcp = self._plant, self._tcp
@@ -146,7 +157,8 @@ class FastImpedanceController(LeafSystem):
         commands, shortfall = kernel(plant_terms, x, rdd_des, pose_des, self._no_gradient, False,
                                      *self._settings)
         if shortfall > 0:  # the singularity avoidance acts: its gradient, from the plant
-            gradient = law.manipulability_gradient(plant, scratch, x[: self._npos], tcp, self._setup)
+            gradient = law.manipulability_gradient(
+                self._gradient_plant, scratch, x[: self._npos], self._gradient_tcp, self._setup)
             commands, _ = kernel(plant_terms, x, rdd_des, pose_des, gradient, True, *self._settings)
         return commands
 

@@ -189,8 +189,11 @@ def _add_controller_and_admittance(builder, scenario, robot_plants):
     admittance = _add_admittance(builder, scenario.admittance, robot.posture[:nr])
     references = builder.AddNamedSystem("admittance_split", Demultiplexer([nr, nr, nr]))
     builder.Connect(admittance.get_output_port(), references.get_input_port())
+    # On the prescribed base, the law's plant evaluations as the base's: on the merged
+    # plant. The type (1,2) loop magnifies their rounding past 1e-12 rad in a second.
     controller = builder.AddNamedSystem("impedance", FastImpedanceController(
-        robot_plants, scenario.impedance, scenario.admittance.mass))
+        robot_plants, scenario.impedance, scenario.admittance.mass,
+        merged=scenario.platform.kind in PRESCRIBED_PLATFORMS))
     hold = builder.AddNamedSystem("commands_hold", ZeroOrderHold(
         scenario.simulation.control_period, controller.get_commands_output_port().size()))
     commands = builder.AddNamedSystem("commands_split", Demultiplexer(controller.split()))

@@ -182,7 +182,8 @@ class PrescribedBase(LeafSystem):
     ``get_state_output_port``), on this system's own context.
 
     Args:
-        robot_plants: the robot (RobotPlants); its float plant does the dynamics.
+        robot_plants: the robot (RobotPlants); its merged plant (welded groups as one
+            body, robot/merged_welds.py) does the dynamics.
         platform: the scenario's PlatformConfig, kind "ideal" or "lag".
         pushed: whether ``push_force`` will be connected (else it is never read).
     """
@@ -192,7 +193,7 @@ class PrescribedBase(LeafSystem):
         if platform.kind not in PRESCRIBED_PLATFORMS:
             raise ConfigError(f"platform.kind {platform.kind!r} has no prescribed base")
         model = robot_plants.model
-        self._plant = robot_plants.float_plant
+        self._plant = robot_plants.merged_plant  # the same dynamics, fewer bodies
         self._kind = platform.kind
         self._nr, self._npos, self._nv = model.num_base, model.num_positions, model.num_velocities
         self._n = model.num_states

@@ -21,6 +21,7 @@ from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.validation import require_finite_vector
 from wbimp_drake.robot import coordinates, parsing
 from wbimp_drake.robot.couplings import coupled_rest_posture, coupling_matrix
+from wbimp_drake.robot.merged_welds import merge_welded_bodies
 from wbimp_drake.robot.model_error import apply_model_error
 
 MODELS_PACKAGE = "wbimp_models"
@@ -313,6 +314,17 @@ class RobotPlants:
     @functools.cached_property
     def autodiff_plant(self):
         return self.float_plant.ToAutoDiffXd()
+
+    @functools.cached_property
+    def merged_plant(self):
+        """float_plant with each group of welded bodies as one body and the TCP frame
+        (robot/merged_welds.py): its dynamics at fewer bodies' cost, for the fast
+        simulation; float_plant itself where that cannot be built or where the
+        contexts carry other parameters (a model error)."""
+        merged = None
+        if self._parameters is None:
+            merged = merge_welded_bodies(self.float_plant, [self.model.tcp_frame])
+        return self.float_plant if merged is None else merged
 
     def plant_for(self, scalar_type):
         return self.float_plant if scalar_type is float else self.autodiff_plant
