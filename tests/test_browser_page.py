@@ -8,7 +8,6 @@ naming what is missing, only where Chromium, chromedriver or Selenium is absent;
 .ci/run installs them.
 """
 
-import dataclasses
 import shutil
 import time
 import xml.etree.ElementTree as ElementTree
@@ -16,7 +15,8 @@ from pathlib import Path
 
 import pytest
 
-from wbimp_drake.studies.reproduce import MANIFEST, reproduce
+from small_manifest import SMALL
+from wbimp_drake.studies.reproduce import reproduce
 
 CHROMIUM = ("chromium", "chromium-browser", "google-chrome")
 # As root and offline: no sandbox, no GPU, and nothing that reaches the network.
@@ -27,22 +27,6 @@ CHROMIUM_FLAGS = (
 )
 JUSTIN_URDF = Path(__file__).parents[1] / "models" / "rollin_justin" / "rollin_justin.urdf"
 RECORDING = Path("experiments") / "e3_ideal_with" / "recording.html"
-
-SMALL = dataclasses.replace(
-    MANIFEST,
-    fig4=dataclasses.replace(MANIFEST.fig4, labels=("K_1",)),
-    justin_maps=dataclasses.replace(MANIFEST.justin_maps, run_postures=()),
-    experiments=dataclasses.replace(
-        MANIFEST.experiments,
-        experiments=tuple(e for e in MANIFEST.experiments.experiments if e.scenario == "justin_e3.yaml"),
-        platforms=("ideal",),
-    ),
-    lag_maps=dataclasses.replace(MANIFEST.lag_maps, labels=("lag_20_delay_0.2",)),
-    hardware_region=dataclasses.replace(
-        MANIFEST.hardware_region, quick_bandwidths=(20.0,), quick_delays=(0.0,)
-    ),
-)
-
 
 def _browser_parts():
     """(chromium, chromedriver) paths; skips the test naming whatever is missing."""

@@ -122,3 +122,31 @@ def test_no_library_module_is_over_400_lines_without_a_reason():
         if _too_long(text):
             too_long.append(f"{module} ({len(text.splitlines())} lines)")
     assert too_long == [], "modules over 400 lines: " + ", ".join(too_long)
+
+
+def readme_layout_modules():
+    """The library modules the README's layout block lists, as paths under wbimp_drake/
+    (read from its indentation: two spaces a folder level)."""
+    text = (PACKAGE.parent / "README.md").read_text()
+    block = text[text.index("## Layout"):]
+    start = block.index("```\nwbimp_drake/") + 4
+    block = block[start : block.index("\n```", start)]
+    folders, listed = [], set()
+    for line in block.splitlines()[1:]:
+        stripped = line.lstrip(" ")
+        depth = (len(line) - len(stripped)) // 2 - 1
+        if depth < 0:  # the folders after wbimp_drake/ (models/, diagrams/, ...)
+            break
+        name = re.split(r"\s", stripped, maxsplit=1)[0]
+        folders = folders[:depth]
+        if name.endswith("/"):
+            folders.append(name[:-1])
+        else:
+            listed.add("/".join(folders + [name]))
+    return listed
+
+
+def test_the_readme_layout_lists_every_library_module():
+    listed = readme_layout_modules()
+    assert sorted(set(_library_modules()) - listed) == [], "modules the README's layout lacks"
+    assert sorted(listed - set(_library_modules())) == [], "README lists modules that are gone"

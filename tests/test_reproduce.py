@@ -1,25 +1,10 @@
 """``wbimp reproduce`` end to end, on a small manifest: one map per map study, one
 experiment on one platform, cut short."""
 
-import dataclasses
 import json
 
-from wbimp_drake.studies.reproduce import MANIFEST, reproduce
-
-SMALL = dataclasses.replace(
-    MANIFEST,
-    fig4=dataclasses.replace(MANIFEST.fig4, labels=("K_1",)),
-    justin_maps=dataclasses.replace(MANIFEST.justin_maps, run_postures=()),
-    experiments=dataclasses.replace(
-        MANIFEST.experiments,
-        experiments=tuple(e for e in MANIFEST.experiments.experiments if e.scenario == "justin_e3.yaml"),
-        platforms=("ideal",),
-    ),
-    lag_maps=dataclasses.replace(MANIFEST.lag_maps, labels=("lag_20_delay_0.2",)),
-    hardware_region=dataclasses.replace(
-        MANIFEST.hardware_region, quick_bandwidths=(20.0,), quick_delays=(0.0,)
-    ),
-)
+from small_manifest import SMALL
+from wbimp_drake.studies.reproduce import reproduce
 
 
 def test_reproduce_writes_every_study_and_the_index(tmp_path):
