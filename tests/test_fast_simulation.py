@@ -232,16 +232,15 @@ def test_compiled_commands_equal_the_numpy_path(justin, monkeypatch, acting):
         np.testing.assert_allclose(compiled, python, rtol=1e-14, atol=1e-14 * np.abs(python).max())
 
 
-def test_rigid_body_terms_kinetic_energy(justin):
-    _, robot_plants = justin
+def test_prescribed_base_kinetic_energy_is_the_plants(justin):
+    scenario, robot_plants = justin
     plant = robot_plants.float_plant
-    context = plant.CreateDefaultContext()
+    base = PrescribedBase(robot_plants, scenario.platform)
+    context, plant_context = base.CreateDefaultContext(), plant.CreateDefaultContext()
     for x, _ in random_states(robot_plants.model, 3, seed=10):
-        plant.SetPositionsAndVelocities(context, x)
-        v = x[robot_plants.model.num_positions :]
-        terms = RigidBodyTerms(plant.CalcMassMatrix(context), None, None, x, v)
-        assert terms.kinetic_energy == pytest.approx(plant.EvalKineticEnergy(context), rel=1e-13)
-    assert RigidBodyTerms(np.eye(2), None, None).kinetic_energy is None
+        context.SetContinuousState(x)
+        plant.SetPositionsAndVelocities(plant_context, x)
+        assert base.EvalKineticEnergy(context) == pytest.approx(plant.EvalKineticEnergy(plant_context), rel=1e-14)
 
 
 @pytest.mark.parametrize("kind", ["ideal", "lag"])

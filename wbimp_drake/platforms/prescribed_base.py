@@ -135,24 +135,16 @@ class RigidBodyTerms:
     """M, C v and tau_g of the plant at one state x (and x itself, if given): M vdot +
     C v = tau_g + tau_applied."""
 
-    __slots__ = ("M", "Cv", "g", "x", "_v", "_kinetic_energy", "plant_context")
+    __slots__ = ("M", "Cv", "g", "x", "plant_context")
 
-    def __init__(self, M, Cv, g, x=None, v=None, plant_context=None):
+    def __init__(self, M, Cv, g, x=None, plant_context=None):
         # PrescribedBase's: the plant context it computes the terms in.
         self.plant_context = plant_context
-        self.update(M, Cv, g, x, v)
+        self.update(M, Cv, g, x)
 
-    def update(self, M, Cv, g, x=None, v=None):
-        """Holds the terms of another state (v: its velocities)."""
-        self.M, self.Cv, self.g, self.x, self._v = M, Cv, g, x, v
-        self._kinetic_energy = None
-
-    @property
-    def kinetic_energy(self):
-        """1/2 v^T M v (None without the velocities v), computed on first use."""
-        if self._kinetic_energy is None and self._v is not None:
-            self._kinetic_energy = 0.5 * self._v @ (self.M @ self._v)
-        return self._kinetic_energy
+    def update(self, M, Cv, g, x=None):
+        """Holds the terms of another state."""
+        self.M, self.Cv, self.g, self.x = M, Cv, g, x
 
 
 class PrescribedBase(LeafSystem):
@@ -262,7 +254,8 @@ class PrescribedBase(LeafSystem):
         return context.get_continuous_state_vector().CopyToVector()[: self._n]
 
     def EvalKineticEnergy(self, context):
-        return self._terms.Eval(context).kinetic_energy
+        # The plant's, from the kinematics the terms left in their plant context.
+        return self._plant.EvalKineticEnergy(self._terms.Eval(context).plant_context)
 
     # --- dynamics ------------------------------------------------------------------
 
@@ -275,7 +268,7 @@ class PrescribedBase(LeafSystem):
         pc = terms.plant_context
         plant.SetPositionsAndVelocities(pc, x[: self._n])
         terms.update(plant.CalcMassMatrix(pc), plant.CalcBiasTerm(pc),
-                     plant.CalcGravityGeneralizedForces(pc), x, x[self._npos : self._n])
+                     plant.CalcGravityGeneralizedForces(pc), x)
 
     def _push_generalized_force(self, context):
         """J^T F of the push at the TCP at the state (zero while nobody pushes)."""
