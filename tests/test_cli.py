@@ -129,6 +129,13 @@ def test_reproduce_refuses_workers_below_one(tmp_path, capsys, workers):
     assert not (tmp_path / "out").exists()
 
 
+def test_reproduce_refuses_an_unknown_section(tmp_path, capsys):
+    assert cli.main(["reproduce", "--sections", "paper,nope", "--out", str(tmp_path / "out")]) == 2
+    error = capsys.readouterr().err.strip().splitlines()
+    assert len(error) == 1 and error[0].startswith("wbimp reproduce: error: --sections: 'nope' is not a section")
+    assert not (tmp_path / "out").exists()
+
+
 def test_a_map_interrupted_after_its_npz_leaves_nothing(tmp_path, monkeypatch, capsys):
     from wbimp_drake.output import plots
 

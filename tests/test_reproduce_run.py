@@ -1,5 +1,6 @@
 """wbimp_drake.studies.reproduce.run: the driver, with every study stood in for."""
 
+import dataclasses
 import json
 import types
 
@@ -8,7 +9,7 @@ import pytest
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.studies.reproduce import run
 from wbimp_drake.studies.reproduce.claims import Claim
-from wbimp_drake.studies.reproduce.manifest import MANIFEST
+from wbimp_drake.studies.reproduce.manifest import MANIFEST, SECTION_GROUPS, parse_sections
 
 SECTIONS = ("fig4_entries", "justin_entries", "lag_entries", "hardware_region_entries",
             "observer_entries", "robustness_entries", "sampled_margins_entries",
@@ -85,3 +86,27 @@ def test_an_invalid_manifest_writes_nothing(tmp_path, stand_ins):
     with pytest.raises(ConfigError, match=r"^justin_maps.run_postures: 'x' is the last posture of nope.yaml"):
         run.reproduce(tmp_path / "out", manifest=manifest)
     assert not (tmp_path / "out").exists()
+
+
+def test_sections_run_alone_and_keep_the_page_order(tmp_path, stand_ins):
+    claims = run.reproduce(tmp_path / "out", quick=True, workers=1, sections=("experiments", "robustness"))
+    assert [group["section"] for group in claims] == [
+        *[f"experiment {e.scenario} {p}" for p in MANIFEST.experiments.platforms
+          for e in MANIFEST.experiments.experiments],
+        "robustness_entries"]
+    assert "fig4_entries" not in stand_ins and "observer_entries" not in stand_ins
+    names = {task.name for task in run.reproduction_tasks(dataclasses.replace(MANIFEST, sections=("observers",)))}
+    assert names == {"maps", "observer margins and base pushes", "observers"}
+    # Without the experiments Justin's maps are drawn at the scenario's posture only.
+    paper_maps = dataclasses.replace(MANIFEST, sections=("justin_maps",))
+    assert paper_maps.run_postures() == ()
+
+
+def test_an_unknown_section_is_refused_in_one_line(tmp_path, stand_ins):
+    with pytest.raises(ConfigError, match=r"^--sections: 'maps' is not a section; choose from paper, "):
+        parse_sections("paper,maps")
+    assert parse_sections("beyond, fig4") == ("fig4",) + SECTION_GROUPS["beyond"]
+    with pytest.raises(ConfigError, match=r"^sections: \['x'\]"):
+        run.reproduce(tmp_path / "out", sections=("x",))
+    assert not (tmp_path / "out").exists()
+

@@ -103,6 +103,10 @@ def make_parser():
     reproduce.add_argument("--workers", type=int, metavar="N",
                            help="studies run side by side on N processes (default: the core "
                            "count); 1 runs them one after the other in this process")
+    reproduce.add_argument("--sections", metavar="LIST",
+                           help="comma-separated sections to run (default: all): paper (fig4, "
+                           "justin_maps, experiments), beyond (lag_maps, hardware_region, "
+                           "observers, robustness, sampled_margins, another_robot), or any of these")
     return parser
 
 
@@ -224,8 +228,11 @@ def run_robot(args):
 def run_reproduce(args):
     from wbimp_drake.output.files import output_directory
     from wbimp_drake.studies.reproduce import reproduce
+    from wbimp_drake.studies.reproduce.manifest import parse_sections
 
-    reproduce(output_directory(args.out), quick=args.quick, workers=args.workers, show_progress=True)
+    sections = None if args.sections is None else parse_sections(args.sections)
+    reproduce(output_directory(args.out), quick=args.quick, workers=args.workers, sections=sections,
+              show_progress=True)
     return 0
 
 

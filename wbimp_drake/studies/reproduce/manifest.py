@@ -125,9 +125,31 @@ class LagMaps:
     claims: tuple = (claims.lag_unstable_region_grows, claims.lag_compensation_verdict)
 
 
+# The manifest's sections in the page's order; ``wbimp reproduce --sections`` names them
+# (or a group of SECTION_GROUPS).
+SECTIONS = ("fig4", "justin_maps", "experiments", "lag_maps", "hardware_region", "observers",
+            "robustness", "sampled_margins", "another_robot")
+SECTION_GROUPS = {"paper": SECTIONS[:3], "beyond": SECTIONS[3:], "all": SECTIONS}
+
+
+def parse_sections(text):
+    """The sections of a comma-separated list of SECTIONS or SECTION_GROUPS, in the
+    page's order; a name that is neither is a ConfigError."""
+    chosen = set()
+    for name in (part.strip() for part in text.split(",")):
+        if name in SECTION_GROUPS:
+            chosen.update(SECTION_GROUPS[name])
+        elif name in SECTIONS:
+            chosen.add(name)
+        else:
+            raise ConfigError(f"--sections: {name!r} is not a section; choose from "
+                              f"{', '.join([*SECTION_GROUPS, *SECTIONS])}")
+    return tuple(section for section in SECTIONS if section in chosen)
+
+
 @dataclasses.dataclass(frozen=True)
 class Manifest:
-    """The studies of the reproduction, and whether to run them quickly."""
+    """The studies of the reproduction, which sections run, and whether quickly."""
 
     fig4: Fig4Maps = Fig4Maps()
     justin_maps: JustinMaps = JustinMaps()
@@ -141,6 +163,7 @@ class Manifest:
     # The named admittances marked on Justin's maps and linearized exactly there:
     # (label, scenario file whose admittance it is).
     admittances: tuple = (("Table 3", "justin.yaml"), ("E3", "justin_e3.yaml"))
+    sections: tuple = SECTIONS  # the ones to run (Justin's run-posture maps need experiments)
     quick: bool = False
     quick_grid_points: int = 9
     quick_duration: float = 1.5  # s
@@ -160,9 +183,20 @@ class Manifest:
         """(label, AdmittanceConfig) of each named admittance."""
         return [(label, scenario_file(name).admittance) for label, name in self.admittances]
 
+    def runs(self, section):
+        """Whether the section (one of SECTIONS) runs."""
+        return section in self.sections
+
+    def run_postures(self):
+        """Justin's run postures that this manifest maps (none without the experiments)."""
+        return self.justin_maps.run_postures if self.runs("experiments") else ()
+
     def validate(self):
-        """Checks the experiments' platform kinds, and that every run a posture comes
-        from is one the manifest simulates."""
+        """Checks the sections, the experiments' platform kinds, and that every run a
+        posture comes from is one the manifest simulates."""
+        unknown = [section for section in self.sections if section not in SECTIONS]
+        if unknown or not self.sections:
+            raise ConfigError(f"sections: {unknown or 'none'} (choose from {', '.join(SECTIONS)})")
         for platform in self.experiments.platforms:
             platform_overrides(platform, field="experiments.platforms")
         scenarios = {e.scenario for e in self.experiments.experiments}

@@ -23,10 +23,12 @@ from wbimp_drake.studies.reproduce.page import write_index
 from wbimp_drake.studies.reproduce.schedule import Task, run_tasks
 
 
-def reproduce(out_dir, quick=False, *, manifest=MANIFEST, workers=None, show_progress=False):
-    """Runs every study of ``manifest`` (quickly if ``quick``, or if the manifest says
-    so) on ``workers`` processes (default: one per CPU; 1 runs them in this process);
-    writes figures, recordings, claims.json and index.html into out_dir.
+def reproduce(out_dir, quick=False, *, manifest=MANIFEST, workers=None, sections=None,
+              show_progress=False):
+    """Runs the studies of ``manifest`` (quickly if ``quick``, or if the manifest says
+    so; only ``sections`` of manifest.SECTIONS if given) on ``workers`` processes
+    (default: one per CPU; 1 runs them in this process); writes figures, recordings,
+    claims.json and index.html into out_dir.
 
     Returns:
         the claims.json groups: [{"section", "result", "claims": [Claim.record()]}].
@@ -36,6 +38,8 @@ def reproduce(out_dir, quick=False, *, manifest=MANIFEST, workers=None, show_pro
         raise ConfigError(f"--workers must be a whole number >= 1, got {workers!r}")
     if quick:
         manifest = dataclasses.replace(manifest, quick=True)
+    if sections is not None:
+        manifest = dataclasses.replace(manifest, sections=tuple(sections))
     manifest.validate()
     out_dir = make_directory(output_directory(out_dir))
     results, seconds = run_tasks(manifest, out_dir, reproduction_tasks(manifest),
@@ -59,42 +63,47 @@ def _experiment_name(experiment, platform):
 
 
 def reproduction_tasks(manifest):
-    """The manifest's studies as schedule Tasks; ``cost`` is about the CPU seconds
-    each took on the development machine (it sets the order they start in, no more)."""
+    """The manifest's studies as schedule Tasks, of its sections; ``cost`` is about
+    the CPU seconds each took on the development machine (it sets the order they
+    start in, no more)."""
     experiments = manifest.experiments
-    runs = [
-        Task(_experiment_name(experiment, platform), experiment_study, (index, platform),
-             cost=12.0 + 8.0 * bool(experiment.limited))
-        for platform in experiments.platforms
-        for index, experiment in enumerate(experiments.experiments)
-    ]
     index = {e.scenario: i for i, e in enumerate(experiments.experiments)}
-    postures = manifest.justin_maps.run_postures
-    return runs + [
-        Task("maps", _map_studies, cost=58.0),
-        Task("justin maps at run postures", _justin_maps_at_run_postures, cost=5.0 * len(postures),
-             needs=tuple(_experiment_name(experiments.experiments[index[p.scenario]], p.platform)
-                         for p in postures)),
-        Task("hardware region", hardware_region_entries, cost=22.0),
-        Task("observer margins and base pushes", _observer_runs, cost=25.0),
-        Task("observers", _observers, needs=("maps", "observer margins and base pushes"), cost=1.0),
-        *[Task(f"robustness {key}", _robustness_sweep, (key,), cost=36.0) for key in SWEEPS],
-        Task("robustness", _robustness, needs=tuple(f"robustness {key}" for key in SWEEPS), cost=2.0),
-        Task("sampled margins", sampled_margins_entries, cost=11.0),
-        Task("another robot", another_robot_entries, cost=33.0),
-    ]
+    postures = manifest.run_postures()
+    maps = {"fig4", "justin_maps", "lag_maps", "observers"} & set(manifest.sections)
+    tasks = {
+        "experiments": [
+            Task(_experiment_name(experiment, platform), experiment_study, (i, platform),
+                 cost=12.0 + 8.0 * bool(experiment.limited))
+            for platform in experiments.platforms for i, experiment in enumerate(experiments.experiments)],
+        "maps": [Task("maps", _map_studies, cost=58.0)] if maps else [],
+        "justin_maps": [Task(
+            "justin maps at run postures", _justin_maps_at_run_postures, cost=5.0 * len(postures),
+            needs=tuple(_experiment_name(experiments.experiments[index[p.scenario]], p.platform)
+                        for p in postures))],
+        "hardware_region": [Task("hardware region", hardware_region_entries, cost=22.0)],
+        "observers": [
+            Task("observer margins and base pushes", _observer_runs, cost=25.0),
+            Task("observers", _observers, needs=("maps", "observer margins and base pushes"), cost=1.0)],
+        "robustness": [
+            *[Task(f"robustness {key}", _robustness_sweep, (key,), cost=36.0) for key in SWEEPS],
+            Task("robustness", _robustness, needs=tuple(f"robustness {key}" for key in SWEEPS), cost=2.0)],
+        "sampled_margins": [Task("sampled margins", sampled_margins_entries, cost=11.0)],
+        "another_robot": [Task("another robot", another_robot_entries, cost=33.0)],
+    }
+    return [task for section in ("maps", *manifest.sections) for task in tasks.get(section, [])]
 
 
 def page_entries(manifest, results):
     """The tasks' entries in the page's order: the paper's studies, then beyond it."""
-    maps = results["maps"]
-    entries = maps["fig4"] + maps["justin"] + results["justin maps at run postures"]
-    for platform in manifest.experiments.platforms:
-        for experiment in manifest.experiments.experiments:
-            entries += results[_experiment_name(experiment, platform)][0]
-    entries += maps["lag"]
+    maps = results.get("maps", {})
+    entries = maps.get("fig4", []) + maps.get("justin", []) + results.get("justin maps at run postures", [])
+    if manifest.runs("experiments"):
+        for platform in manifest.experiments.platforms:
+            for experiment in manifest.experiments.experiments:
+                entries += results[_experiment_name(experiment, platform)][0]
+    entries += maps.get("lag", [])
     for name in ("hardware region", "observers", "robustness", "sampled margins", "another robot"):
-        entries += results[name]
+        entries += results.get(name, [])
     return entries
 
 
@@ -105,17 +114,17 @@ def _map_studies(manifest, out_dir):
     """Fig. 4, Justin's map at its own posture, on the lag platforms and with the
     disturbance observer: one map cache (the lag study's reference is Justin's map,
     and the observer study's maps without observer are the lag study's)."""
-    maps = MapCache()
-    return {"fig4": fig4_entries(manifest, maps, out_dir),
-            "justin": justin_entries(manifest, maps, out_dir),
-            "lag": lag_entries(manifest, maps, out_dir),
-            "observer_shares": observer_map_shares(manifest, maps)}
+    maps, runs = MapCache(), manifest.runs
+    return {"fig4": fig4_entries(manifest, maps, out_dir) if runs("fig4") else [],
+            "justin": justin_entries(manifest, maps, out_dir) if runs("justin_maps") else [],
+            "lag": lag_entries(manifest, maps, out_dir) if runs("lag_maps") else [],
+            "observer_shares": observer_map_shares(manifest, maps) if runs("observers") else None}
 
 
 def _justin_maps_at_run_postures(manifest, out_dir, *experiments):
     """Justin's maps at the last postures of runs; ``experiments``: the results
     (entries, last posture) of the runs named in justin_maps.run_postures."""
-    postures = {p.name: result[1] for p, result in zip(manifest.justin_maps.run_postures, experiments)}
+    postures = {p.name: result[1] for p, result in zip(manifest.run_postures(), experiments)}
     return justin_entries(manifest, MapCache(), out_dir, postures) if postures else []
 
 
