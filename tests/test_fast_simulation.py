@@ -17,6 +17,7 @@ from wbimp_drake.common import jit
 from wbimp_drake.control.admittance import AdmittanceSystem
 from wbimp_drake.control.fast_controller import FastImpedanceController
 from wbimp_drake.control.impedance import WholeBodyImpedanceController
+from wbimp_drake.control.tcp_commands import TcpMotionConfig, TcpTrajectory
 from wbimp_drake.loop import fast_simulation
 from wbimp_drake.loop.simulation import simulate
 from wbimp_drake.platforms.prescribed_base import PrescribedBase, RigidBodyTerms, cholesky_solve
@@ -450,3 +451,23 @@ def test_every_scenario_field_is_decided_on_the_fast_path():
         assert fields == FAST_PATH_DECIDED[schema.__name__], (
             f"{schema.__name__}: new or removed fields {fields ^ FAST_PATH_DECIDED[schema.__name__]}; "
             "decide in loop/fast_simulation.py's fast_path_unsupported, then list them here")
+
+
+@pytest.mark.parametrize("start, duration", [(0.5, 2.0), (0.0, 1.5), (0.3, 0.0)])
+def test_tcp_trajectory_source_is_tcp_trajectory(start, duration):
+    """The fast path's C++ source of the desired TCP pose equals TcpTrajectory: exactly
+    before and after the motion and where it starts, to 2e-15 m along it (a quintic
+    fitted to its poses), the orientation exactly."""
+    pose = np.r_[0.5, -0.3, 1.1, 0.8, 0.2, 0.4, np.sqrt(1 - 0.84)]
+    motion = TcpMotionConfig(displacement=[0.3, -0.1, 0.05], start=start, duration=duration)
+    systems = [TcpTrajectory(pose, motion), fast_simulation.tcp_trajectory_source(pose, motion)]
+    contexts = [system.CreateDefaultContext() for system in systems]
+    rng = np.random.default_rng(11)
+    for t in np.r_[np.arange(0.0, 3.0, 1e-3), rng.uniform(0.0, 5.0, 200)]:
+        expected, actual = [], []
+        for system, context, values in zip(systems, contexts, (expected, actual)):
+            context.SetTime(t)
+            values.extend(system.get_output_port().Eval(context))
+        moving = motion.is_active() and start < t < start + duration
+        np.testing.assert_allclose(actual[:3], expected[:3], rtol=0, atol=2e-15 if moving else 0.0)
+        np.testing.assert_array_equal(actual[3:], expected[3:])

@@ -13,7 +13,10 @@ cost per step:
   MultibodyPlant's forward dynamics;
 - on the type (1,2) platform the plant stays, and the platform's velocity law,
   wheel loops and base servo are one system (platforms/type12/fast_platform.py) on
-  numba kernels of velocity_law.py (velocity_law_kernels.py).
+  numba kernels of velocity_law.py (velocity_law_kernels.py);
+- on the prescribed base, the plant evaluations run on the robot with its welded
+  groups merged (robot/merged_welds.py);
+- the desired TCP path is a C++ TrajectorySource of TcpTrajectory's poses.
 
 What it does not simulate, ``fast_path_unsupported`` names, and build_simulation
 then builds the Drake loop. Linearize and the pole maps keep the scalar-convertible
@@ -33,9 +36,12 @@ from pydrake.systems.primitives import (
     LinearSystem,
     LogVectorOutput,
     Multiplexer,
+    TrajectorySource,
     ZeroOrderHold,
 )
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
+from pydrake.polynomial import Polynomial
+from pydrake.trajectories import PiecewisePolynomial
 
 from wbimp_drake.control.admittance import AdmittanceSystem, validate_admittance
 from wbimp_drake.control.fast_controller import FastImpedanceController
@@ -150,6 +156,39 @@ def nominal_tcp_pose(robot_plants):
     return pose_vector(plant.GetFrameByName(robot_plants.model.tcp_frame).CalcPoseInWorld(context))
 
 
+def tcp_trajectory_source(start_pose, config):
+    """TcpTrajectory's desired TCP poses as a TrajectorySource, evaluated without a
+    Python call per control step: exactly TcpTrajectory's before and after the motion
+    and where it starts; along it, the quintic fitted to TcpTrajectory's own poses at
+    five nodes, which is the minimum-jerk path to rounding (2e-15 m,
+    tests/test_fast_simulation.py)."""
+    python = TcpTrajectory(start_pose, config)
+    context = python.CreateDefaultContext()
+
+    def poses(times):
+        columns = []
+        for t in times:
+            context.SetTime(t)
+            columns.append(python.get_output_port().Eval(context))
+        return np.column_stack(columns)
+
+    def constant(pose):
+        return np.array([[Polynomial(value)] for value in pose], dtype=object)
+
+    if not config.is_active():
+        return TrajectorySource(PiecewisePolynomial([constant(poses([0.0])[:, 0])], [0.0, 1.0]))
+    begin, end = config.start, config.start + config.duration
+    first, last = poses([begin])[:, 0], poses([end])[:, 0]
+    tau = 0.5 * config.duration * (1.0 - np.cos(np.pi * np.arange(1, 6) / 5))  # Chebyshev
+    # pose(begin + tau) - first = sum_k c_k tau^k, k = 1..5 (the quaternion's c_k are 0).
+    c = np.linalg.solve(np.vander(tau, 6, increasing=True)[:, 1:], (poses(begin + tau).T - first))
+    path = np.array([[Polynomial(np.r_[first[i], c[:, i]])] for i in range(first.size)], dtype=object)
+    segments, breaks = [path, constant(last)], [begin, end, end + 1.0]
+    if begin > 0:
+        segments, breaks = [constant(first)] + segments, [0.0] + breaks
+    return TrajectorySource(PiecewisePolynomial(segments, breaks))
+
+
 def build_fast_simulation(scenario, *, meshcat=None):
     """build_simulation's (diagram, systems, loggers, visualizer), on the fast path;
     None where ``fast_path_unsupported`` says why not."""
@@ -170,7 +209,7 @@ def build_fast_simulation(scenario, *, meshcat=None):
 
     start_pose = nominal_tcp_pose(robot_plants)
     check_workspace(robot_plants, start_pose, scenario.tcp_motion)
-    trajectory = builder.AddNamedSystem("tcp_trajectory", TcpTrajectory(start_pose, scenario.tcp_motion))
+    trajectory = builder.AddNamedSystem("tcp_trajectory", tcp_trajectory_source(start_pose, scenario.tcp_motion))
     builder.Connect(trajectory.get_output_port(), loop.controller.get_tcp_des_input_port())
     loggers = _add_loggers(builder, scenario.simulation.log_period, loop, state, trajectory)
     _add_push(builder, scenario, loop, state, start_pose, loggers)
