@@ -340,8 +340,9 @@ def divergence_check(systems, config):
         tau_q = tau_q_port.Eval(found[1])
         plant_context = found[2]
         energy = plant.EvalKineticEnergy(plant_context)
-        # The common case first, in few numpy calls (a NaN state fails energy <= max).
-        if energy <= max_energy and (np.abs(tau_q) < torque_bound).all():
+        # The common case first, in three numpy calls (a NaN state fails energy <= max;
+        # logical_and.reduce is all() without ndarray.all's Python-level wrapper).
+        if energy <= max_energy and np.logical_and.reduce(np.abs(tau_q) < torque_bound):
             return ""
         state = plant.GetPositionsAndVelocities(plant_context)
         if not np.all(np.isfinite(state)):
