@@ -3,15 +3,19 @@
 Prints one JSON line: the CPU seconds (best of --repeats, ``time.process_time``) of
 each figure ``wbimp run`` writes (tcp, energy, base, joint, snapshots, as
 studies/whole_body_run.py calls them) and of the reproduction's comparison figure
-(with and without compensation overlaid), and their total. The logs are E1 on
+(with and without compensation overlaid), and their total; and, apart from the total,
+of two pole maps as the reproduction draws them (Justin's with the Table 3 and E3
+admittances marked, Fig. 4's 3-DOF map at K = 1 N/m; log axes both, on the shipped
+scenarios' grids or --grid points per axis). The logs are E1 on
 Rollin' Justin, --duration simulated seconds on the fast path, one run with and one
 without compensation; the five run figures draw the one with. ``wbimp reproduce``
 draws the five figures 21 times and the comparison 9 times, so ``total_cpu_s`` is
 about what one run costs in figures there. ``first_total_cpu_s`` is the same for the
 first draw of each figure in the process, as in a ``wbimp run`` of one scenario.
---out keeps the PNGs of the last repeat, to look at.
+``wbimp reproduce`` draws about 13 pole maps. --out keeps the PNGs of the last
+repeat, to look at.
 
-    python scripts/bench_figures.py [--duration 3] [--repeats 3] [--out DIR]
+    python scripts/bench_figures.py [--duration 3] [--repeats 3] [--grid N] [--out DIR]
 """
 
 import argparse
@@ -23,6 +27,7 @@ import time
 from pathlib import Path
 
 from wbimp_drake.analysis.energy import analyze_run
+from wbimp_drake.analysis.polemap import compute_polemap
 from wbimp_drake.loop.simulation import simulate
 from wbimp_drake.output import plots
 from wbimp_drake.robot.model import RobotPlants
@@ -69,6 +74,27 @@ def figure_calls(scenario, runs, robot_plants):
     }
 
 
+def polemap_calls(grid=None):
+    """{figure name: function(path)}: Justin's and Fig. 4's pole maps (``grid`` points
+    per axis, or the scenarios' own), drawn as the reproduction draws them."""
+    admittances = {label: load_scenario(shipped_scenario(name)).admittance
+                   for label, name in [("Table 3", "justin.yaml"), ("E3", "justin_e3.yaml")]}
+    markers = {label: (config.mass[0], config.damping[0]) for label, config in admittances.items()}
+    maps = {}
+    for name, filename in [("justin", "justin.yaml"), ("fig4", "fig4_linear3dof.yaml")]:
+        scenario = load_scenario(shipped_scenario(filename))
+        if grid:
+            scenario.polemap.m_adm.n = scenario.polemap.d_adm.n = grid
+        maps[name] = compute_polemap(scenario, show_progress=False)
+    return {
+        "polemap_justin": lambda path: plots.plot_polemap(
+            maps["justin"], path, title="Rollin' Justin (reference): M_adm, D_adm scaled at Table "
+            "3's ratios", markers=markers),
+        "polemap_fig4": lambda path: plots.plot_polemap(
+            maps["fig4"], path, title="Fig. 4: 3-DOF linear robot, K = 1 N/m"),
+    }
+
+
 def cpu_seconds(draw, path, repeats):
     """(the first draw's CPU seconds, the best draw's)."""
     times = []
@@ -83,21 +109,28 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=3.0, help="simulated seconds of E1")
     parser.add_argument("--repeats", type=int, default=3, help="draws per figure (best counts)")
+    parser.add_argument("--grid", type=int, help="pole map points per axis (default: the "
+                        "scenarios' own)")
     parser.add_argument("--out", type=Path, help="keep the PNGs here")
     args = parser.parse_args()
     result = {"duration": args.duration, "repeats": args.repeats,
               "machine": platform.processor() or platform.machine(), "cpus": os.cpu_count(),
               "load_average": round(os.getloadavg()[0], 2)}
     calls = figure_calls(*e1_runs(args.duration))
+    maps = polemap_calls(args.grid)
     with tempfile.TemporaryDirectory() as scratch:
         out = args.out or Path(scratch)
         out.mkdir(parents=True, exist_ok=True)
         seconds = {name: cpu_seconds(draw, out / f"{name}.png", args.repeats)
                    for name, draw in calls.items()}
+        map_seconds = {name: cpu_seconds(draw, out / f"{name}.png", args.repeats)
+                       for name, draw in maps.items()}
     for name, (_, best) in seconds.items():
         result[f"{name}_cpu_s"] = round(best, 3)
     result["total_cpu_s"] = round(sum(best for _, best in seconds.values()), 3)
     result["first_total_cpu_s"] = round(sum(first for first, _ in seconds.values()), 3)
+    for name, (_, best) in map_seconds.items():
+        result[f"{name}_cpu_s"] = round(best, 3)
     result["load_average_end"] = round(os.getloadavg()[0], 2)
     print(json.dumps(result))
 

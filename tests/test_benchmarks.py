@@ -48,12 +48,12 @@ def test_bench_step():
 
 
 def test_bench_figures(tmp_path):
-    report = run_script("bench_figures.py", "--duration", "0.3", "--repeats", "1",
+    report = run_script("bench_figures.py", "--duration", "0.3", "--repeats", "1", "--grid", "5",
                         "--out", str(tmp_path))
     names = ("tcp", "energy", "base", "joint", "snapshots", "comparison")
-    for name in names:
+    for name in (*names, "polemap_justin", "polemap_fig4"):
         assert report[f"{name}_cpu_s"] > 0
         assert (tmp_path / f"{name}.png").read_bytes().startswith(b"\x89PNG")
-    total = sum(report[f"{name}_cpu_s"] for name in names)
+    total = sum(report[f"{name}_cpu_s"] for name in names)  # the run's figures, no pole map
     assert abs(report["total_cpu_s"] - total) < 0.01
     assert report["first_total_cpu_s"] == pytest.approx(report["total_cpu_s"], abs=0.01)  # one draw
