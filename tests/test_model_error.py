@@ -110,6 +110,22 @@ def test_a_random_draw_changes_every_massive_body_and_only_the_controller():
     assert loop.systems.robot_plants.link_errors == []  # the platform's plants are the true ones
 
 
+@pytest.mark.parametrize("config", [
+    ModelErrorConfig(seed=7),
+    ModelErrorConfig(draw="fixed", seed=2),
+    ModelErrorConfig(mass_scale=-0.0, com_shift=0.0, seed=1),
+])
+def test_an_inactive_error_is_canonically_none_whatever_its_seed(config):
+    assert config.canonical() == ModelErrorConfig()
+    assert RobotPlants(Scenario().robot, config).link_errors == []  # it draws nothing
+
+
+def test_an_active_error_is_its_own_canonical_form():
+    config = ModelErrorConfig(mass_scale=0.1, seed=3, draw="fixed")
+    canonical = config.canonical()
+    assert canonical == config and canonical is not config
+
+
 def test_the_fast_simulation_falls_back_with_a_model_error():
     scenario = linear3dof(0.2)
     scenario.simulation.control_period = 1e-3

@@ -55,6 +55,12 @@ class ModelErrorConfig:
     def is_active(self):
         return bool(self.mass_scale or self.com_shift or self.inertia_scale)
 
+    def canonical(self):
+        """The config of the same controller model with nothing that cannot matter: an
+        inactive error is no error whatever its seed and draw (the controller's plants
+        then keep the robot's inertias), so it is the default config."""
+        return dataclasses.replace(self) if self.is_active() else ModelErrorConfig()
+
     def validate(self):
         if self.draw not in DRAWS:
             raise ConfigError(
