@@ -1,5 +1,7 @@
 """Small sweep files for the tests of wbimp_drake/studies/sweep/ (3-DOF, 7 x 6 grids)."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -29,6 +31,32 @@ def write_sweep(directory, stiffnesses=STIFFNESSES, extra=()):
     variants = "\n".join(f'  - ["impedance.stiffness=[{k}]"{others}]' for k in stiffnesses)
     path = directory / "sweep.yaml"
     path.write_text(SWEEP.format(variants=variants))
+    return path
+
+
+# Variants that compute the same in threes and twos: the model error is inactive
+# (every scale 0) in all but the last two, so its seed and draw draw nothing; the
+# last two differ only in an active error's seed.
+DUPLICATES = [
+    ["impedance.stiffness=[1.0]", "impedance.model_error.seed=0"],
+    ["impedance.stiffness=[1.0]", "impedance.model_error.seed=1"],
+    ["impedance.stiffness=[2.0]", "impedance.model_error.seed=2"],
+    ["impedance.stiffness=[1.0]", "impedance.model_error.draw=fixed"],
+    ["impedance.stiffness=[2.0]"],
+    ["impedance.model_error.mass_scale=0.3", "impedance.model_error.seed=0"],
+    ["impedance.model_error.mass_scale=0.3", "impedance.model_error.seed=1"],
+]
+# Per variant of DUPLICATES, the first that computes the same.
+DUPLICATES_COMPUTED_AS = [0, 0, 2, 0, 2, 5, 6]
+
+
+def write_variants(directory, variants):
+    """A sweep of the given variants (lists of overrides) on the 3-DOF robot."""
+    directory.mkdir(parents=True, exist_ok=True)
+    (directory / "base.yaml").write_text(BASE_SCENARIO)
+    lines = "\n".join(f"  - {json.dumps(variant)}" for variant in variants)
+    path = directory / "sweep.yaml"
+    path.write_text(SWEEP.format(variants=lines))
     return path
 
 

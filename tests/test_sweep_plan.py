@@ -6,13 +6,15 @@ import pytest
 
 from pydrake.common.yaml import yaml_load_typed
 
-from sweep_files import STIFFNESSES, write_sweep
+from sweep_files import DUPLICATES, DUPLICATES_COMPUTED_AS, STIFFNESSES, write_sweep, write_variants
 from wbimp_drake import cli
 from wbimp_drake.analysis import polemap
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.scenario.loading import load_scenario, preset, shipped_scenario
 from wbimp_drake.scenario.schema import Scenario
+from wbimp_drake.scenario.overrides import apply_overrides
 from wbimp_drake.studies.sweep import SweepConfig, load_sweep_config, plan_sweep, run_sweep
+from wbimp_drake.studies.sweep.plan import computation_key
 
 
 def test_each_variant_is_the_base_with_its_overrides(tmp_path):
@@ -124,3 +126,63 @@ def test_the_shipped_justin_posture_sweep_resolves():
     assert postures[0] == load_scenario(shipped_scenario("justin.yaml")).robot.posture
     assert postures[1][4:6] == [-0.6, 1.2]
     assert postures[2][4:6] == [0.0, 0.4]
+
+
+def model_error(*assignments):
+    return [f"impedance.model_error.{a}" for a in assignments]
+
+
+@pytest.mark.parametrize(
+    "first, second, same",
+    [
+        # Inactive (every scale 0): the seed and the draw draw nothing.
+        (model_error("seed=0"), model_error("seed=7"), True),
+        (model_error("seed=3"), model_error("draw=fixed", "seed=1"), True),
+        (model_error("mass_scale=0.0", "seed=2"), [], True),
+        # Active: another seed is another draw, and another scale another model.
+        (model_error("mass_scale=0.1", "seed=0"), model_error("mass_scale=0.1", "seed=1"), False),
+        (model_error("com_shift=0.01", "seed=0"), model_error("com_shift=0.01", "seed=1"), False),
+        (model_error("mass_scale=0.1"), model_error("mass_scale=0.1", "draw=fixed"), False),
+        (model_error("mass_scale=0.1"), [], False),
+        (["impedance.stiffness=[1.0]"], ["impedance.stiffness=[2.0]"], False),
+    ],
+)
+def test_the_computation_key_ignores_only_what_cannot_change_the_maps(first, second, same):
+    base = preset("linear3dof")
+    keys = [computation_key(apply_overrides(base, a)) for a in (first, second)]
+    assert (keys[0] == keys[1]) is same
+
+
+def test_the_computation_key_leaves_the_scenario_as_it_is():
+    scenario = apply_overrides(preset("linear3dof"), model_error("seed=5", "draw=fixed"))
+    computation_key(scenario)
+    error = scenario.impedance.model_error
+    assert (error.seed, error.draw) == (5, "fixed")
+
+
+def test_variants_of_one_computation_are_computed_as_their_first(tmp_path):
+    plan = plan_sweep(load_sweep_config(write_variants(tmp_path, DUPLICATES)))
+    assert plan.computed_as == DUPLICATES_COMPUTED_AS
+    # Each variant keeps its own resolved scenario (the file stores and checks them).
+    seeds = [yaml_load_typed(schema=Scenario, data=t).impedance.model_error.seed
+             for t in plan.scenarios]
+    assert seeds == [0, 1, 2, 0, 0, 0, 1]
+    assert plan.to_compute(range(7)) == [0, 2, 5, 6]
+    # Resumed with the first of a computation done: its next pending twin computes it.
+    assert plan.to_compute([1, 3, 4, 6]) == [1, 4, 6]
+    shared = plan.shared([(1, "a"), (6, "c"), (4, "b")], [1, 3, 4, 6])
+    assert list(shared) == [(1, "a"), (3, "a"), (6, "c"), (4, "b")]
+
+
+@pytest.mark.parametrize("name, variants, computations", [
+    ("sweep_justin_model_error_mc.yaml", 96, 96 - 15),
+    ("sweep_justin_model_error.yaml", 24, 24 - 3),
+])
+def test_the_robustness_sweeps_compute_the_exact_model_once(name, variants, computations):
+    # At eps = 0 every draw is the exact model: computed once, as its seed 0.
+    plan = plan_sweep(load_sweep_config(shipped_scenario(name)))
+    assert len(plan.labels) == variants
+    assert len(plan.to_compute(range(variants))) == computations
+    for label, first in zip(plan.labels, plan.computed_as):
+        expected = "eps_0.000_seed_0" if label.startswith("eps_0.000_") else label
+        assert plan.labels[first] == expected

@@ -3,6 +3,11 @@
 Each variant's scenario is the base with the sweep's ``overrides`` and then the
 variant's own applied by ``apply_overrides`` (the same code as ``wbimp run --set``),
 so its grid, its model and its values are exactly what a worker will compute.
+
+Variants whose computation is the same (:func:`computation_key`: the eps = 0 draws of
+a model-error study, say) are computed once per run and their arrays written to each
+of them (:meth:`SweepPlan.to_compute`, :meth:`SweepPlan.shared`); the file keeps every
+variant, with its own resolved scenario.
 """
 
 import copy
@@ -25,6 +30,26 @@ class SweepPlan:
     grids: list  # (m_adm values, d_adm values) per variant
     shape: tuple  # (N_m, N_d), the same for every variant
     stiffness_size: int
+    # Per variant, the first variant of equal computation_key (its own index if none
+    # before it has it): variants of one computed_as compute the same arrays.
+    computed_as: list
+
+    def to_compute(self, pending):
+        """The variants to compute for ``pending``: its first of each computation."""
+        first = {}
+        for index in pending:
+            first.setdefault(self.computed_as[index], index)
+        return list(first.values())
+
+    def shared(self, results, pending):
+        """Each (index, arrays) of the results of :meth:`to_compute` as (j, arrays)
+        for every variant j of ``pending`` that computes the same."""
+        alike = {}
+        for index in pending:
+            alike.setdefault(self.computed_as[index], []).append(index)
+        for index, arrays in results:
+            for twin in alike[self.computed_as[index]]:
+                yield twin, arrays
 
 
 def sha256(data):
@@ -75,7 +100,28 @@ def plan_sweep(config, *, max_points=None):
         grids=grids,
         shape=_shape(grids[0]),
         stiffness_size=max(len(scenario.impedance.stiffness) for scenario in scenarios),
+        computed_as=_computed_as([computation_key(scenario) for scenario in scenarios]),
     )
+
+
+def computation_key(scenario):
+    """What a variant computes: its resolved scenario as YAML, with the parts that
+    cannot change its pole maps normalized (two variants of one key give the same
+    arrays bit for bit).
+
+    The one such part: an inactive model error draws nothing, so its seed (and
+    draw) are the defaults'. The scenario itself is left as it is.
+    """
+    from pydrake.common.yaml import yaml_dump_typed
+
+    scenario = copy.deepcopy(scenario)
+    scenario.impedance.model_error = scenario.impedance.model_error.canonical()
+    return yaml_dump_typed(scenario)
+
+
+def _computed_as(keys):
+    first = {}
+    return [first.setdefault(key, index) for index, key in enumerate(keys)]
 
 
 def _variant_scenario(base, assignments, max_points, n_variants):
