@@ -75,6 +75,22 @@ def sweep_file(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
+def duplicates_file(tmp_path_factory):
+    """The sweep of DUPLICATES (import this fixture into a test module)."""
+    return write_variants(tmp_path_factory.mktemp("duplicates"), DUPLICATES)
+
+
+@pytest.fixture(scope="module")
+def duplicates_in_one_go(duplicates_file, tmp_path_factory):
+    """read_sweep of the DUPLICATES sweep computed in this process in one call."""
+    from wbimp_drake.studies.sweep import load_sweep_config, read_sweep, run_sweep
+
+    out = tmp_path_factory.mktemp("duplicates_in_one_go") / "sweep.h5"
+    run_sweep(load_sweep_config(duplicates_file), out, workers=1, show_progress=False)
+    return read_sweep(out)
+
+
+@pytest.fixture(scope="module")
 def in_process(sweep_file, tmp_path_factory):
     """read_sweep of the sweep computed in this process, the reference of the others."""
     from wbimp_drake.studies.sweep import load_sweep_config, read_sweep, run_sweep

@@ -12,6 +12,7 @@ import time
 import pytest
 
 from sweep_files import assert_same_results
+from sweep_files import duplicates_file, duplicates_in_one_go  # noqa: F401 (fixtures)
 from sweep_files import in_process, sweep_file  # noqa: F401 (fixtures)
 from wbimp_drake import cli
 from wbimp_drake.common.errors import ConfigError
@@ -34,6 +35,26 @@ def test_dask_cluster_gives_bit_identical_arrays(sweep_file, in_process, tmp_pat
                            dask_address=cluster.scheduler_address, show_progress=False)
     assert result.backend.startswith("dask at tcp://")
     assert_same_results(read_sweep(tmp_path / "dask.h5"), in_process)
+
+
+@pytest.mark.parametrize("backend", ["pool", "dask"])
+def test_variants_of_one_computation_get_its_arrays_on_every_backend(
+        duplicates_file, duplicates_in_one_go, tmp_path, backend):
+    # 4 computations for 7 variants; their results come back in any order.
+    out = tmp_path / f"{backend}.h5"
+    config = load_sweep_config(duplicates_file)
+    if backend == "pool":
+        result = run_sweep(config, out, workers=3, show_progress=False)
+        assert result.backend == "3 worker processes"
+    else:
+        import distributed
+
+        with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                      dashboard_address=None) as cluster:
+            result = run_sweep(config, out, dask_address=cluster.scheduler_address,
+                               show_progress=False)
+    assert (result.computed, result.computations) == (7, 4)
+    assert_same_results(read_sweep(out), duplicates_in_one_go)
 
 
 def test_a_failing_variant_is_named(sweep_file, tmp_path, monkeypatch):

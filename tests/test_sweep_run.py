@@ -9,14 +9,16 @@ import pytest
 
 from pydrake.common.yaml import yaml_load_typed
 
-from sweep_files import STIFFNESSES, assert_same_results, write_sweep
+from sweep_files import DUPLICATES_COMPUTED_AS, STIFFNESSES, assert_same_results, write_sweep
+from sweep_files import duplicates_file, duplicates_in_one_go  # noqa: F401 (fixtures)
 from sweep_files import in_process, sweep_file  # noqa: F401 (fixtures)
 from wbimp_drake import cli
 from wbimp_drake.analysis.polemap import compute_polemap
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.scenario.loading import load_scenario, shipped_scenario
 from wbimp_drake.scenario.schema import Scenario
-from wbimp_drake.studies.sweep import backends, load_sweep_config, read_sweep, run_sweep
+from wbimp_drake.studies.sweep import backends, load_sweep_config, plan_sweep, read_sweep
+from wbimp_drake.studies.sweep import run_sweep, store
 from wbimp_drake.scenario.overrides import apply_overrides
 
 
@@ -64,6 +66,94 @@ def test_an_interrupted_sweep_resumes_where_it_stopped(sweep_file, in_process, t
     assert computed == [2.0, 5.0]
     assert (result.computed, result.already_done, result.total) == (2, 2, 4)
     assert_same_results(read_sweep(out), in_process)
+
+
+def counting_compute(monkeypatch):
+    """The scenario texts backends.compute_variant is called with, from now on."""
+    calls = []
+    compute_variant = backends.compute_variant
+
+    def counted(scenario_yaml, exact=False):
+        calls.append(scenario_yaml)
+        return compute_variant(scenario_yaml, exact)
+
+    monkeypatch.setattr(backends, "compute_variant", counted)
+    return calls
+
+
+def test_variants_of_one_computation_are_computed_once(duplicates_file, duplicates_in_one_go,
+                                                       tmp_path, monkeypatch):
+    calls = counting_compute(monkeypatch)
+    config = load_sweep_config(duplicates_file)
+    result = run_sweep(config, tmp_path / "out.h5", workers=1, show_progress=False)
+    plan = plan_sweep(config)
+    assert calls == [plan.scenarios[i] for i in (0, 2, 5, 6)]
+    assert (result.computed, result.computations) == (7, 4)
+    assert "7 variants computed now (4 distinct), 0 already done, 7 in all" in result.summary()
+    data = read_sweep(tmp_path / "out.h5")
+    assert data["done"].all()
+    assert data["scenarios"] == plan.scenarios
+    # Each variant holds the arrays its own scenario computes.
+    for index, scenario_yaml in enumerate(plan.scenarios):
+        scenario = yaml_load_typed(schema=Scenario, data=scenario_yaml).validate()
+        for name, values in compute_polemap(scenario, show_progress=False).arrays().items():
+            assert np.array_equal(np.atleast_1d(data[name][index]), np.atleast_1d(values)), name
+    maps = data["max_real_uncompensated"]
+    for index, first in enumerate(DUPLICATES_COMPUTED_AS):
+        assert np.array_equal(maps[index], maps[first])
+    assert not np.array_equal(maps[5], maps[6])  # an active error's seeds: two models
+    assert_same_results(data, duplicates_in_one_go)
+
+
+class ProgressRecord:
+    """Stands for tqdm in store: records the bar's total, start and steps."""
+
+    bars = []
+
+    def __init__(self, *, total, initial, **kwargs):
+        self.total, self.initial, self.steps = total, initial, 0
+        ProgressRecord.bars.append(self)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+    def update(self, n):
+        self.steps += n
+
+
+def test_a_file_stopped_between_two_twins_resumes_to_the_same_file(
+        duplicates_file, duplicates_in_one_go, tmp_path, monkeypatch):
+    # Ctrl+C after the first variant is stored, before its twin's checksum is: the
+    # twin is pending though its computation is done (so is a file started before
+    # variants were shared). It is computed again, with the computations still due.
+    results_digest, digests = store.results_digest, []
+
+    def interrupted(arrays, stiffness_size):
+        if len(digests) == 1:
+            raise KeyboardInterrupt
+        digests.append(results_digest(arrays, stiffness_size))
+        return digests[-1]
+
+    monkeypatch.setattr(store, "results_digest", interrupted)
+    config, out = load_sweep_config(duplicates_file), tmp_path / "resumed.h5"
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(config, out, workers=1, show_progress=False)
+    assert read_sweep(out)["done"].tolist() == [True] + [False] * 6
+    monkeypatch.setattr(store, "results_digest", results_digest)
+
+    calls = counting_compute(monkeypatch)
+    monkeypatch.setattr(store, "tqdm", ProgressRecord)
+    ProgressRecord.bars.clear()
+    result = run_sweep(config, out, workers=1, show_progress=False)
+    plan = plan_sweep(config)
+    assert calls == [plan.scenarios[i] for i in (1, 2, 5, 6)]
+    assert (result.computed, result.computations, result.already_done) == (6, 4, 1)
+    [bar] = ProgressRecord.bars  # it counts the variants written
+    assert (bar.total, bar.initial, bar.steps) == (7, 1, 6)
+    assert_same_results(read_sweep(out), duplicates_in_one_go)
 
 
 def test_ctrl_c_says_what_is_saved(sweep_file, tmp_path, monkeypatch, capsys):

@@ -1,4 +1,10 @@
-"""Running a sweep: plan, lock, check or create the file, compute what is pending."""
+"""Running a sweep: plan, lock, check or create the file, compute what is pending.
+
+Pending variants of one computation (``SweepPlan.computed_as``) are computed once and
+written to each of them. A variant whose twin the file already holds is computed again
+rather than copied from the file: the same scenario gives the same arrays bit for bit,
+and the file is only ever written from computed results.
+"""
 
 import contextlib
 import dataclasses
@@ -18,16 +24,21 @@ class SweepResult:
     """What one call of :func:`run_sweep` did."""
 
     path: Path
-    computed: int  # variants computed by this call
+    computed: int  # variants computed (and written) by this call
     already_done: int  # variants the file held when it started
     total: int
     wall_time: float  # s
     backend: str
+    computations: int  # distinct computations of this call (``computed`` less the twins)
 
     def summary(self):
+        distinct = ""
+        if self.computations < self.computed:
+            distinct = f" ({self.computations} distinct)"
         return (
-            f"wrote {self.path}: {self.computed} variants computed now, {self.already_done} "
-            f"already done, {self.total} in all ({self.backend}); wall time {self.wall_time:.1f} s"
+            f"wrote {self.path}: {self.computed} variants computed now{distinct}, "
+            f"{self.already_done} already done, {self.total} in all ({self.backend}); wall "
+            f"time {self.wall_time:.1f} s"
         )
 
 
@@ -60,14 +71,16 @@ def run_sweep(config, out_path, *, workers=None, dask_address=None, dask_timeout
         else:
             done = np.zeros(len(plan.labels), bool)
         pending = [i for i in range(len(plan.labels)) if not done[i]]
+        computing = plan.to_compute(pending)
         client = None
         if dask_address is not None and pending:
             client = backends.connect(dask_address, dask_timeout)
         try:
             if not out_path.exists():
                 store.create(out_path, plan)
-            backend, results = _backend(plan, pending, workers, client, dask_address)
-            store.write_results(out_path, plan, results, len(pending), show_progress)
+            backend, results = _backend(plan, computing, workers, client, dask_address)
+            store.write_results(out_path, plan, plan.shared(results, pending), len(pending),
+                                show_progress)
         finally:
             if client is not None:
                 client.close()
@@ -78,6 +91,7 @@ def run_sweep(config, out_path, *, workers=None, dask_address=None, dask_timeout
         total=len(plan.labels),
         wall_time=time.perf_counter() - start,
         backend=backend,
+        computations=len(computing),
     )
 
 
@@ -95,7 +109,8 @@ def _check_arguments(workers, dask_address, dask_timeout):
 
 
 def _backend(plan, pending, workers, client, dask_address):
-    """(its description, the results generator) of the backend that computes ``pending``."""
+    """(its description, the results generator) of the backend that computes ``pending``
+    (distinct computations)."""
     if client is not None:
         return f"dask at {dask_address}", backends.dask_results(client, plan, pending)
     n = min(workers or os.cpu_count() or 1, max(len(pending), 1))
