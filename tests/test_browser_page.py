@@ -67,7 +67,7 @@ def browser(tmp_path_factory):
 @pytest.fixture(scope="module")
 def page(tmp_path_factory):
     out = tmp_path_factory.mktemp("reproduce")
-    reproduce(out, quick=True, manifest=SMALL)
+    reproduce(out, quick=True, manifest=SMALL, workers=1)  # tests/test_reproduce.py runs the pool
     return out
 
 
