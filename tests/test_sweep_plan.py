@@ -13,7 +13,8 @@ from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.scenario.loading import load_scenario, preset, shipped_scenario
 from wbimp_drake.scenario.schema import Scenario
 from wbimp_drake.scenario.overrides import apply_overrides
-from wbimp_drake.studies.sweep import SweepConfig, load_sweep_config, plan_sweep, run_sweep
+from wbimp_drake.studies.sweep import SweepConfig, SweepPlan, load_sweep_config, plan_sweep
+from wbimp_drake.studies.sweep import run_sweep
 from wbimp_drake.studies.sweep.plan import computation_key
 
 
@@ -172,6 +173,14 @@ def test_variants_of_one_computation_are_computed_as_their_first(tmp_path):
     assert plan.to_compute([1, 3, 4, 6]) == [1, 4, 6]
     shared = plan.shared([(1, "a"), (6, "c"), (4, "b")], [1, 3, 4, 6])
     assert list(shared) == [(1, "a"), (3, "a"), (6, "c"), (4, "b")]
+
+
+def test_a_plan_made_in_code_computes_each_variant_on_its_own():
+    # analysis/robustness.py makes the random robots' plan without planning it.
+    plan = SweepPlan(config=SweepConfig(), spec="", labels=["a", "b", "c"],
+                     scenarios=["x", "x", "y"], grids=[], shape=(1, 1), stiffness_size=1)
+    assert plan.computed_as == [0, 1, 2]
+    assert plan.to_compute([0, 1, 2]) == [0, 1, 2]
 
 
 @pytest.mark.parametrize("name, variants, computations", [

@@ -31,8 +31,13 @@ class SweepPlan:
     shape: tuple  # (N_m, N_d), the same for every variant
     stiffness_size: int
     # Per variant, the first variant of equal computation_key (its own index if none
-    # before it has it): variants of one computed_as compute the same arrays.
-    computed_as: list
+    # before it has it): variants of one computed_as compute the same arrays. None
+    # (a plan made in code, as analysis/robustness.py's random robots): none shared.
+    computed_as: list = None
+
+    def __post_init__(self):
+        if self.computed_as is None:
+            self.computed_as = list(range(len(self.labels)))
 
     def to_compute(self, pending):
         """The variants to compute for ``pending``: its first of each computation."""
