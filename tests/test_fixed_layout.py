@@ -28,11 +28,13 @@ def _extent(artist, renderer):
 
 
 def _drawn_tick_labels(axis, renderer, which="y"):
-    """The extents of the tick labels drawn: visible, within the view limits."""
+    """The extents of the tick labels drawn: visible, within the view limits, on
+    either side (a colorbar's are on the right)."""
     axis_of = getattr(axis, f"{which}axis")
     low, high = sorted(axis_of.get_view_interval())
-    return [_extent(tick.label1, renderer) for tick in axis_of.get_major_ticks()
-            if tick.label1.get_visible() and low <= tick.get_loc() <= high]
+    return [_extent(label, renderer) for tick in axis_of.get_major_ticks()
+            for label in (tick.label1, tick.label2)
+            if label.get_visible() and label.get_text() and low <= tick.get_loc() <= high]
 
 
 def test_a_column_keeps_every_label_inside_the_figure_and_clear_of_the_others(tmp_path):
@@ -84,6 +86,64 @@ def test_an_equal_aspect_grid_keeps_its_labels_and_titles_apart(tmp_path):
         assert _extent(upper.xaxis.label, renderer).y0 >= lower.bbox.y1
     assert min(_extent(axis.xaxis.label, renderer).y0 for axis in axes[1]) >= 0
     assert _extent(axes[0, 0].yaxis.label, renderer).x0 >= 0
+
+
+def _row(tmp_path):
+    """Two log maps sharing y (mathtext tick labels, 10^k), two-line titles, and a
+    colorbar with a two-line label."""
+    figure = fixed_layout.new_figure((11, 4.6), dpi=110)
+    axes = figure.subplots(1, 2, sharey=True)
+    colorbar_axes = figure.add_axes((0.9, 0.1, 0.02, 0.8))
+    edges = np.geomspace(1.0, 100.0, 9)  # 10^0 and 10^2 at the axes' sides
+    for axis in axes:
+        mesh = axis.pcolormesh(edges, edges, 1e-4 * np.outer(edges[1:], edges[1:]))
+        axis.set_xscale("log")
+        axis.set_yscale("log")
+        axis.set_xlabel("d [kg/s]")
+        axis.set_title("a title\non two lines", y=1.0)
+    axes[0].set_ylabel("m [kg]")
+    figure.colorbar(mesh, cax=colorbar_axes).set_label("a colorbar\non two lines")
+    fixed_layout.save_row(figure, tmp_path / "row.png", title="a row", colorbar_axes=colorbar_axes)
+    assert is_png(tmp_path / "row.png")
+    return figure, axes, colorbar_axes
+
+
+def test_a_row_with_a_colorbar_keeps_its_labels_inside_and_apart(tmp_path):
+    figure, axes, colorbar_axes = _row(tmp_path)
+    renderer = figure.canvas.get_renderer()
+    width = figure.bbox.width
+    suptitle = _extent(figure._suptitle, renderer)
+    assert suptitle.y1 <= figure.bbox.height
+    for axis in axes:
+        title = _extent(axis.title, renderer)
+        assert axis.bbox.y1 <= title.y0 and title.y1 <= suptitle.y0
+        xlabel = _extent(axis.xaxis.label, renderer)
+        x_ticks = _drawn_tick_labels(axis, renderer, "x")
+        assert xlabel.y0 >= 0
+        # As matplotlib places it: labelpad (4 pt) below the lowest tick label.
+        np.testing.assert_allclose(xlabel.y1, min(t.y0 for t in x_ticks) - 4 / 72 * figure.dpi,
+                                   atol=1.0)
+    # Mathtext tick labels, taller than a line of text.
+    assert "10^{2}" in "".join(tick.label1.get_text() for tick in axes[0].xaxis.get_major_ticks())
+    ylabel = _extent(axes[0].yaxis.label, renderer)
+    y_ticks = _drawn_tick_labels(axes[0], renderer)
+    assert ylabel.x0 >= 0
+    np.testing.assert_allclose(ylabel.x1, min(t.x0 for t in y_ticks) - 4 / 72 * figure.dpi, atol=1.0)
+    # The left map's last x tick label (10^2) clear of the right map's first (10^0), at
+    # the sides they share.
+    left_ticks, right_ticks = (_drawn_tick_labels(axis, renderer, "x") for axis in axes)
+    assert max(t.x1 for t in left_ticks) < min(t.x0 for t in right_ticks)
+    # The colorbar: right of the maps and their labels, 0.9 as high and centred.
+    assert colorbar_axes.bbox.x0 > max(t.x1 for t in right_ticks)
+    np.testing.assert_allclose(colorbar_axes.bbox.height, 0.9 * axes[0].bbox.height, rtol=1e-9)
+    np.testing.assert_allclose((colorbar_axes.bbox.y0 + colorbar_axes.bbox.y1) / 2,
+                               (axes[0].bbox.y0 + axes[0].bbox.y1) / 2, rtol=1e-9)
+    colorbar_ticks = _drawn_tick_labels(colorbar_axes, renderer)
+    label = _extent(colorbar_axes.yaxis.label, renderer)
+    assert colorbar_ticks and min(t.x0 for t in colorbar_ticks) >= colorbar_axes.bbox.x1
+    np.testing.assert_allclose(label.x0, max(t.x1 for t in colorbar_ticks) + 4 / 72 * figure.dpi,
+                               atol=1.0)
+    assert label.x1 <= width
 
 
 def _draw(figure_of, path, values, note):

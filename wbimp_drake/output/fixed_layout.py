@@ -7,7 +7,7 @@ The figures of a run (output/plots.py) are drawn for every run of a sweep or of
   the whole figure once more at each savefig, and matplotlib places each axis label by
   measuring the tick labels once more; here the labels are measured once, with the
   renderer savefig draws with, and the margins and the axis labels are placed from
-  that (save_column, save_grid);
+  that (save_column, save_grid, save_row);
 - a new Figure makes its axes and all their tick artists anew, about a third of what
   drawing a run figure costs; kept_figure keeps one figure per shape and empties it
   for the next call instead. Drawn again, a figure has the same pixels.
@@ -20,11 +20,16 @@ import matplotlib as mpl
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.font_manager import FontProperties
+from matplotlib.text import Text
 from matplotlib.transforms import ScaledTranslation
 
 PAD = 0.05  # inches between a label and the figure's edge
 RIGHT = 0.1  # inches right of the axes: half of a last x tick label, at most
 ROW_GAP = 0.15  # inches between stacked axes that share x
+COLUMN_GAP = 0.15  # inches at least between axes side by side
+COLORBAR_GAP = 0.5  # inches between a row of axes and its colorbar
+COLORBAR_SHRINK = 0.9  # a colorbar's height, a fraction of its row's
+COLORBAR_ASPECT = 20  # a colorbar's height over its width, as figure.colorbar's
 
 _KEPT = {}
 
@@ -100,6 +105,61 @@ def save_grid(figure, path, *, title):
     figure.savefig(path, dpi=figure.dpi)
 
 
+def save_row(figure, path, *, title, colorbar_axes):
+    """Titles, lays out and writes a row of axes that share y (y tick labels and y label
+    on the first only), each with an x label and a title set at y=1, and right of them
+    ``colorbar_axes``: a vertical colorbar, as high as COLORBAR_SHRINK of the row and
+    centred on it, with its tick labels and label on its right."""
+    axes = [axis for axis in figure.axes if axis is not colorbar_axes]
+    renderer = figure.canvas.get_renderer()
+    titles = (max(_text_height(axis.title, renderer) for axis in axes)
+              + mpl.rcParams["axes.titlepad"] / 72)
+    rows = dict(top=_suptitle(figure, title, renderer) + titles,
+                bottom=PAD + max(_place_x_label(axis, renderer) for axis in axes))
+    right = COLORBAR_GAP + _place_colorbar(colorbar_axes, renderer, **rows)
+    # The axes' widths set their x ticks: first typical margins, then the margins and
+    # gaps for the y tick labels and for x tick labels reaching past the axes' sides.
+    _place_grid(figure, left=PAD + 0.6, right=right, column_gap=COLUMN_GAP, **rows)
+    reach = [_x_reach(axis, renderer) for axis in axes]
+    left = PAD + max(_place_y_label(axes[0], renderer)[0], reach[0][0])
+    gap = max([COLUMN_GAP] + [PAD + past_right + past_left for (_, past_right), (past_left, _)
+                              in zip(reach[:-1], reach[1:])])
+    _place_grid(figure, left=left, right=right, column_gap=gap, **rows)
+    figure.savefig(path, dpi=figure.dpi)
+
+
+def _place_colorbar(axis, renderer, *, top, bottom):
+    """Places a vertical colorbar's axes at the figure's right edge, centred between
+    the ``top`` and ``bottom`` margins (inches), and its label right of its tick labels;
+    returns the inches from the colorbar's left side to the figure's edge."""
+    width, height = axis.get_figure().get_size_inches()
+    span = height - top - bottom
+    length = COLORBAR_SHRINK * span
+    bounds = (length / COLORBAR_ASPECT / width, length / height)
+    y0 = (bottom + (1 - COLORBAR_SHRINK) / 2 * span) / height
+    # Its height sets its ticks, their labels the room right of it.
+    axis.set_position((0.0, y0, *bounds))
+    widest = max((w for _, w, _ in _tick_labels(axis.yaxis, renderer)), default=0.0)
+    ticks = _tick_room("y") + widest + mpl.rcParams["axes.labelpad"] / 72
+    axis.yaxis.set_label_coords(1.0, 0.5, transform=_shifted(axis, ticks, 0.0))
+    label = axis.yaxis.label.get_window_extent(renderer).width / renderer.dpi
+    room = length / COLORBAR_ASPECT + ticks + label + PAD
+    axis.set_position((1 - room / width, y0, *bounds))
+    return room
+
+
+def _x_reach(axis, renderer):
+    """Inches the x tick labels reach past the axes' (left, right) sides; 0 within."""
+    box = axis.bbox
+    low = axis.get_ylim()[0]
+    past_left = past_right = 0.0
+    for loc, width, _ in _tick_labels(axis.xaxis, renderer):
+        x = (axis.transData.transform((loc, low))[0] - box.x0) / renderer.dpi
+        past_left = max(past_left, width / 2 - x)
+        past_right = max(past_right, x + width / 2 - box.width / renderer.dpi)
+    return past_left, past_right
+
+
 def _text_height(text, renderer):
     return text.get_window_extent(renderer).height / renderer.dpi
 
@@ -127,10 +187,33 @@ def _shifted(axis, dx, dy):
     return axis.transAxes + ScaledTranslation(dx, dy, axis.get_figure().dpi_scale_trans)
 
 
+def _tick_labels(axis_of, renderer):
+    """(location, width, height) in inches of each tick label ``axis_of`` (an Axis)
+    draws at its axes' current size: major and minor (a log axis labels some minor
+    ticks), within the view limits, sized by a Text as the ticks' own are (mathtext
+    too: a log axis writes 10^k)."""
+    low, high = sorted(axis_of.get_view_interval())
+    slack = 1e-9 * (high - low)
+    size = mpl.rcParams[f"{axis_of.axis_name}tick.labelsize"]
+    probe = Text(fontproperties=FontProperties(size=size))
+    probe.set_figure(axis_of.get_figure(root=True))
+    sizes = []
+    for locs, formatter in [(axis_of.get_majorticklocs(), axis_of.get_major_formatter()),
+                            (axis_of.get_minorticklocs(), axis_of.get_minor_formatter())]:
+        for loc, label in zip(locs, formatter.format_ticks(locs)):
+            if label and low - slack <= loc <= high + slack:
+                probe.set_text(label)
+                box = probe.get_window_extent(renderer)
+                sizes.append((loc, box.width / renderer.dpi, box.height / renderer.dpi))
+    return sizes
+
+
 def _place_x_label(axis, renderer):
-    """Places the x label below the x tick labels; returns the inches both take."""
-    below = (_tick_room("x") + _line_height(renderer, mpl.rcParams["xtick.labelsize"])
-             + mpl.rcParams["axes.labelpad"] / 72)
+    """Places the x label below the x tick labels (a line high at least); returns the
+    inches both take."""
+    ticks = max((height for _, _, height in _tick_labels(axis.xaxis, renderer)), default=0.0)
+    ticks = max(ticks, _line_height(renderer, mpl.rcParams["xtick.labelsize"]))
+    below = _tick_room("x") + ticks + mpl.rcParams["axes.labelpad"] / 72
     axis.xaxis.set_label_coords(0.5, 0.0, transform=_shifted(axis, 0.0, -below))
     return below + _text_height(axis.xaxis.label, renderer)
 
@@ -139,19 +222,11 @@ def _place_y_label(axis, renderer):
     """Places the y label left of the y tick labels the axes will draw at their
     current size; returns (the inches both take, whether the y axis shows an offset)."""
     yaxis = axis.yaxis
-    locs = yaxis.get_majorticklocs()
-    formatter = yaxis.get_major_formatter()
-    labels = formatter.format_ticks(locs)
-    low, high = sorted(axis.get_ylim())
-    slack = 1e-9 * (high - low)
-    font = FontProperties(size=mpl.rcParams["ytick.labelsize"])
-    widest = max((renderer.get_text_width_height_descent(label, font, False)[0]
-                  for loc, label in zip(locs, labels) if low - slack <= loc <= high + slack),
-                 default=0.0)
-    left = _tick_room("y") + widest / renderer.dpi + mpl.rcParams["axes.labelpad"] / 72
+    widest = max((width for _, width, _ in _tick_labels(yaxis, renderer)), default=0.0)
+    left = _tick_room("y") + widest + mpl.rcParams["axes.labelpad"] / 72
     yaxis.set_label_coords(0.0, 0.5, transform=_shifted(axis, -left, 0.0))
     label = yaxis.label.get_window_extent(renderer).width / renderer.dpi
-    return left + label, bool(formatter.get_offset())
+    return left + label, bool(yaxis.get_major_formatter().get_offset())
 
 
 def _place_grid(figure, *, left, right, top, bottom, row_gap=0.0, column_gap=0.0):
