@@ -1,10 +1,14 @@
 """wbimp_drake.output.plots: the figures are written, as PNGs, with their labels."""
 
+import dataclasses
+import gc
 import types
+import weakref
 
 import numpy as np
 import pytest
 from matplotlib.collections import LineCollection
+from matplotlib.contour import ContourSet
 from matplotlib.figure import Figure
 
 from wbimp_drake.analysis.polemap import PoleMap
@@ -41,24 +45,71 @@ def _log(n=50, nr=1, nq=2, diverged=False):
     )
 
 
-def test_polemap_figure(tmp_path, closed_figures):
-    grid = np.array([0.1, 1.0, 10.0])
-    values = np.array([[-1.0, -0.5, 0.2], [-1.0, 0.3, 0.5], [-2.0, -1.0, 1.0]])
-    polemap = PoleMap(m_adm=grid, d_adm=grid, max_real_uncompensated=values,
+def _polemap(grid, uncompensated, sampled=False):
+    polemap = PoleMap(m_adm=grid, d_adm=grid, max_real_uncompensated=uncompensated,
                       max_real_compensated=-np.ones((3, 3)), stiffness=np.array([1.0]),
                       tolerance=1e-8)
+    if sampled:  # the sampled verdict differs at one stable point
+        rate = {False: uncompensated.copy(), True: -np.ones((3, 3))}
+        rate[False][0, 0] = 0.1
+        polemap = dataclasses.replace(polemap, sampled_rate=rate, control_period=1e-3)
+    return polemap
+
+
+UNSTABLE = np.array([[-1.0, -0.5, 0.2], [-1.0, 0.3, 0.5], [-2.0, -1.0, 1.0]])
+
+
+def test_polemap_figure(tmp_path, saved_figures):
+    polemap = _polemap(np.array([0.1, 1.0, 10.0]), UNSTABLE)
     path = tmp_path / "polemap.png"
     plots.plot_polemap(polemap, path, markers={"E1": (1.0, 1.0)})
     assert _is_png(path)
-    (figure,) = closed_figures
-    left, right = figure.axes[:2]
-    assert left.get_xlabel() == r"$d_\mathrm{adm}$ [kg/s]"
+    (figure,) = saved_figures
+    left, right, colorbar = figure.axes
+    assert left.get_xlabel() == right.get_xlabel() == r"$d_\mathrm{adm}$ [kg/s]"
     assert left.get_ylabel() == r"$m_\mathrm{adm}$ [kg]"
     # 4 of 9 points unstable without compensation, none with it; a log grid.
     assert "unstable: 44.4 % of the grid" in left.get_title()
     assert "unstable: 0.0 % of the grid" in right.get_title()
-    assert left.get_xscale() == "log"
+    assert left.get_xscale() == left.get_yscale() == right.get_xscale() == "log"
     assert figure._suptitle.get_text() == "Closed-loop stability, K = [1.]"
+    assert colorbar.get_ylabel() == plots.COLORBAR_LABEL
+    contours = [[(c.filled, list(c.levels), list(c.hatches)) for c in axis.collections
+                 if isinstance(c, ContourSet)] for axis in (left, right)]
+    # The zero contour and the hatched unstable region, on the left map only.
+    assert contours == [[(False, [0.0], [None]), (True, [1e-8, np.inf], ["//"])], []]
+    for axis in (left, right):  # the marker and its name on both
+        (star,) = axis.get_lines()
+        assert star.get_marker() == "*" and (star.get_xdata()[0], star.get_ydata()[0]) == (1.0, 1.0)
+        assert [text.get_text() for text in axis.texts] == ["E1"]
+
+
+def test_polemap_on_a_linear_grid_with_a_sampled_verdict(tmp_path, saved_figures):
+    polemap = _polemap(np.array([0.0, 1.0, 2.0]), UNSTABLE, sampled=True)
+    plots.plot_polemap(polemap, tmp_path / "polemap.png", title="sampled")
+    assert _is_png(tmp_path / "polemap.png")
+    left, right, _ = saved_figures[0].axes
+    assert left.get_xscale() == left.get_yscale() == "linear"
+    assert left.get_title().endswith("sampled at 0.001 s: unstable 55.6 %, 1 points differ")
+    assert [t.get_text() for t in left.get_legend().get_texts()] == ["sampled verdict differs"]
+    assert right.get_legend() is None
+
+
+def test_a_polemap_drawn_again_has_the_same_pixels(tmp_path, saved_figures):
+    grid = np.array([0.1, 1.0, 10.0])
+    first, other = _polemap(grid, UNSTABLE), _polemap(grid, 10 * UNSTABLE.T, sampled=True)
+    for name, polemap, markers in [("first", first, {"E1": (1.0, 1.0)}), ("other", other, None),
+                                   ("again", first, {"E1": (1.0, 1.0)})]:
+        plots.plot_polemap(polemap, tmp_path / f"{name}.png", markers=markers)
+        if name == "first":  # the colorbar of the right map's colours
+            colorbar = weakref.ref(saved_figures[0].axes[1].collections[0].colorbar)
+    assert (tmp_path / "again.png").read_bytes() == (tmp_path / "first.png").read_bytes()
+    assert (tmp_path / "other.png").read_bytes() != (tmp_path / "first.png").read_bytes()
+    # One kept figure, its two maps and one colorbar; the first call's colorbar is gone.
+    assert all(figure is saved_figures[0] for figure in saved_figures)
+    assert len(saved_figures[0].axes) == 3
+    gc.collect()
+    assert colorbar() is None
 
 
 def test_base_and_joint_figures(tmp_path, saved_figures):

@@ -6,12 +6,14 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.colors import TwoSlopeNorm  # noqa: E402
 
 from wbimp_drake.output import fixed_layout  # noqa: E402
+
+
+COLORBAR_LABEL = "max real part of the closed-loop poles [1/s]\n(< 0 stable, > 0 unstable)"
 
 
 def plot_polemap(polemap, path, *, title="", markers=None):
@@ -29,39 +31,63 @@ def plot_polemap(polemap, path, *, title="", markers=None):
     low = min(float(finite.min()), -1e-6)
     high = max(float(finite.max()), 1e-6)
     norm = TwoSlopeNorm(vmin=low, vcenter=0.0, vmax=high)
-    figure, axes = plt.subplots(1, 2, figsize=(11, 4.6), sharey=True, constrained_layout=True)
     log_scale = _is_geometric(polemap.m_adm) and _is_geometric(polemap.d_adm)
+    figure = fixed_layout.kept_figure(("polemap", log_scale), lambda: _polemap_figure(log_scale))
+    axes = figure.axes[:2]
     for axis, (label, values, unstable), compensated in zip(axes, maps, (False, True)):
-        mesh = axis.pcolormesh(
-            polemap.d_adm, polemap.m_adm, values, norm=norm, cmap="RdBu_r", shading="nearest"
-        )
-        if values.shape[0] > 1 and values.shape[1] > 1 and values.min() < 0 < values.max():
-            axis.contour(polemap.d_adm, polemap.m_adm, values, levels=[0.0], colors="k", linewidths=1.5)
-            axis.contourf(
-                polemap.d_adm,
-                polemap.m_adm,
-                values,
-                levels=[polemap.tolerance, np.inf],
-                colors="none",
-                hatches=["//"],
-            )
+        mesh = _draw_map(axis, polemap, values, norm)
         for marker, (m_adm, d_adm) in (markers or {}).items():
             axis.plot(d_adm, m_adm, "k*", markersize=11, markeredgecolor="w")
             axis.annotate(marker, (d_adm, m_adm), textcoords="offset points", xytext=(6, 4),
                           fontsize=9, fontweight="bold")
+        # At y = 1, as fixed_layout.save_row expects.
         axis.set_title(f"{label}\nunstable: {100 * unstable:.1f} % of the grid"
-                       + _mark_disagreement(axis, polemap, compensated))
+                       + _mark_disagreement(axis, polemap, compensated), y=1.0)
+    stiffness = np.atleast_1d(polemap.stiffness)
+    fixed_layout.save_row(
+        figure, path, colorbar_axes=_colorbar(figure, mesh),
+        title=title or f"Closed-loop stability, K = {np.array2string(stiffness, precision=3)}")
+
+
+def _polemap_figure(log_scale):
+    """Two maps side by side sharing m_adm."""
+    figure = fixed_layout.new_figure((11, 4.6), dpi=110)
+    axes = figure.subplots(1, 2, sharey=True)
+    for axis in axes:
         axis.set_xlabel(r"$d_\mathrm{adm}$ [kg/s]")
         if log_scale:
             axis.set_xscale("log")
             axis.set_yscale("log")
     axes[0].set_ylabel(r"$m_\mathrm{adm}$ [kg]")
-    colorbar = figure.colorbar(mesh, ax=axes, shrink=0.9)
-    colorbar.set_label("max real part of the closed-loop poles [1/s]\n(< 0 stable, > 0 unstable)")
-    stiffness = np.atleast_1d(polemap.stiffness)
-    figure.suptitle(title or f"Closed-loop stability, K = {np.array2string(stiffness, precision=3)}")
-    figure.savefig(path, dpi=110, format="png")
-    plt.close(figure)
+    return figure
+
+
+def _colorbar(figure, mesh):
+    """The axes of the maps' colorbar (placed by fixed_layout.save_row), new at each
+    call: a Colorbar made again on the last one's axes would keep that one alive."""
+    for axis in figure.axes[2:]:
+        figure.delaxes(axis)
+    axis = figure.add_axes((0.9, 0.1, 0.02, 0.8), label="<colorbar>")
+    figure.colorbar(mesh, cax=axis).set_label(COLORBAR_LABEL)
+    return axis
+
+
+def _draw_map(axis, polemap, values, norm):
+    """One map: the colours, the zero contour and the unstable region hatched."""
+    mesh = axis.pcolormesh(
+        polemap.d_adm, polemap.m_adm, values, norm=norm, cmap="RdBu_r", shading="nearest"
+    )
+    if values.shape[0] > 1 and values.shape[1] > 1 and values.min() < 0 < values.max():
+        axis.contour(polemap.d_adm, polemap.m_adm, values, levels=[0.0], colors="k", linewidths=1.5)
+        axis.contourf(
+            polemap.d_adm,
+            polemap.m_adm,
+            values,
+            levels=[polemap.tolerance, np.inf],
+            colors="none",
+            hatches=["//"],
+        )
+    return mesh
 
 
 def _mark_disagreement(axis, polemap, compensated):
