@@ -1,19 +1,22 @@
-"""Benchmark: the CPU cost of the figures of one whole-body run and of a comparison figure.
+"""Benchmark: the CPU cost of the figures of one whole-body run, of a comparison figure
+and of pole maps.
 
 Prints one JSON line: the CPU seconds (best of --repeats, ``time.process_time``) of
 each figure ``wbimp run`` writes (tcp, energy, base, joint, snapshots, as
 studies/whole_body_run.py calls them) and of the reproduction's comparison figure
-(with and without compensation overlaid), and their total; and, apart from the total,
-of two pole maps as the reproduction draws them (Justin's with the Table 3 and E3
-admittances marked, Fig. 4's 3-DOF map at K = 1 N/m; log axes both, on the shipped
-scenarios' grids or --grid points per axis). The logs are E1 on
+(with and without compensation overlaid), and their total. The logs are E1 on
 Rollin' Justin, --duration simulated seconds on the fast path, one run with and one
 without compensation; the five run figures draw the one with. ``wbimp reproduce``
 draws the five figures 21 times and the comparison 9 times, so ``total_cpu_s`` is
 about what one run costs in figures there. ``first_total_cpu_s`` is the same for the
 first draw of each figure in the process, as in a ``wbimp run`` of one scenario.
-``wbimp reproduce`` draws about 13 pole maps. --out keeps the PNGs of the last
-repeat, to look at.
+
+Apart from the total, two pole maps as the reproduction draws them: Justin's with the
+Table 3 and E3 admittances marked and Fig. 4's 3-DOF map at K = 1 N/m, log axes both,
+on the shipped scenarios' grids or --grid points per axis. ``wbimp reproduce`` draws
+about 13 pole maps, Fig. 4's, Justin's and the lag maps in one task's process, the
+others one to a process; ``polemap_first_cpu_s`` is the first map's (Justin's) in
+this process. --out keeps the PNGs of the last repeat, to look at.
 
     python scripts/bench_figures.py [--duration 3] [--repeats 3] [--grid N] [--out DIR]
 """
@@ -131,6 +134,7 @@ def main():
     result["first_total_cpu_s"] = round(sum(first for first, _ in seconds.values()), 3)
     for name, (_, best) in map_seconds.items():
         result[f"{name}_cpu_s"] = round(best, 3)
+    result["polemap_first_cpu_s"] = round(map_seconds["polemap_justin"][0], 3)
     result["load_average_end"] = round(os.getloadavg()[0], 2)
     print(json.dumps(result))
 

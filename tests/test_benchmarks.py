@@ -57,3 +57,4 @@ def test_bench_figures(tmp_path):
     total = sum(report[f"{name}_cpu_s"] for name in names)  # the run's figures, no pole map
     assert abs(report["total_cpu_s"] - total) < 0.01
     assert report["first_total_cpu_s"] == pytest.approx(report["total_cpu_s"], abs=0.01)  # one draw
+    assert report["polemap_first_cpu_s"] == pytest.approx(report["polemap_justin_cpu_s"], abs=0.01)
