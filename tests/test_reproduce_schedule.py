@@ -65,6 +65,8 @@ def test_a_failing_task_is_named_and_a_config_error_stays_one():
 @pytest.mark.parametrize("tasks, message", [
     ([Task("a", record), Task("a", record)], "task names repeat"),
     ([Task("a", record, needs=("b",))], r"task 'a' needs \['b'\], which no task is"),
+    ([Task("a", record, needs=("b",)), Task("b", record, needs=("a",)), Task("c", record)],
+     r"tasks need each other: \['a', 'b'\]"),
 ])
 def test_inconsistent_tasks_are_refused(tasks, message):
     with pytest.raises(ValueError, match=message):

@@ -40,7 +40,7 @@ def run_tasks(manifest, out_dir, tasks, workers=1, show_progress=False):
     _check(tasks)
     with tqdm(total=len(tasks), desc="reproduce", unit="study", disable=None if show_progress else True,
               leave=False) as progress:
-        if workers <= 1:
+        if workers <= 1 or len(tasks) <= 1:
             return _run_here(manifest, out_dir, tasks, progress)
         return _run_on_pool(manifest, out_dir, tasks, workers, progress)
 
@@ -53,6 +53,12 @@ def _check(tasks):
         missing = [need for need in task.needs if need not in names]
         if missing:
             raise ValueError(f"task {task.name!r} needs {missing}, which no task is")
+    done = set()
+    while len(done) < len(tasks):  # every task can start once the ones before it are done
+        ready = {t.name for t in tasks if t.name not in done and set(t.needs) <= done}
+        if not ready:
+            raise ValueError(f"tasks need each other: {sorted(set(names) - done)}")
+        done |= ready
 
 
 def _ready(tasks, results, started):
