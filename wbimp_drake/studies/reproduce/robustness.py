@@ -72,6 +72,7 @@ def robustness_sweep(manifest, directory, key, workers=None):
 
 
 def robustness_study(manifest, directory):
+    """Both sweeps of the section (run, resumed or read from directory): a RobustnessResult."""
     return RobustnessResult(**{key: robustness_sweep(manifest, directory, key) for key in SWEEPS})
 
 
