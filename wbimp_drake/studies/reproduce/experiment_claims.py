@@ -42,22 +42,20 @@ def _ratio(on, off, key):
     return float(a / b) if b > 0 else float("inf")
 
 
+def _run_stable(result, compensation, name, text):
+    """The claim that the run with (or without) compensation is judged stable."""
+    run = result.runs[compensation]
+    return Claim(name=name, text=text, holds=_determined(run) and run.summary["stable"])
+
+
 def e1_reaches_target(result):
-    on = result.runs[True]
-    return Claim(
-        name="e1_reaches_target",
-        text="with compensation the TCP reaches its target (1 cm band)",
-        holds=_determined(on) and on.summary["stable"],
-    )
+    return _run_stable(result, True, "e1_reaches_target",
+                       "with compensation the TCP reaches its target (1 cm band)")
 
 
 def e1_stable_without_compensation(result):
-    off = result.runs[False]
-    return Claim(
-        name="e1_stable_without_compensation",
-        text="without compensation the loop still stays stable at Table 3's gains",
-        holds=_determined(off) and off.summary["stable"],
-    )
+    return _run_stable(result, False, "e1_stable_without_compensation",
+                       "without compensation the loop still stays stable at Table 3's gains")
 
 
 def _e1_ratio(result, name, key, what):
@@ -91,12 +89,8 @@ def e1_tcp_settling(result):
 
 
 def e2_converges_after_release(result):
-    on = result.runs[True]
-    return Claim(
-        name="e2_converges_after_release",
-        text="with compensation the TCP error converges after the release",
-        holds=_determined(on) and on.summary["stable"],
-    )
+    return _run_stable(result, True, "e2_converges_after_release",
+                       "with compensation the TCP error converges after the release")
 
 
 def e2_base_moves_back_while_error_small(result):
