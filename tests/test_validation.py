@@ -8,6 +8,7 @@ from numpy.testing import assert_allclose
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.validation import (
+    require_count,
     require_finite_vector,
     require_nonnegative,
     require_nonnegative_vector,
@@ -58,3 +59,13 @@ def test_scalars():
         require_nonnegative(True, "d")
     with pytest.raises(ConfigError, match=r"^m must be a number, got 'abc'$"):
         require_positive("abc", "m")
+
+
+@pytest.mark.parametrize("value", [0, -1, 1.5, "2", True, None])
+def test_require_count_refuses_anything_but_a_whole_number_from_one(value):
+    with pytest.raises(ConfigError, match=r"^--workers must be a whole number >= 1, got "):
+        require_count(value, "--workers")
+
+
+def test_require_count_returns_the_count():
+    assert require_count(3, "n") == 3

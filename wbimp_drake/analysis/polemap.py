@@ -251,10 +251,10 @@ def check_grid_size(scenario, max_points=None, *, variants=1):
     count its states when the grid is refused.
     """
     from wbimp_drake.common.errors import ConfigError
+    from wbimp_drake.common.validation import require_count
 
     max_points = MAX_GRID_POINTS if max_points is None else max_points
-    if isinstance(max_points, bool) or not isinstance(max_points, int) or max_points < 1:
-        raise ConfigError(f"--max-points must be a whole number >= 1, got {max_points!r}")
+    require_count(max_points, "--max-points")
     n_m, n_d = scenario.polemap.m_adm.n, scenario.polemap.d_adm.n
     if n_m * n_d <= max_points:
         return

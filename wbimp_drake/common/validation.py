@@ -63,6 +63,13 @@ def require_nonnegative(value, field):
     return number
 
 
+def require_count(value, field):
+    """Returns value, or raises unless it is a whole number >= 1 (not a bool)."""
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise ConfigError(f"{field} must be a whole number >= 1, got {value!r}")
+    return value
+
+
 def _as_number(value, field):
     if isinstance(value, bool):
         raise ConfigError(f"{field} must be a number, got {value!r}")

@@ -24,7 +24,7 @@ from wbimp_drake.control.tcp_commands import PushConfig, TcpMotionConfig
 from wbimp_drake.robot.model import RobotConfig
 from wbimp_drake.loop.simulation import SimulationConfig, same_fields, validate_simulator
 from wbimp_drake.platforms.type12.config import Type12Config
-from wbimp_drake.common.validation import require_positive
+from wbimp_drake.common.validation import require_count, require_positive
 
 # "whole_body": robot, admittance and platform together; "platform": the type (1,2)
 # base alone, following base_trajectory (wbimp_drake.studies.platform_run).
@@ -45,8 +45,7 @@ class GridConfig:
         hi = require_positive(self.hi, f"{field}.hi")
         if hi < lo:
             raise ConfigError(f"{field}: hi must be >= lo, got lo={self.lo} hi={self.hi}")
-        if isinstance(self.n, bool) or not isinstance(self.n, int) or self.n < 1:
-            raise ConfigError(f"{field}.n must be a whole number >= 1, got {self.n!r}")
+        require_count(self.n, f"{field}.n")
 
     def values(self):
         if self.log:

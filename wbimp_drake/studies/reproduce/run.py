@@ -7,7 +7,7 @@ import os
 import time
 from pathlib import Path
 
-from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.common.validation import require_count
 from wbimp_drake.output.files import make_directory, output_directory, write_atomically
 from wbimp_drake.studies.reproduce.claims import claim_groups
 from wbimp_drake.studies.reproduce.deviations import deviations
@@ -34,8 +34,8 @@ def reproduce(out_dir, quick=False, *, manifest=MANIFEST, workers=None, sections
         the claims.json groups: [{"section", "result", "claims": [Claim.record()]}].
     """
     start = time.perf_counter()
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
-        raise ConfigError(f"--workers must be a whole number >= 1, got {workers!r}")
+    if workers is not None:
+        require_count(workers, "--workers")
     if quick:
         manifest = dataclasses.replace(manifest, quick=True)
     if sections is not None:

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.common.validation import require_count
 from wbimp_drake.studies.sweep import backends, store
 from wbimp_drake.studies.sweep.plan import plan_sweep
 
@@ -96,10 +97,8 @@ def run_sweep(config, out_path, *, workers=None, dask_address=None, dask_timeout
 
 
 def _check_arguments(workers, dask_address, dask_timeout):
-    if workers is not None and (
-        isinstance(workers, bool) or not isinstance(workers, int) or workers < 1
-    ):
-        raise ConfigError(f"--workers must be a whole number >= 1, got {workers!r}")
+    if workers is not None:
+        require_count(workers, "--workers")
     if dask_address is not None and workers is not None:
         raise ConfigError("--workers and --dask exclude each other")
     if isinstance(dask_timeout, bool) or not isinstance(dask_timeout, (int, float)) or not (
