@@ -42,8 +42,11 @@ def stand_ins(monkeypatch):
     monkeypatch.setattr(run, "experiment_study", experiment)
     monkeypatch.setattr(run, "observer_map_shares", lambda manifest, maps: "observer shares")
     monkeypatch.setattr(run, "observer_runs", lambda manifest: "observer runs")
-    monkeypatch.setattr(run, "robustness_sweep", lambda manifest, directory, key, workers: seen.update(
-        {f"robustness {key}": (directory.name, workers)}))
+    def sweep(manifest, directory, key, workers):
+        seen[f"robustness {key}"] = (directory.name, workers)
+        return f"{key} results"
+
+    monkeypatch.setattr(run, "robustness_sweep", sweep)
     monkeypatch.setattr(run, "deviations", lambda entries: [("title", f"{len(entries)} entries")])
     monkeypatch.setattr(run, "write_index", lambda out_dir, entries, elapsed, found, seconds: seen.update(
         index=(out_dir, len(entries), found), seconds=seconds))
@@ -66,6 +69,9 @@ def test_reproduce_writes_the_claims_of_every_section_in_order(tmp_path, stand_i
     assert sorted(stand_ins["experiments"]) == sorted(
         (e.scenario, p) for p in MANIFEST.experiments.platforms for e in MANIFEST.experiments.experiments)
     assert stand_ins["robustness monte_carlo"] == ("robustness", 1)
+    # The section's entry is made from the sweeps' results, not by running them again.
+    joined = stand_ins["robustness_entries"][1][1]
+    assert (joined.monte_carlo, joined.grid_map) == ("monte_carlo results", "grid_map results")
     # The observer section joins the maps task's shares and its own runs.
     assert stand_ins["observer_entries"][1][1:] == ("observer shares", "observer runs")
     # The page lists every study's CPU time.

@@ -163,13 +163,15 @@ def _percent(value):
     return "none (unstable with the exact model)" if np.isnan(value) else f"{100 * value:.0f} %"
 
 
-def robustness_entries(manifest, out_dir):
-    """The section's entry: the figure, its caption and the regression claim."""
+def robustness_entries(manifest, out_dir, result=None):
+    """The section's entry: the figure, its caption and the regression claim;
+    ``result``: the RobustnessResult of its sweeps, run here if None."""
     from wbimp_drake.output.files import make_directory
     from wbimp_drake.studies.reproduce.page import Entry
 
     directory = make_directory(out_dir / "robustness")
-    result = robustness_study(manifest, directory)
+    if result is None:
+        result = robustness_study(manifest, directory)
     _plot(result, directory / "model_error.png")
     return [Entry(section=SECTION, caption=_caption(result),
                   figures=["robustness/model_error.png"],

@@ -17,7 +17,8 @@ from wbimp_drake.studies.reproduce.hardware_region import hardware_region_entrie
 from wbimp_drake.studies.reproduce.manifest import MANIFEST
 from wbimp_drake.studies.reproduce.maps import MapCache, fig4_entries, justin_entries, lag_entries
 from wbimp_drake.studies.reproduce.observers import observer_entries, observer_map_shares, observer_runs
-from wbimp_drake.studies.reproduce.robustness import SWEEPS, robustness_entries, robustness_sweep
+from wbimp_drake.studies.reproduce.robustness import (
+    SWEEPS, RobustnessResult, robustness_entries, robustness_sweep)
 from wbimp_drake.studies.reproduce.sampled_margins import sampled_margins_entries
 from wbimp_drake.studies.reproduce.page import write_index
 from wbimp_drake.studies.reproduce.schedule import Task, run_tasks
@@ -138,10 +139,10 @@ def _observers(manifest, out_dir, maps, runs):
 
 
 def _robustness_sweep(manifest, out_dir, key):
-    """One of the robustness section's sweeps, in this task's process."""
-    robustness_sweep(manifest, make_directory(out_dir / "robustness"), key, workers=1)
+    """One of the robustness section's sweeps, in this task's process: its ModelErrorResults."""
+    return robustness_sweep(manifest, make_directory(out_dir / "robustness"), key, workers=1)
 
 
-def _robustness(manifest, out_dir, *_sweeps):
-    """The robustness section from its sweeps' files, which are whole by now."""
-    return robustness_entries(manifest, out_dir)
+def _robustness(manifest, out_dir, *sweeps):
+    """The robustness section from its sweeps' results (in SWEEPS' order)."""
+    return robustness_entries(manifest, out_dir, RobustnessResult(**dict(zip(SWEEPS, sweeps))))
