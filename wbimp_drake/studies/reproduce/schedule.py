@@ -10,14 +10,13 @@ as the manifest's ``cost`` estimates say, or one after the other in this process
 """
 
 import dataclasses
-import multiprocessing
 import time
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, wait
 
 from tqdm import tqdm
 
 from wbimp_drake.common.errors import ConfigError
-from wbimp_drake.studies.sweep.backends import init_worker, interrupts_ignored, stop_workers
+from wbimp_drake.studies.sweep.backends import interrupts_ignored, spawned_pool, stop_workers
 
 
 @dataclasses.dataclass(frozen=True)
@@ -99,9 +98,7 @@ def _run_here(manifest, out_dir, tasks, progress):
 
 
 def _run_on_pool(manifest, out_dir, tasks, workers, progress):
-    executor = ProcessPoolExecutor(max_workers=min(workers, len(tasks)),
-                                   mp_context=multiprocessing.get_context("spawn"),
-                                   initializer=init_worker)
+    executor = spawned_pool(min(workers, len(tasks)))
     results, seconds, started, running = {}, {}, set(), {}
     try:
         while len(results) < len(tasks):

@@ -51,7 +51,7 @@ def local_results(plan, pending):
         yield index, arrays
 
 
-def init_worker():
+def _init_worker():
     # Ctrl+C reaches the whole process group: the parent alone handles it.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     # tqdm's default lock is a multiprocessing semaphore; one made in a spawned worker
@@ -59,13 +59,17 @@ def init_worker():
     tqdm.set_lock(threading.RLock())
 
 
-def pool_results(plan, pending, workers):
-    """Runs the variants on spawned processes (pydrake and fork do not mix)."""
-    executor = ProcessPoolExecutor(
-        max_workers=workers,
-        mp_context=multiprocessing.get_context("spawn"),
-        initializer=init_worker,
+def spawned_pool(workers):
+    """A pool of ``workers`` spawned processes (pydrake and fork do not mix) that leave
+    Ctrl+C to their parent."""
+    return ProcessPoolExecutor(
+        max_workers=workers, mp_context=multiprocessing.get_context("spawn"), initializer=_init_worker
     )
+
+
+def pool_results(plan, pending, workers):
+    """Runs the variants on spawned processes."""
+    executor = spawned_pool(workers)
     try:
         with interrupts_ignored():  # the workers start with Ctrl+C ignored
             futures = {
