@@ -121,7 +121,8 @@ def prescribed_derivatives(x, M, bias, gravity, push, tau_q, admittance, setting
     else:
         w_dot, rd_cmd = _pade_delay(rd_des, x[n:], delay)
         a = _lag_acceleration(rd, rd_cmd, gains[0])
-    h = bias - gravity - -damping * x[npos:n] - push  # zeros change no bit of C v - tau_g
+    # h = C v - tau_g + d v - J^T F_push: the plant's M vdot + h = tau_applied, d v its damping.
+    h = bias - gravity + damping * x[npos:n] - push
     qdd = upper_body_acceleration(M, h, upper_body_force(E, tau_q, G, x[:n], coupled), a, nr)
     result = np.empty(x.size)
     result[:npos] = x[npos:n]
