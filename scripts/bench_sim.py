@@ -20,11 +20,15 @@ scalar-convertible loop (``simulate(..., fast=False)``) and on the fast path
   its stamp appeared (``until_stamp_s``), and its own wall and CPU seconds;
 - ``warm_start_s``: the same fresh process once the cache is filled (the fast path);
 - ``cold_start_foreground_s``: a fresh process with an empty cache that compiles in
-  the foreground (``WBIMP_NUMBA_BACKGROUND=0``): the compiler's cost.
+  the foreground (``WBIMP_NUMBA_BACKGROUND=0``): the compiler's cost;
+- with ``--full-length``, ``full_length_max_deviation_rad``: max |q_fast - q_today|
+  of E1-E3 at their scenario files' own durations on both platforms (the tests run
+  them cut short), and the same with the singularity avoidance off
+  (``..._without_avoidance``), which tells the avoidance's share.
 
 The in-process figures are in the foreground mode (the fast path, compiled first).
 
-    python scripts/bench_sim.py [--duration 3] [--repeats 3] [--no-cold-start]
+    python scripts/bench_sim.py [--duration 3] [--repeats 3] [--no-cold-start] [--full-length]
 """
 
 import argparse
@@ -146,11 +150,28 @@ def start_times():
     return figures
 
 
+def full_length_deviations(avoidance=True):
+    """{experiment/platform: max |q_fast - q_today|} at the scenario files' durations."""
+    deviations = {}
+    for name in ("justin_e1.yaml", "justin_e2.yaml", "justin_e3.yaml"):
+        for kind in ("ideal", "type12"):
+            scenario = load_scenario(shipped_scenario(name))
+            scenario.platform.kind = kind
+            if not avoidance:
+                scenario.impedance.nullspace.manipulability_gain = 0.0
+            today, fast = simulate(scenario, fast=False), simulate(scenario)
+            key = f"{name.removeprefix('justin_').removesuffix('.yaml')}_{kind}"
+            deviations[key] = float(f"{np.abs(fast.q - today.q).max():.2g}")
+    return deviations
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=3.0, help="simulated seconds per case")
     parser.add_argument("--repeats", type=int, default=3, help="runs per figure (best counts)")
     parser.add_argument("--no-cold-start", action="store_true", help="skip the fresh-process figures")
+    parser.add_argument("--full-length", action="store_true",
+                        help="also E1-E3 at full length on both paths (a few minutes)")
     args = parser.parse_args()
     result = {"duration": args.duration, "repeats": args.repeats,
               "machine": platform.processor() or platform.machine(), "cpus": os.cpu_count(),
@@ -163,6 +184,9 @@ def main():
                          fast=False)
     deviation = np.abs(fast["e1_ideal"].q - reference.q).max()
     result["e1_ideal_max_position_error_rad"] = float(f"{deviation:.2g}")
+    if args.full_length:
+        result["full_length_max_deviation_rad"] = full_length_deviations()
+        result["full_length_max_deviation_rad_without_avoidance"] = full_length_deviations(False)
     result["load_average_end"] = round(os.getloadavg()[0], 2)
     result["peak_rss_mb"] = round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1)
     print(json.dumps(result))
