@@ -82,7 +82,11 @@ def test_reproduce_writes_the_claims_of_every_section_in_order(tmp_path, stand_i
     assert stand_ins["justin_entries"][1][2] == {posture.name: [index, len(posture.platform)]}
     groups = 3 + len(experiments) + 5
     assert stand_ins["index"][1:] == (groups + 1, [("title", f"{groups + 1} entries")])
-    assert f"claims held in {groups - 1} of {groups} result groups" in capsys.readouterr().out
+    last_line = capsys.readouterr().out.strip().splitlines()[-1]
+    assert f"claims held in {groups - 1} of {groups} result groups" in last_line
+    # The last line names the claim that failed and says where the page is.
+    assert "; failed: lag_entries_claim; open " in last_line
+    assert last_line.endswith(str(tmp_path / "out" / "index.html"))
 
 
 def test_an_invalid_manifest_writes_nothing(tmp_path, stand_ins):

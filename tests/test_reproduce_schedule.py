@@ -1,5 +1,6 @@
 """wbimp_drake.studies.reproduce.schedule: tasks in this process and on spawned workers."""
 
+import logging
 import os
 
 import pytest
@@ -71,3 +72,16 @@ def test_a_failing_task_is_named_and_a_config_error_stays_one():
 def test_inconsistent_tasks_are_refused(tasks, message):
     with pytest.raises(ValueError, match=message):
         run_tasks("m", "o", tasks)
+
+
+def drake_level(manifest, out_dir):
+    """A task: the level of Drake's logger in the process it ran in."""
+    return logging.getLogger("drake").getEffectiveLevel()
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+@pytest.mark.parametrize("level", [logging.WARNING, logging.INFO])
+def test_each_task_runs_with_drake_logging_at_the_level_asked(workers, level):
+    tasks = [Task("a", drake_level), Task("b", drake_level)]
+    results, _ = run_tasks("m", "o", tasks, workers=workers, drake_log_level=level)
+    assert results == {"a": level, "b": level}

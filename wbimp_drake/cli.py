@@ -78,6 +78,8 @@ def make_parser():
     run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                      help="override a scenario field, e.g. --set admittance.mass=[3.0]")
     run.add_argument("--no-html", action="store_true", help="skip the Meshcat recording")
+    run.add_argument("--verbose", action="store_true",
+                     help="also Drake's INFO messages (Meshcat's address, say)")
     _add_sweep_arguments(commands.add_parser(
         "sweep", help="pole maps over a list of scenario variants, into one resumable HDF5 file"
     ))
@@ -107,6 +109,8 @@ def make_parser():
                            help="comma-separated sections to run (default: all): paper (fig4, "
                            "justin_maps, experiments), beyond (lag_maps, hardware_region, "
                            "observers, robustness, sampled_margins, another_robot), or any of these")
+    reproduce.add_argument("--verbose", action="store_true",
+                           help="also Drake's INFO messages (Meshcat's addresses, say)")
     return parser
 
 
@@ -190,10 +194,12 @@ def run_polemap(args):
 
 
 def run_run(args):
+    from wbimp_drake.common.drake_logging import drake_log_level, set_drake_log_level
     from wbimp_drake.output.files import output_directory
     from wbimp_drake.studies.whole_body_run import apply_overrides, run_scenario
     from wbimp_drake.scenario.schema import load_scenario
 
+    set_drake_log_level(drake_log_level(args.verbose))
     output_directory(args.out)
     scenario = apply_overrides(load_scenario(args.scenario), args.set)
     if scenario.study == "platform":
@@ -232,7 +238,7 @@ def run_reproduce(args):
 
     sections = None if args.sections is None else parse_sections(args.sections)
     reproduce(output_directory(args.out), quick=args.quick, workers=args.workers, sections=sections,
-              show_progress=True)
+              show_progress=True, verbose=args.verbose)
     return 0
 
 

@@ -7,6 +7,7 @@ import os
 import time
 from pathlib import Path
 
+from wbimp_drake.common.drake_logging import drake_log_level
 from wbimp_drake.common.validation import require_count
 from wbimp_drake.output.files import make_directory, output_directory, write_atomically
 from wbimp_drake.studies.reproduce.claims import claim_groups
@@ -25,11 +26,11 @@ from wbimp_drake.studies.reproduce.schedule import Task, run_tasks
 
 
 def reproduce(out_dir, quick=False, *, manifest=MANIFEST, workers=None, sections=None,
-              show_progress=False):
+              show_progress=False, verbose=False):
     """Runs the studies of ``manifest`` (quickly if ``quick``, or if the manifest says
     so; only ``sections`` of manifest.SECTIONS if given) on ``workers`` processes
     (default: one per CPU; 1 runs them in this process); writes figures, recordings,
-    claims.json and index.html into out_dir.
+    claims.json and index.html into out_dir. Drake's INFO lines only if ``verbose``.
 
     Returns:
         the claims.json groups: [{"section", "result", "claims": [Claim.record()]}].
@@ -44,7 +45,8 @@ def reproduce(out_dir, quick=False, *, manifest=MANIFEST, workers=None, sections
     manifest.validate()
     out_dir = make_directory(output_directory(out_dir))
     results, seconds = run_tasks(manifest, out_dir, reproduction_tasks(manifest),
-                                 workers=workers or os.cpu_count() or 1, show_progress=show_progress)
+                                 workers=workers or os.cpu_count() or 1, show_progress=show_progress,
+                                 drake_log_level=drake_log_level(verbose))
     entries = page_entries(manifest, results)
     claims = claim_groups(entries)
     write_atomically(
@@ -53,10 +55,18 @@ def reproduce(out_dir, quick=False, *, manifest=MANIFEST, workers=None, sections
     found = deviations(entries)
     elapsed = time.perf_counter() - start
     write_index(out_dir, entries, elapsed, found, seconds)
-    held = sum(all(claim["holds"] for claim in group["claims"]) for group in claims)
-    print(f"wrote {out_dir}: claims held in {held} of {len(claims)} result groups "
-          f"({elapsed:.0f} s); open {out_dir / 'index.html'}")
+    print(outcome_line(claims, out_dir, elapsed))
     return claims
+
+
+def outcome_line(claims, out_dir, elapsed):
+    """The reproduction's last line: how many result groups held, the claims that
+    failed by name, and where the page is."""
+    held = sum(all(claim["holds"] for claim in group["claims"]) for group in claims)
+    failed = [claim["name"] for group in claims for claim in group["claims"] if not claim["holds"]]
+    verdict = f"failed: {', '.join(failed)}" if failed else "every claim held"
+    return (f"wrote {out_dir}: claims held in {held} of {len(claims)} result groups ({elapsed:.0f} s); "
+            f"{verdict}; open {out_dir / 'index.html'}")
 
 
 def _experiment_name(experiment, platform):

@@ -10,11 +10,13 @@ as the manifest's ``cost`` estimates say, or one after the other in this process
 """
 
 import dataclasses
+import logging
 import time
 from concurrent.futures import FIRST_COMPLETED, wait
 
 from tqdm import tqdm
 
+from wbimp_drake.common.drake_logging import set_drake_log_level
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.studies.sweep.backends import interrupts_ignored, spawned_pool, stop_workers
 
@@ -30,18 +32,20 @@ class Task:
     cost: float = 1.0  # relative CPU time: the costliest start first
 
 
-def run_tasks(manifest, out_dir, tasks, workers=1, show_progress=False):
+def run_tasks(manifest, out_dir, tasks, workers=1, show_progress=False, drake_log_level=logging.WARNING):
     """({task name: its result}, {task name: its CPU seconds}), running ``tasks`` on
-    ``workers`` processes.
+    ``workers`` processes, with Drake's logger at ``drake_log_level`` in each.
 
+    With ``show_progress``, one bar over the tasks (on a terminal): done of total,
+    elapsed and remaining time, and the tasks running now.
     A task that fails stops the others and raises its error, naming the task.
     """
     _check(tasks)
     with tqdm(total=len(tasks), desc="reproduce", unit="study", disable=None if show_progress else True,
-              leave=False) as progress:
+              dynamic_ncols=True) as progress:
         if workers <= 1 or len(tasks) <= 1:
-            return _run_here(manifest, out_dir, tasks, progress)
-        return _run_on_pool(manifest, out_dir, tasks, workers, progress)
+            return _run_here(manifest, out_dir, tasks, progress, drake_log_level)
+        return _run_on_pool(manifest, out_dir, tasks, workers, progress, drake_log_level)
 
 
 def _check(tasks):
@@ -70,8 +74,10 @@ def _arguments(task, manifest, out_dir, results):
     return (task.function, manifest, out_dir, *task.args, *(results[need] for need in task.needs))
 
 
-def timed(function, *args):
-    """(function(*args), the CPU seconds it took in this process)."""
+def timed(drake_log_level, function, *args):
+    """(function(*args), the CPU seconds it took in this process), with Drake's logger
+    at ``drake_log_level`` (a spawned worker starts at Drake's default, INFO)."""
+    set_drake_log_level(drake_log_level)
     start = time.process_time()
     result = function(*args)
     return result, time.process_time() - start
@@ -84,20 +90,26 @@ def _failed(task, error):
     return RuntimeError(f"reproduce: {task.name}: {type(error).__name__}: {error}")
 
 
-def _run_here(manifest, out_dir, tasks, progress):
+def _show_running(progress, names):
+    progress.set_postfix_str(", ".join(sorted(names)), refresh=True)
+
+
+def _run_here(manifest, out_dir, tasks, progress, drake_log_level):
     results, seconds, started = {}, {}, set()
     while len(results) < len(tasks):
         task = _ready(tasks, results, started)[0]
         started.add(task.name)
+        _show_running(progress, [task.name])
         try:
-            results[task.name], seconds[task.name] = timed(*_arguments(task, manifest, out_dir, results))
+            results[task.name], seconds[task.name] = timed(
+                drake_log_level, *_arguments(task, manifest, out_dir, results))
         except Exception as error:
             raise _failed(task, error) from error
         progress.update()
     return results, seconds
 
 
-def _run_on_pool(manifest, out_dir, tasks, workers, progress):
+def _run_on_pool(manifest, out_dir, tasks, workers, progress, drake_log_level):
     executor = spawned_pool(min(workers, len(tasks)))
     results, seconds, started, running = {}, {}, set(), {}
     try:
@@ -105,7 +117,9 @@ def _run_on_pool(manifest, out_dir, tasks, workers, progress):
             with interrupts_ignored():  # a worker spawned now starts with Ctrl+C ignored
                 for task in _ready(tasks, results, started):
                     started.add(task.name)
-                    running[executor.submit(timed, *_arguments(task, manifest, out_dir, results))] = task
+                    running[executor.submit(
+                        timed, drake_log_level, *_arguments(task, manifest, out_dir, results))] = task
+            _show_running(progress, [task.name for task in running.values()])
             done, _ = wait(running, return_when=FIRST_COMPLETED)
             for future in done:
                 task = running.pop(future)
