@@ -69,10 +69,10 @@ def test_a_passive_joint_may_not_follow_another():
 
 
 def _robot():
-    independent, S, _ = coupling_matrix(_config(COUPLING), JOINTS, 1, 4)
+    independent, S, dependent = coupling_matrix(_config(COUPLING), JOINTS, 1, 4)
     return types.SimpleNamespace(
         num_base=1, num_positions=4, num_velocities=4, num_upper=2, num_plant_upper=3,
-        independent=independent, coupling_matrix=S, config=_config(COUPLING))
+        independent=independent, coupling_matrix=S, coupled=dependent, config=_config(COUPLING))
 
 
 def test_gradient_error_and_force_by_hand():

@@ -26,7 +26,7 @@ from pydrake.systems.framework import BasicVector, ContinuousStateIndex, LeafSys
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.platforms.ideal import ideal_acceleration
 from wbimp_drake.platforms.lag import lag_acceleration, pade_delay
-from wbimp_drake.robot.couplings import active_torque_map, coupling_force_matrix
+from wbimp_drake.robot.couplings import active_torque_map, coupling_force_matrix, coupling_offset_force
 from wbimp_drake.common.small_linalg import cholesky_factor, cholesky_solve_factor
 
 PRESCRIBED_PLATFORMS = ("ideal", "lag")
@@ -84,14 +84,15 @@ def upper_body_acceleration(M, h, tau_upper, a, nr):
 
 
 @numba.njit(cache=True)
-def upper_body_force(E, tau_q, G, x, coupled):
-    """E tau_q + G x: the controlled joints' torques on the plant's upper-body
+def upper_body_force(E, tau_q, G, g0, x, coupled):
+    """E tau_q + G x + g0: the controlled joints' torques on the plant's upper-body
     coordinates, plus (``coupled``) the coupling mechanism's force (robot/couplings.py)."""
     force = np.zeros(E.shape[0])
     for i in range(E.shape[0]):
         for j in range(tau_q.size):
             force[i] += E[i, j] * tau_q[j]
         if coupled:
+            force[i] += g0[i]
             for j in range(x.size):
                 force[i] += G[i, j] * x[j]
     return force
@@ -109,9 +110,9 @@ def prescribed_derivatives(x, M, bias, gravity, push, tau_q, admittance, setting
     tau_g + d * v - J^T F_push from the plant's bias term, gravity forces and the
     push's generalized force: a from the ideal platform's law (``gains`` = (kp, kd))
     or the lag platform's (``gains`` = (bandwidth,), with the Pade state w after the
-    plant state when ``delay`` > 0). ``settings``: (E, G, coupled, ideal, gains,
+    plant state when ``delay`` > 0). ``settings``: (E, G, g0, coupled, ideal, gains,
     delay, d, (n_r, positions, plant state))."""
-    E, G, coupled, ideal, gains, delay, damping, sizes = settings
+    E, G, g0, coupled, ideal, gains, delay, damping, sizes = settings
     nr, npos, n = sizes
     r, rd = x[:nr], x[npos:npos + nr]
     r_des, rd_des, rdd_des = admittance[:nr], admittance[nr:2 * nr], admittance[2 * nr:]
@@ -123,7 +124,7 @@ def prescribed_derivatives(x, M, bias, gravity, push, tau_q, admittance, setting
         a = _lag_acceleration(rd, rd_cmd, gains[0])
     # h = C v - tau_g + d v - J^T F_push: the plant's M vdot + h = tau_applied, d v its damping.
     h = bias - gravity + damping * x[npos:n] - push
-    qdd = upper_body_acceleration(M, h, upper_body_force(E, tau_q, G, x[:n], coupled), a, nr)
+    qdd = upper_body_acceleration(M, h, upper_body_force(E, tau_q, G, g0, x[:n], coupled), a, nr)
     result = np.empty(x.size)
     result[:npos] = x[npos:n]
     result[npos:npos + nr] = a
@@ -163,7 +164,7 @@ class PrescribedBase(LeafSystem):
         - rigid_body_terms
 
     ``tau_q`` are the controlled joints' torques; the coupling mechanism's force
-    G x (robot.couplings) is added here. ``admittance`` is (r_des, rd_des, rdd_des).
+    G x + g0 (robot.couplings) is added here. ``admittance`` is (r_des, rd_des, rdd_des).
     ``push_force`` (N, world frame) acts at the TCP. ``state`` is the plant's
     (positions, velocities), laid out as MultibodyPlant's; a lag platform with a delay
     also integrates its Pade state w after them. ``rigid_body_terms`` is M, C v and
@@ -200,7 +201,8 @@ class PrescribedBase(LeafSystem):
         # prescribed_derivatives' fixed arguments.
         self._settings = (
             active_torque_map(model),
-            coupling_force_matrix(model) if coupled else np.zeros((0, self._n)), coupled,
+            coupling_force_matrix(model) if coupled else np.zeros((0, self._n)),
+            coupling_offset_force(model) if coupled else np.zeros(0), coupled,
             self._kind == "ideal", gains, delay, joint_damping(self._plant),
             (self._nr, self._npos, self._n),
         )

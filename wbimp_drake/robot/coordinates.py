@@ -13,7 +13,7 @@ import numpy as np
 from pydrake.multibody.tree import JointIndex
 
 from wbimp_drake.common.errors import ConfigError
-from wbimp_drake.robot import parsing
+from wbimp_drake.robot import mimic_joints, parsing
 
 
 def coordinate_names(plant):
@@ -33,7 +33,8 @@ def resolve_robot_config(plant, config):
     - ``robot.base`` set: base_joints is its joint;
     - ``robot.posture_by_joint`` set: posture is built from it (0 where unnamed);
     - torque limits default to the URDF's ``<limit effort>`` of each moving joint,
-      the scenario's values override.
+      the scenario's values override;
+    - each ``<mimic>`` joint that moves is a coupling after robot.couplings.
     """
     base_joints = list(config.base_joints)
     if config.base.kind:
@@ -55,6 +56,8 @@ def resolve_robot_config(plant, config):
             for i in plant.GetJointIndices()
             if plant.get_joint(JointIndex(i)).num_velocities() == 1
         }
+        config = mimic_joints.couplings_with_mimics(
+            plant, dataclasses.replace(config, posture=posture), report.mimics)
         coupled = {coupling.joint for coupling in config.couplings}
         limits = {
             name: effort for name, effort in report.effort_limits.items()

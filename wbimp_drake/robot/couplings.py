@@ -1,28 +1,63 @@
-"""Mechanically coupled passive joints, realized as a stiff spring-damper in the plant."""
+"""Mechanically coupled passive joints, realized as a stiff spring-damper in the plant.
+
+Justin's torso4_joint is one; so is every URDF ``<mimic>`` joint (robot/mimic_joints.py).
+"""
+
+import dataclasses
 
 import numpy as np
 
-from pydrake.systems.primitives import MatrixGain
+from pydrake.systems.primitives import AffineSystem, MatrixGain
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.validation import require_finite_vector
 
 
+@dataclasses.dataclass
+class JointCouplingConfig:
+    """A passive joint driven by others through a mechanism:
+    q_joint = sum(ratios * q_leaders) + offset.
+
+    The plant realizes it with a stiff spring-damper on the coupling error (so the
+    closed loop stays continuous and linearizable); the controllers treat it as exact
+    and work in the independent coordinates only.
+
+    Attributes:
+        joint: the passive joint.
+        leaders: the joints it follows.
+        ratios: one per leader.
+        stiffness: of the mechanism, on the coupling error (Nm/rad).
+        damping: of the mechanism (Nms/rad).
+        offset: q_joint where every leader is at 0 (rad or m).
+    """
+
+    joint: str = ""
+    leaders: list[str] = dataclasses.field(default_factory=list)
+    ratios: list[float] = dataclasses.field(default_factory=list)
+    stiffness: float = 2.0e4
+    damping: float = 300.0
+    offset: float = 0.0
+
+
 def coupling_gradients(robot):
-    """dphi/dq of each coupling error phi = q_j - sum(ratio_i q_i), one row each,
-    over the plant's coordinates (RobotConfig.couplings)."""
-    nv = robot.num_velocities
-    dependent = [i for i in range(nv) if i not in set(robot.independent)]
-    gradients = np.zeros((len(dependent), nv))
-    for row, index in enumerate(dependent):
+    """dphi/dq of each coupling error phi = q_j - sum(ratio_i q_i) - offset, one row
+    per coupling of RobotConfig.couplings, in its order, over the plant's coordinates."""
+    gradients = np.zeros((len(robot.coupled), robot.num_velocities))
+    for row, index in enumerate(robot.coupled):
         gradients[row, index] = 1.0
         gradients[row, robot.independent] = -robot.coupling_matrix[index]
     return gradients
 
 
+def coupling_offsets(robot):
+    """The offset of each coupling of RobotConfig.couplings, in its order."""
+    return np.array([c.offset for c in robot.config.couplings], dtype=float)
+
+
 def coupling_error(robot, x):
     """phi for a plant state x (positions then velocities)."""
-    return coupling_gradients(robot) @ np.asarray(x)[: robot.num_positions]
+    q = np.asarray(x)[: robot.num_positions]
+    return coupling_gradients(robot) @ q - coupling_offsets(robot)
 
 
 def coupling_force_matrix(robot):
@@ -41,9 +76,18 @@ def coupling_force_matrix(robot):
     return force[robot.num_base :]
 
 
+def coupling_offset_force(robot):
+    """g0, the mechanism's force at x = 0 from the couplings' offsets: the force is
+    G x + g0 (zero without offsets)."""
+    stiffness = np.array([c.stiffness for c in robot.config.couplings], dtype=float)
+    force = coupling_gradients(robot).T @ (stiffness * coupling_offsets(robot))
+    return force[robot.num_base :]
+
+
 def joint_couplings(robot):
     """The coupling mechanism as a System: a MatrixGain from the plant state to
-    ``coupling_force_matrix``'s force.
+    ``coupling_force_matrix``'s force, an AffineSystem adding
+    ``coupling_offset_force`` where a coupling has an offset.
 
     Smooth and state-only, so the closed loop stays continuous and linearizable
     (Drake's coupler constraint needs a discrete SAP plant, which does not
@@ -53,7 +97,12 @@ def joint_couplings(robot):
     Args:
         robot: the RobotModel (sizes, the coupling matrix and the couplings).
     """
-    return MatrixGain(coupling_force_matrix(robot))
+    G, g0 = coupling_force_matrix(robot), coupling_offset_force(robot)
+    if not np.any(g0):
+        return MatrixGain(G)
+    return AffineSystem(
+        A=np.zeros((0, 0)), B=np.zeros((0, G.shape[1])), f0=np.zeros(0),
+        C=np.zeros((G.shape[0], 0)), D=G, y0=g0)
 
 
 def active_torque_map(robot):
@@ -79,6 +128,8 @@ def coupling_matrix(config, joints_by_name, num_base, nv):
                 f"and {len(coupling.ratios)} ratios"
             )
         require_finite_vector(coupling.ratios, f"{field}.ratios")
+        if not np.isfinite(coupling.offset):
+            raise ConfigError(f"{field}.offset must be finite, got {coupling.offset}")
         if not all(np.isfinite(g) and g > 0 for g in (coupling.stiffness, coupling.damping)):
             raise ConfigError(
                 f"{field}: stiffness and damping must be > 0, got "
@@ -106,8 +157,9 @@ def coupled_rest_posture(plant, config, posture, independent, S, dependent):
     context = plant.CreateDefaultContext()
     rest = posture.copy()
     stiffness = np.array([c.stiffness for c in config.couplings])
+    offsets = np.array([c.offset for c in config.couplings])
     for _ in range(5):
-        rest[dependent] = S[dependent] @ rest[independent]
+        rest[dependent] = S[dependent] @ rest[independent] + offsets
         plant.SetPositions(context, rest)
         rest[dependent] += plant.CalcGravityGeneralizedForces(context)[dependent] / stiffness
     return rest

@@ -20,34 +20,15 @@ from pydrake.multibody.tree import FrameIndex, JointIndex
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.validation import require_finite_vector
 from wbimp_drake.robot import coordinates, parsing
-from wbimp_drake.robot.couplings import coupled_rest_posture, coupling_matrix
+from wbimp_drake.robot.couplings import (
+    JointCouplingConfig,
+    coupled_rest_posture,
+    coupling_matrix,
+)
 from wbimp_drake.robot.merged_welds import merge_welded_bodies
 from wbimp_drake.robot.model_error import apply_model_error
 
 MODELS_PACKAGE = "wbimp_models"
-
-
-@dataclasses.dataclass
-class JointCouplingConfig:
-    """A passive joint driven by others through a mechanism: q_joint = sum(ratios * q_leaders).
-
-    The plant realizes it with a stiff spring-damper on the coupling error (so the
-    closed loop stays continuous and linearizable); the controllers treat it as exact
-    and work in the independent coordinates only.
-
-    Attributes:
-        joint: the passive joint.
-        leaders: the joints it follows.
-        ratios: one per leader.
-        stiffness: of the mechanism, on the coupling error (Nm/rad).
-        damping: of the mechanism (Nms/rad).
-    """
-
-    joint: str = ""
-    leaders: list[str] = dataclasses.field(default_factory=list)
-    ratios: list[float] = dataclasses.field(default_factory=list)
-    stiffness: float = 2.0e4
-    damping: float = 300.0
 
 
 @dataclasses.dataclass
@@ -115,6 +96,7 @@ class RobotModel:
     coupling_matrix: np.ndarray  # S, (num_velocities, len(independent))
     torque_limits: np.ndarray  # per upper-body independent coordinate; inf if none
     joint_names: tuple  # name of the joint of each independent coordinate
+    coupled: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0, dtype=int))  # per coupling, its passive coordinate
 
     @property
     def num_upper(self):
@@ -206,6 +188,7 @@ def describe_robot(plant, config):
         coupling_matrix=S,
         torque_limits=_torque_limits(config, upper_names),
         joint_names=tuple(coordinate_joint[i] for i in independent),
+        coupled=np.array(dependent, dtype=int),
     )
 
 

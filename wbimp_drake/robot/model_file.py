@@ -8,6 +8,7 @@ diagnostics still point at the right line of the original file.
 """
 
 import dataclasses
+import math
 import re
 import xml.etree.ElementTree as ElementTree
 from pathlib import Path
@@ -17,6 +18,9 @@ from wbimp_drake.common.errors import ConfigError
 # A <collision> element, self-closing or not; newlines inside are kept on removal.
 _COLLISION = re.compile(r"<collision\b[^>]*?/>|<collision\b.*?</collision\s*>", re.DOTALL)
 _MESH_FILENAME = re.compile(r'(<mesh\b[^>]*?\bfilename\s*=\s*)(["\'])(.*?)\2', re.DOTALL)
+# A <mimic> element: Drake makes it a coupler constraint, which a continuous plant
+# cannot hold; the toolkit makes it a coupling instead (robot/mimic_joints.py).
+_MIMIC = re.compile(r"<mimic\b[^>]*?/>|<mimic\b.*?</mimic\s*>", re.DOTALL)
 _LINK_START = re.compile(r"<link\b[^>]*?\bname\s*=\s*[\"']([^\"']+)[\"']")
 
 
@@ -29,10 +33,22 @@ class ModelText:
     effort_limits: dict  # joint name -> the URDF's <limit effort> (> 0 only)
     inertials: dict  # link name -> (mass, (ixx, iyy, izz, ixy, ixz, iyz))
     link_lines: tuple  # (line number, link name) of each <link>, in order
+    mimics: tuple = ()  # Mimic of each <mimic>, in the file's order
+
+
+@dataclasses.dataclass(frozen=True)
+class Mimic:
+    """A URDF ``<mimic>``: q_follower = multiplier * q_leader + offset."""
+
+    follower: str
+    leader: str
+    multiplier: float = 1.0
+    offset: float = 0.0
 
 
 def read_urdf(path, resolve_url, convert_mesh=None):
-    """Reads the URDF at ``path`` into a ModelText without collision geometry.
+    """Reads the URDF at ``path`` into a ModelText without collision geometry and
+    without ``<mimic>`` elements (kept in ModelText.mimics).
 
     Args:
         path: the file.
@@ -45,7 +61,10 @@ def read_urdf(path, resolve_url, convert_mesh=None):
         root = ElementTree.fromstring(original)
     except ElementTree.ParseError as error:
         raise ConfigError(f"robot.model {str(path)!r} is not valid XML: {error}") from None
-    text = _COLLISION.sub(lambda match: "\n" * match.group(0).count("\n"), original)
+    def blank(match):
+        return "\n" * match.group(0).count("\n")
+
+    text = _MIMIC.sub(blank, _COLLISION.sub(blank, original))
 
     def mesh_path(match):
         filename = match.group(3)
@@ -65,6 +84,7 @@ def read_urdf(path, resolve_url, convert_mesh=None):
         effort_limits=_effort_limits(root),
         inertials=_inertials(root),
         link_lines=_link_lines(original),
+        mimics=_mimics(path, root),
     )
 
 
@@ -97,6 +117,26 @@ def _effort_limits(root):
         if effort > 0:
             limits[joint.get("name")] = effort
     return limits
+
+
+def _mimics(path, root):
+    mimics = []
+    for joint in root.iter("joint"):
+        mimic = joint.find("mimic")
+        if mimic is None:
+            continue
+        name = joint.get("name")
+        try:
+            values = [float(mimic.get(key, default)) for key, default in (("multiplier", "1"), ("offset", "0"))]
+        except ValueError:
+            values = [float("nan")]
+        if mimic.get("joint") is None or not all(map(math.isfinite, values)):
+            raise ConfigError(
+                f"robot.model {str(path)!r}: the <mimic> of joint {name!r} needs a joint and "
+                f"finite multiplier and offset, got {dict(mimic.attrib)}"
+            )
+        mimics.append(Mimic(name, mimic.get("joint"), *values))
+    return tuple(mimics)
 
 
 def _inertials(root):

@@ -12,6 +12,8 @@ A stock ROS URDF is taken as it is (docs/bring_your_own_robot.md):
 - ``package://`` URIs resolve through ``robot.packages`` and the description
   packages installed in the Python environment (example-robot-data);
 - collision geometry is not loaded: no study here has contact;
+- a ``<mimic>`` joint is a coupling of the plant, not a Drake constraint
+  (robot/mimic_joints.py); locking its leader locks it;
 - ``robot.base`` mounts the model's root link on a planar joint to the world,
   and ``robot.locked_joints`` welds joints (wheels, head, fingers) at the posture.
 """
@@ -34,7 +36,7 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.tree import BodyIndex, JointActuatorIndex, JointIndex, PlanarJoint, WeldJoint
 
 from wbimp_drake.common.errors import ConfigError
-from wbimp_drake.robot import model_file
+from wbimp_drake.robot import mimic_joints, model_file
 
 BASE_KINDS = ("", "planar")
 # Description packages the shipped scenarios use, and how to get them.
@@ -69,6 +71,7 @@ class LoadReport:
     repaired_inertias: tuple = ()  # dicts: link, before, after
     effort_limits: dict = dataclasses.field(default_factory=dict)  # the URDF's, by joint
     locked_joints: tuple = ()  # (joint name, value) of robot.locked_joints
+    mimics: tuple = ()  # the URDF's <mimic>s (model_file.Mimic), couplings of the plant
 
     def lines(self):
         """The report as lines of text, for stderr."""
@@ -197,11 +200,13 @@ def parse_model(plant, config, builtin_packages):
             raise _parse_error(config, error) from None
     warnings, invalid_links = _sort_messages(messages, text)
     repaired = _repair_inertias(plant, config, invalid_links, text)
+    mimics = text.mimics if text is not None else ()
     report = LoadReport(
         model=config.model,
-        warnings=warnings,
+        warnings=warnings + mimic_joints.mimic_lines(mimics),
         repaired_inertias=repaired,
         effort_limits=dict(text.effort_limits) if text is not None else {},
+        mimics=mimics,
     )
     previous = _REPORTS.get(config.model)
     if previous is None or previous.lines() != report.lines():
@@ -327,7 +332,8 @@ def mount_base(plant, config):
 def lock_joints(plant, config):
     """Welds every joint ``robot.locked_joints`` names (globs allowed) at its posture value.
 
-    The value is ``robot.posture_by_joint[name]`` where given, else 0.
+    The value is ``robot.posture_by_joint[name]`` where given, else 0; a locked
+    leader's ``<mimic>`` followers are locked with it where the mimic puts them.
     Returns ((joint name, value), ...).
     """
     joints = [plant.get_joint(JointIndex(i)) for i in plant.GetJointIndices()]
@@ -340,11 +346,16 @@ def lock_joints(plant, config):
                 f"robot.locked_joints: {pattern!r} matches no joint" + close_matches(pattern, names, "joint")
             )
         chosen.extend(j for j in matched if j.num_velocities() > 0 and j not in chosen)
+    report = _REPORTS.get(config.model)
+    values = mimic_joints.with_locked_followers(
+        report.mimics if report is not None else (),
+        {j.name(): float(config.posture_by_joint.get(j.name(), 0.0)) for j in chosen})
+    chosen.extend(j for j in joints if j.name() in values and j not in chosen and j.num_velocities() > 0)
     # Before Finalize the plant lists no actuators per model instance: take all.
     actuators = [JointActuatorIndex(k) for k in range(plant.num_actuators())]
     locked = []
     for joint in chosen:
-        value = float(config.posture_by_joint.get(joint.name(), 0.0))
+        value = values[joint.name()]
         X_FM = _joint_pose(joint, value)
         parent, child, name = joint.frame_on_parent(), joint.frame_on_child(), joint.name()
         for index in actuators:
