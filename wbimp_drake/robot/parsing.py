@@ -14,7 +14,8 @@ A stock ROS URDF is taken as it is (docs/bring_your_own_robot.md):
 - collision geometry is not loaded: no study here has contact;
 - a ``<mimic>`` joint is a coupling of the plant, not a Drake constraint
   (robot/mimic_joints.py); locking its leader locks it;
-- ``robot.base`` mounts the model's root link on a planar joint to the world,
+- ``robot.base`` mounts the model's root link on a planar joint to the world
+  (in place of a weld to ``world``, robot/rerooting.py),
   and ``robot.locked_joints`` welds joints (wheels, head, fingers) at the posture.
 """
 
@@ -36,7 +37,7 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.tree import BodyIndex, JointActuatorIndex, JointIndex, PlanarJoint, WeldJoint
 
 from wbimp_drake.common.errors import ConfigError
-from wbimp_drake.robot import mimic_joints, model_file
+from wbimp_drake.robot import mimic_joints, model_file, rerooting
 
 BASE_KINDS = ("", "planar")
 # Description packages the shipped scenarios use, and how to get them.
@@ -201,9 +202,10 @@ def parse_model(plant, config, builtin_packages):
     warnings, invalid_links = _sort_messages(messages, text)
     repaired = _repair_inertias(plant, config, invalid_links, text)
     mimics = text.mimics if text is not None else ()
+    rerooted = rerooting.rerooting_lines(plant, config) if config.base.kind in BASE_KINDS else ()
     report = LoadReport(
         model=config.model,
-        warnings=warnings + mimic_joints.mimic_lines(mimics),
+        warnings=warnings + mimic_joints.mimic_lines(mimics) + rerooted,
         repaired_inertias=repaired,
         effort_limits=dict(text.effort_limits) if text is not None else {},
         mimics=mimics,
@@ -318,6 +320,8 @@ def mount_base(plant, config):
         raise ConfigError(
             f"robot.base.link: no link {base.link!r} in the model" + close_matches(base.link, names, "link")
         )
+    rerooting.require_not_world(plant, config)
+    rerooting.remove_world_weld(plant, config)
     body = plant.GetBodyByName(base.link)
     for index in plant.GetJointIndices():
         joint = plant.get_joint(JointIndex(index))
