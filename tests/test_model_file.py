@@ -68,3 +68,32 @@ def test_an_unchanged_file_and_bad_xml(tmp_path):
     bad.write_text("<robot><link></robot>")
     with pytest.raises(ConfigError, match=r"^robot.model '.*bad.urdf' is not valid XML: mismatched tag"):
         read_urdf(bad, resolve_url=None)
+
+
+MIMICS = """<robot name="m">
+  <joint name="a" type="revolute"/>
+  <joint name="b" type="revolute">
+    <mimic joint="a" multiplier="-0.5"
+           offset="0.2"></mimic>
+  </joint>
+  <joint name="c" type="prismatic"><mimic joint="b"/></joint>
+</robot>
+"""
+
+
+def test_mimics_are_read_and_left_out_of_the_text_the_parser_gets(tmp_path):
+    path = tmp_path / "m.urdf"
+    path.write_text(MIMICS)
+    model = read_urdf(path, resolve_url=str)
+    assert [(m.follower, m.leader, m.multiplier, m.offset) for m in model.mimics] == [
+        ("b", "a", -0.5, 0.2), ("c", "b", 1.0, 0.0)]
+    assert "<mimic" not in model.text and model.text.count("\n") == MIMICS.count("\n")
+
+
+@pytest.mark.parametrize("mimic", ['<mimic multiplier="2"/>', '<mimic joint="a" offset="nan"/>',
+                                   '<mimic joint="a" multiplier="x"/>'])
+def test_a_mimic_without_a_leader_or_with_a_bad_number_is_refused(tmp_path, mimic):
+    path = tmp_path / "m.urdf"
+    path.write_text(f'<robot name="m"><joint name="b" type="revolute">{mimic}</joint></robot>')
+    with pytest.raises(ConfigError, match=r"the <mimic> of joint 'b' needs a joint and finite multiplier"):
+        read_urdf(path, resolve_url=str)
