@@ -132,5 +132,36 @@ def test_mimic_chains_compose_and_cycles_are_refused():
     # c = 2 (-0.5 a + 0.3) + 0.1 = -a + 0.7
     assert composed["c"] == Mimic("c", "a", -1.0, 0.7)
     assert composed["b"] == chain[1]
-    with pytest.raises(ConfigError, match=r"^robot.model: the <mimic> joints a, b follow each other in a cycle$"):
+    cycle = r"^robot.model: the <mimic> joints a, b follow each other in a cycle$"
+    with pytest.raises(ConfigError, match=cycle):
         on_root_leaders((Mimic("a", "b"), Mimic("b", "a")))
+
+
+def test_a_scenario_coupling_for_a_follower_replaces_its_mimic():
+    from wbimp_drake.robot.model import JointCouplingConfig
+
+    own = JointCouplingConfig(joint="elbow_joint", leaders=["shoulder_pitch_joint"], ratios=[-0.5],
+                              offset=0.4, stiffness=1000.0, damping=10.0)
+    plants = RobotPlants(mimic_robot(couplings=[own]))
+    model, plant = plants.model, plants.float_plant
+    assert [(c.joint, c.stiffness) for c in model.config.couplings][0] == ("elbow_joint", 1000.0)
+    assert [c.joint for c in model.config.couplings] == ["elbow_joint", "finger_right_joint"]
+    # The mimic's own gains: critically damped at 300 rad/s on the inertia of the
+    # coupling error q_r + q_l at the posture, 1 / (g M^-1 g^T) with g = e_r + e_l.
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, _plant_posture(plant))
+    gradient = np.zeros(plant.num_velocities())
+    gradient[[LEFT, RIGHT]] = 1.0
+    inertia = 1.0 / (gradient @ np.linalg.solve(plant.CalcMassMatrix(context), gradient))
+    assert 0.01 < inertia < 0.1  # the fingers, lighter than their 0.2 kg each: the wrist yields
+    finger = model.config.couplings[1]
+    assert (finger.stiffness, finger.damping) == pytest.approx(
+        (inertia * 300.0 * 300.0, 2.0 * inertia * 300.0), rel=1e-12)
+
+
+def _plant_posture(plant):
+    """POSTURE in the plant's order, 0 elsewhere (the followers too)."""
+    q = np.zeros(plant.num_positions())
+    for name, value in POSTURE.items():
+        q[plant.GetJointByName(name).position_start()] = value
+    return q

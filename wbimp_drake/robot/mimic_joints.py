@@ -81,14 +81,15 @@ def mimic_couplings(plant, posture, mimics: tuple, couplings: list) -> list:
     (finalized), unless ``couplings`` (the scenario's robot.couplings) already has
     one for it; its gains from the mass matrix at ``posture``."""
     named = {coupling.joint for coupling in couplings}
+    moving = {f: m for f, m in on_root_leaders(mimics).items() if _moves(plant, f) and f not in named}
+    if not moving:
+        return []
     context = plant.CreateDefaultContext()
     posture = np.asarray(posture, dtype=float)
     plant.SetPositions(context, np.where(np.isfinite(posture), posture, 0.0))
     M = plant.CalcMassMatrix(context)
     added = []
-    for follower, mimic in on_root_leaders(mimics).items():
-        if not _moves(plant, follower) or follower in named:
-            continue
+    for follower, mimic in moving.items():
         if not _moves(plant, mimic.leader):
             raise ConfigError(
                 f"robot.model: joint {follower!r} mimics {mimic.leader!r}, which does not move"

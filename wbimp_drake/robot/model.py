@@ -96,7 +96,8 @@ class RobotModel:
     coupling_matrix: np.ndarray  # S, (num_velocities, len(independent))
     torque_limits: np.ndarray  # per upper-body independent coordinate; inf if none
     joint_names: tuple  # name of the joint of each independent coordinate
-    coupled: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0, dtype=int))  # per coupling, its passive coordinate
+    # The passive coordinate of each of config.couplings, in its order.
+    coupled: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0, dtype=int))
 
     @property
     def num_upper(self):

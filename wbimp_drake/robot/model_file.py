@@ -127,7 +127,7 @@ def _mimics(path, root):
             continue
         name = joint.get("name")
         try:
-            values = [float(mimic.get(key, default)) for key, default in (("multiplier", "1"), ("offset", "0"))]
+            values = [float(mimic.get("multiplier", "1")), float(mimic.get("offset", "0"))]
         except ValueError:
             values = [float("nan")]
         if mimic.get("joint") is None or not all(map(math.isfinite, values)):
