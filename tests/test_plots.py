@@ -95,6 +95,26 @@ def test_polemap_on_a_linear_grid_with_a_sampled_verdict(tmp_path, saved_figures
     assert right.get_legend() is None
 
 
+@pytest.mark.parametrize("rows, columns", [
+    (slice(0, 4), slice(14, 21)), (slice(17, 21), slice(0, 7))])
+def test_the_legend_never_covers_a_disagreement_marker(tmp_path, saved_figures, rows, columns):
+    grid = np.linspace(1.0, 21.0, 21)
+    stable = -np.ones((21, 21))
+    rate = {False: stable.copy(), True: stable.copy()}
+    rate[False][rows, columns] = 0.1  # the sampled verdict differs in a corner of the map
+    polemap = PoleMap(m_adm=grid, d_adm=grid, max_real_uncompensated=stable,
+                      max_real_compensated=stable, stiffness=np.array([1.0]), tolerance=1e-8,
+                      sampled_rate=rate, control_period=1e-3)
+    plots.plot_polemap(polemap, tmp_path / "polemap.png")
+    figure = saved_figures[0]
+    left = figure.axes[0]
+    box = left.get_legend().get_window_extent(figure.canvas.get_renderer())
+    (cross,) = [line for line in left.get_lines() if line.get_marker() == "x"]
+    points = left.transData.transform(np.column_stack([cross.get_xdata(), cross.get_ydata()]))
+    assert len(points) == 28
+    assert not any(box.contains(x, y) for x, y in points)
+
+
 def test_a_polemap_drawn_again_has_the_same_pixels(tmp_path, saved_figures):
     grid = np.array([0.1, 1.0, 10.0])
     first, other = _polemap(grid, UNSTABLE), _polemap(grid, 10 * UNSTABLE.T, sampled=True)

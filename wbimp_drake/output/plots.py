@@ -99,10 +99,33 @@ def _mark_disagreement(axis, polemap, compensated):
     axis.plot(d_grid[where], m_grid[where], "x", color="orange", markersize=4,
               label="sampled verdict differs")
     if where.any():
-        axis.legend(loc="lower right", fontsize=8)
+        axis.legend(loc=free_corner(axis, d_grid[where], m_grid[where]), fontsize=8)
     return (f"\nsampled at {polemap.control_period:g} s: unstable "
             f"{100 * np.mean(polemap.sampled_rate[compensated] > polemap.tolerance):.1f} %, "
             f"{int(where.sum())} points differ")
+
+
+# The share of the axes a corner's legend takes (width, height), in axes fractions.
+_LEGEND_BOX = (0.45, 0.18)
+# Corners in the order they are preferred, with where each sits in axes fractions.
+_CORNERS = (("lower right", (1, 0)), ("upper right", (1, 1)), ("upper left", (0, 1)),
+            ("lower left", (0, 0)))
+
+
+def free_corner(axis, x, y):
+    """The corner of ``axis`` whose legend box covers the fewest of the data points (x, y)."""
+    axis.get_xlim(), axis.get_ylim()  # the pending autoscale, so that transData is final
+    points = axis.transAxes.inverted().transform(
+        axis.transData.transform(np.column_stack([np.ravel(x), np.ravel(y)])))
+    width, height = _LEGEND_BOX
+
+    def covered(corner):
+        cx, cy = corner
+        inside_x = points[:, 0] >= 1 - width if cx else points[:, 0] <= width
+        inside_y = points[:, 1] >= 1 - height if cy else points[:, 1] <= height
+        return int(np.sum(inside_x & inside_y))
+
+    return min(_CORNERS, key=lambda item: covered(item[1]))[0]
 
 
 def _is_geometric(values):
