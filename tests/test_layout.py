@@ -33,6 +33,11 @@ TEST_MODULE_OF = {
     # The reproduction sections' runs, tested with the systems they study.
     "studies/reproduce/observers.py": "test_momentum_observer.py",
     "studies/reproduce/maps.py": "test_reproduce_manifest.py",
+    # The checks a bad robot meets, tested with the bad robots.
+    "robot/mass_check.py": "test_bad_input_robots.py",
+    "robot/posture_check.py": "test_bad_input_robots.py",
+    "robot/tcp_check.py": "test_bad_input_robots.py",
+    "robot/visual_faults.py": "test_bad_input_robots.py",
 }
 
 # Mapped modules whose test drives them through the command line.

@@ -26,10 +26,17 @@ URDF = """<robot name="r">
 """
 
 
-def _read(tmp_path, **kwargs):
+def _read(tmp_path, meshes=True, **kwargs):
+    """URDF read from tmp_path, its package:// URLs under tmp_path/pkgs; with ``meshes``
+    the visual meshes exist."""
     path = tmp_path / "r.urdf"
     path.write_text(URDF)
-    return read_urdf(path, resolve_url=lambda url: "/pkgs/" + url[len("package://"):], **kwargs)
+    if meshes:
+        for mesh in (tmp_path / "meshes" / "base.obj", tmp_path / "pkgs" / "pkg" / "arm.obj"):
+            mesh.parent.mkdir(parents=True, exist_ok=True)
+            mesh.write_text("")
+    packages = tmp_path / "pkgs"
+    return read_urdf(path, resolve_url=lambda url: str(packages / url[len("package://"):]), **kwargs)
 
 
 def test_collisions_go_and_every_line_stays_where_it_was(tmp_path):
@@ -44,9 +51,35 @@ def test_collisions_go_and_every_line_stays_where_it_was(tmp_path):
 def test_mesh_paths_become_file_uris(tmp_path):
     model = _read(tmp_path)
     assert (tmp_path / "meshes" / "base.obj").resolve().as_uri() in model.text
-    assert Path("/pkgs/pkg/arm.obj").as_uri() in model.text
+    assert (tmp_path / "pkgs" / "pkg" / "arm.obj").as_uri() in model.text
+    assert model.warnings == ()
     converted = _read(tmp_path, convert_mesh=lambda path: path.replace(".obj", ".gltf"))
-    assert Path("/pkgs/pkg/arm.gltf").as_uri() in converted.text
+    assert (tmp_path / "pkgs" / "pkg" / "arm.gltf").as_uri() in converted.text
+
+
+def test_visuals_whose_mesh_is_missing_are_left_out_with_a_warning(tmp_path):
+    model = _read(tmp_path, meshes=False)
+    assert "<visual" not in model.text
+    assert model.text.count("\n") == URDF.count("\n")
+    assert model.warnings == (
+        "line 4: the visual of link 'base' is not drawn: no mesh file 'meshes/base.obj'",
+        "line 10: the visual of link 'arm' is not drawn: no mesh file 'package://pkg/arm.obj'",
+    )
+
+
+def test_a_material_defined_again_with_another_colour_is_renamed(tmp_path):
+    path = tmp_path / "m.urdf"
+    path.write_text(
+        '<robot name="m">\n<link name="a"><visual><geometry><box size="1 1 1"/></geometry>\n'
+        '<material name="c"><color rgba="1 0 0 1"/></material></visual></link>\n'
+        '<link name="b"><visual><geometry><box size="1 1 1"/></geometry>\n'
+        '<material name="c"><color rgba="0 0 1 1"/></material></visual></link>\n'
+        '<link name="d"><visual><geometry><box size="1 1 1"/></geometry>\n'
+        '<material name="c"><color rgba="1 0 0 1"/></material></visual></link>\n</robot>\n')
+    model = read_urdf(path, resolve_url=None)
+    assert model.text.count('name="c"') == 2 and model.text.count('name="c__line5"') == 1
+    assert model.warnings == (
+        "line 5: material 'c' of link 'b' was defined at line 3 with another colour; drawn as 'c__line5'",)
 
 
 def test_limits_inertials_and_links_by_line(tmp_path):

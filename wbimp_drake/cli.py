@@ -88,6 +88,20 @@ def make_parser():
     robot.add_argument("--json", action="store_true", help="print the report as JSON")
     robot.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                        help="override a scenario field, e.g. --set robot.tcp_frame=arm_7_link")
+    robot.add_argument("--suggest-posture", action="store_true",
+                       help="find a posture within the position limits that holds itself "
+                       "against gravity; print it as a robot.posture_by_joint block")
+    robot.add_argument("--effort-fraction", type=float, default=0.5, metavar="F",
+                       help="with --suggest-posture: the largest gravity torque as a share of "
+                       "each torque limit (default: 0.5)")
+    robot.add_argument("--min-manipulability", type=float, default=1e-3, metavar="W",
+                       help="with --suggest-posture: the smallest manipulability of the "
+                       "TCP in the axes the impedance commands (default: 0.001)")
+    robot.add_argument("--tcp-at", metavar="X,Y,Z",
+                       help="with --suggest-posture: the TCP's position in the world (m)")
+    robot.add_argument("--write", metavar="PATH",
+                       help="with --suggest-posture: write the scenario at the posture to PATH "
+                       "instead of printing the block")
     from wbimp_drake.studies.tune import add_margin_arguments
 
     add_margin_arguments(commands.add_parser(
@@ -216,12 +230,22 @@ def run_run(args):
 
 
 def run_robot(args):
-    from wbimp_drake.robot.report import describe_model, format_report, report_json
+    from wbimp_drake.robot.report import describe_model, format_report, refuse_if_refused, report_json
     from wbimp_drake.scenario.schema import load_scenario
     from wbimp_drake.studies.whole_body_run import apply_overrides
 
-    report = describe_model(apply_overrides(load_scenario(args.scenario), args.set))
+    scenario = load_scenario(args.scenario)
+    if not hasattr(scenario, "robot"):
+        raise ConfigError(
+            f"{args.scenario} is a {scenario.study}-only scenario: it has no robot to describe")
+    scenario = apply_overrides(scenario, args.set)
+    if args.suggest_posture:
+        from wbimp_drake.robot.suggest_posture import run_suggest_posture
+
+        return run_suggest_posture(scenario, args)
+    report = describe_model(scenario)
     print(report_json(report) if args.json else format_report(report), end="" if args.json else "\n")
+    refuse_if_refused(report)
     return 0
 
 

@@ -19,6 +19,7 @@ from wbimp_drake.loop.state_layout import StateLayout
 from wbimp_drake.platforms.registry import LINEARIZABLE_KINDS, add_platform
 from wbimp_drake.robot.couplings import active_torque_map, joint_couplings
 from wbimp_drake.robot.model import RobotPlants, add_robot, describe_robot
+from wbimp_drake.robot.tcp_check import check_tcp_moves
 
 
 @dataclasses.dataclass
@@ -93,6 +94,7 @@ def add_closed_loop(builder, *, scenario, control_period=0.0):
             as on the robot (1 kHz).
     """
     robot_plants = RobotPlants(scenario.robot)
+    check_tcp_moves(robot_plants, scenario.impedance)
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
     add_robot(plant, scenario.robot)
     plant.Finalize()

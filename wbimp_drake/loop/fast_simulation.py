@@ -54,6 +54,7 @@ from wbimp_drake.loop.simulation import check_workspace
 from wbimp_drake.platforms.prescribed_base import PRESCRIBED_PLATFORMS, PrescribedBase, supports_prescribed_base
 from wbimp_drake.platforms.type12.fast_platform import FastType12Platform
 from wbimp_drake.robot.model import RobotPlants, add_robot
+from wbimp_drake.robot.tcp_check import check_tcp_moves
 
 FAST_PLATFORMS = PRESCRIBED_PLATFORMS + ("type12",)
 
@@ -193,6 +194,7 @@ def build_fast_simulation(scenario, *, meshcat=None):
     """build_simulation's (diagram, systems, loggers, visualizer), on the fast path;
     None where ``fast_path_unsupported`` says why not."""
     robot_plants = RobotPlants(scenario.robot)
+    check_tcp_moves(robot_plants, scenario.impedance)
     if fast_path_unsupported(scenario, robot_plants) is not None:
         return None
     builder = DiagramBuilder()

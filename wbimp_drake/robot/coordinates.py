@@ -13,7 +13,20 @@ import numpy as np
 from pydrake.multibody.tree import JointIndex
 
 from wbimp_drake.common.errors import ConfigError
-from wbimp_drake.robot import parsing
+from wbimp_drake.robot import parsing, posture_check
+
+
+# robot.posture's default: the 3-DOF robot's (RobotConfig's defaults are that robot).
+DEFAULT_POSTURE = (0.0, 0.5, 0.5)
+
+
+def posture_written(config) -> bool:
+    """Whether robot.posture holds a posture of the scenario's rather than the default.
+
+    The default is the 3-DOF robot's; on another model it is a posture nobody wrote.
+    An empty posture is none either.
+    """
+    return bool(config.posture) and tuple(config.posture) != DEFAULT_POSTURE
 
 
 def coordinate_names(plant):
@@ -39,13 +52,20 @@ def resolve_robot_config(plant, config):
     if config.base.kind:
         base_joints = [config.base.joint]
     posture = list(config.posture)
+    written = posture_written(config)
+    if config.posture_by_joint and written:
+        raise ConfigError(
+            f"robot.posture ({posture!r}) and robot.posture_by_joint are both set: give one"
+        )
     if config.posture_by_joint:
         posture = _posture_from_mapping(plant, config)
     elif len(posture) != plant.num_positions():
+        given = (f"robot.posture must have {plant.num_positions()} entries, got {len(posture)}: "
+                 f"{posture!r}; or give") if written else (
+            f"robot.posture is not given (the model has {plant.num_positions()} coordinates): give it,")
         raise ConfigError(
-            f"robot.posture must have {plant.num_positions()} entries, got {len(posture)}: "
-            f"{posture!r}; or give robot.posture_by_joint: {{joint: value}}, or lock joints "
-            f"with robot.locked_joints (coordinates in order: {', '.join(coordinate_names(plant))})"
+            f"{given} robot.posture_by_joint: {{joint: value}}, or lock joints with "
+            f"robot.locked_joints (coordinates in order: {', '.join(coordinate_names(plant))})"
         )
     report = parsing.load_report(config)
     limits = {}
@@ -95,13 +115,7 @@ def gravity_torques(plant, model):
 
 
 def check_posture_holds(plant, model):
-    """Refuses a posture whose gravity torque exceeds a joint's torque limit."""
-    holding = gravity_torques(plant, model)
-    names = model.joint_names[model.num_base:]
-    for name, torque, limit in zip(names, holding, model.torque_limits):
-        if abs(torque) > limit:
-            unit = "N" if plant.GetJointByName(name).type_name() == "prismatic" else "Nm"
-            raise ConfigError(
-                f"robot.posture: holding it against gravity takes {abs(torque):.3g} {unit} at "
-                f"joint {name!r}, over its torque limit of {limit:.3g} {unit} (robot.torque_limits)"
-            )
+    """Refuses a posture whose gravity torque exceeds a torque limit, naming every such joint."""
+    over = posture_check.over_torque_limits(plant, model, gravity_torques(plant, model))
+    if over:
+        raise posture_check.gravity_error(over)

@@ -19,7 +19,7 @@ from pydrake.multibody.tree import FrameIndex, JointIndex
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.validation import require_finite_vector
-from wbimp_drake.robot import coordinates, parsing
+from wbimp_drake.robot import coordinates, mass_check, parsing, posture_check
 from wbimp_drake.robot.couplings import coupled_rest_posture, coupling_matrix
 from wbimp_drake.robot.merged_welds import merge_welded_bodies
 from wbimp_drake.robot.model_error import apply_model_error
@@ -78,13 +78,13 @@ class RobotConfig:
         repair_inertias: accept Drake's nearest valid inertia for links whose
             inertia is physically invalid, reporting each; else such a link is an error.
         posture_by_joint: the posture by joint name instead of ``posture`` (0 for
-            joints not named; also the locked joints' values).
+            joints not named; also the locked joints' values); setting both is an error.
     """
 
     model: str = "package://wbimp_models/linear3dof/linear3dof.urdf"
     base_joints: list[str] = dataclasses.field(default_factory=lambda: ["r"])
     tcp_frame: str = "tcp"
-    posture: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.5, 0.5])
+    posture: list[float] = dataclasses.field(default_factory=lambda: list(coordinates.DEFAULT_POSTURE))
     gravity: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, -9.81])
     couplings: list[JointCouplingConfig] = dataclasses.field(default_factory=list)
     torque_limits: dict[str, float] = dataclasses.field(default_factory=dict)
@@ -162,8 +162,11 @@ def make_robot_plant(config):
     return plant
 
 
-def describe_robot(plant, config):
-    """Checks that ``plant`` fits the y = (r, q) convention and returns a RobotModel."""
+def describe_robot(plant, config, check_posture=True):
+    """Checks that ``plant`` fits the y = (r, q) convention and returns a RobotModel.
+
+    ``check_posture``: refuse a posture outside the position limits (robot/posture_check.py).
+    """
     if plant.num_positions() != plant.num_velocities():
         raise ConfigError(
             f"robot.model {config.model!r}: joints with quaternions are not supported "
@@ -192,10 +195,8 @@ def describe_robot(plant, config):
             coordinate_joint[joint.velocity_start() + k] = joint.name()
     independent, S, dependent = coupling_matrix(config, joints_by_name, num_base, nv)
     posture = coupled_rest_posture(plant, config, posture, independent, S, dependent)
-    _check_mass_matrix(plant, config, posture, S, independent, joints_by_name,
-                       coordinate_joint)
     upper_names = [coordinate_joint[i] for i in independent[num_base:]]
-    return RobotModel(
+    model = RobotModel(
         config=config,
         num_base=num_base,
         num_positions=plant.num_positions(),
@@ -207,6 +208,18 @@ def describe_robot(plant, config):
         torque_limits=_torque_limits(config, upper_names),
         joint_names=tuple(coordinate_joint[i] for i in independent),
     )
+    report = parsing.load_report(config)
+    if check_posture:
+        posture_check.check_posture_in_limits(plant, model, locked_limits(config))
+    mass_check.check_moving_masses(plant, config, report.nonpositive_masses if report else {})
+    mass_check.check_mass_matrix(plant, config, posture, S, independent, coordinate_joint)
+    return model
+
+
+def locked_limits(config):
+    """Each locked joint's (value, lower, upper) as the last load of ``config.model`` made them."""
+    report = parsing.load_report(config)
+    return report.locked_limits if report is not None else {}
 
 
 def _check_base_joints(plant, config, joints_by_name):
@@ -257,31 +270,6 @@ def _torque_limits(config, upper_names):
     return limits
 
 
-# The mass matrix in y counts as singular below this share of its largest eigenvalue.
-_SINGULAR_MASS_RATIO = 1e-12
-
-
-def _check_mass_matrix(plant, config, posture, S, independent, joints_by_name, coordinate_joint):
-    """Refuses a model whose mass matrix in y is singular at the posture, naming the
-    link that nothing moves (e.g. a zero-mass link on a moving joint): the
-    controller and the simulation would invert it and produce NaN."""
-    context = plant.CreateDefaultContext()
-    plant.SetPositions(context, posture)
-    M = S.T @ plant.CalcMassMatrix(context) @ S
-    eigenvalues, vectors = np.linalg.eigh(0.5 * (M + M.T))
-    if np.all(np.isfinite(eigenvalues)) and eigenvalues[0] > _SINGULAR_MASS_RATIO * max(
-        eigenvalues[-1], 1e-300
-    ):
-        return
-    coordinate = independent[int(np.argmax(np.abs(vectors[:, 0])))]
-    joint = joints_by_name[coordinate_joint[coordinate]]
-    link = joint.child_body().name()
-    raise ConfigError(
-        f"robot.model {config.model!r}: link {link!r} on joint {joint.name()!r} has no mass "
-        "or inertia that the joint moves (the mass matrix is singular at robot.posture)"
-    )
-
-
 class RobotPlants:
     """A controller's own copy of the robot plant, per scalar type.
 
@@ -290,13 +278,17 @@ class RobotPlants:
     shared by every converted copy of the systems that use it.
     """
 
-    def __init__(self, config, model_error=None):
+    def __init__(self, config, model_error=None, check_posture=True):
         """``model_error``: an active robot.model_error.ModelErrorConfig gives every
-        context of these plants the perturbed inertias (the controller's model)."""
+        context of these plants the perturbed inertias (the controller's model).
+        ``check_posture``: refuse a posture outside the position limits or whose
+        gravity torques exceed the torque limits (``wbimp robot`` shows the table
+        first, then refuses; ``--suggest-posture`` starts from such a posture)."""
         self.config = config
         self.float_plant = make_robot_plant(config)
-        self.model = describe_robot(self.float_plant, config)
-        coordinates.check_posture_holds(self.float_plant, self.model)
+        self.model = describe_robot(self.float_plant, config, check_posture)
+        if check_posture:
+            coordinates.check_posture_holds(self.float_plant, self.model)
         self._contexts = {}
         self._parameters = None  # a float context holding the parameters, if not the defaults
         self.link_errors = []

@@ -5,6 +5,10 @@ hull STL files), effort limits Drake drops without transmissions, and mesh
 paths relative to the file. These helpers read the file once and prepare the
 text the parser gets, keeping every line where it was so that Drake's
 diagnostics still point at the right line of the original file.
+
+Faults in what is only drawn never block the analysis (robot/visual_faults.py):
+a visual whose mesh file is missing is left out, a material defined twice with
+other colours is renamed; each is a warning.
 """
 
 import dataclasses
@@ -13,6 +17,7 @@ import xml.etree.ElementTree as ElementTree
 from pathlib import Path
 
 from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.robot import visual_faults
 
 # A <collision> element, self-closing or not; newlines inside are kept on removal.
 _COLLISION = re.compile(r"<collision\b[^>]*?/>|<collision\b.*?</collision\s*>", re.DOTALL)
@@ -29,6 +34,7 @@ class ModelText:
     effort_limits: dict  # joint name -> the URDF's <limit effort> (> 0 only)
     inertials: dict  # link name -> (mass, (ixx, iyy, izz, ixy, ixz, iyz))
     link_lines: tuple  # (line number, link name) of each <link>, in order
+    warnings: tuple = ()  # what was left out of the drawing, and why
 
 
 def read_urdf(path, resolve_url, convert_mesh=None):
@@ -40,12 +46,23 @@ def read_urdf(path, resolve_url, convert_mesh=None):
         convert_mesh: None, or a function from a mesh file path to the path of a
             copy the visualizer can show (None where no copy is needed).
     """
-    original = Path(path).read_text()
+    try:
+        original = Path(path).read_text(encoding="utf-8")
+    except UnicodeDecodeError as error:
+        raise ConfigError(
+            f"robot.model {str(path)!r} is not a text file (byte {error.start} is not UTF-8); "
+            "a URDF is XML text"
+        ) from None
     try:
         root = ElementTree.fromstring(original)
     except ElementTree.ParseError as error:
         raise ConfigError(f"robot.model {str(path)!r} is not valid XML: {error}") from None
+    _refuse_inverted_limits(path, root)
+    link_lines = _link_lines(original)
     text = _COLLISION.sub(lambda match: "\n" * match.group(0).count("\n"), original)
+    text, warnings = visual_faults.without_visual_faults(
+        text, lambda line: link_at_line_of(link_lines, line),
+        lambda filename: _mesh_file(filename, Path(path).parent, resolve_url))
 
     def mesh_path(match):
         filename = match.group(3)
@@ -64,7 +81,8 @@ def read_urdf(path, resolve_url, convert_mesh=None):
         changed=text != original,
         effort_limits=_effort_limits(root),
         inertials=_inertials(root),
-        link_lines=_link_lines(original),
+        link_lines=link_lines,
+        warnings=warnings,
     )
 
 
@@ -127,9 +145,42 @@ def _link_lines(text):
 
 def link_at_line(model_text, line):
     """The link whose element holds ``line`` of the file (None before the first link)."""
+    return link_at_line_of(model_text.link_lines, line)
+
+
+def link_at_line_of(link_lines, line):
+    """The link of ``link_lines`` ((line, name), ...) whose element holds ``line``."""
     name = None
-    for number, link in model_text.link_lines:
+    for number, link in link_lines:
         if number > line:
             break
         name = link
     return name
+
+
+def nonpositive_masses(model_text):
+    """Links whose <mass> is negative, or zero under a nonzero inertia (Drake then puts
+    in about 1 kg), {link: mass}."""
+    return {
+        link: mass for link, (mass, moments) in model_text.inertials.items()
+        if mass < 0 or (mass == 0 and any(moments))
+    }
+
+
+def _refuse_inverted_limits(path, root):
+    """Refuses joints whose <limit lower> is above upper, all named (Drake asserts on the first)."""
+    inverted = []
+    for joint in root.iter("joint"):
+        limit = joint.find("limit")
+        if limit is None or joint.get("type") not in ("revolute", "prismatic"):
+            continue
+        try:
+            lower, upper = float(limit.get("lower", "0")), float(limit.get("upper", "0"))
+        except ValueError:
+            continue
+        if lower > upper:
+            inverted.append(f"{joint.get('name')} [{lower:g}, {upper:g}]")
+    if inverted:
+        raise ConfigError(
+            f"robot.model {str(path)!r}: joint limits with lower > upper: {'; '.join(inverted)}"
+        )

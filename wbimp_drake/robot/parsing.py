@@ -34,7 +34,7 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.tree import BodyIndex, JointActuatorIndex, JointIndex, PlanarJoint, WeldJoint
 
 from wbimp_drake.common.errors import ConfigError
-from wbimp_drake.robot import model_file
+from wbimp_drake.robot import model_file, posture_check
 
 BASE_KINDS = ("", "planar")
 # Description packages the shipped scenarios use, and how to get them.
@@ -69,6 +69,8 @@ class LoadReport:
     repaired_inertias: tuple = ()  # dicts: link, before, after
     effort_limits: dict = dataclasses.field(default_factory=dict)  # the URDF's, by joint
     locked_joints: tuple = ()  # (joint name, value) of robot.locked_joints
+    locked_limits: dict = dataclasses.field(default_factory=dict)  # name -> (value, lower, upper)
+    nonpositive_masses: dict = dataclasses.field(default_factory=dict)  # link -> its <mass> <= 0
 
     def lines(self):
         """The report as lines of text, for stderr."""
@@ -194,14 +196,15 @@ def parse_model(plant, config, builtin_packages):
             else:
                 instances = parser.AddModels(file_name=str(path))
         except RuntimeError as error:
-            raise _parse_error(config, error) from None
-    warnings, invalid_links = _sort_messages(messages, text)
+            raise _parse_error(config, error, path) from None
+    warnings, invalid_links = _sort_messages(messages, text, path)
     repaired = _repair_inertias(plant, config, invalid_links, text)
     report = LoadReport(
         model=config.model,
-        warnings=warnings,
+        warnings=(text.warnings if text is not None else ()) + warnings,
         repaired_inertias=repaired,
         effort_limits=dict(text.effort_limits) if text is not None else {},
+        nonpositive_masses=model_file.nonpositive_masses(text) if text is not None else {},
     )
     previous = _REPORTS.get(config.model)
     if previous is None or previous.lines() != report.lines():
@@ -227,8 +230,13 @@ def _model_path(parser, config):
     return path
 
 
-def _parse_error(config, error):
-    message = " ".join(str(error).split())
+def _named_file(message, path):
+    """Drake's message with the file it parsed from a string named as the model file."""
+    return message.replace("<literal-string>.urdf", str(path)).replace("<literal-string>", str(path))
+
+
+def _parse_error(config, error, path):
+    message = _named_file(" ".join(str(error).split()), path)
     hint = ""
     if "package" in message.lower() and "unknown" in message.lower():
         hint = " (name its folder in robot.packages: {name: path})"
@@ -244,12 +252,12 @@ def _enclosing_package_xml(path, levels=5):
     return None
 
 
-def _sort_messages(messages, text):
+def _sort_messages(messages, text, path):
     """(distinct warnings with counts, links whose inertia Drake refused)."""
     counts, invalid_links = {}, []
     for message in messages:
         match = _DIAGNOSTIC.match(message)
-        body = " ".join((match.group("text") if match else message).split())
+        body = _named_file(" ".join((match.group("text") if match else message).split()), path)
         if "inertia matrix" in body or "CouldBePhysicallyValid" in body:
             link = None
             if match and text is not None:
@@ -313,6 +321,11 @@ def mount_base(plant, config):
         raise ConfigError(
             f"robot.base.link: no link {base.link!r} in the model" + close_matches(base.link, names, "link")
         )
+    if plant.HasJointNamed(base.joint):
+        raise ConfigError(
+            f"robot.base.joint: the model already has a joint {base.joint!r}; name the "
+            "added base joint otherwise (default base_planar)"
+        )
     body = plant.GetBodyByName(base.link)
     for index in plant.GetJointIndices():
         joint = plant.get_joint(JointIndex(index))
@@ -330,6 +343,7 @@ def lock_joints(plant, config):
     The value is ``robot.posture_by_joint[name]`` where given, else 0.
     Returns ((joint name, value), ...).
     """
+    posture_check.require_finite_posture(config)
     joints = [plant.get_joint(JointIndex(i)) for i in plant.GetJointIndices()]
     names = [joint.name() for joint in joints]
     chosen = []
@@ -342,9 +356,12 @@ def lock_joints(plant, config):
         chosen.extend(j for j in matched if j.num_velocities() > 0 and j not in chosen)
     # Before Finalize the plant lists no actuators per model instance: take all.
     actuators = [JointActuatorIndex(k) for k in range(plant.num_actuators())]
-    locked = []
+    locked, limits = [], {}
     for joint in chosen:
         value = float(config.posture_by_joint.get(joint.name(), 0.0))
+        if joint.num_positions() == 1:
+            limits[joint.name()] = (
+                value, joint.position_lower_limits()[0], joint.position_upper_limits()[0])
         X_FM = _joint_pose(joint, value)
         parent, child, name = joint.frame_on_parent(), joint.frame_on_child(), joint.name()
         for index in actuators:
@@ -356,7 +373,8 @@ def lock_joints(plant, config):
         plant.AddJoint(WeldJoint(name, parent, child, X_FM))
         locked.append((name, value))
     if config.model in _REPORTS:
-        _REPORTS[config.model] = dataclasses.replace(_REPORTS[config.model], locked_joints=tuple(locked))
+        _REPORTS[config.model] = dataclasses.replace(
+            _REPORTS[config.model], locked_joints=tuple(locked), locked_limits=limits)
     return tuple(locked)
 
 

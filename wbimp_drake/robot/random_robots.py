@@ -89,7 +89,11 @@ class RandomRobot:
         return "\n".join(parts) + "\n"
 
     def apply_to(self, scenario, model_path):
-        """Sets ``scenario``'s robot, gains, admittance and platform to this robot's."""
+        """Sets ``scenario``'s robot, gains, admittance and platform to this robot's.
+
+        The TCP task commands the translation axes the arm moves at its posture (an
+        arm of parallel x joints never moves its TCP along x: robot/tcp_check.py).
+        """
         scenario.robot.model = str(model_path)
         scenario.robot.base_joints = ["base_planar"]
         scenario.robot.tcp_frame = "tcp"
@@ -104,7 +108,18 @@ class RandomRobot:
         impedance.compensation = True
         scenario.admittance.mass, scenario.admittance.damping = list(self.m_adm), list(self.d_adm)
         scenario.platform.kind = "ideal"
+        immovable = _immovable_axes(scenario)
+        impedance.translation_axes = "".join(a for a in "xyz" if a not in immovable)
+        impedance.stiffness = [k for a, k in zip("xyz", self.stiffness) if a not in immovable]
         return scenario
+
+
+def _immovable_axes(scenario):
+    from wbimp_drake.robot.model import RobotPlants
+    from wbimp_drake.robot.tcp_check import immovable_axes
+
+    plants = RobotPlants(scenario.robot)
+    return immovable_axes(plants.float_plant, plants.model, "xyz", False)
 
 
 def _xyz(values):

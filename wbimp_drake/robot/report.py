@@ -5,17 +5,21 @@ in the plant's order (the order of ``robot.posture``) with their limits, the bas
 and the locked joints, the frames a TCP can be, the link masses, the gravity
 torque the posture takes against each limit, the posture's manipulability, and
 the fastest closed-loop pole against the control period.
+
+The report is made even where the posture is outside the position limits, fails
+the gravity check or has a TCP that cannot move in a commanded axis, so that the
+table shows every joint over its limit; ``refusal`` then says why the studies would refuse the scenario.
 """
 
 import json
 
 import numpy as np
 
-from pydrake.multibody.tree import BodyIndex, FrameIndex, JacobianWrtVariable
+from pydrake.multibody.tree import BodyIndex, FrameIndex
 
 from wbimp_drake.common.errors import ConfigError
-from wbimp_drake.robot import coordinates, parsing
-from wbimp_drake.robot.model import RobotPlants
+from wbimp_drake.robot import coordinates, parsing, posture_check, tcp_check
+from wbimp_drake.robot.model import RobotPlants, locked_limits
 
 # A sampled loop behaves like the continuous one while |lambda| T stays below this.
 SAMPLING_MARGIN = 0.2
@@ -23,7 +27,7 @@ SAMPLING_MARGIN = 0.2
 
 def describe_model(scenario, *, poles=True):
     """The report as a JSON-ready dict (``poles``: also linearize the closed loop)."""
-    plants = RobotPlants(scenario.robot)
+    plants = RobotPlants(scenario.robot, check_posture=False)
     plant, model = plants.float_plant, plants.model
     config = model.config  # resolved: base joints, posture, torque limits
     lower, upper = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
@@ -53,17 +57,39 @@ def describe_model(scenario, *, poles=True):
         "locked_joints": _locked_joints(config),
         "tcp_candidates": _tcp_candidates(plant, model),
         "link_masses": _link_masses(plant),
-        "manipulability": _manipulability(plant, model),
+        "manipulability": tcp_check.manipulability(plant, model, model.posture),
         "load_warnings": list(parsing.load_report(config).warnings),
         "repaired_inertias": list(parsing.load_report(config).repaired_inertias),
     }
     report["total_mass"] = float(sum(report["link_masses"].values()))
-    if poles:
+    report["refusal"] = _refusal(plants, scenario)
+    if poles and report["refusal"] is None:
         try:
             report["fastest_pole"] = fastest_pole(scenario)
         except ConfigError as error:  # gains not chosen yet: the model is still worth a look
             report["fastest_pole"] = {"skipped": str(error)}
     return report
+
+
+def _refusal(plants, scenario):
+    """Why the studies would refuse this robot at its posture (one line), or None."""
+    over = posture_check.over_torque_limits(
+        plants.float_plant, plants.model, coordinates.gravity_torques(plants.float_plant, plants.model))
+    try:
+        posture_check.check_posture_in_limits(
+            plants.float_plant, plants.model, locked_limits(plants.model.config))
+        if over:
+            raise posture_check.gravity_error(over)
+        tcp_check.check_tcp_moves(plants, scenario.impedance)
+    except ConfigError as error:
+        return str(error)
+    return None
+
+
+def refuse_if_refused(report) -> None:
+    """Raises the report's refusal (after it was printed) as the command's error."""
+    if report.get("refusal"):
+        raise ConfigError(report["refusal"])
 
 
 def _number(value):
@@ -107,19 +133,6 @@ def _link_masses(plant):
     return masses
 
 
-def _manipulability(plant, model):
-    """The product of the singular values of the TCP's spatial-velocity Jacobian over
-    the controlled joints: sqrt(det(J J^T)) with six or more joints, sqrt(det(J^T J))
-    with fewer."""
-    context = plant.CreateDefaultContext()
-    plant.SetPositions(context, model.posture)
-    frame = plant.GetFrameByName(model.tcp_frame)
-    J = plant.CalcJacobianSpatialVelocity(
-        context, JacobianWrtVariable.kV, frame, np.zeros(3), plant.world_frame(), plant.world_frame()
-    ) @ model.coupling_matrix
-    return float(np.prod(np.linalg.svd(J[:, model.num_base:], compute_uv=False)))
-
-
 def fastest_pole(scenario):
     """The closed loop's fastest pole (compensated, at the scenario's admittance)."""
     from wbimp_drake.analysis.stability import closed_loop_poles
@@ -149,7 +162,7 @@ def format_report(report):
             f"  {row['index']:>3} {row['name']:<28} {row['joint_type']:<10} {row['role']:<10} "
             f"{row['posture']:>9.4g} {_text(row['lower'])} {_text(row['upper'])} "
             f"{_text(None if row['gravity_torque'] is None else abs(row['gravity_torque']))} "
-            f"{_text(row['torque_limit'])}"
+            f"{_text(row['torque_limit'])}{_over_mark(row)}"
         )
     lines.append(f"base joints: {', '.join(report['base_joints'])}")
     locked = ", ".join(f"{item['joint']} = {item['value']:g}" for item in report["locked_joints"])
@@ -171,11 +184,16 @@ def format_report(report):
             f"{pole['control_period']:g} s = {pole['product']:.3g} ({advice}); "
             f"max real part {pole['max_real']:.3g} ({pole['verdict']})"
         )
-    for warning in report["load_warnings"]:
-        lines.append(f"parser warning: {warning}")
+    if report["load_warnings"]:  # listed on stderr as the model loaded
+        lines.append(f"parser warnings: {len(report['load_warnings'])} (listed above, on stderr)")
     for repair in report["repaired_inertias"]:
         lines.append(f"repaired inertia: {repair['link']}")
     return "\n".join(lines)
+
+
+def _over_mark(row):
+    torque, limit = row["gravity_torque"], row["torque_limit"]
+    return "  <- over the limit" if torque is not None and limit is not None and abs(torque) > limit else ""
 
 
 def _text(value):
