@@ -85,6 +85,17 @@ def test_a_posture_outside_the_limits_is_moved_inside():
     _assert_fits(config, posture_block(suggestion), 0.5)
 
 
+@pytest.mark.parametrize("name", ["fig4_linear3dof", "justin"])
+def test_the_shipped_robots_get_a_posture_that_holds(name):
+    scenario = load_scenario(DIAGRAMS / f"{name}.yaml")
+    plants = RobotPlants(scenario.robot, check_posture=False)
+    targets = PostureTargets(translation_axes=scenario.impedance.translation_axes,
+                             rotation=scenario.impedance.rotation)
+    block = posture_block(suggest_posture(plants, targets), replaces_posture=True)
+    assert "delete that line" in block
+    _assert_fits(scenario.robot, block, 0.5)
+
+
 def test_no_posture_found_says_what_to_relax():
     config = _arm("gravity_over_limit")
     targets = PostureTargets(effort_fraction=0.5, min_manipulability=1e3, attempts=2)

@@ -231,10 +231,12 @@ def _suggestion(plants, targets, q, attempts):
     )
 
 
-def posture_block(suggestion: SuggestedPosture) -> str:
-    """The suggestion as a ``robot:`` YAML block to paste into the scenario."""
+def posture_block(suggestion: SuggestedPosture, replaces_posture: bool = False) -> str:
+    """The suggestion as a ``robot:`` YAML block to paste into the scenario
+    (``replaces_posture``: the scenario has a robot.posture, which must then go)."""
     entries = ", ".join(f"{name}: {value:g}" for name, value in suggestion.posture_by_joint.items())
-    return f"robot:\n  posture_by_joint: {{{entries}}}\n"
+    note = "  # in place of robot.posture: delete that line\n" if replaces_posture else ""
+    return f"robot:\n{note}  posture_by_joint: {{{entries}}}\n"
 
 
 def with_suggested_posture(scenario, suggestion: SuggestedPosture):
@@ -260,7 +262,7 @@ def run_suggest_posture(scenario, args) -> int:
           f"most {worst:.3f} of a torque limit, task manipulability {suggestion.manipulability:.4g}",
           file=sys.stderr)
     if args.write is None:
-        print(posture_block(suggestion), end="")
+        print(posture_block(suggestion, coordinates.posture_written(scenario.robot)), end="")
         return 0
     text = yaml_dump_typed(with_suggested_posture(scenario, suggestion))
     write_atomically(args.write, lambda tmp: Path(tmp).write_text(text))
