@@ -96,6 +96,19 @@ def test_the_shipped_robots_get_a_posture_that_holds(name):
     _assert_fits(scenario.robot, block, 0.5)
 
 
+def test_the_tcp_goes_where_it_is_asked():
+    config = _arm("no_base")
+    plants = RobotPlants(config)
+    point = (0.5, 0.0, 0.6)
+    suggestion = suggest_posture(plants, PostureTargets(tcp_at=point))
+    _assert_fits(config, posture_block(suggestion), 0.5)
+    plant = plants.float_plant
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, suggestion.posture)
+    p_WT = plant.GetFrameByName("tcp").CalcPoseInWorld(context).translation()
+    np.testing.assert_allclose(p_WT, point, atol=2e-3)  # 1e-4 asked, then rounded to 1e-4 rad
+
+
 def test_no_posture_found_says_what_to_relax():
     config = _arm("gravity_over_limit")
     targets = PostureTargets(effort_fraction=0.5, min_manipulability=1e3, attempts=2)

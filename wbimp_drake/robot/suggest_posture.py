@@ -117,8 +117,7 @@ def _solve(plants, targets, initial):
     plant, model = plants.float_plant, plants.model
     ik = InverseKinematics(plant, with_joint_limits=True)
     prog, q = ik.get_mutable_prog(), ik.q()
-    fixed = np.setdiff1d(np.arange(model.num_positions), model.independent[model.num_base:])
-    coupled = np.setdiff1d(fixed, model.independent[:model.num_base])
+    coupled = np.setdiff1d(np.arange(model.num_positions), model.independent)
     base, upper_body = model.independent[:model.num_base], model.independent[model.num_base:]
     prog.AddBoundingBoxConstraint(model.posture[base], model.posture[base], q[base])
     low, high = _inner_limits(plant, upper_body)
