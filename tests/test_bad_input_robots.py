@@ -275,6 +275,13 @@ def test_a_platform_scenario_has_no_robot_to_describe(capsys):
     assert_one_line_refusal(capsys, ["robot", platform], "platform-only scenario: it has no robot")
 
 
+def test_suggest_posture_options_alone_are_refused(tmp_path, capsys):
+    path = scenario_file(tmp_path, FIXTURES / "no_base.urdf")
+    assert_one_line_refusal(capsys, ["robot", path, "--write", tmp_path / "x.yaml"],
+                            "--write and --tcp-at go with --suggest-posture")
+    assert not (tmp_path / "x.yaml").exists()
+
+
 def test_a_base_joint_named_as_an_existing_joint_is_refused(tmp_path, capsys):
     assert_one_line_refusal(
         capsys, ["robot", scenario_file(tmp_path, FIXTURES / "no_base.urdf"),

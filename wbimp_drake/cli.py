@@ -234,6 +234,8 @@ def run_robot(args):
     from wbimp_drake.scenario.schema import load_scenario
     from wbimp_drake.studies.whole_body_run import apply_overrides
 
+    if not args.suggest_posture and (args.write is not None or args.tcp_at is not None):
+        raise ConfigError("--write and --tcp-at go with --suggest-posture")
     scenario = load_scenario(args.scenario)
     if not hasattr(scenario, "robot"):
         raise ConfigError(
