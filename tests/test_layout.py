@@ -34,6 +34,7 @@ TEST_MODULE_OF = {
     "studies/reproduce/observers.py": "test_momentum_observer.py",
     "studies/reproduce/maps.py": "test_reproduce_manifest.py",
     # The checks a bad robot meets, tested with the bad robots.
+    "robot/joint_edits.py": "test_robot_parsing.py",
     "robot/mass_check.py": "test_bad_input_robots.py",
     "robot/posture_check.py": "test_bad_input_robots.py",
     "robot/tcp_check.py": "test_bad_input_robots.py",

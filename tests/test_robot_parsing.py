@@ -6,12 +6,13 @@ import numpy as np
 import pytest
 
 from pydrake.geometry import GeometrySet, Role
-from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
+from pydrake.multibody.tree import PrismaticJoint, RevoluteJoint, SpatialInertia
 from pydrake.systems.framework import DiagramBuilder
 
 from wbimp_drake.analysis.polemap import compute_polemap
 from wbimp_drake.common.errors import ConfigError
-from wbimp_drake.robot import parsing
+from wbimp_drake.robot import joint_edits, parsing
 from wbimp_drake.robot.model import RobotConfig, RobotPlants, add_robot
 from wbimp_drake.robot.parsing import RobotBaseConfig
 from wbimp_drake.scenario.schema import GridConfig, Scenario, load_scenario
@@ -161,6 +162,25 @@ def test_locked_joints_are_welded_at_their_posture_value():
     assert parsing.load_report(config).locked_joints == (("finger_joint", 0.7),)
     with pytest.raises(ConfigError, match="'thumb_joint' matches no joint.*finger_joint"):
         RobotPlants(fixture_robot("no_base", locked_joints=["thumb_joint"]))
+
+
+def test_a_locked_joint_is_welded_where_its_value_puts_the_child():
+    plant = MultibodyPlant(0.0)
+    slider, wheel = (plant.AddRigidBody(name, SpatialInertia.SolidSphereWithMass(1.0, 0.1))
+                     for name in ("slider", "wheel"))
+    prismatic = plant.AddJoint(PrismaticJoint(
+        "slide", plant.world_frame(), slider.body_frame(), [0.0, 0.6, 0.8]))
+    revolute = plant.AddJoint(RevoluteJoint(
+        "turn", slider.body_frame(), wheel.body_frame(), [0.0, 0.0, 1.0]))
+    np.testing.assert_allclose(joint_edits._joint_pose(prismatic, 0.5).translation(), [0, 0.3, 0.4], atol=1e-15)
+    np.testing.assert_allclose(
+        joint_edits._joint_pose(revolute, 0.25).rotation().ToAngleAxis().angle(), 0.25, atol=1e-15)
+
+
+def test_an_unknown_base_kind_is_one_line():
+    config = RobotConfig(model="x.urdf", base=RobotBaseConfig(kind="holonomic", link="base"))
+    with pytest.raises(ConfigError, match=r"^robot.base.kind must be one of '', 'planar', got 'holonomic'$"):
+        joint_edits.mount_base(MultibodyPlant(0.0), config)
 
 
 def test_posture_by_joint_follows_the_plant_order():

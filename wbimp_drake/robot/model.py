@@ -19,7 +19,7 @@ from pydrake.multibody.tree import FrameIndex, JointIndex
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.validation import require_finite_vector
-from wbimp_drake.robot import coordinates, mass_check, parsing, posture_check
+from wbimp_drake.robot import coordinates, joint_edits, mass_check, parsing, posture_check
 from wbimp_drake.robot.couplings import (
     JointCouplingConfig,
     coupled_rest_posture,
@@ -130,8 +130,8 @@ def add_robot(plant, config):
     missing or does not parse; robot/parsing.py has the parser's policy.
     """
     instances, _ = parsing.parse_model(plant, config, {MODELS_PACKAGE: models_directory()})
-    parsing.mount_base(plant, config)
-    parsing.lock_joints(plant, config)
+    joint_edits.mount_base(plant, config)
+    joint_edits.lock_joints(plant, config)
     gravity = require_finite_vector(config.gravity, "robot.gravity", size=3)
     plant.mutable_gravity_field().set_gravity_vector(gravity)
     return instances

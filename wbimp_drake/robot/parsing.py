@@ -15,29 +15,24 @@ A stock ROS URDF is taken as it is (docs/bring_your_own_robot.md):
 - a ``<mimic>`` joint is a coupling of the plant, not a Drake constraint
   (robot/mimic_joints.py); locking its leader locks it;
 - ``robot.base`` mounts the model's root link on a planar joint to the world
-  (in place of a weld to ``world``, robot/rerooting.py),
-  and ``robot.locked_joints`` welds joints (wheels, head, fingers) at the posture.
+  (in place of a weld to ``world``, robot/rerooting.py), and
+  ``robot.locked_joints`` welds joints (wheels, head, fingers) at the posture: both in
+  robot/joint_edits.py.
 """
 
 import contextlib
 import dataclasses
 import difflib
-import fnmatch
 import logging
 import re
 import sys
 import sysconfig
 from pathlib import Path
 
-import numpy as np
-
-from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.multibody.parsing import Parser
-from pydrake.multibody.tree import BodyIndex, JointActuatorIndex, JointIndex, PlanarJoint, WeldJoint
 
 from wbimp_drake.common.errors import ConfigError
-from wbimp_drake.robot import mimic_joints, model_file, posture_check, rerooting
+from wbimp_drake.robot import mimic_joints, model_file, rerooting
 
 BASE_KINDS = ("", "planar")
 # Description packages the shipped scenarios use, and how to get them.
@@ -93,6 +88,13 @@ _REPORTS = {}  # model -> the LoadReport of its last load, printed on stderr onc
 def load_report(config):
     """The LoadReport of the last load of ``config.model`` in this process (None before)."""
     return _REPORTS.get(config.model)
+
+
+def record_locked_joints(config, locked, limits):
+    """Adds what robot/joint_edits.py locked to the last LoadReport of ``config.model``."""
+    if config.model in _REPORTS:
+        _REPORTS[config.model] = dataclasses.replace(
+            _REPORTS[config.model], locked_joints=tuple(locked), locked_limits=limits)
 
 
 def model_load_summary(config):
@@ -313,95 +315,3 @@ def _repair_inertias(plant, config, invalid_links, text):
 def _format_inertia(values):
     inertia = ", ".join(f"{v:.3g}" for v in values["inertia"])
     return f"m = {values['mass']:.3g} kg, (ixx, iyy, izz, ixy, ixz, iyz) = ({inertia})"
-
-
-def mount_base(plant, config):
-    """Adds ``robot.base``'s joint from the world to the root link (before Finalize)."""
-    base = config.base
-    if base.kind not in BASE_KINDS:
-        raise ConfigError(
-            f"robot.base.kind must be one of '', 'planar', got {base.kind!r}"
-        )
-    if not base.kind:
-        return
-    if not plant.HasBodyNamed(base.link):
-        names = [plant.get_body(BodyIndex(i)).name() for i in range(plant.num_bodies())]
-        raise ConfigError(
-            f"robot.base.link: no link {base.link!r} in the model" + close_matches(base.link, names, "link")
-        )
-    rerooting.require_not_world(plant, config)
-    rerooting.remove_world_weld(plant, config)
-    if plant.HasJointNamed(base.joint):
-        raise ConfigError(
-            f"robot.base.joint: the model already has a joint {base.joint!r}; name the "
-            "added base joint otherwise (default base_planar)"
-        )
-    body = plant.GetBodyByName(base.link)
-    for index in plant.GetJointIndices():
-        joint = plant.get_joint(JointIndex(index))
-        if joint.child_body().index() == body.index():
-            raise ConfigError(
-                f"robot.base.link: {base.link!r} is not the root link: joint "
-                f"{joint.name()!r} connects it to {joint.parent_body().name()!r}"
-            )
-    plant.AddJoint(PlanarJoint(base.joint, plant.world_frame(), body.body_frame()))
-
-
-def lock_joints(plant, config):
-    """Welds every joint ``robot.locked_joints`` names (globs allowed) at its posture value.
-
-    The value is ``robot.posture_by_joint[name]`` where given, else 0; a locked
-    leader's ``<mimic>`` followers are locked with it where the mimic puts them.
-    Returns ((joint name, value), ...).
-    """
-    posture_check.require_finite_posture(config)
-    joints = [plant.get_joint(JointIndex(i)) for i in plant.GetJointIndices()]
-    names = [joint.name() for joint in joints]
-    chosen = []
-    for pattern in config.locked_joints:
-        matched = [j for j in joints if fnmatch.fnmatchcase(j.name(), pattern)]
-        if not matched:
-            raise ConfigError(
-                f"robot.locked_joints: {pattern!r} matches no joint" + close_matches(pattern, names, "joint")
-            )
-        chosen.extend(j for j in matched if j.num_velocities() > 0 and j not in chosen)
-    report = _REPORTS.get(config.model)
-    values = mimic_joints.with_locked_followers(
-        report.mimics if report is not None else (),
-        {j.name(): float(config.posture_by_joint.get(j.name(), 0.0)) for j in chosen})
-    chosen.extend(j for j in joints if j.name() in values and j not in chosen and j.num_velocities() > 0)
-    # Before Finalize the plant lists no actuators per model instance: take all.
-    actuators = [JointActuatorIndex(k) for k in range(plant.num_actuators())]
-    locked, limits = [], {}
-    for joint in chosen:
-        value = values[joint.name()]
-        if joint.num_positions() == 1:
-            limits[joint.name()] = (
-                value, joint.position_lower_limits()[0], joint.position_upper_limits()[0])
-        X_FM = _joint_pose(joint, value)
-        parent, child, name = joint.frame_on_parent(), joint.frame_on_child(), joint.name()
-        for index in actuators:
-            if plant.has_joint_actuator(index):
-                actuator = plant.get_joint_actuator(index)
-                if actuator.joint().index() == joint.index():
-                    plant.RemoveJointActuator(actuator)
-        plant.RemoveJoint(joint)
-        plant.AddJoint(WeldJoint(name, parent, child, X_FM))
-        locked.append((name, value))
-    if config.model in _REPORTS:
-        _REPORTS[config.model] = dataclasses.replace(
-            _REPORTS[config.model], locked_joints=tuple(locked), locked_limits=limits)
-    return tuple(locked)
-
-
-def _joint_pose(joint, value):
-    """X_FM of a one-coordinate joint at ``value``."""
-    kind = joint.type_name()
-    if kind == "revolute":
-        return RigidTransform(RotationMatrix(AngleAxis(value, np.asarray(joint.revolute_axis()))))
-    if kind == "prismatic":
-        return RigidTransform(value * np.asarray(joint.translation_axis()))
-    raise ConfigError(
-        f"robot.locked_joints: {joint.name()!r} is a {kind} joint; only revolute, continuous "
-        "and prismatic joints can be locked"
-    )
