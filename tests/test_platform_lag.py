@@ -187,8 +187,8 @@ def test_fast_and_exact_lag_maps_agree():
     d_values = np.sort(rng.uniform(0.02, 8.0, 4))
     sweep = AdmittanceSweep(lag_scenario(2.0))
     for compensation in (False, True):
-        fast = max_real_fast(sweep, m_values, d_values, compensation)
-        exact = max_real_exact(sweep, m_values, d_values, compensation)
+        fast, _ = max_real_fast(sweep, m_values, d_values, compensation)
+        exact, _ = max_real_exact(sweep, m_values, d_values, compensation)
         np.testing.assert_allclose(fast, exact, atol=1e-9)
 
 

@@ -46,8 +46,8 @@ def test_exact_and_fast_paths_agree_on_a_random_subgrid(model, m_range, d_range,
     d_values = np.sort(rng.uniform(*d_range, shape[1]))
     sweep = AdmittanceSweep(preset(model))
     for compensation in (False, True):
-        fast = max_real_fast(sweep, m_values, d_values, compensation)
-        exact = max_real_exact(sweep, m_values, d_values, compensation)
+        fast, _ = max_real_fast(sweep, m_values, d_values, compensation)
+        exact, _ = max_real_exact(sweep, m_values, d_values, compensation)
         np.testing.assert_allclose(fast, exact, atol=1e-9)
         assert np.array_equal(fast > 1e-8, exact > 1e-8)
 

@@ -61,8 +61,8 @@ def test_the_fast_pole_map_equals_linearize_per_point(robot, points, tmp_path_fa
     m_values = np.sort(np.exp(np.log(0.5) + np.log(200.0) * np.array(points[:2])))
     d_values = np.sort(np.exp(np.log(1.0) + np.log(200.0) * np.array(points[2:])))
     for compensation in (False, True):
-        fast = max_real_fast(sweep, m_values, d_values, compensation)
-        exact = max_real_exact(sweep, m_values, d_values, compensation)
+        fast, _ = max_real_fast(sweep, m_values, d_values, compensation)
+        exact, _ = max_real_exact(sweep, m_values, d_values, compensation)
         scale = max(1.0, np.abs(sweep.linearize_at(m_values[0], d_values[0], compensation)).max())
         np.testing.assert_allclose(fast, exact, rtol=0, atol=1e-9 * scale)
 

@@ -7,7 +7,10 @@ linearizes a handful of times (three per compensation mode, or one per m_adm val
 and two for the d_adm slope when the controller's damping design or null-space
 projection uses Mbar of eq. (20)), checks the affine model against fresh
 linearizations, and solves the grid's eigenvalue problems in batches. The exact
-path calls Drake's Linearize at every grid point.
+path calls Drake's Linearize at every grid point. On both, a point whose verdict
+double precision cannot resolve (analysis/resolution.py) is unresolved: NaN in the
+map, True in its mask; on the fast path so is a grid corner where a fresh
+Linearize disagrees with the affine model's verdict.
 """
 
 import dataclasses
@@ -16,7 +19,8 @@ import numpy as np
 from tqdm import tqdm
 
 from wbimp_drake.loop.closed_loop import build_closed_loop
-from wbimp_drake.analysis.stability import analyze, linearize, make_pole_filter
+from wbimp_drake.analysis.resolution import guarded, max_real_and_uncertainty
+from wbimp_drake.analysis.stability import linearize, make_pole_filter
 from wbimp_drake.output.files import make_directory, write_atomically
 
 # Matrices per batched eigenvalue call: bounds memory at a few MB for any grid.
@@ -27,7 +31,10 @@ AFFINE_TOLERANCE = 1e-9
 
 @dataclasses.dataclass
 class PoleMap:
-    """max_real of the remaining closed-loop poles on an (m_adm, d_adm) grid."""
+    """max_real of the remaining closed-loop poles on an (m_adm, d_adm) grid.
+
+    NaN where the point is unresolved (``unresolved[compensated]`` True there).
+    """
 
     m_adm: np.ndarray  # (N_m,)
     d_adm: np.ndarray  # (N_d,)
@@ -38,20 +45,40 @@ class PoleMap:
     # polemap.sampled: {compensated: ln|z| / T} of the loop sampled at control_period
     sampled_rate: dict = None
     control_period: float = 0.0
+    # {compensated: (N_m, N_d) bool}: no verdict there (analysis/resolution.py)
+    unresolved: dict = None
+    sampled_unresolved: dict = None
 
     def max_real(self, compensated):
         return self.max_real_compensated if compensated else self.max_real_uncompensated
 
+    def unresolved_mask(self, compensated, sampled=False):
+        masks = self.sampled_unresolved if sampled else self.unresolved
+        if masks is None:
+            return ~np.isfinite(self.max_real(compensated))
+        return masks[compensated]
+
     def disagreement(self, compensated):
-        """Where the sampled verdict (unstable or not) differs from the continuous one."""
+        """Where the sampled verdict (unstable or not) differs from the continuous one,
+        both resolved."""
         if self.sampled_rate is None:
             return np.zeros(self.max_real(compensated).shape, dtype=bool)
         unstable = self.max_real(compensated) > self.tolerance
-        return unstable != (self.sampled_rate[compensated] > self.tolerance)
+        resolved = ~(self.unresolved_mask(compensated)
+                     | self.unresolved_mask(compensated, sampled=True))
+        return resolved & (unstable != (self.sampled_rate[compensated] > self.tolerance))
 
     def unstable_share(self, compensated):
         """The fraction of the grid whose max_real exceeds the marginal tolerance."""
         return float(np.mean(self.max_real(compensated) > self.tolerance))
+
+    def marginal_share(self, compensated):
+        """The fraction of the grid resolved as marginal: |max_real| within the tolerance."""
+        with np.errstate(invalid="ignore"):
+            return float(np.mean(np.abs(self.max_real(compensated)) <= self.tolerance))
+
+    def unresolved_count(self, compensated, sampled=False):
+        return int(self.unresolved_mask(compensated, sampled).sum())
 
     def arrays(self):
         arrays = {
@@ -61,10 +88,14 @@ class PoleMap:
             "max_real_compensated": self.max_real_compensated,
             "stiffness": self.stiffness,
             "marginal_tolerance": np.float64(self.tolerance),
+            "unresolved_uncompensated": self.unresolved_mask(False),
+            "unresolved_compensated": self.unresolved_mask(True),
         }
         if self.sampled_rate is not None:
             arrays.update(sampled_rate_uncompensated=self.sampled_rate[False],
                           sampled_rate_compensated=self.sampled_rate[True],
+                          sampled_unresolved_uncompensated=self.unresolved_mask(False, True),
+                          sampled_unresolved_compensated=self.unresolved_mask(True, True),
                           control_period=np.float64(self.control_period))
         return arrays
 
@@ -175,32 +206,56 @@ def _grid_points(m_values, d_values):
 
 
 def max_real_fast(sweep, m_values, d_values, compensation, progress=None):
-    """max_real on the grid from the affine models and batched eigenvalues."""
+    """(max_real, its uncertainty) on the grid from the affine models and batched
+    eigenvalues; the corners whose verdict a fresh Linearize contradicts get an
+    infinite uncertainty."""
     d_values = np.asarray(d_values, dtype=float)
     rows = sweep.row_models(m_values, compensation, progress, (d_values.min(), d_values.max()))
     result = np.empty((len(m_values), d_values.size))
+    uncertainty = np.empty_like(result)
     rows_per_chunk = max(1, EIGENVALUE_CHUNK // d_values.size)
     for start in range(0, len(rows), rows_per_chunk):
         chunk = rows[start : start + rows_per_chunk]
         B0 = np.stack([b0 for b0, _ in chunk])[:, None]
         B1 = np.stack([b1 for _, b1 in chunk])[:, None]
-        stack = B0 + d_values[None, :, None, None] * B1
-        result[start : start + len(chunk)] = np.linalg.eigvals(stack).real.max(axis=-1)
+        with np.errstate(over="ignore", invalid="ignore"):
+            stack = B0 + d_values[None, :, None, None] * B1
+        part = slice(start, start + len(chunk))
+        result[part], uncertainty[part] = max_real_and_uncertainty(stack)
         if progress is not None:
             progress.update(len(chunk) * d_values.size)
-    return result
+    _check_corners(sweep, m_values, d_values, compensation, result, uncertainty)
+    return result, uncertainty
+
+
+def _check_corners(sweep, m_values, d_values, compensation, result, uncertainty):
+    """Where the grid reaches farthest from the affine models' own points, a fresh
+    Linearize must give the same value within both uncertainties and the tolerance."""
+    tolerance = sweep.scenario.polemap.marginal_tolerance
+    for i in {0, len(m_values) - 1}:
+        for j in {0, len(d_values) - 1}:
+            exact, exact_uncertainty = _max_real_at(sweep, m_values[i], d_values[j], compensation)
+            apart = abs(float(result[i, j]) - exact)
+            if not apart <= tolerance + uncertainty[i, j] + exact_uncertainty:
+                uncertainty[i, j] = np.inf
+
+
+def _max_real_at(sweep, m_adm, d_adm, compensation):
+    A = sweep.pole_filter.reduce(sweep.linearize_at(m_adm, d_adm, compensation))
+    value, uncertainty = max_real_and_uncertainty(A[None])
+    return float(value[0]), float(uncertainty[0])
 
 
 def max_real_exact(sweep, m_values, d_values, compensation, progress=None):
-    """max_real on the grid from a Drake Linearize at every point."""
+    """(max_real, its uncertainty) on the grid from a Drake Linearize at every point."""
     m_flat, d_flat = _grid_points(m_values, d_values)
-    result = np.empty(m_flat.size)
+    result, uncertainty = np.empty(m_flat.size), np.empty(m_flat.size)
     for k, (m_adm, d_adm) in enumerate(zip(m_flat, d_flat)):
-        A = sweep.linearize_at(m_adm, d_adm, compensation)
-        result[k] = analyze(A, sweep.pole_filter).max_real
+        result[k], uncertainty[k] = _max_real_at(sweep, m_adm, d_adm, compensation)
         if progress is not None:
             progress.update(1)
-    return result.reshape(len(m_values), len(d_values))
+    shape = (len(m_values), len(d_values))
+    return result.reshape(shape), uncertainty.reshape(shape)
 
 
 def compute_polemap(scenario, *, exact=False, show_progress=True):
@@ -217,18 +272,22 @@ def compute_polemap(scenario, *, exact=False, show_progress=True):
         disable=None if show_progress else True,
         leave=False,
     ) as progress:
-        uncompensated = compute(sweep, m_values, d_values, False, progress)
-        compensated = compute(sweep, m_values, d_values, True, progress)
-    sampled = None
+        maps = {compensation: guarded(*compute(sweep, m_values, d_values, compensation, progress),
+                                      scenario.polemap.marginal_tolerance)
+                for compensation in (False, True)}
+    sampled = sampled_unresolved = None
     if scenario.polemap.sampled:  # the same fast affine path, through an exact ZOH
         from wbimp_drake.analysis.sampled import sampled_maps
 
-        sampled = sampled_maps(sweep, scenario, m_values, d_values, exact=exact)
+        sampled, sampled_unresolved = sampled_maps(sweep, scenario, m_values, d_values,
+                                                   exact=exact)
     return PoleMap(
         m_adm=m_values,
         d_adm=d_values,
-        max_real_uncompensated=uncompensated,
-        max_real_compensated=compensated,
+        max_real_uncompensated=maps[False][0],
+        max_real_compensated=maps[True][0],
+        unresolved={compensation: mask for compensation, (_, mask) in maps.items()},
+        sampled_unresolved=sampled_unresolved,
         stiffness=np.asarray(scenario.impedance.stiffness, dtype=float).squeeze(),
         tolerance=scenario.polemap.marginal_tolerance,
         sampled_rate=sampled,

@@ -33,6 +33,7 @@ import numpy as np
 import scipy.linalg
 
 from wbimp_drake.analysis.broken_loop import BrokenLoop, affine_rows
+from wbimp_drake.analysis.resolution import guarded, max_modulus_and_uncertainty
 from wbimp_drake.analysis.stability import _orthonormal_null_space
 from wbimp_drake.common.errors import ConfigError
 
@@ -40,6 +41,9 @@ from wbimp_drake.common.errors import ConfigError
 CHUNK = 1024
 # A fixed subspace must stay invariant to this accuracy (relative) at every point.
 INVARIANCE_TOLERANCE = 1e-7
+# At most this many squarings in batched_expm: T |A| above 5.4 * 2^MAX_SQUARINGS is
+# beyond double precision (the scaling 2^-s itself underflows near s = 1074).
+MAX_SQUARINGS = 200
 
 
 # Higham's (2005) Pade approximants of exp: degree -> (coefficients b_0..b_m, theta_m,
@@ -65,8 +69,15 @@ def batched_expm(M):
     scipy.linalg.expm accepts stacks but loops over them one matrix at a time in
     Python; this evaluates the batch in a few stacked products (checked against
     scipy.linalg.expm in tests/test_sampled.py).
+
+    Matrices that are not finite, or too large to scale (MAX_SQUARINGS), and those
+    whose powers overflow come out as NaN.
     """
-    norms = np.abs(M).sum(axis=-2).max(axis=-1)  # 1-norms
+    with np.errstate(over="ignore", invalid="ignore"):
+        norms = np.abs(M).sum(axis=-2).max(axis=-1)  # 1-norms
+    too_large = ~(norms <= _PADE[13][1] * 2.0 ** MAX_SQUARINGS)
+    M = np.where(too_large[..., None, None], 0.0, M)
+    norms = np.where(too_large, 0.0, norms)
     degree = np.full(norms.shape, 13)
     for m in (9, 7, 5, 3):
         degree[norms <= _PADE[m][1]] = m
@@ -76,9 +87,11 @@ def batched_expm(M):
     for m in np.unique(degree):
         group = degree == m
         E[group] = _pade(M[group] / (2.0 ** squarings[group])[:, None, None], m)
-    for k in range(int(squarings.max(initial=0))):
-        more = squarings > k
-        E[more] = E[more] @ E[more]
+    with np.errstate(over="ignore", invalid="ignore"):
+        for k in range(int(squarings.max(initial=0))):
+            more = squarings > k
+            E[more] = E[more] @ E[more]
+    E[too_large | ~np.isfinite(E).all(axis=(-2, -1))] = np.nan
     return E
 
 
@@ -175,9 +188,11 @@ class SampledFilter:
         return sampled_matrix(Phi, Gamma, C @ V, D, delay, self.held)
 
     def check(self, F):
-        """Raises unless the structural modes stay at z = 1."""
+        """Raises unless the structural modes stay at z = 1 (where F is finite)."""
         N = self.structural
-        if N.size:
+        finite = np.isfinite(F).all(axis=(-2, -1))
+        if N.size and finite.any():
+            F = F[finite]
             error = np.abs(F @ N - N).max()
             if error > INVARIANCE_TOLERANCE * max(1.0, float(np.abs(F).max())):
                 raise RuntimeError(
@@ -185,15 +200,18 @@ class SampledFilter:
                 )
 
     def rates(self, F, period):
-        """max ln|z| / T of the deciding poles of each one-period map in the batch F."""
-        F_reduced = self.keep.T @ F @ self.keep
-        moduli = np.abs(np.linalg.eigvals(F_reduced)).max(axis=-1)
-        with np.errstate(divide="ignore"):
-            return np.log(moduli) / period
+        """(max ln|z| / T of the deciding poles of each one-period map in the batch F,
+        its uncertainty); NaN where F is not finite."""
+        with np.errstate(invalid="ignore"):
+            F_reduced = self.keep.T @ F @ self.keep
+        moduli, uncertainty = max_modulus_and_uncertainty(F_reduced)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.log(moduli) / period, uncertainty / (moduli * period)
 
 
 def sampled_rates(filt, matrices, period, delay=False):
-    """Batched: the held loop's rate for each broken-loop (A, B, C, D) in ``matrices``."""
+    """Batched: the held loop's (rate, its uncertainty) for each broken-loop (A, B, C, D)
+    in ``matrices``."""
     F = filt.loop_matrices(*matrices, period, delay)
     filt.check(F)
     return filt.rates(F, period)
@@ -218,21 +236,30 @@ class SampledSweep:
         self.filter = SampledFilter.of(sweep.pole_filter, C, D, self.delay)
 
     def rate_at(self, m_adm, d_adm, compensation):
-        """The rate at one point, from a fresh Linearize (the reference for the grid)."""
-        matrices = self.broken.linearize_at(m_adm, d_adm, compensation)
-        return float(sampled_rates(self.filter, matrices, self.period, self.delay))
+        """The rate (ln|z| / T) at one point, from a fresh Linearize (the reference for the grid);
+        NaN where double precision does not resolve its verdict."""
+        return float(self._guarded(*self._rate_and_uncertainty_at(m_adm, d_adm, compensation)))
+
+    def _guarded(self, rates, uncertainty):
+        return guarded(rates, uncertainty, self.sweep.scenario.polemap.marginal_tolerance)[0]
+
+    def _rate_and_uncertainty_at(self, m_adm, d_adm, compensation):
+        matrices = [x[None] for x in self.broken.linearize_at(m_adm, d_adm, compensation)]
+        rate, uncertainty = sampled_rates(self.filter, matrices, self.period, self.delay)
+        return float(rate[0]), float(uncertainty[0])
 
     def rates_exact(self, m_values, d_values, compensation, progress=None):
-        result = np.empty((len(m_values), len(d_values)))
+        result = np.empty((2, len(m_values), len(d_values)))
         for i, m_adm in enumerate(m_values):
             for j, d_adm in enumerate(d_values):
-                result[i, j] = self.rate_at(m_adm, d_adm, compensation)
+                result[:, i, j] = self._rate_and_uncertainty_at(m_adm, d_adm, compensation)
             if progress is not None:
                 progress.update(len(d_values))
-        return result
+        return self._guarded(result[0], result[1])
 
     def rates(self, m_values, d_values, compensation, progress=None):
-        """The grid's rates from the affine models and batched expm / eigenvalues."""
+        """The grid's rates from the affine models and batched expm / eigenvalues; NaN
+        where double precision does not resolve the verdict (as in rate_at)."""
         d_values = np.asarray(d_values, dtype=float)
         rows = affine_rows(
             lambda m, d: self.broken.linearize_at(m, d, compensation),
@@ -240,7 +267,7 @@ class SampledSweep:
             (d_values.min(), d_values.max()),
             self.sweep.loop.controller.uses_admittance_inertia(),
         )
-        result = np.empty((len(rows), d_values.size))
+        result = np.empty((2, len(rows), d_values.size))
         per_chunk = max(1, CHUNK // d_values.size)
         for start in range(0, len(rows), per_chunk):
             chunk = rows[start : start + per_chunk]
@@ -250,19 +277,30 @@ class SampledSweep:
                 X1 = np.stack([x1[k] for _, x1 in chunk])[:, None]
                 X = X0 + d_values[None, :, None, None] * X1
                 matrices.append(X.reshape((-1,) + X.shape[2:]))
-            rates = sampled_rates(self.filter, matrices, self.period, self.delay)
-            result[start : start + len(chunk)] = rates.reshape(len(chunk), d_values.size)
+            for k, values in enumerate(sampled_rates(self.filter, matrices, self.period,
+                                                     self.delay)):
+                result[k, start : start + len(chunk)] = values.reshape(len(chunk), d_values.size)
             if progress is not None:
                 progress.update(len(chunk) * d_values.size)
-        return result
+        return self._guarded(result[0], result[1])
 
 
 def sampled_maps(sweep, scenario, m_values, d_values, *, exact=False):
-    """{compensation: rate map} of ``polemap.sampled`` at simulation.control_period."""
+    """({compensation: rate map}, {compensation: unresolved mask}) of ``polemap.sampled``
+    at simulation.control_period; NaN in a map where its point is unresolved.
+
+    A period at which no point of the grid is resolved is refused.
+    """
     period = scenario.simulation.control_period
     if not period > 0:
         raise ConfigError(f"polemap.sampled needs simulation.control_period > 0, got {period}")
     sampled = SampledSweep(sweep, period, delay=scenario.polemap.computation_delay)
     compute = sampled.rates_exact if exact else sampled.rates
-    return {compensation: compute(m_values, d_values, compensation)
+    maps = {compensation: compute(m_values, d_values, compensation)
             for compensation in (False, True)}
+    unresolved = {compensation: np.isnan(rates) for compensation, rates in maps.items()}
+    if all(mask.all() for mask in unresolved.values()):
+        raise ConfigError(
+            f"simulation.control_period = {period:g} s: polemap.sampled resolves no point of "
+            "the grid at this period (exp(A T) of the held loop is beyond double precision)")
+    return maps, unresolved

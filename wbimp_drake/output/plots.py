@@ -8,7 +8,7 @@ matplotlib.use("Agg")
 
 import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
-from matplotlib.colors import TwoSlopeNorm  # noqa: E402
+from matplotlib.colors import ListedColormap, TwoSlopeNorm  # noqa: E402
 
 from wbimp_drake.output import fixed_layout  # noqa: E402
 
@@ -19,8 +19,8 @@ COLORBAR_LABEL = "max real part of the closed-loop poles [1/s]\n(< 0 stable, > 0
 def plot_polemap(polemap, path, *, title="", markers=None):
     """Fig. 4: max_real over (m_adm, d_adm) without and with compensation, side by side.
 
-    Blue is stable, red unstable; the black line is the zero contour, where a pole
-    pair crosses the imaginary axis. ``markers`` maps labels to (m_adm, d_adm) points
+    Blue is stable, red unstable, grey unresolved (no verdict: analysis/resolution.py);
+    the black line is the zero contour, where a pole pair crosses the imaginary axis. ``markers`` maps labels to (m_adm, d_adm) points
     to mark on both maps.
     """
     maps = [
@@ -28,20 +28,24 @@ def plot_polemap(polemap, path, *, title="", markers=None):
         ("with compensation (17)", polemap.max_real(True), polemap.unstable_share(True)),
     ]
     finite = np.concatenate([m[np.isfinite(m)] for _, m, _ in maps])
-    low = min(float(finite.min()), -1e-6)
-    high = max(float(finite.max()), 1e-6)
+    low = min(float(finite.min(initial=0.0)), -1e-6)
+    high = max(float(finite.max(initial=0.0)), 1e-6)
     norm = TwoSlopeNorm(vmin=low, vcenter=0.0, vmax=high)
     log_scale = _is_geometric(polemap.m_adm) and _is_geometric(polemap.d_adm)
     figure = fixed_layout.kept_figure(("polemap", log_scale), lambda: _polemap_figure(log_scale))
     axes = figure.axes[:2]
     for axis, (label, values, unstable), compensated in zip(axes, maps, (False, True)):
         mesh = _draw_map(axis, polemap, values, norm)
+        unresolved = polemap.unresolved_mask(compensated)
+        _draw_unresolved(axis, polemap, unresolved)
         for marker, (m_adm, d_adm) in (markers or {}).items():
             axis.plot(d_adm, m_adm, "k*", markersize=11, markeredgecolor="w")
             axis.annotate(marker, (d_adm, m_adm), textcoords="offset points", xytext=(6, 4),
                           fontsize=9, fontweight="bold")
         # At y = 1, as fixed_layout.save_row expects.
         axis.set_title(f"{label}\nunstable: {100 * unstable:.1f} % of the grid"
+                       + (f", unresolved: {int(unresolved.sum())} points" if unresolved.any()
+                          else "")
                        + _mark_disagreement(axis, polemap, compensated), y=1.0)
     stiffness = np.atleast_1d(polemap.stiffness)
     fixed_layout.save_row(
@@ -77,7 +81,9 @@ def _draw_map(axis, polemap, values, norm):
     mesh = axis.pcolormesh(
         polemap.d_adm, polemap.m_adm, values, norm=norm, cmap="RdBu_r", shading="nearest"
     )
-    if values.shape[0] > 1 and values.shape[1] > 1 and values.min() < 0 < values.max():
+    finite = values[np.isfinite(values)]
+    crossing = finite.size and finite.min() < 0 < finite.max()
+    if values.shape[0] > 1 and values.shape[1] > 1 and crossing:
         axis.contour(polemap.d_adm, polemap.m_adm, values, levels=[0.0], colors="k", linewidths=1.5)
         axis.contourf(
             polemap.d_adm,
@@ -88,6 +94,15 @@ def _draw_map(axis, polemap, values, norm):
             hatches=["//"],
         )
     return mesh
+
+
+def _draw_unresolved(axis, polemap, unresolved):
+    """The unresolved points in grey, the third colour of the map."""
+    if not unresolved.any():
+        return
+    grey = np.ma.masked_where(~unresolved, np.ones(unresolved.shape))
+    axis.pcolormesh(polemap.d_adm, polemap.m_adm, grey, cmap=ListedColormap(["0.6"]),
+                    shading="nearest", vmin=0.0, vmax=1.0)
 
 
 def _mark_disagreement(axis, polemap, compensated):

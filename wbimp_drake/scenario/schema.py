@@ -25,6 +25,11 @@ from wbimp_drake.robot.model import RobotConfig
 from wbimp_drake.loop.simulation import SimulationConfig, same_fields, validate_simulator
 from wbimp_drake.platforms.type12.config import Type12Config
 from wbimp_drake.common.validation import require_count, require_positive
+from wbimp_drake.analysis.resolution import MAX_MARGINAL_TOLERANCE
+
+# Admittance grid values beyond these make the loop's matrices (1/m_adm, d_adm/m_adm)
+# overflow double precision in Linearize: no map is possible there.
+GRID_RANGE = (1e-150, 1e150)
 
 # "whole_body": robot, admittance and platform together; "platform": the type (1,2)
 # base alone, following base_trajectory (wbimp_drake.studies.platform_run).
@@ -45,7 +50,15 @@ class GridConfig:
         hi = require_positive(self.hi, f"{field}.hi")
         if hi < lo:
             raise ConfigError(f"{field}: hi must be >= lo, got lo={self.lo} hi={self.hi}")
+        for name, value in (("lo", lo), ("hi", hi)):
+            if not GRID_RANGE[0] <= value <= GRID_RANGE[1]:
+                raise ConfigError(
+                    f"{field}.{name} must be between {GRID_RANGE[0]:g} and {GRID_RANGE[1]:g} "
+                    f"(beyond, the loop's matrices overflow double precision), got {value:g}")
         require_count(self.n, f"{field}.n")
+        if self.n == 1 and hi != lo:
+            raise ConfigError(f"{field}: n = 1 takes one value, but lo={self.lo} and "
+                              f"hi={self.hi} differ (set hi = lo, or n >= 2)")
 
     def values(self):
         if self.log:
@@ -89,7 +102,11 @@ class PoleMapConfig:
     def validate(self):
         self.m_adm.validate("polemap.m_adm")
         self.d_adm.validate("polemap.d_adm")
-        require_positive(self.marginal_tolerance, "polemap.marginal_tolerance")
+        tolerance = require_positive(self.marginal_tolerance, "polemap.marginal_tolerance")
+        if tolerance > MAX_MARGINAL_TOLERANCE:
+            raise ConfigError(
+                f"polemap.marginal_tolerance must be at most {MAX_MARGINAL_TOLERANCE:g} 1/s (a "
+                f"larger one calls unstable loops marginal), got {self.marginal_tolerance:g}")
 
 
 @dataclasses.dataclass

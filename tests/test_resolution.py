@@ -1,0 +1,68 @@
+"""The numerical validity guard: no verdict where double precision cannot resolve one."""
+
+import numpy as np
+import pytest
+
+from wbimp_drake.analysis.polemap import compute_polemap
+from wbimp_drake.analysis.resolution import guarded, max_real_and_uncertainty, unresolved
+from wbimp_drake.scenario.loading import preset
+from wbimp_drake.scenario.schema import GridConfig
+
+
+def test_a_well_scaled_matrix_is_resolved_to_near_roundoff():
+    A = np.array([[-1.0, 2.0], [0.0, -3.0]])
+    value, uncertainty = max_real_and_uncertainty(A[None])
+    assert value[0] == pytest.approx(-1.0, abs=1e-14)
+    assert 0 < uncertainty[0] < 1e-10
+    assert not unresolved(value, uncertainty, 1e-8)[0]
+
+
+def test_a_non_finite_matrix_is_unresolved_without_a_warning():
+    A = np.array([[np.inf, 0.0], [0.0, -1.0]])
+    value, mask = guarded(*max_real_and_uncertainty(A[None]), 1e-8)
+    assert mask[0] and np.isnan(value[0])
+
+
+def test_a_value_inside_the_band_is_marginal_not_unresolved():
+    value, uncertainty = np.array([1e-12, 5e-9, 0.5]), np.array([1e-14, 1e-8, 1e-3])
+    assert unresolved(value, uncertainty, 1e-8).tolist() == [False, True, False]
+
+
+def _linear(m_lo, m_hi, n_m, d_lo, d_hi, n_d, stiffness=None):
+    scenario = preset("linear3dof")
+    scenario.polemap.m_adm = GridConfig(lo=m_lo, hi=m_hi, n=n_m)
+    scenario.polemap.d_adm = GridConfig(lo=d_lo, hi=d_hi, n=n_d)
+    if stiffness is not None:
+        scenario.impedance.stiffness = [stiffness]
+    return scenario.validate()
+
+
+@pytest.mark.parametrize("exact", [False, True])
+def test_an_admittance_far_faster_than_the_plant_gets_no_verdict(exact):
+    """m_adm = 1e-12: fast and exact gave [7.6, -0.004, 3.09, 21.46] and
+    [32.4, -0.002, 15.1, -0.003] without compensation; at 1e-8 both agree."""
+    light = compute_polemap(_linear(1e-12, 1e-12, 1, 0.1, 1.0, 4), exact=exact,
+                            show_progress=False)
+    assert light.unresolved[False].all()
+    assert np.isnan(light.max_real_uncompensated).all()
+    assert light.unstable_share(False) == 0.0
+    resolved = compute_polemap(_linear(1e-8, 1e-8, 1, 0.1, 1.0, 4), exact=exact,
+                               show_progress=False)
+    assert not resolved.unresolved[False].any() and not resolved.unresolved[True].any()
+    np.testing.assert_allclose(resolved.max_real_uncompensated[0], [0.217, -0.074, -0.136, -0.164],
+                               atol=2e-3)
+
+
+def test_a_huge_stiffness_gives_no_confident_unstable_map():
+    """K = 1e12 reported 100 % unstable with compensation, fast and exact 1e4 apart."""
+    polemap = compute_polemap(_linear(0.05, 5.0, 3, 0.05, 5.0, 3, stiffness=1e12),
+                              show_progress=False)
+    assert polemap.unresolved[True].mean() > 0.5
+    assert polemap.unstable_share(True) < 0.5
+
+
+def test_a_vanishing_stiffness_is_marginal_everywhere():
+    polemap = compute_polemap(_linear(0.1, 1.0, 2, 0.1, 1.0, 2, stiffness=1e-12),
+                              show_progress=False)
+    assert polemap.marginal_share(False) == 1.0 and polemap.marginal_share(True) == 1.0
+    assert not polemap.unresolved[False].any()
