@@ -87,6 +87,18 @@ POLEMAP_CASES = [
      "polemap.marginal_tolerance must be a finite number > 0, got -1.0"),
     (["--set", "platform.kind=type12"], "platform.kind 'type12' is simulated only"),
     ([shipped(CIRCLE)], "study: 'platform' in"),
+    (["--m-adm", "1e-300:1:3"], "--m-adm.lo must be between 1e-150 and 1e+150"),
+    (["--set", "polemap.marginal_tolerance=1e6"],
+     "polemap.marginal_tolerance must be at most 0.001 1/s"),
+    (["--m-adm", "0.1:5:1"], "--m-adm: n = 1 takes one value, but lo=0.1 and hi=5.0 differ"),
+    (["--sampled", "--m-adm", "0.1:1:2", "--d-adm", "0.1:1:2", "--set",
+      "simulation.control_period=1e300", "--set", "simulation.duration=1e300"],
+     "simulation.control_period = 1e+300 s: polemap.sampled resolves no point"),
+    (["--set", "extends=other.yaml"], "--set extends: extends is read when the scenario file loads"),
+    (["--set", "preset=justin"], "--set preset: preset is read when the scenario file loads"),
+    (["--set", "description=x\nrobot: {model: y.urdf}"], "--set description: a value must be one line"),
+    (["--set", "push.force=[" + ", ".join(["0.0"] * 30000) + "]"],
+     "push.force must have 3 entries, got 30000: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, ...]"),
 ]
 SWEEP_CASES = [
     (["nosuch.yaml"], "sweep file not found: 'nosuch.yaml'"),
@@ -263,6 +275,24 @@ def test_the_readme_cases_inertia_and_workspace(tmp_path, capsys, command):
     extra = ["--no-html"] if command == "run" else []
     check_refused(capsys, [command, scenario, *extra, "--out", str(out)], out,
                   "link 'arm' has a physically invalid inertia")
+
+
+def test_model_beside_an_extends_chain_is_refused(tmp_path, capsys):
+    """--model used to replace the chain's parent (K = 50 on 3 x 3) by its preset."""
+    bad_yaml(tmp_path, "impedance:\n  stiffness: [50.0]\npolemap:\n  m_adm: {lo: 0.1, hi: 1.0, n: 3}\n"
+             "  d_adm: {lo: 0.1, hi: 1.0, n: 3}\n", "parent.yaml")
+    child = bad_yaml(tmp_path, "extends: parent.yaml\ndescription: child\n", "child.yaml")
+    out = tmp_path / "out"
+    check_refused(capsys, ["polemap", child, "--model", "linear3dof", "--out", str(out)], out,
+                  "--model 'linear3dof' and extends: 'parent.yaml' of")
+
+
+def test_sampled_inside_a_sweep_is_refused(tmp_path, capsys):
+    spec = bad_yaml(tmp_path, "model: linear3dof\nvariants:\n  - ['polemap.sampled=true', "
+                    "'polemap.m_adm.n=2', 'polemap.d_adm.n=2']\n", "sweep.yaml")
+    out = tmp_path / "out.h5"
+    check_refused(capsys, ["sweep", spec, "--workers", "1", "--out", str(out)], out,
+                  "polemap.sampled is true, but a sweep stores the continuous maps only")
 
 
 def test_a_trajectory_that_leaves_the_workspace(tmp_path, capsys):

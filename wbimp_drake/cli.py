@@ -138,13 +138,19 @@ def _polemap_scenario(args):
 
 
 def _refuse_model_beside_preset(args):
-    """--model would silently replace the preset a scenario file names: refuse that."""
+    """--model would silently replace the preset or the extends chain a scenario file
+    names: refuse that, as wbimp sweep refuses a model beside a scenario."""
     from wbimp_drake.scenario.loading import read_yaml_mapping
 
-    named = read_yaml_mapping(args.scenario).get("preset") if args.model else None
+    data = read_yaml_mapping(args.scenario) if args.model else {}
+    named = data.get("preset")
     if named and named != args.model:
         raise ConfigError(f"--model {args.model!r} and preset: {named!r} of {args.scenario!r} "
                           "exclude each other; drop --model or change the file's preset")
+    if data.get("extends"):
+        raise ConfigError(f"--model {args.model!r} and extends: {data['extends']!r} of "
+                          f"{args.scenario!r} exclude each other (the file's chain names its "
+                          "base); drop --model")
 
 
 def _stiffness_with_translation(impedance, text):
@@ -180,13 +186,35 @@ def run_polemap(args):
     with atomic_directory(out, POLEMAP_FILES, "wbimp polemap") as tmp:
         save_polemap(polemap, tmp, title=_map_title(scenario))
     print(f"wrote {out / 'polemap.npz'} and {out / 'polemap.png'}")
-    print(f"unstable: {100 * polemap.unstable_share(False):.1f} % of the grid without "
-          f"compensation, {100 * polemap.unstable_share(True):.1f} % with compensation")
-    if polemap.sampled_rate is not None:
-        print(f"sampled at {polemap.control_period:g} s: the verdict differs from the continuous "
-              f"one on {int(polemap.disagreement(False).sum())} points without compensation, "
-              f"{int(polemap.disagreement(True).sum())} with compensation")
+    for line in polemap_summary(polemap):
+        print(line)
     return 0
+
+
+def polemap_summary(polemap):
+    """The lines wbimp polemap prints: the unstable share, and the marginal share and
+    the unresolved points wherever there are any."""
+    def pair(share):
+        return f"{100 * share(False):.1f} % of the grid without compensation, " \
+               f"{100 * share(True):.1f} % with compensation"
+
+    lines = [f"unstable: {pair(polemap.unstable_share)}"]
+    if polemap.marginal_share(False) or polemap.marginal_share(True):
+        lines.append(f"marginal (|max_real| <= {polemap.tolerance:g} 1/s, neither stable nor "
+                     f"unstable): {pair(polemap.marginal_share)}")
+    counts = [polemap.unresolved_count(c) for c in (False, True)]
+    if any(counts):
+        lines.append(f"unresolved (no verdict: beyond what double precision resolves, "
+                     f"docs/architecture.md section 4): {counts[0]} points without "
+                     f"compensation, {counts[1]} with compensation, of {polemap.max_real(False).size}")
+    if polemap.sampled_rate is not None:
+        sampled = [polemap.unresolved_count(c, sampled=True) for c in (False, True)]
+        lines.append(f"sampled at {polemap.control_period:g} s: the verdict differs from the "
+                     f"continuous one on {int(polemap.disagreement(False).sum())} points without "
+                     f"compensation, {int(polemap.disagreement(True).sum())} with compensation"
+                     + (f"; unresolved sampled: {sampled[0]} and {sampled[1]} points"
+                        if any(sampled) else ""))
+    return lines
 
 
 def run_run(args):

@@ -1,5 +1,7 @@
 """Checks of user-given numbers that fail with one line naming the field and the value."""
 
+import reprlib
+
 import numpy as np
 
 from wbimp_drake.common.errors import ConfigError
@@ -11,7 +13,8 @@ def _as_vector(value, field, size=None):
     except (TypeError, ValueError):
         raise ConfigError(f"{field} must be a list of numbers, got {value!r}") from None
     if size is not None and vector.size != size:
-        raise ConfigError(f"{field} must have {size} entries, got {vector.size}: {value!r}")
+        raise ConfigError(f"{field} must have {size} entries, got {vector.size}: "
+                          f"{reprlib.repr(value)}")
     return vector
 
 

@@ -1,4 +1,12 @@
-"""``--set key.path=value`` overrides (values in YAML) on top of a loaded scenario."""
+"""``--set key.path=value`` overrides (values in YAML) on top of a loaded scenario.
+
+A value is one line of YAML (a newline would let it write other keys), and the
+keys that choose which files a scenario loads (``preset``, ``extends``) are refused:
+the scenario is resolved before the overrides apply.
+"""
+
+# Read when the scenario file loads, before any override; --set cannot change them.
+LOADING_KEYS = ("preset", "extends")
 
 import yaml
 
@@ -15,6 +23,11 @@ def parse_assignments(assignments, flag="--set"):
         key, sep, text = assignment.partition("=")
         if not sep or not key:
             raise ConfigError(f"{flag} must be key=value, got {assignment!r}")
+        if "\n" in text or "\r" in text:
+            raise ConfigError(f"{flag} {key}: a value must be one line, got {text!r}")
+        if key in LOADING_KEYS:
+            raise ConfigError(f"{flag} {key}: {key} is read when the scenario file loads and "
+                              f"cannot be overridden; write {key}: in the file")
         try:
             value = yaml_load(data=f"value: {text}")["value"]
         except (RuntimeError, yaml.YAMLError):

@@ -140,6 +140,9 @@ def _variant_scenario(base, assignments, max_points, n_variants):
     except ConfigError as error:
         # apply_overrides speaks of --set; in a sweep file the entries are overrides.
         raise ConfigError(re.sub(r"^--set:? ?", "", str(error))) from None
+    if scenario.polemap.sampled:
+        raise ConfigError("polemap.sampled is true, but a sweep stores the continuous maps only "
+                          "(map the sampled verdict with wbimp polemap --sampled)")
     if not scenario.robot.model.startswith("package://"):
         # Workers may run elsewhere: name the model file as this process finds it.
         scenario.robot.model = str(Path(scenario.robot.model).expanduser().resolve())
