@@ -18,6 +18,7 @@ from pydrake.systems.primitives import LogVectorOutput
 from wbimp_drake.loop.closed_loop import ClosedLoopSystems, add_closed_loop
 from wbimp_drake.common import jit_cache
 from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.common.interrupts import deferred_interrupt
 from wbimp_drake.robot.model import vertical_reach
 from wbimp_drake.control.operator_hand import OperatorHand
 from wbimp_drake.control.tcp_commands import TcpPush, TcpTrajectory
@@ -362,15 +363,19 @@ def divergence_check(systems, config):
 
 
 def _advance(simulator, duration, show_progress):
-    """AdvanceTo in slices so a progress bar can follow; stops at a termination."""
+    """AdvanceTo in slices so a progress bar can follow; stops at a termination, and
+    at a Ctrl+C (KeyboardInterrupt) within a slice of it."""
     from tqdm import tqdm
 
     slices = max(1, int(np.ceil(duration / 0.05)))
     with tqdm(total=duration, unit="s sim", disable=None if show_progress else True, leave=False,
-              bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} s") as progress:
+              bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} s") as progress, \
+            deferred_interrupt() as interrupted:
         for k in range(1, slices + 1):
             target = min(duration, k * duration / slices)
             status = simulator.AdvanceTo(target)
+            if interrupted:
+                raise KeyboardInterrupt
             progress.update(target - progress.n)
             if status.reason() == status.ReturnReason.kReachedTerminationCondition:
                 break
