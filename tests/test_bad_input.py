@@ -295,6 +295,14 @@ def test_sampled_inside_a_sweep_is_refused(tmp_path, capsys):
                   "polemap.sampled is true, but a sweep stores the continuous maps only")
 
 
+def test_margins_at_an_unresolved_admittance_are_refused(tmp_path, capsys):
+    out = tmp_path / "out"
+    check_refused(capsys, ["margins", "--m-adm", "0.1:1:2", "--d-adm", "0.1:1:2", "--set",
+                           "admittance.mass=[1e-12]", "--set", "admittance.damping=[0.4]",
+                           "--out", str(out)], out,
+                  "admittance (mass 1e-12, damping 0.4): the loop's verdict there is beyond")
+
+
 def test_a_trajectory_that_leaves_the_workspace(tmp_path, capsys):
     out = tmp_path / "out"
     check_refused(capsys, ["run", "diagrams/justin_e1.yaml", "--no-html", "--set",

@@ -66,3 +66,12 @@ def test_a_vanishing_stiffness_is_marginal_everywhere():
                               show_progress=False)
     assert polemap.marginal_share(False) == 1.0 and polemap.marginal_share(True) == 1.0
     assert not polemap.unresolved[False].any()
+
+
+def test_delay_margins_are_nan_where_the_delay_free_verdict_is_unresolved():
+    from wbimp_drake.analysis.margins import MarginSweep
+
+    margins = MarginSweep(_linear(1.0, 1.0, 1, 0.1, 1.0, 2))
+    delay = margins.delay_margins(np.array([1e-12, 1.0]), np.array([0.1, 1.0]), False)
+    assert np.isnan(delay[0]).all()
+    assert np.isfinite(delay[1]).any() and not np.isnan(delay[1]).any()

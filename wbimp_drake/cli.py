@@ -206,7 +206,8 @@ def polemap_summary(polemap):
     if any(counts):
         lines.append(f"unresolved (no verdict: beyond what double precision resolves, "
                      f"docs/architecture.md section 4): {counts[0]} points without "
-                     f"compensation, {counts[1]} with compensation, of {polemap.max_real(False).size}")
+                     f"compensation, {counts[1]} with compensation, of "
+                     f"{polemap.max_real(False).size}")
     if polemap.sampled_rate is not None:
         sampled = [polemap.unresolved_count(c, sampled=True) for c in (False, True)]
         lines.append(f"sampled at {polemap.control_period:g} s: the verdict differs from the "

@@ -30,6 +30,7 @@ import numpy as np
 
 from wbimp_drake.analysis.polemap import AdmittanceSweep
 from wbimp_drake.analysis.broken_loop import BrokenLoop, affine_rows, close_loop, destinations
+from wbimp_drake.analysis.resolution import max_real_and_uncertainty, unresolved
 from wbimp_drake.common.errors import ConfigError
 
 # Frequencies per decade of the crossing search, and bisection steps in log w.
@@ -90,23 +91,35 @@ class MarginSweep:
             stacks.append(X.reshape((-1,) + X.shape[2:]))
         return stacks
 
+    def delay_free_verdict(self, matrices):
+        """(stable, unresolved) per point of the delay-free loop (analysis/resolution.py)."""
+        with np.errstate(over="ignore", invalid="ignore"):
+            reduced = self.sweep.pole_filter.reduce(close_loop(*matrices))
+        value, uncertainty = max_real_and_uncertainty(reduced)
+        mask = unresolved(value, uncertainty, self.tolerance)
+        with np.errstate(invalid="ignore"):
+            return (value < -self.tolerance) & ~mask, mask
+
     def delay_free_stable(self, matrices):
-        reduced = self.sweep.pole_filter.reduce(close_loop(*matrices))
-        return np.linalg.eigvals(reduced).real.max(axis=-1) < -self.tolerance
+        return self.delay_free_verdict(matrices)[0]
 
     def delay_margins(self, m_values, d_values, compensation):
-        """The delay margin (s) on the grid: 0 where the delay-free loop is unstable."""
+        """The delay margin (s) on the grid: 0 where the delay-free loop is unstable, NaN
+        where its verdict is unresolved."""
         matrices = self.matrices(m_values, d_values, compensation)
-        margins = crossing_delays(*matrices)
-        margins[~self.delay_free_stable(matrices)] = 0.0
-        return margins.reshape(len(m_values), len(d_values))
+        return self._margins(matrices).reshape(len(m_values), len(d_values))
+
+    def _margins(self, matrices):
+        stable, mask = self.delay_free_verdict(matrices)
+        margins = np.where(mask, np.nan, 0.0)
+        if stable.any():
+            margins[stable] = crossing_delays(*(x[stable] for x in matrices))
+        return margins
 
     def delay_margin_at(self, m_adm, d_adm, compensation):
         """One point from a fresh Linearize (the reference for the grid)."""
         matrices = [x[None] for x in self.broken.linearize_at(m_adm, d_adm, compensation)]
-        if not self.delay_free_stable(matrices)[0]:
-            return 0.0
-        return float(crossing_delays(*matrices)[0])
+        return float(self._margins(matrices)[0])
 
 
 def _modal(A, B, C):
@@ -337,6 +350,10 @@ def classic_margins(margins, m_adm, d_adm, compensation):
     import control
 
     A, B, C, D = margins.broken.linearize_at(m_adm, d_adm, compensation)
+    if margins.delay_free_verdict([x[None] for x in (A, B, C, D)])[1][0]:
+        raise ConfigError(
+            f"admittance (mass {m_adm:g}, damping {d_adm:g}): the loop's verdict there is beyond "
+            "what double precision resolves (docs/architecture.md, section 4); no margins")
     L = control.ss(A, B, -C, -D)
     frequencies = frequency_grid(A[None])
     response = np.moveaxis(control.frequency_response(L, frequencies).frdata, -1, 0)

@@ -20,8 +20,8 @@ def plot_polemap(polemap, path, *, title="", markers=None):
     """Fig. 4: max_real over (m_adm, d_adm) without and with compensation, side by side.
 
     Blue is stable, red unstable, grey unresolved (no verdict: analysis/resolution.py);
-    the black line is the zero contour, where a pole pair crosses the imaginary axis. ``markers`` maps labels to (m_adm, d_adm) points
-    to mark on both maps.
+    the black line is the zero contour, where a pole pair crosses the imaginary axis.
+    ``markers`` maps labels to (m_adm, d_adm) points to mark on both maps.
     """
     maps = [
         ("without compensation", polemap.max_real(False), polemap.unstable_share(False)),

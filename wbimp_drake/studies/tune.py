@@ -195,9 +195,12 @@ def run_margins_command(args):
           f"{classic.crossover:.3g} rad/s, delay margin {classic.delay_margin:.4g} s")
     for compensation in (False, True):
         delay = maps.delay[compensation]
+        unresolved = int(np.isnan(delay).sum())
+        median = np.nanmedian(delay) if unresolved < delay.size else np.nan
         print(f"{'with' if compensation else 'without'} compensation: delay margin "
-              f"median {np.median(delay):.4g} s, unstable without delay on "
-              f"{100 * np.mean(delay == 0):.1f} % of the grid")
+              f"median {median:.4g} s, unstable without delay on "
+              f"{100 * np.mean(delay == 0):.1f} % of the grid"
+              + (f", unresolved (no verdict) on {unresolved} points" if unresolved else ""))
     return 0
 
 
