@@ -56,6 +56,8 @@ def finite_matrices(M):
         ratio = M / np.where(scale > 0, scale, 1.0)[..., None, None]
         norms = scale * np.sqrt((ratio * ratio).sum(axis=(-2, -1)))
     finite = np.isfinite(M).all(axis=(-2, -1)) & np.isfinite(norms)
+    if finite.all():  # the stack itself: eigvals' results depend on its memory layout
+        return M, finite, norms
     return np.where(finite[..., None, None], M, 0.0), finite, np.where(finite, norms, 0.0)
 
 
