@@ -61,6 +61,27 @@ def test_a_huge_stiffness_gives_no_confident_unstable_map():
     assert polemap.unstable_share(True) < 0.5
 
 
+@pytest.mark.parametrize("stiffness, m_lo", [(1e12, 0.05), (1.0, 1e-12)])
+def test_where_both_paths_give_a_verdict_they_give_the_same(stiffness, m_lo):
+    scenario = _linear(m_lo, 5.0, 5, 0.05, 5.0, 5, stiffness=stiffness)
+    fast = compute_polemap(scenario, show_progress=False)
+    exact = compute_polemap(scenario, exact=True, show_progress=False)
+    for compensated in (False, True):
+        both = ~(fast.unresolved[compensated] | exact.unresolved[compensated])
+        verdicts = [np.sign(np.where(np.abs(p.max_real(compensated)) <= p.tolerance, 0.0,
+                                     p.max_real(compensated)))[both] for p in (fast, exact)]
+        np.testing.assert_array_equal(*verdicts)
+
+
+def test_a_point_whose_paths_differ_in_sign_is_unresolved():
+    """K = 1e12 at one point of the 81 x 81 map: fast 8.27, exact -0.50 (its own
+    uncertainty 84); a tenfold safety factor let the fast value through."""
+    m_adm, d_adm = 1.631172909227838, 4.216965034285822
+    polemap = compute_polemap(_linear(m_adm, m_adm, 1, d_adm, d_adm, 1, stiffness=1e12),
+                              show_progress=False)
+    assert polemap.unresolved[True].all()
+
+
 def test_a_vanishing_stiffness_is_marginal_everywhere():
     polemap = compute_polemap(_linear(0.1, 1.0, 2, 0.1, 1.0, 2, stiffness=1e-12),
                               show_progress=False)

@@ -20,9 +20,11 @@ import numpy as np
 PERTURBATION = 1e-13
 # The shift under a few perturbation directions estimates the worst one only to a
 # factor (one direction was measured to fall short by 10 to 1000 times at
-# m_adm = 1e-12): the uncertainty is SAFETY times the largest of DIRECTIONS shifts.
+# m_adm = 1e-12, and with a factor of 10 points at K = 1e12 passed whose fast and
+# exact values differ in sign): the uncertainty is SAFETY times the largest of
+# DIRECTIONS shifts.
 DIRECTIONS = 3
-SAFETY = 10.0
+SAFETY = 100.0
 # polemap.marginal_tolerance above this (1/s, a time constant of 1000 s) would call
 # plainly unstable loops marginal or stable.
 MAX_MARGINAL_TOLERANCE = 1e-3
