@@ -222,3 +222,19 @@ def test_comparison_figure(tmp_path, saved_figures):
     for axis in figure.axes:
         assert [t.get_text() for t in axis.get_legend().get_texts()] == [
             "with compensation", "without compensation"]
+
+
+def test_unresolved_points_are_grey_and_counted(tmp_path, saved_figures):
+    values = UNSTABLE.copy()
+    values[0, :] = np.nan  # the lightest row has no verdict
+    polemap = dataclasses.replace(
+        _polemap(np.array([0.1, 1.0, 10.0]), values),
+        unresolved={False: np.isnan(values), True: np.zeros((3, 3), dtype=bool)})
+    plots.plot_polemap(polemap, tmp_path / "polemap.png")
+    (figure,) = saved_figures
+    left, right = figure.axes[:2]
+    assert "unresolved: 3 points" in left.get_title()
+    assert "unresolved" not in right.get_title()
+    grey = [mesh for mesh in left.collections
+            if getattr(mesh.get_cmap(), "colors", None) == ["0.6"]]
+    assert len(grey) == 1 and grey[0].get_array().count() == 3
