@@ -284,6 +284,7 @@ def simulate(scenario, *, meshcat=None, show_progress=False, fast=True):
     wall_start = time.perf_counter()
     _advance(simulator, config.duration, show_progress)
     wall_time = time.perf_counter() - wall_start
+    log_final_sample(loggers, context)
     if visualizer is not None:
         visualizer.StopRecording()
         visualizer.PublishRecording()
@@ -312,11 +313,37 @@ def simulate(scenario, *, meshcat=None, show_progress=False, fast=True):
     )
 
 
+def log_final_sample(loggers, root_context):
+    """Logs the final time when the periodic samples missed it (a log_period that does
+    not divide the duration, or a stop between samples), if the state there is finite."""
+    now = root_context.get_time()
+    state = loggers["state"]
+    state_context = state.GetMyContextFromRoot(root_context)
+    times = state.GetLog(state_context).sample_times()
+    if times.size and times[-1] >= now - 1e-12:
+        return
+    if not np.all(np.isfinite(state.get_input_port().Eval(state_context))):
+        return
+    for logger in loggers.values():
+        logger.ForcedPublish(logger.GetMyContextFromRoot(root_context))
+
+
 def apply_simulator_config(simulator, config, max_step_size):
     """ApplySimulatorConfig with the integrator's step capped at ``max_step_size``."""
     config = copy.copy(config)
     config.max_step_size = max_step_size
     ApplySimulatorConfig(config, simulator)
+
+
+# The end of the reason a run stops at a torque limit, after the joint's name.
+TORQUE_LIMIT_STOP = " reached its torque limit"
+
+
+def torque_limit_joint(because):
+    """The joint named by a divergence_check reason of a torque-limit stop, or None."""
+    if because and because.endswith(TORQUE_LIMIT_STOP):
+        return because[: -len(TORQUE_LIMIT_STOP)]
+    return None
 
 
 def divergence_check(systems, config):
@@ -352,8 +379,7 @@ def divergence_check(systems, config):
         if np.abs(tau_q).max() > config.max_torque:
             return f"|tau_q| = {np.abs(tau_q).max():.1f} exceeded simulation.max_torque"
         if config.stop_at_torque_limit and np.any(np.abs(tau_q) >= limits):
-            joint = names[int(np.argmax(np.abs(tau_q) >= limits))]
-            return f"{joint} reached its torque limit"
+            return names[int(np.argmax(np.abs(tau_q) >= limits))] + TORQUE_LIMIT_STOP
         if energy > config.max_kinetic_energy:
             return f"kinetic energy {energy:.1f} J exceeded simulation.max_kinetic_energy"
         return ""
