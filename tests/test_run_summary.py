@@ -1,4 +1,4 @@
-"""The run summary's verdict: stable, unstable, or undetermined for a run too short."""
+"""The run summary: settling, the judge window, peaks (the decay verdict: test_run_verdict.py)."""
 
 import types
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from wbimp_drake.analysis.run_summary import (
-    SETTLE_WINDOW,
+    JUDGE_WINDOW,
     cut_parts,
     peak_push_force,
     settle_time,
@@ -34,20 +34,23 @@ def e2_like(duration):
 
 
 def fake_run(duration, error=0.0):
+    """A run whose one joint rings down at 2 1/s (the base, nr = 1, stays still)."""
     time = np.arange(0.0, duration + 1e-12, 0.005)
+    speed = np.exp(-2.0 * time) * np.abs(np.sin(12.0 * time))
     log = types.SimpleNamespace(
-        time=time, q=np.zeros((time.size, 1)), v=np.zeros((time.size, 1)),
-        tau_q=np.zeros((time.size, 1)), diverged=False,
-        push_force=np.zeros((time.size, 3)))
-    run = types.SimpleNamespace(storage=np.zeros(time.size), tcp_error=np.full(time.size, error))
+        time=time, q=np.zeros((time.size, 2)), v=np.column_stack([np.zeros(time.size), speed]),
+        r_des=np.zeros((time.size, 1)), tau_q=np.zeros((time.size, 1)), diverged=False,
+        diverged_at=float("nan"), diverged_because="", push_force=np.zeros((time.size, 3)))
+    run = types.SimpleNamespace(time=time, storage=np.zeros(time.size), tcp_error=np.full(time.size, error),
+                                external_power=np.zeros(time.size))
     return log, run
 
 
 @pytest.mark.parametrize("duration, cut, judged", [
-    (1.0, {"trajectory": False, "push": True, "settle_window": True}, "undetermined"),
-    (1.3 + SETTLE_WINDOW / 2, {"trajectory": False, "push": False, "settle_window": True},
+    (1.0, {"trajectory": False, "push": True, "judge_window": True}, "undetermined"),
+    (1.3 + JUDGE_WINDOW / 2, {"trajectory": False, "push": False, "judge_window": True},
      "undetermined"),
-    (1.3 + SETTLE_WINDOW, {"trajectory": False, "push": False, "settle_window": False}, "stable"),
+    (1.3 + JUDGE_WINDOW, {"trajectory": False, "push": False, "judge_window": False}, "stable"),
 ])
 def test_a_run_cut_before_its_settle_window_is_undetermined(duration, cut, judged):
     scenario = e2_like(duration)
@@ -59,26 +62,56 @@ def test_a_run_cut_before_its_settle_window_is_undetermined(duration, cut, judge
         assert because.startswith(f"the run ends at {log.time[-1]:.3f} s, which cuts the ")
         assert ("push" in because) == cut["push"]
     else:
-        assert because is None
+        assert because == "the motion decays and the TCP error ends within the band"
 
 
 def test_a_long_run_that_does_not_settle_is_unstable_and_a_diverged_one_always():
     scenario = e2_like(8.0)
     log, run = fake_run(8.0, error=0.05)
-    assert verdict(scenario, log, run, float("nan")) == ("unstable", None)
+    assert verdict(scenario, log, run, float("nan")) == (
+        "unstable", "the motion decays but the TCP error ends outside the 0.01 m band")
     short_log, short_run = fake_run(1.0)
-    short_log.diverged = True
-    assert verdict(e2_like(1.0), short_log, short_run, float("nan")) == ("unstable", None)
+    short_log.diverged, short_log.diverged_at = True, 0.5
+    short_log.diverged_because = "kinetic energy 1e5 J exceeded simulation.max_kinetic_energy"
+    assert verdict(e2_like(1.0), short_log, short_run, float("nan")) == (
+        "unstable", f"stopped at t = 0.500 s: {short_log.diverged_because}")
 
 
 def test_the_trajectory_counts_as_cut_like_the_push():
     scenario = Scenario()
     scenario.tcp_motion.displacement, scenario.tcp_motion.duration = [0.3, 0, 0], 2.0
-    assert cut_parts(scenario, 1.5) == {"trajectory": True, "push": False, "settle_window": True}
-    assert cut_parts(scenario, 2.5 + SETTLE_WINDOW) == {
-        "trajectory": False, "push": False, "settle_window": False}
+    assert cut_parts(scenario, 1.5) == {"trajectory": True, "push": False, "judge_window": True}
+    assert cut_parts(scenario, 2.5 + JUDGE_WINDOW) == {
+        "trajectory": False, "push": False, "judge_window": False}
 
 
 def test_peak_push_force():
     log = types.SimpleNamespace(push_force=np.array([[0.0, 0, 0], [3.0, 4.0, 0], [1.0, 0, 0]]))
     assert peak_push_force(log) == pytest.approx(5.0, abs=1e-12)
+
+
+def short_push_run(overrides):
+    from wbimp_drake.analysis.energy import analyze_run
+    from wbimp_drake.analysis.run_summary import summarize
+    from wbimp_drake.loop.simulation import simulate
+    from wbimp_drake.scenario.loading import load_scenario, shipped_scenario
+    from wbimp_drake.scenario.overrides import apply_overrides
+
+    scenario = apply_overrides(load_scenario(shipped_scenario("linear3dof_push.yaml")), overrides)
+    log = simulate(scenario)
+    return log, summarize(scenario, log, analyze_run(scenario, log), predict=False)
+
+
+def test_the_log_ends_at_the_simulated_time_when_log_period_does_not_divide_it():
+    log, summary = short_push_run(["simulation.duration=0.3", "simulation.log_period=0.0123"])
+    assert summary["sim_time"] == pytest.approx(0.3, abs=1e-12)
+    assert np.all(np.diff(log.time) > 0) and log.time.size == 26  # 24 periods, 0.2952 s, 0.3 s
+
+
+def test_a_diverging_push_reports_the_force_it_applied():
+    log, summary = short_push_run(["push.force=[1e9, 0.0, 0.0]", "push.start=0.05",
+                                   "simulation.duration=0.2"])
+    assert summary["diverged"] and summary["verdict"] == "unstable"
+    assert summary["sim_time"] == pytest.approx(summary["diverged_at"])
+    # The ramp's force at the stop (1e9 N times its share of the 0.2 s ramp), not 0.
+    assert summary["push_force_peak"] > 1e4

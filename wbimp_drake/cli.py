@@ -190,6 +190,7 @@ def run_polemap(args):
 
 
 def run_run(args):
+    from wbimp_drake.analysis.run_summary import verdict_line
     from wbimp_drake.output.files import output_directory
     from wbimp_drake.studies.whole_body_run import apply_overrides, run_scenario
     from wbimp_drake.scenario.schema import load_scenario
@@ -203,11 +204,7 @@ def run_run(args):
         print(f"wrote {args.out}: {platform_result_line(summary)}")
         return 0
     summary = run_scenario(scenario, args.out, html=not args.no_html).summary
-    verdict = {"stable": "stable", "unstable": "NOT stable"}.get(summary["verdict"], "undetermined")
-    if summary["verdict"] == "undetermined":
-        verdict += f" ({summary['undetermined_because']})"
-    if summary["diverged"]:
-        verdict += f" (diverged at t = {summary['diverged_at']:.3f} s: {summary['diverged_because']})"
+    verdict = verdict_line(summary)
     # A run that stopped has no final TCP error to speak of.
     error = "" if summary["diverged"] else f", final TCP error {1000 * summary['tcp_error_final']:.1f} mm"
     print(f"wrote {args.out}: {verdict}{error}, "

@@ -1,24 +1,50 @@
 """What a whole-body run's summary says: settling, peak torques, energy, the verdict.
 
-The verdict of a run is one of VERDICTS:
+The verdict of a run is one of VERDICTS, judged from the decay of its motion after
+the last disturbance (the TCP trajectory, the push or the operator's hand):
 
-- "unstable": the run diverged (stopped at a limit), a signal is not finite, or the
-  TCP error is outside SETTLE_BAND at the end of a run long enough to judge;
-- "stable": none of these, and the TCP error stays within SETTLE_BAND from some time
-  after the disturbances to the end of a run long enough to judge;
-- "undetermined": the run is too short to judge. A run is long enough to judge when
-  it lasts the *settle window*: until SETTLE_WINDOW seconds after the last
-  disturbance (the TCP trajectory or the push) has ended. The summary then says
-  which of the trajectory, the push and the settle window the run cut, and has no
-  settle time.
+- "undetermined": the run is too short to judge. It must last JUDGE_WINDOW seconds
+  after the last disturbance ends (MIN_WINDOWS envelope windows of ENVELOPE_WINDOW
+  s, analysis/decay.py); the reason says which of the trajectory, the push and the
+  judge window the run cut, and how long it must be. Also "undetermined": a run in
+  which nothing moves after the last disturbance (no decay to fit).
+- "saturated": the run stopped at a joint's torque limit (robot.torque_limits) without
+  energy growth: the storage function of eq. (24) never rose above its start plus
+  the energy the push injected by more than ENERGY_GROWTH_TOLERANCE. A static
+  overload, not an instability; the reason names the joint.
+- "unstable": the run stopped at another limit (or at a torque limit with energy
+  growth), a signal is not finite, the envelope of the TCP error, of the joint speeds
+  or of the base speeds grows (fitted rate > GROWTH_TOLERANCE), the joint or base
+  speeds do not decay, or the TCP error ends outside SETTLE_BAND.
+- "stable": the envelopes of the joint and base speeds decay (fitted rate below
+  -GROWTH_TOLERANCE, or down to rest), the TCP error's does not grow (it may keep a
+  static offset) and ends within SETTLE_BAND.
+
+The envelopes are fitted over the later half of the time after the last disturbance
+(at least MIN_WINDOWS windows, analysis/decay.py); the summary reports the largest
+fitted rate as ``growth_rate`` (1/s) with its ``growth_window`` (s), each signal's
+rate, and beside them the rate that the linearized loop predicts at the run's
+admittance and final posture, continuous and sampled at the control period
+(analysis/predicted_rate.py).
 """
 
 import numpy as np
 
+from wbimp_drake.analysis.decay import ENVELOPE_WINDOW, MIN_WINDOWS, fit_decay
+
 SETTLE_BAND = 0.01  # m: "settled" is a TCP position error within 1 cm
 # s: a run is judged only if it lasts this long after its last disturbance ends.
-SETTLE_WINDOW = 1.0
-VERDICTS = ("stable", "unstable", "undetermined")
+JUDGE_WINDOW = MIN_WINDOWS * ENVELOPE_WINDOW
+# 1/s: an envelope grows above this rate and decays below its negative.
+GROWTH_TOLERANCE = 0.01
+# J: energy growth of a torque-limit stop that still counts as saturation, and its
+# share of the largest energy in the run (the energy balance is integrated numerically).
+ENERGY_GROWTH_TOLERANCE = 1e-6
+ENERGY_GROWTH_SHARE = 1e-3
+VERDICTS = ("stable", "unstable", "saturated", "undetermined")
+# The signals whose envelopes are fitted: the TCP error may keep a static offset,
+# the speeds must decay.
+DECAYING_SIGNALS = ("joint_speed", "base_speed")
 
 
 def cumulative_integral(values, time):
@@ -67,35 +93,121 @@ def disturbance_ends(scenario):
     return {"trajectory": trajectory, "push": push}
 
 
+def last_disturbance_end(scenario):
+    """When the last disturbance ends (s); 0 without any."""
+    return max([0.0] + [t for t in disturbance_ends(scenario).values() if t is not None])
+
+
 def cut_parts(scenario, end_time):
-    """Which of the trajectory, the push and the settle window a run ending at
+    """Which of the trajectory, the push and the judge window a run ending at
     ``end_time`` cut short (see the module docstring)."""
     ends = disturbance_ends(scenario)
-    last = max([0.0] + [t for t in ends.values() if t is not None])
     return {
         "trajectory": ends["trajectory"] is not None and end_time < ends["trajectory"],
         "push": ends["push"] is not None and end_time < ends["push"],
         # A small slack: the last logged sample lands on the duration up to rounding.
-        "settle_window": end_time < last + SETTLE_WINDOW - 1e-9,
+        "judge_window": end_time < last_disturbance_end(scenario) + JUDGE_WINDOW - 1e-9,
     }
 
 
-def verdict(scenario, log, run, settled):
-    """(verdict, the reason it is undetermined or None); see the module docstring."""
-    finite = all(np.all(np.isfinite(a)) for a in (log.q, log.v, log.tau_q, run.storage))
-    if log.diverged or not finite:
-        return "unstable", None
+def motion_signals(log, run):
+    """{name: signal} of the envelopes the verdict fits: the TCP error (m), the norm of
+    the upper body's velocities and that of the base's."""
+    nr = log.r_des.shape[1]
+    return {
+        "tcp_error": np.asarray(run.tcp_error),
+        "joint_speed": np.linalg.norm(log.v[:, nr:], axis=1),
+        "base_speed": np.linalg.norm(log.v[:, :nr], axis=1),
+    }
+
+
+def fit_motion(scenario, log, run):
+    """{name: analysis.decay.Decay (None for a run too short)} of each motion signal."""
+    start = last_disturbance_end(scenario)
+    return {name: fit_decay(log.time, signal, start)
+            for name, signal in motion_signals(log, run).items()}
+
+
+def energy_growth(log, run):
+    """The storage's largest rise above its start and the energy injected so far (J)."""
+    injected = cumulative_integral(run.external_power, run.time)
+    return float(np.max(run.storage - run.storage[0] - injected))
+
+
+def _saturated_joint(log, run, growth):
+    """The joint whose torque limit stopped the run without energy growth, or None."""
+    from wbimp_drake.loop.simulation import torque_limit_joint
+
+    joint = torque_limit_joint(log.diverged_because)
+    if joint is None or not np.all(np.isfinite(run.storage)):
+        return None
+    injected = cumulative_integral(run.external_power, run.time)
+    scale = max(np.abs(run.storage - run.storage[0]).max(), np.abs(injected).max())
+    return joint if growth <= max(ENERGY_GROWTH_TOLERANCE, ENERGY_GROWTH_SHARE * scale) else None
+
+
+def _finite(log, run):
+    return all(np.all(np.isfinite(a)) for a in (log.q, log.v, log.tau_q, run.storage))
+
+
+def _stopped(log, run, growth):
+    """The verdict of a run that stopped at a limit or is not finite."""
+    joint = _saturated_joint(log, run, growth) if log.diverged else None
+    if joint is not None:
+        return "saturated", (f"{joint} reached its torque limit at t = {log.diverged_at:.3f} s "
+                             f"without energy growth ({growth:.2g} J)")
+    if log.diverged:
+        return "unstable", f"stopped at t = {log.diverged_at:.3f} s: {log.diverged_because}"
+    return "unstable", "a signal is not finite"
+
+
+def _cut_reason(scenario, log):
     cut = cut_parts(scenario, float(log.time[-1]))
-    if any(cut.values()):
-        ends = disturbance_ends(scenario)
-        last = max([0.0] + [t for t in ends.values() if t is not None])
-        parts = [name for name in ("trajectory", "push") if cut[name]] or ["settle window"]
-        return "undetermined", (
-            f"the run ends at {log.time[-1]:.3f} s, which cuts the {' and the '.join(parts)}: "
-            f"a verdict needs the run to last until {SETTLE_WINDOW:g} s after the last "
-            f"disturbance ends ({last + SETTLE_WINDOW:.3f} s)"
-        )
-    return ("stable" if np.isfinite(settled) else "unstable"), None
+    if not any(cut.values()):
+        return None
+    parts = [name for name in ("trajectory", "push") if cut[name]] or ["judge window"]
+    return (
+        f"the run ends at {log.time[-1]:.3f} s, which cuts the {' and the '.join(parts)}: "
+        f"a verdict needs the run to last until {JUDGE_WINDOW:g} s after the last "
+        f"disturbance ends ({last_disturbance_end(scenario) + JUDGE_WINDOW:.3f} s)"
+    )
+
+
+def _describe(name, decay):
+    a, b = decay.window
+    return f"the {name.replace('_', ' ')} ({decay.growth_rate:+.3f} 1/s over {a:.2f}-{b:.2f} s)"
+
+
+def _from_decay(decays, settled):
+    """The verdict of a run long enough to judge, from its envelopes."""
+    if not any(decay.moved for decay in decays.values()):
+        return "undetermined", "nothing moves after the last disturbance: no decay to fit"
+    growing = {name: d for name, d in decays.items() if d.grows(GROWTH_TOLERANCE)}
+    if growing:
+        name = max(growing, key=lambda n: growing[n].growth_rate)
+        return "unstable", f"{_describe(name, growing[name])} grows"
+    lingering = [name for name in DECAYING_SIGNALS
+                 if decays[name].moved and not decays[name].decays(GROWTH_TOLERANCE)]
+    if lingering:
+        name = lingering[0]
+        if decays[name].growth_rate is None:
+            return "unstable", f"the {name.replace('_', ' ')} does not decay"
+        return "unstable", f"{_describe(name, decays[name])} does not decay"
+    if not np.isfinite(settled):
+        return "unstable", f"the motion decays but the TCP error ends outside the {SETTLE_BAND:g} m band"
+    return "stable", "the motion decays and the TCP error ends within the band"
+
+
+def verdict(scenario, log, run, settled, decays=None):
+    """(verdict, the reason for it); see the module docstring. ``decays``: fit_motion's
+    (fitted here if None)."""
+    if log.diverged or not _finite(log, run):
+        return _stopped(log, run, energy_growth(log, run))
+    cut = _cut_reason(scenario, log)
+    if cut is not None:
+        return "undetermined", cut
+    decays = fit_motion(scenario, log, run) if decays is None else decays
+    return _from_decay(decays, settled)
 
 
 def peak_push_force(log):
@@ -105,21 +217,42 @@ def peak_push_force(log):
     return float(np.linalg.norm(log.push_force, axis=1).max())
 
 
-def summarize(scenario, log, run):
-    """The summary.json of a whole-body run."""
+def _growth(decays):
+    """(largest fitted rate, its window) among the signals that still move, or Nones."""
+    fitted = [d for d in decays.values() if d is not None and d.growth_rate is not None and not d.at_rest]
+    if not fitted:
+        return None, None
+    decay = max(fitted, key=lambda d: d.growth_rate)
+    return decay.growth_rate, [float(t) for t in decay.window]
+
+
+def summarize(scenario, log, run, *, predict=True):
+    """The summary.json of a whole-body run; ``predict``: also linearize the loop for
+    the predicted rates (analysis/predicted_rate.py)."""
     injected = cumulative_integral(run.external_power, run.time)
-    disturbance_end = max([0.0] + [t for t in disturbance_ends(scenario).values() if t is not None])
-    settled = settle_time(run.time, run.tcp_error, after=disturbance_end)
-    finite = all(np.all(np.isfinite(a)) for a in (log.q, log.v, log.tau_q, run.storage))
-    judged, undetermined_because = verdict(scenario, log, run, settled)
+    settled = settle_time(run.time, run.tcp_error, after=last_disturbance_end(scenario))
+    finite = _finite(log, run)
+    decays = fit_motion(scenario, log, run) if finite else {}
+    judged, because = verdict(scenario, log, run, settled, decays)
     if judged == "undetermined":
         settled = float("nan")
+    rate, window = _growth({k: d for k, d in decays.items() if d is not None})
     nr = log.r_des.shape[1]
+    predicted = None
+    if predict:
+        from wbimp_drake.analysis.predicted_rate import predicted_rates
+
+        predicted = predicted_rates(scenario, log.q[-1] if finite else None)
     return {
         "stable": judged == "stable",
         "verdict": judged,
-        "undetermined_because": undetermined_because,
+        "verdict_because": because,
+        "undetermined_because": because if judged == "undetermined" else None,
         "cut": cut_parts(scenario, float(log.time[-1])),
+        "growth_rate": rate,
+        "growth_window": window,
+        "growth_rates": {name: None if d is None else d.growth_rate for name, d in decays.items()},
+        "predicted_growth_rate": predicted,
         "diverged": bool(log.diverged),
         "diverged_at": None if not log.diverged else float(log.diverged_at),
         "diverged_because": log.diverged_because or None,
@@ -127,7 +260,7 @@ def summarize(scenario, log, run):
         "tcp_error_max": float(run.tcp_error.max()),
         "settle_time": None if not np.isfinite(settled) else settled,
         "settle_band": SETTLE_BAND,
-        "settle_window": SETTLE_WINDOW,
+        "judge_window": JUDGE_WINDOW,
         "push_force_peak": peak_push_force(log),
         "max_abs_torque": max_abs_torque_by_group(scenario.robot, log),
         "max_abs_torque_per_joint": np.abs(log.tau_q).max(axis=0).tolist(),
@@ -137,3 +270,27 @@ def summarize(scenario, log, run):
         "sim_time": float(log.time[-1]),
         "wall_time": float(log.wall_time),
     }
+
+
+VERDICT_WORDS = {"stable": "stable", "unstable": "NOT stable", "saturated": "saturated",
+                 "undetermined": "undetermined"}
+
+
+def _rate(value):
+    return "n/a" if value is None else f"{value:+.3f} 1/s"
+
+
+def verdict_line(summary: dict) -> str:
+    """The verdict in words with its reason, the fitted rate and the predicted ones."""
+    line = f"{VERDICT_WORDS[summary['verdict']]} ({summary['verdict_because']})"
+    if summary["growth_rate"] is not None:
+        a, b = summary["growth_window"]
+        line += f"; growth rate {_rate(summary['growth_rate'])} over {a:.2f}-{b:.2f} s"
+    predicted = summary.get("predicted_growth_rate")
+    if predicted and predicted["continuous"] is not None:
+        line += f"; linearized: {_rate(predicted['continuous'])} continuous"
+        if predicted["sampled"] is not None:
+            line += f", {_rate(predicted['sampled'])} sampled at {predicted['sampled_period']:g} s"
+    elif predicted:
+        line += f"; linearized: n/a ({predicted['unavailable_because']})"
+    return line

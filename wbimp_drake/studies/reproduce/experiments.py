@@ -5,7 +5,7 @@ import copy
 
 import numpy as np
 
-from wbimp_drake.analysis.run_summary import SETTLE_BAND, settle_time
+from wbimp_drake.analysis.run_summary import SETTLE_BAND, settle_time, verdict_line
 from wbimp_drake.analysis.stability import closed_loop_poles
 from wbimp_drake.loop.closed_loop import build_closed_loop
 from wbimp_drake.output import plots
@@ -115,12 +115,8 @@ def growth_rate(scenario):
 
 
 def _run_caption(scenario, platform, label, summary, reversals):
-    verdict = {"stable": "stable", "unstable": "NOT stable"}.get(summary["verdict"], "undetermined")
-    stopped = ""
-    if summary["diverged"]:
-        stopped = f", stopped at {summary['diverged_at']:.2f} s ({summary['diverged_because']})"
     return (
-        f"{scenario.description} ({platform} platform), {label} compensation: {verdict}{stopped}; "
+        f"{scenario.description} ({platform} platform), {label} compensation: {verdict_line(summary)}; "
         f"max TCP error {100 * summary['tcp_error_max']:.1f} cm; "
         f"base reversals after release {reversals}."
     )
