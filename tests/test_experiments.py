@@ -24,7 +24,7 @@ def run(tmp_path, name, *overrides):
 
 
 def test_e1_smoke(tmp_path):
-    summary = run(tmp_path, "justin_e1.yaml", "simulation.duration=3.5")
+    summary = run(tmp_path, "justin_e1.yaml", "simulation.duration=4.5")
     assert summary["all_finite"]
     assert summary["stable"]
     assert summary["tcp_error_final"] < 0.01
@@ -49,14 +49,14 @@ def test_a_run_cut_before_the_release_is_undetermined(tmp_path):
     summary = run(tmp_path, "linear3dof_push.yaml", "simulation.duration=1.0")
     assert summary["verdict"] == "undetermined" and summary["stable"] is False
     assert summary["settle_time"] is None
-    assert summary["cut"] == {"trajectory": False, "push": True, "settle_window": True}
+    assert summary["cut"] == {"trajectory": False, "push": True, "judge_window": True}
     assert summary["undetermined_because"].startswith("the run ends at 1.000 s, which cuts the push")
     # The push (0.05 N, ramped in over 0.2 s from 0.5 s) was at full strength by 1.0 s.
     assert summary["push_force_peak"] == pytest.approx(0.05, rel=1e-9)
 
 
 def test_e3_with_compensation_settles_fast(tmp_path):
-    summary = run(tmp_path, "justin_e3.yaml", "simulation.duration=3.0")
+    summary = run(tmp_path, "justin_e3.yaml", "simulation.duration=3.3")
     scenario = load_scenario(shipped_scenario("justin_e3.yaml"))
     release = scenario.operator_hand.release_time()
     assert summary["stable"]
@@ -72,6 +72,7 @@ def test_e3_without_compensation_diverges_and_stops_cleanly(tmp_path):
     assert summary["diverged"]
     # The paper: torso pitch at 230 Nm within 1.5 s of the touch.
     assert summary["diverged_because"] == "torso2_joint reached its torque limit"
+    assert summary["verdict"] == "unstable"  # with energy growth: not a saturation
     assert summary["diverged_at"] < 4.0
     assert summary["all_finite"]
 
