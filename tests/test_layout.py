@@ -33,6 +33,9 @@ TEST_MODULE_OF = {
     # The reproduction sections' runs, tested with the systems they study.
     "studies/reproduce/observers.py": "test_momentum_observer.py",
     "studies/reproduce/maps.py": "test_reproduce_manifest.py",
+    # The run verdict's fit and prediction, tested with the verdict they serve.
+    "analysis/decay.py": "test_run_verdict.py",
+    "analysis/predicted_rate.py": "test_run_verdict.py",
 }
 
 # Mapped modules whose test drives them through the command line.

@@ -202,3 +202,19 @@ def test_end_to_end_a_short_run_at_an_unstable_admittance_is_not_stable():
     assert predicted["continuous"] == pytest.approx(0.357, abs=0.005)
     assert predicted["sampled"] == pytest.approx(predicted["continuous"], abs=0.005)
     assert predicted["sampled_period"] == scenario.simulation.control_period
+
+
+def test_the_prediction_is_the_held_loops_rate_and_none_without_a_linearization():
+    from wbimp_drake.analysis.predicted_rate import predicted_rates
+
+    scenario = apply_overrides(load_scenario(ROOT / "diagrams" / "linear3dof_push.yaml"), [
+        "impedance.compensation=false", "simulation.control_period=0.1"])
+    predicted = predicted_rates(scenario)
+    assert predicted["posture"] == "nominal"
+    assert predicted["continuous"] == pytest.approx(0.357, abs=1e-3)  # the paper's 0.357 +/- 1.308j
+    assert predicted["sampled_period"] == 0.1 and predicted["sampled"] != pytest.approx(
+        predicted["continuous"], abs=0.01)  # 10 Hz moves the pair
+    type12 = apply_overrides(load_scenario(ROOT / "diagrams" / "justin_e1.yaml"), ["platform.kind=type12"])
+    assert predicted_rates(type12) == {
+        "continuous": None, "sampled": None, "sampled_period": None, "posture": "nominal",
+        "unavailable_because": "the type12 platform does not linearize"}

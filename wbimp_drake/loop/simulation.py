@@ -316,13 +316,11 @@ def simulate(scenario, *, meshcat=None, show_progress=False, fast=True):
 def log_final_sample(loggers, root_context):
     """Logs the final time when the periodic samples missed it (a log_period that does
     not divide the duration, or a stop between samples), if the state there is finite."""
-    now = root_context.get_time()
     state = loggers["state"]
     state_context = state.GetMyContextFromRoot(root_context)
     times = state.GetLog(state_context).sample_times()
-    if times.size and times[-1] >= now - 1e-12:
-        return
-    if not np.all(np.isfinite(state.get_input_port().Eval(state_context))):
+    if (times.size and times[-1] >= root_context.get_time() - 1e-12) or not np.all(
+            np.isfinite(state.get_input_port().Eval(state_context))):
         return
     for logger in loggers.values():
         logger.ForcedPublish(logger.GetMyContextFromRoot(root_context))
@@ -335,8 +333,7 @@ def apply_simulator_config(simulator, config, max_step_size):
     ApplySimulatorConfig(config, simulator)
 
 
-# The end of the reason a run stops at a torque limit, after the joint's name.
-TORQUE_LIMIT_STOP = " reached its torque limit"
+TORQUE_LIMIT_STOP = " reached its torque limit"  # a torque-limit stop's reason, after the joint
 
 
 def torque_limit_joint(because):
