@@ -128,32 +128,29 @@ def fit_motion(scenario, log, run):
             for name, signal in motion_signals(log, run).items()}
 
 
-def energy_growth(log, run):
-    """The storage's largest rise above its start and the energy injected so far (J)."""
-    injected = cumulative_integral(run.external_power, run.time)
-    return float(np.max(run.storage - run.storage[0] - injected))
-
-
-def _saturated_joint(log, run, growth):
-    """The joint whose torque limit stopped the run without energy growth, or None."""
+def _saturation(log, run):
+    """(the joint whose torque limit stopped the run, the energy growth (J)) when the
+    run stopped there without energy growth; None otherwise."""
     from wbimp_drake.loop.simulation import torque_limit_joint
 
     joint = torque_limit_joint(log.diverged_because)
     if joint is None or not np.all(np.isfinite(run.storage)):
         return None
     injected = cumulative_integral(run.external_power, run.time)
+    growth = float(np.max(run.storage - run.storage[0] - injected))
     scale = max(np.abs(run.storage - run.storage[0]).max(), np.abs(injected).max())
-    return joint if growth <= max(ENERGY_GROWTH_TOLERANCE, ENERGY_GROWTH_SHARE * scale) else None
+    return (joint, growth) if growth <= max(ENERGY_GROWTH_TOLERANCE, ENERGY_GROWTH_SHARE * scale) else None
 
 
 def _finite(log, run):
     return all(np.all(np.isfinite(a)) for a in (log.q, log.v, log.tau_q, run.storage))
 
 
-def _stopped(log, run, growth):
+def _stopped(log, run):
     """The verdict of a run that stopped at a limit or is not finite."""
-    joint = _saturated_joint(log, run, growth) if log.diverged else None
-    if joint is not None:
+    saturation = _saturation(log, run) if log.diverged else None
+    if saturation is not None:
+        joint, growth = saturation
         return "saturated", (f"{joint} reached its torque limit at t = {log.diverged_at:.3f} s "
                              f"without energy growth ({growth:.2g} J)")
     if log.diverged:
@@ -202,7 +199,7 @@ def verdict(scenario, log, run, settled, decays=None):
     """(verdict, the reason for it); see the module docstring. ``decays``: fit_motion's
     (fitted here if None)."""
     if log.diverged or not _finite(log, run):
-        return _stopped(log, run, energy_growth(log, run))
+        return _stopped(log, run)
     cut = _cut_reason(scenario, log)
     if cut is not None:
         return "undetermined", cut
