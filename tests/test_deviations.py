@@ -50,3 +50,15 @@ def test_deviations_computes_the_poles_it_cites(monkeypatch):
     damping = listed["The slowest compensated poles are less damped than Table 3's 0.7"]
     assert "-0.50 +/- 2.00j, damping ratio 0.24" in damping
     assert listed["E1's TCP"] == deviations._e1_tcp_text(_entries())
+
+
+def test_a_verdict_claim_that_fails_is_listed_with_its_runs_reason():
+    entries = _entries()
+    entries[0].claims.append(Claim(
+        name="e1_reaches_target", holds=False,
+        text="with compensation the TCP reaches its target (1 cm band) (verdict: undetermined, "
+        "the base speed (+0.032 1/s over 4.00-6.00 s) neither decays nor grows measurably)"))
+    text = deviations._unjudged_text(entries)
+    assert ("ideal platform: e1_reaches_target undetermined, the base speed (+0.032 1/s over "
+            "4.00-6.00 s) neither decays nor grows measurably.") in text
+    assert "Every run whose claim rests on its verdict holds." in deviations._unjudged_text(_entries())

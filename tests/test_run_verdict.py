@@ -47,8 +47,6 @@ def judge(scenario, log, run):
     return verdict(scenario, log, run, settle_time(log.time, run.tcp_error, after=last))
 
 
-# 1/s: the end-to-end run grows at least this fast (its fit: +0.13 1/s).
-GROWTH_FLOOR = 0.05
 TIME = np.arange(0.0, 12.0 + 1e-9, 0.005)
 
 
@@ -93,6 +91,15 @@ def test_a_ringing_that_does_not_decay_is_never_stable():
 def test_a_fast_transient_does_not_hide_a_slow_growth():
     log, run = fake_run(TIME, ringing(-3.0, amplitude=1.0) + ringing(0.05, amplitude=1e-4))
     assert judge(Scenario(), log, run)[0] == "unstable"
+
+
+def test_a_speed_that_wanders_without_a_measurable_trend_is_undetermined():
+    """A base creeping on after the motion (the type (1,2) platform after E1): its
+    envelope neither decays nor grows by more than the fit's scatter."""
+    creep = 1e-4 * (1.0 + 0.9 * np.sin(2.1 * TIME) * np.cos(5.3 * TIME)) * np.abs(np.sin(12.0 * TIME))
+    log, run = fake_run(TIME, ringing(-1.0), base_speed=creep)
+    judged, because = judge(Scenario(), log, run)
+    assert judged == "undetermined" and because.endswith("a longer run will tell")
 
 
 def test_a_run_in_which_nothing_moves_is_undetermined():
@@ -186,7 +193,8 @@ def test_a_short_run_at_an_unstable_admittance_is_never_stable():
 def test_end_to_end_a_short_run_at_an_unstable_admittance_is_not_stable():
     """The shortest whole run: 3.5 s of the 3-DOF robot without compensation, where the
     linearized loop grows at +0.36 1/s, pulled by 2 mN: its TCP error stays under 1 mm,
-    inside the band the settle-band verdict judged by."""
+    inside the band the settle-band verdict judged by. The growing pair turns at
+    1.3 rad/s, slower than the 0.5 s windows resolve: 2 s after the push cannot tell."""
     from wbimp_drake.analysis.energy import analyze_run
     from wbimp_drake.analysis.run_summary import summarize
     from wbimp_drake.loop.simulation import simulate
@@ -196,7 +204,7 @@ def test_end_to_end_a_short_run_at_an_unstable_admittance_is_not_stable():
     log = simulate(scenario)
     summary = summarize(scenario, log, analyze_run(scenario, log))
     assert summary["tcp_error_max"] < 1e-3
-    assert summary["verdict"] == "unstable" and summary["growth_rate"] > GROWTH_FLOOR
+    assert summary["verdict"] in ("unstable", "undetermined") and not summary["stable"]
     assert summary["growth_window"] == pytest.approx([1.5, 3.5])
     predicted = summary["predicted_growth_rate"]
     assert predicted["continuous"] == pytest.approx(0.357, abs=0.005)

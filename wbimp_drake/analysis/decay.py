@@ -26,6 +26,9 @@ MIN_WINDOWS = 4
 REST_FRACTION = 1e-6
 # ... or below this absolute floor (the signal's units), rounding noise of a state at rest.
 REST_FLOOR = 1e-12
+# A rate counts as above or below a bound when it is this many standard errors past it
+# (a fit over 4 to 10 windows: one standard error is what its scatter supports).
+SIGNIFICANCE = 1.0
 
 
 def min_fit_span():
@@ -40,6 +43,8 @@ class Decay:
     Attributes:
         growth_rate: the fitted slope of log(envelope) (1/s); None when the signal is
             at rest over the whole fit window or never moved.
+        rate_error: the slope's standard error (1/s): how well a line fits the
+            envelope (0 for an exponential, large for a motion that wanders).
         window: (start, end) of the fit (s).
         at_rest: the envelope came down to rest within the fit window.
         moved: the signal rose above rest at some time after ``start``.
@@ -49,15 +54,26 @@ class Decay:
     window: tuple
     at_rest: bool
     moved: bool
+    rate_error: float = 0.0
 
     def decays(self, tolerance):
-        """The envelope decays: to rest, or at a rate below -tolerance."""
+        """The envelope decays: to rest, or at a rate clearly below -tolerance (by
+        SIGNIFICANCE standard errors)."""
         if self.at_rest:
             return True
-        return self.growth_rate is not None and self.growth_rate < -tolerance
+        return self.growth_rate is not None and (
+            self.growth_rate + SIGNIFICANCE * self.rate_error < -tolerance)
 
     def grows(self, tolerance):
-        return self.growth_rate is not None and self.growth_rate > tolerance
+        """The envelope grows at a rate clearly above tolerance."""
+        return self.growth_rate is not None and (
+            self.growth_rate - SIGNIFICANCE * self.rate_error > tolerance)
+
+    def sustained(self, tolerance):
+        """Neither decays nor grows, and the fit is sure of it: its rate is known
+        to within tolerance."""
+        return (self.growth_rate is not None and not self.decays(tolerance)
+                and not self.grows(tolerance) and SIGNIFICANCE * self.rate_error <= tolerance)
 
 
 def envelope(time, signal, start, end, window=ENVELOPE_WINDOW):
@@ -98,5 +114,16 @@ def fit_decay(time, signal, start, window=ENVELOPE_WINDOW, min_windows=MIN_WINDO
         mids, peaks = mids[:first_rest], peaks[:first_rest]
     if mids.size < 2:
         return Decay(growth_rate=None, window=(fit_start, end), at_rest=at_rest, moved=True)
-    slope = np.polyfit(mids, np.log(peaks), 1)[0]
-    return Decay(growth_rate=float(slope), window=(fit_start, end), at_rest=at_rest, moved=True)
+    slope, error = _fitted_slope(mids, np.log(peaks))
+    return Decay(growth_rate=slope, window=(fit_start, end), at_rest=at_rest, moved=True,
+                 rate_error=error)
+
+
+def _fitted_slope(x, y):
+    """(slope, its standard error) of the least-squares line through (x, y)."""
+    (slope, offset), residuals, *_ = np.polyfit(x, y, 1, full=True)
+    if x.size < 3:
+        return float(slope), 0.0
+    spread = float(np.sum((x - x.mean()) ** 2))
+    variance = float(residuals[0]) / (x.size - 2) if residuals.size else 0.0
+    return float(slope), float(np.sqrt(variance / spread))

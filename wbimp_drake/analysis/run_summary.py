@@ -14,11 +14,16 @@ the last disturbance (the TCP trajectory, the push or the operator's hand):
   overload, not an instability; the reason names the joint.
 - "unstable": the run stopped at another limit (or at a torque limit with energy
   growth), a signal is not finite, the envelope of the TCP error, of the joint speeds
-  or of the base speeds grows (fitted rate > GROWTH_TOLERANCE), the joint or base
-  speeds do not decay, or the TCP error ends outside SETTLE_BAND.
+  or of the base speeds grows (fitted rate above GROWTH_TOLERANCE by one standard
+  error of the fit), the joint or base speeds are sustained (their rate known to
+  within GROWTH_TOLERANCE, and not below it), or the TCP error ends outside
+  SETTLE_BAND.
 - "stable": the envelopes of the joint and base speeds decay (fitted rate below
-  -GROWTH_TOLERANCE, or down to rest), the TCP error's does not grow (it may keep a
-  static offset) and ends within SETTLE_BAND.
+  -GROWTH_TOLERANCE by one standard error, or down to rest), the TCP error's does
+  not grow (it may keep a static offset) and ends within SETTLE_BAND.
+- "undetermined" too when a speed's envelope wanders: its rate is neither clearly
+  above nor clearly below the tolerance band, and the fit is not sure enough to call
+  it sustained.
 
 The envelopes are fitted over the later half of the time after the last disturbance
 (at least MIN_WINDOWS windows, analysis/decay.py); the summary reports the largest
@@ -171,6 +176,8 @@ def _cut_reason(scenario, log):
 
 
 def _describe(name, decay):
+    if decay.growth_rate is None:
+        return f"the {name.replace('_', ' ')}"
     a, b = decay.window
     return f"the {name.replace('_', ' ')} ({decay.growth_rate:+.3f} 1/s over {a:.2f}-{b:.2f} s)"
 
@@ -183,13 +190,16 @@ def _from_decay(decays, settled):
     if growing:
         name = max(growing, key=lambda n: growing[n].growth_rate)
         return "unstable", f"{_describe(name, growing[name])} grows"
-    lingering = [name for name in DECAYING_SIGNALS
-                 if decays[name].moved and not decays[name].decays(GROWTH_TOLERANCE)]
-    if lingering:
-        name = lingering[0]
-        if decays[name].growth_rate is None:
-            return "unstable", f"the {name.replace('_', ' ')} does not decay"
-        return "unstable", f"{_describe(name, decays[name])} does not decay"
+    moving = [name for name in DECAYING_SIGNALS
+              if decays[name].moved and not decays[name].decays(GROWTH_TOLERANCE)]
+    for name in moving:
+        if decays[name].growth_rate is None or decays[name].sustained(GROWTH_TOLERANCE):
+            return "unstable", f"{_describe(name, decays[name])} does not decay"
+    if moving:
+        name = moving[0]
+        return "undetermined", (
+            f"{_describe(name, decays[name])} neither decays nor grows measurably (standard "
+            f"error {decays[name].rate_error:.3f} 1/s): a longer run will tell")
     if not np.isfinite(settled):
         return "unstable", f"the motion decays but the TCP error ends outside the {SETTLE_BAND:g} m band"
     return "stable", "the motion decays and the TCP error ends within the band"

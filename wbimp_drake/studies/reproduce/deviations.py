@@ -68,6 +68,23 @@ def _e3_text(entries):
     )
 
 
+def _unjudged_text(entries):
+    """The verdict-only claims (experiment_claims.RUN_VERDICT_CLAIMS) that do not hold,
+    each with its run's verdict and reason."""
+    from wbimp_drake.studies.reproduce.experiment_claims import RUN_VERDICT_CLAIMS
+
+    failed = [f"{section}: {claim.name} {claim.text.rpartition(' (verdict: ')[2].removesuffix(')')}"
+              for name in RUN_VERDICT_CLAIMS for section, claim in _claims(entries, name)
+              if not claim.holds]
+    return (
+        "A run is stable only when its motion decays after the last disturbance (the "
+        "envelopes of the joint and base speeds, fitted over its later half; "
+        "docs/run_verdict.md), not when its TCP error merely sits in the 1 cm band. "
+        + ("Runs whose verdict claim does not hold: " + "; ".join(failed) + "."
+           if failed else "Every run whose claim rests on its verdict holds.")
+    )
+
+
 def deviations(entries):
     """[(title, text)] of the modelling deviations, for the page and the README."""
     justin = scenario_file("justin.yaml")
@@ -114,4 +131,5 @@ def deviations(entries):
          "positive definite. tests/test_claims.py checks it."),
         ("E1's TCP", _e1_tcp_text(entries)),
         ("E3's time scale", _e3_text(entries)),
+        ("Runs judged by the decay of their motion", _unjudged_text(entries)),
     ]

@@ -42,10 +42,18 @@ def _ratio(on, off, key):
     return float(a / b) if b > 0 else float("inf")
 
 
+# The claims that rest on a run's verdict alone (run_summary.py).
+RUN_VERDICT_CLAIMS = ("e1_reaches_target", "e1_stable_without_compensation",
+                      "e2_converges_after_release")
+
+
 def _run_stable(result, compensation, name, text):
-    """The claim that the run with (or without) compensation is judged stable."""
+    """The claim that the run with (or without) compensation is judged stable; its
+    text says the verdict and why."""
     run = result.runs[compensation]
-    return Claim(name=name, text=text, holds=_determined(run) and run.summary["stable"])
+    because = run.summary.get("verdict_because")
+    judged = f" (verdict: {run.summary['verdict']}{f', {because}' if because else ''})"
+    return Claim(name=name, text=text + judged, holds=_determined(run) and run.summary["stable"])
 
 
 def e1_reaches_target(result):
