@@ -27,11 +27,15 @@ OUT = ROOT / "tests" / "fixtures" / "verdict"
 DECIMATION = 5  # of the 5 ms log: a sample every 25 ms
 
 # The two points of TIAGo's shipped map (diagrams/tiago.yaml, 21 x 21, --sampled)
-# where the 1 kHz sampled verdict is unstable and the continuous one stable, and one
-# where the continuous map says +0.43 1/s; the map's axes keep Table 3's ratios.
+# where the 1 kHz sampled verdict is unstable and the continuous one stable, one
+# where the continuous map says +0.43 1/s, and one of the map sampled at 2 ms; the
+# map's axes keep Table 3's ratios.
 TIAGO_POINTS = {"a": (1.7077149461898806, 19.952623149688797),
                 "b": (2.095670219841026, 19.952623149688797),
-                "fast": (3.8729833462074175, 10.0)}
+                "fast": (3.8729833462074175, 10.0),
+                # sampled at 2 ms (--set simulation.control_period=0.002), a third
+                # point where the sampled verdict is unstable and the continuous stable
+                "c": (1.3915788418568702, 19.952623149688797)}
 
 
 def tiago_admittance(point):
@@ -53,6 +57,8 @@ CASES = {
         "push.force=[1.0, 0.0, 0.0]", "simulation.duration=40"]),
     "tiago_b_small": ("tiago_e2.yaml", tiago_admittance("b") + [
         "push.force=[1.0, 0.0, 0.0]", "simulation.duration=40"]),
+    "tiago_c_small_2ms": ("tiago_e2.yaml", tiago_admittance("c") + [
+        "push.force=[1.0, 0.0, 0.0]", "simulation.duration=40", "simulation.control_period=0.002"]),
     # A short run (6 s) at a point the continuous map calls unstable.
     "tiago_fast_short": ("tiago_e2.yaml", tiago_admittance("fast") + [
         "push.force=[1.0, 0.0, 0.0]", "simulation.duration=6"]),

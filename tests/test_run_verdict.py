@@ -137,7 +137,7 @@ def recorded(name):
     return scenario, log, run, data
 
 
-@pytest.mark.parametrize("name", ["e1_lag50_off", "tiago_a_small", "tiago_b_small"])
+@pytest.mark.parametrize("name", ["e1_lag50_off", "tiago_a_small", "tiago_b_small", "tiago_c_small_2ms"])
 def test_recorded_runs_that_grow_within_the_band_are_not_stable(name):
     """E1 on the 50 rad/s lag platform without compensation (16 s), and TIAGo at the
     two points of its shipped map where only the 1 kHz sampled verdict is unstable
@@ -166,18 +166,20 @@ def fitted_rate(name):
 
 def test_the_fitted_rate_follows_the_sampled_prediction_where_the_verdicts_disagree():
     """Where the continuous and the sampled loop disagree, the run's envelope grows as
-    the sampled loop says: within 20 % of it on E1's lag platform (continuous: 40 %
-    below); at TIAGo's two points the fit is positive as the sampled rate, while the
-    continuous one is negative, and lies within 0.016 1/s of the sampled rate (40 and
-    54 %: the simulation grows 0.014 1/s faster than the held loop's linearization
-    at both; an RK2 step of 1 ms accounts for 3e-5 1/s of it)."""
+    the sampled loop says. On E1's lag platform (both unstable) the fit is within 20 %
+    of the sampled rate and 79 % above the continuous one. At TIAGo's three points
+    (two of its 1 kHz map, one of its map at 2 ms) the continuous rate is negative,
+    the sampled one and the fit positive; the fit lies 0.013-0.017 1/s above the
+    sampled rate at each (40-54 %, not within 20 %; on the Drake loop as on the fast
+    path, and an RK2 step of 1 ms accounts for 3e-5 1/s of it)."""
     fitted, continuous, sampled = fitted_rate("e1_lag50_off")
     assert fitted == pytest.approx(sampled, rel=0.2)
     assert fitted != pytest.approx(continuous, rel=0.2)
-    for name in ("tiago_a_small", "tiago_b_small"):
+    for name in ("tiago_a_small", "tiago_b_small", "tiago_c_small_2ms"):
         fitted, continuous, sampled = fitted_rate(name)
-        assert continuous < 0 < sampled and fitted > 0
-        assert abs(fitted - sampled) < 0.016
+        assert continuous < 0 < sampled < fitted
+        assert fitted - sampled < 0.018
+        assert abs(fitted - sampled) < abs(fitted - continuous) / 3
 
 
 def test_a_short_run_at_an_unstable_admittance_is_never_stable():
@@ -226,3 +228,10 @@ def test_the_prediction_is_the_held_loops_rate_and_none_without_a_linearization(
     assert predicted_rates(type12) == {
         "continuous": None, "sampled": None, "sampled_period": None, "posture": "nominal",
         "unavailable_because": "the type12 platform does not linearize"}
+
+
+def test_a_window_without_motion_amid_moving_ones_does_not_break_the_fit():
+    speed = ringing(0.2)
+    speed[(TIME > 7.0) & (TIME < 7.6)] = 0.0  # a stop, then it moves on and grows
+    decay = fit_decay(TIME, speed, start=0.0)
+    assert not decay.at_rest and np.isfinite(decay.growth_rate) and decay.grows(0.01)

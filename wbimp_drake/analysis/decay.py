@@ -96,10 +96,9 @@ def fit_decay(time, signal, start, window=ENVELOPE_WINDOW, min_windows=MIN_WINDO
     when the run lasts less than ``min_windows`` windows after ``start``."""
     time = np.asarray(time, dtype=float)
     end = float(time[-1])
-    span = max(min_windows * window, 0.5 * (end - start))
     if end - start < min_windows * window - 1e-9:
         return None
-    span = window * np.floor(span / window + 1e-9)
+    span = window * np.floor(max(min_windows * window, 0.5 * (end - start)) / window + 1e-9)
     fit_start = end - span
     after = time >= start
     peak = float(np.abs(np.asarray(signal)[after]).max()) if np.any(after) else 0.0
@@ -114,14 +113,15 @@ def fit_decay(time, signal, start, window=ENVELOPE_WINDOW, min_windows=MIN_WINDO
         mids, peaks = mids[:first_rest], peaks[:first_rest]
     if mids.size < 2:
         return Decay(growth_rate=None, window=(fit_start, end), at_rest=at_rest, moved=True)
-    slope, error = _fitted_slope(mids, np.log(peaks))
+    # A window at rest amid moving ones counts at the rest level (never log 0).
+    slope, error = _fitted_slope(mids, np.log(np.maximum(peaks, rest)))
     return Decay(growth_rate=slope, window=(fit_start, end), at_rest=at_rest, moved=True,
                  rate_error=error)
 
 
 def _fitted_slope(x, y):
     """(slope, its standard error) of the least-squares line through (x, y)."""
-    (slope, offset), residuals, *_ = np.polyfit(x, y, 1, full=True)
+    (slope, _), residuals, *_ = np.polyfit(x, y, 1, full=True)
     if x.size < 3:
         return float(slope), 0.0
     spread = float(np.sum((x - x.mean()) ** 2))
