@@ -171,7 +171,9 @@ def test_the_fitted_rate_follows_the_sampled_prediction_where_the_verdicts_disag
     (two of its 1 kHz map, one of its map at 2 ms) the continuous rate is negative,
     the sampled one and the fit positive; the fit lies 0.013-0.017 1/s above the
     sampled rate at each (40-54 %, not within 20 %; on the Drake loop as on the fast
-    path, and an RK2 step of 1 ms accounts for 3e-5 1/s of it)."""
+    path). The offset is the continuous loop's: with a continuous controller the run
+    at point a grows at +0.0016 1/s against the linearization's -0.0130, and the shift
+    that sampling adds agrees to 0.2 % (docs/run_verdict.md)."""
     fitted, continuous, sampled = fitted_rate("e1_lag50_off")
     assert fitted == pytest.approx(sampled, rel=0.2)
     assert fitted != pytest.approx(continuous, rel=0.2)

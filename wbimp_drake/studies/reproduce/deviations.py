@@ -80,7 +80,8 @@ def _unjudged_text(entries):
         "A run is stable only when its motion decays after the last disturbance (the "
         "envelopes of the joint and base speeds, fitted over its later half; "
         "docs/run_verdict.md), not when its TCP error merely sits in the 1 cm band. "
-        + ("Runs whose verdict claim does not hold: " + "; ".join(failed) + "."
+        + ("Runs whose verdict claim does not hold: " + "; ".join(failed) + ". The other "
+           "claims on an undetermined run do not hold either."
            if failed else "Every run whose claim rests on its verdict holds.")
     )
 
