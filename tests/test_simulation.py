@@ -164,7 +164,8 @@ def test_a_bad_plot_joint_is_refused_before_the_simulation(tmp_path, monkeypatch
 def test_run_scenario_returns_the_log_and_analysis_with_the_summary(tmp_path):
     from wbimp_drake.studies.whole_body_run import run_scenario
 
-    result = run_scenario(push_scenario(0.1, 0.1, True, duration=2.0), tmp_path / "out", html=False,
+    # The push ends at 0.8 s: the verdict needs 2 s after it.
+    result = run_scenario(push_scenario(0.1, 0.1, True, duration=2.8), tmp_path / "out", html=False,
                           show_progress=False)
     assert result.summary == json.loads((tmp_path / "out" / "summary.json").read_text())
     assert result.summary["verdict"] == "stable" and result.summary["stable"] is True

@@ -64,7 +64,7 @@ def test_a_stopped_run_prints_no_final_tcp_error(tmp_path, capsys):
     ])
     out = capsys.readouterr().out
     assert code == 0
-    assert "diverged at t = " in out
+    assert "NOT stable (stopped at t = " in out
     assert "final TCP error" not in out
 
 
