@@ -69,9 +69,10 @@ def test_fast_path_runs_as_todays_loop(name, platform):
     np.testing.assert_allclose(fast.tau_comp, today.tau_comp, rtol=0, atol=1e-9)
     assert (fast.diverged, fast.diverged_because) == (today.diverged, today.diverged_because)
     robot_plants = RobotPlants(scenario.robot)
+    # Without the linearized prediction: it is the loop's, not either path's.
     assert_same_summary(
-        summarize(scenario, fast, analyze_run(scenario, fast, robot_plants)),
-        summarize(scenario, today, analyze_run(scenario, today, robot_plants)),
+        summarize(scenario, fast, analyze_run(scenario, fast, robot_plants), predict=False),
+        summarize(scenario, today, analyze_run(scenario, today, robot_plants), predict=False),
     )
 
 
