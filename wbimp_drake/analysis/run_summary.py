@@ -249,7 +249,7 @@ def summarize(scenario, log, run, *, predict=True):
     if predict:
         from wbimp_drake.analysis.predicted_rate import predicted_rates
 
-        predicted = predicted_rates(scenario, log.q[-1] if finite else None)
+        predicted = predicted_rates(scenario, log.q[-1] if finite and not log.diverged else None)
     return {
         "stable": judged == "stable",
         "verdict": judged,
