@@ -177,6 +177,8 @@ def test_the_fitted_rate_follows_the_sampled_prediction_where_the_verdicts_disag
     fitted, continuous, sampled = fitted_rate("e1_lag50_off")
     assert fitted == pytest.approx(sampled, rel=0.2)
     assert fitted != pytest.approx(continuous, rel=0.2)
+    fitted, _, sampled = fitted_rate("tiago_fast_short")  # 6 s: +0.466 against +0.459
+    assert fitted == pytest.approx(sampled, rel=0.05)
     for name in ("tiago_a_small", "tiago_b_small", "tiago_c_small_2ms"):
         fitted, continuous, sampled = fitted_rate(name)
         assert continuous < 0 < sampled < fitted

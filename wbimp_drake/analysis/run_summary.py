@@ -175,11 +175,14 @@ def _cut_reason(scenario, log):
     )
 
 
+SIGNAL_NAMES = {"tcp_error": "TCP error", "joint_speed": "joint speed", "base_speed": "base speed"}
+
+
 def _describe(name, decay):
     if decay.growth_rate is None:
-        return f"the {name.replace('_', ' ')}"
+        return f"the {SIGNAL_NAMES[name]}"
     a, b = decay.window
-    return f"the {name.replace('_', ' ')} ({decay.growth_rate:+.3f} 1/s over {a:.2f}-{b:.2f} s)"
+    return f"the {SIGNAL_NAMES[name]} ({decay.growth_rate:+.3f} 1/s over {a:.2f}-{b:.2f} s)"
 
 
 def _from_decay(decays, settled):
