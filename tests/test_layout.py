@@ -39,6 +39,9 @@ TEST_MODULE_OF = {
     "robot/posture_check.py": "test_bad_input_robots.py",
     "robot/tcp_check.py": "test_bad_input_robots.py",
     "robot/visual_faults.py": "test_bad_input_robots.py",
+    # The run verdict's fit and prediction, tested with the verdict they serve.
+    "analysis/decay.py": "test_run_verdict.py",
+    "analysis/predicted_rate.py": "test_run_verdict.py",
 }
 
 # Mapped modules whose test drives them through the command line.
