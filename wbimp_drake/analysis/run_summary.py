@@ -136,7 +136,7 @@ def fit_motion(scenario, log, run):
 def _saturation(log, run):
     """(the joint whose torque limit stopped the run, the energy growth (J)) when the
     run stopped there without energy growth; None otherwise."""
-    from wbimp_drake.loop.simulation import torque_limit_joint
+    from wbimp_drake.loop.monitor import torque_limit_joint
 
     joint = torque_limit_joint(log.diverged_because)
     if joint is None or not np.all(np.isfinite(run.storage)):

@@ -23,7 +23,7 @@ from wbimp_drake.robot.model import vertical_reach
 from wbimp_drake.control.operator_hand import OperatorHand
 from wbimp_drake.control.tcp_commands import TcpPush, TcpTrajectory
 from wbimp_drake.common.validation import require_nonnegative, require_positive
-from wbimp_drake.loop.monitor import RunMonitor
+from wbimp_drake.loop.monitor import RunMonitor, divergence_check
 from wbimp_drake.loop.recording import RecordingFrames, add_visualizer, recording_period
 
 
@@ -332,57 +332,6 @@ def apply_simulator_config(simulator, config, max_step_size):
     config = copy.copy(config)
     config.max_step_size = max_step_size
     ApplySimulatorConfig(config, simulator)
-
-
-TORQUE_LIMIT_STOP = " reached its torque limit"  # a torque-limit stop's reason, after the joint
-
-
-def torque_limit_joint(because):
-    """The joint named by a divergence_check reason of a torque-limit stop, or None."""
-    if because and because.endswith(TORQUE_LIMIT_STOP):
-        return because[: -len(TORQUE_LIMIT_STOP)]
-    return None
-
-
-def divergence_check(systems, config):
-    """A RunMonitor check: the reason the whole-body run must stop here, or ""."""
-    tau_q_port = systems.tau_q
-    limits = systems.robot.torque_limits * (1.0 - 1e-9)
-    # Below this |tau_q| no stop condition on the torques can hold.
-    torque_bound = np.minimum(limits, config.max_torque) if config.stop_at_torque_limit else (
-        np.full(limits.shape, config.max_torque)
-    )
-    names = systems.robot.joint_names[systems.robot.num_base :]
-    plant, max_energy = systems.plant, config.max_kinetic_energy
-    # (root context, tau_q's context, the plant's) of the last call: the subsystems'
-    # contexts are looked up once per simulator, not at every step.
-    found = [None, None, None]
-
-    def check(root_context):
-        if root_context is not found[0]:
-            found[:] = (root_context, tau_q_port.get_system().GetMyContextFromRoot(root_context),
-                        plant.GetMyContextFromRoot(root_context))
-        tau_q = tau_q_port.Eval(found[1])
-        plant_context = found[2]
-        energy = plant.EvalKineticEnergy(plant_context)
-        # The common case first, in three numpy calls (a NaN state fails energy <= max;
-        # logical_and.reduce is all() without ndarray.all's Python-level wrapper).
-        if energy <= max_energy and np.logical_and.reduce(np.abs(tau_q) < torque_bound):
-            return ""
-        state = plant.GetPositionsAndVelocities(plant_context)
-        if not np.all(np.isfinite(state)):
-            return "the state is not finite"
-        if not np.all(np.isfinite(tau_q)):
-            return "tau_q is not finite"
-        if np.abs(tau_q).max() > config.max_torque:
-            return f"|tau_q| = {np.abs(tau_q).max():.1f} exceeded simulation.max_torque"
-        if config.stop_at_torque_limit and np.any(np.abs(tau_q) >= limits):
-            return names[int(np.argmax(np.abs(tau_q) >= limits))] + TORQUE_LIMIT_STOP
-        if energy > config.max_kinetic_energy:
-            return f"kinetic energy {energy:.1f} J exceeded simulation.max_kinetic_energy"
-        return ""
-
-    return check
 
 
 def _advance(simulator, duration, show_progress):
