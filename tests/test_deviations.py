@@ -26,9 +26,9 @@ def test_slowest_oscillation_by_hand():
 def _entries():
     section = types.SimpleNamespace(
         section="Experiments on the Ideal platform",
-        claims=[Claim(name="e1_tcp_error", text="", holds=True, ours=0.9),
-                Claim(name="e3_unstable_without_compensation", text="", holds=True, ours=0.11),
-                Claim(name="e3_limit_time_as_on_robot", text="", holds=False, ours=None)])
+        claims=[Claim(name="e1_tcp_error", text="", holds=True, quote="Sect. 5", ours=0.9),
+                Claim(name="e3_unstable_without_compensation", text="", holds=True, quote="Sect. 5", ours=0.11),
+                Claim(name="e3_limit_time_as_on_robot", text="", holds=False, quote="Sect. 5", ours=None)])
     return [section]
 
 

@@ -20,7 +20,7 @@ def test_e1_swing_ratio_against_the_bound():
         runs={True: _run(pitch_swing=0.1), False: _run(pitch_swing=0.25)})
     claim = claims.e1_torso_pitch_swing(result)
     assert claim.holds and claim.ours == pytest.approx(0.4, abs=1e-15)
-    assert claim.tolerance == claims.E1_SWING_RATIO
+    assert (claim.bound, claim.sense, claim.tolerance) == (claims.E1_SWING_RATIO, "at most", None)
     result.runs[True].metrics["pitch_swing"] = 0.2  # 0.8 > 0.5
     assert not claims.e1_torso_pitch_swing(result).holds
     result.runs[False].metrics["pitch_swing"] = 0.0
@@ -40,8 +40,10 @@ def test_e3_limit_time_counts_from_the_grip():
         "diverged_at": 3.2, "diverged_because": "torque limit at torso2_joint"})
     claim = claims.e3_limit_time_as_on_robot(types.SimpleNamespace(runs={False: off}))
     assert claim.holds and claim.ours == pytest.approx(2.2, abs=1e-12)
-    off.summary["diverged_at"] = 1.0 + claims.E3_PAPER_LIMIT_TIME + claims.E3_LIMIT_TIME_TOLERANCE + 0.1
-    assert not claims.e3_limit_time_as_on_robot(types.SimpleNamespace(runs={False: off})).holds
+    # Within the paper's 1.5 s +/- 0.75 s, either side.
+    for late in (1.5 - 0.8, 1.5 + 0.8):
+        off.summary["diverged_at"] = 1.0 + late
+        assert not claims.e3_limit_time_as_on_robot(types.SimpleNamespace(runs={False: off})).holds
     off.summary["diverged_because"] = "diverged"
     off.summary["diverged_at"] = 2.0
     claim = claims.e3_limit_time_as_on_robot(types.SimpleNamespace(runs={False: off}))

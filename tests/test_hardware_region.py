@@ -81,7 +81,8 @@ def test_the_claims_on_the_region(inside):
     found = dataclasses.replace(inside, label="lag 100 rad/s")
     result = _result([outside, found], inside)
     preset = region.hardware_like_preset_inside(result)
-    assert preset.holds and (preset.paper, preset.tolerance, preset.unit) == (1.5, 1.5, "s")
+    assert preset.holds and preset.kind == "calibration"
+    assert (preset.paper, preset.bound, preset.sense, preset.unit) == (1.5, 3.0, "at most", "s")
     np.testing.assert_allclose(preset.ours, inside.limit_time, atol=1e-12)
     assert region.hardware_region_regression(result).holds
     # A point found inside that now falls outside, and a preset past the bound, fail.

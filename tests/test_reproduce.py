@@ -3,6 +3,7 @@ experiment on one platform, cut short."""
 
 import json
 
+from claim_records import claims_json_problems
 from small_manifest import SMALL
 from wbimp_drake.studies.reproduce import reproduce
 
@@ -28,6 +29,7 @@ def test_reproduce_writes_every_study_and_the_index(tmp_path, capfd):
         assert path in page
     claims = json.loads((tmp_path / "claims.json").read_text())
     assert claims == groups
+    assert claims_json_problems(claims) == []
     sections = [c["section"].split(":")[0] for c in claims]
     assert sections[:4] == [
         "Fig. 4", "Stability maps of Rollin' Justin (ideal platform)",
@@ -49,7 +51,7 @@ def test_reproduce_writes_every_study_and_the_index(tmp_path, capfd):
     transient, _, growth, limit = claims[2]["claims"]
     assert (transient["paper"], transient["tolerance"], transient["unit"]) == (1.5, 0.75, "s")
     assert growth["ours"] > 0 and limit["paper"] == 1.5
-    assert {c["kind"] for c in claims[3]["claims"]} == {"regression check"}
+    assert {c["kind"] for c in claims[3]["claims"]} == {"regression"}
     assert "undetermined" in page
     held = sum(all(c["holds"] for c in group["claims"]) for group in claims)
     assert f"Claims held in {held} of {len(claims)} result groups" in page

@@ -39,7 +39,8 @@ def test_fig4_claims_hold_on_the_papers_picture():
     assert stable.holds and unstable.holds
     np.testing.assert_allclose(stable.ours, -0.1, rtol=0, atol=1e-15)
     np.testing.assert_allclose(unstable.ours, 0.3, rtol=0, atol=1e-15)
-    assert stable.tolerance == TOLERANCE
+    assert (stable.bound, stable.sense) == (-TOLERANCE, "below")
+    assert (unstable.bound, unstable.sense) == (TOLERANCE, "above")
 
 
 def test_a_marginal_point_is_not_stable_and_an_unstable_corner_must_be_the_small_one():
@@ -179,26 +180,27 @@ def test_the_lag_verdict_is_a_regression_check_of_what_we_found(suffices):
     unstable = _polemap([[0.1, 0.1], [0.1, -0.1]], [[0.1, -0.1], [-0.1, -0.1]])
     on_stable = claims.lag_compensation_verdict(claims.LagMap(stable, reference, suffices))
     on_unstable = claims.lag_compensation_verdict(claims.LagMap(unstable, reference, suffices))
-    assert on_stable.regression and on_unstable.regression
+    assert on_stable.kind == on_unstable.kind == "regression"
     assert (on_stable.holds, on_unstable.holds) == ((True, False) if suffices else (False, True))
     assert on_stable.text == ("regression check: with compensation the whole grid is stable" if suffices
                               else "regression check: compensation no longer keeps the whole grid stable")
     np.testing.assert_allclose(on_unstable.ours, 0.25, rtol=0, atol=1e-15)
     grows = claims.lag_unstable_region_grows(claims.LagMap(stable, reference, suffices))
-    assert grows.holds and grows.regression
+    assert grows.holds and grows.kind == "regression"
     assert not claims.lag_unstable_region_grows(claims.LagMap(reference, reference, suffices)).holds
 
 
 def test_claim_groups_are_claims_json():
-    held = claims.Claim(name="a", text="it holds", holds=True, regression=True)
-    failed = claims.Claim(name="b", text="it fails", holds=False, paper=1.5, ours=2.0)
+    held = claims.Claim(name="a", text="it holds", holds=True, kind="regression")
+    failed = claims.Claim(name="b", text="it fails", holds=False, quote="Sect. 5, E3", paper=1.5,
+                          ours=2.0, tolerance=0.75, unit="s")
     entries = [
         Entry(section="S", caption="one run", figures=["a.png"], claims=[]),
         Entry(section="S", caption="both runs", figures=["b.png"], claims=[held, failed]),
     ]
     assert claims.claim_groups(entries) == [{"section": "S", "result": "both runs", "claims": [
-        {"name": "a", "text": "it holds", "holds": True, "kind": "regression check",
-         "paper": None, "ours": None, "tolerance": None, "unit": ""},
-        {"name": "b", "text": "it fails", "holds": False, "kind": "paper",
-         "paper": 1.5, "ours": 2.0, "tolerance": None, "unit": ""},
+        {"name": "a", "text": "it holds", "holds": True, "kind": "regression", "quote": None,
+         "paper": None, "ours": None, "tolerance": None, "bound": None, "sense": None, "unit": ""},
+        {"name": "b", "text": "it fails", "holds": False, "kind": "paper", "quote": "Sect. 5, E3",
+         "paper": 1.5, "ours": 2.0, "tolerance": 0.75, "bound": None, "sense": None, "unit": "s"},
     ]}]

@@ -8,9 +8,9 @@ from wbimp_drake.studies.reproduce.page import Entry, render, write_index
 
 
 def _entries():
-    held = Claim(name="a", text="Table 3's <admittance> & more", holds=True)
+    held = Claim(name="a", text="Table 3's <admittance> & more", holds=True, quote="Sect. 5")
     failed = Claim(name="b", text="it fails", holds=False, paper=1.5, ours=2.25, tolerance=0.75,
-                   unit="s", regression=True)
+                   unit="s", kind="regression")
     return [
         Entry(section="Rollin' Justin", caption="a map", figures=["maps/a.png"], claims=[held]),
         Entry(section="Rollin' Justin", caption="a run", figures=["runs/tcp.png", "runs/base.png"],
@@ -55,7 +55,7 @@ def test_the_table_at_the_top_shows_every_claim_with_its_numbers_and_the_deviati
     rows = re.findall(r"<tr class='(\w+)'>(.*?)</tr>", page)
     assert [kind for kind, _ in rows] == ["held", "held", "failed", "held"]
     cells = re.findall(r"<td>(.*?)</td>", rows[2][1])
-    assert cells == ["Other", "it fails", "regression check", "1.5", "2.25", "0.75", "s", "did not hold"]
+    assert cells == ["Other", "it fails", "regression", "1.5", "2.25", "0.75", "s", "did not hold"]
     assert re.findall(r"<td>(.*?)</td>", rows[0][1])[2:7] == ["paper", "", "", "", ""]
     assert page.index("<table class='claims'>") < page.index("<h2>Rollin")
     assert "<dt><b>A &lt;deviation&gt;</b></dt><dd>explained &amp; measured</dd>" in page

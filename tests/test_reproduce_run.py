@@ -19,7 +19,7 @@ SECTIONS = ("fig4_entries", "justin_entries", "lag_entries", "hardware_region_en
 def _entry(section, holds=True, claims=True):
     return types.SimpleNamespace(
         section=section, caption=f"{section} caption",
-        claims=[Claim(name=f"{section}_claim", text="t", holds=holds)] if claims else [])
+        claims=[Claim(name=f"{section}_claim", text="t", holds=holds, quote="Sect. 5")] if claims else [])
 
 
 @pytest.fixture

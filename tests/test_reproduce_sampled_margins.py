@@ -29,7 +29,7 @@ def test_the_section_draws_both_maps_and_its_claims_hold_on_a_tiny_grid(tmp_path
         assert (tmp_path / figure).stat().st_size > 10_000
     claims = {claim.name: claim for claim in entry.claims}
     assert list(claims) == [claim.__name__ for claim in section.CLAIMS]
-    assert all(claim.holds and claim.regression for claim in claims.values()), claims
+    assert all(claim.holds and claim.kind == "regression" for claim in claims.values()), claims
     # docs/margins.md: Justin at 20 rad/s and Table 3, compensated, 0.20949 s.
     np.testing.assert_allclose(claims["table3_delay_margin_between_lag_verdicts"].ours, 0.20949,
                                atol=1e-4)

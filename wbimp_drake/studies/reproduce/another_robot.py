@@ -119,11 +119,11 @@ def another_robot_study(manifest, out_dir):
                        plot_joint=polemap_scenario.simulation.plot_joint, admittances=admittances)
 
 
-def _claim(name, text, holds, ours=None, unit="", tolerance=None):
-    from wbimp_drake.studies.reproduce.claims import Claim
+def _claim(name, text, holds, ours=None, unit="", bound=None, sense=None):
+    from wbimp_drake.studies.reproduce.claims import REGRESSION, Claim
 
-    return Claim(name=name, text=text, holds=bool(holds), ours=ours, unit=unit,
-                 tolerance=tolerance, regression=True)
+    return Claim(name=name, text=text, holds=bool(holds), kind=REGRESSION, ours=ours, unit=unit,
+                 bound=bound, sense=sense)
 
 
 def tiago_compensated_map_stable(result):
@@ -131,7 +131,7 @@ def tiago_compensated_map_stable(result):
     return _claim("tiago_compensated_map_stable",
                   "TIAGo with compensation: the whole map is stable (regression check)",
                   np.all(polemap.max_real_compensated < -polemap.tolerance),
-                  float(np.max(polemap.max_real_compensated)), "1/s", polemap.tolerance)
+                  float(np.max(polemap.max_real_compensated)), "1/s", -polemap.tolerance, "below")
 
 
 def tiago_uncompensated_map_unstable_region(result):
@@ -139,7 +139,7 @@ def tiago_uncompensated_map_unstable_region(result):
     share = polemap.unstable_share(False)
     return _claim("tiago_uncompensated_map_unstable_region",
                   "TIAGo without compensation: an unstable region exists (regression check)",
-                  share > 0, 100 * share, "% of the grid")
+                  share > 0, 100 * share, "% of the grid", 0.0, "above")
 
 
 def _verdicts(result, name):

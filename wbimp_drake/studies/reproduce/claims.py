@@ -9,16 +9,30 @@ A claim on simulated runs never holds if a run it reads is "undetermined" (too s
 to judge, see wbimp_drake.analysis.run_summary): --quick cuts the runs short, and a
 claim there says "did not hold" rather than guess.
 
-Claims marked ``regression=True`` are not the paper's: they record what this
-reproduction found beyond it (the lag platforms), so that a change which alters the
-finding is noticed. claims.json and the page label them "regression check".
+Every claim has a kind (KINDS): "paper" states the paper's observation, with the place
+it comes from (``quote``: "Sect. 5, Fig. 9"); "regression" records what this
+reproduction found beyond the paper (the lag platforms), so that a change which alters
+the finding is noticed; "implementation" checks a feature of ours the paper does not
+have; "calibration" checks a model against the study that chose it.
+
+A number is checked in one of two ways: two-sided, ``ours`` within ``paper`` +/-
+``tolerance`` (narrower than the paper's number itself), or one-sided, ``ours``
+``sense`` ``bound`` ("at most 0.5"). A claim without either is a verdict (stable,
+unstable) whose ``ours`` is the number it rests on.
 """
 
 import dataclasses
+import operator
 
 import numpy as np
 
 from wbimp_drake.analysis.stability import STABLE, UNSTABLE
+
+PAPER, REGRESSION, IMPLEMENTATION, CALIBRATION = "paper", "regression", "implementation", "calibration"
+KINDS = (PAPER, REGRESSION, IMPLEMENTATION, CALIBRATION)
+# How ``ours`` compares with a one-sided ``bound``.
+SENSES = {"at most": operator.le, "at least": operator.ge, "below": operator.lt, "above": operator.gt}
+
 
 @dataclasses.dataclass(frozen=True)
 class Claim:
@@ -27,19 +41,34 @@ class Claim:
     name: str  # the claim function's name
     text: str  # as claims.json and the page show it
     holds: bool
+    kind: str = PAPER  # one of KINDS
+    quote: str | None = None  # where in the paper the claim comes from: "Sect. 5, Fig. 9"
     paper: float | None = None  # the paper's number, where it gives one
     ours: float | None = None  # the number the verdict rests on
-    tolerance: float | None = None  # how far ours may be from the bound the text states
-    regression: bool = False  # a check of our own finding, not a claim of the paper
-    unit: str = ""  # of paper, ours and tolerance
+    tolerance: float | None = None  # two-sided: ours within paper +/- tolerance
+    bound: float | None = None  # one-sided: ours ``sense`` bound
+    sense: str | None = None  # one of SENSES, with bound
+    unit: str = ""  # of paper, ours, tolerance and bound
+
+    def __post_init__(self):
+        if self.kind not in KINDS:
+            raise ValueError(f"claim {self.name}: kind must be one of {', '.join(KINDS)}, got {self.kind!r}")
+        if self.kind == PAPER and not self.quote:
+            raise ValueError(f"claim {self.name}: a paper claim needs the place it is quoted from")
+        if self.tolerance is not None and (self.paper is None or not 0 <= self.tolerance < abs(self.paper)):
+            raise ValueError(f"claim {self.name}: tolerance {self.tolerance} needs a paper number "
+                             f"wider than it, got {self.paper}")
+        if (self.bound is None) != (self.sense is None) or self.sense not in (None, *SENSES):
+            raise ValueError(f"claim {self.name}: bound and sense ({', '.join(SENSES)}) go together, "
+                             f"got {self.bound!r} and {self.sense!r}")
 
     def record(self):
         """The claim as claims.json holds it."""
         return {
             "name": self.name, "text": self.text, "holds": bool(self.holds),
-            "kind": "regression check" if self.regression else "paper",
-            "paper": self.paper, "ours": _finite(self.ours),
-            "tolerance": self.tolerance, "unit": self.unit,
+            "kind": self.kind, "quote": self.quote,
+            "paper": self.paper, "ours": _finite(self.ours), "tolerance": self.tolerance,
+            "bound": self.bound, "sense": self.sense, "unit": self.unit,
         }
 
 
@@ -106,8 +135,8 @@ def fig4_compensated_grid_stable(polemap):
         name="fig4_compensated_grid_stable",
         text="with compensation every m_adm, d_adm > 0 of the grid is stable",
         holds=_grid_stable(polemap),
-        ours=float(np.max(polemap.max_real_compensated)),
-        tolerance=polemap.tolerance,
+        quote="Sect. 3.5, Fig. 4", ours=float(np.max(polemap.max_real_compensated)),
+        bound=-polemap.tolerance, sense="below", unit="1/s",
     )
 
 
@@ -116,8 +145,8 @@ def fig4_small_admittance_unstable(polemap):
         name="fig4_small_admittance_unstable",
         text="without compensation an unstable region exists at small m_adm, d_adm",
         holds=bool(polemap.max_real_uncompensated[0, 0] > polemap.tolerance),
-        ours=float(polemap.max_real_uncompensated[0, 0]),
-        tolerance=polemap.tolerance,
+        quote="Sect. 3.5, Fig. 4", ours=float(polemap.max_real_uncompensated[0, 0]),
+        bound=polemap.tolerance, sense="above", unit="1/s",
     )
 
 
@@ -128,8 +157,9 @@ def justin_compensated_grid_stable(result):
         name="justin_compensated_grid_stable",
         text="with compensation the whole grid is stable",
         holds=_grid_stable(result.polemap),
+        quote="Sect. 4.2 (asymptotic stability for every admittance)",
         ours=float(np.max(result.polemap.max_real_compensated)),
-        tolerance=result.polemap.tolerance,
+        bound=-result.polemap.tolerance, sense="below", unit="1/s",
     )
 
 
@@ -138,20 +168,22 @@ def justin_unstable_region_exists(result):
         name="justin_unstable_region_exists",
         text="without compensation an unstable region exists",
         holds=bool(np.any(result.polemap.max_real_uncompensated > result.polemap.tolerance)),
-        ours=float(np.max(result.polemap.max_real_uncompensated)),
-        tolerance=result.polemap.tolerance,
+        quote="Sect. 5, E3, Fig. 11", ours=float(np.max(result.polemap.max_real_uncompensated)),
+        bound=result.polemap.tolerance, sense="above", unit="1/s",
     )
 
 
-def _verdict_claim(result, name, text, key, verdict):
+def _verdict_claim(result, name, text, key, verdict, quote):
     report = result.verdicts[key]
-    return Claim(name=name, text=text, holds=report.verdict == verdict, ours=float(report.max_real))
+    return Claim(name=name, text=text, holds=report.verdict == verdict, quote=quote,
+                 ours=float(report.max_real), unit="1/s")
 
 
 def table3_stable_without_compensation(result):
     return _verdict_claim(
         result, "table3_stable_without_compensation",
         "Table 3's admittance is stable even without compensation (E1)", ("Table 3", False), STABLE,
+        "Sect. 5, E1, Figs. 6-8",
     )
 
 
@@ -159,6 +191,7 @@ def e3_admittance_stable_with_compensation(result):
     return _verdict_claim(
         result, "e3_admittance_stable_with_compensation",
         "E3's critical admittance: stable with compensation", ("E3", True), STABLE,
+        "Sect. 5, E3, Fig. 10",
     )
 
 
@@ -166,6 +199,7 @@ def e3_admittance_unstable_without_compensation(result):
     return _verdict_claim(
         result, "e3_admittance_unstable_without_compensation",
         "E3's critical admittance: unstable without compensation", ("E3", False), UNSTABLE,
+        "Sect. 5, E3, Fig. 11",
     )
 
 
@@ -178,8 +212,9 @@ def lag_unstable_region_grows(result):
         name="lag_unstable_region_grows",
         text="regression check: without compensation the unstable region is larger than on "
         "the ideal platform",
-        holds=share > result.reference.unstable_share(compensated=False),
-        ours=share, unit="share of the grid", regression=True,
+        holds=share > result.reference.unstable_share(compensated=False), kind=REGRESSION,
+        ours=share, bound=result.reference.unstable_share(compensated=False), sense="above",
+        unit="share of the grid",
     )
 
 
@@ -194,6 +229,6 @@ def lag_compensation_verdict(result):
         name="lag_compensation_verdict",
         text=text,
         holds=holds,
-        ours=result.polemap.unstable_share(compensated=True),
-        regression=True, unit="share of the grid",
+        kind=REGRESSION, ours=result.polemap.unstable_share(compensated=True),
+        unit="share of the grid",
     )

@@ -7,7 +7,7 @@ numbers the claims read of each run are experiments.run_metrics'. Like every cla
 
 import numpy as np
 
-from wbimp_drake.studies.reproduce.claims import Claim, _determined
+from wbimp_drake.studies.reproduce.claims import IMPLEMENTATION, Claim, _determined
 
 # What the paper reports (Dietrich et al. 2016, Sect. 5) and the tolerances of its checks.
 # E3: "the whole transient only takes about 1.5 s". Our grip (diagrams/justin_e3.yaml)
@@ -18,10 +18,10 @@ E3_TRANSIENT_TOLERANCE = 0.75  # s
 E3_RETURN_BOUND = 0.5  # s
 # E3: the disturbance must take the TCP well out of the 1 cm band (twice it).
 E3_LEAVES_BAND = 0.02  # m
-# E3 without compensation: "within only 1.5 s ... 230 Nm in the first horizontal torso
-# axis"; we allow up to 3 s after the grip (the robot's operator stopped it at 1.5 s).
+# E3 without compensation: "at t = 1.5 s ... 230 Nm in the first horizontal torso axis"
+# is reached; the paper reads the time off photographs, we allow half of it either way.
 E3_PAPER_LIMIT_TIME = 1.5  # s
-E3_LIMIT_TIME_TOLERANCE = 1.5  # s
+E3_LIMIT_TIME_TOLERANCE = 0.75  # s
 E3_PAPER_LIMIT_JOINT = "torso2_joint"
 # E1 (Figs. 6-8): without compensation "the system oscillates significantly". The
 # paper gives no number; we require compensation to at least halve each swing.
@@ -42,55 +42,58 @@ def _ratio(on, off, key):
     return float(a / b) if b > 0 else float("inf")
 
 
-def _run_stable(result, compensation, name, text):
+def _run_stable(result, compensation, name, text, quote):
     """The claim that the run with (or without) compensation is judged stable."""
     run = result.runs[compensation]
-    return Claim(name=name, text=text, holds=_determined(run) and run.summary["stable"])
+    return Claim(name=name, text=text, holds=_determined(run) and run.summary["stable"], quote=quote)
 
 
 def e1_reaches_target(result):
     return _run_stable(result, True, "e1_reaches_target",
-                       "with compensation the TCP reaches its target (1 cm band)")
+                       "with compensation the TCP reaches its target (1 cm band)", "Sect. 5, E1, Fig. 6")
 
 
 def e1_stable_without_compensation(result):
     return _run_stable(result, False, "e1_stable_without_compensation",
-                       "without compensation the loop still stays stable at Table 3's gains")
+                       "without compensation the loop still stays stable at Table 3's gains",
+                       "Sect. 5, E1, Figs. 6-8")
 
 
-def _e1_ratio(result, name, key, what):
+def _e1_ratio(result, name, key, what, quote):
     on, off = result.runs[True], result.runs[False]
     ratio = _ratio(on, off, key)
     return Claim(
         name=name,
         text=f"{what}: with compensation at most {E1_SWING_RATIO:g} of its value without",
-        holds=bool(_determined(on, off) and ratio <= E1_SWING_RATIO),
-        ours=ratio, tolerance=E1_SWING_RATIO, unit="ratio with/without",
+        holds=bool(_determined(on, off) and ratio <= E1_SWING_RATIO), quote=quote,
+        ours=ratio, bound=E1_SWING_RATIO, sense="at most", unit="ratio with/without",
     )
 
 
 def e1_torso_pitch_swing(result):
     return _e1_ratio(result, "e1_torso_pitch_swing", "pitch_swing",
-                     "Fig. 8, torso-pitch position (peak to peak)")
+                     "Fig. 8, torso-pitch position (peak to peak)", "Sect. 5, E1, Fig. 8")
 
 
 def e1_torso_pitch_torque_swing(result):
     return _e1_ratio(result, "e1_torso_pitch_torque_swing", "pitch_torque_swing",
-                     "Fig. 8, torso-pitch torque (peak to peak)")
+                     "Fig. 8, torso-pitch torque (peak to peak)", "Sect. 5, E1, Fig. 8")
 
 
 def e1_tcp_error(result):
-    return _e1_ratio(result, "e1_tcp_error", "tcp_error_max", "Fig. 6, the TCP's peak error")
+    return _e1_ratio(result, "e1_tcp_error", "tcp_error_max", "Fig. 6, the TCP's peak error",
+                     "Sect. 5, E1, Fig. 6")
 
 
 def e1_tcp_settling(result):
     return _e1_ratio(result, "e1_tcp_settling", "settle_fine",
-                     "Fig. 6, the TCP's settling time into 2 mm from the trajectory's start")
+                     "Fig. 6, the TCP's settling time into 2 mm from the trajectory's start",
+                     "Sect. 5, E1, Fig. 6")
 
 
 def e2_converges_after_release(result):
     return _run_stable(result, True, "e2_converges_after_release",
-                       "with compensation the TCP error converges after the release")
+                       "with compensation the TCP error converges after the release", "Sect. 5, E2, Fig. 9")
 
 
 def e2_base_moves_back_while_error_small(result):
@@ -105,7 +108,8 @@ def e2_base_moves_back_while_error_small(result):
         "error stays below 1 cm",
         holds=bool(_determined(on) and m["window_error_max"] < E2_PAPER_ERROR
                    and m["window_reversals"] == 0 and m["window_base_back"] > 0.01),
-        paper=E2_PAPER_ERROR, ours=m["window_error_max"], tolerance=0.0, unit="m",
+        quote="Sect. 5, E2, Fig. 9", paper=E2_PAPER_ERROR, ours=m["window_error_max"],
+        bound=E2_PAPER_ERROR, sense="below", unit="m",
     )
 
 
@@ -116,7 +120,8 @@ def e2_more_base_reversals_without_compensation(result):
         text="without compensation the base changes direction repeatedly after the release "
         f"(at least twice, and more often than with compensation: {on.base_reversals})",
         holds=_determined(on, off) and off.base_reversals >= 2 and off.base_reversals > on.base_reversals,
-        ours=float(off.base_reversals), unit="reversals",
+        quote="Sect. 5, E2, Fig. 9", ours=float(off.base_reversals), bound=2.0, sense="at least",
+        unit="reversals",
     )
 
 
@@ -129,7 +134,8 @@ def e2_error_oscillates_without_compensation(result):
         f"({on.metrics['error_peaks']}; peaks count when the error rises and falls by 2 mm)",
         holds=bool(_determined(on, off) and off.metrics["error_peaks"] >= 2
                    and off.metrics["error_peaks"] > on.metrics["error_peaks"]),
-        ours=float(off.metrics["error_peaks"]), unit="peaks",
+        quote="Sect. 5, E2, Fig. 9", ours=float(off.metrics["error_peaks"]), bound=2.0,
+        sense="at least", unit="peaks",
     )
 
 
@@ -139,7 +145,8 @@ SPEED_LIMIT_REACHED = 0.9
 
 
 def e2_velocity_limit(result):
-    """The admittance's velocity limit (admittance.max_force) binds and holds."""
+    """Implementation check: the admittance's velocity limit (admittance.max_force), which
+    the paper does not have, binds and holds."""
     limited = result.runs["limited"]
     m = limited.metrics
     peak, limit = np.asarray(m["rd_des_peak"]), np.asarray(m["speed_limit"])
@@ -149,7 +156,8 @@ def e2_velocity_limit(result):
         "max_force/d_adm and never exceeds it, and the TCP still converges",
         holds=bool(_determined(limited) and limited.summary["stable"]
                    and np.all(peak <= limit * (1 + 1e-6)) and np.any(peak >= SPEED_LIMIT_REACHED * limit)),
-        ours=float(np.max(peak / limit)), tolerance=1e-6, unit="peak speed / limit",
+        kind=IMPLEMENTATION, ours=float(np.max(peak / limit)), bound=1 + 1e-6, sense="at most",
+        unit="peak speed / limit",
     )
 
 
@@ -167,7 +175,8 @@ def e3_transient_duration(result):
         "the paper does not say how long the operator pulled)",
         holds=bool(_determined(on) and duration is not None and m["tcp_error_max"] >= E3_LEAVES_BAND
                    and abs(duration - E3_PAPER_TRANSIENT) <= E3_TRANSIENT_TOLERANCE),
-        paper=E3_PAPER_TRANSIENT, ours=duration, tolerance=E3_TRANSIENT_TOLERANCE, unit="s",
+        quote="Sect. 5, E3, Fig. 10", paper=E3_PAPER_TRANSIENT, ours=duration,
+        tolerance=E3_TRANSIENT_TOLERANCE, unit="s",
     )
 
 
@@ -180,7 +189,7 @@ def e3_back_fast_after_release(result):
         text=f"with compensation the TCP is back within 1 cm at most {E3_RETURN_BOUND:g} s after "
         "the release (\"reached fast\")",
         holds=bool(_determined(on) and after is not None and after <= E3_RETURN_BOUND),
-        ours=after, tolerance=E3_RETURN_BOUND, unit="s",
+        quote="Sect. 5, E3, Fig. 10", ours=after, bound=E3_RETURN_BOUND, sense="at most", unit="s",
     )
 
 
@@ -197,7 +206,7 @@ def e3_unstable_without_compensation(result):
         f"(e-folding {1 / rate if rate > 0 else float('inf'):.1f} s), the run is not stable "
         f"({because})",
         holds=bool(_determined(off) and not off.summary["stable"] and rate > 0),
-        ours=rate, unit="1/s",
+        quote="Sect. 5, E3, Fig. 11", ours=rate, bound=0.0, sense="above", unit="1/s",
     )
 
 
@@ -208,9 +217,11 @@ def e3_limit_time_as_on_robot(result):
     because = off.summary["diverged_because"] or "no limit reached"
     return Claim(
         name="e3_limit_time_as_on_robot",
-        text=f"without compensation a torque limit is reached as soon as on the robot (paper: "
-        f"{E3_PAPER_LIMIT_JOINT} at 230 Nm within {E3_PAPER_LIMIT_TIME:g} s; ours: {because})",
+        text=f"without compensation a torque limit is reached as soon as on the robot, "
+        f"{E3_PAPER_LIMIT_TIME:g} +/- {E3_LIMIT_TIME_TOLERANCE:g} s after the grip (paper: "
+        f"{E3_PAPER_LIMIT_JOINT} at 230 Nm at {E3_PAPER_LIMIT_TIME:g} s; ours: {because})",
         holds=bool(after is not None and "torque limit" in because
-                   and after <= E3_PAPER_LIMIT_TIME + E3_LIMIT_TIME_TOLERANCE),
-        paper=E3_PAPER_LIMIT_TIME, ours=after, tolerance=E3_LIMIT_TIME_TOLERANCE, unit="s",
+                   and abs(after - E3_PAPER_LIMIT_TIME) <= E3_LIMIT_TIME_TOLERANCE),
+        quote="Sect. 5, E3, Fig. 11", paper=E3_PAPER_LIMIT_TIME, ours=after,
+        tolerance=E3_LIMIT_TIME_TOLERANCE, unit="s",
     )

@@ -9,7 +9,7 @@ The paper's robot had a platform with phase delay (Sect. 5). On it,
 (b) E3 without compensation reached the torso-pitch torque limit (230 Nm) within
     1.5 s of the touch: here the first time ``|tau|`` of ``limit_joint`` reaches its
     limit in robot.torque_limits is at most ``limit_within`` after the touch begins
-    (the paper's 1.5 s with a tolerance of 1.5 s: the paper reads the time off a
+    (a one-sided bound, twice the paper's 1.5 s: the paper reads the time off a
     sequence of photographs of a run the operator stopped);
 (c) with compensation everything was stable: both admittances' deciding poles have
     max real part < 0.
@@ -248,7 +248,7 @@ class RegionResult:
 
 def hardware_region_regression(result):
     """Regression check: which platform models of the study satisfy (a)-(c) together."""
-    from wbimp_drake.studies.reproduce.claims import Claim
+    from wbimp_drake.studies.reproduce.claims import REGRESSION, Claim
 
     points = result.points()
     inside = sorted(p.label for p in points if p.inside)
@@ -258,13 +258,14 @@ def hardware_region_regression(result):
         name="hardware_region_regression",
         text=f"Regression check: (a), (b) and (c) hold together on {len(inside)} of the "
         f"{len(points)} platform models ({', '.join(inside) or 'none'}), as found",
-        holds=inside == expected, regression=True, ours=float(len(inside)),
+        holds=inside == expected, kind=REGRESSION, ours=float(len(inside)), unit="platform models",
     )
 
 
 def hardware_like_preset_inside(result):
-    """(a)-(c) on the hardware-like preset; ours is (b)'s time, against the paper's."""
-    from wbimp_drake.studies.reproduce.claims import Claim
+    """Calibration check: (a)-(c) on the hardware-like preset, which this study chose;
+    ours is (b)'s time, against the paper's."""
+    from wbimp_drake.studies.reproduce.claims import CALIBRATION, Claim
 
     point, criteria = result.preset, result.criteria
     ours = point.limit_time if math.isfinite(point.limit_time) else None
@@ -273,9 +274,10 @@ def hardware_like_preset_inside(result):
         text=f"On the hardware-like platform ({point.label}) E1 without compensation is "
         "stable but lightly damped, everything is stable with compensation, and E3 without "
         f"compensation reaches the torso-pitch limit within {criteria.limit_within:g} s of "
-        "the touch",
-        holds=point.inside, paper=criteria.paper_limit_time, ours=ours,
-        tolerance=criteria.limit_within - criteria.paper_limit_time, unit="s",
+        f"the touch (a one-sided bound, our choice; the paper: at {criteria.paper_limit_time:g} s)",
+        holds=point.inside, kind=CALIBRATION, quote="Sect. 5, E3, Fig. 11",
+        paper=criteria.paper_limit_time, ours=ours, bound=criteria.limit_within, sense="at most",
+        unit="s",
     )
 
 

@@ -223,10 +223,11 @@ def observer_study(manifest, maps, map_shares=None, runs=None):
     return ObserverResult(shares=shares, descriptions=descriptions, **(runs or observer_runs(manifest)))
 
 
-def _claim(name, text, holds, ours, unit=""):
-    from wbimp_drake.studies.reproduce.claims import Claim
+def _claim(name, text, holds, ours, unit="", bound=None, sense=None):
+    from wbimp_drake.studies.reproduce.claims import REGRESSION, Claim
 
-    return Claim(name=name, text=text, holds=bool(holds), ours=ours, regression=True, unit=unit)
+    return Claim(name=name, text=text, holds=bool(holds), kind=REGRESSION, ours=ours, unit=unit,
+                 bound=bound, sense=sense)
 
 
 def observer_hurts_behind_a_delay(result):
@@ -252,14 +253,14 @@ def base_resists_without_observer(result):
     travel = result.runs["without"].base_travel()
     return _claim("base_resists_without_observer",
                   "base push without the momentum observer: the base moves under 1 mm",
-                  travel < 1e-3, 1e3 * travel, "mm")
+                  travel < 1e-3, 1e3 * travel, "mm", 1.0, "below")
 
 
 def base_yields_with_observer(result):
     travel = result.runs["with"].base_travel()
     return _claim("base_yields_with_observer",
                   "base push with the momentum observer: the base yields by more than 5 cm",
-                  travel > 0.05, 1e3 * travel, "mm")
+                  travel > 0.05, 1e3 * travel, "mm", 50.0, "above")
 
 
 CLAIMS = (observer_hurts_behind_a_delay, observer_recovers_no_delay_margin,

@@ -80,10 +80,11 @@ def robustness_study(manifest, directory):
 E3_POINT, TABLE3_POINT = (0, 0), (1, 1)
 
 
-def _claim(name, text, holds, ours, unit=""):
-    from wbimp_drake.studies.reproduce.claims import Claim
+def _claim(name, text, holds, ours, unit="", bound=None, sense=None):
+    from wbimp_drake.studies.reproduce.claims import REGRESSION, Claim
 
-    return Claim(name=name, text=text, holds=bool(holds), ours=ours, regression=True, unit=unit)
+    return Claim(name=name, text=text, holds=bool(holds), kind=REGRESSION, ours=ours, unit=unit,
+                 bound=bound, sense=sense)
 
 
 def compensation_tolerates_more_error_at_e3(result):

@@ -119,11 +119,10 @@ def sampled_margins_study(manifest):
     )
 
 
-def _claim(name, text, holds, ours, unit="", tolerance=None):
-    from wbimp_drake.studies.reproduce.claims import Claim
+def _claim(name, text, holds, ours, unit=""):
+    from wbimp_drake.studies.reproduce.claims import REGRESSION, Claim
 
-    return Claim(name=name, text=text, holds=bool(holds), ours=ours, unit=unit,
-                 tolerance=tolerance, regression=True)
+    return Claim(name=name, text=text, holds=bool(holds), kind=REGRESSION, ours=ours, unit=unit)
 
 
 def sampled_agrees_on_compensated_map(result):
