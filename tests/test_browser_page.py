@@ -1,6 +1,7 @@
 """The reproduction's page and one Meshcat recording in a real browser (headless
 Chromium driven by Selenium): every image loads, the console stays free of errors,
-and the recording's scene holds the robot's geometry, link by link.
+the first screen (1280 x 800, unscrolled) holds the summary and figures, and the
+recording's scene holds the robot's geometry, link by link.
 
 The page comes from a small reproduction (one map per map study, E3 on the ideal
 platform, cut short, the hardware-region study on one grid point). The test skips,
@@ -116,6 +117,32 @@ def test_every_image_of_the_page_loads_without_console_errors(browser, page):
     sources = browser.execute_script("return Array.from(document.images).map(i => i.getAttribute('src'))")
     assert "hardware_region/region.png" in sources
     assert _console_errors(browser) == []
+
+
+# What of the page a 1280 x 800 window shows unscrolled: whether the summary's heading
+# is in it, and the sources of the images wholly inside it that have loaded.
+FIRST_SCREEN = """
+const inside = el => { if (!el) return false; const r = el.getBoundingClientRect();
+    return r.top >= 0 && r.left >= 0 && r.bottom <= innerHeight && r.right <= innerWidth; };
+return {
+    summary: inside(document.querySelector("#summary h2")),
+    failures: !!document.querySelector("#summary ul.failures, #summary p.held"),
+    figures: Array.from(document.images)
+        .filter(img => inside(img) && img.complete && img.naturalWidth > 0)
+        .map(img => img.getAttribute("src")),
+};
+"""
+
+
+def test_the_first_screen_shows_the_summary_and_figures(browser, page):
+    browser.set_window_size(1280, 800)
+    browser.get((page / "index.html").as_uri())
+    browser.execute_script("window.scrollTo(0, 0)")
+    _wait_for(browser, "return Array.from(document.images).slice(0, 3).every(i => i.complete)")
+    shown = browser.execute_script(FIRST_SCREEN)
+    assert shown["summary"] and shown["failures"], shown
+    assert "fig4/stiffness_1/polemap.png" in shown["figures"], shown
+    assert len(shown["figures"]) >= 3, shown
 
 
 def _visuals_per_link(urdf):

@@ -56,5 +56,7 @@ def test_reproduce_writes_every_study_and_the_index(tmp_path, capfd):
     held = sum(all(c["holds"] for c in group["claims"]) for group in claims)
     assert f"Claims held in {held} of {len(claims)} result groups" in page
     assert page.count("<tr class=") == sum(len(group["claims"]) for group in claims)
+    # The summary first: its cards link to every section, the first figure before any claim.
+    assert page.index("<h2>Summary</h2>") < page.index("<img") < page.index("<table class='claims'>")
     assert "Where this reproduction deviates from the paper" in page
     assert "damping ratio" in page
