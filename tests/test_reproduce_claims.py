@@ -4,6 +4,7 @@ an undetermined run."""
 import numpy as np
 import pytest
 
+from claim_records import record_problems
 from wbimp_drake.analysis.polemap import PoleMap
 from wbimp_drake.analysis.stability import MARGINAL, STABLE, UNSTABLE, PoleReport
 from wbimp_drake.control.tcp_commands import PushConfig
@@ -123,6 +124,11 @@ def test_an_experiment_claim_never_holds_on_an_undetermined_run(claim, on, off, 
         runs = {True: on, False: off}
         runs[compensation] = _run(False, verdict="undetermined", reversals=9 if not compensation else 0)
         assert not claim(_experiment(runs[True], runs[False])).holds, compensation
+
+
+@pytest.mark.parametrize("claim, on, off, reads", HOLDING, ids=[c[0].__name__ for c in HOLDING])
+def test_an_experiment_claims_record_is_complete_and_consistent(claim, on, off, reads):
+    assert record_problems(claim(_experiment(on, off)).record()) == []
 
 
 @pytest.mark.parametrize("settle, holds", [(0.5 + 2.2, True), (0.5 + 2.3, False), (0.5 + 0.7, False)])
