@@ -4,6 +4,7 @@ an undetermined run."""
 import numpy as np
 import pytest
 
+from claim_records import record_problems
 from wbimp_drake.analysis.polemap import PoleMap
 from wbimp_drake.analysis.stability import MARGINAL, STABLE, UNSTABLE, PoleReport
 from wbimp_drake.control.tcp_commands import PushConfig
@@ -39,7 +40,8 @@ def test_fig4_claims_hold_on_the_papers_picture():
     assert stable.holds and unstable.holds
     np.testing.assert_allclose(stable.ours, -0.1, rtol=0, atol=1e-15)
     np.testing.assert_allclose(unstable.ours, 0.3, rtol=0, atol=1e-15)
-    assert stable.tolerance == TOLERANCE
+    assert (stable.bound, stable.sense) == (-TOLERANCE, "below")
+    assert (unstable.bound, unstable.sense) == (TOLERANCE, "above")
 
 
 def test_a_marginal_point_is_not_stable_and_an_unstable_corner_must_be_the_small_one():
@@ -124,6 +126,11 @@ def test_an_experiment_claim_never_holds_on_an_undetermined_run(claim, on, off, 
         assert not claim(_experiment(runs[True], runs[False])).holds, compensation
 
 
+@pytest.mark.parametrize("claim, on, off, reads", HOLDING, ids=[c[0].__name__ for c in HOLDING])
+def test_an_experiment_claims_record_is_complete_and_consistent(claim, on, off, reads):
+    assert record_problems(claim(_experiment(on, off)).record()) == []
+
+
 @pytest.mark.parametrize("settle, holds", [(0.5 + 2.2, True), (0.5 + 2.3, False), (0.5 + 0.7, False)])
 def test_e3_transient_is_the_papers_1_5_s_within_0_75_s(settle, holds):
     claim = experiment_claims.e3_transient_duration(_experiment(_run(True, settle=settle), _run(False)))
@@ -179,26 +186,27 @@ def test_the_lag_verdict_is_a_regression_check_of_what_we_found(suffices):
     unstable = _polemap([[0.1, 0.1], [0.1, -0.1]], [[0.1, -0.1], [-0.1, -0.1]])
     on_stable = claims.lag_compensation_verdict(claims.LagMap(stable, reference, suffices))
     on_unstable = claims.lag_compensation_verdict(claims.LagMap(unstable, reference, suffices))
-    assert on_stable.regression and on_unstable.regression
+    assert on_stable.kind == on_unstable.kind == "regression"
     assert (on_stable.holds, on_unstable.holds) == ((True, False) if suffices else (False, True))
     assert on_stable.text == ("regression check: with compensation the whole grid is stable" if suffices
                               else "regression check: compensation no longer keeps the whole grid stable")
     np.testing.assert_allclose(on_unstable.ours, 0.25, rtol=0, atol=1e-15)
     grows = claims.lag_unstable_region_grows(claims.LagMap(stable, reference, suffices))
-    assert grows.holds and grows.regression
+    assert grows.holds and grows.kind == "regression"
     assert not claims.lag_unstable_region_grows(claims.LagMap(reference, reference, suffices)).holds
 
 
 def test_claim_groups_are_claims_json():
-    held = claims.Claim(name="a", text="it holds", holds=True, regression=True)
-    failed = claims.Claim(name="b", text="it fails", holds=False, paper=1.5, ours=2.0)
+    held = claims.Claim(name="a", text="it holds", holds=True, kind="regression")
+    failed = claims.Claim(name="b", text="it fails", holds=False, quote="Sect. 5, E3", paper=1.5,
+                          ours=2.0, tolerance=0.75, unit="s")
     entries = [
         Entry(section="S", caption="one run", figures=["a.png"], claims=[]),
         Entry(section="S", caption="both runs", figures=["b.png"], claims=[held, failed]),
     ]
     assert claims.claim_groups(entries) == [{"section": "S", "result": "both runs", "claims": [
-        {"name": "a", "text": "it holds", "holds": True, "kind": "regression check",
-         "paper": None, "ours": None, "tolerance": None, "unit": ""},
-        {"name": "b", "text": "it fails", "holds": False, "kind": "paper",
-         "paper": 1.5, "ours": 2.0, "tolerance": None, "unit": ""},
+        {"name": "a", "text": "it holds", "holds": True, "kind": "regression", "quote": None,
+         "paper": None, "ours": None, "tolerance": None, "bound": None, "sense": None, "unit": ""},
+        {"name": "b", "text": "it fails", "holds": False, "kind": "paper", "quote": "Sect. 5, E3",
+         "paper": 1.5, "ours": 2.0, "tolerance": 0.75, "bound": None, "sense": None, "unit": "s"},
     ]}]
