@@ -55,7 +55,7 @@ def test_deviations_computes_the_poles_it_cites(monkeypatch):
 def test_a_verdict_claim_that_fails_is_listed_with_its_runs_reason():
     entries = _entries()
     entries[0].claims.append(Claim(
-        name="e1_reaches_target", holds=False,
+        name="e1_reaches_target", holds=False, quote="Sect. 5, E1, Fig. 6",
         text="with compensation the TCP reaches its target (1 cm band) (verdict: undetermined, "
         "the base speed (+0.032 1/s over 4.00-6.00 s) neither decays nor grows measurably)"))
     text = deviations._unjudged_text(entries)
