@@ -34,10 +34,14 @@ class SweepPlan:
     # before it has it): variants of one computed_as compute the same arrays. None
     # (a plan made in code, as analysis/robustness.py's random robots): none shared.
     computed_as: list = None
+    # Per variant, the files it reads (inputs.InputFile); None: none checked.
+    inputs: list = None
 
     def __post_init__(self):
         if self.computed_as is None:
             self.computed_as = list(range(len(self.labels)))
+        if self.inputs is None:
+            self.inputs = [[] for _ in self.labels]
 
     def to_compute(self, pending):
         """The variants to compute for ``pending``: its first of each computation."""
@@ -74,6 +78,7 @@ def plan_sweep(config, *, max_points=None):
     from pydrake.common.yaml import yaml_dump_typed
 
     from wbimp_drake.analysis.polemap import MAX_GRID_POINTS
+    from wbimp_drake.studies.sweep.inputs import variant_inputs
 
     max_points = MAX_GRID_POINTS if max_points is None else max_points
     config = copy.deepcopy(config).validate()
@@ -106,6 +111,7 @@ def plan_sweep(config, *, max_points=None):
         shape=_shape(grids[0]),
         stiffness_size=max(len(scenario.impedance.stiffness) for scenario in scenarios),
         computed_as=_computed_as([computation_key(scenario) for scenario in scenarios]),
+        inputs=[variant_inputs(config.scenario, scenario) for scenario in scenarios],
     )
 
 
