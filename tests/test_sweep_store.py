@@ -33,7 +33,7 @@ def finished(sweep_file, tmp_path_factory):
 
 def test_a_finished_file_holds_a_checksum_per_variant(plan, finished):
     _, data = finished
-    assert data["version"] == store.FORMAT_VERSION == 2
+    assert data["version"] == store.FORMAT_VERSION == 3
     assert data["done"].tolist() == [True] * 4
     for i in range(4):
         arrays = {name: data[name][i] for name in store.RESULT_ARRAYS}
@@ -88,7 +88,7 @@ def test_a_changed_base_scenario_is_refused_on_resume(finished, tmp_path):
     before = out.read_bytes()
     base = path.parent / "base.yaml"
     base.write_text(base.read_text().replace("hi: 5.0, n: 7", "hi: 4.0, n: 7"))
-    with pytest.raises(ConfigError, match="variant 'variant_0' now resolves to another scenario"):
+    with pytest.raises(ConfigError, match="variant 'variant_0': its scenario file .*base.yaml' changed since the sweep file was started"):
         run_sweep(load_sweep_config(path), out, workers=1, show_progress=False)
     assert out.read_bytes() == before
 
@@ -112,7 +112,7 @@ def write_version_1(path):
         (lambda path: path.write_bytes(b"\x89HDF\r\n\x1a\n" + b"\x00" * 64),
          "cannot read it as HDF5"),
         (write_foreign_hdf5, "not a wbimp sweep file"),
-        (write_version_1, "is a sweep file of format version 1; this wbimp reads version 2"),
+        (write_version_1, "is a sweep file of format version 1; this wbimp reads version 3"),
     ],
     ids=["garbage", "empty", "truncated_hdf5", "foreign_hdf5", "version_1"],
 )

@@ -1,6 +1,7 @@
 """The ``wbimp`` command line: pole maps, and the paper's results in one go."""
 
 import argparse
+import errno
 import sys
 
 from wbimp_drake.common.errors import ConfigError
@@ -57,7 +58,8 @@ def _add_sweep_arguments(parser):
                          help="send the variants to this dask.distributed scheduler, e.g. "
                          "tcp://host:8786")
     parser.add_argument("--dask-timeout", type=float, default=10.0, metavar="S",
-                        help="seconds to wait for the scheduler (default: 10)")
+                        help="seconds to wait for the scheduler, and for a worker while it has "
+                        "none; then the sweep stops, what is done saved (default: 10)")
     _add_max_points_argument(parser, "largest grid N_m x N_d of one variant")
 
 
@@ -190,11 +192,17 @@ def run_polemap(args):
 
 
 def run_run(args):
-    from wbimp_drake.output.files import output_directory
+    from wbimp_drake.output.files import output_directory, output_lock
+
+    # One run at a time into one --out, from its check to its last file.
+    with output_lock(output_directory(args.out), "wbimp run"):
+        return _run_locked(args)
+
+
+def _run_locked(args):
     from wbimp_drake.studies.whole_body_run import apply_overrides, run_scenario
     from wbimp_drake.scenario.schema import load_scenario
 
-    output_directory(args.out)
     scenario = apply_overrides(load_scenario(args.scenario), args.set)
     if scenario.study == "platform":
         from wbimp_drake.studies.platform_run import platform_result_line, run_platform_scenario
@@ -276,6 +284,14 @@ def main(argv=None):
     except ConfigError as error:
         print(f"wbimp {args.command}: error: {error}", file=sys.stderr)
         return 2
+    except OSError as error:
+        # A full disk, a read-only or unwritable folder, a name too long, wherever it
+        # was met: one line naming the path, like any other input the command cannot use.
+        if error.errno not in _FILE_SYSTEM_ERRORS:
+            raise
+        where = f" {error.filename!r}:" if error.filename else ""
+        print(f"wbimp {args.command}: error:{where} {error.strerror}", file=sys.stderr)
+        return 2
     except (KeyboardInterrupt, ImportError) as error:
         # Ctrl+C while pydrake's extension modules load surfaces as an ImportError.
         if isinstance(error, ImportError) and not _interrupted(error):
@@ -283,6 +299,10 @@ def main(argv=None):
         print(f"wbimp {args.command}: interrupted; nothing was written for the unfinished step",
               file=sys.stderr)
         return 130
+
+
+_FILE_SYSTEM_ERRORS = (errno.ENOSPC, errno.EDQUOT, errno.ENAMETOOLONG, errno.EACCES, errno.EPERM,
+                       errno.EROFS)
 
 
 def _run_margins(args):

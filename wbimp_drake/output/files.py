@@ -6,21 +6,32 @@ Every command writes through these helpers:
   work (not empty, not the wrong kind of entry, in a writable directory), so a bad
   path is a one-line ConfigError instead of a traceback after the simulation;
 - :func:`atomic_directory` builds a command's output directory in a temporary
-  sibling and renames it into place once complete. An existing ``--out`` directory is
-  replaced as a whole if it holds nothing but files the command writes (a previous
-  run's output); a directory that holds anything else is refused, never emptied;
+  sibling and renames it into place once complete, under the output's lock
+  (:mod:`wbimp_drake.output.lock`: a second writer is refused). An existing
+  ``--out`` directory is replaced as a whole if it holds nothing but files the
+  command writes (a previous run's output); a directory that holds anything else
+  is refused, never emptied, also when the other entry appears while the command
+  writes: the exchange is undone and the entry named;
 - :func:`write_atomically` writes one file through a temporary sibling;
 - :func:`make_directory` creates a directory or says in one line why it cannot.
+
+An ``--out`` that is a symbolic link is followed: the command writes (and locks)
+the directory or file it points to, and refuses a link to nothing. An OS error at
+any write (a full disk, a read-only or unwritable folder, a name too long) is a
+one-line ConfigError naming the path; the previous output is left as it was.
 """
 
 import contextlib
 import ctypes
+import errno
 import os
 import shutil
+import stat
 import tempfile
 from pathlib import Path
 
 from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.output.lock import OutputLock
 
 _TMP_MARK = ".wbimp-tmp-"
 
@@ -31,8 +42,8 @@ def output_directory(text, flag="--out"):
     Refuses an empty path, an existing entry that is not a directory, and a path
     whose nearest existing directory cannot be written.
     """
-    path = _nonempty(text, flag)
-    if path.exists() and not path.is_dir():
+    path = _followed(_nonempty(text, flag), flag)
+    if _exists(path, flag) and not path.is_dir():
         raise ConfigError(f"{flag}: {str(path)!r} exists and is not a directory")
     _require_writable(path, flag)
     return path
@@ -44,8 +55,8 @@ def output_file(text, flag="--out"):
     Refuses an empty path, an existing directory, an existing file that cannot be
     written, and a path whose nearest existing directory cannot be written.
     """
-    path = _nonempty(text, flag)
-    if path.is_dir():
+    path = _followed(_nonempty(text, flag), flag)
+    if _exists(path, flag) and path.is_dir():
         raise ConfigError(f"{flag}: {str(path)!r} is a directory, not a file")
     if path.exists() and not os.access(path, os.W_OK):
         raise ConfigError(f"{flag}: {str(path)!r} is not writable")
@@ -80,36 +91,65 @@ def atomic_directory(path, names, command, flag="--out"):
 
     ``names`` are the files ``command`` writes; an existing ``path`` that holds only
     such files is replaced as a whole (atomically where the OS can exchange two
-    directories), any other existing ``path`` is refused before anything is written.
+    directories), any other existing ``path`` is refused before anything is written,
+    and one that gains another entry meanwhile is left as it is, the entry named.
     If the block raises, the temporary directory is removed and ``path`` is as before.
+    The output's lock is held throughout; temporary directories of earlier runs
+    killed on the way (they hold nothing but ``names``) are removed.
     """
     path = output_directory(path, flag)
     check_replaceable(path, names, command, flag)
-    anchor = _existing_ancestor(path.absolute().parent)
-    try:
-        tmp = Path(tempfile.mkdtemp(dir=anchor, prefix=f".{path.name}{_TMP_MARK}"))
-    except OSError as error:
-        raise ConfigError(f"{flag}: cannot write in {str(anchor)!r}: {error.strerror}") from None
-    try:
-        yield tmp
-        extra = sorted(set(entry.name for entry in tmp.iterdir()) - set(names))
-        assert not extra, f"{command} wrote {extra}, which are not in its list of outputs"
-        os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp's 0700 is for the unfinished directory
-        _move_into_place(tmp, path, flag)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+    with output_lock(path, command, flag, joining=True):
+        anchor = path.absolute().parent
+        _remove_stale_temporaries(path, names)
+        try:
+            tmp = Path(tempfile.mkdtemp(dir=anchor, prefix=f".{path.name}{_TMP_MARK}"))
+        except OSError as error:
+            raise ConfigError(f"{flag}: cannot write in {str(anchor)!r}: "
+                              f"{_reason(error)}") from None
+        try:
+            yield tmp
+            extra = sorted(set(entry.name for entry in tmp.iterdir()) - set(names))
+            assert not extra, f"{command} wrote {extra}, which are not in its list of outputs"
+            os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp's 0700 is for the unfinished directory
+            _move_into_place(tmp, path, names, flag)
+        except ConfigError as error:
+            shutil.rmtree(tmp, ignore_errors=True)
+            # A write inside the block names its temporary path: name the output's.
+            raise ConfigError(str(error).replace(str(tmp), str(path))) from None
+        except OSError as error:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise ConfigError(f"{flag}: cannot write {str(path)!r}: {_reason(error)}") from None
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
+
+
+def output_lock(path, command, flag="--out", joining=False):
+    """The OutputLock of ``path`` (its folder created: the lock file lives there);
+    ``joining`` shares a lock this process holds already."""
+    make_directory(Path(path).absolute().parent, flag)
+    return OutputLock(path, writer=command, flag=flag, joining=joining)
 
 
 def write_atomically(path, write):
-    """Calls write(tmp_path) and renames the result to ``path`` only once complete."""
+    """Calls write(tmp_path) and renames the result to ``path`` only once complete.
+
+    An OS error (a full disk, say) is a one-line ConfigError naming ``path``."""
     path = Path(path)
-    handle, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
+    try:
+        handle, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.",
+                                       suffix=path.suffix)
+    except OSError as error:
+        raise ConfigError(f"cannot write {str(path)!r}: {_reason(error)}") from None
     os.close(handle)
     try:
         write(tmp)
         os.chmod(tmp, 0o666 & ~_umask())  # mkstemp's 0600 is for the unfinished file only
         os.replace(tmp, path)
+    except OSError as error:
+        Path(tmp).unlink(missing_ok=True)
+        raise ConfigError(f"cannot write {str(path)!r}: {_reason(error)}") from None
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
@@ -129,6 +169,35 @@ def _nonempty(text, flag):
     if text is None or not str(text).strip():
         raise ConfigError(f"{flag} must name a path, got {'' if text is None else str(text)!r}")
     return Path(text)
+
+
+def _followed(path, flag):
+    """The target of a symbolic link ``path`` (the path itself if it is none)."""
+    try:
+        if not path.is_symlink():
+            return path
+        target = Path(os.path.realpath(path))
+    except OSError as error:
+        raise ConfigError(f"{flag}: {str(path)!r}: {_reason(error)}") from None
+    if not _exists(target, flag):
+        raise ConfigError(f"{flag}: {str(path)!r} is a symbolic link to {str(target)!r}, which "
+                          "does not exist; create it, or give another path")
+    return target
+
+
+def _exists(path, flag):
+    try:
+        return path.exists()
+    except OSError as error:  # a name too long, a loop of links, ...
+        raise ConfigError(f"{flag}: {str(path)!r}: {_reason(error)}") from None
+
+
+def _reason(error):
+    """An OSError in a few words (h5py's and matplotlib's carry no strerror)."""
+    if error.strerror:
+        return error.strerror
+    text = str(error).strip()
+    return text.splitlines()[0] if text else type(error).__name__
 
 
 def _existing_ancestor(path):
@@ -153,21 +222,89 @@ def _umask():
     return umask
 
 
-def _move_into_place(tmp, path, flag):
+def _move_into_place(tmp, path, names, flag):
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         if not path.exists():
-            os.rename(tmp, path)
+            os.rename(tmp, path)  # fails if a directory with entries appeared meanwhile
             return
         if _exchange(tmp, path):
-            shutil.rmtree(tmp)  # now holds the old contents
+            # tmp now holds the old contents: undo the exchange if they are not ours.
+            foreign = _foreign_entry(tmp, names)
+            if foreign is not None:
+                _exchange(tmp, path)
+                _refuse_foreign(path, foreign, flag)
+            _remove_output(tmp, names, path, flag)
             return
         old = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}{_TMP_MARK}old-"))
         os.rename(path, old / path.name)
+        foreign = _foreign_entry(old / path.name, names)
+        if foreign is not None:
+            os.rename(old / path.name, path)
+            old.rmdir()
+            _refuse_foreign(path, foreign, flag)
         os.rename(tmp, path)
-        shutil.rmtree(old)
+        _remove_output(old / path.name, names, path, flag)
+        old.rmdir()
     except OSError as error:
-        raise ConfigError(f"{flag}: cannot write {str(path)!r}: {error.strerror}") from None
+        raise ConfigError(f"{flag}: cannot write {str(path)!r}: {_reason(error)}") from None
+
+
+def _foreign_entry(directory, names):
+    """The first entry of ``directory`` that is not an output file named in ``names``."""
+    for entry in sorted(os.scandir(directory), key=lambda e: e.name):
+        if entry.name not in names or not entry.is_file(follow_symlinks=False):
+            return entry.name
+    return None
+
+
+def _refuse_foreign(path, name, flag):
+    raise ConfigError(f"{flag}: {name!r} appeared in {str(path)!r} while the command wrote "
+                      "its output; nothing was replaced (move it away and run again)")
+
+
+def _remove_output(directory, names, path, flag):
+    """Removes a replaced output: its own files only, then the folder if that is empty."""
+    for name in names:
+        candidate = Path(directory) / name
+        if candidate.is_file() and not candidate.is_symlink():
+            candidate.unlink()
+    try:
+        os.rmdir(directory)
+    except OSError as error:
+        if error.errno not in (errno.ENOTEMPTY, errno.EEXIST):
+            raise
+        raise ConfigError(f"{flag}: wrote {str(path)!r}; {_foreign_entry(directory, names)!r} "
+                          f"appeared in the output it replaced and is kept in "
+                          f"{str(directory)!r}") from None
+
+
+def _is_output_file(entry, names):
+    """An output file named in ``names``, or write_atomically's temporary of one."""
+    ours = entry.name in names or any(entry.name.startswith(f".{name}.") for name in names)
+    return ours and stat.S_ISREG(entry.stat(follow_symlinks=False).st_mode)
+
+
+def _remove_stale_temporaries(path, names):
+    """Removes the temporary directories of ``path`` left by a killed command.
+
+    The caller holds the output's lock, so no other command is writing them; only a
+    directory that holds nothing but regular files named in ``names`` (or their
+    temporaries) is removed; the fallback move's ``old-`` folder, which may hold the
+    previous output, is kept.
+    """
+    prefix = f".{path.name}{_TMP_MARK}"
+    try:
+        for entry in Path(path).absolute().parent.iterdir():
+            if not entry.name.startswith(prefix) or entry.is_symlink() or not entry.is_dir():
+                continue
+            contents = list(os.scandir(entry))
+            if all(_is_output_file(item, names) for item in contents):
+                for item in contents:
+                    os.unlink(item.path)
+                entry.rmdir()
+    except OSError:
+        pass  # a courtesy: what cannot be removed now is tried again by the next run
 
 
 def _exchange(a, b):

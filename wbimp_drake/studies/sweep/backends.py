@@ -8,9 +8,12 @@ failed variant raises with its label.
 
 import asyncio
 import contextlib
+import logging
 import multiprocessing
 import signal
+import sys
 import threading
+import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 
 from tqdm import tqdm
@@ -176,21 +179,86 @@ def _first_line(error):
     return text.splitlines()[0] if text else type(error).__name__
 
 
-def dask_results(client, plan, pending):
-    """Sends the variants to the scheduler of ``client``."""
+class DaskStopped(ConfigError):
+    """The Dask cluster cannot go on: no worker within the timeout, or the scheduler lost."""
+
+
+_POLL_S = 0.2  # how often a waiting sweep looks for results and workers
+
+
+def dask_results(client, plan, pending, address, timeout):
+    """Sends the variants to the scheduler of ``client``.
+
+    While the scheduler has no worker, says so once on stderr and waits at most
+    ``timeout`` seconds for one; then, or when the scheduler is lost, raises
+    DaskStopped (the results yielded so far are the caller's to keep).
+    """
     from distributed import as_completed as dask_as_completed
 
     futures = {
         client.submit(compute_variant, plan.scenarios[i], plan.config.exact, pure=False): i
         for i in pending
     }
+    completed = dask_as_completed(list(futures), loop=client.loop)
+    remaining, alone_since = len(futures), None
     try:
-        yield from _labelled_results(
-            plan, futures, dask_as_completed(list(futures), loop=client.loop)
-        )
+        while remaining:
+            done = completed.next_batch(block=False)
+            if any(future.cancelled() for future in done):
+                raise DaskStopped(f"--dask: lost the scheduler at {address!r} (its variants "
+                                  "were cancelled)")
+            yield from _labelled_results(plan, futures, done)
+            remaining -= len(done)
+            if remaining and not done:
+                alone_since = _check_workers(client, address, timeout, alone_since)
+                time.sleep(_POLL_S)
     except BaseException:
-        client.cancel(list(futures))
+        with contextlib.suppress(Exception):
+            client.cancel(list(futures))
         raise
+
+
+def _check_workers(client, address, timeout, alone_since):
+    """When the scheduler's workers first went missing (None while it has some)."""
+    if client.status != "running":
+        raise DaskStopped(f"--dask: lost the scheduler at {address!r} (the client is "
+                          f"{client.status})")
+    try:
+        # The scheduler's own list: Client.scheduler_info() answers from a cache
+        # without workers when its query fails.
+        identity = client.sync(client.scheduler.identity, n_workers=-1)
+        workers = len(identity.get("workers", {}))
+    except Exception:  # noqa: BLE001 (whatever a broken connection raises)
+        workers = 0  # no answer: no worker either, until the client knows it is lost
+    if workers:
+        return None
+    now = time.monotonic()
+    if alone_since is None:
+        print(f"wbimp sweep: the scheduler at {address} has no worker; waiting up to "
+              f"{timeout:g} s (--dask-timeout) for one", file=sys.stderr, flush=True)
+        return now
+    if now - alone_since > timeout:
+        raise DaskStopped(f"--dask: no worker at the scheduler {address!r} for {timeout:g} s "
+                          "(--dask-timeout)")
+    return alone_since
+
+
+@contextlib.contextmanager
+def quiet_dask_logs():
+    """Keeps dask.distributed's own log records (a lost scheduler's reconnection
+    tracebacks, say) off stderr while the sweep's client runs: the sweep reports what
+    happened in one line of its own."""
+    # dask configures some of its loggers (the client's) with levels of their own.
+    names = ["distributed"] + [name for name in logging.root.manager.loggerDict
+                               if name.startswith("distributed.")]
+    levels = {name: logging.getLogger(name).level for name in names}
+    for name in names:
+        logging.getLogger(name).setLevel(logging.CRITICAL + 1)
+    try:
+        yield
+    finally:
+        for name, level in levels.items():
+            logging.getLogger(name).setLevel(level)
 
 
 def _labelled_results(plan, futures, completed):

@@ -57,7 +57,8 @@ def run_sweep(config, out_path, *, workers=None, dask_address=None, dask_timeout
         out_path: the HDF5 file; created, or resumed if it holds this same sweep.
         workers: local processes (default os.cpu_count()); 1 computes in this process.
         dask_address: a dask.distributed scheduler to send the variants to instead.
-        dask_timeout: seconds to wait for the scheduler.
+        dask_timeout: seconds to wait for the scheduler, and for a worker while it
+            has none (then the sweep stops: what is done is saved).
         max_points: the largest N_m x N_d accepted for a variant (None: the default).
     """
     from wbimp_drake.output.files import output_file
@@ -67,24 +68,14 @@ def run_sweep(config, out_path, *, workers=None, dask_address=None, dask_timeout
     plan = plan_sweep(config, max_points=max_points)
     out_path = output_file(out_path)
     with _parent_directory(out_path), store.SweepLock(out_path):
+        store.remove_stale_creations(out_path)
         if out_path.exists():
             done = store.check_existing(out_path, plan)
         else:
             done = np.zeros(len(plan.labels), bool)
         pending = [i for i in range(len(plan.labels)) if not done[i]]
-        computing = plan.to_compute(pending)
-        client = None
-        if dask_address is not None and pending:
-            client = backends.connect(dask_address, dask_timeout)
-        try:
-            if not out_path.exists():
-                store.create(out_path, plan)
-            backend, results = _backend(plan, computing, workers, client, dask_address)
-            store.write_results(out_path, plan, plan.shared(results, pending), len(pending),
-                                show_progress)
-        finally:
-            if client is not None:
-                client.close()
+        backend = _compute(out_path, plan, pending, workers, (dask_address, dask_timeout),
+                           show_progress)
     return SweepResult(
         path=out_path,
         computed=len(pending),
@@ -92,8 +83,30 @@ def run_sweep(config, out_path, *, workers=None, dask_address=None, dask_timeout
         total=len(plan.labels),
         wall_time=time.perf_counter() - start,
         backend=backend,
-        computations=len(computing),
+        computations=len(plan.to_compute(pending)),
     )
+
+
+def _compute(out_path, plan, pending, workers, dask, show_progress):
+    """Creates the file if it is new, computes ``pending`` into it; returns the
+    backend's description. ``dask`` is (address or None, timeout)."""
+    client, quiet = None, contextlib.nullcontext()
+    if dask[0] is not None and pending:
+        client = backends.connect(*dask)
+        quiet = backends.quiet_dask_logs()
+    try:
+        with quiet, contextlib.closing(client) if client else contextlib.nullcontext():
+            if not out_path.exists():
+                store.create(out_path, plan)
+            backend, results = _backend(plan, plan.to_compute(pending), workers, client, dask)
+            store.write_results(out_path, plan, plan.shared(results, pending), len(pending),
+                                show_progress)
+    except backends.DaskStopped as error:
+        saved = store.saved_count(out_path) or (0, len(plan.labels))
+        raise ConfigError(f"{error}; {saved[0]} of {saved[1]} variants are saved in "
+                          f"{str(out_path)!r}, resume with the same command once the "
+                          "cluster has a worker") from None
+    return backend
 
 
 def _check_arguments(workers, dask_address, dask_timeout):
@@ -107,11 +120,11 @@ def _check_arguments(workers, dask_address, dask_timeout):
         raise ConfigError(f"--dask-timeout must be a number of seconds > 0, got {dask_timeout!r}")
 
 
-def _backend(plan, pending, workers, client, dask_address):
+def _backend(plan, pending, workers, client, dask):
     """(its description, the results generator) of the backend that computes ``pending``
-    (distinct computations)."""
+    (distinct computations); ``dask`` is (address, timeout)."""
     if client is not None:
-        return f"dask at {dask_address}", backends.dask_results(client, plan, pending)
+        return f"dask at {dask[0]}", backends.dask_results(client, plan, pending, *dask)
     n = min(workers or os.cpu_count() or 1, max(len(pending), 1))
     if n > 1:
         return f"{n} worker processes", backends.pool_results(plan, pending, n)

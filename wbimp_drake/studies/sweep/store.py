@@ -8,6 +8,8 @@ Layout (format version :data:`FORMAT_VERSION`):
 - ``stiffness`` (n_variants, n_K; NaN-padded), ``marginal_tolerance`` (n_variants,);
 - ``labels``, ``scenarios`` (the resolved scenario YAML of each variant);
 - ``scenario_sha256``: the SHA-256 of each variant's scenario text;
+- ``inputs``: per variant, the files it reads and their SHA-256 (JSON of
+  ``inputs.InputFile`` fields), so a resume whose inputs changed is refused;
 - ``map_sha256``: the SHA-256 of each variant's results (:func:`results_digest`),
   or ``pending`` until the variant is done: a variant is done when, and only when,
   its results match this checksum;
@@ -16,28 +18,31 @@ Layout (format version :data:`FORMAT_VERSION`):
 
 The file and all its chunks are allocated when it is created, in a temporary
 sibling hard-linked into place only if nothing is there yet. While a sweep runs it
-holds an exclusive lock (:class:`SweepLock`) on a sibling lock file. A finished
+holds an exclusive lock (:func:`SweepLock`) on a sibling lock file. A finished
 variant's results are written and flushed before its checksum is, so a killed sweep
 leaves a file whose done variants are complete. On resume every stored text, grid
-and checksum is compared with the plan, read-only, before anything is written.
+and checksum is compared with the plan, read-only, before anything is written; the
+texts are compared with their input paths replaced (``inputs.portable``), so a sweep
+whose folder moved resumes, and the inputs by their contents.
 """
 
-import fcntl
+import dataclasses
 import hashlib
+import json
 import os
-import socket
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
 
 from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.output.lock import OutputLock
+from wbimp_drake.studies.sweep.inputs import InputFile, first_change, portable
 from wbimp_drake.studies.sweep.plan import sha256
 
 FORMAT = "wbimp-sweep"
-FORMAT_VERSION = 2
+FORMAT_VERSION = 3
 MAP_ARRAYS = ("max_real_uncompensated", "max_real_compensated")
 # Results of a variant, in the order of its checksum.
 RESULT_ARRAYS = MAP_ARRAYS + ("m_adm", "d_adm", "stiffness", "marginal_tolerance")
@@ -45,73 +50,18 @@ PENDING = b"pending"
 _CREATING = ".wbimp-creating-"
 
 
-class SweepLock:
-    """An exclusive ``flock`` on ``.<name>.lock`` beside the sweep file, for the whole sweep.
-
-    The holder writes its pid, host and start time into the lock file; a second
-    writer fails at once with a ConfigError naming them. The lock file is removed on
-    release; an acquirer checks that the file it locked is still the one at the path.
-    """
-
-    def __init__(self, path):
-        self.path = Path(path)
-        self.lock_path = self.path.with_name(f".{self.path.name}.lock")
-        self._fd = None
-
-    def __enter__(self):
-        for _ in range(20):
-            try:
-                fd = os.open(self.lock_path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o666)
-            except OSError as error:
-                raise ConfigError(f"--out {str(self.path)!r}: cannot create the lock file "
-                                  f"{str(self.lock_path)!r}: {error.strerror}") from None
-            try:
-                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except BlockingIOError:
-                holder = _holder(fd)
-                os.close(fd)
-                raise ConfigError(
-                    f"--out {str(self.path)!r} is being written by another sweep ({holder}); "
-                    "wait for it to finish, or choose another --out"
-                ) from None
-            if _same_file(fd, self.lock_path):
-                started = time.strftime("%Y-%m-%d %H:%M:%S %Z")
-                os.ftruncate(fd, 0)
-                os.write(fd, f"pid {os.getpid()} on {socket.gethostname()}, started "
-                             f"{started}\n".encode())
-                self._fd = fd
-                # Left by a creation that was killed: nobody else can be writing them.
-                prefix = f".{self.path.name}{_CREATING}"
-                for stale in self.path.parent.iterdir():
-                    if stale.name.startswith(prefix):
-                        stale.unlink(missing_ok=True)
-                return self
-            os.close(fd)  # its holder removed it meanwhile: lock the new one
-        raise ConfigError(f"--out {str(self.path)!r}: cannot take the lock "
-                          f"{str(self.lock_path)!r}; it keeps being replaced")
-
-    def __exit__(self, *exc):
-        self.lock_path.unlink(missing_ok=True)
-        os.close(self._fd)
-        self._fd = None
-        return False
+def SweepLock(path):
+    """The sweep file's OutputLock (wbimp_drake/output/lock.py), for the whole sweep."""
+    return OutputLock(path, writer="sweep")
 
 
-def _holder(fd):
-    """The holder's line in a lock file (it may still be writing it)."""
-    for _ in range(10):
-        text = os.pread(fd, 512, 0).decode(errors="replace").strip()
-        if text:
-            return text.splitlines()[0]
-        time.sleep(0.05)
-    return "its holder has not written its pid yet"
-
-
-def _same_file(fd, path):
-    try:
-        return os.path.samestat(os.fstat(fd), os.stat(path))
-    except FileNotFoundError:
-        return False
+def remove_stale_creations(path):
+    """Removes the temporary files of a killed creation of ``path``; the caller holds
+    its lock, so nobody else can be writing them."""
+    prefix = f".{Path(path).name}{_CREATING}"
+    for stale in Path(path).absolute().parent.iterdir():
+        if stale.name.startswith(prefix):
+            stale.unlink(missing_ok=True)
 
 
 def results_digest(arrays, stiffness_size):
@@ -135,8 +85,8 @@ def _stored_results(arrays, stiffness_size):
 def create(path, plan):
     """Creates the sweep file with every chunk allocated (NaN), all or nothing.
 
-    The caller holds the SweepLock (which removes the temporary files of a killed
-    creation). The file is linked into place only if ``path`` does not exist.
+    The caller holds the SweepLock and has removed the temporary files of a killed
+    creation (:func:`remove_stale_creations`). The file is linked into place only if ``path`` does not exist.
     """
     import h5py
 
@@ -170,6 +120,9 @@ def _layout(h5, plan, h5py):
     h5.create_dataset("scenarios", data=np.array(plan.scenarios, dtype=object), dtype=strings)
     h5.create_dataset("scenario_sha256", data=np.array([sha256(s) for s in plan.scenarios],
                                                        dtype="S64"))
+    h5.create_dataset("inputs", dtype=strings, data=np.array(
+        [json.dumps([dataclasses.astuple(f) for f in files]) for files in plan.inputs],
+        dtype=object))
     h5.create_dataset("map_sha256", data=np.full(n, PENDING, dtype="S64"))
     dcpl = h5py.h5p.create(h5py.h5p.DATASET_CREATE)
     dcpl.set_alloc_time(h5py.h5d.ALLOC_TIME_EARLY)
@@ -233,6 +186,7 @@ def read_sweep(path):
         data["version"] = int(h5.attrs["version"])
     data["labels"] = [text(s) for s in data["labels"]]
     data["scenarios"] = [text(s) for s in data["scenarios"]]
+    data["inputs"] = [stored_inputs(s) for s in data["inputs"]]
     data["done"] = data["map_sha256"] != PENDING
     return data
 
@@ -289,10 +243,14 @@ def _check_contents(h5, plan, where):
     if text(h5.attrs.get("sweep_sha256", "")) != sha256(spec):
         raise ConfigError(f"{where}: its sweep specification does not match its checksum"
                           + damaged)
-    if spec != plan.spec:
+    n = len(plan.labels)
+    if "inputs" not in h5 or h5["inputs"].shape != (n,):
+        raise ConfigError(f"{where}: dataset 'inputs' is missing or not of shape {(n,)}"
+                          + damaged)
+    inputs = [_inputs_of(h5, index, damaged, where) for index in range(n)]
+    if portable(spec, inputs[0]) != portable(plan.spec, plan.inputs[0]):
         raise ConfigError(f"{where} holds a different sweep specification; resume it with the "
                           "sweep file it was started with, or choose another --out")
-    n = len(plan.labels)
     expected = {name: (n, *plan.shape) for name in MAP_ARRAYS}
     expected.update(labels=(n,), scenarios=(n,), scenario_sha256=(n,), map_sha256=(n,),
                     m_adm=(n, plan.shape[0]), d_adm=(n, plan.shape[1]),
@@ -303,20 +261,37 @@ def _check_contents(h5, plan, where):
                               + damaged)
     checksums = h5["map_sha256"][:]
     for index in range(n):
-        _check_variant(h5, plan, index, checksums[index], f"{where}: variant "
+        _check_variant(h5, plan, index, (checksums[index], inputs[index]), f"{where}: variant "
                        f"{plan.labels[index]!r}", damaged)
     return checksums != PENDING
 
 
-def _check_variant(h5, plan, index, checksum, where, damaged):
-    """Refuses a variant whose label, scenario, grid or results differ from the plan."""
+def stored_inputs(value):
+    """The InputFile list of one entry of the ``inputs`` dataset."""
+    return [InputFile(*map(str, fields)) for fields in json.loads(text(value))]
+
+
+def _inputs_of(h5, index, damaged, where):
+    try:
+        files = stored_inputs(h5["inputs"][index])
+    except (ValueError, TypeError):
+        raise ConfigError(f"{where}: the inputs of variant {index} do not read" + damaged) from None
+    return files
+
+
+def _check_variant(h5, plan, index, stored, where, damaged):
+    """Refuses a variant whose label, inputs, scenario, grid or results differ from the plan."""
+    checksum, inputs = stored
     if text(h5["labels"][index]) != plan.labels[index]:
         raise ConfigError(f"{where}: the file's label for it is "
                           f"{text(h5['labels'][index])!r}" + damaged)
     scenario = text(h5["scenarios"][index])
     if bytes(h5["scenario_sha256"][index]) != sha256(scenario).encode():
         raise ConfigError(f"{where}: its stored scenario does not match its checksum" + damaged)
-    if scenario != plan.scenarios[index]:
+    change = first_change(inputs, plan.inputs[index])
+    if change:
+        raise ConfigError(f"{where}: {change}; restore it, or choose another --out")
+    if portable(scenario, inputs) != portable(plan.scenarios[index], plan.inputs[index]):
         raise ConfigError(
             f"{where} now resolves to another scenario than when the file was started (the "
             "scenario file, its preset or wbimp's defaults changed); choose another --out"
