@@ -2,13 +2,20 @@
 
 Each round starts several sweeps of one tiny 3-DOF sweep into one new file at once,
 interrupting some with SIGINT or SIGKILL at random moments; then a few more sweeps
-one after the other, each interrupted or killed at a random moment; then a resume
-that must finish. The file must then hold, bit for bit, what an uninterrupted run
-writes, and nothing else may be left beside it. Every process must end as one of:
-done (0), refused because another sweep holds the file (2, one line), interrupted
-(130 or SIGINT), killed (SIGKILL), or interrupted while Python itself starts (its
-own KeyboardInterrupt traceback, before any wbimp code runs); anything else, or any
-other traceback, is a failure.
+one after the other, each interrupted or killed at a random moment; then the model
+file the sweep reads is edited (a mass 1 -> 3) and a sweep started, which must be
+refused naming the file, and the model restored; in every ``--dask-every``-th round
+two sweeps then go to a local Dask cluster, one losing its worker and one its
+scheduler (SIGKILL) at a random moment, each of which must stop in one line with
+what is saved; then a resume that must finish. The file must then hold, bit for bit,
+what an uninterrupted run writes (so no variant of the edited model got in), and
+nothing else may be left beside it. Every process must end as one of: done (0),
+refused because another sweep holds the file or because the model changed (2, one
+line), stopped by the Dask cluster (2, one line, after one line saying it waits for
+a worker), interrupted (130 or SIGINT), killed (SIGKILL), or interrupted while
+Python itself starts (its own KeyboardInterrupt traceback, before any wbimp code
+runs); anything else, any other traceback, or a process still running after 300 s
+(a hang) is a failure.
 
     python scripts/soak_sweep.py --rounds 50
 
@@ -19,9 +26,11 @@ Exits 1 if any round failed (the failures are described on stderr).
 import argparse
 import collections
 import json
+import os
 import random
 import re
 import signal
+import socket
 import subprocess
 import sys
 import tempfile
@@ -33,39 +42,59 @@ import numpy as np
 
 BASE = """\
 preset: linear3dof
+robot:
+  model: robot.urdf
 polemap:
   m_adm: {lo: 0.05, hi: 5.0, n: 15, log: true}
   d_adm: {lo: 0.05, hi: 5.0, n: 13, log: true}
 """
 STIFFNESSES = [0.5, 0.8, 1.0, 1.5, 2.0, 3.0, 5.0, 8.0]
 LOCKED = "is being written by another sweep (pid "
+CHANGED = "its model file '{model}' changed since the sweep file was started"
+# The one-line ends of a sweep the Dask cluster stopped, and the line said while waiting.
+DASK_STOPPED = {"dask_no_worker": "--dask: no worker at the scheduler ",
+                "dask_scheduler_lost": "--dask: lost the scheduler ",
+                "dask_unreachable": "--dask: cannot reach a scheduler "}
+WAITING = re.compile(r"wbimp sweep: the scheduler at \S+ has no worker; waiting up to [\d.]+ s "
+                     r"\(--dask-timeout\) for one\n")
+HANG_S = 300  # a sweep still running after this long is hung
+MODEL = Path(__file__).resolve().parents[1] / "models" / "linear3dof" / "linear3dof.urdf"
 # "Exception ignored in: ..." with its traceback, for a KeyboardInterrupt.
 IGNORED = re.compile(r"Exception ignored in: [^\n]*\n(?:Traceback[^\n]*\n(?:  [^\n]*\n)*)?"
                      r"KeyboardInterrupt: ?\n")
-COUNTS = collections.Counter()
+# Besides the outcomes: rounds whose file was lost or mixed, and processes that hung.
+COUNTS = collections.Counter(lost=0, mixed=0, hangs=0)
 # A traceback frame inside a function of wbimp_drake (not a module-level import).
 IN_WBIMP = re.compile(r'wbimp_drake/[^"]*", line \d+, in (?!<module>)')
 
 
 def write_sweep(directory):
     (directory / "base.yaml").write_text(BASE)
+    (directory / "robot.urdf").write_bytes(MODEL.read_bytes())
     variants = "".join(f'  - ["impedance.stiffness=[{k}]"]\n' for k in STIFFNESSES)
     path = directory / "sweep.yaml"
     path.write_text(f"scenario: base.yaml\nvariants:\n{variants}")
     return path
 
 
-def start(sweep, out):
+def start(sweep, out, dask=None):
+    backend = ["--workers", "1"] if dask is None else ["--dask", dask, "--dask-timeout", "3"]
     return subprocess.Popen(
         [sys.executable, "-m", "wbimp_drake.cli", "sweep", str(sweep), "--out", str(out),
-         "--workers", "1"],
+         *backend],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        env={**os.environ, "PYTHONFAULTHANDLER": "1"},
     )
 
 
-def outcome(process, interrupted):
+def outcome(process, interrupted, model=None):
     """The process's outcome name, or a failure description."""
-    out, err = process.communicate(timeout=300)
+    try:
+        out, err = process.communicate(timeout=HANG_S)
+    except subprocess.TimeoutExpired:
+        process.send_signal(signal.SIGABRT)  # PYTHONFAULTHANDLER: its threads' stacks
+        _, err = process.communicate()
+        return f"hang (still running after {HANG_S} s): {err.strip()[-3000:]}"
     status = process.returncode
     if interrupted:
         # Python's report of a Ctrl+C it could not raise (inside a callback); the
@@ -81,11 +110,93 @@ def outcome(process, interrupted):
         return "done"
     if status == 2 and err.count("\n") == 1 and LOCKED in err:
         return "refused_locked"
+    if status == 2 and err.count("\n") == 1 and model and CHANGED.format(model=model) in err:
+        return "refused_model_changed"
+    last = WAITING.sub("", err)
+    for name, words in DASK_STOPPED.items():
+        saved = name == "dask_unreachable" or " variants are saved in " in last
+        if status == 2 and last.count("\n") == 1 and words in last and saved:
+            return name
     if interrupted and status in (130, -signal.SIGINT):
         return "interrupted"
     if interrupted and status == -signal.SIGKILL:
         return "killed"
     return f"unexpected exit {status}: {err.strip()[-300:]!r}"
+
+
+class DaskCluster:
+    """A scheduler and one worker (no nanny: a killed worker stays dead), as processes."""
+
+    def __init__(self):
+        with socket.socket() as probe:
+            probe.bind(("127.0.0.1", 0))
+            self.port = probe.getsockname()[1]
+        self.address = f"tcp://127.0.0.1:{self.port}"
+        self.scheduler = self.worker = None
+
+    def start(self):
+        """Starts whichever of the two is not running; returns once the worker is there."""
+        quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
+        if self.scheduler is None or self.scheduler.poll() is not None:
+            self.stop()
+            self.scheduler = subprocess.Popen(
+                [sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
+                 "--port", str(self.port), "--no-dashboard"], **quiet)
+        if self.worker is None or self.worker.poll() is not None:
+            self.worker = subprocess.Popen(
+                [sys.executable, "-m", "distributed.cli.dask_worker", self.address,
+                 "--nthreads", "1", "--no-nanny", "--no-dashboard"], **quiet)
+        from distributed import Client
+
+        with Client(self.address, timeout=120) as client:
+            client.wait_for_workers(1, timeout=120)
+
+    def kill(self, which):
+        getattr(self, which).kill()
+        getattr(self, which).wait()
+
+    def stop(self):
+        for process in (self.worker, self.scheduler):
+            if process is not None and process.poll() is None:
+                process.kill()
+                process.wait()
+        self.scheduler = self.worker = None
+
+
+def dask_sweeps(sweep, out, cluster, window, rng):
+    """Two sweeps into ``out`` on the cluster: the first loses its worker, the second its
+    scheduler, at a random moment from half to one and a half ``window`` after its start
+    (it starts up and plans for about the window, then computes); then a resume on the
+    cluster. The cluster is whole again afterwards."""
+    outcomes = []
+    for which in ("worker", "scheduler", None):
+        cluster.start()
+        process = start(sweep, out, dask=cluster.address)
+        try:
+            process.wait(timeout=rng.uniform(0.5 * window, 1.5 * window) if which else 0)
+        except subprocess.TimeoutExpired:
+            if which:
+                cluster.kill(which)
+        outcomes.append(outcome(process, False))
+    cluster.start()
+    return outcomes
+
+
+def edited_model_sweep(sweep, out):
+    """A sweep started while its model file holds another mass, which must be refused;
+    the model is restored afterwards (the same bytes, so the file resumes)."""
+    model = sweep.parent / "robot.urdf"
+    original = model.read_text()
+    edited = original.replace('<mass value="1.0"/>', '<mass value="3.0"/>', 1)
+    assert edited != original
+    model.write_text(edited)
+    try:
+        process = start(sweep, out)
+        result = outcome(process, False, model=model)
+    finally:
+        model.write_text(original)
+    return [result] if result == "refused_model_changed" else [
+        f"the sweep of the edited model was not refused: {result}"]
 
 
 def run_all(sweep, out, signals, window, rng):
@@ -122,22 +233,36 @@ def same(a, b):
     return True
 
 
-def one_round(sweep, directory, reference, window, args, rng):
-    """The failures of one round (empty if it passed) and its outcomes."""
+def one_round(sweep, directory, reference, window, args, rng, cluster=None):
+    """The failures of one round (empty if it passed) and its outcomes; ``cluster``
+    (a DaskCluster) for a round with Dask sweeps."""
     out = directory / "sweep.h5"
     choices = [None, signal.SIGINT, signal.SIGKILL]
     outcomes = run_all(sweep, out, [rng.choice(choices) for _ in range(args.concurrent)],
                        window, rng)
     for _ in range(args.interrupts):
         outcomes += run_all(sweep, out, [rng.choice(choices[1:])], window, rng)
+    if out.exists():  # a sweep that creates the file would rightly use the edited model
+        outcomes += edited_model_sweep(sweep, out)
     outcomes += run_all(sweep, out, [None], window, rng)
+    files, finals = [out], [outcomes[-1]]
+    if cluster is not None:
+        # A file of its own: the one above is complete, and a Dask sweep would have nothing to do.
+        files.append(directory / "dask.h5")
+        outcomes += dask_sweeps(sweep, files[-1], cluster, window, rng)
+        finals.append(outcomes[-1])
     failures = [o for o in outcomes if " " in o]
-    if outcomes[-1] != "done":
-        failures.append(f"the final resume did not finish: {outcomes[-1]}")
-    elif not same(contents(out), reference):
-        failures.append("the file differs from the uninterrupted run")
+    COUNTS["hangs"] += sum(o.startswith("hang") for o in outcomes)
+    for path, final in zip(files, finals):
+        if final != "done":
+            COUNTS["lost"] += 1
+            failures.append(f"the final resume of {path.name} did not finish: {final}")
+    for path in files:
+        if path.exists() and not same(contents(path), reference):
+            COUNTS["mixed"] += 1
+            failures.append(f"{path.name} differs from the uninterrupted run")
     left = sorted(p.name for p in directory.iterdir())
-    if left != ["sweep.h5"] and outcomes[-1] == "done":
+    if left != sorted(p.name for p in files) and set(finals) == {"done"}:
         failures.append(f"left beside the file: {left}")
     return failures, [o for o in outcomes if " " not in o]
 
@@ -148,6 +273,9 @@ def main(argv=None):
     parser.add_argument("--concurrent", type=int, default=3, help="sweeps started at once")
     parser.add_argument("--interrupts", type=int, default=2,
                         help="sweeps then interrupted or killed one after the other")
+    parser.add_argument("--dask-every", type=int, default=5, metavar="N",
+                        help="every N-th round also sweeps on a local Dask cluster whose "
+                        "worker and scheduler are killed (0: never)")
     parser.add_argument("--seed", type=int, default=None)
     args = parser.parse_args(argv)
     seed = args.seed if args.seed is not None else random.randrange(2**32)
@@ -164,14 +292,22 @@ def main(argv=None):
             sys.exit(f"soak_sweep: the uninterrupted run failed: {first}")
         reference = contents(tmp / "reference" / "sweep.h5")
         failures, counts = 0, collections.Counter()
-        for round_index in range(args.rounds):
-            directory = tmp / f"round_{round_index}"
-            directory.mkdir()
-            problems, outcomes = one_round(sweep, directory, reference, window, args, rng)
-            counts.update(outcomes)
-            for problem in problems:
-                print(f"soak_sweep: round {round_index}: {problem}", file=sys.stderr)
-            failures += bool(problems)
+        cluster = DaskCluster() if args.dask_every > 0 else None
+        try:
+            for round_index in range(args.rounds):
+                directory = tmp / f"round_{round_index}"
+                directory.mkdir()
+                with_dask = cluster if cluster and round_index % args.dask_every == 0 else None
+                problems, outcomes = one_round(sweep, directory, reference, window, args, rng,
+                                               with_dask)
+                counts.update(outcomes)
+                for problem in problems:
+                    print(f"soak_sweep: round {round_index}: {problem}", file=sys.stderr,
+                          flush=True)
+                failures += bool(problems)
+        finally:
+            if cluster is not None:
+                cluster.stop()
     print(json.dumps({"rounds": args.rounds, "failures": failures,
                       "seconds": round(time.perf_counter() - began, 1), "seed": seed,
                       "window_s": round(window, 2), "outcomes": dict(sorted(counts.items())),
