@@ -305,6 +305,10 @@ def main(argv=None):
                     print(f"soak_sweep: round {round_index}: {problem}", file=sys.stderr,
                           flush=True)
                 failures += bool(problems)
+                # A round's line as it ends, so a soak stopped early still says how far it got.
+                print(f"soak_sweep: round {round_index} {'FAILED' if problems else 'passed'} "
+                      f"({failures} failed so far, {time.perf_counter() - began:.0f} s)",
+                      file=sys.stderr, flush=True)
         finally:
             if cluster is not None:
                 cluster.stop()
