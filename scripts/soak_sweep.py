@@ -54,6 +54,7 @@ CHANGED = "its model file '{model}' changed since the sweep file was started"
 # The one-line ends of a sweep the Dask cluster stopped, and the line said while waiting.
 DASK_STOPPED = {"dask_no_worker": "--dask: no worker at the scheduler ",
                 "dask_scheduler_lost": "--dask: lost the scheduler ",
+                "dask_scheduler_silent": "--dask: the scheduler at ",
                 "dask_unreachable": "--dask: cannot reach a scheduler "}
 WAITING = re.compile(r"wbimp sweep: the scheduler at \S+ has no worker; waiting up to [\d.]+ s "
                      r"\(--dask-timeout\) for one\n")

@@ -200,7 +200,7 @@ def dask_results(client, plan, pending, address, timeout):
         for i in pending
     }
     completed = dask_as_completed(list(futures), loop=client.loop)
-    remaining, alone_since = len(futures), None
+    remaining, since = len(futures), (None, None)
     try:
         while remaining:
             done = completed.next_batch(block=False)
@@ -210,7 +210,7 @@ def dask_results(client, plan, pending, address, timeout):
             yield from _labelled_results(plan, futures, done)
             remaining -= len(done)
             if remaining and not done:
-                alone_since = _check_workers(client, address, timeout, alone_since)
+                since = _check_workers(client, address, timeout, since)
                 time.sleep(_POLL_S)
     except BaseException:
         with contextlib.suppress(Exception):
@@ -218,29 +218,34 @@ def dask_results(client, plan, pending, address, timeout):
         raise
 
 
-def _check_workers(client, address, timeout, alone_since):
-    """When the scheduler's workers first went missing (None while it has some)."""
+def _check_workers(client, address, timeout, since):
+    """``since``, updated: when the scheduler's workers went missing, and when it stopped
+    answering (each None while it is not so); raises DaskStopped after ``timeout``."""
+    alone_since, silent_since = since
     if client.status != "running":
         raise DaskStopped(f"--dask: lost the scheduler at {address!r} (the client is "
                           f"{client.status})")
+    now = time.monotonic()
     try:
         # The scheduler's own list: Client.scheduler_info() answers from a cache
         # without workers when its query fails.
         identity = client.sync(client.scheduler.identity, n_workers=-1)
-        workers = len(identity.get("workers", {}))
-    except Exception:  # noqa: BLE001 (whatever a broken connection raises)
-        workers = 0  # no answer: no worker either, until the client knows it is lost
-    if workers:
-        return None
-    now = time.monotonic()
+    except Exception as error:  # noqa: BLE001 (whatever a broken connection raises)
+        silent_since = now if silent_since is None else silent_since
+        if now - silent_since > timeout:
+            raise DaskStopped(f"--dask: the scheduler at {address!r} has not answered for "
+                              f"{timeout:g} s ({type(error).__name__})") from None
+        return alone_since, silent_since
+    if identity.get("workers"):
+        return None, None
     if alone_since is None:
         print(f"wbimp sweep: the scheduler at {address} has no worker; waiting up to "
               f"{timeout:g} s (--dask-timeout) for one", file=sys.stderr, flush=True)
-        return now
+        return now, None
     if now - alone_since > timeout:
         raise DaskStopped(f"--dask: no worker at the scheduler {address!r} for {timeout:g} s "
                           "(--dask-timeout)")
-    return alone_since
+    return alone_since, None
 
 
 @contextlib.contextmanager
