@@ -4,12 +4,13 @@ Each round starts several sweeps of one tiny 3-DOF sweep into one new file at on
 interrupting some with SIGINT or SIGKILL at random moments; then a few more sweeps
 one after the other, each interrupted or killed at a random moment; then the model
 file the sweep reads is edited (a mass 1 -> 3) and a sweep started, which must be
-refused naming the file, and the model restored; in every ``--dask-every``-th round
-two sweeps then go to a local Dask cluster, one losing its worker and one its
-scheduler (SIGKILL) at a random moment, each of which must stop in one line with
-what is saved; then a resume that must finish. The file must then hold, bit for bit,
-what an uninterrupted run writes (so no variant of the edited model got in), and
-nothing else may be left beside it. Every process must end as one of: done (0),
+refused naming the file, and the model restored; then a resume that must finish. In
+every ``--dask-every``-th round two sweeps then go into a second file on a local Dask
+cluster, one losing its worker and one its scheduler (SIGKILL) at a random moment,
+each of which must finish or stop in one line with what is saved, and a resume of
+that file in this process must finish. Each file must then hold, bit for bit, what
+an uninterrupted run writes (so no variant of the edited model got in), and nothing
+else may be left beside them. Every process must end as one of: done (0),
 refused because another sweep holds the file or because the model changed (2, one
 line), stopped by the Dask cluster (2, one line, after one line saying it waits for
 a worker), interrupted (130 or SIGINT), killed (SIGKILL), or interrupted while
@@ -136,21 +137,37 @@ class DaskCluster:
         self.scheduler = self.worker = None
 
     def start(self):
-        """Starts whichever of the two is not running; returns once the worker is there."""
+        """Starts whichever of the two is not running; returns once the scheduler lists
+        a worker, and not one it listed before a restart (a killed worker's entry may
+        outlive it for a while)."""
         quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
+        before = set()
         if self.scheduler is None or self.scheduler.poll() is not None:
             self.stop()
             self.scheduler = subprocess.Popen(
                 [sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
                  "--port", str(self.port), "--no-dashboard"], **quiet)
+        elif self.worker is not None and self.worker.poll() is not None:
+            before = self._workers()
         if self.worker is None or self.worker.poll() is not None:
             self.worker = subprocess.Popen(
                 [sys.executable, "-m", "distributed.cli.dask_worker", self.address,
                  "--nthreads", "1", "--no-nanny", "--no-dashboard"], **quiet)
+        deadline = time.monotonic() + 120
+        while not self._workers() - before or self._workers() & before:
+            if time.monotonic() > deadline:
+                sys.exit("soak_sweep: the Dask worker did not join its scheduler in 120 s")
+            time.sleep(0.2)
+
+    def _workers(self):
+        """The addresses of the workers the scheduler lists (empty if it does not answer)."""
         from distributed import Client
 
-        with Client(self.address, timeout=120) as client:
-            client.wait_for_workers(1, timeout=120)
+        try:
+            with Client(self.address, timeout=30) as client:
+                return set(client.scheduler_info(n_workers=-1)["workers"])
+        except (OSError, TimeoutError):
+            return set()
 
     def kill(self, which):
         getattr(self, which).kill()
@@ -167,17 +184,16 @@ class DaskCluster:
 def dask_sweeps(sweep, out, cluster, window, rng):
     """Two sweeps into ``out`` on the cluster: the first loses its worker, the second its
     scheduler, at a random moment from half to one and a half ``window`` after its start
-    (it starts up and plans for about the window, then computes); then a resume on the
-    cluster. The cluster is whole again afterwards."""
+    (it starts up and plans for about the window, then computes). The cluster is whole
+    again afterwards."""
     outcomes = []
-    for which in ("worker", "scheduler", None):
+    for which in ("worker", "scheduler"):
         cluster.start()
         process = start(sweep, out, dask=cluster.address)
         try:
-            process.wait(timeout=rng.uniform(0.5 * window, 1.5 * window) if which else 0)
+            process.wait(timeout=rng.uniform(0.5 * window, 1.5 * window))
         except subprocess.TimeoutExpired:
-            if which:
-                cluster.kill(which)
+            cluster.kill(which)
         outcomes.append(outcome(process, False))
     cluster.start()
     return outcomes
@@ -251,6 +267,7 @@ def one_round(sweep, directory, reference, window, args, rng, cluster=None):
         # A file of its own: the one above is complete, and a Dask sweep would have nothing to do.
         files.append(directory / "dask.h5")
         outcomes += dask_sweeps(sweep, files[-1], cluster, window, rng)
+        outcomes += run_all(sweep, files[-1], [None], window, rng)  # resumed here
         finals.append(outcomes[-1])
     failures = [o for o in outcomes if " " in o]
     COUNTS["hangs"] += sum(o.startswith("hang") for o in outcomes)

@@ -298,6 +298,24 @@ def test_a_full_disk_in_polemap_is_one_line_and_keeps_the_previous_output(
     assert sorted(os.listdir(folder)) == sorted(["out", *(["filler"] if fill else [])])
 
 
+def test_a_full_disk_at_the_sweep_file_creation_is_one_line(sweep_file, full_disk, capsys,
+                                                            monkeypatch):
+    import h5py
+
+    folder, fill = full_disk
+    if fill is not None:
+        fill(16384)  # room for the lock file, not for the sweep file
+    else:  # no tmpfs here: the disk fills up as the file is created
+        def no_space(*args, **kwargs):
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+        monkeypatch.setattr(h5py, "File", no_space)
+    out = folder / "o.h5"
+    one_line_error(capsys, ["sweep", str(sweep_file), "--out", str(out), "--workers", "1"],
+                   f"--out {str(out)!r}: cannot create it: No space left on device")
+    assert sorted(os.listdir(folder)) == (["filler"] if fill else [])
+
+
 def test_a_full_disk_at_the_lock_write_is_one_line(sweep_file, tmp_path, capsys, monkeypatch):
     from wbimp_drake.output import lock
 

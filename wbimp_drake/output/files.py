@@ -125,11 +125,27 @@ def atomic_directory(path, names, command, flag="--out"):
             raise
 
 
+@contextlib.contextmanager
 def output_lock(path, command, flag="--out", joining=False):
-    """The OutputLock of ``path`` (its folder created: the lock file lives there);
-    ``joining`` shares a lock this process holds already."""
-    make_directory(Path(path).absolute().parent, flag)
-    return OutputLock(path, writer=command, flag=flag, joining=joining)
+    """Holds the OutputLock of ``path``; ``joining`` shares one this process holds.
+
+    The lock file lives beside ``path``: its missing folders are created, and removed
+    again (they are empty) if the block fails before ``path`` exists.
+    """
+    folder = Path(path).absolute().parent
+    created = [p for p in [folder, *folder.parents] if not p.exists()]
+    make_directory(folder, flag)
+    try:
+        with OutputLock(path, writer=command, flag=flag, joining=joining):
+            yield
+    except BaseException:
+        if not os.path.lexists(path):
+            for directory in created:  # deepest first
+                try:
+                    directory.rmdir()
+                except OSError:
+                    break
+        raise
 
 
 def write_atomically(path, write):

@@ -207,7 +207,8 @@ def dask_results(client, plan, pending, address, timeout):
             if any(future.cancelled() for future in done):
                 raise DaskStopped(f"--dask: lost the scheduler at {address!r} (its variants "
                                   "were cancelled)")
-            yield from _labelled_results(plan, futures, done)
+            yield from _labelled_results(plan, futures, done,
+                                         fetch=lambda future: _fetch(future, address, timeout))
             remaining -= len(done)
             if remaining and not done:
                 since = _check_workers(client, address, timeout, since)
@@ -266,13 +267,24 @@ def quiet_dask_logs():
             logging.getLogger(name).setLevel(level)
 
 
-def _labelled_results(plan, futures, completed):
+def _fetch(future, address, timeout):
+    """A finished Dask future's result, fetched within ``timeout`` seconds."""
+    try:
+        return future.result(timeout=timeout)
+    except TimeoutError:
+        raise DaskStopped(f"--dask: a finished variant's results did not arrive from the "
+                          f"cluster at {address!r} within {timeout:g} s (--dask-timeout)") from None
+
+
+def _labelled_results(plan, futures, completed, fetch=lambda future: future.result()):
     """(variant index, arrays) of each future as it completes (either backend); a
     failed variant raises with its label."""
     for future in completed:
         index = futures[future]
         try:
-            arrays = future.result()
+            arrays = fetch(future)
+        except DaskStopped:
+            raise
         except Exception as error:
             raise _labelled(plan, index, error) from error
         yield index, arrays

@@ -30,6 +30,7 @@ import dataclasses
 import hashlib
 import json
 import os
+import re
 import tempfile
 from pathlib import Path
 
@@ -86,11 +87,27 @@ def create(path, plan):
     """Creates the sweep file with every chunk allocated (NaN), all or nothing.
 
     The caller holds the SweepLock and has removed the temporary files of a killed
-    creation (:func:`remove_stale_creations`). The file is linked into place only if ``path`` does not exist.
+    creation (:func:`remove_stale_creations`). The file is linked into place only if
+    ``path`` does not exist. An OS error (a full disk) is a one-line ConfigError.
     """
+    path = Path(path)
+    try:
+        _create(path, plan)
+    except OSError as error:
+        raise ConfigError(f"--out {str(path)!r}: cannot create it: {os_reason(error)}") from None
+
+
+def os_reason(error):
+    """An OSError in a few words; h5py's carry the errno inside a long text."""
+    found = re.search(r"errno = (\d+)", str(error))
+    if found:
+        return os.strerror(int(found.group(1)))
+    return first_line(error.strerror) if error.strerror else first_line(error)
+
+
+def _create(path, plan):
     import h5py
 
-    path = Path(path)
     handle, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}{_CREATING}")
     os.close(handle)
     try:
