@@ -95,3 +95,22 @@ def test_an_interrupted_write_leaves_no_partial_file(tmp_path):
     with pytest.raises(KeyboardInterrupt):
         write_atomically(target, write)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_temporaries_of_a_killed_command_are_removed_and_nothing_else(tmp_path):
+    out = tmp_path / "out"
+    killed = tmp_path / ".out.wbimp-tmp-k1ll3d"  # a SIGKILL while writing
+    killed.mkdir()
+    (killed / "a.txt").write_text("half")
+    (killed / ".b.txt.x7y8z9.txt").write_text("half")  # write_atomically's temporary
+    moving = tmp_path / ".out.wbimp-tmp-old-m0v1ng"  # killed while moving: the old output
+    (moving / "out").mkdir(parents=True)
+    (moving / "out" / "a.txt").write_text("previous")
+    users = tmp_path / ".out.wbimp-tmp-notes"  # not ours after all: a file we never write
+    users.mkdir()
+    (users / "notes.txt").write_text("mine")
+    with atomic_directory(out, NAMES, "test") as tmp:
+        (tmp / "a.txt").write_text("new")
+    assert sorted(os.listdir(tmp_path)) == sorted(["out", moving.name, users.name])
+    assert (moving / "out" / "a.txt").read_text() == "previous"
+    assert (users / "notes.txt").read_text() == "mine"
