@@ -8,9 +8,12 @@ failed variant raises with its label.
 
 import asyncio
 import contextlib
+import logging
 import multiprocessing
 import signal
+import sys
 import threading
+import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 
 from tqdm import tqdm
@@ -176,30 +179,112 @@ def _first_line(error):
     return text.splitlines()[0] if text else type(error).__name__
 
 
-def dask_results(client, plan, pending):
-    """Sends the variants to the scheduler of ``client``."""
+class DaskStopped(ConfigError):
+    """The Dask cluster cannot go on: no worker within the timeout, or the scheduler lost."""
+
+
+_POLL_S = 0.2  # how often a waiting sweep looks for results and workers
+
+
+def dask_results(client, plan, pending, address, timeout):
+    """Sends the variants to the scheduler of ``client``.
+
+    While the scheduler has no worker, says so once on stderr and waits at most
+    ``timeout`` seconds for one; then, or when the scheduler is lost, raises
+    DaskStopped (the results yielded so far are the caller's to keep).
+    """
     from distributed import as_completed as dask_as_completed
 
     futures = {
         client.submit(compute_variant, plan.scenarios[i], plan.config.exact, pure=False): i
         for i in pending
     }
+    completed = dask_as_completed(list(futures), loop=client.loop)
+    remaining, since = len(futures), (None, None)
     try:
-        yield from _labelled_results(
-            plan, futures, dask_as_completed(list(futures), loop=client.loop)
-        )
+        while remaining:
+            done = completed.next_batch(block=False)
+            if any(future.cancelled() for future in done):
+                raise DaskStopped(f"--dask: lost the scheduler at {address!r} (its variants "
+                                  "were cancelled)")
+            yield from _labelled_results(plan, futures, done,
+                                         fetch=lambda future: _fetch(future, address, timeout))
+            remaining -= len(done)
+            if remaining and not done:
+                since = _check_workers(client, address, timeout, since)
+                time.sleep(_POLL_S)
     except BaseException:
-        client.cancel(list(futures))
+        with contextlib.suppress(Exception):
+            client.cancel(list(futures))
         raise
 
 
-def _labelled_results(plan, futures, completed):
+def _check_workers(client, address, timeout, since):
+    """``since``, updated: when the scheduler's workers went missing, and when it stopped
+    answering (each None while it is not so); raises DaskStopped after ``timeout``."""
+    alone_since, silent_since = since
+    if client.status != "running":
+        raise DaskStopped(f"--dask: lost the scheduler at {address!r} (the client is "
+                          f"{client.status})")
+    now = time.monotonic()
+    try:
+        # The scheduler's own list: Client.scheduler_info() answers from a cache
+        # without workers when its query fails.
+        identity = client.sync(client.scheduler.identity, n_workers=-1)
+    except Exception as error:  # noqa: BLE001 (whatever a broken connection raises)
+        silent_since = now if silent_since is None else silent_since
+        if now - silent_since > timeout:
+            raise DaskStopped(f"--dask: the scheduler at {address!r} has not answered for "
+                              f"{timeout:g} s ({type(error).__name__})") from None
+        return alone_since, silent_since
+    if identity.get("workers"):
+        return None, None
+    if alone_since is None:
+        print(f"wbimp sweep: the scheduler at {address} has no worker; waiting up to "
+              f"{timeout:g} s (--dask-timeout) for one", file=sys.stderr, flush=True)
+        return now, None
+    if now - alone_since > timeout:
+        raise DaskStopped(f"--dask: no worker at the scheduler {address!r} for {timeout:g} s "
+                          "(--dask-timeout)")
+    return alone_since, None
+
+
+@contextlib.contextmanager
+def quiet_dask_logs():
+    """Keeps dask.distributed's own log records (a lost scheduler's reconnection
+    tracebacks, say) off stderr while the sweep's client runs: the sweep reports what
+    happened in one line of its own."""
+    # dask configures some of its loggers (the client's) with levels of their own.
+    names = ["distributed"] + [name for name in logging.root.manager.loggerDict
+                               if name.startswith("distributed.")]
+    levels = {name: logging.getLogger(name).level for name in names}
+    for name in names:
+        logging.getLogger(name).setLevel(logging.CRITICAL + 1)
+    try:
+        yield
+    finally:
+        for name, level in levels.items():
+            logging.getLogger(name).setLevel(level)
+
+
+def _fetch(future, address, timeout):
+    """A finished Dask future's result, fetched within ``timeout`` seconds."""
+    try:
+        return future.result(timeout=timeout)
+    except TimeoutError:
+        raise DaskStopped(f"--dask: a finished variant's results did not arrive from the "
+                          f"cluster at {address!r} within {timeout:g} s (--dask-timeout)") from None
+
+
+def _labelled_results(plan, futures, completed, fetch=lambda future: future.result()):
     """(variant index, arrays) of each future as it completes (either backend); a
     failed variant raises with its label."""
     for future in completed:
         index = futures[future]
         try:
-            arrays = future.result()
+            arrays = fetch(future)
+        except DaskStopped:
+            raise
         except Exception as error:
             raise _labelled(plan, index, error) from error
         yield index, arrays
