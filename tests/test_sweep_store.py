@@ -220,3 +220,16 @@ def test_saved_count_of_a_file_that_cannot_be_read_is_none(tmp_path):
     assert store.saved_count(tmp_path / "missing.h5") is None
     (tmp_path / "bad.h5").write_bytes(b"x" * 100)
     assert store.saved_count(tmp_path / "bad.h5") is None
+
+
+def test_an_unresolved_point_of_a_done_variant_reads_back_as_unresolved(plan, finished, tmp_path):
+    out = tmp_path / "sweep.h5"
+    out.write_bytes(finished[0])
+    arrays = {name: finished[1][name][2].copy() for name in store.RESULT_ARRAYS}
+    arrays["max_real_compensated"][1, 4] = np.nan  # what the validity guard leaves there
+    store.write_results(out, plan, [(2, arrays)], n_pending=1, show_progress=False)
+    data = read_sweep(out)
+    expected = np.zeros(data["max_real_compensated"].shape, dtype=bool)
+    expected[2, 1, 4] = True
+    np.testing.assert_array_equal(data["unresolved_compensated"], expected)
+    assert not data["unresolved_uncompensated"].any()

@@ -193,7 +193,10 @@ def text(value):
 def read_sweep(path):
     """The arrays of a sweep file, by dataset name (texts as lists of str).
 
-    ``done`` (n_variants,) marks the variants whose results are stored.
+    ``done`` (n_variants,) marks the variants whose results are stored, and
+    ``unresolved_uncompensated`` / ``unresolved_compensated`` (as in polemap.npz) the
+    points of a done variant that have no verdict: NaN in its stored map
+    (analysis/resolution.py).
     """
     import h5py
 
@@ -205,6 +208,9 @@ def read_sweep(path):
     data["scenarios"] = [text(s) for s in data["scenarios"]]
     data["inputs"] = [stored_inputs(s) for s in data["inputs"]]
     data["done"] = data["map_sha256"] != PENDING
+    for name in MAP_ARRAYS:
+        unresolved = "unresolved_" + name[len("max_real_"):]
+        data[unresolved] = np.isnan(data[name]) & data["done"][:, None, None]
     return data
 
 
