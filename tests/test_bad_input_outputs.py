@@ -177,6 +177,18 @@ def test_a_second_run_into_one_out_is_refused(tmp_path, capsys):
     assert not out.exists()
 
 
+@pytest.fixture
+def quiet_dask_profiler():
+    """An in-process Dask worker without its statistical profiler: the profiler's
+    thread walking the frames of a thread inside pydrake crashed the process
+    (a segfault in a Context's copy, about 1 run in 4; none in 5 without it)."""
+    import dask
+    import distributed  # noqa: F401 (its config defaults first, then the override)
+
+    with dask.config.set({"distributed.worker.profile.enabled": False}):
+        yield
+
+
 def sweep_in_thread(argv, seconds):
     """cli.main(argv) on a thread: (exit code or None if still running after seconds)."""
     outcome = {}
@@ -187,11 +199,12 @@ def sweep_in_thread(argv, seconds):
 
 
 def test_a_dask_sweep_without_workers_stops_and_resumes(sweep_file, tmp_path, capsys,
-                                                        in_process):
+                                                        in_process, quiet_dask_profiler):
     import distributed
 
     out = tmp_path / "o.h5"
-    with distributed.LocalCluster(n_workers=0, processes=False, dashboard_address=None) as cluster:
+    with distributed.LocalCluster(n_workers=0, threads_per_worker=2, processes=False,
+                                  dashboard_address=None) as cluster:
         argv = ["sweep", str(sweep_file), "--out", str(out), "--dask", cluster.scheduler_address,
                 "--dask-timeout", "1"]
         assert sweep_in_thread(argv, 60) == 2
@@ -221,7 +234,8 @@ def _first_variant_now(scenario_yaml, exact=False):
 
 
 def test_a_lost_dask_scheduler_stops_with_what_is_saved(sweep_file, tmp_path, capsys,
-                                                        monkeypatch, in_process):
+                                                        monkeypatch, in_process,
+                                                        quiet_dask_profiler):
     import distributed
 
     monkeypatch.setattr(backends, "compute_variant", _first_variant_now)

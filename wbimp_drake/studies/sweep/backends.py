@@ -20,9 +20,15 @@ from tqdm import tqdm
 
 from wbimp_drake.common.errors import ConfigError
 
+# A Dask worker with several threads runs tasks side by side in one process; two
+# closed loops linearized at once on two threads crash pydrake (a segfault in a
+# context's copy was seen). One variant at a time per process.
+_ONE_VARIANT_AT_A_TIME = threading.Lock()
+
 
 def compute_variant(scenario_yaml, exact=False):
-    """One variant's pole maps, from its resolved scenario (the workers' task).
+    """One variant's pole maps, from its resolved scenario (the workers' task); one
+    at a time in a process, whatever its number of threads.
 
     Returns:
         PoleMap.arrays() of the variant: grid axes, both maps, stiffness, tolerance.
@@ -32,8 +38,9 @@ def compute_variant(scenario_yaml, exact=False):
     from wbimp_drake.analysis.polemap import compute_polemap
     from wbimp_drake.scenario.schema import Scenario
 
-    scenario = yaml_load_typed(schema=Scenario, data=scenario_yaml).validate()
-    return compute_polemap(scenario, exact=exact, show_progress=False).arrays()
+    with _ONE_VARIANT_AT_A_TIME:
+        scenario = yaml_load_typed(schema=Scenario, data=scenario_yaml).validate()
+        return compute_polemap(scenario, exact=exact, show_progress=False).arrays()
 
 
 def _labelled(plan, index, error):
