@@ -20,7 +20,7 @@ def test_a_complete_record_has_no_problem():
 @pytest.mark.parametrize("change, problem", [
     ({"kind": "regression check"}, "kind 'regression check' is not one of"),
     ({"quote": None}, "a paper claim needs the paper's place"),
-    ({"quote": "/work/shared/seed/paper.txt"}, "a paper claim needs the paper's place"),
+    ({"quote": "seed/paper.txt"}, "a paper claim needs the paper's place"),
     ({"tolerance": 1.5}, "tolerance 1.5 is not narrower than the paper's 1.5"),
     ({"paper": None}, "tolerance 0.75 is not narrower than the paper's None"),
     ({"ours": 2.51}, "holds with 2.51, outside 1.5 +/- 0.75"),
