@@ -3,6 +3,7 @@
 import dataclasses
 import json
 import types
+from pathlib import Path
 
 import pytest
 
@@ -87,6 +88,16 @@ def test_reproduce_writes_the_claims_of_every_section_in_order(tmp_path, stand_i
     # The last line names the claim that failed and says where the page is.
     assert "; failed: lag_entries_claim; open " in last_line
     assert last_line.endswith(str(tmp_path / "out" / "index.html"))
+
+
+def test_the_last_line_names_a_claim_failing_in_several_groups_once():
+    groups = [{"claims": [{"name": "e1_tcp_error", "holds": False}, {"name": "ok", "holds": True}]},
+              {"claims": [{"name": "e1_tcp_error", "holds": False}, {"name": "e3", "holds": False}]}]
+    line = run.outcome_line(groups, Path("out"), 12.0)
+    assert line == ("wrote out: claims held in 0 of 2 result groups (12 s); "
+                    "failed: e1_tcp_error (x2), e3; open out/index.html")
+    held = [{"claims": [{"name": "ok", "holds": True}]}]
+    assert run.outcome_line(held, Path("out"), 1.0).endswith("every claim held; open out/index.html")
 
 
 def test_an_invalid_manifest_writes_nothing(tmp_path, stand_ins):

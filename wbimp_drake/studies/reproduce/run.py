@@ -1,6 +1,7 @@
 """The driver of ``wbimp reproduce``: runs a manifest's studies side by side, checks
 their claims, writes claims.json and index.html."""
 
+import collections
 import dataclasses
 import json
 import os
@@ -63,8 +64,11 @@ def outcome_line(claims, out_dir, elapsed):
     """The reproduction's last line: how many result groups held, the claims that
     failed by name, and where the page is."""
     held = sum(all(claim["holds"] for claim in group["claims"]) for group in claims)
-    failed = [claim["name"] for group in claims for claim in group["claims"] if not claim["holds"]]
-    verdict = f"failed: {', '.join(failed)}" if failed else "every claim held"
+    failed = collections.Counter(
+        claim["name"] for group in claims for claim in group["claims"] if not claim["holds"])
+    # A claim checked on several platforms is named once, with the number of its failures.
+    named = [name if count == 1 else f"{name} (x{count})" for name, count in failed.items()]
+    verdict = f"failed: {', '.join(named)}" if failed else "every claim held"
     return (f"wrote {out_dir}: claims held in {held} of {len(claims)} result groups ({elapsed:.0f} s); "
             f"{verdict}; open {out_dir / 'index.html'}")
 
