@@ -10,9 +10,8 @@ from pathlib import Path
 import pytest
 
 from pydrake.geometry import GeometrySet, Role
-from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
-from pydrake.systems.framework import DiagramBuilder
 
+from robot_runs import scene_plant
 from wbimp_drake import cli
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.loop.closed_loop import build_closed_loop
@@ -21,7 +20,7 @@ from wbimp_drake.robot import parsing
 from wbimp_drake.robot import posture_check
 from wbimp_drake.robot import tcp_check
 from wbimp_drake.robot import visual_faults
-from wbimp_drake.robot.model import RobotConfig, RobotPlants, add_robot
+from wbimp_drake.robot.model import RobotConfig, RobotPlants
 from wbimp_drake.robot.parsing import RobotBaseConfig
 from wbimp_drake.scenario.schema import preset
 
@@ -78,14 +77,6 @@ def assert_one_line_refusal(capsys, argv, match):
     assert match in err[0], err[0]
 
 
-def _scene_plant(config):
-    """A plant with a SceneGraph, as the studies make it: the visuals are parsed too."""
-    builder = DiagramBuilder()
-    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
-    add_robot(plant, config)
-    plant.Finalize()
-    return plant, scene_graph
-
 
 def _visuals(scene_graph):
     inspector = scene_graph.model_inspector()
@@ -99,7 +90,7 @@ def test_kinova_material_defined_twice_loads_for_the_studies_with_a_warning(monk
     monkeypatch.setattr(parsing, "_REPORTS", {})
     config = RobotConfig(model=KINOVA, base=RobotBaseConfig(kind="planar", link="base"),
                          base_joints=[], tcp_frame="j2s6s200_end_effector")
-    plant, scene_graph = _scene_plant(config)
+    plant, scene_graph = scene_plant(config)
     assert plant.num_positions() == 9
     assert len(_visuals(scene_graph)) > 6  # every link is still drawn
     warnings = parsing.load_report(config).warnings
@@ -111,7 +102,7 @@ def test_a_missing_visual_mesh_is_left_out_of_the_drawing_with_a_warning(monkeyp
     model = arm(tmp_path, '<link name="tcp"/>',
                 '<link name="tcp">\n  <visual><geometry><mesh filename="meshes/gone.obj"/></geometry>'
                 '</visual>\n  <visual><geometry><box size="0.1 0.1 0.1"/></geometry></visual>\n</link>')
-    _, scene_graph = _scene_plant(robot(model))
+    _, scene_graph = scene_plant(robot(model))
     assert len(_visuals(scene_graph)) == 1  # the box, not the missing mesh
     (warning,) = [w for w in parsing.load_report(robot(model)).warnings if "gone.obj" in w]
     assert "link 'tcp' is not drawn" in warning

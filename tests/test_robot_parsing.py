@@ -6,14 +6,14 @@ import numpy as np
 import pytest
 
 from pydrake.geometry import GeometrySet, Role
-from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
+from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import PrismaticJoint, RevoluteJoint, SpatialInertia
-from pydrake.systems.framework import DiagramBuilder
 
+from robot_runs import scene_plant
 from wbimp_drake.analysis.polemap import compute_polemap
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.robot import joint_edits, parsing
-from wbimp_drake.robot.model import RobotConfig, RobotPlants, add_robot
+from wbimp_drake.robot.model import RobotConfig, RobotPlants
 from wbimp_drake.robot.parsing import RobotBaseConfig
 from wbimp_drake.scenario.schema import GridConfig, Scenario, load_scenario
 
@@ -103,23 +103,15 @@ def test_repaired_inertia_is_reported_before_and_after():
     np.testing.assert_allclose(repair["after"]["mass"], 20.0, rtol=1e-12)
 
 
-def _scene_plant(config):
-    """A plant with a SceneGraph, so that visual meshes are resolved."""
-    builder = DiagramBuilder()
-    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
-    add_robot(plant, config)
-    plant.Finalize()
-    return plant, scene_graph
-
 
 def test_another_packages_uris_resolve_through_robot_packages(tmp_path, monkeypatch):
     monkeypatch.setenv("WBIMP_MESH_CACHE", str(tmp_path))
     with pytest.raises(ConfigError, match="fixture_meshes.*robot.packages"):
-        _scene_plant(fixture_robot("other_package"))
+        scene_plant(fixture_robot("other_package"))
     config = fixture_robot(
         "other_package", packages={"fixture_meshes": str(FIXTURES / "fixture_meshes")}
     )
-    plant, _ = _scene_plant(config)
+    plant, _ = scene_plant(config)
     assert plant.num_positions() == 6
     with pytest.raises(ConfigError, match=r"robot.packages\['x'\]: no such folder"):
         RobotPlants(fixture_robot("other_package", packages={"x": "/no/such/folder"}))
@@ -133,7 +125,7 @@ def test_installed_description_packages_are_found():
 
 def test_stl_meshes_load_without_collision_geometry_and_convert_for_meshcat(tmp_path, monkeypatch):
     monkeypatch.setenv("WBIMP_MESH_CACHE", str(tmp_path))
-    _, scene_graph = _scene_plant(fixture_robot("stl_meshes"))
+    _, scene_graph = scene_plant(fixture_robot("stl_meshes"))
     inspector = scene_graph.model_inspector()
     frames = GeometrySet(inspector.GetAllFrameIds())
     assert not inspector.GetGeometryIds(frames, Role.kProximity)

@@ -1,12 +1,10 @@
 """Two stock arms of example-robot-data on a planar base, from YAML only: Panda,
 whose fingers <mimic> each other, and UR5, whose URDF welds it to `world`."""
 
-import json
-
 import numpy as np
 import pytest
 
-from wbimp_drake import cli
+from robot_runs import short_run_summary
 from wbimp_drake.analysis.polemap import compute_polemap
 from wbimp_drake.robot import parsing
 from wbimp_drake.robot.model import RobotPlants
@@ -38,11 +36,7 @@ SHORT = {
 
 @pytest.mark.parametrize("name", sorted(SHORT))
 def test_their_experiments_run(tmp_path, capsys, name):
-    out = tmp_path / "run"
-    overrides = [f"--set={item}" for item in ["simulation.duration=0.3", *SHORT[name]]]
-    code = cli.main(["run", str(shipped_scenario(name)), "--no-html", "--out", str(out), *overrides])
-    assert code == 0, capsys.readouterr().err
-    summary = json.loads((out / "summary.json").read_text())
+    summary = short_run_summary(tmp_path / "run", capsys, name, SHORT[name])
     assert summary["all_finite"] and not summary["diverged"]
 
 

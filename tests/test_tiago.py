@@ -1,10 +1,9 @@
 """TIAGo, the second robot, from the stock example-robot-data URDF (issue 12)."""
 
-import json
-
 import numpy as np
 import pytest
 
+from robot_runs import short_run_summary
 from wbimp_drake import cli
 from wbimp_drake.analysis.polemap import compute_polemap
 from wbimp_drake.robot.model import RobotPlants
@@ -45,10 +44,7 @@ SHORT = {
 @pytest.mark.parametrize("name", sorted(SHORT))
 def test_tiagos_scenarios_run(tmp_path, capsys, name):
     out = tmp_path / "run"
-    overrides = [f"--set={item}" for item in ["simulation.duration=0.3", *SHORT[name]]]
-    code = cli.main(["run", str(shipped_scenario(name)), "--no-html", "--out", str(out), *overrides])
-    assert code == 0, capsys.readouterr().err
-    summary = json.loads((out / "summary.json").read_text())
+    summary = short_run_summary(out, capsys, name, SHORT[name])
     assert summary["all_finite"] and not summary["diverged"]
     assert summary["model_load"]["locked_joints"][:2] == ["wheel_right_joint", "wheel_left_joint"]
     assert any("safety_controller" in w for w in summary["model_load"]["warnings"])

@@ -63,6 +63,27 @@ def _add_sweep_arguments(parser):
     _add_max_points_argument(parser, "largest grid N_m x N_d of one variant")
 
 
+def _add_robot_arguments(parser):
+    parser.add_argument("scenario", help="scenario YAML (see diagrams/)")
+    parser.add_argument("--json", action="store_true", help="print the report as JSON")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a scenario field, e.g. --set robot.tcp_frame=arm_7_link")
+    parser.add_argument("--suggest-posture", action="store_true",
+                        help="find a posture within the position limits that holds itself "
+                        "against gravity; print it as a robot.posture_by_joint block")
+    parser.add_argument("--effort-fraction", type=float, default=0.5, metavar="F",
+                        help="with --suggest-posture: the largest gravity torque as a share of "
+                        "each torque limit (default: 0.5)")
+    parser.add_argument("--min-manipulability", type=float, default=1e-3, metavar="W",
+                        help="with --suggest-posture: the smallest manipulability of the "
+                        "TCP in the axes the impedance commands (default: 0.001)")
+    parser.add_argument("--tcp-at", metavar="X,Y,Z",
+                        help="with --suggest-posture: the TCP's position in the world (m)")
+    parser.add_argument("--write", metavar="PATH",
+                        help="with --suggest-posture: write the scenario at the posture to PATH "
+                        "instead of printing the block")
+
+
 def make_parser():
     parser = _OneLineParser(
         prog="wbimp",
@@ -88,24 +109,7 @@ def make_parser():
     robot = commands.add_parser(
         "robot", help="the robot as the toolkit sees it: coordinates in order, limits, frames, "
         "masses, gravity torques, manipulability, fastest closed-loop pole")
-    robot.add_argument("scenario", help="scenario YAML (see diagrams/)")
-    robot.add_argument("--json", action="store_true", help="print the report as JSON")
-    robot.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                       help="override a scenario field, e.g. --set robot.tcp_frame=arm_7_link")
-    robot.add_argument("--suggest-posture", action="store_true",
-                       help="find a posture within the position limits that holds itself "
-                       "against gravity; print it as a robot.posture_by_joint block")
-    robot.add_argument("--effort-fraction", type=float, default=0.5, metavar="F",
-                       help="with --suggest-posture: the largest gravity torque as a share of "
-                       "each torque limit (default: 0.5)")
-    robot.add_argument("--min-manipulability", type=float, default=1e-3, metavar="W",
-                       help="with --suggest-posture: the smallest manipulability of the "
-                       "TCP in the axes the impedance commands (default: 0.001)")
-    robot.add_argument("--tcp-at", metavar="X,Y,Z",
-                       help="with --suggest-posture: the TCP's position in the world (m)")
-    robot.add_argument("--write", metavar="PATH",
-                       help="with --suggest-posture: write the scenario at the posture to PATH "
-                       "instead of printing the block")
+    _add_robot_arguments(robot)
     from wbimp_drake.studies.tune import add_margin_arguments
 
     add_margin_arguments(commands.add_parser(
