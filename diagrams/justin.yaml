@@ -1,5 +1,5 @@
 # Rollin' Justin with the gains of Table 3 (Dietrich et al. 2016, Sect. 5): the
-# preset of `--model justin` and of the experiment files (preset: justin).
+# built-in scenario of `--model justin`, which the experiment files extend.
 #   wbimp polemap --model justin --out out/justin_map
 description: "Rollin' Justin, Table 3 gains"
 robot:

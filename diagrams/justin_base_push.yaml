@@ -3,7 +3,7 @@
 # (the paper's Justin has no sensor for it), so the platform's velocity loop rejects
 # the push: the base resists. Compare justin_base_push_observer.yaml.
 #   wbimp run diagrams/justin_base_push.yaml --out out/base_push
-preset: justin
+extends: justin.yaml
 description: "Base push (30 N, 1 s), no momentum observer: the base resists"
 base_push:
   force: [30.0, 0.0, 0.0]

@@ -3,7 +3,7 @@
 # hand point (control/operator_hand.py): the displacement is the hand's, the force
 # is what the robot resists with.
 #   wbimp run diagrams/justin_e2.yaml --out out/e2
-preset: justin
+extends: justin.yaml
 description: "E2: the operator's hand moves the TCP about 4 cm, then lets go"
 operator_hand:
   stiffness: 4000.0   # N/m: a firm grip, 4x the TCP stiffness of Table 3

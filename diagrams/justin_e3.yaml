@@ -5,7 +5,7 @@
 # robot reached the 230 Nm torso-pitch limit within 1.5 s.
 #   wbimp run diagrams/justin_e3.yaml --out out/e3
 #   wbimp run diagrams/justin_e3.yaml --set impedance.compensation=false --out out/e3_off
-preset: justin
+extends: justin.yaml
 description: "E3: critical admittance diag(3, 3, 1), diag(21, 21, 7)"
 admittance:
   mass: [3.0, 3.0, 1.0]

@@ -25,7 +25,7 @@ import time
 import numpy as np
 
 from wbimp_drake.analysis.polemap import AdmittanceSweep, compute_polemap
-from wbimp_drake.scenario.schema import preset
+from wbimp_drake.scenario.loading import preset
 
 
 def main():

@@ -46,7 +46,7 @@ import numpy as np
 
 from wbimp_drake.common.jit_cache import BACKGROUND_VARIABLE
 from wbimp_drake.loop.simulation import simulate
-from wbimp_drake.scenario.schema import load_scenario, shipped_scenario
+from wbimp_drake.scenario.loading import load_scenario, shipped_scenario
 
 CASES = {"e1_ideal": ("justin_e1.yaml", "ideal"), "e1_type12": ("justin_e1.yaml", "type12")}
 

@@ -30,7 +30,7 @@ from pydrake.systems.primitives import Adder
 from wbimp_drake.loop.closed_loop import build_closed_loop
 from wbimp_drake.robot.model import add_robot
 from wbimp_drake.platforms.type12.systems import Type12VelocityController
-from wbimp_drake.scenario.schema import load_scenario, shipped_scenario
+from wbimp_drake.scenario.loading import load_scenario, shipped_scenario
 
 
 def best_microseconds(evaluate, states, repeats):

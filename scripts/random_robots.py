@@ -46,7 +46,7 @@ def save_counterexample(out, scenario_yaml, label):
 
 
 def main(argv=None):
-    from wbimp_drake.analysis.robustness import random_robot_plan, random_robot_results
+    from wbimp_drake.studies.robustness import random_robot_plan, random_robot_results
 
     args = parse_arguments(argv)
     out = Path(args.out).expanduser().resolve()

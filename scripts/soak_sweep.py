@@ -42,7 +42,7 @@ import h5py
 import numpy as np
 
 BASE = """\
-preset: linear3dof
+extends: linear3dof
 robot:
   model: robot.urdf
 polemap:

@@ -8,7 +8,7 @@ import pytest
 STIFFNESSES = [0.5, 1.0, 2.0, 5.0]
 # A 7 x 6 grid keeps each 3-DOF variant at a few milliseconds.
 BASE_SCENARIO = """\
-preset: linear3dof
+extends: linear3dof
 polemap:
   m_adm: {lo: 0.05, hi: 5.0, n: 7, log: true}
   d_adm: {lo: 0.05, hi: 5.0, n: 6, log: true}

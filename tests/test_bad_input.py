@@ -80,7 +80,7 @@ POLEMAP_CASES = [
     (["--m-adm", "0.1:1:0"], "--m-adm.n must be a whole number >= 1, got 0"),
     (["--stiffness=-2"], "--stiffness must be a finite number > 0, got -2.0"),
     (["--stiffness", "soft"], "--stiffness must be a number, got 'soft'"),
-    (["--model", "robby"], "--model / preset must be one of justin, linear3dof, got 'robby'"),
+    (["--model", "robby"], "--model must be one of justin, linear3dof, got 'robby'"),
     (["--set", "impedance.stiffness=[.nan]"], "impedance.stiffness[0] must be finite, got nan"),
     (["--set", "platform.lag.bandwidth=0"], "platform.lag.bandwidth must be a finite number > 0, got 0.0"),
     (["--set", "polemap.marginal_tolerance=-1"],
@@ -95,7 +95,7 @@ POLEMAP_CASES = [
       "simulation.control_period=1e300", "--set", "simulation.duration=1e300"],
      "simulation.control_period = 1e+300 s: polemap.sampled resolves no point"),
     (["--set", "extends=other.yaml"], "--set extends: extends is read when the scenario file loads"),
-    (["--set", "preset=justin"], "--set preset: preset is read when the scenario file loads"),
+    (["--set", "preset=justin"], "unknown scenario key 'preset' (known: description, extends,"),
     (["--set", "description=x\nrobot: {model: y.urdf}"], "--set description: a value must be one line"),
     (["--set", "push.force=[" + ", ".join(["0.0"] * 30000) + "]"],
      "push.force must have 3 entries, got 30000: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, ...]"),
@@ -119,7 +119,8 @@ FILE_CASES = [
     ("- 1\n- 2\n", "a scenario file must be a mapping, got [1, 2]"),
     ("admittance:\n  mass: [1\n", "not valid YAML"),
     ("admittance:\n  mass: heavy\n", "a value has the wrong type"),
-    ("preset: robby\n", "--model / preset must be one of justin, linear3dof, got 'robby'"),
+    ("preset: justin\n", "preset: is replaced by extends: (write extends: justin)"),
+    ("extends: robby\n", "extends: no such file"),
     ("study: platform\nrobot:\n  model: x.urdf\n", "unknown scenario key 'robot'"),
 ]
 

@@ -22,7 +22,7 @@ from wbimp_drake.robot import tcp_check
 from wbimp_drake.robot import visual_faults
 from wbimp_drake.robot.model import RobotConfig, RobotPlants
 from wbimp_drake.robot.parsing import RobotBaseConfig
-from wbimp_drake.scenario.schema import preset
+from wbimp_drake.scenario.loading import preset
 
 FIXTURES = Path(__file__).parent / "fixtures"
 NO_BASE = (FIXTURES / "no_base.urdf").read_text()

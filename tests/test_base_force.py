@@ -1,4 +1,5 @@
-"""The exact base force (platforms/base_force.py) on a robot with URDF joint damping."""
+"""The exact base force (platforms/base_force.py) on a robot with URDF joint damping,
+and the plant bias it is solved from (robot/dynamics.py)."""
 
 import numpy as np
 import pytest
@@ -9,9 +10,9 @@ import damped_arm
 from wbimp_drake.common.scalars import float_values
 from wbimp_drake.loop.closed_loop import build_closed_loop
 from wbimp_drake.analysis.stability import closed_loop_poles
-from wbimp_drake.platforms.base_force import generalized_bias
 from wbimp_drake.platforms.ideal import IdealPlatform, IdealPlatformConfig
 from wbimp_drake.platforms.lag import LagPlatform, LagPlatformConfig
+from wbimp_drake.robot.dynamics import generalized_bias
 from wbimp_drake.robot.model import RobotPlants
 
 Q = np.array([0.2, 0.6, 0.7])

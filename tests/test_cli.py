@@ -47,14 +47,30 @@ def test_polemap_on_the_lag_platform_from_the_command_line(tmp_path):
             np.testing.assert_allclose(data[key], [[expected]], atol=1e-9)
 
 
-def test_the_map_title_names_the_platform():
-    from wbimp_drake.scenario.schema import Scenario
+@pytest.mark.parametrize("overrides, title", [
+    ((), ": K = [1], ideal platform"),
+    (("platform.kind=lag", "platform.lag.delay=0.1"), ": K = [1], lag platform (20 rad/s, 0.1 s delay)"),
+])
+def test_the_map_title_names_the_platform(tmp_path, monkeypatch, overrides, title):
+    from wbimp_drake.output import plots
 
-    scenario = Scenario()
-    assert cli._map_title(scenario).endswith(": K = [1], ideal platform")
-    scenario.platform.kind = "lag"
-    scenario.platform.lag.delay = 0.1
-    assert cli._map_title(scenario).endswith(": K = [1], lag platform (20 rad/s, 0.1 s delay)")
+    titles = []
+    monkeypatch.setattr(plots, "plot_polemap", lambda polemap, path, *, title, markers: titles.append(title)
+                        or open(path, "wb").close())
+    sets = [arg for override in overrides for arg in ("--set", override)]
+    code = cli.main(["polemap", *sets, "--m-adm", "1:1:1", "--d-adm", "1:1:1", "--out", str(tmp_path / "o")])
+    assert code == 0 and len(titles) == 1 and titles[0].endswith(title)
+
+
+def test_the_package_runs_as_the_command_line():
+    """wbimp_drake.__main__: ``python -m wbimp_drake`` is ``wbimp``; the background
+    warm-up runs its ``warm-up`` command so (common/jit_cache.py)."""
+    from wbimp_drake.common import jit_cache
+
+    command = jit_cache.warm_up_command()
+    result = subprocess.run([*command, "--help"], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.startswith("usage: wbimp warm-up")
 
 
 @pytest.mark.parametrize(
@@ -68,7 +84,7 @@ def test_the_map_title_names_the_platform():
         (["--m-adm", "0.05:5"], "wbimp polemap: error: --m-adm must be LO:HI:N, got '0.05:5'"),
         (["--d-adm=-1:5:3"], "wbimp polemap: error: --d-adm.lo must be a finite number > 0, got -1.0"),
         (["--stiffness=-2"], "wbimp polemap: error: --stiffness must be a finite number > 0, got -2.0"),
-        (["--model", "robby"], "wbimp polemap: error: --model / preset must be one of justin, linear3dof, got 'robby'"),
+        (["--model", "robby"], "wbimp polemap: error: --model must be one of justin, linear3dof, got 'robby'"),
         (["--bogus"], "wbimp: error: unrecognized arguments: --bogus (see --help)"),
     ],
 )

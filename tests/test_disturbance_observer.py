@@ -21,7 +21,8 @@ from wbimp_drake.platforms.disturbance_observer import (
     DisturbanceObserverConfig,
     observer_law,
 )
-from wbimp_drake.scenario.schema import Scenario, load_scenario, shipped_scenario
+from wbimp_drake.scenario.loading import load_scenario, shipped_scenario
+from wbimp_drake.scenario.schema import Scenario
 
 
 def _scenario(kind="lag", bandwidth=5.0, observer=0.0, delay=0.0, base=None):

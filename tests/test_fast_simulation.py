@@ -25,7 +25,7 @@ from wbimp_drake.platforms.type12 import velocity_law as numpy_law
 from wbimp_drake.platforms.type12 import velocity_law_kernels as kernels
 from wbimp_drake.platforms.type12.config import Type12Config
 from wbimp_drake.robot.model import RobotPlants
-from wbimp_drake.scenario.schema import load_scenario, shipped_scenario
+from wbimp_drake.scenario.loading import load_scenario, shipped_scenario
 
 # Short runs that reach each experiment's disturbance (E1's trajectory starts at
 # 0.5 s, E2's pull at 0.5 s, E3's touch at 0.3 s).
@@ -427,7 +427,7 @@ def test_fast_diagram_starts_as_todays(justin):
 # The fields build_fast_simulation simulates as the Drake loop does, or refuses in
 # fast_path_unsupported (falling back to the Drake loop).
 FAST_PATH_DECIDED = {
-    "Scenario": {"description", "preset", "extends", "study", "robot", "admittance", "impedance",
+    "Scenario": {"description", "extends", "study", "robot", "admittance", "impedance",
                  "platform", "polemap", "simulation", "tcp_motion", "push", "operator_hand",
                  "base_push", "momentum_observer"},
     "ImpedanceConfig": {"translation_axes", "rotation", "stiffness", "damping", "damping_ratio",

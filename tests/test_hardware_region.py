@@ -13,7 +13,7 @@ from wbimp_drake.platforms.presets import PLATFORM_PRESETS, platform_overrides
 from wbimp_drake.scenario.loading import shipped_scenario
 from wbimp_drake.studies.reproduce import MANIFEST
 from wbimp_drake.studies.reproduce import hardware_region as region
-from wbimp_drake.studies.reproduce.manifest import scenario_file
+from wbimp_drake.studies.reproduce.shipped import scenario_file
 from wbimp_drake.studies.sweep import load_sweep_config, run_sweep
 
 CRITERIA = region.RegionCriteria()

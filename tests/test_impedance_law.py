@@ -20,7 +20,7 @@ from wbimp_drake.control.damping import modal_damping
 from wbimp_drake.control.impedance import WholeBodyImpedanceController
 from wbimp_drake.control.impedance_config import ImpedanceConfig, ImpedanceLawSetup
 from wbimp_drake.robot.model import RobotPlants
-from wbimp_drake.scenario.schema import preset
+from wbimp_drake.scenario.loading import preset
 
 
 def random_quaternion(rng):

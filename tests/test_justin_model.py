@@ -393,7 +393,7 @@ def test_the_reference_base_offset_would_hide_the_e3_instability(tmp_path):
     import importlib.util
 
     from wbimp_drake.loop.closed_loop import build_closed_loop
-    from wbimp_drake.scenario.schema import load_scenario, shipped_scenario
+    from wbimp_drake.scenario.loading import load_scenario, shipped_scenario
     from wbimp_drake.analysis.stability import closed_loop_poles
 
     spec = importlib.util.spec_from_file_location(

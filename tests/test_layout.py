@@ -26,6 +26,9 @@ TEST_MODULE_OF = {
     "studies/whole_body_run.py": "test_simulation.py",
     "loop/recording.py": "test_simulation_recording.py",
     "output/files.py": "test_output_files.py",
+    "__main__.py": "test_cli.py",
+    # Tested through the commands that read their arguments (wbimp polemap, margins, tune).
+    "scenario/command_line.py": "test_cli.py",
     # Tested with the compiled simulation path they serve (kernels against numpy).
     "control/fast_controller.py": "test_fast_simulation.py",
     "platforms/prescribed_base.py": "test_fast_simulation.py",
@@ -33,6 +36,9 @@ TEST_MODULE_OF = {
     # The reproduction sections' runs, tested with the systems they study.
     "studies/reproduce/observers.py": "test_momentum_observer.py",
     "studies/reproduce/maps.py": "test_reproduce_manifest.py",
+    "studies/reproduce/shipped.py": "test_reproduce_manifest.py",
+    # The plant bias, tested with the base force solved from it.
+    "robot/dynamics.py": "test_base_force.py",
     # The checks a bad robot meets, tested with the bad robots.
     "robot/joint_edits.py": "test_robot_parsing.py",
     "robot/mass_check.py": "test_bad_input_robots.py",
@@ -45,7 +51,7 @@ TEST_MODULE_OF = {
 }
 
 # Mapped modules whose test drives them through the command line.
-VIA_CLI = {"studies/platform_run.py"}
+VIA_CLI = {"studies/platform_run.py", "scenario/command_line.py"}
 
 
 def _library_modules():

@@ -15,7 +15,7 @@ from wbimp_drake.analysis.margins import (
     pade_delay_margin,
 )
 from wbimp_drake.analysis.stability import analyze
-from wbimp_drake.scenario.schema import preset
+from wbimp_drake.scenario.loading import preset
 
 from linear3dof_analytic import D_QQ, J_Q, M_QQ, M_QR
 

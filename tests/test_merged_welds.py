@@ -8,7 +8,7 @@ from pydrake.multibody.tree import BallRpyJoint, JacobianWrtVariable, RevoluteJo
 
 from wbimp_drake.robot.merged_welds import merge_welded_bodies
 from wbimp_drake.robot.model import RobotConfig, RobotPlants
-from wbimp_drake.scenario.schema import load_scenario, shipped_scenario
+from wbimp_drake.scenario.loading import load_scenario, shipped_scenario
 
 LINK = '<link name="{0}"><inertial><origin xyz="{1}" rpy="{2}"/><mass value="{3}"/>' \
        '<inertia ixx="0.02" ixy="0.001" ixz="0" iyy="0.025" iyz="0.001" izz="0.015"/></inertial></link>'

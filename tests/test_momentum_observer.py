@@ -95,7 +95,7 @@ def test_bad_base_push_names_the_field():
 
 
 def _justin_base_push(gain, duration):
-    from wbimp_drake.scenario.schema import load_scenario, shipped_scenario
+    from wbimp_drake.scenario.loading import load_scenario, shipped_scenario
 
     scenario = load_scenario(shipped_scenario("justin_base_push.yaml"))
     scenario.momentum_observer.gain = gain

@@ -25,7 +25,8 @@ from wbimp_drake.analysis.polemap import compute_polemap
 from wbimp_drake.control import impedance_law
 from wbimp_drake.scenario.overrides import apply_overrides
 from wbimp_drake.studies.reproduce import claims
-from wbimp_drake.studies.reproduce.manifest import MANIFEST, scenario_file, sweep_variants
+from wbimp_drake.studies.reproduce.manifest import MANIFEST
+from wbimp_drake.studies.reproduce.shipped import scenario_file, sweep_variants
 from wbimp_drake.studies.reproduce.maps import admittance_verdicts
 
 ORIGINAL = impedance_law.UPPER_BODY_TORQUE

@@ -23,8 +23,8 @@ from wbimp_drake.platforms.base_trajectories import (
     BaseTrajectorySource,
 )
 from wbimp_drake.common.errors import ConfigError
-from wbimp_drake.studies.whole_body_run import apply_overrides
-from wbimp_drake.scenario.schema import load_scenario, shipped_scenario
+from wbimp_drake.scenario.overrides import apply_overrides
+from wbimp_drake.scenario.loading import load_scenario, shipped_scenario
 
 # Scenario file, and the --set overrides that keep its test short.
 RUNS = {

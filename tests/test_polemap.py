@@ -39,7 +39,7 @@ def test_fast_map_matches_the_analytic_model(stiffness):
     ("justin", (0.5, 30.0), (1.0, 100.0), (4, 3)),
 ])
 def test_exact_and_fast_paths_agree_on_a_random_subgrid(model, m_range, d_range, shape):
-    from wbimp_drake.scenario.schema import preset
+    from wbimp_drake.scenario.loading import preset
 
     rng = np.random.default_rng(7)
     m_values = np.sort(rng.uniform(*m_range, shape[0]))
@@ -77,7 +77,7 @@ def test_single_point_grid():
 @pytest.mark.parametrize("model", ["linear3dof", "justin"])
 def test_fast_path_poles_equal_linearize_per_point(model):
     """Issue 5's equivalence: sorted poles to 1e-9 and identical verdicts."""
-    from wbimp_drake.scenario.schema import preset
+    from wbimp_drake.scenario.loading import preset
     from wbimp_drake.analysis.stability import classify
 
     scenario = preset(model)

@@ -7,7 +7,7 @@ from wbimp_drake import cli
 from wbimp_drake.robot import parsing
 from wbimp_drake.robot.model import RobotPlants
 from wbimp_drake.robot.rerooting import world_weld
-from wbimp_drake.scenario.schema import load_scenario, shipped_scenario
+from wbimp_drake.scenario.loading import load_scenario, shipped_scenario
 
 UR5_ARM = ("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint",
            "wrist_1_joint", "wrist_2_joint", "wrist_3_joint")

@@ -15,7 +15,8 @@ from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.robot import joint_edits, parsing
 from wbimp_drake.robot.model import RobotConfig, RobotPlants
 from wbimp_drake.robot.parsing import RobotBaseConfig
-from wbimp_drake.scenario.schema import GridConfig, Scenario, load_scenario
+from wbimp_drake.scenario.loading import load_scenario
+from wbimp_drake.scenario.schema import GridConfig, Scenario
 
 FIXTURES = Path(__file__).parent / "fixtures"
 POSTURE = {"shoulder_pitch_joint": 0.6, "elbow_joint": 0.9}

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from wbimp_drake.analysis.polemap import compute_polemap
-from wbimp_drake.analysis.robustness import ModelErrorResults, error_overrides, model_error_sweep
+from wbimp_drake.studies.robustness import ModelErrorResults, error_overrides, model_error_sweep
 from wbimp_drake.scenario.overrides import apply_overrides
-from wbimp_drake.scenario.schema import preset
+from wbimp_drake.scenario.loading import preset
 from wbimp_drake.studies.sweep import run_sweep
 
 

@@ -21,7 +21,7 @@ from wbimp_drake.analysis.sampled import (
 )
 from wbimp_drake.analysis.stability import analyze
 from wbimp_drake.loop.closed_loop import add_closed_loop
-from wbimp_drake.scenario.schema import preset
+from wbimp_drake.scenario.loading import preset
 
 
 def test_batched_expm_matches_scipy_over_many_scales():

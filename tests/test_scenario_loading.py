@@ -20,7 +20,7 @@ def test_shipped_presets_exist_and_load():
     for filename in PRESETS.values():
         assert shipped_scenario(filename).is_file()
     assert isinstance(preset("linear3dof"), Scenario)
-    with pytest.raises(ConfigError, match=r"^--model / preset must be one of justin, linear3dof, got 'r2d2'$"):
+    with pytest.raises(ConfigError, match=r"^--model must be one of justin, linear3dof, got 'r2d2'$"):
         preset("r2d2")
 
 

@@ -1,6 +1,5 @@
 """wbimp_drake.scenario.schema: grids and the whole-body Scenario's own checks."""
 
-import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
@@ -58,11 +57,3 @@ def test_scenario_checks_name_the_field():
     with pytest.raises(ConfigError, match=r"^polemap.d_adm.n must be a whole number >= 1, got 2.5$"):
         scenario.validate()
 
-
-def test_moved_names_stay_importable():
-    from wbimp_drake.scenario import loading, schema
-
-    assert schema.load_scenario is loading.load_scenario
-    with pytest.raises(AttributeError, match="no attribute 'nothing_here'"):
-        schema.nothing_here
-    assert np.isfinite(schema.Scenario().polemap.marginal_tolerance)

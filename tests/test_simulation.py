@@ -10,7 +10,7 @@ from wbimp_drake import cli
 from wbimp_drake.analysis.energy import analyze_run
 from wbimp_drake.analysis.run_summary import cumulative_integral, settle_time
 from wbimp_drake.common.errors import ConfigError
-from wbimp_drake.studies.whole_body_run import apply_overrides
+from wbimp_drake.scenario.overrides import apply_overrides
 from wbimp_drake.scenario.schema import Scenario
 from wbimp_drake.loop.simulation import simulate
 

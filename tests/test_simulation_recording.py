@@ -15,7 +15,7 @@ from pydrake.systems.primitives import ConstantVectorSource
 
 from wbimp_drake.loop.recording import RecordingFrames, add_visualizer, recording_period
 from wbimp_drake.loop.simulation import SimulationConfig, simulate
-from wbimp_drake.scenario.schema import load_scenario, shipped_scenario
+from wbimp_drake.scenario.loading import load_scenario, shipped_scenario
 
 
 @pytest.fixture(scope="module")

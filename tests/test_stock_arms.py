@@ -8,7 +8,8 @@ from robot_runs import short_run_summary
 from wbimp_drake.analysis.polemap import compute_polemap
 from wbimp_drake.robot import parsing
 from wbimp_drake.robot.model import RobotPlants
-from wbimp_drake.scenario.schema import GridConfig, load_scenario, shipped_scenario
+from wbimp_drake.scenario.loading import load_scenario, shipped_scenario
+from wbimp_drake.scenario.schema import GridConfig
 
 # Grids of 3 x 3 that reach into each uncompensated unstable region
 # (Panda's is small: m_adm 2-4 kg at the lightest damping).

@@ -18,7 +18,7 @@ from wbimp_drake.robot import coordinates, tcp_check
 from wbimp_drake.robot.model import RobotConfig, RobotPlants
 from wbimp_drake.robot.parsing import RobotBaseConfig
 from wbimp_drake.robot.suggest_posture import PostureTargets, posture_block, suggest_posture
-from wbimp_drake.scenario.schema import load_scenario
+from wbimp_drake.scenario.loading import load_scenario
 
 FIXTURES = Path(__file__).parent / "fixtures"
 DIAGRAMS = Path(__file__).parents[1] / "diagrams"

@@ -30,7 +30,7 @@ def write_model_with_meshes(folder):
 
 def test_the_chain_model_and_meshes_in_order_with_their_checksums(tmp_path):
     write_model_with_meshes(tmp_path)
-    (tmp_path / "parent.yaml").write_text("preset: linear3dof\nrobot:\n  model: robot.urdf\n")
+    (tmp_path / "parent.yaml").write_text("extends: linear3dof\nrobot:\n  model: robot.urdf\n")
     (tmp_path / "child.yaml").write_text("extends: parent.yaml\n")
     scenario = load_scenario(tmp_path / "child.yaml")
     files = variant_inputs(str(tmp_path / "child.yaml"), scenario)

@@ -176,7 +176,7 @@ def test_variants_of_one_computation_are_computed_as_their_first(tmp_path):
 
 
 def test_a_plan_made_in_code_computes_each_variant_on_its_own():
-    # analysis/robustness.py makes the random robots' plan without planning it.
+    # studies/robustness.py makes the random robots' plan without planning it.
     plan = SweepPlan(config=SweepConfig(), spec="", labels=["a", "b", "c"],
                      scenarios=["x", "x", "y"], grids=[], shape=(1, 1), stiffness_size=1)
     assert plan.computed_as == [0, 1, 2]

@@ -53,12 +53,12 @@ def test_a_sweep_file_that_is_not_yaml_fails_in_one_line(tmp_path):
 
 
 def test_model_and_a_scenario_file_exclude_each_other(tmp_path):
-    # The scenario file names its preset; a model: beside it would be ignored.
-    (tmp_path / "base.yaml").write_text("preset: linear3dof\n")
+    # The scenario file names its base; a model: beside it would be ignored.
+    (tmp_path / "base.yaml").write_text("extends: linear3dof\n")
     path = tmp_path / "sweep.yaml"
     path.write_text("model: justin\nscenario: base.yaml\n")
     with pytest.raises(ConfigError, match=r"model: 'justin' and scenario: 'base.yaml' exclude "
-                       r"each other: the scenario file names its own preset \(preset:\)"):
+                       r"each other: the scenario file names its own base \(extends:\)"):
         load_sweep_config(path)
     path.write_text("scenario: base.yaml\n")
     config = load_sweep_config(path)
@@ -71,15 +71,15 @@ def test_labels_default_to_the_variant_index():
     assert SweepConfig(variants=[[]], labels=["k"]).variant_labels() == ["k"]
 
 
-def test_polemap_refuses_a_model_other_than_the_files_preset(tmp_path, capsys):
+def test_polemap_refuses_a_model_beside_the_files_base(tmp_path, capsys):
     from wbimp_drake import cli
 
     scenario = tmp_path / "justin_map.yaml"
-    scenario.write_text("preset: justin\n")
+    scenario.write_text("extends: justin\n")
     out = tmp_path / "out"
     assert cli.main(["polemap", str(scenario), "--model", "linear3dof", "--out", str(out)]) == 2
     assert capsys.readouterr().err == (
-        f"wbimp polemap: error: --model 'linear3dof' and preset: 'justin' of {str(scenario)!r} "
-        "exclude each other; drop --model or change the file's preset\n"
+        f"wbimp polemap: error: --model 'linear3dof' and extends: 'justin' of {str(scenario)!r} "
+        "exclude each other (the file's chain names its base); drop --model\n"
     )
     assert not out.exists()

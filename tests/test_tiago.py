@@ -7,7 +7,8 @@ from robot_runs import short_run_summary
 from wbimp_drake import cli
 from wbimp_drake.analysis.polemap import compute_polemap
 from wbimp_drake.robot.model import RobotPlants
-from wbimp_drake.scenario.schema import GridConfig, load_scenario, shipped_scenario
+from wbimp_drake.scenario.loading import load_scenario, shipped_scenario
+from wbimp_drake.scenario.schema import GridConfig
 
 
 @pytest.fixture(scope="module")

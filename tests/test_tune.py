@@ -8,7 +8,7 @@ import pytest
 
 from wbimp_drake.analysis.margins import MarginSweep
 from wbimp_drake.cli import main
-from wbimp_drake.scenario.schema import preset
+from wbimp_drake.scenario.loading import preset
 from wbimp_drake.studies.tune import recommend
 
 LAG_3DOF = ["--model", "linear3dof", "--set", "platform.kind=lag", "--set",

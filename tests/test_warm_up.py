@@ -1,4 +1,4 @@
-"""loop/warm_up.py, and the tiers end to end: a fresh process with an empty numba cache
+"""studies/warm_up.py (`wbimp warm-up`), and the tiers end to end: a fresh process with an empty numba cache
 runs the Drake loop at once while one warm-up compiles; then the fast path; a stale
 stamp is not trusted.
 
@@ -15,14 +15,14 @@ import time
 import pytest
 
 from wbimp_drake.common import jit_cache
-from wbimp_drake.loop import warm_up
+from wbimp_drake.studies import warm_up
 
 # A fresh process: import, then 0.05 s of E1 on each platform kind of its arguments.
 FIRST_RUNS = """
 import json, sys, time
 start, cpu = time.perf_counter(), time.process_time()
 from wbimp_drake.loop.simulation import simulate
-from wbimp_drake.scenario.schema import load_scenario, shipped_scenario
+from wbimp_drake.scenario.loading import load_scenario, shipped_scenario
 paths = []
 for kind in sys.argv[1:]:
     scenario = load_scenario(shipped_scenario("justin_e1.yaml"))
@@ -41,8 +41,8 @@ FIRST_RUNS_WALL_S = 20.0
 def test_the_runs_cover_the_fast_kinds_briefly():
     runs = warm_up.warm_up_runs()
     kinds = [(scenario.platform.kind, scenario.platform.lag.delay, fast) for _, scenario, fast in runs]
-    assert kinds == [("ideal", 0.0, True), ("lag", 0.0, True), ("lag", 0.1, True),
-                     ("type12", 0.0, True), ("ideal", 0.0, False)]
+    assert kinds == [("ideal", 0.0, True), ("lag", 0.0, True), ("type12", 0.0, True),
+                     ("lag", 0.1, True), ("ideal", 0.0, False)]
     assert all(scenario.simulation.duration <= 0.05 for _, scenario, _ in runs)
     assert all(scenario.impedance.nullspace.manipulability_gain > 0 for _, scenario, _ in runs)
 
@@ -57,11 +57,17 @@ def stamp_directory(tmp_path, monkeypatch):
 def test_the_warm_up_stamps_the_cache_with_the_key_at_its_start(stamp_directory, monkeypatch, capsys):
     first_run = warm_up.warm_up_runs()[:1]  # one is enough for the stamp
     monkeypatch.setattr(warm_up, "warm_up_runs", lambda: first_run)
-    key = jit_cache.cache_key()
     facts = warm_up.warm_up()
     stamp = jit_cache.read_stamp()
-    assert stamp == {"key": key, **facts} and facts["ok"] and facts["seconds"] > 0
+    assert stamp == {"key": jit_cache.cache_key(), **facts} and facts["ok"] and facts["seconds"] > 0
     assert capsys.readouterr().out.startswith("ideal: fast, ")
+
+
+def test_a_source_keeps_its_first_seen_stat():
+    key = {"numba": "x", "sources": [["a.py", 1, 10]]}
+    later = {"numba": "x", "sources": [["a.py", 2, 11], ["b.py", 3, 12]]}
+    assert warm_up.first_seen(key, later) == {
+        "numba": "x", "sources": [["a.py", 1, 10], ["b.py", 3, 12]]}
 
 
 def test_a_failed_run_stamps_the_failure(stamp_directory, monkeypatch):

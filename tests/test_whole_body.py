@@ -21,7 +21,7 @@ from wbimp_drake.control.impedance import (
     WholeBodyImpedanceController,
 )
 from wbimp_drake.robot.model import RobotConfig, RobotPlants
-from wbimp_drake.scenario.schema import load_scenario, preset, shipped_scenario
+from wbimp_drake.scenario.loading import load_scenario, preset, shipped_scenario
 from wbimp_drake.loop.simulation import simulate
 from wbimp_drake.analysis.stability import STABLE, UNSTABLE, closed_loop_poles
 

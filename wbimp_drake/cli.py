@@ -131,68 +131,10 @@ def make_parser():
                            "observers, robustness, sampled_margins, another_robot), or any of these")
     reproduce.add_argument("--verbose", action="store_true",
                            help="also Drake's INFO messages (Meshcat's addresses, say)")
+    commands.add_parser(
+        "warm-up", help="compile the fast simulation path into numba's cache now (a first "
+        "simulation otherwise starts this in the background)")
     return parser
-
-
-def _polemap_scenario(args):
-    from wbimp_drake.studies.whole_body_run import apply_overrides
-    from wbimp_drake.scenario.schema import load_scenario, parse_grid, preset
-
-    if args.scenario is None:
-        scenario = preset(args.model or "linear3dof")
-    else:
-        _refuse_model_beside_preset(args)
-        scenario = load_scenario(args.scenario, defaults=preset(args.model) if args.model else None)
-    if scenario.study != "whole_body":
-        raise ConfigError(f"study: {scenario.study!r} in {args.scenario!r} has no pole map "
-                          "(wbimp polemap maps a whole_body scenario)")
-    scenario = apply_overrides(scenario, args.set)
-    if args.m_adm is not None:
-        scenario.polemap.m_adm = parse_grid(args.m_adm, "--m-adm", log=args.log)
-    if args.d_adm is not None:
-        scenario.polemap.d_adm = parse_grid(args.d_adm, "--d-adm", log=args.log)
-    if getattr(args, "sampled", False) or getattr(args, "computation_delay", False):
-        scenario.polemap.sampled = True
-        scenario.polemap.computation_delay = bool(args.computation_delay)
-    if args.log:
-        scenario.polemap.m_adm.log = scenario.polemap.d_adm.log = True
-    if args.stiffness is not None:
-        scenario.impedance.stiffness = _stiffness_with_translation(scenario.impedance, args.stiffness)
-    return scenario.validate()
-
-
-def _refuse_model_beside_preset(args):
-    """--model would silently replace the preset or the extends chain a scenario file
-    names: refuse that, as wbimp sweep refuses a model beside a scenario."""
-    from wbimp_drake.scenario.loading import read_yaml_mapping
-
-    data = read_yaml_mapping(args.scenario) if args.model else {}
-    named = data.get("preset")
-    if named and named != args.model:
-        raise ConfigError(f"--model {args.model!r} and preset: {named!r} of {args.scenario!r} "
-                          "exclude each other; drop --model or change the file's preset")
-    if data.get("extends"):
-        raise ConfigError(f"--model {args.model!r} and extends: {data['extends']!r} of "
-                          f"{args.scenario!r} exclude each other (the file's chain names its "
-                          "base); drop --model")
-
-
-def _stiffness_with_translation(impedance, text):
-    from wbimp_drake.common.validation import require_positive
-
-    try:
-        value = float(text)
-    except ValueError:
-        raise ConfigError(f"--stiffness must be a number, got {text!r}") from None
-    value = require_positive(value, "--stiffness")
-    n_t = len(impedance.translation_axes)
-    return [value] * n_t + list(impedance.stiffness[n_t:])
-
-
-def _map_title(scenario):
-    """What the map shows: the scenario, its TCP stiffness and its platform model."""
-    stiffness = ", ".join(f"{k:g}" for k in scenario.impedance.stiffness)
-    return f"{scenario.description}: K = [{stiffness}], {scenario.platform.describe()}"
 
 
 POLEMAP_FILES = ("polemap.npz", "polemap.png")
@@ -201,14 +143,15 @@ POLEMAP_FILES = ("polemap.npz", "polemap.png")
 def run_polemap(args):
     from wbimp_drake.analysis.polemap import check_grid_size, compute_polemap, save_polemap
     from wbimp_drake.output.files import atomic_directory, check_replaceable, output_directory
+    from wbimp_drake.scenario.command_line import map_scenario, map_title
 
     out = output_directory(args.out)
     check_replaceable(out, POLEMAP_FILES, "wbimp polemap")
-    scenario = _polemap_scenario(args)
+    scenario = map_scenario(args)
     check_grid_size(scenario, args.max_points)
     polemap = compute_polemap(scenario, exact=args.exact)
     with atomic_directory(out, POLEMAP_FILES, "wbimp polemap") as tmp:
-        save_polemap(polemap, tmp, title=_map_title(scenario))
+        save_polemap(polemap, tmp, title=map_title(scenario))
     print(f"wrote {out / 'polemap.npz'} and {out / 'polemap.png'}")
     for line in polemap_summary(polemap):
         print(line)
@@ -254,8 +197,9 @@ def run_run(args):
 
 def _run_locked(args):
     from wbimp_drake.analysis.run_summary import verdict_line
-    from wbimp_drake.studies.whole_body_run import apply_overrides, run_scenario
-    from wbimp_drake.scenario.schema import load_scenario
+    from wbimp_drake.scenario.overrides import apply_overrides
+    from wbimp_drake.studies.whole_body_run import run_scenario
+    from wbimp_drake.scenario.loading import load_scenario
 
     scenario = apply_overrides(load_scenario(args.scenario), args.set)
     if scenario.study == "platform":
@@ -274,9 +218,9 @@ def _run_locked(args):
 
 
 def run_robot(args):
-    from wbimp_drake.robot.report import describe_model, format_report, refuse_if_refused, report_json
-    from wbimp_drake.scenario.schema import load_scenario
-    from wbimp_drake.studies.whole_body_run import apply_overrides
+    from wbimp_drake.studies.robot_report import describe_model, format_report, refuse_if_refused, report_json
+    from wbimp_drake.scenario.loading import load_scenario
+    from wbimp_drake.scenario.overrides import apply_overrides
 
     if not args.suggest_posture and (args.write is not None or args.tcp_at is not None):
         raise ConfigError("--write and --tcp-at go with --suggest-posture")
@@ -340,6 +284,7 @@ def main(argv=None):
         "robot": run_robot,
         "margins": _run_margins,
         "tune": _run_tune,
+        "warm-up": _run_warm_up,
     }
     try:
         return handlers[args.command](args)
@@ -377,6 +322,12 @@ def _run_tune(args):
     from wbimp_drake.studies.tune import run_tune_command
 
     return run_tune_command(args)
+
+
+def _run_warm_up(args):
+    from wbimp_drake.studies.warm_up import main as warm_up
+
+    return warm_up()
 
 
 def _interrupted(error):

@@ -6,13 +6,13 @@ them from numba's cache, a fraction of a second. So that no fresh process waits 
 the compiler, the simulation is tiered (docs/architecture.md, section 9):
 
 - :func:`compiled_path_ready` says whether the compiled kernels can be called
-  without compiling: the warm-up has stamped numba's cache for today's
+  without compiling: the warm-up has stamped numba's cache with this process's
   :func:`cache_key`, or this process found them ready before (what it has compiled
   or loaded stays compiled).
 - Until then, build_simulation builds the scalar-convertible Drake loop of
   loop/closed_loop.py instead of the fast path (equal to it to rounding), with the
   impedance law in numpy (the controller asks here too), and :func:`start_warm_up`
-  starts one detached, nice'd process, ``python -m wbimp_drake.loop.warm_up``,
+  starts one detached, nice'd process, ``python -m wbimp_drake warm-up``,
   which compiles the fast path by tiny simulations and then writes the stamp. A
   lock file (flock) keeps it to one at a time per cache; the processes that find it
   locked run the Drake loop meanwhile.
@@ -27,7 +27,7 @@ compiles on first use instead, in the foreground (the test suite's mode);
 import dataclasses
 import fcntl
 import functools
-import importlib.util
+import inspect
 import json
 import logging
 import os
@@ -40,21 +40,22 @@ import numba
 from wbimp_drake.common import jit
 
 BACKGROUND_VARIABLE = "WBIMP_NUMBA_BACKGROUND"
-WARM_UP_MODULE = "wbimp_drake.loop.warm_up"
 
-# The modules whose source numba compiles into the fast path's kernels (numba's own
-# index of a kernel keys on its file alone; the stamp keys on all of them).
-KERNEL_MODULES = (
-    "wbimp_drake.common.jit",
-    "wbimp_drake.common.small_linalg",
-    "wbimp_drake.control.damping",
-    "wbimp_drake.control.impedance_numerics",
-    "wbimp_drake.platforms.ideal",
-    "wbimp_drake.platforms.lag",
-    "wbimp_drake.platforms.prescribed_base",
-    "wbimp_drake.platforms.type12.velocity_law",
-    "wbimp_drake.platforms.type12.velocity_law_kernels",
-)
+# The source files whose code numba compiles into the fast path's kernels: each
+# module that defines kernels registers here (compiled_from). numba's own index of a
+# kernel keys on its file alone; the stamp keys on all of them.
+_COMPILED_SOURCES = set()
+
+
+def compiled_from(*sources):
+    """Registers what numba compiles into the kernels: modules, functions (by their
+    source file) or paths. A module calls it as it defines its kernels."""
+    for source in sources:
+        path = source if isinstance(source, str) else inspect.getsourcefile(source)
+        _COMPILED_SOURCES.add(str(Path(path).resolve()))
+
+
+compiled_from(jit)  # its overloads are compiled into every kernel
 
 logger = logging.getLogger(__name__)
 
@@ -87,7 +88,7 @@ def compiled_path_ready(*, start=False):
     if _PROCESS.warm_up is not None:
         _PROCESS.warm_up.poll()  # reaps it once it has finished
     stamp = read_stamp()
-    if stamp is not None and stamp.get("key") == cache_key():
+    if stamp is not None and _trusted(stamp.get("key")):
         if stamp.get("ok"):
             _PROCESS.ready = True
             return True
@@ -100,6 +101,17 @@ def compiled_path_ready(*, start=False):
     return False
 
 
+def _trusted(key):
+    """Whether a stamp's key is this process's: every source it lists is unchanged,
+    and it lists every kernel source this process has loaded (a module the warm-up
+    did not compile makes it stale)."""
+    try:
+        listed = [path for path, _, _ in key["sources"]]
+    except (KeyError, TypeError, ValueError):
+        return False
+    return key == cache_key(also=listed)
+
+
 def _tell_once(why):
     if not _PROCESS.told:
         _PROCESS.told = True
@@ -109,10 +121,9 @@ def _tell_once(why):
             why, BACKGROUND_VARIABLE)
 
 
-@functools.cache
 def kernel_sources():
-    """The source files of KERNEL_MODULES, by absolute path."""
-    return tuple(importlib.util.find_spec(name).origin for name in KERNEL_MODULES)
+    """The source files registered by compiled_from so far, by absolute path."""
+    return tuple(sorted(_COMPILED_SOURCES))
 
 
 @functools.cache
@@ -123,12 +134,13 @@ def _cpu():
     return list(cpu_target.target_context.codegen().magic_tuple())
 
 
-def cache_key():
+def cache_key(also=()):
     """What a stamp must hold to be trusted: numba's and Python's versions, the CPU,
-    and the kernels' source files by path, mtime and size (what numba's index keys
-    on). An edited source, another Python or another numba makes a stamp stale."""
+    and the kernels' source files (kernel_sources and ``also``) by path, mtime and
+    size (what numba's index keys on). An edited source, another Python or another
+    numba makes a stamp stale."""
     sources = []
-    for path in kernel_sources():
+    for path in sorted(set(kernel_sources()) | set(also)):
         stat = os.stat(path)
         sources.append([path, stat.st_mtime_ns, stat.st_size])
     return {"numba": numba.__version__, "python": sys.version, "cpu": _cpu(), "sources": sources}
@@ -167,8 +179,8 @@ def read_stamp():
 
 
 def warm_up_command():
-    """The warm-up's command line."""
-    return [sys.executable, "-m", WARM_UP_MODULE]
+    """The warm-up's command line: ``wbimp warm-up`` of this package, run by this Python."""
+    return [sys.executable, "-m", __name__.partition(".")[0], "warm-up"]
 
 
 def start_warm_up():

@@ -6,6 +6,10 @@ The math: docs/architecture.md, section 7.
 import numpy as np
 from numba.extending import overload, register_jitable
 
+from wbimp_drake.common.jit_cache import compiled_from
+
+compiled_from(__file__)
+
 
 def has_cholesky_factor(matrix):
     """Whether the symmetric ``matrix`` is positive definite (LAPACK's Cholesky succeeds)."""

@@ -21,6 +21,9 @@ from wbimp_drake.common.jit import FloatKernel, jitable
 from wbimp_drake.common import small_linalg
 from wbimp_drake.common.scalars import congruence, float_values, inverse, saturate, times_sparse
 from wbimp_drake.control.damping import modal_damping_from_inverse, singularity_damping
+from wbimp_drake.common.jit_cache import compiled_from
+
+compiled_from(__file__)
 
 # Smallest eigenvalue of J Mbar^-1 J^T (1/kg scale) kept near singular configurations.
 TASK_INERTIA_REGULARIZATION = 1e-6

@@ -7,7 +7,7 @@ The generalized momentum p = M(q) v of the plant obeys (docs/observers.md)
 with tau the applied generalized force, tau_plant the plant's own (gravity, joint
 damping; -g in docs/architecture.md, section 9) and C the Christoffel-symbol Coriolis
 matrix, for which Mdot = C + C^T, so C^T v + tau_plant = Mdot v - h with h = C v -
-tau_plant (``base_force.generalized_bias``). The residual
+tau_plant (``robot/dynamics.py: generalized_bias``). The residual
 
     r = K_o (p - p(0) - integral of (tau + C^T v + tau_plant + r) dt)
 
@@ -29,7 +29,7 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.validation import require_nonnegative
 from wbimp_drake.control.tcp_commands import PushConfig
-from wbimp_drake.platforms.base_force import generalized_bias
+from wbimp_drake.robot.dynamics import generalized_bias
 
 # Step of the central difference of M along qdot (Mdot v); its error is O(step^2).
 MDOT_STEP = 1e-5

@@ -9,51 +9,14 @@ commanded-acceleration hook.
 
 import sys
 
-import numpy as np
-
-from pydrake.autodiffutils import AutoDiffXd
 from pydrake.common.value import AbstractValue
 from pydrake.math import inv
-from pydrake.multibody.plant import ExternallyAppliedSpatialForce_, MultibodyPlant_
-from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces_
+from pydrake.multibody.plant import ExternallyAppliedSpatialForce_
 from pydrake.systems.framework import LeafSystem_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from wbimp_drake.platforms.ports import LOOP_SIGNALS, PlatformPorts
-
-
-def external_generalized_force(plant, plant_context, forces):
-    """J^T F summed over a list of ExternallyAppliedSpatialForce, at the loaded state."""
-    total = np.zeros(plant.num_velocities())
-    world = plant.world_frame()
-    for force in forces:
-        F = force.F_Bq_W
-        if not (np.any(F.translational()) or np.any(F.rotational())):
-            continue  # most of the time nobody pushes
-        frame = plant.get_body(force.body_index).body_frame()
-        J = plant.CalcJacobianSpatialVelocity(
-            plant_context, JacobianWrtVariable.kV, frame, force.p_BoBq_B, world, world
-        )
-        total = total + J.T @ np.concatenate([F.rotational(), F.translational()])
-    return total
-
-
-def generalized_bias(plant, plant_context, forces=()):
-    """h = C v - tau_plant - tau_ext at the state loaded in ``plant_context``.
-
-    tau_plant is every generalized force the plant applies by itself: its force
-    elements (gravity, springs) and its joints' damping (URDF ``<dynamics
-    damping>``); tau_ext is the generalized force of the pushes ``forces`` (a list
-    of ExternallyAppliedSpatialForce). The plant's forward dynamics are then
-    M vdot + h = tau_applied.
-    """
-    scalar = AutoDiffXd if isinstance(plant, MultibodyPlant_[AutoDiffXd]) else float
-    elements = MultibodyForces_[scalar](plant)
-    plant.CalcForceElementsContribution(plant_context, elements)
-    h = plant.CalcInverseDynamics(plant_context, np.zeros(plant.num_velocities()), elements)
-    if forces:
-        h = h - external_generalized_force(plant, plant_context, forces)
-    return h
+from wbimp_drake.robot.dynamics import generalized_bias
 
 
 def base_force_for_acceleration(plant, plant_context, num_base, a, tau_q, forces=()):

@@ -28,6 +28,9 @@ from wbimp_drake.platforms.ideal import ideal_acceleration
 from wbimp_drake.platforms.lag import lag_acceleration, pade_delay
 from wbimp_drake.robot.couplings import active_torque_map, coupling_force_matrix, coupling_offset_force
 from wbimp_drake.common.small_linalg import cholesky_factor, cholesky_solve_factor
+from wbimp_drake.common.jit_cache import compiled_from
+
+compiled_from(__file__, ideal_acceleration, lag_acceleration, pade_delay)
 
 PRESCRIBED_PLATFORMS = ("ideal", "lag")
 

@@ -1,8 +1,8 @@
 """Paths inside scenario files: ``extends: other.yaml`` and ``robot.packages``.
 
-``extends`` puts a file over another file's values. The path is relative to the
-extending file; the other file may extend a third (``preset:`` still names the
-built-in ones); a cycle is refused. ``robot.packages`` folders are relative to the
+``extends`` puts a file over another file's values: a built-in scenario by its name
+(``extends: justin``) or a file by its path relative to the extending file; the
+other file may extend a third; a cycle is refused. ``robot.packages`` folders are relative to the
 file that names them, as ``robot.model`` is.
 """
 
@@ -11,20 +11,27 @@ from pathlib import Path
 from wbimp_drake.common.errors import ConfigError
 
 
-def extended_defaults(path, data, load, chain=()):
+def extends_path(path, target, built_in):
+    """The file that ``extends: target`` names in the file ``path``: the built-in
+    scenario of that name (``built_in``: name -> file), else a path relative to ``path``."""
+    if str(target) in built_in:
+        return Path(built_in[str(target)]).resolve()
+    return (Path(path).resolve().parent / str(target)).resolve()
+
+
+def extended_defaults(path, data, load, chain=(), built_in=None):
     """The Scenario that the file ``path`` (read as ``data``) extends, or None.
 
     Args:
         load: ``load(path, chain)`` loads a scenario file and follows its own
             ``extends``; ``chain`` holds the files already on the way here.
+        built_in: the built-in scenarios' files by name.
     """
     target = data.get("extends")
     if not target:
         return None
-    if data.get("preset"):
-        raise ConfigError(f"{path}: extends and preset cannot both be set (got {target!r} and {data['preset']!r})")
     here = Path(path).resolve()
-    other = (here.parent / str(target)).resolve()
+    other = extends_path(here, target, built_in or {})
     chain = tuple(chain) + (here,)
     if other in chain:
         cycle = " -> ".join(p.name for p in chain + (other,))

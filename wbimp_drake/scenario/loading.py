@@ -1,5 +1,5 @@
-"""Reading scenario files: presets, typed YAML loading with named errors, the
-resolved scenario written next to a run's outputs.
+"""Reading scenario files: built-in scenarios, typed YAML loading with named errors,
+the resolved scenario written next to a run's outputs.
 
 A file with ``study: platform`` loads into PlatformScenario, any other into
 Scenario. An empty file is an empty mapping (all defaults). A relative
@@ -20,24 +20,51 @@ from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.scenario.extends import extended_defaults, resolve_package_paths
 from wbimp_drake.scenario.schema import PlatformScenario, Scenario
 
-# Built-in scenarios (files in diagrams/), by the names --model and ``preset:`` take.
+# Built-in scenarios (files in diagrams/), by the names --model and ``extends:`` take.
 PRESETS = {
     "linear3dof": "fig4_linear3dof.yaml",
     "justin": "justin.yaml",
 }
 
 
-def preset(name):
-    """The built-in scenario of a model name (``--model``, or ``preset:`` in a file)."""
+def preset(name: str, field: str = "--model") -> Scenario:
+    """The built-in scenario of a model name (``--model``, or ``extends: NAME``).
+
+    Parameters
+    ----------
+    name : str
+        One of ``PRESETS``: ``"linear3dof"`` (the 3-DOF robot of Fig. 3) or
+        ``"justin"`` (Rollin' Justin with Table 3's gains).
+    field : str
+        What the name was given as, for the error message.
+
+    Returns
+    -------
+    Scenario
+        The scenario of ``diagrams/<file>``, validated.
+
+    Examples
+    --------
+    >>> from wbimp_drake import preset
+    >>> scenario = preset("linear3dof")
+    >>> scenario.impedance.stiffness, scenario.platform.kind
+    ([1.0], 'ideal')
+    >>> preset("r2d2")
+    Traceback (most recent call last):
+    ...
+    wbimp_drake.common.errors.ConfigError: --model must be one of justin, linear3dof, got 'r2d2'
+    """
     if name not in PRESETS:
-        raise ConfigError(
-            f"--model / preset must be one of {', '.join(sorted(PRESETS))}, got {name!r}"
-        )
-    # Explicit defaults: a preset file's own ``preset:`` is not followed.
+        raise ConfigError(f"{field} must be one of {', '.join(sorted(PRESETS))}, got {name!r}")
     return load_scenario(shipped_scenario(PRESETS[name]), defaults=Scenario())
 
 
-def shipped_scenario(filename):
+def built_in_scenarios() -> dict:
+    """The file of each built-in scenario, by the name ``extends:`` takes."""
+    return {name: shipped_scenario(filename) for name, filename in PRESETS.items()}
+
+
+def shipped_scenario(filename: str) -> Path:
     """Path of a scenario file in the installed diagrams/ directory."""
     return Path(str(resources.files("wbimp_drake.diagrams") / filename))
 
@@ -92,26 +119,48 @@ def load_typed_yaml(path, schema, *, defaults=None, what="scenario"):
 def load_scenario(path=None, *, defaults=None, _chain=()):
     """Loads a scenario file over ``defaults``.
 
-    With no defaults given, the file's ``preset:`` (if any) names them, else the
+    With no defaults given, the file's ``extends:`` (if any) names them, else the
     dataclass defaults apply. A ``study: platform`` file loads into a
     PlatformScenario (``defaults`` do not apply to it).
+
+    Parameters
+    ----------
+    path : str or Path, optional
+        The scenario file; None gives the defaults.
+    defaults : Scenario, optional
+        The values the file's fields override (its ``extends:`` is then not read).
+
+    Returns
+    -------
+    Scenario or PlatformScenario
+        The resolved scenario, validated.
+
+    Examples
+    --------
+    >>> from wbimp_drake import load_scenario
+    >>> from wbimp_drake.scenario.loading import shipped_scenario
+    >>> e3 = load_scenario(shipped_scenario("justin_e3.yaml"))  # extends: justin.yaml
+    >>> e3.admittance.mass, e3.extends
+    ([3.0, 3.0, 1.0], '')
     """
     base = defaults if defaults is not None else Scenario()
     if path is None:
         return base.validate()
-    if read_yaml_mapping(path).get("study") == "platform":
+    data = read_yaml_mapping(path)
+    if "preset" in data:
+        raise ConfigError(f"{path}: preset: is replaced by extends: (write extends: "
+                          f"{data['preset']})")
+    if data.get("study") == "platform":
         _, scenario = load_typed_yaml(path, PlatformScenario, defaults=PlatformScenario())
         return scenario.validate()
     data, scenario = load_typed_yaml(path, Scenario, defaults=base)
     extended = None if defaults is not None else extended_defaults(
-        path, data, lambda other, chain: load_scenario(other, _chain=chain), _chain
+        path, data, lambda other, chain: load_scenario(other, _chain=chain), _chain,
+        built_in=built_in_scenarios(),
     )
     if extended is not None:
         _, scenario = load_typed_yaml(path, Scenario, defaults=extended)
         scenario.extends = ""  # resolved: the file's path means nothing next to a run's outputs
-    elif data.get("preset") and defaults is None:
-        # Read again over the preset's values, now that we know which it is.
-        _, scenario = load_typed_yaml(path, Scenario, defaults=preset(data["preset"]))
     _resolve_model_path(scenario, data, path)
     resolve_package_paths(scenario, data, path)
     return scenario.validate()

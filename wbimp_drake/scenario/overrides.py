@@ -1,12 +1,9 @@
 """``--set key.path=value`` overrides (values in YAML) on top of a loaded scenario.
 
-A value is one line of YAML (a newline would let it write other keys), and the
-keys that choose which files a scenario loads (``preset``, ``extends``) are refused:
-the scenario is resolved before the overrides apply.
+A value is one line of YAML (a newline would let it write other keys), and the key
+that chooses which files a scenario loads (``extends``) is refused: the scenario is
+resolved before the overrides apply.
 """
-
-# Read when the scenario file loads, before any override; --set cannot change them.
-LOADING_KEYS = ("preset", "extends")
 
 import yaml
 
@@ -14,6 +11,9 @@ from pydrake.common.yaml import yaml_dump, yaml_load, yaml_load_typed
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.scenario.loading import check_keys
+
+# Read when the scenario file loads, before any override; --set cannot change them.
+LOADING_KEYS = ("extends",)
 
 
 def parse_assignments(assignments, flag="--set"):

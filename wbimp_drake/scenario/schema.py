@@ -17,7 +17,7 @@ from wbimp_drake.platforms.base_trajectories import KINDS as BASE_TRAJECTORY_KIN
 from wbimp_drake.platforms.base_trajectories import BaseTrajectoryConfig
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.control.impedance import ImpedanceConfig
-from wbimp_drake.platforms.registry import PLATFORM_KINDS, PlatformConfig  # noqa: F401
+from wbimp_drake.platforms.registry import PlatformConfig
 from wbimp_drake.control.operator_hand import OperatorHandConfig
 from wbimp_drake.control.momentum_observer import BasePushConfig, MomentumObserverConfig
 from wbimp_drake.control.tcp_commands import PushConfig, TcpMotionConfig
@@ -114,8 +114,9 @@ class Scenario:
     """One study: robot, controller gains, platform model and analysis settings."""
 
     description: str = "3-DOF linear robot of Sect. 3.5 (Fig. 3, Table 1)"
-    preset: str = ""  # a built-in scenario this file's fields override (see PRESETS)
-    extends: str = ""  # a scenario file this file's fields override (scenario/extends.py)
+    # A built-in scenario's name or a scenario file that this file's fields override
+    # (scenario/extends.py).
+    extends: str = ""
     study: str = "whole_body"  # one of STUDIES
     robot: RobotConfig = dataclasses.field(default_factory=RobotConfig)
     admittance: AdmittanceConfig = dataclasses.field(default_factory=AdmittanceConfig)
@@ -126,8 +127,8 @@ class Scenario:
     tcp_motion: TcpMotionConfig = dataclasses.field(default_factory=TcpMotionConfig)
     push: PushConfig = dataclasses.field(default_factory=PushConfig)
     operator_hand: OperatorHandConfig = dataclasses.field(default_factory=OperatorHandConfig)
-    # Issue 15.3: a push on the base body, and the momentum observer whose estimate of
-    # tau_r^ext the admittance receives (control/momentum_observer.py).
+    # A push on the base body, and the momentum observer whose estimate of tau_r^ext
+    # the admittance receives (control/momentum_observer.py).
     base_push: BasePushConfig = dataclasses.field(default_factory=BasePushConfig)
     momentum_observer: MomentumObserverConfig = dataclasses.field(
         default_factory=MomentumObserverConfig)
@@ -256,19 +257,3 @@ class PlatformScenario:
             )
         return self
 
-
-# Loading moved to scenario/loading.py and overrides to scenario/overrides.py; their
-# names stay importable from here for the modules and scripts that import them so.
-_MOVED = {
-    "PRESETS": "loading", "preset": "loading", "shipped_scenario": "loading",
-    "check_keys": "loading", "load_typed_yaml": "loading", "load_scenario": "loading",
-    "dump_scenario": "loading", "apply_overrides": "overrides",
-}
-
-
-def __getattr__(name):
-    if name in _MOVED:
-        import importlib
-
-        return getattr(importlib.import_module(f"wbimp_drake.scenario.{_MOVED[name]}"), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

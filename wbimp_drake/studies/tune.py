@@ -169,26 +169,20 @@ def add_margin_arguments(parser, *, tune):
         parser.add_argument("--out", required=True, help="output directory")
 
 
-def _scenario(args):
-    from wbimp_drake.cli import _polemap_scenario
-
-    return _polemap_scenario(args)
-
-
 def run_margins_command(args):
     from wbimp_drake.analysis.margins import classic_margins
-    from wbimp_drake.cli import _map_title
+    from wbimp_drake.scenario.command_line import map_scenario, map_title
     from wbimp_drake.output.files import atomic_directory, check_replaceable, output_directory
 
     out = output_directory(args.out)
     check_replaceable(out, MARGINS_FILES, "wbimp margins")
-    scenario = _scenario(args)
+    scenario = map_scenario(args)
     margins, maps = compute_margin_maps(scenario, bandwidth=True)
     admittance = scenario.admittance
     classic = classic_margins(margins, float(admittance.mass[0]), float(admittance.damping[0]),
                               bool(scenario.impedance.compensation))
     with atomic_directory(out, MARGINS_FILES, "wbimp margins") as tmp:
-        save_margins(tmp, maps, classic, title=_map_title(scenario))
+        save_margins(tmp, maps, classic, title=map_title(scenario))
     print(f"wrote {out / 'margins.npz'}, margins.png, bode.png and nyquist.png")
     print(f"at the scenario's admittance ({classic.method}): gain margin "
           f"{classic.gain_margin:.3g}, phase margin {classic.phase_margin:.1f} deg at "
@@ -207,13 +201,14 @@ def run_margins_command(args):
 def run_tune_command(args):
     from wbimp_drake.analysis.sampled import SampledSweep
     from wbimp_drake.output.files import atomic_directory, check_replaceable, output_directory
+    from wbimp_drake.scenario.command_line import map_scenario
 
     if not (args.delay_margin > 0 and np.isfinite(args.delay_margin)):
         raise ConfigError(f"--delay-margin must be a number > 0, got {args.delay_margin}")
     out = output_directory(args.out) if args.out else None
     if out is not None:
         check_replaceable(out, TUNE_FILES, "wbimp tune")
-    scenario = _scenario(args)
+    scenario = map_scenario(args)
     kinds = ["ideal"] + ([scenario.platform.kind] if scenario.platform.kind != "ideal" else [])
     results = []
     for kind in kinds:

@@ -14,7 +14,6 @@ from wbimp_drake.output.files import atomic_directory, check_replaceable, output
 from wbimp_drake.robot.model import RobotPlants
 from wbimp_drake.robot.parsing import model_load_summary
 from wbimp_drake.scenario.loading import dump_scenario
-from wbimp_drake.scenario.overrides import apply_overrides  # noqa: F401 (sweep imports it here)
 from wbimp_drake.loop.simulation import SimulationLog, simulate
 
 # Every file wbimp run writes, for a whole-body study (the first line) or a platform

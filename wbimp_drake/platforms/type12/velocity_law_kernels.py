@@ -18,6 +18,10 @@ from wbimp_drake.platforms.type12.velocity_law import (
     FEEDFORWARD_SHARE,
     SPHERE_RETURN_RATE,
 )
+from wbimp_drake.common.jit_cache import compiled_from
+from wbimp_drake.platforms.type12 import velocity_law
+
+compiled_from(__file__, velocity_law)  # its constants are compiled in
 
 
 def settings_tuple(settings):

@@ -72,7 +72,7 @@ def package_missing(study):
 
 def _scenario(manifest, name, overrides=()):
     from wbimp_drake.scenario.overrides import apply_overrides
-    from wbimp_drake.studies.reproduce.manifest import scenario_file
+    from wbimp_drake.studies.reproduce.shipped import scenario_file
 
     scenario = apply_overrides(scenario_file(name), list(overrides))
     if manifest.quick:

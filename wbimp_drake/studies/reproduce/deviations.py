@@ -3,7 +3,7 @@ that can be computed here computed (not copied)."""
 
 import numpy as np
 
-from wbimp_drake.studies.reproduce.manifest import scenario_file
+from wbimp_drake.studies.reproduce.shipped import scenario_file
 from wbimp_drake.studies.reproduce.maps import admittance_verdicts
 
 # Table 3: the Cartesian impedance's damping ratio.

@@ -13,7 +13,7 @@ from wbimp_drake.platforms.presets import platform_overrides
 from wbimp_drake.output.files import write_atomically
 from wbimp_drake.studies.reproduce.claims import ExperimentRuns, Run
 from wbimp_drake.studies.reproduce.experiment_claims import E2_WINDOW
-from wbimp_drake.studies.reproduce.manifest import scenario_file
+from wbimp_drake.studies.reproduce.shipped import scenario_file
 from wbimp_drake.studies.reproduce.page import Entry
 from wbimp_drake.scenario.overrides import apply_overrides
 from wbimp_drake.studies.whole_body_run import run_scenario

@@ -312,7 +312,7 @@ class HardwareRegion:
 def region_study(manifest):
     """Evaluates every point of the manifest's hardware-region grid; a RegionResult."""
     from wbimp_drake.platforms.presets import platform_overrides
-    from wbimp_drake.studies.reproduce.manifest import scenario_file
+    from wbimp_drake.studies.reproduce.shipped import scenario_file
 
     study = manifest.hardware_region
     bandwidths, delays, type12_bandwidths = study.grid(manifest.quick)

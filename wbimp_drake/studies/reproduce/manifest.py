@@ -20,8 +20,6 @@ import dataclasses
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.platforms.presets import platform_overrides
-from wbimp_drake.scenario.loading import load_scenario, preset, shipped_scenario
-from wbimp_drake.scenario.overrides import apply_overrides
 from wbimp_drake.studies.reproduce import claims
 from wbimp_drake.studies.reproduce import experiment_claims as run_claims
 from wbimp_drake.studies.reproduce.hardware_region import HardwareRegion
@@ -29,7 +27,7 @@ from wbimp_drake.studies.reproduce.another_robot import AnotherRobot
 from wbimp_drake.studies.reproduce.observers import ObserverStudy
 from wbimp_drake.studies.reproduce.robustness import RobustnessStudy
 from wbimp_drake.studies.reproduce.sampled_margins import SampledMargins
-from wbimp_drake.studies.sweep import load_sweep_config
+from wbimp_drake.studies.reproduce.shipped import scenario_file
 
 
 @dataclasses.dataclass(frozen=True)
@@ -211,30 +209,3 @@ class Manifest:
 
 
 MANIFEST = Manifest()
-
-
-def scenario_file(name):
-    """The scenario of a file in diagrams/."""
-    return load_scenario(shipped_scenario(name))
-
-
-def sweep_variants(name, labels=()):
-    """[(label, scenario)] of the variants of a sweep file in diagrams/, by label.
-
-    Each variant's overrides apply over the sweep's base scenario; the sweep file's
-    ``overrides`` do not (see the module docstring). ``labels`` selects variants (all
-    if empty); a label the file does not have is a ConfigError.
-    """
-    config = load_sweep_config(shipped_scenario(name))
-    base = load_scenario(config.scenario) if config.scenario else preset(config.model)
-    variants = dict(zip(config.variant_labels(), config.variants))
-    for label in labels:
-        if label not in variants:
-            raise ConfigError(
-                f"{name}: no variant labelled {label!r} (labels: {', '.join(variants)})"
-            )
-    return [
-        (label, apply_overrides(copy.deepcopy(base), assignments))
-        for label, assignments in variants.items()
-        if not labels or label in labels
-    ]

@@ -9,7 +9,7 @@ from wbimp_drake.analysis.stability import closed_loop_poles
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.loop.closed_loop import build_closed_loop
 from wbimp_drake.studies.reproduce.claims import JustinMap, LagMap
-from wbimp_drake.studies.reproduce.manifest import scenario_file, sweep_variants
+from wbimp_drake.studies.reproduce.shipped import scenario_file, sweep_variants
 from wbimp_drake.studies.reproduce.page import Entry
 
 FIG4_SECTION = "Fig. 4: the 3-DOF linear robot (Sect. 3.5)"

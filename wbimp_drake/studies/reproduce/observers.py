@@ -186,7 +186,7 @@ def observer_map_shares(manifest, maps):
     """({variant label: (unstable share with, without compensation)}, {variant label:
     the platform's describe()}) of the section's maps; ``maps`` computes a map
     (studies/reproduce/maps.py's MapCache: the lag study's maps are among them)."""
-    from wbimp_drake.studies.reproduce.manifest import sweep_variants
+    from wbimp_drake.studies.reproduce.shipped import sweep_variants
 
     study = manifest.observers
     shares, descriptions = {}, {}
@@ -202,7 +202,7 @@ def observer_map_shares(manifest, maps):
 def observer_runs(manifest):
     """The delay margins and the base pushes of the section, as ObserverResult's
     fields (a dict, without the maps' shares and descriptions)."""
-    from wbimp_drake.studies.reproduce.manifest import scenario_file
+    from wbimp_drake.studies.reproduce.shipped import scenario_file
 
     study = manifest.observers
     base = scenario_file(study.margin_scenario)

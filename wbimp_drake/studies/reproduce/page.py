@@ -104,7 +104,7 @@ def render(entries, elapsed, deviations=(), study_seconds=None):
     [(title, text)] of the modelling deviations (deviations.py); ``study_seconds``
     {study: CPU seconds} of the studies run (schedule.py), listed costliest first."""
     environment = jinja2.Environment(
-        loader=jinja2.PackageLoader("wbimp_drake.studies.reproduce", "templates"),
+        loader=jinja2.PackageLoader(__package__, "templates"),
         autoescape=True,
         undefined=jinja2.StrictUndefined,
         trim_blocks=True,

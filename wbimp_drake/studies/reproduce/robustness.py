@@ -60,7 +60,7 @@ def robustness_sweep(manifest, directory, key, workers=None):
     """The sweep ``key`` of SWEEPS into directory/<key>.h5 (resumed if it is there,
     nothing computed if it is whole), on ``workers`` processes (the study's if None);
     its ModelErrorResults."""
-    from wbimp_drake.analysis.robustness import ModelErrorResults
+    from wbimp_drake.studies.robustness import ModelErrorResults
     from wbimp_drake.studies.sweep import run_sweep
 
     study = manifest.robustness

@@ -90,7 +90,7 @@ def sampled_margins_study(manifest):
     """Runs the sampled map, the margin maps and the recommendation of the manifest."""
     from wbimp_drake.analysis.polemap import compute_polemap
     from wbimp_drake.analysis.sampled import SampledSweep
-    from wbimp_drake.studies.reproduce.manifest import scenario_file
+    from wbimp_drake.studies.reproduce.shipped import scenario_file
     from wbimp_drake.studies.tune import compute_margin_maps, recommend
 
     study = manifest.sampled_margins

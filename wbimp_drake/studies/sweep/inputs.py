@@ -47,7 +47,7 @@ def file_sha256(path: Path) -> str:
 
 def variant_inputs(scenario_path: str, scenario) -> list[InputFile]:
     """The files the variant of ``scenario`` (resolved from ``scenario_path``; '' for
-    a built-in preset) reads, in a fixed order: scenario, extends chain, model, meshes."""
+    a built-in scenario) reads, in a fixed order: scenario, extends chain, model, meshes."""
     paths = [("scenario", path) for path in _extends_chain(scenario_path)]
     if paths:
         paths[1:] = [("extends", path) for _, path in paths[1:]]
@@ -85,7 +85,8 @@ def first_change(stored: list[InputFile], current: list[InputFile]):
 
 def _extends_chain(path):
     """The scenario file and the files it extends, nearest first."""
-    from wbimp_drake.scenario.loading import read_yaml_mapping
+    from wbimp_drake.scenario.extends import extends_path
+    from wbimp_drake.scenario.loading import built_in_scenarios, read_yaml_mapping
 
     chain = []
     while path:
@@ -94,7 +95,7 @@ def _extends_chain(path):
             break  # a cycle, refused by the loader
         chain.append(here)
         target = read_yaml_mapping(here).get("extends")
-        path = (here.parent / str(target)) if target else None
+        path = extends_path(here, target, built_in_scenarios()) if target else None
     return chain
 
 

@@ -32,7 +32,7 @@ class SweepPlan:
     stiffness_size: int
     # Per variant, the first variant of equal computation_key (its own index if none
     # before it has it): variants of one computed_as compute the same arrays. None
-    # (a plan made in code, as analysis/robustness.py's random robots): none shared.
+    # (a plan made in code, as studies/robustness.py's random robots): none shared.
     computed_as: list = None
     # Per variant, the files it reads (inputs.InputFile); None: none checked.
     inputs: list = None
@@ -165,5 +165,5 @@ def _base_scenario(config):
     from wbimp_drake.scenario.loading import load_scenario, preset
 
     if not config.scenario:
-        return preset(config.model)
+        return preset(config.model, field="model")
     return load_scenario(config.scenario)

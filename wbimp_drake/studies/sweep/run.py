@@ -16,7 +16,8 @@ import numpy as np
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.validation import require_count
-from wbimp_drake.studies.sweep import backends, store
+import wbimp_drake.studies.sweep.backends as backends
+import wbimp_drake.studies.sweep.store as store
 from wbimp_drake.studies.sweep.plan import plan_sweep
 
 

@@ -17,10 +17,10 @@ class SweepConfig:
         description: what the sweep studies (free text).
         scenario: the base scenario file, relative to the sweep file's directory
             (absolute once loaded; relative to the working directory for a
-            SweepConfig made in code); empty for the ``model`` preset. A scenario
-            file names its own preset (``preset:``), so ``model`` and ``scenario``
-            exclude each other in a sweep file.
-        model: the built-in preset the base is when ``scenario`` is empty.
+            SweepConfig made in code); empty for the built-in ``model``. A
+            scenario file names its own base (``extends:``), so ``model`` and
+            ``scenario`` exclude each other in a sweep file.
+        model: the built-in scenario the base is when ``scenario`` is empty.
         overrides: ``key.path=value`` assignments applied to the base before each
             variant's own (a coarser grid for every variant, say).
         variants: one list of ``key.path=value`` overrides per variant; an empty
@@ -93,7 +93,7 @@ def load_sweep_config(path):
     if "model" in data and data.get("scenario"):
         raise ConfigError(
             f"model: {data['model']!r} and scenario: {data['scenario']!r} exclude each other: "
-            "the scenario file names its own preset (preset:); keep one of the two"
+            "the scenario file names its own base (extends:); keep one of the two"
         )
     if config.scenario:
         config.scenario = str((path.parent / Path(config.scenario).expanduser()).resolve())

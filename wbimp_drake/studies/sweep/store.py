@@ -317,7 +317,7 @@ def _check_variant(h5, plan, index, stored, where, damaged):
     if portable(scenario, inputs) != portable(plan.scenarios[index], plan.inputs[index]):
         raise ConfigError(
             f"{where} now resolves to another scenario than when the file was started (the "
-            "scenario file, its preset or wbimp's defaults changed); choose another --out"
+            "scenario file, a file it extends or wbimp's defaults changed); choose another --out"
         )
     if checksum == PENDING:
         return
