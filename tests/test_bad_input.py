@@ -6,8 +6,10 @@ simulation or map, so the table stays fast.
 """
 
 import os
+import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -250,26 +252,15 @@ def test_an_out_in_a_read_only_parent_is_refused_even_if_it_exists(tmp_path):
     assert os.listdir(parent / "out") == []
 
 
-BAD_INERTIA_URDF = """<?xml version="1.0"?>
-<robot name="bad">
-  <link name="base"><inertial><mass value="10"/>
-    <inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial></link>
-  <joint name="r" type="prismatic"><parent link="world"/><child link="base"/>
-    <axis xyz="1 0 0"/><limit lower="-10" upper="10" effort="1" velocity="1"/></joint>
-  <link name="arm"><inertial><mass value="1"/>
-    <inertia ixx="0.01" iyy="0.01" izz="1.0" ixy="0" ixz="0" iyz="0"/></inertial></link>
-  <joint name="q1" type="prismatic"><parent link="base"/><child link="arm"/>
-    <axis xyz="1 0 0"/><limit lower="-10" upper="10" effort="1" velocity="1"/></joint>
-  <frame name="tcp" link="arm" xyz="0 0 0"/>
-</robot>
-"""
+# The arm link's inertia fails the triangle inequality (izz > ixx + iyy).
+BAD_INERTIA_URDF = Path(__file__).parent / "fixtures" / "bad_inertia.urdf"
 
 
 @pytest.mark.parametrize("command", ["run", "polemap"])
 def test_the_readme_cases_inertia_and_workspace(tmp_path, capsys, command):
     """The README's list: a physically invalid inertia (a model next to its scenario
     file, named by a relative path) and a trajectory that leaves the workspace."""
-    (tmp_path / "bad.urdf").write_text(BAD_INERTIA_URDF)
+    shutil.copy(BAD_INERTIA_URDF, tmp_path / "bad.urdf")
     scenario = bad_yaml(tmp_path, "robot:\n  model: bad.urdf\n  posture: [0, 0]\n"
                         "impedance:\n  joint_damping: [1.0]\n")
     out = tmp_path / "out"

@@ -1,6 +1,7 @@
 """Short versions of the paper's experiments on Rollin' Justin (Sect. 5), and bad input."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -44,8 +45,8 @@ def test_e2_smoke(tmp_path):
 
 
 def test_a_run_cut_before_the_release_is_undetermined(tmp_path):
-    """Issue 10 item 1: a run that ends while the push is on used to say "stable",
-    with a settle time after the run's end."""
+    """A run that ends while the push is on is undetermined, never "stable", and has
+    no settle time after the run's end."""
     summary = run(tmp_path, "linear3dof_push.yaml", "simulation.duration=1.0")
     assert summary["verdict"] == "undetermined" and summary["stable"] is False
     assert summary["settle_time"] is None
@@ -90,20 +91,8 @@ def test_type12_platform_needs_a_planar_base():
         simulate(scenario)
 
 
-def test_physically_invalid_inertia_is_refused(tmp_path):
-    urdf = tmp_path / "bad.urdf"
-    urdf.write_text("""<?xml version="1.0"?>
-<robot name="bad">
-  <link name="base"><inertial><mass value="10"/>
-    <inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial></link>
-  <joint name="r" type="prismatic"><parent link="world"/><child link="base"/>
-    <axis xyz="1 0 0"/><limit lower="-10" upper="10" effort="1" velocity="1"/></joint>
-  <link name="arm"><inertial><mass value="1"/>
-    <inertia ixx="0.01" iyy="0.01" izz="1.0" ixy="0" ixz="0" iyz="0"/></inertial></link>
-  <joint name="q1" type="prismatic"><parent link="base"/><child link="arm"/>
-    <axis xyz="1 0 0"/><limit lower="-10" upper="10" effort="1" velocity="1"/></joint>
-  <frame name="tcp" link="arm" xyz="0 0 0"/>
-</robot>""")
+def test_physically_invalid_inertia_is_refused():
+    urdf = Path(__file__).parent / "fixtures" / "bad_inertia.urdf"  # also tests/test_bad_input.py
     scenario = preset("linear3dof")
     scenario.robot = RobotConfig(model=str(urdf), base_joints=["r"], tcp_frame="tcp", posture=[0, 0])
     scenario.impedance.joint_damping = [1.0]

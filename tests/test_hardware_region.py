@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 
+from small_manifest import manifest_with
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.platforms.presets import PLATFORM_PRESETS, platform_overrides
 from wbimp_drake.scenario.loading import shipped_scenario
@@ -97,8 +98,7 @@ def test_platform_presets_and_bad_names():
     with pytest.raises(ConfigError, match=r"experiments.platforms must be one of ideal, lag, type12 \(platform kinds\) or hardware_like \(presets\), got 'wobbly'"):
         platform_overrides("wobbly", field="experiments.platforms")
     with pytest.raises(ConfigError, match="experiments.platforms"):
-        dataclasses.replace(MANIFEST, experiments=dataclasses.replace(
-            MANIFEST.experiments, platforms=("wobbly",))).validate()
+        manifest_with(experiments={"platforms": ("wobbly",)}).validate()
 
 
 def test_the_sweep_file_maps_the_linear_conditions(tmp_path):

@@ -8,6 +8,8 @@ tests/test_warm_up.py runs the real one.
 
 import ast
 import fcntl
+import importlib
+import importlib.util
 import json
 import logging
 import os
@@ -164,4 +166,19 @@ def _compiled_modules():
 def test_the_key_covers_every_module_numba_compiles():
     compiled = _compiled_modules()
     assert {"wbimp_drake.control.impedance_numerics", "wbimp_drake.platforms.lag"} <= compiled
-    assert compiled <= set(jit_cache.KERNEL_MODULES)
+    for module in compiled:  # each registers itself, or is registered by its compiler
+        importlib.import_module(module)
+    sources = {str(Path(importlib.util.find_spec(m).origin).resolve()) for m in compiled}
+    assert sources <= set(jit_cache.kernel_sources())
+
+
+def test_a_stamp_that_misses_a_loaded_kernel_source_is_stale(cache, monkeypatch):
+    key = jit_cache.cache_key()
+    stamp(key)
+    extra = cache / "more_kernels.py"
+    extra.write_text("x = 1\n")
+    monkeypatch.setattr(jit_cache, "_COMPILED_SOURCES", set(jit_cache._COMPILED_SOURCES))
+    jit_cache.compiled_from(str(extra))  # a kernel module the warm-up did not compile
+    assert not jit_cache.compiled_path_ready()
+    stamp(jit_cache.cache_key())
+    assert jit_cache.compiled_path_ready()

@@ -17,10 +17,9 @@ Which claims fail, and why:
   e3_admittance_unstable_without_compensation.
 """
 
-import dataclasses
-
 import pytest
 
+from small_manifest import manifest_with
 from wbimp_drake.analysis.polemap import compute_polemap
 from wbimp_drake.control import impedance_law
 from wbimp_drake.scenario.overrides import apply_overrides
@@ -60,7 +59,7 @@ MUTATIONS = {
 
 
 def _claims(overrides):
-    small = dataclasses.replace(MANIFEST, quick=True, quick_grid_points=5)
+    small = manifest_with(quick=True, quick_grid_points=5)
     _, fig4 = sweep_variants(MANIFEST.fig4.sweep, ("K_1",))[0]
     polemap = compute_polemap(small.sized(apply_overrides(fig4, overrides)))
     found = [claim(polemap) for claim in MANIFEST.fig4.claims]

@@ -76,7 +76,7 @@ def test_single_point_grid():
 
 @pytest.mark.parametrize("model", ["linear3dof", "justin"])
 def test_fast_path_poles_equal_linearize_per_point(model):
-    """Issue 5's equivalence: sorted poles to 1e-9 and identical verdicts."""
+    """The fast path equals Linearize: sorted poles to 1e-9 and identical verdicts."""
     from wbimp_drake.scenario.loading import preset
     from wbimp_drake.analysis.stability import classify
 

@@ -1,22 +1,20 @@
 """The reproduction's section "another robot" (issue 12): TIAGo's map and runs on a
 tiny manifest, its claims on synthetic runs, and the section without the package."""
 
-import dataclasses
 import types
 
 import numpy as np
 import pytest
 
+from small_manifest import manifest_with
 from wbimp_drake.robot import parsing
 from wbimp_drake.studies.reproduce import MANIFEST
 from wbimp_drake.studies.reproduce import another_robot as section
 from wbimp_drake.studies.reproduce.claims import claim_groups
 from wbimp_drake.studies.reproduce.page import render
 
-TINY = dataclasses.replace(
-    MANIFEST, quick=True, quick_duration=0.3,
-    another_robot=dataclasses.replace(MANIFEST.another_robot, quick_grid_points=3,
-                                      quick_runs=("e2_light",)))
+TINY = manifest_with(quick=True, quick_duration=0.3,
+                     another_robot={"quick_grid_points": 3, "quick_runs": ("e2_light",)})
 
 
 def test_the_section_maps_tiago_and_runs_with_and_without_compensation(tmp_path):

@@ -5,7 +5,7 @@ independent of where those files are; the first change named."""
 import hashlib
 from pathlib import Path
 
-from wbimp_drake.scenario.loading import load_scenario
+from wbimp_drake.scenario.loading import load_scenario, shipped_scenario
 from wbimp_drake.studies.sweep.inputs import InputFile, first_change, portable, variant_inputs
 
 MODEL = Path(__file__).resolve().parents[1] / "models" / "linear3dof" / "linear3dof.urdf"
@@ -34,9 +34,11 @@ def test_the_chain_model_and_meshes_in_order_with_their_checksums(tmp_path):
     (tmp_path / "child.yaml").write_text("extends: parent.yaml\n")
     scenario = load_scenario(tmp_path / "child.yaml")
     files = variant_inputs(str(tmp_path / "child.yaml"), scenario)
-    assert [(f.role, Path(f.path).relative_to(tmp_path).as_posix()) for f in files] == [
-        ("scenario", "child.yaml"), ("extends", "parent.yaml"), ("model", "robot.urdf"),
-        ("mesh", "meshes/a.obj"), ("mesh", "meshes/b.obj")]
+    built_in = shipped_scenario("fig4_linear3dof.yaml")  # extends: linear3dof
+    assert [(f.role, Path(f.path)) for f in files] == [
+        ("scenario", tmp_path / "child.yaml"), ("extends", tmp_path / "parent.yaml"),
+        ("extends", built_in.resolve()), ("model", tmp_path / "robot.urdf"),
+        ("mesh", tmp_path / "meshes" / "a.obj"), ("mesh", tmp_path / "meshes" / "b.obj")]
     for f in files:
         assert f.sha256 == hashlib.sha256(Path(f.path).read_bytes()).hexdigest()
 

@@ -258,8 +258,38 @@ def max_real_exact(sweep, m_values, d_values, compensation, progress=None):
     return result.reshape(shape), uncertainty.reshape(shape)
 
 
-def compute_polemap(scenario, *, exact=False, show_progress=True):
-    """Both maps of Fig. 4 for the scenario's grid (``scenario.polemap``)."""
+def compute_polemap(scenario, *, exact: bool = False, show_progress: bool = True) -> PoleMap:
+    """Both maps of Fig. 4 for the scenario's grid (``scenario.polemap``).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A whole-body scenario on a linearizable platform.
+    exact : bool
+        Call ``Linearize`` at every grid point instead of the affine fast path.
+    show_progress : bool
+        A progress bar on a terminal.
+
+    Returns
+    -------
+    PoleMap
+        The largest real part of the remaining poles over (m_adm, d_adm), with and
+        without compensation, with each point's uncertainty (docs/architecture.md,
+        section 4).
+
+    Examples
+    --------
+    >>> from wbimp_drake import compute_polemap, preset
+    >>> scenario = preset("linear3dof")
+    >>> scenario.polemap.m_adm.lo = scenario.polemap.m_adm.hi = 0.1
+    >>> scenario.polemap.d_adm.lo = scenario.polemap.d_adm.hi = 0.1
+    >>> scenario.polemap.m_adm.n = scenario.polemap.d_adm.n = 1
+    >>> polemap = compute_polemap(scenario, show_progress=False)
+    >>> round(float(polemap.max_real(False)[0, 0]), 3)  # Sect. 3.5: 0.357 +/- 1.308j
+    0.357
+    >>> bool(polemap.max_real(True)[0, 0] < 0)
+    True
+    """
     m_values = scenario.polemap.m_adm.values()
     d_values = scenario.polemap.d_adm.values()
     sweep = AdmittanceSweep(scenario)

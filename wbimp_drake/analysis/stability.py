@@ -167,6 +167,33 @@ def analyze(A, pole_filter, tolerance=1e-8):
 
 
 def closed_loop_poles(loop, context, tolerance=1e-8):
-    """Linearizes ``loop`` at ``context`` and returns its PoleReport."""
+    """Linearizes ``loop`` at ``context`` and returns its PoleReport.
+
+    Parameters
+    ----------
+    loop : ClosedLoop
+        A continuous closed loop (``build_closed_loop``).
+    context : Context
+        Its context at a rest state (``loop.create_context()``).
+    tolerance : float
+        |max_real| below it is marginal (1/s).
+
+    Returns
+    -------
+    PoleReport
+        The poles, split into the platform's tracking error, the structural zero
+        modes and the remaining ones that decide (``max_real``, ``verdict``).
+
+    Examples
+    --------
+    >>> from wbimp_drake import build_closed_loop, closed_loop_poles, preset
+    >>> scenario = preset("linear3dof")
+    >>> scenario.admittance.mass, scenario.admittance.damping = [0.1], [0.1]
+    >>> scenario.impedance.compensation = False
+    >>> loop = build_closed_loop(scenario)
+    >>> report = closed_loop_poles(loop, loop.create_context())
+    >>> report.verdict, round(report.max_real, 3)  # Sect. 3.5: 0.357 +/- 1.308j
+    ('unstable', 0.357)
+    """
     A = linearize(loop, context)
     return analyze(A, make_pole_filter(loop, context, A), tolerance)

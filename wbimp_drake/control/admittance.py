@@ -27,6 +27,15 @@ class AdmittanceConfig:
         damping: diagonal of D_adm, eq. (6) (kg/s; kg m^2/s for the heading).
         max_force: per-axis bound on the admittance force (N; Nm); empty for none.
             With K_i = 1/d_i of eq. (8) it bounds the base speed to max_force/d_i.
+
+    Examples
+    --------
+    >>> from wbimp_drake import AdmittanceConfig
+    >>> AdmittanceConfig(mass=[7.5, 7.5, 2.5], damping=[24.0, 24.0, 8.0]).validate(num_axes=3)
+    >>> AdmittanceConfig(mass=[0.0]).validate()
+    Traceback (most recent call last):
+    ...
+    wbimp_drake.common.errors.ConfigError: admittance.mass[0] must be > 0, got 0.0
     """
 
     mass: list[float] = dataclasses.field(default_factory=lambda: [1.0])
@@ -98,6 +107,18 @@ def AdmittanceSystem_(T):
             damping: diagonal of D_adm, n_r entries >= 0 (kg/s, or kg m^2/s).
             max_force: per-axis limit of |tau| (N or Nm); empty for no limit.
             initial_position: r_des at t = 0 in the default context (m, rad).
+
+        Examples
+        --------
+        >>> from wbimp_drake import AdmittanceSystem
+        >>> admittance = AdmittanceSystem(mass=[2.0], damping=[4.0])
+        >>> [admittance.get_output_port(i).get_name() for i in range(3)]
+        ['r_des', 'rd_des', 'rdd_des']
+        >>> context = admittance.CreateDefaultContext()
+        >>> admittance.get_input_port(0).FixValue(context, [8.0])  # tau_virt (N)
+        <pydrake.systems.framework.FixedInputPortValue object at ...>
+        >>> admittance.get_output_port(2).Eval(context)  # rdd_des = tau / m at rest
+        array([4.])
         """
 
         def _construct(

@@ -114,6 +114,14 @@ class _ImpedanceShell:
         compiled: whether the float path calls the law's numba kernels rather
             than numpy (equal to rounding); None for "if they can be called
             without compiling them first" (common/jit_cache.py).
+
+    Examples
+    --------
+    >>> from wbimp_drake import ImpedanceConfig, RobotConfig, RobotPlants
+    >>> from wbimp_drake import WholeBodyImpedanceController
+    >>> controller = WholeBodyImpedanceController(RobotPlants(RobotConfig()), ImpedanceConfig())
+    >>> controller.get_tau_q_output_port().size(), controller.get_tau_virt_output_port().size()
+    (2, 1)
     """
 
     def _build(self, T, robot_plants, config, tcp_target, compiled):

@@ -91,6 +91,14 @@ class ImpedanceConfig:
         nullspace: secondary tasks.
         model_error: how the controller's model differs from the plant
             (robot/model_error.py); zero by default.
+
+    Examples
+    --------
+    >>> from wbimp_drake import ImpedanceConfig
+    >>> config = ImpedanceConfig(stiffness=[50.0])
+    >>> config.validate(num_upper=2)
+    >>> config.translation_axes, config.compensation
+    ('x', True)
     """
 
     translation_axes: str = "x"

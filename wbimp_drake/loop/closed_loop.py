@@ -88,10 +88,28 @@ class _ControllerOutputs:
 def add_closed_loop(builder, *, scenario, control_period=0.0):
     """Adds plant, admittance, impedance controller and the scenario's platform to ``builder``.
 
-    Args:
-        control_period: 0 for the continuous controller that ``Linearize`` needs; a
-            period (s) samples the controller's outputs through a zero-order hold,
-            as on the robot (1 kHz).
+    Parameters
+    ----------
+    builder : DiagramBuilder
+    scenario : Scenario
+    control_period : float
+        0 for the continuous controller that ``Linearize`` needs; a period (s)
+        samples the controller's outputs through a zero-order hold, as on the
+        robot (1 kHz).
+
+    Returns
+    -------
+    ClosedLoopSystems
+        The systems added (plant, scene graph, admittance, controller, platform...).
+
+    Examples
+    --------
+    >>> from pydrake.systems.framework import DiagramBuilder
+    >>> from wbimp_drake import Scenario, add_closed_loop
+    >>> builder = DiagramBuilder()
+    >>> systems = add_closed_loop(builder, scenario=Scenario())
+    >>> systems.plant.num_positions(), systems.admittance.get_output_port(0).get_name()
+    (3, 'r_des')
     """
     robot_plants = RobotPlants(scenario.robot)
     check_tcp_moves(robot_plants, scenario.impedance)
@@ -216,6 +234,24 @@ def build_closed_loop(scenario):
 
     The controller and the platform model hold their own copy of the robot plant,
     so the Diagram converts to AutoDiffXd and ``Linearize`` works on it.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A whole-body scenario on a linearizable platform.
+
+    Returns
+    -------
+    ClosedLoop
+        The Diagram with its systems; ``create_context()`` gives the rest state.
+
+    Examples
+    --------
+    >>> from wbimp_drake import Scenario, build_closed_loop
+    >>> loop = build_closed_loop(Scenario())
+    >>> context = loop.create_context()
+    >>> loop.diagram.num_continuous_states()  # plant (3 + 3) and admittance (2)
+    8
     """
     if not scenario.platform.registered().traits.linearizable:
         kinds = " or ".join(f"the {kind}" for kind in LINEARIZABLE_KINDS)

@@ -261,8 +261,29 @@ def _base_push_loggers(builder, scenario, systems, period):
 def simulate(scenario, *, meshcat=None, show_progress=False, fast=True):
     """Runs the scenario's simulation; a diverging run stops cleanly at a limit.
 
-    Returns a SimulationLog. With a Meshcat, the run is recorded for StaticHtml().
-    ``fast``: see build_simulation.
+    Parameters
+    ----------
+    scenario : Scenario
+    meshcat : Meshcat, optional
+        With one, the run is recorded for StaticHtml().
+    show_progress : bool
+        A progress bar on a terminal.
+    fast : bool
+        The float-only fast path where it applies (see build_simulation).
+
+    Returns
+    -------
+    SimulationLog
+        The logged time, states and commands of the run, and which path ran it.
+
+    Examples
+    --------
+    >>> from wbimp_drake import preset, simulate
+    >>> scenario = preset("linear3dof")
+    >>> scenario.simulation.duration = 0.01
+    >>> log = simulate(scenario)
+    >>> log.path in ("fast", "drake"), float(log.time[-1])
+    (True, 0.01)
     """
     config = scenario.simulation
     diagram, systems, loggers, visualizer = build_simulation(scenario, meshcat=meshcat, fast=fast)

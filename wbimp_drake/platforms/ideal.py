@@ -83,6 +83,14 @@ class _IdealShell(AccelerationPlatformShell):
     Args:
         robot_plants: the system's own copy of the robot (RobotPlants).
         config: IdealPlatformConfig.
+
+    Examples
+    --------
+    >>> from wbimp_drake import IdealPlatform, RobotConfig, RobotPlants
+    >>> from wbimp_drake.platforms.ideal import IdealPlatformConfig
+    >>> platform = IdealPlatform(RobotPlants(RobotConfig()), IdealPlatformConfig())
+    >>> platform.get_output_port(0).get_name(), platform.num_input_ports()
+    ('f_r', 6)
     """
 
     def _build(self, T, robot_plants, config):

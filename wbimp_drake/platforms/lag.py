@@ -86,6 +86,14 @@ class _LagShell(AccelerationPlatformShell):
     Args:
         robot_plants: the system's own copy of the robot (RobotPlants).
         config: LagPlatformConfig.
+
+    Examples
+    --------
+    >>> from wbimp_drake import LagPlatform, RobotConfig, RobotPlants
+    >>> from wbimp_drake.platforms.lag import LagPlatformConfig
+    >>> platform = LagPlatform(RobotPlants(RobotConfig()), LagPlatformConfig(bandwidth=5.0))
+    >>> platform.get_output_port(0).get_name(), platform.num_continuous_states()
+    ('f_r', 0)
     """
 
     def _build(self, T, robot_plants, config):

@@ -33,33 +33,52 @@ MODELS_PACKAGE = "wbimp_models"
 
 @dataclasses.dataclass
 class RobotConfig:
-    """Which robot, and how the controller sees it.
+    """Which robot, and how the controller sees it (``robot:``; defaults: Fig. 3's robot).
 
-    Defaults are the 3-DOF linear robot of Fig. 3.
+    Attributes
+    ----------
+    model : str
+        ``package://wbimp_models/...`` URL of a built-in model, or a path to a
+        URDF/SDF file.
+    base_joints : list of str
+        The joints that form the base r, in order; their coordinates must be the
+        plant's first generalized coordinates.
+    tcp_frame : str
+        The frame whose pose the Cartesian impedance controls.
+    posture : list of float
+        Nominal generalized positions, one per plant position. A coupled passive
+        joint's entry is replaced by where its mechanism holds it.
+    gravity : list of float
+        Gravity vector in the world frame (m/s^2).
+    couplings : list of JointCouplingConfig
+        Passive joints coupled to others (Justin's torso4_joint).
+    torque_limits : dict of str to float
+        Per upper-body joint name, the largest |torque| (Nm or N).
+    joint_groups : dict of str to list of str
+        Named groups of controlled joints ("torso", "arm") that run summaries
+        report on; empty for one group of all upper-body joints.
+    base : RobotBaseConfig
+        A planar joint the toolkit adds from the world to the model's root link,
+        for models without base joints (then base_joints is its joint).
+    packages : dict of str to str
+        ``package://`` names and their folders, besides the built-in and the
+        installed description packages (example-robot-data).
+    locked_joints : list of str
+        Joints welded at their posture value (names or globs such as
+        ``hand_*``): wheels, head, fingers.
+    repair_inertias : bool
+        Accept Drake's nearest valid inertia for links whose inertia is
+        physically invalid, reporting each; else such a link is an error.
+    posture_by_joint : dict of str to float
+        The posture by joint name instead of ``posture`` (0 for joints not
+        named; also the locked joints' values); setting both is an error.
 
-    Attributes:
-        model: ``package://wbimp_models/...`` URL of a built-in model, or a path to a
-            URDF/SDF file.
-        base_joints: the joints that form the base r, in order; their coordinates must
-            be the plant's first generalized coordinates.
-        tcp_frame: the frame whose pose the Cartesian impedance controls.
-        posture: nominal generalized positions, one per plant position. A coupled
-            passive joint's entry is replaced by where its mechanism holds it.
-        gravity: gravity vector in the world frame (m/s^2).
-        couplings: passive joints coupled to others (Justin's torso4_joint).
-        torque_limits: per upper-body joint name, the largest |torque| (Nm or N).
-        joint_groups: named groups of controlled joints ("torso", "arm") that run
-            summaries report on; empty for one group of all upper-body joints.
-        base: a planar joint the toolkit adds from the world to the model's root
-            link, for models without base joints (then base_joints is its joint).
-        packages: ``package://`` names and their folders, besides the built-in
-            and the installed description packages (example-robot-data).
-        locked_joints: joints welded at their posture value (names or globs such
-            as ``hand_*``): wheels, head, fingers.
-        repair_inertias: accept Drake's nearest valid inertia for links whose
-            inertia is physically invalid, reporting each; else such a link is an error.
-        posture_by_joint: the posture by joint name instead of ``posture`` (0 for
-            joints not named; also the locked joints' values); setting both is an error.
+    Examples
+    --------
+    >>> from wbimp_drake import RobotConfig
+    >>> config = RobotConfig()
+    >>> config.base_joints, config.tcp_frame, config.posture
+    (['r'], 'tcp', [0.0, 0.5, 0.5])
     """
 
     model: str = "package://wbimp_models/linear3dof/linear3dof.urdf"
@@ -123,11 +142,31 @@ def models_directory():
     return Path(str(resources.files("wbimp_drake.models")))
 
 
-def add_robot(plant, config):
-    """Parses the robot into ``plant`` (not yet finalized) and sets gravity.
+def add_robot(plant: MultibodyPlant, config: RobotConfig) -> list:
+    """Parses the robot into ``plant`` (not yet finalized) and sets gravity; a model
+    that is missing or does not parse is a ConfigError (robot/parsing.py has the
+    parser's policy).
 
-    Returns the model instances added. Raises ConfigError for a model that is
-    missing or does not parse; robot/parsing.py has the parser's policy.
+    Parameters
+    ----------
+    plant : MultibodyPlant
+        The plant to add the robot to, not yet finalized.
+    config : RobotConfig
+        The robot.
+
+    Returns
+    -------
+    list of ModelInstanceIndex
+        The model instances added.
+
+    Examples
+    --------
+    >>> from pydrake.multibody.plant import MultibodyPlant
+    >>> from wbimp_drake import RobotConfig, add_robot
+    >>> plant = MultibodyPlant(time_step=0.0)
+    >>> _ = add_robot(plant, RobotConfig()); plant.Finalize()
+    >>> plant.num_positions(), plant.gravity_field().gravity_vector()
+    (3, array([ 0.  ,  0.  , -9.81]))
     """
     instances, _ = parsing.parse_model(plant, config, {MODELS_PACKAGE: models_directory()})
     joint_edits.mount_base(plant, config)
@@ -260,14 +299,27 @@ class RobotPlants:
     Scalar conversion (Linearize does one on every call) would otherwise parse the
     model and convert the plant again; here the AutoDiffXd plant is made once and
     shared by every converted copy of the systems that use it.
+
+    Parameters
+    ----------
+    config : RobotConfig
+    model_error : ModelErrorConfig, optional
+        An active one gives every context of these plants the perturbed inertias
+        (the controller's model).
+    check_posture : bool
+        Refuse a posture outside the position limits or whose gravity torques
+        exceed the torque limits (``wbimp robot`` shows the table first, then
+        refuses; ``--suggest-posture`` starts from such a posture).
+
+    Examples
+    --------
+    >>> from wbimp_drake import RobotConfig, RobotPlants
+    >>> plants = RobotPlants(RobotConfig())
+    >>> plants.model.num_base, plants.float_plant.num_velocities()
+    (1, 3)
     """
 
-    def __init__(self, config, model_error=None, check_posture=True):
-        """``model_error``: an active robot.model_error.ModelErrorConfig gives every
-        context of these plants the perturbed inertias (the controller's model).
-        ``check_posture``: refuse a posture outside the position limits or whose
-        gravity torques exceed the torque limits (``wbimp robot`` shows the table
-        first, then refuses; ``--suggest-posture`` starts from such a posture)."""
+    def __init__(self, config: RobotConfig, model_error=None, check_posture: bool = True):
         self.config = config
         self.float_plant = make_robot_plant(config)
         self.model = describe_robot(self.float_plant, config, check_posture)

@@ -42,9 +42,34 @@ def parse_assignments(assignments, flag="--set"):
     return data
 
 
-def apply_overrides(scenario, assignments):
-    """Applies ``key.path=value`` assignments on top of a scenario (of its own schema:
-    Scenario or PlatformScenario) and validates the result."""
+def apply_overrides(scenario, assignments: list[str]):
+    """Applies ``key.path=value`` assignments (as ``--set`` takes them) on top of a
+    scenario and validates the result.
+
+    Parameters
+    ----------
+    scenario : Scenario or PlatformScenario
+        The scenario; it is not changed.
+    assignments : list of str
+        ``key.path=value`` each, the value one line of YAML.
+
+    Returns
+    -------
+    Scenario or PlatformScenario
+        A new scenario of the same schema, validated (``scenario`` itself when
+        there is nothing to apply).
+
+    Examples
+    --------
+    >>> from wbimp_drake import Scenario, apply_overrides
+    >>> lag = apply_overrides(Scenario(), ["platform.kind=lag", "platform.lag.bandwidth=5"])
+    >>> lag.platform.describe()
+    'lag platform (5 rad/s)'
+    >>> apply_overrides(Scenario(), ["admittance.mas=[1.0]"])
+    Traceback (most recent call last):
+    ...
+    wbimp_drake.common.errors.ConfigError: unknown scenario key 'admittance.mas' (known: ...)
+    """
     data = parse_assignments(assignments)
     if not data:
         return scenario

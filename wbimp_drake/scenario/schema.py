@@ -111,7 +111,43 @@ class PoleMapConfig:
 
 @dataclasses.dataclass
 class Scenario:
-    """One study: robot, controller gains, platform model and analysis settings."""
+    """One study: robot, controller gains, platform model and analysis settings.
+
+    Every field has a default (the 3-DOF robot of Fig. 3); a YAML file sets any of
+    them (``load_scenario``), ``--set`` overrides them (``apply_overrides``).
+
+    Attributes
+    ----------
+    description : str
+        What the study is (free text, the figures' titles).
+    extends : str
+        A built-in scenario's name or a scenario file this one's fields override;
+        empty once resolved.
+    study : str
+        ``"whole_body"`` (a file with ``study: platform`` is a PlatformScenario).
+    robot, admittance, impedance, platform : RobotConfig, AdmittanceConfig, ImpedanceConfig, PlatformConfig
+        The robot, the admittance (3), the impedance (11)-(17), the platform model.
+    polemap : PoleMapConfig
+        The (m_adm, d_adm) grid of a stability map.
+    simulation : SimulationConfig
+        Duration, control period, integrator of a run.
+    tcp_motion, push, operator_hand : TcpMotionConfig, PushConfig, OperatorHandConfig
+        What moves or pushes the TCP in a run.
+    base_push, momentum_observer : BasePushConfig, MomentumObserverConfig
+        A push on the base, and the observer that estimates it for the admittance.
+
+    Examples
+    --------
+    >>> from wbimp_drake import Scenario
+    >>> scenario = Scenario()
+    >>> scenario.platform.kind, scenario.polemap.m_adm.n
+    ('ideal', 41)
+    >>> scenario.polemap.m_adm.lo = -1.0
+    >>> scenario.validate()
+    Traceback (most recent call last):
+    ...
+    wbimp_drake.common.errors.ConfigError: polemap.m_adm.lo must be a finite number > 0, got -1.0
+    """
 
     description: str = "3-DOF linear robot of Sect. 3.5 (Fig. 3, Table 1)"
     # A built-in scenario's name or a scenario file that this file's fields override
@@ -133,7 +169,7 @@ class Scenario:
     momentum_observer: MomentumObserverConfig = dataclasses.field(
         default_factory=MomentumObserverConfig)
 
-    def validate(self):
+    def validate(self) -> "Scenario":
         """Checks what can be checked without the robot model (the builder does the rest)."""
         self.admittance.validate(num_axes=None)
         self.impedance.validate(num_upper=None)

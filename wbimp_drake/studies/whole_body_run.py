@@ -33,7 +33,8 @@ class RunResult:
     analysis: RunAnalysis
 
 
-def run_scenario(scenario, out_dir, *, html=True, meshcat=None, show_progress=True):
+def run_scenario(scenario, out_dir, *, html: bool = True, meshcat=None,
+                 show_progress: bool = True) -> RunResult:
     """Simulates the scenario and writes summary.json, log.npz, figures, the
     recording and the resolved scenario into out_dir, as a whole: the files appear
     together once all are written (see wbimp_drake.output.files.atomic_directory).
@@ -41,12 +42,34 @@ def run_scenario(scenario, out_dir, *, html=True, meshcat=None, show_progress=Tr
     Everything that can be checked (the scenario, out_dir, simulation.plot_joint) is
     checked before the simulation starts.
 
-    Args:
-        html: record the run in Meshcat and write recording.html.
-        meshcat: the Meshcat to record in (implies html); a new one if None.
+    Parameters
+    ----------
+    scenario : Scenario
+        A whole-body scenario.
+    out_dir : str or Path
+        The output directory (``wbimp run --out``).
+    html : bool
+        Record the run in Meshcat and write recording.html.
+    meshcat : Meshcat, optional
+        The Meshcat to record in (implies html); a new one if None.
+    show_progress : bool
+        A progress bar on a terminal.
 
-    Returns:
-        a RunResult.
+    Returns
+    -------
+    RunResult
+        summary.json's content, the log and its analysis.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from wbimp_drake import preset, run_scenario
+    >>> scenario = preset("linear3dof")
+    >>> scenario.simulation.duration = 0.05
+    >>> with tempfile.TemporaryDirectory() as out:
+    ...     result = run_scenario(scenario, f"{out}/run", html=False, show_progress=False)
+    >>> result.summary["verdict"], result.summary["all_finite"]
+    ('undetermined', True)
     """
     scenario.validate()
     out_dir = output_directory(out_dir)

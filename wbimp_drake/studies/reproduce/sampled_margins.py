@@ -31,7 +31,7 @@ class SampledMargins:
     grid_points: int = 21  # per axis, of the scenario's own grid range
     quick_grid_points: int = 5
     bandwidth: float = 20.0  # rad/s, the lag platform of the margins
-    # Issue 13: on this lag platform, behind a delay (the platform's Pade delay),
+    # On this lag platform, behind a delay (the platform's Pade delay),
     # Table 3 with compensation is stable at the first and unstable at the second (s).
     # The section linearizes both; the margin must lie between them.
     stable_delay: float = 0.1

@@ -17,18 +17,19 @@ import re
 from pathlib import Path
 
 from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.studies.sweep.spec import SweepConfig
 
 
 @dataclasses.dataclass
 class SweepPlan:
     """A validated sweep: each variant's resolved scenario, as workers receive it."""
 
-    config: object  # the SweepConfig, with an absolute scenario path
+    config: SweepConfig  # with an absolute scenario path
     spec: str  # the sweep specification (YAML), stored in and checked against the file
-    labels: list
-    scenarios: list  # resolved scenario YAML per variant
+    labels: list[str]
+    scenarios: list[str]  # resolved scenario YAML per variant
     grids: list  # (m_adm values, d_adm values) per variant
-    shape: tuple  # (N_m, N_d), the same for every variant
+    shape: tuple[int, int]  # (N_m, N_d), the same for every variant
     stiffness_size: int
     # Per variant, the first variant of equal computation_key (its own index if none
     # before it has it): variants of one computed_as compute the same arrays. None
