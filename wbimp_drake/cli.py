@@ -10,7 +10,7 @@ from wbimp_drake.common.errors import ConfigError
 class _OneLineParser(argparse.ArgumentParser):
     """Reports bad arguments in one line, like every other input error."""
 
-    def error(self, message):
+    def error(self, message: str):
         self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
 
 
@@ -84,7 +84,7 @@ def _add_robot_arguments(parser):
                         "instead of printing the block")
 
 
-def make_parser():
+def make_parser() -> argparse.ArgumentParser:
     parser = _OneLineParser(
         prog="wbimp",
         description="Whole-body impedance control of wheeled mobile manipulators "
@@ -140,7 +140,7 @@ def make_parser():
 POLEMAP_FILES = ("polemap.npz", "polemap.png")
 
 
-def run_polemap(args):
+def run_polemap(args: argparse.Namespace) -> int:
     from wbimp_drake.analysis.polemap import check_grid_size, compute_polemap, save_polemap
     from wbimp_drake.output.files import atomic_directory, check_replaceable, output_directory
     from wbimp_drake.scenario.command_line import map_scenario, map_title
@@ -158,7 +158,7 @@ def run_polemap(args):
     return 0
 
 
-def polemap_summary(polemap):
+def polemap_summary(polemap) -> list[str]:
     """The lines wbimp polemap prints: the unstable share, and the marginal share and
     the unresolved points wherever there are any."""
     def pair(share):
@@ -185,7 +185,7 @@ def polemap_summary(polemap):
     return lines
 
 
-def run_run(args):
+def run_run(args: argparse.Namespace) -> int:
     from wbimp_drake.common.drake_logging import drake_log_level, set_drake_log_level
     from wbimp_drake.output.files import output_directory, output_lock
 
@@ -195,7 +195,7 @@ def run_run(args):
         return _run_locked(args)
 
 
-def _run_locked(args):
+def _run_locked(args: argparse.Namespace) -> int:
     from wbimp_drake.analysis.run_summary import verdict_line
     from wbimp_drake.scenario.overrides import apply_overrides
     from wbimp_drake.studies.whole_body_run import run_scenario
@@ -217,7 +217,7 @@ def _run_locked(args):
     return 0
 
 
-def run_robot(args):
+def run_robot(args: argparse.Namespace) -> int:
     from wbimp_drake.studies.robot_report import describe_model, format_report, refuse_if_refused, report_json
     from wbimp_drake.scenario.loading import load_scenario
     from wbimp_drake.scenario.overrides import apply_overrides
@@ -239,7 +239,7 @@ def run_robot(args):
     return 0
 
 
-def run_reproduce(args):
+def run_reproduce(args: argparse.Namespace) -> int:
     from wbimp_drake.output.files import output_directory
     from wbimp_drake.studies.reproduce import reproduce
     from wbimp_drake.studies.reproduce.manifest import parse_sections
@@ -250,7 +250,7 @@ def run_reproduce(args):
     return 0
 
 
-def run_sweep_command(args):
+def run_sweep_command(args: argparse.Namespace) -> int:
     """``wbimp sweep``: runs the sweep and prints one line of what it did."""
     from wbimp_drake.studies.sweep import load_sweep_config, run_sweep, saved_count
 
@@ -270,7 +270,7 @@ def run_sweep_command(args):
     return 0
 
 
-def main(argv=None):
+def main(argv: list[str] | None = None) -> int:
     try:
         args = make_parser().parse_args(argv)
     except KeyboardInterrupt:  # Ctrl+C before the command started
@@ -312,19 +312,19 @@ _FILE_SYSTEM_ERRORS = (errno.ENOSPC, errno.EDQUOT, errno.ENAMETOOLONG, errno.EAC
                        errno.EROFS)
 
 
-def _run_margins(args):
+def _run_margins(args: argparse.Namespace) -> int:
     from wbimp_drake.studies.tune import run_margins_command
 
     return run_margins_command(args)
 
 
-def _run_tune(args):
+def _run_tune(args: argparse.Namespace) -> int:
     from wbimp_drake.studies.tune import run_tune_command
 
     return run_tune_command(args)
 
 
-def _run_warm_up(args):
+def _run_warm_up(args: argparse.Namespace) -> int:
     from wbimp_drake.studies.warm_up import main as warm_up
 
     return warm_up()

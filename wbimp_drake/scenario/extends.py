@@ -6,12 +6,13 @@ other file may extend a third; a cycle is refused. ``robot.packages`` folders ar
 file that names them, as ``robot.model`` is.
 """
 
+from collections.abc import Callable
 from pathlib import Path
 
 from wbimp_drake.common.errors import ConfigError
 
 
-def extends_path(path, target, built_in):
+def extends_path(path: str | Path, target: str, built_in: dict) -> Path:
     """The file that ``extends: target`` names in the file ``path``: the built-in
     scenario of that name (``built_in``: name -> file), else a path relative to ``path``."""
     if str(target) in built_in:
@@ -19,7 +20,8 @@ def extends_path(path, target, built_in):
     return (Path(path).resolve().parent / str(target)).resolve()
 
 
-def extended_defaults(path, data, load, chain=(), built_in=None):
+def extended_defaults(path: str | Path, data: dict, load: Callable, chain: tuple = (),
+                      built_in: dict | None = None):
     """The Scenario that the file ``path`` (read as ``data``) extends, or None.
 
     Args:
@@ -41,7 +43,7 @@ def extended_defaults(path, data, load, chain=(), built_in=None):
     return load(other, chain)
 
 
-def resolve_package_paths(scenario, data, path):
+def resolve_package_paths(scenario, data: dict, path: str | Path) -> None:
     """Makes the relative ``robot.packages`` folders that the file names absolute."""
     named = (data.get("robot") or {}).get("packages") or {}
     folder = Path(path).absolute().parent

@@ -69,7 +69,7 @@ def shipped_scenario(filename: str) -> Path:
     return Path(str(resources.files("wbimp_drake.diagrams") / filename))
 
 
-def check_keys(data, schema, path, what="scenario"):
+def check_keys(data, schema: type, path: str, what: str = "scenario") -> None:
     """Names the first key of ``data`` that ``schema`` does not have, with its path."""
     if not isinstance(data, dict):
         raise ConfigError(f"{path or what} must be a mapping, got {data!r}")
@@ -83,7 +83,7 @@ def check_keys(data, schema, path, what="scenario"):
             check_keys(value, hints[key], where, what)
 
 
-def read_yaml_mapping(path, what="scenario"):
+def read_yaml_mapping(path: str | Path, what: str = "scenario") -> dict:
     """The mapping in a YAML file ({} for an empty file); any problem is a ConfigError."""
     path = Path(path)
     if not path.is_file():
@@ -98,7 +98,8 @@ def read_yaml_mapping(path, what="scenario"):
     return data
 
 
-def load_typed_yaml(path, schema, *, defaults=None, what="scenario"):
+def load_typed_yaml(path: str | Path, schema: type, *, defaults=None,
+                    what: str = "scenario") -> tuple[dict, object]:
     """Reads a YAML file into the dataclass ``schema``; any problem is a ConfigError.
 
     Returns (the raw mapping, the typed object over ``defaults``); unknown keys are
@@ -116,7 +117,8 @@ def load_typed_yaml(path, schema, *, defaults=None, what="scenario"):
     return data, typed
 
 
-def load_scenario(path=None, *, defaults=None, _chain=()):
+def load_scenario(path: str | Path | None = None, *, defaults: Scenario | None = None,
+                  _chain: tuple = ()) -> Scenario | PlatformScenario:
     """Loads a scenario file over ``defaults``.
 
     With no defaults given, the file's ``extends:`` (if any) names them, else the
@@ -176,6 +178,6 @@ def _resolve_model_path(scenario, data, path):
     scenario.robot.model = str((Path(path).absolute().parent / model).resolve())
 
 
-def dump_scenario(scenario, path):
+def dump_scenario(scenario: Scenario | PlatformScenario, path: str | Path) -> None:
     """Writes the resolved scenario next to a run's outputs."""
     Path(path).write_text(yaml_dump_typed(scenario))

@@ -11,12 +11,13 @@ from pydrake.common.yaml import yaml_dump, yaml_load, yaml_load_typed
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.scenario.loading import check_keys
+from wbimp_drake.scenario.schema import PlatformScenario, Scenario
 
 # Read when the scenario file loads, before any override; --set cannot change them.
 LOADING_KEYS = ("extends",)
 
 
-def parse_assignments(assignments, flag="--set"):
+def parse_assignments(assignments: list[str], flag: str = "--set") -> dict:
     """The nested mapping of ``key.path=value`` assignments."""
     data = {}
     for assignment in assignments:
@@ -42,7 +43,8 @@ def parse_assignments(assignments, flag="--set"):
     return data
 
 
-def apply_overrides(scenario, assignments: list[str]):
+def apply_overrides(scenario: Scenario | PlatformScenario,
+                    assignments: list[str]) -> Scenario | PlatformScenario:
     """Applies ``key.path=value`` assignments (as ``--set`` takes them) on top of a
     scenario and validates the result.
 

@@ -45,7 +45,7 @@ class GridConfig:
     n: int = 41
     log: bool = False
 
-    def validate(self, field):
+    def validate(self, field: str) -> None:
         lo = require_positive(self.lo, f"{field}.lo")
         hi = require_positive(self.hi, f"{field}.hi")
         if hi < lo:
@@ -60,13 +60,13 @@ class GridConfig:
             raise ConfigError(f"{field}: n = 1 takes one value, but lo={self.lo} and "
                               f"hi={self.hi} differ (set hi = lo, or n >= 2)")
 
-    def values(self):
+    def values(self) -> np.ndarray:
         if self.log:
             return np.geomspace(self.lo, self.hi, self.n)
         return np.linspace(self.lo, self.hi, self.n)
 
 
-def parse_grid(text, field, log=False):
+def parse_grid(text: str, field: str, log: bool = False) -> GridConfig:
     """Parses ``LO:HI:N`` (as on the command line) into a GridConfig."""
     parts = str(text).split(":")
     if len(parts) != 3:
@@ -99,7 +99,7 @@ class PoleMapConfig:
     sampled: bool = False
     computation_delay: bool = False
 
-    def validate(self):
+    def validate(self) -> None:
         self.m_adm.validate("polemap.m_adm")
         self.d_adm.validate("polemap.d_adm")
         tolerance = require_positive(self.marginal_tolerance, "polemap.marginal_tolerance")
@@ -222,10 +222,10 @@ class PlatformSimulationConfig:
     __eq__ = same_fields  # SimulatorConfig compares by identity
 
     @property
-    def accuracy(self):
+    def accuracy(self) -> float:
         return self.simulator.accuracy
 
-    def validate(self):
+    def validate(self) -> None:
         require_positive(self.duration, "simulation.duration")
         require_positive(self.log_period, "simulation.log_period")
         if self.log_period > self.duration:
@@ -243,10 +243,10 @@ class PlatformStudyPlatformConfig:
     kind: str = "type12"
     type12: Type12Config = dataclasses.field(default_factory=Type12Config)
 
-    def describe(self):
+    def describe(self) -> str:
         return "type12 platform"
 
-    def validate(self):
+    def validate(self) -> None:
         if self.kind != "type12":
             raise ConfigError(
                 "platform.kind must be 'type12' for study: platform (it simulates the "
@@ -271,7 +271,7 @@ class PlatformScenario:
     )
     base_trajectory: BaseTrajectoryConfig = dataclasses.field(default_factory=BaseTrajectoryConfig)
 
-    def validate(self):
+    def validate(self) -> "PlatformScenario":
         if self.study not in STUDIES:
             raise ConfigError(f"study must be one of {', '.join(STUDIES)}, got {self.study!r}")
         if self.study != "platform":

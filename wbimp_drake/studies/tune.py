@@ -12,13 +12,20 @@ sampled at simulation.control_period, with the d_adm that gives it the largest
 margin; on the ideal platform and on the scenario's own.
 """
 
+from __future__ import annotations
+
+import argparse
 import dataclasses
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from wbimp_drake.common.errors import ConfigError
+
+if TYPE_CHECKING:  # the parser imports this module: no pydrake at import
+    from wbimp_drake.scenario.schema import Scenario
 
 MARGINS_FILES = ("margins.npz", "margins.png", "bode.png", "nyquist.png")
 TUNE_FILES = ("tune.json", "tune.png")
@@ -43,7 +50,7 @@ class MarginMaps:
         return arrays
 
 
-def compute_margin_maps(scenario, *, bandwidth=True):
+def compute_margin_maps(scenario: Scenario, *, bandwidth: bool = True):
     """(MarginSweep, MarginMaps) of the scenario's grid (``scenario.polemap``)."""
     from wbimp_drake.analysis.margins import BandwidthSweep, MarginSweep
 
@@ -125,12 +132,12 @@ def recommend(margins, m_values, d_values, delay_map, target, *, sampled=None, s
     return result
 
 
-def on_platform(scenario, kind):
+def on_platform(scenario: Scenario, kind: str) -> Scenario:
     platform = dataclasses.replace(scenario.platform, kind=kind)
     return dataclasses.replace(scenario, platform=platform)
 
 
-def save_margins(out_dir, maps, classic, *, title=""):
+def save_margins(out_dir: Path, maps, classic, *, title: str = "") -> None:
     """margins.npz, margins.png, bode.png and nyquist.png into out_dir."""
     from wbimp_drake.output.files import write_atomically
     from wbimp_drake.output.margin_plots import plot_bode, plot_margin_maps, plot_nyquist
@@ -152,7 +159,7 @@ def save_margins(out_dir, maps, classic, *, title=""):
     write_atomically(out_dir / "nyquist.png", lambda tmp: plot_nyquist(classic, tmp, title=title))
 
 
-def add_margin_arguments(parser, *, tune):
+def add_margin_arguments(parser: argparse.ArgumentParser, *, tune: bool) -> None:
     parser.add_argument("scenario", nargs="?", help="scenario YAML (defaults: the --model preset)")
     parser.add_argument("--model", help="built-in preset: linear3dof (default) or justin")
     parser.add_argument("--stiffness", help="translational TCP stiffness K (N/m)")
@@ -169,7 +176,7 @@ def add_margin_arguments(parser, *, tune):
         parser.add_argument("--out", required=True, help="output directory")
 
 
-def run_margins_command(args):
+def run_margins_command(args: argparse.Namespace) -> int:
     from wbimp_drake.analysis.margins import classic_margins
     from wbimp_drake.scenario.command_line import map_scenario, map_title
     from wbimp_drake.output.files import atomic_directory, check_replaceable, output_directory
@@ -198,7 +205,7 @@ def run_margins_command(args):
     return 0
 
 
-def run_tune_command(args):
+def run_tune_command(args: argparse.Namespace) -> int:
     from wbimp_drake.analysis.sampled import SampledSweep
     from wbimp_drake.output.files import atomic_directory, check_replaceable, output_directory
     from wbimp_drake.scenario.command_line import map_scenario

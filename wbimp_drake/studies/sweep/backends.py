@@ -26,7 +26,7 @@ from wbimp_drake.common.errors import ConfigError
 _ONE_VARIANT_AT_A_TIME = threading.Lock()
 
 
-def compute_variant(scenario_yaml, exact=False):
+def compute_variant(scenario_yaml: str, exact: bool = False) -> dict:
     """One variant's pole maps, from its resolved scenario (the workers' task); one
     at a time in a process, whatever its number of threads.
 

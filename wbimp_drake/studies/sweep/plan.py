@@ -69,7 +69,7 @@ def sha256(data):
     return hashlib.sha256(data).hexdigest()
 
 
-def plan_sweep(config, *, max_points=None):
+def plan_sweep(config: SweepConfig, *, max_points: int | None = None) -> SweepPlan:
     """Resolves and checks every variant (keys, values, grid size, model) up front.
 
     Args:
@@ -116,7 +116,7 @@ def plan_sweep(config, *, max_points=None):
     )
 
 
-def computation_key(scenario):
+def computation_key(scenario) -> str:
     """What a variant computes: its resolved scenario as YAML, with the parts that
     cannot change its pole maps normalized (two variants of one key give the same
     arrays bit for bit).

@@ -19,6 +19,7 @@ from wbimp_drake.common.validation import require_count
 import wbimp_drake.studies.sweep.backends as backends
 import wbimp_drake.studies.sweep.store as store
 from wbimp_drake.studies.sweep.plan import plan_sweep
+from wbimp_drake.studies.sweep.spec import SweepConfig
 
 
 @dataclasses.dataclass
@@ -44,8 +45,9 @@ class SweepResult:
         )
 
 
-def run_sweep(config, out_path, *, workers=None, dask_address=None, dask_timeout=10.0,
-              max_points=None, show_progress=True):
+def run_sweep(config: SweepConfig, out_path: str | Path, *, workers: int | None = None,
+              dask_address: str | None = None, dask_timeout: float = 10.0,
+              max_points: int | None = None, show_progress: bool = True) -> SweepResult:
     """Computes the sweep's pole maps into ``out_path``, resuming an unfinished file.
 
     Everything is checked before anything is written: the sweep (:func:`plan_sweep`),

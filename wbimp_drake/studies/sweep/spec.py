@@ -77,7 +77,7 @@ class SweepConfig:
         return [("overrides", self.overrides)] + list(zip(named, self.variants))
 
 
-def load_sweep_config(path):
+def load_sweep_config(path: str | Path) -> SweepConfig:
     """Loads and validates a sweep file; ``scenario`` becomes an absolute path."""
     from wbimp_drake.scenario.loading import load_typed_yaml
 

@@ -40,7 +40,7 @@ from tqdm import tqdm
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.output.lock import OutputLock
 from wbimp_drake.studies.sweep.inputs import InputFile, first_change, portable
-from wbimp_drake.studies.sweep.plan import sha256
+from wbimp_drake.studies.sweep.plan import SweepPlan, sha256
 
 FORMAT = "wbimp-sweep"
 FORMAT_VERSION = 3
@@ -83,7 +83,7 @@ def _stored_results(arrays, stiffness_size):
     return stored
 
 
-def create(path, plan):
+def create(path: Path, plan: SweepPlan) -> None:
     """Creates the sweep file with every chunk allocated (NaN), all or nothing.
 
     The caller holds the SweepLock and has removed the temporary files of a killed
@@ -190,7 +190,7 @@ def text(value):
     return value.decode() if isinstance(value, bytes) else str(value)
 
 
-def read_sweep(path):
+def read_sweep(path: str | Path) -> dict:
     """The arrays of a sweep file, by dataset name (texts as lists of str).
 
     ``done`` (n_variants,) marks the variants whose results are stored, and
@@ -214,7 +214,7 @@ def read_sweep(path):
     return data
 
 
-def saved_count(path):
+def saved_count(path: str | Path) -> tuple[int, int] | None:
     """(variants done, variants) of a sweep file, or None if it cannot be read."""
     import h5py
 
