@@ -208,6 +208,7 @@ def run_margins_command(args: argparse.Namespace) -> int:
 def run_tune_command(args: argparse.Namespace) -> int:
     from wbimp_drake.analysis.sampled import SampledSweep
     from wbimp_drake.output.files import atomic_directory, check_replaceable, output_directory
+    from wbimp_drake.platforms.registry import PlatformConfig
     from wbimp_drake.scenario.command_line import map_scenario
 
     if not (args.delay_margin > 0 and np.isfinite(args.delay_margin)):
@@ -216,7 +217,8 @@ def run_tune_command(args: argparse.Namespace) -> int:
     if out is not None:
         check_replaceable(out, TUNE_FILES, "wbimp tune")
     scenario = map_scenario(args)
-    kinds = ["ideal"] + ([scenario.platform.kind] if scenario.platform.kind != "ideal" else [])
+    reference = PlatformConfig().kind  # the default platform: the paper's rd = rd_des
+    kinds = [reference] + ([scenario.platform.kind] if scenario.platform.kind != reference else [])
     results = []
     for kind in kinds:
         margins, maps = compute_margin_maps(on_platform(scenario, kind), bandwidth=False)
