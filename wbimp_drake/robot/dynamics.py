@@ -10,9 +10,11 @@ import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
 from pydrake.multibody.plant import MultibodyPlant_
 from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces_
+from pydrake.systems.framework import Context_
 
 
-def external_generalized_force(plant, plant_context, forces):
+def external_generalized_force(plant: MultibodyPlant_, plant_context: Context_,
+                               forces: list) -> np.ndarray:
     """J^T F summed over a list of ExternallyAppliedSpatialForce, at the loaded state."""
     total = np.zeros(plant.num_velocities())
     world = plant.world_frame()
@@ -28,7 +30,8 @@ def external_generalized_force(plant, plant_context, forces):
     return total
 
 
-def generalized_bias(plant, plant_context, forces=()):
+def generalized_bias(plant: MultibodyPlant_, plant_context: Context_,
+                     forces: list | tuple = ()) -> np.ndarray:
     """h = C v - tau_plant - tau_ext at the state loaded in ``plant_context``.
 
     tau_plant is every generalized force the plant applies by itself: its force

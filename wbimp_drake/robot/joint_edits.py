@@ -6,12 +6,13 @@ import fnmatch
 import numpy as np
 from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import BodyIndex, JointActuatorIndex, JointIndex, PlanarJoint, WeldJoint
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.robot import mimic_joints, parsing, posture_check, rerooting
 
-def mount_base(plant, config):
+def mount_base(plant: MultibodyPlant, config) -> None:
     """Adds ``robot.base``'s joint from the world to the root link (before Finalize)."""
     base = config.base
     if base.kind not in parsing.BASE_KINDS:
@@ -43,7 +44,7 @@ def mount_base(plant, config):
     plant.AddJoint(PlanarJoint(base.joint, plant.world_frame(), body.body_frame()))
 
 
-def lock_joints(plant, config):
+def lock_joints(plant: MultibodyPlant, config) -> None:
     """Welds every joint ``robot.locked_joints`` names (globs allowed) at its posture value.
 
     The value is ``robot.posture_by_joint[name]`` where given, else 0; a locked

@@ -137,7 +137,7 @@ class RobotModel:
         return self.independent.size != self.num_velocities
 
 
-def models_directory():
+def models_directory() -> Path:
     """The installed models/ directory (it holds package.xml of ``wbimp_models``)."""
     return Path(str(resources.files("wbimp_drake.models")))
 
@@ -176,7 +176,7 @@ def add_robot(plant: MultibodyPlant, config: RobotConfig) -> list:
     return instances
 
 
-def make_robot_plant(config):
+def make_robot_plant(config: RobotConfig) -> MultibodyPlant:
     """A finalized continuous-time plant of the robot alone, for controllers to own."""
     plant = MultibodyPlant(time_step=0.0)
     add_robot(plant, config)
@@ -184,7 +184,7 @@ def make_robot_plant(config):
     return plant
 
 
-def describe_robot(plant, config, check_posture=True):
+def describe_robot(plant: MultibodyPlant, config: RobotConfig, check_posture: bool = True) -> RobotModel:
     """Checks that ``plant`` fits the y = (r, q) convention and returns a RobotModel.
 
     ``check_posture``: refuse a posture outside the position limits (robot/posture_check.py).
@@ -239,7 +239,7 @@ def describe_robot(plant, config, check_posture=True):
     return model
 
 
-def locked_limits(config):
+def locked_limits(config: RobotConfig) -> dict:
     """Each locked joint's (value, lower, upper) as the last load of ``config.model`` made them."""
     report = parsing.load_report(config)
     return report.locked_limits if report is not None else {}
@@ -370,7 +370,7 @@ class RobotPlants:
         return self._contexts[key]
 
 
-def vertical_reach(robot_plants):
+def vertical_reach(robot_plants: RobotPlants) -> tuple[float, float]:
     """(z of the first upper-body joint, how far the TCP can be from it) at any posture.
 
     The sum of the fixed distances between consecutive joint frames of the chain
