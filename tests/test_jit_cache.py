@@ -180,5 +180,7 @@ def test_a_stamp_that_misses_a_loaded_kernel_source_is_stale(cache, monkeypatch)
     monkeypatch.setattr(jit_cache, "_COMPILED_SOURCES", set(jit_cache._COMPILED_SOURCES))
     jit_cache.compiled_from(str(extra))  # a kernel module the warm-up did not compile
     assert not jit_cache.compiled_path_ready()
+    gone = {**jit_cache.cache_key(), "sources": [[str(cache / "gone.py"), 0, 0]]}
+    assert not jit_cache._trusted(gone)  # a listed source that is gone
     stamp(jit_cache.cache_key())
     assert jit_cache.compiled_path_ready()

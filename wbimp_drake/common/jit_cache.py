@@ -107,9 +107,9 @@ def _trusted(key):
     did not compile makes it stale)."""
     try:
         listed = [path for path, _, _ in key["sources"]]
-    except (KeyError, TypeError, ValueError):
+        return key == cache_key(also=listed)
+    except (KeyError, TypeError, ValueError, OSError):  # OSError: a listed source is gone
         return False
-    return key == cache_key(also=listed)
 
 
 def _tell_once(why):
