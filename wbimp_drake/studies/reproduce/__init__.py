@@ -6,6 +6,7 @@ platform; beyond the paper, Justin's maps on platforms of finite bandwidth.
 Everything lands in one directory with an index.html.
 
 - manifest: what runs, as scenario and sweep files of diagrams/ (MANIFEST);
+- shipped: those files as the studies read them;
 - claims: the claims, as functions of the results;
 - maps, experiments: the studies;
 - page: index.html from templates/index.html;
