@@ -3,8 +3,8 @@
 The run verdict (wbimp_drake/analysis/run_summary.py) is tested on these recorded
 signals (tests/test_run_verdict.py): each file holds the time, the TCP error and
 the norms of the joint and base speeds of one run, every DECIMATION-th logged
-sample, with the scenario file and overrides that made it and the rates the
-linearized loop predicts there. About five minutes of CPU:
+sample, with the scenario file and overrides that made it, its last positions and
+the rates the linearized loop predicts at them. About five minutes of CPU:
 
     python scripts/make_verdict_fixtures.py [name ...]
 """
@@ -85,9 +85,10 @@ def write_fixture(name):
         **{key: value[keep] for key, value in signals.items()},
         scenario=CASES[name][0], overrides=np.array(CASES[name][1]),
         predicted_continuous=predicted["continuous"], predicted_sampled=predicted["sampled"],
+        predicted_posture=predicted["posture"], final_positions=log.q[-1],
     )
-    print(f"{name}: {log.time[-1]:g} s, predicted {predicted['continuous']:+.4f} 1/s "
-          f"(continuous), {predicted['sampled']:+.4f} 1/s (sampled)")
+    print(f"{name}: {log.time[-1]:g} s, predicted at the {predicted['posture']} posture "
+          f"{predicted['continuous']:+.4f} 1/s (continuous), {predicted['sampled']:+.4f} 1/s (sampled)")
 
 
 if __name__ == "__main__":

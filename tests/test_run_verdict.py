@@ -165,25 +165,39 @@ def fitted_rate(name):
 
 
 def test_the_fitted_rate_follows_the_sampled_prediction_where_the_verdicts_disagree():
-    """Where the continuous and the sampled loop disagree, the run's envelope grows as
-    the sampled loop says. On E1's lag platform (both unstable) the fit is within 20 %
-    of the sampled rate and 79 % above the continuous one. At TIAGo's three points
-    (two of its 1 kHz map, one of its map at 2 ms) the continuous rate is negative,
-    the sampled one and the fit positive; the fit lies 0.013-0.017 1/s above the
-    sampled rate at each (40-54 %, not within 20 %; on the Drake loop as on the fast
-    path). The offset is the continuous loop's: with a continuous controller the run
-    at point a grows at +0.0016 1/s against the linearization's -0.0130, and the shift
-    that sampling adds agrees to 0.2 % (docs/run_verdict.md)."""
-    fitted, continuous, sampled = fitted_rate("e1_lag50_off")
-    assert fitted == pytest.approx(sampled, rel=0.2)
-    assert fitted != pytest.approx(continuous, rel=0.2)
-    fitted, _, sampled = fitted_rate("tiago_fast_short")  # 6 s: +0.466 against +0.459
-    assert fitted == pytest.approx(sampled, rel=0.05)
-    for name in ("tiago_a_small", "tiago_b_small", "tiago_c_small_2ms"):
+    """Where the continuous and the sampled loop disagree (on TIAGo's map at its
+    nominal posture), the run's envelope grows as the sampled loop at the run's last
+    posture says: within 20 % (measured: 1 %) at TIAGo's three points, two of its
+    1 kHz map and one of its map at 2 ms. The continuous rate there is 0.04-0.11 1/s
+    lower. On E1's lag platform (both unstable) the fit is within 20 % of the sampled
+    rate and 84 % above the continuous one."""
+    for name in ("tiago_a_small", "tiago_b_small", "tiago_c_small_2ms", "e1_lag50_off"):
         fitted, continuous, sampled = fitted_rate(name)
-        assert continuous < 0 < sampled < fitted
-        assert fitted - sampled < 0.018
-        assert abs(fitted - sampled) < abs(fitted - continuous) / 3
+        assert str(recorded(name)[3]["predicted_posture"]) == "final"
+        assert fitted == pytest.approx(sampled, rel=0.2)
+        assert fitted != pytest.approx(continuous, rel=0.2)
+    for name in ("tiago_a_small", "tiago_b_small", "tiago_c_small_2ms"):
+        assert fitted_rate(name)[0] == pytest.approx(fitted_rate(name)[2], rel=0.02)
+    fitted, _, sampled = fitted_rate("tiago_fast_short")  # 6 s: +0.466 against +0.471
+    assert fitted == pytest.approx(sampled, rel=0.05)
+
+
+def test_the_prediction_is_made_at_the_runs_posture_not_the_nominal_one():
+    """TIAGo's posture is given by joint name: the prediction at the run's last
+    positions rewrites it by name. The 1 N pull at point b moves the null space
+    (arm_3_joint by 0.025 rad) and with it the growth rate: at the nominal posture
+    the sampled loop says +0.025 1/s, 35 % below the run's +0.039; at the last
+    posture +0.0386."""
+    from wbimp_drake.analysis.predicted_rate import predicted_rates
+
+    scenario, _, _, data = recorded("tiago_b_small")
+    fitted = fitted_rate("tiago_b_small")[0]
+    at_end = predicted_rates(scenario, data["final_positions"])
+    assert at_end["posture"] == "final"
+    assert at_end["sampled"] == pytest.approx(float(data["predicted_sampled"]), abs=1e-9)
+    assert at_end["sampled"] == pytest.approx(fitted, rel=0.02)
+    nominal = predicted_rates(scenario)
+    assert nominal["posture"] == "nominal" and nominal["sampled"] != pytest.approx(fitted, rel=0.2)
 
 
 def test_a_short_run_at_an_unstable_admittance_is_never_stable():

@@ -48,10 +48,25 @@ def _sweep_at(scenario, final_positions):
     """(the AdmittanceSweep at the run's last posture, "final"), or at the nominal
     posture when there is none or the loop has no rest state near it."""
     if final_positions is not None and np.all(np.isfinite(final_positions)):
-        at_end = copy.deepcopy(scenario)
-        at_end.robot.posture = [float(value) for value in final_positions]
         try:
-            return AdmittanceSweep(at_end), "final"
+            return AdmittanceSweep(at_posture(scenario, final_positions)), "final"
         except ConfigError:
             pass
     return AdmittanceSweep(scenario), "nominal"
+
+
+def at_posture(scenario, positions):
+    """A copy of ``scenario`` whose robot starts at ``positions`` (the plant's
+    coordinates); a posture given by joint name is rewritten by name, so that the
+    locked joints keep theirs."""
+    moved = copy.deepcopy(scenario)
+    if moved.robot.posture_by_joint:
+        from wbimp_drake.robot.coordinates import coordinate_names
+        from wbimp_drake.robot.model import RobotPlants
+
+        names = coordinate_names(RobotPlants(scenario.robot).float_plant)
+        moved.robot.posture_by_joint = {**moved.robot.posture_by_joint,
+                                        **{name: float(value) for name, value in zip(names, positions)}}
+    else:
+        moved.robot.posture = [float(value) for value in positions]
+    return moved
