@@ -1,24 +1,9 @@
 """Where the reproduction deviates from the paper: the page's list, with the numbers
 that can be computed here computed (not copied)."""
 
-import numpy as np
-
-from wbimp_drake.studies.reproduce.manifest import scenario_file
+from wbimp_drake.studies.reproduce.manifest import MANIFEST, scenario_file
 from wbimp_drake.studies.reproduce.maps import admittance_verdicts
-
-# Table 3: the Cartesian impedance's damping ratio.
-TABLE3_DAMPING_RATIO = 0.7
-
-
-def slowest_oscillation(report):
-    """(pole, damping ratio) of the decisive complex pole with the largest real part
-    (None, nan if every decisive pole is real)."""
-    poles = report.remaining
-    complex_poles = poles[np.abs(poles.imag) > 1e-6 * np.maximum(1.0, np.abs(poles))]
-    if complex_poles.size == 0:
-        return None, float("nan")
-    pole = complex_poles[np.argmax(complex_poles.real + 1e-12 * complex_poles.imag)]
-    return complex(pole), float(-pole.real / abs(pole))
+from wbimp_drake.studies.reproduce.passivity import modes_text, table3_modes
 
 
 def _claims(entries, name):
@@ -91,7 +76,7 @@ def deviations(entries):
     justin = scenario_file("justin.yaml")
     e3 = scenario_file("justin_e3.yaml")
     verdicts = admittance_verdicts(justin, [("Table 3", justin.admittance), ("E3", e3.admittance)])
-    pole, ratio = slowest_oscillation(verdicts["Table 3", True])
+    modes, xi = table3_modes(MANIFEST.passivity)
     nullspace = justin.impedance.nullspace
     return [
         ("Justin's torso is centred over the base",
@@ -99,12 +84,10 @@ def deviations(entries):
          "(models/rollin_justin/README.md). That flips E3's uncompensated verdict: stable at "
          "-0.30 1/s with the offset (the model README's figure), unstable here at "
          f"{verdicts['E3', False].max_real:+.2f} 1/s (computed now)."),
-        ("The slowest compensated poles are less damped than Table 3's 0.7",
-         f"With Table 3's gains and compensation the decisive complex pole pair with the "
-         f"largest real part is {pole.real:.2f} +/- {abs(pole.imag):.2f}j, damping ratio "
-         f"{ratio:.2f}, against the {TABLE3_DAMPING_RATIO} Table 3 designs the Cartesian "
-         "impedance for: the double diagonalization damps the TCP's modes, the whole-body "
-         "loop with the admittance has slower, less damped ones."),
+        (f"The TCP's modes are damped less than Table 3's {xi:g}",
+         "Identified in the linearized loop by the share of each mode's kinetic energy that "
+         "the TCP carries, and checked by scaling the TCP stiffness (analysis/modes.py). "
+         + modes_text(modes, xi)),
         ("No self-collision avoidance; one null-space projector",
          "The paper's controller has self-collision avoidance and a hierarchy of null-space "
          "tasks. Here there is no collision avoidance, and the summed null-space torques "
