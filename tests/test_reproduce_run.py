@@ -12,9 +12,9 @@ from wbimp_drake.studies.reproduce import run
 from wbimp_drake.studies.reproduce.claims import Claim
 from wbimp_drake.studies.reproduce.manifest import MANIFEST, SECTION_GROUPS, parse_sections
 
-SECTIONS = ("fig4_entries", "justin_entries", "lag_entries", "hardware_region_entries",
-            "observer_entries", "robustness_entries", "sampled_margins_entries",
-            "another_robot_entries")
+SECTIONS = ("fig4_entries", "justin_entries", "passivity_entries", "lag_entries",
+            "hardware_region_entries", "observer_entries", "robustness_entries",
+            "sampled_margins_entries", "another_robot_entries")
 
 
 def _entry(section, holds=True, claims=True):
@@ -61,7 +61,7 @@ def test_reproduce_writes_the_claims_of_every_section_in_order(tmp_path, stand_i
     experiments = [f"experiment {e.scenario} {p}" for p in MANIFEST.experiments.platforms
                    for e in MANIFEST.experiments.experiments]
     assert [group["section"] for group in claims] == [
-        "fig4_entries", "justin_entries", "justin_entries", *experiments, "lag_entries",
+        "fig4_entries", "justin_entries", "justin_entries", *experiments, "passivity_entries", "lag_entries",
         "hardware_region_entries", "robustness_entries", "sampled_margins_entries",
         "another_robot_entries"]
     assert claims[0]["result"] == "fig4_entries caption"
@@ -81,7 +81,7 @@ def test_reproduce_writes_the_claims_of_every_section_in_order(tmp_path, stand_i
     posture = MANIFEST.justin_maps.run_postures[0]
     index = [e.scenario for e in MANIFEST.experiments.experiments].index(posture.scenario)
     assert stand_ins["justin_entries"][1][2] == {posture.name: [index, len(posture.platform)]}
-    groups = 3 + len(experiments) + 5
+    groups = 3 + len(experiments) + 6
     assert stand_ins["index"][1:] == (groups + 1, [("title", f"{groups + 1} entries")])
     last_line = capsys.readouterr().out.strip().splitlines()[-1]
     assert f"claims held in {groups - 1} of {groups} result groups" in last_line

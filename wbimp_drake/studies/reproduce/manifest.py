@@ -27,6 +27,7 @@ from wbimp_drake.studies.reproduce import experiment_claims as run_claims
 from wbimp_drake.studies.reproduce.hardware_region import HardwareRegion
 from wbimp_drake.studies.reproduce.another_robot import AnotherRobot
 from wbimp_drake.studies.reproduce.observers import ObserverStudy
+from wbimp_drake.studies.reproduce.passivity import Passivity
 from wbimp_drake.studies.reproduce.robustness import RobustnessStudy
 from wbimp_drake.studies.reproduce.sampled_margins import SampledMargins
 from wbimp_drake.studies.sweep import load_sweep_config
@@ -127,9 +128,9 @@ class LagMaps:
 
 # The manifest's sections in the page's order; ``wbimp reproduce --sections`` names them
 # (or a group of SECTION_GROUPS).
-SECTIONS = ("fig4", "justin_maps", "experiments", "lag_maps", "hardware_region", "observers",
-            "robustness", "sampled_margins", "another_robot")
-SECTION_GROUPS = {"paper": SECTIONS[:3], "beyond": SECTIONS[3:], "all": SECTIONS}
+SECTIONS = ("fig4", "justin_maps", "experiments", "passivity", "lag_maps", "hardware_region",
+            "observers", "robustness", "sampled_margins", "another_robot")
+SECTION_GROUPS = {"paper": SECTIONS[:4], "beyond": SECTIONS[4:], "all": SECTIONS}
 
 
 def parse_sections(text):
@@ -154,6 +155,7 @@ class Manifest:
     fig4: Fig4Maps = Fig4Maps()
     justin_maps: JustinMaps = JustinMaps()
     experiments: Experiments = Experiments()
+    passivity: Passivity = Passivity()  # studies/reproduce/passivity.py
     lag_maps: LagMaps = LagMaps()
     hardware_region: HardwareRegion = HardwareRegion()  # studies/reproduce/hardware_region.py
     observers: ObserverStudy = ObserverStudy()  # studies/reproduce/observers.py

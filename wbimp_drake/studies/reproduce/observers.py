@@ -78,7 +78,8 @@ def base_push_run(scenario):
         time=times, q=state[:, :npos], v=state[:, npos:],
         r_des=logs["r_des"].data().T, rd_des=logs["rd_des"].data().T,
         tau_q=logs["tau_q"].data().T, tau_comp=logs["tau_comp"].data().T,
-        tcp_des=logs["tcp_des"].data().T, push_force=np.zeros((n, 3)),
+        tcp_des=logs["tcp_des"].data().T,
+        push_force=logs["push_force"].data().T if "push_force" in logs else np.zeros((n, 3)),
         joint_names=list(systems.robot.joint_names[nr:]),
         joint_positions=systems.robot.independent[nr:].copy(),
         diverged=False, diverged_at=float("nan"), diverged_because="", wall_time=0.0)

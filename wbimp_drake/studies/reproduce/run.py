@@ -19,6 +19,7 @@ from wbimp_drake.studies.reproduce.hardware_region import hardware_region_entrie
 from wbimp_drake.studies.reproduce.manifest import MANIFEST
 from wbimp_drake.studies.reproduce.maps import MapCache, fig4_entries, justin_entries, lag_entries
 from wbimp_drake.studies.reproduce.observers import observer_entries, observer_map_shares, observer_runs
+from wbimp_drake.studies.reproduce.passivity import passivity_entries
 from wbimp_drake.studies.reproduce.robustness import (
     SWEEPS, RobustnessResult, robustness_entries, robustness_sweep)
 from wbimp_drake.studies.reproduce.sampled_margins import sampled_margins_entries
@@ -95,6 +96,7 @@ def reproduction_tasks(manifest):
             "justin maps at run postures", _justin_maps_at_run_postures, cost=5.0 * len(postures),
             needs=tuple(_experiment_name(experiments.experiments[index[p.scenario]], p.platform)
                         for p in postures))],
+        "passivity": [Task("passivity", passivity_entries, cost=40.0)],
         "hardware_region": [Task("hardware region", hardware_region_entries, cost=22.0)],
         "observers": [
             Task("observer margins and base pushes", _observer_runs, cost=25.0),
@@ -116,6 +118,7 @@ def page_entries(manifest, results):
         for platform in manifest.experiments.platforms:
             for experiment in manifest.experiments.experiments:
                 entries += results[_experiment_name(experiment, platform)][0]
+    entries += results.get("passivity", [])
     entries += maps.get("lag", [])
     for name in ("hardware region", "observers", "robustness", "sampled margins", "another robot"):
         entries += results.get(name, [])
