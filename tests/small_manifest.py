@@ -1,5 +1,6 @@
 """The small reproduction the end-to-end tests run: one map per map study, E3 on the
-ideal platform (cut short by ``quick``), the hardware-region study on one grid point."""
+ideal platform (cut short by ``quick``), the hardware-region study on one grid point;
+without the storage balance's runs (tests/test_reproduce_passivity.py runs them)."""
 
 import dataclasses
 
@@ -18,4 +19,5 @@ SMALL = dataclasses.replace(
     hardware_region=dataclasses.replace(
         MANIFEST.hardware_region, quick_bandwidths=(20.0,), quick_delays=(0.0,)
     ),
+    sections=tuple(section for section in MANIFEST.sections if section != "passivity"),
 )

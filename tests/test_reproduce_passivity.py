@@ -8,6 +8,7 @@ import json
 import numpy as np
 import pytest
 
+from claim_records import claims_json_problems
 from wbimp_drake.control import impedance_law
 from wbimp_drake.studies.reproduce import MANIFEST
 from wbimp_drake.studies.reproduce import passivity as section
@@ -35,6 +36,7 @@ def test_the_balance_holds_with_and_without_the_observer_and_breaks_without_comp
     assert "-0.99 +/- 1.74j (zeta 0.50), is the torso's null-space posture mode" in entry.caption
     (group,) = claim_groups([entry])
     assert json.loads(json.dumps(group))["section"] == section.SECTION
+    assert claims_json_problems([group]) == []
 
 
 class HalfCompensation:

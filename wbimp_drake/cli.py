@@ -127,7 +127,7 @@ def make_parser():
                            "count); 1 runs them one after the other in this process")
     reproduce.add_argument("--sections", metavar="LIST",
                            help="comma-separated sections to run (default: all): paper (fig4, "
-                           "justin_maps, experiments), beyond (lag_maps, hardware_region, "
+                           "justin_maps, experiments, passivity), beyond (lag_maps, hardware_region, "
                            "observers, robustness, sampled_margins, another_robot), or any of these")
     reproduce.add_argument("--verbose", action="store_true",
                            help="also Drake's INFO messages (Meshcat's addresses, say)")
