@@ -58,7 +58,7 @@ START_SCRIPT = """
 import json, sys, time
 start, cpu_start = time.perf_counter(), time.process_time()
 from wbimp_drake.loop.simulation import simulate
-from wbimp_drake.scenario.schema import load_scenario, shipped_scenario
+from wbimp_drake.scenario.loading import load_scenario, shipped_scenario
 imported = time.perf_counter()
 first, paths = {}, {}
 for kind in ("ideal", "type12"):

@@ -1,7 +1,8 @@
 """Manifests of the reproduction for tests: ``manifest_with`` changes fields of
 MANIFEST's sections by name, and SMALL is the small reproduction the end-to-end
 tests run (one map per map study, E3 on the ideal platform, cut short by ``quick``,
-the hardware-region study on one grid point)."""
+the hardware-region study on one grid point; without the storage balance's runs,
+which tests/test_reproduce_passivity.py runs)."""
 
 import dataclasses
 
@@ -26,4 +27,5 @@ SMALL = manifest_with(
     },
     lag_maps={"labels": ("lag_20_delay_0.2",)},
     hardware_region={"quick_bandwidths": (20.0,), "quick_delays": (0.0,)},
+    sections=tuple(section for section in MANIFEST.sections if section != "passivity"),
 )
