@@ -74,7 +74,7 @@ def test_the_3dof_loops_modes_against_the_hand_model(linear3dof_sweep):
 @pytest.fixture(scope="module")
 def justin_modes():
     from wbimp_drake.analysis.polemap import AdmittanceSweep
-    from wbimp_drake.studies.reproduce.manifest import scenario_file
+    from wbimp_drake.studies.reproduce.shipped import scenario_file
 
     sweep = AdmittanceSweep(scenario_file("justin.yaml"))
     return {compensation: with_stiffness_exponents(sweep, 7.5, 24.0, compensation)

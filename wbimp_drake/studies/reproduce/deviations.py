@@ -1,7 +1,8 @@
 """Where the reproduction deviates from the paper: the page's list, with the numbers
 that can be computed here computed (not copied)."""
 
-from wbimp_drake.studies.reproduce.manifest import MANIFEST, scenario_file
+from wbimp_drake.studies.reproduce.manifest import MANIFEST
+from wbimp_drake.studies.reproduce.shipped import scenario_file
 from wbimp_drake.studies.reproduce.maps import admittance_verdicts
 from wbimp_drake.studies.reproduce.passivity import modes_text, table3_modes
 

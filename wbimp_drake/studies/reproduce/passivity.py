@@ -50,7 +50,7 @@ RUNS = {"without observer": (0.0, True), "with observer": (None, True),
 def balance_scenario(study, observer_gain, compensation):
     """Justin as the section runs it (see the module docstring)."""
     from wbimp_drake.control.impedance_config import NullspaceConfig
-    from wbimp_drake.studies.reproduce.manifest import scenario_file
+    from wbimp_drake.studies.reproduce.shipped import scenario_file
 
     scenario = scenario_file(study.scenario)
     scenario.impedance.nullspace = NullspaceConfig()
@@ -106,7 +106,7 @@ def table3_modes(study):
     study's scenario at its own (Table 3's) admittance."""
     from wbimp_drake.analysis.modes import with_stiffness_exponents
     from wbimp_drake.analysis.polemap import AdmittanceSweep
-    from wbimp_drake.studies.reproduce.manifest import scenario_file
+    from wbimp_drake.studies.reproduce.shipped import scenario_file
 
     scenario = scenario_file(study.scenario)
     sweep = AdmittanceSweep(scenario)
