@@ -19,7 +19,7 @@ import numpy as np
 from tqdm import tqdm
 
 from wbimp_drake.loop.closed_loop import build_closed_loop
-from wbimp_drake.analysis.resolution import guarded, max_real_and_uncertainty
+from wbimp_drake.analysis.resolution import deciding, guarded, max_real_and_uncertainty
 from wbimp_drake.analysis.stability import linearize, make_pole_filter
 from wbimp_drake.output.files import make_directory, write_atomically
 
@@ -214,6 +214,7 @@ def max_real_fast(sweep, m_values, d_values, compensation, progress=None):
     result = np.empty((len(m_values), d_values.size))
     uncertainty = np.empty_like(result)
     rows_per_chunk = max(1, EIGENVALUE_CHUNK // d_values.size)
+    decides = deciding(sweep.scenario.polemap.marginal_tolerance)
     for start in range(0, len(rows), rows_per_chunk):
         chunk = rows[start : start + rows_per_chunk]
         B0 = np.stack([b0 for b0, _ in chunk])[:, None]
@@ -221,7 +222,7 @@ def max_real_fast(sweep, m_values, d_values, compensation, progress=None):
         with np.errstate(over="ignore", invalid="ignore"):
             stack = B0 + d_values[None, :, None, None] * B1
         part = slice(start, start + len(chunk))
-        result[part], uncertainty[part] = max_real_and_uncertainty(stack)
+        result[part], uncertainty[part] = max_real_and_uncertainty(stack, decides)
         if progress is not None:
             progress.update(len(chunk) * d_values.size)
     _check_corners(sweep, m_values, d_values, compensation, result, uncertainty)
@@ -242,7 +243,8 @@ def _check_corners(sweep, m_values, d_values, compensation, result, uncertainty)
 
 def _max_real_at(sweep, m_adm, d_adm, compensation):
     A = sweep.pole_filter.reduce(sweep.linearize_at(m_adm, d_adm, compensation))
-    value, uncertainty = max_real_and_uncertainty(A[None])
+    value, uncertainty = max_real_and_uncertainty(
+        A[None], deciding(sweep.scenario.polemap.marginal_tolerance))
     return float(value[0]), float(uncertainty[0])
 
 

@@ -11,6 +11,13 @@ is the point's uncertainty, and never less than the eigensolver's backward error
 by more than its uncertainty; elsewhere the point is unresolved and carries no
 number (NaN, with a mask beside it). Non-finite matrices (1/m_adm overflowing)
 are unresolved too. docs/architecture.md, section 4, states the rule.
+
+The perturbations cost three more eigenvalue problems per point. Given the verdict
+rule (``decides``), a point is first tried with a bound of every direction's shift:
+an eigenvalue moves by at most kappa e to first order under a perturbation of norm
+e, kappa = |x| |y| / |y^H x| its condition number from one ``eig`` (left vectors y
+the rows of V^-1). Where SAFETY times twice that bound decides the verdict, so do
+the perturbations (each of their shifts is below it); the others are perturbed.
 """
 
 import numpy as np
@@ -36,14 +43,33 @@ def _directions(size):
     return directions / np.linalg.norm(directions, axis=(-2, -1), keepdims=True)
 
 
-def _largest_shift(M, norms, measure):
+def _largest_shift(M, norms, measure, reference):
     """The largest change of ``measure`` (of a stack's eigenvalues) under the perturbations."""
-    reference = measure(np.linalg.eigvals(M))
     shift = np.zeros(M.shape[:-2])
     for direction in _directions(M.shape[-1]):
         perturbed = M + (PERTURBATION * norms)[..., None, None] * direction
         shift = np.maximum(shift, np.abs(measure(np.linalg.eigvals(perturbed)) - reference))
-    return reference, shift
+    return shift
+
+
+def _shift_bound(M, norms, each):
+    """(eigenvalues, a first-order bound of the shift of max(each(eigenvalues)) under any
+    perturbation of norm PERTURBATION |M|); the bound is inf where V is singular."""
+    poles, vectors = np.linalg.eig(M)
+    try:
+        left = np.linalg.inv(vectors)
+    except np.linalg.LinAlgError:
+        return poles, np.full(M.shape[:-2], np.inf)
+    with np.errstate(over="ignore", invalid="ignore"):
+        kappa = np.linalg.norm(vectors, axis=-2) * np.linalg.norm(left, axis=-1)
+        moves = np.where(np.isfinite(kappa), kappa, np.inf) * (PERTURBATION * norms)[..., None]
+    values = each(poles)
+    top = values.argmax(axis=-1)[..., None]
+    # each eigenvalue's measure stays within its move: the maximum moves down by at
+    # most the top one's move and up to the highest reach of any
+    down = np.take_along_axis(moves, top, axis=-1)[..., 0]
+    up = (values + moves).max(axis=-1) - np.take_along_axis(values, top, axis=-1)[..., 0]
+    return poles, np.maximum(down, up)
 
 
 def _backward_error(size, norms):
@@ -63,26 +89,51 @@ def finite_matrices(M):
     return np.where(finite[..., None, None], M, 0.0), finite, np.where(finite, norms, 0.0)
 
 
-def max_real_and_uncertainty(R):
+def _value_and_uncertainty(M, each, decides):
+    """Per matrix: (max of ``each`` over its eigenvalues, the value's uncertainty).
+
+    ``decides(value, uncertainty)``: where that pair gives a verdict; the points it
+    decides with the first-order bound skip the perturbations. None perturbs all.
+    """
+    M, finite, norms = finite_matrices(M)
+    backward = _backward_error(M.shape[-1], norms)
+    if decides is None:
+        value = each(np.linalg.eigvals(M)).max(axis=-1)
+        pending = np.ones(value.shape, dtype=bool)
+        uncertainty = np.empty(value.shape)
+    else:
+        poles, bound = _shift_bound(M, norms, each)
+        value = each(poles).max(axis=-1)
+        uncertainty = np.maximum(SAFETY * 2.0 * bound, backward)
+        with np.errstate(invalid="ignore"):
+            pending = ~np.asarray(decides(value, uncertainty), dtype=bool) & finite
+    if pending.any():
+        shift = _largest_shift(M[pending], norms[pending], lambda poles: each(poles).max(axis=-1),
+                               value[pending])
+        uncertainty[pending] = np.maximum(SAFETY * shift, backward[pending])
+    return np.where(finite, value, np.nan), np.where(finite, uncertainty, np.nan)
+
+
+def max_real_and_uncertainty(R, decides=None):
     """Per matrix of the stack R: (largest real part of its eigenvalues, its uncertainty).
 
     Both are NaN for a non-finite matrix; an empty matrix has max_real -inf.
+    ``decides``: see _value_and_uncertainty (``deciding(tolerance)`` for a map's rule).
     """
     if R.shape[-1] == 0:
         shape = R.shape[:-2]
         return np.full(shape, -np.inf), np.zeros(shape)
-    R, finite, norms = finite_matrices(R)
-    max_real, shift = _largest_shift(R, norms, lambda poles: poles.real.max(axis=-1))
-    uncertainty = np.maximum(SAFETY * shift, _backward_error(R.shape[-1], norms))
-    return np.where(finite, max_real, np.nan), np.where(finite, uncertainty, np.nan)
+    return _value_and_uncertainty(R, lambda poles: poles.real, decides)
 
 
-def max_modulus_and_uncertainty(F):
+def max_modulus_and_uncertainty(F, decides=None):
     """Per one-period map of the stack F: (largest |z|, its uncertainty); NaN where not finite."""
-    F, finite, norms = finite_matrices(F)
-    modulus, shift = _largest_shift(F, norms, lambda poles: np.abs(poles).max(axis=-1))
-    uncertainty = np.maximum(SAFETY * shift, _backward_error(F.shape[-1], norms))
-    return np.where(finite, modulus, np.nan), np.where(finite, uncertainty, np.nan)
+    return _value_and_uncertainty(F, np.abs, decides)
+
+
+def deciding(tolerance):
+    """The verdict rule of ``unresolved`` as a ``decides`` argument."""
+    return lambda value, uncertainty: ~unresolved(value, uncertainty, tolerance)
 
 
 def unresolved(value, uncertainty, tolerance):

@@ -33,7 +33,7 @@ import numpy as np
 import scipy.linalg
 
 from wbimp_drake.analysis.broken_loop import BrokenLoop, affine_rows
-from wbimp_drake.analysis.resolution import guarded, max_modulus_and_uncertainty
+from wbimp_drake.analysis.resolution import guarded, max_modulus_and_uncertainty, unresolved
 from wbimp_drake.analysis.stability import _orthonormal_null_space
 from wbimp_drake.common.errors import ConfigError
 
@@ -199,22 +199,29 @@ class SampledFilter:
                     f"the sampled loop's structural modes leave z = 1 (residual {error:.2e})"
                 )
 
-    def rates(self, F, period):
+    def rates(self, F, period, tolerance=None):
         """(max ln|z| / T of the deciding poles of each one-period map in the batch F,
-        its uncertainty); NaN where F is not finite."""
+        its uncertainty); NaN where F is not finite. With the marginal ``tolerance``
+        (1/s), the points whose verdict the first-order bound decides skip the
+        perturbations (analysis/resolution.py)."""
         with np.errstate(invalid="ignore"):
             F_reduced = self.keep.T @ F @ self.keep
-        moduli, uncertainty = max_modulus_and_uncertainty(F_reduced)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return np.log(moduli) / period, uncertainty / (moduli * period)
+
+        def as_rate(moduli, uncertainty):
+            with np.errstate(divide="ignore", invalid="ignore"):
+                return np.log(moduli) / period, uncertainty / (moduli * period)
+
+        decides = None if tolerance is None else (
+            lambda moduli, uncertainty: ~unresolved(*as_rate(moduli, uncertainty), tolerance))
+        return as_rate(*max_modulus_and_uncertainty(F_reduced, decides))
 
 
-def sampled_rates(filt, matrices, period, delay=False):
+def sampled_rates(filt, matrices, period, delay=False, tolerance=None):
     """Batched: the held loop's (rate, its uncertainty) for each broken-loop (A, B, C, D)
     in ``matrices``."""
     F = filt.loop_matrices(*matrices, period, delay)
     filt.check(F)
-    return filt.rates(F, period)
+    return filt.rates(F, period, tolerance)
 
 
 class SampledSweep:
@@ -245,7 +252,8 @@ class SampledSweep:
 
     def _rate_and_uncertainty_at(self, m_adm, d_adm, compensation):
         matrices = [x[None] for x in self.broken.linearize_at(m_adm, d_adm, compensation)]
-        rate, uncertainty = sampled_rates(self.filter, matrices, self.period, self.delay)
+        rate, uncertainty = sampled_rates(self.filter, matrices, self.period, self.delay,
+                                          self.sweep.scenario.polemap.marginal_tolerance)
         return float(rate[0]), float(uncertainty[0])
 
     def rates_exact(self, m_values, d_values, compensation, progress=None):
@@ -277,8 +285,9 @@ class SampledSweep:
                 X1 = np.stack([x1[k] for _, x1 in chunk])[:, None]
                 X = X0 + d_values[None, :, None, None] * X1
                 matrices.append(X.reshape((-1,) + X.shape[2:]))
+            tolerance = self.sweep.scenario.polemap.marginal_tolerance
             for k, values in enumerate(sampled_rates(self.filter, matrices, self.period,
-                                                     self.delay)):
+                                                     self.delay, tolerance)):
                 result[k, start : start + len(chunk)] = values.reshape(len(chunk), d_values.size)
             if progress is not None:
                 progress.update(len(chunk) * d_values.size)
