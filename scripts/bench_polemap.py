@@ -9,7 +9,7 @@ poles of both are compared there.
 
 It also times, on the same grid, the sampled-data map at simulation.control_period
 (analysis/sampled.py, its own linearizations included) and the delay and bandwidth
-margin maps (analysis/margins.py) on a lag platform of --margin-bandwidth rad/s,
+margin maps (analysis/margins.py, bandwidth_margins.py) on a lag platform of --margin-bandwidth rad/s,
 both compensation modes each (issue 13's targets: sampled <= 2x continuous; Justin's
 50 x 50 delay-margin map under 60 s):
 
@@ -95,7 +95,8 @@ def main():
 
 def _sampled_and_margin_costs(scenario, bandwidth):
     """Seconds of the sampled map and of the delay / bandwidth margin maps (both modes)."""
-    from wbimp_drake.analysis.margins import BandwidthSweep, MarginSweep
+    from wbimp_drake.analysis.bandwidth_margins import BandwidthSweep
+    from wbimp_drake.analysis.margins import MarginSweep
     from wbimp_drake.analysis.sampled import sampled_maps
 
     m_values, d_values = scenario.polemap.m_adm.values(), scenario.polemap.d_adm.values()

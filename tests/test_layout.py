@@ -42,6 +42,8 @@ TEST_MODULE_OF = {
     # The run verdict's fit and prediction, tested with the verdict they serve.
     "analysis/decay.py": "test_run_verdict.py",
     "analysis/predicted_rate.py": "test_run_verdict.py",
+    # The delay crossings, tested with the margin maps they give.
+    "analysis/delay_crossings.py": "test_margins.py",
 }
 
 # Mapped modules whose test drives them through the command line.

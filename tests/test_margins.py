@@ -1,20 +1,14 @@
-"""Delay, bandwidth and classic margins (wbimp_drake.analysis.margins): against the
-3-DOF loop's quasi-polynomial by hand, Pade loops of rising order, brute force on
-the delay and the lag-platform verdicts on Justin."""
+"""Delay and classic margins (wbimp_drake.analysis.margins, the crossings of
+wbimp_drake.analysis.delay_crossings): against the 3-DOF loop's quasi-polynomial by
+hand, Pade loops of rising order, brute force on the delay and the lag-platform
+verdicts on Justin."""
 
 import numpy as np
 import pytest
 import sympy
 
-from wbimp_drake.analysis.margins import (
-    BandwidthSweep,
-    MarginSweep,
-    classic_margins,
-    crossing_delays,
-    loop_gain_margin,
-    pade_delay_margin,
-)
-from wbimp_drake.analysis.stability import analyze
+from wbimp_drake.analysis.delay_crossings import crossing_delays, pade_delay_margin
+from wbimp_drake.analysis.margins import MarginSweep, classic_margins, loop_gain_margin
 from wbimp_drake.scenario.schema import preset
 
 from linear3dof_analytic import D_QQ, J_Q, M_QQ, M_QR
@@ -133,19 +127,6 @@ def test_margin_grid_agrees_with_brute_force_on_a_random_subsample(justin_lag, c
         compared.append(grid[i, j])
     if compensation:  # finite margins, not only the 0 of a loop unstable without delay
         assert sum(0 < margin < 10 for margin in compared) >= 3, compared
-
-
-def test_bandwidth_margin_separates_stable_from_unstable_platforms():
-    """Where compensation stops being enough (tests/test_platform_lag.py): at K = 1/32
-    N/m, m_adm = 1, d_adm = 1/64, a 0.125 rad/s platform is unstable, 1 rad/s is not."""
-    scenario = _linear_lag(1 / 32, 5.0)
-    sweep = BandwidthSweep(scenario)
-    margin = sweep.margins(np.array([1.0, 2.0]), np.array([1 / 64, 0.5]), True)[0, 0]
-    assert 0.125 < margin < 1.0
-    for factor, stable in ((1.001, True), (0.999, False)):
-        sweep.set_bandwidth(margin * factor)
-        report = analyze(sweep.sweep.linearize_at(1.0, 1 / 64, True), sweep.sweep.pole_filter)
-        assert (report.max_real < 0) == stable, (factor, report.max_real)
 
 
 def test_classic_margins_of_the_siso_loop_agree_with_the_crossing_and_the_gain_scan():

@@ -6,18 +6,12 @@ one). With G the broken loop from the platform's command u to the admittance's
 outputs y, the unbroken loop is u = y, and a delay tau in the platform makes it
 u = e^(-s tau) y.
 
-- **Delay margin, exact** (``crossing_delays``): with the delay-free loop stable, a
-  root reaches the imaginary axis at s = j w only where an eigenvalue lambda of
-  G(j w) has |lambda| = 1 and e^(-j w tau) lambda = 1, at tau = arg(lambda) / w
-  (mod 2 pi / w); the margin is the smallest such tau. G(j w) comes from the modal
-  form of A on a log grid of frequencies, the crossings of |lambda| = 1 are refined
-  by bisection (all points at once).
-- **Delay margin, Pade** (``pade_delay_margin``): the delay replaced by a Pade
-  approximant of order N on every channel, the first unstable tau found by a
-  scan and bisection on the eigenvalues; it converges to the exact margin as N
-  rises (tests/test_margins.py shows the convergence).
-- **Bandwidth margin** (``bandwidth_margins``): the lowest lag-platform bandwidth
-  omega_v above which the loop stays stable; A is affine in omega_v.
+- **Delay margin** (``MarginSweep``, on the grid): the smallest delay that puts a
+  root on the imaginary axis, from the crossings of analysis/delay_crossings.py,
+  where the delay-free loop is stable; NaN where its verdict is unresolved
+  (analysis/resolution.py).
+- **Bandwidth margin** (analysis/bandwidth_margins.py): the lowest lag-platform
+  bandwidth omega_v above which the loop stays stable.
 - **Classic margins** at one point (``classic_margins``): python-control's gain
   and phase margins of L = -G for one channel (SISO); for several channels the
   eigenvalue (characteristic) loci of G(j w), which with the same delay on every
@@ -30,13 +24,10 @@ import numpy as np
 
 from wbimp_drake.analysis.polemap import AdmittanceSweep
 from wbimp_drake.analysis.broken_loop import BrokenLoop, affine_rows, close_loop, destinations
-from wbimp_drake.analysis.resolution import max_real_and_uncertainty, unresolved
+from wbimp_drake.analysis.delay_crossings import crossing_delays, crossings, frequency_grid
+from wbimp_drake.analysis.resolution import deciding, max_real_and_uncertainty, unresolved
 from wbimp_drake.common.errors import ConfigError
-
-# Frequencies per decade of the crossing search, and bisection steps in log w.
-PER_DECADE = 40
-BISECTION_STEPS = 36
-POINTS_PER_CHUNK = 64
+from wbimp_drake.platforms.registry import LINEARIZABLE_KINDS
 
 
 def platform_cuts(builder, systems):
@@ -51,10 +42,10 @@ def platform_cuts(builder, systems):
 
 def margin_scenario(scenario):
     """The scenario's loop without the lag platform's Pade delay: the margin is the delay."""
-    if scenario.platform.kind not in ("ideal", "lag"):
+    if not scenario.platform.registered().traits.linearizable:
         raise ConfigError(
             f"platform.kind {scenario.platform.kind!r}: margins need a linearizable "
-            "platform (ideal or lag)"
+            f"platform ({' or '.join(LINEARIZABLE_KINDS)})"
         )
     if scenario.platform.observer.is_active():  # the cut would sit outside the observer's loop
         raise ConfigError(
@@ -95,7 +86,7 @@ class MarginSweep:
         """(stable, unresolved) per point of the delay-free loop (analysis/resolution.py)."""
         with np.errstate(over="ignore", invalid="ignore"):
             reduced = self.sweep.pole_filter.reduce(close_loop(*matrices))
-        value, uncertainty = max_real_and_uncertainty(reduced)
+        value, uncertainty = max_real_and_uncertainty(reduced, deciding(self.tolerance))
         mask = unresolved(value, uncertainty, self.tolerance)
         with np.errstate(invalid="ignore"):
             return (value < -self.tolerance) & ~mask, mask
@@ -120,208 +111,6 @@ class MarginSweep:
         """One point from a fresh Linearize (the reference for the grid)."""
         matrices = [x[None] for x in self.broken.linearize_at(m_adm, d_adm, compensation)]
         return float(self._margins(matrices)[0])
-
-
-def _modal(A, B, C):
-    """G(s) = C (sI - A)^-1 B in a form that evaluates cheaply at many s, batched.
-
-    A's kernel (the structural modes: null-space positions, an unread r_des) is
-    split off first: its eigenvectors come out of ``eig`` nearly parallel. With
-    x = K a + U b (K the kernel, U its orthonormal complement), a' = A_ab b + B_a u
-    and b' = A_bb b + B_b u, so with A_bb = V diag(lam) V^-1
-    G(s) = sum_k (C_b V + C_a A_ab V / s)_k (V^-1 B_b)_k / (s - lam_k) + C_a B_a / s.
-    """
-    _, singular, vh = np.linalg.svd(A)
-    scale = np.maximum(1.0, singular[:, :1])
-    rank = int(np.min(np.sum(singular > 1e-9 * scale, axis=-1)))
-    U, K = np.swapaxes(vh[:, :rank], 1, 2), np.swapaxes(vh[:, rank:], 1, 2)
-    lam, V = np.linalg.eig(U.swapaxes(1, 2) @ A @ U)
-    if np.max(np.linalg.cond(V)) > 1e10:
-        raise RuntimeError("the broken loop's A is close to defective here; no modal form")
-    VinvB = np.linalg.solve(V, (U.swapaxes(1, 2) @ B).astype(complex))
-    C_a = C @ K
-    return lam, C @ U @ V, C_a @ (K.swapaxes(1, 2) @ A @ U) @ V, VinvB, C_a @ (K.swapaxes(1, 2) @ B)
-
-
-def _response(modal, D, w):
-    """G(j w) for each point: w is (P, W) or (W,); returns (P, W, k, k)."""
-    lam, CV, CV_kernel, VinvB, G_kernel = modal
-    w = np.broadcast_to(w, (lam.shape[0],) + np.shape(w)[-1:])
-    s = (1j * w)[:, :, None, None]
-    inverse = 1.0 / (s - lam[:, None, None, :])  # (P, W, 1, n)
-    left = (CV[:, None] + CV_kernel[:, None] / s) * inverse  # (P, W, k, n)
-    return left @ VinvB[:, None] + G_kernel[:, None] / s + D[:, None]
-
-
-def _take(modal, index):
-    return tuple(x[index] for x in modal)
-
-
-def frequency_grid(A):
-    """Log-spaced frequencies from 1e-3 rad/s to 10 times the fastest pole."""
-    top = max(100.0, 10.0 * float(np.abs(np.linalg.eigvals(A)).max()))
-    decades = np.log10(top) + 3.0
-    return np.geomspace(1e-3, top, int(np.ceil(decades * PER_DECADE)) + 1)
-
-
-def crossing_delays(A, B, C, D, frequencies=None):
-    """The smallest delay tau with a root of det(I - e^(-s tau) G(s)) at s = j w, per point.
-
-    inf where no eigenvalue of G(j w) reaches |lambda| = 1 on the grid's frequencies.
-    """
-    point, w, phase = crossings(A, B, C, D, frequencies)
-    result = np.full(A.shape[0], np.inf)
-    np.minimum.at(result, point, phase / w)
-    return result
-
-
-def crossings(A, B, C, D, frequencies=None):
-    """Every (point, w, phase) where an eigenvalue of G(j w) has |lambda| = 1.
-
-    phase = arg(lambda) in [0, 2 pi): the delay that closes the loop there eats
-    w tau = phase, i.e. the phase margin of that locus for L = -G.
-    """
-    frequencies = frequency_grid(A) if frequencies is None else frequencies
-    modal = _modal(A, B, C)
-    found = []  # (point, frequency index, sorted locus, above 1 at the lower end)
-    for start in range(0, A.shape[0], POINTS_PER_CHUNK):
-        part = np.arange(start, min(start + POINTS_PER_CHUNK, A.shape[0]))
-        G = _response(_take(modal, part), D[part], frequencies)
-        above = np.sort(np.abs(np.linalg.eigvals(G)), axis=-1) > 1.0
-        point, index, locus = np.nonzero(above[:, 1:] != above[:, :-1])
-        found.append((part[point], index, locus, above[point, index, locus]))
-    point, index, locus, lo_above = (np.concatenate(x) for x in zip(*found))
-    sub, D_sub = _take(modal, point), D[point]
-    lo, hi = np.log(frequencies[index]), np.log(frequencies[index + 1])
-    rows = np.arange(point.size)
-    for _ in range(BISECTION_STEPS if point.size else 0):  # all at once, each on its locus
-        mid = 0.5 * (lo + hi)
-        G = _response(sub, D_sub, np.exp(mid)[:, None])[:, 0]
-        same = (np.sort(np.abs(np.linalg.eigvals(G)), axis=-1)[rows, locus] > 1.0) == lo_above
-        lo, hi = np.where(same, mid, lo), np.where(same, hi, mid)
-    w = np.exp(0.5 * (lo + hi))
-    if not point.size:
-        return point, w, w
-    eigenvalues = np.linalg.eigvals(_response(sub, D_sub, w[:, None])[:, 0])
-    nearest = eigenvalues[rows, np.abs(np.abs(eigenvalues) - 1.0).argmin(axis=-1)]
-    return point, w, np.mod(np.angle(nearest), 2.0 * np.pi)
-
-
-def pade_loop(A, B, C, D, delay, order):
-    """A of the loop u = Pade_N(delay) y, one approximant per channel (one point)."""
-    import control
-    import scipy.signal
-
-    num, den = control.pade(delay, order)
-    Ap, Bp, Cp, Dp = scipy.signal.tf2ss(num, den)
-    k = B.shape[1]
-    eye = np.eye(k)
-    Ap, Bp, Cp, Dp = np.kron(eye, Ap), np.kron(eye, Bp), np.kron(eye, Cp), np.kron(eye, Dp)
-    if np.abs(D).max() > 0:
-        raise ValueError("the broken loop must be strictly proper")
-    return np.block([[A + B @ Dp @ C, B @ Cp], [Bp @ C, Ap]])
-
-
-def pade_stable(A, B, C, D, delay, order, structural):
-    """Whether the Pade loop has no pole with Re > 0 but its ``structural`` zeros.
-
-    The structural modes stay at s = 0 whatever the delay; they are the poles
-    nearest 0, which a delay margin's crossing at j w, w > 0, never is.
-    """
-    poles = np.linalg.eigvals(pade_loop(A, B, C, D, delay, order))
-    deciding = poles[np.argsort(np.abs(poles))[structural:]]
-    return bool(deciding.real.max() < 0.0)
-
-
-def pade_delay_margin(A, B, C, D, order, structural, *, tau_max=10.0, steps=60):
-    """Brute force: the first delay at which the order-N Pade loop turns unstable."""
-    taus = np.concatenate([[0.0], np.geomspace(1e-4, tau_max, steps)])
-    stable = [pade_stable(A, B, C, D, tau, order, structural) if tau else True for tau in taus]
-    if all(stable):
-        return np.inf
-    first = stable.index(False)
-    lo, hi = taus[first - 1], taus[first]
-    for _ in range(40):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if pade_stable(A, B, C, D, mid, order, structural) else (lo, mid)
-    return 0.5 * (lo + hi)
-
-
-# The bandwidths the lowest stable one is searched among (rad/s), and bisection steps.
-BANDWIDTHS = np.geomspace(1e-2, 1e3, 12)
-BANDWIDTH_STEPS = 12
-
-
-def lag_scenario(scenario):
-    """The scenario on the lag platform without delay (the bandwidth margin's loop)."""
-    platform = dataclasses.replace(scenario.platform, kind="lag", lag=dataclasses.replace(
-        scenario.platform.lag, delay=0.0))
-    return dataclasses.replace(scenario, platform=platform)
-
-
-class BandwidthSweep:
-    """The lag platform's loop with A(m, d, omega_v) = A(m, d, w1) + (omega_v - w1) A_w."""
-
-    def __init__(self, scenario):
-        self.sweep = AdmittanceSweep(lag_scenario(scenario))
-        self.tolerance = scenario.polemap.marginal_tolerance
-        self._platform = self.sweep.loop.systems.platform.system
-        self._platform_context = self._platform.GetMyMutableContextFromRoot(self.sweep.context)
-
-    def set_bandwidth(self, bandwidth):
-        self._platform.set_bandwidth(self._platform_context, bandwidth)
-
-    def reduced_models(self, m_values, d_values, compensation, w1=1.0, w2=10.0):
-        """(R0, R1, Rw), each (N_m, N_d, r, r): reduced A = R0 + d... at w1, plus a w-slope."""
-        d_values = np.asarray(d_values, dtype=float)
-        d_range = (d_values.min(), d_values.max())
-        stacks = []
-        for bandwidth in (w1, w2):
-            self.set_bandwidth(bandwidth)
-            rows = self.sweep.row_models(m_values, compensation, d_range=d_range)
-            B0 = np.stack([b0 for b0, _ in rows])[:, None]
-            B1 = np.stack([b1 for _, b1 in rows])[:, None]
-            stacks.append(B0 + d_values[None, :, None, None] * B1)
-        slope = (stacks[1] - stacks[0]) / (w2 - w1)
-        self._check(m_values[-1], d_values[0], compensation, stacks[0][-1, 0] + (40.0 - w1)
-                    * slope[-1, 0], 40.0)
-        self.set_bandwidth(self.sweep.scenario.platform.lag.bandwidth)
-        return stacks[0] - w1 * slope, slope
-
-    def _check(self, m_adm, d_adm, compensation, model, bandwidth):
-        self.set_bandwidth(bandwidth)
-        fresh = self.sweep.pole_filter.reduce(self.sweep.linearize_at(m_adm, d_adm, compensation))
-        error = np.abs(model - fresh).max() / max(1.0, np.abs(fresh).max())
-        if error > 1e-9:
-            raise RuntimeError(f"the loop is not affine in the lag bandwidth (error {error:.2e})")
-
-    def _stable(self, base, slope, bandwidth):
-        """Per point: whether the loop at its own ``bandwidth`` (array) is stable."""
-        A = base + bandwidth[..., None, None] * slope
-        return np.linalg.eigvals(A).real.max(axis=-1) < -self.tolerance
-
-    def margins(self, m_values, d_values, compensation):
-        """The lowest bandwidth (rad/s) above which the loop stays stable, per point.
-
-        0 where every bandwidth down to BANDWIDTHS[0] is stable, inf where even
-        BANDWIDTHS[-1] is not.
-        """
-        base, slope = self.reduced_models(m_values, d_values, compensation)
-        scan = np.stack([self._stable(base, slope, np.full(base.shape[:2], w)) for w in BANDWIDTHS],
-                        axis=-1)
-        # the first scanned bandwidth from which every higher one is stable
-        stable_above = np.flip(np.cumprod(np.flip(scan, axis=-1), axis=-1), axis=-1).astype(bool)
-        first = np.where(stable_above.any(axis=-1), stable_above.argmax(axis=-1), BANDWIDTHS.size)
-        result = np.where(first == BANDWIDTHS.size, np.inf, 0.0)
-        inside = (first > 0) & (first < BANDWIDTHS.size)
-        base, slope, first = base[inside], slope[inside], first[inside]
-        lo, hi = np.log(BANDWIDTHS[first - 1]), np.log(BANDWIDTHS[first])
-        for _ in range(BANDWIDTH_STEPS):
-            mid = 0.5 * (lo + hi)
-            stable = self._stable(base, slope, np.exp(mid))
-            lo, hi = np.where(stable, lo, mid), np.where(stable, mid, hi)
-        result[inside] = np.exp(hi)
-        return result
 
 
 @dataclasses.dataclass

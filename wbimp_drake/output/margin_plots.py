@@ -13,19 +13,26 @@ from matplotlib.colors import ListedColormap, LogNorm  # noqa: E402
 # Colours of the two ends a log scale cannot show.
 UNSTABLE_COLOUR = "#8b0000"  # delay margin 0: unstable without any delay; no bandwidth helps
 UNBOUNDED_COLOUR = "#d9d9d9"  # no crossing: any delay; every bandwidth down to the scan's lowest
+UNRESOLVED_COLOUR = "#6e6e6e"  # NaN: a verdict the margin rests on is unresolved
 
 
 def _panel(axis, maps, values, *, label, unit, low_is_bad, markers, contour=None):
-    """One margin map: finite positive values on a log colour scale, 0 and inf flat."""
+    """One margin map: finite positive values on a log colour scale, 0, inf and NaN
+    (unresolved) flat."""
     finite = np.isfinite(values) & (values > 0)
     shown = np.where(finite, values, np.nan)
     lo, hi = (np.nanmin(shown), np.nanmax(shown)) if finite.any() else (1.0, 10.0)
     hi = max(hi, lo * 1.01)
     bad_low, bad_high = (UNSTABLE_COLOUR, UNBOUNDED_COLOUR) if low_is_bad else (
         UNBOUNDED_COLOUR, UNSTABLE_COLOUR)
-    flat = np.where(values == 0, 0.0, np.where(np.isinf(values), 1.0, np.nan))
+    flat = np.where(values == 0, 0.0, np.where(np.isinf(values), 1.0,
+                                                np.where(np.isnan(values), 2.0, np.nan)))
     axis.pcolormesh(maps.d_adm, maps.m_adm, np.ma.masked_invalid(flat),
-                    cmap=ListedColormap([bad_low, bad_high]), vmin=0, vmax=1, shading="nearest")
+                    cmap=ListedColormap([bad_low, bad_high, UNRESOLVED_COLOUR]), vmin=0, vmax=2,
+                    shading="nearest")
+    unresolved = int(np.isnan(values).sum())
+    if unresolved:
+        label += f" (unresolved: {unresolved} points)"
     mesh = axis.pcolormesh(maps.d_adm, maps.m_adm, np.ma.masked_invalid(shown),
                            norm=LogNorm(vmin=lo, vmax=hi), cmap="viridis" if low_is_bad
                            else "viridis_r", shading="nearest")
@@ -45,8 +52,8 @@ def _panel(axis, maps, values, *, label, unit, low_is_bad, markers, contour=None
 
 def plot_margin_maps(maps, path, *, title="", markers=None, target=None):
     """Delay margins (top) and lowest stable lag bandwidths (bottom), without and with
-    compensation. Dark red: unstable without delay / at every bandwidth; grey: no
-    delay destabilizes / every bandwidth is stable. ``markers`` ({name: (m_adm,
+    compensation. Dark red: unstable without delay / at every bandwidth; light grey: no
+    delay destabilizes / every bandwidth is stable; dark grey: unresolved. ``markers`` ({name: (m_adm,
     d_adm)}) are drawn on the compensated delay margin map, with the ``target``
     delay margin's contour."""
     rows = [("delay margin", maps.delay, "s", True)]

@@ -45,7 +45,8 @@ class MarginMaps:
 
 def compute_margin_maps(scenario, *, bandwidth=True):
     """(MarginSweep, MarginMaps) of the scenario's grid (``scenario.polemap``)."""
-    from wbimp_drake.analysis.margins import BandwidthSweep, MarginSweep
+    from wbimp_drake.analysis.bandwidth_margins import BandwidthSweep
+    from wbimp_drake.analysis.margins import MarginSweep
 
     m_values = scenario.polemap.m_adm.values()
     d_values = scenario.polemap.d_adm.values()
@@ -197,10 +198,13 @@ def run_margins_command(args):
         delay = maps.delay[compensation]
         unresolved = int(np.isnan(delay).sum())
         median = np.nanmedian(delay) if unresolved < delay.size else np.nan
+        bandwidth = int(np.isnan(maps.bandwidth[compensation]).sum()) if maps.bandwidth else 0
         print(f"{'with' if compensation else 'without'} compensation: delay margin "
               f"median {median:.4g} s, unstable without delay on "
               f"{100 * np.mean(delay == 0):.1f} % of the grid"
-              + (f", unresolved (no verdict) on {unresolved} points" if unresolved else ""))
+              + (f", unresolved (no verdict) on {unresolved} points" if unresolved else "")
+              + (f"; lowest stable lag bandwidth unresolved on {bandwidth} points"
+                 if bandwidth else ""))
     return 0
 
 
