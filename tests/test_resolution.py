@@ -96,3 +96,86 @@ def test_delay_margins_are_nan_where_the_delay_free_verdict_is_unresolved():
     delay = margins.delay_margins(np.array([1e-12, 1.0]), np.array([0.1, 1.0]), False)
     assert np.isnan(delay[0]).all()
     assert np.isfinite(delay[1]).any() and not np.isnan(delay[1]).any()
+
+
+# Single-point verdicts (analysis.stability.analyze): the issue's cases, each beside a
+# resolved point (m_adm, K) of the same kind.
+UNRESOLVED_POINTS = [
+    pytest.param(1e-12, 0.1, 1.0, False, (1e-8, 1.0), id="m_adm=1e-12"),
+    pytest.param(1.631172909227838, 4.216965034285822, 1e12, True, (1.631172909227838, 50.0),
+                 id="K=1e12"),
+]
+
+
+@pytest.mark.parametrize("m_adm, d_adm, stiffness, compensation, resolved_at", UNRESOLVED_POINTS)
+def test_a_single_point_beyond_double_precision_has_no_verdict(m_adm, d_adm, stiffness,
+                                                               compensation, resolved_at):
+    from wbimp_drake.analysis.polemap import AdmittanceSweep
+    from wbimp_drake.analysis.stability import UNRESOLVED, analyze
+
+    reports = []
+    for mass, gain in ((m_adm, stiffness), resolved_at):
+        sweep = AdmittanceSweep(_linear(1.0, 1.0, 1, 1.0, 1.0, 1, stiffness=gain))
+        reports.append(analyze(sweep.linearize_at(mass, d_adm, compensation), sweep.pole_filter))
+    unresolved_report, resolved = reports
+    assert unresolved_report.verdict == UNRESOLVED
+    assert np.isnan(unresolved_report.max_real)
+    assert "beyond what double precision resolves" in unresolved_report.unresolved_because
+    assert "\n" not in unresolved_report.unresolved_because
+    assert resolved.verdict != UNRESOLVED and np.isfinite(resolved.max_real)
+    assert resolved.unresolved_because is None
+
+
+def test_a_non_finite_state_matrix_has_no_verdict():
+    from wbimp_drake.analysis.stability import UNRESOLVED, PoleFilter, analyze
+
+    pole_filter = PoleFilter(tracking_rows=np.zeros((0, 2)), keep=np.eye(2),
+                             structural_basis=np.zeros((2, 0)))
+    report = analyze(np.array([[np.inf, 0.0], [0.0, -1.0]]), pole_filter)
+    assert report.verdict == UNRESOLVED and np.isnan(report.max_real)
+    assert report.unresolved_because == "the closed loop's state matrix is not finite"
+
+
+def test_the_predicted_rate_of_an_unresolved_loop_is_no_number():
+    """A run's summary line says the linearized loop is unresolved, with no rate."""
+    from wbimp_drake.analysis.predicted_rate import predicted_rates
+    from wbimp_drake.analysis.run_summary import verdict_line
+
+    scenario = _linear(1.0, 1.0, 1, 1.0, 1.0, 1)
+    scenario.admittance.mass = [1e-12]
+    scenario.admittance.damping = [0.1]
+    scenario.impedance.compensation = False
+    predicted = predicted_rates(scenario)
+    assert predicted["continuous"] is None and predicted["sampled"] is None
+    assert predicted["unavailable_because"].startswith("unresolved: max real part")
+    line = verdict_line({"verdict": "stable", "verdict_because": "decays", "growth_rate": None,
+                         "predicted_growth_rate": predicted})
+    assert "linearized: n/a (unresolved: max real part" in line and "\n" not in line
+    scenario.admittance.mass = [1e-8]
+    assert predicted_rates(scenario)["continuous"] == pytest.approx(0.217, abs=2e-3)
+
+
+def test_delay_margins_of_a_huge_stiffness_are_no_confident_numbers():
+    from wbimp_drake.analysis.margins import MarginSweep
+
+    margins = MarginSweep(_linear(0.05, 5.0, 3, 0.05, 5.0, 3, stiffness=1e12))
+    delay = margins.delay_margins(np.geomspace(0.05, 5.0, 3), np.geomspace(0.05, 5.0, 3), True)
+    assert np.isnan(delay).mean() > 0.5, delay
+
+
+def test_the_first_order_bound_gives_the_perturbations_verdicts():
+    """The shortcut of the guard (points the first-order bound decides skip the
+    perturbations) gives the same masks as perturbing every point, on a grid that
+    spans resolved and unresolved points."""
+    from wbimp_drake.analysis.polemap import AdmittanceSweep
+    from wbimp_drake.analysis.resolution import deciding
+
+    sweep = AdmittanceSweep(_linear(1.0, 1.0, 1, 1.0, 1.0, 1, stiffness=1e6))
+    stack = np.stack([sweep.pole_filter.reduce(sweep.linearize_at(m, d, c))
+                      for m in np.geomspace(1e-12, 10.0, 7) for d in (0.05, 5.0)
+                      for c in (False, True)])
+    both = [max_real_and_uncertainty(stack, decides) for decides in (None, deciding(1e-8))]
+    masks = [unresolved(*pair, 1e-8) for pair in both]
+    assert masks[0].any() and not masks[0].all()
+    np.testing.assert_array_equal(masks[0], masks[1])
+    np.testing.assert_array_equal(both[0][0], both[1][0])

@@ -14,7 +14,7 @@ import numpy as np
 
 from wbimp_drake.analysis.polemap import AdmittanceSweep
 from wbimp_drake.analysis.sampled import SampledSweep
-from wbimp_drake.analysis.stability import analyze
+from wbimp_drake.analysis.stability import UNRESOLVED, analyze
 from wbimp_drake.common.errors import ConfigError
 
 
@@ -34,11 +34,20 @@ def predicted_rates(scenario, final_positions=None) -> dict:
     try:
         sweep, result["posture"] = _sweep_at(scenario, final_positions)
         A = sweep.linearize_at(mass, damping, compensation)
-        result["continuous"] = float(analyze(A, sweep.pole_filter).max_real)
+        report = analyze(A, sweep.pole_filter, scenario.polemap.marginal_tolerance)
+        if report.verdict == UNRESOLVED:
+            result["unavailable_because"] = f"unresolved: {report.unresolved_because}"
+            return result
+        result["continuous"] = float(report.max_real)
         if period > 0:
             sampled = SampledSweep(sweep, period, delay=scenario.polemap.computation_delay)
-            result["sampled"] = sampled.rate_at(mass, damping, compensation)
+            rate = sampled.rate_at(mass, damping, compensation)
+            result["sampled"] = None if np.isnan(rate) else rate
             result["sampled_period"] = float(period)
+            if np.isnan(rate):
+                result["unavailable_because"] = (
+                    f"the loop sampled at {period:g} s is unresolved: beyond what double "
+                    "precision resolves")
     except (ConfigError, RuntimeError, ValueError) as error:
         result["unavailable_because"] = f"no linearization of the run's loop: {error}"
     return result

@@ -111,7 +111,8 @@ def robot_tolerance(A, tolerance=1e-8):
 
 def random_robot_verdict(scenario):
     """max_real of the remaining poles with and without compensation at the
-    scenario's admittance, and the tolerance scaled to the loop (in this process)."""
+    scenario's admittance (NaN, with the reason in ``unresolved_*``, where double
+    precision does not resolve it), and the tolerance scaled to the loop (in this process)."""
     from wbimp_drake.analysis.polemap import AdmittanceSweep
 
     sweep = AdmittanceSweep(scenario)
@@ -122,7 +123,9 @@ def random_robot_verdict(scenario):
         A = linearize(sweep.loop, sweep.context)
         scale = max(scale, robot_tolerance(A, scenario.polemap.marginal_tolerance))
         name = "compensated" if compensation else "uncompensated"
-        verdict[f"max_real_{name}"] = analyze(A, sweep.pole_filter).max_real
+        report = analyze(A, sweep.pole_filter)
+        verdict[f"max_real_{name}"] = report.max_real
+        verdict[f"unresolved_{name}"] = report.unresolved_because
     verdict["tolerance"] = scale
     return verdict
 

@@ -301,6 +301,8 @@ def verdict_line(summary: dict) -> str:
         line += f"; linearized: {_rate(predicted['continuous'])} continuous"
         if predicted["sampled"] is not None:
             line += f", {_rate(predicted['sampled'])} sampled at {predicted['sampled_period']:g} s"
+        elif predicted["unavailable_because"]:
+            line += f", sampled n/a ({predicted['unavailable_because']})"
     elif predicted:
         line += f"; linearized: n/a ({predicted['unavailable_because']})"
     return line

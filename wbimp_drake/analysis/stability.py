@@ -10,7 +10,9 @@ The poles of A split exactly, without matching eigenvalues, into
   (ii)), and with the lag platform r_des, which nothing reads; an orthonormal
   basis N of them deflates A to U^T A U on the complement;
 - the remaining poles, which decide stability: ``max_real`` is their largest real
-  part and the verdict is stable (< -tol), unstable (> tol) or marginal.
+  part and the verdict is stable (< -tol), unstable (> tol) or marginal; or
+  unresolved, with max_real NaN and a reason, where double precision cannot decide
+  it (the validity guard of analysis/resolution.py, the same as the maps').
 """
 
 import dataclasses
@@ -21,9 +23,10 @@ import scipy.linalg
 from pydrake.systems.framework import InputPortSelection, OutputPortSelection
 from pydrake.systems.primitives import Linearize
 
+from wbimp_drake.analysis.resolution import deciding, max_real_and_uncertainty, unresolved
 from wbimp_drake.common.errors import ConfigError
 
-STABLE, UNSTABLE, MARGINAL = "stable", "unstable", "marginal"
+STABLE, UNSTABLE, MARGINAL, UNRESOLVED = "stable", "unstable", "marginal", "unresolved"
 
 
 @dataclasses.dataclass
@@ -35,8 +38,10 @@ class PoleReport:
     tracking: np.ndarray  # platform tracking-error poles
     structural: np.ndarray  # structural null-space zero modes (zeros)
     remaining: np.ndarray  # the poles that decide stability
-    max_real: float
+    max_real: float  # NaN where the verdict is unresolved
     verdict: str
+    uncertainty: float = 0.0  # of max_real (analysis/resolution.py)
+    unresolved_because: str = None  # one line, where the verdict is unresolved
 
 
 @dataclasses.dataclass(frozen=True)
@@ -152,17 +157,31 @@ def classify(max_real, tolerance):
 
 
 def analyze(A, pole_filter, tolerance=1e-8):
-    """Splits the poles of A with ``pole_filter`` and gives the verdict."""
-    remaining = np.linalg.eigvals(pole_filter.reduce(A))
-    max_real = float(remaining.real.max()) if remaining.size else -np.inf
+    """Splits the poles of A with ``pole_filter`` and gives the verdict, unresolved
+    where double precision cannot decide it."""
+    if not np.isfinite(A).all():
+        nan = np.full(A.shape[0], np.nan, dtype=complex)
+        return PoleReport(A=A, poles=nan, tracking=nan[:0], structural=nan[:0].real,
+                          remaining=nan[: pole_filter.keep.shape[1]], max_real=np.nan,
+                          verdict=UNRESOLVED, uncertainty=np.nan,
+                          unresolved_because="the closed loop's state matrix is not finite")
+    reduced = pole_filter.reduce(A)
+    value, uncertainty = (float(x[0]) for x in max_real_and_uncertainty(
+        reduced[None], deciding(tolerance)))
+    because = None
+    if unresolved(value, uncertainty, tolerance):
+        because = (f"max real part {value:.3g} +/- {uncertainty:.2g} 1/s against the marginal "
+                   f"band +/- {tolerance:g}: beyond what double precision resolves")
     return PoleReport(
         A=A,
         poles=np.linalg.eigvals(A),
         tracking=np.linalg.eigvals(pole_filter.tracking_block(A)),
         structural=np.zeros(pole_filter.structural_basis.shape[1]),
-        remaining=remaining,
-        max_real=max_real,
-        verdict=classify(max_real, tolerance),
+        remaining=np.linalg.eigvals(reduced),
+        max_real=value if because is None else np.nan,
+        verdict=classify(value, tolerance) if because is None else UNRESOLVED,
+        uncertainty=uncertainty,
+        unresolved_because=because,
     )
 
 
