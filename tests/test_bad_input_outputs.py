@@ -7,11 +7,13 @@ Each refusal is one line on stderr, exit 2, no traceback, and leaves what was th
 (the previous output, the user's files) as it was.
 """
 
+import contextlib
 import errno
 import fcntl
 import os
 import shutil
 import subprocess
+import sys
 import threading
 from pathlib import Path
 
@@ -266,13 +268,13 @@ def test_a_lost_dask_scheduler_stops_with_what_is_saved(sweep_file, tmp_path, ca
     assert_same_results(read_sweep(out), in_process)
 
 
-@pytest.fixture
-def full_disk(tmp_path):
-    """A folder on a 1 MB tmpfs, and a function that fills it (None where mount is refused)."""
-    folder = tmp_path / "small"
+@contextlib.contextmanager
+def small_disk(folder, size):
+    """``folder`` on a tmpfs of ``size`` (e.g. "1m"), and a function that fills it (None
+    where mount is refused)."""
     folder.mkdir()
     mounted = os.geteuid() == 0 and subprocess.run(
-        ["mount", "-t", "tmpfs", "-o", "size=1m", "tmpfs", str(folder)],
+        ["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(folder)],
         capture_output=True).returncode == 0
 
     def fill(room=0):
@@ -286,9 +288,18 @@ def full_disk(tmp_path):
             assert error.errno == errno.ENOSPC
         os.truncate(folder / "filler", max(0, os.path.getsize(folder / "filler") - room))
 
-    yield folder, (fill if mounted else None)
-    if mounted:
-        subprocess.run(["umount", str(folder)], check=True)
+    try:
+        yield folder, (fill if mounted else None)
+    finally:
+        if mounted:
+            subprocess.run(["umount", str(folder)], check=True)
+
+
+@pytest.fixture
+def full_disk(tmp_path):
+    """A folder on a 1 MB tmpfs, and a function that fills it (None where mount is refused)."""
+    with small_disk(tmp_path / "small", "1m") as disk:
+        yield disk
 
 
 @pytest.mark.parametrize("room, where", [(0, "cannot write the lock file"),
@@ -366,3 +377,70 @@ def test_a_read_only_file_system_is_one_line(full_disk, capsys, monkeypatch):
     err = one_line_error(capsys, [*POLEMAP, "--out", str(out)], str(out))
     assert "is not writable" in err or "Read-only file system" in err, err
     assert {name: (out / name).read_bytes() for name in os.listdir(out)} == previous
+
+
+def test_a_full_disk_in_a_run_with_html_is_one_line_and_keeps_the_previous_output(
+        tmp_path, capsys, monkeypatch):
+    """wbimp run with its Meshcat recording, end to end: the disk has room for the lock
+    file and the small files, not for the whole run's output."""
+    with small_disk(tmp_path / "disk", "8m") as (folder, fill):
+        out = folder / "out"
+        argv = ["run", "diagrams/linear3dof_push.yaml", "--set", "simulation.duration=2",
+                "--out", str(out)]
+        assert cli.main(argv) == 0
+        capsys.readouterr()
+        previous = {name: (out / name).read_bytes() for name in os.listdir(out)}
+        assert "recording.html" in previous
+        if fill is not None:
+            fill(256 * 1024)
+        else:  # no tmpfs here: the disk fills up at the run's first write
+            def no_space(*args, **kwargs):
+                raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+            monkeypatch.setattr(np, "savez", no_space)
+        err = one_line_error(capsys, argv, "No space left on device")
+        assert f"cannot write '{folder}" in err, err
+        assert {name: (out / name).read_bytes() for name in os.listdir(out)} == previous
+        assert sorted(os.listdir(folder)) == sorted(["out", *(["filler"] if fill else [])])
+
+
+# Root without the capabilities that let it write where the permissions say no.
+WITHOUT_DAC_OVERRIDE = ["setpriv", "--bounding-set=-dac_override,-dac_read_search",
+                        "--inh-caps=-dac_override,-dac_read_search"]
+
+
+# The command line with the --out permission check taken out: the permission then
+# fails at the write itself (a folder that turns read-only after the check).
+WITHOUT_THE_CHECK = ("import sys; from wbimp_drake.output import files; "
+                     "files._require_writable = lambda *args, **kwargs: None; "
+                     "from wbimp_drake import cli; sys.exit(cli.main(sys.argv[1:]))")
+
+
+@pytest.mark.parametrize("checked", [True, False], ids=["checked", "at-the-write"])
+@pytest.mark.parametrize("locked", ["parent", "out"])
+def test_a_folder_without_write_permission_is_one_line_and_keeps_the_previous_output(
+        tmp_path, locked, checked):
+    """EACCES for real: the command runs as a user the folder's permissions refuse (as
+    root, through setpriv without CAP_DAC_OVERRIDE), with the previous output inside."""
+    parent = tmp_path / "parent"
+    out = parent / "out"
+    assert cli.main([*POLEMAP, "--out", str(out)]) == 0
+    previous = {name: (out / name).read_bytes() for name in os.listdir(out)}
+    inode = out.stat().st_ino
+    folder = parent if locked == "parent" else out
+    folder.chmod(0o555)
+    command = ["-m", "wbimp_drake.cli"] if checked else ["-c", WITHOUT_THE_CHECK]
+    try:
+        result = subprocess.run(
+            [*WITHOUT_DAC_OVERRIDE, sys.executable, *command, *POLEMAP, "--out", str(out)],
+            capture_output=True, text=True, timeout=600, cwd=Path(__file__).resolve().parents[1])
+    finally:
+        folder.chmod(0o755)
+    err = result.stderr
+    assert result.returncode == 2, err
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    assert str(folder) in err, err
+    assert ("not writable" if checked else "Permission denied") in err, err
+    assert {name: (out / name).read_bytes() for name in os.listdir(out)} == previous
+    assert out.stat().st_ino == inode  # the previous folder itself, not a new one
+    assert sorted(os.listdir(parent)) == ["out"]

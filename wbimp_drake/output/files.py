@@ -250,7 +250,11 @@ def _move_into_place(tmp, path, names, flag):
             if foreign is not None:
                 _exchange(tmp, path)
                 _refuse_foreign(path, foreign, flag)
-            _remove_output(tmp, names, path, flag)
+            try:
+                _remove_output(tmp, names, path, flag)
+            except PermissionError:  # its folder refuses the first removal: put it back
+                _exchange(tmp, path)
+                raise
             return
         old = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}{_TMP_MARK}old-"))
         os.rename(path, old / path.name)
