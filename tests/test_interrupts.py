@@ -1,5 +1,6 @@
 """Ctrl+C during a fast-path run: exit 130 and one line, never a SystemError."""
 
+import json
 import os
 import resource
 import signal
@@ -62,3 +63,19 @@ def test_ctrl_c_during_a_fast_path_run_exits_130_cleanly(tmp_path):
     assert err.strip().splitlines()[-1].endswith(
         "interrupted; nothing was written for the unfinished step"), err
     assert not out.exists() or os.listdir(out) == []
+
+
+def test_a_sigint_at_any_moment_of_the_simulation_is_a_keyboard_interrupt():
+    """One SIGINT from another process at a random moment of each of 20 fast-path
+    simulations. Raised by Python's default handler inside the compiled kernel's call it
+    surfaced as 'SystemError: CPUDispatcher(commands_kernel) returned a result with an
+    exception set' in about one run of four; deferred, every run stops with a
+    KeyboardInterrupt (the CLI's exit 130)."""
+    trials = 20
+    result = subprocess.run([sys.executable, os.path.join("tests", "sigint_trials.py"), str(trials),
+                             "1.5", "0"], cwd=ROOT, env=ENV, capture_output=True, text=True,
+                            timeout=900)
+    assert result.returncode == 0, result.stderr
+    counts = json.loads(result.stdout.strip().splitlines()[-1])
+    assert set(counts) <= {"KeyboardInterrupt", "finished"}, counts
+    assert counts.get("KeyboardInterrupt", 0) >= trials // 2, counts
