@@ -5,6 +5,7 @@ beyond what double precision resolves."""
 import numpy as np
 import pytest
 
+from wbimp_drake import cli
 from wbimp_drake.analysis.bandwidth_margins import BandwidthSweep
 from wbimp_drake.analysis.stability import analyze
 from wbimp_drake.scenario.schema import GridConfig, preset
@@ -49,3 +50,17 @@ def test_a_huge_stiffness_gives_no_confident_bandwidth_margin(compensation):
     sweep = BandwidthSweep(_linear(1e12))
     margins = sweep.margins(np.geomspace(0.05, 5.0, 3), np.geomspace(0.05, 5.0, 3), compensation)
     assert np.isnan(margins).mean() > 0.5, margins
+
+
+def test_wbimp_margins_counts_the_unresolved_points(tmp_path, capsys):
+    out = tmp_path / "margins"
+    assert cli.main(["margins", "--model", "linear3dof", "--m-adm", "1e-12:1:2", "--log",
+                     "--d-adm", "0.1:1:2", "--set", "platform.kind=lag", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    for mode in ("without", "with"):
+        assert (f"{mode} compensation: delay margin median inf s" in printed
+                and "unresolved (no verdict) on 2 points; lowest stable lag bandwidth "
+                    "unresolved on 2 points" in printed), printed
+    with np.load(out / "margins.npz") as data:
+        assert np.isnan(data["bandwidth_margin_compensated"][0]).all()
+        assert not np.isnan(data["bandwidth_margin_compensated"][1]).any()

@@ -32,7 +32,7 @@ def _panel(axis, maps, values, *, label, unit, low_is_bad, markers, contour=None
                     shading="nearest")
     unresolved = int(np.isnan(values).sum())
     if unresolved:
-        label += f" (unresolved: {unresolved} points)"
+        label += f" ({unresolved} unresolved)"
     mesh = axis.pcolormesh(maps.d_adm, maps.m_adm, np.ma.masked_invalid(shown),
                            norm=LogNorm(vmin=lo, vmax=hi), cmap="viridis" if low_is_bad
                            else "viridis_r", shading="nearest")
