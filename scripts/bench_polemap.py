@@ -72,6 +72,7 @@ def main():
     costs = _sampled_and_margin_costs(scenario, args.margin_bandwidth)
     costs["sampled_over_continuous"] = round(costs["sampled_seconds"] / fast_seconds, 2)
     # CPU seconds of this process: less sensitive than wall time to a busy machine
+    costs["sampled_cpu_seconds"] = round(costs["_sampled_cpu"], 3)
     costs["sampled_over_continuous_cpu"] = round(costs.pop("_sampled_cpu") / fast_cpu, 2)
     naive_rate = args.naive_samples / naive_seconds
     fast_rate = n_points / fast_seconds
@@ -82,6 +83,7 @@ def main():
                 "grid": args.grid,
                 "n_points": n_points,
                 "fast_seconds": round(fast_seconds, 4),
+                "fast_cpu_seconds": round(fast_cpu, 3),
                 "fast_points_per_s": round(fast_rate, 1),
                 "naive_points_per_s": round(naive_rate, 1),
                 "speedup": round(fast_rate / naive_rate, 1),
@@ -111,7 +113,7 @@ def _sampled_and_margin_costs(scenario, bandwidth):
     for compensation in (False, True):
         margins.delay_margins(m_values, d_values, compensation)
     delay_seconds, delay_cpu = time.perf_counter() - start, time.process_time() - cpu
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     bandwidths = BandwidthSweep(lag)
     for compensation in (False, True):
         bandwidths.margins(m_values, d_values, compensation)
@@ -122,6 +124,7 @@ def _sampled_and_margin_costs(scenario, bandwidth):
         "delay_margin_seconds": round(delay_seconds, 3),
         "delay_margin_cpu_seconds": round(delay_cpu, 3),
         "bandwidth_margin_seconds": round(time.perf_counter() - start, 3),
+        "bandwidth_margin_cpu_seconds": round(time.process_time() - cpu, 3),
     }
 
 
