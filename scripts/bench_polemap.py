@@ -9,7 +9,7 @@ poles of both are compared there.
 
 It also times, on the same grid, the sampled-data map at simulation.control_period
 (analysis/sampled.py, its own linearizations included) and the delay and bandwidth
-margin maps (analysis/margins.py) on a lag platform of --margin-bandwidth rad/s,
+margin maps (analysis/margins.py, bandwidth_margins.py) on a lag platform of --margin-bandwidth rad/s,
 both compensation modes each (issue 13's targets: sampled <= 2x continuous; Justin's
 50 x 50 delay-margin map under 60 s):
 
@@ -72,6 +72,7 @@ def main():
     costs = _sampled_and_margin_costs(scenario, args.margin_bandwidth)
     costs["sampled_over_continuous"] = round(costs["sampled_seconds"] / fast_seconds, 2)
     # CPU seconds of this process: less sensitive than wall time to a busy machine
+    costs["sampled_cpu_seconds"] = round(costs["_sampled_cpu"], 3)
     costs["sampled_over_continuous_cpu"] = round(costs.pop("_sampled_cpu") / fast_cpu, 2)
     naive_rate = args.naive_samples / naive_seconds
     fast_rate = n_points / fast_seconds
@@ -82,6 +83,7 @@ def main():
                 "grid": args.grid,
                 "n_points": n_points,
                 "fast_seconds": round(fast_seconds, 4),
+                "fast_cpu_seconds": round(fast_cpu, 3),
                 "fast_points_per_s": round(fast_rate, 1),
                 "naive_points_per_s": round(naive_rate, 1),
                 "speedup": round(fast_rate / naive_rate, 1),
@@ -95,7 +97,8 @@ def main():
 
 def _sampled_and_margin_costs(scenario, bandwidth):
     """Seconds of the sampled map and of the delay / bandwidth margin maps (both modes)."""
-    from wbimp_drake.analysis.margins import BandwidthSweep, MarginSweep
+    from wbimp_drake.analysis.bandwidth_margins import BandwidthSweep
+    from wbimp_drake.analysis.margins import MarginSweep
     from wbimp_drake.analysis.sampled import sampled_maps
 
     m_values, d_values = scenario.polemap.m_adm.values(), scenario.polemap.d_adm.values()
@@ -110,7 +113,7 @@ def _sampled_and_margin_costs(scenario, bandwidth):
     for compensation in (False, True):
         margins.delay_margins(m_values, d_values, compensation)
     delay_seconds, delay_cpu = time.perf_counter() - start, time.process_time() - cpu
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     bandwidths = BandwidthSweep(lag)
     for compensation in (False, True):
         bandwidths.margins(m_values, d_values, compensation)
@@ -121,6 +124,7 @@ def _sampled_and_margin_costs(scenario, bandwidth):
         "delay_margin_seconds": round(delay_seconds, 3),
         "delay_margin_cpu_seconds": round(delay_cpu, 3),
         "bandwidth_margin_seconds": round(time.perf_counter() - start, 3),
+        "bandwidth_margin_cpu_seconds": round(time.process_time() - cpu, 3),
     }
 
 
