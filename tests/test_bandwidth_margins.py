@@ -8,7 +8,8 @@ import pytest
 from wbimp_drake import cli
 from wbimp_drake.analysis.bandwidth_margins import BandwidthSweep
 from wbimp_drake.analysis.stability import analyze
-from wbimp_drake.scenario.schema import GridConfig, preset
+from wbimp_drake.scenario.loading import preset
+from wbimp_drake.scenario.schema import GridConfig
 
 
 def _linear(stiffness, *, kind="ideal", bandwidth=5.0):
