@@ -12,7 +12,7 @@ SMALL = dataclasses.replace(
     experiments=dataclasses.replace(
         MANIFEST.experiments,
         experiments=tuple(e for e in MANIFEST.experiments.experiments if e.scenario == "justin_e3.yaml"),
-        platforms=("ideal",),
+        platforms=("ideal",), e1_durations=(), e3_touches=(),
     ),
     lag_maps=dataclasses.replace(MANIFEST.lag_maps, labels=("lag_20_delay_0.2",)),
     hardware_region=dataclasses.replace(

@@ -1,13 +1,16 @@
 """wbimp_drake.studies.reproduce.deviations: the deviations' computed numbers."""
 
+import dataclasses
 import math
 import types
 
 import numpy as np
 import pytest
 
+from claim_records import cited_number_problems
 from wbimp_drake.studies.reproduce import deviations
-from wbimp_drake.studies.reproduce.claims import Claim
+from wbimp_drake.studies.reproduce.claims import Claim, claim_groups
+from wbimp_drake.studies.reproduce.page import Entry
 
 
 def _report(*poles):
@@ -23,33 +26,71 @@ def test_slowest_oscillation_by_hand():
     assert pole is None and math.isnan(ratio)
 
 
+def _claim(name, ours, holds=True, text=""):
+    return Claim(name=name, text=text, holds=holds, quote="Sect. 5", ours=ours)
+
+
 def _entries():
     section = types.SimpleNamespace(
         section="Experiments on the Ideal platform",
-        claims=[Claim(name="e1_tcp_error", text="", holds=True, quote="Sect. 5", ours=0.9),
-                Claim(name="e3_unstable_without_compensation", text="", holds=True, quote="Sect. 5", ours=0.11),
-                Claim(name="e3_limit_time_as_on_robot", text="", holds=False, quote="Sect. 5", ours=None)])
+        claims=[_claim("e1_tcp_oscillation", 0.334),
+                _claim("e3_unstable_without_compensation", 0.11),
+                _claim("e3_touch_limit_time", None, holds=False)])
     return [section]
 
 
 def test_the_texts_carry_the_claims_numbers():
-    assert "(ideal platform: 0.90)" in deviations._e1_tcp_text(_entries())
+    assert "RMS to (ideal platform: 0.33) of its value without" in deviations._e1_text(_entries())
+    assert "kinetic energy's peak to (no run)" in deviations._e1_text(_entries())
     e3 = deviations._e3_text(_entries())
     assert "grows at (ideal platform: +0.11 1/s)" in e3
     assert "(never within the runs)" in e3
-    assert "grows at" not in deviations._e3_text([])
+    assert "grows at (no run)" in deviations._e3_text([])
+
+
+def _platform_entries():
+    """Two platforms' experiment entries with every claim the texts cite."""
+    numbers = {"ideal": (0.334, 0.0062, 0.48, 0.114, None, 33.9), "hardware_like": (0.21, 0.004, 0.479, 0.52, 3.064, 33.3)}
+    names = ("e1_tcp_oscillation", "e1_kinetic_energy_oscillation", "e2_base_offset",
+             "e3_unstable_without_compensation", "e3_touch_limit_time", "e3_touch_below_limit_at_table3")
+    return [Entry(section=f"Experiments on the {platform} platform", caption="both runs", figures=[],
+                  claims=[_claim(name, ours) for name, ours in zip(names, values)])
+            for platform, values in numbers.items()]
+
+
+def test_the_page_texts_cite_the_numbers_of_claims_json(monkeypatch):
+    monkeypatch.setattr(deviations, "admittance_verdicts", lambda scenario, admittances: VERDICTS)
+    entries = _platform_entries()
+    texts = dict(deviations.deviations(entries))
+    groups = claim_groups(entries)
+    assert cited_number_problems(texts, groups) == []
+    assert "(ideal platform: 0.33; hardware_like platform: 0.21)" in texts["E1's trajectory duration"]
+    assert "a torque limit (hardware_like platform: 3.06 s) after" in texts["E3's touch and time scale"]
+    # A text whose number is not claims.json's, or that leaves a platform out, is caught.
+    groups[1]["claims"][2]["ours"] = 0.30
+    assert cited_number_problems(texts, groups) == [
+        "E2's base offset: e2_base_offset on hardware_like cited as 0.48, claims.json says 0.3"]
+    groups[1]["claims"][2]["ours"] = 0.479
+    texts["E1's trajectory duration"] = texts["E1's trajectory duration"].replace(
+        "; hardware_like platform: 0.21", "")
+    assert cited_number_problems(texts, groups) == [
+        "E1's trajectory duration: e1_tcp_oscillation cites ['ideal'], claims.json has "
+        "['hardware_like', 'ideal']"]
+
+
+VERDICTS = {("Table 3", True): _report(-0.5 + 2j, -0.5 - 2j, -4.0),
+            ("Table 3", False): _report(-0.2), ("E3", True): _report(-1.0),
+            ("E3", False): _report(0.123)}
 
 
 def test_deviations_computes_the_poles_it_cites(monkeypatch):
-    verdicts = {("Table 3", True): _report(-0.5 + 2j, -0.5 - 2j, -4.0),
-                ("Table 3", False): _report(-0.2), ("E3", True): _report(-1.0),
-                ("E3", False): _report(0.123)}
-    monkeypatch.setattr(deviations, "admittance_verdicts", lambda scenario, admittances: verdicts)
+    monkeypatch.setattr(deviations, "admittance_verdicts", lambda scenario, admittances: VERDICTS)
     listed = dict(deviations.deviations(_entries()))
     assert "unstable here at +0.12 1/s" in listed["Justin's torso is centred over the base"]
     damping = listed["The slowest compensated poles are less damped than Table 3's 0.7"]
     assert "-0.50 +/- 2.00j, damping ratio 0.24" in damping
-    assert listed["E1's TCP"] == deviations._e1_tcp_text(_entries())
+    assert listed["E1's trajectory duration"] == deviations._e1_text(_entries())
+    assert "E2 without compensation on the type (1,2) platform" not in listed
 
 
 def test_a_verdict_claim_that_fails_is_listed_with_its_runs_reason():
@@ -62,3 +103,16 @@ def test_a_verdict_claim_that_fails_is_listed_with_its_runs_reason():
     assert ("ideal platform: e1_reaches_target undetermined, the base speed (+0.032 1/s over "
             "4.00-6.00 s) neither decays nor grows measurably.") in text
     assert "Every run whose claim rests on its verdict holds." in deviations._unjudged_text(_entries())
+
+
+def test_type12_e2_without_compensation_is_a_deviation_with_the_lag_rates(monkeypatch):
+    monkeypatch.setattr(deviations, "_lag_rates", lambda: {20.0: 0.495, 100.0: -0.327})
+    failed = _claim("e2_stable_without_compensation", None, holds=False,
+                    text="without compensation E2 still settles at Table 3's gains (verdict: unstable, "
+                    "the base speed (+0.344 1/s over 5.00-8.00 s) grows)")
+    entries = [types.SimpleNamespace(section="Experiments on the type12 platform", claims=[failed])]
+    text = deviations._type12_e2_text(entries)
+    assert "does not settle without it (unstable, the base speed (+0.344 1/s over 5.00-8.00 s) grows)" in text
+    assert "(20 rad/s: +0.49 1/s; 100 rad/s: -0.33 1/s)" in text
+    held = dataclasses.replace(failed, holds=True)
+    assert deviations._type12_e2_text([types.SimpleNamespace(section=entries[0].section, claims=[held])]) == ""

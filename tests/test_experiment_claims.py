@@ -35,23 +35,30 @@ def test_no_claim_holds_on_an_undetermined_run():
     assert claims.e1_stable_without_compensation(result).holds
 
 
-def test_e3_limit_time_counts_from_the_grip():
-    off = _run(stable=False, grip=1.0, summary={
-        "diverged_at": 3.2, "diverged_because": "torque limit at torso2_joint"})
-    claim = claims.e3_limit_time_as_on_robot(types.SimpleNamespace(runs={False: off}))
-    assert claim.holds and claim.ours == pytest.approx(2.2, abs=1e-12)
-    # Within the paper's 1.5 s +/- 0.75 s, either side.
-    for late in (1.5 - 0.8, 1.5 + 0.8):
-        off.summary["diverged_at"] = 1.0 + late
-        assert not claims.e3_limit_time_as_on_robot(types.SimpleNamespace(runs={False: off})).holds
-    off.summary["diverged_because"] = "diverged"
-    off.summary["diverged_at"] = 2.0
-    claim = claims.e3_limit_time_as_on_robot(types.SimpleNamespace(runs={False: off}))
-    assert not claim.holds and "ours: diverged" in claim.text
+def test_e3_touch_limit_time_counts_from_the_touch():
+    touch = _run(stable=False, grip=1.0, touch=0.005, summary={
+        "diverged_at": 2.2, "diverged_because": "torso2_joint reached its torque limit"})
+    claim = claims.e3_touch_limit_time(types.SimpleNamespace(runs={"touch": touch}))
+    assert claim.holds and claim.ours == pytest.approx(1.2, abs=1e-12)
+    assert "a touch of 0.5 cm" in claim.text
+    # Within the paper's 1.5 s +/- 0.5 s, either side.
+    for late in (1.5 - 0.55, 1.5 + 0.55):
+        touch.summary["diverged_at"] = 1.0 + late
+        assert not claims.e3_touch_limit_time(types.SimpleNamespace(runs={"touch": touch})).holds
 
 
-def test_e3_transient_and_return():
-    on = _run(tcp_error_max=0.05, left_band_at=1.2, release=2.0, summary={"settle_time": 2.4})
+def test_e1_after_the_trajectory_compares_the_oscillation_not_the_lag():
+    on, off = _run(after_rms=0.0006, after_kinetic_peak=0.014), _run(after_rms=0.0018, after_kinetic_peak=2.3)
+    result = types.SimpleNamespace(runs={True: on, False: off})
+    rms, kinetic = claims.e1_tcp_oscillation(result), claims.e1_kinetic_energy_oscillation(result)
+    assert rms.holds and rms.ours == pytest.approx(1 / 3, abs=1e-15)
+    assert kinetic.holds and kinetic.ours == pytest.approx(0.014 / 2.3, abs=1e-15)
+    on.metrics["after_rms"] = 0.001  # 0.56 of the uncompensated RMS
+    assert not claims.e1_tcp_oscillation(result).holds
+
+
+def test_e3_transient_counts_from_the_release():
+    on = _run(tcp_error_max=0.05, settle_fine=1.2, release=2.0, summary={"settle_time": 2.4})
     result = types.SimpleNamespace(runs={True: on})
     transient = claims.e3_transient_duration(result)
     assert transient.holds and transient.ours == pytest.approx(1.2, abs=1e-12)

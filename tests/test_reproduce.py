@@ -3,7 +3,7 @@ experiment on one platform, cut short."""
 
 import json
 
-from claim_records import claims_json_problems
+from claim_records import cited_number_problems, claims_json_problems, page_deviations
 from small_manifest import SMALL
 from wbimp_drake.studies.reproduce import reproduce
 
@@ -44,13 +44,17 @@ def test_reproduce_writes_every_study_and_the_index(tmp_path, capfd):
         assert all(claim["kind"] == "paper" for claim in group["claims"])
     assert [c["name"] for c in claims[2]["claims"]] == [
         "e3_transient_duration", "e3_back_fast_after_release", "e3_unstable_without_compensation",
-        "e3_limit_time_as_on_robot",
+        "e3_touch_limit_time", "e3_touch_below_limit_at_table3",
     ]
-    assert [c["holds"] for c in claims[2]["claims"]] == [False] * 4
+    assert [c["holds"] for c in claims[2]["claims"]] == [False] * 5
     # The paper's numbers beside ours; the growth rate comes from the linearization.
-    transient, _, growth, limit = claims[2]["claims"]
+    transient, _, growth, limit, _ = claims[2]["claims"]
     assert (transient["paper"], transient["tolerance"], transient["unit"]) == (1.5, 0.75, "s")
-    assert growth["ours"] > 0 and limit["paper"] == 1.5
+    assert growth["ours"] > 0 and (limit["paper"], limit["tolerance"]) == (1.5, 0.5)
+    # The page's texts cite the run's numbers as claims.json has them.
+    texts = page_deviations(page)
+    assert cited_number_problems(texts, claims) == []
+    assert f"grows at (ideal platform: {growth['ours']:+.2f} 1/s)" in texts["E3's touch and time scale"]
     assert {c["kind"] for c in claims[3]["claims"]} == {"regression"}
     assert "undetermined" in page
     held = sum(all(c["holds"] for c in group["claims"]) for group in claims)

@@ -69,6 +69,8 @@ def test_justin_verdict_claims_read_the_named_admittances():
 
 METRICS = {
     "grip": 0.3, "release": 1.3, "tcp_error_max": 0.025, "left_band_at": 0.5, "settle_fine": 1.0,
+    "after_rms": 0.001, "after_kinetic_peak": 0.01, "pitch_torque_peak": 50.0, "pitch_torque_limit": 230.0,
+    "touch": 0.01,
     "pitch_swing": 0.01, "pitch_torque_swing": 10.0, "comp_torque_peak": 5.0, "error_peaks": 1,
     "rd_des_peak": [0.5, 0.1, 0.1], "speed_limit": [0.5, 0.5, 0.5], "growth_rate": 0.1,
     "window_error_max": 0.002, "window_reversals": 0, "window_base_back": 0.05,
@@ -84,9 +86,9 @@ def _run(stable, verdict=None, settle=None, reversals=0, diverged=None, **metric
     return claims.Run(summary, reversals, {**METRICS, **metrics})
 
 
-def _experiment(on, off, limited=None):
+def _experiment(on, off, limited=None, **extra):
     scenario = Scenario(push=PushConfig(force=[20.0, 0.0, 0.0], start=0.3, duration=0.5, ramp=0.15))
-    runs = {True: on, False: off}
+    runs = {True: on, False: off, **extra}
     if limited is not None:
         runs["limited"] = limited
     return claims.ExperimentRuns(scenario, runs)
@@ -101,18 +103,66 @@ HOLDING = [
      (True, False)),
     (experiment_claims.e1_torso_pitch_torque_swing, _run(True, settle=3.0),
      _run(True, settle=3.0, pitch_torque_swing=20.0), (True, False)),
-    (experiment_claims.e1_tcp_error, _run(True, settle=3.0), _run(True, settle=3.0, tcp_error_max=0.06), (True, False)),
-    (experiment_claims.e1_tcp_settling, _run(True, settle=3.0), _run(True, settle=3.0, settle_fine=2.0), (True, False)),
+    (experiment_claims.e1_tcp_oscillation, _run(True, settle=3.0), _run(True, settle=3.0, after_rms=0.003),
+     (True, False)),
+    (experiment_claims.e1_kinetic_energy_oscillation, _run(True, settle=3.0),
+     _run(True, settle=3.0, after_kinetic_peak=2.0), (True, False)),
     (experiment_claims.e2_converges_after_release, _run(True, settle=2.0), _run(True, settle=3.0), (True,)),
     (experiment_claims.e2_base_moves_back_while_error_small, _run(True, settle=2.0), _run(True, settle=3.0), (True,)),
     (experiment_claims.e2_more_base_reversals_without_compensation,
      _run(True, settle=2.0, reversals=1), _run(True, settle=3.0, reversals=4), (True, False)),
     (experiment_claims.e2_error_oscillates_without_compensation, _run(True, settle=2.0),
      _run(True, settle=3.0, error_peaks=3), (True, False)),
-    (experiment_claims.e3_transient_duration, _run(True, settle=2.0), _run(False), (True,)),
+    (experiment_claims.e3_transient_duration, _run(True, settle=2.0, settle_fine=1.2), _run(False), (True,)),
     (experiment_claims.e3_back_fast_after_release, _run(True, settle=1.6), _run(False), (True,)),
     (experiment_claims.e3_unstable_without_compensation, _run(True, settle=2.0), _run(False, diverged=LIMIT), (False,)),
 ]
+
+
+TOUCH_LIMIT = (0.3 + 1.6, "torso2_joint reached its torque limit")
+# The claims on E3's touch runs: (claim, touch at E3's admittance, touch at Table 3's, which they read).
+TOUCHING = [
+    (experiment_claims.e3_touch_limit_time, _run(False, diverged=TOUCH_LIMIT), _run(True), ("touch",)),
+    (experiment_claims.e3_touch_below_limit_at_table3, _run(False, diverged=TOUCH_LIMIT), _run(True),
+     ("touch_table3",)),
+]
+
+
+def _touched(touch, table3):
+    return _experiment(_run(True), _run(False), touch=touch, touch_table3=table3)
+
+
+@pytest.mark.parametrize("claim, touch, table3, reads", TOUCHING, ids=[c[0].__name__ for c in TOUCHING])
+def test_the_touch_claims_hold_on_their_runs_and_their_records_are_complete(claim, touch, table3, reads):
+    found = claim(_touched(touch, table3))
+    assert found.holds and record_problems(found.record()) == []
+
+
+def test_the_touch_reaches_the_torso_pitch_limit_within_half_a_second_of_1_5_s():
+    claim = experiment_claims.e3_touch_limit_time(_touched(_run(False, diverged=TOUCH_LIMIT), _run(True)))
+    np.testing.assert_allclose(claim.ours, 1.6, rtol=0, atol=1e-12)
+    assert (claim.paper, claim.tolerance, claim.unit) == (1.5, 0.5, "s")
+    assert "a touch of 1 cm" in claim.text and "torso2_joint at 1.60 s" in claim.text
+    for at, joint in ((0.3 + 2.1, "torso2_joint"), (0.3 + 0.9, "torso2_joint"), (0.3 + 1.5, "torso1_joint")):
+        late = _run(False, diverged=(at, f"{joint} reached its torque limit"))
+        assert not experiment_claims.e3_touch_limit_time(_touched(late, _run(True))).holds, (at, joint)
+    other = experiment_claims.e3_touch_limit_time(_touched(_run(False, diverged=(1.8, "diverged")), _run(True)))
+    assert not other.holds and other.ours is None and "ours: diverged" in other.text
+    never = experiment_claims.e3_touch_limit_time(_touched(_run(False), _run(True)))
+    assert not never.holds and "no limit within the run" in never.text
+
+
+def test_the_touch_at_table_3_stays_below_the_limit():
+    touch = _run(False, diverged=TOUCH_LIMIT)
+    below = experiment_claims.e3_touch_below_limit_at_table3(_touched(touch, _run(True, pitch_torque_peak=229.0)))
+    assert below.holds and (below.ours, below.bound, below.sense) == (229.0, 230.0, "below")
+    at_limit = _run(True, pitch_torque_peak=230.0)
+    assert not experiment_claims.e3_touch_below_limit_at_table3(_touched(touch, at_limit)).holds
+    stopped = _run(True, pitch_torque_peak=100.0)
+    stopped.summary["diverged"] = True
+    assert not experiment_claims.e3_touch_below_limit_at_table3(_touched(touch, stopped)).holds
+    undetermined = _run(False, verdict="undetermined", pitch_torque_peak=10.0)
+    assert not experiment_claims.e3_touch_below_limit_at_table3(_touched(touch, undetermined)).holds
 
 
 @pytest.mark.parametrize("claim, on, off, reads", HOLDING, ids=[c[0].__name__ for c in HOLDING])
@@ -131,33 +181,24 @@ def test_an_experiment_claims_record_is_complete_and_consistent(claim, on, off, 
     assert record_problems(claim(_experiment(on, off)).record()) == []
 
 
-@pytest.mark.parametrize("settle, holds", [(0.5 + 2.2, True), (0.5 + 2.3, False), (0.5 + 0.7, False)])
-def test_e3_transient_is_the_papers_1_5_s_within_0_75_s(settle, holds):
-    claim = experiment_claims.e3_transient_duration(_experiment(_run(True, settle=settle), _run(False)))
+@pytest.mark.parametrize("after, holds", [(2.2, True), (2.3, False), (0.7, False), (float("inf"), False)])
+def test_e3_transient_is_the_papers_1_5_s_within_0_75_s_from_the_release(after, holds):
+    claim = experiment_claims.e3_transient_duration(_experiment(_run(True, settle_fine=after), _run(False)))
     assert claim.holds is holds
-    np.testing.assert_allclose(claim.ours, settle - 0.5, rtol=0, atol=1e-12)
+    assert claim.ours == (after if np.isfinite(after) else None)
     assert (claim.paper, claim.tolerance, claim.unit) == (1.5, 0.75, "s")
 
 
 def test_e3_transient_needs_the_tcp_well_out_of_the_band():
     weak = _run(True, settle=2.0, tcp_error_max=0.015)
     assert not experiment_claims.e3_transient_duration(_experiment(weak, _run(False))).holds
-    never_left = _run(True, settle=2.0, left_band_at=None)
-    assert not experiment_claims.e3_transient_duration(_experiment(never_left, _run(False))).holds
 
 
-def test_e3_without_compensation_needs_growth_and_its_torque_limit_is_timed():
+def test_e3_without_compensation_needs_growth():
     stable_rate = _run(False, diverged=LIMIT, growth_rate=-0.1)
     assert not experiment_claims.e3_unstable_without_compensation(_experiment(_run(True), stable_rate)).holds
     no_limit = _run(False, growth_rate=0.1)  # unstable, but no torque limit reached
     assert experiment_claims.e3_unstable_without_compensation(_experiment(_run(True), no_limit)).holds
-    assert not experiment_claims.e3_limit_time_as_on_robot(_experiment(_run(True), no_limit)).holds
-    fast = experiment_claims.e3_limit_time_as_on_robot(_experiment(_run(True), _run(False, diverged=LIMIT)))
-    assert fast.holds and fast.paper == 1.5
-    np.testing.assert_allclose(fast.ours, 2.5 - 0.3, rtol=0, atol=1e-12)
-    slow = _run(False, diverged=(4.0, "torso3_joint reached its torque limit"))
-    claim = experiment_claims.e3_limit_time_as_on_robot(_experiment(_run(True), slow))
-    assert not claim.holds and "torso3_joint" in claim.text
 
 
 def test_e2_window_and_velocity_limit():

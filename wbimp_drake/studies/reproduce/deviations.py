@@ -3,6 +3,7 @@ that can be computed here computed (not copied)."""
 
 import numpy as np
 
+from wbimp_drake.scenario.overrides import apply_overrides
 from wbimp_drake.studies.reproduce.manifest import scenario_file
 from wbimp_drake.studies.reproduce.maps import admittance_verdicts
 
@@ -33,38 +34,96 @@ def _listed(entries, name, number):
     return "; ".join(found)
 
 
-def _e1_tcp_text(entries):
-    ratios = _listed(entries, "e1_tcp_error", lambda claim: f"{claim.ours:.2f}")
-    measured = f" The TCP's peak error with compensation over the peak without ({ratios})." if ratios else ""
+# How the texts cite a claim's number: CITED[name](ours). tests/test_reproduce.py reads
+# the page's texts against claims.json with them.
+CITED = {
+    "e1_tcp_oscillation": lambda ours: f"{ours:.2f}",
+    "e1_kinetic_energy_oscillation": lambda ours: f"{ours:.3f}",
+    "e2_base_offset": lambda ours: f"{ours:.2f} m",
+    "e3_unstable_without_compensation": lambda ours: f"{ours:+.2f} 1/s",
+    "e3_touch_limit_time": lambda ours: f"{ours:.2f} s",
+    "e3_touch_below_limit_at_table3": lambda ours: f"{ours:.0f} Nm",
+}
+
+
+def _cited(entries, name, otherwise=""):
+    """"(ideal platform: 0.33; ...)" of the claim ``name``'s numbers, or ``otherwise``
+    where no run gave one."""
+    found = _listed(entries, name, lambda claim: CITED[name](claim.ours))
+    return f"({found})" if found else otherwise
+
+
+def _e1_text(entries):
+    duration = scenario_file("justin_e1.yaml").tcp_motion.duration
     return (
-        "Fig. 6 shows the TCP oscillating significantly without compensation; the simulation "
-        "does not show it." + measured + " On the ideal platform rd = rd_des exactly, so the "
-        "uncompensated coupling M_qr rdd is the admittance's own smooth acceleration along a "
-        "smooth trajectory: the torso absorbs it (its pitch and torque swing far more without "
-        "compensation, Fig. 8, which the claims check), and the TCP's error is mostly the "
-        "trajectory's tracking lag, the same in both runs. The paper names the base's "
-        "velocity controller's phase delay as one cause of the robot's TCP overshoot; the "
-        "platforms with a lag here do not bring the TCP's oscillation back either."
+        f"The paper gives E1's 0.3 m trajectory no duration; ours is {duration:g} s (the study "
+        "of durations above says why). After the trajectory compensation cuts the TCP error's "
+        f"RMS to {_cited(entries, 'e1_tcp_oscillation', '(no run)')} of its value without "
+        "(claim e1_tcp_oscillation), and the kinetic energy's peak to "
+        f"{_cited(entries, 'e1_kinetic_energy_oscillation', '(no run)')} (claim "
+        "e1_kinetic_energy_oscillation). The peak TCP error during the trajectory is tracking "
+        "lag, about the same in both runs, and no claim."
+    )
+
+
+def _e2_text(entries):
+    hand = scenario_file("justin_e2.yaml").operator_hand
+    return (
+        "The paper's base moves back from about r1 = 0.3 m; ours from "
+        f"{_cited(entries, 'e2_base_offset', '(no run)')} (claim e2_base_offset). The base "
+        "travels the impulse of the impedance force it receives over d_adm, so how far depends "
+        "on how far and how long the operator pulls, which the paper does not give (ours: "
+        f"{100 * np.linalg.norm(hand.displacement):g} cm, moved in {hand.move:g} s and held "
+        f"{hand.hold:g} s, diagrams/justin_e2.yaml)."
+    )
+
+
+# First-order lag platforms (rad/s) at which the type (1,2) deviation linearizes E2
+# without compensation: one in the band where Table 3's loop is unstable, one above it.
+LAG_BANDWIDTHS = (20.0, 100.0)
+
+
+def _lag_rates():
+    """{bandwidth: the largest real part (1/s)} of E2 without compensation on lag platforms."""
+    from wbimp_drake.studies.reproduce.experiments import growth_rate
+
+    return {bandwidth: growth_rate(apply_overrides(scenario_file("justin_e2.yaml"), [
+        "platform.kind=lag", f"platform.lag.bandwidth={bandwidth}", "platform.lag.delay=0",
+        "impedance.compensation=false"]))[0] for bandwidth in LAG_BANDWIDTHS}
+
+
+def _type12_e2_text(entries):
+    """E2 without compensation on the type (1,2) platform, where the paper's Table 3 is
+    stable without it; empty when that run holds its claim or did not run."""
+    failed = [claim for section, claim in _claims(entries, "e2_stable_without_compensation")
+              if section.startswith("type12") and not claim.holds]
+    if not failed:
+        return ""
+    verdict = failed[0].text.rpartition(" (verdict: ")[2].removesuffix(")")
+    rates = "; ".join(f"{bandwidth:g} rad/s: {rate:+.2f} 1/s" for bandwidth, rate in _lag_rates().items())
+    return (
+        "The paper's Table 3 gains stay stable without compensation; E2 on the type (1,2) "
+        f"platform does not settle without it ({verdict}). The likely cause is the platform's lag: "
+        "the type (1,2) base follows rd_des only through its wheels' steering and drives, and "
+        "Table 3's uncompensated loop is unstable behind a lag of that order. Linearized at "
+        f"rest on first-order lag platforms, E2 without compensation has ({rates}); the type (1,2) "
+        "platform does not linearize, so its own rate is the run's."
     )
 
 
 def _e3_text(entries):
-    rates = _listed(entries, "e3_unstable_without_compensation", lambda claim: f"{claim.ours:+.2f} 1/s")
-    limits = _listed(entries, "e3_limit_time_as_on_robot", lambda claim: f"{claim.ours:.1f} s")
-    measured = ""
-    if rates:
-        measured = (
-            f" Here the unstable mode grows at ({rates}); the torso-pitch limit comes after the "
-            f"grip at ({limits or 'never within the runs'}). On the ideal platform the growth "
-            "(an e-folding time near 9 s) is far too slow to explain the limit at 2-3 s: the "
-            "operator's 5 cm pull itself loads the torso pitch to a large share of its limit "
-            "even with compensation (the runs' joint figures), and the uncompensated loop's "
-            "lightly damped response to it reaches the limit. A lag platform (hardware-like) "
-            "grows faster and comes closest to the robot's 1.5 s."
-        )
+    touch = np.linalg.norm(scenario_file("justin_e3_touch.yaml").operator_hand.displacement)
     return (
-        "On the robot, E3 without compensation reached the 230 Nm torso-pitch limit within "
-        "1.5 s of a slight touch." + measured
+        "On the robot a slight touch destabilized E3's loop without compensation, and the "
+        "torso pitch reached its 230 Nm limit at t = 1.5 s. Here the touch is "
+        f"{100 * touch:g} cm (the touch study above). The unstable mode grows at "
+        f"{_cited(entries, 'e3_unstable_without_compensation', '(no run)')}; the touch reaches "
+        f"a torque limit {_cited(entries, 'e3_touch_limit_time', '(never within the runs)')} "
+        "after it begins (claim e3_touch_limit_time names the joint). At Table 3's admittance "
+        "the same touch peaks at "
+        f"{_cited(entries, 'e3_touch_below_limit_at_table3', '(no run)')} on the torso pitch: "
+        "a limit reached at E3's comes from the instability, not from the touch's load. Our "
+        "model's instability grows too slowly for the robot's 1.5 s."
     )
 
 
@@ -130,7 +189,10 @@ def deviations(entries):
          "without compensation) and at Table 3's (stable) alike, so the remark explains the "
          "risk but does not decide stability; with compensation it is diag(M_adm, M_qq), "
          "positive definite. tests/test_claims.py checks it."),
-        ("E1's TCP", _e1_tcp_text(entries)),
-        ("E3's time scale", _e3_text(entries)),
+        ("E1's trajectory duration", _e1_text(entries)),
+        ("E2's base offset", _e2_text(entries)),
+        ("E3's touch and time scale", _e3_text(entries)),
+        *([("E2 without compensation on the type (1,2) platform", type12)]
+          if (type12 := _type12_e2_text(entries)) else []),
         ("Runs judged by the decay of their motion", _unjudged_text(entries)),
     ]

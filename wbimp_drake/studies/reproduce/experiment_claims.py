@@ -7,30 +7,38 @@ numbers the claims read of each run are experiments.run_metrics'. Like every cla
 
 import numpy as np
 
+from wbimp_drake.loop.monitor import torque_limit_joint
 from wbimp_drake.studies.reproduce.claims import IMPLEMENTATION, Claim, _determined
 
 # What the paper reports (Dietrich et al. 2016, Sect. 5) and the tolerances of its checks.
-# E3: "the whole transient only takes about 1.5 s". Our grip (diagrams/justin_e3.yaml)
-# pulls for 1 s, a duration the paper does not give: the tolerance is half its figure.
+# E3: "After releasing the end-effector again, the virtual equilibrium of the TCP is
+# reached fast ... The whole transient only takes about 1.5 s": from the release until
+# the TCP error stays within 2 mm (experiments.FINE_BAND). The paper reads it off
+# snapshots (Fig. 10): the tolerance is half its figure.
 E3_PAPER_TRANSIENT = 1.5  # s
 E3_TRANSIENT_TOLERANCE = 0.75  # s
 # E3: "the virtual equilibrium of the TCP is reached fast" after the release.
 E3_RETURN_BOUND = 0.5  # s
 # E3: the disturbance must take the TCP well out of the 1 cm band (twice it).
 E3_LEAVES_BAND = 0.02  # m
-# E3 without compensation: "at t = 1.5 s ... 230 Nm in the first horizontal torso axis"
-# is reached; the paper reads the time off photographs, we allow half of it either way.
+# E3 without compensation: "Only slightly touching the end-effector immediately
+# destabilizes the system ... at t = 1.5 s the maximum permissible torque in the first
+# horizontal torso axis (pitch motion) of 230 Nm is reached": timed from the touch
+# (diagrams/justin_e3_touch.yaml, at most 1 cm), within 0.5 s either way, on that joint.
 E3_PAPER_LIMIT_TIME = 1.5  # s
-E3_LIMIT_TIME_TOLERANCE = 0.75  # s
+E3_LIMIT_TIME_TOLERANCE = 0.5  # s
 E3_PAPER_LIMIT_JOINT = "torso2_joint"
-# E1 (Figs. 6-8): without compensation "the system oscillates significantly". The
-# paper gives no number; we require compensation to at least halve each swing.
+# E1 (Figs. 6-8): without compensation "the system oscillates significantly and takes
+# a relatively long time to reach a steady state", the kinetic energy has "large
+# oscillations". The paper gives no number; we require compensation to at least halve
+# each swing, and the TCP's error and the kinetic energy after the trajectory.
 E1_SWING_RATIO = 0.5
 # E2 (Fig. 9): "while the platform is still moving backwards (3 s < t < 8 s) from
 # about r_1 = 0.3 m, the TCP error is already very small with less than 1 cm".
 E2_WINDOW = (3.0, 8.0)  # s
 E2_PAPER_ERROR = 0.01  # m
 E2_PAPER_BASE = 0.3  # m
+E2_BASE_TOLERANCE = 0.1  # m: "about", read off Fig. 9
 
 
 # Experiments E1-E3 (Sect. 5), on ExperimentRuns; the numbers they read are
@@ -44,7 +52,7 @@ def _ratio(on, off, key):
 
 # The claims that rest on a run's verdict alone (run_summary.py).
 RUN_VERDICT_CLAIMS = ("e1_reaches_target", "e1_stable_without_compensation",
-                      "e2_converges_after_release")
+                      "e2_converges_after_release", "e2_stable_without_compensation")
 
 
 def _run_stable(result, compensation, name, text, quote):
@@ -89,20 +97,42 @@ def e1_torso_pitch_torque_swing(result):
                      "Fig. 8, torso-pitch torque (peak to peak)", "Sect. 5, E1, Fig. 8")
 
 
-def e1_tcp_error(result):
-    return _e1_ratio(result, "e1_tcp_error", "tcp_error_max", "Fig. 6, the TCP's peak error",
-                     "Sect. 5, E1, Fig. 6")
+def e1_tcp_oscillation(result):
+    return _e1_ratio(result, "e1_tcp_oscillation", "after_rms",
+                     "Fig. 6, the TCP's error after the trajectory (RMS: the oscillation, not the "
+                     "tracking lag, which is the same in both runs)", "Sect. 5, E1, Fig. 6")
 
 
-def e1_tcp_settling(result):
-    return _e1_ratio(result, "e1_tcp_settling", "settle_fine",
-                     "Fig. 6, the TCP's settling time into 2 mm from the trajectory's start",
-                     "Sect. 5, E1, Fig. 6")
+def e1_kinetic_energy_oscillation(result):
+    return _e1_ratio(result, "e1_kinetic_energy_oscillation", "after_kinetic_peak",
+                     "Fig. 7, the kinetic energy of eq. (24) after the trajectory (peak)",
+                     "Sect. 5, E1, Fig. 7")
 
 
 def e2_converges_after_release(result):
     return _run_stable(result, True, "e2_converges_after_release",
                        "with compensation the TCP error converges after the release", "Sect. 5, E2, Fig. 9")
+
+
+def e2_stable_without_compensation(result):
+    return _run_stable(result, False, "e2_stable_without_compensation",
+                       "without compensation E2 still settles at Table 3's gains",
+                       "Sect. 5, E1 and E2 (Table 3's gains stable without compensation)")
+
+
+def e2_base_offset(result):
+    on = result.runs[True]
+    lo, _ = E2_WINDOW
+    offset = on.metrics["window_base_offset"] if np.isfinite(on.metrics["window_error_max"]) else None
+    return Claim(
+        name="e2_base_offset",
+        text=f"with compensation the base moves back from about r_1 = {E2_PAPER_BASE:g} m "
+        f"(+/- {E2_BASE_TOLERANCE:g} m): its offset at t = {lo:g} s",
+        holds=bool(_determined(on) and offset is not None
+                   and abs(offset - E2_PAPER_BASE) <= E2_BASE_TOLERANCE),
+        quote="Sect. 5, E2, Fig. 9", paper=E2_PAPER_BASE, ours=offset, tolerance=E2_BASE_TOLERANCE,
+        unit="m",
+    )
 
 
 def e2_base_moves_back_while_error_small(result):
@@ -173,15 +203,12 @@ def e2_velocity_limit(result):
 def e3_transient_duration(result):
     on = result.runs[True]
     m = on.metrics
-    duration = None
-    if m["left_band_at"] is not None and on.summary["settle_time"] is not None:
-        duration = on.summary["settle_time"] - m["left_band_at"]
+    duration = m["settle_fine"] if np.isfinite(m["settle_fine"]) else None
     return Claim(
         name="e3_transient_duration",
         text=f"with compensation the TCP leaves the 1 cm band (peak {100 * m['tcp_error_max']:.1f} cm, "
-        f"at least {100 * E3_LEAVES_BAND:g}) and the whole transient takes about "
-        f"{E3_PAPER_TRANSIENT:g} s (+/- {E3_TRANSIENT_TOLERANCE:g} s: the grip's 1 s is ours, "
-        "the paper does not say how long the operator pulled)",
+        f"at least {100 * E3_LEAVES_BAND:g}) and the whole transient after the release (until the "
+        f"error stays within 2 mm) takes about {E3_PAPER_TRANSIENT:g} s (+/- {E3_TRANSIENT_TOLERANCE:g} s)",
         holds=bool(_determined(on) and duration is not None and m["tcp_error_max"] >= E3_LEAVES_BAND
                    and abs(duration - E3_PAPER_TRANSIENT) <= E3_TRANSIENT_TOLERANCE),
         quote="Sect. 5, E3, Fig. 10", paper=E3_PAPER_TRANSIENT, ours=duration,
@@ -204,7 +231,7 @@ def e3_back_fast_after_release(result):
 
 def e3_unstable_without_compensation(result):
     """Unstable: the run ends outside the band or stopped, and the linearization grows
-    (whether a torque limit stops it, and when, is e3_limit_time_as_on_robot's)."""
+    (whether a touch reaches a torque limit, and when, is e3_touch_limit_time's)."""
     off = result.runs[False]
     rate = off.metrics["growth_rate"]
     because = off.summary["diverged_because"] or "no limit reached in the run"
@@ -219,18 +246,58 @@ def e3_unstable_without_compensation(result):
     )
 
 
-def e3_limit_time_as_on_robot(result):
-    off = result.runs[False]
-    at = off.summary["diverged_at"]
-    after = None if at is None else at - off.metrics["grip"]
-    because = off.summary["diverged_because"] or "no limit reached"
+def e3_touch_limit_time(result):
+    touch = result.runs["touch"]
+    at, because = touch.summary["diverged_at"], touch.summary["diverged_because"] or ""
+    after = None if at is None or not np.isfinite(at) else at - touch.metrics["grip"]
+    joint = torque_limit_joint(because)
+    ours = f"{joint} at {after:.2f} s" if joint else (because or "no limit within the run")
     return Claim(
-        name="e3_limit_time_as_on_robot",
-        text=f"without compensation a torque limit is reached as soon as on the robot, "
-        f"{E3_PAPER_LIMIT_TIME:g} +/- {E3_LIMIT_TIME_TOLERANCE:g} s after the grip (paper: "
-        f"{E3_PAPER_LIMIT_JOINT} at 230 Nm at {E3_PAPER_LIMIT_TIME:g} s; ours: {because})",
-        holds=bool(after is not None and "torque limit" in because
+        name="e3_touch_limit_time",
+        text=f"without compensation a touch of {100 * touch.metrics['touch']:g} cm reaches the "
+        f"{E3_PAPER_LIMIT_JOINT} torque limit {E3_PAPER_LIMIT_TIME:g} +/- {E3_LIMIT_TIME_TOLERANCE:g} s "
+        f"after it begins (ours: {ours})",
+        holds=bool(joint == E3_PAPER_LIMIT_JOINT and after is not None
                    and abs(after - E3_PAPER_LIMIT_TIME) <= E3_LIMIT_TIME_TOLERANCE),
-        quote="Sect. 5, E3, Fig. 11", paper=E3_PAPER_LIMIT_TIME, ours=after,
+        quote="Sect. 5, E3, Fig. 11", paper=E3_PAPER_LIMIT_TIME, ours=after if joint else None,
         tolerance=E3_LIMIT_TIME_TOLERANCE, unit="s",
+    )
+
+
+def e3_touch_below_limit_at_table3(result):
+    """The same touch at Table 3's admittance (stable without compensation) stays below
+    the torso-pitch limit: a limit the touch reaches at E3's comes from the instability."""
+    run = result.runs["touch_table3"]
+    m = run.metrics
+    return Claim(
+        name="e3_touch_below_limit_at_table3",
+        text=f"the same touch at Table 3's admittance, without compensation, keeps "
+        f"{E3_PAPER_LIMIT_JOINT} below its {m['pitch_torque_limit']:g} Nm limit",
+        holds=bool(_determined(run) and not run.summary.get("diverged")
+                   and m["pitch_torque_peak"] < m["pitch_torque_limit"]),
+        quote="Sect. 5, E1 and E3 (Table 3 stable without compensation)", ours=m["pitch_torque_peak"],
+        bound=m["pitch_torque_limit"], sense="below", unit="Nm",
+    )
+
+
+# Sect. 4.2, eq. (25): with compensation dV/dt = yd^T tau_ext - yd^T Dbar yd, exactly on
+# the ideal platform (rd = rd_des) with damping only in the null space; numerically
+# (the controller held at 1 kHz, RK2 at 1 ms) the balance holds to this share of V's peak.
+BALANCE_SHARE = 0.02
+
+
+def turn_storage_balance(result):
+    """While the base turns (diagrams/justin_base_turn.yaml), the storage function (24)
+    balances supply and dissipation (25) with compensation; the Coriolis coupling
+    C_qr rd left uncompensated would break the balance."""
+    on = result.runs[True]
+    m = on.metrics
+    return Claim(
+        name="turn_storage_balance",
+        text=f"with compensation, while the base turns (peak yaw rate {m['yaw_rate_peak']:.1f} rad/s), "
+        "the storage function (24) balances supply and dissipation (25): "
+        f"|V - V(0) - integral of (supply - dissipation)| at most {100 * BALANCE_SHARE:g} % of V's peak",
+        holds=bool(_determined(on) and m["balance_share"] <= BALANCE_SHARE),
+        quote="Sect. 4.2, eqs. (24)-(25)", ours=m["balance_share"], bound=BALANCE_SHARE,
+        sense="at most", unit="share of V's peak",
     )

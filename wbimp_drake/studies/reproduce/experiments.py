@@ -5,7 +5,7 @@ import copy
 
 import numpy as np
 
-from wbimp_drake.analysis.run_summary import SETTLE_BAND, settle_time, verdict_line
+from wbimp_drake.analysis.run_summary import SETTLE_BAND, cumulative_integral, settle_time, verdict_line
 from wbimp_drake.analysis.stability import closed_loop_poles
 from wbimp_drake.loop.closed_loop import build_closed_loop
 from wbimp_drake.output import plots
@@ -22,7 +22,7 @@ from wbimp_drake.studies.whole_body_run import run_scenario
 # repeatedly" after the release; slower base motion than this does not count.
 BASE_SPEED_FLOOR = 0.005  # m/s
 ERROR_SWING = 0.002  # m: E2's TCP error oscillates when it rises and falls by more
-FINE_BAND = 0.002  # m: E1's TCP settling, into 2 mm (both runs stay within 1 cm)
+FINE_BAND = 0.002  # m: E3's whole transient ends when the TCP error stays within 2 mm
 RUN_FIGURES = ("tcp.png", "energy.png", "joint.png", "base.png", "snapshots.png")
 
 
@@ -64,6 +64,18 @@ def error_peaks(error, floor=SETTLE_BAND, swing=ERROR_SWING):
     return peaks
 
 
+def balance_share(analysis):
+    """How far the storage function (24) strays from its balance (25) over the run,
+    |V(t) - V(0) - integral of (supply - dissipation)|, as a share of V's peak."""
+    residual = analysis.storage - analysis.storage[0] - cumulative_integral(analysis.power_balance, analysis.time)
+    peak = float(np.max(analysis.storage))
+    return float(np.max(np.abs(residual)) / peak) if peak > 0 else float("nan")
+
+
+def _rms(values):
+    return float(np.sqrt(np.mean(values * values))) if values.size else float("nan")
+
+
 def run_metrics(scenario, log, analysis):
     """The numbers the experiment claims read of one run (see claims.py)."""
     grip, release = _disturbance(scenario)
@@ -74,14 +86,23 @@ def run_metrics(scenario, log, analysis):
     lo, hi = E2_WINDOW
     window = (time > lo) & (time < hi)
     at_release = min(int(np.searchsorted(time, release)), time.size - 1)
-    fine = settle_time(time, error, band=FINE_BAND, after=grip)
+    fine = settle_time(time, error, band=FINE_BAND, after=release)
+    after = time >= release
     metrics = {
         "grip": grip, "release": release,
         "tcp_error_max": float(error.max()),
         "left_band_at": float(time[out[0]]) if out.size else None,
-        "settle_fine": float(fine - grip) if np.isfinite(fine) else float("inf"),
+        # From the end of the disturbance (E1's trajectory, E3's release).
+        "settle_fine": float(fine - release) if np.isfinite(fine) else float("inf"),
+        "after_rms": _rms(error[after]),
+        "after_kinetic_peak": float(analysis.kinetic[after].max()) if np.any(after) else float("nan"),
+        "balance_share": balance_share(analysis),
+        "yaw_rate_peak": float(np.abs(log.v[:, log.r_des.shape[1] - 1]).max()),
         "pitch_swing": float(np.ptp(pitch)),
         "pitch_torque_swing": float(np.ptp(log.tau_q[:, joint])),
+        "pitch_torque_peak": float(np.abs(log.tau_q[:, joint]).max()),
+        "pitch_torque_limit": float(scenario.robot.torque_limits.get(log.joint_names[joint], np.inf)),
+        "touch": float(np.linalg.norm(scenario.operator_hand.displacement)),
         "comp_torque_peak": float(np.abs(log.tau_comp[:, joint]).max()),
         "error_peaks": error_peaks(error[at_release:]),
         "rd_des_peak": np.abs(log.rd_des).max(axis=0).tolist(),
@@ -147,31 +168,41 @@ def _comparison_entry(out_dir, stem, platform, scenario, results, claims):
     )
 
 
-def _variants(experiment, scenario):
+def _on_platform(manifest, name, platform):
+    return manifest.sized(apply_overrides(scenario_file(name), platform_overrides(platform)))
+
+
+def _variants(manifest, experiment, scenario, platform):
     """[(key of ExperimentRuns.runs, label, scenario)] of the runs of an experiment."""
     variants = [
         (compensation, "with" if compensation else "without", apply_overrides(
             copy.deepcopy(scenario), [f"impedance.compensation={str(compensation).lower()}"]))
         for compensation in (True, False)
     ]
-    if experiment.limited:  # with compensation and a velocity limit (admittance.max_force)
-        variants.append(("limited", "limited", apply_overrides(copy.deepcopy(variants[0][2]),
-                                                               list(experiment.limited))))
+    admittances = dict(manifest.admittance_configs())
+    for extra in experiment.extra_runs:
+        run = (_on_platform(manifest, extra.scenario, platform) if extra.scenario
+               else copy.deepcopy(scenario))
+        if extra.admittance:
+            run.admittance = copy.deepcopy(admittances[extra.admittance])
+        variants.append((extra.key, extra.key, apply_overrides(run, list(extra.overrides))))
     return variants
+
+
+_EXTRA_LABELS = {"limited": "with (velocity-limited)", "touch": "touch without",
+                 "touch_table3": "touch at Table 3's admittance without"}
 
 
 def _experiment(manifest, experiment, platform, out_dir, meshcat):
     """One experiment on one platform: (its entries, the RunResult with compensation)."""
-    scenario = manifest.sized(
-        apply_overrides(scenario_file(experiment.scenario), platform_overrides(platform))
-    )
+    scenario = _on_platform(manifest, experiment.scenario, platform)
     stem = experiment.scenario.removesuffix(".yaml").removeprefix("justin_")
     entries, results, runs = [], {}, {}
-    for key, label, run in _variants(experiment, scenario):
+    for key, label, run in _variants(manifest, experiment, scenario, platform):
         target = out_dir / "experiments" / f"{stem}_{platform}_{label}"
         meshcat.Delete()
         result = run_scenario(run, target, meshcat=meshcat, show_progress=False)
-        if key != "limited":
+        if key in (True, False):
             results[label] = result
         metrics = run_metrics(run, result.log, result.analysis)
         if experiment.linearize and key is False:
@@ -179,8 +210,8 @@ def _experiment(manifest, experiment, platform, out_dir, meshcat):
         runs[key] = Run(result.summary, base_reversals(result.log, _release(run)), metrics)
         entries.append(Entry(
             section=f"Experiments on the {platform} platform",
-            caption=_run_caption(run, platform, label if key != "limited" else "with (velocity-limited)",
-                                 result.summary, runs[key].base_reversals),
+            caption=_run_caption(run, platform, _EXTRA_LABELS.get(key, label), result.summary,
+                                 runs[key].base_reversals),
             figures=[str((target / name).relative_to(out_dir)) for name in RUN_FIGURES],
             claims=[],
             recording=str((target / "recording.html").relative_to(out_dir)),

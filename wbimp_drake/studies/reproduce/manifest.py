@@ -67,22 +67,45 @@ class JustinMaps:
 
 
 @dataclasses.dataclass(frozen=True)
+class ExtraRun:
+    """One more run of an experiment, for claims that read ExperimentRuns.runs[key]:
+    the experiment's scenario, or ``scenario`` (a file of diagrams/), on the same
+    platform, at the named admittance ``admittance`` (of Manifest.admittances) if
+    given, with ``overrides``."""
+
+    key: str
+    overrides: tuple = ()
+    scenario: str = ""
+    admittance: str = ""
+
+
+@dataclasses.dataclass(frozen=True)
 class Experiment:
     """A scenario file simulated with and without compensation, and its claims.
 
-    ``limited``: overrides of one more run with compensation, with a velocity limit
-    (admittance.max_force), for claims that read ExperimentRuns.runs["limited"];
-    ``linearize``: the claims read the run without compensation's growth rate.
+    ``extra_runs``: ExtraRuns beside the two; ``linearize``: the claims read the run
+    without compensation's growth rate; ``platforms``: the ones of Experiments.platforms
+    it runs on (all if empty).
     """
 
     scenario: str
     claims: tuple
-    limited: tuple = ()
+    extra_runs: tuple = ()
     linearize: bool = False
+    platforms: tuple = ()
+
+    def runs_on(self, platform):
+        return not self.platforms or platform in self.platforms
 
 
 # E2's velocity-limited run: 0.5 m/s and 0.5 rad/s with Table 3's D_adm.
 E2_SPEED_LIMIT = ("admittance.max_force=[12.0, 12.0, 4.0]",)
+# E3's touch without compensation, at E3's admittance and at Table 3's.
+E3_TOUCHES = (
+    ExtraRun("touch", ("impedance.compensation=false",), scenario="justin_e3_touch.yaml"),
+    ExtraRun("touch_table3", ("impedance.compensation=false",), scenario="justin_e3_touch.yaml",
+             admittance="Table 3"),
+)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -93,20 +116,29 @@ class Experiments:
         Experiment("justin_e1.yaml", (
             run_claims.e1_reaches_target, run_claims.e1_stable_without_compensation,
             run_claims.e1_torso_pitch_swing, run_claims.e1_torso_pitch_torque_swing,
-            run_claims.e1_tcp_error, run_claims.e1_tcp_settling,
+            run_claims.e1_tcp_oscillation, run_claims.e1_kinetic_energy_oscillation,
         )),
         Experiment("justin_e2.yaml", (
-            run_claims.e2_converges_after_release, run_claims.e2_base_moves_back_while_error_small,
+            run_claims.e2_converges_after_release, run_claims.e2_stable_without_compensation,
+            run_claims.e2_base_moves_back_while_error_small, run_claims.e2_base_offset,
             run_claims.e2_more_base_reversals_without_compensation,
             run_claims.e2_error_oscillates_without_compensation, run_claims.e2_velocity_limit,
-        ), limited=E2_SPEED_LIMIT),
+        ), extra_runs=(ExtraRun("limited", E2_SPEED_LIMIT),)),
         Experiment("justin_e3.yaml", (
             run_claims.e3_transient_duration, run_claims.e3_back_fast_after_release,
-            run_claims.e3_unstable_without_compensation, run_claims.e3_limit_time_as_on_robot,
-        ), linearize=True),
+            run_claims.e3_unstable_without_compensation, run_claims.e3_touch_limit_time,
+            run_claims.e3_touch_below_limit_at_table3,
+        ), extra_runs=E3_TOUCHES, linearize=True),
+        # The storage balance (25) holds on the ideal platform only (rd = rd_des).
+        Experiment("justin_base_turn.yaml", (run_claims.turn_storage_balance,), platforms=("ideal",)),
     )
     # platform kinds or presets (wbimp_drake/platforms/presets.py)
     platforms: tuple = ("ideal", "type12", "hardware_like")
+    # E1's trajectory durations studied (s, studies/reproduce/experiment_durations.py)
+    e1_durations: tuple = (0.5, 1.0, 2.0)
+    # E3's touches studied (m) and the platform they run on (experiment_choices.py)
+    e3_touches: tuple = (0.0025, 0.005, 0.01)
+    e3_touch_platform: str = "hardware_like"
 
 
 @dataclasses.dataclass(frozen=True)

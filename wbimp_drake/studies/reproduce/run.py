@@ -13,6 +13,7 @@ from wbimp_drake.common.validation import require_count
 from wbimp_drake.output.files import make_directory, output_directory, write_atomically
 from wbimp_drake.studies.reproduce.claims import claim_groups
 from wbimp_drake.studies.reproduce.deviations import deviations
+from wbimp_drake.studies.reproduce.experiment_choices import duration_entries, touch_entries
 from wbimp_drake.studies.reproduce.experiments import experiment_study
 from wbimp_drake.studies.reproduce.another_robot import another_robot_entries
 from wbimp_drake.studies.reproduce.hardware_region import hardware_region_entries
@@ -88,8 +89,13 @@ def reproduction_tasks(manifest):
     tasks = {
         "experiments": [
             Task(_experiment_name(experiment, platform), experiment_study, (i, platform),
-                 cost=12.0 + 8.0 * bool(experiment.limited))
-            for platform in experiments.platforms for i, experiment in enumerate(experiments.experiments)],
+                 cost=12.0 + 8.0 * len(experiment.extra_runs))
+            for platform in experiments.platforms for i, experiment in enumerate(experiments.experiments)
+            if experiment.runs_on(platform)]
+        + ([Task("E1 durations", duration_entries, cost=4.0 * len(experiments.e1_durations))]
+           if experiments.e1_durations else [])
+        + ([Task("E3 touches", touch_entries, cost=6.0 * len(experiments.e3_touches))]
+           if experiments.e3_touches else []),
         "maps": [Task("maps", _map_studies, cost=58.0)] if maps else [],
         "justin_maps": [Task(
             "justin maps at run postures", _justin_maps_at_run_postures, cost=5.0 * len(postures),
@@ -113,9 +119,11 @@ def page_entries(manifest, results):
     maps = results.get("maps", {})
     entries = maps.get("fig4", []) + maps.get("justin", []) + results.get("justin maps at run postures", [])
     if manifest.runs("experiments"):
+        entries += results.get("E1 durations", []) + results.get("E3 touches", [])
         for platform in manifest.experiments.platforms:
             for experiment in manifest.experiments.experiments:
-                entries += results[_experiment_name(experiment, platform)][0]
+                if experiment.runs_on(platform):
+                    entries += results[_experiment_name(experiment, platform)][0]
     entries += maps.get("lag", [])
     for name in ("hardware region", "observers", "robustness", "sampled margins", "another robot"):
         entries += results.get(name, [])
