@@ -1,8 +1,9 @@
 # Beyond E2: the operator's hand pulls the TCP 6 cm sideways, and the base turns to
 # follow (up to about 2 rad/s), so the centrifugal and Coriolis coupling C_qr rd of
 # eq. (17) matters, where E1-E3 barely turn the base. The null-space tasks are off
-# (case (ii) of Sect. 4.3: damping only in the null space), so that the storage
-# function (24) balances supply and dissipation exactly (25) with compensation.
+# (case (ii) of Sect. 4.3: damping only in the null space), so that with compensation
+# the storage function (24) gains nothing beyond its balance (25); uncompensated,
+# C_qr rd does work on the upper body (tests/test_experiment_mutations.py).
 #   wbimp run diagrams/justin_base_turn.yaml --out out/base_turn
 preset: justin
 description: "Base turn: the hand pulls the TCP 6 cm sideways, null-space tasks off"
@@ -22,3 +23,4 @@ operator_hand:
   hold: 0.3
 simulation:
   duration: 4.0
+  log_period: 0.001   # the balance integrates logged powers: 1 ms, as the controller

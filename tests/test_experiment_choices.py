@@ -40,14 +40,14 @@ def test_the_duration_table_lists_both_numbers_and_their_ratio():
 
 def test_a_duration_run_keeps_the_time_after_its_trajectory():
     scenario = scenario_file("justin_e1.yaml")
-    scenario.simulation.duration = scenario.tcp_motion.start + scenario.tcp_motion.duration + 0.3
-    found = choices.duration_runs(scenario, (0.2,))
-    assert set(found) == {(0.2, True), (0.2, False)}
+    scenario.simulation.duration = scenario.tcp_motion.start + scenario.tcp_motion.duration + 0.5
+    found = choices.duration_runs(scenario, (0.5,))
+    assert set(found) == {(0.5, True), (0.5, False)}
     for metrics in found.values():
-        assert metrics["release"] == pytest.approx(scenario.tcp_motion.start + 0.2, abs=1e-12)
+        assert metrics["release"] == pytest.approx(scenario.tcp_motion.start + 0.5, abs=1e-12)
         assert np.isfinite(metrics["after_rms"]) and metrics["after_kinetic_peak"] > 0
-    # A 0.2 s trajectory is mostly lag: the uncompensated loop rings after it.
-    assert found[0.2, True]["after_rms"] < found[0.2, False]["after_rms"]
+    # Half a second after a 0.5 s trajectory the uncompensated loop still rings.
+    assert found[0.5, True]["after_rms"] < 0.5 * found[0.5, False]["after_rms"]
 
 
 def test_a_touch_line_says_when_and_where_the_limit_came_and_the_peak_at_table_3():

@@ -6,8 +6,9 @@ the Drake loop runs (control/impedance_law.py's UPPER_BODY_TORQUE, patched as
 tests/test_mutations.py does; the fast path compiles its own copy, so mutated runs
 take the Drake loop). Runs are cut to what each claim reads.
 
-- C_qr rd dropped: the base-turn run's storage balance (25) fails by far more than
-  20 % of its bound (turn_storage_balance), where E1-E3 barely notice the term.
+- C_qr rd dropped: the base-turn run's storage function gains energy beyond its
+  balance (25), far more than 20 % over its bound (turn_storage_balance), where E1-E3
+  barely notice the term.
 - M_qr rdd dropped: E1's oscillation after the trajectory is as large as without
   compensation (e1_tcp_oscillation, e1_kinetic_energy_oscillation).
 - M_qr rdd dropped: E3's TCP does not settle within 2 mm after the release
@@ -70,7 +71,7 @@ def test_dropping_c_qr_breaks_the_storage_balance_while_the_base_turns(monkeypat
     mutated = claims.turn_storage_balance(
         ExperimentRuns(scenario, {True: _run(monkeypatch, scenario, Mutated(coriolis=0.0))}))
     assert not mutated.holds
-    assert mutated.ours >= 1.2 * claims.BALANCE_SHARE, (held.ours, mutated.ours)
+    assert mutated.ours >= 1.2 * claims.BALANCE_GAIN, (held.ours, mutated.ours)
 
 
 def test_dropping_m_qr_fails_e1s_oscillation_claims(monkeypatch):

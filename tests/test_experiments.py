@@ -155,3 +155,21 @@ def test_any_urdf_mobile_manipulator_runs(tmp_path, arm_robot):
     scenario.simulation.duration = 1.5
     log = simulate(scenario)
     assert not log.diverged and np.all(np.isfinite(log.q))
+
+
+def test_the_balance_gain_is_the_storage_functions_gain_beyond_its_supply():
+    import types
+
+    from wbimp_drake.studies.reproduce.experiments import balance_gain
+
+    time = np.linspace(0.0, 2.0, 2001)
+    dissipation = np.full_like(time, 0.5)  # W: 1 J over the second after the release
+    storage = 10.0 - 0.5 * np.clip(time - 1.0, 0.0, None)
+    analysis = types.SimpleNamespace(time=time, storage=storage, power_balance=-dissipation)
+    # Before the release the hand's supply is not logged well: only what follows counts.
+    assert balance_gain(analysis, 1.0) == pytest.approx(0.0, abs=1e-12)
+    analysis.storage = storage + 0.02 * np.clip(time - 1.5, 0.0, None)  # 0.01 J gained by 2 s
+    assert balance_gain(analysis, 1.0) == pytest.approx(0.01 / 10.0, rel=1e-9)
+    analysis.storage = storage - 0.3 * np.clip(time - 1.0, 0.0, None)  # lost energy: no gain
+    assert balance_gain(analysis, 1.0) == pytest.approx(0.0, abs=1e-12)
+    assert np.isnan(balance_gain(analysis, 3.0))

@@ -70,7 +70,7 @@ def test_justin_verdict_claims_read_the_named_admittances():
 METRICS = {
     "grip": 0.3, "release": 1.3, "tcp_error_max": 0.025, "left_band_at": 0.5, "settle_fine": 1.0,
     "after_rms": 0.001, "after_kinetic_peak": 0.01, "pitch_torque_peak": 50.0, "pitch_torque_limit": 230.0,
-    "touch": 0.01,
+    "touch": 0.01, "balance_gain": 0.0, "yaw_rate_peak": 2.1,
     "pitch_swing": 0.01, "pitch_torque_swing": 10.0, "comp_torque_peak": 5.0, "error_peaks": 1,
     "rd_des_peak": [0.5, 0.1, 0.1], "speed_limit": [0.5, 0.5, 0.5], "growth_rate": 0.1,
     "window_error_max": 0.002, "window_reversals": 0, "window_base_back": 0.05,
@@ -116,7 +116,25 @@ HOLDING = [
     (experiment_claims.e3_transient_duration, _run(True, settle=2.0, settle_fine=1.2), _run(False), (True,)),
     (experiment_claims.e3_back_fast_after_release, _run(True, settle=1.6), _run(False), (True,)),
     (experiment_claims.e3_unstable_without_compensation, _run(True, settle=2.0), _run(False, diverged=LIMIT), (False,)),
+    (experiment_claims.turn_storage_balance, _run(True, settle=2.0), _run(True), (True,)),
+    (experiment_claims.e2_base_offset, _run(True, settle=2.0, window_base_offset=0.35), _run(True), (True,)),
+    (experiment_claims.e2_stable_without_compensation, _run(True), _run(True, settle=3.0), (False,)),
 ]
+
+
+@pytest.mark.parametrize("gain, holds", [(0.0, True), (-0.01, True), (0.001, True), (0.0012, False)])
+def test_the_turn_allows_no_gain_beyond_the_balance(gain, holds):
+    claim = experiment_claims.turn_storage_balance(_experiment(_run(True, balance_gain=gain), _run(True)))
+    assert claim.holds is holds and (claim.bound, claim.sense) == (0.001, "at most")
+    assert "peak yaw rate 2.1 rad/s" in claim.text
+
+
+@pytest.mark.parametrize("offset, holds", [(0.39, True), (0.21, True), (0.48, False), (0.19, False)])
+def test_e2s_base_offset_is_the_papers_0_3_m_within_0_1_m(offset, holds):
+    claim = experiment_claims.e2_base_offset(_experiment(_run(True, window_base_offset=offset), _run(True)))
+    assert claim.holds is holds and (claim.paper, claim.tolerance, claim.unit) == (0.3, 0.1, "m")
+    no_window = _run(True, window_base_offset=0.0, window_error_max=float("inf"))
+    assert experiment_claims.e2_base_offset(_experiment(no_window, _run(True))).ours is None
 
 
 TOUCH_LIMIT = (0.3 + 1.6, "torso2_joint reached its torque limit")

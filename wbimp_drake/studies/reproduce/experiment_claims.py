@@ -94,7 +94,8 @@ def e1_torso_pitch_swing(result):
 
 def e1_torso_pitch_torque_swing(result):
     return _e1_ratio(result, "e1_torso_pitch_torque_swing", "pitch_torque_swing",
-                     "Fig. 8, torso-pitch torque (peak to peak)", "Sect. 5, E1, Fig. 8")
+                     "Fig. 8, torso-pitch torque after the trajectory (peak to peak: during it "
+                     "the acceleration peaks are \"inevitable\")", "Sect. 5, E1, Fig. 8")
 
 
 def e1_tcp_oscillation(result):
@@ -280,24 +281,26 @@ def e3_touch_below_limit_at_table3(result):
     )
 
 
-# Sect. 4.2, eq. (25): with compensation dV/dt = yd^T tau_ext - yd^T Dbar yd, exactly on
-# the ideal platform (rd = rd_des) with damping only in the null space; numerically
-# (the controller held at 1 kHz, RK2 at 1 ms) the balance holds to this share of V's peak.
-BALANCE_SHARE = 0.02
+# Sect. 4.2, eq. (25): with compensation dV/dt = yd^T tau_ext - yd^T Dbar yd on the
+# ideal platform (rd = rd_des) with damping only in the null space. Energy the balance
+# does not count can only be lost; V may gain beyond it by this share of its peak
+# (the integration of logged powers).
+BALANCE_GAIN = 0.001
 
 
 def turn_storage_balance(result):
     """While the base turns (diagrams/justin_base_turn.yaml), the storage function (24)
-    balances supply and dissipation (25) with compensation; the Coriolis coupling
-    C_qr rd left uncompensated would break the balance."""
+    gains no energy beyond its balance (25) with compensation; the Coriolis and
+    centrifugal coupling C_qr rd left uncompensated does work on the upper body."""
     on = result.runs[True]
     m = on.metrics
     return Claim(
         name="turn_storage_balance",
-        text=f"with compensation, while the base turns (peak yaw rate {m['yaw_rate_peak']:.1f} rad/s), "
-        "the storage function (24) balances supply and dissipation (25): "
-        f"|V - V(0) - integral of (supply - dissipation)| at most {100 * BALANCE_SHARE:g} % of V's peak",
-        holds=bool(_determined(on) and m["balance_share"] <= BALANCE_SHARE),
-        quote="Sect. 4.2, eqs. (24)-(25)", ours=m["balance_share"], bound=BALANCE_SHARE,
+        text=f"with compensation, while the base turns (peak yaw rate {m['yaw_rate_peak']:.1f} rad/s) "
+        "after the hand lets go, the storage function (24) gains nothing beyond its balance (25): "
+        f"V(t) - V(release) - integral of (supply - dissipation) at most {100 * BALANCE_GAIN:g} % "
+        "of V's peak",
+        holds=bool(_determined(on) and m["balance_gain"] <= BALANCE_GAIN),
+        quote="Sect. 4.2, eqs. (24)-(25)", ours=m["balance_gain"], bound=BALANCE_GAIN,
         sense="at most", unit="share of V's peak",
     )

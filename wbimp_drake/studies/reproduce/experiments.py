@@ -64,12 +64,19 @@ def error_peaks(error, floor=SETTLE_BAND, swing=ERROR_SWING):
     return peaks
 
 
-def balance_share(analysis):
-    """How far the storage function (24) strays from its balance (25) over the run,
-    |V(t) - V(0) - integral of (supply - dissipation)|, as a share of V's peak."""
-    residual = analysis.storage - analysis.storage[0] - cumulative_integral(analysis.power_balance, analysis.time)
+def balance_gain(analysis, after):
+    """The most the storage function (24) gains beyond its balance (25) after ``after``
+    (s; the operator's hand, whose stiff grip the logged samples resolve less well, has
+    let go): the largest V(t) - V(after) - integral of (supply - dissipation), as a
+    share of V's peak. Passivity allows no gain; energy the balance does not count
+    (the passive torso joint's damping, the held controller) can only be lost."""
+    kept = analysis.time >= after
+    if np.count_nonzero(kept) < 2:
+        return float("nan")
+    storage, time = analysis.storage[kept], analysis.time[kept]
+    residual = storage - storage[0] - cumulative_integral(analysis.power_balance[kept], time)
     peak = float(np.max(analysis.storage))
-    return float(np.max(np.abs(residual)) / peak) if peak > 0 else float("nan")
+    return float(np.max(residual) / peak) if peak > 0 else float("nan")
 
 
 def _rms(values):
@@ -88,6 +95,7 @@ def run_metrics(scenario, log, analysis):
     at_release = min(int(np.searchsorted(time, release)), time.size - 1)
     fine = settle_time(time, error, band=FINE_BAND, after=release)
     after = time >= release
+    after_log = log.time >= release
     metrics = {
         "grip": grip, "release": release,
         "tcp_error_max": float(error.max()),
@@ -96,10 +104,12 @@ def run_metrics(scenario, log, analysis):
         "settle_fine": float(fine - release) if np.isfinite(fine) else float("inf"),
         "after_rms": _rms(error[after]),
         "after_kinetic_peak": float(analysis.kinetic[after].max()) if np.any(after) else float("nan"),
-        "balance_share": balance_share(analysis),
+        "balance_gain": balance_gain(analysis, release),
         "yaw_rate_peak": float(np.abs(log.v[:, log.r_des.shape[1] - 1]).max()),
         "pitch_swing": float(np.ptp(pitch)),
-        "pitch_torque_swing": float(np.ptp(log.tau_q[:, joint])),
+        # Fig. 8: with compensation "only the inevitable peaks during the acceleration and
+        # deceleration phase" of the trajectory; the oscillation is what comes after.
+        "pitch_torque_swing": float(np.ptp(log.tau_q[after_log, joint])) if np.any(after_log) else float("nan"),
         "pitch_torque_peak": float(np.abs(log.tau_q[:, joint]).max()),
         "pitch_torque_limit": float(scenario.robot.torque_limits.get(log.joint_names[joint], np.inf)),
         "touch": float(np.linalg.norm(scenario.operator_hand.displacement)),
