@@ -14,8 +14,8 @@ take the Drake loop). Runs are cut to what each claim reads.
 - M_qr rdd dropped: E3's TCP does not settle within 2 mm after the release
   (e3_transient_duration; halving it shortens the transient, which the claim's
   tolerance does not notice).
-- g_q dropped: the touch at Table 3's admittance no longer settles
-  (e3_touch_below_limit_at_table3).
+- g_q dropped: the touch at Table 3's admittance no longer settles: the TCP sags
+  out of the band, torso pitch at 198 Nm (e3_touch_below_limit_at_table3).
 """
 
 import copy

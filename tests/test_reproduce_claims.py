@@ -176,9 +176,8 @@ def test_the_touch_at_table_3_stays_below_the_limit():
     assert below.holds and (below.ours, below.bound, below.sense) == (229.0, 230.0, "below")
     at_limit = _run(True, pitch_torque_peak=230.0)
     assert not experiment_claims.e3_touch_below_limit_at_table3(_touched(touch, at_limit)).holds
-    stopped = _run(True, pitch_torque_peak=100.0)
-    stopped.summary["diverged"] = True
-    assert not experiment_claims.e3_touch_below_limit_at_table3(_touched(touch, stopped)).holds
+    unsettled = _run(False, pitch_torque_peak=100.0)  # g_q dropped: the TCP sags out of the band
+    assert not experiment_claims.e3_touch_below_limit_at_table3(_touched(touch, unsettled)).holds
     undetermined = _run(False, verdict="undetermined", pitch_torque_peak=10.0)
     assert not experiment_claims.e3_touch_below_limit_at_table3(_touched(touch, undetermined)).holds
 

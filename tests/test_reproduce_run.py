@@ -12,9 +12,12 @@ from wbimp_drake.studies.reproduce import run
 from wbimp_drake.studies.reproduce.claims import Claim
 from wbimp_drake.studies.reproduce.manifest import MANIFEST, SECTION_GROUPS, parse_sections
 
-SECTIONS = ("fig4_entries", "justin_entries", "lag_entries", "hardware_region_entries",
-            "observer_entries", "robustness_entries", "sampled_margins_entries",
-            "another_robot_entries")
+SECTIONS = ("fig4_entries", "justin_entries", "duration_entries", "touch_entries", "lag_entries",
+            "hardware_region_entries", "observer_entries", "robustness_entries",
+            "sampled_margins_entries", "another_robot_entries")
+# Every experiment on every platform it runs on, as the stand-ins name them.
+EXPERIMENTS = [f"experiment {e.scenario} {p}" for p in MANIFEST.experiments.platforms
+               for e in MANIFEST.experiments.experiments if e.runs_on(p)]
 
 
 def _entry(section, holds=True, claims=True):
@@ -58,17 +61,19 @@ def test_reproduce_writes_the_claims_of_every_section_in_order(tmp_path, stand_i
     claims = run.reproduce(tmp_path / "out", quick=True, workers=1)
     written = json.loads((tmp_path / "out" / "claims.json").read_text())
     assert written == claims
-    experiments = [f"experiment {e.scenario} {p}" for p in MANIFEST.experiments.platforms
-                   for e in MANIFEST.experiments.experiments]
+    experiments = EXPERIMENTS
     assert [group["section"] for group in claims] == [
-        "fig4_entries", "justin_entries", "justin_entries", *experiments, "lag_entries",
+        "fig4_entries", "justin_entries", "justin_entries", "duration_entries", "touch_entries",
+        *experiments, "lag_entries",
         "hardware_region_entries", "robustness_entries", "sampled_margins_entries",
         "another_robot_entries"]
     assert claims[0]["result"] == "fig4_entries caption"
     assert stand_ins["fig4_entries"][0].quick
     # Every experiment on every platform ran once; the robustness sweeps in their tasks.
     assert sorted(stand_ins["experiments"]) == sorted(
-        (e.scenario, p) for p in MANIFEST.experiments.platforms for e in MANIFEST.experiments.experiments)
+        (e.scenario, p) for p in MANIFEST.experiments.platforms for e in MANIFEST.experiments.experiments
+        if e.runs_on(p))
+    assert ("justin_base_turn.yaml", "type12") not in stand_ins["experiments"]
     assert stand_ins["robustness monte_carlo"] == ("robustness", 1)
     # The section's entry is made from the sweeps' results, not by running them again.
     joined = stand_ins["robustness_entries"][1][1]
@@ -81,7 +86,7 @@ def test_reproduce_writes_the_claims_of_every_section_in_order(tmp_path, stand_i
     posture = MANIFEST.justin_maps.run_postures[0]
     index = [e.scenario for e in MANIFEST.experiments.experiments].index(posture.scenario)
     assert stand_ins["justin_entries"][1][2] == {posture.name: [index, len(posture.platform)]}
-    groups = 3 + len(experiments) + 5
+    groups = 5 + len(experiments) + 5
     assert stand_ins["index"][1:] == (groups + 1, [("title", f"{groups + 1} entries")])
     last_line = capsys.readouterr().out.strip().splitlines()[-1]
     assert f"claims held in {groups - 1} of {groups} result groups" in last_line
@@ -112,9 +117,7 @@ def test_an_invalid_manifest_writes_nothing(tmp_path, stand_ins):
 def test_sections_run_alone_and_keep_the_page_order(tmp_path, stand_ins):
     claims = run.reproduce(tmp_path / "out", quick=True, workers=1, sections=("experiments", "robustness"))
     assert [group["section"] for group in claims] == [
-        *[f"experiment {e.scenario} {p}" for p in MANIFEST.experiments.platforms
-          for e in MANIFEST.experiments.experiments],
-        "robustness_entries"]
+        "duration_entries", "touch_entries", *EXPERIMENTS, "robustness_entries"]
     assert "fig4_entries" not in stand_ins and "observer_entries" not in stand_ins
     names = {task.name for task in run.reproduction_tasks(dataclasses.replace(MANIFEST, sections=("observers",)))}
     assert names == {"maps", "observer margins and base pushes", "observers"}

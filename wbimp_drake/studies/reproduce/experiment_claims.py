@@ -272,10 +272,9 @@ def e3_touch_below_limit_at_table3(result):
     m = run.metrics
     return Claim(
         name="e3_touch_below_limit_at_table3",
-        text=f"the same touch at Table 3's admittance, without compensation, keeps "
+        text=f"the same touch at Table 3's admittance, without compensation, settles and keeps "
         f"{E3_PAPER_LIMIT_JOINT} below its {m['pitch_torque_limit']:g} Nm limit",
-        holds=bool(_determined(run) and not run.summary.get("diverged")
-                   and m["pitch_torque_peak"] < m["pitch_torque_limit"]),
+        holds=bool(run.summary["stable"] and m["pitch_torque_peak"] < m["pitch_torque_limit"]),
         quote="Sect. 5, E1 and E3 (Table 3 stable without compensation)", ours=m["pitch_torque_peak"],
         bound=m["pitch_torque_limit"], sense="below", unit="Nm",
     )
