@@ -10,7 +10,8 @@ take the Drake loop). Runs are cut to what each claim reads.
   balance (25), far more than 20 % over its bound (turn_storage_balance), where E1-E3
   barely notice the term.
 - M_qr rdd dropped: E1's oscillation after the trajectory is as large as without
-  compensation (e1_tcp_oscillation, e1_kinetic_energy_oscillation).
+  compensation (e1_tcp_oscillation, e1_kinetic_energy_oscillation,
+  e1_torso_pitch_torque_oscillation).
 - M_qr rdd dropped: E3's TCP does not settle within 2 mm after the release
   (e3_transient_duration; halving it shortens the transient, which the claim's
   tolerance does not notice).
@@ -82,7 +83,8 @@ def test_dropping_m_qr_fails_e1s_oscillation_claims(monkeypatch):
     for name, mutation in (("none", None), ("no_M_qr", Mutated(inertial=0.0))):
         runs = {True: _run(monkeypatch, scenario, mutation), False: without}
         found[name] = [check(ExperimentRuns(scenario, runs)) for check in
-                       (claims.e1_tcp_oscillation, claims.e1_kinetic_energy_oscillation)]
+                       (claims.e1_tcp_oscillation, claims.e1_kinetic_energy_oscillation,
+                        claims.e1_torso_pitch_torque_oscillation)]
     assert all(claim.holds for claim in found["none"]), [c.ours for c in found["none"]]
     for claim in found["no_M_qr"]:
         assert not claim.holds and claim.ours >= 1.2 * claim.bound, (claim.name, claim.ours)

@@ -92,10 +92,11 @@ def e1_torso_pitch_swing(result):
                      "Fig. 8, torso-pitch position (peak to peak)", "Sect. 5, E1, Fig. 8")
 
 
-def e1_torso_pitch_torque_swing(result):
-    return _e1_ratio(result, "e1_torso_pitch_torque_swing", "pitch_torque_swing",
-                     "Fig. 8, torso-pitch torque after the trajectory (peak to peak: during it "
-                     "the acceleration peaks are \"inevitable\")", "Sect. 5, E1, Fig. 8")
+def e1_torso_pitch_torque_oscillation(result):
+    return _e1_ratio(result, "e1_torso_pitch_torque_oscillation", "pitch_torque_oscillation",
+                     "Fig. 8, torso-pitch torque after the trajectory (RMS about its final value; "
+                     "during the trajectory the acceleration peaks are \"inevitable\")",
+                     "Sect. 5, E1, Fig. 8")
 
 
 def e1_tcp_oscillation(result):

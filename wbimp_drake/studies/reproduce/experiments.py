@@ -108,8 +108,9 @@ def run_metrics(scenario, log, analysis):
         "yaw_rate_peak": float(np.abs(log.v[:, log.r_des.shape[1] - 1]).max()),
         "pitch_swing": float(np.ptp(pitch)),
         # Fig. 8: with compensation "only the inevitable peaks during the acceleration and
-        # deceleration phase" of the trajectory; the oscillation is what comes after.
-        "pitch_torque_swing": float(np.ptp(log.tau_q[after_log, joint])) if np.any(after_log) else float("nan"),
+        # deceleration phase" of the trajectory; the oscillation is what comes after it,
+        # about the torque the joint ends at.
+        "pitch_torque_oscillation": _rms(log.tau_q[after_log, joint] - log.tau_q[-1, joint]),
         "pitch_torque_peak": float(np.abs(log.tau_q[:, joint]).max()),
         "pitch_torque_limit": float(scenario.robot.torque_limits.get(log.joint_names[joint], np.inf)),
         "touch": float(np.linalg.norm(scenario.operator_hand.displacement)),

@@ -115,7 +115,7 @@ class Experiments:
     experiments: tuple = (
         Experiment("justin_e1.yaml", (
             run_claims.e1_reaches_target, run_claims.e1_stable_without_compensation,
-            run_claims.e1_torso_pitch_swing, run_claims.e1_torso_pitch_torque_swing,
+            run_claims.e1_torso_pitch_swing, run_claims.e1_torso_pitch_torque_oscillation,
             run_claims.e1_tcp_oscillation, run_claims.e1_kinetic_energy_oscillation,
         )),
         Experiment("justin_e2.yaml", (
