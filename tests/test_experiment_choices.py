@@ -33,8 +33,8 @@ def test_the_duration_claim_reads_the_largest_ratio_of_every_duration():
 
 def test_the_duration_table_lists_both_numbers_and_their_ratio():
     lines = choices.table(_found())
-    assert lines[1] == ("1 s: TCP error RMS after the trajectory 0.66 with, 2 without (ratio 0.33); "
-                        "kinetic energy peak after the trajectory 0.012 with, 2 without (ratio 0.01)")
+    assert lines[1] == ("1 s: TCP error RMS after the trajectory (mm) 0.66 with, 2 without (ratio 0.33); "
+                        "kinetic energy peak after the trajectory (J) 0.012 with, 2 without (ratio 0.006)")
     assert choices.ratios(_found(), "after_rms") == pytest.approx({0.5: 0.17, 1.0: 0.33, 2.0: 0.21}, abs=1e-12)
 
 

@@ -88,8 +88,8 @@ def table(found):
     lines = []
     for duration in sorted({d for d, _ in found}):
         on, off = found[duration, True], found[duration, False]
-        parts = [f"{label.split(' (')[0]} {scale * on[key]:.3g} with, {scale * off[key]:.3g} without "
-                 f"(ratio {_ratio(on[key], off[key]):.2f})" for key, label, scale in NUMBERS]
+        parts = [f"{label} {scale * on[key]:.3g} with, {scale * off[key]:.3g} without "
+                 f"(ratio {_ratio(on[key], off[key]):.2g})" for key, label, scale in NUMBERS]
         lines.append(f"{duration:g} s: " + "; ".join(parts))
     return lines
 
