@@ -3,7 +3,7 @@
 Prints one JSON line. E1 on Rollin' Justin with the ideal and with the type (1,2)
 platform, controller sampled at 1 kHz, RK2 at fixed 1 ms steps, each on today's
 scalar-convertible loop (``simulate(..., fast=False)``) and on the fast path
-(loop/fast_simulation.py), interleaved in this process; each figure is the best of
+(the loop sections' float-only variants), interleaved in this process; each figure is the best of
 --repeats runs, since a shared machine's speed drifts between runs. Also:
 
 - ``*_speedup``: the fast path's factor over today's loop, in the same run;
@@ -81,9 +81,9 @@ def scenario_for(scenario_file, platform_kind, duration, integrator="runge_kutta
     scenario = load_scenario(shipped_scenario(scenario_file))
     scenario.platform.kind = platform_kind
     scenario.simulation.duration = duration
-    scenario.simulation.integrator = integrator
+    scenario.simulation.simulator.integration_scheme = integrator
     if accuracy is not None:
-        scenario.simulation.accuracy = accuracy
+        scenario.simulation.simulator.accuracy = accuracy
     return scenario
 
 

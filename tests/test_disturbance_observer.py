@@ -13,8 +13,9 @@ from pydrake.systems.primitives import Linearize
 from wbimp_drake.analysis.stability import closed_loop_poles
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.loop.closed_loop import build_closed_loop
-from wbimp_drake.loop.fast_simulation import build_fast_simulation, fast_path_unsupported
+from wbimp_drake.loop.closed_loop import fast_unsupported
 from wbimp_drake.loop.simulation import build_simulation, simulate
+from wbimp_drake.robot.model import RobotPlants
 from wbimp_drake.platforms.disturbance_observer import (
     DisturbanceObserver,
     DisturbanceObserver_,
@@ -122,9 +123,9 @@ def test_poles_converge_to_the_ideal_platform():
 
 def test_fast_builder_falls_back_and_the_drake_loop_has_the_observer():
     scenario = _scenario(observer=20.0)
-    assert "platform.observer" in fast_path_unsupported(scenario)
-    assert build_fast_simulation(scenario) is None
+    assert "platform.observer" in fast_unsupported(scenario, RobotPlants(scenario.robot))
     diagram, systems, _, _ = build_simulation(scenario)
+    assert not systems.fast
     assert diagram.HasSubsystemNamed("disturbance_observer")
     assert "disturbance_observer" in systems.platform.subsystems
 

@@ -1,4 +1,4 @@
-"""The fast simulation path (loop/fast_simulation.py) against today's scalar-convertible loop.
+"""The fast path (the loop sections' float-only variants) against the scalar-convertible loop.
 
 Whole runs (E1-E3, short) must agree to 1e-12 rad with identical summaries; the
 compiled kernels must agree with the numpy functions they mirror on random states.
@@ -17,9 +17,11 @@ from wbimp_drake.common import jit
 from wbimp_drake.control.admittance import AdmittanceSystem
 from wbimp_drake.control.fast_controller import FastImpedanceController
 from wbimp_drake.control.impedance import WholeBodyImpedanceController
-from wbimp_drake.control.tcp_commands import TcpMotionConfig, TcpTrajectory
-from wbimp_drake.loop import fast_simulation
-from wbimp_drake.loop.simulation import simulate
+from wbimp_drake.control.loop_parts import admittance_system, nominal_tcp_pose
+from wbimp_drake.control.tcp_commands import TcpMotionConfig, TcpTrajectory, tcp_trajectory_source
+from wbimp_drake.loop.closed_loop import fast_unsupported
+from wbimp_drake.loop.simulation import build_simulation, simulate
+from wbimp_drake.platforms import ideal, lag
 from wbimp_drake.platforms.prescribed_base import PrescribedBase, RigidBodyTerms, cholesky_solve
 from wbimp_drake.platforms.type12 import velocity_law as numpy_law
 from wbimp_drake.platforms.type12 import velocity_law_kernels as kernels
@@ -56,84 +58,89 @@ def assert_same_summary(a, b):
 
 @pytest.mark.parametrize("platform", ["ideal", "type12"])
 @pytest.mark.parametrize("name", sorted(EXPERIMENTS))
-def test_fast_path_runs_as_todays_loop(name, platform):
+def test_fast_path_runs_as_drake_loop(name, platform):
     scenario = experiment(name, platform)
-    today = simulate(scenario, fast=False)
+    drake = simulate(scenario, fast=False)
     fast = simulate(scenario)
-    np.testing.assert_array_equal(fast.time, today.time)
-    assert np.abs(today.q - today.q[0]).max() > 1e-4  # the run does move
-    np.testing.assert_allclose(fast.q, today.q, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(fast.time, drake.time)
+    assert np.abs(drake.q - drake.q[0]).max() > 1e-4  # the run does move
+    np.testing.assert_allclose(fast.q, drake.q, rtol=0, atol=1e-12)
     for field in ("v", "r_des", "rd_des", "tcp_des", "push_force"):
-        np.testing.assert_allclose(getattr(fast, field), getattr(today, field), rtol=0, atol=1e-9)
-    np.testing.assert_allclose(fast.tau_q, today.tau_q, rtol=0, atol=1e-9)
-    np.testing.assert_allclose(fast.tau_comp, today.tau_comp, rtol=0, atol=1e-9)
-    assert (fast.diverged, fast.diverged_because) == (today.diverged, today.diverged_because)
+        np.testing.assert_allclose(getattr(fast, field), getattr(drake, field), rtol=0, atol=1e-9)
+    np.testing.assert_allclose(fast.tau_q, drake.tau_q, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(fast.tau_comp, drake.tau_comp, rtol=0, atol=1e-9)
+    assert (fast.diverged, fast.diverged_because) == (drake.diverged, drake.diverged_because)
     robot_plants = RobotPlants(scenario.robot)
     # Without the linearized prediction: it is the loop's, not either path's.
     assert_same_summary(
         summarize(scenario, fast, analyze_run(scenario, fast, robot_plants), predict=False),
-        summarize(scenario, today, analyze_run(scenario, today, robot_plants), predict=False),
+        summarize(scenario, drake, analyze_run(scenario, drake, robot_plants), predict=False),
     )
 
 
-def test_lag_platform_with_delay_runs_as_todays_loop():
+def test_lag_platform_with_delay_runs_as_drake_loop():
     scenario = experiment("e2", "lag", duration=0.7)
     scenario.platform.lag.delay = 0.1
-    today, fast = simulate(scenario, fast=False), simulate(scenario)
-    assert np.abs(today.q[:, :3] - today.q[0, :3]).max() > 1e-5
-    np.testing.assert_allclose(fast.q, today.q, rtol=0, atol=1e-12)
+    drake, fast = simulate(scenario, fast=False), simulate(scenario)
+    assert np.abs(drake.q[:, :3] - drake.q[0, :3]).max() > 1e-5
+    np.testing.assert_allclose(fast.q, drake.q, rtol=0, atol=1e-12)
 
 
-def test_a_run_stops_where_todays_loop_stops():
+def test_a_run_stops_where_drake_loop_stops():
     scenario = experiment("e3", "ideal")
     torques = np.abs(simulate(scenario, fast=False).tau_q).max(axis=1)
     assert torques.max() > 1.01 * torques[0]  # the touch raises the torques
     scenario.simulation.max_torque = 0.5 * (torques[0] + torques.max())
-    today, fast = simulate(scenario, fast=False), simulate(scenario)
-    assert today.diverged and "max_torque" in today.diverged_because
-    assert (fast.diverged_because, fast.diverged_at) == (today.diverged_because, today.diverged_at)
+    drake, fast = simulate(scenario, fast=False), simulate(scenario)
+    assert drake.diverged and "max_torque" in drake.diverged_because
+    assert (fast.diverged_because, fast.diverged_at) == (drake.diverged_because, drake.diverged_at)
 
 
-def test_a_run_stops_at_the_kinetic_energy_limit_where_todays_loop_stops():
-    """The energy check reads the prescribed base's M (RigidBodyTerms), today's the plant's."""
+def test_a_run_stops_at_the_kinetic_energy_limit_where_drake_loop_stops():
+    """The energy check reads the prescribed base's M (RigidBodyTerms), the Drake loop the plant's."""
     scenario = experiment("e1", "ideal")
     scenario.simulation.max_kinetic_energy = 1e-3  # E1's motion, from 0.5 s, exceeds it
-    today, fast = simulate(scenario, fast=False), simulate(scenario)
-    assert today.diverged and "kinetic energy" in today.diverged_because and today.diverged_at > 0.5
-    assert (fast.diverged_because, fast.diverged_at) == (today.diverged_because, today.diverged_at)
+    drake, fast = simulate(scenario, fast=False), simulate(scenario)
+    assert drake.diverged and "kinetic energy" in drake.diverged_because and drake.diverged_at > 0.5
+    assert (fast.diverged_because, fast.diverged_at) == (drake.diverged_because, drake.diverged_at)
 
 
 @pytest.mark.parametrize("platform", ["ideal", "type12"])
-def test_a_saturated_admittance_runs_as_todays_loop(platform):
+def test_a_saturated_admittance_runs_as_drake_loop(platform):
     """E2's velocity-limited run: the limit acts (the run differs from the unlimited one)."""
     scenario = experiment("e2", platform, duration=0.9)
     unlimited = simulate(scenario)
     scenario.admittance.max_force = [2.0, 2.0, 1.0]
-    assert fast_simulation.fast_path_unsupported(scenario) is None
-    today, fast = simulate(scenario, fast=False), simulate(scenario)
+    assert fast_unsupported(scenario, RobotPlants(scenario.robot)) is None
+    drake, fast = simulate(scenario, fast=False), simulate(scenario)
     assert np.abs(fast.rd_des - unlimited.rd_des).max() > 1e-4
-    np.testing.assert_allclose(fast.q, today.q, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(fast.rd_des, today.rd_des, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(fast.q, drake.q, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(fast.rd_des, drake.rd_des, rtol=0, atol=1e-12)
 
 
 def test_what_the_fast_path_does_not_cover_falls_back():
     scenario = experiment("e1", "ideal")
     scenario.simulation.control_period = 0.0
-    assert "control_period" in fast_simulation.fast_path_unsupported(scenario)
-    assert fast_simulation.build_fast_simulation(scenario) is None
-    assert fast_simulation.fast_path_unsupported(experiment("e1", "type12")) is None
+    assert "control_period" in fast_unsupported(scenario, RobotPlants(scenario.robot))
+    assert not build_simulation(scenario)[1].fast
+    assert fast_unsupported(experiment("e1", "type12"), RobotPlants(experiment("e1", "type12").robot)) is None
     scenario = load_scenario(shipped_scenario("linear3dof_push.yaml"))
     scenario.platform.kind = "type12"
-    assert "planar base" in fast_simulation.fast_path_unsupported(scenario)
+    assert "planar base" in fast_unsupported(scenario, RobotPlants(scenario.robot))
 
 
-# --- the systems against today's ------------------------------------------------------
+# --- the systems against the Drake loop's ------------------------------------------------------
 
 
 @pytest.fixture(scope="module")
 def justin():
     scenario = load_scenario(shipped_scenario("justin_e1.yaml"))
     return scenario, RobotPlants(scenario.robot)
+
+
+def prescribed_law(platform):
+    """The PrescribedLaw of the scenario's ideal or lag platform."""
+    return {"ideal": ideal, "lag": lag}[platform.kind].prescribed_law(platform.settings())
 
 
 def random_states(robot, count, seed):
@@ -143,24 +150,24 @@ def random_states(robot, count, seed):
         yield np.concatenate([q, rng.uniform(-1.0, 1.0, robot.num_velocities)]), rng
 
 
-def test_admittance_system_is_todays_admittance():
+def test_admittance_system_is_the_drake_loops_admittance():
     mass, damping, start = [7.5, 7.5, 2.5], [24.0, 24.0, 8.0], [0.1, -0.2, 0.3]
-    linear = fast_simulation.admittance_system(mass, damping, start)
-    today = AdmittanceSystem(mass=mass, damping=damping, initial_position=start)
+    linear = admittance_system(mass, damping, start)
+    drake = AdmittanceSystem(mass=mass, damping=damping, initial_position=start)
     rng = np.random.default_rng(1)
     for _ in range(10):
         x, tau = rng.normal(size=6), rng.normal(size=3) * 10
         contexts = []
-        for system in (linear, today):
+        for system in (linear, drake):
             context = system.CreateDefaultContext()
             context.SetContinuousState(x)
             system.get_input_port(0).FixValue(context, tau)
             contexts.append(context)
-        expected = np.concatenate([today.GetOutputPort(name).Eval(contexts[1]) for name in ("r_des", "rd_des", "rdd_des")])
+        expected = np.concatenate([drake.GetOutputPort(name).Eval(contexts[1]) for name in ("r_des", "rd_des", "rdd_des")])
         np.testing.assert_allclose(linear.get_output_port().Eval(contexts[0]), expected, rtol=1e-14, atol=1e-14)
     np.testing.assert_array_equal(
         linear.CreateDefaultContext().get_continuous_state_vector().CopyToVector(),
-        today.CreateDefaultContext().get_continuous_state_vector().CopyToVector(),
+        drake.CreateDefaultContext().get_continuous_state_vector().CopyToVector(),
     )
 
 
@@ -185,14 +192,14 @@ def test_fused_controller_equals_the_impedance_controller(justin, acting, merged
     scenario, robot_plants = justin
     robot, config = robot_plants.model, singularity_avoidance(scenario.impedance, acting)
     fast = FastImpedanceController(robot_plants, config, scenario.admittance.mass, merged=merged)
-    today = WholeBodyImpedanceController(robot_plants, config)
-    context = today.CreateDefaultContext()
-    today.GetInputPort("m_adm").FixValue(context, scenario.admittance.mass)
+    drake = WholeBodyImpedanceController(robot_plants, config)
+    context = drake.CreateDefaultContext()
+    drake.GetInputPort("m_adm").FixValue(context, scenario.admittance.mass)
     for x, rng in random_states(robot, 8, seed=2):
-        rdd, pose = rng.normal(size=3), today.default_tcp_des() + np.r_[rng.normal(size=3) * 0.05, np.zeros(4)]
+        rdd, pose = rng.normal(size=3), drake.default_tcp_des() + np.r_[rng.normal(size=3) * 0.05, np.zeros(4)]
         for port, value in (("state", x), ("rdd_des", rdd), ("tcp_des", pose)):
-            today.GetInputPort(port).FixValue(context, value)
-        expected = np.concatenate([today.GetOutputPort(name).Eval(context) for name in ("tau_virt", "tau_q", "tau_comp")])
+            drake.GetInputPort(port).FixValue(context, value)
+        expected = np.concatenate([drake.GetOutputPort(name).Eval(context) for name in ("tau_virt", "tau_q", "tau_comp")])
         commands = fast.commands(plant_contexts(fast, x), x, rdd, pose)
         np.testing.assert_allclose(commands, expected, rtol=1e-13, atol=1e-11)
 
@@ -206,7 +213,7 @@ def test_shared_rigid_body_terms_give_the_controllers_own_commands(justin):
     fast = FastImpedanceController(robot_plants, scenario.impedance, scenario.admittance.mass)
     context = plant.CreateDefaultContext()
     for x, rng in random_states(robot, 5, seed=3):
-        rdd, pose = rng.normal(size=3), fast_simulation.nominal_tcp_pose(robot_plants) + np.r_[rng.normal(size=3) * 0.05, np.zeros(4)]
+        rdd, pose = rng.normal(size=3), nominal_tcp_pose(robot_plants) + np.r_[rng.normal(size=3) * 0.05, np.zeros(4)]
         plant.SetPositionsAndVelocities(context, x)
         terms = RigidBodyTerms(plant.CalcMassMatrix(context), plant.CalcBiasTerm(context),
                                plant.CalcGravityGeneralizedForces(context))
@@ -225,7 +232,7 @@ def test_compiled_commands_equal_the_numpy_path(justin, monkeypatch, acting):
     fast = FastImpedanceController(robot_plants, singularity_avoidance(scenario.impedance, acting),
                                    scenario.admittance.mass)
     for x, rng in random_states(robot_plants.model, 5, seed=9):
-        rdd, pose = rng.normal(size=3), fast_simulation.nominal_tcp_pose(robot_plants) + np.r_[rng.normal(size=3) * 0.05, np.zeros(4)]
+        rdd, pose = rng.normal(size=3), nominal_tcp_pose(robot_plants) + np.r_[rng.normal(size=3) * 0.05, np.zeros(4)]
         contexts = plant_contexts(fast, x)
         compiled = fast.commands(contexts, x, rdd, pose)
         with monkeypatch.context() as patch:
@@ -237,12 +244,12 @@ def test_compiled_commands_equal_the_numpy_path(justin, monkeypatch, acting):
 def test_prescribed_base_kinetic_energy_is_the_plants(justin):
     scenario, robot_plants = justin
     plant = robot_plants.float_plant
-    base = PrescribedBase(robot_plants, scenario.platform)
+    base = PrescribedBase(robot_plants, prescribed_law(scenario.platform))
     context, plant_context = base.CreateDefaultContext(), plant.CreateDefaultContext()
     for x, _ in random_states(robot_plants.model, 3, seed=10):
         context.SetContinuousState(x)
         plant.SetPositionsAndVelocities(plant_context, x)
-        assert base.EvalKineticEnergy(context) == pytest.approx(plant.EvalKineticEnergy(plant_context), rel=1e-14)
+        assert base.kinetic_energy(context) == pytest.approx(plant.EvalKineticEnergy(plant_context), rel=1e-14)
 
 
 @pytest.mark.parametrize("kind", ["ideal", "lag"])
@@ -259,7 +266,7 @@ def test_prescribed_base_accelerates_as_the_plant_with_the_platform_force(justin
     scenario, robot_plants = justin
     scenario.platform.kind = kind
     robot, plant = robot_plants.model, robot_plants.float_plant
-    base = PrescribedBase(robot_plants, scenario.platform, pushed=True)
+    base = PrescribedBase(robot_plants, prescribed_law(scenario.platform), pushed=True)
     context = base.CreateDefaultContext()
     tcp = plant.GetFrameByName(robot.tcp_frame)
     plant_context = plant.CreateDefaultContext()
@@ -406,26 +413,28 @@ def test_platform_kernels_equal_the_type12_systems(type12_law):
             servo.GetOutputPort("f_r").Eval(servo_context), rtol=1e-12, atol=1e-9)
 
 
-def test_fast_diagram_starts_as_todays(justin):
+def test_fast_diagram_starts_as_the_drake_loop(justin):
     """The simulation's initial state: the plant at the posture, the admittance at
-    its r, the platform's own states as today's systems start them."""
+    its r, the platform's own states as the Drake loop's systems start them."""
     scenario, _ = justin
     for kind in ("ideal", "type12"):
         scenario.platform.kind = kind
-        diagram, systems, _, _ = fast_simulation.build_fast_simulation(scenario)
+        diagram, systems, _, _ = build_simulation(scenario)
+        assert systems.fast
         context = Simulator(diagram).get_context()
+        body = systems.body
         if kind == "ideal":  # simulate() sets the plant's positions
-            state = systems.plant.GetPositionsAndVelocities(systems.plant.GetMyContextFromRoot(context))
+            state = body.positions_and_velocities(body.system.GetMyContextFromRoot(context))
             np.testing.assert_array_equal(state, np.r_[systems.robot.posture, np.zeros(systems.robot.num_velocities)])
+        r_des = systems.admittance_ports.outputs["r_des"]
         np.testing.assert_array_equal(
-            systems.r_des.Eval(systems.r_des.get_system().GetMyContextFromRoot(context)),
-            systems.robot.posture[:3])
+            r_des.Eval(r_des.get_system().GetMyContextFromRoot(context)), systems.robot.posture[:3])
 
 
 # --- a new scenario field needs a decision on the fast path --------------------------
 
-# The fields build_fast_simulation simulates as the Drake loop does, or refuses in
-# fast_path_unsupported (falling back to the Drake loop).
+# The fields the fast path simulates as the Drake loop does, or refuses in
+# fast_unsupported (falling back to the Drake loop).
 FAST_PATH_DECIDED = {
     "Scenario": {"description", "preset", "extends", "study", "robot", "admittance", "impedance",
                  "platform", "polemap", "simulation", "tcp_motion", "push", "operator_hand",
@@ -439,7 +448,7 @@ FAST_PATH_DECIDED = {
 
 def test_every_scenario_field_is_decided_on_the_fast_path():
     """A field added to the scenario changes the Drake loop; the fast path must then
-    simulate it too or fall back (fast_path_unsupported), and this list says which."""
+    simulate it too or fall back (fast_unsupported), and this list says which."""
     import dataclasses
 
     from wbimp_drake.control.admittance import AdmittanceConfig
@@ -451,17 +460,18 @@ def test_every_scenario_field_is_decided_on_the_fast_path():
         fields = {field.name for field in dataclasses.fields(schema)}
         assert fields == FAST_PATH_DECIDED[schema.__name__], (
             f"{schema.__name__}: new or removed fields {fields ^ FAST_PATH_DECIDED[schema.__name__]}; "
-            "decide in loop/fast_simulation.py's fast_path_unsupported, then list them here")
+            "decide in the section's fast variant or in loop/closed_loop.py's fast_unsupported, "
+            "then list them here")
 
 
 @pytest.mark.parametrize("start, duration", [(0.5, 2.0), (0.0, 1.5), (0.3, 0.0)])
 def test_tcp_trajectory_source_is_tcp_trajectory(start, duration):
     """The fast path's C++ source of the desired TCP pose equals TcpTrajectory: exactly
-    before and after the motion and where it starts, to 2e-15 m along it (a quintic
-    fitted to its poses), the orientation exactly."""
+    before and after the motion and where it starts, to 2e-15 m along it (the
+    minimum-jerk polynomial in t - start), the orientation exactly."""
     pose = np.r_[0.5, -0.3, 1.1, 0.8, 0.2, 0.4, np.sqrt(1 - 0.84)]
     motion = TcpMotionConfig(displacement=[0.3, -0.1, 0.05], start=start, duration=duration)
-    systems = [TcpTrajectory(pose, motion), fast_simulation.tcp_trajectory_source(pose, motion)]
+    systems = [TcpTrajectory(pose, motion), tcp_trajectory_source(pose, motion)]
     contexts = [system.CreateDefaultContext() for system in systems]
     rng = np.random.default_rng(11)
     for t in np.r_[np.arange(0.0, 3.0, 1e-3), rng.uniform(0.0, 5.0, 200)]:

@@ -28,6 +28,7 @@ TEST_MODULE_OF = {
     "output/files.py": "test_output_files.py",
     # Tested with the compiled simulation path they serve (kernels against numpy).
     "control/fast_controller.py": "test_fast_simulation.py",
+    "control/loop_parts.py": "test_fast_simulation.py",
     "platforms/prescribed_base.py": "test_fast_simulation.py",
     "platforms/type12/velocity_law_kernels.py": "test_fast_simulation.py",
     # The reproduction sections' runs, tested with the systems they study.

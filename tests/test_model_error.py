@@ -7,7 +7,8 @@ from wbimp_drake.analysis.polemap import AdmittanceSweep, compute_polemap
 from wbimp_drake.analysis.stability import analyze
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.loop.closed_loop import build_closed_loop
-from wbimp_drake.loop.fast_simulation import build_fast_simulation, fast_path_unsupported
+from wbimp_drake.loop.closed_loop import fast_unsupported
+from wbimp_drake.loop.simulation import build_simulation
 from wbimp_drake.robot.model import RobotConfig, RobotPlants
 from wbimp_drake.robot.model_error import ModelErrorConfig, massive_bodies
 from wbimp_drake.scenario.schema import GridConfig, Scenario
@@ -129,10 +130,10 @@ def test_an_active_error_is_its_own_canonical_form():
 def test_the_fast_simulation_falls_back_with_a_model_error():
     scenario = linear3dof(0.2)
     scenario.simulation.control_period = 1e-3
-    assert "impedance.model_error" in fast_path_unsupported(scenario)
-    assert build_fast_simulation(scenario) is None
+    assert "impedance.model_error" in fast_unsupported(scenario, RobotPlants(scenario.robot))
+    assert not build_simulation(scenario)[1].fast
     scenario.impedance.model_error = ModelErrorConfig()
-    assert fast_path_unsupported(scenario) is None
+    assert fast_unsupported(scenario, RobotPlants(scenario.robot)) is None
 
 
 @pytest.mark.parametrize("field, value, message", [

@@ -141,8 +141,8 @@ def test_the_storage_balance_holds_with_the_estimate():
     scenario = _justin_base_push(20.0, 0.45)
     scenario.impedance.nullspace = NullspaceConfig()
     scenario.simulation.control_period = 0.0
-    scenario.simulation.integrator = "runge_kutta3"
-    scenario.simulation.accuracy = 1e-7
+    scenario.simulation.simulator.integration_scheme = "runge_kutta3"
+    scenario.simulation.simulator.accuracy = 1e-7
     push = scenario.base_push
     push.force, push.start, push.duration, push.ramp = [15.0, 0.0, 0.0], 0.05, 0.25, 0.1
     scenario.validate()
@@ -163,9 +163,10 @@ def test_base_push_beside_a_tcp_push_is_refused():
 
 
 def test_the_fast_builder_falls_back():
-    from wbimp_drake.loop.fast_simulation import build_fast_simulation, fast_path_unsupported
+    from wbimp_drake.loop.closed_loop import fast_unsupported
+    from wbimp_drake.loop.simulation import build_simulation
 
     for gain in (0.0, 20.0):
         scenario = _justin_base_push(gain, 1.0)
-        assert "base_push or momentum_observer" in fast_path_unsupported(scenario)
-        assert build_fast_simulation(scenario) is None
+        assert "base_push or momentum_observer" in fast_unsupported(scenario, RobotPlants(scenario.robot))
+        assert not build_simulation(scenario)[1].fast

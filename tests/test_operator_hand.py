@@ -6,9 +6,9 @@ import pytest
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.control.operator_hand import OperatorHand, OperatorHandConfig
 from wbimp_drake.control.tcp_commands import PushConfig
-from wbimp_drake.loop.fast_simulation import build_fast_simulation
-from wbimp_drake.loop.simulation import build_simulation, simulate
+from wbimp_drake.loop.closed_loop import fast_unsupported
 from wbimp_drake.robot.model import RobotPlants
+from wbimp_drake.loop.simulation import build_simulation, simulate
 from wbimp_drake.scenario.loading import load_scenario, shipped_scenario
 
 HAND = OperatorHandConfig(stiffness=4000.0, damping=100.0, displacement=[0.04, 0.0, 0.0],
@@ -71,7 +71,7 @@ def test_the_system_reads_the_tcp_from_the_state():
 def test_both_simulation_paths_carry_the_hand_and_agree():
     scenario = load_scenario(shipped_scenario("justin_e2.yaml"))
     scenario.simulation.duration = 0.9  # into the move
-    assert build_fast_simulation(scenario) is not None
+    assert fast_unsupported(scenario, RobotPlants(scenario.robot)) is None
     diagram = build_simulation(scenario, fast=False)[0]
     assert diagram.HasSubsystemNamed("operator_hand")
     fast, slow = simulate(scenario), simulate(scenario, fast=False)

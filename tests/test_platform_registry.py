@@ -17,6 +17,7 @@ from wbimp_drake.platforms.registry import (
     PLATFORM_KINDS,
     PlatformConfig,
     add_platform,
+    kinds_with,
     platform_kind,
 )
 from wbimp_drake.robot.model import RobotConfig, RobotPlants
@@ -27,8 +28,12 @@ def test_the_registered_kinds_and_the_linearizable_ones():
     assert PLATFORM_KINDS == ("ideal", "lag", "type12")
     assert LINEARIZABLE_KINDS == ("ideal", "lag")
     assert platform_kind("ideal").traits == PlatformTraits(linearizable=True, feeds_back_r_des=True)
-    assert platform_kind("lag").traits == PlatformTraits(linearizable=True, feeds_back_r_des=False)
-    assert platform_kind("type12").traits == PlatformTraits(linearizable=False, feeds_back_r_des=True)
+    assert platform_kind("lag").traits == PlatformTraits(
+        linearizable=True, feeds_back_r_des=False, observable=True)
+    assert platform_kind("type12").traits == PlatformTraits(
+        linearizable=False, feeds_back_r_des=True, observable=True)
+    assert kinds_with("observable") == ("lag", "type12")
+    assert kinds_with("fast") == ("ideal", "lag", "type12")
 
 
 def test_an_unknown_kind_lists_the_registered_ones():

@@ -18,7 +18,7 @@ from wbimp_drake.analysis.polemap import AdmittanceSweep, max_real_exact, max_re
 from wbimp_drake.analysis.robustness import random_robot_verdict, robot_tolerance
 from wbimp_drake.analysis.stability import analyze
 from wbimp_drake.loop.closed_loop import build_closed_loop
-from wbimp_drake.loop.fast_simulation import nominal_tcp_pose
+from wbimp_drake.control.loop_parts import nominal_tcp_pose
 from wbimp_drake.robot.model import RobotPlants
 from wbimp_drake.robot.random_robots import (
     MAX_JOINTS,

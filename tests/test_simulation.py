@@ -27,7 +27,7 @@ def push_scenario(m_adm, d_adm, compensation, duration=6.0):
 def test_compensated_push_settles_and_is_passive():
     scenario = push_scenario(0.1, 0.1, True)
     scenario.simulation.control_period = 0.0  # the continuous loop that the proof covers
-    scenario.simulation.accuracy = 1e-8
+    scenario.simulation.simulator.accuracy = 1e-8
     log = simulate(scenario)
     run = analyze_run(scenario, log)
     assert not log.diverged
@@ -110,7 +110,7 @@ def test_fixed_step_runge_kutta2_agrees_with_the_error_controlled_integrator():
     results = {}
     for integrator in ("runge_kutta3", "runge_kutta2"):
         scenario = push_scenario(0.5, 1.0, True, duration=2.0)
-        scenario.simulation.integrator = integrator
+        scenario.simulation.simulator.integration_scheme = integrator
         results[integrator] = simulate(scenario).q
     np.testing.assert_allclose(results["runge_kutta2"], results["runge_kutta3"], atol=1e-6)
 

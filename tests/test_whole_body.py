@@ -286,7 +286,7 @@ def passive_push_run():
     scenario.impedance.nullspace = NullspaceConfig()  # case (ii): damping only
     scenario.impedance.compensation = True
     scenario.simulation.control_period = 0.0  # the continuous loop of the proof
-    scenario.simulation.accuracy = 1e-8
+    scenario.simulation.simulator.accuracy = 1e-8
     scenario.simulation.duration = 1.5
     scenario.push.force, scenario.push.start = [15.0, 0.0, 0.0], 0.1
     scenario.push.duration, scenario.push.ramp = 0.4, 0.1

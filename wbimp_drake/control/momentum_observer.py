@@ -17,19 +17,20 @@ which the paper's admittance (3) leaves at zero for want of sensors.
 """
 
 import dataclasses
+import typing
 
 import numpy as np
 
 from pydrake.common.value import AbstractValue
-from pydrake.multibody.math import SpatialForce
-from pydrake.multibody.plant import ExternallyAppliedSpatialForce
-from pydrake.systems.framework import BasicVector_, LeafSystem, LeafSystem_, ValueProducer
+from pydrake.systems.framework import BasicVector_, DiagramBuilder, LeafSystem_, OutputPort, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.validation import require_nonnegative
-from wbimp_drake.control.tcp_commands import PushConfig
+from wbimp_drake.control.tcp_commands import PointForce, PushConfig
 from wbimp_drake.platforms.base_force import generalized_bias
+from wbimp_drake.platforms.ports import BodyPorts
+from wbimp_drake.robot.model import RobotPlants
 
 # Step of the central difference of M along qdot (Mdot v); its error is O(step^2).
 MDOT_STEP = 1e-5
@@ -169,8 +170,8 @@ def base_body(plant, robot_config):
     return plant.GetJointByName(robot_config.base_joints[-1]).child_body()
 
 
-class BasePush(LeafSystem):
-    """Applies a BasePushConfig force at the base body's origin.
+class BasePush(PointForce):
+    """Applies a BasePushConfig force at the base body's origin (a PointForce).
 
     .. pydrake_system::
 
@@ -180,30 +181,19 @@ class BasePush(LeafSystem):
         - force_W
 
     Args:
-        plant: the simulated plant.
+        plant: a plant of the robot.
         robot_config: RobotConfig (for the base joints).
         config: BasePushConfig.
     """
 
-    def __init__(self, plant, robot_config, config):
+    def __init__(self, plant, robot_config, config: BasePushConfig):
         super().__init__()
-        self._body_index = base_body(plant, robot_config).index()
         self._config = config
-        self.DeclareAbstractOutputPort(
-            "spatial_forces", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
-            self._calc_spatial_forces, prerequisites_of_calc={self.time_ticket()})
-        self.DeclareVectorOutputPort(
-            "force_W", 3, self._calc_force, prerequisites_of_calc={self.time_ticket()})
+        self._declare_force_outputs(base_body(plant, robot_config).index(), np.zeros(3),
+                                    {self.time_ticket()})
 
-    def _calc_spatial_forces(self, context, output):
-        push = ExternallyAppliedSpatialForce()
-        push.body_index = self._body_index
-        push.p_BoBq_B = np.zeros(3)
-        push.F_Bq_W = SpatialForce(np.zeros(3), self._config.force_at(context.get_time()))
-        output.set_value([push])
-
-    def _calc_force(self, context, output):
-        output.SetFromVector(self._config.force_at(context.get_time()))
+    def _force(self, context):
+        return self._config.force_at(context.get_time())
 
 
 @dataclasses.dataclass
@@ -224,25 +214,38 @@ class MomentumObserverConfig:
         require_nonnegative(self.gain, f"{field}.gain")
 
 
-def add_momentum_observer(builder, *, config, robot_plants, state, tau, admittance):
+def observers_fast_unsupported(base_push: BasePushConfig,
+                               momentum_observer: MomentumObserverConfig) -> typing.Optional[str]:
+    """None if neither is active, else why the fast path does not apply."""
+    if base_push.is_active() or momentum_observer.is_active():
+        return "base_push or momentum_observer (in the Drake loop only)"
+    return None
+
+
+def add_momentum_observer(builder: DiagramBuilder, *, config: MomentumObserverConfig,
+                          robot_plants: RobotPlants, state: OutputPort, tau: OutputPort,
+                          admittance) -> typing.Optional["MomentumObserver"]:
     """Adds a MomentumObserver named "momentum_observer" reading the plant's ``state``
     and the applied generalized force ``tau`` (output ports), its tau_ext_r wired to
-    the admittance's tau_ext input; returns it, or None when ``config`` is inactive."""
+    the admittance's tau_ext input (an InputPort); returns it, or None when
+    ``config`` is inactive."""
     if not config.is_active():
         return None
     observer = builder.AddNamedSystem("momentum_observer", MomentumObserver(robot_plants, config.gain))
     builder.Connect(state, observer.get_state_input_port())
     builder.Connect(tau, observer.get_tau_input_port())
-    builder.Connect(observer.get_tau_ext_r_output_port(), admittance.get_tau_ext_input_port())
+    builder.Connect(observer.get_tau_ext_r_output_port(), admittance)
     return observer
 
 
-def add_base_push(builder, *, config, systems):
-    """Adds a BasePush named "base_push" acting on the plant, and on the platform when it
-    reads the pushes (its velocity loop then rejects the push); returns it."""
-    push = builder.AddNamedSystem(
-        "base_push", BasePush(systems.plant, systems.robot_plants.config, config))
-    builder.Connect(push.get_output_port(0), systems.plant.get_applied_spatial_force_input_port())
-    if systems.platform.reads("external_forces"):
-        builder.Connect(push.get_output_port(0), systems.platform.inputs["external_forces"])
+def add_base_push(builder: DiagramBuilder, *, config: BasePushConfig, robot_plants: RobotPlants,
+                  body: BodyPorts) -> typing.Optional[BasePush]:
+    """Adds a BasePush named "base_push" acting on ``body`` (its plant, and its platform
+    when that reads the pushes: its velocity loop then rejects the push); returns it,
+    or None when ``config`` is inactive."""
+    if not config.is_active():
+        return None
+    push = builder.AddNamedSystem("base_push", BasePush(robot_plants.float_plant, robot_plants.config, config))
+    for port in body.base_force:
+        builder.Connect(push.GetOutputPort("spatial_forces"), port)
     return push

@@ -11,14 +11,16 @@ import dataclasses
 
 import numpy as np
 
+import typing
+
 from pydrake.common.value import AbstractValue
-from pydrake.multibody.math import SpatialForce
-from pydrake.multibody.plant import ExternallyAppliedSpatialForce
-from pydrake.systems.framework import LeafSystem, ValueProducer
+from pydrake.systems.framework import DiagramBuilder, ValueProducer
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.validation import require_finite_vector, require_nonnegative, require_positive
-from wbimp_drake.control.tcp_commands import minimum_jerk
+from wbimp_drake.control.tcp_commands import PointForce, PushConfig, TcpPush, minimum_jerk
+from wbimp_drake.platforms.ports import BodyPorts
+from wbimp_drake.robot.model import RobotPlants
 
 
 @dataclasses.dataclass
@@ -83,8 +85,8 @@ class OperatorHandConfig:
         return self.stiffness * (p_hand - np.asarray(p_WT)) + self.damping * (v_hand - np.asarray(v_WT))
 
 
-class OperatorHand(LeafSystem):
-    """The operator's hand on the TCP, as an ExternallyAppliedSpatialForce (as TcpPush).
+class OperatorHand(PointForce):
+    """The operator's hand on the TCP, a PointForce (as TcpPush).
 
     .. pydrake_system::
 
@@ -108,8 +110,6 @@ class OperatorHand(LeafSystem):
         super().__init__()
         self._plant = plant
         self._frame = plant.GetFrameByName(tcp_frame)
-        self._body_index = self._frame.body().index()
-        self._p_BoTo_B = self._frame.GetFixedPoseInBodyFrame().translation()
         self._config = config
         self._anchor = np.asarray(anchor, dtype=float).copy()
         size = plant.num_positions() + plant.num_velocities()
@@ -124,22 +124,16 @@ class OperatorHand(LeafSystem):
             ),
             prerequisites_of_calc=on_state,
         )
-        self._force = self.DeclareCacheEntry(
+        self._force_cache = self.DeclareCacheEntry(
             description="hand force",
             value_producer=ValueProducer(
                 allocate=lambda: AbstractValue.Make(np.zeros(3)), calc=self._calc_force_cache
             ),
             prerequisites_of_calc=on_state | {self.time_ticket()},
         )
-        self.DeclareAbstractOutputPort(
-            "spatial_forces",
-            lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
-            self._calc_spatial_forces,
-            prerequisites_of_calc={self._force.ticket()},
-        )
-        self.DeclareVectorOutputPort(
-            "force_W", 3, self._calc_force, prerequisites_of_calc={self._force.ticket()}
-        )
+        self._declare_force_outputs(self._frame.body().index(),
+                                    self._frame.GetFixedPoseInBodyFrame().translation(),
+                                    {self._force_cache.ticket()})
 
     def get_state_input_port(self):
         return self._state
@@ -160,12 +154,25 @@ class OperatorHand(LeafSystem):
     def is_gripping(self, time):
         return self._config.start <= time < self._config.release_time()
 
-    def _calc_spatial_forces(self, context, output):
-        force = ExternallyAppliedSpatialForce()
-        force.body_index = self._body_index
-        force.p_BoBq_B = self._p_BoTo_B
-        force.F_Bq_W = SpatialForce(np.zeros(3), self._force.Eval(context))
-        output.set_value([force])
+    def _force(self, context):
+        return self._force_cache.Eval(context)
 
-    def _calc_force(self, context, output):
-        output.SetFromVector(self._force.Eval(context))
+
+def add_tcp_force(builder: DiagramBuilder, *, push: PushConfig, operator_hand: OperatorHandConfig,
+                  robot_plants: RobotPlants, body: BodyPorts, start_pose) -> typing.Optional[PointForce]:
+    """Adds the push at the TCP ("tcp_push") or else E2's operator hand ("operator_hand",
+    gripping at ``start_pose``), wired to ``body`` as its BodyPorts.tcp_force says;
+    returns it, or None when neither is active (nothing to evaluate at every stage)."""
+    robot = robot_plants.model
+    if push.is_active():
+        force = builder.AddNamedSystem("tcp_push", TcpPush(robot_plants.float_plant, robot.tcp_frame, push))
+    elif operator_hand.is_active():
+        force = builder.AddNamedSystem("operator_hand", OperatorHand(
+            robot_plants.float_plant, robot.tcp_frame, operator_hand, start_pose[:3]))
+        builder.Connect(body.state, force.get_state_input_port())
+    else:
+        return None
+    output, inputs = body.tcp_force
+    for port in inputs:
+        builder.Connect(force.GetOutputPort(output), port)
+    return force

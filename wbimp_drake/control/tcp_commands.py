@@ -7,8 +7,11 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
-from pydrake.systems.framework import LeafSystem, LeafSystem_
+from pydrake.polynomial import Polynomial
+from pydrake.systems.framework import DiagramBuilder, LeafSystem, LeafSystem_, System
+from pydrake.systems.primitives import TrajectorySource
 from pydrake.systems.scalar_conversion import TemplateSystem
+from pydrake.trajectories import PiecewisePolynomial
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.scalars import float_value
@@ -38,10 +41,45 @@ class TcpMotionConfig:
         return self.duration > 0 and np.any(np.asarray(self.displacement) != 0)
 
 
+# s(phase) = 10 phase^3 - 15 phase^4 + 6 phase^5, lowest power first.
+MINIMUM_JERK_COEFFICIENTS = (0.0, 0.0, 0.0, 10.0, -15.0, 6.0)
+
+
 def minimum_jerk(phase):
     """s(0) = 0, s(1) = 1 with zero velocity and acceleration at both ends."""
     phase = min(max(phase, 0.0), 1.0)
     return phase**3 * (10.0 - 15.0 * phase + 6.0 * phase**2)
+
+
+def tcp_trajectory_source(start_pose, config: TcpMotionConfig) -> TrajectorySource:
+    """TcpTrajectory's desired TCP poses as a TrajectorySource (C++, no Python call per
+    step): constant before and after the motion; along it, the minimum-jerk
+    polynomial in t - start, its coefficients scaled by 1 / duration^k."""
+    start_pose = np.asarray(start_pose, dtype=float)
+
+    def constant(pose):
+        return np.array([[Polynomial(value)] for value in pose], dtype=object)
+
+    if not config.is_active():
+        return TrajectorySource(PiecewisePolynomial([constant(start_pose)], [0.0, 1.0]))
+    begin, duration = config.start, config.duration
+    end = begin + duration
+    displacement = np.r_[np.asarray(config.displacement, dtype=float), np.zeros(4)]
+    scaled = [c / duration**k for k, c in enumerate(MINIMUM_JERK_COEFFICIENTS)]
+    path = np.array([[Polynomial(np.r_[start_pose[i], np.multiply(scaled[1:], displacement[i])])]
+                     for i in range(7)], dtype=object)
+    segments, breaks = [path, constant(start_pose + displacement)], [begin, end, end + 1.0]
+    if begin > 0:
+        segments, breaks = [constant(start_pose)] + segments, [0.0] + breaks
+    return TrajectorySource(PiecewisePolynomial(segments, breaks))
+
+
+def add_tcp_command(builder: DiagramBuilder, *, config: TcpMotionConfig, start_pose,
+                    fast: bool = False) -> System:
+    """Adds the desired TCP pose source named "tcp_trajectory" (output ``tcp_des``):
+    TcpTrajectory, or with ``fast`` its TrajectorySource."""
+    system = tcp_trajectory_source(start_pose, config) if fast else TcpTrajectory(start_pose, config)
+    return builder.AddNamedSystem("tcp_trajectory", system)
 
 
 @TemplateSystem.define("TcpTrajectory_")
@@ -127,8 +165,50 @@ class PushConfig:
         return np.asarray(self.force, dtype=float) * np.sin(0.5 * np.pi * edge) ** 2
 
 
-class TcpPush(LeafSystem):
-    """Applies the PushConfig force at the TCP as an ExternallyAppliedSpatialForce.
+class PointForce(LeafSystem):
+    """A force at a point of a body, as an ExternallyAppliedSpatialForce and as a vector.
+
+    .. pydrake_system::
+
+        name: PointForce
+        output_ports:
+        - spatial_forces
+        - force_W
+
+    A subclass gives ``_force(context)`` (N, world frame) and declares the ports with
+    ``_declare_force_outputs``.
+    """
+
+    def _declare_force_outputs(self, body_index, p_BoBq_B, prerequisites):
+        """The two outputs, for a force on body ``body_index`` at ``p_BoBq_B`` (m, body
+        frame) that depends on the tickets ``prerequisites``."""
+        self._body_index = body_index
+        self._p_BoBq_B = np.asarray(p_BoBq_B, dtype=float)
+        self.DeclareAbstractOutputPort(
+            "spatial_forces",
+            lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
+            self._calc_spatial_forces,
+            prerequisites_of_calc=set(prerequisites),
+        )
+        self.DeclareVectorOutputPort(
+            "force_W", 3, self._calc_force, prerequisites_of_calc=set(prerequisites))
+
+    def _force(self, context) -> np.ndarray:
+        raise NotImplementedError
+
+    def _calc_spatial_forces(self, context, output):
+        push = ExternallyAppliedSpatialForce()
+        push.body_index = self._body_index
+        push.p_BoBq_B = self._p_BoBq_B
+        push.F_Bq_W = SpatialForce(np.zeros(3), self._force(context))
+        output.set_value([push])
+
+    def _calc_force(self, context, output):
+        output.SetFromVector(self._force(context))
+
+
+class TcpPush(PointForce):
+    """Applies the PushConfig force at the TCP (a PointForce).
 
     .. pydrake_system::
 
@@ -138,33 +218,17 @@ class TcpPush(LeafSystem):
         - force_W
 
     Args:
-        plant: the simulated plant (for the TCP's body and offset).
+        plant: a plant of the robot (for the TCP's body and offset).
         tcp_frame: name of the TCP frame.
         config: PushConfig.
     """
 
-    def __init__(self, plant, tcp_frame, config):
+    def __init__(self, plant, tcp_frame: str, config: PushConfig):
         super().__init__()
         frame = plant.GetFrameByName(tcp_frame)
-        self._body_index = frame.body().index()
-        self._p_BoTo_B = frame.GetFixedPoseInBodyFrame().translation()
         self._config = config
-        self.DeclareAbstractOutputPort(
-            "spatial_forces",
-            lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
-            self._calc_spatial_forces,
-            prerequisites_of_calc={self.time_ticket()},
-        )
-        self.DeclareVectorOutputPort(
-            "force_W", 3, self._calc_force, prerequisites_of_calc={self.time_ticket()}
-        )
+        self._declare_force_outputs(frame.body().index(), frame.GetFixedPoseInBodyFrame().translation(),
+                                    {self.time_ticket()})
 
-    def _calc_spatial_forces(self, context, output):
-        push = ExternallyAppliedSpatialForce()
-        push.body_index = self._body_index
-        push.p_BoBq_B = self._p_BoTo_B
-        push.F_Bq_W = SpatialForce(np.zeros(3), self._config.force_at(context.get_time()))
-        output.set_value([push])
-
-    def _calc_force(self, context, output):
-        output.SetFromVector(self._config.force_at(context.get_time()))
+    def _force(self, context):
+        return self._config.force_at(context.get_time())

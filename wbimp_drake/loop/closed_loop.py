@@ -1,33 +1,93 @@
-"""Wires plant, admittance, impedance controller and platform into one closed loop.
+"""The one builder of the closed loop: plant and platform, admittance, impedance controller.
 
-The structure is Fig. 5 of the paper (docs/architecture.md, section 1); the
-platform is any registered kind (``wbimp_drake.platforms.registry``).
+The structure is Fig. 5 of the paper (docs/architecture.md, section 1). Each section
+is one ``add_*`` that returns named ports; ``fast`` picks each section's float-only
+variant (the simulation's fast path), which ``fast_unsupported`` says applies.
 """
 
 import dataclasses
+import typing
 
-from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
-from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import Adder, MatrixGain, Multiplexer, ZeroOrderHold
+from pydrake.systems.framework import Diagram, DiagramBuilder, OutputPort, System
 
 from wbimp_drake.common.errors import ConfigError
-from wbimp_drake.control.admittance import AdmittanceSystem
-from wbimp_drake.control.impedance import WholeBodyImpedanceController
-from wbimp_drake.control.momentum_observer import add_momentum_observer
+from wbimp_drake.control.loop_parts import (
+    AdmittancePorts,
+    ControllerPorts,
+    add_admittance,
+    add_impedance_controller,
+    controller_fast_unsupported,
+)
+from wbimp_drake.control.momentum_observer import add_momentum_observer, observers_fast_unsupported
 from wbimp_drake.loop.equilibrium import settle_to_equilibrium
 from wbimp_drake.loop.state_layout import StateLayout
-from wbimp_drake.platforms.registry import LINEARIZABLE_KINDS, add_platform
-from wbimp_drake.robot.couplings import active_torque_map, joint_couplings
-from wbimp_drake.robot.model import RobotPlants, add_robot, describe_robot
+from wbimp_drake.platforms.ports import BodyPorts, PlatformPorts
+from wbimp_drake.platforms.registry import add_platform_body, kinds_with
+from wbimp_drake.robot.model import RobotModel, RobotPlants
 from wbimp_drake.robot.tcp_check import check_tcp_moves
+
+
+@dataclasses.dataclass
+class ClosedLoopSystems:
+    """What ``add_closed_loop`` added to a builder, by section.
+
+    Attributes:
+        body: the robot on its platform (BodyPorts: the plant, or a float-only variant).
+        admittance_ports, controller_ports: the sections' named ports.
+        robot: the RobotModel; robot_plants: the true robot's RobotPlants.
+        momentum_observer: its estimate of tau_r^ext drives the admittance, or None.
+        fast: whether the sections are their float-only variants.
+    """
+
+    body: BodyPorts
+    admittance_ports: AdmittancePorts
+    controller_ports: ControllerPorts
+    robot: RobotModel
+    robot_plants: RobotPlants
+    momentum_observer: typing.Optional[System] = None
+    fast: bool = False
+
+    @property
+    def plant(self) -> typing.Optional[System]:
+        return self.body.plant
+
+    @property
+    def scene_graph(self) -> typing.Optional[System]:
+        return self.body.scene_graph
+
+    @property
+    def platform(self) -> typing.Optional[PlatformPorts]:
+        return self.body.platform
+
+    @property
+    def admittance(self) -> System:
+        return self.admittance_ports.system
+
+    @property
+    def controller(self) -> System:
+        return self.controller_ports.system
+
+    @property
+    def tau_q(self) -> OutputPort:
+        """The output that drives the upper body (after any sampling)."""
+        return self.controller_ports.tau_q
+
+    @property
+    def tau_comp(self) -> OutputPort:
+        """Its compensation part M_qr rdd + C_qr rd (after any sampling)."""
+        return self.controller_ports.tau_comp
+
+    @property
+    def holds(self) -> tuple:
+        return self.controller_ports.holds
 
 
 @dataclasses.dataclass
 class ClosedLoop:
     """A built closed-loop Diagram and its systems, for parameters and states."""
 
-    diagram: object
-    systems: "ClosedLoopSystems"
+    diagram: Diagram
+    systems: ClosedLoopSystems
 
     @property
     def plant(self):
@@ -58,167 +118,65 @@ class ClosedLoop:
         return StateLayout.of(self, context)
 
 
-@dataclasses.dataclass
-class ClosedLoopSystems:
-    """What ``add_closed_loop`` added to a builder."""
-
-    plant: object
-    scene_graph: object
-    admittance: object
-    controller: object
-    platform: object  # PlatformPorts
-    robot: object  # RobotModel
-    tau_q: object  # the output port that drives the upper body (after any sampling)
-    tau_comp: object  # its compensation part M_qr rdd + C_qr rd (after any sampling)
-    robot_plants: object  # the controllers' own RobotPlants
-    holds: tuple = ()  # zero-order holds of the sampled controller
-    momentum_observer: object = None  # its estimate of tau_r^ext drives the admittance
+def fast_unsupported(scenario, robot_plants: RobotPlants) -> typing.Optional[str]:
+    """None if every section of the scenario's loop has a float-only variant that
+    simulates it, else the first section's reason why not."""
+    return (controller_fast_unsupported(scenario.impedance, scenario.simulation.control_period)
+            or observers_fast_unsupported(scenario.base_push, scenario.momentum_observer)
+            or scenario.platform.fast_unsupported(robot_plants))
 
 
-@dataclasses.dataclass(frozen=True)
-class _ControllerOutputs:
-    """The controller's outputs as the loop sees them (held, with a control period)."""
-
-    tau_virt: object
-    tau_q: object
-    tau_comp: object
-    holds: tuple
-
-
-def add_closed_loop(builder, *, scenario, control_period=0.0):
-    """Adds plant, admittance, impedance controller and the scenario's platform to ``builder``.
+def add_closed_loop(builder: DiagramBuilder, *, scenario, control_period: float = 0.0,
+                    fast: bool = False, robot_plants: typing.Optional[RobotPlants] = None,
+                    visualized: bool = False) -> ClosedLoopSystems:
+    """Adds plant and platform, admittance, impedance controller and the momentum
+    observer of the scenario to ``builder``.
 
     Args:
         control_period: 0 for the continuous controller that ``Linearize`` needs; a
             period (s) samples the controller's outputs through a zero-order hold,
             as on the robot (1 kHz).
+        fast: each section's float-only variant (see ``fast_unsupported``).
+        robot_plants: the scenario's RobotPlants, if loaded already.
+        visualized: the body needs a SceneGraph (for a Meshcat recording).
     """
-    robot_plants = RobotPlants(scenario.robot)
+    robot_plants = robot_plants or RobotPlants(scenario.robot)
     check_tcp_moves(robot_plants, scenario.impedance)
-    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
-    add_robot(plant, scenario.robot)
-    plant.Finalize()
-    robot = describe_robot(plant, scenario.robot)
-    # The platform realizes the base motion on the true robot; the controller's
-    # model may differ from it (impedance.model_error).
-    controller_plants = robot_plants
-    if scenario.impedance.model_error.validate().is_active():
-        controller_plants = RobotPlants(scenario.robot, scenario.impedance.model_error)
-    admittance, controller = _add_controllers(builder, scenario, robot, controller_plants)
-    platform = add_platform(
-        builder, config=scenario.platform, robot_plants=robot_plants, plant=plant
-    )
-    generalized_force = builder.AddNamedSystem(
-        "generalized_force", Multiplexer([robot.num_base, robot.num_plant_upper])
-    )
-    outputs = _controller_outputs(builder, controller, control_period)
-    state = plant.get_state_output_port()
-    upper_force = add_upper_body_force(builder, robot, outputs.tau_q, state)
-    builder.Connect(state, controller.get_state_input_port())
-    builder.Connect(outputs.tau_virt, admittance.get_tau_virt_input_port())
-    builder.Connect(admittance.get_rdd_des_output_port(), controller.get_rdd_des_input_port())
-    builder.Connect(admittance.get_m_adm_output_port(), controller.get_m_adm_input_port())
-    _connect_platform(builder, platform, state, admittance, upper_force)
-    builder.Connect(platform.f_r, generalized_force.get_input_port(0))
-    builder.Connect(upper_force, generalized_force.get_input_port(1))
-    builder.Connect(
-        generalized_force.get_output_port(0), plant.get_applied_generalized_force_input_port()
-    )
-    momentum_observer = add_momentum_observer(
-        builder, config=scenario.momentum_observer, robot_plants=robot_plants, state=state,
-        tau=generalized_force.get_output_port(0), admittance=admittance)
-    return ClosedLoopSystems(
-        plant=plant,
-        scene_graph=scene_graph,
-        admittance=admittance,
-        controller=controller,
-        platform=platform,
-        robot=robot,
-        tau_q=outputs.tau_q,
-        tau_comp=outputs.tau_comp,
-        robot_plants=robot_plants,
-        holds=outputs.holds,
-        momentum_observer=momentum_observer,
-    )
-
-
-def _add_controllers(builder, scenario, robot, robot_plants):
-    """The admittance (3) and the whole-body impedance controller (11)-(17)."""
-    scenario.admittance.validate(num_axes=robot.num_base)
-    scenario.impedance.validate(num_upper=robot.num_upper)
-    admittance = builder.AddNamedSystem(
-        "admittance",
-        AdmittanceSystem(
-            mass=scenario.admittance.mass,
-            damping=scenario.admittance.damping,
-            max_force=scenario.admittance.max_force,
-            initial_position=robot.posture[: robot.num_base],
-        ),
-    )
-    controller = builder.AddNamedSystem(
-        "impedance", WholeBodyImpedanceController(robot_plants, scenario.impedance)
-    )
-    return admittance, controller
-
-
-def _controller_outputs(builder, controller, control_period):
-    tau_virt = controller.get_tau_virt_output_port()
-    tau_q = controller.get_tau_q_output_port()
-    tau_comp = controller.get_tau_comp_output_port()
-    if control_period <= 0:
-        return _ControllerOutputs(tau_virt, tau_q, tau_comp, holds=())
-    tau_virt = _sampled(builder, "tau_virt_hold", tau_virt, control_period)
-    tau_q = _sampled(builder, "tau_q_hold", tau_q, control_period)
-    # The part of the held tau_q that compensates, held alike: a logger then
-    # reads it without re-evaluating the controller between its samples.
-    tau_comp = _sampled(builder, "tau_comp_hold", tau_comp, control_period)
-    holds = (tau_virt.get_system(), tau_q.get_system(), tau_comp.get_system())
-    return _ControllerOutputs(tau_virt, tau_q, tau_comp, holds)
-
-
-def _connect_platform(builder, platform, state, admittance, upper_force):
-    """Connects the loop signals the platform reads (external_forces: by the pusher)."""
-    signals = {
-        "r_des": admittance.get_r_des_output_port(),
-        "rd_des": admittance.get_rd_des_output_port(),
-        "rdd_des": admittance.get_rdd_des_output_port(),
-        "tau_q": upper_force,
-    }
-    builder.Connect(state, platform.plant_state)
-    for signal, port in platform.inputs.items():
-        if signal in signals:
+    robot = robot_plants.model
+    body = add_platform_body(
+        builder, config=scenario.platform, robot_plants=robot_plants, fast=fast,
+        pushed=scenario.push.is_active() or scenario.operator_hand.is_active(),
+        visualized=visualized)
+    admittance = add_admittance(
+        builder, config=scenario.admittance, initial_position=robot.posture[: robot.num_base], fast=fast)
+    controller = add_impedance_controller(
+        builder, config=scenario.impedance, robot_plants=robot_plants, m_adm=scenario.admittance.mass,
+        control_period=control_period, fast=fast, shares_terms=body.rigid_body_terms is not None)
+    signals = {**admittance.outputs, "tau_q": controller.tau_q, "state": body.state,
+               "rigid_body_terms": body.rigid_body_terms}
+    for signal, ports in body.inputs.items():
+        for port in ports:
             builder.Connect(signals[signal], port)
+    for signal, port in controller.inputs.items():
+        if signal != "tcp_des":  # the TCP command's, or the port's default pose
+            builder.Connect(signals[signal], port)
+    builder.Connect(controller.tau_virt, admittance.tau_virt)
+    momentum_observer = add_momentum_observer(
+        builder, config=scenario.momentum_observer, robot_plants=robot_plants, state=body.state,
+        tau=body.generalized_force, admittance=admittance.tau_ext)
+    return ClosedLoopSystems(body=body, admittance_ports=admittance, controller_ports=controller,
+                             robot=robot, robot_plants=robot_plants,
+                             momentum_observer=momentum_observer, fast=fast)
 
 
-def add_upper_body_force(builder, robot, tau_q, state):
-    """The force on the plant's upper-body coordinates: the controlled joints'
-    torques, plus the coupling mechanism of passive joints if there are any."""
-    if not robot.has_couplings():
-        return tau_q
-    on_joints = builder.AddNamedSystem("active_joints", MatrixGain(active_torque_map(robot)))
-    couplings = builder.AddNamedSystem("joint_couplings", joint_couplings(robot))
-    total = builder.AddNamedSystem("upper_body_force", Adder(2, robot.num_plant_upper))
-    builder.Connect(tau_q, on_joints.get_input_port())
-    builder.Connect(state, couplings.get_input_port())
-    builder.Connect(on_joints.get_output_port(), total.get_input_port(0))
-    builder.Connect(couplings.get_output_port(), total.get_input_port(1))
-    return total.get_output_port()
-
-
-def _sampled(builder, name, port, period):
-    hold = builder.AddNamedSystem(name, ZeroOrderHold(period, port.size()))
-    builder.Connect(port, hold.get_input_port())
-    return hold.get_output_port()
-
-
-def build_closed_loop(scenario):
+def build_closed_loop(scenario) -> ClosedLoop:
     """A fresh continuous-time closed-loop Diagram of the scenario (Fig. 5 structure).
 
     The controller and the platform model hold their own copy of the robot plant,
     so the Diagram converts to AutoDiffXd and ``Linearize`` works on it.
     """
     if not scenario.platform.registered().traits.linearizable:
-        kinds = " or ".join(f"the {kind}" for kind in LINEARIZABLE_KINDS)
+        kinds = " or ".join(f"the {kind}" for kind in kinds_with("linearizable"))
         raise ConfigError(
             f"platform.kind {scenario.platform.kind!r} is simulated only; the stability "
             f"study linearizes the loop with {kinds} platform"

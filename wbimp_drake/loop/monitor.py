@@ -68,23 +68,24 @@ def divergence_check(systems, config):
         np.full(limits.shape, config.max_torque)
     )
     names = systems.robot.joint_names[systems.robot.num_base :]
-    plant, max_energy = systems.plant, config.max_kinetic_energy
-    # (root context, tau_q's context, the plant's) of the last call: the subsystems'
+    body, max_energy = systems.body, config.max_kinetic_energy
+    kinetic_energy = body.kinetic_energy
+    # (root context, tau_q's context, the body's) of the last call: the subsystems'
     # contexts are looked up once per simulator, not at every step.
     found = [None, None, None]
 
     def check(root_context):
         if root_context is not found[0]:
             found[:] = (root_context, tau_q_port.get_system().GetMyContextFromRoot(root_context),
-                        plant.GetMyContextFromRoot(root_context))
+                        body.system.GetMyContextFromRoot(root_context))
         tau_q = tau_q_port.Eval(found[1])
         plant_context = found[2]
-        energy = plant.EvalKineticEnergy(plant_context)
+        energy = kinetic_energy(plant_context)
         # The common case first, in three numpy calls (a NaN state fails energy <= max;
         # logical_and.reduce is all() without ndarray.all's Python-level wrapper).
         if energy <= max_energy and np.logical_and.reduce(np.abs(tau_q) < torque_bound):
             return ""
-        state = plant.GetPositionsAndVelocities(plant_context)
+        state = body.positions_and_velocities(plant_context)
         if not np.all(np.isfinite(state)):
             return "the state is not finite"
         if not np.all(np.isfinite(tau_q)):

@@ -15,13 +15,14 @@ from pydrake.systems.analysis import (
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
-from wbimp_drake.loop.closed_loop import ClosedLoopSystems, add_closed_loop
+from wbimp_drake.loop.closed_loop import add_closed_loop, fast_unsupported
 from wbimp_drake.common import jit_cache
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.interrupts import deferred_interrupt
-from wbimp_drake.robot.model import vertical_reach
-from wbimp_drake.control.operator_hand import OperatorHand
-from wbimp_drake.control.tcp_commands import TcpPush, TcpTrajectory
+from wbimp_drake.robot.model import RobotPlants, vertical_reach
+from wbimp_drake.control.momentum_observer import add_base_push
+from wbimp_drake.control.operator_hand import add_tcp_force
+from wbimp_drake.control.tcp_commands import add_tcp_command
 from wbimp_drake.common.validation import require_nonnegative, require_positive
 from wbimp_drake.loop.monitor import RunMonitor, divergence_check
 from wbimp_drake.loop.recording import RecordingFrames, add_visualizer, recording_period
@@ -78,23 +79,6 @@ class SimulationConfig:
     max_kinetic_energy: float = 1.0e4
     stop_at_torque_limit: bool = True
     plot_joint: str = ""
-
-    # The integration scheme and accuracy by their former names, for scripts.
-    @property
-    def integrator(self):
-        return self.simulator.integration_scheme
-
-    @integrator.setter
-    def integrator(self, scheme):
-        self.simulator.integration_scheme = scheme
-
-    @property
-    def accuracy(self):
-        return self.simulator.accuracy
-
-    @accuracy.setter
-    def accuracy(self, value):
-        self.simulator.accuracy = value
 
     __eq__ = same_fields  # SimulatorConfig compares by identity
 
@@ -163,8 +147,8 @@ class SimulationLog:
     diverged_at: float  # s; nan when the run did not diverge
     diverged_because: str
     wall_time: float  # s
-    # How it ran, not what it logged (not in arrays()): "fast" (loop/fast_simulation.py)
-    # or "drake" (loop/closed_loop.py; common/jit_cache.py says when and why).
+    # How it ran, not what it logged (not in arrays()): "fast" (the sections'
+    # float-only variants) or "drake" (common/jit_cache.py says when and why).
     path: str = ""
 
     def arrays(self):
@@ -190,72 +174,47 @@ def check_workspace(robot_plants, start_pose, tcp_motion):
 def build_simulation(scenario, *, meshcat=None, fast=True):
     """The closed loop with its references, push and loggers, ready to simulate.
 
-    Returns (diagram, systems, loggers, visualizer). ``fast``: the float-only loop of
-    loop/fast_simulation.py, equal to this one to rounding, wherever it applies and
-    numba's cache holds its kernels; until it does, this one, with the law in numpy,
-    while a background process compiles them (common/jit_cache.py).
+    Returns (diagram, ClosedLoopSystems, loggers, visualizer). ``fast``: the sections'
+    float-only variants, equal to the Drake loop to rounding, wherever they apply
+    (``fast_unsupported``) and numba's cache holds their kernels; until it does, the
+    Drake loop, with the law in numpy, while a background process compiles them
+    (common/jit_cache.py).
     """
-    if fast and jit_cache.compiled_path_ready(start=True):
-        from wbimp_drake.loop.fast_simulation import build_fast_simulation  # imports numba
-
-        built = build_fast_simulation(scenario, meshcat=meshcat)
-        if built is not None:
-            return built
     config = scenario.simulation
+    robot_plants = RobotPlants(scenario.robot)
+    fast = (fast and jit_cache.compiled_path_ready(start=True)
+            and fast_unsupported(scenario, robot_plants) is None)
     builder = DiagramBuilder()
-    systems = add_closed_loop(
-        builder, scenario=scenario, control_period=config.control_period
-    )
-    plant, controller = systems.plant, systems.controller
-
-    start_pose = controller.default_tcp_des()
-    check_workspace(systems.robot_plants, start_pose, scenario.tcp_motion)
-    trajectory = builder.AddNamedSystem("tcp_trajectory", TcpTrajectory(start_pose, scenario.tcp_motion))
-    builder.Connect(trajectory.get_output_port(), controller.get_tcp_des_input_port())
-
-    push = None
-    if scenario.push.is_active():  # else nothing to evaluate at every integrator stage
-        push = builder.AddNamedSystem("tcp_push", TcpPush(plant, systems.robot.tcp_frame, scenario.push))
-    elif scenario.operator_hand.is_active():  # E2's hand: a force like the push's
-        push = builder.AddNamedSystem("operator_hand", OperatorHand(
-            systems.robot_plants.float_plant, systems.robot.tcp_frame, scenario.operator_hand, start_pose[:3]))
-        builder.Connect(plant.get_state_output_port(), push.get_state_input_port())
-    if push is not None:
-        builder.Connect(push.GetOutputPort("spatial_forces"), plant.get_applied_spatial_force_input_port())
-        if systems.platform.reads("external_forces"):
-            builder.Connect(push.GetOutputPort("spatial_forces"), systems.platform.inputs["external_forces"])
-
-    period = config.log_period
-    base_push_loggers = _base_push_loggers(builder, scenario, systems, period)
-    loggers = {
-        "state": LogVectorOutput(plant.get_state_output_port(), builder, period),
-        "r_des": LogVectorOutput(systems.admittance.get_r_des_output_port(), builder, period),
-        "rd_des": LogVectorOutput(systems.admittance.get_rd_des_output_port(), builder, period),
-        "tau_q": LogVectorOutput(systems.tau_q, builder, period),
-        "tau_comp": LogVectorOutput(systems.tau_comp, builder, period),
-        "tcp_des": LogVectorOutput(trajectory.get_output_port(), builder, period),
-    }
-    if push is not None:
-        loggers["push_force"] = LogVectorOutput(push.GetOutputPort("force_W"), builder, period)
-    loggers.update(base_push_loggers)
+    systems = add_closed_loop(builder, scenario=scenario, control_period=config.control_period,
+                              fast=fast, robot_plants=robot_plants, visualized=meshcat is not None)
+    start_pose = systems.controller_ports.tcp_start
+    check_workspace(robot_plants, start_pose, scenario.tcp_motion)
+    trajectory = add_tcp_command(builder, config=scenario.tcp_motion, start_pose=start_pose, fast=fast)
+    builder.Connect(trajectory.get_output_port(), systems.controller_ports.inputs["tcp_des"])
+    push = add_tcp_force(builder, push=scenario.push, operator_hand=scenario.operator_hand,
+                         robot_plants=robot_plants, body=systems.body, start_pose=start_pose)
+    base_push = add_base_push(builder, config=scenario.base_push, robot_plants=robot_plants,
+                              body=systems.body)
+    loggers = add_loggers(builder, config.log_period, systems, trajectory, push, base_push)
     visualizer = add_visualizer(builder, systems.scene_graph, meshcat)
     diagram = builder.Build()
     diagram.set_name("whole_body_impedance_simulation")
     return diagram, systems, loggers, visualizer
 
 
-def _base_push_loggers(builder, scenario, systems, period):
-    """Issue 15.3's push on the base and the momentum observer's estimate, logged."""
-    from wbimp_drake.control.momentum_observer import add_base_push
-
-    loggers = {}
-    if scenario.base_push.is_active():
-        push = add_base_push(builder, config=scenario.base_push, systems=systems)
-        loggers["base_push_force"] = LogVectorOutput(push.GetOutputPort("force_W"), builder, period)
+def add_loggers(builder, period, systems, trajectory, push=None, base_push=None):
+    """The loggers simulate() reads, every ``period`` (s), by signal."""
+    outputs = systems.admittance_ports.outputs
+    ports = {"state": systems.body.state, "r_des": outputs["r_des"], "rd_des": outputs["rd_des"],
+             "tau_q": systems.tau_q, "tau_comp": systems.tau_comp,
+             "tcp_des": trajectory.get_output_port()}
+    if push is not None:
+        ports["push_force"] = push.GetOutputPort("force_W")
+    if base_push is not None:
+        ports["base_push_force"] = base_push.GetOutputPort("force_W")
     if systems.momentum_observer is not None:
-        loggers["tau_ext_r"] = LogVectorOutput(
-            systems.momentum_observer.get_tau_ext_r_output_port(), builder, period)
-    return loggers
+        ports["tau_ext_r"] = systems.momentum_observer.get_tau_ext_r_output_port()
+    return {name: LogVectorOutput(port, builder, period) for name, port in ports.items()}
 
 
 def simulate(scenario, *, meshcat=None, show_progress=False, fast=True):
@@ -268,8 +227,8 @@ def simulate(scenario, *, meshcat=None, show_progress=False, fast=True):
     diagram, systems, loggers, visualizer = build_simulation(scenario, meshcat=meshcat, fast=fast)
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
-    plant_context = systems.plant.GetMyMutableContextFromRoot(context)
-    systems.plant.SetPositions(plant_context, systems.robot.posture)
+    body = systems.body
+    body.set_positions(body.system.GetMyMutableContextFromRoot(context), systems.robot.posture)
     apply_simulator_config(simulator, config.simulator, config.max_step_size())
     observers = [] if visualizer is None else [RecordingFrames(visualizer, recording_period(config))]
     monitor = RunMonitor(diagram, checks=[divergence_check(systems, config)], observers=observers)
@@ -310,7 +269,7 @@ def simulate(scenario, *, meshcat=None, show_progress=False, fast=True):
         diverged_at=float(monitor.stopped_at),
         diverged_because=monitor.because,
         wall_time=wall_time,
-        path="drake" if isinstance(systems, ClosedLoopSystems) else "fast",
+        path="fast" if systems.fast else "drake",
     )
 
 

@@ -21,16 +21,13 @@ that is the classic equivalence). As g -> infinity, rd -> rd_cmd: the ideal plat
 """
 
 import dataclasses
+import typing
 
 from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.validation import require_nonnegative
-
-# The platform kinds with a velocity command for the observer to correct.
-OBSERVED_KINDS = ("lag", "type12")
-
 
 @dataclasses.dataclass
 class DisturbanceObserverConfig:
@@ -49,12 +46,15 @@ class DisturbanceObserverConfig:
         """E.g. "observer 50 rad/s"; "" without an observer."""
         return f"observer {self.bandwidth:g} rad/s" if self.is_active() else ""
 
-    def validate(self, field="platform.observer", kind=None):
+    def validate(self, field: str = "platform.observer", kind: typing.Optional[str] = None,
+                 observable_kinds: tuple[str, ...] = ()) -> None:
+        """Checks the bandwidth, and that ``kind`` is among the ``observable_kinds``
+        (the registry's kinds with a velocity command) when the observer is on."""
         require_nonnegative(self.bandwidth, f"{field}.bandwidth")
-        if self.is_active() and kind is not None and kind not in OBSERVED_KINDS:
+        if self.is_active() and kind is not None and kind not in observable_kinds:
             raise ConfigError(
                 f"{field}.bandwidth must be 0 on the {kind} platform (it has no velocity "
-                f"loop to observe; the observer sits on {' and '.join(OBSERVED_KINDS)}), "
+                f"loop to observe; the observer sits on {' and '.join(observable_kinds)}), "
                 f"got {self.bandwidth}"
             )
 
@@ -156,11 +156,11 @@ DisturbanceObserver = DisturbanceObserver_[None]
 def add_disturbance_observer(builder, *, config, platform, plant):
     """Puts a DisturbanceObserver in front of ``platform``'s rd_des input.
 
-    ``platform`` is the PlatformPorts of a kind in OBSERVED_KINDS; the observer reads
-    ``plant``'s state. Returns the platform's PlatformPorts with ``rd_des`` now the
-    observer's rd_cmd input and the observer among its subsystems.
+    ``platform`` is the PlatformPorts of an observable kind (PlatformTraits); the
+    observer reads ``plant``'s state. Returns the platform's PlatformPorts with
+    ``rd_des`` now the observer's rd_cmd input and the observer among its subsystems.
     """
-    if platform.kind not in OBSERVED_KINDS:
+    if not platform.traits.observable:
         raise ConfigError(f"platform.observer: the {platform.kind} platform has no velocity loop")
     nr = platform.rd_des.size()
     observer = builder.AddNamedSystem("disturbance_observer", DisturbanceObserver(

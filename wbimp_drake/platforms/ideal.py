@@ -3,6 +3,7 @@
 import dataclasses
 
 import numpy as np
+from numba.extending import register_jitable
 
 from pydrake.systems.framework import BasicVector_
 
@@ -13,6 +14,7 @@ from wbimp_drake.platforms.base_force import (
     define_acceleration_platform,
 )
 from wbimp_drake.platforms.ports import PlatformKind, PlatformTraits
+from wbimp_drake.platforms.prescribed_base import PrescribedLaw, prescribed_variant
 
 
 @dataclasses.dataclass
@@ -41,9 +43,23 @@ class IdealPlatformConfig:
         return np.roots([1.0, self.kd, self.kp])
 
 
+@register_jitable
 def ideal_acceleration(r, rd, r_des, rd_des, rdd_des, kp, kd):
     """a = rdd_des + kd (rd_des - rd) + kp (r_des - r): the base follows the admittance."""
     return rdd_des + kd * (rd_des - rd) + kp * (r_des - r)
+
+
+def _prescribed_acceleration(r, rd, references, w, gains):
+    n = r.size
+    a = ideal_acceleration(r, rd, references[:n], references[n:2 * n], references[2 * n:],
+                           gains[0], gains[1])
+    return a, w * 0.0
+
+
+def prescribed_law(config: IdealPlatformConfig) -> PrescribedLaw:
+    """The ideal platform's acceleration for the PrescribedBase (no state of its own)."""
+    config.validate()
+    return PrescribedLaw(_prescribed_acceleration, np.array([config.kp, config.kd], dtype=float), 0)
 
 
 class _IdealShell(AccelerationPlatformShell):
@@ -131,4 +147,5 @@ KIND = PlatformKind(
     add=add_ideal_platform,
     traits=PlatformTraits(linearizable=True, feeds_back_r_des=True),
     summary="rd = rd_des made exact, linearizable",
+    fast=prescribed_variant(prescribed_law),
 )

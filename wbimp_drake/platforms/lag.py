@@ -3,6 +3,7 @@
 import dataclasses
 
 import numpy as np
+from numba.extending import register_jitable
 
 from pydrake.systems.framework import BasicVector_
 
@@ -14,6 +15,7 @@ from wbimp_drake.platforms.base_force import (
     define_acceleration_platform,
 )
 from wbimp_drake.platforms.ports import PlatformKind, PlatformTraits
+from wbimp_drake.platforms.prescribed_base import PrescribedLaw, prescribed_variant
 
 
 @dataclasses.dataclass
@@ -44,11 +46,13 @@ class LagPlatformConfig:
             raise ConfigError(f"{field}.delay must be >= 0, got {self.delay}")
 
 
+@register_jitable
 def lag_acceleration(rd, rd_cmd, bandwidth):
     """a = omega_v (rd_cmd - rd): the base velocity follows rd_cmd through a lag."""
     return bandwidth * (rd_cmd - rd)
 
 
+@register_jitable
 def pade_delay(rd_des, w, delay):
     """(w', rd_cmd) of the first-order Pade delay of rd_des, state w (one per axis).
 
@@ -57,6 +61,20 @@ def pade_delay(rd_des, w, delay):
     if delay == 0:
         return 0 * w, rd_des
     return (2.0 / delay) * (rd_des - w), 2.0 * w - rd_des
+
+
+def _prescribed_acceleration(r, rd, references, w, gains):
+    n = r.size
+    w_dot, rd_cmd = pade_delay(references[n:2 * n], w, gains[1])
+    return lag_acceleration(rd, rd_cmd, gains[0]), w_dot
+
+
+def prescribed_law(config: LagPlatformConfig) -> PrescribedLaw:
+    """The lag platform's acceleration for the PrescribedBase, with the Pade state w
+    (one per base axis) when it has a delay."""
+    config.validate()
+    gains = np.array([config.bandwidth, config.delay], dtype=float)
+    return PrescribedLaw(_prescribed_acceleration, gains, 1 if config.delay > 0 else 0)
 
 
 class _LagShell(AccelerationPlatformShell):
@@ -133,6 +151,7 @@ KIND = PlatformKind(
     config_type=LagPlatformConfig,
     add=add_lag_platform,
     # r_des is read by nothing: it is a structural zero mode, not a tracking error.
-    traits=PlatformTraits(linearizable=True, feeds_back_r_des=False),
+    traits=PlatformTraits(linearizable=True, feeds_back_r_des=False, observable=True),
     summary="rd follows rd_des through a low-pass of finite bandwidth, linearizable",
+    fast=prescribed_variant(prescribed_law),
 )

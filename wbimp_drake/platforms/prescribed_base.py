@@ -1,6 +1,6 @@
-"""The ideal and lag platforms as one float-only system: the base acceleration prescribed.
+"""A platform kind's float-only variant that prescribes the base acceleration.
 
-Both platform models of docs/architecture.md, section 3 choose the base force that
+The ideal and lag platforms of docs/architecture.md, section 3 choose the base force that
 gives the plant's base a commanded acceleration ``a`` exactly, and let the plant's
 forward dynamics find the rest. The simulation can skip that detour: with the base
 acceleration known, the upper body's accelerations follow from the joint-space
@@ -10,26 +10,45 @@ equations alone,
 
 which is what the plant computes from the platform's force, without the platform's
 and the plant's two extra solves. :class:`PrescribedBase` integrates the robot's
-state x = (positions, velocities) with xdot = (v, a, qdd); it is the fast
-simulation's stand-in for MultibodyPlant on these platforms (float only: the
-scalar-convertible IdealPlatform and LagPlatform stay for Linearize).
+state x = (positions, velocities) with xdot = (v, a, qdd), a from the kind's
+PrescribedLaw; a kind declares it as its FastVariant with ``prescribed_variant``
+(float only: the kind's scalar-convertible system stays for Linearize).
 """
+
+import functools
+import typing
 
 import numba
 import numpy as np
-from numba.extending import register_jitable
 
 from pydrake.common.value import AbstractValue
+from pydrake.geometry import SceneGraph
+from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
-from pydrake.systems.framework import BasicVector, ContinuousStateIndex, LeafSystem
+from pydrake.systems.framework import BasicVector, ContinuousStateIndex, DiagramBuilder, LeafSystem
+from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
-from wbimp_drake.common.errors import ConfigError
-from wbimp_drake.platforms.ideal import ideal_acceleration
-from wbimp_drake.platforms.lag import lag_acceleration, pade_delay
+from wbimp_drake.platforms.ports import BodyPorts, FastVariant
 from wbimp_drake.robot.couplings import active_torque_map, coupling_force_matrix, coupling_offset_force
+from wbimp_drake.robot.model import RobotPlants, add_robot
 from wbimp_drake.common.small_linalg import cholesky_factor, cholesky_solve_factor
 
-PRESCRIBED_PLATFORMS = ("ideal", "lag")
+
+class PrescribedLaw(typing.NamedTuple):
+    """A platform kind's base acceleration, as PrescribedBase integrates it.
+
+    Attributes:
+        acceleration: ``acceleration(r, rd, references, w, gains) -> (a, w')``, numba
+            compilable: the commanded base acceleration a and the derivative of the
+            platform's own state w, from the base's r and rd, the admittance's
+            references (r_des, rd_des, rdd_des) and ``gains``.
+        gains: the law's numbers (the kind's settings).
+        states_per_axis: the size of w per base axis (0 for none).
+    """
+
+    acceleration: typing.Callable
+    gains: np.ndarray
+    states_per_axis: int
 
 
 def supports_prescribed_base(plant, model):
@@ -98,39 +117,43 @@ def upper_body_force(E, tau_q, G, g0, x, coupled):
     return force
 
 
-# The platforms' own laws (platforms/ideal.py, platforms/lag.py), compiled from their source.
-_ideal_acceleration = register_jitable(ideal_acceleration)
-_lag_acceleration = register_jitable(lag_acceleration)
-_pade_delay = register_jitable(pade_delay)
+class PrescribedSettings(typing.NamedTuple):
+    """prescribed_derivatives' fixed arguments: the coupling map (E, G, g0, coupled:
+    robot/couplings.py), the joint damping d and the sizes (n_r, positions, plant state)."""
+
+    E: np.ndarray
+    G: np.ndarray
+    g0: np.ndarray
+    coupled: bool
+    damping: np.ndarray
+    num_base: int
+    num_positions: int
+    num_states: int
 
 
 @numba.njit(cache=True)
-def prescribed_derivatives(x, M, bias, gravity, push, tau_q, admittance, settings):
+def prescribed_derivatives(x, M, bias, gravity, push, tau_q, a, w_dot, settings):
     """xdot = (v, a, qdd, w') of PrescribedBase at x = (plant state, w), with h = C v -
     tau_g + d * v - J^T F_push from the plant's bias term, gravity forces and the
-    push's generalized force: a from the ideal platform's law (``gains`` = (kp, kd))
-    or the lag platform's (``gains`` = (bandwidth,), with the Pade state w after the
-    plant state when ``delay`` > 0). ``settings``: (E, G, g0, coupled, ideal, gains,
-    delay, d, (n_r, positions, plant state))."""
-    E, G, g0, coupled, ideal, gains, delay, damping, sizes = settings
-    nr, npos, n = sizes
-    r, rd = x[:nr], x[npos:npos + nr]
-    r_des, rd_des, rdd_des = admittance[:nr], admittance[nr:2 * nr], admittance[2 * nr:]
-    if ideal:
-        a = _ideal_acceleration(r, rd, r_des, rd_des, rdd_des, gains[0], gains[1])
-        w_dot = x[n:] * 0.0
-    else:
-        w_dot, rd_cmd = _pade_delay(rd_des, x[n:], delay)
-        a = _lag_acceleration(rd, rd_cmd, gains[0])
+    push's generalized force, a the base acceleration and w' the derivative of the
+    platform's state (a PrescribedLaw's)."""
+    nr, npos, n = settings.num_base, settings.num_positions, settings.num_states
     # h = C v - tau_g + d v - J^T F_push: the plant's M vdot + h = tau_applied, d v its damping.
-    h = bias - gravity + damping * x[npos:n] - push
-    qdd = upper_body_acceleration(M, h, upper_body_force(E, tau_q, G, g0, x[:n], coupled), a, nr)
+    h = bias - gravity + settings.damping * x[npos:n] - push
+    force = upper_body_force(settings.E, tau_q, settings.G, settings.g0, x[:n], settings.coupled)
+    qdd = upper_body_acceleration(M, h, force, a, nr)
     result = np.empty(x.size)
     result[:npos] = x[npos:n]
     result[npos:npos + nr] = a
     result[npos + nr:n] = qdd
     result[n:] = w_dot
     return result
+
+
+@functools.cache
+def compiled_law(acceleration):
+    """A PrescribedLaw's acceleration, compiled (once per function)."""
+    return numba.njit(cache=True)(acceleration)
 
 
 class RigidBodyTerms:
@@ -150,7 +173,7 @@ class RigidBodyTerms:
 
 
 class PrescribedBase(LeafSystem):
-    """The robot's dynamics with the base acceleration of the ideal or lag platform.
+    """The robot's dynamics with the base acceleration a platform kind's law prescribes.
 
     .. pydrake_system::
 
@@ -166,49 +189,37 @@ class PrescribedBase(LeafSystem):
     ``tau_q`` are the controlled joints' torques; the coupling mechanism's force
     G x + g0 (robot.couplings) is added here. ``admittance`` is (r_des, rd_des, rdd_des).
     ``push_force`` (N, world frame) acts at the TCP. ``state`` is the plant's
-    (positions, velocities), laid out as MultibodyPlant's; a lag platform with a delay
-    also integrates its Pade state w after them. ``rigid_body_terms`` is M, C v and
-    tau_g at the state (a RigidBodyTerms), computed once per state for the
-    derivatives, the kinetic energy and a controller sampled at that state.
-
-    For the simulation loop the system answers the few MultibodyPlant calls it makes
-    on a plant (``SetPositions``, ``GetPositionsAndVelocities``, ``EvalKineticEnergy``,
-    ``get_state_output_port``), on this system's own context.
+    (positions, velocities), laid out as MultibodyPlant's; a law with a state of
+    its own (the lag platform's Pade delay) integrates it after them.
+    ``rigid_body_terms`` is M, C v and tau_g at the state (a RigidBodyTerms),
+    computed once per state for the derivatives, the kinetic energy and a
+    controller sampled at that state.
 
     Args:
         robot_plants: the robot (RobotPlants); its merged plant (welded groups as one
             body, robot/merged_welds.py) does the dynamics.
-        platform: the scenario's PlatformConfig, kind "ideal" or "lag".
+        law: the platform kind's PrescribedLaw.
         pushed: whether ``push_force`` will be connected (else it is never read).
     """
 
-    def __init__(self, robot_plants, platform, pushed=False):
+    def __init__(self, robot_plants: RobotPlants, law: PrescribedLaw, pushed: bool = False):
         super().__init__()
-        if platform.kind not in PRESCRIBED_PLATFORMS:
-            raise ConfigError(f"platform.kind {platform.kind!r} has no prescribed base")
         model = robot_plants.model
         self._plant = robot_plants.merged_plant  # the same dynamics, fewer bodies
-        self._kind = platform.kind
         self._nr, self._npos, self._nv = model.num_base, model.num_positions, model.num_velocities
         self._n = model.num_states
         coupled = model.has_couplings()
-        settings = getattr(platform, platform.kind)
-        settings.validate()
-        if self._kind == "ideal":
-            gains, delay = np.array([settings.kp, settings.kd], dtype=float), 0.0
-        else:
-            gains, delay = np.array([settings.bandwidth], dtype=float), float(settings.delay)
-        # prescribed_derivatives' fixed arguments.
-        self._settings = (
+        self._acceleration = compiled_law(law.acceleration)
+        self._gains = np.asarray(law.gains, dtype=float)
+        self._settings = PrescribedSettings(
             active_torque_map(model),
             coupling_force_matrix(model) if coupled else np.zeros((0, self._n)),
             coupling_offset_force(model) if coupled else np.zeros(0), coupled,
-            self._kind == "ideal", gains, delay, joint_damping(self._plant),
-            (self._nr, self._npos, self._n),
+            joint_damping(self._plant), self._nr, self._npos, self._n,
         )
         self._pushed = bool(pushed)
         self._no_push = np.zeros(self._nv)
-        num_extra = self._nr if delay > 0 else 0
+        num_extra = int(law.states_per_axis) * self._nr
         tcp = self._plant.GetFrameByName(model.tcp_frame)
         self._tcp_body_frame = tcp.body().body_frame()
         self._p_BoTo_B = tcp.GetFixedPoseInBodyFrame().translation()
@@ -224,7 +235,7 @@ class PrescribedBase(LeafSystem):
         else:  # the continuous state is the plant state: copied in C++
             self._state = self.DeclareStateOutputPort("state", ContinuousStateIndex(0))
         # The plant context at the state lives in the terms' value, the output port's
-        # cache entry (STYLE.md), so that one Python call per state loads and reads it.
+        # cache entry, so that one Python call per state loads and reads it.
         self._terms = self.DeclareAbstractOutputPort(
             "rigid_body_terms",
             lambda: AbstractValue.Make(RigidBodyTerms(
@@ -247,16 +258,17 @@ class PrescribedBase(LeafSystem):
     def get_rigid_body_terms_output_port(self):
         return self._terms
 
-    # --- the plant calls of the simulation loop, on this system's context --------
+    # --- the state, as BodyPorts hands it out ---------------------------------------
 
-    def SetPositions(self, context, q):
+    def set_positions(self, context, q):
+        """Sets the robot's positions in this system's ``context``, velocities kept."""
         x = context.get_mutable_continuous_state_vector()
         x.SetFromVector(np.concatenate([np.asarray(q, dtype=float), x.CopyToVector()[self._npos :]]))
 
-    def GetPositionsAndVelocities(self, context):
+    def positions_and_velocities(self, context):
         return context.get_continuous_state_vector().CopyToVector()[: self._n]
 
-    def EvalKineticEnergy(self, context):
+    def kinetic_energy(self, context):
         # The plant's, from the kinematics the terms left in their plant context.
         return self._plant.EvalKineticEnergy(self._terms.Eval(context).plant_context)
 
@@ -288,6 +300,55 @@ class PrescribedBase(LeafSystem):
     def DoCalcTimeDerivatives(self, context, derivatives):
         terms = self._terms.Eval(context)  # with the state x it was computed at
         push = self._push_generalized_force(context) if self._pushed else self._no_push
+        x, nr, npos, n = terms.x, self._nr, self._npos, self._n
+        a, w_dot = self._acceleration(
+            x[:nr], x[npos:npos + nr], self._admittance.Eval(context), x[n:], self._gains)
         derivatives.SetFromVector(prescribed_derivatives(
-            terms.x, terms.M, terms.Cv, terms.g, push, self._tau_q.Eval(context),
-            self._admittance.Eval(context), self._settings))
+            x, terms.M, terms.Cv, terms.g, push, self._tau_q.Eval(context), a, w_dot,
+            self._settings))
+
+
+def add_prescribed_body(builder: DiagramBuilder, *, law: PrescribedLaw, robot_plants: RobotPlants,
+                        pushed: bool, visualized: bool) -> BodyPorts:
+    """Adds a PrescribedBase named "prescribed_base"; ``visualized``: with a SceneGraph
+    that shows its state through a plant of its own. Returns its BodyPorts."""
+    base = builder.AddNamedSystem("prescribed_base", PrescribedBase(robot_plants, law, pushed=pushed))
+    scene_graph = None
+    if visualized:
+        scene_graph = builder.AddNamedSystem("scene_graph", SceneGraph())
+        shown = MultibodyPlant(time_step=0.0)
+        shown.RegisterAsSourceForSceneGraph(scene_graph)
+        add_robot(shown, robot_plants.config)
+        shown.Finalize()
+        to_pose = builder.AddNamedSystem(
+            "robot_pose", MultibodyPositionToGeometryPose(shown, input_multibody_state=True))
+        builder.Connect(base.get_state_output_port(), to_pose.get_input_port())
+        builder.Connect(to_pose.get_output_port(), scene_graph.get_source_pose_port(shown.get_source_id()))
+    return BodyPorts(
+        system=base,
+        state=base.get_state_output_port(),
+        inputs={"tau_q": (base.get_tau_q_input_port(),),
+                "references": (base.get_admittance_input_port(),)},
+        tcp_force=("force_W", (base.get_push_force_input_port(),)),
+        set_positions=base.set_positions,
+        positions_and_velocities=base.positions_and_velocities,
+        kinetic_energy=base.kinetic_energy,
+        rigid_body_terms=base.get_rigid_body_terms_output_port(),
+        scene_graph=scene_graph,
+    )
+
+
+def _prescribed_unsupported(config, robot_plants):
+    return supports_prescribed_base(robot_plants.float_plant, robot_plants.model)
+
+
+def _add_prescribed(builder, *, law_of, config, robot_plants, pushed, visualized):
+    return add_prescribed_body(builder, law=law_of(config), robot_plants=robot_plants,
+                               pushed=pushed, visualized=visualized)
+
+
+def prescribed_variant(law_of: typing.Callable[..., PrescribedLaw]) -> FastVariant:
+    """The FastVariant of a kind whose base follows a commanded acceleration exactly:
+    the PrescribedBase with ``law_of(config)``, the kind's PrescribedLaw."""
+    return FastVariant(add=functools.partial(_add_prescribed, law_of=law_of),
+                       unsupported=_prescribed_unsupported)

@@ -2,11 +2,17 @@
 
 Adding a platform kind: write its module (a config dataclass with ``validate(field)``
 and ``describe()``, an ``add(builder, *, config, robot_plants, plant)`` returning
-PlatformPorts, and a ``KIND = PlatformKind(...)``), add it to ``_KINDS`` below and
-give PlatformConfig a field of its config type named as the kind.
+PlatformPorts, optionally a FastVariant, and a ``KIND = PlatformKind(...)`` whose
+traits say what the rest of the code asks about); then, here, give PlatformConfig a
+field of its config type named as the kind and put the kind in ``_KINDS``. Nothing
+else lists kinds: the loop builder, the stability analysis and the fast path read
+the registry. A kind defined elsewhere (a test, a study of one's own) is added with
+``register_platform_kind`` and its settings set on the PlatformConfig by name.
 """
 
 import dataclasses
+import functools
+import typing
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.platforms import ideal, lag
@@ -16,21 +22,41 @@ from wbimp_drake.platforms.disturbance_observer import (
 )
 from wbimp_drake.platforms.ideal import IdealPlatformConfig
 from wbimp_drake.platforms.lag import LagPlatformConfig
+from wbimp_drake.platforms.body import add_plant_body
+from wbimp_drake.platforms.ports import BodyPorts, PlatformKind, PlatformPorts
 from wbimp_drake.platforms.type12 import builder as type12
 from wbimp_drake.platforms.type12.config import Type12Config
+from wbimp_drake.robot.model import RobotPlants, add_robot
 
 _KINDS = {kind.name: kind for kind in (ideal.KIND, lag.KIND, type12.KIND)}
 
-# The values ``platform.kind`` takes, and those whose closed loop Linearize handles
-# (the stability study, pole maps).
+# The values ``platform.kind`` takes in the package, and those whose closed loop
+# Linearize handles (the stability study, pole maps); kinds_with() also sees kinds
+# registered later.
 PLATFORM_KINDS = tuple(_KINDS)
 LINEARIZABLE_KINDS = tuple(name for name, kind in _KINDS.items() if kind.traits.linearizable)
 
 
-def platform_kind(name, field="platform.kind"):
+def register_platform_kind(kind: PlatformKind) -> None:
+    """Adds a kind defined outside the package; its settings go on a PlatformConfig
+    as an attribute named as the kind (``setattr(config, kind.name, settings)``)."""
+    if kind.name in _KINDS and _KINDS[kind.name] is not kind:
+        raise ValueError(f"platform kind {kind.name!r} is registered already")
+    _KINDS[kind.name] = kind
+
+
+def kinds_with(trait: str) -> tuple[str, ...]:
+    """The registered kinds whose PlatformTraits have ``trait`` true ("linearizable",
+    "observable", ...), or, for "fast", that have a FastVariant."""
+    if trait == "fast":
+        return tuple(name for name, kind in _KINDS.items() if kind.fast is not None)
+    return tuple(name for name, kind in _KINDS.items() if getattr(kind.traits, trait))
+
+
+def platform_kind(name: str, field: str = "platform.kind") -> PlatformKind:
     """The registered PlatformKind ``name``; a ConfigError listing the kinds if none."""
     if name not in _KINDS:
-        raise ConfigError(f"{field} must be one of {', '.join(PLATFORM_KINDS)}, got {name!r}")
+        raise ConfigError(f"{field} must be one of {', '.join(_KINDS)}, got {name!r}")
     return _KINDS[name]
 
 
@@ -68,8 +94,11 @@ class PlatformConfig:
         return platform_kind(self.kind)
 
     def settings(self):
-        """The settings of the chosen kind (e.g. ``self.lag`` for kind "lag")."""
-        return getattr(self, self.registered().name)
+        """The settings of the chosen kind (e.g. ``self.lag`` for kind "lag"); for a kind
+        registered from outside without settings set here, its config's defaults."""
+        kind = self.registered()
+        settings = getattr(self, kind.name, None)
+        return kind.config_type() if settings is None else settings
 
     def describe(self):
         """E.g. "ideal platform" or "lag platform (20 rad/s, 0.1 s delay)"."""
@@ -80,16 +109,50 @@ class PlatformConfig:
     def validate(self):
         """Checks ``kind`` and every kind's settings (an override may switch kinds)."""
         self.registered()
-        for name in PLATFORM_KINDS:
-            getattr(self, name).validate(f"platform.{name}")
-        self.observer.validate("platform.observer", kind=self.kind)
+        for name in _KINDS:
+            if hasattr(self, name):
+                getattr(self, name).validate(f"platform.{name}")
+        self.observer.validate(
+            "platform.observer", kind=self.kind, observable_kinds=kinds_with("observable"))
+
+    def fast_unsupported(self, robot_plants: RobotPlants) -> typing.Optional[str]:
+        """None if the kind's FastVariant simulates this platform on ``robot_plants``,
+        else why not."""
+        kind = self.registered()
+        if kind.fast is None:
+            return f"platform.kind {self.kind!r}"
+        if self.observer.is_active():
+            return "platform.observer (the disturbance observer is in the Drake loop only)"
+        return kind.fast.unsupported(self.settings(), robot_plants)
 
 
-def add_platform(builder, *, config, robot_plants, plant):
+def add_platform(builder, *, config, robot_plants, plant) -> PlatformPorts:
     """Adds the platform ``config.kind`` with its settings; returns its PlatformPorts."""
     kind = config.registered()
     ports = kind.add(builder, config=config.settings(), robot_plants=robot_plants, plant=plant)
     if config.observer.is_active():
-        config.observer.validate("platform.observer", kind=config.kind)
+        config.observer.validate(
+            "platform.observer", kind=config.kind, observable_kinds=kinds_with("observable"))
         ports = add_disturbance_observer(builder, config=config.observer, platform=ports, plant=plant)
     return ports
+
+
+def add_platform_body(builder, *, config: PlatformConfig, robot_plants: RobotPlants, fast: bool = False,
+                      pushed: bool = False, visualized: bool = False) -> BodyPorts:
+    """The robot on the platform ``config.kind``: the kind's FastVariant with ``fast``
+    (where ``config.fast_unsupported`` says it applies), else the Diagram's plant with
+    the kind's scalar-convertible systems. ``pushed``: a force on the TCP is wired to
+    it; ``visualized``: it needs a SceneGraph (the plant has one anyway)."""
+    if fast:
+        return config.registered().fast.add(
+            builder, config=config.settings(), robot_plants=robot_plants, pushed=pushed,
+            visualized=visualized)
+    return add_plant_body(
+        builder, populate=functools.partial(add_robot, config=robot_plants.config),
+        platform=functools.partial(_add_platform_on, builder=builder, config=config,
+                                   robot_plants=robot_plants),
+        robot=robot_plants.model)
+
+
+def _add_platform_on(plant, *, builder, config, robot_plants):
+    return add_platform(builder, config=config, robot_plants=robot_plants, plant=plant)

@@ -3,7 +3,7 @@
 MultibodyPlant's recursions (mass matrix, inverse dynamics, kinematics) visit every
 body, welded to its parent or not: of Rollin' Justin's 23 bodies, 11 are the locked
 left arm, the head and the palm, welded to the torso or a hand (robot.locked_joints).
-The fast simulation (loop/fast_simulation.py) asks for M, C v and tau_g twice per step;
+The fast simulation (platforms/prescribed_base.py) asks for M, C v and tau_g twice per step;
 on a plant where every group of bodies welded together is one rigid body with their
 combined spatial inertia, the same quantities cost about 40% less and equal the
 original plant's to rounding (tests/test_merged_welds.py). Contacts and geometry are

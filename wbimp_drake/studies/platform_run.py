@@ -13,6 +13,7 @@ scenario.yaml, all together once complete.
 """
 
 import dataclasses
+import functools
 import json
 import math
 import time
@@ -25,11 +26,13 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
+from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, VectorLogSink
 
 from wbimp_drake.output import platform_plots
 from wbimp_drake.control.admittance import AdmittanceSystem
 from wbimp_drake.platforms.base_trajectories import BaseTrajectorySource
+from wbimp_drake.platforms.body import add_plant_body
+from wbimp_drake.platforms.ports import PlatformPorts
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.platforms.type12.builder import (
     PLATFORM_LENGTH, PLATFORM_WIDTH, add_type12_base_body, add_type12_platform)
@@ -48,9 +51,9 @@ class PlatformSystems:
     """What :func:`build_platform_simulation` put in its Diagram."""
 
     plant: MultibodyPlant
-    platform: object  # PlatformPorts
-    reference: object  # BaseTrajectorySource or AdmittanceSystem
-    loggers: dict
+    platform: PlatformPorts
+    reference: BaseTrajectorySource | AdmittanceSystem
+    loggers: dict[str, VectorLogSink]
 
 
 @dataclasses.dataclass
@@ -101,10 +104,9 @@ def build_platform_simulation(scenario):
     _require_platform_study(scenario)
     trajectory = scenario.base_trajectory
     builder = DiagramBuilder()
-    plant = builder.AddNamedSystem("plant", MultibodyPlant(time_step=0.0))
-    add_type12_base_body(plant)
-    plant.Finalize()
-    ports = add_type12_platform(builder, config=scenario.platform.type12, plant=plant)
+    body = add_plant_body(builder, populate=add_type12_base_body, platform=functools.partial(
+        _add_platform, builder=builder, config=scenario.platform.type12))
+    plant, ports = body.plant, body.platform
 
     if trajectory.kind == "admittance":
         reference = builder.AddNamedSystem(
@@ -120,8 +122,6 @@ def build_platform_simulation(scenario):
     builder.Connect(reference.get_r_des_output_port(), ports.r_des)
     builder.Connect(reference.get_rd_des_output_port(), ports.rd_des)
     builder.Connect(reference.get_rdd_des_output_port(), ports.rdd_des)
-    builder.Connect(plant.get_state_output_port(), ports.plant_state)
-    builder.Connect(ports.f_r, plant.get_applied_generalized_force_input_port())
 
     period = scenario.simulation.log_period
     outputs = {
@@ -141,6 +141,10 @@ def build_platform_simulation(scenario):
     diagram = builder.Build()
     diagram.set_name("type12_platform_simulation")
     return diagram, PlatformSystems(plant, ports, reference, loggers)
+
+
+def _add_platform(plant, *, builder, config):
+    return add_type12_platform(builder, config=config, plant=plant)
 
 
 def simulate_platform(scenario):

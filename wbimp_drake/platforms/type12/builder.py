@@ -5,6 +5,8 @@ and the platform kind ``type12`` of the registry (simulated only: the feedback
 linearization is singular at rest, so the loop is not linearized).
 """
 
+import functools
+
 import numpy as np
 
 from pydrake.multibody.plant import MultibodyPlant
@@ -13,8 +15,11 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import MatrixGain
 
 from wbimp_drake.common.errors import ConfigError
-from wbimp_drake.platforms.ports import PlatformKind, PlatformPorts, PlatformTraits
+from wbimp_drake.robot.model import add_robot
+from wbimp_drake.platforms.body import add_plant_body
+from wbimp_drake.platforms.ports import BodyPorts, FastVariant, PlatformKind, PlatformPorts, PlatformTraits
 from wbimp_drake.platforms.type12.config import Type12Config
+from wbimp_drake.platforms.type12.fast_platform import FastType12Platform
 from wbimp_drake.platforms.type12.kinematics import WheelTwistEstimator
 from wbimp_drake.platforms.type12.systems import (
     BaseVelocityServo,
@@ -30,7 +35,7 @@ PLATFORM_LENGTH = 0.79
 PLATFORM_WIDTH = 0.45
 PLATFORM_HEIGHT = 0.4
 
-TRAITS = PlatformTraits(linearizable=False, feeds_back_r_des=True)
+TRAITS = PlatformTraits(linearizable=False, feeds_back_r_des=True, observable=True)
 
 
 def add_type12_platform(builder: DiagramBuilder, *, config: Type12Config,
@@ -67,9 +72,7 @@ def add_type12_platform(builder: DiagramBuilder, *, config: Type12Config,
             f"add_type12_platform needs a plant with a planar base joint first, got "
             f"{num_positions} positions and {num_velocities} velocities")
 
-    # M_rr's diagonal (total mass twice, yaw inertia) does not depend on theta.
-    mass_matrix = plant.CalcMassMatrix(plant.CreateDefaultContext())
-    servo_damping = config.servo_bandwidth * np.diag(mass_matrix)[0:3]
+    servo_damping = _servo_damping(config, plant)
     selection = np.zeros((6, num_positions + num_velocities))
     selection[0:3, 0:3] = np.eye(3)
     selection[3:6, num_positions:num_positions + 3] = np.eye(3)
@@ -85,6 +88,11 @@ def add_type12_platform(builder: DiagramBuilder, *, config: Type12Config,
         builder.AddNamedSystem(f"{name}_{names.get(key, key)}", system)
     _connect(builder, **systems)
     return _ports(**systems)
+
+
+def _servo_damping(config, plant):
+    # M_rr's diagonal (total mass twice, yaw inertia) does not depend on theta.
+    return config.servo_bandwidth * np.diag(plant.CalcMassMatrix(plant.CreateDefaultContext()))[0:3]
 
 
 def _connect(builder, *, base_state_selector, controller, wheel_loops, twist_estimator,
@@ -167,15 +175,40 @@ def add_type12_base_body(plant: MultibodyPlant, *, name: str = "platform",
                                       body.body_frame()))
 
 
+def _planar_base_problem(robot_plants):
+    """None if the whole-body loop's robot stands on a PlanarJoint, else why not."""
+    base = robot_plants.config.base_joints
+    if len(base) != 1 or not isinstance(robot_plants.float_plant.GetJointByName(base[0]), PlanarJoint):
+        return (f"platform.kind 'type12' needs a planar base: robot.base_joints must be one "
+                f"PlanarJoint, got {base!r}")
+    return None
+
+
 def add_type12_for_loop(builder, *, config, robot_plants, plant):
     """The registry's ``add``: the whole-body loop's robot must stand on a PlanarJoint."""
-    base = robot_plants.config.base_joints
-    if len(base) != 1 or not isinstance(plant.GetJointByName(base[0]), PlanarJoint):
-        raise ConfigError(
-            f"platform.kind 'type12' needs a planar base: robot.base_joints must be one "
-            f"PlanarJoint, got {base!r}"
-        )
+    problem = _planar_base_problem(robot_plants)
+    if problem:
+        raise ConfigError(problem)
     return add_type12_platform(builder, config=config, plant=plant)
+
+
+def _fast_platform(plant, *, builder, config):
+    system = builder.AddNamedSystem("type12_platform", FastType12Platform(
+        config, plant.num_positions(), _servo_damping(config, plant)))
+    return PlatformPorts(
+        kind="type12", traits=TRAITS, system=system,
+        plant_state=system.get_plant_state_input_port(), f_r=system.get_f_r_output_port(),
+        inputs={"references": system.get_admittance_input_port()})
+
+
+def add_fast_type12_body(builder, *, config, robot_plants, pushed, visualized) -> BodyPorts:
+    """The fast variant: the plant, its platform's velocity law, wheel loops and base
+    servo in one FastType12Platform."""
+    config.validate()
+    return add_plant_body(
+        builder, populate=functools.partial(add_robot, config=robot_plants.config),
+        platform=functools.partial(_fast_platform, builder=builder, config=config),
+        robot=robot_plants.model)
 
 
 KIND = PlatformKind(
@@ -184,4 +217,6 @@ KIND = PlatformKind(
     add=add_type12_for_loop,
     traits=TRAITS,
     summary="wheels, feedback linearization and wheel loops; simulated only",
+    fast=FastVariant(add=add_fast_type12_body,
+                     unsupported=lambda config, robot_plants: _planar_base_problem(robot_plants)),
 )
