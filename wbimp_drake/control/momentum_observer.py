@@ -158,7 +158,7 @@ MomentumObserver = MomentumObserver_[None]
 class BasePushConfig(PushConfig):
     """A force on the base body at its origin, ramped in and out like the TCP push."""
 
-    def validate(self, field="base_push"):
+    def validate(self, field: str = "base_push") -> None:
         try:
             super().validate()
         except ConfigError as error:
@@ -207,10 +207,10 @@ class MomentumObserverConfig:
 
     gain: float = 0.0
 
-    def is_active(self):
+    def is_active(self) -> bool:
         return self.gain > 0
 
-    def validate(self, field="momentum_observer"):
+    def validate(self, field: str = "momentum_observer") -> None:
         require_nonnegative(self.gain, f"{field}.gain")
 
 

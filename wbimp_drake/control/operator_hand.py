@@ -47,7 +47,7 @@ class OperatorHandConfig:
     move: float = 0.5
     hold: float = 0.5
 
-    def validate(self):
+    def validate(self) -> None:
         require_nonnegative(self.stiffness, "operator_hand.stiffness")
         require_nonnegative(self.damping, "operator_hand.damping")
         require_finite_vector(self.displacement, "operator_hand.displacement", size=3)
@@ -60,14 +60,14 @@ class OperatorHandConfig:
                 "a hand without a grip"
             )
 
-    def is_active(self):
+    def is_active(self) -> bool:
         return self.stiffness > 0
 
-    def release_time(self):
+    def release_time(self) -> float:
         """When the hand lets go (s)."""
         return self.start + self.move + self.hold
 
-    def hand_point(self, time, anchor):
+    def hand_point(self, time: float, anchor) -> tuple[np.ndarray, np.ndarray]:
         """(p_hand, v_hand) at ``time`` for a grip at ``anchor`` (m, m/s, world)."""
         displacement = np.asarray(self.displacement, dtype=float)
         phase = (time - self.start) / self.move
@@ -77,7 +77,7 @@ class OperatorHandConfig:
             rate = 30.0 * phase * phase * (1.0 - phase) * (1.0 - phase) / self.move
         return np.asarray(anchor, float) + minimum_jerk(phase) * displacement, rate * displacement
 
-    def force_at(self, time, anchor, p_WT, v_WT):
+    def force_at(self, time: float, anchor, p_WT, v_WT) -> np.ndarray:
         """The hand's force on the TCP (N, world); zero before the grip and after the release."""
         if not self.is_active() or time < self.start or time >= self.release_time():
             return np.zeros(3)
@@ -106,7 +106,7 @@ class OperatorHand(PointForce):
         anchor: where the hand grips the TCP (m, world): its start position.
     """
 
-    def __init__(self, plant, tcp_frame, config, anchor):
+    def __init__(self, plant, tcp_frame: str, config: OperatorHandConfig, anchor):
         super().__init__()
         self._plant = plant
         self._frame = plant.GetFrameByName(tcp_frame)
@@ -151,7 +151,7 @@ class OperatorHand(PointForce):
         v_WT = self._frame.CalcSpatialVelocityInWorld(plant_context).translational()
         value.set_value(self._config.force_at(time, self._anchor, p_WT, v_WT))
 
-    def is_gripping(self, time):
+    def is_gripping(self, time: float) -> bool:
         return self._config.start <= time < self._config.release_time()
 
     def _force(self, context):

@@ -32,12 +32,12 @@ class TcpMotionConfig:
     start: float = 0.5
     duration: float = 0.0
 
-    def validate(self):
+    def validate(self) -> None:
         require_finite_vector(self.displacement, "tcp_motion.displacement", size=3)
         require_nonnegative(self.start, "tcp_motion.start")
         require_nonnegative(self.duration, "tcp_motion.duration")
 
-    def is_active(self):
+    def is_active(self) -> bool:
         return self.duration > 0 and np.any(np.asarray(self.displacement) != 0)
 
 
@@ -45,7 +45,7 @@ class TcpMotionConfig:
 MINIMUM_JERK_COEFFICIENTS = (0.0, 0.0, 0.0, 10.0, -15.0, 6.0)
 
 
-def minimum_jerk(phase):
+def minimum_jerk(phase: float) -> float:
     """s(0) = 0, s(1) = 1 with zero velocity and acceleration at both ends."""
     phase = min(max(phase, 0.0), 1.0)
     return phase**3 * (10.0 - 15.0 * phase + 6.0 * phase**2)
@@ -141,7 +141,7 @@ class PushConfig:
     duration: float = 0.0
     ramp: float = 0.1
 
-    def validate(self):
+    def validate(self) -> None:
         require_finite_vector(self.force, "push.force", size=3)
         require_nonnegative(self.start, "push.start")
         require_nonnegative(self.duration, "push.duration")
@@ -153,10 +153,10 @@ class PushConfig:
                 f"got {self.ramp}"
             )
 
-    def is_active(self):
+    def is_active(self) -> bool:
         return self.duration > 0 and np.any(np.asarray(self.force) != 0)
 
-    def force_at(self, time):
+    def force_at(self, time: float) -> np.ndarray:
         """The push force at ``time`` (N, world frame)."""
         local = time - self.start
         if local <= 0 or local >= self.duration or not self.is_active():  # cheap tests first

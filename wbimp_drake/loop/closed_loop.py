@@ -8,7 +8,7 @@ variant (the simulation's fast path), which ``fast_unsupported`` says applies.
 import dataclasses
 import typing
 
-from pydrake.systems.framework import Diagram, DiagramBuilder, OutputPort, System
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder, OutputPort, System
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.control.loop_parts import (
@@ -90,22 +90,22 @@ class ClosedLoop:
     systems: ClosedLoopSystems
 
     @property
-    def plant(self):
+    def plant(self) -> typing.Optional[System]:
         return self.systems.plant
 
     @property
-    def admittance(self):
+    def admittance(self) -> System:
         return self.systems.admittance
 
     @property
-    def controller(self):
+    def controller(self) -> System:
         return self.systems.controller
 
     @property
-    def robot(self):
+    def robot(self) -> RobotModel:
         return self.systems.robot
 
-    def create_context(self):
+    def create_context(self) -> Context:
         """A context at rest at the closed loop's equilibrium nearest the nominal posture."""
         context = self.diagram.CreateDefaultContext()
         plant_context = self.plant.GetMyMutableContextFromRoot(context)
@@ -113,7 +113,7 @@ class ClosedLoop:
         settle_to_equilibrium(self, context)
         return context
 
-    def state_layout(self, context):
+    def state_layout(self, context: Context) -> StateLayout:
         """Offsets of each part of the Diagram's continuous state (see StateLayout)."""
         return StateLayout.of(self, context)
 

@@ -3,13 +3,15 @@
 import numpy as np
 import scipy.optimize
 
+from pydrake.systems.framework import Context
+
 from wbimp_drake.common.errors import ConfigError
 
 # Largest |xdot| accepted as "at rest" (units of the state derivatives).
 EQUILIBRIUM_TOLERANCE = 1e-9
 
 
-def settle_to_equilibrium(loop, context):
+def settle_to_equilibrium(loop, context: Context) -> Context:
     """Moves the positions (r_des with r) to where the closed loop is at rest.
 
     The nominal posture is one when the controller balances gravity exactly and

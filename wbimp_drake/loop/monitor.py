@@ -1,9 +1,11 @@
 """One Simulator monitor for every simulation: stop checks and observers, per step, and
 the whole-body run's divergence check (a non-finite state, a torque or energy bound)."""
 
+import typing
+
 import numpy as np
 
-from pydrake.systems.framework import EventStatus
+from pydrake.systems.framework import Context, EventStatus, OutputPort
 
 # What a monitor returns at every step the run goes on (the simulator copies it).
 _DID_NOTHING = EventStatus.DidNothing()
@@ -40,11 +42,11 @@ class RunMonitor:
         return _DID_NOTHING
 
     @property
-    def stopped(self):
+    def stopped(self) -> bool:
         return bool(self.because)
 
 
-def port_value(port, root_context):
+def port_value(port: OutputPort, root_context: Context):
     """The value of an output port, evaluated in its system's part of the root context."""
     return port.Eval(port.get_system().GetMyContextFromRoot(root_context))
 
@@ -52,14 +54,14 @@ def port_value(port, root_context):
 TORQUE_LIMIT_STOP = " reached its torque limit"  # a torque-limit stop's reason, after the joint
 
 
-def torque_limit_joint(because):
+def torque_limit_joint(because: str) -> typing.Optional[str]:
     """The joint named by a divergence_check reason of a torque-limit stop, or None."""
     if because and because.endswith(TORQUE_LIMIT_STOP):
         return because[: -len(TORQUE_LIMIT_STOP)]
     return None
 
 
-def divergence_check(systems, config):
+def divergence_check(systems, config) -> typing.Callable[[Context], str]:
     """A RunMonitor check: the reason the whole-body run must stop here, or ""."""
     tau_q_port = systems.tau_q
     limits = systems.robot.torque_limits * (1.0 - 1e-9)

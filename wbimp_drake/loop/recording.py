@@ -6,7 +6,10 @@ recording): here it never publishes by itself, and a RunMonitor observer
 (``RecordingFrames``) publishes it at the end of a step, about every 1/30 s.
 """
 
-from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role
+import typing
+
+from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role, SceneGraph
+from pydrake.systems.framework import DiagramBuilder
 
 # Meshcat's frame period (s), before recording_period rounds it to the step.
 VISUALIZER_PERIOD = 1 / 30
@@ -14,7 +17,8 @@ VISUALIZER_PERIOD = 1 / 30
 NEVER = 1e12
 
 
-def add_visualizer(builder, scene_graph, meshcat):
+def add_visualizer(builder: DiagramBuilder, scene_graph: typing.Optional[SceneGraph],
+                   meshcat: typing.Optional[Meshcat]) -> typing.Optional[MeshcatVisualizer]:
     """A MeshcatVisualizer for a recording (None without a meshcat), published by
     ``RecordingFrames`` only.
 
@@ -28,7 +32,7 @@ def add_visualizer(builder, scene_graph, meshcat):
     return MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, params)
 
 
-def recording_period(config):
+def recording_period(config) -> float:
     """About VISUALIZER_PERIOD, a whole multiple of the control period (of the log
     period when the controller runs continuously), so frames land on step ends."""
     base = config.control_period if config.control_period > 0 else config.log_period

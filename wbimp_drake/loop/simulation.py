@@ -3,6 +3,7 @@
 import copy
 import dataclasses
 import time
+import typing
 
 import numpy as np
 
@@ -12,23 +13,24 @@ from pydrake.systems.analysis import (
     Simulator,
     SimulatorConfig,
 )
-from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import LogVectorOutput
+from pydrake.geometry import Meshcat, MeshcatVisualizer
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder, System
+from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 
-from wbimp_drake.loop.closed_loop import add_closed_loop, fast_unsupported
+from wbimp_drake.loop.closed_loop import ClosedLoopSystems, add_closed_loop, fast_unsupported
 from wbimp_drake.common import jit_cache
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.interrupts import deferred_interrupt
 from wbimp_drake.robot.model import RobotPlants, vertical_reach
 from wbimp_drake.control.momentum_observer import add_base_push
 from wbimp_drake.control.operator_hand import add_tcp_force
-from wbimp_drake.control.tcp_commands import add_tcp_command
+from wbimp_drake.control.tcp_commands import TcpMotionConfig, add_tcp_command
 from wbimp_drake.common.validation import require_nonnegative, require_positive
 from wbimp_drake.loop.monitor import RunMonitor, divergence_check
 from wbimp_drake.loop.recording import RecordingFrames, add_visualizer, recording_period
 
 
-def same_fields(a, b):
+def same_fields(a, b) -> bool:
     """Dataclass equality that compares a SimulatorConfig field by its values."""
     if type(a) is not type(b):
         return NotImplemented
@@ -40,7 +42,7 @@ def same_fields(a, b):
     )
 
 
-def default_simulator_config():
+def default_simulator_config() -> SimulatorConfig:
     """RK2 in fixed steps (of simulation.control_period, see SimulationConfig)."""
     return SimulatorConfig(
         integration_scheme="runge_kutta2", max_step_size=0.01, accuracy=1e-5,
@@ -82,13 +84,13 @@ class SimulationConfig:
 
     __eq__ = same_fields  # SimulatorConfig compares by identity
 
-    def max_step_size(self):
+    def max_step_size(self) -> float:
         """The integrator's largest step: simulator.max_step_size, and at most the
         control period when the controller is sampled."""
         step = self.simulator.max_step_size
         return min(step, self.control_period) if self.control_period > 0 else step
 
-    def validate(self):
+    def validate(self) -> None:
         require_positive(self.duration, "simulation.duration")
         require_nonnegative(self.control_period, "simulation.control_period")
         require_positive(self.log_period, "simulation.log_period")
@@ -113,7 +115,7 @@ class SimulationConfig:
 FIXED_STEP_SCHEMES = ("explicit_euler", "runge_kutta2", "semi_explicit_euler")
 
 
-def validate_simulator(config, field):
+def validate_simulator(config: SimulatorConfig, field: str) -> None:
     """Checks a SimulatorConfig: a scheme Drake knows, a step and accuracy > 0."""
     schemes = GetIntegrationSchemes()
     if config.integration_scheme not in schemes:
@@ -151,14 +153,14 @@ class SimulationLog:
     # float-only variants) or "drake" (common/jit_cache.py says when and why).
     path: str = ""
 
-    def arrays(self):
+    def arrays(self) -> dict[str, np.ndarray]:
         return {
             field.name: np.asarray(getattr(self, field.name))
             for field in dataclasses.fields(self) if field.name != "path"
         }
 
 
-def check_workspace(robot_plants, start_pose, tcp_motion):
+def check_workspace(robot_plants: RobotPlants, start_pose, tcp_motion: TcpMotionConfig) -> None:
     """Refuses a TCP target path that leaves the robot's vertical reach or the floor."""
     if not tcp_motion.is_active():
         return
@@ -171,7 +173,9 @@ def check_workspace(robot_plants, start_pose, tcp_motion):
         )
 
 
-def build_simulation(scenario, *, meshcat=None, fast=True):
+def build_simulation(scenario, *, meshcat: typing.Optional[Meshcat] = None, fast: bool = True,
+                     ) -> tuple[Diagram, ClosedLoopSystems, dict[str, VectorLogSink],
+                            typing.Optional[MeshcatVisualizer]]:
     """The closed loop with its references, push and loggers, ready to simulate.
 
     Returns (diagram, ClosedLoopSystems, loggers, visualizer). ``fast``: the sections'
@@ -202,7 +206,9 @@ def build_simulation(scenario, *, meshcat=None, fast=True):
     return diagram, systems, loggers, visualizer
 
 
-def add_loggers(builder, period, systems, trajectory, push=None, base_push=None):
+def add_loggers(builder: DiagramBuilder, period: float, systems: ClosedLoopSystems, trajectory: System,
+                push: typing.Optional[System] = None, base_push: typing.Optional[System] = None,
+                ) -> dict[str, VectorLogSink]:
     """The loggers simulate() reads, every ``period`` (s), by signal."""
     outputs = systems.admittance_ports.outputs
     ports = {"state": systems.body.state, "r_des": outputs["r_des"], "rd_des": outputs["rd_des"],
@@ -217,7 +223,8 @@ def add_loggers(builder, period, systems, trajectory, push=None, base_push=None)
     return {name: LogVectorOutput(port, builder, period) for name, port in ports.items()}
 
 
-def simulate(scenario, *, meshcat=None, show_progress=False, fast=True):
+def simulate(scenario, *, meshcat: typing.Optional[Meshcat] = None, show_progress: bool = False,
+             fast: bool = True) -> SimulationLog:
     """Runs the scenario's simulation; a diverging run stops cleanly at a limit.
 
     Returns a SimulationLog. With a Meshcat, the run is recorded for StaticHtml().
@@ -273,7 +280,7 @@ def simulate(scenario, *, meshcat=None, show_progress=False, fast=True):
     )
 
 
-def log_final_sample(loggers, root_context):
+def log_final_sample(loggers: dict[str, VectorLogSink], root_context: Context) -> None:
     """Logs the final time when the periodic samples missed it (a log_period that does
     not divide the duration, or a stop between samples), if the state there is finite."""
     state = loggers["state"]
@@ -286,7 +293,7 @@ def log_final_sample(loggers, root_context):
         logger.ForcedPublish(logger.GetMyContextFromRoot(root_context))
 
 
-def apply_simulator_config(simulator, config, max_step_size):
+def apply_simulator_config(simulator: Simulator, config: SimulatorConfig, max_step_size: float) -> None:
     """ApplySimulatorConfig with the integrator's step capped at ``max_step_size``."""
     config = copy.copy(config)
     config.max_step_size = max_step_size

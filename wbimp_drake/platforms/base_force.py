@@ -16,10 +16,10 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import inv
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce_, MultibodyPlant_
 from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces_
-from pydrake.systems.framework import LeafSystem_, ValueProducer
+from pydrake.systems.framework import DiagramBuilder, LeafSystem_, System, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from wbimp_drake.platforms.ports import LOOP_SIGNALS, PlatformPorts
+from wbimp_drake.platforms.ports import LOOP_SIGNALS, PlatformKind, PlatformPorts
 
 
 def external_generalized_force(plant, plant_context, forces):
@@ -169,7 +169,7 @@ class AccelerationPlatformShell:
         )
 
 
-def define_acceleration_platform(name, shell):
+def define_acceleration_platform(name: str, shell: type) -> TemplateSystem:
     """The TemplateSystem ``name`` (float, AutoDiffXd) whose systems are ``shell``'s.
 
     ``shell`` subclasses AccelerationPlatformShell and has ``_build(T,
@@ -193,7 +193,8 @@ def define_acceleration_platform(name, shell):
     return TemplateSystem.define(name, scope=sys.modules[shell.__module__])(instantiate)
 
 
-def add_acceleration_platform(builder, *, kind, system):
+def add_acceleration_platform(builder: DiagramBuilder, *, kind: PlatformKind,
+                              system: System) -> PlatformPorts:
     """Adds ``system`` named "<kind>_platform"; returns its PlatformPorts.
 
     The loop signals it reads are those of LOOP_SIGNALS it has an input port for.

@@ -23,11 +23,13 @@ that is the classic equivalence). As g -> infinity, rd -> rd_cmd: the ideal plat
 import dataclasses
 import typing
 
-from pydrake.systems.framework import BasicVector_, LeafSystem_
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.framework import BasicVector_, DiagramBuilder, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.validation import require_nonnegative
+from wbimp_drake.platforms.ports import PlatformPorts
 
 @dataclasses.dataclass
 class DisturbanceObserverConfig:
@@ -39,10 +41,10 @@ class DisturbanceObserverConfig:
 
     bandwidth: float = 0.0
 
-    def is_active(self):
+    def is_active(self) -> bool:
         return self.bandwidth > 0
 
-    def describe(self):
+    def describe(self) -> str:
         """E.g. "observer 50 rad/s"; "" without an observer."""
         return f"observer {self.bandwidth:g} rad/s" if self.is_active() else ""
 
@@ -153,7 +155,8 @@ def DisturbanceObserver_(T):
 DisturbanceObserver = DisturbanceObserver_[None]
 
 
-def add_disturbance_observer(builder, *, config, platform, plant):
+def add_disturbance_observer(builder: DiagramBuilder, *, config: DisturbanceObserverConfig,
+                             platform: PlatformPorts, plant: MultibodyPlant) -> PlatformPorts:
     """Puts a DisturbanceObserver in front of ``platform``'s rd_des input.
 
     ``platform`` is the PlatformPorts of an observable kind (PlatformTraits); the

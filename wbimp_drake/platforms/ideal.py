@@ -5,7 +5,8 @@ import dataclasses
 import numpy as np
 from numba.extending import register_jitable
 
-from pydrake.systems.framework import BasicVector_
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.framework import BasicVector_, DiagramBuilder
 
 from wbimp_drake.common.validation import require_positive
 from wbimp_drake.platforms.base_force import (
@@ -13,8 +14,9 @@ from wbimp_drake.platforms.base_force import (
     add_acceleration_platform,
     define_acceleration_platform,
 )
-from wbimp_drake.platforms.ports import PlatformKind, PlatformTraits
+from wbimp_drake.platforms.ports import PlatformKind, PlatformPorts, PlatformTraits
 from wbimp_drake.platforms.prescribed_base import PrescribedLaw, prescribed_variant
+from wbimp_drake.robot.model import RobotPlants
 
 
 @dataclasses.dataclass
@@ -31,14 +33,14 @@ class IdealPlatformConfig:
     kp: float = 400.0
     kd: float = 50.0
 
-    def describe(self):
+    def describe(self) -> str:
         return ""
 
-    def validate(self, field="platform.ideal"):
+    def validate(self, field: str = "platform.ideal") -> None:
         require_positive(self.kp, f"{field}.kp")
         require_positive(self.kd, f"{field}.kd")
 
-    def tracking_poles(self):
+    def tracking_poles(self) -> np.ndarray:
         """The two roots of s^2 + kd s + kp."""
         return np.roots([1.0, self.kd, self.kp])
 
@@ -136,7 +138,8 @@ IdealPlatform_ = define_acceleration_platform("IdealPlatform_", _IdealShell)
 IdealPlatform = IdealPlatform_[None]
 
 
-def add_ideal_platform(builder, *, config, robot_plants, plant):
+def add_ideal_platform(builder: DiagramBuilder, *, config: IdealPlatformConfig, robot_plants: RobotPlants,
+                       plant: MultibodyPlant) -> PlatformPorts:
     """Adds a IdealPlatform named "ideal_platform"; returns its PlatformPorts."""
     return add_acceleration_platform(builder, kind=KIND, system=IdealPlatform(robot_plants, config))
 

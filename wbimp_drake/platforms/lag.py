@@ -5,7 +5,8 @@ import dataclasses
 import numpy as np
 from numba.extending import register_jitable
 
-from pydrake.systems.framework import BasicVector_
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.framework import BasicVector_, Context, DiagramBuilder
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.validation import require_positive
@@ -14,8 +15,9 @@ from wbimp_drake.platforms.base_force import (
     add_acceleration_platform,
     define_acceleration_platform,
 )
-from wbimp_drake.platforms.ports import PlatformKind, PlatformTraits
+from wbimp_drake.platforms.ports import PlatformKind, PlatformPorts, PlatformTraits
 from wbimp_drake.platforms.prescribed_base import PrescribedLaw, prescribed_variant
+from wbimp_drake.robot.model import RobotPlants
 
 
 @dataclasses.dataclass
@@ -36,11 +38,11 @@ class LagPlatformConfig:
     bandwidth: float = 20.0
     delay: float = 0.0
 
-    def describe(self):
+    def describe(self) -> str:
         """E.g. "20 rad/s, 0.1 s delay"."""
         return f"{self.bandwidth:g} rad/s" + (f", {self.delay:g} s delay" if self.delay else "")
 
-    def validate(self, field="platform.lag"):
+    def validate(self, field: str = "platform.lag") -> None:
         require_positive(self.bandwidth, f"{field}.bandwidth")
         if not (self.delay >= 0 and np.isfinite(self.delay)):
             raise ConfigError(f"{field}.delay must be >= 0, got {self.delay}")
@@ -119,7 +121,7 @@ class _LagShell(AccelerationPlatformShell):
     def get_rd_des_input_port(self):
         return self._rd_des
 
-    def set_bandwidth(self, context, bandwidth):
+    def set_bandwidth(self, context: Context, bandwidth: float) -> None:
         bandwidth = require_positive(bandwidth, "platform.lag.bandwidth")
         context.get_mutable_numeric_parameter(self._bandwidth_index).SetFromVector([bandwidth])
 
@@ -141,7 +143,8 @@ LagPlatform_ = define_acceleration_platform("LagPlatform_", _LagShell)
 LagPlatform = LagPlatform_[None]
 
 
-def add_lag_platform(builder, *, config, robot_plants, plant):
+def add_lag_platform(builder: DiagramBuilder, *, config: LagPlatformConfig, robot_plants: RobotPlants,
+                     plant: MultibodyPlant) -> PlatformPorts:
     """Adds a LagPlatform named "lag_platform"; returns its PlatformPorts."""
     return add_acceleration_platform(builder, kind=KIND, system=LagPlatform(robot_plants, config))
 

@@ -25,12 +25,12 @@ from pydrake.common.value import AbstractValue
 from pydrake.geometry import SceneGraph
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
-from pydrake.systems.framework import BasicVector, ContinuousStateIndex, DiagramBuilder, LeafSystem
+from pydrake.systems.framework import BasicVector, ContinuousStateIndex, Context, DiagramBuilder, LeafSystem
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
 from wbimp_drake.platforms.ports import BodyPorts, FastVariant
 from wbimp_drake.robot.couplings import active_torque_map, coupling_force_matrix, coupling_offset_force
-from wbimp_drake.robot.model import RobotPlants, add_robot
+from wbimp_drake.robot.model import RobotModel, RobotPlants, add_robot
 from wbimp_drake.common.small_linalg import cholesky_factor, cholesky_solve_factor
 
 
@@ -51,7 +51,7 @@ class PrescribedLaw(typing.NamedTuple):
     states_per_axis: int
 
 
-def supports_prescribed_base(plant, model):
+def supports_prescribed_base(plant: MultibodyPlant, model: RobotModel) -> typing.Optional[str]:
     """None if PrescribedBase can stand in for ``plant``, else the reason why not:
     it integrates qdot = v (describe_robot already refuses quaternion joints)."""
     context = plant.CreateDefaultContext()
@@ -62,7 +62,7 @@ def supports_prescribed_base(plant, model):
     return None
 
 
-def joint_damping(plant):
+def joint_damping(plant: MultibodyPlant) -> np.ndarray:
     """d with -d * v the plant's joint damping force (URDF ``<dynamics damping>``)."""
     d = np.zeros(plant.num_velocities())
     for index in plant.GetJointIndices():
@@ -151,7 +151,7 @@ def prescribed_derivatives(x, M, bias, gravity, push, tau_q, a, w_dot, settings)
 
 
 @functools.cache
-def compiled_law(acceleration):
+def compiled_law(acceleration: typing.Callable) -> typing.Callable:
     """A PrescribedLaw's acceleration, compiled (once per function)."""
     return numba.njit(cache=True)(acceleration)
 
@@ -260,15 +260,15 @@ class PrescribedBase(LeafSystem):
 
     # --- the state, as BodyPorts hands it out ---------------------------------------
 
-    def set_positions(self, context, q):
+    def set_positions(self, context: Context, q) -> None:
         """Sets the robot's positions in this system's ``context``, velocities kept."""
         x = context.get_mutable_continuous_state_vector()
         x.SetFromVector(np.concatenate([np.asarray(q, dtype=float), x.CopyToVector()[self._npos :]]))
 
-    def positions_and_velocities(self, context):
+    def positions_and_velocities(self, context: Context) -> np.ndarray:
         return context.get_continuous_state_vector().CopyToVector()[: self._n]
 
-    def kinetic_energy(self, context):
+    def kinetic_energy(self, context: Context) -> float:
         # The plant's, from the kinematics the terms left in their plant context.
         return self._plant.EvalKineticEnergy(self._terms.Eval(context).plant_context)
 

@@ -89,7 +89,7 @@ class PlatformConfig:
     observer: DisturbanceObserverConfig = dataclasses.field(
         default_factory=DisturbanceObserverConfig)
 
-    def registered(self):
+    def registered(self) -> PlatformKind:
         """The PlatformKind of ``kind``."""
         return platform_kind(self.kind)
 
@@ -100,13 +100,13 @@ class PlatformConfig:
         settings = getattr(self, kind.name, None)
         return kind.config_type() if settings is None else settings
 
-    def describe(self):
+    def describe(self) -> str:
         """E.g. "ideal platform" or "lag platform (20 rad/s, 0.1 s delay)"."""
         detail = ", ".join(
             part for part in (self.settings().describe(), self.observer.describe()) if part)
         return f"{self.kind} platform" + (f" ({detail})" if detail else "")
 
-    def validate(self):
+    def validate(self) -> None:
         """Checks ``kind`` and every kind's settings (an override may switch kinds)."""
         self.registered()
         for name in _KINDS:

@@ -25,7 +25,7 @@ from pydrake.geometry import Box, Cylinder, Meshcat, MeshcatAnimation, Rgba
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, VectorLogSink
 
 from wbimp_drake.output import platform_plots
@@ -87,16 +87,16 @@ class PlatformLog:
     sim_time: float  # s
     wall_time: float  # s
 
-    def arrays(self):
+    def arrays(self) -> dict[str, np.ndarray]:
         return {field.name: np.asarray(getattr(self, field.name))
                 for field in dataclasses.fields(self)}
 
-    def position_error(self):
+    def position_error(self) -> np.ndarray:
         """|(x, y) - (x_des, y_des)| per sample (m)."""
         return np.linalg.norm(self.q[:, 0:2] - self.r_des[:, 0:2], axis=1)
 
 
-def build_platform_simulation(scenario):
+def build_platform_simulation(scenario) -> tuple[Diagram, PlatformSystems]:
     """The platform-only Diagram of a ``study: platform`` scenario, with loggers.
 
     Returns (diagram, PlatformSystems).
@@ -147,7 +147,7 @@ def _add_platform(plant, *, builder, config):
     return add_type12_platform(builder, config=config, plant=plant)
 
 
-def simulate_platform(scenario):
+def simulate_platform(scenario) -> PlatformLog:
     """Simulates a platform study for simulation.duration; returns a PlatformLog.
 
     A run whose state stops being finite ends there (finite = False), cleanly.
@@ -228,7 +228,7 @@ def _extremes_observer(systems, settle, extremes):
     return observe
 
 
-def summarize_platform(scenario, log):
+def summarize_platform(scenario, log: PlatformLog) -> dict:
     """The numbers a reader judges a platform run by (JSON-ready; null for NaN)."""
     trajectory = scenario.base_trajectory
     error = log.position_error()
@@ -263,7 +263,7 @@ def summarize_platform(scenario, log):
     return _json_ready(summary)
 
 
-def platform_result_line(summary):
+def platform_result_line(summary: dict) -> str:
     """The one line the CLI prints for a platform run."""
 
     def mm(key):
@@ -280,7 +280,7 @@ def platform_result_line(summary):
     return line
 
 
-def run_platform_scenario(scenario, out_dir, *, html=True):
+def run_platform_scenario(scenario, out_dir, *, html: bool = True) -> dict:
     """Simulates a platform study and writes its files into out_dir as a whole (see
     wbimp_drake.output.files.atomic_directory); out_dir is checked first. Returns the
     summary."""

@@ -15,7 +15,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import MatrixGain
 
 from wbimp_drake.common.errors import ConfigError
-from wbimp_drake.robot.model import add_robot
+from wbimp_drake.robot.model import RobotPlants, add_robot
 from wbimp_drake.platforms.body import add_plant_body
 from wbimp_drake.platforms.ports import BodyPorts, FastVariant, PlatformKind, PlatformPorts, PlatformTraits
 from wbimp_drake.platforms.type12.config import Type12Config
@@ -184,7 +184,8 @@ def _planar_base_problem(robot_plants):
     return None
 
 
-def add_type12_for_loop(builder, *, config, robot_plants, plant):
+def add_type12_for_loop(builder: DiagramBuilder, *, config: Type12Config, robot_plants: RobotPlants,
+                        plant: MultibodyPlant) -> PlatformPorts:
     """The registry's ``add``: the whole-body loop's robot must stand on a PlanarJoint."""
     problem = _planar_base_problem(robot_plants)
     if problem:
