@@ -11,7 +11,7 @@ From the command line it is::
 """
 
 from wbimp_drake.common.errors import ConfigError
-from wbimp_drake.platforms.registry import PLATFORM_KINDS
+from wbimp_drake.platforms.registry import registered_kinds
 
 PLATFORM_PRESETS = {
     "hardware_like": ("platform.kind=lag", "platform.lag.bandwidth=100", "platform.lag.delay=0"),
@@ -23,9 +23,9 @@ def platform_overrides(name, field="platform"):
     (its default settings) or a preset of PLATFORM_PRESETS; a ConfigError otherwise."""
     if name in PLATFORM_PRESETS:
         return list(PLATFORM_PRESETS[name])
-    if name in PLATFORM_KINDS:
+    if name in registered_kinds():
         return [f"platform.kind={name}"]
     raise ConfigError(
-        f"{field} must be one of {', '.join(PLATFORM_KINDS)} (platform kinds) or "
+        f"{field} must be one of {', '.join(registered_kinds())} (platform kinds) or "
         f"{', '.join(PLATFORM_PRESETS)} (presets), got {name!r}"
     )

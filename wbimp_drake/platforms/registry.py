@@ -45,6 +45,11 @@ def register_platform_kind(kind: PlatformKind) -> None:
     _KINDS[kind.name] = kind
 
 
+def registered_kinds() -> tuple[str, ...]:
+    """The values ``platform.kind`` takes, kinds registered later included."""
+    return tuple(_KINDS)
+
+
 def kinds_with(trait: str) -> tuple[str, ...]:
     """The registered kinds whose PlatformTraits have ``trait`` true ("linearizable",
     "observable", ...), or, for "fast", that have a FastVariant."""
