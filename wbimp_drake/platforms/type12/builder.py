@@ -202,7 +202,12 @@ def _fast_platform(plant, *, builder, config):
         inputs={"references": system.get_admittance_input_port()})
 
 
-def add_fast_type12_body(builder, *, config, robot_plants, pushed, visualized) -> BodyPorts:
+def _fast_unsupported(config, robot_plants):
+    return _planar_base_problem(robot_plants)
+
+
+def add_fast_type12_body(builder: DiagramBuilder, *, config: Type12Config, robot_plants: RobotPlants,
+                         pushed: bool, visualized: bool) -> BodyPorts:
     """The fast variant: the plant, its platform's velocity law, wheel loops and base
     servo in one FastType12Platform."""
     config.validate()
@@ -218,6 +223,5 @@ KIND = PlatformKind(
     add=add_type12_for_loop,
     traits=TRAITS,
     summary="wheels, feedback linearization and wheel loops; simulated only",
-    fast=FastVariant(add=add_fast_type12_body,
-                     unsupported=lambda config, robot_plants: _planar_base_problem(robot_plants)),
+    fast=FastVariant(add=add_fast_type12_body, unsupported=_fast_unsupported),
 )
