@@ -143,12 +143,18 @@ def add_closed_loop(builder: DiagramBuilder, *, scenario, control_period: float 
     robot_plants = robot_plants or RobotPlants(scenario.robot)
     check_tcp_moves(robot_plants, scenario.impedance)
     robot = robot_plants.model
+    sections = {}
+
+    def add_references():  # between the plant and the platform, in the Diagram's state
+        sections["admittance"] = add_admittance(
+            builder, config=scenario.admittance, initial_position=robot.posture[: robot.num_base],
+            fast=fast)
+
     body = add_platform_body(
         builder, config=scenario.platform, robot_plants=robot_plants, fast=fast,
         pushed=scenario.push.is_active() or scenario.operator_hand.is_active(),
-        visualized=visualized)
-    admittance = add_admittance(
-        builder, config=scenario.admittance, initial_position=robot.posture[: robot.num_base], fast=fast)
+        visualized=visualized, before_platform=add_references)
+    admittance = sections["admittance"]
     controller = add_impedance_controller(
         builder, config=scenario.impedance, robot_plants=robot_plants, m_adm=scenario.admittance.mass,
         control_period=control_period, fast=fast, shares_terms=body.rigid_body_terms is not None)

@@ -21,7 +21,8 @@ REFERENCE_SIGNALS = ("r_des", "rd_des", "rdd_des", "references")
 
 def add_plant_body(builder: DiagramBuilder, *, populate: typing.Callable[[MultibodyPlant], None],
                    platform: typing.Callable[[MultibodyPlant], PlatformPorts],
-                   robot: typing.Optional[RobotModel] = None) -> BodyPorts:
+                   robot: typing.Optional[RobotModel] = None,
+                   before_platform: typing.Optional[typing.Callable[[], None]] = None) -> BodyPorts:
     """Adds a continuous MultibodyPlant (with its SceneGraph) driven by a platform.
 
     Args:
@@ -29,10 +30,15 @@ def add_plant_body(builder: DiagramBuilder, *, populate: typing.Callable[[Multib
         platform: adds the platform's systems for the finalized plant; returns its
             PlatformPorts.
         robot: the RobotModel, for the coupling mechanism of its passive joints.
+        before_platform: adds what goes between the plant and the platform in the
+            Diagram (the closed loop's admittance: the state vector then reads plant,
+            admittance, platform, and a linearization's matrices keep that order).
     """
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
     populate(plant)
     plant.Finalize()
+    if before_platform is not None:
+        before_platform()
     ports = platform(plant)
     state = plant.get_state_output_port()
     builder.Connect(state, ports.plant_state)

@@ -143,12 +143,16 @@ def add_platform(builder, *, config, robot_plants, plant) -> PlatformPorts:
 
 
 def add_platform_body(builder, *, config: PlatformConfig, robot_plants: RobotPlants, fast: bool = False,
-                      pushed: bool = False, visualized: bool = False) -> BodyPorts:
+                      pushed: bool = False, visualized: bool = False,
+                      before_platform: typing.Optional[typing.Callable[[], None]] = None) -> BodyPorts:
     """The robot on the platform ``config.kind``: the kind's FastVariant with ``fast``
     (where ``config.fast_unsupported`` says it applies), else the Diagram's plant with
     the kind's scalar-convertible systems. ``pushed``: a force on the TCP is wired to
-    it; ``visualized``: it needs a SceneGraph (the plant has one anyway)."""
+    it; ``visualized``: it needs a SceneGraph (the plant has one anyway);
+    ``before_platform``: see add_plant_body (on the fast variant, called first)."""
     if fast:
+        if before_platform is not None:
+            before_platform()
         return config.registered().fast.add(
             builder, config=config.settings(), robot_plants=robot_plants, pushed=pushed,
             visualized=visualized)
@@ -156,7 +160,7 @@ def add_platform_body(builder, *, config: PlatformConfig, robot_plants: RobotPla
         builder, populate=functools.partial(add_robot, config=robot_plants.config),
         platform=functools.partial(_add_platform_on, builder=builder, config=config,
                                    robot_plants=robot_plants),
-        robot=robot_plants.model)
+        robot=robot_plants.model, before_platform=before_platform)
 
 
 def _add_platform_on(plant, *, builder, config, robot_plants):
