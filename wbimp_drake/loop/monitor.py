@@ -1,9 +1,11 @@
 """One Simulator monitor for every simulation: stop checks and observers, per step, and
 the whole-body run's divergence check (a non-finite state, a torque or energy bound)."""
 
+import typing
+
 import numpy as np
 
-from pydrake.systems.framework import EventStatus
+from pydrake.systems.framework import Context, EventStatus, OutputPort
 
 # What a monitor returns at every step the run goes on (the simulator copies it).
 _DID_NOTHING = EventStatus.DidNothing()
@@ -40,11 +42,11 @@ class RunMonitor:
         return _DID_NOTHING
 
     @property
-    def stopped(self):
+    def stopped(self) -> bool:
         return bool(self.because)
 
 
-def port_value(port, root_context):
+def port_value(port: OutputPort, root_context: Context):
     """The value of an output port, evaluated in its system's part of the root context."""
     return port.Eval(port.get_system().GetMyContextFromRoot(root_context))
 
@@ -52,14 +54,14 @@ def port_value(port, root_context):
 TORQUE_LIMIT_STOP = " reached its torque limit"  # a torque-limit stop's reason, after the joint
 
 
-def torque_limit_joint(because):
+def torque_limit_joint(because: str) -> typing.Optional[str]:
     """The joint named by a divergence_check reason of a torque-limit stop, or None."""
     if because and because.endswith(TORQUE_LIMIT_STOP):
         return because[: -len(TORQUE_LIMIT_STOP)]
     return None
 
 
-def divergence_check(systems, config):
+def divergence_check(systems, config) -> typing.Callable[[Context], str]:
     """A RunMonitor check: the reason the whole-body run must stop here, or ""."""
     tau_q_port = systems.tau_q
     limits = systems.robot.torque_limits * (1.0 - 1e-9)
@@ -68,23 +70,24 @@ def divergence_check(systems, config):
         np.full(limits.shape, config.max_torque)
     )
     names = systems.robot.joint_names[systems.robot.num_base :]
-    plant, max_energy = systems.plant, config.max_kinetic_energy
-    # (root context, tau_q's context, the plant's) of the last call: the subsystems'
+    body, max_energy = systems.body, config.max_kinetic_energy
+    kinetic_energy = body.kinetic_energy
+    # (root context, tau_q's context, the body's) of the last call: the subsystems'
     # contexts are looked up once per simulator, not at every step.
     found = [None, None, None]
 
     def check(root_context):
         if root_context is not found[0]:
             found[:] = (root_context, tau_q_port.get_system().GetMyContextFromRoot(root_context),
-                        plant.GetMyContextFromRoot(root_context))
+                        body.system.GetMyContextFromRoot(root_context))
         tau_q = tau_q_port.Eval(found[1])
         plant_context = found[2]
-        energy = plant.EvalKineticEnergy(plant_context)
+        energy = kinetic_energy(plant_context)
         # The common case first, in three numpy calls (a NaN state fails energy <= max;
         # logical_and.reduce is all() without ndarray.all's Python-level wrapper).
         if energy <= max_energy and np.logical_and.reduce(np.abs(tau_q) < torque_bound):
             return ""
-        state = plant.GetPositionsAndVelocities(plant_context)
+        state = body.positions_and_velocities(plant_context)
         if not np.all(np.isfinite(state)):
             return "the state is not finite"
         if not np.all(np.isfinite(tau_q)):

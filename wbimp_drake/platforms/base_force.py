@@ -12,10 +12,10 @@ import sys
 from pydrake.common.value import AbstractValue
 from pydrake.math import inv
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce_
-from pydrake.systems.framework import LeafSystem_, ValueProducer
+from pydrake.systems.framework import DiagramBuilder, LeafSystem_, System, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from wbimp_drake.platforms.ports import LOOP_SIGNALS, PlatformPorts
+from wbimp_drake.platforms.ports import LOOP_SIGNALS, PlatformKind, PlatformPorts
 from wbimp_drake.robot.dynamics import generalized_bias
 
 
@@ -132,7 +132,7 @@ class AccelerationPlatformShell:
         )
 
 
-def define_acceleration_platform(name, shell):
+def define_acceleration_platform(name: str, shell: type) -> TemplateSystem:
     """The TemplateSystem ``name`` (float, AutoDiffXd) whose systems are ``shell``'s.
 
     ``shell`` subclasses AccelerationPlatformShell and has ``_build(T,
@@ -156,7 +156,8 @@ def define_acceleration_platform(name, shell):
     return TemplateSystem.define(name, scope=sys.modules[shell.__module__])(instantiate)
 
 
-def add_acceleration_platform(builder, *, kind, system):
+def add_acceleration_platform(builder: DiagramBuilder, *, kind: PlatformKind,
+                              system: System) -> PlatformPorts:
     """Adds ``system`` named "<kind>_platform"; returns its PlatformPorts.
 
     The loop signals it reads are those of LOOP_SIGNALS it has an input port for.

@@ -3,16 +3,23 @@
 import dataclasses
 
 import numpy as np
+from numba.extending import register_jitable
 
-from pydrake.systems.framework import BasicVector_
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.framework import BasicVector_, DiagramBuilder
 
+from wbimp_drake.common.jit_cache import compiled_from
 from wbimp_drake.common.validation import require_positive
 from wbimp_drake.platforms.base_force import (
     AccelerationPlatformShell,
     add_acceleration_platform,
     define_acceleration_platform,
 )
-from wbimp_drake.platforms.ports import PlatformKind, PlatformTraits
+from wbimp_drake.platforms.ports import PlatformKind, PlatformPorts, PlatformTraits
+from wbimp_drake.platforms.prescribed_base import PrescribedLaw, prescribed_variant
+from wbimp_drake.robot.model import RobotPlants
+
+compiled_from(__file__)  # its base acceleration is compiled into PrescribedBase's kernels
 
 
 @dataclasses.dataclass
@@ -29,21 +36,35 @@ class IdealPlatformConfig:
     kp: float = 400.0
     kd: float = 50.0
 
-    def describe(self):
+    def describe(self) -> str:
         return ""
 
-    def validate(self, field="platform.ideal"):
+    def validate(self, field: str = "platform.ideal") -> None:
         require_positive(self.kp, f"{field}.kp")
         require_positive(self.kd, f"{field}.kd")
 
-    def tracking_poles(self):
+    def tracking_poles(self) -> np.ndarray:
         """The two roots of s^2 + kd s + kp."""
         return np.roots([1.0, self.kd, self.kp])
 
 
+@register_jitable
 def ideal_acceleration(r, rd, r_des, rd_des, rdd_des, kp, kd):
     """a = rdd_des + kd (rd_des - rd) + kp (r_des - r): the base follows the admittance."""
     return rdd_des + kd * (rd_des - rd) + kp * (r_des - r)
+
+
+def _prescribed_acceleration(r, rd, references, w, gains):
+    n = r.size
+    a = ideal_acceleration(r, rd, references[:n], references[n:2 * n], references[2 * n:],
+                           gains[0], gains[1])
+    return a, w * 0.0
+
+
+def prescribed_law(config: IdealPlatformConfig) -> PrescribedLaw:
+    """The ideal platform's acceleration for the PrescribedBase (no state of its own)."""
+    config.validate()
+    return PrescribedLaw(_prescribed_acceleration, np.array([config.kp, config.kd], dtype=float), 0)
 
 
 class _IdealShell(AccelerationPlatformShell):
@@ -128,7 +149,8 @@ IdealPlatform_ = define_acceleration_platform("IdealPlatform_", _IdealShell)
 IdealPlatform = IdealPlatform_[None]
 
 
-def add_ideal_platform(builder, *, config, robot_plants, plant):
+def add_ideal_platform(builder: DiagramBuilder, *, config: IdealPlatformConfig, robot_plants: RobotPlants,
+                       plant: MultibodyPlant) -> PlatformPorts:
     """Adds a IdealPlatform named "ideal_platform"; returns its PlatformPorts."""
     return add_acceleration_platform(builder, kind=KIND, system=IdealPlatform(robot_plants, config))
 
@@ -139,4 +161,5 @@ KIND = PlatformKind(
     add=add_ideal_platform,
     traits=PlatformTraits(linearizable=True, feeds_back_r_des=True),
     summary="rd = rd_des made exact, linearizable",
+    fast=prescribed_variant(prescribed_law),
 )

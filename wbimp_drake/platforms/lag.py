@@ -3,17 +3,24 @@
 import dataclasses
 
 import numpy as np
+from numba.extending import register_jitable
 
-from pydrake.systems.framework import BasicVector_
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.framework import BasicVector_, Context, DiagramBuilder
 
 from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.common.jit_cache import compiled_from
 from wbimp_drake.common.validation import require_positive
 from wbimp_drake.platforms.base_force import (
     AccelerationPlatformShell,
     add_acceleration_platform,
     define_acceleration_platform,
 )
-from wbimp_drake.platforms.ports import PlatformKind, PlatformTraits
+from wbimp_drake.platforms.ports import PlatformKind, PlatformPorts, PlatformTraits
+from wbimp_drake.platforms.prescribed_base import PrescribedLaw, prescribed_variant
+from wbimp_drake.robot.model import RobotPlants
+
+compiled_from(__file__)  # its base acceleration is compiled into PrescribedBase's kernels
 
 
 @dataclasses.dataclass
@@ -34,21 +41,23 @@ class LagPlatformConfig:
     bandwidth: float = 20.0
     delay: float = 0.0
 
-    def describe(self):
+    def describe(self) -> str:
         """E.g. "20 rad/s, 0.1 s delay"."""
         return f"{self.bandwidth:g} rad/s" + (f", {self.delay:g} s delay" if self.delay else "")
 
-    def validate(self, field="platform.lag"):
+    def validate(self, field: str = "platform.lag") -> None:
         require_positive(self.bandwidth, f"{field}.bandwidth")
         if not (self.delay >= 0 and np.isfinite(self.delay)):
             raise ConfigError(f"{field}.delay must be >= 0, got {self.delay}")
 
 
+@register_jitable
 def lag_acceleration(rd, rd_cmd, bandwidth):
     """a = omega_v (rd_cmd - rd): the base velocity follows rd_cmd through a lag."""
     return bandwidth * (rd_cmd - rd)
 
 
+@register_jitable
 def pade_delay(rd_des, w, delay):
     """(w', rd_cmd) of the first-order Pade delay of rd_des, state w (one per axis).
 
@@ -57,6 +66,20 @@ def pade_delay(rd_des, w, delay):
     if delay == 0:
         return 0 * w, rd_des
     return (2.0 / delay) * (rd_des - w), 2.0 * w - rd_des
+
+
+def _prescribed_acceleration(r, rd, references, w, gains):
+    n = r.size
+    w_dot, rd_cmd = pade_delay(references[n:2 * n], w, gains[1])
+    return lag_acceleration(rd, rd_cmd, gains[0]), w_dot
+
+
+def prescribed_law(config: LagPlatformConfig) -> PrescribedLaw:
+    """The lag platform's acceleration for the PrescribedBase, with the Pade state w
+    (one per base axis) when it has a delay."""
+    config.validate()
+    gains = np.array([config.bandwidth, config.delay], dtype=float)
+    return PrescribedLaw(_prescribed_acceleration, gains, 1 if config.delay > 0 else 0)
 
 
 class _LagShell(AccelerationPlatformShell):
@@ -109,7 +132,7 @@ class _LagShell(AccelerationPlatformShell):
     def get_rd_des_input_port(self):
         return self._rd_des
 
-    def set_bandwidth(self, context, bandwidth):
+    def set_bandwidth(self, context: Context, bandwidth: float) -> None:
         bandwidth = require_positive(bandwidth, "platform.lag.bandwidth")
         context.get_mutable_numeric_parameter(self._bandwidth_index).SetFromVector([bandwidth])
 
@@ -131,7 +154,8 @@ LagPlatform_ = define_acceleration_platform("LagPlatform_", _LagShell)
 LagPlatform = LagPlatform_[None]
 
 
-def add_lag_platform(builder, *, config, robot_plants, plant):
+def add_lag_platform(builder: DiagramBuilder, *, config: LagPlatformConfig, robot_plants: RobotPlants,
+                     plant: MultibodyPlant) -> PlatformPorts:
     """Adds a LagPlatform named "lag_platform"; returns its PlatformPorts."""
     return add_acceleration_platform(builder, kind=KIND, system=LagPlatform(robot_plants, config))
 
@@ -141,6 +165,7 @@ KIND = PlatformKind(
     config_type=LagPlatformConfig,
     add=add_lag_platform,
     # r_des is read by nothing: it is a structural zero mode, not a tracking error.
-    traits=PlatformTraits(linearizable=True, feeds_back_r_des=False),
+    traits=PlatformTraits(linearizable=True, feeds_back_r_des=False, observable=True),
     summary="rd follows rd_des through a low-pass of finite bandwidth, linearizable",
+    fast=prescribed_variant(prescribed_law),
 )

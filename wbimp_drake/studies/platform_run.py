@@ -13,6 +13,7 @@ scenario.yaml, all together once complete.
 """
 
 import dataclasses
+import functools
 import json
 import math
 import time
@@ -24,12 +25,14 @@ from pydrake.geometry import Box, Cylinder, Meshcat, MeshcatAnimation, Rgba
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
-from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, VectorLogSink
 
 from wbimp_drake.output import platform_plots
 from wbimp_drake.control.admittance import AdmittanceSystem
 from wbimp_drake.platforms.base_trajectories import BaseTrajectorySource
+from wbimp_drake.platforms.body import add_plant_body
+from wbimp_drake.platforms.ports import PlatformPorts
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.platforms.type12.builder import (
     PLATFORM_LENGTH, PLATFORM_WIDTH, add_type12_base_body, add_type12_platform)
@@ -48,9 +51,9 @@ class PlatformSystems:
     """What :func:`build_platform_simulation` put in its Diagram."""
 
     plant: MultibodyPlant
-    platform: object  # PlatformPorts
-    reference: object  # BaseTrajectorySource or AdmittanceSystem
-    loggers: dict
+    platform: PlatformPorts
+    reference: BaseTrajectorySource | AdmittanceSystem
+    loggers: dict[str, VectorLogSink]
 
 
 @dataclasses.dataclass
@@ -84,16 +87,16 @@ class PlatformLog:
     sim_time: float  # s
     wall_time: float  # s
 
-    def arrays(self):
+    def arrays(self) -> dict[str, np.ndarray]:
         return {field.name: np.asarray(getattr(self, field.name))
                 for field in dataclasses.fields(self)}
 
-    def position_error(self):
+    def position_error(self) -> np.ndarray:
         """|(x, y) - (x_des, y_des)| per sample (m)."""
         return np.linalg.norm(self.q[:, 0:2] - self.r_des[:, 0:2], axis=1)
 
 
-def build_platform_simulation(scenario):
+def build_platform_simulation(scenario) -> tuple[Diagram, PlatformSystems]:
     """The platform-only Diagram of a ``study: platform`` scenario, with loggers.
 
     Returns (diagram, PlatformSystems).
@@ -101,10 +104,9 @@ def build_platform_simulation(scenario):
     _require_platform_study(scenario)
     trajectory = scenario.base_trajectory
     builder = DiagramBuilder()
-    plant = builder.AddNamedSystem("plant", MultibodyPlant(time_step=0.0))
-    add_type12_base_body(plant)
-    plant.Finalize()
-    ports = add_type12_platform(builder, config=scenario.platform.type12, plant=plant)
+    body = add_plant_body(builder, populate=add_type12_base_body, platform=functools.partial(
+        _add_platform, builder=builder, config=scenario.platform.type12))
+    plant, ports = body.plant, body.platform
 
     if trajectory.kind == "admittance":
         reference = builder.AddNamedSystem(
@@ -120,8 +122,6 @@ def build_platform_simulation(scenario):
     builder.Connect(reference.get_r_des_output_port(), ports.r_des)
     builder.Connect(reference.get_rd_des_output_port(), ports.rd_des)
     builder.Connect(reference.get_rdd_des_output_port(), ports.rdd_des)
-    builder.Connect(plant.get_state_output_port(), ports.plant_state)
-    builder.Connect(ports.f_r, plant.get_applied_generalized_force_input_port())
 
     period = scenario.simulation.log_period
     outputs = {
@@ -143,7 +143,11 @@ def build_platform_simulation(scenario):
     return diagram, PlatformSystems(plant, ports, reference, loggers)
 
 
-def simulate_platform(scenario):
+def _add_platform(plant, *, builder, config):
+    return add_type12_platform(builder, config=config, plant=plant)
+
+
+def simulate_platform(scenario) -> PlatformLog:
     """Simulates a platform study for simulation.duration; returns a PlatformLog.
 
     A run whose state stops being finite ends there (finite = False), cleanly.
@@ -224,7 +228,7 @@ def _extremes_observer(systems, settle, extremes):
     return observe
 
 
-def summarize_platform(scenario, log):
+def summarize_platform(scenario, log: PlatformLog) -> dict:
     """The numbers a reader judges a platform run by (JSON-ready; null for NaN)."""
     trajectory = scenario.base_trajectory
     error = log.position_error()
@@ -259,7 +263,7 @@ def summarize_platform(scenario, log):
     return _json_ready(summary)
 
 
-def platform_result_line(summary):
+def platform_result_line(summary: dict) -> str:
     """The one line the CLI prints for a platform run."""
 
     def mm(key):
@@ -276,7 +280,7 @@ def platform_result_line(summary):
     return line
 
 
-def run_platform_scenario(scenario, out_dir, *, html=True):
+def run_platform_scenario(scenario, out_dir, *, html: bool = True) -> dict:
     """Simulates a platform study and writes its files into out_dir as a whole (see
     wbimp_drake.output.files.atomic_directory); out_dir is checked first. Returns the
     summary."""
