@@ -61,8 +61,8 @@ def balance_scenario(study, observer_gain, compensation):
     push.duration, push.ramp = study.push_duration, study.push_ramp
     simulation = scenario.simulation
     simulation.control_period = 0.0
-    simulation.integrator = "runge_kutta3"
-    simulation.accuracy = study.accuracy
+    simulation.simulator.integration_scheme = "runge_kutta3"
+    simulation.simulator.accuracy = study.accuracy
     simulation.duration = study.duration
     scenario.validate()
     return scenario
