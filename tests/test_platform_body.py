@@ -10,7 +10,7 @@ from wbimp_drake.platforms.body import add_plant_body
 from wbimp_drake.platforms.registry import add_platform_body
 from wbimp_drake.platforms.type12.builder import add_type12_base_body, add_type12_platform
 from wbimp_drake.robot.model import RobotPlants
-from wbimp_drake.scenario.schema import load_scenario, shipped_scenario
+from wbimp_drake.scenario.loading import load_scenario, shipped_scenario
 
 
 @pytest.fixture(scope="module")

@@ -30,7 +30,7 @@ from wbimp_drake.platforms.base_force import (
 from wbimp_drake.platforms.ports import PlatformKind, PlatformTraits
 from wbimp_drake.platforms.prescribed_base import PrescribedLaw, prescribed_variant
 from wbimp_drake.platforms.registry import kinds_with, register_platform_kind
-from wbimp_drake.scenario.schema import load_scenario, shipped_scenario
+from wbimp_drake.scenario.loading import load_scenario, shipped_scenario
 
 GAIN = 15.0  # 1/s
 

@@ -11,16 +11,12 @@ import dataclasses
 
 import numpy as np
 
-import typing
-
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import DiagramBuilder, ValueProducer
+from pydrake.systems.framework import ValueProducer
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.validation import require_finite_vector, require_nonnegative, require_positive
-from wbimp_drake.control.tcp_commands import PointForce, PushConfig, TcpPush, minimum_jerk
-from wbimp_drake.platforms.ports import BodyPorts
-from wbimp_drake.robot.model import RobotPlants
+from wbimp_drake.control.tcp_commands import PointForce, minimum_jerk
 
 
 @dataclasses.dataclass
@@ -157,22 +153,3 @@ class OperatorHand(PointForce):
     def _force(self, context):
         return self._force_cache.Eval(context)
 
-
-def add_tcp_force(builder: DiagramBuilder, *, push: PushConfig, operator_hand: OperatorHandConfig,
-                  robot_plants: RobotPlants, body: BodyPorts, start_pose) -> typing.Optional[PointForce]:
-    """Adds the push at the TCP ("tcp_push") or else E2's operator hand ("operator_hand",
-    gripping at ``start_pose``), wired to ``body`` as its BodyPorts.tcp_force says;
-    returns it, or None when neither is active (nothing to evaluate at every stage)."""
-    robot = robot_plants.model
-    if push.is_active():
-        force = builder.AddNamedSystem("tcp_push", TcpPush(robot_plants.float_plant, robot.tcp_frame, push))
-    elif operator_hand.is_active():
-        force = builder.AddNamedSystem("operator_hand", OperatorHand(
-            robot_plants.float_plant, robot.tcp_frame, operator_hand, start_pose[:3]))
-        builder.Connect(body.state, force.get_state_input_port())
-    else:
-        return None
-    output, inputs = body.tcp_force
-    for port in inputs:
-        builder.Connect(force.GetOutputPort(output), port)
-    return force

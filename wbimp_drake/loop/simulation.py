@@ -22,13 +22,11 @@ from wbimp_drake.common import jit_cache
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.interrupts import deferred_interrupt
 from wbimp_drake.robot.model import RobotPlants, vertical_reach
-from wbimp_drake.control.momentum_observer import BasePush, BasePushConfig
-from wbimp_drake.control.operator_hand import add_tcp_force
+from wbimp_drake.loop.disturbances import add_base_push, add_tcp_force
 from wbimp_drake.control.tcp_commands import TcpMotionConfig, add_tcp_command
 from wbimp_drake.common.validation import require_nonnegative, require_positive
 from wbimp_drake.loop.monitor import RunMonitor, divergence_check
 from wbimp_drake.loop.recording import RecordingFrames, add_visualizer, recording_period
-from wbimp_drake.platforms.ports import BodyPorts
 
 
 def same_fields(a, b) -> bool:
@@ -222,19 +220,6 @@ def add_loggers(builder: DiagramBuilder, period: float, systems: ClosedLoopSyste
     if systems.momentum_observer is not None:
         ports["tau_ext_r"] = systems.momentum_observer.get_tau_ext_r_output_port()
     return {name: LogVectorOutput(port, builder, period) for name, port in ports.items()}
-
-
-def add_base_push(builder: DiagramBuilder, *, config: BasePushConfig, robot_plants: RobotPlants,
-                  body: BodyPorts) -> typing.Optional[BasePush]:
-    """Adds a BasePush named "base_push" acting on ``body`` (its plant, and its platform
-    when that reads the pushes: its velocity loop then rejects the push); returns it,
-    or None when ``config`` is inactive."""
-    if not config.is_active():
-        return None
-    push = builder.AddNamedSystem("base_push", BasePush(robot_plants.float_plant, robot_plants.config, config))
-    for port in body.base_force:
-        builder.Connect(push.GetOutputPort("spatial_forces"), port)
-    return push
 
 
 def simulate(scenario, *, meshcat: typing.Optional[Meshcat] = None, show_progress: bool = False,
