@@ -15,15 +15,10 @@ class _OneLineParser(argparse.ArgumentParser):
 
 
 def _add_polemap_arguments(parser):
-    parser.add_argument("scenario", nargs="?", help="scenario YAML (defaults: the --model preset)")
-    parser.add_argument("--model", help="built-in preset: linear3dof (default) or justin")
-    parser.add_argument("--stiffness", help="translational TCP stiffness K (N/m)")
-    parser.add_argument("--m-adm", help="admittance mass grid LO:HI:N (kg)")
-    parser.add_argument("--d-adm", help="admittance damping grid LO:HI:N (kg/s)")
-    parser.add_argument("--log", action="store_true", help="geometric instead of even grid spacing")
+    from wbimp_drake.scenario.command_line import add_map_scenario_arguments
+
+    add_map_scenario_arguments(parser)
     parser.add_argument("--exact", action="store_true", help="call Linearize at every grid point (slow; for verification)")
-    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                        help="override a scenario field, e.g. --set platform.kind=lag")
     parser.add_argument("--out", required=True, help="output directory")
     _add_max_points_argument(parser, "largest grid N_m x N_d of the map")
     parser.add_argument("--sampled", action="store_true",

@@ -129,15 +129,21 @@ def atomic_directory(path, names, command, flag="--out"):
 def output_lock(path, command, flag="--out", joining=False):
     """Holds the OutputLock of ``path``; ``joining`` shares one this process holds.
 
-    The lock file lives beside ``path``: its missing folders are created, and removed
-    again (they are empty) if the block fails before ``path`` exists.
+    The lock file lives beside ``path``, in folders ``parent_folders`` makes.
     """
+    with parent_folders(path, flag), OutputLock(path, writer=command, flag=flag, joining=joining):
+        yield
+
+
+@contextlib.contextmanager
+def parent_folders(path, flag="--out"):
+    """Creates the missing folders above ``path``; removes them again (they are then
+    empty) if the block fails before ``path`` exists."""
     folder = Path(path).absolute().parent
     created = [p for p in [folder, *folder.parents] if not p.exists()]
     make_directory(folder, flag)
     try:
-        with OutputLock(path, writer=command, flag=flag, joining=joining):
-            yield
+        yield
     except BaseException:
         if not os.path.lexists(path):
             for directory in created:  # deepest first

@@ -161,14 +161,9 @@ def save_margins(out_dir: Path, maps, classic, *, title: str = "") -> None:
 
 
 def add_margin_arguments(parser: argparse.ArgumentParser, *, tune: bool) -> None:
-    parser.add_argument("scenario", nargs="?", help="scenario YAML (defaults: the --model preset)")
-    parser.add_argument("--model", help="built-in preset: linear3dof (default) or justin")
-    parser.add_argument("--stiffness", help="translational TCP stiffness K (N/m)")
-    parser.add_argument("--m-adm", help="admittance mass grid LO:HI:N (kg)")
-    parser.add_argument("--d-adm", help="admittance damping grid LO:HI:N (kg/s)")
-    parser.add_argument("--log", action="store_true", help="geometric instead of even grid spacing")
-    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                        help="override a scenario field, e.g. --set platform.kind=lag")
+    from wbimp_drake.scenario.command_line import add_map_scenario_arguments
+
+    add_map_scenario_arguments(parser)
     if tune:
         parser.add_argument("--delay-margin", type=float, required=True, metavar="S",
                             help="the delay margin to keep (s), e.g. 0.05")

@@ -16,6 +16,7 @@ import numpy as np
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.validation import require_count
+from wbimp_drake.output.files import parent_folders
 import wbimp_drake.studies.sweep.backends as backends
 import wbimp_drake.studies.sweep.store as store
 from wbimp_drake.studies.sweep.plan import plan_sweep
@@ -70,7 +71,7 @@ def run_sweep(config: SweepConfig, out_path: str | Path, *, workers: int | None 
     _check_arguments(workers, dask_address, dask_timeout)
     plan = plan_sweep(config, max_points=max_points)
     out_path = output_file(out_path)
-    with _parent_directory(out_path), store.SweepLock(out_path):
+    with parent_folders(out_path), store.SweepLock(out_path):
         store.remove_stale_creations(out_path)
         if out_path.exists():
             done = store.check_existing(out_path, plan)
@@ -133,24 +134,3 @@ def _backend(plan, pending, workers, client, dask):
         return f"{n} worker processes", backends.pool_results(plan, pending, n)
     backend = "in-process" if pending else "nothing left to do"
     return backend, backends.local_results(plan, pending)
-
-
-@contextlib.contextmanager
-def _parent_directory(path):
-    """Creates the output file's missing directories; removes them again if the sweep
-    fails before its file exists (they are then empty)."""
-    from wbimp_drake.output.files import make_directory
-
-    path = Path(path).absolute()
-    created = [p for p in [path.parent, *path.parent.parents] if not p.exists()]
-    make_directory(path.parent)
-    try:
-        yield
-    except BaseException:
-        if not path.exists():
-            for directory in created:  # deepest first
-                try:
-                    directory.rmdir()
-                except OSError:
-                    break
-        raise

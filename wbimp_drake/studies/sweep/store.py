@@ -26,11 +26,14 @@ texts are compared with their input paths replaced (``inputs.portable``), so a s
 whose folder moved resumes, and the inputs by their contents.
 """
 
+import contextlib
 import dataclasses
+import gc
 import hashlib
 import json
 import os
 import re
+import sys
 import tempfile
 from pathlib import Path
 
@@ -91,10 +94,41 @@ def create(path: Path, plan: SweepPlan) -> None:
     ``path`` does not exist. An OS error (a full disk) is a one-line ConfigError.
     """
     path = Path(path)
+    with _quiet_failed_hdf5_ids():
+        try:
+            _create(path, plan)
+        except OSError as error:
+            reason = os_reason(error)
+            error.__traceback__ = None  # its frames hold the failed ids: free them here
+        else:
+            return
+    raise ConfigError(f"--out {str(path)!r}: cannot create it: {reason}")
+
+
+@contextlib.contextmanager
+def _quiet_failed_hdf5_ids():
+    """After a failed write (a full disk), each HDF5 id h5py frees fails to close again,
+    and its destructor prints the traceback (through sys.excepthook, then
+    sys.unraisablehook); the OSError already says why."""
+    hooks = sys.excepthook, sys.unraisablehook
+
+    def failed_release(error):
+        return isinstance(error, RuntimeError) and "ref count" in str(error)
+
+    def excepthook(kind, error, traceback):
+        if not failed_release(error):
+            hooks[0](kind, error, traceback)
+
+    def unraisablehook(unraisable):
+        if not failed_release(unraisable.exc_value):
+            hooks[1](unraisable)
+
+    sys.excepthook, sys.unraisablehook = excepthook, unraisablehook
     try:
-        _create(path, plan)
-    except OSError as error:
-        raise ConfigError(f"--out {str(path)!r}: cannot create it: {os_reason(error)}") from None
+        yield
+    finally:
+        gc.collect()
+        sys.excepthook, sys.unraisablehook = hooks
 
 
 def os_reason(error):
