@@ -298,14 +298,14 @@ def test_cholesky_solve():
         np.testing.assert_allclose(cholesky_solve(A, b), np.linalg.solve(A, b), rtol=1e-12, atol=1e-14)
 
 
-# --- the type (1,2) kernels against velocity_law.py's numpy functions ---------------
+# --- the type (1,2) kernels against the type (1,2) systems ----------------------------
 
 
 @pytest.fixture(scope="module")
 def type12_law():
     config = Type12Config()
     settings = numpy_law.VelocityLawSettings.from_config(config)
-    return config, settings, kernels.settings_tuple(settings)
+    return config, settings
 
 
 def random_law_inputs(seed, count=40):
@@ -321,58 +321,13 @@ def random_law_inputs(seed, count=40):
         )
 
 
-def test_velocity_law_kernel_equals_the_numpy_law(type12_law):
-    _, settings, law_tuple = type12_law
-    clipped = 0
-    for inputs in random_law_inputs(seed=6):
-        args = (inputs["K_P"], inputs["K_D"], inputs["gain"], inputs["r_des"], inputs["rd_des"],
-                inputs["rdd_des"], inputs["base_state"], inputs["steering_angles"], inputs["mobility_state"])
-        expected = numpy_law.velocity_law(settings, *args)
-        eta_dot, direction_dot, steering, drive, feedforward = kernels.velocity_law(law_tuple, *args)
-        np.testing.assert_allclose(eta_dot, expected.eta_dot, rtol=1e-14, atol=1e-14)
-        for mine, theirs in ((direction_dot, expected.direction_dot), (steering, expected.steering_rate_cmd),
-                             (drive, expected.drive_speed_cmd), (feedforward, expected.drive_accel_ff)):
-            np.testing.assert_allclose(mine, theirs, rtol=1e-13, atol=1e-13)
-        clipped += np.any(np.abs(expected.steering_rate_cmd) >= settings.steering_rate_limit)
-    assert clipped  # the limits were exercised
-
-
-def test_each_velocity_law_kernel_equals_its_numpy_function(type12_law):
-    _, settings, _ = type12_law
-    for inputs in random_law_inputs(seed=7, count=20):
-        mobility = inputs["mobility_state"]
-        eta, direction = mobility[0], mobility[1:] / np.linalg.norm(mobility[1:])
-        scaled = numpy_law.desired_scaled_acceleration(
-            settings.length, inputs["K_P"], inputs["K_D"], inputs["r_des"], inputs["rd_des"],
-            inputs["rdd_des"], inputs["base_state"], eta, direction)
-        np.testing.assert_allclose(kernels.desired_scaled_acceleration(
-            settings.length, inputs["K_P"], inputs["K_D"], inputs["r_des"], inputs["rd_des"],
-            inputs["rdd_des"], inputs["base_state"], eta, direction), scaled, rtol=1e-14, atol=1e-14)
-        eta_dot, direction_dot = numpy_law.mobility_rates(settings, eta, direction, scaled)
-        mine = kernels.mobility_rates(settings.steering_rate_limit, settings.eta_epsilon, eta, direction, scaled)
-        np.testing.assert_allclose(mine[0], eta_dot, rtol=1e-14, atol=1e-14)
-        np.testing.assert_allclose(mine[1], direction_dot, rtol=1e-14, atol=1e-14)
-        plan = numpy_law.plan_wheels(settings, direction, direction_dot)
-        planned = kernels.plan_wheels(settings.positions, settings.length, settings.steering_rate_limit,
-                                      settings.icr_epsilon, direction, direction_dot)
-        for mine, field in zip(planned, ("u", "u_squared", "regularized_u_squared", "u_dot",
-                                         "steering_rates", "direction_dot")):
-            np.testing.assert_allclose(mine, getattr(plan, field), rtol=1e-14, atol=1e-14, err_msg=field)
-        expected = numpy_law.wheel_commands(settings, plan, inputs["gain"], inputs["steering_angles"], eta, eta_dot)
-        commands = kernels.wheel_commands(
-            settings.wheel_radius, settings.steering_rate_limit, settings.wheel_speed_limit, *planned[:5],
-            inputs["gain"], inputs["steering_angles"], eta, eta_dot)
-        for mine, theirs in zip(commands, expected):
-            np.testing.assert_allclose(mine, theirs, rtol=1e-13, atol=1e-13)
-
-
 def test_platform_kernels_equal_the_type12_systems(type12_law):
     """The wheel loops' derivatives and the servo force of FastType12Platform's
     kernels against WheelVelocityLoops, WheelTwistEstimator and BaseVelocityServo."""
     from wbimp_drake.platforms.type12.kinematics import WheelTwistEstimator, rolling_matrix
     from wbimp_drake.platforms.type12.systems import BaseVelocityServo, WheelVelocityLoops
 
-    config, settings, law_tuple = type12_law
+    config, settings = type12_law
     loops, estimator = WheelVelocityLoops(config), WheelTwistEstimator(config.geometry)
     damping = np.array([40000.0, 40000.0, 3000.0])
     servo = BaseVelocityServo(damping)
@@ -382,7 +337,7 @@ def test_platform_kernels_equal_the_type12_systems(type12_law):
         wheels = np.random.default_rng(k).normal(size=16)
         state = np.r_[inputs["mobility_state"], wheels]
         adm = np.r_[inputs["r_des"], inputs["rd_des"], inputs["rdd_des"]]
-        xdot = kernels.platform_derivatives(law_tuple, inputs["K_P"], inputs["K_D"], inputs["gain"],
+        xdot = kernels.platform_derivatives(settings, inputs["K_P"], inputs["K_D"], inputs["gain"],
                                             bandwidths, adm, inputs["base_state"], state)
         result = numpy_law.velocity_law(settings, inputs["K_P"], inputs["K_D"], inputs["gain"], inputs["r_des"],
                                         inputs["rd_des"], inputs["rdd_des"], inputs["base_state"], wheels[:4],

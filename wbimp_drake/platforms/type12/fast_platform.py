@@ -41,7 +41,7 @@ class FastType12Platform(LeafSystem):
     def __init__(self, config, num_positions, servo_damping):
         super().__init__()
         config.validate()
-        self._law = kernels.settings_tuple(VelocityLawSettings.from_config(config))
+        self._law = VelocityLawSettings.from_config(config)
         self._K_P = np.asarray(config.K_P, dtype=float)
         self._K_D = np.asarray(config.K_D, dtype=float)
         self._gain = float(config.steering_angle_gain)

@@ -4,20 +4,20 @@ A dynamic feedback linearization in the spirit of Giordano et al. (2009): from t
 desired base motion, the measured base state, the wheels' steering angles and the
 law's own state (the mobility eta and the direction of motion s), it gives the
 derivatives of that state and a steering rate and drive speed per wheel.
-``Type12VelocityController`` (``systems.py``) is the LeafSystem around it; every
-function works on float and AutoDiffXd arrays alike.
+``Type12VelocityController`` (``systems.py``) is the LeafSystem around it. Every
+function is ``jitable`` (common/jit.py): numpy runs it on float and AutoDiffXd
+arrays alike, and numba compiles the same source for the fast simulation's
+FastType12Platform (``velocity_law_kernels.py``).
 """
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
+from wbimp_drake.common.jit import jitable
 from wbimp_drake.common.scalars import saturate
 from wbimp_drake.platforms.type12.config import Type12Config
-from wbimp_drake.platforms.type12.kinematics import (
-    characteristic_length,
-    contact_point_velocities,
-)
+from wbimp_drake.platforms.type12.kinematics import characteristic_length
 
 # Rate (1/s) at which the mobility eta is pulled back inside the wheel-speed limit.
 ETA_LIMIT_RATE = 10.0
@@ -29,16 +29,21 @@ FEEDFORWARD_SHARE = 0.8
 SPHERE_RETURN_RATE = 10.0
 
 
+@jitable
 def _clip(value, low, high):
     """min(max(value, low), high), for float and AutoDiffXd scalars alike."""
     return min(max(value, low), high)
 
 
-@dataclass(frozen=True)
-class VelocityLawSettings:
+@jitable
+def _dot3(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+class VelocityLawSettings(NamedTuple):
     """The constant part of the law: wheel positions and limits (from Type12Config)."""
 
-    positions: np.ndarray
+    positions: np.ndarray  # (N, 2) contact points in the platform frame (m)
     length: float
     wheel_radius: float
     steering_rate_limit: float
@@ -48,26 +53,37 @@ class VelocityLawSettings:
 
     @staticmethod
     def from_config(config: Type12Config) -> "VelocityLawSettings":
-        positions = config.geometry.positions()
+        positions = np.ascontiguousarray(config.geometry.positions(), dtype=float)
         return VelocityLawSettings(
-            positions=positions, length=characteristic_length(positions),
+            positions=positions, length=float(characteristic_length(positions)),
             wheel_radius=float(config.geometry.wheel_radius),
             steering_rate_limit=float(config.steering_rate_limit),
             wheel_speed_limit=float(config.wheel_speed_limit),
             eta_epsilon=float(config.eta_epsilon), icr_epsilon=float(config.icr_epsilon))
 
 
-@dataclass
-class VelocityLawResult:
-    eta_dot: object
+class VelocityLawResult(NamedTuple):
+    eta_dot: float
     direction_dot: np.ndarray
     steering_rate_cmd: np.ndarray
     drive_speed_cmd: np.ndarray
     drive_accel_ff: np.ndarray
 
 
-def desired_scaled_acceleration(length, K_P, K_D, r_des, rd_des, rdd_des, base_state,
-                                eta, direction):
+@jitable
+def contact_velocities(positions: np.ndarray, v_x: float, v_y: float, omega: float) -> np.ndarray:
+    """kinematics.contact_point_velocities of the twist (v_x, v_y, omega): (N, 2)."""
+    u = np.zeros(positions.shape) * (0.0 * (v_x + v_y + omega))
+    u[:, 0] = v_x - omega * positions[:, 1]
+    u[:, 1] = v_y + omega * positions[:, 0]
+    return u
+
+
+@jitable
+def desired_scaled_acceleration(length: float, K_P: np.ndarray, K_D: np.ndarray,
+                                r_des: np.ndarray, rd_des: np.ndarray, rdd_des: np.ndarray,
+                                base_state: np.ndarray, eta: float, direction: np.ndarray
+                                ) -> np.ndarray:
     """d/dt (eta s) that the outer loop asks for, in the platform frame (scaled twist).
 
     The outer loop asks rdd = rdd_des + K_D (rd_des - rd) + K_P (r_des - r) in the
@@ -84,7 +100,9 @@ def desired_scaled_acceleration(length, K_P, K_D, r_des, rd_des, rdd_des, base_s
         length * accel_W[2]])
 
 
-def mobility_rates(settings, eta, direction, accel_scaled):
+@jitable
+def mobility_rates(settings: VelocityLawSettings, eta: float, direction: np.ndarray,
+                   accel_scaled: np.ndarray) -> tuple[float, np.ndarray]:
     """(eta_dot, s_dot): the desired acceleration split along and across s.
 
     nu_scaled = eta s with |s| = 1, so nu_scaled_dot = w s + eta s_dot, s_dot _|_ s.
@@ -94,22 +112,21 @@ def mobility_rates(settings, eta, direction, accel_scaled):
     achieved acceleration across s never points the wrong way. |s_dot| is kept
     within the steering-rate limit.
     """
-    eta_dot = direction @ accel_scaled
+    eta_dot = _dot3(direction, accel_scaled)
     across = accel_scaled - eta_dot * direction
     if abs(eta) >= settings.eta_epsilon:
         regularized_eta = eta
     else:
         regularized_eta = settings.eta_epsilon if eta >= 0 else -settings.eta_epsilon
     direction_dot = across / regularized_eta
-    turn_rate_squared = direction_dot @ direction_dot
-    if turn_rate_squared > settings.steering_rate_limit ** 2:
-        direction_dot = direction_dot * (
-            settings.steering_rate_limit / np.sqrt(turn_rate_squared))
+    turn_rate_squared = _dot3(direction_dot, direction_dot)
+    limit = settings.steering_rate_limit
+    if turn_rate_squared > limit * limit:
+        direction_dot = direction_dot * (limit / np.sqrt(turn_rate_squared))
     return eta_dot, direction_dot
 
 
-@dataclass
-class WheelPlan:
+class WheelPlan(NamedTuple):
     """Per wheel: u_i, the contact-point velocity per unit eta, and how it turns."""
 
     u: np.ndarray  # (N, 2)
@@ -120,7 +137,19 @@ class WheelPlan:
     direction_dot: np.ndarray  # s_dot, slowed so every wheel can follow
 
 
-def plan_wheels(settings, direction, direction_dot):
+@jitable
+def planned_wheel_turning(settings: VelocityLawSettings, u: np.ndarray,
+                          regularized_u_squared: np.ndarray, direction_dot: np.ndarray
+                          ) -> tuple[np.ndarray, np.ndarray]:
+    """(u_dot, planned steering rates (u x u_dot) / |u|^2, regularized) under s_dot."""
+    u_dot = contact_velocities(settings.positions, direction_dot[0], direction_dot[1],
+                               direction_dot[2] / settings.length)
+    return u_dot, (u[:, 0] * u_dot[:, 1] - u[:, 1] * u_dot[:, 0]) / regularized_u_squared
+
+
+@jitable
+def plan_wheels(settings: VelocityLawSettings, direction: np.ndarray,
+                direction_dot: np.ndarray) -> WheelPlan:
     """The wheels' planned angles and steering rates for turning s at s_dot.
 
     u_i's direction is wheel i's planned steering angle (modulo pi); the rate at
@@ -129,29 +158,26 @@ def plan_wheels(settings, direction, direction_dot):
     any angle fits. s turns no faster than every wheel can follow, keeping part of
     the steering-rate limit for the angle feedback.
     """
-    length = settings.length
-    unit_twist = np.array([direction[0], direction[1], direction[2] / length])
-    u = contact_point_velocities(settings.positions, unit_twist)
+    u = contact_velocities(settings.positions, direction[0], direction[1],
+                           direction[2] / settings.length)
     u_squared = u[:, 0] * u[:, 0] + u[:, 1] * u[:, 1]  # not ** 2: AutoDiffXd warns at 0
-    regularized_u_squared = u_squared + settings.icr_epsilon ** 2
-
-    def planned_wheel_turning(direction_dot):
-        u_dot = contact_point_velocities(settings.positions, np.array(
-            [direction_dot[0], direction_dot[1], direction_dot[2] / length]))
-        return u_dot, (u[:, 0] * u_dot[:, 1] - u[:, 1] * u_dot[:, 0]) / regularized_u_squared
-
-    u_dot, planned_steering_rates = planned_wheel_turning(direction_dot)
-    fastest = max(abs(planned_steering_rates))
+    regularized_u_squared = u_squared + settings.icr_epsilon * settings.icr_epsilon
+    u_dot, planned_steering_rates = planned_wheel_turning(settings, u, regularized_u_squared,
+                                                          direction_dot)
+    fastest = np.abs(planned_steering_rates).max()
     allowed = FEEDFORWARD_SHARE * settings.steering_rate_limit
     if fastest > allowed:
         direction_dot = direction_dot * (allowed / fastest)
-        u_dot, planned_steering_rates = planned_wheel_turning(direction_dot)
-    return WheelPlan(u=u, u_squared=u_squared, regularized_u_squared=regularized_u_squared,
-                     u_dot=u_dot, steering_rates=planned_steering_rates,
-                     direction_dot=direction_dot)
+        u_dot, planned_steering_rates = planned_wheel_turning(settings, u, regularized_u_squared,
+                                                              direction_dot)
+    return WheelPlan(u, u_squared, regularized_u_squared, u_dot, planned_steering_rates,
+                     direction_dot)
 
 
-def wheel_commands(settings, plan, steering_angle_gain, steering_angles, eta, eta_dot):
+@jitable
+def wheel_commands(settings: VelocityLawSettings, plan: WheelPlan, steering_angle_gain: float,
+                   steering_angles: np.ndarray, eta: float, eta_dot: float
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(steering_rate_cmd, drive_speed_cmd, drive_accel_ff) of each wheel.
 
     Steering: the planned rate plus the gain times the wheel's angle error to u_i
@@ -181,30 +207,30 @@ def wheel_commands(settings, plan, steering_angle_gain, steering_angles, eta, et
     return steering_rate_cmd, drive_speed_cmd, drive_accel_ff
 
 
-def velocity_law(settings: VelocityLawSettings, K_P, K_D, steering_angle_gain, r_des,
-                 rd_des, rdd_des, base_state, steering_angles,
-                 mobility_state) -> VelocityLawResult:
+@jitable
+def velocity_law(settings: VelocityLawSettings, K_P: np.ndarray, K_D: np.ndarray,
+                 steering_angle_gain: float, r_des: np.ndarray, rd_des: np.ndarray,
+                 rdd_des: np.ndarray, base_state: np.ndarray, steering_angles: np.ndarray,
+                 mobility_state: np.ndarray) -> VelocityLawResult:
     """The dynamic feedback linearization and the wheel commands it implies.
 
     See Type12VelocityController for the inputs and the singular cases.
     """
     eta = mobility_state[0]
     direction_raw = mobility_state[1:4]
-    direction = direction_raw / np.sqrt(direction_raw @ direction_raw)
+    direction = direction_raw / np.sqrt(_dot3(direction_raw, direction_raw))
     accel_scaled = desired_scaled_acceleration(
         settings.length, K_P, K_D, r_des, rd_des, rdd_des, base_state, eta, direction)
     eta_dot, direction_dot = mobility_rates(settings, eta, direction, accel_scaled)
     plan = plan_wheels(settings, direction, direction_dot)
 
     # Keep eta where no wheel would need more than the wheel-speed limit.
-    eta_max = settings.wheel_radius * settings.wheel_speed_limit / np.sqrt(max(plan.u_squared))
+    eta_max = settings.wheel_radius * settings.wheel_speed_limit / np.sqrt(plan.u_squared.max())
     eta_dot = _clip(eta_dot, ETA_LIMIT_RATE * (-eta_max - eta),
                     ETA_LIMIT_RATE * (eta_max - eta))
     direction_dot_total = plan.direction_dot + SPHERE_RETURN_RATE * (
-        1 - direction_raw @ direction_raw) * direction_raw
+        1 - _dot3(direction_raw, direction_raw)) * direction_raw
     steering_rate_cmd, drive_speed_cmd, drive_accel_ff = wheel_commands(
         settings, plan, steering_angle_gain, steering_angles, eta, eta_dot)
-    return VelocityLawResult(eta_dot=eta_dot, direction_dot=direction_dot_total,
-                             steering_rate_cmd=steering_rate_cmd,
-                             drive_speed_cmd=drive_speed_cmd,
-                             drive_accel_ff=drive_accel_ff)
+    return VelocityLawResult(eta_dot, direction_dot_total, steering_rate_cmd, drive_speed_cmd,
+                             drive_accel_ff)
