@@ -1,14 +1,16 @@
 """The impedance law's pure functions composed at one plant state, for the tests.
 
-What the controller's analysis methods used to compute (task error, V_imp, tau_imp,
-D_qq, Mbar, the null-space torque, m), now from control/impedance_law.py directly.
+The task error, V_imp, tau_imp, D_qq, Mbar, the null-space torque and m at one
+state, from control/impedance_law.py and impedance_numerics.py directly.
 """
 
 import numpy as np
 
 from wbimp_drake.control import impedance_law as law
+from wbimp_drake.control import impedance_numerics as numerics
 from wbimp_drake.control.impedance import pose_vector
 from wbimp_drake.control.impedance_config import ImpedanceLawSetup
+from wbimp_drake.control.nullspace import NullspaceState, tasks_torque
 
 
 def nominal_tcp_pose(robot_plants):
@@ -38,14 +40,14 @@ class LawAtState:
         self.pose_des = nominal_tcp_pose(robot_plants) if pose_des is None else np.asarray(pose_des)
 
     def task_jacobian(self):
-        return law.task_jacobian(self.robot.R_WT, self.robot.J, self.setup.axes, self.setup.rotation)
+        return numerics.task_jacobian(self.robot.R_WT, self.robot.J, self.setup.axes, self.setup.rotation)
 
     def task_error(self):
-        return law.task_error(self.robot.p_WT, self.robot.quaternion, self.pose_des,
+        return numerics.task_error(self.robot.p_WT, self.robot.quaternion, self.pose_des,
                               self.setup.axes, self.setup.rotation)
 
     def spring(self):
-        return law.spring(self.robot.p_WT, self.robot.quaternion, self.task_jacobian(),
+        return numerics.spring(self.robot.p_WT, self.robot.quaternion, self.task_jacobian(),
                           self.pose_des, self.stiffness, self.setup.axes, self.setup.rotation)
 
     def impedance_torque(self):
@@ -55,23 +57,23 @@ class LawAtState:
         return self.spring()[1]
 
     def inertia_bar(self):
-        return law.inertia_bar(self.robot.M, self.m_adm, self.setup.nr)
+        return numerics.inertia_bar(self.robot.M, self.m_adm, self.setup.nr)
 
     def task_space(self):
-        M_qq_inv = law.upper_inverse(self.robot.M, self.setup.nr)
-        return M_qq_inv, law.task_space(self.task_jacobian(), self.m_adm, M_qq_inv,
-                                        law.TASK_INERTIA_REGULARIZATION)
+        M_qq_inv = numerics.upper_inverse(self.robot.M, self.setup.nr)
+        return M_qq_inv, numerics.task_space(self.task_jacobian(), self.m_adm, M_qq_inv,
+                                        numerics.TASK_INERTIA_REGULARIZATION)
 
     def damping_matrix(self):
         inner_values = None
         if self.setup.double_diagonalization:
             _, (inner_values, _) = self.task_space()
-        return law.damping_matrix(self.joint_damping, self.task_jacobian(), inner_values,
+        return numerics.damping_matrix(self.joint_damping, self.task_jacobian(), inner_values,
                                   self.stiffness, self.setup.damping_ratio, self.setup.nr,
                                   self.setup.double_diagonalization)
 
     def manipulability(self):
-        return law.manipulability(self.robot.J, self.setup.arm)
+        return numerics.manipulability(self.robot.J, self.setup.avoidance.arm)
 
     def manipulability_gradient(self):
         scratch = self.plant.CreateDefaultContext()
@@ -79,14 +81,15 @@ class LawAtState:
         return law.manipulability_gradient(self.plant, scratch, q, self.tcp, self.setup)
 
     def nullspace_torque(self):
-        setup = self.setup
-        tau0 = law.torso_torque(self.y, self.yd, setup.torso, setup.torso_stiffness,
-                                setup.torso_damping, setup.posture)
-        if setup.manipulability_gain > 0:
-            shortfall = law.manipulability_shortfall(self.robot.J, setup.arm,
-                                                     setup.manipulability_threshold)
+        setup, avoidance = self.setup, self.setup.avoidance
+        shortfall, gradient = 0.0, np.zeros(avoidance.arm.size)
+        if avoidance.gain > 0:
+            shortfall = numerics.manipulability_shortfall(self.robot.J, avoidance.arm,
+                                                          avoidance.threshold)
             if shortfall > 0:
-                tau0 = law.add_manipulability_torque(tau0, setup.arm, setup.manipulability_gain,
-                                                     shortfall, self.manipulability_gradient())
+                gradient = self.manipulability_gradient()
+        tau0 = tasks_torque(setup.nullspace_tasks, NullspaceState(self.y, self.yd, shortfall,
+                                                                  gradient))
         M_qq_inv, (_, task_inertia) = self.task_space()
-        return law.project_nullspace(tau0, self.task_jacobian(), task_inertia, self.m_adm, M_qq_inv)
+        return numerics.project_nullspace(tau0, self.task_jacobian(), task_inertia, self.m_adm,
+                                          M_qq_inv)

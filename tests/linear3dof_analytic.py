@@ -15,9 +15,10 @@ J_Q = np.array([1.0, 1.0])  # dx/dq
 def paper_state_matrix(m_adm, d_adm, stiffness, compensation):
     """A of z' = A z for z = (r, q1, q2, rd, qd1, qd2) under rd = rd_des (Table 2).
 
-    m rdd + d rd = -K x~;  M_qr rdd + M_qq qdd = -K J_q^T x~ - D qd + c M_qr rdd.
+    m rdd + d rd = -K x~;  M_qr rdd + M_qq qdd = -K J_q^T x~ - D qd + c M_qr rdd, with
+    c = 1 with compensation, 0 without, or the number ``compensation`` (its inertia scale).
     """
-    c = 1.0 if compensation else 0.0
+    c = float(compensation)
     A = np.zeros((6, 6))
     A[0:3, 3:6] = np.eye(3)
     # rdd = (-K (r + q1 + q2) - d rd) / m

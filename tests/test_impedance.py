@@ -1,21 +1,23 @@
 import numpy as np
 import pytest
 
-from pydrake.autodiffutils import AutoDiffXd
+from pydrake.autodiffutils import AutoDiffXd, ExtractValue, InitializeAutoDiff
 from pydrake.systems.primitives import Linearize
 
 import planar_arm
 from impedance_at_state import LawAtState
 from linear3dof_analytic import D_QQ, M_QR
-from wbimp_drake.common import jit_cache
+from wbimp_drake.common import jit, jit_cache
 from wbimp_drake.common.errors import ConfigError
-from wbimp_drake.control import impedance_law
+from wbimp_drake.common.jit import FloatKernel
+from wbimp_drake.control import impedance_numerics as numerics
+from wbimp_drake.control.fast_controller import FastImpedanceController
 from wbimp_drake.control.impedance import (
-    ImpedanceConfig,
     WholeBodyImpedanceController,
     WholeBodyImpedanceController_,
     pose_vector,
 )
+from wbimp_drake.control.impedance_config import CompensationScalesConfig, ImpedanceConfig
 from wbimp_drake.robot.model import RobotConfig, RobotPlants
 
 
@@ -106,35 +108,33 @@ def test_scalar_conversion(arm_robot):
     assert isinstance(converted, WholeBodyImpedanceController_[AutoDiffXd])
 
 
-class _AskedFor:
-    """A FloatKernel that records which path each call asked for."""
-
-    def __init__(self, kernel):
-        self.kernel, self.asked = kernel, []
-
-    def __call__(self, compiled):
-        self.asked.append(compiled)
-        return self.kernel(compiled)
-
-
 @pytest.mark.parametrize("ready", [True, False])
 def test_the_float_path_is_compiled_where_it_needs_no_compiling(arm_robot, monkeypatch, ready):
+    """Where numba's cache is not ready (common/jit_cache.py) the controller runs the law
+    in numpy and compiles nothing, also after a conversion to AutoDiffXd and back; where
+    it is, the law's kernels run compiled. The torques are the same either way."""
     monkeypatch.setattr(jit_cache, "compiled_path_ready", lambda: ready)
-    kernel = _AskedFor(impedance_law.UPPER_BODY_TORQUE)
-    monkeypatch.setattr(impedance_law, "UPPER_BODY_TORQUE", kernel)
+    kernels = {name: FloatKernel(getattr(numerics, name).python)
+               for name in ("STEP_TERMS", "UPPER_BODY_TORQUE")}
+    for name, kernel in kernels.items():
+        monkeypatch.setattr(numerics, name, kernel)
     q, v, rdd = _arm_state()
-    tau_q = {}
-    for compiled in (None, not ready):
-        controller = WholeBodyImpedanceController(arm_robot, _arm_config(), compiled=compiled)
-        # Converted to AutoDiffXd and back, it keeps the choice.
-        for system in (controller, controller.ToAutoDiffXd().ToScalarType[float]()):
-            context = system.CreateDefaultContext()
-            system.get_state_input_port().FixValue(context, np.concatenate([q, v]))
-            system.get_rdd_des_input_port().FixValue(context, rdd)
-            tau_q[compiled, system is controller] = system.get_tau_q_output_port().Eval(context)
-    assert kernel.asked == [ready, ready, not ready, not ready]
-    for values in tau_q.values():
-        np.testing.assert_allclose(values, tau_q[None, True], rtol=1e-12, atol=1e-12)
+    controller = WholeBodyImpedanceController(arm_robot, _arm_config())
+    tau_q = []
+    for system in (controller, controller.ToAutoDiffXd().ToScalarType[float]()):
+        context = system.CreateDefaultContext()
+        system.get_state_input_port().FixValue(context, np.concatenate([q, v]))
+        system.get_rdd_des_input_port().FixValue(context, rdd)
+        tau_q.append(system.get_tau_q_output_port().Eval(context))
+    for kernel in kernels.values():
+        assert bool(kernel.compiled().signatures) == (ready and jit.COMPILED)
+    reference = WholeBodyImpedanceController(arm_robot, _arm_config(), compiled=not ready)
+    context = reference.CreateDefaultContext()
+    reference.get_state_input_port().FixValue(context, np.concatenate([q, v]))
+    reference.get_rdd_des_input_port().FixValue(context, rdd)
+    for values in tau_q:
+        np.testing.assert_allclose(values, reference.get_tau_q_output_port().Eval(context),
+                                   rtol=1e-12, atol=1e-12)
 
 
 def _arm_config(compensation=True, stiffness=None):
@@ -198,6 +198,56 @@ def test_gravity_is_compensated_either_way(arm_robot):
         )
         np.testing.assert_allclose(controller.get_tau_virt_output_port().Eval(context), 0, atol=1e-12)
     assert abs(planar_arm.gravity(q)[4]) > 1.0
+
+
+def _scaled_torques(arm_robot, scales, path):
+    """(tau_q, tau_comp) at _arm_state with the compensation's scales, on one path:
+    "numpy", "compiled", "autodiff" (WholeBodyImpedanceController) or "fast"."""
+    q, v, rdd = _arm_state()
+    config = _arm_config()
+    config.compensation_scales = CompensationScalesConfig(*scales)
+    x = np.concatenate([q, v])
+    if path == "fast":
+        controller = FastImpedanceController(arm_robot, config, [1.0, 1.0, 1.0])
+        context = controller.CreateDefaultContext()
+        controller.get_state_input_port().FixValue(context, x)
+        controller.get_admittance_input_port().FixValue(context, np.concatenate([np.zeros(6), rdd]))
+        controller.get_tcp_des_input_port().FixValue(context, _tcp_pose(arm_robot, np.zeros(5)))
+        commands = controller.get_commands_output_port().Eval(context)
+        return commands[3:5], commands[5:]
+    controller = WholeBodyImpedanceController(arm_robot, config, compiled=path == "compiled",
+                                              tcp_target=_tcp_pose(arm_robot, np.zeros(5)))
+    if path == "autodiff":
+        controller = controller.ToAutoDiffXd()
+        x = InitializeAutoDiff(x).ravel()
+    context = controller.CreateDefaultContext()
+    controller.get_state_input_port().FixValue(context, x)
+    controller.get_rdd_des_input_port().FixValue(context, rdd)
+    return tuple(ExtractValue(port.Eval(context)).ravel() for port in (
+        controller.get_tau_q_output_port(), controller.get_tau_comp_output_port()))
+
+
+@pytest.mark.parametrize("path", ["numpy", "compiled", "autodiff", "fast"])
+def test_each_compensation_scale_changes_exactly_its_term(arm_robot, path):
+    """impedance.compensation_scales (inertia, coriolis, gravity) = 0.5 one at a time:
+    tau_q changes by -0.5 times M_qr rdd, C_qr rd or g_q of the symbolic model of
+    tests/planar_arm.py, and nothing else; tau_comp by the first two only."""
+    q, v, rdd = _arm_state()
+    v_arm_only = np.concatenate([np.zeros(3), v[3:]])
+    terms = {
+        "inertia": planar_arm.mass_matrix(q, v)[3:, :3] @ rdd,
+        "coriolis": planar_arm.coriolis(q, v)[3:] - planar_arm.coriolis(q, v_arm_only)[3:],
+        "gravity": planar_arm.gravity(q)[3:],
+    }
+    assert all(np.abs(term).max() > 0.05 for term in terms.values())  # none is vacuous
+    tau_q, tau_comp = _scaled_torques(arm_robot, (1.0, 1.0, 1.0), path)
+    for k, (name, term) in enumerate(terms.items()):
+        scales = [1.0, 1.0, 1.0]
+        scales[k] = 0.5
+        scaled_q, scaled_comp = _scaled_torques(arm_robot, scales, path)
+        np.testing.assert_allclose(scaled_q - tau_q, -0.5 * term, rtol=0, atol=1e-12)
+        expected_comp = 0.0 * term if name == "gravity" else -0.5 * term
+        np.testing.assert_allclose(scaled_comp - tau_comp, expected_comp, rtol=0, atol=1e-12)
 
 
 def test_impedance_torque_is_minus_the_potential_gradient(arm_robot):

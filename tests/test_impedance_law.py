@@ -1,7 +1,9 @@
-"""The pure functions of control/impedance_law.py, each against a hand derivation or an
-independent computation, and the controller against the functions composed by hand."""
+"""The pure functions of control/impedance_law.py and impedance_numerics.py, each
+against a hand derivation or an independent computation, and the controller against
+the functions composed by hand."""
 
 import copy
+import typing
 
 import numpy as np
 import pytest
@@ -13,12 +15,20 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantVectorSource
 
 import planar_arm
+from cholesky_damping import cholesky_route_damping
 from impedance_at_state import LawAtState
-from wbimp_drake.common.scalars import saturate
+from wbimp_drake.common.scalars import determinant, saturate
 from wbimp_drake.control import impedance_law as law
-from wbimp_drake.control.damping import modal_damping
+from wbimp_drake.control import impedance_numerics as numerics
 from wbimp_drake.control.impedance import WholeBodyImpedanceController
 from wbimp_drake.control.impedance_config import ImpedanceConfig, ImpedanceLawSetup
+from wbimp_drake.control.impedance_numerics import CompensationScales
+from wbimp_drake.control.nullspace import (
+    NullspaceState,
+    SingularityAvoidance,
+    TorsoTask,
+    tasks_torque,
+)
 from wbimp_drake.robot.model import RobotPlants
 from wbimp_drake.scenario.schema import preset
 
@@ -55,12 +65,12 @@ def test_rotation_error_is_half_the_angle_about_the_axis(angle):
     rng = np.random.default_rng(0)
     q_des = random_quaternion(rng)
     q = turned(q_des, axis, angle)  # R = R_des R(axis, angle)
-    eta, eps = law.rotation_error(q, q_des)
+    eta, eps = numerics.rotation_error(q, q_des)
     sign = 1.0 if np.cos(angle / 2) >= 0 else -1.0
     assert eta == pytest.approx(abs(np.cos(angle / 2)), abs=1e-14)
     np.testing.assert_allclose(eps, sign * np.sin(angle / 2) * axis, atol=1e-14)
     # -q is the same rotation, and q_des need not be normalized: the same (eta, eps).
-    eta_flipped, eps_flipped = law.rotation_error(-q, 2.0 * q_des)
+    eta_flipped, eps_flipped = numerics.rotation_error(-q, 2.0 * q_des)
     assert eta_flipped == pytest.approx(eta, abs=1e-14)
     np.testing.assert_allclose(eps_flipped, eps, atol=1e-14)
 
@@ -69,8 +79,8 @@ def test_task_jacobian_rows_by_hand():
     rng = np.random.default_rng(1)
     J = rng.standard_normal((6, 7))
     R = RotationMatrix(Quaternion(random_quaternion(rng))).matrix()
-    np.testing.assert_array_equal(law.task_jacobian(R, J, np.array([0, 2]), False), J[[3, 5]])
-    full = law.task_jacobian(R, J, np.array([0, 1, 2]), True)
+    np.testing.assert_array_equal(numerics.task_jacobian(R, J, np.array([0, 2]), False), J[[3, 5]])
+    full = numerics.task_jacobian(R, J, np.array([0, 1, 2]), True)
     np.testing.assert_allclose(full[:3], J[3:], rtol=1e-15)
     np.testing.assert_allclose(full[3:], R.T @ J[:3], rtol=1e-14)
 
@@ -84,13 +94,13 @@ def test_spring_force_is_the_gradient_of_its_potential(seed):
     stiffness = rng.uniform(10.0, 1000.0, 6)
     pose_des = np.concatenate([rng.standard_normal(3), random_quaternion(rng)])
     p, q = rng.standard_normal(3), random_quaternion(rng)
-    tau, _ = law.spring(p, q, np.eye(6), pose_des, stiffness, axes, True)
+    tau, _ = numerics.spring(p, q, np.eye(6), pose_des, stiffness, axes, True)
     step, gradient = 1e-6, np.zeros(6)
     for i in range(3):
         e = np.eye(3)[i] * step
-        gradient[i] = (law.spring(p + e, q, np.eye(6), pose_des, stiffness, axes, True)[1]
-                       - law.spring(p - e, q, np.eye(6), pose_des, stiffness, axes, True)[1]) / (2 * step)
-        energy = [law.spring(p, turned(q, np.eye(3)[i], s * step), np.eye(6), pose_des,
+        gradient[i] = (numerics.spring(p + e, q, np.eye(6), pose_des, stiffness, axes, True)[1]
+                       - numerics.spring(p - e, q, np.eye(6), pose_des, stiffness, axes, True)[1]) / (2 * step)
+        energy = [numerics.spring(p, turned(q, np.eye(3)[i], s * step), np.eye(6), pose_des,
                              stiffness, axes, True)[1] for s in (1.0, -1.0)]
         gradient[3 + i] = (energy[0] - energy[1]) / (2 * step)
     assert np.abs(tau).max() > 1.0
@@ -101,7 +111,7 @@ def test_potential_by_hand_for_translation_only():
     pose_des = np.array([1.0, 2.0, 3.0, 1.0, 0.0, 0.0, 0.0])
     p = np.array([1.5, 1.0, 3.25])
     J_task = np.arange(6.0).reshape(2, 3)
-    tau, energy = law.spring(p, np.array([1.0, 0, 0, 0]), J_task, pose_des, np.array([2.0, 4.0]),
+    tau, energy = numerics.spring(p, np.array([1.0, 0, 0, 0]), J_task, pose_des, np.array([2.0, 4.0]),
                              np.array([0, 2]), False)
     assert energy == pytest.approx(0.5 * 2.0 * 0.25 + 0.5 * 4.0 * 0.0625, rel=1e-15)
     np.testing.assert_allclose(tau, -J_task.T @ [2.0 * 0.5, 4.0 * 0.25], rtol=1e-15)
@@ -113,31 +123,31 @@ def test_potential_by_hand_for_translation_only():
 def test_inertia_bar_and_its_solve():
     rng = np.random.default_rng(2)
     M, m_adm = random_spd(rng, 7), np.array([7.5, 7.5, 2.5])
-    Mbar = law.inertia_bar(M, m_adm, 3)
+    Mbar = numerics.inertia_bar(M, m_adm, 3)
     expected = np.zeros((7, 7))
     expected[:3, :3], expected[3:, 3:] = np.diag(m_adm), M[3:, 3:]
     np.testing.assert_array_equal(Mbar, expected)
-    M_qq_inv = law.upper_inverse(M, 3)
+    M_qq_inv = numerics.upper_inverse(M, 3)
     b, B = rng.standard_normal(7), rng.standard_normal((7, 4))
-    np.testing.assert_allclose(law.solve_inertia_bar(m_adm, M_qq_inv, b), np.linalg.solve(Mbar, b),
+    np.testing.assert_allclose(numerics.solve_inertia_bar(m_adm, M_qq_inv, b), np.linalg.solve(Mbar, b),
                                rtol=1e-12)
-    np.testing.assert_allclose(law.solve_inertia_bar_columns(m_adm, M_qq_inv, B),
+    np.testing.assert_allclose(numerics.solve_inertia_bar_columns(m_adm, M_qq_inv, B),
                                np.linalg.solve(Mbar, B), rtol=1e-12)
 
 
 def test_task_space_is_exact_away_from_singularities_and_bounded_near_them():
     rng = np.random.default_rng(3)
     M, m_adm = random_spd(rng, 7), np.array([2.0, 3.0, 1.0])
-    M_qq_inv = law.upper_inverse(M, 3)
-    Mbar = law.inertia_bar(M, m_adm, 3)
+    M_qq_inv = numerics.upper_inverse(M, 3)
+    Mbar = numerics.inertia_bar(M, m_adm, 3)
     J = rng.standard_normal((3, 7))
-    inner, Lambda = law.task_space(J, m_adm, M_qq_inv, law.TASK_INERTIA_REGULARIZATION)
+    inner, Lambda = numerics.task_space(J, m_adm, M_qq_inv, numerics.TASK_INERTIA_REGULARIZATION)
     np.testing.assert_allclose(inner, J @ np.linalg.solve(Mbar, J.T), rtol=1e-12)
     np.testing.assert_allclose(Lambda, np.linalg.inv(inner), rtol=1e-10)
     singular = J.copy()
     singular[2] = singular[1]  # rank 2
-    inner, Lambda = law.task_space(singular, m_adm, M_qq_inv, law.TASK_INERTIA_REGULARIZATION)
-    assert np.linalg.eigvalsh(inner).min() == pytest.approx(law.TASK_INERTIA_REGULARIZATION, rel=1e-6)
+    inner, Lambda = numerics.task_space(singular, m_adm, M_qq_inv, numerics.TASK_INERTIA_REGULARIZATION)
+    assert np.linalg.eigvalsh(inner).min() == pytest.approx(numerics.TASK_INERTIA_REGULARIZATION, rel=1e-6)
     assert np.isfinite(Lambda).all()
 
 
@@ -145,34 +155,38 @@ def test_double_diagonalization_damping_against_the_cholesky_route():
     rng = np.random.default_rng(4)
     M, m_adm = random_spd(rng, 7), np.array([2.0, 3.0, 1.0])
     J, stiffness, joint = rng.standard_normal((3, 7)), np.array([1000.0, 500.0, 100.0]), np.ones(4)
-    inner, Lambda = law.task_space(J, m_adm, law.upper_inverse(M, 3),
-                                  law.TASK_INERTIA_REGULARIZATION)
-    D = law.damping_matrix(joint, J, inner, stiffness, 0.7, 3, True)
-    D_x = modal_damping(Lambda, np.diag(stiffness), 0.7)
+    inner, Lambda = numerics.task_space(J, m_adm, numerics.upper_inverse(M, 3),
+                                  numerics.TASK_INERTIA_REGULARIZATION)
+    D = numerics.damping_matrix(joint, J, inner, stiffness, 0.7, 3, True)
+    D_x = cholesky_route_damping(Lambda, np.diag(stiffness), 0.7)
     np.testing.assert_allclose(D, J[:, 3:].T @ D_x @ J[:, 3:] + np.eye(4), rtol=1e-10)
-    np.testing.assert_array_equal(law.damping_matrix(joint, J, None, stiffness, 0.7, 3, False),
+    np.testing.assert_array_equal(numerics.damping_matrix(joint, J, None, stiffness, 0.7, 3, False),
                                   np.eye(4))
 
 
 def test_projected_torque_does_not_accelerate_the_task():
     rng = np.random.default_rng(5)
     M, m_adm = random_spd(rng, 9), np.array([2.0, 3.0, 1.0])
-    M_qq_inv = law.upper_inverse(M, 3)
+    M_qq_inv = numerics.upper_inverse(M, 3)
     J, tau0 = rng.standard_normal((4, 9)), rng.standard_normal(9)
-    _, Lambda = law.task_space(J, m_adm, M_qq_inv, law.TASK_INERTIA_REGULARIZATION)
-    tau_n = law.project_nullspace(tau0, J, Lambda, m_adm, M_qq_inv)
-    Mbar = law.inertia_bar(M, m_adm, 3)
+    _, Lambda = numerics.task_space(J, m_adm, M_qq_inv, numerics.TASK_INERTIA_REGULARIZATION)
+    tau_n = numerics.project_nullspace(tau0, J, Lambda, m_adm, M_qq_inv)
+    Mbar = numerics.inertia_bar(M, m_adm, 3)
     assert np.linalg.norm(J @ np.linalg.solve(Mbar, tau0)) > 0.1
     np.testing.assert_allclose(J @ np.linalg.solve(Mbar, tau_n), 0.0, atol=1e-12)
 
 
 def test_torso_and_manipulability_torques_by_hand():
     y, yd, posture = np.array([0, 0.2, -0.1, 0.4]), np.array([0, 1.0, 2.0, 3.0]), np.zeros(4)
-    tau0 = law.torso_torque(y, yd, np.array([1, 2]), np.array([50.0, 40.0]), np.array([5.0, 4.0]),
-                            posture)
-    np.testing.assert_allclose(tau0, [0.0, -50 * 0.2 - 5.0, 40 * 0.1 - 8.0, 0.0], rtol=1e-15)
-    tau0 = law.add_manipulability_torque(tau0, np.array([3]), 1000.0, 0.01, np.array([0.5]))
+    torso = TorsoTask(np.array([1, 2]), np.array([50.0, 40.0]), np.array([5.0, 4.0]), posture)
+    avoidance = SingularityAvoidance(np.array([3]), np.array([3]), 1000.0, 0.2)
+    state = NullspaceState(y, yd, 0.0, np.zeros(1))
+    expected = [0.0, -50 * 0.2 - 5.0, 40 * 0.1 - 8.0, 0.0]
+    np.testing.assert_allclose(tasks_torque((torso, avoidance), state), expected, rtol=1e-15)
+    tau0 = tasks_torque((torso, avoidance), state._replace(shortfall=0.01, gradient=np.array([0.5])))
+    np.testing.assert_allclose(tau0[:3], expected[:3], rtol=1e-15)
     assert tau0[3] == pytest.approx(5.0, rel=1e-15)
+    assert not tasks_torque((), state).any()
 
 
 # --- the plant evaluations -------------------------------------------------------------
@@ -202,7 +216,7 @@ def _manipulability_at(robot_plants, setup, q):
     context = plant.CreateDefaultContext()
     plant.SetPositions(context, q)
     J = law.plant_tcp_jacobian(plant, context, plant.GetFrameByName(robot_plants.model.tcp_frame))
-    return law.manipulability(J @ setup.S, setup.arm)
+    return numerics.manipulability(J @ setup.S, setup.avoidance.arm)
 
 
 def test_manipulability_gradient_against_autodiff_and_a_fine_difference(justin):
@@ -218,13 +232,13 @@ def test_manipulability_gradient_against_autodiff_and_a_fine_difference(justin):
     ad_context = ad_plant.CreateDefaultContext()
     ad_plant.SetPositions(ad_context, InitializeAutoDiff(q).ravel())
     J = law.plant_tcp_jacobian(ad_plant, ad_context, ad_plant.GetFrameByName(plants.model.tcp_frame))
-    m = law.manipulability(J @ setup.S, setup.arm)
-    exact = m.derivatives()[setup.arm_columns]
+    m = numerics.manipulability(J @ setup.S, setup.avoidance.arm)
+    exact = m.derivatives()[setup.avoidance.arm_columns]
     assert np.abs(exact).max() > 0.01
     np.testing.assert_allclose(gradient, exact, rtol=0, atol=1e-8)
     # A fourth-order central difference with a larger step.
     h, fine = 1e-3, []
-    for column in setup.arm_columns:
+    for column in setup.avoidance.arm_columns:
         e = np.eye(q.size)[column] * h
         values = [_manipulability_at(plants, setup, q + k * e) for k in (-2, -1, 1, 2)]
         fine.append((values[0] - 8 * values[1] + 8 * values[2] - values[3]) / (12 * h))
@@ -234,28 +248,48 @@ def test_manipulability_gradient_against_autodiff_and_a_fine_difference(justin):
 def test_determinant_of_autodiff_matches_numpy():
     rng = np.random.default_rng(7)
     A = random_spd(rng, 5)
-    ad = law.determinant(InitializeAutoDiff(A.reshape(-1)).reshape(5, 5))
+    ad = determinant(InitializeAutoDiff(A.reshape(-1)).reshape(5, 5))
     assert ad.value() == pytest.approx(np.linalg.det(A), rel=1e-13)
     # d det / dA = det A^-T (Jacobi's formula).
     np.testing.assert_allclose(ad.derivatives(), (np.linalg.det(A) * np.linalg.inv(A).T).ravel(),
                                rtol=1e-10)
 
 
+class _Outputs(typing.NamedTuple):
+    """The fields of an ImpedanceLawSetup that upper_body_torque reads."""
+
+    nr: int
+    compensation_scales: CompensationScales
+    limited: bool
+    torque_limits: np.ndarray
+
+
 def test_torque_saturation_and_compensation_by_hand():
     M = np.arange(16.0).reshape(4, 4)
-    comp = law.compensation_torque(M, np.array([1.0, -1.0]), np.array([0.5, 0.25]), 1.0, 2)
+    ones = CompensationScales(1.0, 1.0, 1.0)
+    comp = numerics.compensation_torque(M, np.array([1.0, -1.0]), np.array([0.5, 0.25]), 1.0,
+                                        ones, 2)
     np.testing.assert_allclose(comp, [8 - 9 + 0.5, 12 - 13 + 0.25], rtol=1e-15)
-    assert not np.any(law.compensation_torque(M, np.ones(2), np.ones(2), 0.0, 2))
-    tau = np.array([0.0, 0.0, 200.0, -10.0])
+    assert not np.any(numerics.compensation_torque(M, np.ones(2), np.ones(2), 0.0, ones, 2))
+    # Each scale on its own term: 0.5 (8 - 9) + 2 * 0.5, 0.5 (12 - 13) + 2 * 0.25.
+    scaled = numerics.compensation_torque(M, np.array([1.0, -1.0]), np.array([0.5, 0.25]), 1.0,
+                                          CompensationScales(0.5, 2.0, 1.0), 2)
+    np.testing.assert_allclose(scaled, [-0.5 + 1.0, -0.5 + 0.5], rtol=1e-15)
+    terms = numerics.StepTerms(np.array([0.0, 0.0, 200.0, -10.0]), 0.0, M, np.array([0.5, 0.25]),
+                               np.array([0.0, -200.0]))
     # tau_q = tau[2:] + comp + g = (200 - 1 + 0.5 + 0, -10 - 1 + 0.25 - 200), clipped to 150.
-    tau_q, applied = law.upper_body_torque(tau, M, np.array([1.0, -1.0]), np.array([0.5, 0.25]),
-                                           1.0, np.array([0.0, -200.0]), 2,
-                                           np.array([150.0, 150.0]), True)
+    tau_q, applied = numerics.upper_body_torque(terms, np.array([1.0, -1.0]), 1.0,
+                                                _Outputs(2, ones, True, np.array([150.0, 150.0])))
     np.testing.assert_array_equal(tau_q, [150.0, -150.0])
     np.testing.assert_allclose(applied, comp, rtol=1e-15)
-    unclipped, _ = law.upper_body_torque(tau, M, np.array([1.0, -1.0]), np.array([0.5, 0.25]),
-                                         1.0, np.array([0.0, -200.0]), 2, np.full(2, np.inf), False)
+    unclipped, _ = numerics.upper_body_torque(terms, np.array([1.0, -1.0]), 1.0,
+                                              _Outputs(2, ones, False, np.full(2, np.inf)))
     np.testing.assert_allclose(unclipped, [199.5, -210.75], rtol=1e-15)
+    half_gravity, applied = numerics.upper_body_torque(
+        terms, np.array([1.0, -1.0]), 1.0,
+        _Outputs(2, CompensationScales(1.0, 1.0, 0.5), False, np.full(2, np.inf)))
+    np.testing.assert_allclose(half_gravity, [199.5, -110.75], rtol=1e-15)
+    np.testing.assert_allclose(applied, comp, rtol=1e-15)
     np.testing.assert_array_equal(saturate(np.array([3.0, -0.5]), 1.0), [1.0, -0.5])
 
 
@@ -274,16 +308,17 @@ def _law_by_hand(robot_plants, config, x, rdd, m_adm, plant, pose_des):
     robot = law.evaluate_robot(plant, context, tcp, setup)
     npos = model.num_positions
     y, yd = x[:npos][model.independent], x[npos:][model.independent]
-    shortfall = law.manipulability_shortfall(robot.J, setup.arm, setup.manipulability_threshold)
+    avoidance = setup.avoidance
+    shortfall = numerics.manipulability_shortfall(robot.J, avoidance.arm, avoidance.threshold)
     gradient = law.manipulability_gradient(plant, scratch, x[:npos], tcp, setup)
     if not shortfall > 0:
-        shortfall, gradient = 0.0, None
-    tau, _ = law.whole_body_torque(robot, y, yd, pose_des, np.asarray(config.stiffness, float),
-                                   np.asarray(config.joint_damping, float), m_adm, setup,
-                                   shortfall, gradient)
+        shortfall, gradient = 0.0, np.zeros(avoidance.arm.size)
+    stiffness = np.asarray(config.stiffness, float)
+    gains = numerics.Gains(stiffness, stiffness, np.asarray(config.joint_damping, float), m_adm)
+    tau, energy = numerics.torque_kernel(robot, y, yd, pose_des, gains, setup, shortfall, gradient)
     coupling, gravity = law.coupling_and_gravity(plant, context, without_base, setup)
-    tau_q, _ = law.upper_body_torque(tau, robot.M, rdd, coupling, 1.0, gravity, setup.nr,
-                                     setup.torque_limits, setup.limited)
+    terms = numerics.StepTerms(tau, energy, robot.M, coupling, gravity)
+    tau_q, _ = numerics.upper_body_torque(terms, rdd, 1.0, setup)
     return tau[: setup.nr], tau_q
 
 

@@ -1,6 +1,6 @@
 """The numba-compiled float path of the impedance numerics equals the numpy path.
 
-Every jitable function of control/impedance_numerics.py (and the damping helpers it
+Every jitable function of control/impedance_numerics.py (and the null-space tasks it
 calls) is compiled here on its own and compared with the Python function it is
 compiled from, on random inputs, to 1e-14 relative to the size of the result.
 """
@@ -10,8 +10,10 @@ import numpy as np
 import pytest
 
 from wbimp_drake.common import jit
-from wbimp_drake.control import damping
 from wbimp_drake.control import impedance_numerics as numerics
+from wbimp_drake.control.impedance_config import ImpedanceLawSetup
+from wbimp_drake.control.impedance_numerics import CompensationScales
+from wbimp_drake.control.nullspace import SingularityAvoidance, TorsoTask
 
 
 def random_spd(rng, n):
@@ -30,21 +32,65 @@ def rotation(rng):
 
 
 NR, NY, AXES, ARM, TORSO = 3, 13, np.array([0, 1, 2]), np.arange(6, 13), np.array([3, 4, 5])
+SCALES = CompensationScales(1.0, 1.0, 1.0)
+
+
+def law_setup(rng, rotation_on=True, uses_mbar=True, double=True, nullspace=True, coupled=False):
+    """An ImpedanceLawSetup of NY coordinates (NY + 1 plant coordinates when coupled)."""
+    S = coupling_matrix(rng) if coupled else np.eye(NY)
+    torso = TorsoTask(TORSO, rng.uniform(10, 50, 3), rng.uniform(5, 20, 3), rng.standard_normal(NY))
+    avoidance = SingularityAvoidance(ARM, ARM, 1000.0 if nullspace else 0.0, 0.5)
+    return ImpedanceLawSetup(
+        nr=NR, S=S, has_couplings=coupled, num_positions=S.shape[0],
+        independent=np.arange(NY), axes=AXES, rotation=rotation_on, double_diagonalization=double,
+        damping_ratio=0.7, regularization=numerics.TASK_INERTIA_REGULARIZATION,
+        nullspace_tasks=(torso, avoidance), avoidance=avoidance, has_nullspace_tasks=nullspace,
+        uses_mbar=uses_mbar, compensation_scales=CompensationScales(*rng.uniform(-1, 2, 3)),
+        torque_limits=np.full(NY - NR, 50.0), limited=True)
+
+
+def gains(rng, rotation_on=True):
+    stiffness = rng.uniform(50.0, 1000.0, 6 if rotation_on else 3)
+    return numerics.Gains(stiffness, stiffness, rng.uniform(1.0, 3.0, NY - NR),
+                          rng.uniform(1.0, 8.0, NR))
+
+
+def robot_at_state(rng):
+    return numerics.RobotAtState(rng.standard_normal(3), rotation(rng), unit(rng, 4),
+                                 rng.standard_normal((6, NY)), random_spd(rng, NY))
+
+
+def pose(rng):
+    return np.concatenate([rng.standard_normal(3), unit(rng, 4)])
 
 
 def kernel_arguments(rng, rotation_on=True, uses_mbar=True, double=True, nullspace=True,
                      shortfall=0.02):
-    stiffness = rng.uniform(50.0, 1000.0, 6 if rotation_on else 3)
-    return (
-        rng.standard_normal(3), rotation(rng), unit(rng, 4), rng.standard_normal((6, NY)),
-        random_spd(rng, NY), rng.standard_normal(NY), rng.standard_normal(NY),
-        np.concatenate([rng.standard_normal(3), unit(rng, 4)]), stiffness, stiffness,
-        rng.uniform(1.0, 3.0, NY - NR), rng.uniform(1.0, 8.0, NR), AXES,
-        (rotation_on, uses_mbar, double, nullspace), 0.7,
-        (rng.uniform(10, 50, 3), rng.uniform(5, 20, 3), rng.standard_normal(NY)),
-        shortfall, rng.standard_normal(ARM.size), (1000.0, numerics.TASK_INERTIA_REGULARIZATION),
-        (NR, TORSO, ARM),
-    )
+    return (robot_at_state(rng), rng.standard_normal(NY), rng.standard_normal(NY), pose(rng),
+            gains(rng, rotation_on), law_setup(rng, rotation_on, uses_mbar, double, nullspace),
+            shortfall, rng.standard_normal(ARM.size))
+
+
+def plant_terms(rng, coupled):
+    n = NY + 1 if coupled else NY
+    return numerics.PlantTerms(rng.standard_normal(3), rotation(rng), unit(rng, 4),
+                               0.3 * rng.standard_normal((6, n)), random_spd(rng, n),
+                               rng.standard_normal(n), rng.standard_normal(n), rng.standard_normal(n))
+
+
+def step_arguments(rng, gradient_known=True, coupled=True):
+    """step_terms' arguments where the singularity avoidance acts (threshold 0.5 above
+    the small random Jacobian's manipulability)."""
+    setup = law_setup(rng, coupled=coupled)
+    gradient = rng.standard_normal(ARM.size) if gradient_known else np.empty(0)
+    n = setup.num_positions
+    return (gradient, plant_terms(rng, coupled), rng.standard_normal(2 * n), pose(rng),
+            gains(rng), setup)
+
+
+def step_terms_result(rng):
+    return numerics.StepTerms(100 * rng.standard_normal(NY), 1.0, random_spd(rng, NY),
+                              rng.standard_normal(NY - NR), rng.standard_normal(NY - NR))
 
 
 def task_space_arguments(rng):
@@ -88,22 +134,22 @@ CASES = {
                                    random_spd(rng, 6), rng.uniform(50, 1000, 6), 0.7, NR, True),
     "manipulability": lambda rng: (rng.standard_normal((6, NY)), ARM),
     "manipulability_shortfall": lambda rng: (rng.standard_normal((6, NY)), ARM, 0.5),
-    "torso_torque": lambda rng: (rng.standard_normal(NY), rng.standard_normal(NY), TORSO,
-                                 rng.uniform(10, 50, 3), rng.uniform(5, 20, 3), rng.standard_normal(NY)),
-    "add_manipulability_torque": lambda rng: (rng.standard_normal(NY), ARM, 1000.0, 0.01,
-                                              rng.standard_normal(ARM.size)),
     "project_nullspace": lambda rng: (rng.standard_normal(NY), rng.standard_normal((6, NY)),
                                       random_spd(rng, 6), rng.uniform(1, 8, NR),
                                       np.linalg.inv(random_spd(rng, NY - NR))),
     "compensation_torque": lambda rng: (random_spd(rng, NY), rng.standard_normal(NR),
-                                        rng.standard_normal(NY - NR), 1.0, NR),
-    "upper_body_torque": lambda rng: (100 * rng.standard_normal(NY), random_spd(rng, NY),
-                                      rng.standard_normal(NR), rng.standard_normal(NY - NR), 1.0,
-                                      rng.standard_normal(NY - NR), NR, np.full(NY - NR, 50.0), True),
+                                        rng.standard_normal(NY - NR), 1.0,
+                                        CompensationScales(*rng.uniform(-1, 2, 3)), NR),
+    "upper_body_torque": lambda rng: (step_terms_result(rng), rng.standard_normal(NR), 1.0,
+                                      law_setup(rng)),
     "torque_kernel": kernel_arguments,
     "torque_kernel_constant_damping": lambda rng: kernel_arguments(
         rng, rotation_on=False, uses_mbar=False, double=False, nullspace=False, shortfall=0.0),
     "torque_kernel_torso_only": lambda rng: kernel_arguments(rng, shortfall=0.0),
+    "step_terms": step_arguments,
+    "step_terms_uncoupled": lambda rng: step_arguments(rng, coupled=False),
+    "step_terms_gradient_unknown": lambda rng: step_arguments(rng, gradient_known=False),
+    "commands_kernel": lambda rng: step_arguments(rng) + (rng.standard_normal(NR), 1.0),
 }
 
 # The function each case compiles: the case's name, or the one named here.
@@ -113,6 +159,8 @@ FUNCTIONS.update({
     "task_jacobian_translation": numerics.task_jacobian,
     "torque_kernel_constant_damping": numerics.torque_kernel,
     "torque_kernel_torso_only": numerics.torque_kernel,
+    "step_terms_uncoupled": numerics.step_terms,
+    "step_terms_gradient_unknown": numerics.step_terms,
 })
 
 
@@ -152,24 +200,35 @@ def test_compiled_task_space_near_a_singularity():
     np.testing.assert_allclose(Lambda_c, Lambda, rtol=0, atol=1e-14 * condition * np.abs(Lambda).max())
 
 
-@pytest.mark.parametrize("function", [damping.singularity_damping, damping.modal_damping_from_inverse])
-def test_compiled_damping_helpers_equal_the_numpy_path(function):
-    compiled = numba.njit(cache=True)(function)
-    rng = np.random.default_rng(20)
-    for _ in range(5):
-        inner = random_spd(rng, 6)
-        if function is damping.singularity_damping:
-            inner[:, 0] = inner[0] = 0.0  # near singular: the eigenvalue branch
-            inner[0, 0] = 1e-9
-            arguments = (inner, 1e-6)
-            assert function(*arguments) > 0
-        else:
-            arguments = (inner, rng.uniform(50, 1000, 6), 0.7)
-        assert_same(compiled(*arguments), function(*arguments))
+def test_step_terms_ask_for_the_gradient_where_the_avoidance_acts():
+    """Without the gradient the terms are empty where m_0 - m > 0; with it, the torque
+    is the one of torque_kernel with that gradient, and no gradient is asked for where
+    the avoidance does not act."""
+    rng = np.random.default_rng(30)
+    gradient, *arguments = step_arguments(rng)
+    terms, shortfall = numerics.step_terms(np.empty(0), *arguments)
+    assert shortfall > 0 and terms.tau.size == 0
+    known, shortfall_known = numerics.step_terms(gradient, *arguments)
+    assert shortfall_known == shortfall and known.tau.size == NY
+    without = numerics.step_terms(gradient * 0.0, *arguments)[0]
+    assert np.abs(known.tau - without.tau).max() > 1e-6  # the gradient does act
+    setup = arguments[-1]
+    asleep = setup._replace(avoidance=setup.avoidance._replace(threshold=0.0),
+                            nullspace_tasks=(setup.nullspace_tasks[0],
+                                             setup.avoidance._replace(threshold=0.0)))
+    terms, shortfall = numerics.step_terms(np.empty(0), *arguments[:-1], asleep)
+    assert shortfall == 0.0 and terms.tau.size == NY
 
 
-def test_the_kernels_compile_for_floats_and_stay_python_otherwise(monkeypatch):
-    assert numerics.TORQUE_KERNEL(True) is numerics.TORQUE_KERNEL.compiled()
-    assert numerics.TORQUE_KERNEL(False) is numerics.torque_kernel
+def test_the_float_kernels_run_compiled_unless_turned_off(monkeypatch):
+    """The compiled path is numba's (it rejects object arrays) and equals the Python
+    path; with WBIMP_NUMBA=0 both are Python (and take AutoDiffXd's object arrays)."""
+    rng = np.random.default_rng(31)
+    arguments = step_arguments(rng)
+    objects = (arguments[0].astype(object),) + arguments[1:]
+    assert_same(numerics.STEP_TERMS(True)(*arguments), numerics.STEP_TERMS(False)(*arguments))
+    numerics.STEP_TERMS(False)(*objects)
+    with pytest.raises(numba.core.errors.TypingError):
+        numerics.STEP_TERMS(True)(*objects)
     monkeypatch.setattr(jit, "COMPILED", False)  # WBIMP_NUMBA=0
-    assert numerics.TORQUE_KERNEL(True) is numerics.torque_kernel
+    numerics.STEP_TERMS(True)(*objects)

@@ -135,7 +135,7 @@ def test_the_storage_balance_holds_with_the_estimate():
     space case (ii)); leaving the estimate's power out breaks it."""
     from scipy.integrate import cumulative_trapezoid
 
-    from wbimp_drake.control.impedance import NullspaceConfig
+    from wbimp_drake.control.impedance_config import NullspaceConfig
     from wbimp_drake.studies.reproduce.observers import base_push_run, storage_balance
 
     scenario = _justin_base_push(20.0, 0.45)

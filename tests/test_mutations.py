@@ -1,7 +1,7 @@
 """Mutation tests: a broken controller must make named claims of the reproduction fail.
 
 Each mutation changes the law the closed loop runs (the pure function of
-control/impedance_law.py that adds the compensation, or the damping design by its
+control/impedance_numerics.py that adds the compensation, or the damping design by its
 parameter); the claims are checked on linearizations only, so the file stays short:
 Fig. 4's map of the 3-DOF robot on a 5 x 5 grid, and the exact verdicts of Table 3's
 and E3's admittances on Justin. The unmutated law is the control: every one holds.
@@ -22,13 +22,13 @@ import dataclasses
 import pytest
 
 from wbimp_drake.analysis.polemap import compute_polemap
-from wbimp_drake.control import impedance_law
+from wbimp_drake.control import impedance_numerics
 from wbimp_drake.scenario.overrides import apply_overrides
 from wbimp_drake.studies.reproduce import claims
 from wbimp_drake.studies.reproduce.manifest import MANIFEST, scenario_file, sweep_variants
 from wbimp_drake.studies.reproduce.maps import admittance_verdicts
 
-ORIGINAL = impedance_law.UPPER_BODY_TORQUE
+ORIGINAL = impedance_numerics.UPPER_BODY_TORQUE
 
 
 class MutatedUpperBodyTorque:
@@ -39,11 +39,12 @@ class MutatedUpperBodyTorque:
         self.weight_scale, self.flip_coupling = weight_scale, flip_coupling
 
     def __call__(self, compiled):
-        def upper_body_torque(tau, M, rdd, coupling, weight, gravity, nr, *rest):
+        def upper_body_torque(terms, rdd, weight, setup):
             if self.flip_coupling:
-                M = M.copy()
+                M, nr = terms.M.copy(), setup.nr
                 M[nr:, :nr] = -M[nr:, :nr]
-            return ORIGINAL.python(tau, M, rdd, coupling, self.weight_scale * weight, gravity, nr, *rest)
+                terms = terms._replace(M=M)
+            return ORIGINAL.python(terms, rdd, self.weight_scale * weight, setup)
 
         return upper_body_torque
 
@@ -75,7 +76,7 @@ def _claims(overrides):
 def test_a_mutated_controller_fails_the_named_claims(monkeypatch, mutation):
     kernel, overrides, failing = MUTATIONS[mutation]
     if kernel is not None:
-        monkeypatch.setattr(impedance_law, "UPPER_BODY_TORQUE", kernel)
+        monkeypatch.setattr(impedance_numerics, "UPPER_BODY_TORQUE", kernel)
     found = _claims(overrides)
     assert len(found) == 5
     assert {claim.name for claim in found if not claim.holds} == failing, [

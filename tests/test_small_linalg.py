@@ -48,7 +48,7 @@ def test_determinant_lu(compile_):
     assert compile_(small_linalg.determinant_lu)(np.ones((3, 3))) == pytest.approx(0.0, abs=1e-15)
 
 
-def test_jacobi_eigh_and_inverse_square_root(compile_):
+def test_jacobi_eigh(compile_):
     rng = np.random.default_rng(3)
     for n in (2, 6):
         S = random_spd(rng, n) * rng.uniform(1.0, 100.0)
@@ -56,5 +56,3 @@ def test_jacobi_eigh_and_inverse_square_root(compile_):
         np.testing.assert_allclose(np.sort(w), np.linalg.eigvalsh(S), rtol=1e-13)
         np.testing.assert_allclose(V.T @ V, np.eye(n), rtol=0, atol=1e-14)
         np.testing.assert_allclose(V @ np.diag(w) @ V.T, S, rtol=0, atol=1e-13 * np.abs(S).max())
-        root = compile_(small_linalg.inverse_square_root)(S)
-        np.testing.assert_allclose(root @ S @ root, np.eye(n), rtol=0, atol=1e-13 * np.linalg.cond(S))

@@ -14,12 +14,9 @@ from wbimp_drake.analysis.energy import analyze_run
 from wbimp_drake.analysis.run_summary import cumulative_integral
 from wbimp_drake.robot.couplings import active_torque_map, coupling_error, joint_couplings
 from wbimp_drake.loop.closed_loop import build_closed_loop
-from wbimp_drake.control.impedance import (
-    TASK_INERTIA_REGULARIZATION,
-    ImpedanceConfig,
-    NullspaceConfig,
-    WholeBodyImpedanceController,
-)
+from wbimp_drake.control.impedance import WholeBodyImpedanceController
+from wbimp_drake.control.impedance_config import ImpedanceConfig, NullspaceConfig
+from wbimp_drake.control.impedance_numerics import TASK_INERTIA_REGULARIZATION
 from wbimp_drake.robot.model import RobotConfig, RobotPlants
 from wbimp_drake.scenario.schema import load_scenario, preset, shipped_scenario
 from wbimp_drake.loop.simulation import simulate

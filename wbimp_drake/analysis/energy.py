@@ -7,6 +7,7 @@ import numpy as np
 from pydrake.multibody.tree import JacobianWrtVariable
 
 from wbimp_drake.control import impedance_law as law
+from wbimp_drake.control import impedance_numerics as numerics
 from wbimp_drake.control.impedance_config import ImpedanceLawSetup
 from wbimp_drake.robot.model import RobotPlants
 
@@ -45,16 +46,16 @@ class _Gains:
 
 def _potential_and_damping(robot, pose_des, gains, setup):
     """(V_imp, D_qq) at one state (a RobotAtState) for the desired pose."""
-    J_task = law.task_jacobian(robot.R_WT, robot.J, setup.axes, setup.rotation)
-    _, energy = law.spring(robot.p_WT, robot.quaternion, J_task, pose_des, gains.stiffness,
-                           setup.axes, setup.rotation)
+    J_task = numerics.task_jacobian(robot.R_WT, robot.J, setup.axes, setup.rotation)
+    _, energy = numerics.spring(robot.p_WT, robot.quaternion, J_task, pose_des,
+                                gains.stiffness, setup.axes, setup.rotation)
     inner_values = None
     if setup.double_diagonalization:
-        M_qq_inv = law.upper_inverse(robot.M, setup.nr)
-        inner_values, _ = law.task_space(J_task, gains.m_adm, M_qq_inv,
-                                         law.TASK_INERTIA_REGULARIZATION)
-    D_qq = law.damping_matrix(gains.joint_damping, J_task, inner_values, gains.stiffness,
-                              setup.damping_ratio, setup.nr, setup.double_diagonalization)
+        M_qq_inv = numerics.upper_inverse(robot.M, setup.nr)
+        inner_values, _ = numerics.task_space(J_task, gains.m_adm, M_qq_inv,
+                                              numerics.TASK_INERTIA_REGULARIZATION)
+    D_qq = numerics.damping_matrix(gains.joint_damping, J_task, inner_values, gains.stiffness,
+                                   setup.damping_ratio, setup.nr, setup.double_diagonalization)
     return energy, D_qq
 
 

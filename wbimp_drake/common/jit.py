@@ -5,20 +5,35 @@ as written, for float arrays and for object arrays of AutoDiffXd alike (Lineariz
 ``FloatKernel`` wraps one such function as the entry point of a compiled float path:
 ``kernel(compiled)`` is the numba-compiled function (``cache=True``: compiled once
 per machine, then loaded from numba's cache) or the Python one. Inside compiled
-code, jitable functions call each other compiled; the few calls whose
-implementation depends on the scalar type (``float_values``, ``inverse``,
-``saturate``) get a float implementation for numba through ``overload``.
+code, jitable functions call each other compiled; the calls whose implementation
+depends on the scalar type (common/scalars.py: ``float_values``, ``inverse``,
+``spd_inverse``, ``determinant``, ``symmetric_eigen``, ``is_positive_definite``,
+``saturate``, ``times_sparse``, ``congruence``) get their float implementation for
+numba here, through ``overload``: scalar loops of common/small_linalg.py rather than
+numba's LAPACK wrappers, which took most of a fresh process's start.
 
 ``WBIMP_NUMBA=0`` in the environment turns the compiled path off (numpy everywhere).
 """
 
 import os
+from collections.abc import Callable
 
 import numba
 import numpy as np
 from numba.extending import overload, register_jitable
 
-from wbimp_drake.common.scalars import congruence, float_values, inverse, saturate, times_sparse
+from wbimp_drake.common import small_linalg
+from wbimp_drake.common.scalars import (
+    congruence,
+    determinant,
+    float_values,
+    inverse,
+    is_positive_definite,
+    saturate,
+    spd_inverse,
+    symmetric_eigen,
+    times_sparse,
+)
 
 COMPILED = os.environ.get("WBIMP_NUMBA", "1") != "0"
 
@@ -28,16 +43,16 @@ jitable = register_jitable
 class FloatKernel:
     """A jitable function with its float path compiled on first use."""
 
-    def __init__(self, function):
+    def __init__(self, function: Callable):
         self.python = function
         self._compiled = None
 
-    def compiled(self):
+    def compiled(self) -> Callable:
         if self._compiled is None:
             self._compiled = numba.njit(cache=True)(self.python)
         return self._compiled
 
-    def __call__(self, compiled):
+    def __call__(self, compiled: bool) -> Callable:
         """The function to call: compiled (if ``compiled`` and not turned off) or Python."""
         return self.compiled() if compiled and COMPILED else self.python
 
@@ -66,3 +81,23 @@ def _times_sparse_of_floats(A, S):
 @overload(congruence)
 def _congruence_of_floats(M, S):
     return lambda M, S: S.T @ M @ S
+
+
+@overload(spd_inverse)
+def _spd_inverse_of_floats(matrix):
+    return lambda matrix: small_linalg.spd_inverse(matrix)
+
+
+@overload(determinant)
+def _determinant_of_floats(matrix):
+    return lambda matrix: small_linalg.determinant_lu(matrix)
+
+
+@overload(symmetric_eigen)
+def _symmetric_eigen_of_floats(matrix):
+    return lambda matrix: small_linalg.jacobi_eigh(matrix)
+
+
+@overload(is_positive_definite)
+def _is_positive_definite_of_floats(matrix):
+    return lambda matrix: small_linalg.cholesky_factor(matrix)[1]

@@ -49,6 +49,7 @@ KERNEL_MODULES = (
     "wbimp_drake.common.small_linalg",
     "wbimp_drake.control.damping",
     "wbimp_drake.control.impedance_numerics",
+    "wbimp_drake.control.nullspace",
     "wbimp_drake.platforms.ideal",
     "wbimp_drake.platforms.lag",
     "wbimp_drake.platforms.prescribed_base",

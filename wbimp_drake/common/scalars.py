@@ -1,4 +1,10 @@
-"""Scalar helpers for code that runs as double and as AutoDiffXd."""
+"""Scalar helpers for code that runs as double and as AutoDiffXd.
+
+Each function here is what numpy (or Eigen) does, for float arrays and object arrays
+of AutoDiffXd alike; common/jit.py gives the compiled float path its own
+implementation of each (scalar loops of common/small_linalg.py where numba's LAPACK
+wrappers would cost its cold start).
+"""
 
 import numpy as np
 
@@ -6,12 +12,12 @@ from pydrake.autodiffutils import AutoDiffXd, ExtractValue
 from pydrake.math import inv
 
 
-def float_value(scalar):
+def float_value(scalar: object) -> float:
     """The value of a float or AutoDiffXd scalar, as a float."""
     return scalar.value() if isinstance(scalar, AutoDiffXd) else float(scalar)
 
 
-def float_values(array):
+def float_values(array: np.ndarray) -> np.ndarray:
     """The values of an array of floats or AutoDiffXd, as a float array of its shape."""
     array = np.asarray(array)
     if array.dtype != object:
@@ -19,12 +25,44 @@ def float_values(array):
     return ExtractValue(array.reshape(-1, 1)).reshape(array.shape)
 
 
-def inverse(matrix):
+def inverse(matrix: np.ndarray) -> np.ndarray:
     """The inverse of a square matrix of floats or of AutoDiffXd (Eigen's, both)."""
     return inv(matrix)
 
 
-def saturate(value, limit):
+def spd_inverse(matrix: np.ndarray) -> np.ndarray:
+    """The inverse of a symmetric positive definite matrix, for any scalar type."""
+    return inv(matrix)
+
+
+def determinant(matrix: np.ndarray) -> object:
+    """Determinant of a symmetric positive definite matrix, for any scalar type
+    (Gaussian elimination without pivoting for AutoDiffXd)."""
+    if matrix.dtype != object:
+        return np.linalg.det(matrix)
+    a = np.array(matrix, dtype=object)
+    result = 1.0
+    for k in range(a.shape[0]):
+        result = result * a[k, k]
+        a[k + 1 :, k + 1 :] = a[k + 1 :, k + 1 :] - np.outer(a[k + 1 :, k], a[k, k + 1 :]) / a[k, k]
+    return result
+
+
+def symmetric_eigen(matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(w, V) with matrix = V diag(w) V^T for a symmetric float matrix (any order of w)."""
+    return np.linalg.eigh(matrix)
+
+
+def is_positive_definite(matrix: np.ndarray) -> bool:
+    """Whether the symmetric float ``matrix`` is positive definite (a Cholesky factor exists)."""
+    try:
+        np.linalg.cholesky(matrix)
+        return True
+    except np.linalg.LinAlgError:
+        return False
+
+
+def saturate(value: np.ndarray, limit: object) -> np.ndarray:
     """Clips each entry of value to [-limit, limit] (limit: one bound or one per entry).
 
     np.clip's result without its fixed cost, which dominates on a few entries; for
@@ -35,7 +73,7 @@ def saturate(value, limit):
     return np.minimum(np.maximum(value, -limit), limit)
 
 
-def times_sparse(A, S):
+def times_sparse(A: np.ndarray, S: np.ndarray) -> np.ndarray:
     """A @ S for a float matrix S of few nonzeros per column (robot/couplings.py's S).
 
     For AutoDiffXd entries only the products with S's nonzeros are formed (the dense
@@ -54,7 +92,7 @@ def times_sparse(A, S):
     return product
 
 
-def congruence(M, S):
+def congruence(M: np.ndarray, S: np.ndarray) -> np.ndarray:
     """S^T M S for a float S of few nonzeros per column, as S^T (M S) by times_sparse."""
     M = np.asarray(M)
     if M.dtype != object:

@@ -15,7 +15,7 @@ JACOBI_SWEEPS = 50
 
 
 @register_jitable
-def cholesky_factor(A):
+def cholesky_factor(A: np.ndarray) -> tuple[np.ndarray, bool]:
     """(L, ok): lower triangular L with L L^T = A, ok False if a pivot is not positive."""
     n = A.shape[0]
     L = np.zeros((n, n))
@@ -35,7 +35,7 @@ def cholesky_factor(A):
 
 
 @register_jitable
-def cholesky_solve_factor(L, b):
+def cholesky_solve_factor(L: np.ndarray, b: np.ndarray) -> np.ndarray:
     """x with L L^T x = b (b a vector)."""
     n = b.size
     y = np.empty(n)
@@ -54,7 +54,7 @@ def cholesky_solve_factor(L, b):
 
 
 @register_jitable
-def spd_inverse(A):
+def spd_inverse(A: np.ndarray) -> np.ndarray:
     """A^-1 of a symmetric positive definite A, from its Cholesky factor (symmetric)."""
     n = A.shape[0]
     L, ok = cholesky_factor(A)
@@ -81,7 +81,7 @@ def spd_inverse(A):
 
 
 @register_jitable
-def determinant_lu(A):
+def determinant_lu(A: np.ndarray) -> float:
     """det A by Gaussian elimination with partial pivoting (LAPACK's getrf, as np.linalg.det)."""
     n = A.shape[0]
     a = A.copy()
@@ -130,7 +130,7 @@ def _rotate(a, V, p, q):
 
 
 @register_jitable
-def jacobi_eigh(S):
+def jacobi_eigh(S: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(w, V) with S = V diag(w) V^T for a symmetric S, by cyclic Jacobi rotations.
 
     Sweeps until every off-diagonal entry is below the rounding of its diagonal
@@ -154,11 +154,3 @@ def jacobi_eigh(S):
     for i in range(n):
         w[i] = a[i, i]
     return w, V
-
-
-@register_jitable
-def inverse_square_root(S):
-    """S^-1/2 of a symmetric positive definite S: V diag(w^-1/2) V^T."""
-    w, V = jacobi_eigh(S)
-    modes = V / np.sqrt(w)
-    return modes @ V.T

@@ -4,7 +4,7 @@ import dataclasses
 
 import numpy as np
 
-from pydrake.systems.framework import BasicVector_, LeafSystem_
+from pydrake.systems.framework import BasicVector_, Context_, InputPort_, LeafSystem_, OutputPort_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from wbimp_drake.common.errors import ConfigError
@@ -33,7 +33,7 @@ class AdmittanceConfig:
     damping: list[float] = dataclasses.field(default_factory=lambda: [1.0])
     max_force: list[float] = dataclasses.field(default_factory=list)
 
-    def validate(self, num_axes=None):
+    def validate(self, num_axes: int | None = None) -> None:
         mass, _, _ = validate_admittance(self.mass, self.damping, self.max_force)
         if num_axes is not None and mass.size != num_axes:
             raise ConfigError(
@@ -42,7 +42,8 @@ class AdmittanceConfig:
             )
 
 
-def validate_admittance(mass, damping, max_force=(), *, field="admittance"):
+def validate_admittance(mass, damping, max_force=(), *, field: str = "admittance"
+                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Checks M_adm > 0, D_adm >= 0 and an optional per-axis force limit > 0.
 
     Returns the three arrays (max_force empty when no limit is set).
@@ -156,39 +157,39 @@ def AdmittanceSystem_(T):
                 converter=converter,
             )
 
-        def num_axes(self):
+        def num_axes(self) -> int:
             return self._n
 
-        def get_tau_virt_input_port(self):
+        def get_tau_virt_input_port(self) -> InputPort_[T]:
             return self._tau_virt
 
-        def get_tau_ext_input_port(self):
+        def get_tau_ext_input_port(self) -> InputPort_[T]:
             return self._tau_ext
 
-        def get_r_des_output_port(self):
+        def get_r_des_output_port(self) -> OutputPort_[T]:
             return self._r_des
 
-        def get_rd_des_output_port(self):
+        def get_rd_des_output_port(self) -> OutputPort_[T]:
             return self._rd_des
 
-        def get_rdd_des_output_port(self):
+        def get_rdd_des_output_port(self) -> OutputPort_[T]:
             return self._rdd_des
 
-        def get_m_adm_output_port(self):
+        def get_m_adm_output_port(self) -> OutputPort_[T]:
             return self._m_adm
 
-        def max_velocity(self):
+        def max_velocity(self) -> np.ndarray:
             """Speed bound max_force / d_i per axis (inf without a limit or damping)."""
             if not self._max_force.size:
                 return np.full(self._n, np.inf)
             with np.errstate(divide="ignore"):
                 return self._max_force / self._damping_init
 
-        def set_mass(self, context, mass):
+        def set_mass(self, context: Context_[T], mass) -> None:
             mass = require_positive_vector(mass, "admittance.mass", size=self._n)
             context.get_mutable_numeric_parameter(self._mass_index).SetFromVector(mass)
 
-        def set_damping(self, context, damping):
+        def set_damping(self, context: Context_[T], damping) -> None:
             damping = require_nonnegative_vector(
                 damping, "admittance.damping", size=self._n
             )

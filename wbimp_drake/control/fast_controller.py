@@ -1,10 +1,9 @@
 """The whole-body impedance for the fast simulation: float only, one fused output.
 
-The law is control/impedance_law.py's: its plant evaluations, then its numerics
-in one compiled call (``commands_kernel`` of control/impedance_numerics.py: the
-plant's terms over y, the torque kernel and the upper-body torques that
-WholeBodyImpedanceController calls one by one). What differs is the shell around
-it. The simulation samples the controller once per control period, so every input
+The law is control/impedance_law.py's, called as WholeBodyImpedanceController calls
+it (``plant_terms``, then ``evaluate_step``), with ``commands_kernel`` for its
+``step_terms`` and ``upper_body_torque``: one compiled call per step. What differs is
+the shell around it. The simulation samples the controller once per control period, so every input
 port, output port, hold and crossing into Python or numba costs per step: this
 system has one output, (tau_virt, tau_q, tau_comp), for one zero-order hold and a
 Demultiplexer, reads the admittance's whole output (r_des, rd_des, rdd_des), and
@@ -15,13 +14,13 @@ Linearize and the pole maps keep the scalar-convertible WholeBodyImpedanceContro
 import numpy as np
 
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import LeafSystem, ValueProducer
+from pydrake.systems.framework import Context, InputPort, LeafSystem, OutputPort, ValueProducer
 
 from wbimp_drake.common.scalars import float_values
 from wbimp_drake.common.validation import require_positive_vector
 from wbimp_drake.control import impedance_law as law
-from wbimp_drake.control.impedance_config import ImpedanceLawSetup
-from wbimp_drake.control.impedance_numerics import COMMANDS_KERNEL
+from wbimp_drake.control.impedance_config import ImpedanceConfig, ImpedanceLawSetup
+from wbimp_drake.control.impedance_numerics import COMMANDS_KERNEL, Gains
 
 
 class FastImpedanceController(LeafSystem):
@@ -56,7 +55,7 @@ class FastImpedanceController(LeafSystem):
             millionfold, stay on float_plant.
     """
 
-    def __init__(self, robot_plants, config, m_adm, merged=False):
+    def __init__(self, robot_plants, config: ImpedanceConfig, m_adm, merged: bool = False):
         super().__init__()
         model = robot_plants.model
         config.validate(num_upper=model.num_upper)
@@ -66,24 +65,18 @@ class FastImpedanceController(LeafSystem):
         self._gradient_plant = robot_plants.float_plant
         self._gradient_tcp = self._gradient_plant.GetFrameByName(model.tcp_frame)
         self._nr, self._nq, self._npos = model.num_base, model.num_upper, model.num_positions
-        setup, stiffness = self._setup, np.asarray(config.stiffness, dtype=float)
-        # commands_kernel's fixed arguments.
-        self._settings = (
-            (stiffness, float_values(stiffness), np.asarray(config.joint_damping, dtype=float),
-             require_positive_vector(m_adm, "admittance.mass", size=self._nr),
-             1.0 if config.compensation else 0.0),
-            (setup.S, setup.has_couplings, setup.independent, setup.num_positions,
-             float(setup.manipulability_threshold), setup.torque_limits, setup.limited),
-            law.torque_settings(setup),
-        )
-        self._no_gradient = np.zeros(setup.arm.size)
+        stiffness = np.asarray(config.stiffness, dtype=float)
+        self._gains = Gains(stiffness, float_values(stiffness),
+                            np.asarray(config.joint_damping, dtype=float),
+                            require_positive_vector(m_adm, "admittance.mass", size=self._nr))
+        self._weight = 1.0 if config.compensation else 0.0
         self._state = self.DeclareVectorInputPort("state", model.num_states)
         self._admittance = self.DeclareVectorInputPort("admittance", 3 * self._nr)
         self._tcp_des = self.DeclareVectorInputPort("tcp_des", 7)
         self._rigid_body_terms = self.DeclareAbstractInputPort(
             "rigid_body_terms", AbstractValue.Make(object()))
         # Plant contexts at (q, v), at (q, v without base velocities) and for the
-        # manipulability gradient's shifted positions: cache entries (STYLE.md).
+        # manipulability gradient's shifted positions, in this system's Context.
         self._plant_contexts = self.DeclareCacheEntry(
             description="plant contexts",
             value_producer=ValueProducer(
@@ -97,31 +90,31 @@ class FastImpedanceController(LeafSystem):
             prerequisites_of_calc={self.all_input_ports_ticket()},
         )
 
-    def split(self):
+    def split(self) -> list[int]:
         """The sizes of (tau_virt, tau_q, tau_comp) in ``commands``."""
         return [self._nr, self._nq, self._nq]
 
-    def get_state_input_port(self):
+    def get_state_input_port(self) -> InputPort:
         return self._state
 
-    def get_admittance_input_port(self):
+    def get_admittance_input_port(self) -> InputPort:
         return self._admittance
 
-    def get_tcp_des_input_port(self):
+    def get_tcp_des_input_port(self) -> InputPort:
         return self._tcp_des
 
-    def get_rigid_body_terms_input_port(self):
+    def get_rigid_body_terms_input_port(self) -> InputPort:
         return self._rigid_body_terms
 
-    def get_commands_output_port(self):
+    def get_commands_output_port(self) -> OutputPort:
         return self._commands
 
-    def create_plant_contexts(self):
+    def create_plant_contexts(self) -> list[Context]:
         """The three plant contexts ``commands`` reads (``load_state`` sets them)."""
         return [self._plant.CreateDefaultContext(), self._plant.CreateDefaultContext(),
                 self._gradient_plant.CreateDefaultContext()]
 
-    def load_state(self, contexts, x, with_velocities=True):
+    def load_state(self, contexts: list[Context], x: np.ndarray, with_velocities: bool = True):
         """Sets the plant contexts of ``commands``: the second at x without base
         velocities and, ``with_velocities``, the first at x (``commands`` reads it only
         without rigid_body_terms)."""
@@ -135,32 +128,22 @@ class FastImpedanceController(LeafSystem):
         self.load_state(value.get_mutable_value(), self._state.Eval(context),
                         with_velocities=not self._rigid_body_terms.HasValue(context))
 
-    def commands(self, contexts, x, rdd_des, pose_des, terms=None):
+    def commands(self, contexts: list[Context], x: np.ndarray, rdd_des: np.ndarray,
+                 pose_des: np.ndarray, terms=None) -> np.ndarray:
         """(tau_virt, tau_q, tau_comp) at the plant state x, as one vector.
 
         ``contexts``: ``create_plant_contexts``', loaded with x by ``load_state``.
         ``terms``: the plant's RigidBodyTerms at x, if known.
         """
-        plant, tcp = self._plant, self._tcp
         context, without_base, scratch = contexts
-        # The TCP depends on the positions only, which the context without base
-        # velocities holds too: one position kinematics pass less.
-        p_WT, R_WT, quaternion = law.tcp_pose(plant, without_base, tcp)
-        J = law.plant_tcp_jacobian(plant, without_base, tcp)
-        if terms is None:
-            M, bias, gravity = (plant.CalcMassMatrix(context), plant.CalcBiasTerm(context),
-                                plant.CalcGravityGeneralizedForces(context))
-        else:
-            M, bias, gravity = terms.M, terms.Cv, terms.g
-        plant_terms = (p_WT, R_WT, quaternion, J, M, bias, plant.CalcBiasTerm(without_base), gravity)
-        kernel = COMMANDS_KERNEL(True)
-        commands, shortfall = kernel(plant_terms, x, rdd_des, pose_des, self._no_gradient, False,
-                                     *self._settings)
-        if shortfall > 0:  # the singularity avoidance acts: its gradient, from the plant
-            gradient = law.manipulability_gradient(
+        plant_terms = law.plant_terms(self._plant, context, without_base, self._tcp, terms)
+
+        def gradient():
+            return law.manipulability_gradient(
                 self._gradient_plant, scratch, x[: self._npos], self._gradient_tcp, self._setup)
-            commands, _ = kernel(plant_terms, x, rdd_des, pose_des, gradient, True, *self._settings)
-        return commands
+
+        return law.evaluate_step(COMMANDS_KERNEL(True), gradient, plant_terms, x, pose_des,
+                                 self._gains, self._setup, rdd_des, self._weight)
 
     def _calc_commands(self, context, output):
         rdd_des = self._admittance.Eval(context)[2 * self._nr :]

@@ -8,41 +8,36 @@ import dataclasses
 
 import numpy as np
 
+from pydrake.autodiffutils import AutoDiffXd
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import BasicVector_, LeafSystem_, ValueProducer
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import (
+    BasicVector_,
+    Context_,
+    InputPort_,
+    LeafSystem_,
+    OutputPort_,
+    ValueProducer,
+)
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from wbimp_drake.common import jit_cache
+from wbimp_drake.common.scalars import float_values
 from wbimp_drake.common.validation import require_finite_vector, require_positive_vector
 from wbimp_drake.control import impedance_law as law
-from wbimp_drake.control.impedance_config import (  # noqa: F401 (re-exported)
-    AXES,
-    DAMPING_MODES,
-    ImpedanceConfig,
-    ImpedanceLawSetup,
-    NullspaceConfig,
-)
-from wbimp_drake.control.impedance_law import (  # noqa: F401 (re-exported)
-    MANIPULABILITY_STEP,
-    TASK_INERTIA_REGULARIZATION,
-)
+from wbimp_drake.control import impedance_numerics as numerics
+from wbimp_drake.control.impedance_config import ImpedanceLawSetup
+
+# Either scalar type's context and ports, in annotations of the shared methods.
+Context = Context_[float] | Context_[AutoDiffXd]
+InputPort = InputPort_[float] | InputPort_[AutoDiffXd]
+OutputPort = OutputPort_[float] | OutputPort_[AutoDiffXd]
 
 
-def pose_vector(X_WT):
+def pose_vector(X_WT: RigidTransform) -> np.ndarray:
     """(p_WT, quaternion w x y z) of a RigidTransform, the layout of ``tcp_des``."""
     q = X_WT.rotation().ToQuaternion()
     return np.concatenate([X_WT.translation(), [q.w(), q.x(), q.y(), q.z()]])
-
-
-@dataclasses.dataclass
-class _Terms:
-    """Everything of one control step that does not depend on rdd_des."""
-
-    tau: np.ndarray  # tau_imp + tau_damp + projected null-space torque, over y
-    energy: object  # V_imp
-    mass: np.ndarray  # M in y coordinates
-    coriolis_coupling: np.ndarray  # C_qr rd
-    gravity: np.ndarray  # g_q
 
 
 @dataclasses.dataclass
@@ -50,8 +45,8 @@ class _GradientScratch:
     """The manipulability gradient's cache value: its own plant context (made on first
     use: most steps never need it) and the gradient at the state."""
 
-    context: object = None
-    gradient: np.ndarray = None
+    context: Context | None = None
+    gradient: np.ndarray | None = None
 
 
 # The methods of WholeBodyImpedanceController_[T], the same for every scalar type T;
@@ -75,7 +70,8 @@ class _ImpedanceShell:
       and centrifugal force that vanishes with rd = 0, so the remaining C_qq
       satisfies M_qq' = C_qq + C_qq^T (eq. (2)) as the proof of Sect. 4.2 needs.
       The M_qr rdd + C_qr rd part is scaled by the ``compensation`` parameter
-      (1 on, 0 off); g_q is always compensated.
+      (1 on, 0 off); g_q is always compensated. Each term has its own fixed
+      factor too (``ImpedanceConfig.compensation_scales``, 1 each by default).
 
     Outputs tau_virt to the admittance and tau_q (clipped to the robot's torque
     limits) to the controlled upper-body joints, eq. (16).
@@ -94,7 +90,7 @@ class _ImpedanceShell:
         - tau_comp
 
     ``tau_comp`` is the coupling compensation M_qr rdd + C_qr rd as applied (zero
-    with compensation off), for logging (Fig. 8). ``state`` is the plant state
+    with compensation off; scaled by its compensation_scales), for logging (Fig. 8). ``state`` is the plant state
     (positions then velocities). ``m_adm`` is the admittance inertia (diagonal),
     needed for Mbar by the damping design and the null-space projection.
     ``tcp_des`` is the desired TCP pose as (p_WT in m, quaternion w x y z); left
@@ -220,41 +216,41 @@ class _ImpedanceShell:
         X_WT = plant.GetFrameByName(robot_plants.model.tcp_frame).CalcPoseInWorld(context)
         return pose_vector(X_WT)
 
-    def uses_admittance_inertia(self):
+    def uses_admittance_inertia(self) -> bool:
         """Whether the control law depends on M_adm (through Mbar of eq. (20))."""
         return self._setup.uses_mbar
 
-    def default_tcp_des(self):
+    def default_tcp_des(self) -> np.ndarray:
         """The desired TCP pose the controller was built with (7-vector)."""
         return self._tcp_target.copy()
 
-    def get_state_input_port(self):
+    def get_state_input_port(self) -> InputPort:
         return self._state
 
-    def get_rdd_des_input_port(self):
+    def get_rdd_des_input_port(self) -> InputPort:
         return self._rdd_des
 
-    def get_m_adm_input_port(self):
+    def get_m_adm_input_port(self) -> InputPort:
         return self._m_adm
 
-    def get_tcp_des_input_port(self):
+    def get_tcp_des_input_port(self) -> InputPort:
         return self._tcp_des
 
-    def get_tau_virt_output_port(self):
+    def get_tau_virt_output_port(self) -> OutputPort:
         return self._tau_virt
 
-    def get_tau_q_output_port(self):
+    def get_tau_q_output_port(self) -> OutputPort:
         return self._tau_q
 
-    def get_tau_comp_output_port(self):
+    def get_tau_comp_output_port(self) -> OutputPort:
         return self._tau_comp
 
-    def set_compensation(self, context, enabled):
+    def set_compensation(self, context: Context, enabled: bool) -> None:
         context.get_mutable_numeric_parameter(self._compensation_index).SetFromVector(
             [1.0 if enabled else 0.0]
         )
 
-    def set_stiffness(self, context, stiffness):
+    def set_stiffness(self, context: Context, stiffness) -> None:
         stiffness = require_positive_vector(
             stiffness, "impedance.stiffness", size=self._config.task_dimension()
         )
@@ -262,11 +258,11 @@ class _ImpedanceShell:
             stiffness
         )
 
-    def set_tcp_des(self, context, pose):
+    def set_tcp_des(self, context: Context, pose) -> None:
         pose = require_finite_vector(pose, "tcp_des", size=7)
         context.get_mutable_numeric_parameter(self._tcp_des_index).SetFromVector(pose)
 
-    def plant_task_jacobian(self, context):
+    def plant_task_jacobian(self, context: Context) -> np.ndarray:
         """d x~ / d v over all of the plant's coordinates (coupled joints too)."""
         plant_context = self._plant_context.Eval(context)
         _, R_WT, _ = law.tcp_pose(self._plant, plant_context, self._tcp)
@@ -302,36 +298,18 @@ class _ImpedanceShell:
             return self._tcp_des.Eval(context)
         return self._parameter(context, self._tcp_des_index)
 
-    def _manipulability_task(self, context, robot):
-        """(m_0 - m, dm/dq_arm) where the singularity avoidance acts, else (0, None)."""
-        setup = self._setup
-        if setup.manipulability_gain > 0:
-            shortfall = law.manipulability_shortfall(
-                robot.J, setup.arm, setup.manipulability_threshold
-            )
-            if shortfall > 0:
-                return shortfall, self._gradient.Eval(context).gradient
-        return 0.0, None
-
     def _calc_terms(self, context, value):
-        setup, plant = self._setup, self._plant
-        x = self._state.Eval(context)
-        y, yd = x[: self._npos][setup.independent], x[self._npos :][setup.independent]
-        plant_context = self._plant_context.Eval(context)
-        robot = law.evaluate_robot(plant, plant_context, self._tcp, setup)
-        shortfall, gradient = self._manipulability_task(context, robot)
-        tau, energy = law.whole_body_torque(
-            robot, y, yd, self._desired_pose(context),
-            self._parameter(context, self._stiffness_index),
-            self._parameter(context, self._damping_index),
-            self._m_adm.Eval(context) if setup.uses_mbar else None,
-            setup, shortfall, gradient, compiled=self._compiled,
-        )
-        coupling, gravity = law.coupling_and_gravity(
-            plant, plant_context, self._context_without_base.Eval(context), setup
-        )
-        value.set_value(_Terms(tau=tau, energy=energy, mass=robot.M,
-                               coriolis_coupling=coupling, gravity=gravity))
+        setup = self._setup
+        plant_terms = law.plant_terms(self._plant, self._plant_context.Eval(context),
+                                      self._context_without_base.Eval(context), self._tcp)
+        stiffness = self._parameter(context, self._stiffness_index)
+        # m_adm is not read with constant damping and no null-space tasks.
+        m_adm = self._m_adm.Eval(context) if setup.uses_mbar else np.ones(self._nr)
+        gains = numerics.Gains(stiffness, float_values(stiffness),
+                               self._parameter(context, self._damping_index), m_adm)
+        value.set_value(law.evaluate_step(
+            numerics.STEP_TERMS(self._compiled), lambda: self._gradient.Eval(context).gradient,
+            plant_terms, self._state.Eval(context), self._desired_pose(context), gains, setup))
 
     # --- outputs -----------------------------------------------------------------
 
@@ -340,12 +318,9 @@ class _ImpedanceShell:
 
     def _torques(self, context):
         """(tau_q, tau_comp) of eqs. (16)-(17) at the step's terms and rdd_des."""
-        terms, setup = self._terms.Eval(context), self._setup
-        return law.UPPER_BODY_TORQUE(self._compiled)(
-            terms.tau, terms.mass, self._rdd_des.Eval(context), terms.coriolis_coupling,
-            self._parameter(context, self._compensation_index)[0], terms.gravity, self._nr,
-            setup.torque_limits, setup.limited,
-        )
+        return numerics.UPPER_BODY_TORQUE(self._compiled)(
+            self._terms.Eval(context), self._rdd_des.Eval(context),
+            self._parameter(context, self._compensation_index)[0], self._setup)
 
     def _calc_tau_comp(self, context, output):
         output.SetFromVector(self._torques(context)[1])

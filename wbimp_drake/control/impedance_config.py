@@ -1,6 +1,7 @@
 """Configuration of the whole-body impedance: gains, damping design, null-space tasks."""
 
 import dataclasses
+from typing import NamedTuple
 
 import numpy as np
 
@@ -11,6 +12,8 @@ from wbimp_drake.common.validation import (
     require_positive,
     require_positive_vector,
 )
+from wbimp_drake.control.impedance_numerics import TASK_INERTIA_REGULARIZATION, CompensationScales
+from wbimp_drake.control.nullspace import SingularityAvoidance, TorsoTask
 from wbimp_drake.robot.model_error import ModelErrorConfig
 
 AXES = "xyz"
@@ -44,7 +47,7 @@ class NullspaceConfig:
     manipulability_threshold: float = 0.0
     manipulability_gain: float = 0.0
 
-    def validate(self):
+    def validate(self) -> None:
         n = len(self.torso_joints)
         if n:
             require_positive_vector(self.torso_stiffness, "nullspace.torso_stiffness", size=n)
@@ -63,8 +66,35 @@ class NullspaceConfig:
                 f"got {self.manipulability_threshold}"
             )
 
-    def is_active(self):
+    def is_active(self) -> bool:
         return bool(self.torso_joints) or self.manipulability_gain > 0
+
+
+@dataclasses.dataclass
+class CompensationScalesConfig:
+    """Scales of the terms of the compensation, each 1 by default.
+
+    tau_comp = s_M M_qr rdd + s_C C_qr rd is applied with ``compensation`` on, and
+    s_g g_q always: a scale other than 1 models a controller that over- or
+    under-compensates that term (0 drops it, -1 flips its sign). Any finite number.
+
+    Attributes:
+        inertia: s_M, of the inertial coupling M_qr rdd.
+        coriolis: s_C, of the Coriolis/centrifugal coupling C_qr rd.
+        gravity: s_g, of the gravity torque g_q.
+    """
+
+    inertia: float = 1.0
+    coriolis: float = 1.0
+    gravity: float = 1.0
+
+    def validate(self) -> None:
+        for name in ("inertia", "coriolis", "gravity"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                    or not np.isfinite(value):
+                raise ConfigError(f"impedance.compensation_scales.{name} must be a finite "
+                                  f"number, got {value!r}")
 
 
 @dataclasses.dataclass
@@ -88,6 +118,8 @@ class ImpedanceConfig:
             is compensated either way: a torque-controlled arm never runs without it,
             so "without compensation" in the paper's experiments means without the
             inertia and Coriolis/centrifugal coupling terms only.
+        compensation_scales: a factor on each term of the compensation (inertial,
+            Coriolis, gravity), 1 each by default.
         nullspace: secondary tasks.
         model_error: how the controller's model differs from the plant
             (robot/model_error.py); zero by default.
@@ -100,13 +132,15 @@ class ImpedanceConfig:
     damping_ratio: float = 0.7
     joint_damping: list[float] = dataclasses.field(default_factory=lambda: [1.0, 1.0])
     compensation: bool = True
+    compensation_scales: CompensationScalesConfig = dataclasses.field(
+        default_factory=CompensationScalesConfig)
     nullspace: NullspaceConfig = dataclasses.field(default_factory=NullspaceConfig)
     model_error: ModelErrorConfig = dataclasses.field(default_factory=ModelErrorConfig)
 
-    def task_dimension(self):
+    def task_dimension(self) -> int:
         return len(self.translation_axes) + (3 if self.rotation else 0)
 
-    def validate(self, num_upper=None):
+    def validate(self, num_upper: int | None = None) -> None:
         axes = self.translation_axes
         if any(a not in AXES for a in axes) or len(set(axes)) != len(axes) or list(
             axes
@@ -126,15 +160,21 @@ class ImpedanceConfig:
             )
         require_positive(self.damping_ratio, "impedance.damping_ratio")
         require_positive_vector(self.joint_damping, "impedance.joint_damping", size=num_upper)
+        self.compensation_scales.validate()
         self.nullspace.validate()
         self.model_error.validate()
 
 
-@dataclasses.dataclass(frozen=True)
-class ImpedanceLawSetup:
+# The null-space tasks built from NullspaceConfig (control/nullspace.py), besides the
+# singularity avoidance, which the law also reads for its gradient.
+NULLSPACE_TASKS = (TorsoTask,)
+
+
+class ImpedanceLawSetup(NamedTuple):
     """What the configuration and the robot model fix for the control law: indices in
     y = (r, q), flags and constant gains (the tunable gains are the controller's
-    numeric parameters). Built by ``from_config``, which checks the joint names."""
+    numeric parameters). A NamedTuple, so the compiled float path takes it as it is.
+    Built by ``from_config``, which checks the joint names."""
 
     nr: int  # base coordinates
     S: np.ndarray  # coupling matrix: plant coordinates = S y
@@ -145,58 +185,40 @@ class ImpedanceLawSetup:
     rotation: bool
     double_diagonalization: bool
     damping_ratio: float
-    torso: np.ndarray  # positions in y of the torso joints
-    torso_stiffness: np.ndarray
-    torso_damping: np.ndarray
-    posture: np.ndarray  # nominal y
-    arm: np.ndarray  # positions in y of the manipulability joints
-    arm_columns: np.ndarray  # their plant position columns
-    manipulability_gain: float
-    manipulability_threshold: float
+    regularization: float  # TASK_INERTIA_REGULARIZATION
+    nullspace_tasks: tuple  # NULLSPACE_TASKS' settings, then ``avoidance``
+    avoidance: SingularityAvoidance
     has_nullspace_tasks: bool
     uses_mbar: bool  # whether the law reads M_adm (through Mbar of eq. (20))
+    compensation_scales: CompensationScales
     torque_limits: np.ndarray
     limited: bool
 
     @classmethod
-    def from_config(cls, model, config):
+    def from_config(cls, model, config: "ImpedanceConfig") -> "ImpedanceLawSetup":
         """From a RobotModel and a validated ImpedanceConfig."""
         nullspace = config.nullspace
-        torso = _upper_indices(model, nullspace.torso_joints, "nullspace.torso_joints")
-        arm = _upper_indices(
-            model, nullspace.manipulability_joints, "nullspace.manipulability_joints"
-        )
-        has_nullspace_tasks = nullspace.is_active()
+        avoidance = SingularityAvoidance.from_config(model, nullspace)
+        tasks = tuple(task.from_config(model, nullspace) for task in NULLSPACE_TASKS) + (avoidance,)
+        has_nullspace_tasks = any(task.is_active() for task in tasks)
+        scales = config.compensation_scales
         return cls(
             nr=model.num_base,
-            S=model.coupling_matrix,
-            has_couplings=model.has_couplings(),
+            S=np.ascontiguousarray(model.coupling_matrix, dtype=float),
+            has_couplings=bool(model.has_couplings()),
             num_positions=model.num_positions,
             independent=model.independent,
             axes=np.array([AXES.index(a) for a in config.translation_axes], dtype=int),
-            rotation=config.rotation,
+            rotation=bool(config.rotation),
             double_diagonalization=config.damping != "constant",
-            damping_ratio=config.damping_ratio,
-            torso=torso,
-            torso_stiffness=np.asarray(nullspace.torso_stiffness, dtype=float),
-            torso_damping=np.asarray(nullspace.torso_damping, dtype=float),
-            posture=model.posture[model.independent],
-            arm=arm,
-            arm_columns=model.independent[arm],
-            manipulability_gain=nullspace.manipulability_gain,
-            manipulability_threshold=nullspace.manipulability_threshold,
+            damping_ratio=float(config.damping_ratio),
+            regularization=TASK_INERTIA_REGULARIZATION,
+            nullspace_tasks=tasks,
+            avoidance=avoidance,
             has_nullspace_tasks=has_nullspace_tasks,
             uses_mbar=config.damping != "constant" or has_nullspace_tasks,
-            torque_limits=model.torque_limits,
+            compensation_scales=CompensationScales(
+                float(scales.inertia), float(scales.coriolis), float(scales.gravity)),
+            torque_limits=np.asarray(model.torque_limits, dtype=float),
             limited=bool(np.isfinite(model.torque_limits).any()),
         )
-
-
-def _upper_indices(model, names, field):
-    """Positions in y of the named upper-body joints."""
-    indices = []
-    for name in names:
-        if name not in model.joint_names[model.num_base :]:
-            raise ConfigError(f"{field}: {name!r} is not a controlled upper-body joint")
-        indices.append(model.joint_names.index(name))
-    return np.array(indices, dtype=int)

@@ -1,84 +1,92 @@
 """The numerics of the whole-body impedance law on small arrays (control/impedance_law.py).
 
-Functions of numpy arrays and numbers only: no pydrake objects, no loops over Python
-objects, no closures. Each is ``jitable`` (common/jit.py): run as written for float
-arrays and for object arrays of AutoDiffXd, and compiled by numba on the float path
-from the same source. The calls that depend on the scalar type are ``inverse``,
-``float_values``, ``saturate`` and ``determinant``, each with a float implementation
-for numba. ``torque_kernel`` and ``upper_body_torque`` are the compiled entry points
-of WholeBodyImpedanceController, ``commands_kernel`` (both, and the plant's terms
-over y) the fast simulation's.
-
-The float implementations avoid ``np.linalg``: numba's LAPACK wrappers took most of
-a fresh process's start (the cold start); common/small_linalg.py holds the loops that
-replace them (Cholesky inverse, LU determinant, cyclic Jacobi eigen-decomposition).
+Functions of numpy arrays, numbers and NamedTuples only: no pydrake objects, no
+loops over Python objects, no closures. Each is ``jitable`` (common/jit.py): run as
+written for float arrays and for object arrays of AutoDiffXd (Linearize), and
+compiled by numba on the float path from the same source; the few calls whose
+implementation depends on the scalar type are common/scalars.py's. ``step_terms``
+(what WholeBodyImpedanceController caches) and ``commands_kernel`` (that, and the
+torques of eq. (16), for FastImpedanceController) are the compiled entry points.
 """
 
+from typing import NamedTuple
+
 import numpy as np
-from numba.extending import overload
 
 from wbimp_drake.common.jit import FloatKernel, jitable
-from wbimp_drake.common import small_linalg
-from wbimp_drake.common.scalars import congruence, float_values, inverse, saturate, times_sparse
-from wbimp_drake.control.damping import modal_damping_from_inverse, singularity_damping
+from wbimp_drake.common.scalars import (
+    congruence,
+    determinant,
+    float_values,
+    saturate,
+    spd_inverse,
+    times_sparse,
+)
+from wbimp_drake.control.damping import modal_damping, singularity_damping
+from wbimp_drake.control.nullspace import NullspaceState, tasks_torque
+
+# The law's ImpedanceLawSetup (control/impedance_config.py, a NamedTuple) in annotations.
+LawSetup = tuple
 
 # Smallest eigenvalue of J Mbar^-1 J^T (1/kg scale) kept near singular configurations.
 TASK_INERTIA_REGULARIZATION = 1e-6
 
 
-# --- the calls whose float implementation is a small_linalg loop --------------------
+class PlantTerms(NamedTuple):
+    """The plant's terms at the state, over its own coordinates."""
+
+    p_WT: np.ndarray  # TCP position (3,)
+    R_WT: np.ndarray  # TCP orientation (3, 3)
+    quaternion: np.ndarray  # of R_WT, (w, x, y, z)
+    J: np.ndarray  # TCP spatial-velocity Jacobian: rows 0-2 angular, 3-5 translational
+    M: np.ndarray  # mass matrix
+    bias: np.ndarray  # C v at (q, v)
+    bias_without_base: np.ndarray  # C v at (q, v with rd = 0)
+    gravity_forces: np.ndarray  # tau_g
 
 
-def spd_inverse(matrix):
-    """The inverse of a symmetric positive definite matrix, for any scalar type."""
-    return inverse(matrix)
+class RobotAtState(NamedTuple):
+    """What the torque law reads from the plant at one state, over y."""
+
+    p_WT: np.ndarray
+    R_WT: np.ndarray
+    quaternion: np.ndarray
+    J: np.ndarray  # TCP spatial-velocity Jacobian over yd
+    M: np.ndarray  # mass matrix in y coordinates, S^T M S
 
 
-@overload(spd_inverse)
-def _spd_inverse_of_floats(matrix):
-    return lambda matrix: small_linalg.spd_inverse(matrix)
+class Gains(NamedTuple):
+    """The tunable gains of one step (the controller's numeric parameters)."""
+
+    stiffness: np.ndarray  # diag K
+    stiffness_values: np.ndarray  # its float values
+    joint_damping: np.ndarray
+    m_adm: np.ndarray  # admittance inertia, for Mbar (ones where the law does not read it)
 
 
-def task_damping(inner_values, regularization):
-    """``singularity_damping`` (control/damping.py) of J Mbar^-1 J^T's values."""
-    return singularity_damping(inner_values, regularization)
+class CompensationScales(NamedTuple):
+    """Factors of the compensation's terms (ImpedanceConfig.compensation_scales)."""
+
+    inertia: float  # of M_qr rdd
+    coriolis: float  # of C_qr rd
+    gravity: float  # of g_q
 
 
-@overload(task_damping)
-def _task_damping_of_floats(inner_values, regularization):
-    def implementation(inner_values, regularization):
-        n = inner_values.shape[0]
-        ok = small_linalg.cholesky_factor(inner_values - regularization * np.eye(n))[1]
-        if ok:
-            return 0.0
-        smallest = small_linalg.jacobi_eigh(inner_values)[0].min()
-        return max(0.0, regularization - smallest)
+class StepTerms(NamedTuple):
+    """Everything of one control step that does not depend on rdd_des."""
 
-    return implementation
-
-
-def modal_damping(inner, stiffness, damping_ratio):
-    """``modal_damping_from_inverse`` (control/damping.py): D_x of double diagonalization."""
-    return modal_damping_from_inverse(inner, stiffness, damping_ratio)
-
-
-@overload(modal_damping)
-def _modal_damping_of_floats(inner, stiffness, damping_ratio):
-    # D_x = 2 xi K^1/2 S^-1/2 K^1/2 with S = K^1/2 Lambda^-1 K^1/2, as damping.py says.
-    def implementation(inner, stiffness, damping_ratio):
-        root = np.sqrt(stiffness)
-        S = root.reshape((-1, 1)) * inner * root.reshape((1, -1))
-        middle = small_linalg.inverse_square_root(S)
-        return 2.0 * damping_ratio * (root.reshape((-1, 1)) * middle * root.reshape((1, -1)))
-
-    return implementation
+    tau: np.ndarray  # tau_imp + tau_damp + projected null-space torque, over y
+    energy: float  # V_imp
+    M: np.ndarray  # mass matrix over y
+    coriolis_coupling: np.ndarray  # C_qr rd
+    gravity: np.ndarray  # g_q
 
 
 # --- the plant's terms over the independent coordinates y (plant coordinates = S y) ---
 
 
 @jitable
-def over_independent(J, M, S, coupled):
+def over_independent(J: np.ndarray, M: np.ndarray, S: np.ndarray, coupled: bool) -> tuple[np.ndarray, np.ndarray]:
     """(J S, S^T M S): the TCP Jacobian and the mass matrix over y (M as it is without
     couplings, where S = I)."""
     if coupled:
@@ -87,7 +95,8 @@ def over_independent(J, M, S, coupled):
 
 
 @jitable
-def coupling_and_gravity_over_q(S, bias, bias_without_base, gravity_forces, nr):
+def coupling_and_gravity_over_q(S: np.ndarray, bias: np.ndarray, bias_without_base: np.ndarray, gravity_forces: np.ndarray,
+                                nr: int) -> tuple[np.ndarray, np.ndarray]:
     """(C_qr rd, g_q) from the plant's bias term C v at (q, v) and at (q, v with rd = 0)
     and its gravity forces tau_g: the upper-body rows of S^T (C v) - S^T (C v)_rd=0
     and of -S^T tau_g."""
@@ -100,7 +109,7 @@ def coupling_and_gravity_over_q(S, bias, bias_without_base, gravity_forces, nr):
 
 
 @jitable
-def task_jacobian(R_WT, J, axes, rotation):
+def task_jacobian(R_WT: np.ndarray, J: np.ndarray, axes: np.ndarray, rotation: bool) -> np.ndarray:
     """d x~ / d yd for small errors: the translation rows of the task axes, then (with
     rotation) the TCP's angular velocity in its own frame, where K_r acts."""
     rows = J[3:][axes]
@@ -110,7 +119,7 @@ def task_jacobian(R_WT, J, axes, rotation):
 
 
 @jitable
-def rotation_error(quaternion, quaternion_des):
+def rotation_error(quaternion: np.ndarray, quaternion_des: np.ndarray) -> tuple[float, np.ndarray]:
     """(eta, eps) of the quaternion of R_des^T R_WT, as conj(q_des) q_WT.
 
     In scalar arithmetic: for four-element products far cheaper than numpy calls.
@@ -133,7 +142,7 @@ def rotation_error(quaternion, quaternion_des):
 
 
 @jitable
-def task_error(p_WT, quaternion, pose_des, axes, rotation):
+def task_error(p_WT: np.ndarray, quaternion: np.ndarray, pose_des: np.ndarray, axes: np.ndarray, rotation: bool) -> np.ndarray:
     """x~ of eq. (11): the translation error on the task axes, then eps (rotation)."""
     translation = (p_WT - pose_des[:3])[axes]
     if not rotation:
@@ -142,7 +151,8 @@ def task_error(p_WT, quaternion, pose_des, axes, rotation):
 
 
 @jitable
-def spring(p_WT, quaternion, J_task, pose_des, stiffness, axes, rotation):
+def spring(p_WT: np.ndarray, quaternion: np.ndarray, J_task: np.ndarray, pose_des: np.ndarray, stiffness: np.ndarray, axes: np.ndarray,
+           rotation: bool) -> tuple[np.ndarray, float]:
     """(tau_imp over y, V_imp): eqs. (12)-(13), tau_imp = -(dV_imp/dy)^T.
 
     V_imp = 1/2 x~_t^T K_t x~_t + 2 eps^T K_r eps: the translation spring, plus the
@@ -175,7 +185,7 @@ def spring(p_WT, quaternion, J_task, pose_des, stiffness, axes, rotation):
 
 
 @jitable
-def inertia_bar(M, m_adm, nr):
+def inertia_bar(M: np.ndarray, m_adm: np.ndarray, nr: int) -> np.ndarray:
     """Mbar of eq. (20): the admittance inertia for the base, M_qq for q."""
     Mbar = 0.0 * M
     Mbar[nr:, nr:] = M[nr:, nr:]
@@ -185,42 +195,44 @@ def inertia_bar(M, m_adm, nr):
 
 
 @jitable
-def upper_inverse(M, nr):
+def upper_inverse(M: np.ndarray, nr: int) -> np.ndarray:
     """M_qq^-1: one inverse per step, which every solve with Mbar reuses."""
     return spd_inverse(M[nr:, nr:])
 
 
 @jitable
-def solve_inertia_bar(m_adm, M_qq_inv, b):
+def solve_inertia_bar(m_adm: np.ndarray, M_qq_inv: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Mbar^-1 b for the block-diagonal Mbar of eq. (20), b a vector."""
     nr = m_adm.shape[0]
     return np.concatenate((b[:nr] / m_adm, M_qq_inv @ b[nr:]))
 
 
 @jitable
-def solve_inertia_bar_columns(m_adm, M_qq_inv, B):
+def solve_inertia_bar_columns(m_adm: np.ndarray, M_qq_inv: np.ndarray, B: np.ndarray) -> np.ndarray:
     """Mbar^-1 B for a matrix B."""
     nr = m_adm.shape[0]
     return np.concatenate((B[:nr] / m_adm.reshape((nr, 1)), M_qq_inv @ B[nr:]))
 
 
 @jitable
-def task_space(J_task, m_adm, M_qq_inv, regularization):
+def task_space(J_task: np.ndarray, m_adm: np.ndarray, M_qq_inv: np.ndarray, regularization: float
+               ) -> tuple[np.ndarray, np.ndarray]:
     """(values of J Mbar^-1 J^T + damping I, Lambda = its inverse in the scalar type).
 
-    The damping is zero away from singularities, so that Lambda is exact there, and
-    keeps it finite near them (regularization: TASK_INERTIA_REGULARIZATION).
+    The damping (control/damping.py) is zero away from singularities, so that Lambda
+    is exact there, and keeps it finite near them.
     """
     inner = J_task @ solve_inertia_bar_columns(m_adm, M_qq_inv, np.ascontiguousarray(J_task.T))
     inner_values = float_values(inner)
-    damping = task_damping(inner_values, regularization)
+    damping = singularity_damping(inner_values, regularization)
     identity = np.eye(J_task.shape[0])
     return inner_values + damping * identity, spd_inverse(inner + damping * identity)
 
 
 @jitable
-def damping_matrix(joint_damping, J_task, inner_values, stiffness, damping_ratio, nr,
-                   double_diagonalization):
+def damping_matrix(joint_damping: np.ndarray, J_task: np.ndarray, inner_values: np.ndarray | None,
+                   stiffness: np.ndarray, damping_ratio: float, nr: int,
+                   double_diagonalization: bool) -> np.ndarray:
     """D_qq over q, eq. (14): diag(joint_damping), plus with double diagonalization
     J_q^T D_x J_q, D_x giving every TCP mode of (Lambda, K) the damping ratio.
 
@@ -235,59 +247,25 @@ def damping_matrix(joint_damping, J_task, inner_values, stiffness, damping_ratio
     return J_q.T @ D_x @ J_q + D
 
 
-# --- the null space --------------------------------------------------------------------
-
-
-def determinant(matrix):
-    """Determinant of a symmetric positive definite matrix, for any scalar type."""
-    if matrix.dtype != object:
-        return np.linalg.det(matrix)
-    a = np.array(matrix, dtype=object)
-    result = 1.0
-    for k in range(a.shape[0]):
-        result = result * a[k, k]
-        a[k + 1 :, k + 1 :] = a[k + 1 :, k + 1 :] - np.outer(a[k + 1 :, k], a[k, k + 1 :]) / a[k, k]
-    return result
-
-
-@overload(determinant)
-def _determinant_of_floats(matrix):
-    return lambda matrix: small_linalg.determinant_lu(matrix)
+# --- the null space (its tasks: control/nullspace.py) ----------------------------------
 
 
 @jitable
-def manipulability(J, arm):
+def manipulability(J: np.ndarray, arm: np.ndarray) -> float:
     """m = sqrt(det(J_a J_a^T)) of the TCP Jacobian's arm columns."""
     J_arm = J[:, arm]
     return determinant(J_arm @ J_arm.T) ** 0.5
 
 
 @jitable
-def manipulability_shortfall(J, arm, threshold):
+def manipulability_shortfall(J: np.ndarray, arm: np.ndarray, threshold: float) -> float:
     """m_0 - m: positive where the singularity avoidance acts."""
     return threshold - manipulability(J, arm)
 
 
 @jitable
-def torso_torque(y, yd, torso, stiffness, damping, posture):
-    """The torso joint impedance over y: -K (y - y_0) - D yd on the torso joints."""
-    tau0 = np.zeros(y.size) * y[0]
-    # A loop, not fancy indexing: the same arithmetic, and numba compiles it far faster.
-    for k in range(torso.size):
-        j = torso[k]
-        tau0[j] = -stiffness[k] * (y[j] - posture[j]) - damping[k] * yd[j]
-    return tau0
-
-
-@jitable
-def add_manipulability_torque(tau0, arm, gain, shortfall, gradient):
-    """tau0 plus -dV/dq on the arm for V = 1/2 k (m_0 - m)^2 (shortfall = m_0 - m > 0)."""
-    tau0[arm] = tau0[arm] + gain * shortfall * gradient
-    return tau0
-
-
-@jitable
-def project_nullspace(tau0, J_task, task_inertia, m_adm, M_qq_inv):
+def project_nullspace(tau0: np.ndarray, J_task: np.ndarray, task_inertia: np.ndarray, m_adm: np.ndarray, M_qq_inv: np.ndarray
+                      ) -> np.ndarray:
     """N^T tau0 = tau0 - J^T Lambda J Mbar^-1 tau0: torques that do not move the TCP."""
     return tau0 - J_task.T @ (task_inertia @ (J_task @ solve_inertia_bar(m_adm, M_qq_inv, tau0)))
 
@@ -296,92 +274,98 @@ def project_nullspace(tau0, J_task, task_inertia, m_adm, M_qq_inv):
 
 
 @jitable
-def compensation_torque(M, rdd, coriolis_coupling, weight, nr):
-    """M_qr rdd + C_qr rd of eq. (17), scaled by ``weight`` (1 on, 0 off)."""
-    return weight * (np.ascontiguousarray(M[nr:, :nr]) @ rdd + coriolis_coupling)
+def compensation_torque(M: np.ndarray, rdd: np.ndarray, coriolis_coupling: np.ndarray, weight: float,
+                        scales: CompensationScales, nr: int) -> np.ndarray:
+    """s_M M_qr rdd + s_C C_qr rd of eq. (17), ``scales`` a CompensationScales, all
+    times ``weight`` (1 on, 0 off)."""
+    inertial = np.ascontiguousarray(M[nr:, :nr]) @ rdd
+    return weight * (scales.inertia * inertial + scales.coriolis * coriolis_coupling)
 
 
 @jitable
-def upper_body_torque(tau, M, rdd, coriolis_coupling, weight, gravity, nr, torque_limits, limited):
-    """(tau_q of eq. (16), tau_comp): the spring, damping and null-space torques on q,
-    plus the compensation and g_q, clipped to the torque limits when there are any."""
-    compensation = compensation_torque(M, rdd, coriolis_coupling, weight, nr)
-    tau_q = tau[nr:] + compensation + gravity
-    if limited:
-        return saturate(tau_q, torque_limits), compensation
+def upper_body_torque(terms: StepTerms, rdd: np.ndarray, weight: float, setup: LawSetup
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """(tau_q of eq. (16), tau_comp) from a step's StepTerms: the spring, damping and
+    null-space torques on q, plus the compensation and s_g g_q, clipped to the
+    torque limits when there are any."""
+    nr, scales = setup.nr, setup.compensation_scales
+    compensation = compensation_torque(terms.M, rdd, terms.coriolis_coupling, weight, scales, nr)
+    tau_q = terms.tau[nr:] + compensation + scales.gravity * terms.gravity
+    if setup.limited:
+        return saturate(tau_q, setup.torque_limits), compensation
     return tau_q, compensation
 
 
 @jitable
-def torque_kernel(p_WT, R_WT, quaternion, J, M, y, yd, pose_des, stiffness, stiffness_values,
-                  joint_damping, m_adm, axes, flags, damping_ratio, nullspace, shortfall,
-                  gradient, gains, indices):
+def torque_kernel(robot: RobotAtState, y: np.ndarray, yd: np.ndarray, pose_des: np.ndarray, gains: Gains,
+                  setup: LawSetup, shortfall: float, gradient: np.ndarray
+                  ) -> tuple[np.ndarray, float]:
     """(tau over y, V_imp): tau_imp + tau_damp + the projected null-space torque, for
-    the pose, Jacobian (over y) and mass matrix at the state.
-
-    ``flags``: (rotation, uses_mbar, double_diagonalization, has_nullspace_tasks);
-    ``nullspace``: (torso stiffness, torso damping, posture); ``gains``:
-    (manipulability gain, regularization); ``indices``: (nr, torso, arm).
-    """
-    rotation, uses_mbar, double_diagonalization, has_nullspace_tasks = flags
-    nr, torso, arm = indices
-    J_task = task_jacobian(R_WT, J, axes, rotation)
-    tau, energy = spring(p_WT, quaternion, J_task, pose_des, stiffness, axes, rotation)
-    if uses_mbar:
-        M_qq_inv = upper_inverse(M, nr)
-        inner_values, task_inertia = task_space(J_task, m_adm, M_qq_inv, gains[1])
+    the RobotAtState ``robot``, the Gains and the ImpedanceLawSetup ``setup``.
+    ``shortfall`` and ``gradient``: m_0 - m and dm/dq_arm where the singularity
+    avoidance acts (shortfall > 0), else 0 and zeros."""
+    nr, m_adm = setup.nr, gains.m_adm
+    J_task = task_jacobian(robot.R_WT, robot.J, setup.axes, setup.rotation)
+    tau, energy = spring(robot.p_WT, robot.quaternion, J_task, pose_des, gains.stiffness,
+                         setup.axes, setup.rotation)
+    if setup.uses_mbar:
+        M_qq_inv = upper_inverse(robot.M, nr)
+        inner_values, task_inertia = task_space(J_task, m_adm, M_qq_inv, setup.regularization)
     else:  # placeholders, not read: constant damping and no null-space tasks
-        M_qq_inv = np.zeros((M.shape[0] - nr, M.shape[0] - nr))
+        M_qq_inv = np.zeros((robot.M.shape[0] - nr, robot.M.shape[0] - nr))
         inner_values = task_inertia = np.zeros((J_task.shape[0], J_task.shape[0]))
-    D = damping_matrix(joint_damping, J_task, inner_values, stiffness_values, damping_ratio, nr,
-                       double_diagonalization)
+    D = damping_matrix(gains.joint_damping, J_task, inner_values, gains.stiffness_values,
+                       setup.damping_ratio, nr, setup.double_diagonalization)
     tau[nr:] = tau[nr:] - D @ yd[nr:]
-    if has_nullspace_tasks:
-        tau0 = torso_torque(y, yd, torso, nullspace[0], nullspace[1], nullspace[2])
-        if shortfall > 0:
-            tau0 = add_manipulability_torque(tau0, arm, gains[0], shortfall, gradient)
+    if setup.has_nullspace_tasks:
+        tau0 = tasks_torque(setup.nullspace_tasks, NullspaceState(y, yd, shortfall, gradient))
         tau = tau + project_nullspace(tau0, J_task, task_inertia, m_adm, M_qq_inv)
     return tau, energy
 
 
 @jitable
-def commands_kernel(plant_terms, x, rdd_des, pose_des, gradient, gradient_known, gains,
-                    coordinates, torque_settings):
-    """((tau_virt, tau_q, tau_comp), m_0 - m): one control step of the law, from the
-    plant's terms at the state x, in one compiled call.
+def step_terms(gradient: np.ndarray, plant_terms: PlantTerms, x: np.ndarray, pose_des: np.ndarray, gains: Gains,
+               setup: LawSetup) -> tuple[StepTerms, float]:
+    """(StepTerms, m_0 - m): one control step's terms from the PlantTerms at the plant
+    state x, under the gradient protocol of impedance_law.evaluate_step.
 
-    ``plant_terms``: (p_WT, R_WT, quaternion, J, M, C v, C v at rd = 0, tau_g) over the
-    plant's coordinates. ``gradient``: dm/dq_arm, read where the singularity
-    avoidance acts (m_0 - m > 0) and ``gradient_known``; where it acts and the
-    gradient is not known, the commands are empty: call again with it.
-    ``gains``: (K, its float values, joint damping, m_adm, compensation weight);
-    ``coordinates``: (S, coupled, plant columns of y, plant positions, m_0, torque
-    limits, limited); ``torque_settings``: torque_kernel's (axes, flags, damping
-    ratio, null-space gains, manipulability gains, indices).
+    ``gradient``: dm/dq_arm, read only where the singularity avoidance acts
+    (m_0 - m > 0); empty for "not known", and then, where it acts, the terms are
+    empty: call again with it.
     """
-    p_WT, R_WT, quaternion, J_plant, M_plant, bias, bias_without_base, gravity_forces = plant_terms
-    stiffness, stiffness_values, joint_damping, m_adm, weight = gains
-    S, coupled, independent, npos, threshold, torque_limits, limited = coordinates
-    axes, flags, damping_ratio, nullspace, manipulability_gains, indices = torque_settings
-    nr, arm = indices[0], indices[2]
-    J, M = over_independent(J_plant, M_plant, S, coupled)
+    J, M = over_independent(plant_terms.J, plant_terms.M, setup.S, setup.has_couplings)
+    avoidance, nr = setup.avoidance, setup.nr
     shortfall = 0.0
-    if manipulability_gains[0] > 0:
-        shortfall = manipulability_shortfall(J, arm, threshold)
+    if avoidance.gain > 0:
+        shortfall = manipulability_shortfall(J, avoidance.arm, avoidance.threshold)
     if not shortfall > 0:
-        shortfall, gradient = 0.0, np.zeros(arm.size)
-    elif not gradient_known:
+        shortfall, gradient = 0.0, np.zeros(avoidance.arm.size)
+    elif gradient.size == 0:
+        empty = np.empty(0)
+        return StepTerms(empty, 0.0, np.empty((0, 0)), empty, empty), shortfall
+    npos = setup.num_positions
+    y, yd = x[:npos][setup.independent], x[npos:][setup.independent]
+    robot = RobotAtState(plant_terms.p_WT, plant_terms.R_WT, plant_terms.quaternion, J, M)
+    tau, energy = torque_kernel(robot, y, yd, pose_des, gains, setup, shortfall, gradient)
+    coupling, gravity = coupling_and_gravity_over_q(
+        setup.S, plant_terms.bias, plant_terms.bias_without_base, plant_terms.gravity_forces, nr)
+    return StepTerms(tau, energy, M, coupling, gravity), shortfall
+
+
+@jitable
+def commands_kernel(gradient: np.ndarray, plant_terms: PlantTerms, x: np.ndarray, pose_des: np.ndarray, gains: Gains,
+                    setup: LawSetup, rdd_des: np.ndarray, weight: float
+                    ) -> tuple[np.ndarray, float]:
+    """((tau_virt, tau_q, tau_comp) as one vector, m_0 - m): ``step_terms`` and then
+    the torques of eq. (16) at rdd_des, in one compiled call; empty as step_terms'
+    terms are."""
+    terms, shortfall = step_terms(gradient, plant_terms, x, pose_des, gains, setup)
+    if terms.tau.size == 0:
         return np.empty(0), shortfall
-    y, yd = x[:npos][independent], x[npos:][independent]
-    tau, _ = torque_kernel(p_WT, R_WT, quaternion, J, M, y, yd, pose_des, stiffness,
-                           stiffness_values, joint_damping, m_adm, axes, flags, damping_ratio,
-                           nullspace, shortfall, gradient, manipulability_gains, indices)
-    coupling, gravity = coupling_and_gravity_over_q(S, bias, bias_without_base, gravity_forces, nr)
-    tau_q, compensation = upper_body_torque(tau, M, rdd_des, coupling, weight, gravity, nr,
-                                            torque_limits, limited)
-    return np.concatenate((tau[:nr], tau_q, compensation)), shortfall
+    tau_q, compensation = upper_body_torque(terms, rdd_des, weight, setup)
+    return np.concatenate((terms.tau[: setup.nr], tau_q, compensation)), shortfall
 
 
-TORQUE_KERNEL = FloatKernel(torque_kernel)
+STEP_TERMS = FloatKernel(step_terms)
 UPPER_BODY_TORQUE = FloatKernel(upper_body_torque)
 COMMANDS_KERNEL = FloatKernel(commands_kernel)

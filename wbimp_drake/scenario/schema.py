@@ -16,7 +16,7 @@ from wbimp_drake.control.admittance import AdmittanceConfig
 from wbimp_drake.platforms.base_trajectories import KINDS as BASE_TRAJECTORY_KINDS
 from wbimp_drake.platforms.base_trajectories import BaseTrajectoryConfig
 from wbimp_drake.common.errors import ConfigError
-from wbimp_drake.control.impedance import ImpedanceConfig
+from wbimp_drake.control.impedance_config import ImpedanceConfig
 from wbimp_drake.platforms.registry import PLATFORM_KINDS, PlatformConfig  # noqa: F401
 from wbimp_drake.control.operator_hand import OperatorHandConfig
 from wbimp_drake.control.momentum_observer import BasePushConfig, MomentumObserverConfig
