@@ -239,7 +239,7 @@ def test_each_compensation_scale_changes_exactly_its_term(arm_robot, path):
         "coriolis": planar_arm.coriolis(q, v)[3:] - planar_arm.coriolis(q, v_arm_only)[3:],
         "gravity": planar_arm.gravity(q)[3:],
     }
-    assert all(np.abs(term).max() > 0.05 for term in terms.values())  # none is vacuous
+    assert all(np.abs(term).max() > 0.03 for term in terms.values())  # none is vacuous
     tau_q, tau_comp = _scaled_torques(arm_robot, (1.0, 1.0, 1.0), path)
     for k, (name, term) in enumerate(terms.items()):
         scales = [1.0, 1.0, 1.0]

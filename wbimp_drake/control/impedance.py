@@ -90,9 +90,10 @@ class _ImpedanceShell:
         - tau_comp
 
     ``tau_comp`` is the coupling compensation M_qr rdd + C_qr rd as applied (zero
-    with compensation off; scaled by its compensation_scales), for logging (Fig. 8). ``state`` is the plant state
-    (positions then velocities). ``m_adm`` is the admittance inertia (diagonal),
-    needed for Mbar by the damping design and the null-space projection.
+    with compensation off, each term times its scale), for logging (Fig. 8).
+    ``state`` is the plant state (positions then velocities). ``m_adm`` is the
+    admittance inertia (diagonal), needed for Mbar by the damping design and the
+    null-space projection.
     ``tcp_des`` is the desired TCP pose as (p_WT in m, quaternion w x y z); left
     unconnected, the ``tcp_des`` parameter holds it.
 
@@ -267,7 +268,7 @@ class _ImpedanceShell:
         plant_context = self._plant_context.Eval(context)
         _, R_WT, _ = law.tcp_pose(self._plant, plant_context, self._tcp)
         J = law.plant_tcp_jacobian(self._plant, plant_context, self._tcp)
-        return law.task_jacobian(R_WT, J, self._setup.axes, self._setup.rotation)
+        return numerics.task_jacobian(R_WT, J, self._setup.axes, self._setup.rotation)
 
     # --- cache entries -----------------------------------------------------------
 
