@@ -86,7 +86,8 @@ class StepTerms(NamedTuple):
 
 
 @jitable
-def over_independent(J: np.ndarray, M: np.ndarray, S: np.ndarray, coupled: bool) -> tuple[np.ndarray, np.ndarray]:
+def over_independent(J: np.ndarray, M: np.ndarray, S: np.ndarray, coupled: bool
+                     ) -> tuple[np.ndarray, np.ndarray]:
     """(J S, S^T M S): the TCP Jacobian and the mass matrix over y (M as it is without
     couplings, where S = I)."""
     if coupled:
@@ -95,8 +96,9 @@ def over_independent(J: np.ndarray, M: np.ndarray, S: np.ndarray, coupled: bool)
 
 
 @jitable
-def coupling_and_gravity_over_q(S: np.ndarray, bias: np.ndarray, bias_without_base: np.ndarray, gravity_forces: np.ndarray,
-                                nr: int) -> tuple[np.ndarray, np.ndarray]:
+def coupling_and_gravity_over_q(S: np.ndarray, bias: np.ndarray, bias_without_base: np.ndarray,
+                                gravity_forces: np.ndarray, nr: int
+                                ) -> tuple[np.ndarray, np.ndarray]:
     """(C_qr rd, g_q) from the plant's bias term C v at (q, v) and at (q, v with rd = 0)
     and its gravity forces tau_g: the upper-body rows of S^T (C v) - S^T (C v)_rd=0
     and of -S^T tau_g."""
@@ -142,7 +144,8 @@ def rotation_error(quaternion: np.ndarray, quaternion_des: np.ndarray) -> tuple[
 
 
 @jitable
-def task_error(p_WT: np.ndarray, quaternion: np.ndarray, pose_des: np.ndarray, axes: np.ndarray, rotation: bool) -> np.ndarray:
+def task_error(p_WT: np.ndarray, quaternion: np.ndarray, pose_des: np.ndarray, axes: np.ndarray,
+               rotation: bool) -> np.ndarray:
     """x~ of eq. (11): the translation error on the task axes, then eps (rotation)."""
     translation = (p_WT - pose_des[:3])[axes]
     if not rotation:
@@ -151,8 +154,8 @@ def task_error(p_WT: np.ndarray, quaternion: np.ndarray, pose_des: np.ndarray, a
 
 
 @jitable
-def spring(p_WT: np.ndarray, quaternion: np.ndarray, J_task: np.ndarray, pose_des: np.ndarray, stiffness: np.ndarray, axes: np.ndarray,
-           rotation: bool) -> tuple[np.ndarray, float]:
+def spring(p_WT: np.ndarray, quaternion: np.ndarray, J_task: np.ndarray, pose_des: np.ndarray,
+           stiffness: np.ndarray, axes: np.ndarray, rotation: bool) -> tuple[np.ndarray, float]:
     """(tau_imp over y, V_imp): eqs. (12)-(13), tau_imp = -(dV_imp/dy)^T.
 
     V_imp = 1/2 x~_t^T K_t x~_t + 2 eps^T K_r eps: the translation spring, plus the
@@ -264,8 +267,8 @@ def manipulability_shortfall(J: np.ndarray, arm: np.ndarray, threshold: float) -
 
 
 @jitable
-def project_nullspace(tau0: np.ndarray, J_task: np.ndarray, task_inertia: np.ndarray, m_adm: np.ndarray, M_qq_inv: np.ndarray
-                      ) -> np.ndarray:
+def project_nullspace(tau0: np.ndarray, J_task: np.ndarray, task_inertia: np.ndarray,
+                      m_adm: np.ndarray, M_qq_inv: np.ndarray) -> np.ndarray:
     """N^T tau0 = tau0 - J^T Lambda J Mbar^-1 tau0: torques that do not move the TCP."""
     return tau0 - J_task.T @ (task_inertia @ (J_task @ solve_inertia_bar(m_adm, M_qq_inv, tau0)))
 
@@ -274,7 +277,8 @@ def project_nullspace(tau0: np.ndarray, J_task: np.ndarray, task_inertia: np.nda
 
 
 @jitable
-def compensation_torque(M: np.ndarray, rdd: np.ndarray, coriolis_coupling: np.ndarray, weight: float,
+def compensation_torque(M: np.ndarray, rdd: np.ndarray, coriolis_coupling: np.ndarray,
+                        weight: float,
                         scales: CompensationScales, nr: int) -> np.ndarray:
     """s_M M_qr rdd + s_C C_qr rd of eq. (17), ``scales`` a CompensationScales, all
     times ``weight`` (1 on, 0 off)."""
@@ -297,7 +301,8 @@ def upper_body_torque(terms: StepTerms, rdd: np.ndarray, weight: float, setup: L
 
 
 @jitable
-def torque_kernel(robot: RobotAtState, y: np.ndarray, yd: np.ndarray, pose_des: np.ndarray, gains: Gains,
+def torque_kernel(robot: RobotAtState, y: np.ndarray, yd: np.ndarray, pose_des: np.ndarray,
+                  gains: Gains,
                   setup: LawSetup, shortfall: float, gradient: np.ndarray
                   ) -> tuple[np.ndarray, float]:
     """(tau over y, V_imp): tau_imp + tau_damp + the projected null-space torque, for
@@ -324,7 +329,8 @@ def torque_kernel(robot: RobotAtState, y: np.ndarray, yd: np.ndarray, pose_des: 
 
 
 @jitable
-def step_terms(gradient: np.ndarray, plant_terms: PlantTerms, x: np.ndarray, pose_des: np.ndarray, gains: Gains,
+def step_terms(gradient: np.ndarray, plant_terms: PlantTerms, x: np.ndarray, pose_des: np.ndarray,
+               gains: Gains,
                setup: LawSetup) -> tuple[StepTerms, float]:
     """(StepTerms, m_0 - m): one control step's terms from the PlantTerms at the plant
     state x, under the gradient protocol of impedance_law.evaluate_step.
@@ -353,7 +359,8 @@ def step_terms(gradient: np.ndarray, plant_terms: PlantTerms, x: np.ndarray, pos
 
 
 @jitable
-def commands_kernel(gradient: np.ndarray, plant_terms: PlantTerms, x: np.ndarray, pose_des: np.ndarray, gains: Gains,
+def commands_kernel(gradient: np.ndarray, plant_terms: PlantTerms, x: np.ndarray,
+                    pose_des: np.ndarray, gains: Gains,
                     setup: LawSetup, rdd_des: np.ndarray, weight: float
                     ) -> tuple[np.ndarray, float]:
     """((tau_virt, tau_q, tau_comp) as one vector, m_0 - m): ``step_terms`` and then

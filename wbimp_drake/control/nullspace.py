@@ -91,7 +91,8 @@ def add_torso_torque(task, state, tau0):
     # A loop, not fancy indexing: the same arithmetic, and numba compiles it far faster.
     for k in range(task.joints.size):
         j = task.joints[k]
-        tau0[j] = tau0[j] + (-task.stiffness[k] * (y[j] - task.posture[j]) - task.damping[k] * yd[j])
+        spring = -task.stiffness[k] * (y[j] - task.posture[j]) - task.damping[k] * yd[j]
+        tau0[j] = tau0[j] + spring
     return tau0
 
 

@@ -38,8 +38,9 @@ def platform_derivatives(settings: VelocityLawSettings, K_P: np.ndarray, K_D: np
 
 
 @numba.njit(cache=True)
-def servo_force(pinv: np.ndarray, wheel_radius: float, steering_angles: np.ndarray, drive_speeds: np.ndarray,
-                base_state: np.ndarray, damping: np.ndarray) -> np.ndarray:
+def servo_force(pinv: np.ndarray, wheel_radius: float, steering_angles: np.ndarray,
+                drive_speeds: np.ndarray, base_state: np.ndarray, damping: np.ndarray
+                ) -> np.ndarray:
     """f_r of systems.BaseVelocityServo for the twist that kinematics.WheelTwistEstimator
     fits to the wheel states."""
     n = steering_angles.size
