@@ -386,7 +386,8 @@ FAST_PATH_DECIDED = {
                  "platform", "polemap", "simulation", "tcp_motion", "push", "operator_hand",
                  "base_push", "momentum_observer"},
     "ImpedanceConfig": {"translation_axes", "rotation", "stiffness", "damping", "damping_ratio",
-                        "joint_damping", "compensation", "nullspace", "model_error"},
+                        "joint_damping", "compensation", "compensation_scales", "nullspace",
+                        "model_error"},
     "PlatformConfig": {"kind", "ideal", "lag", "type12", "observer"},
     "AdmittanceConfig": {"mass", "damping", "max_force"},
 }
