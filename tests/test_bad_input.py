@@ -6,8 +6,10 @@ simulation or map, so the table stays fast.
 """
 
 import os
+import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -80,7 +82,7 @@ POLEMAP_CASES = [
     (["--m-adm", "0.1:1:0"], "--m-adm.n must be a whole number >= 1, got 0"),
     (["--stiffness=-2"], "--stiffness must be a finite number > 0, got -2.0"),
     (["--stiffness", "soft"], "--stiffness must be a number, got 'soft'"),
-    (["--model", "robby"], "--model / preset must be one of justin, linear3dof, got 'robby'"),
+    (["--model", "robby"], "--model must be one of justin, linear3dof, got 'robby'"),
     (["--set", "impedance.stiffness=[.nan]"], "impedance.stiffness[0] must be finite, got nan"),
     (["--set", "platform.lag.bandwidth=0"], "platform.lag.bandwidth must be a finite number > 0, got 0.0"),
     (["--set", "polemap.marginal_tolerance=-1"],
@@ -95,7 +97,7 @@ POLEMAP_CASES = [
       "simulation.control_period=1e300", "--set", "simulation.duration=1e300"],
      "simulation.control_period = 1e+300 s: polemap.sampled resolves no point"),
     (["--set", "extends=other.yaml"], "--set extends: extends is read when the scenario file loads"),
-    (["--set", "preset=justin"], "--set preset: preset is read when the scenario file loads"),
+    (["--set", "preset=justin"], "unknown scenario key 'preset' (known: description, extends,"),
     (["--set", "description=x\nrobot: {model: y.urdf}"], "--set description: a value must be one line"),
     (["--set", "push.force=[" + ", ".join(["0.0"] * 30000) + "]"],
      "push.force must have 3 entries, got 30000: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, ...]"),
@@ -119,7 +121,8 @@ FILE_CASES = [
     ("- 1\n- 2\n", "a scenario file must be a mapping, got [1, 2]"),
     ("admittance:\n  mass: [1\n", "not valid YAML"),
     ("admittance:\n  mass: heavy\n", "a value has the wrong type"),
-    ("preset: robby\n", "--model / preset must be one of justin, linear3dof, got 'robby'"),
+    ("preset: justin\n", "preset: is replaced by extends: (write extends: justin)"),
+    ("extends: robby\n", "extends: no such file"),
     ("study: platform\nrobot:\n  model: x.urdf\n", "unknown scenario key 'robot'"),
 ]
 
@@ -249,26 +252,15 @@ def test_an_out_in_a_read_only_parent_is_refused_even_if_it_exists(tmp_path):
     assert os.listdir(parent / "out") == []
 
 
-BAD_INERTIA_URDF = """<?xml version="1.0"?>
-<robot name="bad">
-  <link name="base"><inertial><mass value="10"/>
-    <inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial></link>
-  <joint name="r" type="prismatic"><parent link="world"/><child link="base"/>
-    <axis xyz="1 0 0"/><limit lower="-10" upper="10" effort="1" velocity="1"/></joint>
-  <link name="arm"><inertial><mass value="1"/>
-    <inertia ixx="0.01" iyy="0.01" izz="1.0" ixy="0" ixz="0" iyz="0"/></inertial></link>
-  <joint name="q1" type="prismatic"><parent link="base"/><child link="arm"/>
-    <axis xyz="1 0 0"/><limit lower="-10" upper="10" effort="1" velocity="1"/></joint>
-  <frame name="tcp" link="arm" xyz="0 0 0"/>
-</robot>
-"""
+# The arm link's inertia fails the triangle inequality (izz > ixx + iyy).
+BAD_INERTIA_URDF = Path(__file__).parent / "fixtures" / "bad_inertia.urdf"
 
 
 @pytest.mark.parametrize("command", ["run", "polemap"])
 def test_the_readme_cases_inertia_and_workspace(tmp_path, capsys, command):
     """The README's list: a physically invalid inertia (a model next to its scenario
     file, named by a relative path) and a trajectory that leaves the workspace."""
-    (tmp_path / "bad.urdf").write_text(BAD_INERTIA_URDF)
+    shutil.copy(BAD_INERTIA_URDF, tmp_path / "bad.urdf")
     scenario = bad_yaml(tmp_path, "robot:\n  model: bad.urdf\n  posture: [0, 0]\n"
                         "impedance:\n  joint_damping: [1.0]\n")
     out = tmp_path / "out"

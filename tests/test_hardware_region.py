@@ -8,12 +8,13 @@ import math
 import numpy as np
 import pytest
 
+from small_manifest import manifest_with
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.platforms.presets import PLATFORM_PRESETS, platform_overrides
 from wbimp_drake.scenario.loading import shipped_scenario
 from wbimp_drake.studies.reproduce import MANIFEST
 from wbimp_drake.studies.reproduce import hardware_region as region
-from wbimp_drake.studies.reproduce.manifest import scenario_file
+from wbimp_drake.studies.reproduce.shipped import scenario_file
 from wbimp_drake.studies.sweep import load_sweep_config, run_sweep
 
 CRITERIA = region.RegionCriteria()
@@ -97,8 +98,7 @@ def test_platform_presets_and_bad_names():
     with pytest.raises(ConfigError, match=r"experiments.platforms must be one of ideal, lag, type12 \(platform kinds\) or hardware_like \(presets\), got 'wobbly'"):
         platform_overrides("wobbly", field="experiments.platforms")
     with pytest.raises(ConfigError, match="experiments.platforms"):
-        dataclasses.replace(MANIFEST, experiments=dataclasses.replace(
-            MANIFEST.experiments, platforms=("wobbly",))).validate()
+        manifest_with(experiments={"platforms": ("wobbly",)}).validate()
 
 
 def test_the_sweep_file_maps_the_linear_conditions(tmp_path):

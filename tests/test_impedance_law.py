@@ -30,7 +30,7 @@ from wbimp_drake.control.nullspace import (
     tasks_torque,
 )
 from wbimp_drake.robot.model import RobotPlants
-from wbimp_drake.scenario.schema import preset
+from wbimp_drake.scenario.loading import preset
 
 
 def random_quaternion(rng):

@@ -17,15 +17,15 @@ Which claims fail, and why:
   e3_admittance_unstable_without_compensation.
 """
 
-import dataclasses
-
 import pytest
 
+from small_manifest import manifest_with
 from wbimp_drake.analysis.polemap import compute_polemap
 from wbimp_drake.control import impedance_numerics
 from wbimp_drake.scenario.overrides import apply_overrides
 from wbimp_drake.studies.reproduce import claims
-from wbimp_drake.studies.reproduce.manifest import MANIFEST, scenario_file, sweep_variants
+from wbimp_drake.studies.reproduce.manifest import MANIFEST
+from wbimp_drake.studies.reproduce.shipped import scenario_file, sweep_variants
 from wbimp_drake.studies.reproduce.maps import admittance_verdicts
 
 ORIGINAL = impedance_numerics.UPPER_BODY_TORQUE
@@ -60,7 +60,7 @@ MUTATIONS = {
 
 
 def _claims(overrides):
-    small = dataclasses.replace(MANIFEST, quick=True, quick_grid_points=5)
+    small = manifest_with(quick=True, quick_grid_points=5)
     _, fig4 = sweep_variants(MANIFEST.fig4.sweep, ("K_1",))[0]
     polemap = compute_polemap(small.sized(apply_overrides(fig4, overrides)))
     found = [claim(polemap) for claim in MANIFEST.fig4.claims]

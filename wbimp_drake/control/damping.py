@@ -13,6 +13,10 @@ import numpy as np
 from wbimp_drake.common.jit import jitable
 from wbimp_drake.common.scalars import is_positive_definite, symmetric_eigen
 
+from wbimp_drake.common.jit_cache import compiled_from
+
+compiled_from(__file__)
+
 
 @jitable
 def singularity_damping(inner_values: np.ndarray, regularization: float) -> float:

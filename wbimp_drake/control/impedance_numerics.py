@@ -22,8 +22,11 @@ from wbimp_drake.common.scalars import (
     spd_inverse,
     times_sparse,
 )
+from wbimp_drake.common.jit_cache import compiled_from
 from wbimp_drake.control.damping import modal_damping, singularity_damping
 from wbimp_drake.control.nullspace import NullspaceState, tasks_torque
+
+compiled_from(__file__)
 
 # The law's ImpedanceLawSetup (control/impedance_config.py, a NamedTuple) in annotations.
 LawSetup = tuple

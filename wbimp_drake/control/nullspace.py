@@ -18,6 +18,9 @@ from numba.extending import overload
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.jit import jitable
+from wbimp_drake.common.jit_cache import compiled_from
+
+compiled_from(__file__)
 
 # The torque function of each task type: add(task, state, tau0) -> tau0.
 _TORQUES: dict[type, Callable] = {}

@@ -1,12 +1,9 @@
 """``--set key.path=value`` overrides (values in YAML) on top of a loaded scenario.
 
-A value is one line of YAML (a newline would let it write other keys), and the
-keys that choose which files a scenario loads (``preset``, ``extends``) are refused:
-the scenario is resolved before the overrides apply.
+A value is one line of YAML (a newline would let it write other keys), and the key
+that chooses which files a scenario loads (``extends``) is refused: the scenario is
+resolved before the overrides apply.
 """
-
-# Read when the scenario file loads, before any override; --set cannot change them.
-LOADING_KEYS = ("preset", "extends")
 
 import yaml
 
@@ -14,9 +11,13 @@ from pydrake.common.yaml import yaml_dump, yaml_load, yaml_load_typed
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.scenario.loading import check_keys
+from wbimp_drake.scenario.schema import PlatformScenario, Scenario
+
+# Read when the scenario file loads, before any override; --set cannot change them.
+LOADING_KEYS = ("extends",)
 
 
-def parse_assignments(assignments, flag="--set"):
+def parse_assignments(assignments: list[str], flag: str = "--set") -> dict:
     """The nested mapping of ``key.path=value`` assignments."""
     data = {}
     for assignment in assignments:
@@ -42,9 +43,35 @@ def parse_assignments(assignments, flag="--set"):
     return data
 
 
-def apply_overrides(scenario, assignments):
-    """Applies ``key.path=value`` assignments on top of a scenario (of its own schema:
-    Scenario or PlatformScenario) and validates the result."""
+def apply_overrides(scenario: Scenario | PlatformScenario,
+                    assignments: list[str]) -> Scenario | PlatformScenario:
+    """Applies ``key.path=value`` assignments (as ``--set`` takes them) on top of a
+    scenario and validates the result.
+
+    Parameters
+    ----------
+    scenario : Scenario or PlatformScenario
+        The scenario; it is not changed.
+    assignments : list of str
+        ``key.path=value`` each, the value one line of YAML.
+
+    Returns
+    -------
+    Scenario or PlatformScenario
+        A new scenario of the same schema, validated (``scenario`` itself when
+        there is nothing to apply).
+
+    Examples
+    --------
+    >>> from wbimp_drake import Scenario, apply_overrides
+    >>> lag = apply_overrides(Scenario(), ["platform.kind=lag", "platform.lag.bandwidth=5"])
+    >>> lag.platform.describe()
+    'lag platform (5 rad/s)'
+    >>> apply_overrides(Scenario(), ["admittance.mas=[1.0]"])
+    Traceback (most recent call last):
+    ...
+    wbimp_drake.common.errors.ConfigError: unknown scenario key 'admittance.mas' (known: ...)
+    """
     data = parse_assignments(assignments)
     if not data:
         return scenario

@@ -17,7 +17,7 @@ from wbimp_drake.platforms.base_trajectories import KINDS as BASE_TRAJECTORY_KIN
 from wbimp_drake.platforms.base_trajectories import BaseTrajectoryConfig
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.control.impedance_config import ImpedanceConfig
-from wbimp_drake.platforms.registry import PLATFORM_KINDS, PlatformConfig  # noqa: F401
+from wbimp_drake.platforms.registry import PlatformConfig
 from wbimp_drake.control.operator_hand import OperatorHandConfig
 from wbimp_drake.control.momentum_observer import BasePushConfig, MomentumObserverConfig
 from wbimp_drake.control.tcp_commands import PushConfig, TcpMotionConfig
@@ -45,7 +45,7 @@ class GridConfig:
     n: int = 41
     log: bool = False
 
-    def validate(self, field):
+    def validate(self, field: str) -> None:
         lo = require_positive(self.lo, f"{field}.lo")
         hi = require_positive(self.hi, f"{field}.hi")
         if hi < lo:
@@ -60,13 +60,13 @@ class GridConfig:
             raise ConfigError(f"{field}: n = 1 takes one value, but lo={self.lo} and "
                               f"hi={self.hi} differ (set hi = lo, or n >= 2)")
 
-    def values(self):
+    def values(self) -> np.ndarray:
         if self.log:
             return np.geomspace(self.lo, self.hi, self.n)
         return np.linspace(self.lo, self.hi, self.n)
 
 
-def parse_grid(text, field, log=False):
+def parse_grid(text: str, field: str, log: bool = False) -> GridConfig:
     """Parses ``LO:HI:N`` (as on the command line) into a GridConfig."""
     parts = str(text).split(":")
     if len(parts) != 3:
@@ -99,7 +99,7 @@ class PoleMapConfig:
     sampled: bool = False
     computation_delay: bool = False
 
-    def validate(self):
+    def validate(self) -> None:
         self.m_adm.validate("polemap.m_adm")
         self.d_adm.validate("polemap.d_adm")
         tolerance = require_positive(self.marginal_tolerance, "polemap.marginal_tolerance")
@@ -111,11 +111,48 @@ class PoleMapConfig:
 
 @dataclasses.dataclass
 class Scenario:
-    """One study: robot, controller gains, platform model and analysis settings."""
+    """One study: robot, controller gains, platform model and analysis settings.
+
+    Every field has a default (the 3-DOF robot of Fig. 3); a YAML file sets any of
+    them (``load_scenario``), ``--set`` overrides them (``apply_overrides``).
+
+    Attributes
+    ----------
+    description : str
+        What the study is (free text, the figures' titles).
+    extends : str
+        A built-in scenario's name or a scenario file this one's fields override;
+        empty once resolved.
+    study : str
+        ``"whole_body"`` (a file with ``study: platform`` is a PlatformScenario).
+    robot, admittance, impedance, platform : RobotConfig, AdmittanceConfig, ImpedanceConfig, PlatformConfig
+        The robot, the admittance (3), the impedance (11)-(17), the platform model.
+    polemap : PoleMapConfig
+        The (m_adm, d_adm) grid of a stability map.
+    simulation : SimulationConfig
+        Duration, control period, integrator of a run.
+    tcp_motion, push, operator_hand : TcpMotionConfig, PushConfig, OperatorHandConfig
+        What moves or pushes the TCP in a run.
+    base_push, momentum_observer : BasePushConfig, MomentumObserverConfig
+        A push on the base, and the observer that estimates it for the admittance.
+
+    Examples
+    --------
+    >>> from wbimp_drake import Scenario
+    >>> scenario = Scenario()
+    >>> scenario.platform.kind, scenario.polemap.m_adm.n
+    ('ideal', 41)
+    >>> scenario.polemap.m_adm.lo = -1.0
+    >>> scenario.validate()
+    Traceback (most recent call last):
+    ...
+    wbimp_drake.common.errors.ConfigError: polemap.m_adm.lo must be a finite number > 0, got -1.0
+    """
 
     description: str = "3-DOF linear robot of Sect. 3.5 (Fig. 3, Table 1)"
-    preset: str = ""  # a built-in scenario this file's fields override (see PRESETS)
-    extends: str = ""  # a scenario file this file's fields override (scenario/extends.py)
+    # A built-in scenario's name or a scenario file that this file's fields override
+    # (scenario/extends.py).
+    extends: str = ""
     study: str = "whole_body"  # one of STUDIES
     robot: RobotConfig = dataclasses.field(default_factory=RobotConfig)
     admittance: AdmittanceConfig = dataclasses.field(default_factory=AdmittanceConfig)
@@ -126,13 +163,13 @@ class Scenario:
     tcp_motion: TcpMotionConfig = dataclasses.field(default_factory=TcpMotionConfig)
     push: PushConfig = dataclasses.field(default_factory=PushConfig)
     operator_hand: OperatorHandConfig = dataclasses.field(default_factory=OperatorHandConfig)
-    # Issue 15.3: a push on the base body, and the momentum observer whose estimate of
-    # tau_r^ext the admittance receives (control/momentum_observer.py).
+    # A push on the base body, and the momentum observer whose estimate of tau_r^ext
+    # the admittance receives (control/momentum_observer.py).
     base_push: BasePushConfig = dataclasses.field(default_factory=BasePushConfig)
     momentum_observer: MomentumObserverConfig = dataclasses.field(
         default_factory=MomentumObserverConfig)
 
-    def validate(self):
+    def validate(self) -> "Scenario":
         """Checks what can be checked without the robot model (the builder does the rest)."""
         self.admittance.validate(num_axes=None)
         self.impedance.validate(num_upper=None)
@@ -185,10 +222,10 @@ class PlatformSimulationConfig:
     __eq__ = same_fields  # SimulatorConfig compares by identity
 
     @property
-    def accuracy(self):
+    def accuracy(self) -> float:
         return self.simulator.accuracy
 
-    def validate(self):
+    def validate(self) -> None:
         require_positive(self.duration, "simulation.duration")
         require_positive(self.log_period, "simulation.log_period")
         if self.log_period > self.duration:
@@ -206,10 +243,10 @@ class PlatformStudyPlatformConfig:
     kind: str = "type12"
     type12: Type12Config = dataclasses.field(default_factory=Type12Config)
 
-    def describe(self):
+    def describe(self) -> str:
         return "type12 platform"
 
-    def validate(self):
+    def validate(self) -> None:
         if self.kind != "type12":
             raise ConfigError(
                 "platform.kind must be 'type12' for study: platform (it simulates the "
@@ -234,7 +271,7 @@ class PlatformScenario:
     )
     base_trajectory: BaseTrajectoryConfig = dataclasses.field(default_factory=BaseTrajectoryConfig)
 
-    def validate(self):
+    def validate(self) -> "PlatformScenario":
         if self.study not in STUDIES:
             raise ConfigError(f"study must be one of {', '.join(STUDIES)}, got {self.study!r}")
         if self.study != "platform":
@@ -256,19 +293,3 @@ class PlatformScenario:
             )
         return self
 
-
-# Loading moved to scenario/loading.py and overrides to scenario/overrides.py; their
-# names stay importable from here for the modules and scripts that import them so.
-_MOVED = {
-    "PRESETS": "loading", "preset": "loading", "shipped_scenario": "loading",
-    "check_keys": "loading", "load_typed_yaml": "loading", "load_scenario": "loading",
-    "dump_scenario": "loading", "apply_overrides": "overrides",
-}
-
-
-def __getattr__(name):
-    if name in _MOVED:
-        import importlib
-
-        return getattr(importlib.import_module(f"wbimp_drake.scenario.{_MOVED[name]}"), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

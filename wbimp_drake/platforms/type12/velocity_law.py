@@ -15,9 +15,12 @@ from typing import NamedTuple
 import numpy as np
 
 from wbimp_drake.common.jit import jitable
+from wbimp_drake.common.jit_cache import compiled_from
 from wbimp_drake.common.scalars import saturate
 from wbimp_drake.platforms.type12.config import Type12Config
 from wbimp_drake.platforms.type12.kinematics import characteristic_length
+
+compiled_from(__file__)
 
 # Rate (1/s) at which the mobility eta is pulled back inside the wheel-speed limit.
 ETA_LIMIT_RATE = 10.0

@@ -8,7 +8,11 @@ random states.
 import numba
 import numpy as np
 
+from wbimp_drake.common.jit_cache import compiled_from
 from wbimp_drake.platforms.type12.velocity_law import VelocityLawSettings, velocity_law
+
+compiled_from(__file__)
+
 
 @numba.njit(cache=True)
 def platform_derivatives(settings: VelocityLawSettings, K_P: np.ndarray, K_D: np.ndarray,

@@ -20,16 +20,15 @@ import dataclasses
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.platforms.presets import platform_overrides
-from wbimp_drake.scenario.loading import load_scenario, preset, shipped_scenario
-from wbimp_drake.scenario.overrides import apply_overrides
 from wbimp_drake.studies.reproduce import claims
 from wbimp_drake.studies.reproduce import experiment_claims as run_claims
 from wbimp_drake.studies.reproduce.hardware_region import HardwareRegion
 from wbimp_drake.studies.reproduce.another_robot import AnotherRobot
 from wbimp_drake.studies.reproduce.observers import ObserverStudy
+from wbimp_drake.studies.reproduce.passivity import Passivity
 from wbimp_drake.studies.reproduce.robustness import RobustnessStudy
 from wbimp_drake.studies.reproduce.sampled_margins import SampledMargins
-from wbimp_drake.studies.sweep import load_sweep_config
+from wbimp_drake.studies.reproduce.shipped import scenario_file
 
 
 @dataclasses.dataclass(frozen=True)
@@ -127,9 +126,9 @@ class LagMaps:
 
 # The manifest's sections in the page's order; ``wbimp reproduce --sections`` names them
 # (or a group of SECTION_GROUPS).
-SECTIONS = ("fig4", "justin_maps", "experiments", "lag_maps", "hardware_region", "observers",
-            "robustness", "sampled_margins", "another_robot")
-SECTION_GROUPS = {"paper": SECTIONS[:3], "beyond": SECTIONS[3:], "all": SECTIONS}
+SECTIONS = ("fig4", "justin_maps", "experiments", "passivity", "lag_maps", "hardware_region",
+            "observers", "robustness", "sampled_margins", "another_robot")
+SECTION_GROUPS = {"paper": SECTIONS[:4], "beyond": SECTIONS[4:], "all": SECTIONS}
 
 
 def parse_sections(text):
@@ -154,6 +153,7 @@ class Manifest:
     fig4: Fig4Maps = Fig4Maps()
     justin_maps: JustinMaps = JustinMaps()
     experiments: Experiments = Experiments()
+    passivity: Passivity = Passivity()  # studies/reproduce/passivity.py
     lag_maps: LagMaps = LagMaps()
     hardware_region: HardwareRegion = HardwareRegion()  # studies/reproduce/hardware_region.py
     observers: ObserverStudy = ObserverStudy()  # studies/reproduce/observers.py
@@ -211,30 +211,3 @@ class Manifest:
 
 
 MANIFEST = Manifest()
-
-
-def scenario_file(name):
-    """The scenario of a file in diagrams/."""
-    return load_scenario(shipped_scenario(name))
-
-
-def sweep_variants(name, labels=()):
-    """[(label, scenario)] of the variants of a sweep file in diagrams/, by label.
-
-    Each variant's overrides apply over the sweep's base scenario; the sweep file's
-    ``overrides`` do not (see the module docstring). ``labels`` selects variants (all
-    if empty); a label the file does not have is a ConfigError.
-    """
-    config = load_sweep_config(shipped_scenario(name))
-    base = load_scenario(config.scenario) if config.scenario else preset(config.model)
-    variants = dict(zip(config.variant_labels(), config.variants))
-    for label in labels:
-        if label not in variants:
-            raise ConfigError(
-                f"{name}: no variant labelled {label!r} (labels: {', '.join(variants)})"
-            )
-    return [
-        (label, apply_overrides(copy.deepcopy(base), assignments))
-        for label, assignments in variants.items()
-        if not labels or label in labels
-    ]

@@ -78,7 +78,8 @@ def base_push_run(scenario):
         time=times, q=state[:, :npos], v=state[:, npos:],
         r_des=logs["r_des"].data().T, rd_des=logs["rd_des"].data().T,
         tau_q=logs["tau_q"].data().T, tau_comp=logs["tau_comp"].data().T,
-        tcp_des=logs["tcp_des"].data().T, push_force=np.zeros((n, 3)),
+        tcp_des=logs["tcp_des"].data().T,
+        push_force=logs["push_force"].data().T if "push_force" in logs else np.zeros((n, 3)),
         joint_names=list(systems.robot.joint_names[nr:]),
         joint_positions=systems.robot.independent[nr:].copy(),
         diverged=False, diverged_at=float("nan"), diverged_because="", wall_time=0.0)
@@ -186,7 +187,7 @@ def observer_map_shares(manifest, maps):
     """({variant label: (unstable share with, without compensation)}, {variant label:
     the platform's describe()}) of the section's maps; ``maps`` computes a map
     (studies/reproduce/maps.py's MapCache: the lag study's maps are among them)."""
-    from wbimp_drake.studies.reproduce.manifest import sweep_variants
+    from wbimp_drake.studies.reproduce.shipped import sweep_variants
 
     study = manifest.observers
     shares, descriptions = {}, {}
@@ -202,7 +203,7 @@ def observer_map_shares(manifest, maps):
 def observer_runs(manifest):
     """The delay margins and the base pushes of the section, as ObserverResult's
     fields (a dict, without the maps' shares and descriptions)."""
-    from wbimp_drake.studies.reproduce.manifest import scenario_file
+    from wbimp_drake.studies.reproduce.shipped import scenario_file
 
     study = manifest.observers
     base = scenario_file(study.margin_scenario)

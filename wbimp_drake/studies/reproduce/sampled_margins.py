@@ -31,7 +31,7 @@ class SampledMargins:
     grid_points: int = 21  # per axis, of the scenario's own grid range
     quick_grid_points: int = 5
     bandwidth: float = 20.0  # rad/s, the lag platform of the margins
-    # Issue 13: on this lag platform, behind a delay (the platform's Pade delay),
+    # On this lag platform, behind a delay (the platform's Pade delay),
     # Table 3 with compensation is stable at the first and unstable at the second (s).
     # The section linearizes both; the margin must lie between them.
     stable_delay: float = 0.1
@@ -90,7 +90,7 @@ def sampled_margins_study(manifest):
     """Runs the sampled map, the margin maps and the recommendation of the manifest."""
     from wbimp_drake.analysis.polemap import compute_polemap
     from wbimp_drake.analysis.sampled import SampledSweep
-    from wbimp_drake.studies.reproduce.manifest import scenario_file
+    from wbimp_drake.studies.reproduce.shipped import scenario_file
     from wbimp_drake.studies.tune import compute_margin_maps, recommend
 
     study = manifest.sampled_margins

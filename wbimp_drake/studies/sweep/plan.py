@@ -17,22 +17,23 @@ import re
 from pathlib import Path
 
 from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.studies.sweep.spec import SweepConfig
 
 
 @dataclasses.dataclass
 class SweepPlan:
     """A validated sweep: each variant's resolved scenario, as workers receive it."""
 
-    config: object  # the SweepConfig, with an absolute scenario path
+    config: SweepConfig  # with an absolute scenario path
     spec: str  # the sweep specification (YAML), stored in and checked against the file
-    labels: list
-    scenarios: list  # resolved scenario YAML per variant
+    labels: list[str]
+    scenarios: list[str]  # resolved scenario YAML per variant
     grids: list  # (m_adm values, d_adm values) per variant
-    shape: tuple  # (N_m, N_d), the same for every variant
+    shape: tuple[int, int]  # (N_m, N_d), the same for every variant
     stiffness_size: int
     # Per variant, the first variant of equal computation_key (its own index if none
     # before it has it): variants of one computed_as compute the same arrays. None
-    # (a plan made in code, as analysis/robustness.py's random robots): none shared.
+    # (a plan made in code, as studies/robustness.py's random robots): none shared.
     computed_as: list = None
     # Per variant, the files it reads (inputs.InputFile); None: none checked.
     inputs: list = None
@@ -68,7 +69,7 @@ def sha256(data):
     return hashlib.sha256(data).hexdigest()
 
 
-def plan_sweep(config, *, max_points=None):
+def plan_sweep(config: SweepConfig, *, max_points: int | None = None) -> SweepPlan:
     """Resolves and checks every variant (keys, values, grid size, model) up front.
 
     Args:
@@ -115,7 +116,7 @@ def plan_sweep(config, *, max_points=None):
     )
 
 
-def computation_key(scenario):
+def computation_key(scenario) -> str:
     """What a variant computes: its resolved scenario as YAML, with the parts that
     cannot change its pole maps normalized (two variants of one key give the same
     arrays bit for bit).
@@ -165,5 +166,5 @@ def _base_scenario(config):
     from wbimp_drake.scenario.loading import load_scenario, preset
 
     if not config.scenario:
-        return preset(config.model)
+        return preset(config.model, field="model")
     return load_scenario(config.scenario)
