@@ -37,7 +37,7 @@ from pathlib import Path
 
 import numba
 
-from wbimp_drake.common import jit
+from wbimp_drake.common import jit, small_linalg
 
 BACKGROUND_VARIABLE = "WBIMP_NUMBA_BACKGROUND"
 
@@ -55,7 +55,8 @@ def compiled_from(*sources):
         _COMPILED_SOURCES.add(str(Path(path).resolve()))
 
 
-compiled_from(jit)  # its overloads are compiled into every kernel
+# jit's overloads, and small_linalg's loops they call, are compiled into every kernel.
+compiled_from(jit, small_linalg)
 
 logger = logging.getLogger(__name__)
 

@@ -10,10 +10,6 @@ Python) and serve the float path only; the AutoDiffXd path keeps numpy's functio
 import numpy as np
 from numba.extending import register_jitable
 
-from wbimp_drake.common.jit_cache import compiled_from
-
-compiled_from(__file__)
-
 # Sweeps of the cyclic Jacobi method; a symmetric 6x6 matrix converges in 5-8.
 JACOBI_SWEEPS = 50
 
