@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from claim_records import claims_json_problems
-from wbimp_drake.control import impedance_law
+from wbimp_drake.control import impedance_numerics
 from wbimp_drake.studies.reproduce import MANIFEST
 from wbimp_drake.studies.reproduce import passivity as section
 from wbimp_drake.studies.reproduce.claims import claim_groups
@@ -40,15 +40,15 @@ def test_the_balance_holds_with_and_without_the_observer_and_breaks_without_comp
 
 
 class HalfCompensation:
-    """impedance_law.UPPER_BODY_TORQUE with the compensation M_qr rdd + C_qr rd at
+    """impedance_numerics.UPPER_BODY_TORQUE with the compensation M_qr rdd + C_qr rd at
     half strength (the Python path the Drake loop runs), as tests/test_mutations.py."""
 
     def __init__(self, original):
         self.original = original
 
     def __call__(self, compiled):
-        def upper_body_torque(tau, M, rdd, coupling, weight, gravity, nr, *rest):
-            return self.original.python(tau, M, rdd, coupling, 0.5 * weight, gravity, nr, *rest)
+        def upper_body_torque(terms, rdd, weight, setup):
+            return self.original.python(terms, rdd, 0.5 * weight, setup)
 
         return upper_body_torque
 
@@ -56,7 +56,8 @@ class HalfCompensation:
 def test_the_balance_claim_fails_on_a_controller_with_half_its_compensation(monkeypatch):
     study = dataclasses.replace(MANIFEST.passivity, duration=0.6)
     scenario = section.balance_scenario(study, 0.0, True)
-    monkeypatch.setattr(impedance_law, "UPPER_BODY_TORQUE", HalfCompensation(impedance_law.UPPER_BODY_TORQUE))
+    monkeypatch.setattr(impedance_numerics, "UPPER_BODY_TORQUE",
+                        HalfCompensation(impedance_numerics.UPPER_BODY_TORQUE))
     broken = section.balance_run(scenario)
     result = section.PassivityResult(balances={"without observer": broken}, modes={}, xi=0.7)
     claim = section.balance_holds(result, "without observer", study, "paper")
