@@ -1,6 +1,5 @@
 """wbimp_drake.robot.model_file: the URDF text the parser gets, and what it tells."""
 
-from pathlib import Path
 
 import pytest
 
