@@ -253,7 +253,7 @@ def test_an_out_in_a_read_only_parent_is_refused_even_if_it_exists(tmp_path):
 
 
 # The arm link's inertia fails the triangle inequality (izz > ixx + iyy).
-BAD_INERTIA_URDF = Path(__file__).parent / "fixtures" / "bad_inertia.urdf"
+BAD_INERTIA_URDF = Path(__file__).parent / "fixtures" / "bad_inertia_arm.urdf"
 
 
 @pytest.mark.parametrize("command", ["run", "polemap"])

@@ -92,7 +92,7 @@ def test_type12_platform_needs_a_planar_base():
 
 
 def test_physically_invalid_inertia_is_refused():
-    urdf = Path(__file__).parent / "fixtures" / "bad_inertia.urdf"  # also tests/test_bad_input.py
+    urdf = Path(__file__).parent / "fixtures" / "bad_inertia_arm.urdf"  # also tests/test_bad_input.py
     scenario = preset("linear3dof")
     scenario.robot = RobotConfig(model=str(urdf), base_joints=["r"], tcp_frame="tcp", posture=[0, 0])
     scenario.impedance.joint_damping = [1.0]
