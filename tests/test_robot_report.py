@@ -6,6 +6,7 @@ from pathlib import Path
 import numpy as np
 
 from wbimp_drake import cli
+from wbimp_drake.scenario.loading import shipped_scenario
 
 FIXTURES = Path(__file__).parent / "fixtures"
 
@@ -74,3 +75,14 @@ def test_robot_with_a_missing_tcp_frame_is_one_line(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert err[-1].startswith("wbimp robot: error: robot.tcp_frame: no frame 'tpc'")
     assert "closest frames: tcp" in err[-1]
+
+
+def test_an_unresolved_fastest_pole_says_why(capsys):
+    """A TCP stiffness of 1e12 N/m beside 1 kg links: double precision cannot decide the
+    verdict, and the report says so with the guard's reason instead of a number."""
+    scenario = str(shipped_scenario("fig4_linear3dof.yaml"))
+    assert cli.main(["robot", scenario, "--set", "impedance.stiffness=[1e12]"]) == 0
+    line = next(line for line in capsys.readouterr().out.splitlines()
+                if line.startswith("fastest closed-loop pole:"))
+    assert "max real part nan (unresolved: max real part" in line
+    assert "beyond what double precision resolves)" in line

@@ -149,6 +149,7 @@ def fastest_pole(scenario):
         "product": fastest * period,
         "max_real": float(report.max_real),
         "verdict": report.verdict,
+        "unresolved_because": report.unresolved_because,
     }
 
 
@@ -182,7 +183,8 @@ def format_report(report):
         lines.append(
             f"fastest closed-loop pole: {pole['magnitude']:.4g} rad/s; x control period "
             f"{pole['control_period']:g} s = {pole['product']:.3g} ({advice}); "
-            f"max real part {pole['max_real']:.3g} ({pole['verdict']})"
+            f"max real part {pole['max_real']:.3g} ({pole['verdict']}"
+            + (f": {pole['unresolved_because']})" if pole.get("unresolved_because") else ")")
         )
     if report["load_warnings"]:  # listed on stderr as the model loaded
         lines.append(f"parser warnings: {len(report['load_warnings'])} (listed above, on stderr)")
