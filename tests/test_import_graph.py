@@ -62,8 +62,9 @@ def read_graph(modules, package):
                 if node.level:
                     parts = here.split(".")[: len(here.split(".")) - node.level + 1]
                     base = ".".join(parts + ([node.module] if node.module else []))
-                targets = [f"{base}.{alias.name}" if f"{base}.{alias.name}" in modules else base
-                           for alias in node.names]
+                # "from package import submodule" runs the package's __init__ too.
+                targets = [base] + [f"{base}.{alias.name}" for alias in node.names
+                                    if f"{base}.{alias.name}" in modules]
             elif isinstance(node, ast.Call):
                 function = node.func
                 name = getattr(function, "attr", None) or getattr(function, "id", None)
@@ -203,7 +204,8 @@ def test_the_checks_find_a_cycle_an_upward_import_and_a_named_module(tmp_path):
     modules = package_modules(tmp_path / "toy")
     edges, named = read_graph(modules, "toy")
     assert cycles(edges) == [["toy.low.a", "toy.low.b"]]
-    assert edges["toy.high.c"] == {"toy.low.b": 2}  # a relative import, resolved
+    # A relative import, resolved: the package's __init__ runs too.
+    assert edges["toy.high.c"] == {"toy.low": 2, "toy.low.b": 2}
     layers = documented_layers("Layers, lowest first: `low` < `high` < `toy`.\n")
     assert upward_imports(edges, layers, "toy") == [("toy.low.d", 1, "toy.high.c")]
     assert named == [("toy.low.d", 2, "'toy.high.c'"), ("toy.low.e", 2, "import_module(...)")]

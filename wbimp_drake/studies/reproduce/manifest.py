@@ -20,8 +20,8 @@ import dataclasses
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.platforms.presets import platform_overrides
-from wbimp_drake.studies.reproduce import claims
-from wbimp_drake.studies.reproduce import experiment_claims as run_claims
+import wbimp_drake.studies.reproduce.claims as claims
+import wbimp_drake.studies.reproduce.experiment_claims as run_claims
 from wbimp_drake.studies.reproduce.hardware_region import HardwareRegion
 from wbimp_drake.studies.reproduce.another_robot import AnotherRobot
 from wbimp_drake.studies.reproduce.observers import ObserverStudy
