@@ -3,10 +3,11 @@
 import contextlib
 import signal
 import threading
+from collections.abc import Iterator
 
 
 @contextlib.contextmanager
-def deferred_interrupt():
+def deferred_interrupt() -> Iterator[list[int]]:
     """Ctrl+C noted while the block runs; the block raises KeyboardInterrupt where it
     can take it (the simulation: between two AdvanceTo slices) when ``noted`` is not empty.
 

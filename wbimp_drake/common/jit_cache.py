@@ -33,7 +33,9 @@ import logging
 import os
 import subprocess
 import sys
+from collections.abc import Callable, Iterable
 from pathlib import Path
+from types import ModuleType
 
 import numba
 
@@ -47,7 +49,7 @@ BACKGROUND_VARIABLE = "WBIMP_NUMBA_BACKGROUND"
 _COMPILED_SOURCES = set()
 
 
-def compiled_from(*sources):
+def compiled_from(*sources: ModuleType | Callable | str) -> None:
     """Registers what numba compiles into the kernels: modules, functions (by their
     source file) or paths. A module calls it as it defines its kernels."""
     for source in sources:
@@ -65,20 +67,20 @@ logger = logging.getLogger(__name__)
 class _ProcessState:
     ready: bool = False  # the kernels were found ready: they stay so in this process
     told: bool = False  # the user has read why runs take the Drake loop
-    warm_up: subprocess.Popen = None  # the warm-up this process started
+    warm_up: subprocess.Popen | None = None  # the warm-up this process started
 
 
 _PROCESS = _ProcessState()
 
 
-def background_mode():
+def background_mode() -> bool:
     """Whether a cold cache is compiled in the background (the default), not on first
     use in the foreground (nor where numba cannot cache: each process compiles)."""
     return (jit.COMPILED and os.environ.get(BACKGROUND_VARIABLE, "1") != "0"
             and cache_directory() is not None)
 
 
-def compiled_path_ready(*, start=False):
+def compiled_path_ready(*, start: bool = False) -> bool:
     """Whether the compiled kernels can be called now without compiling them.
 
     Always in the foreground mode (they compile on first use). ``start``: if they
@@ -122,7 +124,7 @@ def _tell_once(why):
             why, BACKGROUND_VARIABLE)
 
 
-def kernel_sources():
+def kernel_sources() -> tuple[str, ...]:
     """The source files registered by compiled_from so far, by absolute path."""
     return tuple(sorted(_COMPILED_SOURCES))
 
@@ -135,7 +137,7 @@ def _cpu():
     return list(cpu_target.target_context.codegen().magic_tuple())
 
 
-def cache_key(also=()):
+def cache_key(also: Iterable[str] = ()) -> dict:
     """What a stamp must hold to be trusted: numba's and Python's versions, the CPU,
     and the kernels' source files (kernel_sources and ``also``) by path, mtime and
     size (what numba's index keys on). An edited source, another Python or another
@@ -152,7 +154,7 @@ def _probe():
 
 
 @functools.cache
-def cache_directory():
+def cache_directory() -> Path | None:
     """Where numba caches this package's kernels; None where numba cannot cache."""
     try:
         return Path(numba.njit(cache=True)(_probe)._cache._cache_path)
@@ -160,7 +162,7 @@ def cache_directory():
         return None
 
 
-def stamp_path(suffix="json"):
+def stamp_path(suffix: str = "json") -> Path | None:
     """The warm-up's stamp (``json``), lock (``lock``) or log (``log``) file of this
     Python (one per interpreter version: a 3.11 and a 3.12 share the cache
     directory)."""
@@ -170,7 +172,7 @@ def stamp_path(suffix="json"):
     return directory / f"wbimp_fast_path.{sys.implementation.cache_tag}.{suffix}"
 
 
-def read_stamp():
+def read_stamp() -> dict | None:
     """The stamp's content (the key and what the warm-up reports), or None if there
     is none."""
     try:
@@ -179,12 +181,12 @@ def read_stamp():
         return None
 
 
-def warm_up_command():
+def warm_up_command() -> list[str]:
     """The warm-up's command line: ``wbimp warm-up`` of this package, run by this Python."""
     return [sys.executable, "-m", __name__.partition(".")[0], "warm-up"]
 
 
-def start_warm_up():
+def start_warm_up() -> bool:
     """Starts the warm-up unless one runs already; whether it started.
 
     The lock is taken here and handed to the warm-up process, which holds it until

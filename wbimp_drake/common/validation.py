@@ -3,6 +3,7 @@
 import reprlib
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from wbimp_drake.common.errors import ConfigError
 
@@ -18,7 +19,7 @@ def _as_vector(value, field, size=None):
     return vector
 
 
-def require_finite_vector(value, field, size=None):
+def require_finite_vector(value: ArrayLike, field: str, size: int | None = None) -> np.ndarray:
     """Returns value as a float vector, or raises if any entry is NaN or inf."""
     vector = _as_vector(value, field, size)
     bad = ~np.isfinite(vector)
@@ -28,7 +29,7 @@ def require_finite_vector(value, field, size=None):
     return vector
 
 
-def require_positive_vector(value, field, size=None):
+def require_positive_vector(value: ArrayLike, field: str, size: int | None = None) -> np.ndarray:
     """Returns value as a float vector, or raises unless every entry is finite and > 0."""
     vector = require_finite_vector(value, field, size)
     if vector.size == 0:
@@ -40,7 +41,8 @@ def require_positive_vector(value, field, size=None):
     return vector
 
 
-def require_nonnegative_vector(value, field, size=None):
+def require_nonnegative_vector(value: ArrayLike, field: str,
+                               size: int | None = None) -> np.ndarray:
     """Returns value as a float vector, or raises unless every entry is finite and >= 0."""
     vector = require_finite_vector(value, field, size)
     bad = vector < 0
@@ -50,7 +52,7 @@ def require_nonnegative_vector(value, field, size=None):
     return vector
 
 
-def require_positive(value, field):
+def require_positive(value: float, field: str) -> float:
     """Returns value as a float, or raises unless it is finite and > 0."""
     number = _as_number(value, field)
     if not np.isfinite(number) or number <= 0:
@@ -58,7 +60,7 @@ def require_positive(value, field):
     return number
 
 
-def require_nonnegative(value, field):
+def require_nonnegative(value: float, field: str) -> float:
     """Returns value as a float, or raises unless it is finite and >= 0."""
     number = _as_number(value, field)
     if not np.isfinite(number) or number < 0:
@@ -66,7 +68,7 @@ def require_nonnegative(value, field):
     return number
 
 
-def require_count(value, field):
+def require_count(value: int, field: str) -> int:
     """Returns value, or raises unless it is a whole number >= 1 (not a bool)."""
     if isinstance(value, bool) or not isinstance(value, int) or value < 1:
         raise ConfigError(f"{field} must be a whole number >= 1, got {value!r}")

@@ -28,6 +28,7 @@ import os
 import shutil
 import stat
 import tempfile
+from collections.abc import Callable, Collection, Iterator
 from pathlib import Path
 
 from wbimp_drake.common.errors import ConfigError
@@ -36,7 +37,7 @@ from wbimp_drake.output.lock import OutputLock
 _TMP_MARK = ".wbimp-tmp-"
 
 
-def output_directory(text, flag="--out"):
+def output_directory(text: str | os.PathLike | None, flag: str = "--out") -> Path:
     """The Path of an output directory, after checking it can be written.
 
     Refuses an empty path, an existing entry that is not a directory, and a path
@@ -49,7 +50,7 @@ def output_directory(text, flag="--out"):
     return path
 
 
-def output_file(text, flag="--out"):
+def output_file(text: str | os.PathLike | None, flag: str = "--out") -> Path:
     """The Path of an output file, after checking it can be written (e.g. a sweep's .h5).
 
     Refuses an empty path, an existing directory, an existing file that cannot be
@@ -64,7 +65,8 @@ def output_file(text, flag="--out"):
     return path
 
 
-def check_replaceable(path, names, command, flag="--out"):
+def check_replaceable(path: str | os.PathLike, names: Collection[str], command: str,
+                      flag: str = "--out") -> None:
     """Refuses an existing directory that holds anything but files named in ``names``.
 
     Such a directory is the output of an earlier run of ``command`` and may be
@@ -86,7 +88,8 @@ def check_replaceable(path, names, command, flag="--out"):
 
 
 @contextlib.contextmanager
-def atomic_directory(path, names, command, flag="--out"):
+def atomic_directory(path: str | os.PathLike, names: Collection[str], command: str,
+                     flag: str = "--out") -> Iterator[Path]:
     """Yields a temporary directory that becomes ``path`` once the block completes.
 
     ``names`` are the files ``command`` writes; an existing ``path`` that holds only
@@ -126,7 +129,8 @@ def atomic_directory(path, names, command, flag="--out"):
 
 
 @contextlib.contextmanager
-def output_lock(path, command, flag="--out", joining=False):
+def output_lock(path: str | os.PathLike, command: str, flag: str = "--out",
+                joining: bool = False) -> Iterator[None]:
     """Holds the OutputLock of ``path``; ``joining`` shares one this process holds.
 
     The lock file lives beside ``path``, in folders ``parent_folders`` makes.
@@ -136,7 +140,7 @@ def output_lock(path, command, flag="--out", joining=False):
 
 
 @contextlib.contextmanager
-def parent_folders(path, flag="--out"):
+def parent_folders(path: str | os.PathLike, flag: str = "--out") -> Iterator[None]:
     """Creates the missing folders above ``path``; removes them again (they are then
     empty) if the block fails before ``path`` exists."""
     folder = Path(path).absolute().parent
@@ -154,7 +158,7 @@ def parent_folders(path, flag="--out"):
         raise
 
 
-def write_atomically(path, write):
+def write_atomically(path: str | os.PathLike, write: Callable[[str], object]) -> None:
     """Calls write(tmp_path) and renames the result to ``path`` only once complete.
 
     An OS error (a full disk, say) is a one-line ConfigError naming ``path``."""
@@ -177,7 +181,7 @@ def write_atomically(path, write):
         raise
 
 
-def make_directory(path, flag="--out"):
+def make_directory(path: str | os.PathLike, flag: str = "--out") -> Path:
     """Creates ``path`` (and its parents) or raises a ConfigError saying why not."""
     path = Path(path)
     try:

@@ -16,7 +16,11 @@ The kept figures are not pyplot's: no figure manager holds them, and plt.close("
 leaves them alone.
 """
 
+import os
+from collections.abc import Callable, Hashable
+
 import matplotlib as mpl
+from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.font_manager import FontProperties
@@ -34,14 +38,14 @@ COLORBAR_ASPECT = 20  # a colorbar's height over its width, as figure.colorbar's
 _KEPT = {}
 
 
-def new_figure(figsize, *, dpi):
+def new_figure(figsize: tuple[float, float], *, dpi: float) -> Figure:
     """A Figure drawn by Agg at ``dpi``, so its canvas's renderer is savefig's."""
     figure = Figure(figsize=figsize, dpi=dpi)
     FigureCanvasAgg(figure)
     return figure
 
 
-def kept_figure(shape, make):
+def kept_figure(shape: Hashable, make: Callable[[], Figure]) -> Figure:
     """The figure kept for ``shape`` (a hashable key; ``make()`` makes the figure the
     first time), emptied of the lines, collections, texts and legends the last call
     drew and with its data limits and colour cycle reset; its axes, their labels and
@@ -61,7 +65,7 @@ def kept_figure(shape, make):
     return figure
 
 
-def save_column(figure, path, *, title):
+def save_column(figure: Figure, path: str | os.PathLike, *, title: str) -> None:
     """Titles, lays out and writes a column of axes that share x (x tick labels and
     x label on the bottom axes only)."""
     axes = figure.axes
@@ -85,7 +89,7 @@ def save_column(figure, path, *, title):
     figure.savefig(path, dpi=figure.dpi)
 
 
-def save_grid(figure, path, *, title):
+def save_grid(figure: Figure, path: str | os.PathLike, *, title: str) -> None:
     """Titles, lays out and writes a grid of axes, each with its x and y labels, the
     top row's with a title set at y=1 (``set_title(..., y=1.0)``: where matplotlib
     would put it after measuring the axes for tick labels on top)."""
@@ -105,7 +109,8 @@ def save_grid(figure, path, *, title):
     figure.savefig(path, dpi=figure.dpi)
 
 
-def save_row(figure, path, *, title, colorbar_axes):
+def save_row(figure: Figure, path: str | os.PathLike, *, title: str,
+             colorbar_axes: Axes) -> None:
     """Titles, lays out and writes a row of axes that share y (y tick labels and y label
     on the first only), each with an x label and a title set at y=1, and right of them
     ``colorbar_axes``: a vertical colorbar, as high as COLORBAR_SHRINK of the row and

@@ -32,7 +32,8 @@ class OutputLock:
     ``joining``: share the lock if this process holds it already.
     """
 
-    def __init__(self, path, writer="wbimp command", flag="--out", joining=False):
+    def __init__(self, path: str | os.PathLike, writer: str = "wbimp command",
+                 flag: str = "--out", joining: bool = False):
         self.path = Path(path)
         self.lock_path = self.path.absolute().with_name(f".{self.path.name}.lock")
         self.writer = writer

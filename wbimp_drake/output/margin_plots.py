@@ -1,6 +1,11 @@
 """Figures of the margin study: delay and bandwidth margin maps, Bode and Nyquist plots."""
 
+from __future__ import annotations
+
+import os
 import textwrap
+from collections.abc import Mapping
+from typing import TYPE_CHECKING
 
 import matplotlib
 
@@ -9,6 +14,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.colors import ListedColormap, LogNorm  # noqa: E402
+
+if TYPE_CHECKING:
+    from wbimp_drake.analysis.margins import ClassicMargins
+    from wbimp_drake.studies.tune import MarginMaps
 
 # Colours of the two ends a log scale cannot show.
 UNSTABLE_COLOUR = "#8b0000"  # delay margin 0: unstable without any delay; no bandwidth helps
@@ -50,7 +59,9 @@ def _panel(axis, maps, values, *, label, unit, low_is_bad, markers, contour=None
     return mesh
 
 
-def plot_margin_maps(maps, path, *, title="", markers=None, target=None):
+def plot_margin_maps(maps: MarginMaps, path: str | os.PathLike, *, title: str = "",
+                     markers: Mapping[str, tuple[float, float]] | None = None,
+                     target: float | None = None) -> None:
     """Delay margins (top) and lowest stable lag bandwidths (bottom), without and with
     compensation. Dark red: unstable without delay / at every bandwidth; light grey: no
     delay destabilizes / every bandwidth is stable; dark grey: unresolved. ``markers`` ({name: (m_adm,
@@ -78,7 +89,7 @@ def plot_margin_maps(maps, path, *, title="", markers=None, target=None):
     plt.close(figure)
 
 
-def plot_bode(classic, path, *, title=""):
+def plot_bode(classic: ClassicMargins, path: str | os.PathLike, *, title: str = "") -> None:
     """|lambda_i(L(j w))| and arg lambda_i: the Bode plot of each locus (one for SISO)."""
     figure, (magnitude, phase) = plt.subplots(2, 1, figsize=(8, 6), sharex=True,
                                               constrained_layout=True)
@@ -102,7 +113,7 @@ def plot_bode(classic, path, *, title=""):
     plt.close(figure)
 
 
-def plot_nyquist(classic, path, *, title=""):
+def plot_nyquist(classic: ClassicMargins, path: str | os.PathLike, *, title: str = "") -> None:
     """The loci of L(j w) in the complex plane, the unit circle and the point -1."""
     figure, axis = plt.subplots(figsize=(6.5, 6), constrained_layout=True)
     for k in range(classic.loci.shape[1]):

@@ -15,7 +15,7 @@ from wbimp_drake.common.errors import ConfigError
 CONVERTED_SUFFIXES = (".stl",)
 
 
-def cache_root():
+def cache_root() -> Path:
     """$WBIMP_MESH_CACHE, else $XDG_CACHE_HOME/wbimp-drake/meshes (~/.cache by default)."""
     if os.environ.get("WBIMP_MESH_CACHE"):
         return Path(os.environ["WBIMP_MESH_CACHE"])
@@ -23,7 +23,7 @@ def cache_root():
     return Path(base) / "wbimp-drake" / "meshes"
 
 
-def cached_path(source):
+def cached_path(source: str | os.PathLike) -> Path:
     """Where the OBJ copy of ``source`` lives (whether or not it exists yet)."""
     source = Path(source).resolve()
     stat = source.stat()
@@ -32,8 +32,8 @@ def cached_path(source):
     return cache_root() / folder / f"{source.stem}-{stamp}.obj"
 
 
-def viewable_mesh(source):
-    """The path of an OBJ copy of ``source`` if Meshcat cannot show it, else None.
+def viewable_mesh(source: str | os.PathLike) -> str | None:
+    """The path (a str) of an OBJ copy of ``source`` if Meshcat cannot show it, else None.
 
     Converts on first use; a missing source is left for the parser to report.
     """

@@ -4,7 +4,11 @@ Each function takes a PlatformLog and writes one PNG: the path, the steering, th
 wheel speeds and slip.
 """
 
+from __future__ import annotations
+
+import os
 import textwrap
+from typing import TYPE_CHECKING
 
 import matplotlib
 
@@ -12,6 +16,9 @@ matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+
+if TYPE_CHECKING:
+    from wbimp_drake.studies.platform_run import PlatformLog
 
 _TITLE_WIDTH = 90
 
@@ -26,7 +33,8 @@ def _save(figure, path, title):
     plt.close(figure)
 
 
-def plot_path(log, path, *, title="", settle=None):
+def plot_path(log: PlatformLog, path: str | os.PathLike, *, title: str = "",
+              settle: float | None = None) -> None:
     """The x-y path, desired (dashed) against actual, and the tracking error over time."""
     figure, (xy, error) = plt.subplots(
         1, 2, figsize=(12, 5), constrained_layout=True, gridspec_kw={"width_ratios": [1, 1.3]})
@@ -77,7 +85,8 @@ def _actual_and_commanded(axis, log, actual, commanded, limit):
                          label="limit" if sign > 0 else None)
 
 
-def plot_steering(log, path, *, title="", rate_limit=None):
+def plot_steering(log: PlatformLog, path: str | os.PathLike, *, title: str = "",
+                  rate_limit: float | None = None) -> None:
     """Each wheel's steering angle and steering rate (actual; commanded dotted)."""
     figure, (angles, rates) = plt.subplots(2, 1, figsize=(10, 6.5), sharex=True,
                                            constrained_layout=True)
@@ -95,7 +104,8 @@ def plot_steering(log, path, *, title="", rate_limit=None):
     _save(figure, path, title)
 
 
-def plot_wheel_speeds(log, path, *, title="", speed_limit=None):
+def plot_wheel_speeds(log: PlatformLog, path: str | os.PathLike, *, title: str = "",
+                      speed_limit: float | None = None) -> None:
     """Each wheel's drive speed (actual; commanded dotted), the mobility and the slip."""
     figure, (speeds, slip) = plt.subplots(2, 1, figsize=(10, 6.5), sharex=True,
                                           constrained_layout=True)

@@ -1,6 +1,11 @@
 """Figures of the studies, drawn with matplotlib (no display needed)."""
 
+from __future__ import annotations
+
+import os
 import textwrap
+from collections.abc import Mapping
+from typing import TYPE_CHECKING
 
 import matplotlib
 
@@ -12,11 +17,22 @@ from matplotlib.colors import ListedColormap, TwoSlopeNorm  # noqa: E402
 
 from wbimp_drake.output import fixed_layout  # noqa: E402
 
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+    from pydrake.multibody.plant import MultibodyPlant
+    from pydrake.multibody.tree import RigidBody
+
+    from wbimp_drake.analysis.energy import RunAnalysis
+    from wbimp_drake.analysis.polemap import PoleMap
+    from wbimp_drake.loop.simulation import SimulationLog
+
 
 COLORBAR_LABEL = "max real part of the closed-loop poles [1/s]\n(< 0 stable, > 0 unstable)"
 
 
-def plot_polemap(polemap, path, *, title="", markers=None):
+def plot_polemap(polemap: PoleMap, path: str | os.PathLike, *, title: str = "",
+                 markers: Mapping[str, tuple[float, float]] | None = None) -> None:
     """Fig. 4: max_real over (m_adm, d_adm) without and with compensation, side by side.
 
     Blue is stable, red unstable, grey unresolved (no verdict: analysis/resolution.py);
@@ -127,14 +143,14 @@ _CORNERS = (("lower right", (1, 0)), ("upper right", (1, 1)), ("upper left", (0,
             ("lower left", (0, 0)))
 
 
-def free_corner(axis, x, y):
+def free_corner(axis: Axes, x: np.ndarray, y: np.ndarray) -> str:
     """The corner of ``axis`` whose legend box covers the fewest of the data points (x, y)."""
     axis.get_xlim(), axis.get_ylim()  # the pending autoscale, so that transData is final
     points = axis.transAxes.inverted().transform(
         axis.transData.transform(np.column_stack([np.ravel(x), np.ravel(y)])))
     width, height = _LEGEND_BOX
 
-    def covered(corner):
+    def covered(corner: tuple[int, int]) -> int:
         cx, cy = corner
         inside_x = points[:, 0] >= 1 - width if cx else points[:, 0] <= width
         inside_y = points[:, 1] >= 1 - height if cy else points[:, 1] <= height
@@ -154,7 +170,7 @@ def _is_geometric(values):
 def _time_axes(rows, figsize=(9, 2.4)):
     """A column of ``rows`` empty axes over time, kept for the next figure of its shape."""
 
-    def make():
+    def make() -> Figure:
         figure = fixed_layout.new_figure((figsize[0], figsize[1] * rows), dpi=100)
         figure.subplots(rows, 1, sharex=True, squeeze=False)[-1, 0].set_xlabel("time [s]")
         return figure
@@ -173,7 +189,8 @@ def _mark_divergence(axes, log):
             axis.axvline(log.diverged_at, color="r", linestyle=":", label="stopped: diverged")
 
 
-def plot_tcp_response(log, run, path, *, title="TCP response"):
+def plot_tcp_response(log: SimulationLog, run: RunAnalysis, path: str | os.PathLike, *,
+                      title: str = "TCP response") -> None:
     """Fig. 6 / Fig. 9 top: TCP position against its target, and the error norm."""
     figure, axes = _time_axes(2)
     for i, name in enumerate("xyz"):
@@ -194,7 +211,8 @@ def plot_tcp_response(log, run, path, *, title="TCP response"):
     _save_time_figure(figure, path, title)
 
 
-def plot_energy(log, run, path, *, title="Energy of eq. (24)"):
+def plot_energy(log: SimulationLog, run: RunAnalysis, path: str | os.PathLike, *,
+                title: str = "Energy of eq. (24)") -> None:
     """Fig. 7: kinetic energy with the admittance inertia, potential V_imp, their sum."""
     figure, axes = _time_axes(3)
     for axis, values, label in [
@@ -208,7 +226,7 @@ def plot_energy(log, run, path, *, title="Energy of eq. (24)"):
     _save_time_figure(figure, path, title)
 
 
-def plot_base(log, path, *, title="Base position"):
+def plot_base(log: SimulationLog, path: str | os.PathLike, *, title: str = "Base position") -> None:
     """Fig. 9 centre: the base coordinates and the admittance's desired ones."""
     figure, axes = _time_axes(1)
     for i in range(log.r_des.shape[1]):
@@ -220,7 +238,8 @@ def plot_base(log, path, *, title="Base position"):
     _save_time_figure(figure, path, title)
 
 
-def plot_joint(log, joint, path, *, title, compensation_torque=None):
+def plot_joint(log: SimulationLog, joint: int, path: str | os.PathLike, *, title: str,
+               compensation_torque: np.ndarray | None = None) -> None:
     """Fig. 8: one upper-body joint's position, velocity, torque (and compensation)."""
     rows = 4 if compensation_torque is not None else 3
     figure, axes = _time_axes(rows)
@@ -238,7 +257,7 @@ def plot_joint(log, joint, path, *, title, compensation_torque=None):
     _save_time_figure(figure, path, title)
 
 
-def drawn_links(plant):
+def drawn_links(plant: MultibodyPlant) -> list[tuple[RigidBody, RigidBody]]:
     """(parent, child) body pairs a snapshot draws: the joints the upper body moves.
 
     A link welded to the base (a caster, an antenna) would draw a stray segment
@@ -255,7 +274,8 @@ def drawn_links(plant):
     ]
 
 
-def plot_snapshots(plant, log, run, path, *, title, count=4):
+def plot_snapshots(plant: MultibodyPlant, log: SimulationLog, run: RunAnalysis,
+                   path: str | os.PathLike, *, title: str, count: int = 4) -> None:
     """Figs. 10-11: the robot from the side and from above at a few instants.
 
     Green + is the initial platform position, green x the initial and desired TCP;
@@ -297,7 +317,8 @@ def _snapshot_grid(count):
     return figure
 
 
-def plot_comparison(logs, path, *, title, joint_name):
+def plot_comparison(logs: Mapping[str, Mapping[str, np.ndarray]], path: str | os.PathLike, *,
+                    title: str, joint_name: str) -> None:
     """Figs. 6-9 as in the paper: with and without compensation on the same axes.
 
     Args:

@@ -1,7 +1,12 @@
 """The figure of the hardware-like region (wbimp_drake.studies.reproduce.hardware_region)."""
 
+from __future__ import annotations
+
 import math
+import os
 import textwrap
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING
 
 import matplotlib
 
@@ -12,6 +17,9 @@ import numpy as np  # noqa: E402
 from matplotlib.colors import ListedColormap  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 
+if TYPE_CHECKING:
+    from wbimp_drake.studies.reproduce.hardware_region import RegionPoint
+
 # The classes a lag-platform cell is drawn in, worst first.
 CLASSES = (
     ("(a) or (c) fails", "#bdbdbd"),
@@ -21,7 +29,7 @@ CLASSES = (
 )
 
 
-def cell_class(point):
+def cell_class(point: RegionPoint) -> int:
     """The index into CLASSES of one RegionPoint."""
     checks = point.checks
     if not (checks.get("a") and checks.get("c")):
@@ -31,7 +39,9 @@ def cell_class(point):
     return 1 if math.isnan(point.limit_time) else 2  # nan: E3 stable, not simulated
 
 
-def plot_region(points, bandwidths, delays, path, *, title="", table3="Table 3"):
+def plot_region(points: Mapping[tuple[float, float], RegionPoint], bandwidths: Sequence[float],
+                delays: Sequence[float], path: str | os.PathLike, *, title: str = "",
+                table3: str = "Table 3") -> None:
     """Cells over (bandwidth, delay), coloured by class, each annotated with Table 3's
     max real part without compensation and, where simulated, the time to the limit.
 
