@@ -6,21 +6,28 @@ checks: base joints in order, a posture in the plant's coordinate order (Drake's
 tree order, which ``wbimp robot`` prints), torque limits per joint.
 """
 
+from __future__ import annotations
+
 import dataclasses
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JointIndex
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.robot import mimic_joints, parsing, posture_check
+
+if TYPE_CHECKING:
+    from wbimp_drake.robot.model import RobotConfig, RobotModel
 
 
 # robot.posture's default: the 3-DOF robot's (RobotConfig's defaults are that robot).
 DEFAULT_POSTURE = (0.0, 0.5, 0.5)
 
 
-def posture_written(config) -> bool:
+def posture_written(config: RobotConfig) -> bool:
     """Whether robot.posture holds a posture of the scenario's rather than the default.
 
     The default is the 3-DOF robot's; on another model it is a posture nobody wrote.
@@ -29,7 +36,7 @@ def posture_written(config) -> bool:
     return bool(config.posture) and tuple(config.posture) != DEFAULT_POSTURE
 
 
-def coordinate_names(plant):
+def coordinate_names(plant: MultibodyPlant) -> list[str]:
     """One name per generalized position: the joint's, with Drake's suffix when it has several."""
     names = [""] * plant.num_positions()
     for index in plant.GetJointIndices():
@@ -40,7 +47,7 @@ def coordinate_names(plant):
     return names
 
 
-def resolve_robot_config(plant, config):
+def resolve_robot_config(plant: MultibodyPlant, config: RobotConfig) -> RobotConfig:
     """A copy of ``config`` with base_joints, posture and torque_limits resolved on ``plant``.
 
     - ``robot.base`` set: base_joints is its joint;
@@ -108,7 +115,7 @@ def _posture_from_mapping(plant, config):
     return posture.tolist()
 
 
-def gravity_torques(plant, model):
+def gravity_torques(plant: MultibodyPlant, model: RobotModel) -> np.ndarray:
     """The torque each upper-body independent coordinate needs to hold the posture."""
     context = plant.CreateDefaultContext()
     plant.SetPositions(context, model.posture)
@@ -117,7 +124,7 @@ def gravity_torques(plant, model):
     return holding[model.num_base:]
 
 
-def check_posture_holds(plant, model):
+def check_posture_holds(plant: MultibodyPlant, model: RobotModel) -> None:
     """Refuses a posture whose gravity torque exceeds a torque limit, naming every such joint."""
     over = posture_check.over_torque_limits(plant, model, gravity_torques(plant, model))
     if over:

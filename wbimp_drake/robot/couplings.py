@@ -4,13 +4,20 @@ Justin's torso4_joint is one; so is every URDF ``<mimic>`` joint (robot/mimic_jo
 """
 
 import dataclasses
+from collections.abc import Mapping
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import Joint
 from pydrake.systems.primitives import AffineSystem, MatrixGain
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.validation import require_finite_vector
+
+if TYPE_CHECKING:
+    from wbimp_drake.robot.model import RobotConfig, RobotModel
 
 
 @dataclasses.dataclass
@@ -39,7 +46,7 @@ class JointCouplingConfig:
     offset: float = 0.0
 
 
-def coupling_gradients(robot):
+def coupling_gradients(robot: "RobotModel") -> np.ndarray:
     """dphi/dq of each coupling error phi = q_j - sum(ratio_i q_i) - offset, one row
     per coupling of RobotConfig.couplings, in its order, over the plant's coordinates."""
     gradients = np.zeros((len(robot.coupled), robot.num_velocities))
@@ -49,18 +56,18 @@ def coupling_gradients(robot):
     return gradients
 
 
-def coupling_offsets(robot):
+def coupling_offsets(robot: "RobotModel") -> np.ndarray:
     """The offset of each coupling of RobotConfig.couplings, in its order."""
     return np.array([c.offset for c in robot.config.couplings], dtype=float)
 
 
-def coupling_error(robot, x):
+def coupling_error(robot: "RobotModel", x: np.ndarray) -> np.ndarray:
     """phi for a plant state x (positions then velocities)."""
     q = np.asarray(x)[: robot.num_positions]
     return coupling_gradients(robot) @ q - coupling_offsets(robot)
 
 
-def coupling_force_matrix(robot):
+def coupling_force_matrix(robot: "RobotModel") -> np.ndarray:
     """G with G x = the mechanism's generalized force on the upper-body coordinates.
 
     For the coupling error phi, the force -(k phi + d phi') dphi/dq acts on the
@@ -76,7 +83,7 @@ def coupling_force_matrix(robot):
     return force[robot.num_base :]
 
 
-def coupling_offset_force(robot):
+def coupling_offset_force(robot: "RobotModel") -> np.ndarray:
     """g0, the mechanism's force at x = 0 from the couplings' offsets: the force is
     G x + g0 (zero without offsets)."""
     stiffness = np.array([c.stiffness for c in robot.config.couplings], dtype=float)
@@ -84,7 +91,7 @@ def coupling_offset_force(robot):
     return force[robot.num_base :]
 
 
-def joint_couplings(robot):
+def joint_couplings(robot: "RobotModel") -> MatrixGain | AffineSystem:
     """The coupling mechanism as a System: a MatrixGain from the plant state to
     ``coupling_force_matrix``'s force, an AffineSystem adding
     ``coupling_offset_force`` where a coupling has an offset.
@@ -105,7 +112,7 @@ def joint_couplings(robot):
         C=np.zeros((G.shape[0], 0)), D=G, y0=g0)
 
 
-def active_torque_map(robot):
+def active_torque_map(robot: "RobotModel") -> np.ndarray:
     """E: upper-body torques on the controlled joints -> the plant's upper coordinates."""
     nr = robot.num_base
     E = np.zeros((robot.num_plant_upper, robot.num_upper))
@@ -113,7 +120,8 @@ def active_torque_map(robot):
     return E
 
 
-def coupling_matrix(config, joints_by_name, num_base, nv):
+def coupling_matrix(config: "RobotConfig", joints_by_name: Mapping[str, Joint], num_base: int,
+                    nv: int) -> tuple[np.ndarray, np.ndarray, list[int]]:
     """(independent coordinates, S, the coupled passive coordinates) of robot.couplings."""
     S_full = np.eye(nv)
     dependent = []
@@ -146,7 +154,9 @@ def coupling_matrix(config, joints_by_name, num_base, nv):
     return independent, S_full[:, independent], dependent
 
 
-def coupled_rest_posture(plant, config, posture, independent, S, dependent):
+def coupled_rest_posture(plant: MultibodyPlant, config: "RobotConfig", posture: np.ndarray,
+                         independent: np.ndarray, S: np.ndarray,
+                         dependent: list[int]) -> np.ndarray:
     """The posture with each coupled joint where its mechanism holds it under gravity.
 
     The mechanism's spring balances the passive joint's gravity load with the

@@ -1,7 +1,10 @@
 """The joints the toolkit adds to and welds in a parsed model, before Finalize:
 ``robot.base``'s planar joint to the world and the joints ``robot.locked_joints`` names."""
 
+from __future__ import annotations
+
 import fnmatch
+from typing import TYPE_CHECKING
 
 import numpy as np
 from pydrake.common.eigen_geometry import AngleAxis
@@ -12,7 +15,10 @@ from pydrake.multibody.tree import BodyIndex, JointActuatorIndex, JointIndex, Pl
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.robot import mimic_joints, parsing, posture_check, rerooting
 
-def mount_base(plant: MultibodyPlant, config) -> None:
+if TYPE_CHECKING:
+    from wbimp_drake.robot.model import RobotConfig
+
+def mount_base(plant: MultibodyPlant, config: RobotConfig) -> None:
     """Adds ``robot.base``'s joint from the world to the root link (before Finalize)."""
     base = config.base
     if base.kind not in parsing.BASE_KINDS:
@@ -44,7 +50,7 @@ def mount_base(plant: MultibodyPlant, config) -> None:
     plant.AddJoint(PlanarJoint(base.joint, plant.world_frame(), body.body_frame()))
 
 
-def lock_joints(plant: MultibodyPlant, config) -> None:
+def lock_joints(plant: MultibodyPlant, config: RobotConfig) -> tuple[tuple[str, float], ...]:
     """Welds every joint ``robot.locked_joints`` names (globs allowed) at its posture value.
 
     The value is ``robot.posture_by_joint[name]`` where given, else 0; a locked

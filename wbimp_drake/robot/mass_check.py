@@ -9,17 +9,26 @@
   orders of magnitude) that the lightest coordinates vanish in rounding.
 """
 
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
 import numpy as np
 
+from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import BodyIndex
 
 from wbimp_drake.common.errors import ConfigError
+
+if TYPE_CHECKING:
+    from wbimp_drake.robot.model import RobotConfig
 
 # The mass matrix counts as singular below this share of its largest eigenvalue.
 SINGULAR_MASS_RATIO = 1e-12
 
 
-def check_moving_masses(plant, config, nonpositive_masses: dict) -> None:
+def check_moving_masses(plant: MultibodyPlant, config: RobotConfig,
+                        nonpositive_masses: dict[str, float]) -> None:
     """Refuses links that a joint moves with a mass <= 0 in the model file, all named.
 
     Args:
@@ -38,7 +47,9 @@ def check_moving_masses(plant, config, nonpositive_masses: dict) -> None:
         )
 
 
-def check_mass_matrix(plant, config, posture, S, independent, coordinate_joint) -> None:
+def check_mass_matrix(plant: MultibodyPlant, config: RobotConfig, posture: np.ndarray,
+                      S: np.ndarray, independent: np.ndarray,
+                      coordinate_joint: list[str]) -> None:
     """Refuses a model whose mass matrix in y (M = S^T M_plant S) is singular at the
     posture, naming the link to look at: the controller and the simulation invert it."""
     context = plant.CreateDefaultContext()

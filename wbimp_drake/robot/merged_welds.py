@@ -11,10 +11,13 @@ not carried over: the plants of the fast simulation's law and prescribed base ha
 none to evaluate.
 """
 
+from collections.abc import Sequence
+
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import (
     BodyIndex,
     FixedOffsetFrame,
+    Frame,
     PlanarJoint,
     PrismaticJoint,
     RevoluteJoint,
@@ -25,7 +28,8 @@ from pydrake.multibody.tree import (
 COPIED_JOINTS = ("revolute", "prismatic", "planar")
 
 
-def merge_welded_bodies(plant, frame_names=()):
+def merge_welded_bodies(plant: MultibodyPlant,
+                        frame_names: Sequence[str] = ()) -> MultibodyPlant | None:
     """A finalized continuous plant with ``plant``'s moving joints, coordinates and
     gravity, each group of bodies welded together one body (named after the group's
     innermost body), and the frames ``frame_names`` at their places on it.
@@ -49,7 +53,7 @@ def merge_welded_bodies(plant, frame_names=()):
         bodies[index] = merged.AddRigidBody(
             body.name(), instance, _group_inertia(plant, context, body, root))
 
-    def frame_on_merged(frame, name):
+    def frame_on_merged(frame: Frame, name: str) -> Frame:
         """``frame`` as a frame of the merged body of its group (named ``name`` unless
         it is that body's own frame)."""
         group_root = plant.get_body(root[frame.body().index()])

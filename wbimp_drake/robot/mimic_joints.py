@@ -16,19 +16,28 @@ what the explicit integrator holds at the controller's 1 ms steps. A
 robot.couplings entry for the follower replaces the mimic's coupling.
 """
 
+from __future__ import annotations
+
 import dataclasses
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+from pydrake.multibody.plant import MultibodyPlant
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.robot.couplings import JointCouplingConfig
 from wbimp_drake.robot.model_file import Mimic
 
+if TYPE_CHECKING:
+    from wbimp_drake.robot.model import RobotConfig
+
 # rad/s: the coupling error's double pole; its gravity deflection is tau_g / (m_phi w^2).
 MIMIC_BANDWIDTH = 300.0
 
 
-def on_root_leaders(mimics: tuple) -> dict[str, Mimic]:
+def on_root_leaders(mimics: Sequence[Mimic]) -> dict[str, Mimic]:
     """{follower: its Mimic on a leader that follows nobody}: a chain (c mimics b,
     b mimics a) composed into c = m_c (m_b a + o_b) + o_c. Refuses a cycle."""
     by_follower = {mimic.follower: mimic for mimic in mimics}
@@ -49,7 +58,7 @@ def on_root_leaders(mimics: tuple) -> dict[str, Mimic]:
     return resolved
 
 
-def mimic_lines(mimics: tuple) -> tuple:
+def mimic_lines(mimics: Sequence[Mimic]) -> tuple[str, ...]:
     """One line per mimic saying what the toolkit made of it, for the load report."""
     return tuple(
         f"<mimic>: joint {m.follower!r} follows {m.leader!r} as q = {m.multiplier:g} q_leader "
@@ -59,7 +68,8 @@ def mimic_lines(mimics: tuple) -> tuple:
     )
 
 
-def with_locked_followers(mimics: tuple, locked: dict) -> dict:
+def with_locked_followers(mimics: Sequence[Mimic],
+                          locked: dict[str, float]) -> dict[str, float]:
     """``locked`` ({joint: value}) plus each follower of a locked leader, at
     multiplier * value + offset. Refuses a follower locked without its leader."""
     resolved = on_root_leaders(mimics)
@@ -76,7 +86,8 @@ def with_locked_followers(mimics: tuple, locked: dict) -> dict:
     return result
 
 
-def mimic_couplings(plant, posture, mimics: tuple, couplings: list) -> list:
+def mimic_couplings(plant: MultibodyPlant, posture: Sequence[float], mimics: Sequence[Mimic],
+                    couplings: Sequence[JointCouplingConfig]) -> list[JointCouplingConfig]:
     """A JointCouplingConfig per mimic whose follower still moves in ``plant``
     (finalized), unless ``couplings`` (the scenario's robot.couplings) already has
     one for it; its gains from the mass matrix at ``posture``."""
@@ -116,7 +127,8 @@ def _error_inertia(M, gradient):
     return 1.0 / mobility if np.isfinite(mobility) and mobility > 0 else None
 
 
-def couplings_with_mimics(plant, config, mimics: tuple):
+def couplings_with_mimics(plant: MultibodyPlant, config: RobotConfig,
+                          mimics: Sequence[Mimic]) -> RobotConfig:
     """``config`` with its robot.couplings followed by those of the model's mimics
     (``config.posture`` in the plant's order)."""
     extra = mimic_couplings(plant, config.posture, mimics, config.couplings)

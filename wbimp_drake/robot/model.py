@@ -9,13 +9,16 @@ hard-coded.
 
 import dataclasses
 import functools
+from collections.abc import Hashable
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
-from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import FrameIndex, JointIndex
+from pydrake.autodiffutils import AutoDiffXd
+from pydrake.multibody.plant import MultibodyPlant, MultibodyPlant_
+from pydrake.multibody.tree import FrameIndex, JointIndex, ModelInstanceIndex
+from pydrake.systems.framework import Context, Context_
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.validation import require_finite_vector
@@ -26,7 +29,7 @@ from wbimp_drake.robot.couplings import (
     coupling_matrix,
 )
 from wbimp_drake.robot.merged_welds import merge_welded_bodies
-from wbimp_drake.robot.model_error import apply_model_error
+from wbimp_drake.robot.model_error import ModelErrorConfig, apply_model_error
 
 MODELS_PACKAGE = "wbimp_models"
 
@@ -114,26 +117,27 @@ class RobotModel:
     independent: np.ndarray  # plant coordinates that are y, in order
     coupling_matrix: np.ndarray  # S, (num_velocities, len(independent))
     torque_limits: np.ndarray  # per upper-body independent coordinate; inf if none
-    joint_names: tuple  # name of the joint of each independent coordinate
+    joint_names: tuple[str, ...]  # name of the joint of each independent coordinate
     # The passive coordinate of each of config.couplings, in its order.
     coupled: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0, dtype=int))
 
     @property
-    def num_upper(self):
+    def num_upper(self) -> int:
         """n_q, the number of independent upper-body coordinates (controlled joints)."""
         return self.independent.size - self.num_base
 
     @property
-    def num_states(self):
+    def num_states(self) -> int:
         """Size of the plant state (positions and velocities)."""
         return self.num_positions + self.num_velocities
 
     @property
-    def num_plant_upper(self):
+    def num_plant_upper(self) -> int:
         """The plant's upper-body coordinates, coupled passive joints included."""
         return self.num_velocities - self.num_base
 
-    def has_couplings(self):
+    def has_couplings(self) -> bool:
+        """Whether coupled passive joints make y fewer coordinates than the plant's."""
         return self.independent.size != self.num_velocities
 
 
@@ -142,7 +146,7 @@ def models_directory() -> Path:
     return Path(str(resources.files("wbimp_drake.models")))
 
 
-def add_robot(plant: MultibodyPlant, config: RobotConfig) -> list:
+def add_robot(plant: MultibodyPlant, config: RobotConfig) -> list[ModelInstanceIndex]:
     """Parses the robot into ``plant`` (not yet finalized) and sets gravity; a model
     that is missing or does not parse is a ConfigError (robot/parsing.py has the
     parser's policy).
@@ -239,7 +243,7 @@ def describe_robot(plant: MultibodyPlant, config: RobotConfig, check_posture: bo
     return model
 
 
-def locked_limits(config: RobotConfig) -> dict:
+def locked_limits(config: RobotConfig) -> dict[str, tuple[float, float, float]]:
     """Each locked joint's (value, lower, upper) as the last load of ``config.model`` made them."""
     report = parsing.load_report(config)
     return report.locked_limits if report is not None else {}
@@ -319,7 +323,8 @@ class RobotPlants:
     (1, 3)
     """
 
-    def __init__(self, config: RobotConfig, model_error=None, check_posture: bool = True):
+    def __init__(self, config: RobotConfig, model_error: ModelErrorConfig | None = None,
+                 check_posture: bool = True):
         self.config = config
         self.float_plant = make_robot_plant(config)
         self.model = describe_robot(self.float_plant, config, check_posture)
@@ -332,7 +337,7 @@ class RobotPlants:
             self._parameters = self.float_plant.CreateDefaultContext()
             self.link_errors = apply_model_error(self.float_plant, self._parameters, model_error)
 
-    def create_context(self, scalar_type):
+    def create_context(self, scalar_type: type) -> Context | Context_[AutoDiffXd]:
         """A new context of ``plant_for(scalar_type)`` with these plants' parameters."""
         context = self.plant_for(scalar_type).CreateDefaultContext()
         if self._parameters is not None:
@@ -340,11 +345,12 @@ class RobotPlants:
         return context
 
     @functools.cached_property
-    def autodiff_plant(self):
+    def autodiff_plant(self) -> MultibodyPlant_[AutoDiffXd]:
+        """float_plant converted to AutoDiffXd, once."""
         return self.float_plant.ToAutoDiffXd()
 
     @functools.cached_property
-    def merged_plant(self):
+    def merged_plant(self) -> MultibodyPlant:
         """float_plant with each group of welded bodies as one body and the TCP frame
         (robot/merged_welds.py): its dynamics at fewer bodies' cost, for the fast
         simulation; float_plant itself where that cannot be built or where the
@@ -354,10 +360,11 @@ class RobotPlants:
             merged = merge_welded_bodies(self.float_plant, [self.model.tcp_frame])
         return self.float_plant if merged is None else merged
 
-    def plant_for(self, scalar_type):
+    def plant_for(self, scalar_type: type) -> MultibodyPlant | MultibodyPlant_[AutoDiffXd]:
+        """float_plant for ``float``, autodiff_plant for AutoDiffXd."""
         return self.float_plant if scalar_type is float else self.autodiff_plant
 
-    def context_for(self, scalar_type, owner):
+    def context_for(self, scalar_type: type, owner: Hashable) -> Context | Context_[AutoDiffXd]:
         """One plant context per scalar type and owning system kind, made once.
 
         Every scalar-converted copy of a system (Linearize makes one per call) works

@@ -25,7 +25,9 @@ import dataclasses
 
 import numpy as np
 
-from pydrake.multibody.tree import BodyIndex, RotationalInertia, SpatialInertia
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import BodyIndex, RigidBody, RotationalInertia, SpatialInertia
+from pydrake.systems.framework import Context
 
 from wbimp_drake.common.errors import ConfigError
 
@@ -38,7 +40,7 @@ class ModelErrorConfig:
 
     Attributes:
         mass_scale: eps of the link masses (relative; random: in [0, 0.9];
-            fixed: in (-0.9, 0.9)).
+            fixed: in [-0.9, 0.9]).
         com_shift: the largest shift of a centre of mass per coordinate (m).
         inertia_scale: eps of the rotational inertias about the centres of mass
             (relative, as mass_scale).
@@ -52,16 +54,18 @@ class ModelErrorConfig:
     seed: int = 0
     draw: str = "random"
 
-    def is_active(self):
+    def is_active(self) -> bool:
+        """Whether the error changes any inertia (a scale or the shift is nonzero)."""
         return bool(self.mass_scale or self.com_shift or self.inertia_scale)
 
-    def canonical(self):
+    def canonical(self) -> "ModelErrorConfig":
         """The config of the same controller model with nothing that cannot matter: an
         inactive error is no error whatever its seed and draw (the controller's plants
         then keep the robot's inertias), so it is the default config."""
         return dataclasses.replace(self) if self.is_active() else ModelErrorConfig()
 
-    def validate(self):
+    def validate(self) -> "ModelErrorConfig":
+        """Returns self, or raises a ConfigError naming the first field out of range."""
         if self.draw not in DRAWS:
             raise ConfigError(
                 f"impedance.model_error.draw must be one of {', '.join(DRAWS)}, got {self.draw!r}"
@@ -93,7 +97,7 @@ class LinkError:
     inertia_factor: float
 
 
-def massive_bodies(plant):
+def massive_bodies(plant: MultibodyPlant) -> list[RigidBody]:
     """The plant's bodies with mass, in index order (the world and massless frames out)."""
     bodies = []
     for index in range(1, plant.num_bodies()):
@@ -103,7 +107,7 @@ def massive_bodies(plant):
     return bodies
 
 
-def draw_link_errors(plant, config):
+def draw_link_errors(plant: MultibodyPlant, config: ModelErrorConfig) -> list[LinkError]:
     """Each massive body's error, drawn in body-index order from ``config.seed``."""
     bodies = massive_bodies(plant)
     if config.draw == "fixed":
@@ -122,7 +126,7 @@ def draw_link_errors(plant, config):
     ]
 
 
-def perturbed_inertia(body, error):
+def perturbed_inertia(body: RigidBody, error: LinkError) -> SpatialInertia:
     """The body's default spatial inertia (about its origin) with ``error`` applied."""
     p_BoBcm = body.default_com()
     central = body.default_spatial_inertia().Shift(p_BoBcm).CalcRotationalInertia()
@@ -132,7 +136,8 @@ def perturbed_inertia(body, error):
     return SpatialInertia.MakeFromCentralInertia(mass, p_BoBcm + error.com_shift, scaled)
 
 
-def apply_model_error(plant, context, config):
+def apply_model_error(plant: MultibodyPlant, context: Context,
+                      config: ModelErrorConfig) -> list[LinkError]:
     """Writes the drawn inertias into a float ``context`` of ``plant``; returns the errors."""
     errors = draw_link_errors(plant, config)
     for body, error in zip(massive_bodies(plant), errors):

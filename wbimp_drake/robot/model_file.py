@@ -11,10 +11,14 @@ a visual whose mesh file is missing is left out, a material defined twice with
 other colours is renamed; each is a warning.
 """
 
+from __future__ import annotations
+
 import dataclasses
 import math
+import os
 import re
 import xml.etree.ElementTree as ElementTree
+from collections.abc import Callable
 from pathlib import Path
 
 from wbimp_drake.common.errors import ConfigError
@@ -35,11 +39,12 @@ class ModelText:
 
     text: str
     changed: bool  # whether text differs from the file (then parse the string)
-    effort_limits: dict  # joint name -> the URDF's <limit effort> (> 0 only)
-    inertials: dict  # link name -> (mass, (ixx, iyy, izz, ixy, ixz, iyz))
-    link_lines: tuple  # (line number, link name) of each <link>, in order
-    mimics: tuple = ()  # Mimic of each <mimic>, in the file's order
-    warnings: tuple = ()  # what was left out of the drawing, and why
+    effort_limits: dict[str, float]  # joint name -> the URDF's <limit effort> (> 0 only)
+    # link name -> (mass, (ixx, iyy, izz, ixy, ixz, iyz)), the moments () without <inertia>
+    inertials: dict[str, tuple[float, tuple[float, ...]]]
+    link_lines: tuple[tuple[int, str], ...]  # (line number, link name) of each <link>, in order
+    mimics: tuple[Mimic, ...] = ()  # Mimic of each <mimic>, in the file's order
+    warnings: tuple[str, ...] = ()  # what was left out of the drawing, and why
 
 
 @dataclasses.dataclass(frozen=True)
@@ -52,7 +57,8 @@ class Mimic:
     offset: float = 0.0
 
 
-def read_urdf(path, resolve_url, convert_mesh=None):
+def read_urdf(path: str | os.PathLike, resolve_url: Callable[[str], str],
+              convert_mesh: Callable[[str], str | None] | None = None) -> ModelText:
     """Reads the URDF at ``path`` into a ModelText without collision geometry and
     without ``<mimic>`` elements (kept in ModelText.mimics).
 
@@ -73,7 +79,7 @@ def read_urdf(path, resolve_url, convert_mesh=None):
         root = ElementTree.fromstring(original)
     except ElementTree.ParseError as error:
         raise ConfigError(f"robot.model {str(path)!r} is not valid XML: {error}") from None
-    def blank(match):
+    def blank(match: re.Match) -> str:
         return "\n" * match.group(0).count("\n")
 
     _refuse_inverted_limits(path, root)
@@ -83,7 +89,7 @@ def read_urdf(path, resolve_url, convert_mesh=None):
         text, lambda line: link_at_line_of(link_lines, line),
         lambda filename: _mesh_file(filename, Path(path).parent, resolve_url))
 
-    def mesh_path(match):
+    def mesh_path(match: re.Match) -> str:
         filename = match.group(3)
         resolved = _mesh_file(filename, Path(path).parent, resolve_url)
         if convert_mesh is not None and resolved is not None:
@@ -183,12 +189,12 @@ def _link_lines(text):
     return tuple(lines)
 
 
-def link_at_line(model_text, line):
+def link_at_line(model_text: ModelText, line: int) -> str | None:
     """The link whose element holds ``line`` of the file (None before the first link)."""
     return link_at_line_of(model_text.link_lines, line)
 
 
-def link_at_line_of(link_lines, line):
+def link_at_line_of(link_lines: tuple[tuple[int, str], ...], line: int) -> str | None:
     """The link of ``link_lines`` ((line, name), ...) whose element holds ``line``."""
     name = None
     for number, link in link_lines:
@@ -198,7 +204,7 @@ def link_at_line_of(link_lines, line):
     return name
 
 
-def nonpositive_masses(model_text):
+def nonpositive_masses(model_text: ModelText) -> dict[str, float]:
     """Links whose <mass> is negative, or zero under a nonzero inertia (Drake then puts
     in about 1 kg), {link: mass}."""
     return {

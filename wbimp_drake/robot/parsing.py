@@ -27,12 +27,19 @@ import logging
 import re
 import sys
 import sysconfig
+from collections.abc import Iterable, Mapping
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import ModelInstanceIndex
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.robot import mimic_joints, model_file, rerooting
+
+if TYPE_CHECKING:
+    from wbimp_drake.robot.model import RobotConfig
 
 BASE_KINDS = ("", "planar")
 # Description packages the shipped scenarios use, and how to get them.
@@ -63,15 +70,16 @@ class LoadReport:
     """What the parser said about a model, and what the toolkit changed on loading."""
 
     model: str
-    warnings: tuple = ()  # Drake's warnings, one line each, with a count when repeated
-    repaired_inertias: tuple = ()  # dicts: link, before, after
-    effort_limits: dict = dataclasses.field(default_factory=dict)  # the URDF's, by joint
-    locked_joints: tuple = ()  # (joint name, value) of robot.locked_joints
-    mimics: tuple = ()  # the URDF's <mimic>s (model_file.Mimic), couplings of the plant
-    locked_limits: dict = dataclasses.field(default_factory=dict)  # name -> (value, lower, upper)
-    nonpositive_masses: dict = dataclasses.field(default_factory=dict)  # link -> its <mass> <= 0
+    warnings: tuple[str, ...] = ()  # Drake's warnings, one line each, with a count when repeated
+    repaired_inertias: tuple[dict, ...] = ()  # {link, before: {mass, inertia}, after: {...}}
+    effort_limits: dict[str, float] = dataclasses.field(default_factory=dict)  # the URDF's, by joint
+    locked_joints: tuple[tuple[str, float], ...] = ()  # (joint name, value) of robot.locked_joints
+    mimics: tuple[model_file.Mimic, ...] = ()  # the URDF's <mimic>s, couplings of the plant
+    # name -> (value, lower, upper)
+    locked_limits: dict[str, tuple[float, float, float]] = dataclasses.field(default_factory=dict)
+    nonpositive_masses: dict[str, float] = dataclasses.field(default_factory=dict)  # link -> its <mass> <= 0
 
-    def lines(self):
+    def lines(self) -> list[str]:
         """The report as lines of text, for stderr."""
         lines = [f"{self.model}: {warning}" for warning in self.warnings]
         for repair in self.repaired_inertias:
@@ -85,19 +93,20 @@ class LoadReport:
 _REPORTS = {}  # model -> the LoadReport of its last load, printed on stderr once
 
 
-def load_report(config):
+def load_report(config: "RobotConfig") -> LoadReport | None:
     """The LoadReport of the last load of ``config.model`` in this process (None before)."""
     return _REPORTS.get(config.model)
 
 
-def record_locked_joints(config, locked, limits):
+def record_locked_joints(config: "RobotConfig", locked: Iterable[tuple[str, float]],
+                         limits: dict[str, tuple[float, float, float]]) -> None:
     """Adds what robot/joint_edits.py locked to the last LoadReport of ``config.model``."""
     if config.model in _REPORTS:
         _REPORTS[config.model] = dataclasses.replace(
             _REPORTS[config.model], locked_joints=tuple(locked), locked_limits=limits)
 
 
-def model_load_summary(config):
+def model_load_summary(config: "RobotConfig") -> dict:
     """{"model_load": ...} for a run's summary when the parser warned or inertias
     were repaired, else {} (a clean model adds nothing)."""
     report = load_report(config)
@@ -110,7 +119,7 @@ def model_load_summary(config):
     }}
 
 
-def close_matches(name, candidates, what):
+def close_matches(name: str, candidates: Iterable[str], what: str) -> str:
     """`` (closest <what>s: a, b)``, or the whole list when none is close."""
     candidates = sorted(set(candidates))
     matches = difflib.get_close_matches(name, candidates, n=5, cutoff=0.5)
@@ -120,7 +129,7 @@ def close_matches(name, candidates, what):
     return f" ({what}s: {shown})"
 
 
-def installed_packages():
+def installed_packages() -> dict[str, str]:
     """Description packages installed in the Python environment, {name: folder}.
 
     Packages installed with cmeel (example-robot-data) live under
@@ -135,7 +144,8 @@ def installed_packages():
     return found
 
 
-def make_parser(plant, config, builtin_packages):
+def make_parser(plant: MultibodyPlant, config: "RobotConfig",
+                builtin_packages: Mapping[str, str | Path]) -> Parser:
     """A Parser for ``plant`` that resolves built-in, scenario and installed packages."""
     parser = Parser(plant)
     package_map = parser.package_map()
@@ -160,7 +170,7 @@ def _drake_messages():
     messages = []
 
     class Collect(logging.Handler):
-        def emit(self, record):
+        def emit(self, record: logging.LogRecord) -> None:
             messages.append(record.getMessage())
 
     logger = logging.getLogger("drake")
@@ -174,7 +184,9 @@ def _drake_messages():
         logger.propagate = propagate
 
 
-def parse_model(plant, config, builtin_packages):
+def parse_model(plant: MultibodyPlant, config: "RobotConfig",
+                builtin_packages: Mapping[str, str | Path],
+                ) -> tuple[list[ModelInstanceIndex], LoadReport]:
     """Parses ``config.model`` into ``plant`` (not finalized) with the policy above.
 
     Returns (model instances, LoadReport).

@@ -9,15 +9,24 @@ A posture is checked as a whole so that a user fixing it sees every joint at onc
   torque limit.
 """
 
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
 import numpy as np
 
+from pydrake.multibody.plant import MultibodyPlant
+
 from wbimp_drake.common.errors import ConfigError
+
+if TYPE_CHECKING:
+    from wbimp_drake.robot.model import RobotConfig, RobotModel
 
 # Room for rounding when a posture sits exactly on a limit (rad or m).
 LIMIT_TOLERANCE = 1e-9
 
 
-def require_finite_posture(config) -> None:
+def require_finite_posture(config: RobotConfig) -> None:
     """Refuses NaN or infinite values in robot.posture and robot.posture_by_joint, all named."""
     bad = [
         f"robot.posture[{i}] = {value}" for i, value in enumerate(config.posture)
@@ -38,7 +47,8 @@ def outside_limits(name: str, value: float, lower: float, upper: float) -> str |
     return f"{name} = {value:.4g} (limits [{lower:.4g}, {upper:.4g}])"
 
 
-def check_posture_in_limits(plant, model, locked_limits: dict) -> None:
+def check_posture_in_limits(plant: MultibodyPlant, model: RobotModel,
+                            locked_limits: dict[str, tuple[float, float, float]]) -> None:
     """Refuses a posture with controlled coordinates or locked joints outside their limits.
 
     Args:
@@ -64,7 +74,8 @@ def check_posture_in_limits(plant, model, locked_limits: dict) -> None:
         )
 
 
-def over_torque_limits(plant, model, holding) -> list[str]:
+def over_torque_limits(plant: MultibodyPlant, model: RobotModel,
+                       holding: np.ndarray) -> list[str]:
     """``|tau_g| at joint 'name', over its torque limit of limit`` for each upper-body
     joint whose gravity torque at the posture is over its limit."""
     over = []

@@ -20,9 +20,16 @@ shrink a counterexample), scripts/random_robots.py draws it with numpy. The rang
   (Table 3: 7.5 / 24); the ideal platform (kp 400, kd 50), gravity on.
 """
 
+from __future__ import annotations
+
 import dataclasses
+import os
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from wbimp_drake.scenario.schema import Scenario
 
 MIN_JOINTS, MAX_JOINTS = 2, 7
 AXES = {"x": "1 0 0", "y": "0 1 0", "z": "0 0 1"}
@@ -42,10 +49,10 @@ class RandomLink:
     """One revolute joint and the link it moves."""
 
     axis: str  # "x", "y" or "z" of the parent's joint frame
-    origin: tuple  # the joint's position in the parent link's frame (m)
+    origin: tuple[float, float, float]  # the joint's position in the parent link's frame (m)
     length: float  # to the next joint (m)
     mass: float  # kg
-    com: tuple  # in the link frame (m)
+    com: tuple[float, float, float]  # in the link frame (m)
     width: float  # of the box whose inertia the link has (m)
     angle: float  # posture (rad)
     damping: float  # joint damping of the controller (Nms/rad)
@@ -57,13 +64,13 @@ class RandomRobot:
 
     base_mass: float
     base_inertia: float  # about z (kg m^2)
-    links: tuple
-    stiffness: tuple  # TCP translation x, y, z (N/m)
-    m_adm: tuple  # x, y, theta
-    d_adm: tuple
+    links: tuple[RandomLink, ...]
+    stiffness: tuple[float, float, float]  # TCP translation x, y, z (N/m)
+    m_adm: tuple[float, float, float]  # x, y, theta
+    d_adm: tuple[float, float, float]
     double_diagonalization: bool
 
-    def urdf(self):
+    def urdf(self) -> str:
         """The robot as URDF text: base link, links link1..linkN, joints joint1..N, frame tcp."""
         b = self.base_inertia
         parts = [
@@ -88,7 +95,7 @@ class RandomRobot:
         parts.append("</robot>")
         return "\n".join(parts) + "\n"
 
-    def apply_to(self, scenario, model_path):
+    def apply_to(self, scenario: Scenario, model_path: str | os.PathLike) -> Scenario:
         """Sets ``scenario``'s robot, gains, admittance and platform to this robot's.
 
         The TCP task commands the translation axes the arm moves at its posture (an
@@ -137,7 +144,7 @@ def _link_urdf(name, link):
     )
 
 
-def robot_from_unit(num_joints, unit):
+def robot_from_unit(num_joints: int, unit: np.ndarray) -> RandomRobot:
     """The robot that ``num_joints`` (2-7) and ``unit`` (UNIT_SIZE numbers in [0, 1)) give."""
     u = np.asarray(unit, dtype=float)
     if not MIN_JOINTS <= num_joints <= MAX_JOINTS or u.shape != (UNIT_SIZE,):
@@ -171,6 +178,6 @@ def robot_from_unit(num_joints, unit):
     )
 
 
-def draw_robot(rng):
+def draw_robot(rng: np.random.Generator) -> RandomRobot:
     """A robot drawn with a numpy Generator."""
     return robot_from_unit(int(rng.integers(MIN_JOINTS, MAX_JOINTS + 1)), rng.random(UNIT_SIZE))

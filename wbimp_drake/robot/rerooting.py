@@ -6,10 +6,20 @@ link: base_link}`` then removes that weld, so that the planar joint is the link'
 only joint to the world, and the load report says so.
 """
 
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import Joint
+
 from wbimp_drake.common.errors import ConfigError
 
+if TYPE_CHECKING:
+    from wbimp_drake.robot.model import RobotConfig
 
-def world_weld(plant, link: str):
+
+def world_weld(plant: MultibodyPlant, link: str) -> Joint | None:
     """The weld joint from the world to the link ``link``, or None."""
     if not plant.HasBodyNamed(link):
         return None
@@ -22,7 +32,7 @@ def world_weld(plant, link: str):
     return None
 
 
-def rerooting_lines(plant, config) -> tuple:
+def rerooting_lines(plant: MultibodyPlant, config: RobotConfig) -> tuple[str, ...]:
     """The load report's line for the weld that robot.base will remove, if any."""
     base = config.base
     joint = world_weld(plant, base.link) if base.kind else None
@@ -34,7 +44,7 @@ def rerooting_lines(plant, config) -> tuple:
     )
 
 
-def require_not_world(plant, config) -> None:
+def require_not_world(plant: MultibodyPlant, config: RobotConfig) -> None:
     """Refuses robot.base.link naming the world itself, naming the link welded to it."""
     base = config.base
     if not plant.HasBodyNamed(base.link):
@@ -52,7 +62,7 @@ def require_not_world(plant, config) -> None:
     )
 
 
-def remove_world_weld(plant, config) -> None:
+def remove_world_weld(plant: MultibodyPlant, config: RobotConfig) -> None:
     """Removes the weld of robot.base.link to the world (before the planar joint is added)."""
     joint = world_weld(plant, config.base.link)
     if joint is not None:

@@ -19,9 +19,11 @@ printed (rounded to DECIMALS); the solver's torque bound keeps TORQUE_MARGIN of
 room for that rounding.
 """
 
+import argparse
 import dataclasses
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -34,6 +36,9 @@ from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.output.files import write_atomically
 from wbimp_drake.robot import coordinates, posture_check, tcp_check
 from wbimp_drake.robot.model import RobotPlants
+
+if TYPE_CHECKING:
+    from wbimp_drake.scenario.schema import Scenario
 
 # Central-difference step of the constraints' gradients (rad or m).
 _STEP = 1e-6
@@ -65,11 +70,12 @@ class PostureTargets:
     rotation: bool = False
     effort_fraction: float = 0.5
     min_manipulability: float = 1e-3
-    tcp_at: tuple | None = None
+    tcp_at: tuple[float, ...] | None = None
     attempts: int = 30
     seed: int = 0
 
-    def validate(self):
+    def validate(self) -> "PostureTargets":
+        """Returns self, or raises a ConfigError naming the first target out of range."""
         if not (np.isfinite(self.effort_fraction) and 0 < self.effort_fraction <= 1):
             raise ConfigError(f"--effort-fraction must be in (0, 1], got {self.effort_fraction}")
         if not (np.isfinite(self.min_manipulability) and self.min_manipulability >= 0):
@@ -84,7 +90,7 @@ class SuggestedPosture:
     """A posture found, in the plant's coordinates, and what it achieves."""
 
     posture: np.ndarray
-    posture_by_joint: dict  # coordinate name -> value, to paste as robot.posture_by_joint
+    posture_by_joint: dict[str, float]  # coordinate name -> value, to paste as robot.posture_by_joint
     gravity_torques: np.ndarray  # per upper-body independent coordinate
     manipulability: float
     attempts: int
@@ -159,7 +165,7 @@ def _differentiated(function):
     """``function`` of a float vector, evaluable on AutoDiffXd vectors by central differences
     (the solvers ask for gradients; the plant's float evaluations are what is cheap here)."""
 
-    def evaluate(x):
+    def evaluate(x: np.ndarray) -> np.ndarray:
         if x.dtype != object:
             return function(x)
         values, gradient = ExtractValue(x).ravel(), ExtractGradient(x)
@@ -238,7 +244,7 @@ def posture_block(suggestion: SuggestedPosture, replaces_posture: bool = False) 
     return f"robot:\n{note}  posture_by_joint: {{{entries}}}\n"
 
 
-def with_suggested_posture(scenario, suggestion: SuggestedPosture):
+def with_suggested_posture(scenario: "Scenario", suggestion: SuggestedPosture) -> "Scenario":
     """A copy of ``scenario`` whose robot stands at the suggestion (posture_by_joint only)."""
     robot = dataclasses.replace(
         scenario.robot, posture=list(coordinates.DEFAULT_POSTURE),
@@ -246,7 +252,7 @@ def with_suggested_posture(scenario, suggestion: SuggestedPosture):
     return dataclasses.replace(scenario, robot=robot)
 
 
-def run_suggest_posture(scenario, args) -> int:
+def run_suggest_posture(scenario: "Scenario", args: argparse.Namespace) -> int:
     """The ``--suggest-posture`` branch of ``wbimp robot``: print the block or write a copy."""
     targets = PostureTargets(
         translation_axes=scenario.impedance.translation_axes,

@@ -7,18 +7,30 @@ torque whatever the TCP error, a push finds the loop "stable" and a pole map
 "0 % unstable", all about a task nobody controls. Such a TCP is refused.
 """
 
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
 import numpy as np
 
+from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.systems.framework import Context
 
 from wbimp_drake.common.errors import ConfigError
+
+if TYPE_CHECKING:
+    from wbimp_drake.control.impedance_config import ImpedanceConfig
+    from wbimp_drake.robot.model import RobotModel, RobotPlants
 
 AXES = "xyz"
 # A row of J_q counts as empty below this norm (m/rad or rad/rad).
 EMPTY_ROW = 1e-9
 
 
-def upper_body_jacobian(plant, model, posture, context=None) -> np.ndarray:
+def upper_body_jacobian(plant: MultibodyPlant, model: RobotModel, posture: np.ndarray,
+                        context: Context | None = None) -> np.ndarray:
     """J_q: the TCP's spatial velocity in the world (rotation rows first) per upper-body
     independent coordinate, at ``posture`` (plant positions)."""
     context = context or plant.CreateDefaultContext()
@@ -30,7 +42,9 @@ def upper_body_jacobian(plant, model, posture, context=None) -> np.ndarray:
     return J[:, model.num_base:]
 
 
-def manipulability(plant, model, posture, context=None, rows=None) -> float:
+def manipulability(plant: MultibodyPlant, model: RobotModel, posture: np.ndarray,
+                   context: Context | None = None,
+                   rows: Sequence[tuple[str, int]] | None = None) -> float:
     """The product of the singular values of J_q (or of its ``rows``): sqrt(det(J J^T))
     with as many joints as rows or more, sqrt(det(J^T J)) with fewer."""
     J_q = upper_body_jacobian(plant, model, posture, context)
@@ -47,14 +61,15 @@ def task_rows(translation_axes: str, rotation: bool) -> list[tuple[str, int]]:
     return rows
 
 
-def immovable_axes(plant, model, translation_axes: str, rotation: bool) -> list[str]:
+def immovable_axes(plant: MultibodyPlant, model: RobotModel, translation_axes: str,
+                   rotation: bool) -> list[str]:
     """The commanded TCP axes (``x``, ``rot_z``, ...) that no upper-body joint moves at the posture."""
     J_q = upper_body_jacobian(plant, model, model.posture)
     rows = task_rows(translation_axes, rotation)
     return [name for name, row in rows if np.linalg.norm(J_q[row]) <= EMPTY_ROW]
 
 
-def check_tcp_moves(robot_plants, impedance) -> None:
+def check_tcp_moves(robot_plants: RobotPlants, impedance: ImpedanceConfig) -> None:
     """Refuses a TCP whose Jacobian over the upper-body joints is empty in a commanded axis."""
     model = robot_plants.model
     axes = immovable_axes(

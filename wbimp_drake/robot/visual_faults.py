@@ -38,10 +38,10 @@ def without_visual_faults(
     """
     warnings = []
 
-    def line_of(position):
+    def line_of(position: int) -> int:
         return text.count("\n", 0, position) + 1
 
-    def drop_missing_mesh(match):
+    def drop_missing_mesh(match: re.Match) -> str:
         mesh = _MESH_FILENAME.search(match.group(0))
         if mesh is None:
             return match.group(0)
@@ -58,7 +58,7 @@ def without_visual_faults(
     text = _VISUAL.sub(drop_missing_mesh, text)
     first_look, first_line = {}, {}
 
-    def rename_redefined(match):
+    def rename_redefined(match: re.Match) -> str:
         name, body = match.group(3), match.group(5)
         look = (tuple(_COLOR.findall(body)), tuple(_TEXTURE.findall(body)))
         line = line_of(match.start())
