@@ -7,19 +7,26 @@ bisection in log omega_v. Each verdict on the way is under the validity guard
 (analysis/resolution.py): a margin that rests on an unresolved one is NaN.
 """
 
+from __future__ import annotations
+
 import dataclasses
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from wbimp_drake.analysis.polemap import AdmittanceSweep
 from wbimp_drake.analysis.resolution import deciding, max_real_and_uncertainty, unresolved
 
+if TYPE_CHECKING:
+    from wbimp_drake.scenario.schema import Scenario
+
 # The bandwidths the lowest stable one is searched among (rad/s), and bisection steps.
 BANDWIDTHS = np.geomspace(1e-2, 1e3, 12)
 BANDWIDTH_STEPS = 12
 
 
-def lag_scenario(scenario):
+def lag_scenario(scenario: Scenario) -> Scenario:
     """The scenario on the lag platform without delay (the bandwidth margin's loop)."""
     platform = dataclasses.replace(scenario.platform, kind="lag", lag=dataclasses.replace(
         scenario.platform.lag, delay=0.0))
@@ -29,17 +36,21 @@ def lag_scenario(scenario):
 class BandwidthSweep:
     """The lag platform's loop with A(m, d, omega_v) = A(m, d, w1) + (omega_v - w1) A_w."""
 
-    def __init__(self, scenario):
+    def __init__(self, scenario: Scenario):
         self.sweep = AdmittanceSweep(lag_scenario(scenario))
         self.tolerance = scenario.polemap.marginal_tolerance
         self._platform = self.sweep.loop.systems.platform.system
         self._platform_context = self._platform.GetMyMutableContextFromRoot(self.sweep.context)
 
-    def set_bandwidth(self, bandwidth):
+    def set_bandwidth(self, bandwidth: float) -> None:
+        """Sets the lag platform's bandwidth omega_v (rad/s) in the sweep's context."""
         self._platform.set_bandwidth(self._platform_context, bandwidth)
 
-    def reduced_models(self, m_values, d_values, compensation, w1=1.0, w2=10.0):
-        """(R0, R1, Rw), each (N_m, N_d, r, r): reduced A = R0 + d... at w1, plus a w-slope."""
+    def reduced_models(self, m_values: Sequence[float], d_values: Sequence[float],
+                       compensation: bool, w1: float = 1.0,
+                       w2: float = 10.0) -> tuple[np.ndarray, np.ndarray]:
+        """(A0, A_w), each (N_m, N_d, r, r): the reduced A = A0 + omega_v A_w on the grid,
+        from the row models at bandwidths w1 and w2 (checked at 40 rad/s)."""
         d_values = np.asarray(d_values, dtype=float)
         d_range = (d_values.min(), d_values.max())
         stacks = []
@@ -72,7 +83,8 @@ class BandwidthSweep:
         with np.errstate(invalid="ignore"):
             return (value < -self.tolerance) & ~mask, mask
 
-    def margins(self, m_values, d_values, compensation):
+    def margins(self, m_values: Sequence[float], d_values: Sequence[float],
+                compensation: bool) -> np.ndarray:
         """The lowest bandwidth (rad/s) above which the loop stays stable, per point.
 
         0 where every bandwidth down to BANDWIDTHS[0] is stable, inf where even

@@ -8,12 +8,23 @@ output y: the unbroken loop is u = y. ``Linearize`` of the broken Diagram gives
 (analysis/polemap.py), every one of them is affine in the admittance parameters.
 """
 
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
+
 import numpy as np
 
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.framework import DiagramBuilder, InputPort, OutputPort, System
 from pydrake.systems.primitives import Demultiplexer, Linearize, Multiplexer
 
-from wbimp_drake.loop.closed_loop import add_closed_loop
+from wbimp_drake.loop.closed_loop import ClosedLoopSystems, add_closed_loop
+
+if TYPE_CHECKING:
+    from wbimp_drake.analysis.polemap import AdmittanceSweep
+
+# Where a loop is broken: (source output port, the input ports it feeds that are cut).
+Cut = tuple[OutputPort, list[InputPort]]
 
 
 def _break_connections(builder, cuts):
@@ -36,7 +47,8 @@ def _break_connections(builder, cuts):
     )
 
 
-def destinations(builder, source, within=None):
+def destinations(builder: DiagramBuilder, source: OutputPort,
+                 within: System | None = None) -> list[InputPort]:
     """The input ports that output port ``source`` feeds (only of ``within``, if given)."""
     found = []
     for (system, index), (origin, origin_index) in builder.connection_map().items():
@@ -46,7 +58,7 @@ def destinations(builder, source, within=None):
     return found
 
 
-def controller_cuts(builder, systems):
+def controller_cuts(builder: DiagramBuilder, systems: ClosedLoopSystems) -> list[Cut]:
     """The sampled controller's outputs, as on the robot: tau_virt and tau_q."""
     controller = systems.controller
     ports = (controller.get_tau_virt_output_port(), controller.get_tau_q_output_port())
@@ -62,7 +74,8 @@ class BrokenLoop:
     ``sweep`` (a polemap.AdmittanceSweep), so its pole filter applies.
     """
 
-    def __init__(self, sweep, make_cuts=controller_cuts):
+    def __init__(self, sweep: AdmittanceSweep,
+                 make_cuts: Callable[[DiagramBuilder, ClosedLoopSystems], list[Cut]] = controller_cuts):
         self.sweep = sweep
         builder = DiagramBuilder()
         self.systems = add_closed_loop(builder, scenario=sweep.scenario)
@@ -90,13 +103,15 @@ class BrokenLoop:
             values.append(port.Eval(system.GetMyContextFromRoot(self.sweep.context)))
         return np.concatenate(values)
 
-    def set_point(self, m_adm, d_adm, compensation):
+    def set_point(self, m_adm: float, d_adm: float, compensation: bool) -> None:
+        """As AdmittanceSweep.set_point, in the broken loop's context."""
         sweep = self.sweep
         self.systems.admittance.set_mass(self._admittance, m_adm * sweep.mass_ratio)
         self.systems.admittance.set_damping(self._admittance, d_adm * sweep.damping_ratio)
         self.systems.controller.set_compensation(self._controller, compensation)
 
-    def linearize_at(self, m_adm, d_adm, compensation):
+    def linearize_at(self, m_adm: float, d_adm: float, compensation: bool,
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(A, B, C, D) of the broken loop at one point."""
         self.set_point(m_adm, d_adm, compensation)
         linear = Linearize(
@@ -118,13 +133,15 @@ class BrokenLoop:
             raise RuntimeError(f"the broken loop does not close to the loop (error {error:.2e})")
 
 
-def close_loop(A, B, C, D):
+def close_loop(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray) -> np.ndarray:
     """The continuous loop u = y of a broken loop: A + B (I - D)^-1 C (batched)."""
     eye = np.eye(D.shape[-1])
     return A + B @ np.linalg.solve(eye - D, C)
 
 
-def affine_rows(linearize_at, m_values, d_range, uses_inertia):
+def affine_rows(linearize_at: Callable[[float, float], Sequence[np.ndarray]],
+                m_values: Sequence[float], d_range: tuple[float, float],
+                uses_inertia: bool) -> list[tuple[list[np.ndarray], list[np.ndarray]]]:
     """For each m: (X0, X1) with X(m, d) = X0 + d X1, for a tuple of matrices X.
 
     As ``polemap.AdmittanceSweep.row_models``: every matrix of the broken loop is

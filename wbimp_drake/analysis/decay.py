@@ -31,7 +31,7 @@ REST_FLOOR = 1e-12
 SIGNIFICANCE = 1.0
 
 
-def min_fit_span():
+def min_fit_span() -> float:
     """The shortest time after ``start`` that a fit needs (s)."""
     return MIN_WINDOWS * ENVELOPE_WINDOW
 
@@ -51,12 +51,12 @@ class Decay:
     """
 
     growth_rate: float | None
-    window: tuple
+    window: tuple[float, float]
     at_rest: bool
     moved: bool
     rate_error: float = 0.0
 
-    def decays(self, tolerance):
+    def decays(self, tolerance: float) -> bool:
         """The envelope decays: to rest, or at a rate clearly below -tolerance (by
         SIGNIFICANCE standard errors)."""
         if self.at_rest:
@@ -64,19 +64,20 @@ class Decay:
         return self.growth_rate is not None and (
             self.growth_rate + SIGNIFICANCE * self.rate_error < -tolerance)
 
-    def grows(self, tolerance):
+    def grows(self, tolerance: float) -> bool:
         """The envelope grows at a rate clearly above tolerance."""
         return self.growth_rate is not None and (
             self.growth_rate - SIGNIFICANCE * self.rate_error > tolerance)
 
-    def sustained(self, tolerance):
+    def sustained(self, tolerance: float) -> bool:
         """Neither decays nor grows, and the fit is sure of it: its rate is known
         to within tolerance."""
         return (self.growth_rate is not None and not self.decays(tolerance)
                 and not self.grows(tolerance) and SIGNIFICANCE * self.rate_error <= tolerance)
 
 
-def envelope(time, signal, start, end, window=ENVELOPE_WINDOW):
+def envelope(time: np.ndarray, signal: np.ndarray, start: float, end: float,
+             window: float = ENVELOPE_WINDOW) -> tuple[np.ndarray, np.ndarray]:
     """(mid-times, max |signal| per window) of the back-to-back windows in [start, end]
     that end at ``end``; every window holds at least one sample."""
     time, magnitude = np.asarray(time), np.abs(np.asarray(signal))
@@ -91,7 +92,8 @@ def envelope(time, signal, start, end, window=ENVELOPE_WINDOW):
     return np.array(mids), np.array(peaks)
 
 
-def fit_decay(time, signal, start, window=ENVELOPE_WINDOW, min_windows=MIN_WINDOWS):
+def fit_decay(time: np.ndarray, signal: np.ndarray, start: float, window: float = ENVELOPE_WINDOW,
+              min_windows: int = MIN_WINDOWS) -> Decay | None:
     """The Decay of ``signal`` after ``start`` (see the module docstring), or None
     when the run lasts less than ``min_windows`` windows after ``start``."""
     time = np.asarray(time, dtype=float)

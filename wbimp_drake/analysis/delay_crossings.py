@@ -58,14 +58,15 @@ def _take(modal, index):
     return tuple(x[index] for x in modal)
 
 
-def frequency_grid(A):
+def frequency_grid(A: np.ndarray) -> np.ndarray:
     """Log-spaced frequencies from 1e-3 rad/s to 10 times the fastest pole."""
     top = max(100.0, 10.0 * float(np.abs(np.linalg.eigvals(A)).max()))
     decades = np.log10(top) + 3.0
     return np.geomspace(1e-3, top, int(np.ceil(decades * PER_DECADE)) + 1)
 
 
-def crossing_delays(A, B, C, D, frequencies=None):
+def crossing_delays(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray,
+                    frequencies: np.ndarray | None = None) -> np.ndarray:
     """The smallest delay tau with a root of det(I - e^(-s tau) G(s)) at s = j w, per point.
 
     inf where no eigenvalue of G(j w) reaches |lambda| = 1 on the grid's frequencies.
@@ -76,7 +77,9 @@ def crossing_delays(A, B, C, D, frequencies=None):
     return result
 
 
-def crossings(A, B, C, D, frequencies=None):
+def crossings(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray,
+              frequencies: np.ndarray | None = None,
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Every (point, w, phase) where an eigenvalue of G(j w) has |lambda| = 1.
 
     phase = arg(lambda) in [0, 2 pi): the delay that closes the loop there eats
@@ -108,7 +111,8 @@ def crossings(A, B, C, D, frequencies=None):
     return point, w, np.mod(np.angle(nearest), 2.0 * np.pi)
 
 
-def pade_loop(A, B, C, D, delay, order):
+def pade_loop(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, delay: float,
+              order: int) -> np.ndarray:
     """A of the loop u = Pade_N(delay) y, one approximant per channel (one point)."""
     import control
     import scipy.signal
@@ -123,7 +127,8 @@ def pade_loop(A, B, C, D, delay, order):
     return np.block([[A + B @ Dp @ C, B @ Cp], [Bp @ C, Ap]])
 
 
-def pade_stable(A, B, C, D, delay, order, structural):
+def pade_stable(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, delay: float,
+                order: int, structural: int) -> bool:
     """Whether the Pade loop has no pole with Re > 0 but its ``structural`` zeros.
 
     The structural modes stay at s = 0 whatever the delay; they are the poles
@@ -134,7 +139,8 @@ def pade_stable(A, B, C, D, delay, order, structural):
     return bool(deciding.real.max() < 0.0)
 
 
-def pade_delay_margin(A, B, C, D, order, structural, *, tau_max=10.0, steps=60):
+def pade_delay_margin(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, order: int,
+                      structural: int, *, tau_max: float = 10.0, steps: int = 60) -> float:
     """Brute force: the first delay at which the order-N Pade loop turns unstable."""
     taus = np.concatenate([[0.0], np.geomspace(1e-4, tau_max, steps)])
     stable = [pade_stable(A, B, C, D, tau, order, structural) if tau else True for tau in taus]

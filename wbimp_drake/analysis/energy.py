@@ -1,6 +1,9 @@
 """What a run's log means: TCP error, the energy of eq. (24) and its balance (25)."""
 
+from __future__ import annotations
+
 import dataclasses
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -10,6 +13,10 @@ from wbimp_drake.control import impedance_law as law
 from wbimp_drake.control import impedance_numerics as numerics
 from wbimp_drake.control.impedance_config import ImpedanceLawSetup
 from wbimp_drake.robot.model import RobotPlants
+
+if TYPE_CHECKING:
+    from wbimp_drake.loop.simulation import SimulationLog
+    from wbimp_drake.scenario.schema import Scenario
 
 
 @dataclasses.dataclass
@@ -26,11 +33,12 @@ class RunAnalysis:
     dissipation: np.ndarray  # yd^T Dbar yd (W)
 
     @property
-    def power_balance(self):
+    def power_balance(self) -> np.ndarray:
         """dV/dt of eq. (25): yd^T tau_ext - yd^T Dbar yd (W)."""
         return self.external_power - self.dissipation
 
-    def arrays(self):
+    def arrays(self) -> dict[str, np.ndarray]:
+        """{field name: its array}, for a run's log.npz."""
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
 
 
@@ -59,7 +67,8 @@ def _potential_and_damping(robot, pose_des, gains, setup):
     return energy, D_qq
 
 
-def analyze_run(scenario, log, robot_plants=None):
+def analyze_run(scenario: Scenario, log: SimulationLog,
+                robot_plants: RobotPlants | None = None) -> RunAnalysis:
     """Evaluates TCP error and the energy terms along the log.
 
     Works in the controller's coordinates y = (r, q) (coupled passive joints are not

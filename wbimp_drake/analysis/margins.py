@@ -18,19 +18,35 @@ u = e^(-s tau) y.
   channel give the exact delay margin above.
 """
 
+from __future__ import annotations
+
 import dataclasses
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from pydrake.systems.framework import DiagramBuilder
+
 from wbimp_drake.analysis.polemap import AdmittanceSweep
-from wbimp_drake.analysis.broken_loop import BrokenLoop, affine_rows, close_loop, destinations
+from wbimp_drake.analysis.broken_loop import (
+    BrokenLoop,
+    Cut,
+    affine_rows,
+    close_loop,
+    destinations,
+)
 from wbimp_drake.analysis.delay_crossings import crossing_delays, crossings, frequency_grid
 from wbimp_drake.analysis.resolution import deciding, max_real_and_uncertainty, unresolved
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.platforms.registry import LINEARIZABLE_KINDS
 
+if TYPE_CHECKING:
+    from wbimp_drake.loop.closed_loop import ClosedLoopSystems
+    from wbimp_drake.scenario.schema import Scenario
 
-def platform_cuts(builder, systems):
+
+def platform_cuts(builder: DiagramBuilder, systems: ClosedLoopSystems) -> list[Cut]:
     """The admittance outputs the platform reads, cut at the platform only."""
     platform = systems.platform.system
     admittance = systems.admittance
@@ -40,7 +56,7 @@ def platform_cuts(builder, systems):
     return [(port, found) for port, found in cuts if found]
 
 
-def margin_scenario(scenario):
+def margin_scenario(scenario: Scenario) -> Scenario:
     """The scenario's loop without the lag platform's Pade delay: the margin is the delay."""
     if not scenario.platform.registered().traits.linearizable:
         raise ConfigError(
@@ -62,13 +78,14 @@ def margin_scenario(scenario):
 class MarginSweep:
     """The loop broken at the platform's command, over the admittance grid."""
 
-    def __init__(self, scenario):
+    def __init__(self, scenario: Scenario):
         self.scenario = margin_scenario(scenario)
         self.sweep = AdmittanceSweep(self.scenario)
         self.broken = BrokenLoop(self.sweep, platform_cuts)
         self.tolerance = scenario.polemap.marginal_tolerance
 
-    def matrices(self, m_values, d_values, compensation):
+    def matrices(self, m_values: Sequence[float], d_values: Sequence[float],
+                 compensation: bool) -> list[np.ndarray]:
         """(A, B, C, D) stacked over the grid (m-major), from the affine models."""
         d_values = np.asarray(d_values, dtype=float)
         rows = affine_rows(
@@ -82,7 +99,7 @@ class MarginSweep:
             stacks.append(X.reshape((-1,) + X.shape[2:]))
         return stacks
 
-    def delay_free_verdict(self, matrices):
+    def delay_free_verdict(self, matrices: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         """(stable, unresolved) per point of the delay-free loop (analysis/resolution.py)."""
         with np.errstate(over="ignore", invalid="ignore"):
             reduced = self.sweep.pole_filter.reduce(close_loop(*matrices))
@@ -91,10 +108,12 @@ class MarginSweep:
         with np.errstate(invalid="ignore"):
             return (value < -self.tolerance) & ~mask, mask
 
-    def delay_free_stable(self, matrices):
+    def delay_free_stable(self, matrices: Sequence[np.ndarray]) -> np.ndarray:
+        """Where the delay-free loop is stable, resolved (delay_free_verdict's first part)."""
         return self.delay_free_verdict(matrices)[0]
 
-    def delay_margins(self, m_values, d_values, compensation):
+    def delay_margins(self, m_values: Sequence[float], d_values: Sequence[float],
+                      compensation: bool) -> np.ndarray:
         """The delay margin (s) on the grid: 0 where the delay-free loop is unstable, NaN
         where its verdict is unresolved."""
         matrices = self.matrices(m_values, d_values, compensation)
@@ -107,7 +126,7 @@ class MarginSweep:
             margins[stable] = crossing_delays(*(x[stable] for x in matrices))
         return margins
 
-    def delay_margin_at(self, m_adm, d_adm, compensation):
+    def delay_margin_at(self, m_adm: float, d_adm: float, compensation: bool) -> float:
         """One point from a fresh Linearize (the reference for the grid)."""
         matrices = [x[None] for x in self.broken.linearize_at(m_adm, d_adm, compensation)]
         return float(self._margins(matrices)[0])
@@ -134,7 +153,8 @@ class ClassicMargins:
     loci: np.ndarray  # (W, k): eigenvalues of L(j w); k = 1 for one channel
 
 
-def classic_margins(margins, m_adm, d_adm, compensation):
+def classic_margins(margins: MarginSweep, m_adm: float, d_adm: float,
+                    compensation: bool) -> ClassicMargins:
     """ClassicMargins of a MarginSweep's loop at (m_adm, d_adm)."""
     import control
 
@@ -165,7 +185,8 @@ def classic_margins(margins, m_adm, d_adm, compensation):
                           crossover, float(delay), frequencies, loci)
 
 
-def loop_gain_margin(margins, A, B, C, D, top=1e3):
+def loop_gain_margin(margins: MarginSweep, A: np.ndarray, B: np.ndarray, C: np.ndarray,
+                     D: np.ndarray, top: float = 1e3) -> float:
     """The smallest factor k > 1 on every channel (u = k y) that destabilizes the loop.
 
     The structural modes are the poles nearest 0, as in ``pade_stable``: the pole
@@ -173,7 +194,7 @@ def loop_gain_margin(margins, A, B, C, D, top=1e3):
     """
     structural = margins.sweep.pole_filter.structural_basis.shape[1]
 
-    def stable(k):
+    def stable(k: float) -> bool:
         poles = np.linalg.eigvals(close_loop(A, k * B, C, k * D))
         return poles[np.argsort(np.abs(poles))[structural:]].real.max() < -margins.tolerance
 

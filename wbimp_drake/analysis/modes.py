@@ -23,9 +23,16 @@ designs the TCP's modes for zeta = xi (impedance.damping_ratio), which the TCP
 modes' zeta is held against.
 """
 
+from __future__ import annotations
+
 import dataclasses
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from wbimp_drake.analysis.polemap import AdmittanceSweep
 
 # A TCP mode carries more than this share of its kinetic energy at the TCP ...
 TCP_SHARE = 0.5
@@ -49,25 +56,27 @@ class Mode:
     stiffness_exponent: float = float("nan")
 
     @property
-    def zeta(self):
+    def zeta(self) -> float:
         """The damping ratio -Re(s) / |s| (1 for a real pole at s < 0)."""
         return float(-self.pole.real / abs(self.pole)) if self.pole != 0 else float("nan")
 
     @property
-    def omega(self):
+    def omega(self) -> float:
         """|s| (rad/s): the undamped natural frequency of the pair."""
         return float(abs(self.pole))
 
     @property
-    def moves_tcp(self):
+    def moves_tcp(self) -> bool:
+        """Whether the TCP carries more than TCP_SHARE of the mode's kinetic energy."""
         return self.tcp_share > TCP_SHARE
 
     @property
-    def set_by_stiffness(self):
+    def set_by_stiffness(self) -> bool:
+        """Whether |s| grows with the TCP stiffness faster than K^STIFFNESS_EXPONENT."""
         return self.stiffness_exponent > STIFFNESS_EXPONENT
 
 
-def whole_body_inertia(M, m_adm):
+def whole_body_inertia(M: np.ndarray, m_adm: Sequence[float] | np.ndarray) -> np.ndarray:
     """Mbar of eq. (20) in the plant's coordinates: M with the base block diag(m_adm)
     and no coupling between base and upper body."""
     nr = len(m_adm)
@@ -78,7 +87,7 @@ def whole_body_inertia(M, m_adm):
     return Mbar
 
 
-def tcp_share(v, J, Mbar):
+def tcp_share(v: np.ndarray, J: np.ndarray, Mbar: np.ndarray) -> float:
     """The share of the kinetic energy of velocity ``v`` (complex) that the task
     coordinates xd = J v carry (see the module docstring)."""
     total = float(np.real(np.conj(v) @ Mbar @ v))
@@ -89,7 +98,8 @@ def tcp_share(v, J, Mbar):
     return float(np.real(np.conj(xd) @ Lambda @ xd)) / total
 
 
-def modes_of(A, velocity_rows, J, Mbar):
+def modes_of(A: np.ndarray, velocity_rows: np.ndarray | Sequence[int], J: np.ndarray,
+             Mbar: np.ndarray) -> list[Mode]:
     """[Mode] of every eigenvalue of A, one per conjugate pair (Im s >= 0), slowest
     decay first. ``velocity_rows``: where the plant's velocities sit in A's state;
     ``J``: the task Jacobian over them; ``Mbar``: whole_body_inertia."""
@@ -97,7 +107,8 @@ def modes_of(A, velocity_rows, J, Mbar):
     return _paired(values, vectors[velocity_rows], J, Mbar)
 
 
-def sweep_modes(sweep, m_adm, d_adm, compensation):
+def sweep_modes(sweep: AdmittanceSweep, m_adm: float, d_adm: float,
+                compensation: bool) -> list[Mode]:
     """[Mode] of the poles that decide stability (analysis/stability.py's remaining
     poles) of an AdmittanceSweep's loop at (m_adm, d_adm) of its first base axis."""
     A = sweep.linearize_at(m_adm, d_adm, compensation)
@@ -110,7 +121,9 @@ def sweep_modes(sweep, m_adm, d_adm, compensation):
     return _paired(values, lifted[loop.state_layout(context).v], J, Mbar)
 
 
-def with_stiffness_exponents(sweep, m_adm, d_adm, compensation, modes=None, step=STIFFNESS_STEP):
+def with_stiffness_exponents(sweep: AdmittanceSweep, m_adm: float, d_adm: float,
+                             compensation: bool, modes: list[Mode] | None = None,
+                             step: float = STIFFNESS_STEP) -> list[Mode]:
     """sweep_modes' [Mode] with stiffness_exponent: each pole matched to the nearest
     pole of the loop with the TCP stiffness scaled by ``step``."""
     modes = sweep_modes(sweep, m_adm, d_adm, compensation) if modes is None else modes
@@ -136,7 +149,7 @@ def _paired(values, velocities, J, Mbar):
     return found
 
 
-def tcp_modes(modes, by="share"):
+def tcp_modes(modes: Sequence[Mode], by: str = "share") -> list[Mode]:
     """The TCP's oscillations, slowest decay first: complex pairs damped below
     OSCILLATION_ZETA that carry most of their kinetic energy at the TCP (``by``
     "share") or whose pole the TCP stiffness moves (``by`` "stiffness",

@@ -13,7 +13,13 @@ map, True in its mask; on the fast path so is a grid corner where a fresh
 Linearize disagrees with the affine model's verdict.
 """
 
+from __future__ import annotations
+
 import dataclasses
+import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from tqdm import tqdm
@@ -22,6 +28,9 @@ from wbimp_drake.loop.closed_loop import build_closed_loop
 from wbimp_drake.analysis.resolution import deciding, guarded, max_real_and_uncertainty
 from wbimp_drake.analysis.stability import linearize, make_pole_filter
 from wbimp_drake.output.files import make_directory, write_atomically
+
+if TYPE_CHECKING:
+    from wbimp_drake.scenario.schema import Scenario
 
 # Matrices per batched eigenvalue call: bounds memory at a few MB for any grid.
 EIGENVALUE_CHUNK = 2048
@@ -43,22 +52,24 @@ class PoleMap:
     stiffness: np.ndarray
     tolerance: float
     # polemap.sampled: {compensated: ln|z| / T} of the loop sampled at control_period
-    sampled_rate: dict = None
+    sampled_rate: dict[bool, np.ndarray] | None = None
     control_period: float = 0.0
     # {compensated: (N_m, N_d) bool}: no verdict there (analysis/resolution.py)
-    unresolved: dict = None
-    sampled_unresolved: dict = None
+    unresolved: dict[bool, np.ndarray] | None = None
+    sampled_unresolved: dict[bool, np.ndarray] | None = None
 
-    def max_real(self, compensated):
+    def max_real(self, compensated: bool) -> np.ndarray:
+        """The (N_m, N_d) map with or without compensation."""
         return self.max_real_compensated if compensated else self.max_real_uncompensated
 
-    def unresolved_mask(self, compensated, sampled=False):
+    def unresolved_mask(self, compensated: bool, sampled: bool = False) -> np.ndarray:
+        """Where the continuous (or, ``sampled``, the sampled) map has no verdict."""
         masks = self.sampled_unresolved if sampled else self.unresolved
         if masks is None:
             return ~np.isfinite(self.max_real(compensated))
         return masks[compensated]
 
-    def disagreement(self, compensated):
+    def disagreement(self, compensated: bool) -> np.ndarray:
         """Where the sampled verdict (unstable or not) differs from the continuous one,
         both resolved."""
         if self.sampled_rate is None:
@@ -68,19 +79,21 @@ class PoleMap:
                      | self.unresolved_mask(compensated, sampled=True))
         return resolved & (unstable != (self.sampled_rate[compensated] > self.tolerance))
 
-    def unstable_share(self, compensated):
+    def unstable_share(self, compensated: bool) -> float:
         """The fraction of the grid whose max_real exceeds the marginal tolerance."""
         return float(np.mean(self.max_real(compensated) > self.tolerance))
 
-    def marginal_share(self, compensated):
+    def marginal_share(self, compensated: bool) -> float:
         """The fraction of the grid resolved as marginal: |max_real| within the tolerance."""
         with np.errstate(invalid="ignore"):
             return float(np.mean(np.abs(self.max_real(compensated)) <= self.tolerance))
 
-    def unresolved_count(self, compensated, sampled=False):
+    def unresolved_count(self, compensated: bool, sampled: bool = False) -> int:
+        """The number of points without a verdict (see unresolved_mask)."""
         return int(self.unresolved_mask(compensated, sampled).sum())
 
-    def arrays(self):
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The map's arrays by name, as polemap.npz holds them."""
         arrays = {
             "m_adm": self.m_adm,
             "d_adm": self.d_adm,
@@ -107,7 +120,7 @@ class AdmittanceSweep:
     keep the scenario's ratios (Table 3's translation-to-rotation ratio for Justin).
     """
 
-    def __init__(self, scenario):
+    def __init__(self, scenario: Scenario):
         self.scenario = scenario
         self.loop = build_closed_loop(scenario)
         self.context = self.loop.create_context()
@@ -125,18 +138,21 @@ class AdmittanceSweep:
             self.loop, self.context, linearize(self.loop, self.context)
         )
 
-    def set_point(self, m_adm, d_adm, compensation):
+    def set_point(self, m_adm: float, d_adm: float, compensation: bool) -> None:
+        """Sets the admittance (first axis; the others by the scenario's ratios) and
+        the compensation in the sweep's context."""
         self.loop.admittance.set_mass(self._admittance_context, m_adm * self.mass_ratio)
         self.loop.admittance.set_damping(
             self._admittance_context, d_adm * self.damping_ratio
         )
         self.loop.controller.set_compensation(self._controller_context, compensation)
 
-    def linearize_at(self, m_adm, d_adm, compensation):
+    def linearize_at(self, m_adm: float, d_adm: float, compensation: bool) -> np.ndarray:
+        """A of the closed loop at that point (``set_point``, then Linearize)."""
         self.set_point(m_adm, d_adm, compensation)
         return linearize(self.loop, self.context)
 
-    def affine_model(self, compensation):
+    def affine_model(self, compensation: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(A0, P, Q) with A(m, d) = A0 + P / m + Q d / m, checked at a fourth point.
 
         Holds when the controller does not use the admittance inertia (constant
@@ -152,7 +168,8 @@ class AdmittanceSweep:
                      self.linearize_at(m_check, d_check, compensation), "(1/m_adm, d_adm/m_adm)")
         return A0, P, Q
 
-    def row_models(self, m_values, compensation, progress=None, d_range=(1.0, 2.0)):
+    def row_models(self, m_values: Sequence[float], compensation: bool, progress: tqdm | None = None,
+                   d_range: tuple[float, float] = (1.0, 2.0)) -> list[tuple[np.ndarray, np.ndarray]]:
         """For each m: (B0, B1) with A(m, d) = B0 + d B1, as reduced matrices.
 
         A is always affine in d_adm: D_adm enters only rdd_des = (tau - D_adm rd)/M_adm
@@ -205,7 +222,9 @@ def _grid_points(m_values, d_values):
     return m_grid.ravel(), d_grid.ravel()
 
 
-def max_real_fast(sweep, m_values, d_values, compensation, progress=None):
+def max_real_fast(sweep: AdmittanceSweep, m_values: np.ndarray, d_values: np.ndarray,
+                  compensation: bool, progress: tqdm | None = None,
+                  ) -> tuple[np.ndarray, np.ndarray]:
     """(max_real, its uncertainty) on the grid from the affine models and batched
     eigenvalues; the corners whose verdict a fresh Linearize contradicts get an
     infinite uncertainty."""
@@ -248,7 +267,9 @@ def _max_real_at(sweep, m_adm, d_adm, compensation):
     return float(value[0]), float(uncertainty[0])
 
 
-def max_real_exact(sweep, m_values, d_values, compensation, progress=None):
+def max_real_exact(sweep: AdmittanceSweep, m_values: np.ndarray, d_values: np.ndarray,
+                   compensation: bool, progress: tqdm | None = None,
+                   ) -> tuple[np.ndarray, np.ndarray]:
     """(max_real, its uncertainty) on the grid from a Drake Linearize at every point."""
     m_flat, d_flat = _grid_points(m_values, d_values)
     result, uncertainty = np.empty(m_flat.size), np.empty(m_flat.size)
@@ -260,7 +281,8 @@ def max_real_exact(sweep, m_values, d_values, compensation, progress=None):
     return result.reshape(shape), uncertainty.reshape(shape)
 
 
-def compute_polemap(scenario, *, exact: bool = False, show_progress: bool = True) -> PoleMap:
+def compute_polemap(scenario: Scenario, *, exact: bool = False,
+                    show_progress: bool = True) -> PoleMap:
     """Both maps of Fig. 4 for the scenario's grid (``scenario.polemap``).
 
     Parameters
@@ -331,7 +353,8 @@ def compute_polemap(scenario, *, exact: bool = False, show_progress: bool = True
 MAX_GRID_POINTS = 4_000_000
 
 
-def check_grid_size(scenario, max_points=None, *, variants=1):
+def check_grid_size(scenario: Scenario, max_points: int | None = None, *,
+                    variants: int = 1) -> None:
     """Refuses a grid above ``max_points`` (--max-points; None: MAX_GRID_POINTS) with a
     memory estimate.
 
@@ -350,7 +373,7 @@ def check_grid_size(scenario, max_points=None, *, variants=1):
     if n_m * n_d <= max_points:
         return
 
-    def size(n):
+    def size(n: float) -> str:
         for unit in ("B", "KiB", "MiB", "GiB"):
             if n < 1024 or unit == "GiB":
                 return f"{n:.0f} {unit}" if unit == "B" else f"{n:.1f} {unit}"
@@ -368,13 +391,14 @@ def check_grid_size(scenario, max_points=None, *, variants=1):
     )
 
 
-def save_polemap(polemap, out_dir, *, title="", markers=None):
+def save_polemap(polemap: PoleMap, out_dir: str | os.PathLike, *, title: str = "",
+                 markers: Mapping[str, tuple[float, float]] | None = None) -> tuple[Path, Path]:
     """Writes ``polemap.npz`` and ``polemap.png`` into out_dir, each all or nothing."""
     from wbimp_drake.output.plots import plot_polemap
 
     out_dir = make_directory(out_dir)
 
-    def write_npz(tmp):
+    def write_npz(tmp: str) -> None:
         with open(tmp, "wb") as stream:
             np.savez(stream, **polemap.arrays())
 

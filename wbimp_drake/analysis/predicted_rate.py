@@ -8,7 +8,10 @@ polemap.computation_delay). A platform that only simulates (type (1,2)) has no
 linearization: the prediction is then None, with the reason.
 """
 
+from __future__ import annotations
+
 import copy
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -17,8 +20,11 @@ from wbimp_drake.analysis.sampled import SampledSweep
 from wbimp_drake.analysis.stability import UNRESOLVED, analyze
 from wbimp_drake.common.errors import ConfigError
 
+if TYPE_CHECKING:
+    from wbimp_drake.scenario.schema import Scenario
 
-def predicted_rates(scenario, final_positions=None) -> dict:
+
+def predicted_rates(scenario: Scenario, final_positions: np.ndarray | None = None) -> dict:
     """{"continuous": max real part (1/s), "sampled": ln|z| / T (1/s) or None,
     "sampled_period": T (s) or None, "posture": "final" or "nominal",
     "unavailable_because": why there is no prediction, or None}."""
@@ -64,7 +70,7 @@ def _sweep_at(scenario, final_positions):
     return AdmittanceSweep(scenario), "nominal"
 
 
-def at_posture(scenario, positions):
+def at_posture(scenario: Scenario, positions: np.ndarray) -> Scenario:
     """A copy of ``scenario`` whose robot starts at ``positions`` (the plant's
     coordinates); a posture given by joint name is rewritten by name, so that the
     locked joints keep theirs."""

@@ -20,8 +20,12 @@ the rows of V^-1). Where SAFETY times twice that bound decides the verdict, so d
 the perturbations (each of their shifts is below it); the others are perturbed.
 """
 
+from collections.abc import Callable
+
 import numpy as np
 
+# A verdict rule: which points a (value, uncertainty) pair decides (``deciding``).
+Decides = Callable[[np.ndarray, np.ndarray], np.ndarray]
 # Relative size of the perturbation that stands for the matrix's own error: about
 # 500 roundoffs, above what Linearize and the affine models were measured to give.
 PERTURBATION = 1e-13
@@ -77,7 +81,7 @@ def _backward_error(size, norms):
     return size * np.finfo(float).eps * norms
 
 
-def finite_matrices(M):
+def finite_matrices(M: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(M with its non-finite matrices zeroed, which of the stack were finite, their norms)."""
     with np.errstate(over="ignore", invalid="ignore"):
         scale = np.abs(M).max(axis=(-2, -1))
@@ -114,7 +118,8 @@ def _value_and_uncertainty(M, each, decides):
     return np.where(finite, value, np.nan), np.where(finite, uncertainty, np.nan)
 
 
-def max_real_and_uncertainty(R, decides=None):
+def max_real_and_uncertainty(R: np.ndarray,
+                             decides: Decides | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Per matrix of the stack R: (largest real part of its eigenvalues, its uncertainty).
 
     Both are NaN for a non-finite matrix; an empty matrix has max_real -inf.
@@ -126,17 +131,19 @@ def max_real_and_uncertainty(R, decides=None):
     return _value_and_uncertainty(R, lambda poles: poles.real, decides)
 
 
-def max_modulus_and_uncertainty(F, decides=None):
+def max_modulus_and_uncertainty(F: np.ndarray,
+                                decides: Decides | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Per one-period map of the stack F: (largest |z|, its uncertainty); NaN where not finite."""
     return _value_and_uncertainty(F, np.abs, decides)
 
 
-def deciding(tolerance):
+def deciding(tolerance: float) -> Decides:
     """The verdict rule of ``unresolved`` as a ``decides`` argument."""
     return lambda value, uncertainty: ~unresolved(value, uncertainty, tolerance)
 
 
-def unresolved(value, uncertainty, tolerance):
+def unresolved(value: np.ndarray | float, uncertainty: np.ndarray | float,
+               tolerance: float) -> np.ndarray:
     """Where neither stable (< -tol), unstable (> tol) nor marginal holds beyond the uncertainty.
 
     A point is marginal only where its whole uncertainty interval lies in the band.
@@ -147,7 +154,8 @@ def unresolved(value, uncertainty, tolerance):
     return ~decided | ~np.isfinite(uncertainty)
 
 
-def guarded(value, uncertainty, tolerance):
+def guarded(value: np.ndarray, uncertainty: np.ndarray,
+            tolerance: float) -> tuple[np.ndarray, np.ndarray]:
     """(value with NaN at the unresolved points, the unresolved mask)."""
     mask = unresolved(value, uncertainty, tolerance)
     return np.where(mask, np.nan, value), mask

@@ -33,9 +33,19 @@ admittance and final posture, continuous and sampled at the control period
 (analysis/predicted_rate.py).
 """
 
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
 import numpy as np
 
-from wbimp_drake.analysis.decay import ENVELOPE_WINDOW, MIN_WINDOWS, fit_decay
+from wbimp_drake.analysis.decay import ENVELOPE_WINDOW, MIN_WINDOWS, Decay, fit_decay
+
+if TYPE_CHECKING:
+    from wbimp_drake.analysis.energy import RunAnalysis
+    from wbimp_drake.loop.simulation import SimulationLog
+    from wbimp_drake.robot.model import RobotConfig
+    from wbimp_drake.scenario.schema import Scenario
 
 SETTLE_BAND = 0.01  # m: "settled" is a TCP position error within 1 cm
 # s: a run is judged only if it lasts this long after its last disturbance ends.
@@ -52,13 +62,14 @@ VERDICTS = ("stable", "unstable", "saturated", "undetermined")
 DECAYING_SIGNALS = ("joint_speed", "base_speed")
 
 
-def cumulative_integral(values, time):
+def cumulative_integral(values: np.ndarray, time: np.ndarray) -> np.ndarray:
     """Trapezoidal running integral, starting at 0."""
     steps = 0.5 * (values[1:] + values[:-1]) * np.diff(time)
     return np.concatenate([[0.0], np.cumsum(steps)])
 
 
-def settle_time(time, error, band=SETTLE_BAND, after=0.0):
+def settle_time(time: np.ndarray, error: np.ndarray, band: float = SETTLE_BAND,
+                after: float = 0.0) -> float:
     """The first time after ``after`` from which the error stays within ``band``.
 
     nan if the error never settles, or if no sample comes at or after ``after``
@@ -74,7 +85,7 @@ def settle_time(time, error, band=SETTLE_BAND, after=0.0):
     return float(time[last + 1]) if last + 1 < time.size else float("nan")
 
 
-def max_abs_torque_by_group(robot_config, log):
+def max_abs_torque_by_group(robot_config: RobotConfig, log: SimulationLog) -> dict[str, float]:
     """Largest |tau| in each of robot.joint_groups (all upper-body joints if none)."""
     peaks = np.abs(log.tau_q).max(axis=0)
     if not robot_config.joint_groups:
@@ -86,7 +97,7 @@ def max_abs_torque_by_group(robot_config, log):
     }
 
 
-def disturbance_ends(scenario):
+def disturbance_ends(scenario: Scenario) -> dict[str, float | None]:
     """When the TCP trajectory and the push end (s), None for one that is inactive."""
     trajectory = push = None
     if scenario.tcp_motion.is_active():
@@ -98,12 +109,12 @@ def disturbance_ends(scenario):
     return {"trajectory": trajectory, "push": push}
 
 
-def last_disturbance_end(scenario):
+def last_disturbance_end(scenario: Scenario) -> float:
     """When the last disturbance ends (s); 0 without any."""
     return max([0.0] + [t for t in disturbance_ends(scenario).values() if t is not None])
 
 
-def cut_parts(scenario, end_time):
+def cut_parts(scenario: Scenario, end_time: float) -> dict[str, bool]:
     """Which of the trajectory, the push and the judge window a run ending at
     ``end_time`` cut short (see the module docstring)."""
     ends = disturbance_ends(scenario)
@@ -115,7 +126,7 @@ def cut_parts(scenario, end_time):
     }
 
 
-def motion_signals(log, run):
+def motion_signals(log: SimulationLog, run: RunAnalysis) -> dict[str, np.ndarray]:
     """{name: signal} of the envelopes the verdict fits: the TCP error (m), the norm of
     the upper body's velocities and that of the base's."""
     nr = log.r_des.shape[1]
@@ -126,7 +137,8 @@ def motion_signals(log, run):
     }
 
 
-def fit_motion(scenario, log, run):
+def fit_motion(scenario: Scenario, log: SimulationLog,
+               run: RunAnalysis) -> dict[str, Decay | None]:
     """{name: analysis.decay.Decay (None for a run too short)} of each motion signal."""
     start = last_disturbance_end(scenario)
     return {name: fit_decay(log.time, signal, start)
@@ -208,7 +220,8 @@ def _from_decay(decays, settled):
     return "stable", "the motion decays and the TCP error ends within the band"
 
 
-def verdict(scenario, log, run, settled, decays=None):
+def verdict(scenario: Scenario, log: SimulationLog, run: RunAnalysis, settled: float,
+            decays: dict[str, Decay | None] | None = None) -> tuple[str, str]:
     """(verdict, the reason for it); see the module docstring. ``decays``: fit_motion's
     (fitted here if None)."""
     if log.diverged or not _finite(log, run):
@@ -220,7 +233,7 @@ def verdict(scenario, log, run, settled, decays=None):
     return _from_decay(decays, settled)
 
 
-def peak_push_force(log):
+def peak_push_force(log: SimulationLog) -> float:
     """The largest |force| the push applied over the run (N)."""
     if log.push_force.size == 0:
         return 0.0
@@ -236,7 +249,8 @@ def _growth(decays):
     return decay.growth_rate, [float(t) for t in decay.window]
 
 
-def summarize(scenario, log, run, *, predict=True):
+def summarize(scenario: Scenario, log: SimulationLog, run: RunAnalysis, *,
+              predict: bool = True) -> dict:
     """The summary.json of a whole-body run; ``predict``: also linearize the loop for
     the predicted rates (analysis/predicted_rate.py)."""
     injected = cumulative_integral(run.external_power, run.time)

@@ -27,7 +27,11 @@ held loop here needs the continuous part and the controller apart, so the ZOH is
 scipy's ``expm`` on a batch of augmented matrices.
 """
 
+from __future__ import annotations
+
 import dataclasses
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.linalg
@@ -36,6 +40,13 @@ from wbimp_drake.analysis.broken_loop import BrokenLoop, affine_rows
 from wbimp_drake.analysis.resolution import guarded, max_modulus_and_uncertainty, unresolved
 from wbimp_drake.analysis.stability import _orthonormal_null_space
 from wbimp_drake.common.errors import ConfigError
+
+if TYPE_CHECKING:
+    from tqdm import tqdm
+
+    from wbimp_drake.analysis.polemap import AdmittanceSweep
+    from wbimp_drake.analysis.stability import PoleFilter
+    from wbimp_drake.scenario.schema import Scenario
 
 # Matrices per batched expm / eigenvalue call (memory stays at a few MB).
 CHUNK = 1024
@@ -62,7 +73,7 @@ _PADE = {
 }
 
 
-def batched_expm(M):
+def batched_expm(M: np.ndarray) -> np.ndarray:
     """exp of each matrix of a stack: Higham's scaling and squaring, each matrix with
     its own Pade degree and scaling.
 
@@ -116,7 +127,7 @@ def _pade(A, m):
     return np.linalg.solve(V - U, V + U)
 
 
-def zero_order_hold(A, B, period):
+def zero_order_hold(A: np.ndarray, B: np.ndarray, period: float) -> tuple[np.ndarray, np.ndarray]:
     """(Phi, Gamma) of x' = A x + B u held over ``period``, exactly (batched expm)."""
     n, m = A.shape[-1], B.shape[-1]
     M = np.zeros(A.shape[:-2] + (n + m, n + m))
@@ -126,7 +137,8 @@ def zero_order_hold(A, B, period):
     return E[..., :n, :n], E[..., :n, n:]
 
 
-def sampled_matrix(Phi, Gamma, C, D, delay=False, held=None):
+def sampled_matrix(Phi: np.ndarray, Gamma: np.ndarray, C: np.ndarray, D: np.ndarray,
+                   delay: bool = False, held: np.ndarray | None = None) -> np.ndarray:
     """The held loop's one-period map (batched); see the module docstring.
 
     ``held``: the inputs that D reads (its nonzero columns; all by default). Only
@@ -166,7 +178,9 @@ class SampledFilter:
     held: np.ndarray  # the inputs that D reads
 
     @staticmethod
-    def of(pole_filter, C, D, delay=False):
+    def of(pole_filter: PoleFilter, C: np.ndarray, D: np.ndarray,
+           delay: bool = False) -> SampledFilter:
+        """The filter of the loop broken at the controller, whose outputs are y = C x + D u."""
         E, N = pole_filter.tracking_rows, pole_filter.structural_basis
         V = _orthonormal_null_space(E)
         m = D.shape[0]
@@ -178,7 +192,8 @@ class SampledFilter:
         keep = _orthonormal_null_space(N_aug.T) if N.size else np.eye(size)
         return SampledFilter(restrict=V, keep=keep, structural=N_aug, held=held)
 
-    def loop_matrices(self, A, B, C, D, period, delay=False):
+    def loop_matrices(self, A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray,
+                      period: float, delay: bool = False) -> np.ndarray:
         """The one-period maps of a batch of broken-loop (A, B, C, D)."""
         V = self.restrict
         others = np.setdiff1d(np.arange(D.shape[-1]), self.held)
@@ -187,7 +202,7 @@ class SampledFilter:
         Phi, Gamma = zero_order_hold(V.T @ A @ V, V.T @ B, period)
         return sampled_matrix(Phi, Gamma, C @ V, D, delay, self.held)
 
-    def check(self, F):
+    def check(self, F: np.ndarray) -> None:
         """Raises unless the structural modes stay at z = 1 (where F is finite)."""
         N = self.structural
         finite = np.isfinite(F).all(axis=(-2, -1))
@@ -199,7 +214,8 @@ class SampledFilter:
                     f"the sampled loop's structural modes leave z = 1 (residual {error:.2e})"
                 )
 
-    def rates(self, F, period, tolerance=None):
+    def rates(self, F: np.ndarray, period: float,
+              tolerance: float | None = None) -> tuple[np.ndarray, np.ndarray]:
         """(max ln|z| / T of the deciding poles of each one-period map in the batch F,
         its uncertainty); NaN where F is not finite. With the marginal ``tolerance``
         (1/s), the points whose verdict the first-order bound decides skip the
@@ -207,7 +223,7 @@ class SampledFilter:
         with np.errstate(invalid="ignore"):
             F_reduced = self.keep.T @ F @ self.keep
 
-        def as_rate(moduli, uncertainty):
+        def as_rate(moduli: np.ndarray, uncertainty: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             with np.errstate(divide="ignore", invalid="ignore"):
                 return np.log(moduli) / period, uncertainty / (moduli * period)
 
@@ -216,7 +232,9 @@ class SampledFilter:
         return as_rate(*max_modulus_and_uncertainty(F_reduced, decides))
 
 
-def sampled_rates(filt, matrices, period, delay=False, tolerance=None):
+def sampled_rates(filt: SampledFilter, matrices: Sequence[np.ndarray], period: float,
+                  delay: bool = False,
+                  tolerance: float | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Batched: the held loop's (rate, its uncertainty) for each broken-loop (A, B, C, D)
     in ``matrices``."""
     F = filt.loop_matrices(*matrices, period, delay)
@@ -233,7 +251,7 @@ class SampledSweep:
         delay: whether the output computed at a sample is applied one period later.
     """
 
-    def __init__(self, sweep, period, delay=False):
+    def __init__(self, sweep: AdmittanceSweep, period: float, delay: bool = False):
         self.sweep, self.period, self.delay = sweep, float(period), bool(delay)
         self.broken = BrokenLoop(sweep)
         admittance = sweep.scenario.admittance
@@ -242,7 +260,7 @@ class SampledSweep:
         )
         self.filter = SampledFilter.of(sweep.pole_filter, C, D, self.delay)
 
-    def rate_at(self, m_adm, d_adm, compensation):
+    def rate_at(self, m_adm: float, d_adm: float, compensation: bool) -> float:
         """The rate (ln|z| / T) at one point, from a fresh Linearize (the reference for the grid);
         NaN where double precision does not resolve its verdict."""
         return float(self._guarded(*self._rate_and_uncertainty_at(m_adm, d_adm, compensation)))
@@ -256,7 +274,9 @@ class SampledSweep:
                                           self.sweep.scenario.polemap.marginal_tolerance)
         return float(rate[0]), float(uncertainty[0])
 
-    def rates_exact(self, m_values, d_values, compensation, progress=None):
+    def rates_exact(self, m_values: Sequence[float], d_values: Sequence[float], compensation: bool,
+                    progress: tqdm | None = None) -> np.ndarray:
+        """The grid's rates from a fresh Linearize at every point; NaN where unresolved."""
         result = np.empty((2, len(m_values), len(d_values)))
         for i, m_adm in enumerate(m_values):
             for j, d_adm in enumerate(d_values):
@@ -265,7 +285,8 @@ class SampledSweep:
                 progress.update(len(d_values))
         return self._guarded(result[0], result[1])
 
-    def rates(self, m_values, d_values, compensation, progress=None):
+    def rates(self, m_values: Sequence[float], d_values: Sequence[float], compensation: bool,
+              progress: tqdm | None = None) -> np.ndarray:
         """The grid's rates from the affine models and batched expm / eigenvalues; NaN
         where double precision does not resolve the verdict (as in rate_at)."""
         d_values = np.asarray(d_values, dtype=float)
@@ -294,7 +315,9 @@ class SampledSweep:
         return self._guarded(result[0], result[1])
 
 
-def sampled_maps(sweep, scenario, m_values, d_values, *, exact=False):
+def sampled_maps(sweep: AdmittanceSweep, scenario: Scenario, m_values: np.ndarray,
+                 d_values: np.ndarray, *,
+                 exact: bool = False) -> tuple[dict[bool, np.ndarray], dict[bool, np.ndarray]]:
     """({compensation: rate map}, {compensation: unresolved mask}) of ``polemap.sampled``
     at simulation.control_period; NaN in a map where its point is unresolved.
 

@@ -15,16 +15,22 @@ The poles of A split exactly, without matching eigenvalues, into
   it (the validity guard of analysis/resolution.py, the same as the maps').
 """
 
+from __future__ import annotations
+
 import dataclasses
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.linalg
 
-from pydrake.systems.framework import InputPortSelection, OutputPortSelection
+from pydrake.systems.framework import Context, InputPortSelection, OutputPortSelection
 from pydrake.systems.primitives import Linearize
 
 from wbimp_drake.analysis.resolution import deciding, max_real_and_uncertainty, unresolved
 from wbimp_drake.common.errors import ConfigError
+
+if TYPE_CHECKING:
+    from wbimp_drake.loop.closed_loop import ClosedLoop
 
 STABLE, UNSTABLE, MARGINAL, UNRESOLVED = "stable", "unstable", "marginal", "unresolved"
 
@@ -41,7 +47,7 @@ class PoleReport:
     max_real: float  # NaN where the verdict is unresolved
     verdict: str
     uncertainty: float = 0.0  # of max_real (analysis/resolution.py)
-    unresolved_because: str = None  # one line, where the verdict is unresolved
+    unresolved_because: str | None = None  # one line, where the verdict is unresolved
 
 
 @dataclasses.dataclass(frozen=True)
@@ -57,16 +63,18 @@ class PoleFilter:
     keep: np.ndarray  # V U: orthonormal basis of {e = 0} minus the null-space modes
     structural_basis: np.ndarray  # N
 
-    def reduce(self, A):
+    def reduce(self, A: np.ndarray) -> np.ndarray:
+        """The block of A whose eigenvalues are the remaining poles."""
         return self.keep.T @ A @ self.keep
 
-    def tracking_block(self, A):
+    def tracking_block(self, A: np.ndarray) -> np.ndarray:
+        """A_ee, the block of A on the platform's tracking error (empty without one)."""
         if self.tracking_rows.shape[0] == 0:
             return np.zeros((0, 0))
         return self.tracking_rows @ A @ np.linalg.pinv(self.tracking_rows)
 
 
-def linearize(loop, context, tolerance=1e-6):
+def linearize(loop: ClosedLoop, context: Context, tolerance: float = 1e-6) -> np.ndarray:
     """Drake's Linearize of the whole closed loop at ``context``; returns A."""
     try:
         linear = Linearize(
@@ -100,7 +108,8 @@ def _kernel(matrix, atol):
     return vh[rank:].conj().T
 
 
-def make_pole_filter(loop, context, A, *, rtol=1e-9):
+def make_pole_filter(loop: ClosedLoop, context: Context, A: np.ndarray, *,
+                     rtol: float = 1e-9) -> PoleFilter:
     """Builds the PoleFilter of ``loop`` at ``context`` from one linearization A.
 
     The platform's declared traits decide the split: one that feeds r_des back
@@ -148,7 +157,8 @@ def make_pole_filter(loop, context, A, *, rtol=1e-9):
     return PoleFilter(tracking_rows=E, keep=V @ U, structural_basis=N)
 
 
-def classify(max_real, tolerance):
+def classify(max_real: float, tolerance: float) -> str:
+    """STABLE below -tolerance, UNSTABLE above tolerance, else MARGINAL."""
     if max_real < -tolerance:
         return STABLE
     if max_real > tolerance:
@@ -156,7 +166,7 @@ def classify(max_real, tolerance):
     return MARGINAL
 
 
-def analyze(A, pole_filter, tolerance=1e-8):
+def analyze(A: np.ndarray, pole_filter: PoleFilter, tolerance: float = 1e-8) -> PoleReport:
     """Splits the poles of A with ``pole_filter`` and gives the verdict, unresolved
     where double precision cannot decide it."""
     if not np.isfinite(A).all():
@@ -185,7 +195,7 @@ def analyze(A, pole_filter, tolerance=1e-8):
     )
 
 
-def closed_loop_poles(loop, context, tolerance=1e-8):
+def closed_loop_poles(loop: ClosedLoop, context: Context, tolerance: float = 1e-8) -> PoleReport:
     """Linearizes ``loop`` at ``context`` and returns its PoleReport.
 
     Parameters
