@@ -1,16 +1,23 @@
 """The ``wbimp`` command line: pole maps, and the paper's results in one go."""
 
+from __future__ import annotations
+
 import argparse
 import errno
 import sys
+from collections.abc import Callable
+from typing import TYPE_CHECKING, NoReturn
 
 from wbimp_drake.common.errors import ConfigError
+
+if TYPE_CHECKING:
+    from wbimp_drake.analysis.polemap import PoleMap
 
 
 class _OneLineParser(argparse.ArgumentParser):
     """Reports bad arguments in one line, like every other input error."""
 
-    def error(self, message: str):
+    def error(self, message: str) -> NoReturn:
         self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
 
 
@@ -153,10 +160,10 @@ def run_polemap(args: argparse.Namespace) -> int:
     return 0
 
 
-def polemap_summary(polemap) -> list[str]:
+def polemap_summary(polemap: PoleMap) -> list[str]:
     """The lines wbimp polemap prints: the unstable share, and the marginal share and
     the unresolved points wherever there are any."""
-    def pair(share):
+    def pair(share: Callable[[bool], float]) -> str:
         return f"{100 * share(False):.1f} % of the grid without compensation, " \
                f"{100 * share(True):.1f} % with compensation"
 

@@ -6,13 +6,19 @@ other file may extend a third; a cycle is refused. ``robot.packages`` folders ar
 file that names them, as ``robot.model`` is.
 """
 
-from collections.abc import Callable
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from wbimp_drake.common.errors import ConfigError
 
+if TYPE_CHECKING:
+    from wbimp_drake.scenario.schema import PlatformScenario, Scenario
 
-def extends_path(path: str | Path, target: str, built_in: dict) -> Path:
+
+def extends_path(path: str | Path, target: str, built_in: Mapping[str, str | Path]) -> Path:
     """The file that ``extends: target`` names in the file ``path``: the built-in
     scenario of that name (``built_in``: name -> file), else a path relative to ``path``."""
     if str(target) in built_in:
@@ -20,8 +26,11 @@ def extends_path(path: str | Path, target: str, built_in: dict) -> Path:
     return (Path(path).resolve().parent / str(target)).resolve()
 
 
-def extended_defaults(path: str | Path, data: dict, load: Callable, chain: tuple = (),
-                      built_in: dict | None = None):
+def extended_defaults(
+        path: str | Path, data: dict,
+        load: Callable[[Path, tuple[Path, ...]], Scenario | PlatformScenario],
+        chain: tuple[Path, ...] = (), built_in: Mapping[str, str | Path] | None = None,
+) -> Scenario | PlatformScenario | None:
     """The Scenario that the file ``path`` (read as ``data``) extends, or None.
 
     Args:
@@ -43,7 +52,7 @@ def extended_defaults(path: str | Path, data: dict, load: Callable, chain: tuple
     return load(other, chain)
 
 
-def resolve_package_paths(scenario, data: dict, path: str | Path) -> None:
+def resolve_package_paths(scenario: Scenario, data: dict, path: str | Path) -> None:
     """Makes the relative ``robot.packages`` folders that the file names absolute."""
     named = (data.get("robot") or {}).get("packages") or {}
     folder = Path(path).absolute().parent

@@ -20,6 +20,8 @@ from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.scenario.extends import extended_defaults, resolve_package_paths
 from wbimp_drake.scenario.schema import PlatformScenario, Scenario
 
+T = typing.TypeVar("T")
+
 # Built-in scenarios (files in diagrams/), by the names --model and ``extends:`` take.
 PRESETS = {
     "linear3dof": "fig4_linear3dof.yaml",
@@ -59,7 +61,7 @@ def preset(name: str, field: str = "--model") -> Scenario:
     return load_scenario(shipped_scenario(PRESETS[name]), defaults=Scenario())
 
 
-def built_in_scenarios() -> dict:
+def built_in_scenarios() -> dict[str, Path]:
     """The file of each built-in scenario, by the name ``extends:`` takes."""
     return {name: shipped_scenario(filename) for name, filename in PRESETS.items()}
 
@@ -69,7 +71,7 @@ def shipped_scenario(filename: str) -> Path:
     return Path(str(resources.files("wbimp_drake.diagrams") / filename))
 
 
-def check_keys(data, schema: type, path: str, what: str = "scenario") -> None:
+def check_keys(data: object, schema: type, path: str, what: str = "scenario") -> None:
     """Names the first key of ``data`` that ``schema`` does not have, with its path."""
     if not isinstance(data, dict):
         raise ConfigError(f"{path or what} must be a mapping, got {data!r}")
@@ -98,8 +100,8 @@ def read_yaml_mapping(path: str | Path, what: str = "scenario") -> dict:
     return data
 
 
-def load_typed_yaml(path: str | Path, schema: type, *, defaults=None,
-                    what: str = "scenario") -> tuple[dict, object]:
+def load_typed_yaml(path: str | Path, schema: type[T], *, defaults: T | None = None,
+                    what: str = "scenario") -> tuple[dict, T]:
     """Reads a YAML file into the dataclass ``schema``; any problem is a ConfigError.
 
     Returns (the raw mapping, the typed object over ``defaults``); unknown keys are
