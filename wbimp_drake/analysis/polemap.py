@@ -16,7 +16,6 @@ Linearize disagrees with the affine model's verdict.
 from __future__ import annotations
 
 import dataclasses
-import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -59,7 +58,6 @@ class PoleMap:
     sampled_unresolved: dict[bool, np.ndarray] | None = None
 
     def max_real(self, compensated: bool) -> np.ndarray:
-        """The (N_m, N_d) map with or without compensation."""
         return self.max_real_compensated if compensated else self.max_real_uncompensated
 
     def unresolved_mask(self, compensated: bool, sampled: bool = False) -> np.ndarray:
@@ -70,8 +68,7 @@ class PoleMap:
         return masks[compensated]
 
     def disagreement(self, compensated: bool) -> np.ndarray:
-        """Where the sampled verdict (unstable or not) differs from the continuous one,
-        both resolved."""
+        """Where the sampled verdict (unstable or not) and the continuous one, both resolved, differ."""
         if self.sampled_rate is None:
             return np.zeros(self.max_real(compensated).shape, dtype=bool)
         unstable = self.max_real(compensated) > self.tolerance
@@ -89,11 +86,9 @@ class PoleMap:
             return float(np.mean(np.abs(self.max_real(compensated)) <= self.tolerance))
 
     def unresolved_count(self, compensated: bool, sampled: bool = False) -> int:
-        """The number of points without a verdict (see unresolved_mask)."""
         return int(self.unresolved_mask(compensated, sampled).sum())
 
     def arrays(self) -> dict[str, np.ndarray]:
-        """The map's arrays by name, as polemap.npz holds them."""
         arrays = {
             "m_adm": self.m_adm,
             "d_adm": self.d_adm,
@@ -139,8 +134,7 @@ class AdmittanceSweep:
         )
 
     def set_point(self, m_adm: float, d_adm: float, compensation: bool) -> None:
-        """Sets the admittance (first axis; the others by the scenario's ratios) and
-        the compensation in the sweep's context."""
+        """Sets the admittance (first axis; the others keep their ratios) and compensation."""
         self.loop.admittance.set_mass(self._admittance_context, m_adm * self.mass_ratio)
         self.loop.admittance.set_damping(
             self._admittance_context, d_adm * self.damping_ratio
@@ -148,7 +142,6 @@ class AdmittanceSweep:
         self.loop.controller.set_compensation(self._controller_context, compensation)
 
     def linearize_at(self, m_adm: float, d_adm: float, compensation: bool) -> np.ndarray:
-        """A of the closed loop at that point (``set_point``, then Linearize)."""
         self.set_point(m_adm, d_adm, compensation)
         return linearize(self.loop, self.context)
 
@@ -222,9 +215,8 @@ def _grid_points(m_values, d_values):
     return m_grid.ravel(), d_grid.ravel()
 
 
-def max_real_fast(sweep: AdmittanceSweep, m_values: np.ndarray, d_values: np.ndarray,
-                  compensation: bool, progress: tqdm | None = None,
-                  ) -> tuple[np.ndarray, np.ndarray]:
+def max_real_fast(sweep: AdmittanceSweep, m_values: np.ndarray, d_values: np.ndarray, compensation: bool,
+                  progress: tqdm | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(max_real, its uncertainty) on the grid from the affine models and batched
     eigenvalues; the corners whose verdict a fresh Linearize contradicts get an
     infinite uncertainty."""
@@ -267,9 +259,8 @@ def _max_real_at(sweep, m_adm, d_adm, compensation):
     return float(value[0]), float(uncertainty[0])
 
 
-def max_real_exact(sweep: AdmittanceSweep, m_values: np.ndarray, d_values: np.ndarray,
-                   compensation: bool, progress: tqdm | None = None,
-                   ) -> tuple[np.ndarray, np.ndarray]:
+def max_real_exact(sweep: AdmittanceSweep, m_values: np.ndarray, d_values: np.ndarray, compensation: bool,
+                   progress: tqdm | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(max_real, its uncertainty) on the grid from a Drake Linearize at every point."""
     m_flat, d_flat = _grid_points(m_values, d_values)
     result, uncertainty = np.empty(m_flat.size), np.empty(m_flat.size)
@@ -281,8 +272,7 @@ def max_real_exact(sweep: AdmittanceSweep, m_values: np.ndarray, d_values: np.nd
     return result.reshape(shape), uncertainty.reshape(shape)
 
 
-def compute_polemap(scenario: Scenario, *, exact: bool = False,
-                    show_progress: bool = True) -> PoleMap:
+def compute_polemap(scenario: Scenario, *, exact: bool = False, show_progress: bool = True) -> PoleMap:
     """Both maps of Fig. 4 for the scenario's grid (``scenario.polemap``).
 
     Parameters
@@ -353,8 +343,7 @@ def compute_polemap(scenario: Scenario, *, exact: bool = False,
 MAX_GRID_POINTS = 4_000_000
 
 
-def check_grid_size(scenario: Scenario, max_points: int | None = None, *,
-                    variants: int = 1) -> None:
+def check_grid_size(scenario: Scenario, max_points: int | None = None, *, variants: int = 1) -> None:
     """Refuses a grid above ``max_points`` (--max-points; None: MAX_GRID_POINTS) with a
     memory estimate.
 
@@ -391,7 +380,7 @@ def check_grid_size(scenario: Scenario, max_points: int | None = None, *,
     )
 
 
-def save_polemap(polemap: PoleMap, out_dir: str | os.PathLike, *, title: str = "",
+def save_polemap(polemap: PoleMap, out_dir: str | Path, *, title: str = "",
                  markers: Mapping[str, tuple[float, float]] | None = None) -> tuple[Path, Path]:
     """Writes ``polemap.npz`` and ``polemap.png`` into out_dir, each all or nothing."""
     from wbimp_drake.output.plots import plot_polemap

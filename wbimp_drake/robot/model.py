@@ -23,11 +23,7 @@ from pydrake.systems.framework import Context, Context_
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.validation import require_finite_vector
 from wbimp_drake.robot import coordinates, joint_edits, mass_check, parsing, posture_check
-from wbimp_drake.robot.couplings import (
-    JointCouplingConfig,
-    coupled_rest_posture,
-    coupling_matrix,
-)
+from wbimp_drake.robot.couplings import JointCouplingConfig, coupled_rest_posture, coupling_matrix
 from wbimp_drake.robot.merged_welds import merge_welded_bodies
 from wbimp_drake.robot.model_error import ModelErrorConfig, apply_model_error
 
@@ -137,7 +133,6 @@ class RobotModel:
         return self.num_velocities - self.num_base
 
     def has_couplings(self) -> bool:
-        """Whether coupled passive joints make y fewer coordinates than the plant's."""
         return self.independent.size != self.num_velocities
 
 
@@ -346,7 +341,6 @@ class RobotPlants:
 
     @functools.cached_property
     def autodiff_plant(self) -> MultibodyPlant_[AutoDiffXd]:
-        """float_plant converted to AutoDiffXd, once."""
         return self.float_plant.ToAutoDiffXd()
 
     @functools.cached_property
@@ -361,7 +355,6 @@ class RobotPlants:
         return self.float_plant if merged is None else merged
 
     def plant_for(self, scalar_type: type) -> MultibodyPlant | MultibodyPlant_[AutoDiffXd]:
-        """float_plant for ``float``, autodiff_plant for AutoDiffXd."""
         return self.float_plant if scalar_type is float else self.autodiff_plant
 
     def context_for(self, scalar_type: type, owner: Hashable) -> Context | Context_[AutoDiffXd]:
