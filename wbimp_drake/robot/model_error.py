@@ -65,7 +65,7 @@ class ModelErrorConfig:
         return dataclasses.replace(self) if self.is_active() else ModelErrorConfig()
 
     def validate(self) -> "ModelErrorConfig":
-        """Returns self, or raises a ConfigError naming the first field out of range."""
+        """Returns self, or raises a ConfigError naming the first field with a bad value."""
         if self.draw not in DRAWS:
             raise ConfigError(
                 f"impedance.model_error.draw must be one of {', '.join(DRAWS)}, got {self.draw!r}"

@@ -75,7 +75,7 @@ class PostureTargets:
     seed: int = 0
 
     def validate(self) -> "PostureTargets":
-        """Returns self, or raises a ConfigError naming the first target out of range."""
+        """Returns self, or raises a ConfigError naming the first target with a bad value."""
         if not (np.isfinite(self.effort_fraction) and 0 < self.effort_fraction <= 1):
             raise ConfigError(f"--effort-fraction must be in (0, 1], got {self.effort_fraction}")
         if not (np.isfinite(self.min_manipulability) and self.min_manipulability >= 0):
