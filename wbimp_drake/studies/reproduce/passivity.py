@@ -34,7 +34,9 @@ class Passivity:
     push_duration: float = 0.4  # s, ramps included
     push_ramp: float = 0.1  # s
     duration: float = 1.0  # s
-    accuracy: float = 1e-7  # of RK3's error control
+    # Of RK3's error control: the shares below agree to 0.001 % from 1e-7 to 1e-4 (the
+    # log's 5 ms trapezoid dominates the residual); 1e-4 costs a fifth of 1e-7's CPU.
+    accuracy: float = 1e-4
     observer_gain: float = 20.0  # 1/s, K_o of the run with the momentum observer
     # Of the largest V: the residual is the log's trapezoidal integration (5 ms) and
     # the integrator's error; 0.25-0.4 % measured.
