@@ -53,3 +53,41 @@ def modal_damping(inner: np.ndarray, stiffness: np.ndarray, damping_ratio: float
     w2, Z = symmetric_eigen(root.reshape((-1, 1)) * inner * root.reshape((1, -1)))
     modes = Z / np.sqrt(w2)
     return 2.0 * damping_ratio * (root.reshape((-1, 1)) * (modes @ Z.T) * root.reshape((1, -1)))
+
+
+# ImpedanceConfig.damping_design's values; ImpedanceLawSetup.damping_design is the index.
+# "paper": D_x through the upper body's joints only, the base damped by D_adm alone.
+# "whole_body": J^T D_x J over y = (r, q), its base rows added to tau_virt.
+# "block": its diagonal blocks J_r^T D_x J_r and J_q^T D_x J_q, without the coupling.
+DAMPING_DESIGNS = ("paper", "whole_body", "block")
+PAPER, WHOLE_BODY, BLOCK = 0, 1, 2
+
+
+@jitable
+def design_mask(n: int, nr: int, design: int) -> np.ndarray:
+    """Which entries of J^T D_x J (n x n over y) the damping design applies: the
+    upper-body block ("paper"), everything ("whole_body") or both diagonal blocks
+    ("block"), as ones and zeros."""
+    mask = np.zeros((n, n))
+    mask[nr:, nr:] = 1.0
+    if design == WHOLE_BODY:
+        mask[:nr, :] = 1.0
+        mask[:, :nr] = 1.0
+    elif design == BLOCK:
+        mask[:nr, :nr] = 1.0
+    return mask
+
+
+@jitable
+def damping_over_y(D_x: np.ndarray, J_task: np.ndarray, joint_damping: np.ndarray, nr: int,
+                   design: int) -> np.ndarray:
+    """The damping matrix over y = (r, q) of a damping design (DAMPING_DESIGNS' index):
+    the design's entries of J^T D_x J, plus diag(joint_damping) on q.
+
+    tau_damp = -D yd; its base rows go to the admittance's tau_virt, which adds its own
+    -D_adm rd_des. ``D_x`` holds floats (its derivatives multiply yd, zero at rest);
+    ``J_task`` and ``joint_damping`` may be AutoDiffXd.
+    """
+    n = J_task.shape[1]
+    full = np.ascontiguousarray(J_task.T) @ D_x @ J_task
+    return full * design_mask(n, nr, design) + np.diag(np.concatenate((np.zeros(nr), joint_damping)))

@@ -12,6 +12,7 @@ from wbimp_drake.common.validation import (
     require_positive,
     require_positive_vector,
 )
+from wbimp_drake.control.damping import DAMPING_DESIGNS
 from wbimp_drake.control.impedance_numerics import TASK_INERTIA_REGULARIZATION, CompensationScales
 from wbimp_drake.control.nullspace import SingularityAvoidance, TorsoTask
 from wbimp_drake.robot.model_error import ModelErrorConfig
@@ -112,6 +113,12 @@ class ImpedanceConfig:
             damping ratio ``damping_ratio`` for the task inertia of Mbar (eq. (20)),
             recomputed every step (Albu-Schaeffer et al. 2003; Table 3).
         damping_ratio: xi of the double diagonalization.
+        damping_design: where D_x acts (control/damping.py, docs/architecture.md
+            section 7): "paper" through the upper body's joints only (eq. (22)), the
+            base damped by D_adm alone; "whole_body" as J^T D_x J over (r, q), its
+            base rows added to tau_virt, so the TCP modes approach xi; "block" only
+            its diagonal blocks J_r^T D_x J_r and J_q^T D_x J_q. Beyond the paper;
+            needs double_diagonalization.
         joint_damping: one per upper-body coordinate (kg/s or Nms/rad): all of D_qq
             when constant, the null-space share otherwise.
         compensation: applies tau_comp = M_qr rdd + C_qr rd of eq. (17). Gravity g_q
@@ -138,6 +145,7 @@ class ImpedanceConfig:
     stiffness: list[float] = dataclasses.field(default_factory=lambda: [1.0])
     damping: str = "constant"
     damping_ratio: float = 0.7
+    damping_design: str = "paper"
     joint_damping: list[float] = dataclasses.field(default_factory=lambda: [1.0, 1.0])
     compensation: bool = True
     compensation_scales: CompensationScalesConfig = dataclasses.field(
@@ -167,6 +175,12 @@ class ImpedanceConfig:
                 f"impedance.damping must be one of {', '.join(DAMPING_MODES)}, got {self.damping!r}"
             )
         require_positive(self.damping_ratio, "impedance.damping_ratio")
+        if self.damping_design not in DAMPING_DESIGNS:
+            raise ConfigError(f"impedance.damping_design must be one of "
+                              f"{', '.join(DAMPING_DESIGNS)}, got {self.damping_design!r}")
+        if self.damping_design != "paper" and self.damping == "constant":
+            raise ConfigError(f"impedance.damping_design {self.damping_design!r} needs "
+                              "impedance.damping: double_diagonalization (it applies D_x)")
         require_positive_vector(self.joint_damping, "impedance.joint_damping", size=num_upper)
         self.compensation_scales.validate()
         self.nullspace.validate()
@@ -201,6 +215,7 @@ class ImpedanceLawSetup(NamedTuple):
     compensation_scales: CompensationScales
     torque_limits: np.ndarray
     limited: bool
+    damping_design: int = 0  # index of DAMPING_DESIGNS (control/damping.py)
 
     @classmethod
     def from_config(cls, model, config: "ImpedanceConfig") -> "ImpedanceLawSetup":
@@ -229,4 +244,5 @@ class ImpedanceLawSetup(NamedTuple):
                 float(scales.inertia), float(scales.coriolis), float(scales.gravity)),
             torque_limits=np.asarray(model.torque_limits, dtype=float),
             limited=bool(np.isfinite(model.torque_limits).any()),
+            damping_design=DAMPING_DESIGNS.index(config.damping_design),
         )

@@ -23,7 +23,7 @@ from wbimp_drake.common.scalars import (
     times_sparse,
 )
 from wbimp_drake.common.jit_cache import compiled_from
-from wbimp_drake.control.damping import modal_damping, singularity_damping
+from wbimp_drake.control.damping import PAPER, damping_over_y, modal_damping, singularity_damping
 from wbimp_drake.control.nullspace import NullspaceState, tasks_torque
 
 compiled_from(__file__)
@@ -322,9 +322,13 @@ def torque_kernel(robot: RobotAtState, y: np.ndarray, yd: np.ndarray, pose_des: 
     else:  # placeholders, not read: constant damping and no null-space tasks
         M_qq_inv = np.zeros((robot.M.shape[0] - nr, robot.M.shape[0] - nr))
         inner_values = task_inertia = np.zeros((J_task.shape[0], J_task.shape[0]))
-    D = damping_matrix(gains.joint_damping, J_task, inner_values, gains.stiffness_values,
-                       setup.damping_ratio, nr, setup.double_diagonalization)
-    tau[nr:] = tau[nr:] - D @ yd[nr:]
+    if setup.damping_design == PAPER:
+        D = damping_matrix(gains.joint_damping, J_task, inner_values, gains.stiffness_values,
+                           setup.damping_ratio, nr, setup.double_diagonalization)
+        tau[nr:] = tau[nr:] - D @ yd[nr:]
+    else:  # D_x over the whole body (control/damping.py): its base rows reach tau_virt
+        D_x = modal_damping(inner_values, gains.stiffness_values, setup.damping_ratio)
+        tau = tau - damping_over_y(D_x, J_task, gains.joint_damping, nr, setup.damping_design) @ yd
     if setup.has_nullspace_tasks:
         tau0 = tasks_torque(setup.nullspace_tasks, NullspaceState(y, yd, shortfall, gradient))
         tau = tau + project_nullspace(tau0, J_task, task_inertia, m_adm, M_qq_inv)
