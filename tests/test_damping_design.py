@@ -1,11 +1,13 @@
 """impedance.damping_design (control/damping.py): D_x over the whole body, against hand
-computations on the 3-DOF linear robot, its passivity on random postures of Justin,
-Linearize, the fast path and bad input.
+computations on the 3-DOF linear robot, its passivity on random postures of Justin and
+the dissipation of eq. (25), Linearize, the fast path and bad input.
 
 The 3-DOF robot (tests/linear3dof_analytic.py) has x = r + q1 + q2, so J = [1, 1, 1],
 Lambda = 1 / (1/m_adm + J_q M_qq^-1 J_q^T) = 1 / (1/m_adm + 1) and, for one axis,
 D_x = 2 xi sqrt(K Lambda).
 """
+
+import types
 
 import numpy as np
 import pytest
@@ -14,15 +16,17 @@ from cholesky_damping import cholesky_route_damping
 from impedance_at_state import LawAtState
 from linear3dof_analytic import J_Q, M_QQ
 from wbimp_drake import cli
+from wbimp_drake.analysis.energy import analyze_run
 from wbimp_drake.analysis.stability import closed_loop_poles
 from wbimp_drake.common.errors import ConfigError
-from wbimp_drake.control.damping import DAMPING_DESIGNS, damping_over_y
+from wbimp_drake.control.damping import DAMPING_DESIGNS, damping_over_y, modal_damping
 from wbimp_drake.control.impedance import WholeBodyImpedanceController
 from wbimp_drake.control.impedance_config import ImpedanceConfig, ImpedanceLawSetup
 from wbimp_drake.loop.closed_loop import build_closed_loop
 from wbimp_drake.loop.simulation import simulate
 from wbimp_drake.robot.model import RobotConfig, RobotPlants
 from wbimp_drake.scenario.loading import load_scenario, preset, shipped_scenario
+from wbimp_drake.scenario.schema import Scenario
 
 STATE = [0.1, 0.5, 0.4, 0.2, -0.1, 0.3]  # (r, q1, q2, rd, qd1, qd2) of the 3-DOF robot
 
@@ -80,8 +84,6 @@ def test_damping_over_y_against_the_cholesky_route():
     inner = J @ Mbar_inv @ J.T
     stiffness = rng.uniform(50.0, 1000.0, 6)
     joint = rng.uniform(1.0, 3.0, n - nr)
-    from wbimp_drake.control.damping import modal_damping
-
     D_x = modal_damping(inner, stiffness, 0.7)
     textbook = cholesky_route_damping(np.linalg.inv(inner), np.diag(stiffness), 0.7)
     np.testing.assert_allclose(D_x, textbook, rtol=1e-9, atol=1e-9)
@@ -100,8 +102,6 @@ def test_damping_over_y_against_the_cholesky_route():
 def total_damping(at_state, d_adm, design, flip=1.0):
     """yd^T D_total yd, the dissipation of eq. (25): the design's damping over y plus
     D_adm on the base. ``flip`` = -1 breaks the design (D_x with the wrong sign)."""
-    from wbimp_drake.control.damping import modal_damping
-
     _, (inner_values, _) = at_state.task_space()
     D_x = flip * modal_damping(inner_values, at_state.stiffness, at_state.setup.damping_ratio)
     D = damping_over_y(D_x, at_state.task_jacobian(), at_state.joint_damping, at_state.setup.nr,
@@ -219,3 +219,20 @@ def test_the_setup_carries_the_design():
     for index, design in enumerate(DAMPING_DESIGNS):
         assert ImpedanceLawSetup.from_config(model, linear_config(design)).damping_design == index
     assert ImpedanceLawSetup.from_config(model, ImpedanceConfig()).damping_design == 0
+
+
+@pytest.mark.parametrize("design", DAMPING_DESIGNS)
+def test_the_dissipation_of_eq_25_is_the_designs(design):
+    """analysis/energy.py's yd^T Dbar yd with the design's D over (rd_des, qd), by hand."""
+    scenario = Scenario()
+    scenario.admittance.mass, scenario.admittance.damping = [2.0], [4.0]
+    scenario.impedance = linear_config(design, stiffness=3.0, joint_damping=(0.5, 2.0))
+    posture = np.array(scenario.robot.posture) + [0.1, -0.05, 0.2]
+    yd = np.array([0.7, 0.4, -0.3])  # (rd_des, qd)
+    log = types.SimpleNamespace(time=np.array([0.0]), q=posture[None],
+                                v=np.r_[9.0, yd[1:]][None],  # the plant's rd is not used
+                                rd_des=yd[None, :1], tcp_des=np.zeros((1, 7)),
+                                push_force=np.zeros((1, 3)))
+    run = analyze_run(scenario, log)
+    expected = 4.0 * yd[0] ** 2 + yd @ hand_damping(design, 2.0, 3.0, (0.5, 2.0)) @ yd
+    np.testing.assert_allclose(run.dissipation, [expected], rtol=1e-12)

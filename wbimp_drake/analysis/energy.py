@@ -8,6 +8,7 @@ from pydrake.multibody.tree import JacobianWrtVariable
 
 from wbimp_drake.control import impedance_law as law
 from wbimp_drake.control import impedance_numerics as numerics
+from wbimp_drake.control.damping import PAPER, damping_over_y, modal_damping
 from wbimp_drake.control.impedance_config import ImpedanceLawSetup
 from wbimp_drake.robot.model import RobotPlants
 
@@ -45,7 +46,8 @@ class _Gains:
 
 
 def _potential_and_damping(robot, pose_des, gains, setup):
-    """(V_imp, D_qq) at one state (a RobotAtState) for the desired pose."""
+    """(V_imp, D) at one state (a RobotAtState) for the desired pose: D = D_qq over q,
+    or over y with impedance.damping_design other than "paper"."""
     J_task = numerics.task_jacobian(robot.R_WT, robot.J, setup.axes, setup.rotation)
     _, energy = numerics.spring(robot.p_WT, robot.quaternion, J_task, pose_des,
                                 gains.stiffness, setup.axes, setup.rotation)
@@ -54,6 +56,10 @@ def _potential_and_damping(robot, pose_des, gains, setup):
         M_qq_inv = numerics.upper_inverse(robot.M, setup.nr)
         inner_values, _ = numerics.task_space(J_task, gains.m_adm, M_qq_inv,
                                               numerics.TASK_INERTIA_REGULARIZATION)
+    if setup.damping_design != PAPER:  # over y = (r, q): D_x reaches the base too
+        D_x = modal_damping(inner_values, gains.stiffness, setup.damping_ratio)
+        return energy, damping_over_y(D_x, J_task, gains.joint_damping, setup.nr,
+                                      setup.damping_design)
     D_qq = numerics.damping_matrix(gains.joint_damping, J_task, inner_values, gains.stiffness,
                                    setup.damping_ratio, setup.nr, setup.double_diagonalization)
     return energy, D_qq
@@ -106,7 +112,9 @@ def analyze_run(scenario, log, robot_plants=None):
         # The platform rejects the push's base part (tau_ext_r is not measured,
         # Sect. 3.2), so only the upper body's share tau_ext_q = J_q^T F enters.
         external_power[k] = (J[:, nr:] @ v[nr:]) @ log.push_force[k]
-        dissipation[k] = gains.d_adm @ log.rd_des[k] ** 2 + qd @ D_qq @ qd
+        # (rd_des, qd), or its qd only for a D_qq over q.
+        damped = np.concatenate([log.rd_des[k], qd])[-len(D_qq):]
+        dissipation[k] = gains.d_adm @ log.rd_des[k] ** 2 + damped @ D_qq @ damped
     return RunAnalysis(
         time=log.time,
         tcp_position=tcp_position,
