@@ -24,6 +24,7 @@ import wbimp_drake.studies.reproduce.claims as claims
 import wbimp_drake.studies.reproduce.experiment_claims as run_claims
 from wbimp_drake.studies.reproduce.hardware_region import HardwareRegion
 from wbimp_drake.studies.reproduce.another_robot import AnotherRobot
+from wbimp_drake.studies.reproduce.damping_design import DampingDesignStudy
 from wbimp_drake.studies.reproduce.observers import ObserverStudy
 from wbimp_drake.studies.reproduce.passivity import Passivity
 from wbimp_drake.studies.reproduce.robustness import RobustnessStudy
@@ -159,7 +160,7 @@ class LagMaps:
 # The manifest's sections in the page's order; ``wbimp reproduce --sections`` names them
 # (or a group of SECTION_GROUPS).
 SECTIONS = ("fig4", "justin_maps", "experiments", "passivity", "lag_maps", "hardware_region",
-            "observers", "robustness", "sampled_margins", "another_robot")
+            "observers", "robustness", "sampled_margins", "another_robot", "damping_design")
 SECTION_GROUPS = {"paper": SECTIONS[:4], "beyond": SECTIONS[4:], "all": SECTIONS}
 
 
@@ -192,6 +193,7 @@ class Manifest:
     robustness: RobustnessStudy = RobustnessStudy()  # studies/reproduce/robustness.py
     sampled_margins: SampledMargins = SampledMargins()  # studies/reproduce/sampled_margins.py
     another_robot: AnotherRobot = AnotherRobot()  # studies/reproduce/another_robot.py
+    damping_design: DampingDesignStudy = DampingDesignStudy()  # studies/reproduce/damping_design.py
     # The named admittances marked on Justin's maps and linearized exactly there:
     # (label, scenario file whose admittance it is).
     admittances: tuple = (("Table 3", "justin.yaml"), ("E3", "justin_e3.yaml"))

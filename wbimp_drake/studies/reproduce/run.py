@@ -16,6 +16,7 @@ from wbimp_drake.studies.reproduce.deviations import deviations
 from wbimp_drake.studies.reproduce.experiment_choices import duration_entries, touch_entries
 from wbimp_drake.studies.reproduce.experiments import experiment_study
 from wbimp_drake.studies.reproduce.another_robot import another_robot_entries
+from wbimp_drake.studies.reproduce.damping_design import damping_design_entries
 from wbimp_drake.studies.reproduce.hardware_region import hardware_region_entries
 from wbimp_drake.studies.reproduce.manifest import MANIFEST
 from wbimp_drake.studies.reproduce.maps import MapCache, fig4_entries, justin_entries, lag_entries
@@ -112,6 +113,7 @@ def reproduction_tasks(manifest):
             Task("robustness", _robustness, needs=tuple(f"robustness {key}" for key in SWEEPS), cost=2.0)],
         "sampled_margins": [Task("sampled margins", sampled_margins_entries, cost=11.0)],
         "another_robot": [Task("another robot", another_robot_entries, cost=33.0)],
+        "damping_design": [Task("damping design", damping_design_entries, cost=30.0)],
     }
     return [task for section in ("maps", *manifest.sections) for task in tasks.get(section, [])]
 
@@ -128,7 +130,8 @@ def page_entries(manifest, results):
                     entries += results[_experiment_name(experiment, platform)][0]
     entries += results.get("passivity", [])
     entries += maps.get("lag", [])
-    for name in ("hardware region", "observers", "robustness", "sampled margins", "another robot"):
+    for name in ("hardware region", "observers", "robustness", "sampled margins", "another robot",
+                 "damping design"):
         entries += results.get(name, [])
     return entries
 
