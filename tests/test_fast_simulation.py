@@ -395,6 +395,7 @@ FAST_PATH_DECIDED = {
                  "platform", "polemap", "simulation", "tcp_motion", "push", "operator_hand",
                  "base_push", "momentum_observer"},
     "ImpedanceConfig": {"translation_axes", "rotation", "stiffness", "damping", "damping_ratio",
+                        "damping_design",
                         "joint_damping", "compensation", "compensation_scales", "nullspace",
                         "model_error"},
     "PlatformConfig": {"kind", "ideal", "lag", "type12", "observer"},

@@ -62,7 +62,9 @@ class _ImpedanceShell:
       V_imp = 1/2 x~_t^T K_t x~_t + 2 eps^T K_r eps (translation, plus the
       rotation error as the vector part eps of the quaternion of R_des^T R,
       whose stiffness is K_r for small angles);
-    - tau_damp = -(0; D_qq qd), eq. (14), constant or by double diagonalization;
+    - tau_damp = -(0; D_qq qd), eq. (14), constant or by double diagonalization
+      (beyond the paper, ``ImpedanceConfig.damping_design`` applies D_x over (r, q),
+      its base rows in tau_virt: control/damping.py);
     - null-space torques (torso impedance, manipulability gradient), projected
       with N^T = I - J^T Lambda J Mbar^-1, Mbar = diag(M_adm, M_qq) of eq. (20);
     - tau_comp = (0; M_qr rdd + C_qr rd + g_q), eq. (17), with rdd from the
