@@ -25,9 +25,17 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
+    from pathlib import Path
+
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
     from wbimp_drake.analysis.modes import Mode
     from wbimp_drake.analysis.polemap import PoleMap
     from wbimp_drake.scenario.schema import Scenario
+    from wbimp_drake.studies.reproduce.claims import Claim
+    from wbimp_drake.studies.reproduce.manifest import Manifest
+    from wbimp_drake.studies.reproduce.page import Entry
 
 SECTION = "Beyond the paper: the double diagonalization's D_x over the whole body"
 DESIGNS = ("paper", "whole_body")
@@ -119,7 +127,7 @@ def e1_run(scenario: Scenario, after: float) -> tuple[np.ndarray, np.ndarray, di
     return analysis.time, analysis.tcp_error, run_metrics(scenario, log, analysis)
 
 
-def damping_design_study(manifest, *, maps: bool = True, e1: bool = True,
+def damping_design_study(manifest: Manifest, *, maps: bool = True, e1: bool = True,
                          designs: tuple[str, ...] = DESIGNS) -> DampingDesignResult:
     """Each design's TCP modes, coarse pole map (``maps``) and E1 run (``e1``).
     ``designs``: impedance.damping_design values; the claims read "paper" and
@@ -146,13 +154,13 @@ def damping_design_study(manifest, *, maps: bool = True, e1: bool = True,
 # --- claims ------------------------------------------------------------------------
 
 
-def _claim(**fields):
+def _claim(**fields: float | str | bool | None) -> Claim:
     from wbimp_drake.studies.reproduce.claims import Claim
 
     return Claim(**fields)
 
 
-def whole_body_tcp_modes_at_design(result: DampingDesignResult):
+def whole_body_tcp_modes_at_design(result: DampingDesignResult) -> Claim:
     """With the whole-body design the least damped TCP mode has zeta within xi +/- tol."""
     from wbimp_drake.studies.reproduce.claims import IMPLEMENTATION
 
@@ -166,7 +174,7 @@ def whole_body_tcp_modes_at_design(result: DampingDesignResult):
         paper=result.xi, ours=mode.zeta, tolerance=result.tolerance)
 
 
-def paper_tcp_modes_below_design(result: DampingDesignResult):
+def paper_tcp_modes_below_design(result: DampingDesignResult) -> Claim:
     """Regression: with the paper's design the least damped TCP mode is far below xi."""
     from wbimp_drake.studies.reproduce.claims import REGRESSION
 
@@ -180,7 +188,7 @@ def paper_tcp_modes_below_design(result: DampingDesignResult):
         holds=mode.zeta < bound, kind=REGRESSION, ours=mode.zeta, bound=bound, sense="below")
 
 
-def whole_body_map_stable_with_compensation(result: DampingDesignResult):
+def whole_body_map_stable_with_compensation(result: DampingDesignResult) -> Claim:
     """With the whole-body design the compensation keeps the whole coarse map stable."""
     from wbimp_drake.studies.reproduce.claims import IMPLEMENTATION
 
@@ -196,7 +204,7 @@ def whole_body_map_stable_with_compensation(result: DampingDesignResult):
         sense="below", unit="1/s")
 
 
-def whole_body_e1_oscillation(result: DampingDesignResult):
+def whole_body_e1_oscillation(result: DampingDesignResult) -> Claim:
     """E1 with compensation: the TCP error after the trajectory (RMS) is smaller with
     the whole-body design than with the paper's."""
     from wbimp_drake.studies.reproduce.claims import IMPLEMENTATION
@@ -262,7 +270,7 @@ def caption(result: DampingDesignResult) -> str:
     return text
 
 
-def _plot(result: DampingDesignResult, path) -> None:
+def _plot(result: DampingDesignResult, path: Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -288,7 +296,7 @@ def _plot(result: DampingDesignResult, path) -> None:
     plt.close(figure)
 
 
-def _plot_poles(axis, result: DampingDesignResult) -> None:
+def _plot_poles(axis: Axes, result: DampingDesignResult) -> None:
     from wbimp_drake.analysis.modes import tcp_modes
 
     reach = 1.0
@@ -309,7 +317,7 @@ def _plot_poles(axis, result: DampingDesignResult) -> None:
     axis.legend(fontsize=8)
 
 
-def _plot_maps(figure, axes, result: DampingDesignResult) -> None:
+def _plot_maps(figure: Figure, axes: np.ndarray, result: DampingDesignResult) -> None:
     from matplotlib.colors import TwoSlopeNorm
 
     values = [found.polemap.max_real(True) for found in result.designs.values()]
@@ -328,7 +336,7 @@ def _plot_maps(figure, axes, result: DampingDesignResult) -> None:
     figure.colorbar(mesh, ax=list(axes), label="max Re s (1/s)")
 
 
-def damping_design_entries(manifest, out_dir):
+def damping_design_entries(manifest: Manifest, out_dir: Path) -> list[Entry]:
     """The section's figure and claims, one page entry."""
     from wbimp_drake.output.files import make_directory, write_atomically
     from wbimp_drake.studies.reproduce.page import Entry
