@@ -15,7 +15,7 @@ from wbimp_drake.studies.reproduce.manifest import MANIFEST, SECTION_GROUPS, par
 SECTIONS = ("fig4_entries", "justin_entries", "duration_entries", "touch_entries", "passivity_entries",
             "lag_entries",
             "hardware_region_entries", "observer_entries", "robustness_entries",
-            "sampled_margins_entries", "another_robot_entries")
+            "sampled_margins_entries", "another_robot_entries", "damping_design_entries")
 # Every experiment on every platform it runs on, as the stand-ins name them.
 EXPERIMENTS = [f"experiment {e.scenario} {p}" for p in MANIFEST.experiments.platforms
                for e in MANIFEST.experiments.experiments if e.runs_on(p)]
@@ -67,7 +67,7 @@ def test_reproduce_writes_the_claims_of_every_section_in_order(tmp_path, stand_i
         "fig4_entries", "justin_entries", "justin_entries", "duration_entries", "touch_entries",
         *experiments, "passivity_entries", "lag_entries",
         "hardware_region_entries", "robustness_entries", "sampled_margins_entries",
-        "another_robot_entries"]
+        "another_robot_entries", "damping_design_entries"]
     assert claims[0]["result"] == "fig4_entries caption"
     assert stand_ins["fig4_entries"][0].quick
     # Every experiment on every platform ran once; the robustness sweeps in their tasks.
@@ -87,7 +87,7 @@ def test_reproduce_writes_the_claims_of_every_section_in_order(tmp_path, stand_i
     posture = MANIFEST.justin_maps.run_postures[0]
     index = [e.scenario for e in MANIFEST.experiments.experiments].index(posture.scenario)
     assert stand_ins["justin_entries"][1][2] == {posture.name: [index, len(posture.platform)]}
-    groups = 5 + len(experiments) + 6
+    groups = 5 + len(experiments) + 7
     assert stand_ins["index"][1:] == (groups + 1, [("title", f"{groups + 1} entries")])
     last_line = capsys.readouterr().out.strip().splitlines()[-1]
     assert f"claims held in {groups - 1} of {groups} result groups" in last_line
