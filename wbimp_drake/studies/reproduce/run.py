@@ -113,7 +113,7 @@ def reproduction_tasks(manifest):
             Task("robustness", _robustness, needs=tuple(f"robustness {key}" for key in SWEEPS), cost=2.0)],
         "sampled_margins": [Task("sampled margins", sampled_margins_entries, cost=11.0)],
         "another_robot": [Task("another robot", another_robot_entries, cost=33.0)],
-        "damping_design": [Task("damping design", damping_design_entries, cost=30.0)],
+        "damping_design": [Task("damping design", damping_design_entries, cost=9.0)],
     }
     return [task for section in ("maps", *manifest.sections) for task in tasks.get(section, [])]
 
