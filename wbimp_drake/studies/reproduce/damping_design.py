@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
@@ -34,7 +34,6 @@ if TYPE_CHECKING:
     from wbimp_drake.analysis.polemap import PoleMap
     from wbimp_drake.scenario.schema import Scenario
     from wbimp_drake.studies.reproduce.claims import Claim
-    from wbimp_drake.studies.reproduce.manifest import Manifest
     from wbimp_drake.studies.reproduce.page import Entry
 
 SECTION = "Beyond the paper: the double diagonalization's D_x over the whole body"
@@ -53,6 +52,16 @@ class DampingDesignStudy:
     # The least damped TCP mode of the whole-body design lies within xi +/- this: the
     # design sets D_x for xi exactly; D_adm and the joint damping add to it.
     zeta_tolerance: float = 0.15
+
+
+class Reproduction(Protocol):
+    """What the section reads of the reproduction's Manifest (manifest.py imports this
+    module)."""
+
+    damping_design: DampingDesignStudy
+    quick: bool
+
+    def sized(self, scenario: Scenario) -> Scenario: ...
 
 
 @dataclasses.dataclass
@@ -127,7 +136,7 @@ def e1_run(scenario: Scenario, after: float) -> tuple[np.ndarray, np.ndarray, di
     return analysis.time, analysis.tcp_error, run_metrics(scenario, log, analysis)
 
 
-def damping_design_study(manifest: Manifest, *, maps: bool = True, e1: bool = True,
+def damping_design_study(manifest: Reproduction, *, maps: bool = True, e1: bool = True,
                          designs: tuple[str, ...] = DESIGNS) -> DampingDesignResult:
     """Each design's TCP modes, coarse pole map (``maps``) and E1 run (``e1``).
     ``designs``: impedance.damping_design values; the claims read "paper" and
@@ -336,7 +345,7 @@ def _plot_maps(figure: Figure, axes: np.ndarray, result: DampingDesignResult) ->
     figure.colorbar(mesh, ax=list(axes), label="max Re s (1/s)")
 
 
-def damping_design_entries(manifest: Manifest, out_dir: Path) -> list[Entry]:
+def damping_design_entries(manifest: Reproduction, out_dir: Path) -> list[Entry]:
     """The section's figure and claims, one page entry."""
     from wbimp_drake.output.files import make_directory, write_atomically
     from wbimp_drake.studies.reproduce.page import Entry
