@@ -7,6 +7,7 @@ Lambda = 1 / (1/m_adm + J_q M_qq^-1 J_q^T) = 1 / (1/m_adm + 1) and, for one axis
 D_x = 2 xi sqrt(K Lambda).
 """
 
+import copy
 import types
 
 import numpy as np
@@ -27,6 +28,8 @@ from wbimp_drake.loop.simulation import simulate
 from wbimp_drake.robot.model import RobotConfig, RobotPlants
 from wbimp_drake.scenario.loading import load_scenario, preset, shipped_scenario
 from wbimp_drake.scenario.schema import Scenario
+from wbimp_drake.studies.reproduce.observers import base_push_run, storage_balance
+from wbimp_drake.studies.reproduce.passivity import Passivity, balance_scenario
 
 STATE = [0.1, 0.5, 0.4, 0.2, -0.1, 0.3]  # (r, q1, q2, rd, qd1, qd2) of the 3-DOF robot
 
@@ -236,3 +239,18 @@ def test_the_dissipation_of_eq_25_is_the_designs(design):
     run = analyze_run(scenario, log)
     expected = 4.0 * yd[0] ** 2 + yd @ hand_damping(design, 2.0, 3.0, (0.5, 2.0)) @ yd
     np.testing.assert_allclose(run.dissipation, [expected], rtol=1e-12)
+
+
+def test_the_storage_balance_holds_with_whole_body_damping():
+    """Sect. 4.2's balance (25) along Justin pushed at the TCP (the passivity section's
+    run) with whole-body damping: to 1 % of the largest V (0.08 % measured). Counted
+    with the paper's dissipation instead, the base's share of yd^T D yd is missing."""
+    scenario = balance_scenario(Passivity(), 0.0, True)
+    scenario.impedance.damping_design = "whole_body"
+    run = base_push_run(scenario)
+    residual, peak = storage_balance(scenario, run)
+    assert np.abs(residual).max() < 0.01 * peak
+    paper = copy.deepcopy(scenario)
+    paper.impedance.damping_design = "paper"
+    wrong, _ = storage_balance(paper, run)
+    assert np.abs(wrong).max() > 0.05 * peak
