@@ -275,7 +275,10 @@ def caption(result: DampingDesignResult) -> str:
                  "(whole-body); during it the whole-body design lags more (largest error "
                  f"{1e3 * p['tcp_error_max']:.1f} against {1e3 * w['tcp_error_max']:.1f} mm): "
                  "it damps the TCP's velocity itself, and tcp_des carries no desired velocity "
-                 "to damp against.")
+                 f"to damp against. At the end (t = {paper.e1_time[-1]:.1f} s) the error is "
+                 f"{1e3 * paper.e1_error[-1]:.2f} mm (paper's) and {1e3 * whole.e1_error[-1]:.2f} "
+                 "mm (whole-body): it rings less but creeps back over the last fraction of a "
+                 "millimetre more slowly.")
     return text
 
 
@@ -297,6 +300,8 @@ def _plot(result: DampingDesignResult, path: Path) -> None:
         e1 = axes[-1]
         for label, found in result.designs.items():
             e1.plot(found.e1_time, 1e3 * found.e1_error, label=label)
+        # Linear below 1 mm, so the ringing after the trajectory shows beside its lag.
+        e1.set_yscale("symlog", linthresh=1.0)
         e1.set_xlabel("t (s)")
         e1.set_ylabel("TCP error (mm)")
         e1.set_title("E1, with compensation", fontsize=9)
