@@ -12,7 +12,8 @@ from wbimp_drake.studies.reproduce import run
 from wbimp_drake.studies.reproduce.claims import Claim
 from wbimp_drake.studies.reproduce.manifest import MANIFEST, SECTION_GROUPS, parse_sections
 
-SECTIONS = ("fig4_entries", "justin_entries", "duration_entries", "touch_entries", "passivity_entries",
+SECTIONS = ("fig4_entries", "justin_entries", "duration_entries", "touch_entries", "mutation_entries",
+            "passivity_entries",
             "lag_entries",
             "hardware_region_entries", "observer_entries", "robustness_entries",
             "sampled_margins_entries", "another_robot_entries")
@@ -23,7 +24,7 @@ EXPERIMENTS = [f"experiment {e.scenario} {p}" for p in MANIFEST.experiments.plat
 
 def _entry(section, holds=True, claims=True):
     return types.SimpleNamespace(
-        section=section, caption=f"{section} caption",
+        section=section, caption=f"{section} caption", table=[],
         claims=[Claim(name=f"{section}_claim", text="t", holds=holds, quote="Sect. 5")] if claims else [])
 
 
@@ -65,7 +66,7 @@ def test_reproduce_writes_the_claims_of_every_section_in_order(tmp_path, stand_i
     experiments = EXPERIMENTS
     assert [group["section"] for group in claims] == [
         "fig4_entries", "justin_entries", "justin_entries", "duration_entries", "touch_entries",
-        *experiments, "passivity_entries", "lag_entries",
+        *experiments, "mutation_entries", "passivity_entries", "lag_entries",
         "hardware_region_entries", "robustness_entries", "sampled_margins_entries",
         "another_robot_entries"]
     assert claims[0]["result"] == "fig4_entries caption"
@@ -87,7 +88,7 @@ def test_reproduce_writes_the_claims_of_every_section_in_order(tmp_path, stand_i
     posture = MANIFEST.justin_maps.run_postures[0]
     index = [e.scenario for e in MANIFEST.experiments.experiments].index(posture.scenario)
     assert stand_ins["justin_entries"][1][2] == {posture.name: [index, len(posture.platform)]}
-    groups = 5 + len(experiments) + 6
+    groups = 5 + len(experiments) + 7
     assert stand_ins["index"][1:] == (groups + 1, [("title", f"{groups + 1} entries")])
     last_line = capsys.readouterr().out.strip().splitlines()[-1]
     assert f"claims held in {groups - 1} of {groups} result groups" in last_line
@@ -118,7 +119,7 @@ def test_an_invalid_manifest_writes_nothing(tmp_path, stand_ins):
 def test_sections_run_alone_and_keep_the_page_order(tmp_path, stand_ins):
     claims = run.reproduce(tmp_path / "out", quick=True, workers=1, sections=("experiments", "robustness"))
     assert [group["section"] for group in claims] == [
-        "duration_entries", "touch_entries", *EXPERIMENTS, "robustness_entries"]
+        "duration_entries", "touch_entries", *EXPERIMENTS, "mutation_entries", "robustness_entries"]
     assert "fig4_entries" not in stand_ins and "observer_entries" not in stand_ins
     names = {task.name for task in run.reproduction_tasks(dataclasses.replace(MANIFEST, sections=("observers",)))}
     assert names == {"maps", "observer margins and base pushes", "observers"}

@@ -111,10 +111,27 @@ def _finite(value):
     return None if value is None or not np.isfinite(value) else float(value)
 
 
-def claim_groups(entries):
-    """claims.json: the section, result and claims (Claim.record) of every entry that checks any."""
+def failure_margin(claim: Claim) -> float | None:
+    """How far ``ours`` lies past the claim's check, as a share of its tolerance (positive
+    where it fails the check): two-sided, (|ours - paper| - tolerance) / tolerance;
+    one-sided, the distance past ``bound`` over |bound| (a ratio's or share's tolerance,
+    counted from zero). None without a number or a check, or with a bound of 0."""
+    if claim.ours is None or not np.isfinite(claim.ours):
+        return None
+    if claim.tolerance is not None:
+        return (abs(claim.ours - claim.paper) - claim.tolerance) / claim.tolerance if claim.tolerance else None
+    if claim.bound is None or claim.bound == 0:
+        return None
+    past = claim.ours - claim.bound if claim.sense in ("at most", "below") else claim.bound - claim.ours
+    return float(past / abs(claim.bound))
+
+
+def claim_groups(entries: list) -> list:
+    """claims.json: the section, result and claims (Claim.record) of every entry that
+    checks any, and the entry's table (Entry.table) where it has one."""
     return [
-        {"section": e.section, "result": e.caption, "claims": [c.record() for c in e.claims]}
+        {"section": e.section, "result": e.caption, "claims": [c.record() for c in e.claims],
+         **({"table": e.table} if e.table else {})}
         for e in entries
         if e.claims
     ]

@@ -8,7 +8,7 @@ numbers the claims read of each run are experiments.run_metrics'. Like every cla
 import numpy as np
 
 from wbimp_drake.loop.monitor import torque_limit_joint
-from wbimp_drake.studies.reproduce.claims import IMPLEMENTATION, Claim, _determined
+from wbimp_drake.studies.reproduce.claims import IMPLEMENTATION, Claim, ExperimentRuns, _determined
 
 # What the paper reports (Dietrich et al. 2016, Sect. 5) and the tolerances of its checks.
 # E3: "After releasing the end-effector again, the virtual equilibrium of the TCP is
@@ -33,6 +33,11 @@ E3_PAPER_LIMIT_JOINT = "torso2_joint"
 # oscillations". The paper gives no number; we require compensation to at least halve
 # each swing, and the TCP's error and the kinetic energy after the trajectory.
 E1_SWING_RATIO = 0.5
+# E1 (Fig. 8): on the torso pitch's torque "large oscillations can be observed" without
+# compensation; with it "only the inevitable peaks during the acceleration and
+# deceleration phase are noteworthy": after the trajectory, at most a quarter of the
+# oscillation without (large against not noteworthy, twice the halving above).
+E1_TORQUE_RATIO = 0.25
 # E2 (Fig. 9): "while the platform is still moving backwards (3 s < t < 8 s) from
 # about r_1 = 0.3 m, the TCP error is already very small with less than 1 cm".
 E2_WINDOW = (3.0, 8.0)  # s
@@ -65,64 +70,64 @@ def _run_stable(result, compensation, name, text, quote):
                  quote=quote)
 
 
-def e1_reaches_target(result):
+def e1_reaches_target(result: ExperimentRuns) -> Claim:
     return _run_stable(result, True, "e1_reaches_target",
                        "with compensation the TCP reaches its target (1 cm band)", "Sect. 5, E1, Fig. 6")
 
 
-def e1_stable_without_compensation(result):
+def e1_stable_without_compensation(result: ExperimentRuns) -> Claim:
     return _run_stable(result, False, "e1_stable_without_compensation",
                        "without compensation the loop still stays stable at Table 3's gains",
                        "Sect. 5, E1, Figs. 6-8")
 
 
-def _e1_ratio(result, name, key, what, quote):
+def _e1_ratio(result, name, key, what, quote, bound=E1_SWING_RATIO):
     on, off = result.runs[True], result.runs[False]
     ratio = _ratio(on, off, key)
     return Claim(
         name=name,
-        text=f"{what}: with compensation at most {E1_SWING_RATIO:g} of its value without",
-        holds=bool(_determined(on, off) and ratio <= E1_SWING_RATIO), quote=quote,
-        ours=ratio, bound=E1_SWING_RATIO, sense="at most", unit="ratio with/without",
+        text=f"{what}: with compensation at most {bound:g} of its value without",
+        holds=bool(_determined(on, off) and ratio <= bound), quote=quote,
+        ours=ratio, bound=bound, sense="at most", unit="ratio with/without",
     )
 
 
-def e1_torso_pitch_swing(result):
+def e1_torso_pitch_swing(result: ExperimentRuns) -> Claim:
     return _e1_ratio(result, "e1_torso_pitch_swing", "pitch_swing",
                      "Fig. 8, torso-pitch position (peak to peak)", "Sect. 5, E1, Fig. 8")
 
 
-def e1_torso_pitch_torque_oscillation(result):
+def e1_torso_pitch_torque_oscillation(result: ExperimentRuns) -> Claim:
     return _e1_ratio(result, "e1_torso_pitch_torque_oscillation", "pitch_torque_oscillation",
                      "Fig. 8, torso-pitch torque after the trajectory (RMS about its final value; "
-                     "during the trajectory the acceleration peaks are \"inevitable\")",
-                     "Sect. 5, E1, Fig. 8")
+                     "during the trajectory the acceleration peaks are \"inevitable\"; after it "
+                     "nothing is \"noteworthy\")", "Sect. 5, E1, Fig. 8", bound=E1_TORQUE_RATIO)
 
 
-def e1_tcp_oscillation(result):
+def e1_tcp_oscillation(result: ExperimentRuns) -> Claim:
     return _e1_ratio(result, "e1_tcp_oscillation", "after_rms",
                      "Fig. 6, the TCP's error after the trajectory (RMS: the oscillation, not the "
                      "tracking lag, which is the same in both runs)", "Sect. 5, E1, Fig. 6")
 
 
-def e1_kinetic_energy_oscillation(result):
+def e1_kinetic_energy_oscillation(result: ExperimentRuns) -> Claim:
     return _e1_ratio(result, "e1_kinetic_energy_oscillation", "after_kinetic_peak",
                      "Fig. 7, the kinetic energy of eq. (24) after the trajectory (peak)",
                      "Sect. 5, E1, Fig. 7")
 
 
-def e2_converges_after_release(result):
+def e2_converges_after_release(result: ExperimentRuns) -> Claim:
     return _run_stable(result, True, "e2_converges_after_release",
                        "with compensation the TCP error converges after the release", "Sect. 5, E2, Fig. 9")
 
 
-def e2_stable_without_compensation(result):
+def e2_stable_without_compensation(result: ExperimentRuns) -> Claim:
     return _run_stable(result, False, "e2_stable_without_compensation",
                        "without compensation E2 still settles at Table 3's gains",
                        "Sect. 5, E1 and E2 (Table 3's gains stable without compensation)")
 
 
-def e2_base_offset(result):
+def e2_base_offset(result: ExperimentRuns) -> Claim:
     on = result.runs[True]
     lo, _ = E2_WINDOW
     offset = on.metrics["window_base_offset"] if np.isfinite(on.metrics["window_error_max"]) else None
@@ -137,7 +142,7 @@ def e2_base_offset(result):
     )
 
 
-def e2_base_moves_back_while_error_small(result):
+def e2_base_moves_back_while_error_small(result: ExperimentRuns) -> Claim:
     on = result.runs[True]
     m = on.metrics
     lo, hi = E2_WINDOW
@@ -154,7 +159,7 @@ def e2_base_moves_back_while_error_small(result):
     )
 
 
-def e2_more_base_reversals_without_compensation(result):
+def e2_more_base_reversals_without_compensation(result: ExperimentRuns) -> Claim:
     on, off = result.runs[True], result.runs[False]
     return Claim(
         name="e2_more_base_reversals_without_compensation",
@@ -166,7 +171,7 @@ def e2_more_base_reversals_without_compensation(result):
     )
 
 
-def e2_error_oscillates_without_compensation(result):
+def e2_error_oscillates_without_compensation(result: ExperimentRuns) -> Claim:
     on, off = result.runs[True], result.runs[False]
     return Claim(
         name="e2_error_oscillates_without_compensation",
@@ -185,7 +190,7 @@ def e2_error_oscillates_without_compensation(result):
 SPEED_LIMIT_REACHED = 0.9
 
 
-def e2_velocity_limit(result):
+def e2_velocity_limit(result: ExperimentRuns) -> Claim:
     """Implementation check: the admittance's velocity limit (admittance.max_force), which
     the paper does not have, binds and holds."""
     limited = result.runs["limited"]
@@ -202,7 +207,7 @@ def e2_velocity_limit(result):
     )
 
 
-def e3_transient_duration(result):
+def e3_transient_duration(result: ExperimentRuns) -> Claim:
     on = result.runs[True]
     m = on.metrics
     duration = m["settle_fine"] if np.isfinite(m["settle_fine"]) else None
@@ -218,7 +223,7 @@ def e3_transient_duration(result):
     )
 
 
-def e3_back_fast_after_release(result):
+def e3_back_fast_after_release(result: ExperimentRuns) -> Claim:
     on = result.runs[True]
     settle = on.summary["settle_time"]
     after = None if settle is None else settle - on.metrics["release"]
@@ -231,7 +236,7 @@ def e3_back_fast_after_release(result):
     )
 
 
-def e3_unstable_without_compensation(result):
+def e3_unstable_without_compensation(result: ExperimentRuns) -> Claim:
     """Unstable: the run ends outside the band or stopped, and the linearization grows
     (whether a touch reaches a torque limit, and when, is e3_touch_limit_time's)."""
     off = result.runs[False]
@@ -248,7 +253,7 @@ def e3_unstable_without_compensation(result):
     )
 
 
-def e3_touch_limit_time(result):
+def e3_touch_limit_time(result: ExperimentRuns) -> Claim:
     touch = result.runs["touch"]
     at, because = touch.summary["diverged_at"], touch.summary["diverged_because"] or ""
     after = None if at is None or not np.isfinite(at) else at - touch.metrics["grip"]
@@ -266,7 +271,7 @@ def e3_touch_limit_time(result):
     )
 
 
-def e3_touch_below_limit_at_table3(result):
+def e3_touch_below_limit_at_table3(result: ExperimentRuns) -> Claim:
     """The same touch at Table 3's admittance (stable without compensation) stays below
     the torso-pitch limit: a limit the touch reaches at E3's comes from the instability."""
     run = result.runs["touch_table3"]
@@ -288,7 +293,7 @@ def e3_touch_below_limit_at_table3(result):
 BALANCE_GAIN = 0.001
 
 
-def turn_storage_balance(result):
+def turn_storage_balance(result: ExperimentRuns) -> Claim:
     """While the base turns (diagrams/justin_base_turn.yaml), the storage function (24)
     gains no energy beyond its balance (25) with compensation; the Coriolis and
     centrifugal coupling C_qr rd left uncompensated does work on the upper body."""

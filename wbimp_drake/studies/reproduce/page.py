@@ -32,6 +32,9 @@ class Entry:
     figures: list  # paths relative to the output directory
     claims: list  # of Claim; empty for a result that checks none
     recording: str = ""  # a Meshcat recording, relative to the output directory
+    # Rows of a table the page shows under the caption and claims.json holds beside the
+    # claims ({column: number or text}, the same columns in each row).
+    table: list = dataclasses.field(default_factory=list)
 
 
 def _number(value):
@@ -68,6 +71,16 @@ def reason(claim: Claim) -> str:
     return f"{ours}, needs {check(claim)}{unit}"
 
 
+def table_view(rows: list) -> dict:
+    """An Entry's table as the page shows it: its header and its cells as text."""
+    header = list(rows[0]) if rows else []
+    return {"header": header, "rows": [[_cell(row[key]) for key in header] for row in rows]}
+
+
+def _cell(value):
+    return "" if value is None else _number(value)
+
+
 def claim_row(claim: Claim) -> dict:
     """One row of a section's claims table."""
     return {"claim": claim, "paper": _number(claim.paper), "ours": _number(claim.ours),
@@ -90,7 +103,8 @@ def section_views(entries: list) -> list:
         claims = [claim for entry in group for claim in entry.claims]
         figures = [figure for entry in group for figure in entry.figures]
         sections.append({
-            "anchor": f"section-{number + 1}", "title": title, "entries": group,
+            "anchor": f"section-{number + 1}", "title": title,
+            "entries": [(entry, table_view(entry.table)) for entry in group],
             "rows": [claim_row(claim) for claim in claims], "fold": len(claims) > UNFOLDED_CLAIMS,
             "held": sum(claim.holds for claim in claims), "total": len(claims),
             "figures": paper_figures(claims), "thumbnail": figures[0] if figures else "",

@@ -14,6 +14,7 @@ from wbimp_drake.output.files import make_directory, output_directory, write_ato
 from wbimp_drake.studies.reproduce.claims import claim_groups
 from wbimp_drake.studies.reproduce.deviations import deviations
 from wbimp_drake.studies.reproduce.experiment_choices import duration_entries, touch_entries
+from wbimp_drake.studies.reproduce.experiment_mutations import MUTATIONS, mutation_entries
 from wbimp_drake.studies.reproduce.experiments import experiment_study
 from wbimp_drake.studies.reproduce.another_robot import another_robot_entries
 from wbimp_drake.studies.reproduce.hardware_region import hardware_region_entries
@@ -96,7 +97,8 @@ def reproduction_tasks(manifest):
         + ([Task("E1 durations", duration_entries, cost=4.0 * len(experiments.e1_durations))]
            if experiments.e1_durations else [])
         + ([Task("E3 touches", touch_entries, cost=6.0 * len(experiments.e3_touches))]
-           if experiments.e3_touches else []),
+           if experiments.e3_touches else [])
+        + [Task("mutations", mutation_entries, cost=3.0 * len(MUTATIONS))],
         "maps": [Task("maps", _map_studies, cost=58.0)] if maps else [],
         "justin_maps": [Task(
             "justin maps at run postures", _justin_maps_at_run_postures, cost=5.0 * len(postures),
@@ -126,6 +128,7 @@ def page_entries(manifest, results):
             for experiment in manifest.experiments.experiments:
                 if experiment.runs_on(platform):
                     entries += results[_experiment_name(experiment, platform)][0]
+        entries += results.get("mutations", [])
     entries += results.get("passivity", [])
     entries += maps.get("lag", [])
     for name in ("hardware region", "observers", "robustness", "sampled margins", "another robot"):
