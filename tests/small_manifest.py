@@ -23,7 +23,7 @@ SMALL = manifest_with(
     experiments={
         "experiments": tuple(e for e in MANIFEST.experiments.experiments
                              if e.scenario == "justin_e3.yaml"),
-        "platforms": ("ideal",), "e1_durations": (), "e3_touches": (),
+        "platforms": ("ideal",), "e1_durations": (), "e3_touches": (), "mutations": (),
     },
     lag_maps={"labels": ("lag_20_delay_0.2",)},
     hardware_region={"quick_bandwidths": (20.0,), "quick_delays": (0.0,)},

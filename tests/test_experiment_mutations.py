@@ -22,6 +22,7 @@ import copy
 import pytest
 
 from wbimp_drake.analysis.energy import analyze_run
+from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.analysis.run_summary import summarize
 from wbimp_drake.loop.simulation import simulate
 from wbimp_drake.scenario.overrides import apply_overrides
@@ -38,7 +39,7 @@ def table():
     return {result.mutation.label: result for result in mutations.mutation_results(MANIFEST)}
 
 
-@pytest.mark.parametrize("label", [m.label for m in mutations.MUTATIONS])
+@pytest.mark.parametrize("label", MANIFEST.experiments.mutations)
 def test_each_mutation_fails_its_claim_by_20_percent_of_its_tolerance(table, label):
     result = table[label]
     assert result.unmutated.holds, (result.unmutated.name, result.unmutated.ours)
@@ -85,8 +86,10 @@ def test_a_term_of_the_compensation_is_broken_only_where_there_is_compensation()
     assert halved.overrides(False) == ()
     assert gravity.overrides(False) == gravity.overrides(True) == (
         "impedance.compensation_scales.gravity=0",)
-    assert [m.name for m in mutations.MUTATIONS] == [
+    assert [m.name for m in mutations.chosen(MANIFEST.experiments.mutations)] == [
         "m_qr_dropped_caught", "m_qr_halved_caught", "c_qr_dropped_caught", "g_q_dropped_caught"]
+    with pytest.raises(ConfigError, match=r"^experiments.mutations: \['M_qr dropped'\] \(choose from M_qr rdd"):
+        mutations.chosen(("M_qr dropped",))
 
 
 def _run(scenario, *overrides):

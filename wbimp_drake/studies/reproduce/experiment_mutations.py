@@ -25,11 +25,12 @@ import dataclasses
 import typing
 from pathlib import Path
 
+import wbimp_drake.studies.reproduce.experiment_claims as experiment_claims
 from wbimp_drake.analysis.energy import analyze_run
 from wbimp_drake.analysis.run_summary import summarize
+from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.loop.simulation import simulate
 from wbimp_drake.scenario.overrides import apply_overrides
-from wbimp_drake.studies.reproduce import experiment_claims
 from wbimp_drake.studies.reproduce.claims import REGRESSION, Claim, ExperimentRuns, Run, failure_margin
 from wbimp_drake.studies.reproduce.experiments import _release, base_reversals, run_metrics
 from wbimp_drake.studies.reproduce.page import Entry
@@ -143,8 +144,19 @@ def _simulated(scenario: "Scenario") -> Run:
     return Run(summary, base_reversals(log, _release(scenario)), run_metrics(scenario, log, analysis))
 
 
-def mutation_results(manifest: "Manifest", mutations: tuple = MUTATIONS) -> list:
-    """[MutationResult] of each mutation; a run two mutations share is simulated once."""
+def chosen(labels: tuple) -> tuple:
+    """The Mutations of MUTATIONS with these labels, in their order; an unknown label is
+    a ConfigError."""
+    known = {mutation.label: mutation for mutation in MUTATIONS}
+    unknown = [label for label in labels if label not in known]
+    if unknown:
+        raise ConfigError(f"experiments.mutations: {unknown} (choose from {', '.join(known)})")
+    return tuple(known[label] for label in labels)
+
+
+def mutation_results(manifest: "Manifest") -> list:
+    """[MutationResult] of each of the manifest's mutations (experiments.mutations, labels
+    of MUTATIONS); a run two mutations share is simulated once."""
     done = {}
 
     def run(key, compensation, overrides):
@@ -161,7 +173,7 @@ def mutation_results(manifest: "Manifest", mutations: tuple = MUTATIONS) -> list
                 for compensation in ((True, False) if spec.without else (True,))}
         return mutation.claim(ExperimentRuns(scenario_file(spec.scenario), runs))
 
-    return [MutationResult(m, claim(m, False), claim(m, True)) for m in mutations]
+    return [MutationResult(m, claim(m, False), claim(m, True)) for m in chosen(manifest.experiments.mutations)]
 
 
 def _caption(results):

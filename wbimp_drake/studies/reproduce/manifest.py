@@ -138,6 +138,8 @@ class Experiments:
     # E3's touches studied (m) and the platform they run on (experiment_choices.py)
     e3_touches: tuple = (0.0025, 0.005, 0.01)
     e3_touch_platform: str = "hardware_like"
+    # The mutation table's broken terms, labels of experiment_mutations.MUTATIONS; none: no table
+    mutations: tuple = ("M_qr rdd dropped", "M_qr rdd halved", "C_qr rd dropped", "g_q dropped")
 
 
 @dataclasses.dataclass(frozen=True)

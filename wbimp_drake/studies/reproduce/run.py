@@ -14,7 +14,7 @@ from wbimp_drake.output.files import make_directory, output_directory, write_ato
 from wbimp_drake.studies.reproduce.claims import claim_groups
 from wbimp_drake.studies.reproduce.deviations import deviations
 from wbimp_drake.studies.reproduce.experiment_choices import duration_entries, touch_entries
-from wbimp_drake.studies.reproduce.experiment_mutations import MUTATIONS, mutation_entries
+from wbimp_drake.studies.reproduce.experiment_mutations import mutation_entries
 from wbimp_drake.studies.reproduce.experiments import experiment_study
 from wbimp_drake.studies.reproduce.another_robot import another_robot_entries
 from wbimp_drake.studies.reproduce.hardware_region import hardware_region_entries
@@ -98,7 +98,8 @@ def reproduction_tasks(manifest):
            if experiments.e1_durations else [])
         + ([Task("E3 touches", touch_entries, cost=6.0 * len(experiments.e3_touches))]
            if experiments.e3_touches else [])
-        + [Task("mutations", mutation_entries, cost=3.0 * len(MUTATIONS))],
+        + ([Task("mutations", mutation_entries, cost=3.0 * len(experiments.mutations))]
+           if experiments.mutations else []),
         "maps": [Task("maps", _map_studies, cost=58.0)] if maps else [],
         "justin_maps": [Task(
             "justin maps at run postures", _justin_maps_at_run_postures, cost=5.0 * len(postures),
