@@ -27,6 +27,8 @@ def test_a_complete_record_has_no_problem():
     ({"bound": 3.0}, "bound 3.0 and sense None do not go together"),
     ({"sense": "about", "bound": 1.0}, "bound 1.0 and sense 'about' do not go together"),
     ({"unit": None}, "unit None is not a string"),
+    ({"unit": ""}, "ours 1.9 has no unit"),
+    ({"ours": None}, "holds without the number it rests on (ours)"),
 ])
 def test_each_gap_or_lenient_check_is_named(change, problem):
     problems = record_problems({**GOOD, **change})
@@ -40,7 +42,7 @@ def test_a_missing_field_is_named():
 
 def test_a_held_bound_the_number_breaks_is_named():
     record = Claim(name="ratio", text="t", holds=True, quote="Sect. 5", ours=0.3, bound=0.5,
-                   sense="at most").record()
+                   sense="at most", unit="ratio").record()
     assert record_problems({**record, "ours": 0.6}) == ["ratio: holds with 0.6, not at most 0.5"]
 
 

@@ -81,6 +81,7 @@ METRICS = {
 def _run(stable, verdict=None, settle=None, reversals=0, diverged=None, **metrics):
     verdict = verdict or ("stable" if stable else "unstable")
     summary = {"stable": stable, "verdict": verdict, "settle_time": settle,
+               "growth_rate": -1.0 if stable else 0.5,
                "diverged_at": None if diverged is None else diverged[0],
                "diverged_because": None if diverged is None else diverged[1]}
     return claims.Run(summary, reversals, {**METRICS, **metrics})

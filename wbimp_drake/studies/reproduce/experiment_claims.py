@@ -62,12 +62,12 @@ RUN_VERDICT_CLAIMS = ("e1_reaches_target", "e1_stable_without_compensation",
 
 def _run_stable(result, compensation, name, text, quote):
     """The claim that the run with (or without) compensation is judged stable; its
-    text says the verdict and why."""
+    text says the verdict and why, ours is the fitted growth rate it rests on."""
     run = result.runs[compensation]
     because = run.summary.get("verdict_because")
     judged = f" (verdict: {run.summary['verdict']}{f', {because}' if because else ''})"
     return Claim(name=name, text=text + judged, holds=_determined(run) and run.summary["stable"],
-                 quote=quote)
+                 quote=quote, ours=run.summary.get("growth_rate"), unit="1/s, fitted growth rate")
 
 
 def e1_reaches_target(result: ExperimentRuns) -> Claim:

@@ -161,7 +161,7 @@ def tcp_modes_below_design(result):
         text=f"Table 3 with compensation: the slowest TCP pair ({_pole(slowest.pole)}) is damped "
              f"below the design's xi = {result.xi:g} (regression check)",
         holds=slowest.zeta < result.xi, kind="regression", ours=slowest.zeta,
-        bound=result.xi, sense="below")
+        bound=result.xi, sense="below", unit="damping ratio")
 
 
 def claims(result, study):
