@@ -262,10 +262,28 @@ def test_claim_groups_are_claims_json():
     entries = [
         Entry(section="S", caption="one run", figures=["a.png"], claims=[]),
         Entry(section="S", caption="both runs", figures=["b.png"], claims=[held, failed]),
+        Entry(section="S", caption="a table", figures=[], claims=[held], table=[{"ours": 1.0}]),
     ]
     assert claims.claim_groups(entries) == [{"section": "S", "result": "both runs", "claims": [
         {"name": "a", "text": "it holds", "holds": True, "kind": "regression", "quote": None,
          "paper": None, "ours": None, "tolerance": None, "bound": None, "sense": None, "unit": ""},
         {"name": "b", "text": "it fails", "holds": False, "kind": "paper", "quote": "Sect. 5, E3",
          "paper": 1.5, "ours": 2.0, "tolerance": 0.75, "bound": None, "sense": None, "unit": "s"},
-    ]}]
+    ]}, {"section": "S", "result": "a table", "claims": [claims.claim_groups([entries[1]])[0]["claims"][0]],
+         "table": [{"ours": 1.0}]}]
+
+
+@pytest.mark.parametrize("fields, margin", [
+    ({"paper": 1.5, "tolerance": 0.5, "ours": 2.25}, 0.5),  # 0.75 off, 0.25 past the tolerance
+    ({"paper": 1.5, "tolerance": 0.5, "ours": 1.4}, -0.8),  # inside: negative
+    ({"bound": 0.25, "sense": "at most", "ours": 0.54}, 1.16),
+    ({"bound": 2.0, "sense": "at least", "ours": 1.0}, 0.5),
+    ({"bound": -0.1, "sense": "below", "ours": 0.0}, 1.0),
+    ({"bound": 0.0, "sense": "above", "ours": -1.0}, None),  # no tolerance to count in
+    ({"bound": 0.25, "sense": "at most", "ours": None}, None),
+    ({}, None),
+])
+def test_the_failure_margin_counts_in_the_tolerance(fields, margin):
+    claim = claims.Claim(name="c", text="t", holds=False, quote="Sect. 5", **fields)
+    found = claims.failure_margin(claim)
+    assert found == margin if margin is None else found == pytest.approx(margin, rel=1e-12)

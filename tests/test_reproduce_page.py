@@ -97,3 +97,20 @@ def test_the_page_lists_the_studies_costliest_first():
     assert "Where the time went" in page
     assert page.index("<td>observers</td><td>40.0</td>") < page.index("<td>maps</td><td>3.2</td>")
     assert "Where the time went" not in render(_entries(), elapsed=1.0)
+
+
+def test_an_entrys_table_shows_under_its_caption():
+    rows = [{"mutation": "M_qr rdd halved", "claim": "e1_torso_pitch_torque_oscillation", "ours": 0.5377,
+             "bound": 0.25, "margin_percent": 115.1, "unmutated": 0.1383, "paper": None},
+            {"mutation": "C_qr rd dropped", "claim": "turn_storage_balance", "ours": 0.00668,
+             "bound": 0.001, "margin_percent": 568.1, "unmutated": 0.0, "paper": None}]
+    claim = Claim(name="m_qr_halved_caught", text="caught", holds=True, kind="regression", ours=115.1,
+                  bound=20.0, sense="at least", unit="% of the tolerance")
+    page = render([Entry(section="Mutations", caption="the table", figures=[], claims=[claim], table=rows)], 1.0)
+    table = page[page.index("the table</figcaption>"):page.index("<table class='claims'>\n<tr><th>claim")]
+    assert "<th>mutation</th><th>claim</th><th>ours</th><th>bound</th><th>margin_percent</th>" in table
+    assert "<td>M_qr rdd halved</td><td>e1_torso_pitch_torque_oscillation</td><td>0.538</td><td>0.25</td>" \
+           "<td>115</td><td>0.138</td><td></td>" in table
+    assert table.count("<tr>") == 3
+    # Without a table, none.
+    assert "<th>mutation</th>" not in render([Entry(section="S", caption="c", figures=[], claims=[claim])], 1.0)
