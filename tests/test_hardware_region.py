@@ -24,28 +24,30 @@ TABLE3, E3 = (label for label, _ in ADMITTANCES)
 
 def _evaluate(overrides, label="point"):
     point = region.RegionPoint(label, tuple(overrides))
-    e3 = scenario_file("justin_e3.yaml")
-    duration = region.touch_start(e3) + CRITERIA.limit_within + 0.2
+    e3 = scenario_file(MANIFEST.hardware_region.e3)  # E3's touch
+    duration = region.touch_start(e3) + CRITERIA.observe_within
     return region.evaluate_linearizable(
         point, scenario_file("justin.yaml"), e3, ADMITTANCES, CRITERIA, duration
     )
 
 
 @pytest.fixture(scope="module")
-def inside():
+def preset():
     """The hardware-like preset: a lag of 100 rad/s without delay."""
     return _evaluate(platform_overrides("hardware_like"), "hardware_like")
 
 
-def test_the_preset_is_inside_the_region(inside):
-    assert inside.checks == {"a": True, "b": True, "c": True} and inside.inside
-    real, damping = inside.poles[TABLE3, False]
+def test_the_preset_meets_a_and_c_but_the_touch_is_too_slow_for_b(preset):
+    assert preset.checks == {"a": True, "b": False, "c": True} and not preset.inside
+    real, damping = preset.poles[TABLE3, False]
     assert -0.5 < real < -0.1 and 0 < damping < 0.05  # stable, lightly damped (E1)
-    assert inside.poles[E3, False][0] > 0.3  # E3 without compensation grows
-    assert all(inside.poles[label, True][0] < -0.9 for label in (TABLE3, E3))
-    # Torso pitch reaches 230 Nm within the paper's 1.5 s (to the log's 5 ms), and first.
-    np.testing.assert_allclose(inside.limit_time, 1.5, atol=0.1)
-    assert inside.first_limit.startswith("torso2_joint first")
+    assert preset.poles[E3, False][0] > 0.3  # E3 without compensation grows
+    assert all(preset.poles[label, True][0] < -0.9 for label in (TABLE3, E3))
+    # The 1 cm touch grows to the torso-pitch limit 4.1 s after it (to the log's 5 ms),
+    # past the bound; torso1 reaches its limit first.
+    assert CRITERIA.limit_within < preset.limit_time < CRITERIA.observe_within
+    np.testing.assert_allclose(preset.limit_time, 4.115, atol=0.1)
+    assert preset.first_limit.startswith("torso1_joint first")
 
 
 def test_a_slow_lag_is_outside_because_e1_is_unstable_without_compensation():
@@ -74,22 +76,26 @@ def test_linear_checks_and_the_limit_bound():
 
 def _result(points, preset):
     lag = {(i, 0.0): point for i, point in enumerate(points)}
-    return region.RegionResult(lag, [], preset, CRITERIA, MANIFEST.hardware_region.expected_inside)
+    study = MANIFEST.hardware_region
+    return region.RegionResult(lag, [], preset, CRITERIA, study.expected_inside, study.expected_soonest)
 
 
-def test_the_claims_on_the_region(inside):
+def test_the_claims_on_the_region(preset):
     outside = region.RegionPoint("lag 20 rad/s", (), checks={"a": False, "b": False, "c": True})
-    found = dataclasses.replace(inside, label="lag 100 rad/s")
-    result = _result([outside, found], inside)
-    preset = region.hardware_like_preset_inside(result)
-    assert preset.holds and preset.kind == "calibration"
-    assert (preset.paper, preset.bound, preset.sense, preset.unit) == (1.5, 3.0, "at most", "s")
-    np.testing.assert_allclose(preset.ours, inside.limit_time, atol=1e-12)
+    soonest = dataclasses.replace(preset, label="lag 50 rad/s", limit_time=3.6)
+    result = _result([outside, soonest, dataclasses.replace(preset, label="lag 100 rad/s")], preset)
+    calibration = region.hardware_like_preset_inside(result)
+    assert not calibration.holds and calibration.kind == "calibration"
+    assert (calibration.paper, calibration.bound, calibration.sense, calibration.unit) == (1.5, 3.0, "at most", "s")
+    np.testing.assert_allclose(calibration.ours, preset.limit_time, atol=1e-12)
     assert region.hardware_region_regression(result).holds
-    # A point found inside that now falls outside, and a preset past the bound, fail.
-    moved = dataclasses.replace(found, checks={**found.checks, "b": False}, limit_time=3.2)
-    assert not region.hardware_region_regression(_result([outside, moved], moved)).holds
-    assert not region.hardware_like_preset_inside(_result([outside, moved], moved)).holds
+    # A point that moves inside, or another whose limit comes sooner, fails the
+    # regression; a preset within the bound holds the calibration.
+    moved = dataclasses.replace(soonest, checks={**soonest.checks, "b": True}, limit_time=2.5)
+    assert not region.hardware_region_regression(_result([outside, moved], preset)).holds
+    sooner = dataclasses.replace(preset, label="lag 100 rad/s", limit_time=3.2)
+    assert not region.hardware_region_regression(_result([outside, soonest, sooner], preset)).holds
+    assert region.hardware_like_preset_inside(_result([outside, moved], moved)).holds
 
 
 def test_platform_presets_and_bad_names():

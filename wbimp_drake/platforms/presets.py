@@ -1,9 +1,10 @@
 """Named platform models: a platform kind with its settings, as ``--set`` overrides.
 
-``hardware_like`` is the lag platform on which the paper's three observations of
-Rollin' Justin hold together (wbimp_drake/studies/reproduce/hardware_region.py): E1
-without compensation stable but lightly damped, E3 without compensation at the
-torso-pitch torque limit within about 1.5 s, everything stable with compensation.
+``hardware_like`` is the lag platform on which E1 without compensation is stable but
+lightly damped, everything is stable with compensation, and E3's 5 cm pull without
+compensation reaches the torso-pitch torque limit within about 1.5 s
+(wbimp_drake/studies/reproduce/hardware_region.py asks it of E3's 1 cm touch, which
+takes 4.1 s here: by that criterion the preset lies outside).
 From the command line it is::
 
     wbimp run diagrams/justin_e3.yaml --set platform.kind=lag \\

@@ -6,32 +6,38 @@ The paper's robot had a platform with phase delay (Sect. 5). On it,
 (a) E1 without compensation (Table 3's admittance) was stable but oscillated
     (Figs. 6-8): here the deciding poles' max real part is < 0 and the damping
     ratio of the deciding pole below ``light_damping``;
-(b) E3 without compensation reached the torso-pitch torque limit (230 Nm) within
-    1.5 s of the touch: here the first time ``|tau|`` of ``limit_joint`` reaches its
-    limit in robot.torque_limits is at most ``limit_within`` after the touch begins
-    (a one-sided bound, twice the paper's 1.5 s: the paper reads the time off a
-    sequence of photographs of a run the operator stopped);
+(b) E3 without compensation: "only slightly touching the end-effector immediately
+    destabilizes the system", the torso-pitch limit (230 Nm) reached within 1.5 s:
+    here after E3's touch (diagrams/justin_e3_touch.yaml, 1 cm; not E3's 5 cm pull,
+    which at Table 3's stable admittance loads the torso pitch to 78 % of its limit)
+    ``|tau|`` of ``limit_joint`` reaches its limit in robot.torque_limits at most
+    ``limit_within`` after the touch begins (twice the paper's 1.5 s, which it reads
+    off photographs of a run the operator stopped);
 (c) with compensation everything was stable: both admittances' deciding poles have
     max real part < 0.
 
 (a) and (c) are decided by the linearization at the nominal posture; (b) needs a
 simulation, run only where (a) and (c) hold and E3 without compensation is
-linearly unstable (its necessary condition). The type (1,2) platform is not
-linearizable: there (b) is simulated first, and (a) and (c) by simulation only
-where (b) holds (``run_summary``'s verdict). The map over the whole plane is the
-sweep file diagrams/sweep_justin_hardware_region.yaml (max real parts only);
-:func:`linear_conditions_from_sweep` reads it.
+linearly unstable (its necessary condition), for ``observe_within`` after the touch
+(past the bound: the page says how far outside a model lies). The type (1,2)
+platform is not linearizable: there (b) is simulated first, and (a) and (c) only
+where (b) holds (``run_summary``'s verdict). The map over the whole plane is
+diagrams/sweep_justin_hardware_region.yaml (max real parts, linear_conditions_from_sweep).
 """
 
 import copy
 import dataclasses
 import math
+import typing
 
 import numpy as np
 
 from wbimp_drake.analysis.stability import STABLE
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.scenario.overrides import apply_overrides
+
+if typing.TYPE_CHECKING:
+    import wbimp_drake.studies.reproduce.claims as claims
 
 TORSO_PITCH = "torso2_joint"
 
@@ -42,6 +48,7 @@ class RegionCriteria:
 
     light_damping: float = 0.1  # (a): damping ratio of E1's deciding pole below this
     limit_within: float = 3.0  # (b): s after the touch begins
+    observe_within: float = 6.0  # (b): s after the touch its run lasts
     paper_limit_time: float = 1.5  # s: "within only 1.5 s" (Sect. 5, E3)
     limit_joint: str = TORSO_PITCH
 
@@ -88,7 +95,7 @@ def linear_checks(poles, labels, criteria):
     return {"a": bool(a), "c": bool(c)}, poles[e3, False][0] > 0
 
 
-def limit_check(limit_time, criteria):
+def limit_check(limit_time: float, criteria: RegionCriteria) -> bool:
     """(b): the limit joint reaches its limit within ``limit_within`` of the touch."""
     return bool(limit_time <= criteria.limit_within)
 
@@ -241,24 +248,31 @@ class RegionResult:
     preset: object  # RegionPoint of the hardware-like preset
     criteria: RegionCriteria
     expected_inside: tuple  # labels found inside (a regression check)
+    expected_soonest: str = ""  # the label found closest_point (a regression check)
 
     def points(self):
         return list(self.lag.values()) + list(self.type12)
 
 
-def hardware_region_regression(result):
-    """Regression check: which platform models of the study satisfy (a)-(c) together."""
+def hardware_region_regression(result: "RegionResult") -> "claims.Claim":
+    """Regression check: which platform models of the study satisfy (a)-(c) together,
+    and on which, of those where (a) and (c) hold, the touch reaches the limit soonest."""
     from wbimp_drake.studies.reproduce.claims import REGRESSION, Claim
 
     points = result.points()
     inside = sorted(p.label for p in points if p.inside)
     evaluated = {p.label for p in points}
     expected = sorted(label for label in result.expected_inside if label in evaluated)
+    closest = closest_point(points)
+    soonest = closest.label if closest is not None else ""
+    expected_soonest = result.expected_soonest if result.expected_soonest in evaluated else ""
     return Claim(
         name="hardware_region_regression",
         text=f"Regression check: (a), (b) and (c) hold together on {len(inside)} of the "
-        f"{len(points)} platform models ({', '.join(inside) or 'none'}), as found",
-        holds=inside == expected, kind=REGRESSION, ours=float(len(inside)), unit="platform models",
+        f"{len(points)} platform models ({', '.join(inside) or 'none'}), and where (a) and (c) "
+        f"hold the touch reaches the limit soonest on {soonest or 'none'}, as found",
+        holds=inside == expected and soonest == expected_soonest, kind=REGRESSION,
+        ours=float(len(inside)), unit="platform models",
     )
 
 
@@ -272,9 +286,9 @@ def hardware_like_preset_inside(result):
     return Claim(
         name="hardware_like_preset_inside",
         text=f"On the hardware-like platform ({point.label}) E1 without compensation is "
-        "stable but lightly damped, everything is stable with compensation, and E3 without "
-        f"compensation reaches the torso-pitch limit within {criteria.limit_within:g} s of "
-        f"the touch (a one-sided bound, our choice; the paper: at {criteria.paper_limit_time:g} s)",
+        "stable but lightly damped, everything is stable with compensation, and E3's touch "
+        f"without compensation reaches the torso-pitch limit within {criteria.limit_within:g} s "
+        f"(a one-sided bound, our choice; the paper: at {criteria.paper_limit_time:g} s)",
         holds=point.inside, kind=CALIBRATION, quote="Sect. 5, E3, Fig. 11",
         paper=criteria.paper_limit_time, ours=ours, bound=criteria.limit_within, sense="at most",
         unit="s",
@@ -286,7 +300,7 @@ class HardwareRegion:
     """The study's grid, criteria and claims (a section of the reproduce manifest)."""
 
     e1: str = "justin_e1.yaml"
-    e3: str = "justin_e3.yaml"
+    e3: str = "justin_e3_touch.yaml"  # E3's admittance and (b)'s touch
     bandwidths: tuple = (10.0, 20.0, 50.0, 100.0, 300.0, 1000.0)  # rad/s
     delays: tuple = (0.0, 0.01, 0.02, 0.05)  # s
     type12_bandwidths: tuple = (100.0, 20.0)  # rad/s, of every wheel's loops
@@ -296,11 +310,10 @@ class HardwareRegion:
     preset: str = "hardware_like"  # of wbimp_drake.platforms.presets
     criteria: RegionCriteria = RegionCriteria()
     # What we found on the full grid (a regression check; a point the full grid does not
-    # have counts as found outside).
-    expected_inside: tuple = (
-        "lag 50 rad/s", "lag 100 rad/s", "lag 300 rad/s", "lag 300 rad/s, 0.01 s",
-        "lag 1000 rad/s", "lag 1000 rad/s, 0.01 s",
-    )
+    # have counts as found outside): with the touch, no model reaches the torso-pitch
+    # limit within limit_within where (a) and (c) hold; soonest on expected_soonest.
+    expected_inside: tuple = ()
+    expected_soonest: str = "lag 50 rad/s"
     claims: tuple = (hardware_region_regression, hardware_like_preset_inside)
 
     def grid(self, quick):
@@ -319,7 +332,7 @@ def region_study(manifest):
     criteria = study.criteria
     base = scenario_file(manifest.justin_maps.scenario)
     e1, e3 = scenario_file(study.e1), scenario_file(study.e3)
-    duration = touch_start(e3) + criteria.limit_within + 0.2  # s: just past the bound
+    duration = touch_start(e3) + criteria.observe_within
     admittances = manifest.admittance_configs()
 
     def linearizable(label, overrides):
@@ -332,7 +345,7 @@ def region_study(manifest):
         for b in type12_bandwidths
     ]
     preset = linearizable(f"{study.preset} preset", platform_overrides(study.preset))
-    return RegionResult(lag, type12, preset, criteria, study.expected_inside)
+    return RegionResult(lag, type12, preset, criteria, study.expected_inside, study.expected_soonest)
 
 
 def _describe_point(point, table3):
@@ -342,7 +355,7 @@ def _describe_point(point, table3):
         text += f": {table3} without compensation {real:+.3f} 1/s (damping ratio {damping:.3f})"
     if not math.isnan(point.limit_time):
         limit = f"{point.limit_time:.2f} s" if math.isfinite(point.limit_time) else "not reached"
-        text += f"; E3 without compensation, torso-pitch limit {limit} after the touch ({point.first_limit})"
+        text += f"; E3's touch without compensation, torso-pitch limit {limit} after it ({point.first_limit})"
     return text
 
 
@@ -351,8 +364,8 @@ def _caption(result, table3):
     inside = [p for p in result.points() if p.inside]
     text = (
         f"Lag platforms (bandwidth x delay, Pade): (a) {table3} without compensation stable with "
-        f"damping ratio < {criteria.light_damping:g}, (b) E3 without compensation at the "
-        f"torso-pitch limit within {criteria.limit_within:g} s of the touch (simulated where (a) "
+        f"damping ratio < {criteria.light_damping:g}, (b) E3's touch without compensation at the "
+        f"torso-pitch limit within {criteria.limit_within:g} s of it (simulated where (a) "
         "and (c) hold; paper: 1.5 s), (c) both admittances stable with compensation. Each cell: "
         f"the max real part of {table3} without compensation, and the time to the limit where "
         f"simulated. (a)-(c) hold on {len(inside)} of {len(result.points())} platform models. "
@@ -381,8 +394,5 @@ def hardware_region_entries(manifest, out_dir):
         result.lag, bandwidths, delays, tmp, table3=table3,
         title="Rollin' Justin: platform models on which the paper's observations (a)-(c) hold",
     ))
-    return [Entry(
-        section=SECTION, caption=_caption(result, table3),
-        figures=[str(target.relative_to(out_dir))],
-        claims=[claim(result) for claim in manifest.hardware_region.claims],
-    )]
+    return [Entry(section=SECTION, caption=_caption(result, table3), figures=[str(target.relative_to(out_dir))],
+                  claims=[claim(result) for claim in manifest.hardware_region.claims])]
