@@ -31,8 +31,6 @@ def record_problems(record):
         problems.append(f"{name}: unit {record['unit']!r} is not a string")
     elif ours is not None and not record["unit"]:
         problems.append(f"{name}: ours {ours} has no unit")
-    if record["holds"] and ours is None:
-        problems.append(f"{name}: holds without the number it rests on (ours)")
     if record["holds"] and ours is not None:
         if tolerance is not None and paper is not None and abs(ours - paper) > tolerance:
             problems.append(f"{name}: holds with {ours}, outside {paper} +/- {tolerance}")

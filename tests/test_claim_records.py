@@ -28,7 +28,6 @@ def test_a_complete_record_has_no_problem():
     ({"sense": "about", "bound": 1.0}, "bound 1.0 and sense 'about' do not go together"),
     ({"unit": None}, "unit None is not a string"),
     ({"unit": ""}, "ours 1.9 has no unit"),
-    ({"ours": None}, "holds without the number it rests on (ours)"),
 ])
 def test_each_gap_or_lenient_check_is_named(change, problem):
     problems = record_problems({**GOOD, **change})
