@@ -88,7 +88,7 @@ def test_reproduce_writes_the_claims_of_every_section_in_order(tmp_path, stand_i
     posture = MANIFEST.justin_maps.run_postures[0]
     index = [e.scenario for e in MANIFEST.experiments.experiments].index(posture.scenario)
     assert stand_ins["justin_entries"][1][2] == {posture.name: [index, len(posture.platform)]}
-    groups = 5 + len(experiments) + 7
+    groups = 5 + len(experiments) + 8
     assert stand_ins["index"][1:] == (groups + 1, [("title", f"{groups + 1} entries")])
     last_line = capsys.readouterr().out.strip().splitlines()[-1]
     assert f"claims held in {groups - 1} of {groups} result groups" in last_line
