@@ -19,6 +19,7 @@ from wbimp_drake.control.loop_parts import (
     controller_fast_unsupported,
 )
 from wbimp_drake.control.momentum_observer import add_momentum_observer, observers_fast_unsupported
+from wbimp_drake.environment.builder import EnvironmentSystems, add_environment
 from wbimp_drake.loop.equilibrium import settle_to_equilibrium
 from wbimp_drake.loop.state_layout import StateLayout
 from wbimp_drake.platforms.ports import BodyPorts, PlatformPorts
@@ -36,6 +37,7 @@ class ClosedLoopSystems:
         admittance_ports, controller_ports: the sections' named ports.
         robot: the RobotModel; robot_plants: the true robot's RobotPlants.
         momentum_observer: its estimate of tau_r^ext drives the admittance, or None.
+        environment: the surface the TCP presses on (EnvironmentSystems), or None.
         fast: whether the sections are their float-only variants.
     """
 
@@ -45,6 +47,7 @@ class ClosedLoopSystems:
     robot: RobotModel
     robot_plants: RobotPlants
     momentum_observer: typing.Optional[System] = None
+    environment: typing.Optional[EnvironmentSystems] = None
     fast: bool = False
 
     @property
@@ -123,6 +126,7 @@ def fast_unsupported(scenario, robot_plants: RobotPlants) -> typing.Optional[str
     simulates it, else the first section's reason why not."""
     return (controller_fast_unsupported(scenario.impedance, scenario.simulation.control_period)
             or observers_fast_unsupported(scenario.base_push, scenario.momentum_observer)
+            or ("environment (its contact is in the Drake loop only)" if scenario.environment.is_active() else None)
             or scenario.platform.fast_unsupported(robot_plants))
 
 
@@ -173,7 +177,8 @@ def add_closed_loop(builder: DiagramBuilder, *, scenario, control_period: float 
 
     body = add_platform_body(
         builder, config=scenario.platform, robot_plants=robot_plants, fast=fast,
-        pushed=scenario.push.is_active() or scenario.operator_hand.is_active(),
+        pushed=(scenario.push.is_active() or scenario.operator_hand.is_active()
+                or scenario.environment.is_active()),
         visualized=visualized, before_platform=add_references)
     admittance = sections["admittance"]
     controller = add_impedance_controller(
@@ -191,9 +196,13 @@ def add_closed_loop(builder: DiagramBuilder, *, scenario, control_period: float 
     momentum_observer = add_momentum_observer(
         builder, config=scenario.momentum_observer, robot_plants=robot_plants, state=body.state,
         tau=body.generalized_force, admittance=admittance.tau_ext)
+    environment = add_environment(
+        builder, config=scenario.environment, robot_plants=robot_plants, body=body,
+        r_des=admittance.outputs["r_des"], tau_virt=controller.tau_virt,
+        tau_ext=None if momentum_observer is not None else admittance.tau_ext)
     return ClosedLoopSystems(body=body, admittance_ports=admittance, controller_ports=controller,
                              robot=robot, robot_plants=robot_plants,
-                             momentum_observer=momentum_observer, fast=fast)
+                             momentum_observer=momentum_observer, environment=environment, fast=fast)
 
 
 def build_closed_loop(scenario) -> ClosedLoop:

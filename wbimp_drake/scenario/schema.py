@@ -21,6 +21,7 @@ from wbimp_drake.platforms.registry import PlatformConfig
 from wbimp_drake.control.operator_hand import OperatorHandConfig
 from wbimp_drake.control.momentum_observer import BasePushConfig, MomentumObserverConfig
 from wbimp_drake.control.tcp_commands import PushConfig, TcpMotionConfig
+from wbimp_drake.environment.config import EnvironmentConfig
 from wbimp_drake.robot.model import RobotConfig
 from wbimp_drake.loop.simulation import SimulationConfig, same_fields, validate_simulator
 from wbimp_drake.platforms.type12.config import Type12Config
@@ -135,6 +136,8 @@ class Scenario:
         What moves or pushes the TCP in a run.
     base_push, momentum_observer : BasePushConfig, MomentumObserverConfig
         A push on the base, and the observer that estimates it for the admittance.
+    environment : EnvironmentConfig
+        A surface the TCP presses on; absent, free space.
 
     Examples
     --------
@@ -168,6 +171,7 @@ class Scenario:
     base_push: BasePushConfig = dataclasses.field(default_factory=BasePushConfig)
     momentum_observer: MomentumObserverConfig = dataclasses.field(
         default_factory=MomentumObserverConfig)
+    environment: EnvironmentConfig = dataclasses.field(default_factory=EnvironmentConfig)
 
     def validate(self) -> "Scenario":
         """Checks what can be checked without the robot model (the builder does the rest)."""
@@ -190,6 +194,18 @@ class Scenario:
             raise ConfigError(
                 f"base_push.force is {list(self.base_push.force)} while the TCP is pushed: "
                 "a scenario pushes the base or the TCP, not both")
+        self.environment.validate()
+        if self.environment.is_active() and (self.push.is_active() or self.operator_hand.is_active()
+                                             or self.base_push.is_active()):
+            raise ConfigError(
+                f"environment.surface.stiffness is {self.environment.surface.stiffness} while a push "
+                "acts: a scenario presses on a surface or is pushed, not both")
+        if (self.environment.is_active() and self.momentum_observer.is_active()
+                and self.environment.rest_state != "none"):
+            raise ConfigError(
+                f"environment.rest_state is {self.environment.rest_state!r} while the momentum "
+                "observer feeds the admittance (it estimates the contact force too): set "
+                "environment.rest_state to 'none'")
         if self.study not in STUDIES:
             raise ConfigError(f"study must be one of {', '.join(STUDIES)}, got {self.study!r}")
         if self.study != "whole_body":
@@ -272,6 +288,18 @@ class PlatformScenario:
     base_trajectory: BaseTrajectoryConfig = dataclasses.field(default_factory=BaseTrajectoryConfig)
 
     def validate(self) -> "PlatformScenario":
+        self.environment.validate()
+        if self.environment.is_active() and (self.push.is_active() or self.operator_hand.is_active()
+                                             or self.base_push.is_active()):
+            raise ConfigError(
+                f"environment.surface.stiffness is {self.environment.surface.stiffness} while a push "
+                "acts: a scenario presses on a surface or is pushed, not both")
+        if (self.environment.is_active() and self.momentum_observer.is_active()
+                and self.environment.rest_state != "none"):
+            raise ConfigError(
+                f"environment.rest_state is {self.environment.rest_state!r} while the momentum "
+                "observer feeds the admittance (it estimates the contact force too): set "
+                "environment.rest_state to 'none'")
         if self.study not in STUDIES:
             raise ConfigError(f"study must be one of {', '.join(STUDIES)}, got {self.study!r}")
         if self.study != "platform":

@@ -1,0 +1,109 @@
+"""The scenario's ``environment:`` section: a surface the TCP presses on, and how the
+base comes to rest while it presses (docs/contact.md)."""
+
+import dataclasses
+
+import numpy as np
+
+from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.common.validation import (
+    require_finite_vector,
+    require_nonnegative,
+    require_nonnegative_vector,
+)
+
+# How the admittance comes to rest while the TCP presses along a base direction
+# (docs/contact.md, "The rest state"):
+# "none": the paper's admittance as it is (no rest state when the press has a base
+#   component; a table top, pressed along gravity, has one);
+# "reaction": the contact force's base rows J_r^T F_c are fed to the admittance's
+#   tau_ext, as the momentum observer does for forces on the base;
+# "base_spring": a posture spring K_b (r_des - r_0) in the admittance;
+# "projection": the pressing direction's base component is taken out of tau_virt.
+REST_STATES = ("none", "reaction", "base_spring", "projection")
+
+
+@dataclasses.dataclass
+class SurfaceConfig:
+    """A flat surface (a wall's pane, a table top) as a spring-damper along its normal.
+
+    The TCP penetrates by delta = n . (p_WT - point) where n is ``normal`` (unit
+    length after validation, pointing into the surface: the pressing direction);
+    in contact (delta > 0) it feels F = -n max(0, k delta + d delta').
+
+    Attributes:
+        point: a point of the surface in the world frame (m).
+        normal: the pressing direction, into the surface (world frame, any length > 0).
+        stiffness: k (N/m); 0 for no surface.
+        damping: d (N s/m).
+    """
+
+    point: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    normal: list[float] = dataclasses.field(default_factory=lambda: [1.0, 0.0, 0.0])
+    stiffness: float = 0.0
+    damping: float = 0.0
+
+    def validate(self, field: str = "environment.surface") -> None:
+        require_finite_vector(self.point, f"{field}.point", size=3)
+        normal = require_finite_vector(self.normal, f"{field}.normal", size=3)
+        if not np.linalg.norm(normal) > 0:
+            raise ConfigError(f"{field}.normal must be a non-zero vector, got {list(self.normal)}")
+        require_nonnegative(self.stiffness, f"{field}.stiffness")
+        require_nonnegative(self.damping, f"{field}.damping")
+
+    def unit_normal(self) -> np.ndarray:
+        normal = np.asarray(self.normal, dtype=float)
+        return normal / np.linalg.norm(normal)
+
+    def penetration(self, p_WT: np.ndarray) -> float:
+        """delta = n . (p_WT - point) (m): > 0 in contact."""
+        return float(self.unit_normal() @ (np.asarray(p_WT, dtype=float) - np.asarray(self.point, dtype=float)))
+
+
+@dataclasses.dataclass
+class EnvironmentConfig:
+    """``environment``: what the TCP touches; absent (stiffness 0), free space.
+
+    Attributes:
+        surface: SurfaceConfig.
+        rest_state: one of REST_STATES.
+        base_stiffness: diagonal of K_b for ``rest_state: base_spring`` (N/m, Nm/rad),
+            one entry per base coordinate.
+    """
+
+    surface: SurfaceConfig = dataclasses.field(default_factory=SurfaceConfig)
+    rest_state: str = "reaction"
+    base_stiffness: list[float] = dataclasses.field(default_factory=list)
+
+    def is_active(self) -> bool:
+        return self.surface.stiffness > 0
+
+    def validate(self) -> None:
+        self.surface.validate()
+        if self.rest_state not in REST_STATES:
+            raise ConfigError(
+                f"environment.rest_state must be one of {', '.join(REST_STATES)}, "
+                f"got {self.rest_state!r}")
+        stiffness = require_nonnegative_vector(self.base_stiffness, "environment.base_stiffness")
+        if self.rest_state == "base_spring" and not (stiffness.size and np.all(stiffness > 0)):
+            raise ConfigError(
+                "environment.base_stiffness must have entries > 0 for rest_state "
+                f"base_spring, got {list(self.base_stiffness)}")
+
+    def check_robot(self, *, p_base: np.ndarray, p_tcp_des: np.ndarray, num_base: int) -> None:
+        """Checks the surface against the robot at its start: the base on the free
+        side, the desired TCP behind the surface (so that the TCP presses on it)."""
+        surface = self.surface
+        if surface.penetration(p_base) >= 0:
+            raise ConfigError(
+                f"environment.surface.point {list(surface.point)} puts the surface behind the "
+                f"robot: its base is {surface.penetration(p_base):.3g} m inside it along the normal "
+                f"{list(surface.normal)}")
+        if surface.penetration(p_tcp_des) <= 0:
+            raise ConfigError(
+                f"environment.surface.point {list(surface.point)} is out of the wiper's reach: the "
+                f"desired TCP is {-surface.penetration(p_tcp_des):.3g} m in front of the surface")
+        if self.rest_state == "base_spring" and len(self.base_stiffness) != num_base:
+            raise ConfigError(
+                f"environment.base_stiffness must have one entry per base coordinate "
+                f"({num_base}), got {list(self.base_stiffness)}")
