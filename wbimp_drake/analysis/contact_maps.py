@@ -1,0 +1,147 @@
+"""Stability in contact: the largest real part over (environment stiffness, m_adm) and
+(environment stiffness, d_adm), continuous and sampled (docs/contact.md).
+
+Each stiffness of the surface has its own rest state (the TCP presses deeper into a
+softer surface), so each gets its own AdmittanceSweep: a fresh loop at its rest
+state, its pole filter, and the affine models in the admittance parameters that the
+free-space maps use (analysis/polemap.py, analysis/sampled.py).
+"""
+
+import copy
+import dataclasses
+
+import numpy as np
+
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+
+from wbimp_drake.analysis.decay import Decay, fit_decay
+from wbimp_drake.analysis.polemap import AdmittanceSweep
+from wbimp_drake.analysis.resolution import deciding, guarded, max_real_and_uncertainty
+from wbimp_drake.analysis.sampled import SampledSweep
+from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.loop.closed_loop import add_closed_loop, build_closed_loop
+
+
+@dataclasses.dataclass
+class ContactMaps:
+    """max real parts (1/s; ln|z| / T where sampled), NaN where unresolved.
+
+    ``maps[(axis, compensation, sampled)]`` is an array (stiffness, axis values) for
+    axis "m_adm" (at the scenario's d_adm) or "d_adm" (at its m_adm).
+    """
+
+    stiffness: np.ndarray
+    m_adm: np.ndarray
+    d_adm: np.ndarray
+    period: float
+    maps: dict[tuple[str, bool, bool], np.ndarray]
+
+    def tolerated_stiffness(self, axis: str, compensation: bool, sampled: bool) -> np.ndarray:
+        """Per value of ``axis``: the largest stiffness of the grid up to which every
+        stiffness is stable (NaN where the softest already is not)."""
+        stable = self.maps[(axis, compensation, sampled)] < 0
+        result = np.full(stable.shape[1], np.nan)
+        for j in range(stable.shape[1]):
+            failing = np.flatnonzero(~stable[:, j])
+            last = stable.shape[0] - 1 if failing.size == 0 else failing[0] - 1
+            if last >= 0:
+                result[j] = self.stiffness[last]
+        return result
+
+
+def with_stiffness(scenario, stiffness: float):
+    """A copy of ``scenario`` whose surface has stiffness ``stiffness`` (N/m)."""
+    changed = copy.deepcopy(scenario)
+    changed.environment.surface.stiffness = float(stiffness)
+    return changed.validate()
+
+
+def _continuous_rows(sweep: AdmittanceSweep, m_values, d_values, compensation):
+    """(over m at the scenario's d, over d at the scenario's m), each NaN where unresolved."""
+    admittance = sweep.scenario.admittance
+    m_0, d_0 = float(admittance.mass[0]), float(admittance.damping[0])
+    decides = deciding(sweep.scenario.polemap.marginal_tolerance)
+    d_range = (min(d_values.min(), d_0), max(d_values.max(), d_0))
+    over_m = np.stack([b0 + d_0 * b1 for b0, b1 in sweep.row_models(m_values, compensation, None, d_range)])
+    ((b0, b1),) = sweep.row_models([m_0], compensation, None, d_range)
+    over_d = b0[None] + d_values[:, None, None] * b1[None]
+    tolerance = sweep.scenario.polemap.marginal_tolerance
+    return tuple(guarded(*max_real_and_uncertainty(stack, decides), tolerance)[0] for stack in (over_m, over_d))
+
+
+def compute_contact_maps(scenario, stiffness, m_values, d_values, *, period: float = 0.0) -> ContactMaps:
+    """The ContactMaps of ``scenario`` (a surface in contact at rest) over the grids;
+    with ``period`` > 0 (s) also the controller sampled at that period."""
+    if not scenario.environment.is_active():
+        raise ConfigError("environment.surface.stiffness must be > 0 for a contact map, got 0")
+    stiffness, m_values, d_values = (np.asarray(x, dtype=float) for x in (stiffness, m_values, d_values))
+    admittance = scenario.admittance
+    m_0, d_0 = float(admittance.mass[0]), float(admittance.damping[0])
+    maps = {}
+    for k, value in enumerate(stiffness):
+        sweep = AdmittanceSweep(with_stiffness(scenario, value))
+        sampled = SampledSweep(sweep, period) if period > 0 else None
+        for compensation in (True, False):
+            over_m, over_d = _continuous_rows(sweep, m_values, d_values, compensation)
+            rows = {("m_adm", compensation, False): over_m, ("d_adm", compensation, False): over_d}
+            if sampled is not None:
+                rows[("m_adm", compensation, True)] = sampled.rates(m_values, [d_0], compensation)[:, 0]
+                rows[("d_adm", compensation, True)] = sampled.rates([m_0], d_values, compensation)[0]
+            for key, row in rows.items():
+                maps.setdefault(key, np.empty((stiffness.size, row.size)))[k] = row
+    return ContactMaps(stiffness=stiffness, m_adm=m_values, d_adm=d_values, period=period, maps=maps)
+
+
+@dataclasses.dataclass
+class ContactRun:
+    """A run from the contact's rest state, its TCP speed's fitted Decay, and the
+    rate that the linearization predicts (1/s)."""
+
+    time: np.ndarray
+    speed: np.ndarray
+    decay: Decay
+    predicted: float
+
+
+def contact_run(scenario, *, period: float = 0.0, kick: float = 0.01, duration: float = 10.0,
+                window: float = 0.5) -> ContactRun:
+    """Simulates ``scenario``'s loop (the controller sampled at ``period`` s, or
+    continuous) from its contact rest state with every velocity kicked by ``kick``
+    (m/s, rad/s), and fits the growth or decay of the velocities' norm."""
+    reference = build_closed_loop(scenario)
+    rest = reference.create_context()
+    state = rest.get_continuous_state_vector().CopyToVector()
+    sweep = AdmittanceSweep(scenario)
+    admittance = scenario.admittance
+    compensation = scenario.impedance.compensation
+    if period > 0:
+        predicted = SampledSweep(sweep, period).rate_at(admittance.mass[0], admittance.damping[0], compensation)
+    else:
+        reduced = sweep.pole_filter.reduce(sweep.linearize_at(admittance.mass[0], admittance.damping[0],
+                                                              compensation))
+        predicted = float(np.linalg.eigvals(reduced).real.max())
+    builder = DiagramBuilder()
+    systems = add_closed_loop(builder, scenario=scenario, control_period=period)
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    layout = reference.state_layout(rest)
+    state[layout.v] += kick
+    context.SetContinuousState(state)
+    for hold in systems.holds:
+        hold_context = hold.GetMyMutableContextFromRoot(context)
+        hold.SetVectorState(hold_context, hold.get_input_port().Eval(hold_context))
+    plant = systems.plant
+    plant_context = plant.GetMyContextFromRoot(context)
+    times, speeds = [], []
+    simulator.Initialize()
+    for t in np.arange(0.0, duration + 1e-9, 0.005):
+        simulator.AdvanceTo(t)
+        times.append(t)
+        speeds.append(float(np.linalg.norm(plant.GetVelocities(plant_context))))
+        if not np.isfinite(speeds[-1]) or speeds[-1] > 1e3:
+            break
+    time, speed = np.array(times), np.array(speeds)
+    return ContactRun(time=time, speed=speed, decay=fit_decay(time, speed, 0.0, window=window),
+                      predicted=predicted)
