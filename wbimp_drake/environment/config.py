@@ -92,13 +92,16 @@ class EnvironmentConfig:
 
     def check_robot(self, *, p_base: np.ndarray, p_tcp_des: np.ndarray, num_base: int) -> None:
         """Checks the surface against the robot at its start: the base on the free
-        side, the desired TCP behind the surface (so that the TCP presses on it)."""
+        side (along the floor), the desired TCP behind the surface (so that the TCP
+        presses on it)."""
         surface = self.surface
-        if surface.penetration(p_base) >= 0:
+        # Along the floor only: a table top (pressed along gravity) is above the base.
+        horizontal = surface.unit_normal() * np.array([1.0, 1.0, 0.0])
+        behind = horizontal @ (np.asarray(p_base, dtype=float) - np.asarray(surface.point, dtype=float))
+        if np.linalg.norm(horizontal) > 1e-9 and behind >= 0:
             raise ConfigError(
                 f"environment.surface.point {list(surface.point)} puts the surface behind the "
-                f"robot: its base is {surface.penetration(p_base):.3g} m inside it along the normal "
-                f"{list(surface.normal)}")
+                f"robot: its base is {behind:.3g} m past it along the normal {list(surface.normal)}")
         if surface.penetration(p_tcp_des) <= 0:
             raise ConfigError(
                 f"environment.surface.point {list(surface.point)} is out of the wiper's reach: the "
