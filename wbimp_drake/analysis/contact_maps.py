@@ -104,11 +104,17 @@ class ContactRun:
     predicted: float
 
 
-def contact_run(scenario, *, period: float = 0.0, kick: float = 0.01, duration: float = 10.0,
-                window: float = 0.5) -> ContactRun:
+def contact_run(scenario, *, period: float = 0.0, kick: float = 1e-7, duration: float = 10.0,
+                window: float = 0.5, log_period: float = 0.005, accuracy: float = 1e-9) -> ContactRun:
     """Simulates ``scenario``'s loop (the controller sampled at ``period`` s, or
     continuous) from its contact rest state with every velocity kicked by ``kick``
-    (m/s, rad/s), and fits the growth or decay of the velocities' norm."""
+    (m/s, rad/s), and fits the growth or decay of the velocities' norm.
+
+    The kick stays small beside the rest penetration so that the contact holds
+    (the surface never pulls: a lost contact bounds a growth the linearization
+    predicts); a growing run stops at 1e4 times its kick, still in contact. The
+    integrator's ``accuracy`` is relative to the state, whose positions are ~1 m:
+    it must sit well below the kick, or the run follows the integrator's error."""
     reference = build_closed_loop(scenario)
     rest = reference.create_context()
     state = rest.get_continuous_state_vector().CopyToVector()
@@ -125,6 +131,7 @@ def contact_run(scenario, *, period: float = 0.0, kick: float = 0.01, duration: 
     systems = add_closed_loop(builder, scenario=scenario, control_period=period)
     diagram = builder.Build()
     simulator = Simulator(diagram)
+    simulator.get_mutable_integrator().set_target_accuracy(accuracy)
     context = simulator.get_mutable_context()
     layout = reference.state_layout(rest)
     state[layout.v] += kick
@@ -136,11 +143,11 @@ def contact_run(scenario, *, period: float = 0.0, kick: float = 0.01, duration: 
     plant_context = plant.GetMyContextFromRoot(context)
     times, speeds = [], []
     simulator.Initialize()
-    for t in np.arange(0.0, duration + 1e-9, 0.005):
+    for t in np.arange(0.0, duration + 1e-9, log_period):
         simulator.AdvanceTo(t)
         times.append(t)
         speeds.append(float(np.linalg.norm(plant.GetVelocities(plant_context))))
-        if not np.isfinite(speeds[-1]) or speeds[-1] > 1e3:
+        if not speeds[-1] < 1e4 * kick:
             break
     time, speed = np.array(times), np.array(speeds)
     return ContactRun(time=time, speed=speed, decay=fit_decay(time, speed, 0.0, window=window),

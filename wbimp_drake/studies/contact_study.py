@@ -1,0 +1,124 @@
+"""The rest state in contact, compared across environment.rest_state (docs/contact.md):
+which candidate has one, where the base stands, how stable the loop is there, and,
+where there is none, how fast the base drifts."""
+
+import copy
+import dataclasses
+import typing
+
+import numpy as np
+
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+
+from wbimp_drake.analysis.stability import closed_loop_poles
+from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.environment.config import REST_STATES
+from wbimp_drake.loop.closed_loop import add_closed_loop, build_closed_loop
+
+
+@dataclasses.dataclass
+class RestStateRow:
+    """One candidate's numbers.
+
+    Attributes:
+        rest_state: the candidate (REST_STATES).
+        at_rest: whether the loop has a rest state in contact.
+        force: the contact force's magnitude (N): at rest, or at the end of the drift run.
+        base_offset: |r - r_0| at rest (m, rad), NaN without a rest state.
+        max_real: {compensation: the deciding poles' largest real part (1/s)}, empty
+            without a rest state.
+        structural: the number of structural zero modes at rest.
+        drift: the base speed |rd| at the end of the drift run (m/s, rad/s), NaN at rest.
+        predicted_drift: |D_adm^-1 tau_virt| at the run's end, the speed the admittance
+            settles to when the impedance's base force alone drives it; NaN at rest.
+    """
+
+    rest_state: str
+    at_rest: bool
+    force: float
+    base_offset: float = np.nan
+    max_real: dict[bool, float] = dataclasses.field(default_factory=dict)
+    structural: int = 0
+    drift: float = np.nan
+    predicted_drift: float = np.nan
+
+
+def with_rest_state(scenario, rest_state: str, compensation: typing.Optional[bool] = None):
+    """A validated copy of ``scenario`` with ``rest_state`` (and ``compensation``)."""
+    changed = copy.deepcopy(scenario)
+    changed.environment.rest_state = rest_state
+    if compensation is not None:
+        changed.impedance.compensation = compensation
+    return changed.validate()
+
+
+def _at_rest(scenario, rest_state: str) -> RestStateRow:
+    max_real, row = {}, None
+    for compensation in (True, False):
+        loop = build_closed_loop(with_rest_state(scenario, rest_state, compensation))
+        context = loop.create_context()
+        report = closed_loop_poles(loop, context)
+        max_real[compensation] = float(report.max_real)
+        if row is None:
+            contact = loop.systems.environment.contact
+            force = contact.GetOutputPort("force_W").Eval(contact.GetMyContextFromRoot(context))
+            nr = loop.robot.num_base
+            r = loop.plant.GetPositions(loop.plant.GetMyContextFromRoot(context))[:nr]
+            row = RestStateRow(rest_state=rest_state, at_rest=True, force=float(np.linalg.norm(force)),
+                               base_offset=float(np.linalg.norm(r - loop.robot.posture[:nr])),
+                               structural=int(report.structural.size))
+    row.max_real = max_real
+    return row
+
+
+def drift_run(scenario, duration: float) -> RestStateRow:
+    """Runs the continuous loop from the posture for ``duration`` (s) and reads the
+    base speed at the end beside D_adm^-1 tau_virt (RestStateRow.predicted_drift)."""
+    builder = DiagramBuilder()
+    systems = add_closed_loop(builder, scenario=scenario)
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    plant_context = systems.plant.GetMyMutableContextFromRoot(context)
+    systems.plant.SetPositions(plant_context, systems.robot.posture)
+    simulator.AdvanceTo(duration)
+    contact = systems.environment.contact
+    contact_context = contact.GetMyContextFromRoot(context)
+    force = contact.GetOutputPort("force_W").Eval(contact_context)
+    tau_virt = systems.controller_ports.tau_virt
+    tau_r = tau_virt.Eval(tau_virt.get_system().GetMyContextFromRoot(context))
+    nr = systems.robot.num_base
+    speed = systems.plant.GetVelocities(plant_context)[:nr]
+    damping = np.asarray(scenario.admittance.damping, dtype=float)
+    return RestStateRow(rest_state=scenario.environment.rest_state, at_rest=False,
+                        force=float(np.linalg.norm(force)), drift=float(np.linalg.norm(speed)),
+                        predicted_drift=float(np.linalg.norm(tau_r / damping)))
+
+
+def compare_rest_states(scenario, *, drift_time: float = 3.0,
+                        rest_states: tuple[str, ...] = REST_STATES) -> list[RestStateRow]:
+    """One RestStateRow per candidate of ``scenario``'s surface (its other settings kept)."""
+    rows = []
+    for rest_state in rest_states:
+        try:
+            rows.append(_at_rest(scenario, rest_state))
+        except ConfigError as error:
+            if "no rest state" not in str(error):
+                raise
+            rows.append(drift_run(with_rest_state(scenario, rest_state), drift_time))
+    return rows
+
+
+def rest_state_table(rows: list[RestStateRow]) -> str:
+    """The rows as a Markdown table."""
+    lines = ["| rest_state | rest state | force (N) | base offset | max real, comp. on / off (1/s) "
+             "| structural zeros | base drift (measured / F/d_adm) |",
+             "|---|---|---|---|---|---|---|"]
+    for row in rows:
+        poles = " / ".join(f"{row.max_real[c]:.3g}" for c in (True, False)) if row.max_real else "-"
+        drift = "-" if row.at_rest else f"{row.drift:.3g} / {row.predicted_drift:.3g}"
+        offset = f"{row.base_offset:.3g}" if row.at_rest else "-"
+        lines.append(f"| {row.rest_state} | {'yes' if row.at_rest else 'no'} | {row.force:.3g} | {offset} "
+                     f"| {poles} | {row.structural if row.at_rest else '-'} | {drift} |")
+    return "\n".join(lines)
