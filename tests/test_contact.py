@@ -10,6 +10,7 @@ from pydrake.systems.primitives import Linearize
 from linear3dof_contact import contact_diagram_matrix
 from wbimp_drake import RobotConfig, RobotPlants, Scenario, build_closed_loop
 from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.environment.builder import base_pressing_direction
 from wbimp_drake.environment.config import SurfaceConfig
 from wbimp_drake.environment.contact import SurfaceContact, surface_force
 
@@ -99,3 +100,10 @@ def test_paper_admittance_has_no_rest_state_against_a_wall():
     loop = build_closed_loop(wall_scenario("none"))
     with pytest.raises(ConfigError, match="no rest state"):
         loop.create_context()
+
+
+def test_pressing_direction_in_base_coordinates():
+    """n_r = J_b^T n: the 3-DOF base moves along x only."""
+    plants = RobotPlants(RobotConfig())
+    np.testing.assert_allclose(base_pressing_direction(plants, np.array([0.6, 0.8, 0.0])), [0.6], atol=1e-12)
+    np.testing.assert_allclose(base_pressing_direction(plants, np.array([0.0, 0.0, -1.0])), [0.0], atol=1e-12)

@@ -32,6 +32,7 @@ class RestStateRow:
         drift: the base speed |rd| at the end of the drift run (m/s, rad/s), NaN at rest.
         predicted_drift: |D_adm^-1 tau_virt| at the run's end, the speed the admittance
             settles to when the impedance's base force alone drives it; NaN at rest.
+        refused: why the candidate does not apply here (one line), else "".
     """
 
     rest_state: str
@@ -42,6 +43,7 @@ class RestStateRow:
     structural: int = 0
     drift: float = np.nan
     predicted_drift: float = np.nan
+    refused: str = ""
 
 
 def with_rest_state(scenario, rest_state: str, compensation: typing.Optional[bool] = None):
@@ -104,18 +106,23 @@ def compare_rest_states(scenario, *, drift_time: float = 3.0,
         try:
             rows.append(_at_rest(scenario, rest_state))
         except ConfigError as error:
-            if "no rest state" not in str(error):
-                raise
-            rows.append(drift_run(with_rest_state(scenario, rest_state), drift_time))
+            if "no rest state" in str(error):
+                rows.append(drift_run(with_rest_state(scenario, rest_state), drift_time))
+            else:
+                rows.append(RestStateRow(rest_state=rest_state, at_rest=False, force=np.nan,
+                                         refused=str(error)))
     return rows
 
 
 def rest_state_table(rows: list[RestStateRow]) -> str:
     """The rows as a Markdown table."""
     lines = ["| rest_state | rest state | force (N) | base offset | max real, comp. on / off (1/s) "
-             "| structural zeros | base drift (measured / F/d_adm) |",
+             "| structural zeros | base drift, measured / tau_virt/d_adm |",
              "|---|---|---|---|---|---|---|"]
     for row in rows:
+        if row.refused:
+            lines.append(f"| {row.rest_state} | does not apply: {row.refused} | | | | | |")
+            continue
         poles = " / ".join(f"{row.max_real[c]:.3g}" for c in (True, False)) if row.max_real else "-"
         drift = "-" if row.at_rest else f"{row.drift:.3g} / {row.predicted_drift:.3g}"
         offset = f"{row.base_offset:.3g}" if row.at_rest else "-"
