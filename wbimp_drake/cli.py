@@ -26,6 +26,9 @@ def _add_polemap_arguments(parser):
                         "simulation.control_period (zero-order hold)")
     parser.add_argument("--computation-delay", action="store_true",
                         help="with --sampled: the controller's output applied one period late")
+    parser.add_argument("--environment-stiffness", metavar="LO:HI:N",
+                        help="map in contact over the surface's stiffness (N/m, geometric) against "
+                        "the m_adm and d_adm grids (needs an environment: section)")
 
 
 # The default of --max-points is wbimp_drake.analysis.polemap.MAX_GRID_POINTS, which
@@ -141,6 +144,8 @@ def run_polemap(args: argparse.Namespace) -> int:
     from wbimp_drake.scenario.command_line import map_scenario, map_title
 
     out = output_directory(args.out)
+    if args.environment_stiffness is not None:
+        return run_contact_maps(args, out)
     check_replaceable(out, POLEMAP_FILES, "wbimp polemap")
     scenario = map_scenario(args)
     check_grid_size(scenario, args.max_points)
@@ -149,6 +154,28 @@ def run_polemap(args: argparse.Namespace) -> int:
         save_polemap(polemap, tmp, title=map_title(scenario))
     print(f"wrote {out / 'polemap.npz'} and {out / 'polemap.png'}")
     for line in polemap_summary(polemap):
+        print(line)
+    return 0
+
+
+def run_contact_maps(args: argparse.Namespace, out) -> int:
+    """``wbimp polemap --environment-stiffness``: the contact maps (analysis/contact_maps.py)."""
+    from wbimp_drake.analysis.contact_maps import compute_contact_maps, save_contact_maps
+    from wbimp_drake.output.files import atomic_directory, check_replaceable
+    from wbimp_drake.scenario.command_line import map_scenario
+    from wbimp_drake.scenario.schema import parse_grid
+
+    files = ("contact_maps.npz", "contact_maps.png")
+    check_replaceable(out, files, "wbimp polemap")
+    scenario = map_scenario(args)
+    stiffness = parse_grid(args.environment_stiffness, "--environment-stiffness", log=True)
+    period = scenario.simulation.control_period if scenario.polemap.sampled else 0.0
+    maps = compute_contact_maps(scenario, stiffness.values(), scenario.polemap.m_adm.values(),
+                                scenario.polemap.d_adm.values(), period=period)
+    with atomic_directory(out, files, "wbimp polemap") as tmp:
+        save_contact_maps(maps, tmp, title=f"In contact: {scenario.description}")
+    print(f"wrote {out / files[0]} and {out / files[1]}")
+    for line in maps.summary():
         print(line)
     return 0
 

@@ -21,6 +21,7 @@ from wbimp_drake.analysis.resolution import deciding, guarded, max_real_and_unce
 from wbimp_drake.analysis.sampled import SampledSweep
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.loop.closed_loop import add_closed_loop, build_closed_loop
+from wbimp_drake.output.files import make_directory, write_atomically
 
 
 @dataclasses.dataclass
@@ -48,6 +49,45 @@ class ContactMaps:
             if last >= 0:
                 result[j] = self.stiffness[last]
         return result
+
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The maps as named arrays (for an npz): max_real_<axis>_<comp|nocomp>[_sampled]."""
+        arrays = {"stiffness": self.stiffness, "m_adm": self.m_adm, "d_adm": self.d_adm,
+                  "period": np.array(self.period)}
+        for (axis, compensation, sampled), values in self.maps.items():
+            name = f"max_real_{axis}_{'comp' if compensation else 'nocomp'}{'_sampled' if sampled else ''}"
+            arrays[name] = values
+        return arrays
+
+    def summary(self) -> list[str]:
+        """Lines saying, per map, the share of unstable points and the stiffness each
+        end of the admittance axis tolerates."""
+        lines = []
+        for (axis, compensation, sampled), values in self.maps.items():
+            tolerated = self.tolerated_stiffness(axis, compensation, sampled)
+            axis_values = self.m_adm if axis == "m_adm" else self.d_adm
+            ends = ", ".join(f"{axis} {axis_values[j]:g}: {tolerated[j]:g} N/m" for j in (0, -1))
+            lines.append(f"{axis}, {'with' if compensation else 'without'} compensation, "
+                         f"{'sampled at %g s' % self.period if sampled else 'continuous'}: unstable "
+                         f"{100 * np.mean(values > 0):.1f} %; stiffness tolerated at {ends}")
+        return lines
+
+
+def save_contact_maps(maps: ContactMaps, out_dir, *, title: str = "") -> tuple:
+    """Writes ``contact_maps.npz`` and ``contact_maps.png`` into out_dir, each all or nothing."""
+    from wbimp_drake.output.contact_plots import plot_contact_maps
+
+    out_dir = make_directory(out_dir)
+
+    def write_npz(tmp):
+        with open(tmp, "wb") as stream:
+            np.savez(stream, **maps.arrays())
+
+    write_atomically(out_dir / "contact_maps.npz", write_npz)
+    write_atomically(out_dir / "contact_maps.png", lambda tmp: plot_contact_maps(
+        maps.stiffness, {"m_adm": maps.m_adm, "d_adm": maps.d_adm}, maps.maps, tmp, title=title))
+    return out_dir / "contact_maps.npz", out_dir / "contact_maps.png"
 
 
 def with_stiffness(scenario, stiffness: float):
