@@ -7,7 +7,8 @@ import pytest
 
 from linear3dof_contact import contact_diagram_matrix
 from wbimp_drake import Scenario
-from wbimp_drake.analysis.contact_maps import compute_contact_maps, contact_run
+from wbimp_drake.analysis.contact_maps import ContactMaps, compute_contact_maps, contact_run, save_contact_maps
+from wbimp_drake.output.contact_plots import plot_contact_maps
 from wbimp_drake.environment.config import SurfaceConfig
 
 D_ENV = 1.0
@@ -67,3 +68,19 @@ def test_continuous_runs_match_the_map(stiffness, m_adm, compensation):
     run = contact_run(wall(stiffness, m_adm, compensation=compensation), duration=5.0)
     assert run.decay.growth_rate == pytest.approx(run.predicted, abs=0.1 + 0.2 * abs(run.predicted))
     assert np.sign(run.decay.growth_rate) == np.sign(run.predicted)
+
+
+def test_the_maps_are_written_and_summarized(tmp_path):
+    values = np.array([[-1.0, 2.0], [-0.5, -0.1], [3.0, -2.0]])  # 3 stiffnesses x 2 values
+    maps = ContactMaps(stiffness=np.array([1.0, 10.0, 100.0]), m_adm=np.array([0.1, 1.0]),
+                       d_adm=np.array([0.1, 1.0]), period=1e-3,
+                       maps={(axis, c, s): values for axis in ("m_adm", "d_adm")
+                             for c in (False, True) for s in (False, True)})
+    np.testing.assert_array_equal(maps.tolerated_stiffness("m_adm", True, False), [10.0, np.nan])
+    npz, png = save_contact_maps(maps, tmp_path / "maps")
+    with np.load(npz) as saved:
+        np.testing.assert_array_equal(saved["max_real_d_adm_nocomp_sampled"], values)
+    assert png.stat().st_size > 10_000
+    plot_contact_maps(maps.stiffness, {"m_adm": maps.m_adm, "d_adm": maps.d_adm}, maps.maps,
+                      str(tmp_path / "again.png"), title="t")
+    assert "unstable 33.3 %; stiffness tolerated at m_adm 0.1: 10 N/m, m_adm 1: nan N/m" in maps.summary()[0]

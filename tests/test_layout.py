@@ -53,6 +53,7 @@ TEST_MODULE_OF = {
     "analysis/delay_crossings.py": "test_margins.py",
     # The environment's wiring, tested with the loops it builds.
     "environment/builder.py": "test_contact.py",
+    "output/contact_plots.py": "test_contact_maps.py",
 }
 
 # Mapped modules whose test drives them through the command line.

@@ -69,11 +69,14 @@ class EnvironmentConfig:
         rest_state: one of REST_STATES.
         base_stiffness: diagonal of K_b for ``rest_state: base_spring`` (N/m, Nm/rad),
             one entry per base coordinate.
+        force_band: [lo, hi] (N): a run's summary says the share of its time with the
+            contact force inside; empty for none.
     """
 
     surface: SurfaceConfig = dataclasses.field(default_factory=SurfaceConfig)
     rest_state: str = "reaction"
     base_stiffness: list[float] = dataclasses.field(default_factory=list)
+    force_band: list[float] = dataclasses.field(default_factory=list)
 
     def is_active(self) -> bool:
         return self.surface.stiffness > 0
@@ -84,6 +87,10 @@ class EnvironmentConfig:
             raise ConfigError(
                 f"environment.rest_state must be one of {', '.join(REST_STATES)}, "
                 f"got {self.rest_state!r}")
+        band = require_nonnegative_vector(self.force_band, "environment.force_band")
+        if band.size not in (0, 2) or (band.size == 2 and band[0] > band[1]):
+            raise ConfigError(
+                f"environment.force_band must be empty or [lo, hi] with lo <= hi, got {list(self.force_band)}")
         stiffness = require_nonnegative_vector(self.base_stiffness, "environment.base_stiffness")
         if self.rest_state == "base_spring" and not (stiffness.size and np.all(stiffness > 0)):
             raise ConfigError(

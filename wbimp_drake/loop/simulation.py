@@ -17,7 +17,7 @@ from pydrake.geometry import Meshcat, MeshcatVisualizer
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder, System
 from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 
-from wbimp_drake.loop.closed_loop import ClosedLoopSystems, add_closed_loop, fast_unsupported
+from wbimp_drake.loop.closed_loop import ClosedLoopSystems, add_closed_loop, build_closed_loop, fast_unsupported
 from wbimp_drake.common import jit_cache
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.interrupts import deferred_interrupt
@@ -219,12 +219,27 @@ def add_loggers(builder: DiagramBuilder, period: float, systems: ClosedLoopSyste
         ports["base_push_force"] = base_push.GetOutputPort("force_W")
     if systems.momentum_observer is not None:
         ports["tau_ext_r"] = systems.momentum_observer.get_tau_ext_r_output_port()
+    if systems.environment is not None:  # the surface's force is the external force at the TCP
+        ports["push_force"] = systems.environment.contact.GetOutputPort("force_W")
     return {name: LogVectorOutput(port, builder, period) for name, port in ports.items()}
+
+
+def contact_rest_start(scenario) -> typing.Optional[tuple[np.ndarray, np.ndarray]]:
+    """(plant positions, admittance state (r_des, rd_des)) at the rest state in contact
+    of a scenario with a surface on a linearizable platform, where a run starts; None
+    otherwise (the run starts at the posture)."""
+    if not (scenario.environment.is_active() and scenario.platform.registered().traits.linearizable):
+        return None
+    loop = build_closed_loop(scenario)
+    context = loop.create_context()
+    admittance = loop.admittance.GetMyContextFromRoot(context).get_continuous_state_vector()
+    return loop.plant.GetPositions(loop.plant.GetMyContextFromRoot(context)), admittance.CopyToVector()
 
 
 def simulate(scenario, *, meshcat: typing.Optional[Meshcat] = None, show_progress: bool = False,
              fast: bool = True) -> SimulationLog:
-    """Runs the scenario's simulation; a diverging run stops cleanly at a limit.
+    """Runs the scenario's simulation; a diverging run stops cleanly at a limit. With a
+    surface (``environment``) it starts at rest in contact (``contact_rest_start``).
 
     Parameters
     ----------
@@ -256,6 +271,10 @@ def simulate(scenario, *, meshcat: typing.Optional[Meshcat] = None, show_progres
     context = simulator.get_mutable_context()
     body = systems.body
     body.set_positions(body.system.GetMyMutableContextFromRoot(context), systems.robot.posture)
+    in_contact = contact_rest_start(scenario)
+    if in_contact is not None:
+        body.set_positions(body.system.GetMyMutableContextFromRoot(context), in_contact[0])
+        systems.admittance.GetMyMutableContextFromRoot(context).SetContinuousState(in_contact[1])
     apply_simulator_config(simulator, config.simulator, config.max_step_size())
     observers = [] if visualizer is None else [RecordingFrames(visualizer, recording_period(config))]
     monitor = RunMonitor(diagram, checks=[divergence_check(systems, config)], observers=observers)

@@ -129,3 +129,27 @@ def rest_state_table(rows: list[RestStateRow]) -> str:
         lines.append(f"| {row.rest_state} | {'yes' if row.at_rest else 'no'} | {row.force:.3g} | {offset} "
                      f"| {poles} | {row.structural if row.at_rest else '-'} | {drift} |")
     return "\n".join(lines)
+
+
+def contact_summary(scenario, log) -> dict:
+    """What a run in contact adds to its summary: the contact force's mean, least and
+    largest magnitude (N) after the first contact, the time out of contact after it
+    (s), and the share of that time inside environment.force_band; {} in free space."""
+    if not scenario.environment.is_active():
+        return {}
+    force = np.linalg.norm(np.asarray(log.push_force, dtype=float), axis=1)
+    time = np.asarray(log.time, dtype=float)
+    touching = force > 0
+    if not touching.any():
+        return {"contact_force_max": 0.0, "contact_loss_time": float(time[-1] - time[0])}
+    after = slice(int(np.argmax(touching)), None)
+    force, time, touching = force[after], time[after], touching[after]
+    steps = np.diff(time, append=time[-1])
+    summary = {"contact_force_mean": float(np.sum(force * steps) / max(np.sum(steps), 1e-300)),
+               "contact_force_min": float(force.min()), "contact_force_max": float(force.max()),
+               "contact_loss_time": float(np.sum(steps[~touching]))}
+    band = scenario.environment.force_band
+    if band:
+        inside = (force >= band[0]) & (force <= band[1])
+        summary["force_in_band_share"] = float(np.sum(steps[inside]) / max(np.sum(steps), 1e-300))
+    return summary

@@ -13,6 +13,7 @@ from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.output.files import atomic_directory, check_replaceable, output_directory, write_atomically
 from wbimp_drake.robot.model import RobotPlants
 from wbimp_drake.robot.parsing import model_load_summary
+from wbimp_drake.studies.contact_study import contact_summary
 from wbimp_drake.scenario.loading import dump_scenario
 from wbimp_drake.loop.simulation import SimulationLog, simulate
 
@@ -82,6 +83,7 @@ def run_scenario(scenario, out_dir, *, html: bool = True, meshcat=None,
     run = analyze_run(scenario, log, robot_plants)
     summary = summarize(scenario, log, run)
     summary.update(model_load_summary(scenario.robot))
+    summary.update(contact_summary(scenario, log))
     with atomic_directory(out_dir, RUN_FILES, "wbimp run") as tmp:
         _write_run(tmp, scenario, log, run, summary, robot_plants, (joint, joint_name), meshcat)
     return RunResult(summary=summary, log=log, analysis=run)
