@@ -81,8 +81,19 @@ class EnvironmentConfig:
     def is_active(self) -> bool:
         return self.surface.stiffness > 0
 
-    def validate(self) -> None:
+    def validate(self, *, pushed: bool = False, observed: bool = False) -> None:
+        """Checks the section; ``pushed``: a push acts on the robot, ``observed``: a
+        momentum observer drives the admittance's tau_ext."""
         self.surface.validate()
+        if self.is_active() and pushed:
+            raise ConfigError(
+                f"environment.surface.stiffness is {self.surface.stiffness} while a push "
+                "acts: a scenario presses on a surface or is pushed, not both")
+        if self.is_active() and observed and self.rest_state != "none":
+            raise ConfigError(
+                f"environment.rest_state is {self.rest_state!r} while the momentum "
+                "observer feeds the admittance (it estimates the contact force too): set "
+                "environment.rest_state to 'none'")
         if self.rest_state not in REST_STATES:
             raise ConfigError(
                 f"environment.rest_state must be one of {', '.join(REST_STATES)}, "

@@ -194,18 +194,9 @@ class Scenario:
             raise ConfigError(
                 f"base_push.force is {list(self.base_push.force)} while the TCP is pushed: "
                 "a scenario pushes the base or the TCP, not both")
-        self.environment.validate()
-        if self.environment.is_active() and (self.push.is_active() or self.operator_hand.is_active()
-                                             or self.base_push.is_active()):
-            raise ConfigError(
-                f"environment.surface.stiffness is {self.environment.surface.stiffness} while a push "
-                "acts: a scenario presses on a surface or is pushed, not both")
-        if (self.environment.is_active() and self.momentum_observer.is_active()
-                and self.environment.rest_state != "none"):
-            raise ConfigError(
-                f"environment.rest_state is {self.environment.rest_state!r} while the momentum "
-                "observer feeds the admittance (it estimates the contact force too): set "
-                "environment.rest_state to 'none'")
+        self.environment.validate(
+            pushed=self.push.is_active() or self.operator_hand.is_active() or self.base_push.is_active(),
+            observed=self.momentum_observer.is_active())
         if self.study not in STUDIES:
             raise ConfigError(f"study must be one of {', '.join(STUDIES)}, got {self.study!r}")
         if self.study != "whole_body":
@@ -288,18 +279,6 @@ class PlatformScenario:
     base_trajectory: BaseTrajectoryConfig = dataclasses.field(default_factory=BaseTrajectoryConfig)
 
     def validate(self) -> "PlatformScenario":
-        self.environment.validate()
-        if self.environment.is_active() and (self.push.is_active() or self.operator_hand.is_active()
-                                             or self.base_push.is_active()):
-            raise ConfigError(
-                f"environment.surface.stiffness is {self.environment.surface.stiffness} while a push "
-                "acts: a scenario presses on a surface or is pushed, not both")
-        if (self.environment.is_active() and self.momentum_observer.is_active()
-                and self.environment.rest_state != "none"):
-            raise ConfigError(
-                f"environment.rest_state is {self.environment.rest_state!r} while the momentum "
-                "observer feeds the admittance (it estimates the contact force too): set "
-                "environment.rest_state to 'none'")
         if self.study not in STUDIES:
             raise ConfigError(f"study must be one of {', '.join(STUDIES)}, got {self.study!r}")
         if self.study != "platform":
