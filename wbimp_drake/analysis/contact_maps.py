@@ -111,16 +111,19 @@ def _continuous_rows(sweep: AdmittanceSweep, m_values, d_values, compensation):
 
 
 def compute_contact_maps(scenario, stiffness, m_values, d_values, *, period: float = 0.0) -> ContactMaps:
-    """The ContactMaps of ``scenario`` (a surface in contact at rest) over the grids;
-    with ``period`` > 0 (s) also the controller sampled at that period."""
+    """The ContactMaps of ``scenario`` (a surface in contact at rest) over the grids
+    (``stiffness`` ascending); with ``period`` > 0 (s) also the controller sampled at
+    that period."""
     if not scenario.environment.is_active():
         raise ConfigError("environment.surface.stiffness must be > 0 for a contact map, got 0")
     stiffness, m_values, d_values = (np.asarray(x, dtype=float) for x in (stiffness, m_values, d_values))
     admittance = scenario.admittance
     m_0, d_0 = float(admittance.mass[0]), float(admittance.damping[0])
-    maps = {}
+    maps, start = {}, None
     for k, value in enumerate(stiffness):
-        sweep = AdmittanceSweep(with_stiffness(scenario, value))
+        # From the last stiffness's rest state: the posture presses far too deep into a stiff surface.
+        sweep = AdmittanceSweep(with_stiffness(scenario, value), start)
+        start = sweep.loop.plant.GetPositions(sweep.loop.plant.GetMyContextFromRoot(sweep.context))
         sampled = SampledSweep(sweep, period) if period > 0 else None
         for compensation in (True, False):
             over_m, over_d = _continuous_rows(sweep, m_values, d_values, compensation)

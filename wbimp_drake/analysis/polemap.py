@@ -107,10 +107,10 @@ class AdmittanceSweep:
     keep the scenario's ratios (Table 3's translation-to-rotation ratio for Justin).
     """
 
-    def __init__(self, scenario):
+    def __init__(self, scenario, start=None):
         self.scenario = scenario
         self.loop = build_closed_loop(scenario)
-        self.context = self.loop.create_context()
+        self.context = self.loop.create_context(start)  # start: plant positions to settle from
         mass = np.asarray(scenario.admittance.mass, dtype=float)
         damping = np.asarray(scenario.admittance.damping, dtype=float)
         self.mass_ratio = mass / mass[0]

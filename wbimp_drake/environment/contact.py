@@ -30,6 +30,15 @@ def surface_force(p_WT: np.ndarray, v_WT: np.ndarray, point: np.ndarray, normal:
     return -push * normal
 
 
+def hunt_crossley_equivalent(stiffness: float, dissipation: float, penetration: float) -> tuple[float, float]:
+    """(k, d) of the spring-damper that Drake's compliant point contact linearizes to at
+    rest at ``penetration`` (m): its Hunt-Crossley force k delta (1 + c delta') has
+    dF/d delta = k and dF/d delta' = k c delta there (``stiffness`` k in N/m, the
+    pair's combined point_contact_stiffness; ``dissipation`` c in s/m). The
+    damping vanishes as the penetration does."""
+    return float(stiffness), float(stiffness * dissipation * penetration)
+
+
 @TemplateSystem.define("SurfaceContact_")
 def SurfaceContact_(T):
     class Impl(LeafSystem_[T]):

@@ -8,6 +8,8 @@ variant (the simulation's fast path), which ``fast_unsupported`` says applies.
 import dataclasses
 import typing
 
+import numpy as np
+
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder, OutputPort, System
 
 from wbimp_drake.common.errors import ConfigError
@@ -108,11 +110,12 @@ class ClosedLoop:
     def robot(self) -> RobotModel:
         return self.systems.robot
 
-    def create_context(self) -> Context:
-        """A context at rest at the closed loop's equilibrium nearest the nominal posture."""
+    def create_context(self, start: typing.Optional[np.ndarray] = None) -> Context:
+        """A context at rest at the closed loop's equilibrium nearest the nominal posture
+        (or the plant positions ``start``: a neighbouring loop's rest state)."""
         context = self.diagram.CreateDefaultContext()
         plant_context = self.plant.GetMyMutableContextFromRoot(context)
-        self.plant.SetPositions(plant_context, self.robot.posture)
+        self.plant.SetPositions(plant_context, self.robot.posture if start is None else start)
         settle_to_equilibrium(self, context)
         return context
 
