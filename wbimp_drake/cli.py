@@ -171,7 +171,8 @@ def run_contact_maps(args: argparse.Namespace, out) -> int:
     stiffness = parse_grid(args.environment_stiffness, "--environment-stiffness", log=True)
     period = scenario.simulation.control_period if scenario.polemap.sampled else 0.0
     maps = compute_contact_maps(scenario, stiffness.values(), scenario.polemap.m_adm.values(),
-                                scenario.polemap.d_adm.values(), period=period)
+                                scenario.polemap.d_adm.values(), period=period,
+                                delay=scenario.polemap.computation_delay)
     with atomic_directory(out, files, "wbimp polemap") as tmp:
         save_contact_maps(maps, tmp, title=f"In contact: {scenario.description}")
     print(f"wrote {out / files[0]} and {out / files[1]}")

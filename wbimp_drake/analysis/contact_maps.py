@@ -110,10 +110,11 @@ def _continuous_rows(sweep: AdmittanceSweep, m_values, d_values, compensation):
     return tuple(guarded(*max_real_and_uncertainty(stack, decides), tolerance)[0] for stack in (over_m, over_d))
 
 
-def compute_contact_maps(scenario, stiffness, m_values, d_values, *, period: float = 0.0) -> ContactMaps:
+def compute_contact_maps(scenario, stiffness, m_values, d_values, *, period: float = 0.0,
+                         delay: bool = False) -> ContactMaps:
     """The ContactMaps of ``scenario`` (a surface in contact at rest) over the grids
     (``stiffness`` ascending); with ``period`` > 0 (s) also the controller sampled at
-    that period."""
+    that period (``delay``: its output applied one period late)."""
     if not scenario.environment.is_active():
         raise ConfigError("environment.surface.stiffness must be > 0 for a contact map, got 0")
     stiffness, m_values, d_values = (np.asarray(x, dtype=float) for x in (stiffness, m_values, d_values))
@@ -124,7 +125,7 @@ def compute_contact_maps(scenario, stiffness, m_values, d_values, *, period: flo
         # From the last stiffness's rest state: the posture presses far too deep into a stiff surface.
         sweep = AdmittanceSweep(with_stiffness(scenario, value), start)
         start = sweep.loop.plant.GetPositions(sweep.loop.plant.GetMyContextFromRoot(sweep.context))
-        sampled = SampledSweep(sweep, period) if period > 0 else None
+        sampled = SampledSweep(sweep, period, delay) if period > 0 else None
         for compensation in (True, False):
             over_m, over_d = _continuous_rows(sweep, m_values, d_values, compensation)
             rows = {("m_adm", compensation, False): over_m, ("d_adm", compensation, False): over_d}
