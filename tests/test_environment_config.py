@@ -36,18 +36,15 @@ CASES = [
 ]
 
 
-@pytest.fixture(autouse=True)
-def in_repository(monkeypatch):
-    monkeypatch.chdir(ROOT)
-
-
 @pytest.mark.parametrize("args, expected", CASES)
-def test_run_refuses_bad_contact(tmp_path, capsys, args, expected):
+def test_run_refuses_bad_contact(tmp_path, capsys, monkeypatch, args, expected):
+    monkeypatch.chdir(ROOT)
     out = tmp_path / "out"
     check_refused(capsys, ["run", *args, "--no-html", "--out", str(out)], out, expected)
 
 
-def test_polemap_refuses_a_pane_behind_the_robot(tmp_path, capsys):
+def test_polemap_refuses_a_pane_behind_the_robot(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(ROOT)
     out = tmp_path / "out"
     check_refused(capsys, ["polemap", FIG4, *WALL, "--set", "environment.surface.point=[-1, 0, 0]",
                            "--out", str(out)], out, "puts the surface behind the robot")
