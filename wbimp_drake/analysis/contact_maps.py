@@ -7,8 +7,11 @@ state, its pole filter, and the affine models in the admittance parameters that 
 free-space maps use (analysis/polemap.py, analysis/sampled.py).
 """
 
+from __future__ import annotations
+
 import copy
 import dataclasses
+import typing
 
 import numpy as np
 
@@ -22,6 +25,11 @@ from wbimp_drake.analysis.sampled import SampledSweep
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.loop.closed_loop import add_closed_loop, build_closed_loop
 from wbimp_drake.output.files import make_directory, write_atomically
+
+if typing.TYPE_CHECKING:  # the schema sits above analysis
+    from pathlib import Path
+
+    from wbimp_drake.scenario.schema import Scenario
 
 
 @dataclasses.dataclass
@@ -74,7 +82,7 @@ class ContactMaps:
         return lines
 
 
-def save_contact_maps(maps: ContactMaps, out_dir, *, title: str = "") -> tuple:
+def save_contact_maps(maps: ContactMaps, out_dir: str | Path, *, title: str = "") -> tuple[Path, Path]:
     """Writes ``contact_maps.npz`` and ``contact_maps.png`` into out_dir, each all or nothing."""
     from wbimp_drake.output.contact_plots import plot_contact_maps
 
@@ -90,7 +98,7 @@ def save_contact_maps(maps: ContactMaps, out_dir, *, title: str = "") -> tuple:
     return out_dir / "contact_maps.npz", out_dir / "contact_maps.png"
 
 
-def with_stiffness(scenario, stiffness: float):
+def with_stiffness(scenario: Scenario, stiffness: float) -> Scenario:
     """A copy of ``scenario`` whose surface has stiffness ``stiffness`` (N/m)."""
     changed = copy.deepcopy(scenario)
     changed.environment.surface.stiffness = float(stiffness)
@@ -110,7 +118,8 @@ def _continuous_rows(sweep: AdmittanceSweep, m_values, d_values, compensation):
     return tuple(guarded(*max_real_and_uncertainty(stack, decides), tolerance)[0] for stack in (over_m, over_d))
 
 
-def compute_contact_maps(scenario, stiffness, m_values, d_values, *, period: float = 0.0,
+def compute_contact_maps(scenario: Scenario, stiffness: np.ndarray, m_values: np.ndarray,
+                         d_values: np.ndarray, *, period: float = 0.0,
                          delay: bool = False) -> ContactMaps:
     """The ContactMaps of ``scenario`` (a surface in contact at rest) over the grids
     (``stiffness`` ascending); with ``period`` > 0 (s) also the controller sampled at
@@ -148,7 +157,7 @@ class ContactRun:
     predicted: float
 
 
-def contact_run(scenario, *, period: float = 0.0, kick: float = 1e-7, duration: float = 10.0,
+def contact_run(scenario: Scenario, *, period: float = 0.0, kick: float = 1e-7, duration: float = 10.0,
                 window: float = 0.5, log_period: float = 0.005, accuracy: float = 1e-9) -> ContactRun:
     """Simulates ``scenario``'s loop (the controller sampled at ``period`` s, or
     continuous) from its contact rest state with every velocity kicked by ``kick``

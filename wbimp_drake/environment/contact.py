@@ -3,11 +3,12 @@ as a linearizable system of the closed loop (docs/contact.md)."""
 
 import numpy as np
 
+from pydrake.autodiffutils import AutoDiffXd
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.math import SpatialForce_
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce_
 from pydrake.multibody.tree import JacobianWrtVariable
-from pydrake.systems.framework import BasicVector_, LeafSystem_, ValueProducer
+from pydrake.systems.framework import BasicVector_, Context_, InputPort_, LeafSystem_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from wbimp_drake.common.scalars import float_value
@@ -16,7 +17,7 @@ from wbimp_drake.robot.model import RobotPlants
 
 
 def surface_force(p_WT: np.ndarray, v_WT: np.ndarray, point: np.ndarray, normal: np.ndarray,
-                  stiffness: object, damping: object) -> np.ndarray:
+                  stiffness: float | AutoDiffXd, damping: float | AutoDiffXd) -> np.ndarray:
     """F = -n max(0, k delta + d delta') while delta = n . (p_WT - point) > 0, else 0 (N).
 
     Kelvin-Voigt along the unit normal n (into the surface): linear in the state
@@ -40,7 +41,7 @@ def hunt_crossley_equivalent(stiffness: float, dissipation: float, penetration: 
 
 
 @TemplateSystem.define("SurfaceContact_")
-def SurfaceContact_(T):
+def SurfaceContact_(T: type) -> type:
     class Impl(LeafSystem_[T]):
         """The force of a surface on the TCP (``surface_force``), applied to the plant.
 
@@ -102,10 +103,10 @@ def SurfaceContact_(T):
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other._robot_plants, other._surface, converter=converter)
 
-        def get_state_input_port(self):
+        def get_state_input_port(self) -> InputPort_[T]:
             return self._state
 
-        def set_stiffness(self, context, stiffness: float, damping: float) -> None:
+        def set_stiffness(self, context: Context_[T], stiffness: float, damping: float) -> None:
             """Sets k (N/m) and d (N s/m) in ``context``."""
             context.get_mutable_numeric_parameter(self._gains).SetFromVector(
                 [stiffness, damping])

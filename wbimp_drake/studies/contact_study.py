@@ -15,6 +15,8 @@ from wbimp_drake.analysis.stability import closed_loop_poles
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.environment.config import REST_STATES
 from wbimp_drake.loop.closed_loop import add_closed_loop, build_closed_loop
+from wbimp_drake.loop.simulation import SimulationLog
+from wbimp_drake.scenario.schema import Scenario
 
 
 @dataclasses.dataclass
@@ -46,7 +48,8 @@ class RestStateRow:
     refused: str = ""
 
 
-def with_rest_state(scenario, rest_state: str, compensation: typing.Optional[bool] = None):
+def with_rest_state(scenario: Scenario, rest_state: str,
+                    compensation: typing.Optional[bool] = None) -> Scenario:
     """A validated copy of ``scenario`` with ``rest_state`` (and ``compensation``)."""
     changed = copy.deepcopy(scenario)
     changed.environment.rest_state = rest_state
@@ -55,7 +58,7 @@ def with_rest_state(scenario, rest_state: str, compensation: typing.Optional[boo
     return changed.validate()
 
 
-def _at_rest(scenario, rest_state: str) -> RestStateRow:
+def _at_rest(scenario: Scenario, rest_state: str) -> RestStateRow:
     max_real, row = {}, None
     for compensation in (True, False):
         loop = build_closed_loop(with_rest_state(scenario, rest_state, compensation))
@@ -74,7 +77,7 @@ def _at_rest(scenario, rest_state: str) -> RestStateRow:
     return row
 
 
-def drift_run(scenario, duration: float) -> RestStateRow:
+def drift_run(scenario: Scenario, duration: float) -> RestStateRow:
     """Runs the continuous loop from the posture for ``duration`` (s) and reads the
     base speed at the end beside D_adm^-1 tau_virt (RestStateRow.predicted_drift)."""
     builder = DiagramBuilder()
@@ -98,7 +101,7 @@ def drift_run(scenario, duration: float) -> RestStateRow:
                         predicted_drift=float(np.linalg.norm(tau_r / damping)))
 
 
-def compare_rest_states(scenario, *, drift_time: float = 3.0,
+def compare_rest_states(scenario: Scenario, *, drift_time: float = 3.0,
                         rest_states: tuple[str, ...] = REST_STATES) -> list[RestStateRow]:
     """One RestStateRow per candidate of ``scenario``'s surface (its other settings kept)."""
     rows = []
@@ -131,7 +134,7 @@ def rest_state_table(rows: list[RestStateRow]) -> str:
     return "\n".join(lines)
 
 
-def contact_summary(scenario, log) -> dict:
+def contact_summary(scenario: Scenario, log: SimulationLog) -> dict[str, float]:
     """What a run in contact adds to its summary: the contact force's mean, least and
     largest magnitude (N) after the first contact, the time out of contact after it
     (s), and the share of that time inside environment.force_band; {} in free space."""
