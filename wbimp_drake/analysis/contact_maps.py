@@ -26,10 +26,8 @@ from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.loop.closed_loop import add_closed_loop, build_closed_loop
 from wbimp_drake.output.files import make_directory, write_atomically
 
-if typing.TYPE_CHECKING:  # the schema sits above analysis
+if typing.TYPE_CHECKING:
     from pathlib import Path
-
-    from wbimp_drake.scenario.schema import Scenario
 
 
 @dataclasses.dataclass
@@ -37,7 +35,8 @@ class ContactMaps:
     """max real parts (1/s; ln|z| / T where sampled), NaN where unresolved.
 
     ``maps[(axis, compensation, sampled)]`` is an array (stiffness, axis values) for
-    axis "m_adm" (at the scenario's d_adm) or "d_adm" (at its m_adm).
+    axis "m_adm" (at the scenario's d_adm) or "d_adm" (at its m_adm); ``notes`` says
+    which rows have no verdict and why.
     """
 
     stiffness: np.ndarray
@@ -45,6 +44,7 @@ class ContactMaps:
     d_adm: np.ndarray
     period: float
     maps: dict[tuple[str, bool, bool], np.ndarray]
+    notes: list[str] = dataclasses.field(default_factory=list)  # stiffnesses without a verdict, why
 
     def tolerated_stiffness(self, axis: str, compensation: bool, sampled: bool) -> np.ndarray:
         """Per value of ``axis``: the largest stiffness of the grid up to which every
@@ -79,7 +79,7 @@ class ContactMaps:
             lines.append(f"{axis}, {'with' if compensation else 'without'} compensation, "
                          f"{'sampled at %g s' % self.period if sampled else 'continuous'}: unstable "
                          f"{100 * np.mean(values > 0):.1f} %; stiffness tolerated at {ends}")
-        return lines
+        return lines + self.notes
 
 
 def save_contact_maps(maps: ContactMaps, out_dir: str | Path, *, title: str = "") -> tuple[Path, Path]:
@@ -98,7 +98,7 @@ def save_contact_maps(maps: ContactMaps, out_dir: str | Path, *, title: str = ""
     return out_dir / "contact_maps.npz", out_dir / "contact_maps.png"
 
 
-def with_stiffness(scenario: Scenario, stiffness: float) -> Scenario:
+def with_stiffness(scenario, stiffness: float):
     """A copy of ``scenario`` whose surface has stiffness ``stiffness`` (N/m)."""
     changed = copy.deepcopy(scenario)
     changed.environment.surface.stiffness = float(stiffness)
@@ -118,7 +118,7 @@ def _continuous_rows(sweep: AdmittanceSweep, m_values, d_values, compensation):
     return tuple(guarded(*max_real_and_uncertainty(stack, decides), tolerance)[0] for stack in (over_m, over_d))
 
 
-def compute_contact_maps(scenario: Scenario, stiffness: np.ndarray, m_values: np.ndarray,
+def compute_contact_maps(scenario, stiffness: np.ndarray, m_values: np.ndarray,
                          d_values: np.ndarray, *, period: float = 0.0,
                          delay: bool = False) -> ContactMaps:
     """The ContactMaps of ``scenario`` (a surface in contact at rest) over the grids
@@ -129,7 +129,7 @@ def compute_contact_maps(scenario: Scenario, stiffness: np.ndarray, m_values: np
     stiffness, m_values, d_values = (np.asarray(x, dtype=float) for x in (stiffness, m_values, d_values))
     admittance = scenario.admittance
     m_0, d_0 = float(admittance.mass[0]), float(admittance.damping[0])
-    maps, start = {}, None
+    maps, start, notes = {}, None, []
     for k, value in enumerate(stiffness):
         # From the last stiffness's rest state: the posture presses far too deep into a stiff surface.
         sweep = AdmittanceSweep(with_stiffness(scenario, value), start)
@@ -139,11 +139,17 @@ def compute_contact_maps(scenario: Scenario, stiffness: np.ndarray, m_values: np
             over_m, over_d = _continuous_rows(sweep, m_values, d_values, compensation)
             rows = {("m_adm", compensation, False): over_m, ("d_adm", compensation, False): over_d}
             if sampled is not None:
-                rows[("m_adm", compensation, True)] = sampled.rates(m_values, [d_0], compensation)[:, 0]
-                rows[("d_adm", compensation, True)] = sampled.rates([m_0], d_values, compensation)[0]
+                try:
+                    rows[("m_adm", compensation, True)] = sampled.rates(m_values, [d_0], compensation)[:, 0]
+                    rows[("d_adm", compensation, True)] = sampled.rates([m_0], d_values, compensation)[0]
+                except RuntimeError as error:  # the held loop's split fails: no verdict here
+                    rows[("m_adm", compensation, True)] = np.full(m_values.size, np.nan)
+                    rows[("d_adm", compensation, True)] = np.full(d_values.size, np.nan)
+                    notes.append(f"sampled, {value:g} N/m, compensation {compensation}: unresolved ({error})")
             for key, row in rows.items():
                 maps.setdefault(key, np.empty((stiffness.size, row.size)))[k] = row
-    return ContactMaps(stiffness=stiffness, m_adm=m_values, d_adm=d_values, period=period, maps=maps)
+    return ContactMaps(stiffness=stiffness, m_adm=m_values, d_adm=d_values, period=period, maps=maps,
+                       notes=notes)
 
 
 @dataclasses.dataclass
@@ -157,7 +163,7 @@ class ContactRun:
     predicted: float
 
 
-def contact_run(scenario: Scenario, *, period: float = 0.0, kick: float = 1e-7, duration: float = 10.0,
+def contact_run(scenario, *, period: float = 0.0, kick: float = 1e-7, duration: float = 10.0,
                 window: float = 0.5, log_period: float = 0.005, accuracy: float = 1e-9) -> ContactRun:
     """Simulates ``scenario``'s loop (the controller sampled at ``period`` s, or
     continuous) from its contact rest state with every velocity kicked by ``kick``

@@ -6,12 +6,14 @@ import typing
 
 import numpy as np
 
+from pydrake.geometry import Box, Meshcat, Rgba
+from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import DiagramBuilder, InputPort, OutputPort, System
 from pydrake.systems.primitives import AffineSystem, MatrixGain
 
 from wbimp_drake.common.errors import ConfigError
-from wbimp_drake.environment.config import EnvironmentConfig
+from wbimp_drake.environment.config import EnvironmentConfig, SurfaceConfig
 from wbimp_drake.environment.contact import SurfaceContact
 from wbimp_drake.platforms.ports import BodyPorts
 from wbimp_drake.robot.model import RobotPlants
@@ -98,3 +100,13 @@ def add_environment(builder: DiagramBuilder, *, config: EnvironmentConfig, robot
     builder.Connect(r_des if config.rest_state == "base_spring" else tau_virt, rest.get_input_port())
     builder.Connect(rest.get_output_port(), tau_ext)
     return EnvironmentSystems(contact=contact, rest_state=rest)
+
+
+def draw_surface(meshcat: Meshcat, surface: SurfaceConfig, size: tuple[float, float] = (1.5, 1.0)) -> None:
+    """Shows the surface in ``meshcat`` as a translucent pane of ``size`` (m) around its
+    point, 1 cm thick behind it (the surface is not geometry of the plant)."""
+    normal = surface.unit_normal()
+    pose = RigidTransform(RotationMatrix.MakeFromOneVector(normal, 2),
+                          np.asarray(surface.point, dtype=float) + 0.005 * normal)
+    meshcat.SetObject("environment/surface", Box(size[0], size[1], 0.01), Rgba(0.55, 0.75, 0.95, 0.5))
+    meshcat.SetTransform("environment/surface", pose)

@@ -23,6 +23,7 @@ from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.interrupts import deferred_interrupt
 from wbimp_drake.robot.model import RobotPlants, vertical_reach
 from wbimp_drake.loop.disturbances import add_base_push, add_tcp_force
+from wbimp_drake.environment.builder import draw_surface
 from wbimp_drake.control.tcp_commands import TcpMotionConfig, add_tcp_command
 from wbimp_drake.common.validation import require_nonnegative, require_positive
 from wbimp_drake.loop.monitor import RunMonitor, divergence_check
@@ -200,6 +201,8 @@ def build_simulation(scenario, *, meshcat: typing.Optional[Meshcat] = None, fast
                               body=systems.body)
     loggers = add_loggers(builder, config.log_period, systems, trajectory, push, base_push)
     visualizer = add_visualizer(builder, systems.scene_graph, meshcat)
+    if meshcat is not None and scenario.environment.is_active():
+        draw_surface(meshcat, scenario.environment.surface)
     diagram = builder.Build()
     diagram.set_name("whole_body_impedance_simulation")
     return diagram, systems, loggers, visualizer
