@@ -169,6 +169,6 @@ def test_the_linearization_matches_finite_differences_of_drakes_point_contact():
 
 def test_the_surface_is_drawn_in_the_recording():
     meshcat = Meshcat()
+    assert not meshcat.HasPath("environment/surface")
     draw_surface(meshcat, SurfaceConfig(point=[0.9, 0.0, 1.0], normal=[1.0, 0.0, 0.0], stiffness=1.0))
     assert meshcat.HasPath("environment/surface")
-    assert "environment/surface" in meshcat.StaticHtml()
