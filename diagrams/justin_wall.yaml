@@ -21,7 +21,7 @@ tcp_motion:
   start: 0.5
   duration: 3.0
 simulation:
-  duration: 5.0
+  duration: 6.0  # the verdict judges 2 s after the stroke ends (3.5 s)
 polemap:
   m_adm: {lo: 0.5, hi: 20.0, n: 6, log: true}
   d_adm: {lo: 2.0, hi: 60.0, n: 6, log: true}
