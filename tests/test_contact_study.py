@@ -1,10 +1,13 @@
 """The rest-state comparison on the 3-DOF robot pressing on a wall (docs/contact.md)."""
 
+from types import SimpleNamespace
+
+import numpy as np
 import pytest
 
 from wbimp_drake import Scenario
 from wbimp_drake.environment.config import SurfaceConfig
-from wbimp_drake.studies.contact_study import compare_rest_states, rest_state_table
+from wbimp_drake.studies.contact_study import compare_rest_states, contact_summary, rest_state_table
 
 K_BASE = 2.0
 
@@ -40,3 +43,19 @@ def test_the_candidates_come_to_rest_pressing(rows):
 def test_the_table_has_a_row_per_candidate(rows):
     table = rest_state_table(list(rows.values()))
     assert table.count("\n") == 5 and "| none | no |" in table and "| reaction | yes |" in table
+
+
+def test_contact_summary_by_hand():
+    scenario = Scenario()
+    scenario.environment.surface = SurfaceConfig(point=[0.9, 0.0, 0.0], stiffness=100.0)
+    scenario.environment.force_band = [9.0, 11.0]
+    time = np.arange(0.0, 1.0, 0.1)  # 10 samples of 0.1 s (the last one counts 0 s)
+    force = np.zeros((10, 3))
+    force[2:, 0] = [10.0, 10.0, 12.0, 0.0, 0.0, 10.0, 10.0, 10.0]  # touches at 0.2 s, lost 0.5-0.7 s
+    summary = contact_summary(scenario, SimpleNamespace(time=time, push_force=force))
+    assert summary["contact_loss_time"] == pytest.approx(0.2)
+    assert summary["contact_force_min"] == 0.0 and summary["contact_force_max"] == 12.0
+    # 0.7 s after the first contact: 10 N for 0.2 + 0.2 s, 12 N for 0.1 s, 0 for 0.2 s.
+    assert summary["force_in_band_share"] == pytest.approx(0.4 / 0.7)
+    assert summary["contact_force_mean"] == pytest.approx((10.0 * 0.4 + 12.0 * 0.1) / 0.7)
+    assert contact_summary(Scenario(), SimpleNamespace(time=time, push_force=force)) == {}
