@@ -59,3 +59,10 @@ def test_contact_summary_by_hand():
     assert summary["force_in_band_share"] == pytest.approx(0.4 / 0.7)
     assert summary["contact_force_mean"] == pytest.approx((10.0 * 0.4 + 12.0 * 0.1) / 0.7)
     assert contact_summary(Scenario(), SimpleNamespace(time=time, push_force=force)) == {}
+    # Along a wall with normal x: the pressing offset (x) is not a tracking error.
+    tcp = np.zeros((10, 3))
+    tcp[:, 0], tcp[-1, 1] = 0.01, 0.003
+    log = SimpleNamespace(time=time, push_force=force, tcp_des=np.zeros((10, 7)))
+    along = contact_summary(scenario, log, tcp)
+    assert along["tcp_error_along_surface_max"] == pytest.approx(0.003)
+    assert along["tcp_error_along_surface_final"] == pytest.approx(0.003)

@@ -134,23 +134,33 @@ def rest_state_table(rows: list[RestStateRow]) -> str:
     return "\n".join(lines)
 
 
-def contact_summary(scenario: Scenario, log: SimulationLog) -> dict[str, float]:
+def contact_summary(scenario: Scenario, log: SimulationLog,
+                    tcp_position: typing.Optional[np.ndarray] = None) -> dict[str, float]:
     """What a run in contact adds to its summary: the contact force's mean, least and
     largest magnitude (N) after the first contact, the time out of contact after it
-    (s), and the share of that time inside environment.force_band; {} in free space."""
+    (s), and the share of that time inside environment.force_band; with the TCP's
+    positions (N, 3), the largest and final TCP error along the surface (m: the
+    error without its normal part, which holds the pressing offset); {} in free space."""
     if not scenario.environment.is_active():
         return {}
+    along = {}
+    if tcp_position is not None:
+        normal = scenario.environment.surface.unit_normal()
+        error = np.asarray(tcp_position, dtype=float) - np.asarray(log.tcp_des, dtype=float)[:, :3]
+        tangential = np.linalg.norm(error - np.outer(error @ normal, normal), axis=1)
+        along = {"tcp_error_along_surface_max": float(tangential.max()),
+                 "tcp_error_along_surface_final": float(tangential[-1])}
     force = np.linalg.norm(np.asarray(log.push_force, dtype=float), axis=1)
     time = np.asarray(log.time, dtype=float)
     touching = force > 0
     if not touching.any():
-        return {"contact_force_max": 0.0, "contact_loss_time": float(time[-1] - time[0])}
+        return {"contact_force_max": 0.0, "contact_loss_time": float(time[-1] - time[0]), **along}
     after = slice(int(np.argmax(touching)), None)
     force, time, touching = force[after], time[after], touching[after]
     steps = np.diff(time, append=time[-1])
     summary = {"contact_force_mean": float(np.sum(force * steps) / max(np.sum(steps), 1e-300)),
                "contact_force_min": float(force.min()), "contact_force_max": float(force.max()),
-               "contact_loss_time": float(np.sum(steps[~touching]))}
+               "contact_loss_time": float(np.sum(steps[~touching])), **along}
     band = scenario.environment.force_band
     if band:
         inside = (force >= band[0]) & (force <= band[1])
