@@ -29,6 +29,8 @@ from wbimp_drake.output.files import make_directory, write_atomically
 if typing.TYPE_CHECKING:
     from pathlib import Path
 
+    from wbimp_drake.scenario.schema import Scenario
+
 
 @dataclasses.dataclass
 class ContactMaps:
@@ -88,7 +90,7 @@ def save_contact_maps(maps: ContactMaps, out_dir: str | Path, *, title: str = ""
 
     out_dir = make_directory(out_dir)
 
-    def write_npz(tmp):
+    def write_npz(tmp: Path) -> None:
         with open(tmp, "wb") as stream:
             np.savez(stream, **maps.arrays())
 
@@ -98,7 +100,7 @@ def save_contact_maps(maps: ContactMaps, out_dir: str | Path, *, title: str = ""
     return out_dir / "contact_maps.npz", out_dir / "contact_maps.png"
 
 
-def with_stiffness(scenario, stiffness: float):
+def with_stiffness(scenario: Scenario, stiffness: float) -> Scenario:
     """A copy of ``scenario`` whose surface has stiffness ``stiffness`` (N/m)."""
     changed = copy.deepcopy(scenario)
     changed.environment.surface.stiffness = float(stiffness)
@@ -118,7 +120,7 @@ def _continuous_rows(sweep: AdmittanceSweep, m_values, d_values, compensation):
     return tuple(guarded(*max_real_and_uncertainty(stack, decides), tolerance)[0] for stack in (over_m, over_d))
 
 
-def compute_contact_maps(scenario, stiffness: np.ndarray, m_values: np.ndarray,
+def compute_contact_maps(scenario: Scenario, stiffness: np.ndarray, m_values: np.ndarray,
                          d_values: np.ndarray, *, period: float = 0.0,
                          delay: bool = False) -> ContactMaps:
     """The ContactMaps of ``scenario`` (a surface in contact at rest) over the grids
@@ -163,7 +165,7 @@ class ContactRun:
     predicted: float
 
 
-def contact_run(scenario, *, period: float = 0.0, kick: float = 1e-7, duration: float = 10.0,
+def contact_run(scenario: Scenario, *, period: float = 0.0, kick: float = 1e-7, duration: float = 10.0,
                 window: float = 0.5, log_period: float = 0.005, accuracy: float = 1e-9) -> ContactRun:
     """Simulates ``scenario``'s loop (the controller sampled at ``period`` s, or
     continuous) from its contact rest state with every velocity kicked by ``kick``
