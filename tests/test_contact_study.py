@@ -63,6 +63,6 @@ def test_contact_summary_by_hand():
     tcp = np.zeros((10, 3))
     tcp[:, 0], tcp[-1, 1] = 0.01, 0.003
     log = SimpleNamespace(time=time, push_force=force, tcp_des=np.zeros((10, 7)))
-    along = contact_summary(scenario, log, tcp)
+    along = contact_summary(scenario, log, SimpleNamespace(tcp_position=tcp, tcp_error=None))
     assert along["tcp_error_along_surface_max"] == pytest.approx(0.003)
     assert along["tcp_error_along_surface_final"] == pytest.approx(0.003)

@@ -7,6 +7,7 @@ import pytest
 
 from wbimp_drake.analysis.run_summary import (
     JUDGE_WINDOW,
+    judged_tcp_error,
     cut_parts,
     peak_push_force,
     settle_time,
@@ -115,3 +116,22 @@ def test_a_diverging_push_reports_the_force_it_applied():
     assert summary["sim_time"] == pytest.approx(summary["diverged_at"])
     # The ramp's force at the stop (1e9 N times its share of the 0.2 s ramp), not 0.
     assert summary["push_force_peak"] > 1e4
+
+
+def test_pressed_against_a_surface_the_pressing_offset_is_not_a_tcp_error():
+    """A TCP held 10 mm inside a wall (normal x) and 3 mm off along it: the verdict
+    reads the 3 mm, so a decaying run at rest in contact settles; in free space the
+    same 10 mm offset is an error outside the 1 cm band."""
+    duration = 1.3 + JUDGE_WINDOW
+    log, run = fake_run(duration)
+    run.tcp_position = np.tile([0.5 + 0.0104, 0.003, 1.0], (log.time.size, 1))
+    run.tcp_error = np.linalg.norm(run.tcp_position - [0.5, 0.0, 1.0], axis=1)
+    log.tcp_des = np.tile([0.5, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0], (log.time.size, 1))
+    free, wall = e2_like(duration), e2_like(duration)
+    wall.environment.surface.stiffness = 2000.0
+    wall.environment.surface.normal = [-1.0, 0.0, 0.0]
+    np.testing.assert_allclose(judged_tcp_error(wall, log, run), 0.003, rtol=1e-12)
+    np.testing.assert_allclose(judged_tcp_error(free, log, run), run.tcp_error)
+    for scenario, judged in ((wall, "stable"), (free, "unstable")):
+        error = judged_tcp_error(scenario, log, run)
+        assert verdict(scenario, log, run, settle_time(log.time, error, after=1.3))[0] == judged

@@ -18,6 +18,8 @@ the last disturbance (the TCP trajectory, the push or the operator's hand):
   error of the fit), the joint or base speeds are sustained (their rate known to
   within GROWTH_TOLERANCE, and not below it), or the TCP error ends outside
   SETTLE_BAND.
+  Pressed against a surface (environment:), the TCP error is its part along the
+  surface: the pressing offset along the normal is the contact's rest state.
 - "stable": the envelopes of the joint and base speeds decay (fitted rate below
   -GROWTH_TOLERANCE by one standard error, or down to rest), the TCP error's does
   not grow (it may keep a static offset) and ends within SETTLE_BAND.
@@ -126,12 +128,23 @@ def cut_parts(scenario: Scenario, end_time: float) -> dict[str, bool]:
     }
 
 
-def motion_signals(log: SimulationLog, run: RunAnalysis) -> dict[str, np.ndarray]:
-    """{name: signal} of the envelopes the verdict fits: the TCP error (m), the norm of
-    the upper body's velocities and that of the base's."""
+def judged_tcp_error(scenario: Scenario, log: SimulationLog, run: RunAnalysis) -> np.ndarray:
+    """The TCP error the verdict reads (m): |p_WT - p_des|, or, pressed against a
+    surface (environment:), its part along the surface: the normal part holds the
+    pressing offset, which is the contact's rest state, not an error."""
+    if not scenario.environment.is_active():
+        return np.asarray(run.tcp_error)
+    normal = scenario.environment.surface.unit_normal()
+    error = np.asarray(run.tcp_position, dtype=float) - np.asarray(log.tcp_des, dtype=float)[:, :3]
+    return np.linalg.norm(error - np.outer(error @ normal, normal), axis=1)
+
+
+def motion_signals(scenario: Scenario, log: SimulationLog, run: RunAnalysis) -> dict[str, np.ndarray]:
+    """{name: signal} of the envelopes the verdict fits: the TCP error (m,
+    judged_tcp_error), the norm of the upper body's velocities and that of the base's."""
     nr = log.r_des.shape[1]
     return {
-        "tcp_error": np.asarray(run.tcp_error),
+        "tcp_error": judged_tcp_error(scenario, log, run),
         "joint_speed": np.linalg.norm(log.v[:, nr:], axis=1),
         "base_speed": np.linalg.norm(log.v[:, :nr], axis=1),
     }
@@ -142,7 +155,7 @@ def fit_motion(scenario: Scenario, log: SimulationLog,
     """{name: analysis.decay.Decay (None for a run too short)} of each motion signal."""
     start = last_disturbance_end(scenario)
     return {name: fit_decay(log.time, signal, start)
-            for name, signal in motion_signals(log, run).items()}
+            for name, signal in motion_signals(scenario, log, run).items()}
 
 
 def _saturation(log, run):
@@ -254,7 +267,8 @@ def summarize(scenario: Scenario, log: SimulationLog, run: RunAnalysis, *,
     """The summary.json of a whole-body run; ``predict``: also linearize the loop for
     the predicted rates (analysis/predicted_rate.py)."""
     injected = cumulative_integral(run.external_power, run.time)
-    settled = settle_time(run.time, run.tcp_error, after=last_disturbance_end(scenario))
+    settled = settle_time(run.time, judged_tcp_error(scenario, log, run),
+                          after=last_disturbance_end(scenario))
     finite = _finite(log, run)
     decays = fit_motion(scenario, log, run) if finite else {}
     judged, because = verdict(scenario, log, run, settled, decays)

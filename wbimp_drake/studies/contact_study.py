@@ -11,6 +11,8 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
+from wbimp_drake.analysis.energy import RunAnalysis
+from wbimp_drake.analysis.run_summary import judged_tcp_error
 from wbimp_drake.analysis.stability import closed_loop_poles
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.environment.config import REST_STATES
@@ -135,19 +137,17 @@ def rest_state_table(rows: list[RestStateRow]) -> str:
 
 
 def contact_summary(scenario: Scenario, log: SimulationLog,
-                    tcp_position: typing.Optional[np.ndarray] = None) -> dict[str, float]:
+                    run: RunAnalysis | None = None) -> dict[str, float]:
     """What a run in contact adds to its summary: the contact force's mean, least and
     largest magnitude (N) after the first contact, the time out of contact after it
-    (s), and the share of that time inside environment.force_band; with the TCP's
-    positions (N, 3), the largest and final TCP error along the surface (m: the
-    error without its normal part, which holds the pressing offset); {} in free space."""
+    (s), and the share of that time inside environment.force_band; with the run's
+    RunAnalysis, the largest and final TCP error along the surface (m: the error
+    without its normal part, which holds the pressing offset); {} in free space."""
     if not scenario.environment.is_active():
         return {}
     along = {}
-    if tcp_position is not None:
-        normal = scenario.environment.surface.unit_normal()
-        error = np.asarray(tcp_position, dtype=float) - np.asarray(log.tcp_des, dtype=float)[:, :3]
-        tangential = np.linalg.norm(error - np.outer(error @ normal, normal), axis=1)
+    if run is not None:
+        tangential = judged_tcp_error(scenario, log, run)
         along = {"tcp_error_along_surface_max": float(tangential.max()),
                  "tcp_error_along_surface_final": float(tangential[-1])}
     force = np.linalg.norm(np.asarray(log.push_force, dtype=float), axis=1)

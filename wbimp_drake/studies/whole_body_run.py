@@ -83,7 +83,7 @@ def run_scenario(scenario, out_dir, *, html: bool = True, meshcat=None,
     run = analyze_run(scenario, log, robot_plants)
     summary = summarize(scenario, log, run)
     summary.update(model_load_summary(scenario.robot))
-    summary.update(contact_summary(scenario, log, run.tcp_position))
+    summary.update(contact_summary(scenario, log, run))
     with atomic_directory(out_dir, RUN_FILES, "wbimp run") as tmp:
         _write_run(tmp, scenario, log, run, summary, robot_plants, (joint, joint_name), meshcat)
     return RunResult(summary=summary, log=log, analysis=run)
