@@ -159,4 +159,9 @@ def test_not_a_url_exits_at_once_without_a_client_traceback(sweep_file, tmp_path
     assert done.returncode == 2
     assert done.stderr.count("\n") == 1 and "Traceback" not in done.stderr, done.stderr
     assert "cannot reach a scheduler at 'not a url'" in done.stderr
-    assert elapsed < 15.0  # the import of pydrake and the plan; no 22 s Client teardown
+    # No 22 s Client teardown: within a few seconds of what the imports alone take on
+    # this machine now (a fixed bound fails on a busy one).
+    start = time.perf_counter()
+    subprocess.run([sys.executable, "-c", "import wbimp_drake.studies.sweep.run, dask.distributed"],
+                   check=True, timeout=60)
+    assert elapsed < 2.0 * (time.perf_counter() - start) + 8.0, elapsed

@@ -35,7 +35,6 @@ print(json.dumps({"paths": paths, "wall_s": time.perf_counter() - start,
 
 # Far below the foreground compile (over 25 s of CPU), far above the Drake loop's 2 s.
 FIRST_RUNS_CPU_S = 8.0
-FIRST_RUNS_WALL_S = 20.0
 
 
 def test_the_runs_cover_the_fast_kinds_briefly():
@@ -117,9 +116,12 @@ def test_a_cold_cache_runs_the_drake_loop_until_one_warm_up_is_done(tmp_path):
     # Two at once, as two sweep workers: one starts the warm-up, the other finds it locked.
     first, second = fresh_process(cache, "ideal", "type12"), fresh_process(cache, "ideal")
     (report, told), (report_2, told_2) = finished(first), finished(second)
+    # Neither waited for the compile (a wall-clock bound would fail on a busy machine):
+    # both are done before the warm-up's stamp is written.
+    assert not list(cache.glob("*/wbimp_fast_path.*.json"))
     assert report["paths"] == ["drake", "drake"] and report_2["paths"] == ["drake"]
     for r in (report, report_2):
-        assert r["cpu_s"] < FIRST_RUNS_CPU_S and r["wall_s"] < FIRST_RUNS_WALL_S, r
+        assert r["cpu_s"] < FIRST_RUNS_CPU_S, r
     assert len(told) == len(told_2) == 1  # once a process, not once a run
     assert sorted("in the background" in line for line in told + told_2) == [False, True]
     assert any("another process is compiling" in line for line in told + told_2)
