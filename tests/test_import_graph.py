@@ -2,7 +2,8 @@
 modules, no import against the layer order of docs/architecture.md ("Layers"), and
 no module named in a string (a dependency the graph cannot see).
 
-Every import counts, at module level or inside a function. ``from P import name``
+Every import counts, at module level or inside a function, except those under
+``if TYPE_CHECKING:`` (annotations only: they never run). ``from P import name``
 depends on the module ``P.name`` where that is a module, else on ``P``.
 """
 
@@ -43,6 +44,17 @@ def _docstrings(tree):
             and isinstance(n.body[0].value, ast.Constant)}
 
 
+def _type_checking_only(tree):
+    """ids of the nodes inside ``if TYPE_CHECKING:`` / ``if typing.TYPE_CHECKING:``."""
+    inside = set()
+    for node in ast.walk(tree):
+        test = getattr(node, "test", None)
+        if isinstance(node, ast.If) and (getattr(test, "id", None) == "TYPE_CHECKING"
+                                         or getattr(test, "attr", None) == "TYPE_CHECKING"):
+            inside.update(id(n) for statement in node.body for n in ast.walk(statement))
+    return inside
+
+
 def read_graph(modules, package):
     """(edges, named): edges {module: {imported module: first line}} inside the
     package, and named [(module, line, what)] for modules named in strings or
@@ -53,7 +65,10 @@ def read_graph(modules, package):
         here = module if is_package else module.rpartition(".")[0]
         found = edges.setdefault(module, {})
         docstrings = _docstrings(tree)
+        annotations_only = _type_checking_only(tree)
         for node in ast.walk(tree):
+            if id(node) in annotations_only:
+                continue
             targets = []
             if isinstance(node, ast.Import):
                 targets = [alias.name for alias in node.names]
@@ -194,6 +209,7 @@ TOY = {
     "toy/high/c.py": '"""Mentions toy.low.a in its docstring, which is fine."""\nfrom ..low import b\n',
     "toy/low/d.py": "from toy.high.c import x\nNAMES = ('toy.high.c',)\n",
     "toy/low/e.py": "import importlib\nimportlib.import_module(NAME)\n",
+    "toy/low/f.py": "import typing\nif typing.TYPE_CHECKING:\n    from toy.high.c import x\n",
 }
 
 
@@ -206,6 +222,7 @@ def test_the_checks_find_a_cycle_an_upward_import_and_a_named_module(tmp_path):
     assert cycles(edges) == [["toy.low.a", "toy.low.b"]]
     # A relative import, resolved: the package's __init__ runs too.
     assert edges["toy.high.c"] == {"toy.low": 2, "toy.low.b": 2}
+    assert edges["toy.low.f"] == {}  # an annotation's import never runs
     layers = documented_layers("Layers, lowest first: `low` < `high` < `toy`.\n")
     assert upward_imports(edges, layers, "toy") == [("toy.low.d", 1, "toy.high.c")]
     assert named == [("toy.low.d", 2, "'toy.high.c'"), ("toy.low.e", 2, "import_module(...)")]
