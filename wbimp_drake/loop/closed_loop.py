@@ -5,7 +5,10 @@ is one ``add_*`` that returns named ports; ``fast`` picks each section's float-o
 variant (the simulation's fast path), which ``fast_unsupported`` says applies.
 """
 
+from __future__ import annotations
+
 import dataclasses
+import operator
 import typing
 
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder, OutputPort, System
@@ -26,6 +29,22 @@ from wbimp_drake.platforms.registry import add_platform_body, kinds_with
 from wbimp_drake.robot.model import RobotModel, RobotPlants
 from wbimp_drake.robot.tcp_check import check_tcp_moves
 
+if typing.TYPE_CHECKING:
+    from wbimp_drake.scenario.schema import Scenario
+
+
+T = typing.TypeVar("T")
+
+
+class _Forwarded(typing.Generic[T]):
+    """A read-only attribute that is another one's, by dotted path from the owner."""
+
+    def __init__(self, path: str) -> None:
+        self._get = operator.attrgetter(path)
+
+    def __get__(self, owner: typing.Any, owner_type: type | None = None) -> T:
+        return self._get(owner)
+
 
 @dataclasses.dataclass
 class ClosedLoopSystems:
@@ -37,6 +56,10 @@ class ClosedLoopSystems:
         robot: the RobotModel; robot_plants: the true robot's RobotPlants.
         momentum_observer: its estimate of tau_r^ext drives the admittance, or None.
         fast: whether the sections are their float-only variants.
+        plant, scene_graph, platform: the body's; admittance, controller: the sections'
+            systems; tau_q: the output that drives the upper body, tau_comp its
+            compensation part M_qr rdd + C_qr rd (both after any sampling); holds: the
+            zero-order holds of that sampling.
     """
 
     body: BodyPorts
@@ -44,66 +67,31 @@ class ClosedLoopSystems:
     controller_ports: ControllerPorts
     robot: RobotModel
     robot_plants: RobotPlants
-    momentum_observer: typing.Optional[System] = None
+    momentum_observer: System | None = None
     fast: bool = False
 
-    @property
-    def plant(self) -> typing.Optional[System]:
-        return self.body.plant
-
-    @property
-    def scene_graph(self) -> typing.Optional[System]:
-        return self.body.scene_graph
-
-    @property
-    def platform(self) -> typing.Optional[PlatformPorts]:
-        return self.body.platform
-
-    @property
-    def admittance(self) -> System:
-        return self.admittance_ports.system
-
-    @property
-    def controller(self) -> System:
-        return self.controller_ports.system
-
-    @property
-    def tau_q(self) -> OutputPort:
-        """The output that drives the upper body (after any sampling)."""
-        return self.controller_ports.tau_q
-
-    @property
-    def tau_comp(self) -> OutputPort:
-        """Its compensation part M_qr rdd + C_qr rd (after any sampling)."""
-        return self.controller_ports.tau_comp
-
-    @property
-    def holds(self) -> tuple:
-        return self.controller_ports.holds
+    plant = _Forwarded[typing.Optional[System]]("body.plant")
+    scene_graph = _Forwarded[typing.Optional[System]]("body.scene_graph")
+    platform = _Forwarded[typing.Optional[PlatformPorts]]("body.platform")
+    admittance = _Forwarded[System]("admittance_ports.system")
+    controller = _Forwarded[System]("controller_ports.system")
+    tau_q = _Forwarded[OutputPort]("controller_ports.tau_q")
+    tau_comp = _Forwarded[OutputPort]("controller_ports.tau_comp")
+    holds = _Forwarded[tuple[System, ...]]("controller_ports.holds")
 
 
 @dataclasses.dataclass
 class ClosedLoop:
-    """A built closed-loop Diagram and its systems, for parameters and states."""
+    """A built closed-loop Diagram and its systems, for parameters and states
+    (``plant``, ``admittance``, ``controller`` and ``robot`` are the systems')."""
 
     diagram: Diagram
     systems: ClosedLoopSystems
 
-    @property
-    def plant(self) -> typing.Optional[System]:
-        return self.systems.plant
-
-    @property
-    def admittance(self) -> System:
-        return self.systems.admittance
-
-    @property
-    def controller(self) -> System:
-        return self.systems.controller
-
-    @property
-    def robot(self) -> RobotModel:
-        return self.systems.robot
+    plant = _Forwarded[typing.Optional[System]]("systems.plant")
+    admittance = _Forwarded[System]("systems.admittance")
+    controller = _Forwarded[System]("systems.controller")
+    robot = _Forwarded[RobotModel]("systems.robot")
 
     def create_context(self) -> Context:
         """A context at rest at the closed loop's equilibrium nearest the nominal posture."""
@@ -118,7 +106,7 @@ class ClosedLoop:
         return StateLayout.of(self, context)
 
 
-def fast_unsupported(scenario, robot_plants: RobotPlants) -> typing.Optional[str]:
+def fast_unsupported(scenario: Scenario, robot_plants: RobotPlants) -> str | None:
     """None if every section of the scenario's loop has a float-only variant that
     simulates it, else the first section's reason why not."""
     return (controller_fast_unsupported(scenario.impedance, scenario.simulation.control_period)
@@ -126,8 +114,8 @@ def fast_unsupported(scenario, robot_plants: RobotPlants) -> typing.Optional[str
             or scenario.platform.fast_unsupported(robot_plants))
 
 
-def add_closed_loop(builder: DiagramBuilder, *, scenario, control_period: float = 0.0,
-                    fast: bool = False, robot_plants: typing.Optional[RobotPlants] = None,
+def add_closed_loop(builder: DiagramBuilder, *, scenario: Scenario, control_period: float = 0.0,
+                    fast: bool = False, robot_plants: RobotPlants | None = None,
                     visualized: bool = False) -> ClosedLoopSystems:
     """Adds plant and platform, admittance, impedance controller and the momentum
     observer of the scenario to ``builder``.
@@ -179,6 +167,18 @@ def add_closed_loop(builder: DiagramBuilder, *, scenario, control_period: float 
     controller = add_impedance_controller(
         builder, config=scenario.impedance, robot_plants=robot_plants, m_adm=scenario.admittance.mass,
         control_period=control_period, fast=fast, shares_terms=body.rigid_body_terms is not None)
+    _connect_sections(builder, body, admittance, controller)
+    momentum_observer = add_momentum_observer(
+        builder, config=scenario.momentum_observer, robot_plants=robot_plants, state=body.state,
+        tau=body.generalized_force, admittance=admittance.tau_ext)
+    return ClosedLoopSystems(body=body, admittance_ports=admittance, controller_ports=controller,
+                             robot=robot, robot_plants=robot_plants,
+                             momentum_observer=momentum_observer, fast=fast)
+
+
+def _connect_sections(builder: DiagramBuilder, body: BodyPorts, admittance: AdmittancePorts,
+                      controller: ControllerPorts) -> None:
+    """Connects each section's named inputs to the signals of the others."""
     signals = {**admittance.outputs, "tau_q": controller.tau_q, "state": body.state,
                "rigid_body_terms": body.rigid_body_terms}
     for signal, ports in body.inputs.items():
@@ -188,15 +188,9 @@ def add_closed_loop(builder: DiagramBuilder, *, scenario, control_period: float 
         if signal != "tcp_des":  # the TCP command's, or the port's default pose
             builder.Connect(signals[signal], port)
     builder.Connect(controller.tau_virt, admittance.tau_virt)
-    momentum_observer = add_momentum_observer(
-        builder, config=scenario.momentum_observer, robot_plants=robot_plants, state=body.state,
-        tau=body.generalized_force, admittance=admittance.tau_ext)
-    return ClosedLoopSystems(body=body, admittance_ports=admittance, controller_ports=controller,
-                             robot=robot, robot_plants=robot_plants,
-                             momentum_observer=momentum_observer, fast=fast)
 
 
-def build_closed_loop(scenario) -> ClosedLoop:
+def build_closed_loop(scenario: Scenario) -> ClosedLoop:
     """A fresh continuous-time closed-loop Diagram of the scenario (Fig. 5 structure).
 
     The controller and the platform model hold their own copy of the robot plant,

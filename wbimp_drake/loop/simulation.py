@@ -29,7 +29,7 @@ from wbimp_drake.loop.monitor import RunMonitor, divergence_check
 from wbimp_drake.loop.recording import RecordingFrames, add_visualizer, recording_period
 
 
-def same_fields(a, b) -> bool:
+def same_fields(a: typing.Any, b: typing.Any) -> bool:
     """Dataclass equality that compares a SimulatorConfig field by its values."""
     if type(a) is not type(b):
         return NotImplemented
@@ -142,7 +142,7 @@ class SimulationLog:
     tau_comp: np.ndarray  # (N, n_q) their compensation part M_qr rdd + C_qr rd
     tcp_des: np.ndarray  # (N, 7)
     push_force: np.ndarray  # (N, 3) external force at the TCP (world)
-    joint_names: list  # of the upper-body joints, the columns of tau_q
+    joint_names: list[str]  # of the upper-body joints, the columns of tau_q
     joint_positions: np.ndarray  # their columns in q
     diverged: bool
     diverged_at: float  # s; nan when the run did not diverge
@@ -276,6 +276,12 @@ def simulate(scenario, *, meshcat: typing.Optional[Meshcat] = None, show_progres
         visualizer.StopRecording()
         visualizer.PublishRecording()
 
+    return _simulation_log(systems, loggers, context, monitor, wall_time)
+
+
+def _simulation_log(systems: ClosedLoopSystems, loggers: dict[str, VectorLogSink], context: Context,
+                    monitor: RunMonitor, wall_time: float) -> SimulationLog:
+    """The SimulationLog of a finished run, from its loggers and its monitor."""
     logs = {name: logger.FindLog(context) for name, logger in loggers.items()}
     state = logs["state"].data().T
     times = logs["state"].sample_times()
@@ -320,7 +326,7 @@ def apply_simulator_config(simulator: Simulator, config: SimulatorConfig, max_st
     ApplySimulatorConfig(config, simulator)
 
 
-def _advance(simulator, duration, show_progress):
+def _advance(simulator: Simulator, duration: float, show_progress: bool) -> None:
     """AdvanceTo in slices so a progress bar can follow; stops at a termination, and
     at a Ctrl+C (KeyboardInterrupt) within a slice of it."""
     from tqdm import tqdm
