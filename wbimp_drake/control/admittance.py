@@ -3,8 +3,16 @@
 import dataclasses
 
 import numpy as np
+import numpy.typing as npt
 
-from pydrake.systems.framework import BasicVector_, Context_, InputPort_, LeafSystem_, OutputPort_
+from pydrake.systems.framework import (
+    BasicVector_,
+    Context_,
+    ContinuousState_,
+    InputPort_,
+    LeafSystem_,
+    OutputPort_,
+)
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from wbimp_drake.common.errors import ConfigError
@@ -51,7 +59,8 @@ class AdmittanceConfig:
             )
 
 
-def validate_admittance(mass, damping, max_force=(), *, field: str = "admittance"
+def validate_admittance(mass: npt.ArrayLike, damping: npt.ArrayLike, max_force: npt.ArrayLike = (),
+                        *, field: str = "admittance"
                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Checks M_adm > 0, D_adm >= 0 and an optional per-axis force limit > 0.
 
@@ -76,7 +85,7 @@ def validate_admittance(mass, damping, max_force=(), *, field: str = "admittance
 
 
 @TemplateSystem.define("AdmittanceSystem_")
-def AdmittanceSystem_(T):
+def AdmittanceSystem_(T: type) -> type:
     class Impl(LeafSystem_[T]):
         """Simulates the desired base motion M_adm rdd_des + D_adm rd_des = tau, eq. (3).
 
@@ -206,11 +215,11 @@ def AdmittanceSystem_(T):
             with np.errstate(divide="ignore"):
                 return self._max_force / self._damping_init
 
-        def set_mass(self, context: Context_[T], mass) -> None:
+        def set_mass(self, context: Context_[T], mass: npt.ArrayLike) -> None:
             mass = require_positive_vector(mass, "admittance.mass", size=self._n)
             context.get_mutable_numeric_parameter(self._mass_index).SetFromVector(mass)
 
-        def set_damping(self, context: Context_[T], damping) -> None:
+        def set_damping(self, context: Context_[T], damping: npt.ArrayLike) -> None:
             damping = require_nonnegative_vector(
                 damping, "admittance.damping", size=self._n
             )
@@ -244,7 +253,7 @@ def AdmittanceSystem_(T):
         def _calc_m_adm(self, context, output):
             output.SetFromVector(context.get_numeric_parameter(self._mass_index).CopyToVector())
 
-        def DoCalcTimeDerivatives(self, context, derivatives):
+        def DoCalcTimeDerivatives(self, context: Context_[T], derivatives: ContinuousState_[T]) -> None:
             x = context.get_continuous_state_vector().CopyToVector()
             # Through the (cached) rdd_des port: the platform has usually asked already.
             derivatives.get_mutable_vector().SetFromVector(

@@ -10,6 +10,7 @@ import dataclasses
 import typing
 
 import numpy as np
+import numpy.typing as npt
 
 from pydrake.systems.framework import Diagram, DiagramBuilder, InputPort, OutputPort, System
 from pydrake.systems.primitives import Demultiplexer, LinearSystem, Multiplexer, ZeroOrderHold
@@ -70,7 +71,8 @@ def nominal_tcp_pose(robot_plants: RobotPlants) -> np.ndarray:
     return pose_vector(plant.GetFrameByName(robot_plants.model.tcp_frame).CalcPoseInWorld(context))
 
 
-def admittance_system(mass, damping, initial_position) -> LinearSystem:
+def admittance_system(mass: npt.ArrayLike, damping: npt.ArrayLike,
+                      initial_position: npt.ArrayLike) -> LinearSystem:
     """M rdd + D rd = tau_virt as a LinearSystem with state (r_des, rd_des) and output
     (r_des, rd_des, rdd_des), starting at rest at ``initial_position``."""
     mass, damping, _ = validate_admittance(mass, damping)
@@ -87,7 +89,7 @@ def admittance_system(mass, damping, initial_position) -> LinearSystem:
     return system
 
 
-def saturated_admittance(config: AdmittanceConfig, initial_position) -> Diagram:
+def saturated_admittance(config: AdmittanceConfig, initial_position: npt.ArrayLike) -> Diagram:
     """The AdmittanceSystem with its force limit, as a Diagram with the
     LinearSystem's ports: input tau_virt, output (r_des, rd_des, rdd_des)."""
     builder = DiagramBuilder()
@@ -106,7 +108,7 @@ def saturated_admittance(config: AdmittanceConfig, initial_position) -> Diagram:
     return diagram
 
 
-def add_admittance(builder: DiagramBuilder, *, config: AdmittanceConfig, initial_position,
+def add_admittance(builder: DiagramBuilder, *, config: AdmittanceConfig, initial_position: np.ndarray,
                    fast: bool = False) -> AdmittancePorts:
     """Adds the admittance (3) named "admittance", at rest at ``initial_position``.
 
@@ -145,7 +147,7 @@ def controller_fast_unsupported(config: ImpedanceConfig, control_period: float) 
 
 
 def add_impedance_controller(builder: DiagramBuilder, *, config: ImpedanceConfig,
-                             robot_plants: RobotPlants, m_adm, control_period: float = 0.0,
+                             robot_plants: RobotPlants, m_adm: npt.ArrayLike, control_period: float = 0.0,
                              fast: bool = False, shares_terms: bool = False) -> ControllerPorts:
     """Adds the whole-body impedance controller (11)-(17) named "impedance".
 

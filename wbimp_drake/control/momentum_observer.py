@@ -22,32 +22,47 @@ import typing
 import numpy as np
 
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import BasicVector_, DiagramBuilder, LeafSystem_, OutputPort, ValueProducer
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import RigidBody
+from pydrake.systems.framework import (
+    BasicVector_,
+    Context_,
+    ContinuousState_,
+    DiagramBuilder,
+    InputPort,
+    InputPort_,
+    LeafSystem_,
+    OutputPort,
+    OutputPort_,
+    ValueProducer,
+)
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.validation import require_nonnegative
 from wbimp_drake.control.tcp_commands import PointForce, PushConfig
 from wbimp_drake.robot.dynamics import generalized_bias
-from wbimp_drake.robot.model import RobotPlants
+from wbimp_drake.robot.model import RobotConfig, RobotPlants
 
 # Step of the central difference of M along qdot (Mdot v); its error is O(step^2).
 MDOT_STEP = 1e-5
 
 
-def momentum_derivative_terms(M, M_ahead, M_behind, v, h, step=MDOT_STEP):
+def momentum_derivative_terms(M: np.ndarray, M_ahead: np.ndarray, M_behind: np.ndarray,
+                              v: np.ndarray, h: np.ndarray, step: float = MDOT_STEP
+                              ) -> tuple[np.ndarray, np.ndarray]:
     """(p, Mdot v - h): the momentum, and C^T v + tau_plant from M at q +/- step qdot."""
     M_dot = (M_ahead - M_behind) / (2.0 * step)
     return M @ v, M_dot @ v - h
 
 
-def residual(gain, p, s):
+def residual(gain: float, p: np.ndarray, s: np.ndarray) -> np.ndarray:
     """r = K_o (p - s), s = p(0) + the integral of (tau + C^T v + tau_plant + r)."""
     return gain * (p - s)
 
 
 @TemplateSystem.define("MomentumObserver_")
-def MomentumObserver_(T):
+def MomentumObserver_(T: type) -> type:
     class Impl(LeafSystem_[T]):
         """Estimates the external generalized force from the state and the applied force.
 
@@ -97,7 +112,7 @@ def MomentumObserver_(T):
         def _declare_context(self, offset):
             plant = self._plant
 
-            def load(context, value):
+            def load(context: Context_[T], value: AbstractValue) -> None:
                 x = self._state.Eval(context)
                 plant_context = value.get_mutable_value()
                 plant.SetPositionsAndVelocities(plant_context, x)
@@ -111,16 +126,16 @@ def MomentumObserver_(T):
                     allocate=lambda: AbstractValue.Make(plant.CreateDefaultContext()), calc=load),
                 prerequisites_of_calc={self._state.ticket()})
 
-        def get_state_input_port(self):
+        def get_state_input_port(self) -> InputPort_[T]:
             return self._state
 
-        def get_tau_input_port(self):
+        def get_tau_input_port(self) -> InputPort_[T]:
             return self._tau
 
-        def get_tau_ext_output_port(self):
+        def get_tau_ext_output_port(self) -> OutputPort_[T]:
             return self._tau_ext
 
-        def get_tau_ext_r_output_port(self):
+        def get_tau_ext_r_output_port(self) -> OutputPort_[T]:
             return self._tau_ext_r
 
         def _terms(self, context):
@@ -142,7 +157,7 @@ def MomentumObserver_(T):
         def _calc_tau_ext_r(self, context, output):
             output.SetFromVector(self._residual(context)[: self._nr])
 
-        def DoCalcTimeDerivatives(self, context, derivatives):
+        def DoCalcTimeDerivatives(self, context: Context_[T], derivatives: ContinuousState_[T]) -> None:
             _, rate = self._terms(context)
             r = self._residual(context)
             derivatives.get_mutable_vector().SetFromVector(self._tau.Eval(context) + rate + r)
@@ -164,7 +179,7 @@ class BasePushConfig(PushConfig):
             raise ConfigError(str(error).replace("push.", f"{field}.", 1)) from None
 
 
-def base_body(plant, robot_config):
+def base_body(plant: MultibodyPlant, robot_config: RobotConfig) -> RigidBody:
     """The body the last base joint moves (the platform)."""
     return plant.GetJointByName(robot_config.base_joints[-1]).child_body()
 
@@ -185,7 +200,7 @@ class BasePush(PointForce):
         config: BasePushConfig.
     """
 
-    def __init__(self, plant, robot_config, config: BasePushConfig):
+    def __init__(self, plant: MultibodyPlant, robot_config: RobotConfig, config: BasePushConfig) -> None:
         super().__init__()
         self._config = config
         self._declare_force_outputs(base_body(plant, robot_config).index(), np.zeros(3),
@@ -223,7 +238,7 @@ def observers_fast_unsupported(base_push: BasePushConfig,
 
 def add_momentum_observer(builder: DiagramBuilder, *, config: MomentumObserverConfig,
                           robot_plants: RobotPlants, state: OutputPort, tau: OutputPort,
-                          admittance) -> typing.Optional["MomentumObserver"]:
+                          admittance: InputPort) -> typing.Optional["MomentumObserver"]:
     """Adds a MomentumObserver named "momentum_observer" reading the plant's ``state``
     and the applied generalized force ``tau`` (output ports), its tau_ext_r wired to
     the admittance's tau_ext input (an InputPort); returns it, or None when

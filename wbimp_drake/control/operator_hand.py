@@ -10,9 +10,11 @@ hand's and the force is whatever the robot resists with.
 import dataclasses
 
 import numpy as np
+import numpy.typing as npt
 
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import ValueProducer
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.framework import InputPort, ValueProducer
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.validation import require_finite_vector, require_nonnegative, require_positive
@@ -63,7 +65,7 @@ class OperatorHandConfig:
         """When the hand lets go (s)."""
         return self.start + self.move + self.hold
 
-    def hand_point(self, time: float, anchor) -> tuple[np.ndarray, np.ndarray]:
+    def hand_point(self, time: float, anchor: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """(p_hand, v_hand) at ``time`` for a grip at ``anchor`` (m, m/s, world)."""
         displacement = np.asarray(self.displacement, dtype=float)
         phase = (time - self.start) / self.move
@@ -73,7 +75,8 @@ class OperatorHandConfig:
             rate = 30.0 * phase * phase * (1.0 - phase) * (1.0 - phase) / self.move
         return np.asarray(anchor, float) + minimum_jerk(phase) * displacement, rate * displacement
 
-    def force_at(self, time: float, anchor, p_WT, v_WT) -> np.ndarray:
+    def force_at(self, time: float, anchor: npt.ArrayLike, p_WT: npt.ArrayLike,
+                 v_WT: npt.ArrayLike) -> np.ndarray:
         """The hand's force on the TCP (N, world); zero before the grip and after the release."""
         if not self.is_active() or time < self.start or time >= self.release_time():
             return np.zeros(3)
@@ -102,7 +105,8 @@ class OperatorHand(PointForce):
         anchor: where the hand grips the TCP (m, world): its start position.
     """
 
-    def __init__(self, plant, tcp_frame: str, config: OperatorHandConfig, anchor):
+    def __init__(self, plant: MultibodyPlant, tcp_frame: str, config: OperatorHandConfig,
+                 anchor: npt.ArrayLike) -> None:
         super().__init__()
         self._plant = plant
         self._frame = plant.GetFrameByName(tcp_frame)
@@ -131,7 +135,7 @@ class OperatorHand(PointForce):
                                     self._frame.GetFixedPoseInBodyFrame().translation(),
                                     {self._force_cache.ticket()})
 
-    def get_state_input_port(self):
+    def get_state_input_port(self) -> InputPort:
         return self._state
 
     def _calc_plant_context(self, context, value):

@@ -3,10 +3,11 @@
 import dataclasses
 
 import numpy as np
+import numpy.typing as npt
 
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.math import SpatialForce
-from pydrake.multibody.plant import ExternallyAppliedSpatialForce
+from pydrake.multibody.plant import ExternallyAppliedSpatialForce, MultibodyPlant
 from pydrake.polynomial import Polynomial
 from pydrake.systems.framework import DiagramBuilder, LeafSystem, LeafSystem_, System
 from pydrake.systems.primitives import TrajectorySource
@@ -51,13 +52,13 @@ def minimum_jerk(phase: float) -> float:
     return phase**3 * (10.0 - 15.0 * phase + 6.0 * phase**2)
 
 
-def tcp_trajectory_source(start_pose, config: TcpMotionConfig) -> TrajectorySource:
+def tcp_trajectory_source(start_pose: npt.ArrayLike, config: TcpMotionConfig) -> TrajectorySource:
     """TcpTrajectory's desired TCP poses as a TrajectorySource (C++, no Python call per
     step): constant before and after the motion; along it, the minimum-jerk
     polynomial in t - start, its coefficients scaled by 1 / duration^k."""
     start_pose = np.asarray(start_pose, dtype=float)
 
-    def constant(pose):
+    def constant(pose: np.ndarray) -> np.ndarray:
         return np.array([[Polynomial(value)] for value in pose], dtype=object)
 
     if not config.is_active():
@@ -74,7 +75,7 @@ def tcp_trajectory_source(start_pose, config: TcpMotionConfig) -> TrajectorySour
     return TrajectorySource(PiecewisePolynomial(segments, breaks))
 
 
-def add_tcp_command(builder: DiagramBuilder, *, config: TcpMotionConfig, start_pose,
+def add_tcp_command(builder: DiagramBuilder, *, config: TcpMotionConfig, start_pose: npt.ArrayLike,
                     fast: bool = False) -> System:
     """Adds the desired TCP pose source named "tcp_trajectory" (output ``tcp_des``):
     TcpTrajectory, or with ``fast`` its TrajectorySource."""
@@ -83,7 +84,7 @@ def add_tcp_command(builder: DiagramBuilder, *, config: TcpMotionConfig, start_p
 
 
 @TemplateSystem.define("TcpTrajectory_")
-def TcpTrajectory_(T):
+def TcpTrajectory_(T: type) -> type:
     class Impl(LeafSystem_[T]):
         """The desired TCP pose over time: a start pose moved by a minimum-jerk path.
 
@@ -223,7 +224,7 @@ class TcpPush(PointForce):
         config: PushConfig.
     """
 
-    def __init__(self, plant, tcp_frame: str, config: PushConfig):
+    def __init__(self, plant: MultibodyPlant, tcp_frame: str, config: PushConfig) -> None:
         super().__init__()
         frame = plant.GetFrameByName(tcp_frame)
         self._config = config

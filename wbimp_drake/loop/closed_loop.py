@@ -154,7 +154,7 @@ def add_closed_loop(builder: DiagramBuilder, *, scenario: Scenario, control_peri
     robot = robot_plants.model
     sections = {}
 
-    def add_references():  # between the plant and the platform, in the Diagram's state
+    def add_references() -> None:  # between the plant and the platform, in the Diagram's state
         sections["admittance"] = add_admittance(
             builder, config=scenario.admittance, initial_position=robot.posture[: robot.num_base],
             fast=fast)

@@ -3,6 +3,8 @@ hand, and the push on the base, each wired to the body's named ports (BodyPorts)
 
 import typing
 
+import numpy as np
+
 from pydrake.systems.framework import DiagramBuilder
 
 from wbimp_drake.control.momentum_observer import BasePush, BasePushConfig
@@ -13,7 +15,8 @@ from wbimp_drake.robot.model import RobotPlants
 
 
 def add_tcp_force(builder: DiagramBuilder, *, push: PushConfig, operator_hand: OperatorHandConfig,
-                  robot_plants: RobotPlants, body: BodyPorts, start_pose) -> typing.Optional[PointForce]:
+                  robot_plants: RobotPlants, body: BodyPorts,
+                  start_pose: np.ndarray) -> typing.Optional[PointForce]:
     """Adds the push at the TCP ("tcp_push") or else E2's operator hand ("operator_hand",
     gripping at ``start_pose``), wired to ``body`` as its BodyPorts.tcp_force says;
     returns it, or None when neither is active (nothing to evaluate at every stage)."""

@@ -1,5 +1,9 @@
 """The closed loop's rest state nearest the nominal posture."""
 
+from __future__ import annotations
+
+import typing
+
 import numpy as np
 import scipy.optimize
 
@@ -7,11 +11,14 @@ from pydrake.systems.framework import Context
 
 from wbimp_drake.common.errors import ConfigError
 
+if typing.TYPE_CHECKING:
+    from wbimp_drake.loop.closed_loop import ClosedLoop
+
 # Largest |xdot| accepted as "at rest" (units of the state derivatives).
 EQUILIBRIUM_TOLERANCE = 1e-9
 
 
-def settle_to_equilibrium(loop, context: Context) -> Context:
+def settle_to_equilibrium(loop: ClosedLoop, context: Context) -> Context:
     """Moves the positions (r_des with r) to where the closed loop is at rest.
 
     The nominal posture is one when the controller balances gravity exactly and
@@ -27,11 +34,11 @@ def settle_to_equilibrium(loop, context: Context) -> Context:
     admittance_context = loop.admittance.GetMyMutableContextFromRoot(context)
     start = plant.GetPositions(plant_context).copy()
 
-    def set_positions(q):
+    def set_positions(q: np.ndarray) -> None:
         plant.SetPositionsAndVelocities(plant_context, np.concatenate([q, np.zeros(q.size)]))
         admittance_context.SetContinuousState(np.concatenate([q[:nr], np.zeros(nr)]))
 
-    def residual(q):
+    def residual(q: np.ndarray) -> np.ndarray:
         set_positions(q)
         return loop.diagram.EvalTimeDerivatives(context).CopyToVector()
 

@@ -1,11 +1,17 @@
 """One Simulator monitor for every simulation: stop checks and observers, per step, and
 the whole-body run's divergence check (a non-finite state, a torque or energy bound)."""
 
+from __future__ import annotations
+
 import typing
 
 import numpy as np
 
-from pydrake.systems.framework import Context, EventStatus, OutputPort
+from pydrake.systems.framework import Context, Diagram, EventStatus, OutputPort
+
+if typing.TYPE_CHECKING:
+    from wbimp_drake.loop.closed_loop import ClosedLoopSystems
+    from wbimp_drake.loop.simulation import SimulationConfig
 
 # What a monitor returns at every step the run goes on (the simulator copies it).
 _DID_NOTHING = EventStatus.DidNothing()
@@ -24,14 +30,16 @@ class RunMonitor:
         because: the failing check's reason; "" while the run goes on.
     """
 
-    def __init__(self, diagram, checks=(), observers=()):
+    def __init__(self, diagram: Diagram,
+                 checks: typing.Iterable[typing.Callable[[Context], str | None]] = (),
+                 observers: typing.Iterable[typing.Callable[[Context], None]] = ()) -> None:
         self._diagram = diagram
         self._checks = tuple(checks)
         self._observers = tuple(observers)
         self.stopped_at = np.nan
         self.because = ""
 
-    def __call__(self, root_context):
+    def __call__(self, root_context: Context) -> EventStatus:
         for check in self._checks:
             reason = check(root_context)
             if reason:
@@ -46,7 +54,7 @@ class RunMonitor:
         return bool(self.because)
 
 
-def port_value(port: OutputPort, root_context: Context):
+def port_value(port: OutputPort, root_context: Context) -> typing.Any:
     """The value of an output port, evaluated in its system's part of the root context."""
     return port.Eval(port.get_system().GetMyContextFromRoot(root_context))
 
@@ -61,7 +69,8 @@ def torque_limit_joint(because: str) -> typing.Optional[str]:
     return None
 
 
-def divergence_check(systems, config) -> typing.Callable[[Context], str]:
+def divergence_check(systems: ClosedLoopSystems,
+                     config: SimulationConfig) -> typing.Callable[[Context], str]:
     """A RunMonitor check: the reason the whole-body run must stop here, or ""."""
     tau_q_port = systems.tau_q
     limits = systems.robot.torque_limits * (1.0 - 1e-9)
@@ -76,7 +85,7 @@ def divergence_check(systems, config) -> typing.Callable[[Context], str]:
     # contexts are looked up once per simulator, not at every step.
     found = [None, None, None]
 
-    def check(root_context):
+    def check(root_context: Context) -> str:
         if root_context is not found[0]:
             found[:] = (root_context, tau_q_port.get_system().GetMyContextFromRoot(root_context),
                         body.system.GetMyContextFromRoot(root_context))

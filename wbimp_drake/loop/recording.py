@@ -6,10 +6,15 @@ recording): here it never publishes by itself, and a RunMonitor observer
 (``RecordingFrames``) publishes it at the end of a step, about every 1/30 s.
 """
 
+from __future__ import annotations
+
 import typing
 
 from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role, SceneGraph
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.framework import Context, DiagramBuilder
+
+if typing.TYPE_CHECKING:
+    from wbimp_drake.loop.simulation import SimulationConfig
 
 # Meshcat's frame period (s), before recording_period rounds it to the step.
 VISUALIZER_PERIOD = 1 / 30
@@ -32,7 +37,7 @@ def add_visualizer(builder: DiagramBuilder, scene_graph: typing.Optional[SceneGr
     return MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, params)
 
 
-def recording_period(config) -> float:
+def recording_period(config: SimulationConfig) -> float:
     """About VISUALIZER_PERIOD, a whole multiple of the control period (of the log
     period when the controller runs continuously), so frames land on step ends."""
     base = config.control_period if config.control_period > 0 else config.log_period
@@ -42,10 +47,10 @@ def recording_period(config) -> float:
 class RecordingFrames:
     """A RunMonitor observer: the visualizer's frame at the first step end of each period."""
 
-    def __init__(self, visualizer, period):
+    def __init__(self, visualizer: MeshcatVisualizer, period: float) -> None:
         self._visualizer, self._period, self._next = visualizer, period, 0.0
 
-    def __call__(self, root_context):
+    def __call__(self, root_context: Context) -> None:
         time_now = root_context.get_time()
         if time_now < self._next - 1e-3 * self._period:
             return

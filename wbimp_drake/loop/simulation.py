@@ -28,6 +28,9 @@ from wbimp_drake.common.validation import require_nonnegative, require_positive
 from wbimp_drake.loop.monitor import RunMonitor, divergence_check
 from wbimp_drake.loop.recording import RecordingFrames, add_visualizer, recording_period
 
+if typing.TYPE_CHECKING:
+    from wbimp_drake.scenario.schema import Scenario
+
 
 def same_fields(a: typing.Any, b: typing.Any) -> bool:
     """Dataclass equality that compares a SimulatorConfig field by its values."""
@@ -159,7 +162,8 @@ class SimulationLog:
         }
 
 
-def check_workspace(robot_plants: RobotPlants, start_pose, tcp_motion: TcpMotionConfig) -> None:
+def check_workspace(robot_plants: RobotPlants, start_pose: np.ndarray,
+                    tcp_motion: TcpMotionConfig) -> None:
     """Refuses a TCP target path that leaves the robot's vertical reach or the floor."""
     if not tcp_motion.is_active():
         return
@@ -172,7 +176,7 @@ def check_workspace(robot_plants: RobotPlants, start_pose, tcp_motion: TcpMotion
         )
 
 
-def build_simulation(scenario, *, meshcat: typing.Optional[Meshcat] = None, fast: bool = True,
+def build_simulation(scenario: "Scenario", *, meshcat: typing.Optional[Meshcat] = None, fast: bool = True,
                      ) -> tuple[Diagram, ClosedLoopSystems, dict[str, VectorLogSink],
                             typing.Optional[MeshcatVisualizer]]:
     """The closed loop with its references, push and loggers, ready to simulate.
@@ -222,7 +226,7 @@ def add_loggers(builder: DiagramBuilder, period: float, systems: ClosedLoopSyste
     return {name: LogVectorOutput(port, builder, period) for name, port in ports.items()}
 
 
-def simulate(scenario, *, meshcat: typing.Optional[Meshcat] = None, show_progress: bool = False,
+def simulate(scenario: "Scenario", *, meshcat: typing.Optional[Meshcat] = None, show_progress: bool = False,
              fast: bool = True) -> SimulationLog:
     """Runs the scenario's simulation; a diverging run stops cleanly at a limit.
 

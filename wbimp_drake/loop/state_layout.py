@@ -1,8 +1,16 @@
 """Where each part of the closed loop's state sits in the Diagram's state vector."""
 
+from __future__ import annotations
+
 import dataclasses
+import typing
 
 import numpy as np
+
+from pydrake.systems.framework import Context
+
+if typing.TYPE_CHECKING:
+    from wbimp_drake.loop.closed_loop import ClosedLoop
 
 
 @dataclasses.dataclass(frozen=True)
@@ -18,7 +26,7 @@ class StateLayout:
     num_base: int
 
     @staticmethod
-    def of(loop, context):
+    def of(loop: ClosedLoop, context: Context) -> StateLayout:
         """Finds the slots by marking each state entry in a probe copy of ``context``."""
         probe = context.Clone()
         total = probe.get_continuous_state_vector().size()
