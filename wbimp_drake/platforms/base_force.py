@@ -8,18 +8,36 @@ commanded-acceleration hook.
 """
 
 import sys
+import typing
+
+import numpy as np
 
 from pydrake.common.value import AbstractValue
 from pydrake.math import inv
-from pydrake.multibody.plant import ExternallyAppliedSpatialForce_
-from pydrake.systems.framework import DiagramBuilder, LeafSystem_, System, ValueProducer
+from pydrake.multibody.plant import (
+    ExternallyAppliedSpatialForce,
+    ExternallyAppliedSpatialForce_,
+    MultibodyPlant,
+)
+from pydrake.systems.framework import (
+    Context,
+    DiagramBuilder,
+    InputPort,
+    LeafSystem_,
+    OutputPort,
+    System,
+    ValueProducer,
+)
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from wbimp_drake.platforms.ports import LOOP_SIGNALS, PlatformKind, PlatformPorts
 from wbimp_drake.robot.dynamics import generalized_bias
 
 
-def base_force_for_acceleration(plant, plant_context, num_base, a, tau_q, forces=()):
+def base_force_for_acceleration(plant: MultibodyPlant, plant_context: Context, num_base: int,
+                                a: np.ndarray, tau_q: np.ndarray,
+                                forces: typing.Sequence[ExternallyAppliedSpatialForce] = ()
+                                ) -> np.ndarray:
     """f_r such that the plant's forward dynamics give the base acceleration ``a``.
 
     At the state loaded in ``plant_context``, with h from ``generalized_bias``,
@@ -95,16 +113,16 @@ class AccelerationPlatformShell:
             },
         )
 
-    def get_state_input_port(self):
+    def get_state_input_port(self) -> InputPort:
         return self._state
 
-    def get_tau_q_input_port(self):
+    def get_tau_q_input_port(self) -> InputPort:
         return self._tau_q
 
-    def get_external_forces_input_port(self):
+    def get_external_forces_input_port(self) -> InputPort:
         return self._external_forces
 
-    def get_f_r_output_port(self):
+    def get_f_r_output_port(self) -> OutputPort:
         return self._f_r
 
     def _load_state(self, context, value):
@@ -140,7 +158,7 @@ def define_acceleration_platform(name: str, shell: type) -> TemplateSystem:
     config)`` and convert by rebuilding from both.
     """
 
-    def instantiate(T):
+    def instantiate(T: type) -> type:
         class Impl(shell, LeafSystem_[T]):
             __doc__ = shell.__doc__
 

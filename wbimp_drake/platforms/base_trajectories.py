@@ -15,10 +15,11 @@ would step the position or the velocity are refused) and makes the trajectory.
 import dataclasses
 import functools
 import math
+import typing
 
 import numpy as np
 
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import LeafSystem, OutputPort
 
 from wbimp_drake.control.admittance import validate_admittance
 from wbimp_drake.common.errors import ConfigError
@@ -34,6 +35,8 @@ KIND_FIELDS = {
     "admittance": ("tau_ext", "mass", "damping"),
 }
 KINDS = tuple(KIND_FIELDS)
+# A desired base trajectory: t (s) -> (r, rd, rdd), 3 entries each.
+BaseTrajectory = typing.Callable[[float], tuple[np.ndarray, np.ndarray, np.ndarray]]
 
 
 # ---------------------------------------------------------------------------------
@@ -69,7 +72,7 @@ class PointToPoint:
         goal = np.asarray(self.goal, dtype=float)
         return goal * s, goal * sd, goal * sdd
 
-    def final(self):
+    def final(self) -> np.ndarray:
         """The pose the trajectory comes to rest at."""
         return np.asarray(self.goal, dtype=float)
 
@@ -109,7 +112,7 @@ class Circle:
                self.yaw_ratio * phase_accel]
         return np.array(r), np.array(rd), np.array(rdd)
 
-    def final(self):
+    def final(self) -> None:
         """None: a circle keeps going."""
         return None
 
@@ -130,7 +133,7 @@ class FigureEightThereAndBack:
     c: float = 0.3
     period: float = 8.0
 
-    def initial_direction(self):
+    def initial_direction(self) -> list[float]:
         """Direction of the first motion (x, y, theta): where the wheels should point."""
         return [self.a, 2 * self.b, self.c]
 
@@ -149,7 +152,7 @@ class FigureEightThereAndBack:
                               -self.c * math.sin(p)])
         return path, tangent * pd, curvature * pd**2 + tangent * pdd
 
-    def final(self):
+    def final(self) -> np.ndarray:
         return np.zeros(3)
 
 
@@ -176,7 +179,7 @@ class RotationAboutPoint:
         return (np.r_[position, theta], np.r_[velocity, theta_d],
                 np.r_[accel, theta_dd])
 
-    def final(self):
+    def final(self) -> np.ndarray:
         return self(self.start + self.duration + 1.0)[0]
 
 
@@ -276,7 +279,8 @@ class BaseTrajectoryConfig:
                     f"{self.mass!r}")
         return self
 
-    def make_trajectory(self):
+    def make_trajectory(self
+                        ) -> PointToPoint | Circle | FigureEightThereAndBack | RotationAboutPoint:
         """The function t -> (r, rd, rdd) of this kind (not for none or admittance,
         which have none: the admittance is a system, see platform_runs)."""
         self.validate()
@@ -331,7 +335,7 @@ class BaseTrajectorySource(LeafSystem):
             ``make_trajectory()``.
     """
 
-    def __init__(self, trajectory):
+    def __init__(self, trajectory: BaseTrajectory) -> None:
         LeafSystem.__init__(self)
         self._trajectory = trajectory
         self._ports = [
@@ -341,16 +345,16 @@ class BaseTrajectorySource(LeafSystem):
             for index, name in enumerate(("r_des", "rd_des", "rdd_des"))
         ]
 
-    def trajectory(self):
+    def trajectory(self) -> BaseTrajectory:
         return self._trajectory
 
-    def get_r_des_output_port(self):
+    def get_r_des_output_port(self) -> OutputPort:
         return self._ports[0]
 
-    def get_rd_des_output_port(self):
+    def get_rd_des_output_port(self) -> OutputPort:
         return self._ports[1]
 
-    def get_rdd_des_output_port(self):
+    def get_rdd_des_output_port(self) -> OutputPort:
         return self._ports[2]
 
     def _calc(self, index, context, output):

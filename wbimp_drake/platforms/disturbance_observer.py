@@ -23,8 +23,18 @@ that is the classic equivalence). As g -> infinity, rd -> rd_cmd: the ideal plat
 import dataclasses
 import typing
 
+import numpy as np
+
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.systems.framework import BasicVector_, DiagramBuilder, LeafSystem_
+from pydrake.systems.framework import (
+    BasicVector_,
+    Context_,
+    ContinuousState_,
+    DiagramBuilder,
+    InputPort_,
+    LeafSystem_,
+    OutputPort_,
+)
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from wbimp_drake.common.errors import ConfigError
@@ -61,14 +71,15 @@ class DisturbanceObserverConfig:
             )
 
 
-def observer_law(rd_cmd, rd, z, bandwidth):
+def observer_law(rd_cmd: np.ndarray, rd: np.ndarray, z: np.ndarray, bandwidth: float
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(z', u, d_hat) of the observer: u = rd_cmd - z, z' = g (rd - u - z), d_hat = z."""
     u = rd_cmd - z
     return bandwidth * (rd - u - z), u, z
 
 
 @TemplateSystem.define("DisturbanceObserver_")
-def DisturbanceObserver_(T):
+def DisturbanceObserver_(T: type) -> type:
     class Impl(LeafSystem_[T]):
         """Corrects the base velocity command by the estimated disturbance.
 
@@ -116,19 +127,19 @@ def DisturbanceObserver_(T):
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, *other._sizes, other._bandwidth_init, converter=converter)
 
-        def get_state_input_port(self):
+        def get_state_input_port(self) -> InputPort_[T]:
             return self._state
 
-        def get_rd_cmd_input_port(self):
+        def get_rd_cmd_input_port(self) -> InputPort_[T]:
             return self._rd_cmd
 
-        def get_rd_des_output_port(self):
+        def get_rd_des_output_port(self) -> OutputPort_[T]:
             return self._rd_des
 
-        def get_disturbance_output_port(self):
+        def get_disturbance_output_port(self) -> OutputPort_[T]:
             return self._disturbance
 
-        def set_bandwidth(self, context, bandwidth):
+        def set_bandwidth(self, context: Context_[T], bandwidth: float) -> None:
             if not bandwidth > 0:
                 raise ConfigError(f"platform.observer.bandwidth must be > 0, got {bandwidth}")
             context.get_mutable_numeric_parameter(self._bandwidth).SetFromVector([bandwidth])
@@ -142,7 +153,7 @@ def DisturbanceObserver_(T):
         def _calc_disturbance(self, context, output):
             output.SetFromVector(self._z(context))
 
-        def DoCalcTimeDerivatives(self, context, derivatives):
+        def DoCalcTimeDerivatives(self, context: Context_[T], derivatives: ContinuousState_[T]) -> None:
             nr, npos, _ = self._sizes
             rd = self._state.Eval(context)[npos : npos + nr]
             g = context.get_numeric_parameter(self._bandwidth).GetAtIndex(0)

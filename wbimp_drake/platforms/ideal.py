@@ -6,7 +6,7 @@ import numpy as np
 from numba.extending import register_jitable
 
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.systems.framework import BasicVector_, DiagramBuilder
+from pydrake.systems.framework import BasicVector_, DiagramBuilder, InputPort
 
 from wbimp_drake.common.jit_cache import compiled_from
 from wbimp_drake.common.validation import require_positive
@@ -49,7 +49,8 @@ class IdealPlatformConfig:
 
 
 @register_jitable
-def ideal_acceleration(r, rd, r_des, rd_des, rdd_des, kp, kd):
+def ideal_acceleration(r: np.ndarray, rd: np.ndarray, r_des: np.ndarray, rd_des: np.ndarray,
+                       rdd_des: np.ndarray, kp: float, kd: float) -> np.ndarray:
     """a = rdd_des + kd (rd_des - rd) + kp (r_des - r): the base follows the admittance."""
     return rdd_des + kd * (rd_des - rd) + kp * (r_des - r)
 
@@ -123,13 +124,13 @@ class _IdealShell(AccelerationPlatformShell):
         self._rd_des = self.DeclareVectorInputPort("rd_des", self._nr)
         self._rdd_des = self.DeclareVectorInputPort("rdd_des", self._nr)
 
-    def get_r_des_input_port(self):
+    def get_r_des_input_port(self) -> InputPort:
         return self._r_des
 
-    def get_rd_des_input_port(self):
+    def get_rd_des_input_port(self) -> InputPort:
         return self._rd_des
 
-    def get_rdd_des_input_port(self):
+    def get_rdd_des_input_port(self) -> InputPort:
         return self._rdd_des
 
     def _commanded_acceleration(self, context, r, rd):

@@ -6,7 +6,13 @@ import numpy as np
 from numba.extending import register_jitable
 
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.systems.framework import BasicVector_, Context, DiagramBuilder
+from pydrake.systems.framework import (
+    BasicVector_,
+    Context,
+    ContinuousState,
+    DiagramBuilder,
+    InputPort,
+)
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.jit_cache import compiled_from
@@ -52,13 +58,13 @@ class LagPlatformConfig:
 
 
 @register_jitable
-def lag_acceleration(rd, rd_cmd, bandwidth):
+def lag_acceleration(rd: np.ndarray, rd_cmd: np.ndarray, bandwidth: float) -> np.ndarray:
     """a = omega_v (rd_cmd - rd): the base velocity follows rd_cmd through a lag."""
     return bandwidth * (rd_cmd - rd)
 
 
 @register_jitable
-def pade_delay(rd_des, w, delay):
+def pade_delay(rd_des: np.ndarray, w: np.ndarray, delay: float) -> tuple[np.ndarray, np.ndarray]:
     """(w', rd_cmd) of the first-order Pade delay of rd_des, state w (one per axis).
 
     w' = (2/T) (rd_des - w), rd_cmd = 2 w - rd_des; rd_cmd = rd_des for T = 0.
@@ -129,7 +135,7 @@ class _LagShell(AccelerationPlatformShell):
             self.DeclareContinuousState(self._nr)
         self._rd_des = self.DeclareVectorInputPort("rd_des", self._nr)
 
-    def get_rd_des_input_port(self):
+    def get_rd_des_input_port(self) -> InputPort:
         return self._rd_des
 
     def set_bandwidth(self, context: Context, bandwidth: float) -> None:
@@ -140,7 +146,7 @@ class _LagShell(AccelerationPlatformShell):
         w = context.get_continuous_state_vector().CopyToVector() if self._delay > 0 else 0.0
         return pade_delay(self._rd_des.Eval(context), w, self._delay)
 
-    def DoCalcTimeDerivatives(self, context, derivatives):
+    def DoCalcTimeDerivatives(self, context: Context, derivatives: ContinuousState) -> None:
         if self._delay == 0:
             return
         derivatives.get_mutable_vector().SetFromVector(self._pade(context)[0])

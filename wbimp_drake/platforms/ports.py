@@ -73,15 +73,15 @@ class PlatformPorts:
         return signal in self.inputs
 
     @property
-    def r_des(self):
+    def r_des(self) -> InputPort:
         return self.inputs["r_des"]
 
     @property
-    def rd_des(self):
+    def rd_des(self) -> InputPort:
         return self.inputs["rd_des"]
 
     @property
-    def rdd_des(self):
+    def rdd_des(self) -> InputPort:
         return self.inputs["rdd_des"]
 
 
@@ -146,6 +146,14 @@ class FastVariant:
 
     add: typing.Callable[..., BodyPorts]
     unsupported: typing.Callable[..., typing.Optional[str]]
+
+
+class PlatformSettings(typing.Protocol):
+    """What every platform kind's settings dataclass (PlatformKind.config_type) has."""
+
+    def validate(self, field: str) -> None: ...
+
+    def describe(self) -> str: ...
 
 
 @dataclasses.dataclass(frozen=True)

@@ -20,12 +20,22 @@ import typing
 
 import numba
 import numpy as np
+import numpy.typing as npt
 
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import SceneGraph
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
-from pydrake.systems.framework import BasicVector, ContinuousStateIndex, Context, DiagramBuilder, LeafSystem
+from pydrake.systems.framework import (
+    BasicVector,
+    Context,
+    ContinuousState,
+    ContinuousStateIndex,
+    DiagramBuilder,
+    InputPort,
+    LeafSystem,
+    OutputPort,
+)
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
 from wbimp_drake.platforms.ports import BodyPorts, FastVariant
@@ -81,7 +91,7 @@ def joint_damping(plant: MultibodyPlant) -> np.ndarray:
 
 
 @numba.njit(cache=True)
-def cholesky_solve(A, b):
+def cholesky_solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     """x with A x = b for a symmetric positive definite A, by Cholesky (NaN if A is not:
     the run's monitor then stops it as not finite)."""
     L, positive_definite = cholesky_factor(A)
@@ -91,7 +101,8 @@ def cholesky_solve(A, b):
 
 
 @numba.njit(cache=True)
-def upper_body_acceleration(M, h, tau_upper, a, nr):
+def upper_body_acceleration(M: np.ndarray, h: np.ndarray, tau_upper: np.ndarray, a: np.ndarray,
+                            nr: int) -> np.ndarray:
     """qdd = M_qq^-1 (tau_upper - h_q - M_qr a): the upper body's accelerations when
     the base accelerates with ``a`` (what the plant's forward dynamics give with the
     platform's force f_r of platforms/base_force.py)."""
@@ -106,7 +117,8 @@ def upper_body_acceleration(M, h, tau_upper, a, nr):
 
 
 @numba.njit(cache=True)
-def upper_body_force(E, tau_q, G, g0, x, coupled):
+def upper_body_force(E: np.ndarray, tau_q: np.ndarray, G: np.ndarray, g0: np.ndarray,
+                     x: np.ndarray, coupled: bool) -> np.ndarray:
     """E tau_q + G x + g0: the controlled joints' torques on the plant's upper-body
     coordinates, plus (``coupled``) the coupling mechanism's force (robot/couplings.py)."""
     force = np.zeros(E.shape[0])
@@ -135,7 +147,9 @@ class PrescribedSettings(typing.NamedTuple):
 
 
 @numba.njit(cache=True)
-def prescribed_derivatives(x, M, bias, gravity, push, tau_q, a, w_dot, settings):
+def prescribed_derivatives(x: np.ndarray, M: np.ndarray, bias: np.ndarray, gravity: np.ndarray,
+                           push: np.ndarray, tau_q: np.ndarray, a: np.ndarray, w_dot: np.ndarray,
+                           settings: PrescribedSettings) -> np.ndarray:
     """xdot = (v, a, qdd, w') of PrescribedBase at x = (plant state, w), with h = C v -
     tau_g + d * v - J^T F_push from the plant's bias term, gravity forces and the
     push's generalized force, a the base acceleration and w' the derivative of the
@@ -165,12 +179,13 @@ class RigidBodyTerms:
 
     __slots__ = ("M", "Cv", "g", "x", "plant_context")
 
-    def __init__(self, M, Cv, g, x=None, plant_context=None):
+    def __init__(self, M: np.ndarray, Cv: np.ndarray, g: np.ndarray, x: np.ndarray | None = None,
+                 plant_context: Context | None = None) -> None:
         # PrescribedBase's: the plant context it computes the terms in.
         self.plant_context = plant_context
         self.update(M, Cv, g, x)
 
-    def update(self, M, Cv, g, x=None):
+    def update(self, M: np.ndarray, Cv: np.ndarray, g: np.ndarray, x: np.ndarray | None = None) -> None:
         """Holds the terms of another state."""
         self.M, self.Cv, self.g, self.x = M, Cv, g, x
 
@@ -246,24 +261,24 @@ class PrescribedBase(LeafSystem):
             self._calc_terms, prerequisites_of_calc={self.xc_ticket()},
         )
 
-    def get_tau_q_input_port(self):
+    def get_tau_q_input_port(self) -> InputPort:
         return self._tau_q
 
-    def get_admittance_input_port(self):
+    def get_admittance_input_port(self) -> InputPort:
         return self._admittance
 
-    def get_push_force_input_port(self):
+    def get_push_force_input_port(self) -> InputPort:
         return self._push_force
 
-    def get_state_output_port(self):
+    def get_state_output_port(self) -> OutputPort:
         return self._state
 
-    def get_rigid_body_terms_output_port(self):
+    def get_rigid_body_terms_output_port(self) -> OutputPort:
         return self._terms
 
     # --- the state, as BodyPorts hands it out ---------------------------------------
 
-    def set_positions(self, context: Context, q) -> None:
+    def set_positions(self, context: Context, q: npt.ArrayLike) -> None:
         """Sets the robot's positions in this system's ``context``, velocities kept."""
         x = context.get_mutable_continuous_state_vector()
         x.SetFromVector(np.concatenate([np.asarray(q, dtype=float), x.CopyToVector()[self._npos :]]))
@@ -300,7 +315,7 @@ class PrescribedBase(LeafSystem):
         )
         return J[3:].T @ force
 
-    def DoCalcTimeDerivatives(self, context, derivatives):
+    def DoCalcTimeDerivatives(self, context: Context, derivatives: ContinuousState) -> None:
         terms = self._terms.Eval(context)  # with the state x it was computed at
         push = self._push_generalized_force(context) if self._pushed else self._no_push
         x, nr, npos, n = terms.x, self._nr, self._npos, self._n

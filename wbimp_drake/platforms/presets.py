@@ -18,7 +18,7 @@ PLATFORM_PRESETS = {
 }
 
 
-def platform_overrides(name, field="platform"):
+def platform_overrides(name: str, field: str = "platform") -> list[str]:
     """The overrides that put a scenario on platform ``name``: a kind of the registry
     (its default settings) or a preset of PLATFORM_PRESETS; a ConfigError otherwise."""
     if name in PLATFORM_PRESETS:

@@ -14,6 +14,9 @@ import dataclasses
 import functools
 import typing
 
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.framework import DiagramBuilder
+
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.platforms import ideal, lag
 from wbimp_drake.platforms.disturbance_observer import (
@@ -23,7 +26,7 @@ from wbimp_drake.platforms.disturbance_observer import (
 from wbimp_drake.platforms.ideal import IdealPlatformConfig
 from wbimp_drake.platforms.lag import LagPlatformConfig
 from wbimp_drake.platforms.body import add_plant_body
-from wbimp_drake.platforms.ports import BodyPorts, PlatformKind, PlatformPorts
+from wbimp_drake.platforms.ports import BodyPorts, PlatformKind, PlatformPorts, PlatformSettings
 from wbimp_drake.platforms.type12 import builder as type12
 from wbimp_drake.platforms.type12.config import Type12Config
 from wbimp_drake.robot.model import RobotPlants, add_robot
@@ -98,7 +101,7 @@ class PlatformConfig:
         """The PlatformKind of ``kind``."""
         return platform_kind(self.kind)
 
-    def settings(self):
+    def settings(self) -> PlatformSettings:
         """The settings of the chosen kind (e.g. ``self.lag`` for kind "lag"); for a kind
         registered from outside without settings set here, its config's defaults."""
         kind = self.registered()
@@ -131,7 +134,8 @@ class PlatformConfig:
         return kind.fast.unsupported(self.settings(), robot_plants)
 
 
-def add_platform(builder, *, config, robot_plants, plant) -> PlatformPorts:
+def add_platform(builder: DiagramBuilder, *, config: PlatformConfig, robot_plants: RobotPlants,
+                 plant: MultibodyPlant) -> PlatformPorts:
     """Adds the platform ``config.kind`` with its settings; returns its PlatformPorts."""
     kind = config.registered()
     ports = kind.add(builder, config=config.settings(), robot_plants=robot_plants, plant=plant)
@@ -142,7 +146,7 @@ def add_platform(builder, *, config, robot_plants, plant) -> PlatformPorts:
     return ports
 
 
-def add_platform_body(builder, *, config: PlatformConfig, robot_plants: RobotPlants, fast: bool = False,
+def add_platform_body(builder: DiagramBuilder, *, config: PlatformConfig, robot_plants: RobotPlants, fast: bool = False,
                       pushed: bool = False, visualized: bool = False,
                       before_platform: typing.Optional[typing.Callable[[], None]] = None) -> BodyPorts:
     """The robot on the platform ``config.kind``: the kind's FastVariant with ``fast``

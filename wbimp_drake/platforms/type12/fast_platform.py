@@ -7,10 +7,19 @@ and the derivatives) instead of a dozen port evaluations across five systems.
 """
 
 import numpy as np
+import numpy.typing as npt
 
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import (
+    BasicVector,
+    Context,
+    ContinuousState,
+    InputPort,
+    LeafSystem,
+    OutputPort,
+)
 
 from wbimp_drake.platforms.type12 import velocity_law_kernels as kernels
+from wbimp_drake.platforms.type12.config import Type12Config
 from wbimp_drake.platforms.type12.kinematics import rolling_matrix
 from wbimp_drake.platforms.type12.velocity_law import VelocityLawSettings
 
@@ -38,7 +47,7 @@ class FastType12Platform(LeafSystem):
         servo_damping: the servo's damping on (x, y, theta), as add_type12_platform sets it.
     """
 
-    def __init__(self, config, num_positions, servo_damping):
+    def __init__(self, config: Type12Config, num_positions: int, servo_damping: npt.ArrayLike) -> None:
         super().__init__()
         config.validate()
         self._law = VelocityLawSettings.from_config(config)
@@ -63,13 +72,13 @@ class FastType12Platform(LeafSystem):
             prerequisites_of_calc={self.xc_ticket(), self._plant_state.ticket()},
         )
 
-    def get_plant_state_input_port(self):
+    def get_plant_state_input_port(self) -> InputPort:
         return self._plant_state
 
-    def get_admittance_input_port(self):
+    def get_admittance_input_port(self) -> InputPort:
         return self._admittance
 
-    def get_f_r_output_port(self):
+    def get_f_r_output_port(self) -> OutputPort:
         return self._f_r
 
     def _base_state(self, context):
@@ -83,7 +92,7 @@ class FastType12Platform(LeafSystem):
             self._pinv, self._radius, state[4 : 4 + n], state[4 + 3 * n :],
             self._base_state(context), self._damping))
 
-    def DoCalcTimeDerivatives(self, context, derivatives):
+    def DoCalcTimeDerivatives(self, context: Context, derivatives: ContinuousState) -> None:
         derivatives.get_mutable_vector().SetFromVector(kernels.platform_derivatives(
             self._law, self._K_P, self._K_D, self._gain, self._bandwidths,
             self._admittance.Eval(context), self._base_state(context),

@@ -44,7 +44,7 @@ import math
 import numpy as np
 
 from pydrake.autodiffutils import AutoDiffXd
-from pydrake.systems.framework import BasicVector_, LeafSystem_
+from pydrake.systems.framework import BasicVector_, InputPort_, LeafSystem_, OutputPort_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from wbimp_drake.common.errors import ConfigError
@@ -167,7 +167,7 @@ def contact_point_velocities(wheel_positions: np.ndarray, twist: np.ndarray) -> 
     return np.array([v_x - omega * points[:, 1], v_y + omega * points[:, 0]]).T
 
 
-def fold_steering_angle(angle):
+def fold_steering_angle(angle: np.ndarray) -> np.ndarray:
     """The representative of a steering angle modulo pi in [-pi/2, pi/2] (rad).
 
     Exactly +-pi/2 may come out as either end, by rounding. Written with atan2 only,
@@ -274,7 +274,7 @@ def mobility_from_twist(twist: np.ndarray, length: float) -> tuple[float, np.nda
 
 # A TemplateSystem: f(T) below is the class body of the system, so it runs over 60 lines.
 @TemplateSystem.define("WheelTwistEstimator_", T_list=(float, AutoDiffXd))
-def WheelTwistEstimator_(T):
+def WheelTwistEstimator_(T: type) -> type:
 
     class Impl(LeafSystem_[T]):
         """The body twist the wheels produce (least squares) and their slip.
@@ -317,16 +317,16 @@ def WheelTwistEstimator_(T):
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other._geometry, converter=converter)
 
-        def get_steering_angles_input_port(self):
+        def get_steering_angles_input_port(self) -> InputPort_[T]:
             return self._steering_angles_port
 
-        def get_drive_speeds_input_port(self):
+        def get_drive_speeds_input_port(self) -> InputPort_[T]:
             return self._drive_speeds_port
 
-        def get_wheel_twist_output_port(self):
+        def get_wheel_twist_output_port(self) -> OutputPort_[T]:
             return self._wheel_twist_port
 
-        def get_slip_speed_output_port(self):
+        def get_slip_speed_output_port(self) -> OutputPort_[T]:
             return self._slip_speed_port
 
         def _wheel_velocities(self, context):

@@ -24,7 +24,15 @@ import numpy as np
 
 from pydrake.autodiffutils import AutoDiffXd
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import BasicVector_, LeafSystem_, ValueProducer
+from pydrake.systems.framework import (
+    BasicVector_,
+    Context_,
+    ContinuousState_,
+    InputPort_,
+    LeafSystem_,
+    OutputPort_,
+    ValueProducer,
+)
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from wbimp_drake.platforms.type12.config import Type12Config
@@ -37,7 +45,7 @@ from wbimp_drake.platforms.type12.velocity_law import (
 
 # Each TemplateSystem f(T) here is a system's class body, so it runs over 60 lines.
 @TemplateSystem.define("Type12VelocityController_", T_list=(float, AutoDiffXd))
-def Type12VelocityController_(T):
+def Type12VelocityController_(T: type) -> type:
 
     class Impl(LeafSystem_[T]):
         """Dynamic feedback linearization of a type (1,2) platform (Giordano et al. 2009).
@@ -154,31 +162,31 @@ def Type12VelocityController_(T):
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other._config, converter=converter)
 
-        def get_r_des_input_port(self):
+        def get_r_des_input_port(self) -> InputPort_[T]:
             return self._r_des_port
 
-        def get_rd_des_input_port(self):
+        def get_rd_des_input_port(self) -> InputPort_[T]:
             return self._rd_des_port
 
-        def get_rdd_des_input_port(self):
+        def get_rdd_des_input_port(self) -> InputPort_[T]:
             return self._rdd_des_port
 
-        def get_base_state_input_port(self):
+        def get_base_state_input_port(self) -> InputPort_[T]:
             return self._base_state_port
 
-        def get_steering_angles_input_port(self):
+        def get_steering_angles_input_port(self) -> InputPort_[T]:
             return self._steering_angles_port
 
-        def get_steering_rate_cmd_output_port(self):
+        def get_steering_rate_cmd_output_port(self) -> OutputPort_[T]:
             return self._steering_rate_cmd_port
 
-        def get_drive_speed_cmd_output_port(self):
+        def get_drive_speed_cmd_output_port(self) -> OutputPort_[T]:
             return self._drive_speed_cmd_port
 
-        def get_drive_accel_ff_output_port(self):
+        def get_drive_accel_ff_output_port(self) -> OutputPort_[T]:
             return self._drive_accel_ff_port
 
-        def get_mobility_output_port(self):
+        def get_mobility_output_port(self) -> OutputPort_[T]:
             return self._mobility_port
 
         def _evaluate(self, context) -> VelocityLawResult:
@@ -196,7 +204,7 @@ def Type12VelocityController_(T):
                 self._steering_angles_port.Eval(context),
                 context.get_continuous_state_vector().CopyToVector())
 
-        def DoCalcTimeDerivatives(self, context, derivatives):
+        def DoCalcTimeDerivatives(self, context: Context_[T], derivatives: ContinuousState_[T]) -> None:
             result = self._evaluate(context)
             derivatives.get_mutable_vector().SetFromVector(
                 np.concatenate([[result.eta_dot], result.direction_dot]))
@@ -220,7 +228,7 @@ Type12VelocityController = Type12VelocityController_[None]
 
 
 @TemplateSystem.define("WheelVelocityLoops_", T_list=(float, AutoDiffXd))
-def WheelVelocityLoops_(T):
+def WheelVelocityLoops_(T: type) -> type:
 
     class Impl(LeafSystem_[T]):
         """Steering and drive actuators of N wheels, each behind a velocity loop.
@@ -285,34 +293,34 @@ def WheelVelocityLoops_(T):
         def _state_block_calculator(self, block: int):
             n = self._num_wheels
 
-            def calc(context, output):
+            def calc(context: Context_[T], output: BasicVector_[T]) -> None:
                 state = context.get_continuous_state_vector().CopyToVector()
                 output.SetFromVector(state[block * n:(block + 1) * n])
 
             return calc
 
-        def get_steering_rate_cmd_input_port(self):
+        def get_steering_rate_cmd_input_port(self) -> InputPort_[T]:
             return self._steering_rate_cmd_port
 
-        def get_drive_speed_cmd_input_port(self):
+        def get_drive_speed_cmd_input_port(self) -> InputPort_[T]:
             return self._drive_speed_cmd_port
 
-        def get_drive_accel_ff_input_port(self):
+        def get_drive_accel_ff_input_port(self) -> InputPort_[T]:
             return self._drive_accel_ff_port
 
-        def get_steering_angles_output_port(self):
+        def get_steering_angles_output_port(self) -> OutputPort_[T]:
             return self._outputs["steering_angles"]
 
-        def get_steering_rates_output_port(self):
+        def get_steering_rates_output_port(self) -> OutputPort_[T]:
             return self._outputs["steering_rates"]
 
-        def get_wheel_angles_output_port(self):
+        def get_wheel_angles_output_port(self) -> OutputPort_[T]:
             return self._outputs["wheel_angles"]
 
-        def get_drive_speeds_output_port(self):
+        def get_drive_speeds_output_port(self) -> OutputPort_[T]:
             return self._outputs["drive_speeds"]
 
-        def DoCalcTimeDerivatives(self, context, derivatives):
+        def DoCalcTimeDerivatives(self, context: Context_[T], derivatives: ContinuousState_[T]) -> None:
             n = self._num_wheels
             steering_bandwidth, drive_bandwidth = context.get_numeric_parameter(
                 self._bandwidths_index).CopyToVector()
@@ -333,7 +341,7 @@ WheelVelocityLoops = WheelVelocityLoops_[None]
 
 
 @TemplateSystem.define("BaseVelocityServo_", T_list=(float, AutoDiffXd))
-def BaseVelocityServo_(T):
+def BaseVelocityServo_(T: type) -> type:
 
     class Impl(LeafSystem_[T]):
         """Stiff velocity servo of the base towards the twist the wheels produce.
@@ -375,13 +383,13 @@ def BaseVelocityServo_(T):
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other._damping, converter=converter)
 
-        def get_base_state_input_port(self):
+        def get_base_state_input_port(self) -> InputPort_[T]:
             return self._base_state_port
 
-        def get_wheel_twist_input_port(self):
+        def get_wheel_twist_input_port(self) -> InputPort_[T]:
             return self._wheel_twist_port
 
-        def get_f_r_output_port(self):
+        def get_f_r_output_port(self) -> OutputPort_[T]:
             return self._f_r_port
 
         def _calc_f_r(self, context, output: BasicVector_[T]):
