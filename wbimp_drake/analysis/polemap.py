@@ -295,18 +295,8 @@ def compute_polemap(scenario, *, exact: bool = False, show_progress: bool = True
     m_values = scenario.polemap.m_adm.values()
     d_values = scenario.polemap.d_adm.values()
     sweep = AdmittanceSweep(scenario)
-    compute = max_real_exact if exact else max_real_fast
-    total = 2 * m_values.size * d_values.size
-    with tqdm(
-        total=total,
-        desc="pole map" + (" (exact)" if exact else ""),
-        unit="pt",
-        disable=None if show_progress else True,
-        leave=False,
-    ) as progress:
-        maps = {compensation: guarded(*compute(sweep, m_values, d_values, compensation, progress),
-                                      scenario.polemap.marginal_tolerance)
-                for compensation in (False, True)}
+    maps = _guarded_maps(sweep, m_values, d_values, scenario.polemap.marginal_tolerance,
+                         exact=exact, show_progress=show_progress)
     sampled = sampled_unresolved = None
     if scenario.polemap.sampled:  # the same fast affine path, through an exact ZOH
         from wbimp_drake.analysis.sampled import sampled_maps
@@ -325,6 +315,22 @@ def compute_polemap(scenario, *, exact: bool = False, show_progress: bool = True
         sampled_rate=sampled,
         control_period=scenario.simulation.control_period if sampled else 0.0,
     )
+
+
+def _guarded_maps(sweep, m_values, d_values, tolerance, *, exact, show_progress):
+    """{compensation: guarded (max_real, unresolved mask)} over the grid, with one
+    progress bar over both maps."""
+    compute = max_real_exact if exact else max_real_fast
+    with tqdm(
+        total=2 * m_values.size * d_values.size,
+        desc="pole map" + (" (exact)" if exact else ""),
+        unit="pt",
+        disable=None if show_progress else True,
+        leave=False,
+    ) as progress:
+        return {compensation: guarded(*compute(sweep, m_values, d_values, compensation, progress),
+                                      tolerance)
+                for compensation in (False, True)}
 
 
 # Largest N_m x N_d of one map (--max-points of wbimp polemap and wbimp sweep).
