@@ -15,10 +15,21 @@ install it, and its claims are not run (no claim of the section is listed, none
 holds and none fails).
 """
 
+from __future__ import annotations
+
 import copy
 import dataclasses
+import typing
+from pathlib import Path
 
 import numpy as np
+
+if typing.TYPE_CHECKING:
+    from wbimp_drake.analysis.polemap import PoleMap
+    from wbimp_drake.studies.reproduce.claims import Claim
+    from wbimp_drake.studies.reproduce.manifest import Manifest
+    from wbimp_drake.studies.reproduce.page import Entry
+    from wbimp_drake.studies.whole_body_run import RunResult
 
 SECTION = "Beyond the paper: another robot (TIAGo, stock URDF of example-robot-data)"
 INSTALL = "pip install -e '.[robots]'"
@@ -56,14 +67,14 @@ class AnotherRobot:
 class TiagoResult:
     """What the section found."""
 
-    polemap: object  # PoleMap of tiago.yaml
-    runs: dict  # {run name: {compensation: RunResult}}
+    polemap: PoleMap  # of tiago.yaml
+    runs: dict[str, dict[bool, RunResult]]  # {run name: {compensation: RunResult}}
     plot_joint: str  # the joint of the comparison figures' joint panels
     # {label: (m_adm, d_adm)} of the first base axis, marked on the map
-    admittances: dict = dataclasses.field(default_factory=dict)
+    admittances: dict[str, tuple[float, float]] = dataclasses.field(default_factory=dict)
 
 
-def package_missing(study):
+def package_missing(study: AnotherRobot) -> bool:
     """Whether the description package of TIAGo's URDF is not installed."""
     from wbimp_drake.robot import parsing
 
@@ -93,7 +104,7 @@ def _admittance(scenario):
     return float(scenario.admittance.mass[0]), float(scenario.admittance.damping[0])
 
 
-def another_robot_study(manifest, out_dir):
+def another_robot_study(manifest: Manifest, out_dir: Path) -> TiagoResult:
     """TIAGo's map and runs; each run's files go to out_dir/tiago/<name>_<with|without>."""
     from wbimp_drake.analysis.polemap import compute_polemap
     from wbimp_drake.scenario.overrides import apply_overrides
@@ -126,7 +137,7 @@ def _claim(name, text, holds, ours=None, unit="", bound=None, sense=None):
                  bound=bound, sense=sense)
 
 
-def tiago_compensated_map_stable(result):
+def tiago_compensated_map_stable(result: TiagoResult) -> Claim:
     polemap = result.polemap
     return _claim("tiago_compensated_map_stable",
                   "TIAGo with compensation: the whole map is stable (regression check)",
@@ -134,7 +145,7 @@ def tiago_compensated_map_stable(result):
                   float(np.max(polemap.max_real_compensated)), "1/s", -polemap.tolerance, "below")
 
 
-def tiago_uncompensated_map_unstable_region(result):
+def tiago_uncompensated_map_unstable_region(result: TiagoResult) -> Claim:
     polemap = result.polemap
     share = polemap.unstable_share(False)
     return _claim("tiago_uncompensated_map_unstable_region",
@@ -156,17 +167,17 @@ def _run_claim(result, name, wanted, text):
                   "cm, the larger max TCP error")
 
 
-def tiago_e1_stable_either_way(result):
+def tiago_e1_stable_either_way(result: TiagoResult) -> Claim:
     return _run_claim(result, "e1", {True: "stable", False: "stable"},
                       "TIAGo E1 at Table 3's admittance settles with and without compensation")
 
 
-def tiago_e2_stable_either_way(result):
+def tiago_e2_stable_either_way(result: TiagoResult) -> Claim:
     return _run_claim(result, "e2", {True: "stable", False: "stable"},
                       "TIAGo E2 at Table 3's admittance settles with and without compensation")
 
 
-def tiago_e2_light_needs_compensation(result):
+def tiago_e2_light_needs_compensation(result: TiagoResult) -> Claim:
     return _run_claim(result, "e2_light", {True: "stable", False: "unstable"},
                       "TIAGo E2 at 2 kg, 5 kg/s: diverges without compensation, settles with it")
 
@@ -235,7 +246,7 @@ def _run_entry(result, run, out_dir):
         f"{_run_text(results[False])}."))
 
 
-def another_robot_entries(manifest, out_dir):
+def another_robot_entries(manifest: Manifest, out_dir: Path) -> list[Entry]:
     """The section's entries: the maps, then one per run; one entry saying how to
     install the package if it is missing."""
     from wbimp_drake.output.files import make_directory

@@ -7,6 +7,7 @@ from wbimp_drake.scenario.overrides import apply_overrides
 from wbimp_drake.studies.reproduce.manifest import MANIFEST
 from wbimp_drake.studies.reproduce.shipped import scenario_file
 from wbimp_drake.studies.reproduce.maps import admittance_verdicts
+from wbimp_drake.studies.reproduce.page import Entry
 from wbimp_drake.studies.reproduce.passivity import modes_text, table3_modes
 
 
@@ -133,7 +134,7 @@ def _unjudged_text(entries):
     )
 
 
-def deviations(entries):
+def deviations(entries: list[Entry]) -> list[tuple[str, str]]:
     """[(title, text)] of the modelling deviations, for the page and the README."""
     justin = scenario_file("justin.yaml")
     e3 = scenario_file("justin_e3.yaml")

@@ -15,7 +15,11 @@ without compensation, at E3's admittance (when a torque limit is reached) and at
 Table 3's (how close the torso pitch comes to its limit), on one platform.
 """
 
+from __future__ import annotations
+
 import copy
+import typing
+from pathlib import Path
 
 import numpy as np
 
@@ -29,13 +33,21 @@ from wbimp_drake.studies.reproduce.experiments import run_metrics
 from wbimp_drake.studies.reproduce.shipped import scenario_file
 from wbimp_drake.studies.reproduce.page import Entry
 
+if typing.TYPE_CHECKING:
+    from wbimp_drake.scenario.schema import Scenario
+    from wbimp_drake.studies.reproduce.manifest import Manifest
+
+# {(duration (s), compensation): run_metrics} of duration_runs.
+DurationRuns = dict[tuple[float, bool], dict[str, float]]
+
 SECTION = "E1's trajectory duration"
 TOUCH_SCENARIO = "justin_e3_touch.yaml"
 NUMBERS = (("after_rms", "TCP error RMS after the trajectory (mm)", 1e3),
            ("after_kinetic_peak", "kinetic energy peak after the trajectory (J)", 1.0))
 
 
-def duration_runs(scenario, durations, sized=lambda s: s):
+def duration_runs(scenario: Scenario, durations: typing.Iterable[float],
+                  sized: typing.Callable[[Scenario], Scenario] = lambda s: s) -> DurationRuns:
     """{(duration, compensation): run_metrics} of E1 at each trajectory duration (s),
     each run lasting as long after its trajectory as the scenario's does."""
     motion = scenario.tcp_motion
@@ -51,7 +63,7 @@ def duration_runs(scenario, durations, sized=lambda s: s):
     return found
 
 
-def ratios(found, key):
+def ratios(found: DurationRuns, key: str) -> dict[float, float]:
     """{duration: the metric with compensation over the metric without}."""
     durations = sorted({duration for duration, _ in found})
     return {d: _ratio(found[d, True][key], found[d, False][key]) for d in durations}
@@ -83,7 +95,7 @@ def _plot(found, path, chosen):
     plt.close(figure)
 
 
-def table(found):
+def table(found: DurationRuns) -> list[str]:
     """One line per duration: each number with and without compensation, and the ratio."""
     lines = []
     for duration in sorted({d for d, _ in found}):
@@ -94,7 +106,7 @@ def table(found):
     return lines
 
 
-def duration_entries(manifest, out_dir):
+def duration_entries(manifest: Manifest, out_dir: Path) -> list[Entry]:
     """The study's entry on the page: its figure, and its table in the caption."""
     scenario = scenario_file(manifest.experiments.experiments[0].scenario)
     durations = manifest.experiments.e1_durations
@@ -116,7 +128,7 @@ def duration_entries(manifest, out_dir):
     return [Entry(section=SECTION, caption=caption, figures=figures, claims=[e1_every_duration(found)])]
 
 
-def e1_every_duration(found):
+def e1_every_duration(found: DurationRuns) -> Claim:
     """E1's two claims (experiment_claims.e1_tcp_oscillation and
     e1_kinetic_energy_oscillation) at every duration studied: ours is the largest ratio."""
     largest = float(np.max([list(ratios(found, key).values()) for key, _, _ in NUMBERS]))
@@ -133,7 +145,8 @@ def e1_every_duration(found):
 TOUCH_SECTION = "E3's touch"
 
 
-def touch_runs(manifest, touches, platform):
+def touch_runs(manifest: Manifest, touches: typing.Iterable[float], platform: str
+               ) -> dict[tuple[float, str], tuple[np.ndarray, np.ndarray, dict[str, float], dict]]:
     """{(touch (m), admittance label): (time, |tau| of the torso pitch, run_metrics,
     {diverged_at, diverged_because})} of E3's touch without compensation, at E3's admittance and at
     Table 3's, on one platform."""
@@ -188,7 +201,7 @@ def _plot_touches(found, path, platform):
     plt.close(figure)
 
 
-def touch_entries(manifest, out_dir):
+def touch_entries(manifest: Manifest, out_dir: Path) -> list[Entry]:
     """The touch study's entry: its figure, and what each touch does in the caption."""
     experiments = manifest.experiments
     found = touch_runs(manifest, experiments.e3_touches, experiments.e3_touch_platform)

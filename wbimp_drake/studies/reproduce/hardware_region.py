@@ -23,15 +23,26 @@ sweep file diagrams/sweep_justin_hardware_region.yaml (max real parts only);
 :func:`linear_conditions_from_sweep` reads it.
 """
 
+from __future__ import annotations
+
 import copy
 import dataclasses
 import math
+import typing
+from pathlib import Path
 
 import numpy as np
 
-from wbimp_drake.analysis.stability import STABLE
+from wbimp_drake.analysis.stability import STABLE, PoleReport
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.scenario.overrides import apply_overrides
+from wbimp_drake.scenario.schema import Scenario
+
+if typing.TYPE_CHECKING:
+    from wbimp_drake.control.admittance import AdmittanceConfig
+    from wbimp_drake.studies.reproduce.claims import Claim
+    from wbimp_drake.studies.reproduce.manifest import Manifest
+    from wbimp_drake.studies.reproduce.page import Entry
 
 TORSO_PITCH = "torso2_joint"
 
@@ -66,11 +77,11 @@ class RegionPoint:
     checks: dict = dataclasses.field(default_factory=dict)  # "a", "b", "c" -> bool or None
 
     @property
-    def inside(self):
+    def inside(self) -> bool:
         return all(self.checks.get(key) is True for key in "abc")
 
 
-def deciding_pole(report):
+def deciding_pole(report: PoleReport) -> tuple[float, float]:
     """(max real part, damping ratio) of the remaining pole of largest real part."""
     poles = np.asarray(report.remaining)
     pole = poles[int(np.argmax(poles.real))]
@@ -78,7 +89,8 @@ def deciding_pole(report):
     return float(pole.real), float(-pole.real / magnitude) if magnitude > 0 else 1.0
 
 
-def linear_checks(poles, labels, criteria):
+def linear_checks(poles: dict[tuple[str, bool], tuple[float, float]], labels: typing.Sequence[str],
+                  criteria: RegionCriteria) -> tuple[dict[str, bool], bool]:
     """(a) and (c) from the deciding poles, and whether E3 without compensation is
     unstable (the precondition of (b)). ``labels``: (Table 3's, E3's) labels."""
     table3, e3 = labels
@@ -88,12 +100,12 @@ def linear_checks(poles, labels, criteria):
     return {"a": bool(a), "c": bool(c)}, poles[e3, False][0] > 0
 
 
-def limit_check(limit_time, criteria):
+def limit_check(limit_time: float, criteria: RegionCriteria) -> bool:
     """(b): the limit joint reaches its limit within ``limit_within`` of the touch."""
     return bool(limit_time <= criteria.limit_within)
 
 
-def touch_start(scenario):
+def touch_start(scenario: Scenario) -> float:
     """When the disturbance of an experiment begins (s): its push or operator's hand."""
     if scenario.push.is_active():
         return scenario.push.start
@@ -102,7 +114,7 @@ def touch_start(scenario):
     return 0.0
 
 
-def time_to_limit(scenario, criteria, duration):
+def time_to_limit(scenario: Scenario, criteria: RegionCriteria, duration: float) -> tuple[float, str]:
     """Simulates ``scenario`` without stopping at torque limits; returns (s after the
     touch at which the limit joint reaches its limit, inf if never, a note of the first
     joint that reached any limit)."""
@@ -127,14 +139,14 @@ def time_to_limit(scenario, criteria, duration):
     return reached.get(criteria.limit_joint, math.inf), note
 
 
-def lag_point(bandwidth, delay):
+def lag_point(bandwidth: float, delay: float) -> tuple[str, tuple[str, ...]]:
     """(label, overrides) of a lag platform."""
     label = f"lag {bandwidth:g} rad/s" + (f", {delay:g} s" if delay else "")
     return label, ("platform.kind=lag", f"platform.lag.bandwidth={bandwidth:g}",
                    f"platform.lag.delay={delay:g}")
 
 
-def type12_point(bandwidth):
+def type12_point(bandwidth: float) -> tuple[str, tuple[str, ...]]:
     """(label, overrides) of a type (1,2) platform whose wheel loops have ``bandwidth``."""
     return f"type (1,2), wheel loops {bandwidth:g} rad/s", (
         "platform.kind=type12", f"platform.type12.drive_bandwidth={bandwidth:g}",
@@ -143,7 +155,9 @@ def type12_point(bandwidth):
     )
 
 
-def evaluate_linearizable(point, base, e3, admittances, criteria, duration):
+def evaluate_linearizable(point: RegionPoint, base: Scenario, e3: Scenario,
+                          admittances: list[tuple[str, AdmittanceConfig]], criteria: RegionCriteria,
+                          duration: float) -> RegionPoint:
     """Fills ``point`` of a linearizable platform: poles, (a), (c), and (b) where needed."""
     from wbimp_drake.studies.reproduce.maps import admittance_verdicts
 
@@ -159,7 +173,8 @@ def evaluate_linearizable(point, base, e3, admittances, criteria, duration):
     return point
 
 
-def evaluate_simulated(point, runs, criteria, duration):
+def evaluate_simulated(point: RegionPoint, runs: dict[str, Scenario], criteria: RegionCriteria,
+                       duration: float) -> RegionPoint:
     """Fills ``point`` of a platform that is only simulated: (b) first, then (a) and
     (c) from the runs' verdicts where (b) holds. ``runs``: {"E1": scenario, "E3": scenario}."""
     from wbimp_drake.loop.simulation import simulate
@@ -183,14 +198,15 @@ def evaluate_simulated(point, runs, criteria, duration):
     return point
 
 
-def closest_point(points):
+def closest_point(points: typing.Iterable[RegionPoint]) -> RegionPoint | None:
     """Where (a) and (c) hold, the point whose limit comes soonest (None if none)."""
     candidates = [p for p in points if p.checks.get("a") and p.checks.get("c")
                   and math.isfinite(p.limit_time)]
     return min(candidates, key=lambda p: p.limit_time, default=None)
 
 
-def linear_conditions_from_sweep(path, admittances):
+def linear_conditions_from_sweep(path: str | Path, admittances: dict[str, tuple[float, float]]
+                                 ) -> tuple[list[str], list[dict[str, bool]]]:
     """(labels, conditions) from a run of diagrams/sweep_justin_hardware_region.yaml.
 
     ``admittances``: {label: (m_adm, d_adm)} of Table 3 and E3, points of every
@@ -203,7 +219,7 @@ def linear_conditions_from_sweep(path, admittances):
     data = read_sweep(path)
     (table3, e3) = admittances
 
-    def at(i, label, compensated):
+    def at(i: int, label: str, compensated: bool) -> float:
         m, d = admittances[label]
         row = int(np.argmin(np.abs(data["m_adm"][i] - m)))
         column = int(np.argmin(np.abs(data["d_adm"][i] - d)))
@@ -236,17 +252,17 @@ SECTION = "Beyond the paper: a platform model consistent with the hardware"
 class RegionResult:
     """The study's points and what its claims compare them with."""
 
-    lag: dict  # (bandwidth, delay) -> RegionPoint
-    type12: list  # of RegionPoint
-    preset: object  # RegionPoint of the hardware-like preset
+    lag: dict[tuple[float, float], RegionPoint]
+    type12: list[RegionPoint]
+    preset: RegionPoint  # of the hardware-like preset
     criteria: RegionCriteria
-    expected_inside: tuple  # labels found inside (a regression check)
+    expected_inside: tuple[str, ...]  # labels found inside (a regression check)
 
-    def points(self):
+    def points(self) -> list[RegionPoint]:
         return list(self.lag.values()) + list(self.type12)
 
 
-def hardware_region_regression(result):
+def hardware_region_regression(result: RegionResult) -> Claim:
     """Regression check: which platform models of the study satisfy (a)-(c) together."""
     from wbimp_drake.studies.reproduce.claims import REGRESSION, Claim
 
@@ -262,7 +278,7 @@ def hardware_region_regression(result):
     )
 
 
-def hardware_like_preset_inside(result):
+def hardware_like_preset_inside(result: RegionResult) -> Claim:
     """Calibration check: (a)-(c) on the hardware-like preset, which this study chose;
     ours is (b)'s time, against the paper's."""
     from wbimp_drake.studies.reproduce.claims import CALIBRATION, Claim
@@ -303,13 +319,13 @@ class HardwareRegion:
     )
     claims: tuple = (hardware_region_regression, hardware_like_preset_inside)
 
-    def grid(self, quick):
+    def grid(self, quick: bool) -> tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
         if quick:
             return self.quick_bandwidths, self.quick_delays, self.quick_type12_bandwidths
         return self.bandwidths, self.delays, self.type12_bandwidths
 
 
-def region_study(manifest):
+def region_study(manifest: Manifest) -> RegionResult:
     """Evaluates every point of the manifest's hardware-region grid; a RegionResult."""
     from wbimp_drake.platforms.presets import platform_overrides
     from wbimp_drake.studies.reproduce.shipped import scenario_file
@@ -322,7 +338,7 @@ def region_study(manifest):
     duration = touch_start(e3) + criteria.limit_within + 0.2  # s: just past the bound
     admittances = manifest.admittance_configs()
 
-    def linearizable(label, overrides):
+    def linearizable(label: str, overrides: typing.Sequence[str]) -> RegionPoint:
         point = RegionPoint(label, tuple(overrides))
         return evaluate_linearizable(point, base, e3, admittances, criteria, duration)
 
@@ -366,7 +382,7 @@ def _caption(result, table3):
     return text.strip()
 
 
-def hardware_region_entries(manifest, out_dir):
+def hardware_region_entries(manifest: Manifest, out_dir: Path) -> list[Entry]:
     """The study's figure and claims, one page entry."""
     from wbimp_drake.output.files import make_directory, write_atomically
     from wbimp_drake.output.region_plots import plot_region

@@ -19,6 +19,7 @@ import copy
 import dataclasses
 
 from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.control.admittance import AdmittanceConfig
 from wbimp_drake.platforms.presets import platform_overrides
 import wbimp_drake.studies.reproduce.claims as claims
 import wbimp_drake.studies.reproduce.experiment_claims as run_claims
@@ -28,6 +29,7 @@ from wbimp_drake.studies.reproduce.observers import ObserverStudy
 from wbimp_drake.studies.reproduce.passivity import Passivity
 from wbimp_drake.studies.reproduce.robustness import RobustnessStudy
 from wbimp_drake.studies.reproduce.sampled_margins import SampledMargins
+from wbimp_drake.scenario.schema import Scenario
 from wbimp_drake.studies.reproduce.shipped import scenario_file
 
 
@@ -93,7 +95,7 @@ class Experiment:
     linearize: bool = False
     platforms: tuple = ()
 
-    def runs_on(self, platform):
+    def runs_on(self, platform: str) -> bool:
         return not self.platforms or platform in self.platforms
 
 
@@ -163,7 +165,7 @@ SECTIONS = ("fig4", "justin_maps", "experiments", "passivity", "lag_maps", "hard
 SECTION_GROUPS = {"paper": SECTIONS[:4], "beyond": SECTIONS[4:], "all": SECTIONS}
 
 
-def parse_sections(text):
+def parse_sections(text: str) -> tuple[str, ...]:
     """The sections of a comma-separated list of SECTIONS or SECTION_GROUPS, in the
     page's order; a name that is neither is a ConfigError."""
     chosen = set()
@@ -200,7 +202,7 @@ class Manifest:
     quick_grid_points: int = 9
     quick_duration: float = 1.5  # s
 
-    def sized(self, scenario):
+    def sized(self, scenario: Scenario) -> Scenario:
         """The scenario as this manifest runs it: quick coarsens grids and cuts runs."""
         scenario = copy.deepcopy(scenario)
         if self.quick:
@@ -211,19 +213,19 @@ class Manifest:
             simulation.duration = min(simulation.duration, self.quick_duration)
         return scenario
 
-    def admittance_configs(self):
+    def admittance_configs(self) -> list[tuple[str, AdmittanceConfig]]:
         """(label, AdmittanceConfig) of each named admittance."""
         return [(label, scenario_file(name).admittance) for label, name in self.admittances]
 
-    def runs(self, section):
+    def runs(self, section: str) -> bool:
         """Whether the section (one of SECTIONS) runs."""
         return section in self.sections
 
-    def run_postures(self):
+    def run_postures(self) -> tuple[RunPosture, ...]:
         """Justin's run postures that this manifest maps (none without the experiments)."""
         return self.justin_maps.run_postures if self.runs("experiments") else ()
 
-    def validate(self):
+    def validate(self) -> "Manifest":
         """Checks the sections, the experiments' platform kinds, and that every run a
         posture comes from is one the manifest simulates."""
         unknown = [section for section in self.sections if section not in SECTIONS]

@@ -1,16 +1,25 @@
 """The pole-map studies of the reproduction: Fig. 4, Justin's maps, Justin on lag platforms."""
 
 import copy
+import typing
+from pathlib import Path
+
+import numpy as np
 
 from pydrake.common.yaml import yaml_dump_typed
 
-from wbimp_drake.analysis.polemap import compute_polemap, save_polemap
-from wbimp_drake.analysis.stability import closed_loop_poles
+from wbimp_drake.analysis.polemap import PoleMap, compute_polemap, save_polemap
+from wbimp_drake.analysis.stability import PoleReport, closed_loop_poles
+from wbimp_drake.control.admittance import AdmittanceConfig
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.loop.closed_loop import build_closed_loop
 from wbimp_drake.studies.reproduce.claims import JustinMap, LagMap
 from wbimp_drake.studies.reproduce.shipped import scenario_file, sweep_variants
 from wbimp_drake.studies.reproduce.page import Entry
+from wbimp_drake.scenario.schema import Scenario
+
+if typing.TYPE_CHECKING:
+    from wbimp_drake.studies.reproduce.manifest import Manifest
 
 FIG4_SECTION = "Fig. 4: the 3-DOF linear robot (Sect. 3.5)"
 JUSTIN_SECTION = "Stability maps of Rollin' Justin (ideal platform)"
@@ -22,17 +31,18 @@ class MapCache:
     """Pole maps by resolved scenario: a map that two studies need is computed once
     (the lag study's ideal reference is Justin's map at the nominal posture)."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         self._maps = {}
 
-    def __call__(self, scenario):
+    def __call__(self, scenario: Scenario) -> PoleMap:
         key = yaml_dump_typed(scenario)
         if key not in self._maps:
             self._maps[key] = compute_polemap(scenario, show_progress=False)
         return self._maps[key]
 
 
-def admittance_verdicts(scenario, admittances):
+def admittance_verdicts(scenario: Scenario, admittances: typing.Iterable[tuple[str, AdmittanceConfig]]
+                        ) -> dict[tuple[str, bool], PoleReport]:
     """{(label, compensation): PoleReport} of each named admittance, linearized exactly."""
     loop = build_closed_loop(scenario)
     context = loop.create_context()
@@ -56,7 +66,7 @@ def _relative(path, out_dir):
     return str(path.relative_to(out_dir))
 
 
-def fig4_entries(manifest, maps, out_dir):
+def fig4_entries(manifest: "Manifest", maps: MapCache, out_dir: Path) -> list[Entry]:
     """Fig. 4 for each variant of the manifest's stiffness sweep."""
     study = manifest.fig4
     entries = []
@@ -82,7 +92,8 @@ def _describe(report):
     return f"{report.verdict} ({report.max_real:+.3f} 1/s)"
 
 
-def justin_entries(manifest, maps, out_dir, postures=None):
+def justin_entries(manifest: "Manifest", maps: MapCache, out_dir: Path,
+                   postures: dict[str, np.ndarray] | None = None) -> list[Entry]:
     """Justin's maps at each of ``postures`` ({name: plant positions}; None: the
     scenario's own, named ``posture_name``), with the named admittances' exact verdicts."""
     study = manifest.justin_maps
@@ -133,7 +144,7 @@ def _lag_variants(study):
     return variants[study.reference], [(label, variants[label], expected[label]) for label in labels]
 
 
-def lag_entries(manifest, maps, out_dir):
+def lag_entries(manifest: "Manifest", maps: MapCache, out_dir: Path) -> list[Entry]:
     """Beyond the paper (docs/architecture.md, sections 3.2 and 9): Justin's maps on
     platforms of finite bandwidth and delay, against the ideal platform's."""
     study = manifest.lag_maps

@@ -10,11 +10,28 @@ and compliance to forces on the base through a momentum observer (docs/observers
   and without the momentum observer.
 """
 
+from __future__ import annotations
+
 import dataclasses
+import typing
+from pathlib import Path
 
 import numpy as np
 
 from wbimp_drake.analysis.stability import UNSTABLE
+
+if typing.TYPE_CHECKING:
+    from wbimp_drake.analysis.stability import PoleReport
+    from wbimp_drake.loop.simulation import SimulationLog
+    from wbimp_drake.scenario.schema import Scenario
+    from wbimp_drake.studies.reproduce.claims import Claim
+    from wbimp_drake.studies.reproduce.manifest import Manifest
+    from wbimp_drake.studies.reproduce.maps import MapCache
+    from wbimp_drake.studies.reproduce.page import Entry
+
+# ({variant label: (unstable share with, without compensation)}, {variant label:
+# the platform's describe()}) of observer_map_shares.
+MapShares = tuple[dict[str, tuple[float, float]], dict[str, str]]
 
 SECTION = "Beyond the paper: a disturbance observer on the platform, and forces on the base"
 
@@ -42,16 +59,16 @@ class ObserverStudy:
 class BasePushRun:
     """One base-push run: the log, the pushing force and the observer's estimate."""
 
-    log: object  # SimulationLog
+    log: SimulationLog
     force: np.ndarray  # (N, 3) on the base body (N, world)
     tau_ext_r: np.ndarray  # (N, n_r) the momentum observer's estimate; zeros without one
 
-    def base_travel(self):
+    def base_travel(self) -> float:
         """The largest distance of the base from its start (m)."""
         return float(np.linalg.norm(self.log.q[:, :2] - self.log.q[0, :2], axis=1).max())
 
 
-def base_push_run(scenario):
+def base_push_run(scenario: Scenario) -> BasePushRun:
     """Simulates ``scenario`` on the Drake loop, logging the base push and the estimate.
 
     As ``loop.simulation.simulate`` (the base push and the observer are not on the
@@ -88,7 +105,7 @@ def base_push_run(scenario):
     return BasePushRun(log=log, force=force, tau_ext_r=estimate)
 
 
-def storage_balance(scenario, run):
+def storage_balance(scenario: Scenario, run: BasePushRun) -> tuple[np.ndarray, float]:
     """(V - V(0) - integral of (P_ext - D) dt, max V) along a base-push run, eq. (25)
     with the estimate: the admittance receives tau_r^ext's estimate, so its power
     rd_des^T tau_ext_r joins the upper body's share."""
@@ -121,7 +138,8 @@ def _unstable(base, bandwidth, delay, observer):
 REFERENCE_DELAYS = (0.1, 0.2)
 
 
-def pade_delay_verdict(base, bandwidth, observer):
+def pade_delay_verdict(base: Scenario, bandwidth: float, observer: float
+                       ) -> typing.Callable[[float], PoleReport]:
     """A function of the delay T > 0 (s): whether the Pade-delay lag loop is unstable.
 
     The loop's A is affine in 1/T: only the Pade states' rows, w' = (2/T)(rd_des - w),
@@ -141,20 +159,20 @@ def pade_delay_verdict(base, bandwidth, observer):
     (s1, A1, loop, context), (s2, A2, _, _) = linearized
     pole_filter = make_pole_filter(loop, context, A1)
 
-    def report(delay):
+    def report(delay: float) -> PoleReport:
         return analyze(A1 + ((1.0 / delay - s1) / (s2 - s1)) * (A2 - A1), pole_filter)
 
     return report
 
 
-def pade_delay_margin(base, bandwidth, observer, study):
+def pade_delay_margin(base: Scenario, bandwidth: float, observer: float, study: ObserverStudy) -> float:
     """The first delay (s) at which the Pade-delay lag loop is unstable; inf if none up
     to ``study.delay_max``; 0 if unstable without delay."""
     if _unstable(base, bandwidth, 0.0, observer):
         return 0.0
     report = pade_delay_verdict(base, bandwidth, observer)
 
-    def unstable(delay):
+    def unstable(delay: float) -> bool:
         return report(delay).verdict == UNSTABLE
 
     lo = 0.0
@@ -175,15 +193,15 @@ def pade_delay_margin(base, bandwidth, observer, study):
 class ObserverResult:
     """What the section found."""
 
-    shares: dict  # {variant label: (unstable share with, without compensation)}
-    descriptions: dict  # {variant label: the platform's describe()}
-    margins: dict  # {observer bandwidth: Pade-delay margin (s)} at margin_bandwidth
-    runs: dict  # {"without", "with": BasePushRun}
+    shares: dict[str, tuple[float, float]]  # {variant label: (unstable share with, without compensation)}
+    descriptions: dict[str, str]  # {variant label: the platform's describe()}
+    margins: dict[float, float]  # {observer bandwidth: Pade-delay margin (s)} at margin_bandwidth
+    runs: dict[str, BasePushRun]  # {"without", "with": BasePushRun}
     push_force: float  # N, the base push at full strength
     gain: float  # K_o (1/s) of the run with the momentum observer
 
 
-def observer_map_shares(manifest, maps):
+def observer_map_shares(manifest: Manifest, maps: MapCache) -> MapShares:
     """({variant label: (unstable share with, without compensation)}, {variant label:
     the platform's describe()}) of the section's maps; ``maps`` computes a map
     (studies/reproduce/maps.py's MapCache: the lag study's maps are among them)."""
@@ -200,7 +218,7 @@ def observer_map_shares(manifest, maps):
     return shares, descriptions
 
 
-def observer_runs(manifest):
+def observer_runs(manifest: Manifest) -> dict[str, typing.Any]:
     """The delay margins and the base pushes of the section, as ObserverResult's
     fields (a dict, without the maps' shares and descriptions)."""
     from wbimp_drake.studies.reproduce.shipped import scenario_file
@@ -217,7 +235,8 @@ def observer_runs(manifest):
         gain=pushed["with"].momentum_observer.gain)
 
 
-def observer_study(manifest, maps, map_shares=None, runs=None):
+def observer_study(manifest: Manifest, maps: MapCache, map_shares: MapShares | None = None,
+                   runs: dict[str, typing.Any] | None = None) -> ObserverResult:
     """The section's ObserverResult; ``map_shares`` and ``runs``: what observer_map_shares
     and observer_runs return, computed here (``maps``: a MapCache) if None."""
     shares, descriptions = map_shares or observer_map_shares(manifest, maps)
@@ -231,7 +250,7 @@ def _claim(name, text, holds, ours, unit="", bound=None, sense=None):
                  bound=bound, sense=sense)
 
 
-def observer_hurts_behind_a_delay(result):
+def observer_hurts_behind_a_delay(result: ObserverResult) -> Claim:
     """Behind 0.1 s, the observer (2 rad/s) makes part of the compensated map unstable."""
     with_observer = result.shares["lag_20_delay_0.1_obs_2"][0]
     without = result.shares["lag_20_delay_0.1"][0]
@@ -241,7 +260,7 @@ def observer_hurts_behind_a_delay(result):
                   with_observer > without, 100 * with_observer, "%")
 
 
-def observer_recovers_no_delay_margin(result):
+def observer_recovers_no_delay_margin(result: ObserverResult) -> Claim:
     """No observer bandwidth of the study raises the Pade-delay margin."""
     margins = result.margins
     best = max(margin for g, margin in margins.items() if g > 0)
@@ -250,14 +269,14 @@ def observer_recovers_no_delay_margin(result):
                   "delay margin (regression check)", best <= margins[0.0], best, "s")
 
 
-def base_resists_without_observer(result):
+def base_resists_without_observer(result: ObserverResult) -> Claim:
     travel = result.runs["without"].base_travel()
     return _claim("base_resists_without_observer",
                   "base push without the momentum observer: the base moves under 1 mm",
                   travel < 1e-3, 1e3 * travel, "mm", 1.0, "below")
 
 
-def base_yields_with_observer(result):
+def base_yields_with_observer(result: ObserverResult) -> Claim:
     travel = result.runs["with"].base_travel()
     return _claim("base_yields_with_observer",
                   "base push with the momentum observer: the base yields by more than 5 cm",
@@ -321,7 +340,8 @@ def _caption(result, study):
     )
 
 
-def observer_entries(manifest, out_dir, map_shares=None, runs=None):
+def observer_entries(manifest: Manifest, out_dir: Path, map_shares: MapShares | None = None,
+                     runs: dict[str, typing.Any] | None = None) -> list[Entry]:
     """The section's figure and claims, one page entry (``map_shares``, ``runs``: as
     observer_study takes them)."""
     from wbimp_drake.output.files import make_directory, write_atomically

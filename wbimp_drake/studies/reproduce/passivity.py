@@ -16,9 +16,20 @@
   K, and their damping ratio against the design's xi.
 """
 
+from __future__ import annotations
+
 import dataclasses
+import typing
+from pathlib import Path
 
 import numpy as np
+
+if typing.TYPE_CHECKING:
+    from wbimp_drake.analysis.modes import Mode
+    from wbimp_drake.scenario.schema import Scenario
+    from wbimp_drake.studies.reproduce.claims import Claim
+    from wbimp_drake.studies.reproduce.manifest import Manifest
+    from wbimp_drake.studies.reproduce.page import Entry
 
 SECTION = "Sect. 4.2 in the loop: the storage balance (25) and the TCP modes' damping"
 QUOTE = "Sect. 4.2, eq. (25)"
@@ -47,7 +58,7 @@ RUNS = {"without observer": (0.0, True), "with observer": (None, True),
         "without compensation": (0.0, False)}
 
 
-def balance_scenario(study, observer_gain, compensation):
+def balance_scenario(study: Passivity, observer_gain: float, compensation: bool) -> Scenario:
     """Justin as the section runs it (see the module docstring)."""
     from wbimp_drake.control.impedance_config import NullspaceConfig
     from wbimp_drake.studies.reproduce.shipped import scenario_file
@@ -77,12 +88,12 @@ class Balance:
     storage: np.ndarray  # V (J)
 
     @property
-    def share(self):
+    def share(self) -> float:
         """The largest |residual| over the largest V."""
         return float(np.abs(self.residual).max() / self.storage.max())
 
 
-def balance_run(scenario):
+def balance_run(scenario: Scenario) -> Balance:
     """The Balance of ``scenario``'s run (on the Drake loop, which the observer needs)."""
     from wbimp_drake.analysis.energy import analyze_run
     from wbimp_drake.studies.reproduce.observers import base_push_run, storage_balance
@@ -96,12 +107,12 @@ def balance_run(scenario):
 class PassivityResult:
     """What the section found."""
 
-    balances: dict  # {RUNS key: Balance}
-    modes: dict  # {compensation: [analysis.modes.Mode] at Table 3, with stiffness exponents}
+    balances: dict[str, Balance]  # {RUNS key: Balance}
+    modes: dict[bool, list[Mode]]  # {compensation: modes at Table 3, with stiffness exponents}
     xi: float  # the design's damping ratio
 
 
-def table3_modes(study):
+def table3_modes(study: Passivity) -> tuple[dict[bool, list[Mode]], float]:
     """({compensation: [analysis.modes.Mode] with stiffness exponents}, xi) of the
     study's scenario at its own (Table 3's) admittance."""
     from wbimp_drake.analysis.modes import with_stiffness_exponents
@@ -116,7 +127,7 @@ def table3_modes(study):
     return modes, float(scenario.impedance.damping_ratio)
 
 
-def passivity_study(manifest):
+def passivity_study(manifest: Manifest) -> PassivityResult:
     study = manifest.passivity
     balances = {}
     for name, (gain, compensation) in RUNS.items():
@@ -132,7 +143,7 @@ def _claim(**fields):
     return Claim(**fields)
 
 
-def balance_holds(result, name, study, kind):
+def balance_holds(result: PassivityResult, name: str, study: Passivity, kind: str) -> Claim:
     share = result.balances[name].share
     return _claim(
         name=f"storage_balance_{name.replace(' ', '_')}",
@@ -142,7 +153,7 @@ def balance_holds(result, name, study, kind):
         ours=100 * share, bound=100 * study.balance_tolerance, sense="below", unit="%")
 
 
-def balance_breaks_without_compensation(result, study):
+def balance_breaks_without_compensation(result: PassivityResult, study: Passivity) -> Claim:
     share = result.balances["without compensation"].share
     return _claim(
         name="storage_balance_breaks_without_compensation",
@@ -151,7 +162,7 @@ def balance_breaks_without_compensation(result, study):
         ours=100 * share, bound=100 * study.broken_share, sense="above", unit="%")
 
 
-def tcp_modes_below_design(result):
+def tcp_modes_below_design(result: PassivityResult) -> Claim:
     """Regression: the slowest TCP pair with compensation is damped below the design's xi."""
     from wbimp_drake.analysis.modes import tcp_modes
 
@@ -164,7 +175,7 @@ def tcp_modes_below_design(result):
         bound=result.xi, sense="below")
 
 
-def claims(result, study):
+def claims(result: PassivityResult, study: Passivity) -> list[Claim]:
     from wbimp_drake.studies.reproduce.claims import IMPLEMENTATION, PAPER
 
     return [balance_holds(result, "without observer", study, PAPER),
@@ -177,7 +188,7 @@ def _pole(pole):
     return f"{pole.real:.2f} +/- {abs(pole.imag):.2f}j"
 
 
-def modes_text(modes, xi):
+def modes_text(modes: dict[bool, list[Mode]], xi: float) -> str:
     """The TCP modes with and without compensation in words (``modes``, ``xi``: what
     table3_modes returns), for the caption and the reproduction's deviations."""
     from wbimp_drake.analysis.modes import tcp_modes
@@ -251,7 +262,7 @@ def _caption(result, study):
     )
 
 
-def passivity_entries(manifest, out_dir):
+def passivity_entries(manifest: Manifest, out_dir: Path) -> list[Entry]:
     """The section's figure and claims, one page entry."""
     from wbimp_drake.output.files import make_directory, write_atomically
     from wbimp_drake.studies.reproduce.page import Entry

@@ -10,9 +10,19 @@ controller's model (docs/robustness.md).
 Both run on the sweep machinery (``run_sweep``: a process pool, resumable files).
 """
 
+from __future__ import annotations
+
 import dataclasses
+import typing
+from pathlib import Path
 
 import numpy as np
+
+if typing.TYPE_CHECKING:
+    from wbimp_drake.studies.reproduce.claims import Claim
+    from wbimp_drake.studies.reproduce.manifest import Manifest
+    from wbimp_drake.studies.reproduce.page import Entry
+    from wbimp_drake.studies.robustness import ModelErrorResults
 
 SECTION = "Beyond the paper: errors in the controller's model"
 
@@ -29,8 +39,8 @@ class RobustnessStudy:
 
 @dataclasses.dataclass
 class RobustnessResult:
-    monte_carlo: object  # ModelErrorResults on the 2 x 2 grid (E3, Table 3 at the diagonal)
-    grid_map: object  # ModelErrorResults on the admittance grid
+    monte_carlo: ModelErrorResults  # on the 2 x 2 grid (E3, Table 3 at the diagonal)
+    grid_map: ModelErrorResults  # on the admittance grid
 
 
 def _levels_and_config(name, manifest, study):
@@ -56,7 +66,8 @@ def _levels_and_config(name, manifest, study):
 SWEEPS = ("monte_carlo", "grid_map")  # the section's two sweeps, by key
 
 
-def robustness_sweep(manifest, directory, key, workers=None):
+def robustness_sweep(manifest: Manifest, directory: Path, key: str,
+                     workers: int | None = None) -> ModelErrorResults:
     """The sweep ``key`` of SWEEPS into directory/<key>.h5 (resumed if it is there,
     nothing computed if it is whole), on ``workers`` processes (the study's if None);
     its ModelErrorResults."""
@@ -71,7 +82,7 @@ def robustness_sweep(manifest, directory, key, workers=None):
     return ModelErrorResults.from_sweep(path, levels)
 
 
-def robustness_study(manifest, directory):
+def robustness_study(manifest: Manifest, directory: Path) -> RobustnessResult:
     """Both sweeps of the section (run, resumed or read from directory): a RobustnessResult."""
     return RobustnessResult(**{key: robustness_sweep(manifest, directory, key) for key in SWEEPS})
 
@@ -87,7 +98,7 @@ def _claim(name, text, holds, ours, unit="", bound=None, sense=None):
                  bound=bound, sense=sense)
 
 
-def compensation_tolerates_more_error_at_e3(result):
+def compensation_tolerates_more_error_at_e3(result: RobustnessResult) -> Claim:
     """At E3's admittance the compensated loop tolerates every drawn error the
     uncompensated one (unstable even with the exact model) does not."""
     mc = result.monte_carlo
@@ -164,7 +175,8 @@ def _percent(value):
     return "none (unstable with the exact model)" if np.isnan(value) else f"{100 * value:.0f} %"
 
 
-def robustness_entries(manifest, out_dir, result=None):
+def robustness_entries(manifest: Manifest, out_dir: Path,
+                       result: RobustnessResult | None = None) -> list[Entry]:
     """The section's entry: the figure, its caption and the regression claim;
     ``result``: the RobustnessResult of its sweeps, run here if None."""
     from wbimp_drake.output.files import make_directory

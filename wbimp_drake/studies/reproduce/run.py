@@ -6,6 +6,7 @@ import dataclasses
 import json
 import os
 import time
+import typing
 from pathlib import Path
 
 from wbimp_drake.common.drake_logging import drake_log_level
@@ -17,7 +18,7 @@ from wbimp_drake.studies.reproduce.experiment_choices import duration_entries, t
 from wbimp_drake.studies.reproduce.experiments import experiment_study
 from wbimp_drake.studies.reproduce.another_robot import another_robot_entries
 from wbimp_drake.studies.reproduce.hardware_region import hardware_region_entries
-from wbimp_drake.studies.reproduce.manifest import MANIFEST
+from wbimp_drake.studies.reproduce.manifest import MANIFEST, Manifest
 from wbimp_drake.studies.reproduce.maps import MapCache, fig4_entries, justin_entries, lag_entries
 from wbimp_drake.studies.reproduce.observers import observer_entries, observer_map_shares, observer_runs
 from wbimp_drake.studies.reproduce.passivity import passivity_entries
@@ -27,9 +28,13 @@ from wbimp_drake.studies.reproduce.sampled_margins import sampled_margins_entrie
 from wbimp_drake.studies.reproduce.page import write_index
 from wbimp_drake.studies.reproduce.schedule import Task, run_tasks
 
+if typing.TYPE_CHECKING:
+    from wbimp_drake.studies.reproduce.page import Entry
 
-def reproduce(out_dir, quick=False, *, manifest=MANIFEST, workers=None, sections=None,
-              show_progress=False, verbose=False):
+
+def reproduce(out_dir: str | os.PathLike, quick: bool = False, *, manifest: Manifest = MANIFEST,
+              workers: int | None = None, sections: typing.Iterable[str] | None = None,
+              show_progress: bool = False, verbose: bool = False) -> list[dict]:
     """Runs the studies of ``manifest`` (quickly if ``quick``, or if the manifest says
     so; only ``sections`` of manifest.SECTIONS if given) on ``workers`` processes
     (default: one per CPU; 1 runs them in this process); writes figures, recordings,
@@ -62,7 +67,7 @@ def reproduce(out_dir, quick=False, *, manifest=MANIFEST, workers=None, sections
     return claims
 
 
-def outcome_line(claims, out_dir, elapsed):
+def outcome_line(claims: list[dict], out_dir: Path, elapsed: float) -> str:
     """The reproduction's last line: how many result groups held, the claims that
     failed by name, and where the page is."""
     held = sum(all(claim["holds"] for claim in group["claims"]) for group in claims)
@@ -79,7 +84,7 @@ def _experiment_name(experiment, platform):
     return f"experiment {experiment.scenario} on {platform}"
 
 
-def reproduction_tasks(manifest):
+def reproduction_tasks(manifest: Manifest) -> list[Task]:
     """The manifest's studies as schedule Tasks, of its sections; ``cost`` is about
     the CPU seconds each took on the development machine (it sets the order they
     start in, no more)."""
@@ -116,7 +121,7 @@ def reproduction_tasks(manifest):
     return [task for section in ("maps", *manifest.sections) for task in tasks.get(section, [])]
 
 
-def page_entries(manifest, results):
+def page_entries(manifest: Manifest, results: dict[str, typing.Any]) -> list["Entry"]:
     """The tasks' entries in the page's order: the paper's studies, then beyond it."""
     maps = results.get("maps", {})
     entries = maps.get("fig4", []) + maps.get("justin", []) + results.get("justin maps at run postures", [])

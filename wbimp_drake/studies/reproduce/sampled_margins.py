@@ -16,9 +16,21 @@ The grids are coarse (``grid_points``, fewer with manifest.quick): the section
 checks verdicts, not the maps' resolution.
 """
 
+from __future__ import annotations
+
 import dataclasses
+import typing
+from pathlib import Path
 
 import numpy as np
+
+if typing.TYPE_CHECKING:
+    from wbimp_drake.analysis.polemap import PoleMap
+    from wbimp_drake.scenario.schema import Scenario
+    from wbimp_drake.studies.reproduce.claims import Claim
+    from wbimp_drake.studies.reproduce.manifest import Manifest
+    from wbimp_drake.studies.reproduce.page import Entry
+    from wbimp_drake.studies.tune import MarginMaps, Recommendation
 
 SECTION = "Beyond the paper: sampled at 1 kHz, delay margins and the recommended admittance"
 
@@ -45,16 +57,16 @@ class SampledMargins:
 class SampledMarginsResult:
     """What the section found."""
 
-    polemap: object  # PoleMap with sampled_rate, on the ideal platform
-    maps: object  # studies.tune.MarginMaps on the lag platform
-    table3: tuple  # (m_adm, d_adm) of the scenario's first base axis
-    table3_margins: dict  # {compensation: delay margin (s)} at Table 3, fresh Linearize
-    recommendation: object  # studies.tune.Recommendation
+    polemap: PoleMap  # with sampled_rate, on the ideal platform
+    maps: MarginMaps  # on the lag platform
+    table3: tuple[float, float]  # (m_adm, d_adm) of the scenario's first base axis
+    table3_margins: dict[bool, float]  # {compensation: delay margin (s)} at Table 3, fresh Linearize
+    recommendation: Recommendation
     recommended_margin: float  # s, the recommendation's margin from a fresh Linearize
     recommended_rate: float  # 1/s, its sampled rate from a fresh discretization
     target: float
-    bounds: tuple  # (stable_delay, unstable_delay)
-    bound_verdicts: dict  # {delay: verdict of the Pade-delay lag loop at Table 3, compensated}
+    bounds: tuple[float, float]  # (stable_delay, unstable_delay)
+    bound_verdicts: dict[float, str]  # {delay: verdict of the Pade-delay lag loop at Table 3, compensated}
     platform: str  # the lag platform's describe()
 
 
@@ -65,7 +77,7 @@ def _gridded(scenario, n):
     return scenario
 
 
-def lag_platform(scenario, bandwidth):
+def lag_platform(scenario: Scenario, bandwidth: float) -> Scenario:
     """``scenario`` on the lag platform of ``bandwidth`` rad/s, without delay."""
     from wbimp_drake.studies.tune import on_platform
 
@@ -74,7 +86,7 @@ def lag_platform(scenario, bandwidth):
     return scenario
 
 
-def delay_verdict(scenario, bandwidth, delay):
+def delay_verdict(scenario: Scenario, bandwidth: float, delay: float) -> str:
     """The verdict of ``scenario`` (compensated) on the lag platform behind ``delay`` s."""
     from wbimp_drake.analysis.stability import closed_loop_poles
     from wbimp_drake.loop.closed_loop import build_closed_loop
@@ -86,7 +98,7 @@ def delay_verdict(scenario, bandwidth, delay):
     return closed_loop_poles(loop, loop.create_context()).verdict
 
 
-def sampled_margins_study(manifest):
+def sampled_margins_study(manifest: Manifest) -> SampledMarginsResult:
     """Runs the sampled map, the margin maps and the recommendation of the manifest."""
     from wbimp_drake.analysis.polemap import compute_polemap
     from wbimp_drake.analysis.sampled import SampledSweep
@@ -125,7 +137,7 @@ def _claim(name, text, holds, ours, unit=""):
     return Claim(name=name, text=text, holds=bool(holds), kind=REGRESSION, ours=ours, unit=unit)
 
 
-def sampled_agrees_on_compensated_map(result):
+def sampled_agrees_on_compensated_map(result: SampledMarginsResult) -> Claim:
     """Regression check: at 1 kHz no point of the compensated map changes its verdict."""
     differ = int(result.polemap.disagreement(True).sum())
     return _claim("sampled_agrees_on_compensated_map",
@@ -134,7 +146,7 @@ def sampled_agrees_on_compensated_map(result):
                   "grid point (regression check)", differ == 0, differ, "grid points")
 
 
-def table3_delay_margin_between_lag_verdicts(result):
+def table3_delay_margin_between_lag_verdicts(result: SampledMarginsResult) -> Claim:
     """Regression check: the lag loop behind the lower delay is stable, behind the
     higher one unstable, and the compensated margin at Table 3 lies between them."""
     from wbimp_drake.analysis.stability import STABLE, UNSTABLE
@@ -148,7 +160,7 @@ def table3_delay_margin_between_lag_verdicts(result):
                   "(regression check)", verdicts and low < margin < high, margin, "s")
 
 
-def recommendation_keeps_the_margin(result):
+def recommendation_keeps_the_margin(result: SampledMarginsResult) -> Claim:
     """Regression check: the recommended admittance, checked afresh, keeps the target
     margin and is stable sampled at the control period."""
     found = result.recommendation
@@ -199,7 +211,7 @@ def _caption(result):
     )
 
 
-def sampled_margins_entries(manifest, out_dir):
+def sampled_margins_entries(manifest: Manifest, out_dir: Path) -> list[Entry]:
     """The section's two figures and claims, one page entry."""
     from wbimp_drake.output.files import make_directory, write_atomically
     from wbimp_drake.output.margin_plots import plot_margin_maps

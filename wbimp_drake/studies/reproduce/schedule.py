@@ -12,7 +12,9 @@ as the manifest's ``cost`` estimates say, or one after the other in this process
 import dataclasses
 import logging
 import time
+import typing
 from concurrent.futures import FIRST_COMPLETED, wait
+from pathlib import Path
 
 from tqdm import tqdm
 
@@ -20,19 +22,24 @@ from wbimp_drake.common.drake_logging import set_drake_log_level
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.studies.sweep.backends import interrupts_ignored, spawned_pool, stop_workers
 
+if typing.TYPE_CHECKING:
+    from wbimp_drake.studies.reproduce.manifest import Manifest
+
 
 @dataclasses.dataclass(frozen=True)
 class Task:
     """One study of the reproduction (see the module docstring)."""
 
     name: str
-    function: object  # a module-level function (spawned processes import it by name)
+    function: typing.Callable[..., typing.Any]  # module-level (spawned processes import it by name)
     args: tuple = ()
-    needs: tuple = ()  # names of the tasks whose results follow args
+    needs: tuple[str, ...] = ()  # names of the tasks whose results follow args
     cost: float = 1.0  # relative CPU time: the costliest start first
 
 
-def run_tasks(manifest, out_dir, tasks, workers=1, show_progress=False, drake_log_level=logging.WARNING):
+def run_tasks(manifest: "Manifest", out_dir: Path, tasks: list[Task], workers: int = 1,
+              show_progress: bool = False, drake_log_level: int = logging.WARNING
+              ) -> tuple[dict[str, typing.Any], dict[str, float]]:
     """({task name: its result}, {task name: its CPU seconds}), running ``tasks`` on
     ``workers`` processes, with Drake's logger at ``drake_log_level`` in each.
 
@@ -74,7 +81,8 @@ def _arguments(task, manifest, out_dir, results):
     return (task.function, manifest, out_dir, *task.args, *(results[need] for need in task.needs))
 
 
-def timed(drake_log_level, function, *args):
+def timed(drake_log_level: int, function: typing.Callable[..., typing.Any],
+          *args: typing.Any) -> tuple[typing.Any, float]:
     """(function(*args), the CPU seconds it took in this process), with Drake's logger
     at ``drake_log_level`` (a spawned worker starts at Drake's default, INFO)."""
     set_drake_log_level(drake_log_level)
