@@ -25,7 +25,7 @@ from pydrake.geometry import Box, Cylinder, Meshcat, MeshcatAnimation, Rgba
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
-from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, VectorLogSink
 
 from wbimp_drake.output import platform_plots
@@ -96,7 +96,7 @@ class PlatformLog:
         return np.linalg.norm(self.q[:, 0:2] - self.r_des[:, 0:2], axis=1)
 
 
-def build_platform_simulation(scenario) -> tuple[Diagram, PlatformSystems]:
+def build_platform_simulation(scenario: PlatformScenario) -> tuple[Diagram, PlatformSystems]:
     """The platform-only Diagram of a ``study: platform`` scenario, with loggers.
 
     Returns (diagram, PlatformSystems).
@@ -147,7 +147,7 @@ def _add_platform(plant, *, builder, config):
     return add_type12_platform(builder, config=config, plant=plant)
 
 
-def simulate_platform(scenario) -> PlatformLog:
+def simulate_platform(scenario: PlatformScenario) -> PlatformLog:
     """Simulates a platform study for simulation.duration; returns a PlatformLog.
 
     A run whose state stops being finite ends there (finite = False), cleanly.
@@ -210,7 +210,7 @@ def _extremes_observer(systems, settle, extremes):
     """A RunMonitor observer: the largest errors, slip and rates at every step."""
     ports = systems.platform
 
-    def observe(root_context):
+    def observe(root_context: Context) -> None:
         q = port_value(systems.plant.get_state_output_port(), root_context)[0:3]
         r_des = port_value(systems.reference.get_r_des_output_port(), root_context)
         error = float(np.linalg.norm(q[0:2] - r_des[0:2]))
@@ -228,7 +228,7 @@ def _extremes_observer(systems, settle, extremes):
     return observe
 
 
-def summarize_platform(scenario, log: PlatformLog) -> dict:
+def summarize_platform(scenario: PlatformScenario, log: PlatformLog) -> dict:
     """The numbers a reader judges a platform run by (JSON-ready; null for NaN)."""
     trajectory = scenario.base_trajectory
     error = log.position_error()
@@ -266,7 +266,7 @@ def summarize_platform(scenario, log: PlatformLog) -> dict:
 def platform_result_line(summary: dict) -> str:
     """The one line the CLI prints for a platform run."""
 
-    def mm(key):
+    def mm(key: str) -> str:
         value = summary[key]
         return "n/a" if value is None else f"{1000 * value:.2f} mm"
 
@@ -280,7 +280,7 @@ def platform_result_line(summary: dict) -> str:
     return line
 
 
-def run_platform_scenario(scenario, out_dir, *, html: bool = True) -> dict:
+def run_platform_scenario(scenario: PlatformScenario, out_dir: str | Path, *, html: bool = True) -> dict:
     """Simulates a platform study and writes its files into out_dir as a whole (see
     wbimp_drake.output.files.atomic_directory); out_dir is checked first. Returns the
     summary."""
@@ -299,7 +299,7 @@ def _write_platform_run(out_dir, scenario, log, summary, page):
     title = scenario.description
     config = scenario.platform.type12
 
-    def save_npz(tmp):
+    def save_npz(tmp: str) -> None:
         with open(tmp, "wb") as stream:
             np.savez(stream, **log.arrays())
 
@@ -375,7 +375,7 @@ def _recording(scenario, log):
     if len(log.time):
         frame_times = np.arange(0.0, log.time[-1] + 1e-9, 1.0 / _RECORDING_FPS)
 
-        def frames(signal):
+        def frames(signal: np.ndarray) -> np.ndarray:
             return np.stack([np.interp(frame_times, log.time, signal[:, k])
                              for k in range(signal.shape[1])], axis=1)
 

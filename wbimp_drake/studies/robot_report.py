@@ -12,6 +12,7 @@ table shows every joint over its limit; ``refusal`` then says why the studies wo
 """
 
 import json
+import typing
 
 import numpy as np
 
@@ -21,11 +22,14 @@ from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.robot import coordinates, parsing, posture_check, tcp_check
 from wbimp_drake.robot.model import RobotPlants, locked_limits
 
+if typing.TYPE_CHECKING:
+    from wbimp_drake.scenario.schema import Scenario
+
 # A sampled loop behaves like the continuous one while |lambda| T stays below this.
 SAMPLING_MARGIN = 0.2
 
 
-def describe_model(scenario, *, poles=True):
+def describe_model(scenario: "Scenario", *, poles: bool = True) -> dict:
     """The report as a JSON-ready dict (``poles``: also linearize the closed loop)."""
     plants = RobotPlants(scenario.robot, check_posture=False)
     plant, model = plants.float_plant, plants.model
@@ -86,7 +90,7 @@ def _refusal(plants, scenario):
     return None
 
 
-def refuse_if_refused(report) -> None:
+def refuse_if_refused(report: dict) -> None:
     """Raises the report's refusal (after it was printed) as the command's error."""
     if report.get("refusal"):
         raise ConfigError(report["refusal"])
@@ -133,7 +137,7 @@ def _link_masses(plant):
     return masses
 
 
-def fastest_pole(scenario):
+def fastest_pole(scenario: "Scenario") -> dict:
     """The closed loop's fastest pole (compensated, at the scenario's admittance)."""
     from wbimp_drake.analysis.stability import closed_loop_poles
     from wbimp_drake.loop.closed_loop import build_closed_loop
@@ -153,7 +157,7 @@ def fastest_pole(scenario):
     }
 
 
-def format_report(report):
+def format_report(report: dict) -> str:
     """The report as text, one section per topic."""
     lines = [f"model: {report['model']}", "coordinates (the order of robot.posture):"]
     lines.append(f"  {'#':>3} {'name':<28} {'type':<10} {'role':<10} {'posture':>9} "
@@ -202,5 +206,5 @@ def _text(value):
     return f"{'-':>9}" if value is None else f"{value:>9.4g}"
 
 
-def report_json(report):
+def report_json(report: dict) -> str:
     return json.dumps(report, indent=2) + "\n"

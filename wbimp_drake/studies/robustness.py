@@ -14,18 +14,28 @@ The sweep file's variants go (level, draw) in order, so its maps reshape to
 (levels, draws, N_m, N_d).
 """
 
+from __future__ import annotations
+
 import dataclasses
+import typing
+from pathlib import Path
 
 import numpy as np
 
 from wbimp_drake.analysis.stability import analyze, linearize
+
+if typing.TYPE_CHECKING:
+    from dask.distributed import Client
+
+    from wbimp_drake.scenario.schema import Scenario
+    from wbimp_drake.studies.sweep import SweepConfig, SweepPlan
 
 MODEL_ERROR_LEVELS = tuple(np.round(np.linspace(0.0, 0.5, 11), 2))
 # A 50 % error shifts each centre of mass up to 5 cm per coordinate.
 COM_PER_EPS = 0.1
 
 
-def error_overrides(eps, seed, com_per_eps=COM_PER_EPS):
+def error_overrides(eps: float, seed: int, com_per_eps: float = COM_PER_EPS) -> list[str]:
     """The ``key=value`` overrides of one model-error draw at level ``eps``."""
     return [
         f"impedance.model_error.mass_scale={eps!r}",
@@ -35,8 +45,10 @@ def error_overrides(eps, seed, com_per_eps=COM_PER_EPS):
     ]
 
 
-def model_error_sweep(*, model="justin", scenario="", overrides=(), levels=MODEL_ERROR_LEVELS,
-                      draws=8, com_per_eps=COM_PER_EPS, description=""):
+def model_error_sweep(*, model: str = "justin", scenario: str = "",
+                      overrides: typing.Iterable[str] = (),
+                      levels: typing.Iterable[float] = MODEL_ERROR_LEVELS, draws: int = 8,
+                      com_per_eps: float = COM_PER_EPS, description: str = "") -> SweepConfig:
     """A SweepConfig of ``draws`` error draws (seeds 0..draws-1) at each level."""
     from wbimp_drake.studies.sweep import SweepConfig
 
@@ -62,7 +74,7 @@ class ModelErrorResults:
     tolerance: float
 
     @classmethod
-    def from_sweep(cls, path, levels):
+    def from_sweep(cls, path: str | Path, levels: typing.Sequence[float]) -> ModelErrorResults:
         from wbimp_drake.studies.sweep import read_sweep
 
         data = read_sweep(path)
@@ -70,7 +82,7 @@ class ModelErrorResults:
             raise ValueError(f"{path}: {int((~data['done']).sum())} variants are not computed")
         n_levels = len(levels)
 
-        def by_level(name):
+        def by_level(name: str) -> np.ndarray:
             maps = data[name]
             return maps.reshape(n_levels, maps.shape[0] // n_levels, *maps.shape[1:])
 
@@ -79,10 +91,10 @@ class ModelErrorResults:
                    max_real_uncompensated=by_level("max_real_uncompensated"),
                    tolerance=float(data["marginal_tolerance"][0]))
 
-    def max_real(self, compensated):
+    def max_real(self, compensated: bool) -> np.ndarray:
         return self.max_real_compensated if compensated else self.max_real_uncompensated
 
-    def tolerable_eps(self, compensated):
+    def tolerable_eps(self, compensated: bool) -> np.ndarray:
         """(N_m, N_d): the largest level up to which every draw is stable; NaN where
         even the exact model (the first level) is not."""
         stable = np.all(self.max_real(compensated) <= self.tolerance, axis=1)  # (L, N_m, N_d)
@@ -92,7 +104,7 @@ class ModelErrorResults:
         result[count > 0] = self.levels[count[count > 0] - 1]
         return result
 
-    def monte_carlo(self, level_index, point=(0, 0)):
+    def monte_carlo(self, level_index: int, point: tuple[int, int] = (0, 0)) -> dict:
         """At one level and grid point: stable shares and the worst draw, both modes."""
         summary = {"eps": float(self.levels[level_index])}
         for name, compensated in (("compensated", True), ("uncompensated", False)):
@@ -104,12 +116,12 @@ class ModelErrorResults:
         return summary
 
 
-def robot_tolerance(A, tolerance=1e-8):
+def robot_tolerance(A: np.ndarray, tolerance: float = 1e-8) -> float:
     """The marginal tolerance scaled to A: eigenvalue errors grow with |A|."""
     return max(tolerance, 1e-9 * float(np.abs(A).max()))
 
 
-def random_robot_verdict(scenario):
+def random_robot_verdict(scenario: Scenario) -> dict[str, float | str]:
     """max_real of the remaining poles with and without compensation at the
     scenario's admittance (NaN, with the reason in ``unresolved_*``, where double
     precision does not resolve it), and the tolerance scaled to the loop (in this process)."""
@@ -130,7 +142,7 @@ def random_robot_verdict(scenario):
     return verdict
 
 
-def random_robot_plan(directory, count, seed=0):
+def random_robot_plan(directory: Path, count: int, seed: int = 0) -> SweepPlan:
     """A SweepPlan of ``count`` random robots (URDFs written to ``directory``), each on a
     1 x 1 grid at its own admittance, computed exactly; not planned per variant here
     (each worker builds its loop once, which checks it)."""
@@ -157,7 +169,8 @@ def random_robot_plan(directory, count, seed=0):
                      scenarios=scenarios, grids=[], shape=(1, 1), stiffness_size=3)
 
 
-def random_robot_results(plan, *, workers=1, client=None):
+def random_robot_results(plan: SweepPlan, *, workers: int = 1, client: Client | None = None
+                         ) -> typing.Iterator[tuple[int, float, float, float]]:
     """(label, max_real compensated, max_real uncompensated, tolerance) per robot, as
     the variants finish, on this process, a spawned pool or a Dask ``client``."""
     from wbimp_drake.studies.sweep import backends

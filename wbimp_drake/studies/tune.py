@@ -25,6 +25,8 @@ import numpy as np
 from wbimp_drake.common.errors import ConfigError
 
 if TYPE_CHECKING:  # the parser imports this module: no pydrake at import
+    from wbimp_drake.analysis.margins import ClassicMargins, MarginSweep
+    from wbimp_drake.analysis.sampled import SampledSweep
     from wbimp_drake.scenario.schema import Scenario
 
 MARGINS_FILES = ("margins.npz", "margins.png", "bode.png", "nyquist.png")
@@ -37,11 +39,13 @@ class MarginMaps:
 
     m_adm: np.ndarray
     d_adm: np.ndarray
-    delay: dict  # {compensation: (N_m, N_d)}; 0: unstable without delay, inf: no crossing
-    bandwidth: dict  # {compensation: (N_m, N_d)}; 0: stable down to 0.01 rad/s; may be empty
+    # {compensation: (N_m, N_d)}; 0: unstable without delay, inf: no crossing
+    delay: dict[bool, np.ndarray]
+    # {compensation: (N_m, N_d)}; 0: stable down to 0.01 rad/s; may be empty
+    bandwidth: dict[bool, np.ndarray]
     platform: str
 
-    def arrays(self):
+    def arrays(self) -> dict[str, np.ndarray]:
         arrays = {"m_adm": self.m_adm, "d_adm": self.d_adm}
         for compensation, name in ((False, "uncompensated"), (True, "compensated")):
             arrays[f"delay_margin_{name}"] = self.delay[compensation]
@@ -50,7 +54,7 @@ class MarginMaps:
         return arrays
 
 
-def compute_margin_maps(scenario: Scenario, *, bandwidth: bool = True):
+def compute_margin_maps(scenario: Scenario, *, bandwidth: bool = True) -> tuple[MarginSweep, MarginMaps]:
     """(MarginSweep, MarginMaps) of the scenario's grid (``scenario.polemap``)."""
     from wbimp_drake.analysis.bandwidth_margins import BandwidthSweep
     from wbimp_drake.analysis.margins import MarginSweep
@@ -75,13 +79,13 @@ class Recommendation:
     d_adm: float = float("nan")
     delay_margin: float = float("nan")  # inf: no delay destabilizes it
     at_grid_edge: bool = False  # the grid's lightest m_adm already keeps the margin
-    d_adm_range: tuple = ()  # the grid's d_adm that keep the margin at the grid row of m_adm
+    d_adm_range: tuple[float, ...] = ()  # the grid's d_adm that keep the margin at the grid row of m_adm
     control_period: float = 0.0  # the loop is also stable sampled at this period (0: not asked)
 
-    def found(self):
+    def found(self) -> bool:
         return bool(np.isfinite(self.m_adm))
 
-    def line(self):
+    def line(self) -> str:
         if not self.found():
             sampled = (f" and stability sampled at {self.control_period:g} s"
                        if self.control_period else "")
@@ -98,7 +102,8 @@ class Recommendation:
                 f"d_adm from {low:.4g} to {high:.4g} on the grid{edge})")
 
 
-def recommend(margins, m_values, d_values, delay_map, target, *, sampled=None, steps=16):
+def recommend(margins: MarginSweep, m_values: np.ndarray, d_values: np.ndarray, delay_map: np.ndarray,
+              target: float, *, sampled: SampledSweep | None = None, steps: int = 16) -> Recommendation:
     """The smallest m_adm (and its best d_adm) whose compensated delay margin >= target.
 
     On the grid first; then bisection on m_adm between the first feasible row and
@@ -138,7 +143,7 @@ def on_platform(scenario: Scenario, kind: str) -> Scenario:
     return dataclasses.replace(scenario, platform=platform)
 
 
-def save_margins(out_dir: Path, maps, classic, *, title: str = "") -> None:
+def save_margins(out_dir: Path, maps: MarginMaps, classic: ClassicMargins, *, title: str = "") -> None:
     """margins.npz, margins.png, bode.png and nyquist.png into out_dir."""
     from wbimp_drake.output.files import write_atomically
     from wbimp_drake.output.margin_plots import plot_bode, plot_margin_maps, plot_nyquist
@@ -150,7 +155,7 @@ def save_margins(out_dir: Path, maps, classic, *, title: str = "") -> None:
         crossover=np.float64(classic.crossover), delay_margin=np.float64(classic.delay_margin),
         frequencies=classic.frequencies, loci=classic.loci)
 
-    def write_npz(tmp):
+    def write_npz(tmp: str) -> None:
         with open(tmp, "wb") as stream:
             np.savez(stream, **arrays)
 

@@ -17,6 +17,7 @@ import json
 import os
 import resource
 import time
+import typing
 from pathlib import Path
 
 from wbimp_drake.common import jit_cache
@@ -47,7 +48,7 @@ def warm_up_runs() -> list[tuple[str, Scenario, bool]]:
                    ("ideal on the Drake loop", _e1_on("ideal"), False)]
 
 
-def write_stamp(key, **facts):
+def write_stamp(key: dict, **facts: typing.Any) -> None:
     """Stamps numba's cache for ``key``, with ``facts`` (written whole, never half)."""
     path = jit_cache.stamp_path()
     write_atomically(path, lambda tmp: Path(tmp).write_text(json.dumps({"key": key, **facts})))
@@ -64,7 +65,7 @@ def _cpu_seconds():
     return usage.ru_utime + usage.ru_stime
 
 
-def warm_up():
+def warm_up() -> dict:
     """Runs the warm-up's simulations and stamps the cache; returns the stamp's facts."""
     os.environ[jit_cache.BACKGROUND_VARIABLE] = "0"  # compile here, never start another
     key = jit_cache.cache_key()

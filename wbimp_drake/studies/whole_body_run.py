@@ -6,6 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
+from pydrake.geometry import Meshcat
+
 from wbimp_drake.output import plots
 from wbimp_drake.analysis.energy import RunAnalysis, analyze_run
 from wbimp_drake.analysis.run_summary import summarize
@@ -15,6 +17,7 @@ from wbimp_drake.robot.model import RobotPlants
 from wbimp_drake.robot.parsing import model_load_summary
 from wbimp_drake.scenario.loading import dump_scenario
 from wbimp_drake.loop.simulation import SimulationLog, simulate
+from wbimp_drake.scenario.schema import Scenario
 
 # Every file wbimp run writes, for a whole-body study (the first line) or a platform
 # study (the second), recording.html only with html=True: an --out that holds nothing
@@ -33,8 +36,8 @@ class RunResult:
     analysis: RunAnalysis
 
 
-def run_scenario(scenario, out_dir, *, html: bool = True, meshcat=None,
-                 show_progress: bool = True) -> RunResult:
+def run_scenario(scenario: Scenario, out_dir: str | Path, *, html: bool = True,
+                 meshcat: Meshcat | None = None, show_progress: bool = True) -> RunResult:
     """Simulates the scenario and writes summary.json, log.npz, figures, the
     recording and the resolved scenario into out_dir, as a whole: the files appear
     together once all are written (see wbimp_drake.output.files.atomic_directory).
@@ -92,7 +95,7 @@ def _write_run(out_dir, scenario, log, run, summary, robot_plants, plot_joint, m
     title = f"{scenario.description} ({label} compensation)"
     joint, joint_name = plot_joint
 
-    def save_npz(tmp):
+    def save_npz(tmp: str) -> None:
         with open(tmp, "wb") as stream:
             np.savez(stream, **log.arrays(), **{f"analysis_{k}": v for k, v in run.arrays().items()})
 
