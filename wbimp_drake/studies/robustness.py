@@ -25,7 +25,7 @@ import numpy as np
 from wbimp_drake.analysis.stability import analyze, linearize
 
 if typing.TYPE_CHECKING:
-    from dask.distributed import Client
+    from distributed import Client
 
     from wbimp_drake.scenario.schema import Scenario
     from wbimp_drake.studies.sweep import SweepConfig, SweepPlan

@@ -14,11 +14,20 @@ import signal
 import sys
 import threading
 import time
+import typing
 from concurrent.futures import ProcessPoolExecutor, as_completed
 
 from tqdm import tqdm
 
 from wbimp_drake.common.errors import ConfigError
+
+if typing.TYPE_CHECKING:  # the parser imports this module: no pydrake, no dask at import
+    from distributed import Client
+
+    from wbimp_drake.studies.sweep.plan import SweepPlan
+
+# (variant index, its PoleMap.arrays()) as the variants finish.
+Results = typing.Iterator[tuple[int, dict]]
 
 # A Dask worker with several threads runs tasks side by side in one process; two
 # closed loops linearized at once on two threads crash pydrake (a segfault in a
@@ -51,7 +60,7 @@ def _labelled(plan, index, error):
     return RuntimeError(f"variant {label!r}: {type(error).__name__}: {error}")
 
 
-def local_results(plan, pending):
+def local_results(plan: "SweepPlan", pending: typing.Iterable[int]) -> Results:
     """Computes the variants one after the other in this process."""
     for index in pending:
         try:
@@ -69,7 +78,7 @@ def _init_worker():
     tqdm.set_lock(threading.RLock())
 
 
-def spawned_pool(workers):
+def spawned_pool(workers: int) -> ProcessPoolExecutor:
     """A pool of ``workers`` spawned processes (pydrake and fork do not mix) that leave
     Ctrl+C to their parent."""
     return ProcessPoolExecutor(
@@ -77,7 +86,7 @@ def spawned_pool(workers):
     )
 
 
-def pool_results(plan, pending, workers):
+def pool_results(plan: "SweepPlan", pending: typing.Iterable[int], workers: int) -> Results:
     """Runs the variants on spawned processes."""
     executor = spawned_pool(workers)
     try:
@@ -95,7 +104,7 @@ def pool_results(plan, pending, workers):
 
 
 @contextlib.contextmanager
-def interrupts_ignored():
+def interrupts_ignored() -> typing.Iterator[None]:
     """Ignores SIGINT while the pool spawns its processes, which inherit that.
 
     A worker that is still importing pydrake when Ctrl+C comes would otherwise die
@@ -111,7 +120,7 @@ def interrupts_ignored():
         signal.signal(signal.SIGINT, previous)
 
 
-def stop_workers(executor):
+def stop_workers(executor: ProcessPoolExecutor) -> None:
     """Ends the pool's processes now rather than after their current variant."""
     if hasattr(executor, "terminate_workers"):  # Python >= 3.14
         executor.terminate_workers()
@@ -127,7 +136,7 @@ def stop_workers(executor):
             continue
 
 
-def connect(address, timeout):
+def connect(address: str, timeout: float) -> "Client":
     """A dask.distributed Client of the scheduler at ``address``, or a one-line ConfigError.
 
     The scheduler is first asked who it is, on a thread bounded by ``timeout``: a
@@ -142,7 +151,7 @@ def connect(address, timeout):
     reached = f"--dask: cannot reach a scheduler at {address!r} within {timeout:g} s"
     outcome = {}
 
-    def probe():
+    def probe() -> None:
         try:
             outcome["reply"] = asyncio.run(asyncio.wait_for(_identity(address, timeout), timeout))
         except BaseException as error:  # noqa: BLE001 (reported in this thread's caller)
@@ -193,7 +202,8 @@ class DaskStopped(ConfigError):
 _POLL_S = 0.2  # how often a waiting sweep looks for results and workers
 
 
-def dask_results(client, plan, pending, address, timeout):
+def dask_results(client: "Client", plan: "SweepPlan", pending: typing.Iterable[int], address: str,
+                 timeout: float) -> Results:
     """Sends the variants to the scheduler of ``client``.
 
     While the scheduler has no worker, says so once on stderr and waits at most
@@ -257,7 +267,7 @@ def _check_workers(client, address, timeout, since):
 
 
 @contextlib.contextmanager
-def quiet_dask_logs():
+def quiet_dask_logs() -> typing.Iterator[None]:
     """Keeps dask.distributed's own log records (a lost scheduler's reconnection
     tracebacks, say) off stderr while the sweep's client runs: the sweep reports what
     happened in one line of its own."""

@@ -11,9 +11,13 @@ whose folder moved still resumes.
 import dataclasses
 import hashlib
 import re
+import typing
 from pathlib import Path
 
 from wbimp_drake.common.errors import ConfigError
+
+if typing.TYPE_CHECKING:  # the parser imports this module: no pydrake at import
+    from wbimp_drake.scenario.schema import Scenario
 
 # A mesh reference: URDF <mesh filename="...">, SDFormat <uri>...</uri>.
 _MESH_REFERENCES = (
@@ -30,7 +34,7 @@ class InputFile:
     path: str  # absolute, as this process resolved it
     sha256: str
 
-    def describe(self):
+    def describe(self) -> str:
         return f"its {self.role} file {self.path!r}"
 
 
@@ -45,7 +49,7 @@ def file_sha256(path: Path) -> str:
     return digest.hexdigest()
 
 
-def variant_inputs(scenario_path: str, scenario) -> list[InputFile]:
+def variant_inputs(scenario_path: str, scenario: "Scenario") -> list[InputFile]:
     """The files the variant of ``scenario`` (resolved from ``scenario_path``; '' for
     a built-in scenario) reads, in a fixed order: scenario, extends chain, model, meshes."""
     paths = [("scenario", path) for path in _extends_chain(scenario_path)]
@@ -69,7 +73,7 @@ def portable(text: str, inputs: list[InputFile]) -> str:
     return text
 
 
-def first_change(stored: list[InputFile], current: list[InputFile]):
+def first_change(stored: list[InputFile], current: list[InputFile]) -> str | None:
     """A phrase naming the first input whose content or kind differs, or None."""
     for before, now in zip(stored, current):
         if before.role != now.role:

@@ -14,10 +14,16 @@ import copy
 import dataclasses
 import hashlib
 import re
+import typing
 from pathlib import Path
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.studies.sweep.spec import SweepConfig
+
+if typing.TYPE_CHECKING:  # the parser imports this module: no pydrake at import
+    import numpy as np
+    from wbimp_drake.scenario.schema import Scenario
+    from wbimp_drake.studies.sweep.inputs import InputFile
 
 
 @dataclasses.dataclass
@@ -28,15 +34,15 @@ class SweepPlan:
     spec: str  # the sweep specification (YAML), stored in and checked against the file
     labels: list[str]
     scenarios: list[str]  # resolved scenario YAML per variant
-    grids: list  # (m_adm values, d_adm values) per variant
+    grids: "list[tuple[np.ndarray, np.ndarray]]"  # (m_adm values, d_adm values) per variant
     shape: tuple[int, int]  # (N_m, N_d), the same for every variant
     stiffness_size: int
     # Per variant, the first variant of equal computation_key (its own index if none
     # before it has it): variants of one computed_as compute the same arrays. None
     # (a plan made in code, as studies/robustness.py's random robots): none shared.
-    computed_as: list = None
+    computed_as: list[int] | None = None
     # Per variant, the files it reads (inputs.InputFile); None: none checked.
-    inputs: list = None
+    inputs: "list[list[InputFile]] | None" = None
 
     def __post_init__(self):
         if self.computed_as is None:
@@ -44,14 +50,15 @@ class SweepPlan:
         if self.inputs is None:
             self.inputs = [[] for _ in self.labels]
 
-    def to_compute(self, pending):
+    def to_compute(self, pending: typing.Iterable[int]) -> list[int]:
         """The variants to compute for ``pending``: its first of each computation."""
         first = {}
         for index in pending:
             first.setdefault(self.computed_as[index], index)
         return list(first.values())
 
-    def shared(self, results, pending):
+    def shared(self, results: typing.Iterable[tuple[int, dict]], pending: typing.Iterable[int]
+               ) -> typing.Iterator[tuple[int, dict]]:
         """Each (index, arrays) of the results of :meth:`to_compute` as (j, arrays)
         for every variant j of ``pending`` that computes the same."""
         alike = {}
@@ -62,7 +69,7 @@ class SweepPlan:
                 yield twin, arrays
 
 
-def sha256(data):
+def sha256(data: bytes | str) -> str:
     """Hex digest of bytes or text (UTF-8), as the sweep file stores it."""
     if isinstance(data, str):
         data = data.encode()
@@ -116,7 +123,7 @@ def plan_sweep(config: SweepConfig, *, max_points: int | None = None) -> SweepPl
     )
 
 
-def computation_key(scenario) -> str:
+def computation_key(scenario: "Scenario") -> str:
     """What a variant computes: its resolved scenario as YAML, with the parts that
     cannot change its pole maps normalized (two variants of one key give the same
     arrays bit for bit).

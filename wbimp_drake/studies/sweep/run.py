@@ -35,7 +35,7 @@ class SweepResult:
     backend: str
     computations: int  # distinct computations of this call (``computed`` less the twins)
 
-    def summary(self):
+    def summary(self) -> str:
         distinct = ""
         if self.computations < self.computed:
             distinct = f" ({self.computations} distinct)"

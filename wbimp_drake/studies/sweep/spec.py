@@ -37,7 +37,7 @@ class SweepConfig:
     labels: list[str] = dataclasses.field(default_factory=list)
     exact: bool = False
 
-    def validate(self):
+    def validate(self) -> "SweepConfig":
         from wbimp_drake.scenario.loading import PRESETS
 
         if not self.scenario and self.model not in PRESETS:
@@ -65,7 +65,7 @@ class SweepConfig:
                     )
         return self
 
-    def variant_labels(self):
+    def variant_labels(self) -> list[str]:
         return list(self.labels) or [f"variant_{i}" for i in range(len(self.variants))]
 
     def _assignment_lists(self):

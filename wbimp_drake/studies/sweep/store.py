@@ -35,6 +35,8 @@ import os
 import re
 import sys
 import tempfile
+import types
+import typing
 from pathlib import Path
 
 import numpy as np
@@ -54,12 +56,12 @@ PENDING = b"pending"
 _CREATING = ".wbimp-creating-"
 
 
-def SweepLock(path):
+def SweepLock(path: str | Path) -> OutputLock:
     """The sweep file's OutputLock (wbimp_drake/output/lock.py), for the whole sweep."""
     return OutputLock(path, writer="sweep")
 
 
-def remove_stale_creations(path):
+def remove_stale_creations(path: str | Path) -> None:
     """Removes the temporary files of a killed creation of ``path``; the caller holds
     its lock, so nobody else can be writing them."""
     prefix = f".{Path(path).name}{_CREATING}"
@@ -68,7 +70,7 @@ def remove_stale_creations(path):
             stale.unlink(missing_ok=True)
 
 
-def results_digest(arrays, stiffness_size):
+def results_digest(arrays: dict[str, np.ndarray], stiffness_size: int) -> str:
     """SHA-256 of a variant's results: RESULT_ARRAYS as little-endian float64 bytes."""
     digest = hashlib.sha256()
     for values in _stored_results(arrays, stiffness_size).values():
@@ -112,14 +114,15 @@ def _quiet_failed_hdf5_ids():
     sys.unraisablehook); the OSError already says why."""
     hooks = sys.excepthook, sys.unraisablehook
 
-    def failed_release(error):
+    def failed_release(error: BaseException) -> bool:
         return isinstance(error, RuntimeError) and "ref count" in str(error)
 
-    def excepthook(kind, error, traceback):
+    def excepthook(kind: type[BaseException], error: BaseException,
+                   traceback: types.TracebackType | None) -> None:
         if not failed_release(error):
             hooks[0](kind, error, traceback)
 
-    def unraisablehook(unraisable):
+    def unraisablehook(unraisable: typing.Any) -> None:
         if not failed_release(unraisable.exc_value):
             hooks[1](unraisable)
 
@@ -131,7 +134,7 @@ def _quiet_failed_hdf5_ids():
         sys.excepthook, sys.unraisablehook = hooks
 
 
-def os_reason(error):
+def os_reason(error: OSError) -> str:
     """An OSError in a few words; h5py's carry the errno inside a long text."""
     found = re.search(r"errno = (\d+)", str(error))
     if found:
@@ -192,7 +195,8 @@ def _umask():
     return umask
 
 
-def write_results(path, plan, results, n_pending, show_progress):
+def write_results(path: str | Path, plan: SweepPlan, results: typing.Iterable[tuple[int, dict]],
+                  n_pending: int, show_progress: bool) -> None:
     """Stores each (index, arrays) as it arrives: results, flush, checksum, flush."""
     import h5py
 
@@ -215,12 +219,12 @@ def write_results(path, plan, results, n_pending, show_progress):
             progress.update(1)
 
 
-def first_line(error):
+def first_line(error: BaseException | str) -> str:
     text = str(error).strip()
     return text.splitlines()[0] if text else type(error).__name__
 
 
-def text(value):
+def text(value: bytes | str) -> str:
     return value.decode() if isinstance(value, bytes) else str(value)
 
 
@@ -260,7 +264,7 @@ def saved_count(path: str | Path) -> tuple[int, int] | None:
         return None
 
 
-def check_existing(path, plan):
+def check_existing(path: str | Path, plan: SweepPlan) -> np.ndarray:
     """The done mask of an existing sweep file of this same sweep; reads only.
 
     Anything else (another file, another sweep, a variant that now resolves
@@ -323,7 +327,7 @@ def _check_contents(h5, plan, where):
     return checksums != PENDING
 
 
-def stored_inputs(value):
+def stored_inputs(value: bytes | str) -> list[InputFile]:
     """The InputFile list of one entry of the ``inputs`` dataset."""
     return [InputFile(*map(str, fields)) for fields in json.loads(text(value))]
 
