@@ -30,8 +30,15 @@ from pydrake.systems.framework import (
 )
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from wbimp_drake.platforms.ports import LOOP_SIGNALS, PlatformKind, PlatformPorts
+from wbimp_drake.platforms.ports import (
+    LOOP_SIGNALS,
+    FastVariant,
+    PlatformKind,
+    PlatformPorts,
+    PlatformTraits,
+)
 from wbimp_drake.robot.dynamics import generalized_bias
+from wbimp_drake.robot.model import RobotPlants
 
 
 def base_force_for_acceleration(plant: MultibodyPlant, plant_context: Context, num_base: int,
@@ -189,3 +196,18 @@ def add_acceleration_platform(builder: DiagramBuilder, *, kind: PlatformKind,
         f_r=system.get_f_r_output_port(),
         inputs={s: system.GetInputPort(s) for s in LOOP_SIGNALS if system.HasInputPort(s)},
     )
+
+
+def acceleration_platform_kind(name: str, template: TemplateSystem, *, config_type: type,
+                               traits: PlatformTraits, summary: str,
+                               fast: FastVariant | None = None) -> PlatformKind:
+    """The PlatformKind ``name`` whose ``add`` adds a ``template`` system (of
+    define_acceleration_platform) built from the kind's settings."""
+
+    def add(builder: DiagramBuilder, *, config: typing.Any, robot_plants: RobotPlants,
+            plant: MultibodyPlant) -> PlatformPorts:
+        return add_acceleration_platform(builder, kind=kind, system=template[None](robot_plants, config))
+
+    kind = PlatformKind(name=name, config_type=config_type, add=add, traits=traits, summary=summary,
+                        fast=fast)
+    return kind

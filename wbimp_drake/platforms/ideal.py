@@ -5,19 +5,17 @@ import dataclasses
 import numpy as np
 from numba.extending import register_jitable
 
-from pydrake.multibody.plant import MultibodyPlant
-from pydrake.systems.framework import BasicVector_, DiagramBuilder, InputPort
+from pydrake.systems.framework import BasicVector_, InputPort
 
 from wbimp_drake.common.jit_cache import compiled_from
 from wbimp_drake.common.validation import require_positive
 from wbimp_drake.platforms.base_force import (
     AccelerationPlatformShell,
-    add_acceleration_platform,
+    acceleration_platform_kind,
     define_acceleration_platform,
 )
-from wbimp_drake.platforms.ports import PlatformKind, PlatformPorts, PlatformTraits
+from wbimp_drake.platforms.ports import PlatformTraits
 from wbimp_drake.platforms.prescribed_base import PrescribedLaw, prescribed_variant
-from wbimp_drake.robot.model import RobotPlants
 
 compiled_from(__file__)  # its base acceleration is compiled into PrescribedBase's kernels
 
@@ -149,17 +147,8 @@ class _IdealShell(AccelerationPlatformShell):
 IdealPlatform_ = define_acceleration_platform("IdealPlatform_", _IdealShell)
 IdealPlatform = IdealPlatform_[None]
 
-
-def add_ideal_platform(builder: DiagramBuilder, *, config: IdealPlatformConfig, robot_plants: RobotPlants,
-                       plant: MultibodyPlant) -> PlatformPorts:
-    """Adds a IdealPlatform named "ideal_platform"; returns its PlatformPorts."""
-    return add_acceleration_platform(builder, kind=KIND, system=IdealPlatform(robot_plants, config))
-
-
-KIND = PlatformKind(
-    name="ideal",
-    config_type=IdealPlatformConfig,
-    add=add_ideal_platform,
+KIND = acceleration_platform_kind(
+    "ideal", IdealPlatform_, config_type=IdealPlatformConfig,
     traits=PlatformTraits(linearizable=True, feeds_back_r_des=True),
     summary="rd = rd_des made exact, linearizable",
     fast=prescribed_variant(prescribed_law),

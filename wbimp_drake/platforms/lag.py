@@ -5,26 +5,18 @@ import dataclasses
 import numpy as np
 from numba.extending import register_jitable
 
-from pydrake.multibody.plant import MultibodyPlant
-from pydrake.systems.framework import (
-    BasicVector_,
-    Context,
-    ContinuousState,
-    DiagramBuilder,
-    InputPort,
-)
+from pydrake.systems.framework import BasicVector_, Context, ContinuousState, InputPort
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.jit_cache import compiled_from
 from wbimp_drake.common.validation import require_positive
 from wbimp_drake.platforms.base_force import (
     AccelerationPlatformShell,
-    add_acceleration_platform,
+    acceleration_platform_kind,
     define_acceleration_platform,
 )
-from wbimp_drake.platforms.ports import PlatformKind, PlatformPorts, PlatformTraits
+from wbimp_drake.platforms.ports import PlatformTraits
 from wbimp_drake.platforms.prescribed_base import PrescribedLaw, prescribed_variant
-from wbimp_drake.robot.model import RobotPlants
 
 compiled_from(__file__)  # its base acceleration is compiled into PrescribedBase's kernels
 
@@ -159,17 +151,8 @@ class _LagShell(AccelerationPlatformShell):
 LagPlatform_ = define_acceleration_platform("LagPlatform_", _LagShell)
 LagPlatform = LagPlatform_[None]
 
-
-def add_lag_platform(builder: DiagramBuilder, *, config: LagPlatformConfig, robot_plants: RobotPlants,
-                     plant: MultibodyPlant) -> PlatformPorts:
-    """Adds a LagPlatform named "lag_platform"; returns its PlatformPorts."""
-    return add_acceleration_platform(builder, kind=KIND, system=LagPlatform(robot_plants, config))
-
-
-KIND = PlatformKind(
-    name="lag",
-    config_type=LagPlatformConfig,
-    add=add_lag_platform,
+KIND = acceleration_platform_kind(
+    "lag", LagPlatform_, config_type=LagPlatformConfig,
     # r_des is read by nothing: it is a structural zero mode, not a tracking error.
     traits=PlatformTraits(linearizable=True, feeds_back_r_des=False, observable=True),
     summary="rd follows rd_des through a low-pass of finite bandwidth, linearizable",
