@@ -5,14 +5,7 @@ import dataclasses
 import numpy as np
 import numpy.typing as npt
 
-from pydrake.systems.framework import (
-    BasicVector_,
-    Context_,
-    ContinuousState_,
-    InputPort_,
-    LeafSystem_,
-    OutputPort_,
-)
+from pydrake.systems.framework import BasicVector_, Context_, ContinuousState_, InputPort_, LeafSystem_, OutputPort_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from wbimp_drake.common.errors import ConfigError

@@ -24,15 +24,8 @@ import numpy as np
 
 from pydrake.autodiffutils import AutoDiffXd
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import (
-    BasicVector_,
-    Context_,
-    ContinuousState_,
-    InputPort_,
-    LeafSystem_,
-    OutputPort_,
-    ValueProducer,
-)
+from pydrake.systems.framework import BasicVector_, Context_, ContinuousState_, InputPort_, LeafSystem_
+from pydrake.systems.framework import OutputPort_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from wbimp_drake.platforms.type12.config import Type12Config

@@ -23,8 +23,6 @@ sweep file diagrams/sweep_justin_hardware_region.yaml (max real parts only);
 :func:`linear_conditions_from_sweep` reads it.
 """
 
-from __future__ import annotations
-
 import copy
 import dataclasses
 import math
@@ -39,7 +37,6 @@ from wbimp_drake.scenario.overrides import apply_overrides
 from wbimp_drake.scenario.schema import Scenario
 
 if typing.TYPE_CHECKING:
-    from wbimp_drake.control.admittance import AdmittanceConfig
     from wbimp_drake.studies.reproduce.claims import Claim
     from wbimp_drake.studies.reproduce.manifest import Manifest
     from wbimp_drake.studies.reproduce.page import Entry
@@ -89,8 +86,7 @@ def deciding_pole(report: PoleReport) -> tuple[float, float]:
     return float(pole.real), float(-pole.real / magnitude) if magnitude > 0 else 1.0
 
 
-def linear_checks(poles: dict[tuple[str, bool], tuple[float, float]], labels: typing.Sequence[str],
-                  criteria: RegionCriteria) -> tuple[dict[str, bool], bool]:
+def linear_checks(poles: dict, labels: typing.Sequence[str], criteria: RegionCriteria) -> tuple[dict, bool]:
     """(a) and (c) from the deciding poles, and whether E3 without compensation is
     unstable (the precondition of (b)). ``labels``: (Table 3's, E3's) labels."""
     table3, e3 = labels
@@ -155,9 +151,8 @@ def type12_point(bandwidth: float) -> tuple[str, tuple[str, ...]]:
     )
 
 
-def evaluate_linearizable(point: RegionPoint, base: Scenario, e3: Scenario,
-                          admittances: list[tuple[str, AdmittanceConfig]], criteria: RegionCriteria,
-                          duration: float) -> RegionPoint:
+def evaluate_linearizable(point: RegionPoint, base: Scenario, e3: Scenario, admittances: list,
+                          criteria: RegionCriteria, duration: float) -> RegionPoint:
     """Fills ``point`` of a linearizable platform: poles, (a), (c), and (b) where needed."""
     from wbimp_drake.studies.reproduce.maps import admittance_verdicts
 
@@ -262,7 +257,7 @@ class RegionResult:
         return list(self.lag.values()) + list(self.type12)
 
 
-def hardware_region_regression(result: RegionResult) -> Claim:
+def hardware_region_regression(result: RegionResult) -> "Claim":
     """Regression check: which platform models of the study satisfy (a)-(c) together."""
     from wbimp_drake.studies.reproduce.claims import REGRESSION, Claim
 
@@ -278,7 +273,7 @@ def hardware_region_regression(result: RegionResult) -> Claim:
     )
 
 
-def hardware_like_preset_inside(result: RegionResult) -> Claim:
+def hardware_like_preset_inside(result: RegionResult) -> "Claim":
     """Calibration check: (a)-(c) on the hardware-like preset, which this study chose;
     ours is (b)'s time, against the paper's."""
     from wbimp_drake.studies.reproduce.claims import CALIBRATION, Claim
@@ -325,7 +320,7 @@ class HardwareRegion:
         return self.bandwidths, self.delays, self.type12_bandwidths
 
 
-def region_study(manifest: Manifest) -> RegionResult:
+def region_study(manifest: "Manifest") -> RegionResult:
     """Evaluates every point of the manifest's hardware-region grid; a RegionResult."""
     from wbimp_drake.platforms.presets import platform_overrides
     from wbimp_drake.studies.reproduce.shipped import scenario_file
@@ -382,7 +377,7 @@ def _caption(result, table3):
     return text.strip()
 
 
-def hardware_region_entries(manifest: Manifest, out_dir: Path) -> list[Entry]:
+def hardware_region_entries(manifest: "Manifest", out_dir: Path) -> "list[Entry]":
     """The study's figure and claims, one page entry."""
     from wbimp_drake.output.files import make_directory, write_atomically
     from wbimp_drake.output.region_plots import plot_region
