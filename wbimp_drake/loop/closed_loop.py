@@ -42,8 +42,14 @@ class _Forwarded(typing.Generic[T]):
     def __init__(self, path: str) -> None:
         self._get = operator.attrgetter(path)
 
-    def __get__(self, owner: typing.Any, owner_type: type | None = None) -> T:
-        return self._get(owner)
+    @typing.overload
+    def __get__(self, instance: None, owner: type) -> _Forwarded[T]: ...
+
+    @typing.overload
+    def __get__(self, instance: typing.Any, owner: type) -> T: ...
+
+    def __get__(self, instance: typing.Any, owner: type | None = None) -> T | _Forwarded[T]:
+        return self if instance is None else self._get(instance)
 
 
 @dataclasses.dataclass
