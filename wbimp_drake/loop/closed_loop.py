@@ -51,6 +51,9 @@ class _Forwarded(typing.Generic[T]):
     def __get__(self, instance: typing.Any, owner: type | None = None) -> T | _Forwarded[T]:
         return self if instance is None else self._get(instance)
 
+    def __set__(self, instance: typing.Any, value: typing.Any) -> None:
+        raise AttributeError("a forwarded attribute is read-only: set the one it forwards")
+
 
 @dataclasses.dataclass
 class ClosedLoopSystems:
