@@ -3,8 +3,9 @@ modules, no import against the layer order of docs/architecture.md ("Layers"), a
 no module named in a string (a dependency the graph cannot see).
 
 Every import counts, at module level or inside a function, except those under
-``if TYPE_CHECKING:`` (annotations only: they never run). ``from P import name``
-depends on the module ``P.name`` where that is a module, else on ``P``.
+``if TYPE_CHECKING:``, which never run (annotations only, with ``from __future__
+import annotations``). ``from P import name`` depends on the module ``P.name``
+where that is a module, else on ``P``.
 """
 
 import ast
@@ -45,14 +46,14 @@ def _docstrings(tree):
 
 
 def _type_checking_only(tree):
-    """ids of the nodes inside ``if TYPE_CHECKING:`` / ``if typing.TYPE_CHECKING:``."""
-    inside = set()
+    """The ids of the nodes under an ``if TYPE_CHECKING:`` (or ``typing.TYPE_CHECKING``)."""
+    skipped = set()
     for node in ast.walk(tree):
-        test = getattr(node, "test", None)
-        if isinstance(node, ast.If) and (getattr(test, "id", None) == "TYPE_CHECKING"
-                                         or getattr(test, "attr", None) == "TYPE_CHECKING"):
-            inside.update(id(n) for statement in node.body for n in ast.walk(statement))
-    return inside
+        if isinstance(node, ast.If) and (
+                getattr(node.test, "id", None) == "TYPE_CHECKING"
+                or getattr(node.test, "attr", None) == "TYPE_CHECKING"):
+            skipped.update(id(inner) for statement in node.body for inner in ast.walk(statement))
+    return skipped
 
 
 def read_graph(modules, package):
@@ -65,11 +66,11 @@ def read_graph(modules, package):
         here = module if is_package else module.rpartition(".")[0]
         found = edges.setdefault(module, {})
         docstrings = _docstrings(tree)
-        annotations_only = _type_checking_only(tree)
+        type_checking = _type_checking_only(tree)
         for node in ast.walk(tree):
-            if id(node) in annotations_only:
-                continue
             targets = []
+            if id(node) in type_checking:
+                continue
             if isinstance(node, ast.Import):
                 targets = [alias.name for alias in node.names]
             elif isinstance(node, ast.ImportFrom):
@@ -209,7 +210,9 @@ TOY = {
     "toy/high/c.py": '"""Mentions toy.low.a in its docstring, which is fine."""\nfrom ..low import b\n',
     "toy/low/d.py": "from toy.high.c import x\nNAMES = ('toy.high.c',)\n",
     "toy/low/e.py": "import importlib\nimportlib.import_module(NAME)\n",
-    "toy/low/f.py": "import typing\nif typing.TYPE_CHECKING:\n    from toy.high.c import x\n",
+    # Imports for annotations only: never run, so neither upward nor a cycle.
+    "toy/low/f.py": ("from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n"
+                     "    from toy.high.c import y\nelse:\n    import toy.low.b\n"),
 }
 
 
@@ -222,7 +225,7 @@ def test_the_checks_find_a_cycle_an_upward_import_and_a_named_module(tmp_path):
     assert cycles(edges) == [["toy.low.a", "toy.low.b"]]
     # A relative import, resolved: the package's __init__ runs too.
     assert edges["toy.high.c"] == {"toy.low": 2, "toy.low.b": 2}
-    assert edges["toy.low.f"] == {}  # an annotation's import never runs
     layers = documented_layers("Layers, lowest first: `low` < `high` < `toy`.\n")
     assert upward_imports(edges, layers, "toy") == [("toy.low.d", 1, "toy.high.c")]
+    assert edges["toy.low.f"] == {"toy.low.b": 5}
     assert named == [("toy.low.d", 2, "'toy.high.c'"), ("toy.low.e", 2, "import_module(...)")]

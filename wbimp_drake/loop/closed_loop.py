@@ -11,6 +11,8 @@ import dataclasses
 import operator
 import typing
 
+import numpy as np
+
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder, OutputPort, System
 
 from wbimp_drake.common.errors import ConfigError
@@ -22,6 +24,7 @@ from wbimp_drake.control.loop_parts import (
     controller_fast_unsupported,
 )
 from wbimp_drake.control.momentum_observer import add_momentum_observer, observers_fast_unsupported
+from wbimp_drake.environment.builder import EnvironmentSystems, add_environment
 from wbimp_drake.loop.equilibrium import settle_to_equilibrium
 from wbimp_drake.loop.state_layout import StateLayout
 from wbimp_drake.platforms.ports import BodyPorts, PlatformPorts
@@ -64,6 +67,7 @@ class ClosedLoopSystems:
         admittance_ports, controller_ports: the sections' named ports.
         robot: the RobotModel; robot_plants: the true robot's RobotPlants.
         momentum_observer: its estimate of tau_r^ext drives the admittance, or None.
+        environment: the surface the TCP presses on (EnvironmentSystems), or None.
         fast: whether the sections are their float-only variants.
         plant, scene_graph, platform: the body's; admittance, controller: the sections'
             systems; tau_q: the output that drives the upper body, tau_comp its
@@ -77,6 +81,7 @@ class ClosedLoopSystems:
     robot: RobotModel
     robot_plants: RobotPlants
     momentum_observer: System | None = None
+    environment: EnvironmentSystems | None = None
     fast: bool = False
 
     plant = _Forwarded[typing.Optional[System]]("body.plant")
@@ -102,11 +107,12 @@ class ClosedLoop:
     controller = _Forwarded[System]("systems.controller")
     robot = _Forwarded[RobotModel]("systems.robot")
 
-    def create_context(self) -> Context:
-        """A context at rest at the closed loop's equilibrium nearest the nominal posture."""
+    def create_context(self, start: typing.Optional[np.ndarray] = None) -> Context:
+        """A context at rest at the closed loop's equilibrium nearest the nominal posture
+        (or the plant positions ``start``: a neighbouring loop's rest state)."""
         context = self.diagram.CreateDefaultContext()
         plant_context = self.plant.GetMyMutableContextFromRoot(context)
-        self.plant.SetPositions(plant_context, self.robot.posture)
+        self.plant.SetPositions(plant_context, self.robot.posture if start is None else start)
         settle_to_equilibrium(self, context)
         return context
 
@@ -120,6 +126,7 @@ def fast_unsupported(scenario: Scenario, robot_plants: RobotPlants) -> str | Non
     simulates it, else the first section's reason why not."""
     return (controller_fast_unsupported(scenario.impedance, scenario.simulation.control_period)
             or observers_fast_unsupported(scenario.base_push, scenario.momentum_observer)
+            or ("environment (its contact is in the Drake loop only)" if scenario.environment.is_active() else None)
             or scenario.platform.fast_unsupported(robot_plants))
 
 
@@ -170,19 +177,19 @@ def add_closed_loop(builder: DiagramBuilder, *, scenario: Scenario, control_peri
 
     body = add_platform_body(
         builder, config=scenario.platform, robot_plants=robot_plants, fast=fast,
-        pushed=scenario.push.is_active() or scenario.operator_hand.is_active(),
+        pushed=(scenario.push.is_active() or scenario.operator_hand.is_active()
+                or scenario.environment.is_active()),
         visualized=visualized, before_platform=add_references)
     admittance = sections["admittance"]
     controller = add_impedance_controller(
         builder, config=scenario.impedance, robot_plants=robot_plants, m_adm=scenario.admittance.mass,
         control_period=control_period, fast=fast, shares_terms=body.rigid_body_terms is not None)
     _connect_sections(builder, body, admittance, controller)
-    momentum_observer = add_momentum_observer(
-        builder, config=scenario.momentum_observer, robot_plants=robot_plants, state=body.state,
-        tau=body.generalized_force, admittance=admittance.tau_ext)
+    momentum_observer, environment = _add_observer_and_environment(
+        builder, scenario, robot_plants, body, admittance, controller)
     return ClosedLoopSystems(body=body, admittance_ports=admittance, controller_ports=controller,
                              robot=robot, robot_plants=robot_plants,
-                             momentum_observer=momentum_observer, fast=fast)
+                             momentum_observer=momentum_observer, environment=environment, fast=fast)
 
 
 def _connect_sections(builder: DiagramBuilder, body: BodyPorts, admittance: AdmittancePorts,
@@ -197,6 +204,22 @@ def _connect_sections(builder: DiagramBuilder, body: BodyPorts, admittance: Admi
         if signal != "tcp_des":  # the TCP command's, or the port's default pose
             builder.Connect(signals[signal], port)
     builder.Connect(controller.tau_virt, admittance.tau_virt)
+
+
+def _add_observer_and_environment(builder: DiagramBuilder, scenario: Scenario,
+                                  robot_plants: RobotPlants, body: BodyPorts,
+                                  admittance: AdmittancePorts, controller: ControllerPorts
+                                  ) -> tuple[System | None, EnvironmentSystems | None]:
+    """The momentum observer and the surface the TCP presses on, each if the scenario
+    has it; the surface's reaction feeds the admittance unless the observer does."""
+    momentum_observer = add_momentum_observer(
+        builder, config=scenario.momentum_observer, robot_plants=robot_plants, state=body.state,
+        tau=body.generalized_force, admittance=admittance.tau_ext)
+    environment = add_environment(
+        builder, config=scenario.environment, robot_plants=robot_plants, body=body,
+        r_des=admittance.outputs["r_des"], tau_virt=controller.tau_virt,
+        tau_ext=None if momentum_observer is not None else admittance.tau_ext)
+    return momentum_observer, environment
 
 
 def build_closed_loop(scenario: Scenario) -> ClosedLoop:

@@ -6,21 +6,23 @@ The paper's robot had a platform with phase delay (Sect. 5). On it,
 (a) E1 without compensation (Table 3's admittance) was stable but oscillated
     (Figs. 6-8): here the deciding poles' max real part is < 0 and the damping
     ratio of the deciding pole below ``light_damping``;
-(b) E3 without compensation reached the torso-pitch torque limit (230 Nm) within
-    1.5 s of the touch: here the first time ``|tau|`` of ``limit_joint`` reaches its
-    limit in robot.torque_limits is at most ``limit_within`` after the touch begins
-    (a one-sided bound, twice the paper's 1.5 s: the paper reads the time off a
-    sequence of photographs of a run the operator stopped);
+(b) E3 without compensation: "only slightly touching the end-effector immediately
+    destabilizes the system", the torso-pitch limit (230 Nm) reached within 1.5 s:
+    here after E3's touch (diagrams/justin_e3_touch.yaml, 1 cm; not E3's 5 cm pull,
+    which at Table 3's stable admittance loads the torso pitch to 78 % of its limit)
+    ``|tau|`` of ``limit_joint`` reaches its limit in robot.torque_limits at most
+    ``limit_within`` after the touch begins (twice the paper's 1.5 s, which it reads
+    off photographs of a run the operator stopped);
 (c) with compensation everything was stable: both admittances' deciding poles have
     max real part < 0.
 
 (a) and (c) are decided by the linearization at the nominal posture; (b) needs a
 simulation, run only where (a) and (c) hold and E3 without compensation is
-linearly unstable (its necessary condition). The type (1,2) platform is not
-linearizable: there (b) is simulated first, and (a) and (c) by simulation only
-where (b) holds (``run_summary``'s verdict). The map over the whole plane is the
-sweep file diagrams/sweep_justin_hardware_region.yaml (max real parts only);
-:func:`linear_conditions_from_sweep` reads it.
+linearly unstable (its necessary condition), for ``observe_within`` after the touch
+(past the bound: the page says how far outside a model lies). The type (1,2)
+platform is not linearizable: there (b) is simulated first, and (a) and (c) only
+where (b) holds (``run_summary``'s verdict). The map over the whole plane is
+diagrams/sweep_justin_hardware_region.yaml (max real parts, linear_conditions_from_sweep).
 """
 
 import copy
@@ -37,9 +39,7 @@ from wbimp_drake.scenario.overrides import apply_overrides
 from wbimp_drake.scenario.schema import Scenario
 
 if typing.TYPE_CHECKING:
-    from wbimp_drake.studies.reproduce.claims import Claim
-    from wbimp_drake.studies.reproduce.manifest import Manifest
-    from wbimp_drake.studies.reproduce.page import Entry
+    from wbimp_drake.studies.reproduce import claims, manifest as manifests, page
 
 TORSO_PITCH = "torso2_joint"
 
@@ -50,6 +50,7 @@ class RegionCriteria:
 
     light_damping: float = 0.1  # (a): damping ratio of E1's deciding pole below this
     limit_within: float = 3.0  # (b): s after the touch begins
+    observe_within: float = 6.0  # (b): s after the touch its run lasts
     paper_limit_time: float = 1.5  # s: "within only 1.5 s" (Sect. 5, E3)
     limit_joint: str = TORSO_PITCH
 
@@ -168,8 +169,7 @@ def evaluate_linearizable(point: RegionPoint, base: Scenario, e3: Scenario, admi
     return point
 
 
-def evaluate_simulated(point: RegionPoint, runs: dict[str, Scenario], criteria: RegionCriteria,
-                       duration: float) -> RegionPoint:
+def evaluate_simulated(point: RegionPoint, runs: dict, criteria: RegionCriteria, duration: float) -> RegionPoint:
     """Fills ``point`` of a platform that is only simulated: (b) first, then (a) and
     (c) from the runs' verdicts where (b) holds. ``runs``: {"E1": scenario, "E3": scenario}."""
     from wbimp_drake.loop.simulation import simulate
@@ -200,8 +200,7 @@ def closest_point(points: typing.Iterable[RegionPoint]) -> RegionPoint | None:
     return min(candidates, key=lambda p: p.limit_time, default=None)
 
 
-def linear_conditions_from_sweep(path: str | Path, admittances: dict[str, tuple[float, float]]
-                                 ) -> tuple[list[str], list[dict[str, bool]]]:
+def linear_conditions_from_sweep(path: str | Path, admittances: dict) -> tuple[list[str], list[dict]]:
     """(labels, conditions) from a run of diagrams/sweep_justin_hardware_region.yaml.
 
     ``admittances``: {label: (m_adm, d_adm)} of Table 3 and E3, points of every
@@ -252,28 +251,34 @@ class RegionResult:
     preset: RegionPoint  # of the hardware-like preset
     criteria: RegionCriteria
     expected_inside: tuple[str, ...]  # labels found inside (a regression check)
+    expected_soonest: str = ""  # the label found closest_point (a regression check)
 
     def points(self) -> list[RegionPoint]:
         return list(self.lag.values()) + list(self.type12)
 
 
-def hardware_region_regression(result: RegionResult) -> "Claim":
-    """Regression check: which platform models of the study satisfy (a)-(c) together."""
+def hardware_region_regression(result: RegionResult) -> "claims.Claim":
+    """Regression check: the models satisfying (a)-(c), and where (a), (c) hold the soonest limit."""
     from wbimp_drake.studies.reproduce.claims import REGRESSION, Claim
 
     points = result.points()
     inside = sorted(p.label for p in points if p.inside)
     evaluated = {p.label for p in points}
     expected = sorted(label for label in result.expected_inside if label in evaluated)
+    closest = closest_point(points)
+    soonest = closest.label if closest is not None else ""
+    expected_soonest = result.expected_soonest if result.expected_soonest in evaluated else ""
     return Claim(
         name="hardware_region_regression",
         text=f"Regression check: (a), (b) and (c) hold together on {len(inside)} of the "
-        f"{len(points)} platform models ({', '.join(inside) or 'none'}), as found",
-        holds=inside == expected, kind=REGRESSION, ours=float(len(inside)), unit="platform models",
+        f"{len(points)} platform models ({', '.join(inside) or 'none'}), and where (a) and (c) "
+        f"hold the touch reaches the limit soonest on {soonest or 'none'}, as found",
+        holds=inside == expected and soonest == expected_soonest, kind=REGRESSION,
+        ours=float(len(inside)), unit="platform models",
     )
 
 
-def hardware_like_preset_inside(result: RegionResult) -> "Claim":
+def hardware_like_preset_inside(result: RegionResult) -> "claims.Claim":
     """Calibration check: (a)-(c) on the hardware-like preset, which this study chose;
     ours is (b)'s time, against the paper's."""
     from wbimp_drake.studies.reproduce.claims import CALIBRATION, Claim
@@ -283,9 +288,9 @@ def hardware_like_preset_inside(result: RegionResult) -> "Claim":
     return Claim(
         name="hardware_like_preset_inside",
         text=f"On the hardware-like platform ({point.label}) E1 without compensation is "
-        "stable but lightly damped, everything is stable with compensation, and E3 without "
-        f"compensation reaches the torso-pitch limit within {criteria.limit_within:g} s of "
-        f"the touch (a one-sided bound, our choice; the paper: at {criteria.paper_limit_time:g} s)",
+        "stable but lightly damped, everything is stable with compensation, and E3's touch "
+        f"without compensation reaches the torso-pitch limit within {criteria.limit_within:g} s "
+        f"(a one-sided bound, our choice; the paper: at {criteria.paper_limit_time:g} s)",
         holds=point.inside, kind=CALIBRATION, quote="Sect. 5, E3, Fig. 11",
         paper=criteria.paper_limit_time, ours=ours, bound=criteria.limit_within, sense="at most",
         unit="s",
@@ -297,7 +302,7 @@ class HardwareRegion:
     """The study's grid, criteria and claims (a section of the reproduce manifest)."""
 
     e1: str = "justin_e1.yaml"
-    e3: str = "justin_e3.yaml"
+    e3: str = "justin_e3_touch.yaml"  # E3's admittance and (b)'s touch
     bandwidths: tuple = (10.0, 20.0, 50.0, 100.0, 300.0, 1000.0)  # rad/s
     delays: tuple = (0.0, 0.01, 0.02, 0.05)  # s
     type12_bandwidths: tuple = (100.0, 20.0)  # rad/s, of every wheel's loops
@@ -307,11 +312,10 @@ class HardwareRegion:
     preset: str = "hardware_like"  # of wbimp_drake.platforms.presets
     criteria: RegionCriteria = RegionCriteria()
     # What we found on the full grid (a regression check; a point the full grid does not
-    # have counts as found outside).
-    expected_inside: tuple = (
-        "lag 50 rad/s", "lag 100 rad/s", "lag 300 rad/s", "lag 300 rad/s, 0.01 s",
-        "lag 1000 rad/s", "lag 1000 rad/s, 0.01 s",
-    )
+    # have counts as found outside): with the touch, no model reaches the torso-pitch
+    # limit within limit_within where (a) and (c) hold; soonest on expected_soonest.
+    expected_inside: tuple = ()
+    expected_soonest: str = "lag 50 rad/s"
     claims: tuple = (hardware_region_regression, hardware_like_preset_inside)
 
     def grid(self, quick: bool) -> tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
@@ -320,7 +324,7 @@ class HardwareRegion:
         return self.bandwidths, self.delays, self.type12_bandwidths
 
 
-def region_study(manifest: "Manifest") -> RegionResult:
+def region_study(manifest: "manifests.Manifest") -> RegionResult:
     """Evaluates every point of the manifest's hardware-region grid; a RegionResult."""
     from wbimp_drake.platforms.presets import platform_overrides
     from wbimp_drake.studies.reproduce.shipped import scenario_file
@@ -330,7 +334,7 @@ def region_study(manifest: "Manifest") -> RegionResult:
     criteria = study.criteria
     base = scenario_file(manifest.justin_maps.scenario)
     e1, e3 = scenario_file(study.e1), scenario_file(study.e3)
-    duration = touch_start(e3) + criteria.limit_within + 0.2  # s: just past the bound
+    duration = touch_start(e3) + criteria.observe_within
     admittances = manifest.admittance_configs()
 
     def linearizable(label: str, overrides: typing.Sequence[str]) -> RegionPoint:
@@ -343,7 +347,7 @@ def region_study(manifest: "Manifest") -> RegionResult:
         for b in type12_bandwidths
     ]
     preset = linearizable(f"{study.preset} preset", platform_overrides(study.preset))
-    return RegionResult(lag, type12, preset, criteria, study.expected_inside)
+    return RegionResult(lag, type12, preset, criteria, study.expected_inside, study.expected_soonest)
 
 
 def _describe_point(point, table3):
@@ -353,7 +357,7 @@ def _describe_point(point, table3):
         text += f": {table3} without compensation {real:+.3f} 1/s (damping ratio {damping:.3f})"
     if not math.isnan(point.limit_time):
         limit = f"{point.limit_time:.2f} s" if math.isfinite(point.limit_time) else "not reached"
-        text += f"; E3 without compensation, torso-pitch limit {limit} after the touch ({point.first_limit})"
+        text += f"; E3's touch without compensation, torso-pitch limit {limit} after it ({point.first_limit})"
     return text
 
 
@@ -362,8 +366,8 @@ def _caption(result, table3):
     inside = [p for p in result.points() if p.inside]
     text = (
         f"Lag platforms (bandwidth x delay, Pade): (a) {table3} without compensation stable with "
-        f"damping ratio < {criteria.light_damping:g}, (b) E3 without compensation at the "
-        f"torso-pitch limit within {criteria.limit_within:g} s of the touch (simulated where (a) "
+        f"damping ratio < {criteria.light_damping:g}, (b) E3's touch without compensation at the "
+        f"torso-pitch limit within {criteria.limit_within:g} s of it (simulated where (a) "
         "and (c) hold; paper: 1.5 s), (c) both admittances stable with compensation. Each cell: "
         f"the max real part of {table3} without compensation, and the time to the limit where "
         f"simulated. (a)-(c) hold on {len(inside)} of {len(result.points())} platform models. "
@@ -377,7 +381,7 @@ def _caption(result, table3):
     return text.strip()
 
 
-def hardware_region_entries(manifest: "Manifest", out_dir: Path) -> "list[Entry]":
+def hardware_region_entries(manifest: "manifests.Manifest", out_dir: Path) -> "list[page.Entry]":
     """The study's figure and claims, one page entry."""
     from wbimp_drake.output.files import make_directory, write_atomically
     from wbimp_drake.output.region_plots import plot_region
@@ -392,8 +396,5 @@ def hardware_region_entries(manifest: "Manifest", out_dir: Path) -> "list[Entry]
         result.lag, bandwidths, delays, tmp, table3=table3,
         title="Rollin' Justin: platform models on which the paper's observations (a)-(c) hold",
     ))
-    return [Entry(
-        section=SECTION, caption=_caption(result, table3),
-        figures=[str(target.relative_to(out_dir))],
-        claims=[claim(result) for claim in manifest.hardware_region.claims],
-    )]
+    return [Entry(section=SECTION, caption=_caption(result, table3), figures=[str(target.relative_to(out_dir))],
+                  claims=[claim(result) for claim in manifest.hardware_region.claims])]
