@@ -330,18 +330,11 @@ def compute_polemap(scenario: Scenario, *, exact: bool = False, show_progress: b
 
 
 def _guarded_maps(sweep, m_values, d_values, tolerance, *, exact, show_progress):
-    """{compensation: guarded (max_real, unresolved mask)} over the grid, with one
-    progress bar over both maps."""
+    """{compensation: guarded (max_real, unresolved mask)}, one progress bar over both maps."""
     compute = max_real_exact if exact else max_real_fast
-    with tqdm(
-        total=2 * m_values.size * d_values.size,
-        desc="pole map" + (" (exact)" if exact else ""),
-        unit="pt",
-        disable=None if show_progress else True,
-        leave=False,
-    ) as progress:
-        return {compensation: guarded(*compute(sweep, m_values, d_values, compensation, progress),
-                                      tolerance)
+    with tqdm(total=2 * m_values.size * d_values.size, desc="pole map" + (" (exact)" if exact else ""),
+              unit="pt", disable=None if show_progress else True, leave=False) as progress:
+        return {compensation: guarded(*compute(sweep, m_values, d_values, compensation, progress), tolerance)
                 for compensation in (False, True)}
 
 
