@@ -52,6 +52,12 @@ class _Gains:
     stiffness: np.ndarray
     joint_damping: np.ndarray
 
+    @classmethod
+    def of(cls, scenario: Scenario) -> _Gains:
+        admittance, impedance = scenario.admittance, scenario.impedance
+        return cls(*(np.asarray(values, dtype=float) for values in (
+            admittance.mass, admittance.damping, impedance.stiffness, impedance.joint_damping)))
+
 
 def _potential_and_damping(robot, pose_des, gains, setup):
     """(V_imp, D) at one state (a RobotAtState) for the desired pose: D = D_qq over q,
@@ -85,12 +91,7 @@ def analyze_run(scenario: Scenario, log: SimulationLog,
     robot_plants = robot_plants or RobotPlants(scenario.robot)
     model = robot_plants.model
     setup = ImpedanceLawSetup.from_config(model, scenario.impedance)
-    gains = _Gains(
-        m_adm=np.asarray(scenario.admittance.mass, dtype=float),
-        d_adm=np.asarray(scenario.admittance.damping, dtype=float),
-        stiffness=np.asarray(scenario.impedance.stiffness, dtype=float),
-        joint_damping=np.asarray(scenario.impedance.joint_damping, dtype=float),
-    )
+    gains = _Gains.of(scenario)
     plant = robot_plants.float_plant
     plant_context = plant.CreateDefaultContext()
     tcp = plant.GetFrameByName(model.tcp_frame)

@@ -29,8 +29,11 @@ from wbimp_drake.common.validation import require_nonnegative, require_positive
 from wbimp_drake.loop.monitor import RunMonitor, divergence_check
 from wbimp_drake.loop.recording import RecordingFrames, add_visualizer, recording_period
 
+if typing.TYPE_CHECKING:
+    from wbimp_drake.scenario.schema import Scenario
 
-def same_fields(a, b) -> bool:
+
+def same_fields(a: typing.Any, b: typing.Any) -> bool:
     """Dataclass equality that compares a SimulatorConfig field by its values."""
     if type(a) is not type(b):
         return NotImplemented
@@ -143,7 +146,7 @@ class SimulationLog:
     tau_comp: np.ndarray  # (N, n_q) their compensation part M_qr rdd + C_qr rd
     tcp_des: np.ndarray  # (N, 7)
     push_force: np.ndarray  # (N, 3) external force at the TCP (world)
-    joint_names: list  # of the upper-body joints, the columns of tau_q
+    joint_names: list[str]  # of the upper-body joints, the columns of tau_q
     joint_positions: np.ndarray  # their columns in q
     diverged: bool
     diverged_at: float  # s; nan when the run did not diverge
@@ -160,7 +163,8 @@ class SimulationLog:
         }
 
 
-def check_workspace(robot_plants: RobotPlants, start_pose, tcp_motion: TcpMotionConfig) -> None:
+def check_workspace(robot_plants: RobotPlants, start_pose: np.ndarray,
+                    tcp_motion: TcpMotionConfig) -> None:
     """Refuses a TCP target path that leaves the robot's vertical reach or the floor."""
     if not tcp_motion.is_active():
         return
@@ -173,7 +177,7 @@ def check_workspace(robot_plants: RobotPlants, start_pose, tcp_motion: TcpMotion
         )
 
 
-def build_simulation(scenario, *, meshcat: typing.Optional[Meshcat] = None, fast: bool = True,
+def build_simulation(scenario: "Scenario", *, meshcat: typing.Optional[Meshcat] = None, fast: bool = True,
                      ) -> tuple[Diagram, ClosedLoopSystems, dict[str, VectorLogSink],
                             typing.Optional[MeshcatVisualizer]]:
     """The closed loop with its references, push and loggers, ready to simulate.
@@ -227,7 +231,7 @@ def add_loggers(builder: DiagramBuilder, period: float, systems: ClosedLoopSyste
     return {name: LogVectorOutput(port, builder, period) for name, port in ports.items()}
 
 
-def contact_rest_start(scenario) -> typing.Optional[tuple[np.ndarray, np.ndarray]]:
+def contact_rest_start(scenario: "Scenario") -> typing.Optional[tuple[np.ndarray, np.ndarray]]:
     """(plant positions, admittance state (r_des, rd_des)) at the rest state in contact
     of a scenario with a surface on a linearizable platform, where a run starts; None
     otherwise (the run starts at the posture)."""
@@ -239,7 +243,7 @@ def contact_rest_start(scenario) -> typing.Optional[tuple[np.ndarray, np.ndarray
     return loop.plant.GetPositions(loop.plant.GetMyContextFromRoot(context)), admittance.CopyToVector()
 
 
-def simulate(scenario, *, meshcat: typing.Optional[Meshcat] = None, show_progress: bool = False,
+def simulate(scenario: "Scenario", *, meshcat: typing.Optional[Meshcat] = None, show_progress: bool = False,
              fast: bool = True) -> SimulationLog:
     """Runs the scenario's simulation; a diverging run stops cleanly at a limit. With a
     surface (``environment``) it starts at rest in contact (``contact_rest_start``).
@@ -298,6 +302,12 @@ def simulate(scenario, *, meshcat: typing.Optional[Meshcat] = None, show_progres
         visualizer.StopRecording()
         visualizer.PublishRecording()
 
+    return _simulation_log(systems, loggers, context, monitor, wall_time)
+
+
+def _simulation_log(systems: ClosedLoopSystems, loggers: dict[str, VectorLogSink], context: Context,
+                    monitor: RunMonitor, wall_time: float) -> SimulationLog:
+    """The SimulationLog of a finished run, from its loggers and its monitor."""
     logs = {name: logger.FindLog(context) for name, logger in loggers.items()}
     state = logs["state"].data().T
     times = logs["state"].sample_times()
@@ -342,7 +352,7 @@ def apply_simulator_config(simulator: Simulator, config: SimulatorConfig, max_st
     ApplySimulatorConfig(config, simulator)
 
 
-def _advance(simulator, duration, show_progress):
+def _advance(simulator: Simulator, duration: float, show_progress: bool) -> None:
     """AdvanceTo in slices so a progress bar can follow; stops at a termination, and
     at a Ctrl+C (KeyboardInterrupt) within a slice of it."""
     from tqdm import tqdm
