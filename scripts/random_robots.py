@@ -20,6 +20,9 @@ from pathlib import Path
 
 from wbimp_drake.common.errors import ConfigError
 
+# s: to reach the scheduler, and to wait for a worker once there.
+DASK_TIMEOUT = 10.0
+
 
 def parse_arguments(argv):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -58,10 +61,10 @@ def main(argv=None):
     if args.dask:
         from wbimp_drake.studies.sweep import backends
 
-        client = backends.connect(args.dask, 10.0)
+        client = backends.connect(args.dask, DASK_TIMEOUT)
     counterexamples, unstable_without, worst = [], 0, -float("inf")
     for index, compensated, uncompensated, tolerance in random_robot_results(
-            plan, workers=args.workers, client=client):
+            plan, workers=args.workers, client=client, address=args.dask or "", timeout=DASK_TIMEOUT):
         worst = max(worst, compensated)
         unstable_without += uncompensated > tolerance
         if compensated > tolerance:

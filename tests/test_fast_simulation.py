@@ -393,7 +393,7 @@ def test_fast_diagram_starts_as_the_drake_loop(justin):
 FAST_PATH_DECIDED = {
     "Scenario": {"description", "extends", "study", "robot", "admittance", "impedance",
                  "platform", "polemap", "simulation", "tcp_motion", "push", "operator_hand",
-                 "base_push", "momentum_observer"},
+                 "base_push", "momentum_observer", "environment"},
     "ImpedanceConfig": {"translation_axes", "rotation", "stiffness", "damping", "damping_ratio",
                         "damping_design",
                         "joint_damping", "compensation", "compensation_scales", "nullspace",

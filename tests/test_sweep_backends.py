@@ -165,3 +165,19 @@ def test_not_a_url_exits_at_once_without_a_client_traceback(sweep_file, tmp_path
     subprocess.run([sys.executable, "-c", "import wbimp_drake.studies.sweep.run, dask.distributed"],
                    check=True, timeout=60)
     assert elapsed < 2.0 * (time.perf_counter() - start) + 8.0, elapsed
+
+
+def test_random_robots_get_the_same_verdicts_on_a_dask_cluster(tmp_path):
+    """scripts/random_robots.py --dask: the robots' verdicts as on this process (the
+    call to the Dask backend once lacked the scheduler's address and timeout)."""
+    import distributed
+
+    from wbimp_drake.studies.robustness import random_robot_plan, random_robot_results
+
+    plan = random_robot_plan(tmp_path, 2, 0)
+    here = sorted(random_robot_results(plan))
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+        there = sorted(random_robot_results(plan, client=client, address=cluster.scheduler_address,
+                                            timeout=10.0))
+    assert there == here and len(here) == 2

@@ -29,6 +29,7 @@ from wbimp_drake.platforms.base_force import (
 )
 from wbimp_drake.platforms.ports import PlatformKind, PlatformTraits
 from wbimp_drake.platforms.prescribed_base import PrescribedLaw, prescribed_variant
+from wbimp_drake.platforms import registry
 from wbimp_drake.platforms.registry import kinds_with, register_platform_kind
 from wbimp_drake.scenario.loading import load_scenario, shipped_scenario
 
@@ -93,11 +94,15 @@ KIND = PlatformKind(
 
 @pytest.fixture(scope="module")
 def scenario():
-    register_platform_kind(KIND)
-    scenario = load_scenario(shipped_scenario("linear3dof_push.yaml"))
-    scenario.platform.kind = "first_order"
-    scenario.validate()
-    return scenario
+    """The 3-DOF push on the toy kind, registered for this module's tests only (other
+    tests list the registered kinds in their messages)."""
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(registry, "_KINDS", dict(registry._KINDS))
+        register_platform_kind(KIND)
+        scenario = load_scenario(shipped_scenario("linear3dof_push.yaml"))
+        scenario.platform.kind = "first_order"
+        scenario.validate()
+        yield scenario
 
 
 def test_the_registry_takes_the_kind_and_its_traits(scenario):

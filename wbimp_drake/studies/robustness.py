@@ -169,15 +169,17 @@ def random_robot_plan(directory: Path, count: int, seed: int = 0) -> SweepPlan:
                      scenarios=scenarios, grids=[], shape=(1, 1), stiffness_size=3)
 
 
-def random_robot_results(plan: SweepPlan, *, workers: int = 1, client: Client | None = None
+def random_robot_results(plan: SweepPlan, *, workers: int = 1, client: Client | None = None,
+                         address: str = "", timeout: float = 10.0
                          ) -> typing.Iterator[tuple[int, float, float, float]]:
     """(label, max_real compensated, max_real uncompensated, tolerance) per robot, as
-    the variants finish, on this process, a spawned pool or a Dask ``client``."""
+    the variants finish, on this process, a spawned pool or a Dask ``client`` (of the
+    scheduler at ``address``, waiting at most ``timeout`` s for a worker)."""
     from wbimp_drake.studies.sweep import backends
 
     pending = list(range(len(plan.labels)))
     if client is not None:
-        results = backends.dask_results(client, plan, pending)
+        results = backends.dask_results(client, plan, pending, address, timeout)
     elif workers > 1:
         results = backends.pool_results(plan, pending, workers)
     else:
