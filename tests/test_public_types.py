@@ -15,15 +15,8 @@ ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "wbimp_drake"
 # Folders (every module under them, subfolders included) and single modules,
 # relative to the package; EXCLUDED are modules inside a covered folder that are not.
-COVERED = (
-    "robot",
-    "analysis",
-    "output",
-    "scenario",
-    "common",
-    "cli.py",
-)
-EXCLUDED = ("common/jit.py", "common/scalars.py")
+COVERED = (".",)
+EXCLUDED = ()
 
 
 def covered_modules(package=PACKAGE, covered=COVERED, excluded=EXCLUDED):
