@@ -43,6 +43,19 @@ impedance:
                             right_arm7_joint]
     manipulability_threshold: 0.05   # the nominal posture has 0.11
     manipulability_gain: 1000.0
+    # Capsules in the bodies' frames (m): the right hand and forearm against the
+    # chest and the abdomen (control/self_collision.py; the hand's capsule is on
+    # right_arm7, to which the palm is welded).
+    self_collision:
+      capsules:
+        - {name: hand, body: right_arm7, a: [0, 0.13, -0.0115], b: [0, 0.25, -0.0115], radius: 0.06}
+        - {name: forearm, body: right_arm4, a: [0, 0.08, 0], b: [0, 0.33, 0], radius: 0.06}
+        - {name: chest, body: torso4, a: [0.13, 0.03, -0.09], b: [0.13, 0.03, 0.09], radius: 0.12}
+        - {name: abdomen, body: torso3, a: [0.03, 0, 0], b: [0.27, 0, 0], radius: 0.09}
+      pairs: [[hand, chest], [hand, abdomen], [forearm, chest], [forearm, abdomen]]
+      gain: 0.0                  # N/m; off here, on in justin_self_collision.yaml
+      activation_distance: 0.1   # m
+      damping_ratio: 0.7
 polemap:
   m_adm: {lo: 0.5, hi: 30.0, n: 41, log: true}
   d_adm: {lo: 1.0, hi: 100.0, n: 41, log: true}

@@ -136,7 +136,8 @@ class FastImpedanceController(LeafSystem):
         ``terms``: the plant's RigidBodyTerms at x, if known.
         """
         context, without_base, scratch = contexts
-        plant_terms = law.plant_terms(self._plant, context, without_base, self._tcp, terms)
+        plant_terms = law.plant_terms(self._plant, context, without_base, self._tcp, terms,
+                                      collision=self._setup.collision)
 
         def gradient():
             return law.manipulability_gradient(

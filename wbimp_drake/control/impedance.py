@@ -310,7 +310,8 @@ class _ImpedanceShell:
     def _calc_terms(self, context, value):
         setup = self._setup
         plant_terms = law.plant_terms(self._plant, self._plant_context.Eval(context),
-                                      self._context_without_base.Eval(context), self._tcp)
+                                      self._context_without_base.Eval(context), self._tcp,
+                                      collision=setup.collision)
         stiffness = self._parameter(context, self._stiffness_index)
         # m_adm is not read with constant damping and no null-space tasks.
         m_adm = self._m_adm.Eval(context) if setup.uses_mbar else np.ones(self._nr)

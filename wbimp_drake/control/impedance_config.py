@@ -14,6 +14,11 @@ from wbimp_drake.common.validation import (
 )
 from wbimp_drake.control.impedance_numerics import TASK_INERTIA_REGULARIZATION, CompensationScales
 from wbimp_drake.control.nullspace import SingularityAvoidance, TorsoTask
+from wbimp_drake.control.self_collision import (
+    NO_COLLISION,
+    SelfCollisionAvoidance,
+    SelfCollisionConfig,
+)
 from wbimp_drake.robot.model_error import ModelErrorConfig
 
 AXES = "xyz"
@@ -38,6 +43,8 @@ class NullspaceConfig:
             potential 1/2 k (m_0 - m)^2; above it the arm is free (so the nominal
             posture stays a rest state).
         manipulability_gain: k of that potential; 0 turns it off.
+        self_collision: capsules on the bodies and the pairs kept apart
+            (control/self_collision.py); off by default.
     """
 
     torso_joints: list[str] = dataclasses.field(default_factory=list)
@@ -46,6 +53,7 @@ class NullspaceConfig:
     manipulability_joints: list[str] = dataclasses.field(default_factory=list)
     manipulability_threshold: float = 0.0
     manipulability_gain: float = 0.0
+    self_collision: SelfCollisionConfig = dataclasses.field(default_factory=SelfCollisionConfig)
 
     def validate(self) -> None:
         n = len(self.torso_joints)
@@ -65,9 +73,11 @@ class NullspaceConfig:
                 "nullspace.manipulability_threshold must be >= 0, "
                 f"got {self.manipulability_threshold}"
             )
+        self.self_collision.validate()
 
     def is_active(self) -> bool:
-        return bool(self.torso_joints) or self.manipulability_gain > 0
+        return (bool(self.torso_joints) or self.manipulability_gain > 0
+                or self.self_collision.gain > 0)
 
 
 @dataclasses.dataclass
@@ -175,7 +185,7 @@ class ImpedanceConfig:
 
 # The null-space tasks built from NullspaceConfig (control/nullspace.py), besides the
 # singularity avoidance, which the law also reads for its gradient.
-NULLSPACE_TASKS = (TorsoTask,)
+NULLSPACE_TASKS = (SelfCollisionAvoidance, TorsoTask)
 
 
 class ImpedanceLawSetup(NamedTuple):
@@ -201,6 +211,7 @@ class ImpedanceLawSetup(NamedTuple):
     compensation_scales: CompensationScales
     torque_limits: np.ndarray
     limited: bool
+    collision: SelfCollisionAvoidance = NO_COLLISION  # whose points the plant evaluations add
 
     @classmethod
     def from_config(cls, model, config: "ImpedanceConfig") -> "ImpedanceLawSetup":
@@ -223,6 +234,7 @@ class ImpedanceLawSetup(NamedTuple):
             regularization=TASK_INERTIA_REGULARIZATION,
             nullspace_tasks=tasks,
             avoidance=avoidance,
+            collision=SelfCollisionAvoidance.from_config(model, nullspace),
             has_nullspace_tasks=has_nullspace_tasks,
             uses_mbar=config.damping != "constant" or has_nullspace_tasks,
             compensation_scales=CompensationScales(

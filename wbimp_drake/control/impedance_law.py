@@ -25,12 +25,15 @@ from pydrake.multibody.tree import JacobianWrtVariable
 
 from wbimp_drake.control.impedance_config import ImpedanceLawSetup
 from wbimp_drake.control.impedance_numerics import (
+    NO_JACOBIANS,
+    NO_POINTS,
     PlantTerms,
     RobotAtState,
     coupling_and_gravity_over_q,
     manipulability,
     over_independent,
 )
+from wbimp_drake.control.self_collision import SelfCollisionAvoidance, jacobians_over_independent
 
 # Step of the central differences of the manipulability (rad).
 MANIPULABILITY_STEP = 1e-6
@@ -54,8 +57,26 @@ def plant_tcp_jacobian(plant, plant_context, tcp) -> np.ndarray:
     )
 
 
-def plant_terms(plant, plant_context, context_without_base, tcp, rigid_body_terms=None
-                ) -> PlantTerms:
+def collision_points(plant, plant_context, task: SelfCollisionAvoidance
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """(points, Jacobians): each capsule's two ends in the world (2 per capsule, 3
+    columns) and their translational Jacobians over the plant's velocities (3 rows
+    per point), for control/self_collision.py."""
+    if not task.is_active():
+        return NO_POINTS, np.zeros((0, plant.num_velocities()))
+    world = plant.world_frame()
+    points, jacobians = [], []
+    for c, name in enumerate(task.bodies):
+        frame = plant.GetBodyByName(name).body_frame()
+        ends = np.ascontiguousarray(task.ends[2 * c : 2 * c + 2].T)
+        points.append(plant.CalcPointsPositions(plant_context, frame, ends, world).T)
+        jacobians.append(plant.CalcJacobianTranslationalVelocity(
+            plant_context, JacobianWrtVariable.kV, frame, ends, world, world))
+    return np.ascontiguousarray(np.vstack(points)), np.ascontiguousarray(np.vstack(jacobians))
+
+
+def plant_terms(plant, plant_context, context_without_base, tcp, rigid_body_terms=None,
+                collision: SelfCollisionAvoidance | None = None) -> PlantTerms:
     """The PlantTerms a step kernel reads, from two plant contexts at one state.
 
     ``context_without_base`` is at the same state with the base velocities zeroed
@@ -63,6 +84,7 @@ def plant_terms(plant, plant_context, context_without_base, tcp, rigid_body_term
     one there, so no context is changed and restored here. The TCP depends on the
     positions only, which it holds too. ``rigid_body_terms``: M, C v and tau_g at the
     state (a platforms.prescribed_base.RigidBodyTerms) where another system has them.
+    ``collision``: the self-collision task whose capsules' points it adds.
     """
     p_WT, R_WT, quaternion = tcp_pose(plant, context_without_base, tcp)
     J = plant_tcp_jacobian(plant, context_without_base, tcp)
@@ -72,9 +94,11 @@ def plant_terms(plant, plant_context, context_without_base, tcp, rigid_body_term
     else:
         M, bias, gravity = rigid_body_terms.M, rigid_body_terms.Cv, rigid_body_terms.g
     # Writable C-ordered arrays, whatever the plant returns: one signature for numba.
+    points = (NO_POINTS, NO_JACOBIANS) if collision is None else collision_points(
+        plant, context_without_base, collision)
     return PlantTerms(np.array(p_WT), np.ascontiguousarray(R_WT), quaternion,
                       np.ascontiguousarray(J), np.ascontiguousarray(M), bias,
-                      plant.CalcBiasTerm(context_without_base), gravity)
+                      plant.CalcBiasTerm(context_without_base), gravity, *points)
 
 
 def evaluate_step(kernel: Callable, gradient_of: Callable[[], np.ndarray], *arguments):
@@ -96,8 +120,10 @@ def evaluate_robot(plant, plant_context, tcp, setup: ImpedanceLawSetup) -> Robot
     p_WT, R_WT, quaternion = tcp_pose(plant, plant_context, tcp)
     J, M = over_independent(plant_tcp_jacobian(plant, plant_context, tcp),
                             plant.CalcMassMatrix(plant_context), setup.S, setup.has_couplings)
+    points, jacobians = collision_points(plant, plant_context, setup.collision)
     return RobotAtState(p_WT=np.array(p_WT), R_WT=np.ascontiguousarray(R_WT),
-                        quaternion=quaternion, J=np.ascontiguousarray(J), M=np.ascontiguousarray(M))
+                        quaternion=quaternion, J=np.ascontiguousarray(J), M=np.ascontiguousarray(M),
+                        points=points, point_jacobians=jacobians_over_independent(jacobians, setup.S))
 
 
 def coupling_and_gravity(plant, plant_context, context_without_base, setup: ImpedanceLawSetup

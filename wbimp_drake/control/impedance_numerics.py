@@ -25,6 +25,7 @@ from wbimp_drake.common.scalars import (
 from wbimp_drake.common.jit_cache import compiled_from
 from wbimp_drake.control.damping import modal_damping, singularity_damping
 from wbimp_drake.control.nullspace import NullspaceState, tasks_torque
+from wbimp_drake.control.self_collision import jacobians_over_independent
 
 compiled_from(__file__)
 
@@ -33,6 +34,10 @@ LawSetup = tuple
 
 # Smallest eigenvalue of J Mbar^-1 J^T (1/kg scale) kept near singular configurations.
 TASK_INERTIA_REGULARIZATION = 1e-6
+
+# No collision points (a robot without collision capsules).
+NO_POINTS = np.zeros((0, 3))
+NO_JACOBIANS = np.zeros((0, 0))
 
 
 class PlantTerms(NamedTuple):
@@ -46,6 +51,8 @@ class PlantTerms(NamedTuple):
     bias: np.ndarray  # C v at (q, v)
     bias_without_base: np.ndarray  # C v at (q, v with rd = 0)
     gravity_forces: np.ndarray  # tau_g
+    points: np.ndarray = NO_POINTS  # collision capsules' end points (control/self_collision.py)
+    point_jacobians: np.ndarray = NO_JACOBIANS  # their translational Jacobians, 3 rows each
 
 
 class RobotAtState(NamedTuple):
@@ -56,6 +63,8 @@ class RobotAtState(NamedTuple):
     quaternion: np.ndarray
     J: np.ndarray  # TCP spatial-velocity Jacobian over yd
     M: np.ndarray  # mass matrix in y coordinates, S^T M S
+    points: np.ndarray = NO_POINTS  # as PlantTerms'
+    point_jacobians: np.ndarray = NO_JACOBIANS  # over yd
 
 
 class Gains(NamedTuple):
@@ -326,7 +335,9 @@ def torque_kernel(robot: RobotAtState, y: np.ndarray, yd: np.ndarray, pose_des: 
                        setup.damping_ratio, nr, setup.double_diagonalization)
     tau[nr:] = tau[nr:] - D @ yd[nr:]
     if setup.has_nullspace_tasks:
-        tau0 = tasks_torque(setup.nullspace_tasks, NullspaceState(y, yd, shortfall, gradient))
+        state = NullspaceState(y, yd, shortfall, gradient, robot.points, robot.point_jacobians,
+                               m_adm, M_qq_inv)
+        tau0 = tasks_torque(setup.nullspace_tasks, state)
         tau = tau + project_nullspace(tau0, J_task, task_inertia, m_adm, M_qq_inv)
     return tau, energy
 
@@ -354,7 +365,8 @@ def step_terms(gradient: np.ndarray, plant_terms: PlantTerms, x: np.ndarray, pos
         return StepTerms(empty, 0.0, np.empty((0, 0)), empty, empty), shortfall
     npos = setup.num_positions
     y, yd = x[:npos][setup.independent], x[npos:][setup.independent]
-    robot = RobotAtState(plant_terms.p_WT, plant_terms.R_WT, plant_terms.quaternion, J, M)
+    robot = RobotAtState(plant_terms.p_WT, plant_terms.R_WT, plant_terms.quaternion, J, M,
+                         plant_terms.points, jacobians_over_independent(plant_terms.point_jacobians, setup.S))
     tau, energy = torque_kernel(robot, y, yd, pose_des, gains, setup, shortfall, gradient)
     coupling, gravity = coupling_and_gravity_over_q(
         setup.S, plant_terms.bias, plant_terms.bias_without_base, plant_terms.gravity_forces, nr)

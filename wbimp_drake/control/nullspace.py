@@ -26,14 +26,27 @@ compiled_from(__file__)
 _TORQUES: dict[type, Callable] = {}
 
 
+# No collision points, and no Mbar: what a state without them holds.
+_NO_POINTS = np.zeros((0, 3))
+_NO_JACOBIANS = np.zeros((0, 0))
+_NO_VECTOR = np.zeros(0)
+
+
 class NullspaceState(NamedTuple):
-    """What a task's torque reads at the step: the state over y and the singularity
-    avoidance's m_0 - m (> 0 where it acts) with its gradient dm/dq_arm."""
+    """What a task's torque reads at the step: the state over y, the singularity
+    avoidance's m_0 - m (> 0 where it acts) with its gradient dm/dq_arm, the
+    collision capsules' end points (world) with their translational Jacobians over
+    y (rows 3k..3k+2 for point k; control/self_collision.py), and Mbar^-1's blocks
+    (1 / M_adm and M_qq^-1 through m_adm and M_qq_inv)."""
 
     y: np.ndarray
     yd: np.ndarray
     shortfall: float
     gradient: np.ndarray
+    points: np.ndarray = _NO_POINTS
+    point_jacobians: np.ndarray = _NO_JACOBIANS
+    m_adm: np.ndarray = _NO_VECTOR
+    M_qq_inv: np.ndarray = _NO_JACOBIANS
 
 
 def upper_indices(model, names: list[str], field: str) -> np.ndarray:
