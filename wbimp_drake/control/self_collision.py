@@ -82,7 +82,7 @@ class SelfCollisionConfig:
         names = [capsule.name for capsule in self.capsules]
         for i, capsule in enumerate(self.capsules):
             field = f"nullspace.self_collision.capsules[{i}]"
-            if not capsule.name or names.count(capsule.name) > 1:
+            if not capsule.name or capsule.name in names[:i]:
                 raise ConfigError(f"{field}.name must be a unique non-empty name, got {capsule.name!r}")
             if not capsule.body:
                 raise ConfigError(f"{field}.body must name a body, got {capsule.body!r}")
