@@ -23,6 +23,7 @@ from wbimp_drake.robot.model_error import ModelErrorConfig
 
 AXES = "xyz"
 DAMPING_MODES = ("constant", "double_diagonalization")
+HIERARCHIES = ("single", "strict")
 
 
 @dataclasses.dataclass
@@ -45,6 +46,11 @@ class NullspaceConfig:
         manipulability_gain: k of that potential; 0 turns it off.
         self_collision: capsules on the bodies and the pairs kept apart
             (control/self_collision.py); off by default.
+        hierarchy: "single": the tasks' torques summed and projected once into
+            the TCP task's null space (the paper's description); "strict": each
+            task projected into the null spaces of the TCP and of the tasks before
+            it, in the order self-collision, torso, singularity
+            (control/hierarchy.py).
     """
 
     torso_joints: list[str] = dataclasses.field(default_factory=list)
@@ -54,6 +60,7 @@ class NullspaceConfig:
     manipulability_threshold: float = 0.0
     manipulability_gain: float = 0.0
     self_collision: SelfCollisionConfig = dataclasses.field(default_factory=SelfCollisionConfig)
+    hierarchy: str = "single"
 
     def validate(self) -> None:
         n = len(self.torso_joints)
@@ -74,6 +81,9 @@ class NullspaceConfig:
                 f"got {self.manipulability_threshold}"
             )
         self.self_collision.validate()
+        if self.hierarchy not in HIERARCHIES:
+            raise ConfigError(f"nullspace.hierarchy must be one of {', '.join(HIERARCHIES)}, "
+                              f"got {self.hierarchy!r}")
 
     def is_active(self) -> bool:
         return (bool(self.torso_joints) or self.manipulability_gain > 0
@@ -184,7 +194,8 @@ class ImpedanceConfig:
 
 
 # The null-space tasks built from NullspaceConfig (control/nullspace.py), besides the
-# singularity avoidance, which the law also reads for its gradient.
+# singularity avoidance, which the law also reads for its gradient; in this order
+# they are the levels of the strict hierarchy (control/hierarchy.py) below the TCP.
 NULLSPACE_TASKS = (SelfCollisionAvoidance, TorsoTask)
 
 
@@ -212,6 +223,7 @@ class ImpedanceLawSetup(NamedTuple):
     torque_limits: np.ndarray
     limited: bool
     collision: SelfCollisionAvoidance = NO_COLLISION  # whose points the plant evaluations add
+    strict_hierarchy: bool = False  # control/hierarchy.py rather than one projection
 
     @classmethod
     def from_config(cls, model, config: "ImpedanceConfig") -> "ImpedanceLawSetup":
@@ -235,6 +247,7 @@ class ImpedanceLawSetup(NamedTuple):
             nullspace_tasks=tasks,
             avoidance=avoidance,
             collision=SelfCollisionAvoidance.from_config(model, nullspace),
+            strict_hierarchy=nullspace.hierarchy == "strict",
             has_nullspace_tasks=has_nullspace_tasks,
             uses_mbar=config.damping != "constant" or has_nullspace_tasks,
             compensation_scales=CompensationScales(

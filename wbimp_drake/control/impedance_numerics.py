@@ -24,6 +24,7 @@ from wbimp_drake.common.scalars import (
 )
 from wbimp_drake.common.jit_cache import compiled_from
 from wbimp_drake.control.damping import modal_damping, singularity_damping
+from wbimp_drake.control.hierarchy import hierarchy_torque
 from wbimp_drake.control.nullspace import NullspaceState, tasks_torque
 from wbimp_drake.control.self_collision import jacobians_over_independent
 
@@ -337,8 +338,11 @@ def torque_kernel(robot: RobotAtState, y: np.ndarray, yd: np.ndarray, pose_des: 
     if setup.has_nullspace_tasks:
         state = NullspaceState(y, yd, shortfall, gradient, robot.points, robot.point_jacobians,
                                m_adm, M_qq_inv)
-        tau0 = tasks_torque(setup.nullspace_tasks, state)
-        tau = tau + project_nullspace(tau0, J_task, task_inertia, m_adm, M_qq_inv)
+        if setup.strict_hierarchy:
+            tau = tau + hierarchy_torque(setup.nullspace_tasks, state, J_task, task_inertia)
+        else:
+            tau0 = tasks_torque(setup.nullspace_tasks, state)
+            tau = tau + project_nullspace(tau0, J_task, task_inertia, m_adm, M_qq_inv)
     return tau, energy
 
 
