@@ -8,14 +8,14 @@ description: "The operator's hand pushes the TCP toward the torso, with self-col
 impedance:
   nullspace:
     self_collision:
-      gain: 3000.0
+      gain: 10000.0   # N/m: 1000 N at contact, against the hand's push
 operator_hand:
   stiffness: 4000.0
   damping: 100.0
-  displacement: [-0.1, 0.0, 0.0]
+  displacement: [-0.25, 0.12, 0.0]   # toward the chest and the abdomen
   start: 0.3
   move: 0.5
-  hold: 2.5
+  hold: 0.2
 simulation:
-  duration: 3.5
+  duration: 3.0
   stop_at_torque_limit: false   # the torques clip at the limits; the run goes on

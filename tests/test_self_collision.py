@@ -268,3 +268,13 @@ def test_bad_settings_name_the_field(change, message):
     change(config)
     with pytest.raises(ConfigError, match=message):
         config.validate()
+
+
+def test_a_capsule_on_a_welded_or_unknown_body_is_named():
+    scenario = preset("justin")
+    robot_plants = RobotPlants(scenario.robot)
+    for c, body in ((0, "right_palm"), (2, "no_such_body")):
+        scenario = preset("justin")
+        scenario.impedance.nullspace.self_collision.capsules[c].body = body
+        with pytest.raises(ConfigError, match=rf"capsules\[{c}\]\.body: '{body}'"):
+            WholeBodyImpedanceController(robot_plants, scenario.impedance)

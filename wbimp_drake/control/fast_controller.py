@@ -21,6 +21,7 @@ from wbimp_drake.common.validation import require_positive_vector
 from wbimp_drake.control import impedance_law as law
 from wbimp_drake.control.impedance_config import ImpedanceConfig, ImpedanceLawSetup
 from wbimp_drake.control.impedance_numerics import COMMANDS_KERNEL, Gains
+from wbimp_drake.control.self_collision import check_capsule_bodies
 
 
 class FastImpedanceController(LeafSystem):
@@ -62,6 +63,7 @@ class FastImpedanceController(LeafSystem):
         self._setup = ImpedanceLawSetup.from_config(model, config)
         self._plant = robot_plants.merged_plant if merged else robot_plants.float_plant
         self._tcp = self._plant.GetFrameByName(model.tcp_frame)
+        check_capsule_bodies(self._plant, self._setup.collision)
         self._gradient_plant = robot_plants.float_plant
         self._gradient_tcp = self._gradient_plant.GetFrameByName(model.tcp_frame)
         self._nr, self._nq, self._npos = model.num_base, model.num_upper, model.num_positions

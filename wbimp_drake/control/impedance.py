@@ -27,6 +27,7 @@ from wbimp_drake.common.validation import require_finite_vector, require_positiv
 from wbimp_drake.control import impedance_law as law
 from wbimp_drake.control import impedance_numerics as numerics
 from wbimp_drake.control.impedance_config import ImpedanceLawSetup
+from wbimp_drake.control.self_collision import check_capsule_bodies
 
 # Either scalar type's context and ports, in annotations of the shared methods.
 Context = Context_[float] | Context_[AutoDiffXd]
@@ -134,6 +135,7 @@ class _ImpedanceShell:
         self._compiled = T is float and self._compiled_float  # numba's float path (common/jit.py)
         self._plant = robot_plants.plant_for(T)
         self._tcp = self._plant.GetFrameByName(model.tcp_frame)
+        check_capsule_bodies(self._plant, self._setup.collision)
         self._nr = model.num_base
         self._npos = model.num_positions
         if tcp_target is None:

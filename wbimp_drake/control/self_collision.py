@@ -23,6 +23,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from pydrake.multibody.plant import MultibodyPlant
+
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.jit import jitable
 from wbimp_drake.common.jit_cache import compiled_from
@@ -132,6 +134,17 @@ class SelfCollisionAvoidance(NamedTuple):
     def has_geometry(self) -> bool:
         """Whether there are pairs to measure (with the task on or off)."""
         return self.first.size > 0
+
+
+def check_capsule_bodies(plant: MultibodyPlant, task: SelfCollisionAvoidance) -> None:
+    """Raises a ConfigError naming a capsule whose body is not one of the plant's
+    bodies with a moving joint to its parent."""
+    moving = {plant.get_joint(index).child_body().name() for index in plant.GetJointIndices()
+              if plant.get_joint(index).num_velocities() > 0}
+    for c, name in enumerate(task.bodies):
+        if name not in moving:
+            raise ConfigError(f"nullspace.self_collision.capsules[{c}].body: {name!r} is not a "
+                              "body of the robot with a moving joint to its parent")
 
 
 # A robot without capsules.
