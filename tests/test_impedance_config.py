@@ -105,7 +105,8 @@ def test_law_setup_of_the_3dof_robot():
     assert setup.axes.tolist() == [0]
     assert not setup.uses_mbar and not setup.has_nullspace_tasks
     assert setup.limited  # the URDF's effort limits
-    torso, avoidance = setup.nullspace_tasks
+    collision, torso, avoidance = setup.nullspace_tasks
+    assert collision == setup.collision and not collision.is_active()
     assert isinstance(torso, TorsoTask) and avoidance is setup.avoidance
     assert isinstance(avoidance, SingularityAvoidance) and not avoidance.is_active()
     assert not torso.is_active()
