@@ -21,7 +21,9 @@ from collections.abc import Callable
 
 import numpy as np
 
+from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.systems.framework import Context
 
 from wbimp_drake.control.impedance_config import ImpedanceLawSetup
 from wbimp_drake.control.impedance_numerics import (
@@ -57,7 +59,7 @@ def plant_tcp_jacobian(plant, plant_context, tcp) -> np.ndarray:
     )
 
 
-def collision_points(plant, plant_context, task: SelfCollisionAvoidance
+def collision_points(plant: MultibodyPlant, plant_context: Context, task: SelfCollisionAvoidance
                      ) -> tuple[np.ndarray, np.ndarray]:
     """(points, Jacobians): each capsule's two ends in the world (2 per capsule, 3
     columns) and their translational Jacobians over the plant's velocities (3 rows

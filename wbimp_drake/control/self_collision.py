@@ -18,8 +18,10 @@ gives each capsule's two end points in the world and their translational Jacobia
 same convex combination of its ends' Jacobians, exactly, on a rigid body.
 """
 
+from __future__ import annotations
+
 import dataclasses
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
@@ -30,7 +32,11 @@ from wbimp_drake.common.jit import jitable
 from wbimp_drake.common.jit_cache import compiled_from
 from wbimp_drake.common.scalars import float_values, times_sparse
 from wbimp_drake.common.validation import require_finite_vector, require_nonnegative, require_positive
-from wbimp_drake.control.nullspace import nullspace_torque
+from wbimp_drake.control.nullspace import NullspaceState, nullspace_torque
+
+if TYPE_CHECKING:
+    from wbimp_drake.control.impedance_config import NullspaceConfig
+    from wbimp_drake.robot.model import RobotModel
 
 compiled_from(__file__)
 
@@ -114,7 +120,7 @@ class SelfCollisionAvoidance(NamedTuple):
     damping_ratio: float  # xi_n
 
     @classmethod
-    def from_config(cls, model, nullspace) -> "SelfCollisionAvoidance":
+    def from_config(cls, model: RobotModel, nullspace: NullspaceConfig) -> SelfCollisionAvoidance:
         """From a RobotModel and a validated NullspaceConfig (model is not read: the
         plant resolves the body names)."""
         config = nullspace.self_collision
@@ -250,7 +256,8 @@ def normal_inertia(g: np.ndarray, m_adm: np.ndarray, M_qq_inv: np.ndarray) -> fl
 
 
 @nullspace_torque(SelfCollisionAvoidance)
-def add_collision_torque(task, state, tau0):
+def add_collision_torque(task: SelfCollisionAvoidance, state: NullspaceState, tau0: np.ndarray
+                         ) -> np.ndarray:
     """g^T (k (d_0 - d) - d_n(d) d') for every pair closer than d_0."""
     if task.gain <= 0.0:
         return tau0
