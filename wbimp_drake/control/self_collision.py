@@ -18,8 +18,6 @@ gives each capsule's two end points in the world and their translational Jacobia
 same convex combination of its ends' Jacobians, exactly, on a rigid body.
 """
 
-from __future__ import annotations
-
 import dataclasses
 from typing import TYPE_CHECKING, NamedTuple
 
@@ -34,7 +32,7 @@ from wbimp_drake.common.scalars import float_values, times_sparse
 from wbimp_drake.common.validation import require_finite_vector, require_nonnegative, require_positive
 from wbimp_drake.control.nullspace import NullspaceState, nullspace_torque
 
-if TYPE_CHECKING:
+if TYPE_CHECKING:  # the dataclasses here stay without postponed annotations: YAML reads them
     from wbimp_drake.control.impedance_config import NullspaceConfig
     from wbimp_drake.robot.model import RobotModel
 
@@ -120,7 +118,8 @@ class SelfCollisionAvoidance(NamedTuple):
     damping_ratio: float  # xi_n
 
     @classmethod
-    def from_config(cls, model: RobotModel, nullspace: NullspaceConfig) -> SelfCollisionAvoidance:
+    def from_config(cls, model: "RobotModel", nullspace: "NullspaceConfig"
+                    ) -> "SelfCollisionAvoidance":
         """From a RobotModel and a validated NullspaceConfig (model is not read: the
         plant resolves the body names)."""
         config = nullspace.self_collision
