@@ -19,7 +19,7 @@ same convex combination of its ends' Jacobians, exactly, on a rigid body.
 """
 
 import dataclasses
-from typing import TYPE_CHECKING, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 
@@ -31,10 +31,7 @@ from wbimp_drake.common.jit_cache import compiled_from
 from wbimp_drake.common.scalars import float_values, times_sparse
 from wbimp_drake.common.validation import require_finite_vector, require_nonnegative, require_positive
 from wbimp_drake.control.nullspace import NullspaceState, nullspace_torque
-
-if TYPE_CHECKING:  # the dataclasses here stay without postponed annotations: YAML reads them
-    from wbimp_drake.control.impedance_config import NullspaceConfig
-    from wbimp_drake.robot.model import RobotModel
+from wbimp_drake.robot.model import RobotModel
 
 compiled_from(__file__)
 
@@ -118,10 +115,9 @@ class SelfCollisionAvoidance(NamedTuple):
     damping_ratio: float  # xi_n
 
     @classmethod
-    def from_config(cls, model: "RobotModel", nullspace: "NullspaceConfig"
-                    ) -> "SelfCollisionAvoidance":
-        """From a RobotModel and a validated NullspaceConfig (model is not read: the
-        plant resolves the body names)."""
+    def from_config(cls, model: RobotModel, nullspace) -> "SelfCollisionAvoidance":
+        """From a RobotModel and a validated NullspaceConfig (impedance_config.py, which
+        imports this module; model is not read: the plant resolves the body names)."""
         config = nullspace.self_collision
         names = [capsule.name for capsule in config.capsules]
         ends = [end for capsule in config.capsules for end in (capsule.a, capsule.b)]
