@@ -64,7 +64,7 @@ def nullspace_rows(task_type: type) -> Callable:
 
 
 @jitable
-def _no_rows(task: tuple, state: NullspaceState) -> tuple[np.ndarray, np.ndarray]:
+def _no_rows(task, state):
     return np.zeros((0, state.y.size)) * state.y[0], np.zeros(0)
 
 
@@ -79,7 +79,7 @@ def _task_rows_compiled(task, state):
 
 
 @nullspace_rows(TorsoTask)
-def torso_rows(task: TorsoTask, state: NullspaceState) -> tuple[np.ndarray, np.ndarray]:
+def torso_rows(task, state):  # unannotated: numba's overload matches these names
     """The torso joints' coordinates: unit rows, always active."""
     rows = np.zeros((task.joints.size, state.y.size)) * state.y[0]
     for k in range(task.joints.size):
@@ -88,8 +88,7 @@ def torso_rows(task: TorsoTask, state: NullspaceState) -> tuple[np.ndarray, np.n
 
 
 @nullspace_rows(SingularityAvoidance)
-def manipulability_rows(task: SingularityAvoidance, state: NullspaceState
-                        ) -> tuple[np.ndarray, np.ndarray]:
+def manipulability_rows(task, state):
     """dm/dy on the arm, active with the avoidance (ramped over m_0 / 10 below m_0)."""
     rows = np.zeros((1, state.y.size)) * state.y[0]
     if task.gain > 0 and state.shortfall > 0:
@@ -100,8 +99,7 @@ def manipulability_rows(task: SingularityAvoidance, state: NullspaceState
 
 
 @nullspace_rows(SelfCollisionAvoidance)
-def collision_rows(task: SelfCollisionAvoidance, state: NullspaceState
-                   ) -> tuple[np.ndarray, np.ndarray]:
+def collision_rows(task, state):
     """g = dd/dy of each pair, active by a(d) = min(1, (d_0 - d) / d_0) below d_0."""
     rows = np.zeros((task.first.size, state.y.size)) * state.y[0]
     activations = np.zeros(task.first.size)

@@ -251,8 +251,7 @@ def normal_inertia(g: np.ndarray, m_adm: np.ndarray, M_qq_inv: np.ndarray) -> fl
 
 
 @nullspace_torque(SelfCollisionAvoidance)
-def add_collision_torque(task: SelfCollisionAvoidance, state: NullspaceState, tau0: np.ndarray
-                         ) -> np.ndarray:
+def add_collision_torque(task, state, tau0):  # unannotated: numba's overload matches these names
     """g^T (k (d_0 - d) - d_n(d) d') for every pair closer than d_0."""
     if task.gain <= 0.0:
         return tau0
