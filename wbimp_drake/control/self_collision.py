@@ -30,7 +30,7 @@ from wbimp_drake.common.jit import jitable
 from wbimp_drake.common.jit_cache import compiled_from
 from wbimp_drake.common.scalars import float_values, times_sparse
 from wbimp_drake.common.validation import require_finite_vector, require_nonnegative, require_positive
-from wbimp_drake.control.nullspace import NullspaceState, nullspace_torque
+from wbimp_drake.control.nullspace import nullspace_torque
 from wbimp_drake.robot.model import RobotModel
 
 compiled_from(__file__)
