@@ -230,6 +230,7 @@ def run_run(args: argparse.Namespace) -> int:
 def _run_locked(args: argparse.Namespace) -> int:
     from wbimp_drake.analysis.run_summary import verdict_line
     from wbimp_drake.scenario.overrides import apply_overrides
+    from wbimp_drake.environment.wiping import contact_line
     from wbimp_drake.studies.whole_body_run import run_scenario
     from wbimp_drake.scenario.loading import load_scenario
 
@@ -246,6 +247,8 @@ def _run_locked(args: argparse.Namespace) -> int:
     error = "" if summary["diverged"] else f", final TCP error {1000 * summary['tcp_error_final']:.1f} mm"
     print(f"wrote {args.out}: {verdict}{error}, "
           f"real-time factor {summary['sim_time'] / max(summary['wall_time'], 1e-9):.2f}")
+    if contact_line(summary):
+        print(f"  in contact: {contact_line(summary)}")
     return 0
 
 

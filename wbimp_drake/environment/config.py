@@ -10,6 +10,7 @@ from wbimp_drake.common.validation import (
     require_finite_vector,
     require_nonnegative,
     require_nonnegative_vector,
+    require_positive,
 )
 
 # How the admittance comes to rest while the TCP presses along a base direction
@@ -36,12 +37,15 @@ class SurfaceConfig:
         normal: the pressing direction, into the surface (world frame, any length > 0).
         stiffness: k (N/m); 0 for no surface.
         damping: d (N s/m).
+        size: [width, height] (m) of the pane, a rectangle centred at ``point``
+            (width along ``axes()[0]``, horizontal); empty for an unbounded surface.
     """
 
     point: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
     normal: list[float] = dataclasses.field(default_factory=lambda: [1.0, 0.0, 0.0])
     stiffness: float = 0.0
     damping: float = 0.0
+    size: list[float] = dataclasses.field(default_factory=list)
 
     def validate(self, field: str = "environment.surface") -> None:
         require_finite_vector(self.point, f"{field}.point", size=3)
@@ -50,6 +54,23 @@ class SurfaceConfig:
             raise ConfigError(f"{field}.normal must be a non-zero vector, got {list(self.normal)}")
         require_nonnegative(self.stiffness, f"{field}.stiffness")
         require_nonnegative(self.damping, f"{field}.damping")
+        size = require_nonnegative_vector(self.size, f"{field}.size")
+        if size.size not in (0, 2) or (size.size == 2 and not np.all(size > 0)):
+            raise ConfigError(f"{field}.size must be empty or [width, height] > 0, got {list(self.size)}")
+
+    def axes(self) -> tuple[np.ndarray, np.ndarray]:
+        """(u, v): unit axes of the surface, u horizontal (along the floor) where the
+        surface is not horizontal, v = n x u."""
+        normal = self.unit_normal()
+        u = np.cross([0.0, 0.0, 1.0], normal)
+        if np.linalg.norm(u) < 1e-9:  # a horizontal surface: width along x
+            u = np.cross(normal, [0.0, 1.0, 0.0])
+        u = u / np.linalg.norm(u)
+        return u, np.cross(normal, u)
+
+    def half_size(self) -> np.ndarray | None:
+        """Half the pane's [width, height] (m), or None for an unbounded surface."""
+        return 0.5 * np.asarray(self.size, dtype=float) if self.size else None
 
     def unit_normal(self) -> np.ndarray:
         normal = np.asarray(self.normal, dtype=float)
@@ -58,6 +79,44 @@ class SurfaceConfig:
     def penetration(self, p_WT: np.ndarray) -> float:
         """delta = n . (p_WT - point) (m): > 0 in contact."""
         return float(self.unit_normal() @ (np.asarray(p_WT, dtype=float) - np.asarray(self.point, dtype=float)))
+
+
+@dataclasses.dataclass
+class WipingConfig:
+    """``environment.wiping``: the desired TCP wipes the pane (surface.size) in a
+    meander of horizontal lanes, planned in the TCP's Cartesian space only: minimum-
+    jerk segments between the meander's corners at the start pose's depth behind
+    the surface (environment/wiping.py).
+
+    Attributes:
+        lanes: how many lanes (strokes along the pane's width); 0 for no wiping.
+        wiper_radius: the wiper's radius (m): the lanes and the pane's edges are
+            inset by it, and the share wiped counts the pane within it of the path.
+        speed: mean speed along each segment (m/s).
+        start: when the wiping starts (s).
+    """
+
+    lanes: int = 0
+    wiper_radius: float = 0.1
+    speed: float = 0.3
+    start: float = 0.5
+
+    def is_active(self) -> bool:
+        return self.lanes > 0
+
+    def validate(self, surface: SurfaceConfig) -> None:
+        if not isinstance(self.lanes, int) or self.lanes < 0:
+            raise ConfigError(f"environment.wiping.lanes must be an integer >= 0, got {self.lanes!r}")
+        require_positive(self.wiper_radius, "environment.wiping.wiper_radius")
+        require_positive(self.speed, "environment.wiping.speed")
+        require_nonnegative(self.start, "environment.wiping.start")
+        if not self.is_active():
+            return
+        half = surface.half_size()
+        if half is None or not np.all(half > self.wiper_radius):
+            raise ConfigError(
+                f"environment.wiping needs environment.surface.size wider and taller than the "
+                f"wiper ({2 * self.wiper_radius} m), got {list(surface.size)}")
 
 
 @dataclasses.dataclass
@@ -71,12 +130,14 @@ class EnvironmentConfig:
             one entry per base coordinate.
         force_band: [lo, hi] (N): a run's summary says the share of its time with the
             contact force inside; empty for none.
+        wiping: WipingConfig (a meander over the pane as the TCP's command).
     """
 
     surface: SurfaceConfig = dataclasses.field(default_factory=SurfaceConfig)
     rest_state: str = "reaction"
     base_stiffness: list[float] = dataclasses.field(default_factory=list)
     force_band: list[float] = dataclasses.field(default_factory=list)
+    wiping: WipingConfig = dataclasses.field(default_factory=WipingConfig)
 
     def is_active(self) -> bool:
         return self.surface.stiffness > 0
@@ -85,6 +146,7 @@ class EnvironmentConfig:
         """Checks the section; ``pushed``: a push acts on the robot, ``observed``: a
         momentum observer drives the admittance's tau_ext."""
         self.surface.validate()
+        self.wiping.validate(self.surface)
         if self.is_active() and pushed:
             raise ConfigError(
                 f"environment.surface.stiffness is {self.surface.stiffness} while a push "

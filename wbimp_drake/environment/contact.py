@@ -17,8 +17,12 @@ from wbimp_drake.robot.model import RobotPlants
 
 
 def surface_force(p_WT: np.ndarray, v_WT: np.ndarray, point: np.ndarray, normal: np.ndarray,
-                  stiffness: float | AutoDiffXd, damping: float | AutoDiffXd) -> np.ndarray:
+                  stiffness: float | AutoDiffXd, damping: float | AutoDiffXd,
+                  bounds: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """F = -n max(0, k delta + d delta') while delta = n . (p_WT - point) > 0, else 0 (N).
+
+    ``bounds`` (axes, half_size): a pane, the rows of ``axes`` (2 x 3) the surface's
+    unit axes, ``half_size`` half its extent along them (m); off the pane, no force.
 
     Kelvin-Voigt along the unit normal n (into the surface): linear in the state
     wherever the TCP is strictly in contact and pressing, which is where a rest
@@ -28,6 +32,10 @@ def surface_force(p_WT: np.ndarray, v_WT: np.ndarray, point: np.ndarray, normal:
     push = stiffness * delta + damping * (normal @ v_WT)
     if float_value(delta) <= 0.0 or float_value(push) <= 0.0:
         return 0.0 * p_WT
+    if bounds is not None:
+        offset = np.array([float_value(value) for value in bounds[0] @ (p_WT - point)])
+        if np.any(np.abs(offset) > bounds[1]):
+            return 0.0 * p_WT
     return -push * normal
 
 
@@ -81,6 +89,8 @@ def SurfaceContact_(T: type) -> type:
             self._tcp = plant.GetFrameByName(model.tcp_frame)
             self._point = np.asarray(surface.point, dtype=float)
             self._normal = surface.unit_normal()
+            half = surface.half_size()
+            self._bounds = None if half is None else (np.array(surface.axes()), half)
             self._state = self.DeclareVectorInputPort("state", model.num_states)
             self._gains = self.DeclareNumericParameter(
                 BasicVector_[T]([surface.stiffness, surface.damping]))
@@ -125,7 +135,8 @@ def SurfaceContact_(T: type) -> type:
         def _force_and_jacobian(self, context):
             p_WT, v_WT, J = self._tcp_motion(context)
             stiffness, damping = context.get_numeric_parameter(self._gains).CopyToVector()
-            return surface_force(p_WT, v_WT, self._point, self._normal, stiffness, damping), J
+            return surface_force(p_WT, v_WT, self._point, self._normal, stiffness, damping,
+                                 self._bounds), J
 
         def _calc_spatial_forces(self, context, output):
             force, _ = self._force_and_jacobian(context)

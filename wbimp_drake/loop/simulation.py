@@ -24,6 +24,7 @@ from wbimp_drake.common.interrupts import deferred_interrupt
 from wbimp_drake.robot.model import RobotPlants, vertical_reach
 from wbimp_drake.loop.disturbances import add_base_push, add_tcp_force
 from wbimp_drake.environment.builder import draw_surface
+from wbimp_drake.environment.wiping import meander_source
 from wbimp_drake.control.tcp_commands import TcpMotionConfig, add_tcp_command
 from wbimp_drake.common.validation import require_nonnegative, require_positive
 from wbimp_drake.loop.monitor import RunMonitor, divergence_check
@@ -193,7 +194,10 @@ def build_simulation(scenario, *, meshcat: typing.Optional[Meshcat] = None, fast
                               fast=fast, robot_plants=robot_plants, visualized=meshcat is not None)
     start_pose = systems.controller_ports.tcp_start
     check_workspace(robot_plants, start_pose, scenario.tcp_motion)
-    trajectory = add_tcp_command(builder, config=scenario.tcp_motion, start_pose=start_pose, fast=fast)
+    if scenario.environment.is_active() and scenario.environment.wiping.is_active():
+        trajectory = builder.AddNamedSystem("tcp_trajectory", meander_source(start_pose, scenario.environment))
+    else:
+        trajectory = add_tcp_command(builder, config=scenario.tcp_motion, start_pose=start_pose, fast=fast)
     builder.Connect(trajectory.get_output_port(), systems.controller_ports.inputs["tcp_des"])
     push = add_tcp_force(builder, push=scenario.push, operator_hand=scenario.operator_hand,
                          robot_plants=robot_plants, body=systems.body, start_pose=start_pose)

@@ -16,6 +16,7 @@ from wbimp_drake.analysis.run_summary import judged_tcp_error
 from wbimp_drake.analysis.stability import closed_loop_poles
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.environment.config import REST_STATES
+from wbimp_drake.environment.wiping import wiping_summary
 from wbimp_drake.loop.closed_loop import add_closed_loop, build_closed_loop
 from wbimp_drake.loop.simulation import SimulationLog
 from wbimp_drake.scenario.schema import Scenario
@@ -142,7 +143,8 @@ def contact_summary(scenario: Scenario, log: SimulationLog,
     largest magnitude (N) after the first contact, the time out of contact after it
     (s), and the share of that time inside environment.force_band; with the run's
     RunAnalysis, the largest and final TCP error along the surface (m: the error
-    without its normal part, which holds the pressing offset); {} in free space."""
+    without its normal part, which holds the pressing offset) and, wiping a pane,
+    wiping_summary's share wiped and base path; {} in free space."""
     if not scenario.environment.is_active():
         return {}
     along = {}
@@ -161,6 +163,9 @@ def contact_summary(scenario: Scenario, log: SimulationLog,
     summary = {"contact_force_mean": float(np.sum(force * steps) / max(np.sum(steps), 1e-300)),
                "contact_force_min": float(force.min()), "contact_force_max": float(force.max()),
                "contact_loss_time": float(np.sum(steps[~touching])), **along}
+    summary.update(wiping_summary(scenario.environment, run.tcp_position[after], touching,
+                                  np.asarray(log.q)[after, : np.shape(log.r_des)[1]])
+                   if run is not None else {})
     band = scenario.environment.force_band
     if band:
         inside = (force >= band[0]) & (force <= band[1])
