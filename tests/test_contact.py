@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from pydrake.autodiffutils import AutoDiffXd
-from pydrake.geometry import AddContactMaterial, Box, Meshcat, ProximityProperties, Sphere
+from pydrake.geometry import AddContactMaterial, Box, ProximityProperties, Sphere
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, CoulombFriction
 from pydrake.multibody.tree import PrismaticJoint, SpatialInertia, UnitInertia
@@ -15,7 +15,7 @@ from pydrake.systems.primitives import Linearize
 from linear3dof_contact import contact_diagram_matrix
 from wbimp_drake import RobotConfig, RobotPlants, Scenario, build_closed_loop
 from wbimp_drake.common.errors import ConfigError
-from wbimp_drake.environment.builder import base_pressing_direction, draw_surface
+from wbimp_drake.environment.builder import base_pressing_direction
 from wbimp_drake.environment.config import SurfaceConfig
 from wbimp_drake.environment.contact import SurfaceContact, hunt_crossley_equivalent, surface_force
 
@@ -165,10 +165,3 @@ def test_the_linearization_matches_finite_differences_of_drakes_point_contact():
     np.testing.assert_allclose(D[0, :3], dF_dx, rtol=1e-6)
     np.testing.assert_allclose(D[0, 3:], dF_dv, rtol=1e-5)
     assert not np.any(D[1:])
-
-
-def test_the_surface_is_drawn_in_the_recording():
-    meshcat = Meshcat()
-    assert not meshcat.HasPath("environment/surface")
-    draw_surface(meshcat, SurfaceConfig(point=[0.9, 0.0, 1.0], normal=[1.0, 0.0, 0.0], stiffness=1.0))
-    assert meshcat.HasPath("environment/surface")

@@ -128,3 +128,45 @@ def test_the_window_scenario_wipes_a_pane_wider_than_the_reach():
     assert stiffness == 1000.0  # Table 3
     series = stiffness * environment.surface.stiffness / (stiffness + environment.surface.stiffness)
     assert environment.force_band[0] <= series * 0.0225 <= environment.force_band[1]
+
+
+def test_the_recording_shows_the_pane_and_the_wiper():
+    """Registered as illustration geometry only: the pane anchored, the wiper on the
+    TCP's body; the plant's dynamics are the same with them (no proximity role)."""
+    from pydrake.geometry import Role
+    from wbimp_drake.loop.closed_loop import add_closed_loop
+    from pydrake.systems.framework import DiagramBuilder
+    from wbimp_drake.environment.builder import register_environment_visuals
+    from pydrake.math import RotationMatrix
+
+    scenario = load_scenario("diagrams/justin_window.yaml")
+    scenario.validate()
+    builder = DiagramBuilder()
+    systems = add_closed_loop(builder, scenario=scenario, control_period=0.0, fast=False, visualized=True)
+    inspector = systems.scene_graph.model_inspector()
+    proximity = inspector.NumGeometriesWithRole(Role.kProximity)
+    before = inspector.NumGeometriesWithRole(Role.kIllustration)
+    register_environment_visuals(systems.scene_graph, systems.plant, systems.robot.tcp_frame,
+                                 scenario.environment, RotationMatrix())
+    assert inspector.NumGeometriesWithRole(Role.kIllustration) == before + 2
+    assert inspector.NumGeometriesWithRole(Role.kProximity) == proximity
+    names = {inspector.GetName(g) for g in inspector.GetAllGeometryIds()}
+    assert {"environment_pane", "environment_wiper"} <= {name.split("::")[-1] for name in names}
+
+
+def test_the_recording_has_the_pane_and_the_wiper_on_the_tcp():
+    from pydrake.geometry import Meshcat
+    from wbimp_drake.loop.simulation import simulate
+    from wbimp_drake.robot.model import RobotPlants
+
+    scenario = load_scenario("diagrams/justin_window.yaml")
+    scenario.simulation.duration = 0.01
+    scenario.validate()
+    robot_plants = RobotPlants(scenario.robot)
+    plant = robot_plants.float_plant
+    body = plant.GetFrameByName(robot_plants.model.tcp_frame).body()
+    meshcat = Meshcat()
+    simulate(scenario, meshcat=meshcat)
+    assert meshcat.HasPath("visualizer/environment_pane")
+    assert meshcat.HasPath(f"visualizer/{plant.GetModelInstanceName(body.model_instance())}/{body.name()}"
+                           "/environment_wiper")

@@ -6,8 +6,15 @@ import typing
 
 import numpy as np
 
-from pydrake.geometry import Box, Meshcat, Rgba
+from pydrake.geometry import (
+    Box,
+    Cylinder,
+    GeometryInstance,
+    MakePhongIllustrationProperties,
+    SceneGraph,
+)
 from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import DiagramBuilder, InputPort, OutputPort, System
 from pydrake.systems.primitives import AffineSystem, MatrixGain
@@ -102,11 +109,34 @@ def add_environment(builder: DiagramBuilder, *, config: EnvironmentConfig, robot
     return EnvironmentSystems(contact=contact, rest_state=rest)
 
 
-def draw_surface(meshcat: Meshcat, surface: SurfaceConfig, size: tuple[float, float] = (1.5, 1.0)) -> None:
-    """Shows the surface in ``meshcat`` as a translucent pane of ``size`` (m) around its
-    point, 1 cm thick behind it (the surface is not geometry of the plant)."""
+def _pane_pose(surface: SurfaceConfig) -> RigidTransform:
+    """The pane box's pose: its x along the surface's width, z along the normal, 5 mm
+    behind the surface (the box is 1 cm thick)."""
+    u, v = surface.axes()
     normal = surface.unit_normal()
-    pose = RigidTransform(RotationMatrix.MakeFromOneVector(normal, 2),
+    return RigidTransform(RotationMatrix(np.c_[u, v, normal]),
                           np.asarray(surface.point, dtype=float) + 0.005 * normal)
-    meshcat.SetObject("environment/surface", Box(size[0], size[1], 0.01), Rgba(0.55, 0.75, 0.95, 0.5))
-    meshcat.SetTransform("environment/surface", pose)
+
+
+def register_environment_visuals(scene_graph: SceneGraph, plant: MultibodyPlant, tcp_frame: str,
+                                 config: EnvironmentConfig, tcp_rotation: RotationMatrix) -> None:
+    """Registers the pane (anchored; surface.size, else 1.5 m x 1.0 m) and, wiping, the
+    wiper (a disk of the wiper's radius on the TCP's body, its face on the surface
+    with the TCP at ``tcp_rotation``) with ``scene_graph`` for a recording:
+    illustration only, no proximity role, so the plant's dynamics stay as they are
+    (the contact is SurfaceContact's)."""
+    surface = config.surface
+    width, height = surface.size if surface.size else (1.5, 1.0)
+    pane = GeometryInstance(_pane_pose(surface), Box(width, height, 0.01), "environment_pane")
+    pane.set_illustration_properties(MakePhongIllustrationProperties([0.55, 0.75, 0.95, 0.5]))
+    scene_graph.RegisterAnchoredGeometry(scene_graph.RegisterSource("environment"), pane)
+    if not config.wiping.is_active():
+        return
+    frame = plant.GetFrameByName(tcp_frame)
+    face = tcp_rotation.inverse() @ surface.unit_normal()  # the normal in the TCP's frame
+    X_TW = RigidTransform(RotationMatrix.MakeFromOneVector(face, 2), -0.01 * face)  # 1 cm thick disk
+    wiper = GeometryInstance(frame.GetFixedPoseInBodyFrame() @ X_TW,
+                             Cylinder(config.wiping.wiper_radius, 0.02), "environment_wiper")
+    wiper.set_illustration_properties(MakePhongIllustrationProperties([0.2, 0.3, 0.8, 0.8]))
+    scene_graph.RegisterGeometry(plant.get_source_id(), plant.GetBodyFrameIdOrThrow(frame.body().index()),
+                                 wiper)

@@ -14,6 +14,8 @@ from pydrake.systems.analysis import (
     SimulatorConfig,
 )
 from pydrake.geometry import Meshcat, MeshcatVisualizer
+from pydrake.common.eigen_geometry import Quaternion
+from pydrake.math import RotationMatrix
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder, System
 from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 
@@ -23,7 +25,7 @@ from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.interrupts import deferred_interrupt
 from wbimp_drake.robot.model import RobotPlants, vertical_reach
 from wbimp_drake.loop.disturbances import add_base_push, add_tcp_force
-from wbimp_drake.environment.builder import draw_surface
+from wbimp_drake.environment.builder import register_environment_visuals
 from wbimp_drake.environment.wiping import meander_source
 from wbimp_drake.control.tcp_commands import TcpMotionConfig, add_tcp_command
 from wbimp_drake.common.validation import require_nonnegative, require_positive
@@ -206,7 +208,8 @@ def build_simulation(scenario, *, meshcat: typing.Optional[Meshcat] = None, fast
     loggers = add_loggers(builder, config.log_period, systems, trajectory, push, base_push)
     visualizer = add_visualizer(builder, systems.scene_graph, meshcat)
     if meshcat is not None and scenario.environment.is_active():
-        draw_surface(meshcat, scenario.environment.surface)
+        register_environment_visuals(systems.scene_graph, systems.plant, robot_plants.model.tcp_frame,
+                                     scenario.environment, RotationMatrix(Quaternion(start_pose[3:])))
     diagram = builder.Build()
     diagram.set_name("whole_body_impedance_simulation")
     return diagram, systems, loggers, visualizer

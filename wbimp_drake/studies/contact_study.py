@@ -163,9 +163,9 @@ def contact_summary(scenario: Scenario, log: SimulationLog,
     summary = {"contact_force_mean": float(np.sum(force * steps) / max(np.sum(steps), 1e-300)),
                "contact_force_min": float(force.min()), "contact_force_max": float(force.max()),
                "contact_loss_time": float(np.sum(steps[~touching])), **along}
-    summary.update(wiping_summary(scenario.environment, run.tcp_position[after], touching,
-                                  np.asarray(log.q)[after, : np.shape(log.r_des)[1]])
-                   if run is not None else {})
+    if run is not None and scenario.environment.wiping.is_active():
+        summary.update(wiping_summary(scenario.environment, np.asarray(run.tcp_position)[after], touching,
+                                      np.asarray(log.q)[after, : np.shape(log.r_des)[1]]))
     band = scenario.environment.force_band
     if band:
         inside = (force >= band[0]) & (force <= band[1])
