@@ -20,7 +20,7 @@ def entry(tmp_path_factory):
 
 
 def test_the_section_is_registered_beyond_the_paper():
-    assert parse_sections("beyond")[-1] == "damping_design"
+    assert "damping_design" in parse_sections("beyond")
     assert "damping_design" not in parse_sections("paper")
     assert section.SECTION.startswith("Beyond the paper")
 

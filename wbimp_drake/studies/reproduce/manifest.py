@@ -24,6 +24,7 @@ import wbimp_drake.studies.reproduce.claims as claims
 import wbimp_drake.studies.reproduce.experiment_claims as run_claims
 from wbimp_drake.studies.reproduce.hardware_region import HardwareRegion
 from wbimp_drake.studies.reproduce.another_robot import AnotherRobot
+from wbimp_drake.studies.reproduce.contact import ContactStudy
 from wbimp_drake.studies.reproduce.damping_design import DampingDesignStudy
 from wbimp_drake.studies.reproduce.observers import ObserverStudy
 from wbimp_drake.studies.reproduce.passivity import Passivity
@@ -162,7 +163,8 @@ class LagMaps:
 # The manifest's sections in the page's order; ``wbimp reproduce --sections`` names them
 # (or a group of SECTION_GROUPS).
 SECTIONS = ("fig4", "justin_maps", "experiments", "passivity", "lag_maps", "hardware_region",
-            "observers", "robustness", "sampled_margins", "another_robot", "damping_design")
+            "observers", "robustness", "sampled_margins", "another_robot", "damping_design",
+            "contact")
 SECTION_GROUPS = {"paper": SECTIONS[:4], "beyond": SECTIONS[4:], "all": SECTIONS}
 
 
@@ -196,6 +198,7 @@ class Manifest:
     sampled_margins: SampledMargins = SampledMargins()  # studies/reproduce/sampled_margins.py
     another_robot: AnotherRobot = AnotherRobot()  # studies/reproduce/another_robot.py
     damping_design: DampingDesignStudy = DampingDesignStudy()  # studies/reproduce/damping_design.py
+    contact: ContactStudy = ContactStudy()  # studies/reproduce/contact.py
     # The named admittances marked on Justin's maps and linearized exactly there:
     # (label, scenario file whose admittance it is).
     admittances: tuple = (("Table 3", "justin.yaml"), ("E3", "justin_e3.yaml"))
