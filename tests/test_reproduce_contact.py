@@ -57,3 +57,17 @@ def test_the_entry_has_the_figure(tmp_path, monkeypatch, result):
     assert (tmp_path / entry.figures[0]).is_file()
     assert entry.section == section.SECTION and len(entry.claims) == len(section.CLAIMS)
     assert "Kicked runs" in entry.caption
+
+
+def test_the_wiping_claims_fail_below_their_share():
+    good = {"force_in_band_share": 0.97, "pane_wiped_share": 0.96}
+    assert section.force_in_band(good, 0.95).holds and section.pane_wiped(good, 0.95).holds
+    bad = {"force_in_band_share": 0.94, "pane_wiped_share": 0.9}
+    assert not section.force_in_band(bad, 0.95).holds and not section.pane_wiped(bad, 0.95).holds
+    assert not section.pane_wiped({}, 0.95).holds  # a run that never touched the pane
+
+
+def test_the_wiping_variant_holds_its_claims(tmp_path):
+    (entry,) = section.wiping_entries(MANIFEST, tmp_path)
+    assert all(claim.holds for claim in entry.claims), entry.claims
+    assert all((tmp_path / figure).is_file() for figure in entry.figures)

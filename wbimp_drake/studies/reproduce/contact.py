@@ -7,6 +7,8 @@ part over (k, m_adm) and (k, d_adm), with and without compensation, continuous a
 sampled at 1 kHz, on a coarse grid. Three kicked runs from the rest state in contact
 (analysis/contact_maps.py ``contact_run``) check the maps' verdicts: one sampled where
 the sampled and continuous verdicts differ, one continuous unstable, one stable.
+A short variant of the wiping run (diagrams/justin_window.yaml over a 1.6 m x 0.55 m
+pane in two lanes) checks that the force stays in its band and the pane is wiped.
 """
 
 from __future__ import annotations
@@ -57,6 +59,11 @@ class ContactStudy:
     )
     # A run's fitted rate agrees with the map's within this share of it (plus 0.1 1/s).
     rate_tolerance: float = 0.2
+    # The wiping run's short variant: justin_window.yaml over a lower pane, two lanes.
+    wiping_scenario: str = "justin_window.yaml"
+    wiping_overrides: tuple = ("environment.surface.size=[1.6, 0.55]", "environment.wiping.lanes=2",
+                               "environment.wiping.speed=0.5", "simulation.duration=8.0")
+    wiping_share: float = 0.95  # of the time in the force band, of the pane wiped
 
 
 class Reproduction(Protocol):
@@ -179,6 +186,32 @@ def compensation_destabilizes_sampled_contact(result: ContactResult) -> Claim:
 CLAIMS = (maps_confirmed_by_runs, compensation_destabilizes_sampled_contact)
 
 
+def force_in_band(summary: dict[str, float], share: float) -> Claim:
+    """The wiping run's contact force lies in environment.force_band for ``share`` of
+    the time after the first contact."""
+    from wbimp_drake.studies.reproduce.claims import IMPLEMENTATION
+
+    found = summary.get("force_in_band_share", 0.0)
+    return _claim(
+        name="wiping_force_in_band",
+        text=f"Rollin' Justin wiping a pane wider than its reach: the contact force within its band "
+             f"for at least {100 * share:g} % of the time (beyond the paper)",
+        holds=found >= share, kind=IMPLEMENTATION, ours=found, bound=share, sense="above")
+
+
+def pane_wiped(summary: dict[str, float], share: float) -> Claim:
+    """The wiping run wipes ``share`` of the pane (the wiper's radius about the TCP's
+    path in contact)."""
+    from wbimp_drake.studies.reproduce.claims import IMPLEMENTATION
+
+    found = summary.get("pane_wiped_share", 0.0)
+    return _claim(
+        name="wiping_pane_wiped",
+        text=f"Rollin' Justin wiping a pane wider than its reach: at least {100 * share:g} % of the "
+             "pane wiped, planned in the TCP's Cartesian space only (beyond the paper)",
+        holds=found >= share, kind=IMPLEMENTATION, ours=found, bound=share, sense="above")
+
+
 # --- the page ----------------------------------------------------------------------------
 
 
@@ -191,6 +224,26 @@ def caption(result: ContactResult) -> str:
     return ("The 3-DOF robot presses 0.1 m deep on a wall; the reaction is fed to the admittance. "
             "Largest real part over (wall stiffness, m_adm) and (wall stiffness, d_adm), continuous in "
             "colour, the sampled (1 kHz) zero contour dashed. Kicked runs: " + "; ".join(rows) + ".")
+
+
+def wiping_entries(manifest: Reproduction, out_dir: Path) -> list[Entry]:
+    """The wiping run's short variant: its TCP and base figures and its two claims."""
+    from wbimp_drake.scenario.overrides import apply_overrides
+    from wbimp_drake.studies.reproduce.page import Entry
+    from wbimp_drake.studies.reproduce.shipped import scenario_file
+    from wbimp_drake.studies.whole_body_run import run_scenario
+
+    study = manifest.contact
+    scenario = apply_overrides(scenario_file(study.wiping_scenario), list(study.wiping_overrides))
+    summary = run_scenario(scenario, out_dir / "contact" / "wiping", html=False, show_progress=False).summary
+    text = ("Rollin' Justin wipes a 1.6 m x 0.55 m pane in two lanes (justin_window.yaml, "
+            f"{', '.join(study.wiping_overrides)}): contact force {summary['contact_force_min']:.3g}-"
+            f"{summary['contact_force_max']:.3g} N, pane wiped {100 * summary['pane_wiped_share']:.1f} %, "
+            f"contact lost {summary['contact_loss_time']:.3g} s, base path {summary['base_path_length']:.2f} m, "
+            f"TCP error along the surface up to {1000 * summary['tcp_error_along_surface_max']:.1f} mm.")
+    figures = [f"contact/wiping/{name}" for name in ("tcp.png", "base.png")]
+    return [Entry(section=SECTION, caption=text, figures=figures,
+                  claims=[force_in_band(summary, study.wiping_share), pane_wiped(summary, study.wiping_share)])]
 
 
 def contact_entries(manifest: Reproduction, out_dir: Path) -> list[Entry]:

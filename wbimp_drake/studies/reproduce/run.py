@@ -17,7 +17,7 @@ from wbimp_drake.studies.reproduce.experiment_choices import duration_entries, t
 from wbimp_drake.studies.reproduce.experiment_mutations import mutation_entries
 from wbimp_drake.studies.reproduce.experiments import experiment_study
 from wbimp_drake.studies.reproduce.another_robot import another_robot_entries
-from wbimp_drake.studies.reproduce.contact import contact_entries
+from wbimp_drake.studies.reproduce.contact import contact_entries, wiping_entries
 from wbimp_drake.studies.reproduce.damping_design import damping_design_entries
 from wbimp_drake.studies.reproduce.hardware_region import hardware_region_entries
 from wbimp_drake.studies.reproduce.manifest import MANIFEST
@@ -118,7 +118,8 @@ def reproduction_tasks(manifest):
         "sampled_margins": [Task("sampled margins", sampled_margins_entries, cost=11.0)],
         "another_robot": [Task("another robot", another_robot_entries, cost=33.0)],
         "damping_design": [Task("damping design", damping_design_entries, cost=9.0)],
-        "contact": [Task("contact", contact_entries, cost=8.0)],
+        "contact": [Task("contact", contact_entries, cost=8.0),
+                    Task("contact wiping", wiping_entries, cost=23.0)],
     }
     return [task for section in ("maps", *manifest.sections) for task in tasks.get(section, [])]
 
@@ -137,7 +138,7 @@ def page_entries(manifest, results):
     entries += results.get("passivity", [])
     entries += maps.get("lag", [])
     for name in ("hardware region", "observers", "robustness", "sampled margins", "another robot",
-                 "damping design", "contact"):
+                 "damping design", "contact", "contact wiping"):
         entries += results.get(name, [])
     return entries
 
