@@ -31,6 +31,12 @@ CASES = [
     ([FIG4, *WALL, "--set", "environment.rest_state=base_spring", "--set", "environment.base_stiffness=[1, 2]"],
      "environment.base_stiffness must have one entry per base coordinate (1), got [1.0, 2.0]"),
     ([LINEAR, *WALL], "environment.surface.stiffness is 100.0 while a push acts"),
+    ([FIG4, *WALL, "--set", "environment.wiping.lanes=2"],
+     "environment.wiping needs environment.surface.size wider and taller than the wiper (0.2 m), got []"),
+    (["diagrams/justin_window.yaml", "--set", "environment.wiping.wiper_radius=-0.1"],
+     "environment.wiping.wiper_radius must be a finite number > 0, got -0.1"),
+    (["diagrams/justin_window.yaml", "--set", "environment.surface.size=[1.6]"],
+     "environment.surface.size must be empty or [width, height] > 0, got [1.6]"),
     ([FIG4, *WALL, "--set", "momentum_observer.gain=10"],
      "environment.rest_state is 'reaction' while the momentum observer feeds the admittance"),
 ]
