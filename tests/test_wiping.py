@@ -170,3 +170,20 @@ def test_the_recording_has_the_pane_and_the_wiper_on_the_tcp():
     assert meshcat.HasPath("visualizer/environment_pane")
     assert meshcat.HasPath(f"visualizer/{plant.GetModelInstanceName(body.model_instance())}/{body.name()}"
                            "/environment_wiper")
+
+
+def test_the_bounded_contact_converts_to_autodiff():
+    from wbimp_drake import RobotConfig, RobotPlants
+    from wbimp_drake.environment.contact import SurfaceContact
+
+    state = np.array([0.1, 0.5, 0.42, 0.2, -0.1, 0.0])  # the 3-DOF robot: TCP at x = 1.02 m, on the axis
+    for centre, pressed in (([0.9, 0.0, 0.0], True), ([0.9, 1.0, 0.0], False)):  # the TCP on / off the pane
+        surface = SurfaceConfig(point=centre, normal=[1.0, 0.0, 0.0], stiffness=100.0, size=[1.0, 1.0])
+        contact = SurfaceContact(RobotPlants(RobotConfig()), surface).ToAutoDiffXd()
+        context = contact.CreateDefaultContext()
+        contact.get_state_input_port().FixValue(context, np.array([AutoDiffXd(x, np.eye(6)[i])
+                                                                   for i, x in enumerate(state)]))
+        force = contact.GetOutputPort("force_W").Eval(context)[0]
+        assert force.value() == pytest.approx(-12.0 if pressed else 0.0)
+        # dF/dy = -k dx/dy: the TCP's x is r + q1 + q2.
+        np.testing.assert_allclose(force.derivatives()[:3], [-100.0] * 3 if pressed else [0.0] * 3)
