@@ -187,3 +187,23 @@ def test_the_bounded_contact_converts_to_autodiff():
         assert force.value() == pytest.approx(-12.0 if pressed else 0.0)
         # dF/dy = -k dx/dy: the TCP's x is r + q1 + q2.
         np.testing.assert_allclose(force.derivatives()[:3], [-100.0] * 3 if pressed else [0.0] * 3)
+
+
+def test_the_run_verdict_is_judged_after_the_meander():
+    """The meander is the run's trajectory: a run that ends before it is cut, and the
+    decay is fitted after its end, which the desired TCP at the start fixes."""
+    from types import SimpleNamespace
+
+    from wbimp_drake.analysis.run_summary import JUDGE_WINDOW, cut_parts, disturbance_ends
+    from wbimp_drake.scenario.schema import Scenario
+
+    scenario = Scenario()
+    scenario.environment = EnvironmentConfig(surface=PANE, wiping=WIPING)
+    start_pose = np.r_[1.02, 0.1, 1.2, 1.0, 0.0, 0.0, 0.0]
+    log = SimpleNamespace(tcp_des=np.tile(start_pose, (3, 1)))
+    end = meander_breaks(meander_corners(PANE, WIPING, start_pose[:3]), WIPING)[-1]
+    assert disturbance_ends(scenario, log)["trajectory"] == pytest.approx(end)
+    assert disturbance_ends(scenario)["trajectory"] is None  # not known without the run
+    assert cut_parts(scenario, end - 0.1, log)["trajectory"]
+    assert cut_parts(scenario, end + JUDGE_WINDOW / 2, log) == {
+        "trajectory": False, "push": False, "judge_window": True}

@@ -42,6 +42,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from wbimp_drake.analysis.decay import ENVELOPE_WINDOW, MIN_WINDOWS, Decay, fit_decay
+from wbimp_drake.environment.wiping import meander_end
 
 if TYPE_CHECKING:
     from wbimp_drake.analysis.energy import RunAnalysis
@@ -99,11 +100,16 @@ def max_abs_torque_by_group(robot_config: RobotConfig, log: SimulationLog) -> di
     }
 
 
-def disturbance_ends(scenario: Scenario) -> dict[str, float | None]:
-    """When the TCP trajectory and the push end (s), None for one that is inactive."""
+def disturbance_ends(scenario: Scenario, log: SimulationLog | None = None
+                     ) -> dict[str, float | None]:
+    """When the TCP trajectory and the push end (s), None for one that is inactive.
+    The wiping meander (environment.wiping) is the trajectory; its end depends on the
+    desired TCP at the start, which ``log`` holds (without it, the meander is not known)."""
     trajectory = push = None
     if scenario.tcp_motion.is_active():
         trajectory = scenario.tcp_motion.start + scenario.tcp_motion.duration
+    elif scenario.environment.wiping.is_active() and log is not None:
+        trajectory = meander_end(scenario.environment, np.asarray(log.tcp_des)[0, :3])
     if scenario.push.is_active():
         push = scenario.push.start + scenario.push.duration
     elif scenario.operator_hand.is_active():  # the hand's release ends its disturbance
@@ -111,20 +117,21 @@ def disturbance_ends(scenario: Scenario) -> dict[str, float | None]:
     return {"trajectory": trajectory, "push": push}
 
 
-def last_disturbance_end(scenario: Scenario) -> float:
-    """When the last disturbance ends (s); 0 without any."""
-    return max([0.0] + [t for t in disturbance_ends(scenario).values() if t is not None])
+def last_disturbance_end(scenario: Scenario, log: SimulationLog | None = None) -> float:
+    """When the last disturbance ends (s); 0 without any (``log``: disturbance_ends')."""
+    return max([0.0] + [t for t in disturbance_ends(scenario, log).values() if t is not None])
 
 
-def cut_parts(scenario: Scenario, end_time: float) -> dict[str, bool]:
+def cut_parts(scenario: Scenario, end_time: float, log: SimulationLog | None = None
+              ) -> dict[str, bool]:
     """Which of the trajectory, the push and the judge window a run ending at
-    ``end_time`` cut short (see the module docstring)."""
-    ends = disturbance_ends(scenario)
+    ``end_time`` cut short (see the module docstring; ``log``: disturbance_ends')."""
+    ends = disturbance_ends(scenario, log)
     return {
         "trajectory": ends["trajectory"] is not None and end_time < ends["trajectory"],
         "push": ends["push"] is not None and end_time < ends["push"],
         # A small slack: the last logged sample lands on the duration up to rounding.
-        "judge_window": end_time < last_disturbance_end(scenario) + JUDGE_WINDOW - 1e-9,
+        "judge_window": end_time < last_disturbance_end(scenario, log) + JUDGE_WINDOW - 1e-9,
     }
 
 
@@ -153,7 +160,7 @@ def motion_signals(scenario: Scenario, log: SimulationLog, run: RunAnalysis) -> 
 def fit_motion(scenario: Scenario, log: SimulationLog,
                run: RunAnalysis) -> dict[str, Decay | None]:
     """{name: analysis.decay.Decay (None for a run too short)} of each motion signal."""
-    start = last_disturbance_end(scenario)
+    start = last_disturbance_end(scenario, log)
     return {name: fit_decay(log.time, signal, start)
             for name, signal in motion_signals(scenario, log, run).items()}
 
@@ -189,14 +196,14 @@ def _stopped(log, run):
 
 
 def _cut_reason(scenario, log):
-    cut = cut_parts(scenario, float(log.time[-1]))
+    cut = cut_parts(scenario, float(log.time[-1]), log)
     if not any(cut.values()):
         return None
     parts = [name for name in ("trajectory", "push") if cut[name]] or ["judge window"]
     return (
         f"the run ends at {log.time[-1]:.3f} s, which cuts the {' and the '.join(parts)}: "
         f"a verdict needs the run to last until {JUDGE_WINDOW:g} s after the last "
-        f"disturbance ends ({last_disturbance_end(scenario) + JUDGE_WINDOW:.3f} s)"
+        f"disturbance ends ({last_disturbance_end(scenario, log) + JUDGE_WINDOW:.3f} s)"
     )
 
 
@@ -268,7 +275,7 @@ def summarize(scenario: Scenario, log: SimulationLog, run: RunAnalysis, *,
     the predicted rates (analysis/predicted_rate.py)."""
     injected = cumulative_integral(run.external_power, run.time)
     settled = settle_time(run.time, judged_tcp_error(scenario, log, run),
-                          after=last_disturbance_end(scenario))
+                          after=last_disturbance_end(scenario, log))
     finite = _finite(log, run)
     decays = fit_motion(scenario, log, run) if finite else {}
     judged, because = verdict(scenario, log, run, settled, decays)
@@ -286,7 +293,7 @@ def summarize(scenario: Scenario, log: SimulationLog, run: RunAnalysis, *,
         "verdict": judged,
         "verdict_because": because,
         "undetermined_because": because if judged == "undetermined" else None,
-        "cut": cut_parts(scenario, float(log.time[-1])),
+        "cut": cut_parts(scenario, float(log.time[-1]), log),
         "growth_rate": rate,
         "growth_window": window,
         "growth_rates": {name: None if d is None else d.growth_rate for name, d in decays.items()},
