@@ -11,6 +11,10 @@ loads one plant context per step where another system gives it M, C v and tau_g.
 Linearize and the pole maps keep the scalar-convertible WholeBodyImpedanceController.
 """
 
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from pydrake.common.value import AbstractValue
@@ -21,6 +25,10 @@ from wbimp_drake.common.validation import require_positive_vector
 from wbimp_drake.control import impedance_law as law
 from wbimp_drake.control.impedance_config import ImpedanceConfig, ImpedanceLawSetup
 from wbimp_drake.control.impedance_numerics import COMMANDS_KERNEL, Gains
+from wbimp_drake.robot.model import RobotPlants
+
+if TYPE_CHECKING:
+    from wbimp_drake.platforms.prescribed_base import RigidBodyTerms
 
 
 class FastImpedanceController(LeafSystem):
@@ -55,7 +63,8 @@ class FastImpedanceController(LeafSystem):
             millionfold, stay on float_plant.
     """
 
-    def __init__(self, robot_plants, config: ImpedanceConfig, m_adm, merged: bool = False):
+    def __init__(self, robot_plants: RobotPlants, config: ImpedanceConfig, m_adm: np.ndarray,
+                 merged: bool = False):
         super().__init__()
         model = robot_plants.model
         config.validate(num_upper=model.num_upper)
@@ -114,7 +123,7 @@ class FastImpedanceController(LeafSystem):
         return [self._plant.CreateDefaultContext(), self._plant.CreateDefaultContext(),
                 self._gradient_plant.CreateDefaultContext()]
 
-    def load_state(self, contexts: list[Context], x: np.ndarray, with_velocities: bool = True):
+    def load_state(self, contexts: list[Context], x: np.ndarray, with_velocities: bool = True) -> None:
         """Sets the plant contexts of ``commands``: the second at x without base
         velocities and, ``with_velocities``, the first at x (``commands`` reads it only
         without rigid_body_terms)."""
@@ -129,7 +138,7 @@ class FastImpedanceController(LeafSystem):
                         with_velocities=not self._rigid_body_terms.HasValue(context))
 
     def commands(self, contexts: list[Context], x: np.ndarray, rdd_des: np.ndarray,
-                 pose_des: np.ndarray, terms=None) -> np.ndarray:
+                 pose_des: np.ndarray, terms: RigidBodyTerms | None = None) -> np.ndarray:
         """(tau_virt, tau_q, tau_comp) at the plant state x, as one vector.
 
         ``contexts``: ``create_plant_contexts``', loaded with x by ``load_state``.
@@ -138,7 +147,7 @@ class FastImpedanceController(LeafSystem):
         context, without_base, scratch = contexts
         plant_terms = law.plant_terms(self._plant, context, without_base, self._tcp, terms)
 
-        def gradient():
+        def gradient() -> np.ndarray:
             return law.manipulability_gradient(
                 self._gradient_plant, scratch, x[: self._npos], self._gradient_tcp, self._setup)
 

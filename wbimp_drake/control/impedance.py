@@ -7,6 +7,7 @@ around the law of control/impedance_law.py.
 import dataclasses
 
 import numpy as np
+import numpy.typing as npt
 
 from pydrake.autodiffutils import AutoDiffXd
 from pydrake.common.value import AbstractValue
@@ -150,7 +151,7 @@ class _ImpedanceShell:
         self._declare_outputs(model.num_upper)
 
     def _declare_parameters(self, config):
-        def parameter(values):
+        def parameter(values: npt.ArrayLike) -> int:
             return self.DeclareNumericParameter(
                 BasicVector_[self._scalar](np.asarray(values, float))
             )
@@ -261,7 +262,7 @@ class _ImpedanceShell:
             [1.0 if enabled else 0.0]
         )
 
-    def set_stiffness(self, context: Context, stiffness) -> None:
+    def set_stiffness(self, context: Context, stiffness: npt.ArrayLike) -> None:
         stiffness = require_positive_vector(
             stiffness, "impedance.stiffness", size=self._config.task_dimension()
         )
@@ -269,7 +270,7 @@ class _ImpedanceShell:
             stiffness
         )
 
-    def set_tcp_des(self, context: Context, pose) -> None:
+    def set_tcp_des(self, context: Context, pose: npt.ArrayLike) -> None:
         pose = require_finite_vector(pose, "tcp_des", size=7)
         context.get_mutable_numeric_parameter(self._tcp_des_index).SetFromVector(pose)
 
@@ -341,7 +342,7 @@ class _ImpedanceShell:
 
 
 @TemplateSystem.define("WholeBodyImpedanceController_")
-def WholeBodyImpedanceController_(T):
+def WholeBodyImpedanceController_(T: type) -> type:
     class Impl(_ImpedanceShell, LeafSystem_[T]):
         __doc__ = _ImpedanceShell.__doc__
 

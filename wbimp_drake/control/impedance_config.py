@@ -1,7 +1,7 @@
 """Configuration of the whole-body impedance: gains, damping design, null-space tasks."""
 
 import dataclasses
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
@@ -16,6 +16,9 @@ from wbimp_drake.control.damping import DAMPING_DESIGNS
 from wbimp_drake.control.impedance_numerics import TASK_INERTIA_REGULARIZATION, CompensationScales
 from wbimp_drake.control.nullspace import SingularityAvoidance, TorsoTask
 from wbimp_drake.robot.model_error import ModelErrorConfig
+
+if TYPE_CHECKING:
+    from wbimp_drake.robot.model import RobotModel
 
 AXES = "xyz"
 DAMPING_MODES = ("constant", "double_diagonalization")
@@ -218,7 +221,7 @@ class ImpedanceLawSetup(NamedTuple):
     damping_design: int = 0  # index of DAMPING_DESIGNS (control/damping.py)
 
     @classmethod
-    def from_config(cls, model, config: "ImpedanceConfig") -> "ImpedanceLawSetup":
+    def from_config(cls, model: "RobotModel", config: "ImpedanceConfig") -> "ImpedanceLawSetup":
         """From a RobotModel and a validated ImpedanceConfig."""
         nullspace = config.nullspace
         avoidance = SingularityAvoidance.from_config(model, nullspace)

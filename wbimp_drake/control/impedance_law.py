@@ -17,20 +17,30 @@ configuration. Section numbers refer to the paper; the math map is in
 docs/architecture.md.
 """
 
+from __future__ import annotations
+
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.multibody.plant import MultibodyPlant_
+from pydrake.multibody.tree import Frame_, JacobianWrtVariable
+from pydrake.systems.framework import Context_
 
 from wbimp_drake.control.impedance_config import ImpedanceLawSetup
 from wbimp_drake.control.impedance_numerics import (
+    Gains,
     PlantTerms,
     RobotAtState,
+    StepTerms,
     coupling_and_gravity_over_q,
     manipulability,
     over_independent,
 )
+
+if TYPE_CHECKING:
+    from wbimp_drake.platforms.prescribed_base import RigidBodyTerms
 
 # Step of the central differences of the manipulability (rad).
 MANIPULABILITY_STEP = 1e-6
@@ -39,14 +49,15 @@ MANIPULABILITY_STEP = 1e-6
 UNKNOWN_GRADIENT = np.empty(0)
 
 
-def tcp_pose(plant, plant_context, tcp) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def tcp_pose(plant: MultibodyPlant_, plant_context: Context_, tcp: Frame_
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(p_WT, R_WT, quaternion w x y z) of the TCP frame."""
     X_WT = tcp.CalcPoseInWorld(plant_context)
     rotation = X_WT.rotation()
     return X_WT.translation(), rotation.matrix(), rotation.ToQuaternion().wxyz()
 
 
-def plant_tcp_jacobian(plant, plant_context, tcp) -> np.ndarray:
+def plant_tcp_jacobian(plant: MultibodyPlant_, plant_context: Context_, tcp: Frame_) -> np.ndarray:
     """The TCP's spatial-velocity Jacobian over all of the plant's velocities."""
     world = plant.world_frame()
     return plant.CalcJacobianSpatialVelocity(
@@ -54,8 +65,8 @@ def plant_tcp_jacobian(plant, plant_context, tcp) -> np.ndarray:
     )
 
 
-def plant_terms(plant, plant_context, context_without_base, tcp, rigid_body_terms=None
-                ) -> PlantTerms:
+def plant_terms(plant: MultibodyPlant_, plant_context: Context_, context_without_base: Context_,
+                tcp: Frame_, rigid_body_terms: RigidBodyTerms | None = None) -> PlantTerms:
     """The PlantTerms a step kernel reads, from two plant contexts at one state.
 
     ``context_without_base`` is at the same state with the base velocities zeroed
@@ -77,7 +88,9 @@ def plant_terms(plant, plant_context, context_without_base, tcp, rigid_body_term
                       plant.CalcBiasTerm(context_without_base), gravity)
 
 
-def evaluate_step(kernel: Callable, gradient_of: Callable[[], np.ndarray], *arguments):
+def evaluate_step(kernel: Callable, gradient_of: Callable[[], np.ndarray],
+                  *arguments: PlantTerms | np.ndarray | Gains | ImpedanceLawSetup | float
+                  ) -> StepTerms | np.ndarray:
     """``kernel(gradient, *arguments)``'s result under the gradient protocol.
 
     A step kernel (impedance_numerics.step_terms or commands_kernel) returns
@@ -91,7 +104,8 @@ def evaluate_step(kernel: Callable, gradient_of: Callable[[], np.ndarray], *argu
     return result
 
 
-def evaluate_robot(plant, plant_context, tcp, setup: ImpedanceLawSetup) -> RobotAtState:
+def evaluate_robot(plant: MultibodyPlant_, plant_context: Context_, tcp: Frame_,
+                   setup: ImpedanceLawSetup) -> RobotAtState:
     """The TCP pose, its Jacobian over y and the mass matrix over y (a RobotAtState)."""
     p_WT, R_WT, quaternion = tcp_pose(plant, plant_context, tcp)
     J, M = over_independent(plant_tcp_jacobian(plant, plant_context, tcp),
@@ -100,8 +114,8 @@ def evaluate_robot(plant, plant_context, tcp, setup: ImpedanceLawSetup) -> Robot
                         quaternion=quaternion, J=np.ascontiguousarray(J), M=np.ascontiguousarray(M))
 
 
-def coupling_and_gravity(plant, plant_context, context_without_base, setup: ImpedanceLawSetup
-                         ) -> tuple[np.ndarray, np.ndarray]:
+def coupling_and_gravity(plant: MultibodyPlant_, plant_context: Context_,
+                         context_without_base: Context_, setup: ImpedanceLawSetup) -> tuple[np.ndarray, np.ndarray]:
     """(C_qr rd, g_q) over q: the part of the upper body's Coriolis and centrifugal
     force that vanishes with rd = 0 (see ``plant_terms``), and gravity."""
     return coupling_and_gravity_over_q(
@@ -116,7 +130,8 @@ def state_without_base_velocity(x: np.ndarray, num_positions: int, num_base: int
     return x
 
 
-def manipulability_gradient(plant, scratch_context, q: np.ndarray, tcp, setup: ImpedanceLawSetup,
+def manipulability_gradient(plant: MultibodyPlant_, scratch_context: Context_, q: np.ndarray,
+                            tcp: Frame_, setup: ImpedanceLawSetup,
                             step: float = MANIPULABILITY_STEP) -> np.ndarray:
     """d m / d q_arm by central differences at the plant positions q.
 

@@ -9,8 +9,10 @@ the TCP. A new task is one module (its NamedTuple with ``from_config``, its
 torque) and one entry of ``impedance_config.NULLSPACE_TASKS``.
 """
 
+from __future__ import annotations
+
 from collections.abc import Callable
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 from numba import literal_unroll
@@ -19,6 +21,10 @@ from numba.extending import overload
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.jit import jitable
 from wbimp_drake.common.jit_cache import compiled_from
+
+if TYPE_CHECKING:
+    from wbimp_drake.control.impedance_config import NullspaceConfig
+    from wbimp_drake.robot.model import RobotModel
 
 compiled_from(__file__)
 
@@ -36,7 +42,7 @@ class NullspaceState(NamedTuple):
     gradient: np.ndarray
 
 
-def upper_indices(model, names: list[str], field: str) -> np.ndarray:
+def upper_indices(model: RobotModel, names: list[str], field: str) -> np.ndarray:
     """Positions in y of the named upper-body joints; ``field`` names them in errors."""
     indices = []
     for name in names:
@@ -76,7 +82,7 @@ class TorsoTask(NamedTuple):
     posture: np.ndarray  # nominal y
 
     @classmethod
-    def from_config(cls, model, nullspace) -> "TorsoTask":
+    def from_config(cls, model: RobotModel, nullspace: NullspaceConfig) -> "TorsoTask":
         """From a RobotModel and a validated NullspaceConfig."""
         return cls(joints=upper_indices(model, nullspace.torso_joints, "nullspace.torso_joints"),
                    stiffness=np.asarray(nullspace.torso_stiffness, dtype=float),
@@ -88,7 +94,7 @@ class TorsoTask(NamedTuple):
 
 
 @nullspace_torque(TorsoTask)
-def add_torso_torque(task, state, tau0):
+def add_torso_torque(task: TorsoTask, state: NullspaceState, tau0: np.ndarray) -> np.ndarray:
     """-K (y - y_0) - D yd on the torso joints."""
     y, yd = state.y, state.yd
     # A loop, not fancy indexing: the same arithmetic, and numba compiles it far faster.
@@ -108,7 +114,8 @@ class SingularityAvoidance(NamedTuple):
     threshold: float  # m_0
 
     @classmethod
-    def from_config(cls, model, nullspace) -> "SingularityAvoidance":
+    def from_config(cls, model: RobotModel, nullspace: NullspaceConfig
+                    ) -> "SingularityAvoidance":
         """From a RobotModel and a validated NullspaceConfig."""
         arm = upper_indices(model, nullspace.manipulability_joints,
                             "nullspace.manipulability_joints")
@@ -121,7 +128,8 @@ class SingularityAvoidance(NamedTuple):
 
 
 @nullspace_torque(SingularityAvoidance)
-def add_avoidance_torque(task, state, tau0):
+def add_avoidance_torque(task: SingularityAvoidance, state: NullspaceState, tau0: np.ndarray
+                         ) -> np.ndarray:
     """-dV/dq on the arm for V = 1/2 k (m_0 - m)^2, where m < m_0."""
     if state.shortfall > 0:
         tau0[task.arm] = tau0[task.arm] + task.gain * state.shortfall * state.gradient
