@@ -26,7 +26,9 @@ import operator
 
 import numpy as np
 
+from wbimp_drake.analysis.polemap import PoleMap
 from wbimp_drake.analysis.stability import STABLE, UNSTABLE
+from wbimp_drake.scenario.schema import Scenario
 
 PAPER, REGRESSION, IMPLEMENTATION, CALIBRATION = "paper", "regression", "implementation", "calibration"
 KINDS = (PAPER, REGRESSION, IMPLEMENTATION, CALIBRATION)
@@ -62,7 +64,7 @@ class Claim:
             raise ValueError(f"claim {self.name}: bound and sense ({', '.join(SENSES)}) go together, "
                              f"got {self.bound!r} and {self.sense!r}")
 
-    def record(self):
+    def record(self) -> dict:
         """The claim as claims.json holds it."""
         return {
             "name": self.name, "text": self.text, "holds": bool(self.holds),
@@ -76,7 +78,7 @@ class Claim:
 class JustinMap:
     """Justin's map at one posture and the exact verdicts of the named admittances."""
 
-    polemap: object  # PoleMap
+    polemap: PoleMap
     verdicts: dict  # (admittance label, compensation) -> PoleReport
 
 
@@ -84,8 +86,8 @@ class JustinMap:
 class LagMap:
     """Justin's map on one lag platform, against the ideal platform's map."""
 
-    polemap: object  # PoleMap
-    reference: object  # PoleMap of the ideal platform
+    polemap: PoleMap
+    reference: PoleMap  # of the ideal platform
     compensation_suffices: bool  # what we found: compensation keeps the whole map stable
 
 
@@ -102,7 +104,7 @@ class Run:
 class ExperimentRuns:
     """One experiment with (True) and without (False) compensation."""
 
-    scenario: object  # the experiment's Scenario on this platform
+    scenario: Scenario  # the experiment's, on this platform
     runs: dict  # compensation -> Run; "limited": with compensation and a velocity limit
 
 
@@ -147,7 +149,7 @@ def _grid_stable(polemap):
 
 # Fig. 4 (Sect. 3.5), on the 3-DOF robot's PoleMap.
 
-def fig4_compensated_grid_stable(polemap):
+def fig4_compensated_grid_stable(polemap: PoleMap) -> Claim:
     return Claim(
         name="fig4_compensated_grid_stable",
         text="with compensation every m_adm, d_adm > 0 of the grid is stable",
@@ -157,7 +159,7 @@ def fig4_compensated_grid_stable(polemap):
     )
 
 
-def fig4_small_admittance_unstable(polemap):
+def fig4_small_admittance_unstable(polemap: PoleMap) -> Claim:
     return Claim(
         name="fig4_small_admittance_unstable",
         text="without compensation an unstable region exists at small m_adm, d_adm",
@@ -169,7 +171,7 @@ def fig4_small_admittance_unstable(polemap):
 
 # Justin's maps on the ideal platform (Sect. 5), on a JustinMap.
 
-def justin_compensated_grid_stable(result):
+def justin_compensated_grid_stable(result: JustinMap) -> Claim:
     return Claim(
         name="justin_compensated_grid_stable",
         text="with compensation the whole grid is stable",
@@ -180,7 +182,7 @@ def justin_compensated_grid_stable(result):
     )
 
 
-def justin_unstable_region_exists(result):
+def justin_unstable_region_exists(result: JustinMap) -> Claim:
     return Claim(
         name="justin_unstable_region_exists",
         text="without compensation an unstable region exists",
@@ -196,7 +198,7 @@ def _verdict_claim(result, name, text, key, verdict, quote):
                  ours=float(report.max_real), unit="1/s")
 
 
-def table3_stable_without_compensation(result):
+def table3_stable_without_compensation(result: JustinMap) -> Claim:
     return _verdict_claim(
         result, "table3_stable_without_compensation",
         "Table 3's admittance is stable even without compensation (E1)", ("Table 3", False), STABLE,
@@ -204,7 +206,7 @@ def table3_stable_without_compensation(result):
     )
 
 
-def e3_admittance_stable_with_compensation(result):
+def e3_admittance_stable_with_compensation(result: JustinMap) -> Claim:
     return _verdict_claim(
         result, "e3_admittance_stable_with_compensation",
         "E3's critical admittance: stable with compensation", ("E3", True), STABLE,
@@ -212,7 +214,7 @@ def e3_admittance_stable_with_compensation(result):
     )
 
 
-def e3_admittance_unstable_without_compensation(result):
+def e3_admittance_unstable_without_compensation(result: JustinMap) -> Claim:
     return _verdict_claim(
         result, "e3_admittance_unstable_without_compensation",
         "E3's critical admittance: unstable without compensation", ("E3", False), UNSTABLE,
@@ -222,7 +224,7 @@ def e3_admittance_unstable_without_compensation(result):
 
 # Beyond the paper: Justin on lag platforms, on a LagMap.
 
-def lag_unstable_region_grows(result):
+def lag_unstable_region_grows(result: LagMap) -> Claim:
     """Regression check: the unstable share of the grid grows on a lag platform."""
     share = result.polemap.unstable_share(compensated=False)
     return Claim(
@@ -235,7 +237,7 @@ def lag_unstable_region_grows(result):
     )
 
 
-def lag_compensation_verdict(result):
+def lag_compensation_verdict(result: LagMap) -> Claim:
     """Regression check: compensation keeps the map stable where we found it did."""
     stable = _grid_stable(result.polemap)
     if result.compensation_suffices:
