@@ -159,7 +159,7 @@ def mutation_results(manifest: "Manifest") -> list:
     of MUTATIONS); a run two mutations share is simulated once."""
     done = {}
 
-    def run(key, compensation, overrides):
+    def run(key: str, compensation: bool, overrides: tuple) -> Run:
         spec = RUNS[key]
         if (key, compensation, overrides) not in done:
             scenario = manifest.sized(apply_overrides(scenario_file(spec.scenario), [
@@ -167,7 +167,7 @@ def mutation_results(manifest: "Manifest") -> list:
             done[key, compensation, overrides] = _simulated(scenario)
         return done[key, compensation, overrides]
 
-    def claim(mutation, broken):
+    def claim(mutation: Mutation, broken: bool) -> Claim:
         spec = RUNS[mutation.runs]
         runs = {compensation: run(mutation.runs, compensation, mutation.overrides(compensation) if broken else ())
                 for compensation in ((True, False) if spec.without else (True,))}

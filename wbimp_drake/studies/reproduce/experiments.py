@@ -1,13 +1,19 @@
 """E1-E3 of the reproduction: each experiment with and without compensation, on each
 platform model, and the paper's view of the two runs overlaid."""
 
+from __future__ import annotations
+
 import copy
+from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from wbimp_drake.analysis.energy import RunAnalysis
 from wbimp_drake.analysis.run_summary import SETTLE_BAND, cumulative_integral, settle_time, verdict_line
 from wbimp_drake.analysis.stability import closed_loop_poles
 from wbimp_drake.loop.closed_loop import build_closed_loop
+from wbimp_drake.loop.simulation import SimulationLog
 from wbimp_drake.output import plots
 from wbimp_drake.platforms.presets import platform_overrides
 from wbimp_drake.output.files import write_atomically
@@ -16,7 +22,11 @@ from wbimp_drake.studies.reproduce.experiment_claims import E2_WINDOW
 from wbimp_drake.studies.reproduce.shipped import scenario_file
 from wbimp_drake.studies.reproduce.page import Entry
 from wbimp_drake.scenario.overrides import apply_overrides
+from wbimp_drake.scenario.schema import Scenario
 from wbimp_drake.studies.whole_body_run import run_scenario
+
+if TYPE_CHECKING:
+    from wbimp_drake.studies.reproduce.manifest import Manifest
 
 # E2: without compensation the paper's base "changes its moving direction
 # repeatedly" after the release; slower base motion than this does not count.
@@ -26,7 +36,7 @@ FINE_BAND = 0.002  # m: E3's whole transient ends when the TCP error stays withi
 RUN_FIGURES = ("tcp.png", "energy.png", "joint.png", "base.png", "snapshots.png")
 
 
-def base_reversals(log, after, before=np.inf):
+def base_reversals(log: SimulationLog, after: float, before: float = np.inf) -> int:
     """How often the base's forward velocity changes sign in ``after`` < t < ``before`` (s) (E2)."""
     moving = (log.time > after) & (log.time < before) & (np.abs(log.v[:, 0]) > BASE_SPEED_FLOOR)
     signs = np.sign(log.v[moving, 0])
@@ -48,7 +58,7 @@ def _release(scenario):
     return _disturbance(scenario)[1]
 
 
-def error_peaks(error, floor=SETTLE_BAND, swing=ERROR_SWING):
+def error_peaks(error: np.ndarray, floor: float = SETTLE_BAND, swing: float = ERROR_SWING) -> int:
     """How many peaks above ``floor`` the error has: rises and falls by over ``swing``
     each (m); a rise the run ends in does not count (E2)."""
     peaks, low, high, rising = 0, error[0], error[0], False
@@ -64,7 +74,7 @@ def error_peaks(error, floor=SETTLE_BAND, swing=ERROR_SWING):
     return peaks
 
 
-def balance_gain(analysis, after):
+def balance_gain(analysis: RunAnalysis, after: float) -> float:
     """The most the storage function (24) gains beyond its balance (25) after ``after``
     (s; the operator's hand, whose stiff grip the logged samples resolve less well, has
     let go): the largest V(t) - V(after) - integral of (supply - dissipation), as a
@@ -83,7 +93,7 @@ def _rms(values):
     return float(np.sqrt(np.mean(values * values))) if values.size else float("nan")
 
 
-def run_metrics(scenario, log, analysis):
+def run_metrics(scenario: Scenario, log: SimulationLog, analysis: RunAnalysis) -> dict:
     """The numbers the experiment claims read of one run (see claims.py)."""
     grip, release = _disturbance(scenario)
     time, error = analysis.time, analysis.tcp_error
@@ -136,7 +146,7 @@ def run_metrics(scenario, log, analysis):
     return metrics
 
 
-def growth_rate(scenario):
+def growth_rate(scenario: Scenario) -> tuple[float, str]:
     """(the largest real part of the closed loop's poles at rest (1/s), linearized exactly,
     the platform linearized): a platform that is simulated only (type (1,2)) is
     linearized as the ideal platform."""
@@ -233,7 +243,8 @@ def _experiment(manifest, experiment, platform, out_dir, meshcat):
     return entries, results["with"]
 
 
-def experiment_study(manifest, out_dir, experiment_index, platform):
+def experiment_study(manifest: Manifest, out_dir: Path, experiment_index: int, platform: str
+                     ) -> tuple[list[Entry], np.ndarray]:
     """One experiment of the manifest on one platform model, as a reproduction task
     (studies/reproduce/schedule.py): (its entries, the last plant positions of the
     run with compensation). Its recordings come from a Meshcat of its own."""

@@ -11,6 +11,7 @@ deviations and where the time went.
 import dataclasses
 import itertools
 import re
+from collections.abc import Iterable
 from pathlib import Path
 
 import jinja2
@@ -113,7 +114,8 @@ def section_views(entries: list) -> list:
     return sections
 
 
-def render(entries, elapsed, deviations=(), study_seconds=None):
+def render(entries: list[Entry], elapsed: float, deviations: Iterable[tuple[str, str]] = (),
+           study_seconds: dict[str, float] | None = None) -> str:
     """The page's HTML; ``elapsed`` is the reproduction's wall time (s); ``deviations``
     [(title, text)] of the modelling deviations (deviations.py); ``study_seconds``
     {study: CPU seconds} of the studies run (schedule.py), listed costliest first."""
@@ -139,7 +141,9 @@ def render(entries, elapsed, deviations=(), study_seconds=None):
     )
 
 
-def write_index(out_dir, entries, elapsed, deviations=(), study_seconds=None):
+def write_index(out_dir: str | Path, entries: list[Entry], elapsed: float,
+                deviations: Iterable[tuple[str, str]] = (),
+                study_seconds: dict[str, float] | None = None) -> None:
     """Writes out_dir/index.html, all or nothing."""
     page = render(entries, elapsed, deviations, study_seconds)
     write_atomically(Path(out_dir) / "index.html", lambda tmp: Path(tmp).write_text(page))
