@@ -68,7 +68,9 @@ def add_task_torque(task: NamedTuple, state: NullspaceState, tau0: np.ndarray) -
     return _TORQUES[type(task)](task, state, tau0)
 
 
-@overload(add_task_torque)
+# Not strict: numba's strict check compares the parameters' annotations too, and each
+# task's torque is annotated with its own task type.
+@overload(add_task_torque, strict=False)
 def _add_task_torque_compiled(task, state, tau0):
     return _TORQUES[task.instance_class]
 
