@@ -15,6 +15,11 @@ from wbimp_drake.common.validation import (
 from wbimp_drake.control.damping import DAMPING_DESIGNS
 from wbimp_drake.control.impedance_numerics import TASK_INERTIA_REGULARIZATION, CompensationScales
 from wbimp_drake.control.nullspace import SingularityAvoidance, TorsoTask
+from wbimp_drake.control.self_collision import (
+    NO_COLLISION,
+    SelfCollisionAvoidance,
+    SelfCollisionConfig,
+)
 from wbimp_drake.robot.model_error import ModelErrorConfig
 
 if TYPE_CHECKING:
@@ -22,6 +27,7 @@ if TYPE_CHECKING:
 
 AXES = "xyz"
 DAMPING_MODES = ("constant", "double_diagonalization")
+HIERARCHIES = ("single", "strict")
 
 
 @dataclasses.dataclass
@@ -42,6 +48,13 @@ class NullspaceConfig:
             potential 1/2 k (m_0 - m)^2; above it the arm is free (so the nominal
             posture stays a rest state).
         manipulability_gain: k of that potential; 0 turns it off.
+        self_collision: capsules on the bodies and the pairs kept apart
+            (control/self_collision.py); off by default.
+        hierarchy: "single": the tasks' torques summed and projected once into
+            the TCP task's null space (the paper's description); "strict": each
+            task projected into the null spaces of the TCP and of the tasks before
+            it, in the order self-collision, torso, singularity
+            (control/hierarchy.py).
     """
 
     torso_joints: list[str] = dataclasses.field(default_factory=list)
@@ -50,6 +63,8 @@ class NullspaceConfig:
     manipulability_joints: list[str] = dataclasses.field(default_factory=list)
     manipulability_threshold: float = 0.0
     manipulability_gain: float = 0.0
+    self_collision: SelfCollisionConfig = dataclasses.field(default_factory=SelfCollisionConfig)
+    hierarchy: str = "single"
 
     def validate(self) -> None:
         n = len(self.torso_joints)
@@ -69,9 +84,14 @@ class NullspaceConfig:
                 "nullspace.manipulability_threshold must be >= 0, "
                 f"got {self.manipulability_threshold}"
             )
+        self.self_collision.validate()
+        if self.hierarchy not in HIERARCHIES:
+            raise ConfigError(f"nullspace.hierarchy must be one of {', '.join(HIERARCHIES)}, "
+                              f"got {self.hierarchy!r}")
 
     def is_active(self) -> bool:
-        return bool(self.torso_joints) or self.manipulability_gain > 0
+        return (bool(self.torso_joints) or self.manipulability_gain > 0
+                or self.self_collision.gain > 0)
 
 
 @dataclasses.dataclass
@@ -191,8 +211,9 @@ class ImpedanceConfig:
 
 
 # The null-space tasks built from NullspaceConfig (control/nullspace.py), besides the
-# singularity avoidance, which the law also reads for its gradient.
-NULLSPACE_TASKS = (TorsoTask,)
+# singularity avoidance, which the law also reads for its gradient; in this order
+# they are the levels of the strict hierarchy (control/hierarchy.py) below the TCP.
+NULLSPACE_TASKS = (SelfCollisionAvoidance, TorsoTask)
 
 
 class ImpedanceLawSetup(NamedTuple):
@@ -219,6 +240,8 @@ class ImpedanceLawSetup(NamedTuple):
     torque_limits: np.ndarray
     limited: bool
     damping_design: int = 0  # index of DAMPING_DESIGNS (control/damping.py)
+    collision: SelfCollisionAvoidance = NO_COLLISION  # whose points the plant evaluations add
+    strict_hierarchy: bool = False  # control/hierarchy.py rather than one projection
 
     @classmethod
     def from_config(cls, model: "RobotModel", config: "ImpedanceConfig") -> "ImpedanceLawSetup":
@@ -241,6 +264,8 @@ class ImpedanceLawSetup(NamedTuple):
             regularization=TASK_INERTIA_REGULARIZATION,
             nullspace_tasks=tasks,
             avoidance=avoidance,
+            collision=SelfCollisionAvoidance.from_config(model, nullspace),
+            strict_hierarchy=nullspace.hierarchy == "strict",
             has_nullspace_tasks=has_nullspace_tasks,
             uses_mbar=config.damping != "constant" or has_nullspace_tasks,
             compensation_scales=CompensationScales(

@@ -24,7 +24,9 @@ from wbimp_drake.common.scalars import (
 )
 from wbimp_drake.common.jit_cache import compiled_from
 from wbimp_drake.control.damping import PAPER, damping_over_y, modal_damping, singularity_damping
+from wbimp_drake.control.hierarchy import hierarchy_torque
 from wbimp_drake.control.nullspace import NullspaceState, tasks_torque
+from wbimp_drake.control.self_collision import jacobians_over_independent
 
 compiled_from(__file__)
 
@@ -33,6 +35,10 @@ LawSetup = tuple
 
 # Smallest eigenvalue of J Mbar^-1 J^T (1/kg scale) kept near singular configurations.
 TASK_INERTIA_REGULARIZATION = 1e-6
+
+# No collision points (a robot without collision capsules).
+NO_POINTS = np.zeros((0, 3))
+NO_JACOBIANS = np.zeros((0, 0))
 
 
 class PlantTerms(NamedTuple):
@@ -46,6 +52,8 @@ class PlantTerms(NamedTuple):
     bias: np.ndarray  # C v at (q, v)
     bias_without_base: np.ndarray  # C v at (q, v with rd = 0)
     gravity_forces: np.ndarray  # tau_g
+    points: np.ndarray = NO_POINTS  # collision capsules' end points (control/self_collision.py)
+    point_jacobians: np.ndarray = NO_JACOBIANS  # their translational Jacobians, 3 rows each
 
 
 class RobotAtState(NamedTuple):
@@ -56,6 +64,8 @@ class RobotAtState(NamedTuple):
     quaternion: np.ndarray
     J: np.ndarray  # TCP spatial-velocity Jacobian over yd
     M: np.ndarray  # mass matrix in y coordinates, S^T M S
+    points: np.ndarray = NO_POINTS  # as PlantTerms'
+    point_jacobians: np.ndarray = NO_JACOBIANS  # over yd
 
 
 class Gains(NamedTuple):
@@ -305,8 +315,7 @@ def upper_body_torque(terms: StepTerms, rdd: np.ndarray, weight: float, setup: L
 
 @jitable
 def torque_kernel(robot: RobotAtState, y: np.ndarray, yd: np.ndarray, pose_des: np.ndarray,
-                  gains: Gains,
-                  setup: LawSetup, shortfall: float, gradient: np.ndarray
+                  gains: Gains, setup: LawSetup, shortfall: float, gradient: np.ndarray
                   ) -> tuple[np.ndarray, float]:
     """(tau over y, V_imp): tau_imp + tau_damp + the projected null-space torque, for
     the RobotAtState ``robot``, the Gains and the ImpedanceLawSetup ``setup``.
@@ -330,8 +339,13 @@ def torque_kernel(robot: RobotAtState, y: np.ndarray, yd: np.ndarray, pose_des: 
         D_x = modal_damping(inner_values, gains.stiffness_values, setup.damping_ratio)
         tau = tau - damping_over_y(D_x, J_task, gains.joint_damping, nr, setup.damping_design) @ yd
     if setup.has_nullspace_tasks:
-        tau0 = tasks_torque(setup.nullspace_tasks, NullspaceState(y, yd, shortfall, gradient))
-        tau = tau + project_nullspace(tau0, J_task, task_inertia, m_adm, M_qq_inv)
+        state = NullspaceState(y, yd, shortfall, gradient, robot.points, robot.point_jacobians,
+                               m_adm, M_qq_inv)
+        if setup.strict_hierarchy:
+            tau = tau + hierarchy_torque(setup.nullspace_tasks, state, J_task, task_inertia)
+        else:
+            tau0 = tasks_torque(setup.nullspace_tasks, state)
+            tau = tau + project_nullspace(tau0, J_task, task_inertia, m_adm, M_qq_inv)
     return tau, energy
 
 
@@ -358,7 +372,8 @@ def step_terms(gradient: np.ndarray, plant_terms: PlantTerms, x: np.ndarray, pos
         return StepTerms(empty, 0.0, np.empty((0, 0)), empty, empty), shortfall
     npos = setup.num_positions
     y, yd = x[:npos][setup.independent], x[npos:][setup.independent]
-    robot = RobotAtState(plant_terms.p_WT, plant_terms.R_WT, plant_terms.quaternion, J, M)
+    robot = RobotAtState(plant_terms.p_WT, plant_terms.R_WT, plant_terms.quaternion, J, M,
+                         plant_terms.points, jacobians_over_independent(plant_terms.point_jacobians, setup.S))
     tau, energy = torque_kernel(robot, y, yd, pose_des, gains, setup, shortfall, gradient)
     coupling, gravity = coupling_and_gravity_over_q(
         setup.S, plant_terms.bias, plant_terms.bias_without_base, plant_terms.gravity_forces, nr)
