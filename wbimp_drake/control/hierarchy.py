@@ -73,13 +73,15 @@ def task_rows(task: tuple, state: NullspaceState) -> tuple[np.ndarray, np.ndarra
     return _ROWS.get(type(task), _no_rows)(task, state)
 
 
-@overload(task_rows)
+# Not strict: numba's strict check compares the parameters' annotations too, and each
+# task's rows are annotated with its own task type.
+@overload(task_rows, strict=False)
 def _task_rows_compiled(task, state):
     return _ROWS.get(task.instance_class, _no_rows)
 
 
 @nullspace_rows(TorsoTask)
-def torso_rows(task, state):  # unannotated: numba's overload matches these names
+def torso_rows(task: TorsoTask, state: NullspaceState) -> tuple[np.ndarray, np.ndarray]:
     """The torso joints' coordinates: unit rows, always active."""
     rows = np.zeros((task.joints.size, state.y.size)) * state.y[0]
     for k in range(task.joints.size):
@@ -88,7 +90,8 @@ def torso_rows(task, state):  # unannotated: numba's overload matches these name
 
 
 @nullspace_rows(SingularityAvoidance)
-def manipulability_rows(task, state):
+def manipulability_rows(task: SingularityAvoidance, state: NullspaceState
+                        ) -> tuple[np.ndarray, np.ndarray]:
     """dm/dy on the arm, active with the avoidance (ramped over m_0 / 10 below m_0)."""
     rows = np.zeros((1, state.y.size)) * state.y[0]
     if task.gain > 0 and state.shortfall > 0:
@@ -99,7 +102,8 @@ def manipulability_rows(task, state):
 
 
 @nullspace_rows(SelfCollisionAvoidance)
-def collision_rows(task, state):
+def collision_rows(task: SelfCollisionAvoidance, state: NullspaceState
+                   ) -> tuple[np.ndarray, np.ndarray]:
     """g = dd/dy of each pair, active by a(d) = min(1, (d_0 - d) / d_0) below d_0."""
     rows = np.zeros((task.first.size, state.y.size)) * state.y[0]
     activations = np.zeros(task.first.size)

@@ -1,7 +1,7 @@
 """Configuration of the whole-body impedance: gains, damping design, null-space tasks."""
 
 import dataclasses
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
@@ -21,6 +21,9 @@ from wbimp_drake.control.self_collision import (
     SelfCollisionConfig,
 )
 from wbimp_drake.robot.model_error import ModelErrorConfig
+
+if TYPE_CHECKING:
+    from wbimp_drake.robot.model import RobotModel
 
 AXES = "xyz"
 DAMPING_MODES = ("constant", "double_diagonalization")
@@ -241,7 +244,7 @@ class ImpedanceLawSetup(NamedTuple):
     strict_hierarchy: bool = False  # control/hierarchy.py rather than one projection
 
     @classmethod
-    def from_config(cls, model, config: "ImpedanceConfig") -> "ImpedanceLawSetup":
+    def from_config(cls, model: "RobotModel", config: "ImpedanceConfig") -> "ImpedanceLawSetup":
         """From a RobotModel and a validated ImpedanceConfig."""
         nullspace = config.nullspace
         avoidance = SingularityAvoidance.from_config(model, nullspace)
