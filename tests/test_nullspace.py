@@ -125,3 +125,9 @@ def test_a_task_added_runs_compiled(arm_robot, monkeypatch):
 def test_task_joints_must_be_upper_body_joints(arm_robot):
     with pytest.raises(ConfigError, match=r"^toy: 'base_planar' is not a controlled upper-body joint$"):
         upper_indices(arm_robot.model, ["base_planar"], "toy")
+
+
+def test_a_task_torque_with_other_argument_names_is_refused():
+    """The compiled dispatch passes (task, state, tau0) by these names."""
+    with pytest.raises(TypeError, match=r"the arguments must be \(task, state, tau0\), not \('task', 's', 'tau0'\)"):
+        nullspace_torque(ElbowSpring)(lambda task, s, tau0: tau0)

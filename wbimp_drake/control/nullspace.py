@@ -11,6 +11,7 @@ torque) and one entry of ``impedance_config.NULLSPACE_TASKS``.
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Callable
 from typing import TYPE_CHECKING, NamedTuple
 
@@ -70,6 +71,9 @@ def nullspace_torque(task_type: type) -> Callable:
     tasks of ``task_type`` (the argument names must be these three)."""
 
     def register(add: Callable) -> Callable:
+        names = tuple(inspect.signature(add).parameters)
+        if names != ("task", "state", "tau0"):  # numba's overload (not strict) passes them so
+            raise TypeError(f"{add.__qualname__}: the arguments must be (task, state, tau0), not {names}")
         _TORQUES[task_type] = jitable(add)
         return add
 
