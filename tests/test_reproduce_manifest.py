@@ -127,3 +127,19 @@ def test_an_unknown_platform_kind_and_a_lag_study_off_lag_platforms_are_refused(
                                 compensation_suffices=(("ideal", True),))
     with pytest.raises(ConfigError, match=r"variant 'ideal' .* on the ideal platform, not a lag"):
         _lag_variants(study)
+
+
+def test_reproduce_help_lists_every_section_in_its_group():
+    """cli.py writes the list out (importing the manifest would load pydrake for --help)."""
+    import re
+    import subprocess
+    import sys
+
+    from wbimp_drake.studies.reproduce.manifest import SECTION_GROUPS
+
+    done = subprocess.run([sys.executable, "-m", "wbimp_drake.cli", "reproduce", "--help"],
+                          capture_output=True, text=True, check=True)
+    text = " ".join(done.stdout.split())
+    for group in ("paper", "beyond"):
+        listed = re.search(rf"{group} \(([^)]*)\)", text).group(1)
+        assert [name.strip() for name in listed.split(",")] == list(SECTION_GROUPS[group]), group

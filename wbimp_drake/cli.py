@@ -135,7 +135,8 @@ def make_parser() -> argparse.ArgumentParser:
     reproduce.add_argument("--sections", metavar="LIST",
                            help="comma-separated sections to run (default: all): paper (fig4, "
                            "justin_maps, experiments, passivity), beyond (lag_maps, hardware_region, "
-                           "observers, robustness, sampled_margins, another_robot), or any of these")
+                           "observers, robustness, sampled_margins, another_robot, damping_design, "
+                           "contact), or any of these")
     reproduce.add_argument("--verbose", action="store_true",
                            help="also Drake's INFO messages (Meshcat's addresses, say)")
     commands.add_parser(
