@@ -175,6 +175,19 @@ def affine_rows(linearize_at: Callable[[float, float], Sequence[np.ndarray]],
     return rows
 
 
+def stacked_over_d(rows: Sequence[tuple[list[np.ndarray], list[np.ndarray]]],
+                   d_values: np.ndarray) -> list[np.ndarray]:
+    """Each matrix X0 + d X1 of affine_rows' ``rows``, stacked over the grid (the rows'
+    m-major, then ``d_values``): one array of shape (len(rows) * d_values.size, ...) each."""
+    stacks = []
+    for k in range(len(rows[0][0])):
+        X0 = np.stack([x0[k] for x0, _ in rows])[:, None]
+        X1 = np.stack([x1[k] for _, x1 in rows])[:, None]
+        X = X0 + d_values[None, :, None, None] * X1
+        stacks.append(X.reshape((-1,) + X.shape[2:]))
+    return stacks
+
+
 def _check(model, fresh):
     for X, Y in zip(model, fresh):
         error = np.abs(X - Y).max() / max(1.0, np.abs(Y).max())

@@ -35,6 +35,7 @@ from wbimp_drake.analysis.broken_loop import (
     affine_rows,
     close_loop,
     destinations,
+    stacked_over_d,
 )
 from wbimp_drake.analysis.delay_crossings import crossing_delays, crossings, frequency_grid
 from wbimp_drake.analysis.resolution import deciding, max_real_and_uncertainty, unresolved
@@ -91,13 +92,7 @@ class MarginSweep:
         rows = affine_rows(
             lambda m, d: self.broken.linearize_at(m, d, compensation), m_values,
             (d_values.min(), d_values.max()), self.sweep.loop.controller.uses_admittance_inertia())
-        stacks = []
-        for k in range(4):
-            X0 = np.stack([x0[k] for x0, _ in rows])[:, None]
-            X1 = np.stack([x1[k] for _, x1 in rows])[:, None]
-            X = X0 + d_values[None, :, None, None] * X1
-            stacks.append(X.reshape((-1,) + X.shape[2:]))
-        return stacks
+        return stacked_over_d(rows, d_values)
 
     def delay_free_verdict(self, matrices: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         """(stable, unresolved) per point of the delay-free loop (analysis/resolution.py)."""

@@ -36,7 +36,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import scipy.linalg
 
-from wbimp_drake.analysis.broken_loop import BrokenLoop, affine_rows
+from wbimp_drake.analysis.broken_loop import BrokenLoop, affine_rows, stacked_over_d
 from wbimp_drake.analysis.resolution import guarded, max_modulus_and_uncertainty, unresolved
 from wbimp_drake.analysis.stability import _orthonormal_null_space
 from wbimp_drake.common.errors import ConfigError
@@ -300,12 +300,7 @@ class SampledSweep:
         per_chunk = max(1, CHUNK // d_values.size)
         for start in range(0, len(rows), per_chunk):
             chunk = rows[start : start + per_chunk]
-            matrices = []
-            for k in range(4):
-                X0 = np.stack([x0[k] for x0, _ in chunk])[:, None]
-                X1 = np.stack([x1[k] for _, x1 in chunk])[:, None]
-                X = X0 + d_values[None, :, None, None] * X1
-                matrices.append(X.reshape((-1,) + X.shape[2:]))
+            matrices = stacked_over_d(chunk, d_values)
             tolerance = self.sweep.scenario.polemap.marginal_tolerance
             for k, values in enumerate(sampled_rates(self.filter, matrices, self.period,
                                                      self.delay, tolerance)):
