@@ -106,7 +106,7 @@ def test_law_setup_of_the_3dof_robot():
     assert not setup.uses_mbar and not setup.has_nullspace_tasks
     assert setup.limited  # the URDF's effort limits
     collision, torso, avoidance = setup.nullspace_tasks
-    assert collision == setup.collision and not collision.is_active()
+    assert collision.bodies == setup.collision.bodies == () and not collision.is_active()
     assert isinstance(torso, TorsoTask) and avoidance is setup.avoidance
     assert isinstance(avoidance, SingularityAvoidance) and not avoidance.is_active()
     assert not torso.is_active()
@@ -115,7 +115,7 @@ def test_law_setup_of_the_3dof_robot():
         damping="double_diagonalization",
         nullspace=NullspaceConfig(torso_joints=["q2"], torso_stiffness=[5.0], torso_damping=[1.0]))
     setup = ImpedanceLawSetup.from_config(model, config)
-    torso = setup.nullspace_tasks[0]
+    torso = setup.nullspace_tasks[1]
     assert torso.joints.tolist() == [2] and setup.uses_mbar and setup.double_diagonalization
     assert setup.has_nullspace_tasks
     assert_allclose(torso.stiffness, [5.0], rtol=0, atol=0)

@@ -145,6 +145,12 @@ def _name(node):
     return node.attr if isinstance(node, ast.Attribute) else getattr(node, "id", None)
 
 
+def _is_typing(decorator):
+    """``typing.overload`` (a type checker's, not numba's)."""
+    decorator = decorator.func if isinstance(decorator, ast.Call) else decorator
+    return isinstance(decorator, ast.Attribute) and getattr(decorator.value, "id", None) == "typing"
+
+
 def _compiled_modules():
     """The modules with code numba compiles: decorated functions, and the sources of
     the functions passed to register_jitable."""
@@ -156,7 +162,7 @@ def _compiled_modules():
                     if isinstance(node, ast.ImportFrom) for alias in node.names}
         for node in ast.walk(tree):
             if isinstance(node, ast.FunctionDef) and any(
-                    _name(d) in KERNEL_DECORATORS for d in node.decorator_list):
+                    _name(d) in KERNEL_DECORATORS and not _is_typing(d) for d in node.decorator_list):
                 found.add(module)
             if isinstance(node, ast.Call) and _name(node) == "register_jitable" and node.args:
                 found.add(imported.get(_name(node.args[0]), module))

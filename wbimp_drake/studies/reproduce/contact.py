@@ -158,7 +158,8 @@ def maps_confirmed_by_runs(result: ContactResult) -> Claim:
              "contact simulations, one where the sampled and the continuous verdicts differ "
              "(beyond the paper)",
         holds=agreeing == len(result.checks) and differing_point(result),
-        kind=IMPLEMENTATION, ours=float(agreeing), bound=float(len(result.checks) - 1), sense="above")
+        kind=IMPLEMENTATION, ours=float(agreeing), bound=float(len(result.checks) - 1), sense="above",
+        unit="runs")
 
 
 def differing_point(result: ContactResult) -> bool:
@@ -180,7 +181,8 @@ def compensation_destabilizes_sampled_contact(result: ContactResult) -> Claim:
              f"contact maps that is unstable with compensation ({100 * on:.1f} %) exceeds the share "
              f"without ({100 * off:.1f} %); continuous, {100 * result.unstable_share(True, False):.1f} % "
              f"and {100 * result.unstable_share(False, False):.1f} % (beyond the paper)",
-        holds=on > off, kind=IMPLEMENTATION, ours=on - off, bound=0.0, sense="above")
+        holds=on > off, kind=IMPLEMENTATION, ours=on - off, bound=0.0, sense="above",
+        unit="share of the map")
 
 
 CLAIMS = (maps_confirmed_by_runs, compensation_destabilizes_sampled_contact)
@@ -196,7 +198,8 @@ def force_in_band(summary: dict[str, float], share: float) -> Claim:
         name="wiping_force_in_band",
         text=f"Rollin' Justin wiping a pane wider than its reach: the contact force within its band "
              f"for at least {100 * share:g} % of the time (beyond the paper)",
-        holds=found >= share, kind=IMPLEMENTATION, ours=found, bound=share, sense="above")
+        holds=found >= share, kind=IMPLEMENTATION, ours=found, bound=share, sense="above",
+        unit="share")
 
 
 def pane_wiped(summary: dict[str, float], share: float) -> Claim:
@@ -209,7 +212,8 @@ def pane_wiped(summary: dict[str, float], share: float) -> Claim:
         name="wiping_pane_wiped",
         text=f"Rollin' Justin wiping a pane wider than its reach: at least {100 * share:g} % of the "
              "pane wiped, planned in the TCP's Cartesian space only (beyond the paper)",
-        holds=found >= share, kind=IMPLEMENTATION, ours=found, bound=share, sense="above")
+        holds=found >= share, kind=IMPLEMENTATION, ours=found, bound=share, sense="above",
+        unit="share")
 
 
 # --- the page ----------------------------------------------------------------------------

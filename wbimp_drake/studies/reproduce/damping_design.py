@@ -180,7 +180,7 @@ def whole_body_tcp_modes_at_design(result: DampingDesignResult) -> Claim:
              f"mode ({_pole(mode.pole)}) has zeta within the design's xi = {result.xi:g} "
              f"+/- {result.tolerance:g} (beyond the paper)",
         holds=abs(mode.zeta - result.xi) <= result.tolerance, kind=IMPLEMENTATION,
-        paper=result.xi, ours=mode.zeta, tolerance=result.tolerance)
+        paper=result.xi, ours=mode.zeta, tolerance=result.tolerance, unit="damping ratio")
 
 
 def paper_tcp_modes_below_design(result: DampingDesignResult) -> Claim:
@@ -194,7 +194,8 @@ def paper_tcp_modes_below_design(result: DampingDesignResult) -> Claim:
         text=f"the paper's damping design, Table 3 with compensation: the least damped TCP "
              f"mode ({_pole(mode.pole)}) has zeta below xi - {result.tolerance:g} "
              "(regression check)",
-        holds=mode.zeta < bound, kind=REGRESSION, ours=mode.zeta, bound=bound, sense="below")
+        holds=mode.zeta < bound, kind=REGRESSION, ours=mode.zeta, bound=bound, sense="below",
+        unit="damping ratio")
 
 
 def whole_body_map_stable_with_compensation(result: DampingDesignResult) -> Claim:
@@ -224,7 +225,8 @@ def whole_body_e1_oscillation(result: DampingDesignResult) -> Claim:
         name="whole_body_damping_e1_oscillation",
         text="E1 with compensation: the TCP error's RMS after the trajectory with the "
              "whole-body damping design over the paper's design (beyond the paper)",
-        holds=ratio < 1.0, kind=IMPLEMENTATION, ours=ratio, bound=1.0, sense="below")
+        holds=ratio < 1.0, kind=IMPLEMENTATION, ours=ratio, bound=1.0, sense="below",
+        unit="ratio, whole-body to paper's")
 
 
 CLAIMS = (whole_body_tcp_modes_at_design, paper_tcp_modes_below_design,
