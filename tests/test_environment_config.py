@@ -37,6 +37,10 @@ CASES = [
      "environment.wiping.wiper_radius must be a finite number > 0, got -0.1"),
     (["diagrams/justin_window.yaml", "--set", "environment.surface.size=[1.6]"],
      "environment.surface.size must be empty or [width, height] > 0, got [1.6]"),
+    (["diagrams/justin_window.yaml", "--set", "tcp_motion.displacement=[0, 0.1, 0]",
+      "--set", "tcp_motion.duration=1.0"],
+     "tcp_motion.displacement is [0.0, 0.1, 0.0] while environment.wiping plans the TCP's motion: "
+     "a scenario wipes or moves the TCP, not both"),
     ([FIG4, *WALL, "--set", "momentum_observer.gain=10"],
      "environment.rest_state is 'reaction' while the momentum observer feeds the admittance"),
 ]

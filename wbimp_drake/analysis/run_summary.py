@@ -106,10 +106,11 @@ def disturbance_ends(scenario: Scenario, log: SimulationLog | None = None
     The wiping meander (environment.wiping) is the trajectory; its end depends on the
     desired TCP at the start, which ``log`` holds (without it, the meander is not known)."""
     trajectory = push = None
-    if scenario.tcp_motion.is_active():
+    if scenario.environment.wipes():
+        if log is not None:
+            trajectory = meander_end(scenario.environment, np.asarray(log.tcp_des)[0, :3])
+    elif scenario.tcp_motion.is_active():
         trajectory = scenario.tcp_motion.start + scenario.tcp_motion.duration
-    elif scenario.environment.wiping.is_active() and log is not None:
-        trajectory = meander_end(scenario.environment, np.asarray(log.tcp_des)[0, :3])
     if scenario.push.is_active():
         push = scenario.push.start + scenario.push.duration
     elif scenario.operator_hand.is_active():  # the hand's release ends its disturbance

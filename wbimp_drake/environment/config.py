@@ -142,6 +142,10 @@ class EnvironmentConfig:
     def is_active(self) -> bool:
         return self.surface.stiffness > 0
 
+    def wipes(self) -> bool:
+        """Whether the desired TCP follows the wiping meander (environment/wiping.py)."""
+        return self.is_active() and self.wiping.is_active()
+
     def validate(self, *, pushed: bool = False, observed: bool = False) -> None:
         """Checks the section; ``pushed``: a push acts on the robot, ``observed``: a
         momentum observer drives the admittance's tau_ext."""

@@ -200,7 +200,7 @@ def build_simulation(scenario: "Scenario", *, meshcat: typing.Optional[Meshcat] 
                               fast=fast, robot_plants=robot_plants, visualized=meshcat is not None)
     start_pose = systems.controller_ports.tcp_start
     check_workspace(robot_plants, start_pose, scenario.tcp_motion)
-    if scenario.environment.is_active() and scenario.environment.wiping.is_active():
+    if scenario.environment.wipes():
         trajectory = builder.AddNamedSystem("tcp_trajectory", meander_source(start_pose, scenario.environment))
     else:
         trajectory = add_tcp_command(builder, config=scenario.tcp_motion, start_pose=start_pose, fast=fast)

@@ -197,6 +197,10 @@ class Scenario:
         self.environment.validate(
             pushed=self.push.is_active() or self.operator_hand.is_active() or self.base_push.is_active(),
             observed=self.momentum_observer.is_active())
+        if self.environment.wipes() and self.tcp_motion.is_active():
+            raise ConfigError(
+                f"tcp_motion.displacement is {list(self.tcp_motion.displacement)} while "
+                "environment.wiping plans the TCP's motion: a scenario wipes or moves the TCP, not both")
         if self.study not in STUDIES:
             raise ConfigError(f"study must be one of {', '.join(STUDIES)}, got {self.study!r}")
         if self.study != "whole_body":
