@@ -1,6 +1,7 @@
 """The platform registry: kinds, their traits, the ``platform:`` section and add()."""
 
 import dataclasses
+import pickle
 import typing
 
 import numpy as np
@@ -135,3 +136,22 @@ def test_the_platform_systems_keep_their_names_in_the_loop():
         np.testing.assert_allclose(
             loop.diagram.EvalTimeDerivatives(context).CopyToVector(), 0.0, atol=1e-12)
     assert names == {"ideal": "ideal_platform", "lag": "lag_platform"}
+
+
+def test_the_platform_section_has_a_settings_field_per_registered_kind():
+    # The fields come from the registry: a kind in _KINDS needs no field by hand.
+    fields = {field.name: field for field in dataclasses.fields(PlatformConfig)}
+    assert list(fields) == ["kind", *PLATFORM_KINDS, "observer"]
+    for name in PLATFORM_KINDS:
+        assert fields[name].type is platform_kind(name).config_type
+        assert getattr(PlatformConfig(), name) == platform_kind(name).config_type()
+    loaded = yaml_load_typed(schema=PlatformConfig, data="{kind: lag, lag: {bandwidth: 7.5}}")
+    assert (loaded.kind, loaded.lag.bandwidth) == ("lag", 7.5)
+    assert loaded.describe().startswith("lag platform (")
+
+
+def test_the_platform_section_pickles_for_the_cluster_backends():
+    config = PlatformConfig(kind="lag")
+    config.lag.bandwidth = 9.0
+    assert pickle.loads(pickle.dumps(config)) == config
+    assert PlatformConfig.__module__ == "wbimp_drake.platforms.registry"

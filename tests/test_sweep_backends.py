@@ -101,6 +101,15 @@ class FakeServer:
         self.socket.close()
 
 
+@pytest.fixture(scope="module")
+def distributed_imported():
+    """dask.distributed imported before a test times its probe: the first import takes
+    seconds on a busy machine, and the bound is on the probe."""
+    import distributed
+
+    return distributed.__version__
+
+
 @pytest.mark.parametrize(
     "reply, message",
     [
@@ -111,7 +120,7 @@ class FakeServer:
     ids=["silent", "garbage"],
 )
 def test_a_bad_dask_server_fails_in_one_line_within_the_timeout(
-        sweep_file, tmp_path, capsys, reply, message):
+        sweep_file, tmp_path, capsys, distributed_imported, reply, message):
     out = tmp_path / "out.h5"
     with FakeServer(reply) as server:
         start = time.perf_counter()
@@ -137,7 +146,8 @@ def test_a_bad_dask_server_fails_in_one_line_within_the_timeout(
     ],
     ids=["not_a_url", "unreachable_port"],
 )
-def test_a_bad_dask_address_fails_within_the_timeout(sweep_file, tmp_path, address, message):
+def test_a_bad_dask_address_fails_within_the_timeout(
+        sweep_file, tmp_path, distributed_imported, address, message):
     out = tmp_path / "sub" / "out.h5"
     start = time.perf_counter()
     with pytest.raises(ConfigError, match="--dask: " + message) as error:
@@ -148,7 +158,15 @@ def test_a_bad_dask_address_fails_within_the_timeout(sweep_file, tmp_path, addre
     assert not out.parent.exists()  # the directory it made for --out is gone again
 
 
+def _import_seconds():
+    start = time.perf_counter()
+    subprocess.run([sys.executable, "-c", "import wbimp_drake.studies.sweep.run, dask.distributed"],
+                   check=True, timeout=60)
+    return time.perf_counter() - start
+
+
 def test_not_a_url_exits_at_once_without_a_client_traceback(sweep_file, tmp_path):
+    imports_before = _import_seconds()
     start = time.perf_counter()
     done = subprocess.run(
         [sys.executable, "-m", "wbimp_drake.cli", "sweep", str(sweep_file), "--out",
@@ -160,11 +178,8 @@ def test_not_a_url_exits_at_once_without_a_client_traceback(sweep_file, tmp_path
     assert done.stderr.count("\n") == 1 and "Traceback" not in done.stderr, done.stderr
     assert "cannot reach a scheduler at 'not a url'" in done.stderr
     # No 22 s Client teardown: within a few seconds of what the imports alone take on
-    # this machine now (a fixed bound fails on a busy one).
-    start = time.perf_counter()
-    subprocess.run([sys.executable, "-c", "import wbimp_drake.studies.sweep.run, dask.distributed"],
-                   check=True, timeout=60)
-    assert elapsed < 2.0 * (time.perf_counter() - start) + 8.0, elapsed
+    # this machine, measured before and after (a fixed bound fails on a busy one).
+    assert elapsed < 2.0 * max(imports_before, _import_seconds()) + 8.0, elapsed
 
 
 def test_random_robots_get_the_same_verdicts_on_a_dask_cluster(tmp_path):

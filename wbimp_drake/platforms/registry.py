@@ -3,8 +3,8 @@
 Adding a platform kind: write its module (a config dataclass with ``validate(field)``
 and ``describe()``, an ``add(builder, *, config, robot_plants, plant)`` returning
 PlatformPorts, optionally a FastVariant, and a ``KIND = PlatformKind(...)`` whose
-traits say what the rest of the code asks about); then, here, give PlatformConfig a
-field of its config type named as the kind and put the kind in ``_KINDS``. Nothing
+traits say what the rest of the code asks about); then, here, import it and put its
+KIND in ``_KINDS``: PlatformConfig gets its settings field from there. Nothing
 else lists kinds: the loop builder, the stability analysis and the fast path read
 the registry. A kind defined elsewhere (a test, a study of one's own) is added with
 ``register_platform_kind`` and its settings set on the PlatformConfig by name.
@@ -23,12 +23,9 @@ from wbimp_drake.platforms.disturbance_observer import (
     DisturbanceObserverConfig,
     add_disturbance_observer,
 )
-from wbimp_drake.platforms.ideal import IdealPlatformConfig
-from wbimp_drake.platforms.lag import LagPlatformConfig
 from wbimp_drake.platforms.body import add_plant_body
 from wbimp_drake.platforms.ports import BodyPorts, PlatformKind, PlatformPorts, PlatformSettings
 from wbimp_drake.platforms.type12 import builder as type12
-from wbimp_drake.platforms.type12.config import Type12Config
 from wbimp_drake.robot.model import RobotPlants, add_robot
 
 _KINDS = {kind.name: kind for kind in (ideal.KIND, lag.KIND, type12.KIND)}
@@ -68,34 +65,22 @@ def platform_kind(name: str, field: str = "platform.kind") -> PlatformKind:
     return _KINDS[name]
 
 
-@dataclasses.dataclass
-class PlatformConfig:
+class _PlatformChoice:
     """Which platform model sits between the admittance and the plant (docs/architecture.md,
     section 3), and the settings of each kind.
-
-    Every kind's settings have a field of their own, named as the kind: that is the
-    YAML shape (``platform.lag.bandwidth``), and yaml_load_typed reads and writes a
-    dataclass's declared fields only, so a new kind adds its field here.
 
     Attributes:
         kind: one of PLATFORM_KINDS: "ideal" (rd = rd_des made exact, linearizable),
             "lag" (rd follows rd_des through a low-pass of finite bandwidth,
             linearizable) or "type12" (wheels, feedback linearization and wheel
             loops; simulated only).
-        ideal: gains of the ideal platform's tracking error.
-        lag: the lag platform's bandwidth and delay.
-        type12: the type (1,2) platform.
+        ideal, lag, type12: the settings of each kind in ``_KINDS``, a field named as
+            the kind (its config_type): the ideal platform's tracking-error gains, the
+            lag platform's bandwidth and delay, the type (1,2) platform.
         observer: the disturbance observer on the velocity command of the lag and
             type (1,2) platforms (platforms/disturbance_observer.py); bandwidth 0
             for none.
     """
-
-    kind: str = "ideal"
-    ideal: IdealPlatformConfig = dataclasses.field(default_factory=IdealPlatformConfig)
-    lag: LagPlatformConfig = dataclasses.field(default_factory=LagPlatformConfig)
-    type12: Type12Config = dataclasses.field(default_factory=Type12Config)
-    observer: DisturbanceObserverConfig = dataclasses.field(
-        default_factory=DisturbanceObserverConfig)
 
     def registered(self) -> PlatformKind:
         """The PlatformKind of ``kind``."""
@@ -133,6 +118,26 @@ class PlatformConfig:
             return "platform.observer (the disturbance observer is in the Drake loop only)"
         return kind.fast.unsupported(self.settings(), robot_plants)
 
+
+
+def _platform_config_type() -> type:
+    """PlatformConfig: the dataclass of ``kind``, a field per kind in ``_KINDS`` named as
+    the kind, and ``observer``. The kinds' fields are the YAML shape
+    (``platform.lag.bandwidth``) and yaml_load_typed reads a dataclass's declared fields
+    only, so they follow the registry: a new kind adds no field by hand."""
+    settings = [(name, kind.config_type, dataclasses.field(default_factory=kind.config_type))
+                for name, kind in _KINDS.items()]
+    config = dataclasses.make_dataclass(
+        "PlatformConfig",
+        [("kind", str, dataclasses.field(default="ideal")), *settings,
+         ("observer", DisturbanceObserverConfig,
+          dataclasses.field(default_factory=DisturbanceObserverConfig))],
+        bases=(_PlatformChoice,), namespace={"__doc__": _PlatformChoice.__doc__})
+    config.__module__ = __name__  # where pickle (the Dask backend) finds it
+    return config
+
+
+PlatformConfig = _platform_config_type()
 
 def add_platform(builder: DiagramBuilder, *, config: PlatformConfig, robot_plants: RobotPlants,
                  plant: MultibodyPlant) -> PlatformPorts:
