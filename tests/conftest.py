@@ -4,7 +4,8 @@ import pytest
 from hypothesis import HealthCheck, settings
 
 import planar_arm
-from wbimp_drake.robot.model import RobotConfig, RobotPlants
+from wbimp_drake.robot.config import RobotConfig
+from wbimp_drake.robot.model import RobotPlants
 
 # Deterministic runs: numba compiles on first use, in the foreground, as the fast path
 # asks (common/jit_cache.py). test_jit_cache.py and test_warm_up.py test the tiers of

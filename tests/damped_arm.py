@@ -8,7 +8,7 @@ base force (issue 12, item 1).
 
 import numpy as np
 
-from wbimp_drake.robot.model import RobotConfig
+from wbimp_drake.robot.config import RobotConfig
 from wbimp_drake.scenario.schema import Scenario
 
 # Damping coefficients (N s/m, N m s/rad), in the plant's velocity order.

@@ -20,8 +20,8 @@ from wbimp_drake.robot import parsing
 from wbimp_drake.robot import posture_check
 from wbimp_drake.robot import tcp_check
 from wbimp_drake.robot import visual_faults
-from wbimp_drake.robot.model import RobotConfig, RobotPlants
-from wbimp_drake.robot.parsing import RobotBaseConfig
+from wbimp_drake.robot.config import RobotBaseConfig, RobotConfig
+from wbimp_drake.robot.model import RobotPlants
 from wbimp_drake.scenario.loading import preset
 
 FIXTURES = Path(__file__).parent / "fixtures"

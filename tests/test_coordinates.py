@@ -12,7 +12,8 @@ from wbimp_drake.robot.coordinates import (
     gravity_torques,
     resolve_robot_config,
 )
-from wbimp_drake.robot.model import RobotConfig, RobotPlants
+from wbimp_drake.robot.config import RobotConfig
+from wbimp_drake.robot.model import RobotPlants
 
 
 def test_coordinate_names_of_a_planar_base_carry_drakes_suffixes(arm_robot):

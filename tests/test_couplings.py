@@ -15,7 +15,7 @@ from wbimp_drake.robot.couplings import (
     coupling_matrix,
     joint_couplings,
 )
-from wbimp_drake.robot.model import JointCouplingConfig, RobotConfig
+from wbimp_drake.robot.config import JointCouplingConfig, RobotConfig
 
 
 class _Joint:

@@ -25,7 +25,8 @@ from wbimp_drake.control.impedance import WholeBodyImpedanceController
 from wbimp_drake.control.impedance_config import ImpedanceConfig, ImpedanceLawSetup
 from wbimp_drake.loop.closed_loop import build_closed_loop
 from wbimp_drake.loop.simulation import simulate
-from wbimp_drake.robot.model import RobotConfig, RobotPlants
+from wbimp_drake.robot.config import RobotConfig
+from wbimp_drake.robot.model import RobotPlants
 from wbimp_drake.scenario.loading import load_scenario, preset, shipped_scenario
 from wbimp_drake.scenario.schema import Scenario
 from wbimp_drake.studies.reproduce.observers import base_push_run, storage_balance

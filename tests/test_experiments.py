@@ -9,7 +9,7 @@ import pytest
 from wbimp_drake import cli
 from wbimp_drake.loop.closed_loop import build_closed_loop
 from wbimp_drake.common.errors import ConfigError
-from wbimp_drake.robot.model import RobotConfig
+from wbimp_drake.robot.config import RobotConfig
 from wbimp_drake.scenario.overrides import apply_overrides
 from wbimp_drake.scenario.loading import load_scenario, preset, shipped_scenario
 from wbimp_drake.loop.simulation import simulate

@@ -18,7 +18,8 @@ from wbimp_drake.control.impedance import (
     pose_vector,
 )
 from wbimp_drake.control.impedance_config import CompensationScalesConfig, ImpedanceConfig
-from wbimp_drake.robot.model import RobotConfig, RobotPlants
+from wbimp_drake.robot.config import RobotConfig
+from wbimp_drake.robot.model import RobotPlants
 
 
 @pytest.fixture(scope="module")

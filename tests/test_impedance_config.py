@@ -17,7 +17,8 @@ from wbimp_drake.control.impedance_config import (
     NullspaceConfig,
 )
 from wbimp_drake.control.nullspace import SingularityAvoidance, TorsoTask
-from wbimp_drake.robot.model import RobotConfig, RobotPlants
+from wbimp_drake.robot.config import RobotConfig
+from wbimp_drake.robot.model import RobotPlants
 
 
 def test_task_dimension():

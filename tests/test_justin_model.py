@@ -24,7 +24,8 @@ from pydrake.multibody.tree import (
 )
 from pydrake.solvers import Solve
 
-from wbimp_drake.robot.model import RobotConfig, RobotPlants
+from wbimp_drake.robot.config import RobotConfig
+from wbimp_drake.robot.model import RobotPlants
 
 REPO = Path(__file__).resolve().parents[1]
 MODELS_DIR = REPO / "models"

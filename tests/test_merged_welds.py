@@ -7,7 +7,8 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import BallRpyJoint, JacobianWrtVariable, RevoluteJoint, SpatialInertia, UnitInertia
 
 from wbimp_drake.robot.merged_welds import merge_welded_bodies
-from wbimp_drake.robot.model import RobotConfig, RobotPlants
+from wbimp_drake.robot.config import RobotConfig
+from wbimp_drake.robot.model import RobotPlants
 from wbimp_drake.scenario.loading import load_scenario, shipped_scenario
 
 LINK = '<link name="{0}"><inertial><origin xyz="{1}" rpy="{2}"/><mass value="{3}"/>' \

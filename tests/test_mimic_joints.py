@@ -138,7 +138,7 @@ def test_mimic_chains_compose_and_cycles_are_refused():
 
 
 def test_a_scenario_coupling_for_a_follower_replaces_its_mimic():
-    from wbimp_drake.robot.model import JointCouplingConfig
+    from wbimp_drake.robot.config import JointCouplingConfig
 
     own = JointCouplingConfig(joint="elbow_joint", leaders=["shoulder_pitch_joint"], ratios=[-0.5],
                               offset=0.4, stiffness=1000.0, damping=10.0)

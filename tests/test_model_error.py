@@ -9,7 +9,8 @@ from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.loop.closed_loop import build_closed_loop
 from wbimp_drake.loop.closed_loop import fast_unsupported
 from wbimp_drake.loop.simulation import build_simulation
-from wbimp_drake.robot.model import RobotConfig, RobotPlants
+from wbimp_drake.robot.config import RobotConfig
+from wbimp_drake.robot.model import RobotPlants
 from wbimp_drake.robot.model_error import ModelErrorConfig, massive_bodies
 from wbimp_drake.scenario.schema import GridConfig, Scenario
 

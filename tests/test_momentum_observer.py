@@ -18,7 +18,8 @@ from wbimp_drake.control.momentum_observer import (
     MomentumObserver_,
     base_body,
 )
-from wbimp_drake.robot.model import RobotConfig, RobotPlants, add_robot
+from wbimp_drake.robot.config import RobotConfig
+from wbimp_drake.robot.model import RobotPlants, add_robot
 
 
 def _pushed_robot(robot_plants, force, tau, gain):

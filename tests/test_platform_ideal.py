@@ -6,7 +6,8 @@ from pydrake.autodiffutils import AutoDiffXd
 import planar_arm
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.platforms.ideal import IdealPlatform, IdealPlatform_, IdealPlatformConfig
-from wbimp_drake.robot.model import RobotConfig, RobotPlants
+from wbimp_drake.robot.config import RobotConfig
+from wbimp_drake.robot.model import RobotPlants
 
 
 def test_ports_and_sizes(arm_robot):

@@ -20,7 +20,8 @@ from wbimp_drake.platforms.registry import (
     kinds_with,
     platform_kind,
 )
-from wbimp_drake.robot.model import RobotConfig, RobotPlants
+from wbimp_drake.robot.config import RobotConfig
+from wbimp_drake.robot.model import RobotPlants
 from wbimp_drake.scenario.schema import Scenario
 
 

@@ -1,4 +1,4 @@
-"""wbimp_drake.robot.model: the loaded robot's sizes and indices, and its plants."""
+"""wbimp_drake.robot.model and robot.config: the loaded robot's sizes and indices, and its plants."""
 
 import dataclasses
 
@@ -8,8 +8,8 @@ from numpy.testing import assert_allclose
 from pydrake.autodiffutils import AutoDiffXd
 
 from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.robot.config import RobotConfig
 from wbimp_drake.robot.model import (
-    RobotConfig,
     RobotPlants,
     describe_robot,
     make_robot_plant,

@@ -13,8 +13,8 @@ from robot_runs import scene_plant
 from wbimp_drake.analysis.polemap import compute_polemap
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.robot import joint_edits, parsing
-from wbimp_drake.robot.model import RobotConfig, RobotPlants
-from wbimp_drake.robot.parsing import RobotBaseConfig
+from wbimp_drake.robot.config import RobotBaseConfig, RobotConfig
+from wbimp_drake.robot.model import RobotPlants
 from wbimp_drake.scenario.loading import load_scenario
 from wbimp_drake.scenario.schema import GridConfig, Scenario
 

@@ -15,8 +15,8 @@ import yaml
 from wbimp_drake import cli
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.robot import coordinates, tcp_check
-from wbimp_drake.robot.model import RobotConfig, RobotPlants
-from wbimp_drake.robot.parsing import RobotBaseConfig
+from wbimp_drake.robot.config import DEFAULT_POSTURE, RobotBaseConfig, RobotConfig
+from wbimp_drake.robot.model import RobotPlants
 from wbimp_drake.robot.suggest_posture import PostureTargets, posture_block, suggest_posture
 from wbimp_drake.scenario.loading import load_scenario
 
@@ -52,7 +52,7 @@ def _assert_fits(config, block, fraction):
     """The printed block's posture, on ``config``'s robot: inside the limits, the torques
     within ``fraction`` of the limits, and accepted by RobotPlants."""
     posture_by_joint = yaml.safe_load(block)["robot"]["posture_by_joint"]
-    config = RobotConfig(**{**vars(config), "posture": list(coordinates.DEFAULT_POSTURE),
+    config = RobotConfig(**{**vars(config), "posture": list(DEFAULT_POSTURE),
                             "posture_by_joint": posture_by_joint})
     plants = RobotPlants(config)  # refuses a posture outside the limits or over a torque limit
     plant, model = plants.float_plant, plants.model

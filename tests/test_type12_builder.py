@@ -71,7 +71,8 @@ def test_refusals():
 
 
 def test_the_whole_body_loop_needs_a_planar_base(arm_robot):
-    from wbimp_drake.robot.model import RobotConfig, RobotPlants
+    from wbimp_drake.robot.config import RobotConfig
+    from wbimp_drake.robot.model import RobotPlants
 
     linear = RobotPlants(RobotConfig())
     with pytest.raises(ConfigError, match=r"^platform.kind 'type12' needs a planar base: robot.base_joints must be one PlanarJoint, got \['r'\]$"):

@@ -38,7 +38,8 @@ def _public_names():
     from wbimp_drake.loop.simulation import simulate
     from wbimp_drake.platforms.ideal import IdealPlatform
     from wbimp_drake.platforms.lag import LagPlatform
-    from wbimp_drake.robot.model import RobotConfig, RobotPlants, add_robot
+    from wbimp_drake.robot.config import RobotConfig
+    from wbimp_drake.robot.model import RobotPlants, add_robot
     from wbimp_drake.scenario.loading import load_scenario, preset
     from wbimp_drake.scenario.overrides import apply_overrides
     from wbimp_drake.scenario.schema import Scenario

@@ -42,7 +42,8 @@ from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.validation import require_nonnegative
 from wbimp_drake.control.tcp_commands import PointForce, PushConfig
 from wbimp_drake.robot.dynamics import generalized_bias
-from wbimp_drake.robot.model import RobotConfig, RobotPlants
+from wbimp_drake.robot.config import RobotConfig
+from wbimp_drake.robot.model import RobotPlants
 
 # Step of the central difference of M along qdot (Mdot v); its error is O(step^2).
 MDOT_STEP = 1e-5

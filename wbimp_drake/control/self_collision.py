@@ -31,7 +31,7 @@ from wbimp_drake.common.jit_cache import compiled_from
 from wbimp_drake.common.scalars import float_values, times_sparse
 from wbimp_drake.common.validation import require_finite_vector, require_nonnegative, require_positive
 from wbimp_drake.control.nullspace import NullspaceState, nullspace_torque
-from wbimp_drake.robot.model import RobotModel
+from wbimp_drake.robot.config import RobotModel
 
 if TYPE_CHECKING:
     from wbimp_drake.control.impedance_config import NullspaceConfig

@@ -29,7 +29,8 @@ from wbimp_drake.loop.equilibrium import settle_to_equilibrium
 from wbimp_drake.loop.state_layout import StateLayout
 from wbimp_drake.platforms.ports import BodyPorts, PlatformPorts
 from wbimp_drake.platforms.registry import add_platform_body, kinds_with
-from wbimp_drake.robot.model import RobotModel, RobotPlants
+from wbimp_drake.robot.config import RobotModel
+from wbimp_drake.robot.model import RobotPlants
 from wbimp_drake.robot.tcp_check import check_tcp_moves
 
 if typing.TYPE_CHECKING:

@@ -13,7 +13,7 @@ from pydrake.systems.primitives import Adder, MatrixGain, Multiplexer
 
 from wbimp_drake.platforms.ports import BodyPorts, PlatformPorts
 from wbimp_drake.robot.couplings import active_torque_map, joint_couplings
-from wbimp_drake.robot.model import RobotModel
+from wbimp_drake.robot.config import RobotModel
 
 # The loop signals a platform reads that the body passes on as its own inputs.
 REFERENCE_SIGNALS = ("r_des", "rd_des", "rdd_des", "references")

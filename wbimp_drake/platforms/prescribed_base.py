@@ -40,7 +40,8 @@ from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
 from wbimp_drake.platforms.ports import BodyPorts, FastVariant
 from wbimp_drake.robot.couplings import active_torque_map, coupling_force_matrix, coupling_offset_force
-from wbimp_drake.robot.model import RobotModel, RobotPlants, add_robot
+from wbimp_drake.robot.config import RobotModel
+from wbimp_drake.robot.model import RobotPlants, add_robot
 from wbimp_drake.common.small_linalg import cholesky_factor, cholesky_solve_factor
 from wbimp_drake.common.jit_cache import compiled_from
 

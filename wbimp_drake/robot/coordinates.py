@@ -9,7 +9,6 @@ tree order, which ``wbimp robot`` prints), torque limits per joint.
 from __future__ import annotations
 
 import dataclasses
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -18,13 +17,7 @@ from pydrake.multibody.tree import JointIndex
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.robot import mimic_joints, parsing, posture_check
-
-if TYPE_CHECKING:
-    from wbimp_drake.robot.model import RobotConfig, RobotModel
-
-
-# robot.posture's default: the 3-DOF robot's (RobotConfig's defaults are that robot).
-DEFAULT_POSTURE = (0.0, 0.5, 0.5)
+from wbimp_drake.robot.config import DEFAULT_POSTURE, RobotConfig, RobotModel
 
 
 def posture_written(config: RobotConfig) -> bool:

@@ -3,9 +3,7 @@
 Justin's torso4_joint is one; so is every URDF ``<mimic>`` joint (robot/mimic_joints.py).
 """
 
-import dataclasses
 from collections.abc import Mapping
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -15,38 +13,10 @@ from pydrake.systems.primitives import AffineSystem, MatrixGain
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.validation import require_finite_vector
-
-if TYPE_CHECKING:
-    from wbimp_drake.robot.model import RobotConfig, RobotModel
+from wbimp_drake.robot.config import RobotConfig, RobotModel
 
 
-@dataclasses.dataclass
-class JointCouplingConfig:
-    """A passive joint driven by others through a mechanism:
-    q_joint = sum(ratios * q_leaders) + offset.
-
-    The plant realizes it with a stiff spring-damper on the coupling error (so the
-    closed loop stays continuous and linearizable); the controllers treat it as exact
-    and work in the independent coordinates only.
-
-    Attributes:
-        joint: the passive joint.
-        leaders: the joints it follows.
-        ratios: one per leader.
-        stiffness: of the mechanism, on the coupling error (Nm/rad).
-        damping: of the mechanism (Nms/rad).
-        offset: q_joint where every leader is at 0 (rad or m).
-    """
-
-    joint: str = ""
-    leaders: list[str] = dataclasses.field(default_factory=list)
-    ratios: list[float] = dataclasses.field(default_factory=list)
-    stiffness: float = 2.0e4
-    damping: float = 300.0
-    offset: float = 0.0
-
-
-def coupling_gradients(robot: "RobotModel") -> np.ndarray:
+def coupling_gradients(robot: RobotModel) -> np.ndarray:
     """dphi/dq of each coupling error phi = q_j - sum(ratio_i q_i) - offset, one row
     per coupling of RobotConfig.couplings, in its order, over the plant's coordinates."""
     gradients = np.zeros((len(robot.coupled), robot.num_velocities))
@@ -56,18 +26,18 @@ def coupling_gradients(robot: "RobotModel") -> np.ndarray:
     return gradients
 
 
-def coupling_offsets(robot: "RobotModel") -> np.ndarray:
+def coupling_offsets(robot: RobotModel) -> np.ndarray:
     """The offset of each coupling of RobotConfig.couplings, in its order."""
     return np.array([c.offset for c in robot.config.couplings], dtype=float)
 
 
-def coupling_error(robot: "RobotModel", x: np.ndarray) -> np.ndarray:
+def coupling_error(robot: RobotModel, x: np.ndarray) -> np.ndarray:
     """phi for a plant state x (positions then velocities)."""
     q = np.asarray(x)[: robot.num_positions]
     return coupling_gradients(robot) @ q - coupling_offsets(robot)
 
 
-def coupling_force_matrix(robot: "RobotModel") -> np.ndarray:
+def coupling_force_matrix(robot: RobotModel) -> np.ndarray:
     """G with G x = the mechanism's generalized force on the upper-body coordinates.
 
     For the coupling error phi, the force -(k phi + d phi') dphi/dq acts on the
@@ -83,7 +53,7 @@ def coupling_force_matrix(robot: "RobotModel") -> np.ndarray:
     return force[robot.num_base :]
 
 
-def coupling_offset_force(robot: "RobotModel") -> np.ndarray:
+def coupling_offset_force(robot: RobotModel) -> np.ndarray:
     """g0, the mechanism's force at x = 0 from the couplings' offsets: the force is
     G x + g0 (zero without offsets)."""
     stiffness = np.array([c.stiffness for c in robot.config.couplings], dtype=float)
@@ -91,7 +61,7 @@ def coupling_offset_force(robot: "RobotModel") -> np.ndarray:
     return force[robot.num_base :]
 
 
-def joint_couplings(robot: "RobotModel") -> MatrixGain | AffineSystem:
+def joint_couplings(robot: RobotModel) -> MatrixGain | AffineSystem:
     """The coupling mechanism as a System: a MatrixGain from the plant state to
     ``coupling_force_matrix``'s force, an AffineSystem adding
     ``coupling_offset_force`` where a coupling has an offset.
@@ -112,7 +82,7 @@ def joint_couplings(robot: "RobotModel") -> MatrixGain | AffineSystem:
         C=np.zeros((G.shape[0], 0)), D=G, y0=g0)
 
 
-def active_torque_map(robot: "RobotModel") -> np.ndarray:
+def active_torque_map(robot: RobotModel) -> np.ndarray:
     """E: upper-body torques on the controlled joints -> the plant's upper coordinates."""
     nr = robot.num_base
     E = np.zeros((robot.num_plant_upper, robot.num_upper))
@@ -120,7 +90,7 @@ def active_torque_map(robot: "RobotModel") -> np.ndarray:
     return E
 
 
-def coupling_matrix(config: "RobotConfig", joints_by_name: Mapping[str, Joint], num_base: int,
+def coupling_matrix(config: RobotConfig, joints_by_name: Mapping[str, Joint], num_base: int,
                     nv: int) -> tuple[np.ndarray, np.ndarray, list[int]]:
     """(independent coordinates, S, the coupled passive coordinates) of robot.couplings."""
     S_full = np.eye(nv)
@@ -154,7 +124,7 @@ def coupling_matrix(config: "RobotConfig", joints_by_name: Mapping[str, Joint], 
     return independent, S_full[:, independent], dependent
 
 
-def coupled_rest_posture(plant: MultibodyPlant, config: "RobotConfig", posture: np.ndarray,
+def coupled_rest_posture(plant: MultibodyPlant, config: RobotConfig, posture: np.ndarray,
                          independent: np.ndarray, S: np.ndarray,
                          dependent: list[int]) -> np.ndarray:
     """The posture with each coupled joint where its mechanism holds it under gravity.

@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 import fnmatch
-from typing import TYPE_CHECKING
 
 import numpy as np
 from pydrake.common.eigen_geometry import AngleAxis
@@ -14,14 +13,12 @@ from pydrake.multibody.tree import BodyIndex, JointActuatorIndex, JointIndex, Pl
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.robot import mimic_joints, parsing, posture_check, rerooting
-
-if TYPE_CHECKING:
-    from wbimp_drake.robot.model import RobotConfig
+from wbimp_drake.robot.config import BASE_KINDS, RobotConfig
 
 def mount_base(plant: MultibodyPlant, config: RobotConfig) -> None:
     """Adds ``robot.base``'s joint from the world to the root link (before Finalize)."""
     base = config.base
-    if base.kind not in parsing.BASE_KINDS:
+    if base.kind not in BASE_KINDS:
         raise ConfigError(
             f"robot.base.kind must be one of '', 'planar', got {base.kind!r}"
         )

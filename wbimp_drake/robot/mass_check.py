@@ -11,17 +11,13 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import BodyIndex
 
 from wbimp_drake.common.errors import ConfigError
-
-if TYPE_CHECKING:
-    from wbimp_drake.robot.model import RobotConfig
+from wbimp_drake.robot.config import RobotConfig
 
 # The mass matrix counts as singular below this share of its largest eigenvalue.
 SINGULAR_MASS_RATIO = 1e-12

@@ -20,18 +20,14 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from pydrake.multibody.plant import MultibodyPlant
 
 from wbimp_drake.common.errors import ConfigError
-from wbimp_drake.robot.couplings import JointCouplingConfig
+from wbimp_drake.robot.config import JointCouplingConfig, RobotConfig
 from wbimp_drake.robot.model_file import Mimic
-
-if TYPE_CHECKING:
-    from wbimp_drake.robot.model import RobotConfig
 
 # rad/s: the coupling error's double pole; its gravity deflection is tau_g / (m_phi w^2).
 MIMIC_BANDWIDTH = 300.0

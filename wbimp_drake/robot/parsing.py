@@ -29,7 +29,6 @@ import sys
 import sysconfig
 from collections.abc import Iterable, Mapping
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
@@ -37,32 +36,13 @@ from pydrake.multibody.tree import ModelInstanceIndex
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.robot import mimic_joints, model_file, rerooting
+from wbimp_drake.robot.config import BASE_KINDS, RobotConfig
 
-if TYPE_CHECKING:
-    from wbimp_drake.robot.model import RobotConfig
-
-BASE_KINDS = ("", "planar")
 # Description packages the shipped scenarios use, and how to get them.
 INSTALL_HINTS = {
     "example-robot-data": "install it: pip install 'wbimp-drake[robots]', or pip install example-robot-data",
 }
 _DIAGNOSTIC = re.compile(r"^(?P<file>.*?):(?P<line>\d+): (?:warning|error): (?P<text>.*)$", re.DOTALL)
-
-
-@dataclasses.dataclass
-class RobotBaseConfig:
-    """A base joint the toolkit adds, for models without one (most ROS URDFs).
-
-    Attributes:
-        kind: "" (the model has its base joints) or "planar" (x, y and yaw of
-            ``link`` in the world's x-y plane, the root link's only joint).
-        link: the model's root link, e.g. ``base_footprint``.
-        joint: the added joint's name; ``robot.base_joints`` is then [joint].
-    """
-
-    kind: str = ""
-    link: str = ""
-    joint: str = "base_planar"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -93,12 +73,12 @@ class LoadReport:
 _REPORTS = {}  # model -> the LoadReport of its last load, printed on stderr once
 
 
-def load_report(config: "RobotConfig") -> LoadReport | None:
+def load_report(config: RobotConfig) -> LoadReport | None:
     """The LoadReport of the last load of ``config.model`` in this process (None before)."""
     return _REPORTS.get(config.model)
 
 
-def record_locked_joints(config: "RobotConfig", locked: Iterable[tuple[str, float]],
+def record_locked_joints(config: RobotConfig, locked: Iterable[tuple[str, float]],
                          limits: dict[str, tuple[float, float, float]]) -> None:
     """Adds what robot/joint_edits.py locked to the last LoadReport of ``config.model``."""
     if config.model in _REPORTS:
@@ -106,7 +86,7 @@ def record_locked_joints(config: "RobotConfig", locked: Iterable[tuple[str, floa
             _REPORTS[config.model], locked_joints=tuple(locked), locked_limits=limits)
 
 
-def model_load_summary(config: "RobotConfig") -> dict:
+def model_load_summary(config: RobotConfig) -> dict:
     """{"model_load": ...} for a run's summary when the parser warned or inertias
     were repaired, else {} (a clean model adds nothing)."""
     report = load_report(config)
@@ -144,7 +124,7 @@ def installed_packages() -> dict[str, str]:
     return found
 
 
-def make_parser(plant: MultibodyPlant, config: "RobotConfig",
+def make_parser(plant: MultibodyPlant, config: RobotConfig,
                 builtin_packages: Mapping[str, str | Path]) -> Parser:
     """A Parser for ``plant`` that resolves built-in, scenario and installed packages."""
     parser = Parser(plant)
@@ -184,7 +164,7 @@ def _drake_messages():
         logger.propagate = propagate
 
 
-def parse_model(plant: MultibodyPlant, config: "RobotConfig",
+def parse_model(plant: MultibodyPlant, config: RobotConfig,
                 builtin_packages: Mapping[str, str | Path],
                 ) -> tuple[list[ModelInstanceIndex], LoadReport]:
     """Parses ``config.model`` into ``plant`` (not finalized) with the policy above.

@@ -11,16 +11,12 @@ A posture is checked as a whole so that a user fixing it sees every joint at onc
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 
 from pydrake.multibody.plant import MultibodyPlant
 
 from wbimp_drake.common.errors import ConfigError
-
-if TYPE_CHECKING:
-    from wbimp_drake.robot.model import RobotConfig, RobotModel
+from wbimp_drake.robot.config import RobotConfig, RobotModel
 
 # Room for rounding when a posture sits exactly on a limit (rad or m).
 LIMIT_TOLERANCE = 1e-9

@@ -8,15 +8,11 @@ only joint to the world, and the load report says so.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import Joint
 
 from wbimp_drake.common.errors import ConfigError
-
-if TYPE_CHECKING:
-    from wbimp_drake.robot.model import RobotConfig
+from wbimp_drake.robot.config import RobotConfig
 
 
 def world_weld(plant: MultibodyPlant, link: str) -> Joint | None:

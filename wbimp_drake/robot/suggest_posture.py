@@ -35,6 +35,7 @@ from pydrake.solvers import Solve
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.output.files import write_atomically
 from wbimp_drake.robot import coordinates, posture_check, tcp_check
+from wbimp_drake.robot.config import DEFAULT_POSTURE
 from wbimp_drake.robot.model import RobotPlants
 
 if TYPE_CHECKING:
@@ -247,7 +248,7 @@ def posture_block(suggestion: SuggestedPosture, replaces_posture: bool = False) 
 def with_suggested_posture(scenario: "Scenario", suggestion: SuggestedPosture) -> "Scenario":
     """A copy of ``scenario`` whose robot stands at the suggestion (posture_by_joint only)."""
     robot = dataclasses.replace(
-        scenario.robot, posture=list(coordinates.DEFAULT_POSTURE),
+        scenario.robot, posture=list(DEFAULT_POSTURE),
         posture_by_joint=dict(suggestion.posture_by_joint))
     return dataclasses.replace(scenario, robot=robot)
 

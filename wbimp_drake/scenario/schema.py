@@ -22,7 +22,7 @@ from wbimp_drake.control.operator_hand import OperatorHandConfig
 from wbimp_drake.control.momentum_observer import BasePushConfig, MomentumObserverConfig
 from wbimp_drake.control.tcp_commands import PushConfig, TcpMotionConfig
 from wbimp_drake.environment.config import EnvironmentConfig
-from wbimp_drake.robot.model import RobotConfig
+from wbimp_drake.robot.config import RobotConfig
 from wbimp_drake.loop.simulation import SimulationConfig, same_fields, validate_simulator
 from wbimp_drake.platforms.type12.config import Type12Config
 from wbimp_drake.common.validation import require_count, require_positive
