@@ -10,7 +10,7 @@ torque whatever the TCP error, a push finds the loop "stable" and a pole map
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 
@@ -19,10 +19,8 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import Context
 
 from wbimp_drake.common.errors import ConfigError
-
-if TYPE_CHECKING:
-    from wbimp_drake.control.impedance_config import ImpedanceConfig
-    from wbimp_drake.robot.model import RobotModel, RobotPlants
+from wbimp_drake.robot.config import RobotModel
+from wbimp_drake.robot.model import RobotPlants
 
 AXES = "xyz"
 # A row of J_q counts as empty below this norm (m/rad or rad/rad).
@@ -69,7 +67,14 @@ def immovable_axes(plant: MultibodyPlant, model: RobotModel, translation_axes: s
     return [name for name, row in rows if np.linalg.norm(J_q[row]) <= EMPTY_ROW]
 
 
-def check_tcp_moves(robot_plants: RobotPlants, impedance: ImpedanceConfig) -> None:
+class CommandedAxes(Protocol):
+    """The axes the impedance commands (control's ImpedanceConfig, which sits above robot)."""
+
+    translation_axes: str
+    rotation: bool
+
+
+def check_tcp_moves(robot_plants: RobotPlants, impedance: CommandedAxes) -> None:
     """Refuses a TCP whose Jacobian over the upper-body joints is empty in a commanded axis."""
     model = robot_plants.model
     axes = immovable_axes(
