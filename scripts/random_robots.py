@@ -1,6 +1,6 @@
 """Random mobile manipulators through the sweep machinery: is the compensated loop stable?
 
-Draws N robots (wbimp_drake/robot/random_robots.py), computes the remaining poles of
+Draws N robots (wbimp_drake/studies/random_robots.py), computes the remaining poles of
 each at its own admittance with and without compensation on a process pool or a Dask
 cluster, saves every counterexample (compensated and unstable) as a scenario YAML
 that ``wbimp run`` replays, with its URDF beside it, and prints one JSON line.

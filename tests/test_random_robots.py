@@ -1,6 +1,6 @@
 """Properties of the compensated loop over random mobile manipulators (issue 15.4).
 
-The robots come from wbimp_drake/robot/random_robots.py (ranges in its docstring and
+The robots come from wbimp_drake/studies/random_robots.py (ranges in its docstring and
 docs/robustness.md); hypothesis draws the numbers they are made from.
 """
 
@@ -19,7 +19,7 @@ from wbimp_drake.studies.robustness import random_robot_verdict, robot_tolerance
 from wbimp_drake.loop.closed_loop import build_closed_loop
 from wbimp_drake.control.loop_parts import nominal_tcp_pose
 from wbimp_drake.robot.model import RobotPlants
-from wbimp_drake.robot.random_robots import (
+from wbimp_drake.studies.random_robots import (
     MAX_JOINTS,
     MIN_JOINTS,
     UNIT_SIZE,

@@ -1,4 +1,4 @@
-"""wbimp_drake.robot.suggest_posture: what it prints is a posture the toolkit accepts.
+"""wbimp_drake.studies.suggest_posture: what it prints is a posture the toolkit accepts.
 
 Each suggestion is checked on its own terms, from the printed YAML block: every
 controlled coordinate inside its position limits, every gravity torque within the
@@ -17,7 +17,7 @@ from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.robot import coordinates, tcp_check
 from wbimp_drake.robot.config import DEFAULT_POSTURE, RobotBaseConfig, RobotConfig
 from wbimp_drake.robot.model import RobotPlants
-from wbimp_drake.robot.suggest_posture import PostureTargets, posture_block, suggest_posture
+from wbimp_drake.studies.suggest_posture import PostureTargets, posture_block, suggest_posture
 from wbimp_drake.scenario.loading import load_scenario
 
 FIXTURES = Path(__file__).parent / "fixtures"

@@ -266,7 +266,7 @@ def run_robot(args: argparse.Namespace) -> int:
             f"{args.scenario} is a {scenario.study}-only scenario: it has no robot to describe")
     scenario = apply_overrides(scenario, args.set)
     if args.suggest_posture:
-        from wbimp_drake.robot.suggest_posture import run_suggest_posture
+        from wbimp_drake.studies.suggest_posture import run_suggest_posture
 
         return run_suggest_posture(scenario, args)
     report = describe_model(scenario)

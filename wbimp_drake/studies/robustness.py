@@ -148,7 +148,7 @@ def random_robot_plan(directory: Path, count: int, seed: int = 0) -> SweepPlan:
     (each worker builds its loop once, which checks it)."""
     from pydrake.common.yaml import yaml_dump_typed
 
-    from wbimp_drake.robot.random_robots import draw_robot
+    from wbimp_drake.studies.random_robots import draw_robot
     from wbimp_drake.scenario.schema import GridConfig, Scenario
     from wbimp_drake.studies.sweep import SweepConfig, SweepPlan
 

@@ -23,7 +23,6 @@ import argparse
 import dataclasses
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -37,9 +36,7 @@ from wbimp_drake.output.files import write_atomically
 from wbimp_drake.robot import coordinates, posture_check, tcp_check
 from wbimp_drake.robot.config import DEFAULT_POSTURE
 from wbimp_drake.robot.model import RobotPlants
-
-if TYPE_CHECKING:
-    from wbimp_drake.scenario.schema import Scenario
+from wbimp_drake.scenario.schema import Scenario
 
 # Central-difference step of the constraints' gradients (rad or m).
 _STEP = 1e-6
@@ -245,7 +242,7 @@ def posture_block(suggestion: SuggestedPosture, replaces_posture: bool = False) 
     return f"robot:\n{note}  posture_by_joint: {{{entries}}}\n"
 
 
-def with_suggested_posture(scenario: "Scenario", suggestion: SuggestedPosture) -> "Scenario":
+def with_suggested_posture(scenario: Scenario, suggestion: SuggestedPosture) -> Scenario:
     """A copy of ``scenario`` whose robot stands at the suggestion (posture_by_joint only)."""
     robot = dataclasses.replace(
         scenario.robot, posture=list(DEFAULT_POSTURE),
@@ -253,7 +250,7 @@ def with_suggested_posture(scenario: "Scenario", suggestion: SuggestedPosture) -
     return dataclasses.replace(scenario, robot=robot)
 
 
-def run_suggest_posture(scenario: "Scenario", args: argparse.Namespace) -> int:
+def run_suggest_posture(scenario: Scenario, args: argparse.Namespace) -> int:
     """The ``--suggest-posture`` branch of ``wbimp robot``: print the block or write a copy."""
     targets = PostureTargets(
         translation_axes=scenario.impedance.translation_axes,

@@ -24,12 +24,12 @@ from __future__ import annotations
 
 import dataclasses
 import os
-from typing import TYPE_CHECKING
 
 import numpy as np
 
-if TYPE_CHECKING:
-    from wbimp_drake.scenario.schema import Scenario
+from wbimp_drake.robot.model import RobotPlants
+from wbimp_drake.robot.tcp_check import immovable_axes
+from wbimp_drake.scenario.schema import Scenario
 
 MIN_JOINTS, MAX_JOINTS = 2, 7
 AXES = {"x": "1 0 0", "y": "0 1 0", "z": "0 0 1"}
@@ -122,9 +122,6 @@ class RandomRobot:
 
 
 def _immovable_axes(scenario):
-    from wbimp_drake.robot.model import RobotPlants
-    from wbimp_drake.robot.tcp_check import immovable_axes
-
     plants = RobotPlants(scenario.robot)
     return immovable_axes(plants.float_plant, plants.model, "xyz", False)
 
