@@ -15,6 +15,7 @@ from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.robot import mimic_joints, parsing, posture_check, rerooting
 from wbimp_drake.robot.config import BASE_KINDS, RobotConfig
 
+
 def mount_base(plant: MultibodyPlant, config: RobotConfig) -> None:
     """Adds ``robot.base``'s joint from the world to the root link (before Finalize)."""
     base = config.base
