@@ -14,8 +14,9 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
 from wbimp_drake.loop.recording import RecordingFrames, add_visualizer, recording_period
-from wbimp_drake.loop.simulation import SimulationConfig, simulate
+from wbimp_drake.loop.simulation import simulate
 from wbimp_drake.scenario.loading import load_scenario, shipped_scenario
+from wbimp_drake.scenario.simulation_config import SimulationConfig
 
 
 @pytest.fixture(scope="module")

@@ -36,9 +36,6 @@ PERTURBATION = 1e-13
 # DIRECTIONS shifts.
 DIRECTIONS = 3
 SAFETY = 100.0
-# polemap.marginal_tolerance above this (1/s, a time constant of 1000 s) would call
-# plainly unstable loops marginal or stable.
-MAX_MARGINAL_TOLERANCE = 1e-3
 
 
 def _directions(size):

@@ -31,9 +31,7 @@ from wbimp_drake.platforms.ports import BodyPorts, PlatformPorts
 from wbimp_drake.platforms.registry import add_platform_body, kinds_with
 from wbimp_drake.robot.model import RobotModel, RobotPlants
 from wbimp_drake.robot.tcp_check import check_tcp_moves
-
-if typing.TYPE_CHECKING:
-    from wbimp_drake.scenario.schema import Scenario
+from wbimp_drake.scenario.schema import Scenario
 
 
 T = typing.TypeVar("T")

@@ -9,9 +9,8 @@ import numpy as np
 
 from pydrake.systems.framework import Context, Diagram, EventStatus, OutputPort
 
-if typing.TYPE_CHECKING:
-    from wbimp_drake.loop.closed_loop import ClosedLoopSystems
-    from wbimp_drake.loop.simulation import SimulationConfig
+from wbimp_drake.loop.closed_loop import ClosedLoopSystems
+from wbimp_drake.scenario.simulation_config import SimulationConfig
 
 # What a monitor returns at every step the run goes on (the simulator copies it).
 _DID_NOTHING = EventStatus.DidNothing()

@@ -13,8 +13,7 @@ import typing
 from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role, SceneGraph
 from pydrake.systems.framework import Context, DiagramBuilder
 
-if typing.TYPE_CHECKING:
-    from wbimp_drake.loop.simulation import SimulationConfig
+from wbimp_drake.scenario.simulation_config import SimulationConfig
 
 # Meshcat's frame period (s), before recording_period rounds it to the step.
 VISUALIZER_PERIOD = 1 / 30

@@ -23,14 +23,16 @@ from wbimp_drake.control.momentum_observer import BasePushConfig, MomentumObserv
 from wbimp_drake.control.tcp_commands import PushConfig, TcpMotionConfig
 from wbimp_drake.environment.config import EnvironmentConfig
 from wbimp_drake.robot.model import RobotConfig
-from wbimp_drake.loop.simulation import SimulationConfig, same_fields, validate_simulator
+from wbimp_drake.scenario.simulation_config import SimulationConfig, same_fields, validate_simulator
 from wbimp_drake.platforms.type12.config import Type12Config
 from wbimp_drake.common.validation import require_count, require_positive
-from wbimp_drake.analysis.resolution import MAX_MARGINAL_TOLERANCE
 
 # Admittance grid values beyond these make the loop's matrices (1/m_adm, d_adm/m_adm)
 # overflow double precision in Linearize: no map is possible there.
 GRID_RANGE = (1e-150, 1e150)
+# polemap.marginal_tolerance above this (1/s, a time constant of 1000 s) would call
+# plainly unstable loops marginal or stable.
+MAX_MARGINAL_TOLERANCE = 1e-3
 
 # "whole_body": robot, admittance and platform together; "platform": the type (1,2)
 # base alone, following base_trajectory (wbimp_drake.studies.platform_run).
