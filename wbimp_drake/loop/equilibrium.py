@@ -2,23 +2,19 @@
 
 from __future__ import annotations
 
-import typing
-
 import numpy as np
 import scipy.optimize
 
 from pydrake.systems.framework import Context
 
 from wbimp_drake.common.errors import ConfigError
-
-if typing.TYPE_CHECKING:
-    from wbimp_drake.loop.closed_loop import ClosedLoop
+from wbimp_drake.loop.state_layout import BuiltLoop
 
 # Largest |xdot| accepted as "at rest" (units of the state derivatives).
 EQUILIBRIUM_TOLERANCE = 1e-9
 
 
-def settle_to_equilibrium(loop: ClosedLoop, context: Context) -> Context:
+def settle_to_equilibrium(loop: BuiltLoop, context: Context) -> Context:
     """Moves the positions (r_des with r) to where the closed loop is at rest.
 
     The nominal posture is one when the controller balances gravity exactly and

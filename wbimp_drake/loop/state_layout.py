@@ -7,10 +7,25 @@ import typing
 
 import numpy as np
 
-from pydrake.systems.framework import Context
+from pydrake.systems.framework import Context, Diagram, System
 
-if typing.TYPE_CHECKING:
-    from wbimp_drake.loop.closed_loop import ClosedLoop
+from wbimp_drake.robot.model import RobotModel
+
+
+class BuiltLoop(typing.Protocol):
+    """What the state layout and the rest state read of a ClosedLoop, which builds on them."""
+
+    @property
+    def diagram(self) -> Diagram: ...
+
+    @property
+    def plant(self) -> typing.Optional[System]: ...
+
+    @property
+    def admittance(self) -> System: ...
+
+    @property
+    def robot(self) -> RobotModel: ...
 
 
 @dataclasses.dataclass(frozen=True)
@@ -26,7 +41,7 @@ class StateLayout:
     num_base: int
 
     @staticmethod
-    def of(loop: ClosedLoop, context: Context) -> StateLayout:
+    def of(loop: BuiltLoop, context: Context) -> StateLayout:
         """Finds the slots by marking each state entry in a probe copy of ``context``."""
         probe = context.Clone()
         total = probe.get_continuous_state_vector().size()
