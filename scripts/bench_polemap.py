@@ -24,7 +24,8 @@ import time
 
 import numpy as np
 
-from wbimp_drake.analysis.polemap import AdmittanceSweep, compute_polemap
+from wbimp_drake.analysis.admittance_sweep import AdmittanceSweep
+from wbimp_drake.analysis.polemap import compute_polemap
 from wbimp_drake.scenario.loading import preset
 
 

@@ -40,7 +40,7 @@ def linear3dof_sweep():
     """The default scenario's 3-DOF linear robot loop (tests/linear3dof_analytic.py) at
     its nominal posture, as an AdmittanceSweep (loop, context, pole filter). Shared:
     a test that moves the state works on a clone of the context."""
-    from wbimp_drake.analysis.polemap import AdmittanceSweep
+    from wbimp_drake.analysis.admittance_sweep import AdmittanceSweep
     from wbimp_drake.scenario.schema import Scenario
 
     return AdmittanceSweep(Scenario())

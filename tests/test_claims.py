@@ -6,7 +6,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import linear3dof_analytic as analytic
-from wbimp_drake.analysis.polemap import AdmittanceSweep
+from wbimp_drake.analysis.admittance_sweep import AdmittanceSweep
 from wbimp_drake.scenario.schema import Scenario
 from wbimp_drake.analysis.stability import STABLE, UNSTABLE, analyze, linearize
 

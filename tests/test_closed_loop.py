@@ -5,7 +5,7 @@ import pytest
 import scipy.linalg
 
 import linear3dof_analytic as analytic
-from wbimp_drake.analysis.polemap import AdmittanceSweep
+from wbimp_drake.analysis.admittance_sweep import AdmittanceSweep
 from wbimp_drake.scenario.schema import Scenario
 from wbimp_drake.analysis.stability import STABLE, UNSTABLE, analyze, linearize
 

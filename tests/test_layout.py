@@ -49,6 +49,8 @@ TEST_MODULE_OF = {
     # The run verdict's fit and prediction, tested with the verdict they serve.
     "analysis/decay.py": "test_run_verdict.py",
     "analysis/predicted_rate.py": "test_run_verdict.py",
+    # The sweep the pole maps are computed on, tested with them.
+    "analysis/admittance_sweep.py": "test_polemap.py",
     # The delay crossings, tested with the margin maps they give.
     "analysis/delay_crossings.py": "test_margins.py",
     # The environment's wiring, tested with the loops it builds.

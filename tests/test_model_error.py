@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from wbimp_drake.analysis.polemap import AdmittanceSweep, compute_polemap
+from wbimp_drake.analysis.admittance_sweep import AdmittanceSweep
+from wbimp_drake.analysis.polemap import compute_polemap
 from wbimp_drake.analysis.stability import analyze
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.loop.closed_loop import build_closed_loop

@@ -73,7 +73,7 @@ def test_the_3dof_loops_modes_against_the_hand_model(linear3dof_sweep):
 
 @pytest.fixture(scope="module")
 def justin_modes():
-    from wbimp_drake.analysis.polemap import AdmittanceSweep
+    from wbimp_drake.analysis.admittance_sweep import AdmittanceSweep
     from wbimp_drake.studies.reproduce.shipped import scenario_file
 
     sweep = AdmittanceSweep(scenario_file("justin.yaml"))

@@ -12,7 +12,8 @@ import planar_arm
 from wbimp_drake.loop.closed_loop import build_closed_loop
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.platforms.lag import LagPlatform, LagPlatform_, LagPlatformConfig
-from wbimp_drake.analysis.polemap import AdmittanceSweep, max_real_exact, max_real_fast
+from wbimp_drake.analysis.admittance_sweep import AdmittanceSweep
+from wbimp_drake.analysis.polemap import max_real_exact, max_real_fast
 from wbimp_drake.robot.model import RobotConfig, RobotPlants
 from wbimp_drake.scenario.loading import load_scenario, shipped_scenario
 from wbimp_drake.scenario.schema import Scenario

@@ -2,8 +2,8 @@ import linear3dof_analytic as analytic
 import numpy as np
 import pytest
 
+from wbimp_drake.analysis.admittance_sweep import AdmittanceSweep
 from wbimp_drake.analysis.polemap import (
-    AdmittanceSweep,
     compute_polemap,
     max_real_exact,
     max_real_fast,

@@ -14,7 +14,8 @@ from hypothesis import strategies as st
 from pydrake.systems.analysis import Simulator
 
 from wbimp_drake.analysis.energy import analyze_run
-from wbimp_drake.analysis.polemap import AdmittanceSweep, max_real_exact, max_real_fast
+from wbimp_drake.analysis.admittance_sweep import AdmittanceSweep
+from wbimp_drake.analysis.polemap import max_real_exact, max_real_fast
 from wbimp_drake.studies.robustness import random_robot_verdict, robot_tolerance
 from wbimp_drake.loop.closed_loop import build_closed_loop
 from wbimp_drake.control.loop_parts import nominal_tcp_pose

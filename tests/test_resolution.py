@@ -110,7 +110,7 @@ UNRESOLVED_POINTS = [
 @pytest.mark.parametrize("m_adm, d_adm, stiffness, compensation, resolved_at", UNRESOLVED_POINTS)
 def test_a_single_point_beyond_double_precision_has_no_verdict(m_adm, d_adm, stiffness,
                                                                compensation, resolved_at):
-    from wbimp_drake.analysis.polemap import AdmittanceSweep
+    from wbimp_drake.analysis.admittance_sweep import AdmittanceSweep
     from wbimp_drake.analysis.stability import UNRESOLVED, analyze
 
     reports = []
@@ -167,7 +167,7 @@ def test_the_first_order_bound_gives_the_perturbations_verdicts():
     """The shortcut of the guard (points the first-order bound decides skip the
     perturbations) gives the same masks as perturbing every point, on a grid that
     spans resolved and unresolved points."""
-    from wbimp_drake.analysis.polemap import AdmittanceSweep
+    from wbimp_drake.analysis.admittance_sweep import AdmittanceSweep
     from wbimp_drake.analysis.resolution import deciding
 
     sweep = AdmittanceSweep(_linear(1.0, 1.0, 1, 1.0, 1.0, 1, stiffness=1e6))

@@ -11,7 +11,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ZeroOrderHold
 
-from wbimp_drake.analysis.polemap import AdmittanceSweep
+from wbimp_drake.analysis.admittance_sweep import AdmittanceSweep
 from wbimp_drake.analysis.broken_loop import close_loop, destinations
 from wbimp_drake.analysis.sampled import (
     SampledSweep,

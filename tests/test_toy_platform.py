@@ -16,7 +16,7 @@ from pydrake.systems.framework import BasicVector_
 
 from wbimp_drake.analysis.broken_loop import BrokenLoop
 from wbimp_drake.analysis.margins import crossing_delays, platform_cuts
-from wbimp_drake.analysis.polemap import AdmittanceSweep
+from wbimp_drake.analysis.admittance_sweep import AdmittanceSweep
 from wbimp_drake.analysis.sampled import SampledSweep
 from wbimp_drake.analysis.stability import STABLE, closed_loop_poles
 from wbimp_drake.common.validation import require_positive

@@ -11,15 +11,12 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
 
 import numpy as np
 
-from wbimp_drake.analysis.polemap import AdmittanceSweep
+from wbimp_drake.analysis.admittance_sweep import AdmittanceSweep
 from wbimp_drake.analysis.resolution import deciding, max_real_and_uncertainty, unresolved
-
-if TYPE_CHECKING:
-    from wbimp_drake.scenario.schema import Scenario
+from wbimp_drake.scenario.schema import Scenario
 
 # The bandwidths the lowest stable one is searched among (rad/s), and bisection steps.
 BANDWIDTHS = np.geomspace(1e-2, 1e3, 12)

@@ -11,7 +11,6 @@ output y: the unbroken loop is u = y. ``Linearize`` of the broken Diagram gives
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -19,9 +18,7 @@ from pydrake.systems.framework import DiagramBuilder, InputPort, OutputPort, Sys
 from pydrake.systems.primitives import Demultiplexer, Linearize, Multiplexer
 
 from wbimp_drake.loop.closed_loop import ClosedLoopSystems, add_closed_loop
-
-if TYPE_CHECKING:
-    from wbimp_drake.analysis.polemap import AdmittanceSweep
+from wbimp_drake.analysis.admittance_sweep import AdmittanceSweep
 
 # Where a loop is broken: (source output port, the input ports it feeds that are cut).
 Cut = tuple[OutputPort, list[InputPort]]
@@ -71,7 +68,7 @@ class BrokenLoop:
     ``u`` is what the cut destinations read and ``y`` what the sources give, so the
     unbroken loop is u = y: A_closed = A + B (I - D)^-1 C (checked at construction
     against ``sweep``'s own linearization). Same state vector and parameters as
-    ``sweep`` (a polemap.AdmittanceSweep), so its pole filter applies.
+    ``sweep`` (an AdmittanceSweep), so its pole filter applies.
     """
 
     def __init__(self, sweep: AdmittanceSweep,
@@ -144,7 +141,7 @@ def affine_rows(linearize_at: Callable[[float, float], Sequence[np.ndarray]],
                 uses_inertia: bool) -> list[tuple[list[np.ndarray], list[np.ndarray]]]:
     """For each m: (X0, X1) with X(m, d) = X0 + d X1, for a tuple of matrices X.
 
-    As ``polemap.AdmittanceSweep.row_models``: every matrix of the broken loop is
+    As ``AdmittanceSweep.row_models``: every matrix of the broken loop is
     affine in (1/m, d/m) unless the controller models the base with M_adm; then one
     linearization per m and a d-slope that scales as 1/m. Checked against fresh
     linearizations.

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import typing
+from pathlib import Path
 
 import numpy as np
 
@@ -19,17 +19,13 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from wbimp_drake.analysis.decay import Decay, fit_decay
-from wbimp_drake.analysis.polemap import AdmittanceSweep
+from wbimp_drake.analysis.admittance_sweep import AdmittanceSweep
 from wbimp_drake.analysis.resolution import deciding, guarded, max_real_and_uncertainty
 from wbimp_drake.analysis.sampled import SampledSweep
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.loop.closed_loop import add_closed_loop, build_closed_loop
 from wbimp_drake.output.files import make_directory, write_atomically
-
-if typing.TYPE_CHECKING:
-    from pathlib import Path
-
-    from wbimp_drake.scenario.schema import Scenario
+from wbimp_drake.scenario.schema import Scenario
 
 
 @dataclasses.dataclass

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -14,10 +13,8 @@ from wbimp_drake.control import impedance_numerics as numerics
 from wbimp_drake.control.damping import PAPER, damping_over_y, modal_damping
 from wbimp_drake.control.impedance_config import ImpedanceLawSetup
 from wbimp_drake.robot.model import RobotPlants
-
-if TYPE_CHECKING:
-    from wbimp_drake.loop.simulation import SimulationLog
-    from wbimp_drake.scenario.schema import Scenario
+from wbimp_drake.loop.simulation import SimulationLog
+from wbimp_drake.scenario.schema import Scenario
 
 
 @dataclasses.dataclass

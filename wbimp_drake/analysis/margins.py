@@ -22,13 +22,12 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from pydrake.systems.framework import DiagramBuilder
 
-from wbimp_drake.analysis.polemap import AdmittanceSweep
+from wbimp_drake.analysis.admittance_sweep import AdmittanceSweep
 from wbimp_drake.analysis.broken_loop import (
     BrokenLoop,
     Cut,
@@ -41,10 +40,8 @@ from wbimp_drake.analysis.delay_crossings import crossing_delays, crossings, fre
 from wbimp_drake.analysis.resolution import deciding, max_real_and_uncertainty, unresolved
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.platforms.registry import LINEARIZABLE_KINDS
-
-if TYPE_CHECKING:
-    from wbimp_drake.loop.closed_loop import ClosedLoopSystems
-    from wbimp_drake.scenario.schema import Scenario
+from wbimp_drake.loop.closed_loop import ClosedLoopSystems
+from wbimp_drake.scenario.schema import Scenario
 
 
 def platform_cuts(builder: DiagramBuilder, systems: ClosedLoopSystems) -> list[Cut]:

@@ -11,17 +11,14 @@ linearization: the prediction is then None, with the reason.
 from __future__ import annotations
 
 import copy
-from typing import TYPE_CHECKING
 
 import numpy as np
 
-from wbimp_drake.analysis.polemap import AdmittanceSweep
+from wbimp_drake.analysis.admittance_sweep import AdmittanceSweep
 from wbimp_drake.analysis.sampled import SampledSweep
 from wbimp_drake.analysis.stability import UNRESOLVED, analyze
 from wbimp_drake.common.errors import ConfigError
-
-if TYPE_CHECKING:
-    from wbimp_drake.scenario.schema import Scenario
+from wbimp_drake.scenario.schema import Scenario
 
 
 def predicted_rates(scenario: Scenario, final_positions: np.ndarray | None = None) -> dict:

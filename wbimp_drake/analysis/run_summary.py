@@ -37,18 +37,15 @@ admittance and final posture, continuous and sampled at the control period
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from wbimp_drake.analysis.decay import ENVELOPE_WINDOW, MIN_WINDOWS, Decay, fit_decay
 from wbimp_drake.environment.wiping import meander_end
-
-if TYPE_CHECKING:
-    from wbimp_drake.analysis.energy import RunAnalysis
-    from wbimp_drake.loop.simulation import SimulationLog
-    from wbimp_drake.robot.model import RobotConfig
-    from wbimp_drake.scenario.schema import Scenario
+from wbimp_drake.analysis.energy import RunAnalysis
+from wbimp_drake.loop.simulation import SimulationLog
+from wbimp_drake.robot.model import RobotConfig
+from wbimp_drake.scenario.schema import Scenario
 
 SETTLE_BAND = 0.01  # m: "settled" is a TCP position error within 1 cm
 # s: a run is judged only if it lasts this long after its last disturbance ends.

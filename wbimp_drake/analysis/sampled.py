@@ -31,22 +31,17 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.linalg
+from tqdm import tqdm
 
+from wbimp_drake.analysis.admittance_sweep import AdmittanceSweep
 from wbimp_drake.analysis.broken_loop import BrokenLoop, affine_rows, stacked_over_d
 from wbimp_drake.analysis.resolution import guarded, max_modulus_and_uncertainty, unresolved
-from wbimp_drake.analysis.stability import _orthonormal_null_space
+from wbimp_drake.analysis.stability import PoleFilter, _orthonormal_null_space
 from wbimp_drake.common.errors import ConfigError
-
-if TYPE_CHECKING:
-    from tqdm import tqdm
-
-    from wbimp_drake.analysis.polemap import AdmittanceSweep
-    from wbimp_drake.analysis.stability import PoleFilter
-    from wbimp_drake.scenario.schema import Scenario
+from wbimp_drake.scenario.schema import Scenario
 
 # Matrices per batched expm / eigenvalue call (memory stays at a few MB).
 CHUNK = 1024
@@ -246,7 +241,7 @@ class SampledSweep:
     """Sampled-data rates over the admittance grid, for one AdmittanceSweep.
 
     Args:
-        sweep: the continuous polemap.AdmittanceSweep (equilibrium, pole filter).
+        sweep: the continuous AdmittanceSweep (equilibrium, pole filter).
         period: the control period T (s).
         delay: whether the output computed at a sample is applied one period later.
     """

@@ -18,7 +18,6 @@ The poles of A split exactly, without matching eigenvalues, into
 from __future__ import annotations
 
 import dataclasses
-from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.linalg
@@ -28,9 +27,7 @@ from pydrake.systems.primitives import Linearize
 
 from wbimp_drake.analysis.resolution import deciding, max_real_and_uncertainty, unresolved
 from wbimp_drake.common.errors import ConfigError
-
-if TYPE_CHECKING:
-    from wbimp_drake.loop.closed_loop import ClosedLoop
+from wbimp_drake.loop.closed_loop import ClosedLoop
 
 STABLE, UNSTABLE, MARGINAL, UNRESOLVED = "stable", "unstable", "marginal", "unresolved"
 

@@ -125,7 +125,7 @@ def random_robot_verdict(scenario: Scenario) -> dict[str, float | str]:
     """max_real of the remaining poles with and without compensation at the
     scenario's admittance (NaN, with the reason in ``unresolved_*``, where double
     precision does not resolve it), and the tolerance scaled to the loop (in this process)."""
-    from wbimp_drake.analysis.polemap import AdmittanceSweep
+    from wbimp_drake.analysis.admittance_sweep import AdmittanceSweep
 
     sweep = AdmittanceSweep(scenario)
     m_adm, d_adm = scenario.admittance.mass[0], scenario.admittance.damping[0]

@@ -115,7 +115,7 @@ def wall_scenario(study: ContactStudy, stiffness: float, m_adm: float = 1.0, d_a
 def contact_study(study: ContactStudy) -> ContactResult:
     """The maps and the checks' runs."""
     from wbimp_drake.analysis.contact_maps import compute_contact_maps, contact_run
-    from wbimp_drake.analysis.polemap import AdmittanceSweep
+    from wbimp_drake.analysis.admittance_sweep import AdmittanceSweep
 
     maps = compute_contact_maps(wall_scenario(study, study.stiffness[0]), np.array(study.stiffness),
                                 np.array(study.m_adm), np.array(study.d_adm), period=study.period)

@@ -96,7 +96,7 @@ def designed(scenario: Scenario, design: str) -> Scenario:
 def table3_modes(scenario: Scenario) -> list[Mode]:
     """[Mode] of ``scenario``'s loop at its own admittance, with compensation."""
     from wbimp_drake.analysis.modes import sweep_modes
-    from wbimp_drake.analysis.polemap import AdmittanceSweep
+    from wbimp_drake.analysis.admittance_sweep import AdmittanceSweep
 
     sweep = AdmittanceSweep(scenario)
     return sweep_modes(sweep, float(scenario.admittance.mass[0]),

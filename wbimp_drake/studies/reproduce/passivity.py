@@ -118,7 +118,7 @@ def table3_modes(study: Passivity) -> tuple[dict[bool, list[Mode]], float]:
     """({compensation: [analysis.modes.Mode] with stiffness exponents}, xi) of the
     study's scenario at its own (Table 3's) admittance."""
     from wbimp_drake.analysis.modes import with_stiffness_exponents
-    from wbimp_drake.analysis.polemap import AdmittanceSweep
+    from wbimp_drake.analysis.admittance_sweep import AdmittanceSweep
     from wbimp_drake.studies.reproduce.shipped import scenario_file
 
     scenario = scenario_file(study.scenario)
