@@ -32,9 +32,7 @@ from wbimp_drake.platforms.registry import add_platform_body, kinds_with
 from wbimp_drake.robot.config import RobotModel
 from wbimp_drake.robot.model import RobotPlants
 from wbimp_drake.robot.tcp_check import check_tcp_moves
-
-if typing.TYPE_CHECKING:
-    from wbimp_drake.scenario.schema import Scenario
+from wbimp_drake.scenario.schema import Scenario
 
 
 T = typing.TypeVar("T")
