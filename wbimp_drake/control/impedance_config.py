@@ -1,7 +1,7 @@
 """Configuration of the whole-body impedance: gains, damping design, null-space tasks."""
 
 import dataclasses
-from typing import TYPE_CHECKING, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 
@@ -20,10 +20,8 @@ from wbimp_drake.control.self_collision import (
     SelfCollisionAvoidance,
     SelfCollisionConfig,
 )
+from wbimp_drake.robot.model import RobotModel
 from wbimp_drake.robot.model_error import ModelErrorConfig
-
-if TYPE_CHECKING:
-    from wbimp_drake.robot.model import RobotModel
 
 AXES = "xyz"
 DAMPING_MODES = ("constant", "double_diagonalization")
@@ -244,7 +242,7 @@ class ImpedanceLawSetup(NamedTuple):
     strict_hierarchy: bool = False  # control/hierarchy.py rather than one projection
 
     @classmethod
-    def from_config(cls, model: "RobotModel", config: "ImpedanceConfig") -> "ImpedanceLawSetup":
+    def from_config(cls, model: RobotModel, config: ImpedanceConfig) -> "ImpedanceLawSetup":
         """From a RobotModel and a validated ImpedanceConfig."""
         nullspace = config.nullspace
         avoidance = SingularityAvoidance.from_config(model, nullspace)

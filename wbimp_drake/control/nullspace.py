@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import inspect
 from collections.abc import Callable
-from typing import TYPE_CHECKING, NamedTuple
+from typing import NamedTuple, Protocol
 
 import numpy as np
 from numba import literal_unroll
@@ -22,10 +22,7 @@ from numba.extending import overload
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.jit import jitable
 from wbimp_drake.common.jit_cache import compiled_from
-
-if TYPE_CHECKING:
-    from wbimp_drake.control.impedance_config import NullspaceConfig
-    from wbimp_drake.robot.model import RobotModel
+from wbimp_drake.robot.model import RobotModel
 
 compiled_from(__file__)
 
@@ -37,6 +34,17 @@ _TORQUES: dict[type, Callable] = {}
 _NO_POINTS = np.zeros((0, 3))
 _NO_JACOBIANS = np.zeros((0, 0))
 _NO_VECTOR = np.zeros(0)
+
+
+class NullspaceSettings(Protocol):
+    """What the tasks here read of impedance_config.NullspaceConfig, which imports this module."""
+
+    torso_joints: list[str]
+    torso_stiffness: list[float]
+    torso_damping: list[float]
+    manipulability_joints: list[str]
+    manipulability_threshold: float
+    manipulability_gain: float
 
 
 class NullspaceState(NamedTuple):
@@ -101,7 +109,7 @@ class TorsoTask(NamedTuple):
     posture: np.ndarray  # nominal y
 
     @classmethod
-    def from_config(cls, model: RobotModel, nullspace: NullspaceConfig) -> "TorsoTask":
+    def from_config(cls, model: RobotModel, nullspace: NullspaceSettings) -> "TorsoTask":
         """From a RobotModel and a validated NullspaceConfig."""
         return cls(joints=upper_indices(model, nullspace.torso_joints, "nullspace.torso_joints"),
                    stiffness=np.asarray(nullspace.torso_stiffness, dtype=float),
@@ -133,7 +141,7 @@ class SingularityAvoidance(NamedTuple):
     threshold: float  # m_0
 
     @classmethod
-    def from_config(cls, model: RobotModel, nullspace: NullspaceConfig
+    def from_config(cls, model: RobotModel, nullspace: NullspaceSettings
                     ) -> "SingularityAvoidance":
         """From a RobotModel and a validated NullspaceConfig."""
         arm = upper_indices(model, nullspace.manipulability_joints,

@@ -19,7 +19,7 @@ same convex combination of its ends' Jacobians, exactly, on a rigid body.
 """
 
 import dataclasses
-from typing import TYPE_CHECKING, NamedTuple
+from typing import NamedTuple, Protocol
 
 import numpy as np
 
@@ -32,9 +32,6 @@ from wbimp_drake.common.scalars import float_values, times_sparse
 from wbimp_drake.common.validation import require_finite_vector, require_nonnegative, require_positive
 from wbimp_drake.control.nullspace import NullspaceState, nullspace_torque
 from wbimp_drake.robot.model import RobotModel
-
-if TYPE_CHECKING:
-    from wbimp_drake.control.impedance_config import NullspaceConfig
 
 compiled_from(__file__)
 
@@ -104,6 +101,13 @@ class SelfCollisionConfig:
         require_positive(self.damping_ratio, "nullspace.self_collision.damping_ratio")
 
 
+class CollisionSettings(Protocol):
+    """What ``SelfCollisionAvoidance.from_config`` reads of impedance_config.NullspaceConfig,
+    which imports this module."""
+
+    self_collision: SelfCollisionConfig
+
+
 class SelfCollisionAvoidance(NamedTuple):
     """The task's settings; capsule c's ends are points 2c and 2c + 1 of the plant's
     collision points (``NullspaceState.points``)."""
@@ -118,10 +122,10 @@ class SelfCollisionAvoidance(NamedTuple):
     damping_ratio: float  # xi_n
 
     @classmethod
-    def from_config(cls, model: RobotModel, nullspace: "NullspaceConfig"
+    def from_config(cls, model: RobotModel, nullspace: CollisionSettings
                     ) -> "SelfCollisionAvoidance":
-        """From a RobotModel and a validated NullspaceConfig (impedance_config.py, which
-        imports this module; model is not read: the plant resolves the body names)."""
+        """From a RobotModel and a validated NullspaceConfig (model is not read: the
+        plant resolves the body names)."""
         config = nullspace.self_collision
         names = [capsule.name for capsule in config.capsules]
         ends = [end for capsule in config.capsules for end in (capsule.a, capsule.b)]
