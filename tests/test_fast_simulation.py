@@ -17,12 +17,13 @@ from wbimp_drake.common import jit
 from wbimp_drake.control.admittance import AdmittanceSystem
 from wbimp_drake.control.fast_controller import FastImpedanceController
 from wbimp_drake.control.impedance import WholeBodyImpedanceController
+from wbimp_drake.control.impedance_law import RigidBodyTerms
 from wbimp_drake.control.loop_parts import admittance_system, nominal_tcp_pose
 from wbimp_drake.control.tcp_commands import TcpMotionConfig, TcpTrajectory, tcp_trajectory_source
 from wbimp_drake.loop.closed_loop import fast_unsupported
 from wbimp_drake.loop.simulation import build_simulation, simulate
 from wbimp_drake.platforms import ideal, lag
-from wbimp_drake.platforms.prescribed_base import PrescribedBase, RigidBodyTerms, cholesky_solve
+from wbimp_drake.platforms.prescribed_base import PrescribedBase, cholesky_solve
 from wbimp_drake.platforms.type12 import velocity_law as numpy_law
 from wbimp_drake.platforms.type12 import velocity_law_kernels as kernels
 from wbimp_drake.platforms.type12.config import Type12Config

@@ -13,8 +13,6 @@ Linearize and the pole maps keep the scalar-convertible WholeBodyImpedanceContro
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 
 from pydrake.common.value import AbstractValue
@@ -24,12 +22,10 @@ from wbimp_drake.common.scalars import float_values
 from wbimp_drake.common.validation import require_positive_vector
 from wbimp_drake.control import impedance_law as law
 from wbimp_drake.control.impedance_config import ImpedanceConfig, ImpedanceLawSetup
+from wbimp_drake.control.impedance_law import RigidBodyTerms
 from wbimp_drake.control.impedance_numerics import COMMANDS_KERNEL, Gains
 from wbimp_drake.control.self_collision import check_capsule_bodies
 from wbimp_drake.robot.model import RobotPlants
-
-if TYPE_CHECKING:
-    from wbimp_drake.platforms.prescribed_base import RigidBodyTerms
 
 
 class FastImpedanceController(LeafSystem):
@@ -51,7 +47,7 @@ class FastImpedanceController(LeafSystem):
     ``commands`` is (tau_virt (n_r), tau_q (n_q), tau_comp (n_q)), each as the
     WholeBodyImpedanceController output of that name; ``split`` gives the sizes.
     ``rigid_body_terms``: M, C v and tau_g of the plant at ``state`` (a
-    platforms.prescribed_base.RigidBodyTerms) from a system that has them already;
+    control.impedance_law.RigidBodyTerms) from a system that has them already;
     unconnected, the controller asks its own plant.
 
     Args:

@@ -20,7 +20,6 @@ docs/architecture.md.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -41,9 +40,6 @@ from wbimp_drake.control.impedance_numerics import (
     over_independent,
 )
 from wbimp_drake.control.self_collision import SelfCollisionAvoidance, jacobians_over_independent
-
-if TYPE_CHECKING:
-    from wbimp_drake.platforms.prescribed_base import RigidBodyTerms
 
 # Step of the central differences of the manipulability (rad).
 MANIPULABILITY_STEP = 1e-6
@@ -86,6 +82,24 @@ def collision_points(plant: MultibodyPlant, plant_context: Context, task: SelfCo
     return np.ascontiguousarray(np.vstack(points)), np.ascontiguousarray(np.vstack(jacobians))
 
 
+class RigidBodyTerms:
+    """M, C v and tau_g of the plant at one state x (and x itself, if given): M vdot +
+    C v = tau_g + tau_applied; what ``plant_terms`` takes from a system that computed
+    them (platforms/prescribed_base.py)."""
+
+    __slots__ = ("M", "Cv", "g", "x", "plant_context")
+
+    def __init__(self, M: np.ndarray, Cv: np.ndarray, g: np.ndarray, x: np.ndarray | None = None,
+                 plant_context: Context | None = None) -> None:
+        # PrescribedBase's: the plant context it computes the terms in.
+        self.plant_context = plant_context
+        self.update(M, Cv, g, x)
+
+    def update(self, M: np.ndarray, Cv: np.ndarray, g: np.ndarray, x: np.ndarray | None = None) -> None:
+        """Holds the terms of another state."""
+        self.M, self.Cv, self.g, self.x = M, Cv, g, x
+
+
 def plant_terms(plant: MultibodyPlant_, plant_context: Context_, context_without_base: Context_,
                 tcp: Frame_, rigid_body_terms: RigidBodyTerms | None = None,
                 collision: SelfCollisionAvoidance | None = None) -> PlantTerms:
@@ -95,7 +109,7 @@ def plant_terms(plant: MultibodyPlant_, plant_context: Context_, context_without
     (``state_without_base_velocity``): C_qr rd is the bias term at (q, v) less the
     one there, so no context is changed and restored here. The TCP depends on the
     positions only, which it holds too. ``rigid_body_terms``: M, C v and tau_g at the
-    state (a platforms.prescribed_base.RigidBodyTerms) where another system has them.
+    state (a RigidBodyTerms) where another system has them.
     ``collision``: the self-collision task whose capsules' points it adds.
     """
     p_WT, R_WT, quaternion = tcp_pose(plant, context_without_base, tcp)

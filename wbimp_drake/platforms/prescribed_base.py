@@ -38,6 +38,7 @@ from pydrake.systems.framework import (
 )
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
+from wbimp_drake.control.impedance_law import RigidBodyTerms
 from wbimp_drake.platforms.ports import BodyPorts, FastVariant
 from wbimp_drake.robot.couplings import active_torque_map, coupling_force_matrix, coupling_offset_force
 from wbimp_drake.robot.model import RobotModel, RobotPlants, add_robot
@@ -171,23 +172,6 @@ def prescribed_derivatives(x: np.ndarray, M: np.ndarray, bias: np.ndarray, gravi
 def compiled_law(acceleration: typing.Callable) -> typing.Callable:
     """A PrescribedLaw's acceleration, compiled (once per function)."""
     return numba.njit(cache=True)(acceleration)
-
-
-class RigidBodyTerms:
-    """M, C v and tau_g of the plant at one state x (and x itself, if given): M vdot +
-    C v = tau_g + tau_applied."""
-
-    __slots__ = ("M", "Cv", "g", "x", "plant_context")
-
-    def __init__(self, M: np.ndarray, Cv: np.ndarray, g: np.ndarray, x: np.ndarray | None = None,
-                 plant_context: Context | None = None) -> None:
-        # PrescribedBase's: the plant context it computes the terms in.
-        self.plant_context = plant_context
-        self.update(M, Cv, g, x)
-
-    def update(self, M: np.ndarray, Cv: np.ndarray, g: np.ndarray, x: np.ndarray | None = None) -> None:
-        """Holds the terms of another state."""
-        self.M, self.Cv, self.g, self.x = M, Cv, g, x
 
 
 class PrescribedBase(LeafSystem):
