@@ -10,12 +10,9 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from wbimp_drake.common.errors import ConfigError
-
-if TYPE_CHECKING:
-    from wbimp_drake.scenario.schema import PlatformScenario, Scenario
+from wbimp_drake.scenario.schema import PlatformScenario, Scenario
 
 
 def extends_path(path: str | Path, target: str, built_in: Mapping[str, str | Path]) -> Path:
