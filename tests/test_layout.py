@@ -29,6 +29,8 @@ TEST_MODULE_OF = {
     "__main__.py": "test_cli.py",
     # Tested through the commands that read their arguments (wbimp polemap, margins, tune).
     "scenario/command_line.py": "test_cli.py",
+    "scenario/map_arguments.py": "test_cli.py",
+    "studies/polemap_run.py": "test_cli.py",
     # Tested with the compiled simulation path they serve (kernels against numpy).
     "control/fast_controller.py": "test_fast_simulation.py",
     "control/loop_parts.py": "test_fast_simulation.py",
@@ -57,7 +59,8 @@ TEST_MODULE_OF = {
 }
 
 # Mapped modules whose test drives them through the command line.
-VIA_CLI = {"studies/platform_run.py", "scenario/command_line.py"}
+VIA_CLI = {"studies/platform_run.py", "studies/polemap_run.py", "scenario/command_line.py",
+           "scenario/map_arguments.py"}
 
 
 def _library_modules():

@@ -1,29 +1,16 @@
 """The scenario that a command's arguments name: a file or ``--model``, then ``--set``,
-the grid options and ``--stiffness`` (``wbimp polemap``, ``margins``, ``tune``)."""
+the grid options and ``--stiffness`` (``wbimp polemap``, ``margins``, ``tune``), as
+scenario/map_arguments.py declares them."""
 
 from __future__ import annotations
 
 import argparse
-from typing import TYPE_CHECKING
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.validation import require_positive
-
-if TYPE_CHECKING:  # the parser is built without pydrake, which the scenario modules load
-    from wbimp_drake.scenario.schema import Scenario
-
-
-def add_map_scenario_arguments(parser: argparse.ArgumentParser) -> None:
-    """The arguments ``map_scenario`` reads: the scenario or ``--model``, the TCP
-    stiffness, the admittance grid and ``--set``."""
-    parser.add_argument("scenario", nargs="?", help="scenario YAML (defaults: the --model preset)")
-    parser.add_argument("--model", help="built-in preset: linear3dof (default) or justin")
-    parser.add_argument("--stiffness", help="translational TCP stiffness K (N/m)")
-    parser.add_argument("--m-adm", help="admittance mass grid LO:HI:N (kg)")
-    parser.add_argument("--d-adm", help="admittance damping grid LO:HI:N (kg/s)")
-    parser.add_argument("--log", action="store_true", help="geometric instead of even grid spacing")
-    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                        help="override a scenario field, e.g. --set platform.kind=lag")
+from wbimp_drake.scenario.loading import load_scenario, preset, read_yaml_mapping
+from wbimp_drake.scenario.overrides import apply_overrides
+from wbimp_drake.scenario.schema import Scenario, parse_grid
 
 
 def map_scenario(args: argparse.Namespace) -> Scenario:
@@ -33,10 +20,6 @@ def map_scenario(args: argparse.Namespace) -> Scenario:
     ``args.set``, ``--m-adm``/``--d-adm`` (with ``--log``), ``--sampled`` /
     ``--computation-delay`` where the command has them, and ``--stiffness``.
     """
-    from wbimp_drake.scenario.loading import load_scenario, preset
-    from wbimp_drake.scenario.overrides import apply_overrides
-    from wbimp_drake.scenario.schema import parse_grid
-
     if args.scenario is None:
         scenario = preset(args.model or "linear3dof")
     else:
@@ -63,8 +46,6 @@ def map_scenario(args: argparse.Namespace) -> Scenario:
 def _refuse_model_beside_extends(args):
     """--model would silently replace the chain a scenario file's ``extends:`` names:
     refuse that, as wbimp sweep refuses a model beside a scenario."""
-    from wbimp_drake.scenario.loading import read_yaml_mapping
-
     data = read_yaml_mapping(args.scenario) if args.model else {}
     if data.get("extends"):
         raise ConfigError(f"--model {args.model!r} and extends: {data['extends']!r} of "

@@ -166,7 +166,7 @@ def save_margins(out_dir: Path, maps: MarginMaps, classic: ClassicMargins, *, ti
 
 
 def add_margin_arguments(parser: argparse.ArgumentParser, *, tune: bool) -> None:
-    from wbimp_drake.scenario.command_line import add_map_scenario_arguments
+    from wbimp_drake.scenario.map_arguments import add_map_scenario_arguments
 
     add_map_scenario_arguments(parser)
     if tune:
