@@ -123,18 +123,18 @@ def test_a_foreign_file_appearing_during_the_write_phase_is_kept(tmp_path):
 
 
 def test_polemap_keeps_a_file_added_to_out_while_it_writes(tmp_path, capsys, monkeypatch):
-    from wbimp_drake.analysis import polemap
+    from wbimp_drake.studies import polemap_run
 
     out = tmp_path / "out"
     assert cli.main([*POLEMAP, "--out", str(out)]) == 0
     previous = (out / "polemap.npz").read_bytes()
-    save = polemap.save_polemap
+    save = polemap_run.save_polemap
 
     def save_while_the_user_writes(result, directory, **kwargs):
         save(result, directory, **kwargs)
         (out / "notes.txt").write_text("mine")
 
-    monkeypatch.setattr(polemap, "save_polemap", save_while_the_user_writes)
+    monkeypatch.setattr(polemap_run, "save_polemap", save_while_the_user_writes)
     one_line_error(capsys, [*POLEMAP, "--out", str(out)], "'notes.txt' appeared in")
     assert (out / "notes.txt").read_text() == "mine"
     assert (out / "polemap.npz").read_bytes() == previous
