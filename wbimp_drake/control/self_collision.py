@@ -124,8 +124,8 @@ class SelfCollisionAvoidance(NamedTuple):
     @classmethod
     def from_config(cls, model: RobotModel, nullspace: CollisionSettings
                     ) -> "SelfCollisionAvoidance":
-        """From a RobotModel and a validated NullspaceConfig (model is not read: the
-        plant resolves the body names)."""
+        """From a RobotModel and a validated NullspaceConfig (impedance_config.py, which
+        imports this module; model is not read: the plant resolves the body names)."""
         config = nullspace.self_collision
         names = [capsule.name for capsule in config.capsules]
         ends = [end for capsule in config.capsules for end in (capsule.a, capsule.b)]
