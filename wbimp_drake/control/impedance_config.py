@@ -20,7 +20,7 @@ from wbimp_drake.control.self_collision import (
     SelfCollisionAvoidance,
     SelfCollisionConfig,
 )
-from wbimp_drake.robot.model import RobotModel
+from wbimp_drake.robot.config import RobotModel
 from wbimp_drake.robot.model_error import ModelErrorConfig
 
 AXES = "xyz"

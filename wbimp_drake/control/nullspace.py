@@ -22,7 +22,7 @@ from numba.extending import overload
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.jit import jitable
 from wbimp_drake.common.jit_cache import compiled_from
-from wbimp_drake.robot.model import RobotModel
+from wbimp_drake.robot.config import RobotModel
 
 compiled_from(__file__)
 
