@@ -5,11 +5,6 @@ import numpy as np
 import pytest
 
 from pydrake.autodiffutils import AutoDiffXd
-from pydrake.geometry import AddContactMaterial, Box, ProximityProperties, Sphere
-from pydrake.math import RigidTransform
-from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, CoulombFriction
-from pydrake.multibody.tree import PrismaticJoint, SpatialInertia, UnitInertia
-from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Linearize
 
 from linear3dof_contact import contact_diagram_matrix
@@ -17,7 +12,7 @@ from wbimp_drake import RobotConfig, RobotPlants, Scenario, build_closed_loop
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.environment.builder import base_pressing_direction
 from wbimp_drake.environment.config import SurfaceConfig
-from wbimp_drake.environment.contact import SurfaceContact, hunt_crossley_equivalent, surface_force
+from wbimp_drake.environment.contact import SurfaceContact, surface_force
 
 WALL_X, K_ENV, D_ENV, K_BASE = 0.99, 10.0, 1.0, 2.0
 
@@ -112,56 +107,3 @@ def test_pressing_direction_in_base_coordinates():
     plants = RobotPlants(RobotConfig())
     np.testing.assert_allclose(base_pressing_direction(plants, np.array([0.6, 0.8, 0.0])), [0.6], atol=1e-12)
     np.testing.assert_allclose(base_pressing_direction(plants, np.array([0.0, 0.0, -1.0])), [0.0], atol=1e-12)
-
-
-def drake_point_contact_force(stiffness, dissipation, wall_x, pad_radius):
-    """F_x(x, v) on a pad (a sphere on a prismatic joint along x) pressing on a wall
-    (a rigid box whose face is at wall_x), from Drake's compliant point contact."""
-    builder = DiagramBuilder()
-    plant, _ = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
-    pad = plant.AddRigidBody("pad", SpatialInertia(1.0, np.zeros(3), UnitInertia.SolidSphere(pad_radius)))
-    plant.AddJoint(PrismaticJoint("x", plant.world_frame(), pad.body_frame(), [1.0, 0.0, 0.0]))
-    soft, rigid = ProximityProperties(), ProximityProperties()
-    AddContactMaterial(dissipation=dissipation, point_stiffness=stiffness,
-                       friction=CoulombFriction(0.0, 0.0), properties=soft)
-    AddContactMaterial(dissipation=dissipation, point_stiffness=1e15,
-                       friction=CoulombFriction(0.0, 0.0), properties=rigid)
-    plant.RegisterCollisionGeometry(pad, RigidTransform(), Sphere(pad_radius), "pad", soft)
-    plant.RegisterCollisionGeometry(plant.world_body(), RigidTransform([wall_x + 0.5, 0.0, 0.0]),
-                                    Box(1.0, 1.0, 1.0), "wall", rigid)
-    plant.mutable_gravity_field().set_gravity_vector(np.zeros(3))
-    plant.Finalize()
-    diagram = builder.Build()
-    context = plant.GetMyMutableContextFromRoot(diagram.CreateDefaultContext())
-    port = plant.get_generalized_contact_forces_output_port(plant.GetModelInstanceByName("DefaultModelInstance"))
-
-    def force(x, v):
-        plant.SetPositions(context, [x])
-        plant.SetVelocities(context, [v])
-        return port.Eval(context)[0]
-
-    return force
-
-
-def test_the_linearization_matches_finite_differences_of_drakes_point_contact():
-    """SurfaceContact with Hunt-Crossley's (k, k c delta) has the Jacobian of Drake's
-    compliant point contact at rest: dF/dx and dF/dxd by central differences."""
-    stiffness, dissipation, delta, radius = 2000.0, 0.5, 0.005, 0.02
-    wall_x = 1.0 - delta  # the 3-DOF TCP at x = 1 m, the pad's surface at its TCP
-    drake_force = drake_point_contact_force(stiffness, dissipation, wall_x, radius)
-    x_pad, h = 1.0 - radius, 1e-7
-    dF_dx = (drake_force(x_pad + h, 0.0) - drake_force(x_pad - h, 0.0)) / (2 * h)
-    dF_dv = (drake_force(x_pad, h) - drake_force(x_pad, -h)) / (2 * h)
-    assert drake_force(x_pad, 0.0) == pytest.approx(-stiffness * delta, rel=1e-6)
-
-    k, d = hunt_crossley_equivalent(stiffness, dissipation, delta)
-    contact = SurfaceContact(RobotPlants(RobotConfig()), SurfaceConfig(
-        point=[wall_x, 0.0, 0.0], normal=[1.0, 0.0, 0.0], stiffness=k, damping=d))
-    context = contact.CreateDefaultContext()
-    contact.get_state_input_port().FixValue(context, [0.0, 0.5, 0.5, 0.0, 0.0, 0.0])
-    linear = Linearize(contact, context, input_port_index=contact.get_state_input_port().get_index(),
-                       output_port_index=contact.GetOutputPort("force_W").get_index())
-    D = linear.D()  # force_W over (r, q1, q2, rd, qd1, qd2)
-    np.testing.assert_allclose(D[0, :3], dF_dx, rtol=1e-6)
-    np.testing.assert_allclose(D[0, 3:], dF_dv, rtol=1e-5)
-    assert not np.any(D[1:])

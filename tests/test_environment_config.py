@@ -41,6 +41,14 @@ CASES = [
       "--set", "tcp_motion.duration=1.0"],
      "tcp_motion.displacement is [0.0, 0.1, 0.0] while environment.wiping plans the TCP's motion: "
      "a scenario wipes or moves the TCP, not both"),
+    ([FIG4, *WALL, "--set", "environment.contact=hydro"],
+     "environment.contact must be one of surface, point, got 'hydro'"),
+    ([FIG4, *WALL, "--set", "environment.contact=point", "--set", "environment.surface.damping=1"],
+     "environment.surface.damping is 1.0 with contact 'point'"),
+    ([FIG4, *WALL, "--set", "environment.surface.dissipation=-1"],
+     "environment.surface.dissipation must be a finite number >= 0, got -1.0"),
+    (["diagrams/justin_window_point.yaml", "--set", "environment.pad_radius=0"],
+     "environment.pad_radius must be a finite number > 0, got 0.0"),
     ([FIG4, *WALL, "--set", "momentum_observer.gain=10"],
      "environment.rest_state is 'reaction' while the momentum observer feeds the admittance"),
 ]

@@ -7,14 +7,17 @@ import typing
 import numpy as np
 
 from pydrake.geometry import (
+    AddContactMaterial,
     Box,
     Cylinder,
     GeometryInstance,
     MakePhongIllustrationProperties,
+    ProximityProperties,
     SceneGraph,
+    Sphere,
 )
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.plant import ContactModel, CoulombFriction, MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import DiagramBuilder, InputPort, OutputPort, System
 from pydrake.systems.primitives import AffineSystem, MatrixGain
@@ -24,6 +27,14 @@ from wbimp_drake.environment.config import EnvironmentConfig, SurfaceConfig
 from wbimp_drake.environment.contact import SurfaceContact
 from wbimp_drake.platforms.ports import BodyPorts
 from wbimp_drake.robot.model import RobotPlants
+
+# The pane's proximity box reaches this far (m) behind its surface: deeper than any press.
+PANE_DEPTH = 0.2
+# The pane's point contact stiffness (N/m): rigid beside the pad, so that the pair's
+# combined stiffness k_pad k_pane / (k_pad + k_pane) is the pad's to 1e-9.
+PANE_STIFFNESS = 1e15
+# An unbounded surface's proximity box (m): wider than any reach.
+UNBOUNDED_SIZE = (20.0, 20.0)
 
 
 @dataclasses.dataclass
@@ -84,18 +95,79 @@ def rest_state_system(config: EnvironmentConfig, robot_plants: RobotPlants) -> t
     return None
 
 
+def tcp_rotation_at_posture(robot_plants: RobotPlants) -> RotationMatrix:
+    """R_WT, the TCP's orientation at the robot's posture."""
+    plant, model = robot_plants.float_plant, robot_plants.model
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, model.posture)
+    return plant.GetFrameByName(model.tcp_frame).CalcPoseInWorld(context).rotation()
+
+
+def _contact_material(stiffness: float, dissipation: float) -> ProximityProperties:
+    properties = ProximityProperties()
+    AddContactMaterial(dissipation=dissipation, point_stiffness=stiffness,
+                       friction=CoulombFriction(0.0, 0.0), properties=properties)
+    return properties
+
+
+def register_contact_geometry(plant: MultibodyPlant, *, config: EnvironmentConfig,
+                              robot_plants: RobotPlants) -> None:
+    """Registers Drake's point contact of the surface with ``plant`` (the robot
+    parsed, not finalized; its model has no collision geometry): the pane, a box
+    PANE_DEPTH deep behind the surface (surface.size, else UNBOUNDED_SIZE), and the
+    wiper's pad, a sphere of ``config.pad_radius`` on the TCP's body whose front
+    point (along the normal, at the posture's TCP orientation) is the TCP, so that
+    its penetration is SurfaceContact's delta. Hunt-Crossley with the surface's
+    stiffness and dissipation, no friction."""
+    surface = config.surface
+    width, height = surface.size if surface.size else UNBOUNDED_SIZE
+    plant.RegisterCollisionGeometry(plant.world_body(), _pane_pose(surface, PANE_DEPTH),
+                                    Box(width, height, PANE_DEPTH), "environment_pane",
+                                    _contact_material(PANE_STIFFNESS, surface.dissipation))
+    frame = plant.GetFrameByName(robot_plants.model.tcp_frame)
+    p_TC = -config.pad_radius * (tcp_rotation_at_posture(robot_plants).inverse() @ surface.unit_normal())
+    plant.RegisterCollisionGeometry(frame.body(), frame.GetFixedPoseInBodyFrame() @ RigidTransform(p_TC),
+                                    Sphere(config.pad_radius), "environment_pad",
+                                    _contact_material(surface.stiffness, surface.dissipation))
+    plant.set_contact_model(ContactModel.kPoint)
+
+
+def contact_geometry(config: EnvironmentConfig, robot_plants: RobotPlants, *,
+                     simulated: bool) -> typing.Optional[typing.Callable[[MultibodyPlant], None]]:
+    """What registers the environment's contact geometry with the plant before it is
+    finalized: for ``contact: point`` in a ``simulated`` loop, else None (the contact
+    is SurfaceContact's law)."""
+    if not (simulated and config.is_active() and config.contact == "point"):
+        return None
+    return lambda plant: register_contact_geometry(plant, config=config, robot_plants=robot_plants)
+
+
 def add_environment(builder: DiagramBuilder, *, config: EnvironmentConfig, robot_plants: RobotPlants,
                     body: BodyPorts, r_des: OutputPort, tau_virt: OutputPort,
-                    tau_ext: typing.Optional[InputPort]) -> typing.Optional[EnvironmentSystems]:
+                    tau_ext: typing.Optional[InputPort], measured: bool = False,
+                    ) -> typing.Optional[EnvironmentSystems]:
     """Adds the SurfaceContact "surface_contact" on ``body``'s TCP and, per
     ``config.rest_state``, what drives the admittance's ``tau_ext`` (None when a
-    momentum observer drives it); returns them, or None when ``config`` is inactive."""
+    momentum observer drives it); returns them, or None when ``config`` is inactive.
+    ``measured``: the plant has the contact geometry (``contact_geometry``), and
+    SurfaceContact reads its contact force instead of applying one to the plant."""
     if not config.is_active():
         return None
     check_environment(config, robot_plants)
-    contact = builder.AddNamedSystem("surface_contact", SurfaceContact(robot_plants, config.surface))
+    pad = None
+    if measured:
+        tcp_body = body.plant.GetFrameByName(robot_plants.model.tcp_frame).body()
+        (pad,) = [g for g in body.plant.GetCollisionGeometriesForBody(tcp_body)
+                  if body.scene_graph.model_inspector().GetName(g).endswith("environment_pad")]
+    contact = builder.AddNamedSystem("surface_contact", SurfaceContact(robot_plants, config.surface, pad,
+                                                                       PANE_STIFFNESS))
     builder.Connect(body.state, contact.get_state_input_port())
     output, inputs = body.tcp_force
+    if measured:
+        builder.Connect(body.scene_graph.get_query_output_port(), contact.get_geometry_query_input_port())
+        applied = body.plant.get_applied_spatial_force_input_port()
+        inputs = [port for port in inputs
+                  if not (port.get_system() is body.plant and port.get_index() == applied.get_index())]
     for port in inputs:
         builder.Connect(contact.GetOutputPort(output), port)
     if tau_ext is None or config.rest_state == "none":
@@ -109,13 +181,13 @@ def add_environment(builder: DiagramBuilder, *, config: EnvironmentConfig, robot
     return EnvironmentSystems(contact=contact, rest_state=rest)
 
 
-def _pane_pose(surface: SurfaceConfig) -> RigidTransform:
-    """The pane box's pose: its x along the surface's width, z along the normal, 5 mm
-    behind the surface (the box is 1 cm thick)."""
+def _pane_pose(surface: SurfaceConfig, thickness: float) -> RigidTransform:
+    """The pose of a pane box ``thickness`` (m) thick whose front face is the surface:
+    its x along the surface's width, z along the normal."""
     u, v = surface.axes()
     normal = surface.unit_normal()
     return RigidTransform(RotationMatrix(np.c_[u, v, normal]),
-                          np.asarray(surface.point, dtype=float) + 0.005 * normal)
+                          np.asarray(surface.point, dtype=float) + 0.5 * thickness * normal)
 
 
 def register_environment_visuals(scene_graph: SceneGraph, plant: MultibodyPlant, tcp_frame: str,
@@ -127,7 +199,7 @@ def register_environment_visuals(scene_graph: SceneGraph, plant: MultibodyPlant,
     (the contact is SurfaceContact's)."""
     surface = config.surface
     width, height = surface.size if surface.size else (1.5, 1.0)
-    pane = GeometryInstance(_pane_pose(surface), Box(width, height, 0.01), "environment_pane")
+    pane = GeometryInstance(_pane_pose(surface, 0.01), Box(width, height, 0.01), "environment_pane")
     pane.set_illustration_properties(MakePhongIllustrationProperties([0.55, 0.75, 0.95, 0.5]))
     scene_graph.RegisterAnchoredGeometry(scene_graph.RegisterSource("environment"), pane)
     if not config.wiping.is_active():

@@ -23,6 +23,13 @@ from wbimp_drake.common.validation import (
 # "projection": the pressing direction's base component is taken out of tau_virt.
 REST_STATES = ("none", "reaction", "base_spring", "projection")
 
+# What exerts the surface's force in a simulated run (docs/contact.md, "Drake's point
+# contact"): "surface", SurfaceContact's law applied at the TCP; "point", Drake's
+# compliant point contact in the plant between the pane (a box) and the wiper's pad
+# (a sphere on the TCP's body). A linearized loop uses SurfaceContact either way:
+# MultibodyPlant<AutoDiffXd> does not read contact parameters set from Python.
+CONTACT_MODELS = ("surface", "point")
+
 
 @dataclasses.dataclass
 class SurfaceConfig:
@@ -30,13 +37,15 @@ class SurfaceConfig:
 
     The TCP penetrates by delta = n . (p_WT - point) where n is ``normal`` (unit
     length after validation, pointing into the surface: the pressing direction);
-    in contact (delta > 0) it feels F = -n max(0, k delta + d delta').
+    in contact (delta > 0) it feels F = -n max(0, k delta (1 + c delta') + d delta'):
+    Kelvin-Voigt with c = 0, Hunt-Crossley (Drake's point contact) with d = 0.
 
     Attributes:
         point: a point of the surface in the world frame (m).
         normal: the pressing direction, into the surface (world frame, any length > 0).
         stiffness: k (N/m); 0 for no surface.
         damping: d (N s/m).
+        dissipation: c, Hunt-Crossley's dissipation (s/m).
         size: [width, height] (m) of the pane, a rectangle centred at ``point``
             (width along ``axes()[0]``, horizontal); empty for an unbounded surface.
     """
@@ -45,6 +54,7 @@ class SurfaceConfig:
     normal: list[float] = dataclasses.field(default_factory=lambda: [1.0, 0.0, 0.0])
     stiffness: float = 0.0
     damping: float = 0.0
+    dissipation: float = 0.0
     size: list[float] = dataclasses.field(default_factory=list)
 
     def validate(self, field: str = "environment.surface") -> None:
@@ -54,6 +64,7 @@ class SurfaceConfig:
             raise ConfigError(f"{field}.normal must be a non-zero vector, got {list(self.normal)}")
         require_nonnegative(self.stiffness, f"{field}.stiffness")
         require_nonnegative(self.damping, f"{field}.damping")
+        require_nonnegative(self.dissipation, f"{field}.dissipation")
         size = require_nonnegative_vector(self.size, f"{field}.size")
         if size.size not in (0, 2) or (size.size == 2 and not np.all(size > 0)):
             raise ConfigError(f"{field}.size must be empty or [width, height] > 0, got {list(self.size)}")
@@ -131,6 +142,9 @@ class EnvironmentConfig:
         force_band: [lo, hi] (N): a run's summary says the share of its time with the
             contact force inside; empty for none.
         wiping: WipingConfig (a meander over the pane as the TCP's command).
+        contact: one of CONTACT_MODELS.
+        pad_radius: the radius (m) of the wiper's pad, a sphere whose front point is
+            the TCP, for ``contact: point``.
     """
 
     surface: SurfaceConfig = dataclasses.field(default_factory=SurfaceConfig)
@@ -138,6 +152,8 @@ class EnvironmentConfig:
     base_stiffness: list[float] = dataclasses.field(default_factory=list)
     force_band: list[float] = dataclasses.field(default_factory=list)
     wiping: WipingConfig = dataclasses.field(default_factory=WipingConfig)
+    contact: str = "surface"
+    pad_radius: float = 0.02
 
     def is_active(self) -> bool:
         return self.surface.stiffness > 0
@@ -160,6 +176,14 @@ class EnvironmentConfig:
                 f"environment.rest_state is {self.rest_state!r} while the momentum "
                 "observer feeds the admittance (it estimates the contact force too): set "
                 "environment.rest_state to 'none'")
+        if self.contact not in CONTACT_MODELS:
+            raise ConfigError(
+                f"environment.contact must be one of {', '.join(CONTACT_MODELS)}, got {self.contact!r}")
+        require_positive(self.pad_radius, "environment.pad_radius")
+        if self.contact == "point" and self.surface.damping > 0:
+            raise ConfigError(
+                f"environment.surface.damping is {self.surface.damping} with contact 'point': Drake's "
+                "point contact dissipates by environment.surface.dissipation (Hunt-Crossley, s/m); set damping to 0")
         if self.rest_state not in REST_STATES:
             raise ConfigError(
                 f"environment.rest_state must be one of {', '.join(REST_STATES)}, "

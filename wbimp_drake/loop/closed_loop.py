@@ -24,7 +24,7 @@ from wbimp_drake.control.loop_parts import (
     controller_fast_unsupported,
 )
 from wbimp_drake.control.momentum_observer import add_momentum_observer, observers_fast_unsupported
-from wbimp_drake.environment.builder import EnvironmentSystems, add_environment
+from wbimp_drake.environment.builder import EnvironmentSystems, add_environment, contact_geometry
 from wbimp_drake.loop.equilibrium import settle_to_equilibrium
 from wbimp_drake.loop.state_layout import StateLayout
 from wbimp_drake.platforms.ports import BodyPorts, PlatformPorts
@@ -132,7 +132,7 @@ def fast_unsupported(scenario: Scenario, robot_plants: RobotPlants) -> str | Non
 
 def add_closed_loop(builder: DiagramBuilder, *, scenario: Scenario, control_period: float = 0.0,
                     fast: bool = False, robot_plants: RobotPlants | None = None,
-                    visualized: bool = False) -> ClosedLoopSystems:
+                    visualized: bool = False, simulated: bool = False) -> ClosedLoopSystems:
     """Adds plant and platform, admittance, impedance controller and the momentum
     observer of the scenario to ``builder``.
 
@@ -150,6 +150,10 @@ def add_closed_loop(builder: DiagramBuilder, *, scenario: Scenario, control_peri
         The scenario's RobotPlants, if loaded already.
     visualized : bool
         The body needs a SceneGraph (for a Meshcat recording).
+    simulated : bool
+        The loop is simulated, not linearized: an environment with ``contact:
+        point`` is then Drake's point contact in the plant (else SurfaceContact's
+        Hunt-Crossley law with the same parameters, which linearizes).
 
     Returns
     -------
@@ -169,6 +173,7 @@ def add_closed_loop(builder: DiagramBuilder, *, scenario: Scenario, control_peri
     check_tcp_moves(robot_plants, scenario.impedance)
     robot = robot_plants.model
     sections = {}
+    geometry = contact_geometry(scenario.environment, robot_plants, simulated=simulated and not fast)
 
     def add_references() -> None:  # between the plant and the platform, in the Diagram's state
         sections["admittance"] = add_admittance(
@@ -179,14 +184,14 @@ def add_closed_loop(builder: DiagramBuilder, *, scenario: Scenario, control_peri
         builder, config=scenario.platform, robot_plants=robot_plants, fast=fast,
         pushed=(scenario.push.is_active() or scenario.operator_hand.is_active()
                 or scenario.environment.is_active()),
-        visualized=visualized, before_platform=add_references)
+        visualized=visualized, before_platform=add_references, add_geometry=geometry)
     admittance = sections["admittance"]
     controller = add_impedance_controller(
         builder, config=scenario.impedance, robot_plants=robot_plants, m_adm=scenario.admittance.mass,
         control_period=control_period, fast=fast, shares_terms=body.rigid_body_terms is not None)
     _connect_sections(builder, body, admittance, controller)
     momentum_observer, environment = _add_observer_and_environment(
-        builder, scenario, robot_plants, body, admittance, controller)
+        builder, scenario, robot_plants, body, admittance, controller, measured=geometry is not None)
     return ClosedLoopSystems(body=body, admittance_ports=admittance, controller_ports=controller,
                              robot=robot, robot_plants=robot_plants,
                              momentum_observer=momentum_observer, environment=environment, fast=fast)
@@ -208,17 +213,18 @@ def _connect_sections(builder: DiagramBuilder, body: BodyPorts, admittance: Admi
 
 def _add_observer_and_environment(builder: DiagramBuilder, scenario: Scenario,
                                   robot_plants: RobotPlants, body: BodyPorts,
-                                  admittance: AdmittancePorts, controller: ControllerPorts
-                                  ) -> tuple[System | None, EnvironmentSystems | None]:
+                                  admittance: AdmittancePorts, controller: ControllerPorts, *,
+                                  measured: bool = False) -> tuple[System | None, EnvironmentSystems | None]:
     """The momentum observer and the surface the TCP presses on, each if the scenario
-    has it; the surface's reaction feeds the admittance unless the observer does."""
+    has it; the surface's reaction feeds the admittance unless the observer does
+    (``measured``: read from the plant's contact, add_environment)."""
     momentum_observer = add_momentum_observer(
         builder, config=scenario.momentum_observer, robot_plants=robot_plants, state=body.state,
         tau=body.generalized_force, admittance=admittance.tau_ext)
     environment = add_environment(
         builder, config=scenario.environment, robot_plants=robot_plants, body=body,
         r_des=admittance.outputs["r_des"], tau_virt=controller.tau_virt,
-        tau_ext=None if momentum_observer is not None else admittance.tau_ext)
+        tau_ext=None if momentum_observer is not None else admittance.tau_ext, measured=measured)
     return momentum_observer, environment
 
 

@@ -197,7 +197,8 @@ def build_simulation(scenario: "Scenario", *, meshcat: typing.Optional[Meshcat] 
             and fast_unsupported(scenario, robot_plants) is None)
     builder = DiagramBuilder()
     systems = add_closed_loop(builder, scenario=scenario, control_period=config.control_period,
-                              fast=fast, robot_plants=robot_plants, visualized=meshcat is not None)
+                              fast=fast, robot_plants=robot_plants, visualized=meshcat is not None,
+                              simulated=True)
     start_pose = systems.controller_ports.tcp_start
     check_workspace(robot_plants, start_pose, scenario.tcp_motion)
     if scenario.environment.wipes():

@@ -148,12 +148,16 @@ def add_platform(builder: DiagramBuilder, *, config: PlatformConfig, robot_plant
 
 def add_platform_body(builder: DiagramBuilder, *, config: PlatformConfig, robot_plants: RobotPlants, fast: bool = False,
                       pushed: bool = False, visualized: bool = False,
-                      before_platform: typing.Optional[typing.Callable[[], None]] = None) -> BodyPorts:
+                      before_platform: typing.Optional[typing.Callable[[], None]] = None,
+                      add_geometry: typing.Optional[typing.Callable[[MultibodyPlant], None]] = None,
+                      ) -> BodyPorts:
     """The robot on the platform ``config.kind``: the kind's FastVariant with ``fast``
     (where ``config.fast_unsupported`` says it applies), else the Diagram's plant with
     the kind's scalar-convertible systems. ``pushed``: a force on the TCP is wired to
     it; ``visualized``: it needs a SceneGraph (the plant has one anyway);
-    ``before_platform``: see add_plant_body (on the fast variant, called first)."""
+    ``before_platform``: see add_plant_body (on the fast variant, called first);
+    ``add_geometry``: registers more with the plant after the robot, before it is
+    finalized (the environment's contact geometry; not on the fast variant)."""
     if fast:
         if before_platform is not None:
             before_platform()
@@ -161,10 +165,16 @@ def add_platform_body(builder: DiagramBuilder, *, config: PlatformConfig, robot_
             builder, config=config.settings(), robot_plants=robot_plants, pushed=pushed,
             visualized=visualized)
     return add_plant_body(
-        builder, populate=functools.partial(add_robot, config=robot_plants.config),
+        builder, populate=functools.partial(_add_robot_and, config=robot_plants.config, add_geometry=add_geometry),
         platform=functools.partial(_add_platform_on, builder=builder, config=config,
                                    robot_plants=robot_plants),
         robot=robot_plants.model, before_platform=before_platform)
+
+
+def _add_robot_and(plant, *, config, add_geometry):
+    add_robot(plant, config)
+    if add_geometry is not None:
+        add_geometry(plant)
 
 
 def _add_platform_on(plant, *, builder, config, robot_plants):
