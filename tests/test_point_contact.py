@@ -156,3 +156,64 @@ def test_point_contact_refuses_a_linear_damper():
     scenario.environment.surface.damping = 1.0
     with pytest.raises(ConfigError, match="environment.surface.damping is 1.0 with contact 'point'"):
         scenario.validate()
+
+
+class RecordedMeshcat:
+    """Meshcat's calls that ContactForceArrow makes, recorded (no server)."""
+
+    def __init__(self):
+        self.objects, self.transforms, self.properties = {}, {}, {}
+
+    def SetObject(self, path, shape, rgba):
+        self.objects[path] = shape
+
+    def SetTransform(self, path, X, time_in_recording):
+        self.transforms[path] = (X, time_in_recording)
+
+    def SetProperty(self, path, name, value, time_in_recording):
+        self.properties[(path, name)] = (value, time_in_recording)
+
+
+def test_the_contact_force_arrow_points_along_the_force_with_its_head_at_the_tcp():
+    from wbimp_drake.environment.builder import ARROW_PATH, ARROW_SCALE, ContactForceArrow
+
+    _, _, diagram, systems, context = at_rest(window_scenario())
+    context.SetTime(1.25)
+    contact = systems.environment.contact
+    contact_context = contact.GetMyContextFromRoot(context)
+    force = contact.GetOutputPort("force_W").Eval(contact_context)
+    meshcat = RecordedMeshcat()
+    arrow = ContactForceArrow(meshcat, contact)
+    assert {f"{ARROW_PATH}/head", f"{ARROW_PATH}/shaft"} <= set(meshcat.objects)
+    arrow(context)
+    X_WA, time_now = meshcat.transforms[ARROW_PATH]
+    assert time_now == 1.25 and meshcat.properties[(ARROW_PATH, "visible")] == (True, 1.25)
+    np.testing.assert_allclose(X_WA.translation(), contact.tcp_position(contact_context), atol=1e-12)
+    np.testing.assert_allclose(X_WA.rotation().col(2), -force / np.linalg.norm(force), atol=1e-12)
+    length = ARROW_SCALE * np.linalg.norm(force)  # 15 N: 0.15 m
+    assert 0.1 < length < 0.2
+    assert meshcat.properties[(f"{ARROW_PATH}/shaft", "scale")][0] == pytest.approx([1.0, 1.0, length])
+    np.testing.assert_allclose(meshcat.transforms[f"{ARROW_PATH}/shaft"][0].translation(), [0, 0, length / 2])
+    # Out of contact (the base 0.3 m back) the arrow is hidden.
+    plant = systems.plant
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    q = plant.GetPositions(plant_context)
+    q[0] -= 0.3
+    plant.SetPositions(plant_context, q)
+    arrow(context)
+    assert meshcat.properties[(ARROW_PATH, "visible")] == (False, 1.25)
+
+
+def test_a_recording_in_contact_has_the_arrow():
+    from pydrake.geometry import Meshcat
+
+    from wbimp_drake.environment.builder import ARROW_PATH
+    from wbimp_drake.loop.simulation import simulate
+
+    scenario = wall_scenario()
+    scenario.simulation.duration = 0.05
+    meshcat = Meshcat()
+    log = simulate(scenario, meshcat=meshcat)
+    assert meshcat.HasPath(f"{ARROW_PATH}/shaft")
+    # The logged force is Drake's contact: k delta (1 + c delta') at rest, K (1 m - x) = 0.0099 N.
+    assert np.linalg.norm(log.push_force, axis=1) == pytest.approx(1.0 / 101.0, rel=1e-6)

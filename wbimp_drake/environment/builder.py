@@ -12,14 +12,17 @@ from pydrake.geometry import (
     Cylinder,
     GeometryInstance,
     MakePhongIllustrationProperties,
+    Meshcat,
+    MeshcatCone,
     ProximityProperties,
+    Rgba,
     SceneGraph,
     Sphere,
 )
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import ContactModel, CoulombFriction, MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
-from pydrake.systems.framework import DiagramBuilder, InputPort, OutputPort, System
+from pydrake.systems.framework import Context, DiagramBuilder, InputPort, OutputPort, System
 from pydrake.systems.primitives import AffineSystem, MatrixGain
 
 from wbimp_drake.common.errors import ConfigError
@@ -35,6 +38,12 @@ PANE_DEPTH = 0.2
 PANE_STIFFNESS = 1e15
 # An unbounded surface's proximity box (m): wider than any reach.
 UNBOUNDED_SIZE = (20.0, 20.0)
+# The recording's contact force arrow: its Meshcat path, length per force (m/N), shaft
+# radius and head (m).
+ARROW_PATH = "/environment/contact_force"
+ARROW_SCALE = 0.01
+ARROW_RADIUS = 0.006
+ARROW_HEAD = 0.04
 
 
 @dataclasses.dataclass
@@ -212,3 +221,32 @@ def register_environment_visuals(scene_graph: SceneGraph, plant: MultibodyPlant,
     wiper.set_illustration_properties(MakePhongIllustrationProperties([0.2, 0.3, 0.8, 0.8]))
     scene_graph.RegisterGeometry(plant.get_source_id(), plant.GetBodyFrameIdOrThrow(frame.body().index()),
                                  wiper)
+
+
+class ContactForceArrow:
+    """The contact force on the TCP (``contact``'s force_W) as an arrow in a Meshcat
+    recording, set at each of its frames (a RecordingFrames drawing): its head at the
+    TCP, pointing along the force, ARROW_SCALE m per N long (the shaft reaches into
+    the pane), hidden out of contact."""
+
+    def __init__(self, meshcat: Meshcat, contact: System) -> None:
+        self._meshcat, self._contact = meshcat, contact
+        color = Rgba(0.9, 0.25, 0.1, 1.0)
+        meshcat.SetObject(f"{ARROW_PATH}/head", MeshcatCone(ARROW_HEAD, 0.5 * ARROW_HEAD, 0.5 * ARROW_HEAD), color)
+        meshcat.SetObject(f"{ARROW_PATH}/shaft", Cylinder(ARROW_RADIUS, 1.0), color)
+
+    def __call__(self, root_context: Context) -> None:
+        time_now = root_context.get_time()
+        context = self._contact.GetMyContextFromRoot(root_context)
+        force = self._contact.GetOutputPort("force_W").Eval(context)
+        magnitude = float(np.linalg.norm(force))
+        self._meshcat.SetProperty(ARROW_PATH, "visible", magnitude > 0, time_now)
+        if not magnitude > 0:
+            return
+        # The arrow's frame: origin at the TCP, z back along the shaft (the cone's tip at z = 0).
+        X_WA = RigidTransform(RotationMatrix.MakeFromOneVector(-force / magnitude, 2),
+                              self._contact.tcp_position(context))
+        length = ARROW_SCALE * magnitude
+        self._meshcat.SetTransform(ARROW_PATH, X_WA, time_now)
+        self._meshcat.SetTransform(f"{ARROW_PATH}/shaft", RigidTransform([0.0, 0.0, 0.5 * length]), time_now)
+        self._meshcat.SetProperty(f"{ARROW_PATH}/shaft", "scale", [1.0, 1.0, length], time_now)

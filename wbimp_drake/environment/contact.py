@@ -161,6 +161,10 @@ def SurfaceContact_(T: type) -> type:
             """The SceneGraph's query object (measured only)."""
             return self._query
 
+        def tcp_position(self, context: Context_[T]) -> np.ndarray:
+            """p_WT (m) at the state input."""
+            return self._tcp_motion(context)[0]
+
         def set_stiffness(self, context: Context_[T], stiffness: float, damping: float) -> None:
             """Sets k (N/m) and d (N s/m) in ``context``, c kept."""
             gains = context.get_mutable_numeric_parameter(self._gains)

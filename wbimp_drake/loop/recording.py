@@ -45,14 +45,20 @@ def recording_period(config: SimulationConfig) -> float:
 
 
 class RecordingFrames:
-    """A RunMonitor observer: the visualizer's frame at the first step end of each period."""
+    """A RunMonitor observer: the visualizer's frame at the first step end of each period,
+    and each of ``drawings`` (``drawing(root_context)``: what the visualizer does not
+    draw, such as the contact force's arrow)."""
 
-    def __init__(self, visualizer: MeshcatVisualizer, period: float) -> None:
+    def __init__(self, visualizer: MeshcatVisualizer, period: float,
+                 drawings: typing.Sequence[typing.Callable[[Context], None]] = ()) -> None:
         self._visualizer, self._period, self._next = visualizer, period, 0.0
+        self._drawings = tuple(drawings)
 
     def __call__(self, root_context: Context) -> None:
         time_now = root_context.get_time()
         if time_now < self._next - 1e-3 * self._period:
             return
         self._visualizer.ForcedPublish(self._visualizer.GetMyContextFromRoot(root_context))
+        for drawing in self._drawings:
+            drawing(root_context)
         self._next = (round(time_now / self._period) + 1) * self._period

@@ -25,7 +25,7 @@ from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.interrupts import deferred_interrupt
 from wbimp_drake.robot.model import RobotPlants, vertical_reach
 from wbimp_drake.loop.disturbances import add_base_push, add_tcp_force
-from wbimp_drake.environment.builder import register_environment_visuals
+from wbimp_drake.environment.builder import ContactForceArrow, register_environment_visuals
 from wbimp_drake.environment.wiping import meander_source
 from wbimp_drake.control.tcp_commands import TcpMotionConfig, add_tcp_command
 from wbimp_drake.common.validation import require_nonnegative, require_positive
@@ -291,7 +291,9 @@ def simulate(scenario: "Scenario", *, meshcat: typing.Optional[Meshcat] = None, 
         body.set_positions(body.system.GetMyMutableContextFromRoot(context), in_contact[0])
         systems.admittance.GetMyMutableContextFromRoot(context).SetContinuousState(in_contact[1])
     apply_simulator_config(simulator, config.simulator, config.max_step_size())
-    observers = [] if visualizer is None else [RecordingFrames(visualizer, recording_period(config))]
+    drawings = [] if visualizer is None or systems.environment is None else [
+        ContactForceArrow(meshcat, systems.environment.contact)]
+    observers = [] if visualizer is None else [RecordingFrames(visualizer, recording_period(config), drawings)]
     monitor = RunMonitor(diagram, checks=[divergence_check(systems, config)], observers=observers)
 
     # Start the holds at the controller's first command, not at zero torque.
