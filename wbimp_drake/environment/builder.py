@@ -205,7 +205,7 @@ def register_environment_visuals(scene_graph: SceneGraph, plant: MultibodyPlant,
     wiper (a disk of the wiper's radius on the TCP's body, its face on the surface
     with the TCP at ``tcp_rotation``) with ``scene_graph`` for a recording:
     illustration only, no proximity role, so the plant's dynamics stay as they are
-    (the contact is SurfaceContact's)."""
+    (with ``contact: point`` the plant's proximity pane and pad are its own)."""
     surface = config.surface
     width, height = surface.size if surface.size else (1.5, 1.0)
     pane = GeometryInstance(_pane_pose(surface, 0.01), Box(width, height, 0.01), "environment_pane")
