@@ -134,6 +134,8 @@ def test_the_wrist_sensor_reads_the_plants_contact(scenario_of):
     plant.SetPositionsAndVelocities(plant_context, x0 - np.r_[0.1 * np.ones(nr), np.zeros(x0.size - nr)])
     assert not np.any(drake_contact_force(plant, plant_context))  # the base 0.1 m back: no contact
     assert not np.any(contact.GetOutputPort("force_W").Eval(contact_context))
+    converted = contact.ToAutoDiffXd()  # scalar-convertible, as every system of the loop
+    assert converted.get_geometry_query_input_port().get_name() == "geometry_query"
 
 
 def test_the_closed_loop_with_drakes_contact_matches_its_linearization():
