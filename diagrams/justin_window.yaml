@@ -21,4 +21,4 @@ environment:
     speed: 0.4
     start: 0.5
 simulation:
-  duration: 18.5  # the meander ends at 17.1 s
+  duration: 19.5  # the meander ends at 17.1 s; the verdict judges the 2 s after it
