@@ -1,4 +1,9 @@
+import contextlib
+import fcntl
 import os
+import pickle
+import sys
+from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, settings
@@ -67,3 +72,49 @@ def closed_figures(monkeypatch):
 
     monkeypatch.setattr(plt, "close", keep)
     return closed
+
+
+@contextlib.contextmanager
+def _printed_to(out_path, err_path):
+    """What Python and every process it starts print to stdout and stderr, into two files."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = os.dup(1), os.dup(2)
+    with open(out_path, "w") as out, open(err_path, "w") as err:
+        os.dup2(out.fileno(), 1)
+        os.dup2(err.fileno(), 2)
+        try:
+            with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+                yield
+        finally:
+            out.flush()
+            err.flush()
+            os.dup2(saved[0], 1)
+            os.dup2(saved[1], 2)
+            os.close(saved[0])
+            os.close(saved[1])
+
+
+@pytest.fixture(scope="session")
+def small_reproduction(tmp_path_factory, worker_id):
+    """``wbimp reproduce --quick`` of tests/small_manifest.py's SMALL with its worker
+    pool, run once a session (the first xdist worker to ask runs it, the others wait):
+    (its out folder, the claim groups it returned, what it and its workers printed
+    as (stdout, stderr))."""
+    from small_manifest import SMALL
+    from wbimp_drake.studies.reproduce import reproduce
+
+    shared = tmp_path_factory.getbasetemp()
+    if worker_id != "master":  # the session's folder, above each worker's own
+        shared = shared.parent
+    root = shared / "small_reproduction"
+    root.mkdir(exist_ok=True)
+    out, done = root / "out", root / "groups.pickle"
+    with open(root / "lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not done.exists():
+            with _printed_to(root / "stdout", root / "stderr"):
+                groups = reproduce(out, quick=True, manifest=SMALL)
+            done.write_bytes(pickle.dumps(groups))
+    printed = (root / "stdout").read_text(), (root / "stderr").read_text()
+    return Path(out), pickle.loads(done.read_bytes()), printed

@@ -16,8 +16,6 @@ from pathlib import Path
 
 import pytest
 
-from small_manifest import SMALL
-from wbimp_drake.studies.reproduce import reproduce
 
 CHROMIUM = ("chromium", "chromium-browser", "google-chrome")
 # As root and offline: no sandbox, no GPU, and nothing that reaches the network.
@@ -66,10 +64,8 @@ def browser(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
-def page(tmp_path_factory):
-    out = tmp_path_factory.mktemp("reproduce")
-    reproduce(out, quick=True, manifest=SMALL, workers=1)  # tests/test_reproduce.py runs the pool
-    return out
+def page(small_reproduction):
+    return small_reproduction[0]  # the run tests/test_reproduce.py checks
 
 
 def _wait_for(browser, script, timeout=30.0):

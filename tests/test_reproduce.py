@@ -4,17 +4,14 @@ experiment on one platform, cut short."""
 import json
 
 from claim_records import cited_number_problems, claims_json_problems, page_deviations
-from small_manifest import SMALL
-from wbimp_drake.studies.reproduce import reproduce
 
 
-def test_reproduce_writes_every_study_and_the_index(tmp_path, capfd):
-    groups = reproduce(tmp_path, quick=True, manifest=SMALL)
+def test_reproduce_writes_every_study_and_the_index(small_reproduction):
+    tmp_path, groups, (out, err) = small_reproduction
     # Drake's INFO lines (each worker's Meshcat address) stay quiet without --verbose;
-    # capfd also holds what the spawned workers wrote.
-    printed = capfd.readouterr()
-    assert "Meshcat listening" not in printed.err + printed.out
-    assert printed.out.strip().splitlines()[-1].endswith(f"open {tmp_path / 'index.html'}")
+    # the printed text also holds what the spawned workers wrote.
+    assert "Meshcat listening" not in err + out
+    assert out.strip().splitlines()[-1].endswith(f"open {tmp_path / 'index.html'}")
     assert (tmp_path / "fig4" / "stiffness_1" / "polemap.npz").exists()
     assert not (tmp_path / "fig4" / "stiffness_2").exists()
     assert (tmp_path / "justin_polemap" / "nominal_posture" / "polemap.png").exists()
