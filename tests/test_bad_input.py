@@ -147,6 +147,16 @@ def in_repository(monkeypatch):
     monkeypatch.chdir(ROOT)
 
 
+@pytest.fixture(autouse=True)
+def law_in_numpy(monkeypatch):
+    """The impedance law in numpy, as the CLI runs it while numba's cache is cold: a
+    case that settles the loop before it is refused (polemap --sampled) does not wait
+    for the foreground compile of the fast path (tests/conftest.py)."""
+    from wbimp_drake.common import jit_cache
+
+    monkeypatch.setattr(jit_cache, "compiled_path_ready", lambda *, start=False: False)
+
+
 @pytest.mark.parametrize("args, expected", RUN_CASES)
 def test_run_refuses(tmp_path, capsys, args, expected):
     out = tmp_path / "out"
