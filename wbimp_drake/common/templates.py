@@ -4,10 +4,10 @@ pydrake names the module of each template, and of the ``ToScalarType`` methods i
 to every instantiation, by ``inspect.getmodule(inspect.stack()[2][0])``.
 ``inspect.stack()`` reads the source of every frame of the stack and scans
 ``sys.modules`` once per frame (CPython issue 92041): under a deep stack (an import
-inside a test runner) that costs seconds per system, a minute and more for the
-closed loop's. The caller's frame names its module in its globals; the systems of
-the loop import TemplateSystem from here, so the cheap lookup is in place before
-their first template is defined.
+inside a test runner) the closed loop's systems took about 4 s of CPU to define, twice
+what the rest of a refused ``wbimp polemap`` costs. The caller's frame names its
+module in its globals; the systems of the loop import TemplateSystem from here, so
+the cheap lookup is in place before their first template is defined.
 """
 
 import sys
