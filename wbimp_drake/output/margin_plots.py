@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 import textwrap
 from collections.abc import Mapping
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import matplotlib
 
@@ -15,9 +15,27 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.colors import ListedColormap, LogNorm  # noqa: E402
 
-if TYPE_CHECKING:
-    from wbimp_drake.analysis.margins import ClassicMargins
-    from wbimp_drake.studies.tune import MarginMaps
+
+class MarginMapData(Protocol):
+    """What plot_margin_maps reads of margin maps (studies/tune.py's MarginMaps)."""
+
+    m_adm: np.ndarray
+    d_adm: np.ndarray
+    delay: dict[bool, np.ndarray]
+    bandwidth: dict[bool, np.ndarray]
+
+
+class LoopMarginData(Protocol):
+    """What the Bode and Nyquist plots read of analysis/margins.py's ClassicMargins."""
+
+    method: str
+    gain_margin: float
+    phase_margin: float
+    crossover: float
+    delay_margin: float
+    frequencies: np.ndarray
+    loci: np.ndarray
+
 
 # Colours of the two ends a log scale cannot show.
 UNSTABLE_COLOUR = "#8b0000"  # delay margin 0: unstable without any delay; no bandwidth helps
@@ -59,7 +77,7 @@ def _panel(axis, maps, values, *, label, unit, low_is_bad, markers, contour=None
     return mesh
 
 
-def plot_margin_maps(maps: MarginMaps, path: str | os.PathLike, *, title: str = "",
+def plot_margin_maps(maps: MarginMapData, path: str | os.PathLike, *, title: str = "",
                      markers: Mapping[str, tuple[float, float]] | None = None,
                      target: float | None = None) -> None:
     """Delay margins (top) and lowest stable lag bandwidths (bottom), without and with
@@ -89,7 +107,7 @@ def plot_margin_maps(maps: MarginMaps, path: str | os.PathLike, *, title: str = 
     plt.close(figure)
 
 
-def plot_bode(classic: ClassicMargins, path: str | os.PathLike, *, title: str = "") -> None:
+def plot_bode(classic: LoopMarginData, path: str | os.PathLike, *, title: str = "") -> None:
     """|lambda_i(L(j w))| and arg lambda_i: the Bode plot of each locus (one for SISO)."""
     figure, (magnitude, phase) = plt.subplots(2, 1, figsize=(8, 6), sharex=True,
                                               constrained_layout=True)
@@ -113,7 +131,7 @@ def plot_bode(classic: ClassicMargins, path: str | os.PathLike, *, title: str = 
     plt.close(figure)
 
 
-def plot_nyquist(classic: ClassicMargins, path: str | os.PathLike, *, title: str = "") -> None:
+def plot_nyquist(classic: LoopMarginData, path: str | os.PathLike, *, title: str = "") -> None:
     """The loci of L(j w) in the complex plane, the unit circle and the point -1."""
     figure, axis = plt.subplots(figsize=(6.5, 6), constrained_layout=True)
     for k in range(classic.loci.shape[1]):

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import os
 import textwrap
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import matplotlib
 
@@ -17,8 +17,24 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-if TYPE_CHECKING:
-    from wbimp_drake.studies.platform_run import PlatformLog
+
+class PlatformLogData(Protocol):
+    """What the figures read of a platform run's log (studies/platform_run.py's PlatformLog)."""
+
+    time: np.ndarray
+    q: np.ndarray
+    r_des: np.ndarray
+    steering_angles: np.ndarray
+    steering_rates: np.ndarray
+    drive_speeds: np.ndarray
+    steering_rate_cmd: np.ndarray
+    drive_speed_cmd: np.ndarray
+    slip_speed: np.ndarray
+    mobility: np.ndarray
+    wheel_positions: np.ndarray
+
+    def position_error(self) -> np.ndarray: ...
+
 
 _TITLE_WIDTH = 90
 
@@ -33,7 +49,7 @@ def _save(figure, path, title):
     plt.close(figure)
 
 
-def plot_path(log: PlatformLog, path: str | os.PathLike, *, title: str = "",
+def plot_path(log: PlatformLogData, path: str | os.PathLike, *, title: str = "",
               settle: float | None = None) -> None:
     """The x-y path, desired (dashed) against actual, and the tracking error over time."""
     figure, (xy, error) = plt.subplots(
@@ -85,7 +101,7 @@ def _actual_and_commanded(axis, log, actual, commanded, limit):
                          label="limit" if sign > 0 else None)
 
 
-def plot_steering(log: PlatformLog, path: str | os.PathLike, *, title: str = "",
+def plot_steering(log: PlatformLogData, path: str | os.PathLike, *, title: str = "",
                   rate_limit: float | None = None) -> None:
     """Each wheel's steering angle and steering rate (actual; commanded dotted)."""
     figure, (angles, rates) = plt.subplots(2, 1, figsize=(10, 6.5), sharex=True,
@@ -104,7 +120,7 @@ def plot_steering(log: PlatformLog, path: str | os.PathLike, *, title: str = "",
     _save(figure, path, title)
 
 
-def plot_wheel_speeds(log: PlatformLog, path: str | os.PathLike, *, title: str = "",
+def plot_wheel_speeds(log: PlatformLogData, path: str | os.PathLike, *, title: str = "",
                       speed_limit: float | None = None) -> None:
     """Each wheel's drive speed (actual; commanded dotted), the mobility and the slip."""
     figure, (speeds, slip) = plt.subplots(2, 1, figsize=(10, 6.5), sharex=True,

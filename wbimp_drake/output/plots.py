@@ -5,33 +5,70 @@ from __future__ import annotations
 import os
 import textwrap
 from collections.abc import Mapping
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import matplotlib
 
 matplotlib.use("Agg")
 
 import numpy as np  # noqa: E402
+from matplotlib.axes import Axes  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.colors import ListedColormap, TwoSlopeNorm  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+from pydrake.multibody.plant import MultibodyPlant  # noqa: E402
+from pydrake.multibody.tree import RigidBody  # noqa: E402
 
 from wbimp_drake.output import fixed_layout  # noqa: E402
 
-if TYPE_CHECKING:
-    from matplotlib.axes import Axes
-    from matplotlib.figure import Figure
-    from pydrake.multibody.plant import MultibodyPlant
-    from pydrake.multibody.tree import RigidBody
 
-    from wbimp_drake.analysis.energy import RunAnalysis
-    from wbimp_drake.analysis.polemap import PoleMap
-    from wbimp_drake.loop.simulation import SimulationLog
+class MapFigureData(Protocol):
+    """What plot_polemap reads of a pole map (analysis/polemap.py's PoleMap)."""
+
+    m_adm: np.ndarray
+    d_adm: np.ndarray
+    stiffness: np.ndarray
+    tolerance: float
+    sampled_rate: dict[bool, np.ndarray] | None
+    control_period: float
+
+    def max_real(self, compensated: bool) -> np.ndarray: ...
+
+    def unstable_share(self, compensated: bool) -> float: ...
+
+    def unresolved_mask(self, compensated: bool) -> np.ndarray: ...
+
+    def disagreement(self, compensated: bool) -> np.ndarray: ...
+
+
+class LogFigureData(Protocol):
+    """What the run figures read of a run's log (loop/simulation.py's SimulationLog)."""
+
+    time: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    r_des: np.ndarray
+    tau_q: np.ndarray
+    tcp_des: np.ndarray
+    diverged: bool
+    diverged_at: float
+
+
+class RunFigureData(Protocol):
+    """What the run figures read of a run's analysis (analysis/energy.py's RunAnalysis)."""
+
+    time: np.ndarray
+    tcp_position: np.ndarray
+    tcp_error: np.ndarray
+    kinetic: np.ndarray
+    potential: np.ndarray
+    storage: np.ndarray
 
 
 COLORBAR_LABEL = "max real part of the closed-loop poles [1/s]\n(< 0 stable, > 0 unstable)"
 
 
-def plot_polemap(polemap: PoleMap, path: str | os.PathLike, *, title: str = "",
+def plot_polemap(polemap: MapFigureData, path: str | os.PathLike, *, title: str = "",
                  markers: Mapping[str, tuple[float, float]] | None = None) -> None:
     """Fig. 4: max_real over (m_adm, d_adm) without and with compensation, side by side.
 
@@ -189,7 +226,7 @@ def _mark_divergence(axes, log):
             axis.axvline(log.diverged_at, color="r", linestyle=":", label="stopped: diverged")
 
 
-def plot_tcp_response(log: SimulationLog, run: RunAnalysis, path: str | os.PathLike, *,
+def plot_tcp_response(log: LogFigureData, run: RunFigureData, path: str | os.PathLike, *,
                       title: str = "TCP response") -> None:
     """Fig. 6 / Fig. 9 top: TCP position against its target, and the error norm."""
     figure, axes = _time_axes(2)
@@ -211,7 +248,7 @@ def plot_tcp_response(log: SimulationLog, run: RunAnalysis, path: str | os.PathL
     _save_time_figure(figure, path, title)
 
 
-def plot_energy(log: SimulationLog, run: RunAnalysis, path: str | os.PathLike, *,
+def plot_energy(log: LogFigureData, run: RunFigureData, path: str | os.PathLike, *,
                 title: str = "Energy of eq. (24)") -> None:
     """Fig. 7: kinetic energy with the admittance inertia, potential V_imp, their sum."""
     figure, axes = _time_axes(3)
@@ -226,7 +263,7 @@ def plot_energy(log: SimulationLog, run: RunAnalysis, path: str | os.PathLike, *
     _save_time_figure(figure, path, title)
 
 
-def plot_base(log: SimulationLog, path: str | os.PathLike, *, title: str = "Base position") -> None:
+def plot_base(log: LogFigureData, path: str | os.PathLike, *, title: str = "Base position") -> None:
     """Fig. 9 centre: the base coordinates and the admittance's desired ones."""
     figure, axes = _time_axes(1)
     for i in range(log.r_des.shape[1]):
@@ -238,7 +275,7 @@ def plot_base(log: SimulationLog, path: str | os.PathLike, *, title: str = "Base
     _save_time_figure(figure, path, title)
 
 
-def plot_joint(log: SimulationLog, joint: int, path: str | os.PathLike, *, title: str,
+def plot_joint(log: LogFigureData, joint: int, path: str | os.PathLike, *, title: str,
                compensation_torque: np.ndarray | None = None) -> None:
     """Fig. 8: one upper-body joint's position, velocity, torque (and compensation)."""
     rows = 4 if compensation_torque is not None else 3
@@ -274,7 +311,7 @@ def drawn_links(plant: MultibodyPlant) -> list[tuple[RigidBody, RigidBody]]:
     ]
 
 
-def plot_snapshots(plant: MultibodyPlant, log: SimulationLog, run: RunAnalysis,
+def plot_snapshots(plant: MultibodyPlant, log: LogFigureData, run: RunFigureData,
                    path: str | os.PathLike, *, title: str, count: int = 4) -> None:
     """Figs. 10-11: the robot from the side and from above at a few instants.
 

@@ -6,7 +6,7 @@ import math
 import os
 import textwrap
 from collections.abc import Mapping, Sequence
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import matplotlib
 
@@ -17,8 +17,14 @@ import numpy as np  # noqa: E402
 from matplotlib.colors import ListedColormap  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 
-if TYPE_CHECKING:
-    from wbimp_drake.studies.reproduce.hardware_region import RegionPoint
+
+class RegionCell(Protocol):
+    """What a cell reads of studies/reproduce/hardware_region.py's RegionPoint."""
+
+    poles: dict  # {(admittance label, compensation): (max real part 1/s, damping ratio)}
+    limit_time: float  # s; nan: not simulated
+    checks: dict  # "a", "b", "c" -> bool or None
+
 
 # The classes a lag-platform cell is drawn in, worst first.
 CLASSES = (
@@ -29,7 +35,7 @@ CLASSES = (
 )
 
 
-def cell_class(point: RegionPoint) -> int:
+def cell_class(point: RegionCell) -> int:
     """The index into CLASSES of one RegionPoint."""
     checks = point.checks
     if not (checks.get("a") and checks.get("c")):
@@ -39,7 +45,7 @@ def cell_class(point: RegionPoint) -> int:
     return 1 if math.isnan(point.limit_time) else 2  # nan: E3 stable, not simulated
 
 
-def plot_region(points: Mapping[tuple[float, float], RegionPoint], bandwidths: Sequence[float],
+def plot_region(points: Mapping[tuple[float, float], RegionCell], bandwidths: Sequence[float],
                 delays: Sequence[float], path: str | os.PathLike, *, title: str = "",
                 table3: str = "Table 3") -> None:
     """Cells over (bandwidth, delay), coloured by class, each annotated with Table 3's
