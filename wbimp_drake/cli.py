@@ -91,6 +91,18 @@ def _add_robot_arguments(parser):
                         "instead of printing the block")
 
 
+def _add_margin_arguments(parser, *, tune):
+    from wbimp_drake.scenario.command_line import add_map_scenario_arguments
+
+    add_map_scenario_arguments(parser)
+    if tune:
+        parser.add_argument("--delay-margin", type=float, required=True, metavar="S",
+                            help="the delay margin to keep (s), e.g. 0.05")
+        parser.add_argument("--out", help="output directory for tune.json and tune.png")
+    else:
+        parser.add_argument("--out", required=True, help="output directory")
+
+
 def make_parser() -> argparse.ArgumentParser:
     parser = _OneLineParser(
         prog="wbimp",
@@ -117,12 +129,10 @@ def make_parser() -> argparse.ArgumentParser:
         "robot", help="the robot as the toolkit sees it: coordinates in order, limits, frames, "
         "masses, gravity torques, manipulability, fastest closed-loop pole")
     _add_robot_arguments(robot)
-    from wbimp_drake.studies.tune import add_margin_arguments
-
-    add_margin_arguments(commands.add_parser(
+    _add_margin_arguments(commands.add_parser(
         "margins", help="delay and bandwidth margin maps, and gain, phase and delay margins "
         "at the scenario's admittance (Bode, Nyquist)"), tune=False)
-    add_margin_arguments(commands.add_parser(
+    _add_margin_arguments(commands.add_parser(
         "tune", help="the lightest admittance that keeps a delay margin with compensation"),
         tune=True)
     reproduce = commands.add_parser("reproduce", help="regenerate the paper's results into --out")

@@ -18,16 +18,14 @@ import argparse
 import dataclasses
 import json
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
+from wbimp_drake.analysis.bandwidth_margins import BandwidthSweep
+from wbimp_drake.analysis.margins import ClassicMargins, MarginSweep, classic_margins
+from wbimp_drake.analysis.sampled import SampledSweep
 from wbimp_drake.common.errors import ConfigError
-
-if TYPE_CHECKING:  # the parser imports this module: no pydrake at import
-    from wbimp_drake.analysis.margins import ClassicMargins, MarginSweep
-    from wbimp_drake.analysis.sampled import SampledSweep
-    from wbimp_drake.scenario.schema import Scenario
+from wbimp_drake.scenario.schema import Scenario
 
 MARGINS_FILES = ("margins.npz", "margins.png", "bode.png", "nyquist.png")
 TUNE_FILES = ("tune.json", "tune.png")
@@ -56,9 +54,6 @@ class MarginMaps:
 
 def compute_margin_maps(scenario: Scenario, *, bandwidth: bool = True) -> tuple[MarginSweep, MarginMaps]:
     """(MarginSweep, MarginMaps) of the scenario's grid (``scenario.polemap``)."""
-    from wbimp_drake.analysis.bandwidth_margins import BandwidthSweep
-    from wbimp_drake.analysis.margins import MarginSweep
-
     m_values = scenario.polemap.m_adm.values()
     d_values = scenario.polemap.d_adm.values()
     margins = MarginSweep(scenario)
@@ -165,20 +160,7 @@ def save_margins(out_dir: Path, maps: MarginMaps, classic: ClassicMargins, *, ti
     write_atomically(out_dir / "nyquist.png", lambda tmp: plot_nyquist(classic, tmp, title=title))
 
 
-def add_margin_arguments(parser: argparse.ArgumentParser, *, tune: bool) -> None:
-    from wbimp_drake.scenario.command_line import add_map_scenario_arguments
-
-    add_map_scenario_arguments(parser)
-    if tune:
-        parser.add_argument("--delay-margin", type=float, required=True, metavar="S",
-                            help="the delay margin to keep (s), e.g. 0.05")
-        parser.add_argument("--out", help="output directory for tune.json and tune.png")
-    else:
-        parser.add_argument("--out", required=True, help="output directory")
-
-
 def run_margins_command(args: argparse.Namespace) -> int:
-    from wbimp_drake.analysis.margins import classic_margins
     from wbimp_drake.scenario.command_line import map_scenario, map_title
     from wbimp_drake.output.files import atomic_directory, check_replaceable, output_directory
 
@@ -210,7 +192,6 @@ def run_margins_command(args: argparse.Namespace) -> int:
 
 
 def run_tune_command(args: argparse.Namespace) -> int:
-    from wbimp_drake.analysis.sampled import SampledSweep
     from wbimp_drake.output.files import atomic_directory, check_replaceable, output_directory
     from wbimp_drake.platforms.registry import PlatformConfig
     from wbimp_drake.scenario.command_line import map_scenario
