@@ -12,7 +12,6 @@ table shows every joint over its limit; ``refusal`` then says why the studies wo
 """
 
 import json
-import typing
 
 import numpy as np
 
@@ -21,15 +20,13 @@ from pydrake.multibody.tree import BodyIndex, FrameIndex
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.robot import coordinates, parsing, posture_check, tcp_check
 from wbimp_drake.robot.model import RobotPlants, locked_limits
-
-if typing.TYPE_CHECKING:
-    from wbimp_drake.scenario.schema import Scenario
+from wbimp_drake.scenario.schema import Scenario
 
 # A sampled loop behaves like the continuous one while |lambda| T stays below this.
 SAMPLING_MARGIN = 0.2
 
 
-def describe_model(scenario: "Scenario", *, poles: bool = True) -> dict:
+def describe_model(scenario: Scenario, *, poles: bool = True) -> dict:
     """The report as a JSON-ready dict (``poles``: also linearize the closed loop)."""
     plants = RobotPlants(scenario.robot, check_posture=False)
     plant, model = plants.float_plant, plants.model
@@ -137,7 +134,7 @@ def _link_masses(plant):
     return masses
 
 
-def fastest_pole(scenario: "Scenario") -> dict:
+def fastest_pole(scenario: Scenario) -> dict:
     """The closed loop's fastest pole (compensated, at the scenario's admittance)."""
     from wbimp_drake.analysis.stability import closed_loop_poles
     from wbimp_drake.loop.closed_loop import build_closed_loop

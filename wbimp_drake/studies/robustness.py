@@ -23,12 +23,8 @@ from pathlib import Path
 import numpy as np
 
 from wbimp_drake.analysis.stability import analyze, linearize
-
-if typing.TYPE_CHECKING:
-    from distributed import Client
-
-    from wbimp_drake.scenario.schema import Scenario
-    from wbimp_drake.studies.sweep import SweepConfig, SweepPlan
+from wbimp_drake.scenario.schema import GridConfig, Scenario
+from wbimp_drake.studies.sweep import SweepConfig, SweepPlan, backends
 
 MODEL_ERROR_LEVELS = tuple(np.round(np.linspace(0.0, 0.5, 11), 2))
 # A 50 % error shifts each centre of mass up to 5 cm per coordinate.
@@ -50,8 +46,6 @@ def model_error_sweep(*, model: str = "justin", scenario: str = "",
                       levels: typing.Iterable[float] = MODEL_ERROR_LEVELS, draws: int = 8,
                       com_per_eps: float = COM_PER_EPS, description: str = "") -> SweepConfig:
     """A SweepConfig of ``draws`` error draws (seeds 0..draws-1) at each level."""
-    from wbimp_drake.studies.sweep import SweepConfig
-
     variants, labels = [], []
     for eps in levels:
         for seed in range(draws):
@@ -149,8 +143,6 @@ def random_robot_plan(directory: Path, count: int, seed: int = 0) -> SweepPlan:
     from pydrake.common.yaml import yaml_dump_typed
 
     from wbimp_drake.robot.random_robots import draw_robot
-    from wbimp_drake.scenario.schema import GridConfig, Scenario
-    from wbimp_drake.studies.sweep import SweepConfig, SweepPlan
 
     rng = np.random.default_rng(seed)
     labels, scenarios = [], []
@@ -169,14 +161,13 @@ def random_robot_plan(directory: Path, count: int, seed: int = 0) -> SweepPlan:
                      scenarios=scenarios, grids=[], shape=(1, 1), stiffness_size=3)
 
 
-def random_robot_results(plan: SweepPlan, *, workers: int = 1, client: Client | None = None,
-                         address: str = "", timeout: float = 10.0
+def random_robot_results(plan: SweepPlan, *, workers: int = 1,
+                         client: backends.DaskClient | None = None, address: str = "",
+                         timeout: float = 10.0
                          ) -> typing.Iterator[tuple[int, float, float, float]]:
     """(label, max_real compensated, max_real uncompensated, tolerance) per robot, as
     the variants finish, on this process, a spawned pool or a Dask ``client`` (of the
     scheduler at ``address``, waiting at most ``timeout`` s for a worker)."""
-    from wbimp_drake.studies.sweep import backends
-
     pending = list(range(len(plan.labels)))
     if client is not None:
         results = backends.dask_results(client, plan, pending, address, timeout)

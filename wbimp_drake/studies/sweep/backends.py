@@ -20,11 +20,25 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from tqdm import tqdm
 
 from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.studies.sweep.plan import SweepPlan
 
-if typing.TYPE_CHECKING:  # the parser imports this module: no pydrake, no dask at import
-    from distributed import Client
 
-    from wbimp_drake.studies.sweep.plan import SweepPlan
+class DaskClient(typing.Protocol):
+    """What a sweep uses of a dask.distributed Client (dask is optional: imported only
+    for --dask)."""
+
+    status: str
+    loop: typing.Any
+    scheduler: typing.Any
+
+    def submit(self, function: typing.Callable[..., typing.Any], *args: typing.Any,
+               **kwargs: typing.Any) -> typing.Any: ...
+
+    def cancel(self, futures: list) -> None: ...
+
+    def sync(self, function: typing.Callable[..., typing.Any], *args: typing.Any,
+             **kwargs: typing.Any) -> typing.Any: ...
+
 
 # (variant index, its PoleMap.arrays()) as the variants finish.
 Results = typing.Iterator[tuple[int, dict]]
@@ -60,7 +74,7 @@ def _labelled(plan, index, error):
     return RuntimeError(f"variant {label!r}: {type(error).__name__}: {error}")
 
 
-def local_results(plan: "SweepPlan", pending: typing.Iterable[int]) -> Results:
+def local_results(plan: SweepPlan, pending: typing.Iterable[int]) -> Results:
     """Computes the variants one after the other in this process."""
     for index in pending:
         try:
@@ -86,7 +100,7 @@ def spawned_pool(workers: int) -> ProcessPoolExecutor:
     )
 
 
-def pool_results(plan: "SweepPlan", pending: typing.Iterable[int], workers: int) -> Results:
+def pool_results(plan: SweepPlan, pending: typing.Iterable[int], workers: int) -> Results:
     """Runs the variants on spawned processes."""
     executor = spawned_pool(workers)
     try:
@@ -136,7 +150,7 @@ def stop_workers(executor: ProcessPoolExecutor) -> None:
             continue
 
 
-def connect(address: str, timeout: float) -> "Client":
+def connect(address: str, timeout: float) -> DaskClient:
     """A dask.distributed Client of the scheduler at ``address``, or a one-line ConfigError.
 
     The scheduler is first asked who it is, on a thread bounded by ``timeout``: a
@@ -202,7 +216,7 @@ class DaskStopped(ConfigError):
 _POLL_S = 0.2  # how often a waiting sweep looks for results and workers
 
 
-def dask_results(client: "Client", plan: "SweepPlan", pending: typing.Iterable[int], address: str,
+def dask_results(client: DaskClient, plan: SweepPlan, pending: typing.Iterable[int], address: str,
                  timeout: float) -> Results:
     """Sends the variants to the scheduler of ``client``.
 

@@ -11,13 +11,10 @@ whose folder moved still resumes.
 import dataclasses
 import hashlib
 import re
-import typing
 from pathlib import Path
 
 from wbimp_drake.common.errors import ConfigError
-
-if typing.TYPE_CHECKING:  # the parser imports this module: no pydrake at import
-    from wbimp_drake.scenario.schema import Scenario
+from wbimp_drake.scenario.schema import Scenario
 
 # A mesh reference: URDF <mesh filename="...">, SDFormat <uri>...</uri>.
 _MESH_REFERENCES = (
@@ -49,7 +46,7 @@ def file_sha256(path: Path) -> str:
     return digest.hexdigest()
 
 
-def variant_inputs(scenario_path: str, scenario: "Scenario") -> list[InputFile]:
+def variant_inputs(scenario_path: str, scenario: Scenario) -> list[InputFile]:
     """The files the variant of ``scenario`` (resolved from ``scenario_path``; '' for
     a built-in scenario) reads, in a fixed order: scenario, extends chain, model, meshes."""
     paths = [("scenario", path) for path in _extends_chain(scenario_path)]

@@ -17,13 +17,12 @@ import re
 import typing
 from pathlib import Path
 
-from wbimp_drake.common.errors import ConfigError
-from wbimp_drake.studies.sweep.spec import SweepConfig
+import numpy as np
 
-if typing.TYPE_CHECKING:  # the parser imports this module: no pydrake at import
-    import numpy as np
-    from wbimp_drake.scenario.schema import Scenario
-    from wbimp_drake.studies.sweep.inputs import InputFile
+from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.scenario.schema import Scenario
+from wbimp_drake.studies.sweep.inputs import InputFile, variant_inputs
+from wbimp_drake.studies.sweep.spec import SweepConfig
 
 
 @dataclasses.dataclass
@@ -34,7 +33,7 @@ class SweepPlan:
     spec: str  # the sweep specification (YAML), stored in and checked against the file
     labels: list[str]
     scenarios: list[str]  # resolved scenario YAML per variant
-    grids: "list[tuple[np.ndarray, np.ndarray]]"  # (m_adm values, d_adm values) per variant
+    grids: list[tuple[np.ndarray, np.ndarray]]  # (m_adm values, d_adm values) per variant
     shape: tuple[int, int]  # (N_m, N_d), the same for every variant
     stiffness_size: int
     # Per variant, the first variant of equal computation_key (its own index if none
@@ -42,7 +41,7 @@ class SweepPlan:
     # (a plan made in code, as studies/robustness.py's random robots): none shared.
     computed_as: list[int] | None = None
     # Per variant, the files it reads (inputs.InputFile); None: none checked.
-    inputs: "list[list[InputFile]] | None" = None
+    inputs: list[list[InputFile]] | None = None
 
     def __post_init__(self):
         if self.computed_as is None:
@@ -86,7 +85,6 @@ def plan_sweep(config: SweepConfig, *, max_points: int | None = None) -> SweepPl
     from pydrake.common.yaml import yaml_dump_typed
 
     from wbimp_drake.analysis.polemap import MAX_GRID_POINTS
-    from wbimp_drake.studies.sweep.inputs import variant_inputs
 
     max_points = MAX_GRID_POINTS if max_points is None else max_points
     config = copy.deepcopy(config).validate()
@@ -123,7 +121,7 @@ def plan_sweep(config: SweepConfig, *, max_points: int | None = None) -> SweepPl
     )
 
 
-def computation_key(scenario: "Scenario") -> str:
+def computation_key(scenario: Scenario) -> str:
     """What a variant computes: its resolved scenario as YAML, with the parts that
     cannot change its pole maps normalized (two variants of one key give the same
     arrays bit for bit).
