@@ -198,7 +198,7 @@ def test_the_graph_holds_the_imports_of_every_kind(graph):
     # A module-level import, one inside a function and one of a submodule by `from P import m`.
     assert "wbimp_drake.common.errors" in edges["wbimp_drake.cli"]
     assert "wbimp_drake.studies.tune" in edges["wbimp_drake.cli"]
-    assert "wbimp_drake.studies.reproduce.claims" in edges["wbimp_drake.studies.reproduce.manifest"]
+    assert "wbimp_drake.studies.reproduce.claims" in edges["wbimp_drake.studies.reproduce.maps"]
 
 
 TOY = {

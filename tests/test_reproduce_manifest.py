@@ -7,9 +7,9 @@ import pytest
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.scenario.loading import shipped_scenario
-from wbimp_drake.studies.reproduce.manifest import MANIFEST, RunPosture
+from wbimp_drake.studies.reproduce.manifest import MANIFEST
 from wbimp_drake.studies.reproduce.shipped import scenario_file, sweep_variants
-from wbimp_drake.studies.reproduce.maps import MapCache, _lag_variants
+from wbimp_drake.studies.reproduce.maps import MapCache, RunPosture, _lag_variants
 from wbimp_drake.studies.sweep import load_sweep_config
 
 

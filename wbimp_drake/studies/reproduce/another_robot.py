@@ -24,12 +24,15 @@ from pathlib import Path
 
 import numpy as np
 
-if typing.TYPE_CHECKING:
-    from wbimp_drake.analysis.polemap import PoleMap
-    from wbimp_drake.studies.reproduce.claims import Claim
-    from wbimp_drake.studies.reproduce.manifest import Manifest
-    from wbimp_drake.studies.reproduce.page import Entry
-    from wbimp_drake.studies.whole_body_run import RunResult
+from wbimp_drake.analysis.polemap import PoleMap, compute_polemap
+from wbimp_drake.output.files import make_directory, write_atomically
+from wbimp_drake.output.plots import plot_comparison, plot_polemap
+from wbimp_drake.scenario.overrides import apply_overrides
+from wbimp_drake.scenario.schema import Scenario
+from wbimp_drake.studies.reproduce.claims import REGRESSION, Claim
+from wbimp_drake.studies.reproduce.page import Entry
+from wbimp_drake.studies.reproduce.shipped import scenario_file
+from wbimp_drake.studies.whole_body_run import RunResult, run_scenario
 
 SECTION = "Beyond the paper: another robot (TIAGo, stock URDF of example-robot-data)"
 INSTALL = "pip install -e '.[robots]'"
@@ -63,6 +66,16 @@ class AnotherRobot:
     quick_runs: tuple = ()  # the names of the runs made with manifest.quick: none
 
 
+class Reproduction(typing.Protocol):
+    """What the section reads of the reproduction's Manifest (manifest.py imports this
+    module)."""
+
+    another_robot: AnotherRobot
+    quick: bool
+
+    def sized(self, scenario: Scenario) -> Scenario: ...
+
+
 @dataclasses.dataclass
 class TiagoResult:
     """What the section found."""
@@ -82,9 +95,6 @@ def package_missing(study: AnotherRobot) -> bool:
 
 
 def _scenario(manifest, name, overrides=()):
-    from wbimp_drake.scenario.overrides import apply_overrides
-    from wbimp_drake.studies.reproduce.shipped import scenario_file
-
     scenario = apply_overrides(scenario_file(name), list(overrides))
     if manifest.quick:
         scenario = manifest.sized(scenario)
@@ -104,12 +114,8 @@ def _admittance(scenario):
     return float(scenario.admittance.mass[0]), float(scenario.admittance.damping[0])
 
 
-def another_robot_study(manifest: Manifest, out_dir: Path) -> TiagoResult:
+def another_robot_study(manifest: Reproduction, out_dir: Path) -> TiagoResult:
     """TIAGo's map and runs; each run's files go to out_dir/tiago/<name>_<with|without>."""
-    from wbimp_drake.analysis.polemap import compute_polemap
-    from wbimp_drake.scenario.overrides import apply_overrides
-    from wbimp_drake.studies.whole_body_run import run_scenario
-
     study = manifest.another_robot
     polemap_scenario = _scenario(manifest, study.scenario)
     polemap = compute_polemap(polemap_scenario, show_progress=False)
@@ -131,8 +137,6 @@ def another_robot_study(manifest: Manifest, out_dir: Path) -> TiagoResult:
 
 
 def _claim(name, text, holds, ours=None, unit="", bound=None, sense=None):
-    from wbimp_drake.studies.reproduce.claims import REGRESSION, Claim
-
     return Claim(name=name, text=text, holds=bool(holds), kind=REGRESSION, ours=ours, unit=unit,
                  bound=bound, sense=sense)
 
@@ -196,7 +200,6 @@ def _run_text(run):
 
 def _missing_entry(study):
     from wbimp_drake.robot.parsing import INSTALL_HINTS
-    from wbimp_drake.studies.reproduce.page import Entry
 
     claims = [claim.__name__ for claim in MAP_CLAIMS] + [
         claim.__name__ for run in study.runs for claim in RUN_CLAIMS.get(run.name, ())]
@@ -208,10 +211,6 @@ def _missing_entry(study):
 
 
 def _map_entry(result, out_dir):
-    from wbimp_drake.output.files import write_atomically
-    from wbimp_drake.output.plots import plot_polemap
-    from wbimp_drake.studies.reproduce.page import Entry
-
     polemap = result.polemap
     target = out_dir / "tiago" / "polemap.png"
     write_atomically(target, lambda tmp: plot_polemap(
@@ -227,10 +226,6 @@ def _map_entry(result, out_dir):
 
 
 def _run_entry(result, run, out_dir):
-    from wbimp_drake.output.files import write_atomically
-    from wbimp_drake.output.plots import plot_comparison
-    from wbimp_drake.studies.reproduce.page import Entry
-
     results = result.runs[run.name]
     logs = {f"{'with' if c else 'without'} compensation": {
         **r.log.arrays(), **{f"analysis_{k}": v for k, v in r.analysis.arrays().items()}}
@@ -246,11 +241,9 @@ def _run_entry(result, run, out_dir):
         f"{_run_text(results[False])}."))
 
 
-def another_robot_entries(manifest: Manifest, out_dir: Path) -> list[Entry]:
+def another_robot_entries(manifest: Reproduction, out_dir: Path) -> list[Entry]:
     """The section's entries: the maps, then one per run; one entry saying how to
     install the package if it is missing."""
-    from wbimp_drake.output.files import make_directory
-
     study = manifest.another_robot
     if package_missing(study):
         return [_missing_entry(study)]

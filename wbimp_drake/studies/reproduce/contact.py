@@ -14,17 +14,15 @@ pane in two lanes) checks that the force stays in its band and the pane is wiped
 from __future__ import annotations
 
 import dataclasses
-from typing import TYPE_CHECKING, Protocol
+from pathlib import Path
+from typing import Protocol
 
 import numpy as np
 
-if TYPE_CHECKING:
-    from pathlib import Path
-
-    from wbimp_drake.analysis.contact_maps import ContactMaps, ContactRun
-    from wbimp_drake.scenario.schema import Scenario
-    from wbimp_drake.studies.reproduce.claims import Claim
-    from wbimp_drake.studies.reproduce.page import Entry
+from wbimp_drake.analysis.contact_maps import ContactMaps, ContactRun
+from wbimp_drake.scenario.schema import Scenario
+from wbimp_drake.studies.reproduce.claims import IMPLEMENTATION, Claim
+from wbimp_drake.studies.reproduce.page import Entry
 
 SECTION = "Beyond the paper: stability in contact (the 3-DOF robot on a wall)"
 
@@ -102,7 +100,6 @@ def wall_scenario(study: ContactStudy, stiffness: float, m_adm: float = 1.0, d_a
                   compensation: bool = True) -> Scenario:
     """The 3-DOF robot (preset) pressing ``study.wall_depth`` deep on a wall."""
     from wbimp_drake.environment.config import SurfaceConfig
-    from wbimp_drake.scenario.schema import Scenario
 
     scenario = Scenario()
     scenario.admittance.mass, scenario.admittance.damping = [m_adm], [d_adm]
@@ -135,8 +132,6 @@ def contact_study(study: ContactStudy) -> ContactResult:
 
 
 def _claim(**fields: float | str | bool | None) -> Claim:
-    from wbimp_drake.studies.reproduce.claims import Claim
-
     return Claim(**fields)
 
 
@@ -148,8 +143,6 @@ def _agrees(found: CheckResult, tolerance: float) -> bool:
 
 def maps_confirmed_by_runs(result: ContactResult) -> Claim:
     """Each check's kicked run grows or decays at the rate its linearization predicts."""
-    from wbimp_drake.studies.reproduce.claims import IMPLEMENTATION
-
     agreeing = sum(_agrees(found, result.study.rate_tolerance) for found in result.checks)
     return _claim(
         name="contact_maps_confirmed_by_runs",
@@ -172,8 +165,6 @@ def differing_point(result: ContactResult) -> bool:
 def compensation_destabilizes_sampled_contact(result: ContactResult) -> Claim:
     """Sampled at 1 kHz, the compensation makes part of the map unstable (through
     M_qr rdd_des, which carries the fed-back reaction F / m_adm); without it none."""
-    from wbimp_drake.studies.reproduce.claims import IMPLEMENTATION
-
     on, off = result.unstable_share(True, True), result.unstable_share(False, True)
     return _claim(
         name="contact_compensation_effect_sampled",
@@ -191,8 +182,6 @@ CLAIMS = (maps_confirmed_by_runs, compensation_destabilizes_sampled_contact)
 def force_in_band(summary: dict[str, float], share: float) -> Claim:
     """The wiping run's contact force lies in environment.force_band for ``share`` of
     the time after the first contact."""
-    from wbimp_drake.studies.reproduce.claims import IMPLEMENTATION
-
     found = summary.get("force_in_band_share", 0.0)
     return _claim(
         name="wiping_force_in_band",
@@ -205,8 +194,6 @@ def force_in_band(summary: dict[str, float], share: float) -> Claim:
 def pane_wiped(summary: dict[str, float], share: float) -> Claim:
     """The wiping run wipes ``share`` of the pane (the wiper's radius about the TCP's
     path in contact)."""
-    from wbimp_drake.studies.reproduce.claims import IMPLEMENTATION
-
     found = summary.get("pane_wiped_share", 0.0)
     return _claim(
         name="wiping_pane_wiped",
@@ -233,7 +220,6 @@ def caption(result: ContactResult) -> str:
 def wiping_entries(manifest: Reproduction, out_dir: Path) -> list[Entry]:
     """The wiping run's short variant: its TCP and base figures and its two claims."""
     from wbimp_drake.scenario.overrides import apply_overrides
-    from wbimp_drake.studies.reproduce.page import Entry
     from wbimp_drake.studies.reproduce.shipped import scenario_file
     from wbimp_drake.studies.whole_body_run import run_scenario
 
@@ -253,7 +239,6 @@ def wiping_entries(manifest: Reproduction, out_dir: Path) -> list[Entry]:
 def contact_entries(manifest: Reproduction, out_dir: Path) -> list[Entry]:
     """The section's figure and claims, one page entry."""
     from wbimp_drake.analysis.contact_maps import save_contact_maps
-    from wbimp_drake.studies.reproduce.page import Entry
 
     result = contact_study(manifest.contact)
     _, png = save_contact_maps(result.maps, out_dir / "contact", title="3-DOF robot on a wall")

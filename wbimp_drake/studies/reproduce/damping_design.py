@@ -20,21 +20,19 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-from typing import TYPE_CHECKING, Protocol
+from pathlib import Path
+from typing import Protocol
 
 import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
 
-if TYPE_CHECKING:
-    from pathlib import Path
-
-    from matplotlib.axes import Axes
-    from matplotlib.figure import Figure
-
-    from wbimp_drake.analysis.modes import Mode
-    from wbimp_drake.analysis.polemap import PoleMap
-    from wbimp_drake.scenario.schema import Scenario
-    from wbimp_drake.studies.reproduce.claims import Claim
-    from wbimp_drake.studies.reproduce.page import Entry
+from wbimp_drake.analysis.modes import Mode, tcp_modes
+from wbimp_drake.analysis.polemap import PoleMap
+from wbimp_drake.scenario.schema import Scenario
+from wbimp_drake.studies.reproduce.claims import IMPLEMENTATION, REGRESSION, Claim
+from wbimp_drake.studies.reproduce.experiments import run_metrics
+from wbimp_drake.studies.reproduce.page import Entry
 
 SECTION = "Beyond the paper: the double diagonalization's D_x over the whole body"
 DESIGNS = ("paper", "whole_body")
@@ -105,8 +103,6 @@ def table3_modes(scenario: Scenario) -> list[Mode]:
 
 def least_damped_tcp_mode(modes: list[Mode]) -> Mode:
     """The TCP mode (analysis/modes.py, by kinetic-energy share) of the smallest zeta."""
-    from wbimp_drake.analysis.modes import tcp_modes
-
     return min(tcp_modes(modes), key=lambda mode: mode.zeta)
 
 
@@ -126,7 +122,6 @@ def e1_run(scenario: Scenario, after: float) -> tuple[np.ndarray, np.ndarray, di
     trajectory."""
     from wbimp_drake.analysis.energy import analyze_run
     from wbimp_drake.loop.simulation import simulate
-    from wbimp_drake.studies.reproduce.experiments import run_metrics
 
     scenario = copy.deepcopy(scenario)
     motion = scenario.tcp_motion
@@ -164,15 +159,11 @@ def damping_design_study(manifest: Reproduction, *, maps: bool = True, e1: bool 
 
 
 def _claim(**fields: float | str | bool | None) -> Claim:
-    from wbimp_drake.studies.reproduce.claims import Claim
-
     return Claim(**fields)
 
 
 def whole_body_tcp_modes_at_design(result: DampingDesignResult) -> Claim:
     """With the whole-body design the least damped TCP mode has zeta within xi +/- tol."""
-    from wbimp_drake.studies.reproduce.claims import IMPLEMENTATION
-
     mode = least_damped_tcp_mode(result.designs["whole_body"].modes)
     return _claim(
         name="whole_body_damping_tcp_modes_at_design",
@@ -185,8 +176,6 @@ def whole_body_tcp_modes_at_design(result: DampingDesignResult) -> Claim:
 
 def paper_tcp_modes_below_design(result: DampingDesignResult) -> Claim:
     """Regression: with the paper's design the least damped TCP mode is far below xi."""
-    from wbimp_drake.studies.reproduce.claims import REGRESSION
-
     mode = least_damped_tcp_mode(result.designs["paper"].modes)
     bound = result.xi - result.tolerance
     return _claim(
@@ -200,8 +189,6 @@ def paper_tcp_modes_below_design(result: DampingDesignResult) -> Claim:
 
 def whole_body_map_stable_with_compensation(result: DampingDesignResult) -> Claim:
     """With the whole-body design the compensation keeps the whole coarse map stable."""
-    from wbimp_drake.studies.reproduce.claims import IMPLEMENTATION
-
     polemap = result.designs["whole_body"].polemap
     worst = float(np.nanmax(polemap.max_real(True)))
     unresolved = polemap.unresolved_count(True)
@@ -217,8 +204,6 @@ def whole_body_map_stable_with_compensation(result: DampingDesignResult) -> Clai
 def whole_body_e1_oscillation(result: DampingDesignResult) -> Claim:
     """E1 with compensation: the TCP error after the trajectory (RMS) is smaller with
     the whole-body design than with the paper's."""
-    from wbimp_drake.studies.reproduce.claims import IMPLEMENTATION
-
     ratio = (result.designs["whole_body"].e1_metrics["after_rms"]
              / result.designs["paper"].e1_metrics["after_rms"])
     return _claim(
@@ -241,8 +226,6 @@ def _pole(pole: complex) -> str:
 
 
 def _modes_line(label: str, modes: list[Mode]) -> str:
-    from wbimp_drake.analysis.modes import tcp_modes
-
     found = sorted(tcp_modes(modes), key=lambda mode: mode.omega)
     zetas = ", ".join(f"{mode.zeta:.2f}" for mode in found)
     return f"{label}: TCP modes' zeta {zetas} (by |s|)"
@@ -313,8 +296,6 @@ def _plot(result: DampingDesignResult, path: Path) -> None:
 
 
 def _plot_poles(axis: Axes, result: DampingDesignResult) -> None:
-    from wbimp_drake.analysis.modes import tcp_modes
-
     reach = 1.0
     for (label, found), colour in zip(result.designs.items(), ("tab:red", "tab:blue")):
         modes = [mode for mode in found.modes if mode.pole.imag > 0]
@@ -355,7 +336,6 @@ def _plot_maps(figure: Figure, axes: np.ndarray, result: DampingDesignResult) ->
 def damping_design_entries(manifest: Reproduction, out_dir: Path) -> list[Entry]:
     """The section's figure and claims, one page entry."""
     from wbimp_drake.output.files import make_directory, write_atomically
-    from wbimp_drake.studies.reproduce.page import Entry
 
     result = damping_design_study(manifest)
     target = make_directory(out_dir / "damping_design") / "damping_design.png"

@@ -27,15 +27,13 @@ from wbimp_drake.analysis.energy import analyze_run
 from wbimp_drake.loop.simulation import simulate
 from wbimp_drake.output.files import make_directory, write_atomically
 from wbimp_drake.scenario.overrides import apply_overrides
+from wbimp_drake.scenario.schema import Scenario
 from wbimp_drake.studies.reproduce.claims import Claim
 from wbimp_drake.studies.reproduce.experiment_claims import E1_SWING_RATIO
 from wbimp_drake.studies.reproduce.experiments import run_metrics
+from wbimp_drake.studies.reproduce.manifest import Manifest
 from wbimp_drake.studies.reproduce.shipped import scenario_file
 from wbimp_drake.studies.reproduce.page import Entry
-
-if typing.TYPE_CHECKING:
-    from wbimp_drake.scenario.schema import Scenario
-    from wbimp_drake.studies.reproduce.manifest import Manifest
 
 # {(duration (s), compensation): run_metrics} of duration_runs.
 DurationRuns = dict[tuple[float, bool], dict[str, float]]

@@ -31,14 +31,12 @@ from wbimp_drake.analysis.run_summary import summarize
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.loop.simulation import simulate
 from wbimp_drake.scenario.overrides import apply_overrides
+from wbimp_drake.scenario.schema import Scenario
 from wbimp_drake.studies.reproduce.claims import REGRESSION, Claim, ExperimentRuns, Run, failure_margin
 from wbimp_drake.studies.reproduce.experiments import _release, base_reversals, run_metrics
+from wbimp_drake.studies.reproduce.manifest import Manifest
 from wbimp_drake.studies.reproduce.page import Entry
 from wbimp_drake.studies.reproduce.shipped import scenario_file
-
-if typing.TYPE_CHECKING:
-    from wbimp_drake.scenario.schema import Scenario
-    from wbimp_drake.studies.reproduce.manifest import Manifest
 
 SECTION = "Mutations: the experiment claims against a broken controller"
 # A mutation must fail its claim by this much (% of the claim's tolerance): away from
@@ -136,7 +134,7 @@ class MutationResult:
         }
 
 
-def _simulated(scenario: "Scenario") -> Run:
+def _simulated(scenario: Scenario) -> Run:
     """What the claims read of one simulation of ``scenario``."""
     log = simulate(scenario)
     analysis = analyze_run(scenario, log)
@@ -154,7 +152,7 @@ def chosen(labels: tuple) -> tuple:
     return tuple(known[label] for label in labels)
 
 
-def mutation_results(manifest: "Manifest") -> list:
+def mutation_results(manifest: Manifest) -> list:
     """[MutationResult] of each of the manifest's mutations (experiments.mutations, labels
     of MUTATIONS); a run two mutations share is simulated once."""
     done = {}
@@ -192,7 +190,7 @@ def _caption(results):
     )
 
 
-def mutation_entries(manifest: "Manifest", out_dir: Path) -> list:
+def mutation_entries(manifest: Manifest, out_dir: Path) -> list:
     """The section's entry: the table of the mutations and a claim per mutation."""
     results = mutation_results(manifest)
     return [Entry(section=SECTION, caption=_caption(results), figures=[],

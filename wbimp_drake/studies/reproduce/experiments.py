@@ -4,20 +4,23 @@ platform model, and the paper's view of the two runs overlaid."""
 from __future__ import annotations
 
 import copy
+import dataclasses
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 
 from wbimp_drake.analysis.energy import RunAnalysis
 from wbimp_drake.analysis.run_summary import SETTLE_BAND, cumulative_integral, settle_time, verdict_line
 from wbimp_drake.analysis.stability import closed_loop_poles
+from wbimp_drake.control.admittance import AdmittanceConfig
 from wbimp_drake.loop.closed_loop import build_closed_loop
 from wbimp_drake.loop.simulation import SimulationLog
 from wbimp_drake.output import plots
 from wbimp_drake.platforms.presets import platform_overrides
 from wbimp_drake.output.files import write_atomically
 from wbimp_drake.studies.reproduce.claims import ExperimentRuns, Run
+import wbimp_drake.studies.reproduce.experiment_claims as run_claims
 from wbimp_drake.studies.reproduce.experiment_claims import E2_WINDOW
 from wbimp_drake.studies.reproduce.shipped import scenario_file
 from wbimp_drake.studies.reproduce.page import Entry
@@ -25,15 +28,100 @@ from wbimp_drake.scenario.overrides import apply_overrides
 from wbimp_drake.scenario.schema import Scenario
 from wbimp_drake.studies.whole_body_run import run_scenario
 
-if TYPE_CHECKING:
-    from wbimp_drake.studies.reproduce.manifest import Manifest
-
 # E2: without compensation the paper's base "changes its moving direction
 # repeatedly" after the release; slower base motion than this does not count.
 BASE_SPEED_FLOOR = 0.005  # m/s
 ERROR_SWING = 0.002  # m: E2's TCP error oscillates when it rises and falls by more
 FINE_BAND = 0.002  # m: E3's whole transient ends when the TCP error stays within 2 mm
 RUN_FIGURES = ("tcp.png", "energy.png", "joint.png", "base.png", "snapshots.png")
+
+
+@dataclasses.dataclass(frozen=True)
+class ExtraRun:
+    """One more run of an experiment, for claims that read ExperimentRuns.runs[key]:
+    the experiment's scenario, or ``scenario`` (a file of diagrams/), on the same
+    platform, at the named admittance ``admittance`` (of Manifest.admittances) if
+    given, with ``overrides``."""
+
+    key: str
+    overrides: tuple = ()
+    scenario: str = ""
+    admittance: str = ""
+
+
+@dataclasses.dataclass(frozen=True)
+class Experiment:
+    """A scenario file simulated with and without compensation, and its claims.
+
+    ``extra_runs``: ExtraRuns beside the two; ``linearize``: the claims read the run
+    without compensation's growth rate; ``platforms``: the ones of Experiments.platforms
+    it runs on (all if empty).
+    """
+
+    scenario: str
+    claims: tuple
+    extra_runs: tuple = ()
+    linearize: bool = False
+    platforms: tuple = ()
+
+    def runs_on(self, platform: str) -> bool:
+        return not self.platforms or platform in self.platforms
+
+
+# E2's velocity-limited run: 0.5 m/s and 0.5 rad/s with Table 3's D_adm.
+E2_SPEED_LIMIT = ("admittance.max_force=[12.0, 12.0, 4.0]",)
+# E3's touch without compensation, at E3's admittance and at Table 3's.
+E3_TOUCHES = (
+    ExtraRun("touch", ("impedance.compensation=false",), scenario="justin_e3_touch.yaml"),
+    ExtraRun("touch_table3", ("impedance.compensation=false",), scenario="justin_e3_touch.yaml",
+             admittance="Table 3"),
+)
+
+
+@dataclasses.dataclass(frozen=True)
+class Experiments:
+    """Every experiment on every platform model."""
+
+    experiments: tuple = (
+        Experiment("justin_e1.yaml", (
+            run_claims.e1_reaches_target, run_claims.e1_stable_without_compensation,
+            run_claims.e1_torso_pitch_swing, run_claims.e1_torso_pitch_torque_oscillation,
+            run_claims.e1_tcp_oscillation, run_claims.e1_kinetic_energy_oscillation,
+        )),
+        Experiment("justin_e2.yaml", (
+            run_claims.e2_converges_after_release, run_claims.e2_stable_without_compensation,
+            run_claims.e2_base_moves_back_while_error_small, run_claims.e2_base_offset,
+            run_claims.e2_more_base_reversals_without_compensation,
+            run_claims.e2_error_oscillates_without_compensation, run_claims.e2_velocity_limit,
+        ), extra_runs=(ExtraRun("limited", E2_SPEED_LIMIT),)),
+        Experiment("justin_e3.yaml", (
+            run_claims.e3_transient_duration, run_claims.e3_back_fast_after_release,
+            run_claims.e3_unstable_without_compensation, run_claims.e3_touch_limit_time,
+            run_claims.e3_touch_below_limit_at_table3,
+        ), extra_runs=E3_TOUCHES, linearize=True),
+        # The storage balance (25) holds on the ideal platform only (rd = rd_des).
+        Experiment("justin_base_turn.yaml", (run_claims.turn_storage_balance,), platforms=("ideal",)),
+    )
+    # platform kinds or presets (wbimp_drake/platforms/presets.py)
+    platforms: tuple = ("ideal", "type12", "hardware_like")
+    # E1's trajectory durations studied (s, experiment_choices.py)
+    e1_durations: tuple = (0.5, 1.0, 2.0)
+    # E3's touches studied (m) and the platform they run on (experiment_choices.py)
+    e3_touches: tuple = (0.0025, 0.005, 0.01)
+    e3_touch_platform: str = "hardware_like"
+    # The mutation table's broken terms, labels of experiment_mutations.MUTATIONS; none: no table
+    mutations: tuple = ("M_qr rdd dropped", "M_qr rdd halved", "C_qr rd dropped", "g_q dropped")
+
+
+class Reproduction(Protocol):
+    """What the experiments read of the reproduction's Manifest (manifest.py imports
+    this module)."""
+
+    experiments: Experiments
+
+    def sized(self, scenario: Scenario) -> Scenario: ...
+
+    def admittance_configs(self) -> list[tuple[str, AdmittanceConfig]]: ...
 
 
 def base_reversals(log: SimulationLog, after: float, before: float = np.inf) -> int:
@@ -243,7 +331,7 @@ def _experiment(manifest, experiment, platform, out_dir, meshcat):
     return entries, results["with"]
 
 
-def experiment_study(manifest: Manifest, out_dir: Path, experiment_index: int, platform: str
+def experiment_study(manifest: Reproduction, out_dir: Path, experiment_index: int, platform: str
                      ) -> tuple[list[Entry], np.ndarray]:
     """One experiment of the manifest on one platform model, as a reproduction task
     (studies/reproduce/schedule.py): (its entries, the last plant positions of the

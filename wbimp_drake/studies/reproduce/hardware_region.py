@@ -33,13 +33,23 @@ from pathlib import Path
 
 import numpy as np
 
+from wbimp_drake.analysis.energy import analyze_run
+from wbimp_drake.analysis.run_summary import summarize
 from wbimp_drake.analysis.stability import STABLE, PoleReport
 from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.control.admittance import AdmittanceConfig
+from wbimp_drake.loop.simulation import simulate
+from wbimp_drake.output.files import make_directory, write_atomically
+from wbimp_drake.output.region_plots import plot_region
+from wbimp_drake.platforms.presets import platform_overrides
+from wbimp_drake.robot.model import RobotPlants
 from wbimp_drake.scenario.overrides import apply_overrides
 from wbimp_drake.scenario.schema import Scenario
-
-if typing.TYPE_CHECKING:
-    from wbimp_drake.studies.reproduce import claims, manifest as manifests, page
+from wbimp_drake.studies.reproduce.claims import CALIBRATION, REGRESSION, Claim
+from wbimp_drake.studies.reproduce.maps import JustinMaps, admittance_verdicts
+from wbimp_drake.studies.reproduce.page import Entry
+from wbimp_drake.studies.reproduce.shipped import scenario_file
+from wbimp_drake.studies.sweep import read_sweep
 
 TORSO_PITCH = "torso2_joint"
 
@@ -115,8 +125,6 @@ def time_to_limit(scenario: Scenario, criteria: RegionCriteria, duration: float)
     """Simulates ``scenario`` without stopping at torque limits; returns (s after the
     touch at which the limit joint reaches its limit, inf if never, a note of the first
     joint that reached any limit)."""
-    from wbimp_drake.loop.simulation import simulate
-
     run = apply_overrides(copy.deepcopy(scenario), [
         "impedance.compensation=false", "simulation.stop_at_torque_limit=false",
         f"simulation.duration={duration}",
@@ -155,8 +163,6 @@ def type12_point(bandwidth: float) -> tuple[str, tuple[str, ...]]:
 def evaluate_linearizable(point: RegionPoint, base: Scenario, e3: Scenario, admittances: list,
                           criteria: RegionCriteria, duration: float) -> RegionPoint:
     """Fills ``point`` of a linearizable platform: poles, (a), (c), and (b) where needed."""
-    from wbimp_drake.studies.reproduce.maps import admittance_verdicts
-
     scenario = apply_overrides(copy.deepcopy(base), list(point.overrides))
     reports = admittance_verdicts(scenario, admittances)
     point.poles = {key: deciding_pole(report) for key, report in reports.items()}
@@ -172,11 +178,6 @@ def evaluate_linearizable(point: RegionPoint, base: Scenario, e3: Scenario, admi
 def evaluate_simulated(point: RegionPoint, runs: dict, criteria: RegionCriteria, duration: float) -> RegionPoint:
     """Fills ``point`` of a platform that is only simulated: (b) first, then (a) and
     (c) from the runs' verdicts where (b) holds. ``runs``: {"E1": scenario, "E3": scenario}."""
-    from wbimp_drake.loop.simulation import simulate
-    from wbimp_drake.analysis.energy import analyze_run
-    from wbimp_drake.analysis.run_summary import summarize
-    from wbimp_drake.robot.model import RobotPlants
-
     e3 = apply_overrides(copy.deepcopy(runs["E3"]), list(point.overrides))
     point.limit_time, point.first_limit = time_to_limit(e3, criteria, duration)
     point.checks = {"a": None, "b": limit_check(point.limit_time, criteria), "c": None}
@@ -208,8 +209,6 @@ def linear_conditions_from_sweep(path: str | Path, admittances: dict) -> tuple[l
     from the max real parts (the damping ratio of (a) and the time of (b) are not in
     a sweep file); a variant not yet computed is left out.
     """
-    from wbimp_drake.studies.sweep import read_sweep
-
     data = read_sweep(path)
     (table3, e3) = admittances
 
@@ -257,10 +256,8 @@ class RegionResult:
         return list(self.lag.values()) + list(self.type12)
 
 
-def hardware_region_regression(result: RegionResult) -> "claims.Claim":
+def hardware_region_regression(result: RegionResult) -> Claim:
     """Regression check: the models satisfying (a)-(c), and where (a), (c) hold the soonest limit."""
-    from wbimp_drake.studies.reproduce.claims import REGRESSION, Claim
-
     points = result.points()
     inside = sorted(p.label for p in points if p.inside)
     evaluated = {p.label for p in points}
@@ -278,11 +275,9 @@ def hardware_region_regression(result: RegionResult) -> "claims.Claim":
     )
 
 
-def hardware_like_preset_inside(result: RegionResult) -> "claims.Claim":
+def hardware_like_preset_inside(result: RegionResult) -> Claim:
     """Calibration check: (a)-(c) on the hardware-like preset, which this study chose;
     ours is (b)'s time, against the paper's."""
-    from wbimp_drake.studies.reproduce.claims import CALIBRATION, Claim
-
     point, criteria = result.preset, result.criteria
     ours = point.limit_time if math.isfinite(point.limit_time) else None
     return Claim(
@@ -324,11 +319,19 @@ class HardwareRegion:
         return self.bandwidths, self.delays, self.type12_bandwidths
 
 
-def region_study(manifest: "manifests.Manifest") -> RegionResult:
-    """Evaluates every point of the manifest's hardware-region grid; a RegionResult."""
-    from wbimp_drake.platforms.presets import platform_overrides
-    from wbimp_drake.studies.reproduce.shipped import scenario_file
+class Reproduction(typing.Protocol):
+    """What the section reads of the reproduction's Manifest (manifest.py imports this module)."""
 
+    hardware_region: HardwareRegion
+    justin_maps: JustinMaps
+    admittances: tuple
+    quick: bool
+
+    def admittance_configs(self) -> list[tuple[str, AdmittanceConfig]]: ...
+
+
+def region_study(manifest: Reproduction) -> RegionResult:
+    """Evaluates every point of the manifest's hardware-region grid; a RegionResult."""
     study = manifest.hardware_region
     bandwidths, delays, type12_bandwidths = study.grid(manifest.quick)
     criteria = study.criteria
@@ -381,12 +384,8 @@ def _caption(result, table3):
     return text.strip()
 
 
-def hardware_region_entries(manifest: "manifests.Manifest", out_dir: Path) -> "list[page.Entry]":
+def hardware_region_entries(manifest: Reproduction, out_dir: Path) -> list[Entry]:
     """The study's figure and claims, one page entry."""
-    from wbimp_drake.output.files import make_directory, write_atomically
-    from wbimp_drake.output.region_plots import plot_region
-    from wbimp_drake.studies.reproduce.page import Entry
-
     result = region_study(manifest)
     bandwidths, delays, _ = manifest.hardware_region.grid(manifest.quick)
     table3 = manifest.admittances[0][0]

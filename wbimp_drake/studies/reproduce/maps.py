@@ -1,6 +1,7 @@
 """The pole-map studies of the reproduction: Fig. 4, Justin's maps, Justin on lag platforms."""
 
 import copy
+import dataclasses
 import typing
 from pathlib import Path
 
@@ -13,18 +14,79 @@ from wbimp_drake.analysis.stability import PoleReport, closed_loop_poles
 from wbimp_drake.control.admittance import AdmittanceConfig
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.loop.closed_loop import build_closed_loop
+import wbimp_drake.studies.reproduce.claims as claims
 from wbimp_drake.studies.reproduce.claims import JustinMap, LagMap
 from wbimp_drake.studies.reproduce.shipped import scenario_file, sweep_variants
 from wbimp_drake.studies.reproduce.page import Entry
 from wbimp_drake.scenario.schema import Scenario
 
-if typing.TYPE_CHECKING:
-    from wbimp_drake.studies.reproduce.manifest import Manifest
-
 FIG4_SECTION = "Fig. 4: the 3-DOF linear robot (Sect. 3.5)"
 JUSTIN_SECTION = "Stability maps of Rollin' Justin (ideal platform)"
 LAG_SECTION = "Beyond the paper: Rollin' Justin on a platform of finite bandwidth"
 JUSTIN_TITLE = "M_adm, D_adm scaled at Table 3's ratios"
+
+
+@dataclasses.dataclass(frozen=True)
+class Fig4Maps:
+    """Fig. 4: the 3-DOF robot's map for each variant (TCP stiffness) of a sweep file."""
+
+    sweep: str = "sweep_linear3dof_stiffness.yaml"
+    labels: tuple = ()  # the variants to map; every variant if empty
+    claims: tuple = (claims.fig4_compensated_grid_stable, claims.fig4_small_admittance_unstable)
+
+
+@dataclasses.dataclass(frozen=True)
+class RunPosture:
+    """The last posture of a run with compensation, named for the map made there."""
+
+    name: str
+    scenario: str
+    platform: str
+
+
+@dataclasses.dataclass(frozen=True)
+class JustinMaps:
+    """Justin's maps at the scenario's own posture and at the last posture of runs."""
+
+    scenario: str = "justin.yaml"
+    posture_name: str = "nominal_posture"  # of the scenario's own posture
+    run_postures: tuple = (RunPosture("after_E1", "justin_e1.yaml", "ideal"),)
+    claims: tuple = (
+        claims.justin_compensated_grid_stable,
+        claims.justin_unstable_region_exists,
+        claims.table3_stable_without_compensation,
+        claims.e3_admittance_stable_with_compensation,
+        claims.e3_admittance_unstable_without_compensation,
+    )
+
+
+@dataclasses.dataclass(frozen=True)
+class LagMaps:
+    """Beyond the paper: Justin's maps on the lag platforms of a sweep file."""
+
+    sweep: str = "sweep_justin_platform_lag.yaml"
+    reference: str = "ideal"  # the variant the others are compared with (not drawn again)
+    labels: tuple = ()  # the variants to map; every variant but the reference if empty
+    # What we found, per variant: does compensation keep the whole map stable? The
+    # claim lag_compensation_verdict is a regression check against it.
+    compensation_suffices: tuple = (
+        ("lag_20", True), ("lag_5", True), ("lag_2", True),
+        ("lag_20_delay_0.1", True), ("lag_20_delay_0.2", False),
+    )
+    claims: tuple = (claims.lag_unstable_region_grows, claims.lag_compensation_verdict)
+
+
+class Reproduction(typing.Protocol):
+    """What the map sections read of the reproduction's Manifest (manifest.py imports
+    this module)."""
+
+    fig4: Fig4Maps
+    justin_maps: JustinMaps
+    lag_maps: LagMaps
+
+    def sized(self, scenario: Scenario) -> Scenario: ...
+
+    def admittance_configs(self) -> list[tuple[str, AdmittanceConfig]]: ...
 
 
 class MapCache:
@@ -66,7 +128,7 @@ def _relative(path, out_dir):
     return str(path.relative_to(out_dir))
 
 
-def fig4_entries(manifest: "Manifest", maps: MapCache, out_dir: Path) -> list[Entry]:
+def fig4_entries(manifest: Reproduction, maps: MapCache, out_dir: Path) -> list[Entry]:
     """Fig. 4 for each variant of the manifest's stiffness sweep."""
     study = manifest.fig4
     entries = []
@@ -92,7 +154,7 @@ def _describe(report):
     return f"{report.verdict} ({report.max_real:+.3f} 1/s)"
 
 
-def justin_entries(manifest: "Manifest", maps: MapCache, out_dir: Path,
+def justin_entries(manifest: Reproduction, maps: MapCache, out_dir: Path,
                    postures: dict[str, np.ndarray] | None = None) -> list[Entry]:
     """Justin's maps at each of ``postures`` ({name: plant positions}; None: the
     scenario's own, named ``posture_name``), with the named admittances' exact verdicts."""
@@ -144,7 +206,7 @@ def _lag_variants(study):
     return variants[study.reference], [(label, variants[label], expected[label]) for label in labels]
 
 
-def lag_entries(manifest: "Manifest", maps: MapCache, out_dir: Path) -> list[Entry]:
+def lag_entries(manifest: Reproduction, maps: MapCache, out_dir: Path) -> list[Entry]:
     """Beyond the paper (docs/architecture.md, sections 3.2 and 9): Justin's maps on
     platforms of finite bandwidth and delay, against the ideal platform's."""
     study = manifest.lag_maps

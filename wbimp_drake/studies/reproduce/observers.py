@@ -19,15 +19,13 @@ from pathlib import Path
 import numpy as np
 
 from wbimp_drake.analysis.stability import UNSTABLE
-
-if typing.TYPE_CHECKING:
-    from wbimp_drake.analysis.stability import PoleReport
-    from wbimp_drake.loop.simulation import SimulationLog
-    from wbimp_drake.scenario.schema import Scenario
-    from wbimp_drake.studies.reproduce.claims import Claim
-    from wbimp_drake.studies.reproduce.manifest import Manifest
-    from wbimp_drake.studies.reproduce.maps import MapCache
-    from wbimp_drake.studies.reproduce.page import Entry
+from wbimp_drake.analysis.stability import PoleReport
+from wbimp_drake.loop.simulation import SimulationLog
+from wbimp_drake.scenario.schema import Scenario
+from wbimp_drake.studies.reproduce.claims import REGRESSION, Claim
+from wbimp_drake.studies.reproduce.maps import MapCache
+from wbimp_drake.studies.reproduce.page import Entry
+from wbimp_drake.studies.reproduce.shipped import scenario_file, sweep_variants
 
 # ({variant label: (unstable share with, without compensation)}, {variant label:
 # the platform's describe()}) of observer_map_shares.
@@ -53,6 +51,16 @@ class ObserverStudy:
     bisection_steps: int = 6
     base_push: str = "justin_base_push.yaml"
     base_push_observer: str = "justin_base_push_observer.yaml"
+
+
+class Reproduction(typing.Protocol):
+    """What the section reads of the reproduction's Manifest (manifest.py imports this
+    module)."""
+
+    observers: ObserverStudy
+    quick: bool
+
+    def sized(self, scenario: Scenario) -> Scenario: ...
 
 
 @dataclasses.dataclass
@@ -201,12 +209,10 @@ class ObserverResult:
     gain: float  # K_o (1/s) of the run with the momentum observer
 
 
-def observer_map_shares(manifest: Manifest, maps: MapCache) -> MapShares:
+def observer_map_shares(manifest: Reproduction, maps: MapCache) -> MapShares:
     """({variant label: (unstable share with, without compensation)}, {variant label:
     the platform's describe()}) of the section's maps; ``maps`` computes a map
     (studies/reproduce/maps.py's MapCache: the lag study's maps are among them)."""
-    from wbimp_drake.studies.reproduce.shipped import sweep_variants
-
     study = manifest.observers
     shares, descriptions = {}, {}
     labels = study.quick_labels if manifest.quick else ()
@@ -218,11 +224,9 @@ def observer_map_shares(manifest: Manifest, maps: MapCache) -> MapShares:
     return shares, descriptions
 
 
-def observer_runs(manifest: Manifest) -> dict[str, typing.Any]:
+def observer_runs(manifest: Reproduction) -> dict[str, typing.Any]:
     """The delay margins and the base pushes of the section, as ObserverResult's
     fields (a dict, without the maps' shares and descriptions)."""
-    from wbimp_drake.studies.reproduce.shipped import scenario_file
-
     study = manifest.observers
     base = scenario_file(study.margin_scenario)
     margins = {g: pade_delay_margin(base, study.margin_bandwidth, g, study)
@@ -235,7 +239,7 @@ def observer_runs(manifest: Manifest) -> dict[str, typing.Any]:
         gain=pushed["with"].momentum_observer.gain)
 
 
-def observer_study(manifest: Manifest, maps: MapCache, map_shares: MapShares | None = None,
+def observer_study(manifest: Reproduction, maps: MapCache, map_shares: MapShares | None = None,
                    runs: dict[str, typing.Any] | None = None) -> ObserverResult:
     """The section's ObserverResult; ``map_shares`` and ``runs``: what observer_map_shares
     and observer_runs return, computed here (``maps``: a MapCache) if None."""
@@ -244,8 +248,6 @@ def observer_study(manifest: Manifest, maps: MapCache, map_shares: MapShares | N
 
 
 def _claim(name, text, holds, ours, unit="", bound=None, sense=None):
-    from wbimp_drake.studies.reproduce.claims import REGRESSION, Claim
-
     return Claim(name=name, text=text, holds=bool(holds), kind=REGRESSION, ours=ours, unit=unit,
                  bound=bound, sense=sense)
 
@@ -340,13 +342,11 @@ def _caption(result, study):
     )
 
 
-def observer_entries(manifest: Manifest, out_dir: Path, map_shares: MapShares | None = None,
+def observer_entries(manifest: Reproduction, out_dir: Path, map_shares: MapShares | None = None,
                      runs: dict[str, typing.Any] | None = None) -> list[Entry]:
     """The section's figure and claims, one page entry (``map_shares``, ``runs``: as
     observer_study takes them)."""
     from wbimp_drake.output.files import make_directory, write_atomically
-    from wbimp_drake.studies.reproduce.maps import MapCache
-    from wbimp_drake.studies.reproduce.page import Entry
 
     result = observer_study(manifest, MapCache(), map_shares, runs)
     target = out_dir / "observers" / "observers.png"

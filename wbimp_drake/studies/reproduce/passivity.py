@@ -24,12 +24,11 @@ from pathlib import Path
 
 import numpy as np
 
-if typing.TYPE_CHECKING:
-    from wbimp_drake.analysis.modes import Mode
-    from wbimp_drake.scenario.schema import Scenario
-    from wbimp_drake.studies.reproduce.claims import Claim
-    from wbimp_drake.studies.reproduce.manifest import Manifest
-    from wbimp_drake.studies.reproduce.page import Entry
+from wbimp_drake.analysis.modes import Mode, tcp_modes
+from wbimp_drake.scenario.schema import Scenario
+from wbimp_drake.studies.reproduce.claims import IMPLEMENTATION, PAPER, Claim
+from wbimp_drake.studies.reproduce.page import Entry
+from wbimp_drake.studies.reproduce.shipped import scenario_file
 
 SECTION = "Sect. 4.2 in the loop: the storage balance (25) and the TCP modes' damping"
 QUOTE = "Sect. 4.2, eq. (25)"
@@ -56,6 +55,13 @@ class Passivity:
     broken_share: float = 0.1
 
 
+class Reproduction(typing.Protocol):
+    """What the section reads of the reproduction's Manifest (manifest.py imports this
+    module)."""
+
+    passivity: Passivity
+
+
 RUNS = {"without observer": (0.0, True), "with observer": (None, True),
         "without compensation": (0.0, False)}
 
@@ -63,7 +69,6 @@ RUNS = {"without observer": (0.0, True), "with observer": (None, True),
 def balance_scenario(study: Passivity, observer_gain: float, compensation: bool) -> Scenario:
     """Justin as the section runs it (see the module docstring)."""
     from wbimp_drake.control.impedance_config import NullspaceConfig
-    from wbimp_drake.studies.reproduce.shipped import scenario_file
 
     scenario = scenario_file(study.scenario)
     scenario.impedance.nullspace = NullspaceConfig()
@@ -119,7 +124,6 @@ def table3_modes(study: Passivity) -> tuple[dict[bool, list[Mode]], float]:
     study's scenario at its own (Table 3's) admittance."""
     from wbimp_drake.analysis.modes import with_stiffness_exponents
     from wbimp_drake.analysis.polemap import AdmittanceSweep
-    from wbimp_drake.studies.reproduce.shipped import scenario_file
 
     scenario = scenario_file(study.scenario)
     sweep = AdmittanceSweep(scenario)
@@ -129,7 +133,7 @@ def table3_modes(study: Passivity) -> tuple[dict[bool, list[Mode]], float]:
     return modes, float(scenario.impedance.damping_ratio)
 
 
-def passivity_study(manifest: Manifest) -> PassivityResult:
+def passivity_study(manifest: Reproduction) -> PassivityResult:
     study = manifest.passivity
     balances = {}
     for name, (gain, compensation) in RUNS.items():
@@ -140,8 +144,6 @@ def passivity_study(manifest: Manifest) -> PassivityResult:
 
 
 def _claim(**fields):
-    from wbimp_drake.studies.reproduce.claims import Claim
-
     return Claim(**fields)
 
 
@@ -166,8 +168,6 @@ def balance_breaks_without_compensation(result: PassivityResult, study: Passivit
 
 def tcp_modes_below_design(result: PassivityResult) -> Claim:
     """Regression: the slowest TCP pair with compensation is damped below the design's xi."""
-    from wbimp_drake.analysis.modes import tcp_modes
-
     slowest = tcp_modes(result.modes[True])[0]
     return _claim(
         name="tcp_modes_damped_below_design",
@@ -178,8 +178,6 @@ def tcp_modes_below_design(result: PassivityResult) -> Claim:
 
 
 def claims(result: PassivityResult, study: Passivity) -> list[Claim]:
-    from wbimp_drake.studies.reproduce.claims import IMPLEMENTATION, PAPER
-
     return [balance_holds(result, "without observer", study, PAPER),
             balance_holds(result, "with observer", study, IMPLEMENTATION),
             balance_breaks_without_compensation(result, study),
@@ -193,8 +191,6 @@ def _pole(pole):
 def modes_text(modes: dict[bool, list[Mode]], xi: float) -> str:
     """The TCP modes with and without compensation in words (``modes``, ``xi``: what
     table3_modes returns), for the caption and the reproduction's deviations."""
-    from wbimp_drake.analysis.modes import tcp_modes
-
     found = tcp_modes(modes[True])
     pairs = ", ".join(f"{_pole(m.pole)} (zeta {m.zeta:.2f})" for m in found)
     slowest = found[0]
@@ -265,10 +261,9 @@ def _caption(result, study):
     )
 
 
-def passivity_entries(manifest: Manifest, out_dir: Path) -> list[Entry]:
+def passivity_entries(manifest: Reproduction, out_dir: Path) -> list[Entry]:
     """The section's figure and claims, one page entry."""
     from wbimp_drake.output.files import make_directory, write_atomically
-    from wbimp_drake.studies.reproduce.page import Entry
 
     result = passivity_study(manifest)
     target = out_dir / "passivity" / "passivity.png"

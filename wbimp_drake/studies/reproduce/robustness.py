@@ -18,11 +18,9 @@ from pathlib import Path
 
 import numpy as np
 
-if typing.TYPE_CHECKING:
-    from wbimp_drake.studies.reproduce.claims import Claim
-    from wbimp_drake.studies.reproduce.manifest import Manifest
-    from wbimp_drake.studies.reproduce.page import Entry
-    from wbimp_drake.studies.robustness import ModelErrorResults
+from wbimp_drake.studies.reproduce.claims import REGRESSION, Claim
+from wbimp_drake.studies.reproduce.page import Entry
+from wbimp_drake.studies.robustness import ModelErrorResults
 
 SECTION = "Beyond the paper: errors in the controller's model"
 
@@ -35,6 +33,15 @@ class RobustnessStudy:
     grid_map: str = "sweep_justin_model_error.yaml"
     quick_draws: int = 2
     workers: int = 2
+
+
+class Reproduction(typing.Protocol):
+    """What the section reads of the reproduction's Manifest (manifest.py imports this
+    module)."""
+
+    robustness: RobustnessStudy
+    quick: bool
+    quick_grid_points: int
 
 
 @dataclasses.dataclass
@@ -66,12 +73,11 @@ def _levels_and_config(name, manifest, study):
 SWEEPS = ("monte_carlo", "grid_map")  # the section's two sweeps, by key
 
 
-def robustness_sweep(manifest: Manifest, directory: Path, key: str,
+def robustness_sweep(manifest: Reproduction, directory: Path, key: str,
                      workers: int | None = None) -> ModelErrorResults:
     """The sweep ``key`` of SWEEPS into directory/<key>.h5 (resumed if it is there,
     nothing computed if it is whole), on ``workers`` processes (the study's if None);
     its ModelErrorResults."""
-    from wbimp_drake.studies.robustness import ModelErrorResults
     from wbimp_drake.studies.sweep import run_sweep
 
     study = manifest.robustness
@@ -82,7 +88,7 @@ def robustness_sweep(manifest: Manifest, directory: Path, key: str,
     return ModelErrorResults.from_sweep(path, levels)
 
 
-def robustness_study(manifest: Manifest, directory: Path) -> RobustnessResult:
+def robustness_study(manifest: Reproduction, directory: Path) -> RobustnessResult:
     """Both sweeps of the section (run, resumed or read from directory): a RobustnessResult."""
     return RobustnessResult(**{key: robustness_sweep(manifest, directory, key) for key in SWEEPS})
 
@@ -92,8 +98,6 @@ E3_POINT, TABLE3_POINT = (0, 0), (1, 1)
 
 
 def _claim(name, text, holds, ours, unit="", bound=None, sense=None):
-    from wbimp_drake.studies.reproduce.claims import REGRESSION, Claim
-
     return Claim(name=name, text=text, holds=bool(holds), kind=REGRESSION, ours=ours, unit=unit,
                  bound=bound, sense=sense)
 
@@ -175,12 +179,11 @@ def _percent(value):
     return "none (unstable with the exact model)" if np.isnan(value) else f"{100 * value:.0f} %"
 
 
-def robustness_entries(manifest: Manifest, out_dir: Path,
+def robustness_entries(manifest: Reproduction, out_dir: Path,
                        result: RobustnessResult | None = None) -> list[Entry]:
     """The section's entry: the figure, its caption and the regression claim;
     ``result``: the RobustnessResult of its sweeps, run here if None."""
     from wbimp_drake.output.files import make_directory
-    from wbimp_drake.studies.reproduce.page import Entry
 
     directory = make_directory(out_dir / "robustness")
     if result is None:

@@ -28,11 +28,8 @@ from wbimp_drake.studies.reproduce.passivity import passivity_entries
 from wbimp_drake.studies.reproduce.robustness import (
     SWEEPS, RobustnessResult, robustness_entries, robustness_sweep)
 from wbimp_drake.studies.reproduce.sampled_margins import sampled_margins_entries
-from wbimp_drake.studies.reproduce.page import write_index
+from wbimp_drake.studies.reproduce.page import Entry, write_index
 from wbimp_drake.studies.reproduce.schedule import Task, run_tasks
-
-if typing.TYPE_CHECKING:
-    from wbimp_drake.studies.reproduce.page import Entry
 
 
 def reproduce(out_dir: str | os.PathLike, quick: bool = False, *, manifest: Manifest = MANIFEST,
@@ -129,7 +126,7 @@ def reproduction_tasks(manifest: Manifest) -> list[Task]:
     return [task for section in ("maps", *manifest.sections) for task in tasks.get(section, [])]
 
 
-def page_entries(manifest: Manifest, results: dict[str, typing.Any]) -> list["Entry"]:
+def page_entries(manifest: Manifest, results: dict[str, typing.Any]) -> list[Entry]:
     """The tasks' entries in the page's order: the paper's studies, then beyond it."""
     maps = results.get("maps", {})
     entries = maps.get("fig4", []) + maps.get("justin", []) + results.get("justin maps at run postures", [])

@@ -24,13 +24,12 @@ from pathlib import Path
 
 import numpy as np
 
-if typing.TYPE_CHECKING:
-    from wbimp_drake.analysis.polemap import PoleMap
-    from wbimp_drake.scenario.schema import Scenario
-    from wbimp_drake.studies.reproduce.claims import Claim
-    from wbimp_drake.studies.reproduce.manifest import Manifest
-    from wbimp_drake.studies.reproduce.page import Entry
-    from wbimp_drake.studies.tune import MarginMaps, Recommendation
+from wbimp_drake.analysis.polemap import PoleMap, compute_polemap
+from wbimp_drake.scenario.schema import Scenario
+from wbimp_drake.studies.reproduce.claims import REGRESSION, Claim
+from wbimp_drake.studies.reproduce.page import Entry
+from wbimp_drake.studies.tune import (
+    MarginMaps, Recommendation, compute_margin_maps, on_platform, recommend)
 
 SECTION = "Beyond the paper: sampled at 1 kHz, delay margins and the recommended admittance"
 
@@ -51,6 +50,14 @@ class SampledMargins:
     # s, the delay margin the recommendation keeps: above Table 3's (0.209 s), so
     # that the recommendation answers a question Table 3 does not.
     target: float = 0.25
+
+
+class Reproduction(typing.Protocol):
+    """What the section reads of the reproduction's Manifest (manifest.py imports this
+    module)."""
+
+    sampled_margins: SampledMargins
+    quick: bool
 
 
 @dataclasses.dataclass
@@ -79,8 +86,6 @@ def _gridded(scenario, n):
 
 def lag_platform(scenario: Scenario, bandwidth: float) -> Scenario:
     """``scenario`` on the lag platform of ``bandwidth`` rad/s, without delay."""
-    from wbimp_drake.studies.tune import on_platform
-
     scenario = on_platform(scenario, "lag")
     scenario.platform.lag = dataclasses.replace(scenario.platform.lag, bandwidth=bandwidth, delay=0.0)
     return scenario
@@ -98,12 +103,10 @@ def delay_verdict(scenario: Scenario, bandwidth: float, delay: float) -> str:
     return closed_loop_poles(loop, loop.create_context()).verdict
 
 
-def sampled_margins_study(manifest: Manifest) -> SampledMarginsResult:
+def sampled_margins_study(manifest: Reproduction) -> SampledMarginsResult:
     """Runs the sampled map, the margin maps and the recommendation of the manifest."""
-    from wbimp_drake.analysis.polemap import compute_polemap
     from wbimp_drake.analysis.sampled import SampledSweep
     from wbimp_drake.studies.reproduce.shipped import scenario_file
-    from wbimp_drake.studies.tune import compute_margin_maps, recommend
 
     study = manifest.sampled_margins
     n = study.quick_grid_points if manifest.quick else study.grid_points
@@ -132,8 +135,6 @@ def sampled_margins_study(manifest: Manifest) -> SampledMarginsResult:
 
 
 def _claim(name, text, holds, ours, unit=""):
-    from wbimp_drake.studies.reproduce.claims import REGRESSION, Claim
-
     return Claim(name=name, text=text, holds=bool(holds), kind=REGRESSION, ours=ours, unit=unit)
 
 
@@ -211,12 +212,11 @@ def _caption(result):
     )
 
 
-def sampled_margins_entries(manifest: Manifest, out_dir: Path) -> list[Entry]:
+def sampled_margins_entries(manifest: Reproduction, out_dir: Path) -> list[Entry]:
     """The section's two figures and claims, one page entry."""
     from wbimp_drake.output.files import make_directory, write_atomically
     from wbimp_drake.output.margin_plots import plot_margin_maps
     from wbimp_drake.output.plots import plot_polemap
-    from wbimp_drake.studies.reproduce.page import Entry
 
     result = sampled_margins_study(manifest)
     folder = make_directory(out_dir / "sampled_margins")

@@ -20,10 +20,8 @@ from tqdm import tqdm
 
 from wbimp_drake.common.drake_logging import set_drake_log_level
 from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.studies.reproduce.manifest import Manifest
 from wbimp_drake.studies.sweep.backends import interrupts_ignored, spawned_pool, stop_workers
-
-if typing.TYPE_CHECKING:
-    from wbimp_drake.studies.reproduce.manifest import Manifest
 
 
 @dataclasses.dataclass(frozen=True)
@@ -37,7 +35,7 @@ class Task:
     cost: float = 1.0  # relative CPU time: the costliest start first
 
 
-def run_tasks(manifest: "Manifest", out_dir: Path, tasks: list[Task], workers: int = 1,
+def run_tasks(manifest: Manifest, out_dir: Path, tasks: list[Task], workers: int = 1,
               show_progress: bool = False, drake_log_level: int = logging.WARNING
               ) -> tuple[dict[str, typing.Any], dict[str, float]]:
     """({task name: its result}, {task name: its CPU seconds}), running ``tasks`` on
