@@ -2,10 +2,10 @@
 modules, no import against the layer order of docs/architecture.md ("Layers"), and
 no module named in a string (a dependency the graph cannot see).
 
-Every import counts, at module level or inside a function, except those under
-``if TYPE_CHECKING:``, which never run (annotations only, with ``from __future__
-import annotations``). ``from P import name`` depends on the module ``P.name``
-where that is a module, else on ``P``.
+Every import counts: at module level, inside a function, and under ``if
+TYPE_CHECKING:`` (an import for annotations only is still an arrow a reader
+follows). ``from P import name`` depends on the module ``P.name`` where that is a
+module, else on ``P``.
 """
 
 import ast
@@ -45,17 +45,6 @@ def _docstrings(tree):
             and isinstance(n.body[0].value, ast.Constant)}
 
 
-def _type_checking_only(tree):
-    """The ids of the nodes under an ``if TYPE_CHECKING:`` (or ``typing.TYPE_CHECKING``)."""
-    skipped = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.If) and (
-                getattr(node.test, "id", None) == "TYPE_CHECKING"
-                or getattr(node.test, "attr", None) == "TYPE_CHECKING"):
-            skipped.update(id(inner) for statement in node.body for inner in ast.walk(statement))
-    return skipped
-
-
 def read_graph(modules, package):
     """(edges, named): edges {module: {imported module: first line}} inside the
     package, and named [(module, line, what)] for modules named in strings or
@@ -66,11 +55,8 @@ def read_graph(modules, package):
         here = module if is_package else module.rpartition(".")[0]
         found = edges.setdefault(module, {})
         docstrings = _docstrings(tree)
-        type_checking = _type_checking_only(tree)
         for node in ast.walk(tree):
             targets = []
-            if id(node) in type_checking:
-                continue
             if isinstance(node, ast.Import):
                 targets = [alias.name for alias in node.names]
             elif isinstance(node, ast.ImportFrom):
@@ -210,9 +196,9 @@ TOY = {
     "toy/high/c.py": '"""Mentions toy.low.a in its docstring, which is fine."""\nfrom ..low import b\n',
     "toy/low/d.py": "from toy.high.c import x\nNAMES = ('toy.high.c',)\n",
     "toy/low/e.py": "import importlib\nimportlib.import_module(NAME)\n",
-    # Imports for annotations only: never run, so neither upward nor a cycle.
+    # An import for annotations only is an arrow too: here an upward one.
     "toy/low/f.py": ("from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n"
-                     "    from toy.high.c import y\nelse:\n    import toy.low.b\n"),
+                     "    from toy.high.c import y\n"),
 }
 
 
@@ -226,6 +212,6 @@ def test_the_checks_find_a_cycle_an_upward_import_and_a_named_module(tmp_path):
     # A relative import, resolved: the package's __init__ runs too.
     assert edges["toy.high.c"] == {"toy.low": 2, "toy.low.b": 2}
     layers = documented_layers("Layers, lowest first: `low` < `high` < `toy`.\n")
-    assert upward_imports(edges, layers, "toy") == [("toy.low.d", 1, "toy.high.c")]
-    assert edges["toy.low.f"] == {"toy.low.b": 5}
+    assert upward_imports(edges, layers, "toy") == [
+        ("toy.low.d", 1, "toy.high.c"), ("toy.low.f", 3, "toy.high.c")]
     assert named == [("toy.low.d", 2, "'toy.high.c'"), ("toy.low.e", 2, "import_module(...)")]

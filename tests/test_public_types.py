@@ -4,10 +4,14 @@ and its return (``__init__`` needs no return), and no dataclass or NamedTuple fi
 is typed ``object``.
 
 Nested functions and methods count too. ``COVERED`` lists the folders and modules
-held to it.
+held to it. And every public function's, method's and record's annotations resolve
+with typing.get_type_hints: each names a type its module imports at run time.
 """
 
 import ast
+import importlib
+import inspect
+import typing
 from pathlib import Path
 
 
@@ -87,6 +91,58 @@ def test_every_public_function_and_field_has_a_real_type():
     assert found == [], f"{len(found)} missing types:\n" + "\n".join(found)
 
 
+def _lazy_third_party_names(module):
+    """The names a module imports under ``if TYPE_CHECKING:`` from outside the package
+    (matplotlib's Axes, say, kept out of the import time of every command), imported
+    here for real; the package's own types may not hide there."""
+    tree = ast.parse(inspect.getsource(module))
+    names = {}
+    for node in ast.walk(tree):
+        if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+            for statement in node.body:
+                if isinstance(statement, ast.ImportFrom) and statement.level == 0 and not (
+                        statement.module or "").startswith(PACKAGE.name):
+                    imported = importlib.import_module(statement.module)
+                    names.update({alias.asname or alias.name: getattr(imported, alias.name)
+                                  for alias in statement.names})
+                elif isinstance(statement, ast.Import):
+                    names.update({(alias.asname or alias.name).split(".")[0]:
+                                  importlib.import_module(alias.name.split(".")[0])
+                                  for alias in statement.names
+                                  if not alias.name.startswith(PACKAGE.name)})
+    return names
+
+
+def unresolved_annotations(module_name):
+    """["module.function: error"] for each public function, method and record of the
+    module whose annotations typing.get_type_hints cannot resolve: a name the module
+    does not import at run time."""
+    module = importlib.import_module(module_name)
+    lazy = _lazy_third_party_names(module)
+    found = []
+    for name, value in vars(module).items():
+        if (not (inspect.isfunction(value) or inspect.isclass(value))
+                or value.__module__ != module_name or not _is_public(name)):
+            continue
+        members = [(name, value)]
+        if inspect.isclass(value):
+            members += [(f"{name}.{attribute}", member) for attribute, member in vars(value).items()
+                        if inspect.isfunction(member) and _is_public(attribute)]
+        for label, member in members:
+            try:
+                typing.get_type_hints(member, localns=lazy)
+            except Exception as error:  # the message names the missing type
+                found.append(f"{module_name}.{label}: {type(error).__name__}: {error}")
+    return found
+
+
+def test_every_annotation_resolves_at_run_time():
+    names = [".".join(path.relative_to(PACKAGE.parent).with_suffix("").parts)
+             for path in covered_modules()]
+    names = [name.removesuffix(".__init__") for name in names if not name.endswith("__main__")]
+    found = [line for name in names for line in unresolved_annotations(name)]
+    assert found == [], f"{len(found)} unresolved annotations:\n" + "\n".join(found)
+
 TOY = '''
 import dataclasses
 from typing import NamedTuple
@@ -157,3 +213,17 @@ def test_the_check_names_each_missing_type(tmp_path):
     assert covered_modules(package, ("toy/other.py",), ()) == [package / "toy" / "other.py"]
     assert missing_types(package / "toy" / "other.py", package) == []
     assert covered_modules(package, ("toy",), ("toy/mod.py",)) == [package / "toy" / "other.py"]
+
+
+def test_the_resolution_check_names_a_type_imported_for_annotations_only(tmp_path, monkeypatch):
+    (tmp_path / "hints_toy.py").write_text(
+        "from __future__ import annotations\nfrom typing import TYPE_CHECKING\n"
+        "if TYPE_CHECKING:\n    from decimal import Decimal\n    from fractions import Fraction\n"
+        "from pathlib import Path\n\n\n"
+        "def fine(path: Path) -> Decimal:\n    pass\n\n\n"
+        "def hidden(x: Fraction) -> MissingType:\n    pass\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    # A third-party name under TYPE_CHECKING resolves (imported here); a name never
+    # imported does not.
+    assert unresolved_annotations("hints_toy") == [
+        "hints_toy.hidden: NameError: name 'MissingType' is not defined"]
