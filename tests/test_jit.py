@@ -1,6 +1,9 @@
 """wbimp_drake.common.jit: one numpy source, a Python path and a compiled float path."""
 
+import typing
+
 import numpy as np
+import pytest
 from numpy.testing import assert_allclose
 from pydrake.autodiffutils import ExtractGradient, InitializeAutoDiff
 
@@ -46,3 +49,56 @@ def test_the_python_path_carries_autodiff():
     result = _solve_and_clip(MATRIX, vector, np.array([5.0, 5.0]))
     assert_allclose(float_values(result), [0.8, 1.4], rtol=0, atol=1e-15)
     assert_allclose(ExtractGradient(result), np.linalg.inv(MATRIX), rtol=0, atol=1e-15)
+
+
+class _Settings(typing.NamedTuple):
+    matrix: np.ndarray
+    limit: np.ndarray
+    name: str
+
+
+def _named_body(settings, vector):
+    return float_values(_solve_and_clip(settings.matrix, vector, settings.limit))
+
+
+NAMED_KERNEL = FloatKernel(_named_body)
+
+
+# The strided call is slower compiled; that is the point of passing it.
+@pytest.mark.filterwarnings("ignore::numba.NumbaPerformanceWarning")
+def test_a_named_tuple_argument_is_typed_once_per_layout(monkeypatch):
+    compiled = NAMED_KERNEL.compiled()
+    settings = _Settings(MATRIX, LIMIT, "arm")
+    first = compiled(settings, VECTOR)
+    typings = []
+    original = compiled.dispatcher.typeof_pyval
+    monkeypatch.setattr(compiled.dispatcher, "typeof_pyval",
+                        lambda value: typings.append(value) or original(value))
+    for vector in (VECTOR, VECTOR + 1.0, np.array([0.5, -2.0])):
+        assert_allclose(compiled(settings, vector), _named_body(settings, vector), rtol=0, atol=1e-15)
+    assert typings == []  # every call went straight to the compiled overload
+    assert_allclose(first, [0.8, 1.0], rtol=0, atol=1e-15)
+    # Another layout (a strided array, a read-only matrix) goes through numba's dispatch,
+    # which compiles for it, instead of a wrong entry point.
+    strided = np.array([3.0, 0.0, 5.0])[::2]
+    assert not strided.flags.c_contiguous
+    assert_allclose(compiled(settings, strided), [0.8, 1.0], rtol=0, atol=1e-15)
+    readonly = MATRIX.copy()
+    readonly.flags.writeable = False
+    assert_allclose(compiled(_Settings(readonly, LIMIT, "arm"), VECTOR), [0.8, 1.0], rtol=0, atol=1e-15)
+    assert len(compiled.dispatcher.overloads) == 3
+
+
+def test_the_layout_key_tells_apart_what_numba_types_apart():
+    layout = jit.argument_layout
+    array = np.zeros(3)
+    assert layout(array) == layout(np.ones(3))
+    assert layout(array) != layout(np.zeros(3, dtype=np.int64))
+    assert layout(array) != layout(np.zeros((3, 1)))
+    assert layout(array) != layout(np.zeros(6)[::2])
+    readonly = np.zeros(3)
+    readonly.flags.writeable = False
+    assert layout(array) != layout(readonly)
+    assert layout(_Settings(MATRIX, LIMIT, "a")) != layout((MATRIX, LIMIT, "a"))
+    assert layout(1.0) != layout(1)
+    assert layout([1.0]) is None and layout((1.0, object())) is None

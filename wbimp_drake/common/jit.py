@@ -16,6 +16,7 @@ numba's LAPACK wrappers, which took most of a fresh process's start.
 """
 
 import os
+import typing
 from collections.abc import Callable
 
 import numba
@@ -49,12 +50,73 @@ class FloatKernel:
 
     def compiled(self) -> Callable:
         if self._compiled is None:
-            self._compiled = numba.njit(cache=True)(self.python)
+            self._compiled = ResolvedDispatcher(numba.njit(cache=True)(self.python))
         return self._compiled
 
     def __call__(self, compiled: bool) -> Callable:
         """The function to call: compiled (if ``compiled`` and not turned off) or Python."""
         return self.compiled() if compiled and COMPILED else self.python
+
+
+class ResolvedDispatcher:
+    """A numba dispatcher called through the compiled overload that arguments of the
+    same layout chose before.
+
+    numba types a NamedTuple argument in Python at every call (its C fast path knows
+    arrays, scalars and plain tuples only): about 0.5 ms for the law's arguments, ten
+    times the compiled step itself. The layout key holds what that typing reads (the
+    tuples' classes, each array's dtype, dimensions and flags), so a call whose key
+    was seen goes straight to the overload's entry point; any other argument goes
+    through the dispatcher. Other attributes are the dispatcher's.
+    """
+
+    def __init__(self, dispatcher: numba.core.registry.CPUDispatcher):
+        self.dispatcher = dispatcher
+        self._entry_points = {}
+        self._last = ((), ())  # the last call's arguments and their layouts
+
+    def __getattr__(self, name: str) -> typing.Any:
+        return getattr(self.dispatcher, name)
+
+    def __call__(self, *arguments: typing.Any) -> typing.Any:
+        key = self._layout(arguments)
+        entry_point = self._entry_points.get(key)
+        if entry_point is not None:
+            return entry_point(*arguments)
+        result = self.dispatcher(*arguments)
+        if key is not None:
+            signature = tuple(self.dispatcher.typeof_pyval(a) for a in arguments)
+            compiled = self.dispatcher.overloads.get(signature)
+            if compiled is not None:
+                self._entry_points[key] = compiled.entry_point
+        return result
+
+    def _layout(self, arguments: tuple) -> typing.Optional[tuple]:
+        """argument_layout of each argument; a tuple passed again (the law's settings, the
+        same objects at every step) keeps the layout it had at the last call."""
+        last_arguments, last_layouts = self._last
+        layouts = tuple(
+            last_layouts[i] if i < len(last_arguments) and argument is last_arguments[i]
+            and isinstance(argument, tuple) else argument_layout(argument)
+            for i, argument in enumerate(arguments))
+        self._last = (arguments, layouts)
+        return None if None in layouts else layouts
+
+
+_SCALAR_TYPES = (float, int, bool, str, np.float64, np.int64, np.bool_)
+
+
+def argument_layout(value: typing.Any) -> typing.Optional[tuple]:
+    """What numba's typing reads of ``value`` (arrays, scalars, tuples of them, named
+    or not), as a hashable key; None for anything else."""
+    if isinstance(value, np.ndarray):
+        flags = value.flags
+        return (value.dtype.num, value.ndim, flags.c_contiguous, flags.f_contiguous,
+                flags.writeable, flags.aligned)
+    if isinstance(value, tuple):
+        parts = tuple(map(argument_layout, value))
+        return None if None in parts else (type(value), parts)
+    return type(value) if type(value) in _SCALAR_TYPES else None
 
 
 @overload(float_values)
