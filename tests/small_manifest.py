@@ -2,8 +2,8 @@
 MANIFEST's sections by name, and SMALL is the small reproduction the end-to-end
 tests run (one map per map study, E3 on the ideal platform, cut short by ``quick``,
 the hardware-region study on one grid point; without the storage balance's runs, the
-damping designs and the contact section, which tests/test_reproduce_passivity.py,
-test_reproduce_damping_design.py and test_reproduce_contact.py run)."""
+damping designs, the contact and the stack sections, which tests/test_reproduce_passivity.py,
+test_reproduce_damping_design.py, test_reproduce_contact.py and test_reproduce_stack.py run)."""
 
 import dataclasses
 
@@ -29,5 +29,5 @@ SMALL = manifest_with(
     lag_maps={"labels": ("lag_20_delay_0.2",)},
     hardware_region={"quick_bandwidths": (20.0,), "quick_delays": (0.0,)},
     sections=tuple(section for section in MANIFEST.sections
-                   if section not in ("passivity", "damping_design", "contact")),
+                   if section not in ("passivity", "damping_design", "contact", "stack")),
 )

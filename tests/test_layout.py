@@ -51,6 +51,8 @@ TEST_MODULE_OF = {
     "analysis/predicted_rate.py": "test_run_verdict.py",
     # The delay crossings, tested with the margin maps they give.
     "analysis/delay_crossings.py": "test_margins.py",
+    # The held linearization, tested with the stack's maps that use it.
+    "analysis/held_posture.py": "test_reproduce_stack.py",
     # The environment's wiring, tested with the loops it builds.
     "environment/builder.py": "test_contact.py",
     "output/contact_plots.py": "test_contact_maps.py",

@@ -136,7 +136,7 @@ def make_parser() -> argparse.ArgumentParser:
                            help="comma-separated sections to run (default: all): paper (fig4, "
                            "justin_maps, experiments, passivity), beyond (lag_maps, hardware_region, "
                            "observers, robustness, sampled_margins, another_robot, damping_design, "
-                           "contact), or any of these")
+                           "contact, stack), or any of these")
     reproduce.add_argument("--verbose", action="store_true",
                            help="also Drake's INFO messages (Meshcat's addresses, say)")
     commands.add_parser(

@@ -24,6 +24,7 @@ import numpy as np
 from tqdm import tqdm
 
 from wbimp_drake.loop.closed_loop import build_closed_loop
+from wbimp_drake.analysis.held_posture import held_context
 from wbimp_drake.analysis.resolution import deciding, guarded, max_real_and_uncertainty
 from wbimp_drake.analysis.stability import linearize, make_pole_filter
 from wbimp_drake.output.files import make_directory, write_atomically
@@ -115,35 +116,30 @@ class AdmittanceSweep:
     keep the scenario's ratios (Table 3's translation-to-rotation ratio for Justin).
     """
 
-    def __init__(self, scenario: Scenario, start: np.ndarray | None = None):
+    def __init__(self, scenario: Scenario, start: np.ndarray | None = None, held: bool = False):
         self.scenario = scenario
         self.loop = build_closed_loop(scenario)
-        self.context = self.loop.create_context(start)  # start: plant positions to settle from
+        # start: plant positions to settle from; held: at robot.posture (held_posture.py)
+        self.context = held_context(self.loop) if held else self.loop.create_context(start)
+        self.tolerance = np.inf if held else 1e-6
         mass = np.asarray(scenario.admittance.mass, dtype=float)
         damping = np.asarray(scenario.admittance.damping, dtype=float)
         self.mass_ratio = mass / mass[0]
         self.damping_ratio = damping / damping[0] if damping[0] > 0 else np.ones_like(mass)
-        self._admittance_context = self.loop.admittance.GetMyMutableContextFromRoot(
-            self.context
-        )
-        self._controller_context = self.loop.controller.GetMyMutableContextFromRoot(
-            self.context
-        )
+        self._admittance_context = self.loop.admittance.GetMyMutableContextFromRoot(self.context)
+        self._controller_context = self.loop.controller.GetMyMutableContextFromRoot(self.context)
         self.pole_filter = make_pole_filter(
-            self.loop, self.context, linearize(self.loop, self.context)
-        )
+            self.loop, self.context, linearize(self.loop, self.context, self.tolerance))
 
     def set_point(self, m_adm: float, d_adm: float, compensation: bool) -> None:
         """Sets the admittance (first axis; the others keep their ratios) and compensation."""
         self.loop.admittance.set_mass(self._admittance_context, m_adm * self.mass_ratio)
-        self.loop.admittance.set_damping(
-            self._admittance_context, d_adm * self.damping_ratio
-        )
+        self.loop.admittance.set_damping(self._admittance_context, d_adm * self.damping_ratio)
         self.loop.controller.set_compensation(self._controller_context, compensation)
 
     def linearize_at(self, m_adm: float, d_adm: float, compensation: bool) -> np.ndarray:
         self.set_point(m_adm, d_adm, compensation)
-        return linearize(self.loop, self.context)
+        return linearize(self.loop, self.context, self.tolerance)
 
     def affine_model(self, compensation: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(A0, P, Q) with A(m, d) = A0 + P / m + Q d / m, checked at a fourth point.
@@ -272,7 +268,8 @@ def max_real_exact(sweep: AdmittanceSweep, m_values: np.ndarray, d_values: np.nd
     return result.reshape(shape), uncertainty.reshape(shape)
 
 
-def compute_polemap(scenario: Scenario, *, exact: bool = False, show_progress: bool = True) -> PoleMap:
+def compute_polemap(scenario: Scenario, *, exact: bool = False, show_progress: bool = True,
+                    held: bool = False) -> PoleMap:
     """Both maps of Fig. 4 for the scenario's grid (``scenario.polemap``).
 
     Parameters
@@ -283,6 +280,8 @@ def compute_polemap(scenario: Scenario, *, exact: bool = False, show_progress: b
         Call ``Linearize`` at every grid point instead of the affine fast path.
     show_progress : bool
         A progress bar on a terminal.
+    held : bool
+        At robot.posture held there (analysis/held_posture.py), not the nearest rest state.
 
     Returns
     -------
@@ -306,7 +305,7 @@ def compute_polemap(scenario: Scenario, *, exact: bool = False, show_progress: b
     """
     m_values = scenario.polemap.m_adm.values()
     d_values = scenario.polemap.d_adm.values()
-    sweep = AdmittanceSweep(scenario)
+    sweep = AdmittanceSweep(scenario, held=held)
     maps = _guarded_maps(sweep, m_values, d_values, scenario.polemap.marginal_tolerance,
                          exact=exact, show_progress=show_progress)
     sampled = sampled_unresolved = None

@@ -31,6 +31,7 @@ from wbimp_drake.studies.reproduce.observers import ObserverStudy
 from wbimp_drake.studies.reproduce.passivity import Passivity
 from wbimp_drake.studies.reproduce.robustness import RobustnessStudy
 from wbimp_drake.studies.reproduce.sampled_margins import SampledMargins
+from wbimp_drake.studies.reproduce.stack import StackStudy
 from wbimp_drake.scenario.schema import Scenario
 from wbimp_drake.studies.reproduce.shipped import scenario_file
 
@@ -166,7 +167,7 @@ class LagMaps:
 # (or a group of SECTION_GROUPS).
 SECTIONS = ("fig4", "justin_maps", "experiments", "passivity", "lag_maps", "hardware_region",
             "observers", "robustness", "sampled_margins", "another_robot", "damping_design",
-            "contact")
+            "contact", "stack")
 SECTION_GROUPS = {"paper": SECTIONS[:4], "beyond": SECTIONS[4:], "all": SECTIONS}
 
 
@@ -201,6 +202,7 @@ class Manifest:
     another_robot: AnotherRobot = AnotherRobot()  # studies/reproduce/another_robot.py
     damping_design: DampingDesignStudy = DampingDesignStudy()  # studies/reproduce/damping_design.py
     contact: ContactStudy = ContactStudy()  # studies/reproduce/contact.py
+    stack: StackStudy = StackStudy()  # studies/reproduce/stack.py
     # The named admittances marked on Justin's maps and linearized exactly there:
     # (label, scenario file whose admittance it is).
     admittances: tuple = (("Table 3", "justin.yaml"), ("E3", "justin_e3.yaml"))

@@ -28,6 +28,7 @@ from wbimp_drake.studies.reproduce.passivity import passivity_entries
 from wbimp_drake.studies.reproduce.robustness import (
     SWEEPS, RobustnessResult, robustness_entries, robustness_sweep)
 from wbimp_drake.studies.reproduce.sampled_margins import sampled_margins_entries
+from wbimp_drake.studies.reproduce.stack import stack_entries
 from wbimp_drake.studies.reproduce.page import write_index
 from wbimp_drake.studies.reproduce.schedule import Task, run_tasks
 
@@ -125,6 +126,7 @@ def reproduction_tasks(manifest: Manifest) -> list[Task]:
         "damping_design": [Task("damping design", damping_design_entries, cost=9.0)],
         "contact": [Task("contact", contact_entries, cost=8.0),
                     Task("contact wiping", wiping_entries, cost=23.0)],
+        "stack": [Task("stack maps", stack_entries, cost=40.0)],
     }
     return [task for section in ("maps", *manifest.sections) for task in tasks.get(section, [])]
 
@@ -143,7 +145,7 @@ def page_entries(manifest: Manifest, results: dict[str, typing.Any]) -> list["En
     entries += results.get("passivity", [])
     entries += maps.get("lag", [])
     for name in ("hardware region", "observers", "robustness", "sampled margins", "another robot",
-                 "damping design", "contact", "contact wiping"):
+                 "damping design", "contact", "contact wiping", "stack maps"):
         entries += results.get(name, [])
     return entries
 
