@@ -47,6 +47,12 @@ impedance:
   # torso lift (Ns/m), arm 1-4, arm 5-7 (Nms/rad)
   joint_damping: [20, 0.5, 0.5, 0.5, 0.5, 0.1, 0.1, 0.1]
   compensation: true
+  nullspace:
+    # Capsules fitted to the URDF's own collision geometry, one per link that no
+    # larger one of its body contains; the pairs are the bodies not adjacent in
+    # the tree (robot/collision_capsules.py). Gain 0: measured (wbimp robot lists
+    # them), not avoided.
+    self_collision: {from_model: true, gain: 0.0}
 polemap:
   m_adm: {lo: 0.5, hi: 30.0, n: 21, log: true}
   d_adm: {lo: 1.0, hi: 100.0, n: 21, log: true}

@@ -15,7 +15,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from wbimp_drake.control import impedance_law as law
 from wbimp_drake.control.impedance_config import ImpedanceConfig, ImpedanceLawSetup
 from wbimp_drake.control.nullspace import NullspaceState
-from wbimp_drake.control.self_collision import add_collision_torque, pair_distances
+from wbimp_drake.control.self_collision import add_collision_torque, pair_distances, pair_names
 from wbimp_drake.robot.model import RobotPlants
 
 
@@ -65,8 +65,7 @@ def clearance_of_run(robot_plants: RobotPlants, config: ImpedanceConfig, m_adm: 
                                    np.zeros(0), robot.points, robot.point_jacobians, m_adm,
                                    np.linalg.inv(robot.M[nr:, nr:]))
             torque[k] = add_collision_torque(task, state, np.zeros(torque.shape[1]))
-    names = [capsule.name for capsule in config.nullspace.self_collision.capsules]
-    pairs = [f"{names[i]}-{names[j]}" for i, j in zip(task.first, task.second)]
+    pairs = pair_names(config.nullspace.self_collision, model.config)
     step, pair = np.unravel_index(np.argmin(distances), distances.shape)
     return Clearance(pairs=pairs, distances=distances, minimum=float(distances[step, pair]),
                      closest_pair=pairs[pair], at=float(time[step]), torque=torque,

@@ -31,7 +31,8 @@ from wbimp_drake.common.jit_cache import compiled_from
 from wbimp_drake.common.scalars import float_values, times_sparse
 from wbimp_drake.common.validation import require_finite_vector, require_nonnegative, require_positive
 from wbimp_drake.control.nullspace import NullspaceState, nullspace_torque
-from wbimp_drake.robot.model import RobotModel
+from wbimp_drake.robot.collision_capsules import fitted_capsules
+from wbimp_drake.robot.model import RobotConfig, RobotModel
 
 if TYPE_CHECKING:
     from wbimp_drake.control.impedance_config import NullspaceConfig
@@ -76,6 +77,8 @@ class SelfCollisionConfig:
             are still there for reports of their distances).
         activation_distance: d_0 (m): the task acts on pairs closer than this.
         damping_ratio: xi_n of the damping along each pair's normal.
+        from_model: the capsules and pairs fitted to the model's own collision
+            geometry (robot/collision_capsules.py) instead of ``capsules`` and ``pairs``.
     """
 
     capsules: list[CapsuleConfig] = dataclasses.field(default_factory=list)
@@ -83,8 +86,12 @@ class SelfCollisionConfig:
     gain: float = 0.0
     activation_distance: float = 0.1
     damping_ratio: float = 0.7
+    from_model: bool = False
 
     def validate(self) -> None:
+        if self.from_model and (self.capsules or self.pairs):
+            raise ConfigError("nullspace.self_collision: from_model takes the capsules and pairs from "
+                              f"the model; got {len(self.capsules)} capsules and {len(self.pairs)} pairs too")
         names = [capsule.name for capsule in self.capsules]
         for i, capsule in enumerate(self.capsules):
             field = f"nullspace.self_collision.capsules[{i}]"
@@ -121,15 +128,16 @@ class SelfCollisionAvoidance(NamedTuple):
     def from_config(cls, model: RobotModel, nullspace: "NullspaceConfig"
                     ) -> "SelfCollisionAvoidance":
         """From a RobotModel and a validated NullspaceConfig (impedance_config.py, which
-        imports this module; model is not read: the plant resolves the body names)."""
+        imports this module); the plant resolves the body names."""
         config = nullspace.self_collision
-        names = [capsule.name for capsule in config.capsules]
-        ends = [end for capsule in config.capsules for end in (capsule.a, capsule.b)]
-        return cls(bodies=tuple(capsule.body for capsule in config.capsules),
+        capsules, pairs = resolved_capsules(config, model.config)
+        names = [capsule.name for capsule in capsules]
+        ends = [end for capsule in capsules for end in (capsule.a, capsule.b)]
+        return cls(bodies=tuple(capsule.body for capsule in capsules),
                    ends=np.array(ends, dtype=float).reshape((-1, 3)),
-                   radii=np.array([capsule.radius for capsule in config.capsules], dtype=float),
-                   first=np.array([names.index(pair[0]) for pair in config.pairs], dtype=int),
-                   second=np.array([names.index(pair[1]) for pair in config.pairs], dtype=int),
+                   radii=np.array([capsule.radius for capsule in capsules], dtype=float),
+                   first=np.array([names.index(pair[0]) for pair in pairs], dtype=int),
+                   second=np.array([names.index(pair[1]) for pair in pairs], dtype=int),
                    gain=float(config.gain), activation=float(config.activation_distance),
                    damping_ratio=float(config.damping_ratio))
 
@@ -139,6 +147,21 @@ class SelfCollisionAvoidance(NamedTuple):
     def has_geometry(self) -> bool:
         """Whether there are pairs to measure (with the task on or off)."""
         return self.first.size > 0
+
+
+def resolved_capsules(config: SelfCollisionConfig, robot: RobotConfig
+                      ) -> tuple[list[CapsuleConfig], list[list[str]]]:
+    """(capsules, pairs): the scenario's, or those fitted to the model (``from_model``)."""
+    if not config.from_model:
+        return config.capsules, config.pairs
+    capsules, pairs = fitted_capsules(robot)
+    return ([CapsuleConfig(c.name, c.body, list(c.a), list(c.b), c.radius) for c in capsules],
+            [list(pair) for pair in pairs])
+
+
+def pair_names(config: SelfCollisionConfig, robot: RobotConfig) -> list[str]:
+    """"first-second" of every pair, in the task's order."""
+    return [f"{first}-{second}" for first, second in resolved_capsules(config, robot)[1]]
 
 
 def check_capsule_bodies(plant: MultibodyPlant, task: SelfCollisionAvoidance) -> None:

@@ -66,6 +66,7 @@ def describe_model(scenario: "Scenario", *, poles: bool = True) -> dict:
         "repaired_inertias": list(parsing.load_report(config).repaired_inertias),
     }
     report["total_mass"] = float(sum(report["link_masses"].values()))
+    report["self_collision"] = self_collision_pairs(plants, scenario)
     report["refusal"] = _refusal(plants, scenario)
     if poles and report["refusal"] is None:
         try:
@@ -73,6 +74,25 @@ def describe_model(scenario: "Scenario", *, poles: bool = True) -> dict:
         except ConfigError as error:  # gains not chosen yet: the model is still worth a look
             report["fastest_pole"] = {"skipped": str(error)}
     return report
+
+
+def self_collision_pairs(plants: RobotPlants, scenario: "Scenario") -> dict:
+    """The self-collision pairs the avoidance considers and their distances (m,
+    negative: overlap) at the posture, closest first."""
+    from wbimp_drake.control.impedance_law import collision_points
+    from wbimp_drake.control.self_collision import SelfCollisionAvoidance, pair_distances, pair_names
+
+    config = scenario.impedance.nullspace.self_collision
+    task = SelfCollisionAvoidance.from_config(plants.model, scenario.impedance.nullspace)
+    plant = plants.float_plant
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, plants.model.posture)
+    distances = (pair_distances(task, collision_points(plant, context, task._replace(gain=1.0))[0])
+                 if task.has_geometry() else np.zeros(0))
+    pairs = sorted(zip(pair_names(config, plants.model.config), distances.tolist()), key=lambda item: item[1])
+    return {"source": "the model's collision geometry" if config.from_model else "the scenario",
+            "gain": float(config.gain), "activation_distance": float(config.activation_distance),
+            "pairs": [{"pair": name, "distance": distance} for name, distance in pairs]}
 
 
 def _refusal(plants, scenario):
@@ -177,6 +197,7 @@ def format_report(report: dict) -> str:
     masses = ", ".join(f"{name} {mass:.3g}" for name, mass in heaviest)
     lines.append(f"link masses (kg), total {report['total_mass']:.2f}; the heaviest: {masses}")
     lines.append(f"manipulability at the posture: {report['manipulability']:.4g}")
+    lines.extend(_self_collision_lines(report["self_collision"]))
     pole = report.get("fastest_pole")
     if pole is not None and "skipped" in pole:
         lines.append(f"fastest closed-loop pole: not computed ({pole['skipped']})")
@@ -195,6 +216,19 @@ def format_report(report: dict) -> str:
     for repair in report["repaired_inertias"]:
         lines.append(f"repaired inertia: {repair['link']}")
     return "\n".join(lines)
+
+
+def _self_collision_lines(found):
+    if not found["pairs"]:
+        return ["self-collision pairs: none (impedance.nullspace.self_collision)"]
+    state = (f"gain {found['gain']:g} N/m" if found["gain"] > 0 else "gain 0: measured, not avoided")
+    lines = [f"self-collision pairs ({len(found['pairs'])}, capsules from {found['source']}; {state}; "
+             f"d_0 {found['activation_distance']:g} m), distance at the posture, closest first:"]
+    width = max(len(item["pair"]) for item in found["pairs"])
+    lines += [f"  {item['pair']:<{width}} {item['distance']:>8.4f} m"
+              + ("  <- inside d_0" if item["distance"] < found["activation_distance"] else "")
+              for item in found["pairs"]]
+    return lines
 
 
 def _over_mark(row):
