@@ -1,7 +1,8 @@
 """Benchmark: real-time factor (simulated s per wall s) of today's loop and the fast path.
 
 Prints one JSON line. E1 on Rollin' Justin with the ideal and with the type (1,2)
-platform, controller sampled at 1 kHz, RK2 at fixed 1 ms steps, each on today's
+platform, and on the ideal one with the whole null-space stack (``e1_ideal_stack``:
+diagrams/justin_stack.yaml's avoidance and strict hierarchy), controller sampled at 1 kHz, RK2 at fixed 1 ms steps, each on today's
 scalar-convertible loop (``simulate(..., fast=False)``) and on the fast path
 (the loop sections' float-only variants), interleaved in this process; each figure is the best of
 --repeats runs, since a shared machine's speed drifts between runs. Also:
@@ -47,8 +48,12 @@ import numpy as np
 from wbimp_drake.common.jit_cache import BACKGROUND_VARIABLE
 from wbimp_drake.loop.simulation import simulate
 from wbimp_drake.scenario.loading import load_scenario, shipped_scenario
+from wbimp_drake.scenario.overrides import apply_overrides
 
-CASES = {"e1_ideal": ("justin_e1.yaml", "ideal"), "e1_type12": ("justin_e1.yaml", "type12")}
+# The whole null-space stack of diagrams/justin_stack.yaml, over an experiment's file.
+STACK = ("impedance.nullspace.self_collision.gain=10000.0", "impedance.nullspace.hierarchy=strict")
+CASES = {"e1_ideal": ("justin_e1.yaml", "ideal"), "e1_type12": ("justin_e1.yaml", "type12"),
+         "e1_ideal_stack": ("justin_e1.yaml", "ideal", STACK)}
 
 # The reference of the accuracy figure: error-controlled RK3, tightly.
 REFERENCE_ACCURACY = 1e-8
@@ -77,8 +82,9 @@ print(json.dumps({"import_s": imported - start, "first_simulation_s": first, "pa
 WARM_UP_TIMEOUT = 900.0  # s
 
 
-def scenario_for(scenario_file, platform_kind, duration, integrator="runge_kutta2", accuracy=None):
-    scenario = load_scenario(shipped_scenario(scenario_file))
+def scenario_for(scenario_file, platform_kind, duration, overrides=(), integrator="runge_kutta2",
+                 accuracy=None):
+    scenario = apply_overrides(load_scenario(shipped_scenario(scenario_file)), list(overrides))
     scenario.platform.kind = platform_kind
     scenario.simulation.duration = duration
     scenario.simulation.simulator.integration_scheme = integrator
@@ -93,10 +99,11 @@ def real_time_factor(log):
 
 def bench_case(name, duration, repeats, result):
     """Best real-time factors of both paths, their ratio and deviation, into result."""
-    scenario = scenario_for(*CASES[name], duration)
+    scenario_file, kind, *overrides = CASES[name]
+    scenario = scenario_for(scenario_file, kind, duration, *overrides)
     # Compile the fast path's kernels first (an empty numba cache costs tens of seconds,
     # which the start figures report apart), so the timed runs measure the simulation.
-    simulate(scenario_for(*CASES[name], 0.01), fast=True)
+    simulate(scenario_for(scenario_file, kind, 0.01, *overrides), fast=True)
     best = {"today": 0.0, "fast": 0.0}
     logs = {}
     for _ in range(max(1, repeats)):
@@ -180,7 +187,7 @@ def main():
     if not args.no_cold_start:
         result.update(start_times())
     fast = {name: bench_case(name, args.duration, args.repeats, result) for name in CASES}
-    reference = simulate(scenario_for(*CASES["e1_ideal"], args.duration, "runge_kutta3", REFERENCE_ACCURACY),
+    reference = simulate(scenario_for(*CASES["e1_ideal"], args.duration, (), "runge_kutta3", REFERENCE_ACCURACY),
                          fast=False)
     deviation = np.abs(fast["e1_ideal"].q - reference.q).max()
     result["e1_ideal_max_position_error_rad"] = float(f"{deviation:.2g}")

@@ -123,3 +123,21 @@ def test_compiled_hierarchy_equals_the_numpy_path():
         controller.get_m_adm_input_port().FixValue(context, np.array(scenario.admittance.mass))
         outputs.append(controller.get_tau_q_output_port().Eval(context))
     np.testing.assert_allclose(outputs[1], outputs[0], rtol=0, atol=1e-9)
+
+
+def test_the_fast_path_equals_the_drake_loop_with_the_whole_stack():
+    """The operator's hand pushes the TCP toward the torso with the strict hierarchy:
+    both simulation paths agree to 1e-12 rad while the avoidance acts."""
+    from wbimp_drake.analysis.clearance import clearance_of_run
+    from wbimp_drake.loop.simulation import simulate
+    from wbimp_drake.scenario.loading import load_scenario, shipped_scenario
+
+    scenario = load_scenario(shipped_scenario("justin_self_collision.yaml"))
+    scenario.impedance.nullspace.hierarchy = "strict"
+    scenario.simulation.duration = 0.8  # past the closest approach (0.74 s)
+    drake, fast = simulate(scenario, fast=False), simulate(scenario)
+    assert (drake.path, fast.path) == ("drake", "fast")
+    np.testing.assert_allclose(fast.q, drake.q, rtol=0, atol=1e-12)
+    clearance = clearance_of_run(RobotPlants(scenario.robot), scenario.impedance, scenario.admittance.mass,
+                                 fast.time, fast.q, fast.v)
+    assert 0.0 < clearance.minimum < scenario.impedance.nullspace.self_collision.activation_distance
