@@ -94,3 +94,20 @@ def test_the_entry_has_both_maps(tmp_path, monkeypatch, maps):
     assert len(entry.figures) == 2 and all((tmp_path / figure).is_file() for figure in entry.figures)
     assert entry.section == section.SECTION and len(entry.claims) == len(section.CLAIMS)
     assert "avoidance acting" in entry.caption and "at its rest state" in entry.caption
+
+
+def test_e1_to_e3_run_with_the_stack_too_with_the_same_claims():
+    experiments = {e.scenario: e for e in MANIFEST.experiments.experiments}
+    for name in ("justin_e1.yaml", "justin_e2.yaml", "justin_e3.yaml"):
+        plain, stacked = experiments[name], experiments[name.replace(".yaml", "_stack.yaml")]
+        assert stacked.claims == plain.claims and stacked.linearize == plain.linearize
+        assert [run.key for run in stacked.extra_runs] == [run.key for run in plain.extra_runs]
+        scenario = scenario_file(stacked.scenario)
+        nullspace = scenario.impedance.nullspace
+        assert nullspace.hierarchy == "strict" and nullspace.self_collision.gain > 0
+        # Otherwise the experiment's own scenario.
+        nullspace.hierarchy, nullspace.self_collision.gain = "single", 0.0
+        scenario.description = scenario_file(name).description
+        assert scenario == scenario_file(name)
+    touch = experiments["justin_e3_stack.yaml"].extra_runs[0]
+    assert "impedance.nullspace.hierarchy=strict" in touch.overrides

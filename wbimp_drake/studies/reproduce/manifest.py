@@ -11,7 +11,7 @@ for a first look; the claims that need a whole run then do not hold.
 A smaller reproduction is a smaller manifest, e.g. one experiment on one platform::
 
     dataclasses.replace(MANIFEST, experiments=dataclasses.replace(
-        MANIFEST.experiments, experiments=MANIFEST.experiments.experiments[2:],
+        MANIFEST.experiments, experiments=MANIFEST.experiments.experiments[2:3],
         platforms=("ideal",)))
 """
 
@@ -112,29 +112,37 @@ E3_TOUCHES = (
 )
 
 
+# The whole null-space stack (justin_stack.yaml) over a scenario, for E3's touches.
+STACK = ("impedance.nullspace.hierarchy=strict", "impedance.nullspace.self_collision.gain=10000.0")
+E1_CLAIMS = (run_claims.e1_reaches_target, run_claims.e1_stable_without_compensation,
+             run_claims.e1_torso_pitch_swing, run_claims.e1_torso_pitch_torque_oscillation,
+             run_claims.e1_tcp_oscillation, run_claims.e1_kinetic_energy_oscillation)
+E2_CLAIMS = (run_claims.e2_converges_after_release, run_claims.e2_stable_without_compensation,
+             run_claims.e2_base_moves_back_while_error_small, run_claims.e2_base_offset,
+             run_claims.e2_more_base_reversals_without_compensation,
+             run_claims.e2_error_oscillates_without_compensation, run_claims.e2_velocity_limit)
+E3_CLAIMS = (run_claims.e3_transient_duration, run_claims.e3_back_fast_after_release,
+             run_claims.e3_unstable_without_compensation, run_claims.e3_touch_limit_time,
+             run_claims.e3_touch_below_limit_at_table3)
+
+
 @dataclasses.dataclass(frozen=True)
 class Experiments:
     """Every experiment on every platform model."""
 
     experiments: tuple = (
-        Experiment("justin_e1.yaml", (
-            run_claims.e1_reaches_target, run_claims.e1_stable_without_compensation,
-            run_claims.e1_torso_pitch_swing, run_claims.e1_torso_pitch_torque_oscillation,
-            run_claims.e1_tcp_oscillation, run_claims.e1_kinetic_energy_oscillation,
-        )),
-        Experiment("justin_e2.yaml", (
-            run_claims.e2_converges_after_release, run_claims.e2_stable_without_compensation,
-            run_claims.e2_base_moves_back_while_error_small, run_claims.e2_base_offset,
-            run_claims.e2_more_base_reversals_without_compensation,
-            run_claims.e2_error_oscillates_without_compensation, run_claims.e2_velocity_limit,
-        ), extra_runs=(ExtraRun("limited", E2_SPEED_LIMIT),)),
-        Experiment("justin_e3.yaml", (
-            run_claims.e3_transient_duration, run_claims.e3_back_fast_after_release,
-            run_claims.e3_unstable_without_compensation, run_claims.e3_touch_limit_time,
-            run_claims.e3_touch_below_limit_at_table3,
-        ), extra_runs=E3_TOUCHES, linearize=True),
+        Experiment("justin_e1.yaml", E1_CLAIMS),
+        Experiment("justin_e2.yaml", E2_CLAIMS, extra_runs=(ExtraRun("limited", E2_SPEED_LIMIT),)),
+        Experiment("justin_e3.yaml", E3_CLAIMS, extra_runs=E3_TOUCHES, linearize=True),
         # The storage balance (25) holds on the ideal platform only (rd = rd_des).
         Experiment("justin_base_turn.yaml", (run_claims.turn_storage_balance,), platforms=("ideal",)),
+        # E1-E3 with the whole null-space stack, their claims as without it.
+        Experiment("justin_e1_stack.yaml", E1_CLAIMS, platforms=("ideal",)),
+        Experiment("justin_e2_stack.yaml", E2_CLAIMS, extra_runs=(ExtraRun("limited", E2_SPEED_LIMIT),),
+                   platforms=("ideal",)),
+        Experiment("justin_e3_stack.yaml", E3_CLAIMS, extra_runs=tuple(
+            dataclasses.replace(touch, overrides=touch.overrides + STACK) for touch in E3_TOUCHES),
+            linearize=True, platforms=("ideal",)),
     )
     # platform kinds or presets (wbimp_drake/platforms/presets.py)
     platforms: tuple = ("ideal", "type12", "hardware_like")
