@@ -10,6 +10,7 @@ from collections.abc import Sequence
 import numpy as np
 from tqdm import tqdm
 
+from wbimp_drake.analysis.held_posture import held_context
 from wbimp_drake.analysis.stability import linearize, make_pole_filter
 from wbimp_drake.loop.closed_loop import build_closed_loop
 from wbimp_drake.scenario.schema import Scenario
@@ -25,35 +26,30 @@ class AdmittanceSweep:
     keep the scenario's ratios (Table 3's translation-to-rotation ratio for Justin).
     """
 
-    def __init__(self, scenario: Scenario, start: np.ndarray | None = None):
+    def __init__(self, scenario: Scenario, start: np.ndarray | None = None, held: bool = False):
         self.scenario = scenario
         self.loop = build_closed_loop(scenario)
-        self.context = self.loop.create_context(start)  # start: plant positions to settle from
+        # start: plant positions to settle from; held: at robot.posture (held_posture.py)
+        self.context = held_context(self.loop) if held else self.loop.create_context(start)
+        self.tolerance = np.inf if held else 1e-6
         mass = np.asarray(scenario.admittance.mass, dtype=float)
         damping = np.asarray(scenario.admittance.damping, dtype=float)
         self.mass_ratio = mass / mass[0]
         self.damping_ratio = damping / damping[0] if damping[0] > 0 else np.ones_like(mass)
-        self._admittance_context = self.loop.admittance.GetMyMutableContextFromRoot(
-            self.context
-        )
-        self._controller_context = self.loop.controller.GetMyMutableContextFromRoot(
-            self.context
-        )
+        self._admittance_context = self.loop.admittance.GetMyMutableContextFromRoot(self.context)
+        self._controller_context = self.loop.controller.GetMyMutableContextFromRoot(self.context)
         self.pole_filter = make_pole_filter(
-            self.loop, self.context, linearize(self.loop, self.context)
-        )
+            self.loop, self.context, linearize(self.loop, self.context, self.tolerance))
 
     def set_point(self, m_adm: float, d_adm: float, compensation: bool) -> None:
         """Sets the admittance (first axis; the others keep their ratios) and compensation."""
         self.loop.admittance.set_mass(self._admittance_context, m_adm * self.mass_ratio)
-        self.loop.admittance.set_damping(
-            self._admittance_context, d_adm * self.damping_ratio
-        )
+        self.loop.admittance.set_damping(self._admittance_context, d_adm * self.damping_ratio)
         self.loop.controller.set_compensation(self._controller_context, compensation)
 
     def linearize_at(self, m_adm: float, d_adm: float, compensation: bool) -> np.ndarray:
         self.set_point(m_adm, d_adm, compensation)
-        return linearize(self.loop, self.context)
+        return linearize(self.loop, self.context, self.tolerance)
 
     def affine_model(self, compensation: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(A0, P, Q) with A(m, d) = A0 + P / m + Q d / m, checked at a fourth point.

@@ -11,7 +11,7 @@ for a first look; the claims that need a whole run then do not hold.
 A smaller reproduction is a smaller manifest, e.g. one experiment on one platform::
 
     dataclasses.replace(MANIFEST, experiments=dataclasses.replace(
-        MANIFEST.experiments, experiments=MANIFEST.experiments.experiments[2:],
+        MANIFEST.experiments, experiments=MANIFEST.experiments.experiments[2:3],
         platforms=("ideal",)))
 """
 
@@ -31,6 +31,7 @@ from wbimp_drake.studies.reproduce.observers import ObserverStudy
 from wbimp_drake.studies.reproduce.passivity import Passivity
 from wbimp_drake.studies.reproduce.robustness import RobustnessStudy
 from wbimp_drake.studies.reproduce.sampled_margins import SampledMargins
+from wbimp_drake.studies.reproduce.stack import StackStudy
 from wbimp_drake.scenario.schema import Scenario
 from wbimp_drake.studies.reproduce.shipped import scenario_file
 
@@ -38,7 +39,7 @@ from wbimp_drake.studies.reproduce.shipped import scenario_file
 # (or a group of SECTION_GROUPS).
 SECTIONS = ("fig4", "justin_maps", "experiments", "passivity", "lag_maps", "hardware_region",
             "observers", "robustness", "sampled_margins", "another_robot", "damping_design",
-            "contact")
+            "contact", "stack")
 SECTION_GROUPS = {"paper": SECTIONS[:4], "beyond": SECTIONS[4:], "all": SECTIONS}
 
 
@@ -73,6 +74,7 @@ class Manifest:
     another_robot: AnotherRobot = AnotherRobot()  # studies/reproduce/another_robot.py
     damping_design: DampingDesignStudy = DampingDesignStudy()  # studies/reproduce/damping_design.py
     contact: ContactStudy = ContactStudy()  # studies/reproduce/contact.py
+    stack: StackStudy = StackStudy()  # studies/reproduce/stack.py
     # The named admittances marked on Justin's maps and linearized exactly there:
     # (label, scenario file whose admittance it is).
     admittances: tuple = (("Table 3", "justin.yaml"), ("E3", "justin_e3.yaml"))
