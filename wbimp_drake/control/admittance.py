@@ -6,10 +6,10 @@ import numpy as np
 import numpy.typing as npt
 
 from pydrake.systems.framework import BasicVector_, Context_, ContinuousState_, InputPort_, LeafSystem_, OutputPort_
+from pydrake.systems.scalar_conversion import TemplateSystem
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.scalars import saturate
-from wbimp_drake.common.templates import TemplateSystem
 from wbimp_drake.common.validation import (
     require_finite_vector,
     require_nonnegative_vector,

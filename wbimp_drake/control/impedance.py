@@ -20,10 +20,10 @@ from pydrake.systems.framework import (
     OutputPort_,
     ValueProducer,
 )
+from pydrake.systems.scalar_conversion import TemplateSystem
 
 from wbimp_drake.common import jit_cache
 from wbimp_drake.common.scalars import float_values
-from wbimp_drake.common.templates import TemplateSystem
 from wbimp_drake.common.validation import require_finite_vector, require_positive_vector
 from wbimp_drake.control import impedance_law as law
 from wbimp_drake.control import impedance_numerics as numerics

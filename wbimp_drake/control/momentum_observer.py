@@ -36,9 +36,9 @@ from pydrake.systems.framework import (
     OutputPort_,
     ValueProducer,
 )
+from pydrake.systems.scalar_conversion import TemplateSystem
 
 from wbimp_drake.common.errors import ConfigError
-from wbimp_drake.common.templates import TemplateSystem
 from wbimp_drake.common.validation import require_nonnegative
 from wbimp_drake.control.tcp_commands import PointForce, PushConfig
 from wbimp_drake.robot.dynamics import generalized_bias

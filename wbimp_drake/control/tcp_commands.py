@@ -11,11 +11,11 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForce, MultibodyPlan
 from pydrake.polynomial import Polynomial
 from pydrake.systems.framework import DiagramBuilder, LeafSystem, LeafSystem_, System
 from pydrake.systems.primitives import TrajectorySource
+from pydrake.systems.scalar_conversion import TemplateSystem
 from pydrake.trajectories import PiecewisePolynomial
 
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.scalars import float_value
-from wbimp_drake.common.templates import TemplateSystem
 from wbimp_drake.common.validation import require_finite_vector, require_nonnegative, require_positive
 
 

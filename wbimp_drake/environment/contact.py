@@ -11,9 +11,9 @@ from pydrake.geometry import GeometryId, QueryObject_
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce_
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import BasicVector_, Context_, InputPort_, LeafSystem_, ValueProducer
+from pydrake.systems.scalar_conversion import TemplateSystem
 
 from wbimp_drake.common.scalars import float_value
-from wbimp_drake.common.templates import TemplateSystem
 from wbimp_drake.environment.config import SurfaceConfig
 from wbimp_drake.robot.model import RobotPlants
 

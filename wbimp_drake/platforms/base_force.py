@@ -28,8 +28,8 @@ from pydrake.systems.framework import (
     System,
     ValueProducer,
 )
+from pydrake.systems.scalar_conversion import TemplateSystem
 
-from wbimp_drake.common.templates import TemplateSystem
 from wbimp_drake.platforms.ports import (
     LOOP_SIGNALS,
     FastVariant,

@@ -35,9 +35,9 @@ from pydrake.systems.framework import (
     LeafSystem_,
     OutputPort_,
 )
+from pydrake.systems.scalar_conversion import TemplateSystem
 
 from wbimp_drake.common.errors import ConfigError
-from wbimp_drake.common.templates import TemplateSystem
 from wbimp_drake.common.validation import require_nonnegative
 from wbimp_drake.platforms.ports import PlatformPorts
 

@@ -45,9 +45,9 @@ import numpy as np
 
 from pydrake.autodiffutils import AutoDiffXd
 from pydrake.systems.framework import BasicVector_, InputPort_, LeafSystem_, OutputPort_
+from pydrake.systems.scalar_conversion import TemplateSystem
 
 from wbimp_drake.common.errors import ConfigError
-from wbimp_drake.common.templates import TemplateSystem
 from wbimp_drake.common.validation import require_finite_vector, require_positive
 
 # Rollin' Justin's footprint. Front-to-rear wheel-axis distance 0.7895 m, wheel radius

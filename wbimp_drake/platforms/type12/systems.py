@@ -26,8 +26,8 @@ from pydrake.autodiffutils import AutoDiffXd
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector_, Context_, ContinuousState_, InputPort_, LeafSystem_
 from pydrake.systems.framework import OutputPort_, ValueProducer
+from pydrake.systems.scalar_conversion import TemplateSystem
 
-from wbimp_drake.common.templates import TemplateSystem
 from wbimp_drake.platforms.type12.config import Type12Config
 from wbimp_drake.platforms.type12.velocity_law import (
     VelocityLawResult,
