@@ -4,7 +4,8 @@ A function marked ``jitable`` is a plain Python function: called from Python it 
 as written, for float arrays and for object arrays of AutoDiffXd alike (Linearize).
 ``FloatKernel`` wraps one such function as the entry point of a compiled float path:
 ``kernel(compiled)`` is the numba-compiled function (``cache=True``: compiled once
-per machine, then loaded from numba's cache) or the Python one. Inside compiled
+per machine, then loaded from numba's cache, and called through ResolvedDispatcher,
+which skips numba's per-call typing of NamedTuples) or the Python one. Inside compiled
 code, jitable functions call each other compiled; the calls whose implementation
 depends on the scalar type (common/scalars.py: ``float_values``, ``inverse``,
 ``spd_inverse``, ``determinant``, ``symmetric_eigen``, ``is_positive_definite``,
