@@ -17,7 +17,7 @@ SECTIONS = ("fig4_entries", "justin_entries", "duration_entries", "touch_entries
             "lag_entries",
             "hardware_region_entries", "observer_entries", "robustness_entries",
             "sampled_margins_entries", "another_robot_entries", "damping_design_entries",
-            "contact_entries", "wiping_entries")
+            "contact_entries", "wiping_entries", "stack_entries")
 # Every experiment on every platform it runs on, as the stand-ins name them.
 EXPERIMENTS = [f"experiment {e.scenario} {p}" for p in MANIFEST.experiments.platforms
                for e in MANIFEST.experiments.experiments if e.runs_on(p)]
@@ -70,7 +70,7 @@ def test_reproduce_writes_the_claims_of_every_section_in_order(tmp_path, stand_i
         *experiments, "mutation_entries", "passivity_entries", "lag_entries",
         "hardware_region_entries", "robustness_entries", "sampled_margins_entries",
         "another_robot_entries", "damping_design_entries", "contact_entries",
-        "wiping_entries"]
+        "wiping_entries", "stack_entries"]
     assert claims[0]["result"] == "fig4_entries caption"
     assert stand_ins["fig4_entries"][0].quick
     # Every experiment on every platform ran once; the robustness sweeps in their tasks.
@@ -90,7 +90,7 @@ def test_reproduce_writes_the_claims_of_every_section_in_order(tmp_path, stand_i
     posture = MANIFEST.justin_maps.run_postures[0]
     index = [e.scenario for e in MANIFEST.experiments.experiments].index(posture.scenario)
     assert stand_ins["justin_entries"][1][2] == {posture.name: [index, len(posture.platform)]}
-    groups = 5 + len(experiments) + 10
+    groups = 5 + len(experiments) + 11
     assert stand_ins["index"][1:] == (groups + 1, [("title", f"{groups + 1} entries")])
     last_line = capsys.readouterr().out.strip().splitlines()[-1]
     assert f"claims held in {groups - 1} of {groups} result groups" in last_line
