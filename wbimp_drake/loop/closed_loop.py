@@ -140,9 +140,8 @@ def add_closed_loop(builder: DiagramBuilder, *, scenario: Scenario, control_peri
     builder : DiagramBuilder
     scenario : Scenario
     control_period : float
-        0 for the continuous controller that ``Linearize`` needs; a period (s)
-        samples the controller's outputs through a zero-order hold, as on the
-        robot (1 kHz).
+        0 for the continuous controller that ``Linearize`` needs; a period (s) samples
+        the controller's outputs through a zero-order hold, as on the robot (1 kHz).
     fast : bool
         Each section's float-only variant (see ``fast_unsupported``).
     robot_plants : RobotPlants, optional
@@ -150,9 +149,8 @@ def add_closed_loop(builder: DiagramBuilder, *, scenario: Scenario, control_peri
     visualized : bool
         The body needs a SceneGraph (for a Meshcat recording).
     simulated : bool
-        The loop is simulated, not linearized: an environment with ``contact:
-        point`` is then Drake's point contact in the plant (else SurfaceContact's
-        Hunt-Crossley law with the same parameters, which linearizes).
+        The loop is simulated, not linearized: an environment with ``contact: point`` is
+        then Drake's point contact in the plant (else SurfaceContact's law, which linearizes).
 
     Returns
     -------
@@ -175,25 +173,28 @@ def add_closed_loop(builder: DiagramBuilder, *, scenario: Scenario, control_peri
     geometry = contact_geometry(scenario.environment, robot_plants, simulated=simulated and not fast)
 
     def add_references() -> None:  # between the plant and the platform, in the Diagram's state
-        sections["admittance"] = add_admittance(
-            builder, config=scenario.admittance, initial_position=robot.posture[: robot.num_base],
-            fast=fast)
+        sections["admittance"] = add_admittance(builder, config=scenario.admittance, fast=fast,
+                                                initial_position=robot.posture[: robot.num_base])
 
     body = add_platform_body(
         builder, config=scenario.platform, robot_plants=robot_plants, fast=fast,
-        pushed=(scenario.push.is_active() or scenario.operator_hand.is_active()
-                or scenario.environment.is_active()),
-        visualized=visualized, before_platform=add_references, add_geometry=geometry)
-    admittance = sections["admittance"]
+        pushed=_tcp_is_pushed(scenario), visualized=visualized, before_platform=add_references,
+        add_geometry=geometry)
     controller = add_impedance_controller(
         builder, config=scenario.impedance, robot_plants=robot_plants, m_adm=scenario.admittance.mass,
         control_period=control_period, fast=fast, shares_terms=body.rigid_body_terms is not None)
-    _connect_sections(builder, body, admittance, controller)
+    _connect_sections(builder, body, sections["admittance"], controller)
     momentum_observer, environment = _add_observer_and_environment(
-        builder, scenario, robot_plants, body, admittance, controller, measured=geometry is not None)
-    return ClosedLoopSystems(body=body, admittance_ports=admittance, controller_ports=controller,
+        builder, scenario, robot_plants, body, sections["admittance"], controller, measured=geometry is not None)
+    return ClosedLoopSystems(body=body, admittance_ports=sections["admittance"], controller_ports=controller,
                              robot=robot, robot_plants=robot_plants,
                              momentum_observer=momentum_observer, environment=environment, fast=fast)
+
+
+def _tcp_is_pushed(scenario: Scenario) -> bool:
+    """Whether a force acts on the TCP: a push, the operator's hand or a surface."""
+    return (scenario.push.is_active() or scenario.operator_hand.is_active()
+            or scenario.environment.is_active())
 
 
 def _connect_sections(builder: DiagramBuilder, body: BodyPorts, admittance: AdmittancePorts,

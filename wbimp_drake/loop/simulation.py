@@ -26,6 +26,7 @@ from wbimp_drake.control.tcp_commands import TcpMotionConfig, add_tcp_command
 from wbimp_drake.loop.monitor import RunMonitor, divergence_check
 from wbimp_drake.loop.recording import RecordingFrames, add_visualizer, recording_period
 from wbimp_drake.scenario.schema import Scenario
+from wbimp_drake.scenario.simulation_config import SimulationConfig
 
 
 @dataclasses.dataclass
@@ -183,11 +184,7 @@ def simulate(scenario: Scenario, *, meshcat: typing.Optional[Meshcat] = None, sh
         body.set_positions(body.system.GetMyMutableContextFromRoot(context), in_contact[0])
         systems.admittance.GetMyMutableContextFromRoot(context).SetContinuousState(in_contact[1])
     apply_simulator_config(simulator, config.simulator, config.max_step_size())
-    drawings = [] if visualizer is None or systems.environment is None else [
-        ContactForceArrow(meshcat, systems.environment.contact)]
-    observers = [] if visualizer is None else [RecordingFrames(visualizer, recording_period(config), drawings)]
-    monitor = RunMonitor(diagram, checks=[divergence_check(systems, config)], observers=observers)
-
+    monitor = _run_monitor(diagram, systems, config, meshcat, visualizer)
     # Start the holds at the controller's first command, not at zero torque.
     for hold in systems.holds:
         hold_context = hold.GetMyMutableContextFromRoot(context)
@@ -205,6 +202,17 @@ def simulate(scenario: Scenario, *, meshcat: typing.Optional[Meshcat] = None, sh
         visualizer.PublishRecording()
 
     return _simulation_log(systems, loggers, context, monitor, wall_time)
+
+
+def _run_monitor(diagram: Diagram, systems: ClosedLoopSystems, config: SimulationConfig,
+                 meshcat: typing.Optional[Meshcat],
+                 visualizer: typing.Optional[MeshcatVisualizer]) -> RunMonitor:
+    """The divergence check, and with a visualizer the recording's frames (with the
+    contact force's arrow where the TCP presses on a surface)."""
+    drawings = [] if visualizer is None or systems.environment is None else [
+        ContactForceArrow(meshcat, systems.environment.contact)]
+    observers = [] if visualizer is None else [RecordingFrames(visualizer, recording_period(config), drawings)]
+    return RunMonitor(diagram, checks=[divergence_check(systems, config)], observers=observers)
 
 
 def _simulation_log(systems: ClosedLoopSystems, loggers: dict[str, VectorLogSink], context: Context,
