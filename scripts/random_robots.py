@@ -13,6 +13,7 @@ The URDFs are written under --out: Dask workers must see that folder (a shared d
 
 import argparse
 import json
+import os
 import sys
 import tempfile
 import time
@@ -78,6 +79,7 @@ def main(argv=None):
         "unstable_without_compensation": int(unstable_without),
         "worst_max_real_compensated": worst,
         "wall_time_s": round(wall, 2), "seconds_per_robot": round(wall / args.count, 4),
+        "load_average_at_end": [round(load, 2) for load in os.getloadavg()],
         "robots_folder": str(robots),
     }))
     return 0

@@ -2,6 +2,7 @@
 and Dask give the in-process arrays bit for bit; a bad Dask server fails in one line
 within --dask-timeout."""
 
+import os
 import re
 import socket
 import subprocess
@@ -196,3 +197,14 @@ def test_random_robots_get_the_same_verdicts_on_a_dask_cluster(tmp_path):
         there = sorted(random_robot_results(plan, client=client, address=cluster.scheduler_address,
                                             timeout=10.0))
     assert there == here and len(here) == 2
+
+
+def test_a_pool_worker_is_replaced_after_its_tasks():
+    # Recycling bounds pydrake's leak of Diagrams in a long sweep (Python >= 3.11).
+    executor = backends.spawned_pool(1, tasks_per_worker=2)
+    try:
+        pids = [executor.submit(os.getpid).result() for _ in range(4)]
+    finally:
+        executor.shutdown(wait=True)
+    assert pids[0] == pids[1] and pids[2] == pids[3]
+    assert (pids[1] != pids[2]) == (sys.version_info >= (3, 11))

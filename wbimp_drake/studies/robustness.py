@@ -161,6 +161,11 @@ def random_robot_plan(directory: Path, count: int, seed: int = 0) -> SweepPlan:
                      scenarios=scenarios, grids=[], shape=(1, 1), stiffness_size=3)
 
 
+# Random robots a worker process computes before it is replaced
+# (backends.spawned_pool): about 1.4 GB of leaked Diagrams for about 3 s of restart.
+ROBOTS_PER_WORKER = 1000
+
+
 def random_robot_results(plan: SweepPlan, *, workers: int = 1,
                          client: backends.DaskClient | None = None, address: str = "",
                          timeout: float = 10.0
@@ -171,8 +176,8 @@ def random_robot_results(plan: SweepPlan, *, workers: int = 1,
     pending = list(range(len(plan.labels)))
     if client is not None:
         results = backends.dask_results(client, plan, pending, address, timeout)
-    elif workers > 1:
-        results = backends.pool_results(plan, pending, workers)
+    elif workers > 1 or len(pending) > ROBOTS_PER_WORKER:  # a leak bounded by recycling
+        results = backends.pool_results(plan, pending, workers, ROBOTS_PER_WORKER)
     else:
         results = backends.local_results(plan, pending)
     for index, arrays in results:

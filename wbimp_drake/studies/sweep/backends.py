@@ -84,6 +84,11 @@ def local_results(plan: SweepPlan, pending: typing.Iterable[int]) -> Results:
         yield index, arrays
 
 
+# A worker process's variants before it is replaced: a new process costs a few
+# seconds (pydrake's import, numba's cache), a Justin variant's leak some MB.
+VARIANTS_PER_WORKER = 100
+
+
 def _init_worker():
     # Ctrl+C reaches the whole process group: the parent alone handles it.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -92,17 +97,26 @@ def _init_worker():
     tqdm.set_lock(threading.RLock())
 
 
-def spawned_pool(workers: int) -> ProcessPoolExecutor:
+def spawned_pool(workers: int, tasks_per_worker: int | None = None) -> ProcessPoolExecutor:
     """A pool of ``workers`` spawned processes (pydrake and fork do not mix) that leave
-    Ctrl+C to their parent."""
+    Ctrl+C to their parent. With ``tasks_per_worker`` each process is replaced after
+    that many tasks (Python >= 3.11): pydrake does not free a Diagram holding Python
+    LeafSystems, about 1.4 MB per random robot's loop, so a long sweep would otherwise
+    grow without bound."""
+    recycling = {}
+    if tasks_per_worker is not None and sys.version_info >= (3, 11):
+        recycling["max_tasks_per_child"] = tasks_per_worker
     return ProcessPoolExecutor(
-        max_workers=workers, mp_context=multiprocessing.get_context("spawn"), initializer=_init_worker
+        max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+        initializer=_init_worker, **recycling
     )
 
 
-def pool_results(plan: SweepPlan, pending: typing.Iterable[int], workers: int) -> Results:
-    """Runs the variants on spawned processes."""
-    executor = spawned_pool(workers)
+def pool_results(plan: SweepPlan, pending: typing.Iterable[int], workers: int,
+                 tasks_per_worker: int = VARIANTS_PER_WORKER) -> Results:
+    """Runs the variants on spawned processes, each replaced after ``tasks_per_worker``
+    variants (:func:`spawned_pool`)."""
+    executor = spawned_pool(workers, tasks_per_worker)
     try:
         with interrupts_ignored():  # the workers start with Ctrl+C ignored
             futures = {
