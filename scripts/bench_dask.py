@@ -11,6 +11,7 @@ line: the wall time of each, their ratio, and whether the arrays are identical.
 """
 
 import argparse
+import importlib
 import json
 import os
 import tempfile
@@ -27,7 +28,7 @@ DEFAULT_SWEEP = Path(__file__).resolve().parent.parent / "diagrams" / "sweep_jus
 
 
 def _import_toolkit():
-    import wbimp_drake.studies.sweep.backends  # noqa: F401  (pydrake, the law, the loop)
+    importlib.import_module("wbimp_drake.studies.sweep.backends")  # pydrake, the law, the loop
 
 
 def timed_sweep(sweep_path: Path, out_path: Path, workers: int) -> float:
