@@ -28,7 +28,9 @@ DEFAULT_SWEEP = Path(__file__).resolve().parent.parent / "diagrams" / "sweep_jus
 
 
 def _import_toolkit():
-    importlib.import_module("wbimp_drake.studies.sweep.backends")  # pydrake, the law, the loop
+    # What a variant imports (pydrake, the law, the loop): the timing is the sweep's.
+    for module in ("wbimp_drake.analysis.polemap", "wbimp_drake.scenario.schema"):
+        importlib.import_module(module)
 
 
 def timed_sweep(sweep_path: Path, out_path: Path, workers: int) -> float:
