@@ -199,12 +199,11 @@ def test_random_robots_get_the_same_verdicts_on_a_dask_cluster(tmp_path):
     assert there == here and len(here) == 2
 
 
-def test_a_pool_worker_is_replaced_after_its_tasks():
-    # Recycling bounds pydrake's leak of Diagrams in a long sweep (Python >= 3.11).
-    executor = backends.spawned_pool(1, tasks_per_worker=2)
-    try:
-        pids = [executor.submit(os.getpid).result() for _ in range(4)]
-    finally:
-        executor.shutdown(wait=True)
-    assert pids[0] == pids[1] and pids[2] == pids[3]
-    assert (pids[1] != pids[2]) == (sys.version_info >= (3, 11))
+def test_a_pool_is_replaced_after_its_tasks_with_a_backlog_queued():
+    # A new pool every 2 x 2 calls bounds pydrake's leak of Diagrams; every call
+    # of the backlog finishes (the standard library's max_tasks_per_child hangs here).
+    finished = dict(backends.recycled_pools(os.getpid, [()] * 9, workers=2, tasks_per_worker=2))
+    pids = [finished[position].result() for position in range(9)]
+    pools = [set(pids[0:4]), set(pids[4:8]), set(pids[8:])]
+    assert all(1 <= len(pool) <= 2 for pool in pools)
+    assert not (pools[0] & pools[1] or pools[1] & pools[2] or pools[0] & pools[2])

@@ -15,7 +15,7 @@ import sys
 import threading
 import time
 import typing
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import Future, ProcessPoolExecutor, as_completed
 
 from tqdm import tqdm
 
@@ -97,38 +97,49 @@ def _init_worker():
     tqdm.set_lock(threading.RLock())
 
 
-def spawned_pool(workers: int, tasks_per_worker: int | None = None) -> ProcessPoolExecutor:
+def spawned_pool(workers: int) -> ProcessPoolExecutor:
     """A pool of ``workers`` spawned processes (pydrake and fork do not mix) that leave
-    Ctrl+C to their parent. With ``tasks_per_worker`` each process is replaced after
-    that many tasks (Python >= 3.11): pydrake does not free a Diagram holding Python
-    LeafSystems, about 1.4 MB per random robot's loop, so a long sweep would otherwise
-    grow without bound."""
-    recycling = {}
-    if tasks_per_worker is not None and sys.version_info >= (3, 11):
-        recycling["max_tasks_per_child"] = tasks_per_worker
+    Ctrl+C to their parent."""
     return ProcessPoolExecutor(
-        max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
-        initializer=_init_worker, **recycling
+        max_workers=workers, mp_context=multiprocessing.get_context("spawn"), initializer=_init_worker
     )
+
+
+def recycled_pools(function: typing.Callable, arguments: typing.Sequence[tuple], workers: int,
+                   tasks_per_worker: int) -> typing.Iterator[tuple[int, Future]]:
+    """(position in ``arguments``, its finished future) as the calls of ``function``
+    finish, on spawned pools of ``workers`` processes, a new pool after every
+    ``workers * tasks_per_worker`` calls.
+
+    pydrake does not free a Diagram holding Python LeafSystems (about 1.4 MB per
+    random robot's loop), so a long sweep in one pool would grow without bound. The
+    standard library's ``max_tasks_per_child`` deadlocks once a worker it replaces had
+    a backlog queued (CPython issue 115634, Python 3.11-3.13), hence whole pools.
+    """
+    chunk = workers * tasks_per_worker
+    for first in range(0, len(arguments), chunk):
+        executor = spawned_pool(min(workers, len(arguments) - first))
+        try:
+            with interrupts_ignored():  # the workers start with Ctrl+C ignored
+                futures = {executor.submit(function, *arguments[position]): position
+                           for position in range(first, min(first + chunk, len(arguments)))}
+            for future in as_completed(futures):
+                yield futures[future], future
+        except BaseException:
+            stop_workers(executor)
+            raise
+        finally:
+            executor.shutdown(wait=True, cancel_futures=True)
 
 
 def pool_results(plan: SweepPlan, pending: typing.Iterable[int], workers: int,
                  tasks_per_worker: int = VARIANTS_PER_WORKER) -> Results:
-    """Runs the variants on spawned processes, each replaced after ``tasks_per_worker``
-    variants (:func:`spawned_pool`)."""
-    executor = spawned_pool(workers, tasks_per_worker)
-    try:
-        with interrupts_ignored():  # the workers start with Ctrl+C ignored
-            futures = {
-                executor.submit(compute_variant, plan.scenarios[i], plan.config.exact): i
-                for i in pending
-            }
-        yield from _labelled_results(plan, futures, as_completed(futures))
-    except BaseException:
-        stop_workers(executor)
-        raise
-    finally:
-        executor.shutdown(wait=True, cancel_futures=True)
+    """Runs the variants on spawned processes, a new pool after every
+    ``workers * tasks_per_worker`` variants (:func:`recycled_pools`)."""
+    pending = list(pending)
+    arguments = [(plan.scenarios[i], plan.config.exact) for i in pending]
+    for position, future in recycled_pools(compute_variant, arguments, workers, tasks_per_worker):
+        yield from _labelled_results(plan, {future: pending[position]}, [future])
 
 
 @contextlib.contextmanager
