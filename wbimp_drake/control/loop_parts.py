@@ -13,7 +13,7 @@ import numpy as np
 import numpy.typing as npt
 
 from pydrake.systems.framework import Diagram, DiagramBuilder, InputPort, OutputPort, System
-from pydrake.systems.primitives import Demultiplexer, LinearSystem, Multiplexer, ZeroOrderHold
+from pydrake.systems.primitives import Adder, Demultiplexer, LinearSystem, Multiplexer, ZeroOrderHold
 
 from wbimp_drake.control.admittance import AdmittanceConfig, AdmittanceSystem, validate_admittance
 from wbimp_drake.control.fast_controller import FastImpedanceController
@@ -31,7 +31,8 @@ class AdmittancePorts:
         tau_virt: its force input.
         outputs: by loop signal: "r_des", "rd_des", "rdd_des", "references" (the
             three stacked, float-only variant) and "m_adm" (the Drake variant).
-        tau_ext: the external force input (the Drake variant's), or None.
+        tau_ext: the external force input (the Drake variant's, or the float-only one's
+            with ``external``), or None.
     """
 
     system: System
@@ -109,11 +110,13 @@ def saturated_admittance(config: AdmittanceConfig, initial_position: npt.ArrayLi
 
 
 def add_admittance(builder: DiagramBuilder, *, config: AdmittanceConfig, initial_position: np.ndarray,
-                   fast: bool = False) -> AdmittancePorts:
+                   fast: bool = False, external: bool = False) -> AdmittancePorts:
     """Adds the admittance (3) named "admittance", at rest at ``initial_position``.
 
     ``fast``: a LinearSystem (with a force limit, saturated_admittance's Diagram)
-    whose one output is split for the loop signals r_des, rd_des, rdd_des.
+    whose one output is split for the loop signals r_des, rd_des, rdd_des;
+    ``external``: with an Adder "admittance_force" in front that sums tau_virt and
+    tau_ext (before the limit, as AdmittanceSystem does), else it has no tau_ext.
     """
     config.validate(num_axes=len(initial_position))
     if not fast:
@@ -134,7 +137,11 @@ def add_admittance(builder: DiagramBuilder, *, config: AdmittanceConfig, initial
     builder.Connect(system.get_output_port(), split.get_input_port())
     outputs = {"references": system.get_output_port()}
     outputs.update({name: split.get_output_port(i) for i, name in enumerate(("r_des", "rd_des", "rdd_des"))})
-    return AdmittancePorts(system, system.get_input_port(), outputs)
+    if not external:
+        return AdmittancePorts(system, system.get_input_port(), outputs)
+    force = builder.AddNamedSystem("admittance_force", Adder(2, nr))
+    builder.Connect(force.get_output_port(), system.get_input_port())
+    return AdmittancePorts(system, force.get_input_port(0), outputs, force.get_input_port(1))
 
 
 def controller_fast_unsupported(config: ImpedanceConfig, control_period: float) -> typing.Optional[str]:

@@ -48,6 +48,10 @@ class SurfaceConfig:
         dissipation: c, Hunt-Crossley's dissipation (s/m).
         size: [width, height] (m) of the pane, a rectangle centred at ``point``
             (width along ``axes()[0]``, horizontal); empty for an unbounded surface.
+        friction: Coulomb's coefficient mu along the surface; 0 for none.
+        tangential_stiffness: k_t (N/m), the stick spring along the surface
+            (environment/friction.py).
+        tangential_damping: d_t (N s/m), its damper.
     """
 
     point: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
@@ -56,6 +60,12 @@ class SurfaceConfig:
     damping: float = 0.0
     dissipation: float = 0.0
     size: list[float] = dataclasses.field(default_factory=list)
+    friction: float = 0.0
+    tangential_stiffness: float = 0.0
+    tangential_damping: float = 0.0
+
+    def has_friction(self) -> bool:
+        return self.friction > 0
 
     def validate(self, field: str = "environment.surface") -> None:
         require_finite_vector(self.point, f"{field}.point", size=3)
@@ -65,6 +75,14 @@ class SurfaceConfig:
         require_nonnegative(self.stiffness, f"{field}.stiffness")
         require_nonnegative(self.damping, f"{field}.damping")
         require_nonnegative(self.dissipation, f"{field}.dissipation")
+        for name in ("friction", "tangential_stiffness", "tangential_damping"):
+            require_nonnegative(getattr(self, name), f"{field}.{name}")
+        tangential = self.tangential_stiffness > 0 or self.tangential_damping > 0
+        if self.has_friction() != tangential:
+            raise ConfigError(
+                f"{field}.friction is {self.friction} with tangential_stiffness {self.tangential_stiffness} "
+                f"and tangential_damping {self.tangential_damping}: friction needs mu > 0 and a tangential "
+                "spring or damper, or none of them")
         size = require_nonnegative_vector(self.size, f"{field}.size")
         if size.size not in (0, 2) or (size.size == 2 and not np.all(size > 0)):
             raise ConfigError(f"{field}.size must be empty or [width, height] > 0, got {list(self.size)}")
@@ -158,6 +176,17 @@ class EnvironmentConfig:
     def is_active(self) -> bool:
         return self.surface.stiffness > 0
 
+    def drives_admittance(self) -> bool:
+        """Whether the environment's rest state drives the admittance's tau_ext."""
+        return self.is_active() and self.rest_state != "none"
+
+    def fast_unsupported(self) -> str | None:
+        """None if the simulation's fast path simulates the environment, else why not:
+        Drake's point contact lives in the Drake loop's plant."""
+        if self.is_active() and self.contact == "point":
+            return "environment.contact 'point' (Drake's contact is in the Drake loop's plant)"
+        return None
+
     def wipes(self) -> bool:
         """Whether the desired TCP follows the wiping meander (environment/wiping.py)."""
         return self.is_active() and self.wiping.is_active()
@@ -180,6 +209,11 @@ class EnvironmentConfig:
             raise ConfigError(
                 f"environment.contact must be one of {', '.join(CONTACT_MODELS)}, got {self.contact!r}")
         require_positive(self.pad_radius, "environment.pad_radius")
+        if self.contact == "point" and self.surface.has_friction():
+            raise ConfigError(
+                f"environment.surface.friction is {self.surface.friction} with contact 'point': Drake's pad is "
+                "frictionless here (its regularized friction is not the linearized loop's); set friction, "
+                "tangential_stiffness and tangential_damping to 0")
         if self.contact == "point" and self.surface.damping > 0:
             raise ConfigError(
                 f"environment.surface.damping is {self.surface.damping} with contact 'point': Drake's "

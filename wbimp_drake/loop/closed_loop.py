@@ -37,6 +37,10 @@ from wbimp_drake.scenario.schema import Scenario
 
 T = typing.TypeVar("T")
 
+# The slip update's period (s) of friction's anchor in a simulated loop whose
+# controller runs continuously (else the control period).
+SLIP_PERIOD = 1e-3
+
 
 class _Forwarded(typing.Generic[T]):
     """A read-only attribute that is another one's, by dotted path from the owner."""
@@ -125,7 +129,7 @@ def fast_unsupported(scenario: Scenario, robot_plants: RobotPlants) -> str | Non
     simulates it, else the first section's reason why not."""
     return (controller_fast_unsupported(scenario.impedance, scenario.simulation.control_period)
             or observers_fast_unsupported(scenario.base_push, scenario.momentum_observer)
-            or ("environment (its contact is in the Drake loop only)" if scenario.environment.is_active() else None)
+            or scenario.environment.fast_unsupported()
             or scenario.platform.fast_unsupported(robot_plants))
 
 
@@ -150,7 +154,8 @@ def add_closed_loop(builder: DiagramBuilder, *, scenario: Scenario, control_peri
         The body needs a SceneGraph (for a Meshcat recording).
     simulated : bool
         The loop is simulated, not linearized: an environment with ``contact: point`` is
-        then Drake's point contact in the plant (else SurfaceContact's law, which linearizes).
+        then Drake's point contact in the plant (else SurfaceContact's law, which linearizes),
+        and friction's anchor slips (else it sticks).
 
     Returns
     -------
@@ -174,7 +179,8 @@ def add_closed_loop(builder: DiagramBuilder, *, scenario: Scenario, control_peri
 
     def add_references() -> None:  # between the plant and the platform, in the Diagram's state
         sections["admittance"] = add_admittance(builder, config=scenario.admittance, fast=fast,
-                                                initial_position=robot.posture[: robot.num_base])
+                                                initial_position=robot.posture[: robot.num_base],
+                                                external=scenario.environment.drives_admittance())
 
     body = add_platform_body(
         builder, config=scenario.platform, robot_plants=robot_plants, fast=fast,
@@ -185,7 +191,8 @@ def add_closed_loop(builder: DiagramBuilder, *, scenario: Scenario, control_peri
         control_period=control_period, fast=fast, shares_terms=body.rigid_body_terms is not None)
     _connect_sections(builder, body, sections["admittance"], controller)
     momentum_observer, environment = _add_observer_and_environment(
-        builder, scenario, robot_plants, body, sections["admittance"], controller, measured=geometry is not None)
+        builder, scenario, robot_plants, body, sections["admittance"], controller, measured=geometry is not None,
+        slip_period=(control_period or SLIP_PERIOD) if simulated else 0.0)
     return ClosedLoopSystems(body=body, admittance_ports=sections["admittance"], controller_ports=controller,
                              robot=robot, robot_plants=robot_plants,
                              momentum_observer=momentum_observer, environment=environment, fast=fast)
@@ -214,7 +221,8 @@ def _connect_sections(builder: DiagramBuilder, body: BodyPorts, admittance: Admi
 def _add_observer_and_environment(builder: DiagramBuilder, scenario: Scenario,
                                   robot_plants: RobotPlants, body: BodyPorts,
                                   admittance: AdmittancePorts, controller: ControllerPorts, *,
-                                  measured: bool = False) -> tuple[System | None, EnvironmentSystems | None]:
+                                  measured: bool = False, slip_period: float = 0.0,
+                                  ) -> tuple[System | None, EnvironmentSystems | None]:
     """The momentum observer and the surface the TCP presses on, each if the scenario
     has it; the surface's reaction feeds the admittance unless the observer does
     (``measured``: read from the plant's contact, add_environment)."""
@@ -224,7 +232,8 @@ def _add_observer_and_environment(builder: DiagramBuilder, scenario: Scenario,
     environment = add_environment(
         builder, config=scenario.environment, robot_plants=robot_plants, body=body,
         r_des=admittance.outputs["r_des"], tau_virt=controller.tau_virt,
-        tau_ext=None if momentum_observer is not None else admittance.tau_ext, measured=measured)
+        tau_ext=None if momentum_observer is not None else admittance.tau_ext, measured=measured,
+        slip_period=slip_period)
     return momentum_observer, environment
 
 
