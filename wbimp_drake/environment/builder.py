@@ -153,13 +153,15 @@ def contact_geometry(config: EnvironmentConfig, robot_plants: RobotPlants, *,
 
 def add_environment(builder: DiagramBuilder, *, config: EnvironmentConfig, robot_plants: RobotPlants,
                     body: BodyPorts, r_des: OutputPort, tau_virt: OutputPort,
-                    tau_ext: typing.Optional[InputPort], measured: bool = False,
+                    tau_ext: typing.Optional[InputPort], measured: bool = False, slip_period: float = 0.0,
                     ) -> typing.Optional[EnvironmentSystems]:
     """Adds the SurfaceContact "surface_contact" on ``body``'s TCP and, per
     ``config.rest_state``, what drives the admittance's ``tau_ext`` (None when a
     momentum observer drives it); returns them, or None when ``config`` is inactive.
     ``measured``: the plant has the contact geometry (``contact_geometry``), and
-    SurfaceContact reads its contact force instead of applying one to the plant."""
+    SurfaceContact reads its contact force instead of applying one to the plant.
+    ``slip_period`` (s): friction's anchor slips at this period (a simulated loop);
+    0, it sticks (a linearized loop)."""
     if not config.is_active():
         return None
     check_environment(config, robot_plants)
@@ -168,8 +170,9 @@ def add_environment(builder: DiagramBuilder, *, config: EnvironmentConfig, robot
         tcp_body = body.plant.GetFrameByName(robot_plants.model.tcp_frame).body()
         (pad,) = [g for g in body.plant.GetCollisionGeometriesForBody(tcp_body)
                   if body.scene_graph.model_inspector().GetName(g).endswith("environment_pad")]
+    slip_period = slip_period if config.surface.has_friction() else 0.0
     contact = builder.AddNamedSystem("surface_contact", SurfaceContact(robot_plants, config.surface, pad,
-                                                                       PANE_STIFFNESS))
+                                                                       PANE_STIFFNESS, slip_period))
     builder.Connect(body.state, contact.get_state_input_port())
     output, inputs = body.tcp_force
     if measured:
@@ -203,7 +206,8 @@ def register_environment_visuals(scene_graph: SceneGraph, plant: MultibodyPlant,
                                  config: EnvironmentConfig, tcp_rotation: RotationMatrix) -> None:
     """Registers the pane (anchored; surface.size, else 1.5 m x 1.0 m) and, wiping, the
     wiper (a disk of the wiper's radius on the TCP's body, its face on the surface
-    with the TCP at ``tcp_rotation``) with ``scene_graph`` for a recording:
+    with the TCP at ``tcp_rotation``; ``plant`` has the robot's names) with
+    ``scene_graph`` for a recording:
     illustration only, no proximity role, so the plant's dynamics stay as they are
     (with ``contact: point`` the plant's proximity pane and pad are its own)."""
     surface = config.surface
@@ -219,8 +223,19 @@ def register_environment_visuals(scene_graph: SceneGraph, plant: MultibodyPlant,
     wiper = GeometryInstance(frame.GetFixedPoseInBodyFrame() @ X_TW,
                              Cylinder(config.wiping.wiper_radius, 0.02), "environment_wiper")
     wiper.set_illustration_properties(MakePhongIllustrationProperties([0.2, 0.3, 0.8, 0.8]))
-    scene_graph.RegisterGeometry(plant.get_source_id(), plant.GetBodyFrameIdOrThrow(frame.body().index()),
-                                 wiper)
+    scene_graph.RegisterGeometry(*_body_frame(scene_graph, plant, frame.body()), wiper)
+
+
+def _body_frame(scene_graph: SceneGraph, plant: MultibodyPlant, body) -> tuple:
+    """(source, frame) of ``body``'s frame in ``scene_graph``, found by its scoped name:
+    the Drake loop's plant registered it, or on the fast path the plant that shows the
+    state (``plant`` then only names it)."""
+    inspector = scene_graph.model_inspector()
+    name = f"{plant.GetModelInstanceName(body.model_instance())}::{body.name()}"
+    (frame,) = [f for f in inspector.GetAllFrameIds() if inspector.GetName(f) == name]
+    owner = inspector.GetOwningSourceName(frame)
+    (source,) = [s for s in inspector.GetAllSourceIds() if inspector.GetName(s) == owner]
+    return source, frame
 
 
 class ContactForceArrow:

@@ -15,15 +15,34 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 
 from wbimp_drake.common.scalars import float_value
 from wbimp_drake.environment.config import SurfaceConfig
+from wbimp_drake.environment.friction import slipped_anchor, tangential_force
 from wbimp_drake.robot.model import RobotPlants
+
+
+def pressing_force(p_WT: np.ndarray, v_WT: np.ndarray, point: np.ndarray, normal: np.ndarray,
+                   stiffness: float | AutoDiffXd, damping: float | AutoDiffXd,
+                   bounds: tuple[np.ndarray, np.ndarray] | None = None,
+                   dissipation: float | AutoDiffXd = 0.0) -> float | AutoDiffXd:
+    """F_n = max(0, k delta (1 + c delta') + d delta') while delta = n . (p_WT - point)
+    > 0 and the TCP is on the pane, else 0 (N): ``surface_force``'s normal part."""
+    delta = normal @ (p_WT - point)
+    speed = normal @ v_WT
+    push = stiffness * delta * (1.0 + dissipation * speed) + damping * speed
+    if float_value(delta) <= 0.0 or float_value(push) <= 0.0:
+        return 0.0 * push
+    if bounds is not None:
+        offset = np.array([float_value(value) for value in bounds[0] @ (p_WT - point)])
+        if np.any(np.abs(offset) > bounds[1]):
+            return 0.0 * push
+    return push
 
 
 def surface_force(p_WT: np.ndarray, v_WT: np.ndarray, point: np.ndarray, normal: np.ndarray,
                   stiffness: float | AutoDiffXd, damping: float | AutoDiffXd,
                   bounds: tuple[np.ndarray, np.ndarray] | None = None,
-                  dissipation: float | AutoDiffXd = 0.0) -> np.ndarray:
-    """F = -n max(0, k delta (1 + c delta') + d delta') while delta = n . (p_WT - point)
-    > 0, else 0 (N).
+                  dissipation: float | AutoDiffXd = 0.0, friction: tuple | None = None) -> np.ndarray:
+    """F = -n F_n + F_t (N), F_n = max(0, k delta (1 + c delta') + d delta') while
+    delta = n . (p_WT - point) > 0, else 0.
 
     ``bounds`` (axes, half_size): a pane, the rows of ``axes`` (2 x 3) the surface's
     unit axes, ``half_size`` half its extent along them (m); off the pane, no force.
@@ -31,18 +50,14 @@ def surface_force(p_WT: np.ndarray, v_WT: np.ndarray, point: np.ndarray, normal:
     Along the unit normal n (into the surface): Kelvin-Voigt (damping d, N s/m) plus
     Hunt-Crossley (``dissipation`` c, s/m: Drake's compliant point contact). At a
     rest in contact it linearizes to the spring k and the damper d + k c delta.
-    The surface pushes and never pulls.
+    The surface pushes and never pulls. ``friction`` (mu, k_t, d_t, anchor): F_t of
+    environment/friction.py's ``tangential_force``; None, frictionless.
     """
-    delta = normal @ (p_WT - point)
-    speed = normal @ v_WT
-    push = stiffness * delta * (1.0 + dissipation * speed) + damping * speed
-    if float_value(delta) <= 0.0 or float_value(push) <= 0.0:
-        return 0.0 * p_WT
-    if bounds is not None:
-        offset = np.array([float_value(value) for value in bounds[0] @ (p_WT - point)])
-        if np.any(np.abs(offset) > bounds[1]):
-            return 0.0 * p_WT
-    return -push * normal
+    push = pressing_force(p_WT, v_WT, point, normal, stiffness, damping, bounds, dissipation)
+    force = -push * normal
+    if friction is None or float_value(push) <= 0.0:
+        return force
+    return force + tangential_force(p_WT, v_WT, normal, push, *friction)
 
 
 def hunt_crossley_equivalent(stiffness: float, dissipation: float, penetration: float) -> tuple[float, float]:
@@ -69,6 +84,14 @@ def combined_stiffness(k_a: float, k_b: float) -> float:
     return k_a * k_b / (k_a + k_b)
 
 
+def posture_tcp(robot_plants: RobotPlants) -> np.ndarray:
+    """p_WT (m) at the robot's posture: where the desired TCP starts."""
+    plant = robot_plants.float_plant
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, robot_plants.model.posture)
+    return plant.GetFrameByName(robot_plants.model.tcp_frame).CalcPoseInWorld(context).translation()
+
+
 @TemplateSystem.define("SurfaceContact_")
 def SurfaceContact_(T: type) -> type:
     class Impl(LeafSystem_[T]):
@@ -92,7 +115,15 @@ def SurfaceContact_(T: type) -> type:
         force sensor at the wrist gives the admittance (``rest_state: reaction``);
         ``penetration`` delta (m). The stiffness, damping and dissipation are
         numeric parameters (k, d, c), so a map over the environment's stiffness
-        re-uses one context. The plant context is a cache entry on the state input.
+        re-uses one context, and so are friction's (mu, k_t, d_t). The plant context
+        is a cache entry on the state input.
+
+        Friction's anchor, where the contact sticks (environment/friction.py),
+        starts at the TCP of the robot's posture, where the desired TCP starts. It
+        is a numeric parameter where the loop is linearized (stick only: at rest in
+        contact the surface is a spring-damper along all three axes), and with
+        ``slip_period`` > 0 (a simulated loop) a discrete state that a periodic
+        update lets slip after the TCP past Coulomb's limit.
 
         Measured (``pad`` given, ``environment.contact: point``): the force is the
         plant's own point contact on the wiper's pad, what a wrist force sensor
@@ -110,15 +141,17 @@ def SurfaceContact_(T: type) -> type:
                 dissipation s/m).
             pad: the GeometryId of the wiper's pad on the TCP's body, or None.
             pane_stiffness: the pane's point contact stiffness (N/m), measured only.
+            slip_period: the period (s) of the anchor's slip update; 0 for none.
         """
 
         def _construct(self, robot_plants: RobotPlants, surface: SurfaceConfig,
-                       pad: GeometryId | None = None, pane_stiffness: float = np.inf, converter=None):
+                       pad: GeometryId | None = None, pane_stiffness: float = np.inf,
+                       slip_period: float = 0.0, converter=None):
             LeafSystem_[T].__init__(self, converter=converter)
             surface.validate()
             self._robot_plants = robot_plants
             self._surface = surface
-            self._pad, self._pane_stiffness = pad, pane_stiffness
+            self._pad, self._pane_stiffness, self._slip_period = pad, pane_stiffness, slip_period
             model = robot_plants.model
             plant = robot_plants.plant_for(T)
             self._plant = plant
@@ -129,8 +162,15 @@ def SurfaceContact_(T: type) -> type:
             half = surface.half_size()
             self._bounds = None if half is None else (np.array(surface.axes()), half)
             self._state = self.DeclareVectorInputPort("state", model.num_states)
-            self._gains = self.DeclareNumericParameter(
-                BasicVector_[T]([surface.stiffness, surface.damping, surface.dissipation]))
+            self._gains = self.DeclareNumericParameter(BasicVector_[T](
+                [surface.stiffness, surface.damping, surface.dissipation, surface.friction,
+                 surface.tangential_stiffness, surface.tangential_damping]))
+            anchor = posture_tcp(robot_plants)
+            if slip_period > 0:
+                self._anchor = self.DeclareDiscreteState(anchor)
+                self.DeclarePeriodicDiscreteUpdateEvent(slip_period, 0.0, self._slip)
+            else:
+                self._anchor = self.DeclareNumericParameter(BasicVector_[T](anchor))
             self._plant_context = self.DeclareCacheEntry(
                 description="plant context at the state input",
                 value_producer=ValueProducer(
@@ -138,9 +178,17 @@ def SurfaceContact_(T: type) -> type:
                     calc=self._load_state),
                 prerequisites_of_calc={self._state.ticket()})
             needs = {self._state.ticket(), self.all_parameters_ticket()}
+            if slip_period > 0:
+                needs.add(self.xd_ticket())
             if pad is not None:
                 self._query = self.DeclareAbstractInputPort("geometry_query", AbstractValue.Make(QueryObject_[T]()))
                 needs.add(self._query.ticket())
+            # Every output reads the forces of one evaluation (the TCP's Jacobian once per state).
+            self._contact_forces = self.DeclareCacheEntry(
+                description="contact forces",
+                value_producer=ValueProducer(allocate=lambda: AbstractValue.Make([]), calc=self._calc_forces),
+                prerequisites_of_calc=needs)
+            needs = {self._contact_forces.ticket()}
             self.DeclareAbstractOutputPort(
                 "spatial_forces", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce_[T]()]),
                 self._calc_spatial_forces, prerequisites_of_calc=needs)
@@ -152,7 +200,7 @@ def SurfaceContact_(T: type) -> type:
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other._robot_plants, other._surface, other._pad, other._pane_stiffness,
-                            converter=converter)
+                            other._slip_period, converter=converter)
 
         def get_state_input_port(self) -> InputPort_[T]:
             return self._state
@@ -166,9 +214,30 @@ def SurfaceContact_(T: type) -> type:
             return self._tcp_motion(context)[0]
 
         def set_stiffness(self, context: Context_[T], stiffness: float, damping: float) -> None:
-            """Sets k (N/m) and d (N s/m) in ``context``, c kept."""
+            """Sets k (N/m) and d (N s/m) in ``context``, c and friction's kept."""
             gains = context.get_mutable_numeric_parameter(self._gains)
-            gains.SetFromVector([stiffness, damping, gains.GetAtIndex(2)])
+            gains.SetAtIndex(0, stiffness)
+            gains.SetAtIndex(1, damping)
+
+        def anchor(self, context: Context_[T]) -> np.ndarray:
+            """Friction's anchor (m, world frame): where the contact sticks."""
+            if self._slip_period > 0:
+                return context.get_discrete_state(self._anchor).CopyToVector()
+            return context.get_numeric_parameter(self._anchor).CopyToVector()
+
+        def _friction(self, context, gains):
+            """(mu, k_t, d_t, anchor) for surface_force, None without friction."""
+            if not self._surface.has_friction():
+                return None
+            return (*gains[3:6], self.anchor(context))
+
+        def _slip(self, context, discrete_state):
+            p_WT, v_WT, _ = self._tcp_motion(context)
+            gains = context.get_numeric_parameter(self._gains).CopyToVector()
+            pressing = pressing_force(p_WT, v_WT, self._point, self._normal, gains[0], gains[1], self._bounds,
+                                      gains[2])
+            discrete_state.get_mutable_vector(self._anchor).SetFromVector(slipped_anchor(
+                p_WT, self._normal, pressing, gains[3], gains[4], self.anchor(context)))
 
         def _load_state(self, context, value):
             self._plant.SetPositionsAndVelocities(value.get_mutable_value(), self._state.Eval(context))
@@ -186,12 +255,12 @@ def SurfaceContact_(T: type) -> type:
             that point's translational Jacobian)], one entry per contact point."""
             p_WT, v_WT, J = self._tcp_motion(context)
             p_BT = self._tcp.GetFixedPoseInBodyFrame().translation()
+            gains = context.get_numeric_parameter(self._gains).CopyToVector()
             if self._pad is None:
-                stiffness, damping, dissipation = context.get_numeric_parameter(self._gains).CopyToVector()
-                return [(surface_force(p_WT, v_WT, self._point, self._normal, stiffness, damping,
-                                       self._bounds, dissipation), p_BT, J)]
+                return [(surface_force(p_WT, v_WT, self._point, self._normal, gains[0], gains[1],
+                                       self._bounds, gains[2], self._friction(context, gains)), p_BT, J)]
             plant_context = self._plant_context.Eval(context)
-            stiffness, _, dissipation = context.get_numeric_parameter(self._gains).CopyToVector()
+            stiffness, dissipation = gains[0], gains[2]
             stiffness = combined_stiffness(stiffness, self._pane_stiffness)
             body, world = self._tcp.body().body_frame(), self._plant.world_frame()
             X_BW = body.CalcPoseInWorld(plant_context).inverse()
@@ -208,9 +277,12 @@ def SurfaceContact_(T: type) -> type:
                                p_BC, J_C))
             return forces[1:] or forces
 
+        def _calc_forces(self, context, value):
+            value.set_value(self._forces(context))
+
         def _calc_spatial_forces(self, context, output):
             applied = []
-            for force, p_BC, _ in self._forces(context):
+            for force, p_BC, _ in self._contact_forces.Eval(context):
                 applied.append(ExternallyAppliedSpatialForce_[T]())
                 applied[-1].body_index = self._tcp.body().index()
                 applied[-1].p_BoBq_B = p_BC
@@ -218,10 +290,10 @@ def SurfaceContact_(T: type) -> type:
             output.set_value(applied)
 
         def _calc_force(self, context, output):
-            output.SetFromVector(sum(force for force, _, _ in self._forces(context)))
+            output.SetFromVector(sum(force for force, _, _ in self._contact_forces.Eval(context)))
 
         def _calc_tau_ext_r(self, context, output):
-            output.SetFromVector(sum(J[:, : self._nr].T @ force for force, _, J in self._forces(context)))
+            output.SetFromVector(sum(J[:, : self._nr].T @ force for force, _, J in self._contact_forces.Eval(context)))
 
         def _calc_penetration(self, context, output):
             p_WT = self._tcp_motion(context)[0]

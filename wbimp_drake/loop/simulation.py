@@ -106,7 +106,8 @@ def build_simulation(scenario: Scenario, *, meshcat: typing.Optional[Meshcat] = 
     loggers = add_loggers(builder, config.log_period, systems, trajectory, push, base_push)
     visualizer = add_visualizer(builder, systems.scene_graph, meshcat)
     if meshcat is not None and scenario.environment.is_active():
-        register_environment_visuals(systems.scene_graph, systems.plant, robot_plants.model.tcp_frame,
+        register_environment_visuals(systems.scene_graph, systems.plant or robot_plants.float_plant,
+                                     robot_plants.model.tcp_frame,
                                      scenario.environment, RotationMatrix(Quaternion(start_pose[3:])))
     diagram = builder.Build()
     diagram.set_name("whole_body_impedance_simulation")
