@@ -145,3 +145,30 @@ def test_drakes_point_contact_refuses_friction():
                                                  tangential_stiffness=10.0)
     with pytest.raises(ConfigError, match="Drake's pad is frictionless"):
         scenario.validate()
+
+
+def test_the_float_law_is_surface_force():
+    """surface_force_float (the fast path's, in Python scalars) equals surface_force on
+    random states: in and out of contact, on and off the pane, in stick and slip."""
+    from wbimp_drake.environment.contact import surface_force_float
+
+    rng = np.random.default_rng(24)
+    surface = SurfaceConfig(point=[0.5, -0.2, 1.2], normal=[1.0, 0.3, -0.2], stiffness=2000.0, size=[1.6, 1.0])
+    point, normal = np.asarray(surface.point), surface.unit_normal()
+    axes, half = np.array(surface.axes()), surface.half_size()
+    kinds = set()
+    for _ in range(400):
+        p = point + rng.normal(0.0, [0.02, 0.6, 0.4])
+        v, anchor = rng.normal(0.0, 0.3, 3), p + rng.normal(0.0, 0.01, 3)
+        gains = [2000.0, 50.0, rng.uniform(0, 3), 0.3, 2000.0, 50.0]
+        for bounds, friction in ((None, None), ((axes, half), (*gains[3:], anchor))):
+            expected = surface_force(p, v, point, normal, *gains[:2], bounds, gains[2], friction)
+            lists = None if bounds is None else (axes.tolist(), half.tolist())
+            actual = surface_force_float(p, v, point.tolist(), normal.tolist(), gains, lists,
+                                         None if friction is None else anchor)
+            np.testing.assert_allclose(actual, expected, rtol=1e-13, atol=1e-12)
+            if friction is not None and np.any(expected):
+                tangential = expected - normal * (normal @ expected)
+                kinds.add(bool(np.linalg.norm(tangential) < 0.3 * abs(normal @ expected) - 1e-9))
+        kinds.add("out" if not np.any(expected) else "in")
+    assert kinds == {True, False, "in", "out"}  # stick, slip, in and out of contact

@@ -174,6 +174,8 @@ def add_environment(builder: DiagramBuilder, *, config: EnvironmentConfig, robot
     contact = builder.AddNamedSystem("surface_contact", SurfaceContact(robot_plants, config.surface, pad,
                                                                        PANE_STIFFNESS, slip_period))
     builder.Connect(body.state, contact.get_state_input_port())
+    if body.rigid_body_terms is not None:
+        builder.Connect(body.rigid_body_terms, contact.get_rigid_body_terms_input_port())
     output, inputs = body.tcp_force
     if measured:
         builder.Connect(body.scene_graph.get_query_output_port(), contact.get_geometry_query_input_port())

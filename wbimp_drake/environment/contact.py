@@ -13,7 +13,7 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import BasicVector_, Context_, InputPort_, LeafSystem_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from wbimp_drake.common.scalars import float_value
+from wbimp_drake.common.scalars import float_value, float_values
 from wbimp_drake.environment.config import SurfaceConfig
 from wbimp_drake.environment.friction import slipped_anchor, tangential_force
 from wbimp_drake.robot.model import RobotPlants
@@ -25,15 +25,14 @@ def pressing_force(p_WT: np.ndarray, v_WT: np.ndarray, point: np.ndarray, normal
                    dissipation: float | AutoDiffXd = 0.0) -> float | AutoDiffXd:
     """F_n = max(0, k delta (1 + c delta') + d delta') while delta = n . (p_WT - point)
     > 0 and the TCP is on the pane, else 0 (N): ``surface_force``'s normal part."""
-    delta = normal @ (p_WT - point)
+    offset = p_WT - point
+    delta = normal @ offset
     speed = normal @ v_WT
     push = stiffness * delta * (1.0 + dissipation * speed) + damping * speed
     if float_value(delta) <= 0.0 or float_value(push) <= 0.0:
         return 0.0 * push
-    if bounds is not None:
-        offset = np.array([float_value(value) for value in bounds[0] @ (p_WT - point)])
-        if np.any(np.abs(offset) > bounds[1]):
-            return 0.0 * push
+    if bounds is not None and np.any(np.abs(float_values(bounds[0] @ offset)) > bounds[1]):
+        return 0.0 * push
     return push
 
 
@@ -60,6 +59,39 @@ def surface_force(p_WT: np.ndarray, v_WT: np.ndarray, point: np.ndarray, normal:
     return force + tangential_force(p_WT, v_WT, normal, push, *friction)
 
 
+def surface_force_float(p_WT: np.ndarray, v_WT: np.ndarray, point: list[float], normal: list[float],
+                        gains: list[float], bounds: tuple[list, list] | None = None,
+                        anchor: np.ndarray | None = None) -> np.ndarray:
+    """``surface_force`` for floats, in Python's scalar arithmetic (numpy's per-call cost
+    on 3-vectors is most of the law's): ``gains`` (k, d, c, mu, k_t, d_t), ``point``,
+    ``normal`` and ``bounds`` (axes' rows, half sizes) as lists, ``anchor`` friction's
+    (None: frictionless). The fast path's contact calls it at every derivative."""
+    px, py, pz = p_WT.tolist()
+    vx, vy, vz = v_WT.tolist()
+    nx, ny, nz = normal
+    ox, oy, oz = px - point[0], py - point[1], pz - point[2]
+    delta, speed = nx * ox + ny * oy + nz * oz, nx * vx + ny * vy + nz * vz
+    stiffness, damping, dissipation, mu, k_t, d_t = gains
+    push = stiffness * delta * (1.0 + dissipation * speed) + damping * speed
+    if delta <= 0.0 or push <= 0.0:
+        return np.zeros(3)
+    if bounds is not None:
+        for (ux, uy, uz), half in zip(*bounds):
+            if abs(ux * ox + uy * oy + uz * oz) > half:
+                return np.zeros(3)
+    force = [-push * nx, -push * ny, -push * nz]
+    if anchor is not None:
+        sx, sy, sz = px - anchor[0], py - anchor[1], pz - anchor[2]
+        stretch, along = nx * sx + ny * sy + nz * sz, speed
+        tangential = [-(k_t * (s - stretch * n) + d_t * (w - along * n))
+                      for s, w, n in ((sx, vx, nx), (sy, vy, ny), (sz, vz, nz))]
+        squared = sum(t * t for t in tangential)
+        limit = mu * push
+        scale = 1.0 if squared <= limit * limit else limit / squared ** 0.5
+        force = [f + scale * t for f, t in zip(force, tangential)]
+    return np.array(force)
+
+
 def hunt_crossley_equivalent(stiffness: float, dissipation: float, penetration: float) -> tuple[float, float]:
     """(k, d) of the spring-damper that Drake's compliant point contact linearizes to at
     rest at ``penetration`` (m): its Hunt-Crossley force k delta (1 + c delta') has
@@ -84,6 +116,14 @@ def combined_stiffness(k_a: float, k_b: float) -> float:
     return k_a * k_b / (k_a + k_b)
 
 
+def tcp_motion(plant, plant_context, tcp) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(p_WT (m), v_WT (m/s), J) of the TCP frame ``tcp`` at ``plant_context``, J its
+    translational Jacobian over the velocities (world frame)."""
+    world = plant.world_frame()
+    J = plant.CalcJacobianTranslationalVelocity(plant_context, JacobianWrtVariable.kV, tcp, np.zeros(3), world, world)
+    return tcp.CalcPoseInWorld(plant_context).translation(), J @ plant.GetVelocities(plant_context), J
+
+
 def posture_tcp(robot_plants: RobotPlants) -> np.ndarray:
     """p_WT (m) at the robot's posture: where the desired TCP starts."""
     plant = robot_plants.float_plant
@@ -103,6 +143,7 @@ def SurfaceContact_(T: type) -> type:
             input_ports:
             - state
             - geometry_query (measured only)
+            - rigid_body_terms (optional)
             output_ports:
             - spatial_forces
             - force_W
@@ -116,7 +157,9 @@ def SurfaceContact_(T: type) -> type:
         ``penetration`` delta (m). The stiffness, damping and dissipation are
         numeric parameters (k, d, c), so a map over the environment's stiffness
         re-uses one context, and so are friction's (mu, k_t, d_t). The plant context
-        is a cache entry on the state input.
+        is a cache entry on the state input; with ``rigid_body_terms`` connected (a
+        float system, the fast path's PrescribedBase) it is that one's, at the same
+        state on the merged plant, whose kinematics it has evaluated already.
 
         Friction's anchor, where the contact sticks (environment/friction.py),
         starts at the TCP of the robot's posture, where the desired TCP starts. It
@@ -157,11 +200,16 @@ def SurfaceContact_(T: type) -> type:
             self._plant = plant
             self._nr = model.num_base
             self._tcp = plant.GetFrameByName(model.tcp_frame)
+            self._merged = robot_plants.merged_plant if T is float else None
+            self._merged_tcp = self._merged.GetFrameByName(model.tcp_frame) if T is float else None
             self._point = np.asarray(surface.point, dtype=float)
             self._normal = surface.unit_normal()
             half = surface.half_size()
             self._bounds = None if half is None else (np.array(surface.axes()), half)
+            self._point_list, self._normal_list = self._point.tolist(), self._normal.tolist()
+            self._bounds_lists = None if half is None else (self._bounds[0].tolist(), half.tolist())
             self._state = self.DeclareVectorInputPort("state", model.num_states)
+            self._terms = self.DeclareAbstractInputPort("rigid_body_terms", AbstractValue.Make(object()))
             self._gains = self.DeclareNumericParameter(BasicVector_[T](
                 [surface.stiffness, surface.damping, surface.dissipation, surface.friction,
                  surface.tangential_stiffness, surface.tangential_damping]))
@@ -177,13 +225,13 @@ def SurfaceContact_(T: type) -> type:
                     allocate=lambda: AbstractValue.Make(plant.CreateDefaultContext()),
                     calc=self._load_state),
                 prerequisites_of_calc={self._state.ticket()})
-            needs = {self._state.ticket(), self.all_parameters_ticket()}
+            needs = {self._state.ticket(), self._terms.ticket(), self.all_parameters_ticket()}
             if slip_period > 0:
                 needs.add(self.xd_ticket())
             if pad is not None:
                 self._query = self.DeclareAbstractInputPort("geometry_query", AbstractValue.Make(QueryObject_[T]()))
                 needs.add(self._query.ticket())
-            # Every output reads the forces of one evaluation (the TCP's Jacobian once per state).
+            # Every output reads one evaluation: (the forces, their sum, its base rows J_r^T F).
             self._contact_forces = self.DeclareCacheEntry(
                 description="contact forces",
                 value_producer=ValueProducer(allocate=lambda: AbstractValue.Make([]), calc=self._calc_forces),
@@ -204,6 +252,10 @@ def SurfaceContact_(T: type) -> type:
 
         def get_state_input_port(self) -> InputPort_[T]:
             return self._state
+
+        def get_rigid_body_terms_input_port(self) -> InputPort_[T]:
+            """RigidBodyTerms whose plant context (merged plant) is at the state input."""
+            return self._terms
 
         def get_geometry_query_input_port(self) -> InputPort_[T]:
             """The SceneGraph's query object (measured only)."""
@@ -243,12 +295,9 @@ def SurfaceContact_(T: type) -> type:
             self._plant.SetPositionsAndVelocities(value.get_mutable_value(), self._state.Eval(context))
 
         def _tcp_motion(self, context):
-            plant_context = self._plant_context.Eval(context)
-            world = self._plant.world_frame()
-            J = self._plant.CalcJacobianTranslationalVelocity(
-                plant_context, JacobianWrtVariable.kV, self._tcp, np.zeros(3), world, world)
-            v = self._plant.GetVelocities(plant_context)
-            return self._tcp.CalcPoseInWorld(plant_context).translation(), J @ v, J
+            if self._merged is not None and self._terms.HasValue(context):
+                return tcp_motion(self._merged, self._terms.Eval(context).plant_context, self._merged_tcp)
+            return tcp_motion(self._plant, self._plant_context.Eval(context), self._tcp)
 
         def _forces(self, context):
             """[(force on the TCP's body (N, world), its point in the body's frame (m),
@@ -256,6 +305,10 @@ def SurfaceContact_(T: type) -> type:
             p_WT, v_WT, J = self._tcp_motion(context)
             p_BT = self._tcp.GetFixedPoseInBodyFrame().translation()
             gains = context.get_numeric_parameter(self._gains).CopyToVector()
+            if self._pad is None and T is float:
+                anchor = self.anchor(context) if self._surface.has_friction() else None
+                return [(surface_force_float(p_WT, v_WT, self._point_list, self._normal_list, gains.tolist(),
+                                             self._bounds_lists, anchor), p_BT, J)]
             if self._pad is None:
                 return [(surface_force(p_WT, v_WT, self._point, self._normal, gains[0], gains[1],
                                        self._bounds, gains[2], self._friction(context, gains)), p_BT, J)]
@@ -278,11 +331,15 @@ def SurfaceContact_(T: type) -> type:
             return forces[1:] or forces
 
         def _calc_forces(self, context, value):
-            value.set_value(self._forces(context))
+            forces = self._forces(context)
+            force, tau_ext_r = forces[0][0], forces[0][2][:, : self._nr].T @ forces[0][0]
+            for more, _, J in forces[1:]:
+                force, tau_ext_r = force + more, tau_ext_r + J[:, : self._nr].T @ more
+            value.set_value((forces, force, tau_ext_r))
 
         def _calc_spatial_forces(self, context, output):
             applied = []
-            for force, p_BC, _ in self._contact_forces.Eval(context):
+            for force, p_BC, _ in self._contact_forces.Eval(context)[0]:
                 applied.append(ExternallyAppliedSpatialForce_[T]())
                 applied[-1].body_index = self._tcp.body().index()
                 applied[-1].p_BoBq_B = p_BC
@@ -290,10 +347,10 @@ def SurfaceContact_(T: type) -> type:
             output.set_value(applied)
 
         def _calc_force(self, context, output):
-            output.SetFromVector(sum(force for force, _, _ in self._contact_forces.Eval(context)))
+            output.SetFromVector(self._contact_forces.Eval(context)[1])
 
         def _calc_tau_ext_r(self, context, output):
-            output.SetFromVector(sum(J[:, : self._nr].T @ force for force, _, J in self._contact_forces.Eval(context)))
+            output.SetFromVector(self._contact_forces.Eval(context)[2])
 
         def _calc_penetration(self, context, output):
             p_WT = self._tcp_motion(context)[0]
