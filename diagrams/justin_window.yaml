@@ -2,7 +2,7 @@
 # the desired TCP meanders over the pane in four lanes, planned in the TCP's Cartesian
 # space only, and the base follows through the admittance (rest_state: reaction,
 # docs/contact.md). The desired TCP lies 22.5 mm behind the surface, so that K =
-# 1000 N/m (Table 3) and the pane's 2000 N/m come to rest at 15 N.
+# 1000 N/m (Table 3) and the pane's 2000 N/m come to rest at 15 N; friction 0.3.
 #   wbimp run diagrams/justin_window.yaml --out out/justin_window
 extends: justin.yaml
 description: "Rollin' Justin wiping a 1.6 m x 1.0 m window pane at 15 N (k = 2000 N/m)"
@@ -13,6 +13,11 @@ environment:
     stiffness: 2000.0
     damping: 50.0
     size: [1.6, 1.0]  # width along the floor, height
+    # A rubber wiper on glass: it sticks on a spring-damper along the pane (the
+    # pane's own k and d) up to mu F_n = 4.5 N at 15 N, and slides against it.
+    friction: 0.3
+    tangential_stiffness: 2000.0
+    tangential_damping: 50.0
   rest_state: reaction
   force_band: [10.0, 20.0]
   wiping:

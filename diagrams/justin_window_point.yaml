@@ -12,3 +12,7 @@ environment:
   surface:
     damping: 0.0
     dissipation: 3.0
+    # Drake's pad is frictionless here (docs/contact.md, "Friction").
+    friction: 0.0
+    tangential_stiffness: 0.0
+    tangential_damping: 0.0

@@ -172,3 +172,24 @@ def test_the_float_law_is_surface_force():
                 kinds.add(bool(np.linalg.norm(tangential) < 0.3 * abs(normal @ expected) - 1e-9))
         kinds.add("out" if not np.any(expected) else "in")
     assert kinds == {True, False, "in", "out"}  # stick, slip, in and out of contact
+
+
+def test_the_verdict_reads_the_error_beyond_frictions_load():
+    """Stuck, the TCP rests K^-1 F_t off its desired pose along the surface: the
+    verdict's error leaves that out (and the normal offset, with or without friction)."""
+    import types
+
+    from wbimp_drake.analysis.run_summary import judged_tcp_error, tcp_error_along_surface
+
+    scenario = Scenario()
+    scenario.impedance.translation_axes, scenario.impedance.stiffness = "xyz", [100.0, 200.0, 400.0]
+    scenario.environment.surface = SurfaceConfig(point=[0.99, 0, 0], normal=[1, 0, 0], stiffness=10.0)
+    des = np.array([[1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]] * 2)
+    log = types.SimpleNamespace(tcp_des=des, push_force=np.array([[-2.0, 1.0, -0.8], [-2.0, 0.0, 0.0]]))
+    run = types.SimpleNamespace(tcp_position=np.array([[1.02, 0.005, -0.002], [1.02, 0.001, 0.0]]))
+    np.testing.assert_allclose(judged_tcp_error(scenario, log, run), [np.hypot(0.005, 0.002), 0.001], atol=1e-15)
+    scenario.environment.surface.friction, scenario.environment.surface.tangential_stiffness = 0.5, 10.0
+    # Less K^-1 F = (., 1/200, -0.8/400) along y and z: the first sample's offset is the load's.
+    np.testing.assert_allclose(judged_tcp_error(scenario, log, run), [0.0, 0.001], atol=1e-15)
+    np.testing.assert_allclose(tcp_error_along_surface(scenario, log, run), [np.hypot(0.005, 0.002), 0.001],
+                               atol=1e-15)

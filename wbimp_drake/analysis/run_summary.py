@@ -133,15 +133,32 @@ def cut_parts(scenario: Scenario, end_time: float, log: SimulationLog | None = N
     }
 
 
-def judged_tcp_error(scenario: Scenario, log: SimulationLog, run: RunAnalysis) -> np.ndarray:
-    """The TCP error the verdict reads (m): |p_WT - p_des|, or, pressed against a
-    surface (environment:), its part along the surface: the normal part holds the
-    pressing offset, which is the contact's rest state, not an error."""
-    if not scenario.environment.is_active():
-        return np.asarray(run.tcp_error)
+def tcp_error_along_surface(scenario: Scenario, log: SimulationLog, run: RunAnalysis,
+                            load: np.ndarray | None = None) -> np.ndarray:
+    """|P (p_WT - p_des - load)| (m), P the projector along the environment's surface:
+    the normal part holds the pressing offset, which is the contact's rest state."""
     normal = scenario.environment.surface.unit_normal()
     error = np.asarray(run.tcp_position, dtype=float) - np.asarray(log.tcp_des, dtype=float)[:, :3]
+    if load is not None:
+        error = error - load
     return np.linalg.norm(error - np.outer(error @ normal, normal), axis=1)
+
+
+def judged_tcp_error(scenario: Scenario, log: SimulationLog, run: RunAnalysis) -> np.ndarray:
+    """The TCP error the verdict reads (m): |p_WT - p_des|, or, pressed against a
+    surface (environment:), its part along the surface (tcp_error_along_surface).
+    With friction, less the offset K^-1 F that the contact force's load holds: a
+    stuck wiper rests anywhere in its friction cone, mu F_n / K from its desired
+    pose, and that rest is not an error either."""
+    if not scenario.environment.is_active():
+        return np.asarray(run.tcp_error)
+    if not scenario.environment.surface.has_friction():
+        return tcp_error_along_surface(scenario, log, run)
+    impedance = scenario.impedance
+    compliance = np.zeros(3)
+    for axis, stiffness in zip(impedance.translation_axes, impedance.stiffness):
+        compliance["xyz".index(axis)] = 1.0 / stiffness
+    return tcp_error_along_surface(scenario, log, run, compliance * np.asarray(log.push_force, dtype=float))
 
 
 def motion_signals(scenario: Scenario, log: SimulationLog, run: RunAnalysis) -> dict[str, np.ndarray]:

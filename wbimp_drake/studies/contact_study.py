@@ -12,7 +12,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from wbimp_drake.analysis.energy import RunAnalysis
-from wbimp_drake.analysis.run_summary import judged_tcp_error
+from wbimp_drake.analysis.run_summary import tcp_error_along_surface
 from wbimp_drake.analysis.stability import closed_loop_poles
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.environment.config import REST_STATES
@@ -149,7 +149,7 @@ def contact_summary(scenario: Scenario, log: SimulationLog,
         return {}
     along = {}
     if run is not None:
-        tangential = judged_tcp_error(scenario, log, run)
+        tangential = tcp_error_along_surface(scenario, log, run)
         along = {"tcp_error_along_surface_max": float(tangential.max()),
                  "tcp_error_along_surface_final": float(tangential[-1])}
     force = np.linalg.norm(np.asarray(log.push_force, dtype=float), axis=1)
