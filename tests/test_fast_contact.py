@@ -41,3 +41,29 @@ def test_the_window_runs_on_the_fast_path_as_the_drake_loop(platform):
 def test_drakes_point_contact_stays_in_the_drake_loop():
     scenario = load_scenario(shipped_scenario("justin_window_point.yaml"))
     assert "environment.contact 'point'" in fast_unsupported(scenario, RobotPlants(scenario.robot))
+
+
+def test_a_run_in_contact_writes_the_contact_figure(tmp_path):
+    from wbimp_drake.environment.config import SurfaceConfig
+    from wbimp_drake.scenario.schema import Scenario
+    from wbimp_drake.studies.whole_body_run import run_scenario
+
+    scenario = Scenario()
+    scenario.simulation.duration = 0.05
+    run_scenario(scenario, tmp_path / "free", html=False, show_progress=False)
+    assert not (tmp_path / "free" / "contact.png").exists()
+    scenario.environment.surface = SurfaceConfig(point=[0.9, 0, 0], normal=[1, 0, 0], stiffness=100.0, damping=1.0)
+    result = run_scenario(scenario, tmp_path / "wall", html=False, show_progress=False)
+    assert (tmp_path / "wall" / "contact.png").stat().st_size > 10_000
+    assert result.summary["contact_force_min"] > 0
+
+
+def test_wiped_cells_by_hand():
+    from wbimp_drake.environment.config import SurfaceConfig
+    from wbimp_drake.environment.wiping import wiped_cells, wiped_share
+
+    surface = SurfaceConfig(point=[1.0, 0.0, 1.0], normal=[1, 0, 0], stiffness=1.0, size=[0.2, 0.1])
+    cells = wiped_cells(surface, 0.05, np.array([[1.0, -0.1, 1.0]]))  # at the left edge's middle (u = -y)
+    assert cells.shape == (10, 20)  # 1 cm cells: rows along the height, columns along the width
+    assert cells.any() and not cells.all()
+    assert wiped_share(surface, 0.05, np.array([[1.0, -0.1, 1.0]])) == cells.mean()

@@ -72,20 +72,25 @@ def meander_source(start_pose: np.ndarray, environment: EnvironmentConfig) -> Tr
     return TrajectorySource(PiecewisePolynomial(segments, times))
 
 
-def wiped_share(surface: SurfaceConfig, wiper_radius: float, contact_points: np.ndarray) -> float:
-    """The share of the pane's grid cells (COVERAGE_CELL) whose centre lies within
-    ``wiper_radius`` (m) of a point of ``contact_points`` (n x 3, m, world frame: the
-    TCP's path while in contact)."""
+def wiped_cells(surface: SurfaceConfig, wiper_radius: float, contact_points: np.ndarray) -> np.ndarray:
+    """Per grid cell of the pane (COVERAGE_CELL; rows along its height from the bottom,
+    columns along its width), whether its centre lies within ``wiper_radius`` (m) of a
+    point of ``contact_points`` (n x 3, m, world frame: the TCP's path in contact)."""
     half = surface.half_size()
     counts = np.maximum(np.ceil(2 * half / COVERAGE_CELL).astype(int), 1)
     across, up = (np.linspace(-h, h, n, endpoint=False) + h / n for h, n in zip(half, counts))
     cells = np.stack(np.meshgrid(across, up), axis=-1).reshape(-1, 2)
     if not len(contact_points):
-        return 0.0
+        return np.zeros((counts[1], counts[0]), dtype=bool)
     u, v = surface.axes()
     offset = np.asarray(contact_points, dtype=float) - np.asarray(surface.point, dtype=float)
     distance, _ = cKDTree(np.c_[offset @ u, offset @ v]).query(cells, distance_upper_bound=wiper_radius)
-    return float(np.mean(np.isfinite(distance)))
+    return np.isfinite(distance).reshape(counts[1], counts[0])
+
+
+def wiped_share(surface: SurfaceConfig, wiper_radius: float, contact_points: np.ndarray) -> float:
+    """The share of the pane's grid cells that ``wiped_cells`` counts wiped."""
+    return float(np.mean(wiped_cells(surface, wiper_radius, contact_points)))
 
 
 def wiping_summary(environment: EnvironmentConfig, tcp_position: np.ndarray, touching: np.ndarray,

@@ -1,9 +1,12 @@
-"""The figure of the contact stability maps: max real part over (surface stiffness,
-m_adm) and (surface stiffness, d_adm), with and without compensation."""
+"""The figures of contact: the stability maps (max real part over (surface stiffness,
+m_adm) and (surface stiffness, d_adm), with and without compensation) and a run in
+contact (its forces, its error along the surface, the wiped path)."""
 
 import matplotlib
 
 matplotlib.use("Agg")
+
+import matplotlib.patches  # noqa: E402
 
 import numpy as np  # noqa: E402
 from matplotlib.colors import TwoSlopeNorm  # noqa: E402
@@ -43,4 +46,50 @@ def plot_contact_maps(stiffness: np.ndarray, axes_values: dict[str, np.ndarray],
                 panel.set_xlabel("surface stiffness [N/m]")
     figure.colorbar(mesh, ax=panels, label=COLORBAR_LABEL)
     figure.suptitle(title or "Stability in contact (dashed: sampled, zero contour)")
+    figure.savefig(path)
+
+
+def plot_contact_run(time: np.ndarray, force_W: np.ndarray, tcp_error_along: np.ndarray,
+                     tcp_position: np.ndarray, surface, band: list[float], wiper_radius: float,
+                     path: str, *, title: str = "") -> None:
+    """A run in contact: the normal force (N) with its band and the force along the
+    surface (friction's), the TCP error along the surface (mm), and the TCP's path
+    over the pane in its own axes, thick where it touches (the wiped strip).
+
+    ``surface`` is the SurfaceConfig, ``force_W`` (N x 3) the contact force on the
+    TCP, ``tcp_position`` (N x 3, m), ``band`` the force band ([] for none)."""
+    normal = surface.unit_normal()
+    pressing = -(force_W @ normal)
+    along = np.linalg.norm(force_W + np.outer(pressing, normal), axis=1)
+    figure = Figure(figsize=(11, 7), dpi=100)
+    grid = figure.add_gridspec(2, 2, width_ratios=(1.6, 1.0))
+    forces, errors, pane = figure.add_subplot(grid[0, 0]), figure.add_subplot(grid[1, 0]), figure.add_subplot(grid[:, 1])
+    forces.plot(time, pressing, label="normal")
+    forces.plot(time, along, label="along the surface")
+    if band:
+        forces.axhspan(band[0], band[1], color="0.85", zorder=0, label=f"band {band[0]:g}-{band[1]:g} N")
+    forces.set_ylabel("contact force [N]")
+    forces.legend(loc="best", fontsize="small")
+    errors.plot(time, 1000 * tcp_error_along)
+    errors.set_ylabel("TCP error along\nthe surface [mm]")
+    errors.set_xlabel("time [s]")
+    u, v = surface.axes()
+    offset = tcp_position - np.asarray(surface.point, dtype=float)
+    touching = pressing > 0
+    half = surface.half_size()
+    if half is not None:
+        from wbimp_drake.environment.wiping import wiped_cells
+
+        wiped = wiped_cells(surface, wiper_radius, tcp_position[touching])
+        pane.imshow(wiped, origin="lower", extent=(-half[0], half[0], -half[1], half[1]), cmap="Blues",
+                    vmin=0, vmax=2, interpolation="nearest")
+        pane.add_patch(matplotlib.patches.Rectangle((-half[0], -half[1]), 2 * half[0], 2 * half[1],
+                                                    fill=False, edgecolor="k"))
+        pane.set_title(f"wiped (shaded): {100 * wiped.mean():.1f} % of the pane", fontsize=10)
+    pane.plot(offset @ u, offset @ v, color="k", linewidth=0.8, label="TCP path")
+    pane.set_aspect("equal")
+    pane.set_xlabel("along the pane's width [m]")
+    pane.set_ylabel("along its height [m]")
+    pane.legend(loc="upper center", fontsize="small", bbox_to_anchor=(0.5, -0.2))
+    figure.suptitle(title or "In contact")
     figure.savefig(path)

@@ -24,7 +24,7 @@ from wbimp_drake.scenario.schema import Scenario
 # study (the second), recording.html only with html=True: an --out that holds nothing
 # else is a previous run's output and is replaced as a whole.
 RUN_FILES = ("log.npz", "tcp.png", "energy.png", "base.png", "joint.png", "snapshots.png",
-             "path.png", "steering.png", "wheel_speeds.png",
+             "path.png", "steering.png", "wheel_speeds.png", "contact.png",
              "recording.html", "scenario.yaml", "summary.json")
 
 
@@ -118,6 +118,8 @@ def _write_run(out_dir, scenario, log, run, summary, robot_plants, plot_joint, m
             robot_plants.float_plant, log, run, tmp, title=title,
         ),
     )
+    if scenario.environment.is_active():
+        write_atomically(out_dir / "contact.png", lambda tmp: _plot_contact(scenario, log, run, tmp, title))
     if meshcat is not None:
         page = meshcat.StaticHtml()
         write_atomically(out_dir / "recording.html", lambda tmp: Path(tmp).write_text(page))
@@ -125,6 +127,16 @@ def _write_run(out_dir, scenario, log, run, summary, robot_plants, plot_joint, m
     write_atomically(
         out_dir / "summary.json", lambda tmp: Path(tmp).write_text(json.dumps(summary, indent=2) + "\n")
     )
+
+
+def _plot_contact(scenario, log, run, path, title):
+    from wbimp_drake.analysis.run_summary import tcp_error_along_surface
+    from wbimp_drake.output.contact_plots import plot_contact_run
+
+    environment = scenario.environment
+    plot_contact_run(log.time, log.push_force, tcp_error_along_surface(scenario, log, run), run.tcp_position,
+                     environment.surface, environment.force_band, environment.wiping.wiper_radius, path,
+                     title=title)
 
 
 def _plot_joint(scenario, model):
