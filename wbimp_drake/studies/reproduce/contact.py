@@ -218,7 +218,7 @@ def caption(result: ContactResult) -> str:
 
 
 def wiping_entries(manifest: Reproduction, out_dir: Path) -> list[Entry]:
-    """The wiping run's short variant: its TCP and base figures and its two claims."""
+    """The wiping run's short variant: its contact, TCP and base figures and its two claims."""
     from wbimp_drake.scenario.overrides import apply_overrides
     from wbimp_drake.studies.reproduce.shipped import scenario_file
     from wbimp_drake.studies.whole_body_run import run_scenario
@@ -226,12 +226,14 @@ def wiping_entries(manifest: Reproduction, out_dir: Path) -> list[Entry]:
     study = manifest.contact
     scenario = apply_overrides(scenario_file(study.wiping_scenario), list(study.wiping_overrides))
     summary = run_scenario(scenario, out_dir / "contact" / "wiping", html=False, show_progress=False).summary
+    friction = scenario.environment.surface.friction
     text = ("Rollin' Justin wipes a 1.6 m x 0.55 m pane in two lanes (justin_window.yaml, "
-            f"{', '.join(study.wiping_overrides)}): contact force {summary['contact_force_min']:.3g}-"
+            f"{', '.join(study.wiping_overrides)}; friction {friction:g}): contact force "
+            f"{summary['contact_force_min']:.3g}-"
             f"{summary['contact_force_max']:.3g} N, pane wiped {100 * summary['pane_wiped_share']:.1f} %, "
             f"contact lost {summary['contact_loss_time']:.3g} s, base path {summary['base_path_length']:.2f} m, "
             f"TCP error along the surface up to {1000 * summary['tcp_error_along_surface_max']:.1f} mm.")
-    figures = [f"contact/wiping/{name}" for name in ("tcp.png", "base.png")]
+    figures = [f"contact/wiping/{name}" for name in ("contact.png", "tcp.png", "base.png")]
     return [Entry(section=SECTION, caption=text, figures=figures,
                   claims=[force_in_band(summary, study.wiping_share), pane_wiped(summary, study.wiping_share)])]
 
