@@ -50,14 +50,15 @@ def plot_contact_maps(stiffness: np.ndarray, axes_values: dict[str, np.ndarray],
 
 
 def plot_contact_run(time: np.ndarray, force_W: np.ndarray, tcp_error_along: np.ndarray,
-                     tcp_position: np.ndarray, surface, band: list[float], wiper_radius: float,
+                     tcp_position: np.ndarray, surface, band: list[float], wiped: np.ndarray | None,
                      path: str, *, title: str = "") -> None:
     """A run in contact: the normal force (N) with its band and the force along the
     surface (friction's), the TCP error along the surface (mm), and the TCP's path
     over the pane in its own axes, thick where it touches (the wiped strip).
 
     ``surface`` is the SurfaceConfig, ``force_W`` (N x 3) the contact force on the
-    TCP, ``tcp_position`` (N x 3, m), ``band`` the force band ([] for none)."""
+    TCP, ``tcp_position`` (N x 3, m), ``band`` the force band ([] for none), ``wiped``
+    the pane's wiped cells (environment/wiping.py ``wiped_cells``) or None."""
     normal = surface.unit_normal()
     pressing = -(force_W @ normal)
     along = np.linalg.norm(force_W + np.outer(pressing, normal), axis=1)
@@ -75,12 +76,8 @@ def plot_contact_run(time: np.ndarray, force_W: np.ndarray, tcp_error_along: np.
     errors.set_xlabel("time [s]")
     u, v = surface.axes()
     offset = tcp_position - np.asarray(surface.point, dtype=float)
-    touching = pressing > 0
     half = surface.half_size()
-    if half is not None:
-        from wbimp_drake.environment.wiping import wiped_cells
-
-        wiped = wiped_cells(surface, wiper_radius, tcp_position[touching])
+    if half is not None and wiped is not None:
         pane.imshow(wiped, origin="lower", extent=(-half[0], half[0], -half[1], half[1]), cmap="Blues",
                     vmin=0, vmax=2, interpolation="nearest")
         pane.add_patch(matplotlib.patches.Rectangle((-half[0], -half[1]), 2 * half[0], 2 * half[1],

@@ -131,12 +131,14 @@ def _write_run(out_dir, scenario, log, run, summary, robot_plants, plot_joint, m
 
 def _plot_contact(scenario, log, run, path, title):
     from wbimp_drake.analysis.run_summary import tcp_error_along_surface
+    from wbimp_drake.environment.wiping import wiped_cells
     from wbimp_drake.output.contact_plots import plot_contact_run
 
-    environment = scenario.environment
+    environment, touching = scenario.environment, np.linalg.norm(log.push_force, axis=1) > 0
+    wiped = None if environment.surface.half_size() is None else wiped_cells(
+        environment.surface, environment.wiping.wiper_radius, np.asarray(run.tcp_position)[touching])
     plot_contact_run(log.time, log.push_force, tcp_error_along_surface(scenario, log, run), run.tcp_position,
-                     environment.surface, environment.force_band, environment.wiping.wiper_radius, path,
-                     title=title)
+                     environment.surface, environment.force_band, wiped, path, title=title)
 
 
 def _plot_joint(scenario, model):
