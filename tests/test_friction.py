@@ -193,3 +193,18 @@ def test_the_verdict_reads_the_error_beyond_frictions_load():
     np.testing.assert_allclose(judged_tcp_error(scenario, log, run), [0.0, 0.001], atol=1e-15)
     np.testing.assert_allclose(tcp_error_along_surface(scenario, log, run), [np.hypot(0.005, 0.002), 0.001],
                                atol=1e-15)
+
+
+@pytest.mark.parametrize("args, expected", [
+    (["--set", "environment.surface.friction=0.5"], "environment.surface.friction is 0.5 with tangential_stiffness 0.0"),
+    (["--set", "environment.surface.tangential_damping=-2"],
+     "environment.surface.tangential_damping must be a finite number >= 0, got -2.0"),
+])
+def test_wbimp_run_refuses_bad_friction_in_one_line(tmp_path, capsys, monkeypatch, args, expected):
+    from test_bad_input import ROOT, check_refused
+
+    monkeypatch.chdir(ROOT)
+    out = tmp_path / "out"
+    wall = ["--set", "environment.surface.stiffness=100", "--set", "environment.surface.point=[0.99, 0, 0]"]
+    check_refused(capsys, ["run", "diagrams/fig4_linear3dof.yaml", *wall, *args, "--no-html", "--out", str(out)],
+                  out, expected)
