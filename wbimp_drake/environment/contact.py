@@ -8,8 +8,8 @@ from pydrake.autodiffutils import AutoDiffXd
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.math import SpatialForce_
 from pydrake.geometry import GeometryId, QueryObject_
-from pydrake.multibody.plant import ExternallyAppliedSpatialForce_
-from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.multibody.plant import ExternallyAppliedSpatialForce_, MultibodyPlant_
+from pydrake.multibody.tree import Frame_, JacobianWrtVariable
 from pydrake.systems.framework import BasicVector_, Context_, InputPort_, LeafSystem_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
@@ -116,7 +116,7 @@ def combined_stiffness(k_a: float, k_b: float) -> float:
     return k_a * k_b / (k_a + k_b)
 
 
-def tcp_motion(plant, plant_context, tcp) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def tcp_motion(plant: MultibodyPlant_, plant_context: Context_, tcp: Frame_) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(p_WT (m), v_WT (m/s), J) of the TCP frame ``tcp`` at ``plant_context``, J its
     translational Jacobian over the velocities (world frame)."""
     world = plant.world_frame()

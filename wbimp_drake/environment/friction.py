@@ -11,6 +11,8 @@ about mu F_n against its motion.
 
 import numpy as np
 
+from pydrake.autodiffutils import AutoDiffXd
+
 from wbimp_drake.common.scalars import float_value
 
 
@@ -19,8 +21,9 @@ def tangential_part(normal: np.ndarray, vector: np.ndarray) -> np.ndarray:
     return vector - normal * (normal @ vector)
 
 
-def tangential_force(p_WT: np.ndarray, v_WT: np.ndarray, normal: np.ndarray, pressing,
-                     coefficient, stiffness, damping, anchor: np.ndarray) -> np.ndarray:
+def tangential_force(p_WT: np.ndarray, v_WT: np.ndarray, normal: np.ndarray, pressing: float | AutoDiffXd,
+                     coefficient: float | AutoDiffXd, stiffness: float | AutoDiffXd, damping: float | AutoDiffXd,
+                     anchor: np.ndarray) -> np.ndarray:
     """F_t = -(k_t P (p_WT - anchor) + d_t P v_WT) with P = I - n n^T, clipped to
     |F_t| <= mu F_n (N, world frame).
 

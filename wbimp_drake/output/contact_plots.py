@@ -8,9 +8,25 @@ matplotlib.use("Agg")
 
 import matplotlib.patches  # noqa: E402
 
+import typing  # noqa: E402
+
 import numpy as np  # noqa: E402
 from matplotlib.colors import TwoSlopeNorm  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
+
+
+
+class Pane(typing.Protocol):
+    """What the run figure reads of a surface (environment.config.SurfaceConfig)."""
+
+    point: list[float]
+
+    def unit_normal(self) -> np.ndarray: ...
+
+    def axes(self) -> tuple[np.ndarray, np.ndarray]: ...
+
+    def half_size(self) -> np.ndarray | None: ...
+
 
 COLORBAR_LABEL = "max real part [1/s] (< 0 stable, > 0 unstable)"
 
@@ -50,7 +66,7 @@ def plot_contact_maps(stiffness: np.ndarray, axes_values: dict[str, np.ndarray],
 
 
 def plot_contact_run(time: np.ndarray, force_W: np.ndarray, tcp_error_along: np.ndarray,
-                     tcp_position: np.ndarray, surface, band: list[float], wiped: np.ndarray | None,
+                     tcp_position: np.ndarray, surface: Pane, band: list[float], wiped: np.ndarray | None,
                      path: str, *, title: str = "") -> None:
     """A run in contact: the normal force (N) with its band and the force along the
     surface (friction's), the TCP error along the surface (mm), and the TCP's path
