@@ -96,9 +96,20 @@ def test_the_layout_key_tells_apart_what_numba_types_apart():
     assert layout(array) != layout(np.zeros(3, dtype=np.int64))
     assert layout(array) != layout(np.zeros((3, 1)))
     assert layout(array) != layout(np.zeros(6)[::2])
+    assert layout(np.zeros((3, 3))) != layout(np.zeros((3, 3)).T)
     readonly = np.zeros(3)
     readonly.flags.writeable = False
     assert layout(array) != layout(readonly)
     assert layout(_Settings(MATRIX, LIMIT, "a")) != layout((MATRIX, LIMIT, "a"))
+    assert layout(_Settings(MATRIX, LIMIT, "a")) != layout(_Other(MATRIX, LIMIT, "a"))
+    assert layout((_Settings(MATRIX, LIMIT, "a"), 1.0)) != layout((_Settings(MATRIX, LIMIT, "a"), 1))
     assert layout(1.0) != layout(1)
-    assert layout([1.0]) is None and layout((1.0, object())) is None
+    assert layout(True) != layout(1)
+    assert layout({}) is None and layout((1.0, object())) is None
+    assert layout(np.zeros(2, dtype=object)) is None
+
+
+class _Other(typing.NamedTuple):  # _Settings' fields under another name
+    matrix: np.ndarray
+    limit: np.ndarray
+    name: str

@@ -22,6 +22,7 @@ from collections.abc import Callable
 
 import numba
 import numpy as np
+from numba._dispatcher import compute_fingerprint
 from numba.extending import overload, register_jitable
 
 from wbimp_drake.common import small_linalg
@@ -65,10 +66,10 @@ class ResolvedDispatcher:
 
     numba types a NamedTuple argument in Python at every call (its C fast path knows
     arrays, scalars and plain tuples only): about 0.5 ms for the law's arguments, ten
-    times the compiled step itself. The layout key holds what that typing reads (the
-    tuples' classes, each array's dtype, dimensions and flags), so a call whose key
-    was seen goes straight to the overload's entry point; any other argument goes
-    through the dispatcher. Other attributes are the dispatcher's.
+    times the compiled step itself. The layout key (``argument_layout``) is numba's own
+    type fingerprint, computed in C, so a call whose key was seen goes straight to the
+    overload's entry point; any other argument goes through the dispatcher. Other
+    attributes are the dispatcher's.
     """
 
     def __init__(self, dispatcher: numba.core.registry.CPUDispatcher):
@@ -96,28 +97,33 @@ class ResolvedDispatcher:
         """argument_layout of each argument; a tuple passed again (the law's settings, the
         same objects at every step) keeps the layout it had at the last call."""
         last_arguments, last_layouts = self._last
+        if len(last_arguments) != len(arguments):
+            last_arguments, last_layouts = (None,) * len(arguments), (None,) * len(arguments)
         layouts = tuple(
-            last_layouts[i] if i < len(last_arguments) and argument is last_arguments[i]
-            and isinstance(argument, tuple) else argument_layout(argument)
-            for i, argument in enumerate(arguments))
+            layout if argument is last and layout is not None and isinstance(argument, tuple)
+            else argument_layout(argument)
+            for argument, last, layout in zip(arguments, last_arguments, last_layouts))
         self._last = (arguments, layouts)
         return None if None in layouts else layouts
 
 
-_SCALAR_TYPES = (float, int, bool, str, np.float64, np.int64, np.bool_)
+def argument_layout(value: typing.Any) -> typing.Optional[typing.Hashable]:
+    """What numba's typing reads of ``value`` (each array's dtype, dimensions, order and
+    writeability; a scalar's or string's type; a tuple's items and, named, its class),
+    as a hashable key; None for anything else (objects, object arrays, dictionaries).
 
-
-def argument_layout(value: typing.Any) -> typing.Optional[tuple]:
-    """What numba's typing reads of ``value`` (arrays, scalars, tuples of them, named
-    or not), as a hashable key; None for anything else."""
-    if isinstance(value, np.ndarray):
-        flags = value.flags
-        return (value.dtype.num, value.ndim, flags.c_contiguous, flags.f_contiguous,
-                flags.writeable, flags.aligned)
+    Where it can, numba's type fingerprint (a NamedTuple by its class's name and
+    fields; an array without its alignment: numpy allocates aligned arrays); a tuple
+    it has none for (one holding strings) part by part.
+    """
+    try:
+        return compute_fingerprint(value)
+    except (NotImplementedError, ValueError):
+        pass
     if isinstance(value, tuple):
         parts = tuple(map(argument_layout, value))
         return None if None in parts else (type(value), parts)
-    return type(value) if type(value) in _SCALAR_TYPES else None
+    return str if type(value) is str else None
 
 
 @overload(float_values)
