@@ -16,6 +16,7 @@ numba's LAPACK wrappers, which took most of a fresh process's start.
 ``WBIMP_NUMBA=0`` in the environment turns the compiled path off (numpy everywhere).
 """
 
+import itertools
 import os
 import typing
 from collections.abc import Callable
@@ -75,7 +76,8 @@ class ResolvedDispatcher:
     def __init__(self, dispatcher: numba.core.registry.CPUDispatcher):
         self.dispatcher = dispatcher
         self._entry_points = {}
-        self._last = ((), ())  # the last call's arguments and their layouts
+        self._held = None  # the last call's arguments numba has no fingerprint for
+        self._tokens = {}  # argument_layout: its token
 
     def __getattr__(self, name: str) -> typing.Any:
         return getattr(self.dispatcher, name)
@@ -94,32 +96,58 @@ class ResolvedDispatcher:
         return result
 
     def _layout(self, arguments: tuple) -> typing.Optional[tuple]:
-        """argument_layout of each argument; a tuple passed again (the law's settings, the
-        same objects at every step) keeps the layout it had at the last call."""
-        last_arguments, last_layouts = self._last
-        if len(last_arguments) != len(arguments):
-            last_arguments, last_layouts = (None,) * len(arguments), (None,) * len(arguments)
-        layouts = tuple(
-            layout if argument is last and layout is not None and isinstance(argument, tuple)
-            else argument_layout(argument)
-            for argument, last, layout in zip(arguments, last_arguments, last_layouts))
-        self._last = (arguments, layouts)
-        return None if None in layouts else layouts
+        """(numba's fingerprint of the arguments it has one for, in one C call; the
+        tokens of the others), None where an argument has no layout. An argument numba
+        has no fingerprint for (a tuple holding strings: the law's settings, the same
+        object at every step) keeps its token while it is passed again."""
+        held = self._held
+        if held is None or len(arguments) != len(held.mask) or not all(
+                arguments[i] is argument for i, argument in held.objects):
+            held = self._held = self._hold(arguments)
+            if held is None:
+                return None
+        try:
+            return compute_fingerprint(tuple(itertools.compress(arguments, held.mask))), held.tokens
+        except (NotImplementedError, ValueError):
+            return None
+
+    def _hold(self, arguments: tuple) -> typing.Optional["_Held"]:
+        """The arguments numba has no fingerprint for, with their layouts' tokens (None
+        if one has no layout at all)."""
+        objects, tokens, mask = [], [], []
+        for i, argument in enumerate(arguments):
+            mask.append(argument_layout(argument, fingerprint_only=True) is not None)
+            if not mask[-1]:
+                layout = argument_layout(argument)
+                if layout is None:
+                    return None
+                objects.append((i, argument))
+                tokens.append(self._tokens.setdefault(layout, len(self._tokens)))
+        return _Held(tuple(objects), tuple(tokens), tuple(mask))
 
 
-def argument_layout(value: typing.Any) -> typing.Optional[typing.Hashable]:
+class _Held(typing.NamedTuple):
+    """ResolvedDispatcher's arguments without a fingerprint, at their positions."""
+
+    objects: tuple  # (position, argument)
+    tokens: tuple  # of their layouts
+    mask: tuple  # per position: whether it has a fingerprint
+
+
+def argument_layout(value: typing.Any, fingerprint_only: bool = False) -> typing.Optional[typing.Hashable]:
     """What numba's typing reads of ``value`` (each array's dtype, dimensions, order and
     writeability; a scalar's or string's type; a tuple's items and, named, its class),
     as a hashable key; None for anything else (objects, object arrays, dictionaries).
 
     Where it can, numba's type fingerprint (a NamedTuple by its class's name and
     fields; an array without its alignment: numpy allocates aligned arrays); a tuple
-    it has none for (one holding strings) part by part.
+    it has none for (one holding strings) part by part, unless ``fingerprint_only``.
     """
     try:
         return compute_fingerprint(value)
     except (NotImplementedError, ValueError):
-        pass
+        if fingerprint_only:
+            return None
     if isinstance(value, tuple):
         parts = tuple(map(argument_layout, value))
         return None if None in parts else (type(value), parts)

@@ -44,7 +44,6 @@ from wbimp_drake.robot.couplings import active_torque_map, coupling_force_matrix
 from wbimp_drake.robot.config import RobotModel
 from wbimp_drake.robot.model import RobotPlants, add_robot
 from wbimp_drake.common.small_linalg import cholesky_factor, cholesky_solve_factor
-from wbimp_drake.common.jit import ResolvedDispatcher
 from wbimp_drake.common.jit_cache import compiled_from
 
 compiled_from(__file__)  # the kinds' laws (ideal.py, lag.py) register their own files
@@ -168,10 +167,6 @@ def prescribed_derivatives(x: np.ndarray, M: np.ndarray, bias: np.ndarray, gravi
     result[npos + nr:n] = qdd
     result[n:] = w_dot
     return result
-
-
-# Called with PrescribedSettings, a NamedTuple: numba would type it in Python at every call.
-_DERIVATIVES = ResolvedDispatcher(prescribed_derivatives)
 
 
 @functools.cache
@@ -311,7 +306,7 @@ class PrescribedBase(LeafSystem):
         x, nr, npos, n = terms.x, self._nr, self._npos, self._n
         a, w_dot = self._acceleration(
             x[:nr], x[npos:npos + nr], self._admittance.Eval(context), x[n:], self._gains)
-        derivatives.SetFromVector(_DERIVATIVES(
+        derivatives.SetFromVector(prescribed_derivatives(
             x, terms.M, terms.Cv, terms.g, push, self._tau_q.Eval(context), a, w_dot,
             self._settings))
 
