@@ -16,6 +16,8 @@ from __future__ import annotations
 import numpy as np
 
 from pydrake.common.value import AbstractValue
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import Context, InputPort, LeafSystem, OutputPort, ValueProducer
 
 from wbimp_drake.common.scalars import float_values
@@ -24,8 +26,30 @@ from wbimp_drake.control import impedance_law as law
 from wbimp_drake.control.impedance_config import ImpedanceConfig, ImpedanceLawSetup
 from wbimp_drake.control.impedance_law import RigidBodyTerms
 from wbimp_drake.control.impedance_numerics import COMMANDS_KERNEL, Gains
-from wbimp_drake.control.self_collision import check_capsule_bodies
+from wbimp_drake.control.self_collision import SelfCollisionAvoidance, check_capsule_bodies
 from wbimp_drake.robot.model import RobotPlants
+
+
+class CapsuleEnds:
+    """impedance_law.collision_points of one float plant and an active task, with each
+    capsule's frame and ends looked up once and the results written in place: the
+    same Drake calls, without a name lookup and two stackings per step."""
+
+    def __init__(self, plant: MultibodyPlant, task: SelfCollisionAvoidance):
+        self._plant, self._world = plant, plant.world_frame()
+        self._frames = [plant.GetBodyByName(name).body_frame() for name in task.bodies]
+        self._ends = [np.ascontiguousarray(task.ends[2 * c : 2 * c + 2].T) for c in range(len(task.bodies))]
+        self._num_velocities = plant.num_velocities()
+
+    def points(self, plant_context: Context) -> tuple[np.ndarray, np.ndarray]:
+        """(points, Jacobians) as collision_points gives them, at ``plant_context``."""
+        plant, world, count = self._plant, self._world, len(self._frames)
+        points, jacobians = np.empty((2 * count, 3)), np.empty((6 * count, self._num_velocities))
+        for c, (frame, ends) in enumerate(zip(self._frames, self._ends)):
+            points[2 * c : 2 * c + 2] = plant.CalcPointsPositions(plant_context, frame, ends, world).T
+            jacobians[6 * c : 6 * c + 6] = plant.CalcJacobianTranslationalVelocity(
+                plant_context, JacobianWrtVariable.kV, frame, ends, world, world)
+        return points, jacobians
 
 
 class FastImpedanceController(LeafSystem):
@@ -69,6 +93,8 @@ class FastImpedanceController(LeafSystem):
         self._plant = robot_plants.merged_plant if merged else robot_plants.float_plant
         self._tcp = self._plant.GetFrameByName(model.tcp_frame)
         check_capsule_bodies(self._plant, self._setup.collision)
+        self._capsules = CapsuleEnds(self._plant, self._setup.collision) if (
+            self._setup.collision.is_active()) else None
         self._gradient_plant = robot_plants.float_plant
         self._gradient_tcp = self._gradient_plant.GetFrameByName(model.tcp_frame)
         self._nr, self._nq, self._npos = model.num_base, model.num_upper, model.num_positions
@@ -143,8 +169,10 @@ class FastImpedanceController(LeafSystem):
         ``terms``: the plant's RigidBodyTerms at x, if known.
         """
         context, without_base, scratch = contexts
-        plant_terms = law.plant_terms(self._plant, context, without_base, self._tcp, terms,
-                                      collision=self._setup.collision)
+        plant_terms = law.plant_terms(self._plant, context, without_base, self._tcp, terms)
+        if self._capsules is not None:
+            points, jacobians = self._capsules.points(without_base)
+            plant_terms = plant_terms._replace(points=points, point_jacobians=jacobians)
 
         def gradient() -> np.ndarray:
             return law.manipulability_gradient(
