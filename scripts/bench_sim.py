@@ -7,6 +7,8 @@ scalar-convertible loop (``simulate(..., fast=False)``) and on the fast path
 (the loop sections' float-only variants), interleaved in this process; each figure is the best of
 --repeats runs, since a shared machine's speed drifts between runs. Also:
 
+- ``*_cpu_real_time_factor``: simulated s per CPU s of the run, which a loaded
+  machine disturbs less than the wall-clock factor;
 - ``*_speedup``: the fast path's factor over today's loop, in the same run;
 - ``*_max_deviation_rad``: the largest |q_fast - q_today| over the whole run;
 - ``e1_ideal_max_position_error_rad``: the fast RK2 run against an RK3 run at
@@ -105,13 +107,16 @@ def bench_case(name, duration, repeats, result):
     # which the start figures report apart), so the timed runs measure the simulation.
     simulate(scenario_for(scenario_file, kind, 0.01, *overrides), fast=True)
     best = {"today": 0.0, "fast": 0.0}
+    best_cpu = dict(best)
     logs = {}
     for _ in range(max(1, repeats)):
         for path, fast in (("today", False), ("fast", True)):
             logs[path] = simulate(scenario, fast=fast)
             best[path] = max(best[path], real_time_factor(logs[path]))
+            best_cpu[path] = max(best_cpu[path], logs[path].time[-1] / logs[path].cpu_time)
     for path, factor in best.items():
         result[f"{name}_{path}_real_time_factor"] = round(factor, 3)
+        result[f"{name}_{path}_cpu_real_time_factor"] = round(best_cpu[path], 3)
     result[f"{name}_speedup"] = float(f"{best['fast'] / best['today']:.3g}")
     deviation = np.abs(logs["fast"].q - logs["today"].q).max()
     result[f"{name}_max_deviation_rad"] = float(f"{deviation:.2g}")

@@ -49,13 +49,15 @@ class SimulationLog:
     diverged_because: str
     wall_time: float  # s
     # How it ran, not what it logged (not in arrays()): "fast" (the sections'
-    # float-only variants) or "drake" (common/jit_cache.py says when and why).
+    # float-only variants) or "drake" (common/jit_cache.py says when and why), and
+    # the run's CPU seconds, which a shared machine's load disturbs less than wall_time.
     path: str = ""
+    cpu_time: float = np.nan
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {
             field.name: np.asarray(getattr(self, field.name))
-            for field in dataclasses.fields(self) if field.name != "path"
+            for field in dataclasses.fields(self) if field.name not in ("path", "cpu_time")
         }
 
 
@@ -193,15 +195,15 @@ def simulate(scenario: Scenario, *, meshcat: typing.Optional[Meshcat] = None, sh
     if visualizer is not None:
         meshcat.StartRecording(1.0 / recording_period(config), set_visualizations_while_recording=False)
     simulator.Initialize()
-    wall_start = time.perf_counter()
+    wall_start, cpu_start = time.perf_counter(), time.process_time()
     _advance(simulator, config.duration, show_progress)
-    wall_time = time.perf_counter() - wall_start
+    wall_time, cpu_time = time.perf_counter() - wall_start, time.process_time() - cpu_start
     log_final_sample(loggers, context)
     if visualizer is not None:
         visualizer.StopRecording()
         visualizer.PublishRecording()
 
-    return _simulation_log(systems, loggers, context, monitor, wall_time)
+    return _simulation_log(systems, loggers, context, monitor, wall_time, cpu_time)
 
 
 def _run_monitor(diagram: Diagram, systems: ClosedLoopSystems, config: SimulationConfig,
@@ -216,7 +218,7 @@ def _run_monitor(diagram: Diagram, systems: ClosedLoopSystems, config: Simulatio
 
 
 def _simulation_log(systems: ClosedLoopSystems, loggers: dict[str, VectorLogSink], context: Context,
-                    monitor: RunMonitor, wall_time: float) -> SimulationLog:
+                    monitor: RunMonitor, wall_time: float, cpu_time: float) -> SimulationLog:
     """The SimulationLog of a finished run, from its loggers and its monitor."""
     logs = {name: logger.FindLog(context) for name, logger in loggers.items()}
     state = logs["state"].data().T
@@ -239,6 +241,7 @@ def _simulation_log(systems: ClosedLoopSystems, loggers: dict[str, VectorLogSink
         diverged_because=monitor.because,
         wall_time=wall_time,
         path="fast" if systems.fast else "drake",
+        cpu_time=cpu_time,
     )
 
 
