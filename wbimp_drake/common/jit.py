@@ -16,12 +16,14 @@ numba's LAPACK wrappers, which took most of a fresh process's start.
 ``WBIMP_NUMBA=0`` in the environment turns the compiled path off (numpy everywhere).
 """
 
+import itertools
 import os
 import typing
 from collections.abc import Callable
 
 import numba
 import numpy as np
+from numba._dispatcher import compute_fingerprint
 from numba.extending import overload, register_jitable
 
 from wbimp_drake.common import small_linalg
@@ -65,16 +67,17 @@ class ResolvedDispatcher:
 
     numba types a NamedTuple argument in Python at every call (its C fast path knows
     arrays, scalars and plain tuples only): about 0.5 ms for the law's arguments, ten
-    times the compiled step itself. The layout key holds what that typing reads (the
-    tuples' classes, each array's dtype, dimensions and flags), so a call whose key
-    was seen goes straight to the overload's entry point; any other argument goes
-    through the dispatcher. Other attributes are the dispatcher's.
+    times the compiled step itself. The layout key (``argument_layout``) is numba's own
+    type fingerprint, computed in C, so a call whose key was seen goes straight to the
+    overload's entry point; any other argument goes through the dispatcher. Other
+    attributes are the dispatcher's.
     """
 
     def __init__(self, dispatcher: numba.core.registry.CPUDispatcher):
         self.dispatcher = dispatcher
         self._entry_points = {}
-        self._last = ((), ())  # the last call's arguments and their layouts
+        self._held = None  # the last call's arguments numba has no fingerprint for
+        self._tokens = {}  # argument_layout: its token
 
     def __getattr__(self, name: str) -> typing.Any:
         return getattr(self.dispatcher, name)
@@ -93,31 +96,62 @@ class ResolvedDispatcher:
         return result
 
     def _layout(self, arguments: tuple) -> typing.Optional[tuple]:
-        """argument_layout of each argument; a tuple passed again (the law's settings, the
-        same objects at every step) keeps the layout it had at the last call."""
-        last_arguments, last_layouts = self._last
-        layouts = tuple(
-            last_layouts[i] if i < len(last_arguments) and argument is last_arguments[i]
-            and isinstance(argument, tuple) else argument_layout(argument)
-            for i, argument in enumerate(arguments))
-        self._last = (arguments, layouts)
-        return None if None in layouts else layouts
+        """(numba's fingerprint of the arguments it has one for, in one C call; the
+        tokens of the others), None where an argument has no layout. An argument numba
+        has no fingerprint for (a tuple holding strings: the law's settings, the same
+        object at every step) keeps its token while it is passed again."""
+        held = self._held
+        if held is None or len(arguments) != len(held.mask) or not all(
+                arguments[i] is argument for i, argument in held.objects):
+            held = self._held = self._hold(arguments)
+            if held is None:
+                return None
+        try:
+            return compute_fingerprint(tuple(itertools.compress(arguments, held.mask))), held.tokens
+        except (NotImplementedError, ValueError):
+            return None
+
+    def _hold(self, arguments: tuple) -> typing.Optional["_Held"]:
+        """The arguments numba has no fingerprint for, with their layouts' tokens (None
+        if one has no layout at all)."""
+        objects, tokens, mask = [], [], []
+        for i, argument in enumerate(arguments):
+            mask.append(argument_layout(argument, fingerprint_only=True) is not None)
+            if not mask[-1]:
+                layout = argument_layout(argument)
+                if layout is None:
+                    return None
+                objects.append((i, argument))
+                tokens.append(self._tokens.setdefault(layout, len(self._tokens)))
+        return _Held(tuple(objects), tuple(tokens), tuple(mask))
 
 
-_SCALAR_TYPES = (float, int, bool, str, np.float64, np.int64, np.bool_)
+class _Held(typing.NamedTuple):
+    """ResolvedDispatcher's arguments without a fingerprint, at their positions."""
+
+    objects: tuple  # (position, argument)
+    tokens: tuple  # of their layouts
+    mask: tuple  # per position: whether it has a fingerprint
 
 
-def argument_layout(value: typing.Any) -> typing.Optional[tuple]:
-    """What numba's typing reads of ``value`` (arrays, scalars, tuples of them, named
-    or not), as a hashable key; None for anything else."""
-    if isinstance(value, np.ndarray):
-        flags = value.flags
-        return (value.dtype.num, value.ndim, flags.c_contiguous, flags.f_contiguous,
-                flags.writeable, flags.aligned)
+def argument_layout(value: typing.Any, fingerprint_only: bool = False) -> typing.Optional[typing.Hashable]:
+    """What numba's typing reads of ``value`` (each array's dtype, dimensions, order and
+    writeability; a scalar's or string's type; a tuple's items and, named, its class),
+    as a hashable key; None for anything else (objects, object arrays, dictionaries).
+
+    Where it can, numba's type fingerprint (a NamedTuple by its class's name and
+    fields; an array without its alignment: numpy allocates aligned arrays); a tuple
+    it has none for (one holding strings) part by part, unless ``fingerprint_only``.
+    """
+    try:
+        return compute_fingerprint(value)
+    except (NotImplementedError, ValueError):
+        if fingerprint_only:
+            return None
     if isinstance(value, tuple):
         parts = tuple(map(argument_layout, value))
         return None if None in parts else (type(value), parts)
-    return type(value) if type(value) in _SCALAR_TYPES else None
+    return str if type(value) is str else None
 
 
 @overload(float_values)
