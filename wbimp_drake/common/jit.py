@@ -12,6 +12,10 @@ depends on the scalar type (common/scalars.py: ``float_values``, ``inverse``,
 numba here, through ``overload``: scalar loops of common/small_linalg.py rather than
 numba's LAPACK wrappers, which took most of a fresh process's start.
 
+The same overloads take complex128 arrays, for the complex-step derivatives of
+common/complex_step.py: ``float_value(s)`` is the real part, comparisons read it,
+and no conjugate enters (the kernels stay complex-analytic).
+
 ``WBIMP_NUMBA=0`` in the environment turns the compiled path off (numpy everywhere).
 """
 
@@ -20,12 +24,15 @@ from collections.abc import Callable
 
 import numba
 import numpy as np
+from numba import types
 from numba.extending import overload, register_jitable
 
 from wbimp_drake.common import small_linalg
 from wbimp_drake.common.scalars import (
     congruence,
+    cast_like,
     determinant,
+    float_value,
     float_values,
     inverse,
     is_positive_definite,
@@ -33,6 +40,7 @@ from wbimp_drake.common.scalars import (
     spd_inverse,
     symmetric_eigen,
     times_sparse,
+    zeros,
 )
 
 COMPILED = os.environ.get("WBIMP_NUMBA", "1") != "0"
@@ -57,9 +65,34 @@ class FloatKernel:
         return self.compiled() if compiled and COMPILED else self.python
 
 
+def _is_complex(array_type) -> bool:
+    return isinstance(getattr(array_type, "dtype", array_type), types.Complex)
+
+
+@overload(float_value)
+def _float_value_of_numbers(scalar):
+    if _is_complex(scalar):
+        return lambda scalar: scalar.real
+    return lambda scalar: scalar
+
+
 @overload(float_values)
 def _float_values_of_floats(array):
+    if _is_complex(array):
+        return lambda array: np.ascontiguousarray(array.real)
     return lambda array: array
+
+
+@overload(zeros)
+def _zeros_like_dtype(shape, like):
+    return lambda shape, like: np.zeros(shape, like.dtype)
+
+
+@overload(cast_like)
+def _cast_like(values, like):
+    if values.dtype == like.dtype:
+        return lambda values, like: values
+    return lambda values, like: values.astype(like.dtype)
 
 
 @overload(inverse)
@@ -70,17 +103,23 @@ def _inverse_of_floats(matrix):
 
 @overload(saturate)
 def _saturate_floats(value, limit):
+    if _is_complex(value):
+        return lambda value, limit: small_linalg.saturate_real_part(value, limit)
     return lambda value, limit: np.minimum(np.maximum(value, -limit), limit)
 
 
 @overload(times_sparse)
 def _times_sparse_of_floats(A, S):
-    return lambda A, S: A @ S
+    return lambda A, S: A @ cast_like(S, A)
 
 
 @overload(congruence)
 def _congruence_of_floats(M, S):
-    return lambda M, S: S.T @ M @ S
+    def impl(M, S):
+        S_like = cast_like(S, M)
+        return S_like.T @ M @ S_like
+
+    return impl
 
 
 @overload(spd_inverse)

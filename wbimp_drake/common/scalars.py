@@ -12,8 +12,9 @@ from pydrake.autodiffutils import AutoDiffXd, ExtractValue
 from pydrake.math import inv
 
 
-def float_value(scalar: object) -> float:
-    """The value of a float or AutoDiffXd scalar, as a float."""
+def float_value(scalar: float | AutoDiffXd) -> float:
+    """The value of a float or AutoDiffXd scalar, as a float (the real part of a
+    complex one in compiled code, common/jit.py): what comparisons in the law read."""
     return scalar.value() if isinstance(scalar, AutoDiffXd) else float(scalar)
 
 
@@ -23,6 +24,20 @@ def float_values(array: np.ndarray) -> np.ndarray:
     if array.dtype != object:
         return array.astype(float)
     return ExtractValue(array.reshape(-1, 1)).reshape(array.shape)
+
+
+def zeros(shape: int | tuple[int, ...], like: np.ndarray) -> np.ndarray:
+    """Zeros of ``shape`` that mix with the entries of ``like``: float zeros here (they
+    combine with floats and AutoDiffXd alike), ``like``'s dtype in compiled code, where
+    the complex-step derivatives (common/complex_step.py) need one dtype per variable."""
+    return np.zeros(shape)
+
+
+def cast_like(values: np.ndarray, like: np.ndarray) -> np.ndarray:
+    """``values`` (floats) in ``like``'s scalar type where a product needs one: here
+    as they are (numpy mixes floats with AutoDiffXd); complex in compiled code with a
+    complex ``like``, as numba's matrix products want equal dtypes."""
+    return values
 
 
 def inverse(matrix: np.ndarray) -> np.ndarray:

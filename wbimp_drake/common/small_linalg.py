@@ -4,7 +4,9 @@ numba compiles ``np.linalg`` (inv, eigh, cholesky, det) into large LAPACK wrappe
 once per array layout: with an empty cache they cost most of a fresh process's start.
 These loops compile in a fraction of that time and, for the 3-13 rows of the control
 law, run at least as fast. They are ``jitable`` (plain Python when called from
-Python) and serve the float path only; the AutoDiffXd path keeps numpy's functions.
+Python) and serve the compiled path only; the AutoDiffXd path keeps numpy's functions.
+The factorizations take complex128 matrices too (the complex-step derivatives of
+common/complex_step.py): their tests read real parts, and nothing is conjugated.
 """
 
 import numpy as np
@@ -18,12 +20,12 @@ JACOBI_SWEEPS = 50
 def cholesky_factor(A: np.ndarray) -> tuple[np.ndarray, bool]:
     """(L, ok): lower triangular L with L L^T = A, ok False if a pivot is not positive."""
     n = A.shape[0]
-    L = np.zeros((n, n))
+    L = np.zeros((n, n), A.dtype)
     for j in range(n):
         total = A[j, j]
         for k in range(j):
             total -= L[j, k] * L[j, k]
-        if not total > 0.0:
+        if not total.real > 0.0:
             return L, False
         L[j, j] = np.sqrt(total)
         for i in range(j + 1, n):
@@ -61,7 +63,7 @@ def spd_inverse(A: np.ndarray) -> np.ndarray:
     if not ok:
         raise ValueError("spd_inverse: the matrix is not positive definite")
     # L^-1 by forward substitution, then A^-1 = L^-T L^-1.
-    L_inv = np.zeros((n, n))
+    L_inv = np.zeros((n, n), A.dtype)
     for j in range(n):
         L_inv[j, j] = 1.0 / L[j, j]
         for i in range(j + 1, n):
@@ -69,7 +71,7 @@ def spd_inverse(A: np.ndarray) -> np.ndarray:
             for k in range(j, i):
                 total -= L[i, k] * L_inv[k, j]
             L_inv[i, j] = total / L[i, i]
-    result = np.empty((n, n))
+    result = np.empty((n, n), A.dtype)
     for i in range(n):
         for j in range(i + 1):
             total = 0.0
@@ -89,7 +91,7 @@ def determinant_lu(A: np.ndarray) -> float:
     for k in range(n):
         pivot = k
         for i in range(k + 1, n):
-            if abs(a[i, k]) > abs(a[pivot, k]):
+            if abs(a[i, k].real) > abs(a[pivot, k].real):
                 pivot = i
         if a[pivot, k] == 0.0:
             return 0.0
@@ -102,6 +104,20 @@ def determinant_lu(A: np.ndarray) -> float:
             factor = a[i, k] / a[k, k]
             for j in range(k + 1, n):
                 a[i, j] -= factor * a[k, j]
+    return result
+
+
+@register_jitable
+def saturate_real_part(value: np.ndarray, limit: np.ndarray) -> np.ndarray:
+    """Each entry of value clipped to [-limit, limit] by its real part: a clipped entry
+    is the bound (no derivative), the others keep theirs (complex ``value``)."""
+    bound = np.ones(value.size) * limit
+    result = value.copy()
+    for i in range(value.size):
+        if value[i].real > bound[i]:
+            result[i] = bound[i]
+        elif value[i].real < -bound[i]:
+            result[i] = -bound[i]
     return result
 
 

@@ -4,7 +4,9 @@ The LeafSystem here is the shell of ports, numeric parameters and cache entries
 around the law of control/impedance_law.py.
 """
 
+import contextlib
 import dataclasses
+from collections.abc import Iterator
 
 import numpy as np
 
@@ -21,7 +23,7 @@ from pydrake.systems.framework import (
 )
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from wbimp_drake.common import jit_cache
+from wbimp_drake.common import complex_step, jit, jit_cache
 from wbimp_drake.common.scalars import float_values
 from wbimp_drake.common.validation import require_finite_vector, require_positive_vector
 from wbimp_drake.control import impedance_law as law
@@ -32,6 +34,25 @@ from wbimp_drake.control.impedance_config import ImpedanceLawSetup
 Context = Context_[float] | Context_[AutoDiffXd]
 InputPort = InputPort_[float] | InputPort_[AutoDiffXd]
 OutputPort = OutputPort_[float] | OutputPort_[AutoDiffXd]
+
+# How the AutoDiffXd controller (Linearize) evaluates the law: "complex_step", the
+# compiled kernels with complex-step derivatives (common/complex_step.py), or
+# "object_arrays", the same functions in numpy on arrays of AutoDiffXd.
+AUTODIFF_LAWS = ("complex_step", "object_arrays")
+_AUTODIFF_LAW = ["complex_step"]
+
+
+@contextlib.contextmanager
+def autodiff_law(kind: str) -> Iterator[None]:
+    """Within the block, AutoDiffXd controllers built (as Linearize converts a
+    Diagram) evaluate the law by ``kind``, one of AUTODIFF_LAWS (for comparisons)."""
+    if kind not in AUTODIFF_LAWS:
+        raise ValueError(f"autodiff_law must be one of {', '.join(AUTODIFF_LAWS)}, got {kind!r}")
+    previous, _AUTODIFF_LAW[0] = _AUTODIFF_LAW[0], kind
+    try:
+        yield
+    finally:
+        _AUTODIFF_LAW[0] = previous
 
 
 def pose_vector(X_WT: RigidTransform) -> np.ndarray:
@@ -132,6 +153,9 @@ class _ImpedanceShell:
             compiled = jit_cache.compiled_path_ready()
         self._compiled_float = bool(compiled)
         self._compiled = T is float and self._compiled_float  # numba's float path (common/jit.py)
+        # AutoDiffXd through the compiled kernels, where they may compile or load.
+        self._complex_step = (T is AutoDiffXd and self._compiled_float and jit.COMPILED
+                              and _AUTODIFF_LAW[0] == "complex_step")
         self._plant = robot_plants.plant_for(T)
         self._tcp = self._plant.GetFrameByName(model.tcp_frame)
         self._nr = model.num_base
@@ -316,20 +340,32 @@ class _ImpedanceShell:
         m_adm = self._m_adm.Eval(context) if setup.uses_mbar else np.ones(self._nr)
         gains = numerics.Gains(stiffness, float_values(stiffness),
                                self._parameter(context, self._damping_index), m_adm)
-        value.set_value(law.evaluate_step(
-            numerics.STEP_TERMS(self._compiled), lambda: self._gradient.Eval(context).gradient,
-            plant_terms, self._state.Eval(context), self._desired_pose(context), gains, setup))
+        arguments = (plant_terms, self._state.Eval(context), self._desired_pose(context), gains,
+                     setup)
+        gradient_of = lambda: self._gradient.Eval(context).gradient  # noqa: E731
+        if self._complex_step:  # the terms' arrays as complex_step.Tangent
+            value.set_value(law.evaluate_step_derivatives(
+                numerics.STEP_TERMS(True), gradient_of, *arguments))
+            return
+        value.set_value(law.evaluate_step(numerics.STEP_TERMS(self._compiled), gradient_of,
+                                          *arguments))
 
     # --- outputs -----------------------------------------------------------------
 
     def _calc_tau_virt(self, context, output):
-        output.SetFromVector(self._terms.Eval(context).tau[: self._nr])
+        tau = self._terms.Eval(context).tau
+        if self._complex_step:
+            tau = complex_step.to_autodiff(complex_step.tangent_rows(tau, slice(0, self._nr)))
+        output.SetFromVector(tau[: self._nr])
 
     def _torques(self, context):
         """(tau_q, tau_comp) of eqs. (16)-(17) at the step's terms and rdd_des."""
-        return numerics.UPPER_BODY_TORQUE(self._compiled)(
-            self._terms.Eval(context), self._rdd_des.Eval(context),
-            self._parameter(context, self._compensation_index)[0], self._setup)
+        arguments = (self._terms.Eval(context), self._rdd_des.Eval(context),
+                     self._parameter(context, self._compensation_index)[0], self._setup)
+        if self._complex_step:
+            return complex_step.to_autodiff(complex_step.derivatives_call(
+                numerics.UPPER_BODY_TORQUE(True), *arguments))
+        return numerics.UPPER_BODY_TORQUE(self._compiled)(*arguments)
 
     def _calc_tau_comp(self, context, output):
         output.SetFromVector(self._torques(context)[1])

@@ -9,7 +9,8 @@
   (Linearize) alike; numba compiles them for the float path from the same source.
 - ``evaluate_step`` calls a step kernel (``step_terms`` or ``commands_kernel``) and,
   where the singularity avoidance acts, calls it again with the manipulability
-  gradient, which only the plant can give.
+  gradient, which only the plant can give; ``evaluate_step_derivatives`` does so
+  for AutoDiffXd arguments through the compiled kernel (common/complex_step.py).
 
 Coordinates are the robot's independent ones, y = (r, q); ``ImpedanceLawSetup``
 (control/impedance_config.py) holds the indices and gains fixed by the
@@ -23,6 +24,7 @@ import numpy as np
 
 from pydrake.multibody.tree import JacobianWrtVariable
 
+from wbimp_drake.common import complex_step
 from wbimp_drake.control.impedance_config import ImpedanceLawSetup
 from wbimp_drake.control.impedance_numerics import (
     PlantTerms,
@@ -88,6 +90,22 @@ def evaluate_step(kernel: Callable, gradient_of: Callable[[], np.ndarray], *argu
     result, shortfall = kernel(UNKNOWN_GRADIENT, *arguments)
     if shortfall > 0:
         result, _ = kernel(gradient_of(), *arguments)
+    return result
+
+
+def evaluate_step_derivatives(kernel: Callable, gradient_of: Callable[[], np.ndarray],
+                              *arguments) -> tuple:
+    """``evaluate_step`` for AutoDiffXd arguments through the compiled ``kernel``: its
+    result with a complex_step.Tangent (values, derivatives) for each array.
+
+    The gradient protocol is decided on a float evaluation at the values; the
+    derivatives then come from one complex-step evaluation per direction, with the
+    gradient's own (AutoDiffXd, from the plant) where the avoidance acts.
+    """
+    tangents = complex_step.tangents_of(arguments)
+    _, shortfall = kernel(UNKNOWN_GRADIENT, *complex_step.values_of(tangents))
+    gradient = gradient_of() if shortfall > 0 else complex_step.tangent_of(np.empty(0, object))
+    result, _ = complex_step.derivatives_call(kernel, gradient, *tangents)
     return result
 
 

@@ -15,12 +15,15 @@ import numpy as np
 
 from wbimp_drake.common.jit import FloatKernel, jitable
 from wbimp_drake.common.scalars import (
+    cast_like,
     congruence,
     determinant,
+    float_value,
     float_values,
     saturate,
     spd_inverse,
     times_sparse,
+    zeros,
 )
 from wbimp_drake.common.jit_cache import compiled_from
 from wbimp_drake.control.damping import modal_damping, singularity_damping
@@ -105,9 +108,10 @@ def coupling_and_gravity_over_q(S: np.ndarray, bias: np.ndarray, bias_without_ba
     """(C_qr rd, g_q) from the plant's bias term C v at (q, v) and at (q, v with rd = 0)
     and its gravity forces tau_g: the upper-body rows of S^T (C v) - S^T (C v)_rd=0
     and of -S^T tau_g."""
-    coriolis = (S.T @ bias)[nr:]
-    coriolis_qq = (S.T @ bias_without_base)[nr:]
-    return coriolis - coriolis_qq, -(S.T @ gravity_forces)[nr:]
+    S_T = cast_like(S, bias).T
+    coriolis = (S_T @ bias)[nr:]
+    coriolis_qq = (S_T @ bias_without_base)[nr:]
+    return coriolis - coriolis_qq, -(S_T @ gravity_forces)[nr:]
 
 
 # --- the TCP task ----------------------------------------------------------------------
@@ -141,7 +145,7 @@ def rotation_error(quaternion: np.ndarray, quaternion_des: np.ndarray) -> tuple[
         w_d * y - w * y_d - (z_d * x - x_d * z),
         w_d * z - w * z_d - (x_d * y - y_d * x),
     ])
-    if eta < 0:
+    if float_value(eta) < 0:
         return -eta, -eps
     return eta, eps
 
@@ -250,7 +254,7 @@ def damping_matrix(joint_damping: np.ndarray, J_task: np.ndarray, inner_values: 
         return D
     D_x = modal_damping(inner_values, stiffness, damping_ratio)
     J_q = np.ascontiguousarray(J_task[:, nr:])
-    return J_q.T @ D_x @ J_q + D
+    return J_q.T @ cast_like(D_x, J_q) @ J_q + D
 
 
 # --- the null space (its tasks: control/nullspace.py) ----------------------------------
@@ -320,11 +324,12 @@ def torque_kernel(robot: RobotAtState, y: np.ndarray, yd: np.ndarray, pose_des: 
         M_qq_inv = upper_inverse(robot.M, nr)
         inner_values, task_inertia = task_space(J_task, m_adm, M_qq_inv, setup.regularization)
     else:  # placeholders, not read: constant damping and no null-space tasks
-        M_qq_inv = np.zeros((robot.M.shape[0] - nr, robot.M.shape[0] - nr))
-        inner_values = task_inertia = np.zeros((J_task.shape[0], J_task.shape[0]))
+        M_qq_inv = zeros((robot.M.shape[0] - nr, robot.M.shape[0] - nr), robot.M)
+        inner_values = np.zeros((J_task.shape[0], J_task.shape[0]))
+        task_inertia = zeros((J_task.shape[0], J_task.shape[0]), J_task)
     D = damping_matrix(gains.joint_damping, J_task, inner_values, gains.stiffness_values,
                        setup.damping_ratio, nr, setup.double_diagonalization)
-    tau[nr:] = tau[nr:] - D @ yd[nr:]
+    tau[nr:] = tau[nr:] - cast_like(D, yd) @ yd[nr:]
     if setup.has_nullspace_tasks:
         tau0 = tasks_torque(setup.nullspace_tasks, NullspaceState(y, yd, shortfall, gradient))
         tau = tau + project_nullspace(tau0, J_task, task_inertia, m_adm, M_qq_inv)
@@ -347,11 +352,11 @@ def step_terms(gradient: np.ndarray, plant_terms: PlantTerms, x: np.ndarray, pos
     shortfall = 0.0
     if avoidance.gain > 0:
         shortfall = manipulability_shortfall(J, avoidance.arm, avoidance.threshold)
-    if not shortfall > 0:
-        shortfall, gradient = 0.0, np.zeros(avoidance.arm.size)
+    if not float_value(shortfall) > 0:
+        shortfall, gradient = 0.0, zeros(avoidance.arm.size, gradient)
     elif gradient.size == 0:
-        empty = np.empty(0)
-        return StepTerms(empty, 0.0, np.empty((0, 0)), empty, empty), shortfall
+        empty = zeros(0, x)
+        return StepTerms(empty, 0.0 * x[0], zeros((0, 0), x), empty, empty), shortfall
     npos = setup.num_positions
     y, yd = x[:npos][setup.independent], x[npos:][setup.independent]
     robot = RobotAtState(plant_terms.p_WT, plant_terms.R_WT, plant_terms.quaternion, J, M)
@@ -371,7 +376,7 @@ def commands_kernel(gradient: np.ndarray, plant_terms: PlantTerms, x: np.ndarray
     terms are."""
     terms, shortfall = step_terms(gradient, plant_terms, x, pose_des, gains, setup)
     if terms.tau.size == 0:
-        return np.empty(0), shortfall
+        return zeros(0, x), shortfall
     tau_q, compensation = upper_body_torque(terms, rdd_des, weight, setup)
     return np.concatenate((terms.tau[: setup.nr], tau_q, compensation)), shortfall
 

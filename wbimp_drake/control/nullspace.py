@@ -19,6 +19,7 @@ from numba.extending import overload
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.jit import jitable
 from wbimp_drake.common.jit_cache import compiled_from
+from wbimp_drake.common.scalars import float_value
 
 compiled_from(__file__)
 
@@ -123,7 +124,7 @@ class SingularityAvoidance(NamedTuple):
 @nullspace_torque(SingularityAvoidance)
 def add_avoidance_torque(task, state, tau0):
     """-dV/dq on the arm for V = 1/2 k (m_0 - m)^2, where m < m_0."""
-    if state.shortfall > 0:
+    if float_value(state.shortfall) > 0:
         tau0[task.arm] = tau0[task.arm] + task.gain * state.shortfall * state.gradient
     return tau0
 
