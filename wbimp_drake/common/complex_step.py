@@ -48,19 +48,44 @@ def _is_leaf(node: Any) -> bool:
 
 def _split(node: Any, leaves: list[Tangent]) -> Callable[[list], Any] | None:
     """A function rebuilding ``node`` from a list of values for its leaves (appended
-    to ``leaves`` in order), or None where ``node`` has no leaf (passed as it is)."""
+    to ``leaves`` in order), or None where ``node`` has no leaf (passed as it is).
+
+    Compiled to one Python expression (NamedTuple constructors and leaf slots): it
+    runs once per derivative direction."""
+    constants: list = []
+    expression = _expression(node, leaves, constants)
+    if expression is None:
+        return None
+    return eval(f"lambda v: {expression}", {"c": constants})  # noqa: S307 (our own text)
+
+
+# Large tuples found without leaves (a law's setup, passed at every call), by id, each
+# kept alive with its id so that the id stays its own: their walk is skipped.
+_CONSTANT_TUPLES: dict[int, tuple] = {}
+_LARGE = 8
+
+
+def _expression(node: Any, leaves: list[Tangent], constants: list) -> str | None:
     if _is_leaf(node):
         leaves.append(node if isinstance(node, Tangent) else tangent_of(node))
-        index = len(leaves) - 1
-        return lambda values: values[index]
-    if isinstance(node, tuple):
-        parts = [_split(item, leaves) for item in node]
-        if all(part is None for part in parts):
-            return None
-        make = node._make if hasattr(node, "_make") else tuple
-        return lambda values: make(item if part is None else part(values)
-                                   for item, part in zip(node, parts))
-    return None
+        return f"v[{len(leaves) - 1}]"
+    if not isinstance(node, tuple) or _CONSTANT_TUPLES.get(id(node)) is node:
+        return None
+    parts = [_expression(item, leaves, constants) for item in node]
+    if all(part is None for part in parts):
+        if len(node) >= _LARGE:
+            if len(_CONSTANT_TUPLES) > 256:
+                _CONSTANT_TUPLES.clear()
+            _CONSTANT_TUPLES[id(node)] = node
+        return None
+    for i, (item, part) in enumerate(zip(node, parts)):
+        if part is None:
+            constants.append(item)
+            parts[i] = f"c[{len(constants) - 1}]"
+    if hasattr(node, "_make"):  # a NamedTuple: its constructor takes the fields in order
+        constants.append(type(node))
+        return f"c[{len(constants) - 1}]({', '.join(parts)})"
+    return f"({', '.join(parts)},)"
 
 
 def _width(leaves: list[Tangent]) -> int:
