@@ -14,6 +14,14 @@ both compensation modes each (issue 13's targets: sampled <= 2x continuous; Just
 50 x 50 delay-margin map under 60 s):
 
     python scripts/bench_polemap.py --model justin --grid 50
+
+The Linearize calls of both go through the AutoDiffXd controller's compiled law
+(complex-step derivatives); ``--compare-autodiff`` also runs the continuous map and
+the per-point rate with the law in numpy on AutoDiffXd object arrays, in the same
+process, and reports both, their ratios and the largest pole difference between
+them (``--no-margins`` leaves out the sampled and margin maps):
+
+    python scripts/bench_polemap.py --model justin --grid 50 --compare-autodiff
 """
 
 import argparse
@@ -25,10 +33,11 @@ import time
 import numpy as np
 
 from wbimp_drake.analysis.polemap import AdmittanceSweep, compute_polemap
+from wbimp_drake.control.impedance import autodiff_law
 from wbimp_drake.scenario.loading import preset
 
 
-def main():
+def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--model", default="linear3dof")
     parser.add_argument("--grid", type=int, default=200, help="N for an N x N grid")
@@ -36,6 +45,10 @@ def main():
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--margin-bandwidth", type=float, default=20.0,
                         help="lag platform of the margin maps (rad/s)")
+    parser.add_argument("--compare-autodiff", action="store_true",
+                        help="also time the law in numpy on AutoDiffXd object arrays")
+    parser.add_argument("--no-margins", action="store_true",
+                        help="leave out the sampled and margin maps")
     args = parser.parse_args()
 
     scenario = preset(args.model)  # its own (m_adm, d_adm) ranges, at --grid points
@@ -69,11 +82,16 @@ def main():
         fast_poles = np.sort_complex(np.linalg.eigvals(B0 + d_adm * B1))
         max_diff = max(max_diff, float(np.abs(fast_poles - exact_poles).max()))
 
-    costs = _sampled_and_margin_costs(scenario, args.margin_bandwidth)
-    costs["sampled_over_continuous"] = round(costs["sampled_seconds"] / fast_seconds, 2)
-    # CPU seconds of this process: less sensitive than wall time to a busy machine
-    costs["sampled_cpu_seconds"] = round(costs["_sampled_cpu"], 3)
-    costs["sampled_over_continuous_cpu"] = round(costs.pop("_sampled_cpu") / fast_cpu, 2)
+    costs = {}
+    if not args.no_margins:
+        costs = _sampled_and_margin_costs(scenario, args.margin_bandwidth)
+        costs["sampled_over_continuous"] = round(costs["sampled_seconds"] / fast_seconds, 2)
+        # CPU seconds of this process: less sensitive than wall time to a busy machine
+        costs["sampled_cpu_seconds"] = round(costs["_sampled_cpu"], 3)
+        costs["sampled_over_continuous_cpu"] = round(costs.pop("_sampled_cpu") / fast_cpu, 2)
+    if args.compare_autodiff:
+        costs["autodiff_comparison"] = _autodiff_comparison(
+            scenario, sweep, samples, (fast_seconds, fast_cpu, naive_seconds))
     naive_rate = args.naive_samples / naive_seconds
     fast_rate = n_points / fast_seconds
     print(
@@ -93,6 +111,41 @@ def main():
             }
         )
     )
+
+
+def _autodiff_comparison(scenario, sweep: AdmittanceSweep, samples: list,
+                         compiled_times: tuple[float, float, float]) -> dict:
+    """The continuous map and the per-point Linearize with the law on AutoDiffXd object
+    arrays, then the compiled law's again (the same points), in this process: both
+    contenders' seconds, the ratios, and the largest pole difference between them."""
+    seconds = {}
+    for law in ("object_arrays", "complex_step"):
+        with autodiff_law(law):
+            start, cpu = time.perf_counter(), time.process_time()
+            polemap = compute_polemap(scenario, show_progress=False)
+            map_times = (time.perf_counter() - start, time.process_time() - cpu)
+            start, cpu, poles = time.perf_counter(), time.process_time(), []
+            for m_adm, d_adm, compensation in samples:
+                A = sweep.pole_filter.reduce(sweep.linearize_at(m_adm, d_adm, compensation))
+                poles.append(np.sort_complex(np.linalg.eigvals(A)))
+            seconds[law] = (*map_times, time.perf_counter() - start, time.process_time() - cpu,
+                            polemap, poles)
+    old, new = seconds["object_arrays"], seconds["complex_step"]
+    pole_diff = max(float(np.abs(a - b).max()) for a, b in zip(old[5], new[5]))
+    map_diff = max(float(np.nanmax(np.abs(old[4].max_real(c) - new[4].max_real(c))))
+                   for c in (False, True))
+    report = {"points": len(samples), "max_abs_pole_diff": pole_diff,
+              "max_abs_map_diff": map_diff}
+    for law, (map_s, map_cpu, points_s, points_cpu, _, _) in seconds.items():
+        report[law] = {"map_seconds": round(map_s, 3), "map_cpu_seconds": round(map_cpu, 3),
+                       "linearize_ms": round(1e3 * points_s / len(samples), 3),
+                       "linearize_cpu_ms": round(1e3 * points_cpu / len(samples), 3)}
+    for key in ("map_seconds", "map_cpu_seconds", "linearize_ms", "linearize_cpu_ms"):
+        report[f"speedup_{key}"] = round(report["object_arrays"][key]
+                                         / report["complex_step"][key], 2)
+    report["first_run_compiled"] = {"map_seconds": round(compiled_times[0], 3),
+                                    "map_cpu_seconds": round(compiled_times[1], 3)}
+    return report
 
 
 def _sampled_and_margin_costs(scenario, bandwidth):

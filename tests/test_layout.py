@@ -38,6 +38,8 @@ TEST_MODULE_OF = {
     "studies/reproduce/observers.py": "test_momentum_observer.py",
     "studies/reproduce/maps.py": "test_reproduce_manifest.py",
     "studies/reproduce/shipped.py": "test_reproduce_manifest.py",
+    # Tested with the AutoDiffXd controller whose derivatives it gives.
+    "common/complex_step.py": "test_impedance_derivatives.py",
     # The plant bias, tested with the base force solved from it.
     "robot/dynamics.py": "test_base_force.py",
     # The checks a bad robot meets, tested with the bad robots.

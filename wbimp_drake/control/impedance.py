@@ -338,6 +338,8 @@ class _ImpedanceShell:
         stiffness = self._parameter(context, self._stiffness_index)
         # m_adm is not read with constant damping and no null-space tasks.
         m_adm = self._m_adm.Eval(context) if setup.uses_mbar else np.ones(self._nr)
+        if self._complex_step and not setup.uses_mbar:  # complex as well: one compiled signature
+            m_adm = complex_step.Tangent(m_adm, np.zeros((self._nr, 0)))
         gains = numerics.Gains(stiffness, float_values(stiffness),
                                self._parameter(context, self._damping_index), m_adm)
         arguments = (plant_terms, self._state.Eval(context), self._desired_pose(context), gains,

@@ -6,7 +6,8 @@ holding the cache's lock) when a simulation asks for the fast path before numba'
 cache holds its kernels. It runs a few control periods of E1 (its null-space tasks
 and singularity avoidance) on every platform kind, on the lag platform once more
 behind a Pade delay, and once on the Drake loop, whose controller calls the same law
-kernels; it compiles each kernel on first use, as in the foreground mode, so numba
+kernels, then one Linearize of Justin's loop (the AutoDiffXd controller's kernels,
+compiled for complex steps); it compiles each kernel on first use, as in the foreground mode, so numba
 writes them to its cache. Then it writes the stamp: the cache key of each kernel
 source as it was when first seen (a source edited while it compiles leaves the
 stamp stale), and how long it took; if a run failed, a stamp that says so (no
@@ -19,6 +20,7 @@ import resource
 import time
 from pathlib import Path
 
+from wbimp_drake.analysis.polemap import AdmittanceSweep
 from wbimp_drake.common import jit_cache
 from wbimp_drake.loop.simulation import simulate
 from wbimp_drake.output.files import write_atomically
@@ -74,6 +76,8 @@ def warm_up():
             log = simulate(scenario, fast=fast)
             print(f"{name}: {log.path}, {time.perf_counter() - start:.1f} s", flush=True)
             key = first_seen(key, jit_cache.cache_key())  # with the kernels it imported
+        AdmittanceSweep(load_scenario(shipped_scenario("justin.yaml")))  # its Linearize
+        print(f"Linearize: {time.perf_counter() - start:.1f} s", flush=True)
     except Exception:  # its traceback goes to the log
         write_stamp(key, ok=False, seconds=time.perf_counter() - start)
         raise
