@@ -56,7 +56,16 @@ def _split(node: Any, leaves: list[Tangent]) -> Callable[[list], Any] | None:
     expression = _expression(node, leaves, constants)
     if expression is None:
         return None
-    return eval(f"lambda v: {expression}", {"c": constants})  # noqa: S307 (our own text)
+    make = _REBUILDERS.get(expression)
+    if make is None:  # compiled once per structure of arguments
+        if len(_REBUILDERS) > 256:
+            _REBUILDERS.clear()
+        make = _REBUILDERS[expression] = eval(f"lambda c: lambda v: {expression}")  # noqa: S307
+    return make(constants)
+
+
+# The rebuilding functions by their expression (of slots, not of values).
+_REBUILDERS: dict[str, Callable] = {}
 
 
 # Large tuples found without leaves (a law's setup, passed at every call), by id, each
