@@ -117,6 +117,16 @@ def test_outputs_and_derivatives_equal_the_object_array_path(name, compensation,
         _assert_equal(_both_paths(controller, inputs, monkeypatch), compensation)
 
 
+@pytest.mark.parametrize("design", ["whole_body", "block"])
+def test_equal_with_the_whole_body_damping_designs(design, monkeypatch):
+    rng = np.random.default_rng(3)
+    robot_plants = RobotPlants(_scenario("justin").robot)
+    config = dataclasses.replace(_config("justin", True), damping_design=design)
+    controller = WholeBodyImpedanceController(robot_plants, config, compiled=True)
+    _assert_equal(_both_paths(controller, _inputs(rng, robot_plants, controller, True),
+                              monkeypatch))
+
+
 @pytest.mark.parametrize("name", ["justin", "linear3dof"])
 def test_equal_where_the_singularity_regularization_acts(name, monkeypatch):
     # A regularization above the smallest eigenvalue of J Mbar^-1 J^T, which it then lifts.

@@ -34,7 +34,9 @@ class Passivity:
     push_duration: float = 0.4  # s, ramps included
     push_ramp: float = 0.1  # s
     duration: float = 1.0  # s
-    accuracy: float = 1e-7  # of RK3's error control
+    # Of RK3's error control: the shares below agree to 0.001 % from 1e-7 to 1e-4 (the
+    # log's 5 ms trapezoid dominates the residual); 1e-4 costs a fifth of 1e-7's CPU.
+    accuracy: float = 1e-4
     observer_gain: float = 20.0  # 1/s, K_o of the run with the momentum observer
     # Of the largest V: the residual is the log's trapezoidal integration (5 ms) and
     # the integrator's error; 0.25-0.4 % measured.
@@ -161,7 +163,7 @@ def tcp_modes_below_design(result):
         text=f"Table 3 with compensation: the slowest TCP pair ({_pole(slowest.pole)}) is damped "
              f"below the design's xi = {result.xi:g} (regression check)",
         holds=slowest.zeta < result.xi, kind="regression", ours=slowest.zeta,
-        bound=result.xi, sense="below")
+        bound=result.xi, sense="below", unit="damping ratio")
 
 
 def claims(result, study):
@@ -197,7 +199,8 @@ def modes_text(modes, xi):
         f"{xi:g}. D_x is designed for xi with the whole-body task inertia (the base through "
         "M_adm), but the loop applies it through the upper body's joints only (D_qq of eq. "
         "(22)) and damps the base by D_adm, so the design's xi is not what the TCP's modes "
-        f"get (this section does not test a whole-body damping design). The least damped pair, {_pole(posture.pole)} (zeta {posture.zeta:.2f}), "
+        "get (impedance.damping_design: whole_body applies D_x to the base too, compared "
+        f"beyond the paper). The least damped pair, {_pole(posture.pole)} (zeta {posture.zeta:.2f}), "
         f"is the torso's null-space posture mode (TCP share {posture.tcp_share:.2f}, exponent "
         f"{posture.stiffness_exponent:.2f}), set by our torso gains. Without compensation the "
         f"slowest pair the TCP stiffness moves is {_pole(off.pole)}, zeta {off.zeta:.3f} (TCP "

@@ -14,8 +14,10 @@ from wbimp_drake.output.files import make_directory, output_directory, write_ato
 from wbimp_drake.studies.reproduce.claims import claim_groups
 from wbimp_drake.studies.reproduce.deviations import deviations
 from wbimp_drake.studies.reproduce.experiment_choices import duration_entries, touch_entries
+from wbimp_drake.studies.reproduce.experiment_mutations import mutation_entries
 from wbimp_drake.studies.reproduce.experiments import experiment_study
 from wbimp_drake.studies.reproduce.another_robot import another_robot_entries
+from wbimp_drake.studies.reproduce.damping_design import damping_design_entries
 from wbimp_drake.studies.reproduce.hardware_region import hardware_region_entries
 from wbimp_drake.studies.reproduce.manifest import MANIFEST
 from wbimp_drake.studies.reproduce.maps import MapCache, fig4_entries, justin_entries, lag_entries
@@ -96,7 +98,9 @@ def reproduction_tasks(manifest):
         + ([Task("E1 durations", duration_entries, cost=4.0 * len(experiments.e1_durations))]
            if experiments.e1_durations else [])
         + ([Task("E3 touches", touch_entries, cost=6.0 * len(experiments.e3_touches))]
-           if experiments.e3_touches else []),
+           if experiments.e3_touches else [])
+        + ([Task("mutations", mutation_entries, cost=3.0 * len(experiments.mutations))]
+           if experiments.mutations else []),
         "maps": [Task("maps", _map_studies, cost=58.0)] if maps else [],
         "justin_maps": [Task(
             "justin maps at run postures", _justin_maps_at_run_postures, cost=5.0 * len(postures),
@@ -112,6 +116,7 @@ def reproduction_tasks(manifest):
             Task("robustness", _robustness, needs=tuple(f"robustness {key}" for key in SWEEPS), cost=2.0)],
         "sampled_margins": [Task("sampled margins", sampled_margins_entries, cost=11.0)],
         "another_robot": [Task("another robot", another_robot_entries, cost=33.0)],
+        "damping_design": [Task("damping design", damping_design_entries, cost=9.0)],
     }
     return [task for section in ("maps", *manifest.sections) for task in tasks.get(section, [])]
 
@@ -126,9 +131,11 @@ def page_entries(manifest, results):
             for experiment in manifest.experiments.experiments:
                 if experiment.runs_on(platform):
                     entries += results[_experiment_name(experiment, platform)][0]
+        entries += results.get("mutations", [])
     entries += results.get("passivity", [])
     entries += maps.get("lag", [])
-    for name in ("hardware region", "observers", "robustness", "sampled margins", "another robot"):
+    for name in ("hardware region", "observers", "robustness", "sampled margins", "another robot",
+                 "damping design"):
         entries += results.get(name, [])
     return entries
 
