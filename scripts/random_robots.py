@@ -1,6 +1,6 @@
 """Random mobile manipulators through the sweep machinery: is the compensated loop stable?
 
-Draws N robots (wbimp_drake/robot/random_robots.py), computes the remaining poles of
+Draws N robots (wbimp_drake/studies/random_robots.py), computes the remaining poles of
 each at its own admittance with and without compensation on a process pool or a Dask
 cluster, saves every counterexample (compensated and unstable) as a scenario YAML
 that ``wbimp run`` replays, with its URDF beside it, and prints one JSON line.
@@ -19,6 +19,9 @@ import time
 from pathlib import Path
 
 from wbimp_drake.common.errors import ConfigError
+
+# s: to reach the scheduler, and to wait for a worker once there.
+DASK_TIMEOUT = 10.0
 
 
 def parse_arguments(argv):
@@ -58,10 +61,10 @@ def main(argv=None):
     if args.dask:
         from wbimp_drake.studies.sweep import backends
 
-        client = backends.connect(args.dask, 10.0)
+        client = backends.connect(args.dask, DASK_TIMEOUT)
     counterexamples, unstable_without, worst = [], 0, -float("inf")
     for index, compensated, uncompensated, tolerance in random_robot_results(
-            plan, workers=args.workers, client=client):
+            plan, workers=args.workers, client=client, address=args.dask or "", timeout=DASK_TIMEOUT):
         worst = max(worst, compensated)
         unstable_without += uncompensated > tolerance
         if compensated > tolerance:

@@ -17,7 +17,8 @@ from wbimp_drake.control.impedance_config import (
     NullspaceConfig,
 )
 from wbimp_drake.control.nullspace import SingularityAvoidance, TorsoTask
-from wbimp_drake.robot.model import RobotConfig, RobotPlants
+from wbimp_drake.robot.config import RobotConfig
+from wbimp_drake.robot.model import RobotPlants
 
 
 def test_task_dimension():
@@ -105,7 +106,8 @@ def test_law_setup_of_the_3dof_robot():
     assert setup.axes.tolist() == [0]
     assert not setup.uses_mbar and not setup.has_nullspace_tasks
     assert setup.limited  # the URDF's effort limits
-    torso, avoidance = setup.nullspace_tasks
+    collision, torso, avoidance = setup.nullspace_tasks
+    assert collision.bodies == setup.collision.bodies == () and not collision.is_active()
     assert isinstance(torso, TorsoTask) and avoidance is setup.avoidance
     assert isinstance(avoidance, SingularityAvoidance) and not avoidance.is_active()
     assert not torso.is_active()
@@ -114,7 +116,7 @@ def test_law_setup_of_the_3dof_robot():
         damping="double_diagonalization",
         nullspace=NullspaceConfig(torso_joints=["q2"], torso_stiffness=[5.0], torso_damping=[1.0]))
     setup = ImpedanceLawSetup.from_config(model, config)
-    torso = setup.nullspace_tasks[0]
+    torso = setup.nullspace_tasks[1]
     assert torso.joints.tolist() == [2] and setup.uses_mbar and setup.double_diagonalization
     assert setup.has_nullspace_tasks
     assert_allclose(torso.stiffness, [5.0], rtol=0, atol=0)

@@ -15,7 +15,8 @@ from impedance_at_state import LawAtState
 from wbimp_drake.common import complex_step
 from wbimp_drake.control import impedance_config
 from wbimp_drake.control import impedance_numerics as numerics
-from wbimp_drake.control.impedance import WholeBodyImpedanceController, autodiff_law
+from wbimp_drake.control.impedance import WholeBodyImpedanceController
+from wbimp_drake.control.impedance_law import autodiff_law
 from wbimp_drake.robot.model import RobotPlants
 from wbimp_drake.scenario.loading import load_scenario, preset, shipped_scenario
 
@@ -169,3 +170,4 @@ def test_mismatched_derivative_widths_are_refused():
     b = InitializeAutoDiff(np.ones((1, 1)), np.ones((1, 3))).ravel()
     with pytest.raises(ValueError, match="widths differ"):
         complex_step.derivatives_call(lambda u, w: u * w, a, b)
+

@@ -29,6 +29,8 @@ TEST_MODULE_OF = {
     "__main__.py": "test_cli.py",
     # Tested through the commands that read their arguments (wbimp polemap, margins, tune).
     "scenario/command_line.py": "test_cli.py",
+    "scenario/map_arguments.py": "test_cli.py",
+    "studies/polemap_run.py": "test_cli.py",
     # Tested with the compiled simulation path they serve (kernels against numpy).
     "control/fast_controller.py": "test_fast_simulation.py",
     "control/loop_parts.py": "test_fast_simulation.py",
@@ -40,6 +42,8 @@ TEST_MODULE_OF = {
     "studies/reproduce/shipped.py": "test_reproduce_manifest.py",
     # Tested with the AutoDiffXd controller whose derivatives it gives.
     "common/complex_step.py": "test_impedance_derivatives.py",
+    # The robot section and the loaded robot, tested with the plants made from them.
+    "robot/config.py": "test_robot_model.py",
     # The plant bias, tested with the base force solved from it.
     "robot/dynamics.py": "test_base_force.py",
     # The checks a bad robot meets, tested with the bad robots.
@@ -51,12 +55,20 @@ TEST_MODULE_OF = {
     # The run verdict's fit and prediction, tested with the verdict they serve.
     "analysis/decay.py": "test_run_verdict.py",
     "analysis/predicted_rate.py": "test_run_verdict.py",
+    # The sweep the pole maps are computed on, tested with them.
+    "analysis/admittance_sweep.py": "test_polemap.py",
     # The delay crossings, tested with the margin maps they give.
     "analysis/delay_crossings.py": "test_margins.py",
+    # The held linearization, tested with the stack's maps that use it.
+    "analysis/held_posture.py": "test_reproduce_stack.py",
+    # The environment's wiring, tested with the loops it builds.
+    "environment/builder.py": "test_contact.py",
+    "output/contact_plots.py": "test_contact_maps.py",
 }
 
 # Mapped modules whose test drives them through the command line.
-VIA_CLI = {"studies/platform_run.py", "scenario/command_line.py"}
+VIA_CLI = {"studies/platform_run.py", "studies/polemap_run.py", "scenario/command_line.py",
+           "scenario/map_arguments.py"}
 
 
 def _library_modules():

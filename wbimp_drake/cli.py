@@ -5,13 +5,9 @@ from __future__ import annotations
 import argparse
 import errno
 import sys
-from collections.abc import Callable
-from typing import TYPE_CHECKING, NoReturn
+from typing import NoReturn
 
 from wbimp_drake.common.errors import ConfigError
-
-if TYPE_CHECKING:
-    from wbimp_drake.analysis.polemap import PoleMap
 
 
 class _OneLineParser(argparse.ArgumentParser):
@@ -22,7 +18,7 @@ class _OneLineParser(argparse.ArgumentParser):
 
 
 def _add_polemap_arguments(parser):
-    from wbimp_drake.scenario.command_line import add_map_scenario_arguments
+    from wbimp_drake.scenario.map_arguments import add_map_scenario_arguments
 
     add_map_scenario_arguments(parser)
     parser.add_argument("--exact", action="store_true", help="call Linearize at every grid point (slow; for verification)")
@@ -33,6 +29,9 @@ def _add_polemap_arguments(parser):
                         "simulation.control_period (zero-order hold)")
     parser.add_argument("--computation-delay", action="store_true",
                         help="with --sampled: the controller's output applied one period late")
+    parser.add_argument("--environment-stiffness", metavar="LO:HI:N",
+                        help="map in contact over the surface's stiffness (N/m, geometric) against "
+                        "the m_adm and d_adm grids (needs an environment: section)")
 
 
 # The default of --max-points is wbimp_drake.analysis.polemap.MAX_GRID_POINTS, which
@@ -86,6 +85,18 @@ def _add_robot_arguments(parser):
                         "instead of printing the block")
 
 
+def _add_margin_arguments(parser, *, tune):
+    from wbimp_drake.scenario.map_arguments import add_map_scenario_arguments
+
+    add_map_scenario_arguments(parser)
+    if tune:
+        parser.add_argument("--delay-margin", type=float, required=True, metavar="S",
+                            help="the delay margin to keep (s), e.g. 0.05")
+        parser.add_argument("--out", help="output directory for tune.json and tune.png")
+    else:
+        parser.add_argument("--out", required=True, help="output directory")
+
+
 def make_parser() -> argparse.ArgumentParser:
     parser = _OneLineParser(
         prog="wbimp",
@@ -112,12 +123,10 @@ def make_parser() -> argparse.ArgumentParser:
         "robot", help="the robot as the toolkit sees it: coordinates in order, limits, frames, "
         "masses, gravity torques, manipulability, fastest closed-loop pole")
     _add_robot_arguments(robot)
-    from wbimp_drake.studies.tune import add_margin_arguments
-
-    add_margin_arguments(commands.add_parser(
+    _add_margin_arguments(commands.add_parser(
         "margins", help="delay and bandwidth margin maps, and gain, phase and delay margins "
         "at the scenario's admittance (Bode, Nyquist)"), tune=False)
-    add_margin_arguments(commands.add_parser(
+    _add_margin_arguments(commands.add_parser(
         "tune", help="the lightest admittance that keeps a delay margin with compensation"),
         tune=True)
     reproduce = commands.add_parser("reproduce", help="regenerate the paper's results into --out")
@@ -130,7 +139,8 @@ def make_parser() -> argparse.ArgumentParser:
     reproduce.add_argument("--sections", metavar="LIST",
                            help="comma-separated sections to run (default: all): paper (fig4, "
                            "justin_maps, experiments, passivity), beyond (lag_maps, hardware_region, "
-                           "observers, robustness, sampled_margins, another_robot), or any of these")
+                           "observers, robustness, sampled_margins, another_robot, damping_design, "
+                           "contact, stack), or any of these")
     reproduce.add_argument("--verbose", action="store_true",
                            help="also Drake's INFO messages (Meshcat's addresses, say)")
     commands.add_parser(
@@ -139,52 +149,10 @@ def make_parser() -> argparse.ArgumentParser:
     return parser
 
 
-POLEMAP_FILES = ("polemap.npz", "polemap.png")
+def _run_polemap(args: argparse.Namespace) -> int:
+    from wbimp_drake.studies.polemap_run import run_polemap_command
 
-
-def run_polemap(args: argparse.Namespace) -> int:
-    from wbimp_drake.analysis.polemap import check_grid_size, compute_polemap, save_polemap
-    from wbimp_drake.output.files import atomic_directory, check_replaceable, output_directory
-    from wbimp_drake.scenario.command_line import map_scenario, map_title
-
-    out = output_directory(args.out)
-    check_replaceable(out, POLEMAP_FILES, "wbimp polemap")
-    scenario = map_scenario(args)
-    check_grid_size(scenario, args.max_points)
-    polemap = compute_polemap(scenario, exact=args.exact)
-    with atomic_directory(out, POLEMAP_FILES, "wbimp polemap") as tmp:
-        save_polemap(polemap, tmp, title=map_title(scenario))
-    print(f"wrote {out / 'polemap.npz'} and {out / 'polemap.png'}")
-    for line in polemap_summary(polemap):
-        print(line)
-    return 0
-
-
-def polemap_summary(polemap: PoleMap) -> list[str]:
-    """The lines wbimp polemap prints: the unstable share, and the marginal share and
-    the unresolved points wherever there are any."""
-    def pair(share: Callable[[bool], float]) -> str:
-        return f"{100 * share(False):.1f} % of the grid without compensation, " \
-               f"{100 * share(True):.1f} % with compensation"
-
-    lines = [f"unstable: {pair(polemap.unstable_share)}"]
-    if polemap.marginal_share(False) or polemap.marginal_share(True):
-        lines.append(f"marginal (|max_real| <= {polemap.tolerance:g} 1/s, neither stable nor "
-                     f"unstable): {pair(polemap.marginal_share)}")
-    counts = [polemap.unresolved_count(c) for c in (False, True)]
-    if any(counts):
-        lines.append(f"unresolved (no verdict: beyond what double precision resolves, "
-                     f"docs/architecture.md section 4): {counts[0]} points without "
-                     f"compensation, {counts[1]} with compensation, of "
-                     f"{polemap.max_real(False).size}")
-    if polemap.sampled_rate is not None:
-        sampled = [polemap.unresolved_count(c, sampled=True) for c in (False, True)]
-        lines.append(f"sampled at {polemap.control_period:g} s: the verdict differs from the "
-                     f"continuous one on {int(polemap.disagreement(False).sum())} points without "
-                     f"compensation, {int(polemap.disagreement(True).sum())} with compensation"
-                     + (f"; unresolved sampled: {sampled[0]} and {sampled[1]} points"
-                        if any(sampled) else ""))
-    return lines
+    return run_polemap_command(args)
 
 
 def run_run(args: argparse.Namespace) -> int:
@@ -200,6 +168,7 @@ def run_run(args: argparse.Namespace) -> int:
 def _run_locked(args: argparse.Namespace) -> int:
     from wbimp_drake.analysis.run_summary import verdict_line
     from wbimp_drake.scenario.overrides import apply_overrides
+    from wbimp_drake.environment.wiping import contact_line
     from wbimp_drake.studies.whole_body_run import run_scenario
     from wbimp_drake.scenario.loading import load_scenario
 
@@ -216,6 +185,8 @@ def _run_locked(args: argparse.Namespace) -> int:
     error = "" if summary["diverged"] else f", final TCP error {1000 * summary['tcp_error_final']:.1f} mm"
     print(f"wrote {args.out}: {verdict}{error}, "
           f"real-time factor {summary['sim_time'] / max(summary['wall_time'], 1e-9):.2f}")
+    if contact_line(summary):
+        print(f"  in contact: {contact_line(summary)}")
     return 0
 
 
@@ -232,7 +203,7 @@ def run_robot(args: argparse.Namespace) -> int:
             f"{args.scenario} is a {scenario.study}-only scenario: it has no robot to describe")
     scenario = apply_overrides(scenario, args.set)
     if args.suggest_posture:
-        from wbimp_drake.robot.suggest_posture import run_suggest_posture
+        from wbimp_drake.studies.suggest_posture import run_suggest_posture
 
         return run_suggest_posture(scenario, args)
     report = describe_model(scenario)
@@ -279,7 +250,7 @@ def main(argv: list[str] | None = None) -> int:
         print("wbimp: interrupted", file=sys.stderr)
         return 130
     handlers = {
-        "polemap": run_polemap,
+        "polemap": _run_polemap,
         "run": run_run,
         "sweep": run_sweep_command,
         "reproduce": run_reproduce,

@@ -22,28 +22,26 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from pydrake.systems.framework import DiagramBuilder
 
-from wbimp_drake.analysis.polemap import AdmittanceSweep
+from wbimp_drake.analysis.admittance_sweep import AdmittanceSweep
 from wbimp_drake.analysis.broken_loop import (
     BrokenLoop,
     Cut,
     affine_rows,
     close_loop,
     destinations,
+    stacked_over_d,
 )
 from wbimp_drake.analysis.delay_crossings import crossing_delays, crossings, frequency_grid
 from wbimp_drake.analysis.resolution import deciding, max_real_and_uncertainty, unresolved
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.platforms.registry import LINEARIZABLE_KINDS
-
-if TYPE_CHECKING:
-    from wbimp_drake.loop.closed_loop import ClosedLoopSystems
-    from wbimp_drake.scenario.schema import Scenario
+from wbimp_drake.loop.closed_loop import ClosedLoopSystems
+from wbimp_drake.scenario.schema import Scenario
 
 
 def platform_cuts(builder: DiagramBuilder, systems: ClosedLoopSystems) -> list[Cut]:
@@ -91,13 +89,7 @@ class MarginSweep:
         rows = affine_rows(
             lambda m, d: self.broken.linearize_at(m, d, compensation), m_values,
             (d_values.min(), d_values.max()), self.sweep.loop.controller.uses_admittance_inertia())
-        stacks = []
-        for k in range(4):
-            X0 = np.stack([x0[k] for x0, _ in rows])[:, None]
-            X1 = np.stack([x1[k] for _, x1 in rows])[:, None]
-            X = X0 + d_values[None, :, None, None] * X1
-            stacks.append(X.reshape((-1,) + X.shape[2:]))
-        return stacks
+        return stacked_over_d(rows, d_values)
 
     def delay_free_verdict(self, matrices: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         """(stable, unresolved) per point of the delay-free loop (analysis/resolution.py)."""

@@ -16,25 +16,20 @@ Linearize disagrees with the affine model's verdict.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 from tqdm import tqdm
 
+from wbimp_drake.analysis.admittance_sweep import AdmittanceSweep
 from wbimp_drake.loop.closed_loop import build_closed_loop
 from wbimp_drake.analysis.resolution import deciding, guarded, max_real_and_uncertainty
-from wbimp_drake.analysis.stability import linearize, make_pole_filter
 from wbimp_drake.output.files import make_directory, write_atomically
-
-if TYPE_CHECKING:
-    from wbimp_drake.scenario.schema import Scenario
+from wbimp_drake.scenario.schema import Scenario
 
 # Matrices per batched eigenvalue call: bounds memory at a few MB for any grid.
 EIGENVALUE_CHUNK = 2048
-# The affine model must reproduce a fresh Linearize to this relative accuracy.
-AFFINE_TOLERANCE = 1e-9
 
 
 @dataclasses.dataclass
@@ -108,108 +103,6 @@ class PoleMap:
         return arrays
 
 
-class AdmittanceSweep:
-    """One closed loop and one context, re-parameterized per grid point.
-
-    For a base with several axes, the grid value sets the first axis; the others
-    keep the scenario's ratios (Table 3's translation-to-rotation ratio for Justin).
-    """
-
-    def __init__(self, scenario: Scenario):
-        self.scenario = scenario
-        self.loop = build_closed_loop(scenario)
-        self.context = self.loop.create_context()
-        mass = np.asarray(scenario.admittance.mass, dtype=float)
-        damping = np.asarray(scenario.admittance.damping, dtype=float)
-        self.mass_ratio = mass / mass[0]
-        self.damping_ratio = damping / damping[0] if damping[0] > 0 else np.ones_like(mass)
-        self._admittance_context = self.loop.admittance.GetMyMutableContextFromRoot(
-            self.context
-        )
-        self._controller_context = self.loop.controller.GetMyMutableContextFromRoot(
-            self.context
-        )
-        self.pole_filter = make_pole_filter(
-            self.loop, self.context, linearize(self.loop, self.context)
-        )
-
-    def set_point(self, m_adm: float, d_adm: float, compensation: bool) -> None:
-        """Sets the admittance (first axis; the others keep their ratios) and compensation."""
-        self.loop.admittance.set_mass(self._admittance_context, m_adm * self.mass_ratio)
-        self.loop.admittance.set_damping(
-            self._admittance_context, d_adm * self.damping_ratio
-        )
-        self.loop.controller.set_compensation(self._controller_context, compensation)
-
-    def linearize_at(self, m_adm: float, d_adm: float, compensation: bool) -> np.ndarray:
-        self.set_point(m_adm, d_adm, compensation)
-        return linearize(self.loop, self.context)
-
-    def affine_model(self, compensation: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(A0, P, Q) with A(m, d) = A0 + P / m + Q d / m, checked at a fourth point.
-
-        Holds when the controller does not use the admittance inertia (constant
-        damping, no null-space tasks); see ``row_models`` otherwise.
-        """
-        A11 = self.linearize_at(1.0, 1.0, compensation)  # 1/m = 1, d/m = 1
-        A21 = self.linearize_at(0.5, 0.5, compensation)  # 1/m = 2, d/m = 1
-        A12 = self.linearize_at(1.0, 2.0, compensation)  # 1/m = 1, d/m = 2
-        P, Q = A21 - A11, A12 - A11
-        A0 = A11 - P - Q
-        m_check, d_check = 0.37, 2.9
-        _check_model(A0 + P / m_check + Q * d_check / m_check,
-                     self.linearize_at(m_check, d_check, compensation), "(1/m_adm, d_adm/m_adm)")
-        return A0, P, Q
-
-    def row_models(self, m_values: Sequence[float], compensation: bool, progress: tqdm | None = None,
-                   d_range: tuple[float, float] = (1.0, 2.0)) -> list[tuple[np.ndarray, np.ndarray]]:
-        """For each m: (B0, B1) with A(m, d) = B0 + d B1, as reduced matrices.
-
-        A is always affine in d_adm: D_adm enters only rdd_des = (tau - D_adm rd)/M_adm
-        of the admittance, and everything downstream takes rdd_des linearly with
-        coefficients free of M_adm. So B1 = -(dxdot/drdd_des) M_adm^-1 (d D_adm/d d)
-        scales as 1/m: two Linearize calls at the first m (at the ends of
-        ``d_range``, so the grid interpolates) give it for every m. When the
-        controller also models the base with M_adm (Mbar of eq. (20) in the damping
-        design or the null-space projection), B0 needs one more call per m;
-        otherwise three calls cover every m. Both models are checked against a
-        fresh Linearize.
-        """
-        reduce = self.pole_filter.reduce
-        if not self.loop.controller.uses_admittance_inertia():
-            A0, P, Q = self.affine_model(compensation)
-            R0, RP, RQ = reduce(A0), reduce(P), reduce(Q)
-            return [(R0 + RP / m, RQ / m) for m in m_values]
-        d1, d2 = float(min(d_range)), float(max(d_range))
-        if d2 <= d1:
-            d2 = d1 + 1.0
-        m_values = np.asarray(m_values, dtype=float)
-        m_ref = m_values[0]
-        A_ref = self.linearize_at(m_ref, d1, compensation)
-        slope_ref = (self.linearize_at(m_ref, d2, compensation) - A_ref) / (d2 - d1)
-        d_check = 0.5 * (d1 + d2) + 0.1 * (d2 - d1)
-        rows = []
-        for k, m in enumerate(m_values):
-            A1 = A_ref if k == 0 else self.linearize_at(m, d1, compensation)
-            slope = slope_ref * (m_ref / m)
-            if k in (0, m_values.size - 1):
-                _check_model(A1 + (d_check - d1) * slope,
-                             self.linearize_at(m, d_check, compensation), "d_adm")
-            rows.append((reduce(A1 - d1 * slope), reduce(slope)))
-            if progress is not None:
-                progress.set_postfix_str(f"linearized {k + 1}/{m_values.size} rows")
-        return rows
-
-
-def _check_model(model, A, what):
-    error = np.abs(model - A).max() / max(1.0, np.abs(A).max())
-    if error > AFFINE_TOLERANCE:
-        raise RuntimeError(
-            f"the closed loop is not affine in {what} here (relative error {error:.2e}); "
-            "use --exact"
-        )
-
-
 def _grid_points(m_values, d_values):
     m_grid, d_grid = np.meshgrid(m_values, d_values, indexing="ij")
     return m_grid.ravel(), d_grid.ravel()
@@ -272,7 +165,8 @@ def max_real_exact(sweep: AdmittanceSweep, m_values: np.ndarray, d_values: np.nd
     return result.reshape(shape), uncertainty.reshape(shape)
 
 
-def compute_polemap(scenario: Scenario, *, exact: bool = False, show_progress: bool = True) -> PoleMap:
+def compute_polemap(scenario: Scenario, *, exact: bool = False, show_progress: bool = True,
+                    held: bool = False) -> PoleMap:
     """Both maps of Fig. 4 for the scenario's grid (``scenario.polemap``).
 
     Parameters
@@ -283,6 +177,8 @@ def compute_polemap(scenario: Scenario, *, exact: bool = False, show_progress: b
         Call ``Linearize`` at every grid point instead of the affine fast path.
     show_progress : bool
         A progress bar on a terminal.
+    held : bool
+        At robot.posture held there (analysis/held_posture.py), not the nearest rest state.
 
     Returns
     -------
@@ -306,19 +202,9 @@ def compute_polemap(scenario: Scenario, *, exact: bool = False, show_progress: b
     """
     m_values = scenario.polemap.m_adm.values()
     d_values = scenario.polemap.d_adm.values()
-    sweep = AdmittanceSweep(scenario)
-    compute = max_real_exact if exact else max_real_fast
-    total = 2 * m_values.size * d_values.size
-    with tqdm(
-        total=total,
-        desc="pole map" + (" (exact)" if exact else ""),
-        unit="pt",
-        disable=None if show_progress else True,
-        leave=False,
-    ) as progress:
-        maps = {compensation: guarded(*compute(sweep, m_values, d_values, compensation, progress),
-                                      scenario.polemap.marginal_tolerance)
-                for compensation in (False, True)}
+    sweep = AdmittanceSweep(scenario, held=held)
+    maps = _guarded_maps(sweep, m_values, d_values, scenario.polemap.marginal_tolerance,
+                         exact=exact, show_progress=show_progress)
     sampled = sampled_unresolved = None
     if scenario.polemap.sampled:  # the same fast affine path, through an exact ZOH
         from wbimp_drake.analysis.sampled import sampled_maps
@@ -337,6 +223,15 @@ def compute_polemap(scenario: Scenario, *, exact: bool = False, show_progress: b
         sampled_rate=sampled,
         control_period=scenario.simulation.control_period if sampled else 0.0,
     )
+
+
+def _guarded_maps(sweep, m_values, d_values, tolerance, *, exact, show_progress):
+    """{compensation: guarded (max_real, unresolved mask)}, one progress bar over both maps."""
+    compute = max_real_exact if exact else max_real_fast
+    with tqdm(total=2 * m_values.size * d_values.size, desc="pole map" + (" (exact)" if exact else ""),
+              unit="pt", disable=None if show_progress else True, leave=False) as progress:
+        return {compensation: guarded(*compute(sweep, m_values, d_values, compensation, progress), tolerance)
+                for compensation in (False, True)}
 
 
 # Largest N_m x N_d of one map (--max-points of wbimp polemap and wbimp sweep).

@@ -18,6 +18,8 @@ the last disturbance (the TCP trajectory, the push or the operator's hand):
   error of the fit), the joint or base speeds are sustained (their rate known to
   within GROWTH_TOLERANCE, and not below it), or the TCP error ends outside
   SETTLE_BAND.
+  Pressed against a surface (environment:), the TCP error is its part along the
+  surface: the pressing offset along the normal is the contact's rest state.
 - "stable": the envelopes of the joint and base speeds decay (fitted rate below
   -GROWTH_TOLERANCE by one standard error, or down to rest), the TCP error's does
   not grow (it may keep a static offset) and ends within SETTLE_BAND.
@@ -35,17 +37,15 @@ admittance and final posture, continuous and sampled at the control period
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from wbimp_drake.analysis.decay import ENVELOPE_WINDOW, MIN_WINDOWS, Decay, fit_decay
-
-if TYPE_CHECKING:
-    from wbimp_drake.analysis.energy import RunAnalysis
-    from wbimp_drake.loop.simulation import SimulationLog
-    from wbimp_drake.robot.model import RobotConfig
-    from wbimp_drake.scenario.schema import Scenario
+from wbimp_drake.environment.wiping import meander_end
+from wbimp_drake.analysis.energy import RunAnalysis
+from wbimp_drake.loop.simulation import SimulationLog
+from wbimp_drake.robot.config import RobotConfig
+from wbimp_drake.scenario.schema import Scenario
 
 SETTLE_BAND = 0.01  # m: "settled" is a TCP position error within 1 cm
 # s: a run is judged only if it lasts this long after its last disturbance ends.
@@ -97,10 +97,16 @@ def max_abs_torque_by_group(robot_config: RobotConfig, log: SimulationLog) -> di
     }
 
 
-def disturbance_ends(scenario: Scenario) -> dict[str, float | None]:
-    """When the TCP trajectory and the push end (s), None for one that is inactive."""
+def disturbance_ends(scenario: Scenario, log: SimulationLog | None = None
+                     ) -> dict[str, float | None]:
+    """When the TCP trajectory and the push end (s), None for one that is inactive.
+    The wiping meander (environment.wiping) is the trajectory; its end depends on the
+    desired TCP at the start, which ``log`` holds (without it, the meander is not known)."""
     trajectory = push = None
-    if scenario.tcp_motion.is_active():
+    if scenario.environment.wipes():
+        if log is not None:
+            trajectory = meander_end(scenario.environment, np.asarray(log.tcp_des)[0, :3])
+    elif scenario.tcp_motion.is_active():
         trajectory = scenario.tcp_motion.start + scenario.tcp_motion.duration
     if scenario.push.is_active():
         push = scenario.push.start + scenario.push.duration
@@ -109,29 +115,41 @@ def disturbance_ends(scenario: Scenario) -> dict[str, float | None]:
     return {"trajectory": trajectory, "push": push}
 
 
-def last_disturbance_end(scenario: Scenario) -> float:
-    """When the last disturbance ends (s); 0 without any."""
-    return max([0.0] + [t for t in disturbance_ends(scenario).values() if t is not None])
+def last_disturbance_end(scenario: Scenario, log: SimulationLog | None = None) -> float:
+    """When the last disturbance ends (s); 0 without any (``log``: disturbance_ends')."""
+    return max([0.0] + [t for t in disturbance_ends(scenario, log).values() if t is not None])
 
 
-def cut_parts(scenario: Scenario, end_time: float) -> dict[str, bool]:
+def cut_parts(scenario: Scenario, end_time: float, log: SimulationLog | None = None
+              ) -> dict[str, bool]:
     """Which of the trajectory, the push and the judge window a run ending at
-    ``end_time`` cut short (see the module docstring)."""
-    ends = disturbance_ends(scenario)
+    ``end_time`` cut short (see the module docstring; ``log``: disturbance_ends')."""
+    ends = disturbance_ends(scenario, log)
     return {
         "trajectory": ends["trajectory"] is not None and end_time < ends["trajectory"],
         "push": ends["push"] is not None and end_time < ends["push"],
         # A small slack: the last logged sample lands on the duration up to rounding.
-        "judge_window": end_time < last_disturbance_end(scenario) + JUDGE_WINDOW - 1e-9,
+        "judge_window": end_time < last_disturbance_end(scenario, log) + JUDGE_WINDOW - 1e-9,
     }
 
 
-def motion_signals(log: SimulationLog, run: RunAnalysis) -> dict[str, np.ndarray]:
-    """{name: signal} of the envelopes the verdict fits: the TCP error (m), the norm of
-    the upper body's velocities and that of the base's."""
+def judged_tcp_error(scenario: Scenario, log: SimulationLog, run: RunAnalysis) -> np.ndarray:
+    """The TCP error the verdict reads (m): |p_WT - p_des|, or, pressed against a
+    surface (environment:), its part along the surface: the normal part holds the
+    pressing offset, which is the contact's rest state, not an error."""
+    if not scenario.environment.is_active():
+        return np.asarray(run.tcp_error)
+    normal = scenario.environment.surface.unit_normal()
+    error = np.asarray(run.tcp_position, dtype=float) - np.asarray(log.tcp_des, dtype=float)[:, :3]
+    return np.linalg.norm(error - np.outer(error @ normal, normal), axis=1)
+
+
+def motion_signals(scenario: Scenario, log: SimulationLog, run: RunAnalysis) -> dict[str, np.ndarray]:
+    """{name: signal} of the envelopes the verdict fits: the TCP error (m,
+    judged_tcp_error), the norm of the upper body's velocities and that of the base's."""
     nr = log.r_des.shape[1]
     return {
-        "tcp_error": np.asarray(run.tcp_error),
+        "tcp_error": judged_tcp_error(scenario, log, run),
         "joint_speed": np.linalg.norm(log.v[:, nr:], axis=1),
         "base_speed": np.linalg.norm(log.v[:, :nr], axis=1),
     }
@@ -140,9 +158,9 @@ def motion_signals(log: SimulationLog, run: RunAnalysis) -> dict[str, np.ndarray
 def fit_motion(scenario: Scenario, log: SimulationLog,
                run: RunAnalysis) -> dict[str, Decay | None]:
     """{name: analysis.decay.Decay (None for a run too short)} of each motion signal."""
-    start = last_disturbance_end(scenario)
+    start = last_disturbance_end(scenario, log)
     return {name: fit_decay(log.time, signal, start)
-            for name, signal in motion_signals(log, run).items()}
+            for name, signal in motion_signals(scenario, log, run).items()}
 
 
 def _saturation(log, run):
@@ -176,14 +194,14 @@ def _stopped(log, run):
 
 
 def _cut_reason(scenario, log):
-    cut = cut_parts(scenario, float(log.time[-1]))
+    cut = cut_parts(scenario, float(log.time[-1]), log)
     if not any(cut.values()):
         return None
     parts = [name for name in ("trajectory", "push") if cut[name]] or ["judge window"]
     return (
         f"the run ends at {log.time[-1]:.3f} s, which cuts the {' and the '.join(parts)}: "
         f"a verdict needs the run to last until {JUDGE_WINDOW:g} s after the last "
-        f"disturbance ends ({last_disturbance_end(scenario) + JUDGE_WINDOW:.3f} s)"
+        f"disturbance ends ({last_disturbance_end(scenario, log) + JUDGE_WINDOW:.3f} s)"
     )
 
 
@@ -254,7 +272,8 @@ def summarize(scenario: Scenario, log: SimulationLog, run: RunAnalysis, *,
     """The summary.json of a whole-body run; ``predict``: also linearize the loop for
     the predicted rates (analysis/predicted_rate.py)."""
     injected = cumulative_integral(run.external_power, run.time)
-    settled = settle_time(run.time, run.tcp_error, after=last_disturbance_end(scenario))
+    settled = settle_time(run.time, judged_tcp_error(scenario, log, run),
+                          after=last_disturbance_end(scenario, log))
     finite = _finite(log, run)
     decays = fit_motion(scenario, log, run) if finite else {}
     judged, because = verdict(scenario, log, run, settled, decays)
@@ -272,7 +291,7 @@ def summarize(scenario: Scenario, log: SimulationLog, run: RunAnalysis, *,
         "verdict": judged,
         "verdict_because": because,
         "undetermined_because": because if judged == "undetermined" else None,
-        "cut": cut_parts(scenario, float(log.time[-1])),
+        "cut": cut_parts(scenario, float(log.time[-1]), log),
         "growth_rate": rate,
         "growth_window": window,
         "growth_rates": {name: None if d is None else d.growth_rate for name, d in decays.items()},

@@ -31,22 +31,17 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.linalg
+from tqdm import tqdm
 
-from wbimp_drake.analysis.broken_loop import BrokenLoop, affine_rows
+from wbimp_drake.analysis.admittance_sweep import AdmittanceSweep
+from wbimp_drake.analysis.broken_loop import BrokenLoop, affine_rows, stacked_over_d
 from wbimp_drake.analysis.resolution import guarded, max_modulus_and_uncertainty, unresolved
-from wbimp_drake.analysis.stability import _orthonormal_null_space
+from wbimp_drake.analysis.stability import PoleFilter, _orthonormal_null_space
 from wbimp_drake.common.errors import ConfigError
-
-if TYPE_CHECKING:
-    from tqdm import tqdm
-
-    from wbimp_drake.analysis.polemap import AdmittanceSweep
-    from wbimp_drake.analysis.stability import PoleFilter
-    from wbimp_drake.scenario.schema import Scenario
+from wbimp_drake.scenario.schema import Scenario
 
 # Matrices per batched expm / eigenvalue call (memory stays at a few MB).
 CHUNK = 1024
@@ -246,7 +241,7 @@ class SampledSweep:
     """Sampled-data rates over the admittance grid, for one AdmittanceSweep.
 
     Args:
-        sweep: the continuous polemap.AdmittanceSweep (equilibrium, pole filter).
+        sweep: the continuous AdmittanceSweep (equilibrium, pole filter).
         period: the control period T (s).
         delay: whether the output computed at a sample is applied one period later.
     """
@@ -300,12 +295,7 @@ class SampledSweep:
         per_chunk = max(1, CHUNK // d_values.size)
         for start in range(0, len(rows), per_chunk):
             chunk = rows[start : start + per_chunk]
-            matrices = []
-            for k in range(4):
-                X0 = np.stack([x0[k] for x0, _ in chunk])[:, None]
-                X1 = np.stack([x1[k] for _, x1 in chunk])[:, None]
-                X = X0 + d_values[None, :, None, None] * X1
-                matrices.append(X.reshape((-1,) + X.shape[2:]))
+            matrices = stacked_over_d(chunk, d_values)
             tolerance = self.sweep.scenario.polemap.marginal_tolerance
             for k, values in enumerate(sampled_rates(self.filter, matrices, self.period,
                                                      self.delay, tolerance)):

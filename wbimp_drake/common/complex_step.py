@@ -11,18 +11,41 @@ returns the kernel's result with a ``Tangent`` (values, derivative matrix) for
 every complex leaf; :func:`to_autodiff` turns those into AutoDiffXd arrays. The
 arguments are walked generically (tuples and NamedTuples field by field), so a new
 field or a new null-space task needs nothing here.
+
+Order comparisons (<, <=, >, >=) with a complex operand compare real parts in
+compiled code (registered here, before any kernel compiles for complex128): a
+kernel's branches then follow the values, as on the float path, whether or not it
+reads them through ``float_value``.
 """
 
+import operator
 from collections.abc import Callable
 from typing import Any, NamedTuple
 
 import numpy as np
+from numba import types
+from numba.extending import overload
 
 from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, ExtractValue, InitializeAutoDiff
 
 # The imaginary step: far below any value's rounding, far above underflow of the
 # derivatives it carries (|f'| up to 1e250).
 STEP = 1e-30
+
+
+def _real_part_order(compare: Callable) -> Callable:
+    def typer(a: types.Type, b: types.Type) -> Callable | None:
+        numbers = isinstance(a, types.Number) and isinstance(b, types.Number)
+        if numbers and (isinstance(a, types.Complex) or isinstance(b, types.Complex)):
+            return lambda a, b: compare(a.real, b.real)
+        return None
+
+    return typer
+
+
+# Not strict: numba's strict check compares the typer's annotations with the lambda's.
+for _compare in (operator.lt, operator.le, operator.gt, operator.ge):
+    overload(_compare, strict=False)(_real_part_order(_compare))
 
 
 class Tangent(NamedTuple):
@@ -41,27 +64,44 @@ def tangent_of(array: np.ndarray | AutoDiffXd) -> Tangent:
     return Tangent(ExtractValue(column).reshape(array.shape), ExtractGradient(column))
 
 
+def constants_as_tangents(node: tuple) -> tuple:
+    """``node`` with each float array among its items a Tangent without derivatives:
+    complex in the kernel, as the arrays it meets there."""
+    parts = [Tangent(item, np.zeros((item.size, 0)))
+             if isinstance(item, np.ndarray) and item.dtype == float else item for item in node]
+    return node._make(parts) if hasattr(node, "_make") else tuple(parts)
+
+
+def equal(a: Tangent, b: Tangent) -> bool:
+    """Whether two Tangents hold the same values and derivatives, to the bit."""
+    return (a.derivatives.shape == b.derivatives.shape and np.array_equal(a.value, b.value)
+            and np.array_equal(a.derivatives, b.derivatives))
+
+
 def _is_leaf(node: Any) -> bool:
     return isinstance(node, (Tangent, AutoDiffXd)) or (
         isinstance(node, np.ndarray) and node.dtype == object)
 
 
-def _split(node: Any, leaves: list[Tangent]) -> Callable[[list], Any] | None:
-    """A function rebuilding ``node`` from a list of values for its leaves (appended
-    to ``leaves`` in order), or None where ``node`` has no leaf (passed as it is).
+def split(node: Any) -> tuple[list[Tangent], Callable[[list], Any] | None]:
+    """(leaves, rebuild): the Tangent of each leaf of ``node`` in order, and a function
+    rebuilding ``node`` from a list of values for them (None where ``node`` has no
+    leaf: it passes as it is).
 
-    Compiled to one Python expression (NamedTuple constructors and leaf slots): it
-    runs once per derivative direction."""
+    ``rebuild`` is compiled to one Python expression (NamedTuple constructors and leaf
+    slots): it runs once per derivative direction. The AutoDiffXd leaves' values and
+    derivatives are read in one call each."""
+    raw: list = []
     constants: list = []
-    expression = _expression(node, leaves, constants)
+    expression = _expression(node, raw, constants)
     if expression is None:
-        return None
+        return [], None
     make = _REBUILDERS.get(expression)
     if make is None:  # compiled once per structure of arguments
         if len(_REBUILDERS) > 256:
             _REBUILDERS.clear()
         make = _REBUILDERS[expression] = eval(f"lambda c: lambda v: {expression}")  # noqa: S307
-    return make(constants)
+    return _tangents(raw), make(constants)
 
 
 # The rebuilding functions by their expression (of slots, not of values).
@@ -74,9 +114,9 @@ _CONSTANT_TUPLES: dict[int, tuple] = {}
 _LARGE = 8
 
 
-def _expression(node: Any, leaves: list[Tangent], constants: list) -> str | None:
+def _expression(node: Any, leaves: list, constants: list) -> str | None:
     if _is_leaf(node):
-        leaves.append(node if isinstance(node, Tangent) else tangent_of(node))
+        leaves.append(node)
         return f"v[{len(leaves) - 1}]"
     if not isinstance(node, tuple) or _CONSTANT_TUPLES.get(id(node)) is node:
         return None
@@ -97,6 +137,27 @@ def _expression(node: Any, leaves: list[Tangent], constants: list) -> str | None
     return f"({', '.join(parts)},)"
 
 
+def _tangents(leaves: list) -> list[Tangent]:
+    """The Tangent of each leaf; the AutoDiffXd ones read together (one column)."""
+    autodiff = [k for k, leaf in enumerate(leaves) if not isinstance(leaf, Tangent)]
+    if not autodiff:
+        return leaves
+    arrays = [np.asarray(leaves[k], dtype=object) for k in autodiff]
+    try:
+        column = tangent_of(np.concatenate([array.reshape(-1) for array in arrays]))
+    except RuntimeError:  # derivatives of different widths: each its own (refused below)
+        parts = [tangent_of(array) for array in arrays]
+    else:
+        ends = np.cumsum([array.size for array in arrays])
+        parts = [Tangent(column.value[end - array.size : end].reshape(array.shape),
+                         column.derivatives[end - array.size : end])
+                 for array, end in zip(arrays, ends)]
+    tangents = list(leaves)
+    for k, part in zip(autodiff, parts):
+        tangents[k] = part
+    return tangents
+
+
 def _width(leaves: list[Tangent]) -> int:
     widths = {leaf.derivatives.shape[1] for leaf in leaves if leaf.derivatives.size}
     if len(widths) > 1:
@@ -112,8 +173,15 @@ def derivatives_call(kernel: Callable, *arguments: Any) -> Any:
     is. The kernel runs once per derivative direction that moves an argument (once
     at the values if none does).
     """
-    leaves: list[Tangent] = []
-    rebuild = _split(arguments, leaves)
+    leaves, rebuild = split(arguments)
+    if rebuild is None:
+        return kernel(*arguments)
+    return derivatives_of(kernel, leaves, rebuild)
+
+
+def derivatives_of(kernel: Callable, leaves: list[Tangent], rebuild: Callable[[list], tuple]) -> Any:
+    """``derivatives_call`` on arguments already ``split``: ``kernel(*rebuild(values))``
+    with a Tangent for each complex leaf of its result."""
     width = _width(leaves)
     gradients = [leaf.derivatives if leaf.derivatives.shape == (leaf.value.size, width)
                  else np.zeros((leaf.value.size, width)) for leaf in leaves]
@@ -127,7 +195,12 @@ def derivatives_call(kernel: Callable, *arguments: Any) -> Any:
         if moving.size:
             stack.imag[:] = STEP * gradient[:, moving].T
         stacks.append(stack.reshape((count,) + leaf.value.shape))
-    results = [kernel(*rebuild([stack[k] for stack in stacks])) for k in range(count)]
+    first = rebuild([stack[0] for stack in stacks])
+    results = [kernel(*first)]
+    # Every direction's arguments have the first's layout: its compiled overload takes them.
+    entry_point = getattr(kernel, "entry_point", None)
+    call = (entry_point(*first) if entry_point is not None else None) or kernel
+    results += [call(*rebuild([stack[k] for stack in stacks])) for k in range(1, count)]
     return _assemble(results, moving, width)
 
 
@@ -149,18 +222,14 @@ def _assemble(results: list, moving: np.ndarray, width: int) -> Any:
 
 
 def tangents_of(node: Any) -> Any:
-    """``node`` with every AutoDiffXd array or scalar replaced by its Tangent: the
-    derivatives read once, for a float evaluation (``values_of``) and a
-    ``derivatives_call`` alike."""
-    leaves: list[Tangent] = []
-    rebuild = _split(node, leaves)
+    """``node`` with every AutoDiffXd array or scalar replaced by its Tangent."""
+    leaves, rebuild = split(node)
     return node if rebuild is None else rebuild(leaves)
 
 
 def values_of(node: Any) -> Any:
     """``node`` with every leaf (AutoDiffXd, Tangent) replaced by its float values."""
-    leaves: list[Tangent] = []
-    rebuild = _split(node, leaves)
+    leaves, rebuild = split(node)
     return node if rebuild is None else rebuild([leaf.value for leaf in leaves])
 
 

@@ -11,6 +11,8 @@ loads one plant context per step where another system gives it M, C v and tau_g.
 Linearize and the pole maps keep the scalar-convertible WholeBodyImpedanceController.
 """
 
+from __future__ import annotations
+
 import numpy as np
 
 from pydrake.common.value import AbstractValue
@@ -20,7 +22,10 @@ from wbimp_drake.common.scalars import float_values
 from wbimp_drake.common.validation import require_positive_vector
 from wbimp_drake.control import impedance_law as law
 from wbimp_drake.control.impedance_config import ImpedanceConfig, ImpedanceLawSetup
+from wbimp_drake.control.impedance_law import RigidBodyTerms
 from wbimp_drake.control.impedance_numerics import COMMANDS_KERNEL, Gains
+from wbimp_drake.control.self_collision import check_capsule_bodies
+from wbimp_drake.robot.model import RobotPlants
 
 
 class FastImpedanceController(LeafSystem):
@@ -42,7 +47,7 @@ class FastImpedanceController(LeafSystem):
     ``commands`` is (tau_virt (n_r), tau_q (n_q), tau_comp (n_q)), each as the
     WholeBodyImpedanceController output of that name; ``split`` gives the sizes.
     ``rigid_body_terms``: M, C v and tau_g of the plant at ``state`` (a
-    platforms.prescribed_base.RigidBodyTerms) from a system that has them already;
+    control.impedance_law.RigidBodyTerms) from a system that has them already;
     unconnected, the controller asks its own plant.
 
     Args:
@@ -55,13 +60,15 @@ class FastImpedanceController(LeafSystem):
             millionfold, stay on float_plant.
     """
 
-    def __init__(self, robot_plants, config: ImpedanceConfig, m_adm, merged: bool = False):
+    def __init__(self, robot_plants: RobotPlants, config: ImpedanceConfig, m_adm: np.ndarray,
+                 merged: bool = False):
         super().__init__()
         model = robot_plants.model
         config.validate(num_upper=model.num_upper)
         self._setup = ImpedanceLawSetup.from_config(model, config)
         self._plant = robot_plants.merged_plant if merged else robot_plants.float_plant
         self._tcp = self._plant.GetFrameByName(model.tcp_frame)
+        check_capsule_bodies(self._plant, self._setup.collision)
         self._gradient_plant = robot_plants.float_plant
         self._gradient_tcp = self._gradient_plant.GetFrameByName(model.tcp_frame)
         self._nr, self._nq, self._npos = model.num_base, model.num_upper, model.num_positions
@@ -114,7 +121,7 @@ class FastImpedanceController(LeafSystem):
         return [self._plant.CreateDefaultContext(), self._plant.CreateDefaultContext(),
                 self._gradient_plant.CreateDefaultContext()]
 
-    def load_state(self, contexts: list[Context], x: np.ndarray, with_velocities: bool = True):
+    def load_state(self, contexts: list[Context], x: np.ndarray, with_velocities: bool = True) -> None:
         """Sets the plant contexts of ``commands``: the second at x without base
         velocities and, ``with_velocities``, the first at x (``commands`` reads it only
         without rigid_body_terms)."""
@@ -129,16 +136,17 @@ class FastImpedanceController(LeafSystem):
                         with_velocities=not self._rigid_body_terms.HasValue(context))
 
     def commands(self, contexts: list[Context], x: np.ndarray, rdd_des: np.ndarray,
-                 pose_des: np.ndarray, terms=None) -> np.ndarray:
+                 pose_des: np.ndarray, terms: RigidBodyTerms | None = None) -> np.ndarray:
         """(tau_virt, tau_q, tau_comp) at the plant state x, as one vector.
 
         ``contexts``: ``create_plant_contexts``', loaded with x by ``load_state``.
         ``terms``: the plant's RigidBodyTerms at x, if known.
         """
         context, without_base, scratch = contexts
-        plant_terms = law.plant_terms(self._plant, context, without_base, self._tcp, terms)
+        plant_terms = law.plant_terms(self._plant, context, without_base, self._tcp, terms,
+                                      collision=self._setup.collision)
 
-        def gradient():
+        def gradient() -> np.ndarray:
             return law.manipulability_gradient(
                 self._gradient_plant, scratch, x[: self._npos], self._gradient_tcp, self._setup)
 

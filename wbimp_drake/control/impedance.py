@@ -4,11 +4,10 @@ The LeafSystem here is the shell of ports, numeric parameters and cache entries
 around the law of control/impedance_law.py.
 """
 
-import contextlib
 import dataclasses
-from collections.abc import Iterator
 
 import numpy as np
+import numpy.typing as npt
 
 from pydrake.autodiffutils import AutoDiffXd
 from pydrake.common.value import AbstractValue
@@ -29,31 +28,12 @@ from wbimp_drake.common.validation import require_finite_vector, require_positiv
 from wbimp_drake.control import impedance_law as law
 from wbimp_drake.control import impedance_numerics as numerics
 from wbimp_drake.control.impedance_config import ImpedanceLawSetup
+from wbimp_drake.control.self_collision import check_capsule_bodies
 
 # Either scalar type's context and ports, in annotations of the shared methods.
 Context = Context_[float] | Context_[AutoDiffXd]
 InputPort = InputPort_[float] | InputPort_[AutoDiffXd]
 OutputPort = OutputPort_[float] | OutputPort_[AutoDiffXd]
-
-# How the AutoDiffXd controller (Linearize) evaluates the law: "complex_step", the
-# compiled kernels with complex-step derivatives (common/complex_step.py), or
-# "object_arrays", the same functions in numpy on arrays of AutoDiffXd.
-AUTODIFF_LAWS = ("complex_step", "object_arrays")
-_AUTODIFF_LAW = ["complex_step"]
-
-
-@contextlib.contextmanager
-def autodiff_law(kind: str) -> Iterator[None]:
-    """Within the block, AutoDiffXd controllers built (as Linearize converts a
-    Diagram) evaluate the law by ``kind``, one of AUTODIFF_LAWS (for comparisons)."""
-    if kind not in AUTODIFF_LAWS:
-        raise ValueError(f"autodiff_law must be one of {', '.join(AUTODIFF_LAWS)}, got {kind!r}")
-    previous, _AUTODIFF_LAW[0] = _AUTODIFF_LAW[0], kind
-    try:
-        yield
-    finally:
-        _AUTODIFF_LAW[0] = previous
-
 
 def pose_vector(X_WT: RigidTransform) -> np.ndarray:
     """(p_WT, quaternion w x y z) of a RigidTransform, the layout of ``tcp_des``."""
@@ -157,9 +137,10 @@ class _ImpedanceShell:
         self._compiled = T is float and self._compiled_float  # numba's float path (common/jit.py)
         # AutoDiffXd through the compiled kernels, where they may compile or load.
         self._complex_step = (T is AutoDiffXd and self._compiled_float and jit.COMPILED
-                              and _AUTODIFF_LAW[0] == "complex_step")
+                              and law.autodiff_law_in_effect() == "complex_step")
         self._plant = robot_plants.plant_for(T)
         self._tcp = self._plant.GetFrameByName(model.tcp_frame)
+        check_capsule_bodies(self._plant, self._setup.collision)
         self._nr = model.num_base
         self._npos = model.num_positions
         if tcp_target is None:
@@ -174,7 +155,7 @@ class _ImpedanceShell:
         self._declare_outputs(model.num_upper)
 
     def _declare_parameters(self, config):
-        def parameter(values):
+        def parameter(values: npt.ArrayLike) -> int:
             return self.DeclareNumericParameter(
                 BasicVector_[self._scalar](np.asarray(values, float))
             )
@@ -211,9 +192,15 @@ class _ImpedanceShell:
             ),
             prerequisites_of_calc=on_state,
         )
+        # The complex-step path's plant terms, read again while the state stays the same.
+        self._plant_tangents = self.DeclareCacheEntry(
+            description="plant terms as tangents", prerequisites_of_calc=on_state,
+            value_producer=ValueProducer(allocate=lambda: AbstractValue.Make(law.PlantTangents()),
+                                         calc=self._calc_plant_tangents))
         # The terms are shared by both outputs; they must not read rdd_des, or
         # tau_virt -> rdd_des would be an algebraic loop.
         self._without_rdd = on_state | {
+            self._plant_tangents.ticket(),
             self.input_port_ticket(self._m_adm.get_index()),
             self.input_port_ticket(self._tcp_des.get_index()),
             self.all_parameters_ticket(),
@@ -285,7 +272,7 @@ class _ImpedanceShell:
             [1.0 if enabled else 0.0]
         )
 
-    def set_stiffness(self, context: Context, stiffness) -> None:
+    def set_stiffness(self, context: Context, stiffness: npt.ArrayLike) -> None:
         stiffness = require_positive_vector(
             stiffness, "impedance.stiffness", size=self._config.task_dimension()
         )
@@ -293,7 +280,7 @@ class _ImpedanceShell:
             stiffness
         )
 
-    def set_tcp_des(self, context: Context, pose) -> None:
+    def set_tcp_des(self, context: Context, pose: npt.ArrayLike) -> None:
         pose = require_finite_vector(pose, "tcp_des", size=7)
         context.get_mutable_numeric_parameter(self._tcp_des_index).SetFromVector(pose)
 
@@ -333,19 +320,27 @@ class _ImpedanceShell:
             return self._tcp_des.Eval(context)
         return self._parameter(context, self._tcp_des_index)
 
+    def _plant_terms(self, context):
+        return law.plant_terms(self._plant, self._plant_context.Eval(context),
+                               self._context_without_base.Eval(context), self._tcp,
+                               collision=self._setup.collision)
+
+    def _calc_plant_tangents(self, context, value):
+        value.get_mutable_value().update(self._state.Eval(context), lambda: self._plant_terms(context))
+
     def _calc_terms(self, context, value):
         setup = self._setup
-        plant_terms = law.plant_terms(self._plant, self._plant_context.Eval(context),
-                                      self._context_without_base.Eval(context), self._tcp)
         stiffness = self._parameter(context, self._stiffness_index)
         # m_adm is not read with constant damping and no null-space tasks.
         m_adm = self._m_adm.Eval(context) if setup.uses_mbar else np.ones(self._nr)
-        if self._complex_step and not setup.uses_mbar:  # complex as well: one compiled signature
-            m_adm = complex_step.Tangent(m_adm, np.zeros((self._nr, 0)))
+        if self._complex_step:  # its float placeholder complex too: one compiled signature
+            plant = self._plant_tangents.Eval(context)
+            plant_terms, x, (m_adm,) = plant.terms, plant.state, complex_step.constants_as_tangents((m_adm,))
+        else:
+            plant_terms, x = self._plant_terms(context), self._state.Eval(context)
         gains = numerics.Gains(stiffness, float_values(stiffness),
                                self._parameter(context, self._damping_index), m_adm)
-        arguments = (plant_terms, self._state.Eval(context), self._desired_pose(context), gains,
-                     setup)
+        arguments = (plant_terms, x, self._desired_pose(context), gains, setup)
         gradient_of = lambda: self._gradient.Eval(context).gradient  # noqa: E731
         if self._complex_step:  # the terms' arrays as complex_step.Tangent
             value.set_value(law.evaluate_step_derivatives(
@@ -379,7 +374,7 @@ class _ImpedanceShell:
 
 
 @TemplateSystem.define("WholeBodyImpedanceController_")
-def WholeBodyImpedanceController_(T):
+def WholeBodyImpedanceController_(T: type) -> type:
     class Impl(_ImpedanceShell, LeafSystem_[T]):
         __doc__ = _ImpedanceShell.__doc__
 

@@ -18,7 +18,6 @@ from wbimp_drake.common.scalars import (
     cast_like,
     congruence,
     determinant,
-    float_value,
     float_values,
     saturate,
     spd_inverse,
@@ -27,7 +26,9 @@ from wbimp_drake.common.scalars import (
 )
 from wbimp_drake.common.jit_cache import compiled_from
 from wbimp_drake.control.damping import PAPER, damping_over_y, modal_damping, singularity_damping
+from wbimp_drake.control.hierarchy import hierarchy_torque
 from wbimp_drake.control.nullspace import NullspaceState, tasks_torque
+from wbimp_drake.control.self_collision import jacobians_over_independent
 
 compiled_from(__file__)
 
@@ -36,6 +37,10 @@ LawSetup = tuple
 
 # Smallest eigenvalue of J Mbar^-1 J^T (1/kg scale) kept near singular configurations.
 TASK_INERTIA_REGULARIZATION = 1e-6
+
+# No collision points (a robot without collision capsules).
+NO_POINTS = np.zeros((0, 3))
+NO_JACOBIANS = np.zeros((0, 0))
 
 
 class PlantTerms(NamedTuple):
@@ -49,6 +54,8 @@ class PlantTerms(NamedTuple):
     bias: np.ndarray  # C v at (q, v)
     bias_without_base: np.ndarray  # C v at (q, v with rd = 0)
     gravity_forces: np.ndarray  # tau_g
+    points: np.ndarray = NO_POINTS  # collision capsules' end points (control/self_collision.py)
+    point_jacobians: np.ndarray = NO_JACOBIANS  # their translational Jacobians, 3 rows each
 
 
 class RobotAtState(NamedTuple):
@@ -59,6 +66,8 @@ class RobotAtState(NamedTuple):
     quaternion: np.ndarray
     J: np.ndarray  # TCP spatial-velocity Jacobian over yd
     M: np.ndarray  # mass matrix in y coordinates, S^T M S
+    points: np.ndarray = NO_POINTS  # as PlantTerms'
+    point_jacobians: np.ndarray = NO_JACOBIANS  # over yd
 
 
 class Gains(NamedTuple):
@@ -109,9 +118,7 @@ def coupling_and_gravity_over_q(S: np.ndarray, bias: np.ndarray, bias_without_ba
     and its gravity forces tau_g: the upper-body rows of S^T (C v) - S^T (C v)_rd=0
     and of -S^T tau_g."""
     S_T = cast_like(S, bias).T
-    coriolis = (S_T @ bias)[nr:]
-    coriolis_qq = (S_T @ bias_without_base)[nr:]
-    return coriolis - coriolis_qq, -(S_T @ gravity_forces)[nr:]
+    return (S_T @ bias)[nr:] - (S_T @ bias_without_base)[nr:], -(S_T @ gravity_forces)[nr:]
 
 
 # --- the TCP task ----------------------------------------------------------------------
@@ -145,7 +152,7 @@ def rotation_error(quaternion: np.ndarray, quaternion_des: np.ndarray) -> tuple[
         w_d * y - w * y_d - (z_d * x - x_d * z),
         w_d * z - w * z_d - (x_d * y - y_d * x),
     ])
-    if float_value(eta) < 0:
+    if eta < 0:
         return -eta, -eps
     return eta, eps
 
@@ -285,8 +292,7 @@ def project_nullspace(tau0: np.ndarray, J_task: np.ndarray, task_inertia: np.nda
 
 @jitable
 def compensation_torque(M: np.ndarray, rdd: np.ndarray, coriolis_coupling: np.ndarray,
-                        weight: float,
-                        scales: CompensationScales, nr: int) -> np.ndarray:
+                        weight: float, scales: CompensationScales, nr: int) -> np.ndarray:
     """s_M M_qr rdd + s_C C_qr rd of eq. (17), ``scales`` a CompensationScales, all
     times ``weight`` (1 on, 0 off)."""
     inertial = np.ascontiguousarray(M[nr:, :nr]) @ rdd
@@ -309,8 +315,7 @@ def upper_body_torque(terms: StepTerms, rdd: np.ndarray, weight: float, setup: L
 
 @jitable
 def torque_kernel(robot: RobotAtState, y: np.ndarray, yd: np.ndarray, pose_des: np.ndarray,
-                  gains: Gains,
-                  setup: LawSetup, shortfall: float, gradient: np.ndarray
+                  gains: Gains, setup: LawSetup, shortfall: float, gradient: np.ndarray
                   ) -> tuple[np.ndarray, float]:
     """(tau over y, V_imp): tau_imp + tau_damp + the projected null-space torque, for
     the RobotAtState ``robot``, the Gains and the ImpedanceLawSetup ``setup``.
@@ -336,15 +341,19 @@ def torque_kernel(robot: RobotAtState, y: np.ndarray, yd: np.ndarray, pose_des: 
         D = damping_over_y(D_x, J_task, gains.joint_damping, nr, setup.damping_design)
         tau = tau - cast_like(D, yd) @ yd
     if setup.has_nullspace_tasks:
-        tau0 = tasks_torque(setup.nullspace_tasks, NullspaceState(y, yd, shortfall, gradient))
-        tau = tau + project_nullspace(tau0, J_task, task_inertia, m_adm, M_qq_inv)
+        state = NullspaceState(y, yd, shortfall, gradient, robot.points, robot.point_jacobians,
+                               m_adm, M_qq_inv)
+        if setup.strict_hierarchy:
+            tau = tau + hierarchy_torque(setup.nullspace_tasks, state, J_task, task_inertia)
+        else:
+            tau0 = tasks_torque(setup.nullspace_tasks, state)
+            tau = tau + project_nullspace(tau0, J_task, task_inertia, m_adm, M_qq_inv)
     return tau, energy
 
 
 @jitable
 def step_terms(gradient: np.ndarray, plant_terms: PlantTerms, x: np.ndarray, pose_des: np.ndarray,
-               gains: Gains,
-               setup: LawSetup) -> tuple[StepTerms, float]:
+               gains: Gains, setup: LawSetup) -> tuple[StepTerms, float]:
     """(StepTerms, m_0 - m): one control step's terms from the PlantTerms at the plant
     state x, under the gradient protocol of impedance_law.evaluate_step.
 
@@ -357,14 +366,15 @@ def step_terms(gradient: np.ndarray, plant_terms: PlantTerms, x: np.ndarray, pos
     shortfall = 0.0
     if avoidance.gain > 0:
         shortfall = manipulability_shortfall(J, avoidance.arm, avoidance.threshold)
-    if not float_value(shortfall) > 0:
+    if not shortfall > 0:
         shortfall, gradient = 0.0, zeros(avoidance.arm.size, gradient)
     elif gradient.size == 0:
         empty = zeros(0, x)
         return StepTerms(empty, 0.0 * x[0], zeros((0, 0), x), empty, empty), shortfall
     npos = setup.num_positions
     y, yd = x[:npos][setup.independent], x[npos:][setup.independent]
-    robot = RobotAtState(plant_terms.p_WT, plant_terms.R_WT, plant_terms.quaternion, J, M)
+    robot = RobotAtState(plant_terms.p_WT, plant_terms.R_WT, plant_terms.quaternion, J, M,
+                         plant_terms.points, jacobians_over_independent(plant_terms.point_jacobians, setup.S))
     tau, energy = torque_kernel(robot, y, yd, pose_des, gains, setup, shortfall, gradient)
     coupling, gravity = coupling_and_gravity_over_q(
         setup.S, plant_terms.bias, plant_terms.bias_without_base, plant_terms.gravity_forces, nr)
@@ -373,9 +383,8 @@ def step_terms(gradient: np.ndarray, plant_terms: PlantTerms, x: np.ndarray, pos
 
 @jitable
 def commands_kernel(gradient: np.ndarray, plant_terms: PlantTerms, x: np.ndarray,
-                    pose_des: np.ndarray, gains: Gains,
-                    setup: LawSetup, rdd_des: np.ndarray, weight: float
-                    ) -> tuple[np.ndarray, float]:
+                    pose_des: np.ndarray, gains: Gains, setup: LawSetup, rdd_des: np.ndarray,
+                    weight: float) -> tuple[np.ndarray, float]:
     """((tau_virt, tau_q, tau_comp) as one vector, m_0 - m): ``step_terms`` and then
     the torques of eq. (16) at rdd_des, in one compiled call; empty as step_terms'
     terms are."""

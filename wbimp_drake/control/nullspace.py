@@ -9,8 +9,11 @@ the TCP. A new task is one module (its NamedTuple with ``from_config``, its
 torque) and one entry of ``impedance_config.NULLSPACE_TASKS``.
 """
 
+from __future__ import annotations
+
+import inspect
 from collections.abc import Callable
-from typing import NamedTuple
+from typing import NamedTuple, Protocol
 
 import numpy as np
 from numba import literal_unroll
@@ -19,7 +22,7 @@ from numba.extending import overload
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.jit import jitable
 from wbimp_drake.common.jit_cache import compiled_from
-from wbimp_drake.common.scalars import float_value
+from wbimp_drake.robot.config import RobotModel
 
 compiled_from(__file__)
 
@@ -27,17 +30,41 @@ compiled_from(__file__)
 _TORQUES: dict[type, Callable] = {}
 
 
+# No collision points, and no Mbar: what a state without them holds.
+_NO_POINTS = np.zeros((0, 3))
+_NO_JACOBIANS = np.zeros((0, 0))
+_NO_VECTOR = np.zeros(0)
+
+
+class NullspaceSettings(Protocol):
+    """What the tasks here read of impedance_config.NullspaceConfig, which imports this module."""
+
+    torso_joints: list[str]
+    torso_stiffness: list[float]
+    torso_damping: list[float]
+    manipulability_joints: list[str]
+    manipulability_threshold: float
+    manipulability_gain: float
+
+
 class NullspaceState(NamedTuple):
-    """What a task's torque reads at the step: the state over y and the singularity
-    avoidance's m_0 - m (> 0 where it acts) with its gradient dm/dq_arm."""
+    """What a task's torque reads at the step: the state over y, the singularity
+    avoidance's m_0 - m (> 0 where it acts) with its gradient dm/dq_arm, the
+    collision capsules' end points (world) with their translational Jacobians over
+    y (rows 3k..3k+2 for point k; control/self_collision.py), and Mbar^-1's blocks
+    (1 / M_adm and M_qq^-1 through m_adm and M_qq_inv)."""
 
     y: np.ndarray
     yd: np.ndarray
     shortfall: float
     gradient: np.ndarray
+    points: np.ndarray = _NO_POINTS
+    point_jacobians: np.ndarray = _NO_JACOBIANS
+    m_adm: np.ndarray = _NO_VECTOR
+    M_qq_inv: np.ndarray = _NO_JACOBIANS
 
 
-def upper_indices(model, names: list[str], field: str) -> np.ndarray:
+def upper_indices(model: RobotModel, names: list[str], field: str) -> np.ndarray:
     """Positions in y of the named upper-body joints; ``field`` names them in errors."""
     indices = []
     for name in names:
@@ -52,6 +79,9 @@ def nullspace_torque(task_type: type) -> Callable:
     tasks of ``task_type`` (the argument names must be these three)."""
 
     def register(add: Callable) -> Callable:
+        names = tuple(inspect.signature(add).parameters)
+        if names != ("task", "state", "tau0"):  # numba's overload (not strict) passes them so
+            raise TypeError(f"{add.__qualname__}: the arguments must be (task, state, tau0), not {names}")
         _TORQUES[task_type] = jitable(add)
         return add
 
@@ -63,7 +93,9 @@ def add_task_torque(task: NamedTuple, state: NullspaceState, tau0: np.ndarray) -
     return _TORQUES[type(task)](task, state, tau0)
 
 
-@overload(add_task_torque)
+# Not strict: numba's strict check compares the parameters' annotations too, and each
+# task's torque is annotated with its own task type.
+@overload(add_task_torque, strict=False)
 def _add_task_torque_compiled(task, state, tau0):
     return _TORQUES[task.instance_class]
 
@@ -77,7 +109,7 @@ class TorsoTask(NamedTuple):
     posture: np.ndarray  # nominal y
 
     @classmethod
-    def from_config(cls, model, nullspace) -> "TorsoTask":
+    def from_config(cls, model: RobotModel, nullspace: NullspaceSettings) -> "TorsoTask":
         """From a RobotModel and a validated NullspaceConfig."""
         return cls(joints=upper_indices(model, nullspace.torso_joints, "nullspace.torso_joints"),
                    stiffness=np.asarray(nullspace.torso_stiffness, dtype=float),
@@ -89,7 +121,7 @@ class TorsoTask(NamedTuple):
 
 
 @nullspace_torque(TorsoTask)
-def add_torso_torque(task, state, tau0):
+def add_torso_torque(task: TorsoTask, state: NullspaceState, tau0: np.ndarray) -> np.ndarray:
     """-K (y - y_0) - D yd on the torso joints."""
     y, yd = state.y, state.yd
     # A loop, not fancy indexing: the same arithmetic, and numba compiles it far faster.
@@ -109,7 +141,8 @@ class SingularityAvoidance(NamedTuple):
     threshold: float  # m_0
 
     @classmethod
-    def from_config(cls, model, nullspace) -> "SingularityAvoidance":
+    def from_config(cls, model: RobotModel, nullspace: NullspaceSettings
+                    ) -> "SingularityAvoidance":
         """From a RobotModel and a validated NullspaceConfig."""
         arm = upper_indices(model, nullspace.manipulability_joints,
                             "nullspace.manipulability_joints")
@@ -122,9 +155,10 @@ class SingularityAvoidance(NamedTuple):
 
 
 @nullspace_torque(SingularityAvoidance)
-def add_avoidance_torque(task, state, tau0):
+def add_avoidance_torque(task: SingularityAvoidance, state: NullspaceState, tau0: np.ndarray
+                         ) -> np.ndarray:
     """-dV/dq on the arm for V = 1/2 k (m_0 - m)^2, where m < m_0."""
-    if float_value(state.shortfall) > 0:
+    if state.shortfall > 0:
         tau0[task.arm] = tau0[task.arm] + task.gain * state.shortfall * state.gradient
     return tau0
 

@@ -5,8 +5,13 @@ is one ``add_*`` that returns named ports; ``fast`` picks each section's float-o
 variant (the simulation's fast path), which ``fast_unsupported`` says applies.
 """
 
+from __future__ import annotations
+
 import dataclasses
+import operator
 import typing
+
+import numpy as np
 
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder, OutputPort, System
 
@@ -19,12 +24,37 @@ from wbimp_drake.control.loop_parts import (
     controller_fast_unsupported,
 )
 from wbimp_drake.control.momentum_observer import add_momentum_observer, observers_fast_unsupported
+from wbimp_drake.environment.builder import EnvironmentSystems, add_environment, contact_geometry
 from wbimp_drake.loop.equilibrium import settle_to_equilibrium
 from wbimp_drake.loop.state_layout import StateLayout
 from wbimp_drake.platforms.ports import BodyPorts, PlatformPorts
 from wbimp_drake.platforms.registry import add_platform_body, kinds_with
-from wbimp_drake.robot.model import RobotModel, RobotPlants
+from wbimp_drake.robot.config import RobotModel
+from wbimp_drake.robot.model import RobotPlants
 from wbimp_drake.robot.tcp_check import check_tcp_moves
+from wbimp_drake.scenario.schema import Scenario
+
+
+T = typing.TypeVar("T")
+
+
+class _Forwarded(typing.Generic[T]):
+    """A read-only attribute that is another one's, by dotted path from the owner."""
+
+    def __init__(self, path: str) -> None:
+        self._get = operator.attrgetter(path)
+
+    @typing.overload
+    def __get__(self, instance: None, owner: type) -> _Forwarded[T]: ...
+
+    @typing.overload
+    def __get__(self, instance: typing.Any, owner: type) -> T: ...
+
+    def __get__(self, instance: typing.Any, owner: type | None = None) -> T | _Forwarded[T]:
+        return self if instance is None else self._get(instance)
+
+    def __set__(self, instance: typing.Any, value: typing.Any) -> None:
+        raise AttributeError("a forwarded attribute is read-only: set the one it forwards")
 
 
 @dataclasses.dataclass
@@ -36,7 +66,12 @@ class ClosedLoopSystems:
         admittance_ports, controller_ports: the sections' named ports.
         robot: the RobotModel; robot_plants: the true robot's RobotPlants.
         momentum_observer: its estimate of tau_r^ext drives the admittance, or None.
+        environment: the surface the TCP presses on (EnvironmentSystems), or None.
         fast: whether the sections are their float-only variants.
+        plant, scene_graph, platform: the body's; admittance, controller: the sections'
+            systems; tau_q: the output that drives the upper body, tau_comp its
+            compensation part M_qr rdd + C_qr rd (both after any sampling); holds: the
+            zero-order holds of that sampling.
     """
 
     body: BodyPorts
@@ -44,72 +79,39 @@ class ClosedLoopSystems:
     controller_ports: ControllerPorts
     robot: RobotModel
     robot_plants: RobotPlants
-    momentum_observer: typing.Optional[System] = None
+    momentum_observer: System | None = None
+    environment: EnvironmentSystems | None = None
     fast: bool = False
 
-    @property
-    def plant(self) -> typing.Optional[System]:
-        return self.body.plant
-
-    @property
-    def scene_graph(self) -> typing.Optional[System]:
-        return self.body.scene_graph
-
-    @property
-    def platform(self) -> typing.Optional[PlatformPorts]:
-        return self.body.platform
-
-    @property
-    def admittance(self) -> System:
-        return self.admittance_ports.system
-
-    @property
-    def controller(self) -> System:
-        return self.controller_ports.system
-
-    @property
-    def tau_q(self) -> OutputPort:
-        """The output that drives the upper body (after any sampling)."""
-        return self.controller_ports.tau_q
-
-    @property
-    def tau_comp(self) -> OutputPort:
-        """Its compensation part M_qr rdd + C_qr rd (after any sampling)."""
-        return self.controller_ports.tau_comp
-
-    @property
-    def holds(self) -> tuple:
-        return self.controller_ports.holds
+    plant = _Forwarded[typing.Optional[System]]("body.plant")
+    scene_graph = _Forwarded[typing.Optional[System]]("body.scene_graph")
+    platform = _Forwarded[typing.Optional[PlatformPorts]]("body.platform")
+    admittance = _Forwarded[System]("admittance_ports.system")
+    controller = _Forwarded[System]("controller_ports.system")
+    tau_q = _Forwarded[OutputPort]("controller_ports.tau_q")
+    tau_comp = _Forwarded[OutputPort]("controller_ports.tau_comp")
+    holds = _Forwarded[tuple[System, ...]]("controller_ports.holds")
 
 
 @dataclasses.dataclass
 class ClosedLoop:
-    """A built closed-loop Diagram and its systems, for parameters and states."""
+    """A built closed-loop Diagram and its systems, for parameters and states
+    (``plant``, ``admittance``, ``controller`` and ``robot`` are the systems')."""
 
     diagram: Diagram
     systems: ClosedLoopSystems
 
-    @property
-    def plant(self) -> typing.Optional[System]:
-        return self.systems.plant
+    plant = _Forwarded[typing.Optional[System]]("systems.plant")
+    admittance = _Forwarded[System]("systems.admittance")
+    controller = _Forwarded[System]("systems.controller")
+    robot = _Forwarded[RobotModel]("systems.robot")
 
-    @property
-    def admittance(self) -> System:
-        return self.systems.admittance
-
-    @property
-    def controller(self) -> System:
-        return self.systems.controller
-
-    @property
-    def robot(self) -> RobotModel:
-        return self.systems.robot
-
-    def create_context(self) -> Context:
-        """A context at rest at the closed loop's equilibrium nearest the nominal posture."""
+    def create_context(self, start: typing.Optional[np.ndarray] = None) -> Context:
+        """A context at rest at the closed loop's equilibrium nearest the nominal posture
+        (or the plant positions ``start``: a neighbouring loop's rest state)."""
         context = self.diagram.CreateDefaultContext()
         plant_context = self.plant.GetMyMutableContextFromRoot(context)
-        self.plant.SetPositions(plant_context, self.robot.posture)
+        self.plant.SetPositions(plant_context, self.robot.posture if start is None else start)
         settle_to_equilibrium(self, context)
         return context
 
@@ -118,17 +120,18 @@ class ClosedLoop:
         return StateLayout.of(self, context)
 
 
-def fast_unsupported(scenario, robot_plants: RobotPlants) -> typing.Optional[str]:
+def fast_unsupported(scenario: Scenario, robot_plants: RobotPlants) -> str | None:
     """None if every section of the scenario's loop has a float-only variant that
     simulates it, else the first section's reason why not."""
     return (controller_fast_unsupported(scenario.impedance, scenario.simulation.control_period)
             or observers_fast_unsupported(scenario.base_push, scenario.momentum_observer)
+            or ("environment (its contact is in the Drake loop only)" if scenario.environment.is_active() else None)
             or scenario.platform.fast_unsupported(robot_plants))
 
 
-def add_closed_loop(builder: DiagramBuilder, *, scenario, control_period: float = 0.0,
-                    fast: bool = False, robot_plants: typing.Optional[RobotPlants] = None,
-                    visualized: bool = False) -> ClosedLoopSystems:
+def add_closed_loop(builder: DiagramBuilder, *, scenario: Scenario, control_period: float = 0.0,
+                    fast: bool = False, robot_plants: RobotPlants | None = None,
+                    visualized: bool = False, simulated: bool = False) -> ClosedLoopSystems:
     """Adds plant and platform, admittance, impedance controller and the momentum
     observer of the scenario to ``builder``.
 
@@ -137,15 +140,17 @@ def add_closed_loop(builder: DiagramBuilder, *, scenario, control_period: float 
     builder : DiagramBuilder
     scenario : Scenario
     control_period : float
-        0 for the continuous controller that ``Linearize`` needs; a period (s)
-        samples the controller's outputs through a zero-order hold, as on the
-        robot (1 kHz).
+        0 for the continuous controller that ``Linearize`` needs; a period (s) samples
+        the controller's outputs through a zero-order hold, as on the robot (1 kHz).
     fast : bool
         Each section's float-only variant (see ``fast_unsupported``).
     robot_plants : RobotPlants, optional
         The scenario's RobotPlants, if loaded already.
     visualized : bool
         The body needs a SceneGraph (for a Meshcat recording).
+    simulated : bool
+        The loop is simulated, not linearized: an environment with ``contact: point`` is
+        then Drake's point contact in the plant (else SurfaceContact's law, which linearizes).
 
     Returns
     -------
@@ -165,20 +170,36 @@ def add_closed_loop(builder: DiagramBuilder, *, scenario, control_period: float 
     check_tcp_moves(robot_plants, scenario.impedance)
     robot = robot_plants.model
     sections = {}
+    geometry = contact_geometry(scenario.environment, robot_plants, simulated=simulated and not fast)
 
-    def add_references():  # between the plant and the platform, in the Diagram's state
-        sections["admittance"] = add_admittance(
-            builder, config=scenario.admittance, initial_position=robot.posture[: robot.num_base],
-            fast=fast)
+    def add_references() -> None:  # between the plant and the platform, in the Diagram's state
+        sections["admittance"] = add_admittance(builder, config=scenario.admittance, fast=fast,
+                                                initial_position=robot.posture[: robot.num_base])
 
     body = add_platform_body(
         builder, config=scenario.platform, robot_plants=robot_plants, fast=fast,
-        pushed=scenario.push.is_active() or scenario.operator_hand.is_active(),
-        visualized=visualized, before_platform=add_references)
-    admittance = sections["admittance"]
+        pushed=_tcp_is_pushed(scenario), visualized=visualized, before_platform=add_references,
+        add_geometry=geometry)
     controller = add_impedance_controller(
         builder, config=scenario.impedance, robot_plants=robot_plants, m_adm=scenario.admittance.mass,
         control_period=control_period, fast=fast, shares_terms=body.rigid_body_terms is not None)
+    _connect_sections(builder, body, sections["admittance"], controller)
+    momentum_observer, environment = _add_observer_and_environment(
+        builder, scenario, robot_plants, body, sections["admittance"], controller, measured=geometry is not None)
+    return ClosedLoopSystems(body=body, admittance_ports=sections["admittance"], controller_ports=controller,
+                             robot=robot, robot_plants=robot_plants,
+                             momentum_observer=momentum_observer, environment=environment, fast=fast)
+
+
+def _tcp_is_pushed(scenario: Scenario) -> bool:
+    """Whether a force acts on the TCP: a push, the operator's hand or a surface."""
+    return (scenario.push.is_active() or scenario.operator_hand.is_active()
+            or scenario.environment.is_active())
+
+
+def _connect_sections(builder: DiagramBuilder, body: BodyPorts, admittance: AdmittancePorts,
+                      controller: ControllerPorts) -> None:
+    """Connects each section's named inputs to the signals of the others."""
     signals = {**admittance.outputs, "tau_q": controller.tau_q, "state": body.state,
                "rigid_body_terms": body.rigid_body_terms}
     for signal, ports in body.inputs.items():
@@ -188,15 +209,26 @@ def add_closed_loop(builder: DiagramBuilder, *, scenario, control_period: float 
         if signal != "tcp_des":  # the TCP command's, or the port's default pose
             builder.Connect(signals[signal], port)
     builder.Connect(controller.tau_virt, admittance.tau_virt)
+
+
+def _add_observer_and_environment(builder: DiagramBuilder, scenario: Scenario,
+                                  robot_plants: RobotPlants, body: BodyPorts,
+                                  admittance: AdmittancePorts, controller: ControllerPorts, *,
+                                  measured: bool = False) -> tuple[System | None, EnvironmentSystems | None]:
+    """The momentum observer and the surface the TCP presses on, each if the scenario
+    has it; the surface's reaction feeds the admittance unless the observer does
+    (``measured``: read from the plant's contact, add_environment)."""
     momentum_observer = add_momentum_observer(
         builder, config=scenario.momentum_observer, robot_plants=robot_plants, state=body.state,
         tau=body.generalized_force, admittance=admittance.tau_ext)
-    return ClosedLoopSystems(body=body, admittance_ports=admittance, controller_ports=controller,
-                             robot=robot, robot_plants=robot_plants,
-                             momentum_observer=momentum_observer, fast=fast)
+    environment = add_environment(
+        builder, config=scenario.environment, robot_plants=robot_plants, body=body,
+        r_des=admittance.outputs["r_des"], tau_virt=controller.tau_virt,
+        tau_ext=None if momentum_observer is not None else admittance.tau_ext, measured=measured)
+    return momentum_observer, environment
 
 
-def build_closed_loop(scenario) -> ClosedLoop:
+def build_closed_loop(scenario: Scenario) -> ClosedLoop:
     """A fresh continuous-time closed-loop Diagram of the scenario (Fig. 5 structure).
 
     The controller and the platform model hold their own copy of the robot plant,

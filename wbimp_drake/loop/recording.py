@@ -6,10 +6,14 @@ recording): here it never publishes by itself, and a RunMonitor observer
 (``RecordingFrames``) publishes it at the end of a step, about every 1/30 s.
 """
 
+from __future__ import annotations
+
 import typing
 
 from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role, SceneGraph
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.framework import Context, DiagramBuilder
+
+from wbimp_drake.scenario.simulation_config import SimulationConfig
 
 # Meshcat's frame period (s), before recording_period rounds it to the step.
 VISUALIZER_PERIOD = 1 / 30
@@ -32,7 +36,7 @@ def add_visualizer(builder: DiagramBuilder, scene_graph: typing.Optional[SceneGr
     return MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, params)
 
 
-def recording_period(config) -> float:
+def recording_period(config: SimulationConfig) -> float:
     """About VISUALIZER_PERIOD, a whole multiple of the control period (of the log
     period when the controller runs continuously), so frames land on step ends."""
     base = config.control_period if config.control_period > 0 else config.log_period
@@ -40,14 +44,20 @@ def recording_period(config) -> float:
 
 
 class RecordingFrames:
-    """A RunMonitor observer: the visualizer's frame at the first step end of each period."""
+    """A RunMonitor observer: the visualizer's frame at the first step end of each period,
+    and each of ``drawings`` (``drawing(root_context)``: what the visualizer does not
+    draw, such as the contact force's arrow)."""
 
-    def __init__(self, visualizer, period):
+    def __init__(self, visualizer: MeshcatVisualizer, period: float,
+                 drawings: typing.Sequence[typing.Callable[[Context], None]] = ()) -> None:
         self._visualizer, self._period, self._next = visualizer, period, 0.0
+        self._drawings = tuple(drawings)
 
-    def __call__(self, root_context):
+    def __call__(self, root_context: Context) -> None:
         time_now = root_context.get_time()
         if time_now < self._next - 1e-3 * self._period:
             return
         self._visualizer.ForcedPublish(self._visualizer.GetMyContextFromRoot(root_context))
+        for drawing in self._drawings:
+            drawing(root_context)
         self._next = (round(time_now / self._period) + 1) * self._period

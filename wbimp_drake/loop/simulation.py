@@ -7,126 +7,26 @@ import typing
 
 import numpy as np
 
-from pydrake.systems.analysis import (
-    ApplySimulatorConfig,
-    GetIntegrationSchemes,
-    Simulator,
-    SimulatorConfig,
-)
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 from pydrake.geometry import Meshcat, MeshcatVisualizer
+from pydrake.common.eigen_geometry import Quaternion
+from pydrake.math import RotationMatrix
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder, System
 from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 
-from wbimp_drake.loop.closed_loop import ClosedLoopSystems, add_closed_loop, fast_unsupported
+from wbimp_drake.loop.closed_loop import ClosedLoopSystems, add_closed_loop, build_closed_loop, fast_unsupported
 from wbimp_drake.common import jit_cache
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.interrupts import deferred_interrupt
 from wbimp_drake.robot.model import RobotPlants, vertical_reach
 from wbimp_drake.loop.disturbances import add_base_push, add_tcp_force
+from wbimp_drake.environment.builder import ContactForceArrow, register_environment_visuals
+from wbimp_drake.environment.wiping import meander_source
 from wbimp_drake.control.tcp_commands import TcpMotionConfig, add_tcp_command
-from wbimp_drake.common.validation import require_nonnegative, require_positive
 from wbimp_drake.loop.monitor import RunMonitor, divergence_check
 from wbimp_drake.loop.recording import RecordingFrames, add_visualizer, recording_period
-
-
-def same_fields(a, b) -> bool:
-    """Dataclass equality that compares a SimulatorConfig field by its values."""
-    if type(a) is not type(b):
-        return NotImplemented
-    return all(
-        repr(getattr(a, f.name)) == repr(getattr(b, f.name))
-        if isinstance(getattr(a, f.name), SimulatorConfig)
-        else getattr(a, f.name) == getattr(b, f.name)
-        for f in dataclasses.fields(a)
-    )
-
-
-def default_simulator_config() -> SimulatorConfig:
-    """RK2 in fixed steps (of simulation.control_period, see SimulationConfig)."""
-    return SimulatorConfig(
-        integration_scheme="runge_kutta2", max_step_size=0.01, accuracy=1e-5,
-        use_error_control=True,
-    )
-
-
-@dataclasses.dataclass
-class SimulationConfig:
-    """How long and how finely to simulate, and when a run counts as diverged.
-
-    Attributes:
-        duration: simulated time (s).
-        control_period: the controller's sampling period (s); 0 runs it continuously.
-        log_period: spacing of the logged samples (s).
-        simulator: Drake's SimulatorConfig, applied with ApplySimulatorConfig, except
-            that the integrator's step is also at most control_period when the
-            controller is sampled (so a fixed-step integrator steps at it). The
-            default, "runge_kutta2", has no error estimate and steps at
-            control_period: the fastest, and on E1 within 1e-6 rad of
-            "runge_kutta3" at accuracy 1e-8 (scripts/bench_sim.py); "runge_kutta3"
-            with use_error_control controls the error to ``accuracy``.
-        max_torque: a run stops as diverged once any |tau_q| exceeds it (N or Nm).
-        max_kinetic_energy: ... or once the plant's kinetic energy exceeds it (J).
-        stop_at_torque_limit: ... or once a joint reaches its limit in
-            robot.torque_limits (the robot's emergency stop in E3).
-        plot_joint: the upper-body joint of the joint figure (Fig. 8); empty for the
-            first one.
-    """
-
-    duration: float = 5.0
-    control_period: float = 0.001
-    log_period: float = 0.005
-    simulator: SimulatorConfig = dataclasses.field(default_factory=default_simulator_config)
-    max_torque: float = 1.0e4
-    max_kinetic_energy: float = 1.0e4
-    stop_at_torque_limit: bool = True
-    plot_joint: str = ""
-
-    __eq__ = same_fields  # SimulatorConfig compares by identity
-
-    def max_step_size(self) -> float:
-        """The integrator's largest step: simulator.max_step_size, and at most the
-        control period when the controller is sampled."""
-        step = self.simulator.max_step_size
-        return min(step, self.control_period) if self.control_period > 0 else step
-
-    def validate(self) -> None:
-        require_positive(self.duration, "simulation.duration")
-        require_nonnegative(self.control_period, "simulation.control_period")
-        require_positive(self.log_period, "simulation.log_period")
-        for name in ("control_period", "log_period"):
-            if getattr(self, name) > self.duration:
-                raise ConfigError(
-                    f"simulation.{name} must be at most simulation.duration "
-                    f"({self.duration} s), got {getattr(self, name)}"
-                )
-        validate_simulator(self.simulator, "simulation.simulator")
-        if self.simulator.integration_scheme in FIXED_STEP_SCHEMES and self.control_period <= 0:
-            raise ConfigError(
-                f"simulation.simulator.integration_scheme {self.simulator.integration_scheme} "
-                "has no error estimate and steps at simulation.control_period, which must "
-                "then be > 0"
-            )
-        require_positive(self.max_torque, "simulation.max_torque")
-        require_positive(self.max_kinetic_energy, "simulation.max_kinetic_energy")
-
-
-# Drake's integrators without an error estimate: they take fixed steps.
-FIXED_STEP_SCHEMES = ("explicit_euler", "runge_kutta2", "semi_explicit_euler")
-
-
-def validate_simulator(config: SimulatorConfig, field: str) -> None:
-    """Checks a SimulatorConfig: a scheme Drake knows, a step and accuracy > 0."""
-    schemes = GetIntegrationSchemes()
-    if config.integration_scheme not in schemes:
-        raise ConfigError(
-            f"{field}.integration_scheme must be one of {', '.join(schemes)}, "
-            f"got {config.integration_scheme!r}"
-        )
-    require_positive(config.max_step_size, f"{field}.max_step_size")
-    require_positive(config.accuracy, f"{field}.accuracy")
-    require_nonnegative(config.target_realtime_rate, f"{field}.target_realtime_rate")
-    if config.start_time != 0:
-        raise ConfigError(f"{field}.start_time must be 0, got {config.start_time!r}")
+from wbimp_drake.scenario.schema import Scenario
+from wbimp_drake.scenario.simulation_config import SimulationConfig
 
 
 @dataclasses.dataclass
@@ -142,7 +42,7 @@ class SimulationLog:
     tau_comp: np.ndarray  # (N, n_q) their compensation part M_qr rdd + C_qr rd
     tcp_des: np.ndarray  # (N, 7)
     push_force: np.ndarray  # (N, 3) external force at the TCP (world)
-    joint_names: list  # of the upper-body joints, the columns of tau_q
+    joint_names: list[str]  # of the upper-body joints, the columns of tau_q
     joint_positions: np.ndarray  # their columns in q
     diverged: bool
     diverged_at: float  # s; nan when the run did not diverge
@@ -159,7 +59,8 @@ class SimulationLog:
         }
 
 
-def check_workspace(robot_plants: RobotPlants, start_pose, tcp_motion: TcpMotionConfig) -> None:
+def check_workspace(robot_plants: RobotPlants, start_pose: np.ndarray,
+                    tcp_motion: TcpMotionConfig) -> None:
     """Refuses a TCP target path that leaves the robot's vertical reach or the floor."""
     if not tcp_motion.is_active():
         return
@@ -172,7 +73,7 @@ def check_workspace(robot_plants: RobotPlants, start_pose, tcp_motion: TcpMotion
         )
 
 
-def build_simulation(scenario, *, meshcat: typing.Optional[Meshcat] = None, fast: bool = True,
+def build_simulation(scenario: Scenario, *, meshcat: typing.Optional[Meshcat] = None, fast: bool = True,
                      ) -> tuple[Diagram, ClosedLoopSystems, dict[str, VectorLogSink],
                             typing.Optional[MeshcatVisualizer]]:
     """The closed loop with its references, push and loggers, ready to simulate.
@@ -189,10 +90,14 @@ def build_simulation(scenario, *, meshcat: typing.Optional[Meshcat] = None, fast
             and fast_unsupported(scenario, robot_plants) is None)
     builder = DiagramBuilder()
     systems = add_closed_loop(builder, scenario=scenario, control_period=config.control_period,
-                              fast=fast, robot_plants=robot_plants, visualized=meshcat is not None)
+                              fast=fast, robot_plants=robot_plants, visualized=meshcat is not None,
+                              simulated=True)
     start_pose = systems.controller_ports.tcp_start
     check_workspace(robot_plants, start_pose, scenario.tcp_motion)
-    trajectory = add_tcp_command(builder, config=scenario.tcp_motion, start_pose=start_pose, fast=fast)
+    if scenario.environment.wipes():
+        trajectory = builder.AddNamedSystem("tcp_trajectory", meander_source(start_pose, scenario.environment))
+    else:
+        trajectory = add_tcp_command(builder, config=scenario.tcp_motion, start_pose=start_pose, fast=fast)
     builder.Connect(trajectory.get_output_port(), systems.controller_ports.inputs["tcp_des"])
     push = add_tcp_force(builder, push=scenario.push, operator_hand=scenario.operator_hand,
                          robot_plants=robot_plants, body=systems.body, start_pose=start_pose)
@@ -200,6 +105,9 @@ def build_simulation(scenario, *, meshcat: typing.Optional[Meshcat] = None, fast
                               body=systems.body)
     loggers = add_loggers(builder, config.log_period, systems, trajectory, push, base_push)
     visualizer = add_visualizer(builder, systems.scene_graph, meshcat)
+    if meshcat is not None and scenario.environment.is_active():
+        register_environment_visuals(systems.scene_graph, systems.plant, robot_plants.model.tcp_frame,
+                                     scenario.environment, RotationMatrix(Quaternion(start_pose[3:])))
     diagram = builder.Build()
     diagram.set_name("whole_body_impedance_simulation")
     return diagram, systems, loggers, visualizer
@@ -219,12 +127,27 @@ def add_loggers(builder: DiagramBuilder, period: float, systems: ClosedLoopSyste
         ports["base_push_force"] = base_push.GetOutputPort("force_W")
     if systems.momentum_observer is not None:
         ports["tau_ext_r"] = systems.momentum_observer.get_tau_ext_r_output_port()
+    if systems.environment is not None:  # the surface's force is the external force at the TCP
+        ports["push_force"] = systems.environment.contact.GetOutputPort("force_W")
     return {name: LogVectorOutput(port, builder, period) for name, port in ports.items()}
 
 
-def simulate(scenario, *, meshcat: typing.Optional[Meshcat] = None, show_progress: bool = False,
+def contact_rest_start(scenario: Scenario) -> typing.Optional[tuple[np.ndarray, np.ndarray]]:
+    """(plant positions, admittance state (r_des, rd_des)) at the rest state in contact
+    of a scenario with a surface on a linearizable platform, where a run starts; None
+    otherwise (the run starts at the posture)."""
+    if not (scenario.environment.is_active() and scenario.platform.registered().traits.linearizable):
+        return None
+    loop = build_closed_loop(scenario)
+    context = loop.create_context()
+    admittance = loop.admittance.GetMyContextFromRoot(context).get_continuous_state_vector()
+    return loop.plant.GetPositions(loop.plant.GetMyContextFromRoot(context)), admittance.CopyToVector()
+
+
+def simulate(scenario: Scenario, *, meshcat: typing.Optional[Meshcat] = None, show_progress: bool = False,
              fast: bool = True) -> SimulationLog:
-    """Runs the scenario's simulation; a diverging run stops cleanly at a limit.
+    """Runs the scenario's simulation; a diverging run stops cleanly at a limit. With a
+    surface (``environment``) it starts at rest in contact (``contact_rest_start``).
 
     Parameters
     ----------
@@ -256,10 +179,12 @@ def simulate(scenario, *, meshcat: typing.Optional[Meshcat] = None, show_progres
     context = simulator.get_mutable_context()
     body = systems.body
     body.set_positions(body.system.GetMyMutableContextFromRoot(context), systems.robot.posture)
+    in_contact = contact_rest_start(scenario)
+    if in_contact is not None:
+        body.set_positions(body.system.GetMyMutableContextFromRoot(context), in_contact[0])
+        systems.admittance.GetMyMutableContextFromRoot(context).SetContinuousState(in_contact[1])
     apply_simulator_config(simulator, config.simulator, config.max_step_size())
-    observers = [] if visualizer is None else [RecordingFrames(visualizer, recording_period(config))]
-    monitor = RunMonitor(diagram, checks=[divergence_check(systems, config)], observers=observers)
-
+    monitor = _run_monitor(diagram, systems, config, meshcat, visualizer)
     # Start the holds at the controller's first command, not at zero torque.
     for hold in systems.holds:
         hold_context = hold.GetMyMutableContextFromRoot(context)
@@ -276,6 +201,23 @@ def simulate(scenario, *, meshcat: typing.Optional[Meshcat] = None, show_progres
         visualizer.StopRecording()
         visualizer.PublishRecording()
 
+    return _simulation_log(systems, loggers, context, monitor, wall_time)
+
+
+def _run_monitor(diagram: Diagram, systems: ClosedLoopSystems, config: SimulationConfig,
+                 meshcat: typing.Optional[Meshcat],
+                 visualizer: typing.Optional[MeshcatVisualizer]) -> RunMonitor:
+    """The divergence check, and with a visualizer the recording's frames (with the
+    contact force's arrow where the TCP presses on a surface)."""
+    drawings = [] if visualizer is None or systems.environment is None else [
+        ContactForceArrow(meshcat, systems.environment.contact)]
+    observers = [] if visualizer is None else [RecordingFrames(visualizer, recording_period(config), drawings)]
+    return RunMonitor(diagram, checks=[divergence_check(systems, config)], observers=observers)
+
+
+def _simulation_log(systems: ClosedLoopSystems, loggers: dict[str, VectorLogSink], context: Context,
+                    monitor: RunMonitor, wall_time: float) -> SimulationLog:
+    """The SimulationLog of a finished run, from its loggers and its monitor."""
     logs = {name: logger.FindLog(context) for name, logger in loggers.items()}
     state = logs["state"].data().T
     times = logs["state"].sample_times()
@@ -320,7 +262,7 @@ def apply_simulator_config(simulator: Simulator, config: SimulatorConfig, max_st
     ApplySimulatorConfig(config, simulator)
 
 
-def _advance(simulator, duration, show_progress):
+def _advance(simulator: Simulator, duration: float, show_progress: bool) -> None:
     """AdvanceTo in slices so a progress bar can follow; stops at a termination, and
     at a Ctrl+C (KeyboardInterrupt) within a slice of it."""
     from tqdm import tqdm

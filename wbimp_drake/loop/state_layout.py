@@ -1,8 +1,31 @@
 """Where each part of the closed loop's state sits in the Diagram's state vector."""
 
+from __future__ import annotations
+
 import dataclasses
+import typing
 
 import numpy as np
+
+from pydrake.systems.framework import Context, Diagram, System
+
+from wbimp_drake.robot.config import RobotModel
+
+
+class BuiltLoop(typing.Protocol):
+    """What the state layout and the rest state read of a ClosedLoop, which builds on them."""
+
+    @property
+    def diagram(self) -> Diagram: ...
+
+    @property
+    def plant(self) -> typing.Optional[System]: ...
+
+    @property
+    def admittance(self) -> System: ...
+
+    @property
+    def robot(self) -> RobotModel: ...
 
 
 @dataclasses.dataclass(frozen=True)
@@ -18,7 +41,7 @@ class StateLayout:
     num_base: int
 
     @staticmethod
-    def of(loop, context):
+    def of(loop: BuiltLoop, context: Context) -> StateLayout:
         """Finds the slots by marking each state entry in a probe copy of ``context``."""
         probe = context.Clone()
         total = probe.get_continuous_state_vector().size()

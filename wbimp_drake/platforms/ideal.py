@@ -5,19 +5,17 @@ import dataclasses
 import numpy as np
 from numba.extending import register_jitable
 
-from pydrake.multibody.plant import MultibodyPlant
-from pydrake.systems.framework import BasicVector_, DiagramBuilder
+from pydrake.systems.framework import BasicVector_, InputPort
 
 from wbimp_drake.common.jit_cache import compiled_from
 from wbimp_drake.common.validation import require_positive
 from wbimp_drake.platforms.base_force import (
     AccelerationPlatformShell,
-    add_acceleration_platform,
+    acceleration_platform_kind,
     define_acceleration_platform,
 )
-from wbimp_drake.platforms.ports import PlatformKind, PlatformPorts, PlatformTraits
+from wbimp_drake.platforms.ports import PlatformTraits
 from wbimp_drake.platforms.prescribed_base import PrescribedLaw, prescribed_variant
-from wbimp_drake.robot.model import RobotPlants
 
 compiled_from(__file__)  # its base acceleration is compiled into PrescribedBase's kernels
 
@@ -49,7 +47,8 @@ class IdealPlatformConfig:
 
 
 @register_jitable
-def ideal_acceleration(r, rd, r_des, rd_des, rdd_des, kp, kd):
+def ideal_acceleration(r: np.ndarray, rd: np.ndarray, r_des: np.ndarray, rd_des: np.ndarray,
+                       rdd_des: np.ndarray, kp: float, kd: float) -> np.ndarray:
     """a = rdd_des + kd (rd_des - rd) + kp (r_des - r): the base follows the admittance."""
     return rdd_des + kd * (rd_des - rd) + kp * (r_des - r)
 
@@ -123,13 +122,13 @@ class _IdealShell(AccelerationPlatformShell):
         self._rd_des = self.DeclareVectorInputPort("rd_des", self._nr)
         self._rdd_des = self.DeclareVectorInputPort("rdd_des", self._nr)
 
-    def get_r_des_input_port(self):
+    def get_r_des_input_port(self) -> InputPort:
         return self._r_des
 
-    def get_rd_des_input_port(self):
+    def get_rd_des_input_port(self) -> InputPort:
         return self._rd_des
 
-    def get_rdd_des_input_port(self):
+    def get_rdd_des_input_port(self) -> InputPort:
         return self._rdd_des
 
     def _commanded_acceleration(self, context, r, rd):
@@ -148,17 +147,8 @@ class _IdealShell(AccelerationPlatformShell):
 IdealPlatform_ = define_acceleration_platform("IdealPlatform_", _IdealShell)
 IdealPlatform = IdealPlatform_[None]
 
-
-def add_ideal_platform(builder: DiagramBuilder, *, config: IdealPlatformConfig, robot_plants: RobotPlants,
-                       plant: MultibodyPlant) -> PlatformPorts:
-    """Adds a IdealPlatform named "ideal_platform"; returns its PlatformPorts."""
-    return add_acceleration_platform(builder, kind=KIND, system=IdealPlatform(robot_plants, config))
-
-
-KIND = PlatformKind(
-    name="ideal",
-    config_type=IdealPlatformConfig,
-    add=add_ideal_platform,
+KIND = acceleration_platform_kind(
+    "ideal", IdealPlatform_, config_type=IdealPlatformConfig,
     traits=PlatformTraits(linearizable=True, feeds_back_r_des=True),
     summary="rd = rd_des made exact, linearizable",
     fast=prescribed_variant(prescribed_law),

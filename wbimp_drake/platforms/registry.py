@@ -3,8 +3,8 @@
 Adding a platform kind: write its module (a config dataclass with ``validate(field)``
 and ``describe()``, an ``add(builder, *, config, robot_plants, plant)`` returning
 PlatformPorts, optionally a FastVariant, and a ``KIND = PlatformKind(...)`` whose
-traits say what the rest of the code asks about); then, here, give PlatformConfig a
-field of its config type named as the kind and put the kind in ``_KINDS``. Nothing
+traits say what the rest of the code asks about); then, here, import it and put its
+KIND in ``_KINDS``: PlatformConfig gets its settings field from there. Nothing
 else lists kinds: the loop builder, the stability analysis and the fast path read
 the registry. A kind defined elsewhere (a test, a study of one's own) is added with
 ``register_platform_kind`` and its settings set on the PlatformConfig by name.
@@ -14,18 +14,18 @@ import dataclasses
 import functools
 import typing
 
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.framework import DiagramBuilder
+
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.platforms import ideal, lag
 from wbimp_drake.platforms.disturbance_observer import (
     DisturbanceObserverConfig,
     add_disturbance_observer,
 )
-from wbimp_drake.platforms.ideal import IdealPlatformConfig
-from wbimp_drake.platforms.lag import LagPlatformConfig
 from wbimp_drake.platforms.body import add_plant_body
-from wbimp_drake.platforms.ports import BodyPorts, PlatformKind, PlatformPorts
+from wbimp_drake.platforms.ports import BodyPorts, PlatformKind, PlatformPorts, PlatformSettings
 from wbimp_drake.platforms.type12 import builder as type12
-from wbimp_drake.platforms.type12.config import Type12Config
 from wbimp_drake.robot.model import RobotPlants, add_robot
 
 _KINDS = {kind.name: kind for kind in (ideal.KIND, lag.KIND, type12.KIND)}
@@ -65,40 +65,28 @@ def platform_kind(name: str, field: str = "platform.kind") -> PlatformKind:
     return _KINDS[name]
 
 
-@dataclasses.dataclass
-class PlatformConfig:
+class _PlatformChoice:
     """Which platform model sits between the admittance and the plant (docs/architecture.md,
     section 3), and the settings of each kind.
-
-    Every kind's settings have a field of their own, named as the kind: that is the
-    YAML shape (``platform.lag.bandwidth``), and yaml_load_typed reads and writes a
-    dataclass's declared fields only, so a new kind adds its field here.
 
     Attributes:
         kind: one of PLATFORM_KINDS: "ideal" (rd = rd_des made exact, linearizable),
             "lag" (rd follows rd_des through a low-pass of finite bandwidth,
             linearizable) or "type12" (wheels, feedback linearization and wheel
             loops; simulated only).
-        ideal: gains of the ideal platform's tracking error.
-        lag: the lag platform's bandwidth and delay.
-        type12: the type (1,2) platform.
+        ideal, lag, type12: the settings of each kind in ``_KINDS``, a field named as
+            the kind (its config_type): the ideal platform's tracking-error gains, the
+            lag platform's bandwidth and delay, the type (1,2) platform.
         observer: the disturbance observer on the velocity command of the lag and
             type (1,2) platforms (platforms/disturbance_observer.py); bandwidth 0
             for none.
     """
 
-    kind: str = "ideal"
-    ideal: IdealPlatformConfig = dataclasses.field(default_factory=IdealPlatformConfig)
-    lag: LagPlatformConfig = dataclasses.field(default_factory=LagPlatformConfig)
-    type12: Type12Config = dataclasses.field(default_factory=Type12Config)
-    observer: DisturbanceObserverConfig = dataclasses.field(
-        default_factory=DisturbanceObserverConfig)
-
     def registered(self) -> PlatformKind:
         """The PlatformKind of ``kind``."""
         return platform_kind(self.kind)
 
-    def settings(self):
+    def settings(self) -> PlatformSettings:
         """The settings of the chosen kind (e.g. ``self.lag`` for kind "lag"); for a kind
         registered from outside without settings set here, its config's defaults."""
         kind = self.registered()
@@ -131,7 +119,28 @@ class PlatformConfig:
         return kind.fast.unsupported(self.settings(), robot_plants)
 
 
-def add_platform(builder, *, config, robot_plants, plant) -> PlatformPorts:
+
+def _platform_config_type() -> type:
+    """PlatformConfig: the dataclass of ``kind``, a field per kind in ``_KINDS`` named as
+    the kind, and ``observer``. The kinds' fields are the YAML shape
+    (``platform.lag.bandwidth``) and yaml_load_typed reads a dataclass's declared fields
+    only, so they follow the registry: a new kind adds no field by hand."""
+    settings = [(name, kind.config_type, dataclasses.field(default_factory=kind.config_type))
+                for name, kind in _KINDS.items()]
+    config = dataclasses.make_dataclass(
+        "PlatformConfig",
+        [("kind", str, dataclasses.field(default="ideal")), *settings,
+         ("observer", DisturbanceObserverConfig,
+          dataclasses.field(default_factory=DisturbanceObserverConfig))],
+        bases=(_PlatformChoice,), namespace={"__doc__": _PlatformChoice.__doc__})
+    config.__module__ = __name__  # where pickle (the Dask backend) finds it
+    return config
+
+
+PlatformConfig = _platform_config_type()
+
+def add_platform(builder: DiagramBuilder, *, config: PlatformConfig, robot_plants: RobotPlants,
+                 plant: MultibodyPlant) -> PlatformPorts:
     """Adds the platform ``config.kind`` with its settings; returns its PlatformPorts."""
     kind = config.registered()
     ports = kind.add(builder, config=config.settings(), robot_plants=robot_plants, plant=plant)
@@ -142,14 +151,18 @@ def add_platform(builder, *, config, robot_plants, plant) -> PlatformPorts:
     return ports
 
 
-def add_platform_body(builder, *, config: PlatformConfig, robot_plants: RobotPlants, fast: bool = False,
+def add_platform_body(builder: DiagramBuilder, *, config: PlatformConfig, robot_plants: RobotPlants, fast: bool = False,
                       pushed: bool = False, visualized: bool = False,
-                      before_platform: typing.Optional[typing.Callable[[], None]] = None) -> BodyPorts:
+                      before_platform: typing.Optional[typing.Callable[[], None]] = None,
+                      add_geometry: typing.Optional[typing.Callable[[MultibodyPlant], None]] = None,
+                      ) -> BodyPorts:
     """The robot on the platform ``config.kind``: the kind's FastVariant with ``fast``
     (where ``config.fast_unsupported`` says it applies), else the Diagram's plant with
     the kind's scalar-convertible systems. ``pushed``: a force on the TCP is wired to
     it; ``visualized``: it needs a SceneGraph (the plant has one anyway);
-    ``before_platform``: see add_plant_body (on the fast variant, called first)."""
+    ``before_platform``: see add_plant_body (on the fast variant, called first);
+    ``add_geometry``: registers more with the plant after the robot, before it is
+    finalized (the environment's contact geometry; not on the fast variant)."""
     if fast:
         if before_platform is not None:
             before_platform()
@@ -157,10 +170,16 @@ def add_platform_body(builder, *, config: PlatformConfig, robot_plants: RobotPla
             builder, config=config.settings(), robot_plants=robot_plants, pushed=pushed,
             visualized=visualized)
     return add_plant_body(
-        builder, populate=functools.partial(add_robot, config=robot_plants.config),
+        builder, populate=functools.partial(_add_robot_and, config=robot_plants.config, add_geometry=add_geometry),
         platform=functools.partial(_add_platform_on, builder=builder, config=config,
                                    robot_plants=robot_plants),
         robot=robot_plants.model, before_platform=before_platform)
+
+
+def _add_robot_and(plant, *, config, add_geometry):
+    add_robot(plant, config)
+    if add_geometry is not None:
+        add_geometry(plant)
 
 
 def _add_platform_on(plant, *, builder, config, robot_plants):

@@ -21,15 +21,18 @@ from wbimp_drake.platforms.registry import PlatformConfig
 from wbimp_drake.control.operator_hand import OperatorHandConfig
 from wbimp_drake.control.momentum_observer import BasePushConfig, MomentumObserverConfig
 from wbimp_drake.control.tcp_commands import PushConfig, TcpMotionConfig
-from wbimp_drake.robot.model import RobotConfig
-from wbimp_drake.loop.simulation import SimulationConfig, same_fields, validate_simulator
+from wbimp_drake.environment.config import EnvironmentConfig
+from wbimp_drake.robot.config import RobotConfig
+from wbimp_drake.scenario.simulation_config import SimulationConfig, same_fields, validate_simulator
 from wbimp_drake.platforms.type12.config import Type12Config
 from wbimp_drake.common.validation import require_count, require_positive
-from wbimp_drake.analysis.resolution import MAX_MARGINAL_TOLERANCE
 
 # Admittance grid values beyond these make the loop's matrices (1/m_adm, d_adm/m_adm)
 # overflow double precision in Linearize: no map is possible there.
 GRID_RANGE = (1e-150, 1e150)
+# polemap.marginal_tolerance above this (1/s, a time constant of 1000 s) would call
+# plainly unstable loops marginal or stable.
+MAX_MARGINAL_TOLERANCE = 1e-3
 
 # "whole_body": robot, admittance and platform together; "platform": the type (1,2)
 # base alone, following base_trajectory (wbimp_drake.studies.platform_run).
@@ -135,6 +138,8 @@ class Scenario:
         What moves or pushes the TCP in a run.
     base_push, momentum_observer : BasePushConfig, MomentumObserverConfig
         A push on the base, and the observer that estimates it for the admittance.
+    environment : EnvironmentConfig
+        A surface the TCP presses on; absent, free space.
 
     Examples
     --------
@@ -168,6 +173,7 @@ class Scenario:
     base_push: BasePushConfig = dataclasses.field(default_factory=BasePushConfig)
     momentum_observer: MomentumObserverConfig = dataclasses.field(
         default_factory=MomentumObserverConfig)
+    environment: EnvironmentConfig = dataclasses.field(default_factory=EnvironmentConfig)
 
     def validate(self) -> "Scenario":
         """Checks what can be checked without the robot model (the builder does the rest)."""
@@ -190,6 +196,13 @@ class Scenario:
             raise ConfigError(
                 f"base_push.force is {list(self.base_push.force)} while the TCP is pushed: "
                 "a scenario pushes the base or the TCP, not both")
+        self.environment.validate(
+            pushed=self.push.is_active() or self.operator_hand.is_active() or self.base_push.is_active(),
+            observed=self.momentum_observer.is_active())
+        if self.environment.wipes() and self.tcp_motion.is_active():
+            raise ConfigError(
+                f"tcp_motion.displacement is {list(self.tcp_motion.displacement)} while "
+                "environment.wiping plans the TCP's motion: a scenario wipes or moves the TCP, not both")
         if self.study not in STUDIES:
             raise ConfigError(f"study must be one of {', '.join(STUDIES)}, got {self.study!r}")
         if self.study != "whole_body":

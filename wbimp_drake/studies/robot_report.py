@@ -20,12 +20,13 @@ from pydrake.multibody.tree import BodyIndex, FrameIndex
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.robot import coordinates, parsing, posture_check, tcp_check
 from wbimp_drake.robot.model import RobotPlants, locked_limits
+from wbimp_drake.scenario.schema import Scenario
 
 # A sampled loop behaves like the continuous one while |lambda| T stays below this.
 SAMPLING_MARGIN = 0.2
 
 
-def describe_model(scenario, *, poles=True):
+def describe_model(scenario: Scenario, *, poles: bool = True) -> dict:
     """The report as a JSON-ready dict (``poles``: also linearize the closed loop)."""
     plants = RobotPlants(scenario.robot, check_posture=False)
     plant, model = plants.float_plant, plants.model
@@ -62,6 +63,7 @@ def describe_model(scenario, *, poles=True):
         "repaired_inertias": list(parsing.load_report(config).repaired_inertias),
     }
     report["total_mass"] = float(sum(report["link_masses"].values()))
+    report["self_collision"] = self_collision_pairs(plants, scenario)
     report["refusal"] = _refusal(plants, scenario)
     if poles and report["refusal"] is None:
         try:
@@ -69,6 +71,25 @@ def describe_model(scenario, *, poles=True):
         except ConfigError as error:  # gains not chosen yet: the model is still worth a look
             report["fastest_pole"] = {"skipped": str(error)}
     return report
+
+
+def self_collision_pairs(plants: RobotPlants, scenario: "Scenario") -> dict:
+    """The self-collision pairs the avoidance considers and their distances (m,
+    negative: overlap) at the posture, closest first."""
+    from wbimp_drake.control.impedance_law import collision_points
+    from wbimp_drake.control.self_collision import SelfCollisionAvoidance, pair_distances, pair_names
+
+    config = scenario.impedance.nullspace.self_collision
+    task = SelfCollisionAvoidance.from_config(plants.model, scenario.impedance.nullspace)
+    plant = plants.float_plant
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, plants.model.posture)
+    distances = (pair_distances(task, collision_points(plant, context, task._replace(gain=1.0))[0])
+                 if task.has_geometry() else np.zeros(0))
+    pairs = sorted(zip(pair_names(config, plants.model.config), distances.tolist()), key=lambda item: item[1])
+    return {"source": "the model's collision geometry" if config.from_model else "the scenario",
+            "gain": float(config.gain), "activation_distance": float(config.activation_distance),
+            "pairs": [{"pair": name, "distance": distance} for name, distance in pairs]}
 
 
 def _refusal(plants, scenario):
@@ -86,7 +107,7 @@ def _refusal(plants, scenario):
     return None
 
 
-def refuse_if_refused(report) -> None:
+def refuse_if_refused(report: dict) -> None:
     """Raises the report's refusal (after it was printed) as the command's error."""
     if report.get("refusal"):
         raise ConfigError(report["refusal"])
@@ -133,7 +154,7 @@ def _link_masses(plant):
     return masses
 
 
-def fastest_pole(scenario):
+def fastest_pole(scenario: Scenario) -> dict:
     """The closed loop's fastest pole (compensated, at the scenario's admittance)."""
     from wbimp_drake.analysis.stability import closed_loop_poles
     from wbimp_drake.loop.closed_loop import build_closed_loop
@@ -153,7 +174,7 @@ def fastest_pole(scenario):
     }
 
 
-def format_report(report):
+def format_report(report: dict) -> str:
     """The report as text, one section per topic."""
     lines = [f"model: {report['model']}", "coordinates (the order of robot.posture):"]
     lines.append(f"  {'#':>3} {'name':<28} {'type':<10} {'role':<10} {'posture':>9} "
@@ -173,6 +194,7 @@ def format_report(report):
     masses = ", ".join(f"{name} {mass:.3g}" for name, mass in heaviest)
     lines.append(f"link masses (kg), total {report['total_mass']:.2f}; the heaviest: {masses}")
     lines.append(f"manipulability at the posture: {report['manipulability']:.4g}")
+    lines.extend(_self_collision_lines(report["self_collision"]))
     pole = report.get("fastest_pole")
     if pole is not None and "skipped" in pole:
         lines.append(f"fastest closed-loop pole: not computed ({pole['skipped']})")
@@ -193,6 +215,19 @@ def format_report(report):
     return "\n".join(lines)
 
 
+def _self_collision_lines(found):
+    if not found["pairs"]:
+        return ["self-collision pairs: none (impedance.nullspace.self_collision)"]
+    state = (f"gain {found['gain']:g} N/m" if found["gain"] > 0 else "gain 0: measured, not avoided")
+    lines = [f"self-collision pairs ({len(found['pairs'])}, capsules from {found['source']}; {state}; "
+             f"d_0 {found['activation_distance']:g} m), distance at the posture, closest first:"]
+    width = max(len(item["pair"]) for item in found["pairs"])
+    lines += [f"  {item['pair']:<{width}} {item['distance']:>8.4f} m"
+              + ("  <- inside d_0" if item["distance"] < found["activation_distance"] else "")
+              for item in found["pairs"]]
+    return lines
+
+
 def _over_mark(row):
     torque, limit = row["gravity_torque"], row["torque_limit"]
     return "  <- over the limit" if torque is not None and limit is not None and abs(torque) > limit else ""
@@ -202,5 +237,5 @@ def _text(value):
     return f"{'-':>9}" if value is None else f"{value:>9.4g}"
 
 
-def report_json(report):
+def report_json(report: dict) -> str:
     return json.dumps(report, indent=2) + "\n"

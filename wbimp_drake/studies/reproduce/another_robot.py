@@ -15,10 +15,24 @@ install it, and its claims are not run (no claim of the section is listed, none
 holds and none fails).
 """
 
+from __future__ import annotations
+
 import copy
 import dataclasses
+import typing
+from pathlib import Path
 
 import numpy as np
+
+from wbimp_drake.analysis.polemap import PoleMap, compute_polemap
+from wbimp_drake.output.files import make_directory, write_atomically
+from wbimp_drake.output.plots import plot_comparison, plot_polemap
+from wbimp_drake.scenario.overrides import apply_overrides
+from wbimp_drake.scenario.schema import Scenario
+from wbimp_drake.studies.reproduce.claims import REGRESSION, Claim
+from wbimp_drake.studies.reproduce.page import Entry
+from wbimp_drake.studies.reproduce.shipped import scenario_file
+from wbimp_drake.studies.whole_body_run import RunResult, run_scenario
 
 SECTION = "Beyond the paper: another robot (TIAGo, stock URDF of example-robot-data)"
 INSTALL = "pip install -e '.[robots]'"
@@ -52,18 +66,28 @@ class AnotherRobot:
     quick_runs: tuple = ()  # the names of the runs made with manifest.quick: none
 
 
+class Reproduction(typing.Protocol):
+    """What the section reads of the reproduction's Manifest (manifest.py imports this
+    module)."""
+
+    another_robot: AnotherRobot
+    quick: bool
+
+    def sized(self, scenario: Scenario) -> Scenario: ...
+
+
 @dataclasses.dataclass
 class TiagoResult:
     """What the section found."""
 
-    polemap: object  # PoleMap of tiago.yaml
-    runs: dict  # {run name: {compensation: RunResult}}
+    polemap: PoleMap  # of tiago.yaml
+    runs: dict[str, dict[bool, RunResult]]  # {run name: {compensation: RunResult}}
     plot_joint: str  # the joint of the comparison figures' joint panels
     # {label: (m_adm, d_adm)} of the first base axis, marked on the map
-    admittances: dict = dataclasses.field(default_factory=dict)
+    admittances: dict[str, tuple[float, float]] = dataclasses.field(default_factory=dict)
 
 
-def package_missing(study):
+def package_missing(study: AnotherRobot) -> bool:
     """Whether the description package of TIAGo's URDF is not installed."""
     from wbimp_drake.robot import parsing
 
@@ -71,9 +95,6 @@ def package_missing(study):
 
 
 def _scenario(manifest, name, overrides=()):
-    from wbimp_drake.scenario.overrides import apply_overrides
-    from wbimp_drake.studies.reproduce.shipped import scenario_file
-
     scenario = apply_overrides(scenario_file(name), list(overrides))
     if manifest.quick:
         scenario = manifest.sized(scenario)
@@ -93,12 +114,8 @@ def _admittance(scenario):
     return float(scenario.admittance.mass[0]), float(scenario.admittance.damping[0])
 
 
-def another_robot_study(manifest, out_dir):
+def another_robot_study(manifest: Reproduction, out_dir: Path) -> TiagoResult:
     """TIAGo's map and runs; each run's files go to out_dir/tiago/<name>_<with|without>."""
-    from wbimp_drake.analysis.polemap import compute_polemap
-    from wbimp_drake.scenario.overrides import apply_overrides
-    from wbimp_drake.studies.whole_body_run import run_scenario
-
     study = manifest.another_robot
     polemap_scenario = _scenario(manifest, study.scenario)
     polemap = compute_polemap(polemap_scenario, show_progress=False)
@@ -120,13 +137,11 @@ def another_robot_study(manifest, out_dir):
 
 
 def _claim(name, text, holds, ours=None, unit="", bound=None, sense=None):
-    from wbimp_drake.studies.reproduce.claims import REGRESSION, Claim
-
     return Claim(name=name, text=text, holds=bool(holds), kind=REGRESSION, ours=ours, unit=unit,
                  bound=bound, sense=sense)
 
 
-def tiago_compensated_map_stable(result):
+def tiago_compensated_map_stable(result: TiagoResult) -> Claim:
     polemap = result.polemap
     return _claim("tiago_compensated_map_stable",
                   "TIAGo with compensation: the whole map is stable (regression check)",
@@ -134,7 +149,7 @@ def tiago_compensated_map_stable(result):
                   float(np.max(polemap.max_real_compensated)), "1/s", -polemap.tolerance, "below")
 
 
-def tiago_uncompensated_map_unstable_region(result):
+def tiago_uncompensated_map_unstable_region(result: TiagoResult) -> Claim:
     polemap = result.polemap
     share = polemap.unstable_share(False)
     return _claim("tiago_uncompensated_map_unstable_region",
@@ -156,17 +171,17 @@ def _run_claim(result, name, wanted, text):
                   "cm, the larger max TCP error")
 
 
-def tiago_e1_stable_either_way(result):
+def tiago_e1_stable_either_way(result: TiagoResult) -> Claim:
     return _run_claim(result, "e1", {True: "stable", False: "stable"},
                       "TIAGo E1 at Table 3's admittance settles with and without compensation")
 
 
-def tiago_e2_stable_either_way(result):
+def tiago_e2_stable_either_way(result: TiagoResult) -> Claim:
     return _run_claim(result, "e2", {True: "stable", False: "stable"},
                       "TIAGo E2 at Table 3's admittance settles with and without compensation")
 
 
-def tiago_e2_light_needs_compensation(result):
+def tiago_e2_light_needs_compensation(result: TiagoResult) -> Claim:
     return _run_claim(result, "e2_light", {True: "stable", False: "unstable"},
                       "TIAGo E2 at 2 kg, 5 kg/s: diverges without compensation, settles with it")
 
@@ -185,7 +200,6 @@ def _run_text(run):
 
 def _missing_entry(study):
     from wbimp_drake.robot.parsing import INSTALL_HINTS
-    from wbimp_drake.studies.reproduce.page import Entry
 
     claims = [claim.__name__ for claim in MAP_CLAIMS] + [
         claim.__name__ for run in study.runs for claim in RUN_CLAIMS.get(run.name, ())]
@@ -197,10 +211,6 @@ def _missing_entry(study):
 
 
 def _map_entry(result, out_dir):
-    from wbimp_drake.output.files import write_atomically
-    from wbimp_drake.output.plots import plot_polemap
-    from wbimp_drake.studies.reproduce.page import Entry
-
     polemap = result.polemap
     target = out_dir / "tiago" / "polemap.png"
     write_atomically(target, lambda tmp: plot_polemap(
@@ -216,10 +226,6 @@ def _map_entry(result, out_dir):
 
 
 def _run_entry(result, run, out_dir):
-    from wbimp_drake.output.files import write_atomically
-    from wbimp_drake.output.plots import plot_comparison
-    from wbimp_drake.studies.reproduce.page import Entry
-
     results = result.runs[run.name]
     logs = {f"{'with' if c else 'without'} compensation": {
         **r.log.arrays(), **{f"analysis_{k}": v for k, v in r.analysis.arrays().items()}}
@@ -235,11 +241,9 @@ def _run_entry(result, run, out_dir):
         f"{_run_text(results[False])}."))
 
 
-def another_robot_entries(manifest, out_dir):
+def another_robot_entries(manifest: Reproduction, out_dir: Path) -> list[Entry]:
     """The section's entries: the maps, then one per run; one entry saying how to
     install the package if it is missing."""
-    from wbimp_drake.output.files import make_directory
-
     study = manifest.another_robot
     if package_missing(study):
         return [_missing_entry(study)]

@@ -29,15 +29,27 @@ import copy
 import dataclasses
 import math
 import typing
+from pathlib import Path
 
 import numpy as np
 
-from wbimp_drake.analysis.stability import STABLE
+from wbimp_drake.analysis.energy import analyze_run
+from wbimp_drake.analysis.run_summary import summarize
+from wbimp_drake.analysis.stability import STABLE, PoleReport
 from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.control.admittance import AdmittanceConfig
+from wbimp_drake.loop.simulation import simulate
+from wbimp_drake.output.files import make_directory, write_atomically
+from wbimp_drake.output.region_plots import plot_region
+from wbimp_drake.platforms.presets import platform_overrides
+from wbimp_drake.robot.model import RobotPlants
 from wbimp_drake.scenario.overrides import apply_overrides
-
-if typing.TYPE_CHECKING:
-    import wbimp_drake.studies.reproduce.claims as claims
+from wbimp_drake.scenario.schema import Scenario
+from wbimp_drake.studies.reproduce.claims import CALIBRATION, REGRESSION, Claim
+from wbimp_drake.studies.reproduce.maps import JustinMaps, admittance_verdicts
+from wbimp_drake.studies.reproduce.page import Entry
+from wbimp_drake.studies.reproduce.shipped import scenario_file
+from wbimp_drake.studies.sweep import read_sweep
 
 TORSO_PITCH = "torso2_joint"
 
@@ -73,11 +85,11 @@ class RegionPoint:
     checks: dict = dataclasses.field(default_factory=dict)  # "a", "b", "c" -> bool or None
 
     @property
-    def inside(self):
+    def inside(self) -> bool:
         return all(self.checks.get(key) is True for key in "abc")
 
 
-def deciding_pole(report):
+def deciding_pole(report: PoleReport) -> tuple[float, float]:
     """(max real part, damping ratio) of the remaining pole of largest real part."""
     poles = np.asarray(report.remaining)
     pole = poles[int(np.argmax(poles.real))]
@@ -85,7 +97,7 @@ def deciding_pole(report):
     return float(pole.real), float(-pole.real / magnitude) if magnitude > 0 else 1.0
 
 
-def linear_checks(poles, labels, criteria):
+def linear_checks(poles: dict, labels: typing.Sequence[str], criteria: RegionCriteria) -> tuple[dict, bool]:
     """(a) and (c) from the deciding poles, and whether E3 without compensation is
     unstable (the precondition of (b)). ``labels``: (Table 3's, E3's) labels."""
     table3, e3 = labels
@@ -100,7 +112,7 @@ def limit_check(limit_time: float, criteria: RegionCriteria) -> bool:
     return bool(limit_time <= criteria.limit_within)
 
 
-def touch_start(scenario):
+def touch_start(scenario: Scenario) -> float:
     """When the disturbance of an experiment begins (s): its push or operator's hand."""
     if scenario.push.is_active():
         return scenario.push.start
@@ -109,12 +121,10 @@ def touch_start(scenario):
     return 0.0
 
 
-def time_to_limit(scenario, criteria, duration):
+def time_to_limit(scenario: Scenario, criteria: RegionCriteria, duration: float) -> tuple[float, str]:
     """Simulates ``scenario`` without stopping at torque limits; returns (s after the
     touch at which the limit joint reaches its limit, inf if never, a note of the first
     joint that reached any limit)."""
-    from wbimp_drake.loop.simulation import simulate
-
     run = apply_overrides(copy.deepcopy(scenario), [
         "impedance.compensation=false", "simulation.stop_at_torque_limit=false",
         f"simulation.duration={duration}",
@@ -134,14 +144,14 @@ def time_to_limit(scenario, criteria, duration):
     return reached.get(criteria.limit_joint, math.inf), note
 
 
-def lag_point(bandwidth, delay):
+def lag_point(bandwidth: float, delay: float) -> tuple[str, tuple[str, ...]]:
     """(label, overrides) of a lag platform."""
     label = f"lag {bandwidth:g} rad/s" + (f", {delay:g} s" if delay else "")
     return label, ("platform.kind=lag", f"platform.lag.bandwidth={bandwidth:g}",
                    f"platform.lag.delay={delay:g}")
 
 
-def type12_point(bandwidth):
+def type12_point(bandwidth: float) -> tuple[str, tuple[str, ...]]:
     """(label, overrides) of a type (1,2) platform whose wheel loops have ``bandwidth``."""
     return f"type (1,2), wheel loops {bandwidth:g} rad/s", (
         "platform.kind=type12", f"platform.type12.drive_bandwidth={bandwidth:g}",
@@ -150,10 +160,9 @@ def type12_point(bandwidth):
     )
 
 
-def evaluate_linearizable(point, base, e3, admittances, criteria, duration):
+def evaluate_linearizable(point: RegionPoint, base: Scenario, e3: Scenario, admittances: list,
+                          criteria: RegionCriteria, duration: float) -> RegionPoint:
     """Fills ``point`` of a linearizable platform: poles, (a), (c), and (b) where needed."""
-    from wbimp_drake.studies.reproduce.maps import admittance_verdicts
-
     scenario = apply_overrides(copy.deepcopy(base), list(point.overrides))
     reports = admittance_verdicts(scenario, admittances)
     point.poles = {key: deciding_pole(report) for key, report in reports.items()}
@@ -166,14 +175,9 @@ def evaluate_linearizable(point, base, e3, admittances, criteria, duration):
     return point
 
 
-def evaluate_simulated(point, runs, criteria, duration):
+def evaluate_simulated(point: RegionPoint, runs: dict, criteria: RegionCriteria, duration: float) -> RegionPoint:
     """Fills ``point`` of a platform that is only simulated: (b) first, then (a) and
     (c) from the runs' verdicts where (b) holds. ``runs``: {"E1": scenario, "E3": scenario}."""
-    from wbimp_drake.loop.simulation import simulate
-    from wbimp_drake.analysis.energy import analyze_run
-    from wbimp_drake.analysis.run_summary import summarize
-    from wbimp_drake.robot.model import RobotPlants
-
     e3 = apply_overrides(copy.deepcopy(runs["E3"]), list(point.overrides))
     point.limit_time, point.first_limit = time_to_limit(e3, criteria, duration)
     point.checks = {"a": None, "b": limit_check(point.limit_time, criteria), "c": None}
@@ -190,14 +194,14 @@ def evaluate_simulated(point, runs, criteria, duration):
     return point
 
 
-def closest_point(points):
+def closest_point(points: typing.Iterable[RegionPoint]) -> RegionPoint | None:
     """Where (a) and (c) hold, the point whose limit comes soonest (None if none)."""
     candidates = [p for p in points if p.checks.get("a") and p.checks.get("c")
                   and math.isfinite(p.limit_time)]
     return min(candidates, key=lambda p: p.limit_time, default=None)
 
 
-def linear_conditions_from_sweep(path, admittances):
+def linear_conditions_from_sweep(path: str | Path, admittances: dict) -> tuple[list[str], list[dict]]:
     """(labels, conditions) from a run of diagrams/sweep_justin_hardware_region.yaml.
 
     ``admittances``: {label: (m_adm, d_adm)} of Table 3 and E3, points of every
@@ -205,12 +209,10 @@ def linear_conditions_from_sweep(path, admittances):
     from the max real parts (the damping ratio of (a) and the time of (b) are not in
     a sweep file); a variant not yet computed is left out.
     """
-    from wbimp_drake.studies.sweep import read_sweep
-
     data = read_sweep(path)
     (table3, e3) = admittances
 
-    def at(i, label, compensated):
+    def at(i: int, label: str, compensated: bool) -> float:
         m, d = admittances[label]
         row = int(np.argmin(np.abs(data["m_adm"][i] - m)))
         column = int(np.argmin(np.abs(data["d_adm"][i] - d)))
@@ -243,22 +245,19 @@ SECTION = "Beyond the paper: a platform model consistent with the hardware"
 class RegionResult:
     """The study's points and what its claims compare them with."""
 
-    lag: dict  # (bandwidth, delay) -> RegionPoint
-    type12: list  # of RegionPoint
-    preset: object  # RegionPoint of the hardware-like preset
+    lag: dict[tuple[float, float], RegionPoint]
+    type12: list[RegionPoint]
+    preset: RegionPoint  # of the hardware-like preset
     criteria: RegionCriteria
-    expected_inside: tuple  # labels found inside (a regression check)
+    expected_inside: tuple[str, ...]  # labels found inside (a regression check)
     expected_soonest: str = ""  # the label found closest_point (a regression check)
 
-    def points(self):
+    def points(self) -> list[RegionPoint]:
         return list(self.lag.values()) + list(self.type12)
 
 
-def hardware_region_regression(result: "RegionResult") -> "claims.Claim":
-    """Regression check: which platform models of the study satisfy (a)-(c) together,
-    and on which, of those where (a) and (c) hold, the touch reaches the limit soonest."""
-    from wbimp_drake.studies.reproduce.claims import REGRESSION, Claim
-
+def hardware_region_regression(result: RegionResult) -> Claim:
+    """Regression check: the models satisfying (a)-(c), and where (a), (c) hold the soonest limit."""
     points = result.points()
     inside = sorted(p.label for p in points if p.inside)
     evaluated = {p.label for p in points}
@@ -276,11 +275,9 @@ def hardware_region_regression(result: "RegionResult") -> "claims.Claim":
     )
 
 
-def hardware_like_preset_inside(result):
+def hardware_like_preset_inside(result: RegionResult) -> Claim:
     """Calibration check: (a)-(c) on the hardware-like preset, which this study chose;
     ours is (b)'s time, against the paper's."""
-    from wbimp_drake.studies.reproduce.claims import CALIBRATION, Claim
-
     point, criteria = result.preset, result.criteria
     ours = point.limit_time if math.isfinite(point.limit_time) else None
     return Claim(
@@ -316,17 +313,25 @@ class HardwareRegion:
     expected_soonest: str = "lag 50 rad/s"
     claims: tuple = (hardware_region_regression, hardware_like_preset_inside)
 
-    def grid(self, quick):
+    def grid(self, quick: bool) -> tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
         if quick:
             return self.quick_bandwidths, self.quick_delays, self.quick_type12_bandwidths
         return self.bandwidths, self.delays, self.type12_bandwidths
 
 
-def region_study(manifest):
-    """Evaluates every point of the manifest's hardware-region grid; a RegionResult."""
-    from wbimp_drake.platforms.presets import platform_overrides
-    from wbimp_drake.studies.reproduce.shipped import scenario_file
+class Reproduction(typing.Protocol):
+    """What the section reads of the reproduction's Manifest (manifest.py imports this module)."""
 
+    hardware_region: HardwareRegion
+    justin_maps: JustinMaps
+    admittances: tuple
+    quick: bool
+
+    def admittance_configs(self) -> list[tuple[str, AdmittanceConfig]]: ...
+
+
+def region_study(manifest: Reproduction) -> RegionResult:
+    """Evaluates every point of the manifest's hardware-region grid; a RegionResult."""
     study = manifest.hardware_region
     bandwidths, delays, type12_bandwidths = study.grid(manifest.quick)
     criteria = study.criteria
@@ -335,7 +340,7 @@ def region_study(manifest):
     duration = touch_start(e3) + criteria.observe_within
     admittances = manifest.admittance_configs()
 
-    def linearizable(label, overrides):
+    def linearizable(label: str, overrides: typing.Sequence[str]) -> RegionPoint:
         point = RegionPoint(label, tuple(overrides))
         return evaluate_linearizable(point, base, e3, admittances, criteria, duration)
 
@@ -379,12 +384,8 @@ def _caption(result, table3):
     return text.strip()
 
 
-def hardware_region_entries(manifest, out_dir):
+def hardware_region_entries(manifest: Reproduction, out_dir: Path) -> list[Entry]:
     """The study's figure and claims, one page entry."""
-    from wbimp_drake.output.files import make_directory, write_atomically
-    from wbimp_drake.output.region_plots import plot_region
-    from wbimp_drake.studies.reproduce.page import Entry
-
     result = region_study(manifest)
     bandwidths, delays, _ = manifest.hardware_region.grid(manifest.quick)
     table3 = manifest.admittances[0][0]

@@ -16,9 +16,19 @@
   K, and their damping ratio against the design's xi.
 """
 
+from __future__ import annotations
+
 import dataclasses
+import typing
+from pathlib import Path
 
 import numpy as np
+
+from wbimp_drake.analysis.modes import Mode, tcp_modes
+from wbimp_drake.scenario.schema import Scenario
+from wbimp_drake.studies.reproduce.claims import IMPLEMENTATION, PAPER, Claim
+from wbimp_drake.studies.reproduce.page import Entry
+from wbimp_drake.studies.reproduce.shipped import scenario_file
 
 SECTION = "Sect. 4.2 in the loop: the storage balance (25) and the TCP modes' damping"
 QUOTE = "Sect. 4.2, eq. (25)"
@@ -45,14 +55,20 @@ class Passivity:
     broken_share: float = 0.1
 
 
+class Reproduction(typing.Protocol):
+    """What the section reads of the reproduction's Manifest (manifest.py imports this
+    module)."""
+
+    passivity: Passivity
+
+
 RUNS = {"without observer": (0.0, True), "with observer": (None, True),
         "without compensation": (0.0, False)}
 
 
-def balance_scenario(study, observer_gain, compensation):
+def balance_scenario(study: Passivity, observer_gain: float, compensation: bool) -> Scenario:
     """Justin as the section runs it (see the module docstring)."""
     from wbimp_drake.control.impedance_config import NullspaceConfig
-    from wbimp_drake.studies.reproduce.shipped import scenario_file
 
     scenario = scenario_file(study.scenario)
     scenario.impedance.nullspace = NullspaceConfig()
@@ -79,12 +95,12 @@ class Balance:
     storage: np.ndarray  # V (J)
 
     @property
-    def share(self):
+    def share(self) -> float:
         """The largest |residual| over the largest V."""
         return float(np.abs(self.residual).max() / self.storage.max())
 
 
-def balance_run(scenario):
+def balance_run(scenario: Scenario) -> Balance:
     """The Balance of ``scenario``'s run (on the Drake loop, which the observer needs)."""
     from wbimp_drake.analysis.energy import analyze_run
     from wbimp_drake.studies.reproduce.observers import base_push_run, storage_balance
@@ -98,17 +114,16 @@ def balance_run(scenario):
 class PassivityResult:
     """What the section found."""
 
-    balances: dict  # {RUNS key: Balance}
-    modes: dict  # {compensation: [analysis.modes.Mode] at Table 3, with stiffness exponents}
+    balances: dict[str, Balance]  # {RUNS key: Balance}
+    modes: dict[bool, list[Mode]]  # {compensation: modes at Table 3, with stiffness exponents}
     xi: float  # the design's damping ratio
 
 
-def table3_modes(study):
+def table3_modes(study: Passivity) -> tuple[dict[bool, list[Mode]], float]:
     """({compensation: [analysis.modes.Mode] with stiffness exponents}, xi) of the
     study's scenario at its own (Table 3's) admittance."""
     from wbimp_drake.analysis.modes import with_stiffness_exponents
-    from wbimp_drake.analysis.polemap import AdmittanceSweep
-    from wbimp_drake.studies.reproduce.shipped import scenario_file
+    from wbimp_drake.analysis.admittance_sweep import AdmittanceSweep
 
     scenario = scenario_file(study.scenario)
     sweep = AdmittanceSweep(scenario)
@@ -118,7 +133,7 @@ def table3_modes(study):
     return modes, float(scenario.impedance.damping_ratio)
 
 
-def passivity_study(manifest):
+def passivity_study(manifest: Reproduction) -> PassivityResult:
     study = manifest.passivity
     balances = {}
     for name, (gain, compensation) in RUNS.items():
@@ -129,12 +144,10 @@ def passivity_study(manifest):
 
 
 def _claim(**fields):
-    from wbimp_drake.studies.reproduce.claims import Claim
-
     return Claim(**fields)
 
 
-def balance_holds(result, name, study, kind):
+def balance_holds(result: PassivityResult, name: str, study: Passivity, kind: str) -> Claim:
     share = result.balances[name].share
     return _claim(
         name=f"storage_balance_{name.replace(' ', '_')}",
@@ -144,7 +157,7 @@ def balance_holds(result, name, study, kind):
         ours=100 * share, bound=100 * study.balance_tolerance, sense="below", unit="%")
 
 
-def balance_breaks_without_compensation(result, study):
+def balance_breaks_without_compensation(result: PassivityResult, study: Passivity) -> Claim:
     share = result.balances["without compensation"].share
     return _claim(
         name="storage_balance_breaks_without_compensation",
@@ -153,10 +166,8 @@ def balance_breaks_without_compensation(result, study):
         ours=100 * share, bound=100 * study.broken_share, sense="above", unit="%")
 
 
-def tcp_modes_below_design(result):
+def tcp_modes_below_design(result: PassivityResult) -> Claim:
     """Regression: the slowest TCP pair with compensation is damped below the design's xi."""
-    from wbimp_drake.analysis.modes import tcp_modes
-
     slowest = tcp_modes(result.modes[True])[0]
     return _claim(
         name="tcp_modes_damped_below_design",
@@ -166,9 +177,7 @@ def tcp_modes_below_design(result):
         bound=result.xi, sense="below", unit="damping ratio")
 
 
-def claims(result, study):
-    from wbimp_drake.studies.reproduce.claims import IMPLEMENTATION, PAPER
-
+def claims(result: PassivityResult, study: Passivity) -> list[Claim]:
     return [balance_holds(result, "without observer", study, PAPER),
             balance_holds(result, "with observer", study, IMPLEMENTATION),
             balance_breaks_without_compensation(result, study),
@@ -179,11 +188,9 @@ def _pole(pole):
     return f"{pole.real:.2f} +/- {abs(pole.imag):.2f}j"
 
 
-def modes_text(modes, xi):
+def modes_text(modes: dict[bool, list[Mode]], xi: float) -> str:
     """The TCP modes with and without compensation in words (``modes``, ``xi``: what
     table3_modes returns), for the caption and the reproduction's deviations."""
-    from wbimp_drake.analysis.modes import tcp_modes
-
     found = tcp_modes(modes[True])
     pairs = ", ".join(f"{_pole(m.pole)} (zeta {m.zeta:.2f})" for m in found)
     slowest = found[0]
@@ -254,10 +261,9 @@ def _caption(result, study):
     )
 
 
-def passivity_entries(manifest, out_dir):
+def passivity_entries(manifest: Reproduction, out_dir: Path) -> list[Entry]:
     """The section's figure and claims, one page entry."""
     from wbimp_drake.output.files import make_directory, write_atomically
-    from wbimp_drake.studies.reproduce.page import Entry
 
     result = passivity_study(manifest)
     target = out_dir / "passivity" / "passivity.png"

@@ -10,9 +10,17 @@ controller's model (docs/robustness.md).
 Both run on the sweep machinery (``run_sweep``: a process pool, resumable files).
 """
 
+from __future__ import annotations
+
 import dataclasses
+import typing
+from pathlib import Path
 
 import numpy as np
+
+from wbimp_drake.studies.reproduce.claims import REGRESSION, Claim
+from wbimp_drake.studies.reproduce.page import Entry
+from wbimp_drake.studies.robustness import ModelErrorResults
 
 SECTION = "Beyond the paper: errors in the controller's model"
 
@@ -27,10 +35,19 @@ class RobustnessStudy:
     workers: int = 2
 
 
+class Reproduction(typing.Protocol):
+    """What the section reads of the reproduction's Manifest (manifest.py imports this
+    module)."""
+
+    robustness: RobustnessStudy
+    quick: bool
+    quick_grid_points: int
+
+
 @dataclasses.dataclass
 class RobustnessResult:
-    monte_carlo: object  # ModelErrorResults on the 2 x 2 grid (E3, Table 3 at the diagonal)
-    grid_map: object  # ModelErrorResults on the admittance grid
+    monte_carlo: ModelErrorResults  # on the 2 x 2 grid (E3, Table 3 at the diagonal)
+    grid_map: ModelErrorResults  # on the admittance grid
 
 
 def _levels_and_config(name, manifest, study):
@@ -56,11 +73,11 @@ def _levels_and_config(name, manifest, study):
 SWEEPS = ("monte_carlo", "grid_map")  # the section's two sweeps, by key
 
 
-def robustness_sweep(manifest, directory, key, workers=None):
+def robustness_sweep(manifest: Reproduction, directory: Path, key: str,
+                     workers: int | None = None) -> ModelErrorResults:
     """The sweep ``key`` of SWEEPS into directory/<key>.h5 (resumed if it is there,
     nothing computed if it is whole), on ``workers`` processes (the study's if None);
     its ModelErrorResults."""
-    from wbimp_drake.studies.robustness import ModelErrorResults
     from wbimp_drake.studies.sweep import run_sweep
 
     study = manifest.robustness
@@ -71,7 +88,7 @@ def robustness_sweep(manifest, directory, key, workers=None):
     return ModelErrorResults.from_sweep(path, levels)
 
 
-def robustness_study(manifest, directory):
+def robustness_study(manifest: Reproduction, directory: Path) -> RobustnessResult:
     """Both sweeps of the section (run, resumed or read from directory): a RobustnessResult."""
     return RobustnessResult(**{key: robustness_sweep(manifest, directory, key) for key in SWEEPS})
 
@@ -81,13 +98,11 @@ E3_POINT, TABLE3_POINT = (0, 0), (1, 1)
 
 
 def _claim(name, text, holds, ours, unit="", bound=None, sense=None):
-    from wbimp_drake.studies.reproduce.claims import REGRESSION, Claim
-
     return Claim(name=name, text=text, holds=bool(holds), kind=REGRESSION, ours=ours, unit=unit,
                  bound=bound, sense=sense)
 
 
-def compensation_tolerates_more_error_at_e3(result):
+def compensation_tolerates_more_error_at_e3(result: RobustnessResult) -> Claim:
     """At E3's admittance the compensated loop tolerates every drawn error the
     uncompensated one (unstable even with the exact model) does not."""
     mc = result.monte_carlo
@@ -164,11 +179,11 @@ def _percent(value):
     return "none (unstable with the exact model)" if np.isnan(value) else f"{100 * value:.0f} %"
 
 
-def robustness_entries(manifest, out_dir, result=None):
+def robustness_entries(manifest: Reproduction, out_dir: Path,
+                       result: RobustnessResult | None = None) -> list[Entry]:
     """The section's entry: the figure, its caption and the regression claim;
     ``result``: the RobustnessResult of its sweeps, run here if None."""
     from wbimp_drake.output.files import make_directory
-    from wbimp_drake.studies.reproduce.page import Entry
 
     directory = make_directory(out_dir / "robustness")
     if result is None:
