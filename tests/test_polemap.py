@@ -114,3 +114,26 @@ def test_map_figure_titles_name_the_modes_also_with_markers(tmp_path, monkeypatc
     titles = [axis.get_title() for axis in saved[0].axes[:2]]
     assert titles[0].startswith("without compensation\nunstable: ")
     assert titles[1].startswith("with compensation (17)\nunstable: ")
+
+
+@pytest.mark.parametrize("model", ["linear3dof", "justin"])
+def test_the_sweeps_linearizer_gives_linearizes_A(model):
+    """The AutoDiffXd Diagram converted once (admittance_sweep.Linearizer) gives Drake's
+    Linearize's A at every point, and refuses a state off the equilibrium as it does."""
+    from wbimp_drake.analysis.stability import linearize
+    from wbimp_drake.common.errors import ConfigError
+    from wbimp_drake.scenario.loading import preset
+
+    sweep = AdmittanceSweep(preset(model))
+    for m_adm, d_adm, compensation in [(0.7, 3.0, True), (12.0, 40.0, False), (0.7, 3.0, False)]:
+        A = sweep.linearize_at(m_adm, d_adm, compensation)
+        reference = linearize(sweep.loop, sweep.context)
+        np.testing.assert_allclose(A, reference, rtol=0, atol=1e-12 * np.abs(reference).max())
+    plant_context = sweep.loop.plant.GetMyMutableContextFromRoot(sweep.context)
+    velocities = sweep.loop.plant.GetVelocities(plant_context)
+    velocities[-1] = 0.1  # moving: not at rest
+    sweep.loop.plant.SetVelocities(plant_context, velocities)
+    with pytest.raises(ConfigError, match="not at an equilibrium"):
+        sweep.linearize()
+    with pytest.raises(ConfigError, match="not at an equilibrium"):
+        linearize(sweep.loop, sweep.context)

@@ -10,13 +10,45 @@ from collections.abc import Sequence
 import numpy as np
 from tqdm import tqdm
 
+from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
+from pydrake.systems.framework import Context, Diagram
+
 from wbimp_drake.analysis.held_posture import held_context
 from wbimp_drake.analysis.stability import linearize, make_pole_filter
+from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.control.impedance_law import autodiff_law_in_effect
 from wbimp_drake.loop.closed_loop import build_closed_loop
 from wbimp_drake.scenario.schema import Scenario
 
 # The affine model must reproduce a fresh Linearize to this relative accuracy.
 AFFINE_TOLERANCE = 1e-9
+
+
+class Linearizer:
+    """Drake's Linearize of a Diagram's continuous state, many times, with the
+    AutoDiffXd Diagram converted once: each call is what Linearize does after its
+    conversion (time, state and parameters copied into the AutoDiffXd context, the
+    state seeded with the identity, A the gradient of the time derivatives), so A is
+    Linearize's, to the bit (tests/test_polemap.py), without rebuilding every system
+    and plant of the loop per call."""
+
+    def __init__(self, diagram: Diagram):
+        self.diagram = diagram
+        self.autodiff = diagram.ToAutoDiffXd()
+        self.context = self.autodiff.CreateDefaultContext()
+
+    def A(self, context: Context, tolerance: float = 1e-6) -> np.ndarray:
+        """A at ``context``; a ConfigError where |x'| exceeds ``tolerance`` (as linearize's)."""
+        self.context.SetTimeStateAndParametersFrom(context)
+        self.autodiff.FixInputPortsFrom(self.diagram, context, self.context)
+        x = context.get_continuous_state_vector().CopyToVector()
+        self.context.SetContinuousState(InitializeAutoDiff(x).ravel())
+        derivatives = self.autodiff.EvalTimeDerivatives(self.context).CopyToVector()
+        if not np.all(np.abs(ExtractValue(derivatives)) <= tolerance):
+            raise ConfigError("the closed loop is not at an equilibrium at robot.posture "
+                              "(is the TCP target reachable and gravity compensated?)")
+        gradient = ExtractGradient(derivatives)  # no columns where nothing depends on x
+        return gradient if gradient.shape[1] == x.size else np.zeros((x.size, x.size))
 
 
 class AdmittanceSweep:
@@ -38,8 +70,10 @@ class AdmittanceSweep:
         self.damping_ratio = damping / damping[0] if damping[0] > 0 else np.ones_like(mass)
         self._admittance_context = self.loop.admittance.GetMyMutableContextFromRoot(self.context)
         self._controller_context = self.loop.controller.GetMyMutableContextFromRoot(self.context)
-        self.pole_filter = make_pole_filter(
-            self.loop, self.context, linearize(self.loop, self.context, self.tolerance))
+        # The object-array law is the reference path: Drake's Linearize per call, as before.
+        self._linearizer = (None if autodiff_law_in_effect() == "object_arrays"
+                            else Linearizer(self.loop.diagram))
+        self.pole_filter = make_pole_filter(self.loop, self.context, self.linearize())
 
     def set_point(self, m_adm: float, d_adm: float, compensation: bool) -> None:
         """Sets the admittance (first axis; the others keep their ratios) and compensation."""
@@ -47,9 +81,15 @@ class AdmittanceSweep:
         self.loop.admittance.set_damping(self._admittance_context, d_adm * self.damping_ratio)
         self.loop.controller.set_compensation(self._controller_context, compensation)
 
+    def linearize(self) -> np.ndarray:
+        """A of the loop at the sweep's context as it is set."""
+        if self._linearizer is None:
+            return linearize(self.loop, self.context, self.tolerance)
+        return self._linearizer.A(self.context, self.tolerance)
+
     def linearize_at(self, m_adm: float, d_adm: float, compensation: bool) -> np.ndarray:
         self.set_point(m_adm, d_adm, compensation)
-        return linearize(self.loop, self.context, self.tolerance)
+        return self.linearize()
 
     def affine_model(self, compensation: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(A0, P, Q) with A(m, d) = A0 + P / m + Q d / m, checked at a fourth point.
