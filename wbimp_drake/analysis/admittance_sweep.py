@@ -108,7 +108,8 @@ class AdmittanceSweep:
         return A0, P, Q
 
     def row_models(self, m_values: Sequence[float], compensation: bool, progress: tqdm | None = None,
-                   d_range: tuple[float, float] = (1.0, 2.0)) -> list[tuple[np.ndarray, np.ndarray]]:
+                   d_range: tuple[float, float] = (1.0, 2.0), exact: dict | None = None
+                   ) -> list[tuple[np.ndarray, np.ndarray]]:
         """For each m: (B0, B1) with A(m, d) = B0 + d B1, as reduced matrices.
 
         A is always affine in d_adm: D_adm enters only rdd_des = (tau - D_adm rd)/M_adm
@@ -119,7 +120,8 @@ class AdmittanceSweep:
         controller also models the base with M_adm (Mbar of eq. (20) in the damping
         design or the null-space projection), B0 needs one more call per m;
         otherwise three calls cover every m. Both models are checked against a
-        fresh Linearize.
+        fresh Linearize. ``exact``: a dict that receives each A linearized here by
+        its (m, d), for a caller that would linearize there again.
         """
         reduce = self.pole_filter.reduce
         if not self.loop.controller.uses_admittance_inertia():
@@ -131,12 +133,15 @@ class AdmittanceSweep:
             d2 = d1 + 1.0
         m_values = np.asarray(m_values, dtype=float)
         m_ref = m_values[0]
-        A_ref = self.linearize_at(m_ref, d1, compensation)
-        slope_ref = (self.linearize_at(m_ref, d2, compensation) - A_ref) / (d2 - d1)
+        exact = {} if exact is None else exact
+        A_ref = exact[m_ref, d1] = self.linearize_at(m_ref, d1, compensation)
+        exact[m_ref, d2] = self.linearize_at(m_ref, d2, compensation)
+        slope_ref = (exact[m_ref, d2] - A_ref) / (d2 - d1)
         d_check = 0.5 * (d1 + d2) + 0.1 * (d2 - d1)
         rows = []
         for k, m in enumerate(m_values):
             A1 = A_ref if k == 0 else self.linearize_at(m, d1, compensation)
+            exact[m, d1] = A1
             slope = slope_ref * (m_ref / m)
             if k in (0, m_values.size - 1):
                 _check_model(A1 + (d_check - d1) * slope,

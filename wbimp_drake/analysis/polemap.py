@@ -114,7 +114,9 @@ def max_real_fast(sweep: AdmittanceSweep, m_values: np.ndarray, d_values: np.nda
     eigenvalues; the corners whose verdict a fresh Linearize contradicts get an
     infinite uncertainty."""
     d_values = np.asarray(d_values, dtype=float)
-    rows = sweep.row_models(m_values, compensation, progress, (d_values.min(), d_values.max()))
+    exact = {}  # the row models' own linearizations, which some corners are
+    rows = sweep.row_models(m_values, compensation, progress, (d_values.min(), d_values.max()),
+                            exact)
     result = np.empty((len(m_values), d_values.size))
     uncertainty = np.empty_like(result)
     rows_per_chunk = max(1, EIGENVALUE_CHUNK // d_values.size)
@@ -129,24 +131,28 @@ def max_real_fast(sweep: AdmittanceSweep, m_values: np.ndarray, d_values: np.nda
         result[part], uncertainty[part] = max_real_and_uncertainty(stack, decides)
         if progress is not None:
             progress.update(len(chunk) * d_values.size)
-    _check_corners(sweep, m_values, d_values, compensation, result, uncertainty)
+    _check_corners(sweep, m_values, d_values, compensation, result, uncertainty, exact)
     return result, uncertainty
 
 
-def _check_corners(sweep, m_values, d_values, compensation, result, uncertainty):
+def _check_corners(sweep, m_values, d_values, compensation, result, uncertainty, linearized):
     """Where the grid reaches farthest from the affine models' own points, a fresh
-    Linearize must give the same value within both uncertainties and the tolerance."""
+    Linearize (or the one there that ``linearized`` holds by (m, d)) must give the
+    same value within both uncertainties and the tolerance."""
     tolerance = sweep.scenario.polemap.marginal_tolerance
     for i in {0, len(m_values) - 1}:
         for j in {0, len(d_values) - 1}:
-            exact, exact_uncertainty = _max_real_at(sweep, m_values[i], d_values[j], compensation)
+            exact, exact_uncertainty = _max_real_at(sweep, m_values[i], d_values[j], compensation,
+                                                    linearized.get((m_values[i], d_values[j])))
             apart = abs(float(result[i, j]) - exact)
             if not apart <= tolerance + uncertainty[i, j] + exact_uncertainty:
                 uncertainty[i, j] = np.inf
 
 
-def _max_real_at(sweep, m_adm, d_adm, compensation):
-    A = sweep.pole_filter.reduce(sweep.linearize_at(m_adm, d_adm, compensation))
+def _max_real_at(sweep, m_adm, d_adm, compensation, A=None):
+    if A is None:
+        A = sweep.linearize_at(m_adm, d_adm, compensation)
+    A = sweep.pole_filter.reduce(A)
     value, uncertainty = max_real_and_uncertainty(
         A[None], deciding(sweep.scenario.polemap.marginal_tolerance))
     return float(value[0]), float(uncertainty[0])
