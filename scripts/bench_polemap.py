@@ -16,10 +16,12 @@ both compensation modes each (issue 13's targets: sampled <= 2x continuous; Just
     python scripts/bench_polemap.py --model justin --grid 50
 
 The Linearize calls of both go through the AutoDiffXd controller's compiled law
-(complex-step derivatives); ``--compare-autodiff`` also runs the continuous map and
-the per-point rate with the law in numpy on AutoDiffXd object arrays, in the same
-process, and reports both, their ratios and the largest pole difference between
-them (``--no-margins`` leaves out the sampled and margin maps):
+(complex-step derivatives) on the sweep's AutoDiffXd Diagram, converted once;
+``--compare-autodiff`` also runs the continuous map and the per-point rate on
+today's AutoDiff path (the law in numpy on AutoDiffXd object arrays, Drake's
+Linearize converting the Diagram per call), in the same process, and reports both,
+their ratios and the largest pole difference between them (``--no-margins`` leaves
+out the sampled and margin maps):
 
     python scripts/bench_polemap.py --model justin --grid 50 --compare-autodiff
 """
@@ -92,7 +94,7 @@ def main() -> None:
         costs["sampled_over_continuous_cpu"] = round(costs.pop("_sampled_cpu") / fast_cpu, 2)
     if args.compare_autodiff:
         costs["autodiff_comparison"] = _autodiff_comparison(
-            scenario, sweep, samples, (fast_seconds, fast_cpu, naive_seconds))
+            scenario, samples, (fast_seconds, fast_cpu, naive_seconds))
     naive_rate = args.naive_samples / naive_seconds
     fast_rate = n_points / fast_seconds
     print(
@@ -114,39 +116,64 @@ def main() -> None:
     )
 
 
-def _autodiff_comparison(scenario, sweep: AdmittanceSweep, samples: list,
-                         compiled_times: tuple[float, float, float]) -> dict:
-    """The continuous map and the per-point Linearize with the law on AutoDiffXd object
-    arrays, then the compiled law's again (the same points), in this process: both
-    contenders' seconds, the ratios, and the largest pole difference between them."""
+def _autodiff_comparison(scenario, samples: list, compiled_times: tuple[float, float, float]
+                         ) -> dict:
+    """The continuous map and the per-point Linearize on today's AutoDiff path (the
+    law on AutoDiffXd object arrays, Drake's Linearize per call), then on the compiled
+    law's (complex steps, the AutoDiffXd Diagram converted once per sweep) again, the
+    same points, in this process: both contenders' seconds, the ratios, and the
+    largest pole difference between them. The points are at the sweep's one rest
+    state, as a map's are; ``linearize_new_state_cpu_ms`` times one at a new state."""
     seconds = {}
     for law in ("object_arrays", "complex_step"):
         with autodiff_law(law):
             start, cpu = time.perf_counter(), time.process_time()
             polemap = compute_polemap(scenario, show_progress=False)
             map_times = (time.perf_counter() - start, time.process_time() - cpu)
+            sweep = AdmittanceSweep(scenario)
             start, cpu, poles = time.perf_counter(), time.process_time(), []
             for m_adm, d_adm, compensation in samples:
                 A = sweep.pole_filter.reduce(sweep.linearize_at(m_adm, d_adm, compensation))
                 poles.append(np.sort_complex(np.linalg.eigvals(A)))
             seconds[law] = (*map_times, time.perf_counter() - start, time.process_time() - cpu,
-                            polemap, poles)
+                            polemap, poles, _new_state_cpu_ms(sweep, len(samples)))
     old, new = seconds["object_arrays"], seconds["complex_step"]
     pole_diff = max(float(np.abs(a - b).max()) for a, b in zip(old[5], new[5]))
     map_diff = max(float(np.nanmax(np.abs(old[4].max_real(c) - new[4].max_real(c))))
                    for c in (False, True))
     report = {"points": len(samples), "max_abs_pole_diff": pole_diff,
               "max_abs_map_diff": map_diff}
-    for law, (map_s, map_cpu, points_s, points_cpu, _, _) in seconds.items():
+    for law, (map_s, map_cpu, points_s, points_cpu, _, _, new_state_ms) in seconds.items():
         report[law] = {"map_seconds": round(map_s, 3), "map_cpu_seconds": round(map_cpu, 3),
                        "linearize_ms": round(1e3 * points_s / len(samples), 3),
-                       "linearize_cpu_ms": round(1e3 * points_cpu / len(samples), 3)}
-    for key in ("map_seconds", "map_cpu_seconds", "linearize_ms", "linearize_cpu_ms"):
+                       "linearize_cpu_ms": round(1e3 * points_cpu / len(samples), 3),
+                       "linearize_new_state_cpu_ms": round(new_state_ms, 3)}
+    for key in ("map_seconds", "map_cpu_seconds", "linearize_ms", "linearize_cpu_ms",
+                "linearize_new_state_cpu_ms"):
         report[f"speedup_{key}"] = round(report["object_arrays"][key]
                                          / report["complex_step"][key], 2)
     report["first_run_compiled"] = {"map_seconds": round(compiled_times[0], 3),
                                     "map_cpu_seconds": round(compiled_times[1], 3)}
     return report
+
+
+def _new_state_cpu_ms(sweep: AdmittanceSweep, count: int) -> float:
+    """CPU ms of one Linearize at a state no call before was at (the plant's positions
+    moved by 1e-9 rad or m more each time, the equilibrium check off): what a sweep at
+    one rest state reuses (the controller's plant terms) computed every time."""
+    plant = sweep.loop.plant
+    plant_context = plant.GetMyMutableContextFromRoot(sweep.context)
+    positions, tolerance = plant.GetPositions(plant_context).copy(), sweep.tolerance
+    sweep.tolerance = np.inf
+    try:
+        cpu = time.process_time()
+        for k in range(count):
+            plant.SetPositions(plant_context, positions + 1e-9 * (k + 1))
+            sweep.linearize()
+        return 1e3 * (time.process_time() - cpu) / count
+    finally:
+        plant.SetPositions(plant_context, positions)
+        sweep.tolerance = tolerance
 
 
 def _sampled_and_margin_costs(scenario, bandwidth):
