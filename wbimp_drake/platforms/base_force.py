@@ -12,6 +12,7 @@ import typing
 
 import numpy as np
 
+from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, ExtractValue
 from pydrake.common.value import AbstractValue
 from pydrake.math import inv
 from pydrake.multibody.plant import (
@@ -43,21 +44,40 @@ from wbimp_drake.robot.model import RobotPlants
 
 def base_force_for_acceleration(plant: MultibodyPlant, plant_context: Context, num_base: int,
                                 a: np.ndarray, tau_q: np.ndarray,
-                                forces: typing.Sequence[ExternallyAppliedSpatialForce] = ()
-                                ) -> np.ndarray:
+                                forces: typing.Sequence[ExternallyAppliedSpatialForce] = (),
+                                terms: tuple | None = None) -> np.ndarray:
     """f_r such that the plant's forward dynamics give the base acceleration ``a``.
 
     At the state loaded in ``plant_context``, with h from ``generalized_bias``,
 
         f_r = h_r + M_rr a + M_rq qdd,   qdd = M_qq^-1 (tau_q - h_q - M_qr a),
 
-    whatever force ``tau_q`` acts on the upper-body coordinates.
+    whatever force ``tau_q`` acts on the upper-body coordinates. ``terms``: (M, h,
+    M_qq^-1) there (``rigid_body_terms``), where the caller holds them.
     """
     nr = num_base
-    M = plant.CalcMassMatrix(plant_context)
-    h = generalized_bias(plant, plant_context, forces)
-    qdd = inv(M[nr:, nr:]) @ (tau_q - h[nr:] - M[nr:, :nr] @ a)
+    M, h, M_qq_inv = rigid_body_terms(plant, plant_context, nr, forces) if terms is None else terms
+    qdd = M_qq_inv @ (tau_q - h[nr:] - M[nr:, :nr] @ a)
     return h[:nr] + M[:nr, :nr] @ a + M[:nr, nr:] @ qdd
+
+
+def rigid_body_terms(plant: MultibodyPlant, plant_context: Context, num_base: int,
+                     forces: typing.Sequence[ExternallyAppliedSpatialForce] = ()
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(M, h, M_qq^-1) at the state loaded in ``plant_context``."""
+    M = plant.CalcMassMatrix(plant_context)
+    return M, generalized_bias(plant, plant_context, forces), inv(M[num_base:, num_base:])
+
+
+class _HeldTerms:
+    """The AutoDiffXd platform's rigid_body_terms and the state (values, derivatives)
+    they are at, kept while the state is the same to the bit and no force acts: the
+    Linearize calls of a sweep at one rest state read the plant once."""
+
+    __slots__ = ("state", "terms")
+
+    def __init__(self) -> None:
+        self.state, self.terms = None, None
 
 
 class AccelerationPlatformShell:
@@ -109,6 +129,11 @@ class AccelerationPlatformShell:
             ),
             prerequisites_of_calc={self._state.ticket()},
         )
+        self._held = self.DeclareCacheEntry(
+            description="rigid-body terms at the state", prerequisites_of_calc={self._state.ticket()},
+            value_producer=ValueProducer(allocate=lambda: AbstractValue.Make(_HeldTerms()),
+                                         calc=self._hold_terms))
+        self._holds = T is AutoDiffXd
         self._f_r = self.DeclareVectorOutputPort(
             "f_r",
             self._nr,
@@ -135,6 +160,14 @@ class AccelerationPlatformShell:
     def _load_state(self, context, value):
         self._plant.SetPositionsAndVelocities(value.get_mutable_value(), self._state.Eval(context))
 
+    def _hold_terms(self, context, value):
+        held = value.get_mutable_value()
+        x = self._state.Eval(context)
+        state = (ExtractValue(x), ExtractGradient(x))
+        if held.state is None or not all(np.array_equal(a, b) for a, b in zip(held.state, state)):
+            held.state = state
+            held.terms = rigid_body_terms(self._plant, self._plant_context.Eval(context), self._nr)
+
     def _commanded_acceleration(self, context, r, rd):
         raise NotImplementedError("a platform kind defines its commanded acceleration")
 
@@ -145,16 +178,10 @@ class AccelerationPlatformShell:
         forces = []
         if self._external_forces.HasValue(context):
             forces = self._external_forces.Eval(context)
-        output.SetFromVector(
-            base_force_for_acceleration(
-                self._plant,
-                self._plant_context.Eval(context),
-                nr,
-                a,
-                self._tau_q.Eval(context),
-                forces,
-            )
-        )
+        terms = self._held.Eval(context).terms if self._holds and not forces else None
+        output.SetFromVector(base_force_for_acceleration(
+            self._plant, self._plant_context.Eval(context), nr, a, self._tau_q.Eval(context),
+            forces, terms))
 
 
 def define_acceleration_platform(name: str, shell: type) -> TemplateSystem:
