@@ -137,3 +137,8 @@ def test_the_sweeps_linearizer_gives_linearizes_A(model):
         sweep.linearize()
     with pytest.raises(ConfigError, match="not at an equilibrium"):
         linearize(sweep.loop, sweep.context)
+    # At the moved state the controller's held plant terms are read afresh.
+    sweep.tolerance = np.inf
+    reference = linearize(sweep.loop, sweep.context, np.inf)
+    np.testing.assert_allclose(sweep.linearize(), reference, rtol=0,
+                               atol=1e-12 * np.abs(reference).max())
