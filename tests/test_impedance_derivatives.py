@@ -171,3 +171,27 @@ def test_mismatched_derivative_widths_are_refused():
     with pytest.raises(ValueError, match="widths differ"):
         complex_step.derivatives_call(lambda u, w: u * w, a, b)
 
+
+@pytest.mark.parametrize("hierarchy", ["single", "strict"])
+def test_equal_with_the_self_collision_avoidance_acting(hierarchy, monkeypatch):
+    from test_self_collision import HAND_AT_CHEST
+    from wbimp_drake.control.impedance_law import collision_points
+    from wbimp_drake.control.self_collision import pair_distances
+
+    scenario = preset("justin")
+    nullspace = scenario.impedance.nullspace
+    nullspace.self_collision.gain, nullspace.hierarchy = 3000.0, hierarchy
+    nullspace.manipulability_threshold = 1.0  # the singularity avoidance acts too
+    robot_plants = RobotPlants(scenario.robot)
+    controller = WholeBodyImpedanceController(robot_plants, scenario.impedance, compiled=True)
+    rng = np.random.default_rng(5)
+    inputs = _inputs(rng, robot_plants, controller, True)
+    q = np.array(HAND_AT_CHEST) + 0.01 * rng.standard_normal(len(HAND_AT_CHEST))
+    v = ExtractValue(inputs["state"]).ravel()[q.size:]
+    inputs["state"] = _random(rng, np.concatenate([q, v]))
+    plant = robot_plants.float_plant
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, q)
+    task = controller._setup.collision
+    assert pair_distances(task, collision_points(plant, context, task)[0]).min() < task.activation
+    _assert_equal(_both_paths(controller, inputs, monkeypatch))
