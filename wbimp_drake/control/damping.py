@@ -11,7 +11,7 @@ section 7.
 import numpy as np
 
 from wbimp_drake.common.jit import jitable
-from wbimp_drake.common.scalars import is_positive_definite, symmetric_eigen
+from wbimp_drake.common.scalars import cast_like, is_positive_definite, symmetric_eigen
 
 from wbimp_drake.common.jit_cache import compiled_from
 
@@ -89,5 +89,6 @@ def damping_over_y(D_x: np.ndarray, J_task: np.ndarray, joint_damping: np.ndarra
     ``J_task`` and ``joint_damping`` may be AutoDiffXd.
     """
     n = J_task.shape[1]
-    full = np.ascontiguousarray(J_task.T) @ D_x @ J_task
-    return full * design_mask(n, nr, design) + np.diag(np.concatenate((np.zeros(nr), joint_damping)))
+    full = np.ascontiguousarray(J_task.T) @ cast_like(D_x, J_task) @ J_task
+    diagonal = np.concatenate((cast_like(np.zeros(nr), joint_damping), joint_damping))
+    return full * design_mask(n, nr, design) + np.diag(diagonal)

@@ -94,11 +94,13 @@ def manipulability_rows(task: SingularityAvoidance, state: NullspaceState
                         ) -> tuple[np.ndarray, np.ndarray]:
     """dm/dy on the arm, active with the avoidance (ramped over m_0 / 10 below m_0)."""
     rows = np.zeros((1, state.y.size)) * state.y[0]
+    # The activation in the shortfall's scalar type on both branches (complex steps).
+    ramp = 10.0 * state.shortfall / task.threshold
     if task.gain > 0 and state.shortfall > 0:
         for k in range(task.arm.size):
             rows[0, task.arm[k]] = rows[0, task.arm[k]] + state.gradient[k]
-        return rows, np.array([min(1.0, 10.0 * state.shortfall / task.threshold)])
-    return rows, np.zeros(1)
+        return rows, np.array([ramp if ramp < 1.0 else 0.0 * ramp + 1.0])
+    return rows, np.array([0.0 * ramp])
 
 
 @nullspace_rows(SelfCollisionAvoidance)

@@ -22,7 +22,7 @@ from pydrake.systems.framework import (
 )
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from wbimp_drake.common import jit_cache
+from wbimp_drake.common import complex_step, jit, jit_cache
 from wbimp_drake.common.scalars import float_values
 from wbimp_drake.common.validation import require_finite_vector, require_positive_vector
 from wbimp_drake.control import impedance_law as law
@@ -34,7 +34,6 @@ from wbimp_drake.control.self_collision import check_capsule_bodies
 Context = Context_[float] | Context_[AutoDiffXd]
 InputPort = InputPort_[float] | InputPort_[AutoDiffXd]
 OutputPort = OutputPort_[float] | OutputPort_[AutoDiffXd]
-
 
 def pose_vector(X_WT: RigidTransform) -> np.ndarray:
     """(p_WT, quaternion w x y z) of a RigidTransform, the layout of ``tcp_des``."""
@@ -136,6 +135,9 @@ class _ImpedanceShell:
             compiled = jit_cache.compiled_path_ready()
         self._compiled_float = bool(compiled)
         self._compiled = T is float and self._compiled_float  # numba's float path (common/jit.py)
+        # AutoDiffXd through the compiled kernels, where they may compile or load.
+        self._complex_step = (T is AutoDiffXd and self._compiled_float and jit.COMPILED
+                              and law.autodiff_law_in_effect() == "complex_step")
         self._plant = robot_plants.plant_for(T)
         self._tcp = self._plant.GetFrameByName(model.tcp_frame)
         check_capsule_bodies(self._plant, self._setup.collision)
@@ -190,9 +192,15 @@ class _ImpedanceShell:
             ),
             prerequisites_of_calc=on_state,
         )
+        # The complex-step path's plant terms, read again while the state stays the same.
+        self._plant_tangents = self.DeclareCacheEntry(
+            description="plant terms as tangents", prerequisites_of_calc=on_state,
+            value_producer=ValueProducer(allocate=lambda: AbstractValue.Make(law.PlantTangents()),
+                                         calc=self._calc_plant_tangents))
         # The terms are shared by both outputs; they must not read rdd_des, or
         # tau_virt -> rdd_des would be an algebraic loop.
         self._without_rdd = on_state | {
+            self._plant_tangents.ticket(),
             self.input_port_ticket(self._m_adm.get_index()),
             self.input_port_ticket(self._tcp_des.get_index()),
             self.all_parameters_ticket(),
@@ -312,30 +320,51 @@ class _ImpedanceShell:
             return self._tcp_des.Eval(context)
         return self._parameter(context, self._tcp_des_index)
 
+    def _plant_terms(self, context):
+        return law.plant_terms(self._plant, self._plant_context.Eval(context),
+                               self._context_without_base.Eval(context), self._tcp,
+                               collision=self._setup.collision)
+
+    def _calc_plant_tangents(self, context, value):
+        value.get_mutable_value().update(self._state.Eval(context), lambda: self._plant_terms(context))
+
     def _calc_terms(self, context, value):
         setup = self._setup
-        plant_terms = law.plant_terms(self._plant, self._plant_context.Eval(context),
-                                      self._context_without_base.Eval(context), self._tcp,
-                                      collision=setup.collision)
         stiffness = self._parameter(context, self._stiffness_index)
         # m_adm is not read with constant damping and no null-space tasks.
         m_adm = self._m_adm.Eval(context) if setup.uses_mbar else np.ones(self._nr)
+        if self._complex_step:  # its float placeholder complex too: one compiled signature
+            plant = self._plant_tangents.Eval(context)
+            plant_terms, x, (m_adm,) = plant.terms, plant.state, complex_step.constants_as_tangents((m_adm,))
+        else:
+            plant_terms, x = self._plant_terms(context), self._state.Eval(context)
         gains = numerics.Gains(stiffness, float_values(stiffness),
                                self._parameter(context, self._damping_index), m_adm)
-        value.set_value(law.evaluate_step(
-            numerics.STEP_TERMS(self._compiled), lambda: self._gradient.Eval(context).gradient,
-            plant_terms, self._state.Eval(context), self._desired_pose(context), gains, setup))
+        arguments = (plant_terms, x, self._desired_pose(context), gains, setup)
+        gradient_of = lambda: self._gradient.Eval(context).gradient  # noqa: E731
+        if self._complex_step:  # the terms' arrays as complex_step.Tangent
+            value.set_value(law.evaluate_step_derivatives(
+                numerics.STEP_TERMS(True), gradient_of, *arguments))
+            return
+        value.set_value(law.evaluate_step(numerics.STEP_TERMS(self._compiled), gradient_of,
+                                          *arguments))
 
     # --- outputs -----------------------------------------------------------------
 
     def _calc_tau_virt(self, context, output):
-        output.SetFromVector(self._terms.Eval(context).tau[: self._nr])
+        tau = self._terms.Eval(context).tau
+        if self._complex_step:
+            tau = complex_step.to_autodiff(complex_step.tangent_rows(tau, slice(0, self._nr)))
+        output.SetFromVector(tau[: self._nr])
 
     def _torques(self, context):
         """(tau_q, tau_comp) of eqs. (16)-(17) at the step's terms and rdd_des."""
-        return numerics.UPPER_BODY_TORQUE(self._compiled)(
-            self._terms.Eval(context), self._rdd_des.Eval(context),
-            self._parameter(context, self._compensation_index)[0], self._setup)
+        arguments = (self._terms.Eval(context), self._rdd_des.Eval(context),
+                     self._parameter(context, self._compensation_index)[0], self._setup)
+        if self._complex_step:
+            return complex_step.to_autodiff(complex_step.derivatives_call(
+                numerics.UPPER_BODY_TORQUE(True), *arguments))
+        return numerics.UPPER_BODY_TORQUE(self._compiled)(*arguments)
 
     def _calc_tau_comp(self, context, output):
         output.SetFromVector(self._torques(context)[1])

@@ -9,7 +9,8 @@
   (Linearize) alike; numba compiles them for the float path from the same source.
 - ``evaluate_step`` calls a step kernel (``step_terms`` or ``commands_kernel``) and,
   where the singularity avoidance acts, calls it again with the manipulability
-  gradient, which only the plant can give.
+  gradient, which only the plant can give; ``evaluate_step_derivatives`` does so
+  for AutoDiffXd arguments through the compiled kernel (common/complex_step.py).
 
 Coordinates are the robot's independent ones, y = (r, q); ``ImpedanceLawSetup``
 (control/impedance_config.py) holds the indices and gains fixed by the
@@ -19,7 +20,8 @@ docs/architecture.md.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import contextlib
+from collections.abc import Callable, Iterator
 
 import numpy as np
 
@@ -27,6 +29,7 @@ from pydrake.multibody.plant import MultibodyPlant, MultibodyPlant_
 from pydrake.multibody.tree import Frame_, JacobianWrtVariable
 from pydrake.systems.framework import Context, Context_
 
+from wbimp_drake.common import complex_step
 from wbimp_drake.control.impedance_config import ImpedanceLawSetup
 from wbimp_drake.control.impedance_numerics import (
     NO_JACOBIANS,
@@ -46,6 +49,30 @@ MANIPULABILITY_STEP = 1e-6
 
 # The gradient argument of a step kernel that says "not known yet".
 UNKNOWN_GRADIENT = np.empty(0)
+
+# How the AutoDiffXd controller (Linearize) evaluates the law: "complex_step", the
+# compiled kernels with complex-step derivatives (common/complex_step.py), or
+# "object_arrays", the same functions in numpy on arrays of AutoDiffXd.
+AUTODIFF_LAWS = ("complex_step", "object_arrays")
+_AUTODIFF_LAW = ["complex_step"]
+
+
+@contextlib.contextmanager
+def autodiff_law(kind: str) -> Iterator[None]:
+    """Within the block, AutoDiffXd controllers built (as Linearize converts a
+    Diagram) evaluate the law by ``kind``, one of AUTODIFF_LAWS (for comparisons)."""
+    if kind not in AUTODIFF_LAWS:
+        raise ValueError(f"autodiff_law must be one of {', '.join(AUTODIFF_LAWS)}, got {kind!r}")
+    previous, _AUTODIFF_LAW[0] = _AUTODIFF_LAW[0], kind
+    try:
+        yield
+    finally:
+        _AUTODIFF_LAW[0] = previous
+
+
+def autodiff_law_in_effect() -> str:
+    """The AUTODIFF_LAWS entry that AutoDiffXd controllers built now take."""
+    return _AUTODIFF_LAW[0]
 
 
 def tcp_pose(plant: MultibodyPlant_, plant_context: Context_, tcp: Frame_
@@ -141,6 +168,49 @@ def evaluate_step(kernel: Callable, gradient_of: Callable[[], np.ndarray],
     if shortfall > 0:
         result, _ = kernel(gradient_of(), *arguments)
     return result
+
+
+def evaluate_step_derivatives(kernel: Callable, gradient_of: Callable[[], np.ndarray],
+                              *arguments: PlantTerms | np.ndarray | Gains | ImpedanceLawSetup | float
+                              ) -> tuple:
+    """``evaluate_step`` for AutoDiffXd arguments through the compiled ``kernel``: its
+    result with a complex_step.Tangent (values, derivatives) for each array.
+
+    The gradient protocol is decided on a float evaluation at the values; the
+    derivatives then come from one complex-step evaluation per direction, with the
+    gradient's own (AutoDiffXd, from the plant) where the avoidance acts.
+    """
+    # One walk of the arguments, the gradient's slot first (empty: "not known").
+    leaves, rebuild = complex_step.split((_NO_GRADIENT, *arguments))
+    _, shortfall = kernel(*rebuild([leaf.value for leaf in leaves]))
+    if shortfall > 0:
+        leaves[0] = complex_step.tangent_of(gradient_of())
+    result, _ = complex_step.derivatives_of(kernel, leaves, rebuild)
+    return result
+
+
+_NO_GRADIENT = complex_step.Tangent(UNKNOWN_GRADIENT, np.zeros((0, 0)))
+
+
+class PlantTangents:
+    """The PlantTerms of the complex-step path as complex_step.Tangents (its float
+    placeholders too: complex in the kernel) and the state they are at, also a
+    Tangent. ``update`` keeps them while the state is the same to the bit, values and
+    derivatives: every Linearize of a sweep at one rest state reads the plant once."""
+
+    __slots__ = ("state", "terms")
+
+    def __init__(self) -> None:
+        self.state: complex_step.Tangent | None = None
+        self.terms: PlantTerms | None = None
+
+    def update(self, x: np.ndarray, plant_terms_of: Callable[[], PlantTerms]) -> None:
+        """Holds the terms at the AutoDiffXd state x (``plant_terms_of()`` unless held)."""
+        state = complex_step.tangent_of(x)
+        if self.state is not None and complex_step.equal(self.state, state):
+            return
+        terms = complex_step.constants_as_tangents(plant_terms_of())
+        self.state, self.terms = state, complex_step.tangents_of(terms)
 
 
 def evaluate_robot(plant: MultibodyPlant_, plant_context: Context_, tcp: Frame_,

@@ -15,12 +15,14 @@ import numpy as np
 
 from wbimp_drake.common.jit import FloatKernel, jitable
 from wbimp_drake.common.scalars import (
+    cast_like,
     congruence,
     determinant,
     float_values,
     saturate,
     spd_inverse,
     times_sparse,
+    zeros,
 )
 from wbimp_drake.common.jit_cache import compiled_from
 from wbimp_drake.control.damping import PAPER, damping_over_y, modal_damping, singularity_damping
@@ -115,9 +117,8 @@ def coupling_and_gravity_over_q(S: np.ndarray, bias: np.ndarray, bias_without_ba
     """(C_qr rd, g_q) from the plant's bias term C v at (q, v) and at (q, v with rd = 0)
     and its gravity forces tau_g: the upper-body rows of S^T (C v) - S^T (C v)_rd=0
     and of -S^T tau_g."""
-    coriolis = (S.T @ bias)[nr:]
-    coriolis_qq = (S.T @ bias_without_base)[nr:]
-    return coriolis - coriolis_qq, -(S.T @ gravity_forces)[nr:]
+    S_T = cast_like(S, bias).T
+    return (S_T @ bias)[nr:] - (S_T @ bias_without_base)[nr:], -(S_T @ gravity_forces)[nr:]
 
 
 # --- the TCP task ----------------------------------------------------------------------
@@ -260,7 +261,7 @@ def damping_matrix(joint_damping: np.ndarray, J_task: np.ndarray, inner_values: 
         return D
     D_x = modal_damping(inner_values, stiffness, damping_ratio)
     J_q = np.ascontiguousarray(J_task[:, nr:])
-    return J_q.T @ D_x @ J_q + D
+    return J_q.T @ cast_like(D_x, J_q) @ J_q + D
 
 
 # --- the null space (its tasks: control/nullspace.py) ----------------------------------
@@ -291,8 +292,7 @@ def project_nullspace(tau0: np.ndarray, J_task: np.ndarray, task_inertia: np.nda
 
 @jitable
 def compensation_torque(M: np.ndarray, rdd: np.ndarray, coriolis_coupling: np.ndarray,
-                        weight: float,
-                        scales: CompensationScales, nr: int) -> np.ndarray:
+                        weight: float, scales: CompensationScales, nr: int) -> np.ndarray:
     """s_M M_qr rdd + s_C C_qr rd of eq. (17), ``scales`` a CompensationScales, all
     times ``weight`` (1 on, 0 off)."""
     inertial = np.ascontiguousarray(M[nr:, :nr]) @ rdd
@@ -329,15 +329,17 @@ def torque_kernel(robot: RobotAtState, y: np.ndarray, yd: np.ndarray, pose_des: 
         M_qq_inv = upper_inverse(robot.M, nr)
         inner_values, task_inertia = task_space(J_task, m_adm, M_qq_inv, setup.regularization)
     else:  # placeholders, not read: constant damping and no null-space tasks
-        M_qq_inv = np.zeros((robot.M.shape[0] - nr, robot.M.shape[0] - nr))
-        inner_values = task_inertia = np.zeros((J_task.shape[0], J_task.shape[0]))
+        M_qq_inv = zeros((robot.M.shape[0] - nr, robot.M.shape[0] - nr), robot.M)
+        inner_values = np.zeros((J_task.shape[0], J_task.shape[0]))
+        task_inertia = zeros((J_task.shape[0], J_task.shape[0]), J_task)
     if setup.damping_design == PAPER:
         D = damping_matrix(gains.joint_damping, J_task, inner_values, gains.stiffness_values,
                            setup.damping_ratio, nr, setup.double_diagonalization)
-        tau[nr:] = tau[nr:] - D @ yd[nr:]
+        tau[nr:] = tau[nr:] - cast_like(D, yd) @ yd[nr:]
     else:  # D_x over the whole body (control/damping.py): its base rows reach tau_virt
         D_x = modal_damping(inner_values, gains.stiffness_values, setup.damping_ratio)
-        tau = tau - damping_over_y(D_x, J_task, gains.joint_damping, nr, setup.damping_design) @ yd
+        D = damping_over_y(D_x, J_task, gains.joint_damping, nr, setup.damping_design)
+        tau = tau - cast_like(D, yd) @ yd
     if setup.has_nullspace_tasks:
         state = NullspaceState(y, yd, shortfall, gradient, robot.points, robot.point_jacobians,
                                m_adm, M_qq_inv)
@@ -351,8 +353,7 @@ def torque_kernel(robot: RobotAtState, y: np.ndarray, yd: np.ndarray, pose_des: 
 
 @jitable
 def step_terms(gradient: np.ndarray, plant_terms: PlantTerms, x: np.ndarray, pose_des: np.ndarray,
-               gains: Gains,
-               setup: LawSetup) -> tuple[StepTerms, float]:
+               gains: Gains, setup: LawSetup) -> tuple[StepTerms, float]:
     """(StepTerms, m_0 - m): one control step's terms from the PlantTerms at the plant
     state x, under the gradient protocol of impedance_law.evaluate_step.
 
@@ -366,10 +367,10 @@ def step_terms(gradient: np.ndarray, plant_terms: PlantTerms, x: np.ndarray, pos
     if avoidance.gain > 0:
         shortfall = manipulability_shortfall(J, avoidance.arm, avoidance.threshold)
     if not shortfall > 0:
-        shortfall, gradient = 0.0, np.zeros(avoidance.arm.size)
+        shortfall, gradient = 0.0, zeros(avoidance.arm.size, gradient)
     elif gradient.size == 0:
-        empty = np.empty(0)
-        return StepTerms(empty, 0.0, np.empty((0, 0)), empty, empty), shortfall
+        empty = zeros(0, x)
+        return StepTerms(empty, 0.0 * x[0], zeros((0, 0), x), empty, empty), shortfall
     npos = setup.num_positions
     y, yd = x[:npos][setup.independent], x[npos:][setup.independent]
     robot = RobotAtState(plant_terms.p_WT, plant_terms.R_WT, plant_terms.quaternion, J, M,
@@ -382,15 +383,14 @@ def step_terms(gradient: np.ndarray, plant_terms: PlantTerms, x: np.ndarray, pos
 
 @jitable
 def commands_kernel(gradient: np.ndarray, plant_terms: PlantTerms, x: np.ndarray,
-                    pose_des: np.ndarray, gains: Gains,
-                    setup: LawSetup, rdd_des: np.ndarray, weight: float
-                    ) -> tuple[np.ndarray, float]:
+                    pose_des: np.ndarray, gains: Gains, setup: LawSetup, rdd_des: np.ndarray,
+                    weight: float) -> tuple[np.ndarray, float]:
     """((tau_virt, tau_q, tau_comp) as one vector, m_0 - m): ``step_terms`` and then
     the torques of eq. (16) at rdd_des, in one compiled call; empty as step_terms'
     terms are."""
     terms, shortfall = step_terms(gradient, plant_terms, x, pose_des, gains, setup)
     if terms.tau.size == 0:
-        return np.empty(0), shortfall
+        return zeros(0, x), shortfall
     tau_q, compensation = upper_body_torque(terms, rdd_des, weight, setup)
     return np.concatenate((terms.tau[: setup.nr], tau_q, compensation)), shortfall
 

@@ -28,7 +28,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.common.jit import jitable
 from wbimp_drake.common.jit_cache import compiled_from
-from wbimp_drake.common.scalars import float_values, times_sparse
+from wbimp_drake.common.scalars import float_values, times_sparse, zeros
 from wbimp_drake.common.validation import require_finite_vector, require_nonnegative, require_positive
 from wbimp_drake.control.nullspace import NullspaceState, nullspace_torque
 from wbimp_drake.robot.collision_capsules import fitted_capsules
@@ -189,7 +189,7 @@ def jacobians_over_independent(point_jacobians: np.ndarray, S: np.ndarray) -> np
     """The collision points' Jacobians over y from those over the plant's velocities
     (plant velocities = S yd); none without capsules."""
     if point_jacobians.shape[0] == 0:
-        return np.zeros((0, S.shape[1]))
+        return zeros((0, S.shape[1]), point_jacobians)
     return times_sparse(point_jacobians, S)
 
 
