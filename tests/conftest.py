@@ -1,12 +1,16 @@
 import contextlib
 import fcntl
+import hashlib
 import os
 import pickle
 import sys
+import tempfile
 from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, settings
+from numba.core.compiler_lock import global_compiler_lock
+from numba.core.dispatcher import Dispatcher
 
 import planar_arm
 from wbimp_drake.robot.config import RobotConfig
@@ -16,6 +20,40 @@ from wbimp_drake.robot.model import RobotPlants
 # asks (common/jit_cache.py). test_jit_cache.py and test_warm_up.py test the tiers of
 # the default mode, in processes and caches of their own.
 os.environ["WBIMP_NUMBA_BACKGROUND"] = "0"
+
+
+def _compiled_once(compile_signature):
+    """numba's Dispatcher.compile, one process at a time per cached function.
+
+    The xdist workers start on the same tests and would each compile the same kernels
+    (tens of seconds of CPU apiece) into one cache. Under a file lock per cache index,
+    the second waits and numba's compile then loads what the first saved. Only the
+    outermost compile locks (a nested one runs inside it), so no holder waits for
+    another lock; numba's compiler lock is taken first, so the threads of one process
+    never contend for the file.
+    """
+    depth = [0]
+
+    def compile_locked(dispatcher, sig):
+        index = getattr(getattr(dispatcher, "_cache", None), "_cache_file", None)
+        with global_compiler_lock:
+            if depth[0] or index is None:  # nested, or a function numba does not cache
+                return compile_signature(dispatcher, sig)
+            name = hashlib.sha1(index._index_path.encode()).hexdigest()
+            _COMPILE_LOCKS.mkdir(parents=True, exist_ok=True)
+            with open(_COMPILE_LOCKS / name, "w") as lock:
+                fcntl.flock(lock, fcntl.LOCK_EX)
+                depth[0] += 1
+                try:
+                    return compile_signature(dispatcher, sig)
+                finally:
+                    depth[0] -= 1
+
+    return compile_locked
+
+
+_COMPILE_LOCKS = Path(tempfile.gettempdir()) / "wbimp-tests-numba-compile-locks"
+Dispatcher.compile = _compiled_once(Dispatcher.compile)
 
 settings.register_profile(
     "default",
