@@ -107,7 +107,7 @@ def test_law_setup_of_the_3dof_robot():
     assert not setup.uses_mbar and not setup.has_nullspace_tasks
     assert setup.limited  # the URDF's effort limits
     collision, torso, avoidance = setup.nullspace_tasks
-    assert collision.bodies == setup.collision.bodies == () and not collision.is_active()
+    assert collision.bodies.size == setup.collision.bodies.size == 0 and not collision.is_active()
     assert isinstance(torso, TorsoTask) and avoidance is setup.avoidance
     assert isinstance(avoidance, SingularityAvoidance) and not avoidance.is_active()
     assert not torso.is_active()

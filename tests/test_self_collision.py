@@ -14,10 +14,13 @@ from wbimp_drake.control.impedance import WholeBodyImpedanceController
 from wbimp_drake.control.impedance_config import ImpedanceLawSetup
 from wbimp_drake.control.nullspace import NullspaceState
 from wbimp_drake.control.self_collision import (
+    BODY_NAME_WIDTH,
+    NO_COLLISION,
     CapsuleConfig,
     SelfCollisionAvoidance,
     SelfCollisionConfig,
     add_collision_torque,
+    body_names,
     collision_potential,
     distance_gradient,
     jacobians_over_independent,
@@ -35,7 +38,7 @@ HAND_AT_CHEST = [0.0, 0.0, 0.0, 0.0, -0.3, 0.8, -0.4978, -0.2525, -1.7551, 2.205
 
 
 def two_capsules(radii=(0.0, 0.0)):
-    return SelfCollisionAvoidance((), np.zeros((4, 3)), np.array(radii, dtype=float),
+    return SelfCollisionAvoidance(body_names(["a", "b"]), np.zeros((4, 3)), np.array(radii, dtype=float),
                                   np.array([0]), np.array([1]), 1.0, 0.1, 0.7)
 
 
@@ -278,3 +281,20 @@ def test_a_capsule_on_a_welded_or_unknown_body_is_named():
         scenario.impedance.nullspace.self_collision.capsules[c].body = body
         with pytest.raises(ConfigError, match=rf"capsules\[{c}\]\.body: '{body}'"):
             WholeBodyImpedanceController(robot_plants, scenario.impedance)
+
+
+def test_the_task_has_one_numba_type_for_any_count_of_capsules():
+    """numba types the law kernels by their arguments: a task whose type held the
+    count of capsules compiled the kernels once more for each robot."""
+    justin, linear = preset("justin"), preset("linear3dof")
+    tasks = [SelfCollisionAvoidance.from_config(RobotPlants(s.robot).model, s.impedance.nullspace)
+             for s in (justin, linear)]
+    assert list(tasks[0].bodies) == [c.body for c in justin.impedance.nullspace.self_collision.capsules]
+    assert tasks[0].bodies.size >= 3 and tasks[1].bodies.size == 0
+    assert numba.typeof(tasks[0]) == numba.typeof(tasks[1]) == numba.typeof(NO_COLLISION)
+
+
+def test_a_body_name_longer_than_the_array_holds_is_named():
+    assert list(body_names(["b" * BODY_NAME_WIDTH])) == ["b" * BODY_NAME_WIDTH]
+    with pytest.raises(ConfigError, match=rf"capsules\[1\]\.body must be at most {BODY_NAME_WIDTH} "):
+        body_names(["a", "b" * (BODY_NAME_WIDTH + 1)])

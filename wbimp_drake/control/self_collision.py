@@ -115,11 +115,25 @@ class CollisionSettings(Protocol):
     self_collision: SelfCollisionConfig
 
 
+# The capsules' body names are an array of this width, not a tuple: numba types a
+# tuple by its length, so each count of capsules compiled the law's kernels anew.
+BODY_NAME_WIDTH = 128
+
+
+def body_names(names: list[str]) -> np.ndarray:
+    """``names`` as the fixed-width array SelfCollisionAvoidance.bodies holds."""
+    for c, name in enumerate(names):
+        if len(name) > BODY_NAME_WIDTH:
+            raise ConfigError(f"nullspace.self_collision.capsules[{c}].body must be at most "
+                              f"{BODY_NAME_WIDTH} characters, got {len(name)}: {name!r}")
+    return np.array(names, dtype=f"<U{BODY_NAME_WIDTH}").reshape(-1)
+
+
 class SelfCollisionAvoidance(NamedTuple):
     """The task's settings; capsule c's ends are points 2c and 2c + 1 of the plant's
     collision points (``NullspaceState.points``)."""
 
-    bodies: tuple  # body name of each capsule
+    bodies: np.ndarray  # body name of each capsule (body_names)
     ends: np.ndarray  # (2 x capsules, 3): a then b of each capsule, body frames
     radii: np.ndarray  # per capsule (m)
     first: np.ndarray  # capsule index of each pair's first member
@@ -137,7 +151,7 @@ class SelfCollisionAvoidance(NamedTuple):
         capsules, pairs = resolved_capsules(config, model.config)
         names = [capsule.name for capsule in capsules]
         ends = [end for capsule in capsules for end in (capsule.a, capsule.b)]
-        return cls(bodies=tuple(capsule.body for capsule in capsules),
+        return cls(bodies=body_names([capsule.body for capsule in capsules]),
                    ends=np.array(ends, dtype=float).reshape((-1, 3)),
                    radii=np.array([capsule.radius for capsule in capsules], dtype=float),
                    first=np.array([names.index(pair[0]) for pair in pairs], dtype=int),
@@ -173,15 +187,15 @@ def check_capsule_bodies(plant: MultibodyPlant, task: SelfCollisionAvoidance) ->
     bodies with a moving joint to its parent."""
     moving = {plant.get_joint(index).child_body().name() for index in plant.GetJointIndices()
               if plant.get_joint(index).num_velocities() > 0}
-    for c, name in enumerate(task.bodies):
+    for c, name in enumerate(map(str, task.bodies)):
         if name not in moving:
             raise ConfigError(f"nullspace.self_collision.capsules[{c}].body: {name!r} is not a "
                               "body of the robot with a moving joint to its parent")
 
 
 # A robot without capsules.
-NO_COLLISION = SelfCollisionAvoidance((), np.zeros((0, 3)), np.zeros(0), np.zeros(0, dtype=int),
-                                      np.zeros(0, dtype=int), 0.0, 0.1, 0.7)
+NO_COLLISION = SelfCollisionAvoidance(body_names([]), np.zeros((0, 3)), np.zeros(0),
+                                      np.zeros(0, dtype=int), np.zeros(0, dtype=int), 0.0, 0.1, 0.7)
 
 
 @jitable
