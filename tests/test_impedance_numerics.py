@@ -14,6 +14,7 @@ from wbimp_drake.control import impedance_numerics as numerics
 from wbimp_drake.control.impedance_config import ImpedanceLawSetup
 from wbimp_drake.control.impedance_numerics import CompensationScales
 from wbimp_drake.control.nullspace import SingularityAvoidance, TorsoTask
+from wbimp_drake.control.self_collision import NO_COLLISION
 
 
 def random_spd(rng, n):
@@ -36,7 +37,9 @@ SCALES = CompensationScales(1.0, 1.0, 1.0)
 
 
 def law_setup(rng, rotation_on=True, uses_mbar=True, double=True, nullspace=True, coupled=False):
-    """An ImpedanceLawSetup of NY coordinates (NY + 1 plant coordinates when coupled)."""
+    """An ImpedanceLawSetup of NY coordinates (NY + 1 plant coordinates when coupled),
+    its tasks ordered and typed as from_config makes them (the collision task without
+    capsules here), so numba's cache serves its kernels and the product's alike."""
     S = coupling_matrix(rng) if coupled else np.eye(NY)
     torso = TorsoTask(TORSO, rng.uniform(10, 50, 3), rng.uniform(5, 20, 3), rng.standard_normal(NY))
     avoidance = SingularityAvoidance(ARM, ARM, 1000.0 if nullspace else 0.0, 0.5)
@@ -44,7 +47,8 @@ def law_setup(rng, rotation_on=True, uses_mbar=True, double=True, nullspace=True
         nr=NR, S=S, has_couplings=coupled, num_positions=S.shape[0],
         independent=np.arange(NY), axes=AXES, rotation=rotation_on, double_diagonalization=double,
         damping_ratio=0.7, regularization=numerics.TASK_INERTIA_REGULARIZATION,
-        nullspace_tasks=(torso, avoidance), avoidance=avoidance, has_nullspace_tasks=nullspace,
+        nullspace_tasks=(NO_COLLISION, torso, avoidance), avoidance=avoidance,
+        has_nullspace_tasks=nullspace,
         uses_mbar=uses_mbar, compensation_scales=CompensationScales(*rng.uniform(-1, 2, 3)),
         torque_limits=np.full(NY - NR, 50.0), limited=True)
 
@@ -214,7 +218,7 @@ def test_step_terms_ask_for_the_gradient_where_the_avoidance_acts():
     assert np.abs(known.tau - without.tau).max() > 1e-6  # the gradient does act
     setup = arguments[-1]
     asleep = setup._replace(avoidance=setup.avoidance._replace(threshold=0.0),
-                            nullspace_tasks=(setup.nullspace_tasks[0],
+                            nullspace_tasks=(*setup.nullspace_tasks[:2],
                                              setup.avoidance._replace(threshold=0.0)))
     terms, shortfall = numerics.step_terms(np.empty(0), *arguments[:-1], asleep)
     assert shortfall == 0.0 and terms.tau.size == NY
