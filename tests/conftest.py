@@ -134,6 +134,17 @@ def _printed_to(out_path, err_path):
             os.close(saved[1])
 
 
+def _compile_fast_path():
+    """The warm-up's runs (studies/warm_up.py) in this process, under the compile lock:
+    the reproduction's two pool workers would each compile the same kernels at once,
+    and now load them from numba's cache."""
+    from wbimp_drake.loop.simulation import simulate
+    from wbimp_drake.studies.warm_up import warm_up_runs
+
+    for _, scenario, fast in warm_up_runs():
+        simulate(scenario, fast=fast)
+
+
 @pytest.fixture(scope="session")
 def small_reproduction(tmp_path_factory, worker_id):
     """``wbimp reproduce --quick`` of tests/small_manifest.py's SMALL with its worker
@@ -152,6 +163,7 @@ def small_reproduction(tmp_path_factory, worker_id):
     with open(root / "lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
         if not done.exists():
+            _compile_fast_path()
             with _printed_to(root / "stdout", root / "stderr"):
                 groups = reproduce(out, quick=True, manifest=SMALL)
             done.write_bytes(pickle.dumps(groups))
