@@ -1,14 +1,23 @@
-"""studies/reproduce/stack.py: Justin's maps with the whole null-space stack at the
-nominal posture (a rest state) and held where the self-collision avoidance acts;
-each claim fails on maps where it should."""
+"""studies/reproduce/stack.py: Justin's maps with the whole null-space stack at two rest
+states, the nominal posture and one where the self-collision avoidance pushes; each
+claim fails on maps where it should, one of them a broken controller's. And the
+reasons of docs/architecture.md, section 2: without a posture stiffness on the arm
+no rest state has a pair inside d_0, and the strict hierarchy's rest states are the
+single projection's with the avoidance's force scaled by d_0 / d."""
 
+import copy
 import dataclasses
 
 import numpy as np
 import pytest
 
+from wbimp_drake.analysis.admittance_sweep import AdmittanceSweep
 from wbimp_drake.analysis.held_posture import drift, held_context
+from wbimp_drake.control import impedance_law as law
+from wbimp_drake.control.impedance_config import ImpedanceLawSetup
+from wbimp_drake.control.self_collision import pair_distances
 from wbimp_drake.loop.closed_loop import build_closed_loop
+from wbimp_drake.scenario.overrides import apply_overrides
 from wbimp_drake.studies.reproduce import stack as section
 from wbimp_drake.studies.reproduce.manifest import MANIFEST, parse_sections
 from wbimp_drake.studies.reproduce.shipped import scenario_file
@@ -20,9 +29,7 @@ GRID = 5
 class SmallGrid:
     """What stack_maps reads of a manifest, with a 5 x 5 grid for both maps."""
 
-    stack = dataclasses.replace(MANIFEST.stack, held_grid_points=GRID)
-    quick = False
-    quick_grid_points = MANIFEST.quick_grid_points
+    stack = MANIFEST.stack
 
     def sized(self, scenario):
         scenario = MANIFEST.sized(scenario)
@@ -35,6 +42,18 @@ def maps():
     return section.stack_maps(SmallGrid())
 
 
+def _distances_at_rest(scenario):
+    """(every pair's distance, d_0, the plant positions) at the rest state the loop
+    settles to from the scenario's posture."""
+    sweep = AdmittanceSweep(scenario)
+    loop = sweep.loop
+    plant_context = loop.plant.GetMyContextFromRoot(sweep.context)
+    setup = ImpedanceLawSetup.from_config(loop.robot, scenario.impedance)
+    points, _ = law.collision_points(loop.plant, plant_context, setup.collision)
+    return (pair_distances(setup.collision, points), setup.collision.activation,
+            loop.plant.GetPositions(plant_context).copy())
+
+
 def test_the_section_is_registered_beyond_the_paper():
     assert "stack" in parse_sections("beyond") and "stack" not in parse_sections("paper")
     assert section.SECTION.startswith("Beyond the paper")
@@ -43,44 +62,103 @@ def test_the_section_is_registered_beyond_the_paper():
 def test_the_claims_hold_with_their_numbers(maps):
     nominal, active = maps
     assert not nominal.avoidance_acts() and active.avoidance_acts()
-    assert active.distances.min() == pytest.approx(0.05, abs=0.005)  # the hand 5 cm from the chest
+    assert nominal.at_rest() and active.at_rest()
+    assert active.distances.min() == pytest.approx(0.082, abs=0.005)  # 18 mm inside d_0
     for claim in section.CLAIMS:
         assert claim(maps).holds, claim(maps)
     assert np.max(nominal.polemap.max_real_compensated) < -0.1
-    assert np.min(active.polemap.max_real_compensated) > 1.0
+    assert np.max(active.polemap.max_real_compensated) < -0.1
 
 
 def test_the_claims_fail_where_they_should(maps):
     nominal, active = maps
-    # A broken controller: the maps without compensation in place of those with.
+    # A broken controller: the compensation's inertial term with its sign flipped.
+    scenario = SmallGrid().sized(scenario_file(MANIFEST.stack.active_scenario))
+    scenario.impedance.compensation_scales.inertia = -1.0
+    flipped = section.stack_map("flipped", scenario)
+    assert flipped.at_rest() and flipped.avoidance_acts()
+    assert not section.compensation_stable_at_rest([nominal, flipped]).holds
+    # The maps without compensation in place of those with.
     def uncompensated(found):
         polemap = dataclasses.replace(found.polemap,
                                       max_real_compensated=found.polemap.max_real_uncompensated)
         return dataclasses.replace(found, polemap=polemap)
 
-    assert not section.compensation_stable_at_rest([uncompensated(nominal), active]).holds
-    # Compensation that stabilizes everything: the nominal map's values at both postures.
-    stable = dataclasses.replace(active, polemap=dataclasses.replace(
-        active.polemap, max_real_compensated=nominal.polemap.max_real_compensated))
-    assert not section.held_posture_escapes_in_null_space([nominal, stable]).holds
-    # The avoidance not acting at the second posture: that map would not test it.
+    assert not section.compensation_stable_at_rest([nominal, uncompensated(active)]).holds
+    # Not a rest state (the loop held where it drifts): neither claim may hold.
+    held = dataclasses.replace(active, drift=1.0)
+    assert not section.compensation_stable_at_rest([nominal, held]).holds
+    assert not section.active_posture_is_a_rest_state([nominal, held]).holds
+    # The avoidance not acting at the second rest state: that map would not test it.
     apart = dataclasses.replace(active, distances=active.distances + 1.0)
-    assert not section.held_posture_escapes_in_null_space([nominal, apart]).holds
+    assert not section.active_posture_is_a_rest_state([nominal, apart]).holds
     # No unstable region without compensation: the compensated values in its place.
     calm = dataclasses.replace(nominal, polemap=dataclasses.replace(
         nominal.polemap, max_real_uncompensated=nominal.polemap.max_real_compensated))
     assert not section.unstable_without_compensation([calm, active]).holds
 
 
+ARM = [f"right_arm{k}_joint" for k in range(1, 8)]
+
+
+def _posture_stiffness(scenario, arm_stiffness, hierarchy):
+    """The active scenario with the arm's posture stiffness (0: the torso impedance alone)
+    and the hierarchy."""
+    torso = "[torso1_joint, torso2_joint, torso3_joint"
+    assignments = [f"impedance.nullspace.hierarchy={hierarchy}"]
+    if arm_stiffness == 0:
+        assignments += [f"impedance.nullspace.torso_joints={torso}]",
+                        "impedance.nullspace.torso_stiffness=[50, 50, 50]",
+                        "impedance.nullspace.torso_damping=[20, 20, 20]"]
+    else:
+        assignments += [f"impedance.nullspace.torso_joints={torso}, {', '.join(ARM)}]",
+                        f"impedance.nullspace.torso_stiffness=[50, 50, 50{f', {arm_stiffness}' * 7}]"]
+    return apply_overrides(copy.deepcopy(scenario), assignments)
+
+
+@pytest.mark.parametrize("hierarchy", ["single", "strict"])
+def test_without_a_posture_stiffness_on_the_arm_the_rest_state_leaves_d0(hierarchy):
+    # The torso impedance holds the torso against the base, and nothing holds the base:
+    # the body moves away from the hand until every pair is beyond d_0.
+    scenario = _posture_stiffness(scenario_file(MANIFEST.stack.active_scenario), 0, hierarchy)
+    distances, activation, _ = _distances_at_rest(scenario)
+    assert distances.min() > activation
+    assert distances.min() < activation + 0.01  # it stops where the push ends
+
+
+def test_the_strict_rest_state_is_the_single_ones_with_the_force_scaled_by_d0_over_d():
+    # docs/architecture.md, section 2: with the pair's activation a = (d_0 - d) / d_0 the
+    # lower levels reach its coordinate with weight 1 - a = d / d_0, so at a strict rest
+    # state the single projection rests with the force k (d_0 - d) d_0 / d.
+    base = scenario_file(MANIFEST.stack.active_scenario)
+    strict = _posture_stiffness(base, 200, "strict")
+    distances, activation, q = _distances_at_rest(strict)
+    d = distances.min()
+    assert d < activation and np.sum(distances < activation) == 1
+    gain = strict.impedance.nullspace.self_collision.gain
+
+    def single_drift(collision_gain):
+        single = _posture_stiffness(base, 200, "single")
+        single.impedance.nullspace.self_collision.gain = collision_gain
+        loop = build_closed_loop(single)
+        return drift(loop, held_context(loop, q))
+
+    assert single_drift(gain * activation / d) < 1e-8
+    assert single_drift(gain) > 1e-3  # the unscaled force does not rest there
+
+
 def test_the_held_context_is_the_posture_with_zero_velocities():
-    scenario = scenario_file("justin_stack.yaml")
-    scenario.robot.posture = list(section.HAND_AT_CHEST)
+    # The strict stack of justin_stack.yaml at the active scenario's posture (the hand
+    # 5 cm from the chest), held there: with the avoidance pushing it is no rest state.
+    hand_at_chest = scenario_file(MANIFEST.stack.active_scenario).robot.posture
+    scenario = scenario_file(MANIFEST.stack.scenario)
+    scenario.robot.posture = list(hand_at_chest)
     loop = build_closed_loop(scenario)
     context = held_context(loop)
     plant_context = loop.plant.GetMyContextFromRoot(context)
     # The posture as the model resolves it (the passive torso joint from its leaders).
     np.testing.assert_array_equal(loop.plant.GetPositions(plant_context), loop.robot.posture)
-    np.testing.assert_allclose(loop.robot.posture, section.HAND_AT_CHEST, rtol=0, atol=1e-3)
+    np.testing.assert_allclose(loop.robot.posture, hand_at_chest, rtol=0, atol=1e-3)
     np.testing.assert_array_equal(loop.plant.GetVelocities(plant_context), 0.0)
     assert drift(loop, context) > 1.0  # the avoidance pushes: not a rest state
     scenario.impedance.nullspace.self_collision.gain = 0.0
@@ -93,7 +171,7 @@ def test_the_entry_has_both_maps(tmp_path, monkeypatch, maps):
     (entry,) = section.stack_entries(MANIFEST, tmp_path)
     assert len(entry.figures) == 2 and all((tmp_path / figure).is_file() for figure in entry.figures)
     assert entry.section == section.SECTION and len(entry.claims) == len(section.CLAIMS)
-    assert "avoidance acting" in entry.caption and "at its rest state" in entry.caption
+    assert "avoidance acting" in entry.caption and "a rest state" in entry.caption
 
 
 def test_e1_to_e3_run_with_the_stack_too_with_the_same_claims():
