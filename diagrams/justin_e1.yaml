@@ -3,7 +3,10 @@
 # wbimp_drake/studies/reproduce/experiment_choices.py, shows why).
 #   wbimp run diagrams/justin_e1.yaml --out out/e1
 #   wbimp run diagrams/justin_e1.yaml --set impedance.compensation=false --out out/e1_off
-extends: justin.yaml
+# With the whole null-space stack of justin_stack.yaml, as on the robot (Sect. 4);
+# without it: justin_e1_no_stack.yaml, or --set impedance.nullspace.hierarchy=single
+# --set impedance.nullspace.self_collision.gain=0.
+extends: justin_stack.yaml
 description: "E1: 0.3 m forward TCP trajectory"
 tcp_motion:
   displacement: [0.3, 0.0, 0.0]

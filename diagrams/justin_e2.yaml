@@ -3,7 +3,10 @@
 # hand point (control/operator_hand.py): the displacement is the hand's, the force
 # is what the robot resists with.
 #   wbimp run diagrams/justin_e2.yaml --out out/e2
-extends: justin.yaml
+# With the whole null-space stack of justin_stack.yaml, as on the robot (Sect. 4);
+# without it: justin_e2_no_stack.yaml, or --set impedance.nullspace.hierarchy=single
+# --set impedance.nullspace.self_collision.gain=0.
+extends: justin_stack.yaml
 description: "E2: the operator's hand moves the TCP about 4 cm, then lets go"
 operator_hand:
   stiffness: 4000.0   # N/m: a firm grip, 4x the TCP stiffness of Table 3

@@ -5,7 +5,10 @@
 # robot reached the 230 Nm torso-pitch limit within 1.5 s.
 #   wbimp run diagrams/justin_e3.yaml --out out/e3
 #   wbimp run diagrams/justin_e3.yaml --set impedance.compensation=false --out out/e3_off
-extends: justin.yaml
+# With the whole null-space stack of justin_stack.yaml, as on the robot (Sect. 4);
+# without it: justin_e3_no_stack.yaml, or --set impedance.nullspace.hierarchy=single
+# --set impedance.nullspace.self_collision.gain=0.
+extends: justin_stack.yaml
 description: "E3: critical admittance diag(3, 3, 1), diag(21, 21, 7)"
 admittance:
   mass: [3.0, 3.0, 1.0]

@@ -78,8 +78,9 @@ E3_TOUCHES = (
 )
 
 
-# The whole null-space stack (justin_stack.yaml) over a scenario, for E3's touches.
-STACK = ("impedance.nullspace.hierarchy=strict", "impedance.nullspace.self_collision.gain=10000.0")
+# The whole null-space stack (justin_stack.yaml, which E1-E3 extend) off, for E3's touches
+# as justin_e3_no_stack.yaml runs them.
+NO_STACK = ("impedance.nullspace.hierarchy=single", "impedance.nullspace.self_collision.gain=0.0")
 E1_CLAIMS = (run_claims.e1_reaches_target, run_claims.e1_stable_without_compensation,
              run_claims.e1_torso_pitch_swing, run_claims.e1_torso_pitch_torque_oscillation,
              run_claims.e1_tcp_oscillation, run_claims.e1_kinetic_energy_oscillation)
@@ -102,12 +103,12 @@ class Experiments:
         Experiment("justin_e3.yaml", E3_CLAIMS, extra_runs=E3_TOUCHES, linearize=True),
         # The storage balance (25) holds on the ideal platform only (rd = rd_des).
         Experiment("justin_base_turn.yaml", (run_claims.turn_storage_balance,), platforms=("ideal",)),
-        # E1-E3 with the whole null-space stack, their claims as without it.
-        Experiment("justin_e1_stack.yaml", E1_CLAIMS, platforms=("ideal",)),
-        Experiment("justin_e2_stack.yaml", E2_CLAIMS, extra_runs=(ExtraRun("limited", E2_SPEED_LIMIT),),
+        # E1-E3 without the whole null-space stack, their claims as with it.
+        Experiment("justin_e1_no_stack.yaml", E1_CLAIMS, platforms=("ideal",)),
+        Experiment("justin_e2_no_stack.yaml", E2_CLAIMS, extra_runs=(ExtraRun("limited", E2_SPEED_LIMIT),),
                    platforms=("ideal",)),
-        Experiment("justin_e3_stack.yaml", E3_CLAIMS, extra_runs=tuple(
-            dataclasses.replace(touch, overrides=touch.overrides + STACK) for touch in E3_TOUCHES),
+        Experiment("justin_e3_no_stack.yaml", E3_CLAIMS, extra_runs=tuple(
+            dataclasses.replace(touch, overrides=touch.overrides + NO_STACK) for touch in E3_TOUCHES),
             linearize=True, platforms=("ideal",)),
     )
     # platform kinds or presets (wbimp_drake/platforms/presets.py)
