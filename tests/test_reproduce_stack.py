@@ -13,6 +13,7 @@ import pytest
 
 from wbimp_drake.analysis.admittance_sweep import AdmittanceSweep
 from wbimp_drake.analysis.held_posture import drift, held_context
+from wbimp_drake.analysis.sampled import SampledSweep
 from wbimp_drake.control import impedance_law as law
 from wbimp_drake.control.impedance_config import ImpedanceLawSetup
 from wbimp_drake.control.self_collision import pair_distances
@@ -68,6 +69,9 @@ def test_the_claims_hold_with_their_numbers(maps):
         assert claim(maps).holds, claim(maps)
     assert np.max(nominal.polemap.max_real_compensated) < -0.1
     assert np.max(active.polemap.max_real_compensated) < -0.1
+    assert np.nanmax(nominal.polemap.sampled_rate[True]) < -0.1
+    assert nominal.delay_margins[True] > 0.2 and active.delay_margins[True] > 0.04
+    assert active.delay_margins[False] == 0.0  # unstable there without compensation
 
 
 def test_the_claims_fail_where_they_should(maps):
@@ -96,6 +100,34 @@ def test_the_claims_fail_where_they_should(maps):
     calm = dataclasses.replace(nominal, polemap=dataclasses.replace(
         nominal.polemap, max_real_uncompensated=nominal.polemap.max_real_compensated))
     assert not section.unstable_without_compensation([calm, active]).holds
+    # Sampled: the uncompensated rates in place of the compensated ones, at either state.
+    def sampled_uncompensated(found):
+        rates = found.polemap.sampled_rate
+        return dataclasses.replace(found, polemap=dataclasses.replace(
+            found.polemap, sampled_rate={True: rates[False], False: rates[False]}))
+
+    assert not section.sampled_compensation([sampled_uncompensated(nominal), active]).holds
+    assert not section.sampled_compensation([nominal, sampled_uncompensated(active)]).holds
+    # An unstable point above the lowest D_adm.
+    rates = active.polemap.sampled_rate[True].copy()
+    rates[0, 1] = 0.01
+    raised = dataclasses.replace(active, polemap=dataclasses.replace(
+        active.polemap, sampled_rate={**active.polemap.sampled_rate, True: rates}))
+    assert not section.sampled_compensation([nominal, raised]).holds
+
+
+def test_sampled_at_1_khz_the_active_rest_state_is_unstable_at_the_lowest_d_adm():
+    # The page's 21 x 21 grid has this point (M_adm 1.71 kg, D_adm 1 kg/s): its slowest
+    # pair, -0.130 +/- 19.1j 1/s continuous, loses about omega^2 T / 2 of damping to the
+    # zero-order hold. At twice the damping it stays stable.
+    scenario = scenario_file(MANIFEST.stack.active_scenario)
+    sampled = SampledSweep(AdmittanceSweep(scenario), scenario.simulation.control_period)
+    m_adm = 1.7077149461898806
+    assert 0.0 < sampled.rate_at(m_adm, 1.0, True) < 0.01
+    assert sampled.rate_at(m_adm, 2.0, True) < -0.1
+    poles = np.linalg.eigvals(sampled.sweep.linearize_at(m_adm, 1.0, True))
+    slowest = poles[np.argmax(poles.real)]
+    assert slowest.real == pytest.approx(-0.130, abs=0.002) and abs(slowest.imag) == pytest.approx(19.1, abs=0.1)
 
 
 ARM = [f"right_arm{k}_joint" for k in range(1, 8)]
@@ -174,18 +206,24 @@ def test_the_entry_has_both_maps(tmp_path, monkeypatch, maps):
     assert "avoidance acting" in entry.caption and "a rest state" in entry.caption
 
 
-def test_e1_to_e3_run_with_the_stack_too_with_the_same_claims():
+def test_e1_to_e3_run_with_the_stack_and_without_it_with_the_same_claims():
     experiments = {e.scenario: e for e in MANIFEST.experiments.experiments}
+    stack = scenario_file(MANIFEST.stack.scenario).impedance.nullspace
     for name in ("justin_e1.yaml", "justin_e2.yaml", "justin_e3.yaml"):
-        plain, stacked = experiments[name], experiments[name.replace(".yaml", "_stack.yaml")]
+        stacked, plain = experiments[name], experiments[name.replace(".yaml", "_no_stack.yaml")]
         assert stacked.claims == plain.claims and stacked.linearize == plain.linearize
         assert [run.key for run in stacked.extra_runs] == [run.key for run in plain.extra_runs]
-        scenario = scenario_file(stacked.scenario)
+        assert not stacked.platforms and plain.platforms == ("ideal",)
+        # The experiment's own file has the stack on, as justin_stack.yaml sets it.
+        scenario = scenario_file(name)
         nullspace = scenario.impedance.nullspace
-        assert nullspace.hierarchy == "strict" and nullspace.self_collision.gain > 0
-        # Otherwise the experiment's own scenario.
+        assert nullspace.hierarchy == "strict" and nullspace.self_collision.gain == stack.self_collision.gain > 0
+        # The variant without it differs in the switch and the description only.
         nullspace.hierarchy, nullspace.self_collision.gain = "single", 0.0
-        scenario.description = scenario_file(name).description
-        assert scenario == scenario_file(name)
-    touch = experiments["justin_e3_stack.yaml"].extra_runs[0]
-    assert "impedance.nullspace.hierarchy=strict" in touch.overrides
+        without = scenario_file(plain.scenario)
+        assert "without the null-space stack" in without.description
+        scenario.description = without.description
+        assert scenario == without
+    touch = experiments["justin_e3_no_stack.yaml"].extra_runs[0]
+    assert "impedance.nullspace.hierarchy=single" in touch.overrides
+    assert scenario_file(touch.scenario).impedance.nullspace.hierarchy == "strict"
