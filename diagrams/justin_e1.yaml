@@ -7,7 +7,7 @@
 # without it: justin_e1_no_stack.yaml, or --set impedance.nullspace.hierarchy=single
 # --set impedance.nullspace.self_collision.gain=0.
 extends: justin_stack.yaml
-description: "E1: 0.3 m forward TCP trajectory"
+description: "E1: 0.3 m forward TCP trajectory, with the whole null-space stack"
 tcp_motion:
   displacement: [0.3, 0.0, 0.0]
   start: 0.5

@@ -7,7 +7,7 @@
 # without it: justin_e2_no_stack.yaml, or --set impedance.nullspace.hierarchy=single
 # --set impedance.nullspace.self_collision.gain=0.
 extends: justin_stack.yaml
-description: "E2: the operator's hand moves the TCP about 4 cm, then lets go"
+description: "E2: the operator's hand moves the TCP about 4 cm, then lets go, with the whole null-space stack"
 operator_hand:
   stiffness: 4000.0   # N/m: a firm grip, 4x the TCP stiffness of Table 3
   damping: 100.0      # N s/m

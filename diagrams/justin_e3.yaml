@@ -9,7 +9,7 @@
 # without it: justin_e3_no_stack.yaml, or --set impedance.nullspace.hierarchy=single
 # --set impedance.nullspace.self_collision.gain=0.
 extends: justin_stack.yaml
-description: "E3: critical admittance diag(3, 3, 1), diag(21, 21, 7)"
+description: "E3: critical admittance diag(3, 3, 1), diag(21, 21, 7), with the whole null-space stack"
 admittance:
   mass: [3.0, 3.0, 1.0]
   damping: [21.0, 21.0, 7.0]
