@@ -29,7 +29,9 @@ def test_experiment_files_take_their_preset():
     justin = preset("justin")
     assert e3.admittance.mass == [3.0, 3.0, 1.0]
     assert e3.robot == justin.robot
-    assert e3.impedance == justin.impedance
+    # E3 extends justin_stack.yaml, the preset with the whole null-space stack on.
+    assert e3.impedance == load_scenario(shipped_scenario("justin_stack.yaml")).impedance
+    assert e3.impedance.nullspace.hierarchy != justin.impedance.nullspace.hierarchy
     assert e3.simulation.plot_joint == "torso2_joint"  # kept from the preset
     assert e3.simulation.duration == 10.0  # the file's own (the preset says 6.0)
 

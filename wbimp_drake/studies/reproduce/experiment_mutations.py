@@ -54,9 +54,10 @@ class MutationRuns:
     without: bool = True
 
 
-# E1's trajectory ends at 1.5 s: 2.5 s after it the oscillation has shown.
+# E1's trajectory ends at 1.5 s: 2.5 s after it the oscillation has shown. E1 without
+# the null-space stack: with it, the run without g_q leaves e1_tcp_oscillation no value.
 RUNS = {
-    "E1": MutationRuns("justin_e1.yaml", ("simulation.duration=4.0",)),
+    "E1": MutationRuns("justin_e1_no_stack.yaml", ("simulation.duration=4.0",)),
     "base turn": MutationRuns("justin_base_turn.yaml", without=False),
 }
 
