@@ -90,8 +90,8 @@ def compiled_path_ready(*, start: bool = False) -> bool:
         return True
     if _PROCESS.warm_up is not None:
         _PROCESS.warm_up.poll()  # reaps it once it has finished
-    stamp = read_stamp()
-    if stamp is not None and _trusted(stamp.get("key")):
+    stamp = trusted_stamp()
+    if stamp is not None:
         if stamp.get("ok"):
             _PROCESS.ready = True
             return True
@@ -102,6 +102,12 @@ def compiled_path_ready(*, start: bool = False) -> bool:
         _tell_once("numba is compiling the fast path in the background" if started else
                    "another process is compiling the fast path")
     return False
+
+
+def trusted_stamp() -> dict | None:
+    """The stamp if its key is this process's (:func:`read_stamp`), else None."""
+    stamp = read_stamp()
+    return stamp if stamp is not None and _trusted(stamp.get("key")) else None
 
 
 def _trusted(key):

@@ -11,9 +11,15 @@ writes them to its cache. Then it writes the stamp: the cache key of each kernel
 source as it was when first seen (a source edited while it compiles leaves the
 stamp stale), and how long it took; if a run failed, a stamp that says so (no
 process starts another for the same key), and the traceback in the log next to it.
+
+``wbimp reproduce`` does not wait in the background: :func:`warm_up_unless_ready` is
+its first task on a cold cache, in the foreground, while the tasks that simulate
+wait for it and the others run beside it.
 """
 
+import fcntl
 import json
+import logging
 import os
 import resource
 import time
@@ -30,6 +36,8 @@ from wbimp_drake.scenario.schema import Scenario
 # Long enough for every kernel to run: the controller at its first sample.
 WARM_UP_DURATION = 0.01  # s
 NICENESS = 10
+
+logger = logging.getLogger(__name__)
 
 
 def _e1_on(kind: str) -> Scenario:
@@ -82,6 +90,32 @@ def warm_up() -> dict:
              "cpu_s": round(_cpu_seconds(), 2), "niceness": os.nice(0), "pid": os.getpid()}
     write_stamp(key, **facts)
     return facts
+
+
+def warm_up_unless_ready() -> dict:
+    """The warm-up in this process, not nice'd, unless numba's cache is stamped for
+    this process's kernels; a warm-up under way elsewhere (its lock) is waited for,
+    not run beside. Returns the stamp's facts, ``compiled`` True if it compiled here;
+    ``ok`` False if a run failed (simulations then take the Drake loop; its traceback
+    is logged). The mode of this process (jit_cache.BACKGROUND_VARIABLE) is kept."""
+    lock_path = jit_cache.stamp_path("lock")
+    lock_path.parent.mkdir(parents=True, exist_ok=True)
+    mode = os.environ.get(jit_cache.BACKGROUND_VARIABLE)
+    with open(lock_path, "a") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        stamp = jit_cache.trusted_stamp()
+        if stamp is not None or not jit_cache.background_mode():
+            return {"ok": True if stamp is None else bool(stamp.get("ok")), "compiled": False}
+        try:
+            return {**warm_up(), "compiled": True}
+        except Exception:
+            logger.exception("wbimp: numba's warm-up of the fast path failed")
+            return {"ok": False, "compiled": True}
+        finally:
+            if mode is None:
+                os.environ.pop(jit_cache.BACKGROUND_VARIABLE, None)
+            else:
+                os.environ[jit_cache.BACKGROUND_VARIABLE] = mode
 
 
 def main() -> int:

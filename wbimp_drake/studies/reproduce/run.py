@@ -4,11 +4,13 @@ their claims, writes claims.json and index.html."""
 import collections
 import dataclasses
 import json
+import math
 import os
 import time
 import typing
 from pathlib import Path
 
+from wbimp_drake.common import jit_cache
 from wbimp_drake.common.drake_logging import drake_log_level
 from wbimp_drake.common.validation import require_count
 from wbimp_drake.output.files import make_directory, output_directory, write_atomically
@@ -30,7 +32,8 @@ from wbimp_drake.studies.reproduce.robustness import (
 from wbimp_drake.studies.reproduce.sampled_margins import sampled_margins_entries
 from wbimp_drake.studies.reproduce.stack import stack_entries
 from wbimp_drake.studies.reproduce.page import Entry, write_index
-from wbimp_drake.studies.reproduce.schedule import Task, run_tasks
+from wbimp_drake.studies.warm_up import warm_up_unless_ready
+from wbimp_drake.studies.reproduce.schedule import Task, TaskTime, schedule
 
 
 def reproduce(out_dir: str | os.PathLike, quick: bool = False, *, manifest: Manifest = MANIFEST,
@@ -53,9 +56,10 @@ def reproduce(out_dir: str | os.PathLike, quick: bool = False, *, manifest: Mani
         manifest = dataclasses.replace(manifest, sections=tuple(sections))
     manifest.validate()
     out_dir = make_directory(output_directory(out_dir))
-    results, seconds = run_tasks(manifest, out_dir, reproduction_tasks(manifest),
-                                 workers=workers or os.cpu_count() or 1, show_progress=show_progress,
-                                 drake_log_level=drake_log_level(verbose))
+    load = os.getloadavg()
+    tasks = reproduction_tasks(manifest)
+    results, times = schedule(manifest, out_dir, tasks, workers=workers or os.cpu_count() or 1,
+                              show_progress=show_progress, drake_log_level=drake_log_level(verbose))
     entries = page_entries(manifest, results)
     claims = claim_groups(entries)
     write_atomically(
@@ -63,9 +67,27 @@ def reproduce(out_dir: str | os.PathLike, quick: bool = False, *, manifest: Mani
     )
     found = deviations(entries)
     elapsed = time.perf_counter() - start
-    write_index(out_dir, entries, elapsed, found, seconds)
+    write_timings(out_dir, tasks, times, elapsed, (load, os.getloadavg()))
+    write_index(out_dir, entries, elapsed, found, {name: t.cpu for name, t in times.items()})
     print(outcome_line(claims, out_dir, elapsed))
     return claims
+
+
+def write_timings(out_dir: Path, tasks: list[Task], times: dict[str, TaskTime], elapsed: float,
+                  load: tuple) -> None:
+    """out_dir/timings.json: the run's wall time, the machine's load average (1, 5, 15
+    min) at its start and end, and per task its section, CPU seconds, and start and
+    end (s since the tasks began)."""
+    sections = {task.name: task.section for task in tasks}
+    record = {
+        "wall_s": round(elapsed, 2), "cpu_count": os.cpu_count(),
+        "load_start": [round(x, 2) for x in load[0]], "load_end": [round(x, 2) for x in load[1]],
+        "tasks": {name: {"section": sections[name], "cpu_s": round(t.cpu, 2),
+                         "start_s": round(t.start, 2), "end_s": round(t.end, 2)}
+                  for name, t in sorted(times.items(), key=lambda item: item[1].start)},
+    }
+    write_atomically(out_dir / "timings.json",
+                     lambda tmp: Path(tmp).write_text(json.dumps(record, indent=2) + "\n"))
 
 
 def outcome_line(claims: list[dict], out_dir: Path, elapsed: float) -> str:
@@ -105,27 +127,49 @@ def reproduction_tasks(manifest: Manifest) -> list[Task]:
            if experiments.e3_touches else [])
         + ([Task("mutations", mutation_entries, cost=3.0 * len(experiments.mutations))]
            if experiments.mutations else []),
-        "maps": [Task("maps", _map_studies, cost=58.0)] if maps else [],
+        "maps": [Task("maps", _map_studies, cost=58.0, simulates=False)] if maps else [],
         "justin_maps": [Task(
             "justin maps at run postures", _justin_maps_at_run_postures, cost=5.0 * len(postures),
-            needs=tuple(_experiment_name(experiments.experiments[index[p.scenario]], p.platform)
+            simulates=False, needs=tuple(_experiment_name(experiments.experiments[index[p.scenario]], p.platform)
                         for p in postures))],
         "passivity": [Task("passivity", passivity_entries, cost=40.0)],
         "hardware_region": [Task("hardware region", hardware_region_entries, cost=22.0)],
         "observers": [
             Task("observer margins and base pushes", _observer_runs, cost=25.0),
-            Task("observers", _observers, needs=("maps", "observer margins and base pushes"), cost=1.0)],
+            Task("observers", _observers, needs=("maps", "observer margins and base pushes"), cost=1.0,
+                 simulates=False)],
         "robustness": [
-            *[Task(f"robustness {key}", _robustness_sweep, (key,), cost=36.0) for key in SWEEPS],
-            Task("robustness", _robustness, needs=tuple(f"robustness {key}" for key in SWEEPS), cost=2.0)],
-        "sampled_margins": [Task("sampled margins", sampled_margins_entries, cost=11.0)],
+            *[Task(f"robustness {key}", _robustness_sweep, (key,), cost=36.0, simulates=False)
+              for key in SWEEPS],
+            Task("robustness", _robustness, needs=tuple(f"robustness {key}" for key in SWEEPS), cost=2.0,
+                 simulates=False)],
+        "sampled_margins": [Task("sampled margins", sampled_margins_entries, cost=11.0, simulates=False)],
         "another_robot": [Task("another robot", another_robot_entries, cost=33.0)],
         "damping_design": [Task("damping design", damping_design_entries, cost=9.0)],
         "contact": [Task("contact", contact_entries, cost=8.0),
                     Task("contact wiping", wiping_entries, cost=23.0)],
         "stack": [Task("stack maps", stack_entries, cost=40.0)],
     }
-    return [task for section in ("maps", *manifest.sections) for task in tasks.get(section, [])]
+    return _compile_first([dataclasses.replace(task, section=section)
+                           for section in ("maps", *manifest.sections) for task in tasks.get(section, [])])
+
+
+COMPILE = "compile the fast path"
+
+
+def _compile_first(tasks):
+    """On a cold or stale numba cache, the fast path's warm-up as the first task, in the
+    foreground: the tasks that simulate start after it (none runs on the slower Drake
+    loop), the others run beside it."""
+    if not any(task.simulates for task in tasks) or jit_cache.compiled_path_ready():
+        return tasks
+    return [Task(COMPILE, _compile, cost=math.inf, section="compile", simulates=False),
+            *(dataclasses.replace(task, after=(*task.after, COMPILE)) if task.simulates else task
+              for task in tasks)]
+
+
+def _compile(manifest, out_dir):
+    return warm_up_unless_ready()
 
 
 def page_entries(manifest: Manifest, results: dict[str, typing.Any]) -> list[Entry]:

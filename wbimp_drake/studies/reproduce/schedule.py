@@ -3,10 +3,11 @@
 A :class:`Task` is a module-level function called as ``function(manifest, out_dir,
 *args, *needed)``: it writes its own part of out_dir and returns what the page needs
 (picklable: entries, postures). ``needed`` are the results of the tasks it
-``needs``, in that order; it starts once they are done. :func:`run_tasks` runs the
-tasks on ``workers`` spawned processes (pydrake and fork do not mix), longest first
-as the manifest's ``cost`` estimates say, or one after the other in this process
-(``workers`` = 1).
+``needs``, in that order; it starts once they are done, and once the tasks it comes
+``after`` are (whose results it is not given). :func:`run_tasks` runs the tasks on
+``workers`` spawned processes (pydrake and fork do not mix), longest first as the
+manifest's ``cost`` estimates say, or one after the other in this process
+(``workers`` = 1); :func:`schedule` also says when each ran.
 """
 
 import dataclasses
@@ -33,6 +34,19 @@ class Task:
     args: tuple = ()
     needs: tuple[str, ...] = ()  # names of the tasks whose results follow args
     cost: float = 1.0  # relative CPU time: the costliest start first
+    after: tuple[str, ...] = ()  # names of tasks that must be done first (results not given)
+    section: str = ""  # of manifest.SECTIONS, for the timings
+    simulates: bool = True  # runs simulations, which want numba's compiled fast path
+
+
+@dataclasses.dataclass(frozen=True)
+class TaskTime:
+    """When a task ran: its CPU seconds in its process, and its start and end (s of wall
+    time since the schedule began)."""
+
+    cpu: float
+    start: float
+    end: float
 
 
 def run_tasks(manifest: Manifest, out_dir: Path, tasks: list[Task], workers: int = 1,
@@ -45,12 +59,28 @@ def run_tasks(manifest: Manifest, out_dir: Path, tasks: list[Task], workers: int
     elapsed and remaining time, and the tasks running now.
     A task that fails stops the others and raises its error, naming the task.
     """
+    results, times = schedule(manifest, out_dir, tasks, workers, show_progress, drake_log_level)
+    return results, {name: time.cpu for name, time in times.items()}
+
+
+def schedule(manifest: Manifest, out_dir: Path, tasks: list[Task], workers: int = 1,
+             show_progress: bool = False, drake_log_level: int = logging.WARNING
+             ) -> tuple[dict[str, typing.Any], dict[str, TaskTime]]:
+    """run_tasks, with each task's TaskTime instead of its CPU seconds."""
     _check(tasks)
+    begun = time.time()  # wall clock: the workers' clocks are this machine's
     with tqdm(total=len(tasks), desc="reproduce", unit="study", disable=None if show_progress else True,
               dynamic_ncols=True) as progress:
         if workers <= 1 or len(tasks) <= 1:
-            return _run_here(manifest, out_dir, tasks, progress, drake_log_level)
-        return _run_on_pool(manifest, out_dir, tasks, workers, progress, drake_log_level)
+            results, spans = _run_here(manifest, out_dir, tasks, progress, drake_log_level)
+        else:
+            results, spans = _run_on_pool(manifest, out_dir, tasks, workers, progress, drake_log_level)
+    return results, {name: TaskTime(cpu, start - begun, end - begun)
+                     for name, (cpu, start, end) in spans.items()}
+
+
+def _prerequisites(task):
+    return (*task.needs, *task.after)
 
 
 def _check(tasks):
@@ -58,12 +88,12 @@ def _check(tasks):
     if len(set(names)) != len(names):
         raise ValueError(f"task names repeat: {names}")
     for task in tasks:
-        missing = [need for need in task.needs if need not in names]
+        missing = [need for need in _prerequisites(task) if need not in names]
         if missing:
             raise ValueError(f"task {task.name!r} needs {missing}, which no task is")
     done = set()
     while len(done) < len(tasks):  # every task can start once the ones before it are done
-        ready = {t.name for t in tasks if t.name not in done and set(t.needs) <= done}
+        ready = {t.name for t in tasks if t.name not in done and set(_prerequisites(t)) <= done}
         if not ready:
             raise ValueError(f"tasks need each other: {sorted(set(names) - done)}")
         done |= ready
@@ -71,7 +101,8 @@ def _check(tasks):
 
 def _ready(tasks, results, started):
     """The tasks whose needs are done and that have not started, costliest first."""
-    ready = [t for t in tasks if t.name not in started and all(n in results for n in t.needs)]
+    ready = [t for t in tasks if t.name not in started
+             and all(n in results for n in _prerequisites(t))]
     return sorted(ready, key=lambda task: -task.cost)
 
 
@@ -80,13 +111,14 @@ def _arguments(task, manifest, out_dir, results):
 
 
 def timed(drake_log_level: int, function: typing.Callable[..., typing.Any],
-          *args: typing.Any) -> tuple[typing.Any, float]:
-    """(function(*args), the CPU seconds it took in this process), with Drake's logger
-    at ``drake_log_level`` (a spawned worker starts at Drake's default, INFO)."""
+          *args: typing.Any) -> tuple[typing.Any, tuple[float, float, float]]:
+    """(function(*args), (the CPU seconds it took in this process, its start and end
+    on the wall clock)), with Drake's logger at ``drake_log_level`` (a spawned worker
+    starts at Drake's default, INFO)."""
     set_drake_log_level(drake_log_level)
-    start = time.process_time()
+    start, wall = time.process_time(), time.time()
     result = function(*args)
-    return result, time.process_time() - start
+    return result, (time.process_time() - start, wall, time.time())
 
 
 def _failed(task, error):
@@ -101,23 +133,23 @@ def _show_running(progress, names):
 
 
 def _run_here(manifest, out_dir, tasks, progress, drake_log_level):
-    results, seconds, started = {}, {}, set()
+    results, spans, started = {}, {}, set()
     while len(results) < len(tasks):
         task = _ready(tasks, results, started)[0]
         started.add(task.name)
         _show_running(progress, [task.name])
         try:
-            results[task.name], seconds[task.name] = timed(
+            results[task.name], spans[task.name] = timed(
                 drake_log_level, *_arguments(task, manifest, out_dir, results))
         except Exception as error:
             raise _failed(task, error) from error
         progress.update()
-    return results, seconds
+    return results, spans
 
 
 def _run_on_pool(manifest, out_dir, tasks, workers, progress, drake_log_level):
     executor = spawned_pool(min(workers, len(tasks)))
-    results, seconds, started, running = {}, {}, set(), {}
+    results, spans, started, running = {}, {}, set(), {}
     try:
         while len(results) < len(tasks):
             with interrupts_ignored():  # a worker spawned now starts with Ctrl+C ignored
@@ -132,11 +164,11 @@ def _run_on_pool(manifest, out_dir, tasks, workers, progress, drake_log_level):
                 error = future.exception()
                 if error is not None:
                     raise _failed(task, error) from error
-                results[task.name], seconds[task.name] = future.result()
+                results[task.name], spans[task.name] = future.result()
                 progress.update()
     except BaseException:
         stop_workers(executor)
         raise
     finally:
         executor.shutdown(wait=True, cancel_futures=True)
-    return results, seconds
+    return results, spans
