@@ -8,6 +8,9 @@ controller's model (docs/robustness.md).
   (diagrams/sweep_justin_model_error.yaml), with and without compensation.
 
 Both run on the sweep machinery (``run_sweep``: a process pool, resumable files).
+The reproduction runs the first draws of each level (``monte_carlo_draws``,
+``grid_map_draws``) and the map on a coarser grid (``grid_map_points``); the page
+says so and gives the commands that run the sweep files in full.
 """
 
 from __future__ import annotations
@@ -27,12 +30,28 @@ SECTION = "Beyond the paper: errors in the controller's model"
 
 @dataclasses.dataclass(frozen=True)
 class RobustnessStudy:
-    """What the section runs; ``quick_draws`` draws per level with manifest.quick."""
+    """What the section runs: the first draws per level of each sweep file (0: all of
+    them) and the map's points per axis (0: the sweep file's); ``quick_draws`` draws
+    per level and manifest.quick_grid_points with manifest.quick."""
 
-    monte_carlo: str = "sweep_justin_model_error_mc.yaml"
-    grid_map: str = "sweep_justin_model_error.yaml"
+    monte_carlo: str = "sweep_justin_model_error_mc.yaml"  # 16 draws per level
+    grid_map: str = "sweep_justin_model_error.yaml"  # 4 draws per level, 15 x 15
+    monte_carlo_draws: int = 4
+    grid_map_draws: int = 2
+    grid_map_points: int = 9
     quick_draws: int = 2
     workers: int = 2
+
+    def draws(self, key: str, quick: bool) -> int:
+        """Draws per level the reproduction runs of sweep ``key`` (0: all)."""
+        if quick:
+            return self.quick_draws
+        return {"monte_carlo": self.monte_carlo_draws, "grid_map": self.grid_map_draws}[key]
+
+    def full_command(self, key: str) -> str:
+        """The command that runs sweep ``key`` in full."""
+        name = {"monte_carlo": self.monte_carlo, "grid_map": self.grid_map}[key]
+        return f"wbimp sweep diagrams/{name} --out {Path(name).stem.removeprefix('sweep_')}.h5"
 
 
 class Reproduction(typing.Protocol):
@@ -50,23 +69,24 @@ class RobustnessResult:
     grid_map: ModelErrorResults  # on the admittance grid
 
 
-def _levels_and_config(name, manifest, study):
-    """The sweep file's config (fewer draws and a coarser grid when quick) and its levels."""
+def _levels_and_config(key, manifest, study):
+    """The sweep file's config (its first draws per level, the map on a coarser grid:
+    RobustnessStudy) and its levels."""
     from wbimp_drake.scenario.loading import shipped_scenario
     from wbimp_drake.studies.sweep import load_sweep_config
 
-    config = load_sweep_config(shipped_scenario(name))
+    config = load_sweep_config(shipped_scenario(getattr(study, key)))
     labels = config.variant_labels()
     levels = sorted({float(label.split("_")[1]) for label in labels})
-    if manifest.quick:
-        keep = [i for i, label in enumerate(labels) if int(label.rsplit("_", 1)[1]) < study.quick_draws]
-        overrides = list(config.overrides)
-        if name == study.grid_map:  # the Monte Carlo's 2 x 2 grid is already small
-            overrides += [f"polemap.m_adm.n={manifest.quick_grid_points}",
-                          f"polemap.d_adm.n={manifest.quick_grid_points}"]
-        config = dataclasses.replace(
-            config, variants=[config.variants[i] for i in keep], labels=[labels[i] for i in keep],
-            overrides=overrides)
+    draws = study.draws(key, manifest.quick)
+    keep = [i for i, label in enumerate(labels) if not draws or int(label.rsplit("_", 1)[1]) < draws]
+    overrides = list(config.overrides)
+    points = manifest.quick_grid_points if manifest.quick else study.grid_map_points
+    if key == "grid_map" and points:  # the Monte Carlo's 2 x 2 grid is already small
+        overrides += [f"polemap.m_adm.n={points}", f"polemap.d_adm.n={points}"]
+    config = dataclasses.replace(
+        config, variants=[config.variants[i] for i in keep], labels=[labels[i] for i in keep],
+        overrides=overrides)
     return config, levels
 
 
@@ -81,8 +101,7 @@ def robustness_sweep(manifest: Reproduction, directory: Path, key: str,
     from wbimp_drake.studies.sweep import run_sweep
 
     study = manifest.robustness
-    name = {"monte_carlo": study.monte_carlo, "grid_map": study.grid_map}[key]
-    config, levels = _levels_and_config(name, manifest, study)
+    config, levels = _levels_and_config(key, manifest, study)
     path = directory / f"{key}.h5"
     run_sweep(config, path, workers=workers or study.workers, show_progress=False)
     return ModelErrorResults.from_sweep(path, levels)
@@ -175,6 +194,28 @@ def _caption(result):
     return " ".join(parts)
 
 
+def _resolution(manifest, grid):
+    """What the section ran of its sweep files (``grid``: the map's ModelErrorResults),
+    and the commands that run them in full."""
+    from wbimp_drake.scenario.loading import load_scenario, preset, shipped_scenario
+    from wbimp_drake.scenario.overrides import apply_overrides
+    from wbimp_drake.studies.sweep import load_sweep_config
+
+    study, parts = manifest.robustness, []
+    for key, what in (("monte_carlo", "The Monte Carlo"), ("grid_map", "the map")):
+        config = load_sweep_config(shipped_scenario(getattr(study, key)))
+        full = len({label.rsplit("_", 1)[1] for label in config.variant_labels()})
+        draws = min(study.draws(key, manifest.quick) or full, full)
+        text = f"{what} ran {draws} of the {full} draws per level of its sweep file"
+        if key == "grid_map":
+            base = load_scenario(config.scenario) if config.scenario else preset(config.model)
+            polemap = apply_overrides(base, config.overrides).polemap
+            text += (f", on {len(grid.m_adm)} x {len(grid.d_adm)} points of its "
+                     f"{polemap.m_adm.n} x {polemap.d_adm.n}")
+        parts.append(f"{text} (in full: {study.full_command(key)})")
+    return "; ".join(parts) + "."
+
+
 def _percent(value):
     return "none (unstable with the exact model)" if np.isnan(value) else f"{100 * value:.0f} %"
 
@@ -189,6 +230,6 @@ def robustness_entries(manifest: Reproduction, out_dir: Path,
     if result is None:
         result = robustness_study(manifest, directory)
     _plot(result, directory / "model_error.png")
-    return [Entry(section=SECTION, caption=_caption(result),
+    return [Entry(section=SECTION, caption=f"{_caption(result)} {_resolution(manifest, result.grid_map)}",
                   figures=["robustness/model_error.png"],
                   claims=[claim(result) for claim in CLAIMS])]
