@@ -8,6 +8,7 @@ import types
 
 import numpy as np
 
+from wbimp_drake import cli
 from wbimp_drake.scenario.loading import shipped_scenario
 from wbimp_drake.studies.reproduce import robustness
 from wbimp_drake.studies.reproduce.manifest import MANIFEST
@@ -60,3 +61,13 @@ def test_the_page_says_what_ran_and_gives_the_full_commands():
         words = shlex.split(command)
         assert words[:2] == ["wbimp", "sweep"] and words[3] == "--out"
         assert load_sweep_config(shipped_scenario(words[2].removeprefix("diagrams/"))).variants
+
+
+def test_full_runs_the_sweep_files_whole_and_quick_with_full_is_refused(tmp_path):
+    full = dataclasses.replace(MANIFEST, full=True)
+    for key in robustness.SWEEPS:
+        config, _ = robustness._levels_and_config(key, full, full.robustness)
+        whole = load_sweep_config(shipped_scenario(getattr(full.robustness, key)))
+        assert config.variant_labels() == whole.variant_labels() and config.overrides == whole.overrides
+    assert cli.main(["reproduce", "--quick", "--full", "--out", str(tmp_path / "out")]) == 2
+    assert not (tmp_path / "out").exists()

@@ -133,6 +133,9 @@ def make_parser() -> argparse.ArgumentParser:
     reproduce.add_argument("--out", default="out", help="output directory (default: out)")
     reproduce.add_argument("--quick", action="store_true",
                            help="coarse grids and shortened experiments, for a first look")
+    reproduce.add_argument("--full", action="store_true",
+                           help="the beyond-paper sections at their full resolution, not the "
+                           "coarser defaults their page entries state (slower)")
     reproduce.add_argument("--workers", type=int, metavar="N",
                            help="studies run side by side on N processes (default: the core "
                            "count); 1 runs them one after the other in this process")
@@ -218,8 +221,8 @@ def run_reproduce(args: argparse.Namespace) -> int:
     from wbimp_drake.studies.reproduce.manifest import parse_sections
 
     sections = None if args.sections is None else parse_sections(args.sections)
-    reproduce(output_directory(args.out), quick=args.quick, workers=args.workers, sections=sections,
-              show_progress=True, verbose=args.verbose)
+    reproduce(output_directory(args.out), quick=args.quick, full=args.full, workers=args.workers,
+              sections=sections, show_progress=True, verbose=args.verbose)
     return 0
 
 

@@ -6,7 +6,10 @@ stiffnesses of Fig. 4 from sweep_linear3dof_stiffness.yaml, the lag platforms fr
 sweep_justin_platform_lag.yaml. A sweep's variants are applied over its base scenario
 without the sweep file's ``overrides`` (which coarsen the shipped sweeps' grids), so
 every map has its scenario's own grid. ``quick`` coarsens grids and cuts runs short,
-for a first look; the claims that need a whole run then do not hold.
+for a first look; the claims that need a whole run then do not hold. Some
+beyond-paper sections run at a coarser default resolution than their files give
+(each page entry says what it ran); ``full`` runs them whole (``wbimp reproduce
+--full``). The paper's own studies always run at theirs.
 
 A smaller reproduction is a smaller manifest, e.g. one experiment on one platform::
 
@@ -80,6 +83,7 @@ class Manifest:
     admittances: tuple = (("Table 3", "justin.yaml"), ("E3", "justin_e3.yaml"))
     sections: tuple = SECTIONS  # the ones to run (Justin's run-posture maps need experiments)
     quick: bool = False
+    full: bool = False  # the beyond-paper sections at their files' full resolution
     quick_grid_points: int = 9
     quick_duration: float = 1.5  # s
 
@@ -109,6 +113,8 @@ class Manifest:
     def validate(self) -> "Manifest":
         """Checks the sections, the experiments' platform kinds, and that every run a
         posture comes from is one the manifest simulates."""
+        if self.quick and self.full:
+            raise ConfigError("--quick and --full: choose one")
         unknown = [section for section in self.sections if section not in SECTIONS]
         if unknown or not self.sections:
             raise ConfigError(f"sections: {unknown or 'none'} (choose from {', '.join(SECTIONS)})")

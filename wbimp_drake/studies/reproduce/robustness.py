@@ -42,10 +42,10 @@ class RobustnessStudy:
     quick_draws: int = 2
     workers: int = 2
 
-    def draws(self, key: str, quick: bool) -> int:
+    def draws(self, key: str, quick: bool, full: bool = False) -> int:
         """Draws per level the reproduction runs of sweep ``key`` (0: all)."""
-        if quick:
-            return self.quick_draws
+        if quick or full:
+            return self.quick_draws if quick else 0
         return {"monte_carlo": self.monte_carlo_draws, "grid_map": self.grid_map_draws}[key]
 
     def full_command(self, key: str) -> str:
@@ -60,6 +60,7 @@ class Reproduction(typing.Protocol):
 
     robustness: RobustnessStudy
     quick: bool
+    full: bool
     quick_grid_points: int
 
 
@@ -78,10 +79,10 @@ def _levels_and_config(key, manifest, study):
     config = load_sweep_config(shipped_scenario(getattr(study, key)))
     labels = config.variant_labels()
     levels = sorted({float(label.split("_")[1]) for label in labels})
-    draws = study.draws(key, manifest.quick)
+    draws = study.draws(key, manifest.quick, manifest.full)
     keep = [i for i, label in enumerate(labels) if not draws or int(label.rsplit("_", 1)[1]) < draws]
     overrides = list(config.overrides)
-    points = manifest.quick_grid_points if manifest.quick else study.grid_map_points
+    points = manifest.quick_grid_points if manifest.quick else 0 if manifest.full else study.grid_map_points
     if key == "grid_map" and points:  # the Monte Carlo's 2 x 2 grid is already small
         overrides += [f"polemap.m_adm.n={points}", f"polemap.d_adm.n={points}"]
     config = dataclasses.replace(
@@ -205,7 +206,7 @@ def _resolution(manifest, grid):
     for key, what in (("monte_carlo", "The Monte Carlo"), ("grid_map", "the map")):
         config = load_sweep_config(shipped_scenario(getattr(study, key)))
         full = len({label.rsplit("_", 1)[1] for label in config.variant_labels()})
-        draws = min(study.draws(key, manifest.quick) or full, full)
+        draws = min(study.draws(key, manifest.quick, manifest.full) or full, full)
         text = f"{what} ran {draws} of the {full} draws per level of its sweep file"
         if key == "grid_map":
             base = load_scenario(config.scenario) if config.scenario else preset(config.model)

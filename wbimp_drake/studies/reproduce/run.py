@@ -36,11 +36,13 @@ from wbimp_drake.studies.warm_up import warm_up_unless_ready
 from wbimp_drake.studies.reproduce.schedule import Task, TaskTime, schedule
 
 
-def reproduce(out_dir: str | os.PathLike, quick: bool = False, *, manifest: Manifest = MANIFEST,
+def reproduce(out_dir: str | os.PathLike, quick: bool = False, *, full: bool = False,
+              manifest: Manifest = MANIFEST,
               workers: int | None = None, sections: typing.Iterable[str] | None = None,
               show_progress: bool = False, verbose: bool = False) -> list[dict]:
-    """Runs the studies of ``manifest`` (quickly if ``quick``, or if the manifest says
-    so; only ``sections`` of manifest.SECTIONS if given) on ``workers`` processes
+    """Runs the studies of ``manifest`` (quickly if ``quick``, the beyond-paper ones at
+    full resolution if ``full``, or as the manifest says; only ``sections`` of
+    manifest.SECTIONS if given) on ``workers`` processes
     (default: one per CPU; 1 runs them in this process); writes figures, recordings,
     claims.json and index.html into out_dir. Drake's INFO lines only if ``verbose``.
 
@@ -50,8 +52,8 @@ def reproduce(out_dir: str | os.PathLike, quick: bool = False, *, manifest: Mani
     start = time.perf_counter()
     if workers is not None:
         require_count(workers, "--workers")
-    if quick:
-        manifest = dataclasses.replace(manifest, quick=True)
+    if quick or full:
+        manifest = dataclasses.replace(manifest, quick=manifest.quick or quick, full=manifest.full or full)
     if sections is not None:
         manifest = dataclasses.replace(manifest, sections=tuple(sections))
     manifest.validate()
