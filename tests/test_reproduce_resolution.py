@@ -71,3 +71,30 @@ def test_full_runs_the_sweep_files_whole_and_quick_with_full_is_refused(tmp_path
         assert config.variant_labels() == whole.variant_labels() and config.overrides == whole.overrides
     assert cli.main(["reproduce", "--quick", "--full", "--out", str(tmp_path / "out")]) == 2
     assert not (tmp_path / "out").exists()
+
+
+def test_the_lag_and_observer_maps_share_a_coarser_grid_unless_full():
+    from wbimp_drake.studies.reproduce.maps import grid_size
+    from wbimp_drake.studies.reproduce.shipped import sweep_variants
+
+    (_, lag), = sweep_variants(MANIFEST.lag_maps.sweep, ("lag_20",))
+    (_, observed), = sweep_variants(MANIFEST.observers.sweep, ("lag_20",))
+    assert grid_size(MANIFEST.sized(lag)) == "41 x 41"  # justin.yaml's own grid
+    coarse = MANIFEST.beyond(lag, MANIFEST.lag_maps.grid_points)
+    assert grid_size(coarse) == "21 x 21"
+    assert (coarse.polemap.m_adm.lo, coarse.polemap.m_adm.hi) == (lag.polemap.m_adm.lo, lag.polemap.m_adm.hi)
+    # The same scenario on the same grid: the map cache computes the shared maps once.
+    assert coarse == MANIFEST.beyond(observed, MANIFEST.observers.grid_points)
+    full = dataclasses.replace(MANIFEST, full=True)
+    assert grid_size(full.beyond(lag, MANIFEST.lag_maps.grid_points)) == "41 x 41"
+    quick = dataclasses.replace(MANIFEST, quick=True)
+    assert grid_size(quick.beyond(lag, MANIFEST.lag_maps.grid_points)) == "9 x 9"
+
+
+def test_a_coarser_section_names_its_grid_and_the_command_in_full():
+    from wbimp_drake.studies.reproduce.page import resolution_note
+
+    note = resolution_note("lag_maps", "21 x 21", "41 x 41")
+    assert note == (" The reproduction's default: 21 x 21; in full (41 x 41): "
+                    "wbimp reproduce --full --sections lag_maps.")
+    assert resolution_note("lag_maps", "41 x 41", "41 x 41") == ""

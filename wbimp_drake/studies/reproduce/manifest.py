@@ -98,6 +98,17 @@ class Manifest:
             simulation.duration = min(simulation.duration, self.quick_duration)
         return scenario
 
+    def beyond(self, scenario: Scenario, points: int) -> Scenario:
+        """The scenario as a beyond-paper section runs it: ``sized``, and on at most
+        ``points`` per axis of its grid range unless ``full`` (0: its own grid)."""
+        scenario = self.sized(scenario)
+        if points and not self.full:
+            polemap = scenario.polemap
+            for axis in ("m_adm", "d_adm"):
+                grid = getattr(polemap, axis)
+                setattr(polemap, axis, dataclasses.replace(grid, n=min(grid.n, points)))
+        return scenario
+
     def admittance_configs(self) -> list[tuple[str, AdmittanceConfig]]:
         """(label, AdmittanceConfig) of each named admittance."""
         return [(label, scenario_file(name).admittance) for label, name in self.admittances]

@@ -17,7 +17,7 @@ from wbimp_drake.loop.closed_loop import build_closed_loop
 import wbimp_drake.studies.reproduce.claims as claims
 from wbimp_drake.studies.reproduce.claims import JustinMap, LagMap
 from wbimp_drake.studies.reproduce.shipped import scenario_file, sweep_variants
-from wbimp_drake.studies.reproduce.page import Entry
+from wbimp_drake.studies.reproduce.page import Entry, resolution_note
 from wbimp_drake.scenario.schema import Scenario
 
 FIG4_SECTION = "Fig. 4: the 3-DOF linear robot (Sect. 3.5)"
@@ -62,9 +62,12 @@ class JustinMaps:
 
 @dataclasses.dataclass(frozen=True)
 class LagMaps:
-    """Beyond the paper: Justin's maps on the lag platforms of a sweep file."""
+    """Beyond the paper: Justin's maps on the lag platforms of a sweep file, on
+    ``grid_points`` per axis of Justin's grid range (the sweep file's 21; the
+    scenario's own 41 x 41 with manifest.full), the ideal reference on the same grid."""
 
     sweep: str = "sweep_justin_platform_lag.yaml"
+    grid_points: int = 21
     reference: str = "ideal"  # the variant the others are compared with (not drawn again)
     labels: tuple = ()  # the variants to map; every variant but the reference if empty
     # What we found, per variant: does compensation keep the whole map stable? The
@@ -86,6 +89,8 @@ class Reproduction(typing.Protocol):
 
     def sized(self, scenario: Scenario) -> Scenario: ...
 
+    def beyond(self, scenario: Scenario, points: int) -> Scenario: ...
+
     def admittance_configs(self) -> list[tuple[str, AdmittanceConfig]]: ...
 
 
@@ -101,6 +106,11 @@ class MapCache:
         if key not in self._maps:
             self._maps[key] = compute_polemap(scenario, show_progress=False)
         return self._maps[key]
+
+
+def grid_size(scenario: Scenario) -> str:
+    """The scenario's map grid as the page names it: "21 x 21"."""
+    return f"{scenario.polemap.m_adm.n} x {scenario.polemap.d_adm.n}"
 
 
 def admittance_verdicts(scenario: Scenario, admittances: typing.Iterable[tuple[str, AdmittanceConfig]]
@@ -211,12 +221,12 @@ def lag_entries(manifest: Reproduction, maps: MapCache, out_dir: Path) -> list[E
     platforms of finite bandwidth and delay, against the ideal platform's."""
     study = manifest.lag_maps
     reference, variants = _lag_variants(study)
-    reference = maps(manifest.sized(reference))
+    reference = maps(manifest.beyond(reference, study.grid_points))
     admittances = manifest.admittance_configs()
     label, admittance = admittances[0]  # the scenarios' own
     entries = []
-    for _, scenario, suffices in variants:
-        scenario = manifest.sized(scenario)
+    for _, whole, suffices in variants:
+        scenario = manifest.beyond(whole, study.grid_points)
         result = LagMap(maps(scenario), reference, suffices)
         lag = scenario.platform.lag
         name = f"bandwidth_{lag.bandwidth:g}" + (f"_delay_{lag.delay:g}" if lag.delay else "")
@@ -237,7 +247,8 @@ def lag_entries(manifest: Reproduction, maps: MapCache, out_dir: Path) -> list[E
             f"closed-loop poles. Unstable without compensation: {shares[0]:.0f} % of the grid "
             f"(ideal platform: {shares[1]:.0f} %), with compensation: {shares[2]:.0f} %. "
             f"{label} without/with compensation: {_describe(verdicts[label, False])} / "
-            f"{_describe(verdicts[label, True])}.",
+            f"{_describe(verdicts[label, True])}."
+            + resolution_note("lag_maps", grid_size(scenario), grid_size(manifest.sized(whole))),
             figures=[_relative(png, out_dir)],
             claims=[claim(result) for claim in study.claims],
         ))

@@ -23,8 +23,8 @@ from wbimp_drake.analysis.stability import PoleReport
 from wbimp_drake.loop.simulation import SimulationLog
 from wbimp_drake.scenario.schema import Scenario
 from wbimp_drake.studies.reproduce.claims import REGRESSION, Claim
-from wbimp_drake.studies.reproduce.maps import MapCache
-from wbimp_drake.studies.reproduce.page import Entry
+from wbimp_drake.studies.reproduce.maps import MapCache, grid_size
+from wbimp_drake.studies.reproduce.page import Entry, resolution_note
 from wbimp_drake.studies.reproduce.shipped import scenario_file, sweep_variants
 
 # ({variant label: (unstable share with, without compensation)}, {variant label:
@@ -39,6 +39,9 @@ class ObserverStudy:
     """What the section runs."""
 
     sweep: str = "sweep_justin_observer.yaml"
+    # Per axis of Justin's grid range (the lag maps' grid: their shared maps are
+    # computed once); the scenario's own 41 x 41 with manifest.full.
+    grid_points: int = 21
     margin_scenario: str = "justin.yaml"
     margin_bandwidth: float = 20.0  # rad/s, the lag platform of the delay margins
     margin_observers: tuple = (0.0, 1.0, 2.0, 5.0)  # rad/s; 0: none
@@ -61,6 +64,8 @@ class Reproduction(typing.Protocol):
     quick: bool
 
     def sized(self, scenario: Scenario) -> Scenario: ...
+
+    def beyond(self, scenario: Scenario, points: int) -> Scenario: ...
 
 
 @dataclasses.dataclass
@@ -217,7 +222,7 @@ def observer_map_shares(manifest: Reproduction, maps: MapCache) -> MapShares:
     shares, descriptions = {}, {}
     labels = study.quick_labels if manifest.quick else ()
     for label, scenario in sweep_variants(study.sweep, labels):
-        scenario = manifest.sized(scenario)
+        scenario = manifest.beyond(scenario, study.grid_points)
         polemap = maps(scenario)
         shares[label] = (polemap.unstable_share(True), polemap.unstable_share(False))
         descriptions[label] = scenario.platform.describe()
@@ -352,8 +357,11 @@ def observer_entries(manifest: Reproduction, out_dir: Path, map_shares: MapShare
     target = out_dir / "observers" / "observers.png"
     make_directory(target.parent)
     write_atomically(target, lambda tmp: _plot(result, tmp))
+    (_, whole), = sweep_variants(manifest.observers.sweep, manifest.observers.quick_labels[:1])
+    note = resolution_note("observers", grid_size(manifest.beyond(whole, manifest.observers.grid_points)),
+                           grid_size(manifest.sized(whole)))
     return [Entry(
-        section=SECTION, caption=_caption(result, manifest.observers),
+        section=SECTION, caption=_caption(result, manifest.observers) + note,
         figures=[str(target.relative_to(out_dir))],
         claims=[claim(result) for claim in CLAIMS],
     )]

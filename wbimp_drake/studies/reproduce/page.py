@@ -38,6 +38,16 @@ class Entry:
     table: list = dataclasses.field(default_factory=list)
 
 
+def resolution_note(section: str, ran: str, full: str) -> str:
+    """A caption's last sentence where a beyond-paper section ran at the reproduction's
+    coarser default: what it ran (``ran``, e.g. "21 x 21"), against ``full``, and the
+    command that runs it in full; "" where they are the same."""
+    if ran == full:
+        return ""
+    return (f" The reproduction's default: {ran}; in full ({full}): "
+            f"wbimp reproduce --full --sections {section}.")
+
+
 def _number(value):
     if value is None:
         return ""
