@@ -70,14 +70,18 @@ def test_a_trusted_stamp_is_not_compiled_again(background, monkeypatch):
     assert warm_up.warm_up_unless_ready() == {"ok": False, "compiled": False}
 
 
-def test_a_cold_cache_is_compiled_here_and_the_mode_kept(background, monkeypatch):
+def test_a_cold_cache_is_compiled_here_and_the_mode_kept(background, monkeypatch, capsys):
     def compiles():
         os.environ[jit_cache.BACKGROUND_VARIABLE] = "0"  # as the real one does
+        print("ideal: fast, 1.0 s")
         return {"ok": True, "seconds": 1.0}
 
     monkeypatch.setattr(warm_up, "warm_up", compiles)
     assert warm_up.warm_up_unless_ready() == {"ok": True, "seconds": 1.0, "compiled": True}
     assert os.environ[jit_cache.BACKGROUND_VARIABLE] == "1"
+    # Its runs go to the log beside the stamp, not between the reproduction's lines.
+    assert capsys.readouterr().out == ""
+    assert jit_cache.stamp_path("log").read_text() == "ideal: fast, 1.0 s\n"
     assert (background / f"wbimp_fast_path.{sys.implementation.cache_tag}.lock").exists()
 
 

@@ -17,6 +17,7 @@ its first task on a cold cache, in the foreground, while the tasks that simulate
 wait for it and the others run beside it.
 """
 
+import contextlib
 import fcntl
 import json
 import logging
@@ -97,7 +98,8 @@ def warm_up_unless_ready() -> dict:
     this process's kernels; a warm-up under way elsewhere (its lock) is waited for,
     not run beside. Returns the stamp's facts, ``compiled`` True if it compiled here;
     ``ok`` False if a run failed (simulations then take the Drake loop; its traceback
-    is logged). The mode of this process (jit_cache.BACKGROUND_VARIABLE) is kept."""
+    is logged). Its runs are listed in the log beside the stamp, as the background
+    warm-up's are. The mode of this process (jit_cache.BACKGROUND_VARIABLE) is kept."""
     lock_path = jit_cache.stamp_path("lock")
     lock_path.parent.mkdir(parents=True, exist_ok=True)
     mode = os.environ.get(jit_cache.BACKGROUND_VARIABLE)
@@ -107,7 +109,8 @@ def warm_up_unless_ready() -> dict:
         if stamp is not None or not jit_cache.background_mode():
             return {"ok": True if stamp is None else bool(stamp.get("ok")), "compiled": False}
         try:
-            return {**warm_up(), "compiled": True}
+            with open(jit_cache.stamp_path("log"), "w") as log, contextlib.redirect_stdout(log):
+                return {**warm_up(), "compiled": True}
         except Exception:
             logger.exception("wbimp: numba's warm-up of the fast path failed")
             return {"ok": False, "compiled": True}
