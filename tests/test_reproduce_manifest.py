@@ -108,13 +108,19 @@ def test_a_map_two_studies_need_is_computed_once():
 
 
 def test_the_lag_studys_reference_is_justins_nominal_map():
-    # So the map is computed once (MapCache): the same resolved scenario.
+    # In full, so the map is computed once (MapCache): the same resolved scenario; by
+    # default the reference is that scenario on the lag maps' coarser grid.
     from pydrake.common.yaml import yaml_dump_typed
 
     reference, _ = _lag_variants(MANIFEST.lag_maps)
     nominal = MANIFEST.sized(scenario_file(MANIFEST.justin_maps.scenario))
     nominal.robot.posture = [float(value) for value in nominal.robot.posture]
-    assert yaml_dump_typed(MANIFEST.sized(reference)) == yaml_dump_typed(nominal)
+    full = dataclasses.replace(MANIFEST, full=True)
+    assert yaml_dump_typed(full.beyond(reference, MANIFEST.lag_maps.grid_points)) == yaml_dump_typed(nominal)
+    coarse = MANIFEST.beyond(reference, MANIFEST.lag_maps.grid_points)
+    assert coarse.polemap.m_adm.n == MANIFEST.lag_maps.grid_points < nominal.polemap.m_adm.n
+    coarse.polemap = nominal.polemap
+    assert yaml_dump_typed(coarse) == yaml_dump_typed(nominal)
 
 
 def test_an_unknown_platform_kind_and_a_lag_study_off_lag_platforms_are_refused():
