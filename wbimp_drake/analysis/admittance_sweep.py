@@ -13,7 +13,6 @@ from tqdm import tqdm
 from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
 from pydrake.systems.framework import Context, Diagram
 
-from wbimp_drake.analysis.held_posture import held_context
 from wbimp_drake.analysis.stability import linearize, make_pole_filter
 from wbimp_drake.common.errors import ConfigError
 from wbimp_drake.control.impedance_law import autodiff_law_in_effect
@@ -58,12 +57,11 @@ class AdmittanceSweep:
     keep the scenario's ratios (Table 3's translation-to-rotation ratio for Justin).
     """
 
-    def __init__(self, scenario: Scenario, start: np.ndarray | None = None, held: bool = False):
+    def __init__(self, scenario: Scenario, start: np.ndarray | None = None):
         self.scenario = scenario
         self.loop = build_closed_loop(scenario)
-        # start: plant positions to settle from; held: at robot.posture (held_posture.py)
-        self.context = held_context(self.loop) if held else self.loop.create_context(start)
-        self.tolerance = np.inf if held else 1e-6
+        self.context = self.loop.create_context(start)  # settled from start's plant positions
+        self.tolerance = 1e-6
         mass = np.asarray(scenario.admittance.mass, dtype=float)
         damping = np.asarray(scenario.admittance.damping, dtype=float)
         self.mass_ratio = mass / mass[0]

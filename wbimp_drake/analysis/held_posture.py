@@ -1,14 +1,9 @@
-"""The closed loop linearized at a posture that is not a rest state, held there.
+"""How far a state of the closed loop is from rest, and the loop at a posture at rest.
 
-With the self-collision avoidance acting (a pair closer than its activation
-distance) the loop has no rest state: the avoidance pushes in the TCP's null space
-and nothing holds the base there (the admittance has no stiffness), so the null
-space moves until every pair is beyond d_0 (docs/architecture.md, section 2). The
-loop held at such a posture by a constant term that cancels its time derivatives
-there, x' = f(x) - f(x_0), has x_0 as its rest state and the same A = df/dx: its
-poles are those of the loop at x_0 with the avoidance's stiffness and damping
-acting, which a map at the nearest rest state (where the avoidance is off) leaves
-out. ``drift`` says how large the held term is.
+``drift`` is max |x'|: a map's state must be a rest state (a pair inside d_0 needs
+a posture stiffness to balance the avoidance's push, docs/architecture.md, section
+2). ``held_context`` puts the loop at plant positions with every velocity zero and
+r_des at the base, without settling, to measure the drift of a posture.
 """
 
 import numpy as np

@@ -171,8 +171,7 @@ def max_real_exact(sweep: AdmittanceSweep, m_values: np.ndarray, d_values: np.nd
     return result.reshape(shape), uncertainty.reshape(shape)
 
 
-def compute_polemap(scenario: Scenario, *, exact: bool = False, show_progress: bool = True,
-                    held: bool = False) -> PoleMap:
+def compute_polemap(scenario: Scenario, *, exact: bool = False, show_progress: bool = True) -> PoleMap:
     """Both maps of Fig. 4 for the scenario's grid (``scenario.polemap``).
 
     Parameters
@@ -183,8 +182,6 @@ def compute_polemap(scenario: Scenario, *, exact: bool = False, show_progress: b
         Call ``Linearize`` at every grid point instead of the affine fast path.
     show_progress : bool
         A progress bar on a terminal.
-    held : bool
-        At robot.posture held there (analysis/held_posture.py), not the nearest rest state.
 
     Returns
     -------
@@ -208,7 +205,7 @@ def compute_polemap(scenario: Scenario, *, exact: bool = False, show_progress: b
     """
     m_values = scenario.polemap.m_adm.values()
     d_values = scenario.polemap.d_adm.values()
-    sweep = AdmittanceSweep(scenario, held=held)
+    sweep = AdmittanceSweep(scenario)
     maps = _guarded_maps(sweep, m_values, d_values, scenario.polemap.marginal_tolerance,
                          exact=exact, show_progress=show_progress)
     sampled = sampled_unresolved = None
