@@ -40,12 +40,14 @@ def _cpu_seconds(pid):
 
 
 def test_ctrl_c_during_a_fast_path_run_exits_130_cleanly(tmp_path):
-    """A short run gives the CPU time of everything before the simulation; the long
-    run is sent SIGINT half a CPU second after that, inside its simulation."""
-    before = _children_cpu()
-    short = subprocess.run(_run_argv(tmp_path / "short", 0.01), cwd=ROOT, env=ENV,
-                           capture_output=True, text=True, timeout=300)
-    assert short.returncode == 0, short.stderr
+    """A short run on a warm cache gives the CPU time of everything before the
+    simulation; the long run is sent SIGINT half a CPU second after that, inside its
+    simulation."""
+    for attempt in ("cache", "startup"):  # the first may compile the kernels into numba's cache
+        before = _children_cpu()
+        short = subprocess.run(_run_argv(tmp_path / attempt, 0.01), cwd=ROOT, env=ENV,
+                               capture_output=True, text=True, timeout=300)
+        assert short.returncode == 0, short.stderr
     startup = _children_cpu() - before
     out = tmp_path / "out"
     process = subprocess.Popen(_run_argv(out, 60), cwd=ROOT, env=ENV, text=True,

@@ -94,7 +94,7 @@ def stack_maps(manifest: Reproduction) -> list[StackMap]:
     """The nominal posture's map and the avoidance-active rest state's."""
     study = manifest.stack
 
-    def gridded(name):
+    def gridded(name: str) -> Scenario:
         scenario = scenario_file(name)
         for axis in (scenario.polemap.m_adm, scenario.polemap.d_adm):
             axis.n = min(axis.n, study.grid_points)
