@@ -58,3 +58,13 @@ def test_bench_figures(tmp_path):
     assert abs(report["total_cpu_s"] - total) < 0.01
     assert report["first_total_cpu_s"] == pytest.approx(report["total_cpu_s"], abs=0.01)  # one draw
     assert report["polemap_first_cpu_s"] == pytest.approx(report["polemap_justin_cpu_s"], abs=0.01)
+
+
+def test_bench_dask(tmp_path):
+    from sweep_files import write_sweep
+
+    report = run_script("bench_dask.py", "--sweep", str(write_sweep(tmp_path)))
+    assert report["variants"] == 4 and report["bit_identical"] is True
+    assert report["wall_s_1_worker"] > 0 and report["wall_s_2_workers"] > 0
+    assert math.isclose(report["speedup"], report["wall_s_1_worker"] / report["wall_s_2_workers"],
+                        rel_tol=0.05)  # both rounded to 0.01 s
