@@ -64,26 +64,13 @@ def main() -> None:
     fast_seconds = time.perf_counter() - start
     fast_cpu = time.process_time() - cpu
 
-    sweep = AdmittanceSweep(scenario)
     rng = np.random.default_rng(args.seed)
     m_values, d_values = scenario.polemap.m_adm.values(), scenario.polemap.d_adm.values()
     samples = [
         (m_values[rng.integers(args.grid)], d_values[rng.integers(args.grid)], bool(rng.integers(2)))
         for _ in range(args.naive_samples)
     ]
-    max_diff = 0.0
-    naive_seconds = 0.0
-    for m_adm, d_adm, compensation in samples:
-        tick = time.perf_counter()
-        exact = sweep.pole_filter.reduce(sweep.linearize_at(m_adm, d_adm, compensation))
-        exact_poles = np.sort_complex(np.linalg.eigvals(exact))
-        naive_seconds += time.perf_counter() - tick
-        # The fast path's matrix at this point: its row model (with the d_adm slope
-        # from the grid's first m, as in the map), evaluated at d_adm.
-        rows = sweep.row_models([m_values[0], m_adm], compensation, d_range=(d_values[0], d_values[-1]))
-        B0, B1 = rows[-1]
-        fast_poles = np.sort_complex(np.linalg.eigvals(B0 + d_adm * B1))
-        max_diff = max(max_diff, float(np.abs(fast_poles - exact_poles).max()))
+    naive_seconds, max_diff = _per_point_linearize(scenario, samples)
 
     costs = {}
     if not args.no_margins:
@@ -97,23 +84,39 @@ def main() -> None:
             scenario, samples, (fast_seconds, fast_cpu, naive_seconds))
     naive_rate = args.naive_samples / naive_seconds
     fast_rate = n_points / fast_seconds
-    print(
-        json.dumps(
-            {
-                "model": args.model,
-                "grid": args.grid,
-                "n_points": n_points,
-                "fast_seconds": round(fast_seconds, 4),
-                "fast_cpu_seconds": round(fast_cpu, 3),
-                "fast_points_per_s": round(fast_rate, 1),
-                "naive_points_per_s": round(naive_rate, 1),
-                "speedup": round(fast_rate / naive_rate, 1),
-                "max_abs_pole_diff": max_diff,
-                **costs,
-                "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
-            }
-        )
-    )
+    print(json.dumps({
+        "model": args.model,
+        "grid": args.grid,
+        "n_points": n_points,
+        "fast_seconds": round(fast_seconds, 4),
+        "fast_cpu_seconds": round(fast_cpu, 3),
+        "fast_points_per_s": round(fast_rate, 1),
+        "naive_points_per_s": round(naive_rate, 1),
+        "speedup": round(fast_rate / naive_rate, 1),
+        "max_abs_pole_diff": max_diff,
+        **costs,
+        "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
+    }))
+
+
+def _per_point_linearize(scenario, samples: list) -> tuple[float, float]:
+    """(wall seconds of Linearize and eigenvalues at every sample, the largest pole
+    difference from the fast path's affine row model there)."""
+    sweep = AdmittanceSweep(scenario)
+    m_values, d_values = scenario.polemap.m_adm.values(), scenario.polemap.d_adm.values()
+    max_diff = naive_seconds = 0.0
+    for m_adm, d_adm, compensation in samples:
+        tick = time.perf_counter()
+        exact = sweep.pole_filter.reduce(sweep.linearize_at(m_adm, d_adm, compensation))
+        exact_poles = np.sort_complex(np.linalg.eigvals(exact))
+        naive_seconds += time.perf_counter() - tick
+        # The fast path's matrix at this point: its row model (with the d_adm slope
+        # from the grid's first m, as in the map), evaluated at d_adm.
+        rows = sweep.row_models([m_values[0], m_adm], compensation, d_range=(d_values[0], d_values[-1]))
+        B0, B1 = rows[-1]
+        fast_poles = np.sort_complex(np.linalg.eigvals(B0 + d_adm * B1))
+        max_diff = max(max_diff, float(np.abs(fast_poles - exact_poles).max()))
+    return naive_seconds, max_diff
 
 
 def _autodiff_comparison(scenario, samples: list, compiled_times: tuple[float, float, float]

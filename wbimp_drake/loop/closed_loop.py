@@ -136,8 +136,7 @@ def fast_unsupported(scenario: Scenario, robot_plants: RobotPlants) -> str | Non
 def add_closed_loop(builder: DiagramBuilder, *, scenario: Scenario, control_period: float = 0.0,
                     fast: bool = False, robot_plants: RobotPlants | None = None,
                     visualized: bool = False, simulated: bool = False) -> ClosedLoopSystems:
-    """Adds plant and platform, admittance, impedance controller and the momentum
-    observer of the scenario to ``builder``.
+    """Adds the scenario's plant and platform, admittance, controller and observers to ``builder``.
 
     Parameters
     ----------
@@ -153,9 +152,8 @@ def add_closed_loop(builder: DiagramBuilder, *, scenario: Scenario, control_peri
     visualized : bool
         The body needs a SceneGraph (for a Meshcat recording).
     simulated : bool
-        The loop is simulated, not linearized: an environment with ``contact: point`` is
-        then Drake's point contact in the plant (else SurfaceContact's law, which linearizes),
-        and friction's anchor slips (else it sticks).
+        Simulated, not linearized: ``contact: point`` is then Drake's point contact in the
+        plant (else SurfaceContact's law, which linearizes), and friction's anchor slips.
 
     Returns
     -------
@@ -173,8 +171,7 @@ def add_closed_loop(builder: DiagramBuilder, *, scenario: Scenario, control_peri
     """
     robot_plants = robot_plants or RobotPlants(scenario.robot)
     check_tcp_moves(robot_plants, scenario.impedance)
-    robot = robot_plants.model
-    sections = {}
+    robot, sections = robot_plants.model, {}
     geometry = contact_geometry(scenario.environment, robot_plants, simulated=simulated and not fast)
 
     def add_references() -> None:  # between the plant and the platform, in the Diagram's state
@@ -194,8 +191,8 @@ def add_closed_loop(builder: DiagramBuilder, *, scenario: Scenario, control_peri
         builder, scenario, robot_plants, body, sections["admittance"], controller, measured=geometry is not None,
         slip_period=(control_period or SLIP_PERIOD) if simulated else 0.0)
     return ClosedLoopSystems(body=body, admittance_ports=sections["admittance"], controller_ports=controller,
-                             robot=robot, robot_plants=robot_plants,
-                             momentum_observer=momentum_observer, environment=environment, fast=fast)
+                             robot=robot, robot_plants=robot_plants, momentum_observer=momentum_observer,
+                             environment=environment, fast=fast)
 
 
 def _tcp_is_pushed(scenario: Scenario) -> bool:
