@@ -99,6 +99,18 @@ def test_bad_nullspace_settings(change, message):
         NullspaceConfig(**change).validate()
 
 
+def test_the_law_setup_of_the_whole_stack_has_a_layout():
+    # Without one, every compiled step goes through numba's typing in Python (3.5x slower).
+    from wbimp_drake.common.jit import argument_layout
+    from wbimp_drake.scenario.loading import load_scenario, shipped_scenario
+
+    scenario = load_scenario(shipped_scenario("justin_stack.yaml"))
+    model = RobotPlants(scenario.robot).model
+    setup = ImpedanceLawSetup.from_config(model, scenario.impedance)
+    assert setup.collision.is_active() and setup.collision.bodies.size >= 3
+    assert argument_layout(setup) is not None
+
+
 def test_law_setup_of_the_3dof_robot():
     model = RobotPlants(RobotConfig()).model
     setup = ImpedanceLawSetup.from_config(model, ImpedanceConfig())

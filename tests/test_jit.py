@@ -89,6 +89,21 @@ def test_a_named_tuple_argument_is_typed_once_per_layout(monkeypatch):
     assert len(compiled.dispatcher.overloads) == 3
 
 
+def test_settings_with_a_string_array_go_straight_to_the_compiled_overload(monkeypatch):
+    # As the collision task's capsule body names: numba has no fingerprint for them.
+    compiled = NAMED_KERNEL.compiled()
+    settings = _Settings(MATRIX, LIMIT, np.array(["torso", "arm"], dtype="<U16"))
+    compiled(settings, VECTOR)
+    typings = []
+    original = compiled.dispatcher.typeof_pyval
+    monkeypatch.setattr(compiled.dispatcher, "typeof_pyval",
+                        lambda value: typings.append(value) or original(value))
+    for vector in (VECTOR, VECTOR + 1.0):
+        assert_allclose(compiled(settings, vector), _named_body(settings, vector), rtol=0, atol=1e-15)
+    assert typings == []
+    assert compiled.entry_point(settings, VECTOR) is not None
+
+
 def test_the_layout_key_tells_apart_what_numba_types_apart():
     layout = jit.argument_layout
     array = np.zeros(3)
@@ -107,6 +122,10 @@ def test_the_layout_key_tells_apart_what_numba_types_apart():
     assert layout(True) != layout(1)
     assert layout({}) is None and layout((1.0, object())) is None
     assert layout(np.zeros(2, dtype=object)) is None
+    names = np.array(["a", "b"], dtype="<U8")
+    assert layout(names) == layout(np.array(["c"], dtype="<U8"))
+    assert layout(names) != layout(np.array(["a", "b"], dtype="<U16"))
+    assert layout(names) is not None and layout(names) != layout("a")
 
 
 class _Other(typing.NamedTuple):  # _Settings' fields under another name

@@ -112,8 +112,9 @@ class ResolvedDispatcher:
     def _layout(self, arguments: tuple) -> typing.Optional[tuple]:
         """(numba's fingerprint of the arguments it has one for, in one C call; the
         tokens of the others), None where an argument has no layout. An argument numba
-        has no fingerprint for (a tuple holding strings: the law's settings, the same
-        object at every step) keeps its token while it is passed again."""
+        has no fingerprint for (a tuple holding strings or string arrays: the law's
+        settings, the same object at every step) keeps its token while it is passed
+        again."""
         held = self._held
         if held is None or len(arguments) != len(held.mask) or not all(
                 arguments[i] is argument for i, argument in held.objects):
@@ -155,7 +156,8 @@ def argument_layout(value: typing.Any, fingerprint_only: bool = False) -> typing
 
     Where it can, numba's type fingerprint (a NamedTuple by its class's name and
     fields; an array without its alignment: numpy allocates aligned arrays); a tuple
-    it has none for (one holding strings) part by part, unless ``fingerprint_only``.
+    it has none for (one holding strings or a string array) part by part, unless
+    ``fingerprint_only``.
     """
     try:
         return compute_fingerprint(value)
@@ -165,6 +167,8 @@ def argument_layout(value: typing.Any, fingerprint_only: bool = False) -> typing
     if isinstance(value, tuple):
         parts = tuple(map(argument_layout, value))
         return None if None in parts else (type(value), parts)
+    if isinstance(value, np.ndarray) and value.dtype.kind == "U":  # capsule body names
+        return (value.dtype.str, value.ndim, value.flags.c_contiguous, value.flags.writeable)
     return str if type(value) is str else None
 
 
