@@ -1,8 +1,10 @@
 """Benchmark: real-time factor (simulated s per wall s) of today's loop and the fast path.
 
-Prints one JSON line. E1 on Rollin' Justin with the ideal and with the type (1,2)
-platform, and on the ideal one with the whole null-space stack (``e1_ideal_stack``:
-diagrams/justin_stack.yaml's avoidance and strict hierarchy), controller sampled at 1 kHz, RK2 at fixed 1 ms steps, each on today's
+Prints one JSON line. E1 on Rollin' Justin as shipped (with the whole null-space
+stack: diagrams/justin_stack.yaml's self-collision avoidance and strict hierarchy)
+with the ideal and with the type (1,2) platform, and on the ideal one without the
+stack (``e1_ideal_no_stack``, diagrams/justin_e1_no_stack.yaml), controller sampled
+at 1 kHz, RK2 at fixed 1 ms steps, each on today's
 scalar-convertible loop (``simulate(..., fast=False)``) and on the fast path
 (the loop sections' float-only variants), interleaved in this process; each figure is the best of
 --repeats runs, since a shared machine's speed drifts between runs. Also:
@@ -52,10 +54,9 @@ from wbimp_drake.loop.simulation import simulate
 from wbimp_drake.scenario.loading import load_scenario, shipped_scenario
 from wbimp_drake.scenario.overrides import apply_overrides
 
-# The whole null-space stack of diagrams/justin_stack.yaml, over an experiment's file.
-STACK = ("impedance.nullspace.self_collision.gain=10000.0", "impedance.nullspace.hierarchy=strict")
+# E1 as shipped runs with the whole null-space stack; its _no_stack file without.
 CASES = {"e1_ideal": ("justin_e1.yaml", "ideal"), "e1_type12": ("justin_e1.yaml", "type12"),
-         "e1_ideal_stack": ("justin_e1.yaml", "ideal", STACK)}
+         "e1_ideal_no_stack": ("justin_e1_no_stack.yaml", "ideal")}
 
 # The reference of the accuracy figure: error-controlled RK3, tightly.
 REFERENCE_ACCURACY = 1e-8

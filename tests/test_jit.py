@@ -132,3 +132,40 @@ class _Other(typing.NamedTuple):  # _Settings' fields under another name
     matrix: np.ndarray
     limit: np.ndarray
     name: str
+
+
+def test_kernels_compile_at_the_package_level_and_numba_opt_wins(monkeypatch):
+    import numba
+
+    default = numba.config.OPT
+    monkeypatch.delenv("NUMBA_OPT", raising=False)
+    with jit.kernel_opt_level():
+        assert int(numba.config.OPT) == jit.KERNEL_OPT_LEVEL
+    assert numba.config.OPT is default
+    monkeypatch.setenv("NUMBA_OPT", "3")
+    with jit.kernel_opt_level():
+        assert numba.config.OPT is default
+
+
+def _level_seen_by_compile(matrix):
+    return matrix.sum()
+
+
+def test_a_kernel_compiles_each_signature_at_the_kernel_level(monkeypatch):
+    import numba
+
+    monkeypatch.delenv("NUMBA_OPT", raising=False)
+    levels = []
+    compile_signature = numba.core.registry.CPUDispatcher.compile
+
+    def spy(dispatcher, signature):
+        levels.append(int(numba.config.OPT))
+        return compile_signature(dispatcher, signature)
+
+    monkeypatch.setattr(numba.core.registry.CPUDispatcher, "compile", spy)
+    default = numba.config.OPT
+    compiled = jit.kernel(_level_seen_by_compile)
+    assert compiled(np.ones(3)) == 3.0 and compiled(np.ones((2, 2))) == 4.0
+    # Both signatures, and what numba compiles for them on an empty cache (np.sum's).
+    assert len(levels) >= 2 and set(levels) == {jit.KERNEL_OPT_LEVEL}
+    assert numba.config.OPT is default

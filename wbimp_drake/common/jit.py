@@ -18,8 +18,14 @@ common/complex_step.py: ``float_value(s)`` is the real part, comparisons read it
 and no conjugate enters (the kernels stay complex-analytic).
 
 ``WBIMP_NUMBA=0`` in the environment turns the compiled path off (numpy everywhere).
+
+Every kernel of the package is made by :func:`kernel`, which compiles it at LLVM
+optimization level ``KERNEL_OPT_LEVEL`` rather than numba's default 3, unless
+``NUMBA_OPT`` is set: half the compile time of a fresh cache, and no measurable
+change in the simulations' speed (scripts/bench_jit_level.py).
 """
 
+import contextlib
 import itertools
 import os
 import typing
@@ -51,6 +57,37 @@ COMPILED = os.environ.get("WBIMP_NUMBA", "1") != "0"
 
 jitable = register_jitable
 
+# LLVM's optimization level for the package's kernels, where NUMBA_OPT does not say.
+KERNEL_OPT_LEVEL = 1
+
+
+@contextlib.contextmanager
+def kernel_opt_level() -> typing.Iterator[None]:
+    """numba's optimization level at KERNEL_OPT_LEVEL inside (unless NUMBA_OPT is
+    set), restored after: numba reads it whenever it optimizes a compiled module."""
+    if "NUMBA_OPT" in os.environ:
+        yield
+        return
+    saved = numba.config.OPT
+    numba.config.OPT = type(saved)(KERNEL_OPT_LEVEL)
+    try:
+        yield
+    finally:
+        numba.config.OPT = saved
+
+
+def kernel(function: Callable) -> numba.core.registry.CPUDispatcher:
+    """``numba.njit(cache=True)(function)``, each signature compiled inside
+    kernel_opt_level (the kernels it calls with it)."""
+    dispatcher = numba.njit(cache=True)(function)
+
+    def compile_at_kernel_level(signature: typing.Any) -> typing.Any:
+        with kernel_opt_level():
+            return type(dispatcher).compile(dispatcher, signature)
+
+    dispatcher.compile = compile_at_kernel_level
+    return dispatcher
+
 
 class FloatKernel:
     """A jitable function with its float path compiled on first use."""
@@ -61,7 +98,7 @@ class FloatKernel:
 
     def compiled(self) -> Callable:
         if self._compiled is None:
-            self._compiled = ResolvedDispatcher(numba.njit(cache=True)(self.python))
+            self._compiled = ResolvedDispatcher(kernel(self.python))
         return self._compiled
 
     def __call__(self, compiled: bool) -> Callable:

@@ -18,7 +18,6 @@ PrescribedLaw; a kind declares it as its FastVariant with ``prescribed_variant``
 import functools
 import typing
 
-import numba
 import numpy as np
 import numpy.typing as npt
 
@@ -44,6 +43,7 @@ from wbimp_drake.robot.couplings import active_torque_map, coupling_force_matrix
 from wbimp_drake.robot.config import RobotModel
 from wbimp_drake.robot.model import RobotPlants, add_robot
 from wbimp_drake.common.small_linalg import cholesky_factor, cholesky_solve_factor
+from wbimp_drake.common.jit import kernel
 from wbimp_drake.common.jit_cache import compiled_from
 
 compiled_from(__file__)  # the kinds' laws (ideal.py, lag.py) register their own files
@@ -92,7 +92,7 @@ def joint_damping(plant: MultibodyPlant) -> np.ndarray:
 # np.linalg's would take (the cold start, with an empty cache, counts).
 
 
-@numba.njit(cache=True)
+@kernel
 def cholesky_solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     """x with A x = b for a symmetric positive definite A, by Cholesky (NaN if A is not:
     the run's monitor then stops it as not finite)."""
@@ -102,7 +102,7 @@ def cholesky_solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     return cholesky_solve_factor(L, b)
 
 
-@numba.njit(cache=True)
+@kernel
 def upper_body_acceleration(M: np.ndarray, h: np.ndarray, tau_upper: np.ndarray, a: np.ndarray,
                             nr: int) -> np.ndarray:
     """qdd = M_qq^-1 (tau_upper - h_q - M_qr a): the upper body's accelerations when
@@ -118,7 +118,7 @@ def upper_body_acceleration(M: np.ndarray, h: np.ndarray, tau_upper: np.ndarray,
     return cholesky_solve(M[nr:, nr:], rhs)
 
 
-@numba.njit(cache=True)
+@kernel
 def upper_body_force(E: np.ndarray, tau_q: np.ndarray, G: np.ndarray, g0: np.ndarray,
                      x: np.ndarray, coupled: bool) -> np.ndarray:
     """E tau_q + G x + g0: the controlled joints' torques on the plant's upper-body
@@ -148,7 +148,7 @@ class PrescribedSettings(typing.NamedTuple):
     num_states: int
 
 
-@numba.njit(cache=True)
+@kernel
 def prescribed_derivatives(x: np.ndarray, M: np.ndarray, bias: np.ndarray, gravity: np.ndarray,
                            push: np.ndarray, tau_q: np.ndarray, a: np.ndarray, w_dot: np.ndarray,
                            settings: PrescribedSettings) -> np.ndarray:
@@ -172,7 +172,7 @@ def prescribed_derivatives(x: np.ndarray, M: np.ndarray, bias: np.ndarray, gravi
 @functools.cache
 def compiled_law(acceleration: typing.Callable) -> typing.Callable:
     """A PrescribedLaw's acceleration, compiled (once per function)."""
-    return numba.njit(cache=True)(acceleration)
+    return kernel(acceleration)
 
 
 class PrescribedBase(LeafSystem):

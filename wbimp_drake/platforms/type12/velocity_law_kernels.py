@@ -5,16 +5,16 @@ compiled). tests/test_fast_simulation.py holds them equal to those systems on
 random states.
 """
 
-import numba
 import numpy as np
 
+from wbimp_drake.common.jit import kernel
 from wbimp_drake.common.jit_cache import compiled_from
 from wbimp_drake.platforms.type12.velocity_law import VelocityLawSettings, velocity_law
 
 compiled_from(__file__)
 
 
-@numba.njit(cache=True)
+@kernel
 def platform_derivatives(settings: VelocityLawSettings, K_P: np.ndarray, K_D: np.ndarray,
                          steering_angle_gain: float, bandwidths: np.ndarray, admittance: np.ndarray,
                          base_state: np.ndarray, platform_state: np.ndarray) -> np.ndarray:
@@ -41,7 +41,7 @@ def platform_derivatives(settings: VelocityLawSettings, K_P: np.ndarray, K_D: np
     return result
 
 
-@numba.njit(cache=True)
+@kernel
 def servo_force(pinv: np.ndarray, wheel_radius: float, steering_angles: np.ndarray,
                 drive_speeds: np.ndarray, base_state: np.ndarray, damping: np.ndarray
                 ) -> np.ndarray:
