@@ -65,6 +65,12 @@ settings.register_profile("thorough", deadline=None, max_examples=400)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "default"))
 
 
+def pytest_collection_modifyitems(items):
+    """The tests marked ``starts_first`` first (each worker collects the same order):
+    started last, one of them would keep one worker busy while the other idles."""
+    items.sort(key=lambda item: item.get_closest_marker("starts_first") is None)
+
+
 @pytest.fixture(scope="session")
 def arm_robot(tmp_path_factory):
     """The symbolic-model robot of tests/planar_arm.py, as the controllers' RobotPlants."""

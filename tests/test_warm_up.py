@@ -81,7 +81,10 @@ def test_a_failed_run_stamps_the_failure(stamp_directory, monkeypatch):
 
 
 def fresh_process(cache, *kinds):
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache), **{jit_cache.BACKGROUND_VARIABLE: "1"})
+    # LLVM unoptimized (NUMBA_OPT=0, the warm-up's too): what is compiled and when is
+    # the same, in about two thirds of the compile time.
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache), NUMBA_OPT="0",
+               **{jit_cache.BACKGROUND_VARIABLE: "1"})
     return subprocess.Popen([sys.executable, "-c", FIRST_RUNS, *kinds], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
@@ -111,6 +114,7 @@ def compiled_files(cache):
     return sorted(path.name for path in cache.rglob("*.nbc"))
 
 
+@pytest.mark.starts_first
 def test_a_cold_cache_runs_the_drake_loop_until_one_warm_up_is_done(tmp_path):
     cache, key = tmp_path / "numba", jit_cache.cache_key()
     # Two at once, as two sweep workers: one starts the warm-up, the other finds it locked.
