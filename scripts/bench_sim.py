@@ -2,8 +2,8 @@
 
 Prints one JSON line. E1 on Rollin' Justin as shipped (with the whole null-space
 stack: diagrams/justin_stack.yaml's self-collision avoidance and strict hierarchy)
-with the ideal and with the type (1,2) platform, and on the ideal one without the
-stack (``e1_ideal_no_stack``, diagrams/justin_e1_no_stack.yaml), controller sampled
+with the ideal and with the type (1,2) platform, and on both without the stack
+(``*_no_stack``, diagrams/justin_e1_no_stack.yaml), controller sampled
 at 1 kHz, RK2 at fixed 1 ms steps, each on today's
 scalar-convertible loop (``simulate(..., fast=False)``) and on the fast path
 (the loop sections' float-only variants), interleaved in this process; each figure is the best of
@@ -56,7 +56,8 @@ from wbimp_drake.scenario.overrides import apply_overrides
 
 # E1 as shipped runs with the whole null-space stack; its _no_stack file without.
 CASES = {"e1_ideal": ("justin_e1.yaml", "ideal"), "e1_type12": ("justin_e1.yaml", "type12"),
-         "e1_ideal_no_stack": ("justin_e1_no_stack.yaml", "ideal")}
+         "e1_ideal_no_stack": ("justin_e1_no_stack.yaml", "ideal"),
+         "e1_type12_no_stack": ("justin_e1_no_stack.yaml", "type12")}
 
 # The reference of the accuracy figure: error-controlled RK3, tightly.
 REFERENCE_ACCURACY = 1e-8
