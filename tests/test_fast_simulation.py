@@ -14,10 +14,13 @@ from pydrake.systems.analysis import Simulator
 from wbimp_drake.analysis.energy import analyze_run
 from wbimp_drake.analysis.run_summary import summarize
 from wbimp_drake.common import jit
+from wbimp_drake.control import impedance_law as law
 from wbimp_drake.control.admittance import AdmittanceSystem
 from wbimp_drake.control.fast_controller import FastImpedanceController
 from wbimp_drake.control.impedance import WholeBodyImpedanceController
+from wbimp_drake.control.impedance_config import ImpedanceLawSetup
 from wbimp_drake.control.impedance_law import RigidBodyTerms
+from wbimp_drake.control.impedance_numerics import manipulability
 from wbimp_drake.control.loop_parts import admittance_system, nominal_tcp_pose
 from wbimp_drake.control.tcp_commands import TcpMotionConfig, TcpTrajectory, tcp_trajectory_source
 from wbimp_drake.loop.closed_loop import fast_unsupported
@@ -228,18 +231,44 @@ def test_shared_rigid_body_terms_give_the_controllers_own_commands(justin):
 @pytest.mark.parametrize("acting", [False, True])
 def test_compiled_commands_equal_the_numpy_path(justin, monkeypatch, acting):
     """commands_kernel compiled and as Python, with the singularity avoidance acting
-    (a second call, with the gradient) or not, to 1e-14 of the largest torque."""
+    (a second call, with the gradient) or not, to 1e-14 of the largest torque. Both
+    take the same manipulability gradient: its central differences magnify the
+    determinants' rounding a millionfold (the next test compares the gradients)."""
     scenario, robot_plants = justin
     fast = FastImpedanceController(robot_plants, singularity_avoidance(scenario.impedance, acting),
                                    scenario.admittance.mass)
+    gradient_of = law.manipulability_gradient
     for x, rng in random_states(robot_plants.model, 5, seed=9):
         rdd, pose = rng.normal(size=3), nominal_tcp_pose(robot_plants) + np.r_[rng.normal(size=3) * 0.05, np.zeros(4)]
         contexts = plant_contexts(fast, x)
+        gradients = []
+        monkeypatch.setattr(law, "manipulability_gradient",
+                            lambda *a: gradients.append(gradient_of(*a)) or gradients[0])
         compiled = fast.commands(contexts, x, rdd, pose)
         with monkeypatch.context() as patch:
             patch.setattr(jit, "COMPILED", False)
             python = fast.commands(contexts, x, rdd, pose)
+        assert len(gradients) == (2 if acting else 0)
         np.testing.assert_allclose(compiled, python, rtol=1e-14, atol=1e-14 * np.abs(python).max())
+
+
+def test_the_compiled_manipulability_gradient_equals_the_numpy_one(justin, monkeypatch):
+    """To the determinants' rounding over the central differences' 2 h: 1e-8 of m."""
+    scenario, robot_plants = justin
+    model, plant = robot_plants.model, robot_plants.float_plant
+    setup = ImpedanceLawSetup.from_config(model, singularity_avoidance(scenario.impedance, True))
+    scratch, tcp = plant.CreateDefaultContext(), plant.GetFrameByName(model.tcp_frame)
+    for x, _ in random_states(model, 5, seed=11):
+        q = x[: model.num_positions]
+        compiled = law.manipulability_gradient(plant, scratch, q, tcp, setup)
+        with monkeypatch.context() as patch:
+            patch.setattr(jit, "COMPILED", False)
+            python = law.manipulability_gradient(plant, scratch, q, tcp, setup)
+        plant.SetPositions(scratch, q)
+        J = law.plant_tcp_jacobian(plant, scratch, tcp) @ setup.S
+        m = manipulability(J, setup.avoidance.arm)
+        assert np.abs(python).max() > 1e-3 * m
+        np.testing.assert_allclose(compiled, python, rtol=0, atol=1e-8 * m)
 
 
 def test_prescribed_base_kinetic_energy_is_the_plants(justin):

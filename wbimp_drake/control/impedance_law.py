@@ -32,6 +32,7 @@ from pydrake.systems.framework import Context, Context_
 from wbimp_drake.common import complex_step
 from wbimp_drake.control.impedance_config import ImpedanceLawSetup
 from wbimp_drake.control.impedance_numerics import (
+    MANIPULABILITY_DIFFERENCES,
     NO_JACOBIANS,
     NO_POINTS,
     Gains,
@@ -39,7 +40,6 @@ from wbimp_drake.control.impedance_numerics import (
     RobotAtState,
     StepTerms,
     coupling_and_gravity_over_q,
-    manipulability,
     over_independent,
 )
 from wbimp_drake.control.self_collision import SelfCollisionAvoidance, jacobians_over_independent
@@ -250,14 +250,14 @@ def manipulability_gradient(plant: MultibodyPlant_, scratch_context: Context_, q
     set, the velocities do not matter), so the context of the step stays as it is.
     """
     avoidance = setup.avoidance
-    gradient = []
+    jacobians = []
     for column in avoidance.arm_columns:
-        values = []
         for sign in (1.0, -1.0):
             shifted = q.copy()
             shifted[column] = shifted[column] + sign * step
             plant.SetPositions(scratch_context, shifted)
-            J = plant_tcp_jacobian(plant, scratch_context, tcp) @ setup.S
-            values.append(manipulability(J, avoidance.arm))
-        gradient.append((values[0] - values[1]) / (2 * step))
-    return np.array(gradient)
+            jacobians.append(plant_tcp_jacobian(plant, scratch_context, tcp))
+    # Compiled for floats: in Python, 2 determinants per arm joint took most of the
+    # step wherever the avoidance acts.
+    differences = MANIPULABILITY_DIFFERENCES(q.dtype != object)
+    return differences(np.array(jacobians), setup.S, avoidance.arm, step)

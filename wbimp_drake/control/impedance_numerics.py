@@ -275,6 +275,20 @@ def manipulability(J: np.ndarray, arm: np.ndarray) -> float:
 
 
 @jitable
+def manipulability_differences(jacobians: np.ndarray, S: np.ndarray, arm: np.ndarray, step: float
+                               ) -> np.ndarray:
+    """dm/dq_arm by central differences: ``jacobians[2 c]`` and ``jacobians[2 c + 1]``
+    are the plant's TCP Jacobians with arm column c shifted by +step and -step; S maps
+    y to the plant's coordinates."""
+    gradient = np.zeros(jacobians.shape[0] // 2) * jacobians[0, 0, 0]
+    for c in range(gradient.size):
+        plus = manipulability(times_sparse(np.ascontiguousarray(jacobians[2 * c]), S), arm)
+        minus = manipulability(times_sparse(np.ascontiguousarray(jacobians[2 * c + 1]), S), arm)
+        gradient[c] = (plus - minus) / (2.0 * step)
+    return gradient
+
+
+@jitable
 def manipulability_shortfall(J: np.ndarray, arm: np.ndarray, threshold: float) -> float:
     """m_0 - m: positive where the singularity avoidance acts."""
     return threshold - manipulability(J, arm)
@@ -396,5 +410,6 @@ def commands_kernel(gradient: np.ndarray, plant_terms: PlantTerms, x: np.ndarray
 
 
 STEP_TERMS = FloatKernel(step_terms)
+MANIPULABILITY_DIFFERENCES = FloatKernel(manipulability_differences)
 UPPER_BODY_TORQUE = FloatKernel(upper_body_torque)
 COMMANDS_KERNEL = FloatKernel(commands_kernel)
