@@ -5,7 +5,8 @@ common/jit_cache.py starts in the background (nice'd, in a session of its own,
 holding the cache's lock) when a simulation asks for the fast path before numba's
 cache holds its kernels. It runs a few control periods of E1 (its null-space tasks
 and singularity avoidance) on every platform kind, on the lag platform once more
-behind a Pade delay, and once on the Drake loop, whose controller calls the same law
+behind a Pade delay with the singularity avoidance acting (its gradient's kernel),
+and once on the Drake loop, whose controller calls the same law
 kernels, then one Linearize of Justin's loop (the AutoDiffXd controller's kernels,
 compiled for complex steps); it compiles each kernel on first use, as in the foreground mode, so numba
 writes them to its cache. Then it writes the stamp: the cache key of each kernel
@@ -39,6 +40,7 @@ from wbimp_drake.scenario.schema import Scenario
 # Long enough for every kernel to run: the controller at its first sample.
 WARM_UP_DURATION = 0.01  # s
 NICENESS = 10
+ACTING_THRESHOLD = 0.2
 
 logger = logging.getLogger(__name__)
 
@@ -55,7 +57,9 @@ def warm_up_runs() -> list[tuple[str, Scenario, bool]]:
     runs = [(kind, _e1_on(kind), True) for kind in PLATFORM_KINDS]
     delayed = _e1_on("lag")
     delayed.platform.lag.delay = 0.1  # the Pade delay's kernel branch
-    return runs + [("lag with a Pade delay", delayed, True),
+    # Above E1's manipulability (0.11): the avoidance acts, and its gradient's kernel runs.
+    delayed.impedance.nullspace.manipulability_threshold = ACTING_THRESHOLD
+    return runs + [("lag with a Pade delay, the singularity avoidance acting", delayed, True),
                    ("ideal on the Drake loop", _e1_on("ideal"), False)]
 
 
