@@ -10,6 +10,7 @@ from numpy.testing import assert_allclose
 import linear3dof_analytic as analytic
 
 from wbimp_drake.common.errors import ConfigError
+from wbimp_drake.common.jit import argument_layout
 from wbimp_drake.control.impedance_config import (
     CompensationScalesConfig,
     ImpedanceConfig,
@@ -19,6 +20,7 @@ from wbimp_drake.control.impedance_config import (
 from wbimp_drake.control.nullspace import SingularityAvoidance, TorsoTask
 from wbimp_drake.robot.config import RobotConfig
 from wbimp_drake.robot.model import RobotPlants
+from wbimp_drake.scenario.loading import load_scenario, shipped_scenario
 
 
 def test_task_dimension():
@@ -101,9 +103,6 @@ def test_bad_nullspace_settings(change, message):
 
 def test_the_law_setup_of_the_whole_stack_has_a_layout():
     # Without one, every compiled step goes through numba's typing in Python (3.5x slower).
-    from wbimp_drake.common.jit import argument_layout
-    from wbimp_drake.scenario.loading import load_scenario, shipped_scenario
-
     scenario = load_scenario(shipped_scenario("justin_stack.yaml"))
     model = RobotPlants(scenario.robot).model
     setup = ImpedanceLawSetup.from_config(model, scenario.impedance)

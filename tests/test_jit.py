@@ -2,6 +2,7 @@
 
 import typing
 
+import numba
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
@@ -135,8 +136,6 @@ class _Other(typing.NamedTuple):  # _Settings' fields under another name
 
 
 def test_kernels_compile_at_the_package_level_and_numba_opt_wins(monkeypatch):
-    import numba
-
     default = numba.config.OPT
     monkeypatch.delenv("NUMBA_OPT", raising=False)
     with jit.kernel_opt_level():
@@ -152,8 +151,6 @@ def _level_seen_by_compile(matrix):
 
 
 def test_a_kernel_compiles_each_signature_at_the_kernel_level(monkeypatch):
-    import numba
-
     monkeypatch.delenv("NUMBA_OPT", raising=False)
     levels = []
     compile_signature = numba.core.registry.CPUDispatcher.compile
