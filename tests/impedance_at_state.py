@@ -8,6 +8,7 @@ import numpy as np
 
 from wbimp_drake.control import impedance_law as law
 from wbimp_drake.control import impedance_numerics as numerics
+from wbimp_drake.control import manipulability as measure
 from wbimp_drake.control.impedance import pose_vector
 from wbimp_drake.control.impedance_config import ImpedanceLawSetup
 from wbimp_drake.control.nullspace import NullspaceState, tasks_torque
@@ -73,7 +74,7 @@ class LawAtState:
                                   self.setup.double_diagonalization)
 
     def manipulability(self):
-        return numerics.manipulability(self.robot.J, self.setup.avoidance.arm)
+        return measure.manipulability(self.robot.J, self.setup.avoidance.arm)
 
     def manipulability_gradient(self):
         scratch = self.plant.CreateDefaultContext()
@@ -84,7 +85,7 @@ class LawAtState:
         setup, avoidance = self.setup, self.setup.avoidance
         shortfall, gradient = 0.0, np.zeros(avoidance.arm.size)
         if avoidance.gain > 0:
-            shortfall = numerics.manipulability_shortfall(self.robot.J, avoidance.arm,
+            shortfall = measure.manipulability_shortfall(self.robot.J, avoidance.arm,
                                                           avoidance.threshold)
             if shortfall > 0:
                 gradient = self.manipulability_gradient()

@@ -20,7 +20,7 @@ from wbimp_drake.control.fast_controller import FastImpedanceController
 from wbimp_drake.control.impedance import WholeBodyImpedanceController
 from wbimp_drake.control.impedance_config import ImpedanceLawSetup
 from wbimp_drake.control.impedance_law import RigidBodyTerms
-from wbimp_drake.control.impedance_numerics import manipulability
+from wbimp_drake.control.manipulability import manipulability
 from wbimp_drake.control.loop_parts import admittance_system, nominal_tcp_pose
 from wbimp_drake.control.tcp_commands import TcpMotionConfig, TcpTrajectory, tcp_trajectory_source
 from wbimp_drake.loop.closed_loop import fast_unsupported

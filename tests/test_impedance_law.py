@@ -20,6 +20,7 @@ from impedance_at_state import LawAtState
 from wbimp_drake.common.scalars import determinant, saturate
 from wbimp_drake.control import impedance_law as law
 from wbimp_drake.control import impedance_numerics as numerics
+from wbimp_drake.control import manipulability as measure
 from wbimp_drake.control.impedance import WholeBodyImpedanceController
 from wbimp_drake.control.impedance_config import ImpedanceConfig, ImpedanceLawSetup
 from wbimp_drake.control.impedance_numerics import CompensationScales
@@ -216,7 +217,7 @@ def _manipulability_at(robot_plants, setup, q):
     context = plant.CreateDefaultContext()
     plant.SetPositions(context, q)
     J = law.plant_tcp_jacobian(plant, context, plant.GetFrameByName(robot_plants.model.tcp_frame))
-    return numerics.manipulability(J @ setup.S, setup.avoidance.arm)
+    return measure.manipulability(J @ setup.S, setup.avoidance.arm)
 
 
 def test_manipulability_gradient_against_autodiff_and_a_fine_difference(justin):
@@ -232,7 +233,7 @@ def test_manipulability_gradient_against_autodiff_and_a_fine_difference(justin):
     ad_context = ad_plant.CreateDefaultContext()
     ad_plant.SetPositions(ad_context, InitializeAutoDiff(q).ravel())
     J = law.plant_tcp_jacobian(ad_plant, ad_context, ad_plant.GetFrameByName(plants.model.tcp_frame))
-    m = numerics.manipulability(J @ setup.S, setup.avoidance.arm)
+    m = measure.manipulability(J @ setup.S, setup.avoidance.arm)
     exact = m.derivatives()[setup.avoidance.arm_columns]
     assert np.abs(exact).max() > 0.01
     np.testing.assert_allclose(gradient, exact, rtol=0, atol=1e-8)
@@ -309,7 +310,7 @@ def _law_by_hand(robot_plants, config, x, rdd, m_adm, plant, pose_des):
     npos = model.num_positions
     y, yd = x[:npos][model.independent], x[npos:][model.independent]
     avoidance = setup.avoidance
-    shortfall = numerics.manipulability_shortfall(robot.J, avoidance.arm, avoidance.threshold)
+    shortfall = measure.manipulability_shortfall(robot.J, avoidance.arm, avoidance.threshold)
     gradient = law.manipulability_gradient(plant, scratch, x[:npos], tcp, setup)
     if not shortfall > 0:
         shortfall, gradient = 0.0, np.zeros(avoidance.arm.size)

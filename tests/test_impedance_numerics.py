@@ -136,8 +136,6 @@ CASES = {
     "task_space": task_space_arguments,
     "damping_matrix": lambda rng: (rng.uniform(1, 3, NY - NR), rng.standard_normal((6, NY)),
                                    random_spd(rng, 6), rng.uniform(50, 1000, 6), 0.7, NR, True),
-    "manipulability": lambda rng: (rng.standard_normal((6, NY)), ARM),
-    "manipulability_shortfall": lambda rng: (rng.standard_normal((6, NY)), ARM, 0.5),
     "project_nullspace": lambda rng: (rng.standard_normal(NY), rng.standard_normal((6, NY)),
                                       random_spd(rng, 6), rng.uniform(1, 8, NR),
                                       np.linalg.inv(random_spd(rng, NY - NR))),

@@ -139,7 +139,7 @@ def test_a_cold_cache_runs_the_drake_loop_until_one_warm_up_is_done(tmp_path):
         pytest.skip("a kernel's source was edited during the test: the stamp is stale, rightly")
     assert report["paths"] == ["fast", "fast"] and told == []
     assert compiled_files(cache) == compiled  # the warm-up compiled all these runs call
-    assert any(name.startswith("impedance_numerics.manipulability_differences") for name in compiled)
+    assert any(name.startswith("manipulability.manipulability_differences") for name in compiled)
 
     # A stamp of another key is stale. The lock held here stands for a warm-up under
     # way, so the process starts none of its own.

@@ -32,7 +32,6 @@ from pydrake.systems.framework import Context, Context_
 from wbimp_drake.common import complex_step
 from wbimp_drake.control.impedance_config import ImpedanceLawSetup
 from wbimp_drake.control.impedance_numerics import (
-    MANIPULABILITY_DIFFERENCES,
     NO_JACOBIANS,
     NO_POINTS,
     Gains,
@@ -42,6 +41,7 @@ from wbimp_drake.control.impedance_numerics import (
     coupling_and_gravity_over_q,
     over_independent,
 )
+from wbimp_drake.control.manipulability import MANIPULABILITY_DIFFERENCES
 from wbimp_drake.control.self_collision import SelfCollisionAvoidance, jacobians_over_independent
 
 # Step of the central differences of the manipulability (rad).

@@ -17,7 +17,6 @@ from wbimp_drake.common.jit import FloatKernel, jitable
 from wbimp_drake.common.scalars import (
     cast_like,
     congruence,
-    determinant,
     float_values,
     saturate,
     spd_inverse,
@@ -27,6 +26,7 @@ from wbimp_drake.common.scalars import (
 from wbimp_drake.common.jit_cache import compiled_from
 from wbimp_drake.control.damping import PAPER, damping_over_y, modal_damping, singularity_damping
 from wbimp_drake.control.hierarchy import hierarchy_torque
+from wbimp_drake.control.manipulability import manipulability_shortfall
 from wbimp_drake.control.nullspace import NullspaceState, tasks_torque
 from wbimp_drake.control.self_collision import jacobians_over_independent
 
@@ -268,33 +268,6 @@ def damping_matrix(joint_damping: np.ndarray, J_task: np.ndarray, inner_values: 
 
 
 @jitable
-def manipulability(J: np.ndarray, arm: np.ndarray) -> float:
-    """m = sqrt(det(J_a J_a^T)) of the TCP Jacobian's arm columns."""
-    J_arm = J[:, arm]
-    return determinant(J_arm @ J_arm.T) ** 0.5
-
-
-@jitable
-def manipulability_differences(jacobians: np.ndarray, S: np.ndarray, arm: np.ndarray, step: float
-                               ) -> np.ndarray:
-    """dm/dq_arm by central differences: ``jacobians[2 c]`` and ``jacobians[2 c + 1]``
-    are the plant's TCP Jacobians with arm column c shifted by +step and -step; S maps
-    y to the plant's coordinates."""
-    gradient = np.zeros(jacobians.shape[0] // 2) * jacobians[0, 0, 0]
-    for c in range(gradient.size):
-        plus = manipulability(times_sparse(np.ascontiguousarray(jacobians[2 * c]), S), arm)
-        minus = manipulability(times_sparse(np.ascontiguousarray(jacobians[2 * c + 1]), S), arm)
-        gradient[c] = (plus - minus) / (2.0 * step)
-    return gradient
-
-
-@jitable
-def manipulability_shortfall(J: np.ndarray, arm: np.ndarray, threshold: float) -> float:
-    """m_0 - m: positive where the singularity avoidance acts."""
-    return threshold - manipulability(J, arm)
-
-
-@jitable
 def project_nullspace(tau0: np.ndarray, J_task: np.ndarray, task_inertia: np.ndarray,
                       m_adm: np.ndarray, M_qq_inv: np.ndarray) -> np.ndarray:
     """N^T tau0 = tau0 - J^T Lambda J Mbar^-1 tau0: torques that do not move the TCP."""
@@ -410,6 +383,5 @@ def commands_kernel(gradient: np.ndarray, plant_terms: PlantTerms, x: np.ndarray
 
 
 STEP_TERMS = FloatKernel(step_terms)
-MANIPULABILITY_DIFFERENCES = FloatKernel(manipulability_differences)
 UPPER_BODY_TORQUE = FloatKernel(upper_body_torque)
 COMMANDS_KERNEL = FloatKernel(commands_kernel)
