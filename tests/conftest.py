@@ -67,7 +67,9 @@ settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "default"))
 
 def pytest_collection_modifyitems(items):
     """The tests marked ``starts_first`` first (each worker collects the same order):
-    started last, one of them would keep one worker busy while the other idles."""
+    started last, one would keep one worker busy while the other idles. Only tests
+    that compile in a cache of their own: one that needs the suite's kernels would
+    compile them again beside the first worker (the soak did: 58 s became 147 s)."""
     items.sort(key=lambda item: item.get_closest_marker("starts_first") is None)
 
 

@@ -6,12 +6,9 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
-
 SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "soak_sweep.py"
 
 
-@pytest.mark.starts_first
 def test_three_soak_rounds_end_with_the_uninterrupted_file():
     done = subprocess.run(
         [sys.executable, str(SCRIPT), "--rounds", "3", "--concurrent", "2", "--interrupts", "1",
