@@ -69,7 +69,7 @@ def pytest_collection_modifyitems(items):
     """The tests marked ``starts_first`` first (each worker collects the same order):
     started last, one would keep one worker busy while the other idles. Only tests
     that compile in a cache of their own: one that needs the suite's kernels would
-    compile them again beside the first worker (the soak did: 58 s became 147 s)."""
+    compile them again beside the first worker, and take longer."""
     items.sort(key=lambda item: item.get_closest_marker("starts_first") is None)
 
 

@@ -8,6 +8,8 @@ from pathlib import Path
 
 import pytest
 
+from sweep_files import write_sweep
+
 SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
 
 
@@ -61,8 +63,6 @@ def test_bench_figures(tmp_path):
 
 
 def test_bench_dask(tmp_path):
-    from sweep_files import write_sweep
-
     report = run_script("bench_dask.py", "--sweep", str(write_sweep(tmp_path)))
     assert report["variants"] == 4 and report["bit_identical"] is True
     assert report["wall_s_1_worker"] > 0 and report["wall_s_2_workers"] > 0

@@ -83,7 +83,7 @@ def test_a_failed_run_stamps_the_failure(stamp_directory, monkeypatch):
 
 def fresh_process(cache, *kinds):
     # LLVM unoptimized (NUMBA_OPT=0, the warm-up's too): what is compiled and when is
-    # the same, in about two thirds of the compile time.
+    # the same, and it compiles sooner.
     env = dict(os.environ, NUMBA_CACHE_DIR=str(cache), NUMBA_OPT="0",
                **{jit_cache.BACKGROUND_VARIABLE: "1"})
     return subprocess.Popen([sys.executable, "-c", FIRST_RUNS, *kinds], env=env,

@@ -257,7 +257,7 @@ def manipulability_gradient(plant: MultibodyPlant_, scratch_context: Context_, q
             shifted[column] = shifted[column] + sign * step
             plant.SetPositions(scratch_context, shifted)
             jacobians.append(plant_tcp_jacobian(plant, scratch_context, tcp))
-    # Compiled for floats: with its 2 determinants per arm joint in Python, E2 took a
-    # sixth more CPU (the avoidance acts at most of its steps).
+    # Compiled for floats: 2 determinants per arm joint at every step where the
+    # avoidance acts (most of E2's and E3's).
     differences = MANIPULABILITY_DIFFERENCES(q.dtype != object)
     return differences(np.array(jacobians), setup.S, avoidance.arm, step)
